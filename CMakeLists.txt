@@ -26,19 +26,23 @@ find_package(pinocchio REQUIRED)
 
 # --- The core: plain C++17 on Pinocchio, usable without Python. -----------------------
 add_library(apfc_core STATIC
-  cpp/src/robot_model.cpp
-  cpp/src/robot_model_urdf.cpp
-  cpp/src/payload_dynamics.cpp
-  cpp/src/world_recursion.cpp
-  cpp/src/lugre.cpp
-  cpp/src/piecewise_friction.cpp
-  cpp/src/controller.cpp
-  cpp/src/pid_controller.cpp
-  cpp/src/model_based_controller.cpp
-  cpp/src/adaptive_controller.cpp
-  cpp/src/plant.cpp
-  cpp/src/simulation.cpp
-  cpp/src/trajectory.cpp
+  # model: the arm, the payload split (METHOD (4)), the world-frame recursion
+  cpp/src/model/robot_model.cpp
+  cpp/src/model/robot_model_urdf.cpp
+  cpp/src/model/payload_dynamics.cpp
+  cpp/src/model/world_recursion.cpp
+  # friction: LuGre and the two-line static model
+  cpp/src/friction/lugre.cpp
+  cpp/src/friction/piecewise_friction.cpp
+  # control: the controllers and their adaptation laws
+  cpp/src/control/controller.cpp
+  cpp/src/control/pid_controller.cpp
+  cpp/src/control/model_based_controller.cpp
+  cpp/src/control/adaptive_controller.cpp
+  # sim: the plants, the reference, the closed loop
+  cpp/src/sim/pinocchio_plant.cpp
+  cpp/src/sim/simulation.cpp
+  cpp/src/sim/trajectory.cpp
 )
 add_library(apfc::core ALIAS apfc_core)
 target_include_directories(apfc_core PUBLIC
@@ -105,6 +109,7 @@ if(APFC_BUILD_PYTHON)
     cpp/bindings/bind_robot.cpp
     cpp/bindings/bind_friction.cpp
     cpp/bindings/bind_control.cpp
+    cpp/bindings/bind_sim.cpp
     cpp/bindings/bind_bench.cpp
     cpp/bindings/pinocchio_bridge.cpp
   )

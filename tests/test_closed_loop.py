@@ -114,7 +114,7 @@ def test_payload_estimates_converge_under_exciting_motion():
     law = controllers.adaptive(robot, Lambda=25.0, K_S=[120.0, 15.0, 150.0, 1.0], Phi=1e-3,
                                D_FM=0.0, gamma_m=100.0, gamma_I=2.0, Gamma_FS=0.0,
                                Gamma_FD=0.0, v_sw=0.05, dt=dt)
-    plant = _core.Plant(robot.core, mass, inertia, [], 1e-4)
+    plant = _core.PinocchioPlant(robot.core, mass, inertia, [], 1e-4)
     plant.reset(q[0], v[0])
     log = _core.run_closed_loop(plant, law, q, v, a, dt, 10, 1e3)
     m_hat, I_hat = log["estimates"][-1, :2]

@@ -56,7 +56,7 @@ def test_one_friction_step_is_the_pinocchio_plant_step(arm):
         v = rng.normal(size=robot.nv) * (1e-3 if trial % 2 else 1.0)  # sticking / sliding
         z = np.array([rng.uniform(-1, 1) * f.z_bound for f in friction])
         tau = 5.0 * rng.normal(size=robot.nv)
-        pin = _core.Plant(robot.core, MASS, INERTIA, friction, h)
+        pin = _core.PinocchioPlant(robot.core, MASS, INERTIA, friction, h)
         pin.reset(q, v, z)
         pin.substep(tau)
         mj.reset(q, v, z)
@@ -114,7 +114,7 @@ def open_loop_torques(robot, q0):
 
 
 def pinocchio_open_loop(robot, q0, torques, h):
-    plant = _core.Plant(robot.core, MASS, INERTIA, [], h)
+    plant = _core.PinocchioPlant(robot.core, MASS, INERTIA, [], h)
     plant.reset(q0, np.zeros(robot.nv))
     substeps = int(round(CONTROL_PERIOD / h))
     q = []

@@ -10,7 +10,8 @@
 
 #include <pinocchio/algorithm/rnea.hpp>
 
-#include "apfc/simulation.hpp"
+#include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/simulation.hpp"
 #include "py_robot.hpp"
 
 using namespace apfc;

@@ -1,4 +1,4 @@
-// Controllers, plant and the closed loop. run_closed_loop releases the GIL.
+// The controllers (cpp/include/apfc/control).
 #include <memory>
 #include <vector>
 
@@ -10,12 +10,10 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
-#include "apfc/adaptive_controller.hpp"
-#include "apfc/model_based_controller.hpp"
-#include "apfc/pid_controller.hpp"
-#include "apfc/simulation.hpp"
-#include "apfc/trajectory.hpp"
-#include "pinocchio_bridge.hpp"
+#include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/model_based_controller.hpp"
+#include "apfc/control/pid_controller.hpp"
+#include "py_estimates.hpp"
 #include "py_robot.hpp"
 
 using namespace apfc;
@@ -33,36 +31,6 @@ void checkStepSizes(const Controller& c, const VectorCRef& q, const VectorCRef& 
                                   " entries, expected " + std::to_string(n));
     }
   }
-}
-
-using ThetaFS = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
-using ThetaFD = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
-
-AdaptiveEstimates makeEstimates(double m, double I, const ThetaFS& theta_FS,
-                                const ThetaFD& theta_FD) {
-  if (theta_FS.rows() != theta_FD.rows()) {
-    throw std::invalid_argument("theta_FS and theta_FD must have one row per joint");
-  }
-  AdaptiveEstimates e(static_cast<int>(theta_FS.rows()));
-  e.m = m;
-  e.I = I;
-  e.theta_FS = theta_FS;
-  e.theta_FD = theta_FD;
-  return e;
-}
-
-nb::dict logToDict(const SimulationLog& log) {
-  nb::dict out;
-  out["t"] = log.t;
-  out["q"] = log.q;
-  out["v"] = log.v;
-  out["q_d"] = log.q_d;
-  out["tau"] = log.tau;
-  out["tau_F"] = log.tau_F;
-  out["S"] = log.S;
-  out["V"] = log.V;
-  out["estimates"] = log.estimates;
-  return out;
 }
 
 }  // namespace
@@ -156,69 +124,4 @@ void bindControl(nb::module_& m) {
             return c.parameterLyapunov(makeEstimates(m, I, theta_FS, theta_FD));
           },
           nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"));
-
-  nb::class_<Plant>(m, "Plant")
-      .def(
-          "__init__",
-          [](Plant* self, const PyRobot& robot, double mass, double inertia,
-             const std::vector<LuGre>& friction, double step) {
-            new (self) Plant(robot.model()->withPayload(mass, inertia), friction, step);
-          },
-          nb::arg("robot"), nb::arg("mass"), nb::arg("inertia"), nb::arg("friction"),
-          nb::arg("step"), "the arm of `robot` with its true payload appended")
-      .def(
-          "reset",
-          [](Plant& p, const VectorCRef& q, const VectorCRef& v, std::optional<Vector> z) {
-            if (z) p.reset(q, v, *z); else p.reset(q, v);
-          },
-          nb::arg("q"), nb::arg("v"), nb::arg("z") = nb::none())
-      .def("substep", [](Plant& p, const VectorCRef& tau) {
-        if (tau.size() != p.nv()) throw std::invalid_argument("tau has the wrong size");
-        p.substep(tau);
-      }, nb::arg("tau"))
-      .def_prop_ro("nv", &Plant::nv)
-      .def_prop_ro("step", &Plant::step)
-      .def_prop_ro("q", [](const Plant& p) { return p.q(); })
-      .def_prop_ro("v", [](const Plant& p) { return p.v(); })
-      .def_prop_ro("z", [](const Plant& p) { return p.z(); })
-      .def_prop_ro("friction_torque", [](const Plant& p) { return p.frictionTorque(); })
-      .def("mass_matrix", [](Plant& p) { return p.massMatrix(); });
-
-  nb::exception<SimulationDiverged>(m, "SimulationDiverged", PyExc_RuntimeError);
-
-  m.def(
-      "back_and_forth",
-      [](const VectorCRef& start, const VectorCRef& amplitude, double duration, double dt,
-         double accel_fraction) {
-        const ReferenceSamples r = backAndForth(start, amplitude, duration, dt, accel_fraction);
-        return nb::make_tuple(r.q, r.v, r.a);
-      },
-      nb::arg("start"), nb::arg("amplitude"), nb::arg("duration"), nb::arg("dt"),
-      nb::arg("accel_fraction") = 0.25,
-      "(q, v, a) of the C++ backAndForth (apfc/trajectory.hpp), for C++ programs");
-
-  m.def(
-      "run_closed_loop",
-      [](Plant& plant, Controller& controller, const RowMatrix& q_d, const RowMatrix& v_d,
-         const RowMatrix& a_d, double control_period, int substeps, double runaway_speed,
-         std::optional<std::tuple<double, double, ThetaFS, ThetaFD>> truth) {
-        ReferenceSamples reference{q_d, v_d, a_d};
-        SimulationSettings settings{control_period, substeps, runaway_speed};
-        SimulationLog log;
-        std::optional<AdaptiveEstimates> truth_estimates;
-        if (truth) {
-          const auto& [tm, tI, tFS, tFD] = *truth;
-          truth_estimates = makeEstimates(tm, tI, tFS, tFD);
-        }
-        {
-          nb::gil_scoped_release release;
-          runClosedLoop(plant, controller, reference, settings, log,
-                        truth_estimates ? &*truth_estimates : nullptr);
-        }
-        return logToDict(log);
-      },
-      nb::arg("plant"), nb::arg("controller"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
-      nb::arg("control_period"), nb::arg("substeps"), nb::arg("runaway_speed"),
-      nb::arg("truth") = nb::none(),
-      "Run the closed loop from the plant's current state; returns the logs as arrays.");
 }

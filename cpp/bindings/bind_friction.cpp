@@ -3,8 +3,8 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
 
-#include "apfc/lugre.hpp"
-#include "apfc/piecewise_friction.hpp"
+#include "apfc/friction/lugre.hpp"
+#include "apfc/friction/piecewise_friction.hpp"
 
 namespace nb = nanobind;
 using namespace apfc;

@@ -7,6 +7,7 @@ namespace nb = nanobind;
 void bindRobot(nb::module_& m);
 void bindFriction(nb::module_& m);
 void bindControl(nb::module_& m);
+void bindSim(nb::module_& m);
 void bindBench(nb::module_& m);
 
 NB_MODULE(_core, m) {
@@ -14,5 +15,6 @@ NB_MODULE(_core, m) {
   bindRobot(m);
   bindFriction(m);
   bindControl(m);
+  bindSim(m);
   bindBench(m);
 }

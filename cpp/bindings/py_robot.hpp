@@ -6,7 +6,7 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 
-#include "apfc/payload_dynamics.hpp"
+#include "apfc/model/payload_dynamics.hpp"
 
 namespace nb = nanobind;
 

@@ -3,7 +3,7 @@
 //
 //   - the arm from its URDF, the payload at the tool flange (RobotModel::fromUrdf);
 //   - the simulated robot: the arm with its true payload and LuGre friction on every joint
-//     (RobotModel::withPayload, Plant), stepped at 10 kHz;
+//     (PinocchioPlant), stepped at 10 kHz;
 //   - the adaptive controller (AdaptiveController), sampled at 1 kHz with zero-order hold;
 //   - the back-and-forth reference of the paper (backAndForth), 2.2 s;
 //   - a fixed-rate loop written out by hand, as a real-time thread would run it: one
@@ -21,9 +21,9 @@
 #include <string>
 #include <vector>
 
-#include "apfc/adaptive_controller.hpp"
-#include "apfc/plant.hpp"
-#include "apfc/trajectory.hpp"
+#include "apfc/control/adaptive_controller.hpp"
+#include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/trajectory.hpp"
 
 #ifndef APFC_SCARA_URDF
 #define APFC_SCARA_URDF "src/apfc/robots/data/scara.urdf"
@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
         LuGre(300, 5, {0.030, 0.045, 0.1, 0.010}, {0.034, 0.050, 0.1, 0.011})};
     const double control_period = 1e-3, duration = 2.2;
     const int substeps = 10;
-    Plant plant(robot->withPayload(mass, inertia), friction, control_period / substeps);
+    PinocchioPlant plant(*robot, mass, inertia, friction, control_period / substeps);
 
     AdaptiveGains gains;
     gains.Lambda = Vector::Constant(n, 25.0);

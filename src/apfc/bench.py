@@ -104,7 +104,7 @@ def _median(values) -> float:
 def _core_plant(scenario):
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]
-    return _core.Plant(robot.core, scenario.payload.mass, scenario.payload.inertia, friction,
+    return _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia, friction,
                        scenario.timing.plant_step)
 
 

@@ -120,7 +120,7 @@ def simulate(scenario: Scenario, controller: str = "adaptive", plant: str | None
                                                timing.plant_step)
         run_closed_loop = mujoco_plant.run_closed_loop
     else:
-        plant_model = _core.Plant(robot.core, scenario.payload.mass, scenario.payload.inertia,
+        plant_model = _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia,
                                   friction, timing.plant_step)
         run_closed_loop = _core.run_closed_loop
     plant_model.reset(reference.q[0], np.zeros(robot.nv))

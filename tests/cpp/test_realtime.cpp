@@ -22,11 +22,11 @@
 #include <string>
 #include <vector>
 
-#include "apfc/adaptive_controller.hpp"
-#include "apfc/model_based_controller.hpp"
-#include "apfc/pid_controller.hpp"
-#include "apfc/plant.hpp"
-#include "apfc/trajectory.hpp"
+#include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/model_based_controller.hpp"
+#include "apfc/control/pid_controller.hpp"
+#include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/trajectory.hpp"
 
 // --- counting allocator ----------------------------------------------------------------
 // glibc lets a program replace malloc by defining it; the originals stay reachable as
@@ -210,7 +210,7 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
 void checkNoAllocation(const Arm& arm, const std::string& kind) {
   constexpr int kSteps = 10000, kSubsteps = 10;
   const int n = arm.robot->nv();
-  Plant plant(arm.robot->withPayload(arm.mass, arm.inertia), arm.friction, 1e-4);
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
   std::unique_ptr<Controller> controller = makeController(arm, kind);
   const ReferenceSamples& ref = arm.reference;
   const Eigen::Index samples = ref.q.rows();
@@ -251,7 +251,7 @@ void checkNonFiniteMeasurement(const Arm& arm, const std::string& kind) {
   const std::unique_ptr<Controller> twin_ptr = makeController(arm, kind);
   Controller& seen = *seen_ptr;
   Controller& twin = *twin_ptr;
-  Plant plant(arm.robot->withPayload(arm.mass, arm.inertia), arm.friction, 1e-4);
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
   const ReferenceSamples& ref = arm.reference;
   plant.reset(ref.q.row(0).transpose(), Vector::Zero(n));
   Vector q_d(n), v_d(n), a_d(n), tau(n), tau_twin(n), bad_tau(n), q_bad(n), v_bad(n);

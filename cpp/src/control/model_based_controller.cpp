@@ -1,4 +1,4 @@
-#include "apfc/model_based_controller.hpp"
+#include "apfc/control/model_based_controller.hpp"
 
 #include <stdexcept>
 

@@ -1,4 +1,4 @@
-#include "apfc/simulation.hpp"
+#include "apfc/sim/simulation.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -48,7 +48,7 @@ int divergedJoint(const Plant& plant, double runaway_speed) {
 [[noreturn]] void reportDivergence(const Plant& plant, int joint, double time) {
   std::ostringstream msg;
   msg << "simulation diverged at t = " << time << " s: joint '"
-      << plant.model().names[static_cast<std::size_t>(joint) + 1] << "' has q = "
+      << plant.jointNames()[static_cast<std::size_t>(joint)] << "' has q = "
       << plant.q()[std::min<Eigen::Index>(joint, plant.q().size() - 1)]
       << ", q' = " << plant.v()[joint];
   throw SimulationDiverged(msg.str(), time, joint);
@@ -61,7 +61,7 @@ void runClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples&
                    const AdaptiveEstimates* truth) {
   const int nv = plant.nv();
   if (controller.nv() != nv) throw std::invalid_argument("controller and plant sizes differ");
-  if (plant.model().nq != nv) {
+  if (plant.nq() != nv) {
     throw std::invalid_argument("the closed loop needs nq == nv (no continuous or free joints)");
   }
   checkReference(reference, nv);

@@ -4,7 +4,7 @@
 
 #include <array>
 
-#include "apfc/lugre.hpp"
+#include "apfc/friction/lugre.hpp"
 
 namespace apfc {
 

@@ -11,8 +11,8 @@
 
 #include <vector>
 
-#include "apfc/robot_model.hpp"
-#include "apfc/world_recursion.hpp"
+#include "apfc/model/robot_model.hpp"
+#include "apfc/model/world_recursion.hpp"
 
 namespace apfc {
 

@@ -1,4 +1,4 @@
-#include "apfc/lugre.hpp"
+#include "apfc/friction/lugre.hpp"
 
 #include <algorithm>
 #include <cmath>

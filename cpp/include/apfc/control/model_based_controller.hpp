@@ -4,8 +4,8 @@
 
 #include <memory>
 
-#include "apfc/controller.hpp"
-#include "apfc/payload_dynamics.hpp"
+#include "apfc/control/controller.hpp"
+#include "apfc/model/payload_dynamics.hpp"
 
 namespace apfc {
 

@@ -1,7 +1,7 @@
 // Independent-joint PID with anti-windup, the paper's model-free baseline (METHOD §7).
 #pragma once
 
-#include "apfc/controller.hpp"
+#include "apfc/control/controller.hpp"
 
 namespace apfc {
 

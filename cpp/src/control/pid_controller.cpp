@@ -1,4 +1,4 @@
-#include "apfc/pid_controller.hpp"
+#include "apfc/control/pid_controller.hpp"
 
 #include <algorithm>
 #include <limits>

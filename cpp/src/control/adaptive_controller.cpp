@@ -1,4 +1,4 @@
-#include "apfc/adaptive_controller.hpp"
+#include "apfc/control/adaptive_controller.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "apfc/world_recursion.hpp"
+#include "apfc/model/world_recursion.hpp"
 
 #include <algorithm>
 #include <string>

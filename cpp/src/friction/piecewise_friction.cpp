@@ -1,4 +1,4 @@
-#include "apfc/piecewise_friction.hpp"
+#include "apfc/friction/piecewise_friction.hpp"
 
 #include <cmath>
 #include <sstream>

@@ -1,4 +1,4 @@
-#include "apfc/controller.hpp"
+#include "apfc/control/controller.hpp"
 
 #include <cmath>
 #include <sstream>

@@ -1,4 +1,4 @@
-#include "apfc/robot_model.hpp"
+#include "apfc/model/robot_model.hpp"
 
 #include <cmath>
 #include <sstream>

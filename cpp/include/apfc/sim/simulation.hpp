@@ -6,9 +6,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "apfc/adaptive_controller.hpp"
-#include "apfc/controller.hpp"
-#include "apfc/plant.hpp"
+#include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/controller.hpp"
+#include "apfc/sim/plant.hpp"
 
 namespace apfc {
 

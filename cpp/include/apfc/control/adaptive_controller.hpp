@@ -16,9 +16,9 @@
 
 #include <memory>
 
-#include "apfc/controller.hpp"
-#include "apfc/payload_dynamics.hpp"
-#include "apfc/piecewise_friction.hpp"
+#include "apfc/control/controller.hpp"
+#include "apfc/model/payload_dynamics.hpp"
+#include "apfc/friction/piecewise_friction.hpp"
 
 namespace apfc {
 

@@ -1,4 +1,4 @@
-#include "apfc/plant.hpp"
+#include "apfc/sim/pinocchio_plant.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -47,11 +47,28 @@ void choleskySolveUpper(Matrix& A, Vector& b) {
   }
 }
 
+// One name per velocity coordinate: the joint's name, with ":k" for a multi-dof joint.
+std::vector<std::string> velocityNames(const pinocchio::Model& model) {
+  std::vector<std::string> names;
+  for (pinocchio::JointIndex j = 1; j < model.joints.size(); ++j) {
+    const int nv_j = model.joints[j].nv();
+    for (int k = 0; k < nv_j; ++k) {
+      names.push_back(nv_j == 1 ? model.names[j] : model.names[j] + ":" + std::to_string(k));
+    }
+  }
+  return names;
+}
+
 }  // namespace
 
-Plant::Plant(const pinocchio::Model& model, std::vector<LuGre> friction, double step)
-    : model_(model),
+PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double inertia,
+                               std::vector<LuGre> friction, double step)
+    : model_(robot.withPayload(mass, inertia)),
       data_(model_),
+      joint_names_(velocityNames(model_)),
+      payload_joint_(robot.payloadJoint()),
+      payload_frame_placement_(robot.arm().frames[robot.payloadFrame()].placement),
+      link_inertia_(robot.arm().inertias[robot.payloadJoint()]),
       friction_(std::move(friction)),
       h_(step),
       world_bias_(hasConstantMotionSubspace(model_)),
@@ -80,9 +97,7 @@ Plant::Plant(const pinocchio::Model& model, std::vector<LuGre> friction, double 
   }
 }
 
-void Plant::reset(const VectorCRef& q, const VectorCRef& v) { reset(q, v, zero_); }
-
-void Plant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {
+void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {
   if (q.size() != model_.nq || v.size() != model_.nv || z.size() != model_.nv) {
     throw std::invalid_argument("plant reset: q, v or z has the wrong size");
   }
@@ -97,7 +112,7 @@ void Plant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z)
   if (!hasFriction()) tau_F_.setZero();
 }
 
-const Matrix& Plant::massMatrix() {
+const Matrix& PinocchioPlant::massMatrix() {
   // Ref arguments select libpinocchio's precompiled instantiations (BUILD-NOTES).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
   M_ = data_.M;
@@ -105,7 +120,7 @@ const Matrix& Plant::massMatrix() {
   return M_;
 }
 
-void Plant::substep(const VectorCRef& tau) {
+void PinocchioPlant::substep(const VectorCRef& tau) {
   // 1. Rigid-body terms at the start of the step. crba fills the upper triangle of M.
   // Ref arguments select libpinocchio's precompiled instantiations (BUILD-NOTES).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
@@ -149,6 +164,17 @@ void Plant::substep(const VectorCRef& tau) {
   rhs_ *= h_;
   pinocchio::integrate(model_, q_, rhs_, q_next_);
   q_.swap(q_next_);
+}
+
+void PinocchioPlant::setPayload(double mass, double inertia, const Vector3& offset) {
+  if (!(std::isfinite(mass) && mass >= 0.0) || !(std::isfinite(inertia) && inertia >= 0.0)) {
+    throw std::invalid_argument("payload mass and inertia must be finite and >= 0");
+  }
+  if (!offset.allFinite()) throw std::invalid_argument("payload offset must be finite");
+  // The payload body in its joint's frame: centre of mass at placement * offset.
+  const Vector3 com = payload_frame_placement_.act(offset);
+  model_.inertias[payload_joint_] =
+      link_inertia_ + pinocchio::Inertia(mass, com, inertia * Eigen::Matrix3d::Identity());
 }
 
 }  // namespace apfc

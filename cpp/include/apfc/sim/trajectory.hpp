@@ -2,7 +2,7 @@
 // apfc.trajectory.back_and_forth in Python, for C++ programs that embed the core.
 #pragma once
 
-#include "apfc/simulation.hpp"
+#include "apfc/sim/simulation.hpp"
 
 namespace apfc {
 

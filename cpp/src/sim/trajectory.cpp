@@ -1,4 +1,4 @@
-#include "apfc/trajectory.hpp"
+#include "apfc/sim/trajectory.hpp"
 
 #include <cmath>
 #include <stdexcept>

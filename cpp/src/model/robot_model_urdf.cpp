@@ -6,7 +6,7 @@
 #include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
-#include "apfc/robot_model.hpp"
+#include "apfc/model/robot_model.hpp"
 
 namespace apfc {
 

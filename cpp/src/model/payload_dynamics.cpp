@@ -1,4 +1,4 @@
-#include "apfc/payload_dynamics.hpp"
+#include "apfc/model/payload_dynamics.hpp"
 
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>

@@ -1,0 +1,77 @@
+// The Pinocchio plant: the arm with its true payload, and LuGre friction on every joint.
+//
+// One substep of length h (METHOD §2 for the friction):
+//   1. M(q) by crba on the model with the payload, and the bias b(q, v) = C(q, v) v + D(q)
+//      by an RNEA pass in the world frame that reuses crba's kinematics (pinocchio's rnea
+//      for joints whose motion subspace is not constant);
+//   2. for each joint, the end-of-step friction torque made affine in the end velocity,
+//      tau_F,i = c0_i + c1_i v1_i (LuGre::linearizeStep);
+//   3. the velocity solved implicitly in the friction, by a Cholesky factorization:
+//      (M + h diag(c1)) v1 = M v + h (tau - b - c0);
+//   4. z advanced exactly for the frozen v1 (LuGre::stepZ), q1 = q (+) h v1.
+// The LuGre coefficients at v1 of step 4 serve step 2 of the next substep (same velocity).
+// The rigid-body terms are explicit (semi-implicit Euler), the stiff friction implicit:
+// the step stays stable with sigma0 = 1e5 at h = 1e-4 s. No allocation after construction.
+#pragma once
+
+#include <vector>
+
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+#include "apfc/friction/lugre.hpp"
+#include "apfc/model/robot_model.hpp"
+#include "apfc/model/world_recursion.hpp"
+#include "apfc/sim/plant.hpp"
+
+namespace apfc {
+
+class PinocchioPlant final : public Plant {
+ public:
+  // The arm of `robot` with the payload (mass, inertia) at its payload point. `friction`
+  // holds one LuGre per joint, or is empty for a frictionless plant. Throws
+  // std::invalid_argument for a wrong number of friction models, a non-positive step or
+  // an unphysical payload.
+  PinocchioPlant(const RobotModel& robot, double mass, double inertia,
+                 std::vector<LuGre> friction, double step);
+
+  int nq() const override { return model_.nq; }
+  int nv() const override { return model_.nv; }
+  double step() const override { return h_; }
+  bool hasFriction() const override { return !friction_.empty(); }
+  const std::vector<std::string>& jointNames() const override { return joint_names_; }
+  // The arm with the current payload appended.
+  const pinocchio::Model& model() const { return model_; }
+
+  using Plant::reset;
+  void reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) override;
+  void substep(const VectorCRef& tau) override;
+  void setPayload(double mass, double inertia, const Vector3& offset) override;
+
+  const Vector& q() const override { return q_; }
+  const Vector& v() const override { return v_; }
+  const Vector& z() const override { return z_; }
+  const Vector& frictionTorque() const override { return tau_F_; }
+  const Matrix& massMatrix() override;
+
+ private:
+  pinocchio::Model model_;
+  pinocchio::Data data_;
+  std::vector<std::string> joint_names_;
+  // The payload's joint, its frame's placement in that joint, and the joint's own link
+  // inertia without payload: a payload event rewrites model_.inertias[payload_joint_].
+  pinocchio::JointIndex payload_joint_;
+  pinocchio::SE3 payload_frame_placement_;
+  pinocchio::Inertia link_inertia_;
+  std::vector<LuGre> friction_;
+  double h_;
+  bool world_bias_;  // every joint has a constant motion subspace: biasTorque equals rnea
+  Vector q_, v_, z_, tau_F_;
+  Vector zero_, c0_, c1_, rhs_, bias_, q_next_;
+  Matrix M_, A_;
+  std::vector<StepCoefficients> coefficients_;  // at v_, valid when coefficients_valid_
+  bool coefficients_valid_ = false;
+  WorldRecursion world_pass_;
+};
+
+}  // namespace apfc
