@@ -53,6 +53,38 @@ target_link_libraries(apfc_core PUBLIC pinocchio::pinocchio_default pinocchio::p
 set_target_properties(apfc_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(apfc_core PRIVATE -Wall -Wextra)
 
+# --- The MuJoCo plant: MuJoCo's C API from the mujoco wheel. ----------------------------
+# The wheel ships <pkg>/include/mujoco/mujoco.h and <pkg>/libmujoco.so.<version>, whose
+# SONAME is its own file name: link that file, and find it at run time by rpath. The Python
+# build needs it (mujoco is a dependency); the C++-only build adds the MuJoCo plant when
+# APFC_MUJOCO_DIR names <pkg> (make test-cpp passes the venv's).
+set(APFC_MUJOCO_DIR "" CACHE PATH "the mujoco Python package directory (include/, libmujoco.so.*)")
+if(APFC_BUILD_PYTHON AND NOT APFC_MUJOCO_DIR)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -c
+                  "import mujoco, os; print(os.path.dirname(mujoco.__file__))"
+                  OUTPUT_VARIABLE APFC_MUJOCO_DIR OUTPUT_STRIP_TRAILING_WHITESPACE
+                  COMMAND_ERROR_IS_FATAL ANY)
+endif()
+if(APFC_MUJOCO_DIR)
+  file(GLOB APFC_MUJOCO_LIBRARY "${APFC_MUJOCO_DIR}/libmujoco.so.*")
+  list(LENGTH APFC_MUJOCO_LIBRARY APFC_MUJOCO_LIBRARIES)
+  if(NOT APFC_MUJOCO_LIBRARIES EQUAL 1 OR NOT EXISTS "${APFC_MUJOCO_DIR}/include/mujoco/mujoco.h")
+    message(FATAL_ERROR "APFC_MUJOCO_DIR=${APFC_MUJOCO_DIR} must hold include/mujoco/mujoco.h "
+                        "and one libmujoco.so.<version> (found: ${APFC_MUJOCO_LIBRARY})")
+  endif()
+  message(STATUS "MuJoCo plant: ${APFC_MUJOCO_LIBRARY}")
+  add_library(apfc_mujoco_c SHARED IMPORTED)
+  set_target_properties(apfc_mujoco_c PROPERTIES
+    IMPORTED_LOCATION "${APFC_MUJOCO_LIBRARY}"
+    INTERFACE_INCLUDE_DIRECTORIES "${APFC_MUJOCO_DIR}/include")
+  add_library(apfc_mujoco STATIC cpp/src/sim/mujoco_plant.cpp)
+  target_link_libraries(apfc_mujoco PUBLIC apfc_core apfc_mujoco_c)
+  set_target_properties(apfc_mujoco PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(apfc_mujoco PRIVATE -Wall -Wextra)
+elseif(APFC_BUILD_PYTHON)
+  message(FATAL_ERROR "the Python extension needs MuJoCo (pip install mujoco)")
+endif()
+
 # --- Install and export (C++ users: find_package(apfc) then link apfc::core). ----------
 if(NOT APFC_BUILD_PYTHON)  # the wheel ships only the extension
   include(GNUInstallDirs)
@@ -92,6 +124,13 @@ if(APFC_BUILD_EXAMPLES)
     list(APPEND APFC_REALTIME_ARGS ${APFC_PANDA_URDF})
   endif()
   add_test(NAME realtime_no_allocation COMMAND apfc_test_realtime ${APFC_REALTIME_ARGS})
+
+  if(TARGET apfc_mujoco)
+    add_executable(apfc_test_mujoco_realtime tests/cpp/test_mujoco_realtime.cpp)
+    target_link_libraries(apfc_test_mujoco_realtime PRIVATE apfc_mujoco)
+    target_compile_options(apfc_test_mujoco_realtime PRIVATE -Wall -Wextra)
+    add_test(NAME mujoco_realtime_no_allocation COMMAND apfc_test_mujoco_realtime)
+  endif()
 endif()
 
 # --- Python bindings. -----------------------------------------------------------------
@@ -111,11 +150,13 @@ if(APFC_BUILD_PYTHON)
     cpp/bindings/bind_control.cpp
     cpp/bindings/bind_sim.cpp
     cpp/bindings/bind_bench.cpp
+    cpp/bindings/bind_mujoco.cpp
+    cpp/bindings/bind_bench_mujoco.cpp
     cpp/bindings/pinocchio_bridge.cpp
   )
-  target_link_libraries(_core PRIVATE apfc_core Boost::${APFC_BOOST_PYTHON} Python::Module)
+  target_link_libraries(_core PRIVATE apfc_core apfc_mujoco Boost::${APFC_BOOST_PYTHON} Python::Module)
   # The module is installed as site-packages/apfc/_core*.so; libpinocchio sits in
-  # site-packages/cmeel.prefix/lib.
-  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  # site-packages/cmeel.prefix/lib, libmujoco in site-packages/mujoco.
+  set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco")
   install(TARGETS _core LIBRARY DESTINATION apfc)
 endif()

@@ -8,7 +8,8 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.apfc-installed
 CORE_SOURCES := CMakeLists.txt pyproject.toml $(shell find cpp -type f)
 
-# The C++ core alone (no Python), its example and real-time test, in their own build tree.
+# The C++ core alone (no Python), its example and real-time tests, in their own build tree;
+# with the MuJoCo plant when the venv has mujoco.
 CPP_BUILD := build/cpp
 
 .PHONY: reproduce demo test test-cpp install plot-friction bench clean
@@ -28,7 +29,8 @@ test: $(STAMP)
 test-cpp: $(STAMP)
 	cmake -S . -B $(CPP_BUILD) -DCMAKE_BUILD_TYPE=Release \
 	  -DCMAKE_PREFIX_PATH="$$($(BIN)/python -m cmeel cmake)" \
-	  -DAPFC_BUILD_PYTHON=OFF -DAPFC_BUILD_EXAMPLES=ON
+	  -DAPFC_BUILD_PYTHON=OFF -DAPFC_BUILD_EXAMPLES=ON \
+	  -DAPFC_MUJOCO_DIR="$$($(BIN)/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))' 2>/dev/null)"
 	cmake --build $(CPP_BUILD) --parallel 2
 	cd $(CPP_BUILD) && ctest --output-on-failure
 
@@ -47,7 +49,7 @@ $(BIN)/python:
 $(STAMP): $(CORE_SOURCES) | $(BIN)/python
 	$(BIN)/python tools/build_requires.py build/requirements-build.txt
 	$(BIN)/python -m pip install -q -r build/requirements-build.txt
-	$(BIN)/python -m pip install -q --no-build-isolation -e ".[test,mujoco]"
+	$(BIN)/python -m pip install -q --no-build-isolation -e ".[test]"
 	touch $@
 
 clean:

@@ -5,6 +5,7 @@ quantities with its own algorithms (CRB, RNE, sparse LDL). Both ways of building
 are checked: from the pinocchio model (default) and through MuJoCo's URDF importer.
 """
 
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -237,6 +238,37 @@ def test_general_pinocchio_joints():
     assert relative_error(d.qfrc_bias[idx],
                           pin.rnea(augmented, data, q, v, np.zeros(model.nv))) < 1e-10
     assert relative_error(d.qacc[idx], pin.aba(augmented, data, q, v, tau)) < 1e-8
+
+
+def test_armature_is_pinocchios(robot, source, rng):
+    """A rotor inertia per joint (MuJoCo's joint armature) adds to M's diagonal exactly as
+    pinocchio's model.armature does in crba."""
+    mass, inertia = random_payload(rng)
+    armature = rng.uniform(1e-4, 0.5, size=robot.nv)
+    m, d = plant(robot, source, mass, inertia, armature=armature)
+    np.testing.assert_array_equal(m.dof_armature[mm.joint_map(robot, m)], armature)
+    model = robot.augmented_model(mass, inertia)
+    model.armature = armature
+    data = model.createData()
+    for q, v, _ in states(robot, rng):
+        idx = set_state(m, d, robot, q, v)
+        H = pin.crba(model, data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        assert relative_error(full_mass_matrix(m, d)[np.ix_(idx, idx)], H) < 1e-10
+    # without the argument, the pinocchio model's armature (zero for the built-in robots)
+    default, _ = plant(robot, source, mass, inertia)
+    np.testing.assert_array_equal(default.dof_armature, robot.pinocchio_model().armature)
+
+
+@pytest.mark.parametrize("make, problem", [
+    (lambda n: [-0.1] * n, "finite and >= 0"),
+    (lambda n: [np.nan] * n, "finite and >= 0"),
+    (lambda n: "heavy", "list of numbers"),
+    (lambda n: [0.1] * (n + 1), "one value per joint"),
+])
+def test_bad_armature_is_rejected(robot, make, problem):
+    with pytest.raises(ValueError, match=f"armature .*{re.escape(problem)}"):
+        mm.build_mjcf(robot, 1.0, 0.01, armature=make(robot.nv))
 
 
 @pytest.mark.parametrize("mass, inertia, name", UNPHYSICAL_PAYLOADS)

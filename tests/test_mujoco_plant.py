@@ -1,12 +1,14 @@
-"""MuJoCo as the plant (apfc.mujoco_plant) against the Pinocchio plant of the C++ core.
+"""MuJoCo as the plant (apfc.mujoco_plant: the C++ _core.MujocoPlant on MuJoCo's C API)
+against the Pinocchio plant of the C++ core.
 
-Three levels:
+Four levels:
 - one step with LuGre friction: MuJoCo's implicit damping (dof_damping = c1,
   qfrc_applied = -c0, implicitfast) is the Pinocchio plant's implicit friction step;
 - open loop without friction: the same scheme agrees to round-off, and MuJoCo's RK4 (an
   independent, 4th-order integrator) differs from the Pinocchio plant by that plant's own
   first-order discretization error, which halves with the step;
-- closed loop with friction on the paper scenario: the same E_A for every controller.
+- closed loop with friction on the paper scenario: the same E_A for every controller;
+- payload events: MuJoCo's H changes by exactly dm H_m + dI H_I, as the Pinocchio plant's.
 (The mass matrix and bias of the MuJoCo model are checked in tests/test_mujoco_model.py.)
 """
 
@@ -22,7 +24,7 @@ mujoco = pytest.importorskip("mujoco")
 import apfc  # noqa: E402
 from apfc import _core  # noqa: E402
 from apfc import mujoco_model as mm  # noqa: E402
-from apfc.mujoco_plant import MujocoDiverged, MujocoPlant  # noqa: E402
+from apfc.mujoco_plant import build_plant  # noqa: E402
 from apfc.scenario import Scenario  # noqa: E402
 from apfc.scenarios import PAPER_SCARA, SCENARIOS  # noqa: E402
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate  # noqa: E402
@@ -50,7 +52,7 @@ def test_one_friction_step_is_the_pinocchio_plant_step(arm):
     robot, q0, friction = arm
     rng = np.random.default_rng(SEED)
     h = 1e-4
-    mj = MujocoPlant(robot, MASS, INERTIA, friction, h)
+    mj = build_plant(robot, MASS, INERTIA, friction, h)
     for trial in range(6):
         q = q0 + 0.2 * rng.normal(size=robot.nv)
         v = rng.normal(size=robot.nv) * (1e-3 if trial % 2 else 1.0)  # sticking / sliding
@@ -80,9 +82,10 @@ def test_the_friction_is_implicit_in_mujoco_too():
     gravity = robot.terms(q0, np.zeros(4)).D_R  # holds the quill (joint 3) up
     steps, h = 2000, 1e-4
 
-    plant = MujocoPlant(robot, 0.0, 0.0, [stiff] * 4, h)
+    plant = build_plant(robot, 0.0, 0.0, [stiff] * 4, h)
     plant.reset(q0, v0)
-    plant.advance(gravity, steps, runaway_speed=1e3)
+    for _ in range(steps):
+        plant.substep(gravity)
     assert np.all(np.abs(plant.v) < 1e-6)
     assert np.all(np.abs(plant.z) <= stiff.z_bound * (1 + 1e-12))
 
@@ -126,16 +129,17 @@ def pinocchio_open_loop(robot, q0, torques, h):
 
 
 def mujoco_open_loop(robot, q0, torques, h, integrator=None):
-    """The MuJoCo plant (implicitfast, one mj_step(m, d, nstep) call per period), or a
-    bare MuJoCo model with another integrator."""
+    """The MuJoCo plant (implicitfast, one substep at a time), or a bare MuJoCo model with
+    another integrator."""
     substeps = int(round(CONTROL_PERIOD / h))
     q = []
     if integrator is None:
-        plant = MujocoPlant(robot, MASS, INERTIA, [], h)
+        plant = build_plant(robot, MASS, INERTIA, [], h)
         plant.reset(q0, np.zeros(robot.nv))
         for tau in torques:
-            plant.advance(tau, substeps)
-            q.append(plant.q)
+            for _ in range(substeps):
+                plant.substep(tau)
+            q.append(plant.q.copy())
         return np.array(q)
     m, d = mm.load_mujoco(robot, MASS, INERTIA, timestep=h, integrator=integrator)
     idx = mm.joint_map(robot, m)
@@ -247,11 +251,122 @@ def test_a_diverging_mujoco_run_raises_simulation_diverged(friction):
     scenario = short_paper(**edits)
     with pytest.raises(SimulationDiverged) as caught:
         simulate(scenario, "model_based", "mujoco")
-    assert isinstance(caught.value, MujocoDiverged)
-    assert issubclass(MujocoDiverged, RuntimeError)
+    assert issubclass(SimulationDiverged, RuntimeError)
     message = str(caught.value)
     time = re.search(r"t = ([0-9.eE+-]+) s", message)
     assert time is not None and 0.0 < float(time.group(1)) <= 0.2, message
-    assert re.search(r"joint 'joint[1-4]'", message), message
-    assert caught.value.time == pytest.approx(float(time.group(1)), rel=1e-5)
-    assert message.count(f"joint{caught.value.joint + 1}") == 1
+    assert len(re.findall(r"joint 'joint[1-4]'", message)) == 1, message
+
+
+def test_the_mujoco_plant_is_a_core_plant():
+    """The same interface and the same loop as the Pinocchio plant: nothing in Python per
+    substep."""
+    robot = apfc.robots.scara()
+    plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
+    assert isinstance(plant, _core.MujocoPlant) and isinstance(plant, _core.Plant)
+    assert plant.joint_names == list(robot.joint_names)
+    assert plant.nq == plant.nv == robot.nv and plant.step == 1e-4
+    np.testing.assert_array_equal(plant.dofs, np.arange(robot.nv))
+
+
+def test_a_bad_acceleration_is_a_divergence_not_a_reset():
+    """MuJoCo resets its state by itself on a NaN or huge acceleration; the plant turns that
+    off and leaves NaN in the joint's velocity (a torque of 1e200 gives |qacc| > 1e10 while
+    the integrated v, ~1e196, would still be finite)."""
+    robot = apfc.robots.scara()
+    q0 = np.array([0.3, -0.5, 0.1, 0.2])
+    plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
+    plant.reset(q0, np.zeros(robot.nv))
+    plant.substep(np.full(robot.nv, 1e200))
+    assert np.isnan(plant.v).any()
+    assert not np.array_equal(plant.q, np.zeros(robot.nv))  # not reset to qpos0
+    plant.reset(q0, np.zeros(robot.nv))  # and a reset makes it usable again
+    plant.substep(np.zeros(robot.nv))
+    assert np.all(np.isfinite(plant.v))
+
+
+# ------------------------------------------------------------------- payload events
+
+
+@pytest.mark.parametrize("friction", [True, False])
+def test_a_payload_event_changes_H_by_dm_H_m_plus_dI_H_I(arm, friction):
+    """setPayload rewrites the payload body (mass, inertia, centre of mass) in MuJoCo's
+    model. At a fixed q, H(m2, I2) - H(m1, I1) = (m2 - m1) H_m + (I2 - I1) H_I, with H_m,
+    H_I the payload's own terms of the robot (METHOD (4)); and after an event that also
+    moves the centre of mass, MuJoCo's H and a step equal the Pinocchio plant's."""
+    robot, q0, lugre = arm
+    lugre = lugre if friction else []
+    rng = np.random.default_rng(SEED)
+    q = q0 + 0.2 * rng.normal(size=robot.nv)
+    terms = robot.terms(q, np.zeros(robot.nv))
+    mj = build_plant(robot, MASS, INERTIA, lugre, 1e-4)
+    pin = _core.PinocchioPlant(robot.core, MASS, INERTIA, lugre, 1e-4)
+    for plant in (mj, pin):
+        plant.reset(q, np.zeros(robot.nv))
+    H1 = mj.mass_matrix()
+    np.testing.assert_allclose(H1, pin.mass_matrix(), rtol=0, atol=1e-12 * np.abs(H1).max())
+    scale = np.abs(H1).max()
+    for mass, inertia in ((0.0, 0.0), (5.5, 0.07), (MASS, INERTIA)):
+        mj.set_payload(mass, inertia, OFFSET)
+        expected = H1 + (mass - MASS) * terms.H_m + (inertia - INERTIA) * terms.H_I
+        np.testing.assert_allclose(mj.mass_matrix(), expected, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_array_equal(mj.q, q)  # the state is kept
+    np.testing.assert_array_equal(mj.v, np.zeros(robot.nv))
+
+    offset = np.array([-0.03, 0.05, 0.01])
+    tau = 3.0 * rng.normal(size=robot.nv)
+    for plant in (mj, pin):
+        plant.set_payload(4.0, 0.03, offset)
+        plant.substep(tau)
+    np.testing.assert_allclose(mj.mass_matrix(), pin.mass_matrix(), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(mj.v, pin.v, rtol=0, atol=1e-10 * max(1.0, np.abs(pin.v).max()))
+
+
+def test_a_payload_event_changes_the_motion():
+    """Dropping the payload mid-run on the SCARA changes the trajectory (gravity on the quill
+    no longer holds it), and does so identically on both plants."""
+    robot = apfc.robots.scara()
+    q0 = np.array([0.0, 0.5, 0.1, 0.0])
+    hold = robot.terms(q0, np.zeros(4))
+    tau = hold.D_R + MASS * hold.D_m
+    final = {}
+    for name in ("mujoco", "pinocchio"):
+        plant = (build_plant(robot, MASS, INERTIA, [], 1e-4) if name == "mujoco" else
+                 _core.PinocchioPlant(robot.core, MASS, INERTIA, [], 1e-4))
+        plant.reset(q0, np.zeros(4))
+        for k in range(2000):
+            if k == 1000:
+                plant.set_payload(0.0, 0.0, OFFSET)
+            plant.substep(tau)
+        final[name] = plant.q.copy()
+    assert np.abs(final["mujoco"] - q0).max() > 1e-3  # the quill moves once the load is gone
+    np.testing.assert_allclose(final["mujoco"], final["pinocchio"], rtol=0, atol=1e-10)
+
+
+# ------------------------------------------------------------------------ bad input
+
+
+def test_bad_input_gives_a_value_error():
+    robot = apfc.robots.scara()
+    xml = mm.build_mjcf(robot, MASS, INERTIA)
+    names = list(robot.joint_names)
+    lugre = apfc.LuGre(sigma0=1e4, sigma1=100.0, Fv=0.4, Fc=1.0, Fs=1.5, vs=1e-3).core
+    with pytest.raises(ValueError, match="one friction model per joint"):
+        build_plant(robot, MASS, INERTIA, [lugre] * 3, 1e-4)
+    with pytest.raises(ValueError, match="step"):
+        _core.MujocoPlant(xml, names, [], 0.0, mm.PAYLOAD_BODY)
+    with pytest.raises(ValueError, match="cannot parse"):
+        _core.MujocoPlant("<mujoco><worldbody>", names, [], 1e-4, mm.PAYLOAD_BODY)
+    with pytest.raises(ValueError, match="no joint 'elbow'"):
+        _core.MujocoPlant(xml, names[:3] + ["elbow"], [], 1e-4, mm.PAYLOAD_BODY)
+    with pytest.raises(ValueError, match="4 joints|has nq"):
+        _core.MujocoPlant(xml, names[:3], [], 1e-4, mm.PAYLOAD_BODY)
+    with pytest.raises(ValueError, match="no payload body 'tool'"):
+        _core.MujocoPlant(xml, names, [], 1e-4, "tool")
+    plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
+    with pytest.raises(ValueError, match="payload mass and inertia"):
+        plant.set_payload(-1.0, 0.0, OFFSET)
+    with pytest.raises(ValueError, match="payload offset"):
+        plant.set_payload(1.0, 0.0, (np.nan, 0.0, 0.0))
+    with pytest.raises(ValueError, match="finite"):
+        plant.reset(np.full(4, np.nan), np.zeros(4))

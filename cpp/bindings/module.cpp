@@ -9,6 +9,8 @@ void bindFriction(nb::module_& m);
 void bindControl(nb::module_& m);
 void bindSim(nb::module_& m);
 void bindBench(nb::module_& m);
+void bindMujoco(nb::module_& m);
+void bindBenchMujoco(nb::module_& m);
 
 NB_MODULE(_core, m) {
   m.doc() = "apfc C++ core: payload-separated dynamics, LuGre friction, controllers, plant";
@@ -17,4 +19,6 @@ NB_MODULE(_core, m) {
   bindControl(m);
   bindSim(m);
   bindBench(m);
+  bindMujoco(m);  // after bindSim: MujocoPlant is a Plant
+  bindBenchMujoco(m);  // after bindBench: into _core.bench
 }

@@ -16,6 +16,11 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   (the Python call: building the plant and controller, the core run, the metrics) on the
   robot's shipped scenario (``apfc.scenarios.SCENARIOS``: the paper's for the SCARA, the
   same experiment for the Panda). ``paper_core_ms`` is the core run alone.
+- ``mujoco_plant_substep_us`` and ``mujoco_bare_step_us``: a substep of the MuJoCo plant
+  (``_core.MujocoPlant``: LuGre friction on every joint, its implicit coupling through
+  ``dof_damping`` and ``qfrc_applied``, one ``mj_step``) against a bare ``mj_step`` on a copy
+  of the same model (no damping, the torque as ``qfrc_applied``), one call per step from C++
+  in both, alternating per repeat; their ratio is ``mujoco_friction_vs_bare``;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``.
 
 The timed loops are in C++ (``apfc._core.bench``), with the GIL released. States cycle
@@ -42,10 +47,12 @@ TARGETS = {
     "controller_vs_rnea": ("<=", 3.0),
     "closed_loop_vs_mujoco": ("<=", 1.0),
     "paper_run_ms": ("<=", 50.0),
+    "mujoco_friction_vs_bare": ("<=", 1.3),
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
-        "closed_loop_vs_mujoco")
+        "closed_loop_vs_mujoco", "mujoco_plant_substep_us", "mujoco_bare_step_us",
+        "mujoco_friction_vs_bare")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -149,6 +156,22 @@ def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float |
     return _median(times)
 
 
+def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -> dict:
+    """The MuJoCo plant's substep with the scenario's LuGre friction against MuJoCo's bare
+    mj_step on the same model, timed in one C++ call (see the module docstring)."""
+    from apfc.mujoco_plant import build_plant
+
+    robot = scenario.robot_model()
+    friction = [lugre.core for lugre in scenario.friction_models()]
+    plant = build_plant(robot, scenario.payload.mass, scenario.payload.inertia, friction,
+                        scenario.timing.plant_step)
+    with_friction, bare = _core.bench.mujoco_friction_vs_bare_us(plant, q0, tau, repeats,
+                                                                 iterations)
+    return {"mujoco_plant_substep_us": _median(with_friction),
+            "mujoco_bare_step_us": _median(bare),
+            "mujoco_friction_vs_bare": _median(with_friction) / _median(bare)}
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The figures of one robot (see the module docstring)."""
@@ -183,6 +206,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out["paper_core_ms"] = 1e3 * _median(run_s)
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
+    out.update(_mujoco_friction_vs_bare(scenario, q0, tau0, repeats, iterations))
 
     simulate(scenario, "adaptive")  # warm (imports, caches)
     walls = []

@@ -2,8 +2,14 @@
 
 `build_mjcf(robot, m, I)` writes the arm with the payload appended as a body (mass m,
 inertia I*eye(3) about its centre of mass, at the payload point), one `<motor>` per joint
-in the robot's joint order, no contacts, no limits, no damping, armature or friction loss.
-Its dynamics equal those of `robot.augmented_model(m, I)` (tests/test_mujoco_model.py).
+in the robot's joint order, no contacts, no limits, no damping or friction loss. Each
+joint's armature (rotor inertia reflected to the joint) is the pinocchio model's
+`armature`, or the `armature` given. Its dynamics equal those of
+`robot.augmented_model(m, I)` (tests/test_mujoco_model.py).
+
+The payload body sits at the payload frame (its axes and origin), and its inertial frame at
+the payload's centre of mass, `robot.payload_offset` in that frame: a payload event (the C++
+MuJoCo plant's setPayload) rewrites body_mass, body_inertia and body_ipos alone.
 
 Two sources for the arm's kinematics and inertias:
 
@@ -39,10 +45,7 @@ import pinocchio
 
 from apfc.robot import Robot, check_payload
 
-try:  # MuJoCo is an optional dependency (pip install apfc[mujoco])
-    import mujoco
-except ImportError:  # pragma: no cover - exercised only without mujoco
-    mujoco = None
+import mujoco
 
 PAYLOAD_BODY = "apfc_payload"
 """Name of the payload body (and of the site at its centre of mass)."""
@@ -85,8 +88,6 @@ class _Body:
 
 
 def _require_mujoco():
-    if mujoco is None:
-        raise ImportError("apfc.mujoco_model needs MuJoCo: pip install mujoco")
     return mujoco
 
 
@@ -273,19 +274,39 @@ def _check_options(timestep, integrator) -> tuple[float, str]:
     return float(timestep), integrator
 
 
+def _check_armature(robot: Robot, armature) -> np.ndarray:
+    """One armature per velocity coordinate, in robot joint order: `armature`, or the
+    pinocchio model's own (zero unless the robot was built with rotor inertias)."""
+    if armature is None:
+        return np.array(robot.pinocchio_model().armature, dtype=float)
+    try:
+        values = np.array(armature, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"armature must be a list of numbers, got {armature!r}") from None
+    if values.shape != (robot.nv,):
+        raise ValueError(f"armature needs one value per joint ({robot.nv}), got {values.size}")
+    if not np.all(np.isfinite(values)) or np.any(values < 0.0):
+        raise ValueError(f"armature must be finite and >= 0, got {values.tolist()}")
+    return values
+
+
 def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
-               timestep: float = 1e-4, integrator: str = "implicitfast") -> str:
+               timestep: float = 1e-4, integrator: str = "implicitfast",
+               armature=None) -> str:
     """MJCF of `robot` carrying a payload of mass `mass` and isotropic inertia `inertia`
     (about its centre of mass, at `robot.payload_offset` in `robot.payload_frame`).
 
     The arm comes from the robot's pinocchio model, or, if `urdf_path` is given, from
     MuJoCo's import of that URDF. One motor (gear 1, unlimited) per joint in
     `robot.joint_names` order; contacts disabled and no geometry; no joint limits,
-    damping, armature or friction loss; the robot's gravity. ValueError on bad input.
+    damping or friction loss; the robot's gravity. `armature` (kg m^2 or kg, one per joint
+    in robot order) is each joint's MuJoCo armature; by default the pinocchio model's.
+    ValueError on bad input.
     """
     robot = _check_robot(robot)
     mass, inertia = check_payload(mass, inertia)
     timestep, integrator = _check_options(timestep, integrator)
+    armature = _check_armature(robot, armature)
     if urdf_path is None:
         bodies, parent, frame_placement = _bodies_from_pinocchio(robot)
     else:
@@ -326,18 +347,21 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
         if body.joint is not None:
             name, mj_type, axis = body.joint
             joint_names.add(name)
-            ET.SubElement(element, "joint", name=name, type=mj_type, axis=_vec(axis))
+            joint = ET.SubElement(element, "joint", name=name, type=mj_type, axis=_vec(axis))
+            if name in robot.joint_names:
+                joint.set("armature", _num(armature[robot.joint_names.index(name)]))
         elements.append(element)
 
-    # The payload: its centre of mass at the payload frame placement composed with the
-    # offset, axes along the payload frame (immaterial for an isotropic inertia).
-    com = frame_placement.act(robot.payload_offset)
+    # The payload: a body at the payload frame, its centre of mass at the offset in it
+    # (the inertia is isotropic, so its axes are immaterial).
     payload_name = _unique(PAYLOAD_BODY, body_names)
     payload = ET.SubElement(elements[parent], "body", {
-        "name": payload_name, "pos": _vec(com), "quat": _vec(_quat_wxyz(frame_placement.rotation)),
+        "name": payload_name, "pos": _vec(frame_placement.translation),
+        "quat": _vec(_quat_wxyz(frame_placement.rotation)),
     })
     ET.SubElement(payload, "inertial", {
-        "pos": "0 0 0", "mass": _num(mass), "diaginertia": _vec((inertia,) * 3),
+        "pos": _vec(robot.payload_offset), "mass": _num(mass),
+        "diaginertia": _vec((inertia,) * 3),
     })
     ET.SubElement(payload, "site", name=payload_name, size="0.01")
 
@@ -351,11 +375,13 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
 
 
 def load_mujoco(robot: Robot, mass: float, inertia: float, timestep: float = 1e-4, *,
-                urdf_path=None, integrator: str = "implicitfast"):
+                urdf_path=None, integrator: str = "implicitfast", armature=None):
     """(mujoco.MjModel, mujoco.MjData) of `build_mjcf(robot, mass, inertia, urdf_path)`,
-    with the given timestep and integrator (`implicitfast` by default: see the module)."""
+    with the given timestep, integrator (`implicitfast` by default: see the module) and
+    armature."""
     mj = _require_mujoco()
-    xml = build_mjcf(robot, mass, inertia, urdf_path, timestep=timestep, integrator=integrator)
+    xml = build_mjcf(robot, mass, inertia, urdf_path, timestep=timestep, integrator=integrator,
+                     armature=armature)
     try:
         model = mj.MjModel.from_xml_string(xml)
     except ValueError as error:

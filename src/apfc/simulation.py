@@ -115,16 +115,14 @@ def simulate(scenario: Scenario, controller: str = "adaptive", plant: str | None
     if plant == "mujoco":
         from apfc import mujoco_plant
 
-        plant_model = mujoco_plant.MujocoPlant(robot, scenario.payload.mass,
+        plant_model = mujoco_plant.build_plant(robot, scenario.payload.mass,
                                                scenario.payload.inertia, friction,
                                                timing.plant_step)
-        run_closed_loop = mujoco_plant.run_closed_loop
     else:
         plant_model = _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia,
                                   friction, timing.plant_step)
-        run_closed_loop = _core.run_closed_loop
     plant_model.reset(reference.q[0], np.zeros(robot.nv))
-    log = run_closed_loop(
+    log = _core.run_closed_loop(
         plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
         timing.substeps, RUNAWAY_SPEED, truth if controller.startswith("adaptive") else None)
 

@@ -1,0 +1,28 @@
+// The MuJoCo plant (cpp/include/apfc/sim/mujoco_plant.hpp) as _core.MujocoPlant, a _core.Plant:
+// run_closed_loop drives it as it drives the Pinocchio plant.
+#include <string>
+#include <vector>
+
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include "apfc/sim/mujoco_plant.hpp"
+
+namespace nb = nanobind;
+using namespace apfc;
+
+void bindMujoco(nb::module_& m) {
+  nb::class_<MujocoPlant, Plant>(m, "MujocoPlant",
+                                 "MuJoCo's C API stepping the arm, with the Pinocchio plant's "
+                                 "implicit LuGre friction step")
+      .def(nb::init<const std::string&, const std::vector<std::string>&, std::vector<LuGre>,
+                    double, const std::string&>(),
+           nb::arg("mjcf"), nb::arg("joint_names"), nb::arg("friction"), nb::arg("step"),
+           nb::arg("payload_body"),
+           "the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the "
+           "robot's joint names in order, one LuGre per joint (or none), the substep, and the "
+           "name of the payload body")
+      .def_prop_ro("dofs", &MujocoPlant::dofs, "MuJoCo's dof index of each robot joint");
+}

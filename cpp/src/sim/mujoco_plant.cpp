@@ -1,0 +1,224 @@
+#include "apfc/sim/mujoco_plant.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <mujoco/mujoco.h>
+
+namespace apfc {
+
+namespace {
+
+constexpr int kBadStateWarnings[] = {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC};
+
+mjModel* compile(const std::string& mjcf) {
+  char error[1024] = "";
+  mjSpec* spec = mj_parseXMLString(mjcf.c_str(), nullptr, error, sizeof(error));
+  if (!spec) throw std::invalid_argument(std::string("MuJoCo cannot parse the model: ") + error);
+  mjModel* model = mj_compile(spec, nullptr);
+  const std::string message = model ? "" : mjs_getError(spec);
+  mj_deleteSpec(spec);
+  if (!model) throw std::invalid_argument("MuJoCo cannot compile the model: " + message);
+  return model;
+}
+
+}  // namespace
+
+void MujocoPlant::ModelDeleter::operator()(mjModel* m) const { mj_deleteModel(m); }
+void MujocoPlant::DataDeleter::operator()(mjData* d) const { mj_deleteData(d); }
+
+MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>& joint_names,
+                         std::vector<LuGre> friction, double step,
+                         const std::string& payload_body)
+    : model_(compile(mjcf)),
+      nv_(static_cast<int>(joint_names.size())),
+      joint_names_(joint_names),
+      friction_(std::move(friction)),
+      h_(step) {
+  mjModel* m = model_.get();
+  if (mj_version() != mjVERSION_HEADER) {
+    throw std::invalid_argument("libmujoco " + std::string(mj_versionString()) +
+                                " is not the version apfc was built against");
+  }
+  if (!(step > 0.0) || !std::isfinite(step)) {
+    throw std::invalid_argument("plant step must be positive and finite");
+  }
+  if (!friction_.empty() && static_cast<int>(friction_.size()) != nv_) {
+    std::ostringstream msg;
+    msg << "the plant needs one friction model per joint (" << nv_ << "), got "
+        << friction_.size();
+    throw std::invalid_argument(msg.str());
+  }
+  if (m->nv != nv_ || m->nq != nv_) {
+    std::ostringstream msg;
+    msg << "the MuJoCo model has nq = " << m->nq << ", nv = " << m->nv << ", but the robot has "
+        << nv_ << " joints (hinge and slide joints only)";
+    throw std::invalid_argument(msg.str());
+  }
+  joint_of_dof_.assign(static_cast<std::size_t>(nv_), -1);
+  for (int i = 0; i < nv_; ++i) {
+    const std::string& name = joint_names_[static_cast<std::size_t>(i)];
+    const int id = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+    if (id < 0) throw std::invalid_argument("the MuJoCo model has no joint '" + name + "'");
+    const int type = m->jnt_type[id];
+    if (type != mjJNT_HINGE && type != mjJNT_SLIDE) {
+      throw std::invalid_argument("MuJoCo joint '" + name + "' is not a hinge or slide joint");
+    }
+    const int dof = m->jnt_dofadr[id];
+    if (m->jnt_qposadr[id] != dof || joint_of_dof_[static_cast<std::size_t>(dof)] >= 0) {
+      throw std::invalid_argument("MuJoCo joint '" + name + "' has a qpos index != its dof index,"
+                                  " or shares its dof with another joint");
+    }
+    dofs_.push_back(dof);
+    joint_of_dof_[static_cast<std::size_t>(dof)] = i;
+  }
+  payload_body_ = mj_name2id(m, mjOBJ_BODY, payload_body.c_str());
+  if (payload_body_ <= 0) {
+    throw std::invalid_argument("the MuJoCo model has no payload body '" + payload_body + "'");
+  }
+
+  m->opt.timestep = h_;
+  // The implicit friction step needs MuJoCo's implicit damping (see the header).
+  m->opt.integrator = mjINT_IMPLICITFAST;
+  m->opt.disableflags |= mjDSBL_AUTORESET;
+  // setPayload moves the payload's centre of mass: the compiler's shortcut for a body whose
+  // inertial frame is its own frame would then be wrong.
+  m->body_sameframe[payload_body_] = mjSAMEFRAME_NONE;
+  m->body_simple[payload_body_] = 0;
+  for (int i = 0; i < m->nv; ++i) m->dof_damping[i] = 0.0;
+
+  data_.reset(mj_makeData(m));
+  scratch_.reset(mj_makeData(m));
+  if (!data_ || !scratch_) throw std::runtime_error("MuJoCo could not allocate its data");
+
+  q_ = Vector::Zero(nv_);
+  for (int i = 0; i < nv_; ++i) q_[i] = m->qpos0[dofs_[static_cast<std::size_t>(i)]];
+  v_ = z_ = tau_F_ = c0_ = c1_ = Vector::Zero(nv_);
+  M_ = Matrix::Zero(nv_, nv_);
+  dense_.assign(static_cast<std::size_t>(nv_) * static_cast<std::size_t>(nv_), 0.0);
+  coefficients_.resize(friction_.size());
+  reset(q_, v_, z_);
+}
+
+MujocoPlant::~MujocoPlant() = default;
+
+void MujocoPlant::armWarnings() {
+  for (int w : kBadStateWarnings) data_->warning[w].number = 1;
+}
+
+int MujocoPlant::flaggedJoint() {
+  for (int w : kBadStateWarnings) {
+    if (data_->warning[w].number > 1) {
+      const int info = data_->warning[w].lastinfo;  // the qpos or dof index
+      const int joint = (info >= 0 && info < nv_) ? joint_of_dof_[static_cast<std::size_t>(info)] : 0;
+      return joint >= 0 ? joint : 0;
+    }
+  }
+  return -1;
+}
+
+void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {
+  if (q.size() != nv_ || v.size() != nv_ || z.size() != nv_) {
+    throw std::invalid_argument("plant reset: q, v or z has the wrong size");
+  }
+  if (!q.allFinite() || !v.allFinite() || !z.allFinite()) {
+    throw std::invalid_argument("plant reset: q, v and z must be finite");
+  }
+  mjModel* m = model_.get();
+  mjData* d = data_.get();
+  mj_resetData(m, d);
+  for (int i = 0; i < nv_; ++i) {
+    const int dof = dofs_[static_cast<std::size_t>(i)];
+    d->qpos[dof] = q[i];
+    d->qvel[dof] = v[i];
+    m->dof_damping[dof] = 0.0;
+  }
+  armWarnings();
+  q_ = q;
+  v_ = v;
+  z_ = z;
+  coefficients_valid_ = false;
+  for (int i = 0; i < nv_ && hasFriction(); ++i) {
+    tau_F_[i] = friction_[static_cast<std::size_t>(i)].torque(z_[i], v_[i]);
+  }
+  if (!hasFriction()) tau_F_.setZero();
+}
+
+void MujocoPlant::substep(const VectorCRef& tau) {
+  mjModel* m = model_.get();
+  mjData* d = data_.get();
+  // 1.-2. Friction affine in the end velocity, as MuJoCo's implicit damping and a force.
+  for (int i = 0; i < nv_; ++i) {
+    const std::size_t ui = static_cast<std::size_t>(i);
+    const int dof = dofs_[ui];
+    if (hasFriction()) {
+      if (!coefficients_valid_) coefficients_[ui] = friction_[ui].stepCoefficients(v_[i], h_);
+      const TorqueLinearization lin = friction_[ui].linearizeStep(z_[i], v_[i], coefficients_[ui]);
+      c0_[i] = lin.c0;
+      c1_[i] = lin.c1;
+      m->dof_damping[dof] = lin.c1;
+      d->qfrc_applied[dof] = tau[i] - lin.c0;
+    } else {
+      d->qfrc_applied[dof] = tau[i];
+    }
+  }
+  mj_step(m, d);
+
+  for (int i = 0; i < nv_; ++i) {
+    const int dof = dofs_[static_cast<std::size_t>(i)];
+    q_[i] = d->qpos[dof];
+    v_[i] = d->qvel[dof];
+  }
+  const int flagged = flaggedJoint();
+  if (flagged >= 0) {
+    // MuJoCo found a NaN or a value beyond 1e10 in this step: a divergence.
+    v_[flagged] = std::numeric_limits<double>::quiet_NaN();
+  }
+
+  // 3. Friction torque, bristle state, and the coefficients of the next linearization.
+  if (hasFriction()) {
+    for (int i = 0; i < nv_; ++i) {
+      const std::size_t ui = static_cast<std::size_t>(i);
+      tau_F_[i] = c0_[i] + c1_[i] * v_[i];
+      coefficients_[ui] = friction_[ui].stepCoefficients(v_[i], h_);
+      z_[i] = LuGre::advanceZ(z_[i], v_[i], coefficients_[ui]);
+    }
+    coefficients_valid_ = true;
+  }
+}
+
+const Matrix& MujocoPlant::massMatrix() {
+  mjModel* m = model_.get();
+  mjData* d = data_.get();
+  // d holds q_ already (the step's end state); the position stage refreshes M there.
+  mj_fwdPosition(m, d);
+  mj_fullM(m, d, dense_.data());
+  for (int i = 0; i < nv_; ++i) {
+    for (int j = 0; j < nv_; ++j) {
+      M_(i, j) = dense_[static_cast<std::size_t>(dofs_[static_cast<std::size_t>(i)] * m->nv +
+                                                 dofs_[static_cast<std::size_t>(j)])];
+    }
+  }
+  return M_;
+}
+
+void MujocoPlant::setPayload(double mass, double inertia, const Vector3& offset) {
+  if (!(std::isfinite(mass) && mass >= 0.0) || !(std::isfinite(inertia) && inertia >= 0.0)) {
+    throw std::invalid_argument("payload mass and inertia must be finite and >= 0");
+  }
+  if (!offset.allFinite()) throw std::invalid_argument("payload offset must be finite");
+  mjModel* m = model_.get();
+  const int b = payload_body_;
+  m->body_mass[b] = mass;
+  for (int k = 0; k < 3; ++k) {
+    m->body_inertia[3 * b + k] = inertia;
+    m->body_ipos[3 * b + k] = offset[k];
+  }
+  // Subtree masses and the qpos0 inverse weights follow the masses (mjxmacro.h lists what
+  // mj_setConst reads and writes); it works in the scratch data, the state is d's.
+  mj_setConst(m, scratch_.get());
+}
+
+}  // namespace apfc
