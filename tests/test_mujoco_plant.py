@@ -307,7 +307,7 @@ def test_a_payload_event_changes_H_by_dm_H_m_plus_dI_H_I(arm, friction):
     np.testing.assert_allclose(H1, pin.mass_matrix(), rtol=0, atol=1e-12 * np.abs(H1).max())
     scale = np.abs(H1).max()
     for mass, inertia in ((0.0, 0.0), (5.5, 0.07), (MASS, INERTIA)):
-        mj.set_payload(mass, inertia, OFFSET)
+        mj.set_payload(mass, inertia, np.array(OFFSET))
         expected = H1 + (mass - MASS) * terms.H_m + (inertia - INERTIA) * terms.H_I
         np.testing.assert_allclose(mj.mass_matrix(), expected, rtol=0, atol=1e-12 * scale)
     np.testing.assert_array_equal(mj.q, q)  # the state is kept
@@ -336,7 +336,7 @@ def test_a_payload_event_changes_the_motion():
         plant.reset(q0, np.zeros(4))
         for k in range(2000):
             if k == 1000:
-                plant.set_payload(0.0, 0.0, OFFSET)
+                plant.set_payload(0.0, 0.0, np.array(OFFSET))
             plant.substep(tau)
         final[name] = plant.q.copy()
     assert np.abs(final["mujoco"] - q0).max() > 1e-3  # the quill moves once the load is gone
@@ -365,8 +365,8 @@ def test_bad_input_gives_a_value_error():
         _core.MujocoPlant(xml, names, [], 1e-4, "tool")
     plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
     with pytest.raises(ValueError, match="payload mass and inertia"):
-        plant.set_payload(-1.0, 0.0, OFFSET)
+        plant.set_payload(-1.0, 0.0, np.array(OFFSET))
     with pytest.raises(ValueError, match="payload offset"):
-        plant.set_payload(1.0, 0.0, (np.nan, 0.0, 0.0))
+        plant.set_payload(1.0, 0.0, np.array([np.nan, 0.0, 0.0]))
     with pytest.raises(ValueError, match="finite"):
         plant.reset(np.full(4, np.nan), np.zeros(4))
