@@ -19,10 +19,6 @@ def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
     for name, figures in document["robots"].items():
         for key in bench.KEYS:
             assert key in figures, (name, key)
-            if key == "closed_loop_vs_mujoco" and figures["mujoco_step_us"] is None:
-                continue  # MuJoCo not installed
-            if key == "mujoco_step_us" and figures[key] is None:
-                continue
             assert math.isfinite(figures[key]) and figures[key] > 0, (name, key)
         assert figures["controller_vs_rnea"] == pytest.approx(
             figures["controller_step_us"] / figures["rnea_us"])

@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+import mujoco  # noqa: E402  (a dependency: never skipped)
 
 import apfc  # noqa: E402
 from apfc import mujoco_model as mm  # noqa: E402

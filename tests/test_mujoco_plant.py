@@ -19,7 +19,7 @@ import tomllib
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+import mujoco  # noqa: E402  (a dependency: never skipped)
 
 import apfc  # noqa: E402
 from apfc import _core  # noqa: E402

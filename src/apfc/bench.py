@@ -133,11 +133,9 @@ def _gravity_torque(scenario, q0) -> np.ndarray:
     return terms.D_R + scenario.payload.mass * terms.D_m
 
 
-def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float | None:
-    try:
-        import mujoco
-    except ImportError:
-        return None
+def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float:
+    import mujoco
+
     from apfc.mujoco_model import joint_map, load_mujoco, mujoco_qpos
 
     robot = scenario.robot_model()
@@ -218,8 +216,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out["E_A"] = result.metrics.get("E_A")
 
     out["controller_vs_rnea"] = out["controller_step_us"] / out["rnea_us"]
-    out["closed_loop_vs_mujoco"] = (out["closed_loop_step_us"] / out["mujoco_step_us"]
-                                    if out["mujoco_step_us"] else None)
+    out["closed_loop_vs_mujoco"] = out["closed_loop_step_us"] / out["mujoco_step_us"]
     out["settings"] = {"repeats": repeats, "iterations": iterations, "run_repeats": run_repeats,
                        "substeps_per_run": substeps_per_run, "samples": SAMPLES,
                        "scenario": scenario.name}
