@@ -129,7 +129,14 @@ if(APFC_BUILD_EXAMPLES)
     add_executable(apfc_test_mujoco_realtime tests/cpp/test_mujoco_realtime.cpp)
     target_link_libraries(apfc_test_mujoco_realtime PRIVATE apfc_mujoco)
     target_compile_options(apfc_test_mujoco_realtime PRIVATE -Wall -Wextra)
-    add_test(NAME mujoco_realtime_no_allocation COMMAND apfc_test_mujoco_realtime)
+    # The SCARA's MJCF comes from apfc.mujoco_model (make test-cpp writes it).
+    set(APFC_SCARA_MJCF "" CACHE FILEPATH "MJCF of the SCARA with the paper's payload")
+    if(APFC_SCARA_MJCF)
+      add_test(NAME mujoco_realtime_no_allocation
+               COMMAND apfc_test_mujoco_realtime ${APFC_SCARA_URDF} ${APFC_SCARA_MJCF})
+    else()
+      add_test(NAME mujoco_realtime_no_allocation COMMAND apfc_test_mujoco_realtime)
+    endif()
   endif()
 endif()
 

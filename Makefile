@@ -27,7 +27,11 @@ test: $(STAMP)
 
 # pinocchio comes from the pin wheel in .venv: its cmeel prefix is the CMAKE_PREFIX_PATH.
 test-cpp: $(STAMP)
+	mkdir -p $(CPP_BUILD)
+	$(BIN)/python -c "import sys, apfc; from apfc import mujoco_model as mm; \
+	  sys.stdout.write(mm.build_mjcf(apfc.robots.scara(), 2.34, 0.0243))" > $(CPP_BUILD)/scara_paper.xml
 	cmake -S . -B $(CPP_BUILD) -DCMAKE_BUILD_TYPE=Release \
+	  -DAPFC_SCARA_MJCF="$(abspath $(CPP_BUILD))/scara_paper.xml" \
 	  -DCMAKE_PREFIX_PATH="$$($(BIN)/python -m cmeel cmake)" \
 	  -DAPFC_BUILD_PYTHON=OFF -DAPFC_BUILD_EXAMPLES=ON \
 	  -DAPFC_MUJOCO_DIR="$$($(BIN)/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))' 2>/dev/null)"

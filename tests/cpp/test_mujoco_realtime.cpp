@@ -9,9 +9,14 @@
 //  2. a payload event changes the mass matrix by exactly what the payload adds: H(m, I, c) -
 //     H(0, 0, c) is linear in (m, I), so H(2m, 2I) - H(m, I) = H(m, I) - H(0, 0) (to round-off);
 //  3. a bad acceleration (a torque of 1e200) is a divergence: v holds NaN afterwards, and the
-//     state is not silently reset by MuJoCo to its initial configuration.
+//     state is not silently reset by MuJoCo to its initial configuration;
+//  4. given the SCARA's URDF and its MJCF (apfc.mujoco_model.build_mjcf of the same arm with
+//     the paper's payload; make test-cpp writes it): the adaptive controller of the paper
+//     scenario drives the MuJoCo plant 10,000 control steps with no allocation, and the
+//     trajectory is the Pinocchio plant's under the same controller (to 1e-9 rad).
 //
-// Usage: apfc_test_mujoco_realtime. Exit status 0 when every check passes.
+// Usage: apfc_test_mujoco_realtime [SCARA_URDF SCARA_MJCF]. Exit status 0 when every check
+// passes.
 #include <malloc.h>
 
 #include <atomic>
@@ -21,7 +26,14 @@
 #include <string>
 #include <vector>
 
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "apfc/control/adaptive_controller.hpp"
 #include "apfc/sim/mujoco_plant.hpp"
+#include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/trajectory.hpp"
 
 // --- counting allocator (see test_realtime.cpp) ------------------------------------------
 extern "C" {
@@ -63,6 +75,12 @@ int g_failures = 0;
 void check(bool ok, const std::string& what) {
   std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
   if (!ok) ++g_failures;
+}
+
+std::string sci(double x) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.2e", x);
+  return text;
 }
 
 class CountAllocations {
@@ -164,7 +182,7 @@ void checkPayloadEventIsLinear() {
   const Matrix H2 = plant.massMatrix();
   const double error = ((H2 - H1) - (H1 - H0)).cwiseAbs().maxCoeff();
   check(error < 1e-12 && (H1 - H0).cwiseAbs().maxCoeff() > 1e-2,
-        "a payload event changes H linearly in (m, I) (error " + std::to_string(error) + ")");
+        "a payload event changes H linearly in (m, I) (error " + sci(error) + ")");
   check(plant.q().isApprox(q) && plant.v().isZero(), "a payload event keeps the state");
 }
 
@@ -178,12 +196,102 @@ void checkBadAccelerationIsDivergence() {
         "and MuJoCo did not reset the state to its initial configuration (q = 0)");
 }
 
+Vector vec(std::initializer_list<double> x) {
+  Vector out(static_cast<Eigen::Index>(x.size()));
+  Eigen::Index i = 0;
+  for (double value : x) out[i++] = value;
+  return out;
+}
+
+// The paper scenario (src/apfc/scenarios/paper_scara.toml), as in test_realtime.cpp.
+std::vector<LuGre> scaraFriction() {
+  auto lugre = [](double s0, double s1, DirectionalFriction pos, DirectionalFriction neg) {
+    return LuGre(s0, s1, pos, neg);
+  };
+  return {lugre(1e4, 300, {0.60, 0.90, 0.05, 0.40}, {0.66, 0.99, 0.06, 0.44}),
+          lugre(5e3, 80, {0.30, 0.45, 0.05, 0.20}, {0.34, 0.50, 0.05, 0.22}),
+          lugre(2e5, 1500, {3.0, 4.5, 0.01, 8.0}, {3.5, 5.2, 0.01, 9.0}),
+          lugre(300, 5, {0.030, 0.045, 0.1, 0.010}, {0.034, 0.050, 0.1, 0.011})};
+}
+
+AdaptiveController scaraController(const std::shared_ptr<const RobotModel>& robot) {
+  AdaptiveGains g;
+  g.Lambda = Vector::Constant(4, 25.0);
+  g.K_S = vec({120, 15, 150, 1});
+  g.Phi = vec({0.015, 0.06, 0.06, 0.09});
+  g.D_FM = vec({0.9, 0.45, 4.5, 0.045});
+  g.gamma_m = 10.0;
+  g.gamma_I = 0.5;
+  g.Gamma_FS = Matrix::Constant(4, 8, 10.0);
+  g.Gamma_FD = Matrix::Constant(4, 2, 1.0);
+  g.v_sw_positive = Vector::Constant(4, 0.05);
+  g.v_sw_negative = Vector::Constant(4, 0.05);
+  g.adaptation = Adaptation::kPaper;
+  g.friction_velocity = FrictionVelocity::kMeasured;
+  g.include_C_I = true;
+  return AdaptiveController(robot, g, 1e-3);
+}
+
+// Runs `steps` control periods of the back-and-forth reference; returns the q log.
+Matrix closedLoop(Plant& plant, Controller& controller, const ReferenceSamples& ref, int steps,
+                  long* allocations) {
+  const int n = plant.nv();
+  const Eigen::Index samples = ref.q.rows();
+  plant.reset(ref.q.row(0).transpose(), Vector::Zero(n));
+  Vector q_d(n), v_d(n), a_d(n), tau(n);
+  Matrix q_log(n, steps);
+  CountAllocations counter;
+  for (int k = 0; k < steps; ++k) {
+    const Eigen::Index row = k % (samples - 1);  // the profile starts and ends at rest
+    q_d = ref.q.row(row).transpose();
+    v_d = ref.v.row(row).transpose();
+    a_d = ref.a.row(row).transpose();
+    controller.step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau);
+    for (int s = 0; s < 10; ++s) plant.substep(tau);
+    q_log.col(k) = plant.q();
+  }
+  *allocations = counter.count();
+  return q_log;
+}
+
+void checkScaraClosedLoop(const std::string& urdf, const std::string& mjcf_path) {
+  std::ifstream file(mjcf_path);
+  std::stringstream mjcf;
+  mjcf << file.rdbuf();
+  check(file.good() && !mjcf.str().empty(), "read the SCARA's MJCF " + mjcf_path);
+  auto robot = std::make_shared<const RobotModel>(
+      RobotModel::fromUrdf(urdf, "tool_flange", Vector3::Zero()));
+  const ReferenceSamples ref =
+      backAndForth(vec({-0.5, 0.6, 0.05, -1.0}), vec({1.0, -1.2, 0.1, 2.0}), 2.2, 1e-3);
+  constexpr int kSteps = 10000;
+  MujocoPlant mujoco(mjcf.str(), {"joint1", "joint2", "joint3", "joint4"}, scaraFriction(), 1e-4,
+                     "apfc_payload");
+  PinocchioPlant pinocchio(*robot, 2.34, 0.0243, scaraFriction(), 1e-4);
+  AdaptiveController on_mujoco = scaraController(robot), on_pinocchio = scaraController(robot);
+  long allocations = 0, unused = 0;
+  const Matrix q_mujoco = closedLoop(mujoco, on_mujoco, ref, kSteps, &allocations);
+  const Matrix q_pinocchio = closedLoop(pinocchio, on_pinocchio, ref, kSteps, &unused);
+  check(allocations == 0, "SCARA, adaptive controller on the MuJoCo plant: 10,000 control steps, "
+                          "100,000 substeps, " + std::to_string(allocations) + " allocations");
+  const double difference = (q_mujoco - q_pinocchio).cwiseAbs().maxCoeff();
+  const double tracking = (q_mujoco.col(kSteps - 1) - ref.q.row((kSteps - 1) % (ref.q.rows() - 1))
+                                                          .transpose()).cwiseAbs().maxCoeff();
+  check(std::isfinite(difference) && difference < 1e-9 && tracking < 0.2,
+        "and its trajectory is the Pinocchio plant's (max difference " +
+            sci(difference) + " rad)");
+}
+
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
   checkNoAllocation();
   checkPayloadEventIsLinear();
   checkBadAccelerationIsDivergence();
+  if (argc >= 3) {
+    checkScaraClosedLoop(argv[1], argv[2]);
+  } else {
+    std::printf("skip the SCARA closed loop (no URDF and MJCF given)\n");
+  }
   std::printf("%s\n", g_failures ? "FAILED" : "all checks passed");
   return g_failures ? 1 : 0;
 }
