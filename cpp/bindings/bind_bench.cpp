@@ -2,10 +2,12 @@
 // figures are those of the core, not of the Python call. Every helper returns one figure
 // per repeat (microseconds per call, or seconds per run); the caller takes the median.
 #include <chrono>
+#include <utility>
 #include <vector>
 
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
+#include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
 #include <pinocchio/algorithm/rnea.hpp>
@@ -136,6 +138,40 @@ std::vector<double> timeClosedLoop(Plant& plant, Controller& controller, const V
   return out;
 }
 
+// Seconds per closed-loop run with the given sensing and actuation, and without them
+// (ideal), alternating in the same run: (ideal, with) per repeat. The loop is built once
+// per variant (ClosedLoop), so only run() is timed.
+std::vector<std::pair<double, double>> timeSensingOverhead(
+    Plant& plant, Controller& controller, const VectorCRef& q0, const RowMatrix& q_d,
+    const RowMatrix& v_d, const RowMatrix& a_d, double control_period, int substeps,
+    const SensingSettings& sensing, const ActuationSettings& actuation, int repeats) {
+  checkCounts(repeats, 1);
+  const ReferenceSamples reference{q_d, v_d, a_d};
+  SimulationSettings ideal{control_period, substeps, 1e3};
+  SimulationSettings real = ideal;
+  real.sensing = sensing;
+  real.actuation = actuation;
+  const Vector v0 = Vector::Zero(plant.nv());
+  SimulationLog ideal_log, real_log;
+  ClosedLoop ideal_loop(plant, controller, reference, ideal, ideal_log);
+  ClosedLoop real_loop(plant, controller, reference, real, real_log);
+  std::vector<std::pair<double, double>> out;
+  nb::gil_scoped_release release;
+  const auto timed = [&](ClosedLoop& loop) {
+    plant.reset(q0, v0);
+    controller.reset();
+    const auto start = Clock::now();
+    loop.run();
+    return seconds(start);
+  };
+  for (int r = 0; r < repeats; ++r) {
+    const double a = timed(ideal_loop);
+    const double b = timed(real_loop);
+    out.emplace_back(a, b);
+  }
+  return out;
+}
+
 }  // namespace
 
 void bindBench(nb::module_& m) {
@@ -153,4 +189,9 @@ void bindBench(nb::module_& m) {
             nb::arg("q0"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
             nb::arg("control_period"), nb::arg("substeps"), nb::arg("repeats"),
             "seconds per closed-loop run (no truth, logs included), one figure per repeat");
+  bench.def("sensing_overhead_s", &timeSensingOverhead, nb::arg("plant"), nb::arg("controller"),
+            nb::arg("q0"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
+            nb::arg("control_period"), nb::arg("substeps"), nb::arg("sensing"),
+            nb::arg("actuation"), nb::arg("repeats"),
+            "(ideal, with sensing and actuation) seconds per closed-loop run, per repeat");
 }

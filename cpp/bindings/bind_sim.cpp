@@ -1,5 +1,6 @@
 // The plants and the closed loop (cpp/include/apfc/sim). run_closed_loop releases the GIL.
 #include <optional>
+#include <utility>
 #include <tuple>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/sensing.hpp"
 #include "apfc/sim/simulation.hpp"
 #include "apfc/sim/trajectory.hpp"
 #include "py_estimates.hpp"
@@ -20,18 +22,34 @@ using namespace apfc;
 
 namespace {
 
+// The first log.samples rows of every log (all of them, or those up to a divergence).
 nb::dict logToDict(const SimulationLog& log) {
+  const Eigen::Index n = log.samples;
   nb::dict out;
-  out["t"] = log.t;
-  out["q"] = log.q;
-  out["v"] = log.v;
-  out["q_d"] = log.q_d;
-  out["tau"] = log.tau;
-  out["tau_F"] = log.tau_F;
-  out["S"] = log.S;
-  out["V"] = log.V;
-  out["estimates"] = log.estimates;
+  out["t"] = Vector(log.t.head(n));
+  out["V"] = Vector(log.V.head(n));
+  const std::pair<const char*, const RowMatrix*> matrices[] = {
+      {"q", &log.q}, {"v", &log.v}, {"q_measured", &log.q_measured},
+      {"v_measured", &log.v_measured}, {"q_d", &log.q_d}, {"tau", &log.tau},
+      {"tau_applied", &log.tau_applied}, {"saturated", &log.saturated},
+      {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"S", &log.S},
+      {"estimates", &log.estimates}};
+  for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
   return out;
+}
+
+// The Python SimulationDiverged type (registered below).
+nb::handle g_diverged_type;
+
+// Raises SimulationDiverged with the core's message and its time, joint and partial log
+// as attributes.
+[[noreturn]] void raiseDiverged(const SimulationDiverged& error, const SimulationLog& log) {
+  nb::object exception = nb::borrow(g_diverged_type)(error.what());
+  exception.attr("time") = error.time();
+  exception.attr("joint") = error.joint();
+  exception.attr("log") = logToDict(log);
+  PyErr_SetObject(g_diverged_type.ptr(), exception.ptr());
+  throw nb::python_error();
 }
 
 }  // namespace
@@ -71,7 +89,63 @@ void bindSim(nb::module_& m) {
           nb::arg("robot"), nb::arg("mass"), nb::arg("inertia"), nb::arg("friction"),
           nb::arg("step"), "the arm of `robot` with its true payload appended");
 
-  nb::exception<SimulationDiverged>(m, "SimulationDiverged", PyExc_RuntimeError);
+  g_diverged_type = nb::exception<SimulationDiverged>(m, "SimulationDiverged", PyExc_RuntimeError);
+
+  nb::enum_<VelocityEstimate>(m, "VelocityEstimate")
+      .value("exact", VelocityEstimate::kExact)
+      .value("difference", VelocityEstimate::kDifference);
+
+  nb::class_<SensingSettings>(m, "SensingSettings", "cpp/include/apfc/sim/sensing.hpp")
+      .def(nb::init<>())
+      .def_rw("encoder_resolution", &SensingSettings::encoder_resolution)
+      .def_rw("position_noise", &SensingSettings::position_noise)
+      .def_rw("seed", &SensingSettings::seed)
+      .def_rw("velocity", &SensingSettings::velocity)
+      .def_rw("velocity_filter", &SensingSettings::velocity_filter)
+      .def_rw("delay", &SensingSettings::delay)
+      .def("check", &SensingSettings::check, nb::arg("nv"), nb::arg("control_period"))
+      .def_prop_ro("ideal", &SensingSettings::ideal);
+
+  nb::class_<ActuationSettings>(m, "ActuationSettings", "cpp/include/apfc/sim/sensing.hpp")
+      .def(nb::init<>())
+      .def_rw("torque_limit", &ActuationSettings::torque_limit)
+      .def_rw("torque_rate_limit", &ActuationSettings::torque_rate_limit)
+      .def("check", &ActuationSettings::check, nb::arg("nv"));
+
+  nb::class_<PayloadEvent>(m, "PayloadEvent", "cpp/include/apfc/sim/simulation.hpp")
+      .def(nb::init<>())
+      .def_rw("time", &PayloadEvent::time)
+      .def_rw("mass", &PayloadEvent::mass)
+      .def_rw("inertia", &PayloadEvent::inertia)
+      .def_rw("offset", &PayloadEvent::offset);
+  m.def("check_payload_events", &checkPayloadEvents, nb::arg("events"), nb::arg("duration"));
+
+  // The stages alone, for tests and for programs that build their own loop.
+  nb::class_<Sensing>(m, "Sensing")
+      .def(nb::init<const SensingSettings&, int, double>(), nb::arg("settings"), nb::arg("nv"),
+           nb::arg("control_period"))
+      .def("reset", &Sensing::reset)
+      .def("measure", [](Sensing& s, const VectorCRef& q, const VectorCRef& v) {
+        if (q.size() != s.q().size() || v.size() != s.v().size()) {
+          throw std::invalid_argument("q and v must have one entry per joint");
+        }
+        s.measure(q, v);
+        return nb::make_tuple(s.q(), s.v());
+      }, nb::arg("q"), nb::arg("v"), "(q, v) as the controller sees them")
+      .def("filter_coefficients", [](const Sensing& s, int joint) {
+        if (joint < 0 || joint >= s.q().size()) throw std::invalid_argument("no such joint");
+        return nb::make_tuple(s.filterPole(joint), s.filterGain(joint));
+      }, nb::arg("joint"), "(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})");
+
+  nb::class_<Actuation>(m, "Actuation")
+      .def(nb::init<const ActuationSettings&, int, int, double>(), nb::arg("settings"),
+           nb::arg("nv"), nb::arg("delay"), nb::arg("control_period"))
+      .def("reset", &Actuation::reset)
+      .def("apply", [](Actuation& a, const VectorCRef& tau) {
+        if (tau.size() != a.applied().size()) throw std::invalid_argument("tau has the wrong size");
+        a.apply(tau);
+        return a.applied();
+      }, nb::arg("tau"), "the torque the plant gets for the command tau");
 
   m.def(
       "back_and_forth",
@@ -88,24 +162,37 @@ void bindSim(nb::module_& m) {
       "run_closed_loop",
       [](Plant& plant, Controller& controller, const RowMatrix& q_d, const RowMatrix& v_d,
          const RowMatrix& a_d, double control_period, int substeps, double runaway_speed,
-         std::optional<std::tuple<double, double, ThetaFS, ThetaFD>> truth) {
+         std::optional<std::tuple<double, double, ThetaFS, ThetaFD>> truth,
+         std::optional<SensingSettings> sensing, std::optional<ActuationSettings> actuation,
+         std::vector<PayloadEvent> payload_events) {
         ReferenceSamples reference{q_d, v_d, a_d};
-        SimulationSettings settings{control_period, substeps, runaway_speed};
+        SimulationSettings settings;
+        settings.control_period = control_period;
+        settings.substeps = substeps;
+        settings.runaway_speed = runaway_speed;
+        if (sensing) settings.sensing = *sensing;
+        if (actuation) settings.actuation = *actuation;
+        settings.payload_events = std::move(payload_events);
         SimulationLog log;
         std::optional<AdaptiveEstimates> truth_estimates;
         if (truth) {
           const auto& [tm, tI, tFS, tFD] = *truth;
           truth_estimates = makeEstimates(tm, tI, tFS, tFD);
         }
-        {
+        try {
           nb::gil_scoped_release release;
           runClosedLoop(plant, controller, reference, settings, log,
                         truth_estimates ? &*truth_estimates : nullptr);
+        } catch (const SimulationDiverged& error) {
+          raiseDiverged(error, log);  // the GIL is held again here
         }
         return logToDict(log);
       },
       nb::arg("plant"), nb::arg("controller"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
       nb::arg("control_period"), nb::arg("substeps"), nb::arg("runaway_speed"),
-      nb::arg("truth") = nb::none(),
-      "Run the closed loop from the plant's current state; returns the logs as arrays.");
+      nb::arg("truth") = nb::none(), nb::arg("sensing") = nb::none(),
+      nb::arg("actuation") = nb::none(),
+      nb::arg("payload_events") = std::vector<PayloadEvent>(),
+      "Run the closed loop from the plant's current state; returns the logs as arrays.\n"
+      "On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).");
 }

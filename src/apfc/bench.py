@@ -16,7 +16,11 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   (the Python call: building the plant and controller, the core run, the metrics) on the
   robot's shipped scenario (``apfc.scenarios.SCENARIOS``: the paper's for the SCARA, the
   same experiment for the Panda). ``paper_core_ms`` is the core run alone.
-- ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``.
+- ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
+- ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
+  on (the "good" sensing preset, position noise, a one-period delay, torque and rate
+  limits that never bind, so that the run is the same experiment) against the ideal run,
+  alternating in the same run (median of the per-repeat ratios).
 
 The timed loops are in C++ (``apfc._core.bench``), with the GIL released. States cycle
 through a fixed set of samples drawn from the scenario's own reference (seeded), so the
@@ -42,10 +46,11 @@ TARGETS = {
     "controller_vs_rnea": ("<=", 3.0),
     "closed_loop_vs_mujoco": ("<=", 1.0),
     "paper_run_ms": ("<=", 50.0),
+    "sensing_overhead": ("<=", 1.1),
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
-        "closed_loop_vs_mujoco")
+        "closed_loop_vs_mujoco", "sensing_overhead")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -149,6 +154,26 @@ def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float |
     return _median(times)
 
 
+def _full_sensing(scenario):
+    """Every sensing and actuation stage switched on (see the module docstring)."""
+    from apfc.scenarios import sensing_table
+
+    model = scenario.robot_model().pinocchio_model()
+    prismatic = ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
+    table = sensing_table("good", prismatic)
+    n = len(prismatic)
+    sensing = _core.SensingSettings()
+    sensing.encoder_resolution = np.array(table["encoder_resolution"])
+    sensing.position_noise = np.full(n, 1e-7)
+    sensing.velocity = _core.VelocityEstimate.difference
+    sensing.velocity_filter = np.full(n, table["velocity_filter"])
+    sensing.delay = 1
+    actuation = _core.ActuationSettings()
+    actuation.torque_limit = np.full(n, 1e4)
+    actuation.torque_rate_limit = np.full(n, 1e7)
+    return sensing, actuation
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The figures of one robot (see the module docstring)."""
@@ -183,6 +208,12 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out["paper_core_ms"] = 1e3 * _median(run_s)
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
+
+    sensing, actuation = _full_sensing(scenario)
+    pairs = _core.bench.sensing_overhead_s(
+        plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
+        timing.substeps, sensing, actuation, run_repeats)
+    out["sensing_overhead"] = _median([with_sensing / ideal for ideal, with_sensing in pairs])
 
     simulate(scenario, "adaptive")  # warm (imports, caches)
     walls = []

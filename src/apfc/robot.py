@@ -161,6 +161,23 @@ class Robot:
         model.appendBodyToJoint(frame.parentJoint, body, pinocchio.SE3.Identity())
         return model
 
+    @property
+    def armature(self) -> np.ndarray:
+        """The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint),
+        in pinocchio's model.armature: it adds diag(armature) to H_R."""
+        return np.array(self._model.armature)
+
+    def with_armature(self, armature) -> "Robot":
+        """The same arm with model.armature = `armature` (one value per joint), in the
+        plant's model and in the one the controllers know. ValueError naming the joint for
+        a negative or non-finite value (checked by the C++ core)."""
+        values = as_vector(armature, "armature", self.nv) if np.ndim(armature) else \
+            np.full(self.nv, as_number(armature, "armature"))
+        model = self._model.copy()
+        model.armature = values
+        return Robot(_core.RobotCore.from_pinocchio(model, self.payload_frame, self.payload_offset),
+                     model)
+
     def neutral_configuration(self) -> np.ndarray:
         return pinocchio.neutral(self._model)
 

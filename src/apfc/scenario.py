@@ -1,14 +1,20 @@
 """Scenario files (TOML): the robot and its true payload, the true joint friction, the
-reference, the controllers' gains and the timing of one experiment.
+reference, the controllers' gains, the timing, and the real-world conditions of one
+experiment (sensing, actuation limits, payload events).
 
-`Scenario.from_toml(path)` validates the whole file; an invalid file raises ValueError
-naming the field and what is wrong. See scenarios/paper_scara.toml for a commented example.
+A Scenario is the description; `Scenario.build()` makes the Experiment from it once: the
+robot, the friction models, the truth, the reference, the sensing and actuation settings
+and the payload events, each converted and checked in one place (numeric rules by the C++
+core's constructors). `Scenario.from_toml(path)` validates the whole file and builds it;
+an invalid file raises ValueError naming the field and what is wrong. See
+scenarios/paper_scara.toml for a commented example.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
@@ -16,7 +22,9 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
                       field_validator, model_validator)
 
+from apfc import _core, controllers, robots, trajectory
 from apfc.friction import LuGre, PiecewiseLinearFriction
+from apfc.robot import Robot
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -24,6 +32,8 @@ FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 # A gain given once for every joint, or once per joint.
 PositiveGain = Union[PositiveFloat, list[PositiveFloat]]
 NonNegativeGain = Union[NonNegativeFloat, list[NonNegativeFloat]]
+# One number for every joint, or one per joint; the C++ core checks the values' range.
+PerJoint = Union[float, list[float]]
 # A directional value: one number, or [positive, negative].
 PositivePair = Union[PositiveFloat, Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]]
 
@@ -38,6 +48,10 @@ class RobotSpec(_Strict):
     urdf: str | None = None  # or a URDF file (relative to the scenario file)
     payload_frame: str | None = None  # default: the built-in robot's
     payload_offset: Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    # The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint), in
+    # the plant and in the arm model the controllers know. Default: the built-in robot's
+    # (robots/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
+    armature: PerJoint | None = None
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -132,6 +146,34 @@ class ControllersSpec(_Strict):
     adaptive: AdaptiveSpec
 
 
+class SensingSpec(_Strict):
+    """What the controller sees (docs/method.md §9). Without the table: the exact state."""
+
+    encoder_resolution: PerJoint = 0.0  # rad or m per count; 0: not quantized
+    position_noise: PerJoint = 0.0      # standard deviation of white noise on q
+    seed: Annotated[int, Field(ge=0)] = 0
+    velocity: Literal["exact", "difference"] = "exact"  # or the backward difference of q
+    velocity_filter: PerJoint = 0.0     # first-order low-pass cutoff, Hz; 0: none
+    delay: int = 0                      # control periods between measurement and torque
+
+
+class ActuationSpec(_Strict):
+    """The drives' limits. Without the table: any torque is applied."""
+
+    torque_limit: PerJoint = math.inf       # N m or N
+    torque_rate_limit: PerJoint = math.inf  # N m/s or N/s
+
+
+class PayloadEventSpec(_Strict):
+    """At the first control instant >= t the true payload becomes (mass, inertia, offset);
+    the controllers are not told."""
+
+    t: float
+    mass: float
+    inertia: float
+    offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # default: robot.payload_offset
+
+
 class Scenario(_Strict):
     name: str
     description: str = ""
@@ -144,9 +186,11 @@ class Scenario(_Strict):
     # The plant simulate() uses when called without one: "pinocchio" (the C++ plant) or
     # "mujoco" (MuJoCo with the same friction step; apfc.mujoco_plant).
     plant: Literal["pinocchio", "mujoco"] = "pinocchio"
+    sensing: SensingSpec | None = None    # none: the controllers see the exact state
+    actuation: ActuationSpec | None = None  # none: no torque or rate limits
+    payload_events: list[PayloadEventSpec] = []
     source: str | None = None  # the file it was read from (set by from_toml)
-    _robot: Any = PrivateAttr(default=None)
-    _reference: Any = PrivateAttr(default=None)
+    _experiment: Any = PrivateAttr(default=None)
 
     @field_validator("friction")
     @classmethod
@@ -177,126 +221,268 @@ class Scenario(_Strict):
         except ValidationError as error:
             raise ValueError(f"{where} is invalid:\n{_describe(error)}") from None
         # Everything that needs the robot is checked now, not at the first run: unknown
-        # robots, frames and friction joints, gain sizes, the reference.
-        scenario.robot_model()
-        scenario.friction_models()
-        scenario.check_gains()
-        try:
-            scenario.reference_samples()
-        except ValueError as error:
-            raise ValueError(f"{where}: reference: {error}") from None
+        # robots, frames and friction joints, gains, the reference, sensing and events.
+        scenario.build()
         return scenario
 
-    def check_gains(self) -> None:
-        """Every per-joint gain has one value or one per joint (or per joint and line)."""
-        from apfc.controllers import per_joint, per_joint_rows
+    def build(self) -> "Experiment":
+        """The Experiment of this description, made once (and cached). ValueError naming
+        the field for anything the schema alone cannot check."""
+        if self._experiment is None:
+            self._experiment = _build(self)
+        return self._experiment
 
-        n = self.robot_model().nv
-        c = self.controllers
-        try:
-            for name, value in (("Lambda", c.Lambda), ("K_S", c.K_S), ("pid.Kp", c.pid.Kp),
-                                ("pid.Ki", c.pid.Ki), ("pid.Kd", c.pid.Kd),
-                                ("pid.integral_limit", c.pid.integral_limit),
-                                ("adaptive.Phi", c.adaptive.Phi),
-                                ("adaptive.D_FM", c.adaptive.D_FM)):
-                per_joint(value, n, f"controllers.{name}")
-            per_joint_rows(c.adaptive.Gamma_FS, n, 8, "controllers.adaptive.Gamma_FS")
-            per_joint_rows(c.adaptive.Gamma_FD, n, 2, "controllers.adaptive.Gamma_FD")
-            per_joint_rows(c.adaptive.v_sw, n, 2, "controllers.adaptive.v_sw")
-        except ValueError as error:
-            raise ValueError(f"scenario '{self.source}': {error}") from None
-
-    # -- building ----------------------------------------------------------------------------
-    def _relative(self, path: str) -> Path:
-        base = Path(self.source).parent if self.source else Path.cwd()
-        return (base / path).resolve()
-
-    def robot_model(self):
-        """The apfc.Robot of the scenario (cached)."""
-        if self._robot is not None:
-            return self._robot
-        from apfc import robots
-        from apfc.robot import Robot
-
-        spec = self.robot
-        try:
-            if spec.urdf is not None:
-                robot = Robot.from_urdf(self._relative(spec.urdf), spec.payload_frame,
-                                        spec.payload_offset)
-            else:
-                robot = robots.load(spec.name, payload_offset=spec.payload_offset)
-                if spec.payload_frame is not None and spec.payload_frame != robot.payload_frame:
-                    robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
-                                                 spec.payload_offset)
-        except ValueError as error:
-            raise ValueError(f"scenario robot: {error}") from None
-        self._robot = robot
-        return robot
+    # The parts of the experiment, for callers that need one of them.
+    def robot_model(self) -> Robot:
+        """The apfc.Robot of the scenario, with its armature."""
+        return self.build().robot
 
     def friction_models(self) -> list[LuGre]:
         """One LuGre per joint in the robot's joint order, or [] for no friction."""
-        if not self.friction:
-            return []
-        joints = self.robot_model().joint_names
-        by_joint = {f.joint: f for f in self.friction}
-        unknown = sorted(set(by_joint) - set(joints))
-        if unknown:
-            raise ValueError(f"friction names unknown joint(s) {', '.join(unknown)}; "
-                             f"the robot's joints are {', '.join(joints)}")
-        missing = [j for j in joints if j not in by_joint]
-        if missing:
-            raise ValueError(f"friction is missing joint(s) {', '.join(missing)} "
-                             "(give every joint, or none for a frictionless plant)")
-        models = []
-        for joint in joints:
-            try:
-                models.append(by_joint[joint].lugre())
-            except ValueError as error:
-                raise ValueError(f"friction of {joint}: {error}") from None
-        return models
+        return list(self.build().friction)
 
     def true_friction_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """theta_FS (nv x 8) of the true friction's two-line model, and theta_FD = 0
         (the truth used in V; zero when there is no friction)."""
-        robot = self.robot_model()
-        theta_FS = np.zeros((robot.nv, 8))
-        by_joint = {f.joint: f for f in self.friction}
-        for i, (joint, lugre) in enumerate(zip(robot.joint_names, self.friction_models())):
-            theta_FS[i] = PiecewiseLinearFriction.from_lugre(lugre, by_joint[joint].v_max).theta_FS
-        return theta_FS, np.zeros((robot.nv, 2))
+        experiment = self.build()
+        return experiment.true_theta_FS.copy(), experiment.true_theta_FD.copy()
 
-    def reference_samples(self):
-        """The reference sampled at the control instants (an apfc.trajectory.Reference,
-        read-only; built or read once, when the scenario is loaded)."""
-        from apfc import trajectory
+    def reference_samples(self) -> trajectory.Reference:
+        """The reference sampled at the control instants (read-only)."""
+        return self.build().reference
 
-        if self._reference is not None:
-            return self._reference
-        spec, timing = self.reference, self.timing
-        n = self.robot_model().nv
-        if spec.kind == "csv":
-            reference = trajectory.Reference.from_csv(self._relative(spec.path),
-                                                      dt=timing.control_period)
-            if abs(reference.duration - timing.duration) > 1e-9 * timing.duration:
-                raise ValueError(f"reference CSV lasts {reference.duration} s but "
-                                 f"timing.duration is {timing.duration} s")
-        else:
-            for field in ("start", "amplitude"):
-                if len(getattr(spec, field)) != n:
-                    raise ValueError(f"reference.{field} needs {n} values (one per joint)")
-            period = spec.period or timing.duration
-            cycles = timing.duration / period
-            if abs(cycles - round(cycles)) > 1e-9 * cycles or round(cycles) < 1:
-                raise ValueError(f"timing.duration ({timing.duration}) must be a whole number "
-                                 f"of reference.period ({period})")
-            reference = trajectory.back_and_forth(
-                spec.start, spec.amplitude, duration=period,
-                dt=timing.control_period, accel_fraction=spec.accel_fraction
-            ).repeated(int(round(cycles)))
-        if reference.n_joints != n:
-            raise ValueError(f"the reference has {reference.n_joints} joints, the robot {n}")
-        self._reference = reference
-        return reference
+    def _relative(self, path: str) -> Path:
+        base = Path(self.source).parent if self.source else Path.cwd()
+        return (base / path).resolve()
+
+
+@dataclass(frozen=True, eq=False)
+class Experiment:
+    """A scenario built once: everything a run needs, converted and checked. Make it with
+    `Scenario.build()`; `apfc.simulate` takes one (or a Scenario, which it builds)."""
+
+    scenario: Scenario
+    robot: Robot
+    friction: tuple[LuGre, ...]  # one per joint, or () for a frictionless plant
+    true_theta_FS: np.ndarray    # (nv, 8): the true friction's two-line model
+    true_theta_FD: np.ndarray    # (nv, 2): zero
+    reference: trajectory.Reference
+    v_sw: np.ndarray             # (nv, 2): the adaptive controller's guess, (+, -)
+    sensing: _core.SensingSettings
+    actuation: _core.ActuationSettings
+    payload_events: tuple[_core.PayloadEvent, ...]
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    @property
+    def timing(self) -> TimingSpec:
+        return self.scenario.timing
+
+    @property
+    def payload(self) -> PayloadSpec:
+        return self.scenario.payload
+
+    @property
+    def plant(self) -> str:
+        return self.scenario.plant
+
+    def controller(self, name: str):
+        """A fresh C++ controller `name` with the scenario's gains."""
+        gains = self.scenario.controllers
+        dt = self.timing.control_period
+        if name == "pid":
+            p = gains.pid
+            return controllers.pid(self.robot.nv, p.Kp, p.Ki, p.Kd, p.integral_limit, dt)
+        if name == "model_based":
+            return controllers.model_based(self.robot, gains.Lambda, gains.K_S)
+        if name in CONTROLLERS[2:]:
+            a = gains.adaptive
+            return controllers.adaptive(
+                self.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
+                a.Gamma_FS, a.Gamma_FD, self.v_sw,
+                adaptation="robust" if name == "adaptive_robust" else "paper",
+                friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I)
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+
+
+CONTROLLERS = ("pid", "model_based", "adaptive", "adaptive_robust")
+
+
+def _build(scenario: Scenario) -> Experiment:
+    where = f"scenario '{scenario.source}'" if scenario.source else "scenario"
+
+    def fail(field: str, error: Exception):
+        raise ValueError(f"{where}: {field}{': ' if field else ''}{error}") from None
+
+    try:
+        robot = _robot(scenario)
+    except ValueError as error:
+        fail("robot", error)
+    n = robot.nv
+    try:
+        friction = _friction(scenario.friction, robot.joint_names)
+    except ValueError as error:
+        fail("", error)
+    theta_FS = np.zeros((n, 8))
+    for i, (spec, lugre) in enumerate(zip(_in_joint_order(scenario.friction, robot), friction)):
+        theta_FS[i] = PiecewiseLinearFriction.from_lugre(lugre, spec.v_max).theta_FS
+    try:
+        reference = _reference(scenario, n)
+    except ValueError as error:
+        fail("reference", error)
+    try:
+        v_sw = controllers.per_joint_rows(scenario.controllers.adaptive.v_sw, n, 2,
+                                          "controllers.adaptive.v_sw")
+    except ValueError as error:
+        fail("", error)
+    experiment = Experiment(
+        scenario=scenario, robot=robot, friction=tuple(friction), true_theta_FS=theta_FS,
+        true_theta_FD=np.zeros((n, 2)), reference=reference, v_sw=v_sw,
+        sensing=_sensing(scenario.sensing, n, scenario.timing.control_period, fail),
+        actuation=_actuation(scenario.actuation, n, fail),
+        payload_events=_payload_events(scenario, robot, fail))
+    for array in (theta_FS, v_sw):
+        array.setflags(write=False)
+    # The gains are checked where they are used: by building each controller once.
+    for name in CONTROLLERS:
+        try:
+            experiment.controller(name)
+        except ValueError as error:
+            fail("", error)
+    return experiment
+
+
+def _robot(scenario: Scenario) -> Robot:
+    spec = scenario.robot
+    if spec.urdf is not None:
+        robot = Robot.from_urdf(scenario._relative(spec.urdf), spec.payload_frame,
+                                spec.payload_offset)
+    else:
+        robot = robots.load(spec.name, payload_offset=spec.payload_offset)
+        if spec.payload_frame is not None and spec.payload_frame != robot.payload_frame:
+            robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
+                                         spec.payload_offset)
+    armature = spec.armature
+    if armature is None and spec.name is not None:
+        armature = robots.ARMATURE[spec.name]
+    if armature is not None:
+        robot = robot.with_armature(controllers.per_joint(armature, robot.nv, "armature"))
+    return robot
+
+
+def _in_joint_order(friction: list[FrictionSpec], robot: Robot) -> list[FrictionSpec]:
+    by_joint = {f.joint: f for f in friction}
+    return [by_joint[j] for j in robot.joint_names] if friction else []
+
+
+def _friction(friction: list[FrictionSpec], joints: list[str]) -> list[LuGre]:
+    if not friction:
+        return []
+    by_joint = {f.joint: f for f in friction}
+    unknown = sorted(set(by_joint) - set(joints))
+    if unknown:
+        raise ValueError(f"friction names unknown joint(s) {', '.join(unknown)}; "
+                         f"the robot's joints are {', '.join(joints)}")
+    missing = [j for j in joints if j not in by_joint]
+    if missing:
+        raise ValueError(f"friction is missing joint(s) {', '.join(missing)} "
+                         "(give every joint, or none for a frictionless plant)")
+    models = []
+    for joint in joints:
+        try:
+            models.append(by_joint[joint].lugre())
+        except ValueError as error:
+            raise ValueError(f"friction of {joint}: {error}") from None
+    return models
+
+
+def _reference(scenario: Scenario, n: int) -> trajectory.Reference:
+    spec, timing = scenario.reference, scenario.timing
+    if spec.kind == "csv":
+        reference = trajectory.Reference.from_csv(scenario._relative(spec.path),
+                                                  dt=timing.control_period)
+        if abs(reference.duration - timing.duration) > 1e-9 * timing.duration:
+            raise ValueError(f"reference CSV lasts {reference.duration} s but "
+                             f"timing.duration is {timing.duration} s")
+    else:
+        for field in ("start", "amplitude"):
+            if len(getattr(spec, field)) != n:
+                raise ValueError(f"reference.{field} needs {n} values (one per joint)")
+        period = spec.period or timing.duration
+        cycles = timing.duration / period
+        if abs(cycles - round(cycles)) > 1e-9 * cycles or round(cycles) < 1:
+            raise ValueError(f"timing.duration ({timing.duration}) must be a whole number "
+                             f"of reference.period ({period})")
+        reference = trajectory.back_and_forth(
+            spec.start, spec.amplitude, duration=period,
+            dt=timing.control_period, accel_fraction=spec.accel_fraction
+        ).repeated(int(round(cycles)))
+    if reference.n_joints != n:
+        raise ValueError(f"the reference has {reference.n_joints} joints, the robot {n}")
+    return reference
+
+
+def _per_joint_or_off(value, n: int, name: str, off: float) -> np.ndarray:
+    """A per-joint vector, or an empty one when every joint is `off` (so that the C++
+    stage is skipped and the loop stays the ideal one bit for bit)."""
+    vector = controllers.per_joint(value, n, name)
+    return np.zeros(0) if np.all(vector == off) else vector
+
+
+def _sensing(spec: SensingSpec | None, n: int, control_period: float, fail) -> _core.SensingSettings:
+    settings = _core.SensingSettings()
+    if spec is None:
+        return settings
+    try:
+        settings.encoder_resolution = _per_joint_or_off(spec.encoder_resolution, n,
+                                                        "sensing.encoder_resolution", 0.0)
+        settings.position_noise = _per_joint_or_off(spec.position_noise, n,
+                                                    "sensing.position_noise", 0.0)
+        settings.velocity_filter = _per_joint_or_off(spec.velocity_filter, n,
+                                                     "sensing.velocity_filter", 0.0)
+        settings.seed = spec.seed
+        settings.velocity = VELOCITY_ESTIMATES[spec.velocity]
+        settings.delay = spec.delay
+        settings.check(n, control_period)
+    except ValueError as error:
+        fail("sensing", error)
+    return settings
+
+
+def _actuation(spec: ActuationSpec | None, n: int, fail) -> _core.ActuationSettings:
+    settings = _core.ActuationSettings()
+    if spec is None:
+        return settings
+    try:
+        settings.torque_limit = _per_joint_or_off(spec.torque_limit, n,
+                                                  "actuation.torque_limit", math.inf)
+        settings.torque_rate_limit = _per_joint_or_off(spec.torque_rate_limit, n,
+                                                       "actuation.torque_rate_limit", math.inf)
+        settings.check(n)
+    except ValueError as error:
+        fail("actuation", error)
+    return settings
+
+
+def _payload_events(scenario: Scenario, robot: Robot, fail) -> tuple[_core.PayloadEvent, ...]:
+    events = []
+    for spec in scenario.payload_events:
+        event = _core.PayloadEvent()
+        event.time, event.mass, event.inertia = spec.t, spec.mass, spec.inertia
+        event.offset = np.asarray(spec.offset if spec.offset is not None
+                                  else scenario.robot.payload_offset, dtype=float)
+        events.append(event)
+    try:
+        _core.check_payload_events(events, scenario.timing.duration)
+    except ValueError as error:
+        fail("payload_events", error)
+    return tuple(events)
+
+
+VELOCITY_ESTIMATES = {"exact": _core.VelocityEstimate.exact,
+                      "difference": _core.VelocityEstimate.difference}
 
 
 def _describe(error: ValidationError) -> str:

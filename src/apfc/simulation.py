@@ -1,8 +1,9 @@
-"""Running a scenario: `simulate(scenario, controller, plant)` builds the controller in
-the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
-the metrics. On the "pinocchio" plant the whole loop is one C++ call (GIL released); on
-the "mujoco" plant (apfc.mujoco_plant) the same controller drives MuJoCo from Python,
-with the same logs."""
+"""Running an experiment: `simulate(experiment, controller, plant)` builds the controller
+in the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
+the metrics. The loop (sensing, actuation, payload events, divergence checks, logs) is
+the C++ one (`_core.run_closed_loop`, GIL released), for any C++ plant. The "mujoco"
+plant of apfc.mujoco_plant still has its own Python loop, which knows no sensing,
+actuation or payload events."""
 
 from __future__ import annotations
 
@@ -12,16 +13,21 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers
-from apfc.metrics import friction_share, tracking_metrics
-from apfc.scenario import Scenario
+from apfc import _core
+from apfc.controllers import per_joint
+from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
+from apfc.scenario import CONTROLLERS, Experiment, Scenario
 
-CONTROLLERS = ("pid", "model_based", "adaptive", "adaptive_robust")
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
 
 SimulationDiverged = _core.SimulationDiverged
-"""Raised when a run diverges, on either plant (the MuJoCo plant raises a subclass)."""
+"""Raised when a run diverges, on either plant (the MuJoCo plant raises a subclass). Its
+`time` (s) and `joint` (index) say where; on the C++ loop its `log` holds the logs up to
+the divergence (a dict of arrays, as `_core.run_closed_loop` returns)."""
+
+LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
+        "rate_limited", "tau_F", "S", "V", "estimates")
 
 
 @dataclass
@@ -44,6 +50,13 @@ class Result:
     truth: dict
     metrics: dict = field(default_factory=dict)
     v_sw: list = field(default_factory=list)  # the adaptive controller's guess, per joint (+, -)
+    # What the controller saw, what the plant got (q, v above are the true state; tau the
+    # commanded torque). None on a loop that does not log them (the Python MuJoCo loop).
+    q_measured: np.ndarray | None = None
+    v_measured: np.ndarray | None = None
+    tau_applied: np.ndarray | None = None
+    saturated: np.ndarray | None = None     # 1 where the torque limit bound
+    rate_limited: np.ndarray | None = None  # 1 where the rate limit bound
 
     @property
     def e(self) -> np.ndarray:
@@ -66,8 +79,7 @@ class Result:
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         stem = directory / f"{self.scenario}_{self.controller}_{self.plant}"
-        arrays = {name: getattr(self, name) for name in
-                  ("t", "q", "v", "q_d", "tau", "tau_F", "S", "V", "estimates")}
+        arrays = {name: getattr(self, name) for name in LOGS if getattr(self, name) is not None}
         np.savez_compressed(stem.with_suffix(".npz"), joint_names=np.array(self.joint_names),
                             **arrays)
         summary = {"scenario": self.scenario, "controller": self.controller, "plant": self.plant,
@@ -76,78 +88,117 @@ class Result:
         return [stem.with_suffix(".npz"), stem.with_suffix(".json")]
 
 
-def build_controller(scenario: Scenario, name: str):
-    """The C++ controller `name` with the scenario's gains."""
-    robot = scenario.robot_model()
-    gains = scenario.controllers
-    dt = scenario.timing.control_period
-    if name == "pid":
-        p = gains.pid
-        return controllers.pid(robot.nv, p.Kp, p.Ki, p.Kd, p.integral_limit, dt)
-    if name == "model_based":
-        return controllers.model_based(robot, gains.Lambda, gains.K_S)
-    if name in ("adaptive", "adaptive_robust"):
-        a = gains.adaptive
-        return controllers.adaptive(
-            robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I, a.Gamma_FS,
-            a.Gamma_FD, a.v_sw, adaptation="robust" if name == "adaptive_robust" else "paper",
-            friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I)
-    raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+def build_controller(experiment: Experiment | Scenario, name: str):
+    """The C++ controller `name` with the experiment's gains."""
+    return _experiment(experiment).controller(name)
 
 
-def simulate(scenario: Scenario, controller: str = "adaptive", plant: str | None = None) -> Result:
+def _experiment(experiment: Experiment | Scenario) -> Experiment:
+    if isinstance(experiment, Scenario):
+        return experiment.build()
+    if not isinstance(experiment, Experiment):
+        raise ValueError(f"simulate needs an Experiment or a Scenario, got {type(experiment).__name__}")
+    return experiment
+
+
+def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
+             plant: str | None = None) -> Result:
     """Run `controller` on a plant from rest at q_d(0): `plant` is "pinocchio" (the C++
-    plant, the whole loop in C++) or "mujoco" (apfc.mujoco_plant: MuJoCo with the same
-    friction step, the loop in Python around the same C++ controller); None takes the
-    scenario's `plant` field. Raises apfc.SimulationDiverged (naming the time and the
-    joint) if the run diverges, on either plant."""
-    plant = plant or scenario.plant
+    plant) or "mujoco" (apfc.mujoco_plant: MuJoCo with the same friction step); None
+    takes the scenario's `plant` field. A Scenario is built first (Scenario.build()).
+    Raises apfc.SimulationDiverged (naming the time and the joint, with the logs up to
+    it) if the run diverges, on either plant."""
+    experiment = _experiment(experiment)
+    plant = plant or experiment.plant
     if plant not in PLANTS:
         raise ValueError(f"unknown plant {plant!r}; known: {', '.join(PLANTS)}")
-    robot = scenario.robot_model()
-    reference = scenario.reference_samples()
-    timing = scenario.timing
-    law = build_controller(scenario, controller)
-    friction = [lugre.core for lugre in scenario.friction_models()]
-    truth_FS, truth_FD = scenario.true_friction_parameters()
-    truth = (scenario.payload.mass, scenario.payload.inertia, truth_FS, truth_FD)
+    robot = experiment.robot
+    reference = experiment.reference
+    timing = experiment.timing
+    payload = experiment.payload
+    law = experiment.controller(controller)
+    friction = [lugre.core for lugre in experiment.friction]
+    adaptive = controller.startswith("adaptive")
+    truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
-    if plant == "mujoco":
-        from apfc import mujoco_plant
-
-        plant_model = mujoco_plant.MujocoPlant(robot, scenario.payload.mass,
-                                               scenario.payload.inertia, friction,
-                                               timing.plant_step)
-        run_closed_loop = mujoco_plant.run_closed_loop
+    if plant == "mujoco" and not issubclass(_mujoco_plant_type(), _core.Plant):
+        log = _run_python_mujoco(experiment, law, friction, truth if adaptive else None)
     else:
-        plant_model = _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia,
-                                  friction, timing.plant_step)
-        run_closed_loop = _core.run_closed_loop
-    plant_model.reset(reference.q[0], np.zeros(robot.nv))
-    log = run_closed_loop(
-        plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
-        timing.substeps, RUNAWAY_SPEED, truth if controller.startswith("adaptive") else None)
+        if plant == "mujoco":
+            plant_model = _mujoco_plant_type()(robot, payload.mass, payload.inertia, friction,
+                                               timing.plant_step)
+        else:
+            plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
+                                               friction, timing.plant_step)
+        plant_model.reset(reference.q[0], np.zeros(robot.nv))
+        log = _core.run_closed_loop(
+            plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
+            timing.substeps, RUNAWAY_SPEED, truth if adaptive else None,
+            sensing=experiment.sensing, actuation=experiment.actuation,
+            payload_events=list(experiment.payload_events))
 
     result = Result(
-        scenario=scenario.name, controller=controller, plant=plant,
+        scenario=experiment.name, controller=controller, plant=plant,
         joint_names=robot.joint_names, truth={
-            "m": scenario.payload.mass, "I": scenario.payload.inertia,
-            "theta_FS": truth_FS.tolist(), "theta_FD": truth_FD.tolist()},
+            "m": payload.mass, "I": payload.inertia,
+            "theta_FS": experiment.true_theta_FS.tolist(),
+            "theta_FD": experiment.true_theta_FD.tolist()},
         **{key: np.asarray(value) for key, value in log.items()})
-    if controller.startswith("adaptive"):
-        v_sw = controllers.per_joint_rows(scenario.controllers.adaptive.v_sw, robot.nv, 2, "v_sw")
-        result.v_sw = v_sw.tolist()
-    result.metrics = {
-        **tracking_metrics(result.t, result.q, result.q_d),
-        "friction_share": friction_share(result.t, result.tau_F, result.tau),
-    }
+    if adaptive:
+        result.v_sw = experiment.v_sw.tolist()
+    result.metrics = run_metrics(experiment, result)
     history = result.estimate_history()
     if history:
         result.metrics["final_estimates"] = {
             "m": float(history["m"][-1]), "I": float(history["I"][-1]),
-            "m_true": scenario.payload.mass, "I_true": scenario.payload.inertia,
+            "m_true": payload.mass, "I_true": payload.inertia,
             "theta_FS": history["theta_FS"][-1].tolist(),
-            "theta_FS_true": truth_FS.tolist(),
+            "theta_FS_true": experiment.true_theta_FS.tolist(),
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
     return result
+
+
+def run_metrics(experiment: Experiment, result: Result) -> dict:
+    """The metrics of one run (docs/method.md §8): E_A and the other tracking errors, the
+    friction share, the saturated time share per joint, and with payload events E_A per
+    segment and the re-convergence time after each event."""
+    metrics = {
+        **tracking_metrics(result.t, result.q, result.q_d),
+        "friction_share": friction_share(result.t, result.tau_F, result.tau),
+    }
+    if result.saturated is not None:
+        metrics["saturated_share"] = saturation_share(result.saturated).tolist()
+    if experiment.payload_events:
+        gains = experiment.scenario.controllers
+        n = experiment.robot.nv
+        band = per_joint(gains.adaptive.Phi, n, "Phi") / per_joint(gains.Lambda, n, "Lambda")
+        metrics["events"] = event_metrics(
+            result.t, result.q, result.q_d, [e.time for e in experiment.payload_events], band)
+    return metrics
+
+
+def _mujoco_plant_type():
+    from apfc import mujoco_plant  # optional: needs the mujoco extra
+
+    return mujoco_plant.MujocoPlant
+
+
+def _run_python_mujoco(experiment: Experiment, law, friction, truth) -> dict:
+    from apfc import mujoco_plant  # optional: needs the mujoco extra
+
+    if (experiment.scenario.sensing is not None or experiment.scenario.actuation is not None
+            or experiment.payload_events):
+        raise ValueError("the Python MuJoCo loop has no sensing, actuation or payload events; "
+                         "use plant = 'pinocchio'")
+    if np.any(experiment.robot.armature != 0.0):
+        raise ValueError("the Python MuJoCo plant models no rotor inertia: set robot.armature = 0 "
+                         "or use plant = 'pinocchio'")
+    robot, payload, timing, reference = (experiment.robot, experiment.payload, experiment.timing,
+                                         experiment.reference)
+    plant_model = mujoco_plant.MujocoPlant(robot, payload.mass, payload.inertia, friction,
+                                           timing.plant_step)
+    plant_model.reset(reference.q[0], np.zeros(robot.nv))
+    return mujoco_plant.run_closed_loop(
+        plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
+        timing.substeps, RUNAWAY_SPEED, truth)

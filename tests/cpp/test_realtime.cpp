@@ -3,7 +3,8 @@
 //  1. after construction, Controller::step (PID, model-based, adaptive in its variants) and
 //     Plant::substep perform no heap allocation: malloc and friends are replaced in this
 //     program and count every call while a closed loop runs 10,000 control steps (10 plant
-//     substeps each) on the SCARA and, when its URDF is given, the Panda;
+//     substeps each) on the SCARA and, when its URDF is given, the Panda; and ClosedLoop::run
+//     allocates nothing with sensing, actuation limits and payload events all switched on;
 //  2. a non-finite measurement (NaN or inf in q or q') gives StepStatus::kNonFiniteMeasurement,
 //     a finite torque (the last valid one), and leaves the controller's state untouched:
 //     afterwards it computes bit for bit what a twin controller that never saw the bad
@@ -26,6 +27,7 @@
 #include "apfc/control/model_based_controller.hpp"
 #include "apfc/control/pid_controller.hpp"
 #include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/sim/simulation.hpp"
 #include "apfc/sim/trajectory.hpp"
 
 // --- counting allocator ----------------------------------------------------------------
@@ -239,6 +241,51 @@ void checkNoAllocation(const Arm& arm, const std::string& kind) {
         arm.name + " " + kind + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
 }
 
+// The closed loop itself (ClosedLoop::run) with everything switched on: quantized, noisy
+// position, difference velocity through the low-pass, a delay, torque and rate limits, and
+// payload events (a swap and a pick-up). Built once (allocations allowed), then run with
+// every allocation counted.
+void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind) {
+  const int n = arm.robot->nv();
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
+  std::unique_ptr<Controller> controller = makeController(arm, kind);
+  SimulationSettings settings;
+  settings.control_period = 1e-3;
+  settings.substeps = 10;
+  settings.sensing.encoder_resolution = Vector::Constant(n, 2 * M_PI / (1 << 17) / 50);
+  settings.sensing.position_noise = Vector::Constant(n, 1e-7);
+  settings.sensing.seed = 3;
+  settings.sensing.velocity = VelocityEstimate::kDifference;
+  settings.sensing.velocity_filter = Vector::Constant(n, 200.0);
+  settings.sensing.delay = 1;
+  settings.actuation.torque_limit = Vector::Constant(n, 500.0);
+  settings.actuation.torque_rate_limit = Vector::Constant(n, 1e5);
+  settings.payload_events = {{0.7, 0.5 * arm.mass, 0.5 * arm.inertia, Vector3::Zero()},
+                             {1.5, arm.mass, arm.inertia, Vector3::Zero()}};
+  SimulationLog log;
+  plant.reset(arm.reference.q.row(0).transpose(), Vector::Zero(n));
+  ClosedLoop loop(plant, *controller, arm.reference, settings, log);
+  long allocations = 0;
+  bool diverged = false;
+  {
+    CountAllocations counter;
+    try {
+      loop.run();
+    } catch (const SimulationDiverged&) {
+      diverged = true;  // its message allocates: reported below, not counted as a pass
+    }
+    allocations = counter.count();
+  }
+  check(!diverged && allocations == 0,
+        arm.name + " " + kind + ": the closed loop with sensing, actuation and payload events, " +
+            std::to_string(log.samples) + " control steps, " + std::to_string(allocations) +
+            " allocations" + (diverged ? " (diverged)" : ""));
+  const double applied_max = log.tau_applied.cwiseAbs().maxCoeff();
+  check(applied_max <= 500.0 && !log.q_measured.isApprox(log.q),
+        arm.name + " " + kind + ": the loop measured and limited (max |tau| " +
+            std::to_string(applied_max) + ")");
+}
+
 bool sameBits(const Vector& a, const Vector& b) {
   return a.size() == b.size() && std::equal(a.data(), a.data() + a.size(), b.data(),
                                             [](double x, double y) { return x == y; });
@@ -350,6 +397,7 @@ int main(int argc, char** argv) {
     for (const Arm& arm : arms) {
       for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI"}) {
         checkNoAllocation(arm, kind);
+        checkNoAllocationInTheRealWorldLoop(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
       }
       checkRegressors(arm);

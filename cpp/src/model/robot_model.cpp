@@ -31,6 +31,15 @@ RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_f
   if (!payload_offset.allFinite()) {
     throw std::invalid_argument("payload_offset must be finite");
   }
+  // The reflected rotor inertia (docs/method.md §1): crba and rnea add diag(armature).
+  for (int i = 0; i < arm_.nv; ++i) {
+    const double a = arm_.armature[i];
+    if (!(std::isfinite(a) && a >= 0.0)) {
+      std::ostringstream msg;
+      msg << "armature[" << i << "] must be finite and >= 0 (kg m^2 or kg), got " << a;
+      throw std::invalid_argument(msg.str());
+    }
+  }
   if (!arm_.existFrame(payload_frame)) {
     std::ostringstream msg;
     msg << "payload_frame '" << payload_frame << "' is not a frame of robot '" << arm_.name

@@ -96,6 +96,9 @@ void slotineLiTorque(const pinocchio::Model& model, const pinocchio::Data& data,
                      const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
                      WorldRecursion& pass, VectorRef tau) {
   worldPass<false>(model, data, v, vr, ar, pass, tau);
+  // The rotors: H_R gains diag(armature), as in pinocchio's crba and rnea. Skipped when
+  // there is none, so that an arm without armature computes exactly what it did before.
+  if (!(model.armature.array() == 0.0).all()) tau.array() += model.armature.array() * ar.array();
 }
 
 void biasTorque(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,

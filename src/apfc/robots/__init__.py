@@ -27,6 +27,18 @@ _EXAMPLE_ROBOTS = {
 
 NAMES = ("scara",) + tuple(_EXAMPLE_ROBOTS)
 
+# The reflected rotor inertia of each joint (kg m^2; kg on the SCARA's prismatic joint 3),
+# which scenarios use unless they give robot.armature. load() returns the bare arm.
+# SCARA: class values of harmonic-drive / ball-screw SCARA actuators (data/SCARA.md).
+# Panda, UR5: 0.1 kg m^2 on every joint, the class value of the MuJoCo Menagerie models of
+# both arms (a rotor of about 1e-5 kg m^2 behind a harmonic drive of about 100:1); neither
+# maker publishes its rotor inertias.
+ARMATURE = {
+    "scara": (0.32, 0.075, 3.9, 0.004),
+    "panda": (0.1,) * 7,
+    "ur5": (0.1,) * 6,
+}
+
 
 def scara(payload_offset=(0.0, 0.0, 0.0)) -> Robot:
     """The built-in SCARA, R-R-P-R, 0.6 m reach (see data/SCARA.md for its figures)."""
@@ -61,4 +73,4 @@ def load(name: str, payload_offset=(0.0, 0.0, 0.0)) -> Robot:
     return Robot.from_pinocchio(model, payload_frame, payload_offset)
 
 
-__all__ = ["NAMES", "SCARA_URDF", "load", "scara", "example_robot_data_dir"]
+__all__ = ["ARMATURE", "NAMES", "SCARA_URDF", "load", "scara", "example_robot_data_dir"]

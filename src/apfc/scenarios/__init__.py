@@ -5,7 +5,11 @@ on the SCARA, and the same experiment, built with the same rules, on a Panda and
 
 from __future__ import annotations
 
+import math
+import tomllib
 from pathlib import Path
+
+from apfc.scenario import Scenario
 
 SCENARIO_DIR = Path(__file__).parent
 PAPER_SCARA = SCENARIO_DIR / "paper_scara.toml"
@@ -14,3 +18,42 @@ UR5 = SCENARIO_DIR / "ur5.toml"
 
 #: robot name -> its shipped scenario file (`apfc reproduce --robot NAME`)
 SCENARIOS = {"scara": PAPER_SCARA, "panda": PANDA, "ur5": UR5}
+PICK_AND_PLACE = SCENARIO_DIR / "pick_and_place.toml"
+
+# Sensing presets (docs/method.md §9), a [sensing] table to put into any scenario with
+# `with_sensing`. Revolute joints get the angle per count, prismatic joints the length.
+#  good:   17-bit motor encoders behind a 50:1 gear, 2 pi / 2^17 / 50 rad on the link
+#          (a 20 mm-lead ball screw, 0.02 / 2^17 m, on a prismatic joint); velocity by
+#          backward difference through a 200 Hz first-order low-pass.
+#  coarse: 14-bit link-side encoders, 2 pi / 2^14 rad, 20 um on a prismatic joint;
+#          backward difference through the same 200 Hz low-pass.
+# Both at the scenario's control period (1 kHz in the shipped ones), without noise or delay.
+SENSING_PRESETS = {
+    "good": {"revolute": 2 * math.pi / 2**17 / 50, "prismatic": 0.02 / 2**17,
+             "velocity": "difference", "velocity_filter": 200.0},
+    "coarse": {"revolute": 2 * math.pi / 2**14, "prismatic": 20e-6,
+               "velocity": "difference", "velocity_filter": 200.0},
+}
+
+
+def sensing_table(preset: str, prismatic: list[bool]) -> dict:
+    """The [sensing] table of `preset` for joints of which `prismatic` says which slide."""
+    if preset not in SENSING_PRESETS:
+        raise ValueError(f"unknown sensing preset {preset!r}; known: {', '.join(SENSING_PRESETS)}")
+    p = SENSING_PRESETS[preset]
+    return {"encoder_resolution": [p["prismatic"] if slide else p["revolute"] for slide in prismatic],
+            "velocity": p["velocity"], "velocity_filter": p["velocity_filter"]}
+
+
+def with_sensing(path, preset: str | None):
+    """The scenario file at `path` with the [sensing] table of `preset` (None: as it is).
+    The name gets the suffix "_<preset>"."""
+    scenario = Scenario.from_toml(path)
+    if preset is None:
+        return scenario
+    model = scenario.robot_model().pinocchio_model()
+    prismatic = ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
+    document = tomllib.loads(Path(path).read_text())
+    document["sensing"] = sensing_table(preset, prismatic)
+    document["name"] = f"{document['name']}_{preset}"
+    return Scenario.from_dict(document, source=Path(path))

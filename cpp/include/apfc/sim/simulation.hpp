@@ -1,14 +1,18 @@
 // The closed loop: a controller sampled at the control period with zero-order hold,
-// driving the plant over substeps. One call runs a whole experiment and fills
-// preallocated logs; nothing is allocated inside the loop.
+// driving any Plant over substeps, through the sensing and actuation stages
+// (sensing.hpp), with payload events (pick-up, drop) applied to the plant. It is written
+// once, for every plant. One call runs a whole experiment and fills preallocated logs;
+// nothing is allocated inside the loop.
 #pragma once
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "apfc/control/adaptive_controller.hpp"
 #include "apfc/control/controller.hpp"
 #include "apfc/sim/plant.hpp"
+#include "apfc/sim/sensing.hpp"
 
 namespace apfc {
 
@@ -19,13 +23,33 @@ struct ReferenceSamples {
   RowMatrix q, v, a;
 };
 
-// One row per control instant t_k. q, v, tau_F, z are the plant state at t_k; tau is the
-// torque held over [t_k, t_k+1); S is the controller's sliding variable at t_k; V the
-// Lyapunov function (19) at t_k when a truth is given (else 0); estimates the controller's
-// adapted parameters at t_k, before that step's update.
+// At the first control instant t_k >= time, the plant's payload becomes (mass, inertia,
+// offset) (Plant::setPayload). The controllers are not told.
+struct PayloadEvent {
+  double time = 0.0;
+  double mass = 0.0;
+  double inertia = 0.0;
+  Vector3 offset = Vector3::Zero();  // the centre of mass in the payload frame
+};
+
+// Throws std::invalid_argument naming payload_events[i] for an event with a non-finite or
+// negative mass or inertia, a non-finite offset, a time outside [0, duration], or a time
+// not later than the previous event's.
+void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration);
+
+// One row per control instant t_k. q, v, tau_F, z are the true plant state at t_k;
+// q_measured, v_measured what the controller saw; tau the torque it commanded at t_k;
+// tau_applied the torque the plant got over [t_k, t_k+1) (delayed and limited);
+// saturated / rate_limited 1 where the magnitude / rate limit changed that torque. S is
+// the controller's sliding variable at t_k; V the Lyapunov function (19) at t_k when a
+// truth is given (else 0), with the true payload of that instant; estimates the
+// controller's adapted parameters at t_k, before that step's update. `samples` rows are
+// valid: all of them, or those up to a divergence.
 struct SimulationLog {
   Vector t, V;
-  RowMatrix q, v, q_d, tau, tau_F, S, estimates;
+  RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F,
+      S, estimates;
+  Eigen::Index samples = 0;
   void resize(Eigen::Index samples, int nv, int num_estimates);
 };
 
@@ -33,10 +57,13 @@ struct SimulationSettings {
   double control_period = 1e-3;
   int substeps = 10;              // plant steps per control period
   double runaway_speed = 1e3;     // |q'| above this (rad/s or m/s) counts as divergence
+  SensingSettings sensing;        // default: ideal (the plant's exact q, q')
+  ActuationSettings actuation;    // default: no limits
+  std::vector<PayloadEvent> payload_events;
 };
 
 // Thrown when the plant state stops being finite or runs away. The message names the
-// time and the joint.
+// time and the joint; the log holds the rows up to the divergence (SimulationLog::samples).
 class SimulationDiverged : public std::runtime_error {
  public:
   SimulationDiverged(const std::string& what, double time, int joint)
@@ -49,9 +76,36 @@ class SimulationDiverged : public std::runtime_error {
   int joint_;
 };
 
-// Runs from the plant's current state. `truth` (optional) gives the true parameters for
-// V; the controller must then be an AdaptiveController for the parameter part.
-// Throws std::invalid_argument for inconsistent sizes, SimulationDiverged on divergence.
+// The loop with everything it needs allocated at construction: run() allocates nothing.
+// Throws std::invalid_argument for inconsistent sizes or settings (naming the field).
+class ClosedLoop {
+ public:
+  // `truth` (optional) gives the true parameters for V; the controller must then be an
+  // AdaptiveController for the parameter part. The references must outlive the loop.
+  ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
+             const SimulationSettings& settings, SimulationLog& log,
+             const AdaptiveEstimates* truth = nullptr);
+  // Runs from the plant's current state, with the payload it has at that moment. Throws
+  // SimulationDiverged on divergence (the log is valid up to it).
+  void run();
+
+ private:
+  Plant& plant_;
+  Controller& controller_;
+  const ReferenceSamples& reference_;
+  const SimulationSettings& settings_;
+  SimulationLog& log_;
+  const AdaptiveController* adaptive_;
+  bool has_truth_;
+  AdaptiveEstimates truth_;  // its m, I follow the payload events
+  Sensing sensing_;
+  Actuation actuation_;
+  bool ideal_sensing_;
+  Vector q_d_, v_d_, a_d_, tau_, HS_, estimates_;
+};
+
+// ClosedLoop(...).run(): runs from the plant's current state. Throws
+// std::invalid_argument for inconsistent sizes, SimulationDiverged on divergence.
 void runClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
                    const SimulationSettings& settings, SimulationLog& log,
                    const AdaptiveEstimates* truth = nullptr);

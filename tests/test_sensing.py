@@ -1,0 +1,170 @@
+"""The sensing stage (cpp/src/sim/sensing.cpp, docs/method.md §9): quantization, noise,
+velocity estimate, low-pass filter, and its input checks. Expectations are independent:
+arithmetic on the counts, sample statistics, scipy's bilinear transform."""
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from apfc import _core
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA
+
+DT = 1e-3
+
+
+def settings(**fields) -> _core.SensingSettings:
+    s = _core.SensingSettings()
+    for name, value in fields.items():
+        setattr(s, name, value)
+    return s
+
+
+def measure_all(sensing, q, v):
+    """Measures each row of q, v in turn; returns the measured (q, v) rows."""
+    out_q, out_v = [], []
+    for qk, vk in zip(q, v):
+        mq, mv = sensing.measure(qk, vk)
+        out_q.append(np.array(mq))
+        out_v.append(np.array(mv))
+    return np.array(out_q), np.array(out_v)
+
+
+def test_quantization_error_is_at_most_half_a_count_and_q_is_whole_counts():
+    rng = np.random.default_rng(1)
+    resolution = np.array([2 * math.pi / 2**14, 2 * math.pi / 2**17 / 50, 20e-6, 1e-3])
+    sensing = _core.Sensing(settings(encoder_resolution=resolution), 4, DT)
+    q = rng.uniform(-3.0, 3.0, size=(5000, 4))
+    measured, _ = measure_all(sensing, q, np.zeros_like(q))
+    error = np.abs(measured - q)
+    assert np.all(error <= 0.5 * resolution * (1 + 1e-9) + 1e-15)
+    # both signs of error occur and the error uses the whole half-count
+    assert np.all(error.max(axis=0) > 0.45 * resolution)
+    counts = measured / resolution
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+
+
+def test_noise_sample_std_is_within_5_percent_and_the_seed_reproduces_it():
+    sigma = np.array([1e-4, 1e-3, 1e-5])
+    make = lambda seed: _core.Sensing(settings(position_noise=sigma, seed=seed), 3, DT)
+    q = np.tile([0.3, -1.0, 0.05], (20000, 1))
+    measured, _ = measure_all(make(7), q, np.zeros_like(q))
+    noise = measured - q
+    assert np.all(np.abs(noise.std(axis=0) / sigma - 1) < 0.05)
+    assert np.all(np.abs(noise.mean(axis=0)) < 4 * sigma / math.sqrt(len(q)))
+    # uncorrelated between joints and in time
+    assert abs(np.corrcoef(noise[:, 0], noise[:, 1])[0, 1]) < 0.03
+    assert abs(np.corrcoef(noise[1:, 0], noise[:-1, 0])[0, 1]) < 0.03
+    again, _ = measure_all(make(7), q, np.zeros_like(q))
+    other, _ = measure_all(make(8), q, np.zeros_like(q))
+    assert np.array_equal(again, measured)
+    assert not np.array_equal(other, measured)
+
+
+def test_reset_restarts_the_noise_sequence():
+    sensing = _core.Sensing(settings(position_noise=np.array([1e-3])), 1, DT)
+    first = [float(sensing.measure(np.zeros(1), np.zeros(1))[0][0]) for _ in range(5)]
+    sensing.reset()
+    second = [float(sensing.measure(np.zeros(1), np.zeros(1))[0][0]) for _ in range(5)]
+    assert first == second
+
+
+def test_difference_velocity_is_the_backward_difference_of_the_measured_q():
+    rng = np.random.default_rng(2)
+    resolution = np.array([1e-3, 2e-4])
+    sensing = _core.Sensing(settings(encoder_resolution=resolution,
+                                     velocity=_core.VelocityEstimate.difference), 2, DT)
+    q = np.cumsum(rng.normal(0, 2e-3, size=(300, 2)), axis=0)
+    measured_q, measured_v = measure_all(sensing, q, np.full_like(q, 99.0))
+    assert np.all(measured_v[0] == 0.0)  # the first sample: at rest
+    np.testing.assert_allclose(measured_v[1:], np.diff(measured_q, axis=0) / DT, rtol=1e-12,
+                               atol=1e-9)
+
+
+def test_filter_is_scipys_prewarped_bilinear_first_order_low_pass():
+    cutoff = np.array([200.0, 50.0])
+    sensing = _core.Sensing(settings(velocity_filter=cutoff), 2, DT)
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(400, 2))
+    _, filtered = measure_all(sensing, np.zeros_like(v), v)
+    fs = 1 / DT
+    for j, fc in enumerate(cutoff):
+        wa = 2 * fs * math.tan(math.pi * fc / fs)  # prewarped analog cutoff
+        b, a = signal.bilinear([wa], [1.0, wa], fs)
+        # primed at its input: the state of a constant input v[0] held since t = -inf
+        zi = signal.lfilter_zi(b, a) * v[0, j]
+        expected, _ = signal.lfilter(b, a, v[:, j], zi=zi)
+        np.testing.assert_allclose(filtered[:, j], expected, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("cutoff", [20.0, 200.0, 400.0])
+def test_filter_gain_at_the_cutoff_is_minus_3_dB_within_5_percent(cutoff):
+    sensing = _core.Sensing(settings(velocity_filter=np.array([cutoff])), 1, DT)
+    t = np.arange(20000) * DT
+    v = np.sin(2 * np.pi * cutoff * t)[:, None]
+    _, filtered = measure_all(sensing, np.zeros_like(v), v)
+    tail = slice(len(t) // 2, None)  # steady state
+    basis = np.column_stack([np.sin(2 * np.pi * cutoff * t[tail]), np.cos(2 * np.pi * cutoff * t[tail])])
+    coefficients, *_ = np.linalg.lstsq(basis, filtered[tail, 0], rcond=None)
+    gain = np.hypot(*coefficients)
+    assert abs(gain / 10 ** (-3 / 20) - 1) < 0.05
+    assert 20 * math.log10(gain) == pytest.approx(-3.0, abs=0.15)
+
+
+def test_ideal_settings_pass_the_state_through_unchanged():
+    sensing = _core.Sensing(_core.SensingSettings(), 3, DT)
+    assert _core.SensingSettings().ideal
+    q, v = np.array([0.1, -0.2, 1e-17]), np.array([3.0, -4.0, 5e-300])
+    mq, mv = sensing.measure(q, v)
+    assert np.array_equal(mq, q) and np.array_equal(mv, v)
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("encoder_resolution", np.array([-1e-3, 1e-3]), r"sensing\.encoder_resolution\[0\].*>= 0"),
+    ("position_noise", np.array([0.0, np.nan]), r"sensing\.position_noise\[1\]"),
+    ("velocity_filter", np.array([500.0, 10.0]), r"sensing\.velocity_filter\[0\].*Nyquist"),
+    ("velocity_filter", np.array([10.0, 900.0]), r"sensing\.velocity_filter\[1\].*Nyquist"),
+    ("encoder_resolution", np.array([1e-3, 1e-3, 1e-3]), r"sensing\.encoder_resolution.*one per joint"),
+    ("delay", -1, r"sensing\.delay"),
+])
+def test_bad_sensing_settings_raise_a_value_error_naming_the_field(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        _core.Sensing(settings(**{field: value}), 2, DT)
+
+
+def paper_document():
+    return tomllib.loads(PAPER_SCARA.read_text())
+
+
+@pytest.mark.parametrize("table, match", [
+    ({"encoder_resolution": -1e-4}, r"sensing.*encoder_resolution\[0\].*>= 0"),
+    ({"encoder_resolution": [1e-4, 1e-4, -1e-6, 1e-4]}, r"sensing.*encoder_resolution\[2\]"),
+    ({"velocity_filter": 500.0}, r"sensing.*velocity_filter\[0\].*Nyquist"),
+    ({"velocity_filter": [100.0, 100.0]}, r"sensing\.velocity_filter.*4 numbers"),
+    ({"velocity": "kalman"}, r"sensing\.velocity"),
+    ({"delay": 1.5}, r"sensing\.delay"),
+    ({"delay": -2}, r"sensing.*delay"),
+    ({"seed": -1}, r"sensing\.seed"),
+    ({"resolution": 1e-4}, r"sensing\.resolution.*Extra inputs"),
+    ({"position_noise": "1e-4"}, r"sensing\.position_noise"),
+])
+def test_a_bad_sensing_table_is_a_value_error_naming_the_field(table, match):
+    document = paper_document()
+    document["sensing"] = table
+    with pytest.raises(ValueError, match=match):
+        Scenario.from_dict(document)
+
+
+def test_the_scenario_table_reaches_the_core_settings():
+    document = paper_document()
+    document["sensing"] = {"encoder_resolution": [1e-4, 2e-4, 1e-6, 3e-4], "position_noise": 1e-5,
+                           "seed": 11, "velocity": "difference", "velocity_filter": 150.0,
+                           "delay": 2}
+    s = Scenario.from_dict(document).build().sensing
+    assert list(s.encoder_resolution) == [1e-4, 2e-4, 1e-6, 3e-4]
+    assert list(s.position_noise) == [1e-5] * 4 and list(s.velocity_filter) == [150.0] * 4
+    assert (s.seed, s.velocity, s.delay) == (11, _core.VelocityEstimate.difference, 2)
+    assert not s.ideal

@@ -1,0 +1,89 @@
+"""E_A of the four controllers under ideal, "good" and "coarse" sensing (docs/method.md §9)
+on the SCARA (paper_scara.toml) and the Panda (panda.toml), and on pick_and_place.toml,
+written as JSON so that the docs can be generated from it. Divergences are results too:
+they are recorded with their time and joint.
+
+    python tools/sensing_study.py --json out/sensing.json [--markdown out/sensing.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from apfc import scenarios
+from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+
+CASES = [  # (scenario file, sensing preset or None)
+    *((scenarios.PAPER_SCARA, preset) for preset in (None, "good", "coarse")),
+    *((scenarios.PANDA, preset) for preset in (None, "good", "coarse")),
+    (scenarios.PICK_AND_PLACE, None),
+    (scenarios.PICK_AND_PLACE, "good"),
+    (scenarios.PICK_AND_PLACE, "coarse"),
+]
+
+
+def total_variation(t: np.ndarray, tau: np.ndarray) -> float:
+    """sum_i int |dtau_i/dt| dt of the commanded torque (N m/s summed over joints, mixed units)."""
+    return float(np.abs(np.diff(tau, axis=0)).sum() / (t[-1] - t[0]))
+
+
+def run_case(path: Path, preset: str | None, controller: str) -> dict:
+    scenario = scenarios.with_sensing(path, preset)
+    row = {"scenario": path.stem, "sensing": preset or "ideal", "controller": controller}
+    try:
+        result = simulate(scenario, controller)
+    except SimulationDiverged as error:
+        row.update(diverged=True, time=error.time, joint=int(error.joint), message=str(error))
+        return row
+    row.update(diverged=False, E_A=result.metrics["E_A"],
+               torque_variation=total_variation(result.t, result.tau))
+    if "events" in result.metrics:
+        row["events"] = result.metrics["events"]
+    return row
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = ["| scenario | sensing | " + " | ".join(CONTROLLERS) + " |",
+             "|---|---|" + "---|" * len(CONTROLLERS)]
+    keys = sorted({(r["scenario"], r["sensing"]) for r in rows},
+                  key=lambda k: [(r["scenario"], r["sensing"]) for r in rows].index(k))
+    for scenario, sensing in keys:
+        cells = []
+        for controller in CONTROLLERS:
+            r = next(r for r in rows if (r["scenario"], r["sensing"], r["controller"]) ==
+                     (scenario, sensing, controller))
+            cells.append(f"diverged at {r['time']:.3g} s (joint {r['joint'] + 1})" if r["diverged"]
+                         else f"{r['E_A']:.3e}")
+        lines.append(f"| {scenario} | {sensing} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, required=True, help="where to write the results")
+    parser.add_argument("--markdown", type=Path, default=None, help="also write a markdown table")
+    args = parser.parse_args(argv)
+    rows = []
+    for path, preset in CASES:
+        for controller in CONTROLLERS:
+            rows.append(run_case(path, preset, controller))
+            r = rows[-1]
+            print(f"{r['scenario']:>16} {r['sensing']:>6} {controller:>16}: "
+                  + (f"diverged at t = {r['time']:.4g} s" if r["diverged"] else f"E_A = {r['E_A']:.4e}"),
+                  file=sys.stderr)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"presets": scenarios.SENSING_PRESETS, "runs": rows}, indent=2))
+    table = markdown(rows)
+    if args.markdown:
+        args.markdown.write_text(table + "\n")
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
