@@ -121,21 +121,20 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
     adaptive = controller.startswith("adaptive")
     truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
-    if plant == "mujoco" and not issubclass(_mujoco_plant_type(), _core.Plant):
-        log = _run_python_mujoco(experiment, law, friction, truth if adaptive else None)
-    else:
-        if plant == "mujoco":
-            plant_model = _mujoco_plant_type()(robot, payload.mass, payload.inertia, friction,
+    if plant == "mujoco":
+        from apfc import mujoco_plant
+
+        plant_model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
                                                timing.plant_step)
-        else:
-            plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
-                                               friction, timing.plant_step)
-        plant_model.reset(reference.q[0], np.zeros(robot.nv))
-        log = _core.run_closed_loop(
-            plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
-            timing.substeps, RUNAWAY_SPEED, truth if adaptive else None,
-            sensing=experiment.sensing, actuation=experiment.actuation,
-            payload_events=list(experiment.payload_events))
+    else:
+        plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
+                                           friction, timing.plant_step)
+    plant_model.reset(reference.q[0], np.zeros(robot.nv))
+    log = _core.run_closed_loop(
+        plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
+        timing.substeps, RUNAWAY_SPEED, truth if adaptive else None,
+        sensing=experiment.sensing, actuation=experiment.actuation,
+        payload_events=list(experiment.payload_events))
 
     result = Result(
         scenario=experiment.name, controller=controller, plant=plant,
@@ -176,29 +175,3 @@ def run_metrics(experiment: Experiment, result: Result) -> dict:
         metrics["events"] = event_metrics(
             result.t, result.q, result.q_d, [e.time for e in experiment.payload_events], band)
     return metrics
-
-
-def _mujoco_plant_type():
-    from apfc import mujoco_plant  # optional: needs the mujoco extra
-
-    return mujoco_plant.MujocoPlant
-
-
-def _run_python_mujoco(experiment: Experiment, law, friction, truth) -> dict:
-    from apfc import mujoco_plant  # optional: needs the mujoco extra
-
-    if (experiment.scenario.sensing is not None or experiment.scenario.actuation is not None
-            or experiment.payload_events):
-        raise ValueError("the Python MuJoCo loop has no sensing, actuation or payload events; "
-                         "use plant = 'pinocchio'")
-    if np.any(experiment.robot.armature != 0.0):
-        raise ValueError("the Python MuJoCo plant models no rotor inertia: set robot.armature = 0 "
-                         "or use plant = 'pinocchio'")
-    robot, payload, timing, reference = (experiment.robot, experiment.payload, experiment.timing,
-                                         experiment.reference)
-    plant_model = mujoco_plant.MujocoPlant(robot, payload.mass, payload.inertia, friction,
-                                           timing.plant_step)
-    plant_model.reset(reference.q[0], np.zeros(robot.nv))
-    return mujoco_plant.run_closed_loop(
-        plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
-        timing.substeps, RUNAWAY_SPEED, truth)
