@@ -1,9 +1,8 @@
 """Running an experiment: `simulate(experiment, controller, plant)` builds the controller
 in the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
 the metrics. The loop (sensing, actuation, payload events, divergence checks, logs) is
-the C++ one (`_core.run_closed_loop`, GIL released), for any C++ plant. The "mujoco"
-plant of apfc.mujoco_plant still has its own Python loop, which knows no sensing,
-actuation or payload events."""
+the C++ one (`_core.run_closed_loop`, GIL released), for either C++ plant: Pinocchio's, or
+MuJoCo's (`_core.MujocoPlant` on MuJoCo's C API, built by apfc.mujoco_plant)."""
 
 from __future__ import annotations
 
