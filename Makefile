@@ -40,14 +40,22 @@ plot-friction: $(STAMP)
 
 install: $(STAMP)
 
+# Each stage says what it does and how long it takes: pip is quiet (-q), and the first
+# build of the C++ core is a minute or more of silence otherwise.
 $(BIN)/python:
+	@echo "apfc: creating the virtual environment $(VENV) (a few seconds)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): $(CORE_SOURCES) | $(BIN)/python
+	@echo "apfc: installing the build requirements into $(VENV) (under a minute)"
 	$(BIN)/python tools/build_requires.py build/requirements-build.txt
 	$(BIN)/python -m pip install -q -r build/requirements-build.txt
-	$(BIN)/python -m pip install -q --no-build-isolation -e ".[test,mujoco]"
+	@echo "apfc: compiling the C++ core and installing apfc: about 1-2 min on 2 cores the first"
+	@echo "      time (longer if the machine is busy), seconds after a small C++ change"
+	@start=$$(date +%s); \
+	  $(BIN)/python -m pip install -q --no-build-isolation -e ".[test,mujoco]" && \
+	  echo "apfc: core built and installed in $$(( $$(date +%s) - start )) s"
 	touch $@
 
 clean:

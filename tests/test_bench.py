@@ -1,4 +1,4 @@
-"""`apfc bench` runs and writes its figures (tiny repeat counts: no time is asserted)."""
+"""`apfc bench` runs and writes its numbers (tiny repeat counts: no time is asserted)."""
 
 import json
 import math
@@ -8,6 +8,8 @@ import pytest
 
 from apfc import _core, bench, trajectory
 from apfc.cli import main
+
+import trajectory_reference
 
 
 def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
@@ -37,14 +39,16 @@ def test_bench_rejects_bad_counts(capsys):
     assert "--repeats" in capsys.readouterr().err
 
 
-def test_cpp_back_and_forth_is_the_python_profile():
-    """examples/cpp and tests/cpp use the C++ port of the reference: bit for bit the same."""
+def test_back_and_forth_is_the_closed_form_profile():
+    """apfc.trajectory.back_and_forth (the C++ apfc::backAndForth, which examples/cpp and
+    tests/cpp use too) is bit for bit the closed form of an independent numpy version."""
     for fraction in (0.1, 0.25, 0.5):
         start, amplitude = np.array([-0.5, 0.6, 0.05, -1.0]), np.array([1.0, -1.2, 0.1, 2.0])
-        expected = trajectory.back_and_forth(start, amplitude, 2.2, 1e-3, fraction)
-        q, v, a = _core.back_and_forth(start, amplitude, 2.2, 1e-3, fraction)
-        np.testing.assert_array_equal(q, expected.q)
-        np.testing.assert_array_equal(v, expected.v)
-        np.testing.assert_array_equal(a, expected.a)
+        t, q, v, a = trajectory_reference.back_and_forth(start, amplitude, 2.2, 1e-3, fraction)
+        got = trajectory.back_and_forth(start, amplitude, 2.2, 1e-3, fraction)
+        np.testing.assert_array_equal(got.t, t)
+        np.testing.assert_array_equal(got.q, q)
+        np.testing.assert_array_equal(got.v, v)
+        np.testing.assert_array_equal(got.a, a)
     with pytest.raises(ValueError, match="divide"):
         _core.back_and_forth(start, amplitude, 2.2, 0.3e-3)

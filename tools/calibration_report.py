@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
 from apfc.controllers import per_joint
-from apfc.reproduce import calibration
+from apfc.reproduce import calibration, run_all
 from apfc.scenario import Scenario
-from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.simulation import SimulationDiverged, simulate
 
 T_I_GRID = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, math.inf)
 
@@ -54,10 +55,19 @@ def with_integral_time(scenario: Scenario, T_i: float) -> Scenario:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario")
-    parser.add_argument("--plant", default=None, choices=("pinocchio", "mujoco"))
+    parser.add_argument("scenario", help="scenario TOML file")
+    parser.add_argument("--plant", default=None, choices=("pinocchio", "mujoco"),
+                        help="the simulated arm (default: the scenario's)")
     args = parser.parse_args(argv)
-    scenario = Scenario.from_toml(args.scenario)
+    try:
+        return report(Scenario.from_toml(args.scenario), args.plant)
+    except ValueError as error:
+        print(f"calibration_report: error: {error}", file=sys.stderr)
+        return 2
+
+
+def report(scenario: Scenario, plant: str | None) -> int:
+    """Print the report; a diverging controller is named, and the report goes on."""
     robot = scenario.robot_model()
     np.set_printoptions(precision=3, suppress=True, linewidth=120)
 
@@ -70,7 +80,9 @@ def main(argv=None) -> int:
     print(f"  mean sum Y_m^2/K_S {ym:.4g} -> gamma_m rate {a.gamma_m * ym:.3g} /s")
     print(f"  mean sum Y_I^2/K_S {yi:.4g} -> gamma_I rate {a.gamma_I * yi:.3g} /s")
 
-    results = {name: simulate(scenario, name, args.plant) for name in CONTROLLERS}
+    results, diverged = run_all(scenario, plant)
+    for name, message in diverged.items():
+        print(f"  {name}: diverged ({message})")
     c = calibration(scenario, results)
     print(f"  payload mass / links' mass       {c['payload_mass_ratio']:.3f} "
           f"({scenario.payload.mass} / {c['link_mass']:.3f} kg)")
@@ -86,7 +98,7 @@ def main(argv=None) -> int:
     limit = per_joint(pid.integral_limit, robot.nv, "integral_limit")
     for T_i in T_I_GRID:
         try:
-            result = simulate(with_integral_time(scenario, T_i), "pid", args.plant)
+            result = simulate(with_integral_time(scenario, T_i), "pid", plant)
         except SimulationDiverged as error:
             print(f"  T_i = {T_i:<5}: diverged ({error})")
             continue

@@ -2,10 +2,12 @@
 
 Implements Marton & Lantos (IFAC 2007) on Pinocchio: the payload-separated dynamics, LuGre
 friction and its piecewise-linear model, the paper's controllers and a stiff-safe plant.
-The equations are those of METHOD.md (the paper with its sign slips fixed).
+The equations are written out in docs/method.md (the paper with its slips fixed).
 """
 
-from apfc import robots
+from apfc import errors, robots
+from apfc.errors import (FrictionError, GainsError, OutputError, RobotError, ScenarioError,
+                         TrajectoryError)
 from apfc.friction import LuGre, PiecewiseLinearFriction, dynamic_bound, xi_FD, xi_FS
 from apfc.robot import PayloadTerms, Regressors, Robot
 from apfc.scenario import Scenario
@@ -14,6 +16,13 @@ from apfc.simulation import Result, SimulationDiverged, simulate
 __version__ = "0.1.0"
 
 __all__ = [
+    "FrictionError",
+    "GainsError",
+    "OutputError",
+    "RobotError",
+    "ScenarioError",
+    "TrajectoryError",
+    "errors",
     "LuGre",
     "PayloadTerms",
     "PiecewiseLinearFriction",

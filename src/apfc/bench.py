@@ -20,7 +20,7 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 
 The timed loops are in C++ (``apfc._core.bench``), with the GIL released. States cycle
 through a fixed set of samples drawn from the scenario's own reference (seeded), so the
-figures do not depend on a lucky configuration. Benchmarks are not tests: nothing here
+numbers do not depend on a lucky configuration. Benchmarks are not tests: nothing here
 asserts a time.
 """
 
@@ -49,52 +49,15 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
-# Used only where apfc.scenarios ships no Panda scenario. A Panda experiment of the
-# paper's shape: 1 kHz control, 10 plant substeps, every joint
-# out and back in 2.2 s, a 1 kg payload, LuGre friction of a few % of the effort on every
-# joint (of the order identified for the Panda by Gaz et al., RA-L 2019).
-_PANDA_BIG = {"sigma0": 1.0e4, "sigma1": 100.0, "Fc": [0.50, 0.55], "Fs": [0.75, 0.80],
-              "vs": 0.05, "Fv": [0.20, 0.22]}
-_PANDA_SMALL = {"sigma0": 3.0e3, "sigma1": 10.0, "Fc": [0.20, 0.22], "Fs": [0.30, 0.33],
-                "vs": 0.05, "Fv": [0.05, 0.055]}
-PANDA_SCENARIO = {
-    "name": "bench_panda",
-    "description": "Panda, the paper's experiment shape (apfc bench)",
-    "robot": {"name": "panda"},
-    "payload": {"mass": 1.0, "inertia": 0.005},
-    "timing": {"duration": 2.2, "control_period": 1e-3, "plant_step": 1e-4},
-    "reference": {"kind": "back_and_forth",
-                  "start": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
-                  "amplitude": [0.8, 0.5, 0.6, 0.6, 0.8, 0.6, 1.0],
-                  "accel_fraction": 0.25},
-    "friction": [{"joint": f"panda_joint{i}", **(_PANDA_BIG if i <= 4 else _PANDA_SMALL),
-                  "v_max": [1.0, 1.0]} for i in range(1, 8)],
-    "controllers": {
-        "Lambda": 25.0,
-        # The feedback is diagonal but H is not: these keep max eig(H^-1 K_S) dt near
-        # 1.2 along the reference (twice these diverge at 1 kHz).
-        "K_S": [30.0, 30.0, 15.0, 15.0, 2.0, 2.0, 0.5],
-        "pid": {"Kp": 1000.0, "Ki": 0.0, "Kd": 40.0},
-        "adaptive": {"D_FM": [0.8, 0.8, 0.8, 0.8, 0.3, 0.3, 0.3],
-                     "Phi": [0.05, 0.05, 0.1, 0.1, 0.3, 0.3, 1.2],  # 2 D_FM / K_S
-                     "gamma_m": 10.0, "gamma_I": 0.5, "Gamma_FS": 10.0, "Gamma_FD": 1.0,
-                     "v_sw": 0.05},
-    },
-}
-
-
 def scenario_for(name: str):
     """The bench's scenario for robot `name`: the shipped one (apfc.scenarios.SCENARIOS;
-    the paper's for the SCARA), else PANDA_SCENARIO for the Panda."""
+    the paper's for the SCARA)."""
     from apfc import scenarios
     from apfc.scenario import Scenario
 
     if name not in ROBOTS:
         raise ValueError(f"apfc bench knows the robots {', '.join(ROBOTS)}, not {name!r}")
-    shipped = getattr(scenarios, "SCENARIOS", {"scara": scenarios.PAPER_SCARA})
-    if name in shipped:
-        return Scenario.from_toml(shipped[name])
-    return Scenario.from_dict(PANDA_SCENARIO)
+    return Scenario.from_toml(scenarios.SCENARIOS[name])
 
 
 def _median(values) -> float:
@@ -151,7 +114,7 @@ def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float |
 
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
-    """The figures of one robot (see the module docstring)."""
+    """The numbers of one robot (see the module docstring)."""
     from apfc.simulation import build_controller, simulate
 
     run_repeats = run_repeats or max(1, min(repeats, 15))
@@ -204,7 +167,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
         run_repeats: int | None = None) -> dict:
-    """{"robots": {name: figures}, "targets": ..., "machine": ...}."""
+    """{"robots": {name: numbers}, "targets": ..., "machine": ...}."""
     document = {
         "robots": {name: bench_robot(name, repeats, iterations, run_repeats) for name in robots},
         "targets": {key: f"{op} {value:g}" for key, (op, value) in TARGETS.items()},
@@ -249,5 +212,5 @@ def write_json(document: dict, path) -> Path:
     return path
 
 
-__all__ = ["KEYS", "PANDA_SCENARIO", "ROBOTS", "TARGETS", "bench_robot", "format_table", "run",
+__all__ = ["KEYS", "ROBOTS", "TARGETS", "bench_robot", "format_table", "run",
            "scenario_for", "write_json"]

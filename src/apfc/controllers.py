@@ -1,4 +1,4 @@
-"""The paper's three controllers (METHOD §5-§7), built in the C++ core.
+"""The paper's three controllers (docs/method.md §5-§7), built in the C++ core.
 
 Each factory checks its gains, broadcasts a number to every joint, and returns a C++
 controller with `step(t, q, v, q_d, v_d, a_d) -> (tau, status)`, `reset()` and `S`.
@@ -13,6 +13,19 @@ from apfc import _core
 from apfc.robot import Robot
 
 ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
+# How results name each controller, in tables and figures alike.
+LABELS = {
+    "pid": "PID",
+    "model_based": "model-based",
+    "adaptive": "adaptive (paper)",
+    "adaptive_robust": "adaptive (robust)",
+}
+
+
+def label(name: str) -> str:
+    return LABELS.get(name, name)
+
+
 FRICTION_VELOCITIES = {
     "measured": _core.FrictionVelocity.measured,
     "desired": _core.FrictionVelocity.desired,

@@ -1,5 +1,9 @@
 """Figures in the paper's style. Each function takes data and returns a matplotlib Figure;
-saving is the caller's (see `save`)."""
+saving is the caller's (see `save`).
+
+In every figure the colour is the controller and the line style is the joint (seven
+distinct styles, for the Panda's seven joints); every y axis carries the unit of its
+joint's type (rad or m, N·m or N); legends sit outside the axes, so they cover no data."""
 
 from __future__ import annotations
 
@@ -11,7 +15,11 @@ matplotlib.use("Agg")  # figures are written to files; no display is assumed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from matplotlib.lines import Line2D  # noqa: E402
+
+from apfc.controllers import label  # noqa: E402
 from apfc.friction import PiecewiseLinearFriction  # noqa: E402
+from apfc.units import REVOLUTE, JointUnits  # noqa: E402
 
 
 def friction_linearization(model: PiecewiseLinearFriction, joint: str, unit: str = "N·m",
@@ -102,64 +110,178 @@ def save(figure, out: Path, formats=("png", "svg")) -> list[Path]:
     return written
 
 
-_COLORS = {"pid": "tab:gray", "model_based": "tab:orange", "adaptive": "tab:blue",
-           "adaptive_robust": "tab:green"}
-_NAMES = {"pid": "PID", "model_based": "model-based", "adaptive": "adaptive (paper)",
-          "adaptive_robust": "adaptive (robust)"}
+CONTROLLER_COLORS = {"pid": "tab:gray", "model_based": "tab:orange", "adaptive": "tab:blue",
+                     "adaptive_robust": "tab:green"}
+# One line style per joint, told apart for the seven joints of a Panda.
+JOINT_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2, 1, 2)))
 
 
-def tracking_errors(results: dict):
+def color(name: str) -> str:
+    return CONTROLLER_COLORS.get(name, "tab:purple")
+
+
+def joint_style(i: int):
+    return JOINT_STYLES[i % len(JOINT_STYLES)]
+
+
+def _units(units, n: int) -> list[JointUnits]:
+    return list(units) if units is not None else [REVOLUTE] * n
+
+
+def _controller_legend(figure, names, diverged=None, extra=()):
+    """One legend for the figure, above the panels: a colour per controller, and a
+    note per diverged controller (its run is not drawn)."""
+    handles = [Line2D([], [], color=color(name), lw=2, label=label(name)) for name in names]
+    for name, message in (diverged or {}).items():
+        handles.append(Line2D([], [], color=color(name), lw=2, ls=":",
+                              label=f"{label(name)}: DIVERGED, not drawn ({message})"))
+    handles += list(extra)
+    figure.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), 4),
+                  fontsize=8, frameon=False)
+
+
+def tracking_errors(results: dict, units=None, diverged: dict | None = None):
     """Fig. 2 in the paper's spirit: the position error |e_i| = |q_i - q_d,i| of each joint
-    under each controller, on a log scale so that errors differing tenfold stay readable."""
+    under each controller, on a log scale so that errors differing tenfold stay readable.
+    Each panel's legend (outside, on the right) gives E_A,i per controller."""
     first = next(iter(results.values()))
     n = len(first.joint_names)
-    figure, axes = plt.subplots(n, 1, figsize=(9, 2.1 * n), sharex=True, constrained_layout=True)
+    units = _units(units, n)
+    figure, axes = plt.subplots(n, 1, figsize=(10, 1.9 * n + 0.8), sharex=True,
+                                layout="constrained")
     for i, ax in enumerate(np.atleast_1d(axes)):
         for name, result in results.items():
-            ax.semilogy(result.t[1:], np.abs(result.e[1:, i]), color=_COLORS.get(name), lw=1.1,
-                        label=f"{_NAMES.get(name, name)}: E_A,i = "
-                              f"{result.metrics['per_joint']['E_A'][i]:.2e}")
-        ax.set_ylabel(f"|e| {first.joint_names[i]}")
+            ax.semilogy(result.t[1:], np.abs(result.e[1:, i]), color=color(name),
+                        ls=joint_style(i), lw=1.1,
+                        label=f"{label(name)}: {result.metrics['per_joint']['E_A'][i]:.2e}")
+        ax.set_ylabel(f"|e| [{units[i].position}]")
+        ax.set_title(f"{first.joint_names[i]}", fontsize=9, loc="left")
         ax.set_ylim(bottom=1e-7)
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="lower right", ncol=2)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False,
+                  title=f"E_A,i [{units[i].position}]", title_fontsize=7)
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    _controller_legend(figure, list(results), diverged)
     figure.suptitle(f"{first.scenario}: position tracking error per joint "
-                    "(rad; m for prismatic joints)")
+                    f"(line style = joint, colour = controller)", fontsize=10)
     return figure
 
 
-def estimates(results: dict, cruise_speeds=None):
+def _peak_speeds(result) -> np.ndarray:
+    """Per joint, the largest speed reached in each direction: (n, 2) as (+, -) magnitudes."""
+    return np.stack([np.clip(result.v, 0, None).max(axis=0),
+                     np.clip(-result.v, 0, None).max(axis=0)], axis=1)
+
+
+def estimates(results: dict, cruise_speeds=None, diverged: dict | None = None):
     """The adapted payload mass m^ and inertia I^ over time for each adaptive run, with
-    the true values dashed; and, per joint, the adapted static friction at the cruise
-    speed, theta^_FS . xi_FS(v_c), divided by the true static friction tau_FS(v_c)."""
+    the true values dashed; and, per joint, the adapted static friction at the peak speed
+    of each direction, theta^_FS . xi_FS(+-v_c), over the true tau_FS(+-v_c).
+
+    The ratio is drawn for both directions, because the adaptation can move a joint's
+    two sides apart: on the SCARA's vertical joint 3 the constant terms of theta^_FS take
+    up the gravity of the payload while m^ is still small (one side above 1, the other
+    below, even below 0), and give it back as m^ converges."""
     from apfc.friction import xi_FS
 
     first = next(iter(results.values()))
     n = len(first.joint_names)
-    figure, axes = plt.subplots(1, 3, figsize=(14, 3.8), constrained_layout=True)
+    figure, axes = plt.subplots(1, 4, figsize=(16, 4.2), layout="constrained")
     truth = first.truth
     for name, result in results.items():
         history = result.estimate_history()
-        color = _COLORS.get(name)
-        axes[0].plot(result.t, history["m"], color=color, label=_NAMES.get(name, name))
-        axes[1].plot(result.t, history["I"], color=color, label=_NAMES.get(name, name))
-        speeds = np.abs(result.v).max(axis=0) if cruise_speeds is None else cruise_speeds
+        axes[0].plot(result.t, history["m"], color=color(name))
+        axes[1].plot(result.t, history["I"], color=color(name))
+        speeds = _peak_speeds(result) if cruise_speeds is None else np.asarray(cruise_speeds)
         for i in range(n):
-            xi = xi_FS(speeds[i], (result.v_sw[i][0], result.v_sw[i][1]))
-            true_value = np.dot(truth["theta_FS"][i], xi)
-            ratio = history["theta_FS"][:, i, :] @ xi / true_value
-            axes[2].plot(result.t, ratio, color=color, ls=("-", "--", "-.", ":")[i % 4], lw=1.0,
-                         label=f"{first.joint_names[i]}" if name == next(iter(results)) else None)
-    axes[0].axhline(truth["m"], color="black", ls="--", label="true")
-    axes[1].axhline(truth["I"], color="black", ls="--", label="true")
-    axes[2].axhline(1.0, color="black", ls="--", lw=0.8)
-    axes[0].set_title(r"payload mass $\hat m$ [kg]")
-    axes[1].set_title(r"payload inertia $\hat I$ [kg m$^2$]")
-    axes[2].set_title(r"static friction at peak speed: estimate / true")
+            v_sw = (result.v_sw[i][0], result.v_sw[i][1])
+            for axis, sign, column in ((axes[2], +1.0, 0), (axes[3], -1.0, 1)):
+                speed = speeds[i, column] if speeds.ndim == 2 else speeds[i]
+                if speed <= 0:
+                    continue
+                xi = xi_FS(sign * speed, v_sw)
+                true_value = np.dot(truth["theta_FS"][i], xi)
+                axis.plot(result.t, history["theta_FS"][:, i, :] @ xi / true_value,
+                          color=color(name), ls=joint_style(i), lw=1.0)
+    axes[0].axhline(truth["m"], color="black", ls="--", lw=0.8)
+    axes[1].axhline(truth["I"], color="black", ls="--", lw=0.8)
+    for ax in axes[2:]:
+        ax.axhline(1.0, color="black", ls="--", lw=0.8)
+        ax.axhline(0.0, color="black", lw=0.4)
+    axes[0].set_title(r"payload mass $\hat m$", fontsize=9)
+    axes[0].set_ylabel("kg")
+    axes[1].set_title(r"payload inertia $\hat I$", fontsize=9)
+    axes[1].set_ylabel(r"kg m$^2$")
+    axes[2].set_title(r"static friction at $+v_{peak}$: estimate / true", fontsize=9)
+    axes[3].set_title(r"static friction at $-v_{peak}$: estimate / true", fontsize=9)
+    for ax in axes[2:]:
+        ax.set_ylabel("ratio [1]")
     for ax in axes:
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
-    for ax in axes:
-        ax.legend(fontsize=8)
+    joints = [Line2D([], [], color="black", ls=joint_style(i), lw=1.0,
+                     label=first.joint_names[i]) for i in range(n)]
+    truth_line = [Line2D([], [], color="black", ls="--", lw=0.8, label="true value")]
+    _controller_legend(figure, list(results), diverged, extra=truth_line)
+    axes[3].legend(handles=joints, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                   frameon=False, title="joint", title_fontsize=7)
+    return figure
+
+
+def sliding_variable(results: dict, scenario, units=None):
+    """S_i = e_i' + lambda_i e_i of each adaptive run against its boundary layer +-Phi_i
+    (docs/method.md §5-§6): (17) drives |S_i| inside the band. A symmetric log scale,
+    linear inside the band, shows the transient and the band together."""
+    from apfc.controllers import per_joint
+
+    first = next(iter(results.values()))
+    n = len(first.joint_names)
+    units = _units(units, n)
+    Phi = per_joint(scenario.controllers.adaptive.Phi, n, "Phi")
+    figure, axes = plt.subplots(n, 1, figsize=(10, 1.8 * n + 0.8), sharex=True,
+                                layout="constrained")
+    for i, ax in enumerate(np.atleast_1d(axes)):
+        ax.axhspan(-Phi[i], Phi[i], color="gold", alpha=0.35, lw=0)
+        for name, result in results.items():
+            ax.plot(result.t, result.S[:, i], color=color(name), ls=joint_style(i), lw=1.0)
+        ax.set_yscale("symlog", linthresh=Phi[i])
+        ax.set_ylabel(f"S [{units[i].velocity}]")
+        ax.set_title(f"{first.joint_names[i]}: $\\Phi$ = {Phi[i]:g} {units[i].velocity}",
+                     fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    band = [plt.Rectangle((0, 0), 1, 1, color="gold", alpha=0.35, label=r"$\pm\Phi$")]
+    _controller_legend(figure, list(results), extra=band)
+    figure.suptitle(f"{first.scenario}: the sliding variable S against its boundary layer "
+                    "(symmetric log scale, linear inside the band)", fontsize=10)
+    return figure
+
+
+def dynamic_friction_estimates(results: dict, units=None):
+    """The adapted bound on the dynamic friction (6), theta^_FD,i = (a^_D, b^_D), over time
+    for each adaptive run. Under the paper's law (18) both only grow (|S| > 0 always);
+    the robust variant freezes them inside the boundary layer."""
+    first = next(iter(results.values()))
+    n = len(first.joint_names)
+    units = _units(units, n)
+    figure, axes = plt.subplots(n, 2, figsize=(11, 1.7 * n + 0.8), sharex=True,
+                                layout="constrained", squeeze=False)
+    for name, result in results.items():
+        history = result.estimate_history()
+        for i in range(n):
+            for k in range(2):
+                axes[i, k].plot(result.t, history["theta_FD"][:, i, k], color=color(name),
+                                ls=joint_style(i), lw=1.0)
+    for i in range(n):
+        u = units[i]
+        axes[i, 0].set_ylabel(f"$\\hat a_D$ [{u.effort}]")
+        axes[i, 1].set_ylabel(f"$\\hat b_D$ [{u.effort} s/{u.position}]")
+        axes[i, 0].set_title(first.joint_names[i], fontsize=9, loc="left")
+        for k in range(2):
+            axes[i, k].grid(alpha=0.3)
+    for k in range(2):
+        axes[-1, k].set_xlabel("t [s]")
+    _controller_legend(figure, list(results))
+    figure.suptitle(f"{first.scenario}: the adapted dynamic-friction bound "
+                    r"$\hat\theta_{FD}$ = ($\hat a_D$, $\hat b_D$), (6) and (18)", fontsize=10)
     return figure

@@ -1,8 +1,10 @@
-"""`apfc reproduce`: the paper's experiment (METHOD §8), its table and figures.
+"""`apfc reproduce`: the paper's experiment (docs/method.md §8), its table and figures.
 
 Runs PID, model-based, adaptive ("paper") and adaptive ("robust") on a scenario, prints
-E_A with the ratios to PID and to the model-based controller beside the paper's, and the
-calibration figures (payload / links, friction share of the effort)."""
+E_A with the ratios to PID and to the model-based controller (beside the paper's, for the
+paper's scenario), and the calibration figures (payload / links, friction share of the
+effort). A controller whose run diverges does not stop the others: it is marked diverged
+in the table, the JSON and the figures."""
 
 from __future__ import annotations
 
@@ -11,17 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
+from apfc.controllers import label
 from apfc.scenario import Scenario
-from apfc.simulation import CONTROLLERS, Result, simulate
+from apfc.simulation import CONTROLLERS, Result, SimulationDiverged, simulate
+from apfc.units import joint_units
 
-# Márton & Lantos (2007), section 4 (METHOD §8). E_A as printed, "[mm]".
+# Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
 PAPER_E_A = {"pid": 13e-4, "model_based": 9.65e-4, "adaptive": 5.34e-4}
-LABELS = {
-    "pid": "PID",
-    "model_based": "model-based",
-    "adaptive": "adaptive (paper)",
-    "adaptive_robust": "adaptive (robust)",
-}
+# The scenario whose table shows the paper's columns: the paper's own experiment.
+PAPER_SCENARIO = "paper_scara"
 
 
 def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
@@ -29,15 +29,16 @@ def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
 
     The links' inertia is the sum over moving links of their mean principal moment of
     inertia about their own centre of mass (trace/3), the measure comparable with the
-    payload's isotropic I. The friction share is that of the adaptive run."""
+    payload's isotropic I. The friction share is that of the adaptive run (or of the
+    first run that finished, if the adaptive one diverged; None if every run did)."""
     model = scenario.robot_model().pinocchio_model()
     link_mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
     link_inertia = sum(np.trace(model.inertias[i].inertia) / 3 for i in range(1, model.njoints))
-    reference_run = results.get("adaptive") or next(iter(results.values()))
+    reference_run = results.get("adaptive") or next(iter(results.values()), None)
     return {
         "payload_mass_ratio": scenario.payload.mass / link_mass,
         "payload_inertia_ratio": scenario.payload.inertia / link_inertia,
-        "friction_share": reference_run.metrics["friction_share"],
+        "friction_share": reference_run.metrics["friction_share"] if reference_run else None,
         "friction_share_by_controller": {
             name: result.metrics["friction_share"] for name, result in results.items()},
         "link_mass": link_mass,
@@ -45,20 +46,42 @@ def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
     }
 
 
-def run_all(scenario: Scenario, plant: str | None = None) -> dict[str, Result]:
-    """Every controller on `plant` (None: the scenario's)."""
-    return {name: simulate(scenario, name, plant) for name in CONTROLLERS}
+def run_all(scenario: Scenario, plant: str | None = None,
+            controllers=CONTROLLERS) -> tuple[dict[str, Result], dict[str, str]]:
+    """Every controller on `plant` (None: the scenario's). Returns the finished runs and,
+    for each controller that diverged, the divergence message (time and joint)."""
+    results, diverged = {}, {}
+    for name in controllers:
+        try:
+            results[name] = simulate(scenario, name, plant)
+        except SimulationDiverged as error:
+            diverged[name] = str(error)
+    return results, diverged
 
 
-def summary(scenario: Scenario, results: dict[str, Result]) -> dict:
-    """The JSON document: controllers.<name>.E_A, calibration, paper."""
+def _ratio(value, reference):
+    return None if value is None or reference is None else value / reference
+
+
+def summary(scenario: Scenario, results: dict[str, Result],
+            diverged: dict[str, str] | None = None, plant: str | None = None) -> dict:
+    """The JSON document: controllers.<name> (E_A, ratios, ...; or diverged and its
+    message), calibration, the joints' units, and the paper's numbers."""
+    diverged = diverged or {}
     E = {name: result.metrics["E_A"] for name, result in results.items()}
     controllers = {}
-    for name, result in results.items():
+    for name in [c for c in CONTROLLERS if c in results or c in diverged] + \
+            [c for c in results if c not in CONTROLLERS]:
+        if name in diverged:
+            controllers[name] = {"diverged": True, "message": diverged[name], "E_A": None,
+                                 "ratio_to_pid": None, "ratio_to_model_based": None}
+            continue
+        result = results[name]
         controllers[name] = {
+            "diverged": False,
             "E_A": E[name],
-            "ratio_to_pid": E[name] / E["pid"],
-            "ratio_to_model_based": E[name] / E["model_based"],
+            "ratio_to_pid": _ratio(E[name], E.get("pid")),
+            "ratio_to_model_based": _ratio(E[name], E.get("model_based")),
             "rms_error": result.metrics["rms_error"],
             "max_error": result.metrics["max_error"],
             "per_joint_E_A": result.metrics["per_joint"]["E_A"],
@@ -68,14 +91,19 @@ def summary(scenario: Scenario, results: dict[str, Result]) -> dict:
             final = result.metrics["final_estimates"]
             controllers[name]["final_estimates"] = {
                 key: final[key] for key in ("m", "I", "m_true", "I_true")}
+    robot = scenario.robot_model()
     paper = dict(PAPER_E_A)
     return {
         "scenario": scenario.name,
-        "plant": next(iter(results.values())).plant,
+        "plant": plant or scenario.plant,
+        "joint_names": list(robot.joint_names),
+        "joint_units": [unit.position for unit in joint_units(robot)],
+        "is_paper_scenario": scenario.name == PAPER_SCENARIO,
         "controllers": controllers,
         "calibration": calibration(scenario, results),
         "paper": {
             **paper,
+            "unit_as_printed": "mm",
             "ratios": {
                 "adaptive_to_pid": paper["adaptive"] / paper["pid"],
                 "adaptive_to_model_based": paper["adaptive"] / paper["model_based"],
@@ -85,50 +113,102 @@ def summary(scenario: Scenario, results: dict[str, Result]) -> dict:
     }
 
 
+def _number(value, width: int, spec: str) -> str:
+    return f"{'-':>{width}}" if value is None else f"{value:>{width}{spec}}"
+
+
+def _unit_sentence(document: dict) -> str:
+    """Which joints are in rad and which in m, e.g. "joints 1, 2, 4 in rad, joint 3 in m"."""
+    units = document.get("joint_units") or []
+    if not units:
+        return "the joints' units"
+    parts = []
+    for unit in ("rad", "m"):
+        numbers = [str(i + 1) for i, u in enumerate(units) if u == unit]
+        if numbers:
+            parts.append(f"joint{'s' if len(numbers) > 1 else ''} {', '.join(numbers)} in {unit}")
+    return ", ".join(parts)
+
+
 def format_table(document: dict) -> str:
-    rows = [f"Scenario {document['scenario']} on the {document['plant']} plant "
-            "(E_A = 1/(nT) int sum_i |q_i - q_d,i| dt; rad and m mixed, as in the paper)", ""]
-    header = (f"{'controller':<20}{'E_A':>11}{'/ PID':>8}{'/ model':>9}   "
-              f"{'paper E_A':>10}{'/ PID':>7}{'/ model':>9}")
+    """The table: one number format (E_A in %.3e, ratios in %.2f), the paper's columns
+    only for the paper's scenario, each unit said as it is."""
+    with_paper = document.get("is_paper_scenario", document["scenario"] == PAPER_SCENARIO)
+    units = document.get("joint_units") or []
+    rows = [f"Scenario {document['scenario']} on the {document['plant']} plant",
+            "E_A = 1/(nT) int sum_i |q_i - q_d,i| dt, summed over joints in their own units "
+            f"({_unit_sentence(document)}; E_A in {position_unit_label_of(units)})"]
+    if with_paper:
+        rows.append("The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 are "
+                    "revolute (rad): only the ratios compare.")
+    rows.append("")
+    header = f"{'controller':<20}{'E_A':>11}{'/ PID':>8}{'/ model':>9}"
+    if with_paper:
+        header += f"   {'paper E_A':>10}{'/ PID':>7}{'/ model':>9}"
     rows += [header, "-" * len(header)]
     paper = document["paper"]
+    notes = []
     for name, entry in document["controllers"].items():
-        line = (f"{LABELS[name]:<20}{entry['E_A']:>11.3e}{entry['ratio_to_pid']:>8.2f}"
-                f"{entry['ratio_to_model_based']:>9.2f}   ")
-        if name in PAPER_E_A:
-            line += (f"{paper[name]:>10.3g}{paper[name] / paper['pid']:>7.2f}"
+        if entry.get("diverged"):
+            line = f"{label(name):<20}{'DIVERGED':>11}{'-':>8}{'-':>9}"
+            notes.append(f"  {label(name)} diverged: {entry['message']}")
+        else:
+            line = (f"{label(name):<20}{entry['E_A']:>11.3e}"
+                    f"{_number(entry['ratio_to_pid'], 8, '.2f')}"
+                    f"{_number(entry['ratio_to_model_based'], 9, '.2f')}")
+        if with_paper and name in PAPER_E_A:
+            line += (f"   {paper[name]:>10.3e}{paper[name] / paper['pid']:>7.2f}"
                      f"{paper[name] / paper['model_based']:>9.2f}")
         rows.append(line)
+    if notes:
+        rows += [""] + notes
     c = document["calibration"]
-    rows += ["", "calibration (METHOD §8; the paper: about 0.20, 0.20 and 0.10-0.15):",
+    shares = ", ".join(f"{label(k)} {v:.3f}" for k, v in c["friction_share_by_controller"].items())
+    share = "-" if c["friction_share"] is None else f"{c['friction_share']:.3f}"
+    rows += ["", "calibration (docs/method.md §8" +
+             ("; the paper: about 0.20, 0.20 and 0.10-0.15):" if with_paper else "):"),
              f"  payload mass / links' mass       {c['payload_mass_ratio']:.3f}",
              f"  payload inertia / links' inertia {c['payload_inertia_ratio']:.3f}",
-             f"  friction share of the effort     {c['friction_share']:.3f} (adaptive run; "
-             + ", ".join(f"{LABELS[k]} {v:.3f}" for k, v in c["friction_share_by_controller"].items())
-             + ")"]
+             f"  friction share of the effort     {share} (adaptive run; {shares})"]
     for name, entry in document["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
-            rows.append(f"  {LABELS[name]}: final m^ = {f['m']:.3f} (true {f['m_true']}), "
-                        f"I^ = {f['I']:.4f} (true {f['I_true']})")
+            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {f['m_true']}), "
+                        f"I^ = {f['I']:.4f} kg m^2 (true {f['I_true']})")
     return "\n".join(rows)
+
+
+def position_unit_label_of(units: list[str]) -> str:
+    kinds = [u for u in ("rad", "m") if u in units]
+    return " and ".join(kinds) if kinds else "the joints' units"
 
 
 def reproduce(scenario: Scenario, out: Path, json_path: Path | None = None,
               plant: str | None = None) -> dict:
-    """Run, print, and write the figures and JSON. Returns the JSON document."""
+    """Run, and write the figures and JSON. Returns the JSON document, with the paths
+    written under "written". A diverged controller is marked, not fatal."""
     from apfc import figures
 
-    results = run_all(scenario, plant)
-    document = summary(scenario, results)
+    results, diverged = run_all(scenario, plant)
+    document = summary(scenario, results, diverged, plant)
     out = Path(out)
     written = []
+    units = joint_units(scenario.robot_model())
     if scenario.friction:
         figure, _ = figures.scenario_friction(scenario, scenario.friction[0].joint)
         written += figures.save(figure, out / "fig1_friction")
-    written += figures.save(figures.tracking_errors(results), out / "fig2_tracking_errors")
+    if results:
+        written += figures.save(figures.tracking_errors(results, units, diverged),
+                                out / "fig2_tracking_errors")
     adaptive = {k: v for k, v in results.items() if k.startswith("adaptive")}
-    written += figures.save(figures.estimates(adaptive), out / "fig2_estimates")
+    adaptive_diverged = {k: v for k, v in diverged.items() if k.startswith("adaptive")}
+    if adaptive:
+        written += figures.save(figures.estimates(adaptive, diverged=adaptive_diverged),
+                                out / "fig2_estimates")
+        written += figures.save(figures.sliding_variable(adaptive, scenario, units),
+                                out / "fig3_sliding_variable")
+        written += figures.save(figures.dynamic_friction_estimates(adaptive, units),
+                                out / "fig3_theta_FD")
     for result in results.values():
         written += result.save(out / "runs")
     json_path = Path(json_path) if json_path else out / "reproduce.json"
@@ -136,3 +216,7 @@ def reproduce(scenario: Scenario, out: Path, json_path: Path | None = None,
     json_path.write_text(json.dumps(document, indent=2))
     document["written"] = [str(p) for p in written + [json_path]]
     return document
+
+
+__all__ = ["PAPER_E_A", "PAPER_SCENARIO", "calibration", "format_table", "reproduce",
+           "run_all", "summary"]

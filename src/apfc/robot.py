@@ -17,6 +17,7 @@ import pinocchio
 
 from apfc import _core
 from apfc._validation import as_number, as_vector
+from apfc.errors import RobotError
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,11 @@ class Robot:
         """Load the arm from a URDF file. Meshes are not read. Gravity is (0, 0, -9.81)."""
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"URDF file '{path}' does not exist")
+            raise RobotError(f"URDF file '{path}' does not exist")
         try:
             model = pinocchio.buildModelFromUrdf(str(path))
         except Exception as error:  # pinocchio raises ValueError or RuntimeError
-            raise ValueError(f"'{path}' is not a valid URDF: {error}") from None
+            raise RobotError(f"'{path}' is not a valid URDF: {error}") from None
         return cls.from_pinocchio(model, payload_frame, payload_offset)
 
     @classmethod

@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
                       field_validator, model_validator)
 
+from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -162,11 +163,12 @@ class Scenario(_Strict):
     def from_toml(cls, path) -> "Scenario":
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"scenario file '{path}' does not exist")
+            raise ScenarioError(f"scenario file '{path}' "
+                                f"{'is a directory' if path.is_dir() else 'does not exist'}")
         try:
             document = tomllib.loads(path.read_text())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-            raise ValueError(f"scenario file '{path}' is not valid TOML: {error}") from None
+            raise ScenarioError(f"scenario file '{path}' is not valid TOML: {error}") from None
         return cls.from_dict(document, source=path)
 
     @classmethod
@@ -175,7 +177,7 @@ class Scenario(_Strict):
         try:
             scenario = cls.model_validate({**document, "source": str(source) if source else None})
         except ValidationError as error:
-            raise ValueError(f"{where} is invalid:\n{_describe(error)}") from None
+            raise ScenarioError(f"{where} is invalid:\n{_describe(error)}") from None
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gain sizes, the reference.
         scenario.robot_model()
@@ -184,7 +186,7 @@ class Scenario(_Strict):
         try:
             scenario.reference_samples()
         except ValueError as error:
-            raise ValueError(f"{where}: reference: {error}") from None
+            raise TrajectoryError(f"{where}: reference: {error}") from None
         return scenario
 
     def check_gains(self) -> None:
@@ -204,7 +206,7 @@ class Scenario(_Strict):
             per_joint_rows(c.adaptive.Gamma_FD, n, 2, "controllers.adaptive.Gamma_FD")
             per_joint_rows(c.adaptive.v_sw, n, 2, "controllers.adaptive.v_sw")
         except ValueError as error:
-            raise ValueError(f"scenario '{self.source}': {error}") from None
+            raise GainsError(f"scenario '{self.source}': {error}") from None
 
     # -- building ----------------------------------------------------------------------------
     def _relative(self, path: str) -> Path:
@@ -229,7 +231,7 @@ class Scenario(_Strict):
                     robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
                                                  spec.payload_offset)
         except ValueError as error:
-            raise ValueError(f"scenario robot: {error}") from None
+            raise RobotError(f"scenario '{self.source}': robot: {error}") from None
         self._robot = robot
         return robot
 
@@ -241,18 +243,18 @@ class Scenario(_Strict):
         by_joint = {f.joint: f for f in self.friction}
         unknown = sorted(set(by_joint) - set(joints))
         if unknown:
-            raise ValueError(f"friction names unknown joint(s) {', '.join(unknown)}; "
+            raise FrictionError(f"scenario '{self.source}': friction names unknown joint(s) {', '.join(unknown)}; "
                              f"the robot's joints are {', '.join(joints)}")
         missing = [j for j in joints if j not in by_joint]
         if missing:
-            raise ValueError(f"friction is missing joint(s) {', '.join(missing)} "
+            raise FrictionError(f"scenario '{self.source}': friction is missing joint(s) {', '.join(missing)} "
                              "(give every joint, or none for a frictionless plant)")
         models = []
         for joint in joints:
             try:
                 models.append(by_joint[joint].lugre())
             except ValueError as error:
-                raise ValueError(f"friction of {joint}: {error}") from None
+                raise FrictionError(f"scenario '{self.source}': friction of {joint}: {error}") from None
         return models
 
     def true_friction_parameters(self) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Sampled joint reference trajectories (METHOD §8): the container `Reference`, its CSV
+"""Sampled joint reference trajectories (docs/method.md §8): the container `Reference`, its CSV
 form, and the paper-style back-and-forth profile `back_and_forth`.
 
 CSV format (`Reference.to_csv` writes it, `Reference.from_csv` reads it):
@@ -31,6 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
+from apfc import _core
 from apfc._validation import as_number, as_vector
 
 __all__ = ["Reference", "back_and_forth", "peak_speed"]
@@ -341,47 +342,6 @@ def _parse_header(name: str, line: int, header: list[str]) -> dict[str, object]:
 # ------------------------------------------------------------- back-and-forth profile
 
 
-def _unit_move(tau: np.ndarray, Tm: float, Ta: float):
-    """Position, velocity, acceleration of a rest-to-rest move of length 1 in time Tm.
-
-    Accel phase 0 <= tau <= Ta with a(tau) = A (1 - cos(2 pi tau / Ta)) / 2
-    = A sin^2(pi tau / Ta); cruise at Vc = 1 / (Tm - Ta) for Ta <= tau <= Tm - Ta; the
-    decel phase is the accel phase mirrored in time, s(Tm - u) = 1 - s(u). A = 2 Vc / Ta,
-    so that the speed gained over Ta, A Ta / 2, is Vc. Integrating from rest at 0:
-
-        v(tau) = (A / 2) (tau - (Ta / 2 pi) sin(2 pi tau / Ta))
-        s(tau) = (A / 2) (tau^2 / 2 - 2 (Ta / 2 pi)^2 sin^2(pi tau / Ta))
-
-    (cos x - 1 = -2 sin^2(x/2), written so to avoid cancellation near tau = 0), which
-    gives s(Ta) = Vc Ta / 2; the cruise adds Vc (Tm - 2 Ta) and the decel Vc Ta / 2 again,
-    in total Vc (Tm - Ta) = 1.
-    """
-    Vc = 1.0 / (Tm - Ta)
-    A = 2.0 * Vc / Ta
-    c = Ta / (2.0 * math.pi)
-
-    def accel(u):
-        sin_half = np.sin(math.pi * u / Ta)
-        s = 0.5 * A * (0.5 * u * u - 2.0 * c * c * sin_half * sin_half)
-        v = 0.5 * A * (u - c * np.sin(2.0 * math.pi * u / Ta))
-        a = A * sin_half * sin_half
-        return s, v, a
-
-    s = np.empty_like(tau)
-    v = np.empty_like(tau)
-    a = np.empty_like(tau)
-    up = tau < Ta
-    down = tau > Tm - Ta
-    cruise = ~(up | down)
-    s[up], v[up], a[up] = accel(tau[up])
-    s_d, v_d, a_d = accel(Tm - tau[down])
-    s[down], v[down], a[down] = 1.0 - s_d, v_d, -a_d
-    s[cruise] = Vc * (0.5 * Ta + (tau[cruise] - Ta))
-    v[cruise] = Vc
-    a[cruise] = 0.0
-    return s, v, a
-
-
 def back_and_forth(
     start: Sequence[float],
     amplitude: Sequence[float],
@@ -389,7 +349,7 @@ def back_and_forth(
     dt: float = 1e-3,
     accel_fraction: float = 0.25,
 ) -> Reference:
-    """The METHOD §8 reference: every joint goes out and back, with acceleration,
+    """The docs/method.md §8 reference: every joint goes out and back, with acceleration,
     constant-velocity and deceleration phases in both directions, within `duration`.
 
     Joint i moves from start[i] to start[i] + amplitude[i] in [0, T/2] and back to
@@ -410,41 +370,14 @@ def back_and_forth(
     not dividing duration, accel_fraction outside (0, 0.5].
     """
     start = as_vector(start, "start")
-    if start.size == 0:
-        raise ValueError("start must have at least one joint")
-    amplitude = as_vector(amplitude, "amplitude", size=start.size)
+    amplitude = as_vector(amplitude, "amplitude")
     duration = as_number(duration, "duration")
     dt = as_number(dt, "dt")
     accel_fraction = as_number(accel_fraction, "accel_fraction")
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"duration must be positive and finite, got {duration}")
-    if not (math.isfinite(dt) and dt > 0.0):
-        raise ValueError(f"dt must be positive and finite, got {dt}")
-    if not (math.isfinite(accel_fraction) and 0.0 < accel_fraction <= 0.5):
-        raise ValueError(f"accel_fraction must be in (0, 0.5], got {accel_fraction}")
-    ratio = duration / dt
-    steps = round(ratio)
-    if steps < 1 or abs(ratio - steps) > TIME_RTOL * ratio:
-        raise ValueError(
-            f"dt = {dt!r} does not divide duration = {duration!r} into an integer number "
-            f"of steps (duration / dt = {ratio!r})"
-        )
-
-    t = np.linspace(0.0, duration, steps + 1)
-    Tm = 0.5 * duration
-    Ta = accel_fraction * Tm
-    out = t <= Tm
-    back = ~out
-    s = np.empty_like(t)
-    ds = np.empty_like(t)
-    dds = np.empty_like(t)
-    s[out], ds[out], dds[out] = _unit_move(t[out], Tm, Ta)
-    s_b, ds_b, dds_b = _unit_move(t[back] - Tm, Tm, Ta)
-    s[back], ds[back], dds[back] = 1.0 - s_b, -ds_b, -dds_b
-
-    q = start[None, :] + s[:, None] * amplitude[None, :]
-    v = ds[:, None] * amplitude[None, :]
-    a = dds[:, None] * amplitude[None, :]
+    # The profile and its checks are the C++ core's (apfc::backAndForth), the one C++
+    # programs use too; std::invalid_argument arrives here as ValueError.
+    q, v, a = _core.back_and_forth(start, amplitude, duration, dt, accel_fraction)
+    t = np.linspace(0.0, duration, q.shape[0])
     return Reference(t, q, v, a)
 
 

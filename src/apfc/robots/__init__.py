@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pinocchio
 
+from apfc.errors import RobotError
 from apfc.robot import Robot
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -40,7 +41,7 @@ def example_robot_data_dir() -> Path:
         candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if candidate.is_dir():
             return candidate
-    raise FileNotFoundError(
+    raise RobotError(
         "example-robot-data is not installed (pip install example-robot-data): "
         "the panda and ur5 robots come from it"
     )
@@ -51,7 +52,7 @@ def load(name: str, payload_offset=(0.0, 0.0, 0.0)) -> Robot:
     if name == "scara":
         return scara(payload_offset)
     if name not in _EXAMPLE_ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(NAMES)}")
+        raise RobotError(f"unknown robot {name!r}; known robots: {', '.join(NAMES)}")
     relative_path, payload_frame, locked_joints = _EXAMPLE_ROBOTS[name]
     model = pinocchio.buildModelFromUrdf(str(example_robot_data_dir() / relative_path))
     if locked_joints:

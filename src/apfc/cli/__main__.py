@@ -1,0 +1,5 @@
+import sys
+
+from apfc.cli import main
+
+sys.exit(main())

@@ -1,0 +1,37 @@
+"""`apfc bench`: the cost of the core's hot paths, timed in C++ in one run."""
+
+from __future__ import annotations
+
+from apfc.cli._common import check_writable_file
+
+NAME = "bench"
+HELP = "time the core's hot paths (rnea, controller step, plant substep, closed loop, " \
+       "MuJoCo, the paper's run) and print the table (docs/performance.md)"
+
+
+def add_arguments(parser) -> None:
+    from apfc import bench
+
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help="also write the measured numbers to this JSON file")
+    parser.add_argument("--robot", default="all", choices=(*bench.ROBOTS, "all"),
+                        help="robot(s) to time")
+    parser.add_argument("--repeats", type=int, default=15,
+                        help="timed repeats per number; the median is reported")
+    parser.add_argument("--iterations", type=int, default=10000,
+                        help="calls per repeat of the per-call loops")
+
+
+def run(args) -> int:
+    from apfc import bench
+
+    if args.repeats < 1 or args.iterations < 1:
+        raise ValueError("--repeats and --iterations must be >= 1")
+    if args.json:
+        check_writable_file(args.json, "--json")
+    names = bench.ROBOTS if args.robot == "all" else (args.robot,)
+    document = bench.run(names, repeats=args.repeats, iterations=args.iterations)
+    print(bench.format_table(document))
+    if args.json:
+        print(f"wrote {bench.write_json(document, args.json)}")
+    return 0

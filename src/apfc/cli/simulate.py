@@ -1,0 +1,80 @@
+"""`apfc simulate`: one controller on a scenario; a readable summary, the logs, and JSON
+on request."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from apfc.cli._common import check_writable_directory, check_writable_file, load_scenario
+
+NAME = "simulate"
+HELP = "run one controller on a scenario, print its tracking errors per joint and save its logs"
+
+
+def add_arguments(parser) -> None:
+    from apfc.simulation import CONTROLLERS, PLANTS
+
+    parser.add_argument("scenario", help="scenario TOML file")
+    parser.add_argument("--controller", default="adaptive", choices=CONTROLLERS,
+                        help="the control law (docs/method.md §5-§7)")
+    parser.add_argument("--plant", default=None, choices=PLANTS,
+                        help="the simulated arm (default: the scenario's `plant`, pinocchio)")
+    parser.add_argument("--out", default="out/simulate",
+                        help="directory for the logs (.npz and .json per run)")
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help="also write the metrics as JSON to FILE ('-' for stdout alone)")
+
+
+def summary(scenario, result) -> str:
+    """The run's metrics in words, one line per joint with its unit."""
+    from apfc.units import joint_units, position_unit_label
+
+    units = joint_units(scenario.robot_model())
+    m = result.metrics
+    width = max(len(name) for name in result.joint_names)
+    lines = [f"{scenario.name}: {result.controller} on the {result.plant} plant, "
+             f"{result.t[-1] - result.t[0]:g} s",
+             f"E_A = {m['E_A']:.3e} ({position_unit_label(units)}: the paper's mean over joints),"
+             f" friction share of the effort {m['friction_share']:.3f}",
+             "",
+             f"  {'joint':<{width}}  {'E_A,i':>10}  {'rms |e|':>10}  {'max |e|':>10}  unit"]
+    per_joint = m["per_joint"]
+    for i, name in enumerate(result.joint_names):
+        lines.append(f"  {name:<{width}}  {per_joint['E_A'][i]:>10.3e}  "
+                     f"{per_joint['rms_error'][i]:>10.3e}  {per_joint['max_error'][i]:>10.3e}  "
+                     f"{units[i].position}")
+    if "final_estimates" in m:
+        final = m["final_estimates"]
+        lines += ["", f"final m^ = {final['m']:.4f} kg (true {final['m_true']}), "
+                      f"I^ = {final['I']:.5f} kg m^2 (true {final['I_true']})"]
+    return "\n".join(lines)
+
+
+def metrics_document(result) -> dict:
+    return {"scenario": result.scenario, "controller": result.controller,
+            "plant": result.plant, "joint_names": result.joint_names,
+            "metrics": result.metrics}
+
+
+def run(args) -> int:
+    from apfc.simulation import simulate
+
+    scenario = load_scenario(args.scenario)
+    out = check_writable_directory(args.out, "--out")
+    to_stdout = args.json == "-"
+    if args.json and not to_stdout:
+        check_writable_file(args.json, "--json")
+    result = simulate(scenario, args.controller, args.plant)
+    written = result.save(out)
+    if to_stdout:  # machine-readable output alone on stdout
+        print(json.dumps(metrics_document(result), indent=2))
+        return 0
+    print(summary(scenario, result))
+    print()
+    if args.json:
+        Path(args.json).write_text(json.dumps(metrics_document(result), indent=2))
+        written.append(Path(args.json))
+    for path in written:
+        print(f"wrote {path}")
+    return 0

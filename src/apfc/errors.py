@@ -1,0 +1,51 @@
+"""The errors apfc raises, one type per kind of bad input.
+
+Every bad-input error is a ValueError (``except ValueError`` catches them all, the
+contract the README states); the subclasses say where the input was wrong. A run that
+diverges raises SimulationDiverged, a RuntimeError from the C++ core, naming the time and
+the joint (the MuJoCo plant raises a subclass of it).
+"""
+
+from __future__ import annotations
+
+from apfc._core import SimulationDiverged
+
+
+class ApfcInputError(ValueError):
+    """Base of apfc's bad-input errors."""
+
+
+class ScenarioError(ApfcInputError):
+    """A scenario file that is missing, not TOML, or invalid (names the file and field)."""
+
+
+class RobotError(ApfcInputError):
+    """An unknown robot, a URDF that cannot be read, a missing optional robot package."""
+
+
+class FrictionError(ApfcInputError):
+    """Friction parameters outside their physical range (names the joint and parameter)."""
+
+
+class GainsError(ApfcInputError):
+    """Controller gains of the wrong size or sign."""
+
+
+class TrajectoryError(ApfcInputError):
+    """A reference that cannot be built or read (sizes, timing, CSV)."""
+
+
+class OutputError(ApfcInputError):
+    """An output path that cannot be written (checked before a run starts)."""
+
+
+__all__ = [
+    "ApfcInputError",
+    "FrictionError",
+    "GainsError",
+    "OutputError",
+    "RobotError",
+    "ScenarioError",
+    "SimulationDiverged",
+    "TrajectoryError",
+]

@@ -1,0 +1,34 @@
+"""The physical unit of each joint: revolute joints move in rad and take N m, prismatic
+ones move in m and take N. Figures and printed tables label their axes with these."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class JointUnits:
+    position: str
+    velocity: str
+    effort: str
+    prismatic: bool
+
+
+REVOLUTE = JointUnits("rad", "rad/s", "N·m", False)
+PRISMATIC = JointUnits("m", "m/s", "N", True)
+
+
+def joint_units(robot) -> list[JointUnits]:
+    """One JointUnits per velocity coordinate of an apfc.Robot, in joint order."""
+    model = robot.pinocchio_model()
+    units = []
+    for joint in list(model.joints)[1:]:
+        kind = PRISMATIC if "P" in joint.shortname().replace("Planar", "") else REVOLUTE
+        units += [kind] * joint.nv
+    return units
+
+
+def position_unit_label(units: list[JointUnits]) -> str:
+    """"rad", "m", or "rad and m" when a robot mixes both."""
+    kinds = sorted({u.position for u in units}, key=["rad", "m"].index)
+    return " and ".join(kinds)

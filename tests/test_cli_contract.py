@@ -1,0 +1,145 @@
+"""The command line's contract: help and defaults, --version, outputs checked before a run,
+readable output, quiet exit on a closed pipe, and divergence reported without a traceback."""
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import apfc
+from apfc import cli
+from apfc.cli import main
+from apfc.scenarios import PAPER_SCARA
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _subcommands(parser):
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_registry_lists_every_command_once():
+    names = [module.NAME for module in cli.command_modules()]
+    assert len(names) == len(set(names))
+    assert set(_subcommands(cli.build_parser())) == set(names)
+    for module in cli.command_modules():
+        assert module.HELP and callable(module.run) and callable(module.add_arguments)
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.strip() == f"apfc {apfc.__version__}"
+
+
+def test_every_option_has_help_and_shows_its_default():
+    for name, sub in _subcommands(cli.build_parser()).items():
+        text = sub.format_help()
+        for action in sub._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help, f"{name} {action.dest}: no help text"
+            if action.option_strings and action.default not in (None, argparse.SUPPRESS):
+                shown = " ".join(map(str, action.default)) if isinstance(
+                    action.default, (list, tuple)) else str(action.default)
+                default = f"(default: {action.default})"
+                assert default in " ".join(text.split()), f"{name} {action.dest}: {shown}"
+
+
+def test_bench_json_help_says_numbers():
+    text = _subcommands(cli.build_parser())["bench"].format_help()
+    assert "numbers" in text and "figures" not in text.split("--json")[1].split("--")[0]
+
+
+def test_reproduce_checks_out_before_running(tmp_path, capsys, monkeypatch):
+    """An --out that cannot be a directory fails at once, before any run."""
+    import apfc.reproduce
+
+    def not_expected(*args, **kwargs):
+        raise AssertionError("the experiment ran before --out was checked")
+
+    monkeypatch.setattr(apfc.reproduce, "run_all", not_expected)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["reproduce", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and str(blocker / "sub") in err and "Traceback" not in err
+
+
+def test_reproduce_checks_json_before_running(tmp_path, capsys, monkeypatch):
+    import apfc.reproduce
+
+    monkeypatch.setattr(apfc.reproduce, "run_all", lambda *a, **k: pytest.fail("ran"))
+    assert main(["reproduce", "--out", str(tmp_path / "o"), "--json", str(tmp_path)]) == 2
+    assert "--json" in capsys.readouterr().err
+
+
+def test_simulate_given_a_directory_says_so(tmp_path, capsys):
+    assert main(["simulate", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is a directory" in err and "does not exist" not in err
+
+
+def test_simulate_prints_a_readable_summary_and_json_only_on_request(tmp_path, capsys):
+    json_path = tmp_path / "metrics.json"
+    assert main(["simulate", str(PAPER_SCARA), "--controller", "pid",
+                 "--out", str(tmp_path / "runs")]) == 0
+    out = capsys.readouterr().out
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(out)
+    robot = apfc.robots.scara()
+    for name in robot.joint_names:
+        assert name in out
+    assert not json_path.exists()
+
+    assert main(["simulate", str(PAPER_SCARA), "--controller", "pid",
+                 "--out", str(tmp_path / "runs"), "--json", str(json_path)]) == 0
+    document = json.loads(json_path.read_text())
+    # The JSON's E_A is the one of the saved logs, recomputed here.
+    run = np.load(tmp_path / "runs" / "paper_scara_pid_pinocchio.npz")
+    error = np.abs(run["q"] - run["q_d"])
+    E_A = np.trapezoid(error.sum(axis=1), run["t"]) / (error.shape[1] * run["t"][-1])
+    assert document["metrics"]["E_A"] == pytest.approx(E_A, rel=1e-12)
+    assert f"{E_A:.3e}" in capsys.readouterr().out
+
+
+def test_closed_pipe_gives_no_traceback():
+    """`apfc demo | head -1`: the reader goes away before apfc writes."""
+    process = subprocess.Popen([sys.executable, "-m", "apfc.cli", "demo"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO)
+    process.stdout.close()  # the reader is gone before the first write
+    _, err = process.communicate(timeout=120)
+    assert b"Traceback" not in err and b"BrokenPipeError" not in err, err.decode()
+    assert process.returncode == 0
+
+
+def test_robots_load_raises_a_value_error_without_example_robot_data(monkeypatch):
+    from apfc import robots
+
+    monkeypatch.setattr(robots.sys, "path", [])
+    monkeypatch.setattr(robots.site, "getsitepackages", lambda: [])
+    monkeypatch.setattr(robots.site, "getusersitepackages", lambda: "/nonexistent")
+    with pytest.raises(ValueError, match="example-robot-data is not installed") as caught:
+        robots.load("panda")
+    assert isinstance(caught.value, apfc.RobotError)
+
+
+def test_friction_errors_name_the_scenario_file(tmp_path):
+    bad = tmp_path / "friction.toml"
+    bad.write_text(PAPER_SCARA.read_text().replace('joint = "joint2"', 'joint = "joint9"'))
+    with pytest.raises(apfc.FrictionError) as caught:
+        apfc.Scenario.from_toml(bad)
+    assert str(bad) in str(caught.value) and "joint9" in str(caught.value)
+
+
+def test_errors_are_value_errors():
+    for name in ("ScenarioError", "RobotError", "FrictionError", "GainsError",
+                 "TrajectoryError", "OutputError"):
+        assert issubclass(getattr(apfc, name), ValueError)
+        assert getattr(apfc.errors, name) is getattr(apfc, name)
