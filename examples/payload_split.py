@@ -1,4 +1,4 @@
-"""Check the payload split of METHOD (4) on a Panda against Pinocchio, independently.
+"""Check the payload split of docs/method.md (4) on a Panda against Pinocchio, independently.
 
     python examples/payload_split.py
 

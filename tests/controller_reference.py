@@ -1,6 +1,6 @@
-"""Plain numpy reference for the controller tests (METHOD.md §3-§7).
+"""Plain numpy reference for the controller tests (docs/method.md §3-§7).
 
-Written from METHOD.md alone. The only building block taken from apfc is
+Written from docs/method.md alone. The only building block taken from apfc is
 `robot.terms(q, v)` (H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I), which is verified against
 pinocchio elsewhere (tests/test_payload_dynamics.py, tests/test_augmented_model.py).
 Everything else (tracking errors, regressors, friction regressors, control and
@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 
-# ---------------------------------------------------------------- METHOD §4, (15)-(16)
+# ---------------------------------------------------------------- docs/method.md §4, (15)-(16)
 
 @dataclass(frozen=True)
 class Tracking:
@@ -44,14 +44,14 @@ def tracking(Lambda, q, v, q_d, v_d, a_d) -> Tracking:
 
 
 def regressors(terms, vr, ar):
-    """(Y_R, Y_m, Y_I) of METHOD §4 from the split (4) at the measured state."""
+    """(Y_R, Y_m, Y_I) of docs/method.md §4 from the split (4) at the measured state."""
     Y_R = terms.H_R @ ar + terms.C_R @ vr + terms.D_R
     Y_m = terms.H_m @ ar + terms.C_m @ vr + terms.D_m
     Y_I = terms.H_I @ ar + terms.C_I @ vr
     return Y_R, Y_m, Y_I
 
 
-# ---------------------------------------------------------------- METHOD §3, (6), (12)-(13)
+# ---------------------------------------------------------------- docs/method.md §3, (6), (12)-(13)
 
 def xi_FS(v: float, v_sw_pos: float, v_sw_neg: float) -> np.ndarray:
     """(mu1+, mu1+ v, mu2+, mu2+ v, mu1-, mu1- v, mu2-, mu2- v) for one joint."""
@@ -72,10 +72,10 @@ def sat(x):
     return np.clip(x, -1.0, 1.0)
 
 
-# ---------------------------------------------------------------- controllers, METHOD §5-§7
+# ---------------------------------------------------------------- controllers, docs/method.md §5-§7
 
 def model_based_tau(robot, Lambda, K_S, q, v, q_d, v_d, a_d):
-    """tau = Y_R - K_S S (METHOD §7)."""
+    """tau = Y_R - K_S S (docs/method.md §7)."""
     tr = tracking(Lambda, q, v, q_d, v_d, a_d)
     Y_R, _, _ = regressors(robot.terms(q, v), tr.vr, tr.ar)
     return Y_R - np.asarray(K_S) * tr.S, tr
@@ -172,7 +172,7 @@ def adaptive_step(robot, gains: AdaptiveGains, est: Estimates, q, v, q_d, v_d, a
     XFS, XFD = friction_regressors(gains, v, v_d)
     S = tr.S
 
-    # (18), METHOD §6; "robust": dead zone S_delta = S - Phi sat(S/Phi), then projection
+    # (18), docs/method.md §6; "robust": dead zone S_delta = S - Phi sat(S/Phi), then projection
     if gains.adaptation == "paper":
         Sa = S
     elif gains.adaptation == "robust":
@@ -191,7 +191,7 @@ def adaptive_step(robot, gains: AdaptiveGains, est: Estimates, q, v, q_d, v_d, a
                         np.maximum(raw.theta_FD, 0.0))
     else:
         nxt = raw
-    # (17), METHOD §5, with the updated estimates
+    # (17), docs/method.md §5, with the updated estimates
     tau_FS = np.einsum("ij,ij->i", nxt.theta_FS, XFS)
     tau_FD = np.einsum("ij,ij->i", nxt.theta_FD, XFD)
     sliding = (tau_FD + gains.D_FM) * sat(S / gains.Phi)

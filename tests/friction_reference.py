@@ -1,6 +1,6 @@
-"""Plain numpy/scipy reference for the friction tests (METHOD.md §2 and §3).
+"""Plain numpy/scipy reference for the friction tests (docs/method.md §2 and §3).
 
-Written from METHOD.md alone, independently of apfc, so that the tests compare the
+Written from docs/method.md alone, independently of apfc, so that the tests compare the
 library against a second implementation. Directional parameters follow the API draft
 convention: a scalar (same both ways) or a pair (positive, negative); the positive-side
 value is used for v >= 0, the negative-side value for v < 0.
@@ -55,7 +55,7 @@ class LuGreParams:
         return pick(self.Fv), pick(self.Fc), pick(self.Fs), pick(self.vs)
 
 
-# Canudas de Wit et al. 1995, Table I (METHOD §2)
+# Canudas de Wit et al. 1995, Table I (docs/method.md §2)
 TABLE_I = LuGreParams.make(sigma0=1e5, sigma1=math.sqrt(1e5), Fv=0.4, Fc=1.0, Fs=1.5,
                            vs=0.001)
 
@@ -64,7 +64,7 @@ ASYM = LuGreParams.make(sigma0=2e4, sigma1=150.0, Fv=(0.5, 0.3), Fc=(1.0, 1.2),
                         Fs=(1.5, 1.9), vs=(0.01, 0.02))
 
 
-# ---------------------------------------------------------------- LuGre, METHOD §2 (3)
+# ---------------------------------------------------------------- LuGre, docs/method.md §2 (3)
 
 def g(p: LuGreParams, v):
     """g(v) = Fc + (Fs - Fc) exp(-|v|/vs) with the direction's parameters."""
@@ -111,7 +111,7 @@ def friction(p: LuGreParams, z, v):
 
 
 def exact_exp_simulate(p: LuGreParams, t, v, z0=0.0, hold="left"):
-    """The frozen-velocity exact step of METHOD §2, sample by sample (for self-checks only).
+    """The frozen-velocity exact step of docs/method.md §2, sample by sample (for self-checks only).
 
     hold="left" freezes v at v[k] on [t[k], t[k+1]]; "mid" uses (v[k] + v[k+1]) / 2.
     """
@@ -191,7 +191,7 @@ def stick_slip(p: LuGreParams, t_eval, m=1.0, k=2.0, v_pull=0.1, rtol=1e-9, atol
     return x, xd, z, friction(p, z, xd)
 
 
-# ---------------------------------------------- piecewise-linear model, METHOD §3 (8)-(13)
+# ---------------------------------------------- piecewise-linear model, docs/method.md §3 (8)-(13)
 
 def piecewise_theta(p: LuGreParams, v_max):
     """theta_FS = (a1+, b1+, a2+, b2+, a1-, b1-, a2-, b2-) from (8)-(9) and the mirror."""

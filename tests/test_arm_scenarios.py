@@ -1,4 +1,4 @@
-"""The shipped Panda and UR5 scenarios follow the paper's experiment (METHOD §8) and the
+"""The shipped Panda and UR5 scenarios follow the paper's experiment (docs/method.md §8) and the
 SCARA file's rules, and the C_I ablation runs (apfc.ablation)."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Closed-loop properties of the paper's controllers on the simulated plant (METHOD §6-§8).
+"""Closed-loop properties of the paper's controllers on the simulated plant (docs/method.md §6-§8).
 
 The plant (arm + true payload + LuGre, C++) is integrated independently of the
 controllers' model; the expectations are the paper's Lyapunov argument, its tracking
@@ -42,7 +42,7 @@ def paper_runs():
 
 def lyapunov_run(control_period):
     """No friction, the exact arm model, no friction adaptation: V' = -S^T K_S S exactly
-    in continuous time (METHOD §6). The controller runs at every plant step."""
+    in continuous time (docs/method.md §6). The controller runs at every plant step."""
     adaptive = dict(PAPER["controllers"]["adaptive"], D_FM=0.0, Gamma_FS=0.0, Gamma_FD=0.0)
     scenario = paper_scenario(
         friction=[], timing={"duration": 2.2, "control_period": control_period,
@@ -127,7 +127,7 @@ def test_payload_estimates_converge_under_exciting_motion():
 
 def test_adaptive_controller_keeps_S_in_the_boundary_layer(paper_runs):
     """After the start-up transient (0.5 s), |S_i| <= Phi_i within 10 %, and so
-    |e_i| <= Phi_i / lambda_i (METHOD §6), on the paper scenario with friction."""
+    |e_i| <= Phi_i / lambda_i (docs/method.md §6), on the paper scenario with friction."""
     scenario, runs = paper_runs
     result = runs["adaptive"]
     Phi = controllers.per_joint(scenario.controllers.adaptive.Phi, 4, "Phi")

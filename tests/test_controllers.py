@@ -1,4 +1,4 @@
-"""The three controllers (METHOD §4-§7) against the plain numpy reference of
+"""The three controllers (docs/method.md §4-§7) against the plain numpy reference of
 tests/controller_reference.py, which uses only robot.terms(q, v) from apfc.
 
 All checks are to 1e-10 relative to the magnitude of the quantities involved.
@@ -101,7 +101,7 @@ def drive(robot, controller, gains, rng, steps, check=True):
             assert_estimates_close(controller, ref.estimates_next, old, f"estimates at step {k}")
 
 
-# ---------------------------------------------------------------- model-based, METHOD §7
+# ---------------------------------------------------------------- model-based, docs/method.md §7
 
 def test_model_based_torque_and_S(robot, rng):
     n = robot.nv
@@ -117,7 +117,7 @@ def test_model_based_torque_and_S(robot, rng):
         assert_close(controller.S, tr.S, np.max(np.abs(tr.S)), "S")
 
 
-# ---------------------------------------------------------------- PID, METHOD §7
+# ---------------------------------------------------------------- PID, docs/method.md §7
 
 def test_pid_torque_and_anti_windup_recursion(rng):
     n = 5
@@ -167,7 +167,7 @@ def test_pid_default_integral_limit_is_no_limit(rng):
         assert_close(tau, expected, np.max(np.abs(expected)) + 20.0, f"tau at step {k}")
 
 
-# ---------------------------------------------------------------- adaptive, METHOD §5-§6
+# ---------------------------------------------------------------- adaptive, docs/method.md §5-§6
 
 @pytest.mark.parametrize("friction_velocity", ["measured", "desired"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])

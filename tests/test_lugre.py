@@ -1,7 +1,7 @@
-"""Tests of apfc.LuGre against METHOD.md §2 (equation (3)) and Canudas de Wit et al. 1995.
+"""Tests of apfc.LuGre against docs/method.md §2 (equation (3)) and Canudas de Wit et al. 1995.
 
 Expectations come from tests/friction_reference.py (numpy/scipy code written from
-METHOD.md), from scipy's Radau as a stiff reference, and from published properties of the
+docs/method.md), from scipy's Radau as a stiff reference, and from published properties of the
 LuGre model (bounded z, stick-slip, presliding).
 """
 
@@ -22,7 +22,7 @@ import apfc  # noqa: E402
 
 TABLE_I = ref.TABLE_I
 ASYM = ref.ASYM
-H_DEFAULT = 1e-4  # the plant's default step (METHOD §2, API draft)
+H_DEFAULT = 1e-4  # the plant's default step (docs/method.md §2, API draft)
 
 
 def make(p: ref.LuGreParams):
@@ -64,7 +64,7 @@ V_GRID = np.concatenate([
 
 @pytest.mark.parametrize("p", [ASYM, TABLE_I], ids=["asym", "tableI"])
 def test_g_static_and_steady_state_match_numpy(p):
-    """g, tau_FS = g sign(v) + Fv v and z_ss = g sign(v)/sigma0 (METHOD §2)."""
+    """g, tau_FS = g sign(v) + Fv v and z_ss = g sign(v)/sigma0 (docs/method.md §2)."""
     lg = make(p)
     v = V_GRID
     np.testing.assert_allclose(lg.g(v), ref.g(p, v), rtol=1e-13, atol=0)
@@ -92,7 +92,7 @@ def test_vectorization_shapes_and_scalars():
         assert s == pytest.approx(float(np.asarray(f(np.array([0.05])))[0]), rel=1e-15)
 
 
-# ------------------------------------------------------------ steady state, METHOD §2
+# ------------------------------------------------------------ steady state, docs/method.md §2
 
 SPEEDS = [1e-3, 1e-2, 0.1, 1.0]
 
@@ -195,7 +195,7 @@ def test_reversal_profile_has_several_reversals(radau_reversal):
 
 
 def test_accuracy_against_radau_and_step_refinement(radau_reversal):
-    """Default step h = 1e-4 s within 1% of Fs of Radau (METHOD §2); halving h helps."""
+    """Default step h = 1e-4 s within 1% of Fs of Radau (docs/method.md §2); halving h helps."""
     p = TABLE_I
     lg = make(p)
     t4, _, tau_ref = radau_reversal

@@ -1,4 +1,4 @@
-"""Payload-separated dynamics, METHOD.md §1 eq. (4) and §4 eqs. (15)-(16).
+"""Payload-separated dynamics, docs/method.md §1 eq. (4) and §4 eqs. (15)-(16).
 
 Every expectation is computed here with pinocchio's Python API, independently of apfc:
 - the augmented model = the arm with a body (m, I*eye(3) about its COM) appended at the
@@ -114,7 +114,7 @@ def split_C(t, part):
 
 @pytest.mark.parametrize("draw", DRAWS)
 def test_augmented_model_equals_split_terms(robot, rng, draw_state, draw):
-    """METHOD (4): appending (m, I) at p gives H_R + m H_m + I H_I, D_R + m D_m and
+    """docs/method.md (4): appending (m, I) at p gives H_R + m H_m + I H_I, D_R + m D_m and
     C q' = (C_R + m C_m + I C_I) q' exactly (~1e-12)."""
     m, inertia, offset = draw_payload(rng)
     r = with_offset(robot, offset)
@@ -142,7 +142,7 @@ def test_arm_terms_match_pinocchio(robot, draw_state, draw):
 
 @pytest.mark.parametrize("draw", DRAWS)
 def test_payload_terms_match_jacobians(robot, rng, draw_state, draw):
-    """METHOD §1: H_m = Jv^T Jv, C_m = Jv^T Jv', D_m = -Jv^T g0, H_I = Jw^T Jw,
+    """docs/method.md §1: H_m = Jv^T Jv, C_m = Jv^T Jv', D_m = -Jv^T g0, H_I = Jw^T Jw,
     C_I = Jw^T Jw' (C_m, C_I are fully specified matrices, not only C q')."""
     _, _, offset = draw_payload(rng)
     r = with_offset(robot, offset)
@@ -173,7 +173,7 @@ def test_regressors_with_actual_motion_equal_rnea_of_augmented_model(robot, rng,
 
 @pytest.mark.parametrize("draw", DRAWS)
 def test_regressors_consistent_with_terms(robot, rng, draw_state, draw):
-    """METHOD (15)-(16) for vr != v: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m,
+    """docs/method.md (15)-(16) for vr != v: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m,
     Y_I = H_I ar + C_I vr, with the matrices from robot.terms(q, v)."""
     _, _, offset = draw_payload(rng)
     r = with_offset(robot, offset)

@@ -1,4 +1,4 @@
-"""Tests of the piecewise-linear static friction model, METHOD.md §3 (8)-(13), and of the
+"""Tests of the piecewise-linear static friction model, docs/method.md §3 (8)-(13), and of the
 dynamic-friction bound (6), against numpy/scipy code in tests/friction_reference.py."""
 
 import os

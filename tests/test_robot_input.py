@@ -104,7 +104,7 @@ def test_pinocchio_model_is_a_fresh_copy(robot, draw_state):
 
 @pytest.mark.parametrize("robot", ["scara"], indirect=True)
 def test_scara_joints_are_RRPR_vertical(robot, draw_state):
-    """METHOD §8: joints 1, 2, 4 revolute about vertical axes, joint 3 prismatic vertical
+    """docs/method.md §8: joints 1, 2, 4 revolute about vertical axes, joint 3 prismatic vertical
     (world-frame Jacobian columns of the payload frame at a random configuration)."""
     model = robot.pinocchio_model()
     data = model.createData()

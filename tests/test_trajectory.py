@@ -1,4 +1,4 @@
-"""Tests of the reference trajectories (apfc.trajectory, METHOD §8).
+"""Tests of the reference trajectories (apfc.trajectory, docs/method.md §8).
 
 The expectations are independent of the implementation: numerical derivatives and
 integrals of the sampled arrays (numpy.gradient, scipy's cumulative trapezoid), and the

@@ -1,4 +1,4 @@
-"""Ablation of C_I: the adaptive controller with the payload's inertia term C_I (METHOD §1,
+"""Ablation of C_I: the adaptive controller with the payload's inertia term C_I (docs/method.md §1,
 (4)) against the paper's model, which drops it (`controllers.adaptive.include_C_I`).
 
 C_I = Jw^T Jw' is zero for a SCARA (Jw constant) but not for a Panda or a UR5. Without it

@@ -73,7 +73,7 @@ def pid(n: int, Kp, Ki, Kd, integral_limit=np.inf, dt: float = 1e-3) -> _core.Pi
 
 
 def model_based(robot: Robot, Lambda, K_S) -> _core.ModelBasedController:
-    """tau = Y_R - K_S S: the arm's model, no payload, no friction (METHOD §7)."""
+    """tau = Y_R - K_S S: the arm's model, no payload, no friction (docs/method.md §7)."""
     gains = _core.SlidingGains()
     gains.Lambda = per_joint(Lambda, robot.nv, "Lambda")
     gains.K_S = per_joint(K_S, robot.nv, "K_S")
@@ -96,7 +96,7 @@ def adaptive(
     dt: float = 1e-3,
     include_C_I: bool = True,
 ) -> _core.AdaptiveController:
-    """The adaptive payload and friction compensation of METHOD §5-§6.
+    """The adaptive payload and friction compensation of docs/method.md §5-§6.
 
     v_sw is the controller's guess of the switching velocities: a number, one per joint,
     or an (nv, 2) array of (positive, negative) magnitudes. adaptation is "paper"

@@ -12,6 +12,8 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # figures are written to files; no display is assumed
+# SVG text stays text (searchable, smaller), in the viewer's fonts.
+matplotlib.rcParams["svg.fonttype"] = "none"
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -113,7 +115,8 @@ def save(figure, out: Path, formats=("png", "svg")) -> list[Path]:
 CONTROLLER_COLORS = {"pid": "tab:gray", "model_based": "tab:orange", "adaptive": "tab:blue",
                      "adaptive_robust": "tab:green"}
 # One line style per joint, told apart for the seven joints of a Panda.
-JOINT_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)), (0, (8, 2, 1, 2)))
+JOINT_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (12, 3)),
+                (0, (3, 1, 1, 1, 1, 1, 1, 1)))
 
 
 def color(name: str) -> str:
@@ -129,14 +132,14 @@ def _units(units, n: int) -> list[JointUnits]:
 
 
 def _controller_legend(figure, names, diverged=None, extra=()):
-    """One legend for the figure, above the panels: a colour per controller, and a
+    """One legend for the figure, below the panels: a colour per controller, and a
     note per diverged controller (its run is not drawn)."""
     handles = [Line2D([], [], color=color(name), lw=2, label=label(name)) for name in names]
     for name, message in (diverged or {}).items():
         handles.append(Line2D([], [], color=color(name), lw=2, ls=":",
                               label=f"{label(name)}: DIVERGED, not drawn ({message})"))
     handles += list(extra)
-    figure.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), 4),
+    figure.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4),
                   fontsize=8, frameon=False)
 
 
@@ -178,10 +181,12 @@ def estimates(results: dict, cruise_speeds=None, diverged: dict | None = None):
     the true values dashed; and, per joint, the adapted static friction at the peak speed
     of each direction, theta^_FS . xi_FS(+-v_c), over the true tau_FS(+-v_c).
 
-    The ratio is drawn for both directions, because the adaptation can move a joint's
-    two sides apart: on the SCARA's vertical joint 3 the constant terms of theta^_FS take
-    up the gravity of the payload while m^ is still small (one side above 1, the other
-    below, even below 0), and give it back as m^ converges."""
+    The ratio is drawn for each direction, and it is not a pure friction error: on a
+    vertical joint (the SCARA's joint 3) a constant force is the payload's weight as much
+    as friction, and the constant terms of theta^_FS take up the weight that m^ gets
+    wrong. On the paper's run m^ is below the true mass while joint 3 moves in + (the first
+    half), so the + estimate goes below 0; it is above while joint 3 moves in -, so the
+    - estimate stays near 0.1 of the true friction (docs/results.md)."""
     from apfc.friction import xi_FS
 
     first = next(iter(results.values()))
@@ -224,14 +229,14 @@ def estimates(results: dict, cruise_speeds=None, diverged: dict | None = None):
     truth_line = [Line2D([], [], color="black", ls="--", lw=0.8, label="true value")]
     _controller_legend(figure, list(results), diverged, extra=truth_line)
     axes[3].legend(handles=joints, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                   frameon=False, title="joint", title_fontsize=7)
+                   frameon=False, title="joint", title_fontsize=7, handlelength=4.5)
     return figure
 
 
 def sliding_variable(results: dict, scenario, units=None):
     """S_i = e_i' + lambda_i e_i of each adaptive run against its boundary layer +-Phi_i
-    (docs/method.md §5-§6): (17) drives |S_i| inside the band. A symmetric log scale,
-    linear inside the band, shows the transient and the band together."""
+    (docs/method.md §5-§6): (17) drives |S_i| inside the band. Linear axes, scaled to
+    show the whole band and every excursion out of it."""
     from apfc.controllers import per_joint
 
     first = next(iter(results.values()))
@@ -242,9 +247,12 @@ def sliding_variable(results: dict, scenario, units=None):
                                 layout="constrained")
     for i, ax in enumerate(np.atleast_1d(axes)):
         ax.axhspan(-Phi[i], Phi[i], color="gold", alpha=0.35, lw=0)
+        peak = Phi[i]
         for name, result in results.items():
             ax.plot(result.t, result.S[:, i], color=color(name), ls=joint_style(i), lw=1.0)
-        ax.set_yscale("symlog", linthresh=Phi[i])
+            peak = max(peak, float(np.abs(result.S[:, i]).max()))
+        limit = max(1.4 * Phi[i], 1.05 * peak)
+        ax.set_ylim(-limit, limit)
         ax.set_ylabel(f"S [{units[i].velocity}]")
         ax.set_title(f"{first.joint_names[i]}: $\\Phi$ = {Phi[i]:g} {units[i].velocity}",
                      fontsize=9, loc="left")
@@ -252,8 +260,8 @@ def sliding_variable(results: dict, scenario, units=None):
     np.atleast_1d(axes)[-1].set_xlabel("t [s]")
     band = [plt.Rectangle((0, 0), 1, 1, color="gold", alpha=0.35, label=r"$\pm\Phi$")]
     _controller_legend(figure, list(results), extra=band)
-    figure.suptitle(f"{first.scenario}: the sliding variable S against its boundary layer "
-                    "(symmetric log scale, linear inside the band)", fontsize=10)
+    figure.suptitle(f"{first.scenario}: the sliding variable S = e' + Λe against its "
+                    "boundary layer ±Φ", fontsize=10)
     return figure
 
 

@@ -1,5 +1,5 @@
-"""Joint friction: the LuGre model (METHOD §2) and the paper's piecewise-linear static
-model with its regressors (METHOD §3, (8)-(13)).
+"""Joint friction: the LuGre model (docs/method.md §2) and the paper's piecewise-linear static
+model with its regressors (docs/method.md §3, (8)-(13)).
 
 Direction convention: every directional parameter is either one number (the same both
 ways) or a pair ``(positive, negative)``: the value used for v >= 0, then for v < 0. All
@@ -24,7 +24,7 @@ def _map_velocity(function, v):
 
 
 class LuGre:
-    """LuGre friction of one joint (METHOD §2, the paper's (3)).
+    """LuGre friction of one joint (docs/method.md §2, the paper's (3)).
 
         z'    = v - sigma0 |v| z / g(v)
         tau_F = sigma0 z + sigma1 z' + Fv v
@@ -83,7 +83,7 @@ class LuGre:
         return _map_velocity(self._core.g, v)
 
     def static_torque(self, v):
-        """tau_FS(v) = g(v) sign(v) + Fv v (METHOD §2, the paper's (7))."""
+        """tau_FS(v) = g(v) sign(v) + Fv v (docs/method.md §2, the paper's (7))."""
         return _map_velocity(self._core.static_torque, v)
 
     def static_torque_slope(self, v):
@@ -141,7 +141,7 @@ def xi_FD(v):
 
 
 class PiecewiseLinearFriction:
-    """Two tangent lines per direction of motion approximating tau_FS (METHOD §3).
+    """Two tangent lines per direction of motion approximating tau_FS (docs/method.md §3).
 
     theta_FS = (a1+, b1+, a2+, b2+, a1-, b1-, a2-, b2-), the order of (12). d1 is the
     tangent at 0 (8), d2 the tangent at the largest expected speed v_max (9); they cross
@@ -179,7 +179,7 @@ class PiecewiseLinearFriction:
 def dynamic_bound(lugre: LuGre, t, v, z0: float = 0.0) -> tuple[float, float]:
     """The smallest theta_FD = (a_D, b_D) >= 0 with |tau_FD| <= a_D + b_D |v| along a motion.
 
-    tau_FD = tau_F - tau_FS is the dynamic part of the friction (METHOD §3, (6)), simulated
+    tau_FD = tau_F - tau_FS is the dynamic part of the friction (docs/method.md §3, (6)), simulated
     along the velocity samples (t, v). "Smallest" minimises the bound summed over the
     samples, a linear program.
     """

@@ -1,4 +1,4 @@
-"""Tracking metrics (METHOD §8) over logged runs. Integrals use the trapezoidal rule on
+"""Tracking metrics (docs/method.md §8) over logged runs. Integrals use the trapezoidal rule on
 the control samples."""
 
 from __future__ import annotations
@@ -31,5 +31,5 @@ def tracking_metrics(t: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict:
 
 
 def friction_share(t: np.ndarray, tau_F: np.ndarray, tau: np.ndarray) -> float:
-    """sum_i int |tau_F,i| dt / sum_i int |tau_i| dt (METHOD §8)."""
+    """sum_i int |tau_F,i| dt / sum_i int |tau_i| dt (docs/method.md §8)."""
     return float(_time_integral(np.abs(tau_F), t).sum() / _time_integral(np.abs(tau), t).sum())

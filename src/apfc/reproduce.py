@@ -134,10 +134,9 @@ def format_table(document: dict) -> str:
     """The table: one number format (E_A in %.3e, ratios in %.2f), the paper's columns
     only for the paper's scenario, each unit said as it is."""
     with_paper = document.get("is_paper_scenario", document["scenario"] == PAPER_SCENARIO)
-    units = document.get("joint_units") or []
     rows = [f"Scenario {document['scenario']} on the {document['plant']} plant",
             "E_A = 1/(nT) int sum_i |q_i - q_d,i| dt, summed over joints in their own units "
-            f"({_unit_sentence(document)}; E_A in {position_unit_label_of(units)})"]
+            f"({_unit_sentence(document)})"]
     if with_paper:
         rows.append("The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 are "
                     "revolute (rad): only the ratios compare.")
@@ -176,11 +175,6 @@ def format_table(document: dict) -> str:
             rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {f['m_true']}), "
                         f"I^ = {f['I']:.4f} kg m^2 (true {f['I_true']})")
     return "\n".join(rows)
-
-
-def position_unit_label_of(units: list[str]) -> str:
-    kinds = [u for u in ("rad", "m") if u in units]
-    return " and ".join(kinds) if kinds else "the joints' units"
 
 
 def reproduce(scenario: Scenario, out: Path, json_path: Path | None = None,

@@ -125,6 +125,15 @@ def paper_experiment(documents: list[dict]) -> str:
              "The figures of this run (`apfc reproduce` writes them into "
              "`out/reproduce-paper_scara/`): Fig. 1 the friction model, Fig. 2 the "
              "tracking errors and the estimates, Fig. 3 S against its ±Φ band and θ̂_FD.",
+             "",
+             "Reading the estimates panel: on the vertical joint 3 the static-friction "
+             "estimate at +v_peak falls below zero. This is not friction being learnt "
+             "backwards. A constant force on that joint is the payload's weight as much as "
+             "friction, and the constant terms of θ̂_FS take up the weight that m̂ gets "
+             "wrong: m̂ is below the true mass while joint 3 moves in + (the first half of "
+             "the cycle), so the + estimate goes negative; it is above it while joint 3 "
+             "moves in −, which holds the − estimate near a tenth of the true friction. "
+             "Only a motion that exercises both directions at the same m̂ separates the two.",
              ""]
     ours = d["controllers"]
     if not any(ours[k].get("diverged") for k in ("pid", "model_based", "adaptive") if k in ours):

@@ -1,4 +1,4 @@
-"""The robot model: an arm without payload, and the payload-separated dynamics (METHOD §1, §4).
+"""The robot model: an arm without payload, and the payload-separated dynamics (docs/method.md §1, §4).
 
 The heavy lifting is in the C++ core (cpp/src/payload_dynamics.cpp); this module parses
 inputs, names errors, and keeps the Python `pinocchio.Model` so that anyone can check the
@@ -22,7 +22,7 @@ from apfc.errors import RobotError
 
 @dataclass(frozen=True)
 class PayloadTerms:
-    """The terms of METHOD (4) at one state: H = H_R + m H_m + I H_I, and so on."""
+    """The terms of docs/method.md (4) at one state: H = H_R + m H_m + I H_I, and so on."""
 
     H_R: np.ndarray
     C_R: np.ndarray
@@ -57,7 +57,7 @@ def check_payload(mass, inertia) -> tuple[float, float]:
 
 
 class Regressors(NamedTuple):
-    """METHOD §4: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m, Y_I = H_I ar + C_I vr."""
+    """docs/method.md §4: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m, Y_I = H_I ar + C_I vr."""
 
     Y_R: np.ndarray
     Y_m: np.ndarray
@@ -139,11 +139,11 @@ class Robot:
 
     # -- dynamics ------------------------------------------------------------------------
     def terms(self, q, v) -> PayloadTerms:
-        """H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I at (q, v) (METHOD (4))."""
+        """H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I at (q, v) (docs/method.md (4))."""
         return PayloadTerms(*self._core.terms(as_vector(q, "q"), as_vector(v, "v")))
 
     def regressors(self, q, v, vr, ar) -> Regressors:
-        """(Y_R, Y_m, Y_I) for vr = qr', ar = qr'' (METHOD §4)."""
+        """(Y_R, Y_m, Y_I) for vr = qr', ar = qr'' (docs/method.md §4)."""
         return Regressors(
             *self._core.regressors(
                 as_vector(q, "q"), as_vector(v, "v"), as_vector(vr, "vr"), as_vector(ar, "ar")

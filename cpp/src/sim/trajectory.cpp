@@ -1,6 +1,9 @@
 #include "apfc/sim/trajectory.hpp"
 
+#include <charconv>
 #include <cmath>
+#include <sstream>
+#include <string>
 #include <stdexcept>
 
 namespace apfc {
@@ -11,7 +14,8 @@ struct UnitSample {
   double s, v, a;
 };
 
-// A rest-to-rest move of length 1 in time Tm (apfc.trajectory._unit_move, same formulas).
+// A rest-to-rest move of length 1 in time Tm (tests/trajectory_reference.py, unit_move,
+// has the same formulas in numpy).
 UnitSample unitMove(double tau, double Tm, double Ta) {
   const double Vc = 1.0 / (Tm - Ta);
   const double A = 2.0 * Vc / Ta;
@@ -30,26 +34,49 @@ UnitSample unitMove(double tau, double Tm, double Ta) {
   return {Vc * (0.5 * Ta + (tau - Ta)), Vc, 0.0};
 }
 
+// The shortest text that reads back as x, as Python's repr prints it.
+std::string shortest(double x) {
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, x).ptr;
+  std::string out(text, end);
+  if (out.find_first_of(".eni") == std::string::npos) out += ".0";  // 0 -> "0.0"
+  return out;
+}
+
 }  // namespace
 
 ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitude,
                               double duration, double dt, double accel_fraction) {
-  if (start.size() < 1 || amplitude.size() != start.size()) {
-    throw std::invalid_argument("start and amplitude must have the same, non-zero size");
+  // Each message names the argument and its value: Python shows them as ValueError.
+  const auto fail = [](auto&&... parts) {
+    std::ostringstream msg;
+    (msg << ... << parts);
+    throw std::invalid_argument(msg.str());
+  };
+  if (start.size() < 1) fail("start must have at least one joint");
+  if (amplitude.size() != start.size()) {
+    fail("amplitude has ", amplitude.size(), " entries, expected ", start.size());
   }
-  if (!start.allFinite() || !amplitude.allFinite()) {
-    throw std::invalid_argument("start and amplitude must be finite");
+  for (Eigen::Index i = 0; i < start.size(); ++i) {
+    if (!std::isfinite(start[i])) {
+      fail("start[", i, "] is not finite (", shortest(start[i]), ")");
+    }
+    if (!std::isfinite(amplitude[i])) {
+      fail("amplitude[", i, "] is not finite (", shortest(amplitude[i]), ")");
+    }
   }
-  if (!(std::isfinite(duration) && duration > 0.0) || !(std::isfinite(dt) && dt > 0.0)) {
-    throw std::invalid_argument("duration and dt must be positive and finite");
+  if (!(std::isfinite(duration) && duration > 0.0)) {
+    fail("duration must be positive and finite, got ", shortest(duration));
   }
+  if (!(std::isfinite(dt) && dt > 0.0)) fail("dt must be positive and finite, got ", shortest(dt));
   if (!(accel_fraction > 0.0 && accel_fraction <= 0.5)) {
-    throw std::invalid_argument("accel_fraction must be in (0, 0.5]");
+    fail("accel_fraction must be in (0, 0.5], got ", shortest(accel_fraction));
   }
   const double ratio = duration / dt;
   const double steps = std::round(ratio);
   if (steps < 1 || std::abs(ratio - steps) > 1e-9 * ratio) {
-    throw std::invalid_argument("dt must divide duration into an integer number of steps");
+    fail("dt = ", shortest(dt), " does not divide duration = ", shortest(duration),
+         " into an integer number of steps (duration / dt = ", shortest(ratio), ")");
   }
   const Eigen::Index n = static_cast<Eigen::Index>(steps) + 1;
   const double Tm = 0.5 * duration, Ta = accel_fraction * Tm, step = duration / steps;

@@ -1,6 +1,6 @@
 """Shipped scenario files (read them with apfc.Scenario.from_toml).
 
-`SCENARIOS` maps a robot name to its shipped scenario: the paper's experiment (METHOD §8)
+`SCENARIOS` maps a robot name to its shipped scenario: the paper's experiment (docs/method.md §8)
 on the SCARA, and the same experiment, built with the same rules, on a Panda and a UR5."""
 
 from __future__ import annotations

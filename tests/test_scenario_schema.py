@@ -1,12 +1,6 @@
-"""Scenario files: the shipped paper scenario loads with its documented values, every kind
-of invalid file is rejected with a ValueError naming the field and the problem, a CSV
-reference drives the run, and a diverging run raises instead of returning a Result.
-
-Each case starts from the shipped file (read with tomllib), changes one thing, writes it to
-tmp_path with the small TOML writer below and loads it with `Scenario.from_toml`. Runs are
-short (0.2 s) and, unless the case says otherwise, use small amplitudes, so that the
-reference stays gentle at that duration.
-"""
+"""Scenario files, the schema: the shipped paper scenario loads with its documented values,
+and every kind of invalid file (fields, robot, gains, timing, friction, the file itself)
+is rejected with a ValueError naming the file, the field and the problem."""
 
 from __future__ import annotations
 
@@ -24,105 +18,9 @@ from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-JOINTS = ["joint1", "joint2", "joint3", "joint4"]
-SHORT = 0.2  # s: the duration of every run here (200 control periods)
-GENTLE_AMPLITUDE = [0.02, -0.02, 0.005, 0.02]
-
-
-# -- a tiny TOML writer: every top-level key on one line, tables written inline ------------
-
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)  # JSON's escapes are valid in TOML basic strings
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}"
-                               for k, v in value.items()) + "}"
-    raise TypeError(f"cannot write {type(value).__name__} as TOML")
-
-
-def dump_toml(document: dict) -> str:
-    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in document.items())
-
-
-# -- fixtures and helpers --------------------------------------------------------------------
-
-
-def paper_document() -> dict:
-    with PAPER_SCARA.open("rb") as stream:
-        return tomllib.load(stream)
-
-
-@pytest.fixture
-def doc():
-    """The shipped scenario as a dict, shortened to SHORT seconds with gentle amplitudes."""
-    document = paper_document()
-    document["timing"]["duration"] = SHORT
-    document["reference"]["amplitude"] = list(GENTLE_AMPLITUDE)
-    return document
-
-
-def write(tmp_path, document, name="scenario.toml"):
-    path = tmp_path / name
-    path.write_text(dump_toml(document))
-    return path
-
-
-def load(tmp_path, document) -> Scenario:
-    return Scenario.from_toml(write(tmp_path, document))
-
-
-def load_and_run(tmp_path, document, controller):
-    """Load, then run: a problem may be caught by either (the test accepts both)."""
-    return simulate(load(tmp_path, document), controller)
-
-
-def gentle_reference(n=4, duration=SHORT, dt=1e-3) -> trajectory.Reference:
-    start = [-0.5, 0.6, 0.05, -1.0][:n] + [0.0] * max(0, n - 4)
-    return trajectory.back_and_forth(start, GENTLE_AMPLITUDE[:n] + [0.01] * max(0, n - 4),
-                                     duration=duration, dt=dt)
-
-
-def csv_document(doc, path="reference.csv") -> dict:
-    doc["reference"] = {"kind": "csv", "path": path}
-    return doc
-
-
-def set_in(document, dotted: str, value):
-    *parents, last = dotted.split(".")
-    table = document
-    for part in parents:
-        table = table[int(part)] if isinstance(table, list) else table[part]
-    if isinstance(table, list):
-        table[int(last)] = value
-    else:
-        table[last] = value
-
-
-def delete_in(document, dotted: str):
-    *parents, last = dotted.split(".")
-    table = document
-    for part in parents:
-        table = table[int(part)] if isinstance(table, list) else table[part]
-    del table[last]
+from scenario_helpers import (  # noqa: F401 (doc is a fixture)
+    GENTLE_AMPLITUDE, JOINTS, SHORT, csv_document, delete_in, doc, dump_toml, gentle_reference,
+    load, load_and_run, paper_document, set_in, write)
 
 
 # -- the writer itself -----------------------------------------------------------------------
@@ -492,142 +390,6 @@ def test_a_per_joint_gain_list_of_the_wrong_length_is_rejected(
         load_and_run(tmp_path, doc, controller)
 
 
-# -- the reference -------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("field, value", [
-    ("start", [-0.5, 0.6, 0.05]),
-    ("start", [0.0] * 5),
-    ("amplitude", [0.02, 0.02, 0.02]),
-])
-def test_a_reference_start_or_amplitude_of_the_wrong_length_is_rejected(
-        tmp_path, doc, field, value):
-    doc["reference"][field] = value
-    with pytest.raises(ValueError, match=rf"reference\.{field} needs 4 values \(one per joint\)"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-@pytest.mark.parametrize("field, value, match", [
-    ("start", [0.0, math.nan, 0.0, 0.0], r"reference\.back_and_forth\.start\.1: .*finite"),
-    ("amplitude", [0.0, 0.0, math.inf, 0.0],
-     r"reference\.back_and_forth\.amplitude\.2: .*finite"),
-    ("accel_fraction", 0.6, r"reference\.back_and_forth\.accel_fraction: .*less than or equal "
-                            r"to 0\.5"),
-    ("accel_fraction", 0.0, r"reference\.back_and_forth\.accel_fraction: .*greater than 0"),
-])
-def test_a_non_finite_or_out_of_range_reference_is_rejected(tmp_path, doc, field, value, match):
-    doc["reference"][field] = value
-    with pytest.raises(ValueError, match=match):
-        load(tmp_path, doc)
-
-
-def test_an_unknown_reference_kind_is_rejected(tmp_path, doc):
-    doc["reference"]["kind"] = "sine"
-    with pytest.raises(ValueError, match=r"reference: Input tag 'sine' found using 'kind' does "
-                                         r"not match any of the expected tags: "
-                                         r"'back_and_forth', 'csv'"):
-        load(tmp_path, doc)
-
-
-def test_a_reference_without_a_kind_is_rejected(tmp_path, doc):
-    del doc["reference"]["kind"]
-    with pytest.raises(ValueError, match=r"reference: Unable to extract tag using "
-                                         r"discriminator 'kind'"):
-        load(tmp_path, doc)
-
-
-def test_a_csv_reference_with_back_and_forth_fields_is_rejected(tmp_path, doc):
-    doc["reference"]["kind"] = "csv"
-    with pytest.raises(ValueError, match=r"reference\.csv\.path: Field required"):
-        load(tmp_path, doc)
-
-
-def test_a_csv_reference_whose_file_is_missing_is_rejected(tmp_path, doc):
-    csv_document(doc, "no_such_reference.csv")
-    with pytest.raises(ValueError, match=r"cannot read reference CSV '.*no_such_reference\.csv'"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-@pytest.mark.parametrize("row, column, cell", [(5, "q1", "nan"), (1, "t", "nan"),
-                                               (201, "a3", "inf")])
-def test_a_reference_with_nan_is_rejected(tmp_path, doc, row, column, cell):
-    path = tmp_path / "reference.csv"
-    gentle_reference().to_csv(path)
-    lines = path.read_text().splitlines()
-    header = lines[0].split(",")
-    cells = lines[row].split(",")
-    cells[header.index(column)] = cell
-    lines[row] = ",".join(cells)
-    path.write_text("\n".join(lines) + "\n")
-    csv_document(doc)
-    with pytest.raises(ValueError, match=rf"reference CSV '.*reference\.csv', line {row + 1}, "
-                                         rf"column '{column}': '{cell}' is not finite"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-def test_a_csv_reference_of_another_duration_is_rejected(tmp_path, doc):
-    gentle_reference(duration=0.3).to_csv(tmp_path / "reference.csv")
-    csv_document(doc)
-    with pytest.raises(ValueError, match=r"reference CSV lasts 0\.3 s but timing\.duration is "
-                                         r"0\.2 s"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-def test_a_csv_reference_of_another_sample_step_is_rejected(tmp_path, doc):
-    gentle_reference(dt=2e-3).to_csv(tmp_path / "reference.csv")
-    csv_document(doc)
-    with pytest.raises(ValueError, match=r"reference CSV '.*' has sample step .*, expected "
-                                         r"dt = 0\.001"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-def test_a_csv_reference_for_another_number_of_joints_is_rejected(tmp_path, doc):
-    gentle_reference(n=3).to_csv(tmp_path / "reference.csv")
-    csv_document(doc)
-    with pytest.raises(ValueError, match=r"the reference has 3 joints, the robot 4"):
-        load_and_run(tmp_path, doc, "pid")
-
-
-@pytest.mark.parametrize("case", ["start", "csv", "K_S", "Gamma_FS"])
-def test_loading_alone_rejects_a_bad_reference_or_gain_length(tmp_path, doc, case):
-    if case == "start":
-        doc["reference"]["start"] = [0.0, 0.0, 0.0]
-    elif case == "csv":
-        csv_document(doc, "no_such_reference.csv")
-    elif case == "K_S":
-        doc["controllers"]["K_S"] = [1.0, 2.0, 3.0]
-    else:
-        doc["controllers"]["adaptive"]["Gamma_FS"] = [[1.0] * 8] * 3
-    with pytest.raises(ValueError):
-        load(tmp_path, doc)
-
-
-def test_a_valid_csv_reference_drives_the_run(tmp_path, doc):
-    reference = gentle_reference()
-    reference.to_csv(tmp_path / "reference.csv")
-    csv_document(doc)
-    scenario = load(tmp_path, doc)
-    samples = scenario.reference_samples()
-    np.testing.assert_array_equal(samples.q, reference.q)
-    for controller in ("pid", "model_based"):
-        result = simulate(scenario, controller)
-        assert result.q_d.shape == reference.q.shape
-        np.testing.assert_array_equal(result.q_d, reference.q)
-        np.testing.assert_allclose(result.t, reference.t, rtol=0, atol=1e-12)
-        np.testing.assert_array_equal(result.q[0], reference.q[0])  # starts at q_d(0)
-        assert result.metrics["max_error"] < 0.05
-
-
-def test_a_csv_reference_with_positions_only_drives_the_run(tmp_path, doc):
-    reference = gentle_reference()
-    with open(tmp_path / "reference.csv", "w") as stream:
-        stream.write("t,q0,q1,q2,q3\n")
-        for t, q in zip(reference.t.tolist(), reference.q.tolist()):
-            stream.write(",".join(repr(x) for x in [t, *q]) + "\n")
-    csv_document(doc)
-    result = simulate(load(tmp_path, doc), "pid")
-    np.testing.assert_array_equal(result.q_d, reference.q)
-
 
 # -- files ---------------------------------------------------------------------------------------
 
@@ -657,39 +419,6 @@ def test_a_file_that_does_not_exist_is_rejected(tmp_path):
 
 
 def test_a_directory_is_not_a_scenario_file(tmp_path):
-    with pytest.raises(ValueError, match=r"does not exist"):
+    with pytest.raises(ValueError, match=r"is a directory") as caught:
         Scenario.from_toml(tmp_path)
-
-
-# -- divergence ----------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("controller", ["model_based", "adaptive"])
-def test_a_diverging_run_raises_instead_of_returning(tmp_path, doc, controller):
-    # K_S = 1e7 with a 1 kHz zero-order hold: the loop gain K_S dt / H is far beyond the
-    # discrete stability limit, so the error grows by a large factor every period.
-    doc["controllers"]["K_S"] = 1e7
-    scenario = load(tmp_path, doc)
-    assert issubclass(SimulationDiverged, RuntimeError)
-    with pytest.raises(SimulationDiverged) as caught:
-        simulate(scenario, controller)
-    message = str(caught.value)
-    time = re.search(r"t = ([0-9.eE+-]+)", message)
-    assert time is not None, message
-    assert 0.0 <= float(time.group(1)) <= SHORT
-    assert re.search(r"joint '?(joint[1-4])'?", message), message
-
-
-def test_a_diverging_pid_run_raises(tmp_path, doc):
-    doc["controllers"]["pid"]["Kd"] = 1e7
-    with pytest.raises(SimulationDiverged, match=r"t = .*joint'? ?'?joint[1-4]"):
-        simulate(load(tmp_path, doc), "pid")
-
-
-def test_an_unknown_controller_or_plant_is_rejected(tmp_path, doc):
-    scenario = load(tmp_path, doc)
-    with pytest.raises(ValueError, match=r"unknown controller 'adaptve'"):
-        simulate(scenario, "adaptve")
-    with pytest.raises(ValueError, match=r"unknown plant 'bullet'"):
-        simulate(scenario, "pid", plant="bullet")
-
+    assert "does not exist" not in str(caught.value)

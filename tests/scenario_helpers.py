@@ -1,0 +1,124 @@
+"""Shared by the tests/test_scenario_*.py files: a small TOML writer, the paper's scenario
+as a dict to change one thing in, and helpers that write, load and run it.
+
+Each case starts from the shipped file (read with tomllib), changes one thing, writes it to
+tmp_path with the small TOML writer below and loads it with `Scenario.from_toml`. Runs are
+short (0.2 s) and, unless the case says otherwise, use small amplitudes, so that the
+reference stays gentle at that duration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import tomllib
+
+import numpy as np
+import pytest
+
+from apfc import robots, trajectory
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA
+from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+
+JOINTS = ["joint1", "joint2", "joint3", "joint4"]
+SHORT = 0.2  # s: the duration of every run here (200 control periods)
+GENTLE_AMPLITUDE = [0.02, -0.02, 0.005, 0.02]
+
+
+# -- a tiny TOML writer: every top-level key on one line, tables written inline ------------
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # JSON's escapes are valid in TOML basic strings
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(item) for item in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}"
+                               for k, v in value.items()) + "}"
+    raise TypeError(f"cannot write {type(value).__name__} as TOML")
+
+
+def dump_toml(document: dict) -> str:
+    return "".join(f"{_toml_key(k)} = {_toml_value(v)}\n" for k, v in document.items())
+
+
+# -- fixtures and helpers --------------------------------------------------------------------
+
+
+def paper_document() -> dict:
+    with PAPER_SCARA.open("rb") as stream:
+        return tomllib.load(stream)
+
+
+@pytest.fixture
+def doc():
+    """The shipped scenario as a dict, shortened to SHORT seconds with gentle amplitudes."""
+    document = paper_document()
+    document["timing"]["duration"] = SHORT
+    document["reference"]["amplitude"] = list(GENTLE_AMPLITUDE)
+    return document
+
+
+def write(tmp_path, document, name="scenario.toml"):
+    path = tmp_path / name
+    path.write_text(dump_toml(document))
+    return path
+
+
+def load(tmp_path, document) -> Scenario:
+    return Scenario.from_toml(write(tmp_path, document))
+
+
+def load_and_run(tmp_path, document, controller):
+    """Load, then run: a problem may be caught by either (the test accepts both)."""
+    return simulate(load(tmp_path, document), controller)
+
+
+def gentle_reference(n=4, duration=SHORT, dt=1e-3) -> trajectory.Reference:
+    start = [-0.5, 0.6, 0.05, -1.0][:n] + [0.0] * max(0, n - 4)
+    return trajectory.back_and_forth(start, GENTLE_AMPLITUDE[:n] + [0.01] * max(0, n - 4),
+                                     duration=duration, dt=dt)
+
+
+def csv_document(doc, path="reference.csv") -> dict:
+    doc["reference"] = {"kind": "csv", "path": path}
+    return doc
+
+
+def set_in(document, dotted: str, value):
+    *parents, last = dotted.split(".")
+    table = document
+    for part in parents:
+        table = table[int(part)] if isinstance(table, list) else table[part]
+    if isinstance(table, list):
+        table[int(last)] = value
+    else:
+        table[last] = value
+
+
+def delete_in(document, dotted: str):
+    *parents, last = dotted.split(".")
+    table = document
+    for part in parents:
+        table = table[int(part)] if isinstance(table, list) else table[part]
+    del table[last]

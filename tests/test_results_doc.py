@@ -1,0 +1,58 @@
+"""docs/results.md is what `apfc results` generates from the committed JSON, and that JSON
+holds what the code computes today: the page's numbers cannot drift."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from apfc import results_doc
+from apfc.cli import main
+from apfc.cli.results import COMMAND
+from apfc.reproduce import run_all
+from apfc.scenario import Scenario
+from apfc.scenarios import SCENARIOS
+
+REPO = Path(__file__).resolve().parent.parent
+RESULTS = REPO / "docs" / "results"
+JSON = sorted(RESULTS.glob("*.json"))
+
+
+def test_results_md_is_the_generated_page():
+    expected = results_doc.render(results_doc.load(JSON), COMMAND)
+    assert (REPO / "docs" / "results.md").read_text() == expected, (
+        f"docs/results.md is stale: run `{COMMAND}`")
+
+
+def test_the_command_writes_the_page(tmp_path, capsys):
+    out = tmp_path / "results.md"
+    assert main(["results", *map(str, JSON), "--out", str(out)]) == 0
+    assert out.read_text() == (REPO / "docs" / "results.md").read_text()
+
+
+@pytest.mark.parametrize("path", [p for p in JSON if p.stem.endswith("pinocchio")],
+                         ids=lambda p: p.stem)
+def test_committed_json_holds_what_the_code_computes(path):
+    """Each committed pinocchio document against a fresh run of its scenario."""
+    document = json.loads(path.read_text())
+    by_name = {Scenario.from_toml(f).name: f for f in SCENARIOS.values()}
+    results, diverged = run_all(Scenario.from_toml(by_name[document["scenario"]]), "pinocchio")
+    for name, entry in document["controllers"].items():
+        if entry["diverged"]:
+            assert name in diverged
+        else:
+            assert results[name].metrics["E_A"] == pytest.approx(entry["E_A"], rel=1e-12), name
+
+
+def test_a_section_can_be_added(monkeypatch):
+    monkeypatch.setattr(results_doc, "SECTIONS", list(results_doc.SECTIONS))
+    results_doc.section(lambda documents: f"## Extra\n\n{len(documents)} documents")
+    page = results_doc.render(results_doc.load(JSON), COMMAND)
+    assert page.rstrip().endswith(f"{len(JSON)} documents")
+
+
+def test_an_unreadable_json_is_a_value_error(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    with pytest.raises(ValueError, match="bad.json"):
+        results_doc.load([bad])
