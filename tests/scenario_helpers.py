@@ -12,16 +12,14 @@ from __future__ import annotations
 import json
 import math
 import re
-import shutil
 import tomllib
 
-import numpy as np
 import pytest
 
-from apfc import robots, trajectory
+from apfc import trajectory
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA
-from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.simulation import simulate
 
 JOINTS = ["joint1", "joint2", "joint3", "joint4"]
 SHORT = 0.2  # s: the duration of every run here (200 control periods)

@@ -3,6 +3,7 @@ readable output, quiet exit on a closed pipe, and divergence reported without a 
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -143,3 +144,36 @@ def test_errors_are_value_errors():
                  "TrajectoryError", "OutputError"):
         assert issubclass(getattr(apfc, name), ValueError)
         assert getattr(apfc.errors, name) is getattr(apfc, name)
+
+
+def test_make_says_what_the_first_build_does_before_it_starts():
+    """The install recipe announces each stage, and the long one with its duration,
+    before running it (make -n prints the recipe without running it)."""
+    if shutil.which("make") is None:
+        pytest.skip("make is not installed")
+    recipe = subprocess.run(["make", "-n", "-W", "pyproject.toml", ".venv/.apfc-installed"],
+                            cwd=REPO, capture_output=True, text=True, check=True).stdout
+    lines = recipe.splitlines()
+    build = next(i for i, line in enumerate(lines) if "--no-build-isolation" in line)
+    announced = [line for line in lines[:build] if line.startswith("echo")]
+    assert any("C++ core" in line and "min" in line for line in announced), recipe
+    assert any("built and installed in" in line for line in lines[build:build + 3]), recipe
+
+
+def test_the_reproduce_table_shows_the_paper_only_for_the_paper_and_says_the_units():
+    from apfc.reproduce import format_table
+
+    document = json.loads((REPO / "docs" / "results" /
+                           "reproduce-paper_scara-pinocchio.json").read_text())
+    table = format_table(document)
+    assert "paper E_A" in table and '"[mm]"' in table
+    assert "joints 1, 2, 4 in rad, joint 3 in m" in table
+    # One number format: every E_A (ours and the paper's) in %.3e.
+    pid_row = next(line for line in table.splitlines() if line.startswith("PID "))
+    assert f"{document['controllers']['pid']['E_A']:.3e}" in pid_row and "1.300e-03" in pid_row
+
+    panda = json.loads((REPO / "docs" / "results" /
+                        "reproduce-panda-pinocchio.json").read_text())
+    table = format_table(panda)
+    assert "paper E_A" not in table and "[mm]" not in table
+    assert "all joints in rad" in table

@@ -3,23 +3,13 @@ instead of returning a Result."""
 
 from __future__ import annotations
 
-import json
-import math
 import re
-import shutil
-import tomllib
 
-import numpy as np
 import pytest
 
-from apfc import robots, trajectory
-from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
-from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.simulation import SimulationDiverged, simulate
 
-from scenario_helpers import (  # noqa: F401 (doc is a fixture)
-    GENTLE_AMPLITUDE, JOINTS, SHORT, csv_document, delete_in, doc, dump_toml, gentle_reference,
-    load, load_and_run, paper_document, set_in, write)
+from scenario_helpers import SHORT, doc, load  # noqa: F401 (doc is a fixture)
 
 
 # -- divergence ----------------------------------------------------------------------------------

@@ -4,7 +4,6 @@ is rejected with a ValueError naming the file, the field and the problem."""
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import shutil
@@ -13,14 +12,13 @@ import tomllib
 import numpy as np
 import pytest
 
-from apfc import robots, trajectory
+from apfc import robots
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA
-from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.simulation import CONTROLLERS, simulate
 
 from scenario_helpers import (  # noqa: F401 (doc is a fixture)
-    GENTLE_AMPLITUDE, JOINTS, SHORT, csv_document, delete_in, doc, dump_toml, gentle_reference,
-    load, load_and_run, paper_document, set_in, write)
+    JOINTS, SHORT, delete_in, doc, dump_toml, load, load_and_run, paper_document, set_in, write)
 
 
 # -- the writer itself -----------------------------------------------------------------------

@@ -7,6 +7,7 @@ joint's type (rad or m, N·m or N); legends sit outside the axes, so they cover 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import matplotlib
@@ -136,8 +137,10 @@ def _controller_legend(figure, names, diverged=None, extra=()):
     note per diverged controller (its run is not drawn)."""
     handles = [Line2D([], [], color=color(name), lw=2, label=label(name)) for name in names]
     for name, message in (diverged or {}).items():
+        when = re.search(r"t = [0-9.eE+-]+ s", message)
         handles.append(Line2D([], [], color=color(name), lw=2, ls=":",
-                              label=f"{label(name)}: DIVERGED, not drawn ({message})"))
+                              label=f"{label(name)}: DIVERGED"
+                                    f"{' at ' + when.group(0) if when else ''}, not drawn"))
     handles += list(extra)
     figure.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 4),
                   fontsize=8, frameon=False)

@@ -122,6 +122,8 @@ def _unit_sentence(document: dict) -> str:
     units = document.get("joint_units") or []
     if not units:
         return "the joints' units"
+    if len(set(units)) == 1:
+        return f"all joints in {units[0]}"
     parts = []
     for unit in ("rad", "m"):
         numbers = [str(i + 1) for i, u in enumerate(units) if u == unit]

@@ -72,6 +72,8 @@ def _r(value) -> str:
 
 def _units(document) -> str:
     units = document.get("joint_units", [])
+    if units and len(set(units)) == 1:
+        return f"all joints in {units[0]}"
     parts = []
     for unit in ("rad", "m"):
         numbers = [str(i + 1) for i, u in enumerate(units) if u == unit]
@@ -181,6 +183,19 @@ def robots_and_plants(documents: list[dict]) -> str:
             rows.append(f"| {scenario if first else ''} | {label(name)} | "
                         + " | ".join(cells) + " |")
             first = False
+    pairs = [(by_key[(s, "pinocchio")], by_key[(s, "mujoco")]) for s in scenarios
+             if (s, "pinocchio") in by_key and (s, "mujoco") in by_key]
+    gaps = [abs(m["controllers"][c]["E_A"] / p["controllers"][c]["E_A"] - 1)
+            for p, m in pairs for c in p["controllers"]
+            if p["controllers"][c]["E_A"] and m["controllers"].get(c, {}).get("E_A")]
+    if gaps:
+        rows += ["", f"The two plants agree to {max(gaps):.1e} relative in E_A. Both take "
+                 "the same discrete step (implicit friction, explicit rigid body) and differ "
+                 "only in their rigid-body algorithms, so the agreement confirms the arm, "
+                 "payload, friction coupling and loop, not the time discretisation; that is "
+                 "checked separately (`tests/test_mujoco_plant.py`)."]
+    rows += ["", "How each arm was set up (payload, friction levels, gains) is explained, "
+             "number by number, in its scenario file `src/apfc/scenarios/*.toml`."]
     rows += ["", "Calibration of each scenario (adaptive run, pinocchio plant):", "",
              "| scenario | payload m / links | payload I / links | friction share "
              "| m̂ (true) | Î (true) |", "|---|---|---|---|---|---|"]
