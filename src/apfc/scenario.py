@@ -23,6 +23,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
                       field_validator, model_validator)
 
 from apfc import _core, controllers, robots, trajectory
+from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.robot import Robot
 
@@ -219,7 +220,7 @@ class Scenario(_Strict):
         try:
             scenario = cls.model_validate({**document, "source": str(source) if source else None})
         except ValidationError as error:
-            raise ValueError(f"{where} is invalid:\n{_describe(error)}") from None
+            raise ScenarioError(f"{where} is invalid:\n{_describe(error)}") from None
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gains, the reference, sensing and events.
         scenario.build()
@@ -313,30 +314,30 @@ CONTROLLERS = ("pid", "model_based", "adaptive", "adaptive_robust")
 def _build(scenario: Scenario) -> Experiment:
     where = f"scenario '{scenario.source}'" if scenario.source else "scenario"
 
-    def fail(field: str, error: Exception):
-        raise ValueError(f"{where}: {field}{': ' if field else ''}{error}") from None
+    def fail(field: str, error: Exception, kind: type[ValueError] = ScenarioError):
+        raise kind(f"{where}: {field}{': ' if field else ''}{error}") from None
 
     try:
         robot = _robot(scenario)
     except ValueError as error:
-        fail("robot", error)
+        fail("robot", error, RobotError)
     n = robot.nv
     try:
         friction = _friction(scenario.friction, robot.joint_names)
     except ValueError as error:
-        fail("", error)
+        fail("", error, FrictionError)
     theta_FS = np.zeros((n, 8))
     for i, (spec, lugre) in enumerate(zip(_in_joint_order(scenario.friction, robot), friction)):
         theta_FS[i] = PiecewiseLinearFriction.from_lugre(lugre, spec.v_max).theta_FS
     try:
         reference = _reference(scenario, n)
     except ValueError as error:
-        fail("reference", error)
+        fail("reference", error, TrajectoryError)
     try:
         v_sw = controllers.per_joint_rows(scenario.controllers.adaptive.v_sw, n, 2,
                                           "controllers.adaptive.v_sw")
     except ValueError as error:
-        fail("", error)
+        fail("", error, GainsError)
     experiment = Experiment(
         scenario=scenario, robot=robot, friction=tuple(friction), true_theta_FS=theta_FS,
         true_theta_FD=np.zeros((n, 2)), reference=reference, v_sw=v_sw,
@@ -350,7 +351,7 @@ def _build(scenario: Scenario) -> Experiment:
         try:
             experiment.controller(name)
         except ValueError as error:
-            fail("", error)
+            fail("", error, GainsError)
     return experiment
 
 
