@@ -1,4 +1,4 @@
-"""The paper's three controllers (METHOD §5-§7), built in the C++ core.
+"""The paper's three controllers (docs/method.md §5-§7), built in the C++ core.
 
 Each factory checks its gains, broadcasts a number to every joint, and returns a C++
 controller with `step(t, q, v, q_d, v_d, a_d) -> (tau, status)`, `reset()` and `S`.
@@ -13,6 +13,19 @@ from apfc import _core
 from apfc.robot import Robot
 
 ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
+# How results name each controller, in tables and figures alike.
+LABELS = {
+    "pid": "PID",
+    "model_based": "model-based",
+    "adaptive": "adaptive (paper)",
+    "adaptive_robust": "adaptive (robust)",
+}
+
+
+def label(name: str) -> str:
+    return LABELS.get(name, name)
+
+
 FRICTION_VELOCITIES = {
     "measured": _core.FrictionVelocity.measured,
     "desired": _core.FrictionVelocity.desired,
@@ -60,7 +73,7 @@ def pid(n: int, Kp, Ki, Kd, integral_limit=np.inf, dt: float = 1e-3) -> _core.Pi
 
 
 def model_based(robot: Robot, Lambda, K_S) -> _core.ModelBasedController:
-    """tau = Y_R - K_S S: the arm's model, no payload, no friction (METHOD §7)."""
+    """tau = Y_R - K_S S: the arm's model, no payload, no friction (docs/method.md §7)."""
     gains = _core.SlidingGains()
     gains.Lambda = per_joint(Lambda, robot.nv, "Lambda")
     gains.K_S = per_joint(K_S, robot.nv, "K_S")
@@ -83,7 +96,7 @@ def adaptive(
     dt: float = 1e-3,
     include_C_I: bool = True,
 ) -> _core.AdaptiveController:
-    """The adaptive payload and friction compensation of METHOD §5-§6.
+    """The adaptive payload and friction compensation of docs/method.md §5-§6.
 
     v_sw is the controller's guess of the switching velocities: a number, one per joint,
     or an (nv, 2) array of (positive, negative) magnitudes. adaptation is "paper"
