@@ -7,6 +7,12 @@ BIN    := $(VENV)/bin
 # description changes. Python sources are installed in editable mode.
 STAMP  := $(VENV)/.apfc-installed
 CORE_SOURCES := CMakeLists.txt pyproject.toml $(shell find cpp -type f)
+# The editable install maps the package's module files when it is made: a Python module
+# added, moved or removed needs a reinstall too, so the listing of src/ is a prerequisite
+# (rewritten only when it changes).
+PY_LISTING := $(shell mkdir -p build && find src -name '*.py' | sort > build/py-files.new && \
+  (cmp -s build/py-files.new build/py-files.txt || mv build/py-files.new build/py-files.txt) && \
+  echo build/py-files.txt)
 
 # The C++ core alone (no Python), its example and real-time tests, in their own build tree;
 # with the MuJoCo plant when the venv has mujoco.
@@ -49,7 +55,7 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
-$(STAMP): $(CORE_SOURCES) | $(BIN)/python
+$(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python
 	@echo "apfc: installing the build requirements into $(VENV) (under a minute)"
 	$(BIN)/python tools/build_requires.py build/requirements-build.txt
 	$(BIN)/python -m pip install -q -r build/requirements-build.txt

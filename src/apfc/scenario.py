@@ -207,11 +207,12 @@ class Scenario(_Strict):
     def from_toml(cls, path) -> "Scenario":
         path = Path(path)
         if not path.is_file():
-            raise ValueError(f"scenario file '{path}' does not exist")
+            raise ScenarioError(f"scenario file '{path}' "
+                                f"{'is a directory' if path.is_dir() else 'does not exist'}")
         try:
             document = tomllib.loads(path.read_text())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-            raise ValueError(f"scenario file '{path}' is not valid TOML: {error}") from None
+            raise ScenarioError(f"scenario file '{path}' is not valid TOML: {error}") from None
         return cls.from_dict(document, source=path)
 
     @classmethod
