@@ -180,8 +180,11 @@ class Scenario(_Strict):
             raise ScenarioError(f"{where} is invalid:\n{_describe(error)}") from None
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gain sizes, the reference.
-        scenario.robot_model()
-        scenario.friction_models()
+        try:
+            scenario.robot_model()
+            scenario.friction_models()
+        except (RobotError, FrictionError) as error:  # name the file, as the others do
+            raise type(error)(f"{where}: {error}") from None
         scenario.check_gains()
         try:
             scenario.reference_samples()
@@ -231,7 +234,7 @@ class Scenario(_Strict):
                     robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
                                                  spec.payload_offset)
         except ValueError as error:
-            raise RobotError(f"scenario '{self.source}': robot: {error}") from None
+            raise RobotError(f"robot: {error}") from None
         self._robot = robot
         return robot
 
@@ -243,18 +246,18 @@ class Scenario(_Strict):
         by_joint = {f.joint: f for f in self.friction}
         unknown = sorted(set(by_joint) - set(joints))
         if unknown:
-            raise FrictionError(f"scenario '{self.source}': friction names unknown joint(s) {', '.join(unknown)}; "
+            raise FrictionError(f"friction names unknown joint(s) {', '.join(unknown)}; "
                              f"the robot's joints are {', '.join(joints)}")
         missing = [j for j in joints if j not in by_joint]
         if missing:
-            raise FrictionError(f"scenario '{self.source}': friction is missing joint(s) {', '.join(missing)} "
+            raise FrictionError(f"friction is missing joint(s) {', '.join(missing)} "
                              "(give every joint, or none for a frictionless plant)")
         models = []
         for joint in joints:
             try:
                 models.append(by_joint[joint].lugre())
             except ValueError as error:
-                raise FrictionError(f"scenario '{self.source}': friction of {joint}: {error}") from None
+                raise FrictionError(f"friction of {joint}: {error}") from None
         return models
 
     def true_friction_parameters(self) -> tuple[np.ndarray, np.ndarray]:
