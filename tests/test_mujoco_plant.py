@@ -26,7 +26,7 @@ from apfc import _core  # noqa: E402
 from apfc import mujoco_model as mm  # noqa: E402
 from apfc.mujoco_plant import build_plant  # noqa: E402
 from apfc.scenario import Scenario  # noqa: E402
-from apfc.scenarios import PAPER_SCARA, SCENARIOS  # noqa: E402
+from apfc.scenarios import PAPER_SCARA, PICK_AND_PLACE, SCENARIOS  # noqa: E402
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate  # noqa: E402
 from conftest import ROBOT_NAMES, SEED  # noqa: E402
 
@@ -370,3 +370,28 @@ def test_bad_input_gives_a_value_error():
         plant.set_payload(1.0, 0.0, np.array([np.nan, 0.0, 0.0]))
     with pytest.raises(ValueError, match="finite"):
         plant.reset(np.full(4, np.nan), np.zeros(4))
+
+
+# ------------------------------------------------ the one loop: events, armature, sensing
+
+
+@pytest.fixture(scope="module")
+def pick_and_place_runs():
+    """pick_and_place.toml (the SCARA with its built-in armature, seven payload events) on
+    both plants, through the same C++ loop."""
+    scenario = Scenario.from_toml(PICK_AND_PLACE)
+    assert np.all(scenario.robot_model().armature > 0.0)  # rotor inertia on every joint
+    assert len(scenario.payload_events) >= 4
+    return {plant: {c: simulate(scenario, c, plant) for c in ("pid", "adaptive")}
+            for plant in ("pinocchio", "mujoco")}
+
+
+@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controller):
+    """Payload events (MujocoPlant::setPayload inside the loop) and the robot's armature
+    (MuJoCo's joint armature against pinocchio's model.armature) give the same run."""
+    pin = pick_and_place_runs["pinocchio"][controller]
+    mj = pick_and_place_runs["mujoco"][controller]
+    assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
+    scale = np.abs(pin.q).max()
+    np.testing.assert_allclose(mj.q, pin.q, rtol=0, atol=1e-8 * scale)
