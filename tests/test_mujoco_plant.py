@@ -395,3 +395,33 @@ def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controll
     assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
     scale = np.abs(pin.q).max()
     np.testing.assert_allclose(mj.q, pin.q, rtol=0, atol=1e-8 * scale)
+
+
+def _paper_with_sensing(preset):
+    from apfc.scenarios import sensing_table
+
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["sensing"] = sensing_table(preset, [False, False, True, False])
+    return Scenario.from_dict(document, source=PAPER_SCARA)
+
+
+@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+def test_good_sensing_is_the_same_on_both_plants(controller):
+    """Encoders, difference velocity and its low-pass are the loop's, not the plant's: the
+    "good" sensing preset gives the same E_A on both plants (quantization can turn a
+    round-off difference into one count, so to 1e-6 rather than 1e-12; measured 2e-10)."""
+    scenario = _paper_with_sensing("good")
+    pin, mj = (simulate(scenario, controller, plant) for plant in ("pinocchio", "mujoco"))
+    assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-6)
+
+
+def test_coarse_sensing_diverges_alike_on_both_plants():
+    """The issue's coarse sensing makes the paper's adaptive law diverge on joint 4; the
+    MuJoCo plant reports the same divergence at the same time."""
+    scenario = _paper_with_sensing("coarse")
+    messages = []
+    for plant in ("pinocchio", "mujoco"):
+        with pytest.raises(SimulationDiverged) as caught:
+            simulate(scenario, "adaptive", plant)
+        messages.append(re.search(r"t = ([0-9.]+) s: joint '(\w+)'", str(caught.value)).groups())
+    assert messages[0] == messages[1] and messages[0][1] == "joint4"
