@@ -60,3 +60,6 @@ def test_a_divergence_keeps_time_joint_and_the_logs_up_to_it():
     for name in ("q", "v", "q_measured", "tau", "tau_applied", "S", "estimates"):
         assert log[name].shape[0] == samples, name
     assert np.all(np.isfinite(log["q"]))
+    partial = error.result  # the same logs as a Result
+    np.testing.assert_array_equal(partial.q, log["q"])
+    assert partial.controller == "pid" and partial.t[-1] == log["t"][-1]

@@ -168,3 +168,15 @@ def test_a_bad_armature_is_a_value_error_naming_it(armature, match):
     doc["robot"]["armature"] = armature
     with pytest.raises(ValueError, match=match):
         Scenario.from_dict(doc)
+
+
+def test_with_the_class_rotor_inertia_the_scara_without_payload_stays_stable():
+    """Without armature and payload the wrist (9e-5 kg m^2) with K_S = 1 at 1 kHz is past
+    the sampled loop's limit (test_ideal_loop: it diverges); the class armature fixes it."""
+    doc = document()
+    del doc["robot"]["armature"]  # the built-in class values
+    doc["payload"] = {"mass": 0.0, "inertia": 0.0}
+    scenario = Scenario.from_dict(doc)
+    for controller in CONTROLLERS:
+        result = simulate(scenario, controller)
+        assert np.all(np.isfinite(result.q)) and result.metrics["max_error"] < 0.05, controller

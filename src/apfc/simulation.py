@@ -24,7 +24,8 @@ RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
 SimulationDiverged = _core.SimulationDiverged
 """Raised when a run diverges, on either plant (the MuJoCo plant raises a subclass). Its
 `time` (s) and `joint` (index) say where; on the C++ loop its `log` holds the logs up to
-the divergence (a dict of arrays, as `_core.run_closed_loop` returns)."""
+the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from `simulate`
+its `result` is the Result of those logs (without metrics)."""
 
 LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
         "rate_limited", "tau_F", "S", "V", "estimates")
@@ -131,19 +132,18 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
             plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
                                                friction, timing.plant_step)
         plant_model.reset(reference.q[0], np.zeros(robot.nv))
-        log = _core.run_closed_loop(
-            plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
-            timing.substeps, RUNAWAY_SPEED, truth if adaptive else None,
-            sensing=experiment.sensing, actuation=experiment.actuation,
-            payload_events=list(experiment.payload_events))
+        try:
+            log = _core.run_closed_loop(
+                plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
+                timing.substeps, RUNAWAY_SPEED, truth if adaptive else None,
+                sensing=experiment.sensing, actuation=experiment.actuation,
+                payload_events=list(experiment.payload_events))
+        except SimulationDiverged as error:
+            # What led there: the logs up to the divergence, as a Result without metrics.
+            error.result = _result(experiment, controller, plant, error.log)
+            raise
 
-    result = Result(
-        scenario=experiment.name, controller=controller, plant=plant,
-        joint_names=robot.joint_names, truth={
-            "m": payload.mass, "I": payload.inertia,
-            "theta_FS": experiment.true_theta_FS.tolist(),
-            "theta_FD": experiment.true_theta_FD.tolist()},
-        **{key: np.asarray(value) for key, value in log.items()})
+    result = _result(experiment, controller, plant, log)
     if adaptive:
         result.v_sw = experiment.v_sw.tolist()
     result.metrics = run_metrics(experiment, result)
@@ -157,6 +157,17 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
     return result
+
+
+def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> Result:
+    payload = experiment.payload
+    return Result(
+        scenario=experiment.name, controller=controller, plant=plant,
+        joint_names=experiment.robot.joint_names, truth={
+            "m": payload.mass, "I": payload.inertia,
+            "theta_FS": experiment.true_theta_FS.tolist(),
+            "theta_FD": experiment.true_theta_FD.tolist()},
+        **{key: np.asarray(value) for key, value in log.items()})
 
 
 def run_metrics(experiment: Experiment, result: Result) -> dict:
