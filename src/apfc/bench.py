@@ -19,8 +19,8 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
-  limits that never bind, so that the run is the same experiment) against the ideal run,
-  alternating in the same run (median of the per-repeat ratios).
+  limits that never bind) against the ideal run, alternating in the same run (median of
+  the per-repeat ratios), with the model-based controller.
 
 The timed loops are in C++ (``apfc._core.bench``), with the GIL released. States cycle
 through a fixed set of samples drawn from the scenario's own reference (seeded), so the
@@ -209,9 +209,11 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
 
+    # The model-based controller: the adaptive law on the Panda diverges with a one-period
+    # delay (docs: the sensing study), and a cheaper step makes the ratio a harder test.
     sensing, actuation = _full_sensing(scenario)
     pairs = _core.bench.sensing_overhead_s(
-        plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
+        plant, build_controller(scenario, "model_based"), q0, reference.q, reference.v, reference.a, timing.control_period,
         timing.substeps, sensing, actuation, run_repeats)
     out["sensing_overhead"] = _median([with_sensing / ideal for ideal, with_sensing in pairs])
 

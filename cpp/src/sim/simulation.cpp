@@ -111,6 +111,8 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       adaptive_(dynamic_cast<const AdaptiveController*>(&controller)),
       has_truth_(truth != nullptr),
       truth_(truth ? *truth : AdaptiveEstimates(checkedSizes(plant, controller, reference, settings))),
+      truth_mass_(truth_.m),
+      truth_inertia_(truth_.I),
       sensing_(settings.sensing, plant.nv(), settings.control_period),
       actuation_(settings.actuation, plant.nv(), settings.sensing.delay, settings.control_period),
       ideal_sensing_(settings.sensing.ideal()) {
@@ -133,6 +135,8 @@ void ClosedLoop::run() {
   std::size_t next_event = 0;
   sensing_.reset();
   actuation_.reset();
+  truth_.m = truth_mass_;
+  truth_.I = truth_inertia_;
   log_.samples = 0;
   for (Eigen::Index k = 0; k < samples; ++k) {
     const double t = static_cast<double>(k) * dt;

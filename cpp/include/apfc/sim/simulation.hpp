@@ -85,7 +85,8 @@ class ClosedLoop {
   ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
              const SimulationSettings& settings, SimulationLog& log,
              const AdaptiveEstimates* truth = nullptr);
-  // Runs from the plant's current state, with the payload it has at that moment. Throws
+  // Runs from the plant's current state, with the payload it has at that moment (after a
+  // run with events, the last event's: reset the plant's payload to repeat a run). Throws
   // SimulationDiverged on divergence (the log is valid up to it).
   void run();
 
@@ -98,6 +99,7 @@ class ClosedLoop {
   const AdaptiveController* adaptive_;
   bool has_truth_;
   AdaptiveEstimates truth_;  // its m, I follow the payload events
+  double truth_mass_, truth_inertia_;  // those given, restored at each run
   Sensing sensing_;
   Actuation actuation_;
   bool ideal_sensing_;
