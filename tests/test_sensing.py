@@ -168,3 +168,52 @@ def test_the_scenario_table_reaches_the_core_settings():
     assert list(s.position_noise) == [1e-5] * 4 and list(s.velocity_filter) == [150.0] * 4
     assert (s.seed, s.velocity, s.delay) == (11, _core.VelocityEstimate.difference, 2)
     assert not s.ideal
+
+
+def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
+    from apfc.scenarios import SENSING_PRESETS, with_sensing
+
+    coarse = with_sensing(PAPER_SCARA, "coarse")
+    assert coarse.name == "paper_scara_coarse"
+    s = coarse.build().sensing
+    # joints 1, 2, 4 revolute: 14-bit on the link; joint 3 prismatic: 20 um
+    np.testing.assert_array_equal(s.encoder_resolution,
+                                  [2 * math.pi / 2**14, 2 * math.pi / 2**14, 20e-6, 2 * math.pi / 2**14])
+    good = with_sensing(PAPER_SCARA, "good").build().sensing
+    assert good.encoder_resolution[0] == pytest.approx(2 * math.pi / (2**17 * 50))
+    for settings_ in (s, good):
+        assert settings_.velocity == _core.VelocityEstimate.difference
+        assert list(settings_.velocity_filter) == [200.0] * 4
+    assert with_sensing(PAPER_SCARA, None).sensing is None
+    with pytest.raises(ValueError, match="unknown sensing preset 'fine'"):
+        with_sensing(PAPER_SCARA, "fine")
+    assert set(SENSING_PRESETS) == {"good", "coarse"}
+
+
+def test_simulate_takes_the_experiment_or_the_scenario_alike():
+    from apfc.simulation import simulate
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    experiment = scenario.build()
+    assert scenario.build() is experiment  # built once
+    a, b = simulate(experiment, "pid"), simulate(scenario, "pid")
+    assert a.metrics["E_A"] == b.metrics["E_A"]
+    with pytest.raises(ValueError, match="needs an Experiment or a Scenario"):
+        simulate("paper_scara.toml", "pid")
+
+
+def test_the_python_mujoco_loop_refuses_what_it_cannot_model():
+    pytest.importorskip("mujoco")
+    from apfc import mujoco_plant
+    from apfc.simulation import simulate
+
+    if issubclass(mujoco_plant.MujocoPlant, _core.Plant):
+        pytest.skip("the MuJoCo plant runs in the C++ loop")
+    document = paper_document()
+    document["sensing"] = {"delay": 1}
+    with pytest.raises(ValueError, match="no sensing, actuation or payload events"):
+        simulate(Scenario.from_dict(document), "pid", plant="mujoco")
+    document = paper_document()
+    del document["robot"]["armature"]
+    with pytest.raises(ValueError, match="models no rotor inertia"):
+        simulate(Scenario.from_dict(document), "pid", plant="mujoco")

@@ -39,7 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core
+from apfc import _core, scenarios
+from apfc.scenario import Scenario
+from apfc.scenarios import sensing_table
+from apfc.simulation import build_controller, simulate
 
 ROBOTS = ("scara", "panda")
 TARGETS = {
@@ -91,8 +94,6 @@ PANDA_SCENARIO = {
 def scenario_for(name: str):
     """The bench's scenario for robot `name`: the shipped one (apfc.scenarios.SCENARIOS;
     the paper's for the SCARA), else PANDA_SCENARIO for the Panda."""
-    from apfc import scenarios
-    from apfc.scenario import Scenario
 
     if name not in ROBOTS:
         raise ValueError(f"apfc bench knows the robots {', '.join(ROBOTS)}, not {name!r}")
@@ -156,8 +157,6 @@ def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float |
 
 def _full_sensing(scenario):
     """Every sensing and actuation stage switched on (see the module docstring)."""
-    from apfc.scenarios import sensing_table
-
     model = scenario.robot_model().pinocchio_model()
     prismatic = ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
     table = sensing_table("good", prismatic)
@@ -177,8 +176,6 @@ def _full_sensing(scenario):
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The figures of one robot (see the module docstring)."""
-    from apfc.simulation import build_controller, simulate
-
     run_repeats = run_repeats or max(1, min(repeats, 15))
     rng = np.random.default_rng(SEED)
     scenario = scenario_for(name)
