@@ -13,17 +13,20 @@ import json
 import sys
 from pathlib import Path
 
+import tomllib
+
 import numpy as np
 
 from apfc import scenarios
+from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-CASES = [  # (scenario file, sensing preset or None)
-    *((scenarios.PAPER_SCARA, preset) for preset in (None, "good", "coarse")),
-    *((scenarios.PANDA, preset) for preset in (None, "good", "coarse")),
-    (scenarios.PICK_AND_PLACE, None),
-    (scenarios.PICK_AND_PLACE, "good"),
-    (scenarios.PICK_AND_PLACE, "coarse"),
+CASES = [  # (scenario file, sensing preset or None, delay in control periods)
+    *((path, preset, 0) for path in (scenarios.PAPER_SCARA, scenarios.PANDA, scenarios.PICK_AND_PLACE)
+      for preset in (None, "good", "coarse")),
+    # the same with one period between measurement and torque (the computation's delay)
+    *((path, preset, 1) for path in (scenarios.PAPER_SCARA, scenarios.PANDA)
+      for preset in (None, "good")),
 ]
 
 
@@ -32,9 +35,20 @@ def total_variation(t: np.ndarray, tau: np.ndarray) -> float:
     return float(np.abs(np.diff(tau, axis=0)).sum() / (t[-1] - t[0]))
 
 
-def run_case(path: Path, preset: str | None, controller: str) -> dict:
-    scenario = scenarios.with_sensing(path, preset)
-    row = {"scenario": path.stem, "sensing": preset or "ideal", "controller": controller}
+def with_delay(scenario: Scenario, path: Path, delay: int) -> Scenario:
+    if delay == 0:
+        return scenario
+    document = tomllib.loads(path.read_text())
+    sensing = scenario.sensing.model_dump() if scenario.sensing else {}
+    document["sensing"] = {**sensing, "delay": delay}
+    document["name"] = f"{scenario.name}_delay{delay}"
+    return Scenario.from_dict(document, source=path)
+
+
+def run_case(path: Path, preset: str | None, delay: int, controller: str) -> dict:
+    scenario = with_delay(scenarios.with_sensing(path, preset), path, delay)
+    sensing = (preset or "ideal") + (f" + {delay} period delay" if delay else "")
+    row = {"scenario": path.stem, "sensing": sensing, "delay": delay, "controller": controller}
     try:
         result = simulate(scenario, controller)
     except SimulationDiverged as error:
@@ -48,6 +62,7 @@ def run_case(path: Path, preset: str | None, controller: str) -> dict:
 
 
 def markdown(rows: list[dict]) -> str:
+    """E_A per case and controller, with the commanded torque's total variation (TV)."""
     lines = ["| scenario | sensing | " + " | ".join(CONTROLLERS) + " |",
              "|---|---|" + "---|" * len(CONTROLLERS)]
     keys = sorted({(r["scenario"], r["sensing"]) for r in rows},
@@ -58,7 +73,7 @@ def markdown(rows: list[dict]) -> str:
             r = next(r for r in rows if (r["scenario"], r["sensing"], r["controller"]) ==
                      (scenario, sensing, controller))
             cells.append(f"diverged at {r['time']:.3g} s (joint {r['joint'] + 1})" if r["diverged"]
-                         else f"{r['E_A']:.3e}")
+                         else f"{r['E_A']:.3e} (TV {r['torque_variation']:.3g})")
         lines.append(f"| {scenario} | {sensing} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -69,9 +84,9 @@ def main(argv=None) -> int:
     parser.add_argument("--markdown", type=Path, default=None, help="also write a markdown table")
     args = parser.parse_args(argv)
     rows = []
-    for path, preset in CASES:
+    for path, preset, delay in CASES:
         for controller in CONTROLLERS:
-            rows.append(run_case(path, preset, controller))
+            rows.append(run_case(path, preset, delay, controller))
             r = rows[-1]
             print(f"{r['scenario']:>16} {r['sensing']:>6} {controller:>16}: "
                   + (f"diverged at t = {r['time']:.4g} s" if r["diverged"] else f"E_A = {r['E_A']:.4e}"),
