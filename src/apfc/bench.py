@@ -24,8 +24,8 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
-  limits that never bind, so that the run is the same experiment) against the ideal run,
-  alternating in the same run (median of the per-repeat ratios).
+  limits that never bind) against the ideal run, alternating in the same run (median of
+  the per-repeat ratios), with the model-based controller.
 
 The timed loops are in C++ (``apfc._core.bench``), with the GIL released. States cycle
 through a fixed set of samples drawn from the scenario's own reference (seeded), so the
@@ -44,7 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core
+from apfc import _core, scenarios
+from apfc.scenario import Scenario
+from apfc.scenarios import sensing_table
+from apfc.simulation import build_controller, simulate
 
 ROBOTS = ("scara", "panda")
 TARGETS = {
@@ -61,12 +64,10 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
+
 def scenario_for(name: str):
     """The bench's scenario for robot `name`: the shipped one (apfc.scenarios.SCENARIOS;
     the paper's for the SCARA)."""
-    from apfc import scenarios
-    from apfc.scenario import Scenario
-
     if name not in ROBOTS:
         raise ValueError(f"apfc bench knows the robots {', '.join(ROBOTS)}, not {name!r}")
     return Scenario.from_toml(scenarios.SCENARIOS[name])
@@ -126,8 +127,6 @@ def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float |
 
 def _full_sensing(scenario):
     """Every sensing and actuation stage switched on (see the module docstring)."""
-    from apfc.scenarios import sensing_table
-
     model = scenario.robot_model().pinocchio_model()
     prismatic = ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
     table = sensing_table("good", prismatic)
@@ -163,8 +162,6 @@ def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The numbers of one robot (see the module docstring)."""
-    from apfc.simulation import build_controller, simulate
-
     run_repeats = run_repeats or max(1, min(repeats, 15))
     rng = np.random.default_rng(SEED)
     scenario = scenario_for(name)
@@ -196,9 +193,12 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
     out.update(_mujoco_friction_vs_bare(scenario, q0, tau0, repeats, iterations))
 
+    # The model-based controller: the adaptive law on the Panda diverges with a one-period
+    # delay (docs: the sensing study), and a cheaper step makes the ratio a harder test.
     sensing, actuation = _full_sensing(scenario)
     pairs = _core.bench.sensing_overhead_s(
-        plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
+        plant, build_controller(scenario, "model_based"), q0, reference.q, reference.v,
+        reference.a, timing.control_period,
         timing.substeps, sensing, actuation, run_repeats)
     out["sensing_overhead"] = _median([with_sensing / ideal for ideal, with_sensing in pairs])
 
