@@ -202,18 +202,22 @@ def test_simulate_takes_the_experiment_or_the_scenario_alike():
         simulate("paper_scara.toml", "pid")
 
 
-def test_the_python_mujoco_loop_refuses_what_it_cannot_model():
-    pytest.importorskip("mujoco")
-    from apfc import mujoco_plant
+def test_both_plants_agree_with_sensing_actuation_events_and_armature():
+    # The same C++ loop drives either plant: with coarse sensing, a delay, torque limits,
+    # a payload event and the SCARA's class rotor inertia, the MuJoCo plant's run tracks
+    # the Pinocchio plant's: they differ only in the rigid-body algorithms' round-off
+    # (measured: E_A to 3e-11 relative, q to 5e-13 rad).
     from apfc.simulation import simulate
 
-    if issubclass(mujoco_plant.MujocoPlant, _core.Plant):
-        pytest.skip("the MuJoCo plant runs in the C++ loop")
     document = paper_document()
-    document["sensing"] = {"delay": 1}
-    with pytest.raises(ValueError, match="no sensing, actuation or payload events"):
-        simulate(Scenario.from_dict(document), "pid", plant="mujoco")
-    document = paper_document()
-    del document["robot"]["armature"]
-    with pytest.raises(ValueError, match="models no rotor inertia"):
-        simulate(Scenario.from_dict(document), "pid", plant="mujoco")
+    del document["robot"]["armature"]  # the built-in class values
+    document["sensing"] = {"encoder_resolution": 2 * math.pi / 2**14, "velocity": "difference",
+                           "velocity_filter": 200.0, "delay": 1, "seed": 3}
+    document["actuation"] = {"torque_limit": 200.0, "torque_rate_limit": 1e5}
+    document["payload_events"] = [{"t": 1.1, "mass": 0.0, "inertia": 0.0}]
+    experiment = Scenario.from_dict(document).build()
+    for controller in ("pid", "model_based"):
+        pin = simulate(experiment, controller, plant="pinocchio")
+        mj = simulate(experiment, controller, plant="mujoco")
+        assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
+        assert np.max(np.abs(mj.q - pin.q)) < 1e-9
