@@ -168,3 +168,56 @@ def test_the_scenario_table_reaches_the_core_settings():
     assert list(s.position_noise) == [1e-5] * 4 and list(s.velocity_filter) == [150.0] * 4
     assert (s.seed, s.velocity, s.delay) == (11, _core.VelocityEstimate.difference, 2)
     assert not s.ideal
+
+
+def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
+    from apfc.scenarios import SENSING_PRESETS, with_sensing
+
+    coarse = with_sensing(PAPER_SCARA, "coarse")
+    assert coarse.name == "paper_scara_coarse"
+    s = coarse.build().sensing
+    # joints 1, 2, 4 revolute: 14-bit on the link; joint 3 prismatic: 20 um
+    np.testing.assert_array_equal(s.encoder_resolution,
+                                  [2 * math.pi / 2**14, 2 * math.pi / 2**14, 20e-6, 2 * math.pi / 2**14])
+    good = with_sensing(PAPER_SCARA, "good").build().sensing
+    assert good.encoder_resolution[0] == pytest.approx(2 * math.pi / (2**17 * 50))
+    for settings_ in (s, good):
+        assert settings_.velocity == _core.VelocityEstimate.difference
+        assert list(settings_.velocity_filter) == [200.0] * 4
+    assert with_sensing(PAPER_SCARA, None).sensing is None
+    with pytest.raises(ValueError, match="unknown sensing preset 'fine'"):
+        with_sensing(PAPER_SCARA, "fine")
+    assert set(SENSING_PRESETS) == {"good", "coarse"}
+
+
+def test_simulate_takes_the_experiment_or_the_scenario_alike():
+    from apfc.simulation import simulate
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    experiment = scenario.build()
+    assert scenario.build() is experiment  # built once
+    a, b = simulate(experiment, "pid"), simulate(scenario, "pid")
+    assert a.metrics["E_A"] == b.metrics["E_A"]
+    with pytest.raises(ValueError, match="needs an Experiment or a Scenario"):
+        simulate("paper_scara.toml", "pid")
+
+
+def test_both_plants_agree_with_sensing_actuation_events_and_armature():
+    # The same C++ loop drives either plant: with coarse sensing, a delay, torque limits,
+    # a payload event and the SCARA's class rotor inertia, the MuJoCo plant's run tracks
+    # the Pinocchio plant's: they differ only in the rigid-body algorithms' round-off
+    # (measured: E_A to 3e-11 relative, q to 5e-13 rad).
+    from apfc.simulation import simulate
+
+    document = paper_document()
+    del document["robot"]["armature"]  # the built-in class values
+    document["sensing"] = {"encoder_resolution": 2 * math.pi / 2**14, "velocity": "difference",
+                           "velocity_filter": 200.0, "delay": 1, "seed": 3}
+    document["actuation"] = {"torque_limit": 200.0, "torque_rate_limit": 1e5}
+    document["payload_events"] = [{"t": 1.1, "mass": 0.0, "inertia": 0.0}]
+    experiment = Scenario.from_dict(document).build()
+    for controller in ("pid", "model_based"):
+        pin = simulate(experiment, controller, plant="pinocchio")
+        mj = simulate(experiment, controller, plant="mujoco")
+        assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
+        assert np.max(np.abs(mj.q - pin.q)) < 1e-9
