@@ -147,6 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
     ben.add_argument("--iterations", type=int, default=10000,
                      help="calls per repeat of the per-call loops (default 10000)")
     ben.set_defaults(run=_bench)
+
+    from apfc import check_gains, init_scenario
+
+    for name, module in (("init", init_scenario), ("check-gains", check_gains)):
+        module.configure(sub := commands.add_parser(name, help=module.run.__doc__))
+        sub.set_defaults(run=module.run)
     return parser
 
 

@@ -74,28 +74,34 @@ class Robot:
         self._model = model
 
     @classmethod
-    def from_urdf(cls, path, payload_frame: str, payload_offset=(0.0, 0.0, 0.0)) -> "Robot":
-        """Load the arm from a URDF file. Meshes are not read. Gravity is (0, 0, -9.81)."""
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"URDF file '{path}' does not exist")
-        try:
-            model = pinocchio.buildModelFromUrdf(str(path))
-        except Exception as error:  # pinocchio raises ValueError or RuntimeError
-            raise ValueError(f"'{path}' is not a valid URDF: {error}") from None
-        return cls.from_pinocchio(model, payload_frame, payload_offset)
+    def from_urdf(cls, path, payload_frame: str, payload_offset=(0.0, 0.0, 0.0),
+                  frame_type: str | None = None, lock=()) -> "Robot":
+        """Load the arm from a URDF file. Meshes are not read. Gravity is (0, 0, -9.81).
+
+        Continuous joints are read as revolute joints without limits (the same dynamics,
+        with nq = nv, which the controllers and both plants need). See from_pinocchio for
+        frame_type and lock."""
+        return cls.from_pinocchio(read_urdf(path), payload_frame, payload_offset, frame_type,
+                                  lock)
 
     @classmethod
     def from_pinocchio(
-        cls, model: pinocchio.Model, payload_frame: str, payload_offset=(0.0, 0.0, 0.0)
+        cls, model: pinocchio.Model, payload_frame: str, payload_offset=(0.0, 0.0, 0.0),
+        frame_type: str | None = None, lock=(),
     ) -> "Robot":
-        """Wrap a `pinocchio.Model` of the arm without payload (it is copied)."""
+        """Wrap a `pinocchio.Model` of the arm without payload (it is copied).
+
+        frame_type ("body", "joint", "fixed_joint", "op_frame" or "sensor") chooses the
+        payload frame when several frames share its name. lock: joint names (held at 0)
+        or a {joint: position} mapping; those joints are removed from the model.
+        A scenario needs nq = nv (see check_euclidean)."""
         if not isinstance(model, pinocchio.Model):
             raise ValueError(f"model must be a pinocchio.Model, got {type(model).__name__}")
         if not isinstance(payload_frame, str):
             raise ValueError(f"payload_frame must be a frame name, got {payload_frame!r}")
         offset = as_vector(payload_offset, "payload_offset", 3)
-        model = model.copy()
+        model = _locked(model.copy(), lock)
+        _select_frame(model, payload_frame, frame_type)
         return cls(_core.RobotCore.from_pinocchio(model, payload_frame, offset), model)
 
     # -- description --------------------------------------------------------------------
@@ -169,3 +175,119 @@ class Robot:
             f"Robot({self.name!r}, nv={self.nv}, payload_frame={self.payload_frame!r}, "
             f"payload_offset={self.payload_offset.tolist()})"
         )
+
+
+FRAME_TYPES = {
+    "op_frame": pinocchio.FrameType.OP_FRAME,
+    "joint": pinocchio.FrameType.JOINT,
+    "fixed_joint": pinocchio.FrameType.FIXED_JOINT,
+    "body": pinocchio.FrameType.BODY,
+    "sensor": pinocchio.FrameType.SENSOR,
+}
+_TYPE_NAMES = {value: key for key, value in FRAME_TYPES.items()}
+UNBOUNDED_LIMIT = 1e6  # rad: the limits given to a continuous joint read as revolute
+
+
+def read_urdf(path) -> pinocchio.Model:
+    """The pinocchio.Model of a URDF file, continuous joints read as unbounded revolute."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"URDF file '{path}' does not exist")
+    try:
+        return pinocchio.buildModelFromXML(_continuous_as_revolute(path.read_text()))
+    except Exception as error:  # pinocchio or the XML parser: ValueError, RuntimeError
+        raise ValueError(f"'{path}' is not a valid URDF: {error}") from None
+
+
+def _continuous_as_revolute(text: str) -> str:
+    """The URDF text with every continuous joint made revolute, limits +-UNBOUNDED_LIMIT."""
+    import xml.etree.ElementTree as ElementTree
+
+    if 'continuous' not in text:
+        return text
+    root = ElementTree.fromstring(text)
+    for joint in root.iter("joint"):
+        if joint.get("type") == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ElementTree.SubElement(joint, "limit", effort="0", velocity="0")
+            limit.set("lower", str(-UNBOUNDED_LIMIT))
+            limit.set("upper", str(UNBOUNDED_LIMIT))
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _locked(model: pinocchio.Model, lock) -> pinocchio.Model:
+    """The model with the joints of `lock` (names, or {name: position}) fixed."""
+    if not lock:
+        return model
+    if isinstance(lock, str):
+        raise ValueError(f"lock must be a list of joint names, got the string {lock!r}")
+    positions = dict(lock) if isinstance(lock, dict) else {name: 0.0 for name in lock}
+    movable = [name for name in list(model.names)[1:]]
+    q_ref = pinocchio.neutral(model)
+    ids = []
+    for name, value in positions.items():
+        if not isinstance(name, str) or name not in movable:
+            raise ValueError(f"lock names unknown joint {name!r}; the robot's joints are "
+                             f"{', '.join(movable)}")
+        joint_id = model.getJointId(name)
+        joint = model.joints[joint_id]
+        if joint.nq != 1:
+            raise ValueError(f"lock: joint {name!r} has {joint.nq} coordinates; only "
+                             "one-coordinate joints can be locked at a value")
+        value = as_number(value, f"lock position of {name}")
+        if not math.isfinite(value):
+            raise ValueError(f"lock position of {name} must be finite, got {value}")
+        q_ref[joint.idx_q] = value
+        ids.append(joint_id)
+    if len(ids) == model.njoints - 1:
+        raise ValueError("lock names every joint of the robot; at least one must move")
+    reduced = pinocchio.buildReducedModel(model, ids, q_ref)
+    reduced.name = model.name
+    return reduced
+
+
+def check_euclidean(model: pinocchio.Model) -> None:
+    """apfc's controllers and plants need q and v of the same size: no continuous,
+    spherical or free joints. (A Robot with them still gives its terms and a MuJoCo model.)"""
+    for joint_id in range(1, model.njoints):
+        joint = model.joints[joint_id]
+        if joint.nq != joint.nv:
+            raise ValueError(
+                f"joint {model.names[joint_id]!r} ({joint.shortname()}) has nq = {joint.nq} "
+                f"but nv = {joint.nv}; the controllers and plants need nq = nv. Load the URDF with "
+                "Robot.from_urdf, which reads continuous joints as unbounded revolute ones")
+
+
+def _select_frame(model: pinocchio.Model, name: str, frame_type: str | None) -> None:
+    """Make `name` name exactly one frame: the one of type frame_type when several share
+    it (the others are renamed "<name>@<type>"). ValueError when it names none, or
+    several and frame_type does not choose one."""
+    if frame_type is not None and frame_type not in FRAME_TYPES:
+        raise ValueError(f"frame_type must be one of {', '.join(FRAME_TYPES)}, got {frame_type!r}")
+    matches = [i for i, frame in enumerate(model.frames) if frame.name == name]
+    if not matches:
+        raise ValueError(f"payload_frame {name!r} is not a frame of robot {model.name!r}; "
+                         f"its frames are {', '.join(_frame_names(model))}")
+    types = [_TYPE_NAMES.get(model.frames[i].type, str(model.frames[i].type)) for i in matches]
+    if frame_type is not None:
+        chosen = [i for i, kind in zip(matches, types) if kind == frame_type]
+        if len(chosen) != 1:
+            raise ValueError(f"payload_frame {name!r} has {len(chosen)} frames of type "
+                             f"{frame_type!r} (its types: {', '.join(types)})")
+    elif len(matches) > 1:
+        raise ValueError(f"payload_frame {name!r} names {len(matches)} frames (of types "
+                         f"{', '.join(types)}); choose one with frame_type")
+    else:
+        return
+    for i, kind in zip(matches, types):
+        if i != chosen[0]:
+            frame = model.frames[i]
+            frame.name = f"{name}@{kind}"
+            model.frames[i] = frame
+
+
+def _frame_names(model: pinocchio.Model, limit: int = 40) -> list[str]:
+    names = list(dict.fromkeys(frame.name for frame in model.frames))
+    return names[:limit] + ([f"... ({len(names) - limit} more)"] if len(names) > limit else [])

@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
-                      field_validator, model_validator)
+                      ValidationInfo, field_validator, model_validator)
 
 from apfc.friction import LuGre, PiecewiseLinearFriction
 
@@ -34,13 +34,20 @@ class _Strict(BaseModel):
 
 
 class RobotSpec(_Strict):
-    name: str | None = None  # a built-in robot: scara, panda, ur5
+    name: str | None = None  # a built-in robot: apfc.robots.NAMES
     urdf: str | None = None  # or a URDF file (relative to the scenario file)
     payload_frame: str | None = None  # default: the built-in robot's
+    # Which frame payload_frame means when several frames share the name (a URDF link and
+    # joint often do): "body", "joint", "fixed_joint", "op_frame" or "sensor".
+    frame_type: Literal["body", "joint", "fixed_joint", "op_frame", "sensor"] | None = None
     payload_offset: Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    # Joints held fixed and removed from the model: names (held at 0) or {joint = position}.
+    lock: Union[list[str], dict[str, FiniteFloat]] = []
 
     @model_validator(mode="after")
-    def _one_source(self):
+    def _one_source(self, info: ValidationInfo):
+        if info.context and info.context.get("robot_given"):
+            return self
         if (self.name is None) == (self.urdf is None):
             raise ValueError("give exactly one of robot.name (built-in) or robot.urdf")
         if self.urdf is not None and self.payload_frame is None:
@@ -170,12 +177,28 @@ class Scenario(_Strict):
         return cls.from_dict(document, source=path)
 
     @classmethod
-    def from_dict(cls, document: dict, source: Path | None = None) -> "Scenario":
+    def from_dict(cls, document: dict, source: Path | None = None, robot=None) -> "Scenario":
+        """A scenario from its TOML tables as a dict. robot: an apfc.Robot to use instead
+        of a [robot] table (then the document has none)."""
+        from apfc.robot import Robot
+
         where = f"scenario '{source}'" if source else "scenario"
+        context = None
+        if robot is not None:
+            if not isinstance(robot, Robot):
+                raise ValueError(f"{where}: robot must be an apfc.Robot, got "
+                                 f"{type(robot).__name__}")
+            if document.get("robot"):
+                raise ValueError(f"{where}: give an apfc.Robot or a [robot] table, not both")
+            document = {**document, "robot": {"payload_frame": robot.payload_frame,
+                                              "payload_offset": robot.payload_offset.tolist()}}
+            context = {"robot_given": True}
         try:
-            scenario = cls.model_validate({**document, "source": str(source) if source else None})
+            scenario = cls.model_validate({**document, "source": str(source) if source else None},
+                                          context=context)
         except ValidationError as error:
             raise ValueError(f"{where} is invalid:\n{_describe(error)}") from None
+        scenario._robot = robot
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gain sizes, the reference.
         scenario.robot_model()
@@ -213,21 +236,25 @@ class Scenario(_Strict):
 
     def robot_model(self):
         """The apfc.Robot of the scenario (cached)."""
-        if self._robot is not None:
-            return self._robot
         from apfc import robots
-        from apfc.robot import Robot
+        from apfc.robot import Robot, check_euclidean
+
+        if self._robot is not None:
+            try:
+                check_euclidean(self._robot.pinocchio_model())
+            except ValueError as error:
+                raise ValueError(f"scenario robot: {error}") from None
+            return self._robot
 
         spec = self.robot
         try:
             if spec.urdf is not None:
                 robot = Robot.from_urdf(self._relative(spec.urdf), spec.payload_frame,
-                                        spec.payload_offset)
+                                        spec.payload_offset, spec.frame_type, spec.lock)
             else:
-                robot = robots.load(spec.name, payload_offset=spec.payload_offset)
-                if spec.payload_frame is not None and spec.payload_frame != robot.payload_frame:
-                    robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
-                                                 spec.payload_offset)
+                robot = robots.load(spec.name, spec.payload_offset, spec.payload_frame,
+                                    spec.frame_type, spec.lock)
+            check_euclidean(robot.pinocchio_model())
         except ValueError as error:
             raise ValueError(f"scenario robot: {error}") from None
         self._robot = robot

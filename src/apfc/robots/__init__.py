@@ -1,5 +1,6 @@
-"""Built-in robots: the SCARA of the paper (shipped here), and a Panda and a UR5 from
-example-robot-data. `load(name)` returns an `apfc.Robot` with its payload frame set."""
+"""Built-in robots: the SCARA of the paper (shipped here), and arms from example-robot-data
+(Panda, UR3, UR5, UR10, xArm7, Z1, SO-101, Kinova Jaco 2). `load(name)` returns an
+`apfc.Robot` with its payload frame set; `urdf_path(name)` is the URDF it reads."""
 
 from __future__ import annotations
 
@@ -7,9 +8,7 @@ import site
 import sys
 from pathlib import Path
 
-import pinocchio
-
-from apfc.robot import Robot
+from apfc.robot import Robot, read_urdf
 
 DATA_DIR = Path(__file__).parent / "data"
 SCARA_URDF = DATA_DIR / "scara.urdf"
@@ -23,7 +22,17 @@ _EXAMPLE_ROBOTS = {
         ("panda_finger_joint1", "panda_finger_joint2"),
     ),
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", ()),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0", ()),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0", ()),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef", ()),
+    # Grippers locked (closed, at 0): the payload rides on the arm's last link.
+    "z1": ("z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",)),
+    "so101": ("so_arm_description/urdf/so101.urdf", "gripper_frame_link", ("gripper",)),
+    # Continuous joints, read as unbounded revolute ones (apfc.Robot.from_urdf).
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", ()),
 }
+# Where a default payload frame's name is shared by several frames: the one to take.
+_FRAME_TYPES = {"z1": "body"}
 
 NAMES = ("scara",) + tuple(_EXAMPLE_ROBOTS)
 
@@ -46,19 +55,41 @@ def example_robot_data_dir() -> Path:
     )
 
 
-def load(name: str, payload_offset=(0.0, 0.0, 0.0)) -> Robot:
-    """One of the built-in robots: 'scara', 'panda' or 'ur5'."""
+def urdf_path(name: str) -> Path:
+    """The URDF file of a built-in robot."""
     if name == "scara":
-        return scara(payload_offset)
+        return SCARA_URDF
     if name not in _EXAMPLE_ROBOTS:
         raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(NAMES)}")
-    relative_path, payload_frame, locked_joints = _EXAMPLE_ROBOTS[name]
-    model = pinocchio.buildModelFromUrdf(str(example_robot_data_dir() / relative_path))
-    if locked_joints:
-        locked_ids = [model.getJointId(joint) for joint in locked_joints]
-        model = pinocchio.buildReducedModel(model, locked_ids, pinocchio.neutral(model))
-    model.name = name
-    return Robot.from_pinocchio(model, payload_frame, payload_offset)
+    return example_robot_data_dir() / _EXAMPLE_ROBOTS[name][0]
 
 
-__all__ = ["NAMES", "SCARA_URDF", "load", "scara", "example_robot_data_dir"]
+def default_payload_frame(name: str) -> tuple[str, str | None]:
+    """(payload frame, frame type or None) of a built-in robot."""
+    if name == "scara":
+        return "tool_flange", None
+    urdf_path(name)  # names an unknown robot
+    return _EXAMPLE_ROBOTS[name][1], _FRAME_TYPES.get(name)
+
+
+def load(name: str, payload_offset=(0.0, 0.0, 0.0), payload_frame: str | None = None,
+         frame_type: str | None = None, lock=()) -> Robot:
+    """One of the built-in robots (NAMES). payload_frame and frame_type default to the
+    robot's; lock adds joints to the ones the robot locks anyway (see Robot.from_pinocchio)."""
+    path = urdf_path(name)
+    default_frame, default_type = default_payload_frame(name)
+    if payload_frame is None:
+        payload_frame, frame_type = default_frame, frame_type or default_type
+    locked = () if name == "scara" else _EXAMPLE_ROBOTS[name][2]
+    if isinstance(lock, dict):
+        lock = {**{joint: 0.0 for joint in locked}, **lock}
+    else:
+        lock = list(dict.fromkeys([*locked, *lock]))
+    model = read_urdf(path)
+    if name != "scara":
+        model.name = name
+    return Robot.from_pinocchio(model, payload_frame, payload_offset, frame_type, lock)
+
+
+__all__ = ["NAMES", "SCARA_URDF", "default_payload_frame", "example_robot_data_dir", "load",
+           "scara", "urdf_path"]

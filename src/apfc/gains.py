@@ -1,0 +1,538 @@
+"""Gains that are safe for the sampled loop, and the check of a scenario's gains.
+
+The stability proof of docs/method.md §6 is continuous-time. The C++ loop samples the
+state at t_k, computes the torque and holds it over [t_k, t_k+1) (zero-order hold, no
+extra computation delay: cpp/src/sim/simulation.cpp). This module analyses that sampled
+loop per joint (docs/method.md §9, "The sampled loop"):
+
+- the linearised joint loop: plant 1/(h s^2), h the joint's effective inertia (the
+  diagonal H_ii over the reference and the payload range, plus rotor inertia), and the
+  controller's position and velocity gains (velocity measured, not differenced),
+  discretised exactly (ZOH) and judged by the spectral radius of the closed-loop matrix;
+- inside the boundary layer the switching term (theta_FD + D_FM) sat(S/Phi) has slope
+  (theta_FD + D_FM)/Phi: extra feedback on S. theta_FD only grows under (18); its growth
+  over a run is bounded by Gamma_FD Phi T while |S| stays within Phi;
+- the adaptation loops of m, I and theta_FS with the regressor frozen at samples of the
+  reference: the estimate is one more state of the sampled loop.
+
+A loop's margin is its gain margin: the factor by which its gains could be multiplied
+before the spectral radius reaches 1. A loop is safe when that factor is at least
+`REQUIRED_MARGIN` (6 dB), for every joint, inertia and sample checked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from apfc.controllers import per_joint, per_joint_rows
+from apfc.friction import xi_FS
+
+REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
+STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
+_MARGIN_CAP = 1e3  # margins are searched up to this factor
+
+
+# -- the sampled joint loop ------------------------------------------------------------------
+def joint_loop_matrix(h: float, Kp: float, Kd: float, dt: float, Ki: float = 0.0,
+                      delay: bool = False) -> np.ndarray:
+    """Closed-loop matrix of one joint: plant e'' = u / h under zero-order hold over dt,
+    u_k = -(Kp e_k + Kd e'_k + Ki z_k) with z_{k+1} = z_k + dt e_k (the C++ PID's order).
+    State (e, e'[, z][, u_{k-1}]): z only with Ki > 0; delay=True applies u_k one period
+    late."""
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    B = np.array([dt * dt / (2.0 * h), dt / h])
+    K = np.array([Kp, Kd])
+    integral = Ki != 0.0
+    size = 2 + integral + delay
+    M = np.zeros((size, size))
+    M[:2, :2] = A
+    z = 2 if integral else None
+    if integral:
+        M[z, 0], M[z, z] = dt, 1.0
+    if delay:  # x_{k+1} = A x_k + B u_{k-1}; u_k becomes the stored input
+        M[:2, -1] = B
+        M[-1, :2] = -K
+        if integral:
+            M[-1, z] = -Ki
+    else:
+        M[:2, :2] -= np.outer(B, K)
+        if integral:
+            M[:2, z] -= B * Ki
+    return M
+
+
+def spectral_radius(M: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def gain_margin(radius_at) -> float:
+    """How far the loop's gains can be scaled up: the largest factor c (up to _MARGIN_CAP)
+    with radius_at(c') <= 1 for c' in [1, c]. When the loop is unstable at its own gains,
+    the largest stable factor below 1 instead (0 if none down to 1e-4)."""
+    if radius_at(1.0) > STABLE:
+        for c in np.geomspace(1.0, 1e-4, 41)[1:]:
+            if radius_at(c) <= STABLE:
+                return float(c)
+        return 0.0
+    lo, hi = 1.0, 2.0
+    while radius_at(hi) <= STABLE:
+        lo, hi = hi, hi * 2.0
+        if hi > _MARGIN_CAP:
+            return _MARGIN_CAP
+    while hi / lo > 1.0 + 1e-3:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if radius_at(mid) <= STABLE else (lo, mid)
+    return lo
+
+
+def _worst_margin(hs, Kp, Kd, dt, Ki=0.0, delay=False) -> tuple[float, float, float]:
+    """(margin, spectral radius, h) of the worst inertia in hs."""
+    worst = (math.inf, 0.0, 0.0)
+    for h in hs:
+        margin = gain_margin(lambda c: spectral_radius(
+            joint_loop_matrix(h, c * Kp, c * Kd, dt, c * Ki, delay)))
+        if margin < worst[0]:
+            worst = (margin, spectral_radius(joint_loop_matrix(h, Kp, Kd, dt, Ki, delay)), h)
+    return worst
+
+
+def _worst_sliding(hs, model_min, model_max, K, Lam, dt, delay) -> tuple[float, float, float]:
+    """The sliding loop tau = h^ ar - K S linearised: position gain K Lambda, velocity
+    gain K + h^ Lambda (ar holds -Lambda e'). h^ is the controller's model of the joint's
+    inertia: the arm alone (model_min) for the model-based law; for the adaptive law
+    anything up to the top of the payload range (model_max), whatever the true payload:
+    the estimates wander while friction is unlearned."""
+    worst = (math.inf, 0.0, 0.0)
+    for h in hs:
+        for model_h in {model_min, model_max}:
+            r = _worst_margin([h], K * Lam, K + model_h * Lam, dt, 0.0, delay)
+            if r[0] < worst[0]:
+                worst = r
+    return worst
+
+
+def _adaptation_matrix(h, Kp, Kd, Lambda, Y, gain, dt) -> np.ndarray:
+    """The sampled loop of the joints (diagonal inertias h) and one estimate x~ = x - x^
+    whose regressor is Y (frozen). The C++ law updates the estimate first and computes
+    the torque with the updated one (docs/method.md (18), then (17)):
+    x~_{k+1} = x~_k + dt gain S_k.Y with S = e' + Lambda e, and
+    u_k = -Kp e_k - Kd e'_k - Y x~_{k+1} (the torque error of the estimate)."""
+    n = len(h)
+    M = np.zeros((2 * n + 1, 2 * n + 1))
+    update = np.zeros(2 * n + 1)  # x~_{k+1} as a function of the state at k
+    update[0:2 * n:2] = dt * gain * np.asarray(Y) * np.asarray(Lambda)
+    update[1:2 * n:2] = dt * gain * np.asarray(Y)
+    update[-1] = 1.0
+    for i in range(n):
+        b = np.array([dt * dt / (2 * h[i]), dt / h[i]])
+        rows = slice(2 * i, 2 * i + 2)
+        M[rows, rows] = np.array([[1.0, dt], [0.0, 1.0]]) - np.outer(b, [Kp[i], Kd[i]])
+        M[rows, :] -= np.outer(b * Y[i], update)
+    M[-1] = update
+    return M
+
+
+# -- inertia bounds along the reference ---------------------------------------------------
+@dataclass
+class InertiaBounds:
+    """Per joint, over the reference samples and the payload range: the plant's diagonal
+    inertia h (with rotor inertia) and the controller's model h^ (arm only, up to loaded)."""
+
+    h_min: np.ndarray
+    h_max: np.ndarray
+    h_mean: np.ndarray  # at the middle of the payload range
+    model_min: np.ndarray  # H_R,ii: the model-based controller's, the adaptive's at m^ = I^ = 0
+    model_max: np.ndarray  # H_ii at the top of the payload range, without rotor inertia
+
+
+def inertia_bounds(robot, q_samples, payload_range, armature=0.0) -> InertiaBounds:
+    """H = H_R + m H_m + I H_I with H_m, H_I positive semi-definite, so each diagonal is
+    smallest at m = I = 0 and largest at (m_max, I_max) (docs/method.md (4))."""
+    m_max, I_max = _payload_range(payload_range)
+    armature = per_joint(armature, robot.nv, "armature")
+    if (armature < 0).any() or not np.isfinite(armature).all():
+        raise ValueError("armature must be finite and >= 0")
+    zero = np.zeros(robot.nv)
+    diag_R, diag_m, diag_I = [], [], []
+    for q in q_samples:
+        terms = robot.terms(q, zero)
+        diag_R.append(np.diag(terms.H_R))
+        diag_m.append(np.diag(terms.H_m))
+        diag_I.append(np.diag(terms.H_I))
+    R, Hm, HI = np.array(diag_R), np.array(diag_m), np.array(diag_I)
+    loaded = R + m_max * Hm + I_max * HI
+    return InertiaBounds(
+        h_min=R.min(axis=0) + armature, h_max=loaded.max(axis=0) + armature,
+        h_mean=(R + 0.5 * (m_max * Hm + I_max * HI)).mean(axis=0) + armature,
+        model_min=R.min(axis=0), model_max=loaded.max(axis=0))
+
+
+def _payload_range(payload_range) -> tuple[float, float]:
+    try:
+        m_max, I_max = (float(x) for x in payload_range)
+    except (TypeError, ValueError):
+        raise ValueError("payload_range must be (m_max, I_max)") from None
+    if not (math.isfinite(m_max) and m_max >= 0 and math.isfinite(I_max) and I_max >= 0):
+        raise ValueError(f"payload_range must be finite and >= 0, got ({m_max}, {I_max})")
+    return m_max, I_max
+
+
+def _subsample(reference, count=40) -> np.ndarray:
+    index = np.unique(np.linspace(0, len(reference.t) - 1, count).round().astype(int))
+    return index
+
+
+# -- the report ----------------------------------------------------------------------------
+@dataclass
+class LoopMargin:
+    controller: str
+    joint: str
+    gain: str  # the gain that this loop's margin is about
+    margin: float  # the gain margin (>= REQUIRED_MARGIN: safe)
+    radius: float  # the spectral radius at the scenario's gains, worst case
+    detail: str = ""
+
+    @property
+    def safe(self) -> bool:
+        return self.margin >= REQUIRED_MARGIN
+
+
+@dataclass
+class GainReport:
+    control_period: float
+    payload_range: tuple[float, float]
+    loops: list[LoopMargin] = field(default_factory=list)
+
+    @property
+    def unsafe(self) -> list[LoopMargin]:
+        return [loop for loop in self.loops if not loop.safe]
+
+    def worst(self, controller: str) -> LoopMargin:
+        return min((lp for lp in self.loops if lp.controller == controller),
+                   key=lambda lp: lp.margin)
+
+    def format(self) -> str:
+        lines = [f"control period {self.control_period:g} s, payload m in [0, "
+                 f"{self.payload_range[0]:g}] kg, I in [0, {self.payload_range[1]:g}] kg m^2; "
+                 f"safe: gain margin >= {REQUIRED_MARGIN:g}",
+                 f"{'controller':<16} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
+        for loop in self.loops:
+            flag = "" if loop.safe else "   UNSAFE"
+            lines.append(f"{loop.controller:<16} {loop.joint:<22} {loop.gain:<12} "
+                         f"{loop.margin:8.3g} {loop.radius:9.6f}{flag}"
+                         + (f"  ({loop.detail})" if loop.detail and not loop.safe else ""))
+        return "\n".join(lines)
+
+
+def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, adaptive,
+          armature=0.0, duration=None, delay=False) -> GainReport:
+    """The margins of every joint loop of the four controllers, and of the adaptation loops.
+
+    pid: dict with Kp, Ki, Kd; adaptive: dict with Phi, D_FM, gamma_m, gamma_I, Gamma_FS,
+    Gamma_FD, v_sw (numbers or per joint, as in a scenario's [controllers])."""
+    n, dt = robot.nv, float(control_period)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"control_period must be > 0, got {control_period}")
+    names = robot.joint_names
+    T = float(duration if duration is not None else reference.t[-1] - reference.t[0])
+    Lam, K = per_joint(Lambda, n, "Lambda"), per_joint(K_S, n, "K_S")
+    Kp, Ki, Kd = (per_joint(pid[k], n, f"pid.{k}") for k in ("Kp", "Ki", "Kd"))
+    Phi, D_FM = per_joint(adaptive["Phi"], n, "Phi"), per_joint(adaptive.get("D_FM", 0.0), n, "D_FM")
+    Gamma_FD = per_joint_rows(adaptive["Gamma_FD"], n, 2, "Gamma_FD")
+    Gamma_FS = per_joint_rows(adaptive["Gamma_FS"], n, 8, "Gamma_FS")
+    v_sw = per_joint_rows(adaptive["v_sw"], n, 2, "v_sw")
+    index = _subsample(reference)
+    bounds = inertia_bounds(robot, reference.q[index], payload_range, armature)
+    adapt_index = _subsample(reference, 16)
+    v_max = np.abs(reference.v).max(axis=0)
+    report = GainReport(dt, _payload_range(payload_range))
+
+    for i, joint in enumerate(names):
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        margin, radius, h = _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)
+        report.loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius,
+                                       f"at h = {h:.4g}"))
+    for i, joint in enumerate(names):
+        # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too.
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt, delay)
+        report.loops.append(LoopMargin("model_based", joint, "K_S", r[0], r[1],
+                                       f"at h = {r[2]:.4g}"))
+    for i, joint in enumerate(names):
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        theta_FD = Gamma_FD[i, 0] * Phi[i] * T + Gamma_FD[i, 1] * v_max[i] ** 2 * Phi[i] * T
+        for gain, extra in (("D_FM/Phi", D_FM[i] / Phi[i]),
+                            ("Gamma_FD", (D_FM[i] + theta_FD) / Phi[i])):
+            r = _worst_sliding(hs, bounds.model_min[i], bounds.model_max[i], K[i] + extra,
+                               Lam[i], dt, delay)
+            detail = f"K_S + {extra:.4g} inside the boundary layer, at h = {r[2]:.4g}"
+            if gain == "Gamma_FD":
+                detail += f"; theta_FD may reach {theta_FD:.4g} over {T:g} s"
+            report.loops.append(LoopMargin("adaptive", joint, gain, r[0], r[1], detail))
+    # The adaptation loops, with the sliding gains at the layer's full slope, linearised
+    # about the true parameters: there the model's inertia h^ is the plant's h.
+    k_total = K + D_FM / Phi
+    Kp_eff = k_total * Lam
+    for name, gamma, which in (("gamma_m", float(adaptive["gamma_m"]), 1),
+                               ("gamma_I", float(adaptive["gamma_I"]), 2)):
+        if gamma <= 0:
+            continue
+        worst = (math.inf, 0.0, "")
+        for k in adapt_index:
+            Y = robot.regressors(reference.q[k], reference.v[k], reference.v[k],
+                                 reference.a[k])[which]
+            for h in (bounds.h_min, bounds.h_max):
+                Kd_eff = k_total + h * Lam
+                if spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, 0.0, dt)) > STABLE:
+                    continue  # the joint loops are unstable already (reported above)
+                margin = gain_margin(lambda c: spectral_radius(
+                    _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, c * gamma, dt)))
+                if margin < worst[0]:
+                    radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
+                    worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
+        if math.isfinite(worst[0]):
+            report.loops.append(LoopMargin("adaptive", "all", name, *worst))
+    for i, joint in enumerate(names):
+        worst = (math.inf, 0.0, "")
+        for k in adapt_index:
+            xi = np.asarray(xi_FS(reference.v[k, i], tuple(v_sw[i])))
+            g = float(Gamma_FS[i] @ xi**2)  # the rate of theta_FS along xi (docs/method.md (18))
+            if g <= 0:
+                continue
+            for h in (bounds.h_min[i], bounds.h_max[i]):
+                args = ([h], [Kp_eff[i]], [k_total[i] + h * Lam[i]], [Lam[i]], [1.0])
+                if spectral_radius(_adaptation_matrix(*args, 0.0, dt)) > STABLE:
+                    continue  # the joint loop is unstable already (reported above)
+                margin = gain_margin(lambda c: spectral_radius(
+                    _adaptation_matrix(*args, c * g, dt)))
+                if margin < worst[0]:
+                    worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
+                             f"at t = {reference.t[k]:.3g} s")
+        if math.isfinite(worst[0]):
+            report.loops.append(LoopMargin("adaptive", joint, "Gamma_FS", *worst))
+    return report
+
+
+def check_scenario(scenario, payload_scale: float = 2.0, armature=None, delay=False) -> GainReport:
+    """check() on a scenario's gains, payload anywhere in [0, payload_scale x nominal]."""
+    if not (math.isfinite(payload_scale) and payload_scale >= 0):
+        raise ValueError(f"payload scale must be finite and >= 0, got {payload_scale}")
+    c = scenario.controllers
+    a = c.adaptive
+    if armature is None:
+        armature = getattr(scenario.robot, "armature", 0.0) or 0.0
+    return check(scenario.robot_model(), scenario.reference_samples(),
+                 scenario.timing.control_period,
+                 (payload_scale * scenario.payload.mass, payload_scale * scenario.payload.inertia),
+                 c.Lambda, c.K_S, {"Kp": c.pid.Kp, "Ki": c.pid.Ki, "Kd": c.pid.Kd},
+                 {"Phi": a.Phi, "D_FM": a.D_FM, "gamma_m": a.gamma_m, "gamma_I": a.gamma_I,
+                  "Gamma_FS": a.Gamma_FS, "Gamma_FD": a.Gamma_FD, "v_sw": a.v_sw},
+                 armature=armature, duration=scenario.timing.duration, delay=delay)
+
+
+# -- suggested gains -----------------------------------------------------------------------
+BANDWIDTH = 40.0  # rad/s: K_S / h, the shipped scenarios' sliding-loop bandwidth
+LAMBDA = 25.0  # rad/s: the shipped scenarios' error bandwidth
+LAMBDA_DT = 0.1  # Lambda dt at most: the error pole well inside the sampling rate
+INTEGRAL_TIME = 0.2  # s: the PID's K_I = K_P / T_i (the shipped scenarios' best T_i)
+ADAPTATION_RATE = 60.0  # 1/s: the shipped scenarios' payload adaptation rate
+FRICTION_RATE = 1.0  # 1/s: Gamma_FS = FRICTION_RATE x K_S (the shipped rule)
+
+
+@dataclass
+class SuggestedGains:
+    """Every gain of a scenario's [controllers], with why each has its value."""
+
+    Lambda: np.ndarray
+    K_S: np.ndarray
+    Kp: np.ndarray
+    Ki: np.ndarray
+    Kd: np.ndarray
+    integral_limit: np.ndarray
+    Phi: np.ndarray
+    D_FM: np.ndarray
+    gamma_m: float
+    gamma_I: float
+    Gamma_FS: np.ndarray
+    Gamma_FD: np.ndarray  # (nv, 2)
+    v_sw: float
+    notes: dict[str, str]
+    report: GainReport | None = None
+
+    def controllers(self) -> dict:
+        """The [controllers] table of a scenario."""
+        def vec(x):
+            return [float(f"{v:.4g}") for v in np.atleast_1d(x)]
+        return {
+            "Lambda": vec(self.Lambda), "K_S": vec(self.K_S),
+            "pid": {"Kp": vec(self.Kp), "Ki": vec(self.Ki), "Kd": vec(self.Kd),
+                    "integral_limit": vec(self.integral_limit)},
+            "adaptive": {"Phi": vec(self.Phi), "D_FM": vec(self.D_FM),
+                         "gamma_m": float(f"{self.gamma_m:.4g}"),
+                         "gamma_I": float(f"{self.gamma_I:.4g}"),
+                         "Gamma_FS": vec(self.Gamma_FS),
+                         "Gamma_FD": [vec(row) for row in self.Gamma_FD],
+                         "v_sw": self.v_sw},
+        }
+
+
+def _largest_safe_K(h_min, model_h, Lam, dt, delay) -> float:
+    """The largest K_S whose worst adaptive loop (K_S + slopes 2 K_S, docs/method.md §9:
+    D_FM/Phi = K_S/2 and theta_FD up to D_FM) keeps REQUIRED_MARGIN at h_min."""
+    def safe(K):
+        k = 2.0 * K
+        return _worst_margin([h_min], k * Lam, k + model_h * Lam, dt, 0.0, delay)[0] >= REQUIRED_MARGIN
+    lo, hi = 0.0, 1.0
+    while safe(hi) and hi < 1e9:
+        lo, hi = hi, hi * 2
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if safe(mid) else (lo, mid)
+    return lo
+
+
+def suggest(robot, control_period, payload_range, reference, friction_bound,
+            effort_limit, armature=0.0, duration=None, v_sw=0.05, delay=False) -> SuggestedGains:
+    """Gains for `robot` at `control_period` that are safe for a payload anywhere in
+    payload_range = (m_max, I_max), along `reference` (an apfc.trajectory.Reference).
+
+    friction_bound: per joint, a bound of the friction model's error (about the static
+    friction Fs): D_FM. effort_limit: per joint, the PID's integral limit.
+    Raises ValueError when the control period is too long for any safe gain."""
+    n, dt = robot.nv, float(control_period)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"control period must be > 0, got {control_period}")
+    names = robot.joint_names
+    T = float(duration if duration is not None else reference.t[-1] - reference.t[0])
+    D_FM = per_joint(friction_bound, n, "friction_bound")
+    if (D_FM <= 0).any() or not np.isfinite(D_FM).all():
+        raise ValueError("friction_bound must be finite and > 0 for every joint")
+    index = _subsample(reference)
+    bounds = inertia_bounds(robot, reference.q[index], payload_range, armature)
+    notes = {}
+
+    # Lambda: the error pole; it must be well inside the sampling rate, and fast enough
+    # that the error settles within a tenth of the run.
+    Lam_value = min(LAMBDA, LAMBDA_DT / dt)
+    Lam_needed = 10.0 / T
+    if Lam_value < Lam_needed:
+        raise ValueError(
+            f"control period {dt:g} s is too long for any safe gain: a sampled loop needs "
+            f"Lambda <= {LAMBDA_DT:g}/dt = {Lam_value:.3g} rad/s, but tracking a {T:g} s "
+            f"reference needs Lambda >= 10/T = {Lam_needed:.3g} rad/s; use a control period "
+            f"<= {LAMBDA_DT * T / 10:.3g} s")
+    # Per joint, Lambda is lowered (x0.8 steps) where the model's h^ Lambda e' term alone,
+    # with h^ at the top of the payload range and the plant at its smallest inertia,
+    # would leave less than the margin (a light wrist with a heavy payload range).
+    Lam = np.full(n, Lam_value)
+    lowered = []
+    for i in range(n):
+        while _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay) <= 0.0:
+            Lam[i] *= 0.8
+            if Lam[i] < Lam_needed:
+                raise ValueError(
+                    f"no safe gain for joint {names[i]} at control period {dt:g} s: its "
+                    f"inertia goes from {bounds.h_min[i]:.3g} (no payload) to "
+                    f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {Lam_needed:.3g} rad/s "
+                    "is unstable with the model at the heavy end; shorten the control "
+                    "period, give the rotor inertia (armature) or narrow the payload range")
+        if Lam[i] < Lam_value:
+            lowered.append(f"{names[i]} to {Lam[i]:.3g}")
+    # K_S: BANDWIDTH x the mean inertia, capped by the sampled loop at the smallest inertia.
+    K_S = BANDWIDTH * bounds.h_mean
+    capped = []
+    for i in range(n):
+        K_max = _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay)
+        if K_max / bounds.h_min[i] < Lam[i]:
+            raise ValueError(
+                f"control period {dt:g} s is too long for joint {names[i]}: the largest safe "
+                f"K_S ({K_max:.3g}) gives a sliding-loop bandwidth K_S/h of "
+                f"{K_max / bounds.h_min[i]:.3g} rad/s even at its smallest inertia, below "
+                f"Lambda = {Lam[i]:.3g} rad/s; shorten the control period")
+        if K_S[i] > K_max:
+            K_S[i] = K_max
+            capped.append(f"{names[i]} to {K_max:.3g} ({K_max / bounds.h_max[i]:.3g}-"
+                          f"{K_max / bounds.h_min[i]:.3g} rad/s)")
+    notes["Lambda"] = (f"{Lam_value:.3g} rad/s = min({LAMBDA:g}, {LAMBDA_DT:g}/dt): the "
+                       "shipped scenarios' error bandwidth, kept well inside the sampling rate"
+                       + (f"; lowered where the model's h^ Lambda e' term (h^ up to the heavy "
+                          f"end, the plant at its lightest) would cost the margin: "
+                          f"{', '.join(lowered)}" if lowered else ""))
+    notes["K_S"] = (f"{BANDWIDTH:g} rad/s x the joint's mean inertia H_ii along the reference "
+                    "(payload at mid-range, rotor inertia included), capped so that K_S with "
+                    "the boundary layer's slopes (2 K_S in all) keeps a gain margin of "
+                    f"{REQUIRED_MARGIN:g} at the smallest inertia"
+                    + (f"; capped: {', '.join(capped)}" if capped else ""))
+    Phi = 2.0 * D_FM / K_S
+    notes["D_FM"] = "the friction model's error bound: about the static friction Fs"
+    notes["Phi"] = ("2 D_FM / K_S: inside the layer the switching term adds at most K_S/2 "
+                    "of feedback")
+    v_max = np.maximum(np.abs(reference.v).max(axis=0), 1e-3)
+    # theta_FD grows by Gamma_FD |S| dt (docs/method.md (18)); with |S| <= Phi over the
+    # run it adds at most Gamma_FD Phi T: allow it D_FM (half from each entry), so the
+    # layer's slope stays <= K_S.
+    Gamma_FD = np.stack([D_FM / (2 * Phi * T), D_FM / (2 * Phi * T * v_max**2)], axis=1)
+    notes["Gamma_FD"] = (f"theta_FD only grows, by Gamma_FD |S| dt; with |S| <= Phi over the "
+                         f"run of {T:g} s it may add D_FM: (D_FM/(2 Phi T), "
+                         "D_FM/(2 Phi T v_max^2)), so the layer's slope stays <= K_S")
+
+    # PID: K_P = K_S Lambda, K_D = K_S, K_I = K_P / T_i (the shipped rule), K_I halved
+    # until the sampled PID loop keeps its margin.
+    Kp, Kd = K_S * Lam, K_S.copy()
+    Ki = Kp / INTEGRAL_TIME
+    for i in range(n):
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        for _ in range(40):
+            if _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)[0] >= REQUIRED_MARGIN:
+                break
+            Ki[i] *= 0.5
+            if Ki[i] < 1e-6 * Kp[i]:
+                Ki[i] = 0.0
+    notes["pid"] = (f"K_P = K_S Lambda, K_D = K_S, K_I = K_P / {INTEGRAL_TIME:g} s (halved "
+                    "where the sampled PID loop would lose its margin); integral limit = the "
+                    "joint's effort limit")
+
+    # Adaptation: the shipped rates, reduced until every sampled adaptation loop keeps
+    # its margin.
+    Y_m = np.array([robot.regressors(reference.q[k], reference.v[k], reference.v[k],
+                                     reference.a[k]).Y_m for k in index])
+    Y_I = np.array([robot.regressors(reference.q[k], reference.v[k], reference.v[k],
+                                     reference.a[k]).Y_I for k in index])
+    gamma_m = ADAPTATION_RATE / max(np.mean(np.sum(Y_m**2 / K_S, axis=1)), 1e-12)
+    gamma_I = ADAPTATION_RATE / max(np.mean(np.sum(Y_I**2 / K_S, axis=1)), 1e-12)
+    Gamma_FS = FRICTION_RATE * K_S
+    gains = SuggestedGains(Lam, K_S, Kp, Ki, Kd, per_joint(effort_limit, n, "effort_limit"),
+                           Phi, D_FM, gamma_m, gamma_I, Gamma_FS, Gamma_FD, v_sw, notes)
+    for _ in range(30):
+        report = _check_suggested(robot, reference, dt, payload_range, gains, armature, T, delay)
+        low = [lp for lp in report.unsafe if lp.gain in ("gamma_m", "gamma_I", "Gamma_FS")]
+        if not low:
+            break
+        for loop in low:
+            if loop.gain.startswith("gamma_m"):
+                gains.gamma_m *= 0.5
+            elif loop.gain.startswith("gamma_I"):
+                gains.gamma_I *= 0.5
+            else:
+                gains.Gamma_FS[names.index(loop.joint)] *= 0.5
+    notes["adaptation"] = (f"gamma_m, gamma_I: a payload adaptation rate of {ADAPTATION_RATE:g}/s "
+                           "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference); "
+                           f"Gamma_FS = {FRICTION_RATE:g}/s x K_S; each halved while its sampled "
+                           "adaptation loop lacks the margin")
+    gains.report = report
+    if report.unsafe:
+        worst = min(report.unsafe, key=lambda lp: lp.margin)
+        raise ValueError(f"no safe gains at control period {dt:g} s: {worst.controller} "
+                         f"{worst.joint} {worst.gain} has margin {worst.margin:.3g}")
+    return gains
+
+
+def _check_suggested(robot, reference, dt, payload_range, g, armature, T, delay) -> GainReport:
+    return check(robot, reference, dt, payload_range, g.Lambda, g.K_S,
+                 {"Kp": g.Kp, "Ki": g.Ki, "Kd": g.Kd},
+                 {"Phi": g.Phi, "D_FM": g.D_FM, "gamma_m": g.gamma_m, "gamma_I": g.gamma_I,
+                  "Gamma_FS": g.Gamma_FS, "Gamma_FD": g.Gamma_FD, "v_sw": g.v_sw},
+                 armature=armature, duration=T, delay=delay)

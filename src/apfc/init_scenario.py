@@ -1,0 +1,364 @@
+"""`apfc init`: a commented scenario for any URDF arm, that runs as it is.
+
+From the robot's URDF it takes the joint names, limits and effort limits; it writes a
+back-and-forth reference inside the limits (with a margin) and away from singular
+postures, friction and payload placeholders from class values scaled by the effort
+limits, and gains from apfc.gains.suggest. Every choice is explained in the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio
+
+from apfc import gains as gain_rules
+from apfc import trajectory
+
+DURATION = 2.2  # s: the paper's T
+LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
+MIN_MARGIN = {"revolute": 0.1, "prismatic": 0.005}  # rad / m
+MIN_MOTION = {"revolute": 0.05, "prismatic": 0.005}  # the smallest useful amplitude
+MAX_AMPLITUDE = {"revolute": 0.8, "prismatic": 0.1}
+SPEED_FRACTION = 0.5  # peak reference speed <= this x the joint's velocity limit
+UNBOUNDED_RANGE = 4 * math.pi + 0.1  # wider than this: treated as unbounded
+CANDIDATES = 400  # postures tried for the reference (seeded: the file is reproducible)
+PAYLOAD_SHARE = 0.2  # payload placeholder: 20 % of the links' mass and inertia
+COULOMB_SHARE = 0.015  # Fc = 1.5 % of the effort limit (class value)
+
+
+@dataclass
+class _Joint:
+    name: str
+    kind: str  # revolute or prismatic
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+
+
+def _joints(robot) -> list[_Joint]:
+    model = robot.pinocchio_model()
+    joints = []
+    for joint_id in range(1, model.njoints):
+        joint = model.joints[joint_id]
+        kind = "prismatic" if "P" in joint.shortname().replace("JointModel", "") else "revolute"
+        i = joint.idx_v
+        joints.append(_Joint(model.names[joint_id], kind, float(model.lowerPositionLimit[i]),
+                             float(model.upperPositionLimit[i]), float(model.effortLimit[i]),
+                             float(model.velocityLimit[i])))
+    return joints
+
+
+def _usable_range(joint: _Joint) -> tuple[float, float, str]:
+    lower, upper = joint.lower, joint.upper
+    note = ""
+    if not (math.isfinite(lower) and math.isfinite(upper)) or upper - lower > UNBOUNDED_RANGE:
+        lower, upper = -math.pi, math.pi
+        note = " (unbounded: -pi..pi used)"
+    margin = max(LIMIT_MARGIN * (upper - lower), MIN_MARGIN[joint.kind])
+    lo, hi = lower + margin, upper - margin
+    if hi - lo < MIN_MOTION[joint.kind]:
+        unit = "m" if joint.kind == "prismatic" else "rad"
+        raise ValueError(
+            f"joint {joint.name}'s limits [{joint.lower:g}, {joint.upper:g}] {unit} are too "
+            f"tight for any motion: after a margin of {margin:.3g} {unit} at each end, less "
+            f"than {MIN_MOTION[joint.kind]:g} {unit} is left; lock it (--lock {joint.name})")
+    return lo, hi, note
+
+
+def _smallest_singular_value(model, data, frame_id, path) -> float:
+    worst = math.inf
+    for q in path:
+        J = pinocchio.computeFrameJacobian(model, data, q, frame_id,
+                                           pinocchio.LOCAL_WORLD_ALIGNED)
+        worst = min(worst, float(np.linalg.svd(J, compute_uv=False)[-1]))
+    return worst
+
+
+def choose_reference(robot, joints, seed: int = 0):
+    """(start, amplitude, smallest singular value, notes): every joint moves by
+    `amplitude` inside its usable range; the start maximises the smallest singular value
+    of the payload frame's Jacobian along the path (15 points)."""
+    ranges = [_usable_range(j) for j in joints]
+    amplitude = np.array([min(MAX_AMPLITUDE[j.kind], hi - lo)
+                          for j, (lo, hi, _) in zip(joints, ranges)])
+    # Peak speed of the back-and-forth over DURATION, scaled down to the velocity limits.
+    unit = trajectory.back_and_forth(np.zeros(len(joints)), np.ones(len(joints)),
+                                     duration=DURATION, dt=1e-3)
+    unit_peak = float(trajectory.peak_speed(unit).max())
+    for i, j in enumerate(joints):
+        if j.velocity > 0 and math.isfinite(j.velocity):
+            amplitude[i] = min(amplitude[i], SPEED_FRACTION * j.velocity / unit_peak)
+        if amplitude[i] < MIN_MOTION[j.kind]:
+            raise ValueError(f"joint {j.name}'s velocity limit {j.velocity:g} is too low for "
+                             f"any motion over {DURATION:g} s")
+    model = robot.pinocchio_model()
+    data = model.createData()
+    frame_id = model.getFrameId(robot.payload_frame)
+    rng = np.random.default_rng(seed)
+    lows = np.array([max(lo, -math.pi) if j.kind == "revolute" else lo
+                     for j, (lo, _, _) in zip(joints, ranges)])
+    highs = np.array([min(hi, math.pi) if j.kind == "revolute" else hi
+                      for j, (_, hi, _) in zip(joints, ranges)]) - amplitude
+    highs = np.maximum(highs, lows)
+    middle = np.clip(np.array([(lo + hi) / 2 for lo, hi, _ in ranges]) - amplitude / 2, lows, highs)
+    candidates = [middle] + [rng.uniform(lows, highs) for _ in range(CANDIDATES)]
+    steps = np.linspace(0.0, 1.0, 15)[:, None]
+    best, best_sigma = middle, -1.0
+    for start in candidates:
+        sigma = _smallest_singular_value(model, data, frame_id, start + steps * amplitude)
+        if sigma > best_sigma:
+            best, best_sigma = start, sigma
+    return best, amplitude, best_sigma, [note for _, _, note in ranges]
+
+
+def _links_mass_inertia(robot) -> tuple[float, float]:
+    model = robot.pinocchio_model()
+    mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
+    inertia = sum(np.trace(model.inertias[i].inertia) / 3 for i in range(1, model.njoints))
+    return float(mass), float(inertia)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    value = float(value)
+    if value == 0:
+        return "0.0"
+    text = f"{value:.4g}"
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _round_up(x: float, step: float = 0.1) -> float:
+    return math.ceil(x / step - 1e-9) * step
+
+
+def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
+    """The scenario text for `robot`. source: the [robot] table's keys (name or urdf,
+    payload_frame, frame_type, lock) that load it again."""
+    from apfc.robot import Robot  # noqa: F401 (the type of robot)
+
+    dt = float(control_period)
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"--control-period must be > 0, got {control_period}")
+    joints = _joints(robot)
+    start, amplitude, sigma, range_notes = choose_reference(robot, joints)
+    reference = trajectory.back_and_forth(start, amplitude, duration=DURATION, dt=dt)
+    peak = trajectory.peak_speed(reference)
+    links_mass, links_inertia = _links_mass_inertia(robot)
+    mass, inertia = PAYLOAD_SHARE * links_mass, PAYLOAD_SHARE * links_inertia
+
+    # The effort limits scale the friction placeholders; a URDF without them gets twice
+    # the largest gravity torque along the reference (plus 1).
+    efforts, effort_notes = [], []
+    gravity_peak = np.zeros(robot.nv)
+    for q in reference.q[::50]:
+        gravity_peak = np.maximum(gravity_peak, np.abs(robot.terms(q, np.zeros(robot.nv)).D_R))
+    for i, j in enumerate(joints):
+        if j.effort > 0 and math.isfinite(j.effort):
+            efforts.append(j.effort)
+            effort_notes.append("URDF effort limit")
+        else:
+            efforts.append(2 * gravity_peak[i] + 1.0)
+            effort_notes.append("no effort limit in the URDF: 2 x peak gravity torque + 1")
+    efforts = np.array(efforts)
+    bounds = gain_rules.inertia_bounds(robot, reference.q[::50], (2 * mass, 2 * inertia))
+    Fc_pos = COULOMB_SHARE * efforts
+    Fc_neg = 1.1 * Fc_pos
+    Fs_pos, Fs_neg = 1.5 * Fc_pos, 1.5 * Fc_neg
+    sigma0 = Fs_neg / 2e-4
+    J_mean = bounds.h_mean
+    sigma1 = 2 * np.sqrt(sigma0 * J_mean)
+    v_max = np.array([_round_up(p) for p in peak])
+    D_FM = Fs_neg
+
+    suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
+                                   efforts, duration=DURATION)
+    g = suggested.controllers()
+    plant_step = dt / 10
+
+    lines = [
+        f"# Scenario written by `apfc init` for robot {robot.name!r} ({robot.nv} joints:",
+        f"# {', '.join(robot.joint_names)}). It runs as it is: `apfc simulate THIS_FILE`,",
+        "# `apfc check-gains THIS_FILE`. PLACEHOLDER marks values that are class values, not",
+        "# your robot's: replace them with identified ones. Units: SI, rad and N m.",
+        "",
+        f"name = {_fmt(name)}",
+        f'description = "{robot.name}: generated by apfc init; friction and payload are placeholders"',
+        "",
+        "[robot]",
+    ]
+    for key, value in source.items():
+        if value is None or (key == "lock" and not value):
+            continue
+        lines.append(f"{key} = {_fmt(value)}")
+    lines += [
+        "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
+        "",
+        f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the links' mass "
+        f"({links_mass:.4g} kg)",
+        f"# and of their summed mean principal inertia ({links_inertia:.4g} kg m^2). The gains "
+        "below are",
+        "# safe for a payload anywhere in [0, 2x] these values.",
+        "[payload]",
+        f"mass = {_fmt(mass)}",
+        f"inertia = {_fmt(inertia)}",
+        "",
+        "[timing]",
+        f"duration = {_fmt(DURATION)}  # the paper's T",
+        f"control_period = {_fmt(dt)}  # zero-order hold; the gains are checked at this period",
+        f"plant_step = {_fmt(plant_step)}  # 10 plant substeps per control period",
+        "",
+        "# Every joint moves out by `amplitude` and back (one cycle over the duration).",
+        f"# Inside the joint limits with a margin of max({LIMIT_MARGIN:.0%} of the range, "
+        f"{MIN_MARGIN['revolute']} rad / {MIN_MARGIN['prismatic']} m) at each end;",
+        f"# amplitude <= {MAX_AMPLITUDE['revolute']} rad / {MAX_AMPLITUDE['prismatic']} m and "
+        f"peak speed <= {SPEED_FRACTION:.0%} of the velocity limit.",
+        f"# The start is the best of {CANDIDATES + 1} postures (seeded) for the smallest "
+        "singular value of the",
+        f"# {robot.payload_frame} Jacobian along the path: {sigma:.3g} (0 would be singular). "
+        "Self-collision is NOT checked.",
+    ]
+    for j, s, a, p, note in zip(joints, start, amplitude, peak, range_notes):
+        lines.append(f"#   {j.name}: {s:.3f} -> {s + a:.3f} (limits {j.lower:.3g}..{j.upper:.3g}"
+                     f"{note}), peak speed {p:.3g} (limit {j.velocity:.3g})")
+    lines += [
+        "[reference]",
+        'kind = "back_and_forth"',
+        f"start = {_fmt(np.round(start, 4))}",
+        f"amplitude = {_fmt(np.round(amplitude, 4))}",
+        "accel_fraction = 0.25",
+        "",
+        "# PLACEHOLDER true LuGre friction (class values, not identified): Coulomb Fc = "
+        f"{COULOMB_SHARE:.1%} of the",
+        "# joint's effort limit, the negative direction 10 % higher, Fs = 1.5 Fc, vs = 0.05, "
+        "Fv = 0.2 Fc per",
+        "# unit speed; sigma0 = max Fs / 2e-4 (break-away at 0.2 mrad), sigma1 = 2 sqrt(sigma0 J) "
+        "with J the",
+        "# joint's mean inertia (critically damped presliding); v_max: the reference's peak "
+        "speed, rounded up.",
+    ]
+    for i, j in enumerate(joints):
+        lines += [
+            "",
+            "[[friction]]",
+            f"joint = {_fmt(j.name)}  # effort {efforts[i]:.4g}: {effort_notes[i]}",
+            f"sigma0 = {_fmt(sigma0[i])}",
+            f"sigma1 = {_fmt(sigma1[i])}",
+            f"Fc = {_fmt([Fc_pos[i], Fc_neg[i]])}",
+            f"Fs = {_fmt([Fs_pos[i], Fs_neg[i]])}",
+            "vs = [0.05, 0.05]",
+            f"Fv = {_fmt([0.2 * Fc_pos[i], 0.2 * Fc_neg[i]])}",
+            f"v_max = {_fmt([v_max[i], v_max[i]])}",
+        ]
+    n = suggested.notes
+    pid, ad = g["pid"], g["adaptive"]
+    report = suggested.report
+    lines += [
+        "",
+        "# Gains from apfc.gains.suggest: the sampled loop at the control period (zero-order "
+        "hold) keeps a",
+        f"# gain margin >= {gain_rules.REQUIRED_MARGIN:g} on every joint, for a payload in "
+        f"[0, {2 * mass:.4g}] kg x [0, {2 * inertia:.4g}] kg m^2 and the",
+        "# inertias H_ii along the reference. The smallest margins: "
+        + ", ".join(f"{c} {report.worst(c).margin:.3g} ({report.worst(c).joint}, "
+                    f"{report.worst(c).gain})" for c in ("pid", "model_based", "adaptive")) + ".",
+        "[controllers]",
+        f"# Lambda: {n['Lambda']}.",
+        f"Lambda = {_fmt(g['Lambda'])}",
+        *_wrapped(f"K_S: {n['K_S']}."),
+        f"K_S = {_fmt(g['K_S'])}",
+        "",
+        "[controllers.pid]",
+        *_wrapped(n["pid"] + "."),
+        f"Kp = {_fmt(pid['Kp'])}",
+        f"Ki = {_fmt(pid['Ki'])}",
+        f"Kd = {_fmt(pid['Kd'])}",
+        f"integral_limit = {_fmt(pid['integral_limit'])}",
+        "",
+        "[controllers.adaptive]",
+        f"# D_FM: {n['D_FM']} (here the placeholder's Fs, negative direction).",
+        f"# Phi: {n['Phi']}.",
+        *_wrapped(f"Gamma_FD: {n['Gamma_FD']}."),
+        *_wrapped(n["adaptation"] + "."),
+        f"D_FM = {_fmt(ad['D_FM'])}",
+        f"Phi = {_fmt(ad['Phi'])}",
+        f"gamma_m = {_fmt(ad['gamma_m'])}",
+        f"gamma_I = {_fmt(ad['gamma_I'])}",
+        f"Gamma_FS = {_fmt(ad['Gamma_FS'])}",
+        f"Gamma_FD = {_fmt(ad['Gamma_FD'])}",
+        "v_sw = 0.05  # the guess of the switching velocity (the placeholder's vs)",
+        'friction_velocity = "measured"',
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _wrapped(text: str, width: int = 92) -> list[str]:
+    import textwrap
+
+    return ["# " + line for line in textwrap.wrap(text, width - 2)]
+
+
+def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period=1e-3,
+         out="scenario.toml", frame_type=None) -> Path:
+    """Write the scenario for a built-in robot or a URDF file to `out`; returns the path."""
+    from apfc import robots
+    from apfc.robot import Robot
+    from apfc.scenario import Scenario
+
+    if (robot_name is None) == (urdf is None):
+        raise ValueError("give exactly one of --robot NAME or --urdf FILE")
+    out = Path(out)
+    lock = list(lock or [])
+    if urdf is not None:
+        if payload_frame is None:
+            raise ValueError("--payload-frame is required with --urdf")
+        urdf = Path(urdf).resolve()
+        robot = Robot.from_urdf(urdf, payload_frame, frame_type=frame_type, lock=lock)
+        import os
+
+        source = {"urdf": os.path.relpath(urdf, out.resolve().parent),
+                  "payload_frame": payload_frame, "frame_type": frame_type, "lock": lock}
+    else:
+        robot = robots.load(robot_name, payload_frame=payload_frame, frame_type=frame_type,
+                            lock=lock)
+        source = {"name": robot_name, "payload_frame": payload_frame, "frame_type": frame_type,
+                  "lock": lock}
+    text = build(robot, source, control_period, name=out.stem)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text)
+    Scenario.from_toml(out)  # it loads as written
+    return out
+
+
+def configure(parser) -> None:
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--robot", help="a built-in robot (apfc.robots.NAMES)")
+    source.add_argument("--urdf", help="a URDF file")
+    parser.add_argument("--payload-frame", default=None,
+                        help="the frame that carries the payload (required with --urdf)")
+    parser.add_argument("--frame-type", default=None,
+                        choices=("body", "joint", "fixed_joint", "op_frame", "sensor"),
+                        help="which frame --payload-frame means when several share the name")
+    parser.add_argument("--lock", nargs="+", default=[], metavar="JOINT",
+                        help="joints to hold at 0 and remove (grippers, fingers)")
+    parser.add_argument("--control-period", type=float, default=1e-3,
+                        help="the controller's period, s (default 1e-3)")
+    parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
+
+
+def run(args) -> int:
+    """Write a commented scenario for a robot that runs as it is."""
+    path = init(args.robot, args.urdf, args.payload_frame, args.lock, args.control_period,
+                args.out, args.frame_type)
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,206 @@
+"""`apfc init`, robots from any URDF (lock, frame type, continuous joints), and the
+scenario's Python entry with an apfc.Robot.
+
+Independent expectations: the URDF's own limits and frames read with pinocchio, the
+Jacobian's singular values, apfc.gains.check on the written gains, and closed-loop runs."""
+
+import copy
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import apfc
+from apfc import gains, robots
+from apfc.cli import main
+from apfc.init_scenario import init
+from apfc.robot import Robot
+from apfc.scenario import Scenario
+from apfc.simulation import CONTROLLERS, simulate
+
+# Three arms of example-robot-data beyond the Panda and UR5, end to end.
+ARMS = ("ur3", "z1", "xarm7")
+
+
+@pytest.fixture(scope="module", params=ARMS)
+def written(request, tmp_path_factory):
+    path = tmp_path_factory.mktemp("init") / f"{request.param}.toml"
+    assert main(["init", "--robot", request.param, "-o", str(path)]) == 0
+    return request.param, path
+
+
+def test_written_scenario_loads_and_explains_itself(written):
+    arm, path = written
+    text = path.read_text()
+    scenario = Scenario.from_toml(path)
+    robot = scenario.robot_model()
+    assert scenario.robot.name == arm
+    for joint in robot.joint_names:
+        assert f'joint = "{joint}"' in text
+    assert text.count("PLACEHOLDER") >= 3
+    for gain in ("K_S", "Lambda", "Phi", "Gamma_FD", "gamma_I", "Kp"):
+        assert re.search(rf"#.*{gain}", text), gain
+
+
+def test_reference_stays_inside_the_limits_away_from_singularities(written):
+    arm, path = written
+    scenario = Scenario.from_toml(path)
+    robot = scenario.robot_model()
+    model = robot.pinocchio_model()
+    q = scenario.reference_samples().q
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    margin = np.minimum(0.1 * (upper - lower), 0.1 + 0 * lower)
+    assert (q.min(axis=0) >= lower + margin - 1e-9).all()
+    assert (q.max(axis=0) <= upper - margin + 1e-9).all()
+    data = model.createData()
+    frame = model.getFrameId(robot.payload_frame)
+    sigma = min(np.linalg.svd(pin.computeFrameJacobian(model, data, qk, frame,
+                                                       pin.LOCAL_WORLD_ALIGNED),
+                              compute_uv=False)[-1] for qk in q[::100])
+    assert sigma > 0.05
+
+
+def test_written_gains_pass_the_check_over_twice_the_payload(written):
+    _, path = written
+    report = gains.check_scenario(Scenario.from_toml(path), payload_scale=2.0)
+    assert not report.unsafe, report.format()
+
+
+@pytest.mark.parametrize("scale", [0.0, 0.5, 1.0, 2.0])
+def test_every_controller_runs_over_the_payload_range(written, scale):
+    """The sweep of [0, 2x] the placeholder payload: no controller diverges."""
+    _, path = written
+    document = Scenario.from_toml(path).model_dump(exclude={"source"})
+    document["payload"]["mass"] *= scale
+    document["payload"]["inertia"] *= scale
+    scenario = Scenario.from_dict(document, source=path)
+    errors = {c: simulate(scenario, c).metrics["E_A"] for c in CONTROLLERS}
+    assert all(np.isfinite(list(errors.values())))
+
+
+# -- bad input ------------------------------------------------------------------------------
+def _fails(capsys, *argv):
+    assert main(["init", *argv]) == 2
+    return capsys.readouterr().err
+
+
+def test_unknown_payload_frame_is_named(capsys, tmp_path):
+    err = _fails(capsys, "--robot", "ur3", "--payload-frame", "flange_x", "-o",
+                 str(tmp_path / "a.toml"))
+    assert "'flange_x' is not a frame" in err and "tool0" in err
+
+
+def test_unknown_locked_joint_is_named(capsys, tmp_path):
+    err = _fails(capsys, "--robot", "ur3", "--lock", "elbow", "-o", str(tmp_path / "a.toml"))
+    assert "unknown joint 'elbow'" in err and "elbow_joint" in err
+
+
+def _scara_with_limits(tmp_path, joint, lower, upper):
+    text = robots.SCARA_URDF.read_text()
+    pattern = rf'(<joint name="{joint}".*?<limit[^>]*?)lower="[^"]*"([^>]*?)upper="[^"]*"'
+    text, count = re.subn(pattern, rf'\1lower="{lower}"\2upper="{upper}"', text, flags=re.S)
+    assert count == 1
+    path = tmp_path / "scara_tight.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_limits_too_tight_for_motion_are_named(capsys, tmp_path):
+    urdf = _scara_with_limits(tmp_path, "joint2", -0.05, 0.05)
+    err = _fails(capsys, "--urdf", str(urdf), "--payload-frame", "tool_flange", "-o",
+                 str(tmp_path / "a.toml"))
+    assert "joint2" in err and "too tight" in err
+
+
+def test_a_control_period_too_long_for_any_gain_is_named(capsys, tmp_path):
+    err = _fails(capsys, "--robot", "ur3", "--control-period", "0.1", "-o",
+                 str(tmp_path / "a.toml"))
+    assert "control period 0.1 s is too long" in err
+
+
+def test_urdf_needs_a_payload_frame(capsys, tmp_path):
+    err = _fails(capsys, "--urdf", str(robots.SCARA_URDF), "-o", str(tmp_path / "a.toml"))
+    assert "--payload-frame" in err
+
+
+def test_init_from_a_urdf_file_with_a_lock(tmp_path):
+    path = tmp_path / "sub" / "scara3.toml"
+    assert main(["init", "--urdf", str(robots.SCARA_URDF), "--payload-frame", "tool_flange",
+                 "--lock", "joint3", "-o", str(path)]) == 0
+    scenario = Scenario.from_toml(path)
+    assert scenario.robot_model().joint_names == ["joint1", "joint2", "joint4"]
+    assert scenario.robot.lock == ["joint3"]
+
+
+# -- robots from any URDF -------------------------------------------------------------------
+def test_ambiguous_frame_needs_a_frame_type():
+    """z1's 'gripperStator' names a fixed joint and a body (pinocchio's own raw error
+    otherwise: 'Several frames match the filter')."""
+    path = robots.urdf_path("z1")
+    model = pin.buildModelFromUrdf(str(path))
+    types = sorted(str(f.type) for f in model.frames if f.name == "gripperStator")
+    assert types == ["BODY", "FIXED_JOINT"]
+    with pytest.raises(ValueError, match=r"'gripperStator' names 2 frames .*frame_type"):
+        Robot.from_urdf(path, "gripperStator", lock=["jointGripper"])
+    for frame_type in ("body", "fixed_joint"):
+        robot = Robot.from_urdf(path, "gripperStator", frame_type=frame_type,
+                                lock=["jointGripper"])
+        assert robot.payload_frame == "gripperStator" and robot.nv == 6
+    with pytest.raises(ValueError, match="0 frames of type 'joint'"):
+        Robot.from_urdf(path, "gripperStator", frame_type="joint", lock=["jointGripper"])
+
+
+def test_continuous_joints_run_end_to_end_on_the_pinocchio_plant():
+    """Kinova's continuous joints (nq = 9, nv = 6 in pinocchio) load as revolute joints:
+    nq = nv and the same mass matrix as pinocchio's continuous model."""
+    path = robots.urdf_path("kinova")
+    continuous = pin.buildModelFromUrdf(str(path))
+    assert (continuous.nq, continuous.nv) == (9, 6)
+    robot = robots.load("kinova")
+    assert robot.nq == robot.nv == 6
+    q = np.array([0.3, 2.9, 1.2, -0.4, 0.8, 0.2])
+    q_continuous = np.concatenate([[np.cos(x), np.sin(x)] if continuous.joints[i + 1].nq == 2
+                                   else [x] for i, x in enumerate(q)])
+    data = continuous.createData()
+    expected = pin.crba(continuous, data, q_continuous)
+    expected = np.triu(expected) + np.triu(expected, 1).T
+    np.testing.assert_allclose(robot.terms(q, np.zeros(6)).H_R, expected, atol=1e-10)
+
+
+def test_a_model_with_nq_not_nv_is_rejected_at_scenario_load():
+    from apfc.scenarios import PAPER_SCARA
+
+    model = pin.buildModelFromUrdf(str(robots.urdf_path("kinova")))
+    robot = Robot.from_pinocchio(model, "j2s6s200_end_effector")  # terms work; plants do not
+    document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source", "robot"})
+    with pytest.raises(ValueError, match=r"j2s6s200_joint_1.*nq = 2 but nv = 1"):
+        Scenario.from_dict(document, robot=robot)
+
+
+def test_scenario_takes_an_apfc_robot(tmp_path):
+    from apfc.scenarios import PAPER_SCARA
+
+    document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source", "robot"})
+    robot = Robot.from_pinocchio(robots.scara().pinocchio_model(), "tool_flange")
+    scenario = Scenario.from_dict(copy.deepcopy(document), robot=robot)
+    assert scenario.robot_model() is robot
+    reference = simulate(Scenario.from_toml(PAPER_SCARA), "pid").metrics["E_A"]
+    assert simulate(scenario, "pid").metrics["E_A"] == pytest.approx(reference, rel=1e-12)
+    with pytest.raises(ValueError, match="not both"):
+        Scenario.from_dict({**document, "robot": {"name": "scara"}}, robot=robot)
+    with pytest.raises(ValueError, match="apfc.Robot"):
+        Scenario.from_dict(document, robot=robot.pinocchio_model())
+
+
+def test_scenario_lock_by_value_and_unknown_lock(tmp_path):
+    from apfc.scenarios import PAPER_SCARA
+
+    document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
+    document["robot"]["lock"] = {"joint3": 0.05}
+    with pytest.raises(ValueError, match="reference.start needs 3 values"):
+        Scenario.from_dict(copy.deepcopy(document))
+    document["robot"]["lock"] = ["joint9"]
+    with pytest.raises(ValueError, match="unknown joint 'joint9'"):
+        Scenario.from_dict(document)

@@ -1,0 +1,102 @@
+"""Measure `apfc init` on example-robot-data arms, and write the table of docs/own-robot.md.
+
+For each arm: `apfc init` (in Python), then `apfc simulate` with every controller at the
+placeholder payload, at twice and at half of it. Writes out/own-robot/own_robot.json and
+replaces the table between the markers in docs/own-robot.md.
+
+    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--json PATH] [--docs PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from pathlib import Path
+
+ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
+SCALES = (1.0, 2.0, 0.5)
+BEGIN, END = "<!-- own-robot table: begin -->", "<!-- own-robot table: end -->"
+
+
+def measure(arm: str, out: Path) -> dict:
+    from apfc.gains import check_scenario
+    from apfc.init_scenario import init
+    from apfc.scenario import Scenario
+    from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+
+    path = init(robot_name=arm, out=out / f"{arm}.toml")
+    scenario = Scenario.from_toml(path)
+    document = scenario.model_dump(exclude={"source"})
+    rows = []
+    for scale in SCALES:
+        changed = copy.deepcopy(document)
+        changed["payload"]["mass"] *= scale
+        changed["payload"]["inertia"] *= scale
+        run = Scenario.from_dict(changed, source=path)
+        row = {"payload_scale": scale, "E_A": {}}
+        for controller in CONTROLLERS:
+            try:
+                row["E_A"][controller] = simulate(run, controller).metrics["E_A"]
+            except SimulationDiverged as error:
+                row["E_A"][controller] = f"diverged: {error}"
+        rows.append(row)
+    report = check_scenario(scenario, 2.0)
+    return {"arm": arm, "nv": scenario.robot_model().nv, "scenario": str(path),
+            "payload": [scenario.payload.mass, scenario.payload.inertia],
+            "smallest_margin": {c: report.worst(c).margin for c in ("pid", "model_based", "adaptive")},
+            "runs": rows}
+
+
+def _cell(value) -> str:
+    return "**diverged**" if isinstance(value, str) else f"{value * 1e3:.3g}"
+
+
+def table(results: list[dict]) -> str:
+    lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | adaptive / PID |",
+             "|---|---|---|---|---|---|---|---|"]
+    for result in results:
+        m, inertia = result["payload"]
+        for row in result["runs"]:
+            e = row["E_A"]
+            ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
+                     else f"{e['adaptive'] / e['pid']:.2f}")
+            scale = row["payload_scale"]
+            lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
+                         f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
+                             _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
+                         + f" | {ratio} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--arms", nargs="+", default=list(ARMS))
+    parser.add_argument("--json", default="out/own-robot/own_robot.json")
+    parser.add_argument("--docs", default="docs/own-robot.md")
+    parser.add_argument("--from-json", action="store_true",
+                        help="only rewrite the table from an existing JSON")
+    args = parser.parse_args()
+    json_path = Path(args.json)
+    if args.from_json:
+        results = json.loads(json_path.read_text())["results"]
+    else:
+        results = []
+        for arm in args.arms:
+            start = time.perf_counter()
+            results.append(measure(arm, json_path.parent))
+            print(f"{arm}: {time.perf_counter() - start:.1f} s")
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps({"results": results}, indent=2))
+        print(f"wrote {json_path}")
+    docs = Path(args.docs)
+    text = docs.read_text()
+    head, rest = text.split(BEGIN)
+    _, tail = rest.split(END)
+    docs.write_text(head + BEGIN + "\n" + table(results) + "\n" + END + tail)
+    print(f"wrote the table in {docs}")
+
+
+if __name__ == "__main__":
+    main()
