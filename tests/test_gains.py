@@ -3,7 +3,6 @@
 Independent expectations: scipy's zero-order-hold discretisation, the Jury criterion of a
 second-order polynomial, and closed-loop simulations of the C++ loop."""
 
-import copy
 import math
 
 import numpy as np
@@ -110,16 +109,27 @@ def test_suggest_refuses_a_control_period_too_long_for_any_gain():
                       [0.9, 0.45, 4.5, 0.045], [20.0, 10.0, 60.0, 1.0])
 
 
-def test_suggested_gains_are_safe_where_the_shipped_ones_are_not():
-    """suggest() for the SCARA over [0, 2x] payload: check() finds every loop safe."""
+@pytest.mark.parametrize("armature", [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.005]])
+def test_suggested_gains_pass_the_check(armature):
+    """suggest() over [0, 2x] payload, with and without rotor inertia on the wrist, gives
+    gains that check() finds safe everywhere; without it the wrist's K_S is capped."""
     scenario = _scara()
     suggested = gains.suggest(scenario.robot_model(), 1e-3, (4.68, 0.0486),
                               scenario.reference_samples(), [0.9, 0.45, 4.5, 0.045],
-                              [20.0, 10.0, 60.0, 1.0])
+                              [20.0, 10.0, 60.0, 1.0], armature=armature)
     assert not suggested.report.unsafe
-    assert min(lp.margin for lp in suggested.report.loops) >= gains.REQUIRED_MARGIN
-    # The light wrist gets a small K_S: at most what keeps 2 K_S stable with margin 2.
-    assert suggested.K_S[3] < 1.0
+    report = gains.check(scenario.robot_model(), scenario.reference_samples(), 1e-3,
+                         (4.68, 0.0486), suggested.Lambda, suggested.K_S,
+                         {"Kp": suggested.Kp, "Ki": suggested.Ki, "Kd": suggested.Kd},
+                         {"Phi": suggested.Phi, "D_FM": suggested.D_FM,
+                          "gamma_m": suggested.gamma_m, "gamma_I": suggested.gamma_I,
+                          "Gamma_FS": suggested.Gamma_FS, "Gamma_FD": suggested.Gamma_FD,
+                          "v_sw": 0.05}, armature=armature)
+    assert min(lp.margin for lp in report.loops) >= gains.REQUIRED_MARGIN
+    bounds = gains.inertia_bounds(scenario.robot_model(), scenario.reference_samples().q[::50],
+                                  (4.68, 0.0486), armature)
+    if armature[3] == 0.0:
+        assert suggested.K_S[3] < gains.BANDWIDTH * bounds.h_mean[3]
 
 
 @pytest.mark.parametrize("bad, message", [
@@ -135,3 +145,19 @@ def test_check_rejects_bad_input(bad, message):
         gains.check(scenario.robot_model(), scenario.reference_samples(),
                     arguments["control_period"], arguments["payload_range"], c.Lambda, c.K_S,
                     c.pid.model_dump(), c.adaptive.model_dump())
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+@pytest.mark.parametrize("scale", [0.0, 2.0])
+def test_shipped_arm_scenarios_stay_stable_over_the_payload_range(name, scale):
+    """The sweep of [0, 2x] nominal payload on the shipped Panda and UR5: no controller
+    diverges (check-gains is conservative for them: it flags their light wrists' Gamma_FD,
+    assuming theta_FD grows with |S| = Phi for the whole run)."""
+    from apfc.scenarios import SCENARIOS
+
+    document = Scenario.from_toml(SCENARIOS[name]).model_dump(exclude={"source"})
+    document["payload"]["mass"] *= scale
+    document["payload"]["inertia"] *= scale
+    scenario = Scenario.from_dict(document, source=SCENARIOS[name])
+    for controller in ("pid", "model_based", "adaptive", "adaptive_robust"):
+        assert np.isfinite(apfc.simulate(scenario, controller).metrics["E_A"])

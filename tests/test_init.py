@@ -6,16 +6,13 @@ Jacobian's singular values, apfc.gains.check on the written gains, and closed-lo
 
 import copy
 import re
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-import apfc
 from apfc import gains, robots
 from apfc.cli import main
-from apfc.init_scenario import init
 from apfc.robot import Robot
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, simulate
@@ -199,7 +196,9 @@ def test_scenario_lock_by_value_and_unknown_lock(tmp_path):
 
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
     document["robot"]["lock"] = {"joint3": 0.05}
-    with pytest.raises(ValueError, match="reference.start needs 3 values"):
+    # joint3 is gone from the model, so the file's friction for it is now unknown.
+    with pytest.raises(ValueError, match=r"unknown joint\(s\) joint3; the robot's joints are "
+                                         r"joint1, joint2, joint4"):
         Scenario.from_dict(copy.deepcopy(document))
     document["robot"]["lock"] = ["joint9"]
     with pytest.raises(ValueError, match="unknown joint 'joint9'"):

@@ -104,7 +104,8 @@ def _worst_sliding(hs, model_min, model_max, K, Lam, dt, delay) -> tuple[float, 
     gain K + h^ Lambda (ar holds -Lambda e'). h^ is the controller's model of the joint's
     inertia: the arm alone (model_min) for the model-based law; for the adaptive law
     anything up to the top of the payload range (model_max), whatever the true payload:
-    the estimates wander while friction is unlearned."""
+    the estimates overshoot while friction is unlearned (measured: I^ above the truth at
+    zero payload). Estimates beyond the payload range are not covered."""
     worst = (math.inf, 0.0, 0.0)
     for h in hs:
         for model_h in {model_min, model_max}:
@@ -336,6 +337,7 @@ def check_scenario(scenario, payload_scale: float = 2.0, armature=None, delay=Fa
 # -- suggested gains -----------------------------------------------------------------------
 BANDWIDTH = 40.0  # rad/s: K_S / h, the shipped scenarios' sliding-loop bandwidth
 LAMBDA = 25.0  # rad/s: the shipped scenarios' error bandwidth
+LAMBDA_MIN = 0.5  # rad/s: below this a joint's error would barely settle within a run
 LAMBDA_DT = 0.1  # Lambda dt at most: the error pole well inside the sampling rate
 INTEGRAL_TIME = 0.2  # s: the PID's K_I = K_P / T_i (the shipped scenarios' best T_i)
 ADAPTATION_RATE = 60.0  # 1/s: the shipped scenarios' payload adaptation rate
@@ -425,20 +427,20 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             f"reference needs Lambda >= 10/T = {Lam_needed:.3g} rad/s; use a control period "
             f"<= {LAMBDA_DT * T / 10:.3g} s")
     # Per joint, Lambda is lowered (x0.8 steps) where the model's h^ Lambda e' term alone,
-    # with h^ at the top of the payload range and the plant at its smallest inertia,
-    # would leave less than the margin (a light wrist with a heavy payload range).
+    # h^ at the top of the payload range and the plant at its smallest inertia, would
+    # leave less than the margin (a light wrist without rotor inertia), down to LAMBDA_MIN.
     Lam = np.full(n, Lam_value)
     lowered = []
     for i in range(n):
         while _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay) <= 0.0:
             Lam[i] *= 0.8
-            if Lam[i] < Lam_needed:
+            if Lam[i] < LAMBDA_MIN:
                 raise ValueError(
                     f"no safe gain for joint {names[i]} at control period {dt:g} s: its "
                     f"inertia goes from {bounds.h_min[i]:.3g} (no payload) to "
-                    f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {Lam_needed:.3g} rad/s "
-                    "is unstable with the model at the heavy end; shorten the control "
-                    "period, give the rotor inertia (armature) or narrow the payload range")
+                    f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {LAMBDA_MIN:g} rad/s "
+                    "is unstable; shorten the control period or give the rotor inertia "
+                    "(armature)")
         if Lam[i] < Lam_value:
             lowered.append(f"{names[i]} to {Lam[i]:.3g}")
     # K_S: BANDWIDTH x the mean inertia, capped by the sampled loop at the smallest inertia.
@@ -452,14 +454,15 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                 f"K_S ({K_max:.3g}) gives a sliding-loop bandwidth K_S/h of "
                 f"{K_max / bounds.h_min[i]:.3g} rad/s even at its smallest inertia, below "
                 f"Lambda = {Lam[i]:.3g} rad/s; shorten the control period")
+        K_max *= 0.97  # inside the bisection's tolerance of the margin
         if K_S[i] > K_max:
             K_S[i] = K_max
             capped.append(f"{names[i]} to {K_max:.3g} ({K_max / bounds.h_max[i]:.3g}-"
                           f"{K_max / bounds.h_min[i]:.3g} rad/s)")
     notes["Lambda"] = (f"{Lam_value:.3g} rad/s = min({LAMBDA:g}, {LAMBDA_DT:g}/dt): the "
                        "shipped scenarios' error bandwidth, kept well inside the sampling rate"
-                       + (f"; lowered where the model's h^ Lambda e' term (h^ up to the heavy "
-                          f"end, the plant at its lightest) would cost the margin: "
+                       + (f"; lowered where the model's h^ Lambda e' term would cost the "
+                          f"margin: "
                           f"{', '.join(lowered)}" if lowered else ""))
     notes["K_S"] = (f"{BANDWIDTH:g} rad/s x the joint's mean inertia H_ii along the reference "
                     "(payload at mid-range, rotor inertia included), capped so that K_S with "
@@ -503,6 +506,15 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                                      reference.a[k]).Y_I for k in index])
     gamma_m = ADAPTATION_RATE / max(np.mean(np.sum(Y_m**2 / K_S, axis=1)), 1e-12)
     gamma_I = ADAPTATION_RATE / max(np.mean(np.sum(Y_I**2 / K_S, axis=1)), 1e-12)
+    # ... and at most what keeps the estimate's drift within half the payload range if
+    # |S| stayed at Phi for the whole run: dm^ <= gamma_m T mean(sum_i Phi_i |Y_m,i|). An
+    # estimate far above the truth puts h^ Lambda e' beyond the range checked above (a
+    # wrist stuck in static friction lets S and I^ grow until it breaks away).
+    m_max, I_max = _payload_range(payload_range)
+    Phi_Y_m = np.mean(np.abs(Y_m) @ Phi)
+    Phi_Y_I = np.mean(np.abs(Y_I) @ Phi)
+    gamma_m = min(gamma_m, m_max / (REQUIRED_MARGIN * T * max(Phi_Y_m, 1e-12)))
+    gamma_I = min(gamma_I, I_max / (REQUIRED_MARGIN * T * max(Phi_Y_I, 1e-12)))
     Gamma_FS = FRICTION_RATE * K_S
     gains = SuggestedGains(Lam, K_S, Kp, Ki, Kd, per_joint(effort_limit, n, "effort_limit"),
                            Phi, D_FM, gamma_m, gamma_I, Gamma_FS, Gamma_FD, v_sw, notes)
@@ -519,7 +531,9 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             else:
                 gains.Gamma_FS[names.index(loop.joint)] *= 0.5
     notes["adaptation"] = (f"gamma_m, gamma_I: a payload adaptation rate of {ADAPTATION_RATE:g}/s "
-                           "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference); "
+                           "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference), at "
+                           "most what keeps the estimate's drift within half the payload range "
+                           "were |S| = Phi over the whole run (gamma T mean(sum_i Phi_i |Y_i|)); "
                            f"Gamma_FS = {FRICTION_RATE:g}/s x K_S; each halved while its sampled "
                            "adaptation loop lacks the margin")
     gains.report = report

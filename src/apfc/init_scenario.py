@@ -9,6 +9,7 @@ limits, and gains from apfc.gains.suggest. Every choice is explained in the file
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -144,8 +145,6 @@ def _round_up(x: float, step: float = 0.1) -> float:
 def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
     """The scenario text for `robot`. source: the [robot] table's keys (name or urdf,
     payload_frame, frame_type, lock) that load it again."""
-    from apfc.robot import Robot  # noqa: F401 (the type of robot)
-
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"--control-period must be > 0, got {control_period}")
@@ -324,8 +323,6 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
             raise ValueError("--payload-frame is required with --urdf")
         urdf = Path(urdf).resolve()
         robot = Robot.from_urdf(urdf, payload_frame, frame_type=frame_type, lock=lock)
-        import os
-
         source = {"urdf": os.path.relpath(urdf, out.resolve().parent),
                   "payload_frame": payload_frame, "frame_type": frame_type, "lock": lock}
     else:
