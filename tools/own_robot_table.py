@@ -35,15 +35,18 @@ def measure(arm: str, out: Path) -> dict:
         changed["payload"]["mass"] *= scale
         changed["payload"]["inertia"] *= scale
         run = Scenario.from_dict(changed, source=path)
-        row = {"payload_scale": scale, "E_A": {}}
+        row = {"payload_scale": scale, "E_A": {}, "per_joint_E_A": {}}
         for controller in CONTROLLERS:
             try:
-                row["E_A"][controller] = simulate(run, controller).metrics["E_A"]
+                metrics = simulate(run, controller).metrics
+                row["E_A"][controller] = metrics["E_A"]
+                row["per_joint_E_A"][controller] = metrics["per_joint"]["E_A"]
             except SimulationDiverged as error:
                 row["E_A"][controller] = f"diverged: {error}"
         rows.append(row)
     report = check_scenario(scenario, 2.0)
     return {"arm": arm, "nv": scenario.robot_model().nv, "scenario": str(path),
+            "joints": scenario.robot_model().joint_names,
             "payload": [scenario.payload.mass, scenario.payload.inertia],
             "smallest_margin": {c: report.worst(c).margin for c in ("pid", "model_based", "adaptive")},
             "runs": rows}
@@ -54,8 +57,9 @@ def _cell(value) -> str:
 
 
 def table(results: list[dict]) -> str:
-    lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | adaptive / PID |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | "
+             "adaptive / PID | adaptive's worst joint |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for result in results:
         m, inertia = result["payload"]
         for row in result["runs"]:
@@ -63,10 +67,14 @@ def table(results: list[dict]) -> str:
             ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
                      else f"{e['adaptive'] / e['pid']:.2f}")
             scale = row["payload_scale"]
+            per_joint = row["per_joint_E_A"].get("adaptive")
+            worst = ("-" if per_joint is None else
+                     f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
+                     f"{max(per_joint) * 1e3:.3g}")
             lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
                          f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
                              _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
-                         + f" | {ratio} |")
+                         + f" | {ratio} | {worst} |")
     return "\n".join(lines)
 
 
