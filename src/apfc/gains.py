@@ -151,7 +151,9 @@ class InertiaBounds:
 
 def inertia_bounds(robot, q_samples, payload_range, armature=0.0) -> InertiaBounds:
     """H = H_R + m H_m + I H_I with H_m, H_I positive semi-definite, so each diagonal is
-    smallest at m = I = 0 and largest at (m_max, I_max) (docs/method.md (4))."""
+    smallest at m = I = 0 and largest at (m_max, I_max) (docs/method.md (4)). H_R holds the
+    robot's own model.armature; `armature` adds rotor inertia the plant has but the
+    controllers' model does not."""
     m_max, I_max = _payload_range(payload_range)
     armature = per_joint(armature, robot.nv, "armature")
     if (armature < 0).any() or not np.isfinite(armature).all():
@@ -317,21 +319,20 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
     return report
 
 
-def check_scenario(scenario, payload_scale: float = 2.0, armature=None, delay=False) -> GainReport:
-    """check() on a scenario's gains, payload anywhere in [0, payload_scale x nominal]."""
+def check_scenario(scenario, payload_scale: float = 2.0, delay=False) -> GainReport:
+    """check() on a scenario's gains, payload anywhere in [0, payload_scale x nominal]. The
+    scenario's robot carries its armature (rotor inertia) in its model already."""
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
         raise ValueError(f"payload scale must be finite and >= 0, got {payload_scale}")
     c = scenario.controllers
     a = c.adaptive
-    if armature is None:
-        armature = getattr(scenario.robot, "armature", 0.0) or 0.0
     return check(scenario.robot_model(), scenario.reference_samples(),
                  scenario.timing.control_period,
                  (payload_scale * scenario.payload.mass, payload_scale * scenario.payload.inertia),
                  c.Lambda, c.K_S, {"Kp": c.pid.Kp, "Ki": c.pid.Ki, "Kd": c.pid.Kd},
                  {"Phi": a.Phi, "D_FM": a.D_FM, "gamma_m": a.gamma_m, "gamma_I": a.gamma_I,
                   "Gamma_FS": a.Gamma_FS, "Gamma_FD": a.Gamma_FD, "v_sw": a.v_sw},
-                 armature=armature, duration=scenario.timing.duration, delay=delay)
+                 duration=scenario.timing.duration, delay=delay)
 
 
 # -- suggested gains -----------------------------------------------------------------------

@@ -330,6 +330,9 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
     else:
         robot = robots.load(robot_name, payload_frame=payload_frame, frame_type=frame_type,
                             lock=lock)
+        armature = robots.default_armature(robot_name, robot.joint_names)
+        if armature is not None:  # the scenario will carry it: the gains must see it too
+            robot = robot.with_armature(armature)
         source = {"name": robot_name, "payload_frame": payload_frame, "frame_type": frame_type,
                   "lock": lock}
     text = build(robot, source, control_period, name=out.stem)
