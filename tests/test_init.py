@@ -203,3 +203,35 @@ def test_scenario_lock_by_value_and_unknown_lock(tmp_path):
     document["robot"]["lock"] = ["joint9"]
     with pytest.raises(ValueError, match="unknown joint 'joint9'"):
         Scenario.from_dict(document)
+
+
+def test_init_with_rotor_inertia_gives_the_light_wrist_larger_safe_gains(tmp_path):
+    """--armature goes into the scenario (plant and model) and into suggest(): the wrist's
+    safe K_S grows with its smallest inertia."""
+    bare, loaded = tmp_path / "bare.toml", tmp_path / "armature.toml"
+    assert main(["init", "--robot", "ur3", "-o", str(bare)]) == 0
+    assert main(["init", "--robot", "ur3", "--armature", "0.05", "-o", str(loaded)]) == 0
+    without, with_armature = Scenario.from_toml(bare), Scenario.from_toml(loaded)
+    np.testing.assert_array_equal(with_armature.robot_model().armature, np.full(6, 0.05))
+    assert not any(without.robot_model().armature)
+    assert with_armature.controllers.K_S[5] > 3 * without.controllers.K_S[5]
+    assert not gains.check_scenario(with_armature, 2.0).unsafe
+
+
+def test_built_in_armature_follows_locked_joints():
+    from apfc.scenarios import PAPER_SCARA
+
+    document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
+    document["robot"].update(lock=["joint3"], armature=None)
+    document["friction"] = [f for f in document["friction"] if f["joint"] != "joint3"]
+    document["reference"]["start"] = [-0.5, 0.6, -1.0]
+    document["reference"]["amplitude"] = [1.0, -1.2, 2.0]
+    controllers = document["controllers"]
+    for table, keys in ((controllers, ("K_S",)), (controllers["pid"], ("Kp", "Kd", "Ki",
+                        "integral_limit")), (controllers["adaptive"], ("D_FM", "Phi",
+                                                                       "Gamma_FS", "Gamma_FD"))):
+        for key in keys:
+            table[key] = [table[key][i] for i in (0, 1, 3)]
+    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
+    np.testing.assert_array_equal(scenario.robot_model().armature,
+                                  [robots.ARMATURE["scara"][i] for i in (0, 1, 3)])

@@ -4,7 +4,7 @@ For each arm: `apfc init` (in Python), then `apfc simulate` with every controlle
 placeholder payload, at twice and at half of it. Writes out/own-robot/own_robot.json and
 replaces the table between the markers in docs/own-robot.md.
 
-    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--json PATH] [--docs PATH]
+    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0.05] [--docs PATH]
 """
 
 from __future__ import annotations
@@ -17,16 +17,17 @@ from pathlib import Path
 
 ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
 SCALES = (1.0, 2.0, 0.5)
-BEGIN, END = "<!-- own-robot table: begin -->", "<!-- own-robot table: end -->"
+MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
 
 
-def measure(arm: str, out: Path) -> dict:
+def measure(arm: str, out: Path, armature=None) -> dict:
     from apfc.gains import check_scenario
     from apfc.init_scenario import init
     from apfc.scenario import Scenario
     from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-    path = init(robot_name=arm, out=out / f"{arm}.toml")
+    stem = arm if armature is None else f"{arm}_armature"
+    path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature)
     scenario = Scenario.from_toml(path)
     document = scenario.model_dump(exclude={"source"})
     rows = []
@@ -81,22 +82,28 @@ def table(results: list[dict]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="+", default=list(ARMS))
-    parser.add_argument("--json", default="out/own-robot/own_robot.json")
+    parser.add_argument("--armature", type=float, default=None,
+                        help="apfc init --armature for every arm (its own table and JSON)")
+    parser.add_argument("--json", default=None,
+                        help="default: out/own-robot/own_robot[_armature].json")
     parser.add_argument("--docs", default="docs/own-robot.md")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from an existing JSON")
     args = parser.parse_args()
-    json_path = Path(args.json)
+    suffix = "" if args.armature is None else "_armature"
+    json_path = Path(args.json or f"out/own-robot/own_robot{suffix}.json")
+    BEGIN, END = (marker.format(suffix.replace("_", " ")) for marker in MARKERS)
     if args.from_json:
         results = json.loads(json_path.read_text())["results"]
     else:
         results = []
         for arm in args.arms:
             start = time.perf_counter()
-            results.append(measure(arm, json_path.parent))
+            results.append(measure(arm, json_path.parent, args.armature))
             print(f"{arm}: {time.perf_counter() - start:.1f} s")
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps({"results": results}, indent=2))
+        json_path.write_text(json.dumps({"armature": args.armature, "results": results},
+                                        indent=2))
         print(f"wrote {json_path}")
     docs = Path(args.docs)
     text = docs.read_text()

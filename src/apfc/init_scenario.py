@@ -197,9 +197,21 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         "[robot]",
     ]
     for key, value in source.items():
-        if value is None or (key == "lock" and not value):
+        if value is None or (key == "lock" and not value) or key == "armature":
             continue
         lines.append(f"{key} = {_fmt(value)}")
+    if source.get("armature") is not None:
+        lines += _wrapped("PLACEHOLDER rotor inertia reflected to each joint (kg m^2, kg on a "
+                          "prismatic joint), given to apfc init: in the plant and in the "
+                          "controllers' model; the gains were computed with it.")
+        lines.append(f"armature = {_fmt(source['armature'])}")
+    elif any(robot.armature):
+        lines.append(f"# armature: the built-in robot's rotor inertias "
+                     f"{_fmt(np.round(robot.armature, 6))} (apfc.robots.ARMATURE)")
+    else:
+        lines += _wrapped("No rotor inertia (the URDF has none): light wrists get a small "
+                          "K_S. Give it with [robot] armature (or apfc init --armature) and "
+                          "rerun apfc init for larger safe gains.")
     lines += [
         "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
         "",
@@ -310,7 +322,7 @@ def _wrapped(text: str, width: int = 92) -> list[str]:
 
 
 def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period=1e-3,
-         out="scenario.toml", frame_type=None) -> Path:
+         out="scenario.toml", frame_type=None, armature=None) -> Path:
     """Write the scenario for a built-in robot or a URDF file to `out`; returns the path."""
     from apfc import robots
     from apfc.robot import Robot
@@ -330,11 +342,17 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
     else:
         robot = robots.load(robot_name, payload_frame=payload_frame, frame_type=frame_type,
                             lock=lock)
-        armature = robots.default_armature(robot_name, robot.joint_names)
-        if armature is not None:  # the scenario will carry it: the gains must see it too
-            robot = robot.with_armature(armature)
+        built_in = robots.default_armature(robot_name, robot.joint_names)
+        if built_in is not None and armature is None:  # the scenario will carry it
+            robot = robot.with_armature(built_in)
         source = {"name": robot_name, "payload_frame": payload_frame, "frame_type": frame_type,
                   "lock": lock}
+    if armature is not None:
+        from apfc.controllers import per_joint
+
+        values = per_joint(armature, robot.nv, "--armature")
+        robot = robot.with_armature(values)
+        source["armature"] = float(values[0]) if len(set(values)) == 1 else values.tolist()
     text = build(robot, source, control_period, name=out.stem)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
@@ -355,12 +373,17 @@ def configure(parser) -> None:
                         help="joints to hold at 0 and remove (grippers, fingers)")
     parser.add_argument("--control-period", type=float, default=1e-3,
                         help="the controller's period, s (default 1e-3)")
+    parser.add_argument("--armature", type=float, nargs="+", default=None, metavar="KG_M2",
+                        help="rotor inertia reflected to the joints: one value, or one per "
+                             "joint (default: the built-in robot's, else none)")
     parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
 
 
 def run(args) -> int:
     """Write a commented scenario for a robot that runs as it is."""
     path = init(args.robot, args.urdf, args.payload_frame, args.lock, args.control_period,
-                args.out, args.frame_type)
+                args.out, args.frame_type,
+                None if args.armature is None else
+                (args.armature[0] if len(args.armature) == 1 else args.armature))
     print(f"wrote {path}")
     return 0
