@@ -9,8 +9,8 @@ import sys
 def configure(parser) -> None:
     parser.add_argument("scenario", help="scenario TOML")
     parser.add_argument("--payload-scale", type=float, default=2.0,
-                        help="check payloads in [0, SCALE x the scenario's] (default 2)")
-    parser.add_argument("--delay", action="store_true",
+                        help="check payloads in [0, SCALE x the scenario's]")
+    parser.add_argument("--delay", action="store_true", default=None,
                         help="also assume one period of computation delay")
 
 
@@ -20,7 +20,7 @@ def run(args) -> int:
     from apfc.scenario import Scenario
 
     report = check_scenario(Scenario.from_toml(args.scenario), args.payload_scale,
-                            delay=args.delay)
+                            delay=bool(args.delay))
     print(report.format())
     for loop in report.unsafe:
         print(f"apfc check-gains: unsafe: {loop.controller} joint {loop.joint}: {loop.gain} "

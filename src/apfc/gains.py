@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from apfc.controllers import per_joint, per_joint_rows
+from apfc.errors import GainsError
 from apfc.friction import xi_FS
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
@@ -157,7 +158,7 @@ def inertia_bounds(robot, q_samples, payload_range, armature=0.0) -> InertiaBoun
     m_max, I_max = _payload_range(payload_range)
     armature = per_joint(armature, robot.nv, "armature")
     if (armature < 0).any() or not np.isfinite(armature).all():
-        raise ValueError("armature must be finite and >= 0")
+        raise GainsError("armature must be finite and >= 0")
     zero = np.zeros(robot.nv)
     diag_R, diag_m, diag_I = [], [], []
     for q in q_samples:
@@ -177,9 +178,9 @@ def _payload_range(payload_range) -> tuple[float, float]:
     try:
         m_max, I_max = (float(x) for x in payload_range)
     except (TypeError, ValueError):
-        raise ValueError("payload_range must be (m_max, I_max)") from None
+        raise GainsError("payload_range must be (m_max, I_max)") from None
     if not (math.isfinite(m_max) and m_max >= 0 and math.isfinite(I_max) and I_max >= 0):
-        raise ValueError(f"payload_range must be finite and >= 0, got ({m_max}, {I_max})")
+        raise GainsError(f"payload_range must be finite and >= 0, got ({m_max}, {I_max})")
     return m_max, I_max
 
 
@@ -238,7 +239,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
     Gamma_FD, v_sw (numbers or per joint, as in a scenario's [controllers])."""
     n, dt = robot.nv, float(control_period)
     if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"control_period must be > 0, got {control_period}")
+        raise GainsError(f"control_period must be > 0, got {control_period}")
     names = robot.joint_names
     T = float(duration if duration is not None else reference.t[-1] - reference.t[0])
     Lam, K = per_joint(Lambda, n, "Lambda"), per_joint(K_S, n, "K_S")
@@ -323,7 +324,7 @@ def check_scenario(scenario, payload_scale: float = 2.0, delay=False) -> GainRep
     """check() on a scenario's gains, payload anywhere in [0, payload_scale x nominal]. The
     scenario's robot carries its armature (rotor inertia) in its model already."""
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
-        raise ValueError(f"payload scale must be finite and >= 0, got {payload_scale}")
+        raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
     c = scenario.controllers
     a = c.adaptive
     return check(scenario.robot_model(), scenario.reference_samples(),
@@ -407,12 +408,12 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     Raises ValueError when the control period is too long for any safe gain."""
     n, dt = robot.nv, float(control_period)
     if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"control period must be > 0, got {control_period}")
+        raise GainsError(f"control period must be > 0, got {control_period}")
     names = robot.joint_names
     T = float(duration if duration is not None else reference.t[-1] - reference.t[0])
     D_FM = per_joint(friction_bound, n, "friction_bound")
     if (D_FM <= 0).any() or not np.isfinite(D_FM).all():
-        raise ValueError("friction_bound must be finite and > 0 for every joint")
+        raise GainsError("friction_bound must be finite and > 0 for every joint")
     index = _subsample(reference)
     bounds = inertia_bounds(robot, reference.q[index], payload_range, armature)
     notes = {}
@@ -422,7 +423,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     Lam_value = min(LAMBDA, LAMBDA_DT / dt)
     Lam_needed = 10.0 / T
     if Lam_value < Lam_needed:
-        raise ValueError(
+        raise GainsError(
             f"control period {dt:g} s is too long for any safe gain: a sampled loop needs "
             f"Lambda <= {LAMBDA_DT:g}/dt = {Lam_value:.3g} rad/s, but tracking a {T:g} s "
             f"reference needs Lambda >= 10/T = {Lam_needed:.3g} rad/s; use a control period "
@@ -436,7 +437,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
         while _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay) <= 0.0:
             Lam[i] *= 0.8
             if Lam[i] < LAMBDA_MIN:
-                raise ValueError(
+                raise GainsError(
                     f"no safe gain for joint {names[i]} at control period {dt:g} s: its "
                     f"inertia goes from {bounds.h_min[i]:.3g} (no payload) to "
                     f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {LAMBDA_MIN:g} rad/s "
@@ -450,7 +451,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     for i in range(n):
         K_max = _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay)
         if K_max / bounds.h_min[i] < Lam[i]:
-            raise ValueError(
+            raise GainsError(
                 f"control period {dt:g} s is too long for joint {names[i]}: the largest safe "
                 f"K_S ({K_max:.3g}) gives a sliding-loop bandwidth K_S/h of "
                 f"{K_max / bounds.h_min[i]:.3g} rad/s even at its smallest inertia, below "
@@ -540,7 +541,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     gains.report = report
     if report.unsafe:
         worst = min(report.unsafe, key=lambda lp: lp.margin)
-        raise ValueError(f"no safe gains at control period {dt:g} s: {worst.controller} "
+        raise GainsError(f"no safe gains at control period {dt:g} s: {worst.controller} "
                          f"{worst.joint} {worst.gain} has margin {worst.margin:.3g}")
     return gains
 

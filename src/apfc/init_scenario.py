@@ -18,6 +18,7 @@ import pinocchio
 
 from apfc import gains as gain_rules
 from apfc import trajectory
+from apfc.errors import RobotError, ScenarioError
 
 DURATION = 2.2  # s: the paper's T
 LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
@@ -64,7 +65,7 @@ def _usable_range(joint: _Joint) -> tuple[float, float, str]:
     lo, hi = lower + margin, upper - margin
     if hi - lo < MIN_MOTION[joint.kind]:
         unit = "m" if joint.kind == "prismatic" else "rad"
-        raise ValueError(
+        raise RobotError(
             f"joint {joint.name}'s limits [{joint.lower:g}, {joint.upper:g}] {unit} are too "
             f"tight for any motion: after a margin of {margin:.3g} {unit} at each end, less "
             f"than {MIN_MOTION[joint.kind]:g} {unit} is left; lock it (--lock {joint.name})")
@@ -95,7 +96,7 @@ def choose_reference(robot, joints, seed: int = 0):
         if j.velocity > 0 and math.isfinite(j.velocity):
             amplitude[i] = min(amplitude[i], SPEED_FRACTION * j.velocity / unit_peak)
         if amplitude[i] < MIN_MOTION[j.kind]:
-            raise ValueError(f"joint {j.name}'s velocity limit {j.velocity:g} is too low for "
+            raise RobotError(f"joint {j.name}'s velocity limit {j.velocity:g} is too low for "
                              f"any motion over {DURATION:g} s")
     model = robot.pinocchio_model()
     data = model.createData()
@@ -147,7 +148,7 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     payload_frame, frame_type, lock) that load it again."""
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"--control-period must be > 0, got {control_period}")
+        raise ScenarioError(f"--control-period must be > 0, got {control_period}")
     joints = _joints(robot)
     start, amplitude, sigma, range_notes = choose_reference(robot, joints)
     reference = trajectory.back_and_forth(start, amplitude, duration=DURATION, dt=dt)
@@ -329,12 +330,12 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
     from apfc.scenario import Scenario
 
     if (robot_name is None) == (urdf is None):
-        raise ValueError("give exactly one of --robot NAME or --urdf FILE")
+        raise ScenarioError("give exactly one of --robot NAME or --urdf FILE")
     out = Path(out)
     lock = list(lock or [])
     if urdf is not None:
         if payload_frame is None:
-            raise ValueError("--payload-frame is required with --urdf")
+            raise ScenarioError("--payload-frame is required with --urdf")
         urdf = Path(urdf).resolve()
         robot = Robot.from_urdf(urdf, payload_frame, frame_type=frame_type, lock=lock)
         source = {"urdf": os.path.relpath(urdf, out.resolve().parent),
@@ -372,7 +373,7 @@ def configure(parser) -> None:
     parser.add_argument("--lock", nargs="+", default=[], metavar="JOINT",
                         help="joints to hold at 0 and remove (grippers, fingers)")
     parser.add_argument("--control-period", type=float, default=1e-3,
-                        help="the controller's period, s (default 1e-3)")
+                        help="the controller's period, s")
     parser.add_argument("--armature", type=float, nargs="+", default=None, metavar="KG_M2",
                         help="rotor inertia reflected to the joints: one value, or one per "
                              "joint (default: the built-in robot's, else none)")

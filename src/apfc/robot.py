@@ -1,4 +1,4 @@
-"""The robot model: an arm without payload, and the payload-separated dynamics (METHOD §1, §4).
+"""The robot model: an arm without payload, and the payload-separated dynamics (docs/method.md §1, §4).
 
 The heavy lifting is in the C++ core (cpp/src/payload_dynamics.cpp); this module parses
 inputs, names errors, and keeps the Python `pinocchio.Model` so that anyone can check the
@@ -17,11 +17,12 @@ import pinocchio
 
 from apfc import _core
 from apfc._validation import as_number, as_vector
+from apfc.errors import RobotError
 
 
 @dataclass(frozen=True)
 class PayloadTerms:
-    """The terms of METHOD (4) at one state: H = H_R + m H_m + I H_I, and so on."""
+    """The terms of docs/method.md (4) at one state: H = H_R + m H_m + I H_I, and so on."""
 
     H_R: np.ndarray
     C_R: np.ndarray
@@ -56,7 +57,7 @@ def check_payload(mass, inertia) -> tuple[float, float]:
 
 
 class Regressors(NamedTuple):
-    """METHOD §4: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m, Y_I = H_I ar + C_I vr."""
+    """docs/method.md §4: Y_R = H_R ar + C_R vr + D_R, Y_m = H_m ar + C_m vr + D_m, Y_I = H_I ar + C_I vr."""
 
     Y_R: np.ndarray
     Y_m: np.ndarray
@@ -144,11 +145,11 @@ class Robot:
 
     # -- dynamics ------------------------------------------------------------------------
     def terms(self, q, v) -> PayloadTerms:
-        """H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I at (q, v) (METHOD (4))."""
+        """H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I at (q, v) (docs/method.md (4))."""
         return PayloadTerms(*self._core.terms(as_vector(q, "q"), as_vector(v, "v")))
 
     def regressors(self, q, v, vr, ar) -> Regressors:
-        """(Y_R, Y_m, Y_I) for vr = qr', ar = qr'' (METHOD §4)."""
+        """(Y_R, Y_m, Y_I) for vr = qr', ar = qr'' (docs/method.md §4)."""
         return Regressors(
             *self._core.regressors(
                 as_vector(q, "q"), as_vector(v, "v"), as_vector(vr, "vr"), as_vector(ar, "ar")
@@ -209,11 +210,11 @@ def read_urdf(path) -> pinocchio.Model:
     """The pinocchio.Model of a URDF file, continuous joints read as unbounded revolute."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"URDF file '{path}' does not exist")
+        raise RobotError(f"URDF file '{path}' does not exist")
     try:
         return pinocchio.buildModelFromXML(_continuous_as_revolute(path.read_text()))
     except Exception as error:  # pinocchio or the XML parser: ValueError, RuntimeError
-        raise ValueError(f"'{path}' is not a valid URDF: {error}") from None
+        raise RobotError(f"'{path}' is not a valid URDF: {error}") from None
 
 
 def _continuous_as_revolute(text: str) -> str:
@@ -239,27 +240,27 @@ def _locked(model: pinocchio.Model, lock) -> pinocchio.Model:
     if not lock:
         return model
     if isinstance(lock, str):
-        raise ValueError(f"lock must be a list of joint names, got the string {lock!r}")
+        raise RobotError(f"lock must be a list of joint names, got the string {lock!r}")
     positions = dict(lock) if isinstance(lock, dict) else {name: 0.0 for name in lock}
     movable = [name for name in list(model.names)[1:]]
     q_ref = pinocchio.neutral(model)
     ids = []
     for name, value in positions.items():
         if not isinstance(name, str) or name not in movable:
-            raise ValueError(f"lock names unknown joint {name!r}; the robot's joints are "
+            raise RobotError(f"lock names unknown joint {name!r}; the robot's joints are "
                              f"{', '.join(movable)}")
         joint_id = model.getJointId(name)
         joint = model.joints[joint_id]
         if joint.nq != 1:
-            raise ValueError(f"lock: joint {name!r} has {joint.nq} coordinates; only "
+            raise RobotError(f"lock: joint {name!r} has {joint.nq} coordinates; only "
                              "one-coordinate joints can be locked at a value")
         value = as_number(value, f"lock position of {name}")
         if not math.isfinite(value):
-            raise ValueError(f"lock position of {name} must be finite, got {value}")
+            raise RobotError(f"lock position of {name} must be finite, got {value}")
         q_ref[joint.idx_q] = value
         ids.append(joint_id)
     if len(ids) == model.njoints - 1:
-        raise ValueError("lock names every joint of the robot; at least one must move")
+        raise RobotError("lock names every joint of the robot; at least one must move")
     reduced = pinocchio.buildReducedModel(model, ids, q_ref)
     reduced.name = model.name
     return reduced
@@ -271,7 +272,7 @@ def check_euclidean(model: pinocchio.Model) -> None:
     for joint_id in range(1, model.njoints):
         joint = model.joints[joint_id]
         if joint.nq != joint.nv:
-            raise ValueError(
+            raise RobotError(
                 f"joint {model.names[joint_id]!r} ({joint.shortname()}) has nq = {joint.nq} "
                 f"but nv = {joint.nv}; the controllers and plants need nq = nv. Load the URDF with "
                 "Robot.from_urdf, which reads continuous joints as unbounded revolute ones")
@@ -282,19 +283,19 @@ def _select_frame(model: pinocchio.Model, name: str, frame_type: str | None) -> 
     it (the others are renamed "<name>@<type>"). ValueError when it names none, or
     several and frame_type does not choose one."""
     if frame_type is not None and frame_type not in FRAME_TYPES:
-        raise ValueError(f"frame_type must be one of {', '.join(FRAME_TYPES)}, got {frame_type!r}")
+        raise RobotError(f"frame_type must be one of {', '.join(FRAME_TYPES)}, got {frame_type!r}")
     matches = [i for i, frame in enumerate(model.frames) if frame.name == name]
     if not matches:
-        raise ValueError(f"payload_frame {name!r} is not a frame of robot {model.name!r}; "
+        raise RobotError(f"payload_frame {name!r} is not a frame of robot {model.name!r}; "
                          f"its frames are {', '.join(_frame_names(model))}")
     types = [_TYPE_NAMES.get(model.frames[i].type, str(model.frames[i].type)) for i in matches]
     if frame_type is not None:
         chosen = [i for i, kind in zip(matches, types) if kind == frame_type]
         if len(chosen) != 1:
-            raise ValueError(f"payload_frame {name!r} has {len(chosen)} frames of type "
+            raise RobotError(f"payload_frame {name!r} has {len(chosen)} frames of type "
                              f"{frame_type!r} (its types: {', '.join(types)})")
     elif len(matches) > 1:
-        raise ValueError(f"payload_frame {name!r} names {len(matches)} frames (of types "
+        raise RobotError(f"payload_frame {name!r} names {len(matches)} frames (of types "
                          f"{', '.join(types)}); choose one with frame_type")
     else:
         return

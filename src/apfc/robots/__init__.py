@@ -8,6 +8,7 @@ import site
 import sys
 from pathlib import Path
 
+from apfc.errors import RobotError
 from apfc.robot import Robot, read_urdf
 
 DATA_DIR = Path(__file__).parent / "data"
@@ -61,7 +62,7 @@ def example_robot_data_dir() -> Path:
         candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if candidate.is_dir():
             return candidate
-    raise FileNotFoundError(
+    raise RobotError(
         "example-robot-data is not installed (pip install example-robot-data): "
         "the panda and ur5 robots come from it"
     )
@@ -72,7 +73,7 @@ def urdf_path(name: str) -> Path:
     if name == "scara":
         return SCARA_URDF
     if name not in _EXAMPLE_ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(NAMES)}")
+        raise RobotError(f"unknown robot {name!r}; known robots: {', '.join(NAMES)}")
     return example_robot_data_dir() / _EXAMPLE_ROBOTS[name][0]
 
 
