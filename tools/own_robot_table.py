@@ -1,8 +1,10 @@
 """Measure `apfc init` on example-robot-data arms, and write the table of docs/own-robot.md.
 
 For each arm: `apfc init` (in Python), then `apfc simulate` with every controller at the
-placeholder payload, at twice and at half of it. Writes out/own-robot/own_robot.json and
-replaces the table between the markers in docs/own-robot.md.
+placeholder payload, at twice and at half of it. Writes the scenarios to out/own-robot/,
+the measurements to docs/results/own-robot/own_robot[_armature].json, and replaces the
+table between
+the markers in docs/own-robot.md (--from-json: only the table, from the committed JSON).
 
     python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0.05] [--docs PATH]
 """
@@ -85,13 +87,13 @@ def main() -> None:
     parser.add_argument("--armature", type=float, default=None,
                         help="apfc init --armature for every arm (its own table and JSON)")
     parser.add_argument("--json", default=None,
-                        help="default: out/own-robot/own_robot[_armature].json")
+                        help="default: docs/results/own-robot/own_robot[_armature].json")
     parser.add_argument("--docs", default="docs/own-robot.md")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from an existing JSON")
     args = parser.parse_args()
     suffix = "" if args.armature is None else "_armature"
-    json_path = Path(args.json or f"out/own-robot/own_robot{suffix}.json")
+    json_path = Path(args.json or f"docs/results/own-robot/own_robot{suffix}.json")
     BEGIN, END = (marker.format(suffix.replace("_", " ")) for marker in MARKERS)
     if args.from_json:
         results = json.loads(json_path.read_text())["results"]
@@ -99,7 +101,7 @@ def main() -> None:
         results = []
         for arm in args.arms:
             start = time.perf_counter()
-            results.append(measure(arm, json_path.parent, args.armature))
+            results.append(measure(arm, Path("out/own-robot"), args.armature))
             print(f"{arm}: {time.perf_counter() - start:.1f} s")
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps({"armature": args.armature, "results": results},
