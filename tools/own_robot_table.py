@@ -3,8 +3,8 @@
 For each arm: `apfc init` (in Python), then `apfc simulate` with every controller at the
 placeholder payload, at twice and at half of it. Writes the scenarios to out/own-robot/,
 the measurements to docs/results/own-robot/own_robot[_armature].json, and replaces the
-table between
-the markers in docs/own-robot.md (--from-json: only the table, from the committed JSON).
+table between the markers in docs/own-robot.md (--from-json: only the table, from the
+committed JSON).
 
     python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0.05] [--docs PATH]
 """
