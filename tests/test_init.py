@@ -6,6 +6,7 @@ Jacobian's singular values, apfc.gains.check on the written gains, and closed-lo
 
 import copy
 import re
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -235,3 +236,21 @@ def test_built_in_armature_follows_locked_joints():
     scenario = Scenario.from_dict(document, source=PAPER_SCARA)
     np.testing.assert_array_equal(scenario.robot_model().armature,
                                   [robots.ARMATURE["scara"][i] for i in (0, 1, 3)])
+
+
+def test_own_robot_tables_are_generated_from_the_committed_json():
+    """docs/own-robot.md's tables are tools/own_robot_table.py's output for the JSON in
+    docs/results/own-robot/ (regenerate: python tools/own_robot_table.py --from-json)."""
+    import importlib.util
+    import json
+
+    repo = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("own_robot_table",
+                                                  repo / "tools" / "own_robot_table.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    text = (repo / "docs" / "own-robot.md").read_text()
+    for name in ("own_robot.json", "own_robot_armature.json"):
+        results = json.loads((repo / "docs" / "results" / "own-robot" / name).read_text())
+        assert len(results["results"]) >= 5
+        assert tool.table(results["results"]) in text
