@@ -20,12 +20,12 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
-                      field_validator, model_validator)
+                      ValidationInfo, field_validator, model_validator)
 
 from apfc import _core, controllers, robots, trajectory
 from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
-from apfc.robot import Robot
+from apfc.robot import Robot, check_euclidean
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -45,17 +45,24 @@ class _Strict(BaseModel):
 
 
 class RobotSpec(_Strict):
-    name: str | None = None  # a built-in robot: scara, panda, ur5
+    name: str | None = None  # a built-in robot: apfc.robots.NAMES
     urdf: str | None = None  # or a URDF file (relative to the scenario file)
     payload_frame: str | None = None  # default: the built-in robot's
+    # Which frame payload_frame means when several frames share the name (a URDF link and
+    # joint often do): "body", "joint", "fixed_joint", "op_frame" or "sensor".
+    frame_type: Literal["body", "joint", "fixed_joint", "op_frame", "sensor"] | None = None
     payload_offset: Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    # Joints held fixed and removed from the model: names (held at 0) or {joint = position}.
+    lock: Union[list[str], dict[str, FiniteFloat]] = []
     # The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint), in
     # the plant and in the arm model the controllers know. Default: the built-in robot's
     # (robots/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
     armature: PerJoint | None = None
 
     @model_validator(mode="after")
-    def _one_source(self):
+    def _one_source(self, info: ValidationInfo):
+        if info.context and info.context.get("robot_given"):
+            return self
         if (self.name is None) == (self.urdf is None):
             raise ValueError("give exactly one of robot.name (built-in) or robot.urdf")
         if self.urdf is not None and self.payload_frame is None:
@@ -192,6 +199,7 @@ class Scenario(_Strict):
     payload_events: list[PayloadEventSpec] = []
     source: str | None = None  # the file it was read from (set by from_toml)
     _experiment: Any = PrivateAttr(default=None)
+    _given_robot: Any = PrivateAttr(default=None)  # an apfc.Robot passed to from_dict
 
     @field_validator("friction")
     @classmethod
@@ -216,12 +224,26 @@ class Scenario(_Strict):
         return cls.from_dict(document, source=path)
 
     @classmethod
-    def from_dict(cls, document: dict, source: Path | None = None) -> "Scenario":
+    def from_dict(cls, document: dict, source: Path | None = None, robot=None) -> "Scenario":
+        """A scenario from its TOML tables as a dict. robot: an apfc.Robot to use instead
+        of a [robot] table (then the document has none)."""
         where = f"scenario '{source}'" if source else "scenario"
+        context = None
+        if robot is not None:
+            if not isinstance(robot, Robot):
+                raise ScenarioError(f"{where}: robot must be an apfc.Robot, got "
+                                 f"{type(robot).__name__}")
+            if document.get("robot"):
+                raise ScenarioError(f"{where}: give an apfc.Robot or a [robot] table, not both")
+            document = {**document, "robot": {"payload_frame": robot.payload_frame,
+                                              "payload_offset": robot.payload_offset.tolist()}}
+            context = {"robot_given": True}
         try:
-            scenario = cls.model_validate({**document, "source": str(source) if source else None})
+            scenario = cls.model_validate({**document, "source": str(source) if source else None},
+                                          context=context)
         except ValidationError as error:
             raise ScenarioError(f"{where} is invalid:\n{_describe(error)}") from None
+        scenario._given_robot = robot
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gains, the reference, sensing and events.
         scenario.build()
@@ -358,17 +380,20 @@ def _build(scenario: Scenario) -> Experiment:
 
 def _robot(scenario: Scenario) -> Robot:
     spec = scenario.robot
+    if scenario._given_robot is not None:  # it carries its own armature
+        robot = scenario._given_robot
+        check_euclidean(robot.pinocchio_model())
+        return robot
     if spec.urdf is not None:
         robot = Robot.from_urdf(scenario._relative(spec.urdf), spec.payload_frame,
-                                spec.payload_offset)
+                                spec.payload_offset, spec.frame_type, spec.lock)
     else:
-        robot = robots.load(spec.name, payload_offset=spec.payload_offset)
-        if spec.payload_frame is not None and spec.payload_frame != robot.payload_frame:
-            robot = Robot.from_pinocchio(robot.pinocchio_model(), spec.payload_frame,
-                                         spec.payload_offset)
+        robot = robots.load(spec.name, spec.payload_offset, spec.payload_frame,
+                            spec.frame_type, spec.lock)
+    check_euclidean(robot.pinocchio_model())
     armature = spec.armature
     if armature is None and spec.name is not None:
-        armature = robots.ARMATURE[spec.name]
+        armature = robots.default_armature(spec.name, robot.joint_names)
     if armature is not None:
         robot = robot.with_armature(controllers.per_joint(armature, robot.nv, "armature"))
     return robot

@@ -26,6 +26,8 @@ COMMANDS = (
     "simulate",
     "bench",
     "results",
+    "init",
+    "check_gains",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that
