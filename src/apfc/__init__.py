@@ -28,3 +28,11 @@ __all__ = [
     "xi_FD",
     "xi_FS",
 ]
+
+
+def __getattr__(name):  # apfc.sweep (pandas, Dask) is imported on first use
+    if name == "sweep":
+        import apfc.sweep
+
+        return apfc.sweep
+    raise AttributeError(f"module 'apfc' has no attribute {name!r}")

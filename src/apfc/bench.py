@@ -202,9 +202,55 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     return out
 
 
+SWEEP_RUNS = 1000
+SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85)}
+
+
+def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
+                serial_runs: int = 200) -> dict:
+    """`runs` adaptive runs of paper_scara.toml through `apfc.sweep` on a fresh LocalCluster
+    (one process per core; the payload drawn uniformly within +-5 % of the paper's so that
+    every run is distinct). ``wall_s`` includes the cluster's start. ``serial_s`` is the
+    same work done serially here, in this run: the engine's batch function on an evenly
+    spaced subset of `serial_runs` runs, scaled to `runs`. ``efficiency`` =
+    serial_s / (workers x the wall time from the cluster's readiness to the last row);
+    ``efficiency_incl_start`` divides by the whole wall time instead."""
+    from apfc.sweep import engine
+    from apfc.sweep.spec import SweepSpec
+
+    spec = SweepSpec.from_dict({
+        "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive"],
+        "samples": runs, "seed": SEED,
+        "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
+                  "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]})
+    every = spec.runs()
+    subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
+    engine.run_batch(spec, subset[:1])  # warm (imports, caches), as a worker's first batch is
+    start = time.perf_counter()
+    serial_rows = engine.run_batch(spec, subset)
+    serial_s = (time.perf_counter() - start) * len(every) / len(subset)
+
+    report: dict = {}
+    start = time.perf_counter()
+    frame = engine.sweep(spec, workers=workers, progress=False, report=report)
+    wall_s = time.perf_counter() - start
+    n = report["workers"]
+    return {
+        "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
+        "batch_size": report["batch_size"], "wall_s": wall_s,
+        "cluster_start_s": report["cluster_start_s"], "serial_s": serial_s,
+        "serial_run_ms": 1e3 * serial_s / len(every),
+        "efficiency": serial_s / (n * report["compute_wall_s"]),
+        "efficiency_incl_start": serial_s / (n * wall_s),
+        "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
+        "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
+        "targets": {key: f"{op} {value:g}" for key, (op, value) in SWEEP_TARGETS.items()},
+    }
+
+
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
-        run_repeats: int | None = None) -> dict:
-    """{"robots": {name: figures}, "targets": ..., "machine": ...}."""
+        run_repeats: int | None = None, sweep_runs: int = SWEEP_RUNS) -> dict:
+    """{"robots": {name: figures}, "sweep": figures or None, "targets": ..., "machine": ...}."""
     document = {
         "robots": {name: bench_robot(name, repeats, iterations, run_repeats) for name in robots},
         "targets": {key: f"{op} {value:g}" for key, (op, value) in TARGETS.items()},
@@ -215,6 +261,10 @@ def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
         name: {key: _meets(figures.get(key), *TARGETS[key]) for key in TARGETS}
         for name, figures in document["robots"].items()
     }
+    document["sweep"] = bench_sweep(sweep_runs) if sweep_runs else None
+    if document["sweep"]:
+        document["met"]["sweep"] = {key: _meets(document["sweep"][key], *target)
+                                    for key, target in SWEEP_TARGETS.items()}
     return document
 
 
@@ -239,7 +289,18 @@ def format_table(document: dict) -> str:
     lines = ["  ".join(cell.ljust(widths[c]) if c == 0 else cell.rjust(widths[c])
                        for c, cell in enumerate(row)) for row in rows]
     lines.insert(1, "-" * len(lines[0]))
+    if document.get("sweep"):
+        lines.append(format_sweep(document["sweep"]))
     return "\n".join(lines)
+
+
+def format_sweep(figures: dict) -> str:
+    return (f"\nsweep: {figures['runs']} adaptive runs of paper_scara on {figures['workers']} "
+            f"LocalCluster workers: {figures['wall_s']:.2f} s wall incl. "
+            f"{figures['cluster_start_s']:.2f} s cluster start (target <= 15 s); serial "
+            f"{figures['serial_run_ms']:.1f} ms/run; parallel efficiency "
+            f"{figures['efficiency']:.2f} (target >= 0.85), {figures['efficiency_incl_start']:.2f} "
+            f"counting the cluster start; load average {figures['load_average'][0]:.1f}")
 
 
 def write_json(document: dict, path) -> Path:
@@ -249,5 +310,6 @@ def write_json(document: dict, path) -> Path:
     return path
 
 
-__all__ = ["KEYS", "PANDA_SCENARIO", "ROBOTS", "TARGETS", "bench_robot", "format_table", "run",
-           "scenario_for", "write_json"]
+__all__ = ["KEYS", "PANDA_SCENARIO", "ROBOTS", "SWEEP_RUNS", "SWEEP_TARGETS", "TARGETS",
+           "bench_robot", "bench_sweep", "format_sweep", "format_table", "run", "scenario_for",
+           "write_json"]

@@ -94,9 +94,10 @@ def _bench(args) -> int:
     from apfc import bench
 
     names = bench.ROBOTS if args.robot == "all" else (args.robot,)
-    if args.repeats < 1 or args.iterations < 1:
-        raise ValueError("--repeats and --iterations must be >= 1")
-    document = bench.run(names, repeats=args.repeats, iterations=args.iterations)
+    if args.repeats < 1 or args.iterations < 1 or args.sweep_runs < 0:
+        raise ValueError("--repeats and --iterations must be >= 1, --sweep-runs >= 0")
+    document = bench.run(names, repeats=args.repeats, iterations=args.iterations,
+                         sweep_runs=args.sweep_runs)
     print(bench.format_table(document))
     if args.json:
         print(f"wrote {bench.write_json(document, args.json)}")
@@ -146,7 +147,13 @@ def build_parser() -> argparse.ArgumentParser:
                      help="timed repeats per figure; the median is reported (default 15)")
     ben.add_argument("--iterations", type=int, default=10000,
                      help="calls per repeat of the per-call loops (default 10000)")
+    ben.add_argument("--sweep-runs", type=int, default=1000,
+                     help="runs of the sweep section (default 1000; 0 skips it)")
     ben.set_defaults(run=_bench)
+
+    from apfc.sweep import command as sweep_command
+    sweep_command.configure(commands.add_parser("sweep", help=sweep_command.HELP))
+    commands.choices["sweep"].set_defaults(run=sweep_command.run)
     return parser
 
 

@@ -1,0 +1,83 @@
+"""`apfc sweep SPEC.toml [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume]
+[--json FILE]`: run a sweep, write its rows to Parquet, print a summary per controller."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HELP = "Run a sweep spec on Dask (a LocalCluster, or --scheduler), rows to Parquet"
+
+
+def configure(parser) -> None:
+    parser.add_argument("spec", help="sweep spec TOML (see docs/sweeps.md)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="an existing Dask scheduler (e.g. tcp://127.0.0.1:8786); "
+                             "default: a LocalCluster on this machine")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="LocalCluster workers (default: as many as cores)")
+    parser.add_argument("--out", default=None,
+                        help="results directory (default: out/sweep-NAME)")
+    parser.add_argument("--resume", action="store_true",
+                        help="complete the sweep in --out, skipping the runs already done")
+    parser.add_argument("--batch-size", type=int, default=None,
+                        help="runs per Dask task (default: from the spec, else automatic)")
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help="write the summary as JSON (and show no progress bar)")
+
+
+def run(args) -> int:
+    from apfc.sweep.engine import sweep
+    from apfc.sweep.spec import SweepSpec
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError("--workers must be >= 1")
+    if args.batch_size is not None and args.batch_size < 1:
+        raise ValueError("--batch-size must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise ValueError("give --workers (a LocalCluster) or --scheduler, not both")
+    spec = SweepSpec.from_toml(args.spec)
+    out = Path(args.out or f"out/sweep-{spec.name}")
+    report: dict = {}
+    frame = sweep(spec, args.scheduler, workers=args.workers, out=out, resume=args.resume,
+                  batch_size=args.batch_size, progress=False if args.json else None,
+                  report=report)
+    report["summary"] = summary(frame)
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(report, indent=2, default=float) + "\n")
+    print(format_summary(report))
+    print(f"wrote {out / 'results.parquet'}" + (f" and {args.json}" if args.json else ""))
+    return 0
+
+
+def summary(frame) -> dict:
+    """Per controller and plant: runs, shares of each status, E_A quantiles of ok runs."""
+    out = {}
+    for (controller, plant), group in frame.groupby(["controller", "plant"], sort=False):
+        ok = group.loc[group["status"] == "ok", "E_A"]
+        out[f"{controller}/{plant}"] = {
+            "runs": int(len(group)),
+            "ok": int((group["status"] == "ok").sum()),
+            "diverged": int((group["status"] == "diverged").sum()),
+            "error": int((group["status"] == "error").sum()),
+            "E_A_median": float(ok.median()) if len(ok) else None,
+            "E_A_p10": float(ok.quantile(0.1)) if len(ok) else None,
+            "E_A_p90": float(ok.quantile(0.9)) if len(ok) else None,
+        }
+    return out
+
+
+def format_summary(report: dict) -> str:
+    lines = [f"sweep {report['spec']}: {report['runs']} runs ({report['ran']} run now, "
+             f"{report['skipped_done']} already done) on {report['workers']} worker(s) in "
+             f"{report['wall_s']:.1f} s",
+             f"{'controller/plant':<28}{'runs':>6}{'ok':>6}{'diverged':>9}{'error':>6}"
+             f"{'E_A median':>12}{'p10':>11}{'p90':>11}"]
+    for name, entry in report["summary"].items():
+        quantiles = "".join(f"{entry[k]:>11.3e}" if entry[k] is not None else f"{'-':>11}"
+                            for k in ("E_A_median", "E_A_p10", "E_A_p90"))
+        lines.append(f"{name:<28}{entry['runs']:>6}{entry['ok']:>6}{entry['diverged']:>9}"
+                     f"{entry['error']:>6} {quantiles}")
+    return "\n".join(lines)

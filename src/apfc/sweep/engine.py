@@ -1,0 +1,173 @@
+"""The sweep engine on Dask distributed.
+
+`sweep(spec, client=None)` runs every run of a spec in batches (one Dask task per batch,
+so that the per-task overhead stays small next to the runs) and returns one row per run
+(apfc.sweep.results). Without a client it starts a LocalCluster: processes, one thread
+each, as many workers as cores. With `out`, each finished batch is written at once as its
+own Parquet part file (atomically: written aside, then renamed), so a sweep that is killed
+loses only the batches in flight, and `resume=True` runs only what is missing.
+
+A run that diverges, or that the scenario or the core rejects, is a row (status
+"diverged" or "error", with the message), never a crash; so is a batch whose worker died
+more often than the scheduler allows (distributed's KilledWorker).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import sys
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import pandas as pd
+
+from apfc.sweep import results
+from apfc.sweep.spec import Run, SweepSpec
+
+TASKS_PER_WORKER = 12  # default batching: about this many tasks per worker
+MAX_BATCH = 32
+
+
+def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
+    """Run a batch (on a worker, or here): one row per run, in order. Runs that share a
+    point share its scenario, which is built once."""
+    import socket
+
+    from apfc.simulation import SimulationDiverged, simulate
+
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    rows = []
+    scenarios: dict = {}
+    for run in runs:
+        start = time.perf_counter()
+        key = json.dumps(run.point, default=str)
+        try:
+            if key not in scenarios:
+                try:
+                    scenarios = {key: spec.scenario(run.values)}  # one point at a time
+                except ValueError as error:
+                    scenarios = {key: error}
+            scenario = scenarios[key]
+            if isinstance(scenario, Exception):
+                raise scenario
+            result = simulate(scenario, run.controller, run.plant)
+            row = results.ok_row(run, result)
+        except SimulationDiverged as error:
+            row = results.failed_row(run, "diverged", error)
+        except Exception as error:  # noqa: BLE001 - a failed run is a row, never a crash
+            row = results.failed_row(run, "error", error)
+        row["wall_time_s"] = time.perf_counter() - start
+        row["worker"] = worker
+        rows.append(row)
+    return rows
+
+
+def batches(runs: list[Run], size: int) -> list[list[Run]]:
+    """Consecutive runs (a point's controllers and plants are neighbours) in batches."""
+    return [runs[i:i + size] for i in range(0, len(runs), size)]
+
+
+def default_batch_size(total: int, workers: int) -> int:
+    return max(1, min(MAX_BATCH, math.ceil(total / max(1, workers * TASKS_PER_WORKER))))
+
+
+def local_cluster(workers: int | None = None):
+    """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores)."""
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                        processes=True, host="127.0.0.1", dashboard_address=None,
+                        silence_logs=logging.ERROR)
+
+
+def quiet_by_default() -> bool:
+    """No progress bar in CI, or when stderr is not a terminal."""
+    return os.environ.get("CI", "").lower() == "true" or not sys.stderr.isatty()
+
+
+def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bool = False,
+          batch_size: int | None = None, progress: bool | None = None,
+          report: dict | None = None) -> pd.DataFrame:
+    """Run a sweep; one row per run of `spec` (a SweepSpec, a spec TOML path or a dict).
+
+    client: a distributed.Client, or a scheduler address; None starts a LocalCluster of
+    `workers` processes. out: the results directory (Parquet part files in out/parts,
+    all rows in out/results.parquet at the end). resume: skip the runs already in out.
+    progress: a progress bar (None: on, unless in CI or stderr is not a terminal).
+    report: if given, filled with counts and timings (JSON-ready)."""
+    from distributed import Client, as_completed
+
+    if not isinstance(spec, SweepSpec):
+        spec = SweepSpec.from_dict(spec) if isinstance(spec, dict) else SweepSpec.from_toml(spec)
+    runs = spec.runs()
+    store = results.Store(out, spec) if out is not None else None
+    done_rows = []
+    if store is not None:
+        done_rows = store.open(resume)
+    done_ids = {row["run_id"] for row in done_rows}
+    todo = [run for run in runs if run.run_id not in done_ids]
+
+    started = time.perf_counter()
+    new_rows: list[dict] = []
+    with ExitStack() as stack:
+        if todo:
+            if client is None:
+                cluster = stack.enter_context(local_cluster(workers))
+                client = stack.enter_context(Client(cluster))
+            elif isinstance(client, str):
+                client = stack.enter_context(Client(client, timeout="20s"))
+            n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+            size = batch_size or spec.batch_size or default_batch_size(len(todo), n_workers)
+            cluster_ready = time.perf_counter()
+            futures = [client.submit(run_batch, spec, batch, pure=False, retries=0)
+                       for batch in batches(todo, size)]
+            batch_of = dict(zip(futures, batches(todo, size)))
+            bar = _progress_bar(len(runs), len(done_ids), done_rows, progress)
+            try:
+                for future in as_completed(futures):
+                    batch = batch_of.pop(future)
+                    try:
+                        rows = future.result()
+                    except Exception as error:  # noqa: BLE001 - e.g. KilledWorker
+                        rows = [results.failed_row(run, "error", error) for run in batch]
+                    future.release()
+                    if store is not None:
+                        store.write_part(rows)
+                    new_rows += rows
+                    bar.update(len(rows))
+                    failures = sum(r["status"] != "ok" for r in done_rows + new_rows)
+                    bar.set_postfix(failures=failures, refresh=False)
+            finally:
+                bar.close()
+        else:
+            n_workers, size, cluster_ready = 0, 0, started
+    finished = time.perf_counter()
+
+    frame = results.frame(spec, done_rows + new_rows)
+    if store is not None:
+        store.write_all(frame)
+    if report is not None:
+        report.update({
+            "spec": spec.name, "runs": len(runs), "ran": len(new_rows),
+            "skipped_done": len(done_ids & {r.run_id for r in runs}),
+            "workers": n_workers, "batch_size": size,
+            "wall_s": finished - started, "cluster_start_s": cluster_ready - started,
+            "compute_wall_s": finished - cluster_ready,
+            "status": frame["status"].value_counts().to_dict(),
+            "out": str(store.directory) if store is not None else None,
+        })
+    return frame
+
+
+def _progress_bar(total: int, initial: int, done_rows: list[dict], progress: bool | None):
+    from tqdm.auto import tqdm
+
+    disable = quiet_by_default() if progress is None else not progress
+    bar = tqdm(total=total, initial=initial, unit="run", disable=disable, dynamic_ncols=True,
+               desc="sweep", smoothing=0.1)
+    bar.set_postfix(failures=sum(r["status"] != "ok" for r in done_rows))
+    return bar

@@ -1,0 +1,468 @@
+"""Sweep specifications (TOML): a base scenario, axes over its fields by dotted path, and
+the controllers and plants to run on every point.
+
+    name = "speed_payload"
+    scenario = "scara"                # a shipped scenario (scara, panda, ur5) or a TOML path
+    controllers = ["pid", "model_based", "adaptive"]
+    plants = ["pinocchio"]            # default: the scenario's plant
+    samples = 500                     # random draws (needed when an axis is random)
+    seed = 7                          # seeds every random axis (each its own stream)
+
+    [set]                             # fixed overrides of the base, by dotted path
+    "timing.duration" = 1.1
+
+    [[axes]]
+    name = "speed"                    # the results column (default: the path)
+    path = "reference.amplitude"      # or a list of paths moved together
+    scale = true                      # the value multiplies the base value (every element)
+    values = [0.5, 1.0, 1.5]          # a grid; or grid = {start, stop, num, spacing}
+    # or a random draw: distribution = "uniform" | "log-uniform" | "normal" | "integers",
+    #                   low/high (uniform, log-uniform, integers) or mean/std (normal)
+
+A path walks the scenario's tables: `payload.mass`, `controllers.adaptive.gamma_m`. Through
+the `friction` list it applies to every joint (`friction.Fc`), or to one
+(`friction.joint2.Fc`). Grid axes combine as a Cartesian product; random axes add
+`samples` draws to each grid point. Every run has a stable id: a hash of the base scenario
+(after `set`), the axis values, the controller and the plant.
+
+Bad specs raise a one-line ValueError naming the axis (or the field) and what is wrong.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "integers")
+SPACINGS = ("linear", "log")
+SPEC_KEYS = {"name", "description", "scenario", "controllers", "plants", "samples", "seed",
+             "batch_size", "set", "axes"}
+AXIS_KEYS = {"name", "path", "scale", "values", "grid", "distribution", "low", "high", "mean",
+             "std"}
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept quantity: a grid of values, or a random draw."""
+
+    name: str
+    paths: tuple[str, ...]
+    scale: bool = False
+    values: tuple | None = None  # a grid
+    distribution: str | None = None  # a random draw
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
+
+    @property
+    def is_random(self) -> bool:
+        return self.distribution is not None
+
+    def draw(self, samples: int, seed: int, index: int) -> list:
+        """`samples` draws, from a stream of its own (seed, axis index)."""
+        rng = np.random.default_rng([seed, index])
+        if self.distribution == "uniform":
+            values = rng.uniform(self.low, self.high, samples)
+        elif self.distribution == "log-uniform":
+            values = np.exp(rng.uniform(math.log(self.low), math.log(self.high), samples))
+        elif self.distribution == "normal":
+            values = rng.normal(self.mean, self.std, samples)
+        else:  # integers, both ends included
+            return [int(v) for v in rng.integers(int(self.low), int(self.high) + 1, samples)]
+        return [float(v) for v in values]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulation of a sweep: a point (axis name -> value), a controller, a plant."""
+
+    run_id: str
+    point: tuple[tuple[str, Any], ...]
+    controller: str
+    plant: str
+
+    @property
+    def values(self) -> dict:
+        return dict(self.point)
+
+
+@dataclass
+class SweepSpec:
+    name: str
+    base: dict  # the base scenario document, with `set` applied
+    source: Path | None  # the base scenario's file (relative paths in it resolve from there)
+    axes: tuple[Axis, ...]
+    controllers: tuple[str, ...]
+    plants: tuple[str, ...]
+    samples: int = 0
+    seed: int = 0
+    batch_size: int | None = None
+    description: str = ""
+    spec_path: Path | None = None
+    _runs: list = field(default=None, repr=False)
+
+    # -- reading -----------------------------------------------------------------------
+    @classmethod
+    def from_toml(cls, path) -> "SweepSpec":
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"sweep spec '{path}' does not exist")
+        try:
+            document = tomllib.loads(path.read_text())
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+            raise ValueError(f"sweep spec '{path}' is not valid TOML: {error}") from None
+        return cls.from_dict(document, base_dir=path.parent, spec_path=path)
+
+    @classmethod
+    def from_dict(cls, document: dict, base_dir: Path | None = None,
+                  spec_path: Path | None = None) -> "SweepSpec":
+        from apfc.simulation import CONTROLLERS, PLANTS
+
+        unknown = sorted(set(document) - SPEC_KEYS)
+        if unknown:
+            raise ValueError(f"sweep spec: unknown key(s) {', '.join(unknown)}; "
+                             f"known: {', '.join(sorted(SPEC_KEYS))}")
+        if "scenario" not in document:
+            raise ValueError("sweep spec: 'scenario' (a shipped scenario name or a TOML path) "
+                             "is required")
+        base, source = _load_base(document["scenario"], base_dir)
+        name = document.get("name", Path(spec_path).stem if spec_path else "sweep")
+        if not isinstance(name, str) or not name:
+            raise ValueError("sweep spec: 'name' must be a non-empty string")
+
+        controllers = _names(document.get("controllers", ["adaptive"]), CONTROLLERS, "controllers")
+        plants = _names(document.get("plants", [base.get("plant", "pinocchio")]), PLANTS,
+                        "plants")
+        samples = _count(document.get("samples", 0), "samples", minimum=0)
+        seed = _count(document.get("seed", 0), "seed", minimum=0)
+        batch_size = document.get("batch_size")
+        if batch_size is not None:
+            batch_size = _count(batch_size, "batch_size", minimum=1)
+
+        fixed = document.get("set", {})
+        if not isinstance(fixed, dict):
+            raise ValueError("sweep spec: 'set' must be a table of dotted paths and values")
+        for path, value in fixed.items():
+            try:
+                apply(base, path, value, scale=False)
+            except ValueError as error:
+                raise ValueError(f"sweep spec: set '{path}': {error}") from None
+        _validate(base, source, "sweep spec: the base scenario (after 'set')")
+
+        raw_axes = document.get("axes", [])
+        if not isinstance(raw_axes, list) or not all(isinstance(a, dict) for a in raw_axes):
+            raise ValueError("sweep spec: 'axes' must be an array of tables ([[axes]])")
+        axes = tuple(_axis(raw, i) for i, raw in enumerate(raw_axes))
+        names = [a.name for a in axes]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"sweep spec: axis name(s) {', '.join(duplicates)} given twice")
+        reserved = sorted(set(names) & set(_RESERVED_COLUMNS))
+        if reserved:
+            raise ValueError(f"axis '{reserved[0]}': the name is a results column; rename it")
+        if any(a.is_random for a in axes) and samples < 1:
+            raise ValueError("sweep spec: random axes need 'samples' >= 1 (the number of draws)")
+        if samples and not any(a.is_random for a in axes):
+            raise ValueError("sweep spec: 'samples' is given but no axis is random")
+
+        spec = cls(name=name, base=base, source=source, axes=axes, controllers=controllers,
+                   plants=plants, samples=samples, seed=seed, batch_size=batch_size,
+                   description=str(document.get("description", "")), spec_path=spec_path)
+        spec._check_axis_values()
+        return spec
+
+    # -- the runs ----------------------------------------------------------------------
+    def points(self) -> list[dict]:
+        """Every point: the grid axes' product, times the random draws."""
+        grid = [a for a in self.axes if not a.is_random]
+        random_axes = [(i, a) for i, a in enumerate(self.axes) if a.is_random]
+        draws = {a.name: a.draw(self.samples, self.seed, i) for i, a in random_axes}
+        grid_points = itertools.product(*(a.values for a in grid))
+        points = []
+        for combination in grid_points:
+            base_point = dict(zip((a.name for a in grid), combination))
+            if not random_axes:
+                points.append(base_point)
+                continue
+            for k in range(self.samples):
+                points.append({**base_point, **{a.name: draws[a.name][k] for _, a in random_axes}})
+        # Keep the spec's axis order in every point.
+        return [{a.name: p[a.name] for a in self.axes} for p in points]
+
+    def runs(self) -> list[Run]:
+        if self._runs is None:
+            fingerprint = self.fingerprint()
+            runs = []
+            for point in self.points():
+                for controller in self.controllers:
+                    for plant in self.plants:
+                        runs.append(Run(run_id(fingerprint, point, controller, plant),
+                                        tuple(point.items()), controller, plant))
+            self._runs = runs
+        return self._runs
+
+    def fingerprint(self) -> str:
+        """A hash of the base scenario (after `set`) and the axes' paths and modes."""
+        text = json.dumps({"base": self.base,
+                           "axes": [[a.name, a.paths, a.scale] for a in self.axes]},
+                          sort_keys=True, default=str)
+        return hashlib.sha1(text.encode()).hexdigest()
+
+    def document(self, point: dict) -> dict:
+        """The scenario document of one point (a deep copy of the base, axes applied)."""
+        document = copy.deepcopy(self.base)
+        for axis in self.axes:
+            for path in axis.paths:
+                apply(document, path, point[axis.name], axis.scale)
+        return document
+
+    def scenario(self, point: dict):
+        """The validated apfc.Scenario of one point."""
+        from apfc.scenario import Scenario
+
+        return Scenario.from_dict(self.document(point), source=self.source)
+
+    # -- checks -------------------------------------------------------------------------
+    def _check_axis_values(self) -> None:
+        """Each axis's extreme values (every grid value for a short grid), applied alone to
+        the base, must give a scenario that validates: the error names the axis."""
+        for i, axis in enumerate(self.axes):
+            values = (list(axis.values) if not axis.is_random
+                      else axis.draw(self.samples, self.seed, i))
+            numeric = all(isinstance(v, (int, float)) for v in values)
+            if len(values) > 8 and numeric:
+                values = [min(values), max(values)]
+            for path in axis.paths:
+                try:
+                    new_fields = [key for node, key in _targets(self.base, path.split("."), [],
+                                                                path) if key not in node]
+                except ValueError as error:
+                    raise ValueError(f"axis '{axis.name}': {error}") from None
+                if new_fields:  # a field the base does not give: the schema must know it
+                    document = copy.deepcopy(self.base)
+                    apply(document, path, values[0], scale=False)
+                    try:
+                        _validate(document, self.source, "")
+                    except ValueError as error:
+                        if "Extra inputs are not permitted" in str(error):
+                            raise ValueError(f"axis '{axis.name}': unknown path '{path}': the "
+                                             "scenario has no such field") from None
+            for value in [v for k, v in enumerate(values) if v not in values[:k]]:
+                document = copy.deepcopy(self.base)
+                try:
+                    for path in axis.paths:
+                        apply(document, path, value, axis.scale)
+                except ValueError as error:
+                    raise ValueError(f"axis '{axis.name}': {error}") from None
+                _validate(document, self.source, f"axis '{axis.name}' = {value!r}")
+
+
+_RESERVED_COLUMNS = ("run_id", "controller", "plant", "status", "message", "E_A",
+                     "E_A_per_joint", "rms_error", "max_error", "friction_share", "m_hat",
+                     "I_hat", "theta_FS_hat", "theta_FD_hat", "wall_time_s", "worker")
+
+
+def run_id(fingerprint: str, point: dict, controller: str, plant: str) -> str:
+    text = json.dumps({"base": fingerprint, "point": {k: repr(v) for k, v in point.items()},
+                       "controller": controller, "plant": plant}, sort_keys=True)
+    return hashlib.sha1(text.encode()).hexdigest()[:20]
+
+
+# -- dotted paths ------------------------------------------------------------------------
+def apply(document: dict, path: str, value, scale: bool) -> None:
+    """Set (or, with scale, multiply) the field at a dotted path of a scenario document, in
+    place. Through the `friction` list: every joint, or `friction.<joint>.<field>`."""
+    if not isinstance(path, str) or not path or any(not part for part in path.split(".")):
+        raise ValueError(f"bad path {path!r} (dotted field names, e.g. payload.mass)")
+    for node, key in _targets(document, path.split("."), [], path):
+        if scale:
+            if key not in node:
+                raise ValueError(f"cannot scale '{path}': the base scenario does not give it")
+            node[key] = _scaled(node[key], value, path)
+        else:
+            node[key] = copy.deepcopy(value)
+
+
+def _targets(node, parts: list[str], walked: list[str], path: str) -> list[tuple[dict, str]]:
+    """The (table, key) pairs a path names: one, or one per member of a list of tables."""
+    if not isinstance(node, dict):
+        raise ValueError(f"unknown path '{path}': '{'.'.join(walked)}' is a value, not a table")
+    key = parts[0]
+    if len(parts) == 1:
+        return [(node, key)]
+    if key not in node:
+        raise ValueError(f"unknown path '{path}': the scenario has no "
+                         f"'{'.'.join(walked + [key])}'")
+    child = node[key]
+    if isinstance(child, list) and all(isinstance(c, dict) for c in child):
+        if not child:
+            raise ValueError(f"unknown path '{path}': '{'.'.join(walked + [key])}' is empty")
+        named = [c for c in child if c.get("joint") == parts[1]]
+        if named and len(parts) > 2:  # friction.<joint>.<field>
+            members, rest = named, parts[2:]
+        else:  # friction.<field>: every joint
+            members, rest = child, parts[1:]
+        return [target for member in members
+                for target in _targets(member, rest, walked + [key], path)]
+    return _targets(child, parts[1:], walked + [key], path)
+
+
+def _scaled(base, factor, path):
+    if isinstance(factor, bool) or not isinstance(factor, (int, float)):
+        raise ValueError(f"a scale factor for '{path}' must be a number, got {factor!r}")
+    if isinstance(base, bool):
+        raise ValueError(f"cannot scale '{path}': it is a boolean")
+    if isinstance(base, (int, float)):
+        return base * factor
+    if isinstance(base, list):
+        return [_scaled(b, factor, path) for b in base]
+    raise ValueError(f"cannot scale '{path}': it is {type(base).__name__}, not a number")
+
+
+# -- helpers -----------------------------------------------------------------------------
+def _load_base(scenario, base_dir: Path | None) -> tuple[dict, Path]:
+    from apfc.scenarios import SCENARIOS
+
+    if not isinstance(scenario, str) or not scenario:
+        raise ValueError("sweep spec: 'scenario' must be a shipped scenario name or a path")
+    if scenario in SCENARIOS:
+        path = SCENARIOS[scenario]
+    else:
+        path = (Path(base_dir) if base_dir else Path.cwd()) / scenario
+    if not path.is_file():
+        raise ValueError(f"sweep spec: scenario '{scenario}' is neither a shipped scenario "
+                         f"({', '.join(SCENARIOS)}) nor a file")
+    try:
+        return tomllib.loads(path.read_text()), path.resolve()
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"sweep spec: scenario '{path}' is not valid TOML: {error}") from None
+
+
+def _validate(document: dict, source: Path | None, what: str) -> None:
+    from apfc.scenario import Scenario
+
+    try:
+        Scenario.from_dict(copy.deepcopy(document), source=source)
+    except ValueError as error:
+        raise ValueError(f"{what}: the scenario rejects it: {_one_line(error)}") from None
+
+
+def _one_line(error: Exception) -> str:
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if len(lines) > 1 and lines[0].endswith("is invalid:"):
+        lines = lines[1:]
+    if len(lines) > 2:  # pydantic lists each alternative of a union: keep the first two
+        lines = lines[:2] + [f"(and {len(lines) - 2} more)"]
+    return "; ".join(lines)
+
+
+def _names(value, known, key) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        raise ValueError(f"sweep spec: '{key}' must be a non-empty list of names")
+    unknown = [v for v in value if v not in known]
+    if unknown:
+        raise ValueError(f"sweep spec: unknown {key} {unknown[0]!r}; known: {', '.join(known)}")
+    return tuple(dict.fromkeys(value))
+
+
+def _count(value, key, minimum) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ValueError(f"sweep spec: '{key}' must be an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _number(raw, key, where) -> float:
+    value = raw.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{where}: '{key}' must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _axis(raw: dict, index: int) -> Axis:
+    paths = raw.get("path")
+    label = raw.get("name") or (paths if isinstance(paths, str) else f"#{index + 1}")
+    where = f"axis '{label}'"
+    unknown = sorted(set(raw) - AXIS_KEYS)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; "
+                         f"known: {', '.join(sorted(AXIS_KEYS))}")
+    if isinstance(paths, str):
+        paths = [paths]
+    if not isinstance(paths, list) or not paths or not all(isinstance(p, str) for p in paths):
+        raise ValueError(f"{where}: 'path' must be a dotted path or a list of them")
+    if not isinstance(label, str) or not label:
+        raise ValueError(f"{where}: 'name' must be a non-empty string")
+    scale = raw.get("scale", False)
+    if not isinstance(scale, bool):
+        raise ValueError(f"{where}: 'scale' must be true or false")
+    kinds = [k for k in ("values", "grid", "distribution") if k in raw]
+    if len(kinds) != 1:
+        raise ValueError(f"{where}: give exactly one of 'values', 'grid' or 'distribution'")
+    common = {"name": label, "paths": tuple(paths), "scale": scale}
+    if kinds[0] == "values":
+        values = raw["values"]
+        if not isinstance(values, list):
+            raise ValueError(f"{where}: 'values' must be a list")
+        if not values:
+            raise ValueError(f"{where}: the grid is empty ('values' = [])")
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f"{where}: grid value {v!r} is not finite")
+        return Axis(**common, values=tuple(values))
+    if kinds[0] == "grid":
+        grid = raw["grid"]
+        if not isinstance(grid, dict) or set(grid) - {"start", "stop", "num", "spacing"}:
+            raise ValueError(f"{where}: 'grid' must be {{start, stop, num, spacing}}")
+        start, stop = _number(grid, "start", where), _number(grid, "stop", where)
+        num = grid.get("num")
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise ValueError(f"{where}: the grid is empty (grid.num must be an integer >= 1, "
+                             f"got {num!r})")
+        spacing = grid.get("spacing", "linear")
+        if spacing not in SPACINGS:
+            raise ValueError(f"{where}: grid.spacing must be one of {', '.join(SPACINGS)}, "
+                             f"got {spacing!r}")
+        if spacing == "log":
+            if start <= 0 or stop <= 0:
+                raise ValueError(f"{where}: a log grid needs start and stop > 0")
+            values = np.geomspace(start, stop, num)
+        else:
+            values = np.linspace(start, stop, num)
+        return Axis(**common, values=tuple(float(v) for v in values))
+    distribution = raw["distribution"]
+    if distribution not in DISTRIBUTIONS:
+        raise ValueError(f"{where}: unknown distribution {distribution!r}; known: "
+                         f"{', '.join(DISTRIBUTIONS)}")
+    if distribution == "normal":
+        extra = sorted({"low", "high"} & set(raw))
+        if extra:
+            raise ValueError(f"{where}: a normal distribution takes mean and std, not {extra[0]}")
+        mean, std = _number(raw, "mean", where), _number(raw, "std", where)
+        if std <= 0:
+            raise ValueError(f"{where}: a normal distribution needs std > 0, got {std}")
+        return Axis(**common, distribution=distribution, mean=mean, std=std)
+    extra = sorted({"mean", "std"} & set(raw))
+    if extra:
+        raise ValueError(f"{where}: a {distribution} distribution takes low and high, "
+                         f"not {extra[0]}")
+    low, high = _number(raw, "low", where), _number(raw, "high", where)
+    if not low < high and not (distribution == "integers" and low == high):
+        raise ValueError(f"{where}: a {distribution} distribution needs low < high, "
+                         f"got {low} and {high}")
+    if distribution == "log-uniform" and low <= 0:
+        raise ValueError(f"{where}: a log-uniform distribution needs low > 0, got {low}")
+    if distribution == "integers" and (low != int(low) or high != int(high)):
+        raise ValueError(f"{where}: an integers distribution needs whole low and high")
+    return Axis(**common, distribution=distribution, low=low, high=high)

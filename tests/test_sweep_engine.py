@@ -1,0 +1,238 @@
+"""The sweep engine on a real Dask cluster: a scheduler and two workers as separate
+processes (`dask scheduler`, `dask worker`, loopback only), a LocalCluster, a dead worker,
+a dead client and --resume, divergences as rows, and the Parquet store."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+pytest.importorskip("distributed")
+from distributed import Client  # noqa: E402
+
+import apfc  # noqa: E402
+from apfc.cli import main  # noqa: E402
+from apfc.scenario import Scenario  # noqa: E402
+from apfc.scenarios import PAPER_SCARA  # noqa: E402
+from apfc.simulation import simulate  # noqa: E402
+from apfc.sweep import SweepSpec, results  # noqa: E402
+
+DASK = Path(sys.executable).with_name("dask")
+SHORT = 0.2  # s: a shortened experiment for the quick sweeps: the paper's motion with
+# its amplitudes scaled by (0.2 / 2.2)^2, which keeps its accelerations
+SHORT_AMPLITUDE = [a * (SHORT / 2.2) ** 2 for a in (1.0, -1.2, 0.1, 2.0)]
+SMALL = {"name": "small", "scenario": "scara", "controllers": ["pid", "model_based", "adaptive"],
+         "set": {"timing.duration": SHORT, "reference.amplitude": SHORT_AMPLITUDE},
+         "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
+                   "scale": True, "values": [0.5, 1.0, 1.5]},
+                  {"name": "friction", "path": ["friction.Fc", "friction.Fs", "friction.Fv"],
+                   "scale": True, "values": [0.5, 2.0]}]}
+# Longer runs for the kill tests: full 2.2 s experiments, two per task.
+LONG = {"name": "long", "scenario": "scara", "controllers": ["adaptive"], "batch_size": 2,
+        "axes": [{"name": "gamma_m", "path": "controllers.adaptive.gamma_m",
+                  "grid": {"start": 50.0, "stop": 150.0, "num": 40}}]}
+
+
+def serial_row(point: dict, controller: str) -> dict:
+    """The same run without the sweep machinery: the TOML, the overrides by hand."""
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["timing"]["duration"] = SHORT
+    document["reference"]["amplitude"] = SHORT_AMPLITUDE
+    document["payload"]["mass"] *= point["payload"]
+    document["payload"]["inertia"] *= point["payload"]
+    for joint in document["friction"]:
+        for key in ("Fc", "Fs", "Fv"):
+            joint[key] = [point["friction"] * v for v in joint[key]]
+    result = simulate(Scenario.from_dict(document, source=PAPER_SCARA), controller)
+    return result.metrics
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """A scheduler and two single-threaded workers, each its own process, on 127.0.0.1."""
+    scheduler_file = tmp_path / "scheduler.json"
+    common = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": tmp_path}
+    processes = [subprocess.Popen([str(DASK), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                   "--no-dashboard", "--scheduler-file", str(scheduler_file)],
+                                  **common)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        workers = [subprocess.Popen([str(DASK), "worker", address, "--nthreads", "1",
+                                     "--no-nanny", "--host", "127.0.0.1", "--no-dashboard"],
+                                    **common) for _ in range(2)]
+        processes += workers
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+            pids = set(client.run(os.getpid).values())
+        assert pids == {w.pid for w in workers}
+        yield {"address": address, "workers": workers}
+    finally:
+        for process in reversed(processes):
+            if process.poll() is None:
+                process.terminate()
+        for process in processes:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+
+def _part_rows(directory: Path) -> pd.DataFrame:
+    parts = sorted((directory / "parts").glob("*.parquet"))
+    if not parts:
+        return pd.DataFrame(columns=["run_id", "worker"])
+    return pd.concat([pd.read_parquet(p).assign(part=p.name) for p in parts], ignore_index=True)
+
+
+def test_a_sweep_on_separate_scheduler_and_workers_gives_the_serial_rows(cluster, tmp_path):
+    spec = SweepSpec.from_dict(SMALL)
+    with Client(cluster["address"]) as client:
+        frame = apfc.sweep(spec, client, out=tmp_path / "out", batch_size=4)
+    assert len(frame) == 18 and list(frame["run_id"]) == [r.run_id for r in spec.runs()]
+    assert (frame["status"] == "ok").all()
+    # Both worker processes ran batches.
+    assert {int(w.split(":")[1]) for w in frame["worker"]} == {w.pid for w in cluster["workers"]}
+    for row in frame.itertuples():
+        expected = serial_row({"payload": row.payload, "friction": row.friction}, row.controller)
+        assert row.E_A == pytest.approx(expected["E_A"], rel=1e-12)
+        assert list(row.E_A_per_joint) == pytest.approx(expected["per_joint"]["E_A"], rel=1e-12)
+        assert row.friction_share == pytest.approx(expected["friction_share"], rel=1e-12)
+        if row.controller == "adaptive":
+            assert row.m_hat == pytest.approx(expected["final_estimates"]["m"], rel=1e-12)
+            assert len(row.theta_FS_hat) == 4 * 8
+        else:
+            assert np.isnan(row.m_hat)
+    # The store holds the same rows: parts (each run once) and results.parquet.
+    stored = results.read(tmp_path / "out")
+    pd.testing.assert_frame_equal(stored, frame)
+    parts = _part_rows(tmp_path / "out")
+    assert sorted(parts["run_id"]) == sorted(frame["run_id"])
+    assert parts["part"].nunique() == 5  # ceil(18 / 4) batches, one file each
+
+
+def test_a_diverged_run_is_a_row_and_the_local_cluster_command_writes_json(tmp_path, capsys):
+    spec = dict(SMALL, axes=[{"name": "K_S", "path": "controllers.K_S", "scale": True,
+                              "values": [1.0, 300.0]}], controllers=["pid", "adaptive"])
+    spec.pop("name")
+    path = tmp_path / "unstable.toml"
+    path.write_text(_toml(spec))
+    out, summary = tmp_path / "out", tmp_path / "summary.json"
+    assert main(["sweep", str(path), "--workers", "2", "--out", str(out),
+                 "--json", str(summary)]) == 0
+    frame = pd.read_parquet(out / "results.parquet")
+    by_gain = frame.set_index(["K_S", "controller"])["status"]
+    # 300 x K_S: the 1 kHz sampled sliding-mode loop is far beyond its stability bound.
+    assert by_gain[(300.0, "adaptive")] == "diverged"
+    assert by_gain[(1.0, "adaptive")] == "ok" and by_gain[(1.0, "pid")] == "ok"
+    diverged = frame[frame["status"] == "diverged"]
+    assert diverged["message"].str.contains("SimulationDiverged").all()
+    assert diverged["E_A"].isna().all()
+    document = json.loads(summary.read_text())
+    assert document["runs"] == 4 and document["workers"] == 2
+    assert document["summary"]["adaptive/pinocchio"]["diverged"] == 1
+    assert document["status"]["ok"] == (frame["status"] == "ok").sum()
+    assert "sweep unstable: 4 runs" in capsys.readouterr().out
+    # The same --out again without --resume is refused, with a one-line error.
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(out)]) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+def test_a_killed_worker_leaves_every_row_exactly_once(cluster, tmp_path):
+    spec = SweepSpec.from_dict(LONG)
+    out = tmp_path / "out"
+    victim = cluster["workers"][0]
+    holder = {}
+    with Client(cluster["address"]) as client:
+        thread = threading.Thread(target=lambda: holder.update(
+            frame=apfc.sweep(spec, client, out=out, progress=False)))
+        thread.start()
+        deadline = time.monotonic() + 120
+        # Kill the worker once it has delivered a batch, so that it dies mid-sweep.
+        while time.monotonic() < deadline:
+            parts = _part_rows(out)
+            if parts["worker"].str.endswith(f":{victim.pid}").any():
+                break
+            time.sleep(0.02)
+        os.kill(victim.pid, signal.SIGKILL)
+        done_at_kill = len(_part_rows(out))
+        thread.join(timeout=240)
+    assert not thread.is_alive()
+    assert victim.wait(timeout=10) == -signal.SIGKILL
+    assert done_at_kill < len(spec.runs())  # the kill came mid-sweep
+    frame = holder["frame"]
+    ids = [r.run_id for r in spec.runs()]
+    assert list(frame["run_id"]) == ids and (frame["status"] == "ok").all()
+    parts = _part_rows(out)
+    assert sorted(parts["run_id"]) == sorted(ids)  # every row exactly once on disk too
+    survivor = cluster["workers"][1].pid
+    late = parts[~parts["worker"].str.endswith(f":{victim.pid}")]
+    assert len(late) > 0 and late["worker"].str.endswith(f":{survivor}").all()
+
+
+def test_a_killed_client_is_completed_by_resume_without_rerunning_done_rows(cluster, tmp_path):
+    path = tmp_path / "long.toml"
+    path.write_text(_toml(LONG))
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "apfc.cli", "sweep", str(path), "--scheduler",
+               cluster["address"], "--out", str(out)]
+    client = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              env={**os.environ, "CI": "true"})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(_part_rows(out)) < 6:
+        time.sleep(0.02)
+    client.send_signal(signal.SIGKILL)
+    assert client.wait(timeout=10) == -signal.SIGKILL
+    before = {p.name: p.read_bytes() for p in (out / "parts").glob("*.parquet")}
+    done = set(_part_rows(out)["run_id"])
+    total = len(SweepSpec.from_toml(path).runs())
+    assert 6 <= len(done) < total  # killed mid-sweep
+    assert not (out / "results.parquet").exists()
+
+    summary = tmp_path / "resume.json"
+    assert main(["sweep", str(path), "--scheduler", cluster["address"], "--out", str(out),
+                 "--resume", "--json", str(summary)]) == 0
+    report = json.loads(summary.read_text())
+    assert report["ran"] == total - len(done) and report["skipped_done"] == len(done)
+    # The old part files are untouched, and no new part repeats a done run.
+    for name, content in before.items():
+        assert (out / "parts" / name).read_bytes() == content
+    parts = _part_rows(out)
+    new = parts[~parts["part"].isin(before)]
+    assert not set(new["run_id"]) & done
+    assert sorted(parts["run_id"]) == sorted(r.run_id for r in SweepSpec.from_toml(path).runs())
+    frame = pd.read_parquet(out / "results.parquet")
+    assert frame["run_id"].is_unique and len(frame) == total and (frame["status"] == "ok").all()
+
+
+def _toml(document: dict) -> str:
+    """A small TOML writer for these specs (flat keys, one [set] table, [[axes]])."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + "}"
+        return repr(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in document.items() if k not in ("set", "axes")]
+    if "set" in document:
+        lines += ["[set]"] + [f'"{k}" = {value(v)}' for k, v in document["set"].items()]
+    for axis in document.get("axes", []):
+        lines += ["[[axes]]"] + [f"{k} = {value(v)}" for k, v in axis.items()]
+    return "\n".join(lines) + "\n"

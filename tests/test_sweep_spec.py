@@ -1,0 +1,173 @@
+"""Sweep specs: dotted paths, grids and seeded draws, stable run ids, and bad specs."""
+
+import tomllib
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from apfc.scenarios import PAPER_SCARA
+from apfc.sweep.spec import SweepSpec, apply
+
+
+def base_document():
+    return tomllib.loads(PAPER_SCARA.read_text())
+
+
+def spec(axes, **extra):
+    return SweepSpec.from_dict({"scenario": "scara", "axes": axes, **extra})
+
+
+def test_scaled_friction_path_multiplies_every_joint_and_a_named_joint_only_its_own():
+    document, expected = base_document(), base_document()
+    apply(document, "friction.Fc", 2.0, scale=True)
+    for joint, original in zip(document["friction"], expected["friction"]):
+        assert joint["Fc"] == [2.0 * v for v in original["Fc"]]
+        assert joint["Fs"] == original["Fs"]
+    document = base_document()
+    apply(document, "friction.joint2.Fv", 0.5, scale=True)
+    for joint, original in zip(document["friction"], expected["friction"]):
+        factor = 0.5 if joint["joint"] == "joint2" else 1.0
+        assert joint["Fv"] == [factor * v for v in original["Fv"]]
+
+
+def test_point_documents_apply_every_axis_and_set():
+    s = spec([{"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
+               "values": [0.5, 2.0]},
+              {"path": "controllers.adaptive.gamma_m", "values": [10.0, 50.0, 100.0]}],
+             set={"timing.duration": 0.5}, controllers=["pid", "adaptive"])
+    base = base_document()
+    points = s.points()
+    assert len(points) == 6 and len(s.runs()) == 12
+    for point in points:
+        document = s.document(point)
+        assert document["payload"]["mass"] == pytest.approx(base["payload"]["mass"] * point["payload"])
+        assert document["payload"]["inertia"] == pytest.approx(
+            base["payload"]["inertia"] * point["payload"])
+        assert document["controllers"]["adaptive"]["gamma_m"] == point["controllers.adaptive.gamma_m"]
+        assert document["timing"]["duration"] == 0.5
+        assert document["reference"] == base["reference"]  # untouched
+    assert s.scenario(points[0]).timing.duration == 0.5
+
+
+def test_random_draws_are_seeded_in_bounds_and_distributed_as_asked():
+    axes = [{"name": "u", "path": "payload.mass", "distribution": "uniform", "low": 1.0, "high": 3.0},
+            {"name": "g", "path": "controllers.adaptive.gamma_m", "distribution": "log-uniform",
+             "low": 1.0, "high": 1000.0},
+            {"name": "n", "path": "controllers.adaptive.gamma_I", "distribution": "normal",
+             "mean": 5.0, "std": 0.5}]
+    first = spec(axes, samples=400, seed=3)
+    again = spec(axes, samples=400, seed=3)
+    other = spec(axes, samples=400, seed=4)
+    points = first.points()
+    assert points == again.points()
+    assert [r.run_id for r in first.runs()] == [r.run_id for r in again.runs()]
+    assert points != other.points()
+    u = np.array([p["u"] for p in points])
+    g = np.array([p["g"] for p in points])
+    n = np.array([p["n"] for p in points])
+    assert u.min() >= 1.0 and u.max() <= 3.0 and g.min() >= 1.0 and g.max() <= 1000.0
+    # Kolmogorov-Smirnov against the asked distributions (fixed seed: deterministic).
+    assert stats.kstest(u, stats.uniform(1.0, 2.0).cdf).pvalue > 0.01
+    assert stats.kstest(np.log10(g), stats.uniform(0.0, 3.0).cdf).pvalue > 0.01
+    assert stats.kstest(n, stats.norm(5.0, 0.5).cdf).pvalue > 0.01
+    # Each axis has its own stream: adding an axis does not change the others' draws.
+    fewer = spec(axes[:1], samples=400, seed=3)
+    assert [p["u"] for p in fewer.points()] == list(u)
+
+
+def test_grid_times_draws_and_run_ids_stable_unique_and_tied_to_the_base():
+    axes = [{"path": "payload.mass", "grid": {"start": 1.0, "stop": 3.0, "num": 3}},
+            {"name": "vsw", "path": "controllers.adaptive.v_sw", "distribution": "log-uniform",
+             "low": 0.01, "high": 0.2}]
+    s = spec(axes, samples=4, controllers=["pid", "adaptive"])
+    assert len(s.points()) == 12
+    assert sorted({p["payload.mass"] for p in s.points()}) == [1.0, 2.0, 3.0]
+    ids = [r.run_id for r in s.runs()]
+    assert len(set(ids)) == len(ids) == 24
+    changed = spec(axes, samples=4, controllers=["pid", "adaptive"],
+                   set={"timing.duration": 1.1})
+    assert not set(ids) & {r.run_id for r in changed.runs()}
+
+
+def test_a_log_grid_is_geometric():
+    s = spec([{"path": "controllers.adaptive.gamma_m",
+               "grid": {"start": 1.0, "stop": 100.0, "num": 3, "spacing": "log"}}])
+    assert [p["controllers.adaptive.gamma_m"] for p in s.points()] == pytest.approx([1, 10, 100])
+
+
+BAD_SPECS = [
+    ([{"path": "payload.mas", "values": [1.0]}], "axis 'payload.mas': unknown path"),
+    ([{"path": "controlers.adaptive.gamma_m", "values": [1.0]}],
+     "axis 'controlers.adaptive.gamma_m': unknown path"),
+    ([{"path": "payload.mass.value", "values": [1.0]}], "axis 'payload.mass.value': unknown path"),
+    ([{"name": "m", "path": "payload.mass", "values": []}], "axis 'm': the grid is empty"),
+    ([{"name": "m", "path": "payload.mass", "grid": {"start": 0, "stop": 1, "num": 0}}],
+     "axis 'm': the grid is empty"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "gaussian", "mean": 1, "std": 1}],
+     "axis 'm': unknown distribution 'gaussian'"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "uniform", "low": 2, "high": 1}],
+     "axis 'm': a uniform distribution needs low < high"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "log-uniform", "low": 0, "high": 1}],
+     "axis 'm': a log-uniform distribution needs low > 0"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "normal", "mean": 1, "std": 0}],
+     "axis 'm': a normal distribution needs std > 0"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "normal", "low": 1, "std": 1}],
+     "axis 'm': a normal distribution takes mean and std"),
+    ([{"name": "m", "path": "payload.mass", "values": [1.0, -1.0]}],
+     "axis 'm' = -1.0: the scenario rejects it: payload.mass"),
+    ([{"name": "vs", "path": "friction.vs", "scale": True, "values": [1.0, 0.0]}],
+     "axis 'vs' = 0.0: the scenario rejects it"),
+    ([{"name": "m", "path": "payload.mass", "distribution": "normal", "mean": 0.1, "std": 1.0}],
+     "axis 'm' = -"),  # a draw below zero: the scenario rejects the extreme draw
+    ([{"name": "r", "path": "robot.name", "scale": True, "values": [2.0]}],
+     "axis 'r': cannot scale 'robot.name'"),
+    ([{"name": "m", "path": "payload.mass"}],
+     "axis 'm': give exactly one of 'values', 'grid' or 'distribution'"),
+    ([{"name": "m", "path": "payload.mass", "values": [1.0], "step": 1}],
+     "axis 'm': unknown key(s) step"),
+    ([{"name": "m", "path": "payload.mass", "values": [1.0]},
+      {"name": "m", "path": "payload.inertia", "values": [1.0]}], "axis name(s) m given twice"),
+    ([{"name": "status", "path": "payload.mass", "values": [1.0]}], "axis 'status'"),
+]
+
+
+@pytest.mark.parametrize("axes, message", BAD_SPECS, ids=[m for _, m in BAD_SPECS])
+def test_bad_axes_get_one_line_errors_naming_the_axis(axes, message):
+    samples = 50 if any("distribution" in a for a in axes) else 0
+    with pytest.raises(ValueError) as error:
+        spec(axes, samples=samples)
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("document, message", [
+    ({"axes": []}, "'scenario'"),
+    ({"scenario": "nonesuch.toml"}, "scenario 'nonesuch.toml' is neither"),
+    ({"scenario": "scara", "controllers": ["lqr"]}, "unknown controllers 'lqr'"),
+    ({"scenario": "scara", "plants": ["gazebo"]}, "unknown plants 'gazebo'"),
+    ({"scenario": "scara", "samples": 10}, "'samples' is given but no axis is random"),
+    ({"scenario": "scara", "axes": [{"path": "payload.mass", "distribution": "uniform",
+                                      "low": 1, "high": 2}]}, "random axes need 'samples'"),
+    ({"scenario": "scara", "set": {"timing.duration": -1.0}}, "timing.duration"),
+    ({"scenario": "scara", "set": {"payload.nope": 1.0}}, "payload.nope"),
+    ({"scenario": "scara", "seeds": 1}, "unknown key(s) seeds"),
+    ({"scenario": "scara", "batch_size": 0}, "'batch_size' must be an integer >= 1"),
+])
+def test_bad_spec_fields_get_one_line_errors(document, message):
+    with pytest.raises(ValueError) as error:
+        SweepSpec.from_dict(document)
+    assert message in str(error.value)
+    assert "\n" not in str(error.value)
+
+
+def test_spec_files_resolve_the_scenario_beside_them(tmp_path):
+    scenario = tmp_path / "my.toml"
+    scenario.write_text(PAPER_SCARA.read_text().replace('name = "paper_scara"', 'name = "mine"'))
+    path = tmp_path / "spec.toml"
+    path.write_text('scenario = "my.toml"\n[[axes]]\npath = "payload.mass"\nvalues = [1.0]\n')
+    s = SweepSpec.from_toml(path)
+    assert s.name == "spec" and s.scenario(s.points()[0]).name == "mine"
+    path.write_text("scenario = [")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        SweepSpec.from_toml(path)

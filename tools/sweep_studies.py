@@ -1,0 +1,226 @@
+"""Run the sweep studies of docs/sweeps.md and write their figures and numbers.
+
+    .venv/bin/python tools/sweep_studies.py [--study NAME ...] [--workers N] [--resume]
+                                            [--out out/sweeps] [--figures docs/figures]
+                                            [--json docs/sweep_studies.json]
+
+Each study is a spec in src/apfc/sweep/studies/; its rows go to OUT/NAME/ (Parquet, as
+`apfc sweep --out` writes them; --resume completes a killed run). The figures go to
+FIGURES/sweep_*.png and the numbers quoted in docs/sweeps.md to the JSON file. With
+--report-only, nothing is run: the figures and JSON are made from OUT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from apfc.sweep import plots, results
+from apfc.sweep.engine import sweep
+from apfc.sweep.spec import SweepSpec
+
+STUDIES = Path(__file__).resolve().parents[1] / "src" / "apfc" / "sweep" / "studies"
+ORDERING = ("ordering_speed_payload", "ordering_friction_speed")
+MONTE_CARLO = ("monte_carlo_scara", "monte_carlo_panda")
+BASELINES = ("pid", "model_based")
+ADAPTIVE = ("adaptive", "adaptive_robust")
+# The paper's stated conditions (METHOD §8): payload about 20 % of the links' mass and
+# inertia (read here as 15-25 %), friction 10-15 % of the effort, T = 2.2 s.
+PAYLOAD_RATIO = (0.15, 0.25)
+FRICTION_SHARE = (0.10, 0.15)
+
+
+def link_mass(spec: SweepSpec) -> float:
+    from apfc.scenario import Scenario
+
+    model = Scenario.from_dict(spec.base, source=spec.source).robot_model().pinocchio_model()
+    return sum(model.inertias[i].mass for i in range(1, model.njoints))
+
+
+def wide(frame: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
+    """One row per point: E_A per controller (NaN unless ok) and the adaptive run's
+    friction share."""
+    values = frame.assign(E=frame["E_A"].where(frame["status"] == "ok"))
+    table = values.pivot_table(index=axes, columns="controller", values="E", aggfunc="first",
+                               dropna=False)
+    share = values[values["controller"] == "adaptive"].set_index(axes)["friction_share"]
+    return table.join(share.rename("friction_share")).reset_index()
+
+
+def ordering_summary(frame: pd.DataFrame, spec: SweepSpec, mass: float) -> dict:
+    axes = [a.name for a in spec.axes]
+    table = wide(frame, axes)
+    base_mass = spec.base["payload"]["mass"]
+    if "payload_scale" in table:
+        table["payload_ratio"] = table["payload_scale"] * base_mass / mass
+    else:
+        table["payload_ratio"] = base_mass / mass
+    inside = (table["payload_ratio"].between(*PAYLOAD_RATIO)
+              & table["friction_share"].between(*FRICTION_SHARE))
+    mb_beats_pid = table["model_based"] < table["pid"]
+    adaptive_beats_mb = table["adaptive"] < table["model_based"]
+    adaptive_beats_pid = table["adaptive"] < table["pid"]
+    full = mb_beats_pid & adaptive_beats_mb
+    points = lambda mask: [  # noqa: E731
+        {**{a: float(row[a]) for a in axes}, "payload_ratio": float(row["payload_ratio"]),
+         "friction_share": float(row["friction_share"]),
+         **{c: float(row[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust")}}
+        for _, row in table[mask].iterrows()]
+    return {
+        "points": int(len(table)), "inside_conditions": int(inside.sum()),
+        "share_model_based_beats_pid": float(mb_beats_pid.mean()),
+        "share_adaptive_beats_model_based": float(adaptive_beats_mb.mean()),
+        "share_adaptive_beats_pid": float(adaptive_beats_pid.mean()),
+        "share_full_paper_ordering": float(full.mean()),
+        "inside": {"model_based_beats_pid": int((mb_beats_pid & inside).sum()),
+                   "adaptive_beats_model_based": int((adaptive_beats_mb & inside).sum()),
+                   "adaptive_beats_pid": int((adaptive_beats_pid & inside).sum()),
+                   "full_paper_ordering": int((full & inside).sum())},
+        "full_ordering_points": points(full),
+        "full_ordering_inside_points": points(full & inside),
+        "diverged_runs": int((frame["status"] != "ok").sum()),
+        "ratio_ranges": {name: [float(np.nanmin(r)), float(np.nanmax(r))] for name, r in {
+            "model_based/pid": table["model_based"] / table["pid"],
+            "adaptive/pid": table["adaptive"] / table["pid"],
+            "adaptive/model_based": table["adaptive"] / table["model_based"]}.items()},
+    }
+
+
+def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
+    axes = [a.name for a in spec.axes]
+    out = {"draws": int(frame[axes].drop_duplicates().shape[0]), "controllers": {}}
+    for controller, rows in frame.groupby("controller", sort=False):
+        ok = rows.loc[rows["status"] == "ok", "E_A"]
+        out["controllers"][controller] = {
+            "runs": int(len(rows)),
+            "diverged_share": float((rows["status"] == "diverged").mean()),
+            "error_share": float((rows["status"] == "error").mean()),
+            "E_A_quantiles": {q: float(ok.quantile(float(q))) for q in ("0.1", "0.25", "0.5",
+                                                                        "0.75", "0.9")}}
+    table = wide(frame, axes)
+    for controller in ADAPTIVE:
+        # Beats both: it finished and its E_A is below each baseline's (a diverged
+        # baseline counts as beaten).
+        beats = table[controller].notna()
+        for baseline in BASELINES:
+            beats &= table[baseline].isna() | (table[controller] < table[baseline])
+        out[f"share_{controller}_beats_both"] = float(beats.mean())
+    out["share_all_diverge"] = float(table[list(BASELINES + ADAPTIVE)].isna().all(axis=1).mean())
+    failing = table[table["adaptive"].isna()]
+    out["adaptive_diverged_draws"] = failing[axes].describe().loc[["min", "max"]].to_dict()
+    return out
+
+
+def ordering_figure(frame, spec, y_axis, y_label, y_ticks, marks, figures: Path, name):
+    pairs = [("model_based", "pid"), ("adaptive", "pid"), ("adaptive", "model_based")]
+    figure = plots.ratio_maps(frame, "speed_scale", y_axis, pairs,
+                              "reference speed scale (1 = the paper's)", y_label,
+                              y_ticks=y_ticks, marks=marks,
+                              suptitle=f"{spec.name}: SCARA, T = 2.2 s (dashed: the paper's "
+                                       "conditions)")
+    return plots.save(figure, figures / f"sweep_{name}.png")
+
+
+def report(out: Path, figures: Path) -> dict:
+    document: dict = {}
+    written = []
+    for name in ORDERING:
+        spec = SweepSpec.from_toml(STUDIES / f"{name}.toml")
+        frame = results.read(out / name)
+        mass = link_mass(spec)
+        summary = ordering_summary(frame, spec, mass)
+        document[name] = summary
+        table = wide(frame, [a.name for a in spec.axes])
+        speeds = sorted(table["speed_scale"].unique())
+        nominal = speeds.index(1.0)
+        if name == "ordering_speed_payload":
+            scales = sorted(table["payload_scale"].unique())
+            ticks = [f"{s * spec.base['payload']['mass'] / mass:.2f}" for s in scales]
+            rows = [i for i, s in enumerate(scales)
+                    if PAYLOAD_RATIO[0] <= s * spec.base["payload"]["mass"] / mass <= PAYLOAD_RATIO[1]]
+            written.append(ordering_figure(frame, spec, "payload_scale",
+                                           "payload mass / links' mass", ticks,
+                                           [((nominal, nominal), (rows[0], rows[-1]))],
+                                           figures, name))
+        else:
+            scales = sorted(table["friction_scale"].unique())
+            at_nominal = table[table["speed_scale"] == 1.0].set_index("friction_scale")
+            ticks = [f"{s:g} ({100 * at_nominal.loc[s, 'friction_share']:.0f} %)" for s in scales]
+            inside = [i for i, s in enumerate(scales)
+                      if FRICTION_SHARE[0] <= at_nominal.loc[s, "friction_share"] <= FRICTION_SHARE[1]]
+            marks = [((nominal, nominal), (inside[0], inside[-1]))] if inside else []
+            written.append(ordering_figure(frame, spec, "friction_scale",
+                                           "friction scale (share of effort at speed 1)", ticks,
+                                           marks, figures, name))
+    frames = {}
+    for name in MONTE_CARLO:
+        spec = SweepSpec.from_toml(STUDIES / f"{name}.toml")
+        frame = results.read(out / name)
+        document[name] = monte_carlo_summary(frame, spec)
+        frames[spec.base["name"]] = frame
+    if frames:
+        figure = plots.distributions(frames, ("pid", "model_based", "adaptive", "adaptive_robust"),
+                                     suptitle="Monte Carlo: payload 0-2x, friction 0.5-2x, "
+                                              "v_sw guess 0.01-0.2 (500 draws per robot)")
+        written.append(plots.save(figure, figures / "sweep_monte_carlo_E_A.png"))
+        written.append(monte_carlo_map(frames, figures))
+    document["figures"] = written
+    return document
+
+
+def monte_carlo_map(frames: dict, figures: Path) -> str:
+    """Per robot: adaptive / PID E_A binned over the payload-mass and friction draws."""
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, len(frames), figsize=(5.0 * len(frames), 4.2),
+                                constrained_layout=True, squeeze=False)
+    image = None
+    for ax, (robot, frame) in zip(axes[0], frames.items()):
+        table = wide(frame, ["payload_mass_scale", "payload_inertia_scale", "friction_scale",
+                             "v_sw"])
+        table["mass_bin"] = pd.cut(table["payload_mass_scale"], np.linspace(0, 2, 6))
+        table["friction_bin"] = pd.cut(table["friction_scale"], np.geomspace(0.5, 2, 6))
+        table["ratio"] = table["adaptive"] / table["pid"]
+        binned = table.groupby(["friction_bin", "mass_bin"], observed=False)["ratio"].median()
+        grid = binned.unstack("mass_bin")
+        image = plots.heatmap(
+            ax, grid, f"{robot}: median E_A adaptive / PID per bin", "payload mass scale",
+            "friction scale",
+            x_ticks=[f"{b.left:.1f}-{b.right:.1f}" for b in grid.columns],
+            y_ticks=[f"{b.left:.2f}-{b.right:.2f}" for b in grid.index])
+    figure.colorbar(image, ax=axes, shrink=0.9, label="ratio (< 1: adaptive wins)")
+    return plots.save(figure, figures / "sweep_monte_carlo_ratio_map.png")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", action="append", choices=ORDERING + MONTE_CARLO)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--out", default="out/sweeps")
+    parser.add_argument("--figures", default="docs/figures")
+    parser.add_argument("--json", default="docs/sweep_studies.json")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    if not args.report_only:
+        for name in args.study or ORDERING + MONTE_CARLO:
+            run_report: dict = {}
+            sweep(STUDIES / f"{name}.toml", workers=args.workers, out=out / name,
+                  resume=args.resume, report=run_report)
+            print(f"{name}: {run_report['runs']} runs, {run_report['status']}, "
+                  f"{run_report['wall_s']:.0f} s on {run_report['workers']} workers",
+                  file=sys.stderr)
+    document = report(out, Path(args.figures))
+    Path(args.json).write_text(json.dumps(document, indent=2) + "\n")
+    print(json.dumps(document, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
