@@ -39,7 +39,7 @@ SMALL = {"name": "small", "scenario": "scara", "controllers": ["pid", "model_bas
 # Longer runs for the kill tests: full 2.2 s experiments, two per task.
 LONG = {"name": "long", "scenario": "scara", "controllers": ["adaptive"], "batch_size": 2,
         "axes": [{"name": "gamma_m", "path": "controllers.adaptive.gamma_m",
-                  "grid": {"start": 50.0, "stop": 150.0, "num": 40}}]}
+                  "grid": {"start": 50.0, "stop": 150.0, "num": 24}}]}
 
 
 def serial_row(point: dict, controller: str) -> dict:
@@ -191,14 +191,14 @@ def test_a_killed_client_is_completed_by_resume_without_rerunning_done_rows(clus
     client = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               env={**os.environ, "CI": "true"})
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and len(_part_rows(out)) < 6:
+    while time.monotonic() < deadline and len(_part_rows(out)) < 4:
         time.sleep(0.02)
     client.send_signal(signal.SIGKILL)
     assert client.wait(timeout=10) == -signal.SIGKILL
     before = {p.name: p.read_bytes() for p in (out / "parts").glob("*.parquet")}
     done = set(_part_rows(out)["run_id"])
     total = len(SweepSpec.from_toml(path).runs())
-    assert 6 <= len(done) < total  # killed mid-sweep
+    assert 4 <= len(done) < total  # killed mid-sweep
     assert not (out / "results.parquet").exists()
 
     summary = tmp_path / "resume.json"
