@@ -166,7 +166,8 @@ def report(out: Path, figures: Path) -> dict:
     if frames:
         figure = plots.distributions(frames, ("pid", "model_based", "adaptive", "adaptive_robust"),
                                      suptitle="Monte Carlo: payload 0-2x, friction 0.5-2x, "
-                                              "v_sw guess 0.01-0.2 (500 draws per robot)")
+                                              "v_sw guess 0.01-0.2, noise seed; 'good' "
+                                              "sensing (500 draws per robot)")
         written.append(plots.save(figure, figures / "sweep_monte_carlo_E_A.png"))
         written.append(monte_carlo_map(frames, figures))
     document["figures"] = written
@@ -181,8 +182,9 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
                                 constrained_layout=True, squeeze=False)
     image = None
     for ax, (robot, frame) in zip(axes[0], frames.items()):
-        table = wide(frame, ["payload_mass_scale", "payload_inertia_scale", "friction_scale",
-                             "v_sw"])
+        axes = [c for c in ("payload_mass_scale", "payload_inertia_scale", "friction_scale",
+                            "v_sw", "sensing_seed") if c in frame]
+        table = wide(frame, axes)
         table["mass_bin"] = pd.cut(table["payload_mass_scale"], np.linspace(0, 2, 6))
         table["friction_bin"] = pd.cut(table["friction_scale"], np.geomspace(0.5, 2, 6))
         table["ratio"] = table["adaptive"] / table["pid"]

@@ -80,7 +80,9 @@ def local_cluster(workers: int | None = None):
     from distributed import LocalCluster
 
     return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                        processes=True, host="127.0.0.1", dashboard_address=None,
+                        processes=True, host="127.0.0.1",
+                        # its HTTP server (health, dashboard) on a free loopback port
+                        dashboard_address=":0",
                         silence_logs=logging.ERROR)
 
 
