@@ -236,3 +236,18 @@ def _toml(document: dict) -> str:
     for axis in document.get("axes", []):
         lines += ["[[axes]]"] + [f"{k} = {value(v)}" for k, v in axis.items()]
     return "\n".join(lines) + "\n"
+
+
+def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
+    from apfc import bench
+
+    figures = bench.bench_sweep(runs=12, workers=2, serial_runs=4)
+    assert figures["runs"] == 12 and figures["ok"] == 12 and figures["serial_ok"] == 4
+    assert figures["workers"] == 2
+    assert figures["efficiency"] == pytest.approx(
+        figures["serial_s"] / (2 * figures["compute_wall_s"]))
+    assert figures["efficiency_incl_start"] == pytest.approx(
+        figures["serial_s"] / (2 * figures["wall_s"]))
+    assert 0 < figures["cluster_start_s"] < figures["wall_s"]
+    assert figures["serial_run_ms"] == pytest.approx(1e3 * figures["serial_s"] / 12)
+    assert "12 adaptive runs" in bench.format_sweep(figures)

@@ -46,8 +46,7 @@ def wide(frame: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
     """One row per point: E_A per controller (NaN unless ok) and the adaptive run's
     friction share."""
     values = frame.assign(E=frame["E_A"].where(frame["status"] == "ok"))
-    table = values.pivot_table(index=axes, columns="controller", values="E", aggfunc="first",
-                               dropna=False)
+    table = values.set_index(axes + ["controller"])["E"].unstack("controller")
     share = values[values["controller"] == "adaptive"].set_index(axes)["friction_share"]
     return table.join(share.rename("friction_share")).reset_index()
 
@@ -60,7 +59,7 @@ def ordering_summary(frame: pd.DataFrame, spec: SweepSpec, mass: float) -> dict:
         table["payload_ratio"] = table["payload_scale"] * base_mass / mass
     else:
         table["payload_ratio"] = base_mass / mass
-    inside = (table["payload_ratio"].between(*PAYLOAD_RATIO)
+    inside = (table["payload_ratio"].between(PAYLOAD_RATIO[0] - 1e-6, PAYLOAD_RATIO[1] + 1e-6)
               & table["friction_share"].between(*FRICTION_SHARE))
     mb_beats_pid = table["model_based"] < table["pid"]
     adaptive_beats_mb = table["adaptive"] < table["model_based"]
@@ -102,6 +101,12 @@ def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
             "error_share": float((rows["status"] == "error").mean()),
             "E_A_quantiles": {q: float(ok.quantile(float(q))) for q in ("0.1", "0.25", "0.5",
                                                                         "0.75", "0.9")}}
+        failed = rows[rows["status"] != "ok"]
+        out["controllers"][controller]["failed_draw_ranges"] = {
+            axis: [float(failed[axis].min()), float(failed[axis].max())] if len(failed) else None
+            for axis in axes if axis != "sensing_seed"}
+        out["controllers"][controller]["diverged_joints"] = (
+            failed["message"].str.extract(r"joint '([^']+)'")[0].value_counts().to_dict())
     table = wide(frame, axes)
     for controller in ADAPTIVE:
         # Beats both: it finished and its E_A is below each baseline's (a diverged
@@ -111,9 +116,28 @@ def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
             beats &= table[baseline].isna() | (table[controller] < table[baseline])
         out[f"share_{controller}_beats_both"] = float(beats.mean())
     out["share_all_diverge"] = float(table[list(BASELINES + ADAPTIVE)].isna().all(axis=1).mean())
-    failing = table[table["adaptive"].isna()]
-    out["adaptive_diverged_draws"] = failing[axes].describe().loc[["min", "max"]].to_dict()
+    # The small-inertia corner (METHOD §9: a wrist without its payload's inertia).
+    small = table["payload_inertia_scale"] < 0.15
+    out["draws_inertia_scale_below_0.15"] = int(small.sum())
+    out["share_diverged_given_inertia_scale_below_0.15"] = {
+        c: float(table.loc[small, c].isna().mean()) for c in BASELINES + ADAPTIVE}
+    out["share_diverged_given_inertia_scale_above_0.15"] = {
+        c: float(table.loc[~small, c].isna().mean()) for c in BASELINES + ADAPTIVE}
     return out
+
+
+def inside_cells(frame, spec, y_axis, mass: float) -> list[tuple[int, int]]:
+    """(row, column) of the map cells inside the paper's conditions."""
+    table = wide(frame, [a.name for a in spec.axes])
+    xs, ys = sorted(table["speed_scale"].unique()), sorted(table[y_axis].unique())
+    base_mass = spec.base["payload"]["mass"]
+    cells = []
+    for _, row in table.iterrows():
+        ratio = base_mass / mass * (row["payload_scale"] if "payload_scale" in row else 1.0)
+        if (PAYLOAD_RATIO[0] - 1e-6 <= ratio <= PAYLOAD_RATIO[1] + 1e-6
+                and FRICTION_SHARE[0] <= row["friction_share"] <= FRICTION_SHARE[1]):
+            cells.append((ys.index(row[y_axis]), xs.index(row["speed_scale"])))
+    return cells
 
 
 def ordering_figure(frame, spec, y_axis, y_label, y_ticks, marks, figures: Path, name):
@@ -121,8 +145,9 @@ def ordering_figure(frame, spec, y_axis, y_label, y_ticks, marks, figures: Path,
     figure = plots.ratio_maps(frame, "speed_scale", y_axis, pairs,
                               "reference speed scale (1 = the paper's)", y_label,
                               y_ticks=y_ticks, marks=marks,
-                              suptitle=f"{spec.name}: SCARA, T = 2.2 s (dashed: the paper's "
-                                       "conditions)")
+                              suptitle=f"{spec.name}: SCARA, T = 2.2 s (dashed cells: inside the "
+                                       "paper's conditions, payload 15-25 %, friction "
+                                       "10-15 % of the effort)")
     return plots.save(figure, figures / f"sweep_{name}.png")
 
 
@@ -136,27 +161,21 @@ def report(out: Path, figures: Path) -> dict:
         summary = ordering_summary(frame, spec, mass)
         document[name] = summary
         table = wide(frame, [a.name for a in spec.axes])
-        speeds = sorted(table["speed_scale"].unique())
-        nominal = speeds.index(1.0)
         if name == "ordering_speed_payload":
             scales = sorted(table["payload_scale"].unique())
             ticks = [f"{s * spec.base['payload']['mass'] / mass:.2f}" for s in scales]
-            rows = [i for i, s in enumerate(scales)
-                    if PAYLOAD_RATIO[0] <= s * spec.base["payload"]["mass"] / mass <= PAYLOAD_RATIO[1]]
             written.append(ordering_figure(frame, spec, "payload_scale",
                                            "payload mass / links' mass", ticks,
-                                           [((nominal, nominal), (rows[0], rows[-1]))],
+                                           inside_cells(frame, spec, "payload_scale", mass),
                                            figures, name))
         else:
             scales = sorted(table["friction_scale"].unique())
             at_nominal = table[table["speed_scale"] == 1.0].set_index("friction_scale")
             ticks = [f"{s:g} ({100 * at_nominal.loc[s, 'friction_share']:.0f} %)" for s in scales]
-            inside = [i for i, s in enumerate(scales)
-                      if FRICTION_SHARE[0] <= at_nominal.loc[s, "friction_share"] <= FRICTION_SHARE[1]]
-            marks = [((nominal, nominal), (inside[0], inside[-1]))] if inside else []
             written.append(ordering_figure(frame, spec, "friction_scale",
                                            "friction scale (share of effort at speed 1)", ticks,
-                                           marks, figures, name))
+                                           inside_cells(frame, spec, "friction_scale", mass),
+                                           figures, name))
     frames = {}
     for name in MONTE_CARLO:
         spec = SweepSpec.from_toml(STUDIES / f"{name}.toml")
@@ -195,7 +214,7 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
             "friction scale",
             x_ticks=[f"{b.left:.1f}-{b.right:.1f}" for b in grid.columns],
             y_ticks=[f"{b.left:.2f}-{b.right:.2f}" for b in grid.index])
-    figure.colorbar(image, ax=axes, shrink=0.9, label="ratio (< 1: adaptive wins)")
+    plots._colorbar(figure, image, axes, "ratio (< 1: adaptive wins)")
     return plots.save(figure, figures / "sweep_monte_carlo_ratio_map.png")
 
 

@@ -17,8 +17,8 @@ def ratio_table(frame: pd.DataFrame, x: str, y: str, numerator: str, denominator
     rows = frame if plant is None else frame[frame["plant"] == plant]
     values = rows.assign(E=rows["E_A"].where(rows["status"] == "ok"))
     axes = [c for c in (x, y)]
-    pivot = values.pivot_table(index=[c for c in values.columns if c in _point_columns(frame)],
-                               columns="controller", values="E", aggfunc="first", dropna=False)
+    point = [c for c in values.columns if c in _point_columns(frame)]
+    pivot = values.set_index(point + ["controller"])["E"].unstack("controller")
     ratio = (pivot[numerator] / pivot[denominator]).rename("ratio").reset_index()
     return ratio.groupby(axes[::-1])["ratio"].median().unstack(x)
 
@@ -31,7 +31,7 @@ def _point_columns(frame: pd.DataFrame) -> list[str]:
 
 
 def heatmap(ax, table: pd.DataFrame, title: str, x_label: str, y_label: str,
-            x_ticks=None, y_ticks=None, limit: float = 4.0):
+            x_ticks=None, y_ticks=None, limit: float = 30.0):
     """One ratio map on `ax`: log colour scale centred on 1 (blue: the numerator wins),
     each cell annotated; grey with 'div' where a run diverged."""
     from matplotlib.colors import LogNorm
@@ -44,7 +44,7 @@ def heatmap(ax, table: pd.DataFrame, title: str, x_label: str, y_label: str,
     for (i, j), value in np.ndenumerate(data):
         text = "div" if not np.isfinite(value) else f"{value:.2f}"
         ax.text(j, i, text, ha="center", va="center", fontsize=7,
-                color="black" if not np.isfinite(value) or 0.5 < value < 2 else "white")
+                color="black" if not np.isfinite(value) or 0.2 < value < 5 else "white")
     ax.set_xticks(range(data.shape[1]))
     ax.set_xticklabels(x_ticks if x_ticks is not None else [f"{v:.3g}" for v in table.columns],
                        rotation=45, fontsize=7)
@@ -68,7 +68,7 @@ def _cmap():
 def ratio_maps(frame: pd.DataFrame, x: str, y: str, pairs, x_label: str, y_label: str,
                x_ticks=None, y_ticks=None, suptitle: str = "", marks=None):
     """A row of heat maps, one per (numerator, denominator) pair. `marks`: optional
-    (x_index_range, y_index_range) boxes drawn on each map (e.g. the paper's conditions)."""
+    (row, column) cells outlined on each map (e.g. those inside the paper's conditions)."""
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.2),
@@ -78,14 +78,23 @@ def ratio_maps(frame: pd.DataFrame, x: str, y: str, pairs, x_label: str, y_label
         table = ratio_table(frame, x, y, numerator, denominator)
         image = heatmap(ax, table, f"E_A {LABELS[numerator]} / {LABELS[denominator]}",
                         x_label, y_label, x_ticks, y_ticks)
-        for box in marks or ():
-            (x0, x1), (y0, y1) = box
-            ax.add_patch(plt.Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0 + 1, y1 - y0 + 1,
-                                       fill=False, lw=1.6, ls="--", color="black"))
-    figure.colorbar(image, ax=axes, shrink=0.9, label="ratio (< 1: the first wins)")
+        for row, column in marks or ():
+            ax.add_patch(plt.Rectangle((column - 0.5, row - 0.5), 1, 1, fill=False, lw=1.4,
+                                       ls="--", color="black"))
+    _colorbar(figure, image, axes, "ratio (< 1: the first wins)")
     if suptitle:
         figure.suptitle(suptitle, fontsize=10)
     return figure
+
+
+def _colorbar(figure, image, axes, label):
+    from matplotlib.ticker import FixedLocator, FuncFormatter
+
+    bar = figure.colorbar(image, ax=axes, shrink=0.9, label=label)
+    bar.ax.yaxis.set_major_locator(FixedLocator([1 / 30, 0.1, 0.3, 1, 3, 10, 30]))
+    bar.ax.yaxis.set_minor_locator(FixedLocator([]))
+    bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}"))
+    return bar
 
 
 def distributions(frames: dict[str, pd.DataFrame], controllers, suptitle: str = ""):
@@ -100,10 +109,11 @@ def distributions(frames: dict[str, pd.DataFrame], controllers, suptitle: str = 
         for controller in controllers:
             rows = frame[frame["controller"] == controller]
             ok = rows.loc[rows["status"] == "ok", "E_A"].to_numpy()
-            diverged = (rows["status"] != "ok").mean() if len(rows) else np.nan
+            diverged = 100 * (rows["status"] == "diverged").mean() if len(rows) else np.nan
+            errors = 100 * (rows["status"] == "error").mean() if len(rows) else np.nan
             data.append(np.log10(ok) if len(ok) else np.array([np.nan]))
-            labels.append(f"{LABELS[controller]}\n{len(rows)} runs\n"
-                          f"{100 * diverged:.1f} % failed")
+            labels.append(f"{LABELS[controller]}\n{len(rows)} runs\n{diverged:.1f} % diverged"
+                          + (f"\n{errors:.1f} % error" if errors else ""))
         positions = np.arange(1, len(data) + 1)
         finite = [d[np.isfinite(d)] for d in data]
         plotted = [i for i, d in enumerate(finite) if d.size > 1]
