@@ -60,9 +60,7 @@ def heatmap(ax, table: pd.DataFrame, title: str, x_label: str, y_label: str,
 def _cmap():
     import matplotlib
 
-    cmap = matplotlib.colormaps["RdBu_r"].copy()
-    cmap.set_bad("0.75")
-    return cmap
+    return matplotlib.colormaps["RdBu_r"].with_extremes(bad="0.75")
 
 
 def ratio_maps(frame: pd.DataFrame, x: str, y: str, pairs, x_label: str, y_label: str,
