@@ -116,6 +116,13 @@ def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
             beats &= table[baseline].isna() | (table[controller] < table[baseline])
         out[f"share_{controller}_beats_both"] = float(beats.mean())
     out["share_all_diverge"] = float(table[list(BASELINES + ADAPTIVE)].isna().all(axis=1).mean())
+    out["share_model_based_beats_pid"] = float((table["model_based"] < table["pid"]).mean())
+    out["share_full_paper_ordering"] = float(((table["model_based"] < table["pid"])
+                                              & (table["adaptive"] < table["model_based"])).mean())
+    out["median_ratios"] = {  # over the draws where both finished
+        "model_based/pid": float((table["model_based"] / table["pid"]).median()),
+        "adaptive/pid": float((table["adaptive"] / table["pid"]).median()),
+        "adaptive/model_based": float((table["adaptive"] / table["model_based"]).median())}
     # The small-inertia corner (METHOD §9: a wrist without its payload's inertia).
     small = table["payload_inertia_scale"] < 0.15
     out["draws_inertia_scale_below_0.15"] = int(small.sum())
@@ -201,16 +208,16 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
                                 constrained_layout=True, squeeze=False)
     image = None
     for ax, (robot, frame) in zip(axes[0], frames.items()):
-        axes = [c for c in ("payload_mass_scale", "payload_inertia_scale", "friction_scale",
-                            "v_sw", "sensing_seed") if c in frame]
-        table = wide(frame, axes)
+        names = [c for c in ("payload_mass_scale", "payload_inertia_scale", "friction_scale",
+                             "v_sw", "sensing_seed") if c in frame]
+        table = wide(frame, names)
         table["mass_bin"] = pd.cut(table["payload_mass_scale"], np.linspace(0, 2, 6))
         table["friction_bin"] = pd.cut(table["friction_scale"], np.geomspace(0.5, 2, 6))
         table["ratio"] = table["adaptive"] / table["pid"]
         binned = table.groupby(["friction_bin", "mass_bin"], observed=False)["ratio"].median()
         grid = binned.unstack("mass_bin")
         image = plots.heatmap(
-            ax, grid, f"{robot}: median E_A adaptive / PID per bin", "payload mass scale",
+            ax, grid, f"{robot}: median E_A adaptive / PID per bin (finished runs)", "payload mass scale",
             "friction scale",
             x_ticks=[f"{b.left:.1f}-{b.right:.1f}" for b in grid.columns],
             y_ticks=[f"{b.left:.2f}-{b.right:.2f}" for b in grid.index])
