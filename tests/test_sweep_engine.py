@@ -249,5 +249,20 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
     assert figures["efficiency_incl_start"] == pytest.approx(
         figures["serial_s"] / (2 * figures["wall_s"]))
     assert 0 < figures["cluster_start_s"] < figures["wall_s"]
+    assert 0 < figures["busy_share"] <= 1  # the runs' time fits in the workers' time
     assert figures["serial_run_ms"] == pytest.approx(1e3 * figures["serial_s"] / 12)
     assert "12 adaptive runs" in bench.format_sweep(figures)
+
+
+def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):
+    import socket
+
+    with socket.socket() as probe:  # a loopback port that nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    path = tmp_path / "small.toml"
+    path.write_text(_toml(SMALL))
+    assert main(["sweep", str(path), "--scheduler", f"tcp://127.0.0.1:{port}",
+                 "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler" in error and error.count("\n") == 1

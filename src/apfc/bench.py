@@ -298,6 +298,10 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         "serial_run_ms": 1e3 * serial_s / len(every),
         "efficiency": serial_s / (n * report["compute_wall_s"]),
         "efficiency_incl_start": serial_s / (n * wall_s),
+        # The share of the workers' time spent inside runs (the rest: scheduling, transfer,
+        # imports, idle tail): independent of how fast a run is on a shared machine.
+        "busy_share": float(frame["wall_time_s"].sum()) / (n * report["compute_wall_s"]),
+        "worker_run_ms": 1e3 * float(frame["wall_time_s"].median()),
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
         "targets": {key: f"{op} {value:g}" for key, (op, value) in SWEEP_TARGETS.items()},
@@ -356,7 +360,9 @@ def format_sweep(figures: dict) -> str:
             f"{figures['cluster_start_s']:.2f} s cluster start (target <= 15 s); serial "
             f"{figures['serial_run_ms']:.1f} ms/run; parallel efficiency "
             f"{figures['efficiency']:.2f} (target >= 0.85), {figures['efficiency_incl_start']:.2f} "
-            f"counting the cluster start; load average {figures['load_average'][0]:.1f}")
+            f"counting the cluster start; workers busy {100 * figures['busy_share']:.0f} % "
+            f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker); load average "
+            f"{figures['load_average'][0]:.1f}")
 
 
 def write_json(document: dict, path) -> Path:

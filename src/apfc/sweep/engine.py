@@ -121,7 +121,12 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
                 cluster = stack.enter_context(local_cluster(workers))
                 client = stack.enter_context(Client(cluster))
             elif isinstance(client, str):
-                client = stack.enter_context(Client(client, timeout="20s"))
+                address = client
+                try:
+                    client = stack.enter_context(Client(address, timeout="10s"))
+                except (OSError, TimeoutError) as error:
+                    raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
+                                     f"{' '.join(str(error).split())}") from None
             n_workers = max(1, len(client.scheduler_info().get("workers", {})))
             size = batch_size or spec.batch_size or default_batch_size(len(todo), n_workers)
             cluster_ready = time.perf_counter()
