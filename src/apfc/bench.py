@@ -323,8 +323,10 @@ def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
     }
     document["sweep"] = bench_sweep(sweep_runs) if sweep_runs else None
     if document["sweep"]:
-        document["met"]["sweep"] = {key: _meets(document["sweep"][key], *target)
-                                    for key, target in SWEEP_TARGETS.items()}
+        # The targets are for SWEEP_RUNS runs; a shorter sweep is not judged.
+        judged = document["sweep"]["runs"] >= SWEEP_RUNS
+        document["met"]["sweep"] = {key: _meets(document["sweep"][key], *target) if judged
+                                    else None for key, target in SWEEP_TARGETS.items()}
     return document
 
 
