@@ -13,7 +13,7 @@ from apfc.cli import main
 def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--robot", "all", "--repeats", "1", "--iterations", "20",
-                 "--json", str(out)]) == 0
+                 "--sweep-runs", "20", "--json", str(out)]) == 0
     document = json.loads(out.read_text())
     assert set(document["robots"]) == {"scara", "panda"}
     for name, figures in document["robots"].items():
