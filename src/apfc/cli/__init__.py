@@ -28,6 +28,7 @@ COMMANDS = (
     "results",
     "init",
     "check_gains",
+    "sweep",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that

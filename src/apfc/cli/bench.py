@@ -20,17 +20,21 @@ def add_arguments(parser) -> None:
                         help="timed repeats per number; the median is reported")
     parser.add_argument("--iterations", type=int, default=10000,
                         help="calls per repeat of the per-call loops")
+    parser.add_argument("--sweep-runs", type=int, default=bench.SWEEP_RUNS,
+                        help="runs of the sweep section (apfc sweep on a LocalCluster); "
+                             "0 skips it")
 
 
 def run(args) -> int:
     from apfc import bench
 
-    if args.repeats < 1 or args.iterations < 1:
-        raise ValueError("--repeats and --iterations must be >= 1")
+    if args.repeats < 1 or args.iterations < 1 or args.sweep_runs < 0:
+        raise ValueError("--repeats and --iterations must be >= 1, --sweep-runs >= 0")
     if args.json:
         check_writable_file(args.json, "--json")
     names = bench.ROBOTS if args.robot == "all" else (args.robot,)
-    document = bench.run(names, repeats=args.repeats, iterations=args.iterations)
+    document = bench.run(names, repeats=args.repeats, iterations=args.iterations,
+                         sweep_runs=args.sweep_runs)
     print(bench.format_table(document))
     if args.json:
         print(f"wrote {bench.write_json(document, args.json)}")
