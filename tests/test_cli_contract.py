@@ -46,7 +46,9 @@ def test_every_option_has_help_and_shows_its_default():
             if isinstance(action, argparse._HelpAction):
                 continue
             assert action.help, f"{name} {action.dest}: no help text"
-            if action.option_strings and action.default not in (None, argparse.SUPPRESS):
+            # A flag (store_true) has no default to show: its default is its absence.
+            if action.option_strings and action.default not in (None, argparse.SUPPRESS) \
+                    and not isinstance(action.default, bool):
                 shown = " ".join(map(str, action.default)) if isinstance(
                     action.default, (list, tuple)) else str(action.default)
                 default = f"(default: {action.default})"
