@@ -202,3 +202,150 @@ def adaptive_step(robot, gains: AdaptiveGains, est: Estimates, q, v, q_d, v_d, a
                  rates=(dm, dI, dFS, dFD))
     return AdaptiveStep(tau=tau, S=S, estimates_next=nxt, scale=scale, raw_next=raw,
                         parts=parts)
+
+
+# ---------------------------------------------------------------- modifications, docs/method.md §9
+
+@dataclass(frozen=True)
+class Modifications:
+    """The options of the modified law, with the library's defaults (the paper's law)."""
+    regressor: str = "measured"
+    desired_feedback: float = 0.0
+    dead_zone: np.ndarray | None = None          # nv
+    m_bounds: tuple = (-np.inf, np.inf)
+    I_bounds: tuple = (-np.inf, np.inf)
+    theta_FS_bounds: tuple = (-np.inf, np.inf)   # each side a number or nv x 8
+    theta_FD_bounds: tuple = (-np.inf, np.inf)   # each side a number or nv x 2
+    leakage: str = "none"
+    sigma: tuple = (0.0, 0.0, 0.0, 0.0)          # m, I, FS, FD
+    m_nominal: float = 0.0
+    I_nominal: float = 0.0
+    composite: bool = False
+    composite_time_constant: float = 0.05
+    composite_weight: np.ndarray | None = None   # nv
+
+    def factory_kwargs(self):
+        kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
+                  dead_zone=self.dead_zone, leakage=self.leakage, sigma_m=self.sigma[0],
+                  sigma_I=self.sigma[1], sigma_FS=self.sigma[2], sigma_FD=self.sigma[3],
+                  m_nominal=self.m_nominal, I_nominal=self.I_nominal,
+                  composite=self.composite,
+                  composite_time_constant=self.composite_time_constant,
+                  composite_weight=self.composite_weight)
+        for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
+            bounds = getattr(self, name)
+            if not (np.all(np.asarray(bounds[0]) == -np.inf)
+                    and np.all(np.asarray(bounds[1]) == np.inf)):
+                kw[name] = bounds
+        return kw
+
+
+class ModifiedAdaptiveReference:
+    """The adaptive law with the modifications of docs/method.md §9, stateful (the
+    composite filter), written from the method's formulas:
+
+    - desired: Y_m, Y_I from the split (4) at (q_d, v_d) with qr' = v_d, qr'' = a_d; xi_FS
+      at v_d; Y_R at the measured state; feedback -k_e |e|^2 S added to tau;
+    - dead zone S_delta = S - delta sat(S/delta) ("robust": delta = Phi);
+    - composite: F = first-order filter y_{k+1} = y_k + (1 - exp(-dt/T_f)) (u_k - y_k);
+      w_x = (H_x v - F[H_x v]) / T_f + F[D_x - C_x^T v]; y = F[tau_{k-1} - tau^_FS,k-1] - w_R;
+      eps = w_m m^ + w_I I^ - y; m' gets -gamma_m w_m^T R eps, I' likewise;
+    - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
+      for the e-modification;
+    - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
+    """
+
+    def __init__(self, robot, gains: AdaptiveGains, mods: Modifications, est: Estimates):
+        self.robot, self.g, self.mods, self.est = robot, gains, mods, est
+        n = robot.nv
+        self.F_momentum = np.zeros((3, n))
+        self.F_bias = np.zeros((3, n))
+        self.F_input = np.zeros(n)
+        self.last_input = np.zeros(n)
+
+    def box(self):
+        n, mods = self.robot.nv, self.mods
+
+        def side(value, width):
+            value = np.asarray(value, float)
+            return np.broadcast_to(value[:, None] if value.ndim == 1 else value, (n, width))
+
+        lo = Estimates(mods.m_bounds[0], mods.I_bounds[0], side(mods.theta_FS_bounds[0], 8),
+                       side(mods.theta_FD_bounds[0], 2))
+        hi = Estimates(mods.m_bounds[1], mods.I_bounds[1], side(mods.theta_FS_bounds[1], 8),
+                       side(mods.theta_FD_bounds[1], 2))
+        if self.g.adaptation == "robust":
+            lo = Estimates(max(lo.m, 0.0), max(lo.I, 0.0), lo.theta_FS,
+                           np.maximum(lo.theta_FD, 0.0))
+        return lo, hi
+
+    def step(self, q, v, q_d, v_d, a_d):
+        g, mods, est, robot = self.g, self.mods, self.est, self.robot
+        tr = tracking(g.Lambda, q, v, q_d, v_d, a_d)
+        terms = robot.terms(q, v)
+        Y_R, Y_m, Y_I = regressors(terms, tr.vr, tr.ar)
+        desired = mods.regressor == "desired"
+        if desired:
+            _, Y_m, Y_I = regressors(robot.terms(q_d, v_d), np.asarray(v_d, float),
+                                     np.asarray(a_d, float))
+        speed = np.asarray(v_d if desired or g.friction_velocity == "desired" else v, float)
+        n = speed.size
+        XFS = np.array([xi_FS(speed[i], g.v_sw[i, 0], g.v_sw[i, 1]) for i in range(n)])
+        XFD = np.array([xi_FD(speed[i]) for i in range(n)])
+        S = tr.S
+        if g.adaptation == "robust":
+            delta = np.asarray(g.Phi, float)
+        elif mods.dead_zone is not None:
+            delta = np.asarray(mods.dead_zone, float)
+        else:
+            delta = np.zeros(n)
+        Sa = np.where(np.abs(S) <= delta, 0.0, S - delta * np.sign(S))
+
+        dm = -g.gamma_m * (Sa @ Y_m)
+        dI = -g.gamma_I * (Sa @ Y_I)
+        dFS = -g.Gamma_FS * XFS * Sa[:, None]
+        dFD = g.Gamma_FD * XFD * np.abs(Sa)[:, None]
+        W = eps = None
+        if mods.composite:
+            beta = 1.0 - np.exp(-g.dt / mods.composite_time_constant)
+            momentum = np.array([terms.H_R @ v, terms.H_m @ v, terms.H_I @ v])
+            bias = np.array([terms.D_R - terms.C_R.T @ v, terms.D_m - terms.C_m.T @ v,
+                             -terms.C_I.T @ v])
+            self.F_momentum += beta * (momentum - self.F_momentum)
+            self.F_bias += beta * (bias - self.F_bias)
+            self.F_input += beta * (self.last_input - self.F_input)
+            w = (momentum - self.F_momentum) / mods.composite_time_constant + self.F_bias
+            y = self.F_input - w[0]
+            W = w[1:].T
+            eps = W @ np.array([est.m, est.I]) - y
+            R = (np.ones(n) if mods.composite_weight is None
+                 else np.asarray(mods.composite_weight, float))
+            dm += -g.gamma_m * (W[:, 0] @ (R * eps))
+            dI += -g.gamma_I * (W[:, 1] @ (R * eps))
+        if mods.leakage != "none":
+            sm, sI, sFS, sFD = mods.sigma
+            payload_scale = 1.0 if mods.leakage == "sigma" else np.linalg.norm(Sa)
+            joint_scale = np.ones(n) if mods.leakage == "sigma" else np.abs(Sa)
+            dm += -g.gamma_m * sm * payload_scale * (est.m - mods.m_nominal)
+            dI += -g.gamma_I * sI * payload_scale * (est.I - mods.I_nominal)
+            dFS = dFS - sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS
+            dFD = dFD - sFD * joint_scale[:, None] * g.Gamma_FD * est.theta_FD
+        dt = g.dt
+        raw = Estimates(est.m + dt * dm, est.I + dt * dI, est.theta_FS + dt * dFS,
+                        est.theta_FD + dt * dFD)
+        lo, hi = self.box()
+        nxt = Estimates(min(max(raw.m, lo.m), hi.m), min(max(raw.I, lo.I), hi.I),
+                        np.clip(raw.theta_FS, lo.theta_FS, hi.theta_FS),
+                        np.clip(raw.theta_FD, lo.theta_FD, hi.theta_FD))
+        tau_FS = np.einsum("ij,ij->i", nxt.theta_FS, XFS)
+        tau_FD = np.einsum("ij,ij->i", nxt.theta_FD, XFD)
+        sliding = (tau_FD + g.D_FM) * sat(S / g.Phi)
+        tau = Y_R + nxt.m * Y_m + nxt.I * Y_I + tau_FS - g.K_S * S - sliding
+        if desired:
+            tau = tau - mods.desired_feedback * (tr.e @ tr.e) * S
+        self.last_input = tau - tau_FS
+        self.est = nxt
+        scale = max(np.max(np.abs(x)) for x in (Y_R, nxt.m * Y_m, nxt.I * Y_I, tau_FS,
+                                                 g.K_S * S, sliding))
+        return AdaptiveStep(tau=tau, S=S, estimates_next=nxt, scale=scale, raw_next=raw,
+                            parts=dict(W=W, eps=eps, Sa=Sa))

@@ -13,6 +13,7 @@
 #include "apfc/control/adaptive_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
 #include "apfc/control/pid_controller.hpp"
+#include "apfc/control/sensed_controller.hpp"
 #include "py_estimates.hpp"
 #include "py_robot.hpp"
 
@@ -45,6 +46,13 @@ void bindControl(nb::module_& m) {
   nb::enum_<FrictionVelocity>(m, "FrictionVelocity")
       .value("measured", FrictionVelocity::kMeasured)
       .value("desired", FrictionVelocity::kDesired);
+  nb::enum_<Regressor>(m, "Regressor")
+      .value("measured", Regressor::kMeasured)
+      .value("desired", Regressor::kDesired);
+  nb::enum_<Leakage>(m, "Leakage")
+      .value("none", Leakage::kNone)
+      .value("sigma", Leakage::kSigma)
+      .value("e", Leakage::kE);
 
   nb::class_<Controller>(m, "Controller")
       .def_prop_ro("nv", &Controller::nv)
@@ -104,7 +112,30 @@ void bindControl(nb::module_& m) {
       .def_rw("v_sw_negative", &AdaptiveGains::v_sw_negative)
       .def_rw("adaptation", &AdaptiveGains::adaptation)
       .def_rw("friction_velocity", &AdaptiveGains::friction_velocity)
-      .def_rw("include_C_I", &AdaptiveGains::include_C_I);
+      .def_rw("include_C_I", &AdaptiveGains::include_C_I)
+      .def_rw("regressor", &AdaptiveGains::regressor)
+      .def_rw("desired_feedback", &AdaptiveGains::desired_feedback)
+      .def_rw("dead_zone", &AdaptiveGains::dead_zone)
+      .def_rw("m_min", &AdaptiveGains::m_min)
+      .def_rw("m_max", &AdaptiveGains::m_max)
+      .def_rw("I_min", &AdaptiveGains::I_min)
+      .def_rw("I_max", &AdaptiveGains::I_max)
+      .def_rw("theta_FS_min", &AdaptiveGains::theta_FS_min)
+      .def_rw("theta_FS_max", &AdaptiveGains::theta_FS_max)
+      .def_rw("theta_FD_min", &AdaptiveGains::theta_FD_min)
+      .def_rw("theta_FD_max", &AdaptiveGains::theta_FD_max)
+      .def_rw("leakage", &AdaptiveGains::leakage)
+      .def_rw("sigma_m", &AdaptiveGains::sigma_m)
+      .def_rw("sigma_I", &AdaptiveGains::sigma_I)
+      .def_rw("sigma_FS", &AdaptiveGains::sigma_FS)
+      .def_rw("sigma_FD", &AdaptiveGains::sigma_FD)
+      .def_rw("m_nominal", &AdaptiveGains::m_nominal)
+      .def_rw("I_nominal", &AdaptiveGains::I_nominal)
+      .def_rw("theta_FS_nominal", &AdaptiveGains::theta_FS_nominal)
+      .def_rw("theta_FD_nominal", &AdaptiveGains::theta_FD_nominal)
+      .def_rw("composite", &AdaptiveGains::composite)
+      .def_rw("composite_time_constant", &AdaptiveGains::composite_time_constant)
+      .def_rw("composite_weight", &AdaptiveGains::composite_weight);
   nb::class_<AdaptiveController, Controller>(m, "AdaptiveController")
       .def(
           "__init__",
@@ -123,5 +154,18 @@ void bindControl(nb::module_& m) {
              const ThetaFD& theta_FD) {
             return c.parameterLyapunov(makeEstimates(m, I, theta_FS, theta_FD));
           },
-          nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"));
+          nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"))
+      .def_prop_ro("composite_regressor",
+                   [](const AdaptiveController& c) { return c.compositeRegressor(); },
+                   "W = (w_m, w_I) of the composite law's last step (nv x 2)")
+      .def_prop_ro("prediction_error",
+                   [](const AdaptiveController& c) { return c.predictionError(); },
+                   "eps = W (m^, I^) - y of the composite law's last step");
+
+  nb::class_<SensedController, Controller>(m, "SensedController",
+                                           "emulated sensing and torque limits around a "
+                                           "controller (apfc/control/sensed_controller.hpp)")
+      .def(nb::init<Controller&, const Vector&, double, const Vector&, double>(),
+           nb::arg("inner"), nb::arg("resolution"), nb::arg("filter_cutoff"),
+           nb::arg("tau_max"), nb::arg("dt"), nb::keep_alive<1, 2>());
 }

@@ -147,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     ben.add_argument("--iterations", type=int, default=10000,
                      help="calls per repeat of the per-call loops (default 10000)")
     ben.set_defaults(run=_bench)
+
+    from apfc import soak
+
+    soak.configure(sub := commands.add_parser("soak", help=soak.run.__doc__))
+    sub.set_defaults(run=soak.run)
     return parser
 
 

@@ -17,6 +17,8 @@ FRICTION_VELOCITIES = {
     "measured": _core.FrictionVelocity.measured,
     "desired": _core.FrictionVelocity.desired,
 }
+REGRESSORS = {"measured": _core.Regressor.measured, "desired": _core.Regressor.desired}
+LEAKAGES = {"none": _core.Leakage.none, "sigma": _core.Leakage.sigma, "e": _core.Leakage.e}
 
 
 def per_joint(value, n: int, name: str) -> np.ndarray:
@@ -82,6 +84,26 @@ def adaptive(
     friction_velocity: str = "measured",
     dt: float = 1e-3,
     include_C_I: bool = True,
+    *,
+    regressor: str = "measured",
+    desired_feedback: float = 0.0,
+    dead_zone=None,
+    m_bounds=None,
+    I_bounds=None,
+    theta_FS_bounds=None,
+    theta_FD_bounds=None,
+    leakage: str = "none",
+    sigma_m: float = 0.0,
+    sigma_I: float = 0.0,
+    sigma_FS: float = 0.0,
+    sigma_FD: float = 0.0,
+    m_nominal: float = 0.0,
+    I_nominal: float = 0.0,
+    theta_FS_nominal=None,
+    theta_FD_nominal=None,
+    composite: bool = False,
+    composite_time_constant: float = 0.05,
+    composite_weight=None,
 ) -> _core.AdaptiveController:
     """The adaptive payload and friction compensation of METHOD §5-§6.
 
@@ -112,4 +134,86 @@ def adaptive(
     gains.adaptation = ADAPTATIONS[adaptation]
     gains.friction_velocity = FRICTION_VELOCITIES[friction_velocity]
     gains.include_C_I = bool(include_C_I)
-    return _core.AdaptiveController(robot.core, gains, float(dt))
+    set_modifications(gains, n, regressor=regressor, desired_feedback=desired_feedback,
+                      dead_zone=dead_zone, m_bounds=m_bounds, I_bounds=I_bounds,
+                      theta_FS_bounds=theta_FS_bounds, theta_FD_bounds=theta_FD_bounds,
+                      leakage=leakage, sigma_m=sigma_m, sigma_I=sigma_I, sigma_FS=sigma_FS,
+                      sigma_FD=sigma_FD, m_nominal=m_nominal, I_nominal=I_nominal,
+                      theta_FS_nominal=theta_FS_nominal, theta_FD_nominal=theta_FD_nominal,
+                      composite=composite, composite_time_constant=composite_time_constant,
+                      composite_weight=composite_weight)
+    try:
+        return _core.AdaptiveController(robot.core, gains, float(dt))
+    except ValueError as error:  # the core names the field; say where it lives
+        raise ValueError(f"controllers.adaptive: {error}") from None
+
+
+def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, m_bounds,
+                      I_bounds, theta_FS_bounds, theta_FD_bounds, leakage, sigma_m, sigma_I,
+                      sigma_FS, sigma_FD, m_nominal, I_nominal, theta_FS_nominal,
+                      theta_FD_nominal, composite, composite_time_constant, composite_weight):
+    """The adaptation modifications of docs/method.md §9 onto `gains` (converted only; the
+    numeric rules, such as min <= max or sigma >= 0, are checked by the C++ core).
+
+    Bounds are [min, max]; for theta_FS and theta_FD each side is a number, one number
+    per joint, or an (nv, 8) / (nv, 2) array. None leaves a group unbounded."""
+    if regressor not in REGRESSORS:
+        raise ValueError(f"regressor must be one of {sorted(REGRESSORS)}, got {regressor!r}")
+    if leakage not in LEAKAGES:
+        raise ValueError(f"leakage must be one of {sorted(LEAKAGES)}, got {leakage!r}")
+    gains.regressor = REGRESSORS[regressor]
+    gains.desired_feedback = float(desired_feedback)
+    if dead_zone is not None:
+        gains.dead_zone = per_joint(dead_zone, n, "dead_zone")
+    for name, bounds in (("m", m_bounds), ("I", I_bounds)):
+        if bounds is not None:
+            low, high = _pair(bounds, f"{name}_bounds")
+            setattr(gains, f"{name}_min", float(low))
+            setattr(gains, f"{name}_max", float(high))
+    for name, bounds, width in (("theta_FS", theta_FS_bounds, 8), ("theta_FD", theta_FD_bounds, 2)):
+        if bounds is not None:
+            low, high = _pair(bounds, f"{name}_bounds")
+            setattr(gains, f"{name}_min", per_joint_rows(low, n, width, f"{name}_bounds (min)"))
+            setattr(gains, f"{name}_max", per_joint_rows(high, n, width, f"{name}_bounds (max)"))
+    gains.leakage = LEAKAGES[leakage]
+    for name, value in (("sigma_m", sigma_m), ("sigma_I", sigma_I), ("sigma_FS", sigma_FS),
+                        ("sigma_FD", sigma_FD), ("m_nominal", m_nominal),
+                        ("I_nominal", I_nominal),
+                        ("composite_time_constant", composite_time_constant)):
+        setattr(gains, name, float(value))
+    if theta_FS_nominal is not None:
+        gains.theta_FS_nominal = per_joint_rows(theta_FS_nominal, n, 8, "theta_FS_nominal")
+    if theta_FD_nominal is not None:
+        gains.theta_FD_nominal = per_joint_rows(theta_FD_nominal, n, 2, "theta_FD_nominal")
+    gains.composite = bool(composite)
+    if composite_weight is not None:
+        gains.composite_weight = per_joint(composite_weight, n, "composite_weight")
+
+
+def _pair(bounds, name: str):
+    if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
+        raise ValueError(f"{name} must be [min, max]")
+    return bounds[0], bounds[1]
+
+
+def dead_zone_width(resolution, Lambda, dt: float, filter_cutoff: float,
+                    noise_std=0.0, k: float = 3.0) -> np.ndarray:
+    """The dead-zone rule of docs/method.md §9: delta_i = k std(n_S,i), the standard
+    deviation of the noise that the sensing puts on S_i = e_i' + Lambda_i e_i.
+
+    The position noise n_q has variance res^2/12 (uniform quantization) + noise_std^2, white
+    at the control rate. The velocity estimate is the backward difference (n_q,k -
+    n_q,k-1)/dt through the filter v += alpha (v_raw - v), alpha = 1 - exp(-2 pi f_c dt).
+    So n_S = h * n_q with h the impulse response of Lambda + (1 - z^-1)/dt filtered; its
+    variance is var(n_q) sum h_j^2, summed here until the filter has decayed. k = 3 keeps
+    the noise inside the zone 99.7 % of the time for Gaussian noise."""
+    resolution, Lambda = np.asarray(resolution, float), np.asarray(Lambda, float)
+    variance = resolution ** 2 / 12.0 + np.asarray(noise_std, float) ** 2
+    alpha = -np.expm1(-2.0 * np.pi * filter_cutoff * dt) if filter_cutoff > 0 else 1.0
+    length = int(np.ceil(50.0 / alpha)) + 2
+    # Impulse response of the velocity path: the difference (1, -1)/dt through the filter.
+    filtered = alpha * (1.0 - alpha) ** np.arange(length)
+    velocity = (filtered - np.concatenate([[0.0], filtered[:-1]])) / dt
+    gain = np.array([np.sum(np.concatenate([[velocity[0] + lam], velocity[1:]]) ** 2)
+                     for lam in np.atleast_1d(Lambda)])
+    return k * np.sqrt(variance * gain)

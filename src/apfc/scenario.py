@@ -122,6 +122,39 @@ class AdaptiveSpec(_Strict):
     v_sw: Union[PositiveFloat, list[PositiveFloat], list[list[PositiveFloat]]]
     friction_velocity: Literal["measured", "desired"] = "measured"
     include_C_I: bool = True  # false: the paper's model without the C_I term (ablation)
+    # Modifications beyond the paper (docs/method.md §9). The defaults are the paper's law.
+    # The C++ core checks the numbers (min <= max, sigma >= 0, time constant > 0).
+    regressor: Literal["measured", "desired"] = "measured"  # desired: Sadegh & Horowitz
+    desired_feedback: FiniteFloat = 0.0  # k_e of -k_e |e|^2 S (regressor = "desired")
+    dead_zone: Union[FiniteFloat, list[FiniteFloat], None] = None  # delta on S, per joint
+    # Projection boxes [min, max]; theta_FS / theta_FD sides may be per joint or nv x 8 / 2.
+    m_bounds: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)] | None = None
+    I_bounds: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)] | None = None
+    theta_FS_bounds: Annotated[list[Union[FiniteFloat, list[FiniteFloat], list[list[FiniteFloat]]]],
+                               Field(min_length=2, max_length=2)] | None = None
+    theta_FD_bounds: Annotated[list[Union[FiniteFloat, list[FiniteFloat], list[list[FiniteFloat]]]],
+                               Field(min_length=2, max_length=2)] | None = None
+    leakage: Literal["none", "sigma", "e"] = "none"  # sigma- or e-modification
+    sigma_m: FiniteFloat = 0.0
+    sigma_I: FiniteFloat = 0.0
+    sigma_FS: FiniteFloat = 0.0
+    sigma_FD: FiniteFloat = 0.0
+    m_nominal: FiniteFloat = 0.0  # the leakage's target; friction targets are 0
+    I_nominal: FiniteFloat = 0.0
+    composite: bool = False  # Slotine & Li composite adaptation of m^ and I^
+    composite_time_constant: FiniteFloat = 0.05  # T_f of the filter 1/(T_f s + 1) [s]
+    composite_weight: Union[FiniteFloat, list[FiniteFloat]] = 1.0  # R, per joint
+
+    def modifications(self) -> dict:
+        """The keyword arguments of apfc.controllers.adaptive for the modifications."""
+        return {name: getattr(self, name) for name in ADAPTIVE_MODIFICATIONS}
+
+
+ADAPTIVE_MODIFICATIONS = (
+    "regressor", "desired_feedback", "dead_zone", "m_bounds", "I_bounds",
+    "theta_FS_bounds", "theta_FD_bounds", "leakage", "sigma_m", "sigma_I",
+    "sigma_FS", "sigma_FD", "m_nominal", "I_nominal", "composite",
+    "composite_time_constant", "composite_weight")
 
 
 class ControllersSpec(_Strict):

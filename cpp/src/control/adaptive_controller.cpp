@@ -23,6 +23,31 @@ void checkGainMatrix(const Matrix& x, Eigen::Index rows, Eigen::Index cols, cons
   }
 }
 
+// A box side: an empty matrix is the constant `fill`, else it must be rows x cols.
+template <class Block>
+void setBox(Block& out, const Matrix& given, double fill, const char* what) {
+  if (given.size() == 0) {
+    out.setConstant(fill);
+    return;
+  }
+  if (given.rows() != out.rows() || given.cols() != out.cols()) {
+    std::ostringstream msg;
+    msg << what << " is " << given.rows() << "x" << given.cols() << ", expected " << out.rows()
+        << "x" << out.cols() << " (one row per joint)";
+    throw std::invalid_argument(msg.str());
+  }
+  if (given.array().isNaN().any()) throw std::invalid_argument(std::string(what) + " has a NaN");
+  out = given;
+}
+
+void checkBounds(double lo, double hi, const char* what) {
+  if (std::isnan(lo) || std::isnan(hi) || lo > hi) {
+    std::ostringstream msg;
+    msg << what << ": min (" << lo << ") must be <= max (" << hi << ")";
+    throw std::invalid_argument(msg.str());
+  }
+}
+
 }  // namespace
 
 AdaptiveEstimates::AdaptiveEstimates(int nv)
@@ -54,7 +79,22 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       error_(robot_->nv()),
       adaptation_S_(Vector::Zero(robot_->nv())),
       friction_speed_(Vector::Zero(robot_->nv())),
-      xi_FS_(decltype(xi_FS_)::Zero(robot_->nv(), 8)) {
+      xi_FS_(decltype(xi_FS_)::Zero(robot_->nv(), 8)),
+      desired_regressors_(robot_->nv()),
+      lower_(robot_->nv()),
+      upper_(robot_->nv()),
+      nominal_(robot_->nv()),
+      terms_(robot_->nv()),
+      terms_workspace_(*robot_),
+      filtered_momentum_(Matrix::Zero(robot_->nv(), 3)),
+      filtered_bias_(Matrix::Zero(robot_->nv(), 3)),
+      W_(Matrix::Zero(robot_->nv(), 2)),
+      filtered_input_(Vector::Zero(robot_->nv())),
+      last_input_(Vector::Zero(robot_->nv())),
+      eps_(Vector::Zero(robot_->nv())),
+      momentum_(Matrix::Zero(robot_->nv(), 3)),
+      bias_(Matrix::Zero(robot_->nv(), 3)),
+      weight_(Vector::Ones(robot_->nv())) {
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);
@@ -70,6 +110,106 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   if (initial.theta_FS.rows() != n || initial.theta_FD.rows() != n) {
     throw std::invalid_argument("initial estimates must have one row per joint");
   }
+
+  // The modifications (docs/method.md §9).
+  checkGain(gains.desired_feedback, "desired_feedback", false);
+  if (gains.dead_zone.size() != 0) checkGain(gains.dead_zone, n, "dead_zone", false);
+  checkBounds(gains.m_min, gains.m_max, "m_bounds");
+  checkBounds(gains.I_min, gains.I_max, "I_bounds");
+  setBox(lower_.theta_FS, gains.theta_FS_min, -AdaptiveGains::kInf, "theta_FS_bounds (min)");
+  setBox(upper_.theta_FS, gains.theta_FS_max, AdaptiveGains::kInf, "theta_FS_bounds (max)");
+  setBox(lower_.theta_FD, gains.theta_FD_min, -AdaptiveGains::kInf, "theta_FD_bounds (min)");
+  setBox(upper_.theta_FD, gains.theta_FD_max, AdaptiveGains::kInf, "theta_FD_bounds (max)");
+  if ((lower_.theta_FS.array() > upper_.theta_FS.array()).any()) {
+    throw std::invalid_argument("theta_FS_bounds: min must be <= max for every entry");
+  }
+  if ((lower_.theta_FD.array() > upper_.theta_FD.array()).any()) {
+    throw std::invalid_argument("theta_FD_bounds: min must be <= max for every entry");
+  }
+  has_box_ = gains.adaptation == Adaptation::kRobust || std::isfinite(gains.m_min) ||
+             std::isfinite(gains.m_max) || std::isfinite(gains.I_min) ||
+             std::isfinite(gains.I_max) || lower_.theta_FS.array().isFinite().any() ||
+             upper_.theta_FS.array().isFinite().any() ||
+             lower_.theta_FD.array().isFinite().any() || upper_.theta_FD.array().isFinite().any();
+  lower_.m = gains.m_min;
+  upper_.m = gains.m_max;
+  lower_.I = gains.I_min;
+  upper_.I = gains.I_max;
+  if (gains.adaptation == Adaptation::kRobust) {
+    // "robust" keeps its projection onto m^, I^, theta^_FD >= 0 (METHOD §6 remedy).
+    lower_.m = std::max(lower_.m, 0.0);
+    lower_.I = std::max(lower_.I, 0.0);
+    lower_.theta_FD = lower_.theta_FD.cwiseMax(0.0);
+    if (lower_.m > upper_.m || lower_.I > upper_.I ||
+        (lower_.theta_FD.array() > upper_.theta_FD.array()).any()) {
+      throw std::invalid_argument("bounds: \"robust\" needs max >= 0 for m, I and theta_FD");
+    }
+  }
+  checkGain(gains.sigma_m, "sigma_m", false);
+  checkGain(gains.sigma_I, "sigma_I", false);
+  checkGain(gains.sigma_FS, "sigma_FS", false);
+  checkGain(gains.sigma_FD, "sigma_FD", false);
+  if (!std::isfinite(gains.m_nominal) || !std::isfinite(gains.I_nominal)) {
+    throw std::invalid_argument("m_nominal and I_nominal must be finite");
+  }
+  nominal_.m = gains.m_nominal;
+  nominal_.I = gains.I_nominal;
+  setBox(nominal_.theta_FS, gains.theta_FS_nominal, 0.0, "theta_FS_nominal");
+  setBox(nominal_.theta_FD, gains.theta_FD_nominal, 0.0, "theta_FD_nominal");
+  if (!nominal_.theta_FS.allFinite() || !nominal_.theta_FD.allFinite()) {
+    throw std::invalid_argument("theta_FS_nominal and theta_FD_nominal must be finite");
+  }
+  if (gains.composite) {
+    if (!(gains.composite_time_constant > 0.0) || !std::isfinite(gains.composite_time_constant)) {
+      std::ostringstream msg;
+      msg << "composite_time_constant must be positive and finite, got "
+          << gains.composite_time_constant;
+      throw std::invalid_argument(msg.str());
+    }
+    if (gains.composite_weight.size() != 0) {
+      checkGain(gains.composite_weight, n, "composite_weight", false);
+      weight_ = gains.composite_weight;
+    }
+    // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
+    filter_rate_ = 1.0 / gains.composite_time_constant;
+    filter_gain_ = -std::expm1(-dt / gains.composite_time_constant);
+  }
+}
+
+void AdaptiveController::resetState() {
+  estimates_ = initial_;
+  filtered_momentum_.setZero();
+  filtered_bias_.setZero();
+  filtered_input_.setZero();
+  last_input_.setZero();
+  W_.setZero();
+  eps_.setZero();
+}
+
+void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& v) {
+  // Slotine & Li (1989), docs/method.md §9: with p_x = H_x q' and H' = C + C^T, the
+  // dynamics (1) read d/dt(H q') - C^T q' + D = tau - tau_F, linear in (m, I) by (4).
+  // Through the filter F = 1/(T_f s + 1), F[d/dt p] = (p - F[p]) / T_f needs no q'':
+  //   w_x = (p_x - F[p_x]) / T_f + F[-C_x^T q' + D_x],   x in {R, m, I}
+  //   y = F[tau - tau^_FS] - w_R = m w_m + I w_I (+ the friction-model error)
+  // tau is the previous step's torque (it acted up to now); tau^_FS its friction part.
+  computePayloadTerms(*robot_, terms_workspace_, q, v, terms_);
+  momentum_.col(0).noalias() = terms_.H_R * v;
+  momentum_.col(1).noalias() = terms_.H_m * v;
+  momentum_.col(2).noalias() = terms_.H_I * v;
+  bias_.col(0).noalias() = terms_.C_R.transpose() * v;
+  bias_.col(1).noalias() = terms_.C_m.transpose() * v;
+  bias_.col(2).noalias() = terms_.C_I.transpose() * v;
+  bias_.col(0) = terms_.D_R - bias_.col(0);
+  bias_.col(1) = terms_.D_m - bias_.col(1);
+  bias_.col(2) = -bias_.col(2);
+  filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
+  filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
+  filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
+  // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
+  momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
+  W_ = momentum_.rightCols<2>();
+  eps_ = estimates_.m * W_.col(0) + estimates_.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
 }
 
 void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const VectorCRef& v,
@@ -79,8 +219,17 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
   // include_C_I = false: the paper's Y_I = H_I ar, without the Jw' vr term.
   computePayloadRegressors(*robot_, workspace_, q, v, error_.vr, error_.ar, regressors_,
                            gains_.include_C_I);
+  // Desired compensation (Sadegh & Horowitz 1990): Y_m, Y_I on (q_d, q_d', q_d', q_d'').
+  const bool desired_regressor = gains_.regressor == Regressor::kDesired;
+  law_regressors_ = &regressors_;
+  if (desired_regressor) {
+    computePayloadRegressors(*robot_, workspace_, q_d, v_d, v_d, a_d, desired_regressors_,
+                             gains_.include_C_I);
+    law_regressors_ = &desired_regressors_;
+  }
   // The friction regressors (12)-(13) and (6), at the measured or the desired velocity.
-  const bool desired = gains_.friction_velocity == FrictionVelocity::kDesired;
+  const bool desired =
+      desired_regressor || gains_.friction_velocity == FrictionVelocity::kDesired;
   for (Eigen::Index i = 0; i < friction_speed_.size(); ++i) {
     friction_speed_[i] = desired ? v_d[i] : v[i];
     const DirectionalPair v_sw{gains_.v_sw_positive[i], gains_.v_sw_negative[i]};
@@ -89,42 +238,92 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
   }
 
   // (18) first, then (17) with the updated estimates: see the header on the discretization.
+  if (gains_.composite) filterComposite(q, v);
   adapt();
-  // (17), METHOD §5.
-  tau = regressors_.Y_R + estimates_.m * regressors_.Y_m + estimates_.I * regressors_.Y_I -
+  // (17), docs/method.md §5.
+  const PayloadRegressors& Y = *law_regressors_;
+  tau = regressors_.Y_R + estimates_.m * Y.Y_m + estimates_.I * Y.Y_I -
         gains_.K_S.cwiseProduct(error_.S);
+  if (desired_regressor && gains_.desired_feedback > 0.0) {
+    // Sadegh & Horowitz's extra feedback -k_e |e|^2 S, which dominates (Y - Y_d) theta~.
+    tau -= (gains_.desired_feedback * error_.e.squaredNorm()) * error_.S;
+  }
   for (Eigen::Index i = 0; i < tau.size(); ++i) {
     const double tau_FS = estimates_.theta_FS.row(i).dot(xi_FS_.row(i));
     const double tau_FD =
         estimates_.theta_FD(i, 0) + estimates_.theta_FD(i, 1) * std::abs(friction_speed_[i]);
     tau[i] += tau_FS - (tau_FD + gains_.D_FM[i]) * sat(error_.S[i] / gains_.Phi[i]);
+    if (gains_.composite) last_input_[i] = tau[i] - tau_FS;
   }
   S_ = error_.S;
 }
 
 void AdaptiveController::adapt() {
-  // (18), METHOD §6, integrated over dt.
+  // (18), docs/method.md §6, integrated over dt; then the modifications of §9.
   const bool robust = gains_.adaptation == Adaptation::kRobust;
+  const bool has_dead_zone = gains_.dead_zone.size() != 0;
   for (Eigen::Index i = 0; i < adaptation_S_.size(); ++i) {
     const double S = error_.S[i];
-    adaptation_S_[i] = robust ? S - gains_.Phi[i] * sat(S / gains_.Phi[i]) : S;
+    // Dead zone S_delta = S - delta sat(S/delta): "robust" uses delta = Phi.
+    const double delta = robust ? gains_.Phi[i] : (has_dead_zone ? gains_.dead_zone[i] : 0.0);
+    adaptation_S_[i] = delta > 0.0 ? S - delta * sat(S / delta) : S;
   }
-  estimates_.m -= dt_ * gains_.gamma_m * adaptation_S_.dot(regressors_.Y_m);
-  estimates_.I -= dt_ * gains_.gamma_I * adaptation_S_.dot(regressors_.Y_I);
+  const PayloadRegressors& Y = *law_regressors_;
+  const bool sigma = gains_.leakage == Leakage::kSigma;
+  const bool leak = gains_.leakage != Leakage::kNone;
+  // Leakage uses the estimates of step k: sigma (x^ - x_0), scaled by |S_delta| for e-mod.
+  const double payload_scale = sigma ? 1.0 : adaptation_S_.norm();
+  const double leak_m = leak ? gains_.sigma_m * payload_scale * (estimates_.m - nominal_.m) : 0.0;
+  const double leak_I = leak ? gains_.sigma_I * payload_scale * (estimates_.I - nominal_.I) : 0.0;
+
+  estimates_.m -= dt_ * gains_.gamma_m * adaptation_S_.dot(Y.Y_m);
+  estimates_.I -= dt_ * gains_.gamma_I * adaptation_S_.dot(Y.Y_I);
+  if (gains_.composite) {
+    // Slotine & Li (1989): -gamma W^T R eps, eps computed from the estimates of step k.
+    estimates_.m -= dt_ * gains_.gamma_m * W_.col(0).dot(weight_.cwiseProduct(eps_));
+    estimates_.I -= dt_ * gains_.gamma_I * W_.col(1).dot(weight_.cwiseProduct(eps_));
+  }
+  if (leak) {
+    estimates_.m -= dt_ * gains_.gamma_m * leak_m;
+    estimates_.I -= dt_ * gains_.gamma_I * leak_I;
+  }
   for (Eigen::Index i = 0; i < adaptation_S_.size(); ++i) {
     const double S = adaptation_S_[i];
+    const double scale = sigma ? 1.0 : std::abs(S);
+    Eigen::Matrix<double, 1, 8> leak_FS = Eigen::Matrix<double, 1, 8>::Zero();
+    Eigen::Matrix<double, 1, 2> leak_FD = Eigen::Matrix<double, 1, 2>::Zero();
+    if (leak) {
+      leak_FS = (dt_ * gains_.sigma_FS * scale) *
+                gains_.Gamma_FS.row(i).cwiseProduct(estimates_.theta_FS.row(i) -
+                                                    nominal_.theta_FS.row(i));
+      leak_FD = (dt_ * gains_.sigma_FD * scale) *
+                gains_.Gamma_FD.row(i).cwiseProduct(estimates_.theta_FD.row(i) -
+                                                    nominal_.theta_FD.row(i));
+    }
     estimates_.theta_FS.row(i) -=
         (dt_ * S) * gains_.Gamma_FS.row(i).cwiseProduct(xi_FS_.row(i));
     estimates_.theta_FD(i, 0) += dt_ * gains_.Gamma_FD(i, 0) * std::abs(S);
     estimates_.theta_FD(i, 1) +=
         dt_ * gains_.Gamma_FD(i, 1) * std::abs(friction_speed_[i]) * std::abs(S);
+    if (leak) {
+      estimates_.theta_FS.row(i) -= leak_FS;
+      estimates_.theta_FD.row(i) -= leak_FD;
+    }
   }
-  if (robust) {
-    // Projection onto the physical set: m^, I^ and theta^_FD stay >= 0.
-    estimates_.m = std::max(estimates_.m, 0.0);
-    estimates_.I = std::max(estimates_.I, 0.0);
-    estimates_.theta_FD = estimates_.theta_FD.cwiseMax(0.0);
-  }
+  if (has_box_) project();
+}
+
+void AdaptiveController::project() {
+  // Component-wise projection onto the box (docs/method.md §9). With diagonal gains, the
+  // clip of an Euler step at a face is the projection of the derivative's component that
+  // points out of the box; for a truth inside the box it can only shrink |x~_j|, so V'
+  // never exceeds the unprojected law's. Infinite faces leave the paper's law bit-for-bit.
+  estimates_.m = std::clamp(estimates_.m, lower_.m, upper_.m);
+  estimates_.I = std::clamp(estimates_.I, lower_.I, upper_.I);
+  estimates_.theta_FS =
+      estimates_.theta_FS.cwiseMax(lower_.theta_FS).cwiseMin(upper_.theta_FS);
+  estimates_.theta_FD =
+      estimates_.theta_FD.cwiseMax(lower_.theta_FD).cwiseMin(upper_.theta_FD);
 }
 
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {

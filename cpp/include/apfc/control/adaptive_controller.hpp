@@ -12,8 +12,24 @@
 // diverged within 0.3 s of a fast motion, where this symplectic ordering stays stable and
 // keeps V non-increasing to O(dt^2) (tests/test_closed_loop.py). Gains are diagonal:
 // Gamma_FS,i is the diagonal matrix of row i of Gamma_FS (8 entries), likewise Gamma_FD.
+//
+// Modifications beyond the paper (docs/method.md §9), all off by default so that the
+// paper's law is unchanged; each is applied inside the same step, in this order:
+//   regressor "desired"   Y_m, Y_I, xi_FS on (q_d, q_d', q_d', q_d'') in the feedforward and the
+//                         law (Sadegh & Horowitz 1990), plus the optional extra feedback
+//                         -k_e |e|^2 S of their proof; Y_R and the feedback stay measured;
+//   dead zone             S_delta = S - delta sat(S/delta) drives the law (delta per joint);
+//   composite             m^' and I^' also get -gamma W^T R eps, eps = W theta^ - y the
+//                         filtered torque-prediction error (Slotine & Li 1989);
+//   leakage               sigma-modification -sigma gamma (x^ - x_0) (Ioannou & Kokotovic
+//                         1984) or e-modification -sigma |S| gamma (x^ - x_0) (Narendra &
+//                         Annaswamy 1987), toward a nominal x_0;
+//   projection            each estimate clipped to its box [min, max] after the Euler step:
+//                         with diagonal gains this is the component-wise projection of the
+//                         derivative at the faces, which never increases V' (docs/method.md §9).
 #pragma once
 
+#include <limits>
 #include <memory>
 
 #include "apfc/control/controller.hpp"
@@ -33,7 +49,19 @@ enum class FrictionVelocity {
   kDesired,   // ... at the desired velocity q_d' (immune to velocity noise)
 };
 
+enum class Regressor {
+  kMeasured,  // Y_m, Y_I, xi_FS, xi_FD on the measured state (the paper)
+  kDesired,   // on the desired trajectory (Sadegh & Horowitz 1990); overrides FrictionVelocity
+};
+
+enum class Leakage {
+  kNone,
+  kSigma,  // x^' += -sigma gamma (x^ - x_0)        (Ioannou & Kokotovic 1984)
+  kE,      // x^' += -sigma |S| gamma (x^ - x_0)    (Narendra & Annaswamy 1987)
+};
+
 struct AdaptiveGains {
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
   Vector Lambda, K_S;       // shared with the model-based controller, > 0
   Vector Phi;               // boundary-layer width per joint, > 0
   Vector D_FM;              // bound on the friction-model error d, >= 0
@@ -48,6 +76,25 @@ struct AdaptiveGains {
   // false: the paper's model, Y_I = H_I ar without the C_I vr term (exact for a SCARA,
   // an approximation for a general arm; kept for the ablation).
   bool include_C_I = true;
+
+  // --- modifications (docs/method.md §9); the defaults leave the paper's law unchanged ---
+  Regressor regressor = Regressor::kMeasured;
+  double desired_feedback = 0.0;  // k_e >= 0 of the extra term -k_e |e|^2 S ("desired" only)
+  Vector dead_zone;               // delta per joint, >= 0; empty: none ("robust" uses Phi)
+  // Projection boxes. Empty matrices mean unbounded; min <= max is checked.
+  double m_min = -kInf, m_max = kInf, I_min = -kInf, I_max = kInf;
+  Matrix theta_FS_min, theta_FS_max;  // nv x 8, or empty
+  Matrix theta_FD_min, theta_FD_max;  // nv x 2, or empty
+  // Leakage toward the nominal x_0, one sigma per group (>= 0).
+  Leakage leakage = Leakage::kNone;
+  double sigma_m = 0.0, sigma_I = 0.0, sigma_FS = 0.0, sigma_FD = 0.0;
+  double m_nominal = 0.0, I_nominal = 0.0;
+  Matrix theta_FS_nominal, theta_FD_nominal;  // nv x 8, nv x 2, or empty (zero)
+  // Composite adaptation of m^ and I^ (Slotine & Li 1989): first-order filter 1/(T_f s + 1),
+  // T_f > 0, and the weight R (diagonal, per joint, >= 0) of the prediction error.
+  bool composite = false;
+  double composite_time_constant = 0.0;
+  Vector composite_weight;  // nv, or empty (1 for every joint)
 };
 
 struct AdaptiveEstimates {
@@ -81,12 +128,18 @@ class AdaptiveController final : public Controller {
   // `truth`: m~^2/(2 gamma_m) + I~^2/(2 gamma_I) + 1/2 sum theta~^T Gamma^-1 theta~.
   // Terms whose gain is 0 (frozen estimates) are left out.
   double parameterLyapunov(const AdaptiveEstimates& truth) const;
+  // The composite law's last filtered regressor W = (w_m, w_I) (nv x 2) and prediction
+  // error eps = W (m^, I^) - y (nv), before this step's update; zero without composite.
+  const Matrix& compositeRegressor() const { return W_; }
+  const Vector& predictionError() const { return eps_; }
 
  private:
   void computeTorque(double t, const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
                      const VectorCRef& v_d, const VectorCRef& a_d, VectorRef tau) override;
-  void resetState() override { estimates_ = initial_; }
+  void resetState() override;
   void adapt();
+  void filterComposite(const VectorCRef& q, const VectorCRef& v);
+  void project();
 
   std::shared_ptr<const RobotModel> robot_;
   AdaptiveGains gains_;
@@ -98,6 +151,19 @@ class AdaptiveController final : public Controller {
   Vector adaptation_S_;  // S (paper) or S_delta (robust), per joint
   Vector friction_speed_;  // the velocity the friction regressors see, per joint
   Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> xi_FS_;  // row i: xi_FS,i
+  PayloadRegressors desired_regressors_;  // on the desired trajectory ("desired")
+  const PayloadRegressors* law_regressors_ = nullptr;  // the one Y_m, Y_I of (17)-(18)
+  AdaptiveEstimates lower_, upper_, nominal_;  // projection box and leakage target
+  bool has_box_ = false;  // any finite face (else the projection is skipped)
+  // Composite adaptation: the filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I),
+  // and of tau - tau^_FS; the last torque minus its friction part.
+  PayloadTerms terms_;
+  DynamicsWorkspace terms_workspace_;
+  Matrix filtered_momentum_, filtered_bias_, W_;
+  Vector filtered_input_, last_input_, eps_;
+  Matrix momentum_, bias_;  // nv x 3: columns R, m, I
+  Vector weight_;
+  double filter_gain_ = 0.0, filter_rate_ = 0.0;
 };
 
 }  // namespace apfc

@@ -1,0 +1,274 @@
+"""The adaptation modifications of docs/method.md §9 (desired compensation, dead zone,
+projection, sigma- and e-modification, composite adaptation) against the numpy
+reimplementation of tests/controller_reference.py, their invariants (the box, the Lyapunov
+bounds) on the closed loop, and their bad input."""
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import apfc
+from apfc import controllers
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA
+from apfc.simulation import simulate
+from controller_reference import (
+    Estimates, ModifiedAdaptiveReference, Modifications,
+)
+from test_controllers import assert_close, random_gains, random_sample
+
+OK = apfc._core.StepStatus.ok
+PAPER = tomllib.loads(PAPER_SCARA.read_text())
+
+
+def tight_box(n):
+    """A box that the random steps below hit on every side."""
+    return dict(m_bounds=(-0.05, 0.04), I_bounds=(0.0, 0.03),
+                theta_FS_bounds=(-0.02, np.linspace(0.01, 0.03, n)),
+                theta_FD_bounds=(np.zeros((n, 2)), np.full((n, 2), 0.02)))
+
+
+def variants(n, rng):
+    zone = rng.uniform(0.05, 0.3, n)
+    composite = dict(composite=True, composite_time_constant=0.03,
+                     composite_weight=rng.uniform(0.5, 2.0, n))
+    return {
+        "desired": Modifications(regressor="desired"),
+        "desired+feedback": Modifications(regressor="desired", desired_feedback=3.0),
+        "dead_zone": Modifications(dead_zone=zone),
+        "projection": Modifications(**tight_box(n)),
+        "sigma": Modifications(leakage="sigma", sigma=(0.3, 0.5, 0.2, 0.4), m_nominal=0.7,
+                               I_nominal=0.1),
+        "e_mod": Modifications(leakage="e", sigma=(0.3, 0.5, 0.2, 0.4), m_nominal=0.7,
+                               I_nominal=0.1),
+        "composite": Modifications(**composite),
+        "everything": Modifications(regressor="desired", desired_feedback=1.0, dead_zone=zone,
+                                    leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
+                                    **composite),
+    }
+
+
+@pytest.mark.parametrize("name", ["desired", "desired+feedback", "dead_zone", "projection",
+                                  "sigma", "e_mod", "composite", "everything"])
+@pytest.mark.parametrize("adaptation", ["paper", "robust"])
+def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
+    """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
+    n = robot.nv
+    gains = random_gains(robot, rng, adaptation=adaptation)
+    mods = variants(n, rng)[name]
+    controller = controllers.adaptive(robot, **gains.factory_kwargs(), **mods.factory_kwargs())
+    reference = ModifiedAdaptiveReference(robot, gains, mods, Estimates.zeros(n))
+    for k in range(12):
+        sample = random_sample(robot, rng, gains.v_sw, k, outside=k % 3 != 0)
+        old = reference.est
+        expected = reference.step(*sample)
+        tau, status = controller.step(0.01 * k, *sample)
+        assert status == OK
+        assert_close(tau, expected.tau, expected.scale, f"{name}: tau at step {k}")
+        got = Estimates.of(controller).flat()
+        scale = max(np.abs(expected.estimates_next.flat()).max(), np.abs(old.flat()).max(), 1e-12)
+        assert_close(got, expected.estimates_next.flat(), scale, f"{name}: estimates at {k}")
+        if mods.composite:
+            W, eps = expected.parts["W"], expected.parts["eps"]
+            assert_close(controller.composite_regressor, W, np.abs(W).max(), f"W at {k}")
+            assert_close(controller.prediction_error, eps,
+                         max(np.abs(eps).max(), 1e-12), f"eps at {k}")
+
+
+def test_defaults_leave_the_paper_law_bit_for_bit(robot, rng):
+    """Every modification at its default: the same bits as the law without the options."""
+    n = robot.nv
+    gains = random_gains(robot, rng)
+    plain = controllers.adaptive(robot, **gains.factory_kwargs())
+    explicit = controllers.adaptive(robot, **gains.factory_kwargs(),
+                                    **Modifications().factory_kwargs())
+    for k in range(6):
+        sample = random_sample(robot, rng, gains.v_sw, k)
+        a, _ = plain.step(0.0, *sample)
+        b, _ = explicit.step(0.0, *sample)
+        assert np.array_equal(a, b)
+    assert np.array_equal(plain.estimates_vector(), explicit.estimates_vector())
+
+
+def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
+    """S = 0 (perfect tracking at rest): sigma-modification alone moves m^ and I^ toward
+    (m_0, I_0) as x_{k+1} - x_0 = (1 - dt sigma gamma)(x_k - x_0); e-modification, scaled
+    by |S| = 0, leaves them."""
+    robot = apfc.robots.scara()
+    n = robot.nv
+    gains = random_gains(robot, rng)
+    q = np.array([0.2, 0.5, 0.1, 0.3])
+    zero = np.zeros(n)
+    for leakage, expect_move in (("sigma", True), ("e", False)):
+        c = controllers.adaptive(robot, **gains.factory_kwargs(), leakage=leakage, sigma_m=0.5,
+                                 sigma_I=0.25, m_nominal=2.0, I_nominal=0.1)
+        for _ in range(10):
+            c.step(0.0, q, zero, q, zero, zero)
+        m, I = c.estimates[0], c.estimates[1]
+        if expect_move:
+            assert m == pytest.approx(2.0 * (1 - (1 - gains.dt * 0.5 * gains.gamma_m) ** 10))
+            assert I == pytest.approx(0.1 * (1 - (1 - gains.dt * 0.25 * gains.gamma_I) ** 10))
+        else:
+            assert m == 0.0 and I == 0.0
+
+
+# ------------------------------------------------------------------- projection: the box
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), width=st.floats(1e-4, 0.5),
+       centre=st.floats(-0.5, 0.5), gain=st.floats(0.1, 1e3))
+def test_projection_never_leaves_its_box(seed, width, centre, gain):
+    robot = apfc.robots.scara()
+    rng = np.random.default_rng(seed)
+    n = robot.nv
+    gains = random_gains(robot, rng)
+    gains = gains.with_(gamma_m=gain, gamma_I=gain, Gamma_FS=gains.Gamma_FS * gain,
+                        Gamma_FD=gains.Gamma_FD * gain)
+    low, high = centre - width, centre + width
+    box = dict(m_bounds=(max(low, 0.0), max(high, 0.0) + 1e-3), I_bounds=(0.0, width),
+               theta_FS_bounds=(low, high), theta_FD_bounds=(0.0, width))
+    c = controllers.adaptive(robot, **gains.factory_kwargs(), **box)
+    for k in range(20):
+        c.step(0.0, *random_sample(robot, rng, gains.v_sw, k))
+        m, I, fs, fd = c.estimates
+        assert box["m_bounds"][0] <= m <= box["m_bounds"][1]
+        assert 0.0 <= I <= width
+        assert np.all((low <= fs) & (fs <= high))
+        assert np.all((0.0 <= fd) & (fd <= width))
+
+
+# ------------------------------------------------------------------- Lyapunov, closed loop
+
+
+def lyapunov_run(control_period, **modifications):
+    """The frictionless paper SCARA with the exact arm model and no friction adaptation
+    (docs/method.md §6: there V' = -S^T K_S S), the controller at every plant step."""
+    adaptive = dict(PAPER["controllers"]["adaptive"], D_FM=0.0, Gamma_FS=0.0, Gamma_FD=0.0,
+                    **modifications)
+    document = copy.deepcopy(PAPER)
+    document["friction"] = []
+    document["timing"] = {"duration": 2.2, "control_period": control_period,
+                          "plant_step": control_period}
+    document["controllers"] = {**PAPER["controllers"], "adaptive": adaptive}
+    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
+    return scenario, simulate(scenario, "adaptive")
+
+
+def excess_rises(result, allowance):
+    """The per-step rises of V beyond dt x the allowed V' (an array per step)."""
+    dt = np.diff(result.t)
+    return np.clip(np.diff(result.V) - dt * allowance[:-1], 0.0, None)
+
+
+@pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite"])
+def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
+    """No noise, no dead zone: V rises per step by at most the leakage's allowance
+    (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
+    sampling error, which is O(dt^2): it shrinks about fourfold when dt halves."""
+    mass, inertia = PAPER["payload"]["mass"], PAPER["payload"]["inertia"]
+    sigma = dict(sigma_m=0.02, sigma_I=0.5, m_nominal=1.0, I_nominal=0.01)
+    modifications = {
+        # A box around the truth that excludes the start (0): the first step projects.
+        "projection": dict(m_bounds=[2.0, 2.6], I_bounds=[0.02, 0.03]),
+        "sigma": dict(leakage="sigma", **sigma),
+        "e_mod": dict(leakage="e", **sigma),
+        "composite": dict(composite=True, composite_time_constant=0.02,
+                          composite_weight=[0.01, 0.06, 0.006, 1.0]),
+    }[name]
+    worst = []
+    for control_period in (1e-4, 5e-5):
+        _, result = lyapunov_run(control_period, **modifications)
+        V = result.V
+        allowance = np.zeros_like(V)
+        if name in ("sigma", "e_mod"):
+            allowance[:] = 0.5 * (sigma["sigma_m"] * (mass - sigma["m_nominal"]) ** 2
+                                  + sigma["sigma_I"] * (inertia - sigma["I_nominal"]) ** 2)
+            if name == "e_mod":
+                allowance *= np.linalg.norm(result.S, axis=1)
+        rises = excess_rises(result, allowance)
+        assert rises.sum() < 1e-3 * V[0], (name, rises.sum() / V[0])
+        worst.append(rises.max() / V[0])
+    assert worst[0] < 1e-4, worst
+    assert worst[1] < worst[0] / 3 or worst[1] < 1e-12, worst
+
+
+def test_projection_lowers_V_when_it_acts():
+    """With the box excluding the start, the first step's projection takes m^ from 0 to the
+    face 2.0: V drops by the projection's share, far more than any later rise."""
+    _, boxed = lyapunov_run(1e-4, m_bounds=[2.0, 2.6], I_bounds=[0.02, 0.03])
+    _, free = lyapunov_run(1e-4)
+    assert boxed.V[1] < 0.5 * free.V[1]
+    assert boxed.estimates[1:, 0].min() >= 2.0 and boxed.estimates[1:, 0].max() <= 2.6
+
+
+# ------------------------------------------------------------------- the dead-zone rule
+
+
+def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
+    """The rule's std of the noise on S (k = 1) against simulated sensing: a sine quantized
+    at 14 bits, backward-differenced and filtered at 200 Hz, 200 k samples. Moving several
+    counts per sample, the quantization error is white and the rule is exact to a few %;
+    creeping (a fraction of a count per sample), the error is correlated from sample to
+    sample and the rule is an upper bound."""
+    from scipy.signal import lfilter
+
+    dt, cutoff, res = 1e-3, 200.0, 2 * np.pi / 2**14
+    Lambda = np.array([5.0, 25.0])
+    alpha = -np.expm1(-2 * np.pi * cutoff * dt)
+    k = np.arange(200_000)
+    rules = controllers.dead_zone_width(res, Lambda, dt, cutoff, k=1.0)
+    for amplitude, frequency, exact in ((1.0, 0.5, True), (0.3, 0.05, False)):
+        q = amplitude * np.sin(2 * np.pi * frequency * k * dt) + 0.1234
+        q_m = res * np.round(q / res)
+
+        def velocity(x):
+            return lfilter([alpha], [1, -(1 - alpha)], np.concatenate([[0.0], np.diff(x) / dt]))
+
+        for lam, rule in zip(Lambda, rules):
+            noise = (velocity(q_m) - velocity(q)) + lam * (q_m - q)
+            measured = noise[1000:].std()
+            if exact:
+                assert rule == pytest.approx(measured, rel=0.05), (lam, rule, measured)
+            else:
+                assert measured <= rule, (lam, rule, measured)
+    assert np.all(np.diff(controllers.dead_zone_width(res, [1, 10, 100], dt, cutoff)) > 0)
+
+
+# ------------------------------------------------------------------- bad input
+
+
+@pytest.mark.parametrize("options, field", [
+    (dict(m_bounds=[1.0, 0.5]), "m_bounds"),
+    (dict(I_bounds=[0.1, 0.0]), "I_bounds"),
+    (dict(theta_FD_bounds=[0.5, 0.1]), "theta_FD_bounds"),
+    (dict(theta_FS_bounds=[[0.0] * 4, [-1.0, 1.0, 1.0, 1.0]]), "theta_FS_bounds"),
+    (dict(leakage="sigma", sigma_m=-0.1), "sigma_m"),
+    (dict(leakage="e", sigma_FD=-1.0), "sigma_FD"),
+    (dict(composite=True, composite_time_constant=0.0), "composite_time_constant"),
+    (dict(composite=True, composite_time_constant=-0.1), "composite_time_constant"),
+    (dict(dead_zone=-0.1), "dead_zone"),
+    (dict(composite=True, composite_time_constant=0.05, composite_weight=[1.0, -1.0, 1.0, 1.0]),
+     "composite_weight"),
+    (dict(leakage="sideways"), "leakage"),
+    (dict(regressor="guessed"), "regressor"),
+])
+def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
+    robot = apfc.robots.scara()
+    gains = random_gains(robot, rng)
+    with pytest.raises(ValueError, match=field):
+        controllers.adaptive(robot, **gains.factory_kwargs(), **options)
+
+
+def test_bad_modification_in_a_scenario_names_the_field():
+    document = copy.deepcopy(PAPER)
+    document["controllers"]["adaptive"]["m_bounds"] = [3.0, 1.0]
+    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
+    with pytest.raises(ValueError, match=r"controllers\.adaptive: m_bounds"):
+        simulate(scenario, "adaptive")
+    document["controllers"]["adaptive"]["m_bounds"] = [0.0, "big"]
+    with pytest.raises(ValueError, match="m_bounds"):
+        Scenario.from_dict(document, source=PAPER_SCARA)
