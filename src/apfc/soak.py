@@ -62,7 +62,8 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
     The box comes from physics and the arm's rating (RATED_LOAD_FACTOR times the nominal
     payload), theta_FD in [0, D_FM] and |theta_FS| <= 4 D_FM / v_sw; the leakage rates are
     sigma gamma = 0.01 /s toward 0; the dead zone follows the documented rule
-    (controllers.dead_zone_width); composite uses T_f = 0.05 s and R = 1/K_S."""
+    (controllers.dead_zone_width); composite uses T_f = 0.1 s and R = 10/K_S (the
+    best of R in {1, 3, 10, 100}/K_S x T_f in {0.02, 0.1, 0.2} s for the two-cycle goal)."""
     robot = scenario.robot_model()
     n = robot.nv
     a, c = scenario.controllers.adaptive, scenario.controllers
@@ -82,8 +83,8 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
     zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
         resolution(scenario, sensing), Lambda, scenario.timing.control_period,
         spec["filter_cutoff"]))
-    composite = {"composite": True, "composite_time_constant": 0.05,
-                 "composite_weight": (1.0 / K_S).tolist()}
+    composite = {"composite": True, "composite_time_constant": 0.1,
+                 "composite_weight": (10.0 / K_S).tolist()}
     variants = {
         "paper": {},
         "robust": {},  # the "robust" law of docs/method.md §6 (build_controller's adaptive_robust)
@@ -93,7 +94,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         "desired": {**box, "regressor": "desired"},
         "dead_zone": {**box, "dead_zone": zone.tolist()},
         "composite": {**box, **composite},
-        "recommended": {**box, "regressor": "desired", "dead_zone": zone.tolist(), **composite},
+        # desired compensation + the box + composite adaptation: see docs/method.md §9 for
+        # why (the dead zone of the rule costs more tracking than it saves under 14 bits).
+        "recommended": {**box, "regressor": "desired", **composite},
     }
     if name not in variants:
         raise ValueError(f"unknown adaptive variant {name!r}; known: {', '.join(variants)}")
@@ -126,6 +129,7 @@ class SoakResult:
     hours: float
     diverged_at: float | None
     wall_time: float
+    cpu_time: float  # this process's CPU time: the wall time on an unloaded core
     window_E_A: list[float]
     torque_variation: float
     largest: dict
@@ -135,6 +139,7 @@ class SoakResult:
         windows = np.asarray(self.window_E_A)
         return {"controller": self.controller, "sensing": self.sensing, "hours": self.hours,
                 "diverged_at": self.diverged_at, "wall_time": self.wall_time,
+                "cpu_time": self.cpu_time,
                 "E_A_last_window": float(windows[-1]) if windows.size else None,
                 "E_A_best_window": float(windows.min()) if windows.size else None,
                 "last_over_best": float(windows[-1] / windows.min()) if windows.size else None,
@@ -179,7 +184,7 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     largest = {"m": 0.0, "I": 0.0, "theta_FS": 0.0, "theta_FD": 0.0}
     history = {k: [] for k in ("t", "m", "I", "theta_FD", "theta_FS", "m_true", "I_true")}
     diverged_at = None
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for c in range(chunks):
         factor = PAYLOAD_FACTORS[c % len(PAYLOAD_FACTORS)]
         plant.set_payload(factor * m, factor * inertia, offset)
@@ -216,14 +221,14 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
             history["theta_FS"].extend(np.abs(fs[::step]).max(axis=1))
             history["m_true"].extend([factor * m] * len(estimates[::step]))
             history["I_true"].extend([factor * inertia] * len(estimates[::step]))
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     sums = np.asarray(error_sums)
     full = len(sums) // per_window
     windows = [float(sums[w * per_window:(w + 1) * per_window].sum() / (n * WINDOW))
                for w in range(full)]
     if not windows and len(sums):  # shorter than one window: the whole run is one window
         windows = [float(sums.sum() / (n * len(sums) * EVENT_PERIOD))]
-    return SoakResult(controller, sensing, hours, diverged_at, wall, windows, variation,
+    return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows, variation,
                       largest if law.num_estimates else {},
                       {k: np.asarray(v, float) for k, v in history.items()})
 
@@ -233,15 +238,27 @@ def identification(scenario: Scenario, variant: str = "composite", cycles: int =
     composite law's goal (m^ within 5 %, I^ within 20 %)."""
     from apfc.simulation import simulate
 
-    document = variant_scenario(scenario, variant, "ideal").model_dump(exclude={"source"})
+    name = "paper" if variant == "robust" else variant
+    document = variant_scenario(scenario, name, "ideal").model_dump(exclude={"source"})
     document["reference"]["period"] = document["reference"].get("period") or \
         document["timing"]["duration"]
     document["timing"]["duration"] = cycles * document["reference"]["period"]
-    run = simulate(Scenario.from_dict(document, source=Path(scenario.source)), "adaptive")
+    run = simulate(Scenario.from_dict(document, source=Path(scenario.source)),
+                   "adaptive_robust" if variant == "robust" else "adaptive")
     final = run.metrics["final_estimates"]
     return {"variant": variant, "cycles": cycles, "m": final["m"], "I": final["I"],
             "m_error": final["m"] / scenario.payload.mass - 1,
             "I_error": final["I"] / scenario.payload.inertia - 1, "E_A": run.metrics["E_A"]}
+
+
+def ideal_run(scenario: Scenario, variant: str) -> float:
+    """E_A of the variant on the scenario as it is, ideal sensing (for paper_scara: the
+    paper's experiment)."""
+    from apfc.simulation import simulate
+
+    if variant == "robust":
+        return simulate(scenario, "adaptive_robust").metrics["E_A"]
+    return simulate(variant_scenario(scenario, variant, "ideal"), "adaptive").metrics["E_A"]
 
 
 def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]:
@@ -284,7 +301,7 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
 def format_table(rows: list[dict], pid_variation: float | None) -> str:
     head = (f"{'controller':12s} {'E_A mean':>10s} {'last 10 min':>11s} {'last/best':>9s} "
             f"{'TV/PID':>7s} {'max m^':>8s} {'max I^':>9s} {'max FS':>8s} {'max FD':>8s} "
-            f"{'wall s':>7s} status")
+            f"{'wall s':>7s} {'cpu s':>7s} status")
     lines = [head]
     for r in rows:
         big = r["largest"]
@@ -294,7 +311,7 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
             f"{r['controller']:12s} {fmt(r['E_A_mean']):>10s} {fmt(r['E_A_last_window']):>11s} "
             f"{fmt(r['last_over_best']):>9s} {tv:7.2f} {fmt(big.get('m')):>8s} "
             f"{fmt(big.get('I')):>9s} {fmt(big.get('theta_FS')):>8s} "
-            f"{fmt(big.get('theta_FD')):>8s} {r['wall_time']:7.1f} "
+            f"{fmt(big.get('theta_FD')):>8s} {r['wall_time']:7.1f} {r['cpu_time']:7.1f} "
             + ("ok" if r["diverged_at"] is None else f"diverged at {r['diverged_at']:.1f} s"))
     return "\n".join(lines)
 
@@ -315,11 +332,14 @@ def run(args) -> int:
     """Soak the controllers for --hours simulated hours; print the table, write JSON and plot."""
     scenario = Scenario.from_toml(args.scenario)
     if args.identify:
-        for variant in ("paper", "composite", "recommended"):
+        # Ideal sensing, no events, no torque limits: E_A on the scenario as it is (the
+        # paper's experiment for paper_scara) and m^, I^ after two cycles.
+        print(f"{'variant':12s} {'E_A':>10s} {'m^ (2 cycles)':>22s} {'I^ (2 cycles)':>24s}")
+        for variant in CONTROLLERS[2:]:
+            one = ideal_run(scenario, variant)
             r = identification(scenario, variant)
-            print(f"{variant:12s} after {r['cycles']} cycles: m^ = {r['m']:.4f} "
-                  f"({100 * r['m_error']:+.1f} %), I^ = {r['I']:.5f} ({100 * r['I_error']:+.1f} %)"
-                  f", E_A = {r['E_A']:.3g}")
+            print(f"{variant:12s} {one:10.4g} {r['m']:10.4f} ({100 * r['m_error']:+6.1f} %) "
+                  f"{r['I']:12.6f} ({100 * r['I_error']:+6.1f} %)")
         return 0
     names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     unknown = sorted(set(names) - set(CONTROLLERS))
