@@ -264,11 +264,11 @@ def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field)
 
 
 def test_bad_modification_in_a_scenario_names_the_field():
+    """The scenario's load builds the controllers: the core's check names the field."""
     document = copy.deepcopy(PAPER)
     document["controllers"]["adaptive"]["m_bounds"] = [3.0, 1.0]
-    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
-    with pytest.raises(ValueError, match=r"controllers\.adaptive: m_bounds"):
-        simulate(scenario, "adaptive")
+    with pytest.raises(ValueError, match=r"controllers\.adaptive: m_bounds: min \(3\) must be"):
+        Scenario.from_dict(document, source=PAPER_SCARA)
     document["controllers"]["adaptive"]["m_bounds"] = [0.0, "big"]
     with pytest.raises(ValueError, match="m_bounds"):
         Scenario.from_dict(document, source=PAPER_SCARA)
