@@ -336,7 +336,8 @@ class Experiment:
                 self.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
                 a.Gamma_FS, a.Gamma_FD, self.v_sw,
                 adaptation="robust" if name == "adaptive_robust" else "paper",
-                friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I)
+                friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I,
+                **a.modifications())
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
 
 
