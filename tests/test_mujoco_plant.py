@@ -19,14 +19,14 @@ import tomllib
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+import mujoco  # noqa: E402  (a dependency: never skipped)
 
 import apfc  # noqa: E402
 from apfc import _core  # noqa: E402
 from apfc import mujoco_model as mm  # noqa: E402
 from apfc.mujoco_plant import build_plant  # noqa: E402
 from apfc.scenario import Scenario  # noqa: E402
-from apfc.scenarios import PAPER_SCARA, SCENARIOS  # noqa: E402
+from apfc.scenarios import PAPER_SCARA, PICK_AND_PLACE, SCENARIOS  # noqa: E402
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate  # noqa: E402
 from conftest import ROBOT_NAMES, SEED  # noqa: E402
 
@@ -370,3 +370,58 @@ def test_bad_input_gives_a_value_error():
         plant.set_payload(1.0, 0.0, np.array([np.nan, 0.0, 0.0]))
     with pytest.raises(ValueError, match="finite"):
         plant.reset(np.full(4, np.nan), np.zeros(4))
+
+
+# ------------------------------------------------ the one loop: events, armature, sensing
+
+
+@pytest.fixture(scope="module")
+def pick_and_place_runs():
+    """pick_and_place.toml (the SCARA with its built-in armature, seven payload events) on
+    both plants, through the same C++ loop."""
+    scenario = Scenario.from_toml(PICK_AND_PLACE)
+    assert np.all(scenario.robot_model().armature > 0.0)  # rotor inertia on every joint
+    assert len(scenario.payload_events) >= 4
+    return {plant: {c: simulate(scenario, c, plant) for c in ("pid", "adaptive")}
+            for plant in ("pinocchio", "mujoco")}
+
+
+@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controller):
+    """Payload events (MujocoPlant::setPayload inside the loop) and the robot's armature
+    (MuJoCo's joint armature against pinocchio's model.armature) give the same run."""
+    pin = pick_and_place_runs["pinocchio"][controller]
+    mj = pick_and_place_runs["mujoco"][controller]
+    assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
+    scale = np.abs(pin.q).max()
+    np.testing.assert_allclose(mj.q, pin.q, rtol=0, atol=1e-8 * scale)
+
+
+def _paper_with_sensing(preset):
+    from apfc.scenarios import sensing_table
+
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["sensing"] = sensing_table(preset, [False, False, True, False])
+    return Scenario.from_dict(document, source=PAPER_SCARA)
+
+
+@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+def test_good_sensing_is_the_same_on_both_plants(controller):
+    """Encoders, difference velocity and its low-pass are the loop's, not the plant's: the
+    "good" sensing preset gives the same E_A on both plants (quantization can turn a
+    round-off difference into one count, so to 1e-6 rather than 1e-12; measured 2e-10)."""
+    scenario = _paper_with_sensing("good")
+    pin, mj = (simulate(scenario, controller, plant) for plant in ("pinocchio", "mujoco"))
+    assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-6)
+
+
+def test_coarse_sensing_diverges_alike_on_both_plants():
+    """The issue's coarse sensing makes the paper's adaptive law diverge on joint 4; the
+    MuJoCo plant reports the same divergence at the same time."""
+    scenario = _paper_with_sensing("coarse")
+    messages = []
+    for plant in ("pinocchio", "mujoco"):
+        with pytest.raises(SimulationDiverged) as caught:
+            simulate(scenario, "adaptive", plant)
+        messages.append(re.search(r"t = ([0-9.]+) s: joint '(\w+)'", str(caught.value)).groups())
+    assert messages[0] == messages[1] and messages[0][1] == "joint4"

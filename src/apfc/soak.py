@@ -318,12 +318,14 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
 
 def configure(parser) -> None:
     parser.add_argument("scenario", help="scenario TOML")
-    parser.add_argument("--hours", type=float, default=1.0, help="simulated hours (default 1)")
-    parser.add_argument("--sensing", default="coarse", choices=tuple(SENSING))
-    parser.add_argument("--controllers", default=",".join(CONTROLLERS),
-                        help=f"comma-separated, from {', '.join(CONTROLLERS)}")
-    parser.add_argument("--identify", action="store_true",
-                        help="instead: m^, I^ after two cycles (composite and recommended)")
+    parser.add_argument("--hours", type=float, default=1.0, help="simulated hours")
+    parser.add_argument("--sensing", default="coarse", choices=tuple(SENSING),
+                        help="emulated sensing preset (see SENSING in apfc.soak)")
+    parser.add_argument("--controllers", default="all",
+                        help=f"comma-separated, from {', '.join(CONTROLLERS)}; all: every one")
+    parser.add_argument("--identify", action="store_true", default=None,
+                        help="instead, ideal sensing: each variant's E_A on the scenario "
+                             "and its m^, I^ after two cycles")
     parser.add_argument("--out", default=None, help="directory (default out/soak-SCENARIO-SENSING)")
     parser.add_argument("--figure", default=None, help="estimates plot (default OUT/estimates.png)")
 
@@ -341,7 +343,8 @@ def run(args) -> int:
             print(f"{variant:12s} {one:10.4g} {r['m']:10.4f} ({100 * r['m_error']:+6.1f} %) "
                   f"{r['I']:12.6f} ({100 * r['I_error']:+6.1f} %)")
         return 0
-    names = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    names = list(CONTROLLERS) if args.controllers == "all" else \
+        [name.strip() for name in args.controllers.split(",") if name.strip()]
     unknown = sorted(set(names) - set(CONTROLLERS))
     if unknown:
         raise ValueError(f"unknown controller(s) {', '.join(unknown)}; known: {', '.join(CONTROLLERS)}")
