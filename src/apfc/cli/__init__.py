@@ -29,6 +29,7 @@ COMMANDS = (
     "init",
     "check_gains",
     "sweep",
+    "soak",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that
