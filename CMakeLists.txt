@@ -6,7 +6,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-# Never -march=native against the pin wheel's libpinocchio (BUILD-NOTES: segfault in free()).
+# Never -march=native against the pin wheel's libpinocchio (docs/build.md: segfault in free()).
 
 option(APFC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(APFC_BUILD_EXAMPLES "Build the C++ examples and test programs (ctest)" OFF)
@@ -26,7 +26,7 @@ find_package(pinocchio REQUIRED)
 
 # --- The core: plain C++17 on Pinocchio, usable without Python. -----------------------
 add_library(apfc_core STATIC
-  # model: the arm, the payload split (METHOD (4)), the world-frame recursion
+  # model: the arm, the payload split (docs/method.md (4)), the world-frame recursion
   cpp/src/model/robot_model.cpp
   cpp/src/model/robot_model_urdf.cpp
   cpp/src/model/payload_dynamics.cpp

@@ -292,7 +292,7 @@ def test_a_bad_acceleration_is_a_divergence_not_a_reset():
 def test_a_payload_event_changes_H_by_dm_H_m_plus_dI_H_I(arm, friction):
     """setPayload rewrites the payload body (mass, inertia, centre of mass) in MuJoCo's
     model. At a fixed q, H(m2, I2) - H(m1, I1) = (m2 - m1) H_m + (I2 - I1) H_I, with H_m,
-    H_I the payload's own terms of the robot (METHOD (4)); and after an event that also
+    H_I the payload's own terms of the robot (docs/method.md (4)); and after an event that also
     moves the centre of mass, MuJoCo's H and a step equal the Pinocchio plant's."""
     robot, q0, lugre = arm
     lugre = lugre if friction else []

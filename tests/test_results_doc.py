@@ -56,3 +56,17 @@ def test_an_unreadable_json_is_a_value_error(tmp_path):
     bad.write_text("{")
     with pytest.raises(ValueError, match="bad.json"):
         results_doc.load([bad])
+
+
+def test_the_sensing_study_json_is_what_the_study_computes(tmp_path):
+    # docs/results/sensing.json is rerun from scratch: the same E_A, torque variation and
+    # divergence (time and joint) for every case and controller, exactly.
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "sensing.json"
+    subprocess.run([sys.executable, str(REPO / "tools" / "sensing_study.py"), "--json", str(out)],
+                   check=True, capture_output=True)
+    committed = json.loads((RESULTS / "sensing.json").read_text())
+    assert json.loads(out.read_text()) == committed

@@ -18,6 +18,7 @@ import tomllib
 import numpy as np
 
 from apfc import scenarios
+from apfc.results_doc import sensing_table
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
@@ -61,23 +62,6 @@ def run_case(path: Path, preset: str | None, delay: int, controller: str) -> dic
     return row
 
 
-def markdown(rows: list[dict]) -> str:
-    """E_A per case and controller, with the commanded torque's total variation (TV)."""
-    lines = ["| scenario | sensing | " + " | ".join(CONTROLLERS) + " |",
-             "|---|---|" + "---|" * len(CONTROLLERS)]
-    keys = sorted({(r["scenario"], r["sensing"]) for r in rows},
-                  key=lambda k: [(r["scenario"], r["sensing"]) for r in rows].index(k))
-    for scenario, sensing in keys:
-        cells = []
-        for controller in CONTROLLERS:
-            r = next(r for r in rows if (r["scenario"], r["sensing"], r["controller"]) ==
-                     (scenario, sensing, controller))
-            cells.append(f"diverged at {r['time']:.3g} s (joint {r['joint'] + 1})" if r["diverged"]
-                         else f"{r['E_A']:.3e} (TV {r['torque_variation']:.3g})")
-        lines.append(f"| {scenario} | {sensing} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, required=True, help="where to write the results")
@@ -92,8 +76,9 @@ def main(argv=None) -> int:
                   + (f"diverged at t = {r['time']:.4g} s" if r["diverged"] else f"E_A = {r['E_A']:.4e}"),
                   file=sys.stderr)
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"presets": scenarios.SENSING_PRESETS, "runs": rows}, indent=2))
-    table = markdown(rows)
+    args.json.write_text(json.dumps({"kind": "sensing", "presets": scenarios.SENSING_PRESETS,
+                                     "runs": rows}, indent=2))
+    table = sensing_table(rows)
     if args.markdown:
         args.markdown.write_text(table + "\n")
     print(table)

@@ -29,7 +29,7 @@ ORDERING = ("ordering_speed_payload", "ordering_friction_speed")
 MONTE_CARLO = ("monte_carlo_scara", "monte_carlo_panda")
 BASELINES = ("pid", "model_based")
 ADAPTIVE = ("adaptive", "adaptive_robust")
-# The paper's stated conditions (METHOD §8): payload about 20 % of the links' mass and
+# The paper's stated conditions (docs/method.md §8): payload about 20 % of the links' mass and
 # inertia (read here as 15-25 %), friction 10-15 % of the effort, T = 2.2 s.
 PAYLOAD_RATIO = (0.15, 0.25)
 FRICTION_SHARE = (0.10, 0.15)
@@ -123,7 +123,7 @@ def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
         "model_based/pid": float((table["model_based"] / table["pid"]).median()),
         "adaptive/pid": float((table["adaptive"] / table["pid"]).median()),
         "adaptive/model_based": float((table["adaptive"] / table["model_based"]).median())}
-    # The small-inertia corner (METHOD §9: a wrist without its payload's inertia).
+    # The small-inertia corner (docs/method.md §9: a wrist without its payload's inertia).
     small = table["payload_inertia_scale"] < 0.15
     out["draws_inertia_scale_below_0.15"] = int(small.sum())
     out["share_diverged_given_inertia_scale_below_0.15"] = {

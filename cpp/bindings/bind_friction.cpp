@@ -77,7 +77,7 @@ void bindFriction(nb::module_& m) {
                               model.v_sw.negative);
       },
       nb::arg("lugre"), nb::arg("vmax_pos"), nb::arg("vmax_neg"),
-      "(theta_FS, v_sw+, v_sw-) of METHOD (8)-(12)");
+      "(theta_FS, v_sw+, v_sw-) of docs/method.md (8)-(12)");
   m.def(
       "xi_FS",
       [](const VectorCRef& v, double vsw_pos, double vsw_neg) {
@@ -87,5 +87,5 @@ void bindFriction(nb::module_& m) {
         for (Eigen::Index k = 0; k < v.size(); ++k) xi.row(k) = toEigen(xiFS(v[k], v_sw));
         return xi;
       },
-      nb::arg("v"), nb::arg("vsw_pos"), nb::arg("vsw_neg"), "rows xi_FS(v_k), METHOD (12)-(13)");
+      nb::arg("v"), nb::arg("vsw_pos"), nb::arg("vsw_neg"), "rows xi_FS(v_k), docs/method.md (12)-(13)");
 }

@@ -45,7 +45,7 @@ void bindRobot(nb::module_& m) {
       .def_prop_ro("gravity", [](const PyRobot& r) { return r.model()->gravity(); })
       .def_prop_ro("joint_names", [](const PyRobot& r) { return jointNames(*r.model()); })
       .def("terms", &PyRobot::terms, nb::arg("q"), nb::arg("v"),
-           "(H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I) at (q, v), METHOD (4)")
+           "(H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I) at (q, v), docs/method.md (4)")
       .def("regressors", &PyRobot::regressors, nb::arg("q"), nb::arg("v"), nb::arg("vr"),
-           nb::arg("ar"), "(Y_R, Y_m, Y_I), METHOD §4");
+           nb::arg("ar"), "(Y_R, Y_m, Y_I), docs/method.md §4");
 }

@@ -210,3 +210,60 @@ def robots_and_plants(documents: list[dict]) -> str:
         rows.append(f"| {scenario} | {c['payload_mass_ratio']:.3f} "
                     f"| {c['payload_inertia_ratio']:.3f} | {share} {estimates}")
     return "\n".join(rows)
+
+
+CONTROLLER_ORDER = ("pid", "model_based", "adaptive", "adaptive_robust")
+
+
+def sensing_table(runs: list[dict]) -> str:
+    """E_A per case (scenario, sensing) and controller, with the commanded torque's total
+    variation (TV, N m/s summed over the joints), or where and when the run diverged."""
+    lines = ["| scenario | sensing | " + " | ".join(label(c) for c in CONTROLLER_ORDER) + " |",
+             "|---|---|" + "---|" * len(CONTROLLER_ORDER)]
+    cases = list(dict.fromkeys((r["scenario"], r["sensing"]) for r in runs))
+    for scenario, sensing in cases:
+        cells = []
+        for controller in CONTROLLER_ORDER:
+            r = next(r for r in runs if (r["scenario"], r["sensing"], r["controller"]) ==
+                     (scenario, sensing, controller))
+            cells.append(f"**diverged** at {r['time']:.3g} s (joint {r['joint'] + 1})"
+                         if r["diverged"] else f"{_e(r['E_A'])} (TV {r['torque_variation']:.3g})")
+        lines.append(f"| {scenario} | {sensing} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+@section
+def real_world_sensing(documents: list[dict]) -> str:
+    studies = [d for d in documents if d["kind"] == "sensing"]
+    if not studies:
+        return ""
+    study = studies[0]
+    presets = study["presets"]
+    good, coarse = presets["good"], presets["coarse"]
+    return "\n".join([
+        "## Real sensing, delay and payload events",
+        "",
+        f"From `{study['source']}` (`python tools/sensing_study.py --json "
+        f"docs/results/{study['source']}`). The four controllers with their shipped gains, "
+        "unchanged, under three kinds of sensing (docs/method.md §9.2):",
+        "",
+        "- **ideal**: the exact state, as in the paper;",
+        f"- **good**: a motor encoder behind a gear, {good['revolute']:.3g} rad a count on "
+        f"the link ({good['prismatic']:.3g} m on a prismatic joint), velocity by "
+        f"{good['velocity']} through a {good['velocity_filter']:g} Hz first-order filter;",
+        f"- **coarse**: a 14-bit link encoder, {coarse['revolute']:.3g} rad a count "
+        f"({coarse['prismatic']:.3g} m), velocity by {coarse['velocity']} through a "
+        f"{coarse['velocity_filter']:g} Hz filter;",
+        "- \"+ 1 period delay\": one control period between measurement and applied torque.",
+        "",
+        "`pick_and_place` is the SCARA with its rotor inertia picking a part up and dropping "
+        "it, 7 payload events in 8.8 s. A divergence is a result, with its time and joint.",
+        "",
+        sensing_table(study["runs"]),
+        "",
+        "Coarse sensing breaks the paper's adaptive law on the SCARA: velocity noise "
+        "drives Î and m̂ upward (§9.1). A one-period delay breaks it on the Panda even with "
+        "exact sensing: the light wrist's sampled loop loses its margin (§9.4; "
+        "`apfc check-gains --delay 1`). The bounded variants of §9.3 are measured over one "
+        "simulated hour in [soak.md](soak.md).",
+    ])

@@ -180,7 +180,7 @@ ADAPTIVE_MODIFICATIONS = (
 
 
 class ControllersSpec(_Strict):
-    # Shared by the model-based and adaptive controllers (METHOD §7: a fair comparison).
+    # Shared by the model-based and adaptive controllers (docs/method.md §7: a fair comparison).
     Lambda: PositiveGain
     K_S: PositiveGain
     pid: PidSpec

@@ -10,7 +10,7 @@ using Matrix = Eigen::MatrixXd;
 using Vector3 = Eigen::Vector3d;
 // The argument type for which libpinocchio ships precompiled algorithms. Passing anything
 // else (a plain VectorXd, an expression) recompiles the whole algorithm in the caller's
-// translation unit (BUILD-NOTES).
+// translation unit (docs/build.md).
 using VectorCRef = Eigen::Ref<const Eigen::VectorXd>;
 using VectorRef = Eigen::Ref<Eigen::VectorXd>;
 

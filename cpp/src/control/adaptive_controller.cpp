@@ -136,7 +136,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   lower_.I = gains.I_min;
   upper_.I = gains.I_max;
   if (gains.adaptation == Adaptation::kRobust) {
-    // "robust" keeps its projection onto m^, I^, theta^_FD >= 0 (METHOD §6 remedy).
+    // "robust" keeps its projection onto m^, I^, theta^_FD >= 0 (docs/method.md §6 remedy).
     lower_.m = std::max(lower_.m, 0.0);
     lower_.I = std::max(lower_.I, 0.0);
     lower_.theta_FD = lower_.theta_FD.cwiseMax(0.0);

@@ -16,7 +16,7 @@ TrackingError::TrackingError(int nv)
 void TrackingError::compute(const Vector& Lambda, const VectorCRef& q, const VectorCRef& v,
                             const VectorCRef& q_d, const VectorCRef& v_d,
                             const VectorCRef& a_d) {
-  // METHOD §4, (15).
+  // docs/method.md §4, (15).
   e = q - q_d;
   e_dot = v - v_d;
   S = e_dot + Lambda.cwiseProduct(e);

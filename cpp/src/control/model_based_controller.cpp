@@ -21,7 +21,7 @@ void ModelBasedController::computeTorque(double /*t*/, const VectorCRef& q, cons
                                          const VectorCRef& a_d, VectorRef tau) {
   error_.compute(gains_.Lambda, q, v, q_d, v_d, a_d);
   computePayloadRegressors(*robot_, workspace_, q, v, error_.vr, error_.ar, regressors_);
-  // METHOD §7: tau = Y_R - K_S S.
+  // docs/method.md §7: tau = Y_R - K_S S.
   tau = regressors_.Y_R - gains_.K_S.cwiseProduct(error_.S);
   S_ = error_.S;
 }

@@ -30,7 +30,7 @@ PayloadRegressors::PayloadRegressors(int nv)
 
 namespace {
 
-// Jv, Jw of the payload (METHOD §1) and their time derivatives along (q, v), world-aligned.
+// Jv, Jw of the payload (docs/method.md §1) and their time derivatives along (q, v), world-aligned.
 void computePayloadJacobians(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& q,
                              const VectorCRef& v) {
   const pinocchio::Model& model = robot.arm();

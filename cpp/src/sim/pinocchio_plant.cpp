@@ -113,7 +113,7 @@ void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const Vecto
 }
 
 const Matrix& PinocchioPlant::massMatrix() {
-  // Ref arguments select libpinocchio's precompiled instantiations (BUILD-NOTES).
+  // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
   M_ = data_.M;
   M_.triangularView<Eigen::StrictlyLower>() = M_.transpose();
@@ -122,7 +122,7 @@ const Matrix& PinocchioPlant::massMatrix() {
 
 void PinocchioPlant::substep(const VectorCRef& tau) {
   // 1. Rigid-body terms at the start of the step. crba fills the upper triangle of M.
-  // Ref arguments select libpinocchio's precompiled instantiations (BUILD-NOTES).
+  // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
   if (world_bias_) {
     biasTorque(model_, data_, v_, world_pass_, bias_);  // after crba (WORLD): oMi, J

@@ -1,5 +1,5 @@
 // The paper's adaptive payload and friction compensation: the control law (17) and the
-// adaptation laws (18), as corrected in METHOD §5 and §6.
+// adaptation laws (18), as corrected in docs/method.md §5 and §6.
 //
 //   tau = Y_R + m^ Y_m + I^ Y_I + tau^_FS - K_S S - (tau^_FD + D_FM) o sat(S / Phi)
 //   m^' = -gamma_m S^T Y_m            I^' = -gamma_I S^T Y_I
@@ -41,7 +41,7 @@ namespace apfc {
 enum class Adaptation {
   kPaper,   // exactly (18): adaptation never stops, theta^_FD drifts upward inside the layer
   kRobust,  // S replaced by S_delta = S - Phi sat(S/Phi) in (18) (a dead zone), and
-            // m^, I^, theta^_FD projected onto >= 0 (METHOD §6, "known weakness")
+            // m^, I^, theta^_FD projected onto >= 0 (docs/method.md §6, "known weakness")
 };
 
 enum class FrictionVelocity {

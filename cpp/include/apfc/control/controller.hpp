@@ -1,4 +1,4 @@
-// The interface shared by the paper's controllers (METHOD §7).
+// The interface shared by the paper's controllers (docs/method.md §7).
 //
 // A controller is a description (gains, options, robot), fixed at construction, and a
 // state (integrators, estimates) that `step` advances. `step` allocates nothing, so a
@@ -43,7 +43,7 @@ class Controller {
     last_tau_ = tau;
     return StepStatus::kOk;
   }
-  // The sliding variable S = e' + Lambda e of the last valid step (METHOD (15)).
+  // The sliding variable S = e' + Lambda e of the last valid step (docs/method.md (15)).
   const Vector& S() const { return S_; }
   // Adapted parameters, flattened, for logs (none by default).
   virtual int numEstimates() const { return 0; }
@@ -63,7 +63,7 @@ class Controller {
   Vector last_tau_;
 };
 
-// The tracking-error quantities of METHOD §4, in preallocated storage:
+// The tracking-error quantities of docs/method.md §4, in preallocated storage:
 //   e = q - q_d,  S = e' + Lambda e,  qr' = q_d' - Lambda e,  qr'' = q_d'' - Lambda e'.
 struct TrackingError {
   explicit TrackingError(int nv);

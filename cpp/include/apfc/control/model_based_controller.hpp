@@ -1,4 +1,4 @@
-// The paper's model-based controller: tau = Y_R - K_S S (METHOD §7), the arm's model
+// The paper's model-based controller: tau = Y_R - K_S S (docs/method.md §7), the arm's model
 // without payload or friction.
 #pragma once
 

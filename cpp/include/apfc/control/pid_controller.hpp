@@ -1,4 +1,4 @@
-// Independent-joint PID with anti-windup, the paper's model-free baseline (METHOD §7).
+// Independent-joint PID with anti-windup, the paper's model-free baseline (docs/method.md §7).
 #pragma once
 
 #include "apfc/control/controller.hpp"

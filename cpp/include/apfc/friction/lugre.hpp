@@ -1,4 +1,4 @@
-// LuGre dynamic friction of one joint (METHOD §2, the paper's (3)):
+// LuGre dynamic friction of one joint (docs/method.md §2, the paper's (3)):
 //
 //   z'    = v - sigma0 |v| z / g(v)
 //   tau_F = sigma0 z + sigma1 z' + Fv v
@@ -58,7 +58,7 @@ class LuGre {
   const DirectionalFriction& side(double v) const { return v >= 0.0 ? positive_ : negative_; }
 
   double g(double v) const;
-  // tau_FS(v) = g(v) sign(v) + Fv v  (METHOD §2, the paper's (7)).
+  // tau_FS(v) = g(v) sign(v) + Fv v  (docs/method.md §2, the paper's (7)).
   double staticTorque(double v) const;
   // Slope d tau_FS / dv, one-sided at 0 (from the side of sign(v), v = 0 counts as +).
   double staticTorqueSlope(double v) const;

@@ -1,4 +1,4 @@
-// The paper's piecewise-linear model of the static friction (METHOD §3, (8)-(13)), and the
+// The paper's piecewise-linear model of the static friction (docs/method.md §3, (8)-(13)), and the
 // friction regressors used by the adaptive controller.
 #pragma once
 

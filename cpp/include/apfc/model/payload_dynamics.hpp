@@ -1,5 +1,5 @@
-// The dynamics split into the arm's part and the payload's part (METHOD §1, eq. (4)),
-// and the Slotine-Li regressors built from it (METHOD §4).
+// The dynamics split into the arm's part and the payload's part (docs/method.md §1, eq. (4)),
+// and the Slotine-Li regressors built from it (docs/method.md §4).
 //
 //   H = H_R + m H_m + I H_I,   C = C_R + m C_m + I C_I,   D = D_R + m D_m
 //   H_m = Jv^T Jv,  C_m = Jv^T Jv',  D_m = -Jv^T g0,  H_I = Jw^T Jw,  C_I = Jw^T Jw'
@@ -35,7 +35,7 @@ struct PayloadTerms {
   Vector D_R, D_m;
 };
 
-// The regressor vectors of METHOD §4, for a reference velocity vr = qr' and
+// The regressor vectors of docs/method.md §4, for a reference velocity vr = qr' and
 // acceleration ar = qr'':
 //   Y_R = H_R ar + C_R(q,v) vr + D_R,  Y_m = H_m ar + C_m vr + D_m,  Y_I = H_I ar + C_I vr
 struct PayloadRegressors {

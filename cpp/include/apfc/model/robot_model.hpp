@@ -18,7 +18,7 @@ namespace apfc {
 class RobotModel {
  public:
   // The payload is a small rigid body fixed to `payload_frame`, its centre of mass at
-  // `payload_offset`, expressed in that frame (METHOD §1). Throws std::invalid_argument
+  // `payload_offset`, expressed in that frame (docs/method.md §1). Throws std::invalid_argument
   // naming the frame when it does not exist, or the offset when it is not finite.
   RobotModel(const pinocchio::Model& arm, const std::string& payload_frame,
              const Vector3& payload_offset);

@@ -1,5 +1,5 @@
 // One recursive Newton-Euler pass in the world frame, shared by the controllers'
-// regressor (Y_R, METHOD §4) and the plant's bias forces (METHOD (1)).
+// regressor (Y_R, docs/method.md §4) and the plant's bias forces (docs/method.md (1)).
 //
 //   tau = H(q) ar + C(q, v) vr + D(q)
 //

@@ -1,6 +1,6 @@
 // The Pinocchio plant: the arm with its true payload, and LuGre friction on every joint.
 //
-// One substep of length h (METHOD §2 for the friction):
+// One substep of length h (docs/method.md §2 for the friction):
 //   1. M(q) by crba on the model with the payload, and the bias b(q, v) = C(q, v) v + D(q)
 //      by an RNEA pass in the world frame that reuses crba's kinematics (pinocchio's rnea
 //      for joints whose motion subspace is not constant);

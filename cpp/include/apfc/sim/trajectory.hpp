@@ -1,4 +1,4 @@
-// The paper-style back-and-forth reference (METHOD §8), the same profile as
+// The paper-style back-and-forth reference (docs/method.md §8), the same profile as
 // apfc.trajectory.back_and_forth in Python, for C++ programs that embed the core.
 #pragma once
 
