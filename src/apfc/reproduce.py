@@ -117,7 +117,7 @@ def _number(value, width: int, spec: str) -> str:
     return f"{'-':>{width}}" if value is None else f"{value:>{width}{spec}}"
 
 
-def _unit_sentence(document: dict) -> str:
+def unit_sentence(document: dict) -> str:
     """Which joints are in rad and which in m, e.g. "joints 1, 2, 4 in rad, joint 3 in m"."""
     units = document.get("joint_units") or []
     if not units:
@@ -138,7 +138,7 @@ def format_table(document: dict) -> str:
     with_paper = document.get("is_paper_scenario", document["scenario"] == PAPER_SCENARIO)
     rows = [f"Scenario {document['scenario']} on the {document['plant']} plant",
             "E_A = 1/(nT) int sum_i |q_i - q_d,i| dt, summed over joints in their own units "
-            f"({_unit_sentence(document)})"]
+            f"({unit_sentence(document)})"]
     if with_paper:
         rows.append("The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 are "
                     "revolute (rad): only the ratios compare.")

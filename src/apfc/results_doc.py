@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 from apfc.controllers import label
+from apfc.reproduce import unit_sentence
 
 Section = Callable[[list[dict]], str]
 SECTIONS: list[Section] = []
@@ -70,18 +71,6 @@ def _r(value) -> str:
     return "–" if value is None else f"{value:.2f}"
 
 
-def _units(document) -> str:
-    units = document.get("joint_units", [])
-    if units and len(set(units)) == 1:
-        return f"all joints in {units[0]}"
-    parts = []
-    for unit in ("rad", "m"):
-        numbers = [str(i + 1) for i, u in enumerate(units) if u == unit]
-        if numbers:
-            parts.append(f"joint{'s' if len(numbers) > 1 else ''} {', '.join(numbers)} in {unit}")
-    return ", ".join(parts) or "the joints' own units"
-
-
 # -- sections ---------------------------------------------------------------------------
 @section
 def paper_experiment(documents: list[dict]) -> str:
@@ -94,7 +83,7 @@ def paper_experiment(documents: list[dict]) -> str:
     rows = ["## The paper's experiment", "",
             f"`apfc reproduce` on `{d['scenario']}` (the {d['plant']} plant; "
             f"`{d['source']}`). E_A = 1/(nT) ∫ Σ_i |q_i − q_d,i| dt over T = 2.2 s adds "
-            f"{_units(d)}. The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 "
+            f"{unit_sentence(d)}. The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 "
             "are revolute, so its numbers are not in one unit either and only the ratios "
             "compare ([method.md](method.md) §8, §10).", "",
             "| controller | E_A | / PID | / model-based | paper E_A | paper / PID "

@@ -35,47 +35,15 @@
 #include "apfc/sim/pinocchio_plant.hpp"
 #include "apfc/sim/trajectory.hpp"
 
-// --- counting allocator (see test_realtime.cpp) ------------------------------------------
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-void __libc_free(void*);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(size_t n) { count(); return __libc_malloc(n); }
-void* calloc(size_t n, size_t size) { count(); return __libc_calloc(n, size); }
-void* realloc(void* p, size_t n) { count(); return __libc_realloc(p, n); }
-void* memalign(size_t alignment, size_t n) { count(); return __libc_memalign(alignment, n); }
-void* aligned_alloc(size_t alignment, size_t n) { count(); return __libc_memalign(alignment, n); }
-int posix_memalign(void** out, size_t alignment, size_t n) {
-  count();
-  *out = __libc_memalign(alignment, n);
-  return *out ? 0 : 12;  // ENOMEM
-}
-void free(void* p) { __libc_free(p); }
-}
+#include "counting_allocator.hpp"
 
 namespace {
 
 using namespace apfc;
 
-int g_failures = 0;
-
-void check(bool ok, const std::string& what) {
-  std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-  if (!ok) ++g_failures;
-}
+using apfc_test::check;
+using apfc_test::CountAllocations;
+using apfc_test::g_failures;
 
 std::string sci(double x) {
   char text[32];
@@ -83,15 +51,6 @@ std::string sci(double x) {
   return text;
 }
 
-class CountAllocations {
- public:
-  CountAllocations() {
-    g_allocations.store(0);
-    g_counting.store(true);
-  }
-  ~CountAllocations() { g_counting.store(false); }
-  long count() const { return g_allocations.load(); }
-};
 
 const char* kArm = R"(
 <mujoco model="test_arm">

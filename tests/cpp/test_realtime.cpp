@@ -30,61 +30,16 @@
 #include "apfc/sim/simulation.hpp"
 #include "apfc/sim/trajectory.hpp"
 
-// --- counting allocator ----------------------------------------------------------------
-// glibc lets a program replace malloc by defining it; the originals stay reachable as
-// __libc_*. operator new (libstdc++) and Eigen's aligned_malloc both end in these, in this
-// program and in libpinocchio.
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-void __libc_free(void*);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-inline void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(size_t n) { count(); return __libc_malloc(n); }
-void* calloc(size_t n, size_t size) { count(); return __libc_calloc(n, size); }
-void* realloc(void* p, size_t n) { count(); return __libc_realloc(p, n); }
-void* memalign(size_t alignment, size_t n) { count(); return __libc_memalign(alignment, n); }
-void* aligned_alloc(size_t alignment, size_t n) { count(); return __libc_memalign(alignment, n); }
-int posix_memalign(void** out, size_t alignment, size_t n) {
-  count();
-  *out = __libc_memalign(alignment, n);
-  return *out ? 0 : 12;  // ENOMEM
-}
-void free(void* p) { __libc_free(p); }
-}
+#include "counting_allocator.hpp"
 
 namespace {
 
 using namespace apfc;
 
-int g_failures = 0;
+using apfc_test::check;
+using apfc_test::CountAllocations;
+using apfc_test::g_failures;
 
-void check(bool ok, const std::string& what) {
-  std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-  if (!ok) ++g_failures;
-}
-
-// Scope in which every allocation is counted.
-class CountAllocations {
- public:
-  CountAllocations() {
-    g_allocations.store(0);
-    g_counting.store(true);
-  }
-  ~CountAllocations() { g_counting.store(false); }
-  long count() const { return g_allocations.load(); }
-};
 
 // The counter must see allocations, or a zero would prove nothing.
 __attribute__((noinline)) void* allocateThroughNew() { return new double[16]; }
@@ -145,7 +100,7 @@ Arm scara(const std::string& urdf) {
   return arm;
 }
 
-// A Panda (the values of apfc.bench.PANDA_SCENARIO), fingers locked.
+// A Panda with its fingers locked, friction of the order identified for it (Gaz et al., RA-L 2019).
 Arm panda(const std::string& urdf) {
   Arm arm;
   arm.name = "panda";
