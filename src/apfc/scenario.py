@@ -12,6 +12,7 @@ scenarios/paper_scara.toml for a commented example.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import tomllib
 from dataclasses import dataclass
@@ -418,9 +419,30 @@ def _robot(scenario: Scenario) -> Robot:
         robot = scenario._given_robot
         check_euclidean(robot.pinocchio_model())
         return robot
-    if spec.urdf is not None:
-        robot = Robot.from_urdf(scenario._relative(spec.urdf), spec.payload_frame,
-                                spec.payload_offset, spec.frame_type, spec.lock)
+    # A Robot is immutable (its pinocchio model is only handed out as copies, the C++
+    # description has no setters), so one built robot serves every scenario with the same
+    # [robot] table: a sweep's points then skip the URDF parse. A URDF file is keyed by
+    # its content, so an edited file is never served stale.
+    urdf = None if spec.urdf is None else scenario._relative(spec.urdf)
+    key = (spec.model_dump_json(), None if urdf is None else str(urdf),
+           None if urdf is None or not urdf.is_file() else hashlib.sha1(urdf.read_bytes()).digest())
+    robot = _ROBOT_CACHE.get(key)
+    if robot is None:
+        robot = _build_robot(spec, urdf)
+        if len(_ROBOT_CACHE) >= _ROBOT_CACHE_SIZE:
+            _ROBOT_CACHE.pop(next(iter(_ROBOT_CACHE)))
+        _ROBOT_CACHE[key] = robot
+    return robot
+
+
+_ROBOT_CACHE: dict = {}
+_ROBOT_CACHE_SIZE = 16
+
+
+def _build_robot(spec: RobotSpec, urdf: Path | None) -> Robot:
+    if urdf is not None:
+        robot = Robot.from_urdf(urdf, spec.payload_frame, spec.payload_offset,
+                                spec.frame_type, spec.lock)
     else:
         robot = robots.load(spec.name, spec.payload_offset, spec.payload_frame,
                             spec.frame_type, spec.lock)

@@ -1,0 +1,49 @@
+"""The built robot is cached per [robot] table (scenario._robot): scenarios with the same
+table share one immutable Robot, a different table or an edited URDF file gets a fresh
+one, and a run on a cached robot is bit-for-bit the run on a freshly parsed one."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from apfc import robots, scenario as scenario_module
+from apfc.simulation import simulate
+
+from scenario_helpers import doc, load  # noqa: F401 (doc is a fixture)
+
+
+def test_scenarios_with_the_same_robot_table_share_one_robot(tmp_path, doc):
+    first = load(tmp_path, doc)
+    doc["payload"]["mass"] *= 1.01  # a sweep point: only the payload differs
+    second = load(tmp_path, doc)
+    assert second.robot_model() is first.robot_model()
+    doc["robot"]["payload_offset"] = [0.0, 0.0, 0.01]
+    third = load(tmp_path, doc)
+    assert third.robot_model() is not first.robot_model()
+    assert np.allclose(third.robot_model().payload_offset, [0.0, 0.0, 0.01])
+
+
+def test_a_run_on_the_cached_robot_equals_one_on_a_fresh_parse(tmp_path, doc):
+    cached = simulate(load(tmp_path, doc), "adaptive")
+    scenario_module._ROBOT_CACHE.clear()
+    fresh = simulate(load(tmp_path, doc), "adaptive")
+    assert np.array_equal(cached.q, fresh.q) and np.array_equal(cached.tau, fresh.tau)
+    assert cached.metrics["E_A"] == fresh.metrics["E_A"]
+
+
+def test_an_edited_urdf_file_is_not_served_from_the_cache(tmp_path, doc):
+    urdf = tmp_path / "arm.urdf"
+    shutil.copy(robots.SCARA_URDF, urdf)
+    doc["robot"] = {"urdf": "arm.urdf", "payload_frame": "tool_flange"}
+    before = load(tmp_path, doc).robot_model()
+    text = urdf.read_text()
+    assert '"tool_flange"' in text
+    urdf.write_text(text.replace('"tool_flange"', '"flange"'))  # the link renamed
+    with pytest.raises(ValueError, match="tool_flange"):  # the stale robot would load
+        load(tmp_path, doc)
+    doc["robot"]["payload_frame"] = "flange"
+    after = load(tmp_path, doc).robot_model()
+    assert after is not before and after.payload_frame == "flange"
