@@ -36,6 +36,7 @@ asserts a time.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import statistics
@@ -227,7 +228,8 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     (one process per core; the payload drawn uniformly within +-5 % of the paper's so that
     every run is distinct). ``wall_s`` includes the cluster's start. ``serial_s`` is the
     same work done serially here, in this run: the engine's batch function on an evenly
-    spaced subset of `serial_runs` runs, scaled to `runs`. ``efficiency`` =
+    spaced subset of `serial_runs` runs (half before the sweep, half after), scaled to
+    `runs`; the workers are warmed (imports) during the cluster's start, as this process is. ``efficiency`` =
     serial_s / (workers x the wall time from the cluster's readiness to the last row);
     ``efficiency_incl_start`` divides by the whole wall time instead."""
     from apfc.sweep import engine
@@ -240,15 +242,23 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
                   "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]})
     every = spec.runs()
     subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
-    engine.run_batch(spec, subset[:1])  # warm (imports, caches), as a worker's first batch is
+    engine.run_batch(spec, subset[:1])  # warm (imports, caches), as the workers are
+    # The machine is shared and its load drifts: half the serial subset runs before the
+    # sweep and half after, so that the baseline sees the same conditions on average.
+    load_before = os.getloadavg()[0]
     start = time.perf_counter()
-    serial_rows = engine.run_batch(spec, subset)
-    serial_s = (time.perf_counter() - start) * len(every) / len(subset)
+    serial_rows = engine.run_batch(spec, subset[0::2])
+    serial_elapsed = time.perf_counter() - start
 
     report: dict = {}
     start = time.perf_counter()
     frame = engine.sweep(spec, workers=workers, progress=False, report=report)
     wall_s = time.perf_counter() - start
+
+    start = time.perf_counter()
+    serial_rows += engine.run_batch(spec, subset[1::2])
+    serial_elapsed += time.perf_counter() - start
+    serial_s = serial_elapsed * len(every) / len(subset)
     n = report["workers"]
     return {
         "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
@@ -264,6 +274,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         "worker_run_ms": 1e3 * float(frame["wall_time_s"].median()),
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
+        "load_average_before": load_before,
         "targets": {key: f"{op} {value:g}" for key, (op, value) in SWEEP_TARGETS.items()},
     }
 
@@ -324,7 +335,8 @@ def format_sweep(figures: dict) -> str:
             f"{figures['efficiency']:.2f} (target >= 0.85), {figures['efficiency_incl_start']:.2f} "
             f"counting the cluster start; workers busy {100 * figures['busy_share']:.0f} % "
             f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker); load average "
-            f"{figures['load_average'][0]:.1f}")
+            f"{figures.get('load_average_before', math.nan):.1f} before, "
+            f"{figures['load_average'][0]:.1f} after")
 
 
 def write_json(document: dict, path) -> Path:

@@ -28,8 +28,11 @@ import pandas as pd
 from apfc.sweep import results
 from apfc.sweep.spec import Run, SweepSpec
 
-TASKS_PER_WORKER = 12  # default batching: about this many tasks per worker
-MAX_BATCH = 32
+# Default batching: about this many tasks per worker, at most MAX_BATCH runs each. Many
+# short tasks keep the idle tail small (the last worker to finish runs alone for about
+# half a batch); a task costs the scheduler a few ms, small next to ~8 runs of ~40 ms.
+TASKS_PER_WORKER = 50
+MAX_BATCH = 8
 
 
 def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
@@ -64,6 +67,15 @@ def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
         row["worker"] = worker
         rows.append(row)
     return rows
+
+
+def warm_worker() -> str:
+    """Import what a run needs, so that a worker's first batch does not pay for it (run on
+    every worker as part of the cluster's start)."""
+    import apfc.simulation  # noqa: F401 - numpy, pinocchio, pydantic, the C++ core
+    import apfc.sweep.results  # noqa: F401
+
+    return f"{os.getpid()}"
 
 
 def batches(runs: list[Run], size: int) -> list[list[Run]]:
@@ -128,6 +140,7 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
                     raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
                                      f"{' '.join(str(error).split())}") from None
             n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+            client.run(warm_worker)
             size = batch_size or spec.batch_size or default_batch_size(len(todo), n_workers)
             cluster_ready = time.perf_counter()
             futures = [client.submit(run_batch, spec, batch, pure=False, retries=0)
