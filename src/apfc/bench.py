@@ -272,6 +272,12 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         # imports, idle tail): independent of how fast a run is on a shared machine.
         "busy_share": float(frame["wall_time_s"].sum()) / (n * report["compute_wall_s"]),
         "worker_run_ms": 1e3 * float(frame["wall_time_s"].median()),
+        # CPU time per run, serial and on the workers: what the engine costs a run, apart
+        # from the other processes sharing the cores (which slow the 2 workers more than
+        # the 1 serial process, so `efficiency` falls with the machine's load).
+        "serial_cpu_ms": 1e3 * sum(r["cpu_time_s"] for r in serial_rows) / len(serial_rows),
+        "worker_cpu_ms": 1e3 * float(frame["cpu_time_s"].mean()),
+        "worker_cpu_share": float(frame["cpu_time_s"].sum() / frame["wall_time_s"].sum()),
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
         "load_average_before": load_before,
@@ -334,7 +340,10 @@ def format_sweep(figures: dict) -> str:
             f"{figures['serial_run_ms']:.1f} ms/run; parallel efficiency "
             f"{figures['efficiency']:.2f} (target >= 0.85), {figures['efficiency_incl_start']:.2f} "
             f"counting the cluster start; workers busy {100 * figures['busy_share']:.0f} % "
-            f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker); load average "
+            f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker, of which it had the "
+            f"CPU {100 * figures.get('worker_cpu_share', math.nan):.0f} %); CPU per run "
+            f"{figures.get('serial_cpu_ms', math.nan):.1f} ms serial, "
+            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; load average "
             f"{figures.get('load_average_before', math.nan):.1f} before, "
             f"{figures['load_average'][0]:.1f} after")
 

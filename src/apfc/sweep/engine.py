@@ -46,7 +46,7 @@ def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
     rows = []
     scenarios: dict = {}
     for run in runs:
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         key = json.dumps(run.point, default=str)
         try:
             if key not in scenarios:
@@ -64,6 +64,7 @@ def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
         except Exception as error:  # noqa: BLE001 - a failed run is a row, never a crash
             row = results.failed_row(run, "error", error)
         row["wall_time_s"] = time.perf_counter() - start
+        row["cpu_time_s"] = time.thread_time() - start_cpu
         row["worker"] = worker
         rows.append(row)
     return rows

@@ -3,7 +3,8 @@
 Columns: run_id; every axis value (named as the axis); controller, plant; status ("ok",
 "diverged" or "error") and message; E_A, E_A_per_joint (list), rms_error, max_error,
 friction_share; the adaptive controllers' final estimates m_hat, I_hat, theta_FS_hat
-(nv x 8, row-major) and theta_FD_hat (nv x 2); wall_time_s (the run, on its worker) and
+(nv x 8, row-major) and theta_FD_hat (nv x 2); wall_time_s and cpu_time_s (the run's wall
+and CPU time, on its worker; on a shared machine the two differ by what others took) and
 worker (host:pid). Metrics are NaN (lists empty) where a run did not finish.
 
 The store (`--out DIR`): DIR/sweep.json names the spec and its fingerprint; DIR/parts/
@@ -26,7 +27,8 @@ import pyarrow.parquet as pq
 from apfc.sweep.spec import Run, SweepSpec
 
 STATUSES = ("ok", "diverged", "error")
-_FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat", "wall_time_s")
+_FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat", "wall_time_s",
+           "cpu_time_s")
 _LISTS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
 
 
@@ -69,7 +71,8 @@ def schema(spec: SweepSpec) -> pa.Schema:
     fields += [pa.field(key, pa.float64()) for key in ("rms_error", "max_error",
                                                         "friction_share", "m_hat", "I_hat")]
     fields += [pa.field(key, pa.list_(pa.float64())) for key in ("theta_FS_hat", "theta_FD_hat")]
-    fields += [pa.field("wall_time_s", pa.float64()), pa.field("worker", pa.string())]
+    fields += [pa.field("wall_time_s", pa.float64()), pa.field("cpu_time_s", pa.float64()),
+               pa.field("worker", pa.string())]
     return pa.schema(fields)
 
 
