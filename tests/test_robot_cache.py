@@ -1,6 +1,7 @@
-"""The built robot is cached per [robot] table (scenario._robot): scenarios with the same
-table share one immutable Robot, a different table or an edited URDF file gets a fresh
-one, and a run on a cached robot is bit-for-bit the run on a freshly parsed one."""
+"""Per-process caches of scenario building: the robot per [robot] table (keyed by the URDF's
+content too) and the reference per [reference] table and timing. Scenarios that differ only
+elsewhere share them; a different table or an edited URDF gets a fresh one; a run on cached
+parts is bit-for-bit the run on freshly built ones."""
 
 from __future__ import annotations
 
@@ -47,3 +48,16 @@ def test_an_edited_urdf_file_is_not_served_from_the_cache(tmp_path, doc):
     doc["robot"]["payload_frame"] = "flange"
     after = load(tmp_path, doc).robot_model()
     assert after is not before and after.payload_frame == "flange"
+
+
+def test_scenarios_with_the_same_reference_and_timing_share_one_reference(tmp_path, doc):
+    first = load(tmp_path, doc)
+    doc["payload"]["mass"] *= 1.01
+    second = load(tmp_path, doc)
+    assert second.reference_samples() is first.reference_samples()
+    assert not first.reference_samples().q.flags.writeable  # so sharing it is safe
+    doc["reference"]["amplitude"] = [2 * a for a in doc["reference"]["amplitude"]]
+    third = load(tmp_path, doc)
+    assert third.reference_samples() is not first.reference_samples()
+    assert np.allclose(third.reference_samples().q - third.reference_samples().q[0],
+                       2 * (first.reference_samples().q - first.reference_samples().q[0]))

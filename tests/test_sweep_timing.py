@@ -20,7 +20,8 @@ def test_each_row_has_its_cpu_time_within_its_wall_time():
     rows = engine.run_batch(spec, spec.runs())
     assert [r["status"] for r in rows] == ["ok"] * 4
     for row in rows:
-        assert 0.0 < row["cpu_time_s"] <= row["wall_time_s"] + 1e-6
+        # the two clocks' resolutions differ: allow 0.1 ms
+        assert 0.0 < row["cpu_time_s"] <= row["wall_time_s"] + 1e-4
     frame = results.frame(spec, rows)
     assert list(frame["cpu_time_s"]) == [r["cpu_time_s"] for r in rows]
 

@@ -436,7 +436,8 @@ def _robot(scenario: Scenario) -> Robot:
 
 
 _ROBOT_CACHE: dict = {}
-_ROBOT_CACHE_SIZE = 16
+_ROBOT_CACHE_SIZE = 16  # robots, and references (_REFERENCE_CACHE), kept per process
+_REFERENCE_CACHE: dict = {}
 
 
 def _build_robot(spec: RobotSpec, urdf: Path | None) -> Robot:
@@ -498,10 +499,17 @@ def _reference(scenario: Scenario, n: int) -> trajectory.Reference:
         if abs(cycles - round(cycles)) > 1e-9 * cycles or round(cycles) < 1:
             raise ValueError(f"timing.duration ({timing.duration}) must be a whole number "
                              f"of reference.period ({period})")
-        reference = trajectory.back_and_forth(
-            spec.start, spec.amplitude, duration=period,
-            dt=timing.control_period, accel_fraction=spec.accel_fraction
-        ).repeated(int(round(cycles)))
+        # A Reference is read-only: the same table and timing share one (a sweep's points).
+        key = (spec.model_dump_json(), timing.duration, timing.control_period)
+        reference = _REFERENCE_CACHE.get(key)
+        if reference is None:
+            reference = trajectory.back_and_forth(
+                spec.start, spec.amplitude, duration=period,
+                dt=timing.control_period, accel_fraction=spec.accel_fraction
+            ).repeated(int(round(cycles)))
+            if len(_REFERENCE_CACHE) >= _ROBOT_CACHE_SIZE:
+                _REFERENCE_CACHE.pop(next(iter(_REFERENCE_CACHE)))
+            _REFERENCE_CACHE[key] = reference
     if reference.n_joints != n:
         raise ValueError(f"the reference has {reference.n_joints} joints, the robot {n}")
     return reference

@@ -63,8 +63,9 @@ def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
             row = results.failed_row(run, "diverged", error)
         except Exception as error:  # noqa: BLE001 - a failed run is a row, never a crash
             row = results.failed_row(run, "error", error)
-        row["wall_time_s"] = time.perf_counter() - start
+        # The CPU interval inside the wall one (read in the opposite order).
         row["cpu_time_s"] = time.thread_time() - start_cpu
+        row["wall_time_s"] = time.perf_counter() - start
         row["worker"] = worker
         rows.append(row)
     return rows
