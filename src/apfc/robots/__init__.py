@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import functools
 import site
 import sys
 from pathlib import Path
@@ -108,9 +109,15 @@ def default_armature(name: str, joint_names) -> list[float] | None:
     """ARMATURE of a built-in robot for the joints it has (some may be locked), or None."""
     if name not in ARMATURE:
         return None
-    full = load(name).joint_names
-    by_joint = dict(zip(full, ARMATURE[name]))
+    by_joint = dict(zip(_built_in_joint_names(name), ARMATURE[name]))
     return [by_joint[joint] for joint in joint_names]
+
+
+@functools.lru_cache(maxsize=None)
+def _built_in_joint_names(name: str) -> tuple[str, ...]:
+    # The joints ARMATURE lists, in order: the built-in robot as `load` gives it. Read once per
+    # process, not once per scenario build (loading parses the URDF).
+    return tuple(load(name).joint_names)
 
 
 __all__ = ["ARMATURE", "NAMES", "SCARA_URDF", "default_armature", "default_payload_frame",
