@@ -35,6 +35,15 @@ nb::dict logToDict(const SimulationLog& log) {
       {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"S", &log.S},
       {"estimates", &log.estimates}};
   for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
+  const RunStatistics& s = log.statistics;
+  nb::dict statistics;
+  statistics["window_abs_error"] = s.window_abs_error;
+  statistics["window_squared_error"] = s.window_squared_error;
+  statistics["window_samples"] = s.window_samples;
+  statistics["torque_variation"] = s.torque_variation;
+  statistics["largest_estimate"] = s.largest_estimate;
+  statistics["samples"] = s.samples;
+  out["statistics"] = statistics;
   return out;
 }
 
@@ -164,7 +173,8 @@ void bindSim(nb::module_& m) {
          const RowMatrix& a_d, double control_period, int substeps, double runaway_speed,
          std::optional<std::tuple<double, double, ThetaFS, ThetaFD>> truth,
          std::optional<SensingSettings> sensing, std::optional<ActuationSettings> actuation,
-         std::vector<PayloadEvent> payload_events) {
+         std::vector<PayloadEvent> payload_events, Eigen::Index samples, int log_every,
+         Eigen::Index statistics_window) {
         ReferenceSamples reference{q_d, v_d, a_d};
         SimulationSettings settings;
         settings.control_period = control_period;
@@ -173,6 +183,9 @@ void bindSim(nb::module_& m) {
         if (sensing) settings.sensing = *sensing;
         if (actuation) settings.actuation = *actuation;
         settings.payload_events = std::move(payload_events);
+        settings.samples = samples;
+        settings.log_every = log_every;
+        settings.statistics_window = statistics_window;
         SimulationLog log;
         std::optional<AdaptiveEstimates> truth_estimates;
         if (truth) {
@@ -192,7 +205,11 @@ void bindSim(nb::module_& m) {
       nb::arg("control_period"), nb::arg("substeps"), nb::arg("runaway_speed"),
       nb::arg("truth") = nb::none(), nb::arg("sensing") = nb::none(),
       nb::arg("actuation") = nb::none(),
-      nb::arg("payload_events") = std::vector<PayloadEvent>(),
-      "Run the closed loop from the plant's current state; returns the logs as arrays.\n"
+      nb::arg("payload_events") = std::vector<PayloadEvent>(), nb::arg("samples") = 0,
+      nb::arg("log_every") = 1, nb::arg("statistics_window") = 0,
+      "Run the closed loop from the plant's current state; returns the logs as arrays, and\n"
+      "'statistics' (RunStatistics: per-window sums of |e| and e^2, the applied torque's total\n"
+      "variation, the largest |estimate|). samples > the reference's rows repeats the\n"
+      "reference (row k mod (rows - 1)); the log keeps every log_every-th instant (0: none).\n"
       "On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).");
 }

@@ -165,7 +165,7 @@ def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> R
             "m": payload.mass, "I": payload.inertia,
             "theta_FS": experiment.true_theta_FS.tolist(),
             "theta_FD": experiment.true_theta_FD.tolist()},
-        **{key: np.asarray(value) for key, value in log.items()})
+        **{key: np.asarray(value) for key, value in log.items() if key in LOGS})
 
 
 def run_metrics(experiment: Experiment, result: Result) -> dict:

@@ -4,7 +4,8 @@
 //     Plant::substep perform no heap allocation: malloc and friends are replaced in this
 //     program and count every call while a closed loop runs 10,000 control steps (10 plant
 //     substeps each) on the SCARA and, when its URDF is given, the Panda; and ClosedLoop::run
-//     allocates nothing with sensing, actuation limits and payload events all switched on;
+//     allocates nothing with sensing, actuation limits and payload events all switched on,
+//     nor on the long-run path (repeated reference, thinned log, streamed statistics);
 //  2. a non-finite measurement (NaN or inf in q or q') gives StepStatus::kNonFiniteMeasurement,
 //     a finite torque (the last valid one), and leaves the controller's state untouched:
 //     afterwards it computes bit for bit what a twin controller that never saw the bad
@@ -244,6 +245,47 @@ void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind
             std::to_string(applied_max) + ")");
 }
 
+// The long-run path of the same loop: the reference repeated to three cycles, the sample
+// log thinned to every 100th instant, and the statistics streamed per 500-instant window.
+void checkNoAllocationInTheStreamingLoop(const Arm& arm, const std::string& kind) {
+  const int n = arm.robot->nv();
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
+  std::unique_ptr<Controller> controller = makeController(arm, kind);
+  SimulationSettings settings;
+  settings.sensing.encoder_resolution = Vector::Constant(n, 2 * M_PI / (1 << 17) / 50);
+  settings.sensing.velocity = VelocityEstimate::kDifference;
+  settings.sensing.velocity_filter = Vector::Constant(n, 200.0);
+  settings.actuation.torque_limit = Vector::Constant(n, 500.0);
+  const Eigen::Index rows = arm.reference.q.rows();
+  settings.samples = 3 * (rows - 1) + 1;
+  settings.log_every = 100;
+  settings.statistics_window = 500;
+  settings.payload_events = {{2.0, 0.5 * arm.mass, 0.5 * arm.inertia, Vector3::Zero()},
+                             {4.0, arm.mass, arm.inertia, Vector3::Zero()}};
+  SimulationLog log;
+  plant.reset(arm.reference.q.row(0).transpose(), Vector::Zero(n));
+  ClosedLoop loop(plant, *controller, arm.reference, settings, log);
+  long allocations = 0;
+  bool diverged = false;
+  {
+    CountAllocations counter;
+    try {
+      loop.run();
+    } catch (const SimulationDiverged&) {
+      diverged = true;
+    }
+    allocations = counter.count();
+  }
+  const Eigen::Index expected_rows = (settings.samples - 1) / 100 + 1;
+  check(!diverged && allocations == 0 && log.statistics.samples == settings.samples &&
+            log.samples == expected_rows &&
+            log.statistics.window_samples.sum() == static_cast<double>(settings.samples),
+        arm.name + " " + kind + ": the streaming loop (repeated reference, log every 100th, " +
+            std::to_string(log.statistics.samples) + " instants, " + std::to_string(log.samples) +
+            " rows), " + std::to_string(allocations) + " allocations" +
+            (diverged ? " (diverged)" : ""));
+}
+
 bool sameBits(const Vector& a, const Vector& b) {
   return a.size() == b.size() && std::equal(a.data(), a.data() + a.size(), b.data(),
                                             [](double x, double y) { return x == y; });
@@ -356,6 +398,7 @@ int main(int argc, char** argv) {
       for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocationInTheRealWorldLoop(arm, kind);
+        checkNoAllocationInTheStreamingLoop(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
       }
       checkRegressors(arm);

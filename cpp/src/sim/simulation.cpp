@@ -1,6 +1,7 @@
 #include "apfc/sim/simulation.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace apfc {
@@ -13,6 +14,15 @@ void SimulationLog::resize(Eigen::Index rows, int nv, int num_estimates) {
     *m = RowMatrix::Zero(rows, nv);
   }
   estimates = RowMatrix::Zero(rows, num_estimates);
+  samples = 0;
+}
+
+void RunStatistics::resize(Eigen::Index windows, int nv, int num_estimates) {
+  window_abs_error = RowMatrix::Zero(windows, nv);
+  window_squared_error = RowMatrix::Zero(windows, nv);
+  window_samples = Vector::Zero(windows);
+  torque_variation = Vector::Zero(nv);
+  largest_estimate = Vector::Zero(num_estimates);
   samples = 0;
 }
 
@@ -82,6 +92,10 @@ int divergedJoint(const Plant& plant, double runaway_speed) {
   throw SimulationDiverged(msg.str(), time, joint);
 }
 
+Eigen::Index runSamples(const ReferenceSamples& reference, const SimulationSettings& settings) {
+  return settings.samples > 0 ? settings.samples : reference.q.rows();
+}
+
 int checkedSizes(const Plant& plant, const Controller& controller, const ReferenceSamples& reference,
                  const SimulationSettings& settings) {
   const int nv = plant.nv();
@@ -93,8 +107,15 @@ int checkedSizes(const Plant& plant, const Controller& controller, const Referen
   if (!(settings.control_period > 0.0) || settings.substeps < 1) {
     throw std::invalid_argument("control_period must be > 0 and substeps >= 1");
   }
+  if (settings.samples < 0 || settings.log_every < 0 || settings.statistics_window < 0) {
+    throw std::invalid_argument("samples, log_every and statistics_window must be >= 0");
+  }
+  if (settings.samples > reference.q.rows() && reference.q.rows() < 2) {
+    throw std::invalid_argument("a reference repeated to more samples needs at least 2 rows");
+  }
   checkPayloadEvents(settings.payload_events,
-                     static_cast<double>(reference.q.rows() - 1) * settings.control_period);
+                     static_cast<double>(runSamples(reference, settings) - 1) *
+                         settings.control_period);
   return nv;
 }
 
@@ -115,10 +136,16 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       truth_inertia_(truth_.I),
       sensing_(settings.sensing, plant.nv(), settings.control_period),
       actuation_(settings.actuation, plant.nv(), settings.sensing.delay, settings.control_period),
-      ideal_sensing_(settings.sensing.ideal()) {
+      ideal_sensing_(settings.sensing.ideal()),
+      samples_(runSamples(reference, settings)),
+      window_(settings.statistics_window > 0 ? settings.statistics_window : samples_) {
   const int nv = checkedSizes(plant, controller, reference, settings);
   if (truth && !adaptive_) throw std::invalid_argument("a truth for V needs an adaptive controller");
-  log_.resize(reference.q.rows(), nv, controller.numEstimates());
+  const Eigen::Index logged =
+      settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
+  log_.resize(logged, nv, controller.numEstimates());
+  log_.statistics.resize((samples_ + window_ - 1) / window_, nv, controller.numEstimates());
+  previous_applied_ = Vector::Zero(nv);
   q_d_ = Vector::Zero(nv);
   v_d_ = Vector::Zero(nv);
   a_d_ = Vector::Zero(nv);
@@ -129,8 +156,11 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
 
 void ClosedLoop::run() {
   // --- the loop: no allocation in this function (but for a divergence's message) ---
-  const Eigen::Index samples = reference_.q.rows();
+  const Eigen::Index samples = samples_;
+  const Eigen::Index rows = reference_.q.rows();
+  const int log_every = settings_.log_every;
   const double dt = settings_.control_period;
+  RunStatistics& stats = log_.statistics;
   const std::vector<PayloadEvent>& events = settings_.payload_events;
   std::size_t next_event = 0;
   sensing_.reset();
@@ -138,6 +168,12 @@ void ClosedLoop::run() {
   truth_.m = truth_mass_;
   truth_.I = truth_inertia_;
   log_.samples = 0;
+  stats.window_abs_error.setZero();
+  stats.window_squared_error.setZero();
+  stats.window_samples.setZero();
+  stats.torque_variation.setZero();
+  stats.largest_estimate.setZero();
+  stats.samples = 0;
   for (Eigen::Index k = 0; k < samples; ++k) {
     const double t = static_cast<double>(k) * dt;
     // Events at the first control instant at or after their time; the state is kept.
@@ -148,42 +184,70 @@ void ClosedLoop::run() {
       truth_.m = e.mass;
       truth_.I = e.inertia;
     }
-    q_d_ = reference_.q.row(k).transpose();
-    v_d_ = reference_.v.row(k).transpose();
-    a_d_ = reference_.a.row(k).transpose();
+    const Eigen::Index r = k < rows ? k : k % (rows - 1);  // a repeated reference
+    q_d_ = reference_.q.row(r).transpose();
+    v_d_ = reference_.v.row(r).transpose();
+    a_d_ = reference_.a.row(r).transpose();
+    const bool logged = log_every > 0 && k % log_every == 0;
+    const Eigen::Index row = logged ? k / log_every : 0;
     controller_.writeEstimates(estimates_);
     // The estimation-error part of V at t_k, before the step updates the estimates.
-    const double V_parameters = has_truth_ ? adaptive_->parameterLyapunov(truth_) : 0.0;
+    const double V_parameters = has_truth_ && logged ? adaptive_->parameterLyapunov(truth_) : 0.0;
     if (ideal_sensing_) {
       controller_.step(t, plant_.q(), plant_.v(), q_d_, v_d_, a_d_, tau_);
-      log_.q_measured.row(k) = plant_.q().transpose();
-      log_.v_measured.row(k) = plant_.v().transpose();
     } else {
       sensing_.measure(plant_.q(), plant_.v());
       controller_.step(t, sensing_.q(), sensing_.v(), q_d_, v_d_, a_d_, tau_);
-      log_.q_measured.row(k) = sensing_.q().transpose();
-      log_.v_measured.row(k) = sensing_.v().transpose();
     }
     actuation_.apply(tau_);
     const Vector& applied = actuation_.applied();
 
-    log_.t[k] = t;
-    log_.q.row(k) = plant_.q().transpose();
-    log_.v.row(k) = plant_.v().transpose();
-    log_.q_d.row(k) = q_d_.transpose();
-    log_.tau.row(k) = tau_.transpose();
-    log_.tau_applied.row(k) = applied.transpose();
-    log_.saturated.row(k) = actuation_.saturated().transpose();
-    log_.rate_limited.row(k) = actuation_.rateLimited().transpose();
-    log_.tau_F.row(k) = plant_.frictionTorque().transpose();
-    log_.S.row(k) = controller_.S().transpose();
-    log_.estimates.row(k) = estimates_.transpose();
-    if (has_truth_) {
-      const Vector& S = controller_.S();
-      HS_.noalias() = plant_.massMatrix() * S;
-      log_.V[k] = 0.5 * S.dot(HS_) + V_parameters;  // (19)
+    if (logged) {
+      if (ideal_sensing_) {
+        log_.q_measured.row(row) = plant_.q().transpose();
+        log_.v_measured.row(row) = plant_.v().transpose();
+      } else {
+        log_.q_measured.row(row) = sensing_.q().transpose();
+        log_.v_measured.row(row) = sensing_.v().transpose();
+      }
+      log_.t[row] = t;
+      log_.q.row(row) = plant_.q().transpose();
+      log_.v.row(row) = plant_.v().transpose();
+      log_.q_d.row(row) = q_d_.transpose();
+      log_.tau.row(row) = tau_.transpose();
+      log_.tau_applied.row(row) = applied.transpose();
+      log_.saturated.row(row) = actuation_.saturated().transpose();
+      log_.rate_limited.row(row) = actuation_.rateLimited().transpose();
+      log_.tau_F.row(row) = plant_.frictionTorque().transpose();
+      log_.S.row(row) = controller_.S().transpose();
+      log_.estimates.row(row) = estimates_.transpose();
+      if (has_truth_) {
+        const Vector& S = controller_.S();
+        HS_.noalias() = plant_.massMatrix() * S;
+        log_.V[row] = 0.5 * S.dot(HS_) + V_parameters;  // (19)
+      }
+      log_.samples = row + 1;
     }
-    log_.samples = k + 1;
+    // The streamed statistics (RunStatistics), of every instant.
+    const Eigen::Index w = k / window_;
+    for (Eigen::Index i = 0; i < q_d_.size(); ++i) {
+      const double e = plant_.q()[i] - q_d_[i];
+      stats.window_abs_error(w, i) += std::abs(e);
+      stats.window_squared_error(w, i) += e * e;
+      if (k > 0) stats.torque_variation[i] += std::abs(applied[i] - previous_applied_[i]);
+      previous_applied_[i] = applied[i];
+    }
+    stats.window_samples[w] += 1.0;
+    for (Eigen::Index j = 0; j < estimates_.size(); ++j) {
+      const double magnitude = std::abs(estimates_[j]);
+      double& largest = stats.largest_estimate[j];
+      if (!std::isfinite(magnitude)) {
+        largest = std::numeric_limits<double>::infinity();
+      } else if (magnitude > largest) {
+        largest = magnitude;
+      }
+    }
+    stats.samples = k + 1;
     if (k + 1 == samples) break;  // the last sample is logged, not integrated past
     for (int s = 0; s < settings_.substeps; ++s) {
       plant_.substep(applied);

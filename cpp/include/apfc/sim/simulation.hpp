@@ -2,7 +2,9 @@
 // driving any Plant over substeps, through the sensing and actuation stages
 // (sensing.hpp), with payload events (pick-up, drop) applied to the plant. It is written
 // once, for every plant. One call runs a whole experiment and fills preallocated logs;
-// nothing is allocated inside the loop.
+// nothing is allocated inside the loop. For long runs (the soak, docs/method.md §9) the
+// reference can repeat, the sample log can be thinned or switched off, and RunStatistics
+// streams what the metrics need.
 #pragma once
 
 #include <stdexcept>
@@ -45,11 +47,28 @@ void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration
 // truth is given (else 0), with the true payload of that instant; estimates the
 // controller's adapted parameters at t_k, before that step's update. `samples` rows are
 // valid: all of them, or those up to a divergence.
+// Streamed at every control instant, whatever the sample log keeps: per window of
+// SimulationSettings::statistics_window instants, the per-joint sums of |e| and e^2
+// (e = q - q_d, the true position); the total variation sum_k |tau_k - tau_{k-1}| of the
+// applied torque per joint; the largest |estimate| of each estimate (+inf once one was
+// not finite). `samples` instants are counted: all of them, or those up to a divergence.
+struct RunStatistics {
+  RowMatrix window_abs_error, window_squared_error;  // windows x nv
+  Vector window_samples;    // the instants counted in each window (the last may be short)
+  Vector torque_variation;  // nv
+  Vector largest_estimate;  // num_estimates
+  Eigen::Index samples = 0;
+  void resize(Eigen::Index windows, int nv, int num_estimates);
+};
+
+// The rows are the logged instants k = 0, log_every, 2 log_every, ... (every instant by
+// default; none for log_every = 0).
 struct SimulationLog {
   Vector t, V;
   RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F,
       S, estimates;
   Eigen::Index samples = 0;
+  RunStatistics statistics;
   void resize(Eigen::Index samples, int nv, int num_estimates);
 };
 
@@ -60,6 +79,12 @@ struct SimulationSettings {
   SensingSettings sensing;        // default: ideal (the plant's exact q, q')
   ActuationSettings actuation;    // default: no limits
   std::vector<PayloadEvent> payload_events;
+  // Control instants to run; 0: one per reference row. More than the reference's rows: the
+  // reference repeats, row k mod (rows - 1): its last row is the next cycle's first (as
+  // apfc's Reference.repeated), so it must end where it starts, at rest.
+  Eigen::Index samples = 0;
+  int log_every = 1;                    // the sample log keeps every log_every-th instant; 0: none
+  Eigen::Index statistics_window = 0;   // instants per RunStatistics window; 0: the whole run
 };
 
 // Thrown when the plant state stops being finite or runs away. The message names the
@@ -103,7 +128,8 @@ class ClosedLoop {
   Sensing sensing_;
   Actuation actuation_;
   bool ideal_sensing_;
-  Vector q_d_, v_d_, a_d_, tau_, HS_, estimates_;
+  Eigen::Index samples_, window_;  // the run's length and the statistics' window, instants
+  Vector q_d_, v_d_, a_d_, tau_, HS_, estimates_, previous_applied_;
 };
 
 // ClosedLoop(...).run(): runs from the plant's current state. Throws
