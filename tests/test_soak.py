@@ -1,16 +1,17 @@
-"""The soak run (apfc.soak): the emulated sensing against numpy, a shortened soak under
-coarse sensing with payload events, and the command line. The full hour is
-`apfc soak src/apfc/scenarios/paper_scara.toml --hours 1` (docs/method.md §9)."""
+"""The soak run (apfc.soak) on the real closed loop: its scenario (sensing preset, torque
+limits, payload events), its streamed statistics against the full log of the same run, a
+shortened soak under coarse sensing, and the command line. The full hour is
+`apfc soak src/apfc/scenarios/paper_scara.toml --hours 1` (docs/soak.md)."""
 
 import json
 
 import numpy as np
 import pytest
 
-from apfc import _core, controllers, soak
+from apfc import soak
 from apfc.cli import main
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenarios import PAPER_SCARA, sensing_table
 
 
 @pytest.fixture(scope="module")
@@ -18,43 +19,51 @@ def scenario():
     return Scenario.from_toml(PAPER_SCARA)
 
 
-def test_sensed_controller_quantizes_differentiates_filters_and_saturates(rng):
-    """A PD law behind the emulated sensing equals the PD of numpy's quantized position,
-    backward difference through the first-order filter, with the torque clamped."""
-    n, dt, cutoff = 3, 1e-3, 150.0
-    Kp, Kd = np.array([50.0, 80.0, 20.0]), np.array([2.0, 5.0, 1.0])
-    resolution = np.array([1e-3, 0.0, 5e-4])  # joint 1: exact
-    tau_max = np.array([0.5, 10.0, 0.2])
-    inner = controllers.pid(n, Kp, 0.0, Kd, dt=dt)
-    sensed = _core.SensedController(inner, resolution, cutoff, tau_max, dt)
-    alpha = 1 - np.exp(-2 * np.pi * cutoff * dt)
-    q_prev, v_m = None, np.zeros(n)
-    for k in range(40):
-        q = 0.1 * np.sin(0.3 * k + np.arange(n)) + rng.normal(0, 1e-3, n)
-        q_d, v_d = 0.05 * np.ones(n), 0.1 * np.ones(n)
-        q_m = np.where(resolution > 0, resolution * np.round(q / np.where(resolution > 0,
-                                                                           resolution, 1)), q)
-        q_prev = q_m if q_prev is None else q_prev
-        v_m = v_m + alpha * ((q_m - q_prev) / dt - v_m)
-        q_prev = q_m
-        expected = np.clip(-(Kp * (q_m - q_d) + Kd * (v_m - v_d)), -tau_max, tau_max)
-        tau, _ = sensed.step(0.0, q, np.full(n, 99.0), q_d, v_d, np.zeros(n))
-        np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12)
+def test_soak_scenario_uses_the_presets_limits_and_events(scenario):
+    """One definition of each sensing preset (apfc.scenarios), the torque limits as
+    [actuation], a payload event every 30 s in [[payload_events]], whole cycles."""
+    tau_max = np.array([50.0, 20.0, 90.0, 3.0])
+    hours = 100.0 / 3600.0
+    document = soak.soak_scenario(scenario, "recommended", "coarse", hours, tau_max)
+    table = sensing_table("coarse", [False, False, True, False])
+    assert {key: getattr(document.sensing, key) for key in table} == table
+    assert document.actuation.torque_limit == tau_max.tolist()
+    period = scenario.timing.duration
+    assert document.timing.duration == pytest.approx(np.ceil(100.0 / period) * period)
+    m, inertia = scenario.payload.mass, scenario.payload.inertia
+    assert [(e.t, e.mass / m, e.inertia / inertia) for e in document.payload_events] == [
+        (30.0, 0.5, 0.5), (60.0, 1.5, 1.5), (90.0, 0.0, 0.0)]
+    assert document.controllers.adaptive.regressor == "desired"  # the variant's overrides
+    with pytest.raises(ValueError, match="--hours must be > 0"):
+        soak.soak_scenario(scenario, "pid", "coarse", 0.0, tau_max)
 
 
-def test_sensed_controller_rejects_bad_sensing(scenario):
-    inner = controllers.pid(2, 1.0, 0.0, 1.0)
-    with pytest.raises(ValueError, match="resolution"):
-        _core.SensedController(inner, np.array([-1.0, 0.0]), 100.0, np.ones(2), 1e-3)
-    with pytest.raises(ValueError, match="torque limit"):
-        _core.SensedController(inner, np.zeros(2), 100.0, np.array([1.0, 0.0]), 1e-3)
+def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):
+    """The soak's streamed E_A and torque variation equal numpy on the full log of the same
+    scenario run through apfc.simulate (the tiled reference, every sample logged)."""
+    from apfc.simulation import simulate
+
+    tau_max = soak.torque_limits(scenario)
+    hours = 35.0 / 3600.0
+    streamed = soak.soak(scenario, "composite", "good", hours, tau_max)
+    full = simulate(soak.soak_scenario(scenario, "composite", "good", hours, tau_max),
+                    "adaptive")
+    assert streamed.diverged_at is None
+    assert streamed.simulated == pytest.approx(full.t[-1] + 1e-3)
+    assert streamed.window_E_A == pytest.approx([np.abs(full.e).mean()], rel=1e-12)
+    assert streamed.torque_variation == pytest.approx(
+        np.abs(np.diff(full.tau_applied, axis=0)).sum(), rel=1e-12)
+    big = np.abs(full.estimates).max(axis=0)
+    assert streamed.largest["m"] == big[0] and streamed.largest["I"] == big[1]
+    # The plotted history is the full log's every 1000th sample, bit for bit.
+    np.testing.assert_array_equal(streamed.history["m"], full.estimates[::1000, 0])
 
 
 def test_short_soak_under_coarse_sensing(scenario):
-    """Three payload events (90 s) with 14-bit encoders, a 200 Hz filter and torque limits:
-    the recommended variant stays in its box and tracks better than the PID; the paper's
-    law, unmodified, lets its estimates run far outside any physical range (the drift of
-    docs/method.md §9)."""
+    """Three payload events (90 s, a fourth at the end) with 14-bit encoders, a 200 Hz
+    filter and torque limits: the recommended variant stays in its box and tracks better
+    than the PID; the paper's law, unmodified, lets its estimates run far outside any
+    physical range (the drift of docs/method.md §9: m^ past 20 times the payload in 90 s)."""
     tau_max = soak.torque_limits(scenario)
     hours = 90.0 / 3600.0
     runs = {name: soak.soak(scenario, name, "coarse", hours, tau_max)
@@ -67,10 +76,11 @@ def test_short_soak_under_coarse_sensing(scenario):
     assert best.largest["I"] <= soak.RATED_LOAD_FACTOR * inertia
     assert best.largest["theta_FD"] <= max(scenario.controllers.adaptive.D_FM)
     assert best.window_E_A[0] < runs["pid"].window_E_A[0]
-    assert runs["paper"].largest["m"] > 10 * soak.RATED_LOAD_FACTOR * m
+    assert runs["paper"].largest["m"] > 10 * m
     # The estimate history is sampled every second, with the payload's truth beside it.
-    assert len(best.history["t"]) == 90
-    assert set(np.round(best.history["m_true"] / m, 6)) == {1.0, 0.5, 1.5}
+    # (90 s are rounded up to whole 2.2 s cycles: 41 cycles, 90.2 s, t = 0, 1, ..., 90 s.)
+    np.testing.assert_allclose(best.history["t"], np.arange(91.0), rtol=0, atol=1e-9)
+    assert set(np.round(best.history["m_true"] / m, 6)) == {1.0, 0.5, 1.5, 0.0}
 
 
 def test_soak_command_writes_the_table_json_and_plot(tmp_path, capsys):

@@ -13,7 +13,6 @@
 #include "apfc/control/adaptive_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
 #include "apfc/control/pid_controller.hpp"
-#include "apfc/control/sensed_controller.hpp"
 #include "py_estimates.hpp"
 #include "py_robot.hpp"
 
@@ -161,11 +160,4 @@ void bindControl(nb::module_& m) {
       .def_prop_ro("prediction_error",
                    [](const AdaptiveController& c) { return c.predictionError(); },
                    "eps = W (m^, I^) - y of the composite law's last step");
-
-  nb::class_<SensedController, Controller>(m, "SensedController",
-                                           "emulated sensing and torque limits around a "
-                                           "controller (apfc/control/sensed_controller.hpp)")
-      .def(nb::init<Controller&, const Vector&, double, const Vector&, double>(),
-           nb::arg("inner"), nb::arg("resolution"), nb::arg("filter_cutoff"),
-           nb::arg("tau_max"), nb::arg("dt"), nb::keep_alive<1, 2>());
 }

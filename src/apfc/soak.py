@@ -1,20 +1,20 @@
 """The soak run of the adaptation laws (docs/method.md §9): `apfc soak SCENARIO [--hours H]`.
 
-The scenario's reference repeats for H simulated hours under sensing (quantized positions,
-a backward-difference velocity through a first-order filter), torque limits and a payload
-event every 30 s. Each controller (PID, model-based, and the adaptive law in named
-variants) runs the same hour; the table gives E_A per 10-minute window, the torque's total
-variation against the PID's, the largest value of every estimate and the wall time.
-
-Until the loop's own sensing (issue 9) is merged, the sensing is emulated by
-_core.SensedController around the controller, in the C++ loop; the run is split at the
-payload events (one run_closed_loop call per 30 s, the plant and controller carrying their
-state; the sample at each split is stepped twice by the controller, once per call).
+The scenario's reference repeats for H simulated hours (rounded up to whole cycles) on the
+real closed loop, set up through the scenario itself: [sensing] from a preset of
+apfc.scenarios.SENSING_PRESETS, [actuation] torque limits, and [[payload_events]] every
+30 s. Each controller (PID, model-based, and the adaptive law in named variants) runs the
+hour in one run_closed_loop call; the loop streams what the table needs (RunStatistics:
+the per-window sums of |e|, the applied torque's total variation, the largest |estimate|)
+and logs one sample a second for the plots. The table gives E_A per 10-minute window, the
+torque's total variation against the PID's, the largest value of every estimate and the
+wall time.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,37 +23,33 @@ import numpy as np
 
 from apfc import _core, controllers
 from apfc.scenario import Scenario
-from apfc.simulation import RUNAWAY_SPEED, build_controller
+from apfc.scenarios import SENSING_PRESETS, sensing_table
+from apfc.simulation import RUNAWAY_SPEED
 
-# Encoder resolution of the revolute joints in bits per turn, the prismatic joints'
-# resolution [m], and the velocity filter's cutoff [Hz]. "coarse" is the sensing of the
-# real-world-loop issue (14-bit link encoders, 200 Hz); "good" a 20-bit encoder.
-SENSING = {
-    "ideal": None,
-    "good": {"bits": 20, "prismatic_resolution": 1e-7, "filter_cutoff": 500.0},
-    "coarse": {"bits": 14, "prismatic_resolution": 1e-5, "filter_cutoff": 200.0},
-}
+# "ideal": no [sensing] table; the others are the presets of apfc.scenarios.
+SENSING = ("ideal", *SENSING_PRESETS)
 # The true payload is scaled by these factors in turn, one every event period (the first
 # period carries the scenario's payload): half, one and a half, dropped, back.
 PAYLOAD_FACTORS = (1.0, 0.5, 1.5, 0.0)
 EVENT_PERIOD = 30.0  # s
 WINDOW = 600.0  # s, the E_A windows
+HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
 RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
                "desired", "dead_zone", "composite", "recommended")
 
 
-def resolution(scenario: Scenario, sensing: str) -> np.ndarray:
-    """Encoder resolution per joint (0 for ideal sensing)."""
-    robot = scenario.robot_model()
-    spec = SENSING[sensing]
-    if spec is None:
-        return np.zeros(robot.nv)
-    model = robot.pinocchio_model()
-    kinds = [model.joints[i].shortname() for i in range(1, model.njoints)]
-    return np.array([spec["prismatic_resolution"] if "P" in kind.replace("JointModel", "")[:1]
-                     else 2 * np.pi / 2 ** spec["bits"] for kind in kinds])
+def prismatic_joints(scenario: Scenario) -> list[bool]:
+    model = scenario.robot_model().pinocchio_model()
+    return ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
+
+
+def sensing_spec(scenario: Scenario, sensing: str) -> dict | None:
+    """The [sensing] table of the preset (None for ideal sensing)."""
+    if sensing not in SENSING:
+        raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
+    return None if sensing == "ideal" else sensing_table(sensing, prismatic_joints(scenario))
 
 
 def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
@@ -79,10 +75,10 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
     sigma = {"sigma_m": rate / max(a.gamma_m, 1e-300), "sigma_I": rate / max(a.gamma_I, 1e-300),
              "sigma_FS": rate / max(float(np.max(a.Gamma_FS)), 1e-300),
              "sigma_FD": rate / max(float(np.max(a.Gamma_FD)), 1e-300)}
-    spec = SENSING[sensing]
+    spec = sensing_spec(scenario, sensing)
     zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
-        resolution(scenario, sensing), Lambda, scenario.timing.control_period,
-        spec["filter_cutoff"]))
+        spec["encoder_resolution"], Lambda, scenario.timing.control_period,
+        spec["velocity_filter"]))
     composite = {"composite": True, "composite_time_constant": 0.1,
                  "composite_weight": (10.0 / K_S).tolist()}
     variants = {
@@ -131,15 +127,16 @@ class SoakResult:
     wall_time: float
     cpu_time: float  # this process's CPU time: the wall time on an unloaded core
     window_E_A: list[float]
-    torque_variation: float
+    torque_variation: float  # of the applied torque, summed over the joints
     largest: dict
     history: dict = field(repr=False)  # every second: t, m, I, max theta_FD, max |theta_FS|, m_true, I_true
+    simulated: float = 0.0  # simulated seconds (the whole run, or up to a divergence)
 
     def summary(self) -> dict:
         windows = np.asarray(self.window_E_A)
         return {"controller": self.controller, "sensing": self.sensing, "hours": self.hours,
                 "diverged_at": self.diverged_at, "wall_time": self.wall_time,
-                "cpu_time": self.cpu_time,
+                "cpu_time": self.cpu_time, "simulated_time": self.simulated,
                 "E_A_last_window": float(windows[-1]) if windows.size else None,
                 "E_A_best_window": float(windows.min()) if windows.size else None,
                 "last_over_best": float(windows[-1] / windows.min()) if windows.size else None,
@@ -148,89 +145,101 @@ class SoakResult:
                 "window_E_A": self.window_E_A}
 
 
+def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: float,
+                  tau_max: np.ndarray) -> Scenario:
+    """The scenario of one soak: the controller's variant, the reference repeated for
+    `hours` (rounded up to whole cycles), the sensing preset, the torque limits and a
+    payload event every EVENT_PERIOD."""
+    if not hours > 0:
+        raise ValueError(f"--hours must be > 0, got {hours}")
+    if scenario.reference.kind != "back_and_forth":
+        raise ValueError("the soak repeats a back_and_forth reference; this scenario's is "
+                         f"{scenario.reference.kind!r}")
+    base = (scenario if controller in ("pid", "model_based", "robust")
+            else variant_scenario(scenario, controller, sensing))
+    document = base.model_dump(exclude={"source"})
+    period = document["reference"].get("period") or document["timing"]["duration"]
+    cycles = math.ceil(hours * 3600.0 / period - 1e-9)
+    duration = cycles * period
+    document["reference"]["period"] = period
+    document["timing"]["duration"] = duration
+    document["sensing"] = sensing_spec(scenario, sensing)
+    document["actuation"] = {"torque_limit": np.asarray(tau_max, float).tolist()}
+    m, inertia = scenario.payload.mass, scenario.payload.inertia
+    events = []
+    for c in range(1, math.ceil(duration / EVENT_PERIOD - 1e-9)):
+        factor = PAYLOAD_FACTORS[c % len(PAYLOAD_FACTORS)]
+        events.append({"t": c * EVENT_PERIOD, "mass": factor * m, "inertia": factor * inertia})
+    document["payload_events"] = events
+    return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
+
+
+def true_payload_factor(t: np.ndarray) -> np.ndarray:
+    """The factor on the true payload at the times t (the event schedule)."""
+    index = np.floor(np.asarray(t) / EVENT_PERIOD + 1e-9).astype(int) % len(PAYLOAD_FACTORS)
+    return np.asarray(PAYLOAD_FACTORS)[index]
+
+
 def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: float = 1.0,
          tau_max: np.ndarray | None = None) -> SoakResult:
     """One controller for `hours` simulated hours (see the module's docstring)."""
     if sensing not in SENSING:
         raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
-    if not hours > 0:
-        raise ValueError(f"--hours must be > 0, got {hours}")
-    robot = scenario.robot_model()
-    n = robot.nv
-    dt = scenario.timing.control_period
-    if controller in ("pid", "model_based"):
-        law = build_controller(scenario, controller)
-    elif controller == "robust":
-        law = build_controller(scenario, "adaptive_robust")
-    else:
-        law = build_controller(variant_scenario(scenario, controller, sensing), "adaptive")
     tau_max = torque_limits(scenario) if tau_max is None else tau_max
-    spec = SENSING[sensing]
-    sensed = _core.SensedController(law, resolution(scenario, sensing),
-                                    spec["filter_cutoff"] if spec else 0.0, tau_max, dt)
-    reference = scenario.reference_samples()
-    period = len(reference.q) - 1  # the last sample of a cycle is the next one's first
+    experiment = soak_scenario(scenario, controller, sensing, hours, tau_max).build()
+    law = experiment.controller({"pid": "pid", "model_based": "model_based",
+                                 "robust": "adaptive_robust"}.get(controller, "adaptive"))
+    n = experiment.robot.nv
+    timing = experiment.timing
+    dt = timing.control_period
+    reference = experiment.reference
+    samples = len(reference.q)
+    # One cycle; the loop repeats it (row k mod (rows - 1)), so the hour is not copied.
+    rows = int(round(experiment.scenario.reference.period / dt)) + 1
+    cycle = [np.ascontiguousarray(x[:rows]) for x in (reference.q, reference.v, reference.a)]
     m, inertia = scenario.payload.mass, scenario.payload.inertia
-    offset = np.asarray(scenario.robot.payload_offset, float)
-    plant = _core.PinocchioPlant(robot.core, m, inertia,
-                                 [f.core for f in scenario.friction_models()],
-                                 scenario.timing.plant_step)
-    plant.reset(reference.q[0], np.zeros(n))
-
-    chunk = int(round(EVENT_PERIOD / dt))
-    chunks = int(np.ceil(hours * 3600.0 / EVENT_PERIOD))
-    per_window = int(round(WINDOW / EVENT_PERIOD))
-    error_sums, variation, last_tau = [], 0.0, None
-    largest = {"m": 0.0, "I": 0.0, "theta_FS": 0.0, "theta_FD": 0.0}
-    history = {k: [] for k in ("t", "m", "I", "theta_FD", "theta_FS", "m_true", "I_true")}
+    plant = _core.PinocchioPlant(experiment.robot.core, m, inertia,
+                                 [f.core for f in experiment.friction], timing.plant_step)
+    plant.reset(cycle[0][0], np.zeros(n))
+    window = int(round(WINDOW / dt))
     diverged_at = None
     start, cpu_start = time.perf_counter(), time.process_time()
-    for c in range(chunks):
-        factor = PAYLOAD_FACTORS[c % len(PAYLOAD_FACTORS)]
-        plant.set_payload(factor * m, factor * inertia, offset)
-        index = (c * chunk + np.arange(chunk + 1)) % period
-        try:
-            log = _core.run_closed_loop(plant, sensed, reference.q[index], reference.v[index],
-                                        reference.a[index], dt, scenario.timing.substeps,
-                                        RUNAWAY_SPEED, None)
-        except _core.SimulationDiverged as error:
-            diverged_at = c * EVENT_PERIOD + float(getattr(error, "time", 0.0) or 0.0)
-            break
-        e = np.asarray(log["q"])[:chunk] - np.asarray(log["q_d"])[:chunk]
-        error_sums.append(float(np.abs(e).sum()) * dt)
-        tau = np.asarray(log["tau"])[:chunk]
-        if last_tau is not None:
-            variation += float(np.abs(tau[0] - last_tau).sum())
-        variation += float(np.abs(np.diff(tau, axis=0)).sum())
-        last_tau = tau[-1]
-        estimates = np.asarray(log["estimates"])[:chunk]
-        if estimates.shape[1]:
-            fs = estimates[:, 2:2 + 8 * n]
-            fd = estimates[:, 2 + 8 * n:]
-            if not np.all(np.isfinite(estimates)):
-                diverged_at = c * EVENT_PERIOD
-                break
-            for key, values in (("m", estimates[:, 0]), ("I", estimates[:, 1]),
-                                ("theta_FS", fs), ("theta_FD", fd)):
-                largest[key] = max(largest[key], float(np.abs(values).max()))
-            step = int(round(1.0 / dt))
-            history["t"].extend((c * chunk + np.arange(0, chunk, step)) * dt)
-            history["m"].extend(estimates[::step, 0])
-            history["I"].extend(estimates[::step, 1])
-            history["theta_FD"].extend(fd[::step].max(axis=1))
-            history["theta_FS"].extend(np.abs(fs[::step]).max(axis=1))
-            history["m_true"].extend([factor * m] * len(estimates[::step]))
-            history["I_true"].extend([factor * inertia] * len(estimates[::step]))
+    try:
+        log = _core.run_closed_loop(
+            plant, law, *cycle, dt, timing.substeps, RUNAWAY_SPEED, None,
+            sensing=experiment.sensing, actuation=experiment.actuation,
+            payload_events=list(experiment.payload_events), samples=samples,
+            log_every=int(round(HISTORY_PERIOD / dt)), statistics_window=window)
+    except _core.SimulationDiverged as error:
+        diverged_at = float(error.time)
+        log = error.log
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
-    sums = np.asarray(error_sums)
-    full = len(sums) // per_window
-    windows = [float(sums[w * per_window:(w + 1) * per_window].sum() / (n * WINDOW))
-               for w in range(full)]
-    if not windows and len(sums):  # shorter than one window: the whole run is one window
-        windows = [float(sums.sum() / (n * len(sums) * EVENT_PERIOD))]
-    return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows, variation,
-                      largest if law.num_estimates else {},
-                      {k: np.asarray(v, float) for k, v in history.items()})
+    stats = log["statistics"]
+    counted = stats["window_samples"]
+    full = counted >= window
+    if not full.any() and counted[0] > 0:  # shorter than one window: the run is one window
+        full = counted > 0
+    windows = (stats["window_abs_error"][full].sum(axis=1) / (n * counted[full])).tolist()
+    estimates = np.asarray(log["estimates"])
+    largest, history = {}, {k: np.zeros(0) for k in ("t", "m", "I", "theta_FD", "theta_FS",
+                                                         "m_true", "I_true")}
+    if law.num_estimates:
+        big = stats["largest_estimate"]
+        largest = {"m": float(big[0]), "I": float(big[1]),
+                   "theta_FS": float(big[2:2 + 8 * n].max()),
+                   "theta_FD": float(big[2 + 8 * n:].max())}
+        t = np.asarray(log["t"])
+        finite = np.all(np.isfinite(estimates), axis=1)
+        if diverged_at is None and not finite.all():  # estimates gone, the arm still held
+            diverged_at = float(t[np.argmin(finite)])
+        factor = true_payload_factor(t)
+        history = {"t": t, "m": estimates[:, 0], "I": estimates[:, 1],
+                   "theta_FD": estimates[:, 2 + 8 * n:].max(axis=1),
+                   "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
+                   "m_true": factor * m, "I_true": factor * inertia}
+    return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows,
+                      float(stats["torque_variation"].sum()), largest, history,
+                      simulated=float(stats["samples"]) * dt)
 
 
 def identification(scenario: Scenario, variant: str = "composite", cycles: int = 2) -> dict:
@@ -319,8 +328,8 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
 def configure(parser) -> None:
     parser.add_argument("scenario", help="scenario TOML")
     parser.add_argument("--hours", type=float, default=1.0, help="simulated hours")
-    parser.add_argument("--sensing", default="coarse", choices=tuple(SENSING),
-                        help="emulated sensing preset (see SENSING in apfc.soak)")
+    parser.add_argument("--sensing", default="coarse", choices=SENSING,
+                        help="the [sensing] preset (apfc.scenarios.SENSING_PRESETS)")
     parser.add_argument("--controllers", default="all",
                         help=f"comma-separated, from {', '.join(CONTROLLERS)}; all: every one")
     parser.add_argument("--identify", action="store_true", default=None,
