@@ -223,6 +223,7 @@ class Modifications:
     composite: bool = False
     composite_time_constant: float = 0.05
     composite_weight: np.ndarray | None = None   # nv
+    composite_step: str = "explicit"
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -231,7 +232,8 @@ class Modifications:
                   m_nominal=self.m_nominal, I_nominal=self.I_nominal,
                   composite=self.composite,
                   composite_time_constant=self.composite_time_constant,
-                  composite_weight=self.composite_weight)
+                  composite_weight=self.composite_weight,
+                  composite_step=self.composite_step)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -249,7 +251,9 @@ class ModifiedAdaptiveReference:
     - dead zone S_delta = S - delta sat(S/delta) ("robust": delta = Phi);
     - composite: F = first-order filter y_{k+1} = y_k + (1 - exp(-dt/T_f)) (u_k - y_k);
       w_x = (H_x v - F[H_x v]) / T_f + F[D_x - C_x^T v]; y = F[tau_{k-1} - tau^_FS,k-1] - w_R;
-      eps = w_m m^ + w_I I^ - y; m' gets -gamma_m w_m^T R eps, I' likewise;
+      eps = w_m m^ + w_I I^ - y; m' gets -gamma_m w_m^T R eps, I' likewise; with
+      composite_step = "implicit" eps is taken at the new estimates, eps + W (x^+ - x^_k),
+      and the linear 2 x 2 system for x^+ = (m^, I^) is solved (before the projection);
     - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
       for the e-modification;
     - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
@@ -333,6 +337,14 @@ class ModifiedAdaptiveReference:
         dt = g.dt
         raw = Estimates(est.m + dt * dm, est.I + dt * dI, est.theta_FS + dt * dFS,
                         est.theta_FD + dt * dFD)
+        if mods.composite and mods.composite_step == "implicit":
+            # The prediction error at the new estimates: eps + W (x^+ - x^_k), solved for x^+.
+            gamma = dt * np.array([g.gamma_m, g.gamma_I])
+            G = W.T @ (R[:, None] * W)
+            x_k = np.array([est.m, est.I])
+            m, I = np.linalg.solve(np.eye(2) + gamma[:, None] * G,
+                                   np.array([raw.m, raw.I]) + gamma * (G @ x_k))
+            raw = Estimates(m, I, raw.theta_FS, raw.theta_FD)
         lo, hi = self.box()
         nxt = Estimates(min(max(raw.m, lo.m), hi.m), min(max(raw.I, lo.I), hi.I),
                         np.clip(raw.theta_FS, lo.theta_FS, hi.theta_FS),

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import apfc
-from apfc import controllers
+from apfc import _core, controllers
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA
 from apfc.simulation import simulate
@@ -45,14 +45,19 @@ def variants(n, rng):
         "e_mod": Modifications(leakage="e", sigma=(0.3, 0.5, 0.2, 0.4), m_nominal=0.7,
                                I_nominal=0.1),
         "composite": Modifications(**composite),
+        "composite_implicit": Modifications(**composite, composite_step="implicit"),
         "everything": Modifications(regressor="desired", desired_feedback=1.0, dead_zone=zone,
                                     leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
                                     **composite),
+        "everything_implicit": Modifications(
+            regressor="desired", desired_feedback=1.0, dead_zone=zone, leakage="e",
+            sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n), **composite, composite_step="implicit"),
     }
 
 
 @pytest.mark.parametrize("name", ["desired", "desired+feedback", "dead_zone", "projection",
-                                  "sigma", "e_mod", "composite", "everything"])
+                                  "sigma", "e_mod", "composite", "composite_implicit",
+                                  "everything", "everything_implicit"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -164,7 +169,8 @@ def excess_rises(result, allowance):
     return np.clip(np.diff(result.V) - dt * allowance[:-1], 0.0, None)
 
 
-@pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite"])
+@pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite",
+                                  "composite_implicit"])
 def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
     """No noise, no dead zone: V rises per step by at most the leakage's allowance
     (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
@@ -178,6 +184,9 @@ def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
         "e_mod": dict(leakage="e", **sigma),
         "composite": dict(composite=True, composite_time_constant=0.02,
                           composite_weight=[0.01, 0.06, 0.006, 1.0]),
+        "composite_implicit": dict(composite=True, composite_time_constant=0.02,
+                                   composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                   composite_step="implicit"),
     }[name]
     worst = []
     for control_period in (1e-4, 5e-5):
@@ -209,32 +218,38 @@ def test_projection_lowers_V_when_it_acts():
 
 
 def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
-    """The rule's std of the noise on S (k = 1) against simulated sensing: a sine quantized
-    at 14 bits, backward-differenced and filtered at 200 Hz, 200 k samples. Moving several
-    counts per sample, the quantization error is white and the rule is exact to a few %;
-    creeping (a fraction of a count per sample), the error is correlated from sample to
-    sample and the rule is an upper bound."""
-    from scipy.signal import lfilter
-
+    """The rule's std of the noise on S (k = 1) against the loop's own sensing
+    (_core.Sensing: a sine quantized at 14 bits, backward-differenced and filtered at
+    200 Hz), 100 k samples. Moving several counts per sample, the quantization error is
+    white and the rule is exact to 2 %; at a fraction of a count per sample the error is
+    correlated from sample to sample, and the measured std is up to 10 % above the rule
+    (0.25 counts per sample at the peak: 1.10) or well below it (0.03 counts: 0.53), as
+    docs/method.md §9 says."""
     dt, cutoff, res = 1e-3, 200.0, 2 * np.pi / 2**14
     Lambda = np.array([5.0, 25.0])
-    alpha = -np.expm1(-2 * np.pi * cutoff * dt)
-    k = np.arange(200_000)
+    k = np.arange(100_000)
     rules = controllers.dead_zone_width(res, Lambda, dt, cutoff, k=1.0)
-    for amplitude, frequency, exact in ((1.0, 0.5, True), (0.3, 0.05, False)):
+
+    def sense(q, resolution):
+        """(q_m, v_m) of the loop's sensing for the true positions q (one joint)."""
+        settings = _core.SensingSettings()
+        settings.encoder_resolution = np.array([resolution]) if resolution else np.zeros(0)
+        settings.velocity = _core.VelocityEstimate.difference
+        settings.velocity_filter = np.array([cutoff])
+        sensing = _core.Sensing(settings, 1, dt)
+        seen = np.array([np.concatenate(sensing.measure(np.array([x]), np.zeros(1))) for x in q])
+        return seen[:, 0], seen[:, 1]
+
+    # (amplitude, frequency, the band of measured / rule)
+    for amplitude, frequency, band in ((1.0, 0.5, (0.98, 1.02)), (0.3, 0.05, (1.0, 1.15)),
+                                       (0.1, 0.02, (0.3, 0.8))):
         q = amplitude * np.sin(2 * np.pi * frequency * k * dt) + 0.1234
-        q_m = res * np.round(q / res)
-
-        def velocity(x):
-            return lfilter([alpha], [1, -(1 - alpha)], np.concatenate([[0.0], np.diff(x) / dt]))
-
+        # The noise is what quantization adds to the same chain without it.
+        (q_m, v_m), (q_x, v_x) = sense(q, res), sense(q, 0.0)
         for lam, rule in zip(Lambda, rules):
-            noise = (velocity(q_m) - velocity(q)) + lam * (q_m - q)
-            measured = noise[1000:].std()
-            if exact:
-                assert rule == pytest.approx(measured, rel=0.05), (lam, rule, measured)
-            else:
-                assert measured <= rule, (lam, rule, measured)
+            noise = (v_m - v_x) + lam * (q_m - q_x)
+            ratio = noise[1000:].std() / rule
+            assert band[0] <= ratio <= band[1], (amplitude, lam, ratio)
     assert np.all(np.diff(controllers.dead_zone_width(res, [1, 10, 100], dt, cutoff)) > 0)
 
 
@@ -255,6 +270,7 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
      "composite_weight"),
     (dict(leakage="sideways"), "leakage"),
     (dict(regressor="guessed"), "regressor"),
+    (dict(composite=True, composite_step="sideways"), "composite_step"),
 ])
 def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
     robot = apfc.robots.scara()

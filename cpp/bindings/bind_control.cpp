@@ -134,7 +134,8 @@ void bindControl(nb::module_& m) {
       .def_rw("theta_FD_nominal", &AdaptiveGains::theta_FD_nominal)
       .def_rw("composite", &AdaptiveGains::composite)
       .def_rw("composite_time_constant", &AdaptiveGains::composite_time_constant)
-      .def_rw("composite_weight", &AdaptiveGains::composite_weight);
+      .def_rw("composite_weight", &AdaptiveGains::composite_weight)
+      .def_rw("composite_implicit", &AdaptiveGains::composite_implicit);
   nb::class_<AdaptiveController, Controller>(m, "AdaptiveController")
       .def(
           "__init__",

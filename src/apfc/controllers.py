@@ -32,6 +32,7 @@ FRICTION_VELOCITIES = {
 }
 REGRESSORS = {"measured": _core.Regressor.measured, "desired": _core.Regressor.desired}
 LEAKAGES = {"none": _core.Leakage.none, "sigma": _core.Leakage.sigma, "e": _core.Leakage.e}
+COMPOSITE_STEPS = ("explicit", "implicit")  # the composite prediction-error term: at x^_k, or at x^_{k+1}
 
 
 def per_joint(value, n: int, name: str) -> np.ndarray:
@@ -117,6 +118,7 @@ def adaptive(
     composite: bool = False,
     composite_time_constant: float = 0.05,
     composite_weight=None,
+    composite_step: str = "explicit",
 ) -> _core.AdaptiveController:
     """The adaptive payload and friction compensation of docs/method.md §5-§6.
 
@@ -154,7 +156,7 @@ def adaptive(
                       sigma_FD=sigma_FD, m_nominal=m_nominal, I_nominal=I_nominal,
                       theta_FS_nominal=theta_FS_nominal, theta_FD_nominal=theta_FD_nominal,
                       composite=composite, composite_time_constant=composite_time_constant,
-                      composite_weight=composite_weight)
+                      composite_weight=composite_weight, composite_step=composite_step)
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
@@ -164,7 +166,8 @@ def adaptive(
 def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, m_bounds,
                       I_bounds, theta_FS_bounds, theta_FD_bounds, leakage, sigma_m, sigma_I,
                       sigma_FS, sigma_FD, m_nominal, I_nominal, theta_FS_nominal,
-                      theta_FD_nominal, composite, composite_time_constant, composite_weight):
+                      theta_FD_nominal, composite, composite_time_constant, composite_weight,
+                      composite_step="explicit"):
     """The adaptation modifications of docs/method.md §9 onto `gains` (converted only; the
     numeric rules, such as min <= max or sigma >= 0, are checked by the C++ core).
 
@@ -174,7 +177,11 @@ def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, 
         raise ValueError(f"regressor must be one of {sorted(REGRESSORS)}, got {regressor!r}")
     if leakage not in LEAKAGES:
         raise ValueError(f"leakage must be one of {sorted(LEAKAGES)}, got {leakage!r}")
+    if composite_step not in COMPOSITE_STEPS:
+        raise ValueError(f"composite_step must be one of {sorted(COMPOSITE_STEPS)}, "
+                         f"got {composite_step!r}")
     gains.regressor = REGRESSORS[regressor]
+    gains.composite_implicit = composite_step == "implicit"
     gains.desired_feedback = float(desired_feedback)
     if dead_zone is not None:
         gains.dead_zone = per_joint(dead_zone, n, "dead_zone")
@@ -212,21 +219,32 @@ def _pair(bounds, name: str):
 def dead_zone_width(resolution, Lambda, dt: float, filter_cutoff: float,
                     noise_std=0.0, k: float = 3.0) -> np.ndarray:
     """The dead-zone rule of docs/method.md §9: delta_i = k std(n_S,i), the standard
-    deviation of the noise that the sensing puts on S_i = e_i' + Lambda_i e_i.
+    deviation of the noise that the loop's sensing (§9.2) puts on S_i = e_i' + Lambda_i e_i.
 
     The position noise n_q has variance res^2/12 (uniform quantization) + noise_std^2, white
     at the control rate. The velocity estimate is the backward difference (n_q,k -
-    n_q,k-1)/dt through the filter v += alpha (v_raw - v), alpha = 1 - exp(-2 pi f_c dt).
-    So n_S = h * n_q with h the impulse response of Lambda + (1 - z^-1)/dt filtered; its
-    variance is var(n_q) sum h_j^2, summed here until the filter has decayed. k = 3 keeps
-    the noise inside the zone 99.7 % of the time for Gaussian noise."""
+    n_q,k-1)/dt through the loop's filter y_k = a y_k-1 + b (x_k + x_k-1), K = tan(pi f_c
+    dt), a = (1 - K)/(1 + K), b = K/(1 + K) (none for f_c = 0). So n_S = h * n_q with h the
+    impulse response of Lambda + that velocity path; its variance is var(n_q) sum h_j^2,
+    summed here until the filter has decayed. k = 3 keeps the noise inside the zone 99.7 %
+    of the time for Gaussian noise."""
     resolution, Lambda = np.asarray(resolution, float), np.asarray(Lambda, float)
     variance = resolution ** 2 / 12.0 + np.asarray(noise_std, float) ** 2
-    alpha = -np.expm1(-2.0 * np.pi * filter_cutoff * dt) if filter_cutoff > 0 else 1.0
-    length = int(np.ceil(50.0 / alpha)) + 2
-    # Impulse response of the velocity path: the difference (1, -1)/dt through the filter.
-    filtered = alpha * (1.0 - alpha) ** np.arange(length)
-    velocity = (filtered - np.concatenate([[0.0], filtered[:-1]])) / dt
-    gain = np.array([np.sum(np.concatenate([[velocity[0] + lam], velocity[1:]]) ** 2)
-                     for lam in np.atleast_1d(Lambda)])
-    return k * np.sqrt(variance * gain)
+    pole = gain = 0.0
+    if filter_cutoff > 0:
+        K = np.tan(np.pi * filter_cutoff * dt)
+        pole, gain = (1.0 - K) / (1.0 + K), K / (1.0 + K)
+    difference = np.zeros(int(np.ceil(60.0 / max(1.0 - abs(pole), 1e-6))) + 3)
+    difference[0], difference[1] = 1.0 / dt, -1.0 / dt
+    if filter_cutoff > 0:
+        velocity = np.empty_like(difference)
+        previous_in = previous_out = 0.0
+        for j, x in enumerate(difference):
+            previous_out = pole * previous_out + gain * (x + previous_in)
+            previous_in = x
+            velocity[j] = previous_out
+    else:
+        velocity = difference
+    gain_sq = np.array([np.sum(np.concatenate([[velocity[0] + lam], velocity[1:]]) ** 2)
+                        for lam in np.atleast_1d(Lambda)])
+    return k * np.sqrt(variance * gain_sq)

@@ -167,6 +167,8 @@ class AdaptiveSpec(_Strict):
     composite: bool = False  # Slotine & Li composite adaptation of m^ and I^
     composite_time_constant: FiniteFloat = 0.05  # T_f of the filter 1/(T_f s + 1) [s]
     composite_weight: Union[FiniteFloat, list[FiniteFloat]] = 1.0  # R, per joint
+    # "implicit": the prediction-error term at the new estimates (backward Euler)
+    composite_step: Literal["explicit", "implicit"] = "explicit"
 
     def modifications(self) -> dict:
         """The keyword arguments of apfc.controllers.adaptive for the modifications."""
@@ -177,7 +179,7 @@ ADAPTIVE_MODIFICATIONS = (
     "regressor", "desired_feedback", "dead_zone", "m_bounds", "I_bounds",
     "theta_FS_bounds", "theta_FD_bounds", "leakage", "sigma_m", "sigma_I",
     "sigma_FS", "sigma_FD", "m_nominal", "I_nominal", "composite",
-    "composite_time_constant", "composite_weight")
+    "composite_time_constant", "composite_weight", "composite_step")
 
 
 class ControllersSpec(_Strict):

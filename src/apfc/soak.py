@@ -37,7 +37,7 @@ HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
 RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
-               "desired", "dead_zone", "composite", "recommended")
+               "desired", "dead_zone", "composite", "composite_explicit", "recommended")
 
 
 def prismatic_joints(scenario: Scenario) -> list[bool]:
@@ -80,7 +80,7 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         spec["encoder_resolution"], Lambda, scenario.timing.control_period,
         spec["velocity_filter"]))
     composite = {"composite": True, "composite_time_constant": 0.1,
-                 "composite_weight": (10.0 / K_S).tolist()}
+                 "composite_weight": (10.0 / K_S).tolist(), "composite_step": "implicit"}
     variants = {
         "paper": {},
         "robust": {},  # the "robust" law of docs/method.md §6 (build_controller's adaptive_robust)
@@ -90,6 +90,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         "desired": {**box, "regressor": "desired"},
         "dead_zone": {**box, "dead_zone": zone.tolist()},
         "composite": {**box, **composite},
+        # The composite term by the explicit Euler step: dt gamma W^T R W passes 2 on these
+        # arms, and m^, I^ chatter between the faces of the box (docs/method.md §9).
+        "composite_explicit": {**box, **composite, "composite_step": "explicit"},
         # desired compensation + the box + composite adaptation: see docs/method.md §9 for
         # why (the dead zone of the rule costs more tracking than it saves under 14 bits).
         "recommended": {**box, "regressor": "desired", **composite},

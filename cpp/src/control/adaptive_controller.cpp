@@ -275,6 +275,7 @@ void AdaptiveController::adapt() {
   const double payload_scale = sigma ? 1.0 : adaptation_S_.norm();
   const double leak_m = leak ? gains_.sigma_m * payload_scale * (estimates_.m - nominal_.m) : 0.0;
   const double leak_I = leak ? gains_.sigma_I * payload_scale * (estimates_.I - nominal_.I) : 0.0;
+  const double m_k = estimates_.m, I_k = estimates_.I;
 
   estimates_.m -= dt_ * gains_.gamma_m * adaptation_S_.dot(Y.Y_m);
   estimates_.I -= dt_ * gains_.gamma_I * adaptation_S_.dot(Y.Y_I);
@@ -286,6 +287,21 @@ void AdaptiveController::adapt() {
   if (leak) {
     estimates_.m -= dt_ * gains_.gamma_m * leak_m;
     estimates_.I -= dt_ * gains_.gamma_I * leak_I;
+  }
+  if (gains_.composite && gains_.composite_implicit) {
+    // Backward Euler in the prediction error, eps_{k+1} = eps_k + W (x^+ - x^_k):
+    // (1 + dt Gamma G) x^+ = x^_explicit + dt Gamma G x^_k, G = W^T R W (2 x 2, PSD), so the
+    // determinant is >= 1 and the step contracts eps for any gain.
+    const double a = W_.col(0).dot(weight_.cwiseProduct(W_.col(0)));
+    const double b = W_.col(0).dot(weight_.cwiseProduct(W_.col(1)));
+    const double c = W_.col(1).dot(weight_.cwiseProduct(W_.col(1)));
+    const double gm = dt_ * gains_.gamma_m, gI = dt_ * gains_.gamma_I;
+    const double rhs_m = estimates_.m + gm * (a * m_k + b * I_k);
+    const double rhs_I = estimates_.I + gI * (b * m_k + c * I_k);
+    const double M00 = 1.0 + gm * a, M01 = gm * b, M10 = gI * b, M11 = 1.0 + gI * c;
+    const double det = M00 * M11 - M01 * M10;
+    estimates_.m = (M11 * rhs_m - M01 * rhs_I) / det;
+    estimates_.I = (M00 * rhs_I - M10 * rhs_m) / det;
   }
   for (Eigen::Index i = 0; i < adaptation_S_.size(); ++i) {
     const double S = adaptation_S_[i];

@@ -95,6 +95,9 @@ struct AdaptiveGains {
   bool composite = false;
   double composite_time_constant = 0.0;
   Vector composite_weight;  // nv, or empty (1 for every joint)
+  // The prediction-error term taken at the new estimates (backward Euler, docs/method.md
+  // §9): stable for any dt gamma W^T R W, where the explicit step overshoots past 2.
+  bool composite_implicit = false;
 };
 
 struct AdaptiveEstimates {

@@ -1,0 +1,48 @@
+"""The markdown rows of docs/soak.md from the soak.json files that `apfc soak` writes.
+
+    .venv/bin/python tools/soak_doc_tables.py out/soak-scara-coarse/soak.json ...
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+NAMES = {"pid": "PID", "model_based": "model-based"}
+
+
+def number(x, digits: int = 3) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.2g}"
+
+
+def rows(path: Path) -> list[str]:
+    document = json.loads(path.read_text())
+    pid = next((r["torque_variation"] for r in document["rows"] if r["controller"] == "pid"), None)
+    lines = []
+    for i, r in enumerate(document["rows"]):
+        where = f"{document['scenario']}, {document['sensing']}" if i == 0 else ""
+        big = r["largest"]
+        status = "ok" if r["diverged_at"] is None else f"diverged at {r['diverged_at']:.0f} s"
+        lines.append("| " + " | ".join([
+            where, NAMES.get(r["controller"], r["controller"]), number(r["E_A_mean"]),
+            number(r["E_A_last_window"]), number(r["last_over_best"]),
+            f"{r['torque_variation'] / pid:.2f}" if pid else "-",
+            number(big.get("m")), number(big.get("I")), number(big.get("theta_FS")),
+            number(big.get("theta_FD")), f"{r['wall_time']:.0f}", f"{r['cpu_time']:.0f}",
+            status]) + " |")
+    return lines
+
+
+def main() -> None:
+    print("| scenario, sensing | controller | E_A mean | last 10 min | last/best | TV/PID "
+          "| max m^ | max I^ | max theta_FS | max theta_FD | wall s | CPU s | status |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name in sys.argv[1:]:
+        print("\n".join(rows(Path(name))))
+
+
+if __name__ == "__main__":
+    main()
