@@ -73,10 +73,12 @@ def test_gains_follow_the_scara_rules(arm):
     np.testing.assert_allclose(per_joint(c.adaptive.Phi, n, "Phi"), 2 * D_FM / K_S, rtol=0.03)
     largest_Fs = np.array([max(spec.Fs) for spec in arm.friction])
     np.testing.assert_allclose(D_FM, largest_Fs, rtol=0.03)
-    # K_S = 40 rad/s x the mean loaded joint inertia along the reference
+    # K_S = 40 rad/s x the mean loaded joint inertia of the bare arm (without its rotor
+    # inertia, which only adds margin) along the reference
     robot, reference = arm.robot_model(), arm.reference_samples()
     H = np.mean([np.diag(t.H_R + arm.payload.mass * t.H_m + arm.payload.inertia * t.H_I)
                  for t in (robot.terms(q, np.zeros(n)) for q in reference.q[::100])], axis=0)
+    H -= robot.armature
     np.testing.assert_allclose(K_S / H, 40.0, rtol=0.05)
 
 

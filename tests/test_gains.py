@@ -1,4 +1,5 @@
-"""apfc.gains: the sampled joint loop, its margins, and check-gains on the shipped SCARA.
+"""apfc.gains: the sampled joint loop, its margins, and check-gains on the paper's SCARA
+(without rotor inertia; the shipped scenarios over their payload range: test_payload_range.py).
 
 Independent expectations: scipy's zero-order-hold discretisation, the Jury criterion of a
 second-order polynomial, and closed-loop simulations of the C++ loop."""
@@ -57,7 +58,12 @@ def test_a_delay_shrinks_the_margin():
 
 
 def _scara(mass=None, inertia=None, **adaptive):
+    """The paper's SCARA as it was shipped before issue 12: no rotor inertia, and the
+    wrist's Gamma_FD at 1.0 (the case whose unsafe wrist check-gains must flag)."""
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
+    document["robot"]["armature"] = 0.0
+    document["controllers"]["adaptive"]["Gamma_FD"] = [[10.0] * 2, [10.0] * 2, [100.0] * 2,
+                                                       [1.0] * 2]
     if mass is not None:
         document["payload"]["mass"] = mass
     if inertia is not None:
@@ -80,8 +86,13 @@ def test_scara_with_a_payload_of_zero_inertia_is_flagged_and_diverges():
             apfc.simulate(scenario, controller)
 
 
-def test_check_gains_command_names_the_joint_and_the_gain(capsys):
-    assert main(["check-gains", str(PAPER_SCARA)]) == 1
+def test_check_gains_command_names_the_joint_and_the_gain(capsys, tmp_path):
+    bare = PAPER_SCARA.read_text().replace("[robot]\n", "[robot]\narmature = 0.0\n", 1)
+    path = tmp_path / "bare_scara.toml"
+    path.write_text(bare)
+    assert main(["check-gains", str(PAPER_SCARA)]) == 0  # as shipped, with rotor inertia
+    capsys.readouterr()
+    assert main(["check-gains", str(path)]) == 1
     captured = capsys.readouterr()
     assert "joint4" in captured.err and "K_S" in captured.err
     assert "pid" in captured.out and "model_based" in captured.out
@@ -145,19 +156,3 @@ def test_check_rejects_bad_input(bad, message):
         gains.check(scenario.robot_model(), scenario.reference_samples(),
                     arguments["control_period"], arguments["payload_range"], c.Lambda, c.K_S,
                     c.pid.model_dump(), c.adaptive.model_dump())
-
-
-@pytest.mark.parametrize("name", ["panda", "ur5"])
-@pytest.mark.parametrize("scale", [0.0, 2.0])
-def test_shipped_arm_scenarios_stay_stable_over_the_payload_range(name, scale):
-    """The sweep of [0, 2x] nominal payload on the shipped Panda and UR5: no controller
-    diverges (check-gains is conservative for them: it flags their light wrists' Gamma_FD,
-    assuming theta_FD grows with |S| = Phi for the whole run)."""
-    from apfc.scenarios import SCENARIOS
-
-    document = Scenario.from_toml(SCENARIOS[name]).model_dump(exclude={"source"})
-    document["payload"]["mass"] *= scale
-    document["payload"]["inertia"] *= scale
-    scenario = Scenario.from_dict(document, source=SCENARIOS[name])
-    for controller in ("pid", "model_based", "adaptive", "adaptive_robust"):
-        assert np.isfinite(apfc.simulate(scenario, controller).metrics["E_A"])

@@ -1,7 +1,8 @@
 """Without [sensing], [actuation] and payload events, the closed loop is the ideal one of
 before they existed, bit for bit: E_A of every controller on every shipped scenario (rotor
-inertia set to zero, as before) equals to the last bit the value the loop gave before
-(captured from commit 58330f1 with `simulate(Scenario.from_toml(...), controller)`)."""
+inertia set to zero and the SCARA wrist's Gamma_FD at 1.0, as the scenarios were then)
+equals to the last bit the value the loop gave before (captured from commit 58330f1 with
+`simulate(Scenario.from_toml(...), controller)`)."""
 
 import tomllib
 
@@ -22,16 +23,21 @@ BEFORE = {
 }
 
 
-def without_armature(robot: str) -> Scenario:
+def as_before(robot: str) -> Scenario:
+    """The shipped scenario as it was at 58330f1: no rotor inertia, and the SCARA wrist's
+    Gamma_FD at 1.0 (both changed so that every controller is stable over the payload
+    range [0, 2x], tests/test_payload_range.py)."""
     document = tomllib.loads(SCENARIOS[robot].read_text())
     document["robot"]["armature"] = 0.0
+    if robot == "scara":
+        document["controllers"]["adaptive"]["Gamma_FD"] = [10.0, 10.0, 100.0, 1.0]
     return Scenario.from_dict(document, source=SCENARIOS[robot])
 
 
 @pytest.mark.parametrize("robot", sorted(BEFORE))
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_ideal_loop_reproduces_the_results_of_before_bit_for_bit(robot, controller):
-    result = simulate(without_armature(robot), controller)
+    result = simulate(as_before(robot), controller)
     assert result.metrics["E_A"] == BEFORE[robot][controller]
     # and the controller saw exactly the plant's state, the plant got exactly its torque
     np.testing.assert_array_equal(result.q_measured, result.q)
@@ -40,13 +46,9 @@ def test_ideal_loop_reproduces_the_results_of_before_bit_for_bit(robot, controll
     assert not result.saturated.any() and not result.rate_limited.any()
 
 
-def test_the_paper_scenario_needs_no_override_to_stay_as_it_was():
-    result = simulate(Scenario.from_toml(SCENARIOS["scara"]), "adaptive")
-    assert result.metrics["E_A"] == BEFORE["scara"]["adaptive"]
-
-
 def test_a_divergence_keeps_time_joint_and_the_logs_up_to_it():
     document = tomllib.loads(SCENARIOS["scara"].read_text())
+    document["robot"]["armature"] = 0.0
     document["payload"] = {"mass": 0.0, "inertia": 0.0}  # no payload, no armature: unstable wrist
     with pytest.raises(SimulationDiverged) as caught:
         simulate(Scenario.from_dict(document), "pid")

@@ -181,7 +181,9 @@ def test_scenario_takes_an_apfc_robot(tmp_path):
     from apfc.scenarios import PAPER_SCARA
 
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source", "robot"})
-    robot = Robot.from_pinocchio(robots.scara().pinocchio_model(), "tool_flange")
+    # the shipped scenario's arm, rotor inertia included, passed as a pinocchio model
+    model = Scenario.from_toml(PAPER_SCARA).robot_model().pinocchio_model()
+    robot = Robot.from_pinocchio(model, "tool_flange")
     scenario = Scenario.from_dict(copy.deepcopy(document), robot=robot)
     assert scenario.robot_model() is robot
     reference = simulate(Scenario.from_toml(PAPER_SCARA), "pid").metrics["E_A"]

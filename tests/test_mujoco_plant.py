@@ -397,11 +397,16 @@ def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controll
     np.testing.assert_allclose(mj.q, pin.q, rtol=0, atol=1e-8 * scale)
 
 
-def _paper_with_sensing(preset):
+def _paper_with_sensing(preset, bare=False):
+    """paper_scara.toml under a sensing preset; bare: as shipped before issue 12 (no rotor
+    inertia, the wrist's Gamma_FD at 1.0)."""
     from apfc.scenarios import sensing_table
 
     document = tomllib.loads(PAPER_SCARA.read_text())
     document["sensing"] = sensing_table(preset, [False, False, True, False])
+    if bare:
+        document["robot"]["armature"] = 0.0
+        document["controllers"]["adaptive"]["Gamma_FD"] = [10.0, 10.0, 100.0, 1.0]
     return Scenario.from_dict(document, source=PAPER_SCARA)
 
 
@@ -416,9 +421,9 @@ def test_good_sensing_is_the_same_on_both_plants(controller):
 
 
 def test_coarse_sensing_diverges_alike_on_both_plants():
-    """The issue's coarse sensing makes the paper's adaptive law diverge on joint 4; the
-    MuJoCo plant reports the same divergence at the same time."""
-    scenario = _paper_with_sensing("coarse")
+    """The issue's coarse sensing makes the paper's adaptive law diverge on joint 4 of the
+    bare SCARA; the MuJoCo plant reports the same divergence at the same time."""
+    scenario = _paper_with_sensing("coarse", bare=True)
     messages = []
     for plant in ("pinocchio", "mujoco"):
         with pytest.raises(SimulationDiverged) as caught:

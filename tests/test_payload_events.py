@@ -152,9 +152,10 @@ def test_the_plant_and_the_controllers_model_both_get_the_scenarios_armature():
 
 def test_built_in_armature_is_used_unless_the_scenario_gives_one():
     doc = document()
-    del doc["robot"]["armature"]
+    assert "armature" not in doc["robot"]  # the shipped file uses the built-in values
     assert list(Scenario.from_dict(doc).robot_model().armature) == list(apfc.robots.ARMATURE["scara"])
-    assert np.all(Scenario.from_toml(PAPER_SCARA).robot_model().armature == 0.0)
+    doc["robot"]["armature"] = 0.0
+    assert np.all(Scenario.from_dict(doc).robot_model().armature == 0.0)
 
 
 @pytest.mark.parametrize("armature, match", [
@@ -174,8 +175,7 @@ def test_with_the_class_rotor_inertia_the_scara_without_payload_stays_stable():
     """Without armature and payload the wrist (9e-5 kg m^2) with K_S = 1 at 1 kHz is past
     the sampled loop's limit (test_ideal_loop: it diverges); the class armature fixes it."""
     doc = document()
-    del doc["robot"]["armature"]  # the built-in class values
-    doc["payload"] = {"mass": 0.0, "inertia": 0.0}
+    doc["payload"] = {"mass": 0.0, "inertia": 0.0}  # the file has the built-in class values
     scenario = Scenario.from_dict(doc)
     for controller in CONTROLLERS:
         result = simulate(scenario, controller)

@@ -210,7 +210,7 @@ def test_both_plants_agree_with_sensing_actuation_events_and_armature():
     from apfc.simulation import simulate
 
     document = paper_document()
-    del document["robot"]["armature"]  # the built-in class values
+    assert "armature" not in document["robot"]  # the built-in class values
     document["sensing"] = {"encoder_resolution": 2 * math.pi / 2**14, "velocity": "difference",
                            "velocity_filter": 200.0, "delay": 1, "seed": 3}
     document["actuation"] = {"torque_limit": 200.0, "torque_rate_limit": 1e5}

@@ -250,9 +250,34 @@ def real_world_sensing(documents: list[dict]) -> str:
         "",
         sensing_table(study["runs"]),
         "",
-        "Coarse sensing breaks the paper's adaptive law on the SCARA: velocity noise "
-        "drives Î and m̂ upward (§9.1). A one-period delay breaks it on the Panda even with "
-        "exact sensing: the light wrist's sampled loop loses its margin (§9.4; "
-        "`apfc check-gains --delay 1`). The bounded variants of §9.3 are measured over one "
-        "simulated hour in [soak.md](soak.md).",
+        sensing_findings(study["runs"]),
+        "",
+        "Velocity noise drives Î and m̂ upward (§9.1); the bounded variants of §9.3 are "
+        "measured over one simulated hour in [soak.md](soak.md).",
     ])
+
+
+def sensing_findings(runs: list[dict]) -> str:
+    """What the table says, read off it: the runs that diverged, and the paper law's E_A
+    under coarse sensing against its ideal-sensing value and the PID's."""
+    def find(scenario, sensing, controller):
+        return next((r for r in runs if (r["scenario"], r["sensing"], r["controller"]) ==
+                     (scenario, sensing, controller)), None)
+
+    diverged = [r for r in runs if r["diverged"]]
+    lines = []
+    if diverged:
+        lines.append("Diverged: " + "; ".join(
+            f"{label(r['controller'])} on {r['scenario']}, {r['sensing']} sensing "
+            f"(t = {r['time']:.3g} s, joint {r['joint'] + 1})" for r in diverged) + ".")
+    else:
+        lines.append("No run diverged.")
+    for scenario in dict.fromkeys(r["scenario"] for r in runs):
+        ideal, coarse = find(scenario, "ideal", "adaptive"), find(scenario, "coarse", "adaptive")
+        pid = find(scenario, "coarse", "pid")
+        if ideal and coarse and pid and not (ideal["diverged"] or coarse["diverged"]
+                                             or pid["diverged"]):
+            lines.append(f"Under coarse sensing the paper's law on {scenario} has "
+                         f"{coarse['E_A'] / ideal['E_A']:.3g}x its ideal-sensing E_A, "
+                         f"{coarse['E_A'] / pid['E_A']:.3g}x the PID's.")
+    return " ".join(lines)
