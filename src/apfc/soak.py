@@ -37,7 +37,8 @@ HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
 RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
-               "desired", "dead_zone", "composite", "composite_explicit", "recommended")
+               "desired", "dead_zone", "composite", "composite_explicit", "recommended",
+               "recommended_dead_zone")
 
 
 def prismatic_joints(scenario: Scenario) -> list[bool]:
@@ -96,6 +97,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         # desired compensation + the box + composite adaptation: see docs/method.md §9 for
         # why (the dead zone of the rule costs more tracking than it saves under 14 bits).
         "recommended": {**box, "regressor": "desired", **composite},
+        # recommended + the dead zone of the rule, from the scenario's [sensing].
+        "recommended_dead_zone": {**box, "regressor": "desired", **composite,
+                                  "dead_zone": zone.tolist()},
     }
     if name not in variants:
         raise ValueError(f"unknown adaptive variant {name!r}; known: {', '.join(variants)}")
