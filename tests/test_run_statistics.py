@@ -111,3 +111,29 @@ def test_a_payload_event_after_the_repeated_run_is_refused(experiment):
     with pytest.raises(ValueError, match="payload_events"):
         run(experiment, one)
     assert run(experiment, one, samples=len(r.q), log_every=0)["statistics"]["samples"] == len(r.q)
+
+
+def test_statistics_stop_at_a_divergence(experiment):
+    """A run stopped by the runaway check: the statistics count the instants up to it and
+    equal numpy on the partial log the exception carries."""
+    r = experiment.reference
+    plant = _core.PinocchioPlant(experiment.robot.core, experiment.payload.mass,
+                                 experiment.payload.inertia,
+                                 [f.core for f in experiment.friction],
+                                 experiment.timing.plant_step)
+    plant.reset(r.q[0], np.zeros(experiment.robot.nv))
+    with pytest.raises(_core.SimulationDiverged) as caught:
+        _core.run_closed_loop(plant, experiment.controller("pid"), r.q, r.v, r.a,
+                              experiment.timing.control_period, experiment.timing.substeps,
+                              0.05, statistics_window=100)  # 0.05 rad/s: a "runaway"
+    log = caught.value.log
+    stats = log["statistics"]
+    samples = len(log["t"])
+    assert 1 < samples < len(r.q)
+    assert stats["samples"] == samples
+    e = log["q"] - log["q_d"]
+    sums = np.array([np.abs(e[i:i + 100]).sum(axis=0) for i in range(0, len(r.q), 100)])
+    np.testing.assert_allclose(stats["window_abs_error"], sums, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(stats["torque_variation"],
+                               np.abs(np.diff(log["tau_applied"], axis=0)).sum(axis=0),
+                               rtol=1e-12)

@@ -59,8 +59,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
     The box comes from physics and the arm's rating (RATED_LOAD_FACTOR times the nominal
     payload), theta_FD in [0, D_FM] and |theta_FS| <= 4 D_FM / v_sw; the leakage rates are
     sigma gamma = 0.01 /s toward 0; the dead zone follows the documented rule
-    (controllers.dead_zone_width); composite uses T_f = 0.1 s and R = 10/K_S (the
-    best of R in {1, 3, 10, 100}/K_S x T_f in {0.02, 0.1, 0.2} s for the two-cycle goal)."""
+    (controllers.dead_zone_width) from the sensing preset; composite uses T_f = 0.1 s
+    and R = 10/K_S (the best of R in {1, 3, 10, 100}/K_S x T_f in {0.02, 0.1, 0.2} s for
+    the two-cycle goal, measured with the explicit step) and the implicit step."""
     robot = scenario.robot_model()
     n = robot.nv
     a, c = scenario.controllers.adaptive, scenario.controllers
@@ -91,11 +92,12 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         "desired": {**box, "regressor": "desired"},
         "dead_zone": {**box, "dead_zone": zone.tolist()},
         "composite": {**box, **composite},
-        # The composite term by the explicit Euler step: dt gamma W^T R W passes 2 on these
-        # arms, and m^, I^ chatter between the faces of the box (docs/method.md §9).
+        # The composite term by the explicit Euler step: dt gamma W^T R W passes 2 on the
+        # SCARA, and m^, I^ chatter between the faces of the box (docs/method.md §9.3).
         "composite_explicit": {**box, **composite, "composite_step": "explicit"},
-        # desired compensation + the box + composite adaptation: see docs/method.md §9 for
-        # why (the dead zone of the rule costs more tracking than it saves under 14 bits).
+        # desired compensation + the box + composite adaptation: see docs/method.md §9.3 for
+        # why (the dead zone of the rule lowers the torque's variation under coarse sensing
+        # at 3-4 times the tracking error: docs/soak.md).
         "recommended": {**box, "regressor": "desired", **composite},
         # recommended + the dead zone of the rule, from the scenario's [sensing].
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
