@@ -22,6 +22,12 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   of the same model (no damping, the torque as ``qfrc_applied``), one call per step from C++
   in both, alternating per repeat; their ratio is ``mujoco_friction_vs_bare``;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
+- ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
+  ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
+  core releases the GIL; each thread has its own plant and controller), in the same call:
+  the per-run time when two run at once divided by the time alone. ``parallel_core_ms`` is
+  the per-run time of the two at once; ``parallel_efficiency_bound`` = 1 / slowdown, the
+  parallel efficiency that two workers on this machine can reach whatever the engine does;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
   limits that never bind) against the ideal run, alternating in the same run (median of
@@ -40,6 +46,7 @@ import math
 import os
 import platform
 import statistics
+import threading
 import time
 from pathlib import Path
 
@@ -61,7 +68,8 @@ TARGETS = {
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
-        "mujoco_bare_step_us", "mujoco_friction_vs_bare")
+        "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
+        "parallel_slowdown", "parallel_efficiency_bound")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -158,6 +166,43 @@ def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -
             "mujoco_friction_vs_bare": _median(with_friction) / _median(bare)}
 
 
+def _parallel_slowdown(scenario, run_repeats: int) -> dict:
+    """The core run timed alone (half the repeats before, half after) and as two runs at
+    once on two threads (see the module docstring)."""
+    reference = scenario.reference_samples()
+    timing = scenario.timing
+    q0 = np.array(reference.q[0])
+    pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive")) for _ in range(2)]
+
+    def core_runs(plant, controller, repeats):
+        return _core.bench.closed_loop_s(
+            plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
+            timing.substeps, repeats)
+
+    half = max(1, run_repeats // 2)
+    alone = core_runs(*pairs[0], 1)  # warm
+    alone = core_runs(*pairs[0], half)
+    together: list[list[float]] = [[], []]
+    start = threading.Barrier(2)
+
+    def worker(k):
+        start.wait()
+        together[k] = core_runs(*pairs[k], run_repeats)
+
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    alone += core_runs(*pairs[1], half)
+    # The two threads rarely end together: the last runs of the faster one may run alone,
+    # which the median over both threads' runs discounts.
+    both = _median(together[0] + together[1])
+    slowdown = both / _median(alone)
+    return {"parallel_core_ms": 1e3 * both, "parallel_slowdown": slowdown,
+            "parallel_efficiency_bound": 1.0 / slowdown}
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The numbers of one robot (see the module docstring)."""
@@ -188,6 +233,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
         timing.substeps, run_repeats)
     out["closed_loop_step_us"] = 1e6 * _median(run_s) / substeps_per_run
     out["paper_core_ms"] = 1e3 * _median(run_s)
+    out.update(_parallel_slowdown(scenario, run_repeats))
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
     out.update(_mujoco_friction_vs_bare(scenario, q0, tau0, repeats, iterations))
