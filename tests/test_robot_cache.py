@@ -61,3 +61,31 @@ def test_scenarios_with_the_same_reference_and_timing_share_one_reference(tmp_pa
     assert third.reference_samples() is not first.reference_samples()
     assert np.allclose(third.reference_samples().q - third.reference_samples().q[0],
                        2 * (first.reference_samples().q - first.reference_samples().q[0]))
+
+
+def test_the_gains_check_is_skipped_only_for_gains_robot_and_period_already_checked(
+        tmp_path, doc, monkeypatch):
+    """Scenario.build() builds every controller once to check the gains; a scenario whose
+    robot, gains and control period were checked before skips that (a sweep's payload
+    points), any other change is checked again, and bad gains still fail."""
+    from apfc.errors import GainsError
+    from apfc.scenario import Experiment
+
+    built = []
+    original = Experiment.controller
+    monkeypatch.setattr(Experiment, "controller",
+                        lambda self, name: built.append(name) or original(self, name))
+    scenario_module._GAINS_CHECKED.clear()
+    load(tmp_path, doc)
+    assert len(built) == 4
+    doc["payload"]["mass"] *= 1.01
+    load(tmp_path, doc)
+    assert len(built) == 4  # same robot, gains and period: not checked again
+    doc["controllers"]["adaptive"]["gamma_m"] = 2 * doc["controllers"]["adaptive"]["gamma_m"]
+    load(tmp_path, doc)
+    assert len(built) == 8
+    doc["controllers"]["K_S"] = [1.0] * 5  # one too many: only the C++ build sees it
+    with pytest.raises(GainsError):
+        load(tmp_path, doc)
+    with pytest.raises(GainsError):  # a failure is never remembered as a pass
+        load(tmp_path, doc)

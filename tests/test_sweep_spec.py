@@ -171,3 +171,27 @@ def test_spec_files_resolve_the_scenario_beside_them(tmp_path):
     path.write_text("scenario = [")
     with pytest.raises(ValueError, match="not valid TOML"):
         SweepSpec.from_toml(path)
+
+
+def test_point_documents_equal_deep_copies_with_the_axes_applied_and_leave_the_base_alone():
+    """document() copies only the tables along the axes' paths: each point's document
+    equals the deep copy of the base with apply() run on it, and the base never changes."""
+    import copy
+
+    s = spec([{"path": "friction.Fc", "scale": True, "values": [0.5, 0.9]},
+              {"path": "friction.joint2.Fv", "scale": True, "values": [0.1, 3.0]},
+              {"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
+               "values": [0.5, 1.5]},
+              {"path": "reference.amplitude", "scale": True, "values": [0.8]},
+              {"path": "controllers.adaptive.gamma_m", "values": [10.0, 50.0]}])
+    base_before = copy.deepcopy(s.base)
+    for point in s.points():
+        expected = copy.deepcopy(s.base)
+        for axis in s.axes:
+            for path in axis.paths:
+                apply(expected, path, point[axis.name], axis.scale)
+        assert s.document(point) == expected
+    assert s.base == base_before
+    document = s.document(s.points()[0])
+    assert document["friction"] is not s.base["friction"]
+    assert document["timing"] is s.base["timing"]  # untouched tables are shared

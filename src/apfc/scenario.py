@@ -376,7 +376,7 @@ def _build(scenario: Scenario) -> Experiment:
         raise kind(f"{where}: {field}{': ' if field else ''}{error}") from None
 
     try:
-        robot = _robot(scenario)
+        robot, robot_key = _robot(scenario)
     except ValueError as error:
         fail("robot", error, RobotError)
     n = robot.nv
@@ -404,21 +404,31 @@ def _build(scenario: Scenario) -> Experiment:
         payload_events=_payload_events(scenario, robot, fail))
     for array in (theta_FS, v_sw):
         array.setflags(write=False)
-    # The gains are checked where they are used: by building each controller once.
-    for name in CONTROLLERS:
-        try:
-            experiment.controller(name)
-        except ValueError as error:
-            fail("", error, GainsError)
+    # The gains are checked where they are used: by building each controller once. A
+    # check that passed holds for the same robot, gains and period (a sweep's points that
+    # vary neither): those skip it.
+    gains_key = None if robot_key is None else (
+        robot_key, scenario.controllers.model_dump_json(), scenario.timing.control_period)
+    if gains_key not in _GAINS_CHECKED:
+        for name in CONTROLLERS:
+            try:
+                experiment.controller(name)
+            except ValueError as error:
+                fail("", error, GainsError)
+        if gains_key is not None:
+            if len(_GAINS_CHECKED) >= _ROBOT_CACHE_SIZE:
+                _GAINS_CHECKED.pop(next(iter(_GAINS_CHECKED)))
+            _GAINS_CHECKED[gains_key] = True
     return experiment
 
 
-def _robot(scenario: Scenario) -> Robot:
+def _robot(scenario: Scenario) -> tuple[Robot, tuple | None]:
+    """The scenario's robot and its cache key (None for a robot given as an object)."""
     spec = scenario.robot
     if scenario._given_robot is not None:  # it carries its own armature
         robot = scenario._given_robot
         check_euclidean(robot.pinocchio_model())
-        return robot
+        return robot, None
     # A Robot is immutable (its pinocchio model is only handed out as copies, the C++
     # description has no setters), so one built robot serves every scenario with the same
     # [robot] table: a sweep's points then skip the URDF parse. A URDF file is keyed by
@@ -432,12 +442,13 @@ def _robot(scenario: Scenario) -> Robot:
         if len(_ROBOT_CACHE) >= _ROBOT_CACHE_SIZE:
             _ROBOT_CACHE.pop(next(iter(_ROBOT_CACHE)))
         _ROBOT_CACHE[key] = robot
-    return robot
+    return robot, key
 
 
 _ROBOT_CACHE: dict = {}
 _ROBOT_CACHE_SIZE = 16  # robots, and references (_REFERENCE_CACHE), kept per process
 _REFERENCE_CACHE: dict = {}
+_GAINS_CHECKED: dict = {}  # (robot key, gains, control period) whose controllers all built
 
 
 def _build_robot(spec: RobotSpec, urdf: Path | None) -> Robot:

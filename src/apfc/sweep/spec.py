@@ -219,10 +219,14 @@ class SweepSpec:
         return hashlib.sha1(text.encode()).hexdigest()
 
     def document(self, point: dict) -> dict:
-        """The scenario document of one point (a deep copy of the base, axes applied)."""
-        document = copy.deepcopy(self.base)
+        """The scenario document of one point: the base with the axes applied. Only the
+        tables along the axes' paths are copied (the rest is shared with the base, which
+        nothing writes to): a deep copy of the whole base was a tenth of a run's Python."""
+        document = dict(self.base)
+        copied: set[int] = set()
         for axis in self.axes:
             for path in axis.paths:
+                _copy_along(document, path.split("."), copied)
                 apply(document, path, point[axis.name], axis.scale)
         return document
 
@@ -291,6 +295,27 @@ def apply(document: dict, path: str, value, scale: bool) -> None:
             node[key] = _scaled(node[key], value, path)
         else:
             node[key] = copy.deepcopy(value)
+
+
+def _copy_along(node: dict, parts: list[str], copied: set[int]) -> None:
+    """Replace, in place, the tables and lists of tables along a dotted path below `node`
+    (itself already a copy) by shallow copies, so that `apply` writes to copies only.
+    `copied` holds the ids of the copies made (each is made once)."""
+    if len(parts) < 2 or not isinstance(node, dict) or parts[0] not in node:
+        return  # the leaf, or a path `apply` rejects with its own message
+    child = node[parts[0]]
+    if isinstance(child, dict):
+        if id(child) not in copied:
+            child = node[parts[0]] = dict(child)
+            copied.add(id(child))
+        _copy_along(child, parts[1:], copied)
+    elif isinstance(child, list) and all(isinstance(c, dict) for c in child):
+        if id(child) not in copied:
+            child = node[parts[0]] = [dict(c) for c in child]
+            copied.update(id(c) for c in [child, *child])
+        for member in child:  # friction.<field> or friction.<joint>.<field>
+            _copy_along(member, parts[1:], copied)
+            _copy_along(member, parts[2:], copied)
 
 
 def _targets(node, parts: list[str], walked: list[str], path: str) -> list[tuple[dict, str]]:
