@@ -24,8 +24,9 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
-  core releases the GIL; each thread has its own plant and controller), in the same call:
-  the per-run time when two run at once divided by the time alone. ``parallel_core_ms`` is
+  core releases the GIL; each thread has its own plant and controller), alternating per
+  round in the same call: the median over the rounds of (per-run time when two run at
+  once) / (time alone). ``parallel_core_ms`` is
   the per-run time of the two at once; ``parallel_efficiency_bound`` = 1 / slowdown, the
   parallel efficiency that two workers on this machine can reach whatever the engine does;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
@@ -167,39 +168,41 @@ def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -
 
 
 def _parallel_slowdown(scenario, run_repeats: int) -> dict:
-    """The core run timed alone (half the repeats before, half after) and as two runs at
-    once on two threads (see the module docstring)."""
+    """The core run timed alone and as two runs at once on two threads, alternating per
+    round (see the module docstring); the slowdown is the median of the rounds' ratios,
+    so that a load that drifts during the bench moves both sides of a ratio alike."""
     reference = scenario.reference_samples()
     timing = scenario.timing
     q0 = np.array(reference.q[0])
     pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive")) for _ in range(2)]
 
-    def core_runs(plant, controller, repeats):
+    def core_run(k):
+        plant, controller = pairs[k]
         return _core.bench.closed_loop_s(
             plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
-            timing.substeps, repeats)
+            timing.substeps, 1)[0]
 
-    half = max(1, run_repeats // 2)
-    alone = core_runs(*pairs[0], 1)  # warm
-    alone = core_runs(*pairs[0], half)
-    together: list[list[float]] = [[], []]
-    start = threading.Barrier(2)
+    core_run(0)  # warm
+    alone, together, ratios = [], [], []
+    for _ in range(max(3, run_repeats)):
+        one = core_run(0)
+        times = [0.0, 0.0]
+        barrier = threading.Barrier(2)
 
-    def worker(k):
-        start.wait()
-        together[k] = core_runs(*pairs[k], run_repeats)
+        def worker(k):
+            barrier.wait()
+            times[k] = core_run(k)
 
-    threads = [threading.Thread(target=worker, args=(k,)) for k in range(2)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    alone += core_runs(*pairs[1], half)
-    # The two threads rarely end together: the last runs of the faster one may run alone,
-    # which the median over both threads' runs discounts.
-    both = _median(together[0] + together[1])
-    slowdown = both / _median(alone)
-    return {"parallel_core_ms": 1e3 * both, "parallel_slowdown": slowdown,
+        threads = [threading.Thread(target=worker, args=(k,)) for k in range(2)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        alone.append(one)
+        together.extend(times)
+        ratios.append(0.5 * (times[0] + times[1]) / one)
+    slowdown = _median(ratios)
+    return {"parallel_core_ms": 1e3 * _median(together), "parallel_slowdown": slowdown,
             "parallel_efficiency_bound": 1.0 / slowdown}
 
 
