@@ -266,3 +266,36 @@ def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):
                  "--out", str(tmp_path / "out")]) == 2
     error = capsys.readouterr().err
     assert "cannot reach the Dask scheduler" in error and error.count("\n") == 1
+
+
+def test_resume_retries_error_rows_and_keeps_diverged_ones(tmp_path):
+    """A row whose status is "error" (its worker died, say) is not done: --resume runs it
+    again, and the retried row replaces it; a "diverged" row is a result and stays."""
+    import pyarrow.parquet as pq
+
+    spec = SweepSpec.from_dict(SMALL)
+    out = tmp_path / "out"
+    first = apfc.sweep(spec, workers=1, out=out, progress=False)
+    assert (first["status"] == "ok").all()
+    errored, diverged = first["run_id"].iloc[2], first["run_id"].iloc[5]
+    for part in (out / "parts").glob("*.parquet"):  # as if those two runs had failed
+        table = pq.read_table(part)
+        rows = table.to_pylist()
+        for row in rows:
+            if row["run_id"] == errored:
+                row.update(status="error", message="KilledWorker: the worker died", E_A=None)
+            if row["run_id"] == diverged:
+                row.update(status="diverged", message="SimulationDiverged: (marked)", E_A=None)
+        pq.write_table(table.from_pylist(rows, schema=table.schema), part)
+    report: dict = {}
+    second = apfc.sweep(spec, workers=1, out=out, resume=True, progress=False, report=report)
+    assert report["ran"] == 1 and report["skipped_done"] == len(first) - 1
+    assert list(second["run_id"]) == list(first["run_id"])
+    by_id = second.set_index("run_id")
+    assert by_id.loc[errored, "status"] == "ok"
+    assert by_id.loc[errored, "E_A"] == first.set_index("run_id").loc[errored, "E_A"]
+    assert by_id.loc[diverged, "status"] == "diverged"  # not run again
+    assert pd.read_parquet(out / "results.parquet")["run_id"].is_unique
+    # A third resume finds everything done: the retried row wins over the old error row.
+    third = apfc.sweep(spec, workers=1, out=out, resume=True, progress=False, report=report)
+    assert report["ran"] == 0 and third.set_index("run_id").loc[errored, "status"] == "ok"

@@ -115,7 +115,9 @@ class Store:
 
     def open(self, resume: bool) -> list[dict]:
         """Prepare the directory; with resume, return the rows already done (of this spec's
-        runs, each once)."""
+        runs, each once). A row whose status is "error" (its worker died, a bug) is not
+        done: it is left out, so that the run is retried, and a later row of the same run
+        that is not an error wins over it. A "diverged" row is a result, and is done."""
         manifest = self.directory / "sweep.json"
         existing = sorted(self.parts.glob("*.parquet")) if self.parts.is_dir() else []
         if existing and not resume:
@@ -135,8 +137,10 @@ class Store:
         rows: dict[str, dict] = {}
         for part in existing:
             for row in pq.read_table(part).to_pylist():
-                rows.setdefault(row["run_id"], row)
-        return list(rows.values())
+                kept = rows.get(row["run_id"])
+                if kept is None or (kept["status"] == "error" and row["status"] != "error"):
+                    rows[row["run_id"]] = row
+        return [row for row in rows.values() if row["status"] != "error"]
 
     def write_part(self, rows: list[dict]) -> Path:
         name = f"part-{uuid.uuid4().hex}.parquet"
