@@ -10,6 +10,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include "apfc/sim/pinocchio_plant.hpp"
@@ -62,6 +63,36 @@ std::vector<double> timeRnea(const PyRobot& robot, const RowMatrix& q, const Row
     std::size_t k = 0;
     for (int i = 0; i < iterations; ++i) {
       pinocchio::rnea(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(as[k]));
+      if (++k == qs.size()) k = 0;
+    }
+    out.push_back(1e6 * seconds(start) / iterations);
+  }
+  return out;
+}
+
+// Microseconds per pinocchio aba (world convention, the faster one) on the arm with its
+// armature raised by `extra_armature`, cycling through the samples: the cost of the plant
+// substep's velocity solve written as a forward dynamics (docs/method.md §2).
+std::vector<double> timeAba(const PyRobot& robot, const RowMatrix& q, const RowMatrix& v,
+                            const RowMatrix& tau, double extra_armature, int repeats,
+                            int iterations) {
+  checkCounts(repeats, iterations);
+  pinocchio::Model model = robot.model()->arm();
+  model.armature.array() += extra_armature;
+  const auto qs = rows(q, model.nq, "q"), vs = rows(v, model.nv, "v"),
+             taus = rows(tau, model.nv, "tau");
+  if (vs.size() != qs.size() || taus.size() != qs.size()) {
+    throw std::invalid_argument("q, v and tau must have the same number of samples");
+  }
+  pinocchio::Data data(model);
+  std::vector<double> out;
+  nb::gil_scoped_release release;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    std::size_t k = 0;
+    for (int i = 0; i < iterations; ++i) {
+      pinocchio::aba(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(taus[k]),
+                     pinocchio::Convention::WORLD);
       if (++k == qs.size()) k = 0;
     }
     out.push_back(1e6 * seconds(start) / iterations);
@@ -179,6 +210,9 @@ void bindBench(nb::module_& m) {
   bench.def("rnea_us", &timeRnea, nb::arg("robot"), nb::arg("q"), nb::arg("v"), nb::arg("a"),
             nb::arg("repeats"), nb::arg("iterations"),
             "microseconds per pinocchio rnea on the arm, one figure per repeat");
+  bench.def("aba_us", &timeAba, nb::arg("robot"), nb::arg("q"), nb::arg("v"), nb::arg("tau"),
+            nb::arg("extra_armature"), nb::arg("repeats"), nb::arg("iterations"),
+            "microseconds per pinocchio aba (world convention) on the arm, one figure per repeat");
   bench.def("controller_step_us", &timeControllerStep, nb::arg("controller"), nb::arg("q"),
             nb::arg("v"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"), nb::arg("repeats"),
             nb::arg("iterations"), "microseconds per controller step, one figure per repeat");

@@ -29,6 +29,10 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   once) / (time alone). ``parallel_core_ms`` is
   the per-run time of the two at once; ``parallel_efficiency_bound`` = 1 / slowdown, the
   parallel efficiency that two workers on this machine can reach whatever the engine does;
+- ``aba_us``: one pinocchio ``aba`` (world convention) on the arm, called from C++, and
+  ``aba_vs_plant_substep`` its ratio to ``plant_substep_us``: ABA on a model whose armature
+  includes h c1 would give the substep's velocity (docs/method.md §2) in place of crba, the
+  bias pass and the Cholesky solve, which are about two thirds of a substep;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
   limits that never bind) against the ideal run, alternating in the same run (median of
@@ -70,7 +74,7 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
-        "parallel_slowdown", "parallel_efficiency_bound")
+        "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -228,6 +232,14 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     plant = _core_plant(scenario)
     out["plant_substep_us"] = _median(_core.bench.plant_substep_us(
         plant, q0, np.zeros(robot.nv), tau0, repeats, iterations))
+
+    # The velocity solve as a forward dynamics (docs/method.md §2): pinocchio's aba with
+    # armature + h c1 would replace crba, the bias pass and the Cholesky solve.
+    taus = tau0 + rng.normal(size=q.shape)
+    out["aba_us"] = _median(_core.bench.aba_us(robot.core, q, v, taus,
+                                                 scenario.timing.plant_step * 50.0,
+                                                 repeats, iterations))
+    out["aba_vs_plant_substep"] = out["aba_us"] / out["plant_substep_us"]
 
     timing = scenario.timing
     substeps_per_run = (reference.q.shape[0] - 1) * timing.substeps
