@@ -299,3 +299,20 @@ def test_resume_retries_error_rows_and_keeps_diverged_ones(tmp_path):
     # A third resume finds everything done: the retried row wins over the old error row.
     third = apfc.sweep(spec, workers=1, out=out, resume=True, progress=False, report=report)
     assert report["ran"] == 0 and third.set_index("run_id").loc[errored, "status"] == "ok"
+
+
+def test_forked_and_spawned_local_workers_give_the_same_rows():
+    """The LocalCluster forks its workers on Linux (they inherit the imports); spawned ones
+    give the same rows, bit for bit. A bad start method is a one-line ValueError."""
+    from apfc.sweep import engine
+
+    spec = SweepSpec.from_dict({**SMALL, "controllers": ["adaptive"]})
+    frames = {}
+    for method in ("fork", "spawn"):
+        with engine.local_cluster(1, method) as cluster, Client(cluster) as client:
+            frames[method] = apfc.sweep(spec, client, progress=False)
+    columns = ["run_id", "status", "E_A", "friction_share", "m_hat", "I_hat"]
+    pd.testing.assert_frame_equal(frames["fork"][columns], frames["spawn"][columns])
+    assert (frames["fork"]["status"] == "ok").all()
+    with pytest.raises(ValueError, match="start_method must be fork, spawn or forkserver"):
+        engine.local_cluster(1, "thread")

@@ -89,15 +89,32 @@ def default_batch_size(total: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(total / max(1, workers * TASKS_PER_WORKER))))
 
 
-def local_cluster(workers: int | None = None):
-    """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores)."""
+def local_cluster(workers: int | None = None, start_method: str | None = None):
+    """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores).
+
+    start_method: how the worker processes start (multiprocessing's "fork", "spawn" or
+    "forkserver"); None is "fork" on Linux, Dask's configured method elsewhere. Forked
+    workers inherit this process's imports (numpy, pinocchio, pydantic, the core), where
+    spawned ones import them again: measured here, 0.4-0.7 s instead of 2 s for the
+    cluster's start on an idle machine, 0.4 s instead of 8-9 s on a loaded one."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                        processes=True, host="127.0.0.1",
-                        # its HTTP server (health, dashboard) on a free loopback port
-                        dashboard_address=":0",
-                        silence_logs=logging.ERROR)
+    import apfc.simulation  # noqa: F401 - imported before the fork, so workers inherit it
+    import apfc.sweep.results  # noqa: F401
+
+    if start_method is None:
+        start_method = "fork" if sys.platform.startswith("linux") else dask.config.get(
+            "distributed.worker.multiprocessing-method")
+    if start_method not in ("fork", "spawn", "forkserver"):
+        raise ValueError(f"start_method must be fork, spawn or forkserver, not {start_method!r}")
+    # Dask reads the method when it starts each worker process (within this call).
+    with dask.config.set({"distributed.worker.multiprocessing-method": start_method}):
+        return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                            processes=True, host="127.0.0.1",
+                            # its HTTP server (health, dashboard) on a free loopback port
+                            dashboard_address=":0",
+                            silence_logs=logging.ERROR)
 
 
 def quiet_by_default() -> bool:
