@@ -251,6 +251,11 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
     assert 0 < figures["cluster_start_s"] < figures["wall_s"]
     assert 0 < figures["busy_share"] <= 1  # the runs' time fits in the workers' time
     assert figures["serial_run_ms"] == pytest.approx(1e3 * figures["serial_s"] / 12)
+    assert figures["efficiency_bound"] == pytest.approx(1 / figures["parallel_slowdown"])
+    assert figures["efficiency_vs_bound"] == pytest.approx(
+        figures["efficiency"] / figures["efficiency_bound"])
+    assert figures["cpu_efficiency"] == pytest.approx(
+        figures["serial_cpu_ms"] / figures["worker_cpu_ms"])
     assert "12 adaptive runs" in bench.format_sweep(figures)
 
 

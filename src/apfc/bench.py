@@ -207,7 +207,7 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
         ratios.append(0.5 * (times[0] + times[1]) / one)
     slowdown = _median(ratios)
     return {"parallel_core_ms": 1e3 * _median(together), "parallel_slowdown": slowdown,
-            "parallel_efficiency_bound": 1.0 / slowdown}
+            "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
 
 
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
@@ -248,7 +248,9 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
         timing.substeps, run_repeats)
     out["closed_loop_step_us"] = 1e6 * _median(run_s) / substeps_per_run
     out["paper_core_ms"] = 1e3 * _median(run_s)
-    out.update(_parallel_slowdown(scenario, run_repeats))
+    contention = _parallel_slowdown(scenario, run_repeats)
+    contention.pop("ratios")
+    out.update(contention)
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
     out.update(_mujoco_friction_vs_bare(scenario, q0, tau0, repeats, iterations))
@@ -281,6 +283,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
 SWEEP_RUNS = 1000
 SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85)}
+CONTENTION_ROUNDS = 4  # rounds of the contention measurement, before the sweep and after
 
 
 def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
@@ -292,7 +295,11 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     spaced subset of `serial_runs` runs (half before the sweep, half after), scaled to
     `runs`; the workers are warmed (imports) during the cluster's start, as this process is. ``efficiency`` =
     serial_s / (workers x the wall time from the cluster's readiness to the last row);
-    ``efficiency_incl_start`` divides by the whole wall time instead."""
+    ``efficiency_incl_start`` divides by the whole wall time instead. ``parallel_slowdown``
+    is bench_robot's, measured in this call (a few rounds before the sweep, a few after):
+    ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
+    machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
+    loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
@@ -304,6 +311,9 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     every = spec.runs()
     subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
     engine.run_batch(spec, subset[:1])  # warm (imports, caches), as the workers are
+    # What two processes at once cost on this machine now (bench_robot's parallel_slowdown,
+    # a few rounds before the sweep and after): the efficiency the engine can reach.
+    contention = _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
     # The machine is shared and its load drifts: half the serial subset runs before the
     # sweep and half after, so that the baseline sees the same conditions on average.
     load_before = os.getloadavg()[0]
@@ -320,6 +330,8 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     serial_rows += engine.run_batch(spec, subset[1::2])
     serial_elapsed += time.perf_counter() - start
     serial_s = serial_elapsed * len(every) / len(subset)
+    contention += _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
+    slowdown = _median(contention)
     n = report["workers"]
     return {
         "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
@@ -339,6 +351,11 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         "serial_cpu_ms": 1e3 * sum(r["cpu_time_s"] for r in serial_rows) / len(serial_rows),
         "worker_cpu_ms": 1e3 * float(frame["cpu_time_s"].mean()),
         "worker_cpu_share": float(frame["cpu_time_s"].sum() / frame["wall_time_s"].sum()),
+        # The engine's own cost in CPU time: serial CPU per run / worker CPU per run.
+        "cpu_efficiency": (sum(r["cpu_time_s"] for r in serial_rows) / len(serial_rows))
+        / float(frame["cpu_time_s"].mean()),
+        "parallel_slowdown": slowdown, "efficiency_bound": 1.0 / slowdown,
+        "efficiency_vs_bound": serial_s / (n * report["compute_wall_s"]) * slowdown,
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
         "load_average_before": load_before,
@@ -404,7 +421,10 @@ def format_sweep(figures: dict) -> str:
             f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker, of which it had the "
             f"CPU {100 * figures.get('worker_cpu_share', math.nan):.0f} %); CPU per run "
             f"{figures.get('serial_cpu_ms', math.nan):.1f} ms serial, "
-            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; load average "
+            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; two runs at once "
+            f"{figures.get('parallel_slowdown', math.nan):.2f}x slower each, an efficiency "
+            f"bound of {figures.get('efficiency_bound', math.nan):.2f} (reached "
+            f"{100 * figures.get('efficiency_vs_bound', math.nan):.0f} %); load average "
             f"{figures.get('load_average_before', math.nan):.1f} before, "
             f"{figures['load_average'][0]:.1f} after")
 
