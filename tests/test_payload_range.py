@@ -11,10 +11,11 @@ import pytest
 
 from apfc.gains import check_scenario
 from apfc.scenario import Scenario
-from apfc.scenarios import PICK_AND_PLACE, SCENARIOS
+from apfc.scenarios import PAPER_ORDERING_SCARA, PICK_AND_PLACE, SCENARIOS
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-SHIPPED = {**SCENARIOS, "pick_and_place": PICK_AND_PLACE}
+SHIPPED = {**SCENARIOS, "pick_and_place": PICK_AND_PLACE,
+           "paper_ordering_scara": PAPER_ORDERING_SCARA}
 # (mass scale, inertia scale): the corners of [0, 2]^2, the nominal point and a point between
 SCALES = [(0.0, 0.0), (2.0, 0.0), (0.0, 2.0), (2.0, 2.0), (1.0, 1.0), (0.5, 1.5)]
 

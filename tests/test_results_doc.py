@@ -11,7 +11,7 @@ from apfc.cli import main
 from apfc.cli.results import COMMAND
 from apfc.reproduce import run_all
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIOS
+from apfc.scenarios import PAPER_ORDERING_SCARA, SCENARIOS
 
 REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "docs" / "results"
@@ -35,7 +35,7 @@ def test_the_command_writes_the_page(tmp_path, capsys):
 def test_committed_json_holds_what_the_code_computes(path):
     """Each committed pinocchio document against a fresh run of its scenario."""
     document = json.loads(path.read_text())
-    by_name = {Scenario.from_toml(f).name: f for f in SCENARIOS.values()}
+    by_name = {Scenario.from_toml(f).name: f for f in (*SCENARIOS.values(), PAPER_ORDERING_SCARA)}
     results, diverged = run_all(Scenario.from_toml(by_name[document["scenario"]]), "pinocchio")
     for name, entry in document["controllers"].items():
         if entry["diverged"]:

@@ -155,7 +155,10 @@ def robots_and_plants(documents: list[dict]) -> str:
         f"E_A, {p} | / PID" for p in plants) + " |"
     rows = ["## Three arms, two plants", "",
             "The same experiment on each shipped scenario (`apfc reproduce --robot "
-            "scara|panda|ur5 --plant pinocchio|mujoco`). The pinocchio plant is apfc's "
+            "scara|panda|ur5 --plant pinocchio|mujoco`, and `--scenario "
+            "src/apfc/scenarios/paper_ordering_scara.toml`: the SCARA at 1.75x the speed "
+            "and 0.75x the friction, where the PID loses to the model-based controller as "
+            "in the paper, [sweeps.md](sweeps.md) study 1). The pinocchio plant is apfc's "
             "C++ plant; the mujoco plant is apfc's C++ plant on MuJoCo's C API, stepping the "
             "same arm and true payload with the same LuGre friction step, in the same C++ "
             "closed loop. E_A adds each arm's joints in their own "

@@ -19,6 +19,8 @@ UR5 = SCENARIO_DIR / "ur5.toml"
 #: robot name -> its shipped scenario file (`apfc reproduce --robot NAME`)
 SCENARIOS = {"scara": PAPER_SCARA, "panda": PANDA, "ur5": UR5}
 PICK_AND_PLACE = SCENARIO_DIR / "pick_and_place.toml"
+# paper_scara at 1.75x speed, 0.75x friction: where the PID loses to the model-based controller
+PAPER_ORDERING_SCARA = SCENARIO_DIR / "paper_ordering_scara.toml"
 
 # Sensing presets (docs/method.md §9), a [sensing] table to put into any scenario with
 # `with_sensing`. Revolute joints get the angle per count, prismatic joints the length.
