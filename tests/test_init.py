@@ -68,7 +68,8 @@ def test_written_gains_pass_the_check_over_twice_the_payload(written):
 
 @pytest.mark.parametrize("scale", [0.0, 0.5, 1.0, 2.0])
 def test_every_controller_runs_over_the_payload_range(written, scale):
-    """The sweep of [0, 2x] the placeholder payload: no controller diverges."""
+    """The sweep of [0, 2x] the placeholder payload: no controller diverges, and the
+    adaptive law is at or below the PID (issue 12's goal)."""
     _, path = written
     document = Scenario.from_toml(path).model_dump(exclude={"source"})
     document["payload"]["mass"] *= scale
@@ -76,6 +77,7 @@ def test_every_controller_runs_over_the_payload_range(written, scale):
     scenario = Scenario.from_dict(document, source=path)
     errors = {c: simulate(scenario, c).metrics["E_A"] for c in CONTROLLERS}
     assert all(np.isfinite(list(errors.values())))
+    assert errors["adaptive"] <= errors["pid"], errors
 
 
 # -- bad input ------------------------------------------------------------------------------
@@ -208,11 +210,63 @@ def test_scenario_lock_by_value_and_unknown_lock(tmp_path):
         Scenario.from_dict(document)
 
 
+def test_friction_estimate_integrates_the_error_as_fast_as_the_pid_integral(written):
+    """The rule Gamma_FS = K_S / T_i (apfc.gains): held at a constant error e (v = v_d = 0,
+    the low-speed regime), the adaptive controller's friction estimate tau^_FS = a1 moves
+    by Gamma_FS Lambda e per second (docs/method.md (18), S = Lambda e), and the PID's torque
+    by K_I e. Both measured by stepping the C++ controllers with the written gains; equal on
+    every joint where neither gain was halved for its sampled loop's margin."""
+    from apfc.simulation import build_controller
+
+    _, path = written
+    scenario = Scenario.from_toml(path)
+    c = scenario.controllers
+    n = scenario.robot_model().nv
+    dt = scenario.timing.control_period
+    q_d = scenario.reference_samples().q[0]
+    e = np.full(n, 1e-3)
+    zero = np.zeros(n)
+    pid, adaptive = build_controller(scenario, "pid"), build_controller(scenario, "adaptive")
+    taus, estimates = [], []
+    for k in range(4):
+        taus.append(np.asarray(pid.step(k * dt, q_d + e, zero, q_d, zero, zero)[0]))
+        adaptive.step(k * dt, q_d + e, zero, q_d, zero, zero)
+        theta_FS = np.asarray(adaptive.estimates_vector())[2:2 + 8 * n].reshape(n, 8)
+        estimates.append(theta_FS[:, 0] + theta_FS[:, 4])  # a1+ or a1-: the one active at v = 0
+    pid_rate = np.diff(taus, axis=0) / dt
+    friction_rate = np.diff(estimates, axis=0) / dt
+    np.testing.assert_allclose(pid_rate, np.tile(pid_rate[0], (3, 1)), rtol=1e-9)  # steady integration
+    np.testing.assert_allclose(friction_rate, np.tile(friction_rate[0], (3, 1)), rtol=1e-9)
+    Kp, Ki, K_S = (np.asarray(x, dtype=float) for x in (c.pid.Kp, c.pid.Ki, c.K_S))
+    Gamma_FS = np.asarray(c.adaptive.Gamma_FS, dtype=float)
+    full = (np.isclose(Ki, Kp / gains.INTEGRAL_TIME, rtol=2e-3)
+            & np.isclose(Gamma_FS, K_S / gains.INTEGRAL_TIME, rtol=2e-3))
+    assert full.sum() >= n - 1, (Ki, Kp, Gamma_FS, K_S)
+    np.testing.assert_allclose(friction_rate[0][full], pid_rate[0][full], rtol=5e-3)
+    assert (pid_rate[0] < 0).all()  # the integral pushes against a positive error
+
+
+def test_init_writes_a_rotor_inertia_placeholder_from_the_effort_limits(written):
+    """A robot without known rotor inertia gets ARMATURE_PER_EFFORT x the URDF's effort limit
+    (read here with pinocchio), marked as a placeholder; --armature 0 gives none."""
+    from apfc.init_scenario import ARMATURE_PER_EFFORT
+
+    arm, path = written
+    scenario = Scenario.from_toml(path)
+    robot = scenario.robot_model()
+    urdf = pin.buildModelFromUrdf(str(robots.urdf_path(arm)))
+    effort = {urdf.names[j]: urdf.effortLimit[urdf.joints[j].idx_v]
+              for j in range(1, urdf.njoints)}
+    expected = [ARMATURE_PER_EFFORT * effort[name] for name in robot.joint_names]
+    np.testing.assert_allclose(robot.armature, expected, rtol=5e-3)
+    assert re.search(r"# PLACEHOLDER rotor inertia", path.read_text())
+
+
 def test_init_with_rotor_inertia_gives_the_light_wrist_larger_safe_gains(tmp_path):
     """--armature goes into the scenario (plant and model) and into suggest(): the wrist's
-    safe K_S grows with its smallest inertia."""
+    safe K_S grows with its smallest inertia. --armature 0 is the bare URDF."""
     bare, loaded = tmp_path / "bare.toml", tmp_path / "armature.toml"
-    assert main(["init", "--robot", "ur3", "-o", str(bare)]) == 0
+    assert main(["init", "--robot", "ur3", "--armature", "0", "-o", str(bare)]) == 0
     assert main(["init", "--robot", "ur3", "--armature", "0.05", "-o", str(loaded)]) == 0
     without, with_armature = Scenario.from_toml(bare), Scenario.from_toml(loaded)
     np.testing.assert_array_equal(with_armature.robot_model().armature, np.full(6, 0.05))
@@ -252,7 +306,7 @@ def test_own_robot_tables_are_generated_from_the_committed_json():
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     text = (repo / "docs" / "own-robot.md").read_text()
-    for name in ("own_robot.json", "own_robot_armature.json"):
+    for name in ("own_robot.json", "own_robot_no_armature.json", "own_robot_armature.json"):
         results = json.loads((repo / "docs" / "results" / "own-robot" / name).read_text())
         assert len(results["results"]) >= 5
         assert tool.table(results["results"]) in text

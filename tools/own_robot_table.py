@@ -2,11 +2,12 @@
 
 For each arm: `apfc init` (in Python), then `apfc simulate` with every controller at the
 placeholder payload, at twice and at half of it. Writes the scenarios to out/own-robot/,
-the measurements to docs/results/own-robot/own_robot[_armature].json, and replaces the
+the measurements to docs/results/own-robot/own_robot{,_no_armature,_armature}.json (apfc
+init's rotor-inertia placeholder, --armature 0, any other --armature), and replaces the
 table between the markers in docs/own-robot.md (--from-json: only the table, from the
 committed JSON).
 
-    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0.05] [--docs PATH]
+    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0 | 0.05] [--docs PATH]
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ def measure(arm: str, out: Path, armature=None) -> dict:
     from apfc.scenario import Scenario
     from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-    stem = arm if armature is None else f"{arm}_armature"
+    stem = arm + _suffix(armature)
     path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature)
     scenario = Scenario.from_toml(path)
     document = scenario.model_dump(exclude={"source"})
@@ -53,6 +54,11 @@ def measure(arm: str, out: Path, armature=None) -> dict:
             "payload": [scenario.payload.mass, scenario.payload.inertia],
             "smallest_margin": {c: report.worst(c).margin for c in ("pid", "model_based", "adaptive")},
             "runs": rows}
+
+
+def _suffix(armature) -> str:
+    """apfc init's placeholder (None), none (0), or a given value."""
+    return "" if armature is None else "_no_armature" if armature == 0 else "_armature"
 
 
 def _cell(value) -> str:
@@ -85,14 +91,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="+", default=list(ARMS))
     parser.add_argument("--armature", type=float, default=None,
-                        help="apfc init --armature for every arm (its own table and JSON)")
+                        help="apfc init --armature for every arm (its own table and JSON); "
+                             "0: none")
     parser.add_argument("--json", default=None,
                         help="default: docs/results/own-robot/own_robot[_armature].json")
     parser.add_argument("--docs", default="docs/own-robot.md")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from an existing JSON")
     args = parser.parse_args()
-    suffix = "" if args.armature is None else "_armature"
+    suffix = _suffix(args.armature)
     json_path = Path(args.json or f"docs/results/own-robot/own_robot{suffix}.json")
     BEGIN, END = (marker.format(suffix.replace("_", " ")) for marker in MARKERS)
     if args.from_json:

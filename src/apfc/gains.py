@@ -343,7 +343,13 @@ LAMBDA_MIN = 0.5  # rad/s: below this a joint's error would barely settle within
 LAMBDA_DT = 0.1  # Lambda dt at most: the error pole well inside the sampling rate
 INTEGRAL_TIME = 0.2  # s: the PID's K_I = K_P / T_i (the shipped scenarios' best T_i)
 ADAPTATION_RATE = 60.0  # 1/s: the shipped scenarios' payload adaptation rate
-FRICTION_RATE = 1.0  # 1/s: Gamma_FS = FRICTION_RATE x K_S (the shipped rule)
+# Gamma_FS = K_S / INTEGRAL_TIME: the friction estimate integrates the error as fast as the
+# PID's integral. At low speed (mu1 = 1) theta_FS's a1 entry moves by -Gamma_FS S dt with
+# S = e' + Lambda e (docs/method.md §6, (18)), an integral action Gamma_FS Lambda on e; the
+# PID's is K_I = K_S Lambda / INTEGRAL_TIME (§7's fair baseline shares K_P and K_D). The
+# shipped scenarios' 1/s x K_S is 5x slower: on apfc init's Kinova and UR3 that alone put
+# the adaptive law above the PID (docs/own-robot.md, tools/own_robot_ablation.py).
+FRICTION_RATE = 1.0 / INTEGRAL_TIME  # 1/s
 
 
 @dataclass
@@ -517,7 +523,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     Phi_Y_I = np.mean(np.abs(Y_I) @ Phi)
     gamma_m = min(gamma_m, m_max / (REQUIRED_MARGIN * T * max(Phi_Y_m, 1e-12)))
     gamma_I = min(gamma_I, I_max / (REQUIRED_MARGIN * T * max(Phi_Y_I, 1e-12)))
-    Gamma_FS = FRICTION_RATE * K_S
+    Gamma_FS = FRICTION_RATE * K_S  # = the PID's K_I / Lambda before K_I's halving
     gains = SuggestedGains(Lam, K_S, Kp, Ki, Kd, per_joint(effort_limit, n, "effort_limit"),
                            Phi, D_FM, gamma_m, gamma_I, Gamma_FS, Gamma_FD, v_sw, notes)
     for _ in range(30):
@@ -536,8 +542,12 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                            "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference), at "
                            "most what keeps the estimate's drift within half the payload range "
                            "were |S| = Phi over the whole run (gamma T mean(sum_i Phi_i |Y_i|)); "
-                           f"Gamma_FS = {FRICTION_RATE:g}/s x K_S; each halved while its sampled "
-                           "adaptation loop lacks the margin")
+                           f"Gamma_FS = K_S / {INTEGRAL_TIME:g} s, so that the friction estimate "
+                           "integrates the error as fast as the PID's integral (its a1 entry "
+                           "moves by Gamma_FS S dt, S = e' + Lambda e: an integral action "
+                           "Gamma_FS Lambda = K_S Lambda / T_i = K_I; 1/s x K_S left the "
+                           "adaptive law behind the PID on light wrists); each halved while its "
+                           "sampled adaptation loop lacks the margin")
     gains.report = report
     if report.unsafe:
         worst = min(report.unsafe, key=lambda lp: lp.margin)

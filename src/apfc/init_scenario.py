@@ -3,7 +3,8 @@
 From the robot's URDF it takes the joint names, limits and effort limits; it writes a
 back-and-forth reference inside the limits (with a margin) and away from singular
 postures, friction and payload placeholders from class values scaled by the effort
-limits, and gains from apfc.gains.suggest. Every choice is explained in the file.
+limits, a rotor-inertia placeholder where the URDF has none, and gains from
+apfc.gains.suggest. Every choice is explained in the file.
 """
 
 from __future__ import annotations
@@ -30,6 +31,13 @@ UNBOUNDED_RANGE = 4 * math.pi + 0.1  # wider than this: treated as unbounded
 CANDIDATES = 400  # postures tried for the reference (seeded: the file is reproducible)
 PAYLOAD_SHARE = 0.2  # payload placeholder: 20 % of the links' mass and inertia
 COULOMB_SHARE = 0.015  # Fc = 1.5 % of the effort limit (class value)
+# Rotor inertia placeholder, kg m^2 per N m of effort limit (kg per N on a prismatic joint):
+# reflected inertia J_m N^2 over the effort limit tau_m N is N J_m / tau_m; a rotor of about
+# 1e-5 kg m^2 per N m of motor torque behind a gear of about 100:1 gives 1e-3 s^2 (the
+# Panda's 87 N m joints: 0.087 kg m^2, near apfc.robots.ARMATURE's class value 0.1). A model
+# without rotor inertia is no physical arm: its wrists are so light that the safe K_S at
+# 1 kHz cannot break their static friction (docs/own-robot.md).
+ARMATURE_PER_EFFORT = 1e-3
 
 
 @dataclass
@@ -170,6 +178,14 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
             efforts.append(2 * gravity_peak[i] + 1.0)
             effort_notes.append("no effort limit in the URDF: 2 x peak gravity torque + 1")
     efforts = np.array(efforts)
+    # Rotor inertia: given (source's armature, 0 allowed), the built-in robot's, or else
+    # the placeholder ARMATURE_PER_EFFORT x effort limit, in the plant and the model alike.
+    armature_kind = ("given" if source.get("armature") is not None else
+                     "built-in" if any(robot.armature) else "placeholder")
+    if armature_kind == "placeholder":
+        placeholder = [float(f"{a:.3g}") for a in ARMATURE_PER_EFFORT * efforts]
+        robot = robot.with_armature(placeholder)
+        source = {**source, "armature": placeholder}
     bounds = gain_rules.inertia_bounds(robot, reference.q[::50], (2 * mass, 2 * inertia))
     Fc_pos = COULOMB_SHARE * efforts
     Fc_neg = 1.1 * Fc_pos
@@ -201,18 +217,29 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         if value is None or (key == "lock" and not value) or key == "armature":
             continue
         lines.append(f"{key} = {_fmt(value)}")
-    if source.get("armature") is not None:
+    if armature_kind == "placeholder":
+        lines += _wrapped(
+            "PLACEHOLDER rotor inertia reflected to each joint (kg m^2, kg on a prismatic "
+            f"joint): {ARMATURE_PER_EFFORT:g} s^2 x the effort limit (a rotor of about 1e-5 "
+            "kg m^2 per N m of motor torque behind a ~100:1 gear), since the URDF has none "
+            "and an arm without rotor inertia is not a physical one: its light wrists would "
+            "get a K_S too small to break their static friction at this control period. In "
+            "the plant and in the controllers' model; the gains were computed with it. "
+            "Replace it with your actuators' J_m N^2 (apfc init --armature), or give "
+            "--armature 0 for the bare URDF.")
+        lines.append(f"armature = {_fmt(source['armature'])}")
+    elif armature_kind == "given" and not np.any(source["armature"]):
+        lines += _wrapped("No rotor inertia (apfc init --armature 0): light wrists get a "
+                          "small K_S, which may not break their static friction.")
+        lines.append(f"armature = {_fmt(source['armature'])}")
+    elif armature_kind == "given":
         lines += _wrapped("PLACEHOLDER rotor inertia reflected to each joint (kg m^2, kg on a "
                           "prismatic joint), given to apfc init: in the plant and in the "
                           "controllers' model; the gains were computed with it.")
         lines.append(f"armature = {_fmt(source['armature'])}")
-    elif any(robot.armature):
+    else:
         lines.append(f"# armature: the built-in robot's rotor inertias "
                      f"{_fmt(np.round(robot.armature, 6))} (apfc.robots.ARMATURE)")
-    else:
-        lines += _wrapped("No rotor inertia (the URDF has none): light wrists get a small "
-                          "K_S. Give it with [robot] armature (or apfc init --armature) and "
-                          "rerun apfc init for larger safe gains.")
     lines += [
         "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
         "",
@@ -376,7 +403,8 @@ def configure(parser) -> None:
                         help="the controller's period, s")
     parser.add_argument("--armature", type=float, nargs="+", default=None, metavar="KG_M2",
                         help="rotor inertia reflected to the joints: one value, or one per "
-                             "joint (default: the built-in robot's, else none)")
+                             "joint; 0 for none (default: the built-in robot's, else the "
+                             f"placeholder {ARMATURE_PER_EFFORT:g} s^2 x the effort limit)")
     parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
 
 
