@@ -8,6 +8,7 @@ table between the markers in docs/own-robot.md (--from-json: only the table, fro
 committed JSON).
 
     python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0 | 0.05] [--docs PATH]
+    python tools/own_robot_table.py --control-period 2e-3 --print   # other periods: print only
 """
 
 from __future__ import annotations
@@ -23,14 +24,15 @@ SCALES = (1.0, 2.0, 0.5)
 MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
 
 
-def measure(arm: str, out: Path, armature=None) -> dict:
+def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
     from apfc.gains import check_scenario
     from apfc.init_scenario import init
     from apfc.scenario import Scenario
     from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
-    stem = arm + _suffix(armature)
-    path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature)
+    stem = arm + _suffix(armature) + ("" if control_period == 1e-3 else f"_dt{control_period:g}")
+    path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature,
+                control_period=control_period)
     scenario = Scenario.from_toml(path)
     document = scenario.model_dump(exclude={"source"})
     rows = []
@@ -94,8 +96,12 @@ def main() -> None:
                         help="apfc init --armature for every arm (its own table and JSON); "
                              "0: none")
     parser.add_argument("--json", default=None,
-                        help="default: docs/results/own-robot/own_robot[_armature].json")
+                        help="default: docs/results/own-robot/own_robot[_no_armature|_armature].json")
     parser.add_argument("--docs", default="docs/own-robot.md")
+    parser.add_argument("--control-period", type=float, default=1e-3,
+                        help="apfc init --control-period (the docs' tables: 1e-3)")
+    parser.add_argument("--print", action="store_true", dest="print_only",
+                        help="print the table; write neither the JSON nor the docs")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from an existing JSON")
     args = parser.parse_args()
@@ -108,8 +114,12 @@ def main() -> None:
         results = []
         for arm in args.arms:
             start = time.perf_counter()
-            results.append(measure(arm, Path("out/own-robot"), args.armature))
+            results.append(measure(arm, Path("out/own-robot"), args.armature,
+                                   args.control_period))
             print(f"{arm}: {time.perf_counter() - start:.1f} s")
+        if args.print_only:
+            print(table(results))
+            return
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps({"armature": args.armature, "results": results},
                                         indent=2))
