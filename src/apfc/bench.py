@@ -186,25 +186,24 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
             plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
             timing.substeps, 1)[0]
 
+    times = [0.0, 0.0]
+    barrier = threading.Barrier(2)  # the two runs start together
+
+    def at_once(k):
+        barrier.wait()
+        times[k] = core_run(k)
+
     core_run(0)  # warm
-    alone, together, ratios = [], [], []
+    together, ratios = [], []
     for _ in range(max(3, run_repeats)):
-        one = core_run(0)
-        times = [0.0, 0.0]
-        barrier = threading.Barrier(2)
-
-        def worker(k):
-            barrier.wait()
-            times[k] = core_run(k)
-
-        threads = [threading.Thread(target=worker, args=(k,)) for k in range(2)]
+        alone = core_run(0)
+        threads = [threading.Thread(target=at_once, args=(k,)) for k in range(2)]
         for thread in threads:
             thread.start()
         for thread in threads:
             thread.join()
-        alone.append(one)
-        together.extend(times)
-        ratios.append(0.5 * (times[0] + times[1]) / one)
+        together += times
+        ratios.append(0.5 * (times[0] + times[1]) / alone)
     slowdown = _median(ratios)
     return {"parallel_core_ms": 1e3 * _median(together), "parallel_slowdown": slowdown,
             "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
