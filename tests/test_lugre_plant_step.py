@@ -121,3 +121,44 @@ def test_linearization_is_the_end_of_step_torque():
             expected = lugre.sigma0 * z1 + lugre.sigma1 * (v1 - a * z1) + Fv * v1
             assert c0 + c1 * v1 == pytest.approx(expected, rel=1e-9, abs=1e-12)
         assert c1 > 0
+
+
+@pytest.mark.parametrize("name", ["scara", "panda"])
+def test_a_plant_substep_is_aba_with_the_friction_damping_added_to_the_armature(name):
+    """docs/method.md §2: the substep's implicit solve (M + h diag(c1)) v1 = M v0 +
+    h (tau - b - c0) is the forward dynamics of the arm under tau - c0 - c1 v0 with h c1
+    added to its armature. The C++ plant's v1 (CRBA, bias pass, Cholesky) equals
+    pinocchio's ABA on such a model, and the same solve in numpy, to rounding."""
+    import pinocchio
+
+    from apfc.scenario import Scenario
+    from apfc.scenarios import SCENARIOS
+
+    scenario = Scenario.from_toml(SCENARIOS[name])
+    robot, payload, h = scenario.robot_model(), scenario.payload, scenario.timing.plant_step
+    lugres = [lugre.core for lugre in scenario.friction_models()]
+    plant = apfc._core.PinocchioPlant(robot.core, payload.mass, payload.inertia, lugres, h)
+    rng = np.random.default_rng(7)
+    model = robot.augmented_model(payload.mass, payload.inertia)
+    assert np.any(model.armature > 0)  # the rotor inertia is in the model
+    data = model.createData()
+    for _ in range(5):
+        q0 = scenario.reference_samples().q[0] + rng.normal(scale=0.3, size=robot.nv)
+        v0 = rng.normal(scale=0.5, size=robot.nv)
+        z0 = rng.uniform(-0.9, 0.9, robot.nv) * np.array([l.z_bound for l in lugres])
+        tau = rng.normal(scale=5.0, size=robot.nv)
+        plant.reset(q0, v0, z0)
+        plant.substep(tau)
+        lin = [lugre.linearize_step(z, v, h) for lugre, z, v in zip(lugres, z0, v0)]
+        c0, c1 = np.array([c for c, _ in lin]), np.array([c for _, c in lin])
+
+        M = pinocchio.crba(model, data, q0)
+        M = np.triu(M) + np.triu(M, 1).T
+        b = pinocchio.rnea(model, data, q0, v0, np.zeros(robot.nv))
+        v1_solve = np.linalg.solve(M + h * np.diag(c1), M @ v0 + h * (tau - b - c0))
+        damped = model.copy()
+        damped.armature = model.armature + h * c1
+        v1_aba = v0 + h * pinocchio.aba(damped, damped.createData(), q0, v0, tau - c0 - c1 * v0)
+        scale = np.abs(v1_solve).max()
+        np.testing.assert_allclose(plant.v, v1_solve, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(v1_aba, v1_solve, rtol=0, atol=1e-12 * scale)
