@@ -22,6 +22,17 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   of the same model (no damping, the torque as ``qfrc_applied``), one call per step from C++
   in both, alternating per repeat; their ratio is ``mujoco_friction_vs_bare``;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
+- ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
+  ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
+  core releases the GIL; each thread has its own plant and controller), alternating per
+  round in the same call: the median over the rounds of (per-run time when two run at
+  once) / (time alone). ``parallel_core_ms`` is
+  the per-run time of the two at once; ``parallel_efficiency_bound`` = 1 / slowdown, the
+  parallel efficiency that two workers on this machine can reach whatever the engine does;
+- ``aba_us``: one pinocchio ``aba`` (world convention) on the arm, called from C++, and
+  ``aba_vs_plant_substep`` its ratio to ``plant_substep_us``: ABA on a model whose armature
+  includes h c1 would give the substep's velocity (docs/method.md §2) in place of crba, the
+  bias pass and the Cholesky solve, which are about two thirds of a substep;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
   limits that never bind) against the ideal run, alternating in the same run (median of
@@ -40,6 +51,7 @@ import math
 import os
 import platform
 import statistics
+import threading
 import time
 from pathlib import Path
 
@@ -61,7 +73,8 @@ TARGETS = {
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
-        "mujoco_bare_step_us", "mujoco_friction_vs_bare")
+        "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
+        "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -158,6 +171,44 @@ def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -
             "mujoco_friction_vs_bare": _median(with_friction) / _median(bare)}
 
 
+def _parallel_slowdown(scenario, run_repeats: int) -> dict:
+    """The core run timed alone and as two runs at once on two threads, alternating per
+    round (see the module docstring); the slowdown is the median of the rounds' ratios,
+    so that a load that drifts during the bench moves both sides of a ratio alike."""
+    reference = scenario.reference_samples()
+    timing = scenario.timing
+    q0 = np.array(reference.q[0])
+    pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive")) for _ in range(2)]
+
+    def core_run(k):
+        plant, controller = pairs[k]
+        return _core.bench.closed_loop_s(
+            plant, controller, q0, reference.q, reference.v, reference.a, timing.control_period,
+            timing.substeps, 1)[0]
+
+    times = [0.0, 0.0]
+    barrier = threading.Barrier(2)  # the two runs start together
+
+    def at_once(k):
+        barrier.wait()
+        times[k] = core_run(k)
+
+    core_run(0)  # warm
+    together, ratios = [], []
+    for _ in range(max(3, run_repeats)):
+        alone = core_run(0)
+        threads = [threading.Thread(target=at_once, args=(k,)) for k in range(2)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        together += times
+        ratios.append(0.5 * (times[0] + times[1]) / alone)
+    slowdown = _median(ratios)
+    return {"parallel_core_ms": 1e3 * _median(together), "parallel_slowdown": slowdown,
+            "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The numbers of one robot (see the module docstring)."""
@@ -181,6 +232,14 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out["plant_substep_us"] = _median(_core.bench.plant_substep_us(
         plant, q0, np.zeros(robot.nv), tau0, repeats, iterations))
 
+    # The velocity solve as a forward dynamics (docs/method.md §2): pinocchio's aba with
+    # armature + h c1 would replace crba, the bias pass and the Cholesky solve.
+    taus = tau0 + rng.normal(size=q.shape)
+    out["aba_us"] = _median(_core.bench.aba_us(robot.core, q, v, taus,
+                                                 scenario.timing.plant_step * 50.0,
+                                                 repeats, iterations))
+    out["aba_vs_plant_substep"] = out["aba_us"] / out["plant_substep_us"]
+
     timing = scenario.timing
     substeps_per_run = (reference.q.shape[0] - 1) * timing.substeps
     run_s = _core.bench.closed_loop_s(
@@ -188,6 +247,9 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
         timing.substeps, run_repeats)
     out["closed_loop_step_us"] = 1e6 * _median(run_s) / substeps_per_run
     out["paper_core_ms"] = 1e3 * _median(run_s)
+    contention = _parallel_slowdown(scenario, run_repeats)
+    contention.pop("ratios")
+    out.update(contention)
 
     out["mujoco_step_us"] = _mujoco_step_us(scenario, q0, tau0, repeats, iterations)
     out.update(_mujoco_friction_vs_bare(scenario, q0, tau0, repeats, iterations))
@@ -220,6 +282,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
 SWEEP_RUNS = 1000
 SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85)}
+CONTENTION_ROUNDS = 4  # rounds of the contention measurement, before the sweep and after
 
 
 def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
@@ -231,7 +294,11 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     spaced subset of `serial_runs` runs (half before the sweep, half after), scaled to
     `runs`; the workers are warmed (imports) during the cluster's start, as this process is. ``efficiency`` =
     serial_s / (workers x the wall time from the cluster's readiness to the last row);
-    ``efficiency_incl_start`` divides by the whole wall time instead."""
+    ``efficiency_incl_start`` divides by the whole wall time instead. ``parallel_slowdown``
+    is bench_robot's, measured in this call (a few rounds before the sweep, a few after):
+    ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
+    machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
+    loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
@@ -243,6 +310,9 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     every = spec.runs()
     subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
     engine.run_batch(spec, subset[:1])  # warm (imports, caches), as the workers are
+    # What two processes at once cost on this machine now (bench_robot's parallel_slowdown,
+    # a few rounds before the sweep and after): the efficiency the engine can reach.
+    contention = _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
     # The machine is shared and its load drifts: half the serial subset runs before the
     # sweep and half after, so that the baseline sees the same conditions on average.
     load_before = os.getloadavg()[0]
@@ -259,6 +329,8 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     serial_rows += engine.run_batch(spec, subset[1::2])
     serial_elapsed += time.perf_counter() - start
     serial_s = serial_elapsed * len(every) / len(subset)
+    contention += _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
+    slowdown = _median(contention)
     n = report["workers"]
     return {
         "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
@@ -278,6 +350,11 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         "serial_cpu_ms": 1e3 * sum(r["cpu_time_s"] for r in serial_rows) / len(serial_rows),
         "worker_cpu_ms": 1e3 * float(frame["cpu_time_s"].mean()),
         "worker_cpu_share": float(frame["cpu_time_s"].sum() / frame["wall_time_s"].sum()),
+        # The engine's own cost in CPU time: serial CPU per run / worker CPU per run.
+        "cpu_efficiency": (sum(r["cpu_time_s"] for r in serial_rows) / len(serial_rows))
+        / float(frame["cpu_time_s"].mean()),
+        "parallel_slowdown": slowdown, "efficiency_bound": 1.0 / slowdown,
+        "efficiency_vs_bound": serial_s / (n * report["compute_wall_s"]) * slowdown,
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
         "load_average_before": load_before,
@@ -343,7 +420,10 @@ def format_sweep(figures: dict) -> str:
             f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker, of which it had the "
             f"CPU {100 * figures.get('worker_cpu_share', math.nan):.0f} %); CPU per run "
             f"{figures.get('serial_cpu_ms', math.nan):.1f} ms serial, "
-            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; load average "
+            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; two runs at once "
+            f"{figures.get('parallel_slowdown', math.nan):.2f}x slower each, an efficiency "
+            f"bound of {figures.get('efficiency_bound', math.nan):.2f} (reached "
+            f"{100 * figures.get('efficiency_vs_bound', math.nan):.0f} %); load average "
             f"{figures.get('load_average_before', math.nan):.1f} before, "
             f"{figures['load_average'][0]:.1f} after")
 
