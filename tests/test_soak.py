@@ -38,6 +38,25 @@ def test_soak_scenario_uses_the_presets_limits_and_events(scenario):
         soak.soak_scenario(scenario, "pid", "coarse", 0.0, tau_max)
 
 
+def test_recommended_caps_theta_FD_at_its_face_and_keeps_it_there(scenario):
+    """recommended = desired_composite with theta_FD in [0, THETA_FD_FACE D_FM]; over a
+    short coarse-sensing soak theta^_FD climbs to that face (its law only grows) and the
+    projection keeps it there, while desired_composite's climbs to D_FM."""
+    D_FM = np.asarray(scenario.controllers.adaptive.D_FM)
+    bounds = soak.variant_modifications(scenario, "recommended", "coarse")["theta_FD_bounds"]
+    assert bounds[0] == 0.0
+    np.testing.assert_allclose(bounds[1], soak.THETA_FD_FACE * D_FM)
+    others = soak.variant_modifications(scenario, "desired_composite", "coarse")
+    assert {k: v for k, v in others.items() if k != "theta_FD_bounds"} == {
+        k: v for k, v in soak.variant_modifications(scenario, "recommended", "coarse").items()
+        if k != "theta_FD_bounds"}
+    tau_max = soak.torque_limits(scenario)
+    capped = soak.soak(scenario, "recommended", "coarse", 20.0 / 3600.0, tau_max)
+    full = soak.soak(scenario, "desired_composite", "coarse", 20.0 / 3600.0, tau_max)
+    assert capped.largest["theta_FD"] == pytest.approx(soak.THETA_FD_FACE * D_FM.max())
+    assert full.largest["theta_FD"] == pytest.approx(D_FM.max())
+
+
 def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):
     """The soak's streamed E_A and torque variation equal numpy on the full log of the same
     scenario run through apfc.simulate (the tiled reference, every sample logged)."""

@@ -46,6 +46,25 @@ void checkCounts(int repeats, int iterations) {
   }
 }
 
+// Microseconds per call of `call(k)`: one number per repeat, each the mean
+// over `iterations` calls cycling k through the `samples` rows. Runs with the GIL released.
+template <class Call>
+std::vector<double> microsecondsPerCall(int repeats, int iterations, std::size_t samples,
+                                        Call&& call) {
+  std::vector<double> out;
+  nb::gil_scoped_release release;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = Clock::now();
+    std::size_t k = 0;
+    for (int i = 0; i < iterations; ++i) {
+      call(k);
+      if (++k == samples) k = 0;
+    }
+    out.push_back(1e6 * seconds(start) / iterations);
+  }
+  return out;
+}
+
 // Microseconds per call of pinocchio::rnea on the arm, cycling through the samples.
 std::vector<double> timeRnea(const PyRobot& robot, const RowMatrix& q, const RowMatrix& v,
                              const RowMatrix& a, int repeats, int iterations) {
@@ -56,18 +75,9 @@ std::vector<double> timeRnea(const PyRobot& robot, const RowMatrix& q, const Row
     throw std::invalid_argument("q, v and a must have the same number of samples");
   }
   pinocchio::Data data(model);
-  std::vector<double> out;
-  nb::gil_scoped_release release;
-  for (int r = 0; r < repeats; ++r) {
-    const auto start = Clock::now();
-    std::size_t k = 0;
-    for (int i = 0; i < iterations; ++i) {
-      pinocchio::rnea(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(as[k]));
-      if (++k == qs.size()) k = 0;
-    }
-    out.push_back(1e6 * seconds(start) / iterations);
-  }
-  return out;
+  return microsecondsPerCall(repeats, iterations, qs.size(), [&](std::size_t k) {
+    pinocchio::rnea(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(as[k]));
+  });
 }
 
 // Microseconds per pinocchio aba (world convention, the faster one) on the arm with its
@@ -85,19 +95,10 @@ std::vector<double> timeAba(const PyRobot& robot, const RowMatrix& q, const RowM
     throw std::invalid_argument("q, v and tau must have the same number of samples");
   }
   pinocchio::Data data(model);
-  std::vector<double> out;
-  nb::gil_scoped_release release;
-  for (int r = 0; r < repeats; ++r) {
-    const auto start = Clock::now();
-    std::size_t k = 0;
-    for (int i = 0; i < iterations; ++i) {
-      pinocchio::aba(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(taus[k]),
-                     pinocchio::Convention::WORLD);
-      if (++k == qs.size()) k = 0;
-    }
-    out.push_back(1e6 * seconds(start) / iterations);
-  }
-  return out;
+  return microsecondsPerCall(repeats, iterations, qs.size(), [&](std::size_t k) {
+    pinocchio::aba(model, data, VectorCRef(qs[k]), VectorCRef(vs[k]), VectorCRef(taus[k]),
+                   pinocchio::Convention::WORLD);
+  });
 }
 
 // Microseconds per Controller::step (regressors, adaptation and control law), cycling

@@ -36,9 +36,16 @@ WINDOW = 600.0  # s, the E_A windows
 HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
 RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
+# The recommended variant's upper face of theta_FD, as a share of D_FM. Inside the boundary
+# layer the switching term feeds back (D_FM + theta^_FD)/Phi = (1 + c) K_S/2 on S once
+# theta^_FD sits on a face c D_FM (Phi = 2 D_FM/K_S), which it does under noise: c = 1 doubles
+# the feedback on the noisy S. 0.25 is the largest of {0, 0.25, 0.5, 1} whose 3-minute
+# soaks keep the torque's variation within 2x the PID's on the SCARA and the Panda under
+# good and coarse sensing (docs/soak.md, "theta_FD's face").
+THETA_FD_FACE = 0.25
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
-               "desired", "dead_zone", "composite", "composite_explicit", "recommended",
-               "recommended_dead_zone")
+               "desired", "dead_zone", "composite", "composite_explicit", "desired_composite",
+               "recommended", "recommended_dead_zone")
 
 
 def prismatic_joints(scenario: Scenario) -> list[bool]:
@@ -53,7 +60,8 @@ def sensing_spec(scenario: Scenario, sensing: str) -> dict | None:
     return None if sensing == "ideal" else sensing_table(sensing, prismatic_joints(scenario))
 
 
-def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
+def variant_modifications(scenario: Scenario, name: str, sensing: str,
+                          theta_fd_face: float = THETA_FD_FACE) -> dict:
     """The [controllers.adaptive] overrides of the named adaptive variant.
 
     The box comes from physics and the arm's rating (RATED_LOAD_FACTOR times the nominal
@@ -95,11 +103,14 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
         # The composite term by the explicit Euler step: dt gamma W^T R W passes 2 on the
         # SCARA, and m^, I^ chatter between the faces of the box (docs/method.md §9.3).
         "composite_explicit": {**box, **composite, "composite_step": "explicit"},
-        # desired compensation + the box + composite adaptation: see docs/method.md §9.3 for
-        # why (the dead zone of the rule lowers the torque's variation under coarse sensing
-        # at 3-4 times the tracking error: docs/soak.md).
-        "recommended": {**box, "regressor": "desired", **composite},
-        # recommended + the dead zone of the rule, from the scenario's [sensing].
+        # desired compensation + the box + composite adaptation, theta_FD's box up to D_FM
+        "desired_composite": {**box, "regressor": "desired", **composite},
+        # desired_composite with theta_FD in [0, THETA_FD_FACE D_FM]: see docs/method.md §9.3
+        # (theta^_FD only grows, so under noise it ends on its upper face, and that face
+        # sets the switching term's gain on S inside the boundary layer; docs/soak.md).
+        "recommended": {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()],
+                        "regressor": "desired", **composite},
+        # desired_composite + the dead zone of the rule, from the scenario's [sensing].
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
                                   "dead_zone": zone.tolist()},
     }
@@ -108,10 +119,11 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str) -> dict:
     return variants[name]
 
 
-def variant_scenario(scenario: Scenario, name: str, sensing: str) -> Scenario:
+def variant_scenario(scenario: Scenario, name: str, sensing: str,
+                     theta_fd_face: float = THETA_FD_FACE) -> Scenario:
     """The scenario with [controllers.adaptive] set to the variant (validated again)."""
     document = scenario.model_dump(exclude={"source"})
-    overrides = variant_modifications(scenario, name, sensing)
+    overrides = variant_modifications(scenario, name, sensing, theta_fd_face)
     document["controllers"]["adaptive"] = {
         key: value for key, value in {**document["controllers"]["adaptive"], **overrides}.items()
         if value is not None}
@@ -155,7 +167,7 @@ class SoakResult:
 
 
 def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: float,
-                  tau_max: np.ndarray) -> Scenario:
+                  tau_max: np.ndarray, theta_fd_face: float = THETA_FD_FACE) -> Scenario:
     """The scenario of one soak: the controller's variant, the reference repeated for
     `hours` (rounded up to whole cycles), the sensing preset, the torque limits and a
     payload event every EVENT_PERIOD."""
@@ -165,7 +177,7 @@ def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: floa
         raise ValueError("the soak repeats a back_and_forth reference; this scenario's is "
                          f"{scenario.reference.kind!r}")
     base = (scenario if controller in ("pid", "model_based", "robust")
-            else variant_scenario(scenario, controller, sensing))
+            else variant_scenario(scenario, controller, sensing, theta_fd_face))
     document = base.model_dump(exclude={"source"})
     period = document["reference"].get("period") or document["timing"]["duration"]
     cycles = math.ceil(hours * 3600.0 / period - 1e-9)
@@ -190,12 +202,13 @@ def true_payload_factor(t: np.ndarray) -> np.ndarray:
 
 
 def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: float = 1.0,
-         tau_max: np.ndarray | None = None) -> SoakResult:
+         tau_max: np.ndarray | None = None, theta_fd_face: float = THETA_FD_FACE) -> SoakResult:
     """One controller for `hours` simulated hours (see the module's docstring)."""
     if sensing not in SENSING:
         raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
     tau_max = torque_limits(scenario) if tau_max is None else tau_max
-    experiment = soak_scenario(scenario, controller, sensing, hours, tau_max).build()
+    experiment = soak_scenario(scenario, controller, sensing, hours, tau_max,
+                               theta_fd_face).build()
     law = experiment.controller({"pid": "pid", "model_based": "model_based",
                                  "robust": "adaptive_robust"}.get(controller, "adaptive"))
     n = experiment.robot.nv
@@ -290,11 +303,14 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
 
     adaptive = [r for r in results if len(r.history["t"])]
     figure, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    for r in adaptive:
+    # One colour per variant (tab20 has 20; the default cycle repeats after 10).
+    colours = plt.get_cmap("tab20").colors
+    for index, r in enumerate(adaptive):
         t = r.history["t"] / 60.0
-        axes[0].plot(t, r.history["m"], lw=0.8, label=r.controller)
-        axes[1].plot(t, r.history["I"], lw=0.8, label=r.controller)
-        axes[2].semilogy(t, np.maximum(r.history["theta_FD"], 1e-6), lw=0.8, label=r.controller)
+        style = {"lw": 0.8, "label": r.controller, "color": colours[index % len(colours)]}
+        axes[0].plot(t, r.history["m"], **style)
+        axes[1].plot(t, r.history["I"], **style)
+        axes[2].semilogy(t, np.maximum(r.history["theta_FD"], 1e-6), **style)
     if adaptive:
         t = adaptive[0].history["t"] / 60.0
         axes[0].plot(t, adaptive[0].history["m_true"], "k--", lw=0.8, label="true")

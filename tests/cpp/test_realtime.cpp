@@ -197,6 +197,18 @@ void checkNoAllocation(const Arm& arm, const std::string& kind) {
         arm.name + " " + kind + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
 }
 
+// The allocations of one ClosedLoop::run. A divergence is reported through `diverged`
+// (its message allocates, so such a run is never counted as a pass).
+long allocationsOfRun(ClosedLoop& loop, bool& diverged) {
+  CountAllocations counter;
+  try {
+    loop.run();
+  } catch (const SimulationDiverged&) {
+    diverged = true;
+  }
+  return counter.count();
+}
+
 // The closed loop itself (ClosedLoop::run) with everything switched on: quantized, noisy
 // position, difference velocity through the low-pass, a delay, torque and rate limits, and
 // payload events (a swap and a pick-up). Built once (allocations allowed), then run with
@@ -224,17 +236,8 @@ void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind
   SimulationLog log;
   plant.reset(arm.reference.q.row(0).transpose(), Vector::Zero(n));
   ClosedLoop loop(plant, *controller, arm.reference, settings, log);
-  long allocations = 0;
   bool diverged = false;
-  {
-    CountAllocations counter;
-    try {
-      loop.run();
-    } catch (const SimulationDiverged&) {
-      diverged = true;  // its message allocates: reported below, not counted as a pass
-    }
-    allocations = counter.count();
-  }
+  const long allocations = allocationsOfRun(loop, diverged);
   check(!diverged && allocations == 0,
         arm.name + " " + kind + ": the closed loop with sensing, actuation and payload events, " +
             std::to_string(log.samples) + " control steps, " + std::to_string(allocations) +
@@ -265,17 +268,8 @@ void checkNoAllocationInTheStreamingLoop(const Arm& arm, const std::string& kind
   SimulationLog log;
   plant.reset(arm.reference.q.row(0).transpose(), Vector::Zero(n));
   ClosedLoop loop(plant, *controller, arm.reference, settings, log);
-  long allocations = 0;
   bool diverged = false;
-  {
-    CountAllocations counter;
-    try {
-      loop.run();
-    } catch (const SimulationDiverged&) {
-      diverged = true;
-    }
-    allocations = counter.count();
-  }
+  const long allocations = allocationsOfRun(loop, diverged);
   const Eigen::Index expected_rows = (settings.samples - 1) / 100 + 1;
   check(!diverged && allocations == 0 && log.statistics.samples == settings.samples &&
             log.samples == expected_rows &&

@@ -1,0 +1,44 @@
+"""The recommended variant's theta_FD face against the torque's variation (docs/soak.md,
+"theta_FD's face"): short soaks of the PID and of `recommended` with theta_FD's upper
+face at c D_FM for each c, on each scenario and sensing preset.
+
+    python tools/soak_theta_fd_face.py [--minutes 3] [--faces 1 0.5 0.25 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from apfc import soak
+from apfc.scenario import Scenario
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "src" / "apfc" / "scenarios"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=3.0)
+    parser.add_argument("--faces", type=float, nargs="+", default=[1.0, 0.5, 0.25, 0.0])
+    parser.add_argument("--scenarios", nargs="+", default=["paper_scara", "panda"])
+    parser.add_argument("--sensing", nargs="+", default=["coarse", "good"])
+    args = parser.parse_args(argv)
+    hours = args.minutes / 60.0
+    print("| soak | " + " | ".join(f"c = {c:g}: E_A, TV/PID" for c in args.faces) + " |")
+    print("|---|" + "---|" * len(args.faces))
+    for name in args.scenarios:
+        scenario = Scenario.from_toml(SCENARIOS / f"{name}.toml")
+        tau_max = soak.torque_limits(scenario)
+        for sensing in args.sensing:
+            pid = soak.soak(scenario, "pid", sensing, hours, tau_max).torque_variation
+            cells = []
+            for face in args.faces:
+                run = soak.soak(scenario, "recommended", sensing, hours, tau_max, face)
+                summary = run.summary()
+                cells.append(f"{summary['E_A_mean']:.3g}, {run.torque_variation / pid:.2f}")
+            print(f"| {name}, {sensing} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
