@@ -31,8 +31,9 @@ add_library(apfc_core STATIC
   cpp/src/model/robot_model_urdf.cpp
   cpp/src/model/payload_dynamics.cpp
   cpp/src/model/world_recursion.cpp
-  # friction: LuGre and the two-line static model
+  # friction: LuGre, its per-joint step in a plant, and the two-line static model
   cpp/src/friction/lugre.cpp
+  cpp/src/friction/joint_friction.cpp
   cpp/src/friction/piecewise_friction.cpp
   # control: the controllers and their adaptation laws
   cpp/src/control/controller.cpp

@@ -35,7 +35,7 @@ MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>
     : model_(compile(mjcf)),
       nv_(static_cast<int>(joint_names.size())),
       joint_names_(joint_names),
-      friction_(std::move(friction)),
+      friction_(std::move(friction), nv_, step),
       h_(step) {
   mjModel* m = model_.get();
   if (mj_version() != mjVERSION_HEADER) {
@@ -44,12 +44,6 @@ MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>
   }
   if (!(step > 0.0) || !std::isfinite(step)) {
     throw std::invalid_argument("plant step must be positive and finite");
-  }
-  if (!friction_.empty() && static_cast<int>(friction_.size()) != nv_) {
-    std::ostringstream msg;
-    msg << "the plant needs one friction model per joint (" << nv_ << "), got "
-        << friction_.size();
-    throw std::invalid_argument(msg.str());
   }
   if (m->nv != nv_ || m->nq != nv_) {
     std::ostringstream msg;
@@ -95,11 +89,10 @@ MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>
 
   q_ = Vector::Zero(nv_);
   for (int i = 0; i < nv_; ++i) q_[i] = m->qpos0[dofs_[static_cast<std::size_t>(i)]];
-  v_ = z_ = tau_F_ = c0_ = c1_ = Vector::Zero(nv_);
+  v_ = Vector::Zero(nv_);
   M_ = Matrix::Zero(nv_, nv_);
   dense_.assign(static_cast<std::size_t>(nv_) * static_cast<std::size_t>(nv_), 0.0);
-  coefficients_.resize(friction_.size());
-  reset(q_, v_, z_);
+  reset(q_, v_, Vector::Zero(nv_));
 }
 
 MujocoPlant::~MujocoPlant() = default;
@@ -120,12 +113,7 @@ int MujocoPlant::flaggedJoint() {
 }
 
 void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {
-  if (q.size() != nv_ || v.size() != nv_ || z.size() != nv_) {
-    throw std::invalid_argument("plant reset: q, v or z has the wrong size");
-  }
-  if (!q.allFinite() || !v.allFinite() || !z.allFinite()) {
-    throw std::invalid_argument("plant reset: q, v and z must be finite");
-  }
+  checkState(q, v, z);
   mjModel* m = model_.get();
   mjData* d = data_.get();
   mj_resetData(m, d);
@@ -138,31 +126,19 @@ void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCR
   armWarnings();
   q_ = q;
   v_ = v;
-  z_ = z;
-  coefficients_valid_ = false;
-  for (int i = 0; i < nv_ && hasFriction(); ++i) {
-    tau_F_[i] = friction_[static_cast<std::size_t>(i)].torque(z_[i], v_[i]);
-  }
-  if (!hasFriction()) tau_F_.setZero();
+  friction_.reset(z, v_);
 }
 
 void MujocoPlant::substep(const VectorCRef& tau) {
   mjModel* m = model_.get();
   mjData* d = data_.get();
-  // 1.-2. Friction affine in the end velocity, as MuJoCo's implicit damping and a force.
+  // 1.-2. Friction affine in the end velocity, as MuJoCo's implicit damping and a force
+  // (both zero without friction).
+  friction_.linearize(v_);
   for (int i = 0; i < nv_; ++i) {
-    const std::size_t ui = static_cast<std::size_t>(i);
-    const int dof = dofs_[ui];
-    if (hasFriction()) {
-      if (!coefficients_valid_) coefficients_[ui] = friction_[ui].stepCoefficients(v_[i], h_);
-      const TorqueLinearization lin = friction_[ui].linearizeStep(z_[i], v_[i], coefficients_[ui]);
-      c0_[i] = lin.c0;
-      c1_[i] = lin.c1;
-      m->dof_damping[dof] = lin.c1;
-      d->qfrc_applied[dof] = tau[i] - lin.c0;
-    } else {
-      d->qfrc_applied[dof] = tau[i];
-    }
+    const int dof = dofs_[static_cast<std::size_t>(i)];
+    m->dof_damping[dof] = friction_.c1()[i];
+    d->qfrc_applied[dof] = tau[i] - friction_.c0()[i];
   }
   mj_step(m, d);
 
@@ -178,15 +154,7 @@ void MujocoPlant::substep(const VectorCRef& tau) {
   }
 
   // 3. Friction torque, bristle state, and the coefficients of the next linearization.
-  if (hasFriction()) {
-    for (int i = 0; i < nv_; ++i) {
-      const std::size_t ui = static_cast<std::size_t>(i);
-      tau_F_[i] = c0_[i] + c1_[i] * v_[i];
-      coefficients_[ui] = friction_[ui].stepCoefficients(v_[i], h_);
-      z_[i] = LuGre::advanceZ(z_[i], v_[i], coefficients_[ui]);
-    }
-    coefficients_valid_ = true;
-  }
+  friction_.advance(v_);
 }
 
 const Matrix& MujocoPlant::massMatrix() {
@@ -205,10 +173,7 @@ const Matrix& MujocoPlant::massMatrix() {
 }
 
 void MujocoPlant::setPayload(double mass, double inertia, const Vector3& offset) {
-  if (!(std::isfinite(mass) && mass >= 0.0) || !(std::isfinite(inertia) && inertia >= 0.0)) {
-    throw std::invalid_argument("payload mass and inertia must be finite and >= 0");
-  }
-  if (!offset.allFinite()) throw std::invalid_argument("payload offset must be finite");
+  checkPayload(mass, inertia, offset);
   mjModel* m = model_.get();
   const int b = payload_body_;
   m->body_mass[b] = mass;

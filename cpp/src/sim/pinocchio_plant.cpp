@@ -69,47 +69,28 @@ PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double iner
       payload_joint_(robot.payloadJoint()),
       payload_frame_placement_(robot.arm().frames[robot.payloadFrame()].placement),
       link_inertia_(robot.arm().inertias[robot.payloadJoint()]),
-      friction_(std::move(friction)),
+      friction_(std::move(friction), model_.nv, step),
       h_(step),
       world_bias_(hasConstantMotionSubspace(model_)),
       q_(pinocchio::neutral(model_)),
       v_(Vector::Zero(model_.nv)),
-      z_(Vector::Zero(model_.nv)),
-      tau_F_(Vector::Zero(model_.nv)),
       zero_(Vector::Zero(model_.nv)),
-      c0_(Vector::Zero(model_.nv)),
-      c1_(Vector::Zero(model_.nv)),
       rhs_(Vector::Zero(model_.nv)),
       bias_(Vector::Zero(model_.nv)),
       q_next_(Vector::Zero(model_.nq)),
       M_(Matrix::Zero(model_.nv, model_.nv)),
       A_(Matrix::Zero(model_.nv, model_.nv)),
-      coefficients_(friction_.size()),
       world_pass_(model_) {
-  if (!friction_.empty() && static_cast<int>(friction_.size()) != model_.nv) {
-    std::ostringstream msg;
-    msg << "the plant needs one friction model per joint (" << model_.nv << "), got "
-        << friction_.size();
-    throw std::invalid_argument(msg.str());
-  }
   if (!(step > 0.0) || !std::isfinite(step)) {
     throw std::invalid_argument("plant step must be positive and finite");
   }
 }
 
 void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {
-  if (q.size() != model_.nq || v.size() != model_.nv || z.size() != model_.nv) {
-    throw std::invalid_argument("plant reset: q, v or z has the wrong size");
-  }
-  if (!q.allFinite() || !v.allFinite() || !z.allFinite()) {
-    throw std::invalid_argument("plant reset: q, v and z must be finite");
-  }
+  checkState(q, v, z);
   q_ = q;
   v_ = v;
-  z_ = z;
-  coefficients_valid_ = false;
-  for (int i = 0; i < model_.nv && hasFriction(); ++i) tau_F_[i] = friction_[i].torque(z_[i], v_[i]);
-  if (!hasFriction()) tau_F_.setZero();
+  friction_.reset(z, v_);
 }
 
 const Matrix& PinocchioPlant::massMatrix() {
@@ -132,34 +113,17 @@ void PinocchioPlant::substep(const VectorCRef& tau) {
   const auto M = data_.M.selfadjointView<Eigen::Upper>();
 
   // 2. Friction, affine in the end-of-step velocity.
-  if (hasFriction()) {
-    for (int i = 0; i < model_.nv; ++i) {
-      const std::size_t ui = static_cast<std::size_t>(i);
-      if (!coefficients_valid_) coefficients_[ui] = friction_[ui].stepCoefficients(v_[i], h_);
-      const TorqueLinearization lin = friction_[ui].linearizeStep(z_[i], v_[i], coefficients_[ui]);
-      c0_[i] = lin.c0;
-      c1_[i] = lin.c1;
-    }
-  }
+  friction_.linearize(v_);
 
   // 3. (M + h diag(c1)) v1 = M v + h (tau - b - c0).
   rhs_.noalias() = M * v_;
-  rhs_ += h_ * (tau - bias_ - c0_);
+  rhs_ += h_ * (tau - bias_ - friction_.c0());
   A_.triangularView<Eigen::Upper>() = data_.M;
-  A_.diagonal() += h_ * c1_;
+  A_.diagonal() += h_ * friction_.c1();
   choleskySolveUpper(A_, rhs_);  // rhs_ now holds v1
 
-  // 4. Friction state, friction torque, configuration. The coefficients at v1 are those
-  // of the next step's linearization.
-  if (hasFriction()) {
-    for (int i = 0; i < model_.nv; ++i) {
-      const std::size_t ui = static_cast<std::size_t>(i);
-      tau_F_[i] = c0_[i] + c1_[i] * rhs_[i];
-      coefficients_[ui] = friction_[ui].stepCoefficients(rhs_[i], h_);
-      z_[i] = LuGre::advanceZ(z_[i], rhs_[i], coefficients_[ui]);
-    }
-    coefficients_valid_ = true;
-  }
+  // 4. Friction torque and state at v1, then the configuration.
+  friction_.advance(rhs_);
   v_ = rhs_;
   rhs_ *= h_;
   pinocchio::integrate(model_, q_, rhs_, q_next_);
@@ -167,10 +131,7 @@ void PinocchioPlant::substep(const VectorCRef& tau) {
 }
 
 void PinocchioPlant::setPayload(double mass, double inertia, const Vector3& offset) {
-  if (!(std::isfinite(mass) && mass >= 0.0) || !(std::isfinite(inertia) && inertia >= 0.0)) {
-    throw std::invalid_argument("payload mass and inertia must be finite and >= 0");
-  }
-  if (!offset.allFinite()) throw std::invalid_argument("payload offset must be finite");
+  checkPayload(mass, inertia, offset);
   // The payload body in its joint's frame: centre of mass at placement * offset.
   const Vector3 com = payload_frame_placement_.act(offset);
   model_.inertias[payload_joint_] =

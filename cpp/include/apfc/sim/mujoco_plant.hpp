@@ -26,7 +26,7 @@
 #include <string>
 #include <vector>
 
-#include "apfc/friction/lugre.hpp"
+#include "apfc/friction/joint_friction.hpp"
 #include "apfc/sim/plant.hpp"
 
 struct mjModel_;
@@ -64,8 +64,8 @@ class MujocoPlant final : public Plant {
 
   const Vector& q() const override { return q_; }
   const Vector& v() const override { return v_; }
-  const Vector& z() const override { return z_; }
-  const Vector& frictionTorque() const override { return tau_F_; }
+  const Vector& z() const override { return friction_.z(); }
+  const Vector& frictionTorque() const override { return friction_.torque(); }
   // mj_fwdPosition at the current q, then mj_fullM (armature included).
   const Matrix& massMatrix() override;
 
@@ -96,13 +96,11 @@ class MujocoPlant final : public Plant {
   std::vector<int> dofs_;
   std::vector<int> joint_of_dof_;  // MuJoCo dof -> robot joint
   int payload_body_;
-  std::vector<LuGre> friction_;
+  JointFriction friction_;
   double h_;
-  Vector q_, v_, z_, tau_F_, c0_, c1_;
+  Vector q_, v_;
   Matrix M_;
   std::vector<double> dense_;  // mj_fullM's row-major output
-  std::vector<StepCoefficients> coefficients_;  // at v_, valid when coefficients_valid_
-  bool coefficients_valid_ = false;
 };
 
 }  // namespace apfc

@@ -19,7 +19,7 @@
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 
-#include "apfc/friction/lugre.hpp"
+#include "apfc/friction/joint_friction.hpp"
 #include "apfc/model/robot_model.hpp"
 #include "apfc/model/world_recursion.hpp"
 #include "apfc/sim/plant.hpp"
@@ -50,8 +50,8 @@ class PinocchioPlant final : public Plant {
 
   const Vector& q() const override { return q_; }
   const Vector& v() const override { return v_; }
-  const Vector& z() const override { return z_; }
-  const Vector& frictionTorque() const override { return tau_F_; }
+  const Vector& z() const override { return friction_.z(); }
+  const Vector& frictionTorque() const override { return friction_.torque(); }
   const Matrix& massMatrix() override;
 
  private:
@@ -63,14 +63,12 @@ class PinocchioPlant final : public Plant {
   pinocchio::JointIndex payload_joint_;
   pinocchio::SE3 payload_frame_placement_;
   pinocchio::Inertia link_inertia_;
-  std::vector<LuGre> friction_;
+  JointFriction friction_;
   double h_;
   bool world_bias_;  // every joint has a constant motion subspace: biasTorque equals rnea
-  Vector q_, v_, z_, tau_F_;
-  Vector zero_, c0_, c1_, rhs_, bias_, q_next_;
+  Vector q_, v_;
+  Vector zero_, rhs_, bias_, q_next_;
   Matrix M_, A_;
-  std::vector<StepCoefficients> coefficients_;  // at v_, valid when coefficients_valid_
-  bool coefficients_valid_ = false;
   WorldRecursion world_pass_;
 };
 

@@ -7,6 +7,8 @@
 // drop) happens inside the loop.
 #pragma once
 
+#include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,23 @@ class Plant {
   virtual const Vector& frictionTorque() const = 0;
   // The mass matrix at the current q (full symmetric), computed on demand.
   virtual const Matrix& massMatrix() = 0;
+
+ protected:
+  // The argument checks every plant's reset and setPayload make, with one message each.
+  void checkState(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) const {
+    if (q.size() != nq() || v.size() != nv() || z.size() != nv()) {
+      throw std::invalid_argument("plant reset: q, v or z has the wrong size");
+    }
+    if (!q.allFinite() || !v.allFinite() || !z.allFinite()) {
+      throw std::invalid_argument("plant reset: q, v and z must be finite");
+    }
+  }
+  static void checkPayload(double mass, double inertia, const Vector3& offset) {
+    if (!(std::isfinite(mass) && mass >= 0.0) || !(std::isfinite(inertia) && inertia >= 0.0)) {
+      throw std::invalid_argument("payload mass and inertia must be finite and >= 0");
+    }
+    if (!offset.allFinite()) throw std::invalid_argument("payload offset must be finite");
+  }
 };
 
 }  // namespace apfc
