@@ -135,7 +135,11 @@ void bindControl(nb::module_& m) {
       .def_rw("composite", &AdaptiveGains::composite)
       .def_rw("composite_time_constant", &AdaptiveGains::composite_time_constant)
       .def_rw("composite_weight", &AdaptiveGains::composite_weight)
-      .def_rw("composite_implicit", &AdaptiveGains::composite_implicit);
+      .def_rw("composite_implicit", &AdaptiveGains::composite_implicit)
+      .def_rw("composite_friction", &AdaptiveGains::composite_friction)
+      .def_rw("composite_min_speed", &AdaptiveGains::composite_min_speed)
+      .def_rw("composite_least_squares", &AdaptiveGains::composite_least_squares)
+      .def_rw("composite_forgetting", &AdaptiveGains::composite_forgetting);
   nb::class_<AdaptiveController, Controller>(m, "AdaptiveController")
       .def(
           "__init__",

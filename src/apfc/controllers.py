@@ -32,6 +32,8 @@ FRICTION_VELOCITIES = {
 }
 REGRESSORS = {"measured": _core.Regressor.measured, "desired": _core.Regressor.desired}
 LEAKAGES = {"none": _core.Leakage.none, "sigma": _core.Leakage.sigma, "e": _core.Leakage.e}
+# the gain of (m, I, theta_FS): the diagonal gains, or Slotine & Li's least-squares P(t)
+COMPOSITE_GAINS = ("gradient", "least_squares")
 COMPOSITE_STEPS = ("explicit", "implicit")  # the composite prediction-error term: at x^_k, or at x^_{k+1}
 
 
@@ -119,6 +121,10 @@ def adaptive(
     composite_time_constant: float = 0.05,
     composite_weight=None,
     composite_step: str = "explicit",
+    composite_friction: bool = False,
+    composite_min_speed=None,
+    composite_gain: str = "gradient",
+    composite_forgetting: float = 0.0,
 ) -> _core.AdaptiveController:
     """The adaptive payload and friction compensation of docs/method.md §5-§6.
 
@@ -156,7 +162,10 @@ def adaptive(
                       sigma_FD=sigma_FD, m_nominal=m_nominal, I_nominal=I_nominal,
                       theta_FS_nominal=theta_FS_nominal, theta_FD_nominal=theta_FD_nominal,
                       composite=composite, composite_time_constant=composite_time_constant,
-                      composite_weight=composite_weight, composite_step=composite_step)
+                      composite_weight=composite_weight, composite_step=composite_step,
+                      composite_friction=composite_friction,
+                      composite_min_speed=composite_min_speed,
+                      composite_gain=composite_gain, composite_forgetting=composite_forgetting)
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
@@ -167,7 +176,9 @@ def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, 
                       I_bounds, theta_FS_bounds, theta_FD_bounds, leakage, sigma_m, sigma_I,
                       sigma_FS, sigma_FD, m_nominal, I_nominal, theta_FS_nominal,
                       theta_FD_nominal, composite, composite_time_constant, composite_weight,
-                      composite_step="explicit"):
+                      composite_step="explicit", composite_friction=False,
+                      composite_min_speed=None, composite_gain="gradient",
+                      composite_forgetting=0.0):
     """The adaptation modifications of docs/method.md §9 onto `gains` (converted only; the
     numeric rules, such as min <= max or sigma >= 0, are checked by the C++ core).
 
@@ -206,6 +217,14 @@ def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, 
     if theta_FD_nominal is not None:
         gains.theta_FD_nominal = per_joint_rows(theta_FD_nominal, n, 2, "theta_FD_nominal")
     gains.composite = bool(composite)
+    gains.composite_friction = bool(composite_friction)
+    if composite_gain not in COMPOSITE_GAINS:
+        raise ValueError(f"composite_gain must be one of {sorted(COMPOSITE_GAINS)}, "
+                         f"got {composite_gain!r}")
+    gains.composite_least_squares = composite_gain == "least_squares"
+    gains.composite_forgetting = float(composite_forgetting)
+    if composite_min_speed is not None:
+        gains.composite_min_speed = per_joint(composite_min_speed, n, "composite_min_speed")
     if composite_weight is not None:
         gains.composite_weight = per_joint(composite_weight, n, "composite_weight")
 

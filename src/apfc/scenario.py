@@ -169,6 +169,14 @@ class AdaptiveSpec(_Strict):
     composite_weight: Union[FiniteFloat, list[FiniteFloat]] = 1.0  # R, per joint
     # "implicit": the prediction-error term at the new estimates (backward Euler)
     composite_step: Literal["explicit", "implicit"] = "explicit"
+    # true: theta^_FS joins the composite regression (F[xi_FS] theta_FS in the prediction)
+    composite_friction: bool = False
+    # a joint's prediction-error row counts only after |q'| >= this for 3 T_f [rad/s or m/s]
+    composite_min_speed: Union[FiniteFloat, list[FiniteFloat], None] = None
+    # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
+    # forgetting at composite_forgetting [1/s] (needs composite_friction)
+    composite_gain: Literal["gradient", "least_squares"] = "gradient"
+    composite_forgetting: FiniteFloat = 0.0
 
     def modifications(self) -> dict:
         """The keyword arguments of apfc.controllers.adaptive for the modifications."""
@@ -179,7 +187,8 @@ ADAPTIVE_MODIFICATIONS = (
     "regressor", "desired_feedback", "dead_zone", "m_bounds", "I_bounds",
     "theta_FS_bounds", "theta_FD_bounds", "leakage", "sigma_m", "sigma_I",
     "sigma_FS", "sigma_FD", "m_nominal", "I_nominal", "composite",
-    "composite_time_constant", "composite_weight", "composite_step")
+    "composite_time_constant", "composite_weight", "composite_step", "composite_friction",
+    "composite_min_speed", "composite_gain", "composite_forgetting")
 
 
 class ControllersSpec(_Strict):

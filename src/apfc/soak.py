@@ -45,7 +45,7 @@ RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
 THETA_FD_FACE = 0.25
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
                "desired", "dead_zone", "composite", "composite_explicit", "desired_composite",
-               "recommended", "recommended_dead_zone")
+               "recommended", "recommended_dead_zone", "recommended_friction")
 
 
 def prismatic_joints(scenario: Scenario) -> list[bool]:
@@ -110,6 +110,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str,
         # sets the switching term's gain on S inside the boundary layer; docs/soak.md).
         "recommended": {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()],
                         "regressor": "desired", **composite},
+        # recommended with theta^_FS in the composite regression as well (docs/method.md §9.5)
+        "recommended_friction": {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()],
+                                 "regressor": "desired", **composite, "composite_friction": True},
         # desired_composite + the dead zone of the rule, from the scenario's [sensing].
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
                                   "dead_zone": zone.tolist()},

@@ -94,7 +94,20 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       eps_(Vector::Zero(robot_->nv())),
       momentum_(Matrix::Zero(robot_->nv(), 3)),
       bias_(Matrix::Zero(robot_->nv(), 3)),
-      weight_(Vector::Ones(robot_->nv())) {
+      weight_(Vector::Ones(robot_->nv())),
+      measured_xi_FS_(decltype(measured_xi_FS_)::Zero(robot_->nv(), 8)),
+      filtered_xi_FS_(decltype(filtered_xi_FS_)::Zero(robot_->nv(), 8)),
+      theta_FS_k_(decltype(theta_FS_k_)::Zero(robot_->nv(), 8)),
+      composite_offset_(Vector::Zero(robot_->nv())),
+      composite_damping_(Vector::Zero(robot_->nv())),
+      sliding_time_(Vector::Zero(robot_->nv())),
+      row_weight_(Vector::Ones(robot_->nv())),
+      gain_(Matrix::Zero(2 + 8 * robot_->nv(), 2 + 8 * robot_->nv())),
+      gain_start_(Vector::Zero(2 + 8 * robot_->nv())),
+      linear_(Vector::Zero(2 + 8 * robot_->nv())),
+      linear_k_(Vector::Zero(2 + 8 * robot_->nv())),
+      gradient_(Vector::Zero(2 + 8 * robot_->nv())),
+      gain_row_(Vector::Zero(2 + 8 * robot_->nv())) {
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);
@@ -159,6 +172,18 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   if (!nominal_.theta_FS.allFinite() || !nominal_.theta_FD.allFinite()) {
     throw std::invalid_argument("theta_FS_nominal and theta_FD_nominal must be finite");
   }
+  if (gains.composite_friction && !gains.composite) {
+    throw std::invalid_argument("composite_friction needs composite = true");
+  }
+  if (gains.composite_least_squares && !gains.composite_friction) {
+    throw std::invalid_argument(
+        "composite_gain = \"least_squares\" needs composite = true and composite_friction = true");
+  }
+  checkGain(gains.composite_forgetting, "composite_forgetting", false);
+  gain_start_[0] = gains.gamma_m;
+  gain_start_[1] = gains.gamma_I;
+  for (Eigen::Index i = 0; i < n; ++i) gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
+  gain_ = gain_start_.asDiagonal();
   if (gains.composite) {
     if (!(gains.composite_time_constant > 0.0) || !std::isfinite(gains.composite_time_constant)) {
       std::ostringstream msg;
@@ -169,6 +194,10 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
     if (gains.composite_weight.size() != 0) {
       checkGain(gains.composite_weight, n, "composite_weight", false);
       weight_ = gains.composite_weight;
+    }
+    row_weight_ = weight_;
+    if (gains.composite_min_speed.size() != 0) {
+      checkGain(gains.composite_min_speed, n, "composite_min_speed", false);
     }
     // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
     filter_rate_ = 1.0 / gains.composite_time_constant;
@@ -184,6 +213,10 @@ void AdaptiveController::resetState() {
   last_input_.setZero();
   W_.setZero();
   eps_.setZero();
+  filtered_xi_FS_.setZero();
+  sliding_time_.setZero();
+  row_weight_ = weight_;
+  gain_ = gain_start_.asDiagonal();
 }
 
 void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& v) {
@@ -193,6 +226,14 @@ void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& 
   //   w_x = (p_x - F[p_x]) / T_f + F[-C_x^T q' + D_x],   x in {R, m, I}
   //   y = F[tau - tau^_FS] - w_R = m w_m + I w_I (+ the friction-model error)
   // tau is the previous step's torque (it acted up to now); tau^_FS its friction part.
+  if (gains_.composite_min_speed.size() != 0) {
+    const double memory = 3.0 * gains_.composite_time_constant;
+    for (Eigen::Index i = 0; i < v.size(); ++i) {
+      sliding_time_[i] =
+          std::abs(v[i]) < gains_.composite_min_speed[i] ? 0.0 : sliding_time_[i] + dt_;
+      row_weight_[i] = sliding_time_[i] >= memory ? weight_[i] : 0.0;
+    }
+  }
   computePayloadTerms(*robot_, terms_workspace_, q, v, terms_);
   momentum_.col(0).noalias() = terms_.H_R * v;
   momentum_.col(1).noalias() = terms_.H_m * v;
@@ -210,6 +251,19 @@ void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& 
   momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
   W_ = momentum_.rightCols<2>();
   eps_ = estimates_.m * W_.col(0) + estimates_.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
+  if (gains_.composite_friction) {
+    // y = F[tau] - w_R = W (m, I) + F[xi_FS(q')] theta_FS per joint: the plant's friction is
+    // a function of the true (here: measured) velocity, whatever the law's regressor sees.
+    for (Eigen::Index i = 0; i < eps_.size(); ++i) {
+      const DirectionalPair v_sw{gains_.v_sw_positive[i], gains_.v_sw_negative[i]};
+      const FrictionRegressor xi = xiFS(v[i], v_sw);
+      measured_xi_FS_.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 8>>(xi.data());
+    }
+    filtered_xi_FS_ += filter_gain_ * (measured_xi_FS_ - filtered_xi_FS_);
+    for (Eigen::Index i = 0; i < eps_.size(); ++i) {
+      eps_[i] += filtered_xi_FS_.row(i).dot(estimates_.theta_FS.row(i));
+    }
+  }
 }
 
 void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const VectorCRef& v,
@@ -253,7 +307,7 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
     const double tau_FD =
         estimates_.theta_FD(i, 0) + estimates_.theta_FD(i, 1) * std::abs(friction_speed_[i]);
     tau[i] += tau_FS - (tau_FD + gains_.D_FM[i]) * sat(error_.S[i] / gains_.Phi[i]);
-    if (gains_.composite) last_input_[i] = tau[i] - tau_FS;
+    if (gains_.composite) last_input_[i] = gains_.composite_friction ? tau[i] : tau[i] - tau_FS;
   }
   S_ = error_.S;
 }
@@ -268,6 +322,10 @@ void AdaptiveController::adapt() {
     const double delta = robust ? gains_.Phi[i] : (has_dead_zone ? gains_.dead_zone[i] : 0.0);
     adaptation_S_[i] = delta > 0.0 ? S - delta * sat(S / delta) : S;
   }
+  if (gains_.composite_least_squares) {
+    adaptLeastSquares();
+    return;
+  }
   const PayloadRegressors& Y = *law_regressors_;
   const bool sigma = gains_.leakage == Leakage::kSigma;
   const bool leak = gains_.leakage != Leakage::kNone;
@@ -276,25 +334,28 @@ void AdaptiveController::adapt() {
   const double leak_m = leak ? gains_.sigma_m * payload_scale * (estimates_.m - nominal_.m) : 0.0;
   const double leak_I = leak ? gains_.sigma_I * payload_scale * (estimates_.I - nominal_.I) : 0.0;
   const double m_k = estimates_.m, I_k = estimates_.I;
+  // composite_friction: the composite term on (m, I, theta_FS) together, after the rest.
+  const bool payload_composite = gains_.composite && !gains_.composite_friction;
+  if (gains_.composite_friction) theta_FS_k_ = estimates_.theta_FS;
 
   estimates_.m -= dt_ * gains_.gamma_m * adaptation_S_.dot(Y.Y_m);
   estimates_.I -= dt_ * gains_.gamma_I * adaptation_S_.dot(Y.Y_I);
-  if (gains_.composite) {
+  if (payload_composite) {
     // Slotine & Li (1989): -gamma W^T R eps, eps computed from the estimates of step k.
-    estimates_.m -= dt_ * gains_.gamma_m * W_.col(0).dot(weight_.cwiseProduct(eps_));
-    estimates_.I -= dt_ * gains_.gamma_I * W_.col(1).dot(weight_.cwiseProduct(eps_));
+    estimates_.m -= dt_ * gains_.gamma_m * W_.col(0).dot(row_weight_.cwiseProduct(eps_));
+    estimates_.I -= dt_ * gains_.gamma_I * W_.col(1).dot(row_weight_.cwiseProduct(eps_));
   }
   if (leak) {
     estimates_.m -= dt_ * gains_.gamma_m * leak_m;
     estimates_.I -= dt_ * gains_.gamma_I * leak_I;
   }
-  if (gains_.composite && gains_.composite_implicit) {
+  if (payload_composite && gains_.composite_implicit) {
     // Backward Euler in the prediction error, eps_{k+1} = eps_k + W (x^+ - x^_k):
     // (1 + dt Gamma G) x^+ = x^_explicit + dt Gamma G x^_k, G = W^T R W (2 x 2, PSD), so the
     // determinant is >= 1 and the step contracts eps for any gain.
-    const double a = W_.col(0).dot(weight_.cwiseProduct(W_.col(0)));
-    const double b = W_.col(0).dot(weight_.cwiseProduct(W_.col(1)));
-    const double c = W_.col(1).dot(weight_.cwiseProduct(W_.col(1)));
+    const double a = W_.col(0).dot(row_weight_.cwiseProduct(W_.col(0)));
+    const double b = W_.col(0).dot(row_weight_.cwiseProduct(W_.col(1)));
+    const double c = W_.col(1).dot(row_weight_.cwiseProduct(W_.col(1)));
     const double gm = dt_ * gains_.gamma_m, gI = dt_ * gains_.gamma_I;
     const double rhs_m = estimates_.m + gm * (a * m_k + b * I_k);
     const double rhs_I = estimates_.I + gI * (b * m_k + c * I_k);
@@ -326,7 +387,165 @@ void AdaptiveController::adapt() {
       estimates_.theta_FD.row(i) -= leak_FD;
     }
   }
+  if (gains_.composite_friction) compositeWithFriction(m_k, I_k);
   if (has_box_) project();
+}
+
+void AdaptiveController::gatherLinear(VectorRef x) const {
+  const Eigen::Index n = estimates_.theta_FS.rows();
+  x[0] = estimates_.m;
+  x[1] = estimates_.I;
+  x.segment(2, 8 * n) = Eigen::Map<const Vector>(estimates_.theta_FS.data(), 8 * n);
+}
+
+void AdaptiveController::scatterLinear(const VectorCRef& x) {
+  const Eigen::Index n = estimates_.theta_FS.rows();
+  estimates_.m = x[0];
+  estimates_.I = x[1];
+  Eigen::Map<Vector>(estimates_.theta_FS.data(), 8 * n) = x.segment(2, 8 * n);
+}
+
+void AdaptiveController::adaptLeastSquares() {
+  // Slotine & Li (1989) with the least-squares gain P on x = (m, I, theta_FS), docs/method.md
+  // §9.5; theta_FD keeps its diagonal law. Over one step: the tracking term x -= dt P g, the
+  // leakage (diagonal gains, as without P), then the prediction error joint by joint as
+  // recursive least squares with weight r_i dt, which is the backward-Euler step of
+  // -P W^T R eps for that row (it never overshoots), then the forgetting and the projection.
+  const Eigen::Index n = adaptation_S_.size();
+  const PayloadRegressors& Y = *law_regressors_;
+  const bool sigma = gains_.leakage == Leakage::kSigma;
+  const bool leak = gains_.leakage != Leakage::kNone;
+  gatherLinear(linear_);
+  linear_k_ = linear_;
+  gradient_[0] = adaptation_S_.dot(Y.Y_m);
+  gradient_[1] = adaptation_S_.dot(Y.Y_I);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    gradient_.segment<8>(2 + 8 * i) = adaptation_S_[i] * xi_FS_.row(i).transpose();
+  }
+  linear_.noalias() -= dt_ * (gain_ * gradient_);
+  if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
+    const double payload_scale = sigma ? 1.0 : adaptation_S_.norm();
+    linear_[0] -= dt_ * gains_.gamma_m * gains_.sigma_m * payload_scale * (linear_k_[0] - nominal_.m);
+    linear_[1] -= dt_ * gains_.gamma_I * gains_.sigma_I * payload_scale * (linear_k_[1] - nominal_.I);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double scale = sigma ? 1.0 : std::abs(adaptation_S_[i]);
+      linear_.segment<8>(2 + 8 * i) -=
+          (dt_ * gains_.sigma_FS * scale) *
+          gains_.Gamma_FS.row(i).transpose().cwiseProduct(
+              linear_k_.segment<8>(2 + 8 * i) - nominal_.theta_FS.row(i).transpose());
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {  // theta_FD: (18), diagonal
+    const double S = adaptation_S_[i];
+    const double scale = sigma ? 1.0 : std::abs(S);
+    const double theta_0 = estimates_.theta_FD(i, 0), theta_1 = estimates_.theta_FD(i, 1);
+    estimates_.theta_FD(i, 0) += dt_ * gains_.Gamma_FD(i, 0) * std::abs(S);
+    estimates_.theta_FD(i, 1) +=
+        dt_ * gains_.Gamma_FD(i, 1) * std::abs(friction_speed_[i]) * std::abs(S);
+    if (leak) {
+      estimates_.theta_FD(i, 0) -= dt_ * gains_.sigma_FD * scale * gains_.Gamma_FD(i, 0) *
+                                   (theta_0 - nominal_.theta_FD(i, 0));
+      estimates_.theta_FD(i, 1) -= dt_ * gains_.sigma_FD * scale * gains_.Gamma_FD(i, 1) *
+                                   (theta_1 - nominal_.theta_FD(i, 1));
+    }
+  }
+  // The prediction error, row i = (w_i, 0.., phi_i at joint i's block, ..0), at the current x:
+  // eps_i + row_i (x - x_k). u = P row_i^T, x -= u e / (1/(r_i dt) + row_i u), P -= u u^T / (.).
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!(row_weight_[i] > 0.0)) continue;
+    const auto phi = filtered_xi_FS_.row(i);
+    const Eigen::Index block = 2 + 8 * i;
+    gain_row_.noalias() = gain_.col(0) * W_(i, 0) + gain_.col(1) * W_(i, 1);
+    gain_row_.noalias() += gain_.middleCols<8>(block) * phi.transpose();
+    const double e = eps_[i] + W_(i, 0) * (linear_[0] - linear_k_[0]) +
+                     W_(i, 1) * (linear_[1] - linear_k_[1]) +
+                     phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
+    const double projected = W_(i, 0) * gain_row_[0] + W_(i, 1) * gain_row_[1] +
+                             phi.dot(gain_row_.segment<8>(block).transpose());
+    const double denominator = 1.0 / (row_weight_[i] * dt_) + projected;
+    linear_ -= gain_row_ * (e / denominator);
+    gain_.noalias() -= (gain_row_ / denominator) * gain_row_.transpose();
+  }
+  // Bounded-gain forgetting: P grows back toward its start at the rate lambda(t).
+  if (gains_.composite_forgetting > 0.0) {
+    double ratio = 0.0;
+    for (Eigen::Index j = 0; j < gain_start_.size(); ++j) {
+      if (gain_start_[j] > 0.0) ratio = std::max(ratio, gain_(j, j) / gain_start_[j]);
+    }
+    const double rate = gains_.composite_forgetting * std::max(0.0, 1.0 - ratio);
+    if (rate > 0.0) gain_ *= std::exp(rate * dt_);
+  }
+  // Projection in P^-1's metric: onto a violated face x_j = b, x -= P e_j (x_j - b) / P_jj,
+  // which does not increase the P^-1 distance to any point inside that face's half-space
+  // (the truth). Two sweeps over the faces, then the clip of project() for what is left.
+  if (has_box_) {
+    for (int sweep = 0; sweep < 2; ++sweep) {
+      for (Eigen::Index j = 0; j < linear_.size(); ++j) {
+        const double lo = j == 0 ? lower_.m : j == 1 ? lower_.I
+                                 : lower_.theta_FS((j - 2) / 8, (j - 2) % 8);
+        const double hi = j == 0 ? upper_.m : j == 1 ? upper_.I
+                                 : upper_.theta_FS((j - 2) / 8, (j - 2) % 8);
+        const double excess = linear_[j] > hi ? linear_[j] - hi
+                              : linear_[j] < lo ? linear_[j] - lo : 0.0;
+        if (excess == 0.0 || !(gain_(j, j) > 0.0)) continue;
+        linear_ -= gain_.col(j) * (excess / gain_(j, j));
+      }
+    }
+  }
+  scatterLinear(linear_);
+  if (has_box_) project();
+}
+
+void AdaptiveController::compositeWithFriction(double m_k, double I_k) {
+  // Slotine & Li (1989) on x = (m, I, theta_FS): x^' gets -Gamma W_x^T R eps, with
+  // eps_i = w_i (m^, I^) + phi_i theta^_FS,i - y_i and phi_i = F[xi_FS,i] (docs/method.md §9.5).
+  // The estimates hold x~, the step without this term; x_k is the step's start.
+  const double gm = dt_ * gains_.gamma_m, gI = dt_ * gains_.gamma_I;
+  const Eigen::Index n = eps_.size();
+  if (!gains_.composite_implicit) {
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double e = row_weight_[i] * eps_[i];
+      estimates_.m -= gm * W_(i, 0) * e;
+      estimates_.I -= gI * W_(i, 1) * e;
+      estimates_.theta_FS.row(i) -=
+          (dt_ * e) * gains_.Gamma_FS.row(i).cwiseProduct(filtered_xi_FS_.row(i));
+    }
+    return;
+  }
+  // Backward Euler, eps taken at x^+. Substituting theta^+_FS,i = theta~_FS,i - dt r_i e_i
+  // Gamma_FS,i phi_i makes e_i = eps_i(x^+) affine in p^+ = (m^+, I^+):
+  //   (1 + c_i) e_i = b_i + w_i (p^+ - p_k),  c_i = dt r_i phi_i^T Gamma_FS,i phi_i >= 0,
+  //   b_i = eps_i + phi_i (theta~_FS,i - theta_FS,k,i),
+  // and p^+ solves (1 + dt Gamma_p G') p^+ = p~ - dt Gamma_p sum_i r'_i w_i^T (b_i - w_i p_k),
+  // G' = sum_i r'_i w_i^T w_i with r'_i = r_i / (1 + c_i): a 2 x 2 system of determinant >= 1.
+  double a = 0.0, b = 0.0, c = 0.0, pull_m = 0.0, pull_I = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto phi = filtered_xi_FS_.row(i);
+    composite_damping_[i] =
+        dt_ * row_weight_[i] * gains_.Gamma_FS.row(i).cwiseProduct(phi).dot(phi);
+    composite_offset_[i] =
+        eps_[i] + phi.dot(estimates_.theta_FS.row(i) - theta_FS_k_.row(i));
+    const double r = row_weight_[i] / (1.0 + composite_damping_[i]);
+    const double w0 = W_(i, 0), w1 = W_(i, 1);
+    a += r * w0 * w0;
+    b += r * w0 * w1;
+    c += r * w1 * w1;
+    const double offset = composite_offset_[i] - w0 * m_k - w1 * I_k;
+    pull_m += r * w0 * offset;
+    pull_I += r * w1 * offset;
+  }
+  const double rhs_m = estimates_.m - gm * pull_m, rhs_I = estimates_.I - gI * pull_I;
+  const double M00 = 1.0 + gm * a, M01 = gm * b, M10 = gI * b, M11 = 1.0 + gI * c;
+  const double det = M00 * M11 - M01 * M10;
+  estimates_.m = (M11 * rhs_m - M01 * rhs_I) / det;
+  estimates_.I = (M00 * rhs_I - M10 * rhs_m) / det;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double e = (composite_offset_[i] + W_(i, 0) * (estimates_.m - m_k) +
+                      W_(i, 1) * (estimates_.I - I_k)) /
+                     (1.0 + composite_damping_[i]);
+    estimates_.theta_FS.row(i) -= (dt_ * row_weight_[i] * e) *
+        gains_.Gamma_FS.row(i).cwiseProduct(filtered_xi_FS_.row(i));
+  }
 }
 
 void AdaptiveController::project() {

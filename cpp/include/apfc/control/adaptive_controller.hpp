@@ -20,7 +20,8 @@
 //                         -k_e |e|^2 S of their proof; Y_R and the feedback stay measured;
 //   dead zone             S_delta = S - delta sat(S/delta) drives the law (delta per joint);
 //   composite             m^' and I^' also get -gamma W^T R eps, eps = W theta^ - y the
-//                         filtered torque-prediction error (Slotine & Li 1989);
+//                         filtered torque-prediction error (Slotine & Li 1989); with
+//                         composite_friction, theta^_FS is in W theta^ and gets its share;
 //   leakage               sigma-modification -sigma gamma (x^ - x_0) (Ioannou & Kokotovic
 //                         1984) or e-modification -sigma |S| gamma (x^ - x_0) (Narendra &
 //                         Annaswamy 1987), toward a nominal x_0;
@@ -98,6 +99,22 @@ struct AdaptiveGains {
   // The prediction-error term taken at the new estimates (backward Euler, docs/method.md
   // §9): stable for any dt gamma W^T R W, where the explicit step overshoots past 2.
   bool composite_implicit = false;
+  // Composite adaptation of theta^_FS as well: the prediction y = F[tau] - w_R is modelled
+  // as W (m, I) + sum_i F[xi_FS,i(q'_i)] theta_FS,i, so a friction estimate still learning
+  // does not leak into m^ and I^ (docs/method.md §9.5). Needs `composite`.
+  bool composite_friction = false;
+  // Data selection: joint i's row of the prediction error is weighted by R_i only once
+  // |q'_i| >= composite_min_speed_i has held for 3 T_f, the filter's memory, so that no
+  // reversal (where the LuGre presliding and Stribeck regions leave the two-line friction
+  // model, docs/method.md §9.5) is in its filtered signals; else 0. Empty: every sample.
+  Vector composite_min_speed;
+  // The least-squares gain of Slotine & Li (1989) in place of the diagonal gains, for
+  // x = (m, I, theta_FS) (needs composite_friction): x^' = -P (Y^T S_delta + W^T R eps),
+  // d/dt P^-1 = W^T R W - lambda(t) P^-1, P(0) = diag(gamma_m, gamma_I, Gamma_FS), with the
+  // bounded-gain forgetting lambda(t) = lambda_0 max(0, 1 - max_j P_jj / P_jj(0)) so that P
+  // neither vanishes over a long run nor exceeds its start (docs/method.md §9.5).
+  bool composite_least_squares = false;
+  double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s]
 };
 
 struct AdaptiveEstimates {
@@ -142,6 +159,10 @@ class AdaptiveController final : public Controller {
   void resetState() override;
   void adapt();
   void filterComposite(const VectorCRef& q, const VectorCRef& v);
+  void compositeWithFriction(double m_k, double I_k);
+  void adaptLeastSquares();
+  void gatherLinear(VectorRef x) const;
+  void scatterLinear(const VectorCRef& x);
   void project();
 
   std::shared_ptr<const RobotModel> robot_;
@@ -166,6 +187,16 @@ class AdaptiveController final : public Controller {
   Vector filtered_input_, last_input_, eps_;
   Matrix momentum_, bias_;  // nv x 3: columns R, m, I
   Vector weight_;
+  // composite_friction: xi_FS at the measured velocity, its filter state, theta^_FS of step k.
+  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> measured_xi_FS_, filtered_xi_FS_,
+      theta_FS_k_;
+  Vector composite_offset_, composite_damping_;  // b_i and c_i of the implicit step
+  Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
+  Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
+  // composite_least_squares, on x = (m, I, theta_FS row-major): the gain P, its start's
+  // diagonal, x, x at the step's start, the tracking gradient, P times a row of W.
+  Matrix gain_;
+  Vector gain_start_, linear_, linear_k_, gradient_, gain_row_;
   double filter_gain_ = 0.0, filter_rate_ = 0.0;
 };
 
