@@ -43,9 +43,14 @@ RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
 # soaks keep the torque's variation within 2x the PID's on the SCARA and the Panda under
 # good and coarse sensing (docs/soak.md, "theta_FD's face").
 THETA_FD_FACE = 0.25
+# lambda_0 of the recommended variant's least-squares gain [1/s]: P relaxes toward P(0) over
+# 10 s, a third of the payload-event period; of {0.1, 0.5, 2} /s the one with the lowest
+# 3-minute coarse-sensing E_A on the SCARA (0.5 and 2 also miss the UR5's two-cycle I^).
+COMPOSITE_FORGETTING = 0.1
 CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
                "desired", "dead_zone", "composite", "composite_explicit", "desired_composite",
-               "recommended", "recommended_dead_zone", "recommended_friction")
+               "recommended_gradient", "recommended_friction", "recommended",
+               "recommended_dead_zone")
 
 
 def prismatic_joints(scenario: Scenario) -> list[bool]:
@@ -89,6 +94,7 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str,
     zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
         spec["encoder_resolution"], Lambda, scenario.timing.control_period,
         spec["velocity_filter"]))
+    faced = {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()]}
     composite = {"composite": True, "composite_time_constant": 0.1,
                  "composite_weight": (10.0 / K_S).tolist(), "composite_step": "implicit"}
     variants = {
@@ -108,11 +114,19 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str,
         # desired_composite with theta_FD in [0, THETA_FD_FACE D_FM]: see docs/method.md §9.3
         # (theta^_FD only grows, so under noise it ends on its upper face, and that face
         # sets the switching term's gain on S inside the boundary layer; docs/soak.md).
-        "recommended": {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()],
-                        "regressor": "desired", **composite},
-        # recommended with theta^_FS in the composite regression as well (docs/method.md §9.5)
-        "recommended_friction": {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()],
-                                 "regressor": "desired", **composite, "composite_friction": True},
+        # The recommended variant before the least-squares gain.
+        "recommended_gradient": {**faced, "regressor": "desired", **composite},
+        # ... with theta^_FS in the composite regression, diagonal gains (docs/method.md §9.5)
+        "recommended_friction": {**faced, "regressor": "desired", **composite,
+                                 "composite_friction": True},
+        # The recommended default (docs/method.md §9.5): recommended_friction with Slotine &
+        # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
+        # COMPOSITE_FORGETTING, and R = 1/K_S (of {10, 1, 0.1}/K_S: the one that meets the
+        # two-cycle goal on the SCARA, Panda and UR5 with the lowest coarse-sensing E_A).
+        "recommended": {**faced, "regressor": "desired", **composite,
+                        "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
+                        "composite_gain": "least_squares",
+                        "composite_forgetting": COMPOSITE_FORGETTING},
         # desired_composite + the dead zone of the rule, from the scenario's [sensing].
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
                                   "dead_zone": zone.tolist()},

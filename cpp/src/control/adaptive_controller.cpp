@@ -95,7 +95,6 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       momentum_(Matrix::Zero(robot_->nv(), 3)),
       bias_(Matrix::Zero(robot_->nv(), 3)),
       weight_(Vector::Ones(robot_->nv())),
-      measured_xi_FS_(decltype(measured_xi_FS_)::Zero(robot_->nv(), 8)),
       filtered_xi_FS_(decltype(filtered_xi_FS_)::Zero(robot_->nv(), 8)),
       theta_FS_k_(decltype(theta_FS_k_)::Zero(robot_->nv(), 8)),
       composite_offset_(Vector::Zero(robot_->nv())),
@@ -107,7 +106,11 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       linear_(Vector::Zero(2 + 8 * robot_->nv())),
       linear_k_(Vector::Zero(2 + 8 * robot_->nv())),
       gradient_(Vector::Zero(2 + 8 * robot_->nv())),
-      gain_row_(Vector::Zero(2 + 8 * robot_->nv())) {
+      rows_gain_(Matrix::Zero(2 + 8 * robot_->nv(), robot_->nv())),
+      innovation_cov_(Matrix::Identity(robot_->nv(), robot_->nv())),
+      innovation_(Vector::Zero(robot_->nv())),
+      row_of_v_(Vector::Zero(robot_->nv())),
+      innovation_llt_(robot_->nv()) {
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);
@@ -184,6 +187,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   gain_start_[1] = gains.gamma_I;
   for (Eigen::Index i = 0; i < n; ++i) gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
   gain_ = gain_start_.asDiagonal();
+  forget_share_ = -std::expm1(-gains.composite_forgetting * dt);
   if (gains.composite) {
     if (!(gains.composite_time_constant > 0.0) || !std::isfinite(gains.composite_time_constant)) {
       std::ostringstream msg;
@@ -252,14 +256,10 @@ void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& 
   W_ = momentum_.rightCols<2>();
   eps_ = estimates_.m * W_.col(0) + estimates_.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
   if (gains_.composite_friction) {
-    // y = F[tau] - w_R = W (m, I) + F[xi_FS(q')] theta_FS per joint: the plant's friction is
-    // a function of the true (here: measured) velocity, whatever the law's regressor sees.
-    for (Eigen::Index i = 0; i < eps_.size(); ++i) {
-      const DirectionalPair v_sw{gains_.v_sw_positive[i], gains_.v_sw_negative[i]};
-      const FrictionRegressor xi = xiFS(v[i], v_sw);
-      measured_xi_FS_.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 8>>(xi.data());
-    }
-    filtered_xi_FS_ += filter_gain_ * (measured_xi_FS_ - filtered_xi_FS_);
+    // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
+    // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
+    // the reversals, where xi_FS switches; docs/method.md §9.5).
+    filtered_xi_FS_ += filter_gain_ * (xi_FS_ - filtered_xi_FS_);
     for (Eigen::Index i = 0; i < eps_.size(); ++i) {
       eps_[i] += filtered_xi_FS_.row(i).dot(estimates_.theta_FS.row(i));
     }
@@ -449,32 +449,55 @@ void AdaptiveController::adaptLeastSquares() {
                                    (theta_1 - nominal_.theta_FD(i, 1));
     }
   }
-  // The prediction error, row i = (w_i, 0.., phi_i at joint i's block, ..0), at the current x:
-  // eps_i + row_i (x - x_k). u = P row_i^T, x -= u e / (1/(r_i dt) + row_i u), P -= u u^T / (.).
+  // The prediction error as one recursive-least-squares update of all joints' rows
+  // X_i = (w_i, 0.., phi_i at joint i's block, ..0), weight r_i dt, at the current x:
+  //   e = eps + X (x - x_k),  U = P X^T,  S = diag(1 / (r_i dt)) + X U = L L^T,
+  //   x -= U S^-1 e,  P -= U S^-1 U^T = V V^T with V^T = L^-1 U^T (exactly symmetric).
+  // A gated row (r_i = 0) is left out: its U column is 0 and its S row the identity's.
   for (Eigen::Index i = 0; i < n; ++i) {
-    if (!(row_weight_[i] > 0.0)) continue;
-    const auto phi = filtered_xi_FS_.row(i);
     const Eigen::Index block = 2 + 8 * i;
-    gain_row_.noalias() = gain_.col(0) * W_(i, 0) + gain_.col(1) * W_(i, 1);
-    gain_row_.noalias() += gain_.middleCols<8>(block) * phi.transpose();
-    const double e = eps_[i] + W_(i, 0) * (linear_[0] - linear_k_[0]) +
+    const auto phi = filtered_xi_FS_.row(i);
+    if (!(row_weight_[i] > 0.0)) {
+      rows_gain_.col(i).setZero();
+      innovation_[i] = 0.0;
+      continue;
+    }
+    rows_gain_.col(i).noalias() = gain_.col(0) * W_(i, 0) + gain_.col(1) * W_(i, 1);
+    rows_gain_.col(i).noalias() += gain_.middleCols<8>(block) * phi.transpose();
+    innovation_[i] = eps_[i] + W_(i, 0) * (linear_[0] - linear_k_[0]) +
                      W_(i, 1) * (linear_[1] - linear_k_[1]) +
                      phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
-    const double projected = W_(i, 0) * gain_row_[0] + W_(i, 1) * gain_row_[1] +
-                             phi.dot(gain_row_.segment<8>(block).transpose());
-    const double denominator = 1.0 / (row_weight_[i] * dt_) + projected;
-    linear_ -= gain_row_ * (e / denominator);
-    gain_.noalias() -= (gain_row_ / denominator) * gain_row_.transpose();
   }
-  // Bounded-gain forgetting: P grows back toward its start at the rate lambda(t).
-  if (gains_.composite_forgetting > 0.0) {
-    double ratio = 0.0;
-    for (Eigen::Index j = 0; j < gain_start_.size(); ++j) {
-      if (gain_start_[j] > 0.0) ratio = std::max(ratio, gain_(j, j) / gain_start_[j]);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const Eigen::Index block = 2 + 8 * j;
+    const auto phi = filtered_xi_FS_.row(j);
+    for (Eigen::Index i = j; i < n; ++i) {  // S = X U, lower triangle
+      innovation_cov_(i, j) = W_(j, 0) * rows_gain_(0, i) + W_(j, 1) * rows_gain_(1, i) +
+                              phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
     }
-    const double rate = gains_.composite_forgetting * std::max(0.0, 1.0 - ratio);
-    if (rate > 0.0) gain_ *= std::exp(rate * dt_);
+    innovation_cov_(j, j) += row_weight_[j] > 0.0 ? 1.0 / (row_weight_[j] * dt_) : 1.0;
   }
+  innovation_cov_.triangularView<Eigen::StrictlyUpper>() = innovation_cov_.transpose();
+  innovation_llt_.compute(innovation_cov_);
+  // V = U L^-T by forward substitution on U's columns (axpys over N, in place).
+  const Matrix& L = innovation_llt_.matrixLLT();  // its lower triangle is L
+  for (Eigen::Index k = 0; k < n; ++k) {
+    for (Eigen::Index j = 0; j < k; ++j) rows_gain_.col(k) -= L(k, j) * rows_gain_.col(j);
+    rows_gain_.col(k) /= L(k, k);
+  }
+  innovation_llt_.matrixL().solveInPlace(innovation_);  // L^-1 e
+  linear_.noalias() -= rows_gain_ * innovation_;        // U S^-1 e = V L^-1 e
+  // P -= V V^T, one column at a time (a gemv); the forgetting below scales the same pass.
+  const double keep = 1.0 - forget_share_;
+  for (Eigen::Index c = 0; c < gain_.cols(); ++c) {
+    for (Eigen::Index k = 0; k < n; ++k) row_of_v_[k] = rows_gain_(c, k);
+    gain_.col(c).noalias() -= rows_gain_ * row_of_v_;
+    if (forget_share_ > 0.0) gain_.col(c) *= keep;
+  }
+  // Forgetting toward the start: P += (1 - exp(-lambda_0 dt)) (P_0 - P) (its scaling is in
+  // the pass above), so that P stays between 0 and P_0 and recovers in the directions the
+  // data stop exciting (after a payload event); V' <= 0 holds since P <= P_0 (§9.5).
+  if (forget_share_ > 0.0) gain_.diagonal() += forget_share_ * gain_start_;
   // Projection in P^-1's metric: onto a violated face x_j = b, x -= P e_j (x_j - b) / P_jj,
   // which does not increase the P^-1 distance to any point inside that face's half-space
   // (the truth). Two sweeps over the faces, then the clip of project() for what is left.

@@ -31,6 +31,8 @@
 #pragma once
 
 #include <limits>
+
+#include <Eigen/Cholesky>
 #include <memory>
 
 #include "apfc/control/controller.hpp"
@@ -110,9 +112,9 @@ struct AdaptiveGains {
   Vector composite_min_speed;
   // The least-squares gain of Slotine & Li (1989) in place of the diagonal gains, for
   // x = (m, I, theta_FS) (needs composite_friction): x^' = -P (Y^T S_delta + W^T R eps),
-  // d/dt P^-1 = W^T R W - lambda(t) P^-1, P(0) = diag(gamma_m, gamma_I, Gamma_FS), with the
-  // bounded-gain forgetting lambda(t) = lambda_0 max(0, 1 - max_j P_jj / P_jj(0)) so that P
-  // neither vanishes over a long run nor exceeds its start (docs/method.md §9.5).
+  // P' = lambda_0 (P_0 - P) - P W^T R W P, P_0 = diag(gamma_m, gamma_I, Gamma_FS): the
+  // forgetting pulls P back toward P_0, so that it neither vanishes over a long run nor
+  // exceeds its start (docs/method.md §9.5).
   bool composite_least_squares = false;
   double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s]
 };
@@ -187,16 +189,20 @@ class AdaptiveController final : public Controller {
   Vector filtered_input_, last_input_, eps_;
   Matrix momentum_, bias_;  // nv x 3: columns R, m, I
   Vector weight_;
-  // composite_friction: xi_FS at the measured velocity, its filter state, theta^_FS of step k.
-  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> measured_xi_FS_, filtered_xi_FS_,
-      theta_FS_k_;
+  // composite_friction: the filter state of xi_FS, and theta^_FS at the step's start.
+  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> filtered_xi_FS_, theta_FS_k_;
   Vector composite_offset_, composite_damping_;  // b_i and c_i of the implicit step
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
   Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
   // composite_least_squares, on x = (m, I, theta_FS row-major): the gain P, its start's
-  // diagonal, x, x at the step's start, the tracking gradient, P times a row of W.
+  // diagonal, x, x at the step's start, the tracking gradient.
   Matrix gain_;
-  Vector gain_start_, linear_, linear_k_, gradient_, gain_row_;
+  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
+  Vector gain_start_, linear_, linear_k_, gradient_;
+  // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
+  Matrix rows_gain_, innovation_cov_;
+  Vector innovation_, row_of_v_;
+  Eigen::LLT<Matrix> innovation_llt_;
   double filter_gain_ = 0.0, filter_rate_ = 0.0;
 };
 
