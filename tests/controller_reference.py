@@ -224,6 +224,10 @@ class Modifications:
     composite_time_constant: float = 0.05
     composite_weight: np.ndarray | None = None   # nv
     composite_step: str = "explicit"
+    composite_friction: bool = False
+    composite_min_speed: np.ndarray | None = None  # nv
+    composite_gain: str = "gradient"
+    composite_forgetting: float = 0.0
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -233,7 +237,11 @@ class Modifications:
                   composite=self.composite,
                   composite_time_constant=self.composite_time_constant,
                   composite_weight=self.composite_weight,
-                  composite_step=self.composite_step)
+                  composite_step=self.composite_step,
+                  composite_friction=self.composite_friction,
+                  composite_min_speed=self.composite_min_speed,
+                  composite_gain=self.composite_gain,
+                  composite_forgetting=self.composite_forgetting)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -254,6 +262,15 @@ class ModifiedAdaptiveReference:
       eps = w_m m^ + w_I I^ - y; m' gets -gamma_m w_m^T R eps, I' likewise; with
       composite_step = "implicit" eps is taken at the new estimates, eps + W (x^+ - x^_k),
       and the linear 2 x 2 system for x^+ = (m^, I^) is solved (before the projection);
+    - composite_friction: x = (m, I, theta_FS) and the rows X_i = (w_i, F[xi_FS,i] at joint
+      i's block); y = F[tau_{k-1}] - w_R; "implicit" solves the whole N x N system
+      (1 + dt Gamma X^T R X) x^+ = x~ - dt Gamma X^T R (eps - X x_k);
+    - composite_min_speed: R_i counts once |v_i| >= the bound has held for 3 T_f, else 0;
+    - composite_gain = "least_squares": x~ = x_k - dt P g (g the tracking gradient) plus the
+      leakage; then the batch RLS update of the rows with weights R_i dt,
+      x = x~ - P X^T S^-1 e, P = P - P X^T S^-1 X P, S = diag(1/(R_i dt)) + X P X^T,
+      e = eps + X (x~ - x_k); then P = (1 - s) P + s P_0, s = 1 - exp(-lambda_0 dt); then
+      for each face crossed (two sweeps) x -= P e_j (x_j - b) / P_jj, then the clip;
     - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
       for the e-modification;
     - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
@@ -266,6 +283,10 @@ class ModifiedAdaptiveReference:
         self.F_bias = np.zeros((3, n))
         self.F_input = np.zeros(n)
         self.last_input = np.zeros(n)
+        self.F_xi = np.zeros((n, 8))
+        self.sliding = np.zeros(n)
+        self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
+        self.P = np.diag(self.P0)
 
     def box(self):
         n, mods = self.robot.nv, self.mods
@@ -324,8 +345,25 @@ class ModifiedAdaptiveReference:
             eps = W @ np.array([est.m, est.I]) - y
             R = (np.ones(n) if mods.composite_weight is None
                  else np.asarray(mods.composite_weight, float))
-            dm += -g.gamma_m * (W[:, 0] @ (R * eps))
-            dI += -g.gamma_I * (W[:, 1] @ (R * eps))
+            if mods.composite_min_speed is not None:
+                self.sliding = np.where(np.abs(v) < mods.composite_min_speed, 0.0,
+                                        self.sliding + g.dt)
+                R = np.where(self.sliding >= 3 * mods.composite_time_constant, R, 0.0)
+            if mods.composite_friction:
+                self.F_xi += beta * (XFS - self.F_xi)
+                eps = eps + np.einsum("ij,ij->i", self.F_xi, est.theta_FS)
+                X = np.zeros((n, 2 + 8 * n))
+                X[:, :2] = W
+                for i in range(n):
+                    X[i, 2 + 8 * i: 2 + 8 * (i + 1)] = self.F_xi[i]
+            if not mods.composite_friction:
+                dm += -g.gamma_m * (W[:, 0] @ (R * eps))
+                dI += -g.gamma_I * (W[:, 1] @ (R * eps))
+            elif mods.composite_step == "explicit" and mods.composite_gain == "gradient":
+                step = -self.P0 * (X.T @ (R * eps))
+                dm += step[0]
+                dI += step[1]
+                dFS = dFS + step[2:].reshape(n, 8)
         if mods.leakage != "none":
             sm, sI, sFS, sFD = mods.sigma
             payload_scale = 1.0 if mods.leakage == "sigma" else np.linalg.norm(Sa)
@@ -335,9 +373,49 @@ class ModifiedAdaptiveReference:
             dFS = dFS - sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS
             dFD = dFD - sFD * joint_scale[:, None] * g.Gamma_FD * est.theta_FD
         dt = g.dt
-        raw = Estimates(est.m + dt * dm, est.I + dt * dI, est.theta_FS + dt * dFS,
-                        est.theta_FD + dt * dFD)
-        if mods.composite and mods.composite_step == "implicit":
+        least_squares = mods.composite_gain == "least_squares"
+        if least_squares:
+            # The tracking part through P, the leakage with the diagonal gains.
+            grad = np.concatenate([[Sa @ Y_m, Sa @ Y_I], (XFS * Sa[:, None]).ravel()])
+            x_k = np.concatenate([[est.m, est.I], est.theta_FS.ravel()])
+            x = x_k - dt * self.P @ grad
+            if mods.leakage != "none":
+                leak = np.concatenate([
+                    [-g.gamma_m * sm * payload_scale * (est.m - mods.m_nominal),
+                     -g.gamma_I * sI * payload_scale * (est.I - mods.I_nominal)],
+                    (-sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS).ravel()])
+                x = x + dt * leak
+            active = R > 0
+            Xa = X[active]
+            e = eps[active] + Xa @ (x - x_k)
+            S_ = np.diag(1.0 / (R[active] * dt)) + Xa @ self.P @ Xa.T
+            gain = self.P @ Xa.T @ np.linalg.inv(S_)
+            x = x - gain @ e
+            self.P = self.P - gain @ Xa @ self.P
+            share = -np.expm1(-mods.composite_forgetting * dt)
+            self.P = (1 - share) * self.P + share * np.diag(self.P0)
+            lo, hi = self.box()
+            lo_x = np.concatenate([[lo.m, lo.I], np.asarray(lo.theta_FS, float).ravel()])
+            hi_x = np.concatenate([[hi.m, hi.I], np.asarray(hi.theta_FS, float).ravel()])
+            for _ in range(2):
+                for j in range(x.size):
+                    excess = x[j] - hi_x[j] if x[j] > hi_x[j] else (
+                        x[j] - lo_x[j] if x[j] < lo_x[j] else 0.0)
+                    if excess != 0.0 and self.P[j, j] > 0:
+                        x = x - self.P[:, j] * excess / self.P[j, j]
+            raw = Estimates(x[0], x[1], x[2:].reshape(n, 8), est.theta_FD + dt * dFD)
+        else:
+            raw = Estimates(est.m + dt * dm, est.I + dt * dI, est.theta_FS + dt * dFS,
+                            est.theta_FD + dt * dFD)
+        if mods.composite and mods.composite_friction and mods.composite_step == "implicit" \
+                and not least_squares:
+            # The whole system in (m, I, theta_FS): eps at x^+ = eps + X (x^+ - x_k).
+            x_k = np.concatenate([[est.m, est.I], est.theta_FS.ravel()])
+            x_tilde = np.concatenate([[raw.m, raw.I], raw.theta_FS.ravel()])
+            A = np.eye(x_k.size) + dt * self.P0[:, None] * (X.T @ (R[:, None] * X))
+            x = np.linalg.solve(A, x_tilde - dt * self.P0 * (X.T @ (R * (eps - X @ x_k))))
+            raw = Estimates(x[0], x[1], x[2:].reshape(n, 8), raw.theta_FD)
+        elif mods.composite and mods.composite_step == "implicit" and not least_squares:
             # The prediction error at the new estimates: eps + W (x^+ - x^_k), solved for x^+.
             gamma = dt * np.array([g.gamma_m, g.gamma_I])
             G = W.T @ (R[:, None] * W)
@@ -355,7 +433,7 @@ class ModifiedAdaptiveReference:
         tau = Y_R + nxt.m * Y_m + nxt.I * Y_I + tau_FS - g.K_S * S - sliding
         if desired:
             tau = tau - mods.desired_feedback * (tr.e @ tr.e) * S
-        self.last_input = tau - tau_FS
+        self.last_input = tau if mods.composite_friction else tau - tau_FS
         self.est = nxt
         scale = max(np.max(np.abs(x)) for x in (Y_R, nxt.m * Y_m, nxt.I * Y_I, tau_FS,
                                                  g.K_S * S, sliding))

@@ -49,6 +49,24 @@ def variants(n, rng):
         "everything": Modifications(regressor="desired", desired_feedback=1.0, dead_zone=zone,
                                     leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
                                     **composite),
+        "composite_friction": Modifications(**composite, composite_friction=True),
+        "composite_friction_implicit": Modifications(**composite, composite_friction=True,
+                                                     composite_step="implicit"),
+        # T_f short enough for the gate (3 T_f of sliding) to open within the twelve steps
+        "composite_gate": Modifications(**{**composite, "composite_time_constant": 0.002},
+                                        composite_friction=True, composite_step="implicit",
+                                        composite_min_speed=rng.uniform(0.05, 0.5, n)),
+        "least_squares": Modifications(**composite, composite_friction=True,
+                                       composite_gain="least_squares", composite_forgetting=0.7),
+        "least_squares_box": Modifications(**composite, composite_friction=True, **tight_box(n),
+                                composite_gain="least_squares"),
+        "least_squares_leakage": Modifications(**composite, composite_friction=True, leakage="e",
+                                 sigma=(0.1, 0.2, 0.3, 0.1), composite_gain="least_squares"),
+        "least_squares_everything": Modifications(
+            regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
+            **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
+            composite_gain="least_squares", composite_forgetting=2.0,
+            composite_min_speed=rng.uniform(0.05, 0.5, n)),
         "everything_implicit": Modifications(
             regressor="desired", desired_feedback=1.0, dead_zone=zone, leakage="e",
             sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n), **composite, composite_step="implicit"),
@@ -57,7 +75,10 @@ def variants(n, rng):
 
 @pytest.mark.parametrize("name", ["desired", "desired+feedback", "dead_zone", "projection",
                                   "sigma", "e_mod", "composite", "composite_implicit",
-                                  "everything", "everything_implicit"])
+                                  "composite_friction", "composite_friction_implicit",
+                                  "composite_gate", "least_squares", "least_squares_box", "least_squares_leakage",
+                                  "least_squares_everything", "everything",
+                                  "everything_implicit"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""

@@ -471,9 +471,12 @@ void AdaptiveController::adaptLeastSquares() {
   for (Eigen::Index j = 0; j < n; ++j) {
     const Eigen::Index block = 2 + 8 * j;
     const auto phi = filtered_xi_FS_.row(j);
+    const bool gated = !(row_weight_[j] > 0.0);
     for (Eigen::Index i = j; i < n; ++i) {  // S = X U, lower triangle
-      innovation_cov_(i, j) = W_(j, 0) * rows_gain_(0, i) + W_(j, 1) * rows_gain_(1, i) +
-                              phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
+      innovation_cov_(i, j) =
+          gated ? 0.0
+                : W_(j, 0) * rows_gain_(0, i) + W_(j, 1) * rows_gain_(1, i) +
+                      phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
     }
     innovation_cov_(j, j) += row_weight_[j] > 0.0 ? 1.0 / (row_weight_[j] * dt_) : 1.0;
   }
