@@ -144,10 +144,13 @@ def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
 # ------------------------------------------------------------------- projection: the box
 
 
+@pytest.mark.parametrize("gain_kind", ["gradient", "least_squares"])
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), width=st.floats(1e-4, 0.5),
        centre=st.floats(-0.5, 0.5), gain=st.floats(0.1, 1e3))
-def test_projection_never_leaves_its_box(seed, width, centre, gain):
+def test_projection_never_leaves_its_box(gain_kind, seed, width, centre, gain):
+    """Also with the least-squares gain, whose projection in P^-1's metric moves the other
+    estimates too (and ends with the clip)."""
     robot = apfc.robots.scara()
     rng = np.random.default_rng(seed)
     n = robot.nv
@@ -157,7 +160,10 @@ def test_projection_never_leaves_its_box(seed, width, centre, gain):
     low, high = centre - width, centre + width
     box = dict(m_bounds=(max(low, 0.0), max(high, 0.0) + 1e-3), I_bounds=(0.0, width),
                theta_FS_bounds=(low, high), theta_FD_bounds=(0.0, width))
-    c = controllers.adaptive(robot, **gains.factory_kwargs(), **box)
+    least_squares = dict(composite=True, composite_time_constant=0.01, composite_friction=True,
+                         composite_gain="least_squares", composite_forgetting=1.0)
+    c = controllers.adaptive(robot, **gains.factory_kwargs(), **box,
+                             **(least_squares if gain_kind == "least_squares" else {}))
     for k in range(20):
         c.step(0.0, *random_sample(robot, rng, gains.v_sw, k))
         m, I, fs, fd = c.estimates
@@ -173,8 +179,8 @@ def test_projection_never_leaves_its_box(seed, width, centre, gain):
 def lyapunov_run(control_period, **modifications):
     """The frictionless paper SCARA with the exact arm model and no friction adaptation
     (docs/method.md §6: there V' = -S^T K_S S), the controller at every plant step."""
-    adaptive = dict(PAPER["controllers"]["adaptive"], D_FM=0.0, Gamma_FS=0.0, Gamma_FD=0.0,
-                    **modifications)
+    adaptive = {**PAPER["controllers"]["adaptive"], "D_FM": 0.0, "Gamma_FS": 0.0,
+                "Gamma_FD": 0.0, **modifications}
     document = copy.deepcopy(PAPER)
     document["friction"] = []
     document["timing"] = {"duration": 2.2, "control_period": control_period,
@@ -191,7 +197,8 @@ def excess_rises(result, allowance):
 
 
 @pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite",
-                                  "composite_implicit"])
+                                  "composite_implicit", "composite_friction",
+                                  "least_squares", "least_squares_projection"])
 def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
     """No noise, no dead zone: V rises per step by at most the leakage's allowance
     (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
@@ -208,6 +215,24 @@ def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
         "composite_implicit": dict(composite=True, composite_time_constant=0.02,
                                    composite_weight=[0.01, 0.06, 0.006, 1.0],
                                    composite_step="implicit"),
+        # theta^_FS adapts too (the truth is 0: no friction), and is in the composite rows.
+        "composite_friction": dict(composite=True, composite_time_constant=0.02,
+                                   composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                   composite_step="implicit", composite_friction=True,
+                                   Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        # V = 1/2 s^T H s + 1/2 x~^T P^-1 x~: forgetting toward P_0 keeps P <= P_0, V' <= 0.
+        "least_squares": dict(composite=True, composite_time_constant=0.02,
+                              composite_weight=[0.01, 0.06, 0.006, 1.0],
+                              composite_friction=True, composite_gain="least_squares",
+                              composite_forgetting=0.5,
+                              Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        # ... and the projection in P^-1's metric: the box excludes the start.
+        "least_squares_projection": dict(composite=True, composite_time_constant=0.02,
+                                         composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                         composite_friction=True, composite_gain="least_squares",
+                                         composite_forgetting=0.5, m_bounds=[2.0, 2.6],
+                                         I_bounds=[0.02, 0.03],
+                                         Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
     }[name]
     worst = []
     for control_period in (1e-4, 5e-5):
@@ -292,6 +317,13 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(leakage="sideways"), "leakage"),
     (dict(regressor="guessed"), "regressor"),
     (dict(composite=True, composite_step="sideways"), "composite_step"),
+    (dict(composite_friction=True), "composite_friction needs composite"),
+    (dict(composite=True, composite_gain="least_squares"), "composite_friction"),
+    (dict(composite=True, composite_gain="newton"), "composite_gain"),
+    (dict(composite=True, composite_friction=True, composite_gain="least_squares",
+          composite_forgetting=-0.1), "composite_forgetting"),
+    (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),
+    (dict(composite=True, composite_min_speed=[0.1, 0.1]), "composite_min_speed"),
 ])
 def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
     robot = apfc.robots.scara()
@@ -308,4 +340,8 @@ def test_bad_modification_in_a_scenario_names_the_field():
         Scenario.from_dict(document, source=PAPER_SCARA)
     document["controllers"]["adaptive"]["m_bounds"] = [0.0, "big"]
     with pytest.raises(ValueError, match="m_bounds"):
+        Scenario.from_dict(document, source=PAPER_SCARA)
+    document["controllers"]["adaptive"]["m_bounds"] = [0.0, 3.0]
+    document["controllers"]["adaptive"]["composite_gain"] = "least_squares"
+    with pytest.raises(ValueError, match="composite_friction"):
         Scenario.from_dict(document, source=PAPER_SCARA)

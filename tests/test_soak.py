@@ -39,16 +39,19 @@ def test_soak_scenario_uses_the_presets_limits_and_events(scenario):
 
 
 def test_recommended_caps_theta_FD_at_its_face_and_keeps_it_there(scenario):
-    """recommended = desired_composite with theta_FD in [0, THETA_FD_FACE D_FM]; over a
-    short coarse-sensing soak theta^_FD climbs to that face (its law only grows) and the
-    projection keeps it there, while desired_composite's climbs to D_FM."""
+    """recommended_gradient = desired_composite with theta_FD in [0, THETA_FD_FACE D_FM],
+    and recommended has the same face; over a short coarse-sensing soak theta^_FD climbs to
+    that face (its law only grows) and the projection keeps it there, while
+    desired_composite's climbs to D_FM."""
     D_FM = np.asarray(scenario.controllers.adaptive.D_FM)
-    bounds = soak.variant_modifications(scenario, "recommended", "coarse")["theta_FD_bounds"]
-    assert bounds[0] == 0.0
-    np.testing.assert_allclose(bounds[1], soak.THETA_FD_FACE * D_FM)
+    for name in ("recommended", "recommended_gradient"):
+        bounds = soak.variant_modifications(scenario, name, "coarse")["theta_FD_bounds"]
+        assert bounds[0] == 0.0
+        np.testing.assert_allclose(bounds[1], soak.THETA_FD_FACE * D_FM)
     others = soak.variant_modifications(scenario, "desired_composite", "coarse")
     assert {k: v for k, v in others.items() if k != "theta_FD_bounds"} == {
-        k: v for k, v in soak.variant_modifications(scenario, "recommended", "coarse").items()
+        k: v for k, v in soak.variant_modifications(scenario, "recommended_gradient",
+                                                     "coarse").items()
         if k != "theta_FD_bounds"}
     tau_max = soak.torque_limits(scenario)
     capped = soak.soak(scenario, "recommended", "coarse", 20.0 / 3600.0, tau_max)
@@ -121,3 +124,19 @@ def test_soak_command_rejects_bad_options(tmp_path, capsys, argv, message):
     code = main(["soak", str(PAPER_SCARA), "--out", str(tmp_path), *argv])
     assert code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("robot", ["paper_scara", "panda", "ur5"])
+def test_recommended_identifies_the_payload_in_two_cycles(robot):
+    """The composite goal (docs/soak.md): after two cycles with ideal sensing, m^ within 5 %
+    and I^ within 20 % of the truth. The gradient variant, whose friction estimate still
+    learns while it identifies, leaves the UR5's I^ on its lower face (0), the negative
+    control for the least-squares gain (docs/method.md §9.5)."""
+    from apfc.scenarios import SCENARIO_DIR
+
+    scenario = Scenario.from_toml(SCENARIO_DIR / f"{robot}.toml")
+    found = soak.identification(scenario, "recommended")
+    assert abs(found["m_error"]) <= 0.05 and abs(found["I_error"]) <= 0.20, found
+    if robot == "ur5":
+        gradient = soak.identification(scenario, "recommended_gradient")
+        assert gradient["I_error"] < -0.5, gradient

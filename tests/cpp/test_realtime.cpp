@@ -158,6 +158,30 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     return std::make_unique<AdaptiveController>(
         arm.robot, adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true), 1e-3);
   }
+  if (kind == "adaptive_least_squares") {
+    // The recommended variant's options (docs/method.md §9.5): desired regressor, a box,
+    // composite adaptation of (m, I, theta_FS) with the least-squares gain and forgetting,
+    // plus the gate after reversals and the e-modification, so that every branch runs.
+    AdaptiveGains g = adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true);
+    const int n = arm.robot->nv();
+    g.regressor = Regressor::kDesired;
+    g.m_min = 0.0;
+    g.m_max = 2.0 * arm.mass;
+    g.I_min = 0.0;
+    g.I_max = 2.0 * arm.inertia;
+    g.theta_FS_min = Matrix::Constant(n, 8, -5.0);
+    g.theta_FS_max = Matrix::Constant(n, 8, 5.0);
+    g.leakage = Leakage::kE;
+    g.sigma_m = g.sigma_I = g.sigma_FS = g.sigma_FD = 1e-3;
+    g.composite = true;
+    g.composite_time_constant = 0.05;
+    g.composite_weight = arm.K_S.cwiseInverse();
+    g.composite_friction = true;
+    g.composite_least_squares = true;
+    g.composite_forgetting = 0.1;
+    g.composite_min_speed = Vector::Constant(n, 0.02);
+    return std::make_unique<AdaptiveController>(arm.robot, g, 1e-3);
+  }
   // robust adaptation, friction at the desired velocity, the paper's Y_I without C_I
   return std::make_unique<AdaptiveController>(
       arm.robot, adaptiveGains(arm, Adaptation::kRobust, FrictionVelocity::kDesired, false), 1e-3);
@@ -389,7 +413,8 @@ int main(int argc, char** argv) {
     std::vector<Arm> arms{scara(argv[1])};
     if (argc > 2) arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
-      for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI"}) {
+      for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI",
+                               "adaptive_least_squares"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocationInTheRealWorldLoop(arm, kind);
         checkNoAllocationInTheStreamingLoop(arm, kind);

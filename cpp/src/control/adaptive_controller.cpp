@@ -110,6 +110,10 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       innovation_cov_(Matrix::Identity(robot_->nv(), robot_->nv())),
       innovation_(Vector::Zero(robot_->nv())),
       row_of_v_(Vector::Zero(robot_->nv())),
+      lyapunov_gain_(Matrix::Zero(2 + 8 * robot_->nv(), 2 + 8 * robot_->nv())),
+      lyapunov_error_(Vector::Zero(2 + 8 * robot_->nv())),
+      lyapunov_solved_(Vector::Zero(2 + 8 * robot_->nv())),
+      lyapunov_llt_(2 + 8 * robot_->nv()),
       innovation_llt_(robot_->nv()) {
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
@@ -589,9 +593,33 @@ void AdaptiveController::project() {
 
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {
   auto term = [](double error, double gain) { return gain > 0.0 ? error * error / (2 * gain) : 0.0; };
-  double V = term(truth.m - estimates_.m, gains_.gamma_m) + term(truth.I - estimates_.I, gains_.gamma_I);
+  double V = 0.0;
+  if (gains_.composite_least_squares) {
+    // 1/2 x~^T P^-1 x~ on the adapted entries of x = (m, I, theta_FS) (those with P_0 > 0;
+    // a frozen entry's row and column of P stay 0, so P + 1 there leaves them out).
+    const Eigen::Index n = estimates_.theta_FS.rows();
+    lyapunov_error_[0] = truth.m - estimates_.m;
+    lyapunov_error_[1] = truth.I - estimates_.I;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      lyapunov_error_.segment<8>(2 + 8 * i) =
+          (truth.theta_FS.row(i) - estimates_.theta_FS.row(i)).transpose();
+    }
+    lyapunov_gain_ = gain_;
+    for (Eigen::Index j = 0; j < gain_start_.size(); ++j) {
+      if (!(gain_start_[j] > 0.0)) {
+        lyapunov_gain_(j, j) = 1.0;
+        lyapunov_error_[j] = 0.0;
+      }
+    }
+    lyapunov_llt_.compute(lyapunov_gain_);
+    lyapunov_solved_ = lyapunov_error_;
+    lyapunov_llt_.solveInPlace(lyapunov_solved_);
+    V = 0.5 * lyapunov_error_.dot(lyapunov_solved_);
+  } else {
+    V = term(truth.m - estimates_.m, gains_.gamma_m) + term(truth.I - estimates_.I, gains_.gamma_I);
+  }
   for (Eigen::Index i = 0; i < estimates_.theta_FS.rows(); ++i) {
-    for (int k = 0; k < 8; ++k) {
+    for (int k = 0; k < 8 && !gains_.composite_least_squares; ++k) {
       V += term(truth.theta_FS(i, k) - estimates_.theta_FS(i, k), gains_.Gamma_FS(i, k));
     }
     for (int k = 0; k < 2; ++k) {

@@ -147,8 +147,9 @@ class AdaptiveController final : public Controller {
   const AdaptiveEstimates& estimates() const { return estimates_; }
   const AdaptiveGains& gains() const { return gains_; }
   // The estimation-error part of the Lyapunov function (19), for estimates against
-  // `truth`: m~^2/(2 gamma_m) + I~^2/(2 gamma_I) + 1/2 sum theta~^T Gamma^-1 theta~.
-  // Terms whose gain is 0 (frozen estimates) are left out.
+  // `truth`: m~^2/(2 gamma_m) + I~^2/(2 gamma_I) + 1/2 sum theta~^T Gamma^-1 theta~, and
+  // with the least-squares gain 1/2 x~^T P^-1 x~ for x = (m, I, theta_FS) (docs/method.md
+  // §9.5). Terms whose gain is 0 (frozen estimates) are left out.
   double parameterLyapunov(const AdaptiveEstimates& truth) const;
   // The composite law's last filtered regressor W = (w_m, w_I) (nv x 2) and prediction
   // error eps = W (m^, I^) - y (nv), before this step's update; zero without composite.
@@ -203,6 +204,10 @@ class AdaptiveController final : public Controller {
   Matrix rows_gain_, innovation_cov_;
   Vector innovation_, row_of_v_;
   Eigen::LLT<Matrix> innovation_llt_;
+  // parameterLyapunov's workspace with the least-squares gain (1/2 x~^T P^-1 x~).
+  mutable Matrix lyapunov_gain_;
+  mutable Vector lyapunov_error_, lyapunov_solved_;
+  mutable Eigen::LLT<Matrix> lyapunov_llt_;
   double filter_gain_ = 0.0, filter_rate_ = 0.0;
 };
 
