@@ -121,8 +121,9 @@ def variant_modifications(scenario: Scenario, name: str, sensing: str,
                                  "composite_friction": True},
         # The recommended default (docs/method.md §9.5): recommended_friction with Slotine &
         # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
-        # COMPOSITE_FORGETTING, and R = 1/K_S (of {10, 1, 0.1}/K_S: the one that meets the
-        # two-cycle goal on the SCARA, Panda and UR5 with the lowest coarse-sensing E_A).
+        # COMPOSITE_FORGETTING, and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that meets
+        # the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower the
+        # coarse-sensing E_A; docs/method.md §9.5).
         "recommended": {**faced, "regressor": "desired", **composite,
                         "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
                         "composite_gain": "least_squares",
