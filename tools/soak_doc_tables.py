@@ -1,6 +1,9 @@
-"""The markdown rows of docs/soak.md from the soak.json files that `apfc soak` writes.
+"""The markdown rows of docs/soak.md from the soak.json files that `apfc soak` writes, or
+(--identify) the table of E_A on the shipped scenario and m^, I^ after two cycles of
+`apfc soak SCENARIO --identify`, for every adaptive variant.
 
     .venv/bin/python tools/soak_doc_tables.py out/soak-scara-coarse/soak.json ...
+    .venv/bin/python tools/soak_doc_tables.py --identify src/apfc/scenarios/paper_scara.toml ...
 """
 
 from __future__ import annotations
@@ -36,7 +39,26 @@ def rows(path: Path) -> list[str]:
     return lines
 
 
+def identify(paths: list[str]) -> None:
+    from apfc import soak
+    from apfc.scenario import Scenario
+
+    print("| robot | variant | E_A | m^ error | I^ error |")
+    print("|---|---|---|---|---|")
+    for path in paths:
+        scenario = Scenario.from_toml(path)
+        for i, variant in enumerate(soak.CONTROLLERS[2:]):
+            found = soak.identification(scenario, variant)
+            held = " (held at the face 0)" if found["I"] == 0.0 else ""
+            print(f"| {scenario.name if i == 0 else ''} | {variant} | "
+                  f"{soak.ideal_run(scenario, variant):.4g} | {100 * found['m_error']:+.1f} % | "
+                  f"{100 * found['I_error']:+.1f} %{held} |")
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--identify"]:
+        identify(sys.argv[2:])
+        return
     print("| scenario, sensing | controller | E_A mean | last 10 min | last/best | TV/PID "
           "| max m^ | max I^ | max theta_FS | max theta_FD | wall s | CPU s | status |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
