@@ -140,3 +140,20 @@ def test_recommended_identifies_the_payload_in_two_cycles(robot):
     if robot == "ur5":
         gradient = soak.identification(scenario, "recommended_gradient")
         assert gradient["I_error"] < -0.5, gradient
+
+
+def test_show_variant_prints_a_table_that_gives_the_variant(scenario, capsys):
+    """`apfc soak SCENARIO --show-variant recommended`: the printed [controllers.adaptive],
+    pasted into the scenario in place of its own, is the variant's table field for field."""
+    import copy
+    import tomllib
+
+    assert main(["soak", str(PAPER_SCARA), "--show-variant", "recommended",
+                 "--sensing", "coarse"]) == 0
+    printed = tomllib.loads(capsys.readouterr().out)["controllers"]["adaptive"]
+    document = copy.deepcopy(tomllib.loads(PAPER_SCARA.read_text()))
+    document["controllers"]["adaptive"] = printed
+    pasted = Scenario.from_dict(document, source=PAPER_SCARA)
+    expected = soak.variant_scenario(scenario, "recommended", "coarse")
+    assert pasted.controllers.adaptive == expected.controllers.adaptive
+    assert printed["composite_gain"] == "least_squares"

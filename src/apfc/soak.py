@@ -148,6 +148,17 @@ def variant_scenario(scenario: Scenario, name: str, sensing: str,
     return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
+def variant_table(scenario: Scenario, name: str, sensing: str) -> str:
+    """The TOML of the scenario's [controllers.adaptive] with the variant's overrides (its
+    box and dead zone depend on the scenario's payload, friction bounds and sensing)."""
+    table = variant_scenario(scenario, name, sensing).controllers.adaptive.model_dump()
+    lines = [f"# apfc soak --show-variant {name} --sensing {sensing}: docs/method.md §9",
+             "[controllers.adaptive]"]
+    # JSON's numbers, booleans, strings and nested lists are TOML values as well.
+    lines += [f"{key} = {json.dumps(value)}" for key, value in table.items() if value is not None]
+    return "\n".join(lines)
+
+
 def torque_limits(scenario: Scenario) -> np.ndarray:
     """TORQUE_LIMIT_FACTOR x the per-joint peak |tau| of the model-based controller on one
     cycle of the reference with ideal sensing (a limit the arm's motors would have)."""
@@ -380,11 +391,18 @@ def configure(parser) -> None:
                              "and its m^, I^ after two cycles")
     parser.add_argument("--out", default=None, help="directory (default out/soak-SCENARIO-SENSING)")
     parser.add_argument("--figure", default=None, help="estimates plot (default OUT/estimates.png)")
+    parser.add_argument("--show-variant", default=None, metavar="NAME",
+                        help="instead, print the scenario's [controllers.adaptive] table with "
+                             "the adaptive variant NAME (e.g. recommended) for --sensing, to "
+                             "paste into the scenario in place of its own")
 
 
 def run(args) -> int:
     """Soak the controllers for --hours simulated hours; print the table, write JSON and plot."""
     scenario = Scenario.from_toml(args.scenario)
+    if args.show_variant:
+        print(variant_table(scenario, args.show_variant, args.sensing))
+        return 0
     if args.identify:
         # Ideal sensing, no events, no torque limits: E_A on the scenario as it is (the
         # paper's experiment for paper_scara) and m^, I^ after two cycles.
