@@ -412,9 +412,9 @@ void AdaptiveController::scatterLinear(const VectorCRef& x) {
 void AdaptiveController::adaptLeastSquares() {
   // Slotine & Li (1989) with the least-squares gain P on x = (m, I, theta_FS), docs/method.md
   // §9.5; theta_FD keeps its diagonal law. Over one step: the tracking term x -= dt P g, the
-  // leakage (diagonal gains, as without P), then the prediction error joint by joint as
-  // recursive least squares with weight r_i dt, which is the backward-Euler step of
-  // -P W^T R eps for that row (it never overshoots), then the forgetting and the projection.
+  // leakage (diagonal gains, as without P), then the prediction error of all joints' rows
+  // as one recursive-least-squares update with weights r_i dt, which is the backward-Euler
+  // step of -P X^T R eps (it never overshoots), then the forgetting and the projection.
   const Eigen::Index n = adaptation_S_.size();
   const PayloadRegressors& Y = *law_regressors_;
   const bool sigma = gains_.leakage == Leakage::kSigma;
