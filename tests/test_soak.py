@@ -119,6 +119,7 @@ def test_soak_command_writes_the_table_json_and_plot(tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--controllers", "pid,bogus"], "unknown controller"),
     (["--hours", "0"], "--hours must be > 0"),
+    (["--show-variant", "nope"], "unknown adaptive variant 'nope'"),
 ])
 def test_soak_command_rejects_bad_options(tmp_path, capsys, argv, message):
     code = main(["soak", str(PAPER_SCARA), "--out", str(tmp_path), *argv])
