@@ -443,3 +443,28 @@ def test_back_and_forth_accepts_rounding_level_dt():
 def test_peak_speed_rejects_non_reference():
     with pytest.raises(ValueError, match=r"reference must be a Reference, got ndarray"):
         peak_speed(np.zeros((3, 2)))
+
+
+def test_repeated_reference_is_the_tiled_cycle_and_tiles_only_when_read():
+    """Reference.repeated(k): t = 0, dt, ..., k T; q, v, a the cycle's rows k times, the
+    last sample once (numpy's tile of the rows, written here independently); nothing is
+    tiled until t, q, v or a are read, and one_cycle_rows() is the first cycle as tiled."""
+    cycle = back_and_forth([0.1, -0.4], [0.6, -0.3], duration=0.5, dt=1e-3)
+    k, n = 7, cycle.n_samples - 1
+    repeated = cycle.repeated(k)
+    assert repeated._tiled is None
+    assert (len(repeated), repeated.n_joints) == (k * n + 1, 2)
+    assert repeated.duration == pytest.approx(k * 0.5, rel=1e-12)
+    first = repeated.one_cycle_rows()
+    assert repeated._tiled is None  # still not tiled
+    for name in ("q", "v", "a"):
+        rows = getattr(cycle, name)
+        expected = np.concatenate([rows[:-1]] * k + [rows[-1:]])
+        np.testing.assert_array_equal(getattr(repeated, name), expected)
+        np.testing.assert_array_equal(first["qva".index(name)], expected[:n + 1])
+    np.testing.assert_allclose(repeated.t, np.arange(k * n + 1) * 1e-3, rtol=0, atol=1e-12)
+    assert repeated.duration == repeated.t[-1] and repeated.dt == pytest.approx(1e-3)
+    assert not repeated.q.flags.writeable
+    assert cycle.repeated(1) is cycle
+    with pytest.raises(ValueError, match="positive integer"):
+        cycle.repeated(0)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers
+from apfc import _core, controllers, trajectory
 from apfc.scenario import Scenario
 from apfc.scenarios import SENSING_PRESETS, sensing_table
 from apfc.simulation import RUNAWAY_SPEED
@@ -244,10 +244,12 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     timing = experiment.timing
     dt = timing.control_period
     reference = experiment.reference
-    samples = len(reference.q)
-    # One cycle; the loop repeats it (row k mod (rows - 1)), so the hour is not copied.
-    rows = int(round(experiment.scenario.reference.period / dt)) + 1
-    cycle = [np.ascontiguousarray(x[:rows]) for x in (reference.q, reference.v, reference.a)]
+    samples = len(reference)
+    # One cycle; the loop repeats it (row k mod (rows - 1)), so the hour is never tiled.
+    if isinstance(reference, trajectory.RepeatedReference):
+        cycle = list(reference.one_cycle_rows())
+    else:  # a soak of one cycle
+        cycle = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
     m, inertia = scenario.payload.mass, scenario.payload.inertia
     plant = _core.PinocchioPlant(experiment.robot.core, m, inertia,
                                  [f.core for f in experiment.friction], timing.plant_step)

@@ -185,10 +185,7 @@ class Reference:
             if np.abs(array).max() > 1e-12 * max(1.0, np.abs(self.q).max()):
                 raise ValueError(f"only a reference that ends where it starts, at rest, can be "
                                  f"repeated ({name} differs)")
-        n = self.n_samples - 1  # the last sample of a cycle is the first of the next
-        t = np.arange(times * n + 1) * self.dt
-        tile = lambda x: np.vstack([np.tile(x[:-1], (times, 1)), x[-1:]])  # noqa: E731
-        return Reference(t, tile(self.q), tile(self.v), tile(self.a))
+        return RepeatedReference(self, times)
 
     def column_names(self) -> list[str]:
         """The CSV header: t, q0..q{n-1}, v0..v{n-1}, a0..a{n-1}."""
@@ -386,3 +383,47 @@ def peak_speed(reference: Reference) -> np.ndarray:
     if not isinstance(reference, Reference):
         raise ValueError(f"reference must be a Reference, got {type(reference).__name__}")
     return np.max(np.abs(reference.v), axis=0)
+
+
+class RepeatedReference(Reference):
+    """`times` plays of one cycle (Reference.repeated). The tiled arrays are made only when
+    t, q, v or a are read: a caller that repeats the cycle itself (the hour of apfc.soak,
+    ClosedLoop's `samples`) reads `cycle` and `n_samples` and never holds the hour."""
+
+    def __init__(self, cycle: Reference, times: int):
+        self.cycle, self.times = cycle, times
+        self._tiled: Reference | None = None
+
+    def _materialized(self) -> Reference:
+        if self._tiled is None:
+            times, cycle = self.times, self.cycle
+            n = cycle.n_samples - 1  # the last sample of a cycle is the first of the next
+            t = np.arange(times * n + 1) * cycle.dt
+            tile = lambda x: np.vstack([np.tile(x[:-1], (times, 1)), x[-1:]])  # noqa: E731
+            self._tiled = Reference(t, tile(cycle.q), tile(cycle.v), tile(cycle.a))
+        return self._tiled
+
+    # The base class reads these four; they are the tiled arrays.
+    _t = property(lambda self: self._materialized().t)
+    _q = property(lambda self: self._materialized().q)
+    _v = property(lambda self: self._materialized().v)
+    _a = property(lambda self: self._materialized().a)
+
+    @property
+    def n_joints(self) -> int:
+        return self.cycle.n_joints
+
+    @property
+    def n_samples(self) -> int:
+        return self.times * (self.cycle.n_samples - 1) + 1
+
+    @property
+    def duration(self) -> float:
+        # As the tiled t[-1]: (times n) dt, n steps per cycle.
+        return float((self.times * (self.cycle.n_samples - 1)) * self.cycle.dt)
+
+    def one_cycle_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, v, a of the first cycle as the tiled arrays hold them (its last row is the
+        next cycle's first), contiguous: what ClosedLoop repeats for `samples` rows."""
+        return tuple(np.ascontiguousarray(np.vstack([x[:-1], x[:1]]))
+                     for x in (self.cycle.q, self.cycle.v, self.cycle.a))
