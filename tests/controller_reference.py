@@ -228,6 +228,7 @@ class Modifications:
     composite_min_speed: np.ndarray | None = None  # nv
     composite_gain: str = "gradient"
     composite_forgetting: float = 0.0
+    composite_input: str = "commanded"
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -241,7 +242,8 @@ class Modifications:
                   composite_friction=self.composite_friction,
                   composite_min_speed=self.composite_min_speed,
                   composite_gain=self.composite_gain,
-                  composite_forgetting=self.composite_forgetting)
+                  composite_forgetting=self.composite_forgetting,
+                  composite_input=self.composite_input)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -287,6 +289,14 @@ class ModifiedAdaptiveReference:
         self.sliding = np.zeros(n)
         self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
         self.P = np.diag(self.P0)
+
+    def observe(self, tau_applied):
+        """composite_input = "applied": the target's input is the applied torque (minus the
+        last step's tau^_FS without composite_friction)."""
+        if self.mods.composite and self.mods.composite_input == "applied":
+            tau_applied = np.asarray(tau_applied, float)
+            self.last_input = (tau_applied if self.mods.composite_friction
+                               else tau_applied - self.last_tau_FS)
 
     def box(self):
         n, mods = self.robot.nv, self.mods
@@ -434,6 +444,7 @@ class ModifiedAdaptiveReference:
         if desired:
             tau = tau - mods.desired_feedback * (tr.e @ tr.e) * S
         self.last_input = tau if mods.composite_friction else tau - tau_FS
+        self.last_tau_FS = tau_FS
         self.est = nxt
         scale = max(np.max(np.abs(x)) for x in (Y_R, nxt.m * Y_m, nxt.I * Y_I, tau_FS,
                                                  g.K_S * S, sliding))

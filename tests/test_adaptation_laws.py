@@ -62,6 +62,12 @@ def variants(n, rng):
                                 composite_gain="least_squares"),
         "least_squares_leakage": Modifications(**composite, composite_friction=True, leakage="e",
                                  sigma=(0.1, 0.2, 0.3, 0.1), composite_gain="least_squares"),
+        # The target's input as applied: the test clips the torque before reporting it.
+        "composite_applied": Modifications(**composite, composite_step="implicit",
+                                           composite_input="applied"),
+        "least_squares_applied": Modifications(**composite, composite_friction=True,
+                                               composite_gain="least_squares",
+                                               composite_input="applied"),
         "least_squares_everything": Modifications(
             regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
             **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
@@ -77,6 +83,7 @@ def variants(n, rng):
                                   "sigma", "e_mod", "composite", "composite_implicit",
                                   "composite_friction", "composite_friction_implicit",
                                   "composite_gate", "least_squares", "least_squares_box", "least_squares_leakage",
+                                  "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
                                   "everything_implicit"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
@@ -93,6 +100,10 @@ def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
         expected = reference.step(*sample)
         tau, status = controller.step(0.01 * k, *sample)
         assert status == OK
+        if mods.composite_input == "applied":  # an actuator limit at half the peak
+            applied = np.clip(tau, -0.5 * np.abs(tau).max(), 0.5 * np.abs(tau).max())
+            controller.observe_applied_torque(applied)
+            reference.observe(applied)
         assert_close(tau, expected.tau, expected.scale, f"{name}: tau at step {k}")
         got = Estimates.of(controller).flat()
         scale = max(np.abs(expected.estimates_next.flat()).max(), np.abs(old.flat()).max(), 1e-12)
@@ -324,6 +335,7 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
           composite_forgetting=-0.1), "composite_forgetting"),
     (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_min_speed=[0.1, 0.1]), "composite_min_speed"),
+    (dict(composite=True, composite_input="measured"), "composite_input"),
 ])
 def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
     robot = apfc.robots.scara()
@@ -345,3 +357,24 @@ def test_bad_modification_in_a_scenario_names_the_field():
     document["controllers"]["adaptive"]["composite_gain"] = "least_squares"
     with pytest.raises(ValueError, match="composite_friction"):
         Scenario.from_dict(document, source=PAPER_SCARA)
+
+
+def test_the_loop_reports_the_applied_torque_to_the_composite_law():
+    """composite_input = "applied": ClosedLoop hands the law the torque after [actuation]'s
+    limits. Limits that never bind leave the run bit for bit that of "commanded"; limits that
+    bind (40 % of the peak on every joint) change the estimates."""
+    document = copy.deepcopy(PAPER)
+    adaptive = {**PAPER["controllers"]["adaptive"], "composite": True,
+                "composite_time_constant": 0.1, "composite_step": "implicit"}
+    peak = np.abs(simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive").tau).max(axis=0)
+    runs = {}
+    for limit in (10.0, 0.4):
+        for source in ("commanded", "applied"):
+            document["controllers"] = {**PAPER["controllers"],
+                                       "adaptive": {**adaptive, "composite_input": source}}
+            document["actuation"] = {"torque_limit": (limit * peak).tolist()}
+            runs[limit, source] = simulate(Scenario.from_dict(document, source=PAPER_SCARA),
+                                           "adaptive")
+    np.testing.assert_array_equal(runs[10.0, "applied"].estimates, runs[10.0, "commanded"].estimates)
+    assert np.any(runs[0.4, "applied"].tau != runs[0.4, "applied"].tau_applied)
+    assert np.abs(runs[0.4, "applied"].estimates - runs[0.4, "commanded"].estimates).max() > 1e-6

@@ -67,6 +67,13 @@ void bindControl(nb::module_& m) {
           },
           nb::arg("t"), nb::arg("q"), nb::arg("v"), nb::arg("q_d"), nb::arg("v_d"),
           nb::arg("a_d"), "(tau, status) for one control step")
+      .def(
+          "observe_applied_torque",
+          [](Controller& c, const VectorCRef& tau) {
+            if (tau.size() != c.nv()) throw std::invalid_argument("tau has the wrong size");
+            c.observeAppliedTorque(tau);
+          },
+          nb::arg("tau"), "the torque the actuators applied for the last step's command")
       .def_prop_ro("S", [](const Controller& c) { return c.S(); })
       .def_prop_ro("num_estimates", &Controller::numEstimates)
       .def("estimates_vector", [](const Controller& c) {
@@ -139,7 +146,8 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_friction", &AdaptiveGains::composite_friction)
       .def_rw("composite_min_speed", &AdaptiveGains::composite_min_speed)
       .def_rw("composite_least_squares", &AdaptiveGains::composite_least_squares)
-      .def_rw("composite_forgetting", &AdaptiveGains::composite_forgetting);
+      .def_rw("composite_forgetting", &AdaptiveGains::composite_forgetting)
+      .def_rw("composite_applied_input", &AdaptiveGains::composite_applied_input);
   nb::class_<AdaptiveController, Controller>(m, "AdaptiveController")
       .def(
           "__init__",

@@ -34,7 +34,9 @@ REGRESSORS = {"measured": _core.Regressor.measured, "desired": _core.Regressor.d
 LEAKAGES = {"none": _core.Leakage.none, "sigma": _core.Leakage.sigma, "e": _core.Leakage.e}
 # the gain of (m, I, theta_FS): the diagonal gains, or Slotine & Li's least-squares P(t)
 COMPOSITE_GAINS = ("gradient", "least_squares")
-COMPOSITE_STEPS = ("explicit", "implicit")  # the composite prediction-error term: at x^_k, or at x^_{k+1}
+COMPOSITE_STEPS = ("explicit", "implicit")
+# the composite target's torque: as commanded, or as applied after the actuators' limits
+COMPOSITE_INPUTS = ("commanded", "applied")  # the composite prediction-error term: at x^_k, or at x^_{k+1}
 
 
 def per_joint(value, n: int, name: str) -> np.ndarray:
@@ -125,6 +127,7 @@ def adaptive(
     composite_min_speed=None,
     composite_gain: str = "gradient",
     composite_forgetting: float = 0.0,
+    composite_input: str = "commanded",
 ) -> _core.AdaptiveController:
     """The adaptive payload and friction compensation of docs/method.md §5-§6.
 
@@ -165,7 +168,8 @@ def adaptive(
                       composite_weight=composite_weight, composite_step=composite_step,
                       composite_friction=composite_friction,
                       composite_min_speed=composite_min_speed,
-                      composite_gain=composite_gain, composite_forgetting=composite_forgetting)
+                      composite_gain=composite_gain, composite_forgetting=composite_forgetting,
+                      composite_input=composite_input)
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
@@ -178,7 +182,7 @@ def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, 
                       theta_FD_nominal, composite, composite_time_constant, composite_weight,
                       composite_step="explicit", composite_friction=False,
                       composite_min_speed=None, composite_gain="gradient",
-                      composite_forgetting=0.0):
+                      composite_forgetting=0.0, composite_input="commanded"):
     """The adaptation modifications of docs/method.md §9 onto `gains` (converted only; the
     numeric rules, such as min <= max or sigma >= 0, are checked by the C++ core).
 
@@ -222,6 +226,10 @@ def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, 
         raise ValueError(f"composite_gain must be one of {sorted(COMPOSITE_GAINS)}, "
                          f"got {composite_gain!r}")
     gains.composite_least_squares = composite_gain == "least_squares"
+    if composite_input not in COMPOSITE_INPUTS:
+        raise ValueError(f"composite_input must be one of {sorted(COMPOSITE_INPUTS)}, "
+                         f"got {composite_input!r}")
+    gains.composite_applied_input = composite_input == "applied"
     gains.composite_forgetting = float(composite_forgetting)
     if composite_min_speed is not None:
         gains.composite_min_speed = per_joint(composite_min_speed, n, "composite_min_speed")

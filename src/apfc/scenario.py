@@ -177,6 +177,8 @@ class AdaptiveSpec(_Strict):
     # forgetting at composite_forgetting [1/s] (needs composite_friction)
     composite_gain: Literal["gradient", "least_squares"] = "gradient"
     composite_forgetting: FiniteFloat = 0.0
+    # the composite target's torque: "applied" (after [actuation]'s limits) or "commanded"
+    composite_input: Literal["commanded", "applied"] = "commanded"
 
     def modifications(self) -> dict:
         """The keyword arguments of apfc.controllers.adaptive for the modifications."""
@@ -188,7 +190,7 @@ ADAPTIVE_MODIFICATIONS = (
     "theta_FS_bounds", "theta_FD_bounds", "leakage", "sigma_m", "sigma_I",
     "sigma_FS", "sigma_FD", "m_nominal", "I_nominal", "composite",
     "composite_time_constant", "composite_weight", "composite_step", "composite_friction",
-    "composite_min_speed", "composite_gain", "composite_forgetting")
+    "composite_min_speed", "composite_gain", "composite_forgetting", "composite_input")
 
 
 class ControllersSpec(_Strict):

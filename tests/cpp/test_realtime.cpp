@@ -180,6 +180,7 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.composite_least_squares = true;
     g.composite_forgetting = 0.1;
     g.composite_min_speed = Vector::Constant(n, 0.02);
+    g.composite_applied_input = true;  // the loops that clip report the applied torque
     return std::make_unique<AdaptiveController>(arm.robot, g, 1e-3);
   }
   // robust adaptation, friction at the desired velocity, the paper's Y_I without C_I

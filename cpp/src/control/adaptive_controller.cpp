@@ -99,6 +99,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       theta_FS_k_(decltype(theta_FS_k_)::Zero(robot_->nv(), 8)),
       composite_offset_(Vector::Zero(robot_->nv())),
       composite_damping_(Vector::Zero(robot_->nv())),
+      last_friction_torque_(Vector::Zero(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
       row_weight_(Vector::Ones(robot_->nv())),
       gain_(Matrix::Zero(2 + 8 * robot_->nv(), 2 + 8 * robot_->nv())),
@@ -213,6 +214,14 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   }
 }
 
+void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
+  // The same input as computeTorque set, from the applied torque: under saturation the
+  // prediction error then compares the model with the torque that acted.
+  if (!gains_.composite || !gains_.composite_applied_input) return;
+  last_input_ = tau_applied;
+  if (!gains_.composite_friction) last_input_ -= last_friction_torque_;
+}
+
 void AdaptiveController::resetState() {
   estimates_ = initial_;
   filtered_momentum_.setZero();
@@ -222,6 +231,7 @@ void AdaptiveController::resetState() {
   W_.setZero();
   eps_.setZero();
   filtered_xi_FS_.setZero();
+  last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
   gain_ = gain_start_.asDiagonal();
@@ -311,7 +321,10 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
     const double tau_FD =
         estimates_.theta_FD(i, 0) + estimates_.theta_FD(i, 1) * std::abs(friction_speed_[i]);
     tau[i] += tau_FS - (tau_FD + gains_.D_FM[i]) * sat(error_.S[i] / gains_.Phi[i]);
-    if (gains_.composite) last_input_[i] = gains_.composite_friction ? tau[i] : tau[i] - tau_FS;
+    if (gains_.composite) {
+      last_input_[i] = gains_.composite_friction ? tau[i] : tau[i] - tau_FS;
+      last_friction_torque_[i] = tau_FS;
+    }
   }
   S_ = error_.S;
 }

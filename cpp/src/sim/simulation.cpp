@@ -201,6 +201,7 @@ void ClosedLoop::run() {
     }
     actuation_.apply(tau_);
     const Vector& applied = actuation_.applied();
+    controller_.observeAppliedTorque(applied);
 
     if (logged) {
       if (ideal_sensing_) {

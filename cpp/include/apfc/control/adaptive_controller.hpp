@@ -110,6 +110,9 @@ struct AdaptiveGains {
   // reversal (where the LuGre presliding and Stribeck regions leave the two-line friction
   // model, docs/method.md §9.5) is in its filtered signals; else 0. Empty: every sample.
   Vector composite_min_speed;
+  // The composite target's input: the torque as applied (after the actuators' limits, which
+  // the closed loop reports through observeAppliedTorque) instead of as commanded.
+  bool composite_applied_input = false;
   // The least-squares gain of Slotine & Li (1989) in place of the diagonal gains, for
   // x = (m, I, theta_FS) (needs composite_friction): x^' = -P (Y^T S_delta + W^T R eps),
   // P' = lambda_0 (P_0 - P) - P W^T R W P, P_0 = diag(gamma_m, gamma_I, Gamma_FS): the
@@ -142,6 +145,7 @@ class AdaptiveController final : public Controller {
 
   int nv() const override { return robot_->nv(); }
   int numEstimates() const override { return estimates_.size(); }
+  void observeAppliedTorque(const VectorCRef& tau_applied) override;
   void writeEstimates(VectorRef out) const override { estimates_.write(out); }
 
   const AdaptiveEstimates& estimates() const { return estimates_; }
@@ -193,6 +197,7 @@ class AdaptiveController final : public Controller {
   // composite_friction: the filter state of xi_FS, and theta^_FS at the step's start.
   Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> filtered_xi_FS_, theta_FS_k_;
   Vector composite_offset_, composite_damping_;  // b_i and c_i of the implicit step
+  Vector last_friction_torque_;  // tau^_FS of the last step (composite_applied_input)
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
   Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
   // composite_least_squares, on x = (m, I, theta_FS row-major): the gain P, its start's

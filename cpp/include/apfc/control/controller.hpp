@@ -45,6 +45,9 @@ class Controller {
   }
   // The sliding variable S = e' + Lambda e of the last valid step (docs/method.md (15)).
   const Vector& S() const { return S_; }
+  // The torque the actuators applied for this step's command (after their limits): the
+  // closed loop reports it after each step, for laws that learn from the input.
+  virtual void observeAppliedTorque(const VectorCRef& /*tau_applied*/) {}
   // Adapted parameters, flattened, for logs (none by default).
   virtual int numEstimates() const { return 0; }
   virtual void writeEstimates(VectorRef /*out*/) const {}
