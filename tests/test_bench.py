@@ -28,6 +28,8 @@ def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
             figures["mujoco_plant_substep_us"] / figures["mujoco_bare_step_us"])
         assert figures["parallel_efficiency_bound"] == pytest.approx(
             1.0 / figures["parallel_slowdown"])
+        assert figures["recommended_vs_controller"] == pytest.approx(
+            figures["recommended_step_us"] / figures["controller_step_us"])
         assert figures["E_A"] < 1e-3  # the timed runs track: they are the real experiment
     assert set(document["met"]["scara"]) == set(bench.TARGETS)
     table = capsys.readouterr().out

@@ -5,6 +5,10 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ``rnea_us``: one pinocchio ``rnea`` on the arm, called from C++;
 - ``controller_step_us``: one step of the adaptive controller, called from C++ (tracking
   error, regressors Y_R, Y_m, Y_I, adaptation (18), control law (17));
+- ``recommended_step_us``: one step of the soak's recommended adaptive variant (desired
+  regressor, composite adaptation of m, I and theta_FS with the least-squares gain,
+  docs/method.md §9.5) on the same states; ``recommended_vs_controller`` its ratio to
+  ``controller_step_us``;
 - ``plant_substep_us``: one plant substep (crba, rnea, LuGre per joint, implicit velocity
   solve, integration);
 - ``closed_loop_step_us``: a whole closed-loop run (``runClosedLoop``, logs included)
@@ -74,7 +78,8 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
-        "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep")
+        "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
+        "recommended_step_us", "recommended_vs_controller")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -224,6 +229,13 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     controller = build_controller(scenario, "adaptive")
     out["controller_step_us"] = _median(_core.bench.controller_step_us(
         controller, q, v, q_d, v_d, a_d, repeats, iterations))
+    from apfc import soak
+
+    recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
+        "adaptive")
+    out["recommended_step_us"] = _median(_core.bench.controller_step_us(
+        recommended, q, v, q_d, v_d, a_d, repeats, iterations))
+    out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
 
     reference = scenario.reference_samples()
     q0 = np.array(reference.q[0])
