@@ -48,6 +48,14 @@ void checkBounds(double lo, double hi, const char* what) {
   }
 }
 
+// x = (m, I, theta_FS row-major) of the least-squares gain (docs/method.md §9.5).
+void flattenLinear(const AdaptiveEstimates& from, VectorRef x) {
+  const Eigen::Index n = from.theta_FS.rows();
+  x[0] = from.m;
+  x[1] = from.I;
+  x.segment(2, 8 * n) = Eigen::Map<const Vector>(from.theta_FS.data(), 8 * n);
+}
+
 }  // namespace
 
 AdaptiveEstimates::AdaptiveEstimates(int nv)
@@ -107,6 +115,8 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       linear_(Vector::Zero(2 + 8 * robot_->nv())),
       linear_k_(Vector::Zero(2 + 8 * robot_->nv())),
       gradient_(Vector::Zero(2 + 8 * robot_->nv())),
+      linear_lower_(Vector::Zero(2 + 8 * robot_->nv())),
+      linear_upper_(Vector::Zero(2 + 8 * robot_->nv())),
       rows_gain_(Matrix::Zero(2 + 8 * robot_->nv(), robot_->nv())),
       innovation_cov_(Matrix::Identity(robot_->nv(), robot_->nv())),
       innovation_(Vector::Zero(robot_->nv())),
@@ -166,6 +176,8 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       throw std::invalid_argument("bounds: \"robust\" needs max >= 0 for m, I and theta_FD");
     }
   }
+  flattenLinear(lower_, linear_lower_);
+  flattenLinear(upper_, linear_upper_);
   checkGain(gains.sigma_m, "sigma_m", false);
   checkGain(gains.sigma_I, "sigma_I", false);
   checkGain(gains.sigma_FS, "sigma_FS", false);
@@ -385,34 +397,33 @@ void AdaptiveController::adapt() {
     const double S = adaptation_S_[i];
     const double scale = sigma ? 1.0 : std::abs(S);
     Eigen::Matrix<double, 1, 8> leak_FS = Eigen::Matrix<double, 1, 8>::Zero();
-    Eigen::Matrix<double, 1, 2> leak_FD = Eigen::Matrix<double, 1, 2>::Zero();
     if (leak) {
       leak_FS = (dt_ * gains_.sigma_FS * scale) *
                 gains_.Gamma_FS.row(i).cwiseProduct(estimates_.theta_FS.row(i) -
                                                     nominal_.theta_FS.row(i));
-      leak_FD = (dt_ * gains_.sigma_FD * scale) *
-                gains_.Gamma_FD.row(i).cwiseProduct(estimates_.theta_FD.row(i) -
-                                                    nominal_.theta_FD.row(i));
     }
     estimates_.theta_FS.row(i) -=
         (dt_ * S) * gains_.Gamma_FS.row(i).cwiseProduct(xi_FS_.row(i));
-    estimates_.theta_FD(i, 0) += dt_ * gains_.Gamma_FD(i, 0) * std::abs(S);
-    estimates_.theta_FD(i, 1) +=
-        dt_ * gains_.Gamma_FD(i, 1) * std::abs(friction_speed_[i]) * std::abs(S);
-    if (leak) {
-      estimates_.theta_FS.row(i) -= leak_FS;
-      estimates_.theta_FD.row(i) -= leak_FD;
-    }
+    if (leak) estimates_.theta_FS.row(i) -= leak_FS;
+    adaptDynamicFriction(i, leak, sigma);
   }
   if (gains_.composite_friction) compositeWithFriction(m_k, I_k);
   if (has_box_) project();
 }
 
-void AdaptiveController::gatherLinear(VectorRef x) const {
-  const Eigen::Index n = estimates_.theta_FS.rows();
-  x[0] = estimates_.m;
-  x[1] = estimates_.I;
-  x.segment(2, 8 * n) = Eigen::Map<const Vector>(estimates_.theta_FS.data(), 8 * n);
+void AdaptiveController::adaptDynamicFriction(Eigen::Index i, bool leak, bool sigma) {
+  // (18) for theta^_FD,i (sign-definite), and its leakage on the step's start value.
+  const double S = adaptation_S_[i];
+  Eigen::Matrix<double, 1, 2> leak_FD = Eigen::Matrix<double, 1, 2>::Zero();
+  if (leak) {
+    leak_FD = (dt_ * gains_.sigma_FD * (sigma ? 1.0 : std::abs(S))) *
+              gains_.Gamma_FD.row(i).cwiseProduct(estimates_.theta_FD.row(i) -
+                                                  nominal_.theta_FD.row(i));
+  }
+  estimates_.theta_FD(i, 0) += dt_ * gains_.Gamma_FD(i, 0) * std::abs(S);
+  estimates_.theta_FD(i, 1) +=
+      dt_ * gains_.Gamma_FD(i, 1) * std::abs(friction_speed_[i]) * std::abs(S);
+  if (leak) estimates_.theta_FD.row(i) -= leak_FD;
 }
 
 void AdaptiveController::scatterLinear(const VectorCRef& x) {
@@ -432,7 +443,7 @@ void AdaptiveController::adaptLeastSquares() {
   const PayloadRegressors& Y = *law_regressors_;
   const bool sigma = gains_.leakage == Leakage::kSigma;
   const bool leak = gains_.leakage != Leakage::kNone;
-  gatherLinear(linear_);
+  flattenLinear(estimates_, linear_);
   linear_k_ = linear_;
   gradient_[0] = adaptation_S_.dot(Y.Y_m);
   gradient_[1] = adaptation_S_.dot(Y.Y_I);
@@ -452,20 +463,7 @@ void AdaptiveController::adaptLeastSquares() {
               linear_k_.segment<8>(2 + 8 * i) - nominal_.theta_FS.row(i).transpose());
     }
   }
-  for (Eigen::Index i = 0; i < n; ++i) {  // theta_FD: (18), diagonal
-    const double S = adaptation_S_[i];
-    const double scale = sigma ? 1.0 : std::abs(S);
-    const double theta_0 = estimates_.theta_FD(i, 0), theta_1 = estimates_.theta_FD(i, 1);
-    estimates_.theta_FD(i, 0) += dt_ * gains_.Gamma_FD(i, 0) * std::abs(S);
-    estimates_.theta_FD(i, 1) +=
-        dt_ * gains_.Gamma_FD(i, 1) * std::abs(friction_speed_[i]) * std::abs(S);
-    if (leak) {
-      estimates_.theta_FD(i, 0) -= dt_ * gains_.sigma_FD * scale * gains_.Gamma_FD(i, 0) *
-                                   (theta_0 - nominal_.theta_FD(i, 0));
-      estimates_.theta_FD(i, 1) -= dt_ * gains_.sigma_FD * scale * gains_.Gamma_FD(i, 1) *
-                                   (theta_1 - nominal_.theta_FD(i, 1));
-    }
-  }
+  for (Eigen::Index i = 0; i < n; ++i) adaptDynamicFriction(i, leak, sigma);
   // The prediction error as one recursive-least-squares update of all joints' rows
   // X_i = (w_i, 0.., phi_i at joint i's block, ..0), weight r_i dt, at the current x:
   //   e = eps + X (x - x_k),  U = P X^T,  S = diag(1 / (r_i dt)) + X U = L L^T,
@@ -524,10 +522,7 @@ void AdaptiveController::adaptLeastSquares() {
   if (has_box_) {
     for (int sweep = 0; sweep < 2; ++sweep) {
       for (Eigen::Index j = 0; j < linear_.size(); ++j) {
-        const double lo = j == 0 ? lower_.m : j == 1 ? lower_.I
-                                 : lower_.theta_FS((j - 2) / 8, (j - 2) % 8);
-        const double hi = j == 0 ? upper_.m : j == 1 ? upper_.I
-                                 : upper_.theta_FS((j - 2) / 8, (j - 2) % 8);
+        const double lo = linear_lower_[j], hi = linear_upper_[j];
         const double excess = linear_[j] > hi ? linear_[j] - hi
                               : linear_[j] < lo ? linear_[j] - lo : 0.0;
         if (excess == 0.0 || !(gain_(j, j) > 0.0)) continue;
@@ -610,13 +605,9 @@ double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) con
   if (gains_.composite_least_squares) {
     // 1/2 x~^T P^-1 x~ on the adapted entries of x = (m, I, theta_FS) (those with P_0 > 0;
     // a frozen entry's row and column of P stay 0, so P + 1 there leaves them out).
-    const Eigen::Index n = estimates_.theta_FS.rows();
-    lyapunov_error_[0] = truth.m - estimates_.m;
-    lyapunov_error_[1] = truth.I - estimates_.I;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      lyapunov_error_.segment<8>(2 + 8 * i) =
-          (truth.theta_FS.row(i) - estimates_.theta_FS.row(i)).transpose();
-    }
+    flattenLinear(truth, lyapunov_error_);
+    flattenLinear(estimates_, lyapunov_solved_);
+    lyapunov_error_ -= lyapunov_solved_;
     lyapunov_gain_ = gain_;
     for (Eigen::Index j = 0; j < gain_start_.size(); ++j) {
       if (!(gain_start_[j] > 0.0)) {
@@ -632,8 +623,10 @@ double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) con
     V = term(truth.m - estimates_.m, gains_.gamma_m) + term(truth.I - estimates_.I, gains_.gamma_I);
   }
   for (Eigen::Index i = 0; i < estimates_.theta_FS.rows(); ++i) {
-    for (int k = 0; k < 8 && !gains_.composite_least_squares; ++k) {
-      V += term(truth.theta_FS(i, k) - estimates_.theta_FS(i, k), gains_.Gamma_FS(i, k));
+    if (!gains_.composite_least_squares) {  // else theta_FS is in the P^-1 term above
+      for (int k = 0; k < 8; ++k) {
+        V += term(truth.theta_FS(i, k) - estimates_.theta_FS(i, k), gains_.Gamma_FS(i, k));
+      }
     }
     for (int k = 0; k < 2; ++k) {
       V += term(truth.theta_FD(i, k) - estimates_.theta_FD(i, k), gains_.Gamma_FD(i, k));

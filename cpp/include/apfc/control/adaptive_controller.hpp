@@ -168,7 +168,7 @@ class AdaptiveController final : public Controller {
   void filterComposite(const VectorCRef& q, const VectorCRef& v);
   void compositeWithFriction(double m_k, double I_k);
   void adaptLeastSquares();
-  void gatherLinear(VectorRef x) const;
+  void adaptDynamicFriction(Eigen::Index i, bool leak, bool sigma);
   void scatterLinear(const VectorCRef& x);
   void project();
 
@@ -204,6 +204,7 @@ class AdaptiveController final : public Controller {
   // diagonal, x, x at the step's start, the tracking gradient.
   Matrix gain_;
   double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
+  Vector linear_lower_, linear_upper_;  // the box of x, flattened as x
   Vector gain_start_, linear_, linear_k_, gradient_;
   // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
   Matrix rows_gain_, innovation_cov_;
