@@ -56,6 +56,14 @@ void flattenLinear(const AdaptiveEstimates& from, VectorRef x) {
   x.segment(2, 8 * n) = Eigen::Map<const Vector>(from.theta_FS.data(), 8 * n);
 }
 
+// The least-squares gain's unknowns x = (m, I, theta_FS) and prediction rows; 0 without it.
+Eigen::Index leastSquaresUnknowns(const AdaptiveGains& g, Eigen::Index nv) {
+  return g.composite_least_squares ? 2 + 8 * nv : 0;
+}
+Eigen::Index leastSquaresRows(const AdaptiveGains& g, Eigen::Index nv) {
+  return g.composite_least_squares ? nv : 0;
+}
+
 }  // namespace
 
 AdaptiveEstimates::AdaptiveEstimates(int nv)
@@ -110,22 +118,27 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       last_friction_torque_(Vector::Zero(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
       row_weight_(Vector::Ones(robot_->nv())),
-      gain_(Matrix::Zero(2 + 8 * robot_->nv(), 2 + 8 * robot_->nv())),
-      gain_start_(Vector::Zero(2 + 8 * robot_->nv())),
-      linear_(Vector::Zero(2 + 8 * robot_->nv())),
-      linear_k_(Vector::Zero(2 + 8 * robot_->nv())),
-      gradient_(Vector::Zero(2 + 8 * robot_->nv())),
-      linear_lower_(Vector::Zero(2 + 8 * robot_->nv())),
-      linear_upper_(Vector::Zero(2 + 8 * robot_->nv())),
-      rows_gain_(Matrix::Zero(2 + 8 * robot_->nv(), robot_->nv())),
-      innovation_cov_(Matrix::Identity(robot_->nv(), robot_->nv())),
-      innovation_(Vector::Zero(robot_->nv())),
-      row_of_v_(Vector::Zero(robot_->nv())),
-      lyapunov_gain_(Matrix::Zero(2 + 8 * robot_->nv(), 2 + 8 * robot_->nv())),
-      lyapunov_error_(Vector::Zero(2 + 8 * robot_->nv())),
-      lyapunov_solved_(Vector::Zero(2 + 8 * robot_->nv())),
-      lyapunov_llt_(2 + 8 * robot_->nv()),
-      innovation_llt_(robot_->nv()) {
+      // The least-squares gain's workspace, sized only when it is on (N unknowns, nv rows).
+      gain_(Matrix::Zero(leastSquaresUnknowns(gains, robot_->nv()),
+                         leastSquaresUnknowns(gains, robot_->nv()))),
+      gain_start_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      linear_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      linear_k_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      gradient_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      linear_lower_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      linear_upper_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      rows_gain_(Matrix::Zero(leastSquaresUnknowns(gains, robot_->nv()),
+                              leastSquaresRows(gains, robot_->nv()))),
+      innovation_cov_(Matrix::Identity(leastSquaresRows(gains, robot_->nv()),
+                                       leastSquaresRows(gains, robot_->nv()))),
+      innovation_(Vector::Zero(leastSquaresRows(gains, robot_->nv()))),
+      row_of_v_(Vector::Zero(leastSquaresRows(gains, robot_->nv()))),
+      lyapunov_gain_(Matrix::Zero(leastSquaresUnknowns(gains, robot_->nv()),
+                                  leastSquaresUnknowns(gains, robot_->nv()))),
+      lyapunov_error_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      lyapunov_solved_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
+      lyapunov_llt_(leastSquaresUnknowns(gains, robot_->nv())),
+      innovation_llt_(leastSquaresRows(gains, robot_->nv())) {
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);
@@ -176,8 +189,10 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       throw std::invalid_argument("bounds: \"robust\" needs max >= 0 for m, I and theta_FD");
     }
   }
-  flattenLinear(lower_, linear_lower_);
-  flattenLinear(upper_, linear_upper_);
+  if (gains.composite_least_squares) {
+    flattenLinear(lower_, linear_lower_);
+    flattenLinear(upper_, linear_upper_);
+  }
   checkGain(gains.sigma_m, "sigma_m", false);
   checkGain(gains.sigma_I, "sigma_I", false);
   checkGain(gains.sigma_FS, "sigma_FS", false);
@@ -200,10 +215,12 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
         "composite_gain = \"least_squares\" needs composite = true and composite_friction = true");
   }
   checkGain(gains.composite_forgetting, "composite_forgetting", false);
-  gain_start_[0] = gains.gamma_m;
-  gain_start_[1] = gains.gamma_I;
-  for (Eigen::Index i = 0; i < n; ++i) gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
-  gain_ = gain_start_.asDiagonal();
+  if (gains.composite_least_squares) {
+    gain_start_[0] = gains.gamma_m;
+    gain_start_[1] = gains.gamma_I;
+    for (Eigen::Index i = 0; i < n; ++i) gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
+    gain_ = gain_start_.asDiagonal();
+  }
   forget_share_ = -std::expm1(-gains.composite_forgetting * dt);
   if (gains.composite) {
     if (!(gains.composite_time_constant > 0.0) || !std::isfinite(gains.composite_time_constant)) {
@@ -246,7 +263,7 @@ void AdaptiveController::resetState() {
   last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
-  gain_ = gain_start_.asDiagonal();
+  gain_ = gain_start_.asDiagonal();  // empty unless composite_least_squares
 }
 
 void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& v) {
