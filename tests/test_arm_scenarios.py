@@ -1,11 +1,11 @@
 """The shipped Panda and UR5 scenarios follow the paper's experiment (docs/method.md §8) and the
-SCARA file's rules, and the C_I ablation runs (apfc.ablation)."""
+SCARA file's rules, and the C_I ablation runs (apfc.studies.ablation)."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from apfc import ablation
+from apfc.studies import ablation
 from apfc.controllers import per_joint
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA, SCENARIOS

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from apfc import _core, bench, trajectory
+from apfc import _core, trajectory
+from apfc.studies import bench
 from apfc.cli import main
 
 import trajectory_reference

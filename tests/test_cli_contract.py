@@ -62,12 +62,12 @@ def test_bench_json_help_says_numbers():
 
 def test_reproduce_checks_out_before_running(tmp_path, capsys, monkeypatch):
     """An --out that cannot be a directory fails at once, before any run."""
-    import apfc.reproduce
+    import apfc.studies.reproduce
 
     def not_expected(*args, **kwargs):
         raise AssertionError("the experiment ran before --out was checked")
 
-    monkeypatch.setattr(apfc.reproduce, "run_all", not_expected)
+    monkeypatch.setattr(apfc.studies.reproduce, "run_all", not_expected)
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     assert main(["reproduce", "--out", str(blocker / "sub")]) == 2
@@ -76,9 +76,9 @@ def test_reproduce_checks_out_before_running(tmp_path, capsys, monkeypatch):
 
 
 def test_reproduce_checks_json_before_running(tmp_path, capsys, monkeypatch):
-    import apfc.reproduce
+    import apfc.studies.reproduce
 
-    monkeypatch.setattr(apfc.reproduce, "run_all", lambda *a, **k: pytest.fail("ran"))
+    monkeypatch.setattr(apfc.studies.reproduce, "run_all", lambda *a, **k: pytest.fail("ran"))
     assert main(["reproduce", "--out", str(tmp_path / "o"), "--json", str(tmp_path)]) == 2
     assert "--json" in capsys.readouterr().err
 
@@ -163,7 +163,7 @@ def test_make_says_what_the_first_build_does_before_it_starts():
 
 
 def test_the_reproduce_table_shows_the_paper_only_for_the_paper_and_says_the_units():
-    from apfc.reproduce import format_table
+    from apfc.studies.reproduce import format_table
 
     document = json.loads((REPO / "docs" / "results" /
                            "reproduce-paper_scara-pinocchio.json").read_text())

@@ -170,7 +170,7 @@ def test_model_based_beats_the_same_gains_without_integral(paper_runs):
 
 
 def test_calibration_matches_the_paper_setup(paper_runs):
-    from apfc.reproduce import calibration
+    from apfc.studies.reproduce import calibration
 
     scenario, runs = paper_runs
     c = calibration(scenario, runs)

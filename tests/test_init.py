@@ -295,16 +295,13 @@ def test_built_in_armature_follows_locked_joints():
 
 
 def test_own_robot_tables_are_generated_from_the_committed_json():
-    """docs/own-robot.md's tables are tools/own_robot_table.py's output for the JSON in
-    docs/results/own-robot/ (regenerate: python tools/own_robot_table.py --from-json)."""
-    import importlib.util
+    """docs/own-robot.md's tables are apfc.studies.own_robot_table's output for the JSON in
+    docs/results/own-robot/ (regenerate: python -m apfc.studies.own_robot_table --from-json)."""
     import json
 
+    from apfc.studies import own_robot_table as tool
+
     repo = Path(__file__).resolve().parent.parent
-    spec = importlib.util.spec_from_file_location("own_robot_table",
-                                                  repo / "tools" / "own_robot_table.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
     text = (repo / "docs" / "own-robot.md").read_text()
     for name in ("own_robot.json", "own_robot_no_armature.json", "own_robot_armature.json"):
         results = json.loads((repo / "docs" / "results" / "own-robot" / name).read_text())

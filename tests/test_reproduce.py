@@ -50,7 +50,7 @@ def test_figures_are_written(reproduced):
 
 
 def test_table_shows_every_controller_and_the_calibration(reproduced):
-    from apfc.reproduce import format_table
+    from apfc.studies.reproduce import format_table
 
     _, document = reproduced
     out = format_table(document)

@@ -1,4 +1,4 @@
-"""`apfc reproduce` and tools/calibration_report.py go on past a diverging controller: the
+"""`apfc reproduce` and apfc.studies.calibration_report go on past a diverging controller: the
 diverged one is named and marked in the table, the JSON and the figures, the others run."""
 
 import json
@@ -50,7 +50,7 @@ def test_calibration_report_names_a_diverged_run_without_a_traceback(pid_diverge
                                                                      monkeypatch):
     monkeypatch.setattr(sys, "argv", ["calibration_report.py", str(pid_diverges)])
     with pytest.raises(SystemExit) as stop:
-        runpy.run_path(str(REPO / "tools" / "calibration_report.py"), run_name="__main__")
+        runpy.run_module("apfc.studies.calibration_report", run_name="__main__")
     assert stop.value.code == 0
     out = capsys.readouterr().out
     assert "pid: diverged" in out and "adaptive" in out
@@ -59,7 +59,7 @@ def test_calibration_report_names_a_diverged_run_without_a_traceback(pid_diverge
 def test_calibration_report_reports_a_bad_file_in_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["calibration_report.py", str(tmp_path / "none.toml")])
     with pytest.raises(SystemExit) as stop:
-        runpy.run_path(str(REPO / "tools" / "calibration_report.py"), run_name="__main__")
+        runpy.run_module("apfc.studies.calibration_report", run_name="__main__")
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert "does not exist" in err and len(err.strip().splitlines()) == 1

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from apfc import results_doc
+from apfc.studies import results_doc
 from apfc.cli import main
 from apfc.cli.results import COMMAND
-from apfc.reproduce import run_all
+from apfc.studies.reproduce import run_all
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_ORDERING_SCARA, SCENARIOS
 
@@ -66,7 +66,7 @@ def test_the_sensing_study_json_is_what_the_study_computes(tmp_path):
     import sys
 
     out = tmp_path / "sensing.json"
-    subprocess.run([sys.executable, str(REPO / "tools" / "sensing_study.py"), "--json", str(out)],
+    subprocess.run([sys.executable, "-m", "apfc.studies.sensing_study", "--json", str(out)],
                    check=True, capture_output=True)
     committed = json.loads((RESULTS / "sensing.json").read_text())
     assert json.loads(out.read_text()) == committed

@@ -1,4 +1,4 @@
-"""The soak run (apfc.soak) on the real closed loop: its scenario (sensing preset, torque
+"""The soak run (apfc.studies.soak) on the real closed loop: its scenario (sensing preset, torque
 limits, payload events), its streamed statistics against the full log of the same run, a
 shortened soak under coarse sensing, and the command line. The full hour is
 `apfc soak src/apfc/scenarios/paper_scara.toml --hours 1` (docs/soak.md)."""
@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from apfc import soak
+from apfc.studies import soak
 from apfc.cli import main
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA, sensing_table

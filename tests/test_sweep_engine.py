@@ -239,7 +239,7 @@ def _toml(document: dict) -> str:
 
 
 def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
-    from apfc import bench
+    from apfc.studies import bench
 
     figures = bench.bench_sweep(runs=12, workers=2, serial_runs=4)
     assert figures["runs"] == 12 and figures["ok"] == 12 and figures["serial_ok"] == 4

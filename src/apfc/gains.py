@@ -348,7 +348,7 @@ ADAPTATION_RATE = 60.0  # 1/s: the shipped scenarios' payload adaptation rate
 # S = e' + Lambda e (docs/method.md §6, (18)), an integral action Gamma_FS Lambda on e; the
 # PID's is K_I = K_S Lambda / INTEGRAL_TIME (§7's fair baseline shares K_P and K_D). The
 # shipped scenarios' 1/s x K_S is 5x slower: on apfc init's Kinova and UR3 that alone put
-# the adaptive law above the PID (docs/own-robot.md, tools/own_robot_ablation.py).
+# the adaptive law above the PID (docs/own-robot.md, apfc.studies.own_robot_ablation).
 FRICTION_RATE = 1.0 / INTEGRAL_TIME  # 1/s
 
 

@@ -387,7 +387,7 @@ def peak_speed(reference: Reference) -> np.ndarray:
 
 class RepeatedReference(Reference):
     """`times` plays of one cycle (Reference.repeated). The tiled arrays are made only when
-    t, q, v or a are read: a caller that repeats the cycle itself (the hour of apfc.soak,
+    t, q, v or a are read: a caller that repeats the cycle itself (the hour of apfc.studies.soak,
     ClosedLoop's `samples`) reads `cycle` and `n_samples` and never holds the hour."""
 
     def __init__(self, cycle: Reference, times: int):

@@ -252,7 +252,7 @@ void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind
   settings.sensing.velocity_filter = Vector::Constant(n, 200.0);
   // A one-period delay on the SCARA. The Panda's adaptive law diverges with it (at
   // t = 0.17 s with this sensing, at 2.0 s even with exact sensing: a measured result,
-  // tools/sensing_study.py), and a diverging run is no allocation test.
+  // apfc.studies.sensing_study), and a diverging run is no allocation test.
   settings.sensing.delay = arm.name == "scara" ? 1 : 0;
   settings.actuation.torque_limit = Vector::Constant(n, 500.0);
   settings.actuation.torque_rate_limit = Vector::Constant(n, 1e5);

@@ -10,7 +10,7 @@ HELP = "time the core's hot paths (rnea, controller step, plant substep, closed 
 
 
 def add_arguments(parser) -> None:
-    from apfc import bench
+    from apfc.studies import bench
 
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="also write the measured numbers to this JSON file")
@@ -26,7 +26,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from apfc import bench
+    from apfc.studies import bench
 
     if args.repeats < 1 or args.iterations < 1 or args.sweep_runs < 0:
         raise ValueError("--repeats and --iterations must be >= 1, --sweep-runs >= 0")

@@ -30,7 +30,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from apfc.reproduce import format_table, reproduce
+    from apfc.studies.reproduce import format_table, reproduce
     from apfc.scenarios import SCENARIOS
 
     if args.scenario and args.robot:

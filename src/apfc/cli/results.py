@@ -20,7 +20,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from apfc import results_doc
+    from apfc.studies import results_doc
 
     out = check_writable_file(args.out, "--out") if args.out else None
     text = results_doc.render(results_doc.load(args.json), COMMAND)

@@ -1,5 +1,5 @@
 """`apfc soak`: the adaptation laws for hours under sensing, torque limits and payload
-events (apfc.soak; docs/soak.md)."""
+events (apfc.studies.soak; docs/soak.md)."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ HELP = "run the controllers for --hours simulated hours under sensing, torque li
 
 
 def add_arguments(parser) -> None:
-    from apfc import soak
+    from apfc.studies import soak
 
     soak.configure(parser)
 
 
 def run(args) -> int:
-    from apfc import soak
+    from apfc.studies import soak
 
     return soak.run(args)

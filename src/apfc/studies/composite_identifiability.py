@@ -10,7 +10,7 @@ X_k = (W_k, F[xi_FS]) and the target y_k that the controller forms. Then, on tha
 - recursive least squares over the rows, started at P = dt Gamma, with the full P and with
   a block-diagonal P (no payload-friction cross terms).
 
-    .venv/bin/python tools/composite_identifiability.py src/apfc/scenarios/ur5.toml
+    python -m apfc.studies.composite_identifiability src/apfc/scenarios/ur5.toml
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers, soak
+from apfc import _core, controllers
+from apfc.studies import soak
 from apfc.scenario import Scenario
 
 

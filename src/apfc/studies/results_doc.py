@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 from apfc.controllers import label
-from apfc.reproduce import unit_sentence
+from apfc.studies.reproduce import unit_sentence
 
 Section = Callable[[list[dict]], str]
 SECTIONS: list[Section] = []
@@ -235,7 +235,7 @@ def real_world_sensing(documents: list[dict]) -> str:
     return "\n".join([
         "## Real sensing, delay and payload events",
         "",
-        f"From `{study['source']}` (`python tools/sensing_study.py --json "
+        f"From `{study['source']}` (`python -m apfc.studies.sensing_study --json "
         f"docs/results/{study['source']}`). The four controllers with their shipped gains, "
         "unchanged, under three kinds of sensing (docs/method.md §9.2):",
         "",

@@ -2,8 +2,8 @@
 (--identify) the table of E_A on the shipped scenario and m^, I^ after two cycles of
 `apfc soak SCENARIO --identify`, for every adaptive variant.
 
-    .venv/bin/python tools/soak_doc_tables.py out/soak-scara-coarse/soak.json ...
-    .venv/bin/python tools/soak_doc_tables.py --identify src/apfc/scenarios/paper_scara.toml ...
+    python -m apfc.studies.soak_doc_tables out/soak-scara-coarse/soak.json ...
+    python -m apfc.studies.soak_doc_tables --identify src/apfc/scenarios/paper_scara.toml ...
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def rows(path: Path) -> list[str]:
 
 
 def identify(paths: list[str]) -> None:
-    from apfc import soak
+    from apfc.studies import soak
     from apfc.scenario import Scenario
 
     print("| robot | variant | E_A | m^ error | I^ error |")

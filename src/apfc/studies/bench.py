@@ -229,7 +229,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     controller = build_controller(scenario, "adaptive")
     out["controller_step_us"] = _median(_core.bench.controller_step_us(
         controller, q, v, q_d, v_d, a_d, repeats, iterations))
-    from apfc import soak
+    from apfc.studies import soak
 
     recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
         "adaptive")

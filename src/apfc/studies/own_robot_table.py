@@ -7,8 +7,8 @@ init's rotor-inertia placeholder, --armature 0, any other --armature), and repla
 table between the markers in docs/own-robot.md (--from-json: only the table, from the
 committed JSON).
 
-    python tools/own_robot_table.py [--arms xarm7 ur3 ...] [--armature 0 | 0.05] [--docs PATH]
-    python tools/own_robot_table.py --control-period 2e-3 --print   # other periods: print only
+    python -m apfc.studies.own_robot_table [--arms xarm7 ur3 ...] [--armature 0 | 0.05] [--docs PATH]
+    python -m apfc.studies.own_robot_table --control-period 2e-3 --print   # other periods: print only
 """
 
 from __future__ import annotations

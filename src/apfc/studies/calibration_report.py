@@ -1,9 +1,9 @@
 """The calibration figures of a scenario file, recomputed: what its comments quote.
 
-    python tools/calibration_report.py src/apfc/scenarios/panda.toml [--plant mujoco]
+    python -m apfc.studies.calibration_report src/apfc/scenarios/panda.toml [--plant mujoco]
 
 Prints, on the scenario's reference:
-- payload mass / links' mass, payload inertia / links' inertia (apfc.reproduce.calibration);
+- payload mass / links' mass, payload inertia / links' inertia (apfc.studies.reproduce.calibration);
 - the mean loaded joint inertia H_ii along the reference and K_S / H_ii (the bandwidth);
 - the mean of sum_i Y_i^2 / K_S,i for Y_m and Y_I, and the adaptation rates the file's
   gamma_m and gamma_I give with it;
@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 from apfc.controllers import per_joint
-from apfc.reproduce import calibration, run_all
+from apfc.studies.reproduce import calibration, run_all
 from apfc.scenario import Scenario
 from apfc.simulation import SimulationDiverged, simulate
 

@@ -3,14 +3,15 @@ R in {10, 1, 0.1}/K_S at lambda_0 = COMPOSITE_FORGETTING, and each lambda_0 in
 {0.1, 0.5, 2}/s at R = 1/K_S, m^ and I^ after two cycles with ideal sensing on the SCARA,
 Panda and UR5, and E_A of a 3-minute coarse-sensing soak of the SCARA.
 
-    .venv/bin/python tools/soak_recommended_grid.py
+    python -m apfc.studies.soak_recommended_grid
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from apfc import controllers, soak
+from apfc import controllers
+from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.scenarios import SCENARIO_DIR
 

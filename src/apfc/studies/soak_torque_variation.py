@@ -3,7 +3,7 @@ through apfc.simulate (every sample logged), the torque's total variation split 
 feedback -K_S S, the switching term -(tau^_FD + D_FM) sat(S/Phi), and the rest (Y_R, the
 payload and friction compensation), for PID and an adaptive variant, under each sensing.
 
-    .venv/bin/python tools/soak_torque_variation.py src/apfc/scenarios/paper_scara.toml \\
+    python -m apfc.studies.soak_torque_variation src/apfc/scenarios/paper_scara.toml \\
         --seconds 60 --variants recommended,composite_explicit
 """
 
@@ -13,7 +13,8 @@ import argparse
 
 import numpy as np
 
-from apfc import controllers, soak
+from apfc import controllers
+from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.simulation import simulate
 

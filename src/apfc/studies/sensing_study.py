@@ -3,7 +3,7 @@ on the SCARA (paper_scara.toml) and the Panda (panda.toml), and on pick_and_plac
 written as JSON so that the docs can be generated from it. Divergences are results too:
 they are recorded with their time and joint.
 
-    python tools/sensing_study.py --json out/sensing.json [--markdown out/sensing.md]
+    python -m apfc.studies.sensing_study --json out/sensing.json [--markdown out/sensing.md]
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import tomllib
 import numpy as np
 
 from apfc import scenarios
-from apfc.results_doc import sensing_table
+from apfc.studies.results_doc import sensing_table
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 

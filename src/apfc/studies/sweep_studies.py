@@ -1,10 +1,10 @@
 """Run the sweep studies of docs/sweeps.md and write their figures and numbers.
 
-    .venv/bin/python tools/sweep_studies.py [--study NAME ...] [--workers N] [--resume]
+    python -m apfc.studies.sweep_studies [--study NAME ...] [--workers N] [--resume]
                                             [--out out/sweeps] [--figures docs/figures]
                                             [--json docs/sweep_studies.json]
 
-Each study is a spec in src/apfc/sweep/studies/; its rows go to OUT/NAME/ (Parquet, as
+Each study is a spec in src/apfc/studies/sweeps/; its rows go to OUT/NAME/ (Parquet, as
 `apfc sweep --out` writes them; --resume completes a killed run). The figures go to
 FIGURES/sweep_*.png and the numbers quoted in docs/sweeps.md to the JSON file. With
 --report-only, nothing is run: the figures and JSON are made from OUT.
@@ -24,7 +24,7 @@ from apfc.sweep import plots, results
 from apfc.sweep.engine import sweep
 from apfc.sweep.spec import SweepSpec
 
-STUDIES = Path(__file__).resolve().parents[1] / "src" / "apfc" / "sweep" / "studies"
+STUDIES = Path(__file__).resolve().parent / "sweeps"
 ORDERING = ("ordering_speed_payload", "ordering_friction_speed")
 MONTE_CARLO = ("monte_carlo_scara", "monte_carlo_panda")
 BASELINES = ("pid", "model_based")

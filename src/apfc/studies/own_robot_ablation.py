@@ -4,7 +4,7 @@ Runs the PID and the adaptive controller on a scenario at 1x, 2x and 0.5x its pa
 one gain changed at a time (the rest as the file has them), and prints E_A per joint
 (docs/method.md §8, mrad) with the adaptive's final payload estimates:
 
-    python tools/own_robot_ablation.py out/own-robot/kinova.toml [...]
+    python -m apfc.studies.own_robot_ablation out/own-robot/kinova.toml [...]
 
 The variants: the PID without its integral (what the integral is worth), the friction
 adaptation Gamma_FS x0 / x5 (x5: the PID's integral time, see docs/own-robot.md), the

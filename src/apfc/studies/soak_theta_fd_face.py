@@ -2,7 +2,7 @@
 "theta_FD's face"): short soaks of the PID and of `recommended` with theta_FD's upper
 face at c D_FM for each c, on each scenario and sensing preset.
 
-    python tools/soak_theta_fd_face.py [--minutes 3] [--faces 1 0.5 0.25 0]
+    python -m apfc.studies.soak_theta_fd_face [--minutes 3] [--faces 1 0.5 0.25 0]
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from apfc import soak
+from apfc.studies import soak
 from apfc.scenario import Scenario
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "src" / "apfc" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def main(argv=None) -> int:

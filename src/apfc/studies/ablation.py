@@ -6,7 +6,7 @@ the controller's model misses I C_I qr', which the adaptation then pushes into I
 the other estimates) as a bias. `include_C_I(scenario)` runs both on the same scenario
 and reports E_A and how I^ converges:
 
-    python -m apfc.ablation --robot panda [--cycles 5] [--no-friction] [--plant mujoco]
+    python -m apfc.studies.ablation --robot panda [--cycles 5] [--no-friction] [--plant mujoco]
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def format_ablation(document: dict) -> str:
 def main(argv=None) -> int:
     from apfc.scenarios import SCENARIOS
 
-    parser = argparse.ArgumentParser(prog="python -m apfc.ablation", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m apfc.studies.ablation", description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="panda", choices=sorted(SCENARIOS))
     parser.add_argument("--scenario", default=None, help="a scenario file (overrides --robot)")
     parser.add_argument("--controller", default="adaptive", choices=("adaptive", "adaptive_robust"))
