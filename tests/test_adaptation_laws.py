@@ -198,7 +198,7 @@ def lyapunov_run(control_period, **modifications):
                           "plant_step": control_period}
     document["controllers"] = {**PAPER["controllers"], "adaptive": adaptive}
     scenario = Scenario.from_dict(document, source=PAPER_SCARA)
-    return scenario, simulate(scenario, "adaptive")
+    return scenario, simulate(scenario, "adaptive_paper")
 
 
 def excess_rises(result, allowance):
@@ -366,7 +366,7 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
     document = copy.deepcopy(PAPER)
     adaptive = {**PAPER["controllers"]["adaptive"], "composite": True,
                 "composite_time_constant": 0.1, "composite_step": "implicit"}
-    peak = np.abs(simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive").tau).max(axis=0)
+    peak = np.abs(simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper").tau).max(axis=0)
     runs = {}
     for limit in (10.0, 0.4):
         for source in ("commanded", "applied"):
@@ -374,7 +374,7 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
                                        "adaptive": {**adaptive, "composite_input": source}}
             document["actuation"] = {"torque_limit": (limit * peak).tolist()}
             runs[limit, source] = simulate(Scenario.from_dict(document, source=PAPER_SCARA),
-                                           "adaptive")
+                                           "adaptive_paper")
     np.testing.assert_array_equal(runs[10.0, "applied"].estimates, runs[10.0, "commanded"].estimates)
     assert np.any(runs[0.4, "applied"].tau != runs[0.4, "applied"].tau_applied)
     assert np.abs(runs[0.4, "applied"].estimates - runs[0.4, "commanded"].estimates).max() > 1e-6

@@ -34,7 +34,7 @@ def paper_scenario(**edits) -> Scenario:
 def paper_runs():
     scenario = Scenario.from_toml(PAPER_SCARA)
     return scenario, {name: simulate(scenario, name) for name in
-                      ("pid", "model_based", "adaptive", "adaptive_robust")}
+                      ("pid", "model_based", "adaptive_paper", "adaptive_robust")}
 
 
 # --------------------------------------------------------------------------- Lyapunov
@@ -48,7 +48,7 @@ def lyapunov_run(control_period):
         friction=[], timing={"duration": 2.2, "control_period": control_period,
                              "plant_step": control_period},
         controllers={**PAPER["controllers"], "adaptive": adaptive})
-    return scenario, simulate(scenario, "adaptive")
+    return scenario, simulate(scenario, "adaptive_paper")
 
 
 def test_lyapunov_function_never_rises_beyond_the_discretization_error():

@@ -79,9 +79,9 @@ def test_scara_with_a_payload_of_zero_inertia_is_flagged_and_diverges():
     scenario = _scara(mass=0.0, inertia=0.0)
     report = gains.check_scenario(scenario, payload_scale=1.0)
     unsafe = {(lp.controller, lp.joint) for lp in report.unsafe}
-    assert {("pid", "joint4"), ("model_based", "joint4"), ("adaptive", "joint4")} <= unsafe
+    assert {("pid", "joint4"), ("model_based", "joint4"), ("adaptive_paper", "joint4")} <= unsafe
     assert all(lp.joint in ("joint4", "all") for lp in report.unsafe)
-    for controller in ("pid", "model_based", "adaptive"):
+    for controller in ("pid", "model_based", "adaptive_paper"):
         with pytest.raises(apfc.SimulationDiverged, match="joint4"):
             apfc.simulate(scenario, controller)
 
@@ -108,9 +108,9 @@ def test_gamma_I_margin_is_borne_out_by_simulation():
                          scenario.controllers.adaptive.model_dump())
     margin = next(lp.margin for lp in report.loops if lp.gain == "gamma_I")
     assert 5 < margin < 1e3
-    apfc.simulate(_scara(gamma_I=2.0 * margin / 5), "adaptive")  # does not raise
+    apfc.simulate(_scara(gamma_I=2.0 * margin / 5), "adaptive_paper")  # does not raise
     with pytest.raises(apfc.SimulationDiverged):
-        apfc.simulate(_scara(gamma_I=2.0 * margin * 20), "adaptive")
+        apfc.simulate(_scara(gamma_I=2.0 * margin * 20), "adaptive_paper")
 
 
 def test_suggest_refuses_a_control_period_too_long_for_any_gain():

@@ -11,15 +11,15 @@ import pytest
 
 from apfc.scenario import Scenario
 from apfc.scenarios import SCENARIOS
-from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.simulation import SimulationDiverged, simulate
 
 BEFORE = {
     "scara": {"pid": 0.0026303929941164025, "model_based": 0.003493911893004656,
-              "adaptive": 0.0002526705961877983, "adaptive_robust": 0.0011287381831991304},
+              "adaptive_paper": 0.0002526705961877983, "adaptive_robust": 0.0011287381831991304},
     "panda": {"pid": 0.005967689117022055, "model_based": 0.006121571058880302,
-              "adaptive": 0.0008519677503298415, "adaptive_robust": 0.00224040993973921},
+              "adaptive_paper": 0.0008519677503298415, "adaptive_robust": 0.00224040993973921},
     "ur5": {"pid": 0.0029620187171840277, "model_based": 0.004730896452195709,
-            "adaptive": 0.0006214246851121702, "adaptive_robust": 0.0014655806114981951},
+            "adaptive_paper": 0.0006214246851121702, "adaptive_robust": 0.0014655806114981951},
 }
 
 
@@ -35,7 +35,8 @@ def as_before(robot: str) -> Scenario:
 
 
 @pytest.mark.parametrize("robot", sorted(BEFORE))
-@pytest.mark.parametrize("controller", CONTROLLERS)
+# the controllers of then (the paper's law is now adaptive_paper; the default law is new)
+@pytest.mark.parametrize("controller", list(BEFORE["scara"]))
 def test_ideal_loop_reproduces_the_results_of_before_bit_for_bit(robot, controller):
     result = simulate(as_before(robot), controller)
     assert result.metrics["E_A"] == BEFORE[robot][controller]

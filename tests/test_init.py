@@ -226,7 +226,7 @@ def test_friction_estimate_integrates_the_error_as_fast_as_the_pid_integral(writ
     q_d = scenario.reference_samples().q[0]
     e = np.full(n, 1e-3)
     zero = np.zeros(n)
-    pid, adaptive = build_controller(scenario, "pid"), build_controller(scenario, "adaptive")
+    pid, adaptive = build_controller(scenario, "pid"), build_controller(scenario, "adaptive_paper")
     taus, estimates = [], []
     for k in range(4):
         taus.append(np.asarray(pid.step(k * dt, q_d + e, zero, q_d, zero, zero)[0]))

@@ -209,7 +209,7 @@ def test_paper_scenario_gives_the_same_E_A_on_both_plants(paper_runs, controller
 
 def test_mujoco_logs_are_those_of_the_core_loop(paper_runs):
     """Same arrays, shapes and meaning (tau_F, V and the estimates included)."""
-    for controller in ("pid", "adaptive"):
+    for controller in ("pid", "adaptive_paper"):
         pin, mj = paper_runs["pinocchio"][controller], paper_runs["mujoco"][controller]
         for key in LOG_KEYS:
             a, b = getattr(pin, key), getattr(mj, key)
@@ -382,11 +382,11 @@ def pick_and_place_runs():
     scenario = Scenario.from_toml(PICK_AND_PLACE)
     assert np.all(scenario.robot_model().armature > 0.0)  # rotor inertia on every joint
     assert len(scenario.payload_events) >= 4
-    return {plant: {c: simulate(scenario, c, plant) for c in ("pid", "adaptive")}
+    return {plant: {c: simulate(scenario, c, plant) for c in ("pid", "adaptive_paper")}
             for plant in ("pinocchio", "mujoco")}
 
 
-@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+@pytest.mark.parametrize("controller", ["pid", "adaptive_paper"])
 def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controller):
     """Payload events (MujocoPlant::setPayload inside the loop) and the robot's armature
     (MuJoCo's joint armature against pinocchio's model.armature) give the same run."""
@@ -410,7 +410,7 @@ def _paper_with_sensing(preset, bare=False):
     return Scenario.from_dict(document, source=PAPER_SCARA)
 
 
-@pytest.mark.parametrize("controller", ["pid", "adaptive"])
+@pytest.mark.parametrize("controller", ["pid", "adaptive_paper"])
 def test_good_sensing_is_the_same_on_both_plants(controller):
     """Encoders, difference velocity and its low-pass are the loop's, not the plant's: the
     "good" sensing preset gives the same E_A on both plants (quantization can turn a
@@ -427,6 +427,6 @@ def test_coarse_sensing_diverges_alike_on_both_plants():
     messages = []
     for plant in ("pinocchio", "mujoco"):
         with pytest.raises(SimulationDiverged) as caught:
-            simulate(scenario, "adaptive", plant)
+            simulate(scenario, "adaptive_paper", plant)
         messages.append(re.search(r"t = ([0-9.]+) s: joint '(\w+)'", str(caught.value)).groups())
     assert messages[0] == messages[1] and messages[0][1] == "joint4"

@@ -17,7 +17,7 @@ def E_A(scenario, controller):
 
 def test_the_ordering_scenario_gives_the_papers_full_ordering():
     scenario = Scenario.from_toml(PAPER_ORDERING_SCARA)
-    pid, model_based, adaptive = (E_A(scenario, c) for c in ("pid", "model_based", "adaptive"))
+    pid, model_based, adaptive = (E_A(scenario, c) for c in ("pid", "model_based", "adaptive_paper"))
     assert pid > model_based > adaptive
 
 

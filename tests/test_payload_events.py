@@ -43,8 +43,8 @@ def test_an_event_at_t0_is_the_same_run_as_that_payload_from_the_start():
     with_event["payload_events"] = [{"t": 0.0, "mass": 1.0, "inertia": 0.01}]
     direct = document()
     direct["payload"] = {"mass": 1.0, "inertia": 0.01}
-    a = simulate(Scenario.from_dict(with_event), "adaptive")
-    b = simulate(Scenario.from_dict(direct), "adaptive")
+    a = simulate(Scenario.from_dict(with_event), "adaptive_paper")
+    b = simulate(Scenario.from_dict(direct), "adaptive_paper")
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)
 

@@ -18,11 +18,11 @@ def reproduced(tmp_path_factory):
 
 def test_json_has_the_documented_keys(reproduced):
     _, document = reproduced
-    for name in ("pid", "model_based", "adaptive", "adaptive_robust"):
+    for name in ("pid", "model_based", "adaptive_paper", "adaptive_robust"):
         assert document["controllers"][name]["E_A"] > 0
     for key in ("payload_mass_ratio", "payload_inertia_ratio", "friction_share"):
         assert 0 < document["calibration"][key] < 1
-    assert set(document["paper"]) >= {"pid", "model_based", "adaptive"}
+    assert set(document["paper"]) >= {"pid", "model_based", "adaptive_paper"}
     assert document["paper"]["ratios"]["adaptive_to_pid"] == pytest.approx(5.34 / 13, rel=1e-12)
 
 

@@ -32,7 +32,7 @@ def test_reproduce_marks_the_diverged_controller_and_runs_the_others(tmp_path, p
     pid = document["controllers"]["pid"]
     assert pid["diverged"] is True and pid["E_A"] is None
     assert "t = " in pid["message"] and "joint" in pid["message"]
-    for name in ("model_based", "adaptive", "adaptive_robust"):
+    for name in ("model_based", "adaptive_paper", "adaptive_robust"):
         entry = document["controllers"][name]
         assert entry["diverged"] is False and entry["E_A"] > 0
         assert entry["ratio_to_pid"] is None  # no PID run to compare with
@@ -53,7 +53,7 @@ def test_calibration_report_names_a_diverged_run_without_a_traceback(pid_diverge
         runpy.run_module("apfc.studies.calibration_report", run_name="__main__")
     assert stop.value.code == 0
     out = capsys.readouterr().out
-    assert "pid: diverged" in out and "adaptive" in out
+    assert "pid: diverged" in out and "adaptive_paper" in out
 
 
 def test_calibration_report_reports_a_bad_file_in_one_line(tmp_path, capsys, monkeypatch):

@@ -28,9 +28,9 @@ def test_scenarios_with_the_same_robot_table_share_one_robot(tmp_path, doc):
 
 
 def test_a_run_on_the_cached_robot_equals_one_on_a_fresh_parse(tmp_path, doc):
-    cached = simulate(load(tmp_path, doc), "adaptive")
+    cached = simulate(load(tmp_path, doc), "adaptive_paper")
     scenario_module._ROBOT_CACHE.clear()
-    fresh = simulate(load(tmp_path, doc), "adaptive")
+    fresh = simulate(load(tmp_path, doc), "adaptive_paper")
     assert np.array_equal(cached.q, fresh.q) and np.array_equal(cached.tau, fresh.tau)
     assert cached.metrics["E_A"] == fresh.metrics["E_A"]
 

@@ -37,7 +37,7 @@ def run(experiment, reference, **options):
                                  experiment.timing.plant_step)
     plant.reset(reference[0][0], np.zeros(experiment.robot.nv))
     return _core.run_closed_loop(
-        plant, experiment.controller("adaptive"), *reference, experiment.timing.control_period,
+        plant, experiment.controller("adaptive_paper"), *reference, experiment.timing.control_period,
         experiment.timing.substeps, RUNAWAY_SPEED, sensing=experiment.sensing,
         actuation=experiment.actuation, payload_events=list(experiment.payload_events),
         **options)

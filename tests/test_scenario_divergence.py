@@ -15,7 +15,7 @@ from scenario_helpers import SHORT, doc, load  # noqa: F401 (doc is a fixture)
 # -- divergence ----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("controller", ["model_based", "adaptive"])
+@pytest.mark.parametrize("controller", ["model_based", "adaptive_paper"])
 def test_a_diverging_run_raises_instead_of_returning(tmp_path, doc, controller):
     # K_S = 1e7 with a 1 kHz zero-order hold: the loop gain K_S dt / H is far beyond the
     # discrete stability limit, so the error grows by a large factor every period.

@@ -187,7 +187,12 @@ def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
     assert with_sensing(PAPER_SCARA, None).sensing is None
     with pytest.raises(ValueError, match="unknown sensing preset 'fine'"):
         with_sensing(PAPER_SCARA, "fine")
-    assert set(SENSING_PRESETS) == {"good", "coarse"}
+    assert set(SENSING_PRESETS) == {"good", "coarse", "good_delay1", "coarse_delay1",
+                                    "coarse_delay2"}
+    delayed = with_sensing(PAPER_SCARA, "coarse_delay1").build().sensing
+    assert delayed.delay == 1 and s.delay == 0
+    np.testing.assert_array_equal(delayed.encoder_resolution, s.encoder_resolution)
+    assert with_sensing(PAPER_SCARA, "coarse_delay2").build().sensing.delay == 2
 
 
 def test_simulate_takes_the_experiment_or_the_scenario_alike():

@@ -69,7 +69,7 @@ def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):
     hours = 35.0 / 3600.0
     streamed = soak.soak(scenario, "composite", "good", hours, tau_max)
     full = simulate(soak.soak_scenario(scenario, "composite", "good", hours, tau_max),
-                    "adaptive")
+                    "adaptive_paper")
     assert streamed.diverged_at is None
     assert streamed.simulated == pytest.approx(full.t[-1] + 1e-3)
     assert streamed.window_E_A == pytest.approx([np.abs(full.e).mean()], rel=1e-12)

@@ -30,7 +30,7 @@ DASK = Path(sys.executable).with_name("dask")
 SHORT = 0.2  # s: a shortened experiment for the quick sweeps: the paper's motion with
 # its amplitudes scaled by (0.2 / 2.2)^2, which keeps its accelerations
 SHORT_AMPLITUDE = [a * (SHORT / 2.2) ** 2 for a in (1.0, -1.2, 0.1, 2.0)]
-SMALL = {"name": "small", "scenario": "scara", "controllers": ["pid", "model_based", "adaptive"],
+SMALL = {"name": "small", "scenario": "scara", "controllers": ["pid", "model_based", "adaptive_paper"],
          "set": {"timing.duration": SHORT, "reference.amplitude": SHORT_AMPLITUDE},
          "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
                    "scale": True, "values": [0.5, 1.0, 1.5]},
@@ -125,7 +125,7 @@ def test_a_sweep_on_separate_scheduler_and_workers_gives_the_serial_rows(cluster
 
 def test_a_diverged_run_is_a_row_and_the_local_cluster_command_writes_json(tmp_path, capsys):
     spec = dict(SMALL, axes=[{"name": "K_S", "path": "controllers.K_S", "scale": True,
-                              "values": [1.0, 300.0]}], controllers=["pid", "adaptive"])
+                              "values": [1.0, 300.0]}], controllers=["pid", "adaptive_paper"])
     spec.pop("name")
     path = tmp_path / "unstable.toml"
     path.write_text(_toml(spec))
@@ -135,8 +135,8 @@ def test_a_diverged_run_is_a_row_and_the_local_cluster_command_writes_json(tmp_p
     frame = pd.read_parquet(out / "results.parquet")
     by_gain = frame.set_index(["K_S", "controller"])["status"]
     # 300 x K_S: the 1 kHz sampled sliding-mode loop is far beyond its stability bound.
-    assert by_gain[(300.0, "adaptive")] == "diverged"
-    assert by_gain[(1.0, "adaptive")] == "ok" and by_gain[(1.0, "pid")] == "ok"
+    assert by_gain[(300.0, "adaptive_paper")] == "diverged"
+    assert by_gain[(1.0, "adaptive_paper")] == "ok" and by_gain[(1.0, "pid")] == "ok"
     diverged = frame[frame["status"] == "diverged"]
     assert diverged["message"].str.contains("SimulationDiverged").all()
     assert diverged["E_A"].isna().all()

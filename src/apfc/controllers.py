@@ -13,17 +13,13 @@ from apfc import _core
 from apfc.robot import Robot
 
 ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
-# How results name each controller, in tables and figures alike.
-LABELS = {
-    "pid": "PID",
-    "model_based": "model-based",
-    "adaptive": "adaptive (paper)",
-    "adaptive_robust": "adaptive (robust)",
-}
 
 
 def label(name: str) -> str:
-    return LABELS.get(name, name)
+    """How results name a controller (apfc.registry holds the labels)."""
+    from apfc.registry import label as registry_label
+
+    return registry_label(name)
 
 
 FRICTION_VELOCITIES = {

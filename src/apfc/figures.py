@@ -114,7 +114,7 @@ def save(figure, out: Path, formats=("png", "svg")) -> list[Path]:
 
 
 CONTROLLER_COLORS = {"pid": "tab:gray", "model_based": "tab:orange", "adaptive": "tab:blue",
-                     "adaptive_robust": "tab:green"}
+                     "adaptive_paper": "tab:red", "adaptive_robust": "tab:green"}
 # One line style per joint, told apart for the seven joints of a Panda.
 JOINT_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (12, 3)),
                 (0, (3, 1, 1, 1, 1, 1, 1, 1)))

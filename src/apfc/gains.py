@@ -30,6 +30,7 @@ import numpy as np
 from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
+from apfc.variants import THETA_FD_FACE
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -231,12 +232,19 @@ class GainReport:
         return "\n".join(lines)
 
 
+LAWS = ("pid", "model_based", "adaptive", "adaptive_paper")
+
+
 def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, adaptive,
-          armature=0.0, duration=None, delay=False) -> GainReport:
-    """The margins of every joint loop of the four controllers, and of the adaptation loops.
+          armature=0.0, duration=None, delay=False, laws=LAWS,
+          theta_FD_max=None) -> GainReport:
+    """The margins of every joint loop of the controllers in `laws`, and of their
+    adaptation loops: "adaptive_paper" is the paper's law (18), "adaptive" the default law
+    (see _check_default_law).
 
     pid: dict with Kp, Ki, Kd; adaptive: dict with Phi, D_FM, gamma_m, gamma_I, Gamma_FS,
-    Gamma_FD, v_sw (numbers or per joint, as in a scenario's [controllers])."""
+    Gamma_FD, v_sw (numbers or per joint, as in a scenario's [controllers]). theta_FD_max:
+    the default law's upper face of theta_FD per joint (default THETA_FD_FACE x D_FM)."""
     n, dt = robot.nv, float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise GainsError(f"control_period must be > 0, got {control_period}")
@@ -254,17 +262,25 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
     v_max = np.abs(reference.v).max(axis=0)
     report = GainReport(dt, _payload_range(payload_range))
 
-    for i, joint in enumerate(names):
+    if "adaptive" in laws:
+        face = (THETA_FD_FACE * D_FM if theta_FD_max is None
+                else per_joint(theta_FD_max, n, "theta_FD_max"))
+        report.loops += _check_default_law(robot, reference, names, bounds, Lam, K, Phi,
+                                           D_FM, Gamma_FD, Gamma_FS, v_sw, adaptive, face,
+                                           T, dt, delay)
+    for i, joint in enumerate(names if "pid" in laws else ()):
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         margin, radius, h = _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)
         report.loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius,
                                        f"at h = {h:.4g}"))
-    for i, joint in enumerate(names):
+    for i, joint in enumerate(names if "model_based" in laws else ()):
         # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too.
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt, delay)
         report.loops.append(LoopMargin("model_based", joint, "K_S", r[0], r[1],
                                        f"at h = {r[2]:.4g}"))
+    if "adaptive_paper" not in laws:
+        return report
     for i, joint in enumerate(names):
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         theta_FD = Gamma_FD[i, 0] * Phi[i] * T + Gamma_FD[i, 1] * v_max[i] ** 2 * Phi[i] * T
@@ -275,7 +291,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
             detail = f"K_S + {extra:.4g} inside the boundary layer, at h = {r[2]:.4g}"
             if gain == "Gamma_FD":
                 detail += f"; theta_FD may reach {theta_FD:.4g} over {T:g} s"
-            report.loops.append(LoopMargin("adaptive", joint, gain, r[0], r[1], detail))
+            report.loops.append(LoopMargin("adaptive_paper", joint, gain, r[0], r[1], detail))
     # The adaptation loops, with the sliding gains at the layer's full slope, linearised
     # about the true parameters: there the model's inertia h^ is the plant's h.
     k_total = K + D_FM / Phi
@@ -298,7 +314,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
                     radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
                     worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
         if math.isfinite(worst[0]):
-            report.loops.append(LoopMargin("adaptive", "all", name, *worst))
+            report.loops.append(LoopMargin("adaptive_paper", "all", name, *worst))
     for i, joint in enumerate(names):
         worst = (math.inf, 0.0, "")
         for k in adapt_index:
@@ -316,24 +332,123 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
                     worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
                              f"at t = {reference.t[k]:.3g} s")
         if math.isfinite(worst[0]):
-            report.loops.append(LoopMargin("adaptive", joint, "Gamma_FS", *worst))
+            report.loops.append(LoopMargin("adaptive_paper", joint, "Gamma_FS", *worst))
     return report
 
 
 def check_scenario(scenario, payload_scale: float = 2.0, delay=False) -> GainReport:
-    """check() on a scenario's gains, payload anywhere in [0, payload_scale x nominal]. The
-    scenario's robot carries its armature (rotor inertia) in its model already."""
+    """The gains check of every registered controller (apfc.registry) on a scenario,
+    payload anywhere in [0, payload_scale x nominal]. The scenario's robot carries its
+    armature (rotor inertia) in its model already."""
+    from apfc import registry
+
+    report = None
+    for name in registry.names():
+        entry = registry.get(name)
+        if entry.check is None:
+            continue
+        part = entry.check(scenario, payload_scale, delay)
+        loops = part.loops if isinstance(part, GainReport) else list(part)
+        if report is None:
+            report = GainReport(scenario.timing.control_period,
+                                _payload_range((payload_scale * scenario.payload.mass,
+                                                payload_scale * scenario.payload.inertia)))
+        # a law checked with another's loops (adaptive_robust: the paper's) is named as itself
+        report.loops += [LoopMargin(name, lp.joint, lp.gain, lp.margin, lp.radius, lp.detail)
+                         for lp in loops]
+    return report
+
+
+def check_scenario_law(scenario, law: str, payload_scale: float = 2.0, delay=False) -> GainReport:
+    """check() of one law of LAWS on a scenario's gains (a registry entry's gains check)."""
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
         raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
     c = scenario.controllers
     a = c.adaptive
+    theta_FD_max = None
+    if law == "adaptive":
+        from apfc.variants import default_modifications
+
+        bounds = default_modifications(scenario)["theta_FD_bounds"]
+        if bounds is not None:
+            theta_FD_max = per_joint_rows(bounds[1], scenario.robot_model().nv, 2,
+                                          "theta_FD_bounds").max(axis=1)
     return check(scenario.robot_model(), scenario.reference_samples(),
                  scenario.timing.control_period,
                  (payload_scale * scenario.payload.mass, payload_scale * scenario.payload.inertia),
                  c.Lambda, c.K_S, {"Kp": c.pid.Kp, "Ki": c.pid.Ki, "Kd": c.pid.Kd},
                  {"Phi": a.Phi, "D_FM": a.D_FM, "gamma_m": a.gamma_m, "gamma_I": a.gamma_I,
                   "Gamma_FS": a.Gamma_FS, "Gamma_FD": a.Gamma_FD, "v_sw": a.v_sw},
-                 duration=scenario.timing.duration, delay=delay)
+                 duration=scenario.timing.duration, delay=delay, laws=(law,),
+                 theta_FD_max=theta_FD_max)
+
+
+def _check_default_law(robot, reference, names, bounds, Lam, K, Phi, D_FM, Gamma_FD, Gamma_FS,
+                       v_sw, adaptive, theta_FD_max, T, dt, delay) -> list[LoopMargin]:
+    """The default law's loops (docs/method.md §9.6, "The gains check").
+
+    With the desired regressor, tau = Y(q_d, q_d', q_d'') x^ - K_S S - (theta^_FD + D_FM)
+    sat(S/Phi): no term of the model depends on e, so the joint loop is K_S S alone, plus
+    the layer's slope (D_FM + theta^_FD)/Phi with theta^_FD at most its box's upper face
+    (theta_FD_max) or what (18) lets it grow over the run, whichever is less. The
+    least-squares gain P(t) stays at or below P(0) = diag(gamma_m, gamma_I, Gamma_FS)
+    (bounded-gain forgetting relaxes it toward P(0), docs/method.md §9.5), so the adaptation
+    loops at P(0), with the regressor frozen at samples of the reference, bound the
+    least-squares ones; the implicit composite step is left out (it adds the prediction
+    error's damping, unconditionally stable)."""
+    loops = []
+    v_max = np.abs(reference.v).max(axis=0)
+    for i, joint in enumerate(names):
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        grown = Gamma_FD[i, 0] * Phi[i] * T + Gamma_FD[i, 1] * v_max[i] ** 2 * Phi[i] * T
+        theta_FD = min(grown, float(theta_FD_max[i]))
+        for gain, extra in (("D_FM/Phi", D_FM[i] / Phi[i]),
+                            ("Gamma_FD", (D_FM[i] + theta_FD) / Phi[i])):
+            r = _worst_sliding(hs, 0.0, 0.0, K[i] + extra, Lam[i], dt, delay)
+            detail = f"K_S + {extra:.4g} inside the boundary layer, at h = {r[2]:.4g}"
+            if gain == "Gamma_FD":
+                detail += f"; theta_FD at most {theta_FD:.4g} (its face or its growth)"
+            loops.append(LoopMargin("adaptive", joint, gain, r[0], r[1], detail))
+    k_total = K + D_FM / Phi
+    Kp_eff, Kd_eff = k_total * Lam, k_total
+    adapt_index = _subsample(reference, 16)
+    for name, gamma, which in (("gamma_m", float(adaptive["gamma_m"]), 1),
+                               ("gamma_I", float(adaptive["gamma_I"]), 2)):
+        if gamma <= 0:
+            continue
+        worst = (math.inf, 0.0, "")
+        for k in adapt_index:
+            q, v, a = reference.q[k], reference.v[k], reference.a[k]
+            Y = robot.regressors(q, v, v, a)[which]
+            for h in (bounds.h_min, bounds.h_max):
+                if spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, 0.0, dt)) > STABLE:
+                    continue
+                margin = gain_margin(lambda c: spectral_radius(
+                    _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, c * gamma, dt)))
+                if margin < worst[0]:
+                    radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
+                    worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
+        if math.isfinite(worst[0]):
+            loops.append(LoopMargin("adaptive", "all", name, *worst))
+    for i, joint in enumerate(names):
+        worst = (math.inf, 0.0, "")
+        for k in adapt_index:
+            xi = np.asarray(xi_FS(reference.v[k, i], tuple(v_sw[i])))
+            g = float(Gamma_FS[i] @ xi**2)
+            if g <= 0:
+                continue
+            for h in (bounds.h_min[i], bounds.h_max[i]):
+                args = ([h], [Kp_eff[i]], [Kd_eff[i]], [Lam[i]], [1.0])
+                if spectral_radius(_adaptation_matrix(*args, 0.0, dt)) > STABLE:
+                    continue
+                margin = gain_margin(lambda c: spectral_radius(
+                    _adaptation_matrix(*args, c * g, dt)))
+                if margin < worst[0]:
+                    worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
+                             f"at t = {reference.t[k]:.3g} s")
+        if math.isfinite(worst[0]):
+            loops.append(LoopMargin("adaptive", joint, "Gamma_FS", *worst))
+    return loops
 
 
 # -- suggested gains -----------------------------------------------------------------------

@@ -360,26 +360,18 @@ class Experiment:
         return self.scenario.plant
 
     def controller(self, name: str):
-        """A fresh C++ controller `name` with the scenario's gains."""
-        gains = self.scenario.controllers
-        dt = self.timing.control_period
-        if name == "pid":
-            p = gains.pid
-            return controllers.pid(self.robot.nv, p.Kp, p.Ki, p.Kd, p.integral_limit, dt)
-        if name == "model_based":
-            return controllers.model_based(self.robot, gains.Lambda, gains.K_S)
-        if name in CONTROLLERS[2:]:
-            a = gains.adaptive
-            return controllers.adaptive(
-                self.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
-                a.Gamma_FS, a.Gamma_FD, self.v_sw,
-                adaptation="robust" if name == "adaptive_robust" else "paper",
-                friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I,
-                **a.modifications())
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
+        """A fresh C++ controller `name` (apfc.registry) with the scenario's gains."""
+        from apfc import registry
+
+        return registry.get(name).build(self)
 
 
-CONTROLLERS = ("pid", "model_based", "adaptive", "adaptive_robust")
+def __getattr__(name):  # CONTROLLERS: the registry's names now, whatever was added since
+    if name == "CONTROLLERS":
+        from apfc import registry
+
+        return registry.names()
+    raise AttributeError(f"module 'apfc.scenario' has no attribute {name!r}")
 
 
 def _build(scenario: Scenario) -> Experiment:
@@ -423,9 +415,16 @@ def _build(scenario: Scenario) -> Experiment:
     gains_key = None if robot_key is None else (
         robot_key, scenario.controllers.model_dump_json(), scenario.timing.control_period)
     if gains_key not in _GAINS_CHECKED:
-        for name in CONTROLLERS:
+        from apfc import registry
+        from apfc.variants import DefaultLawFieldError
+
+        for name in registry.names():
             try:
                 experiment.controller(name)
+            except DefaultLawFieldError:
+                # a field for another law: an error when the default law is run, not of
+                # the scenario (adaptive_paper may run it)
+                gains_key = None
             except ValueError as error:
                 fail("", error, GainsError)
         if gains_key is not None:

@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core
+from apfc import _core, registry
 from apfc.controllers import per_joint
 from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
-from apfc.scenario import CONTROLLERS, Experiment, Scenario
+from apfc.scenario import Experiment, Scenario
+from apfc.status import largest_estimates, run_status
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
@@ -25,6 +26,12 @@ SimulationDiverged = _core.SimulationDiverged
 `time` (s) and `joint` (index) say where; on the C++ loop its `log` holds the logs up to
 the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from `simulate`
 its `result` is the Result of those logs (without metrics)."""
+
+def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.registry)
+    if name == "CONTROLLERS":
+        return registry.names()
+    raise AttributeError(f"module 'apfc.simulation' has no attribute {name!r}")
+
 
 LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
         "rate_limited", "tau_F", "S", "V", "estimates")
@@ -101,9 +108,9 @@ def _experiment(experiment: Experiment | Scenario) -> Experiment:
     return experiment
 
 
-def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
+def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAULT,
              plant: str | None = None) -> Result:
-    """Run `controller` on a plant from rest at q_d(0): `plant` is "pinocchio" (the C++
+    """Run `controller` (apfc.registry; default: the default law "adaptive") on a plant from rest at q_d(0): `plant` is "pinocchio" (the C++
     plant) or "mujoco" (apfc.mujoco_plant: MuJoCo with the same friction step); None
     takes the scenario's `plant` field. A Scenario is built first (Scenario.build()).
     Raises apfc.SimulationDiverged (naming the time and the joint, with the logs up to
@@ -118,7 +125,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
     payload = experiment.payload
     law = experiment.controller(controller)
     friction = [lugre.core for lugre in experiment.friction]
-    adaptive = controller.startswith("adaptive")
+    adaptive = registry.get(controller).adaptive
     truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
     if plant == "mujoco":
@@ -154,6 +161,10 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
             "theta_FS_true": experiment.true_theta_FS.tolist(),
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
+    # A run that finished but lost tracking says so (apfc.status, docs/method.md §8).
+    status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
+                             largest_estimates(result.estimates, robot.nv))
+    result.metrics["status"], result.metrics["status_reason"] = status, why
     return result
 
 

@@ -13,11 +13,16 @@ HELP = "run one controller on a scenario, print its tracking errors per joint an
 
 
 def add_arguments(parser) -> None:
-    from apfc.simulation import CONTROLLERS, PLANTS
+    from apfc import registry
+    from apfc.simulation import PLANTS
 
     parser.add_argument("scenario", help="scenario TOML file")
-    parser.add_argument("--controller", default="adaptive", choices=CONTROLLERS,
-                        help="the control law (docs/method.md §5-§7)")
+    # no choices=: the registry's names are checked at run time (a one-line error naming
+    # the known ones), so that a controller registered later is accepted too
+    parser.add_argument("--controller", default=registry.DEFAULT, metavar="NAME",
+                        help="the control law, from apfc.registry: "
+                             f"{', '.join(registry.names())} (docs/method.md §5-§9; "
+                             f"{registry.DEFAULT}: the default law, {registry.PAPER}: the paper's)")
     parser.add_argument("--plant", default=None, choices=PLANTS,
                         help="the simulated arm (default: the scenario's `plant`, pinocchio)")
     parser.add_argument("--out", default="out/simulate",
@@ -33,7 +38,9 @@ def summary(scenario, result) -> str:
     units = joint_units(scenario.robot_model())
     m = result.metrics
     width = max(len(name) for name in result.joint_names)
-    lines = [f"{scenario.name}: {result.controller} on the {result.plant} plant, "
+    from apfc.registry import label
+
+    lines = [f"{scenario.name}: {label(result.controller)} on the {result.plant} plant, "
              f"{result.t[-1] - result.t[0]:g} s",
              f"E_A = {m['E_A']:.3e} ({position_unit_label(units)}: the paper's mean over joints),"
              f" friction share of the effort {m['friction_share']:.3f}",
@@ -44,6 +51,9 @@ def summary(scenario, result) -> str:
         lines.append(f"  {name:<{width}}  {per_joint['E_A'][i]:>10.3e}  "
                      f"{per_joint['rms_error'][i]:>10.3e}  {per_joint['max_error'][i]:>10.3e}  "
                      f"{units[i].position}")
+    if "status" in m:  # apfc.status: ok, tracking_lost or estimates_runaway
+        lines += ["", f"status: {m['status']}"
+                      + (f" ({m['status_reason']})" if m["status_reason"] else "")]
     if "final_estimates" in m:
         final = m["final_estimates"]
         lines += ["", f"final m^ = {final['m']:.4f} kg (true {final['m_true']}), "
@@ -60,6 +70,9 @@ def metrics_document(result) -> dict:
 def run(args) -> int:
     from apfc.simulation import simulate
 
+    from apfc import registry
+
+    registry.get(args.controller)  # an unknown name: one line, before the scenario is read
     scenario = load_scenario(args.scenario)
     out = check_writable_directory(args.out, "--out")
     to_stdout = args.json == "-"

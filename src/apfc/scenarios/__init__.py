@@ -29,13 +29,17 @@ PAPER_ORDERING_SCARA = SCENARIO_DIR / "paper_ordering_scara.toml"
 #          backward difference through a 200 Hz first-order low-pass.
 #  coarse: 14-bit link-side encoders, 2 pi / 2^14 rad, 20 um on a prismatic joint;
 #          backward difference through the same 200 Hz low-pass.
-# Both at the scenario's control period (1 kHz in the shipped ones), without noise or delay.
+# Both at the scenario's control period (1 kHz in the shipped ones), without noise.
+#  <preset>_delay<k>: the same, with k control periods between the measurement and the
+#          torque (sensing.delay): a bus and a computation that take a period each.
 SENSING_PRESETS = {
     "good": {"revolute": 2 * math.pi / 2**17 / 50, "prismatic": 0.02 / 2**17,
              "velocity": "difference", "velocity_filter": 200.0},
     "coarse": {"revolute": 2 * math.pi / 2**14, "prismatic": 20e-6,
                "velocity": "difference", "velocity_filter": 200.0},
 }
+SENSING_PRESETS.update({f"{base}_delay{k}": {**SENSING_PRESETS[base], "delay": k}
+                        for base, k in (("good", 1), ("coarse", 1), ("coarse", 2))})
 
 
 def sensing_table(preset: str, prismatic: list[bool]) -> dict:
@@ -43,8 +47,11 @@ def sensing_table(preset: str, prismatic: list[bool]) -> dict:
     if preset not in SENSING_PRESETS:
         raise ValueError(f"unknown sensing preset {preset!r}; known: {', '.join(SENSING_PRESETS)}")
     p = SENSING_PRESETS[preset]
-    return {"encoder_resolution": [p["prismatic"] if slide else p["revolute"] for slide in prismatic],
-            "velocity": p["velocity"], "velocity_filter": p["velocity_filter"]}
+    table = {"encoder_resolution": [p["prismatic"] if slide else p["revolute"] for slide in prismatic],
+             "velocity": p["velocity"], "velocity_filter": p["velocity_filter"]}
+    if p.get("delay"):
+        table["delay"] = p["delay"]
+    return table
 
 
 def with_sensing(path, preset: str | None):

@@ -63,9 +63,10 @@ def _convergence(t: np.ndarray, estimate: np.ndarray, truth: float, period: floa
     }
 
 
-def include_C_I(scenario: Scenario, controller: str = "adaptive", plant: str | None = None,
+def include_C_I(scenario: Scenario, controller: str = "adaptive_paper", plant: str | None = None,
                 cycles: int = 1, friction: bool = True) -> dict:
-    """Run `controller` ("adaptive" = the paper's law, or "adaptive_robust") with and
+    """Run `controller` ("adaptive_paper" = the paper's law, or "adaptive_robust"; include_C_I = false is a
+    field of the paper's law, which the default law does not take) with and
     without C_I. Returns {"setup": ..., "with_C_I": {...}, "without_C_I": {...}}, each
     variant with E_A (whole run and last cycle), m^ final and I^'s convergence."""
     if not controller.startswith("adaptive"):
@@ -116,7 +117,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m apfc.studies.ablation", description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="panda", choices=sorted(SCENARIOS))
     parser.add_argument("--scenario", default=None, help="a scenario file (overrides --robot)")
-    parser.add_argument("--controller", default="adaptive", choices=("adaptive", "adaptive_robust"))
+    parser.add_argument("--controller", default="adaptive_paper",
+                        choices=("adaptive_paper", "adaptive_robust"))
     parser.add_argument("--plant", default=None, choices=("pinocchio", "mujoco"))
     parser.add_argument("--cycles", type=int, default=1)
     parser.add_argument("--no-friction", action="store_true")

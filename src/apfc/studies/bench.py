@@ -183,7 +183,7 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
     reference = scenario.reference_samples()
     timing = scenario.timing
     q0 = np.array(reference.q[0])
-    pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive")) for _ in range(2)]
+    pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive_paper")) for _ in range(2)]
 
     def core_run(k):
         plant, controller = pairs[k]
@@ -226,13 +226,13 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
     out: dict = {"nv": robot.nv}
     out["rnea_us"] = _median(_core.bench.rnea_us(robot.core, q, v, a, repeats, iterations))
-    controller = build_controller(scenario, "adaptive")
+    controller = build_controller(scenario, "adaptive_paper")
     out["controller_step_us"] = _median(_core.bench.controller_step_us(
         controller, q, v, q_d, v_d, a_d, repeats, iterations))
     from apfc.studies import soak
 
     recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
-        "adaptive")
+        "adaptive_paper")  # the variant's table as given
     out["recommended_step_us"] = _median(_core.bench.controller_step_us(
         recommended, q, v, q_d, v_d, a_d, repeats, iterations))
     out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
@@ -275,11 +275,11 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
         timing.substeps, sensing, actuation, run_repeats)
     out["sensing_overhead"] = _median([with_sensing / ideal for ideal, with_sensing in pairs])
 
-    simulate(scenario, "adaptive")  # warm (imports, caches)
+    simulate(scenario, "adaptive_paper")  # warm (imports, caches)
     walls = []
     for _ in range(run_repeats):
         start = time.perf_counter()
-        result = simulate(scenario, "adaptive")
+        result = simulate(scenario, "adaptive_paper")
         walls.append(time.perf_counter() - start)
     out["paper_run_ms"] = 1e3 * _median(walls)
     out["E_A"] = result.metrics.get("E_A")
@@ -315,7 +315,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     from apfc.sweep.spec import SweepSpec
 
     spec = SweepSpec.from_dict({
-        "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive"],
+        "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
         "samples": runs, "seed": SEED,
         "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
                   "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]})

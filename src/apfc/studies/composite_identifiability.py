@@ -31,7 +31,7 @@ def record(scenario: Scenario, variant: str, cycles: int = 2):
                                        or document["timing"]["duration"])
     document["timing"]["duration"] = cycles * document["reference"]["period"]
     experiment = Scenario.from_dict(document, source=Path(scenario.source)).build()
-    law = experiment.controller("adaptive")
+    law = experiment.controller("adaptive_paper")
     n, dt = experiment.robot.nv, experiment.timing.control_period
     plant = _core.PinocchioPlant(experiment.robot.core, scenario.payload.mass,
                                  scenario.payload.inertia, [f.core for f in experiment.friction],

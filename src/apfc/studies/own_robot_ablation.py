@@ -29,16 +29,16 @@ def _scaled(key: str, factor: float, table: str = "adaptive"):
 
 
 VARIANTS = {
-    "as written": (None, ("pid", "adaptive")),
+    "as written": (None, ("pid", "adaptive_paper")),
     "PID K_I = 0": (_scaled("Ki", 0.0, "pid"), ("pid",)),
-    "Gamma_FS x0": (_scaled("Gamma_FS", 0.0), ("adaptive",)),
-    "Gamma_FS x5": (_scaled("Gamma_FS", 5.0), ("adaptive",)),
+    "Gamma_FS x0": (_scaled("Gamma_FS", 0.0), ("adaptive_paper",)),
+    "Gamma_FS x5": (_scaled("Gamma_FS", 5.0), ("adaptive_paper",)),
     "gamma_m, gamma_I x0": (lambda d: (_scaled("gamma_m", 0.0)(d), _scaled("gamma_I", 0.0)(d)),
-                            ("adaptive",)),
+                            ("adaptive_paper",)),
     "gamma_m, gamma_I x10": (lambda d: (_scaled("gamma_m", 10.0)(d),
-                                        _scaled("gamma_I", 10.0)(d)), ("adaptive",)),
-    "Gamma_FD x0": (_scaled("Gamma_FD", 0.0), ("adaptive",)),
-    "D_FM x0": (_scaled("D_FM", 0.0), ("adaptive",)),
+                                        _scaled("gamma_I", 10.0)(d)), ("adaptive_paper",)),
+    "Gamma_FD x0": (_scaled("Gamma_FD", 0.0), ("adaptive_paper",)),
+    "D_FM x0": (_scaled("D_FM", 0.0), ("adaptive_paper",)),
 }
 
 

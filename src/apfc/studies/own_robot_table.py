@@ -51,10 +51,19 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
                 row["E_A"][controller] = f"diverged: {error}"
         rows.append(row)
     report = check_scenario(scenario, 2.0)
+    # the default law's m^, I^ after two cycles of the reference (ideal sensing)
+    from apfc.studies.default_law import repeated
+
+    twice = simulate(Scenario.from_dict(repeated(document, 2), source=path)).metrics
+    final = twice["final_estimates"]
     return {"arm": arm, "nv": scenario.robot_model().nv, "scenario": str(path),
             "joints": scenario.robot_model().joint_names,
             "payload": [scenario.payload.mass, scenario.payload.inertia],
-            "smallest_margin": {c: report.worst(c).margin for c in ("pid", "model_based", "adaptive")},
+            "smallest_margin": {c: report.worst(c).margin
+                                for c in ("pid", "model_based", "adaptive", "adaptive_paper")},
+            "two_cycles": {"m_error": final["m"] / scenario.payload.mass - 1,
+                           "I_error": final["I"] / scenario.payload.inertia - 1,
+                           "status": twice["status"]},
             "runs": rows}
 
 
@@ -64,13 +73,16 @@ def _suffix(armature) -> str:
 
 
 def _cell(value) -> str:
+    if value == "-":
+        return "-"
     return "**diverged**" if isinstance(value, str) else f"{value * 1e3:.3g}"
 
 
 def table(results: list[dict]) -> str:
-    lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | "
-             "adaptive / PID | adaptive's worst joint |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| arm | DOF | payload | PID | model-based | adaptive (default) | adaptive (paper) "
+             "| adaptive (robust) | default / PID | default's worst joint | default m̂, Î "
+             "after 2 cycles |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for result in results:
         m, inertia = result["payload"]
         for row in result["runs"]:
@@ -79,13 +91,17 @@ def table(results: list[dict]) -> str:
                      else f"{e['adaptive'] / e['pid']:.2f}")
             scale = row["payload_scale"]
             per_joint = row["per_joint_E_A"].get("adaptive")
+            two = result.get("two_cycles") if row["payload_scale"] == 1.0 else None
+            ident = ("" if two is None else
+                     f"{100 * two['m_error']:+.1f} %, {100 * two['I_error']:+.1f} %")
             worst = ("-" if per_joint is None else
                      f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
                      f"{max(per_joint) * 1e3:.3g}")
             lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
                          f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
-                             _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
-                         + f" | {ratio} | {worst} |")
+                             _cell(e.get(c, "-")) for c in ("pid", "model_based", "adaptive",
+                                                           "adaptive_paper", "adaptive_robust"))
+                         + f" | {ratio} | {worst} | {ident} |")
     return "\n".join(lines)
 
 

@@ -1,8 +1,10 @@
 """`apfc reproduce`: the paper's experiment (docs/method.md §8), its table and figures.
 
-Runs PID, model-based, adaptive ("paper") and adaptive ("robust") on a scenario, prints
+Runs every registered controller (apfc.registry: PID, model-based, the default law
+"adaptive", the paper's law "adaptive_paper" and "adaptive_robust") on a scenario, prints
 E_A with the ratios to PID and to the model-based controller (beside the paper's, for the
-paper's scenario), and the calibration figures (payload / links, friction share of the
+paper's scenario: the paper's law's row), each finished run's status (apfc.status),
+and the calibration figures (payload / links, friction share of the
 effort). A controller whose run diverges does not stop the others: it is marked diverged
 in the table, the JSON and the figures."""
 
@@ -13,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc.controllers import label
+from apfc import registry
+from apfc.registry import label
 from apfc.scenario import Scenario
-from apfc.simulation import CONTROLLERS, Result, SimulationDiverged, simulate
+from apfc.simulation import Result, SimulationDiverged, simulate
 from apfc.units import joint_units
 
 # Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
-PAPER_E_A = {"pid": 13e-4, "model_based": 9.65e-4, "adaptive": 5.34e-4}
+# The paper's adaptive row is its own law: adaptive_paper.
+PAPER_E_A = {"pid": 13e-4, "model_based": 9.65e-4, registry.PAPER: 5.34e-4}
 # The scenario whose table shows the paper's columns: the paper's own experiment.
 PAPER_SCENARIO = "paper_scara"
 
@@ -30,11 +34,12 @@ def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
     The links' inertia is the sum over moving links of their mean principal moment of
     inertia about their own centre of mass (trace/3), the measure comparable with the
     payload's isotropic I. The friction share is that of the adaptive run (or of the
-    first run that finished, if the adaptive one diverged; None if every run did)."""
+    first run that finished, if the adaptive one diverged; None if every run did); the
+    adaptive run is the paper's law's, whose experiment this is."""
     model = scenario.robot_model().pinocchio_model()
     link_mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
     link_inertia = sum(np.trace(model.inertias[i].inertia) / 3 for i in range(1, model.njoints))
-    reference_run = results.get("adaptive") or next(iter(results.values()), None)
+    reference_run = results.get(registry.PAPER) or next(iter(results.values()), None)
     return {
         "payload_mass_ratio": scenario.payload.mass / link_mass,
         "payload_inertia_ratio": scenario.payload.inertia / link_inertia,
@@ -47,11 +52,11 @@ def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
 
 
 def run_all(scenario: Scenario, plant: str | None = None,
-            controllers=CONTROLLERS) -> tuple[dict[str, Result], dict[str, str]]:
-    """Every controller on `plant` (None: the scenario's). Returns the finished runs and,
+            controllers=None) -> tuple[dict[str, Result], dict[str, str]]:
+    """Every controller (None: the registry's) on `plant` (None: the scenario's). Returns the finished runs and,
     for each controller that diverged, the divergence message (time and joint)."""
     results, diverged = {}, {}
-    for name in controllers:
+    for name in registry.names() if controllers is None else controllers:
         try:
             results[name] = simulate(scenario, name, plant)
         except SimulationDiverged as error:
@@ -70,15 +75,19 @@ def summary(scenario: Scenario, results: dict[str, Result],
     diverged = diverged or {}
     E = {name: result.metrics["E_A"] for name, result in results.items()}
     controllers = {}
-    for name in [c for c in CONTROLLERS if c in results or c in diverged] + \
-            [c for c in results if c not in CONTROLLERS]:
+    known = registry.names()
+    for name in [c for c in known if c in results or c in diverged] + \
+            [c for c in results if c not in known]:
         if name in diverged:
-            controllers[name] = {"diverged": True, "message": diverged[name], "E_A": None,
+            controllers[name] = {"diverged": True, "status": "diverged",
+                                 "message": diverged[name], "E_A": None,
                                  "ratio_to_pid": None, "ratio_to_model_based": None}
             continue
         result = results[name]
         controllers[name] = {
             "diverged": False,
+            "status": result.metrics.get("status", "ok"),
+            "status_reason": result.metrics.get("status_reason", ""),
             "E_A": E[name],
             "ratio_to_pid": _ratio(E[name], E.get("pid")),
             "ratio_to_model_based": _ratio(E[name], E.get("model_based")),
@@ -105,8 +114,8 @@ def summary(scenario: Scenario, results: dict[str, Result],
             **paper,
             "unit_as_printed": "mm",
             "ratios": {
-                "adaptive_to_pid": paper["adaptive"] / paper["pid"],
-                "adaptive_to_model_based": paper["adaptive"] / paper["model_based"],
+                "adaptive_to_pid": paper[registry.PAPER] / paper["pid"],
+                "adaptive_to_model_based": paper[registry.PAPER] / paper["model_based"],
                 "model_based_to_pid": paper["model_based"] / paper["pid"],
             },
         },
@@ -143,7 +152,7 @@ def format_table(document: dict) -> str:
         rows.append("The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 are "
                     "revolute (rad): only the ratios compare.")
     rows.append("")
-    header = f"{'controller':<20}{'E_A':>11}{'/ PID':>8}{'/ model':>9}"
+    header = f"{'controller':<20}{'E_A':>11}{'/ PID':>8}{'/ model':>9}  {'status':<17}"
     if with_paper:
         header += f"   {'paper E_A':>10}{'/ PID':>7}{'/ model':>9}"
     rows += [header, "-" * len(header)]
@@ -152,11 +161,13 @@ def format_table(document: dict) -> str:
     for name, entry in document["controllers"].items():
         if entry.get("diverged"):
             line = f"{label(name):<20}{'DIVERGED':>11}{'-':>8}{'-':>9}"
+            line += f"  {'diverged':<17}"
             notes.append(f"  {label(name)} diverged: {entry['message']}")
         else:
             line = (f"{label(name):<20}{entry['E_A']:>11.3e}"
                     f"{_number(entry['ratio_to_pid'], 8, '.2f')}"
                     f"{_number(entry['ratio_to_model_based'], 9, '.2f')}")
+        line += f"  {entry.get('status', 'diverged' if entry.get('diverged') else 'ok'):<17}"
         if with_paper and name in PAPER_E_A:
             line += (f"   {paper[name]:>10.3e}{paper[name] / paper['pid']:>7.2f}"
                      f"{paper[name] / paper['model_based']:>9.2f}")
@@ -170,7 +181,7 @@ def format_table(document: dict) -> str:
              ("; the paper: about 0.20, 0.20 and 0.10-0.15):" if with_paper else "):"),
              f"  payload mass / links' mass       {c['payload_mass_ratio']:.3f}",
              f"  payload inertia / links' inertia {c['payload_inertia_ratio']:.3f}",
-             f"  friction share of the effort     {share} (adaptive run; {shares})"]
+             f"  friction share of the effort     {share} (the paper's law's run; {shares})"]
     for name, entry in document["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
@@ -196,8 +207,9 @@ def reproduce(scenario: Scenario, out: Path, json_path: Path | None = None,
     if results:
         written += figures.save(figures.tracking_errors(results, units, diverged),
                                 out / "fig2_tracking_errors")
-    adaptive = {k: v for k, v in results.items() if k.startswith("adaptive")}
-    adaptive_diverged = {k: v for k, v in diverged.items() if k.startswith("adaptive")}
+    laws = registry.adaptive_names()
+    adaptive = {k: v for k, v in results.items() if k in laws}
+    adaptive_diverged = {k: v for k, v in diverged.items() if k in laws}
     if adaptive:
         written += figures.save(figures.estimates(adaptive, diverged=adaptive_diverged),
                                 out / "fig2_estimates")

@@ -14,7 +14,8 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from apfc.controllers import label
+from apfc.registry import DEFAULT, PAPER, label
+from apfc.studies.reproduce import PAPER_E_A
 from apfc.studies.reproduce import unit_sentence
 
 Section = Callable[[list[dict]], str]
@@ -92,7 +93,7 @@ def paper_experiment(documents: list[dict]) -> str:
     for name, entry in d["controllers"].items():
         row = f"| {label(name)} | {_e(entry['E_A'])} | {_r(entry['ratio_to_pid'])} " \
               f"| {_r(entry['ratio_to_model_based'])} |"
-        if name in ("pid", "model_based", "adaptive"):
+        if name in PAPER_E_A:  # the paper's rows: PID, model-based and its own law
             row += f" {paper[name]:.3e} | {paper[name] / paper['pid']:.2f} " \
                    f"| {paper[name] / paper['model_based']:.2f} |"
         else:
@@ -127,11 +128,11 @@ def paper_experiment(documents: list[dict]) -> str:
              "Only a motion that exercises both directions at the same m̂ separates the two.",
              ""]
     ours = d["controllers"]
-    if not any(ours[k].get("diverged") for k in ("pid", "model_based", "adaptive") if k in ours):
+    if not any(ours[k].get("diverged") for k in ("pid", "model_based", PAPER) if k in ours):
         mb = ours["model_based"]["ratio_to_pid"]
-        rows += [f"The adaptive controller's E_A is {ours['adaptive']['ratio_to_pid']:.2f} of "
+        rows += [f"The paper's adaptive law's E_A is {ours[PAPER]['ratio_to_pid']:.2f} of "
                  f"the PID's (paper {paper['ratios']['adaptive_to_pid']:.2f}) and "
-                 f"{ours['adaptive']['ratio_to_model_based']:.2f} of the model-based "
+                 f"{ours[PAPER]['ratio_to_model_based']:.2f} of the model-based "
                  f"controller's (paper {paper['ratios']['adaptive_to_model_based']:.2f}). "
                  f"The model-based controller's E_A is {mb:.2f} of the PID's (paper "
                  f"{paper['ratios']['model_based_to_pid']:.2f})"
@@ -189,13 +190,13 @@ def robots_and_plants(documents: list[dict]) -> str:
                  "checked separately (`tests/test_mujoco_plant.py`)."]
     rows += ["", "How each arm was set up (payload, friction levels, gains) is explained, "
              "number by number, in its scenario file `src/apfc/scenarios/*.toml`."]
-    rows += ["", "Calibration of each scenario (adaptive run, pinocchio plant):", "",
+    rows += ["", "Calibration of each scenario (the paper's law's run, pinocchio plant):", "",
              "| scenario | payload m / links | payload I / links | friction share "
              "| m̂ (true) | Î (true) |", "|---|---|---|---|---|---|"]
     for scenario in scenarios:
         d = by_key.get((scenario, "pinocchio")) or by_key[(scenario, plants[0])]
         c = d["calibration"]
-        f = d["controllers"].get("adaptive", {}).get("final_estimates")
+        f = d["controllers"].get(PAPER, {}).get("final_estimates")
         share = "–" if c["friction_share"] is None else f"{c['friction_share']:.3f}"
         estimates = (f"| {f['m']:.3f} ({f['m_true']}) | {f['I']:.4f} ({f['I_true']}) |"
                      if f else "| – | – |")
@@ -204,7 +205,7 @@ def robots_and_plants(documents: list[dict]) -> str:
     return "\n".join(rows)
 
 
-CONTROLLER_ORDER = ("pid", "model_based", "adaptive", "adaptive_robust")
+CONTROLLER_ORDER = ("pid", "model_based", DEFAULT, PAPER, "adaptive_robust")
 
 
 def sensing_table(runs: list[dict]) -> str:
@@ -276,7 +277,7 @@ def sensing_findings(runs: list[dict]) -> str:
     else:
         lines.append("No run diverged.")
     for scenario in dict.fromkeys(r["scenario"] for r in runs):
-        ideal, coarse = find(scenario, "ideal", "adaptive"), find(scenario, "coarse", "adaptive")
+        ideal, coarse = find(scenario, "ideal", PAPER), find(scenario, "coarse", PAPER)
         pid = find(scenario, "coarse", "pid")
         if ideal and coarse and pid and not (ideal["diverged"] or coarse["diverged"]
                                              or pid["diverged"]):

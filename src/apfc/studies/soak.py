@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers, trajectory
+from apfc import _core, registry, trajectory, variants
 from apfc.scenario import Scenario
 from apfc.scenarios import SENSING_PRESETS, sensing_table
 from apfc.simulation import RUNAWAY_SPEED
+from apfc.status import run_status
 
 # "ideal": no [sensing] table; the others are the presets of apfc.scenarios.
 SENSING = ("ideal", *SENSING_PRESETS)
@@ -35,128 +36,36 @@ EVENT_PERIOD = 30.0  # s
 WINDOW = 600.0  # s, the E_A windows
 HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
-RATED_LOAD_FACTOR = 2.0  # the box: m^ <= 2 m, I^ <= 2 I (the arm's rated load)
-# The recommended variant's upper face of theta_FD, as a share of D_FM. Inside the boundary
-# layer the switching term feeds back (D_FM + theta^_FD)/Phi = (1 + c) K_S/2 on S once
-# theta^_FD sits on a face c D_FM (Phi = 2 D_FM/K_S), which it does under noise: c = 1 doubles
-# the feedback on the noisy S. 0.25 is the largest of {0, 0.25, 0.5, 1} whose 3-minute
-# soaks keep the torque's variation within 2x the PID's on the SCARA and the Panda under
-# good and coarse sensing (docs/soak.md, "theta_FD's face").
-THETA_FD_FACE = 0.25
-# lambda_0 of the recommended variant's least-squares gain [1/s]: P relaxes toward P(0) over
-# 10 s, a third of the payload-event period; of {0.1, 0.5, 2} /s the one with the lowest
-# 3-minute coarse-sensing E_A on the SCARA (0.5 and 2 also miss the UR5's two-cycle I^).
-COMPOSITE_FORGETTING = 0.1
-CONTROLLERS = ("pid", "model_based", "paper", "robust", "projection", "sigma", "e_mod",
-               "desired", "dead_zone", "composite", "composite_explicit", "desired_composite",
-               "recommended_gradient", "recommended_friction", "recommended",
-               "recommended_dead_zone")
-
-
-def prismatic_joints(scenario: Scenario) -> list[bool]:
-    model = scenario.robot_model().pinocchio_model()
-    return ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
+# The named variants and their rules live in the library (apfc.variants).
+RATED_LOAD_FACTOR = variants.RATED_LOAD_FACTOR
+THETA_FD_FACE = variants.THETA_FD_FACE
+COMPOSITE_FORGETTING = variants.COMPOSITE_FORGETTING
+CONTROLLERS = ("pid", "model_based", *variants.NAMES)
+prismatic_joints = variants.prismatic_joints
 
 
 def sensing_spec(scenario: Scenario, sensing: str) -> dict | None:
     """The [sensing] table of the preset (None for ideal sensing)."""
     if sensing not in SENSING:
         raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
-    return None if sensing == "ideal" else sensing_table(sensing, prismatic_joints(scenario))
+    return variants.sensing_spec(scenario, sensing)
 
 
 def variant_modifications(scenario: Scenario, name: str, sensing: str,
                           theta_fd_face: float = THETA_FD_FACE) -> dict:
-    """The [controllers.adaptive] overrides of the named adaptive variant.
-
-    The box comes from physics and the arm's rating (RATED_LOAD_FACTOR times the nominal
-    payload), theta_FD in [0, D_FM] and |theta_FS| <= 4 D_FM / v_sw; the leakage rates are
-    sigma gamma = 0.01 /s toward 0; the dead zone follows the documented rule
-    (controllers.dead_zone_width) from the sensing preset; composite uses T_f = 0.1 s
-    and R = 10/K_S (the best of R in {1, 3, 10, 100}/K_S x T_f in {0.02, 0.1, 0.2} s for
-    the two-cycle goal, measured with the explicit step) and the implicit step."""
-    robot = scenario.robot_model()
-    n = robot.nv
-    a, c = scenario.controllers.adaptive, scenario.controllers
-    D_FM = controllers.per_joint(a.D_FM, n, "D_FM")
-    v_sw = controllers.per_joint_rows(a.v_sw, n, 2, "v_sw").min(axis=1)
-    K_S = controllers.per_joint(c.K_S, n, "K_S")
-    Lambda = controllers.per_joint(c.Lambda, n, "Lambda")
-    m, inertia = scenario.payload.mass, scenario.payload.inertia
-    box = {"m_bounds": [0.0, RATED_LOAD_FACTOR * m], "I_bounds": [0.0, RATED_LOAD_FACTOR * inertia],
-           "theta_FD_bounds": [0.0, D_FM.tolist()],
-           "theta_FS_bounds": [(-4 * D_FM / v_sw).tolist(), (4 * D_FM / v_sw).tolist()]}
-    rate = 0.01
-    sigma = {"sigma_m": rate / max(a.gamma_m, 1e-300), "sigma_I": rate / max(a.gamma_I, 1e-300),
-             "sigma_FS": rate / max(float(np.max(a.Gamma_FS)), 1e-300),
-             "sigma_FD": rate / max(float(np.max(a.Gamma_FD)), 1e-300)}
-    spec = sensing_spec(scenario, sensing)
-    zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
-        spec["encoder_resolution"], Lambda, scenario.timing.control_period,
-        spec["velocity_filter"]))
-    faced = {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()]}
-    composite = {"composite": True, "composite_time_constant": 0.1,
-                 "composite_weight": (10.0 / K_S).tolist(), "composite_step": "implicit"}
-    variants = {
-        "paper": {},
-        "robust": {},  # the "robust" law of docs/method.md §6 (build_controller's adaptive_robust)
-        "projection": box,
-        "sigma": {**box, "leakage": "sigma", **sigma},
-        "e_mod": {**box, "leakage": "e", **sigma},
-        "desired": {**box, "regressor": "desired"},
-        "dead_zone": {**box, "dead_zone": zone.tolist()},
-        "composite": {**box, **composite},
-        # The composite term by the explicit Euler step: dt gamma W^T R W passes 2 on the
-        # SCARA, and m^, I^ chatter between the faces of the box (docs/method.md §9.3).
-        "composite_explicit": {**box, **composite, "composite_step": "explicit"},
-        # desired compensation + the box + composite adaptation, theta_FD's box up to D_FM
-        "desired_composite": {**box, "regressor": "desired", **composite},
-        # desired_composite with theta_FD in [0, THETA_FD_FACE D_FM]: see docs/method.md §9.3
-        # (theta^_FD only grows, so under noise it ends on its upper face, and that face
-        # sets the switching term's gain on S inside the boundary layer; docs/soak.md).
-        # The recommended variant before the least-squares gain.
-        "recommended_gradient": {**faced, "regressor": "desired", **composite},
-        # ... with theta^_FS in the composite regression, diagonal gains (docs/method.md §9.5)
-        "recommended_friction": {**faced, "regressor": "desired", **composite,
-                                 "composite_friction": True},
-        # The recommended default (docs/method.md §9.5): recommended_friction with Slotine &
-        # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
-        # COMPOSITE_FORGETTING, and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that meets
-        # the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower the
-        # coarse-sensing E_A; docs/method.md §9.5).
-        "recommended": {**faced, "regressor": "desired", **composite,
-                        "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
-                        "composite_gain": "least_squares",
-                        "composite_forgetting": COMPOSITE_FORGETTING},
-        # desired_composite + the dead zone of the rule, from the scenario's [sensing].
-        "recommended_dead_zone": {**box, "regressor": "desired", **composite,
-                                  "dead_zone": zone.tolist()},
-    }
-    if name not in variants:
-        raise ValueError(f"unknown adaptive variant {name!r}; known: {', '.join(variants)}")
-    return variants[name]
+    """The [controllers.adaptive] overrides of the named variant (apfc.variants)."""
+    return variants.modifications(scenario, name, sensing, theta_fd_face)
 
 
 def variant_scenario(scenario: Scenario, name: str, sensing: str,
                      theta_fd_face: float = THETA_FD_FACE) -> Scenario:
     """The scenario with [controllers.adaptive] set to the variant (validated again)."""
-    document = scenario.model_dump(exclude={"source"})
-    overrides = variant_modifications(scenario, name, sensing, theta_fd_face)
-    document["controllers"]["adaptive"] = {
-        key: value for key, value in {**document["controllers"]["adaptive"], **overrides}.items()
-        if value is not None}
-    return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
+    return variants.scenario_with(scenario, name, sensing, theta_fd_face)
 
 
 def variant_table(scenario: Scenario, name: str, sensing: str) -> str:
-    """The TOML of the scenario's [controllers.adaptive] with the variant's overrides (its
-    box and dead zone depend on the scenario's payload, friction bounds and sensing)."""
-    table = variant_scenario(scenario, name, sensing).controllers.adaptive.model_dump()
-    lines = [f"# apfc soak --show-variant {name} --sensing {sensing}: docs/method.md §9",
-             "[controllers.adaptive]"]
-    # JSON's numbers, booleans, strings and nested lists are TOML values as well.
-    lines += [f"{key} = {json.dumps(value)}" for key, value in table.items() if value is not None]
-    return "\n".join(lines)
+    """The TOML of the scenario's [controllers.adaptive] with the variant's overrides."""
+    return variants.table(scenario, name, sensing)
 
 
 def torque_limits(scenario: Scenario) -> np.ndarray:
@@ -181,6 +90,8 @@ class SoakResult:
     largest: dict
     history: dict = field(repr=False)  # every second: t, m, I, max theta_FD, max |theta_FS|, m_true, I_true
     simulated: float = 0.0  # simulated seconds (the whole run, or up to a divergence)
+    status: str = "ok"  # apfc.status: ok, tracking_lost, estimates_runaway; or diverged
+    status_reason: str = ""
 
     def summary(self) -> dict:
         windows = np.asarray(self.window_E_A)
@@ -192,6 +103,7 @@ class SoakResult:
                 "last_over_best": float(windows[-1] / windows.min()) if windows.size else None,
                 "E_A_mean": float(windows.mean()) if windows.size else None,
                 "torque_variation": self.torque_variation, "largest": self.largest,
+                "status": self.status, "status_reason": self.status_reason,
                 "window_E_A": self.window_E_A}
 
 
@@ -238,8 +150,9 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     tau_max = torque_limits(scenario) if tau_max is None else tau_max
     experiment = soak_scenario(scenario, controller, sensing, hours, tau_max,
                                theta_fd_face).build()
+    # a variant is its [controllers.adaptive] table as given: the paper's law's entry runs it
     law = experiment.controller({"pid": "pid", "model_based": "model_based",
-                                 "robust": "adaptive_robust"}.get(controller, "adaptive"))
+                                 "robust": "adaptive_robust"}.get(controller, registry.PAPER))
     n = experiment.robot.nv
     timing = experiment.timing
     dt = timing.control_period
@@ -272,7 +185,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     full = counted >= window
     if not full.any() and counted[0] > 0:  # shorter than one window: the run is one window
         full = counted > 0
-    windows = (stats["window_abs_error"][full].sum(axis=1) / (n * counted[full])).tolist()
+    per_window = stats["window_abs_error"][full] / counted[full][:, None]  # mean |e_i|
+    windows = per_window.mean(axis=1).tolist()
     estimates = np.asarray(log["estimates"])
     largest, history = {}, {k: np.zeros(0) for k in ("t", "m", "I", "theta_FD", "theta_FS",
                                                          "m_true", "I_true")}
@@ -290,9 +204,14 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
                    "theta_FD": estimates[:, 2 + 8 * n:].max(axis=1),
                    "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
                    "m_true": factor * m, "I_true": factor * inertia}
+    status, why = "diverged", ""
+    if diverged_at is None:  # apfc.status, on each joint's worst window
+        worst = per_window.max(axis=0) if per_window.size else np.zeros(n)
+        status, why = run_status(scenario, worst, largest or None)
     return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows,
                       float(stats["torque_variation"].sum()), largest, history,
-                      simulated=float(stats["samples"]) * dt)
+                      simulated=float(stats["samples"]) * dt, status=status,
+                      status_reason=why)
 
 
 def identification(scenario: Scenario, variant: str = "composite", cycles: int = 2) -> dict:
@@ -306,7 +225,7 @@ def identification(scenario: Scenario, variant: str = "composite", cycles: int =
         document["timing"]["duration"]
     document["timing"]["duration"] = cycles * document["reference"]["period"]
     run = simulate(Scenario.from_dict(document, source=Path(scenario.source)),
-                   "adaptive_robust" if variant == "robust" else "adaptive")
+                   "adaptive_robust" if variant == "robust" else registry.PAPER)
     final = run.metrics["final_estimates"]
     return {"variant": variant, "cycles": cycles, "m": final["m"], "I": final["I"],
             "m_error": final["m"] / scenario.payload.mass - 1,
@@ -320,7 +239,7 @@ def ideal_run(scenario: Scenario, variant: str) -> float:
 
     if variant == "robust":
         return simulate(scenario, "adaptive_robust").metrics["E_A"]
-    return simulate(variant_scenario(scenario, variant, "ideal"), "adaptive").metrics["E_A"]
+    return simulate(variant_scenario(scenario, variant, "ideal"), registry.PAPER).metrics["E_A"]
 
 
 def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]:
@@ -377,7 +296,8 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
             f"{fmt(r['last_over_best']):>9s} {tv:7.2f} {fmt(big.get('m')):>8s} "
             f"{fmt(big.get('I')):>9s} {fmt(big.get('theta_FS')):>8s} "
             f"{fmt(big.get('theta_FD')):>8s} {r['wall_time']:7.1f} {r['cpu_time']:7.1f} "
-            + ("ok" if r["diverged_at"] is None else f"diverged at {r['diverged_at']:.1f} s"))
+            + (r.get("status", "ok") if r["diverged_at"] is None
+               else f"diverged at {r['diverged_at']:.1f} s"))
     return "\n".join(lines)
 
 

@@ -25,7 +25,7 @@ def variation(x: np.ndarray) -> float:
 
 def shares(scenario: Scenario, variant: str, sensing: str, seconds: float, tau_max) -> dict:
     run_scenario = soak.soak_scenario(scenario, variant, sensing, seconds / 3600.0, tau_max)
-    result = simulate(run_scenario, "adaptive")
+    result = simulate(run_scenario, "adaptive_paper")
     n = result.q.shape[1]
     gains = run_scenario.controllers
     K_S = controllers.per_joint(gains.K_S, n, "K_S")

@@ -28,7 +28,9 @@ STUDIES = Path(__file__).resolve().parent / "sweeps"
 ORDERING = ("ordering_speed_payload", "ordering_friction_speed")
 MONTE_CARLO = ("monte_carlo_scara", "monte_carlo_panda")
 BASELINES = ("pid", "model_based")
-ADAPTIVE = ("adaptive", "adaptive_robust")
+# The studies ran the paper's law (their results in docs/sweeps.md are its).
+PAPER = "adaptive_paper"
+ADAPTIVE = (PAPER, "adaptive_robust")
 # The paper's stated conditions (docs/method.md §8): payload about 20 % of the links' mass and
 # inertia (read here as 15-25 %), friction 10-15 % of the effort, T = 2.2 s.
 PAYLOAD_RATIO = (0.15, 0.25)
@@ -47,7 +49,7 @@ def wide(frame: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
     friction share."""
     values = frame.assign(E=frame["E_A"].where(frame["status"] == "ok"))
     table = values.set_index(axes + ["controller"])["E"].unstack("controller")
-    share = values[values["controller"] == "adaptive"].set_index(axes)["friction_share"]
+    share = values[values["controller"] == PAPER].set_index(axes)["friction_share"]
     return table.join(share.rename("friction_share")).reset_index()
 
 
@@ -62,13 +64,13 @@ def ordering_summary(frame: pd.DataFrame, spec: SweepSpec, mass: float) -> dict:
     inside = (table["payload_ratio"].between(PAYLOAD_RATIO[0] - 1e-6, PAYLOAD_RATIO[1] + 1e-6)
               & table["friction_share"].between(*FRICTION_SHARE))
     mb_beats_pid = table["model_based"] < table["pid"]
-    adaptive_beats_mb = table["adaptive"] < table["model_based"]
-    adaptive_beats_pid = table["adaptive"] < table["pid"]
+    adaptive_beats_mb = table[PAPER] < table["model_based"]
+    adaptive_beats_pid = table[PAPER] < table["pid"]
     full = mb_beats_pid & adaptive_beats_mb
     points = lambda mask: [  # noqa: E731
         {**{a: float(row[a]) for a in axes}, "payload_ratio": float(row["payload_ratio"]),
          "friction_share": float(row["friction_share"]),
-         **{c: float(row[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust")}}
+         **{c: float(row[c]) for c in ("pid", "model_based", PAPER, "adaptive_robust")}}
         for _, row in table[mask].iterrows()]
     return {
         "points": int(len(table)), "inside_conditions": int(inside.sum()),
@@ -85,8 +87,8 @@ def ordering_summary(frame: pd.DataFrame, spec: SweepSpec, mass: float) -> dict:
         "diverged_runs": int((frame["status"] != "ok").sum()),
         "ratio_ranges": {name: [float(np.nanmin(r)), float(np.nanmax(r))] for name, r in {
             "model_based/pid": table["model_based"] / table["pid"],
-            "adaptive/pid": table["adaptive"] / table["pid"],
-            "adaptive/model_based": table["adaptive"] / table["model_based"]}.items()},
+            "adaptive/pid": table[PAPER] / table["pid"],
+            "adaptive/model_based": table[PAPER] / table["model_based"]}.items()},
     }
 
 
@@ -118,11 +120,11 @@ def monte_carlo_summary(frame: pd.DataFrame, spec: SweepSpec) -> dict:
     out["share_all_diverge"] = float(table[list(BASELINES + ADAPTIVE)].isna().all(axis=1).mean())
     out["share_model_based_beats_pid"] = float((table["model_based"] < table["pid"]).mean())
     out["share_full_paper_ordering"] = float(((table["model_based"] < table["pid"])
-                                              & (table["adaptive"] < table["model_based"])).mean())
+                                              & (table[PAPER] < table["model_based"])).mean())
     out["median_ratios"] = {  # over the draws where both finished
         "model_based/pid": float((table["model_based"] / table["pid"]).median()),
-        "adaptive/pid": float((table["adaptive"] / table["pid"]).median()),
-        "adaptive/model_based": float((table["adaptive"] / table["model_based"]).median())}
+        "adaptive/pid": float((table[PAPER] / table["pid"]).median()),
+        "adaptive/model_based": float((table[PAPER] / table["model_based"]).median())}
     # The small-inertia corner (docs/method.md §9: a wrist without its payload's inertia).
     small = table["payload_inertia_scale"] < 0.15
     out["draws_inertia_scale_below_0.15"] = int(small.sum())
@@ -148,7 +150,7 @@ def inside_cells(frame, spec, y_axis, mass: float) -> list[tuple[int, int]]:
 
 
 def ordering_figure(frame, spec, y_axis, y_label, y_ticks, marks, figures: Path, name):
-    pairs = [("model_based", "pid"), ("adaptive", "pid"), ("adaptive", "model_based")]
+    pairs = [("model_based", "pid"), (PAPER, "pid"), (PAPER, "model_based")]
     figure = plots.ratio_maps(frame, "speed_scale", y_axis, pairs,
                               "reference speed scale (1 = the paper's)", y_label,
                               y_ticks=y_ticks, marks=marks,
@@ -190,7 +192,7 @@ def report(out: Path, figures: Path) -> dict:
         document[name] = monte_carlo_summary(frame, spec)
         frames[spec.base["name"]] = frame
     if frames:
-        figure = plots.distributions(frames, ("pid", "model_based", "adaptive", "adaptive_robust"),
+        figure = plots.distributions(frames, ("pid", "model_based", PAPER, "adaptive_robust"),
                                      suptitle="Monte Carlo: payload 0-2x, friction 0.5-2x, "
                                               "v_sw guess 0.01-0.2, noise seed; 'good' "
                                               "sensing (500 draws per robot)")
@@ -213,7 +215,7 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
         table = wide(frame, names)
         table["mass_bin"] = pd.cut(table["payload_mass_scale"], np.linspace(0, 2, 6))
         table["friction_bin"] = pd.cut(table["friction_scale"], np.geomspace(0.5, 2, 6))
-        table["ratio"] = table["adaptive"] / table["pid"]
+        table["ratio"] = table[PAPER] / table["pid"]
         binned = table.groupby(["friction_bin", "mass_bin"], observed=False)["ratio"].median()
         grid = binned.unstack("mass_bin")
         image = plots.heatmap(

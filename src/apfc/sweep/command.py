@@ -53,13 +53,17 @@ def run(args) -> int:
 
 
 def summary(frame) -> dict:
-    """Per controller and plant: runs, shares of each status, E_A quantiles of ok runs."""
+    """Per controller and plant: runs, shares of each status, E_A quantiles of the
+    finished runs (ok, and those that lost tracking: apfc.status)."""
+    from apfc.sweep.results import FINISHED
+
     out = {}
     for (controller, plant), group in frame.groupby(["controller", "plant"], sort=False):
-        ok = group.loc[group["status"] == "ok", "E_A"]
+        ok = group.loc[group["status"].isin(FINISHED), "E_A"]
         out[f"{controller}/{plant}"] = {
             "runs": int(len(group)),
             "ok": int((group["status"] == "ok").sum()),
+            "lost": int(group["status"].isin(("tracking_lost", "estimates_runaway")).sum()),
             "diverged": int((group["status"] == "diverged").sum()),
             "error": int((group["status"] == "error").sum()),
             "E_A_median": float(ok.median()) if len(ok) else None,
@@ -73,11 +77,12 @@ def format_summary(report: dict) -> str:
     lines = [f"sweep {report['spec']}: {report['runs']} runs ({report['ran']} run now, "
              f"{report['skipped_done']} already done) on {report['workers']} worker(s) in "
              f"{report['wall_s']:.1f} s",
-             f"{'controller/plant':<28}{'runs':>6}{'ok':>6}{'diverged':>9}{'error':>6}"
+             f"{'controller/plant':<28}{'runs':>6}{'ok':>6}{'lost':>6}{'diverged':>9}{'error':>6}"
              f"{'E_A median':>12}{'p10':>11}{'p90':>11}"]
     for name, entry in report["summary"].items():
         quantiles = "".join(f"{entry[k]:>11.3e}" if entry[k] is not None else f"{'-':>11}"
                             for k in ("E_A_median", "E_A_p10", "E_A_p90"))
-        lines.append(f"{name:<28}{entry['runs']:>6}{entry['ok']:>6}{entry['diverged']:>9}"
+        lines.append(f"{name:<28}{entry['runs']:>6}{entry['ok']:>6}{entry.get('lost', 0):>6}"
+                     f"{entry['diverged']:>9}"
                      f"{entry['error']:>6} {quantiles}")
     return "\n".join(lines)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-LABELS = {"pid": "PID", "model_based": "model-based", "adaptive": "adaptive",
-          "adaptive_robust": "adaptive (robust)"}
+from apfc.registry import label  # the controllers' labels, one registry
+from apfc.sweep.results import FINISHED  # finished runs, lost tracking or not
 
 
 def ratio_table(frame: pd.DataFrame, x: str, y: str, numerator: str, denominator: str,
@@ -15,7 +15,7 @@ def ratio_table(frame: pd.DataFrame, x: str, y: str, numerator: str, denominator
     """E_A(numerator) / E_A(denominator) at each (y, x) point (rows y, columns x); NaN where
     either run did not finish. Other axes, if any, are summarised by their median."""
     rows = frame if plant is None else frame[frame["plant"] == plant]
-    values = rows.assign(E=rows["E_A"].where(rows["status"] == "ok"))
+    values = rows.assign(E=rows["E_A"].where(rows["status"].isin(FINISHED)))
     axes = [c for c in (x, y)]
     point = [c for c in values.columns if c in _point_columns(frame)]
     pivot = values.set_index(point + ["controller"])["E"].unstack("controller")
@@ -74,7 +74,7 @@ def ratio_maps(frame: pd.DataFrame, x: str, y: str, pairs, x_label: str, y_label
     axes = np.atleast_1d(axes)
     for ax, (numerator, denominator) in zip(axes, pairs):
         table = ratio_table(frame, x, y, numerator, denominator)
-        image = heatmap(ax, table, f"E_A {LABELS[numerator]} / {LABELS[denominator]}",
+        image = heatmap(ax, table, f"E_A {label(numerator)} / {label(denominator)}",
                         x_label, y_label, x_ticks, y_ticks)
         for row, column in marks or ():
             ax.add_patch(plt.Rectangle((column - 0.5, row - 0.5), 1, 1, fill=False, lw=1.4,
@@ -106,11 +106,11 @@ def distributions(frames: dict[str, pd.DataFrame], controllers, suptitle: str = 
         data, labels = [], []
         for controller in controllers:
             rows = frame[frame["controller"] == controller]
-            ok = rows.loc[rows["status"] == "ok", "E_A"].to_numpy()
+            ok = rows.loc[rows["status"].isin(FINISHED), "E_A"].to_numpy()
             diverged = 100 * (rows["status"] == "diverged").mean() if len(rows) else np.nan
             errors = 100 * (rows["status"] == "error").mean() if len(rows) else np.nan
             data.append(np.log10(ok) if len(ok) else np.array([np.nan]))
-            labels.append(f"{LABELS[controller]}\n{len(rows)} runs\n{diverged:.1f} % diverged"
+            labels.append(f"{label(controller)}\n{len(rows)} runs\n{diverged:.1f} % diverged"
                           + (f"\n{errors:.1f} % error" if errors else ""))
         positions = np.arange(1, len(data) + 1)
         finite = [d[np.isfinite(d)] for d in data]

@@ -1,7 +1,8 @@
 """Sweep results: one row per run, and their Parquet store.
 
 Columns: run_id; every axis value (named as the axis); controller, plant; status ("ok",
-"diverged" or "error") and message; E_A, E_A_per_joint (list), rms_error, max_error,
+"tracking_lost" or "estimates_runaway" for a finished run by apfc.status' rule, "diverged"
+or "error") and message (the rule's reason for a finished run); E_A, E_A_per_joint (list), rms_error, max_error,
 friction_share; the adaptive controllers' final estimates m_hat, I_hat, theta_FS_hat
 (nv x 8, row-major) and theta_FD_hat (nv x 2); wall_time_s and cpu_time_s (the run's wall
 and CPU time, on its worker; on a shared machine the two differ by what others took) and
@@ -26,7 +27,8 @@ import pyarrow.parquet as pq
 
 from apfc.sweep.spec import Run, SweepSpec
 
-STATUSES = ("ok", "diverged", "error")
+STATUSES = ("ok", "tracking_lost", "estimates_runaway", "diverged", "error")
+FINISHED = ("ok", "tracking_lost", "estimates_runaway")  # runs with metrics
 _FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat", "wall_time_s",
            "cpu_time_s")
 _LISTS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
@@ -35,7 +37,7 @@ _LISTS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
 def ok_row(run: Run, result) -> dict:
     metrics = result.metrics
     final = metrics.get("final_estimates")
-    row = _base_row(run, "ok", "")
+    row = _base_row(run, metrics.get("status", "ok"), metrics.get("status_reason", ""))
     row.update(E_A=metrics["E_A"], E_A_per_joint=list(metrics["per_joint"]["E_A"]),
                rms_error=metrics["rms_error"], max_error=metrics["max_error"],
                friction_share=metrics["friction_share"])

@@ -140,7 +140,9 @@ class SweepSpec:
         if not isinstance(name, str) or not name:
             raise ValueError("sweep spec: 'name' must be a non-empty string")
 
-        controllers = _names(document.get("controllers", ["adaptive"]), CONTROLLERS, "controllers")
+        from apfc.registry import DEFAULT
+
+        controllers = _names(document.get("controllers", [DEFAULT]), CONTROLLERS, "controllers")
         plants = _names(document.get("plants", [base.get("plant", "pinocchio")]), PLANTS,
                         "plants")
         samples = _count(document.get("samples", 0), "samples", minimum=0)

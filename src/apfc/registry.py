@@ -1,0 +1,154 @@
+"""The controllers by name: one registry that the CLI, the Python API, the scenario check,
+the sweeps, the gains check and the studies all read.
+
+An entry holds a controller's label (how tables and figures name it), its factory (an
+Experiment -> a C++ controller with the scenario's gains), the [controllers.*] table it
+reads besides the shared Lambda and K_S, whether it adapts (then the loop logs V and the
+estimates against the truth), and its gains check (apfc.gains: the sampled loop's
+margins). `register` adds one (a test's dummy controller, a user's own law) and it is seen
+everywhere at once; `names()` is the list in registration order.
+
+The default law, `DEFAULT` = "adaptive", is the recommended one of docs/method.md §9.5
+(apfc.variants.default_modifications): the desired regressor, the box, and composite
+adaptation with the least-squares gain. It is the law a user gets without choosing
+(`apfc simulate`, `apfc.simulate(scenario)`, `apfc reproduce`'s lead row), because it is
+the one that survives real sensing (docs/soak.md). The paper's law, exactly (18) with the
+table's own fields, is `PAPER` = "adaptive_paper": the name says where it comes from, and
+`apfc reproduce` compares it with the paper's printed table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from apfc.errors import ScenarioError
+
+DEFAULT = "adaptive"
+PAPER = "adaptive_paper"
+
+
+class UnknownControllerError(ScenarioError):
+    """A controller name that is not in the registry."""
+
+
+@dataclass(frozen=True)
+class Entry:
+    name: str
+    label: str
+    build: Callable  # (apfc.scenario.Experiment) -> a C++ controller
+    table: str | None  # the scenario's [controllers.<table>] it reads (None: Lambda, K_S)
+    adaptive: bool  # estimates m, I, theta: the loop logs V and the estimates
+    # (scenario, payload_scale, delay) -> list[apfc.gains.LoopMargin]; None: not checked
+    check: Callable | None = None
+    description: str = ""
+
+
+_ENTRIES: dict[str, Entry] = {}
+
+
+def register(entry: Entry, replace: bool = False) -> Entry:
+    if not isinstance(entry, Entry):
+        raise TypeError(f"register takes an apfc.registry.Entry, got {type(entry).__name__}")
+    if entry.name in _ENTRIES and not replace:
+        raise ValueError(f"controller {entry.name!r} is registered already")
+    _ENTRIES[entry.name] = entry
+    return entry
+
+
+def unregister(name: str) -> None:
+    get(name)
+    if name in _BUILT_IN:
+        raise ValueError(f"controller {name!r} is built in")
+    del _ENTRIES[name]
+
+
+def names() -> tuple[str, ...]:
+    return tuple(_ENTRIES)
+
+
+def get(name: str) -> Entry:
+    """The entry of `name`; UnknownControllerError (one line, the known names) if none."""
+    entry = _ENTRIES.get(name) if isinstance(name, str) else None
+    if entry is None:
+        raise UnknownControllerError(f"controller: unknown controller {name!r}; known: "
+                                     f"{', '.join(_ENTRIES)}")
+    return entry
+
+
+def label(name: str) -> str:
+    entry = _ENTRIES.get(name)
+    return entry.label if entry else name
+
+
+def adaptive_names() -> tuple[str, ...]:
+    return tuple(name for name, entry in _ENTRIES.items() if entry.adaptive)
+
+
+# -- the built-in controllers ---------------------------------------------------------------
+def _pid(experiment):
+    from apfc import controllers
+
+    p = experiment.scenario.controllers.pid
+    return controllers.pid(experiment.robot.nv, p.Kp, p.Ki, p.Kd, p.integral_limit,
+                           experiment.timing.control_period)
+
+
+def _model_based(experiment):
+    from apfc import controllers
+
+    gains = experiment.scenario.controllers
+    return controllers.model_based(experiment.robot, gains.Lambda, gains.K_S)
+
+
+def _adaptive(experiment, adaptation: str, modifications: dict):
+    from apfc import controllers
+
+    gains = experiment.scenario.controllers
+    a = gains.adaptive
+    return controllers.adaptive(
+        experiment.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
+        a.Gamma_FS, a.Gamma_FD, experiment.v_sw, adaptation=adaptation,
+        friction_velocity=a.friction_velocity, dt=experiment.timing.control_period,
+        include_C_I=a.include_C_I, **modifications)
+
+
+def _default_law(experiment):
+    from apfc import variants
+
+    return _adaptive(experiment, "paper",
+                     variants.default_modifications(experiment.scenario, experiment.robot))
+
+
+def _paper_law(experiment):
+    return _adaptive(experiment, "paper", experiment.scenario.controllers.adaptive.modifications())
+
+
+def _robust_law(experiment):
+    return _adaptive(experiment, "robust", experiment.scenario.controllers.adaptive.modifications())
+
+
+def _check(law: str):
+    def check(scenario, payload_scale: float = 2.0, delay: bool = False):
+        from apfc.gains import check_scenario_law
+
+        return check_scenario_law(scenario, law, payload_scale, delay)
+    return check
+
+
+_BUILT_IN = (
+    Entry("pid", "PID", _pid, "pid", False, _check("pid"),
+          "independent-joint PID with anti-windup (docs/method.md §7)"),
+    Entry("model_based", "model-based", _model_based, None, False, _check("model_based"),
+          "the arm's model, no payload, no friction (docs/method.md §7)"),
+    Entry(DEFAULT, "adaptive (default)", _default_law, "adaptive", True, _check(DEFAULT),
+          "the default law: desired regressor, box, composite least squares "
+          "(docs/method.md §9.5)"),
+    Entry(PAPER, "adaptive (paper)", _paper_law, "adaptive", True, _check(PAPER),
+          "the paper's law, exactly (18) (docs/method.md §5-§6)"),
+    Entry("adaptive_robust", "adaptive (robust)", _robust_law, "adaptive", True, _check(PAPER),
+          "the paper's law with a dead zone and projection (docs/method.md §6)"),
+)
+for _entry in _BUILT_IN:
+    register(_entry)
+_BUILT_IN = tuple(entry.name for entry in _BUILT_IN)

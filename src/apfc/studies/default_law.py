@@ -1,0 +1,174 @@
+"""The default law (docs/method.md §9.6) on every shipped scenario and on `apfc init`'s
+scenarios of the example-robot-data arms: `apfc check-gains --delay`, coarse sensing with
+one period of delay over several cycles, the payload range [0, 2x], and the two-cycle
+identification of the default and of recommended_gradient. Writes the JSON that
+docs/default-law.md is made from.
+
+    python -m apfc.studies.default_law [--cycles 5] [--arms xarm7 ur3 ...] [--no-shipped]
+        [--json docs/results/default-law.json] [--docs docs/default-law.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import time
+from pathlib import Path
+
+CONTROLLERS = ("pid", "adaptive", "adaptive_paper")
+PAYLOAD_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
+SENSING = "coarse_delay1"
+IDENTIFY = ("recommended", "recommended_gradient")
+MARKERS = "<!-- default-law table: begin -->", "<!-- default-law table: end -->"
+
+
+def repeated(document: dict, cycles: int) -> dict:
+    """The scenario's reference repeated `cycles` times."""
+    document = copy.deepcopy(document)
+    period = document["reference"].get("period") or document["timing"]["duration"]
+    document["reference"]["period"] = period
+    document["timing"]["duration"] = cycles * period
+    return document
+
+
+def _run(scenario, controller) -> dict:
+    from apfc.simulation import SimulationDiverged, simulate
+
+    try:
+        metrics = simulate(scenario, controller).metrics
+    except SimulationDiverged as error:
+        return {"status": "diverged", "message": str(error), "E_A": None}
+    return {"status": metrics["status"], "E_A": metrics["E_A"],
+            "per_joint_E_A": metrics["per_joint"]["E_A"],
+            "reason": metrics["status_reason"]}
+
+
+def measure(scenario, cycles: int) -> dict:
+    """One scenario: its gains check with a one-period delay, the three laws under
+    SENSING over `cycles` cycles, and pid/adaptive over PAYLOAD_SCALES (ideal sensing,
+    the true payload scaled by an event at t = 0: the controllers keep the nominal one)."""
+    from apfc.gains import check_scenario
+    from apfc.scenario import Scenario
+    from apfc.studies.soak import identification
+    from apfc.variants import sensing_spec
+
+    source = Path(scenario.source) if scenario.source else None
+    report = check_scenario(scenario, 2.0, delay=True)
+    document = scenario.model_dump(exclude={"source"})
+    row = {"scenario": scenario.name, "nv": scenario.robot_model().nv,
+           "payload": [scenario.payload.mass, scenario.payload.inertia],
+           "check_gains_delay": {
+               "safe": not report.unsafe,
+               "worst": {c: report.worst(c).margin for c in CONTROLLERS},
+               "unsafe": [f"{lp.controller} {lp.joint} {lp.gain} {lp.margin:.3g}"
+                          for lp in report.unsafe]}}
+    sensed = repeated(document, cycles)
+    sensed["sensing"] = sensing_spec(scenario, SENSING)
+    sensed = Scenario.from_dict(sensed, source=source)
+    row["sensing"] = {c: _run(sensed, c) for c in CONTROLLERS}
+    row["payload_range"] = []
+    for scale in PAYLOAD_SCALES:
+        changed = copy.deepcopy(document)
+        m, inertia = scenario.payload.mass, scenario.payload.inertia
+        events = [{"t": 0.0, "mass": scale * m, "inertia": scale * inertia}]
+        for event in changed.get("payload_events") or []:
+            events.append({**event, "mass": scale * event["mass"],
+                           "inertia": scale * event["inertia"]})
+        changed["payload_events"] = events
+        run = Scenario.from_dict(changed, source=source)
+        row["payload_range"].append({"scale": scale,
+                                     **{c: _run(run, c) for c in ("pid", "adaptive")}})
+    if not scenario.payload_events:
+        row["identification"] = {}
+        for variant in IDENTIFY:
+            r = identification(scenario, variant, cycles=2)
+            row["identification"][variant] = {k: r[k] for k in ("m_error", "I_error", "E_A")}
+    return row
+
+
+def _e(entry) -> str:
+    if entry["E_A"] is None:
+        return "**diverged**"
+    flag = "" if entry["status"] == "ok" else f" ({entry['status']})"
+    return f"{entry['E_A']:.3g}{flag}"
+
+
+def table(rows: list[dict]) -> str:
+    lines = [f"| scenario | check-gains --delay (worst margin: PID, default, paper) | "
+             f"{SENSING}: PID | default | paper | default / PID | payload 0-2x: worst "
+             "default / PID | default m̂, Î after 2 cycles | recommended_gradient m̂, Î |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        g = r["check_gains_delay"]
+        w = g["worst"]
+        check = ("pass" if g["safe"] else "**fail**") + \
+            f" ({w['pid']:.3g}, {w['adaptive']:.3g}, {w['adaptive_paper']:.3g})"
+        s = r["sensing"]
+        ratio = ("-" if s["pid"]["E_A"] is None or s["adaptive"]["E_A"] is None
+                 else f"{s['adaptive']['E_A'] / s['pid']['E_A']:.2f}")
+        ratios = [p["adaptive"]["E_A"] / p["pid"]["E_A"] for p in r["payload_range"]
+                  if p["adaptive"]["E_A"] is not None and p["pid"]["E_A"] is not None]
+        lost = [p["scale"] for p in r["payload_range"]
+                if p["adaptive"]["status"] != "ok"]
+        payload = (f"{max(ratios):.2f}" if ratios else "-") + \
+            (f" (not ok at {', '.join(f'{x:g}x' for x in lost)})" if lost else "")
+        ident = r.get("identification") or {}
+
+        def pair(variant):
+            v = ident.get(variant)
+            return "-" if v is None else f"{100 * v['m_error']:+.1f} %, {100 * v['I_error']:+.1f} %"
+        lines.append(f"| {r['scenario']} | {check} | {_e(s['pid'])} | {_e(s['adaptive'])} | "
+                     f"{_e(s['adaptive_paper'])} | {ratio} | {payload} | "
+                     f"{pair('recommended')} | {pair('recommended_gradient')} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    from apfc.init_scenario import init
+    from apfc.scenario import Scenario
+    from apfc.scenarios import SCENARIO_DIR
+    from apfc.studies.own_robot_table import ARMS
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=5)
+    parser.add_argument("--arms", nargs="*", default=list(ARMS),
+                        help="apfc init's arms (example-robot-data)")
+    parser.add_argument("--no-shipped", action="store_true",
+                        help="only the init arms")
+    parser.add_argument("--json", default="docs/results/default-law.json")
+    parser.add_argument("--docs", default="docs/default-law.md")
+    parser.add_argument("--from-json", action="store_true",
+                        help="only rewrite the table from the JSON")
+    args = parser.parse_args(argv)
+    json_path = Path(args.json)
+    if args.from_json:
+        rows = json.loads(json_path.read_text())["rows"]
+    else:
+        paths = [] if args.no_shipped else sorted(SCENARIO_DIR.glob("*.toml"))
+        out = Path("out/default-law")
+        out.mkdir(parents=True, exist_ok=True)
+        paths += [init(robot_name=arm, out=out / f"{arm}.toml") for arm in args.arms]
+        rows = []
+        for path in paths:
+            start = time.perf_counter()
+            rows.append(measure(Scenario.from_toml(path), args.cycles))
+            rows[-1]["wall_time_s"] = time.perf_counter() - start
+            print(f"{path.name}: {rows[-1]['wall_time_s']:.1f} s", flush=True)
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps({"cycles": args.cycles, "sensing": SENSING,
+                                         "payload_scales": PAYLOAD_SCALES, "rows": rows},
+                                        indent=2))
+        print(f"wrote {json_path}")
+    print(table(rows))
+    docs = Path(args.docs)
+    if docs.is_file() and MARKERS[0] in docs.read_text():
+        head, rest = docs.read_text().split(MARKERS[0])
+        _, tail = rest.split(MARKERS[1])
+        docs.write_text(head + MARKERS[0] + "\n" + table(rows) + "\n" + MARKERS[1] + tail)
+        print(f"wrote the table in {docs}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

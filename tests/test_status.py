@@ -1,0 +1,67 @@
+"""A finished run's status (apfc.status, docs/method.md §8): the rule against a numpy
+re-statement of it, and on runs."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA
+from apfc.status import ESTIMATE_FACTOR, TRACKING_FACTOR, run_status
+from apfc.variants import RATED_LOAD_FACTOR
+
+DOCUMENT = tomllib.loads(PAPER_SCARA.read_text())
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return Scenario.from_toml(PAPER_SCARA)
+
+
+def bound(scenario):
+    # Phi_i / Lambda_i straight from the file's numbers
+    adaptive = DOCUMENT["controllers"]["adaptive"]
+    return np.asarray(adaptive["Phi"]) / DOCUMENT["controllers"]["Lambda"]
+
+
+@pytest.mark.parametrize("joint", range(4))
+def test_a_joint_beyond_ten_times_its_layer_bound_lost_tracking(scenario, joint):
+    below = 0.9 * TRACKING_FACTOR * bound(scenario)
+    assert run_status(scenario, below)[0] == "ok"
+    above = below.copy()
+    above[joint] = 1.1 * TRACKING_FACTOR * bound(scenario)[joint]
+    status, why = run_status(scenario, above)
+    assert status == "tracking_lost" and scenario.robot_model().joint_names[joint] in why
+
+
+@pytest.mark.parametrize("group", ["m", "I", "theta_FD", "theta_FS"])
+def test_an_estimate_beyond_ten_times_its_physical_range_ran_away(scenario, group):
+    m, inertia = DOCUMENT["payload"]["mass"], DOCUMENT["payload"]["inertia"]
+    D_FM = np.asarray(DOCUMENT["controllers"]["adaptive"]["D_FM"])
+    v_sw = DOCUMENT["controllers"]["adaptive"]["v_sw"]
+    limits = {"m": RATED_LOAD_FACTOR * m, "I": RATED_LOAD_FACTOR * inertia,
+              "theta_FD": D_FM.max(), "theta_FS": (4 * D_FM / v_sw).max()}
+    inside = {k: 0.9 * ESTIMATE_FACTOR * v for k, v in limits.items()}
+    tracking = np.zeros(4)
+    assert run_status(scenario, tracking, inside)[0] == "ok"
+    outside = {**inside, group: -1.1 * ESTIMATE_FACTOR * limits[group]}
+    status, why = run_status(scenario, tracking, outside)
+    assert status == "estimates_runaway" and f"|{group}^|" in why
+    # lost tracking is said first
+    assert run_status(scenario, 2 * TRACKING_FACTOR * bound(scenario), outside)[0] == "tracking_lost"
+
+
+def test_the_shipped_runs_are_ok_and_a_law_that_cannot_track_says_so():
+    from apfc.simulation import simulate
+
+    document = {**DOCUMENT, "timing": {**DOCUMENT["timing"], "duration": 1.1}}
+    good = simulate(Scenario.from_dict(document, source=PAPER_SCARA))
+    assert good.metrics["status"] == "ok" and good.metrics["status_reason"] == ""
+    # a PID with a hundredth of its gains follows nothing: the errors are its own
+    weak = {**document, "controllers": {**document["controllers"], "pid": {
+        k: (np.asarray(v) / 100).tolist() for k, v in document["controllers"]["pid"].items()}}}
+    run = simulate(Scenario.from_dict(weak, source=PAPER_SCARA), "pid")
+    per_joint = np.asarray(run.metrics["per_joint"]["E_A"])
+    expected = "tracking_lost" if (per_joint > TRACKING_FACTOR * bound(None)).any() else "ok"
+    assert run.metrics["status"] == expected == "tracking_lost"
