@@ -30,7 +30,7 @@ import numpy as np
 from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
-from apfc.variants import THETA_FD_FACE
+from apfc.variants import THETA_FD_FACE, DefaultLawFieldError
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -336,18 +336,24 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
     return report
 
 
-def check_scenario(scenario, payload_scale: float = 2.0, delay=False) -> GainReport:
-    """The gains check of every registered controller (apfc.registry) on a scenario,
-    payload anywhere in [0, payload_scale x nominal]. The scenario's robot carries its
-    armature (rotor inertia) in its model already."""
+def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
+                   controllers=None) -> GainReport:
+    """The gains check of the registered controllers (apfc.registry; None: every one) on a
+    scenario, payload anywhere in [0, payload_scale x nominal]. The scenario's robot
+    carries its armature (rotor inertia) in its model already."""
     from apfc import registry
 
     report = None
-    for name in registry.names():
+    for name in registry.names() if controllers is None else controllers:
         entry = registry.get(name)
         if entry.check is None:
             continue
-        part = entry.check(scenario, payload_scale, delay)
+        try:
+            part = entry.check(scenario, payload_scale, delay)
+        except DefaultLawFieldError:
+            if controllers is not None:
+                raise
+            continue  # a table for another law: the default law cannot run on it at all
         loops = part.loops if isinstance(part, GainReport) else list(part)
         if report is None:
             report = GainReport(scenario.timing.control_period,

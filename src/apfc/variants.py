@@ -172,12 +172,23 @@ def default_modifications(scenario, robot=None) -> dict:
             for name in ADAPTIVE_MODIFICATIONS}
 
 
+def scenario_document(scenario) -> dict:
+    """The scenario's tables as a dict to change and validate again (Scenario.from_dict),
+    with [controllers.adaptive] holding only the fields the table set: a plain
+    model_dump writes every field, and the default law would read the paper's values of
+    its defining fields as set (DefaultLawFieldError)."""
+    document = scenario.model_dump(exclude={"source"})
+    document["controllers"]["adaptive"] = scenario.controllers.adaptive.model_dump(
+        exclude_unset=True)
+    return document
+
+
 def scenario_with(scenario, name: str, sensing: str = "ideal",
                   theta_fd_face: float = THETA_FD_FACE):
     """The scenario with [controllers.adaptive] set to the variant (validated again)."""
     from apfc.scenario import Scenario
 
-    document = scenario.model_dump(exclude={"source"})
+    document = scenario_document(scenario)
     overrides = modifications(scenario, name, sensing, theta_fd_face)
     document["controllers"]["adaptive"] = {
         key: value for key, value in {**document["controllers"]["adaptive"], **overrides}.items()

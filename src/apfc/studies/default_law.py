@@ -55,7 +55,9 @@ def measure(scenario, cycles: int) -> dict:
 
     source = Path(scenario.source) if scenario.source else None
     report = check_scenario(scenario, 2.0, delay=True)
-    document = scenario.model_dump(exclude={"source"})
+    from apfc.variants import scenario_document
+
+    document = scenario_document(scenario)
     row = {"scenario": scenario.name, "nv": scenario.robot_model().nv,
            "payload": [scenario.payload.mass, scenario.payload.inertia],
            "check_gains_delay": {

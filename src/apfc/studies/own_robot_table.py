@@ -34,7 +34,9 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
     path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature,
                 control_period=control_period)
     scenario = Scenario.from_toml(path)
-    document = scenario.model_dump(exclude={"source"})
+    from apfc.variants import scenario_document
+
+    document = scenario_document(scenario)
     rows = []
     for scale in SCALES:
         changed = copy.deepcopy(document)
