@@ -89,7 +89,8 @@ def test_friction_takes_ten_to_fifteen_percent_of_the_effort(runs):
 
 def test_adaptive_controller_beats_both_baselines(runs):
     E = {name: result.metrics["E_A"] for name, result in runs.items()}
-    assert E["adaptive"] < 0.5 * E["pid"] and E["adaptive"] < 0.5 * E["model_based"]
+    for law in ("adaptive_paper", "adaptive"):  # the paper's law and the default
+        assert E[law] < 0.5 * E["pid"] and E[law] < 0.5 * E["model_based"], law
     assert E["adaptive_robust"] < E["pid"]
 
 

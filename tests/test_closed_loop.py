@@ -34,7 +34,7 @@ def paper_scenario(**edits) -> Scenario:
 def paper_runs():
     scenario = Scenario.from_toml(PAPER_SCARA)
     return scenario, {name: simulate(scenario, name) for name in
-                      ("pid", "model_based", "adaptive_paper", "adaptive_robust")}
+                      ("pid", "model_based", "adaptive_paper", "adaptive_robust", "adaptive")}
 
 
 # --------------------------------------------------------------------------- Lyapunov
@@ -129,7 +129,7 @@ def test_adaptive_controller_keeps_S_in_the_boundary_layer(paper_runs):
     """After the start-up transient (0.5 s), |S_i| <= Phi_i within 10 %, and so
     |e_i| <= Phi_i / lambda_i (docs/method.md §6), on the paper scenario with friction."""
     scenario, runs = paper_runs
-    result = runs["adaptive"]
+    result = runs["adaptive_paper"]
     Phi = controllers.per_joint(scenario.controllers.adaptive.Phi, 4, "Phi")
     Lambda = controllers.per_joint(scenario.controllers.Lambda, 4, "Lambda")
     late = result.t > 0.5
@@ -143,7 +143,9 @@ def test_adaptive_controller_keeps_S_in_the_boundary_layer(paper_runs):
 def test_adaptive_beats_pid_and_model_based(paper_runs):
     _, runs = paper_runs
     E = {name: run.metrics["E_A"] for name, run in runs.items()}
-    assert E["adaptive"] < E["model_based"]
+    assert E["adaptive_paper"] < E["model_based"]
+    assert E["adaptive_paper"] < E["pid"]
+    assert E["adaptive"] < E["model_based"]  # the default law too
     assert E["adaptive"] < E["pid"]
     assert E["adaptive_robust"] < E["model_based"]
     assert E["adaptive_robust"] < E["pid"]

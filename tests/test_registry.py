@@ -143,3 +143,13 @@ def test_the_built_in_controllers_cannot_be_unregistered_or_registered_twice():
         registry.register(registry.get("pid"))
     with pytest.raises(ScenarioError, match="unknown controller"):
         registry.unregister("nothing")
+
+
+def test_a_dumped_scenario_runs_the_default_law_as_the_file_does():
+    scenario = Scenario.from_dict(short(), source=PAPER_SCARA)
+    dumped = Scenario.from_dict(scenario.model_dump(exclude={"source"}), source=PAPER_SCARA)
+    assert variants.default_modifications(dumped) == variants.default_modifications(scenario)
+    # a dump of a table with its own box keeps the box
+    boxed = Scenario.from_dict(with_adaptive(m_bounds=[0.0, 3.0]), source=PAPER_SCARA)
+    again = Scenario.from_dict(boxed.model_dump(exclude={"source"}), source=PAPER_SCARA)
+    assert variants.default_modifications(again)["m_bounds"] == [0.0, 3.0]

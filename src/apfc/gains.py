@@ -526,9 +526,15 @@ def _largest_safe_K(h_min, model_h, Lam, dt, delay) -> float:
 
 
 def suggest(robot, control_period, payload_range, reference, friction_bound,
-            effort_limit, armature=0.0, duration=None, v_sw=0.05, delay=False) -> SuggestedGains:
+            effort_limit, armature=0.0, duration=None, v_sw=0.05, delay=False,
+            law: str = "adaptive") -> SuggestedGains:
     """Gains for `robot` at `control_period` that are safe for a payload anywhere in
     payload_range = (m_max, I_max), along `reference` (an apfc.trajectory.Reference).
+
+    law: the adaptive law the payload rates are for. "adaptive" (the default law, §9.6):
+    the box holds m^ in [0, 2 m] and I^ in [0, 2 I], so the rates are not capped by the
+    drift rule below; "adaptive_paper": capped (the paper's law has no box). Either way
+    every sampled adaptation loop of both laws keeps the margin.
 
     friction_bound: per joint, a bound of the friction model's error (about the static
     friction Fs): D_FM. effort_limit: per joint, the PID's integral limit.
@@ -642,8 +648,11 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
     m_max, I_max = _payload_range(payload_range)
     Phi_Y_m = np.mean(np.abs(Y_m) @ Phi)
     Phi_Y_I = np.mean(np.abs(Y_I) @ Phi)
-    gamma_m = min(gamma_m, m_max / (REQUIRED_MARGIN * T * max(Phi_Y_m, 1e-12)))
-    gamma_I = min(gamma_I, I_max / (REQUIRED_MARGIN * T * max(Phi_Y_I, 1e-12)))
+    if law == "adaptive_paper":  # the default law's box bounds the drift instead
+        gamma_m = min(gamma_m, m_max / (REQUIRED_MARGIN * T * max(Phi_Y_m, 1e-12)))
+        gamma_I = min(gamma_I, I_max / (REQUIRED_MARGIN * T * max(Phi_Y_I, 1e-12)))
+    elif law != "adaptive":
+        raise GainsError(f"suggest: law must be 'adaptive' or 'adaptive_paper', got {law!r}")
     Gamma_FS = FRICTION_RATE * K_S  # = the PID's K_I / Lambda before K_I's halving
     gains = SuggestedGains(Lam, K_S, Kp, Ki, Kd, per_joint(effort_limit, n, "effort_limit"),
                            Phi, D_FM, gamma_m, gamma_I, Gamma_FS, Gamma_FD, v_sw, notes)
@@ -660,9 +669,15 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             else:
                 gains.Gamma_FS[names.index(loop.joint)] *= 0.5
     notes["adaptation"] = (f"gamma_m, gamma_I: a payload adaptation rate of {ADAPTATION_RATE:g}/s "
-                           "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference), at "
-                           "most what keeps the estimate's drift within half the payload range "
-                           "were |S| = Phi over the whole run (gamma T mean(sum_i Phi_i |Y_i|)); "
+                           "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference)"
+                           + ("" if law == "adaptive" else
+                              ", at most what keeps the estimate's drift within half the payload "
+                              "range were |S| = Phi over the whole run (gamma T mean(sum_i Phi_i "
+                              "|Y_i|))")
+                           + ("; for the default law they are also P(0) of its least-squares "
+                              "gain, and its box (m^ in [0, 2 m], I^ in [0, 2 I]) bounds the drift "
+                              "that the paper's law needed a cap for (docs/method.md §9.6)"
+                              if law == "adaptive" else "") + "; "
                            f"Gamma_FS = K_S / {INTEGRAL_TIME:g} s, so that the friction estimate "
                            "integrates the error as fast as the PID's integral (its a1 entry "
                            "moves by Gamma_FS S dt, S = e' + Lambda e: an integral action "

@@ -148,12 +148,18 @@ def default_modifications(scenario, robot=None) -> dict:
     """The keyword arguments of controllers.adaptive's modifications for the default law
     on `scenario`: the recommended variant, overridden by the fields the scenario's
     [controllers.adaptive] table sets itself. DefaultLawFieldError names a field set to a
-    value the default law cannot take."""
+    value the default law cannot take. A table that sets every field is a dump
+    (model_dump): only its fields that differ from the schema's defaults count as set."""
     from apfc.scenario import ADAPTIVE_MODIFICATIONS
 
     table = scenario.controllers.adaptive
     where = "controllers.adaptive"
-    given = table.model_fields_set
+    given = set(table.model_fields_set)
+    fields = type(table).model_fields
+    if given >= set(fields):
+        # Every field set: a dump (Scenario.model_dump() validated again), not a table a
+        # user wrote. Its schema defaults are not choices; the fields that differ are.
+        given = {name for name in given if getattr(table, name) != fields[name].default}
     for name, value in DEFINING.items():
         if name in given and getattr(table, name) != value:
             raise DefaultLawFieldError(

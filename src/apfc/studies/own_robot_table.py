@@ -84,7 +84,7 @@ def table(results: list[dict]) -> str:
     lines = ["| arm | DOF | payload | PID | model-based | adaptive (default) | adaptive (paper) "
              "| adaptive (robust) | default / PID | default's worst joint | default m̂, Î "
              "after 2 cycles |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for result in results:
         m, inertia = result["payload"]
         for row in result["runs"]:
