@@ -146,8 +146,11 @@ _BUILT_IN = (
           "(docs/method.md §9.5)"),
     Entry(PAPER, "adaptive (paper)", _paper_law, "adaptive", True, _check(PAPER),
           "the paper's law, exactly (18) (docs/method.md §5-§6)"),
-    Entry("adaptive_robust", "adaptive (robust)", _robust_law, "adaptive", True, _check(PAPER),
-          "the paper's law with a dead zone and projection (docs/method.md §6)"),
+    # Retired (docs/default-law.md, "The robust variant"): kept under its name for the older
+    # results and their bit-for-bit tests; the default law does what it was for.
+    Entry("adaptive_robust", "adaptive (robust, retired)", _robust_law, "adaptive", True,
+          _check(PAPER), "retired: the paper's law with the dead zone delta = Phi and the "
+          "projection of docs/method.md §6"),
 )
 for _entry in _BUILT_IN:
     register(_entry)

@@ -5,7 +5,7 @@ identification of the default and of recommended_gradient. Writes the JSON that
 docs/default-law.md is made from.
 
     python -m apfc.studies.default_law [--cycles 5] [--arms xarm7 ur3 ...] [--no-shipped]
-        [--json docs/results/default-law.json] [--docs docs/default-law.md]
+        [--json docs/results/default-law/default_law.json] [--docs docs/default-law.md]
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ PAYLOAD_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
 SENSING = "coarse_delay1"
 IDENTIFY = ("recommended", "recommended_gradient")
 MARKERS = "<!-- default-law table: begin -->", "<!-- default-law table: end -->"
+CHECKED = ("pid", "model_based", "adaptive")  # what apfc check-gains checks by default
 
 
 def repeated(document: dict, cycles: int) -> dict:
@@ -104,7 +105,10 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         g = r["check_gains_delay"]
         w = g["worst"]
-        check = ("pass" if g["safe"] else "**fail**") + \
+        # apfc check-gains --delay passes on its controllers (pid, model_based, adaptive);
+        # the paper's law keeps the paper's gains, its margin is shown beside
+        checked = [u for u in g["unsafe"] if u.split()[0] in CHECKED]
+        check = ("pass" if not checked else "**fail**") + \
             f" ({w['pid']:.3g}, {w['adaptive']:.3g}, {w['adaptive_paper']:.3g})"
         s = r["sensing"]
         ratio = ("-" if s["pid"]["E_A"] is None or s["adaptive"]["E_A"] is None
@@ -138,7 +142,7 @@ def main(argv=None) -> int:
                         help="apfc init's arms (example-robot-data)")
     parser.add_argument("--no-shipped", action="store_true",
                         help="only the init arms")
-    parser.add_argument("--json", default="docs/results/default-law.json")
+    parser.add_argument("--json", default="docs/results/default-law/default_law.json")
     parser.add_argument("--docs", default="docs/default-law.md")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from the JSON")
