@@ -37,7 +37,7 @@ SMALL = {"name": "small", "scenario": "scara", "controllers": ["pid", "model_bas
                   {"name": "friction", "path": ["friction.Fc", "friction.Fs", "friction.Fv"],
                    "scale": True, "values": [0.5, 2.0]}]}
 # Longer runs for the kill tests: full 2.2 s experiments, two per task.
-LONG = {"name": "long", "scenario": "scara", "controllers": ["adaptive"], "batch_size": 2,
+LONG = {"name": "long", "scenario": "scara", "controllers": ["adaptive_paper"], "batch_size": 2,
         "axes": [{"name": "gamma_m", "path": "controllers.adaptive.gamma_m",
                   "grid": {"start": 50.0, "stop": 150.0, "num": 24}}]}
 
@@ -110,7 +110,7 @@ def test_a_sweep_on_separate_scheduler_and_workers_gives_the_serial_rows(cluster
         assert row.E_A == pytest.approx(expected["E_A"], rel=1e-12)
         assert list(row.E_A_per_joint) == pytest.approx(expected["per_joint"]["E_A"], rel=1e-12)
         assert row.friction_share == pytest.approx(expected["friction_share"], rel=1e-12)
-        if row.controller == "adaptive":
+        if row.controller == "adaptive_paper":
             assert row.m_hat == pytest.approx(expected["final_estimates"]["m"], rel=1e-12)
             assert len(row.theta_FS_hat) == 4 * 8
         else:
@@ -142,7 +142,7 @@ def test_a_diverged_run_is_a_row_and_the_local_cluster_command_writes_json(tmp_p
     assert diverged["E_A"].isna().all()
     document = json.loads(summary.read_text())
     assert document["runs"] == 4 and document["workers"] == 2
-    assert document["summary"]["adaptive/pinocchio"]["diverged"] == 1
+    assert document["summary"]["adaptive_paper/pinocchio"]["diverged"] == 1
     assert document["status"]["ok"] == (frame["status"] == "ok").sum()
     assert "sweep unstable: 4 runs" in capsys.readouterr().out
     # The same --out again without --resume is refused, with a one-line error.
@@ -311,7 +311,7 @@ def test_forked_and_spawned_local_workers_give_the_same_rows():
     give the same rows, bit for bit. A bad start method is a one-line ValueError."""
     from apfc.sweep import engine
 
-    spec = SweepSpec.from_dict({**SMALL, "controllers": ["adaptive"]})
+    spec = SweepSpec.from_dict({**SMALL, "controllers": ["adaptive_paper"]})
     frames = {}
     for method in ("fork", "spawn"):
         with engine.local_cluster(1, method) as cluster, Client(cluster) as client:

@@ -13,7 +13,7 @@ from apfc.sweep import SweepSpec, engine, results  # noqa: E402
 
 def test_each_row_has_its_cpu_time_within_its_wall_time():
     spec = SweepSpec.from_dict({
-        "name": "timing", "scenario": "scara", "controllers": ["pid", "adaptive"],
+        "name": "timing", "scenario": "scara", "controllers": ["pid", "adaptive_paper"],
         "samples": 2, "seed": 3,
         "axes": [{"name": "payload", "path": ["payload.mass"], "scale": True,
                   "distribution": "uniform", "low": 0.9, "high": 1.1}]})

@@ -310,7 +310,8 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
             f"payload in [0, {2 * mass:.4g}] kg x [0, {2 * inertia:.4g}] kg m^2 and the inertias "
             "H_ii along the reference (`apfc check-gains` prints them all). The smallest: "
             + ", ".join(f"{c} {report.worst(c).margin:.3g} ({report.worst(c).joint}, "
-                        f"{report.worst(c).gain})" for c in ("pid", "model_based", "adaptive"))
+                        f"{report.worst(c).gain})"
+                        for c in ("pid", "model_based", "adaptive", "adaptive_paper"))
             + "."),
         "[controllers]",
         *_wrapped(f"Lambda: {n['Lambda']}."),
@@ -326,6 +327,11 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         f"integral_limit = {_fmt(pid['integral_limit'])}",
         "",
         "[controllers.adaptive]",
+        *_wrapped("`apfc simulate` runs the default law `adaptive` on these gains: the "
+                  "desired regressor, the box m^ in [0, 2 m], I^ in [0, 2 I], composite least "
+                  "squares with P(0) = diag(gamma_m, gamma_I, Gamma_FS) (docs/method.md §9.6); "
+                  "`--controller adaptive_paper` runs the paper's (17)-(18) with them as "
+                  "written."),
         *_wrapped(f"D_FM: {n['D_FM']} (here the placeholder's Fs, negative direction)."),
         *_wrapped(f"Phi: {n['Phi']}."),
         *_wrapped(f"Gamma_FD: {n['Gamma_FD']}."),

@@ -81,6 +81,8 @@ def _cell(value) -> str:
 
 
 def table(results: list[dict]) -> str:
+    if not any("adaptive_paper" in row["E_A"] for result in results for row in result["runs"]):
+        return _table_before_the_default_law(results)
     lines = ["| arm | DOF | payload | PID | model-based | adaptive (default) | adaptive (paper) "
              "| adaptive (robust) | default / PID | default's worst joint | default m̂, Î "
              "after 2 cycles |",
@@ -105,6 +107,30 @@ def table(results: list[dict]) -> str:
                                                            "adaptive_paper", "adaptive_robust"))
                          + f" | {ratio} | {worst} | {ident} |")
     return "\n".join(lines)
+
+
+def _table_before_the_default_law(results: list[dict]) -> str:
+    """The table of the older JSON, whose "adaptive" is the paper's law (no default law)."""
+    lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | "
+             "adaptive / PID | adaptive's worst joint |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for result in results:
+        m, inertia = result["payload"]
+        for row in result["runs"]:
+            e = row["E_A"]
+            ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
+                     else f"{e['adaptive'] / e['pid']:.2f}")
+            scale = row["payload_scale"]
+            per_joint = row["per_joint_E_A"].get("adaptive")
+            worst = ("-" if per_joint is None else
+                     f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
+                     f"{max(per_joint) * 1e3:.3g}")
+            lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
+                         f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
+                             _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
+                         + f" | {ratio} | {worst} |")
+    return "\n".join(lines)
+
 
 
 def main() -> None:
