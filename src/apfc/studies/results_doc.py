@@ -237,7 +237,7 @@ def real_world_sensing(documents: list[dict]) -> str:
         "## Real sensing, delay and payload events",
         "",
         f"From `{study['source']}` (`python -m apfc.studies.sensing_study --json "
-        f"docs/results/{study['source']}`). The four controllers with their shipped gains, "
+        f"docs/results/{study['source']}`). Every controller with the shipped gains, "
         "unchanged, under three kinds of sensing (docs/method.md §9.2):",
         "",
         "- **ideal**: the exact state, as in the paper;",

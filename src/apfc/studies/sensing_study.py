@@ -1,4 +1,4 @@
-"""E_A of the four controllers under ideal, "good" and "coarse" sensing (docs/method.md §9)
+"""E_A of every registered controller under ideal, "good" and "coarse" sensing (docs/method.md §9)
 on the SCARA (paper_scara.toml) and the Panda (panda.toml), and on pick_and_place.toml,
 written as JSON so that the docs can be generated from it. Divergences are results too:
 they are recorded with their time and joint.
