@@ -153,3 +153,18 @@ def test_a_dumped_scenario_runs_the_default_law_as_the_file_does():
     boxed = Scenario.from_dict(with_adaptive(m_bounds=[0.0, 3.0]), source=PAPER_SCARA)
     again = Scenario.from_dict(boxed.model_dump(exclude={"source"}), source=PAPER_SCARA)
     assert variants.default_modifications(again)["m_bounds"] == [0.0, 3.0]
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.one_of(st.text(max_size=30), st.integers(), st.none(), st.floats()))
+def test_any_name_that_is_not_registered_is_one_line_naming_it(name):
+    if isinstance(name, str) and name in registry.names():
+        return
+    with pytest.raises(ScenarioError) as caught:
+        registry.get(name)
+    message = str(caught.value)
+    assert message.startswith("controller: unknown controller ") and repr(name) in message
+    assert "\n" not in message  # repr() escapes a newline in the name

@@ -54,7 +54,8 @@ def test_table_shows_every_controller_and_the_calibration(reproduced):
 
     _, document = reproduced
     out = format_table(document)
-    for label in ("PID", "model-based", "adaptive (default)", "adaptive (paper)", "adaptive (robust, retired)",
+    for label in ("PID", "model-based", "adaptive (default)", "adaptive (paper)",
+                  "adaptive (robust, retired)",
                   "payload mass / links' mass", "friction share"):
         assert label in out
 

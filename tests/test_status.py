@@ -49,7 +49,8 @@ def test_an_estimate_beyond_ten_times_its_physical_range_ran_away(scenario, grou
     status, why = run_status(scenario, tracking, outside)
     assert status == "estimates_runaway" and f"|{group}^|" in why
     # lost tracking is said first
-    assert run_status(scenario, 2 * TRACKING_FACTOR * bound(scenario), outside)[0] == "tracking_lost"
+    lost = 2 * TRACKING_FACTOR * bound(scenario)
+    assert run_status(scenario, lost, outside)[0] == "tracking_lost"
 
 
 def test_the_shipped_runs_are_ok_and_a_law_that_cannot_track_says_so():

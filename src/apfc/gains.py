@@ -432,7 +432,8 @@ def _check_default_law(robot, reference, names, bounds, Lam, K, Phi, D_FM, Gamma
                 margin = gain_margin(lambda c: spectral_radius(
                     _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, c * gamma, dt)))
                 if margin < worst[0]:
-                    radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
+                    radius = spectral_radius(
+                        _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
                     worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
         if math.isfinite(worst[0]):
             loops.append(LoopMargin("adaptive", "all", name, *worst))

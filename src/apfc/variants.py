@@ -99,7 +99,8 @@ def modifications(scenario, name: str, sensing: str = "ideal",
              "sigma_I": LEAKAGE_RATE / max(a.gamma_I, 1e-300),
              "sigma_FS": LEAKAGE_RATE / max(float(np.max(a.Gamma_FS)), 1e-300),
              "sigma_FD": LEAKAGE_RATE / max(float(np.max(a.Gamma_FD)), 1e-300)}
-    spec = sensing_spec(scenario, sensing) if name in ("dead_zone", "recommended_dead_zone") else None
+    zoned = name in ("dead_zone", "recommended_dead_zone")
+    spec = sensing_spec(scenario, sensing) if zoned else None
     zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
         spec["encoder_resolution"], Lambda, scenario.timing.control_period,
         spec["velocity_filter"]))
