@@ -75,15 +75,18 @@ def test_the_gains_check_is_skipped_only_for_gains_robot_and_period_already_chec
     original = Experiment.controller
     monkeypatch.setattr(Experiment, "controller",
                         lambda self, name: built.append(name) or original(self, name))
+    from apfc import registry
+
+    every = len(registry.names())  # each registered controller once
     scenario_module._GAINS_CHECKED.clear()
     load(tmp_path, doc)
-    assert len(built) == 4
+    assert len(built) == every
     doc["payload"]["mass"] *= 1.01
     load(tmp_path, doc)
-    assert len(built) == 4  # same robot, gains and period: not checked again
+    assert len(built) == every  # same robot, gains and period: not checked again
     doc["controllers"]["adaptive"]["gamma_m"] = 2 * doc["controllers"]["adaptive"]["gamma_m"]
     load(tmp_path, doc)
-    assert len(built) == 8
+    assert len(built) == 2 * every
     doc["controllers"]["K_S"] = [1.0] * 5  # one too many: only the C++ build sees it
     with pytest.raises(GainsError):
         load(tmp_path, doc)
