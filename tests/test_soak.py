@@ -99,6 +99,13 @@ def test_short_soak_under_coarse_sensing(scenario):
     assert best.largest["theta_FD"] <= max(scenario.controllers.adaptive.D_FM)
     assert best.window_E_A[0] < runs["pid"].window_E_A[0]
     assert runs["paper"].largest["m"] > 10 * m
+    # ... and its row says so (apfc.status): past 10 x the rated load 2 m is a runaway
+    from apfc.status import ESTIMATE_FACTOR
+    runaway = runs["paper"].largest["m"] > ESTIMATE_FACTOR * soak.RATED_LOAD_FACTOR * m
+    if runaway:  # lost tracking is said first, else the runaway
+        assert runs["paper"].status in ("tracking_lost", "estimates_runaway")
+    assert runs["paper"].summary()["status"] == runs["paper"].status
+    assert best.status == "ok" and runs["pid"].status == "ok"
     # The estimate history is sampled every second, with the payload's truth beside it.
     # (90 s are rounded up to whole 2.2 s cycles: 41 cycles, 90.2 s, t = 0, 1, ..., 90 s.)
     np.testing.assert_allclose(best.history["t"], np.arange(91.0), rtol=0, atol=1e-9)

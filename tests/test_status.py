@@ -66,3 +66,17 @@ def test_the_shipped_runs_are_ok_and_a_law_that_cannot_track_says_so():
     per_joint = np.asarray(run.metrics["per_joint"]["E_A"])
     expected = "tracking_lost" if (per_joint > TRACKING_FACTOR * bound(None)).any() else "ok"
     assert run.metrics["status"] == expected == "tracking_lost"
+
+
+def test_a_sweep_row_carries_the_runs_status_and_its_reason():
+    from types import SimpleNamespace
+
+    from apfc.sweep.results import FINISHED, STATUSES, ok_row
+    from apfc.sweep.spec import Run
+
+    run = Run("id", (("payload", 1.0),), "adaptive", "pinocchio")
+    metrics = {"E_A": 1.0, "per_joint": {"E_A": [1.0]}, "rms_error": 1.0, "max_error": 1.0,
+               "friction_share": 0.1, "status": "tracking_lost", "status_reason": "joint1: ..."}
+    row = ok_row(run, SimpleNamespace(metrics=metrics))
+    assert row["status"] == "tracking_lost" and row["message"] == "joint1: ..."
+    assert row["E_A"] == 1.0 and set(FINISHED) < set(STATUSES)
