@@ -156,3 +156,13 @@ def test_check_rejects_bad_input(bad, message):
         gains.check(scenario.robot_model(), scenario.reference_samples(),
                     arguments["control_period"], arguments["payload_range"], c.Lambda, c.K_S,
                     c.pid.model_dump(), c.adaptive.model_dump())
+
+
+@pytest.mark.parametrize("path", sorted((PAPER_SCARA.parent).glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_passes_check_gains_with_a_period_of_delay(path, capsys):
+    """The default controllers keep the margin with one period of delay; the paper's law
+    with the paper's gains does not, and says so when asked (--controller adaptive_paper)."""
+    assert main(["check-gains", str(path), "--delay"]) == 0, capsys.readouterr().err
+    capsys.readouterr()
+    assert main(["check-gains", str(path), "--delay", "--controller", "adaptive_paper"]) == 1
+    assert "unsafe: adaptive_paper" in capsys.readouterr().err

@@ -66,6 +66,13 @@ def test_written_gains_pass_the_check_over_twice_the_payload(written):
     assert not report.unsafe, report.format()
 
 
+def test_written_gains_pass_check_gains_with_a_period_of_delay(written, capsys):
+    """`apfc check-gains --delay`: the default controllers (PID, model-based, the default
+    law) keep the margin with the torque one control period late."""
+    _, path = written
+    assert main(["check-gains", str(path), "--delay"]) == 0, capsys.readouterr().err
+
+
 @pytest.mark.parametrize("scale", [0.0, 0.5, 1.0, 2.0])
 def test_every_controller_runs_over_the_payload_range(written, scale):
     """The sweep of [0, 2x] the placeholder payload: no controller diverges, and the
