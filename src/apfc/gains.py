@@ -343,7 +343,11 @@ def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
     carries its armature (rotor inertia) in its model already."""
     from apfc import registry
 
-    report = None
+    if not (math.isfinite(payload_scale) and payload_scale >= 0):
+        raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
+    report = GainReport(scenario.timing.control_period,
+                        _payload_range((payload_scale * scenario.payload.mass,
+                                        payload_scale * scenario.payload.inertia)))
     for name in registry.names() if controllers is None else controllers:
         entry = registry.get(name)
         if entry.check is None:
@@ -355,10 +359,6 @@ def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
                 raise
             continue  # a table for another law: the default law cannot run on it at all
         loops = part.loops if isinstance(part, GainReport) else list(part)
-        if report is None:
-            report = GainReport(scenario.timing.control_period,
-                                _payload_range((payload_scale * scenario.payload.mass,
-                                                payload_scale * scenario.payload.inertia)))
         # a law checked with another's loops (adaptive_robust: the paper's) is named as itself
         report.loops += [LoopMargin(name, lp.joint, lp.gain, lp.margin, lp.radius, lp.detail)
                          for lp in loops]

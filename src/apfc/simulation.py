@@ -27,6 +27,7 @@ SimulationDiverged = _core.SimulationDiverged
 the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from `simulate`
 its `result` is the Result of those logs (without metrics)."""
 
+
 def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.registry)
     if name == "CONTROLLERS":
         return registry.names()
@@ -110,11 +111,12 @@ def _experiment(experiment: Experiment | Scenario) -> Experiment:
 
 def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAULT,
              plant: str | None = None) -> Result:
-    """Run `controller` (apfc.registry; default: the default law "adaptive") on a plant from rest at q_d(0): `plant` is "pinocchio" (the C++
-    plant) or "mujoco" (apfc.mujoco_plant: MuJoCo with the same friction step); None
-    takes the scenario's `plant` field. A Scenario is built first (Scenario.build()).
-    Raises apfc.SimulationDiverged (naming the time and the joint, with the logs up to
-    it) if the run diverges, on either plant."""
+    """Run `controller` (apfc.registry; default: the default law "adaptive") on a plant
+    from rest at q_d(0): `plant` is "pinocchio" (the C++ plant) or "mujoco"
+    (apfc.mujoco_plant: MuJoCo with the same friction step); None takes the scenario's
+    `plant` field. The metrics hold the run's status (apfc.status). A Scenario is built
+    first (Scenario.build()). Raises apfc.SimulationDiverged (naming the time and the
+    joint, with the logs up to it) if the run diverges, on either plant."""
     experiment = _experiment(experiment)
     plant = plant or experiment.plant
     if plant not in PLANTS:
