@@ -42,6 +42,7 @@ add_library(apfc_core STATIC
   cpp/src/control/adaptive_controller.cpp
   # sim: the plants, the reference, the closed loop
   cpp/src/sim/pinocchio_plant.cpp
+  cpp/src/sim/plant_step.cpp
   cpp/src/sim/sensing.cpp
   cpp/src/sim/simulation.cpp
   cpp/src/sim/trajectory.cpp

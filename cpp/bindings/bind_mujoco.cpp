@@ -17,12 +17,19 @@ void bindMujoco(nb::module_& m) {
   nb::class_<MujocoPlant, Plant>(m, "MujocoPlant",
                                  "MuJoCo's C API stepping the arm, with the Pinocchio plant's "
                                  "implicit LuGre friction step")
-      .def(nb::init<const std::string&, const std::vector<std::string>&, std::vector<LuGre>,
-                    double, const std::string&>(),
-           nb::arg("mjcf"), nb::arg("joint_names"), nb::arg("friction"), nb::arg("step"),
-           nb::arg("payload_body"),
-           "the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the "
-           "robot's joint names in order, one LuGre per joint (or none), the substep, and the "
-           "name of the payload body")
+      .def(
+          "__init__",
+          [](MujocoPlant* self, const std::string& mjcf, const std::vector<std::string>& names,
+             std::vector<LuGre> friction, double step, const std::string& payload_body,
+             const std::string& method) {
+            new (self) MujocoPlant(mjcf, names, std::move(friction), step, payload_body,
+                                   plantMethodFromName(method));
+          },
+          nb::arg("mjcf"), nb::arg("joint_names"), nb::arg("friction"), nb::arg("step"),
+          nb::arg("payload_body"), nb::arg("method") = "semi_implicit_euler",
+          "the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the "
+          "robot's joint names in order, one LuGre per joint (or none), the substep, the "
+          "name of the payload body, and the plant step method (docs/method.md §2, §2.1)")
+      .def_prop_ro("method", [](const MujocoPlant& p) { return plantMethodName(p.method()); })
       .def_prop_ro("dofs", &MujocoPlant::dofs, "MuJoCo's dof index of each robot joint");
 }

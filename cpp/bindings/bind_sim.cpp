@@ -32,7 +32,7 @@ nb::dict logToDict(const SimulationLog& log) {
       {"q", &log.q}, {"v", &log.v}, {"q_measured", &log.q_measured},
       {"v_measured", &log.v_measured}, {"q_d", &log.q_d}, {"tau", &log.tau},
       {"tau_applied", &log.tau_applied}, {"saturated", &log.saturated},
-      {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"S", &log.S},
+      {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"z", &log.z}, {"S", &log.S},
       {"estimates", &log.estimates}};
   for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
   const RunStatistics& s = log.statistics;
@@ -92,11 +92,18 @@ void bindSim(nb::module_& m) {
       .def(
           "__init__",
           [](PinocchioPlant* self, const PyRobot& robot, double mass, double inertia,
-             const std::vector<LuGre>& friction, double step) {
-            new (self) PinocchioPlant(*robot.model(), mass, inertia, friction, step);
+             const std::vector<LuGre>& friction, double step, const std::string& method) {
+            new (self) PinocchioPlant(*robot.model(), mass, inertia, friction, step,
+                                      plantMethodFromName(method));
           },
           nb::arg("robot"), nb::arg("mass"), nb::arg("inertia"), nb::arg("friction"),
-          nb::arg("step"), "the arm of `robot` with its true payload appended");
+          nb::arg("step"), nb::arg("method") = "semi_implicit_euler",
+          "the arm of `robot` with its true payload appended; `method`: the plant step "
+          "(semi_implicit_euler or rosenbrock2, docs/method.md §2, §2.1)")
+      .def_prop_ro("method", [](const PinocchioPlant& p) { return plantMethodName(p.method()); });
+  m.def("plant_method_order", [](const std::string& name) {
+    return plantMethodOrder(plantMethodFromName(name));
+  }, nb::arg("method"), "the order of accuracy of a plant step method (1 or 2)");
 
   g_diverged_type = nb::exception<SimulationDiverged>(m, "SimulationDiverged", PyExc_RuntimeError);
 

@@ -30,14 +30,14 @@ from apfc import mujoco_model as mm
 
 
 def build_plant(robot, mass: float, inertia: float, friction, step: float, *,
-                armature=None) -> _core.MujocoPlant:
+                armature=None, method: str = "semi_implicit_euler") -> _core.MujocoPlant:
     """The arm of `robot` with the true payload (mass, inertia at `robot.payload_offset`),
     LuGre friction (`friction`: one `LuGreCore` per joint, or [] for none) and the joints'
-    armature (default: the robot's pinocchio model's), stepped by MuJoCo at `step`.
-    ValueError on bad input."""
+    armature (default: the robot's pinocchio model's), stepped by MuJoCo at `step` with the
+    plant step `method` (docs/method.md §2, §2.1). ValueError on bad input."""
     xml = mm.build_mjcf(robot, mass, inertia, timestep=step, armature=armature)
     return _core.MujocoPlant(xml, list(robot.joint_names), list(friction), float(step),
-                             mm.PAYLOAD_BODY)
+                             mm.PAYLOAD_BODY, method)
 
 
 __all__ = ["build_plant"]

@@ -80,6 +80,9 @@ class TimingSpec(_Strict):
     duration: PositiveFloat = 2.2
     control_period: PositiveFloat = 1e-3
     plant_step: PositiveFloat = 1e-4
+    # The plant's step (docs/method.md §2, §2.1): "rosenbrock2", second order, or
+    # "semi_implicit_euler", the first-order step of every run before it (bit for bit).
+    plant_method: Literal["semi_implicit_euler", "rosenbrock2"] = "semi_implicit_euler"
 
     @model_validator(mode="after")
     def _commensurate(self):

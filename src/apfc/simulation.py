@@ -27,7 +27,7 @@ the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from 
 its `result` is the Result of those logs (without metrics)."""
 
 LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
-        "rate_limited", "tau_F", "S", "V", "estimates")
+        "rate_limited", "tau_F", "S", "V", "estimates", "z")
 
 
 @dataclass
@@ -57,6 +57,7 @@ class Result:
     tau_applied: np.ndarray | None = None
     saturated: np.ndarray | None = None     # 1 where the torque limit bound
     rate_limited: np.ndarray | None = None  # 1 where the rate limit bound
+    z: np.ndarray | None = None  # the true LuGre bristle states (samples, nv)
 
     @property
     def e(self) -> np.ndarray:
@@ -125,10 +126,10 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
         from apfc import mujoco_plant
 
         plant_model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
-                                               timing.plant_step)
+                                               timing.plant_step, method=timing.plant_method)
     else:
         plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
-                                           friction, timing.plant_step)
+                                           friction, timing.plant_step, timing.plant_method)
     plant_model.reset(reference.q[0], np.zeros(robot.nv))
     try:
         log = _core.run_closed_loop(

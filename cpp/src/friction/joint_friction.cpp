@@ -1,5 +1,6 @@
 #include "apfc/friction/joint_friction.hpp"
 
+#include <algorithm>
 #include <sstream>
 #include <stdexcept>
 
@@ -50,6 +51,33 @@ void JointFriction::advance(const VectorCRef& v1) {
     z_[k] = LuGre::advanceZ(z_[k], v1[k], coefficients_[i]);
   }
   coefficients_valid_ = true;
+}
+
+void JointFriction::evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau,
+                             VectorRef dz, VectorRef a, VectorRef dtau_dz,
+                             VectorRef dtau_dv, VectorRef ddz_dv) const {
+  if (empty()) {
+    for (VectorRef* out : {&tau, &dz, &a, &dtau_dz, &dtau_dv, &ddz_dv}) out->setZero();
+    return;
+  }
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    const LocalFriction f = joints_[i].local(z[k], v[k]);
+    tau[k] = f.tau;
+    dz[k] = f.dz;
+    a[k] = f.a;
+    dtau_dz[k] = f.dtau_dz;
+    dtau_dv[k] = f.dtau_dv;
+    ddz_dv[k] = f.ddz_dv;
+  }
+}
+
+void JointFriction::clampToBound(VectorRef z) const {
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    const double bound = joints_[i].zBound();
+    z[k] = std::clamp(z[k], -bound, bound);
+  }
 }
 
 }  // namespace apfc

@@ -101,6 +101,24 @@ TorqueLinearization LuGre::linearizeStep(double z, double v0, const StepCoeffici
   return lin;
 }
 
+LocalFriction LuGre::local(double z, double v) const {
+  LocalFriction f;
+  f.a = relaxationRate(v);
+  f.dz = v - f.a * z;
+  const double Fv = side(v).Fv;
+  f.tau = sigma0_ * z + sigma1_ * f.dz + Fv * v;  // as torque(z, v)
+  // a'(v) = sigma0 (sign(v) g - |v| g') / g^2, g' = -sign(v) (Fs - Fc)/vs exp(-|v|/vs).
+  const DirectionalFriction& p = side(v);
+  const double sign = v >= 0.0 ? 1.0 : -1.0;
+  const double g_v = g(v);
+  const double g_slope = -sign * (p.Fs - p.Fc) / p.vs * std::exp(-std::abs(v) / p.vs);
+  const double a_slope = sigma0_ * (sign * g_v - std::abs(v) * g_slope) / (g_v * g_v);
+  f.ddz_dv = std::max(1.0 - a_slope * z, 0.0);
+  f.dtau_dz = sigma0_ - sigma1_ * f.a;
+  f.dtau_dv = sigma1_ * f.ddz_dv + Fv;
+  return f;
+}
+
 void simulatePrescribedVelocity(const LuGre& lugre, const VectorCRef& t, const VectorCRef& v,
                                 double z0, VectorRef z, VectorRef tau_F) {
   const Eigen::Index n = t.size();

@@ -31,12 +31,14 @@ void MujocoPlant::DataDeleter::operator()(mjData* d) const { mj_deleteData(d); }
 
 MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>& joint_names,
                          std::vector<LuGre> friction, double step,
-                         const std::string& payload_body)
+                         const std::string& payload_body, PlantMethod method)
     : model_(compile(mjcf)),
       nv_(static_cast<int>(joint_names.size())),
       joint_names_(joint_names),
       friction_(std::move(friction), nv_, step),
-      h_(step) {
+      h_(step),
+      method_(method),
+      rosenbrock_(nv_, nv_) {
   mjModel* m = model_.get();
   if (mj_version() != mjVERSION_HEADER) {
     throw std::invalid_argument("libmujoco " + std::string(mj_versionString()) +
@@ -130,6 +132,49 @@ void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCR
 }
 
 void MujocoPlant::substep(const VectorCRef& tau) {
+  if (method_ == PlantMethod::kRosenbrock2) {
+    substepRosenbrock(tau);
+  } else {
+    substepSemiImplicitEuler(tau);
+  }
+}
+
+void MujocoPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {
+  mjModel* m = model_.get();
+  mjData* d = data_.get();
+  for (int i = 0; i < nv_; ++i) {
+    const int dof = dofs_[static_cast<std::size_t>(i)];
+    d->qpos[dof] = q[i];
+    d->qvel[dof] = v[i];
+  }
+  mj_fwdPosition(m, d);  // kinematics, CRB: qM (armature included)
+  mj_fwdVelocity(m, d);  // RNE with zero acceleration: qfrc_bias = C v + D
+  mj_fullM(m, d, dense_.data());
+  for (int i = 0; i < nv_; ++i) {
+    const int di = dofs_[static_cast<std::size_t>(i)];
+    bias[i] = d->qfrc_bias[di];
+    for (int j = 0; j < nv_; ++j) {
+      M(i, j) = dense_[static_cast<std::size_t>(di * m->nv + dofs_[static_cast<std::size_t>(j)])];
+    }
+  }
+}
+
+void MujocoPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out) {
+  q_out = q + dq;  // hinge and slide joints only
+}
+
+void MujocoPlant::substepRosenbrock(const VectorCRef& tau) {
+  rosenbrock_.step(*this, friction_, tau, h_, q_, v_);
+  // d holds the end state, for massMatrix() and the next step.
+  mjData* d = data_.get();
+  for (int i = 0; i < nv_; ++i) {
+    const int dof = dofs_[static_cast<std::size_t>(i)];
+    d->qpos[dof] = q_[i];
+    d->qvel[dof] = v_[i];
+  }
+}
+
+void MujocoPlant::substepSemiImplicitEuler(const VectorCRef& tau) {
   mjModel* m = model_.get();
   mjData* d = data_.get();
   // 1.-2. Friction affine in the end velocity, as MuJoCo's implicit damping and a force

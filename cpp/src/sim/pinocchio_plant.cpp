@@ -62,7 +62,7 @@ std::vector<std::string> velocityNames(const pinocchio::Model& model) {
 }  // namespace
 
 PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double inertia,
-                               std::vector<LuGre> friction, double step)
+                               std::vector<LuGre> friction, double step, PlantMethod method)
     : model_(robot.withPayload(mass, inertia)),
       data_(model_),
       joint_names_(velocityNames(model_)),
@@ -80,7 +80,9 @@ PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double iner
       q_next_(Vector::Zero(model_.nq)),
       M_(Matrix::Zero(model_.nv, model_.nv)),
       A_(Matrix::Zero(model_.nv, model_.nv)),
-      world_pass_(model_) {
+      world_pass_(model_),
+      method_(method),
+      rosenbrock_(model_.nq, model_.nv) {
   if (!(step > 0.0) || !std::isfinite(step)) {
     throw std::invalid_argument("plant step must be positive and finite");
   }
@@ -102,6 +104,30 @@ const Matrix& PinocchioPlant::massMatrix() {
 }
 
 void PinocchioPlant::substep(const VectorCRef& tau) {
+  if (method_ == PlantMethod::kRosenbrock2) {
+    rosenbrock_.step(*this, friction_, tau, h_, q_, v_);
+  } else {
+    substepSemiImplicitEuler(tau);
+  }
+}
+
+void PinocchioPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {
+  // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
+  pinocchio::crba(model_, data_, VectorCRef(q), pinocchio::Convention::WORLD);
+  if (world_bias_) {
+    biasTorque(model_, data_, v, world_pass_, bias);  // after crba (WORLD): oMi, J
+  } else {
+    bias = pinocchio::rnea(model_, data_, VectorCRef(q), VectorCRef(v), VectorCRef(zero_));
+  }
+  M.triangularView<Eigen::Upper>() = data_.M;
+  M.triangularView<Eigen::StrictlyLower>() = M.transpose();
+}
+
+void PinocchioPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out) {
+  pinocchio::integrate(model_, q, dq, q_out);
+}
+
+void PinocchioPlant::substepSemiImplicitEuler(const VectorCRef& tau) {
   // 1. Rigid-body terms at the start of the step. crba fills the upper triangle of M.
   // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);

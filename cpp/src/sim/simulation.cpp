@@ -10,7 +10,7 @@ void SimulationLog::resize(Eigen::Index rows, int nv, int num_estimates) {
   t = Vector::Zero(rows);
   V = Vector::Zero(rows);
   for (RowMatrix* m : {&q, &v, &q_measured, &v_measured, &q_d, &tau, &tau_applied, &saturated,
-                       &rate_limited, &tau_F, &S}) {
+                       &rate_limited, &tau_F, &z, &S}) {
     *m = RowMatrix::Zero(rows, nv);
   }
   estimates = RowMatrix::Zero(rows, num_estimates);
@@ -220,6 +220,7 @@ void ClosedLoop::run() {
       log_.saturated.row(row) = actuation_.saturated().transpose();
       log_.rate_limited.row(row) = actuation_.rateLimited().transpose();
       log_.tau_F.row(row) = plant_.frictionTorque().transpose();
+      log_.z.row(row) = plant_.z().transpose();
       log_.S.row(row) = controller_.S().transpose();
       log_.estimates.row(row) = estimates_.transpose();
       if (has_truth_) {

@@ -30,6 +30,7 @@ COMMANDS = (
     "check_gains",
     "sweep",
     "soak",
+    "convergence",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that

@@ -37,6 +37,11 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   ``aba_vs_plant_substep`` its ratio to ``plant_substep_us``: ABA on a model whose armature
   includes h c1 would give the substep's velocity (docs/method.md §2) in place of crba, the
   bias pass and the Cholesky solve, which are about two thirds of a substep;
+- ``substep_euler_us``, ``substep_rosenbrock2_us`` and their ratio
+  ``rosenbrock2_vs_euler_substep``: one substep of each plant step method (docs/method.md
+  §2, §2.1) at the same h = 1e-4 s, alternating per repeat; ``run_shipped_vs_euler``: the
+  core run at the scenario's own plant setting over the same run with semi-implicit Euler
+  at 1e-4 s (the setting before the Rosenbrock step), the median of per-round ratios;
 - ``sensing_overhead``: the closed-loop run with the full sensing and actuation switched
   on (the "good" sensing preset, position noise, a one-period delay, torque and rate
   limits that never bind) against the ideal run, alternating in the same run (median of
@@ -79,7 +84,8 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
         "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
-        "recommended_step_us", "recommended_vs_controller")
+        "recommended_step_us", "recommended_vs_controller", "substep_euler_us",
+        "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -96,11 +102,51 @@ def _median(values) -> float:
     return float(statistics.median(values))
 
 
-def _core_plant(scenario):
+def _core_plant(scenario, method: str | None = None, step: float | None = None):
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]
     return _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia, friction,
-                       scenario.timing.plant_step)
+                       step or scenario.timing.plant_step, method or scenario.timing.plant_method)
+
+
+# Today's step before the Rosenbrock step: semi-implicit Euler at 1e-4 s (10 substeps of 1 ms).
+EULER_STEP = 1e-4
+
+
+def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeats: int) -> dict:
+    """The two plant steps in the same call, alternating per repeat (docs/method.md §2.1):
+    one substep of each at the same h (``substep_euler_us``, ``substep_rosenbrock2_us``,
+    their ratio ``rosenbrock2_vs_euler_substep``), and the whole core run at the
+    scenario's own setting against semi-implicit Euler at 1e-4 s
+    (``run_shipped_vs_euler``: the cost per simulated second, new over old)."""
+    nv = len(q0)
+    h = EULER_STEP
+    euler, rosenbrock = _core_plant(scenario, "semi_implicit_euler", h), \
+        _core_plant(scenario, "rosenbrock2", h)
+    times = {"euler": [], "rosenbrock": []}
+    for _ in range(repeats):
+        times["euler"] += _core.bench.plant_substep_us(euler, q0, np.zeros(nv), tau0, 1, iterations)
+        times["rosenbrock"] += _core.bench.plant_substep_us(rosenbrock, q0, np.zeros(nv), tau0, 1,
+                                                            iterations)
+    out = {"substep_euler_us": _median(times["euler"]),
+           "substep_rosenbrock2_us": _median(times["rosenbrock"])}
+    out["rosenbrock2_vs_euler_substep"] = out["substep_rosenbrock2_us"] / out["substep_euler_us"]
+
+    reference = scenario.reference_samples()
+    timing = scenario.timing
+    shipped = _core_plant(scenario)
+    old = _core_plant(scenario, "semi_implicit_euler", h)
+    old_substeps = int(round(timing.control_period / h))
+    ratios = []
+    for _ in range(run_repeats):
+        runs = []
+        for plant, substeps in ((shipped, timing.substeps), (old, old_substeps)):
+            runs.append(_median(_core.bench.closed_loop_s(
+                plant, build_controller(scenario, "adaptive"), q0, reference.q, reference.v,
+                reference.a, timing.control_period, substeps, 1)))
+        ratios.append(runs[0] / runs[1])
+    out["run_shipped_vs_euler"] = _median(ratios)
+    return out
 
 
 def _states(scenario, rng):
@@ -251,6 +297,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                                                  scenario.timing.plant_step * 50.0,
                                                  repeats, iterations))
     out["aba_vs_plant_substep"] = out["aba_us"] / out["plant_substep_us"]
+    out.update(_plant_methods(scenario, q0, tau0, repeats, iterations, run_repeats))
 
     timing = scenario.timing
     substeps_per_run = (reference.q.shape[0] - 1) * timing.substeps

@@ -32,6 +32,14 @@ class JointFriction {
   // The end of the substep, at the end velocities v1.
   void advance(const VectorCRef& v1);
 
+  // The continuous-time friction of every joint at (z, v), for the Rosenbrock plant step
+  // (docs/method.md §2.1): the torque, z', the rate a and the partials d tau/dz, d tau/dv,
+  // d z'/dv (LuGre::local). All zero without friction models. No allocation.
+  void evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz,
+                VectorRef a, VectorRef dtau_dz, VectorRef dtau_dv, VectorRef ddz_dv) const;
+  // Clamps each z_i into |z_i| <= its LuGre's zBound (the exact solution's invariant set).
+  void clampToBound(VectorRef z) const;
+
   const Vector& z() const { return z_; }
   const Vector& torque() const { return tau_F_; }
   const Vector& c0() const { return c0_; }

@@ -44,6 +44,22 @@ struct StepCoefficients {
   double phi = 0.0;
 };
 
+// The continuous-time friction at (z, v) for a step that evaluates the state equation
+// itself (the Rosenbrock plant step, docs/method.md §2.1): the torque, z', the rate a(v)
+// and the partials of (3):
+//   d z' / d z    = -a,                   d z' / d v   = G = max(1 - a'(v) z, 0),
+//   d tau_F / d z = sigma0 - sigma1 a,    d tau_F / d v = sigma1 G + Fv,
+// a'(v) one-sided at v = 0 (from the side of v >= 0). G is clamped at 0, where it would be
+// negative (the Stribeck range near z_ss), so that the step's matrix stays positive definite.
+struct LocalFriction {
+  double tau = 0.0;
+  double dz = 0.0;
+  double a = 0.0;
+  double dtau_dz = 0.0;
+  double dtau_dv = 0.0;
+  double ddz_dv = 0.0;
+};
+
 class LuGre {
  public:
   LuGre() = default;
@@ -77,6 +93,8 @@ class LuGre {
   StepCoefficients stepCoefficients(double v, double h) const;
   static double advanceZ(double z, double v1, const StepCoefficients& k) { return k.E * z + k.phi * v1; }
   TorqueLinearization linearizeStep(double z, double v0, const StepCoefficients& k) const;
+  // tau_F, z' and their partials at (z, v) (see LocalFriction).
+  LocalFriction local(double z, double v) const;
 
  private:
   // a(v) = sigma0 |v| / g(v), the rate at which z relaxes to z_ss.

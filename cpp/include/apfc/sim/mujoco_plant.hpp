@@ -11,7 +11,10 @@
 //      the Pinocchio plant's implicit friction step (MuJoCo's damping force -c1 v, taken at
 //      the start velocity, becomes -c1 v1 through its implicit correction (M + h D)^-1);
 //   3. z advanced exactly for the frozen v1 (LuGre::advanceZ) with MuJoCo's new qvel.
-// Only the rigid-body algorithms differ from the Pinocchio plant: MuJoCo's own.
+// Only the rigid-body algorithms differ from the Pinocchio plant: MuJoCo's own. That is the
+// method "semi_implicit_euler". With "rosenbrock2" the plant takes the step both plants
+// share (plant_step.hpp, docs/method.md §2.1) on MuJoCo's mass matrix (mj_fwdPosition,
+// mj_fullM) and bias force (mj_fwdVelocity's qfrc_bias), with no damping in the model.
 //
 // Divergence: MuJoCo's automatic reset on a bad qpos, qvel or qacc (NaN or beyond 1e10) is
 // switched off; when MuJoCo flags one, v() holds NaN at that joint, which the closed loop
@@ -28,13 +31,14 @@
 
 #include "apfc/friction/joint_friction.hpp"
 #include "apfc/sim/plant.hpp"
+#include "apfc/sim/plant_step.hpp"
 
 struct mjModel_;
 struct mjData_;
 
 namespace apfc {
 
-class MujocoPlant final : public Plant {
+class MujocoPlant final : public Plant, private RigidBodyTerms {
  public:
   // `mjcf`: the MJCF text of the arm with its payload body. `joint_names`: the robot's
   // joints in its order, each a MuJoCo hinge or slide joint, covering all of MuJoCo's dofs.
@@ -44,7 +48,8 @@ class MujocoPlant final : public Plant {
   // payload's centre of mass sits at body_ipos. Throws std::invalid_argument when MuJoCo
   // rejects the model, a joint or the body is missing, or a size or the step is wrong.
   MujocoPlant(const std::string& mjcf, const std::vector<std::string>& joint_names,
-              std::vector<LuGre> friction, double step, const std::string& payload_body);
+              std::vector<LuGre> friction, double step, const std::string& payload_body,
+              PlantMethod method = PlantMethod::kSemiImplicitEuler);
   ~MujocoPlant() override;
   MujocoPlant(const MujocoPlant&) = delete;
   MujocoPlant& operator=(const MujocoPlant&) = delete;
@@ -52,6 +57,7 @@ class MujocoPlant final : public Plant {
   int nq() const override { return nv_; }
   int nv() const override { return nv_; }
   double step() const override { return h_; }
+  PlantMethod method() const { return method_; }
   bool hasFriction() const override { return !friction_.empty(); }
   const std::vector<std::string>& jointNames() const override { return joint_names_; }
 
@@ -87,6 +93,11 @@ class MujocoPlant final : public Plant {
   void armWarnings();
   // The joint MuJoCo flagged in this step, or -1.
   int flaggedJoint();
+  // RigidBodyTerms, for the Rosenbrock step: MuJoCo's M and bias at (q, v), in d.
+  void evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) override;
+  void integrate(const Vector& q, const Vector& dq, Vector& q_out) override;
+  void substepSemiImplicitEuler(const VectorCRef& tau);
+  void substepRosenbrock(const VectorCRef& tau);
 
   std::unique_ptr<mjModel_, ModelDeleter> model_;
   std::unique_ptr<mjData_, DataDeleter> data_;
@@ -101,6 +112,8 @@ class MujocoPlant final : public Plant {
   Vector q_, v_;
   Matrix M_;
   std::vector<double> dense_;  // mj_fullM's row-major output
+  PlantMethod method_;
+  Rosenbrock2Step rosenbrock_;
 };
 
 }  // namespace apfc

@@ -11,7 +11,10 @@
 //   4. z advanced exactly for the frozen v1 (LuGre::stepZ), q1 = q (+) h v1.
 // The LuGre coefficients at v1 of step 4 serve step 2 of the next substep (same velocity).
 // The rigid-body terms are explicit (semi-implicit Euler), the stiff friction implicit:
-// the step stays stable with sigma0 = 1e5 at h = 1e-4 s. No allocation after construction.
+// the step stays stable with sigma0 = 1e5 at h = 1e-4 s. That is the method
+// "semi_implicit_euler"; "rosenbrock2" is the second-order step both plants share
+// (plant_step.hpp, docs/method.md §2.1), on this plant's crba and bias pass. No allocation
+// after construction.
 #pragma once
 
 #include <vector>
@@ -23,21 +26,24 @@
 #include "apfc/model/robot_model.hpp"
 #include "apfc/model/world_recursion.hpp"
 #include "apfc/sim/plant.hpp"
+#include "apfc/sim/plant_step.hpp"
 
 namespace apfc {
 
-class PinocchioPlant final : public Plant {
+class PinocchioPlant final : public Plant, private RigidBodyTerms {
  public:
   // The arm of `robot` with the payload (mass, inertia) at its payload point. `friction`
   // holds one LuGre per joint, or is empty for a frictionless plant. Throws
   // std::invalid_argument for a wrong number of friction models, a non-positive step or
   // an unphysical payload.
   PinocchioPlant(const RobotModel& robot, double mass, double inertia,
-                 std::vector<LuGre> friction, double step);
+                 std::vector<LuGre> friction, double step,
+                 PlantMethod method = PlantMethod::kSemiImplicitEuler);
 
   int nq() const override { return model_.nq; }
   int nv() const override { return model_.nv; }
   double step() const override { return h_; }
+  PlantMethod method() const { return method_; }
   bool hasFriction() const override { return !friction_.empty(); }
   const std::vector<std::string>& jointNames() const override { return joint_names_; }
   // The arm with the current payload appended.
@@ -55,6 +61,11 @@ class PinocchioPlant final : public Plant {
   const Matrix& massMatrix() override;
 
  private:
+  // RigidBodyTerms, for the Rosenbrock step: crba and the bias pass at (q, v).
+  void evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) override;
+  void integrate(const Vector& q, const Vector& dq, Vector& q_out) override;
+  void substepSemiImplicitEuler(const VectorCRef& tau);
+
   pinocchio::Model model_;
   pinocchio::Data data_;
   std::vector<std::string> joint_names_;
@@ -70,6 +81,8 @@ class PinocchioPlant final : public Plant {
   Vector zero_, rhs_, bias_, q_next_;
   Matrix M_, A_;
   WorldRecursion world_pass_;
+  PlantMethod method_;
+  Rosenbrock2Step rosenbrock_;
 };
 
 }  // namespace apfc

@@ -67,6 +67,7 @@ struct SimulationLog {
   Vector t, V;
   RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F,
       S, estimates;
+  RowMatrix z;  // the LuGre bristle states
   Eigen::Index samples = 0;
   RunStatistics statistics;
   void resize(Eigen::Index samples, int nv, int num_estimates);

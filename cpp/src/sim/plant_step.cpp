@@ -1,0 +1,138 @@
+#include "apfc/sim/plant_step.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace apfc {
+
+PlantMethod plantMethodFromName(const std::string& name) {
+  if (name == "semi_implicit_euler") return PlantMethod::kSemiImplicitEuler;
+  if (name == "rosenbrock2") return PlantMethod::kRosenbrock2;
+  throw std::invalid_argument("unknown plant method '" + name +
+                              "'; known: semi_implicit_euler, rosenbrock2");
+}
+
+const char* plantMethodName(PlantMethod method) {
+  return method == PlantMethod::kRosenbrock2 ? "rosenbrock2" : "semi_implicit_euler";
+}
+
+int plantMethodOrder(PlantMethod method) { return method == PlantMethod::kRosenbrock2 ? 2 : 1; }
+
+void choleskyFactorUpper(Matrix& A) {
+  const Eigen::Index n = A.rows();
+  double* a = A.data();  // column-major: A(i, j) = a[i + j n]
+  for (Eigen::Index j = 0; j < n; ++j) {
+    double* cj = a + j * n;
+    double d = cj[j];
+    for (Eigen::Index k = 0; k < j; ++k) d -= cj[k] * cj[k];
+    const double ujj = std::sqrt(d);
+    cj[j] = ujj;
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      double* ci = a + i * n;
+      double s = ci[j];
+      for (Eigen::Index k = 0; k < j; ++k) s -= cj[k] * ci[k];
+      ci[j] = s / ujj;
+    }
+  }
+}
+
+void choleskySolveFactored(const Matrix& U, Vector& b) {
+  const Eigen::Index n = U.rows();
+  const double* a = U.data();
+  double* x = b.data();
+  for (Eigen::Index j = 0; j < n; ++j) {  // U^T y = b
+    const double* cj = a + j * n;
+    double s = x[j];
+    for (Eigen::Index k = 0; k < j; ++k) s -= cj[k] * x[k];
+    x[j] = s / cj[j];
+  }
+  for (Eigen::Index j = n - 1; j >= 0; --j) {  // U x = y, by columns
+    const double* cj = a + j * n;
+    x[j] /= cj[j];
+    for (Eigen::Index k = 0; k < j; ++k) x[k] -= cj[k] * x[j];
+  }
+}
+
+namespace {
+// ROS2's gamma = 1 + 1/sqrt(2): the method is L-stable (docs/method.md §2.1).
+const double kGamma = 1.0 + 1.0 / std::sqrt(2.0);
+}  // namespace
+
+Rosenbrock2Step::Rosenbrock2Step(int nq, int nv)
+    : z_(Vector::Zero(nv)),
+      z_stage_(Vector::Zero(nv)),
+      q_stage_(Vector::Zero(nq)),
+      v_stage_(Vector::Zero(nv)),
+      dq_(Vector::Zero(nv)),
+      bias_(Vector::Zero(nv)),
+      force_(Vector::Zero(nv)),
+      tau_F_(Vector::Zero(nv)),
+      dz_(Vector::Zero(nv)),
+      a_(Vector::Zero(nv)),
+      dtau_dz_(Vector::Zero(nv)),
+      dtau_dv_(Vector::Zero(nv)),
+      ddz_dv_(Vector::Zero(nv)),
+      denominator_(Vector::Zero(nv)),
+      k1q_(Vector::Zero(nv)),
+      k1v_(Vector::Zero(nv)),
+      k1z_(Vector::Zero(nv)),
+      k2q_(Vector::Zero(nv)),
+      k2v_(Vector::Zero(nv)),
+      k2z_(Vector::Zero(nv)),
+      rhs_(Vector::Zero(nv)),
+      M_(Matrix::Zero(nv, nv)),
+      W_(Matrix::Zero(nv, nv)),
+      M_stage_(Matrix::Zero(nv, nv)) {}
+
+void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau,
+                           double h, Vector& q, Vector& v) {
+  // docs/method.md §2.1, (2.1a)-(2.1d). x = gamma h.
+  const double x = kGamma * h;
+  z_ = friction.z();
+
+  // Stage 1 at y_n: f and the W matrix, (2.1b).
+  body.evaluate(q, v, M_, bias_);
+  friction.evaluate(z_, v, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_);
+  denominator_ = (x * a_).array() + 1.0;
+  W_ = M_;
+  W_.diagonal().array() += x * (dtau_dv_.array() + x * dtau_dz_.array() * ddz_dv_.array() /
+                                                       denominator_.array());
+  choleskyFactorUpper(W_);
+  force_ = tau - bias_ - tau_F_;
+  k1v_ = force_.array() - x * dtau_dz_.array() * dz_.array() / denominator_.array();
+  choleskySolveFactored(W_, k1v_);
+  k1z_ = (dz_.array() + x * ddz_dv_.array() * k1v_.array()) / denominator_.array();
+  k1q_ = v + x * k1v_;
+
+  // Stage 2 at y_n + h k1, (2.1c).
+  dq_ = h * k1q_;
+  body.integrate(q, dq_, q_stage_);
+  v_stage_ = v + h * k1v_;
+  z_stage_ = z_ + h * k1z_;
+  body.evaluate(q_stage_, v_stage_, M_stage_, bias_);
+  friction.evaluate(z_stage_, v_stage_, tau_F_, dz_, a_, rhs_, k2q_, k2v_);  // partials unused
+  force_ = tau - bias_ - tau_F_;
+  choleskyFactorUpper(M_stage_);
+  choleskySolveFactored(M_stage_, force_);  // the acceleration at the stage
+  k2q_ = v_stage_ - 2.0 * k1q_;             // r_q
+  k2z_ = dz_ - 2.0 * k1z_;                  // r_z
+  force_ -= 2.0 * k1v_;                     // r_v
+  rhs_.noalias() = M_ * force_;
+  rhs_.array() -= x * dtau_dz_.array() * k2z_.array() / denominator_.array();
+  choleskySolveFactored(W_, rhs_);
+  k2v_ = rhs_;
+  k2z_ = (k2z_.array() + x * ddz_dv_.array() * k2v_.array()) / denominator_.array();
+  k2q_ += x * k2v_;
+
+  // y_n+1 = y_n + h (3/2 k1 + 1/2 k2), (2.1d); z projected into its bound.
+  dq_ = h * (1.5 * k1q_ + 0.5 * k2q_);
+  body.integrate(q, dq_, q_stage_);
+  q.swap(q_stage_);
+  v += h * (1.5 * k1v_ + 0.5 * k2v_);
+  z_ += h * (1.5 * k1z_ + 0.5 * k2z_);
+  friction.clampToBound(z_);
+  friction.reset(z_, v);
+}
+
+}  // namespace apfc

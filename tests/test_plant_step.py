@@ -1,0 +1,243 @@
+"""The plant step (docs/method.md §2, §2.1, §2.2): the Rosenbrock step against an
+independent continuous-time reference of the whole closed loop (scipy's Radau), its
+observed order, its stability with stiff friction at the largest step, the old step's
+runs bit for bit, and bad input."""
+
+import hashlib
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pinocchio
+import pytest
+from scipy.integrate import solve_ivp
+
+import apfc
+from apfc import _core
+from apfc.errors import ScenarioError
+from apfc.metrics import tracking_metrics
+from apfc.mujoco_plant import build_plant
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA, SCENARIO_DIR
+from apfc.simulation import simulate
+
+GOLDEN = Path(__file__).parent / "data" / "semi_implicit_euler_runs.json"
+
+
+def variant(path, **timing) -> Scenario:
+    """The scenario at `path` with its [timing] table updated."""
+    path = Path(path)
+    document = tomllib.loads(path.read_text())
+    document["timing"] = {**document.get("timing", {}), **timing}
+    return Scenario.from_dict(document, source=path)
+
+
+def digest(result) -> str:
+    h = hashlib.sha256()
+    for name in ("q", "v", "tau", "tau_F"):
+        h.update(np.ascontiguousarray(getattr(result, name), dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+# ------------------------------------------------------------- the old step, bit for bit
+
+
+@pytest.mark.parametrize("case", json.loads(GOLDEN.read_text()),
+                         ids=lambda c: f"{c['scenario']}-{c['controller']}-{c['plant']}")
+def test_semi_implicit_euler_by_name_reproduces_the_runs_before_it_bit_for_bit(case):
+    """The digests were written by main before the Rosenbrock step (commit be59166, the
+    shipped timing: semi-implicit Euler at 1e-4 s) with this same digest of q, v, tau and
+    tau_F at every control instant."""
+    timing = {"plant_method": "semi_implicit_euler", "plant_step": 1e-4}
+    if case["duration"] is not None:
+        timing["duration"] = case["duration"]
+    result = simulate(variant(SCENARIO_DIR / case["scenario"], **timing), case["controller"],
+                      case["plant"])
+    assert float(result.metrics["E_A"]).hex() == case["E_A"]
+    assert digest(result) == case["sha256"]
+
+
+# ------------------------------------------------- the observed order, on a smooth case
+
+
+def open_loop_error(method, h, reference_h, with_friction):
+    """max |q - q_ref| and |v - v_ref| after 0.2 s of a constant torque that keeps every
+    joint moving one way (no velocity reversal), from a sliding state at z = z_ss."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    robot = scenario.robot_model()
+    payload = scenario.payload
+    lugre = [f.core for f in scenario.friction_models()] if with_friction else []
+    q0 = np.array(scenario.reference.start)
+    v0 = np.array([0.8, -0.9, 0.08, 1.5])
+    z0 = np.array([f.steady_state_z(v) for f, v in zip(scenario.friction_models(), v0)]) \
+        if with_friction else np.zeros(4)
+    tau = np.array([2.0, -1.0, 10.0, 0.1])
+
+    def final(method, h):
+        plant = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia, lugre, h, method)
+        plant.reset(q0, v0, z0)
+        for _ in range(int(round(0.2 / h))):
+            plant.substep(tau)
+        assert np.all(np.sign(plant.v) == np.sign(v0))  # no reversal
+        return np.concatenate([plant.q, plant.v])
+
+    return np.abs(final(method, h) - final("rosenbrock2", reference_h)).max()
+
+
+@pytest.mark.parametrize("with_friction", [False, True], ids=["frictionless", "sliding"])
+@pytest.mark.parametrize("method", ["semi_implicit_euler", "rosenbrock2"])
+def test_observed_order_on_a_smooth_case_is_the_methods_order(method, with_friction):
+    coarse, fine = 1e-3, 5e-4
+    e1 = open_loop_error(method, coarse, 1e-6, with_friction)
+    e2 = open_loop_error(method, fine, 1e-6, with_friction)
+    order = math.log(e1 / e2) / math.log(coarse / fine)
+    assert abs(order - _core.plant_method_order(method)) <= 0.2, (e1, e2, order)
+
+
+# --------------------------------------------- stiff friction at the largest step
+
+
+def test_rosenbrock_is_stable_and_keeps_z_bounded_at_sigma0_1e5_with_one_substep():
+    """Every joint's sigma0 raised to 1e5 (sigma1 to critical damping of the presliding
+    spring on the joint's inertia at the start), one substep per control period (the
+    largest step a scenario allows): the paper run stays bounded, each z inside
+    max Fs / sigma0, and tracks as the fine step does."""
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    for table in document["friction"]:
+        table["sigma0"] = 1e5
+    base = Scenario.from_dict(document, source=PAPER_SCARA)
+    inertia = np.diag(base.robot_model().terms(np.array(base.reference.start),
+                                               np.zeros(4)).H(2.34, 0.0243))
+    for table, J in zip(document["friction"], inertia):
+        table["sigma1"] = 2.0 * math.sqrt(1e5 * J)
+    results = {}
+    for substeps in (1, 100):
+        document["timing"] = {**document["timing"], "plant_method": "rosenbrock2",
+                              "plant_step": document["timing"]["control_period"] / substeps}
+        results[substeps] = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive")
+    coarse = results[1]
+    bounds = np.array([max(t["Fs"]) / t["sigma0"] for t in document["friction"]])
+    assert np.all(np.isfinite(coarse.q)) and np.all(np.isfinite(coarse.z))
+    assert np.all(np.abs(coarse.z) <= bounds * (1 + 1e-12))
+    assert np.abs(coarse.z).max(axis=0).min() > 0.5 * bounds.min()  # z does move
+    assert abs(coarse.metrics["E_A"] / results[100].metrics["E_A"] - 1) < 0.05
+
+
+# ------------------------------------------- the two plants share the Rosenbrock step
+
+
+def test_mujoco_plant_takes_the_same_rosenbrock_step_to_round_off():
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    robot = scenario.robot_model()
+    lugre = [f.core for f in scenario.friction_models()]
+    rng = np.random.default_rng(7)
+    h = 5e-4
+    pin = _core.PinocchioPlant(robot.core, 2.34, 0.0243, lugre, h, "rosenbrock2")
+    mj = build_plant(robot, 2.34, 0.0243, lugre, h, method="rosenbrock2")
+    assert pin.method == mj.method == "rosenbrock2"
+    for trial in range(6):
+        q = np.array(scenario.reference.start) + 0.2 * rng.normal(size=4)
+        v = rng.normal(size=4) * (1e-3 if trial % 2 else 1.0)
+        z = np.array([rng.uniform(-1, 1) * f.z_bound for f in lugre])
+        tau = 5.0 * rng.normal(size=4)
+        for plant in (pin, mj):
+            plant.reset(q, v, z)
+            for _ in range(5):
+                plant.substep(tau)
+        np.testing.assert_allclose(mj.q, pin.q, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(mj.v, pin.v, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(mj.z, pin.z, rtol=0, atol=1e-12)
+
+
+# ---------------------------------------------------------------------- bad input
+
+
+def test_unknown_method_name_is_one_line_error():
+    with pytest.raises(ScenarioError) as error:
+        variant(PAPER_SCARA, plant_method="rk4")
+    assert "plant_method" in str(error.value)
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    with pytest.raises(ValueError) as error:
+        _core.PinocchioPlant(scenario.robot_model().core, 1.0, 0.01, [], 1e-4, "rk4")
+    message = str(error.value)
+    assert "\n" not in message and "rk4" in message and "rosenbrock2" in message
+    with pytest.raises(ValueError, match="unknown plant method 'rk4'"):
+        build_plant(scenario.robot_model(), 1.0, 0.01, [], 1e-4, method="rk4")
+
+
+@pytest.mark.parametrize("step", [0.0, -1e-4])
+def test_non_positive_step_is_one_line_error(step):
+    with pytest.raises(ScenarioError) as error:
+        variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=step)
+    assert "plant_step" in str(error.value)
+
+
+# ---------------------------------- an independent continuous-time closed loop (Radau)
+
+
+class RadauPlant:
+    """The arm with its payload (pinocchio's own appended body, Robot.augmented_model) and
+    LuGre friction written out from docs/method.md §2, (1) and (3), integrated by scipy's
+    Radau between control instants under the held torque."""
+
+    def __init__(self, experiment):
+        robot = experiment.robot
+        self.model = robot.augmented_model(experiment.payload.mass, experiment.payload.inertia)
+        self.data = self.model.createData()
+        self.n = robot.nv
+        self.friction = [f.core for f in experiment.friction]
+
+    def _side(self, f, v):
+        return f.positive if v >= 0 else f.negative
+
+    def rhs(self, t, y, tau):
+        n = self.n
+        q, v, z = y[:n], y[n:2 * n], y[2 * n:]
+        M = pinocchio.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        b = pinocchio.rnea(self.model, self.data, q, v, np.zeros(n))
+        dz = np.empty(n)
+        tau_F = np.empty(n)
+        for i, f in enumerate(self.friction):
+            p = self._side(f, v[i])
+            g = p.Fc + (p.Fs - p.Fc) * math.exp(-abs(v[i]) / p.vs)
+            dz[i] = v[i] - f.sigma0 * abs(v[i]) * z[i] / g
+            tau_F[i] = f.sigma0 * z[i] + f.sigma1 * dz[i] + p.Fv * v[i]
+        return np.concatenate([v, np.linalg.solve(M, tau - b - tau_F), dz])
+
+
+@pytest.mark.slow
+def test_shipped_paper_run_matches_a_radau_closed_loop():
+    """paper_scara, the adaptive controller stepped through the binding at every control
+    instant, the plant integrated by Radau (rtol 1e-9) under the zero-order hold: the
+    shipped setting's E_A within 0.1 %, its e(t) within 1 % of max |e|."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    experiment = scenario.build()
+    timing = experiment.timing
+    shipped = simulate(scenario, "adaptive")
+    controller = experiment.controller("adaptive")
+    reference = experiment.reference
+    plant = RadauPlant(experiment)
+    n = plant.n
+    y = np.concatenate([reference.q[0], np.zeros(2 * n)])
+    samples = len(shipped.t)
+    q = np.empty((samples, n))
+    T = timing.control_period
+    for k in range(samples):
+        t = k * T
+        q[k] = y[:n]
+        tau, _ = controller.step(t, y[:n], y[n:2 * n], reference.q[k], reference.v[k],
+                                 reference.a[k])
+        controller.observe_applied_torque(tau)
+        if k + 1 < samples:
+            solution = solve_ivp(plant.rhs, (t, t + T), y, method="Radau", rtol=1e-9,
+                                 atol=1e-12, args=(tau,))
+            assert solution.success, solution.message
+            y = solution.y[:, -1]
+    q_d = reference.q[:samples]
+    radau = tracking_metrics(shipped.t, q, q_d)
+    assert abs(shipped.metrics["E_A"] / radau["E_A"] - 1) <= 1e-3
+    e_radau = q - q_d
+    assert np.abs(shipped.e - e_radau).max() <= 0.01 * np.abs(e_radau).max()
