@@ -35,7 +35,7 @@ def record(scenario: Scenario, variant: str, cycles: int = 2):
     n, dt = experiment.robot.nv, experiment.timing.control_period
     plant = _core.PinocchioPlant(experiment.robot.core, scenario.payload.mass,
                                  scenario.payload.inertia, [f.core for f in experiment.friction],
-                                 experiment.timing.plant_step)
+                                 experiment.timing.plant_step, experiment.timing.plant_method)
     ref = experiment.reference
     plant.reset(ref.q[0], np.zeros(n))
     W, eps, estimates, xi, friction = [], [], [], [], []

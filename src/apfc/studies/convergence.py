@@ -8,11 +8,12 @@ second-order step at a hundredth of the control period), and for each run:
 - ``e_error``: max over samples and joints of |e - e_ref|, over max |e_ref| (the tracking
   error's pointwise error, at the control instants);
 - ``tau_error``: the same for the commanded torque;
-- ``tau_error_same_sign``: the same over the samples where each joint's measured velocity
-  has the sign it has in the reference: the controller's friction regressor xi_FS(v)
-  jumps by a1+ - a1- at v = 0 (docs/method.md §3, (12)-(13)), so a sample whose velocity
-  sign differs from the reference's carries a torque difference of about Fs+ + Fs- however
-  small the step (docs/method.md §2.2);
+- ``tau_error_same_line``: the same over the samples where each joint's measured velocity
+  lies on the same line of the piecewise-linear friction model (12)-(13) as in the
+  reference (the four ranges split at -v_sw-, 0 and v_sw+, the controller's guess): the
+  regressor xi_FS(v) jumps where v crosses 0 (by a1+ - a1-, about Fs+ + Fs-) and v_sw
+  (docs/method.md §3), so a sample on another line than the reference's carries a torque
+  difference of that size however small the step (docs/method.md §2.2);
 - ``z_error``: per joint max |z - z_ref| over max |z_ref| (the joints' bristle states
   differ by their sigma0), the worst joint;
 - ``order``: the observed order of each error between a row and the next finer row of the
@@ -44,7 +45,7 @@ METHODS = ("semi_implicit_euler", "rosenbrock2")
 LADDER = {"semi_implicit_euler": (1, 2, 4, 10, 20), "rosenbrock2": (1, 2, 4, 10)}
 REFERENCE_SUBSTEPS = 100
 REFERENCE_METHOD = "rosenbrock2"
-METRICS = ("E_A_error", "e_error", "tau_error", "tau_error_same_sign", "z_error")
+METRICS = ("E_A_error", "e_error", "tau_error", "tau_error_same_line", "z_error")
 
 
 def scenario_variant(path, method: str, substeps: int, document: dict | None = None) -> Scenario:
@@ -58,11 +59,18 @@ def scenario_variant(path, method: str, substeps: int, document: dict | None = N
     return Scenario.from_dict(document, source=path)
 
 
-def errors(run, reference) -> dict:
+def friction_line(v, v_sw) -> np.ndarray:
+    """The line of (12)-(13) each velocity lies on: 0 (v < -v_sw-), 1 (-v_sw- <= v < 0),
+    2 (0 <= v <= v_sw+), 3 (v > v_sw+); v (samples, nv), v_sw (nv, 2) as (+, -)."""
+    v_sw = np.asarray(v_sw, dtype=float)
+    return np.where(v >= 0, np.where(v <= v_sw[:, 0], 2, 3), np.where(v >= -v_sw[:, 1], 1, 0))
+
+
+def errors(run, reference, v_sw) -> dict:
     """The metrics of `run` against `reference` (module docstring)."""
     de = np.abs(run.e - reference.e)
     dtau = np.abs(run.tau - reference.tau)
-    same_sign = np.sign(run.v_measured) == np.sign(reference.v_measured)
+    same_line = friction_line(run.v_measured, v_sw) == friction_line(reference.v_measured, v_sw)
     z_scale = np.abs(reference.z).max(axis=0)
     z_scale[z_scale == 0.0] = 1.0  # a frictionless joint: z stays 0 in both
     E_A = reference.metrics["E_A"]
@@ -70,7 +78,7 @@ def errors(run, reference) -> dict:
         "E_A_error": abs(run.metrics["E_A"] - E_A) / E_A,
         "e_error": float(de.max() / np.abs(reference.e).max()),
         "tau_error": float(dtau.max() / np.abs(reference.tau).max()),
-        "tau_error_same_sign": float(np.where(same_sign, dtau, 0.0).max()
+        "tau_error_same_line": float(np.where(same_line, dtau, 0.0).max()
                                      / np.abs(reference.tau).max()),
         "z_error": float((np.abs(run.z - reference.z).max(axis=0) / z_scale).max()),
     }
@@ -103,7 +111,8 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
     reference, _ = run(REFERENCE_METHOD, REFERENCE_SUBSTEPS)
     half, _ = run(REFERENCE_METHOD, REFERENCE_SUBSTEPS // 2)
     richardson = 2 ** _core.plant_method_order(REFERENCE_METHOD) - 1
-    reference_error = {k: v / richardson for k, v in errors(half, reference).items()}
+    v_sw = base.build().v_sw
+    reference_error = {k: v / richardson for k, v in errors(half, reference, v_sw).items()}
 
     rows = []
     for method in methods:
@@ -111,7 +120,7 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
             result, seconds = run(method, substeps, repeats)
             rows.append({"method": method, "substeps": substeps,
                          "plant_step": timing.control_period / substeps,
-                         **errors(result, reference),
+                         **errors(result, reference, v_sw),
                          "cost_s_per_s": seconds / timing.duration})
             if progress:
                 progress(rows[-1])
@@ -152,7 +161,7 @@ def markdown_table(report: dict) -> str:
              f"{_percent(report['reference']['error_estimate']['tau_error'])})",
              "",
              "| method | plant_step (s) | E_A error | max abs de / max abs e "
-             "| max abs dtau / max abs tau | same v sign | max abs dz / max abs z "
+             "| max abs dtau / max abs tau | same friction line | max abs dz / max abs z "
              "| cost (s per s) | cost / today's |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in report["rows"]:
@@ -161,7 +170,7 @@ def markdown_table(report: dict) -> str:
             f"| {r['method']} | {r['plant_step']:g} | {_percent(r['E_A_error'])}"
             f"{_order(r, 'E_A_error')} | {_percent(r['e_error'])}{_order(r, 'e_error')} | "
             f"{_percent(r['tau_error'])}{_order(r, 'tau_error')} | "
-            f"{_percent(r['tau_error_same_sign'])}{_order(r, 'tau_error_same_sign')} | "
+            f"{_percent(r['tau_error_same_line'])}{_order(r, 'tau_error_same_line')} | "
             f"{_percent(r['z_error'])}{_order(r, 'z_error')} | {r['cost_s_per_s']:.3f} | "
             f"{relative} |")
     return "\n".join(lines)

@@ -252,7 +252,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
         cycle = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
     m, inertia = scenario.payload.mass, scenario.payload.inertia
     plant = _core.PinocchioPlant(experiment.robot.core, m, inertia,
-                                 [f.core for f in experiment.friction], timing.plant_step)
+                                 [f.core for f in experiment.friction], timing.plant_step,
+                                 timing.plant_method)
     plant.reset(cycle[0][0], np.zeros(n))
     window = int(round(WINDOW / dt))
     diverged_at = None
