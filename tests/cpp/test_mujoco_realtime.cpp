@@ -103,8 +103,8 @@ void runLoop(MujocoPlant& plant, int periods, Vector& tau, Vector& q_d) {
   }
 }
 
-void checkNoAllocation() {
-  MujocoPlant plant(kArm, {"j1", "j2", "j3"}, friction(), 1e-4, "payload");
+void checkNoAllocation(PlantMethod method = PlantMethod::kSemiImplicitEuler) {
+  MujocoPlant plant(kArm, {"j1", "j2", "j3"}, friction(), 1e-4, "payload", method);
   Vector tau = Vector::Zero(3), q_d = Vector::Zero(3);
   plant.reset(Vector::Zero(3), Vector::Zero(3));
   runLoop(plant, 10, tau, q_d);  // warm up
@@ -115,8 +115,9 @@ void checkNoAllocation() {
     allocations = counter.count();
   }
   check(plant.v().allFinite() && plant.q().allFinite(), "the loop stays finite");
-  check(allocations == 0, "MuJoCo plant: 20,000 substeps, 200 mass matrices and 20 payload events "
-                          "allocate nothing (" + std::to_string(allocations) + ")");
+  check(allocations == 0, std::string("MuJoCo plant (") + plantMethodName(method) +
+                              "): 20,000 substeps, 200 mass matrices and 20 payload events "
+                              "allocate nothing (" + std::to_string(allocations) + ")");
   // The counter must see allocations, or a zero would prove nothing.
   long seen = 0;
   {
@@ -244,6 +245,7 @@ void checkScaraClosedLoop(const std::string& urdf, const std::string& mjcf_path)
 
 int main(int argc, char** argv) {
   checkNoAllocation();
+  checkNoAllocation(PlantMethod::kRosenbrock2);
   checkPayloadEventIsLinear();
   checkBadAccelerationIsDivergence();
   if (argc >= 3) {

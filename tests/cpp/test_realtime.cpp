@@ -188,12 +188,15 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
       arm.robot, adaptiveGains(arm, Adaptation::kRobust, FrictionVelocity::kDesired, false), 1e-3);
 }
 
-// 10,000 control steps at 1 kHz, 10 plant substeps each, every allocation counted from the
-// first step on (construction excepted).
-void checkNoAllocation(const Arm& arm, const std::string& kind) {
-  constexpr int kSteps = 10000, kSubsteps = 10;
+// 10,000 control steps at 1 kHz, 10 plant substeps each (2 with the Rosenbrock step), every
+// allocation counted from the first step on (construction excepted).
+void checkNoAllocation(const Arm& arm, const std::string& kind,
+                       PlantMethod method = PlantMethod::kSemiImplicitEuler) {
+  constexpr int kSteps = 10000;
+  const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   const int n = arm.robot->nv();
-  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps,
+                       method);
   std::unique_ptr<Controller> controller = makeController(arm, kind);
   const ReferenceSamples& ref = arm.reference;
   const Eigen::Index samples = ref.q.rows();
@@ -215,11 +218,12 @@ void checkNoAllocation(const Arm& arm, const std::string& kind) {
     }
     allocations = counter.count();
   }
-  check(allocations == 0, arm.name + " " + kind + ": " + std::to_string(kSteps) +
+  const std::string name = arm.name + " " + kind + " (" + plantMethodName(method) + ")";
+  check(allocations == 0, name + ": " + std::to_string(kSteps) +
                               " control steps, " + std::to_string(kSteps * kSubsteps) +
                               " plant substeps, " + std::to_string(allocations) + " allocations");
   check(ok && std::isfinite(max_error) && max_error < 0.2,
-        arm.name + " " + kind + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
+        name + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
 }
 
 // The allocations of one ClosedLoop::run. A divergence is reported through `diverged`
@@ -417,6 +421,7 @@ int main(int argc, char** argv) {
       for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI",
                                "adaptive_least_squares"}) {
         checkNoAllocation(arm, kind);
+        checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
         checkNoAllocationInTheRealWorldLoop(arm, kind);
         checkNoAllocationInTheStreamingLoop(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
