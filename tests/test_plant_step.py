@@ -241,3 +241,39 @@ def test_shipped_paper_run_matches_a_radau_closed_loop():
     assert abs(shipped.metrics["E_A"] / radau["E_A"] - 1) <= 1e-3
     e_radau = q - q_d
     assert np.abs(shipped.e - e_radau).max() <= 0.01 * np.abs(e_radau).max()
+
+
+# ------------------------------------------------------------------ apfc convergence
+
+
+def test_convergence_report_measures_both_methods_against_the_reference(tmp_path, capsys):
+    from apfc.cli import main
+
+    path = PAPER_SCARA  # the whole paper run: about 10 s for the report
+    out = tmp_path / "report.json"
+    assert main(["convergence", str(path), "--repeats", "1", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    rows = {(r["method"], r["substeps"]): r for r in report["rows"]}
+    assert {m for m, _ in rows} == {"semi_implicit_euler", "rosenbrock2"}
+    # The errors fall with the step for each method, and the reference's own error (by
+    # Richardson) is at least 20 times below every row's.
+    for method in ("semi_implicit_euler", "rosenbrock2"):
+        ladder = sorted(s for m, s in rows if m == method)
+        errors = [rows[method, s]["e_error"] for s in ladder]
+        assert all(a > b for a, b in zip(errors, errors[1:])), errors
+        assert all("order" in rows[method, s] for s in ladder[1:])
+    assert report["reference"]["error_estimate"]["e_error"] < 0.05 * min(
+        r["e_error"] for r in report["rows"])
+    assert rows["rosenbrock2", 2]["e_error"] < rows["semi_implicit_euler", 10]["e_error"]
+    assert "| rosenbrock2 | 0.0005 |" in capsys.readouterr().out
+
+
+def test_convergence_bad_input_is_one_line(tmp_path, capsys):
+    from apfc.cli import main
+
+    assert main(["convergence", str(PAPER_SCARA), "--repeats", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--repeats" in err and len(err.splitlines()) == 1
+    assert main(["convergence", str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "missing.toml" in err and len(err.splitlines()) == 1
