@@ -103,7 +103,8 @@ def test_rosenbrock_is_stable_and_keeps_z_bounded_at_sigma0_1e5_with_one_substep
     """Every joint's sigma0 raised to 1e5 (sigma1 to critical damping of the presliding
     spring on the joint's inertia at the start), one substep per control period (the
     largest step a scenario allows): the paper run stays bounded, each z inside
-    max Fs / sigma0, and tracks as the fine step does."""
+    max Fs / sigma0, and tracks as the fine step does (E_A within 0.5 %, e(t) within 1 %
+    of max |e|; measured 5.5e-5 and 0.36 %)."""
     document = tomllib.loads(PAPER_SCARA.read_text())
     for table in document["friction"]:
         table["sigma0"] = 1e5
@@ -122,7 +123,8 @@ def test_rosenbrock_is_stable_and_keeps_z_bounded_at_sigma0_1e5_with_one_substep
     assert np.all(np.isfinite(coarse.q)) and np.all(np.isfinite(coarse.z))
     assert np.all(np.abs(coarse.z) <= bounds * (1 + 1e-12))
     assert np.abs(coarse.z).max(axis=0).min() > 0.5 * bounds.min()  # z does move
-    assert abs(coarse.metrics["E_A"] / results[100].metrics["E_A"] - 1) < 0.05
+    assert abs(coarse.metrics["E_A"] / results[100].metrics["E_A"] - 1) < 5e-3
+    assert np.abs(coarse.e - results[100].e).max() <= 0.01 * np.abs(results[100].e).max()
 
 
 # ------------------------------------------- the two plants share the Rosenbrock step

@@ -18,6 +18,10 @@ rigid-body algorithms (CRB, RNE, LDL) differ: MuJoCo's own. tests/test_mujoco_pl
 checks one step against the Pinocchio plant to round-off, the closed loop, and the time
 discretization against MuJoCo's RK4.
 
+With `method = "rosenbrock2"` the plant takes instead the second-order step both plants
+share (cpp/include/apfc/sim/plant_step.hpp, docs/method.md §2.1) on MuJoCo's mass matrix
+and bias force; tests/test_plant_step.py checks it against the Pinocchio plant's.
+
 A divergence of the MuJoCo plant is `apfc.SimulationDiverged`, as on the Pinocchio plant:
 MuJoCo's automatic reset on a bad state is off, and the plant leaves NaN in the velocity of
 the joint MuJoCo flagged, which the core loop reports.

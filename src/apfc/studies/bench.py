@@ -9,8 +9,9 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   regressor, composite adaptation of m, I and theta_FS with the least-squares gain,
   docs/method.md §9.5) on the same states; ``recommended_vs_controller`` its ratio to
   ``controller_step_us``;
-- ``plant_substep_us``: one plant substep (crba, rnea, LuGre per joint, implicit velocity
-  solve, integration);
+- ``plant_substep_us``: one plant substep with the scenario's plant method and step
+  (docs/method.md §2, §2.1; the shipped scenarios take rosenbrock2: two crba and bias
+  passes, LuGre per joint, two Cholesky solves, integration);
 - ``closed_loop_step_us``: a whole closed-loop run (``runClosedLoop``, logs included)
   divided by its number of plant substeps: one substep plus a share of the controller;
 - ``mujoco_step_us``: MuJoCo's ``mj_step`` on the same arm with the same payload body, the
