@@ -279,3 +279,13 @@ def test_convergence_bad_input_is_one_line(tmp_path, capsys):
     assert main(["convergence", str(tmp_path / "missing.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert "missing.toml" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).resolve().parent.parent / "docs" / "results"
+                                         / "convergence").glob("*.json")), ids=lambda p: p.stem)
+def test_performance_page_holds_the_generated_convergence_tables(path):
+    from apfc.studies.convergence import markdown_table
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "performance.md").read_text()
+    assert markdown_table(json.loads(path.read_text())) in page, (
+        f"docs/performance.md is stale: run python -m apfc.studies.convergence {path}")
