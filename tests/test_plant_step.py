@@ -289,3 +289,45 @@ def test_performance_page_holds_the_generated_convergence_tables(path):
     page = (Path(__file__).resolve().parent.parent / "docs" / "performance.md").read_text()
     assert markdown_table(json.loads(path.read_text())) in page, (
         f"docs/performance.md is stale: run python -m apfc.studies.convergence {path}")
+
+
+# ------------------------------------------------------------------ timing.plant_tolerance
+
+
+def test_a_tolerance_splits_the_step_and_buys_accuracy():
+    """rosenbrock2 at one substep per control period, with and without a tolerance, against
+    the run at 100 substeps: the tolerance splits some substeps and lowers the e(t) error."""
+    reference = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-5),
+                         "adaptive")
+    scale = np.abs(reference.e).max()
+    whole = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-3), "adaptive")
+    split = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-3,
+                             plant_tolerance=1e-7), "adaptive")
+    error_whole = np.abs(whole.e - reference.e).max() / scale
+    error_split = np.abs(split.e - reference.e).max() / scale
+    assert error_split < 0.5 * error_whole, (error_whole, error_split)
+
+
+@pytest.mark.parametrize("tolerance", [0.0, -1e-3])
+def test_a_non_positive_tolerance_is_one_error(tolerance):
+    with pytest.raises(ScenarioError, match=r"timing\.plant_tolerance"):
+        variant(PAPER_SCARA, plant_method="rosenbrock2", plant_tolerance=tolerance)
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    plant = _core.PinocchioPlant(scenario.robot_model().core, 1.0, 0.01, [], 1e-4, "rosenbrock2")
+    with pytest.raises(ValueError) as error:
+        plant.tolerance = -1e-3
+    assert "\n" not in str(error.value) and "tolerance" in str(error.value)
+
+
+def test_a_tolerance_with_the_fixed_step_is_one_error():
+    with pytest.raises(ScenarioError) as error:
+        variant(PAPER_SCARA, plant_method="semi_implicit_euler", plant_step=1e-4,
+                plant_tolerance=1e-6)
+    assert "plant_tolerance" in str(error.value) and "rosenbrock2" in str(error.value)
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    for plant in (_core.PinocchioPlant(scenario.robot_model().core, 1.0, 0.01, [], 1e-4),
+                  build_plant(scenario.robot_model(), 1.0, 0.01, [], 1e-4)):
+        with pytest.raises(ValueError) as error:
+            plant.tolerance = 1e-6
+        message = str(error.value)
+        assert "\n" not in message and "semi_implicit_euler" in message

@@ -31,5 +31,8 @@ void bindMujoco(nb::module_& m) {
           "robot's joint names in order, one LuGre per joint (or none), the substep, the "
           "name of the payload body, and the plant step method (docs/method.md §2, §2.1)")
       .def_prop_ro("method", [](const MujocoPlant& p) { return plantMethodName(p.method()); })
+      .def_prop_rw("tolerance", &MujocoPlant::tolerance, &MujocoPlant::setTolerance,
+                   "the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)")
+      .def_prop_ro("last_pieces", &MujocoPlant::lastPieces)
       .def_prop_ro("dofs", &MujocoPlant::dofs, "MuJoCo's dof index of each robot joint");
 }

@@ -100,7 +100,10 @@ void bindSim(nb::module_& m) {
           nb::arg("step"), nb::arg("method") = "semi_implicit_euler",
           "the arm of `robot` with its true payload appended; `method`: the plant step "
           "(semi_implicit_euler or rosenbrock2, docs/method.md §2, §2.1)")
-      .def_prop_ro("method", [](const PinocchioPlant& p) { return plantMethodName(p.method()); });
+      .def_prop_ro("method", [](const PinocchioPlant& p) { return plantMethodName(p.method()); })
+      .def_prop_rw("tolerance", &PinocchioPlant::tolerance, &PinocchioPlant::setTolerance,
+                   "the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)")
+      .def_prop_ro("last_pieces", &PinocchioPlant::lastPieces);
   m.def("plant_method_order", [](const std::string& name) {
     return plantMethodOrder(plantMethodFromName(name));
   }, nb::arg("method"), "the order of accuracy of a plant step method (1 or 2)");

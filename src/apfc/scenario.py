@@ -83,9 +83,16 @@ class TimingSpec(_Strict):
     # The plant's step (docs/method.md §2, §2.1): "rosenbrock2", second order, or
     # "semi_implicit_euler", the first-order step of every run before it (bit for bit).
     plant_method: Literal["semi_implicit_euler", "rosenbrock2"] = "semi_implicit_euler"
+    # With rosenbrock2: each plant_step split into 2^k steps whose error estimates meet it
+    # (docs/method.md §2.1, (2.1e)); none: every plant_step taken whole.
+    plant_tolerance: PositiveFloat | None = None
 
     @model_validator(mode="after")
     def _commensurate(self):
+        if self.plant_tolerance is not None and self.plant_method == "semi_implicit_euler":
+            raise ValueError(
+                "timing.plant_tolerance needs timing.plant_method = \"rosenbrock2\": "
+                "semi_implicit_euler takes a fixed step with no error estimate")
         substeps = self.control_period / self.plant_step
         if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
             raise ValueError(

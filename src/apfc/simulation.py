@@ -130,6 +130,8 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
     else:
         plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
                                            friction, timing.plant_step, timing.plant_method)
+    if timing.plant_tolerance is not None:
+        plant_model.tolerance = timing.plant_tolerance
     plant_model.reset(reference.q[0], np.zeros(robot.nv))
     try:
         log = _core.run_closed_loop(

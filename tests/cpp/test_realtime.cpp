@@ -191,12 +191,14 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
 // 10,000 control steps at 1 kHz, 10 plant substeps each (2 with the Rosenbrock step), every
 // allocation counted from the first step on (construction excepted).
 void checkNoAllocation(const Arm& arm, const std::string& kind,
-                       PlantMethod method = PlantMethod::kSemiImplicitEuler) {
+                       PlantMethod method = PlantMethod::kSemiImplicitEuler,
+                       double tolerance = 0.0) {
   constexpr int kSteps = 10000;
   const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   const int n = arm.robot->nv();
   PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps,
                        method);
+  plant.setTolerance(tolerance);  // with a tolerance, steps are split and retried
   std::unique_ptr<Controller> controller = makeController(arm, kind);
   const ReferenceSamples& ref = arm.reference;
   const Eigen::Index samples = ref.q.rows();
@@ -218,7 +220,9 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
     }
     allocations = counter.count();
   }
-  const std::string name = arm.name + " " + kind + " (" + plantMethodName(method) + ")";
+  const std::string name = arm.name + " " + kind + " (" + plantMethodName(method) +
+                           (tolerance > 0.0 ? ", tolerance " + std::to_string(tolerance) : "") +
+                           ")";
   check(allocations == 0, name + ": " + std::to_string(kSteps) +
                               " control steps, " + std::to_string(kSteps * kSubsteps) +
                               " plant substeps, " + std::to_string(allocations) + " allocations");
@@ -422,6 +426,7 @@ int main(int argc, char** argv) {
                                "adaptive_least_squares"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
+        checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6);
         checkNoAllocationInTheRealWorldLoop(arm, kind);
         checkNoAllocationInTheStreamingLoop(arm, kind);
         checkNonFiniteMeasurement(arm, kind);

@@ -139,6 +139,11 @@ void MujocoPlant::substep(const VectorCRef& tau) {
   }
 }
 
+void MujocoPlant::setTolerance(double tolerance) {
+  checkTolerance(method_, tolerance);
+  tolerance_ = tolerance;
+}
+
 void MujocoPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {
   mjModel* m = model_.get();
   mjData* d = data_.get();
@@ -164,7 +169,7 @@ void MujocoPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out) {
 }
 
 void MujocoPlant::substepRosenbrock(const VectorCRef& tau) {
-  rosenbrock_.step(*this, friction_, tau, h_, q_, v_);
+  last_pieces_ = rosenbrock_.advance(*this, friction_, tau, h_, tolerance_, q_, v_);
   // d holds the end state, for massMatrix() and the next step.
   mjData* d = data_.get();
   for (int i = 0; i < nv_; ++i) {

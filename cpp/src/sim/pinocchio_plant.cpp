@@ -105,10 +105,15 @@ const Matrix& PinocchioPlant::massMatrix() {
 
 void PinocchioPlant::substep(const VectorCRef& tau) {
   if (method_ == PlantMethod::kRosenbrock2) {
-    rosenbrock_.step(*this, friction_, tau, h_, q_, v_);
+    last_pieces_ = rosenbrock_.advance(*this, friction_, tau, h_, tolerance_, q_, v_);
   } else {
     substepSemiImplicitEuler(tau);
   }
+}
+
+void PinocchioPlant::setTolerance(double tolerance) {
+  checkTolerance(method_, tolerance);
+  tolerance_ = tolerance;
 }
 
 void PinocchioPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {

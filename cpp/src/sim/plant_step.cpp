@@ -19,6 +19,18 @@ const char* plantMethodName(PlantMethod method) {
 
 int plantMethodOrder(PlantMethod method) { return method == PlantMethod::kRosenbrock2 ? 2 : 1; }
 
+void checkTolerance(PlantMethod method, double tolerance) {
+  if (!std::isfinite(tolerance) || tolerance < 0.0) {
+    throw std::invalid_argument("plant tolerance must be finite and >= 0 (0 turns it off), got " +
+                                std::to_string(tolerance));
+  }
+  if (tolerance > 0.0 && method == PlantMethod::kSemiImplicitEuler) {
+    throw std::invalid_argument(
+        "a plant tolerance needs the rosenbrock2 step: semi_implicit_euler takes a fixed step "
+        "with no error estimate");
+  }
+}
+
 void choleskyFactorUpper(Matrix& A) {
   const Eigen::Index n = A.rows();
   double* a = A.data();  // column-major: A(i, j) = a[i + j n]
@@ -83,7 +95,10 @@ Rosenbrock2Step::Rosenbrock2Step(int nq, int nv)
       rhs_(Vector::Zero(nv)),
       M_(Matrix::Zero(nv, nv)),
       W_(Matrix::Zero(nv, nv)),
-      M_stage_(Matrix::Zero(nv, nv)) {}
+      M_stage_(Matrix::Zero(nv, nv)),
+      saved_q_(Vector::Zero(nq)),
+      saved_v_(Vector::Zero(nv)),
+      saved_z_(Vector::Zero(nv)) {}
 
 void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau,
                            double h, Vector& q, Vector& v) {
@@ -133,6 +148,51 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   z_ += h * (1.5 * k1z_ + 0.5 * k2z_);
   friction.clampToBound(z_);
   friction.reset(z_, v);
+
+  // (2.1e): the embedded first-order solution y_n + h k1 differs from y_n+1 by
+  // h (k1 + k2)/2; per component over tol (1 + |y|) for q and v, tol (z bound + |z|) for z.
+  if (tolerance_ > 0.0) {
+    double worst = 0.0;
+    for (Eigen::Index i = 0; i < v.size(); ++i) {
+      const double scale = 0.5 * h;
+      worst = std::max(worst, scale * std::abs(k1q_[i] + k2q_[i]) / (1.0 + std::abs(q[i])));
+      worst = std::max(worst, scale * std::abs(k1v_[i] + k2v_[i]) / (1.0 + std::abs(v[i])));
+      worst = std::max(worst, scale * std::abs(k1z_[i] + k2z_[i]) /
+                                  (friction.zBound(i) + std::abs(z_[i])));
+    }
+    last_error_ = worst / tolerance_;
+  }
+}
+
+int Rosenbrock2Step::advance(RigidBodyTerms& body, JointFriction& friction,
+                             const VectorCRef& tau, double h, double tolerance, Vector& q,
+                             Vector& v) {
+  tolerance_ = tolerance;
+  if (!(tolerance > 0.0)) {
+    step(body, friction, tau, h, q, v);
+    return 1;
+  }
+  saved_q_ = q;
+  saved_v_ = v;
+  saved_z_ = friction.z();
+  for (int halvings = std::max(last_halvings_ - 1, 0);; ++halvings) {
+    const int pieces = 1 << halvings;
+    double worst = 0.0;
+    for (int p = 0; p < pieces; ++p) {
+      step(body, friction, tau, h / pieces, q, v);
+      worst = std::max(worst, last_error_);
+    }
+    // The finest split is kept whatever its estimate (the closed loop's accuracy report,
+    // apfc convergence, says what it reached).
+    if (worst <= 1.0 || halvings == kMaxHalvings || !std::isfinite(worst)) {
+      last_halvings_ = halvings;
+      last_error_ = worst;
+      return pieces;
+    }
+    q = saved_q_;
+    v = saved_v_;
+    friction.reset(saved_z_, saved_v_);
+  }
 }
 
 }  // namespace apfc

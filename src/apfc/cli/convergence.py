@@ -25,6 +25,9 @@ def add_arguments(parser) -> None:
                         help="the simulated arm (default: the scenario's `plant`, pinocchio)")
     parser.add_argument("--method", action="append", choices=METHODS, default=None,
                         help="a plant step method to measure (repeatable; default: all)")
+    parser.add_argument("--tolerance", type=float, action="append", default=None,
+                        help="also rosenbrock2 at one substep with this timing.plant_tolerance "
+                             "(repeatable)")
     parser.add_argument("--repeats", type=int, default=3,
                         help="timed repeats per run (the cost is the fastest)")
     parser.add_argument("--json", default=None, metavar="FILE",
@@ -46,8 +49,12 @@ def run(args) -> int:
             print(f"  {row['method']} at {row['plant_step']:g} s: e {100 * row['e_error']:.3g} %,"
                   f" tau {100 * row['tau_error']:.3g} %", file=sys.stderr, flush=True)
 
+    for tolerance in args.tolerance or ():
+        if not tolerance > 0:
+            raise ValueError(f"--tolerance must be positive, got {tolerance}")
     report = convergence(args.scenario, args.controller, args.plant,
-                         tuple(args.method or METHODS), args.repeats, progress)
+                         tuple(args.method or METHODS), args.repeats, progress,
+                         tuple(args.tolerance or ()))
     if to_stdout:
         print(json.dumps(report, indent=1))
         return 0

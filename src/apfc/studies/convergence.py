@@ -48,13 +48,18 @@ REFERENCE_METHOD = "rosenbrock2"
 METRICS = ("E_A_error", "e_error", "tau_error", "tau_error_same_line", "z_error")
 
 
-def scenario_variant(path, method: str, substeps: int, document: dict | None = None) -> Scenario:
-    """The scenario at `path` with the plant step `method` at control_period / substeps."""
+def scenario_variant(path, method: str, substeps: int, document: dict | None = None,
+                     tolerance: float | None = None) -> Scenario:
+    """The scenario at `path` with the plant step `method` at control_period / substeps
+    (and `tolerance` as timing.plant_tolerance, or none)."""
     path = Path(path)
     document = dict(document if document is not None else tomllib.loads(path.read_text()))
     timing = dict(document.get("timing", {}))
     control_period = timing.get("control_period", 1e-3)
     timing.update(plant_step=control_period / substeps, plant_method=method)
+    timing.pop("plant_tolerance", None)
+    if tolerance is not None:
+        timing["plant_tolerance"] = tolerance
     document["timing"] = timing
     return Scenario.from_dict(document, source=path)
 
@@ -94,8 +99,9 @@ def _timed(scenario, controller, plant, repeats):
 
 
 def convergence(path, controller: str = "adaptive", plant: str | None = None,
-                methods=METHODS, repeats: int = 3, progress=None) -> dict:
-    """The convergence report (module docstring) of the scenario file at `path`."""
+                methods=METHODS, repeats: int = 3, progress=None, tolerances=()) -> dict:
+    """The convergence report (module docstring) of the scenario file at `path`; each of
+    `tolerances` adds a row of rosenbrock2 at one substep with that plant_tolerance."""
     path = Path(path)
     document = tomllib.loads(path.read_text())
     base = Scenario.from_dict(document, source=path)
@@ -104,8 +110,8 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
     if unknown:
         raise ValueError(f"unknown plant method {unknown[0]!r}; known: {', '.join(METHODS)}")
 
-    def run(method, substeps, times=1):
-        scenario = scenario_variant(path, method, substeps, document)
+    def run(method, substeps, times=1, tolerance=None):
+        scenario = scenario_variant(path, method, substeps, document, tolerance)
         return _timed(scenario, controller, plant, times)
 
     reference, _ = run(REFERENCE_METHOD, REFERENCE_SUBSTEPS)
@@ -124,8 +130,16 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
                          "cost_s_per_s": seconds / timing.duration})
             if progress:
                 progress(rows[-1])
+    for tolerance in tolerances:
+        result, seconds = run("rosenbrock2", 1, repeats, tolerance)
+        rows.append({"method": "rosenbrock2", "substeps": 1,
+                     "plant_step": timing.control_period, "plant_tolerance": tolerance,
+                     **errors(result, reference, v_sw),
+                     "cost_s_per_s": seconds / timing.duration})
+        if progress:
+            progress(rows[-1])
     for row, finer in zip(rows, rows[1:]):
-        if finer["method"] != row["method"]:
+        if finer["method"] != row["method"] or "plant_tolerance" in finer:
             continue
         ratio = math.log(row["plant_step"] / finer["plant_step"])
         finer["order"] = {k: (math.log(row[k] / finer[k]) / ratio
@@ -166,8 +180,10 @@ def markdown_table(report: dict) -> str:
              "|---|---|---|---|---|---|---|---|---|"]
     for r in report["rows"]:
         relative = "" if baseline is None else f"{r['cost_s_per_s'] / baseline:.2f}"
+        method = r["method"] + (f", tolerance {r['plant_tolerance']:g}"
+                                if "plant_tolerance" in r else "")
         lines.append(
-            f"| {r['method']} | {r['plant_step']:g} | {_percent(r['E_A_error'])}"
+            f"| {method} | {r['plant_step']:g} | {_percent(r['E_A_error'])}"
             f"{_order(r, 'E_A_error')} | {_percent(r['e_error'])}{_order(r, 'e_error')} | "
             f"{_percent(r['tau_error'])}{_order(r, 'tau_error')} | "
             f"{_percent(r['tau_error_same_line'])}{_order(r, 'tau_error_same_line')} | "

@@ -39,6 +39,10 @@ class JointFriction {
                 VectorRef a, VectorRef dtau_dz, VectorRef dtau_dv, VectorRef ddz_dv) const;
   // Clamps each z_i into |z_i| <= its LuGre's zBound (the exact solution's invariant set).
   void clampToBound(VectorRef z) const;
+  // Joint k's zBound (1 without friction models).
+  double zBound(Eigen::Index k) const {
+    return empty() ? 1.0 : joints_[static_cast<std::size_t>(k)].zBound();
+  }
 
   const Vector& z() const { return z_; }
   const Vector& torque() const { return tau_F_; }

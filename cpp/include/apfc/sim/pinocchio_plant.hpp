@@ -44,6 +44,13 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   int nv() const override { return model_.nv; }
   double step() const override { return h_; }
   PlantMethod method() const { return method_; }
+  // The Rosenbrock step's tolerance (docs/method.md §2.1, (2.1e)): > 0 splits each substep
+  // into 2^k steps to meet it, 0 (the default) takes it whole. std::invalid_argument for a
+  // negative or non-finite value, or any tolerance with semi_implicit_euler.
+  void setTolerance(double tolerance);
+  double tolerance() const { return tolerance_; }
+  // Steps taken by the last substep (1 without a tolerance).
+  int lastPieces() const { return last_pieces_; }
   bool hasFriction() const override { return !friction_.empty(); }
   const std::vector<std::string>& jointNames() const override { return joint_names_; }
   // The arm with the current payload appended.
@@ -83,6 +90,8 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   WorldRecursion world_pass_;
   PlantMethod method_;
   Rosenbrock2Step rosenbrock_;
+  double tolerance_ = 0.0;
+  int last_pieces_ = 1;
 };
 
 }  // namespace apfc

@@ -24,6 +24,9 @@ PlantMethod plantMethodFromName(const std::string& name);
 const char* plantMethodName(PlantMethod method);
 // The method's order of accuracy (1 or 2).
 int plantMethodOrder(PlantMethod method);
+// std::invalid_argument (one line) unless tolerance is finite and >= 0, and 0 for
+// semi_implicit_euler (a fixed step with no error estimate cannot meet one).
+void checkTolerance(PlantMethod method, double tolerance);
 
 // What a plant knows of its arm: M(q) and b(q, v) = C(q, v) v + D(q), and the
 // configuration update q (+) dq.
@@ -49,8 +52,23 @@ class Rosenbrock2Step {
   // its torque there) by h under tau.
   void step(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau, double h,
             Vector& q, Vector& v);
+  // The same over h with a tolerance (> 0): h is split into 2^k equal steps, k the
+  // smallest (up to kMaxHalvings) whose every step has an error estimate within the
+  // tolerance (docs/method.md §2.1, (2.1e)); the search starts one halving below the last
+  // substep's. Returns the number of steps taken.
+  int advance(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau, double h,
+              double tolerance, Vector& q, Vector& v);
+  // The scaled error estimate of the last step, (2.1e): <= 1 meets a tolerance of 1.
+  double lastError() const { return last_error_; }
+  static constexpr int kMaxHalvings = 6;
 
  private:
+  double scaledError(const JointFriction& friction, const Vector& q, const Vector& v) const;
+
+  double last_error_ = 0.0;
+  double tolerance_ = 0.0;
+  int last_halvings_ = 0;
+  Vector saved_q_, saved_v_, saved_z_;
   Vector z_, z_stage_, q_stage_, v_stage_, dq_;
   Vector bias_, force_, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_, denominator_;
   Vector k1q_, k1v_, k1z_, k2q_, k2v_, k2z_, rhs_;
