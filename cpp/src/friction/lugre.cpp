@@ -107,7 +107,8 @@ LocalFriction LuGre::local(double z, double v) const {
   f.dz = v - f.a * z;
   const double Fv = side(v).Fv;
   f.tau = sigma0_ * z + sigma1_ * f.dz + Fv * v;  // as torque(z, v)
-  // a'(v) = sigma0 (sign(v) g - |v| g') / g^2, g' = -sign(v) (Fs - Fc)/vs exp(-|v|/vs).
+  // docs/method.md §2.1: a'(v) = sigma0 (sign(v) g - |v| g') / g^2,
+  // g' = -sign(v) (Fs - Fc)/vs exp(-|v|/vs); G = max(1 - a' z, 0).
   const DirectionalFriction& p = side(v);
   const double sign = v >= 0.0 ? 1.0 : -1.0;
   const double g_v = g(v);
