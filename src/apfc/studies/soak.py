@@ -254,6 +254,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     plant = _core.PinocchioPlant(experiment.robot.core, m, inertia,
                                  [f.core for f in experiment.friction], timing.plant_step,
                                  timing.plant_method)
+    if timing.plant_tolerance is not None:
+        plant.tolerance = timing.plant_tolerance
     plant.reset(cycle[0][0], np.zeros(n))
     window = int(round(WINDOW / dt))
     diverged_at = None
