@@ -155,7 +155,8 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
     double worst = 0.0;
     for (Eigen::Index i = 0; i < v.size(); ++i) {
       const double scale = 0.5 * h;
-      worst = std::max(worst, scale * std::abs(k1q_[i] + k2q_[i]) / (1.0 + std::abs(q[i])));
+      const double q_i = q.size() == v.size() ? std::abs(q[i]) : 0.0;  // Euclidean q
+      worst = std::max(worst, scale * std::abs(k1q_[i] + k2q_[i]) / (1.0 + q_i));
       worst = std::max(worst, scale * std::abs(k1v_[i] + k2v_[i]) / (1.0 + std::abs(v[i])));
       worst = std::max(worst, scale * std::abs(k1z_[i] + k2z_[i]) /
                                   (friction.zBound(i) + std::abs(z_[i])));
