@@ -18,6 +18,10 @@ rigid-body algorithms (CRB, RNE, LDL) differ: MuJoCo's own. tests/test_mujoco_pl
 checks one step against the Pinocchio plant to round-off, the closed loop, and the time
 discretization against MuJoCo's RK4.
 
+With `method = "rosenbrock2"` the plant takes instead the second-order step both plants
+share (cpp/include/apfc/sim/plant_step.hpp, docs/method.md §2.1) on MuJoCo's mass matrix
+and bias force; tests/test_plant_step.py checks it against the Pinocchio plant's.
+
 A divergence of the MuJoCo plant is `apfc.SimulationDiverged`, as on the Pinocchio plant:
 MuJoCo's automatic reset on a bad state is off, and the plant leaves NaN in the velocity of
 the joint MuJoCo flagged, which the core loop reports.
@@ -30,14 +34,14 @@ from apfc import mujoco_model as mm
 
 
 def build_plant(robot, mass: float, inertia: float, friction, step: float, *,
-                armature=None) -> _core.MujocoPlant:
+                armature=None, method: str = "semi_implicit_euler") -> _core.MujocoPlant:
     """The arm of `robot` with the true payload (mass, inertia at `robot.payload_offset`),
     LuGre friction (`friction`: one `LuGreCore` per joint, or [] for none) and the joints'
-    armature (default: the robot's pinocchio model's), stepped by MuJoCo at `step`.
-    ValueError on bad input."""
+    armature (default: the robot's pinocchio model's), stepped by MuJoCo at `step` with the
+    plant step `method` (docs/method.md §2, §2.1). ValueError on bad input."""
     xml = mm.build_mjcf(robot, mass, inertia, timestep=step, armature=armature)
     return _core.MujocoPlant(xml, list(robot.joint_names), list(friction), float(step),
-                             mm.PAYLOAD_BODY)
+                             mm.PAYLOAD_BODY, method)
 
 
 __all__ = ["build_plant"]
