@@ -1,5 +1,10 @@
 cmake_minimum_required(VERSION 3.18)
 project(apfc VERSION 0.1.0 LANGUAGES CXX)
+# CMake >= 3.30 removed FindBoost (CMP0167): find Boost by its own BoostConfig.cmake (the
+# pin wheel's cmeel prefix ships it), without the policy warning.
+if(POLICY CMP0167)
+  cmake_policy(SET CMP0167 NEW)
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -10,6 +15,12 @@ endif()
 
 option(APFC_BUILD_PYTHON "Build the nanobind Python extension" OFF)
 option(APFC_BUILD_EXAMPLES "Build the C++ examples and test programs (ctest)" OFF)
+# CI configures with APFC_WERROR=ON (.ci/run): a new warning in apfc's own code fails it.
+option(APFC_WERROR "Treat compiler warnings in apfc's own sources as errors" OFF)
+set(APFC_WARNINGS -Wall -Wextra)
+if(APFC_WERROR)
+  list(APPEND APFC_WARNINGS -Werror)
+endif()
 # Without Python, CMAKE_PREFIX_PATH must point at pinocchio: for the pin wheel, the output
 # of `python -m cmeel cmake` in its environment (README, "C++ embedding").
 
@@ -22,6 +33,8 @@ if(APFC_BUILD_PYTHON)
   list(APPEND CMAKE_PREFIX_PATH "${CMEEL_PREFIX}")
 endif()
 
+# One CMake warning is left and is not ours: coal's config (a dependency of pinocchio's,
+# in the pin wheel) calls the deprecated write_file. tests/test_build.py fails on any other.
 find_package(pinocchio REQUIRED)
 
 # --- The core: plain C++17 on Pinocchio, usable without Python. -----------------------
@@ -53,7 +66,7 @@ target_include_directories(apfc_core PUBLIC
 # The umbrella pinocchio::pinocchio target drags in OpenMP and octomap; these two suffice.
 target_link_libraries(apfc_core PUBLIC pinocchio::pinocchio_default pinocchio::pinocchio_parsers)
 set_target_properties(apfc_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_compile_options(apfc_core PRIVATE -Wall -Wextra)
+target_compile_options(apfc_core PRIVATE ${APFC_WARNINGS})
 
 # --- The MuJoCo plant: MuJoCo's C API from the mujoco wheel. ----------------------------
 # The wheel ships <pkg>/include/mujoco/mujoco.h and <pkg>/libmujoco.so.<version>, whose
@@ -82,7 +95,7 @@ if(APFC_MUJOCO_DIR)
   add_library(apfc_mujoco STATIC cpp/src/sim/mujoco_plant.cpp)
   target_link_libraries(apfc_mujoco PUBLIC apfc_core apfc_mujoco_c)
   set_target_properties(apfc_mujoco PROPERTIES POSITION_INDEPENDENT_CODE ON)
-  target_compile_options(apfc_mujoco PRIVATE -Wall -Wextra)
+  target_compile_options(apfc_mujoco PRIVATE ${APFC_WARNINGS})
 elseif(APFC_BUILD_PYTHON)
   message(FATAL_ERROR "the Python extension needs MuJoCo (pip install mujoco)")
 endif()
@@ -106,40 +119,59 @@ if(NOT APFC_BUILD_PYTHON)  # the wheel ships only the extension
 endif()
 
 # --- C++ example and real-time test (ctest). --------------------------------------------
-if(APFC_BUILD_EXAMPLES)
+# In the Python build (the package's build tree, build/<wheel tag>) the programs are
+# defined but built only on demand: `make test-cpp` builds the target apfc_cpp_tests there,
+# on the apfc_core the package was built with, instead of compiling the core a second time.
+if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
+  if(APFC_BUILD_EXAMPLES)
+    set(APFC_ON_DEMAND "")
+  else()
+    set(APFC_ON_DEMAND EXCLUDE_FROM_ALL)
+  endif()
   enable_testing()
   set(APFC_SCARA_URDF ${CMAKE_CURRENT_SOURCE_DIR}/src/apfc/robots/data/scara.urdf)
   # The Panda of example-robot-data, when it is in the prefix (the pin wheel's has it).
   find_file(APFC_PANDA_URDF panda.urdf PATHS ${CMAKE_PREFIX_PATH}
             PATH_SUFFIXES share/example-robot-data/robots/panda_description/urdf NO_DEFAULT_PATH)
 
-  add_executable(apfc_scara_adaptive examples/cpp/scara_adaptive.cpp)
+  add_executable(apfc_scara_adaptive ${APFC_ON_DEMAND} examples/cpp/scara_adaptive.cpp)
   target_link_libraries(apfc_scara_adaptive PRIVATE apfc::core)
+  target_compile_options(apfc_scara_adaptive PRIVATE ${APFC_WARNINGS})
   target_compile_definitions(apfc_scara_adaptive PRIVATE APFC_SCARA_URDF="${APFC_SCARA_URDF}")
   add_test(NAME scara_adaptive_example COMMAND apfc_scara_adaptive ${APFC_SCARA_URDF})
 
-  add_executable(apfc_test_realtime tests/cpp/test_realtime.cpp)
+  add_executable(apfc_test_realtime ${APFC_ON_DEMAND} tests/cpp/test_realtime.cpp)
   target_link_libraries(apfc_test_realtime PRIVATE apfc::core)
-  target_compile_options(apfc_test_realtime PRIVATE -Wall -Wextra)
+  target_compile_options(apfc_test_realtime PRIVATE ${APFC_WARNINGS})
   set(APFC_REALTIME_ARGS ${APFC_SCARA_URDF})
   if(APFC_PANDA_URDF)
     list(APPEND APFC_REALTIME_ARGS ${APFC_PANDA_URDF})
   endif()
   add_test(NAME realtime_no_allocation COMMAND apfc_test_realtime ${APFC_REALTIME_ARGS})
+  set(APFC_CPP_TEST_PROGRAMS apfc_scara_adaptive apfc_test_realtime)
 
   if(TARGET apfc_mujoco)
-    add_executable(apfc_test_mujoco_realtime tests/cpp/test_mujoco_realtime.cpp)
+    add_executable(apfc_test_mujoco_realtime ${APFC_ON_DEMAND} tests/cpp/test_mujoco_realtime.cpp)
     target_link_libraries(apfc_test_mujoco_realtime PRIVATE apfc_mujoco)
-    target_compile_options(apfc_test_mujoco_realtime PRIVATE -Wall -Wextra)
-    # The SCARA's MJCF comes from apfc.mujoco_model (make test-cpp writes it).
-    set(APFC_SCARA_MJCF "" CACHE FILEPATH "MJCF of the SCARA with the paper's payload")
+    target_compile_options(apfc_test_mujoco_realtime PRIVATE ${APFC_WARNINGS})
+    # The SCARA's MJCF comes from apfc.mujoco_model (make test-cpp writes it; in the
+    # Python build, into this build tree).
+    if(APFC_BUILD_PYTHON)
+      set(APFC_SCARA_MJCF "${CMAKE_CURRENT_BINARY_DIR}/scara_paper.xml" CACHE FILEPATH
+          "MJCF of the SCARA with the paper's payload")
+    else()
+      set(APFC_SCARA_MJCF "" CACHE FILEPATH "MJCF of the SCARA with the paper's payload")
+    endif()
     if(APFC_SCARA_MJCF)
       add_test(NAME mujoco_realtime_no_allocation
                COMMAND apfc_test_mujoco_realtime ${APFC_SCARA_URDF} ${APFC_SCARA_MJCF})
     else()
       add_test(NAME mujoco_realtime_no_allocation COMMAND apfc_test_mujoco_realtime)
     endif()
+    list(APPEND APFC_CPP_TEST_PROGRAMS apfc_test_mujoco_realtime)
   endif()
+  add_custom_target(apfc_cpp_tests)
+  add_dependencies(apfc_cpp_tests ${APFC_CPP_TEST_PROGRAMS})
 endif()
 
 # --- Python bindings. -----------------------------------------------------------------
@@ -164,6 +196,7 @@ if(APFC_BUILD_PYTHON)
     cpp/bindings/pinocchio_bridge.cpp
   )
   target_link_libraries(_core PRIVATE apfc_core apfc_mujoco Boost::${APFC_BOOST_PYTHON} Python::Module)
+  target_compile_options(_core PRIVATE ${APFC_WARNINGS})
   # The module is installed as site-packages/apfc/_core*.so; libpinocchio sits in
   # site-packages/cmeel.prefix/lib, libmujoco in site-packages/mujoco.
   set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco")

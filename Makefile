@@ -14,11 +14,12 @@ PY_LISTING := $(shell mkdir -p build && find src -name '*.py' | sort > build/py-
   (cmp -s build/py-files.new build/py-files.txt || mv build/py-files.new build/py-files.txt) && \
   echo build/py-files.txt)
 
-# The C++ core alone (no Python), its example and real-time tests, in their own build tree;
-# with the MuJoCo plant when the venv has mujoco.
-CPP_BUILD := build/cpp
+# The C++ tests build in the package's own build tree (scikit-build-core's build/<wheel
+# tag>, found by its CMakeCache.txt): on the apfc_core the package was built with, so that
+# `make test-cpp` compiles only the three test programs, not the core a second time.
+PY_BUILD = $(patsubst %/CMakeCache.txt,%,$(firstword $(wildcard build/cp*/CMakeCache.txt)))
 
-.PHONY: reproduce demo test test-cpp install plot-friction bench clean
+.PHONY: reproduce demo test test-cpp lint stubs install plot-friction bench clean
 
 # The main job: the paper's experiment, its table and figures (out/reproduce-paper_scara/).
 reproduce: $(STAMP)
@@ -31,18 +32,25 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 	$(MAKE) test-cpp
 
-# pinocchio comes from the pin wheel in .venv: its cmeel prefix is the CMAKE_PREFIX_PATH.
+# The examples and real-time tests (ctest), with the MuJoCo plant's, in the package's
+# build tree; its MJCF of the SCARA comes from apfc.mujoco_model.
 test-cpp: $(STAMP)
-	mkdir -p $(CPP_BUILD)
+	@test -n "$(PY_BUILD)" || { echo "apfc: no build tree build/cp*/ (make install)"; exit 1; }
 	$(BIN)/python -c "import sys, apfc; from apfc import mujoco_model as mm; \
-	  sys.stdout.write(mm.build_mjcf(apfc.robots.scara(), 2.34, 0.0243))" > $(CPP_BUILD)/scara_paper.xml
-	cmake -S . -B $(CPP_BUILD) -DCMAKE_BUILD_TYPE=Release \
-	  -DAPFC_SCARA_MJCF="$(abspath $(CPP_BUILD))/scara_paper.xml" \
-	  -DCMAKE_PREFIX_PATH="$$($(BIN)/python -m cmeel cmake)" \
-	  -DAPFC_BUILD_PYTHON=OFF -DAPFC_BUILD_EXAMPLES=ON \
-	  -DAPFC_MUJOCO_DIR="$$($(BIN)/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))' 2>/dev/null)"
-	cmake --build $(CPP_BUILD) --parallel 2
-	cd $(CPP_BUILD) && ctest --output-on-failure
+	  sys.stdout.write(mm.build_mjcf(apfc.robots.scara(), 2.34, 0.0243))" > $(PY_BUILD)/scara_paper.xml
+	cmake --build $(PY_BUILD) --target apfc_cpp_tests --parallel 2
+	cd $(PY_BUILD) && ctest --output-on-failure
+
+# Python lint (ruff, pyproject's [tool.ruff]) and C++ formatting (.clang-format; which
+# files are checked and why: tools/check_format.py).
+lint: $(STAMP)
+	$(BIN)/ruff check src tests tools
+	$(BIN)/python tools/check_format.py
+
+# The type stubs of the C++ extension, from nanobind's stubgen (tests/test_stubs.py checks
+# that the committed file is what it generates).
+stubs: $(STAMP)
+	$(BIN)/python -m nanobind.stubgen -q -m apfc._core -o src/apfc/_core.pyi
 
 bench: $(STAMP)
 	$(BIN)/apfc bench --json out/bench.json
@@ -66,7 +74,7 @@ $(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python
 	@echo "apfc: compiling the C++ core and installing apfc: about 1-2 min on 2 cores the first"
 	@echo "      time (longer if the machine is busy), seconds after a small C++ change"
 	@start=$$(date +%s); \
-	  $(BIN)/python -m pip install -q --no-build-isolation -e ".[test]" && \
+	  $(BIN)/python -m pip install -q --no-build-isolation -e ".[test,lint]" && \
 	  echo "apfc: core built and installed in $$(( $$(date +%s) - start )) s"
 	touch $@
 

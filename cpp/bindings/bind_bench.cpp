@@ -155,7 +155,9 @@ std::vector<double> timeClosedLoop(Plant& plant, Controller& controller, const V
                                    int repeats) {
   checkCounts(repeats, 1);
   const ReferenceSamples reference{q_d, v_d, a_d};
-  const SimulationSettings settings{control_period, substeps, 1e3};
+  SimulationSettings settings;  // the rest at its defaults: the ideal loop
+  settings.control_period = control_period;
+  settings.substeps = substeps;
   const Vector v0 = Vector::Zero(plant.nv());
   SimulationLog log;
   std::vector<double> out;
@@ -179,7 +181,9 @@ std::vector<std::pair<double, double>> timeSensingOverhead(
     const SensingSettings& sensing, const ActuationSettings& actuation, int repeats) {
   checkCounts(repeats, 1);
   const ReferenceSamples reference{q_d, v_d, a_d};
-  SimulationSettings ideal{control_period, substeps, 1e3};
+  SimulationSettings ideal;
+  ideal.control_period = control_period;
+  ideal.substeps = substeps;
   SimulationSettings real = ideal;
   real.sensing = sensing;
   real.actuation = actuation;
