@@ -82,7 +82,8 @@ def variants(n, rng):
 @pytest.mark.parametrize("name", ["desired", "desired+feedback", "dead_zone", "projection",
                                   "sigma", "e_mod", "composite", "composite_implicit",
                                   "composite_friction", "composite_friction_implicit",
-                                  "composite_gate", "least_squares", "least_squares_box", "least_squares_leakage",
+                                  "composite_gate", "least_squares", "least_squares_box",
+                                  "least_squares_leakage",
                                   "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
                                   "everything_implicit"])
@@ -117,7 +118,6 @@ def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
 
 def test_defaults_leave_the_paper_law_bit_for_bit(robot, rng):
     """Every modification at its default: the same bits as the law without the options."""
-    n = robot.nv
     gains = random_gains(robot, rng)
     plain = controllers.adaptive(robot, **gains.factory_kwargs())
     explicit = controllers.adaptive(robot, **gains.factory_kwargs(),
@@ -164,7 +164,6 @@ def test_projection_never_leaves_its_box(gain_kind, seed, width, centre, gain):
     estimates too (and ends with the clip)."""
     robot = apfc.robots.scara()
     rng = np.random.default_rng(seed)
-    n = robot.nv
     gains = random_gains(robot, rng)
     gains = gains.with_(gamma_m=gain, gamma_I=gain, Gamma_FS=gains.Gamma_FS * gain,
                         Gamma_FD=gains.Gamma_FD * gain)

@@ -313,7 +313,7 @@ def test_adaptation_inside_boundary_layer(robot, rng, adaptation):
     gains = random_gains(robot, rng, adaptation)
     controller = make_adaptive(robot, gains)
     drive(robot, controller, gains, rng, steps=8)
-    for k in range(3):
+    for _ in range(3):
         sample = inside_layer_sample(robot, rng, gains)
         old = Estimates.of(controller)
         ref = adaptive_step(robot, gains, old, *sample)

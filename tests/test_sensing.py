@@ -49,7 +49,10 @@ def test_quantization_error_is_at_most_half_a_count_and_q_is_whole_counts():
 
 def test_noise_sample_std_is_within_5_percent_and_the_seed_reproduces_it():
     sigma = np.array([1e-4, 1e-3, 1e-5])
-    make = lambda seed: _core.Sensing(settings(position_noise=sigma, seed=seed), 3, DT)
+
+    def make(seed):
+        return _core.Sensing(settings(position_noise=sigma, seed=seed), 3, DT)
+
     q = np.tile([0.3, -1.0, 0.05], (20000, 1))
     measured, _ = measure_all(make(7), q, np.zeros_like(q))
     noise = measured - q

@@ -15,7 +15,7 @@ import numpy as np
 from apfc import _core
 from apfc.controllers import per_joint
 from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
-from apfc.scenario import CONTROLLERS, Experiment, Scenario
+from apfc.scenario import CONTROLLERS, Experiment, Scenario  # noqa: F401 (CONTROLLERS re-exported)
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged

@@ -113,7 +113,8 @@ def format_ablation(document: dict) -> str:
 def main(argv=None) -> int:
     from apfc.scenarios import SCENARIOS
 
-    parser = argparse.ArgumentParser(prog="python -m apfc.studies.ablation", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m apfc.studies.ablation",
+                                     description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="panda", choices=sorted(SCENARIOS))
     parser.add_argument("--scenario", default=None, help="a scenario file (overrides --robot)")
     parser.add_argument("--controller", default="adaptive", choices=("adaptive", "adaptive_robust"))

@@ -103,7 +103,8 @@ def main() -> None:
     bias, _ = batch(model_error)
     print(f"{scenario.name}, {args.variant}, two cycles, {N} unknowns, condition {condition:.3g}")
     final = estimates[-1]
-    print(f"  the law in the loop:          m {final[0] / truth[0] - 1:+.3f}  I {final[1] / truth[1] - 1:+.3f}")
+    print(f"  the law in the loop:          m {final[0] / truth[0] - 1:+.3f}  "
+          f"I {final[1] / truth[1] - 1:+.3f}")
     print(f"  batch LS of the loop's y:     m {fit[0] / truth[0] - 1:+.3f}  I {fit[1] / truth[1] - 1:+.3f}")
     print(f"  batch LS of the model error:  m {bias[0] / truth[0]:+.3f}  I {bias[1] / truth[1]:+.3f}"
           "  (its bias alone)")

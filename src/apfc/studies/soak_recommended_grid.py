@@ -47,7 +47,7 @@ def main() -> None:
         for factor, forgetting in grid:
             soak.variant_modifications = with_settings(factor, forgetting)
             cells = []
-            for name, scenario in scenarios.items():
+            for scenario in scenarios.values():
                 found = soak.identification(scenario, "recommended")
                 cells.append(f"{100 * found['m_error']:+.1f} %, {100 * found['I_error']:+.1f} %")
             run = soak.soak(scenarios["paper_scara"], "recommended", "coarse", 0.05, tau_max)

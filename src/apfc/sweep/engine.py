@@ -21,7 +21,6 @@ import os
 import sys
 import time
 from contextlib import ExitStack
-from pathlib import Path
 
 import pandas as pd
 

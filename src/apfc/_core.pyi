@@ -1,0 +1,678 @@
+"""
+apfc C++ core: payload-separated dynamics, LuGre friction, controllers, plant
+"""
+
+from collections.abc import Sequence
+import enum
+from typing import Annotated, overload
+
+import numpy
+from numpy.typing import NDArray
+
+from apfc._core import bench as bench
+
+
+class RobotCore:
+    @staticmethod
+    def from_urdf(path: str, payload_frame: str, payload_offset: Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]) -> RobotCore: ...
+
+    @staticmethod
+    def from_pinocchio(model: object, payload_frame: str, payload_offset: Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]) -> RobotCore: ...
+
+    @property
+    def nq(self) -> int: ...
+
+    @property
+    def nv(self) -> int: ...
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def payload_frame(self) -> str: ...
+
+    @property
+    def payload_offset(self) -> Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]: ...
+
+    @property
+    def gravity(self) -> Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]: ...
+
+    @property
+    def joint_names(self) -> list[str]: ...
+
+    def terms(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
+        """(H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I) at (q, v), docs/method.md (4)"""
+
+    def regressors(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], vr: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], ar: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
+        """(Y_R, Y_m, Y_I), docs/method.md §4"""
+
+class DirectionalFriction:
+    @overload
+    def __init__(self) -> None: ...
+
+    @overload
+    def __init__(self, Fc: float, Fs: float, vs: float, Fv: float) -> None: ...
+
+    @property
+    def Fc(self) -> float: ...
+
+    @Fc.setter
+    def Fc(self, arg: float, /) -> None: ...
+
+    @property
+    def Fs(self) -> float: ...
+
+    @Fs.setter
+    def Fs(self, arg: float, /) -> None: ...
+
+    @property
+    def vs(self) -> float: ...
+
+    @vs.setter
+    def vs(self, arg: float, /) -> None: ...
+
+    @property
+    def Fv(self) -> float: ...
+
+    @Fv.setter
+    def Fv(self, arg: float, /) -> None: ...
+
+class LuGreCore:
+    def __init__(self, sigma0: float, sigma1: float, positive: DirectionalFriction, negative: DirectionalFriction) -> None: ...
+
+    @property
+    def sigma0(self) -> float: ...
+
+    @property
+    def sigma1(self) -> float: ...
+
+    @property
+    def positive(self) -> DirectionalFriction: ...
+
+    @property
+    def negative(self) -> DirectionalFriction: ...
+
+    @property
+    def z_bound(self) -> float: ...
+
+    def g(self, v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    def static_torque(self, v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    def static_torque_slope(self, v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    def steady_state_z(self, v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    def torque(self, z: float, v: float) -> float: ...
+
+    def step_z(self, z: float, v1: float, h: float) -> float: ...
+
+    def linearize_step(self, z: float, v0: float, h: float) -> tuple[float, float]: ...
+
+    def simulate(self, t: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], z0: float) -> tuple: ...
+
+def piecewise_from_lugre(lugre: LuGreCore, vmax_pos: float, vmax_neg: float) -> tuple:
+    """(theta_FS, v_sw+, v_sw-) of docs/method.md (8)-(12)"""
+
+def xi_FS(v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], vsw_pos: float, vsw_neg: float) -> Annotated[NDArray[numpy.float64], dict(shape=(None, 8), order='C')]:
+    """rows xi_FS(v_k), docs/method.md (12)-(13)"""
+
+class StepStatus(enum.Enum):
+    ok = 0
+
+    non_finite_measurement = 1
+
+class Adaptation(enum.Enum):
+    paper = 0
+
+    robust = 1
+
+class FrictionVelocity(enum.Enum):
+    measured = 0
+
+    desired = 1
+
+class Regressor(enum.Enum):
+    measured = 0
+
+    desired = 1
+
+class Leakage(enum.Enum):
+    none = 0
+
+    sigma = 1
+
+    e = 2
+
+class Controller:
+    @property
+    def nv(self) -> int: ...
+
+    def reset(self) -> None: ...
+
+    def step(self, t: float, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], q_d: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v_d: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], a_d: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple[Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], StepStatus]:
+        """(tau, status) for one control step"""
+
+    def observe_applied_torque(self, tau: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> None:
+        """the torque the actuators applied for the last step's command"""
+
+    @property
+    def S(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def num_estimates(self) -> int: ...
+
+    def estimates_vector(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+class PidGains:
+    def __init__(self) -> None: ...
+
+    @property
+    def Kp(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Kp.setter
+    def Kp(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def Ki(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Ki.setter
+    def Ki(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def Kd(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Kd.setter
+    def Kd(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def integral_limit(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @integral_limit.setter
+    def integral_limit(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+class PidController(Controller):
+    def __init__(self, gains: PidGains, dt: float) -> None: ...
+
+    @property
+    def integral(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+class SlidingGains:
+    def __init__(self) -> None: ...
+
+    @property
+    def Lambda(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Lambda.setter
+    def Lambda(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def K_S(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @K_S.setter
+    def K_S(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+class ModelBasedController(Controller):
+    def __init__(self, robot: RobotCore, gains: SlidingGains) -> None: ...
+
+class AdaptiveGains:
+    def __init__(self) -> None: ...
+
+    @property
+    def Lambda(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Lambda.setter
+    def Lambda(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def K_S(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @K_S.setter
+    def K_S(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def Phi(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @Phi.setter
+    def Phi(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def D_FM(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @D_FM.setter
+    def D_FM(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def gamma_m(self) -> float: ...
+
+    @gamma_m.setter
+    def gamma_m(self, arg: float, /) -> None: ...
+
+    @property
+    def gamma_I(self) -> float: ...
+
+    @gamma_I.setter
+    def gamma_I(self, arg: float, /) -> None: ...
+
+    @property
+    def Gamma_FS(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @Gamma_FS.setter
+    def Gamma_FS(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def Gamma_FD(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @Gamma_FD.setter
+    def Gamma_FD(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def v_sw_positive(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @v_sw_positive.setter
+    def v_sw_positive(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def v_sw_negative(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @v_sw_negative.setter
+    def v_sw_negative(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def adaptation(self) -> Adaptation: ...
+
+    @adaptation.setter
+    def adaptation(self, arg: Adaptation, /) -> None: ...
+
+    @property
+    def friction_velocity(self) -> FrictionVelocity: ...
+
+    @friction_velocity.setter
+    def friction_velocity(self, arg: FrictionVelocity, /) -> None: ...
+
+    @property
+    def include_C_I(self) -> bool: ...
+
+    @include_C_I.setter
+    def include_C_I(self, arg: bool, /) -> None: ...
+
+    @property
+    def regressor(self) -> Regressor: ...
+
+    @regressor.setter
+    def regressor(self, arg: Regressor, /) -> None: ...
+
+    @property
+    def desired_feedback(self) -> float: ...
+
+    @desired_feedback.setter
+    def desired_feedback(self, arg: float, /) -> None: ...
+
+    @property
+    def dead_zone(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @dead_zone.setter
+    def dead_zone(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def m_min(self) -> float: ...
+
+    @m_min.setter
+    def m_min(self, arg: float, /) -> None: ...
+
+    @property
+    def m_max(self) -> float: ...
+
+    @m_max.setter
+    def m_max(self, arg: float, /) -> None: ...
+
+    @property
+    def I_min(self) -> float: ...
+
+    @I_min.setter
+    def I_min(self, arg: float, /) -> None: ...
+
+    @property
+    def I_max(self) -> float: ...
+
+    @I_max.setter
+    def I_max(self, arg: float, /) -> None: ...
+
+    @property
+    def theta_FS_min(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FS_min.setter
+    def theta_FS_min(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def theta_FS_max(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FS_max.setter
+    def theta_FS_max(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def theta_FD_min(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FD_min.setter
+    def theta_FD_min(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def theta_FD_max(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FD_max.setter
+    def theta_FD_max(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def leakage(self) -> Leakage: ...
+
+    @leakage.setter
+    def leakage(self, arg: Leakage, /) -> None: ...
+
+    @property
+    def sigma_m(self) -> float: ...
+
+    @sigma_m.setter
+    def sigma_m(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_I(self) -> float: ...
+
+    @sigma_I.setter
+    def sigma_I(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_FS(self) -> float: ...
+
+    @sigma_FS.setter
+    def sigma_FS(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_FD(self) -> float: ...
+
+    @sigma_FD.setter
+    def sigma_FD(self, arg: float, /) -> None: ...
+
+    @property
+    def m_nominal(self) -> float: ...
+
+    @m_nominal.setter
+    def m_nominal(self, arg: float, /) -> None: ...
+
+    @property
+    def I_nominal(self) -> float: ...
+
+    @I_nominal.setter
+    def I_nominal(self, arg: float, /) -> None: ...
+
+    @property
+    def theta_FS_nominal(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FS_nominal.setter
+    def theta_FS_nominal(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def theta_FD_nominal(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @theta_FD_nominal.setter
+    def theta_FD_nominal(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def composite(self) -> bool: ...
+
+    @composite.setter
+    def composite(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_time_constant(self) -> float: ...
+
+    @composite_time_constant.setter
+    def composite_time_constant(self, arg: float, /) -> None: ...
+
+    @property
+    def composite_weight(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @composite_weight.setter
+    def composite_weight(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def composite_implicit(self) -> bool: ...
+
+    @composite_implicit.setter
+    def composite_implicit(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_friction(self) -> bool: ...
+
+    @composite_friction.setter
+    def composite_friction(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_min_speed(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @composite_min_speed.setter
+    def composite_min_speed(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def composite_least_squares(self) -> bool: ...
+
+    @composite_least_squares.setter
+    def composite_least_squares(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_forgetting(self) -> float: ...
+
+    @composite_forgetting.setter
+    def composite_forgetting(self, arg: float, /) -> None: ...
+
+    @property
+    def composite_applied_input(self) -> bool: ...
+
+    @composite_applied_input.setter
+    def composite_applied_input(self, arg: bool, /) -> None: ...
+
+class AdaptiveController(Controller):
+    def __init__(self, robot: RobotCore, gains: AdaptiveGains, dt: float) -> None: ...
+
+    @property
+    def estimates(self) -> tuple:
+        """(m^, I^, theta^_FS (nv x 8), theta^_FD (nv x 2))"""
+
+    def parameter_lyapunov(self, m: float, I: float, theta_FS: Annotated[NDArray[numpy.float64], dict(shape=(None, 8), order='C')], theta_FD: Annotated[NDArray[numpy.float64], dict(shape=(None, 2), order='C')]) -> float: ...
+
+    @property
+    def composite_regressor(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]:
+        """W = (w_m, w_I) of the composite law's last step (nv x 2)"""
+
+    @property
+    def prediction_error(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]:
+        """eps = W (m^, I^) - y of the composite law's last step"""
+
+class Plant:
+    """a simulated arm (cpp/include/apfc/sim/plant.hpp)"""
+
+    def reset(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], z: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')] | None = None) -> None: ...
+
+    def substep(self, tau: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> None: ...
+
+    def set_payload(self, mass: float, inertia: float, offset: Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]) -> None: ...
+
+    @property
+    def nq(self) -> int: ...
+
+    @property
+    def nv(self) -> int: ...
+
+    @property
+    def step(self) -> float: ...
+
+    @property
+    def joint_names(self) -> list[str]: ...
+
+    @property
+    def q(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def v(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def z(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def friction_torque(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    def mass_matrix(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+class PinocchioPlant(Plant):
+    def __init__(self, robot: RobotCore, mass: float, inertia: float, friction: Sequence[LuGreCore], step: float) -> None:
+        """the arm of `robot` with its true payload appended"""
+
+class SimulationDiverged(RuntimeError):
+    pass
+
+class VelocityEstimate(enum.Enum):
+    exact = 0
+
+    difference = 1
+
+class SensingSettings:
+    """cpp/include/apfc/sim/sensing.hpp"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def encoder_resolution(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @encoder_resolution.setter
+    def encoder_resolution(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def position_noise(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @position_noise.setter
+    def position_noise(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def seed(self) -> int: ...
+
+    @seed.setter
+    def seed(self, arg: int, /) -> None: ...
+
+    @property
+    def velocity(self) -> VelocityEstimate: ...
+
+    @velocity.setter
+    def velocity(self, arg: VelocityEstimate, /) -> None: ...
+
+    @property
+    def velocity_filter(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @velocity_filter.setter
+    def velocity_filter(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def delay(self) -> int: ...
+
+    @delay.setter
+    def delay(self, arg: int, /) -> None: ...
+
+    def check(self, nv: int, control_period: float) -> None: ...
+
+    @property
+    def ideal(self) -> bool: ...
+
+class ActuationSettings:
+    """cpp/include/apfc/sim/sensing.hpp"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def torque_limit(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @torque_limit.setter
+    def torque_limit(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def torque_rate_limit(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @torque_rate_limit.setter
+    def torque_rate_limit(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    def check(self, nv: int) -> None: ...
+
+class PayloadEvent:
+    """cpp/include/apfc/sim/simulation.hpp"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def time(self) -> float: ...
+
+    @time.setter
+    def time(self, arg: float, /) -> None: ...
+
+    @property
+    def mass(self) -> float: ...
+
+    @mass.setter
+    def mass(self, arg: float, /) -> None: ...
+
+    @property
+    def inertia(self) -> float: ...
+
+    @inertia.setter
+    def inertia(self, arg: float, /) -> None: ...
+
+    @property
+    def offset(self) -> Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')]: ...
+
+    @offset.setter
+    def offset(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(3), order='C')], /) -> None: ...
+
+def check_payload_events(events: Sequence[PayloadEvent], duration: float) -> None: ...
+
+class Sensing:
+    def __init__(self, settings: SensingSettings, nv: int, control_period: float) -> None: ...
+
+    def reset(self) -> None: ...
+
+    def measure(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
+        """(q, v) as the controller sees them"""
+
+    def filter_coefficients(self, joint: int) -> tuple:
+        """(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})"""
+
+class Actuation:
+    def __init__(self, settings: ActuationSettings, nv: int, delay: int, control_period: float) -> None: ...
+
+    def reset(self) -> None: ...
+
+    def apply(self, tau: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]:
+        """the torque the plant gets for the command tau"""
+
+def back_and_forth(start: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], amplitude: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], duration: float, dt: float, accel_fraction: float = 0.25) -> tuple:
+    """
+    (q, v, a) of the C++ backAndForth (apfc/trajectory.hpp), for C++ programs
+    """
+
+def run_closed_loop(plant: Plant, controller: Controller, q_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], v_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], a_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], control_period: float, substeps: int, runaway_speed: float, truth: tuple[float, float, Annotated[NDArray[numpy.float64], dict(shape=(None, 8), order='C')], Annotated[NDArray[numpy.float64], dict(shape=(None, 2), order='C')]] | None = None, sensing: SensingSettings | None = None, actuation: ActuationSettings | None = None, payload_events: Sequence[PayloadEvent] = [], samples: int = 0, log_every: int = 1, statistics_window: int = 0) -> dict:
+    """
+    Run the closed loop from the plant's current state; returns the logs as arrays, and
+    'statistics' (RunStatistics: per-window sums of |e| and e^2, the applied torque's total
+    variation, the largest |estimate|). samples > the reference's rows repeats the
+    reference (row k mod (rows - 1)); the log keeps every log_every-th instant (0: none).
+    On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).
+    """
+
+class MujocoPlant(Plant):
+    """
+    MuJoCo's C API stepping the arm, with the Pinocchio plant's implicit LuGre friction step
+    """
+
+    def __init__(self, mjcf: str, joint_names: Sequence[str], friction: Sequence[LuGreCore], step: float, payload_body: str) -> None:
+        """
+        the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, and the name of the payload body
+        """
+
+    @property
+    def dofs(self) -> list[int]:
+        """MuJoCo's dof index of each robot joint"""

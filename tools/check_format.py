@@ -1,0 +1,94 @@
+"""The C++ formatting check of `.ci/run` (`make lint`): clang-format (pinned in pyproject's
+`lint` extra) with the repository's .clang-format, on every C++ file git tracks.
+
+A file must be formatted unless it is listed in NOT_YET_FORMATTED. Those files were
+unformatted when the check came in and are edited by several people in parallel:
+formatting them in one sweep would collide with every branch in flight, so each is
+formatted when its owner next works on it, and removed from the list then. They are
+reported (how many lines clang-format would change), never silently skipped; a new file
+is checked from its first commit.
+
+    python tools/check_format.py [--fix FILE ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+NOT_YET_FORMATTED = {
+    "cpp/bindings/bind_bench.cpp", "cpp/bindings/bind_bench_mujoco.cpp",
+    "cpp/bindings/bind_control.cpp", "cpp/bindings/bind_friction.cpp",
+    "cpp/bindings/bind_mujoco.cpp", "cpp/bindings/bind_sim.cpp", "cpp/bindings/module.cpp",
+    "cpp/bindings/py_estimates.hpp", "cpp/bindings/py_robot.hpp",
+    "cpp/include/apfc/control/adaptive_controller.hpp",
+    "cpp/include/apfc/control/controller.hpp", "cpp/include/apfc/friction/lugre.hpp",
+    "cpp/include/apfc/model/payload_dynamics.hpp", "cpp/include/apfc/sim/pinocchio_plant.hpp",
+    "cpp/include/apfc/sim/plant.hpp", "cpp/include/apfc/sim/sensing.hpp",
+    "cpp/include/apfc/sim/simulation.hpp", "cpp/include/apfc/sim/trajectory.hpp",
+    "cpp/src/control/adaptive_controller.cpp", "cpp/src/control/controller.cpp",
+    "cpp/src/control/pid_controller.cpp", "cpp/src/friction/joint_friction.cpp",
+    "cpp/src/friction/lugre.cpp", "cpp/src/model/payload_dynamics.cpp",
+    "cpp/src/model/robot_model.cpp", "cpp/src/model/world_recursion.cpp",
+    "cpp/src/sim/mujoco_plant.cpp", "cpp/src/sim/sensing.cpp", "cpp/src/sim/simulation.cpp",
+    "cpp/src/sim/trajectory.cpp", "examples/cpp/scara_adaptive.cpp",
+    "tests/cpp/counting_allocator.hpp", "tests/cpp/test_mujoco_realtime.cpp",
+    "tests/cpp/test_realtime.cpp",
+}
+
+
+def cpp_files() -> list[str]:
+    listed = subprocess.run(["git", "ls-files", "*.cpp", "*.hpp", "*.h", "*.cc"], cwd=ROOT,
+                            check=True, capture_output=True, text=True).stdout.split()
+    return sorted(listed)
+
+
+def changed_lines(clang_format: str, path: str) -> int:
+    """How many lines clang-format would change in `path` (0: formatted)."""
+    original = (ROOT / path).read_text().splitlines()
+    formatted = subprocess.run([clang_format, "--style=file", path], cwd=ROOT, check=True,
+                               capture_output=True, text=True).stdout.splitlines()
+    return sum(1 for line in difflib.unified_diff(original, formatted, lineterm="", n=0)
+               if line.startswith("+") and not line.startswith("+++"))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fix", nargs="+", metavar="FILE", default=None,
+                        help="format these files in place instead of checking")
+    args = parser.parse_args(argv)
+    clang_format = shutil.which("clang-format", path=str(Path(sys.executable).parent)) \
+        or shutil.which("clang-format")
+    if clang_format is None:
+        print("check_format: clang-format not found (pip install -e '.[lint]')", file=sys.stderr)
+        return 2
+    if args.fix:
+        subprocess.run([clang_format, "--style=file", "-i", *args.fix], cwd=ROOT, check=True)
+        return 0
+    failures, pending, done = [], [], []
+    for path in cpp_files():
+        lines = changed_lines(clang_format, path)
+        if path in NOT_YET_FORMATTED:
+            (pending if lines else done).append((path, lines))
+        elif lines:
+            failures.append((path, lines))
+    for path, lines in pending:
+        print(f"check_format: not yet formatted (listed): {path}: {lines} line(s) to change")
+    for path, _ in done:
+        print(f"check_format: {path} is formatted now: remove it from NOT_YET_FORMATTED")
+    for path, lines in failures:
+        print(f"check_format: {path}: {lines} line(s) not formatted; run "
+              f"`python tools/check_format.py --fix {path}`", file=sys.stderr)
+    checked = len(cpp_files()) - len(pending) - len(done)
+    print(f"check_format: {checked} file(s) checked, {len(failures)} unformatted; "
+          f"{len(pending)} listed as not yet formatted")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
