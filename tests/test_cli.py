@@ -7,6 +7,7 @@ import apfc
 from apfc.cli import main
 from apfc.scenario import Scenario
 from apfc.scenarios import PAPER_SCARA
+from apfc.units import fmt
 
 
 def test_demo_prints_the_split_of_the_scara(capsys):
@@ -29,7 +30,7 @@ def test_plot_friction_writes_png_and_svg(tmp_path, capsys, joint):
     assert b"<svg" in out.with_suffix(".svg").read_bytes()[:2000]
     spec = next(f for f in Scenario.from_toml(PAPER_SCARA).friction if f.joint == joint)
     v_sw = apfc.PiecewiseLinearFriction.from_lugre(spec.lugre(), spec.v_max).v_sw
-    assert f"v_sw = {v_sw}" in capsys.readouterr().out
+    assert f"v_sw = {fmt(v_sw)}" in capsys.readouterr().out  # significant digits, no noise
 
 
 def test_plot_friction_unknown_joint_is_reported(tmp_path, capsys):

@@ -47,3 +47,11 @@ def require_positive(value: float, name: str) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f"{name} must be positive and finite, got {value}")
     return value
+
+
+def did_you_mean(name, choices) -> str:
+    """" (did you mean 'a' or 'b'?)" for the choices closest to a misspelt `name`, or ""."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=3, cutoff=0.6)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""

@@ -20,6 +20,7 @@ import numpy as np  # noqa: E402
 
 from matplotlib.lines import Line2D  # noqa: E402
 
+from apfc._validation import did_you_mean  # noqa: E402
 from apfc.controllers import label  # noqa: E402
 from apfc.friction import PiecewiseLinearFriction  # noqa: E402
 from apfc.units import REVOLUTE, JointUnits  # noqa: E402
@@ -90,8 +91,9 @@ def scenario_friction(scenario, joint: str):
     Returns (figure, the PiecewiseLinearFriction). ValueError if the joint has none."""
     specs = {spec.joint: spec for spec in scenario.friction}
     if joint not in specs:
-        raise ValueError(f"joint {joint!r} has no friction in scenario {scenario.name!r}; "
-                         f"joints with friction: {', '.join(specs) or 'none'}")
+        raise ValueError(f"joint {joint!r} has no friction in scenario {scenario.name!r}"
+                         f"{did_you_mean(joint, specs)}; joints with friction: "
+                         f"{', '.join(specs) or 'none'}")
     spec = specs[joint]
     model = PiecewiseLinearFriction.from_lugre(spec.lugre(), spec.v_max)
     arm = scenario.robot_model().pinocchio_model()

@@ -10,7 +10,6 @@ apfc.gains.suggest. Every choice is explained in the file.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -214,8 +213,10 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         "[robot]",
     ]
     for key, value in source.items():
-        if value is None or (key == "lock" and not value) or key == "armature":
+        if value is None or (key == "lock" and not value) or key in ("armature", "urdf_found"):
             continue
+        if key == "urdf" and source.get("urdf_found"):
+            lines.append(f"# the URDF: {source['urdf_found']}")
         lines.append(f"{key} = {_fmt(value)}")
     if armature_kind == "placeholder":
         lines += _wrapped(
@@ -365,7 +366,9 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
             raise ScenarioError("--payload-frame is required with --urdf")
         urdf = Path(urdf).resolve()
         robot = Robot.from_urdf(urdf, payload_frame, frame_type=frame_type, lock=lock)
-        source = {"urdf": os.path.relpath(urdf, out.resolve().parent),
+        # Recorded so that the scenario loads from any folder (apfc.robots.urdf_locator).
+        locator, how = robots.urdf_locator(urdf)
+        source = {"urdf": locator, "urdf_found": how,
                   "payload_frame": payload_frame, "frame_type": frame_type, "lock": lock}
     else:
         robot = robots.load(robot_name, payload_frame=payload_frame, frame_type=frame_type,

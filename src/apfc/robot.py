@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio
 
 from apfc import _core
-from apfc._validation import as_number, as_vector
+from apfc._validation import as_number, as_vector, did_you_mean
 from apfc.errors import RobotError
 
 
@@ -247,8 +247,8 @@ def _locked(model: pinocchio.Model, lock) -> pinocchio.Model:
     ids = []
     for name, value in positions.items():
         if not isinstance(name, str) or name not in movable:
-            raise RobotError(f"lock names unknown joint {name!r}; the robot's joints are "
-                             f"{', '.join(movable)}")
+            raise RobotError(f"lock names unknown joint {name!r}{did_you_mean(name, movable)}; "
+                             f"the robot's joints are {', '.join(movable)}")
         joint_id = model.getJointId(name)
         joint = model.joints[joint_id]
         if joint.nq != 1:
@@ -261,8 +261,21 @@ def _locked(model: pinocchio.Model, lock) -> pinocchio.Model:
         ids.append(joint_id)
     if len(ids) == model.njoints - 1:
         raise RobotError("lock names every joint of the robot; at least one must move")
+    # pinocchio's buildReducedModel looks each locked joint's frame up by name alone, and
+    # fails where a link shares the joint's name ("Several frames match"): those other
+    # frames carry a stand-in name through the reduction and get their own back after.
+    renamed = {}
+    for i, frame in enumerate(model.frames):
+        if frame.name in positions and frame.type != pinocchio.FrameType.JOINT:
+            renamed[f"{frame.name}\x00{i}"] = frame.name
+            frame.name = f"{frame.name}\x00{i}"
+            model.frames[i] = frame
     reduced = pinocchio.buildReducedModel(model, ids, q_ref)
     reduced.name = model.name
+    for i, frame in enumerate(reduced.frames):
+        if frame.name in renamed:
+            frame.name = renamed[frame.name]
+            reduced.frames[i] = frame
     return reduced
 
 
@@ -286,8 +299,11 @@ def _select_frame(model: pinocchio.Model, name: str, frame_type: str | None) -> 
         raise RobotError(f"frame_type must be one of {', '.join(FRAME_TYPES)}, got {frame_type!r}")
     matches = [i for i, frame in enumerate(model.frames) if frame.name == name]
     if not matches:
-        raise RobotError(f"payload_frame {name!r} is not a frame of robot {model.name!r}; "
-                         f"its frames are {', '.join(_frame_names(model))}")
+        names = list(dict.fromkeys(frame.name for frame in model.frames))
+        raise RobotError(f"payload_frame {name!r} is not a frame of robot {model.name!r}"
+                         f"{did_you_mean(name, names)}; its frames are "
+                         f"{', '.join(_frame_names(model))} (`apfc init --list-frames` lists "
+                         "them all, with their types)")
     types = [_TYPE_NAMES.get(model.frames[i].type, str(model.frames[i].type)) for i in matches]
     if frame_type is not None:
         chosen = [i for i, kind in zip(matches, types) if kind == frame_type]
@@ -309,3 +325,12 @@ def _select_frame(model: pinocchio.Model, name: str, frame_type: str | None) -> 
 def _frame_names(model: pinocchio.Model, limit: int = 40) -> list[str]:
     names = list(dict.fromkeys(frame.name for frame in model.frames))
     return names[:limit] + ([f"... ({len(names) - limit} more)"] if len(names) > limit else [])
+
+
+def frame_table(model: pinocchio.Model, lock=()) -> list[tuple[str, str, str]]:
+    """Every frame of `model` (with the joints of `lock` fixed, as Robot.from_pinocchio
+    does) as (name, type, parent joint), in the model's order: what `apfc init
+    --list-frames` prints."""
+    model = _locked(model.copy(), lock)
+    return [(frame.name, _TYPE_NAMES.get(frame.type, str(frame.type)),
+             model.names[frame.parentJoint]) for frame in model.frames]

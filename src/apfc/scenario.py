@@ -24,6 +24,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
                       ValidationInfo, field_validator, model_validator)
 
 from apfc import _core, controllers, robots, trajectory
+from apfc._validation import did_you_mean
 from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.robot import Robot, check_euclidean
@@ -47,7 +48,9 @@ class _Strict(BaseModel):
 
 class RobotSpec(_Strict):
     name: str | None = None  # a built-in robot: apfc.robots.NAMES
-    urdf: str | None = None  # or a URDF file (relative to the scenario file)
+    # or a URDF file: "example-robot-data:<path in its robots/>", an absolute path, or a path
+    # relative to the scenario's folder or to a directory of APFC_ROBOT_PATH
+    urdf: str | None = None
     payload_frame: str | None = None  # default: the built-in robot's
     # Which frame payload_frame means when several frames share the name (a URDF link and
     # joint often do): "body", "joint", "fixed_joint", "op_frame" or "sensor".
@@ -226,7 +229,8 @@ class PayloadEventSpec(_Strict):
     t: float
     mass: float
     inertia: float
-    offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None  # default: robot.payload_offset
+    # default: robot.payload_offset
+    offset: Annotated[list[float], Field(min_length=3, max_length=3)] | None = None
 
 
 class Scenario(_Strict):
@@ -446,7 +450,9 @@ def _robot(scenario: Scenario) -> tuple[Robot, tuple | None]:
     # description has no setters), so one built robot serves every scenario with the same
     # [robot] table: a sweep's points then skip the URDF parse. A URDF file is keyed by
     # its content, so an edited file is never served stale.
-    urdf = None if spec.urdf is None else scenario._relative(spec.urdf)
+    # robot.urdf: example-robot-data's locator, an absolute path, or a path relative to the
+    # scenario's folder or to APFC_ROBOT_PATH (apfc.robots.resolve_urdf).
+    urdf = None if spec.urdf is None else robots.resolve_urdf(spec.urdf, scenario._relative("."))
     key = (spec.model_dump_json(), None if urdf is None else str(urdf),
            None if urdf is None or not urdf.is_file() else hashlib.sha1(urdf.read_bytes()).digest())
     robot = _ROBOT_CACHE.get(key)
@@ -492,7 +498,9 @@ def _friction(friction: list[FrictionSpec], joints: list[str]) -> list[LuGre]:
     unknown = sorted(set(by_joint) - set(joints))
     if unknown:
         raise ValueError(f"friction names unknown joint(s) {', '.join(unknown)}; "
-                         f"the robot's joints are {', '.join(joints)}")
+                         f"the robot's joints are {', '.join(joints)}"
+                         + "".join(f"; {name}{did_you_mean(name, joints)}" for name in unknown
+                                   if did_you_mean(name, joints)))
     missing = [j for j in joints if j not in by_joint]
     if missing:
         raise ValueError(f"friction is missing joint(s) {', '.join(missing)} "

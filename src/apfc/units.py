@@ -32,3 +32,25 @@ def position_unit_label(units: list[JointUnits]) -> str:
     """"rad", "m", or "rad and m" when a robot mixes both."""
     kinds = sorted({u.position for u in units}, key=["rad", "m"].index)
     return " and ".join(kinds)
+
+
+# -- printed numbers -----------------------------------------------------------------------
+SIGNIFICANT_DIGITS = 4
+
+
+def fmt(value, digits: int = SIGNIFICANT_DIGITS) -> str:
+    """A number as printed by every command: `digits` significant digits, no float noise
+    (-99.03999999999999 -> -99.04; 0.049999997938846366 -> 0.05); a sequence or array as
+    "(a, b, ...)" of such numbers; inf and nan as themselves."""
+    import numpy as np
+
+    if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim):
+        return "(" + ", ".join(fmt(v, digits) for v in value) + ")"
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value)).lower()
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    value = float(value)
+    if value == 0.0:
+        return "0"
+    return f"{value:.{digits}g}"

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from apfc.cli._common import check_writable_file, load_scenario
 
 NAME = "plot-friction"
@@ -16,19 +14,32 @@ HELP = "draw the paper's Fig. 1 (static friction and its two-line model, " \
 def add_arguments(parser) -> None:
     parser.add_argument("--out", default="out/fig1_friction.png",
                         help="output path; a .png and an .svg are written")
-    parser.add_argument("--joint", default="joint1", help="joint of the scenario")
+    parser.add_argument("--joint", default=None,
+                        help="joint of the scenario (default: its first joint with friction)")
     parser.add_argument("--scenario", default=None,
                         help="scenario TOML (default: the paper's, paper_scara)")
 
 
 def run(args) -> int:
     from apfc import figures
+    from apfc.units import fmt
 
     out = check_writable_file(Path(args.out), "--out")
-    figure, model = figures.scenario_friction(load_scenario(args.scenario), args.joint)
+    scenario = load_scenario(args.scenario)
+    joint = args.joint or default_joint(scenario)
+    figure, model = figures.scenario_friction(scenario, joint)
     written = figures.save(figure, out)
-    print(f"{args.joint}: theta_FS = {np.array2string(model.theta_FS, precision=4)}")
-    print(f"v_sw = {model.v_sw} (Stribeck vs = {model.lugre.vs})")
+    print(f"{joint}: theta_FS = {fmt(model.theta_FS)}")
+    print(f"v_sw = {fmt(model.v_sw)} (Stribeck vs = {fmt(model.lugre.vs)})")
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def default_joint(scenario) -> str:
+    """The scenario's first joint (in the robot's order) that has friction."""
+    with_friction = {spec.joint for spec in scenario.friction}
+    for joint in scenario.robot_model().joint_names:
+        if joint in with_friction:
+            return joint
+    raise ValueError(f"scenario {scenario.name!r} has no friction to plot")

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import functools
+import os
 import site
 import sys
 from pathlib import Path
@@ -120,5 +121,58 @@ def _built_in_joint_names(name: str) -> tuple[str, ...]:
     return tuple(load(name).joint_names)
 
 
-__all__ = ["ARMATURE", "NAMES", "SCARA_URDF", "default_armature", "default_payload_frame",
-           "example_robot_data_dir", "load", "scara", "urdf_path"]
+# -- where a scenario's robot.urdf points (docs/own-robot.md, "Where the URDF is found") ----
+# "example-robot-data:<path>": a file of that package, found wherever it is installed.
+EXAMPLE_ROBOT_DATA = "example-robot-data:"
+# Directories, separated by os.pathsep, where a relative robot.urdf is also looked up.
+ROBOT_PATH = "APFC_ROBOT_PATH"
+
+
+def robot_path() -> list[Path]:
+    """The directories of APFC_ROBOT_PATH, in order (none when it is unset)."""
+    return [Path(entry).expanduser() for entry in os.environ.get(ROBOT_PATH, "").split(os.pathsep)
+            if entry]
+
+
+def resolve_urdf(urdf: str, base: Path) -> Path:
+    """The file a scenario's robot.urdf names: "example-robot-data:<path>" inside that
+    package's robots/; an absolute path as it is; a relative path next to the scenario
+    file (`base`, its folder) or else in the first directory of APFC_ROBOT_PATH holding it.
+    RobotError naming every place looked in when there is no such file."""
+    if urdf.startswith(EXAMPLE_ROBOT_DATA):
+        return example_robot_data_dir() / urdf.removeprefix(EXAMPLE_ROBOT_DATA)
+    path = Path(urdf).expanduser()
+    if path.is_absolute():
+        return path
+    places = [Path(base), *robot_path()]
+    for place in places:
+        if (place / path).is_file():
+            return (place / path).resolve()
+    searched = ", ".join(f"'{place}'" for place in places[1:]) or "unset"
+    raise RobotError(f"URDF file '{(Path(base) / path).resolve()}' does not exist (robot.urdf "
+                     f"= '{urdf}' is looked up next to the scenario, then on {ROBOT_PATH}: "
+                     f"{searched})")
+
+
+def urdf_locator(urdf) -> tuple[str, str]:
+    """(robot.urdf, the comment saying how it is found) for a scenario that must load from
+    any folder: example-robot-data's files by that package's locator, files under a
+    directory of APFC_ROBOT_PATH relative to it, any other file by its absolute path."""
+    urdf = Path(urdf).resolve()
+    try:
+        package = example_robot_data_dir().resolve()
+    except RobotError:
+        package = None
+    if package is not None and urdf.is_relative_to(package):
+        return (EXAMPLE_ROBOT_DATA + urdf.relative_to(package).as_posix(),
+                "example-robot-data's own file, found wherever that package is installed")
+    for place in robot_path():
+        if urdf.is_relative_to(place.resolve()):
+            return (urdf.relative_to(place.resolve()).as_posix(),
+                    f"relative to {place}, a directory of {ROBOT_PATH}")
+    return (str(urdf), f"an absolute path (put its folder on {ROBOT_PATH} for a relative one)")
+
+
+__all__ = ["ARMATURE", "EXAMPLE_ROBOT_DATA", "NAMES", "ROBOT_PATH", "SCARA_URDF",
+           "default_armature", "default_payload_frame", "example_robot_data_dir", "load",
+           "resolve_urdf", "robot_path", "scara", "urdf_locator", "urdf_path"]
