@@ -1,9 +1,12 @@
 """`apfc check-gains SCENARIO`: each joint's stability margin for each controller in the
-sampled loop (apfc.gains), with the payload anywhere in [0, scale x nominal]."""
+sampled loop (apfc.gains), with the payload anywhere in [0, scale x nominal]; one verdict
+line, and the parts of the scenario's law that the check does not cover."""
 
 from __future__ import annotations
 
 import sys
+
+import numpy as np
 
 
 def configure(parser) -> None:
@@ -14,15 +17,49 @@ def configure(parser) -> None:
                         help="also assume one period of computation delay")
 
 
+def not_covered(scenario, delay: bool = False) -> list[str]:
+    """The settings of `scenario` whose effect on the loop apfc.gains.check does not model
+    (it checks the PID, the model-based law and the adaptive law's sliding, payload and
+    static-friction loops, optionally with one period of delay)."""
+    a = scenario.controllers.adaptive
+    parts = []
+    if a.composite:
+        parts.append("the composite adaptation (controllers.adaptive.composite)")
+    if a.composite and a.composite_gain == "least_squares":
+        parts.append("the least-squares gain P(t) (controllers.adaptive.composite_gain)")
+    if a.regressor == "desired":
+        parts.append("the desired-state regressor and its feedback k_e "
+                     "(controllers.adaptive.regressor)")
+    if a.leakage != "none":
+        parts.append(f"the {a.leakage}-modification (controllers.adaptive.leakage)")
+    sensing = scenario.sensing
+    if sensing is not None:
+        if sensing.delay > (1 if delay else 0):
+            parts.append(f"a sensing delay of {sensing.delay} period(s) (sensing.delay"
+                         + ("" if delay else "; --delay checks one") + ")")
+        if sensing.velocity != "exact" or any(np.atleast_1d(sensing.velocity_filter)):
+            parts.append("the velocity estimate and its filter (sensing.velocity, "
+                         "sensing.velocity_filter)")
+    if scenario.actuation is not None:
+        parts.append("the torque and rate limits ([actuation])")
+    return parts
+
+
 def run(args) -> int:
-    """Print each joint's gain margin per controller; exit 1 naming the unsafe ones."""
+    """Print each joint's gain margin per controller and one verdict line; exit 1 naming
+    the unsafe ones."""
     from apfc.gains import REQUIRED_MARGIN, check_scenario
     from apfc.scenario import Scenario
+    from apfc.units import fmt
 
-    report = check_scenario(Scenario.from_toml(args.scenario), args.payload_scale,
-                            delay=bool(args.delay))
+    scenario = Scenario.from_toml(args.scenario)
+    report = check_scenario(scenario, args.payload_scale, delay=bool(args.delay))
     print(report.format())
+    for part in not_covered(scenario, bool(args.delay)):
+        print(f"not covered by this check: {part}")
+    print(report.verdict())
     for loop in report.unsafe:
         print(f"apfc check-gains: unsafe: {loop.controller} joint {loop.joint}: {loop.gain} "
-              f"(gain margin {loop.margin:.3g} < {REQUIRED_MARGIN:g}; {loop.detail})", file=sys.stderr)
+              f"(gain margin {fmt(loop.margin, 3)} < {fmt(REQUIRED_MARGIN)}; "
+              f"{loop.detail})", file=sys.stderr)
     return 1 if report.unsafe else 0

@@ -30,6 +30,7 @@ import numpy as np
 from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
+from apfc.units import fmt
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -219,16 +220,33 @@ class GainReport:
                    key=lambda lp: lp.margin)
 
     def format(self) -> str:
-        lines = [f"control period {self.control_period:g} s, payload m in [0, "
-                 f"{self.payload_range[0]:g}] kg, I in [0, {self.payload_range[1]:g}] kg m^2; "
-                 f"safe: gain margin >= {REQUIRED_MARGIN:g}",
+        # margin: the factor the loop's gains could grow by before instability (searched up
+        # to _MARGIN_CAP, printed ">= 1000" there); radius: the spectral radius at the gains.
+        lines = [f"control period {fmt(self.control_period)} s, payload m in [0, "
+                 f"{fmt(self.payload_range[0])}] kg, I in [0, {fmt(self.payload_range[1])}] "
+                 f"kg m^2; safe: gain margin (the factor the gains could grow by) >= "
+                 f"{fmt(REQUIRED_MARGIN)}",
                  f"{'controller':<16} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
         for loop in self.loops:
-            flag = "" if loop.safe else "   UNSAFE"
+            flag = "   safe" if loop.safe else "   UNSAFE"
+            margin = f">= {fmt(_MARGIN_CAP)}" if loop.margin >= _MARGIN_CAP else fmt(loop.margin, 3)
             lines.append(f"{loop.controller:<16} {loop.joint:<22} {loop.gain:<12} "
-                         f"{loop.margin:8.3g} {loop.radius:9.6f}{flag}"
+                         f"{margin:>8} {fmt(loop.radius, 6):>9}{flag}"
                          + (f"  ({loop.detail})" if loop.detail and not loop.safe else ""))
         return "\n".join(lines)
+
+    def verdict(self) -> str:
+        """One line: safe or not, with the smallest margin or the unsafe loops."""
+        if not self.loops:
+            return "verdict: nothing checked"
+        if self.unsafe:
+            names = ", ".join(f"{lp.controller} {lp.joint} {lp.gain}" for lp in self.unsafe)
+            return (f"verdict: UNSAFE: {len(self.unsafe)} of {len(self.loops)} loops have a gain "
+                    f"margin below {fmt(REQUIRED_MARGIN)} ({names})")
+        least = min(self.loops, key=lambda lp: lp.margin)
+        return (f"verdict: safe: all {len(self.loops)} loops have a gain margin >= "
+                f"{fmt(REQUIRED_MARGIN)}; the smallest is {fmt(least.margin, 3)} "
+                f"({least.controller} {least.joint} {least.gain})")
 
 
 def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, adaptive,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from apfc.cli._common import check_writable_directory, check_writable_file, load_scenario
@@ -24,7 +25,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--out", default=None,
                         help="directory for figures and logs (default: out/reproduce-SCENARIO)")
     parser.add_argument("--json", default=None, metavar="FILE",
-                        help="JSON summary (default: OUT/reproduce.json)")
+                        help="JSON summary (default: OUT/reproduce.json); - for stdout alone "
+                             "(OUT/reproduce.json is written too)")
     parser.add_argument("--plant", default=None, choices=PLANTS,
                         help="the simulated arm (default: the scenario's `plant`, pinocchio)")
 
@@ -38,8 +40,12 @@ def run(args) -> int:
     scenario = load_scenario(SCENARIOS[args.robot] if args.robot else args.scenario)
     out = check_writable_directory(Path(args.out or f"out/reproduce-{scenario.name}"), "--out")
     check_writable_directory(out / "runs", "--out")
-    json_path = check_writable_file(args.json, "--json") if args.json else None
+    to_stdout = args.json == "-"
+    json_path = check_writable_file(args.json, "--json") if args.json and not to_stdout else None
     document = reproduce(scenario, out, json_path, args.plant)
+    if to_stdout:  # machine-readable output alone on stdout, as in `apfc simulate`
+        print(json.dumps({k: v for k, v in document.items() if k != "written"}, indent=2))
+        return 0
     print(format_table(document))
     print()
     for path in document["written"]:

@@ -23,7 +23,8 @@ def configure(parser) -> None:
     parser.add_argument("--batch-size", type=int, default=None,
                         help="runs per Dask task (default: from the spec, else automatic)")
     parser.add_argument("--json", default=None, metavar="FILE",
-                        help="write the summary as JSON (and show no progress bar)")
+                        help="write the summary as JSON (and show no progress bar); - for "
+                             "stdout alone")
 
 
 def run(args) -> int:
@@ -43,6 +44,9 @@ def run(args) -> int:
                   batch_size=args.batch_size, progress=False if args.json else None,
                   report=report)
     report["summary"] = summary(frame)
+    if args.json == "-":  # machine-readable output alone on stdout, as in `apfc simulate`
+        print(json.dumps(report, indent=2, default=float))
+        return 0
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,117 @@
+"""Consistent outputs: `--json -` is stdout alone in every command, printed numbers go through
+one formatter (apfc.units.fmt), and check-gains ends with one verdict line, margins that
+read unambiguously, and the parts of the law it does not cover.
+
+Independent expectations: json.loads of what was printed against the files the same
+commands write, Python's own float formatting, the report's loops."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from apfc import gains
+from apfc.cli import main
+from apfc.scenario import Scenario
+from apfc.scenarios import PAPER_SCARA
+from apfc.units import fmt
+
+from test_sweep_engine import SMALL, _toml
+
+
+# -- --json - ---------------------------------------------------------------------------------
+def test_reproduce_json_dash_is_the_document_on_stdout_alone(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["reproduce", "--out", str(out), "--json", "-"]) == 0
+    printed = json.loads(capsys.readouterr().out)  # nothing but the JSON
+    assert printed == json.loads((out / "reproduce.json").read_text())
+    assert not (tmp_path / "-").exists() and not (out / "-").exists()
+
+
+def test_sweep_json_dash_is_the_report_on_stdout_alone(tmp_path, capsys, monkeypatch):
+    spec = dict(SMALL, axes=[SMALL["axes"][0] | {"values": [1.0]}], controllers=["pid"])
+    path = tmp_path / "tiny.toml"
+    path.write_text(_toml(spec))
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(tmp_path / "out"),
+                 "--json", "-"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["runs"] == 1 and printed["summary"]["pid/pinocchio"]["ok"] == 1
+    assert not (tmp_path / "-").exists()
+
+
+# -- the formatter ------------------------------------------------------------------------------
+@pytest.mark.parametrize("value", [-99.03999999999999, 0.049999997938846366, 1234567.0,
+                                   1e-7, 3.0, -0.5])
+def test_fmt_gives_significant_digits_without_float_noise(value):
+    text = fmt(value)
+    assert text == f"{value:.4g}"
+    assert float(text) == pytest.approx(value, rel=5e-4)
+    assert len(text.lstrip("-").replace(".", "").split("e")[0]) <= 4
+
+
+def test_fmt_of_sequences_and_special_values():
+    assert fmt((0.049999997938846366, 0.05)) == "(0.05, 0.05)"
+    assert fmt(np.array([1.0, -99.03999999999999])) == "(1, -99.04)"
+    assert fmt(math.inf) == "inf" and fmt(0.0) == "0" and fmt(7) == "7"
+
+
+def test_plot_friction_prints_v_sw_without_float_noise(tmp_path, capsys):
+    assert main(["plot-friction", "--out", str(tmp_path / "f.png")]) == 0
+    out = capsys.readouterr().out
+    line = next(row for row in out.splitlines() if row.startswith("v_sw"))
+    assert not re.search(r"\d{7,}", line), line
+
+
+# -- check-gains ----------------------------------------------------------------------------------
+def _check_gains(capsys, path, *extra):
+    code = main(["check-gains", str(path), *extra])
+    return code, capsys.readouterr()
+
+
+def test_check_gains_ends_with_one_verdict_line_naming_the_smallest_margin(capsys):
+    code, captured = _check_gains(capsys, PAPER_SCARA)
+    lines = captured.out.strip().splitlines()
+    assert code == 0
+    assert sum(line.startswith("verdict:") for line in lines) == 1
+    assert lines[-1].startswith("verdict: safe:")
+    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0)
+    least = min(report.loops, key=lambda lp: lp.margin)
+    assert f"the smallest is {fmt(least.margin, 3)} ({least.controller} {least.joint} " \
+           f"{least.gain})" in lines[-1]
+
+
+def test_a_capped_margin_reads_as_at_least_the_cap(capsys):
+    _, captured = _check_gains(capsys, PAPER_SCARA)
+    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0)
+    capped = [lp for lp in report.loops if lp.margin >= 1e3]
+    assert capped, "the paper's SCARA has loops at the search cap (gamma_I)"
+    rows = [line for line in captured.out.splitlines() if ">= 1000" in line]
+    assert len(rows) == len(capped) and all(line.endswith("safe") for line in rows)
+    assert "1e+03" not in captured.out and "1.000000" not in captured.out
+
+
+def test_an_unsafe_scenario_gets_an_unsafe_verdict(capsys, tmp_path):
+    path = tmp_path / "bare.toml"
+    path.write_text(PAPER_SCARA.read_text().replace("[robot]\n", "[robot]\narmature = 0.0\n", 1))
+    code, captured = _check_gains(capsys, path)
+    last = captured.out.strip().splitlines()[-1]
+    assert code == 1 and last.startswith("verdict: UNSAFE:") and "joint4" in last
+
+
+def test_check_gains_names_the_law_parts_it_does_not_cover(capsys, tmp_path):
+    text = PAPER_SCARA.read_text()
+    assert "[controllers.adaptive]\n" in text
+    path = tmp_path / "composite.toml"
+    path.write_text(text.replace("[controllers.adaptive]\n", "[controllers.adaptive]\n"
+                                 'composite = true\ncomposite_friction = true\n'
+                                 'composite_gain = "least_squares"\n', 1))
+    _, captured = _check_gains(capsys, path)
+    assert "not covered by this check: the composite adaptation" in captured.out
+    assert "not covered by this check: the least-squares gain" in captured.out
+    _, plain = _check_gains(capsys, PAPER_SCARA)
+    assert "not covered" not in plain.out
