@@ -115,3 +115,38 @@ def test_check_gains_names_the_law_parts_it_does_not_cover(capsys, tmp_path):
     assert "not covered by this check: the least-squares gain" in captured.out
     _, plain = _check_gains(capsys, PAPER_SCARA)
     assert "not covered" not in plain.out
+
+
+# -- soak: progress, --identify ---------------------------------------------------------------
+def test_soak_shows_a_bar_per_controller_counting_simulated_seconds(capsys):
+    from apfc.studies import soak
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    hours = 4.4 / 3600.0  # two cycles
+    results = soak.soak_all(scenario, ["pid", "recommended_dead_zone"], "good", hours,
+                            soak.torque_limits(scenario), progress=True)
+    err = capsys.readouterr().err
+    for index, result in enumerate(results, start=1):
+        assert f"soak {index}/2 {result.controller}" in err
+        assert f"{round(result.simulated)}/{round(result.simulated)} [" in err  # filled
+    assert "sim s" in err
+
+
+def test_soak_identify_honours_controllers_and_fits_long_names(capsys):
+    from apfc.studies import soak
+
+    name = "recommended_dead_zone"  # longer than the old 12-character column
+    assert main(["soak", str(PAPER_SCARA), "--identify", "--controllers", name]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2  # the header and the one variant asked for
+    header, row = lines
+    assert row.split()[0] == name
+    # the E_A column (right-aligned, 10 wide) starts after the name's column, not inside it
+    assert header.index("E_A") + len("E_A") == len(name) + 1 + 10
+    found = soak.identification(Scenario.from_toml(PAPER_SCARA), name)
+    assert f"{found['m']:.4g}" in row
+
+
+def test_soak_identify_refuses_a_named_baseline(capsys):
+    assert main(["soak", str(PAPER_SCARA), "--identify", "--controllers", "pid"]) == 2
+    assert "adapt(s) no estimates" in capsys.readouterr().err

@@ -364,7 +364,8 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
 
 
 def format_table(rows: list[dict], pid_variation: float | None) -> str:
-    head = (f"{'controller':12s} {'E_A mean':>10s} {'last 10 min':>11s} {'last/best':>9s} "
+    width = max(len("controller"), *(len(r["controller"]) for r in rows))
+    head = (f"{'controller':{width}s} {'E_A mean':>10s} {'last 10 min':>11s} {'last/best':>9s} "
             f"{'TV/PID':>7s} {'max m^':>8s} {'max I^':>9s} {'max FS':>8s} {'max FD':>8s} "
             f"{'wall s':>7s} {'cpu s':>7s} status")
     lines = [head]
@@ -373,7 +374,7 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
         tv = r["torque_variation"] / pid_variation if pid_variation else float("nan")
         fmt = lambda x: f"{x:.3g}" if x is not None else "-"  # noqa: E731
         lines.append(
-            f"{r['controller']:12s} {fmt(r['E_A_mean']):>10s} {fmt(r['E_A_last_window']):>11s} "
+            f"{r['controller']:{width}s} {fmt(r['E_A_mean']):>10s} {fmt(r['E_A_last_window']):>11s} "
             f"{fmt(r['last_over_best']):>9s} {tv:7.2f} {fmt(big.get('m')):>8s} "
             f"{fmt(big.get('I')):>9s} {fmt(big.get('theta_FS')):>8s} "
             f"{fmt(big.get('theta_FD')):>8s} {r['wall_time']:7.1f} {r['cpu_time']:7.1f} "
@@ -399,31 +400,65 @@ def configure(parser) -> None:
                              "paste into the scenario in place of its own")
 
 
+def identify_table(scenario: Scenario, names: list[str], every: bool) -> None:
+    """`soak --identify`: ideal sensing, no events, no torque limits: each adaptive
+    variant's E_A on the scenario as it is (the paper's experiment for paper_scara) and its
+    m^, I^ after two cycles. Baselines have no estimates: skipped (an error when named)."""
+    variants = [name for name in names if name in CONTROLLERS[2:]]
+    baselines = [name for name in names if name not in CONTROLLERS[2:]]
+    if baselines and not every:
+        raise ValueError(f"--identify: {', '.join(baselines)} adapt(s) no estimates; name "
+                         f"adaptive variants ({', '.join(CONTROLLERS[2:])})")
+    width = max(len("variant"), *(len(v) for v in variants))
+    print(f"{'variant':{width}s} {'E_A':>10s} {'m^ (2 cycles)':>22s} {'I^ (2 cycles)':>24s}")
+    for variant in variants:
+        one = ideal_run(scenario, variant)
+        r = identification(scenario, variant)
+        print(f"{variant:{width}s} {one:10.4g} {r['m']:10.4g} ({100 * r['m_error']:+6.1f} %) "
+              f"{r['I']:12.4g} ({100 * r['I_error']:+6.1f} %)")
+
+
+def soak_all(scenario: Scenario, names: list[str], sensing: str, hours: float, tau_max,
+             progress: bool | None = None) -> list[SoakResult]:
+    """soak() for each controller in turn, with a tqdm bar (on stderr) per controller that
+    counts simulated seconds. The C++ loop runs a whole soak in one call, so each bar fills
+    when its controller's soak returns; the bar's rate is the simulated seconds per wall
+    second. progress None: when stderr is a terminal."""
+    import sys
+
+    from tqdm import tqdm
+
+    show = sys.stderr.isatty() if progress is None else progress
+    results = []
+    for index, name in enumerate(names, start=1):
+        with tqdm(total=round(hours * 3600.0), unit="sim s", disable=not show,
+                  desc=f"soak {index}/{len(names)} {name}", leave=True) as bar:
+            result = soak(scenario, name, sensing, hours, tau_max)
+            bar.total = max(bar.total, round(result.simulated))  # whole cycles: a bit more
+            bar.update(round(result.simulated) - bar.n)
+            bar.set_postfix_str("diverged" if result.diverged_at is not None else "ok")
+        results.append(result)
+    return results
+
+
 def run(args) -> int:
     """Soak the controllers for --hours simulated hours; print the table, write JSON and plot."""
     scenario = Scenario.from_toml(args.scenario)
     if args.show_variant:
         print(variant_table(scenario, args.show_variant, args.sensing))
         return 0
-    if args.identify:
-        # Ideal sensing, no events, no torque limits: E_A on the scenario as it is (the
-        # paper's experiment for paper_scara) and m^, I^ after two cycles.
-        print(f"{'variant':12s} {'E_A':>10s} {'m^ (2 cycles)':>22s} {'I^ (2 cycles)':>24s}")
-        for variant in CONTROLLERS[2:]:
-            one = ideal_run(scenario, variant)
-            r = identification(scenario, variant)
-            print(f"{variant:12s} {one:10.4g} {r['m']:10.4f} ({100 * r['m_error']:+6.1f} %) "
-                  f"{r['I']:12.6f} ({100 * r['I_error']:+6.1f} %)")
-        return 0
     names = list(CONTROLLERS) if args.controllers == "all" else \
         [name.strip() for name in args.controllers.split(",") if name.strip()]
     unknown = sorted(set(names) - set(CONTROLLERS))
     if unknown:
         raise ValueError(f"unknown controller(s) {', '.join(unknown)}; known: {', '.join(CONTROLLERS)}")
+    if args.identify:
+        identify_table(scenario, names, args.controllers == "all")
+        return 0
     out = Path(args.out or f"out/soak-{scenario.name}-{args.sensing}")
     out.mkdir(parents=True, exist_ok=True)
     tau_max = torque_limits(scenario)
-    results = [soak(scenario, name, args.sensing, args.hours, tau_max) for name in names]
+    results = soak_all(scenario, names, args.sensing, args.hours, tau_max)
     rows = [r.summary() for r in results]
     pid = next((r["torque_variation"] for r in rows if r["controller"] == "pid"), None)
     print(format_table(rows, pid))
