@@ -150,3 +150,31 @@ def test_soak_identify_honours_controllers_and_fits_long_names(capsys):
 def test_soak_identify_refuses_a_named_baseline(capsys):
     assert main(["soak", str(PAPER_SCARA), "--identify", "--controllers", "pid"]) == 2
     assert "adapt(s) no estimates" in capsys.readouterr().err
+
+
+# -- sweep figures ------------------------------------------------------------------------------
+def test_sweep_writes_the_box_plots_and_ratio_maps_the_readme_promises(tmp_path, capsys):
+    import pandas as pd
+
+    from apfc.sweep import plots
+
+    axes = [SMALL["axes"][0] | {"values": [1.0, 1.5]}, SMALL["axes"][1]]
+    path = tmp_path / "maps.toml"
+    path.write_text(_toml(dict(SMALL, axes=axes, controllers=["pid", "adaptive"])))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for name in ("E_A_distribution.png", "E_A_ratio_payload_friction.png"):
+        assert (out / name).stat().st_size > 10_000 and f"wrote {out / name}" in printed
+    # The map's cells are the runs' E_A ratios (pandas on the Parquet rows, independently).
+    frame = pd.read_parquet(out / "results.parquet")
+    table = plots.ratio_table(frame, "payload", "friction", "adaptive", "pid")
+    e = frame.set_index(["payload", "friction", "controller"])["E_A"]
+    for friction in (0.5, 2.0):
+        for payload in (1.0, 1.5):
+            assert table.loc[friction, payload] == pytest.approx(
+                e[(payload, friction, "adaptive")] / e[(payload, friction, "pid")], rel=1e-12)
+    # --no-plots: the table alone.
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(tmp_path / "bare"),
+                 "--no-plots"]) == 0
+    assert not list((tmp_path / "bare").glob("*.png"))

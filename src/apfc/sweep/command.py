@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -22,6 +23,9 @@ def configure(parser) -> None:
                         help="complete the sweep in --out, skipping the runs already done")
     parser.add_argument("--batch-size", type=int, default=None,
                         help="runs per Dask task (default: from the spec, else automatic)")
+    parser.add_argument("--plots", action=argparse.BooleanOptionalAction, default=True,
+                        help="write the figures into --out: E_A box plots per controller, "
+                             "and E_A ratio maps over the first two grid axes")
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write the summary as JSON (and show no progress bar); - for "
                              "stdout alone")
@@ -44,6 +48,7 @@ def run(args) -> int:
                   batch_size=args.batch_size, progress=False if args.json else None,
                   report=report)
     report["summary"] = summary(frame)
+    figures = write_plots(frame, spec, out) if args.plots else []
     if args.json == "-":  # machine-readable output alone on stdout, as in `apfc simulate`
         print(json.dumps(report, indent=2, default=float))
         return 0
@@ -53,7 +58,33 @@ def run(args) -> int:
         path.write_text(json.dumps(report, indent=2, default=float) + "\n")
     print(format_summary(report))
     print(f"wrote {out / 'results.parquet'}" + (f" and {args.json}" if args.json else ""))
+    for path in figures:
+        print(f"wrote {path}")
     return 0
+
+
+# The ratio maps drawn when their controllers ran: the adaptive law against each baseline.
+MAP_PAIRS = (("adaptive", "pid"), ("adaptive", "model_based"), ("adaptive_robust", "pid"))
+
+
+def write_plots(frame, spec, out: Path) -> list[str]:
+    """The README's figures of a sweep, into `out`: the E_A distribution per controller
+    (violin and box plots, the share that diverged under each label), and, with two or more
+    grid axes, the E_A ratio maps of MAP_PAIRS over the first two (other axes: median)."""
+    from apfc.sweep import plots
+
+    by_plant = {f"plant: {plant}": rows for plant, rows in frame.groupby("plant", sort=False)}
+    written = [plots.save(plots.distributions(by_plant, list(spec.controllers),
+                                              f"sweep {spec.name}: E_A per controller"),
+                          out / "E_A_distribution.png")]
+    grid = [axis.name for axis in spec.axes if not axis.is_random]
+    pairs = [pair for pair in MAP_PAIRS if set(pair) <= set(spec.controllers)]
+    if len(grid) >= 2 and pairs:
+        x, y = grid[:2]
+        figure = plots.ratio_maps(frame, x, y, pairs, x, y,
+                                  suptitle=f"sweep {spec.name}: E_A ratios over {x} and {y}")
+        written.append(plots.save(figure, out / f"E_A_ratio_{x}_{y}.png"))
+    return written
 
 
 def summary(frame) -> dict:
