@@ -53,3 +53,57 @@ def test_the_import_walker_sees_imports_inside_functions():
     tree = ast.parse("def f():\n    from apfc.studies import soak\n    from ..cli import main\n")
     names = imported_modules(tree, "apfc.sweep.engine")
     assert "apfc.studies.soak" in names and "apfc.cli.main" in names
+
+
+# -- sizes ----------------------------------------------------------------------------------
+MAX_FUNCTION_LINES = 80
+# What is left above the limit (issue 22: compute apart from render). Each entry is a
+# function to split; the list may only shrink.
+LONG_FUNCTIONS = {
+    "apfc.init_scenario.build",  # placeholder physics and the TOML text in one pass
+    "apfc.gains.suggest",
+    "apfc.gains.check",
+    "apfc.controllers.adaptive",
+    "apfc.trajectory.Reference.from_csv",
+    "apfc.mujoco_model.build_mjcf",
+}
+# The issue's goal is 14 top-level modules (packages count as one); this is where the
+# house stands, so that the count can only go down until the moves are made.
+MAX_TOP_LEVEL_MODULES = 21
+
+
+def functions(tree: ast.AST, prefix: str):
+    """(qualified name, lines) of every function and method, nested ones included."""
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            name = f"{prefix}.{node.name}"
+            yield name, node.end_lineno - node.lineno + 1
+            yield from functions(node, name)
+        elif isinstance(node, ast.ClassDef):
+            yield from functions(node, f"{prefix}.{node.name}")
+
+
+def all_functions():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        module = "apfc." + ".".join(path.relative_to(PACKAGE).with_suffix("").parts)
+        yield from functions(ast.parse(path.read_text()), module.removesuffix(".__init__"))
+
+
+def test_no_function_is_longer_than_the_limit_but_the_listed_ones():
+    long = {name: lines for name, lines in all_functions() if lines > MAX_FUNCTION_LINES}
+    assert set(long) <= LONG_FUNCTIONS, {n: long[n] for n in set(long) - LONG_FUNCTIONS}
+    # An entry that is short now leaves the list.
+    assert LONG_FUNCTIONS <= set(long), LONG_FUNCTIONS - set(long)
+
+
+def test_the_function_walker_counts_methods_and_nested_functions():
+    tree = ast.parse("class A:\n    def f(self):\n        def g():\n            pass\n"
+                     "        return g\n")
+    assert dict(functions(tree, "m")) == {"m.A.f": 4, "m.A.f.g": 2}
+
+
+def test_the_top_level_modules_do_not_grow():
+    modules = [p for p in PACKAGE.iterdir()
+               if (p.suffix == ".py" and p.name != "__init__.py")
+               or (p.is_dir() and (p / "__init__.py").is_file())]
+    assert len(modules) <= MAX_TOP_LEVEL_MODULES, sorted(p.name for p in modules)

@@ -178,3 +178,57 @@ def test_sweep_writes_the_box_plots_and_ratio_maps_the_readme_promises(tmp_path,
     assert main(["sweep", str(path), "--workers", "1", "--out", str(tmp_path / "bare"),
                  "--no-plots"]) == 0
     assert not list((tmp_path / "bare").glob("*.png"))
+
+
+# -- sweep: the runs an axis cannot change ---------------------------------------------------
+def test_a_sweep_axis_on_the_adaptive_law_runs_the_baselines_once(tmp_path, capsys):
+    import pandas as pd
+
+    from apfc.simulation import simulate
+    from apfc.sweep.spec import SweepSpec
+
+    document = dict(SMALL, controllers=["pid", "model_based", "adaptive"], axes=[
+        {"name": "gamma_m", "path": "controllers.adaptive.gamma_m", "values": [50.0, 100.0, 150.0]}])
+    path = tmp_path / "gamma.toml"
+    path.write_text(_toml(document))
+    out, summary = tmp_path / "out", tmp_path / "s.json"
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(out), "--no-plots",
+                 "--json", str(summary)]) == 0
+    report = json.loads(summary.read_text())
+    assert report["runs"] == 9 and report["ran"] == 5 and report["copied"] == 4
+    assert "4 copied from an identical run" in capsys.readouterr().out
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == 9
+    for controller in ("pid", "model_based"):
+        rows = frame[frame["controller"] == controller]
+        first = rows.iloc[0]
+        assert first["same_as"] == "" and (rows.iloc[1:]["same_as"] == first["run_id"]).all()
+        assert (rows["E_A"] == first["E_A"]).all()
+        # What a rerun would give: the copy equals a fresh run at its own point.
+        spec = SweepSpec.from_toml(path)
+        fresh = simulate(spec.scenario({"gamma_m": 150.0}), controller)
+        assert rows.iloc[2]["E_A"] == pytest.approx(fresh.metrics["E_A"], rel=1e-12)
+    adaptive = frame[frame["controller"] == "adaptive"]
+    assert (adaptive["same_as"] == "").all() and adaptive["E_A"].nunique() == 3
+
+
+# -- apfc results on a user's own JSON -------------------------------------------------------
+def test_results_on_a_users_own_json_keeps_no_text_written_for_the_shipped_robots(
+        tmp_path, capsys):
+    from pathlib import Path
+
+    shipped = Path(__file__).resolve().parent.parent / "docs" / "results"
+    paths = []
+    for plant in ("pinocchio", "mujoco"):
+        document = json.loads((shipped / f"reproduce-ur5-{plant}.json").read_text())
+        document["scenario"], document["is_paper_scenario"] = "my_arm", False
+        paths.append(tmp_path / f"my_arm-{plant}.json")
+        paths[-1].write_text(json.dumps(document))
+    out = tmp_path / "mine.md"
+    assert main(["results", *map(str, paths), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "| my_arm |" in text  # the user's table is there
+    for shipped_text in ("shipped scenario", "docs/results/", "src/apfc/scenarios",
+                         "Three arms", "paper_ordering_scara"):
+        assert shipped_text not in text, shipped_text
+    assert f"apfc results {paths[0]} {paths[1]} --out {out}" in text

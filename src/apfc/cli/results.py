@@ -23,7 +23,11 @@ def run(args) -> int:
     from apfc.studies import results_doc
 
     out = check_writable_file(args.out, "--out") if args.out else None
-    text = results_doc.render(results_doc.load(args.json), COMMAND)
+    documents = results_doc.load(args.json)
+    # The shipped JSON regenerates docs/results.md by COMMAND; a user's, by its own line.
+    command = COMMAND if results_doc.shipped(documents) else \
+        "apfc results " + " ".join(args.json) + (f" --out {args.out}" if args.out else "")
+    text = results_doc.render(documents, command)
     if out is None:
         sys.stdout.write(text)
     else:

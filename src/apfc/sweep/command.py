@@ -105,8 +105,10 @@ def summary(frame) -> dict:
 
 
 def format_summary(report: dict) -> str:
+    copied = (f", {report['copied']} copied from an identical run (same_as)"
+              if report.get("copied") else "")
     lines = [f"sweep {report['spec']}: {report['runs']} runs ({report['ran']} run now, "
-             f"{report['skipped_done']} already done) on {report['workers']} worker(s) in "
+             f"{report['skipped_done']} already done{copied}) on {report['workers']} worker(s) in "
              f"{report['wall_s']:.1f} s",
              f"{'controller/plant':<28}{'runs':>6}{'ok':>6}{'diverged':>9}{'error':>6}"
              f"{'E_A median':>12}{'p10':>11}{'p90':>11}"]

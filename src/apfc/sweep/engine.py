@@ -141,7 +141,8 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
     if store is not None:
         done_rows = store.open(resume)
     done_ids = {row["run_id"] for row in done_rows}
-    todo = [run for run in runs if run.run_id not in done_ids]
+    todo = [run for run in runs if run.run_id not in done_ids and not run.same_as]
+    copies = [run for run in runs if run.run_id not in done_ids and run.same_as]
 
     started = time.perf_counter()
     new_rows: list[dict] = []
@@ -164,7 +165,7 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
             futures = [client.submit(run_batch, spec, batch, pure=False, retries=0)
                        for batch in batches(todo, size)]
             batch_of = dict(zip(futures, batches(todo, size)))
-            bar = _progress_bar(len(runs), len(done_ids), done_rows, progress)
+            bar = _progress_bar(len(runs) - len(copies), len(done_ids), done_rows, progress)
             try:
                 for future in as_completed(futures):
                     batch = batch_of.pop(future)
@@ -185,12 +186,13 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
             n_workers, size, cluster_ready = 0, 0, started
     finished = time.perf_counter()
 
-    frame = results.frame(spec, done_rows + new_rows)
+    copied = _copies(copies, done_rows + new_rows, store)
+    frame = results.frame(spec, done_rows + new_rows + copied)
     if store is not None:
         store.write_all(frame)
     if report is not None:
         report.update({
-            "spec": spec.name, "runs": len(runs), "ran": len(new_rows),
+            "spec": spec.name, "runs": len(runs), "ran": len(new_rows), "copied": len(copied),
             "skipped_done": len(done_ids & {r.run_id for r in runs}),
             "workers": n_workers, "batch_size": size,
             "wall_s": finished - started, "cluster_start_s": cluster_ready - started,
@@ -199,6 +201,17 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
             "out": str(store.directory) if store is not None else None,
         })
     return frame
+
+
+def _copies(copies: list[Run], rows: list[dict], store) -> list[dict]:
+    """The rows of the runs that an axis cannot change (Run.same_as): the identical run's
+    row under their id, written as a part of their own (so that --resume finds them)."""
+    by_id = {row["run_id"]: row for row in rows}
+    copied = [results.copied_row(run, by_id[run.same_as]) for run in copies
+              if run.same_as in by_id]
+    if store is not None and copied:
+        store.write_part(copied)
+    return copied
 
 
 def _progress_bar(total: int, initial: int, done_rows: list[dict], progress: bool | None):

@@ -57,7 +57,15 @@ def _base_row(run: Run, status: str, message: str) -> dict:
     row.update({key: math.nan for key in _FLOATS})
     row.update({key: [] for key in _LISTS})
     row["worker"] = ""
+    row["same_as"] = run.same_as
     return row
+
+
+def copied_row(run: Run, row: dict) -> dict:
+    """The row of `run` (whose same_as is row's run): row's results under run's id and
+    point, with no time of its own (nothing ran) and same_as naming the run it copies."""
+    return {**row, "run_id": run.run_id, **run.values, "same_as": run.same_as,
+            "wall_time_s": 0.0, "cpu_time_s": 0.0, "worker": ""}
 
 
 def schema(spec: SweepSpec) -> pa.Schema:
@@ -72,7 +80,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
                                                         "friction_share", "m_hat", "I_hat")]
     fields += [pa.field(key, pa.list_(pa.float64())) for key in ("theta_FS_hat", "theta_FD_hat")]
     fields += [pa.field("wall_time_s", pa.float64()), pa.field("cpu_time_s", pa.float64()),
-               pa.field("worker", pa.string())]
+               pa.field("worker", pa.string()), pa.field("same_as", pa.string())]
     return pa.schema(fields)
 
 

@@ -90,6 +90,9 @@ class Run:
     point: tuple[tuple[str, Any], ...]
     controller: str
     plant: str
+    # The run_id of an identical run (the same controller and plant at a point that differs
+    # only on axes this controller does not read: see `affects`); its row is copied, not rerun.
+    same_as: str = ""
 
     @property
     def values(self) -> dict:
@@ -200,14 +203,22 @@ class SweepSpec:
         return [{a.name: p[a.name] for a in self.axes} for p in points]
 
     def runs(self) -> list[Run]:
+        """Every (point, controller, plant). A controller that reads none of an axis's
+        paths (the PID and controllers.adaptive.*) runs once per distinct value of the other
+        axes: its other runs carry `same_as`, the run whose row they copy."""
         if self._runs is None:
             fingerprint = self.fingerprint()
-            runs = []
+            runs, first = [], {}
             for point in self.points():
                 for controller in self.controllers:
+                    read = tuple((a.name, point[a.name]) for a in self.axes
+                                 if any(affects(path, controller) for path in a.paths))
                     for plant in self.plants:
-                        runs.append(Run(run_id(fingerprint, point, controller, plant),
-                                        tuple(point.items()), controller, plant))
+                        key = (controller, plant, json.dumps(read, default=str))
+                        this = run_id(fingerprint, point, controller, plant)
+                        runs.append(Run(this, tuple(point.items()), controller, plant,
+                                        same_as=first.get(key, "")))
+                        first.setdefault(key, this)
             self._runs = runs
         return self._runs
 
@@ -274,6 +285,24 @@ class SweepSpec:
 _RESERVED_COLUMNS = ("run_id", "controller", "plant", "status", "message", "E_A",
                      "E_A_per_joint", "rms_error", "max_error", "friction_share", "m_hat",
                      "I_hat", "theta_FS_hat", "theta_FD_hat", "wall_time_s", "worker")
+
+
+def affects(path: str, controller: str) -> bool:
+    """Whether the scenario field at `path` can change a run of `controller`: the PID reads
+    controllers.pid only of the gains; the model-based law Lambda and K_S; the adaptive
+    laws Lambda, K_S and controllers.adaptive. Everything else (robot, payload, friction,
+    reference, timing, sensing, actuation, events) reaches every controller."""
+    parts = path.split(".")
+    if parts[0] != "controllers" or len(parts) < 2:
+        return True
+    table = parts[1]
+    if table == "pid":
+        return controller == "pid"
+    if table == "adaptive":
+        return controller not in ("pid", "model_based")
+    if table in ("Lambda", "K_S"):
+        return controller != "pid"
+    return True
 
 
 def run_id(fingerprint: str, point: dict, controller: str, plant: str) -> str:
