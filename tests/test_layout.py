@@ -60,8 +60,7 @@ MAX_FUNCTION_LINES = 80
 # What is left above the limit (issue 22: compute apart from render). Each entry is a
 # function to split; the list may only shrink.
 LONG_FUNCTIONS = {
-    "apfc.init_scenario.build",  # placeholder physics and the TOML text in one pass
-    "apfc.gains.suggest",
+    "apfc.gains.suggest",  # computes into a dataclass already; the rules, one after another
     "apfc.gains.check",
     "apfc.controllers.adaptive",
     "apfc.trajectory.Reference.from_csv",

@@ -150,9 +150,50 @@ def _round_up(x: float, step: float = 0.1) -> float:
     return math.ceil(x / step - 1e-9) * step
 
 
-def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
-    """The scenario text for `robot`. source: the [robot] table's keys (name or urdf,
-    payload_frame, frame_type, lock) that load it again."""
+@dataclass(frozen=True)
+class FrictionPlaceholder:
+    """One joint's PLACEHOLDER LuGre friction (class values scaled by its effort limit)."""
+
+    joint: str
+    effort: float       # N m or N: the URDF's effort limit, or its stand-in
+    effort_note: str    # where `effort` comes from
+    sigma0: float       # max Fs / 2e-4: break-away at 0.2 mrad
+    sigma1: float       # 2 sqrt(sigma0 J): critically damped presliding
+    Fc: tuple[float, float]  # (+, -): COULOMB_SHARE x effort, the negative side 10 % higher
+    Fs: tuple[float, float]  # 1.5 Fc
+    vs: tuple[float, float]
+    Fv: tuple[float, float]  # 0.2 Fc per unit speed
+    v_max: float        # the reference's peak speed, rounded up to 0.1
+
+
+@dataclass(frozen=True)
+class Placeholders:
+    """Everything `apfc init` decides for a robot, before any text is written (build()
+    renders it): the reference, the payload, the rotor inertia, the friction and the gains."""
+
+    robot: object             # the apfc.Robot, with the armature the scenario gives it
+    source: dict              # the [robot] table's keys (armature added when a placeholder)
+    control_period: float
+    plant_step: float
+    joints: list[_Joint]
+    start: np.ndarray         # the reference (rad or m per joint)
+    amplitude: np.ndarray
+    smallest_singular_value: float  # of the payload frame's Jacobian along the path
+    range_notes: list[str]
+    peak_speed: np.ndarray
+    links_mass: float
+    links_inertia: float
+    mass: float               # PLACEHOLDER payload: PAYLOAD_SHARE x the links'
+    inertia: float
+    armature_kind: str        # "given", "built-in" or "placeholder"
+    friction: tuple[FrictionPlaceholder, ...]
+    gains: gain_rules.SuggestedGains
+
+
+def placeholders(robot, source: dict, control_period: float = 1e-3) -> Placeholders:
+    """The values of the scenario `apfc init` writes for `robot` (see the module's
+    docstring for the rules). source: the [robot] table's keys (name or urdf,
+    payload_frame, frame_type, lock[, armature]) that load it again."""
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise ScenarioError(f"--control-period must be > 0, got {control_period}")
@@ -162,21 +203,7 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     peak = trajectory.peak_speed(reference)
     links_mass, links_inertia = _links_mass_inertia(robot)
     mass, inertia = PAYLOAD_SHARE * links_mass, PAYLOAD_SHARE * links_inertia
-
-    # The effort limits scale the friction placeholders; a URDF without them gets twice
-    # the largest gravity torque along the reference (plus 1).
-    efforts, effort_notes = [], []
-    gravity_peak = np.zeros(robot.nv)
-    for q in reference.q[::50]:
-        gravity_peak = np.maximum(gravity_peak, np.abs(robot.terms(q, np.zeros(robot.nv)).D_R))
-    for i, j in enumerate(joints):
-        if j.effort > 0 and math.isfinite(j.effort):
-            efforts.append(j.effort)
-            effort_notes.append("URDF effort limit")
-        else:
-            efforts.append(2 * gravity_peak[i] + 1.0)
-            effort_notes.append("no effort limit in the URDF: 2 x peak gravity torque + 1")
-    efforts = np.array(efforts)
+    efforts, effort_notes = _efforts(robot, joints, reference)
     # Rotor inertia: given (source's armature, 0 allowed), the built-in robot's, or else
     # the placeholder ARMATURE_PER_EFFORT x effort limit, in the plant and the model alike.
     armature_kind = ("given" if source.get("armature") is not None else
@@ -190,16 +217,54 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     Fc_neg = 1.1 * Fc_pos
     Fs_pos, Fs_neg = 1.5 * Fc_pos, 1.5 * Fc_neg
     sigma0 = Fs_neg / 2e-4
-    J_mean = bounds.h_mean
-    sigma1 = 2 * np.sqrt(sigma0 * J_mean)
-    v_max = np.array([_round_up(p) for p in peak])
+    sigma1 = 2 * np.sqrt(sigma0 * bounds.h_mean)
+    friction = tuple(
+        FrictionPlaceholder(j.name, float(efforts[i]), effort_notes[i], float(sigma0[i]),
+                            float(sigma1[i]), (Fc_pos[i], Fc_neg[i]), (Fs_pos[i], Fs_neg[i]),
+                            (0.05, 0.05), (0.2 * Fc_pos[i], 0.2 * Fc_neg[i]),
+                            _round_up(peak[i]))
+        for i, j in enumerate(joints))
     D_FM = Fs_neg
-
     suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
                                    efforts, duration=DURATION)
-    g = suggested.controllers()
-    plant_step = dt / 10
+    return Placeholders(robot, source, dt, dt / 10, joints, start, amplitude, sigma,
+                        range_notes, peak, links_mass, links_inertia, mass, inertia,
+                        armature_kind, friction, suggested)
 
+
+def _efforts(robot, joints, reference) -> tuple[np.ndarray, list[str]]:
+    """Each joint's effort limit and where it comes from: the URDF's, or for a URDF without
+    one twice the largest gravity torque along the reference (plus 1)."""
+    efforts, notes = [], []
+    gravity_peak = np.zeros(robot.nv)
+    for q in reference.q[::50]:
+        gravity_peak = np.maximum(gravity_peak, np.abs(robot.terms(q, np.zeros(robot.nv)).D_R))
+    for i, j in enumerate(joints):
+        if j.effort > 0 and math.isfinite(j.effort):
+            efforts.append(j.effort)
+            notes.append("URDF effort limit")
+        else:
+            efforts.append(2 * gravity_peak[i] + 1.0)
+            notes.append("no effort limit in the URDF: 2 x peak gravity torque + 1")
+    return np.array(efforts), notes
+
+
+def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
+    """The scenario text for `robot`: placeholders() rendered as commented TOML. source:
+    the [robot] table's keys (name or urdf, payload_frame, frame_type, lock) that load it
+    again."""
+    return render(placeholders(robot, source, control_period), name)
+
+
+def render(p: Placeholders, name: str = "my_robot") -> str:
+    """The commented TOML of a scenario's placeholder values."""
+    return "\n".join([*_render_robot(p, name), *_render_reference(p), *_render_friction(p),
+                      *_render_controllers(p)])
+
+
+def _render_robot(p: Placeholders, name: str) -> list[str]:
+    """The header, name, [robot] and its rotor inertia."""
+    robot, source, armature_kind = p.robot, p.source, p.armature_kind
     lines = [
         *_wrapped(f"Scenario written by `apfc init` for robot {robot.name!r} ({robot.nv} joints: "
                   f"{', '.join(robot.joint_names)}). It runs as it is: `apfc simulate "
@@ -241,7 +306,15 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     else:
         lines.append(f"# armature: the built-in robot's rotor inertias "
                      f"{_fmt(np.round(robot.armature, 6))} (apfc.robots.ARMATURE)")
-    lines += [
+    return lines
+
+
+def _render_reference(p: Placeholders) -> list[str]:
+    """payload_offset, [payload], [timing] and [reference], with why."""
+    robot, joints, sigma = p.robot, p.joints, p.smallest_singular_value
+    mass, inertia, dt, plant_step = p.mass, p.inertia, p.control_period, p.plant_step
+    links_mass, links_inertia = p.links_mass, p.links_inertia
+    lines = [
         "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
         "",
         f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the links' mass "
@@ -268,14 +341,14 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         f"# {robot.payload_frame} Jacobian along the path: {sigma:.3g} (0 would be singular). "
         "Self-collision is NOT checked.",
     ]
-    for j, s, a, p, note in zip(joints, start, amplitude, peak, range_notes):
+    for j, s, a, speed, note in zip(joints, p.start, p.amplitude, p.peak_speed, p.range_notes):
         lines.append(f"#   {j.name}: {s:.3f} -> {s + a:.3f} (limits {j.lower:.3g}..{j.upper:.3g}"
-                     f"{note}), peak speed {p:.3g} (limit {j.velocity:.3g})")
+                     f"{note}), peak speed {speed:.3g} (limit {j.velocity:.3g})")
     lines += [
         "[reference]",
         'kind = "back_and_forth"',
-        f"start = {_fmt(np.round(start, 4))}",
-        f"amplitude = {_fmt(np.round(amplitude, 4))}",
+        f"start = {_fmt(np.round(p.start, 4))}",
+        f"amplitude = {_fmt(np.round(p.amplitude, 4))}",
         "accel_fraction = 0.25",
         "",
         "# PLACEHOLDER true LuGre friction (class values, not identified): Coulomb Fc = "
@@ -287,23 +360,34 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         "# joint's mean inertia (critically damped presliding); v_max: the reference's peak",
         "# speed, rounded up.",
     ]
-    for i, j in enumerate(joints):
+    return lines
+
+
+def _render_friction(p: Placeholders) -> list[str]:
+    """One [[friction]] table per joint."""
+    lines = []
+    for f in p.friction:
         lines += [
             "",
             "[[friction]]",
-            f"joint = {_fmt(j.name)}  # effort {efforts[i]:.4g}: {effort_notes[i]}",
-            f"sigma0 = {_fmt(sigma0[i])}",
-            f"sigma1 = {_fmt(sigma1[i])}",
-            f"Fc = {_fmt([Fc_pos[i], Fc_neg[i]])}",
-            f"Fs = {_fmt([Fs_pos[i], Fs_neg[i]])}",
-            "vs = [0.05, 0.05]",
-            f"Fv = {_fmt([0.2 * Fc_pos[i], 0.2 * Fc_neg[i]])}",
-            f"v_max = {_fmt([v_max[i], v_max[i]])}",
+            f"joint = {_fmt(f.joint)}  # effort {f.effort:.4g}: {f.effort_note}",
+            f"sigma0 = {_fmt(f.sigma0)}",
+            f"sigma1 = {_fmt(f.sigma1)}",
+            f"Fc = {_fmt(list(f.Fc))}",
+            f"Fs = {_fmt(list(f.Fs))}",
+            f"vs = {_fmt(list(f.vs))}",
+            f"Fv = {_fmt(list(f.Fv))}",
+            f"v_max = {_fmt([f.v_max, f.v_max])}",
         ]
-    n = suggested.notes
+    return lines
+
+
+def _render_controllers(p: Placeholders) -> list[str]:
+    """[controllers] and its tables, each gain with its reason."""
+    suggested, mass, inertia = p.gains, p.mass, p.inertia
+    g, n, report = suggested.controllers(), suggested.notes, suggested.report
     pid, ad = g["pid"], g["adaptive"]
-    report = suggested.report
-    lines += [
+    return [
         "",
         *_wrapped(
             "Gains from apfc.gains.suggest: the sampled loop at the control period (zero-order "
@@ -341,7 +425,6 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         'friction_velocity = "measured"',
         "",
     ]
-    return "\n".join(lines)
 
 
 def _wrapped(text: str, width: int = 92) -> list[str]:
