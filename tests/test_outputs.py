@@ -232,3 +232,17 @@ def test_results_on_a_users_own_json_keeps_no_text_written_for_the_shipped_robot
                          "Three arms", "paper_ordering_scara"):
         assert shipped_text not in text, shipped_text
     assert f"apfc results {paths[0]} {paths[1]} --out {out}" in text
+
+
+def test_simulate_prints_the_true_payload_without_float_noise(tmp_path, capsys):
+    import tomllib
+
+    path = tmp_path / "noisy.toml"  # a payload mass of 0.1 + 0.2 = 0.30000000000000004
+    path.write_text(PAPER_SCARA.read_text().replace(
+        f"mass = {tomllib.loads(PAPER_SCARA.read_text())['payload']['mass']}",
+        f"mass = {0.1 + 0.2!r}", 1))
+    assert Scenario.from_toml(path).payload.mass == 0.1 + 0.2
+    assert main(["simulate", str(path), "--controller", "adaptive",
+                 "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "(true 0.3)" in out and "0.30000000000000004" not in out

@@ -28,7 +28,7 @@ def add_arguments(parser) -> None:
 
 def summary(scenario, result) -> str:
     """The run's metrics in words, one line per joint with its unit."""
-    from apfc.units import joint_units, position_unit_label
+    from apfc.units import fmt, joint_units, position_unit_label
 
     units = joint_units(scenario.robot_model())
     m = result.metrics
@@ -46,8 +46,8 @@ def summary(scenario, result) -> str:
                      f"{units[i].position}")
     if "final_estimates" in m:
         final = m["final_estimates"]
-        lines += ["", f"final m^ = {final['m']:.4f} kg (true {final['m_true']}), "
-                      f"I^ = {final['I']:.5f} kg m^2 (true {final['I_true']})"]
+        lines += ["", f"final m^ = {fmt(final['m'])} kg (true {fmt(final['m_true'])}), "
+                      f"I^ = {fmt(final['I'])} kg m^2 (true {fmt(final['I_true'])})"]
     return "\n".join(lines)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from apfc.controllers import label
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, Result, SimulationDiverged, simulate
-from apfc.units import joint_units
+from apfc.units import fmt, joint_units
 
 # Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
 PAPER_E_A = {"pid": 13e-4, "model_based": 9.65e-4, "adaptive": 5.34e-4}
@@ -174,8 +174,8 @@ def format_table(document: dict) -> str:
     for name, entry in document["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
-            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {f['m_true']}), "
-                        f"I^ = {f['I']:.4f} kg m^2 (true {f['I_true']})")
+            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {fmt(f['m_true'])}), "
+                        f"I^ = {f['I']:.4f} kg m^2 (true {fmt(f['I_true'])})")
     return "\n".join(rows)
 
 
