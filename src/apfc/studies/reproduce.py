@@ -19,7 +19,7 @@ from apfc import registry
 from apfc.registry import label
 from apfc.scenario import Scenario
 from apfc.simulation import Result, SimulationDiverged, simulate
-from apfc.units import joint_units
+from apfc.units import fmt, joint_units
 
 # Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
 # The paper's adaptive row is its own law: adaptive_paper.
@@ -185,8 +185,8 @@ def format_table(document: dict) -> str:
     for name, entry in document["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
-            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {f['m_true']}), "
-                        f"I^ = {f['I']:.4f} kg m^2 (true {f['I_true']})")
+            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {fmt(f['m_true'])}), "
+                        f"I^ = {f['I']:.4f} kg m^2 (true {fmt(f['I_true'])})")
     return "\n".join(rows)
 
 
