@@ -35,6 +35,10 @@ class TrajectoryError(ApfcInputError):
     """A reference that cannot be built or read (sizes, timing, CSV)."""
 
 
+class LogError(ApfcInputError):
+    """A joint log (CSV or ROS 2 bag) that cannot be read or used (names the file and what)."""
+
+
 class OutputError(ApfcInputError):
     """An output path that cannot be written (checked before a run starts)."""
 
@@ -43,6 +47,7 @@ __all__ = [
     "ApfcInputError",
     "FrictionError",
     "GainsError",
+    "LogError",
     "OutputError",
     "RobotError",
     "ScenarioError",

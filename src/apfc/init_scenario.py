@@ -151,9 +151,11 @@ def _round_up(x: float, step: float = 0.1) -> float:
     return math.ceil(x / step - 1e-9) * step
 
 
-def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
+def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot",
+          identified: dict | None = None) -> str:
     """The scenario text for `robot`. source: the [robot] table's keys (name or urdf,
-    payload_frame, frame_type, lock) that load it again."""
+    payload_frame, frame_type, lock) that load it again. identified: the tables of an
+    `apfc identify` output (apfc.identify.prior), used in place of the placeholders."""
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise ScenarioError(f"--control-period must be > 0, got {control_period}")
@@ -195,9 +197,18 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     sigma1 = 2 * np.sqrt(sigma0 * J_mean)
     v_max = np.array([_round_up(p) for p in peak])
     D_FM = Fs_neg
+    v_sw_guess = 0.05
+    known = None
+    if identified is not None:
+        from apfc.identify import prior
+
+        known = prior.overrides(identified, robot.joint_names)
+        mass, inertia = known.payload if known.payload else (mass, inertia)
+        D_FM, v_sw_guess = known.D_FM, known.v_sw
 
     suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
-                                   efforts, duration=DURATION)
+                                   efforts, duration=DURATION,
+                                   v_sw=np.mean(v_sw_guess) if known else 0.05)
     g = suggested.controllers()
     plant_step = dt / 10
 
@@ -243,11 +254,14 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
     lines += [
         "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
         "",
-        f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the links' mass "
-        f"({links_mass:.4g} kg)",
-        f"# and of their summed mean principal inertia ({links_inertia:.4g} kg m^2). The gains "
-        "below are",
-        "# safe for a payload anywhere in [0, 2x] these values.",
+        *([f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the "
+           f"links' mass ({links_mass:.4g} kg)",
+           f"# and of their summed mean principal inertia ({links_inertia:.4g} kg m^2). The "
+           "gains below are",
+           "# safe for a payload anywhere in [0, 2x] these values."]
+          if known is None or not known.payload else
+          ["# The identified payload (apfc identify, " + known.payload_note + "); the gains "
+           "below are", "# safe for a payload anywhere in [0, 2x] these values."]),
         "[payload]",
         f"mass = {_fmt(mass)}",
         f"inertia = {_fmt(inertia)}",
@@ -277,6 +291,8 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         f"amplitude = {_fmt(np.round(amplitude, 4))}",
         "accel_fraction = 0.25",
         "",
+        *(["# Joints marked IDENTIFIED carry the friction of apfc identify "
+            "(sigma0, sigma1 stay PLACEHOLDER);", "# the others:"] if known else []),
         "# PLACEHOLDER true LuGre friction (class values, not identified): Coulomb Fc = "
         f"{COULOMB_SHARE:.1%} of the",
         "# joint's effort limit, the negative direction 10 % higher, Fs = 1.5 Fc, vs = 0.05, "
@@ -287,6 +303,9 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         "# speed, rounded up.",
     ]
     for i, j in enumerate(joints):
+        if known is not None and j.name in known.friction:
+            lines += ["", *known.friction_lines(j.name, _fmt)]
+            continue
         lines += [
             "",
             "[[friction]]",
@@ -336,7 +355,9 @@ def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_rob
         f"gamma_I = {_fmt(ad['gamma_I'])}",
         f"Gamma_FS = {_fmt(ad['Gamma_FS'])}",
         f"Gamma_FD = {_fmt(ad['Gamma_FD'])}",
-        "v_sw = 0.05  # the guess of the switching velocity (the placeholder's vs)",
+        *(["v_sw = 0.05  # the guess of the switching velocity (the placeholder's vs)"]
+          if known is None else [f"v_sw = {_fmt(v_sw_guess)}  # the identified two-line "
+                                 "model's switching velocities (+, -) per joint"]),
         'friction_velocity = "measured"',
         "",
     ]
@@ -350,7 +371,7 @@ def _wrapped(text: str, width: int = 92) -> list[str]:
 
 
 def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period=1e-3,
-         out="scenario.toml", frame_type=None, armature=None) -> Path:
+         out="scenario.toml", frame_type=None, armature=None, friction=None) -> Path:
     """Write the scenario for a built-in robot or a URDF file to `out`; returns the path."""
     from apfc import robots
     from apfc.robot import Robot
@@ -381,7 +402,12 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
         values = per_joint(armature, robot.nv, "--armature")
         robot = robot.with_armature(values)
         source["armature"] = float(values[0]) if len(set(values)) == 1 else values.tolist()
-    text = build(robot, source, control_period, name=out.stem)
+    identified = None
+    if friction is not None:
+        from apfc.identify import prior
+
+        identified = prior.read(friction)
+    text = build(robot, source, control_period, name=out.stem, identified=identified)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     Scenario.from_toml(out)  # it loads as written
@@ -405,13 +431,18 @@ def configure(parser) -> None:
                         help="rotor inertia reflected to the joints: one value, or one per "
                              "joint; 0 for none (default: the built-in robot's, else the "
                              f"placeholder {ARMATURE_PER_EFFORT:g} s^2 x the effort limit)")
+    parser.add_argument("--friction", default=None, metavar="IDENTIFIED.toml",
+                        help="the output of apfc identify: its friction and payload replace "
+                             "the placeholders, and D_FM is sized from them (docs/"
+                             "identification.md)")
     parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
 
 
 def run(args) -> int:
     """Write a commented scenario for a robot that runs as it is."""
     path = init(args.robot, args.urdf, args.payload_frame, args.lock, args.control_period,
-                args.out, args.frame_type,
+                args.out, args.frame_type, friction=args.friction,
+                armature=
                 None if args.armature is None else
                 (args.armature[0] if len(args.armature) == 1 else args.armature))
     print(f"wrote {path}")

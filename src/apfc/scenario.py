@@ -114,6 +114,16 @@ class CsvReferenceSpec(_Strict):
     path: str  # relative to the scenario file
 
 
+class LogReferenceSpec(_Strict):
+    """A recorded motion replayed as the reference (apfc.logs.replay): a .csv, .mcap or
+    .db3 log, its first timing.duration seconds."""
+
+    kind: Literal["log"]
+    path: str  # relative to the scenario file
+    source: Literal["measured", "desired"] = "measured"
+    cutoff: PositiveFloat = 10.0  # Hz: the zero-phase low-pass on measured positions
+
+
 class FrictionSpec(_Strict):
     joint: str
     sigma0: PositiveFloat
@@ -235,7 +245,8 @@ class Scenario(_Strict):
     robot: RobotSpec
     payload: PayloadSpec
     timing: TimingSpec = TimingSpec()
-    reference: Annotated[Union[BackAndForthSpec, CsvReferenceSpec], Field(discriminator="kind")]
+    reference: Annotated[Union[BackAndForthSpec, CsvReferenceSpec, LogReferenceSpec],
+                         Field(discriminator="kind")]
     friction: list[FrictionSpec] = []  # empty: a frictionless plant
     controllers: ControllersSpec
     # The plant simulate() uses when called without one: "pinocchio" (the C++ plant) or
@@ -401,7 +412,7 @@ def _build(scenario: Scenario) -> Experiment:
     for i, (spec, lugre) in enumerate(zip(_in_joint_order(scenario.friction, robot), friction)):
         theta_FS[i] = PiecewiseLinearFriction.from_lugre(lugre, spec.v_max).theta_FS
     try:
-        reference = _reference(scenario, n)
+        reference = _reference(scenario, n, robot.joint_names)
     except ValueError as error:
         fail("reference", error, TrajectoryError)
     try:
@@ -506,9 +517,16 @@ def _friction(friction: list[FrictionSpec], joints: list[str]) -> list[LuGre]:
     return models
 
 
-def _reference(scenario: Scenario, n: int) -> trajectory.Reference:
+def _reference(scenario: Scenario, n: int, joints=()) -> trajectory.Reference:
     spec, timing = scenario.reference, scenario.timing
-    if spec.kind == "csv":
+    if spec.kind == "log":
+        from apfc.logs.replay import reference_from_log
+
+        lock = scenario.robot.lock
+        reference = reference_from_log(scenario._relative(spec.path), joints,
+                                       timing.control_period, timing.duration, spec.source,
+                                       spec.cutoff, ignore=tuple(lock))
+    elif spec.kind == "csv":
         reference = trajectory.Reference.from_csv(scenario._relative(spec.path),
                                                   dt=timing.control_period)
         if abs(reference.duration - timing.duration) > 1e-9 * timing.duration:

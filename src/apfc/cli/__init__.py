@@ -30,6 +30,8 @@ COMMANDS = (
     "check_gains",
     "sweep",
     "soak",
+    "excite",
+    "identify",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that

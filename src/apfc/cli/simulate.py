@@ -24,6 +24,11 @@ def add_arguments(parser) -> None:
                         help="directory for the logs (.npz and .json per run)")
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="also write the metrics as JSON to FILE ('-' for stdout alone)")
+    parser.add_argument("--log", default=None, metavar="FILE",
+                        help="also write what the arm's driver would record (measured "
+                             "position and velocity, applied torque, the desired state and "
+                             "the estimates, by joint name): .csv, or a ROS 2 bag .mcap/.db3 "
+                             "(apfc.logs)")
 
 
 def summary(scenario, result) -> str:
@@ -65,8 +70,17 @@ def run(args) -> int:
     to_stdout = args.json == "-"
     if args.json and not to_stdout:
         check_writable_file(args.json, "--json")
+    if args.log:
+        from apfc.logs import log_format
+
+        check_writable_file(args.log, "--log")
+        log_format(args.log)
     result = simulate(scenario, args.controller, args.plant)
     written = result.save(out)
+    if args.log:
+        from apfc.logs import from_result, write_log
+
+        written.append(write_log(args.log, from_result(result, scenario.reference_samples())))
     if to_stdout:  # machine-readable output alone on stdout
         print(json.dumps(metrics_document(result), indent=2))
         return 0

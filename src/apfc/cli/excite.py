@@ -1,0 +1,77 @@
+"""`apfc excite`: a scenario that runs an identification motion on the same arm."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from apfc.cli._common import check_writable_file, load_scenario
+
+NAME = "excite"
+HELP = ("write a scenario that runs an identification motion (friction segments per "
+        "joint, then an exciting trajectory for the payload), its reference as CSV beside it")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", help="the scenario of the arm (robot, limits, priors)")
+    parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
+    parser.add_argument("--sensing", default=None, choices=("good", "coarse"),
+                        help="put this sensing preset (apfc.scenarios) into the scenario "
+                             "(default: the scenario's own [sensing])")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="the seed of the exciting trajectory's random starts")
+
+
+def run(args) -> int:
+    import tomli_w
+
+    from apfc.identify.excitation import design
+    from apfc.scenario import Scenario
+    from apfc.scenarios import sensing_table
+
+    scenario = load_scenario(args.scenario)
+    out = check_writable_file(args.out, "--out")
+    csv_path = out.with_name(out.stem + "_reference.csv")
+    check_writable_file(csv_path, "--out")
+    excitation = design(scenario, seed=args.seed)
+    document = tomllib.loads(Path(scenario.source).read_text())
+    if document.get("robot", {}).get("urdf"):
+        urdf = (Path(scenario.source).parent / document["robot"]["urdf"]).resolve()
+        document["robot"]["urdf"] = str(urdf)
+    document["name"] = f"{scenario.name}_excite"
+    document["description"] = (f"Identification motion for {scenario.name} (apfc excite): "
+                               + ", ".join(f"{label} {t0:.1f}-{t1:.1f} s"
+                                           for label, t0, t1 in _merged(excitation.segments)))
+    document["reference"] = {"kind": "csv", "path": csv_path.name}
+    document.setdefault("timing", {})["duration"] = excitation.reference.duration
+    document.pop("payload_events", None)
+    if args.sensing:
+        model = scenario.robot_model().pinocchio_model()
+        prismatic = ["P" in model.joints[j].shortname() for j in range(1, model.njoints)]
+        document["sensing"] = sensing_table(args.sensing, prismatic)
+    excitation.reference.to_csv(csv_path)
+    out.write_text("# Written by apfc excite: run it with `apfc simulate THIS --controller pid "
+                   "--log run.mcap`\n# (or play the reference CSV on the arm), then "
+                   "`apfc identify run.mcap --scenario THIS -o identified.toml`.\n"
+                   + tomli_w.dumps(document))
+    Scenario.from_toml(out)  # it loads as written
+    print(f"identification motion: {excitation.reference.duration:.1f} s "
+          f"({len(excitation.segments) - 1} friction runs, then the payload segment)")
+    print(f"payload regressor condition number: {excitation.condition_number:.3g} "
+          f"(a random motion's: {excitation.random_condition_number:.3g})")
+    for name, speeds in excitation.speeds.items():
+        print(f"  {name}: speeds " + ", ".join(f"{s:.3g}" for s in speeds))
+    print(f"wrote {out}\nwrote {csv_path}")
+    return 0
+
+
+def _merged(segments):
+    """One entry per joint's friction runs, and the payload segment."""
+    merged = []
+    for label, t0, t1 in segments:
+        key = " ".join(label.split()[:2])
+        if merged and merged[-1][0] == key:
+            merged[-1] = (key, merged[-1][1], t1)
+        else:
+            merged.append((key, t0, t1))
+    return merged

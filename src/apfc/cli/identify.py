@@ -1,0 +1,81 @@
+"""`apfc identify`: friction per joint and direction, and the payload, from a log."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from apfc.cli._common import check_writable_file, load_scenario
+
+NAME = "identify"
+HELP = ("identify each joint's static friction and the payload from a log (.csv, .mcap, "
+        ".db3), with standard errors; write them as scenario tables")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("log", help="the log: CSV or a ROS 2 bag (apfc.logs)")
+    parser.add_argument("--scenario", required=True,
+                        help="the scenario that gives the robot (URDF, lock, payload frame "
+                             "and offset, rotor inertia) and the priors")
+    parser.add_argument("-o", "--out", required=True, help="identified.toml to write")
+    parser.add_argument("--figure", default=None, metavar="FILE.png",
+                        help="also draw the friction points and fitted curves per joint")
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help="also write the estimates, standard errors and timing as JSON")
+    parser.add_argument("--cutoff", type=float, default=8.0,
+                        help="the zero-phase low-pass on positions and torques, Hz")
+    parser.add_argument("--no-payload", action="store_true",
+                        help="keep the scenario's payload; identify the friction only")
+
+
+def run(args) -> int:
+    from apfc.identify import identify
+    from apfc.identify import report
+    from apfc.logs import read_log
+
+    scenario = load_scenario(args.scenario)
+    outputs = [check_writable_file(args.out, "--out")]
+    for option, value in (("--figure", args.figure), ("--json", args.json)):
+        if value:
+            outputs.append(check_writable_file(value, option))
+    robot = scenario.robot_model()
+    started = time.perf_counter()
+    log = read_log(args.log, robot.joint_names, ignore=_locked(scenario))
+    read_s = time.perf_counter() - started
+    ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia),
+                     cutoff=args.cutoff, identify_payload=not args.no_payload)
+    fit_s = time.perf_counter() - started - read_s
+    v_max = {f.joint: list(f.v_max) if isinstance(f.v_max, list) else [f.v_max] * 2
+             for f in scenario.friction}
+    doc = report.document(ident, scenario, v_max or None)
+    text = report.toml_text(doc, ident, scenario.name)
+    Path(args.out).write_text(text)
+    print(f"{len(ident.points)} steady segments, {ident.dynamic_rows} dynamic rows from "
+          f"{ident.log_duration:.4g} s of log (read {read_s:.2f} s, fit {fit_s:.2f} s)")
+    if doc["identification"]["mass_error"] >= 0:
+        print(f"payload: m = {ident.mass:.5g} ± {ident.mass_error:.2g} kg, "
+              f"I = {ident.inertia:.5g} ± {ident.inertia_error:.2g} kg m^2")
+    width = max(len(n) for n in ident.joint_names)
+    print(f"  {'joint':<{width}}  dir  {'Fc':>9} {'Fs':>9} {'vs':>9} {'Fv':>9}   (± 1 SE)")
+    for j, name in enumerate(ident.joint_names):
+        for d, word in ((0, "+"), (1, "-")):
+            f, e = ident.friction[j, d], ident.friction_error[j, d]
+            print(f"  {name:<{width}}   {word}   " + " ".join(f"{x:>9.4g}" for x in f)
+                  + "   ± " + " ".join(f"{x:.2g}" for x in e))
+    print("sigma0, sigma1: not identified (no pre-sliding segment): the priors are kept")
+    if args.figure:
+        truth = scenario.friction_models() or None
+        report.figure(ident, args.figure, truth=None if truth is None else truth)
+    if args.json:
+        Path(args.json).write_text(json.dumps(
+            {"scenario": scenario.name, "log": str(args.log), "read_seconds": read_s,
+             "fit_seconds": fit_s, **doc}, indent=2, default=float))
+    for path in outputs:
+        print(f"wrote {path}")
+    return 0
+
+
+def _locked(scenario):
+    lock = scenario.robot.lock
+    return tuple(lock) if isinstance(lock, list) else tuple(lock.keys())

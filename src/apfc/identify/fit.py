@@ -1,0 +1,342 @@
+"""Friction and payload from a joint log (docs/identification.md).
+
+The log's applied torque is the rigid-body torque plus the friction (docs/method.md (1),
+(4), (16) with qr' = q', qr'' = q''):
+
+    tau = Y_R + m Y_m + I Y_I + tau_F
+
+1. The positions are filtered forward and backward (a 4th-order Butterworth low-pass at
+   `cutoff` Hz: no phase lag), and differentiated twice; the torque is filtered the same
+   way (Gautier's parallel filtering).
+2. *Steady-velocity segments*: runs where one joint slides at a constant speed of one sign
+   while every other joint rests. Each gives one point: the speed (the position change
+   over the run's middle, exact under encoder quantization), and the mean of
+   tau - Y_R - m Y_m - I Y_I, with its standard error from batch means (5 batches, so that
+   correlated noise is counted honestly).
+3. *Dynamic rows*: every other sample (on a grid of 1/(2 cutoff), about independent after
+   the filter) where a joint slides, away from reversals, gives one row per sliding joint.
+4. One weighted nonlinear least-squares fit (scipy.optimize.least_squares) of
+   (m, I, Fc, Fs, vs, Fv per joint and direction) to the segment points (weight 1/their
+   standard error) and the dynamic rows (weight 1/the joint's rms residual), from a start
+   found by alternating the per-direction Stribeck fits and the payload's linear least
+   squares. At the solution (m, I) is exactly the payload least squares of all rows with
+   the fitted friction removed (`payload_least_squares`).
+5. Standard errors: s sqrt(diag((J^T J)^-1)) of the weighted Jacobian J at the solution,
+   s^2 the weighted residual sum over the degrees of freedom.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.signal import butter, savgol_filter, sosfiltfilt
+
+from apfc.errors import LogError
+from apfc.identify import stribeck
+
+CUTOFF = 8.0  # Hz: the zero-phase low-pass on q and tau
+SMOOTHING_WINDOW = 0.25  # s: velocity for the segment detection (Savitzky-Golay)
+MIN_DURATION = 2.0  # s: a shorter log cannot hold a single useful segment
+MIN_SEGMENT = 0.4  # s: the shortest run that counts as a steady segment
+KEEP = (0.3, 0.75)  # the part of a run kept: after the ramp and settling, before the stop
+STEADY_TOLERANCE = 0.03  # the two halves' speeds agree within this (plus a count)
+BATCHES = 5
+
+
+@dataclass
+class SegmentPoint:
+    joint: int
+    sign: int
+    speed: float       # signed mean velocity
+    torque: float      # mean of tau - Y_R over the kept part
+    y_m: float         # mean Y_m, Y_I of the joint over it
+    y_I: float
+    error: float       # standard error of the mean torque
+    t0: float
+    t1: float
+
+
+@dataclass
+class Identification:
+    joint_names: list[str]
+    friction: np.ndarray          # (n, 2, 4): joint, direction (+, -), (Fc, Fs, vs, Fv)
+    friction_error: np.ndarray    # the same, standard errors
+    mass: float
+    inertia: float
+    mass_error: float
+    inertia_error: float
+    points: list[SegmentPoint]
+    residual_rms: dict
+    dynamic_rows: int
+    log_duration: float
+    notes: list[str] = field(default_factory=list)
+
+    def segment_residuals(self) -> np.ndarray:
+        """Each point's torque minus the fitted model at its speed, payload included."""
+        out = []
+        for p in self.points:
+            params = self.friction[p.joint, 0 if p.sign > 0 else 1]
+            out.append(p.torque - self.mass * p.y_m - self.inertia * p.y_I
+                       - float(stribeck.torque(p.speed, params)))
+        return np.array(out)
+
+
+def _uniform(t, *arrays):
+    steps = np.diff(t)
+    dt = float(np.median(steps))
+    if np.max(np.abs(steps - dt)) <= 1e-6 * dt:
+        return t, dt, arrays
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
+    return grid, dt, tuple(np.column_stack([np.interp(grid, t, a[:, j]) for j in range(a.shape[1])])
+                           for a in arrays)
+
+
+def _resolution(q: np.ndarray) -> np.ndarray:
+    """Per joint: the encoder count where the position is quantized (most steps are 0 or
+    one count), else the white-noise level from the second differences."""
+    out = np.empty(q.shape[1])
+    for j in range(q.shape[1]):
+        steps = np.abs(np.diff(q[:, j]))
+        moving = steps[steps > 0]
+        if moving.size and np.mean(steps == 0) > 0.2:
+            out[j] = float(np.min(moving))
+        else:
+            second = np.diff(q[:, j], 2)
+            out[j] = 1.4826 * float(np.median(np.abs(second - np.median(second)))) / np.sqrt(6)
+    return np.maximum(out, 1e-12)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def identify(log, robot, prior=None, cutoff: float = CUTOFF,
+             identify_payload: bool = True) -> Identification:
+    """Identify the friction of every joint and the payload (m, I at the robot's payload
+    frame and offset) from `log` (apfc.logs.JointLog, joints in the robot's order).
+    prior: (mass, inertia) used when the log does not excite the payload or
+    identify_payload is false. LogError when the log cannot give every joint's friction."""
+    where = f"log {log.source}" if log.source else "log"
+    if log.duration < MIN_DURATION:
+        raise LogError(f"{where}: lasts {log.duration:.3g} s; at least {MIN_DURATION:g} s "
+                       "(with steady-velocity runs of every joint) are needed")
+    names = list(log.joint_names)
+    n = len(names)
+    t, dt, (q, tau) = _uniform(log.t - log.t[0], log.position, log.effort)
+    sos = butter(4, min(cutoff, 0.4 / dt), fs=1.0 / dt, output="sos")
+    q_f = sosfiltfilt(sos, q, axis=0)
+    v_f = np.gradient(q_f, dt, axis=0)
+    a_f = np.gradient(v_f, dt, axis=0)
+    tau_f = sosfiltfilt(sos, tau, axis=0)
+    window = max(5, int(round(SMOOTHING_WINDOW / dt)) | 1)
+    if window >= len(t):
+        raise LogError(f"{where}: too short for the {SMOOTHING_WINDOW:g} s velocity window")
+    v_s = savgol_filter(q, window, 2, deriv=1, delta=dt, axis=0)
+    floor = 4 * _resolution(q) / SMOOTHING_WINDOW
+    moving = np.abs(v_s) > floor
+
+    points_idx = []  # (joint, sign, kept slice)
+    in_segment = np.zeros((len(t), n), dtype=bool)
+    for j in range(n):
+        others = np.delete(np.arange(n), j)
+        rest = ~moving[:, others].any(axis=1) if n > 1 else np.ones(len(t), dtype=bool)
+        for sign in (1, -1):
+            mask = moving[:, j] & (np.sign(v_s[:, j]) == sign) & rest
+            for a, b in _runs(mask):
+                if (b - a) * dt < MIN_SEGMENT:
+                    continue
+                k0 = a + int(KEEP[0] * (b - a))
+                k1 = a + int(KEEP[1] * (b - a))
+                half = (k0 + k1) // 2
+                span = (k1 - k0) * dt / 2
+                first = (q[half, j] - q[k0, j]) / span
+                second = (q[k1, j] - q[half, j]) / span
+                slack = 2 * _resolution(q[:, [j]])[0] / span
+                if abs(first - second) > STEADY_TOLERANCE * abs(first + second) / 2 + slack:
+                    continue
+                points_idx.append((j, sign, k0, k1))
+                in_segment[a:b, :] = True
+    for j in range(n):
+        for sign, word in ((1, "positive"), (-1, "negative")):
+            count = sum(1 for p in points_idx if p[0] == j and p[1] == sign)
+            if count == 0:
+                raise LogError(f"{where}: no steady-velocity segment for joint {names[j]} in "
+                               f"the {word} direction (a run at constant speed while the "
+                               "other joints rest; apfc excite writes such a motion)")
+            if count < 4:
+                raise LogError(f"{where}: joint {names[j]}, {word} direction: {count} "
+                               "steady-velocity segment(s); at least 4 speeds are needed to "
+                               "fit Fc, Fs, vs and Fv")
+
+    # Regressors: segment samples every ~10 ms, dynamic rows every 1/(2 cutoff).
+    seg_stride = max(1, int(round(0.01 / dt)))
+    row_stride = max(1, int(round(0.5 / cutoff / dt)))
+    cache = {}
+
+    def regressors(k):
+        if k not in cache:
+            cache[k] = robot.regressors(q_f[k], v_f[k], v_f[k], a_f[k])
+        return cache[k]
+
+    points = []
+    for j, sign, k0, k1 in points_idx:
+        ks = np.arange(k0, k1, seg_stride)
+        Y = [regressors(int(k)) for k in ks]
+        y_R = np.array([y.Y_R[j] for y in Y])
+        y_m = np.array([y.Y_m[j] for y in Y])
+        y_I = np.array([y.Y_I[j] for y in Y])
+        residual = tau[ks, j] - y_R
+        batches = np.array_split(residual, BATCHES)
+        error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
+        error = max(error, 1e-6 * (abs(residual.mean()) + 1e-12))
+        speed = (q[k1, j] - q[k0, j]) / ((k1 - k0) * dt)
+        points.append(SegmentPoint(j, sign, float(speed), float(residual.mean()),
+                                   float(y_m.mean()), float(y_I.mean()), error,
+                                   float(t[k0] + log.t[0]), float(t[k1] + log.t[0])))
+
+    # Dynamic rows: a sliding joint, away from reversals (the speed stays above the
+    # threshold over +-1/cutoff), not inside a steady segment (counted there already).
+    slide = np.maximum(3 * floor, 0.05 * np.abs(v_f).max(axis=0))
+    guard = max(1, int(round(1.0 / cutoff / dt)))
+    sliding = np.abs(v_f) > slide
+    steady = np.ones_like(sliding)
+    for j in range(n):
+        same = np.sign(v_f[:, j])
+        for shift in (-guard, guard):
+            rolled = np.roll(same, shift)
+            steady[:, j] &= (rolled == same) & np.roll(sliding[:, j], shift)
+    rows_mask = sliding & steady & ~in_segment
+    rows_mask[:guard] = rows_mask[-guard:] = False
+    row_k, row_j = [], []
+    for k in range(0, len(t), row_stride):
+        for j in np.flatnonzero(rows_mask[k]):
+            row_k.append(k)
+            row_j.append(j)
+    row_k, row_j = np.array(row_k, dtype=int), np.array(row_j, dtype=int)
+    Yrows = [regressors(int(k)) for k in row_k]
+    dyn_R = np.array([Y.Y_R[j] for Y, j in zip(Yrows, row_j)])
+    dyn_m = np.array([Y.Y_m[j] for Y, j in zip(Yrows, row_j)])
+    dyn_I = np.array([Y.Y_I[j] for Y, j in zip(Yrows, row_j)])
+    dyn_v = v_f[row_k, row_j] if row_k.size else np.zeros(0)
+    dyn_tau = tau_f[row_k, row_j] if row_k.size else np.zeros(0)
+
+    seg_j = np.array([p.joint for p in points])
+    seg_dir = np.array([0 if p.sign > 0 else 1 for p in points])
+    seg_v = np.array([p.speed for p in points])
+    seg_tau = np.array([p.torque for p in points])
+    seg_m = np.array([p.y_m for p in points])
+    seg_I = np.array([p.y_I for p in points])
+    seg_w = 1.0 / np.array([p.error for p in points])
+    dyn_dir = (dyn_v < 0).astype(int)
+
+    notes = []
+    payload_free = identify_payload and row_k.size >= 10
+    if identify_payload and not payload_free:
+        notes.append("the log has too few dynamic rows to identify the payload: the prior kept")
+    prior_mass, prior_inertia = prior if prior is not None else (0.0, 0.0)
+
+    # Start: alternate the per-direction Stribeck fits and the payload least squares.
+    mass, inertia = prior_mass, prior_inertia
+    friction = np.zeros((n, 2, 4))
+    dyn_w = np.ones(len(dyn_v))
+    for _ in range(4):
+        for j in range(n):
+            for d in (0, 1):
+                sel = (seg_j == j) & (seg_dir == d)
+                friction[j, d], _, _ = stribeck.fit(
+                    seg_v[sel], seg_tau[sel] - mass * seg_m[sel] - inertia * seg_I[sel],
+                    seg_w[sel], where=f"{where}, joint {names[j]}")
+        if not payload_free:
+            break
+        removed_seg = seg_tau - _friction_torque(friction, seg_j, seg_dir, seg_v)
+        removed_dyn = dyn_tau - dyn_R - _friction_torque(friction, row_j, dyn_dir, dyn_v)
+        (mass, inertia), _ = payload_least_squares(
+            np.column_stack([np.concatenate([seg_m, dyn_m]), np.concatenate([seg_I, dyn_I])]),
+            np.concatenate([removed_seg, removed_dyn]),
+            np.concatenate([seg_w, dyn_w]))
+        residual = removed_dyn - mass * dyn_m - inertia * dyn_I
+        for j in range(n):
+            sel = row_j == j
+            if sel.any():
+                dyn_w[sel] = 1.0 / max(float(np.sqrt(np.mean(residual[sel] ** 2))), 1e-9)
+
+    # The joint fit of everything.
+    p0 = np.concatenate([[mass, inertia] if payload_free else [], friction.ravel()])
+    scale = np.maximum(np.abs(p0), 1e-6)
+    offset = 2 if payload_free else 0
+
+    def unpack(x):
+        p = x * scale
+        m, I = (p[0], p[1]) if payload_free else (prior_mass, prior_inertia)
+        return m, I, p[offset:].reshape(n, 2, 4)
+
+    def residuals(x):
+        m, I, f = unpack(x)
+        r_seg = seg_w * (seg_tau - m * seg_m - I * seg_I - _friction_torque(f, seg_j, seg_dir, seg_v))
+        r_dyn = dyn_w * (dyn_tau - dyn_R - m * dyn_m - I * dyn_I
+                         - _friction_torque(f, row_j, dyn_dir, dyn_v))
+        return np.concatenate([r_seg, r_dyn])
+
+    def jac(x):
+        m, I, f = unpack(x)
+        rows = len(seg_v) + len(dyn_v)
+        J = np.zeros((rows, len(x)))
+        w = np.concatenate([seg_w, dyn_w])
+        if payload_free:
+            J[:, 0] = -w * np.concatenate([seg_m, dyn_m])
+            J[:, 1] = -w * np.concatenate([seg_I, dyn_I])
+        joints = np.concatenate([seg_j, row_j])
+        dirs = np.concatenate([seg_dir, dyn_dir])
+        v = np.concatenate([seg_v, dyn_v])
+        for j in range(n):
+            for d in (0, 1):
+                sel = (joints == j) & (dirs == d)
+                col = offset + 8 * j + 4 * d
+                J[sel, col:col + 4] = -w[sel, None] * stribeck.jacobian(v[sel], f[j, d])
+        return J * scale
+
+    lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [],
+                            np.tile(stribeck.LOWER, 2 * n)]) / scale
+    x0 = np.clip(p0 / scale, lower + 1e-12, np.inf)
+    result = least_squares(residuals, x0, jac=jac, bounds=(lower, np.inf), x_scale="jac",
+                           xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=500)
+    mass, inertia, friction = unpack(result.x)
+    errors = stribeck.standard_errors(result.jac / scale, result.fun, len(result.x))
+    friction_error = errors[offset:].reshape(n, 2, 4)
+    mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
+    r = result.fun
+    rms = {"segments_weighted": float(np.sqrt(np.mean(r[:len(seg_v)] ** 2))),
+           "dynamic_rows_weighted": float(np.sqrt(np.mean(r[len(seg_v):] ** 2)))
+           if len(dyn_v) else None,
+           "dynamic_rows_per_joint": [float(1.0 / dyn_w[row_j == j][0])
+                                      if (row_j == j).any() else None for j in range(n)]}
+    return Identification(
+        joint_names=names, friction=friction, friction_error=friction_error,
+        mass=float(mass), inertia=float(inertia), mass_error=float(mass_error),
+        inertia_error=float(inertia_error), points=points, residual_rms=rms,
+        dynamic_rows=int(len(dyn_v)), log_duration=float(log.duration), notes=notes)
+
+
+def _friction_torque(friction, joints, dirs, v):
+    out = np.zeros(len(v))
+    for j in range(friction.shape[0]):
+        for d in (0, 1):
+            sel = (joints == j) & (dirs == d)
+            if sel.any():
+                out[sel] = stribeck.torque(v[sel], friction[j, d])
+    return out
+
+
+def payload_least_squares(Y: np.ndarray, target: np.ndarray, weights=None):
+    """The batch least-squares payload: x = (m, I) minimising |W (Y x - target)|^2, with
+    Y the rows (Y_m, Y_I) of the payload regressor (docs/method.md (16)) and target the
+    torque with the arm's model and the friction removed. Returns (x, standard errors)."""
+    Y = np.asarray(Y, dtype=float)
+    target = np.asarray(target, dtype=float)
+    w = np.ones(len(target)) if weights is None else np.asarray(weights, dtype=float)
+    A, b = Y * w[:, None], target * w
+    x, *_ = np.linalg.lstsq(A, b, rcond=None)
+    return x, stribeck.standard_errors(A, A @ x - b, Y.shape[1])

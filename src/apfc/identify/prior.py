@@ -1,0 +1,105 @@
+"""Identified values as the a-priori knowledge of `apfc init --friction` (docs/identification.md,
+"From identified values to a scenario").
+
+The rule for the robust term's bound (docs/method.md §3, (14), §5, (17)): D_FM bounds the
+error d of the two-line model while theta^_FS is still learning from 0, which reaches the
+static friction level at low speed. With the placeholder it is the class value of Fs; with
+identified friction it is the identified Fs plus 3 standard errors, the larger of the two
+directions, per joint:
+
+    D_FM,i = max over directions (Fs + 3 SE(Fs))
+
+and Phi follows from D_FM by apfc.gains.suggest's rule (Phi = 2 D_FM / K_S). The guess of
+the switching velocity is the identified two-line model's v_sw (docs/method.md (11)).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from apfc.errors import ScenarioError
+
+SIGMAS = 3.0
+
+
+@dataclass
+class Overrides:
+    friction: dict          # joint -> its [[friction]] table
+    errors: dict            # joint -> its standard errors
+    D_FM: np.ndarray        # per joint
+    v_sw: list              # per joint [+, -]
+    payload: tuple | None   # (mass, inertia) when identified
+    payload_note: str
+
+    def friction_lines(self, joint: str, fmt) -> list[str]:
+        table, errors = self.friction[joint], self.errors.get(joint, {})
+        lines = ["[[friction]]",
+                 f"joint = {fmt(joint)}  # IDENTIFIED (apfc identify): Fc, Fs, vs, Fv; "
+                 "standard errors in the comments",
+                 f"sigma0 = {fmt(table['sigma0'])}  # PLACEHOLDER: not identified (no "
+                 "pre-sliding segment)",
+                 f"sigma1 = {fmt(table['sigma1'])}  # PLACEHOLDER: not identified"]
+        for key in ("Fc", "Fs", "vs", "Fv"):
+            error = errors.get(f"{key}_error")
+            note = f"  # +- {fmt(error)} (1 SE)" if error is not None else ""
+            lines.append(f"{key} = {fmt(table[key])}{note}")
+        lines.append(f"v_max = {fmt(table['v_max'])}")
+        return lines
+
+
+def read(path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"--friction {path}: does not exist")
+    try:
+        document = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"--friction {path}: not valid TOML: {error}") from None
+    if not isinstance(document.get("friction"), list) or not document["friction"]:
+        raise ScenarioError(f"--friction {path}: no [[friction]] tables (write it with apfc "
+                            "identify)")
+    document["_source"] = str(path)
+    return document
+
+
+def overrides(document: dict, joints) -> Overrides:
+    from apfc.scenario import FrictionSpec
+
+    where = f"--friction {document.get('_source', '')}"
+    tables = {}
+    for table in document["friction"]:
+        try:
+            spec = FrictionSpec.model_validate(table)
+        except Exception as error:  # pydantic's ValidationError: name the joint and field
+            raise ScenarioError(f"{where}: a [[friction]] table is invalid: "
+                                f"{' '.join(str(error).split())}") from None
+        tables[spec.joint] = table
+    unknown = sorted(set(tables) - set(joints))
+    if unknown:
+        raise ScenarioError(f"{where}: unknown joint(s) {', '.join(unknown)}; the robot's "
+                            f"joints are {', '.join(joints)}")
+    identification = document.get("identification", {})
+    errors = {e["joint"]: e for e in identification.get("friction_errors", [])}
+    two_line = {e["joint"]: e for e in identification.get("two_line_model", [])}
+    D_FM, v_sw = [], []
+    for joint in joints:
+        if joint not in tables:
+            raise ScenarioError(f"{where}: no [[friction]] table for joint {joint}")
+        Fs = np.atleast_1d(tables[joint]["Fs"]).astype(float)
+        se = np.atleast_1d(errors.get(joint, {}).get("Fs_error", [0.0, 0.0])).astype(float)
+        se = np.where(np.isfinite(se), se, Fs)  # an undetermined Fs: its own size again
+        D_FM.append(float(np.max(Fs + SIGMAS * se)))
+        v_sw.append([float(x) for x in two_line.get(joint, {}).get("v_sw", [0.05, 0.05])])
+    payload = None
+    note = ""
+    identified = identification.get("identified", [])
+    if "mass" in identified and "payload" in document:
+        payload = (float(document["payload"]["mass"]), float(document["payload"]["inertia"]))
+        note = (f"m = {payload[0]:.4g} +- {identification.get('mass_error', float('nan')):.2g} kg, "
+                f"I = {payload[1]:.4g} +- {identification.get('inertia_error', float('nan')):.2g}"
+                " kg m^2")
+    return Overrides(tables, errors, np.array(D_FM), v_sw, payload, note)

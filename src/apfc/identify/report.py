@@ -1,0 +1,147 @@
+"""What `apfc identify` writes: identified.toml, the JSON, the figure.
+
+identified.toml holds a `[payload]` table and one `[[friction]]` table per joint in the
+scenario's own format (docs/method.md §2: Fc, Fs, vs, Fv as [positive, negative], sigma0,
+sigma1, v_max), so that they can be pasted into a scenario, and an `[identification]`
+table with what a scenario does not carry: the standard errors, which values were
+identified, the paper's two-line model of the fitted curve (theta_FS initial values and
+v_sw, docs/method.md §3, (8)-(11)) and the fit's residuals. `apfc init --friction` reads
+it whole.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from apfc.friction import LuGre, PiecewiseLinearFriction
+from apfc.identify.stribeck import NAMES
+
+# Priors for what a log without a pre-sliding segment cannot give (kept from the scenario
+# when it has friction; otherwise the apfc init class rule: break-away at 0.2 mrad).
+BREAKAWAY = 2e-4
+
+
+def _round(x, digits=6):
+    return float(f"{x:.{digits}g}") if math.isfinite(x) else x
+
+
+def document(ident, scenario, v_max=None) -> dict:
+    """The identified.toml tables as a dict."""
+    prior = {f.joint: f for f in scenario.friction}
+    friction_tables, two_line, errors = [], [], []
+    for j, name in enumerate(ident.joint_names):
+        f = ident.friction[j]
+        e = ident.friction_error[j]
+        Fc, Fs, vs, Fv = ([_round(f[0, k]), _round(f[1, k])] for k in range(4))
+        # The LuGre model needs Fs > Fc (a Stribeck dip): a fit without one keeps a sliver.
+        Fs = [max(s, c * (1 + 1e-6)) for s, c in zip(Fs, Fc)]
+        peak = max(abs(p.speed) for p in ident.points if p.joint == j)
+        vmax = v_max.get(name) if v_max else None
+        vmax = vmax or [_round(peak), _round(peak)]
+        if name in prior:
+            sigma0, sigma1 = prior[name].sigma0, prior[name].sigma1
+        else:
+            sigma0 = max(Fs) / BREAKAWAY
+            sigma1 = 2 * math.sqrt(sigma0 * 0.01)
+        table = {"joint": name, "sigma0": float(sigma0), "sigma1": float(sigma1), "Fc": Fc,
+                 "Fs": Fs, "vs": vs, "Fv": Fv, "v_max": [float(x) for x in np.atleast_1d(vmax)]
+                 if np.ndim(vmax) else [float(vmax)] * 2}
+        friction_tables.append(table)
+        lugre = LuGre(sigma0, sigma1, tuple(Fv), tuple(Fc), tuple(Fs), tuple(vs))
+        lines = PiecewiseLinearFriction.from_lugre(lugre, table["v_max"])
+        two_line.append({"joint": name, "theta_FS": [_round(x) for x in lines.theta_FS],
+                         "v_sw": [_round(x) for x in lines.v_sw]})
+        errors.append({"joint": name, **{f"{k}_error": [_round(e[0, i]), _round(e[1, i])]
+                                         for i, k in enumerate(NAMES)}})
+    payload = {"mass": _round(ident.mass), "inertia": _round(ident.inertia)}
+    identified_payload = math.isfinite(ident.mass_error)
+    if not identified_payload:
+        payload = {"mass": float(scenario.payload.mass), "inertia": float(scenario.payload.inertia)}
+    identification = {
+        "log_duration": _round(ident.log_duration),
+        "identified": ["Fc", "Fs", "vs", "Fv"] + (["mass", "inertia"] if identified_payload else []),
+        "not_identified": ["sigma0", "sigma1"] + ([] if identified_payload else ["mass", "inertia"])
+        + ["payload_offset"],
+        "not_identified_why": (
+            "sigma0 and sigma1 need a pre-sliding segment (micro-radian motion), which this "
+            "log does not hold: the values are the scenario's prior (or apfc init's class "
+            "rule). The payload offset is taken as known (the scenario's robot.payload_offset)."),
+        "mass_error": _round(ident.mass_error) if identified_payload else None,
+        "inertia_error": _round(ident.inertia_error) if identified_payload else None,
+        "segments": len(ident.points),
+        "dynamic_rows": ident.dynamic_rows,
+        "residual_rms": {k: v for k, v in ident.residual_rms.items() if v is not None},
+        "friction_errors": errors,
+        "two_line_model": two_line,
+        "notes": ident.notes,
+    }
+    identification["mass_error"] = identification["mass_error"] if identified_payload else -1.0
+    identification["inertia_error"] = identification["inertia_error"] if identified_payload else -1.0
+    identification["residual_rms"]["dynamic_rows_per_joint"] = [
+        x if x is not None else -1.0 for x in ident.residual_rms["dynamic_rows_per_joint"]]
+    return {"payload": payload, "friction": friction_tables, "identification": identification}
+
+
+def toml_text(doc: dict, ident, scenario_name: str) -> str:
+    import tomli_w
+
+    header = [
+        f"# Identified by apfc identify from a {ident.log_duration:.4g} s log of scenario "
+        f"{scenario_name!r}:",
+        f"# {len(ident.points)} steady-velocity segments and {ident.dynamic_rows} dynamic rows.",
+        "# [payload] and [[friction]] are in the scenario's format: paste them into a "
+        "scenario,",
+        "# or give this file to `apfc init --friction`. sigma0 and sigma1 are NOT identified "
+        "(priors);",
+        "# [identification] holds the standard errors and the two-line model (theta_FS, v_sw).",
+        "",
+    ]
+    return "\n".join(header) + tomli_w.dumps(doc)
+
+
+def figure(ident, path, truth=None) -> None:
+    """Per joint: the segment points (torque - payload terms, +- 2 standard errors) against
+    the signed speed, the fitted Stribeck curve per direction, and the truth if given."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from apfc.identify.stribeck import torque
+
+    n = len(ident.joint_names)
+    cols = min(n, 4)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
+    for j, name in enumerate(ident.joint_names):
+        ax = axes[j // cols][j % cols]
+        pts = [p for p in ident.points if p.joint == j]
+        v = np.array([p.speed for p in pts])
+        y = np.array([p.torque - ident.mass * p.y_m - ident.inertia * p.y_I for p in pts])
+        err = np.array([p.error for p in pts])
+        smallest = np.abs(v).min()
+        for d, sign in ((0, 1), (1, -1)):
+            grid = sign * np.geomspace(smallest / 3, np.abs(v).max() * 1.1, 200)
+            if truth is not None:
+                ax.plot(grid, truth[j].static_torque(grid), color="0.6", lw=3, alpha=0.6,
+                        label="true" if d == 0 else None)
+            ax.plot(grid, torque(grid, ident.friction[j, d]), color="C0", lw=1.5,
+                    label="fitted" if d == 0 else None)
+        ax.errorbar(v, y, yerr=2 * err, fmt="o", ms=3.5, color="C3", label="segments (±2 SE)")
+        ax.set_xscale("symlog", linthresh=smallest / 3)
+        ax.axhline(0, color="0.85", lw=0.8)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("velocity", fontsize=8)
+        ax.set_ylabel("friction torque", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if j == 0:
+            ax.legend(fontsize=7)
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].axis("off")
+    fig.suptitle(f"Identified static friction (m = {ident.mass:.4g} ± {ident.mass_error:.2g} kg, "
+                 f"I = {ident.inertia:.4g} ± {ident.inertia_error:.2g} kg m²)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

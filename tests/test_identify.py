@@ -1,0 +1,137 @@
+"""Identification: the Stribeck fit and the payload least squares against exact data and
+numpy, the whole pipeline on a noise-free synthetic log, and bad logs refused with one
+line and nothing written."""
+
+import numpy as np
+import pytest
+
+from apfc import Scenario
+from apfc.cli import main
+from apfc.errors import LogError
+from apfc.friction import LuGre
+from apfc.identify import identify, payload_least_squares, stribeck
+from apfc.identify.excitation import design
+from apfc.logs import JointLog, write_log
+from apfc.scenarios import PAPER_SCARA
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_stribeck_fit_recovers_exact_parameters(sign):
+    true = np.array([0.6, 0.9, 0.05, 0.4])
+    v = sign * np.geomspace(0.015, 1.3, 8)
+    params, errors, rms = stribeck.fit(v, stribeck.torque(v, true))
+    np.testing.assert_allclose(params, true, rtol=1e-6)
+    assert rms < 1e-9
+
+
+def test_stribeck_curve_is_the_lugre_static_curve():
+    lugre = LuGre(1e4, 300.0, (0.4, 0.44), (0.6, 0.66), (0.9, 0.99), (0.05, 0.06))
+    v = np.concatenate([-np.geomspace(1e-3, 2, 30), np.geomspace(1e-3, 2, 30)])
+    ours = np.where(v > 0, stribeck.torque(v, [0.6, 0.9, 0.05, 0.4]),
+                    stribeck.torque(v, [0.66, 0.99, 0.06, 0.44]))
+    np.testing.assert_allclose(ours, lugre.static_torque(v), rtol=1e-12)
+
+
+def test_stribeck_jacobian_matches_finite_differences():
+    params = np.array([0.6, 0.9, 0.05, 0.4])
+    v = np.geomspace(0.01, 1.0, 7)
+    step = 1e-7
+    numeric = np.column_stack([(stribeck.torque(v, params + step * e) -
+                                stribeck.torque(v, params - step * e)) / (2 * step)
+                               for e in np.eye(4)])
+    np.testing.assert_allclose(stribeck.jacobian(v, params), numeric, rtol=1e-6, atol=1e-9)
+
+
+def test_payload_least_squares_equals_numpy_lstsq():
+    rng = np.random.default_rng(11)
+    Y = rng.normal(size=(300, 2)) * [3.0, 0.05]
+    target = Y @ [2.34, 0.0243] + 0.01 * rng.normal(size=300)
+    w = rng.uniform(0.5, 2.0, size=300)
+    x, errors = payload_least_squares(Y, target, w)
+    expected, residual, *_ = np.linalg.lstsq(Y * w[:, None], target * w, rcond=None)
+    np.testing.assert_allclose(x, expected, rtol=1e-12)
+    A = Y * w[:, None]
+    s2 = residual[0] / (300 - 2)
+    np.testing.assert_allclose(errors, np.sqrt(np.diag(np.linalg.inv(A.T @ A)) * s2), rtol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def scara():
+    return Scenario.from_toml(PAPER_SCARA)
+
+
+def _synthetic_log(scenario, stride=10, mass=2.34, inertia=0.0243):
+    """The excitation motion with the exact torque of the model: Y_R + m Y_m + I Y_I plus
+    the true static friction curve (no dynamics simulated, no noise)."""
+    reference = design(scenario).reference
+    robot = scenario.robot_model()
+    friction = scenario.friction_models()
+    t, q, v, a = (x[::stride] for x in (reference.t, reference.q, reference.v, reference.a))
+    tau = np.empty_like(q)
+    for k in range(len(t)):
+        Y = robot.regressors(q[k], v[k], v[k], a[k])
+        tau[k] = Y.Y_R + mass * Y.Y_m + inertia * Y.Y_I
+    for j, lugre in enumerate(friction):
+        tau[:, j] += lugre.static_torque(v[:, j])
+    return JointLog(tuple(robot.joint_names), t, q, v, tau)
+
+
+def test_identify_recovers_a_noise_free_synthetic_log(scara):
+    log = _synthetic_log(scara)
+    ident = identify(log, scara.robot_model())
+    assert ident.mass == pytest.approx(2.34, rel=1e-2)
+    assert ident.inertia == pytest.approx(0.0243, rel=1e-2)
+    for j, spec in enumerate(scara.friction):
+        for d in (0, 1):
+            for k, name in enumerate(stribeck.NAMES):
+                true = getattr(spec, name)[d]
+                assert ident.friction[j, d, k] == pytest.approx(true, rel=1e-2), \
+                    (spec.joint, d, name)
+
+
+def test_too_short_log_and_no_steady_segment(scara, tmp_path):
+    log = _synthetic_log(scara)
+    short = JointLog(log.joint_names, log.t[:500], log.position[:500], log.velocity[:500],
+                     log.effort[:500])
+    with pytest.raises(LogError, match="lasts .* at least"):
+        identify(short, scara.robot_model())
+    # The payload segment alone: every joint moves at once, no steady runs.
+    tail = slice(-12000, None)
+    moving = JointLog(log.joint_names, log.t[tail], log.position[tail], log.velocity[tail],
+                      log.effort[tail])
+    with pytest.raises(LogError, match="no steady-velocity segment for joint joint1"):
+        identify(moving, scara.robot_model())
+
+
+@pytest.mark.parametrize("case", ["short", "nan", "garbage", "no_segment"])
+def test_identify_command_refuses_bad_logs_and_writes_nothing(scara, tmp_path, capsys, case):
+    log = _synthetic_log(scara, stride=10)
+    if case == "short":
+        path = write_log(tmp_path / "log.csv", JointLog(
+            log.joint_names, log.t[:50], log.position[:50], log.velocity[:50], log.effort[:50]))
+    elif case == "nan":
+        effort = log.effort.copy()
+        effort[100, 2] = np.nan
+        path = tmp_path / "log.csv"
+        write_log(path, JointLog(log.joint_names, log.t, log.position, log.velocity,
+                                 log.effort))
+        text = path.read_text().splitlines()
+        cells = text[101].split(",")
+        cells[-1] = "nan"
+        text[101] = ",".join(cells)
+        path.write_text("\n".join(text) + "\n")
+    elif case == "garbage":
+        path = tmp_path / "log.mcap"
+        path.write_bytes(b"\x89MCAP0\r\n" + bytes(500))
+    else:
+        tail = slice(-1200, None)
+        path = write_log(tmp_path / "log.db3", JointLog(
+            log.joint_names, log.t[tail], log.position[tail], log.velocity[tail],
+            log.effort[tail]))
+    out = tmp_path / "identified.toml"
+    figure = tmp_path / "f.png"
+    assert main(["identify", str(path), "--scenario", str(PAPER_SCARA), "-o", str(out),
+                 "--figure", str(figure)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err and str(path) in err
+    assert not out.exists() and not figure.exists()

@@ -1,0 +1,181 @@
+"""Joint logs: CSV and ROS 2 bags read back what was written, the readers read files that
+an independent writer made (rosbags' own Writer and typestore, a hand-written CSV) with
+joints matched by name in any order, and every bad log gets a one-line LogError."""
+
+import numpy as np
+import pytest
+
+from apfc.errors import LogError
+from apfc.logs import JointLog, read_log, write_log
+
+JOINTS = ("joint1", "joint2", "joint3")
+
+
+def _log(samples=50, desired=True):
+    rng = np.random.default_rng(7)
+    t = 0.001 * np.arange(samples)
+    arrays = [rng.normal(size=(samples, 3)) for _ in range(6)]
+    return JointLog(JOINTS, t, *arrays[:3], *(arrays[3:] if desired else (None,) * 3),
+                    estimate_names=("m", "I"), estimates=rng.normal(size=(samples, 2)))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mcap", ".db3"])
+def test_written_log_reads_back_exactly(tmp_path, suffix):
+    log = _log()
+    path = write_log(tmp_path / f"run{suffix}", log)
+    back = read_log(path, JOINTS)
+    # Bags store integer nanoseconds: the time comes back to 1 ns.
+    np.testing.assert_allclose(back.t, log.t, atol=1e-9 if suffix != ".csv" else 0)
+    for field in ("position", "velocity", "effort", "desired_position", "desired_velocity",
+                  "command_effort"):
+        np.testing.assert_array_equal(getattr(back, field), getattr(log, field), err_msg=field)
+
+
+def _independent_bag(path, storage, messages, topic="/joint_states"):
+    """A bag written straight with rosbags' Writer and its Humble typestore."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        connection = writer.add_connection(topic, "sensor_msgs/msg/JointState", typestore=store)
+        for k, (stamp, names, position, velocity, effort) in enumerate(messages):
+            message = JointState(
+                header=Header(stamp=Time(sec=int(stamp), nanosec=int(round((stamp % 1) * 1e9))),
+                              frame_id="base"),
+                name=list(names), position=np.array(position, dtype=float),
+                velocity=np.array(velocity, dtype=float), effort=np.array(effort, dtype=float))
+            writer.write(connection, int(round(stamp * 1e9)),
+                         store.serialize_cdr(message, "sensor_msgs/msg/JointState"))
+
+
+def _shuffled_messages(count=40, effort=True, extra=None):
+    """Messages whose joint order changes from one to the next; returns them and the
+    arrays in JOINTS order."""
+    rng = np.random.default_rng(3)
+    t = 100.0 + 0.002 * np.arange(count)  # a driver's clock: any origin
+    q, v, tau = (rng.normal(size=(count, 3)) for _ in range(3))
+    messages = []
+    for k in range(count):
+        order = rng.permutation(3)
+        names = [JOINTS[i] for i in order] + ([extra] if extra else [])
+        pad = [0.0] if extra else []
+        messages.append((t[k], names, list(q[k, order]) + pad, list(v[k, order]) + pad,
+                         list(tau[k, order]) + pad if effort else []))
+    return messages, t, q, v, tau
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_reader_reads_an_independently_written_bag_by_name(tmp_path, storage):
+    messages, t, q, v, tau = _shuffled_messages()
+    bag = tmp_path / "bag"
+    _independent_bag(bag, storage, messages)
+    storage_file = next(p for p in bag.iterdir() if p.suffix in (".mcap", ".db3"))
+    for path in (bag, storage_file):  # the rosbag2 directory, and the storage file alone
+        log = read_log(path, JOINTS)
+        np.testing.assert_allclose(log.t, t, atol=1e-9)
+        np.testing.assert_array_equal(log.position, q)
+        np.testing.assert_array_equal(log.velocity, v)
+        np.testing.assert_array_equal(log.effort, tau)
+
+
+def test_reader_drops_locked_joints_and_refuses_unknown_ones(tmp_path):
+    messages, *_ = _shuffled_messages(extra="finger")
+    bag = tmp_path / "bag"
+    _independent_bag(bag, "mcap", messages)
+    assert read_log(bag, JOINTS, ignore=("finger",)).position.shape == (40, 3)
+    with pytest.raises(LogError, match="unknown joint.*finger"):
+        read_log(bag, JOINTS)
+
+
+HAND_WRITTEN = """\
+joint2/effort, time, joint3/velocity,joint1/position,joint2/position,joint3/position,joint1/velocity,joint2/velocity,joint1/effort,joint3/effort
+0.5,10.0,0.3,1.0,2.0,3.0,0.1,0.2,0.4,0.6
+0.25,10.01,-0.3,1.5,2.5,3.5,-0.1,-0.2,-0.4,-0.6
+"""
+
+
+def test_reader_reads_a_hand_written_csv_in_any_column_order(tmp_path):
+    path = tmp_path / "driver.csv"
+    path.write_text(HAND_WRITTEN)
+    log = read_log(path, JOINTS)
+    np.testing.assert_array_equal(log.t, [10.0, 10.01])
+    np.testing.assert_array_equal(log.position, [[1.0, 2.0, 3.0], [1.5, 2.5, 3.5]])
+    np.testing.assert_array_equal(log.velocity, [[0.1, 0.2, 0.3], [-0.1, -0.2, -0.3]])
+    np.testing.assert_array_equal(log.effort, [[0.4, 0.5, 0.6], [-0.4, 0.25, -0.6]])
+    assert log.desired_position is None
+
+
+def _one_line(error):
+    text = str(error.value)
+    assert "\n" not in text and "Traceback" not in text
+    return text
+
+
+@pytest.mark.parametrize("edit, expected", [
+    (lambda s: s.replace("joint3/effort", "joint4/effort"), "joint3"),  # missing joint3
+    (lambda s: s.replace("0.4,0.6\n0.25", "nan,0.6\n0.25"), "not a number|not finite"),
+    (lambda s: s.replace("10.01", "10.0"), "time repeats"),
+    (lambda s: s.replace("10.01", "9.0"), "time goes back"),
+    (lambda s: s.replace("joint2/effort", "joint2/torque"), "unknown column"),
+    (lambda s: "\n".join(",".join(c for c, h in zip(line.split(","), s.splitlines()[0].split(","))
+                                  if "effort" not in h) for line in s.splitlines()) + "\n",
+     "no effort"),
+    (lambda s: s[:40], "not a readable CSV|no effort|no .time.|missing|unknown column|at least 2"),
+])
+def test_bad_csv_logs_get_one_line_errors(tmp_path, edit, expected):
+    path = tmp_path / "bad.csv"
+    path.write_text(edit(HAND_WRITTEN))
+    with pytest.raises(LogError) as error:
+        read_log(path, JOINTS)
+    assert pytest.importorskip("re").search(expected, _one_line(error))
+
+
+def test_bag_without_joint_states_or_effort_or_with_nan(tmp_path):
+    messages, *_ = _shuffled_messages()
+    _independent_bag(tmp_path / "other", "mcap", messages, topic="/robot/state")
+    with pytest.raises(LogError, match="no /joint_states topic.*robot/state") as error:
+        read_log(tmp_path / "other", JOINTS)
+    _one_line(error)
+    messages, *_ = _shuffled_messages(effort=False)
+    _independent_bag(tmp_path / "no_effort", "mcap", messages)
+    with pytest.raises(LogError, match="no effort field") as error:
+        read_log(tmp_path / "no_effort", JOINTS)
+    _one_line(error)
+    messages, *_ = _shuffled_messages()
+    messages[5][2][1] = float("nan")
+    _independent_bag(tmp_path / "nan", "sqlite3", messages)
+    with pytest.raises(LogError, match="position of joint.*not finite.*sample 5") as error:
+        read_log(tmp_path / "nan", JOINTS)
+    _one_line(error)
+    messages, *_ = _shuffled_messages()
+    messages[7] = (messages[6][0],) + messages[7][1:]
+    _independent_bag(tmp_path / "repeat", "mcap", messages)
+    with pytest.raises(LogError, match="time repeats at sample 7"):
+        read_log(tmp_path / "repeat", JOINTS)
+
+
+@pytest.mark.parametrize("suffix", [".mcap", ".db3"])
+def test_corrupt_and_truncated_bags(tmp_path, suffix):
+    good = write_log(tmp_path / f"good{suffix}", _log(samples=400))
+    data = good.read_bytes()
+    for name, content in (("truncated", data[: len(data) // 2]),
+                          ("garbage", bytes(range(256)) * 20)):
+        path = tmp_path / f"{name}{suffix}"
+        path.write_bytes(content)
+        with pytest.raises(LogError, match="not a readable ROS 2 bag|no /joint_states|no "
+                                           "messages") as error:
+            read_log(path, JOINTS)
+        _one_line(error)
+
+
+def test_missing_file_and_unknown_format(tmp_path):
+    with pytest.raises(LogError, match="does not exist"):
+        read_log(tmp_path / "none.mcap", JOINTS)
+    (tmp_path / "x.txt").write_text("t\n")
+    with pytest.raises(LogError, match="unknown format"):
+        read_log(tmp_path / "x.txt", JOINTS)
