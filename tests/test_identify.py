@@ -91,12 +91,12 @@ def test_identify_recovers_a_noise_free_synthetic_log(scara):
 
 def test_too_short_log_and_no_steady_segment(scara, tmp_path):
     log = _synthetic_log(scara)
-    short = JointLog(log.joint_names, log.t[:500], log.position[:500], log.velocity[:500],
-                     log.effort[:500])
+    short = JointLog(log.joint_names, log.t[:150], log.position[:150], log.velocity[:150],
+                     log.effort[:150])
     with pytest.raises(LogError, match="lasts .* at least"):
         identify(short, scara.robot_model())
     # The payload segment alone: every joint moves at once, no steady runs.
-    tail = slice(-12000, None)
+    tail = slice(-1800, None)
     moving = JointLog(log.joint_names, log.t[tail], log.position[tail], log.velocity[tail],
                       log.effort[tail])
     with pytest.raises(LogError, match="no steady-velocity segment for joint joint1"):

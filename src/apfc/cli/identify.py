@@ -41,7 +41,7 @@ def run(args) -> int:
             outputs.append(check_writable_file(value, option))
     robot = scenario.robot_model()
     started = time.perf_counter()
-    log = read_log(args.log, robot.joint_names, ignore=_locked(scenario))
+    log = read_log(args.log, robot.joint_names, ignore=_locked(scenario), desired=False)
     read_s = time.perf_counter() - started
     ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia),
                      cutoff=args.cutoff, identify_payload=not args.no_payload)

@@ -41,8 +41,9 @@ SMOOTHING_WINDOW = 0.25  # s: velocity for the segment detection (Savitzky-Golay
 MIN_DURATION = 2.0  # s: a shorter log cannot hold a single useful segment
 MIN_SEGMENT = 0.4  # s: the shortest run that counts as a steady segment
 KEEP = (0.3, 0.75)  # the part of a run kept: after the ramp and settling, before the stop
-STEADY_TOLERANCE = 0.03  # the two halves' speeds agree within this (plus a count)
+STEADY_TOLERANCE = 0.1  # the two halves' speeds agree within this (plus a count)
 BATCHES = 5
+REST_FRACTION = 0.01
 
 
 @dataclass
@@ -115,6 +116,15 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def identify(log, robot, prior=None, cutoff: float = CUTOFF,
              identify_payload: bool = True) -> Identification:
+    """See _identify; with one BLAS thread (the matrices are small: on a loaded machine
+    threads made one SVD 100 times slower)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _identify(log, robot, prior, cutoff, identify_payload)
+
+
+def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     """Identify the friction of every joint and the payload (m, I at the robot's payload
     frame and offset) from `log` (apfc.logs.JointLog, joints in the robot's order).
     prior: (mass, inertia) used when the log does not excite the payload or
@@ -137,14 +147,17 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
     v_s = savgol_filter(q, window, 2, deriv=1, delta=dt, axis=0)
     floor = 4 * _resolution(q) / SMOOTHING_WINDOW
     moving = np.abs(v_s) > floor
+    # A held joint rests when it drifts by less than REST_FRACTION of its own top speed
+    # (fine encoders see the coupling's micro-motion of a held joint, which is no motion).
+    resting = np.abs(v_s) <= np.maximum(floor, REST_FRACTION * np.percentile(np.abs(v_s), 99, axis=0))
 
     points_idx = []  # (joint, sign, kept slice)
     in_segment = np.zeros((len(t), n), dtype=bool)
     for j in range(n):
         others = np.delete(np.arange(n), j)
-        rest = ~moving[:, others].any(axis=1) if n > 1 else np.ones(len(t), dtype=bool)
+        rest = resting[:, others].all(axis=1) if n > 1 else np.ones(len(t), dtype=bool)
         for sign in (1, -1):
-            mask = moving[:, j] & (np.sign(v_s[:, j]) == sign) & rest
+            mask = moving[:, j] & ~resting[:, j] & (np.sign(v_s[:, j]) == sign) & rest
             for a, b in _runs(mask):
                 if (b - a) * dt < MIN_SEGMENT:
                     continue
@@ -298,13 +311,50 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
                 J[sel, col:col + 4] = -w[sel, None] * stribeck.jacobian(v[sel], f[j, d])
         return J * scale
 
-    lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [],
-                            np.tile(stribeck.LOWER, 2 * n)]) / scale
-    x0 = np.clip(p0 / scale, lower + 1e-12, np.inf)
-    result = least_squares(residuals, x0, jac=jac, bounds=(lower, np.inf), x_scale="jac",
-                           xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=500)
+    lows, highs = [], []
+    for j in range(n):
+        for d in (0, 1):
+            sel = (seg_j == j) & (seg_dir == d)
+            low, high = stribeck.bounds(seg_v[sel], seg_tau[sel])
+            lows.append(low)
+            highs.append(high)
+    lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [], *lows]) / scale
+    upper = np.concatenate([[np.inf, np.inf] if payload_free else [], *highs]) / scale
+    x0 = np.clip(p0 / scale, lower + 1e-9, upper - 1e-9)
+    result = least_squares(residuals, x0, jac=jac, bounds=(lower, upper), x_scale="jac",
+                           xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=200)
+    # Honest weights (feasible generalised least squares): each group of rows (a joint's
+    # segment points per direction, a joint's dynamic rows) is rescaled so that its
+    # weighted residuals have unit variance over its degrees of freedom, and the dynamic
+    # rows' variance is inflated by (1 + rho)/(1 - rho) for the lag-1 correlation rho of
+    # their residuals (what the model misses is smooth, not white); then one more fit.
+    for _ in range(2):
+        r_seg, r_dyn = result.fun[:len(seg_v)], result.fun[len(seg_v):]
+        for j in range(n):
+            for d in (0, 1):
+                sel = (seg_j == j) & (seg_dir == d)
+                dof = max(int(sel.sum()) - 4, 1)
+                seg_w[sel] /= max(np.sqrt(np.sum(r_seg[sel] ** 2) / dof), 1e-3)
+            sel = np.flatnonzero(row_j == j)
+            if sel.size > 2:
+                r = r_dyn[sel]
+                rho = float(np.clip(np.corrcoef(r[:-1], r[1:])[0, 1], 0.0, 0.95)) \
+                    if np.std(r) > 0 else 0.0
+                inflation = np.sqrt(np.mean(r ** 2) * (1 + rho) / (1 - rho))
+                dyn_w[sel] /= max(inflation, 1e-3)
+        result = least_squares(residuals, result.x, jac=jac, bounds=(lower, upper),
+                               x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
     mass, inertia, friction = unpack(result.x)
-    errors = stribeck.standard_errors(result.jac / scale, result.fun, len(result.x))
+    covariance, determined = stribeck.covariance_of(result.jac / scale)
+    errors = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    errors[~determined] = np.inf
+    # A parameter on a bound is not determined by the data: no standard error.
+    on_bound = (np.isclose(result.x, lower, rtol=1e-6, atol=1e-12) |
+                np.isclose(result.x, upper, rtol=1e-6, atol=1e-12)) & (result.active_mask != 0)
+    errors[on_bound] = np.inf
+    for i in np.flatnonzero(on_bound[offset:]):
+        notes.append(f"{names[i // 8]} {'+-'[(i // 4) % 2]} {stribeck.NAMES[i % 4]} stays on "
+                     "its bound: not identified by these speeds")
     friction_error = errors[offset:].reshape(n, 2, 4)
     mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
     r = result.fun

@@ -126,7 +126,7 @@ def figure(ident, path, truth=None) -> None:
             grid = sign * np.geomspace(smallest / 3, np.abs(v).max() * 1.1, 200)
             if truth is not None:
                 ax.plot(grid, truth[j].static_torque(grid), color="0.6", lw=3, alpha=0.6,
-                        label="true" if d == 0 else None)
+                        label="scenario" if d == 0 else None)
             ax.plot(grid, torque(grid, ident.friction[j, d]), color="C0", lw=1.5,
                     label="fitted" if d == 0 else None)
         ax.errorbar(v, y, yerr=2 * err, fmt="o", ms=3.5, color="C3", label="segments (±2 SE)")

@@ -16,6 +16,19 @@ from apfc.errors import LogError
 
 NAMES = ("Fc", "Fs", "vs", "Fv")
 LOWER = np.array([0.0, 0.0, 1e-6, 0.0])
+# vs cannot be told from data below a third of the slowest speed measured (the Stribeck
+# term is then a step at 0), nor above three times the fastest; Fs is kept below
+# FS_CEILING times the largest torque measured.
+VS_RANGE = (1 / 3, 3.0)
+FS_CEILING = 3.0
+
+
+def bounds(speed, level) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of (Fc, Fs, vs, Fv) for points at |v| = speed, |tau| = level."""
+    speed, level = np.abs(speed), np.abs(level)
+    lower = np.array([0.0, 0.0, VS_RANGE[0] * speed.min(), 0.0])
+    upper = np.array([np.inf, FS_CEILING * level.max() + 1e-12, VS_RANGE[1] * speed.max(), np.inf])
+    return lower, upper
 
 
 def torque(v, params) -> np.ndarray:
@@ -62,13 +75,15 @@ def fit(v, tau, weights=None, where: str = "friction") -> tuple[np.ndarray, np.n
                        "needed to fit Fc, Fs, vs and Fv")
     w = np.ones_like(v) if weights is None else np.asarray(weights, dtype=float)
     sign = np.sign(v)
-    start = initial_guess(np.abs(v), sign * tau)
+    lower, upper = bounds(v, tau)
+    start = np.clip(initial_guess(np.abs(v), sign * tau), lower, upper)
     scale = np.maximum(np.abs(start), 1e-9)
+    start = np.clip(start / scale, lower / scale + 1e-9, upper / scale - 1e-9)
     result = least_squares(
-        lambda x: w * (torque(v, x * scale) - tau), start / scale,
+        lambda x: w * (torque(v, x * scale) - tau), start,
         jac=lambda x: w[:, None] * jacobian(v, x * scale) * scale,
-        bounds=(LOWER / scale, np.inf), x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-        max_nfev=2000)
+        bounds=(lower / scale, upper / scale), x_scale="jac", xtol=1e-14, ftol=1e-14,
+        gtol=1e-14, max_nfev=300)
     params = result.x * scale
     errors = standard_errors(result.jac / scale, result.fun, len(params))
     return params, errors, float(np.sqrt(np.mean((torque(v, params) - tau) ** 2)))

@@ -100,9 +100,10 @@ def write_log(path, log: JointLog) -> Path:
     return path
 
 
-def read_log(path, joints, ignore=()) -> JointLog:
+def read_log(path, joints, ignore=(), desired: bool = True) -> JointLog:
     """The log at `path`, its joints in the order of `joints` (names). Names in `ignore`
-    (joints the scenario locks) may appear and are dropped; any other name is an error."""
+    (joints the scenario locks) may appear and are dropped; any other name is an error.
+    desired=False skips a bag's desired-state topic (faster when it is not needed)."""
     path = Path(path)
     if not path.exists():
         raise LogError(f"log {path}: does not exist")
@@ -115,7 +116,7 @@ def read_log(path, joints, ignore=()) -> JointLog:
     else:
         from apfc.logs import bag
 
-        log = bag.read(path, joints, tuple(ignore))
+        log = bag.read(path, joints, tuple(ignore), desired=desired)
     check_log(log, str(path))
     return log
 

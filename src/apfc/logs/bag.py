@@ -71,7 +71,8 @@ def write(path: Path, log: JointLog) -> None:
         shutil.move(storage, path)
 
 
-def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointLog:
+def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...],
+         desired: bool = True) -> JointLog:
     from rosbags.rosbag2 import Reader
 
     where = f"log {path}"
@@ -86,11 +87,12 @@ def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointL
                 if topic in by_topic and by_topic[topic].msgtype != JOINT_STATE:
                     raise LogError(f"{where}: {topic} carries {by_topic[topic].msgtype}, "
                                    f"not {JOINT_STATE}")
-            wanted = [by_topic[t] for t in (JOINT_STATES, DESIRED) if t in by_topic]
-            messages = {JOINT_STATES: [], DESIRED: []}
+            topics = (JOINT_STATES, DESIRED) if desired else (JOINT_STATES,)
+            wanted = [by_topic[t] for t in topics if t in by_topic]
+            raw = {JOINT_STATES: [], DESIRED: []}
             for connection, timestamp, data in reader.messages(connections=wanted):
-                message = store.deserialize_cdr(data, JOINT_STATE)
-                messages[connection.topic].append((timestamp, message))
+                raw[connection.topic].append((timestamp, bytes(data)))
+            messages = {topic: _decoded(store, items) for topic, items in raw.items()}
     except LogError:
         raise
     except Exception as error:  # rosbags, sqlite3, mcap, CDR: a corrupt or truncated file
@@ -112,7 +114,77 @@ def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointL
                     effort=effort, source=str(path), **desired)
 
 
+class _Decoded:
+    """JointState fields of many messages decoded at once (see _decoded)."""
+
+    def __init__(self, stamps, received, name, position, velocity, effort):
+        self.stamps, self.received, self.name = stamps, received, name
+        self.position, self.velocity, self.effort = position, velocity, effort
+
+
+def _decoded(store, items):
+    """The messages deserialized by rosbags, or, when every message has the layout of the
+    first (the same length, names and frame, only the stamp and the numbers differ, as a
+    driver's stream does), the first one by rosbags and the rest as array views at the
+    offsets where the first one's numbers are: the same values, without a Python object
+    per message. The layout check compares every byte outside those fields."""
+    if len(items) < 2:
+        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+    # The template is a message from the middle (the first often holds zeros, whose bytes
+    # are not unique); its fields' offsets hold for all when the layout check passes.
+    template = items[len(items) // 2][1]
+    first = store.deserialize_cdr(template, JOINT_STATE)
+    data0 = template
+    size = len(data0)
+    fields = []
+    for values in (first.position, first.velocity, first.effort):
+        blob = np.ascontiguousarray(values, dtype="<f8").tobytes()
+        offset = data0.find(blob) if blob else -1
+        if blob and (offset < 0 or data0.find(blob, offset + 1) >= 0):
+            return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+        fields.append((offset, len(values)))
+    if data0[:2] not in (b"\x00\x01", b"\x00\x03") or \
+            any(len(d) != size for _, d in items):  # little-endian CDR, one layout
+        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+    table = np.frombuffer(b"".join(d for _, d in items), dtype=np.uint8).reshape(len(items), size)
+    fixed = np.ones(size, dtype=bool)
+    fixed[4:12] = False  # header.stamp: sec (int32), nanosec (uint32) after the 4-byte header
+    for offset, count in fields:
+        if offset >= 0:
+            fixed[offset:offset + 8 * count] = False
+    reference = np.frombuffer(data0, dtype=np.uint8)[fixed]
+    if not np.array_equal(table[:, fixed], np.broadcast_to(reference, (len(items), fixed.sum()))):
+        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+    sec = table[:, 4:8].copy().view("<i4")[:, 0].astype(float)
+    nanosec = table[:, 8:12].copy().view("<u4")[:, 0].astype(float)
+    arrays = [table[:, o:o + 8 * c].copy().view("<f8") if o >= 0 else np.zeros((len(items), 0))
+              for o, c in fields]
+    received = np.array([t for t, _ in items], dtype=float)
+    return _Decoded(sec + 1e-9 * nanosec, 1e-9 * received, tuple(first.name), *arrays)
+
+
 def _arrays(messages, joints, ignore, where, require_effort):
+    if isinstance(messages, _Decoded):
+        return _arrays_decoded(messages, joints, ignore, where, require_effort)
+    return _arrays_each(messages, joints, ignore, where, require_effort)
+
+
+def _arrays_decoded(m, joints, ignore, where, require_effort):
+    order = match_names(m.name, joints, ignore, f"{where}, message 0")
+    size = len(m.name)
+    if m.position.shape[1] != size:
+        raise LogError(f"{where}: {m.position.shape[1]} positions for {size} names")
+    if m.velocity.shape[1] != size:
+        raise LogError(f"{where}: no velocity field in every message")
+    effort = m.effort[:, order] if m.effort.shape[1] == size else None
+    if require_effort and effort is None:
+        raise LogError(f"{where}, message 0: no effort field (the applied torque; it has "
+                       f"{m.effort.shape[1]} values for {size} joints)")
+    t = m.stamps if np.any(m.stamps != 0) else m.received
+    return t, m.position[:, order], m.velocity[:, order], effort
+
+
+def _arrays_each(messages, joints, ignore, where, require_effort):
     """(t, position, velocity, effort) of JointState messages; joints matched by name in
     each message (a message may order them its own way). The time is header.stamp, or the
     bag's time when every stamp is zero."""
