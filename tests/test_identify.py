@@ -135,3 +135,31 @@ def test_identify_command_refuses_bad_logs_and_writes_nothing(scara, tmp_path, c
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err and str(path) in err
     assert not out.exists() and not figure.exists()
+
+
+def test_init_from_identified_values(scara, tmp_path, capsys):
+    """apfc init --friction: the identified friction and payload replace the placeholders,
+    D_FM = max over directions (Fs + 3 SE(Fs)) per joint, sigma0/sigma1 stay PLACEHOLDER."""
+    import tomllib
+
+    log = write_log(tmp_path / "log.csv", _synthetic_log(scara))
+    identified = tmp_path / "identified.toml"
+    assert main(["identify", str(log), "--scenario", str(PAPER_SCARA), "-o", str(identified)]) == 0
+    out = tmp_path / "scara.toml"
+    assert main(["init", "--robot", "scara", "--friction", str(identified), "-o", str(out)]) == 0
+    document = tomllib.loads(identified.read_text())
+    scenario = Scenario.from_toml(out)
+    errors = {e["joint"]: e for e in document["identification"]["friction_errors"]}
+    by_joint = {f["joint"]: f for f in document["friction"]}
+    D_FM = np.atleast_1d(scenario.controllers.adaptive.D_FM)
+    for i, spec in enumerate(scenario.friction):
+        table = by_joint[spec.joint]
+        assert list(spec.Fc) == pytest.approx(table["Fc"], rel=1e-3)
+        assert list(spec.Fv) == pytest.approx(table["Fv"], rel=1e-3)
+        expected = max(np.array(table["Fs"]) + 3 * np.array(errors[spec.joint]["Fs_error"]))
+        assert D_FM[i] == pytest.approx(expected, rel=1e-3)
+    assert scenario.payload.mass == pytest.approx(document["payload"]["mass"], rel=1e-3)
+    text = out.read_text()
+    friction_lines = [line for line in text.splitlines() if line.startswith(("Fc =", "Fs ="))]
+    assert friction_lines and not any("PLACEHOLDER" in line for line in friction_lines)
+    assert all("PLACEHOLDER" in line for line in text.splitlines() if line.startswith("sigma0"))

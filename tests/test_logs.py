@@ -179,3 +179,30 @@ def test_missing_file_and_unknown_format(tmp_path):
     (tmp_path / "x.txt").write_text("t\n")
     with pytest.raises(LogError, match="unknown format"):
         read_log(tmp_path / "x.txt", JOINTS)
+
+
+def test_reference_kind_log_replays_a_recorded_motion(tmp_path):
+    """[reference] kind = "log": the desired state of a log is the reference it was made
+    from; the measured positions, smoothed, come back within the tracking error."""
+    import tomllib
+
+    from apfc import Scenario, simulate
+    from apfc.logs import from_result
+    from apfc.scenarios import PAPER_SCARA
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    result = simulate(scenario, "pid")
+    log = write_log(tmp_path / "run.csv", from_result(result, scenario.reference_samples()))
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["reference"] = {"kind": "log", "path": str(log), "source": "desired"}
+    replay = Scenario.from_dict(document, source=tmp_path / "replay.toml").reference_samples()
+    original = scenario.reference_samples()
+    np.testing.assert_allclose(replay.q, original.q, atol=1e-12)
+    np.testing.assert_allclose(replay.v, original.v, atol=1e-12)
+    document["reference"] = {"kind": "log", "path": str(log), "source": "measured"}
+    measured = Scenario.from_dict(document, source=tmp_path / "replay.toml").reference_samples()
+    # inside: the zero-phase filter is exact to the tracking noise; its ends are padded
+    assert np.abs(measured.q - result.q)[100:-100].max() < 1e-3
+    document["timing"]["duration"] = 5.0
+    with pytest.raises(ValueError, match="shorter than timing.duration"):
+        Scenario.from_dict(document, source=tmp_path / "replay.toml")

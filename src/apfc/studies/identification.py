@@ -52,7 +52,54 @@ def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict
                  "--json", str(directory / "identified.json")]) == 0
     timing["identify_s"] = time.perf_counter() - started
     identified = json.loads((directory / "identified.json").read_text())
-    return compare(Scenario.from_toml(excite), identified, robot, sensing, timing)
+    summary = compare(Scenario.from_toml(excite), identified, robot, sensing, timing)
+    summary["tracking"] = tracking_check(robot, identified)
+    return summary
+
+
+def tracking_check(robot: str, identified: dict) -> dict:
+    """Adaptive E_A on the robot's shipped scenario with its friction and payload replaced
+    by the identified ones (D_FM by apfc.identify.prior's rule from them, v_sw their
+    two-line model's), against the same construction from the true values (standard errors
+    0): the scenario built from identification predicts the run within this ratio."""
+    import tomllib
+
+    from apfc.friction import LuGre, PiecewiseLinearFriction
+    from apfc.identify.prior import SIGMAS
+    from apfc.simulation import simulate
+
+    path = SCENARIOS[robot]
+    base = tomllib.loads(path.read_text())
+    errors = {e["joint"]: e for e in identified["identification"]["friction_errors"]}
+
+    def scenario_of(friction_tables, payload, fs_errors):
+        document = {**base, "friction": friction_tables, "payload": payload}
+        adaptive = dict(base["controllers"]["adaptive"])
+        D_FM, v_sw = [], []
+        for table in friction_tables:
+            se = np.nan_to_num(np.array(fs_errors.get(table["joint"], [0.0, 0.0]), dtype=float),
+                               nan=0.0, posinf=0.0)
+            D_FM.append(float(np.max(np.array(table["Fs"]) + SIGMAS * se)))
+            lugre = LuGre(table["sigma0"], table["sigma1"], tuple(table["Fv"]),
+                          tuple(table["Fc"]), tuple(table["Fs"]), tuple(table["vs"]))
+            v_sw.append(list(PiecewiseLinearFriction.from_lugre(lugre, table["v_max"]).v_sw))
+        K_S = np.broadcast_to(np.array(base["controllers"]["K_S"], dtype=float), (len(D_FM),))
+        adaptive.update(D_FM=D_FM, Phi=(2 * np.array(D_FM) / K_S).tolist(), v_sw=v_sw)
+        document["controllers"] = {**base["controllers"], "adaptive": adaptive}
+        return Scenario.from_dict(document, source=path)
+
+    true_tables = [dict(t) for t in base["friction"]]
+    for table in true_tables:
+        for key in ("Fc", "Fs", "vs", "Fv", "v_max"):
+            table[key] = list(np.broadcast_to(table[key], (2,)).astype(float))
+    by_joint = {t["joint"]: t for t in true_tables}
+    ident_tables = [{**by_joint[t["joint"]], **{k: t[k] for k in ("Fc", "Fs", "vs", "Fv")}}
+                    for t in identified["friction"]]
+    fs_errors = {j: e["Fs_error"] for j, e in errors.items()}
+    true_run = simulate(scenario_of(true_tables, base["payload"], {}), "adaptive")
+    ident_run = simulate(scenario_of(ident_tables, identified["payload"], fs_errors), "adaptive")
+    return {"E_A_true": true_run.metrics["E_A"], "E_A_identified": ident_run.metrics["E_A"],
+            "ratio": ident_run.metrics["E_A"] / true_run.metrics["E_A"]}
 
 
 def compare(scenario, identified, robot, sensing, timing) -> dict:
@@ -90,6 +137,36 @@ def compare(scenario, identified, robot, sensing, timing) -> dict:
     return summary
 
 
+def markdown(results: list[dict]) -> str:
+    """The tables of docs/identification.md from roundtrip.json."""
+    lines = ["| robot | sensing | log s | m | I | max abs error Fc / Fs / vs / Fv | worst "
+             "(SE) | within 3 SE | E_A ident./true | read s | fit s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        worst = {n: max(abs(x[n]) for x in r["friction"]) for n in NAMES}
+        worst_se = max((x[f"{n}_se"] or 0.0) for x in r["friction"] for n in NAMES)
+        tracking = r.get("tracking", {}).get("ratio")
+        lines.append(
+            f"| {r['robot']} | {r['sensing']} | {r['log_duration_s']:.0f} | {r['mass']:+.2%} "
+            f"({r['mass_se']:.1f} SE) | {r['inertia']:+.2%} ({r['inertia_se']:.1f} SE) | "
+            + " / ".join(f"{worst[n]:.1%}" for n in NAMES)
+            + f" | {worst_se:.1f} | {'yes' if r['within_3_se'] else 'no'} | "
+            + (f"{tracking:.3f}" if tracking else "-")
+            + f" | {r['timing']['read_s']:.1f} | {r['timing']['fit_s']:.1f} |")
+    lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
+    for r in results:
+        lines += [f"**{r['robot']}, {r['sensing']}**", "",
+                  "| joint | dir | Fc | Fs | vs | Fv |", "|---|---|---|---|---|---|"]
+        for x in r["friction"]:
+            lines.append(f"| {x['joint']} | {x['direction']} | " + " | ".join(
+                f"{x[n]:+.1%} ({x[n + '_se']:.1f})" if x[n + "_se"] is not None
+                else f"{x[n]:+.1%} (-)" for n in NAMES) + " |")
+        if r["notes"]:
+            lines += ["", "Notes: " + "; ".join(r["notes"]) + "."]
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["scara", "panda", "ur5"])
@@ -97,8 +174,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default="out/identification")
     parser.add_argument("--reuse", action="store_true",
                         help="keep an existing excite.toml and run.mcap: identify again only")
+    parser.add_argument("--table", action="store_true",
+                        help="print the markdown tables of OUT/roundtrip.json and stop")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.table:
+        print(markdown(json.loads((out / "roundtrip.json").read_text())))
+        return 0
     results_path = out / "roundtrip.json"
     results = json.loads(results_path.read_text()) if results_path.exists() else []
     for robot in args.robots:
