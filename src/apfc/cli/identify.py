@@ -40,19 +40,21 @@ def run(args) -> int:
         if value:
             outputs.append(check_writable_file(value, option))
     robot = scenario.robot_model()
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     log = read_log(args.log, robot.joint_names, ignore=_locked(scenario), desired=False)
-    read_s = time.perf_counter() - started
+    read_s, read_cpu = time.perf_counter() - started, time.process_time() - cpu
     ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia),
                      cutoff=args.cutoff, identify_payload=not args.no_payload)
     fit_s = time.perf_counter() - started - read_s
+    fit_cpu = time.process_time() - cpu - read_cpu
     v_max = {f.joint: list(f.v_max) if isinstance(f.v_max, list) else [f.v_max] * 2
              for f in scenario.friction}
     doc = report.document(ident, scenario, v_max or None)
     text = report.toml_text(doc, ident, scenario.name)
     Path(args.out).write_text(text)
     print(f"{len(ident.points)} steady segments, {ident.dynamic_rows} dynamic rows from "
-          f"{ident.log_duration:.4g} s of log (read {read_s:.2f} s, fit {fit_s:.2f} s)")
+          f"{ident.log_duration:.4g} s of log (read {read_s:.2f} s, fit {fit_s:.2f} s; CPU "
+          f"{read_cpu:.2f} s and {fit_cpu:.2f} s)")
     if doc["identification"]["mass_error"] >= 0:
         print(f"payload: m = {ident.mass:.5g} ± {ident.mass_error:.2g} kg, "
               f"I = {ident.inertia:.5g} ± {ident.inertia_error:.2g} kg m^2")
@@ -70,7 +72,8 @@ def run(args) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"scenario": scenario.name, "log": str(args.log), "read_seconds": read_s,
-             "fit_seconds": fit_s, **doc}, indent=2, default=float))
+             "fit_seconds": fit_s, "read_cpu_seconds": read_cpu, "fit_cpu_seconds": fit_cpu,
+             **doc}, indent=2, default=float))
     for path in outputs:
         print(f"wrote {path}")
     return 0

@@ -1,4 +1,4 @@
-"""Friction and payload from a joint log (docs/identification.md).
+"""Friction and payload from a joint log (docs/identification.md; docs/method.md §11, (20)).
 
 The log's applied torque is the rigid-body torque plus the friction (docs/method.md (1),
 (4), (16) with qr' = q', qr'' = q''):
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import butter, savgol_filter, sosfiltfilt
+from scipy.signal import butter, sosfiltfilt
 
 from apfc.errors import LogError
 from apfc.identify import stribeck
@@ -141,11 +141,18 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     v_f = np.gradient(q_f, dt, axis=0)
     a_f = np.gradient(v_f, dt, axis=0)
     tau_f = sosfiltfilt(sos, tau, axis=0)
-    window = max(5, int(round(SMOOTHING_WINDOW / dt)) | 1)
-    if window >= len(t):
+    half_window = max(1, int(round(SMOOTHING_WINDOW / dt / 2)))
+    if 2 * half_window >= len(t):
         raise LogError(f"{where}: too short for the {SMOOTHING_WINDOW:g} s velocity window")
-    v_s = savgol_filter(q, window, 2, deriv=1, delta=dt, axis=0)
-    floor = 4 * _resolution(q) / SMOOTHING_WINDOW
+    # The detection's velocity: the position change over the window centred on each sample
+    # (a count of quantization is 1/(window) of speed, whatever the sample rate).
+    v_s = np.empty_like(q)
+    span = 2 * half_window * dt
+    v_s[half_window:-half_window] = (q[2 * half_window:] - q[:-2 * half_window]) / span
+    v_s[:half_window] = v_s[half_window]
+    v_s[-half_window:] = v_s[-half_window - 1]
+    resolution = _resolution(q)
+    floor = 4 * resolution / SMOOTHING_WINDOW
     moving = np.abs(v_s) > floor
     # A held joint rests when it drifts by less than REST_FRACTION of its own top speed
     # (fine encoders see the coupling's micro-motion of a held joint, which is no motion).
@@ -167,7 +174,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                 span = (k1 - k0) * dt / 2
                 first = (q[half, j] - q[k0, j]) / span
                 second = (q[k1, j] - q[half, j]) / span
-                slack = 2 * _resolution(q[:, [j]])[0] / span
+                slack = 2 * resolution[j] / span
                 if abs(first - second) > STEADY_TOLERANCE * abs(first + second) / 2 + slack:
                     continue
                 points_idx.append((j, sign, k0, k1))
@@ -185,7 +192,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                                "fit Fc, Fs, vs and Fv")
 
     # Regressors: segment samples every ~10 ms, dynamic rows every 1/(2 cutoff).
-    seg_stride = max(1, int(round(0.01 / dt)))
+    seg_stride = max(1, int(round(0.05 / dt)))  # the regressor varies slowly on a run
     row_stride = max(1, int(round(0.5 / cutoff / dt)))
     cache = {}
 
@@ -255,7 +262,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     mass, inertia = prior_mass, prior_inertia
     friction = np.zeros((n, 2, 4))
     dyn_w = np.ones(len(dyn_v))
-    for _ in range(4):
+    for _ in range(2):
         for j in range(n):
             for d in (0, 1):
                 sel = (seg_j == j) & (seg_dir == d)
@@ -322,7 +329,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     upper = np.concatenate([[np.inf, np.inf] if payload_free else [], *highs]) / scale
     x0 = np.clip(p0 / scale, lower + 1e-9, upper - 1e-9)
     result = least_squares(residuals, x0, jac=jac, bounds=(lower, upper), x_scale="jac",
-                           xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=200)
+                           xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
     # Honest weights (feasible generalised least squares): each group of rows (a joint's
     # segment points per direction, a joint's dynamic rows) is rescaled so that its
     # weighted residuals have unit variance over its degrees of freedom, and the dynamic
@@ -343,7 +350,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                 inflation = np.sqrt(np.mean(r ** 2) * (1 + rho) / (1 - rho))
                 dyn_w[sel] /= max(inflation, 1e-3)
         result = least_squares(residuals, result.x, jac=jac, bounds=(lower, upper),
-                               x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
+                               x_scale="jac", xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=40)
     mass, inertia, friction = unpack(result.x)
     covariance, determined = stribeck.covariance_of(result.jac / scale)
     errors = np.sqrt(np.maximum(np.diag(covariance), 0.0))

@@ -83,7 +83,7 @@ def fit(v, tau, weights=None, where: str = "friction") -> tuple[np.ndarray, np.n
         lambda x: w * (torque(v, x * scale) - tau), start,
         jac=lambda x: w[:, None] * jacobian(v, x * scale) * scale,
         bounds=(lower / scale, upper / scale), x_scale="jac", xtol=1e-14, ftol=1e-14,
-        gtol=1e-14, max_nfev=300)
+        gtol=1e-14, max_nfev=100)
     params = result.x * scale
     errors = standard_errors(result.jac / scale, result.fun, len(params))
     return params, errors, float(np.sqrt(np.mean((torque(v, params) - tau) ** 2)))

@@ -43,7 +43,8 @@ def write(path: Path, log: JointLog) -> None:
 def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointLog:
     where = f"log {path}"
     try:
-        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+        # Numbers parse in C; a column that does not is read again as text to name the cell.
+        table = pd.read_csv(path, skipinitialspace=True, na_filter=False)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
             OSError) as error:
         raise LogError(f"{where}: not a readable CSV file ({_one_line(error)})") from None
@@ -91,12 +92,16 @@ def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointL
 def _numbers(table: pd.DataFrame, where: str) -> dict[str, np.ndarray]:
     values = {}
     for column in table.columns:
-        converted = pd.to_numeric(table[column].str.strip(), errors="coerce")
+        if pd.api.types.is_float_dtype(table[column]) or pd.api.types.is_integer_dtype(table[column]):
+            values[column] = table[column].to_numpy(dtype=float)
+            continue
+        text = table[column].astype(str)
+        converted = pd.to_numeric(text.str.strip(), errors="coerce")
         bad = np.flatnonzero(converted.isna().to_numpy())
         if bad.size:
             k = int(bad[0])
             raise LogError(f"{where}, line {k + 2}, column {column!r}: "
-                           f"{table[column].iloc[k]!r} is not a number")
+                           f"{text.iloc[k]!r} is not a number")
         values[column] = converted.to_numpy(dtype=float)
     return values
 
