@@ -170,12 +170,14 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                     continue
                 k0 = a + int(KEEP[0] * (b - a))
                 k1 = a + int(KEEP[1] * (b - a))
-                half = (k0 + k1) // 2
-                span = (k1 - k0) * dt / 2
-                first = (q[half, j] - q[k0, j]) / span
-                second = (q[k1, j] - q[half, j]) / span
+                # Steady: the speeds over the kept part's quarters agree (a ramp or a
+                # rest-to-rest move does not), within the tolerance plus two counts.
+                edges = np.linspace(k0, k1, 5).astype(int)
+                span = (edges[1] - edges[0]) * dt
+                quarters = np.diff(q[edges, j]) / span
+                mean = quarters.mean()
                 slack = 2 * resolution[j] / span
-                if abs(first - second) > STEADY_TOLERANCE * abs(first + second) / 2 + slack:
+                if np.abs(quarters - mean).max() > STEADY_TOLERANCE * abs(mean) + slack:
                     continue
                 points_idx.append((j, sign, k0, k1))
                 in_segment[a:b, :] = True
