@@ -206,3 +206,37 @@ def test_reference_kind_log_replays_a_recorded_motion(tmp_path):
     document["timing"]["duration"] = 5.0
     with pytest.raises(ValueError, match="shorter than timing.duration"):
         Scenario.from_dict(document, source=tmp_path / "replay.toml")
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cut=st.integers(min_value=0, max_value=len(HAND_WRITTEN)),
+       junk=st.text(alphabet=",.-+eE0123456789nai \n/xyz", max_size=30))
+def test_fuzzed_csv_logs_read_or_fail_with_one_line(tmp_path, cut, junk):
+    """Any mangled CSV is read, or refused with a LogError; nothing else escapes."""
+    path = tmp_path / "fuzz.csv"
+    path.write_text(HAND_WRITTEN[:cut] + junk + HAND_WRITTEN[cut:])
+    try:
+        read_log(path, JOINTS)
+    except LogError as error:
+        assert "\n" not in str(error)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(position=st.integers(min_value=0, max_value=10**6), value=st.integers(0, 255),
+       suffix=st.sampled_from([".mcap", ".db3"]))
+def test_fuzzed_bags_read_or_fail_with_one_line(tmp_path_factory, position, value, suffix):
+    """A bag with one byte changed is read, or refused with a LogError."""
+    directory = tmp_path_factory.mktemp("bag")
+    good = write_log(directory / f"good{suffix}", _log(samples=30))
+    data = bytearray(good.read_bytes())
+    data[position % len(data)] = value
+    path = directory / f"bad{suffix}"
+    path.write_bytes(bytes(data))
+    try:
+        read_log(path, JOINTS)
+    except LogError as error:
+        assert "\n" not in str(error)
