@@ -137,7 +137,20 @@ def compare(scenario, identified, robot, sensing, timing) -> dict:
     return summary
 
 
-def markdown(results: list[dict]) -> str:
+def _median_relative_se(path: Path) -> float:
+    document = json.loads(path.read_text())
+    ident = document["identification"]
+    values = []
+    for table, errors in zip(document["friction"], ident["friction_errors"]):
+        for name in NAMES:
+            for value, se in zip(table[name], errors[f"{name}_error"]):
+                values.append(se / abs(value) if np.isfinite(se) and value else np.inf)
+    values += [ident["mass_error"] / document["payload"]["mass"],
+               ident["inertia_error"] / document["payload"]["inertia"]]
+    return float(np.median(values))
+
+
+def markdown(results: list[dict], out: Path | None = None) -> str:
     """The tables of docs/identification.md from roundtrip.json."""
     lines = ["| robot | sensing | log s | m | I | max abs error Fc / Fs / vs / Fv | worst "
              "(SE) | within 3 SE | E_A ident./true | read s | fit s |",
@@ -153,6 +166,21 @@ def markdown(results: list[dict]) -> str:
             + f" | {worst_se:.1f} | {'yes' if r['within_3_se'] else 'no'} | "
             + (f"{tracking:.3f}" if tracking else "-")
             + f" | {r['timing']['read_s']:.1f} | {r['timing']['fit_s']:.1f} |")
+    lines += ["", "How much tighter \"good\" sensing is than \"coarse\": the median over every "
+              "estimate of SE / |value|, and the median relative error (coarse over good):", "",
+              "| robot | median SE/value coarse | good | ratio | median abs error coarse | good "
+              "| ratio |", "|---|---|---|---|---|---|---|"]
+    for robot in dict.fromkeys(r["robot"] for r in results):
+        pair = {r["sensing"]: r for r in results if r["robot"] == robot}
+        if {"coarse", "good"} <= set(pair) and out is not None:
+            spread = {k: _median_relative_se(out / f"{robot}_{k}" / "identified.json")
+                      for k in ("coarse", "good")}
+            error = {k: float(np.median([abs(x[n]) for x in pair[k]["friction"] for n in NAMES]
+                                        + [abs(pair[k]["mass"]), abs(pair[k]["inertia"])]))
+                     for k in ("coarse", "good")}
+            lines.append(f"| {robot} | {spread['coarse']:.2%} | {spread['good']:.2%} | "
+                         f"{spread['coarse'] / spread['good']:.1f} | {error['coarse']:.2%} | "
+                         f"{error['good']:.2%} | {error['coarse'] / error['good']:.1f} |")
     lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
     for r in results:
         lines += [f"**{r['robot']}, {r['sensing']}**", "",
@@ -179,7 +207,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out)
     if args.table:
-        print(markdown(json.loads((out / "roundtrip.json").read_text())))
+        print(markdown(json.loads((out / "roundtrip.json").read_text()), out))
         return 0
     results_path = out / "roundtrip.json"
     results = json.loads(results_path.read_text()) if results_path.exists() else []
