@@ -205,13 +205,15 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
 
     points = []
     for j, sign, k0, k1 in points_idx:
-        ks = np.arange(k0, k1, seg_stride)
+        ks = np.unique(np.linspace(k0, k1 - 1, max(3, (k1 - k0) // seg_stride)).astype(int))
         Y = [regressors(int(k)) for k in ks]
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
         residual = tau[ks, j] - y_R
-        batches = np.array_split(residual, BATCHES)
+        # the standard error from every sample of the run (the arm's part interpolated)
+        every = tau[k0:k1, j] - np.interp(np.arange(k0, k1), ks, y_R)
+        batches = np.array_split(every, BATCHES)
         error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
         error = max(error, 1e-6 * (abs(residual.mean()) + 1e-12))
         speed = (q[k1, j] - q[k0, j]) / ((k1 - k0) * dt)
