@@ -24,12 +24,18 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc.cli import main as apfc
+import subprocess
+import sys
 from apfc.scenario import Scenario
 from apfc.scenarios import SCENARIOS
 
 NAMES = ("Fc", "Fs", "vs", "Fv")
 GOALS = {"Fc": 0.05, "Fs": 0.10, "vs": 0.25, "Fv": 0.05, "mass": 0.03, "inertia": 0.10}
+
+
+def apfc(arguments: list[str]) -> int:
+    """One `apfc` command in its own process (studies sit below the command line)."""
+    return subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
 
 
 def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict:
