@@ -240,3 +240,38 @@ def test_fuzzed_bags_read_or_fail_with_one_line(tmp_path_factory, position, valu
         read_log(path, JOINTS)
     except LogError as error:
         assert "\n" not in str(error)
+
+
+@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
+def test_simulate_writes_the_log_an_arm_driver_would(tmp_path, suffix, capsys):
+    """apfc simulate --log: measured position and velocity, applied torque, the desired
+    state and the estimates, by joint name, equal to the run's own logs."""
+    from apfc import Scenario, simulate
+    from apfc.cli import main
+    from apfc.scenarios import PAPER_SCARA
+
+    path = tmp_path / f"run{suffix}"
+    assert main(["simulate", str(PAPER_SCARA), "--controller", "adaptive", "--log", str(path),
+                 "--out", str(tmp_path / "sim")]) == 0
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    result = simulate(scenario, "adaptive")
+    log = read_log(path, result.joint_names)
+    np.testing.assert_allclose(log.t, result.t, atol=1e-9)
+    np.testing.assert_array_equal(log.position, result.q_measured)
+    np.testing.assert_array_equal(log.velocity, result.v_measured)
+    np.testing.assert_array_equal(log.effort, result.tau_applied)
+    np.testing.assert_array_equal(log.desired_position, result.q_d)
+    np.testing.assert_array_equal(log.command_effort, result.tau)
+    if suffix == ".csv":
+        assert log.estimate_names[:2] == ("m", "I")
+        np.testing.assert_array_equal(log.estimates, result.estimates)
+
+
+def test_simulate_refuses_a_bad_log_name_before_running(tmp_path, capsys):
+    from apfc.cli import main
+    from apfc.scenarios import PAPER_SCARA
+
+    assert main(["simulate", str(PAPER_SCARA), "--log", str(tmp_path / "run.txt"),
+                 "--out", str(tmp_path / "sim")]) == 2
+    assert "unknown format" in capsys.readouterr().err
+    assert not (tmp_path / "sim" / "paper_scara_adaptive_pinocchio.npz").exists()
