@@ -74,11 +74,18 @@ class Identification:
     log_duration: float
     notes: list[str] = field(default_factory=list)
 
+    def curve(self, joint: int, direction: int) -> np.ndarray:
+        """(Fc, Fs, vs, Fv) to evaluate the fitted curve with (where vs was not identified,
+        Fs = Fc and any vs gives the same curve: 1 is put in its place)."""
+        params = self.friction[joint, direction].copy()
+        params[2] = params[2] if np.isfinite(params[2]) else 1.0
+        return params
+
     def segment_residuals(self) -> np.ndarray:
         """Each point's torque minus the fitted model at its speed, payload included."""
         out = []
         for p in self.points:
-            params = self.friction[p.joint, 0 if p.sign > 0 else 1]
+            params = self.curve(p.joint, 0 if p.sign > 0 else 1)
             out.append(p.torque - self.mass * p.y_m - self.inertia * p.y_I
                        - float(stribeck.torque(p.speed, params)))
         return np.array(out)
@@ -188,10 +195,10 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                 raise LogError(f"{where}: no steady-velocity segment for joint {names[j]} in "
                                f"the {word} direction (a run at constant speed while the "
                                "other joints rest; apfc excite writes such a motion)")
-            if count < 4:
+            if count < 2:
                 raise LogError(f"{where}: joint {names[j]}, {word} direction: {count} "
-                               "steady-velocity segment(s); at least 4 speeds are needed to "
-                               "fit Fc, Fs, vs and Fv")
+                               "steady-velocity segment; at least 2 speeds are needed to "
+                               "fit Fc and Fv (4 for Fs and vs too)")
 
     # Regressors: segment samples every ~10 ms, dynamic rows every 1/(2 cutoff).
     seg_stride = max(1, int(round(0.05 / dt)))  # the regressor varies slowly on a run
@@ -270,9 +277,16 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         for j in range(n):
             for d in (0, 1):
                 sel = (seg_j == j) & (seg_dir == d)
-                friction[j, d], _, _ = stribeck.fit(
-                    seg_v[sel], seg_tau[sel] - mass * seg_m[sel] - inertia * seg_I[sel],
-                    seg_w[sel], where=f"{where}, joint {names[j]}")
+                level = seg_tau[sel] - mass * seg_m[sel] - inertia * seg_I[sel]
+                if sel.sum() >= 4:
+                    friction[j, d], _, _ = stribeck.fit(seg_v[sel], level, seg_w[sel],
+                                                        where=f"{where}, joint {names[j]}")
+                else:  # Coulomb + viscous only: sign(v) Fc + Fv v, weighted linear fit
+                    sign = np.sign(seg_v[sel])
+                    A = np.column_stack([sign, seg_v[sel]]) * seg_w[sel, None]
+                    (Fc, Fv), *_ = np.linalg.lstsq(A, level * seg_w[sel], rcond=None)
+                    friction[j, d] = [max(Fc, 1e-9), max(Fc, 1e-9),
+                                      _tiny_vs(seg_v[sel]), max(Fv, 0.0)]
         if not payload_free:
             break
         removed_seg = seg_tau - _friction_torque(friction, seg_j, seg_dir, seg_v)
@@ -327,6 +341,9 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         for d in (0, 1):
             sel = (seg_j == j) & (seg_dir == d)
             low, high = stribeck.bounds(seg_v[sel], seg_tau[sel])
+            if sel.sum() < 4:  # vs pinned far below the data: the Stribeck term vanishes
+                low[2], high[2] = _tiny_vs(seg_v[sel]), _tiny_vs(seg_v[sel]) * (1 + 1e-6)
+                low[1], high[1] = 0.0, max(high[1], 1e-9)
             lows.append(low)
             highs.append(high)
     lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [], *lows]) / scale
@@ -366,6 +383,19 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     for i in np.flatnonzero(on_bound[offset:]):
         notes.append(f"{names[i // 8]} {'+-'[(i // 4) % 2]} {stribeck.NAMES[i % 4]} stays on "
                      "its bound: not identified by these speeds")
+    friction = friction.copy()
+    for j in range(n):
+        for d in (0, 1):
+            sel = (seg_j == j) & (seg_dir == d)
+            if sel.sum() < 4:
+                i = offset + 8 * j + 4 * d
+                errors[i + 1:i + 3] = np.inf
+                friction[j, d, 1] = friction[j, d, 0]
+                friction[j, d, 2] = np.nan
+                notes[:] = [note for note in notes if not note.startswith(
+                    (f"{names[j]} {'+-'[d]} Fs ", f"{names[j]} {'+-'[d]} vs "))]
+                notes.append(f"{names[j]} {'+-'[d]}: {int(sel.sum())} steady speeds, Coulomb + "
+                             "viscous fitted: Fs = Fc, vs not identified (the prior's kept)")
     friction_error = errors[offset:].reshape(n, 2, 4)
     mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
     r = result.fun
@@ -379,6 +409,11 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         mass=float(mass), inertia=float(inertia), mass_error=float(mass_error),
         inertia_error=float(inertia_error), points=points, residual_rms=rms,
         dynamic_rows=int(len(dyn_v)), log_duration=float(log.duration), notes=notes)
+
+
+def _tiny_vs(v) -> float:
+    """A Stribeck velocity so far below the slowest speed that the term is 0 on the data."""
+    return float(np.abs(v).min()) / 100
 
 
 def _friction_torque(friction, joints, dirs, v):

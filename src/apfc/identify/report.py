@@ -35,6 +35,10 @@ def document(ident, scenario, v_max=None) -> dict:
         f = ident.friction[j]
         e = ident.friction_error[j]
         Fc, Fs, vs, Fv = ([_round(f[0, k]), _round(f[1, k])] for k in range(4))
+        # A direction fitted as Coulomb + viscous (vs NaN, Fs = Fc) keeps the prior's vs
+        # (0.05 without one): with Fs = Fc it does not change the curve.
+        prior_vs = list(np.broadcast_to(prior[name].vs, (2,))) if name in prior else [0.05] * 2
+        vs = [v if math.isfinite(v) else float(p) for v, p in zip(vs, prior_vs)]
         # The LuGre model needs Fs > Fc (a Stribeck dip): a fit without one keeps a sliver.
         Fs = [max(s, c * (1 + 1e-6)) for s, c in zip(Fs, Fc)]
         peak = max(abs(p.speed) for p in ident.points if p.joint == j)
@@ -127,7 +131,7 @@ def figure(ident, path, truth=None) -> None:
             if truth is not None:
                 ax.plot(grid, truth[j].static_torque(grid), color="0.6", lw=3, alpha=0.6,
                         label="scenario" if d == 0 else None)
-            ax.plot(grid, torque(grid, ident.friction[j, d]), color="C0", lw=1.5,
+            ax.plot(grid, torque(grid, ident.curve(j, d)), color="C0", lw=1.5,
                     label="fitted" if d == 0 else None)
         ax.errorbar(v, y, yerr=2 * err, fmt="o", ms=3.5, color="C3", label="segments (±2 SE)")
         ax.set_xscale("symlog", linthresh=smallest / 3)
