@@ -119,8 +119,11 @@ def compare(scenario, identified, robot, sensing, timing) -> dict:
                 true = getattr(spec, name)[d]
                 estimate = table[name][d]
                 se = errors[spec.joint][f"{name}_error"][d]
-                row[name] = estimate / true - 1
-                row[f"{name}_se"] = abs(estimate - true) / se if se and np.isfinite(se) else None
+                # a value the fit did not identify (no standard error: the prior kept, or
+                # on a bound) is no hit, whatever it is
+                identified_value = se is not None and np.isfinite(se) and se > 0
+                row[name] = estimate / true - 1 if identified_value else float("nan")
+                row[f"{name}_se"] = abs(estimate - true) / se if identified_value else None
             rows.append(row)
     payload = identified["payload"]
     summary = {
@@ -162,13 +165,14 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
              "(SE) | within 3 SE | E_A ident./true | read s | fit s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
-        worst = {n: max(abs(x[n]) for x in r["friction"]) for n in NAMES}
+        worst = {n: max(abs(x[n]) if np.isfinite(x[n]) else np.inf for x in r["friction"])
+                 for n in NAMES}
         worst_se = max((x[f"{n}_se"] or 0.0) for x in r["friction"] for n in NAMES)
         tracking = r.get("tracking", {}).get("ratio")
         lines.append(
             f"| {r['robot']} | {r['sensing']} | {r['log_duration_s']:.0f} | {r['mass']:+.2%} "
             f"({r['mass_se']:.1f} SE) | {r['inertia']:+.2%} ({r['inertia_se']:.1f} SE) | "
-            + " / ".join(f"{worst[n]:.1%}" for n in NAMES)
+            + " / ".join(f"{worst[n]:.1%}" if np.isfinite(worst[n]) else "n.i." for n in NAMES)
             + f" | {worst_se:.1f} | {'yes' if r['within_3_se'] else 'no'} | "
             + (f"{tracking:.3f}" if tracking else "-")
             + f" | {r['timing']['read_s']:.1f} | {r['timing']['fit_s']:.1f} |")
@@ -181,7 +185,7 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
         if {"coarse", "good"} <= set(pair) and out is not None:
             spread = {k: _median_relative_se(out / f"{robot}_{k}" / "identified.json")
                       for k in ("coarse", "good")}
-            error = {k: float(np.median([abs(x[n]) for x in pair[k]["friction"] for n in NAMES]
+            error = {k: float(np.nanmedian([abs(x[n]) for x in pair[k]["friction"] for n in NAMES]
                                         + [abs(pair[k]["mass"]), abs(pair[k]["inertia"])]))
                      for k in ("coarse", "good")}
             lines.append(f"| {robot} | {spread['coarse']:.2%} | {spread['good']:.2%} | "
@@ -194,7 +198,7 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
         for x in r["friction"]:
             lines.append(f"| {x['joint']} | {x['direction']} | " + " | ".join(
                 f"{x[n]:+.1%} ({x[n + '_se']:.1f})" if x[n + "_se"] is not None
-                else f"{x[n]:+.1%} (-)" for n in NAMES) + " |")
+                else "not identified" for n in NAMES) + " |")
         if r["notes"]:
             lines += ["", "Notes: " + "; ".join(r["notes"]) + "."]
         lines.append("")
