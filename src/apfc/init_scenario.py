@@ -183,17 +183,21 @@ class Placeholders:
     peak_speed: np.ndarray
     links_mass: float
     links_inertia: float
-    mass: float               # PLACEHOLDER payload: PAYLOAD_SHARE x the links'
+    mass: float               # PLACEHOLDER payload: PAYLOAD_SHARE x the links', or identified
     inertia: float
     armature_kind: str        # "given", "built-in" or "placeholder"
     friction: tuple[FrictionPlaceholder, ...]
     gains: gain_rules.SuggestedGains
+    known: object = None      # apfc.identify.prior's overrides (apfc init --friction), or None
+    v_sw: object = 0.05       # the adaptive law's switching velocities: the guess or identified
 
 
-def placeholders(robot, source: dict, control_period: float = 1e-3) -> Placeholders:
+def placeholders(robot, source: dict, control_period: float = 1e-3,
+                 identified: dict | None = None) -> Placeholders:
     """The values of the scenario `apfc init` writes for `robot` (see the module's
     docstring for the rules). source: the [robot] table's keys (name or urdf,
-    payload_frame, frame_type, lock[, armature]) that load it again."""
+    payload_frame, frame_type, lock[, armature]) that load it again. identified: the tables
+    of an `apfc identify` output (apfc.identify.prior), used in place of the placeholders."""
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise ScenarioError(f"--control-period must be > 0, got {control_period}")
@@ -225,11 +229,20 @@ def placeholders(robot, source: dict, control_period: float = 1e-3) -> Placehold
                             _round_up(peak[i]))
         for i, j in enumerate(joints))
     D_FM = Fs_neg
+    v_sw_guess = 0.05
+    known = None
+    if identified is not None:
+        from apfc.identify import prior
+
+        known = prior.overrides(identified, robot.joint_names)
+        mass, inertia = known.payload if known.payload else (mass, inertia)
+        D_FM, v_sw_guess = known.D_FM, known.v_sw
     suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
-                                   efforts, duration=DURATION)
+                                   efforts, duration=DURATION,
+                                   v_sw=np.mean(v_sw_guess) if known else 0.05)
     return Placeholders(robot, source, dt, dt / 10, joints, start, amplitude, sigma,
                         range_notes, peak, links_mass, links_inertia, mass, inertia,
-                        armature_kind, friction, suggested)
+                        armature_kind, friction, suggested, known, v_sw_guess)
 
 
 def _efforts(robot, joints, reference) -> tuple[np.ndarray, list[str]]:
@@ -249,11 +262,12 @@ def _efforts(robot, joints, reference) -> tuple[np.ndarray, list[str]]:
     return np.array(efforts), notes
 
 
-def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot") -> str:
+def build(robot, source: dict, control_period: float = 1e-3, name: str = "my_robot",
+          identified: dict | None = None) -> str:
     """The scenario text for `robot`: placeholders() rendered as commented TOML. source:
     the [robot] table's keys (name or urdf, payload_frame, frame_type, lock) that load it
-    again."""
-    return render(placeholders(robot, source, control_period), name)
+    again. identified: an `apfc identify` output's tables, used in place of placeholders."""
+    return render(placeholders(robot, source, control_period, identified), name)
 
 
 def render(p: Placeholders, name: str = "my_robot") -> str:
@@ -314,14 +328,18 @@ def _render_reference(p: Placeholders) -> list[str]:
     robot, joints, sigma = p.robot, p.joints, p.smallest_singular_value
     mass, inertia, dt, plant_step = p.mass, p.inertia, p.control_period, p.plant_step
     links_mass, links_inertia = p.links_mass, p.links_inertia
+    known = p.known
     lines = [
         "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
         "",
-        f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the links' mass "
-        f"({links_mass:.4g} kg)",
-        f"# and of their summed mean principal inertia ({links_inertia:.4g} kg m^2). The gains "
-        "below are",
-        "# safe for a payload anywhere in [0, 2x] these values.",
+        *([f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the "
+           f"links' mass ({links_mass:.4g} kg)",
+           f"# and of their summed mean principal inertia ({links_inertia:.4g} kg m^2). The "
+           "gains below are",
+           "# safe for a payload anywhere in [0, 2x] these values."]
+          if known is None or not known.payload else
+          ["# The identified payload (apfc identify, " + known.payload_note + "); the gains "
+           "below are", "# safe for a payload anywhere in [0, 2x] these values."]),
         "[payload]",
         f"mass = {_fmt(mass)}",
         f"inertia = {_fmt(inertia)}",
@@ -351,6 +369,8 @@ def _render_reference(p: Placeholders) -> list[str]:
         f"amplitude = {_fmt(np.round(p.amplitude, 4))}",
         "accel_fraction = 0.25",
         "",
+        *(["# Joints marked IDENTIFIED carry the friction of apfc identify "
+            "(sigma0, sigma1 stay PLACEHOLDER);", "# the others:"] if known else []),
         "# PLACEHOLDER true LuGre friction (class values, not identified): Coulomb Fc = "
         f"{COULOMB_SHARE:.1%} of the",
         "# joint's effort limit, the negative direction 10 % higher, Fs = 1.5 Fc, vs = 0.05, "
@@ -364,9 +384,12 @@ def _render_reference(p: Placeholders) -> list[str]:
 
 
 def _render_friction(p: Placeholders) -> list[str]:
-    """One [[friction]] table per joint."""
+    """One [[friction]] table per joint: the identified one, or the placeholder."""
     lines = []
     for f in p.friction:
+        if p.known is not None and f.joint in p.known.friction:
+            lines += ["", *p.known.friction_lines(f.joint, _fmt)]
+            continue
         lines += [
             "",
             "[[friction]]",
@@ -384,6 +407,7 @@ def _render_friction(p: Placeholders) -> list[str]:
 
 def _render_controllers(p: Placeholders) -> list[str]:
     """[controllers] and its tables, each gain with its reason."""
+    known, v_sw_guess = p.known, p.v_sw
     suggested, mass, inertia = p.gains, p.mass, p.inertia
     g, n, report = suggested.controllers(), suggested.notes, suggested.report
     pid, ad = g["pid"], g["adaptive"]
@@ -427,7 +451,9 @@ def _render_controllers(p: Placeholders) -> list[str]:
         f"gamma_I = {_fmt(ad['gamma_I'])}",
         f"Gamma_FS = {_fmt(ad['Gamma_FS'])}",
         f"Gamma_FD = {_fmt(ad['Gamma_FD'])}",
-        "v_sw = 0.05  # the guess of the switching velocity (the placeholder's vs)",
+        *(["v_sw = 0.05  # the guess of the switching velocity (the placeholder's vs)"]
+          if known is None else [f"v_sw = {_fmt(v_sw_guess)}  # the identified two-line "
+                                 "model's switching velocities (+, -) per joint"]),
         'friction_velocity = "measured"',
         "",
     ]
@@ -440,7 +466,7 @@ def _wrapped(text: str, width: int = 92) -> list[str]:
 
 
 def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period=1e-3,
-         out="scenario.toml", frame_type=None, armature=None) -> Path:
+         out="scenario.toml", frame_type=None, armature=None, friction=None) -> Path:
     """Write the scenario for a built-in robot or a URDF file to `out`; returns the path."""
     from apfc import robots
     from apfc.robot import Robot
@@ -473,7 +499,12 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
         values = per_joint(armature, robot.nv, "--armature")
         robot = robot.with_armature(values)
         source["armature"] = float(values[0]) if len(set(values)) == 1 else values.tolist()
-    text = build(robot, source, control_period, name=out.stem)
+    identified = None
+    if friction is not None:
+        from apfc.identify import prior
+
+        identified = prior.read(friction)
+    text = build(robot, source, control_period, name=out.stem, identified=identified)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     Scenario.from_toml(out)  # it loads as written
@@ -497,13 +528,18 @@ def configure(parser) -> None:
                         help="rotor inertia reflected to the joints: one value, or one per "
                              "joint; 0 for none (default: the built-in robot's, else the "
                              f"placeholder {ARMATURE_PER_EFFORT:g} s^2 x the effort limit)")
+    parser.add_argument("--friction", default=None, metavar="IDENTIFIED.toml",
+                        help="the output of apfc identify: its friction and payload replace "
+                             "the placeholders, and D_FM is sized from them (docs/"
+                             "identification.md)")
     parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
 
 
 def run(args) -> int:
     """Write a commented scenario for a robot that runs as it is."""
     path = init(args.robot, args.urdf, args.payload_frame, args.lock, args.control_period,
-                args.out, args.frame_type,
+                args.out, args.frame_type, friction=args.friction,
+                armature=
                 None if args.armature is None else
                 (args.armature[0] if len(args.armature) == 1 else args.armature))
     print(f"wrote {path}")

@@ -31,6 +31,8 @@ COMMANDS = (
     "sweep",
     "soak",
     "convergence",
+    "excite",
+    "identify",
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that

@@ -1,0 +1,236 @@
+"""The identification round trip of docs/identification.md, on simulated logs with known truth.
+
+    python -m apfc.studies.identification [--robots scara panda ur5] [--sensing coarse good]
+        [--out out/identification] [--reuse]
+
+For each robot's shipped scenario and sensing preset it runs the three commands
+
+    apfc excite SCENARIO -o DIR/excite.toml --sensing PRESET
+    apfc simulate DIR/excite.toml --controller pid --log DIR/run.mcap --out DIR/sim
+    apfc identify DIR/run.mcap --scenario DIR/excite.toml -o DIR/identified.toml \
+        --figure DIR/friction.png --json DIR/identified.json
+
+and compares the identified values with the scenario's truth: the relative error of every
+friction parameter per joint and direction and of the payload, and how many standard
+errors it is. The rows go to DIR/../roundtrip.json (appended per robot and preset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+import subprocess
+import sys
+from apfc.scenario import Scenario
+from apfc.scenarios import SCENARIOS
+
+NAMES = ("Fc", "Fs", "vs", "Fv")
+GOALS = {"Fc": 0.05, "Fs": 0.10, "vs": 0.25, "Fv": 0.05, "mass": 0.03, "inertia": 0.10}
+
+
+def apfc(arguments: list[str]) -> int:
+    """One `apfc` command in its own process (studies sit below the command line)."""
+    return subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
+
+
+def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict:
+    directory = out / f"{robot}_{sensing}"
+    directory.mkdir(parents=True, exist_ok=True)
+    excite, log = directory / "excite.toml", directory / "run.mcap"
+    timing = {}
+    if not (reuse and log.exists() and excite.exists()):
+        started = time.perf_counter()
+        assert apfc(["excite", str(SCENARIOS[robot]), "-o", str(excite), "--sensing",
+                     sensing]) == 0
+        timing["excite_s"] = time.perf_counter() - started
+        started = time.perf_counter()
+        assert apfc(["simulate", str(excite), "--controller", "pid", "--log", str(log),
+                     "--out", str(directory / "sim")]) == 0
+        timing["simulate_s"] = time.perf_counter() - started
+    started = time.perf_counter()
+    assert apfc(["identify", str(log), "--scenario", str(excite), "-o",
+                 str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
+                 "--json", str(directory / "identified.json")]) == 0
+    timing["identify_s"] = time.perf_counter() - started
+    identified = json.loads((directory / "identified.json").read_text())
+    summary = compare(Scenario.from_toml(excite), identified, robot, sensing, timing)
+    summary["tracking"] = tracking_check(robot, identified)
+    return summary
+
+
+def tracking_check(robot: str, identified: dict) -> dict:
+    """Adaptive E_A on the robot's shipped scenario with its friction and payload replaced
+    by the identified ones (D_FM by apfc.identify.prior's rule from them, v_sw their
+    two-line model's), against the same construction from the true values (standard errors
+    0): the scenario built from identification predicts the run within this ratio."""
+    import tomllib
+
+    from apfc.friction import LuGre, PiecewiseLinearFriction
+    from apfc.identify.prior import SIGMAS
+    from apfc.simulation import simulate
+
+    path = SCENARIOS[robot]
+    base = tomllib.loads(path.read_text())
+    errors = {e["joint"]: e for e in identified["identification"]["friction_errors"]}
+
+    def scenario_of(friction_tables, payload, fs_errors):
+        document = {**base, "friction": friction_tables, "payload": payload}
+        adaptive = dict(base["controllers"]["adaptive"])
+        D_FM, v_sw = [], []
+        for table in friction_tables:
+            se = np.nan_to_num(np.array(fs_errors.get(table["joint"], [0.0, 0.0]), dtype=float),
+                               nan=0.0, posinf=0.0)
+            D_FM.append(float(np.max(np.array(table["Fs"]) + SIGMAS * se)))
+            lugre = LuGre(table["sigma0"], table["sigma1"], tuple(table["Fv"]),
+                          tuple(table["Fc"]), tuple(table["Fs"]), tuple(table["vs"]))
+            v_sw.append(list(PiecewiseLinearFriction.from_lugre(lugre, table["v_max"]).v_sw))
+        K_S = np.broadcast_to(np.array(base["controllers"]["K_S"], dtype=float), (len(D_FM),))
+        adaptive.update(D_FM=D_FM, Phi=(2 * np.array(D_FM) / K_S).tolist(), v_sw=v_sw)
+        document["controllers"] = {**base["controllers"], "adaptive": adaptive}
+        return Scenario.from_dict(document, source=path)
+
+    true_tables = [dict(t) for t in base["friction"]]
+    for table in true_tables:
+        for key in ("Fc", "Fs", "vs", "Fv", "v_max"):
+            table[key] = list(np.broadcast_to(table[key], (2,)).astype(float))
+    by_joint = {t["joint"]: t for t in true_tables}
+    ident_tables = [{**by_joint[t["joint"]], **{k: t[k] for k in ("Fc", "Fs", "vs", "Fv")}}
+                    for t in identified["friction"]]
+    fs_errors = {j: e["Fs_error"] for j, e in errors.items()}
+    true_run = simulate(scenario_of(true_tables, base["payload"], {}), "adaptive")
+    ident_run = simulate(scenario_of(ident_tables, identified["payload"], fs_errors), "adaptive")
+    return {"E_A_true": true_run.metrics["E_A"], "E_A_identified": ident_run.metrics["E_A"],
+            "ratio": ident_run.metrics["E_A"] / true_run.metrics["E_A"]}
+
+
+def compare(scenario, identified, robot, sensing, timing) -> dict:
+    ident = identified["identification"]
+    errors = {e["joint"]: e for e in ident["friction_errors"]}
+    rows = []
+    for spec, table in zip(scenario.friction, identified["friction"]):
+        for d, direction in ((0, "+"), (1, "-")):
+            row = {"joint": spec.joint, "direction": direction}
+            for name in NAMES:
+                true = getattr(spec, name)[d]
+                estimate = table[name][d]
+                se = errors[spec.joint][f"{name}_error"][d]
+                # a value the fit did not identify (no standard error: the prior kept, or
+                # on a bound) is no hit, whatever it is
+                identified_value = se is not None and np.isfinite(se) and se > 0
+                row[name] = estimate / true - 1 if identified_value else float("nan")
+                row[f"{name}_se"] = abs(estimate - true) / se if identified_value else None
+            rows.append(row)
+    payload = identified["payload"]
+    summary = {
+        "robot": robot, "sensing": sensing, "log_duration_s": ident["log_duration"],
+        "mass": payload["mass"] / scenario.payload.mass - 1,
+        "mass_se": abs(payload["mass"] - scenario.payload.mass) / ident["mass_error"],
+        "inertia": payload["inertia"] / scenario.payload.inertia - 1,
+        "inertia_se": abs(payload["inertia"] - scenario.payload.inertia) / ident["inertia_error"],
+        "friction": rows, "timing": {**timing, "read_s": identified["read_seconds"],
+                                     "fit_s": identified["fit_seconds"]},
+        "notes": ident["notes"],
+    }
+    summary["goals_met"] = {
+        name: all(abs(r[name]) <= GOALS[name] for r in rows) for name in NAMES}
+    summary["goals_met"]["mass"] = abs(summary["mass"]) <= GOALS["mass"]
+    summary["goals_met"]["inertia"] = abs(summary["inertia"]) <= GOALS["inertia"]
+    summary["within_3_se"] = all(
+        (r[f"{n}_se"] is not None and r[f"{n}_se"] <= 3) for r in rows for n in NAMES) and \
+        summary["mass_se"] <= 3 and summary["inertia_se"] <= 3
+    return summary
+
+
+def _median_relative_se(path: Path) -> float:
+    document = json.loads(path.read_text())
+    ident = document["identification"]
+    values = []
+    for table, errors in zip(document["friction"], ident["friction_errors"]):
+        for name in NAMES:
+            for value, se in zip(table[name], errors[f"{name}_error"]):
+                values.append(se / abs(value) if np.isfinite(se) and value else np.inf)
+    values += [ident["mass_error"] / document["payload"]["mass"],
+               ident["inertia_error"] / document["payload"]["inertia"]]
+    return float(np.median(values))
+
+
+def markdown(results: list[dict], out: Path | None = None) -> str:
+    """The tables of docs/identification.md from roundtrip.json."""
+    lines = ["| robot | sensing | log s | m | I | max abs error Fc / Fs / vs / Fv | worst "
+             "(SE) | within 3 SE | E_A ident./true | read s | fit s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        worst = {n: max(abs(x[n]) if np.isfinite(x[n]) else np.inf for x in r["friction"])
+                 for n in NAMES}
+        worst_se = max((x[f"{n}_se"] or 0.0) for x in r["friction"] for n in NAMES)
+        tracking = r.get("tracking", {}).get("ratio")
+        lines.append(
+            f"| {r['robot']} | {r['sensing']} | {r['log_duration_s']:.0f} | {r['mass']:+.2%} "
+            f"({r['mass_se']:.1f} SE) | {r['inertia']:+.2%} ({r['inertia_se']:.1f} SE) | "
+            + " / ".join(f"{worst[n]:.1%}" if np.isfinite(worst[n]) else "n.i." for n in NAMES)
+            + f" | {worst_se:.1f} | {'yes' if r['within_3_se'] else 'no'} | "
+            + (f"{tracking:.3f}" if tracking else "-")
+            + f" | {r['timing']['read_s']:.1f} | {r['timing']['fit_s']:.1f} |")
+    lines += ["", "How much tighter \"good\" sensing is than \"coarse\": the median over every "
+              "estimate of SE / |value|, and the median relative error (coarse over good):", "",
+              "| robot | median SE/value coarse | good | ratio | median abs error coarse | good "
+              "| ratio |", "|---|---|---|---|---|---|---|"]
+    for robot in dict.fromkeys(r["robot"] for r in results):
+        pair = {r["sensing"]: r for r in results if r["robot"] == robot}
+        if {"coarse", "good"} <= set(pair) and out is not None:
+            spread = {k: _median_relative_se(out / f"{robot}_{k}" / "identified.json")
+                      for k in ("coarse", "good")}
+            error = {k: float(np.nanmedian([abs(x[n]) for x in pair[k]["friction"] for n in NAMES]
+                                        + [abs(pair[k]["mass"]), abs(pair[k]["inertia"])]))
+                     for k in ("coarse", "good")}
+            lines.append(f"| {robot} | {spread['coarse']:.2%} | {spread['good']:.2%} | "
+                         f"{spread['coarse'] / spread['good']:.1f} | {error['coarse']:.2%} | "
+                         f"{error['good']:.2%} | {error['coarse'] / error['good']:.1f} |")
+    lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
+    for r in results:
+        lines += [f"**{r['robot']}, {r['sensing']}**", "",
+                  "| joint | dir | Fc | Fs | vs | Fv |", "|---|---|---|---|---|---|"]
+        for x in r["friction"]:
+            lines.append(f"| {x['joint']} | {x['direction']} | " + " | ".join(
+                f"{x[n]:+.1%} ({x[n + '_se']:.1f})" if x[n + "_se"] is not None
+                else "not identified" for n in NAMES) + " |")
+        if r["notes"]:
+            lines += ["", "Notes: " + "; ".join(r["notes"]) + "."]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", nargs="+", default=["scara", "panda", "ur5"])
+    parser.add_argument("--sensing", nargs="+", default=["coarse", "good"])
+    parser.add_argument("--out", default="out/identification")
+    parser.add_argument("--reuse", action="store_true",
+                        help="keep an existing excite.toml and run.mcap: identify again only")
+    parser.add_argument("--table", action="store_true",
+                        help="print the markdown tables of OUT/roundtrip.json and stop")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    if args.table:
+        print(markdown(json.loads((out / "roundtrip.json").read_text()), out))
+        return 0
+    results_path = out / "roundtrip.json"
+    results = json.loads(results_path.read_text()) if results_path.exists() else []
+    for robot in args.robots:
+        for sensing in args.sensing:
+            summary = round_trip(robot, sensing, out, args.reuse)
+            results = [r for r in results if (r["robot"], r["sensing"]) != (robot, sensing)]
+            results.append(summary)
+            results_path.write_text(json.dumps(results, indent=2))
+            print(f"{robot} {sensing}: m {summary['mass']:+.2%}, I {summary['inertia']:+.2%}, "
+                  f"goals {summary['goals_met']}, within 3 SE {summary['within_3_se']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
