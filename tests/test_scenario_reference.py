@@ -60,8 +60,9 @@ def test_a_reference_without_a_kind_is_rejected(tmp_path, doc):
 
 def test_a_csv_reference_with_back_and_forth_fields_is_rejected(tmp_path, doc):
     doc["reference"]["kind"] = "csv"
-    with pytest.raises(ValueError, match=r"reference\.csv\.path: Field required"):
+    with pytest.raises(ValueError, match=r"reference\.csv\.start: Extra inputs") as caught:
         load(tmp_path, doc)
+    assert "reference.csv.path: Field required" in caught.value.details  # --verbose's list
 
 
 def test_a_csv_reference_whose_file_is_missing_is_rejected(tmp_path, doc):

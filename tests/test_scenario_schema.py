@@ -349,9 +349,9 @@ def test_static_friction_not_above_coulomb_is_rejected(tmp_path, doc, Fs, match)
 
 
 @pytest.mark.parametrize("field, value, match", [
-    ("sigma0", 0.0, r"friction\.0\.sigma0: .*greater than 0"),
+    ("sigma0", 0.0, r"friction\.0\.sigma0: .*greater than or equal to 0\.01"),
     ("Fc", [0.6, 0.66, 0.7], r"friction\.0\.Fc.*at most 2 items"),
-    ("vs", -0.05, r"friction\.0\.vs.*greater than 0"),
+    ("vs", -0.05, r"friction\.0\.vs.*greater than or equal to 0\.00001"),
     ("v_max", math.nan, r"friction\.0\.v_max.*finite number"),
 ])
 def test_a_bad_friction_parameter_is_rejected(tmp_path, doc, field, value, match):

@@ -12,7 +12,13 @@ from apfc._core import SimulationDiverged
 
 
 class ApfcInputError(ValueError):
-    """Base of apfc's bad-input errors."""
+    """Base of apfc's bad-input errors. `str(error)` is one line (what the command line
+    prints); `details`, if given, holds the rest (every schema error, one per line), which
+    `apfc --verbose` prints below it."""
+
+    def __init__(self, message: str, details: str = ""):
+        super().__init__(message)
+        self.details = details
 
 
 class ScenarioError(ApfcInputError):
@@ -35,6 +41,10 @@ class TrajectoryError(ApfcInputError):
     """A reference that cannot be built or read (sizes, timing, CSV)."""
 
 
+class SweepSpecError(ApfcInputError):
+    """A sweep spec that is missing, not TOML, or invalid (names the file and the key or axis)."""
+
+
 class OutputError(ApfcInputError):
     """An output path that cannot be written (checked before a run starts)."""
 
@@ -47,5 +57,6 @@ __all__ = [
     "RobotError",
     "ScenarioError",
     "SimulationDiverged",
+    "SweepSpecError",
     "TrajectoryError",
 ]

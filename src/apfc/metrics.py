@@ -31,8 +31,13 @@ def tracking_metrics(t: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict:
 
 
 def friction_share(t: np.ndarray, tau_F: np.ndarray, tau: np.ndarray) -> float:
-    """sum_i int |tau_F,i| dt / sum_i int |tau_i| dt (docs/method.md §8)."""
-    return float(_time_integral(np.abs(tau_F), t).sum() / _time_integral(np.abs(tau), t).sum())
+    """sum_i int |tau_F,i| dt / sum_i int |tau_i| dt (docs/method.md §8); 0 for a run with
+    neither friction nor effort (an arm at rest), not 0/0."""
+    friction = _time_integral(np.abs(tau_F), t).sum()
+    effort = _time_integral(np.abs(tau), t).sum()
+    if friction == 0.0 and effort == 0.0:
+        return 0.0
+    return float(friction / effort)
 
 
 def saturation_share(saturated: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,40 @@ NonNegativeGain = Union[NonNegativeFloat, list[NonNegativeFloat]]
 PerJoint = Union[float, list[float]]
 # A directional value: one number, or [positive, negative].
 PositivePair = Union[PositiveFloat, Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]]
+
+# What one run may ask for (docs/reliability.md, "Limits"). Beyond these a scenario is
+# rejected with the size it would take, instead of overflowing an integer, running out of
+# memory or running for days.
+MAX_SUBSTEPS = 100_000         # plant steps per control period
+MAX_CONTROL_STEPS = 10**9      # control periods in one run (11.6 days at 1 kHz)
+MAX_PLANT_STEPS = 10**10       # plant steps in one run (hours of CPU)
+MAX_DELAY = 100_000            # sensing.delay, in control periods
+MAX_RUN_BYTES = 4 * 2**30      # the reference samples and the logs of one run, in memory
+MAX_FILE_BYTES = 16 * 2**20    # a scenario (or sweep spec) TOML file
+MAX_SEED = 2**64 - 1           # sensing.seed: the core's unsigned 64-bit seed
+
+# The friction parameters' physical ranges (docs/reliability.md, "Friction ranges"), SI
+# units per joint and direction: wider than any real joint's, and narrow enough that
+# g(v), its slope (Fs - Fc)/vs and the two lines (8)-(11) of docs/method.md §3 stay finite.
+FRICTION_RANGES = {
+    "sigma0": (1e-2, 1e9),   # N m/rad (N/m): bristle stiffness
+    "sigma1": (1e-6, 1e6),   # N m s/rad: bristle damping
+    "Fc": (1e-6, 1e5),       # N m (N): Coulomb level
+    "Fs": (1e-6, 1e5),       # N m (N): static level
+    "vs": (1e-5, 1e2),       # rad/s (m/s): Stribeck velocity
+    "Fv": (1e-6, 1e5),       # N m s/rad: viscous coefficient
+    "v_max": (1e-4, 1e3),    # rad/s (m/s): the tangent d2's speed, at most the runaway speed
+}
+
+
+def _in_range(name: str):
+    low, high = FRICTION_RANGES[name]
+    return Annotated[float, Field(ge=low, le=high, allow_inf_nan=False)]
+
+
+def _pair_in_range(name: str):
+    one = _in_range(name)
+    return Union[one, Annotated[list[one], Field(min_length=2, max_length=2)]]
 
 
 class _Strict(BaseModel):
@@ -84,6 +119,19 @@ class TimingSpec(_Strict):
     @model_validator(mode="after")
     def _commensurate(self):
         substeps = self.control_period / self.plant_step
+        if not math.isfinite(substeps) or substeps > MAX_SUBSTEPS + 0.5:
+            raise ValueError(
+                f"timing.control_period / timing.plant_step is {substeps:.3g} plant steps per "
+                f"control period, over the limit of {MAX_SUBSTEPS}")
+        samples = self.duration / self.control_period
+        if not math.isfinite(samples) or samples > MAX_CONTROL_STEPS:
+            raise ValueError(
+                f"timing.duration / timing.control_period is {samples:.3g} control periods, "
+                f"over the limit of {MAX_CONTROL_STEPS:.0e}")
+        if samples * substeps > MAX_PLANT_STEPS:
+            raise ValueError(
+                f"the run would take {samples * substeps:.3g} plant steps (timing.duration / "
+                f"timing.plant_step), over the limit of {MAX_PLANT_STEPS:.0e}")
         if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
             raise ValueError(
                 f"timing.control_period ({self.control_period}) must be a whole multiple of "
@@ -115,14 +163,15 @@ class CsvReferenceSpec(_Strict):
 
 
 class FrictionSpec(_Strict):
+    # Each parameter within FRICTION_RANGES.
     joint: str
-    sigma0: PositiveFloat
-    sigma1: PositiveFloat
-    Fc: PositivePair
-    Fs: PositivePair
-    vs: PositivePair
-    Fv: PositivePair
-    v_max: PositivePair  # the largest speed expected: where the tangent d2 touches (9)
+    sigma0: _in_range("sigma0")
+    sigma1: _in_range("sigma1")
+    Fc: _pair_in_range("Fc")
+    Fs: _pair_in_range("Fs")
+    vs: _pair_in_range("vs")
+    Fv: _pair_in_range("Fv")
+    v_max: _pair_in_range("v_max")  # the largest speed expected: where the tangent d2 touches (9)
 
     def lugre(self) -> LuGre:
         return LuGre(self.sigma0, self.sigma1, self.Fv, self.Fc, self.Fs, self.vs)
@@ -206,10 +255,10 @@ class SensingSpec(_Strict):
 
     encoder_resolution: PerJoint = 0.0  # rad or m per count; 0: not quantized
     position_noise: PerJoint = 0.0      # standard deviation of white noise on q
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     velocity: Literal["exact", "difference"] = "exact"  # or the backward difference of q
     velocity_filter: PerJoint = 0.0     # first-order low-pass cutoff, Hz; 0: none
-    delay: int = 0                      # control periods between measurement and torque
+    delay: Annotated[int, Field(ge=0, le=MAX_DELAY)] = 0  # control periods between measurement and torque
 
 
 class ActuationSpec(_Strict):
@@ -261,13 +310,17 @@ class Scenario(_Strict):
     @classmethod
     def from_toml(cls, path) -> "Scenario":
         path = Path(path)
-        if not path.is_file():
-            raise ScenarioError(f"scenario file '{path}' "
-                                f"{'is a directory' if path.is_dir() else 'does not exist'}")
+        problem = file_problem(path, MAX_FILE_BYTES)
+        if problem:
+            raise ScenarioError(f"scenario file '{path}' {problem}")
         try:
             document = tomllib.loads(path.read_text())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-            raise ScenarioError(f"scenario file '{path}' is not valid TOML: {error}") from None
+            raise ScenarioError(f"scenario file '{path}' is not valid TOML: "
+                                f"{' '.join(str(error).split())}") from None
+        except OSError as error:
+            raise ScenarioError(f"scenario file '{path}' cannot be read: "
+                                f"{error.strerror or error}") from None
         return cls.from_dict(document, source=path)
 
     @classmethod
@@ -289,7 +342,8 @@ class Scenario(_Strict):
             scenario = cls.model_validate({**document, "source": str(source) if source else None},
                                           context=context)
         except ValidationError as error:
-            raise ScenarioError(f"{where} is invalid:\n{_describe(error)}") from None
+            summary, details = _describe(error)
+            raise ScenarioError(f"{where} is invalid: {summary}", details) from None
         scenario._given_robot = robot
         # Everything that needs the robot is checked now, not at the first run: unknown
         # robots, frames and friction joints, gains, the reference, sensing and events.
@@ -400,6 +454,9 @@ def _build(scenario: Scenario) -> Experiment:
     theta_FS = np.zeros((n, 8))
     for i, (spec, lugre) in enumerate(zip(_in_joint_order(scenario.friction, robot), friction)):
         theta_FS[i] = PiecewiseLinearFriction.from_lugre(lugre, spec.v_max).theta_FS
+        if not np.all(np.isfinite(theta_FS[i])):  # FRICTION_RANGES should make this unreachable
+            fail("", ValueError(f"friction of {spec.joint}: the two-line model (8)-(9) is not "
+                                f"finite ({theta_FS[i].tolist()})"), FrictionError)
     try:
         reference = _reference(scenario, n)
     except ValueError as error:
@@ -520,9 +577,18 @@ def _reference(scenario: Scenario, n: int) -> trajectory.Reference:
                 raise ValueError(f"reference.{field} needs {n} values (one per joint)")
         period = spec.period or timing.duration
         cycles = timing.duration / period
+        if not math.isfinite(cycles) or cycles > MAX_CONTROL_STEPS:
+            raise ValueError(f"timing.duration / reference.period is {cycles:.3g} cycles, over "
+                             f"the limit of {MAX_CONTROL_STEPS:.0e}")
         if abs(cycles - round(cycles)) > 1e-9 * cycles or round(cycles) < 1:
             raise ValueError(f"timing.duration ({timing.duration}) must be a whole number "
                              f"of reference.period ({period})")
+        # One cycle is sampled at build time (q, v, a): bound its memory.
+        cycle_bytes = (period / timing.control_period + 1) * (3 * n + 1) * 8
+        if cycle_bytes > MAX_RUN_BYTES:
+            raise ValueError(f"one reference cycle of {period:g} s at timing.control_period "
+                             f"{timing.control_period:g} s would take {_size(cycle_bytes)}, over "
+                             f"the limit of {_size(MAX_RUN_BYTES)}")
         # A Reference is read-only: the same table and timing share one (a sweep's points).
         key = (spec.model_dump_json(), timing.duration, timing.control_period)
         reference = _REFERENCE_CACHE.get(key)
@@ -600,9 +666,53 @@ VELOCITY_ESTIMATES = {"exact": _core.VelocityEstimate.exact,
                       "difference": _core.VelocityEstimate.difference}
 
 
-def _describe(error: ValidationError) -> str:
+def _describe(error: ValidationError) -> tuple[str, str]:
+    """One line for the most telling schema error, and every error one per line. First
+    an unknown key (a typo, whose missing twin is then also reported), then a bad value,
+    a missing field, a wrong type (a union's alternatives each report one); the union's
+    tags ("float", "list[...]") are left out of the field's path."""
+
+    def rank(item) -> int:
+        kind = item["type"]
+        return (0 if kind == "extra_forbidden" else 2 if kind == "missing"
+                else 3 if kind.endswith("_type") else 1)
+
+    items = sorted(error.errors(), key=rank)
     lines = []
-    for item in error.errors():
-        location = ".".join(str(part) for part in item["loc"])
-        lines.append(f"  {location}: {item['msg']}")
-    return "\n".join(lines)
+    for item in items:
+        location = ".".join(str(part) for part in item["loc"]
+                            if not _is_union_tag(part)) or "(the document)"
+        lines.append(f"{location}: {item['msg']}")
+    unique = list(dict.fromkeys(lines))
+    more = f" (and {len(unique) - 1} more; --verbose lists them)" if len(unique) > 1 else ""
+    return unique[0] + more, "\n".join(f"  {line}" for line in unique)
+
+
+def _is_union_tag(part) -> bool:
+    return isinstance(part, str) and (part in ("float", "int", "str", "bool", "dict", "list")
+                                      or "[" in part or part.startswith("constrained-"))
+
+
+def file_problem(path: Path, max_bytes: int) -> str | None:
+    """Why `path` cannot be read as an input file, or None: it must be a regular file (not
+    a directory, a device or a pipe) of at most `max_bytes`."""
+    try:
+        status = path.stat()
+    except FileNotFoundError:
+        return "does not exist"
+    except OSError as error:
+        return f"cannot be read: {error.strerror or error}"
+    if stat.S_ISDIR(status.st_mode):
+        return "is a directory"
+    if not stat.S_ISREG(status.st_mode):
+        return "is not a regular file"
+    if status.st_size > max_bytes:
+        return f"is {_size(status.st_size)}, over the limit of {_size(max_bytes)}"
+    return None
+
+
+def _size(n_bytes: float) -> str:
+    for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n_bytes >= scale:
+            return f"{n_bytes / scale:.3g} {unit}"
+    return f"{n_bytes:.0f} bytes"

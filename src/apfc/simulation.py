@@ -15,6 +15,7 @@ import numpy as np
 from apfc import _core
 from apfc.controllers import per_joint
 from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
+from apfc.errors import ScenarioError
 from apfc.scenario import CONTROLLERS, Experiment, Scenario
 
 PLANTS = ("pinocchio", "mujoco")
@@ -116,6 +117,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
     reference = experiment.reference
     timing = experiment.timing
     payload = experiment.payload
+    check_run_size(experiment)
     law = experiment.controller(controller)
     friction = [lugre.core for lugre in experiment.friction]
     adaptive = controller.startswith("adaptive")
@@ -141,6 +143,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
         error.result = _result(experiment, controller, plant, error.log)
         raise
 
+    _raise_if_not_finite(experiment, controller, plant, log)
     result = _result(experiment, controller, plant, log)
     if adaptive:
         result.v_sw = experiment.v_sw.tolist()
@@ -155,6 +158,53 @@ def simulate(experiment: Experiment | Scenario, controller: str = "adaptive",
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
     return result
+
+
+def run_bytes(experiment: Experiment) -> float:
+    """About the memory one run holds: the reference at every control instant (t, q, v,
+    a) and the logs (LOGS: 2 + 11 nv numbers a sample, and 2 + 10 nv estimates), 8 bytes
+    each."""
+    n = experiment.robot.nv
+    return float(experiment.reference.n_samples) * ((1 + 3 * n) + (2 + 11 * n) + (2 + 10 * n)) * 8
+
+
+def check_run_size(experiment: Experiment) -> None:
+    """ScenarioError stating the size if the run's memory is over scenario.MAX_RUN_BYTES."""
+    from apfc.scenario import MAX_RUN_BYTES, _size
+
+    size = run_bytes(experiment)
+    if size > MAX_RUN_BYTES:
+        source = experiment.scenario.source
+        where = f"scenario '{source}'" if source else "scenario"
+        raise ScenarioError(
+            f"{where}: timing: {experiment.reference.n_samples} control instants of "
+            f"{experiment.robot.nv} joints would take {_size(size)} of logs and reference, "
+            f"over the limit of {_size(MAX_RUN_BYTES)}; shorten timing.duration or lengthen "
+            "timing.control_period")
+
+
+def _raise_if_not_finite(experiment: Experiment, controller: str, plant: str, log: dict) -> None:
+    """A run whose logs hold a NaN or an inf has diverged numerically even if no speed ran
+    away: SimulationDiverged at the first such sample, never a result with NaN metrics."""
+    bad_rows = None
+    for name in ("q", "v", "tau", "tau_F", "S", "V", "estimates"):
+        values = np.asarray(log.get(name, np.zeros((0,))), dtype=float)
+        if values.size == 0:
+            continue
+        finite = np.isfinite(values.reshape(len(values), -1)).all(axis=1)
+        if not finite.all():
+            first = int(np.argmin(finite))
+            if bad_rows is None or first < bad_rows[0]:
+                bad_rows = (first, name)
+    if bad_rows is None:
+        return
+    row, name = bad_rows
+    time = float(np.asarray(log["t"])[row])
+    error = SimulationDiverged(f"{controller} on the {plant} plant: {name} is not finite at "
+                               f"t = {time:g} s")
+    error.time, error.joint, error.log = time, -1, log
+    error.result = _result(experiment, controller, plant, log)
+    raise error
 
 
 def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> Result:

@@ -27,6 +27,7 @@ import csv
 import math
 import os
 import re
+import stat
 from typing import Sequence
 
 import numpy as np
@@ -38,6 +39,7 @@ __all__ = ["Reference", "back_and_forth", "peak_speed"]
 
 #: Relative tolerance on the uniformity of the time grid and on dt | duration.
 TIME_RTOL = 1e-9
+MAX_CSV_BYTES = 64 * 2**20  # a reference CSV (docs/reliability.md, "Limits")
 
 
 def _time_problem(t: np.ndarray) -> tuple[int, str] | None:
@@ -218,6 +220,18 @@ class Reference:
             dt = as_number(dt, "dt")
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ValueError(f"dt must be positive and finite, got {dt}")
+        # A regular file of bounded size: /dev/zero or a pipe would be read until memory
+        # runs out (or forever).
+        try:
+            status = os.stat(path)
+        except OSError as error:
+            raise ValueError(f"cannot read reference CSV {name!r}: "
+                             f"{error.strerror or error}") from None
+        if not stat.S_ISREG(status.st_mode):
+            raise ValueError(f"reference CSV {name!r} is not a regular file")
+        if status.st_size > MAX_CSV_BYTES:
+            raise ValueError(f"reference CSV {name!r} is {status.st_size / 2**20:.3g} MiB, over "
+                             f"the limit of {MAX_CSV_BYTES // 2**20} MiB (MAX_CSV_BYTES)")
         try:
             with open(path, newline="") as stream:
                 lines = list(csv.reader(stream))

@@ -17,6 +17,7 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
 
 # The registry: module names in this package, in the order `apfc --help` lists them.
 COMMANDS = (
@@ -33,10 +34,14 @@ COMMANDS = (
 )
 
 # Exit codes: 2 for bad input (a ValueError, the argparse convention), 3 for a run that
-# diverged (apfc.SimulationDiverged), 1 for an unwritable output caught late (OSError).
+# diverged (apfc.SimulationDiverged), 1 for an unwritable output caught late (OSError),
+# 4 for an internal error (any other exception: a bug of apfc's, never the input's fault).
+# Each prints one line on stderr; --verbose adds the details, --debug the traceback.
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 EXIT_OS_ERROR = 1
+EXIT_INTERNAL = 4
+EXIT_INTERRUPTED = 130
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -53,6 +58,13 @@ def command_modules():
     return [importlib.import_module(f"apfc.cli.{name}") for name in COMMANDS]
 
 
+def _error_options(parser, default) -> None:
+    parser.add_argument("--verbose", action="store_true", default=default,
+                        help="on an error, print its details below the one-line message")
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="on an error, print the Python traceback")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from apfc import __version__
 
@@ -61,11 +73,15 @@ def build_parser() -> argparse.ArgumentParser:
         description="Adaptive payload and friction compensation for robot arms "
                     "(Márton & Lantos, IFAC 2007). The equations: docs/method.md.")
     parser.add_argument("--version", action="version", version=f"apfc {__version__}")
+    _error_options(parser, False)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in command_modules():
         sub = commands.add_parser(module.NAME, help=module.HELP, description=module.HELP,
                                   formatter_class=_Formatter)
         module.add_arguments(sub)
+        # Also after the command (`apfc simulate x.toml --verbose`); SUPPRESS keeps a
+        # flag given before it.
+        _error_options(sub, argparse.SUPPRESS)
         sub.set_defaults(run=module.run)
     return parser
 
@@ -83,14 +99,34 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except ValueError as error:
-        print(f"apfc {args.command}: error: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _report(args, "error", error, EXIT_BAD_INPUT)
     except SimulationDiverged as error:  # named with its time and joint
-        print(f"apfc {args.command}: the run diverged: {error}", file=sys.stderr)
-        return EXIT_DIVERGED
+        return _report(args, "the run diverged", error, EXIT_DIVERGED)
     except OSError as error:
-        print(f"apfc {args.command}: error: {error}", file=sys.stderr)
-        return EXIT_OS_ERROR
+        return _report(args, "error", error, EXIT_OS_ERROR)
+    except KeyboardInterrupt:
+        print(f"apfc {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as error:  # noqa: BLE001 - a bug: one line, the traceback on request
+        return _report(args, "internal error", error, EXIT_INTERNAL)
+
+
+def _report(args, kind: str, error: BaseException, code: int) -> int:
+    """The error in one line on stderr; its details with --verbose, the traceback with
+    --debug. The exit code is returned."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    message = lines[0] if lines else type(error).__name__
+    if code == EXIT_INTERNAL:
+        message = (f"{type(error).__name__}: {message}, rerun with --debug for the traceback"
+                   if not args.debug else f"{type(error).__name__}: {message}")
+    print(f"apfc {args.command}: {kind}: {message}", file=sys.stderr)
+    if args.verbose:
+        details = [*lines[1:], *str(getattr(error, "details", "") or "").splitlines()]
+        for line in details:
+            print(f"  {line.strip()}", file=sys.stderr)
+    if args.debug:
+        traceback.print_exception(error, file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":
