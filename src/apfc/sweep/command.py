@@ -1,5 +1,6 @@
 """`apfc sweep SPEC.toml [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume]
-[--json FILE]`: run a sweep, write its rows to Parquet, print a summary per controller."""
+[--json FILE] [--dashboard] [--tls-ca F --tls-cert F --tls-key F | --dask-config F]`: run
+a sweep, write its rows to Parquet, print a summary per controller."""
 
 from __future__ import annotations
 
@@ -24,10 +25,23 @@ def configure(parser) -> None:
                         help="runs per Dask task (default: from the spec, else automatic)")
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write the summary as JSON (and show no progress bar)")
+    parser.add_argument("--dashboard", action="store_true",
+                        help="run the LocalCluster's Dask dashboard, on 127.0.0.1 (off by "
+                             "default: it has no authentication)")
+    tls = parser.add_argument_group(
+        "TLS", "a --scheduler off this machine is reached only with TLS (docs/sweeps.md)")
+    tls.add_argument("--tls-ca", default=None, metavar="FILE",
+                     help="the CA certificate that signed the scheduler's (PEM)")
+    tls.add_argument("--tls-cert", default=None, metavar="FILE",
+                     help="this client's certificate (PEM)")
+    tls.add_argument("--tls-key", default=None, metavar="FILE",
+                     help="this client's private key (PEM)")
+    tls.add_argument("--dask-config", default=None, metavar="FILE",
+                     help="a Dask YAML configuration giving distributed.comm.tls.* instead")
 
 
 def run(args) -> int:
-    from apfc.sweep.engine import sweep
+    from apfc.sweep.engine import security, sweep
     from apfc.sweep.spec import SweepSpec
 
     if args.workers is not None and args.workers < 1:
@@ -36,12 +50,20 @@ def run(args) -> int:
         raise ValueError("--batch-size must be >= 1")
     if args.workers is not None and args.scheduler:
         raise ValueError("give --workers (a LocalCluster) or --scheduler, not both")
+    tls_given = args.tls_ca or args.tls_cert or args.tls_key or args.dask_config
+    if tls_given and not args.scheduler:
+        raise ValueError("--tls-ca, --tls-cert, --tls-key and --dask-config are for a "
+                         "--scheduler (a LocalCluster stays on loopback)")
+    if args.dashboard and args.scheduler:
+        raise ValueError("--dashboard is the LocalCluster's; a --scheduler has its own")
     spec = SweepSpec.from_toml(args.spec)
     out = Path(args.out or f"out/sweep-{spec.name}")
     report: dict = {}
+    tls = security(args.tls_ca, args.tls_cert, args.tls_key, args.dask_config) \
+        if args.scheduler else None
     frame = sweep(spec, args.scheduler, workers=args.workers, out=out, resume=args.resume,
                   batch_size=args.batch_size, progress=False if args.json else None,
-                  report=report)
+                  report=report, dashboard=args.dashboard, security=tls)
     report["summary"] = summary(frame)
     if args.json:
         path = Path(args.json)

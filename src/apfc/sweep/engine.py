@@ -89,8 +89,12 @@ def default_batch_size(total: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(total / max(1, workers * TASKS_PER_WORKER))))
 
 
-def local_cluster(workers: int | None = None, start_method: str | None = None):
+def local_cluster(workers: int | None = None, start_method: str | None = None,
+                  dashboard: bool = False):
     """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores).
+    Every socket it opens listens on 127.0.0.1: the scheduler, the workers, the nannies,
+    and the scheduler's HTTP server (health, dashboard), which runs only with
+    `dashboard=True` (it has no authentication).
 
     start_method: how the worker processes start (multiprocessing's "fork", "spawn" or
     "forkserver"); None is "fork" on Linux, Dask's configured method elsewhere. Forked
@@ -112,9 +116,65 @@ def local_cluster(workers: int | None = None, start_method: str | None = None):
     with dask.config.set({"distributed.worker.multiprocessing-method": start_method}):
         return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                             processes=True, host="127.0.0.1",
-                            # its HTTP server (health, dashboard) on a free loopback port
-                            dashboard_address=":0",
+                            # a free loopback port: ":0" alone would bind every interface
+                            dashboard_address="127.0.0.1:0" if dashboard else None,
+                            worker_dashboard_address=None,
                             silence_logs=logging.ERROR)
+
+
+def is_loopback_address(address: str) -> bool:
+    """Whether a scheduler address (tcp://HOST:PORT, tls://..., HOST:PORT) is on this machine's
+    loopback interface."""
+    import ipaddress
+    from urllib.parse import urlsplit
+
+    host = urlsplit(address if "://" in address else f"tcp://{address}").hostname or ""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def security(tls_ca: str | None = None, tls_cert: str | None = None,
+             tls_key: str | None = None, dask_config: str | None = None):
+    """Dask's TLS security for a remote scheduler (docs/sweeps.md): the CA that signed the
+    scheduler's certificate and this client's certificate and key, or a Dask
+    configuration file that gives them (distributed.comm.tls.*). None when nothing is
+    given and the Dask configuration asks for no TLS."""
+    import dask
+    import yaml
+    from distributed.security import Security
+
+    from apfc.scenario import file_problem
+
+    given = {"--tls-ca": tls_ca, "--tls-cert": tls_cert, "--tls-key": tls_key}
+    for option, path in [*given.items(), ("--dask-config", dask_config)]:
+        if path is not None:
+            problem = file_problem(Path(path), 1 << 20)
+            if problem:
+                raise ValueError(f"{option} '{path}' {problem}")
+    if dask_config is not None:
+        try:
+            config = yaml.safe_load(Path(dask_config).read_text()) or {}
+        except (yaml.YAMLError, UnicodeDecodeError) as error:
+            raise ValueError(f"--dask-config '{dask_config}' is not valid YAML: "
+                             f"{' '.join(str(error).split())}") from None
+        if not isinstance(config, dict):
+            raise ValueError(f"--dask-config '{dask_config}' must be a mapping of Dask settings")
+        # Read within the file's settings only (the process's configuration stays as it was).
+        with dask.config.set(dask.config.merge(dask.config.config, config)):
+            return security(tls_ca, tls_cert, tls_key)
+    if any(given.values()):
+        if not (tls_ca and tls_cert and tls_key):
+            missing = ", ".join(option for option, path in given.items() if not path)
+            raise ValueError(f"TLS needs --tls-ca, --tls-cert and --tls-key together; "
+                             f"missing {missing}")
+        return Security(tls_ca_file=tls_ca, tls_client_cert=tls_cert, tls_client_key=tls_key,
+                        require_encryption=True)
+    configured = Security()  # from the Dask configuration (distributed.comm.tls.*)
+    return configured if configured.require_encryption or configured.tls_ca_file else None
 
 
 def quiet_by_default() -> bool:
@@ -124,14 +184,18 @@ def quiet_by_default() -> bool:
 
 def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bool = False,
           batch_size: int | None = None, progress: bool | None = None,
-          report: dict | None = None) -> pd.DataFrame:
+          report: dict | None = None, dashboard: bool = False,
+          security=None) -> pd.DataFrame:
     """Run a sweep; one row per run of `spec` (a SweepSpec, a spec TOML path or a dict).
 
     client: a distributed.Client, or a scheduler address; None starts a LocalCluster of
     `workers` processes. out: the results directory (Parquet part files in out/parts,
     all rows in out/results.parquet at the end). resume: skip the runs already in out.
     progress: a progress bar (None: on, unless in CI or stderr is not a terminal).
-    report: if given, filled with counts and timings (JSON-ready)."""
+    report: if given, filled with counts and timings (JSON-ready). dashboard: the
+    LocalCluster's dashboard, on 127.0.0.1 (its address goes into `report`). security: a
+    distributed.security.Security for a scheduler address (see `security()`); a
+    scheduler off this machine is reached only with TLS."""
     from distributed import Client, as_completed
 
     if not isinstance(spec, SweepSpec):
@@ -149,12 +213,30 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
     with ExitStack() as stack:
         if todo:
             if client is None:
-                cluster = stack.enter_context(local_cluster(workers))
+                cluster = stack.enter_context(local_cluster(workers, dashboard=dashboard))
                 client = stack.enter_context(Client(cluster))
+                if dashboard:  # said now: it is of use while the sweep runs
+                    print(f"sweep: the Dask dashboard is at {cluster.dashboard_link}",
+                          file=sys.stderr)
+                    if report is not None:
+                        report["dashboard"] = cluster.dashboard_link
             elif isinstance(client, str):
                 address = client
+                tls = security is not None and security.require_encryption
+                if not is_loopback_address(address) and not tls:
+                    raise ValueError(
+                        f"the Dask scheduler {address!r} is not on this machine: reach it with "
+                        "TLS (tls://..., --tls-ca, --tls-cert, --tls-key or a Dask config "
+                        "file; docs/sweeps.md)")
+                if address.startswith("tls://") and not tls:
+                    raise ValueError(f"the scheduler {address!r} speaks TLS: give --tls-ca, "
+                                     "--tls-cert and --tls-key, or a Dask config file")
+                if tls and not address.startswith("tls://"):
+                    raise ValueError(f"with TLS the scheduler address must be tls://..., got "
+                                     f"{address!r}")
                 try:
-                    client = stack.enter_context(Client(address, timeout="10s"))
+                    client = stack.enter_context(Client(address, timeout="10s",
+                                                        security=security))
                 except (OSError, TimeoutError) as error:
                     raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
                                      f"{' '.join(str(error).split())}") from None

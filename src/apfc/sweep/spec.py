@@ -25,7 +25,9 @@ the `friction` list it applies to every joint (`friction.Fc`), or to one
 `samples` draws to each grid point. Every run has a stable id: a hash of the base scenario
 (after `set`), the axis values, the controller and the plant.
 
-Bad specs raise a one-line ValueError naming the axis (or the field) and what is wrong.
+Bad specs raise a one-line apfc.errors.SweepSpecError (a ValueError) naming the file, the
+axis (or the key) and what is wrong. A spec may make at most MAX_RUNS runs; a grid's `num`
+and `samples` are bounded by it too, and the error states the count it would make.
 """
 
 from __future__ import annotations
@@ -41,6 +43,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from apfc.errors import SweepSpecError
+
+# The most runs one sweep may make (docs/reliability.md, "Limits"): a million runs of the
+# shipped scenarios are days of CPU; beyond that a spec is a typo (num = 2**63 - 1).
+MAX_RUNS = 1_000_000
+MAX_SEED = 2**64 - 1
+MAX_WHOLE = 2**53  # an integers distribution's low and high: exact in a float
 
 DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "integers")
 SPACINGS = ("linear", "log")
@@ -114,18 +124,41 @@ class SweepSpec:
     # -- reading -----------------------------------------------------------------------
     @classmethod
     def from_toml(cls, path) -> "SweepSpec":
+        from apfc.scenario import MAX_FILE_BYTES, file_problem
+
         path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"sweep spec '{path}' does not exist")
+        problem = file_problem(path, MAX_FILE_BYTES)
+        if problem:
+            raise SweepSpecError(f"sweep spec '{path}' {problem}")
         try:
             document = tomllib.loads(path.read_text())
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-            raise ValueError(f"sweep spec '{path}' is not valid TOML: {error}") from None
+            raise SweepSpecError(f"sweep spec '{path}' is not valid TOML: "
+                                 f"{' '.join(str(error).split())}") from None
+        except OSError as error:
+            raise SweepSpecError(f"sweep spec '{path}' cannot be read: "
+                                 f"{error.strerror or error}") from None
         return cls.from_dict(document, base_dir=path.parent, spec_path=path)
 
     @classmethod
     def from_dict(cls, document: dict, base_dir: Path | None = None,
                   spec_path: Path | None = None) -> "SweepSpec":
+        """The spec of a TOML document (a dict). SweepSpecError, one line naming the file
+        (spec_path) and the key or axis, for anything wrong."""
+        where = f"sweep spec '{spec_path}'" if spec_path else "sweep spec"
+        try:
+            if not isinstance(document, dict):
+                raise ValueError(f"must be a table of keys, got {type(document).__name__}")
+            return cls._from_dict(document, base_dir, spec_path)
+        except SweepSpecError:
+            raise
+        except ValueError as error:
+            message = _one_line(error).removeprefix("sweep spec: ")
+            raise SweepSpecError(f"{where}: {message}") from None
+
+    @classmethod
+    def _from_dict(cls, document: dict, base_dir: Path | None,
+                   spec_path: Path | None) -> "SweepSpec":
         from apfc.simulation import CONTROLLERS, PLANTS
 
         unknown = sorted(set(document) - SPEC_KEYS)
@@ -143,11 +176,11 @@ class SweepSpec:
         controllers = _names(document.get("controllers", ["adaptive"]), CONTROLLERS, "controllers")
         plants = _names(document.get("plants", [base.get("plant", "pinocchio")]), PLANTS,
                         "plants")
-        samples = _count(document.get("samples", 0), "samples", minimum=0)
-        seed = _count(document.get("seed", 0), "seed", minimum=0)
+        samples = _count(document.get("samples", 0), "samples", minimum=0, maximum=MAX_RUNS)
+        seed = _count(document.get("seed", 0), "seed", minimum=0, maximum=MAX_SEED)
         batch_size = document.get("batch_size")
         if batch_size is not None:
-            batch_size = _count(batch_size, "batch_size", minimum=1)
+            batch_size = _count(batch_size, "batch_size", minimum=1, maximum=MAX_RUNS)
 
         fixed = document.get("set", {})
         if not isinstance(fixed, dict):
@@ -174,6 +207,12 @@ class SweepSpec:
             raise ValueError("sweep spec: random axes need 'samples' >= 1 (the number of draws)")
         if samples and not any(a.is_random for a in axes):
             raise ValueError("sweep spec: 'samples' is given but no axis is random")
+        total = len(controllers) * len(plants) * max(1, samples)
+        for axis in axes:
+            total *= 1 if axis.is_random else len(axis.values)
+        if total > MAX_RUNS:
+            raise ValueError(f"sweep spec: the axes, samples, controllers and plants make "
+                             f"{total:.3g} runs, over the limit of {MAX_RUNS:.0e} (MAX_RUNS)")
 
         spec = cls(name=name, base=base, source=source, axes=axes, controllers=controllers,
                    plants=plants, samples=samples, seed=seed, batch_size=batch_size,
@@ -384,6 +423,8 @@ def _validate(document: dict, source: Path | None, what: str) -> None:
 
 def _one_line(error: Exception) -> str:
     lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    if len(lines) == 1 and " is invalid: " in lines[0] and lines[0].startswith("scenario "):
+        lines = [lines[0].split(" is invalid: ", 1)[1]]  # the field; the spec names the file
     if len(lines) > 1 and lines[0].endswith("is invalid:"):
         lines = lines[1:]
     if len(lines) > 2:  # pydantic lists each alternative of a union: keep the first two
@@ -402,9 +443,11 @@ def _names(value, known, key) -> tuple[str, ...]:
     return tuple(dict.fromkeys(value))
 
 
-def _count(value, key, minimum) -> int:
+def _count(value, key, minimum, maximum) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ValueError(f"sweep spec: '{key}' must be an integer >= {minimum}, got {value!r}")
+    if value > maximum:
+        raise ValueError(f"sweep spec: '{key}' = {value} is over the limit of {maximum:.3g}")
     return value
 
 
@@ -442,6 +485,9 @@ def _axis(raw: dict, index: int) -> Axis:
             raise ValueError(f"{where}: 'values' must be a list")
         if not values:
             raise ValueError(f"{where}: the grid is empty ('values' = [])")
+        if len(values) > MAX_RUNS:
+            raise ValueError(f"{where}: {len(values)} values, over the limit of "
+                             f"{MAX_RUNS:.0e} runs (MAX_RUNS)")
         for v in values:
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"{where}: grid value {v!r} is not finite")
@@ -455,6 +501,9 @@ def _axis(raw: dict, index: int) -> Axis:
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise ValueError(f"{where}: the grid is empty (grid.num must be an integer >= 1, "
                              f"got {num!r})")
+        if num > MAX_RUNS:
+            raise ValueError(f"{where}: grid.num = {num} would make {num:.3g} points, over "
+                             f"the limit of {MAX_RUNS:.0e} runs (MAX_RUNS)")
         spacing = grid.get("spacing", "linear")
         if spacing not in SPACINGS:
             raise ValueError(f"{where}: grid.spacing must be one of {', '.join(SPACINGS)}, "
@@ -464,7 +513,11 @@ def _axis(raw: dict, index: int) -> Axis:
                 raise ValueError(f"{where}: a log grid needs start and stop > 0")
             values = np.geomspace(start, stop, num)
         else:
-            values = np.linspace(start, stop, num)
+            with np.errstate(over="ignore", invalid="ignore"):
+                values = np.linspace(start, stop, num)
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"{where}: the grid from {start} to {stop} is not finite "
+                             "(the span overflows)")
         return Axis(**common, values=tuple(float(v) for v in values))
     distribution = raw["distribution"]
     if distribution not in DISTRIBUTIONS:
@@ -490,4 +543,8 @@ def _axis(raw: dict, index: int) -> Axis:
         raise ValueError(f"{where}: a log-uniform distribution needs low > 0, got {low}")
     if distribution == "integers" and (low != int(low) or high != int(high)):
         raise ValueError(f"{where}: an integers distribution needs whole low and high")
+    if distribution == "integers" and max(abs(low), abs(high)) > MAX_WHOLE:
+        raise ValueError(f"{where}: an integers distribution needs |low|, |high| <= 2**53")
+    if not math.isfinite(high - low):
+        raise ValueError(f"{where}: high - low overflows ({low} to {high})")
     return Axis(**common, distribution=distribution, low=low, high=high)
