@@ -13,7 +13,7 @@ import pytest
 
 import apfc
 from apfc import cli
-from apfc.cli import main
+from apfc.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL, main
 from apfc.scenarios import PAPER_SCARA
 
 REPO = Path(__file__).resolve().parent.parent
@@ -143,7 +143,7 @@ def test_friction_errors_name_the_scenario_file(tmp_path):
 
 def test_errors_are_value_errors():
     for name in ("ScenarioError", "RobotError", "FrictionError", "GainsError",
-                 "TrajectoryError", "OutputError"):
+                 "TrajectoryError", "OutputError", "SweepSpecError"):
         assert issubclass(getattr(apfc, name), ValueError)
         assert getattr(apfc.errors, name) is getattr(apfc, name)
 
@@ -179,3 +179,60 @@ def test_the_reproduce_table_shows_the_paper_only_for_the_paper_and_says_the_uni
     table = format_table(panda)
     assert "paper E_A" not in table and "[mm]" not in table
     assert "all joints in rad" in table
+
+
+# -- the error contract (README, "Errors"): one line, --verbose, --debug, exit codes ------------
+
+def _bad_scenario(tmp_path, **changes):
+    import tomllib
+
+    from scenario_helpers import dump_toml
+
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    for dotted, value in changes.items():
+        table, key = dotted.split(".")
+        document.setdefault(table, {})[key] = value
+    path = tmp_path / "bad.toml"
+    path.write_text(dump_toml(document))
+    return path
+
+
+def test_verbose_lists_every_schema_error_below_the_line(tmp_path, capsys):
+    path = _bad_scenario(tmp_path, **{"payload.mass": -1.0, "payload.inertia": "big"})
+    assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
+    short = capsys.readouterr().err.splitlines()
+    assert len(short) == 1 and "(and 1 more; --verbose lists them)" in short[0]
+    assert main(["simulate", str(path), "--out", str(tmp_path / "o"), "--verbose"]) == 2
+    long = capsys.readouterr().err.splitlines()
+    assert long[0] == short[0]
+    assert any("payload.mass" in line for line in long[1:])
+    assert any("payload.inertia" in line for line in long[1:])
+
+
+def test_an_unexpected_exception_is_one_line_with_its_own_exit_code(monkeypatch, capsys):
+    import apfc.cli.demo
+
+    def broken(args):
+        raise KeyError("a bug")
+
+    monkeypatch.setattr(apfc.cli.demo, "run", broken)
+    assert main(["demo"]) == EXIT_INTERNAL
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        "apfc demo: internal error: KeyError: 'a bug', rerun with --debug for the traceback"]
+    assert len({EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_DIVERGED, 0, 1}) == 5
+    for argv in (["--debug", "demo"], ["demo", "--debug"]):
+        assert main(argv) == EXIT_INTERNAL
+        err = capsys.readouterr().err
+        assert "Traceback (most recent call last)" in err and "in broken" in err
+
+
+def test_the_contract_holds_in_a_real_process(tmp_path):
+    """The same through `python -m apfc.cli`: the interpreter adds nothing to stderr."""
+    path = _bad_scenario(tmp_path, **{"sensing.seed": 2**64})
+    done = subprocess.run([sys.executable, "-m", "apfc.cli", "check-gains", str(path)],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == EXIT_BAD_INPUT
+    assert len(done.stderr.splitlines()) == 1 and "sensing.seed" in done.stderr, done.stderr
+
+

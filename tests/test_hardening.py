@@ -2,14 +2,13 @@
 OverflowError, a TypeError, a MemoryError or a silent NaN; each now gives one line of an
 apfc.errors error naming the file and the field (and, for work too large to run, the
 limit and the size it would take). Also: the friction ranges keep the model finite at
-every corner, and the command line's one-line contract."""
+every corner, and each reproducer is one line in the command line (the contract itself:
+tests/test_cli_contract.py)."""
 
 from __future__ import annotations
 
 import itertools
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -17,8 +16,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import apfc
+import apfc.sweep
 from apfc import _core, scenario as scenario_module
-from apfc.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL, main
+from apfc.cli import EXIT_BAD_INPUT, main
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.scenario import FRICTION_RANGES, Scenario
 from scenario_helpers import doc, paper_document, set_in, write  # noqa: F401 - doc: a fixture
@@ -245,43 +245,48 @@ def test_the_cli_prints_one_line_for_each_reproducer(tmp_path, capsys, doc, dott
         assert "Traceback" not in captured.err + captured.out
 
 
-def test_verbose_lists_every_schema_error_below_the_line(tmp_path, capsys, doc):
-    doc["payload"]["mass"] = -1.0
-    doc["payload"]["inertia"] = "big"
-    path = write(tmp_path, doc)
-    assert main(["simulate", str(path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
-    short = capsys.readouterr().err.splitlines()
-    assert len(short) == 1 and "(and 1 more; --verbose lists them)" in short[0]
-    assert main(["simulate", str(path), "--out", str(tmp_path / "o"), "--verbose"]) == 2
-    long = capsys.readouterr().err.splitlines()
-    assert long[0] == short[0]
-    assert any("payload.mass" in line for line in long[1:])
-    assert any("payload.inertia" in line for line in long[1:])
+# -- sweep specs: num = 2**63 - 1 was an IndexError, samples = 1e9 a MemoryError ---------------
+
+GRID = 'scenario = "scara"\n[[axes]]\npath = "payload.mass"\n'
 
 
-def test_an_unexpected_exception_is_one_line_with_its_own_exit_code(monkeypatch, capsys):
-    import apfc.cli.demo
+@pytest.mark.parametrize("text, field", [
+    (GRID + "grid = {start = 0.0, stop = 1.0, num = 9223372036854775807}\n", "grid.num"),
+    ('scenario = "scara"\nsamples = 1000000000\n[[axes]]\npath = "payload.mass"\n'
+     'distribution = "uniform"\nlow = 0.5\nhigh = 1.0\n', "'samples'"),
+    (GRID + "grid = {start = 0.0, stop = 1.0, num = 1001}\n"
+     "[[axes]]\npath = \"payload.inertia\"\ngrid = {start = 0.0, stop = 1.0, num = 1000}\n",
+     "1e+06 runs"),
+])
+def test_sweep_specs_too_large_state_the_limit_in_one_line(tmp_path, capsys, text, field):
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    with pytest.raises(apfc.SweepSpecError) as caught:
+        apfc.sweep.SweepSpec.from_toml(path)
+    assert str(path) in str(caught.value) and field in str(caught.value)
+    assert "1e+06" in str(caught.value) and "\n" not in str(caught.value)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and str(path) in lines[0], lines
 
-    def broken(args):
-        raise KeyError("a bug")
 
-    monkeypatch.setattr(apfc.cli.demo, "run", broken)
-    assert main(["demo"]) == EXIT_INTERNAL
-    err = capsys.readouterr().err
-    assert err.splitlines() == [
-        "apfc demo: internal error: KeyError: 'a bug', rerun with --debug for the traceback"]
-    assert len({EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_DIVERGED, 0, 1}) == 5
-    for argv in (["--debug", "demo"], ["demo", "--debug"]):
-        assert main(argv) == EXIT_INTERNAL
-        err = capsys.readouterr().err
-        assert "Traceback (most recent call last)" in err and "in broken" in err
+@pytest.mark.parametrize("text, field", [
+    ('scenario = "scara"\nseeds = 1\n', "unknown key(s) seeds"),
+    ('scenario = "scara"\nseed = 18446744073709551616\n', "'seed'"),
+    (GRID + "grid = {start = -1e308, stop = 1e308, num = 3}\n", "not finite"),
+    (GRID + 'distribution = "uniform"\nlow = -1e308\nhigh = 1e308\n', "overflows"),
+    ("scenario = [", "not valid TOML"),
+])
+def test_every_spec_error_is_a_spec_error_naming_the_file(tmp_path, text, field):
+    path = tmp_path / "spec.toml"
+    path.write_text(text.replace("[[axes]]", "samples = 2\n[[axes]]")
+                    if "distribution" in text else text)
+    with pytest.raises(apfc.SweepSpecError) as caught:
+        apfc.sweep.SweepSpec.from_toml(path)
+    assert str(path) in str(caught.value) and field in str(caught.value), str(caught.value)
+    assert "\n" not in str(caught.value)
 
 
-def test_the_contract_holds_in_a_real_process(tmp_path, doc):
-    """The same through `python -m apfc.cli`: the interpreter adds nothing to stderr."""
-    doc["sensing"] = {"seed": 2**64}
-    path = write(tmp_path, doc)
-    done = subprocess.run([sys.executable, "-m", "apfc.cli", "check-gains", str(path)],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == EXIT_BAD_INPUT
-    assert len(done.stderr.splitlines()) == 1 and "sensing.seed" in done.stderr, done.stderr
+def test_a_spec_at_dev_zero_is_refused():
+    with pytest.raises(apfc.SweepSpecError, match="is not a regular file"):
+        apfc.sweep.SweepSpec.from_toml("/dev/zero")

@@ -7,7 +7,7 @@ The equations are written out in docs/method.md (the paper with its slips fixed)
 
 from apfc import errors, robots
 from apfc.errors import (FrictionError, GainsError, OutputError, RobotError, ScenarioError,
-                         TrajectoryError)
+                         SweepSpecError, TrajectoryError)
 from apfc.friction import LuGre, PiecewiseLinearFriction, dynamic_bound, xi_FD, xi_FS
 from apfc.robot import PayloadTerms, Regressors, Robot
 from apfc.scenario import Scenario
@@ -21,6 +21,7 @@ __all__ = [
     "OutputError",
     "RobotError",
     "ScenarioError",
+    "SweepSpecError",
     "TrajectoryError",
     "errors",
     "LuGre",

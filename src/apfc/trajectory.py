@@ -227,8 +227,10 @@ class Reference:
         except OSError as error:
             raise ValueError(f"cannot read reference CSV {name!r}: "
                              f"{error.strerror or error}") from None
+        if stat.S_ISDIR(status.st_mode):
+            raise ValueError(f"cannot read reference CSV {name!r}: it is a directory")
         if not stat.S_ISREG(status.st_mode):
-            raise ValueError(f"reference CSV {name!r} is not a regular file")
+            raise ValueError(f"reference CSV {name!r} is not a regular file (a device or a pipe)")
         if status.st_size > MAX_CSV_BYTES:
             raise ValueError(f"reference CSV {name!r} is {status.st_size / 2**20:.3g} MiB, over "
                              f"the limit of {MAX_CSV_BYTES // 2**20} MiB (MAX_CSV_BYTES)")
