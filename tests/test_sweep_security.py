@@ -56,12 +56,33 @@ def _non_loopback(seen):
     return [s for s in seen if not ipaddress.ip_address(s[1]).is_loopback]
 
 
-def test_a_local_sweep_listens_on_loopback_only_and_has_no_dashboard():
+SPEC_TOML = """name = "sockets"
+scenario = "scara"
+controllers = ["pid"]
+[set]
+"timing.duration" = 0.05
+[[axes]]
+name = "m"
+path = "payload.mass"
+values = [1.0, 2.0, 3.0]
+"""
+
+
+def test_apfc_sweep_listens_on_loopback_only_and_has_no_dashboard(tmp_path):
+    """`apfc sweep --workers 2`, run by the command line in this process: the scheduler
+    listens here, the workers and nannies in child processes; all on loopback."""
+    import json
+
+    from apfc.cli import main
+
+    path = tmp_path / "sockets.toml"
+    path.write_text(SPEC_TOML)
     me = psutil.Process().pid
     with ListeningSockets() as sockets:
-        report: dict = {}
-        frame = sweep(SweepSpec.from_dict(SPEC), workers=2, progress=False, report=report)
-    assert (frame["status"] == "ok").all() and len(frame) == 3
+        assert main(["sweep", str(path), "--workers", "2", "--out", str(tmp_path / "out"),
+                     "--json", str(tmp_path / "summary.json")]) == 0
+    report = json.loads((tmp_path / "summary.json").read_text())
+    assert report["runs"] == 3 and report["status"] == {"ok": 3}
     assert _non_loopback(sockets.seen) == [], sockets.seen
     # The scheduler (here) and the workers (children) were seen listening, on loopback.
     assert any(pid == me for pid, _, _ in sockets.seen), sockets.seen
@@ -96,6 +117,26 @@ def test_the_dashboard_on_request_is_on_loopback_and_answers():
     assert report["dashboard"].startswith("http://127.0.0.1:")
     assert answers == [200]
     assert _non_loopback(sockets.seen) == [], sockets.seen
+
+
+def test_without_the_dashboard_the_http_servers_serve_nothing():
+    """Dask's scheduler and workers open an HTTP server whatever is asked; without the
+    dashboard it answers 404 to the pages the issue found open (/health, /json, /info)."""
+    import urllib.error
+
+    from apfc.sweep.engine import local_cluster
+
+    with local_cluster(1) as cluster:
+        port = cluster.scheduler.http_server.port
+        assert cluster.scheduler.http_server.address == "127.0.0.1"
+        for page in ("health", "json/identity.json", "info/main/workers.html"):
+            with pytest.raises(urllib.error.HTTPError) as refused:
+                urllib.request.urlopen(f"http://127.0.0.1:{port}/{page}", timeout=10)
+            assert refused.value.code == 404, page
+    with local_cluster(1, dashboard=True) as cluster:
+        port = cluster.scheduler.http_server.port
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=10) as reply:
+            assert reply.status == 200
 
 
 @pytest.mark.parametrize("address, loopback", [

@@ -92,9 +92,9 @@ def default_batch_size(total: int, workers: int) -> int:
 def local_cluster(workers: int | None = None, start_method: str | None = None,
                   dashboard: bool = False):
     """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores).
-    Every socket it opens listens on 127.0.0.1: the scheduler, the workers, the nannies,
-    and the scheduler's HTTP server (health, dashboard), which runs only with
-    `dashboard=True` (it has no authentication).
+    Every socket it opens listens on 127.0.0.1: the scheduler, the workers, the nannies and
+    their HTTP servers, which serve nothing (not even /health) unless `dashboard=True`
+    (then Dask's dashboard and its /info and /json pages; they have no authentication).
 
     start_method: how the worker processes start (multiprocessing's "fork", "spawn" or
     "forkserver"); None is "fork" on Linux, Dask's configured method elsewhere. Forked
@@ -112,8 +112,14 @@ def local_cluster(workers: int | None = None, start_method: str | None = None,
             "distributed.worker.multiprocessing-method")
     if start_method not in ("fork", "spawn", "forkserver"):
         raise ValueError(f"start_method must be fork, spawn or forkserver, not {start_method!r}")
-    # Dask reads the method when it starts each worker process (within this call).
-    with dask.config.set({"distributed.worker.multiprocessing-method": start_method}):
+    # Dask reads the method when it starts each worker process (within this call). The
+    # scheduler and the workers always open an HTTP server (on this loopback host); without
+    # the dashboard it serves no route at all (Dask's default serves /info, /json, ...).
+    settings = {"distributed.worker.multiprocessing-method": start_method}
+    if not dashboard:
+        settings.update({"distributed.scheduler.http.routes": [],
+                         "distributed.worker.http.routes": []})
+    with dask.config.set(settings):
         return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                             processes=True, host="127.0.0.1",
                             # a free loopback port: ":0" alone would bind every interface
