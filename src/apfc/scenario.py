@@ -682,7 +682,7 @@ def _describe(error: ValidationError) -> tuple[str, str]:
     for item in items:
         location = ".".join(str(part) for part in item["loc"]
                             if not _is_union_tag(part)) or "(the document)"
-        lines.append(f"{location}: {item['msg']}")
+        lines.append(f"{location}: {item['msg'].removeprefix('Value error, ')}")
     unique = list(dict.fromkeys(lines))
     more = f" (and {len(unique) - 1} more; --verbose lists them)" if len(unique) > 1 else ""
     return unique[0] + more, "\n".join(f"  {line}" for line in unique)
