@@ -236,3 +236,13 @@ def test_the_contract_holds_in_a_real_process(tmp_path):
     assert len(done.stderr.splitlines()) == 1 and "sensing.seed" in done.stderr, done.stderr
 
 
+
+
+@pytest.mark.parametrize("argv", [["simulate"], ["simulate", "x.toml", "--controller", "lqr"],
+                                  ["nonesuch"], ["sweep", "s.toml", "--workers", "two"]])
+def test_a_bad_command_line_is_one_line_too(capsys, argv):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and ": error: " in lines[0] and "--help" in lines[0], lines

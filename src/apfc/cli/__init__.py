@@ -54,6 +54,13 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+class _Parser(argparse.ArgumentParser):
+    """A bad command line is one line too (argparse prints the usage before it)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def command_modules():
     return [importlib.import_module(f"apfc.cli.{name}") for name in COMMANDS]
 
@@ -68,7 +75,7 @@ def _error_options(parser, default) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from apfc import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="apfc", formatter_class=_Formatter,
         description="Adaptive payload and friction compensation for robot arms "
                     "(Márton & Lantos, IFAC 2007). The equations: docs/method.md.")
