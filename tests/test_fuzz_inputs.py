@@ -60,6 +60,10 @@ def _paper(**changes):
 @example(case=_paper(payload__mass=1e308), controller="adaptive")
 @example(case=_paper(controllers__Lambda=1e300), controller="model_based")
 @example(case=_paper(controllers__pid__Kp=1e300), controller="pid")
+@example(case=_paper(controllers__pid={"Kp": 5e-324, "Ki": 0.0, "Kd": 5e-324}),
+         controller="pid")  # found: friction_share was Infinity with exit 0
+@example(case=_paper(name="a\x00b"), controller="pid")  # found: a plain ValueError (NUL)
+@example(case=_paper(name="a/b"), controller="pid")  # found: FileNotFoundError, exit 1
 @given(case=scenario_documents(), controller=st.sampled_from(CONTROLLERS))
 def test_mutated_scenarios_end_in_an_allowed_outcome(directory, case, controller):
     document, description = copy.deepcopy(case)  # the @examples are shared objects

@@ -224,6 +224,33 @@ def test_friction_share_of_an_arm_at_rest_is_zero_not_nan():
     t = np.linspace(0.0, 1.0, 11)
     assert friction_share(t, np.zeros((11, 2)), np.zeros((11, 2))) == 0.0
     assert friction_share(t, np.ones((11, 2)), 4 * np.ones((11, 2))) == pytest.approx(0.25)
+    # Friction and no effort at all: undefined (None: null in JSON), once Infinity.
+    assert friction_share(t, np.ones((11, 2)), np.zeros((11, 2))) is None
+
+
+# -- found by the fuzzer (apfc.studies.fuzz_inputs, 10,000 scenarios) -------------------------
+
+def test_pid_gains_so_small_that_no_torque_is_applied_give_finite_json(tmp_path, doc, capsys):
+    """PID gains of 5e-324: every torque is 0, the prismatic joint falls against its
+    friction, and the friction share was Infinity in the metrics JSON with exit 0."""
+    import json
+
+    doc["controllers"]["pid"] = {"Kp": 5e-324, "Ki": 0.0, "Kd": 5e-324}
+    path = write(tmp_path, doc)
+    out = tmp_path / "metrics.json"
+    assert main(["simulate", str(path), "--controller", "pid", "--out", str(tmp_path / "o"),
+                 "--json", str(out)]) == 0
+    document = json.loads(out.read_text(), parse_constant=lambda c: pytest.fail(c))
+    assert document["metrics"]["friction_share"] is None
+    assert "friction share of the effort undefined (no effort)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["a\x00b", "a/b", "../outside", "", "..", "x" * 101, "tab\t"])
+def test_a_name_that_is_not_a_file_stem_is_refused(tmp_path, doc, name):
+    """The name is the stem of the output files: a NUL was a plain ValueError from the OS,
+    'a/b' a FileNotFoundError, '../outside' wrote beside --out."""
+    doc["name"] = name
+    _rejected(tmp_path, doc, apfc.ScenarioError, "name")
 
 
 # -- the command line: one line for an expected error, a distinct code for a bug ---------------

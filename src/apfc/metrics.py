@@ -30,13 +30,14 @@ def tracking_metrics(t: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict:
     }
 
 
-def friction_share(t: np.ndarray, tau_F: np.ndarray, tau: np.ndarray) -> float:
+def friction_share(t: np.ndarray, tau_F: np.ndarray, tau: np.ndarray) -> float | None:
     """sum_i int |tau_F,i| dt / sum_i int |tau_i| dt (docs/method.md §8); 0 for a run with
-    neither friction nor effort (an arm at rest), not 0/0."""
+    neither friction nor effort (an arm at rest), and None (undefined, not inf) for friction
+    without any effort (gains so small that every torque is 0)."""
     friction = _time_integral(np.abs(tau_F), t).sum()
     effort = _time_integral(np.abs(tau), t).sum()
-    if friction == 0.0 and effort == 0.0:
-        return 0.0
+    if effort == 0.0:
+        return 0.0 if friction == 0.0 else None
     return float(friction / effort)
 
 

@@ -297,6 +297,16 @@ class Scenario(_Strict):
     _experiment: Any = PrivateAttr(default=None)
     _given_robot: Any = PrivateAttr(default=None)  # an apfc.Robot passed to from_dict
 
+    @field_validator("name")
+    @classmethod
+    def _a_file_stem(cls, name):
+        # The name is the stem of the run's output files (<name>_<controller>_<plant>.npz).
+        if not name or name in (".", "..") or len(name) > 100 or any(
+                c in "/\\" or ord(c) < 32 or ord(c) == 127 for c in name):
+            raise ValueError(f"name {name!r} must be 1-100 characters usable in a file name "
+                             "(no '/', '\\' or control characters)")
+        return name
+
     @field_validator("friction")
     @classmethod
     def _unique_joints(cls, friction):

@@ -36,7 +36,9 @@ def summary(scenario, result) -> str:
     lines = [f"{scenario.name}: {result.controller} on the {result.plant} plant, "
              f"{result.t[-1] - result.t[0]:g} s",
              f"E_A = {m['E_A']:.3e} ({position_unit_label(units)}: the paper's mean over joints),"
-             f" friction share of the effort {m['friction_share']:.3f}",
+             " friction share of the effort " + (f"{m['friction_share']:.3f}"
+                                                  if m["friction_share"] is not None
+                                                  else "undefined (no effort)"),
              "",
              f"  {'joint':<{width}}  {'E_A,i':>10}  {'rms |e|':>10}  {'max |e|':>10}  unit"]
     per_joint = m["per_joint"]
