@@ -2,8 +2,8 @@
 
 - client kills: a sweep of RUNS runs on a scheduler and two workers (separate processes,
   loopback), its client (`apfc sweep --scheduler ... --out DIR`, a process) killed with
-  SIGKILL `--client-kills` times once new rows have arrived, each time restarted with
-  `--resume`, then completed with `--resume`;
+  SIGKILL `--client-kills` times, the k-th once (k + 1) / (kills + 2) of the rows are on
+  disk, each time restarted with `--resume`, then completed with `--resume`;
 - worker kills: the same sweep from scratch, one worker killed with SIGKILL
   `--worker-kills` times while it runs (a fresh worker started after each kill);
 - each: the rows in results.parquet (all RUNS, each run_id once), and every part file
@@ -110,13 +110,15 @@ def client_kills(directory: Path, runs: int, kills: int) -> dict:
                    cluster.address, "--out", str(out)]
         env = {**os.environ, "CI": "true"}
         for k in range(kills):
-            before = part_rows(out) if (out / "parts").is_dir() else 0
+            # The k-th kill once (k + 1) / (kills + 2) of the rows are on disk: spread over
+            # the sweep, each mid-way through a client's run.
+            target = (k + 1) * runs // (kills + 2)
             client = subprocess.Popen(command + (["--resume"] if k else []),
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                       env=env)
-            deadline = time.monotonic() + 300
+            deadline = time.monotonic() + 600
             while time.monotonic() < deadline and client.poll() is None:
-                if (out / "parts").is_dir() and part_rows(out) >= before + 8:
+                if (out / "parts").is_dir() and part_rows(out) >= target:
                     break
                 time.sleep(0.05)
             if client.poll() is not None:
