@@ -30,13 +30,14 @@ from pathlib import Path
 import numpy as np
 
 DASK = Path(sys.executable).with_name("dask")
+BATCH = 4  # runs per task in spec_text: one part file each
 
 
 def spec_text(runs: int) -> str:
     """A spec of `runs` short runs (0.05 s of the SCARA, pid and model_based)."""
     points = max(1, runs // 2)
     return ('name = "crash"\nscenario = "scara"\ncontrollers = ["pid", "model_based"]\n'
-            'batch_size = 4\n[set]\n"timing.duration" = 0.05\n'
+            f'batch_size = {BATCH}\n[set]\n"timing.duration" = 0.05\n'
             '[[axes]]\nname = "m"\npath = "payload.mass"\n'
             f"grid = {{start = 0.5, stop = 3.0, num = {points}}}\n")
 
@@ -79,10 +80,11 @@ class Cluster:
 
 
 def part_rows(out: Path) -> int:
-    """Rows in the part files written so far (a part that cannot be read raises)."""
-    import pandas as pd
-
-    return sum(len(pd.read_parquet(part)) for part in (out / "parts").glob("*.parquet"))
+    """Rows in the part files written so far, counted as BATCH per file (reading hundreds
+    of parts at every poll was slow enough to let a client finish before its kill); the
+    parts are read, and checked, at the end."""
+    parts = out / "parts"
+    return BATCH * sum(1 for _ in parts.glob("*.parquet")) if parts.is_dir() else 0
 
 
 def check(out: Path, runs: int) -> dict:
