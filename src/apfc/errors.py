@@ -12,7 +12,13 @@ from apfc._core import SimulationDiverged
 
 
 class ApfcInputError(ValueError):
-    """Base of apfc's bad-input errors."""
+    """Base of apfc's bad-input errors. `str(error)` is one line (what the command line
+    prints); `details`, if given, holds the rest (every schema error, one per line), which
+    `apfc --verbose` prints below it."""
+
+    def __init__(self, message: str, details: str = ""):
+        super().__init__(message)
+        self.details = details
 
 
 class ScenarioError(ApfcInputError):
@@ -37,6 +43,8 @@ class TrajectoryError(ApfcInputError):
 
 class LogError(ApfcInputError):
     """A joint log (CSV or ROS 2 bag) that cannot be read or used (names the file and what)."""
+class SweepSpecError(ApfcInputError):
+    """A sweep spec that is missing, not TOML, or invalid (names the file and the key or axis)."""
 
 
 class OutputError(ApfcInputError):
@@ -52,5 +60,6 @@ __all__ = [
     "RobotError",
     "ScenarioError",
     "SimulationDiverged",
+    "SweepSpecError",
     "TrajectoryError",
 ]
