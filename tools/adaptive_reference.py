@@ -1,0 +1,171 @@
+"""Bit-for-bit reference runs of every adaptive variant, for refactoring the adaptive law
+(issue 23): record them once on the code before a change, compare after it.
+
+    python tools/adaptive_reference.py record DIR   # writes DIR/*.npz, DIR/soak.json
+    python tools/adaptive_reference.py compare DIR [--rtol 1e-12]
+
+What is recorded, for paper_scara and panda and every variant of apfc.studies.soak.CONTROLLERS:
+  - the per-step logs (tau, tau_applied, q, S, V, estimates) of a short run of the soak's
+    scenario (coarse sensing with a one-period delay, torque limits), SHORT seconds;
+  - with `apfc reproduce --robot R --out DIR/repro_R --json DIR/reproduce_R.json` run
+    by hand in DIR, its JSON and the logs of each run (compared when present);
+  - the soak rows (apfc.studies.soak.soak, coarse sensing) of SOAK_HOURS on paper_scara and
+    SOAK_HOURS_PANDA on panda: E_A per window, the torque variation, the largest estimates
+    and the 1 Hz history of the estimates.
+`compare` exits 1 and names the first entry that differs (exactly, or beyond --rtol).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from apfc.scenario import Scenario
+from apfc.scenarios import SCENARIOS
+from apfc.simulation import simulate
+from apfc.studies import soak
+
+ROBOTS = ("scara", "panda")
+SHORT = 3.0  # s of the per-step runs (rounded up to whole cycles of the reference)
+SOAK_HOURS = 3.0 / 60.0
+SOAK_HOURS_PANDA = 1.0 / 60.0
+LOGS = ("tau", "tau_applied", "q", "S", "V", "estimates")
+
+
+def _delayed_coarse(scenario: Scenario, variant: str, tau_max) -> Scenario:
+    document = soak.soak_scenario(scenario, variant, "coarse", SHORT / 3600.0,
+                                  tau_max).model_dump(exclude={"source"})
+    document["sensing"]["delay"] = 1
+    return Scenario.from_dict(document, source=Path(scenario.source))
+
+
+def _law(variant: str) -> str:
+    return {"pid": "pid", "model_based": "model_based", "robust": "adaptive_robust"}.get(
+        variant, "adaptive")
+
+
+def record(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = {}
+    for robot in ROBOTS:
+        scenario = Scenario.from_toml(SCENARIOS[robot])
+        tau_max = soak.torque_limits(scenario)
+        arrays = {}
+        for variant in soak.CONTROLLERS:
+            try:
+                run = simulate(_delayed_coarse(scenario, variant, tau_max), _law(variant))
+                for key in LOGS:
+                    arrays[f"{variant}/{key}"] = np.asarray(getattr(run, key))
+            except Exception as error:  # a diverging variant is a result too
+                arrays[f"{variant}/error"] = np.asarray(str(error))
+        np.savez(out / f"steps_{robot}.npz", **arrays)
+        hours = SOAK_HOURS if robot == "scara" else SOAK_HOURS_PANDA
+        for variant in soak.CONTROLLERS:
+            result = soak.soak(scenario, variant, "coarse", hours, tau_max)
+            row = result.summary()
+            for key in ("wall_time", "cpu_time"):
+                row.pop(key)
+            row["history"] = {k: np.asarray(v).tolist() for k, v in result.history.items()}
+            rows[f"{robot}/{variant}"] = row
+            print(robot, variant, row["E_A_mean"], flush=True)
+    (out / "soak.json").write_text(json.dumps(rows))
+
+
+def _differ(a, b, rtol: float) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+        return True
+    if a.dtype.kind not in "fc":
+        return not np.array_equal(a, b)
+    if rtol == 0.0:
+        return not np.array_equal(a, b, equal_nan=True)
+    scale = np.maximum(np.abs(a), np.abs(b))
+    return bool(np.any((np.abs(a - b) > rtol * scale) & ~(np.isnan(a) & np.isnan(b))))
+
+
+def _flatten(prefix: str, value, into: dict) -> None:
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _flatten(f"{prefix}/{key}", item, into)
+    elif isinstance(value, list) and any(isinstance(item, (str, dict, list)) for item in value):
+        for k, item in enumerate(value):
+            _flatten(f"{prefix}/{k}", item, into)
+    elif isinstance(value, str):
+        into[prefix] = np.asarray(value)
+    else:
+        into[prefix] = np.asarray(value if value is not None else np.nan, dtype=float)
+
+
+def compare(reference: Path, candidate: Path, rtol: float) -> int:
+    failures = worst = 0
+    worst = 0.0
+    for robot in ROBOTS:
+        old = np.load(reference / f"steps_{robot}.npz")
+        new = np.load(candidate / f"steps_{robot}.npz")
+        if sorted(old.files) != sorted(new.files):
+            print(f"steps_{robot}: entries differ: {sorted(set(old.files) ^ set(new.files))}")
+            failures += 1
+        for key in old.files:
+            if key in new.files and _differ(old[key], new[key], rtol):
+                print(f"steps_{robot}: {key} differs")
+                failures += 1
+            elif key in new.files and old[key].dtype.kind == "f" and old[key].size:
+                a, b = old[key], new[key]
+                finite = np.isfinite(a) & np.isfinite(b)
+                scale = np.maximum(np.abs(a[finite]), 1e-300)
+                if finite.any():
+                    worst = max(worst, float(np.max(np.abs(a[finite] - b[finite]) / scale)))
+    old_rows, new_rows = (json.loads((d / "soak.json").read_text()) for d in (reference, candidate))
+    old_flat, new_flat = {}, {}
+    _flatten("soak", old_rows, old_flat)
+    _flatten("soak", new_rows, new_flat)
+    for key, value in old_flat.items():
+        if key not in new_flat or _differ(value, new_flat[key], rtol):
+            print(f"{key} differs")
+            failures += 1
+    for robot in ROBOTS:  # `apfc reproduce --robot R --out DIR/repro_R --json DIR/reproduce_R.json`
+        path = reference / f"reproduce_{robot}.json"
+        if not path.exists():
+            continue
+        old_doc, new_doc = (json.loads((d / f"reproduce_{robot}.json").read_text())
+                            for d in (reference, candidate))
+        old_flat, new_flat = {}, {}
+        _flatten("reproduce", old_doc, old_flat)
+        _flatten("reproduce", new_doc, new_flat)
+        for key, value in old_flat.items():
+            if key not in new_flat or _differ(value, new_flat[key], rtol):
+                print(f"reproduce_{robot}: {key} differs")
+                failures += 1
+        for run in sorted((reference / f"repro_{robot}" / "runs").glob("*.npz")):
+            old = np.load(run)
+            new = np.load(candidate / f"repro_{robot}" / "runs" / run.name)
+            for key in old.files:
+                if key not in new.files or _differ(old[key], new[key], rtol):
+                    print(f"repro_{robot}/runs/{run.name}: {key} differs")
+                    failures += 1
+    print(f"{'OK' if not failures else 'DIFFERENT'}: {failures} entries differ "
+          f"(rtol {rtol}); largest relative difference in the step logs {worst:.3g}")
+    return 1 if failures else 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("record").add_argument("out", type=Path)
+    c = sub.add_parser("compare")
+    c.add_argument("reference", type=Path)
+    c.add_argument("candidate", type=Path)
+    c.add_argument("--rtol", type=float, default=0.0)
+    args = parser.parse_args(argv)
+    if args.command == "record":
+        record(args.out)
+        return 0
+    return compare(args.reference, args.candidate, args.rtol)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
