@@ -40,6 +40,7 @@ add_library(apfc_core STATIC
   cpp/src/control/pid_controller.cpp
   cpp/src/control/model_based_controller.cpp
   cpp/src/control/adaptive_controller.cpp
+  cpp/src/control/adaptation/estimates.cpp
   # sim: the plants, the reference, the closed loop
   cpp/src/sim/pinocchio_plant.cpp
   cpp/src/sim/sensing.cpp

@@ -104,6 +104,65 @@ void bindControl(nb::module_& m) {
           },
           nb::arg("robot"), nb::arg("gains"));
 
+  nb::enum_<CompositeStep>(m, "CompositeStep")
+      .value("explicit", CompositeStep::kExplicit)
+      .value("implicit", CompositeStep::kImplicit);
+  nb::enum_<CompositeInput>(m, "CompositeInput")
+      .value("commanded", CompositeInput::kCommanded)
+      .value("applied", CompositeInput::kApplied);
+  nb::enum_<CompositeGain>(m, "CompositeGain")
+      .value("gradient", CompositeGain::kGradient)
+      .value("least_squares", CompositeGain::kLeastSquares);
+
+  // The parts' options (apfc/control/adaptation/options.hpp): the field names are the
+  // scenario's [controllers.adaptive] names, which apfc.controllers.fill_gains relies on.
+  nb::class_<Bounds>(m, "Bounds", "[min, max] of one estimate")
+      .def(nb::init<>())
+      .def("__init__", [](Bounds* self, double min, double max) { new (self) Bounds{min, max}; },
+           nb::arg("min"), nb::arg("max"))
+      .def_rw("min", &Bounds::min)
+      .def_rw("max", &Bounds::max);
+  nb::class_<RowBounds>(m, "RowBounds", "[min, max] of per-joint rows (empty: unbounded)")
+      .def(nb::init<>())
+      .def("__init__",
+           [](RowBounds* self, const Matrix& min, const Matrix& max) {
+             new (self) RowBounds{min, max};
+           },
+           nb::arg("min"), nb::arg("max"))
+      .def_rw("min", &RowBounds::min)
+      .def_rw("max", &RowBounds::max);
+  nb::class_<DeadZoneOptions>(m, "DeadZoneOptions")
+      .def(nb::init<>())
+      .def_rw("dead_zone", &DeadZoneOptions::dead_zone);
+  nb::class_<BoxOptions>(m, "BoxOptions")
+      .def(nb::init<>())
+      .def_rw("m_bounds", &BoxOptions::m_bounds)
+      .def_rw("I_bounds", &BoxOptions::I_bounds)
+      .def_rw("theta_FS_bounds", &BoxOptions::theta_FS_bounds)
+      .def_rw("theta_FD_bounds", &BoxOptions::theta_FD_bounds);
+  nb::class_<LeakageOptions>(m, "LeakageOptions")
+      .def(nb::init<>())
+      .def_rw("leakage", &LeakageOptions::leakage)
+      .def_rw("sigma_m", &LeakageOptions::sigma_m)
+      .def_rw("sigma_I", &LeakageOptions::sigma_I)
+      .def_rw("sigma_FS", &LeakageOptions::sigma_FS)
+      .def_rw("sigma_FD", &LeakageOptions::sigma_FD)
+      .def_rw("m_nominal", &LeakageOptions::m_nominal)
+      .def_rw("I_nominal", &LeakageOptions::I_nominal);
+  nb::class_<CompositeOptions>(m, "CompositeOptions")
+      .def(nb::init<>())
+      .def_rw("composite", &CompositeOptions::composite)
+      .def_rw("composite_time_constant", &CompositeOptions::composite_time_constant)
+      .def_rw("composite_weight", &CompositeOptions::composite_weight)
+      .def_rw("composite_step", &CompositeOptions::composite_step)
+      .def_rw("composite_friction", &CompositeOptions::composite_friction)
+      .def_rw("composite_min_speed", &CompositeOptions::composite_min_speed)
+      .def_rw("composite_input", &CompositeOptions::composite_input);
+  nb::class_<GainOptions>(m, "GainOptions")
+      .def(nb::init<>())
+      .def_rw("composite_gain", &GainOptions::composite_gain)
+      .def_rw("composite_forgetting", &GainOptions::composite_forgetting);
+
   nb::class_<AdaptiveGains>(m, "AdaptiveGains")
       .def(nb::init<>())
       .def_rw("Lambda", &AdaptiveGains::Lambda)
@@ -114,40 +173,17 @@ void bindControl(nb::module_& m) {
       .def_rw("gamma_I", &AdaptiveGains::gamma_I)
       .def_rw("Gamma_FS", &AdaptiveGains::Gamma_FS)
       .def_rw("Gamma_FD", &AdaptiveGains::Gamma_FD)
-      .def_rw("v_sw_positive", &AdaptiveGains::v_sw_positive)
-      .def_rw("v_sw_negative", &AdaptiveGains::v_sw_negative)
+      .def_rw("v_sw", &AdaptiveGains::v_sw, "nv x 2: (positive, negative) per joint")
       .def_rw("adaptation", &AdaptiveGains::adaptation)
       .def_rw("friction_velocity", &AdaptiveGains::friction_velocity)
       .def_rw("include_C_I", &AdaptiveGains::include_C_I)
       .def_rw("regressor", &AdaptiveGains::regressor)
       .def_rw("desired_feedback", &AdaptiveGains::desired_feedback)
       .def_rw("dead_zone", &AdaptiveGains::dead_zone)
-      .def_rw("m_min", &AdaptiveGains::m_min)
-      .def_rw("m_max", &AdaptiveGains::m_max)
-      .def_rw("I_min", &AdaptiveGains::I_min)
-      .def_rw("I_max", &AdaptiveGains::I_max)
-      .def_rw("theta_FS_min", &AdaptiveGains::theta_FS_min)
-      .def_rw("theta_FS_max", &AdaptiveGains::theta_FS_max)
-      .def_rw("theta_FD_min", &AdaptiveGains::theta_FD_min)
-      .def_rw("theta_FD_max", &AdaptiveGains::theta_FD_max)
+      .def_rw("box", &AdaptiveGains::box)
       .def_rw("leakage", &AdaptiveGains::leakage)
-      .def_rw("sigma_m", &AdaptiveGains::sigma_m)
-      .def_rw("sigma_I", &AdaptiveGains::sigma_I)
-      .def_rw("sigma_FS", &AdaptiveGains::sigma_FS)
-      .def_rw("sigma_FD", &AdaptiveGains::sigma_FD)
-      .def_rw("m_nominal", &AdaptiveGains::m_nominal)
-      .def_rw("I_nominal", &AdaptiveGains::I_nominal)
-      .def_rw("theta_FS_nominal", &AdaptiveGains::theta_FS_nominal)
-      .def_rw("theta_FD_nominal", &AdaptiveGains::theta_FD_nominal)
       .def_rw("composite", &AdaptiveGains::composite)
-      .def_rw("composite_time_constant", &AdaptiveGains::composite_time_constant)
-      .def_rw("composite_weight", &AdaptiveGains::composite_weight)
-      .def_rw("composite_implicit", &AdaptiveGains::composite_implicit)
-      .def_rw("composite_friction", &AdaptiveGains::composite_friction)
-      .def_rw("composite_min_speed", &AdaptiveGains::composite_min_speed)
-      .def_rw("composite_least_squares", &AdaptiveGains::composite_least_squares)
-      .def_rw("composite_forgetting", &AdaptiveGains::composite_forgetting)
-      .def_rw("composite_applied_input", &AdaptiveGains::composite_applied_input);
+      .def_rw("gain", &AdaptiveGains::gain);
   nb::class_<AdaptiveController, Controller>(m, "AdaptiveController")
       .def(
           "__init__",

@@ -76,8 +76,7 @@ int main(int argc, char** argv) {
     gains.gamma_I = 2.0;
     gains.Gamma_FS = rows(vec({50, 20, 2000, 1}), 8);
     gains.Gamma_FD = rows(vec({10, 10, 100, 1}), 2);
-    gains.v_sw_positive = Vector::Constant(n, 0.05);
-    gains.v_sw_negative = Vector::Constant(n, 0.05);
+    gains.v_sw = Matrix::Constant(n, 2, 0.05);
     AdaptiveController controller(robot, gains, control_period);
 
     const ReferenceSamples ref = backAndForth(vec({-0.5, 0.6, 0.05, -1.0}),

@@ -7,12 +7,13 @@ Gains that are diagonal matrices in the method are given by their diagonals.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from apfc import _core
 from apfc.robot import Robot
 
-ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
 # How results name each controller, in tables and figures alike.
 LABELS = {
     "pid": "PID",
@@ -24,19 +25,6 @@ LABELS = {
 
 def label(name: str) -> str:
     return LABELS.get(name, name)
-
-
-FRICTION_VELOCITIES = {
-    "measured": _core.FrictionVelocity.measured,
-    "desired": _core.FrictionVelocity.desired,
-}
-REGRESSORS = {"measured": _core.Regressor.measured, "desired": _core.Regressor.desired}
-LEAKAGES = {"none": _core.Leakage.none, "sigma": _core.Leakage.sigma, "e": _core.Leakage.e}
-# the gain of (m, I, theta_FS): the diagonal gains, or Slotine & Li's least-squares P(t)
-COMPOSITE_GAINS = ("gradient", "least_squares")
-COMPOSITE_STEPS = ("explicit", "implicit")
-# the composite target's torque: as commanded, or as applied after the actuators' limits
-COMPOSITE_INPUTS = ("commanded", "applied")  # the composite prediction-error term: at x^_k, or at x^_{k+1}
 
 
 def per_joint(value, n: int, name: str) -> np.ndarray:
@@ -87,154 +75,92 @@ def model_based(robot: Robot, Lambda, K_S) -> _core.ModelBasedController:
     return _core.ModelBasedController(robot.core, gains)
 
 
-def adaptive(
-    robot: Robot,
-    Lambda,
-    K_S,
-    Phi,
-    D_FM,
-    gamma_m: float,
-    gamma_I: float,
-    Gamma_FS,
-    Gamma_FD,
-    v_sw,
-    adaptation: str = "paper",
-    friction_velocity: str = "measured",
-    dt: float = 1e-3,
-    include_C_I: bool = True,
-    *,
-    regressor: str = "measured",
-    desired_feedback: float = 0.0,
-    dead_zone=None,
-    m_bounds=None,
-    I_bounds=None,
-    theta_FS_bounds=None,
-    theta_FD_bounds=None,
-    leakage: str = "none",
-    sigma_m: float = 0.0,
-    sigma_I: float = 0.0,
-    sigma_FS: float = 0.0,
-    sigma_FD: float = 0.0,
-    m_nominal: float = 0.0,
-    I_nominal: float = 0.0,
-    theta_FS_nominal=None,
-    theta_FD_nominal=None,
-    composite: bool = False,
-    composite_time_constant: float = 0.05,
-    composite_weight=None,
-    composite_step: str = "explicit",
-    composite_friction: bool = False,
-    composite_min_speed=None,
-    composite_gain: str = "gradient",
-    composite_forgetting: float = 0.0,
-    composite_input: str = "commanded",
-) -> _core.AdaptiveController:
-    """The adaptive payload and friction compensation of docs/method.md §5-§6.
+ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
 
-    v_sw is the controller's guess of the switching velocities: a number, one per joint,
-    or an (nv, 2) array of (positive, negative) magnitudes. adaptation is "paper"
-    (exactly (18)) or "robust" (dead zone and projection); friction_velocity is
-    "measured" or "desired" (which velocity the friction regressors see). include_C_I=False
-    gives the paper's model, which drops the C_I term of Y_I (exact only for a SCARA).
-    """
-    n = robot.nv
+
+@dataclass(frozen=True)
+class Part:
+    """Where a field of apfc.scenario.AdaptiveSpec goes in _core.AdaptiveGains, as the
+    field's annotation: `part` names the sub-struct of its part of the law (docs/method.md
+    §9: "dead_zone", "box", "leakage", "composite", "gain"), or "law" for the paper's own
+    fields on AdaptiveGains itself; `kind` says how the value converts (CONVERSIONS) and
+    `width` is the row width of "rows" and "row_bounds". The C++ field has the spec
+    field's name."""
+
+    part: str
+    kind: str = "value"
+    width: int = 0
+
+
+def _bounds(value, n, width, name):
+    low, high = _pair(value, name)
+    return _core.Bounds(float(low), float(high))
+
+
+def _row_bounds(value, n, width, name):
+    low, high = _pair(value, name)
+    return _core.RowBounds(per_joint_rows(low, n, width, f"{name} (min)"),
+                           per_joint_rows(high, n, width, f"{name} (max)"))
+
+
+# How each kind of spec value becomes its C++ field (the numeric rules, such as min <= max
+# or sigma >= 0, are the C++ core's).
+CONVERSIONS = {
+    "value": lambda value, n, width, name: value,  # a float or a bool, as validated
+    "joints": lambda value, n, width, name: per_joint(value, n, name),
+    "rows": lambda value, n, width, name: per_joint_rows(value, n, width, name),
+    "bounds": _bounds,
+    "row_bounds": _row_bounds,
+}
+
+
+def fill_gains(gains, spec, n: int):
+    """Every field of `spec` (an apfc.scenario.AdaptiveSpec) that carries a Part onto its
+    sub-struct of `gains` (a _core.AdaptiveGains), field by field; a "choice" (a string of
+    the spec) becomes the C++ enum value of that name. None leaves the C++ default."""
+    for name, field in type(spec).model_fields.items():
+        part = next((m for m in field.metadata if isinstance(m, Part)), None)
+        value = getattr(spec, name)
+        if part is None or value is None:
+            continue
+        target = gains if part.part == "law" else getattr(gains, part.part)
+        if part.kind == "choice":
+            converted = getattr(type(getattr(target, name)), value)
+        else:
+            converted = CONVERSIONS[part.kind](value, n, part.width, name)
+        setattr(target, name, converted)
+    return gains
+
+
+def adaptive(robot: Robot, Lambda, K_S, *, dt: float = 1e-3, adaptation: str = "paper",
+             spec=None, **options) -> _core.AdaptiveController:
+    """The adaptive payload and friction compensation of docs/method.md §5-§6, with the
+    modifications of §9.
+
+    The options are the fields of the scenario's [controllers.adaptive] table
+    (apfc.scenario.AdaptiveSpec, which declares and validates each once): give them as
+    keywords, or a validated `spec`. adaptation is "paper" (exactly (18)) or "robust"
+    (dead zone and projection). Lambda and K_S are the [controllers] table's, shared with
+    the model-based controller. ValueError names a bad field."""
+    from apfc.scenario import AdaptiveSpec  # the spec imports this module
+
     if adaptation not in ADAPTATIONS:
         raise ValueError(f"adaptation must be one of {sorted(ADAPTATIONS)}, got {adaptation!r}")
-    if friction_velocity not in FRICTION_VELOCITIES:
-        raise ValueError(f"friction_velocity must be one of {sorted(FRICTION_VELOCITIES)}, "
-                         f"got {friction_velocity!r}")
+    if spec is None:
+        spec = AdaptiveSpec.of(**options)
+    elif options:
+        raise ValueError(f"controllers.adaptive: give a spec or options, not both "
+                         f"({', '.join(options)})")
+    n = robot.nv
     gains = _core.AdaptiveGains()
     gains.Lambda = per_joint(Lambda, n, "Lambda")
     gains.K_S = per_joint(K_S, n, "K_S")
-    gains.Phi = per_joint(Phi, n, "Phi")
-    gains.D_FM = per_joint(D_FM, n, "D_FM")
-    gains.gamma_m = float(gamma_m)
-    gains.gamma_I = float(gamma_I)
-    gains.Gamma_FS = per_joint_rows(Gamma_FS, n, 8, "Gamma_FS")
-    gains.Gamma_FD = per_joint_rows(Gamma_FD, n, 2, "Gamma_FD")
-    v_sw = per_joint_rows(v_sw, n, 2, "v_sw")
-    gains.v_sw_positive = v_sw[:, 0].copy()
-    gains.v_sw_negative = v_sw[:, 1].copy()
     gains.adaptation = ADAPTATIONS[adaptation]
-    gains.friction_velocity = FRICTION_VELOCITIES[friction_velocity]
-    gains.include_C_I = bool(include_C_I)
-    set_modifications(gains, n, regressor=regressor, desired_feedback=desired_feedback,
-                      dead_zone=dead_zone, m_bounds=m_bounds, I_bounds=I_bounds,
-                      theta_FS_bounds=theta_FS_bounds, theta_FD_bounds=theta_FD_bounds,
-                      leakage=leakage, sigma_m=sigma_m, sigma_I=sigma_I, sigma_FS=sigma_FS,
-                      sigma_FD=sigma_FD, m_nominal=m_nominal, I_nominal=I_nominal,
-                      theta_FS_nominal=theta_FS_nominal, theta_FD_nominal=theta_FD_nominal,
-                      composite=composite, composite_time_constant=composite_time_constant,
-                      composite_weight=composite_weight, composite_step=composite_step,
-                      composite_friction=composite_friction,
-                      composite_min_speed=composite_min_speed,
-                      composite_gain=composite_gain, composite_forgetting=composite_forgetting,
-                      composite_input=composite_input)
+    fill_gains(gains, spec, n)
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
         raise ValueError(f"controllers.adaptive: {error}") from None
-
-
-def set_modifications(gains, n: int, *, regressor, desired_feedback, dead_zone, m_bounds,
-                      I_bounds, theta_FS_bounds, theta_FD_bounds, leakage, sigma_m, sigma_I,
-                      sigma_FS, sigma_FD, m_nominal, I_nominal, theta_FS_nominal,
-                      theta_FD_nominal, composite, composite_time_constant, composite_weight,
-                      composite_step="explicit", composite_friction=False,
-                      composite_min_speed=None, composite_gain="gradient",
-                      composite_forgetting=0.0, composite_input="commanded"):
-    """The adaptation modifications of docs/method.md §9 onto `gains` (converted only; the
-    numeric rules, such as min <= max or sigma >= 0, are checked by the C++ core).
-
-    Bounds are [min, max]; for theta_FS and theta_FD each side is a number, one number
-    per joint, or an (nv, 8) / (nv, 2) array. None leaves a group unbounded."""
-    if regressor not in REGRESSORS:
-        raise ValueError(f"regressor must be one of {sorted(REGRESSORS)}, got {regressor!r}")
-    if leakage not in LEAKAGES:
-        raise ValueError(f"leakage must be one of {sorted(LEAKAGES)}, got {leakage!r}")
-    if composite_step not in COMPOSITE_STEPS:
-        raise ValueError(f"composite_step must be one of {sorted(COMPOSITE_STEPS)}, "
-                         f"got {composite_step!r}")
-    gains.regressor = REGRESSORS[regressor]
-    gains.composite_implicit = composite_step == "implicit"
-    gains.desired_feedback = float(desired_feedback)
-    if dead_zone is not None:
-        gains.dead_zone = per_joint(dead_zone, n, "dead_zone")
-    for name, bounds in (("m", m_bounds), ("I", I_bounds)):
-        if bounds is not None:
-            low, high = _pair(bounds, f"{name}_bounds")
-            setattr(gains, f"{name}_min", float(low))
-            setattr(gains, f"{name}_max", float(high))
-    for name, bounds, width in (("theta_FS", theta_FS_bounds, 8), ("theta_FD", theta_FD_bounds, 2)):
-        if bounds is not None:
-            low, high = _pair(bounds, f"{name}_bounds")
-            setattr(gains, f"{name}_min", per_joint_rows(low, n, width, f"{name}_bounds (min)"))
-            setattr(gains, f"{name}_max", per_joint_rows(high, n, width, f"{name}_bounds (max)"))
-    gains.leakage = LEAKAGES[leakage]
-    for name, value in (("sigma_m", sigma_m), ("sigma_I", sigma_I), ("sigma_FS", sigma_FS),
-                        ("sigma_FD", sigma_FD), ("m_nominal", m_nominal),
-                        ("I_nominal", I_nominal),
-                        ("composite_time_constant", composite_time_constant)):
-        setattr(gains, name, float(value))
-    if theta_FS_nominal is not None:
-        gains.theta_FS_nominal = per_joint_rows(theta_FS_nominal, n, 8, "theta_FS_nominal")
-    if theta_FD_nominal is not None:
-        gains.theta_FD_nominal = per_joint_rows(theta_FD_nominal, n, 2, "theta_FD_nominal")
-    gains.composite = bool(composite)
-    gains.composite_friction = bool(composite_friction)
-    if composite_gain not in COMPOSITE_GAINS:
-        raise ValueError(f"composite_gain must be one of {sorted(COMPOSITE_GAINS)}, "
-                         f"got {composite_gain!r}")
-    gains.composite_least_squares = composite_gain == "least_squares"
-    if composite_input not in COMPOSITE_INPUTS:
-        raise ValueError(f"composite_input must be one of {sorted(COMPOSITE_INPUTS)}, "
-                         f"got {composite_input!r}")
-    gains.composite_applied_input = composite_input == "applied"
-    gains.composite_forgetting = float(composite_forgetting)
-    if composite_min_speed is not None:
-        gains.composite_min_speed = per_joint(composite_min_speed, n, "composite_min_speed")
-    if composite_weight is not None:
-        gains.composite_weight = per_joint(composite_weight, n, "composite_weight")
 
 
 def _pair(bounds, name: str):

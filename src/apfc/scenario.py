@@ -26,6 +26,7 @@ from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
 from apfc import _core, controllers, robots, trajectory
 from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
+from apfc.controllers import Part
 from apfc.robot import Robot, check_euclidean
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -135,62 +136,94 @@ class PidSpec(_Strict):
     integral_limit: NonNegativeGain = math.inf
 
 
+# Each field of AdaptiveSpec is one option of the adaptive law, declared here once: its
+# annotation's controllers.Part names the C++ sub-struct of _core.AdaptiveGains it fills,
+# under the same name (docs/method.md §9; controllers.fill_gains does it field by field).
+Law, Joints, Rows = Part("law"), Part("law", "joints"), Part("law", "rows", 8)
+Matrix8 = Union[NonNegativeFloat, list[NonNegativeFloat], list[list[NonNegativeFloat]]]
+FiniteSides = Annotated[list[Union[FiniteFloat, list[FiniteFloat], list[list[FiniteFloat]]]],
+                        Field(min_length=2, max_length=2)]
+Interval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+
+
 class AdaptiveSpec(_Strict):
-    Phi: PositiveGain
-    D_FM: NonNegativeGain = 0.0
-    gamma_m: NonNegativeFloat
-    gamma_I: NonNegativeFloat
-    Gamma_FS: Union[NonNegativeFloat, list[NonNegativeFloat], list[list[NonNegativeFloat]]]
-    Gamma_FD: Union[NonNegativeFloat, list[NonNegativeFloat], list[list[NonNegativeFloat]]]
-    v_sw: Union[PositiveFloat, list[PositiveFloat], list[list[PositiveFloat]]]
-    friction_velocity: Literal["measured", "desired"] = "measured"
-    include_C_I: bool = True  # false: the paper's model without the C_I term (ablation)
+    # The paper's law (17)-(18).
+    Phi: Annotated[PositiveGain, Joints]
+    D_FM: Annotated[NonNegativeGain, Joints] = 0.0
+    gamma_m: Annotated[NonNegativeFloat, Law]
+    gamma_I: Annotated[NonNegativeFloat, Law]
+    Gamma_FS: Annotated[Matrix8, Rows]
+    Gamma_FD: Annotated[Matrix8, Part("law", "rows", 2)]
+    v_sw: Annotated[Union[PositiveFloat, list[PositiveFloat], list[list[PositiveFloat]]],
+                    Part("law", "rows", 2)]
+    friction_velocity: Annotated[Literal["measured", "desired"], Part("law", "choice")] = "measured"
+    # false: the paper's model without the C_I term (ablation)
+    include_C_I: Annotated[bool, Law] = True
     # Modifications beyond the paper (docs/method.md §9). The defaults are the paper's law.
     # The C++ core checks the numbers (min <= max, sigma >= 0, time constant > 0).
-    regressor: Literal["measured", "desired"] = "measured"  # desired: Sadegh & Horowitz
-    desired_feedback: FiniteFloat = 0.0  # k_e of -k_e |e|^2 S (regressor = "desired")
-    dead_zone: Union[FiniteFloat, list[FiniteFloat], None] = None  # delta on S, per joint
+    # desired: Sadegh & Horowitz
+    regressor: Annotated[Literal["measured", "desired"], Part("law", "choice")] = "measured"
+    desired_feedback: Annotated[FiniteFloat, Law] = 0.0  # k_e of -k_e |e|^2 S (regressor = "desired")
+    # delta on S, per joint
+    dead_zone: Annotated[Union[FiniteFloat, list[FiniteFloat], None], Part("dead_zone", "joints")] = None
     # Projection boxes [min, max]; theta_FS / theta_FD sides may be per joint or nv x 8 / 2.
-    m_bounds: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)] | None = None
-    I_bounds: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)] | None = None
-    theta_FS_bounds: Annotated[list[Union[FiniteFloat, list[FiniteFloat], list[list[FiniteFloat]]]],
-                               Field(min_length=2, max_length=2)] | None = None
-    theta_FD_bounds: Annotated[list[Union[FiniteFloat, list[FiniteFloat], list[list[FiniteFloat]]]],
-                               Field(min_length=2, max_length=2)] | None = None
-    leakage: Literal["none", "sigma", "e"] = "none"  # sigma- or e-modification
-    sigma_m: FiniteFloat = 0.0
-    sigma_I: FiniteFloat = 0.0
-    sigma_FS: FiniteFloat = 0.0
-    sigma_FD: FiniteFloat = 0.0
-    m_nominal: FiniteFloat = 0.0  # the leakage's target; friction targets are 0
-    I_nominal: FiniteFloat = 0.0
-    composite: bool = False  # Slotine & Li composite adaptation of m^ and I^
-    composite_time_constant: FiniteFloat = 0.05  # T_f of the filter 1/(T_f s + 1) [s]
-    composite_weight: Union[FiniteFloat, list[FiniteFloat]] = 1.0  # R, per joint
+    m_bounds: Annotated[Interval | None, Part("box", "bounds")] = None
+    I_bounds: Annotated[Interval | None, Part("box", "bounds")] = None
+    theta_FS_bounds: Annotated[FiniteSides | None, Part("box", "row_bounds", 8)] = None
+    theta_FD_bounds: Annotated[FiniteSides | None, Part("box", "row_bounds", 2)] = None
+    # sigma- or e-modification
+    leakage: Annotated[Literal["none", "sigma", "e"], Part("leakage", "choice")] = "none"
+    sigma_m: Annotated[FiniteFloat, Part("leakage")] = 0.0
+    sigma_I: Annotated[FiniteFloat, Part("leakage")] = 0.0
+    sigma_FS: Annotated[FiniteFloat, Part("leakage")] = 0.0
+    sigma_FD: Annotated[FiniteFloat, Part("leakage")] = 0.0
+    m_nominal: Annotated[FiniteFloat, Part("leakage")] = 0.0  # the leakage's target; friction targets are 0
+    I_nominal: Annotated[FiniteFloat, Part("leakage")] = 0.0
+    # Slotine & Li composite adaptation of m^ and I^
+    composite: Annotated[bool, Part("composite")] = False
+    # T_f of the filter 1/(T_f s + 1) [s]
+    composite_time_constant: Annotated[FiniteFloat, Part("composite")] = 0.05
+    composite_weight: Annotated[Union[FiniteFloat, list[FiniteFloat]],
+                                Part("composite", "joints")] = 1.0  # R, per joint
     # "implicit": the prediction-error term at the new estimates (backward Euler)
-    composite_step: Literal["explicit", "implicit"] = "explicit"
+    composite_step: Annotated[Literal["explicit", "implicit"],
+                              Part("composite", "choice")] = "explicit"
     # true: theta^_FS joins the composite regression (F[xi_FS] theta_FS in the prediction)
-    composite_friction: bool = False
+    composite_friction: Annotated[bool, Part("composite")] = False
     # a joint's prediction-error row counts only after |q'| >= this for 3 T_f [rad/s or m/s]
-    composite_min_speed: Union[FiniteFloat, list[FiniteFloat], None] = None
+    composite_min_speed: Annotated[Union[FiniteFloat, list[FiniteFloat], None],
+                                   Part("composite", "joints")] = None
+    # the composite target's torque: "applied" (after [actuation]'s limits) or "commanded"
+    composite_input: Annotated[Literal["commanded", "applied"],
+                               Part("composite", "choice")] = "commanded"
     # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
     # forgetting at composite_forgetting [1/s] (needs composite_friction)
-    composite_gain: Literal["gradient", "least_squares"] = "gradient"
-    composite_forgetting: FiniteFloat = 0.0
-    # the composite target's torque: "applied" (after [actuation]'s limits) or "commanded"
-    composite_input: Literal["commanded", "applied"] = "commanded"
+    composite_gain: Annotated[Literal["gradient", "least_squares"],
+                              Part("gain", "choice")] = "gradient"
+    composite_forgetting: Annotated[FiniteFloat, Part("gain")] = 0.0
 
-    def modifications(self) -> dict:
-        """The keyword arguments of apfc.controllers.adaptive for the modifications."""
-        return {name: getattr(self, name) for name in ADAPTIVE_MODIFICATIONS}
+    @classmethod
+    def of(cls, **options) -> "AdaptiveSpec":
+        """The spec of keyword options (numbers, sequences or numpy arrays; None: the
+        field's default). ValueError naming the field for a bad or unknown one."""
+        values = {name: _plain(value) for name, value in options.items() if value is not None}
+        try:
+            return cls.model_validate(values)
+        except ValidationError as error:
+            raise GainsError("controllers.adaptive: " + "; ".join(
+                f"{'.'.join(str(p) for p in item['loc'])}: {item['msg']}"
+                for item in error.errors())) from None
 
 
-ADAPTIVE_MODIFICATIONS = (
-    "regressor", "desired_feedback", "dead_zone", "m_bounds", "I_bounds",
-    "theta_FS_bounds", "theta_FD_bounds", "leakage", "sigma_m", "sigma_I",
-    "sigma_FS", "sigma_FD", "m_nominal", "I_nominal", "composite",
-    "composite_time_constant", "composite_weight", "composite_step", "composite_friction",
-    "composite_min_speed", "composite_gain", "composite_forgetting", "composite_input")
+def _plain(value):
+    """numpy arrays and tuples as the lists (and numbers) the spec validates."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    return value
 
 
 class ControllersSpec(_Strict):
@@ -369,13 +402,9 @@ class Experiment:
         if name == "model_based":
             return controllers.model_based(self.robot, gains.Lambda, gains.K_S)
         if name in CONTROLLERS[2:]:
-            a = gains.adaptive
             return controllers.adaptive(
-                self.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
-                a.Gamma_FS, a.Gamma_FD, self.v_sw,
-                adaptation="robust" if name == "adaptive_robust" else "paper",
-                friction_velocity=a.friction_velocity, dt=dt, include_C_I=a.include_C_I,
-                **a.modifications())
+                self.robot, gains.Lambda, gains.K_S, dt=dt, spec=gains.adaptive,
+                adaptation="robust" if name == "adaptive_robust" else "paper")
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
 
 

@@ -183,8 +183,7 @@ AdaptiveController scaraController(const std::shared_ptr<const RobotModel>& robo
   g.gamma_I = 0.5;
   g.Gamma_FS = Matrix::Constant(4, 8, 10.0);
   g.Gamma_FD = Matrix::Constant(4, 2, 1.0);
-  g.v_sw_positive = Vector::Constant(4, 0.05);
-  g.v_sw_negative = Vector::Constant(4, 0.05);
+  g.v_sw = Matrix::Constant(4, 2, 0.05);
   g.adaptation = Adaptation::kPaper;
   g.friction_velocity = FrictionVelocity::kMeasured;
   g.include_C_I = true;

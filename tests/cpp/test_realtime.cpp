@@ -134,8 +134,7 @@ AdaptiveGains adaptiveGains(const Arm& arm, Adaptation adaptation, FrictionVeloc
   g.gamma_I = 0.5;
   g.Gamma_FS = Matrix::Constant(n, 8, 10.0);
   g.Gamma_FD = Matrix::Constant(n, 2, 1.0);
-  g.v_sw_positive = Vector::Constant(n, 0.05);
-  g.v_sw_negative = Vector::Constant(n, 0.05);
+  g.v_sw = Matrix::Constant(n, 2, 0.05);
   g.adaptation = adaptation;
   g.friction_velocity = velocity;
   g.include_C_I = include_C_I;
@@ -165,22 +164,22 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     AdaptiveGains g = adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true);
     const int n = arm.robot->nv();
     g.regressor = Regressor::kDesired;
-    g.m_min = 0.0;
-    g.m_max = 2.0 * arm.mass;
-    g.I_min = 0.0;
-    g.I_max = 2.0 * arm.inertia;
-    g.theta_FS_min = Matrix::Constant(n, 8, -5.0);
-    g.theta_FS_max = Matrix::Constant(n, 8, 5.0);
-    g.leakage = Leakage::kE;
-    g.sigma_m = g.sigma_I = g.sigma_FS = g.sigma_FD = 1e-3;
-    g.composite = true;
-    g.composite_time_constant = 0.05;
-    g.composite_weight = arm.K_S.cwiseInverse();
-    g.composite_friction = true;
-    g.composite_least_squares = true;
-    g.composite_forgetting = 0.1;
-    g.composite_min_speed = Vector::Constant(n, 0.02);
-    g.composite_applied_input = true;  // the loops that clip report the applied torque
+    g.box.m_bounds.min = 0.0;
+    g.box.m_bounds.max = 2.0 * arm.mass;
+    g.box.I_bounds.min = 0.0;
+    g.box.I_bounds.max = 2.0 * arm.inertia;
+    g.box.theta_FS_bounds.min = Matrix::Constant(n, 8, -5.0);
+    g.box.theta_FS_bounds.max = Matrix::Constant(n, 8, 5.0);
+    g.leakage.leakage = Leakage::kE;
+    g.leakage.sigma_m = g.leakage.sigma_I = g.leakage.sigma_FS = g.leakage.sigma_FD = 1e-3;
+    g.composite.composite = true;
+    g.composite.composite_time_constant = 0.05;
+    g.composite.composite_weight = arm.K_S.cwiseInverse();
+    g.composite.composite_friction = true;
+    g.gain.composite_gain = CompositeGain::kLeastSquares;
+    g.gain.composite_forgetting = 0.1;
+    g.composite.composite_min_speed = Vector::Constant(n, 0.02);
+    g.composite.composite_input = CompositeInput::kApplied;  // the loops that clip report the applied torque
     return std::make_unique<AdaptiveController>(arm.robot, g, 1e-3);
   }
   // robust adaptation, friction at the desired velocity, the paper's Y_I without C_I

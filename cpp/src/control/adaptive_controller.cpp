@@ -2,12 +2,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 namespace apfc {
 
 namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+bool least_squares(const AdaptiveGains& g) {
+  return g.gain.composite_gain == CompositeGain::kLeastSquares;
+}
 
 double sat(double x) { return std::clamp(x, -1.0, 1.0); }
 
@@ -48,34 +55,15 @@ void checkBounds(double lo, double hi, const char* what) {
   }
 }
 
-// x = (m, I, theta_FS row-major) of the least-squares gain (docs/method.md §9.5).
-void flattenLinear(const AdaptiveEstimates& from, VectorRef x) {
-  const Eigen::Index n = from.theta_FS.rows();
-  x[0] = from.m;
-  x[1] = from.I;
-  x.segment(2, 8 * n) = Eigen::Map<const Vector>(from.theta_FS.data(), 8 * n);
-}
-
 // The least-squares gain's unknowns x = (m, I, theta_FS) and prediction rows; 0 without it.
 Eigen::Index leastSquaresUnknowns(const AdaptiveGains& g, Eigen::Index nv) {
-  return g.composite_least_squares ? 2 + 8 * nv : 0;
+  return least_squares(g) ? 2 + 8 * nv : 0;
 }
 Eigen::Index leastSquaresRows(const AdaptiveGains& g, Eigen::Index nv) {
-  return g.composite_least_squares ? nv : 0;
+  return least_squares(g) ? nv : 0;
 }
 
 }  // namespace
-
-AdaptiveEstimates::AdaptiveEstimates(int nv)
-    : theta_FS(decltype(theta_FS)::Zero(nv, 8)), theta_FD(decltype(theta_FD)::Zero(nv, 2)) {}
-
-void AdaptiveEstimates::write(VectorRef out) const {
-  const Eigen::Index n = theta_FS.rows();
-  out[0] = m;
-  out[1] = I;
-  out.segment(2, 8 * n) = Eigen::Map<const Vector>(theta_FS.data(), 8 * n);
-  out.segment(2 + 8 * n, 2 * n) = Eigen::Map<const Vector>(theta_FD.data(), 2 * n);
-}
 
 AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
                                        const AdaptiveGains& gains, double dt)
@@ -148,8 +136,13 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   checkGain(gains.gamma_I, "gamma_I", false);
   checkGainMatrix(gains.Gamma_FS, n, 8, "Gamma_FS");
   checkGainMatrix(gains.Gamma_FD, n, 2, "Gamma_FD");
-  checkGain(gains.v_sw_positive, n, "v_sw (positive direction)", true);
-  checkGain(gains.v_sw_negative, n, "v_sw (negative direction)", true);
+  if (gains.v_sw.rows() != n || gains.v_sw.cols() != 2 || !gains.v_sw.allFinite() ||
+      !(gains.v_sw.array() > 0.0).all()) {
+    std::ostringstream msg;
+    msg << "v_sw must be " << n << "x2 (positive, negative per joint), finite and > 0; got "
+        << gains.v_sw.rows() << "x" << gains.v_sw.cols();
+    throw std::invalid_argument(msg.str());
+  }
   checkGain(dt, "control period dt", true);
   if (initial.theta_FS.rows() != n || initial.theta_FD.rows() != n) {
     throw std::invalid_argument("initial estimates must have one row per joint");
@@ -157,28 +150,28 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
 
   // The modifications (docs/method.md §9).
   checkGain(gains.desired_feedback, "desired_feedback", false);
-  if (gains.dead_zone.size() != 0) checkGain(gains.dead_zone, n, "dead_zone", false);
-  checkBounds(gains.m_min, gains.m_max, "m_bounds");
-  checkBounds(gains.I_min, gains.I_max, "I_bounds");
-  setBox(lower_.theta_FS, gains.theta_FS_min, -AdaptiveGains::kInf, "theta_FS_bounds (min)");
-  setBox(upper_.theta_FS, gains.theta_FS_max, AdaptiveGains::kInf, "theta_FS_bounds (max)");
-  setBox(lower_.theta_FD, gains.theta_FD_min, -AdaptiveGains::kInf, "theta_FD_bounds (min)");
-  setBox(upper_.theta_FD, gains.theta_FD_max, AdaptiveGains::kInf, "theta_FD_bounds (max)");
+  if (gains.dead_zone.dead_zone.size() != 0) checkGain(gains.dead_zone.dead_zone, n, "dead_zone", false);
+  checkBounds(gains.box.m_bounds.min, gains.box.m_bounds.max, "m_bounds");
+  checkBounds(gains.box.I_bounds.min, gains.box.I_bounds.max, "I_bounds");
+  setBox(lower_.theta_FS, gains.box.theta_FS_bounds.min, -kInf, "theta_FS_bounds (min)");
+  setBox(upper_.theta_FS, gains.box.theta_FS_bounds.max, kInf, "theta_FS_bounds (max)");
+  setBox(lower_.theta_FD, gains.box.theta_FD_bounds.min, -kInf, "theta_FD_bounds (min)");
+  setBox(upper_.theta_FD, gains.box.theta_FD_bounds.max, kInf, "theta_FD_bounds (max)");
   if ((lower_.theta_FS.array() > upper_.theta_FS.array()).any()) {
     throw std::invalid_argument("theta_FS_bounds: min must be <= max for every entry");
   }
   if ((lower_.theta_FD.array() > upper_.theta_FD.array()).any()) {
     throw std::invalid_argument("theta_FD_bounds: min must be <= max for every entry");
   }
-  has_box_ = gains.adaptation == Adaptation::kRobust || std::isfinite(gains.m_min) ||
-             std::isfinite(gains.m_max) || std::isfinite(gains.I_min) ||
-             std::isfinite(gains.I_max) || lower_.theta_FS.array().isFinite().any() ||
+  has_box_ = gains.adaptation == Adaptation::kRobust || std::isfinite(gains.box.m_bounds.min) ||
+             std::isfinite(gains.box.m_bounds.max) || std::isfinite(gains.box.I_bounds.min) ||
+             std::isfinite(gains.box.I_bounds.max) || lower_.theta_FS.array().isFinite().any() ||
              upper_.theta_FS.array().isFinite().any() ||
              lower_.theta_FD.array().isFinite().any() || upper_.theta_FD.array().isFinite().any();
-  lower_.m = gains.m_min;
-  upper_.m = gains.m_max;
-  lower_.I = gains.I_min;
-  upper_.I = gains.I_max;
+  lower_.m = gains.box.m_bounds.min;
+  upper_.m = gains.box.m_bounds.max;
+  lower_.I = gains.box.I_bounds.min;
+  upper_.I = gains.box.I_bounds.max;
   if (gains.adaptation == Adaptation::kRobust) {
     // "robust" keeps its projection onto m^, I^, theta^_FD >= 0 (docs/method.md §6 remedy).
     lower_.m = std::max(lower_.m, 0.0);
@@ -189,66 +182,61 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       throw std::invalid_argument("bounds: \"robust\" needs max >= 0 for m, I and theta_FD");
     }
   }
-  if (gains.composite_least_squares) {
-    flattenLinear(lower_, linear_lower_);
-    flattenLinear(upper_, linear_upper_);
+  if (least_squares(gains)) {
+    lower_.writeLinear(linear_lower_);
+    upper_.writeLinear(linear_upper_);
   }
-  checkGain(gains.sigma_m, "sigma_m", false);
-  checkGain(gains.sigma_I, "sigma_I", false);
-  checkGain(gains.sigma_FS, "sigma_FS", false);
-  checkGain(gains.sigma_FD, "sigma_FD", false);
-  if (!std::isfinite(gains.m_nominal) || !std::isfinite(gains.I_nominal)) {
+  checkGain(gains.leakage.sigma_m, "sigma_m", false);
+  checkGain(gains.leakage.sigma_I, "sigma_I", false);
+  checkGain(gains.leakage.sigma_FS, "sigma_FS", false);
+  checkGain(gains.leakage.sigma_FD, "sigma_FD", false);
+  if (!std::isfinite(gains.leakage.m_nominal) || !std::isfinite(gains.leakage.I_nominal)) {
     throw std::invalid_argument("m_nominal and I_nominal must be finite");
   }
-  nominal_.m = gains.m_nominal;
-  nominal_.I = gains.I_nominal;
-  setBox(nominal_.theta_FS, gains.theta_FS_nominal, 0.0, "theta_FS_nominal");
-  setBox(nominal_.theta_FD, gains.theta_FD_nominal, 0.0, "theta_FD_nominal");
-  if (!nominal_.theta_FS.allFinite() || !nominal_.theta_FD.allFinite()) {
-    throw std::invalid_argument("theta_FS_nominal and theta_FD_nominal must be finite");
-  }
-  if (gains.composite_friction && !gains.composite) {
+  nominal_.m = gains.leakage.m_nominal;
+  nominal_.I = gains.leakage.I_nominal;
+  if (gains.composite.composite_friction && !gains.composite.composite) {
     throw std::invalid_argument("composite_friction needs composite = true");
   }
-  if (gains.composite_least_squares && !gains.composite_friction) {
+  if (least_squares(gains) && !gains.composite.composite_friction) {
     throw std::invalid_argument(
         "composite_gain = \"least_squares\" needs composite = true and composite_friction = true");
   }
-  checkGain(gains.composite_forgetting, "composite_forgetting", false);
-  if (gains.composite_least_squares) {
+  checkGain(gains.gain.composite_forgetting, "composite_forgetting", false);
+  if (least_squares(gains)) {
     gain_start_[0] = gains.gamma_m;
     gain_start_[1] = gains.gamma_I;
     for (Eigen::Index i = 0; i < n; ++i) gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
     gain_ = gain_start_.asDiagonal();
   }
-  forget_share_ = -std::expm1(-gains.composite_forgetting * dt);
-  if (gains.composite) {
-    if (!(gains.composite_time_constant > 0.0) || !std::isfinite(gains.composite_time_constant)) {
+  forget_share_ = -std::expm1(-gains.gain.composite_forgetting * dt);
+  if (gains.composite.composite) {
+    if (!(gains.composite.composite_time_constant > 0.0) || !std::isfinite(gains.composite.composite_time_constant)) {
       std::ostringstream msg;
       msg << "composite_time_constant must be positive and finite, got "
-          << gains.composite_time_constant;
+          << gains.composite.composite_time_constant;
       throw std::invalid_argument(msg.str());
     }
-    if (gains.composite_weight.size() != 0) {
-      checkGain(gains.composite_weight, n, "composite_weight", false);
-      weight_ = gains.composite_weight;
+    if (gains.composite.composite_weight.size() != 0) {
+      checkGain(gains.composite.composite_weight, n, "composite_weight", false);
+      weight_ = gains.composite.composite_weight;
     }
     row_weight_ = weight_;
-    if (gains.composite_min_speed.size() != 0) {
-      checkGain(gains.composite_min_speed, n, "composite_min_speed", false);
+    if (gains.composite.composite_min_speed.size() != 0) {
+      checkGain(gains.composite.composite_min_speed, n, "composite_min_speed", false);
     }
     // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
-    filter_rate_ = 1.0 / gains.composite_time_constant;
-    filter_gain_ = -std::expm1(-dt / gains.composite_time_constant);
+    filter_rate_ = 1.0 / gains.composite.composite_time_constant;
+    filter_gain_ = -std::expm1(-dt / gains.composite.composite_time_constant);
   }
 }
 
 void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
   // The same input as computeTorque set, from the applied torque: under saturation the
   // prediction error then compares the model with the torque that acted.
-  if (!gains_.composite || !gains_.composite_applied_input) return;
+  if (!gains_.composite.composite || !(gains_.composite.composite_input == CompositeInput::kApplied)) return;
   last_input_ = tau_applied;
-  if (!gains_.composite_friction) last_input_ -= last_friction_torque_;
+  if (!gains_.composite.composite_friction) last_input_ -= last_friction_torque_;
 }
 
 void AdaptiveController::resetState() {
@@ -263,7 +251,7 @@ void AdaptiveController::resetState() {
   last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
-  gain_ = gain_start_.asDiagonal();  // empty unless composite_least_squares
+  gain_ = gain_start_.asDiagonal();  // empty unless composite_gain = "least_squares"
 }
 
 void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& v) {
@@ -273,11 +261,11 @@ void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& 
   //   w_x = (p_x - F[p_x]) / T_f + F[-C_x^T q' + D_x],   x in {R, m, I}
   //   y = F[tau - tau^_FS] - w_R = m w_m + I w_I (+ the friction-model error)
   // tau is the previous step's torque (it acted up to now); tau^_FS its friction part.
-  if (gains_.composite_min_speed.size() != 0) {
-    const double memory = 3.0 * gains_.composite_time_constant;
+  if (gains_.composite.composite_min_speed.size() != 0) {
+    const double memory = 3.0 * gains_.composite.composite_time_constant;
     for (Eigen::Index i = 0; i < v.size(); ++i) {
       sliding_time_[i] =
-          std::abs(v[i]) < gains_.composite_min_speed[i] ? 0.0 : sliding_time_[i] + dt_;
+          std::abs(v[i]) < gains_.composite.composite_min_speed[i] ? 0.0 : sliding_time_[i] + dt_;
       row_weight_[i] = sliding_time_[i] >= memory ? weight_[i] : 0.0;
     }
   }
@@ -298,7 +286,7 @@ void AdaptiveController::filterComposite(const VectorCRef& q, const VectorCRef& 
   momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
   W_ = momentum_.rightCols<2>();
   eps_ = estimates_.m * W_.col(0) + estimates_.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
-  if (gains_.composite_friction) {
+  if (gains_.composite.composite_friction) {
     // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
     // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
     // the reversals, where xi_FS switches; docs/method.md §9.5).
@@ -329,13 +317,13 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
       desired_regressor || gains_.friction_velocity == FrictionVelocity::kDesired;
   for (Eigen::Index i = 0; i < friction_speed_.size(); ++i) {
     friction_speed_[i] = desired ? v_d[i] : v[i];
-    const DirectionalPair v_sw{gains_.v_sw_positive[i], gains_.v_sw_negative[i]};
+    const DirectionalPair v_sw{gains_.v_sw(i, 0), gains_.v_sw(i, 1)};
     const FrictionRegressor xi = xiFS(friction_speed_[i], v_sw);
     xi_FS_.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 8>>(xi.data());
   }
 
   // (18) first, then (17) with the updated estimates: see the header on the discretization.
-  if (gains_.composite) filterComposite(q, v);
+  if (gains_.composite.composite) filterComposite(q, v);
   adapt();
   // (17), docs/method.md §5.
   const PayloadRegressors& Y = *law_regressors_;
@@ -350,8 +338,8 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
     const double tau_FD =
         estimates_.theta_FD(i, 0) + estimates_.theta_FD(i, 1) * std::abs(friction_speed_[i]);
     tau[i] += tau_FS - (tau_FD + gains_.D_FM[i]) * sat(error_.S[i] / gains_.Phi[i]);
-    if (gains_.composite) {
-      last_input_[i] = gains_.composite_friction ? tau[i] : tau[i] - tau_FS;
+    if (gains_.composite.composite) {
+      last_input_[i] = gains_.composite.composite_friction ? tau[i] : tau[i] - tau_FS;
       last_friction_torque_[i] = tau_FS;
     }
   }
@@ -361,28 +349,28 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
 void AdaptiveController::adapt() {
   // (18), docs/method.md §6, integrated over dt; then the modifications of §9.
   const bool robust = gains_.adaptation == Adaptation::kRobust;
-  const bool has_dead_zone = gains_.dead_zone.size() != 0;
+  const bool has_dead_zone = gains_.dead_zone.dead_zone.size() != 0;
   for (Eigen::Index i = 0; i < adaptation_S_.size(); ++i) {
     const double S = error_.S[i];
     // Dead zone S_delta = S - delta sat(S/delta): "robust" uses delta = Phi.
-    const double delta = robust ? gains_.Phi[i] : (has_dead_zone ? gains_.dead_zone[i] : 0.0);
+    const double delta = robust ? gains_.Phi[i] : (has_dead_zone ? gains_.dead_zone.dead_zone[i] : 0.0);
     adaptation_S_[i] = delta > 0.0 ? S - delta * sat(S / delta) : S;
   }
-  if (gains_.composite_least_squares) {
+  if (least_squares(gains_)) {
     adaptLeastSquares();
     return;
   }
   const PayloadRegressors& Y = *law_regressors_;
-  const bool sigma = gains_.leakage == Leakage::kSigma;
-  const bool leak = gains_.leakage != Leakage::kNone;
+  const bool sigma = gains_.leakage.leakage == Leakage::kSigma;
+  const bool leak = gains_.leakage.leakage != Leakage::kNone;
   // Leakage uses the estimates of step k: sigma (x^ - x_0), scaled by |S_delta| for e-mod.
   const double payload_scale = sigma ? 1.0 : adaptation_S_.norm();
-  const double leak_m = leak ? gains_.sigma_m * payload_scale * (estimates_.m - nominal_.m) : 0.0;
-  const double leak_I = leak ? gains_.sigma_I * payload_scale * (estimates_.I - nominal_.I) : 0.0;
+  const double leak_m = leak ? gains_.leakage.sigma_m * payload_scale * (estimates_.m - nominal_.m) : 0.0;
+  const double leak_I = leak ? gains_.leakage.sigma_I * payload_scale * (estimates_.I - nominal_.I) : 0.0;
   const double m_k = estimates_.m, I_k = estimates_.I;
   // composite_friction: the composite term on (m, I, theta_FS) together, after the rest.
-  const bool payload_composite = gains_.composite && !gains_.composite_friction;
-  if (gains_.composite_friction) theta_FS_k_ = estimates_.theta_FS;
+  const bool payload_composite = gains_.composite.composite && !gains_.composite.composite_friction;
+  if (gains_.composite.composite_friction) theta_FS_k_ = estimates_.theta_FS;
 
   estimates_.m -= dt_ * gains_.gamma_m * adaptation_S_.dot(Y.Y_m);
   estimates_.I -= dt_ * gains_.gamma_I * adaptation_S_.dot(Y.Y_I);
@@ -395,7 +383,7 @@ void AdaptiveController::adapt() {
     estimates_.m -= dt_ * gains_.gamma_m * leak_m;
     estimates_.I -= dt_ * gains_.gamma_I * leak_I;
   }
-  if (payload_composite && gains_.composite_implicit) {
+  if (payload_composite && (gains_.composite.composite_step == CompositeStep::kImplicit)) {
     // Backward Euler in the prediction error, eps_{k+1} = eps_k + W (x^+ - x^_k):
     // (1 + dt Gamma G) x^+ = x^_explicit + dt Gamma G x^_k, G = W^T R W (2 x 2, PSD), so the
     // determinant is >= 1 and the step contracts eps for any gain.
@@ -415,7 +403,7 @@ void AdaptiveController::adapt() {
     const double scale = sigma ? 1.0 : std::abs(S);
     Eigen::Matrix<double, 1, 8> leak_FS = Eigen::Matrix<double, 1, 8>::Zero();
     if (leak) {
-      leak_FS = (dt_ * gains_.sigma_FS * scale) *
+      leak_FS = (dt_ * gains_.leakage.sigma_FS * scale) *
                 gains_.Gamma_FS.row(i).cwiseProduct(estimates_.theta_FS.row(i) -
                                                     nominal_.theta_FS.row(i));
     }
@@ -424,7 +412,7 @@ void AdaptiveController::adapt() {
     if (leak) estimates_.theta_FS.row(i) -= leak_FS;
     adaptDynamicFriction(i, leak, sigma);
   }
-  if (gains_.composite_friction) compositeWithFriction(m_k, I_k);
+  if (gains_.composite.composite_friction) compositeWithFriction(m_k, I_k);
   if (has_box_) project();
 }
 
@@ -433,7 +421,7 @@ void AdaptiveController::adaptDynamicFriction(Eigen::Index i, bool leak, bool si
   const double S = adaptation_S_[i];
   Eigen::Matrix<double, 1, 2> leak_FD = Eigen::Matrix<double, 1, 2>::Zero();
   if (leak) {
-    leak_FD = (dt_ * gains_.sigma_FD * (sigma ? 1.0 : std::abs(S))) *
+    leak_FD = (dt_ * gains_.leakage.sigma_FD * (sigma ? 1.0 : std::abs(S))) *
               gains_.Gamma_FD.row(i).cwiseProduct(estimates_.theta_FD.row(i) -
                                                   nominal_.theta_FD.row(i));
   }
@@ -458,9 +446,9 @@ void AdaptiveController::adaptLeastSquares() {
   // step of -P X^T R eps (it never overshoots), then the forgetting and the projection.
   const Eigen::Index n = adaptation_S_.size();
   const PayloadRegressors& Y = *law_regressors_;
-  const bool sigma = gains_.leakage == Leakage::kSigma;
-  const bool leak = gains_.leakage != Leakage::kNone;
-  flattenLinear(estimates_, linear_);
+  const bool sigma = gains_.leakage.leakage == Leakage::kSigma;
+  const bool leak = gains_.leakage.leakage != Leakage::kNone;
+  estimates_.writeLinear(linear_);
   linear_k_ = linear_;
   gradient_[0] = adaptation_S_.dot(Y.Y_m);
   gradient_[1] = adaptation_S_.dot(Y.Y_I);
@@ -470,12 +458,12 @@ void AdaptiveController::adaptLeastSquares() {
   linear_.noalias() -= dt_ * (gain_ * gradient_);
   if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
     const double payload_scale = sigma ? 1.0 : adaptation_S_.norm();
-    linear_[0] -= dt_ * gains_.gamma_m * gains_.sigma_m * payload_scale * (linear_k_[0] - nominal_.m);
-    linear_[1] -= dt_ * gains_.gamma_I * gains_.sigma_I * payload_scale * (linear_k_[1] - nominal_.I);
+    linear_[0] -= dt_ * gains_.gamma_m * gains_.leakage.sigma_m * payload_scale * (linear_k_[0] - nominal_.m);
+    linear_[1] -= dt_ * gains_.gamma_I * gains_.leakage.sigma_I * payload_scale * (linear_k_[1] - nominal_.I);
     for (Eigen::Index i = 0; i < n; ++i) {
       const double scale = sigma ? 1.0 : std::abs(adaptation_S_[i]);
       linear_.segment<8>(2 + 8 * i) -=
-          (dt_ * gains_.sigma_FS * scale) *
+          (dt_ * gains_.leakage.sigma_FS * scale) *
           gains_.Gamma_FS.row(i).transpose().cwiseProduct(
               linear_k_.segment<8>(2 + 8 * i) - nominal_.theta_FS.row(i).transpose());
     }
@@ -557,7 +545,7 @@ void AdaptiveController::compositeWithFriction(double m_k, double I_k) {
   // The estimates hold x~, the step without this term; x_k is the step's start.
   const double gm = dt_ * gains_.gamma_m, gI = dt_ * gains_.gamma_I;
   const Eigen::Index n = eps_.size();
-  if (!gains_.composite_implicit) {
+  if (!(gains_.composite.composite_step == CompositeStep::kImplicit)) {
     for (Eigen::Index i = 0; i < n; ++i) {
       const double e = row_weight_[i] * eps_[i];
       estimates_.m -= gm * W_(i, 0) * e;
@@ -619,11 +607,11 @@ void AdaptiveController::project() {
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {
   auto term = [](double error, double gain) { return gain > 0.0 ? error * error / (2 * gain) : 0.0; };
   double V = 0.0;
-  if (gains_.composite_least_squares) {
+  if (least_squares(gains_)) {
     // 1/2 x~^T P^-1 x~ on the adapted entries of x = (m, I, theta_FS) (those with P_0 > 0;
     // a frozen entry's row and column of P stay 0, so P + 1 there leaves them out).
-    flattenLinear(truth, lyapunov_error_);
-    flattenLinear(estimates_, lyapunov_solved_);
+    truth.writeLinear(lyapunov_error_);
+    estimates_.writeLinear(lyapunov_solved_);
     lyapunov_error_ -= lyapunov_solved_;
     lyapunov_gain_ = gain_;
     for (Eigen::Index j = 0; j < gain_start_.size(); ++j) {
@@ -640,7 +628,7 @@ double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) con
     V = term(truth.m - estimates_.m, gains_.gamma_m) + term(truth.I - estimates_.I, gains_.gamma_I);
   }
   for (Eigen::Index i = 0; i < estimates_.theta_FS.rows(); ++i) {
-    if (!gains_.composite_least_squares) {  // else theta_FS is in the P^-1 term above
+    if (!least_squares(gains_)) {  // else theta_FS is in the P^-1 term above
       for (int k = 0; k < 8; ++k) {
         V += term(truth.theta_FS(i, k) - estimates_.theta_FS(i, k), gains_.Gamma_FS(i, k));
       }

@@ -30,109 +30,17 @@
 //                         derivative at the faces, which never increases V' (docs/method.md §9).
 #pragma once
 
-#include <limits>
-
-#include <Eigen/Cholesky>
 #include <memory>
 
+#include <Eigen/Cholesky>
+
+#include "apfc/control/adaptation/estimates.hpp"
+#include "apfc/control/adaptation/options.hpp"
 #include "apfc/control/controller.hpp"
 #include "apfc/model/payload_dynamics.hpp"
 #include "apfc/friction/piecewise_friction.hpp"
 
 namespace apfc {
-
-enum class Adaptation {
-  kPaper,   // exactly (18): adaptation never stops, theta^_FD drifts upward inside the layer
-  kRobust,  // S replaced by S_delta = S - Phi sat(S/Phi) in (18) (a dead zone), and
-            // m^, I^, theta^_FD projected onto >= 0 (docs/method.md §6, "known weakness")
-};
-
-enum class FrictionVelocity {
-  kMeasured,  // xi_FS, xi_FD evaluated at the measured joint velocity q'
-  kDesired,   // ... at the desired velocity q_d' (immune to velocity noise)
-};
-
-enum class Regressor {
-  kMeasured,  // Y_m, Y_I, xi_FS, xi_FD on the measured state (the paper)
-  kDesired,   // on the desired trajectory (Sadegh & Horowitz 1990); overrides FrictionVelocity
-};
-
-enum class Leakage {
-  kNone,
-  kSigma,  // x^' += -sigma gamma (x^ - x_0)        (Ioannou & Kokotovic 1984)
-  kE,      // x^' += -sigma |S| gamma (x^ - x_0)    (Narendra & Annaswamy 1987)
-};
-
-struct AdaptiveGains {
-  static constexpr double kInf = std::numeric_limits<double>::infinity();
-  Vector Lambda, K_S;       // shared with the model-based controller, > 0
-  Vector Phi;               // boundary-layer width per joint, > 0
-  Vector D_FM;              // bound on the friction-model error d, >= 0
-  double gamma_m = 0.0;     // >= 0 (0 freezes m^)
-  double gamma_I = 0.0;     // >= 0
-  Matrix Gamma_FS;          // nv x 8, >= 0
-  Matrix Gamma_FD;          // nv x 2, >= 0
-  Vector v_sw_positive;     // the controller's guess of v_sw+ per joint, > 0
-  Vector v_sw_negative;     // ... of v_sw-, > 0
-  Adaptation adaptation = Adaptation::kPaper;
-  FrictionVelocity friction_velocity = FrictionVelocity::kMeasured;
-  // false: the paper's model, Y_I = H_I ar without the C_I vr term (exact for a SCARA,
-  // an approximation for a general arm; kept for the ablation).
-  bool include_C_I = true;
-
-  // --- modifications (docs/method.md §9); the defaults leave the paper's law unchanged ---
-  Regressor regressor = Regressor::kMeasured;
-  double desired_feedback = 0.0;  // k_e >= 0 of the extra term -k_e |e|^2 S ("desired" only)
-  Vector dead_zone;               // delta per joint, >= 0; empty: none ("robust" uses Phi)
-  // Projection boxes. Empty matrices mean unbounded; min <= max is checked.
-  double m_min = -kInf, m_max = kInf, I_min = -kInf, I_max = kInf;
-  Matrix theta_FS_min, theta_FS_max;  // nv x 8, or empty
-  Matrix theta_FD_min, theta_FD_max;  // nv x 2, or empty
-  // Leakage toward the nominal x_0, one sigma per group (>= 0).
-  Leakage leakage = Leakage::kNone;
-  double sigma_m = 0.0, sigma_I = 0.0, sigma_FS = 0.0, sigma_FD = 0.0;
-  double m_nominal = 0.0, I_nominal = 0.0;
-  Matrix theta_FS_nominal, theta_FD_nominal;  // nv x 8, nv x 2, or empty (zero)
-  // Composite adaptation of m^ and I^ (Slotine & Li 1989): first-order filter 1/(T_f s + 1),
-  // T_f > 0, and the weight R (diagonal, per joint, >= 0) of the prediction error.
-  bool composite = false;
-  double composite_time_constant = 0.0;
-  Vector composite_weight;  // nv, or empty (1 for every joint)
-  // The prediction-error term taken at the new estimates (backward Euler, docs/method.md
-  // §9): stable for any dt gamma W^T R W, where the explicit step overshoots past 2.
-  bool composite_implicit = false;
-  // Composite adaptation of theta^_FS as well: the prediction y = F[tau] - w_R is modelled
-  // as W (m, I) + sum_i F[xi_FS,i(q'_i)] theta_FS,i, so a friction estimate still learning
-  // does not leak into m^ and I^ (docs/method.md §9.5). Needs `composite`.
-  bool composite_friction = false;
-  // Data selection: joint i's row of the prediction error is weighted by R_i only once
-  // |q'_i| >= composite_min_speed_i has held for 3 T_f, the filter's memory, so that no
-  // reversal (where the LuGre presliding and Stribeck regions leave the two-line friction
-  // model, docs/method.md §9.5) is in its filtered signals; else 0. Empty: every sample.
-  Vector composite_min_speed;
-  // The composite target's input: the torque as applied (after the actuators' limits, which
-  // the closed loop reports through observeAppliedTorque) instead of as commanded.
-  bool composite_applied_input = false;
-  // The least-squares gain of Slotine & Li (1989) in place of the diagonal gains, for
-  // x = (m, I, theta_FS) (needs composite_friction): x^' = -P (Y^T S_delta + W^T R eps),
-  // P' = lambda_0 (P_0 - P) - P W^T R W P, P_0 = diag(gamma_m, gamma_I, Gamma_FS): the
-  // forgetting pulls P back toward P_0, so that it neither vanishes over a long run nor
-  // exceeds its start (docs/method.md §9.5).
-  bool composite_least_squares = false;
-  double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s]
-};
-
-struct AdaptiveEstimates {
-  explicit AdaptiveEstimates(int nv);
-  double m = 0.0;
-  double I = 0.0;
-  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> theta_FS;  // row i: joint i, order of (12)
-  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> theta_FD;  // row i: (a_D, b_D)
-  static constexpr int kPerJoint = 10;
-  int size() const { return 2 + kPerJoint * static_cast<int>(theta_FS.rows()); }
-  // Flattened as (m, I, theta_FS row-major, theta_FD row-major).
-  void write(VectorRef out) const;
-};
 
 class AdaptiveController final : public Controller {
  public:
@@ -197,23 +105,23 @@ class AdaptiveController final : public Controller {
   // composite_friction: the filter state of xi_FS, and theta^_FS at the step's start.
   Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> filtered_xi_FS_, theta_FS_k_;
   Vector composite_offset_, composite_damping_;  // b_i and c_i of the implicit step
-  Vector last_friction_torque_;  // tau^_FS of the last step (composite_applied_input)
+  Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
   Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
-  // composite_least_squares, on x = (m, I, theta_FS row-major): the gain P, its start's
+  // composite_gain = "least_squares", on x = (m, I, theta_FS row-major): the gain P, its start's
   // diagonal, x, x at the step's start, the tracking gradient.
   Matrix gain_;
-  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
-  Vector linear_lower_, linear_upper_;  // the box of x, flattened as x
   Vector gain_start_, linear_, linear_k_, gradient_;
+  Vector linear_lower_, linear_upper_;  // the box of x, flattened as x
   // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
   Matrix rows_gain_, innovation_cov_;
   Vector innovation_, row_of_v_;
-  Eigen::LLT<Matrix> innovation_llt_;
   // parameterLyapunov's workspace with the least-squares gain (1/2 x~^T P^-1 x~).
   mutable Matrix lyapunov_gain_;
   mutable Vector lyapunov_error_, lyapunov_solved_;
   mutable Eigen::LLT<Matrix> lyapunov_llt_;
+  Eigen::LLT<Matrix> innovation_llt_;
+  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
   double filter_gain_ = 0.0, filter_rate_ = 0.0;
 };
 

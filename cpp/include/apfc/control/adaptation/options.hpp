@@ -1,0 +1,126 @@
+// The options of the adaptive law (docs/method.md §6 and §9), one struct per part of the
+// law. Every field is named as in the scenario's [controllers.adaptive] table: the Python
+// spec (apfc.scenario.AdaptiveSpec) declares each option once and fills these structs field
+// by field (apfc.controllers.fill_gains). The defaults leave the paper's law unchanged.
+#pragma once
+
+#include <limits>
+
+#include "apfc/types.hpp"
+
+namespace apfc {
+
+enum class Adaptation {
+  kPaper,   // exactly (18): adaptation never stops, theta^_FD drifts upward inside the layer
+  kRobust,  // S replaced by S_delta = S - Phi sat(S/Phi) in (18) (a dead zone), and
+            // m^, I^, theta^_FD projected onto >= 0 (docs/method.md §6, "known weakness")
+};
+
+enum class FrictionVelocity {
+  kMeasured,  // xi_FS, xi_FD evaluated at the measured joint velocity q'
+  kDesired,   // ... at the desired velocity q_d' (immune to velocity noise)
+};
+
+enum class Regressor {
+  kMeasured,  // Y_m, Y_I, xi_FS, xi_FD on the measured state (the paper)
+  kDesired,   // on the desired trajectory (Sadegh & Horowitz 1990); overrides FrictionVelocity
+};
+
+enum class Leakage {
+  kNone,
+  kSigma,  // x^' += -sigma gamma (x^ - x_0)        (Ioannou & Kokotovic 1984)
+  kE,      // x^' += -sigma |S| gamma (x^ - x_0)    (Narendra & Annaswamy 1987)
+};
+
+enum class CompositeStep {
+  kExplicit,  // the prediction-error term at the estimates of step k (forward Euler)
+  kImplicit,  // ... at the new estimates (backward Euler, docs/method.md §9.3)
+};
+
+enum class CompositeInput {
+  kCommanded,  // the composite target's torque as commanded
+  kApplied,    // ... as applied, after the actuators' limits (Controller::observeAppliedTorque)
+};
+
+enum class CompositeGain {
+  kGradient,      // the diagonal gains gamma_m, gamma_I, Gamma_FS
+  kLeastSquares,  // Slotine & Li's P(t) on x = (m, I, theta_FS) (docs/method.md §9.5)
+};
+
+// [min, max] of one estimate; the default is unbounded.
+struct Bounds {
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+};
+
+// [min, max] of a group of per-joint estimates, each side nv x width, or empty (unbounded).
+struct RowBounds {
+  Matrix min, max;
+};
+
+// The dead zone on S (DeadZone, docs/method.md §9.3).
+struct DeadZoneOptions {
+  Vector dead_zone;  // delta per joint, >= 0; empty: none ("robust" uses Phi)
+};
+
+// The projection boxes (ParameterBox, docs/method.md §9.3).
+struct BoxOptions {
+  Bounds m_bounds, I_bounds;
+  RowBounds theta_FS_bounds;  // nv x 8 sides
+  RowBounds theta_FD_bounds;  // nv x 2 sides
+};
+
+// The leakage toward the nominal x_0 = (m_nominal, I_nominal, 0, 0) (LeakageTerm, §9.3).
+struct LeakageOptions {
+  Leakage leakage = Leakage::kNone;
+  double sigma_m = 0.0, sigma_I = 0.0, sigma_FS = 0.0, sigma_FD = 0.0;  // >= 0
+  double m_nominal = 0.0, I_nominal = 0.0;
+};
+
+// Composite adaptation (CompositeFilter, Slotine & Li 1989, docs/method.md §9.3, §9.5).
+struct CompositeOptions {
+  bool composite = false;
+  double composite_time_constant = 0.05;  // T_f > 0 of the filter 1/(T_f s + 1) [s]
+  Vector composite_weight;  // R per joint, >= 0; empty: 1 for every joint
+  CompositeStep composite_step = CompositeStep::kExplicit;
+  // theta^_FS in the prediction as well: y = F[tau] - w_R = W (m, I) + sum_i F[xi_FS,i]
+  // theta_FS,i, so a friction estimate still learning does not leak into m^ and I^ (§9.5).
+  bool composite_friction = false;
+  // Joint i's row counts only once |q'_i| >= composite_min_speed_i has held for 3 T_f, the
+  // filter's memory, so that no reversal is in its filtered signals. Empty: every sample.
+  Vector composite_min_speed;
+  CompositeInput composite_input = CompositeInput::kCommanded;
+};
+
+// The gain of x = (m, I, theta_FS): diagonal, or the least-squares P(t) (§9.5).
+struct GainOptions {
+  CompositeGain composite_gain = CompositeGain::kGradient;
+  double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s] of the least-squares gain
+};
+
+struct AdaptiveGains {
+  // The paper's law (17)-(18).
+  Vector Lambda, K_S;       // shared with the model-based controller, > 0
+  Vector Phi;               // boundary-layer width per joint, > 0
+  Vector D_FM;              // bound on the friction-model error d, >= 0
+  double gamma_m = 0.0;     // >= 0 (0 freezes m^)
+  double gamma_I = 0.0;     // >= 0
+  Matrix Gamma_FS;          // nv x 8, >= 0
+  Matrix Gamma_FD;          // nv x 2, >= 0
+  Matrix v_sw;              // nv x 2: the controller's guess of (v_sw+, v_sw-) per joint, > 0
+  Adaptation adaptation = Adaptation::kPaper;
+  FrictionVelocity friction_velocity = FrictionVelocity::kMeasured;
+  // false: the paper's model, Y_I = H_I ar without the C_I vr term (exact for a SCARA,
+  // an approximation for a general arm; kept for the ablation).
+  bool include_C_I = true;
+  Regressor regressor = Regressor::kMeasured;
+  double desired_feedback = 0.0;  // k_e >= 0 of the extra term -k_e |e|^2 S ("desired" only)
+  // The parts (docs/method.md §9), applied in this order inside a step.
+  DeadZoneOptions dead_zone;
+  CompositeOptions composite;
+  GainOptions gain;
+  LeakageOptions leakage;
+  BoxOptions box;
+};
+
+}  // namespace apfc

@@ -1,0 +1,363 @@
+"""The parts of the adaptive law (cpp/include/apfc/control/adaptation), each on its own
+through apfc._core.adaptation, against its formula in docs/method.md §6 and §9 written
+again in numpy here, and its properties: the dead zone, the parameter box and its
+projection, the leakage, the composite filter, the diagonal gain and the least-squares
+gain. The composed controller is checked against tests/controller_reference.py in
+test_controllers.py and test_adaptation_laws.py."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import apfc
+from apfc import _core
+
+parts = _core.adaptation
+
+
+def options(kind, **fields):
+    out = getattr(_core, kind)()
+    for name, value in fields.items():
+        setattr(out, name, value)
+    return out
+
+
+def gains(n, rng, **fields):
+    g = _core.AdaptiveGains()
+    g.Lambda = np.full(n, 5.0)
+    g.K_S = np.full(n, 10.0)
+    g.Phi = np.full(n, 0.05)
+    g.D_FM = np.full(n, 0.1)
+    g.gamma_m, g.gamma_I = rng.uniform(0.5, 2.0, 2)
+    g.Gamma_FS = rng.uniform(0.5, 2.0, (n, 8))
+    g.Gamma_FD = rng.uniform(0.5, 2.0, (n, 2))
+    g.v_sw = np.full((n, 2), 0.05)
+    for name, value in fields.items():
+        setattr(g, name, value)
+    return g
+
+
+def xi_rows(v, v_sw=0.05):
+    """(12)-(13) per joint, written again: one switching function is 1."""
+    rows = np.zeros((len(v), 8))
+    for i, x in enumerate(v):
+        k = (0 if x <= v_sw else 2) if x >= 0 else (4 if x >= -v_sw else 6)
+        rows[i, k], rows[i, k + 1] = 1.0, x
+    return rows
+
+
+def law_inputs(n, rng, row_weight=None):
+    fields = dict(S_delta=rng.normal(size=n), Y_m=rng.normal(size=n), Y_I=rng.normal(size=n),
+                  xi_FS=xi_rows(rng.normal(scale=0.2, size=n)),
+                  friction_speed=rng.normal(scale=0.2, size=n), W=rng.normal(size=(n, 2)),
+                  eps=rng.normal(size=n), phi=rng.uniform(-1, 1, (n, 8)),
+                  row_weight=rng.uniform(0.5, 2.0, n) if row_weight is None else row_weight)
+    return fields, parts.LawInputs(**fields)
+
+
+def random_estimates(n, rng):
+    return (float(rng.normal()), float(rng.normal()), rng.normal(size=(n, 8)),
+            rng.normal(size=(n, 2)))
+
+
+def no_leakage():
+    return parts.LeakageTerm(_core.LeakageOptions())
+
+
+# ---------------------------------------------------------------- the dead zone
+
+@given(st.lists(st.floats(-10, 10), min_size=4, max_size=4),
+       st.lists(st.floats(0, 2), min_size=4, max_size=4))
+@settings(max_examples=50, deadline=None)
+def test_dead_zone_is_S_minus_delta_sat(S, delta):
+    S, delta = np.array(S), np.array(delta)
+    zone = parts.DeadZone(options("DeadZoneOptions", dead_zone=delta), _core.Adaptation.paper,
+                          np.full(4, 0.1), 4)
+    safe = np.where(delta > 0, delta, 1.0)
+    expected = np.where(delta > 0, S - delta * np.clip(S / safe, -1, 1), S)
+    np.testing.assert_array_equal(zone.apply(S), expected)
+    # inside the zone the law sees nothing, outside it sees S shifted toward 0 by delta
+    inside = np.abs(S) <= delta
+    assert np.all(zone.apply(S)[inside] == 0.0)
+
+
+def test_dead_zone_of_robust_is_Phi_and_none_by_default():
+    Phi = np.array([0.1, 0.2, 0.3])
+    robust = parts.DeadZone(_core.DeadZoneOptions(), _core.Adaptation.robust, Phi, 3)
+    np.testing.assert_array_equal(robust.width, Phi)
+    none = parts.DeadZone(_core.DeadZoneOptions(), _core.Adaptation.paper, Phi, 3)
+    S = np.array([0.05, -0.5, 2.0])
+    np.testing.assert_array_equal(none.apply(S), S)
+
+
+@pytest.mark.parametrize("width", [np.array([0.1, -0.1, 0.1]), np.array([0.1, 0.1]),
+                                   np.array([0.1, np.nan, 0.1])])
+def test_dead_zone_rejects_bad_width(width):
+    with pytest.raises(ValueError, match="dead_zone"):
+        parts.DeadZone(options("DeadZoneOptions", dead_zone=width), _core.Adaptation.paper,
+                       np.full(3, 0.1), 3)
+
+
+# ---------------------------------------------------------------- the box
+
+def box_options(n, rng):
+    low_FS, high_FS = -rng.uniform(0.1, 1, (n, 8)), rng.uniform(0.1, 1, (n, 8))
+    return options("BoxOptions", m_bounds=_core.Bounds(0.0, 2.0), I_bounds=_core.Bounds(-0.5, 0.5),
+                   theta_FS_bounds=_core.RowBounds(low_FS, high_FS),
+                   theta_FD_bounds=_core.RowBounds(np.zeros((n, 2)), np.full((n, 2), 0.3)))
+
+
+def test_box_clip_is_numpy_clip(rng):
+    n = 3
+    o = box_options(n, rng)
+    box = parts.ParameterBox(o, _core.Adaptation.paper, n)
+    assert box.active
+    m, I, fs, fd = (x * 3 for x in random_estimates(n, rng))
+    cm, cI, cfs, cfd = box.clip(m, I, fs, fd)
+    assert cm == np.clip(m, 0.0, 2.0) and cI == np.clip(I, -0.5, 0.5)
+    np.testing.assert_array_equal(cfs, np.clip(fs, o.theta_FS_bounds.min, o.theta_FS_bounds.max))
+    np.testing.assert_array_equal(cfd, np.clip(fd, 0.0, 0.3))
+
+
+def test_box_unbounded_is_inactive_and_robust_adds_nonnegativity(rng):
+    n = 2
+    assert not parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n).active
+    robust = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.robust, n)
+    assert robust.active
+    m, I, fs, fd = robust.clip(-1.0, -2.0, -np.ones((n, 8)), -np.ones((n, 2)))
+    assert (m, I) == (0.0, 0.0)
+    np.testing.assert_array_equal(fd, 0.0)
+    np.testing.assert_array_equal(fs, -1.0)  # theta_FS keeps its sign
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("m_bounds", _core.Bounds(1.0, 0.0), "m_bounds"),
+    ("I_bounds", _core.Bounds(np.nan, 1.0), "I_bounds"),
+    ("theta_FS_bounds", _core.RowBounds(np.zeros((2, 7)), np.ones((2, 7))), "theta_FS_bounds"),
+    ("theta_FD_bounds", _core.RowBounds(np.ones((2, 2)), np.zeros((2, 2))), "theta_FD_bounds"),
+])
+def test_box_rejects_bad_bounds(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        parts.ParameterBox(options("BoxOptions", **{field: value}), _core.Adaptation.paper, 2)
+
+
+def spd(N, rng):
+    A = rng.normal(size=(N, N))
+    return A @ A.T / N + 0.1 * np.eye(N)
+
+
+def test_projection_in_the_metric_of_P(rng):
+    """docs/method.md §9.5: onto a crossed face x_j = b, x -= P e_j (x_j - b)/P_jj, two
+    sweeps; written again here. It never increases the P^-1 distance to a point inside the
+    box (the truth)."""
+    n = 2
+    N = 2 + 8 * n
+    o = box_options(n, rng)
+    box = parts.ParameterBox(o, _core.Adaptation.paper, n)
+    lower = np.concatenate([[0.0, -0.5], o.theta_FS_bounds.min.ravel()])
+    upper = np.concatenate([[2.0, 0.5], o.theta_FS_bounds.max.ravel()])
+    for _ in range(20):
+        P = spd(N, rng)
+        x = rng.normal(scale=1.5, size=N)
+        expected = x.copy()
+        for _sweep in range(2):
+            for j in range(N):
+                excess = (expected[j] - upper[j] if expected[j] > upper[j]
+                          else expected[j] - lower[j] if expected[j] < lower[j] else 0.0)
+                if excess != 0.0:
+                    expected -= P[:, j] * (excess / P[j, j])
+        projected = box.project_in_metric(x, P)
+        np.testing.assert_allclose(projected, expected, rtol=1e-12, atol=1e-12)
+        truth = rng.uniform(lower, upper)
+        Pinv = np.linalg.inv(P)
+        before, after = x - truth, projected - truth
+        assert after @ Pinv @ after <= before @ Pinv @ before * (1 + 1e-12)
+
+
+# ---------------------------------------------------------------- the leakage
+
+@pytest.mark.parametrize("kind", ["sigma", "e"])
+def test_leakage_rates(kind, rng):
+    o = options("LeakageOptions", leakage=getattr(_core.Leakage, kind), sigma_m=0.3,
+                sigma_I=0.2, m_nominal=1.5, I_nominal=0.1)
+    term = parts.LeakageTerm(o)
+    S = rng.normal(size=4)
+    scale = 1.0 if kind == "sigma" else np.linalg.norm(S)
+    assert term.payload_scale(S) == pytest.approx(scale, rel=1e-15)
+    assert term.joint_scale(S[1]) == (1.0 if kind == "sigma" else abs(S[1]))
+    assert term.mass_rate(2.0, scale) == pytest.approx(0.3 * scale * 0.5, rel=1e-15)
+    assert term.inertia_rate(0.0, scale) == pytest.approx(0.2 * scale * -0.1, rel=1e-15)
+    none = parts.LeakageTerm(_core.LeakageOptions())
+    assert not none.active and none.mass_rate(2.0, 1.0) == 0.0
+
+
+@pytest.mark.parametrize("field, value", [("sigma_m", -0.1), ("sigma_FD", np.nan),
+                                          ("m_nominal", np.inf)])
+def test_leakage_rejects_bad_option(field, value):
+    with pytest.raises(ValueError, match=field):
+        parts.LeakageTerm(options("LeakageOptions", **{field: value}))
+
+
+# ---------------------------------------------------------------- the composite filter
+
+def test_composite_filter_is_the_method_filter(rng):
+    """w_x = (p_x - F[p_x])/T_f + F[D_x - C_x^T q'], y = F[u] - w_R, eps = W (m, I) - y
+    (docs/method.md §9.3), with F the exact discretisation of 1/(T_f s + 1), from the
+    robot's payload terms (4); composite_friction adds F[xi_FS] theta_FS to eps."""
+    robot = apfc.robots.scara()
+    n, dt, T_f = robot.nv, 1e-3, 0.02
+    for friction in (False, True):
+        o = options("CompositeOptions", composite=True, composite_time_constant=T_f,
+                    composite_friction=friction)
+        f = parts.CompositeFilter(robot.core, o, dt)
+        a = -np.expm1(-dt / T_f)
+        Fp, Fb, Fu, Fxi = np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros((n, 8))
+        u = np.zeros(n)
+        m, I, fs, fd = random_estimates(n, rng)
+        for _ in range(5):
+            q, v = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+            xi = xi_rows(v)
+            f.update(q, v, xi, m, I, fs, fd)
+            H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I = robot.core.terms(q, v)
+            p = np.array([H_R @ v, H_m @ v, H_I @ v])
+            b = np.array([D_R - C_R.T @ v, D_m - C_m.T @ v, -C_I.T @ v])
+            Fp += a * (p - Fp)
+            Fb += a * (b - Fb)
+            Fu += a * (u - Fu)
+            w = (p - Fp) / T_f + Fb
+            eps = m * w[1] + I * w[2] - (Fu - w[0])
+            if friction:
+                Fxi += a * (xi - Fxi)
+                eps += np.sum(Fxi * fs, axis=1)
+            np.testing.assert_allclose(f.W, w[1:].T, rtol=1e-10, atol=1e-10)
+            np.testing.assert_allclose(f.eps, eps, rtol=1e-10, atol=1e-10)
+            tau, tau_FS = rng.normal(size=n), rng.normal(size=n)
+            f.record_torque(tau, tau_FS)
+            u = tau if friction else tau - tau_FS
+
+
+def test_composite_filter_rejects_bad_options():
+    robot = apfc.robots.scara()
+    for fields, message in [(dict(composite_time_constant=0.0), "composite_time_constant"),
+                            (dict(composite_weight=np.array([1.0, -1.0, 1.0, 1.0])),
+                             "composite_weight"),
+                            (dict(composite_min_speed=np.ones(2)), "composite_min_speed")]:
+        with pytest.raises(ValueError, match=message):
+            parts.CompositeFilter(robot.core, options("CompositeOptions", composite=True,
+                                                      **fields), 1e-3)
+
+
+# ---------------------------------------------------------------- the diagonal gain
+
+@pytest.mark.parametrize("leakage", ["none", "sigma", "e"])
+def test_diagonal_gain_step_is_18_with_leakage(leakage, rng):
+    """x_{k+1} = x_k - dt Gamma (Y^T S_delta) (18), theta_FD += dt Gamma_FD xi_FD |S|, and
+    the leakage -dt sigma scale Gamma (x_k - x_0) (docs/method.md §6, §9.3)."""
+    n, dt = 3, 1e-3
+    g = gains(n, rng)
+    sigma = dict(sigma_m=0.3, sigma_I=0.2, sigma_FS=0.5, sigma_FD=0.4, m_nominal=0.7,
+                 I_nominal=0.1)
+    lo = options("LeakageOptions", leakage=getattr(_core.Leakage, leakage), **sigma)
+    fields, inputs = law_inputs(n, rng)
+    m, I, fs, fd = random_estimates(n, rng)
+    got = parts.DiagonalGain(g, dt).step(inputs, parts.LeakageTerm(lo), m, I, fs, fd)
+    S = fields["S_delta"]
+    on = leakage != "none"
+    payload = (1.0 if leakage == "sigma" else np.linalg.norm(S)) * on
+    joint = (1.0 if leakage == "sigma" else np.abs(S)) * on
+    m1 = m - dt * g.gamma_m * (S @ fields["Y_m"] + sigma["sigma_m"] * payload * (m - 0.7))
+    I1 = I - dt * g.gamma_I * (S @ fields["Y_I"] + sigma["sigma_I"] * payload * (I - 0.1))
+    fs1 = fs - dt * g.Gamma_FS * (S[:, None] * fields["xi_FS"]
+                                  + sigma["sigma_FS"] * np.broadcast_to(joint, n)[:, None] * fs)
+    xi_FD = np.stack([np.ones(n), np.abs(fields["friction_speed"])], axis=1)
+    fd1 = fd + dt * g.Gamma_FD * (xi_FD * np.abs(S)[:, None]
+                                  - sigma["sigma_FD"] * np.broadcast_to(joint, n)[:, None] * fd)
+    for a, b in zip(got, (m1, I1, fs1, fd1)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("step", ["explicit", "implicit"])
+def test_diagonal_gain_composite_payload_term(step, rng):
+    """-dt gamma W^T R eps on (m, I); "implicit" takes eps at the new estimates,
+    eps + W (x^+ - x_k), and solves the 2 x 2 system (docs/method.md §9.3)."""
+    n, dt = 3, 1e-3
+    g = gains(n, rng, composite=options("CompositeOptions", composite=True,
+                                        composite_step=getattr(_core.CompositeStep, step)))
+    g.Gamma_FS = np.zeros((n, 8))
+    fields, inputs = law_inputs(n, rng)
+    m, I, fs, fd = random_estimates(n, rng)
+    got_m, got_I, _, _ = parts.DiagonalGain(g, dt).step(inputs, no_leakage(), m, I, fs, fd)
+    W, r, eps, S = fields["W"], fields["row_weight"], fields["eps"], fields["S_delta"]
+    gamma = np.diag([g.gamma_m, g.gamma_I])
+    x_k = np.array([m, I])
+    tracking = x_k - dt * gamma @ np.array([S @ fields["Y_m"], S @ fields["Y_I"]])
+    if step == "explicit":
+        expected = tracking - dt * gamma @ W.T @ (r * eps)
+    else:  # x+ = tracking - dt Gamma W^T R (eps + W (x+ - x_k))
+        G = W.T @ np.diag(r) @ W
+        expected = np.linalg.solve(np.eye(2) + dt * gamma @ G,
+                                   tracking - dt * gamma @ W.T @ (r * eps) + dt * gamma @ G @ x_k)
+    np.testing.assert_allclose([got_m, got_I], expected, rtol=1e-12)
+
+
+# ---------------------------------------------------------------- the least-squares gain
+
+def ls_gains(n, rng, forgetting=0.0):
+    return gains(n, rng, composite=options("CompositeOptions", composite=True,
+                                           composite_friction=True),
+                 gain=options("GainOptions", composite_gain=_core.CompositeGain.least_squares,
+                              composite_forgetting=forgetting))
+
+
+def rows_of(fields, n):
+    X = np.zeros((n, 2 + 8 * n))
+    X[:, :2] = fields["W"]
+    for i in range(n):
+        X[i, 2 + 8 * i:10 + 8 * i] = fields["phi"][i]
+    return X
+
+
+@pytest.mark.parametrize("forgetting", [0.0, 0.7])
+def test_least_squares_step_is_the_batch_rls_update(forgetting, rng):
+    """docs/method.md §9.5: x~ = x_k - dt P g; e = eps + X (x~ - x_k);
+    S_e = diag(1/(r dt)) + X P X^T; x = x~ - P X^T S_e^-1 e; P -= P X^T S_e^-1 X P; then
+    P = (1 - s) P + s P_0, s = 1 - exp(-lambda_0 dt). Over several steps, with one row gated
+    (r = 0) in the last ones; P stays exactly symmetric and below P_0."""
+    n, dt = 3, 1e-2
+    g = ls_gains(n, rng, forgetting)
+    law = parts.LeastSquaresGain(g, dt)
+    box = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n)
+    P0 = np.diag(np.concatenate([[g.gamma_m, g.gamma_I], g.Gamma_FS.ravel()]))
+    P = P0.copy()
+    m, I, fs, fd = random_estimates(n, rng)
+    s = -np.expm1(-forgetting * dt)
+    for k in range(6):
+        r = rng.uniform(0.5, 2.0, n)
+        if k >= 4:
+            r[1] = 0.0
+        fields, inputs = law_inputs(n, rng, row_weight=r)
+        x = np.concatenate([[m, I], fs.ravel()])
+        gradient = np.concatenate([[fields["S_delta"] @ fields["Y_m"],
+                                    fields["S_delta"] @ fields["Y_I"]],
+                                   (fields["S_delta"][:, None] * fields["xi_FS"]).ravel()])
+        x_tilde = x - dt * P @ gradient
+        used = r > 0
+        X = rows_of(fields, n)[used]
+        e = fields["eps"][used] + X @ (x_tilde - x)
+        S_e = np.diag(1.0 / (r[used] * dt)) + X @ P @ X.T
+        gain = P @ X.T @ np.linalg.inv(S_e)
+        x_new = x_tilde - gain @ e
+        P = P - gain @ X @ P
+        P = (1 - s) * P + s * P0
+        m, I, fs, fd_new = law.step(inputs, no_leakage(), box, m, I, fs, fd)
+        np.testing.assert_allclose(np.concatenate([[m, I], fs.ravel()]), x_new, rtol=1e-9,
+                                   atol=1e-12)
+        np.testing.assert_allclose(law.P, P, rtol=1e-9, atol=1e-12)
+        np.testing.assert_array_equal(law.P, law.P.T)
+        assert np.linalg.eigvalsh(P0 - law.P).min() >= -1e-12
+        # theta_FD keeps its diagonal law (18)
+        xi_FD = np.stack([np.ones(n), np.abs(fields["friction_speed"])], axis=1)
+        np.testing.assert_allclose(
+            fd_new, fd + dt * g.Gamma_FD * xi_FD * np.abs(fields["S_delta"])[:, None], rtol=1e-12)
+        fd = fd_new
+
