@@ -40,7 +40,14 @@ add_library(apfc_core STATIC
   cpp/src/control/pid_controller.cpp
   cpp/src/control/model_based_controller.cpp
   cpp/src/control/adaptive_controller.cpp
+  # the parts of the adaptive law (docs/method.md §9), one translation unit each
   cpp/src/control/adaptation/estimates.cpp
+  cpp/src/control/adaptation/dead_zone.cpp
+  cpp/src/control/adaptation/parameter_box.cpp
+  cpp/src/control/adaptation/leakage.cpp
+  cpp/src/control/adaptation/composite_filter.cpp
+  cpp/src/control/adaptation/diagonal_gain.cpp
+  cpp/src/control/adaptation/least_squares_gain.cpp
   # sim: the plants, the reference, the closed loop
   cpp/src/sim/pinocchio_plant.cpp
   cpp/src/sim/sensing.cpp
@@ -158,6 +165,7 @@ if(APFC_BUILD_PYTHON)
     cpp/bindings/bind_robot.cpp
     cpp/bindings/bind_friction.cpp
     cpp/bindings/bind_control.cpp
+    cpp/bindings/bind_adaptation.cpp
     cpp/bindings/bind_sim.cpp
     cpp/bindings/bind_bench.cpp
     cpp/bindings/bind_mujoco.cpp

@@ -73,12 +73,13 @@ def test_dead_zone_is_S_minus_delta_sat(S, delta):
     S, delta = np.array(S), np.array(delta)
     zone = parts.DeadZone(options("DeadZoneOptions", dead_zone=delta), _core.Adaptation.paper,
                           np.full(4, 0.1), 4)
-    safe = np.where(delta > 0, delta, 1.0)
-    expected = np.where(delta > 0, S - delta * np.clip(S / safe, -1, 1), S)
+    with np.errstate(over="ignore"):  # S / a subnormal delta: inf, clipped to 1 as in C++
+        expected = np.where(delta > 0, S - delta * np.clip(S / np.where(delta > 0, delta, 1.0),
+                                                           -1, 1), S)
     np.testing.assert_array_equal(zone.apply(S), expected)
     # inside the zone the law sees nothing, outside it sees S shifted toward 0 by delta
     inside = np.abs(S) <= delta
-    assert np.all(zone.apply(S)[inside] == 0.0)
+    assert np.all(np.abs(zone.apply(S)[inside]) <= 1e-15 * np.maximum(delta[inside], 1e-300))
 
 
 def test_dead_zone_of_robust_is_Phi_and_none_by_default():
@@ -130,13 +131,14 @@ def test_box_unbounded_is_inactive_and_robust_adds_nonnegativity(rng):
     np.testing.assert_array_equal(fs, -1.0)  # theta_FS keeps its sign
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("m_bounds", _core.Bounds(1.0, 0.0), "m_bounds"),
-    ("I_bounds", _core.Bounds(np.nan, 1.0), "I_bounds"),
-    ("theta_FS_bounds", _core.RowBounds(np.zeros((2, 7)), np.ones((2, 7))), "theta_FS_bounds"),
-    ("theta_FD_bounds", _core.RowBounds(np.ones((2, 2)), np.zeros((2, 2))), "theta_FD_bounds"),
+@pytest.mark.parametrize("field, kind, sides, message", [
+    ("m_bounds", "Bounds", (1.0, 0.0), "m_bounds"),
+    ("I_bounds", "Bounds", (np.nan, 1.0), "I_bounds"),
+    ("theta_FS_bounds", "RowBounds", (np.zeros((2, 7)), np.ones((2, 7))), "theta_FS_bounds"),
+    ("theta_FD_bounds", "RowBounds", (np.ones((2, 2)), np.zeros((2, 2))), "theta_FD_bounds"),
 ])
-def test_box_rejects_bad_bounds(field, value, message):
+def test_box_rejects_bad_bounds(field, kind, sides, message):
+    value = getattr(_core, kind)(*sides)
     with pytest.raises(ValueError, match=message):
         parts.ParameterBox(options("BoxOptions", **{field: value}), _core.Adaptation.paper, 2)
 
@@ -361,3 +363,40 @@ def test_least_squares_step_is_the_batch_rls_update(forgetting, rng):
             fd_new, fd + dt * g.Gamma_FD * xi_FD * np.abs(fields["S_delta"])[:, None], rtol=1e-12)
         fd = fd_new
 
+
+
+# ---------------------------------------------------------------- the diagnostics hook
+
+def test_the_loop_logs_V_through_the_controllers_report():
+    """The closed loop asks the controller for V's parameter part (Controller::diagnose),
+    not for its type: with a truth, the adaptive law's V is 1/2 S^T H S + the law's
+    parameter_lyapunov at the step's start; a controller with no report is refused."""
+    from apfc.scenario import Scenario
+    from apfc.scenarios import PAPER_SCARA
+
+    experiment = Scenario.from_toml(PAPER_SCARA).build()
+    robot, ref, timing = experiment.robot, experiment.reference, experiment.timing
+    truth = (experiment.payload.mass, experiment.payload.inertia, experiment.true_theta_FS,
+             experiment.true_theta_FD)
+
+    def run(law, steps=50):
+        plant = _core.PinocchioPlant(robot.core, truth[0], truth[1],
+                                     [f.core for f in experiment.friction], timing.plant_step)
+        plant.reset(ref.q[0], np.zeros(robot.nv))
+        return _core.run_closed_loop(plant, law, ref.q[:steps], ref.v[:steps], ref.a[:steps],
+                                     timing.control_period, timing.substeps, 1e3, truth)
+
+    with pytest.raises(ValueError, match="truth for V"):
+        run(experiment.controller("pid"))
+    law = experiment.controller("adaptive")
+    log = run(law)
+    twin = experiment.controller("adaptive")
+    for k in range(len(log["t"])):
+        V_parameters = twin.parameter_lyapunov(*truth)
+        S = log["S"][k]
+        # H of the plant carries the payload: H_R + m H_m + I H_I
+        terms = robot.core.terms(log["q"][k], log["v"][k])
+        H = terms[0] + truth[0] * terms[3] + truth[1] * terms[6]
+        assert log["V"][k] == pytest.approx(0.5 * S @ H @ S + V_parameters, rel=1e-9)
+        twin.step(log["t"][k], log["q_measured"][k], log["v_measured"][k], ref.q[k], ref.v[k],
+                  ref.a[k])

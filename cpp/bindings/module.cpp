@@ -7,6 +7,7 @@ namespace nb = nanobind;
 void bindRobot(nb::module_& m);
 void bindFriction(nb::module_& m);
 void bindControl(nb::module_& m);
+void bindAdaptation(nb::module_& m);
 void bindSim(nb::module_& m);
 void bindBench(nb::module_& m);
 void bindMujoco(nb::module_& m);
@@ -17,6 +18,7 @@ NB_MODULE(_core, m) {
   bindRobot(m);
   bindFriction(m);
   bindControl(m);
+  bindAdaptation(m);  // after bindControl: the options and enums
   bindSim(m);
   bindBench(m);
   bindMujoco(m);  // after bindSim: MujocoPlant is a Plant

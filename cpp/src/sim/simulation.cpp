@@ -129,7 +129,6 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       reference_(reference),
       settings_(settings),
       log_(log),
-      adaptive_(dynamic_cast<const AdaptiveController*>(&controller)),
       has_truth_(truth != nullptr),
       truth_(truth ? *truth : AdaptiveEstimates(checkedSizes(plant, controller, reference, settings))),
       truth_mass_(truth_.m),
@@ -140,7 +139,9 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       samples_(runSamples(reference, settings)),
       window_(settings.statistics_window > 0 ? settings.statistics_window : samples_) {
   const int nv = checkedSizes(plant, controller, reference, settings);
-  if (truth && !adaptive_) throw std::invalid_argument("a truth for V needs an adaptive controller");
+  if (truth && !controller.diagnose(truth_, diagnostics_)) {
+    throw std::invalid_argument("a truth for V needs an adaptive controller (one that reports V)");
+  }
   const Eigen::Index logged =
       settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
   log_.resize(logged, nv, controller.numEstimates());
@@ -192,7 +193,10 @@ void ClosedLoop::run() {
     const Eigen::Index row = logged ? k / log_every : 0;
     controller_.writeEstimates(estimates_);
     // The estimation-error part of V at t_k, before the step updates the estimates.
-    const double V_parameters = has_truth_ && logged ? adaptive_->parameterLyapunov(truth_) : 0.0;
+    const double V_parameters =
+        has_truth_ && logged && controller_.diagnose(truth_, diagnostics_)
+            ? diagnostics_.V_parameters
+            : 0.0;
     if (ideal_sensing_) {
       controller_.step(t, plant_.q(), plant_.v(), q_d_, v_d_, a_d_, tau_);
     } else {

@@ -13,32 +13,31 @@
 // keeps V non-increasing to O(dt^2) (tests/test_closed_loop.py). Gains are diagonal:
 // Gamma_FS,i is the diagonal matrix of row i of Gamma_FS (8 entries), likewise Gamma_FD.
 //
-// Modifications beyond the paper (docs/method.md §9), all off by default so that the
-// paper's law is unchanged; each is applied inside the same step, in this order:
-//   regressor "desired"   Y_m, Y_I, xi_FS on (q_d, q_d', q_d', q_d'') in the feedforward and the
-//                         law (Sadegh & Horowitz 1990), plus the optional extra feedback
+// The modifications beyond the paper (docs/method.md §9) are parts, each a class of
+// control/adaptation/ with its options' struct in AdaptiveGains (options.hpp), all off by
+// default so that the paper's law is unchanged. A step applies them in this order:
+//   regressor "desired"   Y_m, Y_I, xi_FS on (q_d, q_d', q_d', q_d'') in the feedforward and
+//                         the law (Sadegh & Horowitz 1990), plus the optional extra feedback
 //                         -k_e |e|^2 S of their proof; Y_R and the feedback stay measured;
-//   dead zone             S_delta = S - delta sat(S/delta) drives the law (delta per joint);
-//   composite             m^' and I^' also get -gamma W^T R eps, eps = W theta^ - y the
-//                         filtered torque-prediction error (Slotine & Li 1989); with
-//                         composite_friction, theta^_FS is in W theta^ and gets its share;
-//   leakage               sigma-modification -sigma gamma (x^ - x_0) (Ioannou & Kokotovic
-//                         1984) or e-modification -sigma |S| gamma (x^ - x_0) (Narendra &
-//                         Annaswamy 1987), toward a nominal x_0;
-//   projection            each estimate clipped to its box [min, max] after the Euler step:
-//                         with diagonal gains this is the component-wise projection of the
-//                         derivative at the faces, which never increases V' (docs/method.md §9).
+//   DeadZone              S_delta = S - delta sat(S/delta) drives the law (delta per joint);
+//   CompositeFilter       W and the filtered torque-prediction error eps (Slotine & Li 1989);
+//   DiagonalGain or       the law's step with the diagonal gains (the composite term
+//   LeastSquaresGain      -gamma W^T R eps and the LeakageTerm within), or with P(t);
+//   ParameterBox          each estimate clipped to its box [min, max] after the step.
 #pragma once
 
 #include <memory>
 
-#include <Eigen/Cholesky>
-
+#include "apfc/control/adaptation/composite_filter.hpp"
+#include "apfc/control/adaptation/dead_zone.hpp"
+#include "apfc/control/adaptation/diagonal_gain.hpp"
 #include "apfc/control/adaptation/estimates.hpp"
+#include "apfc/control/adaptation/leakage.hpp"
+#include "apfc/control/adaptation/least_squares_gain.hpp"
 #include "apfc/control/adaptation/options.hpp"
+#include "apfc/control/adaptation/parameter_box.hpp"
 #include "apfc/control/controller.hpp"
 #include "apfc/model/payload_dynamics.hpp"
-#include "apfc/friction/piecewise_friction.hpp"
 
 namespace apfc {
 
@@ -55,6 +54,7 @@ class AdaptiveController final : public Controller {
   int numEstimates() const override { return estimates_.size(); }
   void observeAppliedTorque(const VectorCRef& tau_applied) override;
   void writeEstimates(VectorRef out) const override { estimates_.write(out); }
+  bool diagnose(const AdaptiveEstimates& truth, Diagnostics& out) const override;
 
   const AdaptiveEstimates& estimates() const { return estimates_; }
   const AdaptiveGains& gains() const { return gains_; }
@@ -65,64 +65,32 @@ class AdaptiveController final : public Controller {
   double parameterLyapunov(const AdaptiveEstimates& truth) const;
   // The composite law's last filtered regressor W = (w_m, w_I) (nv x 2) and prediction
   // error eps = W (m^, I^) - y (nv), before this step's update; zero without composite.
-  const Matrix& compositeRegressor() const { return W_; }
-  const Vector& predictionError() const { return eps_; }
+  const Matrix& compositeRegressor() const { return composite_.W(); }
+  const Vector& predictionError() const { return composite_.eps(); }
 
  private:
   void computeTorque(double t, const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
                      const VectorCRef& v_d, const VectorCRef& a_d, VectorRef tau) override;
   void resetState() override;
-  void adapt();
-  void filterComposite(const VectorCRef& q, const VectorCRef& v);
-  void compositeWithFriction(double m_k, double I_k);
-  void adaptLeastSquares();
-  void adaptDynamicFriction(Eigen::Index i, bool leak, bool sigma);
-  void scatterLinear(const VectorCRef& x);
-  void project();
 
   std::shared_ptr<const RobotModel> robot_;
-  AdaptiveGains gains_;
+  AdaptiveGains gains_;  // checked (checkedGains) before the parts below are made
   double dt_;
   AdaptiveEstimates initial_, estimates_;
   DynamicsWorkspace workspace_;
   PayloadRegressors regressors_;
-  TrackingError error_;
-  Vector adaptation_S_;  // S (paper) or S_delta (robust), per joint
-  Vector friction_speed_;  // the velocity the friction regressors see, per joint
-  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> xi_FS_;  // row i: xi_FS,i
   PayloadRegressors desired_regressors_;  // on the desired trajectory ("desired")
-  const PayloadRegressors* law_regressors_ = nullptr;  // the one Y_m, Y_I of (17)-(18)
-  AdaptiveEstimates lower_, upper_, nominal_;  // projection box and leakage target
-  bool has_box_ = false;  // any finite face (else the projection is skipped)
-  // Composite adaptation: the filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I),
-  // and of tau - tau^_FS; the last torque minus its friction part.
-  PayloadTerms terms_;
-  DynamicsWorkspace terms_workspace_;
-  Matrix filtered_momentum_, filtered_bias_, W_;
-  Vector filtered_input_, last_input_, eps_;
-  Matrix momentum_, bias_;  // nv x 3: columns R, m, I
-  Vector weight_;
-  // composite_friction: the filter state of xi_FS, and theta^_FS at the step's start.
-  Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor> filtered_xi_FS_, theta_FS_k_;
-  Vector composite_offset_, composite_damping_;  // b_i and c_i of the implicit step
-  Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
-  Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
-  Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
-  // composite_gain = "least_squares", on x = (m, I, theta_FS row-major): the gain P, its start's
-  // diagonal, x, x at the step's start, the tracking gradient.
-  Matrix gain_;
-  Vector gain_start_, linear_, linear_k_, gradient_;
-  Vector linear_lower_, linear_upper_;  // the box of x, flattened as x
-  // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
-  Matrix rows_gain_, innovation_cov_;
-  Vector innovation_, row_of_v_;
-  // parameterLyapunov's workspace with the least-squares gain (1/2 x~^T P^-1 x~).
-  mutable Matrix lyapunov_gain_;
-  mutable Vector lyapunov_error_, lyapunov_solved_;
-  mutable Eigen::LLT<Matrix> lyapunov_llt_;
-  Eigen::LLT<Matrix> innovation_llt_;
-  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
-  double filter_gain_ = 0.0, filter_rate_ = 0.0;
+  TrackingError error_;
+  Vector adaptation_S_;    // S after the dead zone, per joint
+  Vector friction_speed_;  // the velocity the friction regressors see, per joint
+  FrictionRows xi_FS_;     // row i: xi_FS,i
+  // The parts (docs/method.md §9).
+  DeadZone dead_zone_;
+  ParameterBox box_;
+  LeakageTerm leakage_;
+  CompositeFilter composite_;
+  DiagonalGain diagonal_gain_;
+  LeastSquaresGain least_squares_gain_;
 };
 
 }  // namespace apfc

@@ -5,6 +5,7 @@
 // real-time loop can call it.
 #pragma once
 
+#include "apfc/control/adaptation/estimates.hpp"
 #include "apfc/types.hpp"
 
 namespace apfc {
@@ -15,6 +16,14 @@ enum class StepStatus {
   // (zero before the first valid step) and left its state (integrators, estimates)
   // untouched.
   kNonFiniteMeasurement = 1,
+};
+
+// What a law reports about its state, beyond tau and S, for the closed loop's logs
+// (Controller::diagnose). A quantity another law reports goes here, as a field.
+struct Diagnostics {
+  // The estimation-error part of the Lyapunov function (19) against the true parameters
+  // (docs/method.md §6, §9.5): the closed loop logs V = 1/2 S^T H S + V_parameters.
+  double V_parameters = 0.0;
 };
 
 // True when every entry of q and v is finite.
@@ -51,6 +60,12 @@ class Controller {
   // Adapted parameters, flattened, for logs (none by default).
   virtual int numEstimates() const { return 0; }
   virtual void writeEstimates(VectorRef /*out*/) const {}
+  // Fills `out` at the current state, for the true parameters `truth` (which the closed
+  // loop keeps up to date through the payload events); false, and `out` untouched, for a
+  // controller with nothing to report (no estimates). Allocates nothing.
+  virtual bool diagnose(const AdaptiveEstimates& /*truth*/, Diagnostics& /*out*/) const {
+    return false;
+  }
 
  protected:
   explicit Controller(int nv) : S_(Vector::Zero(nv)), last_tau_(Vector::Zero(nv)) {}

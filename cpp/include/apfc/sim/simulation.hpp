@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/adaptation/estimates.hpp"
 #include "apfc/control/controller.hpp"
 #include "apfc/sim/plant.hpp"
 #include "apfc/sim/sensing.hpp"
@@ -105,8 +105,8 @@ class SimulationDiverged : public std::runtime_error {
 // Throws std::invalid_argument for inconsistent sizes or settings (naming the field).
 class ClosedLoop {
  public:
-  // `truth` (optional) gives the true parameters for V; the controller must then be an
-  // AdaptiveController for the parameter part. The references must outlive the loop.
+  // `truth` (optional) gives the true parameters for V; the controller must then report
+  // V's parameter part (Controller::diagnose: the adaptive controller does). The references must outlive the loop.
   ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
              const SimulationSettings& settings, SimulationLog& log,
              const AdaptiveEstimates* truth = nullptr);
@@ -121,7 +121,7 @@ class ClosedLoop {
   const ReferenceSamples& reference_;
   const SimulationSettings& settings_;
   SimulationLog& log_;
-  const AdaptiveController* adaptive_;
+  Diagnostics diagnostics_;  // the controller's report at the logged instants
   bool has_truth_;
   AdaptiveEstimates truth_;  // its m, I follow the payload events
   double truth_mass_, truth_inertia_;  // those given, restored at each run

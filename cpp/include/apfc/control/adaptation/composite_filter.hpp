@@ -1,0 +1,63 @@
+// The composite filter and the torque-prediction error of composite adaptation (Slotine &
+// Li 1989, docs/method.md §9.3 and §9.5). With p_x = H_x q' and H' = C + C^T, the dynamics
+// (1) read d/dt(H q') - C^T q' + D = tau - tau_F, linear in (m, I) by (4). Through the
+// filter F = 1/(T_f s + 1), F[d/dt p] = (p - F[p]) / T_f needs no q'':
+//   w_x = (p_x - F[p_x]) / T_f + F[-C_x^T q' + D_x],   x in {R, m, I}
+//   y = F[tau - tau^_FS] - w_R = m w_m + I w_I (+ the friction-model error)
+// and eps = W (m^, I^) - y with W = (w_m, w_I); with composite_friction, y = F[tau] - w_R
+// and eps gets F[xi_FS,i] theta^_FS,i per joint. tau is the previous step's torque.
+#pragma once
+
+#include <memory>
+
+#include "apfc/control/adaptation/estimates.hpp"
+#include "apfc/control/adaptation/options.hpp"
+#include "apfc/model/payload_dynamics.hpp"
+
+namespace apfc {
+
+class CompositeFilter {
+ public:
+  // Throws std::invalid_argument naming composite_time_constant, composite_weight or
+  // composite_min_speed. Does nothing unless options.composite.
+  CompositeFilter(std::shared_ptr<const RobotModel> robot, const CompositeOptions& options,
+                  double dt);
+  bool active() const { return options_.composite; }
+  bool withFriction() const { return options_.composite_friction; }
+  bool implicitStep() const { return options_.composite_step == CompositeStep::kImplicit; }
+  // One step at the measured (q, v): the filters, W and eps at the estimates x; xi_FS the
+  // law's friction regressor rows (filtered as phi with composite_friction).
+  void update(const VectorCRef& q, const VectorCRef& v, const FrictionRows& xi_FS,
+              const AdaptiveEstimates& x);
+  // The torque of this step's joint i and its friction part tau^_FS,i: the next input.
+  void recordTorque(Eigen::Index i, double tau, double tau_FS) {
+    last_input_[i] = options_.composite_friction ? tau : tau - tau_FS;
+    last_friction_torque_[i] = tau_FS;
+  }
+  // composite_input = "applied": the input is the torque that acted.
+  void observeApplied(const VectorCRef& tau_applied);
+  void reset();
+
+  const Matrix& W() const { return W_; }                 // nv x 2: (w_m, w_I)
+  const Vector& eps() const { return eps_; }             // nv, at the step's start
+  const FrictionRows& phi() const { return filtered_xi_FS_; }  // F[xi_FS], composite_friction
+  const Vector& rowWeight() const { return row_weight_; }     // R_i, or 0 while gated
+
+ private:
+  std::shared_ptr<const RobotModel> robot_;
+  CompositeOptions options_;
+  double dt_;
+  double filter_gain_ = 0.0, filter_rate_ = 0.0;  // 1 - exp(-dt/T_f), 1/T_f
+  PayloadTerms terms_;
+  DynamicsWorkspace workspace_;
+  // The filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I) and of the input.
+  Matrix filtered_momentum_, filtered_bias_, momentum_, bias_, W_;
+  Vector filtered_input_, last_input_, eps_;
+  FrictionRows filtered_xi_FS_;
+  Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
+  Vector weight_;                // R per joint
+  Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
+  Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
+};
+
+}  // namespace apfc

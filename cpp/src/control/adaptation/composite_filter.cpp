@@ -1,0 +1,113 @@
+#include "apfc/control/adaptation/composite_filter.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "apfc/control/controller.hpp"
+
+namespace apfc {
+
+CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
+                                 const CompositeOptions& options, double dt)
+    : robot_(std::move(robot)),
+      options_(options),
+      dt_(dt),
+      terms_(robot_->nv()),
+      workspace_(*robot_),
+      filtered_momentum_(Matrix::Zero(robot_->nv(), 3)),
+      filtered_bias_(Matrix::Zero(robot_->nv(), 3)),
+      momentum_(Matrix::Zero(robot_->nv(), 3)),
+      bias_(Matrix::Zero(robot_->nv(), 3)),
+      W_(Matrix::Zero(robot_->nv(), 2)),
+      filtered_input_(Vector::Zero(robot_->nv())),
+      last_input_(Vector::Zero(robot_->nv())),
+      eps_(Vector::Zero(robot_->nv())),
+      filtered_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
+      last_friction_torque_(Vector::Zero(robot_->nv())),
+      weight_(Vector::Ones(robot_->nv())),
+      sliding_time_(Vector::Zero(robot_->nv())),
+      row_weight_(Vector::Ones(robot_->nv())) {
+  if (!options.composite) return;
+  const Eigen::Index n = robot_->nv();
+  const double T_f = options.composite_time_constant;
+  if (!(T_f > 0.0) || !std::isfinite(T_f)) {
+    std::ostringstream msg;
+    msg << "composite_time_constant must be positive and finite, got " << T_f;
+    throw std::invalid_argument(msg.str());
+  }
+  if (options.composite_weight.size() != 0) {
+    checkGain(options.composite_weight, n, "composite_weight", false);
+    weight_ = options.composite_weight;
+  }
+  row_weight_ = weight_;
+  if (options.composite_min_speed.size() != 0) {
+    checkGain(options.composite_min_speed, n, "composite_min_speed", false);
+  }
+  // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
+  filter_rate_ = 1.0 / T_f;
+  filter_gain_ = -std::expm1(-dt / T_f);
+}
+
+void CompositeFilter::observeApplied(const VectorCRef& tau_applied) {
+  // The same input as recordTorque set, from the applied torque: under saturation the
+  // prediction error then compares the model with the torque that acted.
+  if (!options_.composite || options_.composite_input != CompositeInput::kApplied) return;
+  last_input_ = tau_applied;
+  if (!options_.composite_friction) last_input_ -= last_friction_torque_;
+}
+
+void CompositeFilter::reset() {
+  filtered_momentum_.setZero();
+  filtered_bias_.setZero();
+  filtered_input_.setZero();
+  last_input_.setZero();
+  W_.setZero();
+  eps_.setZero();
+  filtered_xi_FS_.setZero();
+  last_friction_torque_.setZero();
+  sliding_time_.setZero();
+  row_weight_ = weight_;
+}
+
+void CompositeFilter::update(const VectorCRef& q, const VectorCRef& v, const FrictionRows& xi_FS,
+                             const AdaptiveEstimates& x) {
+  if (options_.composite_min_speed.size() != 0) {
+    // Data selection (docs/method.md §9.5): a row counts once the filter's memory, 3 T_f,
+    // holds no reversal of its joint.
+    const double memory = 3.0 * options_.composite_time_constant;
+    for (Eigen::Index i = 0; i < v.size(); ++i) {
+      sliding_time_[i] =
+          std::abs(v[i]) < options_.composite_min_speed[i] ? 0.0 : sliding_time_[i] + dt_;
+      row_weight_[i] = sliding_time_[i] >= memory ? weight_[i] : 0.0;
+    }
+  }
+  computePayloadTerms(*robot_, workspace_, q, v, terms_);
+  momentum_.col(0).noalias() = terms_.H_R * v;
+  momentum_.col(1).noalias() = terms_.H_m * v;
+  momentum_.col(2).noalias() = terms_.H_I * v;
+  bias_.col(0).noalias() = terms_.C_R.transpose() * v;
+  bias_.col(1).noalias() = terms_.C_m.transpose() * v;
+  bias_.col(2).noalias() = terms_.C_I.transpose() * v;
+  bias_.col(0) = terms_.D_R - bias_.col(0);
+  bias_.col(1) = terms_.D_m - bias_.col(1);
+  bias_.col(2) = -bias_.col(2);
+  filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
+  filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
+  filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
+  // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
+  momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
+  W_ = momentum_.rightCols<2>();
+  eps_ = x.m * W_.col(0) + x.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
+  if (options_.composite_friction) {
+    // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
+    // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
+    // the reversals, where xi_FS switches; docs/method.md §9.5).
+    filtered_xi_FS_ += filter_gain_ * (xi_FS - filtered_xi_FS_);
+    for (Eigen::Index i = 0; i < eps_.size(); ++i) {
+      eps_[i] += filtered_xi_FS_.row(i).dot(x.theta_FS.row(i));
+    }
+  }
+}
+
+}  // namespace apfc
