@@ -18,7 +18,8 @@ LeastSquaresGain::LeastSquaresGain(const AdaptiveGains& gains, double dt, bool a
   const Eigen::Index n = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * n : 0;
   gain_start_ = Vector::Zero(N);
-  linear_ = linear_k_ = gradient_ = Vector::Zero(N);
+  linear_ = linear_k_ = gradient_ = tracking_step_ = Vector::Zero(N);
+  nonzero_ = Eigen::VectorXi::Zero(N);
   rows_gain_ = Matrix::Zero(N, n);
   innovation_cov_ = Matrix::Identity(n, n);
   innovation_ = row_of_v_ = Vector::Zero(n);
@@ -53,7 +54,18 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
   for (Eigen::Index i = 0; i < n; ++i) {
     gradient_.segment<8>(2 + 8 * i) = S_delta[i] * in.xi_FS.row(i).transpose();
   }
-  linear_.noalias() -= dt_ * (gain_ * gradient_);
+  // x -= dt P g. g touches m, I and the active line of each joint's xi_FS (two of its eight
+  // entries, (12)-(13)): P g over g's non-zero entries, in increasing order, adds the same
+  // products in the same order as the dense product, so x is the same bit for bit.
+  Eigen::Index nonzero = 0;
+  for (Eigen::Index j = 0; j < gradient_.size(); ++j) {
+    if (gradient_[j] != 0.0) nonzero_[nonzero++] = static_cast<int>(j);
+  }
+  tracking_step_.setZero();
+  for (Eigen::Index t = 0; t < nonzero; ++t) {
+    tracking_step_ += gain_.col(nonzero_[t]) * gradient_[nonzero_[t]];
+  }
+  linear_ -= dt_ * tracking_step_;
   if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
     const LeakageOptions& o = leakage.options();
     const double payload_scale = leakage.payloadScale(S_delta);
@@ -107,12 +119,18 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
   }
   innovation_llt_.matrixL().solveInPlace(innovation_);  // L^-1 e
   linear_.noalias() -= rows_gain_ * innovation_;        // U S^-1 e = V L^-1 e
-  // P -= V V^T, one column at a time (a gemv); the forgetting below scales the same pass.
+  // P -= V V^T on the lower triangle, one column at a time (a gemv on rows c..N-1), then
+  // mirrored: P is exactly symmetric, so this is the full update at half its cost, each
+  // entry summed as before. The forgetting below scales the same pass.
   const double keep = 1.0 - forget_share_;
-  for (Eigen::Index c = 0; c < gain_.cols(); ++c) {
+  const Eigen::Index N = gain_.cols();
+  for (Eigen::Index c = 0; c < N; ++c) {
     for (Eigen::Index k = 0; k < n; ++k) row_of_v_[k] = rows_gain_(c, k);
-    gain_.col(c).noalias() -= rows_gain_ * row_of_v_;
-    if (forget_share_ > 0.0) gain_.col(c) *= keep;
+    gain_.col(c).tail(N - c).noalias() -= rows_gain_.bottomRows(N - c) * row_of_v_;
+    if (forget_share_ > 0.0) gain_.col(c).tail(N - c) *= keep;
+  }
+  for (Eigen::Index c = 0; c + 1 < N; ++c) {
+    gain_.row(c).tail(N - c - 1) = gain_.col(c).tail(N - c - 1).transpose();
   }
   // Forgetting toward the start: P += (1 - exp(-lambda_0 dt)) (P_0 - P) (its scaling is in
   // the pass above), so that P stays between 0 and P_0 and recovers in the directions the

@@ -36,6 +36,8 @@ class LeastSquaresGain {
   // P, its start's diagonal, x, x at the step's start, the tracking gradient.
   Matrix gain_;
   Vector gain_start_, linear_, linear_k_, gradient_;
+  Vector tracking_step_;     // P g
+  Eigen::VectorXi nonzero_;  // the indices of g's non-zero entries
   // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
   Matrix rows_gain_, innovation_cov_;
   Vector innovation_, row_of_v_;
