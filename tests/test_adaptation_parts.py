@@ -238,12 +238,47 @@ def test_composite_filter_is_the_method_filter(rng):
             u = tau if friction else tau - tau_FS
 
 
+@pytest.mark.parametrize("memory", [3.0, 1.5])
+def test_composite_gate_opens_after_its_memory(memory):
+    """composite_min_speed (docs/method.md §9.5): joint i's row weight is R_i once |q'_i| has
+    stayed >= the bound for composite_gate_memory T_f (3 by default), 0 before and again
+    after the joint slows down."""
+    robot = apfc.robots.scara()
+    n, dt, T_f = robot.nv, 1e-3, 0.01
+    weight = np.array([1.0, 2.0, 3.0, 4.0])
+    o = options("CompositeOptions", composite=True, composite_time_constant=T_f,
+                composite_weight=weight, composite_min_speed=np.full(n, 0.1),
+                composite_gate_memory=memory)
+    f = parts.CompositeFilter(robot.core, o, dt)
+    q, v = np.zeros(n), np.array([0.5, 0.5, 0.5, 0.05])  # joint 4 below the bound
+    zeros = (0.0, 0.0, np.zeros((n, 8)), np.zeros((n, 2)))
+    opened = None
+    for k in range(1, 100):
+        f.update(q, v, xi_rows(v), *zeros)
+        if opened is None and f.row_weight[0] > 0:
+            opened = k
+        assert f.row_weight[3] == 0.0
+    # the sliding time is k dt at step k (summed step by step); the row opens once it
+    # reaches memory T_f
+    sliding, expected = 0.0, None
+    for k in range(1, 100):
+        sliding += dt
+        if expected is None and sliding >= memory * T_f:
+            expected = k
+    assert opened == expected and abs(expected - memory * T_f / dt) <= 1
+    np.testing.assert_array_equal(f.row_weight[:3], weight[:3])
+    f.update(q, np.zeros(n), xi_rows(np.zeros(n)), *zeros)
+    np.testing.assert_array_equal(f.row_weight, 0.0)
+
+
 def test_composite_filter_rejects_bad_options():
     robot = apfc.robots.scara()
     for fields, message in [(dict(composite_time_constant=0.0), "composite_time_constant"),
                             (dict(composite_weight=np.array([1.0, -1.0, 1.0, 1.0])),
                              "composite_weight"),
-                            (dict(composite_min_speed=np.ones(2)), "composite_min_speed")]:
+                            (dict(composite_min_speed=np.ones(2)), "composite_min_speed"),
+                            (dict(composite_min_speed=np.ones(4), composite_gate_memory=0.0),
+                             "composite_gate_memory")]:
         with pytest.raises(ValueError, match=message):
             parts.CompositeFilter(robot.core, options("CompositeOptions", composite=True,
                                                       **fields), 1e-3)

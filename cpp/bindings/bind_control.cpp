@@ -157,6 +157,7 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_step", &CompositeOptions::composite_step)
       .def_rw("composite_friction", &CompositeOptions::composite_friction)
       .def_rw("composite_min_speed", &CompositeOptions::composite_min_speed)
+      .def_rw("composite_gate_memory", &CompositeOptions::composite_gate_memory)
       .def_rw("composite_input", &CompositeOptions::composite_input);
   nb::class_<GainOptions>(m, "GainOptions")
       .def(nb::init<>())

@@ -193,6 +193,8 @@ class AdaptiveSpec(_Strict):
     # a joint's prediction-error row counts only after |q'| >= this for 3 T_f [rad/s or m/s]
     composite_min_speed: Annotated[Union[FiniteFloat, list[FiniteFloat], None],
                                    Part("composite", "joints")] = None
+    # ... how long |q'| must have held above it, in T_f: the filter's memory of a reversal
+    composite_gate_memory: Annotated[FiniteFloat, Part("composite")] = 3.0
     # the composite target's torque: "applied" (after [actuation]'s limits) or "commanded"
     composite_input: Annotated[Literal["commanded", "applied"],
                                Part("composite", "choice")] = "commanded"

@@ -43,6 +43,7 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
   row_weight_ = weight_;
   if (options.composite_min_speed.size() != 0) {
     checkGain(options.composite_min_speed, n, "composite_min_speed", false);
+    checkGain(options.composite_gate_memory, "composite_gate_memory", true);
   }
   // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
   filter_rate_ = 1.0 / T_f;
@@ -73,9 +74,9 @@ void CompositeFilter::reset() {
 void CompositeFilter::update(const VectorCRef& q, const VectorCRef& v, const FrictionRows& xi_FS,
                              const AdaptiveEstimates& x) {
   if (options_.composite_min_speed.size() != 0) {
-    // Data selection (docs/method.md §9.5): a row counts once the filter's memory, 3 T_f,
-    // holds no reversal of its joint.
-    const double memory = 3.0 * options_.composite_time_constant;
+    // Data selection (docs/method.md §9.5): a row counts once the filter's memory
+    // (composite_gate_memory T_f) holds no reversal of its joint.
+    const double memory = options_.composite_gate_memory * options_.composite_time_constant;
     for (Eigen::Index i = 0; i < v.size(); ++i) {
       sliding_time_[i] =
           std::abs(v[i]) < options_.composite_min_speed[i] ? 0.0 : sliding_time_[i] + dt_;

@@ -86,9 +86,11 @@ struct CompositeOptions {
   // theta^_FS in the prediction as well: y = F[tau] - w_R = W (m, I) + sum_i F[xi_FS,i]
   // theta_FS,i, so a friction estimate still learning does not leak into m^ and I^ (§9.5).
   bool composite_friction = false;
-  // Joint i's row counts only once |q'_i| >= composite_min_speed_i has held for 3 T_f, the
-  // filter's memory, so that no reversal is in its filtered signals. Empty: every sample.
+  // Joint i's row counts only once |q'_i| >= composite_min_speed_i has held for
+  // composite_gate_memory T_f (3: the filter's memory), so that no reversal is in its
+  // filtered signals. Empty: every sample.
   Vector composite_min_speed;
+  double composite_gate_memory = 3.0;  // that hold, in T_f (> 0)
   CompositeInput composite_input = CompositeInput::kCommanded;
 };
 
