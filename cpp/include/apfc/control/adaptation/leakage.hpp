@@ -29,11 +29,13 @@ class LeakageTerm {
   double inertiaRate(double I, double scale) const {
     return active() ? options_.sigma_I * scale * (I - options_.I_nominal) : 0.0;
   }
-  // The step dt sigma scale Gamma_i o theta_i of joint i's theta_FS or theta_FD (x_0 = 0).
+  // The step dt sigma scale Gamma_i o theta_i of joint i's theta_FS or theta_FD (x_0 = 0),
+  // of theta's fixed size (no allocation: gain is a row of a dynamic-size matrix).
   template <class Gain, class Theta>
-  auto frictionStep(double dt, double sigma, double scale, const Gain& gain,
-                    const Theta& theta) const {
-    return ((dt * sigma * scale) * gain.cwiseProduct(theta)).eval();
+  Eigen::Matrix<double, Theta::RowsAtCompileTime, Theta::ColsAtCompileTime> frictionStep(
+      double dt, double sigma, double scale, const Gain& gain, const Theta& theta) const {
+    static_assert(Theta::SizeAtCompileTime != Eigen::Dynamic, "theta must be fixed-size");
+    return (dt * sigma * scale) * gain.cwiseProduct(theta);
   }
   const LeakageOptions& options() const { return options_; }
 
