@@ -94,9 +94,10 @@ def test_the_default_is_the_recommended_variant_and_the_paper_law_is_the_table_a
     # the paper's law: (18) with the table's gains and no modification, built by hand
     paper = simulate(scenario, registry.PAPER)
     a, c = scenario.controllers.adaptive, scenario.controllers
-    law = controllers.adaptive(scenario.robot_model(), c.Lambda, c.K_S, a.Phi, a.D_FM,
-                               a.gamma_m, a.gamma_I, a.Gamma_FS, a.Gamma_FD,
-                               scenario.build().v_sw, dt=scenario.timing.control_period)
+    law = controllers.adaptive(scenario.robot_model(), c.Lambda, c.K_S, Phi=a.Phi, D_FM=a.D_FM,
+                               gamma_m=a.gamma_m, gamma_I=a.gamma_I, Gamma_FS=a.Gamma_FS,
+                               Gamma_FD=a.Gamma_FD, v_sw=scenario.build().v_sw,
+                               dt=scenario.timing.control_period)
     assert law.num_estimates == paper.estimates.shape[1]
     assert not np.array_equal(default.q, paper.q)
 

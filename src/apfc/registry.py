@@ -101,31 +101,33 @@ def _model_based(experiment):
     return controllers.model_based(experiment.robot, gains.Lambda, gains.K_S)
 
 
-def _adaptive(experiment, adaptation: str, modifications: dict):
+def _adaptive(experiment, adaptation: str, spec):
+    """An adaptive controller of `spec` (an apfc.scenario.AdaptiveSpec) on the scenario's
+    shared Lambda and K_S."""
     from apfc import controllers
 
     gains = experiment.scenario.controllers
-    a = gains.adaptive
-    return controllers.adaptive(
-        experiment.robot, gains.Lambda, gains.K_S, a.Phi, a.D_FM, a.gamma_m, a.gamma_I,
-        a.Gamma_FS, a.Gamma_FD, experiment.v_sw, adaptation=adaptation,
-        friction_velocity=a.friction_velocity, dt=experiment.timing.control_period,
-        include_C_I=a.include_C_I, **modifications)
+    return controllers.adaptive(experiment.robot, gains.Lambda, gains.K_S,
+                                dt=experiment.timing.control_period, adaptation=adaptation,
+                                spec=spec)
 
 
 def _default_law(experiment):
+    """The scenario's table with the default law's modifications (apfc.variants)."""
     from apfc import variants
+    from apfc.scenario import AdaptiveSpec
 
-    return _adaptive(experiment, "paper",
-                     variants.default_modifications(experiment.scenario, experiment.robot))
+    table = experiment.scenario.controllers.adaptive
+    modifications = variants.default_modifications(experiment.scenario, experiment.robot)
+    return _adaptive(experiment, "paper", AdaptiveSpec.of(**{**dict(table), **modifications}))
 
 
 def _paper_law(experiment):
-    return _adaptive(experiment, "paper", experiment.scenario.controllers.adaptive.modifications())
+    return _adaptive(experiment, "paper", experiment.scenario.controllers.adaptive)
 
 
 def _robust_law(experiment):
-    return _adaptive(experiment, "robust", experiment.scenario.controllers.adaptive.modifications())
+    return _adaptive(experiment, "robust", experiment.scenario.controllers.adaptive)
 
 
 def _check(law: str):
