@@ -238,11 +238,18 @@ def test_the_contract_holds_in_a_real_process(tmp_path):
 
 
 
-@pytest.mark.parametrize("argv", [["simulate"], ["simulate", "x.toml", "--controller", "lqr"],
-                                  ["nonesuch"], ["sweep", "s.toml", "--workers", "two"]])
+@pytest.mark.parametrize("argv", [["simulate"], ["nonesuch"], ["sweep", "s.toml", "--workers", "two"]])
 def test_a_bad_command_line_is_one_line_too(capsys, argv):
     with pytest.raises(SystemExit) as stop:
         main(argv)
     assert stop.value.code == EXIT_BAD_INPUT
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and ": error: " in lines[0] and "--help" in lines[0], lines
+
+
+def test_an_unknown_controller_is_one_line_naming_the_known_ones(capsys):
+    # The registry, not argparse, knows the controllers (a registered one is accepted too).
+    assert main(["simulate", "x.toml", "--controller", "lqr"]) == EXIT_BAD_INPUT
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and "unknown controller 'lqr'" in lines[0], lines
+    assert "adaptive_paper" in lines[0]
