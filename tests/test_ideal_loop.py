@@ -1,6 +1,6 @@
 """Without [sensing], [actuation] and payload events, the closed loop is the ideal one of
 before they existed, bit for bit: E_A of every controller on every shipped scenario (rotor
-inertia set to zero and the SCARA wrist's Gamma_FD at 1.0, as the scenarios were then)
+inertia set to zero and the SCARA wrist's Gamma_FD at 1.0, and the semi-implicit Euler step at 1e-4 s, as the scenarios were then)
 equals to the last bit the value the loop gave before (captured from commit 58330f1 with
 `simulate(Scenario.from_toml(...), controller)`)."""
 
@@ -29,6 +29,9 @@ def as_before(robot: str) -> Scenario:
     range [0, 2x], tests/test_payload_range.py)."""
     document = tomllib.loads(SCENARIOS[robot].read_text())
     document["robot"]["armature"] = 0.0
+    # the plant step of then: semi-implicit Euler at 1e-4 s (docs/method.md §2)
+    document["timing"] = {**document.get("timing", {}), "plant_method": "semi_implicit_euler",
+                          "plant_step": 1e-4}
     if robot == "scara":
         document["controllers"]["adaptive"]["Gamma_FD"] = [10.0, 10.0, 100.0, 1.0]
     return Scenario.from_dict(document, source=SCENARIOS[robot])

@@ -68,6 +68,9 @@ def test_plot_friction_prints_v_sw_without_float_noise(tmp_path, capsys):
 
 
 # -- check-gains ----------------------------------------------------------------------------------
+CHECKED = ("pid", "model_based", "adaptive")  # what `apfc check-gains` checks by default
+
+
 def _check_gains(capsys, path, *extra):
     code = main(["check-gains", str(path), *extra])
     return code, capsys.readouterr()
@@ -79,7 +82,7 @@ def test_check_gains_ends_with_one_verdict_line_naming_the_smallest_margin(capsy
     assert code == 0
     assert sum(line.startswith("verdict:") for line in lines) == 1
     assert lines[-1].startswith("verdict: safe:")
-    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0)
+    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0, controllers=CHECKED)
     least = min(report.loops, key=lambda lp: lp.margin)
     assert f"the smallest is {fmt(least.margin, 3)} ({least.controller} {least.joint} " \
            f"{least.gain})" in lines[-1]
@@ -87,7 +90,7 @@ def test_check_gains_ends_with_one_verdict_line_naming_the_smallest_margin(capsy
 
 def test_a_capped_margin_reads_as_at_least_the_cap(capsys):
     _, captured = _check_gains(capsys, PAPER_SCARA)
-    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0)
+    report = gains.check_scenario(Scenario.from_toml(PAPER_SCARA), 2.0, controllers=CHECKED)
     capped = [lp for lp in report.loops if lp.margin >= 1e3]
     assert capped, "the paper's SCARA has loops at the search cap (gamma_I)"
     rows = [line for line in captured.out.splitlines() if ">= 1000" in line]
@@ -110,11 +113,14 @@ def test_check_gains_names_the_law_parts_it_does_not_cover(capsys, tmp_path):
     path.write_text(text.replace("[controllers.adaptive]\n", "[controllers.adaptive]\n"
                                  'composite = true\ncomposite_friction = true\n'
                                  'composite_gain = "least_squares"\n', 1))
-    _, captured = _check_gains(capsys, path)
+    _, captured = _check_gains(capsys, path, "--controller", "adaptive_paper")
     assert "not covered by this check: the composite adaptation" in captured.out
     assert "not covered by this check: the least-squares gain" in captured.out
-    _, plain = _check_gains(capsys, PAPER_SCARA)
+    _, plain = _check_gains(capsys, PAPER_SCARA, "--controller", "adaptive_paper")
     assert "not covered" not in plain.out
+    # the default law is composite least squares whatever the table says
+    _, default = _check_gains(capsys, PAPER_SCARA)
+    assert "not covered by this check: the least-squares gain" in default.out
 
 
 # -- soak: progress, --identify ---------------------------------------------------------------

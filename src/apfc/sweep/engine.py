@@ -21,6 +21,7 @@ import os
 import sys
 import time
 from contextlib import ExitStack
+from pathlib import Path
 
 import pandas as pd
 
