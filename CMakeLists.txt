@@ -26,6 +26,8 @@ find_package(pinocchio REQUIRED)
 
 # --- The core: plain C++17 on Pinocchio, usable without Python. -----------------------
 add_library(apfc_core STATIC
+  # the argument checks of every entry point (apfc/checks.hpp)
+  cpp/src/checks.cpp
   # model: the arm, the payload split (docs/method.md (4)), the world-frame recursion
   cpp/src/model/robot_model.cpp
   cpp/src/model/robot_model_urdf.cpp
@@ -126,6 +128,12 @@ if(APFC_BUILD_EXAMPLES)
     list(APPEND APFC_REALTIME_ARGS ${APFC_PANDA_URDF})
   endif()
   add_test(NAME realtime_no_allocation COMMAND apfc_test_realtime ${APFC_REALTIME_ARGS})
+
+  # The input checks of issue 18 (apfc/checks.hpp), also run under make test-asan.
+  add_executable(apfc_test_input_checks tests/cpp/test_input_checks.cpp)
+  target_link_libraries(apfc_test_input_checks PRIVATE apfc::core)
+  target_compile_options(apfc_test_input_checks PRIVATE -Wall -Wextra)
+  add_test(NAME input_checks COMMAND apfc_test_input_checks ${APFC_SCARA_URDF})
 
   if(TARGET apfc_mujoco)
     add_executable(apfc_test_mujoco_realtime tests/cpp/test_mujoco_realtime.cpp)

@@ -18,7 +18,8 @@ PY_LISTING := $(shell mkdir -p build && find src -name '*.py' | sort > build/py-
 # with the MuJoCo plant when the venv has mujoco.
 CPP_BUILD := build/cpp
 
-.PHONY: reproduce demo test test-cpp install plot-friction bench clean
+.PHONY: reproduce demo test test-cpp install plot-friction bench clean asan-build test-asan \
+  test-asan-fuzz
 
 # The main job: the paper's experiment, its table and figures (out/reproduce-paper_scara/).
 reproduce: $(STAMP)
@@ -43,6 +44,42 @@ test-cpp: $(STAMP)
 	  -DAPFC_MUJOCO_DIR="$$($(BIN)/python -c 'import mujoco, os; print(os.path.dirname(mujoco.__file__))' 2>/dev/null)"
 	cmake --build $(CPP_BUILD) --parallel 2
 	cd $(CPP_BUILD) && ctest --output-on-failure
+
+# The core under AddressSanitizer and UndefinedBehaviorSanitizer (issue 18), in its own build
+# tree: the C++ tests (ctest, but the allocation-counting ones, whose malloc replacement
+# cannot coexist with ASan's) and the Python tests of the core's inputs, against the
+# sanitized _core that tools/asan/sitecustomize.py loads in every Python process. Any
+# finding aborts (-fno-sanitize-recover). The wheel's libpinocchio is not instrumented; no
+# -march (docs/build.md). Timings: docs/reliability-core.md.
+ASAN_BUILD := build/asan
+ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+ASAN_ENV = LD_PRELOAD="$$(gcc -print-file-name=libasan.so)" ASAN_OPTIONS=detect_leaks=0 \
+  UBSAN_OPTIONS=print_stacktrace=1 PYTHONPATH="$(abspath tools/asan)" \
+  APFC_SANITIZED_CORE="$$(ls $(abspath $(ASAN_BUILD))/_core.*.so)"
+ASAN_PYTESTS := tests/test_core_input.py tests/test_core_fuzz.py tests/test_controllers.py \
+  tests/test_adaptation_laws.py tests/test_closed_loop.py tests/test_lugre.py \
+  tests/test_lugre_plant_step.py tests/test_sensing.py tests/test_actuation.py \
+  tests/test_payload_dynamics.py tests/test_robot_input.py tests/test_payload_events.py \
+  tests/test_mujoco_plant.py tests/test_trajectory.py tests/test_piecewise_friction.py
+
+asan-build: $(STAMP)
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_CXX_FLAGS="$(ASAN_FLAGS)" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG" \
+	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+	  -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
+	  -DCMAKE_MODULE_LINKER_FLAGS="-fsanitize=address,undefined" \
+	  -DPython_EXECUTABLE="$(abspath $(BIN)/python)" -DAPFC_BUILD_PYTHON=ON \
+	  -DAPFC_BUILD_EXAMPLES=ON
+	cmake --build $(ASAN_BUILD) --parallel 2
+
+test-asan: asan-build
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -E no_allocation
+	$(ASAN_ENV) $(BIN)/python -c "import apfc._core as c; assert '$(ASAN_BUILD)' in c.__file__, c.__file__"
+	$(ASAN_ENV) $(BIN)/python -m pytest -q -p no:cacheprovider $(ASAN_PYTESTS)
+
+# The measurement of docs/reliability-core.md: 20,000 fuzzed _core calls under the sanitizers.
+test-asan-fuzz: asan-build
+	$(ASAN_ENV) $(BIN)/python -m apfc.studies.fuzz_core --calls 20000 --json out/fuzz_core_asan.json
 
 bench: $(STAMP)
 	$(BIN)/apfc bench --json out/bench.json

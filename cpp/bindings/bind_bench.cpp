@@ -2,6 +2,7 @@
 // figures are those of the core, not of the Python call. Every helper returns one figure
 // per repeat (microseconds per call, or seconds per run); the caller takes the median.
 #include <chrono>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
+#include "apfc/checks.hpp"
 #include "apfc/sim/pinocchio_plant.hpp"
 #include "apfc/sim/simulation.hpp"
 #include "py_robot.hpp"
@@ -40,10 +42,13 @@ std::vector<Vector> rows(const RowMatrix& x, Eigen::Index n, const char* what) {
   return out;
 }
 
+// Bounded so that no call runs for hours: at most 1e4 repeats of 1e8 iterations.
 void checkCounts(int repeats, int iterations) {
   if (repeats < 1 || iterations < 1) {
     throw std::invalid_argument("repeats and iterations must be >= 1");
   }
+  check::count(repeats, "repeats", 10000);
+  check::count(iterations, "iterations", 100000000);
 }
 
 // Microseconds per call of `call(k)`: one number per repeat, each the mean
@@ -87,6 +92,9 @@ std::vector<double> timeAba(const PyRobot& robot, const RowMatrix& q, const RowM
                             const RowMatrix& tau, double extra_armature, int repeats,
                             int iterations) {
   checkCounts(repeats, iterations);
+  if (!(std::isfinite(extra_armature) && extra_armature >= 0.0)) {
+    check::fail("extra_armature = " + check::number(extra_armature) + ": must be finite and >= 0");
+  }
   pinocchio::Model model = robot.model()->arm();
   model.armature.array() += extra_armature;
   const auto qs = rows(q, model.nq, "q"), vs = rows(v, model.nv, "v"),

@@ -2,6 +2,7 @@
 // joint) against MuJoCo's bare mj_step on a copy of the same model, in one call, the two
 // loops alternating per repeat. The GIL is released.
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <utility>
@@ -13,6 +14,7 @@
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/vector.h>
 
+#include "apfc/checks.hpp"
 #include "apfc/sim/mujoco_plant.hpp"
 
 namespace nb = nanobind;
@@ -29,6 +31,8 @@ std::pair<std::vector<double>, std::vector<double>> timeFrictionVsBare(
     MujocoPlant& plant, const VectorCRef& q0, const VectorCRef& tau, int repeats,
     int iterations) {
   if (repeats < 1 || iterations < 1) throw std::invalid_argument("repeats and iterations must be >= 1");
+  check::count(repeats, "repeats", 10000);
+  check::count(iterations, "iterations", 100000000);
   if (q0.size() != plant.nv() || tau.size() != plant.nv()) {
     throw std::invalid_argument("q0 and tau must have one entry per joint");
   }

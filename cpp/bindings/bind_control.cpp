@@ -27,8 +27,8 @@ void checkStepSizes(const Controller& c, const VectorCRef& q, const VectorCRef& 
       {&q, "q"}, {&v, "v"}, {&q_d, "q_d"}, {&v_d, "v_d"}, {&a_d, "a_d"}};
   for (const auto& [x, name] : args) {
     if (x->size() != n) {
-      throw std::invalid_argument(std::string(name) + " has " + std::to_string(x->size()) +
-                                  " entries, expected " + std::to_string(n));
+      throw InvalidArgument(std::string(name) + " has " + std::to_string(x->size()) +
+                            " entries, expected " + std::to_string(n));
     }
   }
 }
@@ -38,7 +38,10 @@ void checkStepSizes(const Controller& c, const VectorCRef& q, const VectorCRef& 
 void bindControl(nb::module_& m) {
   nb::enum_<StepStatus>(m, "StepStatus")
       .value("ok", StepStatus::kOk)
-      .value("non_finite_measurement", StepStatus::kNonFiniteMeasurement);
+      .value("non_finite_measurement", StepStatus::kNonFiniteMeasurement)
+      .value("non_finite_reference", StepStatus::kNonFiniteReference)
+      .value("input_out_of_range", StepStatus::kInputOutOfRange)
+      .value("non_finite_torque", StepStatus::kNonFiniteTorque);
   nb::enum_<Adaptation>(m, "Adaptation")
       .value("paper", Adaptation::kPaper)
       .value("robust", Adaptation::kRobust);
@@ -70,7 +73,7 @@ void bindControl(nb::module_& m) {
       .def(
           "observe_applied_torque",
           [](Controller& c, const VectorCRef& tau) {
-            if (tau.size() != c.nv()) throw std::invalid_argument("tau has the wrong size");
+            check::finiteVector(tau, c.nv(), "tau");  // a NaN would stay in the filters
             c.observeAppliedTorque(tau);
           },
           nb::arg("tau"), "the torque the actuators applied for the last step's command")
@@ -164,7 +167,7 @@ void bindControl(nb::module_& m) {
           "parameter_lyapunov",
           [](const AdaptiveController& c, double m, double I, const ThetaFS& theta_FS,
              const ThetaFD& theta_FD) {
-            return c.parameterLyapunov(makeEstimates(m, I, theta_FS, theta_FD));
+            return c.parameterLyapunov(makeEstimates(c.nv(), m, I, theta_FS, theta_FD, "truth"));
           },
           nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"))
       .def_prop_ro("composite_regressor",

@@ -72,7 +72,7 @@ void bindSim(nb::module_& m) {
           },
           nb::arg("q"), nb::arg("v"), nb::arg("z") = nb::none())
       .def("substep", [](Plant& p, const VectorCRef& tau) {
-        if (tau.size() != p.nv()) throw std::invalid_argument("tau has the wrong size");
+        check::finiteVector(tau, p.nv(), "tau");
         p.substep(tau);
       }, nb::arg("tau"))
       .def("set_payload", [](Plant& p, double mass, double inertia, const Vector3& offset) {
@@ -135,14 +135,16 @@ void bindSim(nb::module_& m) {
            nb::arg("control_period"))
       .def("reset", &Sensing::reset)
       .def("measure", [](Sensing& s, const VectorCRef& q, const VectorCRef& v) {
-        if (q.size() != s.q().size() || v.size() != s.v().size()) {
-          throw std::invalid_argument("q and v must have one entry per joint");
-        }
+        check::size(q.size(), s.q().size(), "q");
+        check::size(v.size(), s.v().size(), "v");
         s.measure(q, v);
         return nb::make_tuple(s.q(), s.v());
       }, nb::arg("q"), nb::arg("v"), "(q, v) as the controller sees them")
       .def("filter_coefficients", [](const Sensing& s, int joint) {
-        if (joint < 0 || joint >= s.q().size()) throw std::invalid_argument("no such joint");
+        if (joint < 0 || joint >= s.q().size()) {
+          check::fail("joint = " + std::to_string(joint) + ": must be 0 to " +
+                      std::to_string(s.q().size() - 1));
+        }
         return nb::make_tuple(s.filterPole(joint), s.filterGain(joint));
       }, nb::arg("joint"), "(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})");
 
@@ -151,7 +153,7 @@ void bindSim(nb::module_& m) {
            nb::arg("nv"), nb::arg("delay"), nb::arg("control_period"))
       .def("reset", &Actuation::reset)
       .def("apply", [](Actuation& a, const VectorCRef& tau) {
-        if (tau.size() != a.applied().size()) throw std::invalid_argument("tau has the wrong size");
+        check::size(tau.size(), a.applied().size(), "tau");
         a.apply(tau);
         return a.applied();
       }, nb::arg("tau"), "the torque the plant gets for the command tau");
@@ -190,7 +192,7 @@ void bindSim(nb::module_& m) {
         std::optional<AdaptiveEstimates> truth_estimates;
         if (truth) {
           const auto& [tm, tI, tFS, tFD] = *truth;
-          truth_estimates = makeEstimates(tm, tI, tFS, tFD);
+          truth_estimates = makeEstimates(controller.nv(), tm, tI, tFS, tFD, "truth");
         }
         try {
           nb::gil_scoped_release release;

@@ -2,8 +2,7 @@
 // Shared by the controller and closed-loop bindings.
 #pragma once
 
-#include <stdexcept>
-
+#include "apfc/checks.hpp"
 #include "apfc/control/adaptive_controller.hpp"
 
 namespace apfc {
@@ -11,12 +10,17 @@ namespace apfc {
 using ThetaFS = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::RowMajor>;
 using ThetaFD = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
 
-inline AdaptiveEstimates makeEstimates(double m, double I, const ThetaFS& theta_FS,
-                                const ThetaFD& theta_FD) {
-  if (theta_FS.rows() != theta_FD.rows()) {
-    throw std::invalid_argument("theta_FS and theta_FD must have one row per joint");
+// Throws apfc::InvalidArgument naming `what` unless both have nv rows (fewer or more rows
+// read or wrote past the controller's buffers) and every entry is finite.
+inline AdaptiveEstimates makeEstimates(int nv, double m, double I, const ThetaFS& theta_FS,
+                                       const ThetaFD& theta_FD, const char* what) {
+  check::estimateRows(theta_FS.rows(), theta_FD.rows(), nv, what);
+  check::finite(m, "m");
+  check::finite(I, "I");
+  if (!theta_FS.allFinite() || !theta_FD.allFinite()) {
+    check::fail(std::string(what) + ": theta_FS and theta_FD must be finite");
   }
-  AdaptiveEstimates e(static_cast<int>(theta_FS.rows()));
+  AdaptiveEstimates e(nv);
   e.m = m;
   e.I = I;
   e.theta_FS = theta_FS;

@@ -39,8 +39,14 @@ class OutputError(ApfcInputError):
     """An output path that cannot be written (checked before a run starts)."""
 
 
+class CoreInputError(ApfcInputError):
+    """Bad input to the C++ core (apfc::InvalidArgument): a size, a count, a step or a value
+    out of range; the message names the argument (docs/cpp.md, "Errors")."""
+
+
 __all__ = [
     "ApfcInputError",
+    "CoreInputError",
     "FrictionError",
     "GainsError",
     "OutputError",

@@ -1,4 +1,5 @@
 #include "apfc/control/adaptive_controller.hpp"
+#include "apfc/checks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -150,7 +151,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
   checkGainMatrix(gains.Gamma_FD, n, 2, "Gamma_FD");
   checkGain(gains.v_sw_positive, n, "v_sw (positive direction)", true);
   checkGain(gains.v_sw_negative, n, "v_sw (negative direction)", true);
-  checkGain(dt, "control period dt", true);
+  check::step(dt, "control period dt");
   if (initial.theta_FS.rows() != n || initial.theta_FD.rows() != n) {
     throw std::invalid_argument("initial estimates must have one row per joint");
   }
@@ -617,6 +618,7 @@ void AdaptiveController::project() {
 }
 
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {
+  check::estimateRows(truth.theta_FS.rows(), truth.theta_FD.rows(), nv(), "truth");
   auto term = [](double error, double gain) { return gain > 0.0 ? error * error / (2 * gain) : 0.0; };
   double V = 0.0;
   if (gains_.composite_least_squares) {

@@ -1,5 +1,7 @@
 #include "apfc/control/controller.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -26,12 +28,29 @@ void TrackingError::compute(const Vector& Lambda, const VectorCRef& q, const Vec
 
 bool allFinite(const VectorCRef& q, const VectorCRef& v) { return q.allFinite() && v.allFinite(); }
 
+namespace {
+// Finite entries within +-kMaxStepInput (NaN fails the comparison too).
+bool inRange(const VectorCRef& x) { return (x.array().abs() <= kMaxStepInput).all(); }
+}  // namespace
+
+StepStatus stepInputStatus(const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
+                           const VectorCRef& v_d, const VectorCRef& a_d) {
+  if (inRange(q) && inRange(v) && inRange(q_d) && inRange(v_d) && inRange(a_d)) {
+    return StepStatus::kOk;
+  }
+  if (!allFinite(q, v)) return StepStatus::kNonFiniteMeasurement;
+  if (!q_d.allFinite() || !v_d.allFinite() || !a_d.allFinite()) {
+    return StepStatus::kNonFiniteReference;
+  }
+  return StepStatus::kInputOutOfRange;
+}
+
 void checkGain(double x, const char* what, bool strictly_positive) {
   if (!std::isfinite(x) || x < 0.0 || (strictly_positive && x == 0.0)) {
     std::ostringstream msg;
     msg << what << " must be " << (strictly_positive ? "positive" : "non-negative")
         << " and finite, got " << x;
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   }
 }
 
@@ -39,14 +58,14 @@ void checkGain(const Vector& x, Eigen::Index n, const char* what, bool strictly_
   if (x.size() != n) {
     std::ostringstream msg;
     msg << what << " has " << x.size() << " entries, expected one per joint (" << n << ")";
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   }
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!std::isfinite(x[i]) || x[i] < 0.0 || (strictly_positive && x[i] == 0.0)) {
       std::ostringstream msg;
       msg << what << "[" << i << "] must be " << (strictly_positive ? "positive" : "non-negative")
           << " and finite, got " << x[i];
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
 }

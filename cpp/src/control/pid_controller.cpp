@@ -1,5 +1,7 @@
 #include "apfc/control/pid_controller.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <algorithm>
 #include <limits>
 #include <stdexcept>
@@ -9,7 +11,7 @@ namespace apfc {
 PidController::PidController(const PidGains& gains, double dt)
     : Controller(static_cast<int>(gains.Kp.size())), gains_(gains), dt_(dt) {
   const Eigen::Index n = gains.Kp.size();
-  if (n == 0) throw std::invalid_argument("PID Kp must have one gain per joint");
+  check::jointCount(n, "PID Kp (one gain per joint)");
   checkGain(gains.Kp, n, "PID Kp", true);
   checkGain(gains.Kd, n, "PID Kd", true);
   checkGain(gains.Ki, n, "PID Ki", false);
@@ -20,7 +22,7 @@ PidController::PidController(const PidGains& gains, double dt)
                        .select(0.0, finite_limit);
   }
   checkGain(finite_limit, n, "PID integral_limit", false);
-  checkGain(dt, "control period dt", true);
+  check::step(dt, "control period dt");
   integral_bound_.resize(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     integral_bound_[i] = gains.Ki[i] > 0.0 ? gains.integral_limit[i] / gains.Ki[i]

@@ -1,4 +1,5 @@
 #include "apfc/friction/lugre.hpp"
+#include "apfc/checks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,6 +23,9 @@ void validateSide(const DirectionalFriction& p, const char* side) {
   requirePositive(p.Fs, "Fs", side);
   requirePositive(p.vs, "vs", side);
   requirePositive(p.Fv, "Fv", side);
+  if (!std::isfinite((p.Fs - p.Fc) / p.vs)) {  // the Stribeck slope, in (8)
+    check::fail(std::string("LuGre parameter vs") + side + " is too small: (Fs - Fc) / vs overflows");
+  }
   if (!(p.Fs > p.Fc)) {
     std::ostringstream msg;
     msg << "LuGre parameter Fs" << side << " = " << p.Fs << " must exceed Fc" << side << " = "
@@ -84,10 +88,16 @@ StepCoefficients LuGre::stepCoefficients(double v, double h) const {
 }
 
 double LuGre::stepZ(double z, double v1, double h) const {
+  check::interval(h, "h");
+  check::finite(z, "z");
+  check::finite(v1, "v1");
   return advanceZ(z, v1, stepCoefficients(v1, h));
 }
 
 TorqueLinearization LuGre::linearizeStep(double z, double v0, double h) const {
+  check::step(h, "h");
+  check::finite(z, "z");
+  check::finite(v0, "v0");
   return linearizeStep(z, v0, stepCoefficients(v0, h));
 }
 

@@ -1,5 +1,7 @@
 #include "apfc/friction/piecewise_friction.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -12,7 +14,7 @@ void checkDirectionalPair(const DirectionalPair& pair, const char* what) {
       std::ostringstream msg;
       msg << what << " must be positive and finite in both directions, got (" << pair.positive
           << ", " << pair.negative << ")";
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
 }

@@ -1,5 +1,7 @@
 #include "apfc/model/robot_model.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -14,13 +16,13 @@ void checkVector(const VectorCRef& x, Eigen::Index expected, const char* what) {
   if (x.size() != expected) {
     std::ostringstream msg;
     msg << what << " has " << x.size() << " entries, expected " << expected;
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   }
   for (Eigen::Index i = 0; i < x.size(); ++i) {
     if (!std::isfinite(x[i])) {
       std::ostringstream msg;
       msg << what << "[" << i << "] is not finite (" << x[i] << ")";
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
 }
@@ -28,8 +30,15 @@ void checkVector(const VectorCRef& x, Eigen::Index expected, const char* what) {
 RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_frame,
                        const Vector3& payload_offset)
     : arm_(arm), payload_frame_name_(payload_frame), payload_offset_(payload_offset) {
+  // A model with no joints (pinocchio.Model()) has nothing to control: its empty
+  // workspaces made the dynamics read out of bounds.
+  if (arm_.nv < 1 || arm_.nv > kMaxJoints) {
+    check::fail("robot '" + arm_.name + "' has nv = " + std::to_string(arm_.nv) +
+                " velocity coordinates: apfc needs 1 to " + std::to_string(kMaxJoints) +
+                " joints");
+  }
   if (!payload_offset.allFinite()) {
-    throw std::invalid_argument("payload_offset must be finite");
+    throw InvalidArgument("payload_offset must be finite");
   }
   // The reflected rotor inertia (docs/method.md §1): crba and rnea add diag(armature).
   for (int i = 0; i < arm_.nv; ++i) {
@@ -37,17 +46,17 @@ RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_f
     if (!(std::isfinite(a) && a >= 0.0)) {
       std::ostringstream msg;
       msg << "armature[" << i << "] must be finite and >= 0 (kg m^2 or kg), got " << a;
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
   if (!arm_.existFrame(payload_frame)) {
     std::ostringstream msg;
     msg << "payload_frame '" << payload_frame << "' is not a frame of robot '" << arm_.name
         << "'";
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   }
   if (arm_.existFrame(kPayloadComFrameName)) {
-    throw std::invalid_argument(std::string("the arm model already has a frame named '") +
+    throw InvalidArgument(std::string("the arm model already has a frame named '") +
                                 kPayloadComFrameName + "', which apfc reserves");
   }
   payload_frame_ = arm_.getFrameId(payload_frame);
@@ -61,10 +70,10 @@ RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_f
 
 pinocchio::Model RobotModel::withPayload(double mass, double inertia) const {
   if (!(std::isfinite(mass) && mass >= 0.0)) {
-    throw std::invalid_argument("payload mass must be finite and >= 0");
+    throw InvalidArgument("payload mass must be finite and >= 0");
   }
   if (!(std::isfinite(inertia) && inertia >= 0.0)) {
-    throw std::invalid_argument("payload inertia must be finite and >= 0");
+    throw InvalidArgument("payload inertia must be finite and >= 0");
   }
   pinocchio::Model model = arm_;
   const pinocchio::Frame& com = arm_.frames[payload_com_frame_];

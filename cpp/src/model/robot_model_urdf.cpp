@@ -6,6 +6,7 @@
 #include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
+#include "apfc/checks.hpp"
 #include "apfc/model/robot_model.hpp"
 
 namespace apfc {
@@ -14,13 +15,13 @@ namespace {
 
 pinocchio::Model loadUrdf(const std::string& urdf_path) {
   if (!std::ifstream(urdf_path).good()) {
-    throw std::invalid_argument("URDF file '" + urdf_path + "' does not exist or is unreadable");
+    throw InvalidArgument("URDF file '" + urdf_path + "' does not exist or is unreadable");
   }
   pinocchio::Model arm;
   try {
     pinocchio::urdf::buildModel(urdf_path, arm);
   } catch (const std::exception& e) {
-    throw std::invalid_argument("'" + urdf_path + "' is not a valid URDF: " + e.what());
+    throw InvalidArgument("'" + urdf_path + "' is not a valid URDF: " + e.what());
   }
   return arm;
 }
@@ -39,7 +40,7 @@ RobotModel RobotModel::fromUrdf(const std::string& urdf_path, const std::string&
   std::vector<pinocchio::JointIndex> locked;
   for (const std::string& name : locked_joints) {
     if (!full.existJointName(name)) {
-      throw std::invalid_argument("cannot lock joint '" + name + "': '" + urdf_path +
+      throw InvalidArgument("cannot lock joint '" + name + "': '" + urdf_path +
                                   "' has no such joint");
     }
     locked.push_back(full.getJointId(name));

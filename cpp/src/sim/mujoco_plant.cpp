@@ -1,4 +1,5 @@
 #include "apfc/sim/mujoco_plant.hpp"
+#include "apfc/checks.hpp"
 
 #include <cmath>
 #include <limits>
@@ -42,9 +43,8 @@ MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>
     throw std::invalid_argument("libmujoco " + std::string(mj_versionString()) +
                                 " is not the version apfc was built against");
   }
-  if (!(step > 0.0) || !std::isfinite(step)) {
-    throw std::invalid_argument("plant step must be positive and finite");
-  }
+  check::step(step, "plant step");
+  check::jointCount(nv_, "the robot's joint_names");
   if (m->nv != nv_ || m->nq != nv_) {
     std::ostringstream msg;
     msg << "the MuJoCo model has nq = " << m->nq << ", nv = " << m->nv << ", but the robot has "

@@ -1,4 +1,5 @@
 #include "apfc/sim/pinocchio_plant.hpp"
+#include "apfc/checks.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -81,9 +82,7 @@ PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double iner
       M_(Matrix::Zero(model_.nv, model_.nv)),
       A_(Matrix::Zero(model_.nv, model_.nv)),
       world_pass_(model_) {
-  if (!(step > 0.0) || !std::isfinite(step)) {
-    throw std::invalid_argument("plant step must be positive and finite");
-  }
+  check::step(step, "plant step");
 }
 
 void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) {

@@ -1,5 +1,7 @@
 #include "apfc/sim/sensing.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -15,14 +17,14 @@ void checkSize(const Vector& x, int nv, const char* name) {
   if (x.size() != 0 && x.size() != nv) {
     std::ostringstream msg;
     msg << name << " needs one value or one per joint (" << nv << "), got " << x.size();
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   }
 }
 
 [[noreturn]] void badEntry(const char* name, Eigen::Index joint, double value, const char* rule) {
   std::ostringstream msg;
   msg << name << "[" << joint << "] must be " << rule << ", got " << value;
-  throw std::invalid_argument(msg.str());
+  throw InvalidArgument(msg.str());
 }
 
 void checkNonNegative(const Vector& x, int nv, const char* name) {
@@ -41,14 +43,28 @@ void checkPositive(const Vector& x, int nv, const char* name) {
 
 double entry(const Vector& x, Eigen::Index i) { return x.size() == 0 ? 0.0 : x[i]; }
 
+// The settings, checked against nv before any member is sized from nv (nv = -1 reached
+// Eigen's allocator).
+const SensingSettings& checked(const SensingSettings& settings, int nv, double control_period) {
+  settings.check(nv, control_period);
+  return settings;
+}
+const ActuationSettings& checked(const ActuationSettings& settings, int nv, int delay,
+                                 double control_period) {
+  settings.check(nv);
+  SensingSettings timing;
+  timing.delay = delay;
+  timing.check(nv, control_period);  // the delay and the period, as the sensing checks them
+  return settings;
+}
+
 }  // namespace
 
 // --- settings --------------------------------------------------------------------------
 
 void SensingSettings::check(int nv, double control_period) const {
-  if (!(control_period > 0.0) || !std::isfinite(control_period)) {
-    throw std::invalid_argument("the control period must be positive and finite");
-  }
+  check::jointCount(nv, "nv");
+  check::step(control_period, "the control period");
   checkNonNegative(encoder_resolution, nv, "sensing.encoder_resolution");
   checkNonNegative(position_noise, nv, "sensing.position_noise");
   checkNonNegative(velocity_filter, nv, "sensing.velocity_filter");
@@ -58,12 +74,12 @@ void SensingSettings::check(int nv, double control_period) const {
       std::ostringstream msg;
       msg << "sensing.velocity_filter[" << i << "] = " << velocity_filter[i]
           << " Hz must be below the Nyquist frequency " << nyquist << " Hz of the control period";
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
-  if (delay < 0) {
-    throw std::invalid_argument("sensing.delay must be a whole number of control periods >= 0, got " +
-                                std::to_string(delay));
+  if (delay < 0 || delay > kMaxDelay) {
+    throw InvalidArgument("sensing.delay must be a whole number of control periods, 0 to " +
+                          std::to_string(kMaxDelay) + ", got " + std::to_string(delay));
   }
 }
 
@@ -74,6 +90,7 @@ bool SensingSettings::ideal() const {
 }
 
 void ActuationSettings::check(int nv) const {
+  check::jointCount(nv, "nv");
   checkPositive(torque_limit, nv, "actuation.torque_limit");
   checkPositive(torque_rate_limit, nv, "actuation.torque_rate_limit");
 }
@@ -100,7 +117,7 @@ double GaussianNoise::next() {
 // --- sensing ---------------------------------------------------------------------------
 
 Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
-    : settings_(settings),
+    : settings_(checked(settings, nv, control_period)),
       dt_(control_period),
       noise_(settings.seed),
       q_(Vector::Zero(nv)),
@@ -109,7 +126,6 @@ Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
       raw_previous_(Vector::Zero(nv)),
       pole_(Vector::Zero(nv)),
       gain_(Vector::Zero(nv)) {
-  settings.check(nv, control_period);
   // The first-order low-pass wc/(s + wc), discretised by the bilinear (Tustin) transform
   // prewarped at the cutoff, so that the sampled filter's gain at the cutoff is exactly
   // 1/sqrt(2) (docs/method.md §9): K = tan(wc dt/2), y_k = a y_{k-1} + b (x_k + x_{k-1}).
@@ -164,20 +180,14 @@ void Sensing::measure(const VectorCRef& q, const VectorCRef& v) {
 // --- actuation -------------------------------------------------------------------------
 
 Actuation::Actuation(const ActuationSettings& settings, int nv, int delay, double control_period)
-    : settings_(settings),
+    : settings_(checked(settings, nv, delay, control_period)),
       delay_(delay),
       dt_(control_period),
       pipeline_(Matrix::Zero(nv, std::max(delay, 0) + 1)),
       applied_(Vector::Zero(nv)),
       previous_(Vector::Zero(nv)),
       saturated_(Vector::Zero(nv)),
-      rate_limited_(Vector::Zero(nv)) {
-  settings.check(nv);
-  if (delay < 0) throw std::invalid_argument("sensing.delay must be >= 0");
-  if (!(control_period > 0.0) || !std::isfinite(control_period)) {
-    throw std::invalid_argument("the control period must be positive and finite");
-  }
-}
+      rate_limited_(Vector::Zero(nv)) {}
 
 void Actuation::reset() {
   first_ = true;

@@ -1,5 +1,7 @@
 #include "apfc/sim/simulation.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -32,7 +34,7 @@ void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration
     std::ostringstream where;
     where << "payload_events[" << i << "]";
     const auto fail = [&](const std::string& what) {
-      throw std::invalid_argument(where.str() + "." + what);
+      throw InvalidArgument(where.str() + "." + what);
     };
     if (!(std::isfinite(e.mass) && e.mass >= 0.0)) {
       fail("mass must be finite and >= 0, got " + std::to_string(e.mass));
@@ -57,18 +59,21 @@ void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration
 
 namespace {
 
+// The most plant substeps per control period (1e6: a microsecond step at 1 s).
+constexpr int kMaxSubsteps = 1000000;
+
 void checkReference(const ReferenceSamples& reference, int nv) {
   const Eigen::Index n = reference.q.rows();
-  if (n < 1) throw std::invalid_argument("the reference has no samples");
+  if (n < 1) throw InvalidArgument("the reference has no samples");
   for (const RowMatrix* m : {&reference.q, &reference.v, &reference.a}) {
     if (m->rows() != n || m->cols() != nv) {
       std::ostringstream msg;
       msg << "the reference arrays must all be " << n << " x " << nv << " (samples x joints)";
-      throw std::invalid_argument(msg.str());
+      throw InvalidArgument(msg.str());
     }
   }
   if (!reference.q.allFinite() || !reference.v.allFinite() || !reference.a.allFinite()) {
-    throw std::invalid_argument("the reference contains NaN or infinite values");
+    throw InvalidArgument("the reference contains NaN or infinite values");
   }
 }
 
@@ -99,19 +104,34 @@ Eigen::Index runSamples(const ReferenceSamples& reference, const SimulationSetti
 int checkedSizes(const Plant& plant, const Controller& controller, const ReferenceSamples& reference,
                  const SimulationSettings& settings) {
   const int nv = plant.nv();
-  if (controller.nv() != nv) throw std::invalid_argument("controller and plant sizes differ");
+  if (controller.nv() != nv) throw InvalidArgument("controller and plant sizes differ");
   if (plant.nq() != nv) {
-    throw std::invalid_argument("the closed loop needs nq == nv (no continuous or free joints)");
+    throw InvalidArgument("the closed loop needs nq == nv (no continuous or free joints)");
   }
   checkReference(reference, nv);
-  if (!(settings.control_period > 0.0) || settings.substeps < 1) {
-    throw std::invalid_argument("control_period must be > 0 and substeps >= 1");
+  check::step(settings.control_period, "control_period");
+  if (settings.substeps < 1 || settings.substeps > kMaxSubsteps) {
+    check::fail("substeps = " + std::to_string(settings.substeps) + ": must be 1 to " +
+                std::to_string(kMaxSubsteps));
+  }
+  if (!(settings.runaway_speed > 0.0)) {
+    check::fail("runaway_speed = " + check::number(settings.runaway_speed) +
+                ": must be > 0 (inf: never)");
   }
   if (settings.samples < 0 || settings.log_every < 0 || settings.statistics_window < 0) {
-    throw std::invalid_argument("samples, log_every and statistics_window must be >= 0");
+    throw InvalidArgument("samples, log_every and statistics_window must be >= 0");
   }
+  // The logs, sized at construction: rows x (11 nv + t, V + estimates), and the statistics'
+  // windows x (2 nv + 1) (doubles, so that no product overflows).
+  const double samples = static_cast<double>(runSamples(reference, settings));
+  const double logged = settings.log_every > 0 ? samples / settings.log_every + 1 : 0;
+  const double window =
+      settings.statistics_window > 0 ? static_cast<double>(settings.statistics_window) : samples;
+  const double columns = 11.0 * nv + 2.0 + controller.numEstimates();
+  check::memory(8.0 * (logged * columns + (samples / window + 1) * (2.0 * nv + 1)),
+                "the run's logs (samples x log columns; raise log_every or statistics_window)");
   if (settings.samples > reference.q.rows() && reference.q.rows() < 2) {
-    throw std::invalid_argument("a reference repeated to more samples needs at least 2 rows");
+    throw InvalidArgument("a reference repeated to more samples needs at least 2 rows");
   }
   checkPayloadEvents(settings.payload_events,
                      static_cast<double>(runSamples(reference, settings) - 1) *
@@ -140,7 +160,8 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       samples_(runSamples(reference, settings)),
       window_(settings.statistics_window > 0 ? settings.statistics_window : samples_) {
   const int nv = checkedSizes(plant, controller, reference, settings);
-  if (truth && !adaptive_) throw std::invalid_argument("a truth for V needs an adaptive controller");
+  if (truth && !adaptive_) throw InvalidArgument("a truth for V needs an adaptive controller");
+  if (truth) check::estimateRows(truth->theta_FS.rows(), truth->theta_FD.rows(), nv, "truth");
   const Eigen::Index logged =
       settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
   log_.resize(logged, nv, controller.numEstimates());

@@ -1,5 +1,7 @@
 #include "apfc/sim/trajectory.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -51,9 +53,9 @@ ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitu
   const auto fail = [](auto&&... parts) {
     std::ostringstream msg;
     (msg << ... << parts);
-    throw std::invalid_argument(msg.str());
+    throw InvalidArgument(msg.str());
   };
-  if (start.size() < 1) fail("start must have at least one joint");
+  check::jointCount(start.size(), "start (one entry per joint)");
   if (amplitude.size() != start.size()) {
     fail("amplitude has ", amplitude.size(), " entries, expected ", start.size());
   }
@@ -78,6 +80,9 @@ ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitu
     fail("dt = ", shortest(dt), " does not divide duration = ", shortest(duration),
          " into an integer number of steps (duration / dt = ", shortest(ratio), ")");
   }
+  // Three (steps + 1) x joints arrays.
+  check::memory(24.0 * (steps + 1) * static_cast<double>(start.size()),
+                "the reference's samples (duration / dt + 1 rows of q, v, a)");
   const Eigen::Index n = static_cast<Eigen::Index>(steps) + 1;
   const double Tm = 0.5 * duration, Ta = accel_fraction * Tm, step = duration / steps;
   ReferenceSamples out{RowMatrix(n, start.size()), RowMatrix(n, start.size()),

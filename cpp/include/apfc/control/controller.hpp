@@ -15,10 +15,24 @@ enum class StepStatus {
   // (zero before the first valid step) and left its state (integrators, estimates)
   // untouched.
   kNonFiniteMeasurement = 1,
+  // q_d, q_d' or q_d'' held a NaN or an infinity: the same policy (last valid torque, state
+  // untouched).
+  kNonFiniteReference = 2,
+  // A finite entry of q, v, q_d, q_d' or q_d'' beyond +-kMaxStepInput (apfc/checks.hpp):
+  // the same policy. One wild sample (v = 1e308) would overflow the estimates for good.
+  kInputOutOfRange = 3,
+  // The law computed a non-finite torque from finite inputs (gains so large that a product
+  // overflows): the last valid torque is returned instead, but the controller's state has
+  // already been updated and may be non-finite; reset it.
+  kNonFiniteTorque = 4,
 };
 
 // True when every entry of q and v is finite.
 bool allFinite(const VectorCRef& q, const VectorCRef& v);
+// The status of a step's input, before the law runs: kOk, or why it is refused (a
+// non-finite measurement first, then a non-finite reference, then one out of range).
+StepStatus stepInputStatus(const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
+                           const VectorCRef& v_d, const VectorCRef& a_d);
 
 class Controller {
  public:
@@ -32,14 +46,20 @@ class Controller {
   }
   // tau for the measured state (q, v) and the reference sample (q_d, v_d, a_d) at time t.
   // Sizes are those of nv(); the caller checks them once, before the loop. The policy for
-  // a non-finite measurement is here, the same for every controller (see StepStatus).
+  // a non-finite or out-of-range input is here, the same for every controller (see
+  // StepStatus); step never throws.
   StepStatus step(double t, const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
                   const VectorCRef& v_d, const VectorCRef& a_d, VectorRef tau) {
-    if (!allFinite(q, v)) {
+    const StepStatus input = stepInputStatus(q, v, q_d, v_d, a_d);
+    if (input != StepStatus::kOk) {
       tau = last_tau_;
-      return StepStatus::kNonFiniteMeasurement;
+      return input;
     }
     computeTorque(t, q, v, q_d, v_d, a_d, tau);
+    if (!tau.allFinite()) {
+      tau = last_tau_;
+      return StepStatus::kNonFiniteTorque;
+    }
     last_tau_ = tau;
     return StepStatus::kOk;
   }

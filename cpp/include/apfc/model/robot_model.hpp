@@ -18,17 +18,17 @@ namespace apfc {
 class RobotModel {
  public:
   // The payload is a small rigid body fixed to `payload_frame`, its centre of mass at
-  // `payload_offset`, expressed in that frame (docs/method.md §1). Throws std::invalid_argument
+  // `payload_offset`, expressed in that frame (docs/method.md §1). Throws apfc::InvalidArgument
   // naming the frame when it does not exist, or the offset when it is not finite.
   RobotModel(const pinocchio::Model& arm, const std::string& payload_frame,
              const Vector3& payload_offset);
 
-  // Loads the arm from a URDF file (no meshes are needed). Throws std::invalid_argument
+  // Loads the arm from a URDF file (no meshes are needed). Throws apfc::InvalidArgument
   // naming the path when the file is missing or is not a URDF.
   static RobotModel fromUrdf(const std::string& urdf_path, const std::string& payload_frame,
                              const Vector3& payload_offset);
   // The same with some joints locked at their neutral position (e.g. a gripper's fingers),
-  // as apfc.robots.load does for the Panda. Throws std::invalid_argument naming an unknown
+  // as apfc.robots.load does for the Panda. Throws apfc::InvalidArgument naming an unknown
   // joint.
   static RobotModel fromUrdf(const std::string& urdf_path, const std::string& payload_frame,
                              const Vector3& payload_offset,
@@ -50,11 +50,11 @@ class RobotModel {
 
   // The arm with the payload appended as a body: mass m, isotropic inertia I about its
   // centre of mass at the payload point. This is the plant's model. Throws
-  // std::invalid_argument for a negative or non-finite m or I.
+  // apfc::InvalidArgument for a negative or non-finite m or I.
   pinocchio::Model withPayload(double mass, double inertia) const;
 
   // Checks that a configuration (size nq) or a velocity-like vector (size nv) is usable.
-  // Throws std::invalid_argument naming `what` for a wrong size or a non-finite entry.
+  // Throws apfc::InvalidArgument naming `what` for a wrong size or a non-finite entry.
   void checkConfiguration(const VectorCRef& q, const char* what = "q") const;
   void checkTangent(const VectorCRef& v, const char* what) const;
 
@@ -66,7 +66,7 @@ class RobotModel {
   pinocchio::FrameIndex payload_com_frame_ = 0;
 };
 
-// Throws std::invalid_argument naming `what` unless `x` has `expected` entries, all finite.
+// Throws apfc::InvalidArgument naming `what` unless `x` has `expected` entries, all finite.
 void checkVector(const VectorCRef& x, Eigen::Index expected, const char* what);
 
 }  // namespace apfc

@@ -19,6 +19,10 @@ namespace apfc {
 
 enum class VelocityEstimate { kExact, kDifference };
 
+// The longest measurement-to-torque delay, in control periods (100 s at 1 kHz): the
+// actuation pipeline holds nv x (delay + 1) torques.
+inline constexpr int kMaxDelay = 100000;
+
 // Each per-joint vector is empty (off for every joint) or has one entry per joint; an entry
 // of 0 (resolution, noise, cutoff) switches that joint's stage off.
 struct SensingSettings {
@@ -29,9 +33,10 @@ struct SensingSettings {
   Vector velocity_filter;     // first-order low-pass cutoff (Hz)
   int delay = 0;              // control periods between measurement and applied torque
 
-  // Throws std::invalid_argument naming the field (sensing.<name>[joint]) for a wrong
-  // size, a negative or non-finite entry, a cutoff at or above the Nyquist frequency
-  // 1/(2 control_period), or a negative delay.
+  // Throws apfc::InvalidArgument naming the field (sensing.<name>[joint]) for nv outside
+  // 1..kMaxJoints, a control period outside (0, kMaxStep], a wrong size, a negative or
+  // non-finite entry, a cutoff at or above the Nyquist frequency 1/(2 control_period), or
+  // a delay outside 0..kMaxDelay.
   void check(int nv, double control_period) const;
   // No quantization, no noise, exact velocity, no filter and no delay.
   bool ideal() const;
@@ -43,8 +48,8 @@ struct ActuationSettings {
   Vector torque_limit;       // |tau| <= limit (N m or N)
   Vector torque_rate_limit;  // |dtau/dt| <= limit (N m/s or N/s), over a control period
 
-  // Throws std::invalid_argument naming the field (actuation.<name>[joint]) for a wrong
-  // size or an entry that is not > 0 (NaN included).
+  // Throws apfc::InvalidArgument naming the field (actuation.<name>[joint]) for nv outside
+  // 1..kMaxJoints, a wrong size or an entry that is not > 0 (NaN included).
   void check(int nv) const;
   bool unlimited() const { return torque_limit.size() == 0 && torque_rate_limit.size() == 0; }
 };
@@ -66,7 +71,7 @@ class GaussianNoise {
 
 class Sensing {
  public:
-  // Throws std::invalid_argument as SensingSettings::check.
+  // Throws apfc::InvalidArgument as SensingSettings::check.
   Sensing(const SensingSettings& settings, int nv, double control_period);
 
   // Restarts the noise sequence and the velocity estimate. The first measurement after a
@@ -93,7 +98,7 @@ class Sensing {
 
 class Actuation {
  public:
-  // `delay` is SensingSettings::delay. Throws std::invalid_argument as
+  // `delay` is SensingSettings::delay. Throws apfc::InvalidArgument as
   // ActuationSettings::check, or for a negative delay.
   Actuation(const ActuationSettings& settings, int nv, int delay, double control_period);
 

@@ -34,7 +34,7 @@ struct PayloadEvent {
   Vector3 offset = Vector3::Zero();  // the centre of mass in the payload frame
 };
 
-// Throws std::invalid_argument naming payload_events[i] for an event with a non-finite or
+// Throws apfc::InvalidArgument naming payload_events[i] for an event with a non-finite or
 // negative mass or inertia, a non-finite offset, a time outside [0, duration], or a time
 // not later than the previous event's.
 void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration);
@@ -102,7 +102,7 @@ class SimulationDiverged : public std::runtime_error {
 };
 
 // The loop with everything it needs allocated at construction: run() allocates nothing.
-// Throws std::invalid_argument for inconsistent sizes or settings (naming the field).
+// Throws apfc::InvalidArgument for inconsistent sizes or settings (naming the field).
 class ClosedLoop {
  public:
   // `truth` (optional) gives the true parameters for V; the controller must then be an
@@ -133,7 +133,7 @@ class ClosedLoop {
 };
 
 // ClosedLoop(...).run(): runs from the plant's current state. Throws
-// std::invalid_argument for inconsistent sizes, SimulationDiverged on divergence.
+// apfc::InvalidArgument for inconsistent sizes, SimulationDiverged on divergence.
 void runClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
                    const SimulationSettings& settings, SimulationLog& log,
                    const AdaptiveEstimates* truth = nullptr);

@@ -1,0 +1,481 @@
+"""Fuzzed calls of every `apfc._core` entry point, and the measurement of issue 18: N calls
+with random shapes and values (NaN, inf, 1e308, 5e-324, negative and huge counts, wrong
+sizes), each batch in a subprocess so that a crash is counted, not fatal.
+
+Every call has one of the allowed outcomes:
+  returned     the call completed, and what it returned passed the entry point's check (a
+               step with status ok has a finite torque; a closed loop that returns has a
+               finite state and torque);
+  refused      ValueError (apfc.errors.CoreInputError) or TypeError (nanobind's argument
+               conversion, e.g. an int that does not fit);
+  diverged     SimulationDiverged from a closed loop;
+and anything else is an error: another exception type, a returned value that fails the
+check (counted as "unexpected"), or a dead process ("crashes", with its signal).
+
+    python -m apfc.studies.fuzz_core --calls 20000 --json out/fuzz_core.json
+    make test-asan-fuzz    # the same under AddressSanitizer and UBSan (docs/reliability-core.md)
+
+The same catalog serves tests/test_core_fuzz.py, where hypothesis draws the values.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+
+# Values that broke or could break a core written for well-behaved input.
+SPECIAL_REALS = (0.0, -0.0, 1.0, -1.0, 1e-3, 0.5, 2.0, 1e9, -1e9, 1e10, 1e308, -1e308, 5e-324,
+                 -5e-324, 1e-300, np.nan, np.inf, -np.inf)
+# Counts: small ones that run, and ones that must be refused (negative, beyond a limit, or
+# beyond the C int nanobind converts to).
+SPECIAL_COUNTS = (-1, 0, 1, 2, 3, 10, 1000, 10**6, 10**9, 2**31 - 1, 2**31, 2**63 - 1, -2**31)
+
+
+class Draw(Protocol):
+    """Where a case gets its choices: numpy (the measurement) or hypothesis (the tests)."""
+
+    def integer(self, low: int, high: int) -> int: ...
+    def choice(self, options: Sequence): ...
+    def real(self) -> float: ...
+
+
+class NumpyDraw:
+    """Choices from one seeded numpy generator: a (case, seed) pair replays a call."""
+
+    def __init__(self, seed: int):
+        self.rng = np.random.default_rng(seed)
+
+    def integer(self, low: int, high: int) -> int:
+        return int(self.rng.integers(low, high, endpoint=True))
+
+    def choice(self, options: Sequence):
+        return options[int(self.rng.integers(len(options)))]
+
+    def real(self) -> float:
+        if self.rng.random() < 0.5:
+            return float(self.rng.normal(0.0, 1.0))
+        return float(self.choice(SPECIAL_REALS))
+
+
+# --- shapes and values ---------------------------------------------------------------------
+
+def size(draw: Draw, n: int) -> int:
+    """Mostly the right size n, sometimes 0, one off, or far off."""
+    return draw.choice((n, n, n, n, 0, n - 1, n + 1, 2 * n, 1000))
+
+
+def vector(draw: Draw, n: int) -> np.ndarray:
+    """A vector of about n entries: mostly ordinary values, some adversarial."""
+    length = max(size(draw, n), 0)
+    if draw.integer(0, 3) == 0:  # one value everywhere (also the way to big arrays)
+        return np.full(length, draw.real())
+    out = np.array([draw.real() if draw.integer(0, 4) == 0 else draw.integer(-3, 3) * 0.1
+                    for _ in range(min(length, 64))])
+    return np.resize(out, length) if length else out
+
+
+def matrix(draw: Draw, rows: int, cols: int) -> np.ndarray:
+    shape = (draw.choice((rows, rows, rows, 0, rows + 1, 5, 1000, 100000)), draw.choice(
+        (cols, cols, cols, 0, cols + 1)))
+    return np.full(shape, draw.real()) if draw.integer(0, 1) else np.resize(
+        vector(draw, 16) if shape[0] * shape[1] else np.zeros(0), shape)
+
+
+def count(draw: Draw, usual: int) -> int:
+    return usual if draw.integer(0, 2) else draw.choice(SPECIAL_COUNTS)
+
+
+def positive(draw: Draw, usual: float) -> float:
+    """A parameter that should be > 0: mostly a sane multiple of `usual`."""
+    return usual * draw.choice((0.5, 1.0, 2.0)) if draw.integer(0, 2) else draw.real()
+
+
+# --- the objects the calls need (made once per process) -----------------------------------
+
+class Context:
+    def __init__(self):
+        import apfc
+        from apfc import _core, mujoco_model
+
+        self.core = _core
+        self.robot = apfc.robots.load("scara")
+        self.n = self.robot.nv
+        self.urdf = str(Path(apfc.robots.__file__).parent / "data" / "scara.urdf")
+        self.mjcf = mujoco_model.build_mjcf(self.robot, 1.0, 0.01)
+        self.payload_body = mujoco_model.PAYLOAD_BODY
+        side = _core.DirectionalFriction(1.0, 1.5, 0.05, 0.4)
+        self.lugre = _core.LuGreCore(1e4, 100.0, side, side)
+
+
+@lru_cache(maxsize=1)
+def context() -> Context:
+    return Context()
+
+
+def lugre(draw: Draw, c: Context):
+    core = c.core
+    sides = [core.DirectionalFriction(positive(draw, 1.0), positive(draw, 1.5) + 0.6,
+                                      positive(draw, 0.05), positive(draw, 0.4))
+             for _ in range(2)]
+    return core.LuGreCore(positive(draw, 1e4), positive(draw, 100.0), *sides)
+
+
+def adaptive_gains(draw: Draw, c: Context):
+    g = c.core.AdaptiveGains()
+    n = c.n
+    for name, usual in (("Lambda", 5.0), ("K_S", 10.0), ("Phi", 0.05), ("D_FM", 0.1),
+                        ("v_sw_positive", 0.05), ("v_sw_negative", 0.05)):
+        setattr(g, name, np.full(n, usual) if draw.integer(0, 3) else vector(draw, n))
+    g.gamma_m, g.gamma_I = positive(draw, 2.0), positive(draw, 3.0)
+    g.Gamma_FS = np.full((n, 8), 1.5) if draw.integer(0, 3) else matrix(draw, n, 8)
+    g.Gamma_FD = np.full((n, 2), 0.5) if draw.integer(0, 3) else matrix(draw, n, 2)
+    g.adaptation = draw.choice((c.core.Adaptation.paper, c.core.Adaptation.robust))
+    g.regressor = draw.choice((c.core.Regressor.measured, c.core.Regressor.desired))
+    law = draw.choice(("gradient", "composite", "friction", "least_squares"))
+    if law != "gradient":
+        g.composite = True
+        g.composite_time_constant = positive(draw, 0.05)
+        g.composite_friction = law in ("friction", "least_squares")
+        g.composite_least_squares = law == "least_squares"
+        g.composite_forgetting = positive(draw, 0.1)
+        g.composite_applied_input = bool(draw.integer(0, 1))
+    if draw.integer(0, 3) == 0:
+        g.m_min, g.m_max = draw.real(), draw.real()
+    if draw.integer(0, 3) == 0:
+        g.dead_zone = vector(draw, n)
+    return g
+
+
+def controller(draw: Draw, c: Context):
+    core, n = c.core, c.n
+    kind = draw.choice(("pid", "model_based", "adaptive", "adaptive"))
+    if kind == "pid":
+        g = core.PidGains()
+        g.Kp, g.Ki, g.Kd = vector(draw, n) + 30, np.abs(vector(draw, n)), vector(draw, n) + 3
+        g.integral_limit = np.full(n, np.inf)
+        return core.PidController(g, positive(draw, 1e-3))
+    if kind == "model_based":
+        g = core.SlidingGains()
+        g.Lambda, g.K_S = vector(draw, n) + 5, vector(draw, n) + 10
+        return core.ModelBasedController(c.robot.core, g)
+    return core.AdaptiveController(c.robot.core, adaptive_gains(draw, c), positive(draw, 1e-3))
+
+
+def good_controller(c: Context):
+    from apfc import controllers
+
+    return controllers.adaptive(c.robot, Lambda=5.0, K_S=10.0, Phi=0.05, D_FM=0.1,
+                                gamma_m=2.0, gamma_I=3.0, Gamma_FS=1.5, Gamma_FD=0.5,
+                                v_sw=0.05, dt=1e-3)
+
+
+def plant(draw: Draw, c: Context):
+    core, n = c.core, c.n
+    friction = [] if draw.integer(0, 1) else [lugre(draw, c) for _ in range(size(draw, n))]
+    if draw.integer(0, 3) == 0:
+        return core.MujocoPlant(c.mjcf, list(c.robot.joint_names), friction,
+                                positive(draw, 1e-4), c.payload_body)
+    return core.PinocchioPlant(c.robot.core, positive(draw, 1.0), positive(draw, 0.01), friction,
+                               positive(draw, 1e-4))
+
+
+def reset_plant(p, c: Context):
+    p.reset(c.robot.neutral_configuration(), np.zeros(c.n))
+    return p
+
+
+def sensing_settings(draw: Draw, c: Context):
+    s = c.core.SensingSettings()
+    if draw.integer(0, 1):
+        s.encoder_resolution = np.abs(vector(draw, c.n)) * 1e-4
+    if draw.integer(0, 1):
+        s.position_noise = np.abs(vector(draw, c.n)) * 1e-4
+    if draw.integer(0, 1):
+        s.velocity_filter = np.abs(vector(draw, c.n)) * 50
+    s.velocity = draw.choice((c.core.VelocityEstimate.exact, c.core.VelocityEstimate.difference))
+    s.seed = draw.integer(0, 2**63)
+    s.delay = count(draw, draw.integer(0, 3))
+    return s
+
+
+def actuation_settings(draw: Draw, c: Context):
+    a = c.core.ActuationSettings()
+    if draw.integer(0, 1):
+        a.torque_limit = vector(draw, c.n) + 5
+    if draw.integer(0, 1):
+        a.torque_rate_limit = vector(draw, c.n) + 500
+    return a
+
+
+# --- the cases: one _core call each, and the check of what it returned ---------------------
+
+def check_step(result, c: Context):
+    tau, status = result
+    assert status != c.core.StepStatus.ok or np.all(np.isfinite(tau)), "ok with a non-finite torque"
+
+
+def case_robot_from_pinocchio(draw, c):
+    import pinocchio
+
+    model = draw.choice((pinocchio.Model(), c.robot.pinocchio_model()))
+    frame = draw.choice(("universe", "tool_flange", "no_such_frame", ""))
+    c.core.RobotCore.from_pinocchio(model, frame, vector(draw, 3))
+
+
+def case_robot_from_urdf(draw, c):
+    path = draw.choice((c.urdf, "/dev/null", "/nonexistent.urdf", "/etc/hostname", ""))
+    c.core.RobotCore.from_urdf(path, "tool_flange", vector(draw, 3))
+
+
+def case_terms(draw, c):
+    c.robot.core.terms(vector(draw, c.n), vector(draw, c.n))
+
+
+def case_regressors(draw, c):
+    c.robot.core.regressors(*(vector(draw, c.n) for _ in range(4)))
+
+
+def case_lugre(draw, c):
+    f = lugre(draw, c)
+    method = draw.choice(("g", "static_torque", "static_torque_slope", "steady_state_z"))
+    getattr(f, method)(vector(draw, 5))
+    f.torque(draw.real(), draw.real())
+
+
+def case_lugre_steps(draw, c):
+    f = c.lugre if draw.integer(0, 1) else lugre(draw, c)
+    f.step_z(draw.real() * 1e-4, draw.real(), draw.choice((1e-4, 1e-3)) if draw.integer(0, 1)
+             else draw.real())
+    f.linearize_step(draw.real() * 1e-4, draw.real(), draw.choice((1e-4, 1e-3))
+                     if draw.integer(0, 1) else draw.real())
+
+
+def case_lugre_simulate(draw, c):
+    n = draw.choice((0, 1, 2, 10, 50))
+    t = np.cumsum(np.abs(vector(draw, n)) + 1e-3) if draw.integer(0, 2) else vector(draw, n)
+    c.lugre.simulate(t, vector(draw, n), draw.real() * 1e-4)
+
+
+def case_piecewise(draw, c):
+    c.core.piecewise_from_lugre(lugre(draw, c), positive(draw, 0.5), positive(draw, 0.5))
+    c.core.xi_FS(vector(draw, 8), positive(draw, 0.05), positive(draw, 0.05))
+
+
+def case_controller_construct(draw, c):
+    controller(draw, c)
+
+
+def case_controller_step(draw, c):
+    ctrl = controller(draw, c)
+    for k in range(draw.integer(1, 4)):
+        args = [vector(draw, c.n) for _ in range(5)]
+        check_step(ctrl.step(1e-3 * k, *args), c)
+        if draw.integer(0, 1):
+            ctrl.observe_applied_torque(vector(draw, c.n))
+    ctrl.estimates_vector()
+    if draw.integer(0, 3) == 0:
+        ctrl.reset()
+
+
+def case_parameter_lyapunov(draw, c):
+    ctrl = good_controller(c) if draw.integer(0, 1) else controller(draw, c)
+    if not hasattr(ctrl, "parameter_lyapunov"):
+        return
+    ctrl.parameter_lyapunov(draw.real(), draw.real(), matrix(draw, c.n, 8), matrix(draw, c.n, 2))
+    ctrl.composite_regressor, ctrl.prediction_error, ctrl.estimates  # noqa: B018
+
+
+def case_plant(draw, c):
+    p = plant(draw, c)
+    p.reset(vector(draw, c.n), vector(draw, c.n), vector(draw, c.n) * 1e-4)
+    for _ in range(draw.integer(0, 3)):
+        p.substep(vector(draw, c.n))
+    if draw.integer(0, 1):
+        p.set_payload(draw.real(), draw.real(), vector(draw, 3))
+    p.mass_matrix(), p.q, p.v, p.z, p.friction_torque  # noqa: B018
+
+
+def case_sensing(draw, c):
+    settings = sensing_settings(draw, c)
+    nv = count(draw, c.n)
+    if draw.integer(0, 1):
+        settings.check(nv, positive(draw, 1e-3))
+    s = c.core.Sensing(settings, nv, positive(draw, 1e-3))
+    for _ in range(draw.integer(0, 3)):
+        s.measure(vector(draw, c.n), vector(draw, c.n))
+    s.filter_coefficients(count(draw, 0))
+
+
+def case_actuation(draw, c):
+    settings = actuation_settings(draw, c)
+    nv = count(draw, c.n)
+    if draw.integer(0, 1):
+        settings.check(nv)
+    a = c.core.Actuation(settings, nv, count(draw, 1), positive(draw, 1e-3))
+    for _ in range(draw.integer(0, 3)):
+        a.apply(vector(draw, c.n))
+
+
+def case_payload_events(draw, c):
+    events = []
+    for _ in range(draw.integer(0, 3)):
+        e = c.core.PayloadEvent()
+        e.time, e.mass, e.inertia, e.offset = draw.real(), draw.real(), draw.real(), vector(draw, 3)
+        events.append(e)
+    c.core.check_payload_events(events, draw.real())
+
+
+def case_back_and_forth(draw, c):
+    c.core.back_and_forth(vector(draw, c.n), vector(draw, c.n), positive(draw, 1.0),
+                          positive(draw, 0.01), positive(draw, 0.25))
+
+
+def case_run_closed_loop(draw, c):
+    core, n = c.core, c.n
+    p = reset_plant(plant(draw, c), c)
+    ctrl = good_controller(c) if draw.integer(0, 1) else controller(draw, c)
+    rows = draw.choice((1, 2, 5, 20))
+    q0 = c.robot.neutral_configuration()
+    q_d = np.tile(q0, (rows, 1)) + (0 if draw.integer(0, 2) else matrix(draw, rows, n)[:rows])
+    v_d, a_d = np.zeros((rows, n)), np.zeros((rows, n))
+    if draw.integer(0, 3) == 0:
+        v_d = matrix(draw, rows, n)
+    truth = None
+    if draw.integer(0, 1):
+        truth = (draw.real(), draw.real(), matrix(draw, n, 8), matrix(draw, n, 2))
+    kwargs = dict(truth=truth, samples=draw.choice((0, 0, rows + 3, -1, 2**40)),
+                  log_every=draw.choice((1, 1, 2, 0, -1)),
+                  statistics_window=draw.choice((0, 3, -1)))
+    if draw.integer(0, 1):
+        kwargs["sensing"] = sensing_settings(draw, c)
+    if draw.integer(0, 1):
+        kwargs["actuation"] = actuation_settings(draw, c)
+    log = core.run_closed_loop(p, ctrl, q_d, v_d, a_d, positive(draw, 1e-3),
+                               count(draw, draw.integer(1, 10)), positive(draw, 1e3), **kwargs)
+    for name in ("q", "v", "tau", "tau_applied"):
+        assert np.all(np.isfinite(log[name])), f"a returned run has a non-finite {name}"
+
+
+def case_bench(draw, c):
+    bench = c.core.bench
+    n = c.n
+    q = matrix(draw, 2, n)
+    repeats, iterations = count(draw, 1), count(draw, 5)
+    which = draw.choice(("rnea", "aba", "step", "substep"))
+    if which == "rnea":
+        bench.rnea_us(c.robot.core, q, q, q, repeats, iterations)
+    elif which == "aba":
+        bench.aba_us(c.robot.core, q, q, q, draw.real(), repeats, iterations)
+    elif which == "step":
+        bench.controller_step_us(controller(draw, c), q, q, q, q, q, repeats, iterations)
+    else:
+        bench.plant_substep_us(plant(draw, c), vector(draw, n), vector(draw, n), vector(draw, n),
+                               repeats, iterations)
+
+
+CASES: dict[str, Callable] = {
+    name.removeprefix("case_"): function for name, function in sorted(globals().items())
+    if name.startswith("case_")
+}
+
+
+def run_case(name: str, draw: Draw) -> str:
+    """One fuzzed call: its outcome ("returned", "refused", "diverged"), or raises what the
+    core must never raise (the caller reports it)."""
+    c = context()
+    try:
+        CASES[name](draw, c)
+    except c.core.SimulationDiverged:
+        return "diverged"
+    except (ValueError, TypeError):
+        return "refused"
+    return "returned"
+
+
+# --- the measurement: batches in subprocesses ----------------------------------------------
+
+def run_batch(first_seed: int, calls: int) -> dict:
+    """Runs seeds first_seed .. first_seed + calls - 1 in this process (the worker)."""
+    names = sorted(CASES)
+    outcomes: Counter = Counter()
+    unexpected = []
+    for seed in range(first_seed, first_seed + calls):
+        name = names[seed % len(names)]
+        print(f"{name} {seed}", file=sys.stderr, flush=True)  # the last line names a crash
+        try:
+            outcomes[run_case(name, NumpyDraw(seed))] += 1
+        except Exception as error:  # noqa: BLE001 (counted and reported)
+            outcomes["unexpected"] += 1
+            unexpected.append(dict(case=name, seed=seed, error=f"{type(error).__name__}: {error}"))
+    return dict(outcomes=dict(outcomes), unexpected=unexpected)
+
+
+def measure(calls: int, batch: int, python: str, env: dict | None = None) -> dict:
+    """`calls` fuzzed calls in batches of `batch`, each batch in a fresh `python` process. A
+    batch whose process dies is counted as one crash (its last call named from stderr) and
+    the rest of the batch is rerun after the crashing call."""
+    totals: Counter = Counter()
+    crashes, unexpected = [], []
+    seed, end = 0, calls
+    start = time.perf_counter()
+    while seed < end:
+        count_ = min(batch, end - seed)
+        done = subprocess.run([python, "-m", "apfc.studies.fuzz_core", "--worker", str(seed),
+                               str(count_)], capture_output=True, text=True, env=env)
+        if done.returncode == 0:
+            result = json.loads(done.stdout.splitlines()[-1])
+            totals.update(result["outcomes"])
+            unexpected += result["unexpected"]
+            seed += count_
+            continue
+        lines = [line for line in done.stderr.splitlines() if line.count(" ") == 1
+                 and line.split()[0] in CASES]
+        name, crashed = (lines[-1].split() if lines else ("?", str(seed)))
+        crashed = int(crashed)
+        signal_name = (signal.Signals(-done.returncode).name if done.returncode < 0
+                       else f"exit {done.returncode}")
+        report = [line for line in done.stderr.splitlines() if "ERROR" in line or "runtime error"
+                  in line][:3]
+        crashes.append(dict(case=name, seed=crashed, signal=signal_name, report=report))
+        totals["crashes"] += 1
+        totals["completed_before_crash"] += crashed - seed
+        seed = crashed + 1
+    outcomes = {k: v for k, v in totals.items() if k != "completed_before_crash"}
+    # The calls of a crashed batch before the crash were run but not classified.
+    return dict(calls=calls, batch=batch, seconds=round(time.perf_counter() - start, 1),
+                outcomes=outcomes, unclassified_before_crash=totals["completed_before_crash"],
+                crashes=crashes, unexpected=unexpected, cases=sorted(CASES))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--calls", type=int, default=20000)
+    parser.add_argument("--batch", type=int, default=500)
+    parser.add_argument("--json", type=Path)
+    parser.add_argument("--worker", nargs=2, type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        print(json.dumps(run_batch(*args.worker)))
+        return 0
+    result = measure(args.calls, args.batch, sys.executable, dict(os.environ))
+    text = json.dumps(result, indent=2)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(text + "\n")
+    print(json.dumps({k: result[k] for k in ("calls", "seconds", "outcomes")}))
+    return 0 if not result["crashes"] and not result["unexpected"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
