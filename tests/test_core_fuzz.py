@@ -17,15 +17,13 @@ from hypothesis import strategies as st
 from apfc.studies import fuzz_core
 from apfc.studies.fuzz_core import CASES, NumpyDraw, run_case
 
-REALS = st.one_of(st.floats(-10.0, 10.0), st.sampled_from(fuzz_core.SPECIAL_REALS),
-                  st.floats(allow_nan=True, allow_infinity=True))
-
-
 class HypothesisDraw:
-    """The catalog's choices drawn by hypothesis (so that a failure shrinks)."""
+    """The catalog's choices drawn by hypothesis (so that a failure shrinks). Each example
+    has its own share of adversarial choices, as in the measurement."""
 
     def __init__(self, data):
         self.data = data
+        self.level = data.draw(st.sampled_from([0.0, 0.05, 0.2, 0.5]))
 
     def integer(self, low, high):
         return self.data.draw(st.integers(low, high))
@@ -34,7 +32,10 @@ class HypothesisDraw:
         return self.data.draw(st.sampled_from(list(options)))
 
     def real(self):
-        return self.data.draw(REALS)
+        return self.data.draw(st.floats(-1.0, 1.0))
+
+    def bad(self):
+        return self.level > 0 and self.data.draw(st.floats(0.0, 1.0)) < self.level
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

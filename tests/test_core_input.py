@@ -250,7 +250,7 @@ def test_linearize_step_matches_step_z():
     f, z, v, h = lugre(), 2e-5, 0.2, 1e-4
     c0, c1 = f.linearize_step(z, v, h)
     z1 = f.step_z(z, v, h)
-    expected = f.sigma0 * z1 + f.sigma1 * (v - f.sigma0 * abs(v) / f.g([v])[0] * z1) \
+    expected = f.sigma0 * z1 + f.sigma1 * (v - f.sigma0 * abs(v) / f.g(np.array([v]))[0] * z1) \
         + f.positive.Fv * v
     assert c0 + c1 * v == pytest.approx(expected, rel=1e-9)
 

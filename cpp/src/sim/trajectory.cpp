@@ -55,6 +55,7 @@ ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitu
     (msg << ... << parts);
     throw InvalidArgument(msg.str());
   };
+  if (start.size() < 1) fail("start must have at least one joint");
   check::jointCount(start.size(), "start (one entry per joint)");
   if (amplitude.size() != start.size()) {
     fail("amplitude has ", amplitude.size(), " entries, expected ", start.size());

@@ -47,14 +47,18 @@ class Draw(Protocol):
 
     def integer(self, low: int, high: int) -> int: ...
     def choice(self, options: Sequence): ...
-    def real(self) -> float: ...
+    def real(self) -> float: ...  # an ordinary value, in [-1, 1]
+    def bad(self) -> bool: ...    # whether this choice is adversarial
 
 
 class NumpyDraw:
-    """Choices from one seeded numpy generator: a (case, seed) pair replays a call."""
+    """Choices from one seeded numpy generator: a (case, seed) pair replays a call. Each call
+    has its own share of adversarial choices (none in a quarter of the calls, so that they
+    reach the deep code paths; up to one in two)."""
 
     def __init__(self, seed: int):
         self.rng = np.random.default_rng(seed)
+        self.level = float(self.rng.choice((0.0, 0.03, 0.1, 0.3, 0.5)))
 
     def integer(self, low: int, high: int) -> int:
         return int(self.rng.integers(low, high, endpoint=True))
@@ -63,42 +67,53 @@ class NumpyDraw:
         return options[int(self.rng.integers(len(options)))]
 
     def real(self) -> float:
-        if self.rng.random() < 0.5:
-            return float(self.rng.normal(0.0, 1.0))
-        return float(self.choice(SPECIAL_REALS))
+        return float(self.rng.uniform(-1.0, 1.0))
+
+    def bad(self) -> bool:
+        return bool(self.rng.random() < self.level)
 
 
 # --- shapes and values ---------------------------------------------------------------------
 
+def value(draw: Draw) -> float:
+    """An ordinary value, or an adversarial one (NaN, inf, 1e308, 5e-324, ...)."""
+    return float(draw.choice(SPECIAL_REALS)) if draw.bad() else draw.real()
+
+
 def size(draw: Draw, n: int) -> int:
-    """Mostly the right size n, sometimes 0, one off, or far off."""
-    return draw.choice((n, n, n, n, 0, n - 1, n + 1, 2 * n, 1000))
+    """The right size n, or (adversarial) 0, one off, or far off."""
+    return draw.choice((0, n - 1, n + 1, 2 * n, 1000)) if draw.bad() else n
 
 
 def vector(draw: Draw, n: int) -> np.ndarray:
-    """A vector of about n entries: mostly ordinary values, some adversarial."""
+    """A vector of n entries, or of a wrong size; adversarial entries here and there."""
     length = max(size(draw, n), 0)
-    if draw.integer(0, 3) == 0:  # one value everywhere (also the way to big arrays)
-        return np.full(length, draw.real())
-    out = np.array([draw.real() if draw.integer(0, 4) == 0 else draw.integer(-3, 3) * 0.1
-                    for _ in range(min(length, 64))])
-    return np.resize(out, length) if length else out
+    if length > 16:  # one value everywhere (the way to big arrays)
+        return np.full(length, value(draw))
+    return np.array([value(draw) for _ in range(length)])
 
 
 def matrix(draw: Draw, rows: int, cols: int) -> np.ndarray:
-    shape = (draw.choice((rows, rows, rows, 0, rows + 1, 5, 1000, 100000)), draw.choice(
-        (cols, cols, cols, 0, cols + 1)))
-    return np.full(shape, draw.real()) if draw.integer(0, 1) else np.resize(
-        vector(draw, 16) if shape[0] * shape[1] else np.zeros(0), shape)
+    if draw.bad():
+        shape = (draw.choice((0, rows - 1, rows + 1, 5, 1000, 100000)), draw.choice((cols, 0)))
+        return np.full(shape, value(draw))
+    return np.array([[value(draw) for _ in range(cols)] for _ in range(rows)]).reshape(rows, cols)
 
 
 def count(draw: Draw, usual: int) -> int:
-    return usual if draw.integer(0, 2) else draw.choice(SPECIAL_COUNTS)
+    return draw.choice(SPECIAL_COUNTS) if draw.bad() else usual
+
+
+def around(draw: Draw, n: int, usual: float) -> np.ndarray:
+    """A per-joint parameter that should be > 0: usual to 1.5 usual, or an adversarial vector."""
+    if draw.bad():
+        return vector(draw, n)
+    return usual * (1.0 + 0.5 * np.abs(np.array([draw.real() for _ in range(n)])))
 
 
 def positive(draw: Draw, usual: float) -> float:
-    """A parameter that should be > 0: mostly a sane multiple of `usual`."""
-    return usual * draw.choice((0.5, 1.0, 2.0)) if draw.integer(0, 2) else draw.real()
+    """A parameter that should be > 0: a sane multiple of `usual`, or an adversarial value."""
+    return float(draw.choice(SPECIAL_REALS)) if draw.bad() else usual * draw.choice((0.5, 1.0, 2.0))
 
 
 # --- the objects the calls need (made once per process) -----------------------------------
@@ -125,9 +140,11 @@ def context() -> Context:
 
 def lugre(draw: Draw, c: Context):
     core = c.core
-    sides = [core.DirectionalFriction(positive(draw, 1.0), positive(draw, 1.5) + 0.6,
-                                      positive(draw, 0.05), positive(draw, 0.4))
-             for _ in range(2)]
+    sides = []
+    for _ in range(2):
+        Fc = positive(draw, 1.0)
+        sides.append(core.DirectionalFriction(Fc, Fc + positive(draw, 0.5), positive(draw, 0.05),
+                                              positive(draw, 0.4)))
     return core.LuGreCore(positive(draw, 1e4), positive(draw, 100.0), *sides)
 
 
@@ -136,10 +153,10 @@ def adaptive_gains(draw: Draw, c: Context):
     n = c.n
     for name, usual in (("Lambda", 5.0), ("K_S", 10.0), ("Phi", 0.05), ("D_FM", 0.1),
                         ("v_sw_positive", 0.05), ("v_sw_negative", 0.05)):
-        setattr(g, name, np.full(n, usual) if draw.integer(0, 3) else vector(draw, n))
+        setattr(g, name, around(draw, n, usual))
     g.gamma_m, g.gamma_I = positive(draw, 2.0), positive(draw, 3.0)
-    g.Gamma_FS = np.full((n, 8), 1.5) if draw.integer(0, 3) else matrix(draw, n, 8)
-    g.Gamma_FD = np.full((n, 2), 0.5) if draw.integer(0, 3) else matrix(draw, n, 2)
+    g.Gamma_FS = np.full((n, 8), 1.5) if not draw.bad() else matrix(draw, n, 8)
+    g.Gamma_FD = np.full((n, 2), 0.5) if not draw.bad() else matrix(draw, n, 2)
     g.adaptation = draw.choice((c.core.Adaptation.paper, c.core.Adaptation.robust))
     g.regressor = draw.choice((c.core.Regressor.measured, c.core.Regressor.desired))
     law = draw.choice(("gradient", "composite", "friction", "least_squares"))
@@ -151,9 +168,9 @@ def adaptive_gains(draw: Draw, c: Context):
         g.composite_forgetting = positive(draw, 0.1)
         g.composite_applied_input = bool(draw.integer(0, 1))
     if draw.integer(0, 3) == 0:
-        g.m_min, g.m_max = draw.real(), draw.real()
+        g.m_min, g.m_max = sorted((value(draw), value(draw)))
     if draw.integer(0, 3) == 0:
-        g.dead_zone = vector(draw, n)
+        g.dead_zone = np.abs(vector(draw, n)) * 0.01
     return g
 
 
@@ -162,12 +179,12 @@ def controller(draw: Draw, c: Context):
     kind = draw.choice(("pid", "model_based", "adaptive", "adaptive"))
     if kind == "pid":
         g = core.PidGains()
-        g.Kp, g.Ki, g.Kd = vector(draw, n) + 30, np.abs(vector(draw, n)), vector(draw, n) + 3
+        g.Kp, g.Ki, g.Kd = around(draw, n, 30.0), around(draw, n, 2.0), around(draw, n, 3.0)
         g.integral_limit = np.full(n, np.inf)
         return core.PidController(g, positive(draw, 1e-3))
     if kind == "model_based":
         g = core.SlidingGains()
-        g.Lambda, g.K_S = vector(draw, n) + 5, vector(draw, n) + 10
+        g.Lambda, g.K_S = around(draw, n, 5.0), around(draw, n, 10.0)
         return core.ModelBasedController(c.robot.core, g)
     return core.AdaptiveController(c.robot.core, adaptive_gains(draw, c), positive(draw, 1e-3))
 
@@ -182,7 +199,7 @@ def good_controller(c: Context):
 
 def plant(draw: Draw, c: Context):
     core, n = c.core, c.n
-    friction = [] if draw.integer(0, 1) else [lugre(draw, c) for _ in range(size(draw, n))]
+    friction = [] if draw.integer(0, 1) else [lugre(draw, c) for _ in range(min(size(draw, n), 9))]
     if draw.integer(0, 3) == 0:
         return core.MujocoPlant(c.mjcf, list(c.robot.joint_names), friction,
                                 positive(draw, 1e-4), c.payload_body)
@@ -202,9 +219,9 @@ def sensing_settings(draw: Draw, c: Context):
     if draw.integer(0, 1):
         s.position_noise = np.abs(vector(draw, c.n)) * 1e-4
     if draw.integer(0, 1):
-        s.velocity_filter = np.abs(vector(draw, c.n)) * 50
+        s.velocity_filter = np.abs(vector(draw, c.n)) * 50 if not draw.bad() else vector(draw, c.n)
     s.velocity = draw.choice((c.core.VelocityEstimate.exact, c.core.VelocityEstimate.difference))
-    s.seed = draw.integer(0, 2**63)
+    s.seed = draw.choice((0, 1, 2**63, 2**64 - 1))
     s.delay = count(draw, draw.integer(0, 3))
     return s
 
@@ -212,9 +229,9 @@ def sensing_settings(draw: Draw, c: Context):
 def actuation_settings(draw: Draw, c: Context):
     a = c.core.ActuationSettings()
     if draw.integer(0, 1):
-        a.torque_limit = vector(draw, c.n) + 5
+        a.torque_limit = around(draw, c.n, 5.0)
     if draw.integer(0, 1):
-        a.torque_rate_limit = vector(draw, c.n) + 500
+        a.torque_rate_limit = around(draw, c.n, 500.0)
     return a
 
 
@@ -228,14 +245,15 @@ def check_step(result, c: Context):
 def case_robot_from_pinocchio(draw, c):
     import pinocchio
 
-    model = draw.choice((pinocchio.Model(), c.robot.pinocchio_model()))
-    frame = draw.choice(("universe", "tool_flange", "no_such_frame", ""))
-    c.core.RobotCore.from_pinocchio(model, frame, vector(draw, 3))
+    model = pinocchio.Model() if draw.bad() else c.robot.pinocchio_model()
+    frame = draw.choice(("universe", "no_such_frame", "")) if draw.bad() else "tool_flange"
+    c.core.RobotCore.from_pinocchio(model, frame, 0.1 * vector(draw, 3))
 
 
 def case_robot_from_urdf(draw, c):
-    path = draw.choice((c.urdf, "/dev/null", "/nonexistent.urdf", "/etc/hostname", ""))
-    c.core.RobotCore.from_urdf(path, "tool_flange", vector(draw, 3))
+    path = draw.choice(("/dev/null", "/nonexistent.urdf", "/etc/hostname", "")) if draw.bad() \
+        else c.urdf
+    c.core.RobotCore.from_urdf(path, "tool_flange", 0.1 * vector(draw, 3))
 
 
 def case_terms(draw, c):
@@ -250,21 +268,19 @@ def case_lugre(draw, c):
     f = lugre(draw, c)
     method = draw.choice(("g", "static_torque", "static_torque_slope", "steady_state_z"))
     getattr(f, method)(vector(draw, 5))
-    f.torque(draw.real(), draw.real())
+    f.torque(value(draw) * 1e-4, value(draw))
 
 
 def case_lugre_steps(draw, c):
     f = c.lugre if draw.integer(0, 1) else lugre(draw, c)
-    f.step_z(draw.real() * 1e-4, draw.real(), draw.choice((1e-4, 1e-3)) if draw.integer(0, 1)
-             else draw.real())
-    f.linearize_step(draw.real() * 1e-4, draw.real(), draw.choice((1e-4, 1e-3))
-                     if draw.integer(0, 1) else draw.real())
+    f.step_z(value(draw) * 1e-4, value(draw), positive(draw, 1e-4))
+    f.linearize_step(value(draw) * 1e-4, value(draw), positive(draw, 1e-4))
 
 
 def case_lugre_simulate(draw, c):
     n = draw.choice((0, 1, 2, 10, 50))
-    t = np.cumsum(np.abs(vector(draw, n)) + 1e-3) if draw.integer(0, 2) else vector(draw, n)
-    c.lugre.simulate(t, vector(draw, n), draw.real() * 1e-4)
+    t = np.cumsum(np.abs(vector(draw, n)) * 1e-2 + 1e-3) if not draw.bad() else vector(draw, n)
+    c.lugre.simulate(t, vector(draw, n), value(draw) * 1e-4)
 
 
 def case_piecewise(draw, c):
@@ -279,7 +295,7 @@ def case_controller_construct(draw, c):
 def case_controller_step(draw, c):
     ctrl = controller(draw, c)
     for k in range(draw.integer(1, 4)):
-        args = [vector(draw, c.n) for _ in range(5)]
+        args = [vector(draw, c.n) * draw.choice((1.0, 10.0)) for _ in range(5)]
         check_step(ctrl.step(1e-3 * k, *args), c)
         if draw.integer(0, 1):
             ctrl.observe_applied_torque(vector(draw, c.n))
@@ -292,17 +308,18 @@ def case_parameter_lyapunov(draw, c):
     ctrl = good_controller(c) if draw.integer(0, 1) else controller(draw, c)
     if not hasattr(ctrl, "parameter_lyapunov"):
         return
-    ctrl.parameter_lyapunov(draw.real(), draw.real(), matrix(draw, c.n, 8), matrix(draw, c.n, 2))
+    ctrl.parameter_lyapunov(value(draw), value(draw), matrix(draw, c.n, 8), matrix(draw, c.n, 2))
     ctrl.composite_regressor, ctrl.prediction_error, ctrl.estimates  # noqa: B018
 
 
 def case_plant(draw, c):
     p = plant(draw, c)
-    p.reset(vector(draw, c.n), vector(draw, c.n), vector(draw, c.n) * 1e-4)
+    p.reset(vector(draw, c.n) + c.robot.neutral_configuration(), vector(draw, c.n),
+            vector(draw, c.n) * 1e-4)
     for _ in range(draw.integer(0, 3)):
-        p.substep(vector(draw, c.n))
+        p.substep(10 * vector(draw, c.n))
     if draw.integer(0, 1):
-        p.set_payload(draw.real(), draw.real(), vector(draw, 3))
+        p.set_payload(positive(draw, 1.0), positive(draw, 0.01), 0.1 * vector(draw, 3))
     p.mass_matrix(), p.q, p.v, p.z, p.friction_torque  # noqa: B018
 
 
@@ -331,9 +348,10 @@ def case_payload_events(draw, c):
     events = []
     for _ in range(draw.integer(0, 3)):
         e = c.core.PayloadEvent()
-        e.time, e.mass, e.inertia, e.offset = draw.real(), draw.real(), draw.real(), vector(draw, 3)
+        e.time, e.mass, e.inertia = positive(draw, 0.5), positive(draw, 1.0), positive(draw, 0.01)
+        e.offset = 0.1 * vector(draw, 3)
         events.append(e)
-    c.core.check_payload_events(events, draw.real())
+    c.core.check_payload_events(events, positive(draw, 1.0))
 
 
 def case_back_and_forth(draw, c):
@@ -347,16 +365,18 @@ def case_run_closed_loop(draw, c):
     ctrl = good_controller(c) if draw.integer(0, 1) else controller(draw, c)
     rows = draw.choice((1, 2, 5, 20))
     q0 = c.robot.neutral_configuration()
-    q_d = np.tile(q0, (rows, 1)) + (0 if draw.integer(0, 2) else matrix(draw, rows, n)[:rows])
+    q_d = np.tile(q0, (rows, 1)) + 0.1 * matrix(draw, rows, n)[:rows]
     v_d, a_d = np.zeros((rows, n)), np.zeros((rows, n))
     if draw.integer(0, 3) == 0:
         v_d = matrix(draw, rows, n)
     truth = None
     if draw.integer(0, 1):
-        truth = (draw.real(), draw.real(), matrix(draw, n, 8), matrix(draw, n, 2))
-    kwargs = dict(truth=truth, samples=draw.choice((0, 0, rows + 3, -1, 2**40)),
-                  log_every=draw.choice((1, 1, 2, 0, -1)),
-                  statistics_window=draw.choice((0, 3, -1)))
+        truth = (positive(draw, 1.0), positive(draw, 0.01), matrix(draw, n, 8), matrix(draw, n, 2))
+    kwargs = dict(truth=truth, samples=count(draw, draw.choice((0, rows + 3))),
+                  log_every=count(draw, draw.choice((1, 2, 0))),
+                  statistics_window=count(draw, draw.choice((0, 3))))
+    if kwargs["samples"] > 10**5 or kwargs["statistics_window"] > 10**5:
+        kwargs["log_every"] = 1  # a long run must be refused by its log's size, not run
     if draw.integer(0, 1):
         kwargs["sensing"] = sensing_settings(draw, c)
     if draw.integer(0, 1):
@@ -370,7 +390,7 @@ def case_run_closed_loop(draw, c):
 def case_bench(draw, c):
     bench = c.core.bench
     n = c.n
-    q = matrix(draw, 2, n)
+    q = matrix(draw, 2, n)[:1000]
     repeats, iterations = count(draw, 1), count(draw, 5)
     which = draw.choice(("rnea", "aba", "step", "substep"))
     if which == "rnea":
