@@ -170,6 +170,24 @@ def test_model_with_one_joint_still_works():
     np.testing.assert_allclose(H_R, pin.crba(model, model.createData(), q), rtol=1e-12)
 
 
+@pytest.mark.parametrize("joint", ["continuous", "free_flyer"])
+@pytest.mark.parametrize("kind", ["model_based", "adaptive"])
+def test_controllers_need_nq_equal_nv(kind, joint):
+    """A continuous (nq 2, nv 1) or free joint: the controllers took q of nv entries and
+    pinocchio read nq of them, past the buffer."""
+    model = pin.Model()
+    joint_model = pin.JointModelRUBZ() if joint == "continuous" else pin.JointModelFreeFlyer()
+    j = model.addJoint(0, joint_model, pin.SE3.Identity(), "j1")
+    model.appendBodyToJoint(j, pin.Inertia.FromBox(2.0, 0.4, 0.1, 0.1), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tool", j, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    robot = apfc.Robot.from_pinocchio(model, "tool")
+    assert robot.nq != robot.nv
+    robot.terms(pin.neutral(model), np.zeros(model.nv))  # the terms take q of nq: fine
+    # controllers.adaptive re-raises the core's error as a plain ValueError with its prefix
+    with pytest.raises(ValueError, match=rf"nq == nv.*nq = {model.nq}, nv = {model.nv}"):
+        make(kind, robot)
+
+
 # ---------------------------------------------------------------- counts and sizes
 
 @pytest.mark.parametrize("nv", [-1, 0, 10**6])

@@ -20,6 +20,13 @@ void jointCount(long long nv, const char* what, bool allow_zero) {
   }
 }
 
+void euclidean(int nq, int nv, const char* what) {
+  if (nq != nv) {
+    fail(std::string(what) + " needs nq == nv (no continuous, spherical or free joints), got nq = " +
+         std::to_string(nq) + ", nv = " + std::to_string(nv));
+  }
+}
+
 void count(long long n, const char* what, long long max) {
   if (n < 0 || n > max) {
     fail(std::string(what) + " = " + std::to_string(n) + ": must be 0 to " + std::to_string(max));

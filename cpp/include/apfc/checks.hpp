@@ -49,6 +49,9 @@ std::string number(double x);
 
 // A joint count nv: 1 <= nv <= kMaxJoints (0 too when allow_zero, for "no joints yet").
 void jointCount(long long nv, const char* what, bool allow_zero = false);
+// A robot whose configuration has one entry per velocity coordinate (nq == nv): the
+// controllers take q of nv entries (a continuous or free joint made them read past q).
+void euclidean(int nq, int nv, const char* what);
 // A count of samples, rows, periods...: 0 <= n <= max.
 void count(long long n, const char* what, long long max);
 // A step or period h in seconds: finite, > 0 and <= kMaxStep.

@@ -140,6 +140,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       lyapunov_solved_(Vector::Zero(leastSquaresUnknowns(gains, robot_->nv()))),
       lyapunov_llt_(leastSquaresUnknowns(gains, robot_->nv())),
       innovation_llt_(leastSquaresRows(gains, robot_->nv())) {
+  check::euclidean(robot_->nq(), robot_->nv(), "AdaptiveController");
   const Eigen::Index n = robot_->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);

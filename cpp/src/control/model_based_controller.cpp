@@ -1,5 +1,7 @@
 #include "apfc/control/model_based_controller.hpp"
 
+#include "apfc/checks.hpp"
+
 #include <stdexcept>
 
 namespace apfc {
@@ -12,6 +14,7 @@ ModelBasedController::ModelBasedController(std::shared_ptr<const RobotModel> rob
       workspace_(*robot_),
       regressors_(robot_->nv()),
       error_(robot_->nv()) {
+  check::euclidean(robot_->nq(), robot_->nv(), "ModelBasedController");
   checkGain(gains.Lambda, robot_->nv(), "Lambda", true);
   checkGain(gains.K_S, robot_->nv(), "K_S", true);
 }
