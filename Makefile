@@ -52,7 +52,11 @@ test-cpp: $(STAMP)
 # finding aborts (-fno-sanitize-recover). The wheel's libpinocchio is not instrumented; no
 # -march (docs/build.md). Timings: docs/reliability-core.md.
 ASAN_BUILD := build/asan
-ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+# EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen switches to its hand-made aligned malloc
+# (a header before each block), which frees libpinocchio's plain blocks wrongly (ASan: a
+# heap-buffer-overflow in ~ModelTpl); the wheel's libpinocchio uses plain malloc.
+ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
+  -DEIGEN_MALLOC_ALREADY_ALIGNED=1
 ASAN_ENV = LD_PRELOAD="$$(gcc -print-file-name=libasan.so)" ASAN_OPTIONS=detect_leaks=0 \
   UBSAN_OPTIONS=print_stacktrace=1 PYTHONPATH="$(abspath tools/asan)" \
   APFC_SANITIZED_CORE="$$(ls $(abspath $(ASAN_BUILD))/_core.*.so)"
