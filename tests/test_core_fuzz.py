@@ -65,6 +65,7 @@ def test_every_entry_point_is_fuzzed():
 
 # (case, seed) of calls that once crashed or failed, replayed with the numpy generator.
 REGRESSIONS = [
+    ("run_closed_loop", 12831),  # statistics_window = 2^63 - 1: SIGSEGV (fixed in ClosedLoop)
 ]
 
 

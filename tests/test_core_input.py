@@ -420,6 +420,22 @@ def test_run_closed_loop_settings(scara, field, value, name):
                               settings["substeps"], settings["runaway_speed"])
 
 
+@pytest.mark.parametrize("window", [2**63 - 1, 2**62, 21])
+def test_run_closed_loop_statistics_window_beyond_the_run(scara, window):
+    """Found by the fuzz measurement (seed 12831): statistics_window = 2^63 - 1 overflowed the
+    number of windows and crashed. A window longer than the run is one window: the whole
+    run's sums, as with statistics_window = 0, against numpy on the logged state."""
+    plant, reference = closed_loop_parts(scara)
+    c = controllers.model_based(scara, 5.0, 10.0)
+    reference[0] = reference[0] + 0.01
+    log = _core.run_closed_loop(plant, c, *reference, 1e-3, 4, 1e3, statistics_window=window)
+    s = log["statistics"]
+    e = log["q"] - log["q_d"]
+    assert s["window_abs_error"].shape == (1, scara.nv)
+    np.testing.assert_allclose(s["window_abs_error"][0], np.abs(e).sum(axis=0), rtol=1e-12)
+    np.testing.assert_array_equal(s["window_samples"], [len(e)])
+
+
 def test_bench_counts(scara):
     q = np.zeros((1, scara.nv))
     with raises_input_error("iterations"):

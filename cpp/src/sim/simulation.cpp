@@ -2,6 +2,7 @@
 
 #include "apfc/checks.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -158,7 +159,10 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       actuation_(settings.actuation, plant.nv(), settings.sensing.delay, settings.control_period),
       ideal_sensing_(settings.sensing.ideal()),
       samples_(runSamples(reference, settings)),
-      window_(settings.statistics_window > 0 ? settings.statistics_window : samples_) {
+      // A window longer than the run is the whole run (and 2^63 - 1 overflowed the count of
+      // windows below into a negative size).
+      window_(settings.statistics_window > 0 ? std::min(settings.statistics_window, samples_)
+                                             : samples_) {
   const int nv = checkedSizes(plant, controller, reference, settings);
   if (truth && !adaptive_) throw InvalidArgument("a truth for V needs an adaptive controller");
   if (truth) check::estimateRows(truth->theta_FS.rows(), truth->theta_FD.rows(), nv, "truth");
