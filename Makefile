@@ -55,9 +55,15 @@ ASAN_BUILD := build/asan
 # EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen switches to its hand-made aligned malloc
 # (a header before each block), which frees libpinocchio's plain blocks wrongly (ASan: a
 # heap-buffer-overflow in ~ModelTpl); the wheel's libpinocchio uses plain malloc.
-ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
-  -DEIGEN_MALLOC_ALREADY_ALIGNED=1
-ASAN_ENV = LD_PRELOAD="$$(gcc -print-file-name=libasan.so)" ASAN_OPTIONS=detect_leaks=0 \
+# -fno-sanitize=enum: pinocchio::Data's copy constructor copies an Eigen::LLT whose m_info
+# the wheel's libpinocchio leaves uninitialized until compute() (UBSan: "load of value 32555,
+# which is not a valid value for type 'ComputationInfo'", LLT.h:66, at every PyRobot move).
+ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=enum -fno-sanitize-recover=all \
+  -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1
+# libstdc++ preloaded after libasan: python does not link it, and ASan's __cxa_throw
+# interceptor must find the real one at start-up (else "CHECK failed ... real___cxa_throw").
+ASAN_ENV = LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libstdc++.so.6)" \
+  ASAN_OPTIONS=detect_leaks=0 \
   UBSAN_OPTIONS=print_stacktrace=1 PYTHONPATH="$(abspath tools/asan)" \
   APFC_SANITIZED_CORE="$$(ls $(abspath $(ASAN_BUILD))/_core.*.so)"
 ASAN_PYTESTS := tests/test_core_input.py tests/test_core_fuzz.py tests/test_controllers.py \
@@ -79,7 +85,8 @@ asan-build: $(STAMP)
 test-asan: asan-build
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1 ctest --output-on-failure -E no_allocation
 	$(ASAN_ENV) $(BIN)/python -c "import apfc._core as c; assert '$(ASAN_BUILD)' in c.__file__, c.__file__"
-	$(ASAN_ENV) $(BIN)/python -m pytest -q -p no:cacheprovider $(ASAN_PYTESTS)
+	@# --capture=sys: with fd capture an aborting sanitizer report would be swallowed
+	$(ASAN_ENV) $(BIN)/python -m pytest -q -p no:cacheprovider --capture=sys $(ASAN_PYTESTS)
 
 # The measurement of docs/reliability-core.md: 20,000 fuzzed _core calls under the sanitizers.
 test-asan-fuzz: asan-build
