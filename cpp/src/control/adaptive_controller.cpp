@@ -1,4 +1,5 @@
 #include "apfc/control/adaptive_controller.hpp"
+#include "apfc/checks.hpp"
 
 #include "apfc/friction/piecewise_friction.hpp"
 
@@ -31,6 +32,7 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
                                   const AdaptiveGains& gains, double dt,
                                   const AdaptiveEstimates& initial) {
   if (!robot) throw std::invalid_argument("the adaptive controller needs a robot");
+  check::euclidean(robot->nq(), robot->nv(), "AdaptiveController");
   const Eigen::Index n = robot->nv();
   checkGain(gains.Lambda, n, "Lambda", true);
   checkGain(gains.K_S, n, "K_S", true);
@@ -47,7 +49,7 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
         << gains.v_sw.rows() << "x" << gains.v_sw.cols();
     throw std::invalid_argument(msg.str());
   }
-  checkGain(dt, "control period dt", true);
+  check::step(dt, "control period dt");
   if (initial.theta_FS.rows() != n || initial.theta_FD.rows() != n) {
     throw std::invalid_argument("initial estimates must have one row per joint");
   }
@@ -160,6 +162,7 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
 }
 
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {
+  check::estimateRows(truth.theta_FS.rows(), truth.theta_FD.rows(), nv(), "truth");
   auto term = [](double error, double gain) { return gain > 0.0 ? error * error / (2 * gain) : 0.0; };
   const bool least_squares = least_squares_gain_.active();
   double V = least_squares ? least_squares_gain_.lyapunov(truth, estimates_)
