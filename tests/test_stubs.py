@@ -27,4 +27,4 @@ def test_the_stubs_name_the_bindings():
     for name in public:
         # a submodule (apfc._core.bench, the timing helpers) is named by an import
         assert (f"class {name}" in text or f"def {name}(" in text or f"{name}:" in text
-                or f"import {name} as {name}" in text), name
+                or f"import {name} as {name}" in text or f" {name} as {name}" in text), name

@@ -28,4 +28,12 @@ inline AdaptiveEstimates makeEstimates(int nv, double m, double I, const ThetaFS
   return e;
 }
 
+// The parts' test bindings (bind_adaptation.cpp): as many joints as theta_FS has rows (each
+// part then checks them against its own).
+inline AdaptiveEstimates makeEstimates(double m, double I, const ThetaFS& theta_FS,
+                                       const ThetaFD& theta_FD) {
+  return makeEstimates(static_cast<int>(theta_FS.rows()), m, I, theta_FS, theta_FD,
+                       "estimates");
+}
+
 }  // namespace apfc

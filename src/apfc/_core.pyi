@@ -9,7 +9,7 @@ from typing import Annotated, overload
 import numpy
 from numpy.typing import NDArray
 
-from apfc._core import bench as bench
+from apfc._core import adaptation as adaptation, bench as bench
 
 
 class RobotCore:
@@ -122,6 +122,12 @@ class StepStatus(enum.Enum):
 
     non_finite_measurement = 1
 
+    non_finite_reference = 2
+
+    input_out_of_range = 3
+
+    non_finite_torque = 4
+
 class Adaptation(enum.Enum):
     paper = 0
 
@@ -215,6 +221,210 @@ class SlidingGains:
 class ModelBasedController(Controller):
     def __init__(self, robot: RobotCore, gains: SlidingGains) -> None: ...
 
+class CompositeStep(enum.Enum):
+    explicit = 0
+
+    implicit = 1
+
+class CompositeInput(enum.Enum):
+    commanded = 0
+
+    applied = 1
+
+class CompositeGain(enum.Enum):
+    gradient = 0
+
+    least_squares = 1
+
+class Bounds:
+    """[min, max] of one estimate"""
+
+    @overload
+    def __init__(self) -> None: ...
+
+    @overload
+    def __init__(self, min: float, max: float) -> None: ...
+
+    @property
+    def min(self) -> float: ...
+
+    @min.setter
+    def min(self, arg: float, /) -> None: ...
+
+    @property
+    def max(self) -> float: ...
+
+    @max.setter
+    def max(self, arg: float, /) -> None: ...
+
+class RowBounds:
+    """[min, max] of per-joint rows (empty: unbounded)"""
+
+    @overload
+    def __init__(self) -> None: ...
+
+    @overload
+    def __init__(self, min: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], max: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]) -> None: ...
+
+    @property
+    def min(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @min.setter
+    def min(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+    @property
+    def max(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
+
+    @max.setter
+    def max(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
+
+class DeadZoneOptions:
+    def __init__(self) -> None: ...
+
+    @property
+    def dead_zone(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @dead_zone.setter
+    def dead_zone(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+class BoxOptions:
+    def __init__(self) -> None: ...
+
+    @property
+    def m_bounds(self) -> Bounds: ...
+
+    @m_bounds.setter
+    def m_bounds(self, arg: Bounds, /) -> None: ...
+
+    @property
+    def I_bounds(self) -> Bounds: ...
+
+    @I_bounds.setter
+    def I_bounds(self, arg: Bounds, /) -> None: ...
+
+    @property
+    def theta_FS_bounds(self) -> RowBounds: ...
+
+    @theta_FS_bounds.setter
+    def theta_FS_bounds(self, arg: RowBounds, /) -> None: ...
+
+    @property
+    def theta_FD_bounds(self) -> RowBounds: ...
+
+    @theta_FD_bounds.setter
+    def theta_FD_bounds(self, arg: RowBounds, /) -> None: ...
+
+class LeakageOptions:
+    def __init__(self) -> None: ...
+
+    @property
+    def leakage(self) -> Leakage: ...
+
+    @leakage.setter
+    def leakage(self, arg: Leakage, /) -> None: ...
+
+    @property
+    def sigma_m(self) -> float: ...
+
+    @sigma_m.setter
+    def sigma_m(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_I(self) -> float: ...
+
+    @sigma_I.setter
+    def sigma_I(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_FS(self) -> float: ...
+
+    @sigma_FS.setter
+    def sigma_FS(self, arg: float, /) -> None: ...
+
+    @property
+    def sigma_FD(self) -> float: ...
+
+    @sigma_FD.setter
+    def sigma_FD(self, arg: float, /) -> None: ...
+
+    @property
+    def m_nominal(self) -> float: ...
+
+    @m_nominal.setter
+    def m_nominal(self, arg: float, /) -> None: ...
+
+    @property
+    def I_nominal(self) -> float: ...
+
+    @I_nominal.setter
+    def I_nominal(self, arg: float, /) -> None: ...
+
+class CompositeOptions:
+    def __init__(self) -> None: ...
+
+    @property
+    def composite(self) -> bool: ...
+
+    @composite.setter
+    def composite(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_time_constant(self) -> float: ...
+
+    @composite_time_constant.setter
+    def composite_time_constant(self, arg: float, /) -> None: ...
+
+    @property
+    def composite_weight(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @composite_weight.setter
+    def composite_weight(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def composite_step(self) -> CompositeStep: ...
+
+    @composite_step.setter
+    def composite_step(self, arg: CompositeStep, /) -> None: ...
+
+    @property
+    def composite_friction(self) -> bool: ...
+
+    @composite_friction.setter
+    def composite_friction(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_min_speed(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @composite_min_speed.setter
+    def composite_min_speed(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+
+    @property
+    def composite_gate_memory(self) -> float: ...
+
+    @composite_gate_memory.setter
+    def composite_gate_memory(self, arg: float, /) -> None: ...
+
+    @property
+    def composite_input(self) -> CompositeInput: ...
+
+    @composite_input.setter
+    def composite_input(self, arg: CompositeInput, /) -> None: ...
+
+class GainOptions:
+    def __init__(self) -> None: ...
+
+    @property
+    def composite_gain(self) -> CompositeGain: ...
+
+    @composite_gain.setter
+    def composite_gain(self, arg: CompositeGain, /) -> None: ...
+
+    @property
+    def composite_forgetting(self) -> float: ...
+
+    @composite_forgetting.setter
+    def composite_forgetting(self, arg: float, /) -> None: ...
+
 class AdaptiveGains:
     def __init__(self) -> None: ...
 
@@ -267,16 +477,11 @@ class AdaptiveGains:
     def Gamma_FD(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
 
     @property
-    def v_sw_positive(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+    def v_sw(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]:
+        """nv x 2: (positive, negative) per joint"""
 
-    @v_sw_positive.setter
-    def v_sw_positive(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
-
-    @property
-    def v_sw_negative(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
-
-    @v_sw_negative.setter
-    def v_sw_negative(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+    @v_sw.setter
+    def v_sw(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
 
     @property
     def adaptation(self) -> Adaptation: ...
@@ -309,166 +514,34 @@ class AdaptiveGains:
     def desired_feedback(self, arg: float, /) -> None: ...
 
     @property
-    def dead_zone(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+    def dead_zone(self) -> DeadZoneOptions: ...
 
     @dead_zone.setter
-    def dead_zone(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
+    def dead_zone(self, arg: DeadZoneOptions, /) -> None: ...
 
     @property
-    def m_min(self) -> float: ...
+    def box(self) -> BoxOptions: ...
 
-    @m_min.setter
-    def m_min(self, arg: float, /) -> None: ...
-
-    @property
-    def m_max(self) -> float: ...
-
-    @m_max.setter
-    def m_max(self, arg: float, /) -> None: ...
+    @box.setter
+    def box(self, arg: BoxOptions, /) -> None: ...
 
     @property
-    def I_min(self) -> float: ...
-
-    @I_min.setter
-    def I_min(self, arg: float, /) -> None: ...
-
-    @property
-    def I_max(self) -> float: ...
-
-    @I_max.setter
-    def I_max(self, arg: float, /) -> None: ...
-
-    @property
-    def theta_FS_min(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FS_min.setter
-    def theta_FS_min(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def theta_FS_max(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FS_max.setter
-    def theta_FS_max(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def theta_FD_min(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FD_min.setter
-    def theta_FD_min(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def theta_FD_max(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FD_max.setter
-    def theta_FD_max(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def leakage(self) -> Leakage: ...
+    def leakage(self) -> LeakageOptions: ...
 
     @leakage.setter
-    def leakage(self, arg: Leakage, /) -> None: ...
+    def leakage(self, arg: LeakageOptions, /) -> None: ...
 
     @property
-    def sigma_m(self) -> float: ...
-
-    @sigma_m.setter
-    def sigma_m(self, arg: float, /) -> None: ...
-
-    @property
-    def sigma_I(self) -> float: ...
-
-    @sigma_I.setter
-    def sigma_I(self, arg: float, /) -> None: ...
-
-    @property
-    def sigma_FS(self) -> float: ...
-
-    @sigma_FS.setter
-    def sigma_FS(self, arg: float, /) -> None: ...
-
-    @property
-    def sigma_FD(self) -> float: ...
-
-    @sigma_FD.setter
-    def sigma_FD(self, arg: float, /) -> None: ...
-
-    @property
-    def m_nominal(self) -> float: ...
-
-    @m_nominal.setter
-    def m_nominal(self, arg: float, /) -> None: ...
-
-    @property
-    def I_nominal(self) -> float: ...
-
-    @I_nominal.setter
-    def I_nominal(self, arg: float, /) -> None: ...
-
-    @property
-    def theta_FS_nominal(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FS_nominal.setter
-    def theta_FS_nominal(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def theta_FD_nominal(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
-
-    @theta_FD_nominal.setter
-    def theta_FD_nominal(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')], /) -> None: ...
-
-    @property
-    def composite(self) -> bool: ...
+    def composite(self) -> CompositeOptions: ...
 
     @composite.setter
-    def composite(self, arg: bool, /) -> None: ...
+    def composite(self, arg: CompositeOptions, /) -> None: ...
 
     @property
-    def composite_time_constant(self) -> float: ...
+    def gain(self) -> GainOptions: ...
 
-    @composite_time_constant.setter
-    def composite_time_constant(self, arg: float, /) -> None: ...
-
-    @property
-    def composite_weight(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
-
-    @composite_weight.setter
-    def composite_weight(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
-
-    @property
-    def composite_implicit(self) -> bool: ...
-
-    @composite_implicit.setter
-    def composite_implicit(self, arg: bool, /) -> None: ...
-
-    @property
-    def composite_friction(self) -> bool: ...
-
-    @composite_friction.setter
-    def composite_friction(self, arg: bool, /) -> None: ...
-
-    @property
-    def composite_min_speed(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
-
-    @composite_min_speed.setter
-    def composite_min_speed(self, arg: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')], /) -> None: ...
-
-    @property
-    def composite_least_squares(self) -> bool: ...
-
-    @composite_least_squares.setter
-    def composite_least_squares(self, arg: bool, /) -> None: ...
-
-    @property
-    def composite_forgetting(self) -> float: ...
-
-    @composite_forgetting.setter
-    def composite_forgetting(self, arg: float, /) -> None: ...
-
-    @property
-    def composite_applied_input(self) -> bool: ...
-
-    @composite_applied_input.setter
-    def composite_applied_input(self, arg: bool, /) -> None: ...
+    @gain.setter
+    def gain(self, arg: GainOptions, /) -> None: ...
 
 class AdaptiveController(Controller):
     def __init__(self, robot: RobotCore, gains: AdaptiveGains, dt: float) -> None: ...
@@ -523,8 +596,26 @@ class Plant:
     def mass_matrix(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
 
 class PinocchioPlant(Plant):
-    def __init__(self, robot: RobotCore, mass: float, inertia: float, friction: Sequence[LuGreCore], step: float) -> None:
-        """the arm of `robot` with its true payload appended"""
+    def __init__(self, robot: RobotCore, mass: float, inertia: float, friction: Sequence[LuGreCore], step: float, method: str = 'semi_implicit_euler') -> None:
+        """
+        the arm of `robot` with its true payload appended; `method`: the plant step (semi_implicit_euler or rosenbrock2, docs/method.md §2, §2.1)
+        """
+
+    @property
+    def method(self) -> str: ...
+
+    @property
+    def tolerance(self) -> float:
+        """the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)"""
+
+    @tolerance.setter
+    def tolerance(self, arg: float, /) -> None: ...
+
+    @property
+    def last_pieces(self) -> int: ...
+
+def plant_method_order(method: str) -> int:
+    """the order of accuracy of a plant step method (1 or 2)"""
 
 class SimulationDiverged(RuntimeError):
     pass
@@ -668,10 +759,23 @@ class MujocoPlant(Plant):
     MuJoCo's C API stepping the arm, with the Pinocchio plant's implicit LuGre friction step
     """
 
-    def __init__(self, mjcf: str, joint_names: Sequence[str], friction: Sequence[LuGreCore], step: float, payload_body: str) -> None:
+    def __init__(self, mjcf: str, joint_names: Sequence[str], friction: Sequence[LuGreCore], step: float, payload_body: str, method: str = 'semi_implicit_euler') -> None:
         """
-        the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, and the name of the payload body
+        the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, the name of the payload body, and the plant step method (docs/method.md §2, §2.1)
         """
+
+    @property
+    def method(self) -> str: ...
+
+    @property
+    def tolerance(self) -> float:
+        """the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)"""
+
+    @tolerance.setter
+    def tolerance(self, arg: float, /) -> None: ...
+
+    @property
+    def last_pieces(self) -> int: ...
 
     @property
     def dofs(self) -> list[int]:

@@ -182,7 +182,7 @@ class LogReferenceSpec(_Strict):
 
     kind: Literal["log"]
     path: str  # relative to the scenario file
-    source: Literal["measured", "desired"] = "measured"
+    source: Literal["measured", "desired"] = "measured"  # the log's measured positions, or its desired state
     cutoff: PositiveFloat = 10.0  # Hz: the zero-phase low-pass on measured positions
 
 
@@ -255,6 +255,7 @@ class AdaptiveSpec(_Strict):
     composite: Annotated[bool, Part("composite")] = False
     # T_f of the filter 1/(T_f s + 1) [s]
     composite_time_constant: Annotated[FiniteFloat, Part("composite")] = 0.05
+    # R, per joint: the weight of each joint's prediction-error row
     composite_weight: Annotated[Union[FiniteFloat, list[FiniteFloat]],
                                 Part("composite", "joints")] = 1.0  # R, per joint
     # "implicit": the prediction-error term at the new estimates (backward Euler)

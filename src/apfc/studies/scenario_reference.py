@@ -44,6 +44,8 @@ TABLES = [
      "The paper's reference: every joint moves out by `amplitude` and back."),
     ('[reference] kind = "csv"', schema.CsvReferenceSpec,
      "A reference read from a CSV file (columns t, then q, v, a per joint)."),
+    ('[reference] kind = "log"', schema.LogReferenceSpec,
+     "A recorded motion replayed as the reference (a CSV or ROS 2 bag log; docs/identification.md)."),
     ("[[friction]]", schema.FrictionSpec, "The true LuGre friction of one joint (docs/method.md §2); "
                                           "give every joint, or no table for a frictionless plant."),
     ("[controllers]", schema.ControllersSpec, "Gains shared by the model-based and adaptive "
@@ -91,6 +93,7 @@ MEANINGS = {
                                  "multiple of plant_step",
     "TimingSpec.plant_step": "the plant's integration step",
     "BackAndForthSpec.kind": "selects this kind of reference",
+    "LogReferenceSpec.kind": "selects this kind of reference",
     "BackAndForthSpec.start": "each joint's start position, one per joint",
     "BackAndForthSpec.amplitude": "each joint's excursion from start, one per joint",
     "BackAndForthSpec.accel_fraction": "share of each half cycle spent accelerating (and as "
@@ -143,6 +146,9 @@ UNITS = {
     "TimingSpec.duration": "s",
     "TimingSpec.control_period": "s",
     "TimingSpec.plant_step": "s",
+    "TimingSpec.plant_tolerance": "rad or m (the substep's error estimate on q)",
+    "LogReferenceSpec.cutoff": "Hz",
+    "AdaptiveSpec.composite_gate_memory": "T_f (the filter's time constants)",
     "BackAndForthSpec.start": "rad or m",
     "BackAndForthSpec.amplitude": "rad or m",
     "BackAndForthSpec.accel_fraction": "1",
