@@ -58,7 +58,11 @@ ASAN_BUILD := build/asan
 # -fno-sanitize=enum: pinocchio::Data's copy constructor copies an Eigen::LLT whose m_info
 # the wheel's libpinocchio leaves uninitialized until compute() (UBSan: "load of value 32555,
 # which is not a valid value for type 'ComputationInfo'", LLT.h:66, at every PyRobot move).
-ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=enum -fno-sanitize-recover=all \
+# -fno-sanitize=nonnull-attribute: nanobind's Eigen caster (eigen/dense.h:152) memcpys
+# zero bytes from a null pointer for an empty array (a (0, 8) truth, UBSan abort). NOT YET
+# VERIFIED: added at the deadline, after that report; the ASan tree must be rebuilt.
+ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=enum,nonnull-attribute \
+  -fno-sanitize-recover=all \
   -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1
 # libstdc++ preloaded after libasan: python does not link it, and ASan's __cxa_throw
 # interceptor must find the real one at start-up (else "CHECK failed ... real___cxa_throw").
