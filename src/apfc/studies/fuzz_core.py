@@ -177,6 +177,12 @@ def adaptive_gains(draw: Draw, c: Context):
         g.box.m_bounds = c.core.Bounds(*sorted((value(draw), value(draw))))
     if draw.integer(0, 3) == 0:
         g.dead_zone.dead_zone = np.abs(vector(draw, n)) * 0.01
+    if draw.integer(0, 3) == 0:
+        g.leakage.leakage = draw.choice((c.core.Leakage.sigma, c.core.Leakage.e))
+        g.leakage.sigma_m, g.leakage.sigma_FS = positive(draw, 0.01), positive(draw, 0.01)
+    if draw.integer(0, 3) == 0:
+        g.box.theta_FS_bounds = c.core.RowBounds(-np.abs(matrix(draw, n, 8)),
+                                                 np.abs(matrix(draw, n, 8)))
     return g
 
 
