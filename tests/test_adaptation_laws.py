@@ -365,7 +365,8 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
     document = copy.deepcopy(PAPER)
     adaptive = {**PAPER["controllers"]["adaptive"], "composite": True,
                 "composite_time_constant": 0.1, "composite_step": "implicit"}
-    peak = np.abs(simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper").tau).max(axis=0)
+    run = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper")
+    peak = np.abs(run.tau).max(axis=0)
     runs = {}
     for limit in (10.0, 0.4):
         for source in ("commanded", "applied"):

@@ -63,7 +63,8 @@ def test_fill_gains_carries_every_option(rng):
     np.testing.assert_array_equal(g.dead_zone.dead_zone, np.full(n, 0.01))
     assert (g.box.m_bounds.min, g.box.m_bounds.max) == (0.0, 3.0)
     assert (g.box.I_bounds.min, g.box.I_bounds.max) == (-1.0, 1.0)
-    np.testing.assert_array_equal(g.box.theta_FS_bounds.max, np.repeat([[1.0], [2.0], [3.0], [4.0]], 8, axis=1))
+    np.testing.assert_array_equal(g.box.theta_FS_bounds.max,
+                                  np.repeat([[1.0], [2.0], [3.0], [4.0]], 8, axis=1))
     np.testing.assert_array_equal(g.box.theta_FD_bounds.max, np.full((n, 2), 0.5))
     lo = g.leakage
     assert (lo.leakage, lo.sigma_m, lo.sigma_I, lo.sigma_FS, lo.sigma_FD, lo.m_nominal,

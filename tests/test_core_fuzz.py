@@ -14,7 +14,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from apfc.studies import fuzz_core
 from apfc.studies.fuzz_core import CASES, NumpyDraw, run_case
 
 class HypothesisDraw:

@@ -1,6 +1,7 @@
 """Without [sensing], [actuation] and payload events, the closed loop is the ideal one of
 before they existed, bit for bit: E_A of every controller on every shipped scenario (rotor
-inertia set to zero and the SCARA wrist's Gamma_FD at 1.0, and the semi-implicit Euler step at 1e-4 s, as the scenarios were then)
+inertia set to zero, the SCARA wrist's Gamma_FD at 1.0 and the semi-implicit Euler step at
+1e-4 s, as the scenarios were then)
 equals to the last bit the value the loop gave before (captured from commit 58330f1 with
 `simulate(Scenario.from_toml(...), controller)`)."""
 

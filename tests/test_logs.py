@@ -43,7 +43,7 @@ def _independent_bag(path, storage, messages, topic="/joint_states"):
     plugin = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}[storage]
     with Writer(path, version=9, storage_plugin=plugin) as writer:
         connection = writer.add_connection(topic, "sensor_msgs/msg/JointState", typestore=store)
-        for k, (stamp, names, position, velocity, effort) in enumerate(messages):
+        for stamp, names, position, velocity, effort in messages:
             message = JointState(
                 header=Header(stamp=Time(sec=int(stamp), nanosec=int(round((stamp % 1) * 1e9))),
                               frame_id="base"),
@@ -92,8 +92,9 @@ def test_reader_drops_locked_joints_and_refuses_unknown_ones(tmp_path):
         read_log(bag, JOINTS)
 
 
-HAND_WRITTEN = """\
-joint2/effort, time, joint3/velocity,joint1/position,joint2/position,joint3/position,joint1/velocity,joint2/velocity,joint1/effort,joint3/effort
+HAND_WRITTEN = (
+    "joint2/effort, time, joint3/velocity,joint1/position,joint2/position,joint3/position,"
+    "joint1/velocity,joint2/velocity,joint1/effort,joint3/effort\n") + """\
 0.5,10.0,0.3,1.0,2.0,3.0,0.1,0.2,0.4,0.6
 0.25,10.01,-0.3,1.5,2.5,3.5,-0.1,-0.2,-0.4,-0.6
 """

@@ -14,7 +14,6 @@ import pinocchio
 import pytest
 from scipy.integrate import solve_ivp
 
-import apfc
 from apfc import _core
 from apfc.errors import ScenarioError
 from apfc.metrics import tracking_metrics

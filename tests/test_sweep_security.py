@@ -228,7 +228,8 @@ def test_a_sweep_round_trips_over_tls(tls_cluster):
     spec = SweepSpec.from_dict(SPEC)
     tls = security(str(paths["ca"]), str(paths["client_cert"]), str(paths["client_key"]))
     frame = sweep(spec, address, progress=False, security=tls)
-    assert frame["status"].isin(["ok", "tracking_lost"]).all() and len(frame) == 3  # 0.05 s of PID: start-up sag
+    # 0.05 s of PID: its start-up sag is tracking_lost by apfc.status; it ran
+    assert frame["status"].isin(["ok", "tracking_lost"]).all() and len(frame) == 3
     # The rows are the runs' own: each E_A as a direct run of its point gives it.
     for _, row in frame.iterrows():
         point = {"m": row["m"]}

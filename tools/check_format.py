@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 NOT_YET_FORMATTED = {
     "cpp/bindings/bind_bench.cpp", "cpp/bindings/bind_bench_mujoco.cpp",
     "cpp/bindings/bind_control.cpp", "cpp/bindings/bind_friction.cpp",
-    "cpp/bindings/bind_mujoco.cpp", "cpp/bindings/bind_sim.cpp", "cpp/bindings/module.cpp",
+    "cpp/bindings/bind_sim.cpp", "cpp/bindings/module.cpp",
     "cpp/bindings/py_estimates.hpp", "cpp/bindings/py_robot.hpp",
     "cpp/include/apfc/control/adaptive_controller.hpp",
     "cpp/include/apfc/control/controller.hpp", "cpp/include/apfc/friction/lugre.hpp",

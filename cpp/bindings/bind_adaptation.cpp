@@ -5,12 +5,12 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/tuple.h>
 
+#include "apfc/control/adaptation/composite_filter.hpp"
 #include "apfc/control/adaptation/dead_zone.hpp"
 #include "apfc/control/adaptation/diagonal_gain.hpp"
 #include "apfc/control/adaptation/leakage.hpp"
 #include "apfc/control/adaptation/least_squares_gain.hpp"
 #include "apfc/control/adaptation/parameter_box.hpp"
-#include "apfc/control/adaptation/composite_filter.hpp"
 #include "py_estimates.hpp"
 #include "py_robot.hpp"
 
@@ -52,40 +52,43 @@ void bindAdaptation(nb::module_& m) {
   nb::class_<DeadZone>(parts, "DeadZone")
       .def(nb::init<const DeadZoneOptions&, Adaptation, const Vector&, Eigen::Index>(),
            nb::arg("options"), nb::arg("adaptation"), nb::arg("Phi"), nb::arg("nv"))
-      .def("apply",
-           [](const DeadZone& z, const Vector& S) {
-             if (S.size() != z.width().size()) throw std::invalid_argument("S has the wrong size");
-             Vector out(S.size());
-             z.apply(S, out);
-             return out;
-           },
-           nb::arg("S"), "S_delta = S - delta sat(S/delta) per joint")
+      .def(
+          "apply",
+          [](const DeadZone& z, const Vector& S) {
+            if (S.size() != z.width().size()) throw std::invalid_argument("S has the wrong size");
+            Vector out(S.size());
+            z.apply(S, out);
+            return out;
+          },
+          nb::arg("S"), "S_delta = S - delta sat(S/delta) per joint")
       .def_prop_ro("width", [](const DeadZone& z) { return z.width(); });
 
   nb::class_<ParameterBox>(parts, "ParameterBox")
       .def(nb::init<const BoxOptions&, Adaptation, Eigen::Index>(), nb::arg("options"),
            nb::arg("adaptation"), nb::arg("nv"))
       .def_prop_ro("active", &ParameterBox::active)
-      .def("clip",
-           [](const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
-             AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
-             if (e.theta_FS.rows() != box.lower().theta_FS.rows()) {
-               throw std::invalid_argument("estimates have the wrong number of joints");
-             }
-             box.clip(e);
-             return asTuple(e);
-           },
-           nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"))
-      .def("project_in_metric",
-           [](const ParameterBox& box, Vector x, const Matrix& P) {
-             const Eigen::Index N = 2 + 8 * box.lower().theta_FS.rows();
-             if (x.size() != N || P.rows() != N || P.cols() != N) {
-               throw std::invalid_argument("x and P must be of size 2 + 8 nv");
-             }
-             box.projectInMetric(x, P);
-             return x;
-           },
-           nb::arg("x"), nb::arg("P"));
+      .def(
+          "clip",
+          [](const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
+            if (e.theta_FS.rows() != box.lower().theta_FS.rows()) {
+              throw std::invalid_argument("estimates have the wrong number of joints");
+            }
+            box.clip(e);
+            return asTuple(e);
+          },
+          nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"))
+      .def(
+          "project_in_metric",
+          [](const ParameterBox& box, Vector x, const Matrix& P) {
+            const Eigen::Index N = 2 + 8 * box.lower().theta_FS.rows();
+            if (x.size() != N || P.rows() != N || P.cols() != N) {
+              throw std::invalid_argument("x and P must be of size 2 + 8 nv");
+            }
+            box.projectInMetric(x, P);
+            return x;
+          },
+          nb::arg("x"), nb::arg("P"));
 
   nb::class_<LeakageTerm>(parts, "LeakageTerm")
       .def(nb::init<const LeakageOptions&>(), nb::arg("options"))
@@ -96,70 +99,76 @@ void bindAdaptation(nb::module_& m) {
       .def("inertia_rate", &LeakageTerm::inertiaRate, nb::arg("I"), nb::arg("scale"));
 
   nb::class_<PyLawInputs>(parts, "LawInputs")
-      .def("__init__",
-           [](PyLawInputs* self, const Vector& S_delta, const Vector& Y_m, const Vector& Y_I,
-              const ThetaFS& xi_FS, const Vector& friction_speed, const Matrix& W,
-              const Vector& eps, const ThetaFS& phi, const Vector& row_weight) {
-             new (self) PyLawInputs(lawInputs(S_delta, Y_m, Y_I, xi_FS, friction_speed, W, eps,
-                                              phi, row_weight));
-           },
-           nb::arg("S_delta"), nb::arg("Y_m"), nb::arg("Y_I"), nb::arg("xi_FS"),
-           nb::arg("friction_speed"), nb::arg("W"), nb::arg("eps"), nb::arg("phi"),
-           nb::arg("row_weight"));
+      .def(
+          "__init__",
+          [](PyLawInputs* self, const Vector& S_delta, const Vector& Y_m, const Vector& Y_I,
+             const ThetaFS& xi_FS, const Vector& friction_speed, const Matrix& W, const Vector& eps,
+             const ThetaFS& phi, const Vector& row_weight) {
+            new (self) PyLawInputs(
+                lawInputs(S_delta, Y_m, Y_I, xi_FS, friction_speed, W, eps, phi, row_weight));
+          },
+          nb::arg("S_delta"), nb::arg("Y_m"), nb::arg("Y_I"), nb::arg("xi_FS"),
+          nb::arg("friction_speed"), nb::arg("W"), nb::arg("eps"), nb::arg("phi"),
+          nb::arg("row_weight"));
 
   nb::class_<DiagonalGain>(parts, "DiagonalGain")
       .def(nb::init<const AdaptiveGains&, double>(), nb::arg("gains"), nb::arg("dt"))
-      .def("step",
-           [](DiagonalGain& g, const PyLawInputs& in, const LeakageTerm& leakage, double m_,
-              double I, const ThetaFS& fs, const ThetaFD& fd) {
-             AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
-             g.step(in.view(), leakage, e);
-             return asTuple(e);
-           },
-           nb::arg("inputs"), nb::arg("leakage"), nb::arg("m"), nb::arg("I"),
-           nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the box)");
+      .def(
+          "step",
+          [](DiagonalGain& g, const PyLawInputs& in, const LeakageTerm& leakage, double m_,
+             double I, const ThetaFS& fs, const ThetaFD& fd) {
+            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
+            g.step(in.view(), leakage, e);
+            return asTuple(e);
+          },
+          nb::arg("inputs"), nb::arg("leakage"), nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"),
+          nb::arg("theta_FD"), "x_{k+1} (before the box)");
 
   nb::class_<LeastSquaresGain>(parts, "LeastSquaresGain")
-      .def("__init__",
-           [](LeastSquaresGain* self, const AdaptiveGains& gains, double dt) {
-             new (self) LeastSquaresGain(gains, dt, true);
-           },
-           nb::arg("gains"), nb::arg("dt"))
-      .def("step",
-           [](LeastSquaresGain& g, const PyLawInputs& in, const LeakageTerm& leakage,
-              const ParameterBox& box, double m_, double I, const ThetaFS& fs,
-              const ThetaFD& fd) {
-             AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
-             g.step(in.view(), leakage, box, e);
-             return asTuple(e);
-           },
-           nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
-           nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
+      .def(
+          "__init__",
+          [](LeastSquaresGain* self, const AdaptiveGains& gains, double dt) {
+            new (self) LeastSquaresGain(gains, dt, true);
+          },
+          nb::arg("gains"), nb::arg("dt"))
+      .def(
+          "step",
+          [](LeastSquaresGain& g, const PyLawInputs& in, const LeakageTerm& leakage,
+             const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
+            g.step(in.view(), leakage, box, e);
+            return asTuple(e);
+          },
+          nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
+          nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
       .def_prop_ro("P", [](const LeastSquaresGain& g) { return g.P(); });
 
   nb::class_<CompositeFilter>(parts, "CompositeFilter")
-      .def("__init__",
-           [](CompositeFilter* self, const PyRobot& robot, const CompositeOptions& options,
-              double dt) { new (self) CompositeFilter(robot.model(), options, dt); },
-           nb::arg("robot"), nb::arg("options"), nb::arg("dt"))
-      .def("update",
-           [](CompositeFilter& f, const VectorCRef& q, const VectorCRef& v, const ThetaFS& xi_FS,
-              double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
-             if (q.size() != f.W().rows() || v.size() != q.size() || xi_FS.rows() != q.size()) {
-               throw std::invalid_argument("q, v and xi_FS need one entry (row) per joint");
-             }
-             f.update(q, v, xi_FS, makeEstimates(m_, I, fs, fd));
-           },
-           nb::arg("q"), nb::arg("v"), nb::arg("xi_FS"), nb::arg("m"), nb::arg("I"),
-           nb::arg("theta_FS"), nb::arg("theta_FD"))
-      .def("record_torque",
-           [](CompositeFilter& f, const Vector& tau, const Vector& tau_FS) {
-             if (tau.size() != f.W().rows() || tau_FS.size() != tau.size()) {
-               throw std::invalid_argument("tau and tau_FS need one entry per joint");
-             }
-             for (Eigen::Index i = 0; i < tau.size(); ++i) f.recordTorque(i, tau[i], tau_FS[i]);
-           },
-           nb::arg("tau"), nb::arg("tau_FS"))
+      .def(
+          "__init__",
+          [](CompositeFilter* self, const PyRobot& robot, const CompositeOptions& options,
+             double dt) { new (self) CompositeFilter(robot.model(), options, dt); },
+          nb::arg("robot"), nb::arg("options"), nb::arg("dt"))
+      .def(
+          "update",
+          [](CompositeFilter& f, const VectorCRef& q, const VectorCRef& v, const ThetaFS& xi_FS,
+             double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            if (q.size() != f.W().rows() || v.size() != q.size() || xi_FS.rows() != q.size()) {
+              throw std::invalid_argument("q, v and xi_FS need one entry (row) per joint");
+            }
+            f.update(q, v, xi_FS, makeEstimates(m_, I, fs, fd));
+          },
+          nb::arg("q"), nb::arg("v"), nb::arg("xi_FS"), nb::arg("m"), nb::arg("I"),
+          nb::arg("theta_FS"), nb::arg("theta_FD"))
+      .def(
+          "record_torque",
+          [](CompositeFilter& f, const Vector& tau, const Vector& tau_FS) {
+            if (tau.size() != f.W().rows() || tau_FS.size() != tau.size()) {
+              throw std::invalid_argument("tau and tau_FS need one entry per joint");
+            }
+            for (Eigen::Index i = 0; i < tau.size(); ++i) f.recordTorque(i, tau[i], tau_FS[i]);
+          },
+          nb::arg("tau"), nb::arg("tau_FS"))
       .def_prop_ro("W", [](const CompositeFilter& f) { return f.W(); })
       .def_prop_ro("eps", [](const CompositeFilter& f) { return f.eps(); })
       .def_prop_ro("phi", [](const CompositeFilter& f) { return ThetaFS(f.phi()); })

@@ -22,7 +22,8 @@ void jointCount(long long nv, const char* what, bool allow_zero) {
 
 void euclidean(int nq, int nv, const char* what) {
   if (nq != nv) {
-    fail(std::string(what) + " needs nq == nv (no continuous, spherical or free joints), got nq = " +
+    fail(std::string(what) +
+         " needs nq == nv (no continuous, spherical or free joints), got nq = " +
          std::to_string(nq) + ", nv = " + std::to_string(nv));
   }
 }
@@ -35,8 +36,8 @@ void count(long long n, const char* what, long long max) {
 
 void step(double h, const char* what) {
   if (!(std::isfinite(h) && h > 0.0 && h <= kMaxStep)) {
-    fail(std::string(what) + " = " + number(h) + " s: must be finite, > 0 and <= " +
-         number(kMaxStep) + " s");
+    fail(std::string(what) + " = " + number(h) +
+         " s: must be finite, > 0 and <= " + number(kMaxStep) + " s");
   }
 }
 

@@ -37,7 +37,8 @@ bool throwsNaming(const std::function<void()>& call, const std::string& name) {
     call();
   } catch (const InvalidArgument& error) {
     const std::string message = error.what();
-    const bool ok = message.find(name) != std::string::npos && message.find('\n') == std::string::npos;
+    const bool ok =
+        message.find(name) != std::string::npos && message.find('\n') == std::string::npos;
     if (!ok) std::printf("     message: %s\n", message.c_str());
     return ok;
   } catch (const std::exception& error) {
@@ -83,13 +84,13 @@ void checkEstimateRows(const std::shared_ptr<const RobotModel>& robot) {
     const std::string law = least_squares ? "least-squares" : "gradient";
     for (const int rows : {0, 1, n - 1, n + 1, 1000}) {
       expect(throwsNaming([&] { (void)c.parameterLyapunov(estimatesWithRows(rows)); }, "truth"),
-            law + " parameterLyapunov refuses a truth with " + std::to_string(rows) + " rows");
+             law + " parameterLyapunov refuses a truth with " + std::to_string(rows) + " rows");
     }
     // At the zero start: m^2/(2 gamma_m) + I^2/(2 gamma_I) + 1/2 sum theta^2 / Gamma.
     const double expected = 1.0 / 4.0 + 0.01 / 6.0 + 0.5 * n * (8 / 1.5 + 2 / 0.5);
     const double V = c.parameterLyapunov(estimatesWithRows(n));
     expect(std::abs(V - expected) <= 1e-9 * expected,
-          law + " parameterLyapunov with nv rows: " + std::to_string(V));
+           law + " parameterLyapunov with nv rows: " + std::to_string(V));
   }
 }
 
@@ -102,49 +103,48 @@ void checkClosedLoopTruth(const std::shared_ptr<const RobotModel>& robot) {
   SimulationLog log;
   for (const int rows : {0, n + 1, 1000}) {
     const AdaptiveEstimates truth = estimatesWithRows(rows);
-    expect(throwsNaming([&] { runClosedLoop(plant, c, reference, settings, log, &truth); },
-                       "truth"),
-          "runClosedLoop refuses a truth with " + std::to_string(rows) + " rows");
+    expect(
+        throwsNaming([&] { runClosedLoop(plant, c, reference, settings, log, &truth); }, "truth"),
+        "runClosedLoop refuses a truth with " + std::to_string(rows) + " rows");
   }
   settings.samples = Eigen::Index(1) << 40;
   expect(throwsNaming([&] { runClosedLoop(plant, c, reference, settings, log); }, "GiB"),
-        "runClosedLoop refuses 2^40 samples (the logs' size)");
+         "runClosedLoop refuses 2^40 samples (the logs' size)");
   settings.samples = 0;
   settings.control_period = 1e308;
-  expect(throwsNaming([&] { runClosedLoop(plant, c, reference, settings, log); },
-                     "control_period"),
-        "runClosedLoop refuses control_period = 1e308");
+  expect(throwsNaming([&] { runClosedLoop(plant, c, reference, settings, log); }, "control_period"),
+         "runClosedLoop refuses control_period = 1e308");
 }
 
 void checkModels() {
-  expect(throwsNaming([] { RobotModel(pinocchio::Model(), "universe", Vector3::Zero()); },
-                     "nv = 0"),
-        "RobotModel refuses a model with no joints");
+  expect(
+      throwsNaming([] { RobotModel(pinocchio::Model(), "universe", Vector3::Zero()); }, "nv = 0"),
+      "RobotModel refuses a model with no joints");
 }
 
 void checkCountsAndSteps(const std::shared_ptr<const RobotModel>& robot) {
   expect(throwsNaming([] { Sensing(SensingSettings(), -1, 1e-3); }, "nv"), "Sensing nv = -1");
   expect(throwsNaming([] { Actuation(ActuationSettings(), -1, 0, 1e-3); }, "nv"),
-        "Actuation nv = -1");
+         "Actuation nv = -1");
   expect(throwsNaming([] { Actuation(ActuationSettings(), 2, -1, 1e-3); }, "delay"),
-        "Actuation delay = -1");
+         "Actuation delay = -1");
   expect(throwsNaming([] { Actuation(ActuationSettings(), 2, 1000000000, 1e-3); }, "delay"),
-        "Actuation delay = 1e9");
+         "Actuation delay = 1e9");
   for (const double step : {1e308, -1.0, 0.0, std::numeric_limits<double>::quiet_NaN()}) {
     expect(throwsNaming([&] { PinocchioPlant(*robot, 1.0, 0.01, {}, step); }, "plant step"),
-          "PinocchioPlant refuses step " + check::number(step));
+           "PinocchioPlant refuses step " + check::number(step));
   }
   const DirectionalFriction side{1.0, 1.5, 0.05, 0.4};
   const LuGre lugre(1e4, 100.0, side, side);
   expect(throwsNaming([&] { (void)lugre.stepZ(0.0, 0.1, -1.0); }, "h"), "stepZ refuses h < 0");
   expect(throwsNaming([&] { (void)lugre.linearizeStep(0.0, 0.1, -1.0); }, "h"),
-        "linearizeStep refuses h = -1");
+         "linearizeStep refuses h = -1");
   expect(lugre.stepZ(1e-5, 0.3, 0.0) == 1e-5, "stepZ over h = 0 is the identity");
   expect(throwsNaming([&] { LuGre(1e4, 100.0, {1.0, 1.5, 5e-324, 0.4}, side); }, "vs"),
-        "LuGre refuses vs = 5e-324");
-  expect(throwsNaming([] { (void)backAndForth(Vector::Zero(2), Vector::Ones(2), 1e6, 1e-9); },
-                     "GiB"),
-        "backAndForth refuses 1e15 samples");
+         "LuGre refuses vs = 5e-324");
+  expect(
+      throwsNaming([] { (void)backAndForth(Vector::Zero(2), Vector::Ones(2), 1e6, 1e-9); }, "GiB"),
+      "backAndForth refuses 1e15 samples");
 }
 
 void checkStepStatuses(const std::shared_ptr<const RobotModel>& robot) {
@@ -154,21 +154,21 @@ void checkStepStatuses(const std::shared_ptr<const RobotModel>& robot) {
   const Vector zero = Vector::Zero(n);
   Vector tau(n), q_bad = zero;
   q_bad[0] = std::numeric_limits<double>::quiet_NaN();
-  expect(c.step(0.0, q, v, q_bad, zero, zero, tau) == StepStatus::kNonFiniteReference &&
-            tau.isZero(),
-        "a NaN q_d gives kNonFiniteReference and the last (zero) torque");
+  expect(
+      c.step(0.0, q, v, q_bad, zero, zero, tau) == StepStatus::kNonFiniteReference && tau.isZero(),
+      "a NaN q_d gives kNonFiniteReference and the last (zero) torque");
   Vector a_bad = zero;
   a_bad[0] = std::numeric_limits<double>::infinity();
   expect(c.step(0.0, q, v, zero, zero, a_bad, tau) == StepStatus::kNonFiniteReference,
-        "an inf a_d gives kNonFiniteReference");
+         "an inf a_d gives kNonFiniteReference");
   const Vector v_huge = Vector::Constant(n, 1e308);
   expect(c.step(0.0, q, v_huge, zero, zero, zero, tau) == StepStatus::kInputOutOfRange,
-        "v = 1e308 gives kInputOutOfRange");
+         "v = 1e308 gives kInputOutOfRange");
   Vector flat(c.numEstimates());
   c.writeEstimates(flat);
   expect(flat.isZero(), "... and leaves the estimates at their start");
   expect(c.step(1e-3, q, v, zero, zero, zero, tau) == StepStatus::kOk && tau.allFinite(),
-        "the next valid step is ok and finite");
+         "the next valid step is ok and finite");
   PidGains pid;
   pid.Kp = Vector::Constant(n, 1e308);
   pid.Kd = Vector::Ones(n);
@@ -176,9 +176,9 @@ void checkStepStatuses(const std::shared_ptr<const RobotModel>& robot) {
   pid.integral_limit = Vector::Constant(n, std::numeric_limits<double>::infinity());
   PidController overflowing(pid, 1e-3);
   expect(overflowing.step(0.0, Vector::Constant(n, 10.0), zero, zero, zero, zero, tau) ==
-                StepStatus::kNonFiniteTorque &&
-            tau.isZero(),
-        "an overflowing torque gives kNonFiniteTorque and the last (zero) torque");
+                 StepStatus::kNonFiniteTorque &&
+             tau.isZero(),
+         "an overflowing torque gives kNonFiniteTorque and the last (zero) torque");
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ RobotModel RobotModel::fromUrdf(const std::string& urdf_path, const std::string&
   for (const std::string& name : locked_joints) {
     if (!full.existJointName(name)) {
       throw InvalidArgument("cannot lock joint '" + name + "': '" + urdf_path +
-                                  "' has no such joint");
+                            "' has no such joint");
     }
     locked.push_back(full.getJointId(name));
   }

@@ -111,8 +111,8 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   friction.evaluate(z_, v, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_);
   denominator_ = (x * a_).array() + 1.0;
   W_ = M_;
-  W_.diagonal().array() += x * (dtau_dv_.array() + x * dtau_dz_.array() * ddz_dv_.array() /
-                                                       denominator_.array());
+  W_.diagonal().array() +=
+      x * (dtau_dv_.array() + x * dtau_dz_.array() * ddz_dv_.array() / denominator_.array());
   choleskyFactorUpper(W_);
   force_ = tau - bias_ - tau_F_;
   k1v_ = force_.array() - x * dtau_dz_.array() * dz_.array() / denominator_.array();
@@ -158,16 +158,15 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
       const double q_i = q.size() == v.size() ? std::abs(q[i]) : 0.0;  // Euclidean q
       worst = std::max(worst, scale * std::abs(k1q_[i] + k2q_[i]) / (1.0 + q_i));
       worst = std::max(worst, scale * std::abs(k1v_[i] + k2v_[i]) / (1.0 + std::abs(v[i])));
-      worst = std::max(worst, scale * std::abs(k1z_[i] + k2z_[i]) /
-                                  (friction.zBound(i) + std::abs(z_[i])));
+      worst = std::max(
+          worst, scale * std::abs(k1z_[i] + k2z_[i]) / (friction.zBound(i) + std::abs(z_[i])));
     }
     last_error_ = worst / tolerance_;
   }
 }
 
-int Rosenbrock2Step::advance(RigidBodyTerms& body, JointFriction& friction,
-                             const VectorCRef& tau, double h, double tolerance, Vector& q,
-                             Vector& v) {
+int Rosenbrock2Step::advance(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau,
+                             double h, double tolerance, Vector& q, Vector& v) {
   tolerance_ = tolerance;
   if (!(tolerance > 0.0)) {
     step(body, friction, tau, h, q, v);

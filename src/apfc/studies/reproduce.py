@@ -53,7 +53,8 @@ def calibration(scenario: Scenario, results: dict[str, Result]) -> dict:
 
 def run_all(scenario: Scenario, plant: str | None = None,
             controllers=None) -> tuple[dict[str, Result], dict[str, str]]:
-    """Every controller (None: the registry's) on `plant` (None: the scenario's). Returns the finished runs and,
+    """Every controller (None: the registry's) on `plant` (None: the scenario's). Returns
+    the finished runs and,
     for each controller that diverged, the divergence message (time and joint)."""
     results, diverged = {}, {}
     for name in registry.names() if controllers is None else controllers:

@@ -23,7 +23,7 @@ import numpy as np
 
 from apfc import _core, registry, trajectory, variants
 from apfc.scenario import Scenario
-from apfc.scenarios import SENSING_PRESETS, sensing_table
+from apfc.scenarios import SENSING_PRESETS
 from apfc.simulation import RUNAWAY_SPEED
 from apfc.status import run_status
 

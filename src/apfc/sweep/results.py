@@ -2,7 +2,8 @@
 
 Columns: run_id; every axis value (named as the axis); controller, plant; status ("ok",
 "tracking_lost" or "estimates_runaway" for a finished run by apfc.status' rule, "diverged"
-or "error") and message (the rule's reason for a finished run); E_A, E_A_per_joint (list), rms_error, max_error,
+or "error") and message (the rule's reason for a finished run); E_A, E_A_per_joint (list),
+rms_error, max_error,
 friction_share; the adaptive controllers' final estimates m_hat, I_hat, theta_FS_hat
 (nv x 8, row-major) and theta_FD_hat (nv x 2); wall_time_s and cpu_time_s (the run's wall
 and CPU time, on its worker; on a shared machine the two differ by what others took) and

@@ -35,8 +35,8 @@ class JointFriction {
   // The continuous-time friction of every joint at (z, v), for the Rosenbrock plant step
   // (docs/method.md §2.1): the torque, z', the rate a and the partials d tau/dz, d tau/dv,
   // d z'/dv (LuGre::local). All zero without friction models. No allocation.
-  void evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz,
-                VectorRef a, VectorRef dtau_dz, VectorRef dtau_dv, VectorRef ddz_dv) const;
+  void evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz, VectorRef a,
+                VectorRef dtau_dz, VectorRef dtau_dv, VectorRef ddz_dv) const;
   // Clamps each z_i into |z_i| <= its LuGre's zBound (the exact solution's invariant set).
   void clampToBound(VectorRef z) const;
   // Joint k's zBound (1 without friction models).

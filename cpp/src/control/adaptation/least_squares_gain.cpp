@@ -102,10 +102,9 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
     const auto phi = in.phi.row(j);
     const bool gated = !(r[j] > 0.0);
     for (Eigen::Index i = j; i < n; ++i) {  // S = X U, lower triangle
-      innovation_cov_(i, j) =
-          gated ? 0.0
-                : W(j, 0) * rows_gain_(0, i) + W(j, 1) * rows_gain_(1, i) +
-                      phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
+      innovation_cov_(i, j) = gated ? 0.0
+                                    : W(j, 0) * rows_gain_(0, i) + W(j, 1) * rows_gain_(1, i) +
+                                          phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
     }
     innovation_cov_(j, j) += r[j] > 0.0 ? 1.0 / (r[j] * dt_) : 1.0;
   }

@@ -38,10 +38,10 @@ class CompositeFilter {
   void observeApplied(const VectorCRef& tau_applied);
   void reset();
 
-  const Matrix& W() const { return W_; }                 // nv x 2: (w_m, w_I)
-  const Vector& eps() const { return eps_; }             // nv, at the step's start
+  const Matrix& W() const { return W_; }                       // nv x 2: (w_m, w_I)
+  const Vector& eps() const { return eps_; }                   // nv, at the step's start
   const FrictionRows& phi() const { return filtered_xi_FS_; }  // F[xi_FS], composite_friction
-  const Vector& rowWeight() const { return row_weight_; }     // R_i, or 0 while gated
+  const Vector& rowWeight() const { return row_weight_; }      // R_i, or 0 while gated
 
  private:
   std::shared_ptr<const RobotModel> robot_;

@@ -11,8 +11,8 @@
 namespace apfc {
 
 struct LawInputs {
-  const Vector& S_delta;         // S after the dead zone, per joint
-  const Vector& Y_m;             // the law's payload regressors (measured or desired)
+  const Vector& S_delta;  // S after the dead zone, per joint
+  const Vector& Y_m;      // the law's payload regressors (measured or desired)
   const Vector& Y_I;
   const FrictionRows& xi_FS;     // the law's friction regressor rows, xi_FS,i
   const Vector& friction_speed;  // the velocity xi_FD sees, per joint

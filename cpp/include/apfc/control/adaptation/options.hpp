@@ -81,7 +81,7 @@ struct LeakageOptions {
 struct CompositeOptions {
   bool composite = false;
   double composite_time_constant = 0.05;  // T_f > 0 of the filter 1/(T_f s + 1) [s]
-  Vector composite_weight;  // R per joint, >= 0; empty: 1 for every joint
+  Vector composite_weight;                // R per joint, >= 0; empty: 1 for every joint
   CompositeStep composite_step = CompositeStep::kExplicit;
   // theta^_FS in the prediction as well: y = F[tau] - w_R = W (m, I) + sum_i F[xi_FS,i]
   // theta_FS,i, so a friction estimate still learning does not leak into m^ and I^ (§9.5).
@@ -102,14 +102,14 @@ struct GainOptions {
 
 struct AdaptiveGains {
   // The paper's law (17)-(18).
-  Vector Lambda, K_S;       // shared with the model-based controller, > 0
-  Vector Phi;               // boundary-layer width per joint, > 0
-  Vector D_FM;              // bound on the friction-model error d, >= 0
-  double gamma_m = 0.0;     // >= 0 (0 freezes m^)
-  double gamma_I = 0.0;     // >= 0
-  Matrix Gamma_FS;          // nv x 8, >= 0
-  Matrix Gamma_FD;          // nv x 2, >= 0
-  Matrix v_sw;              // nv x 2: the controller's guess of (v_sw+, v_sw-) per joint, > 0
+  Vector Lambda, K_S;    // shared with the model-based controller, > 0
+  Vector Phi;            // boundary-layer width per joint, > 0
+  Vector D_FM;           // bound on the friction-model error d, >= 0
+  double gamma_m = 0.0;  // >= 0 (0 freezes m^)
+  double gamma_I = 0.0;  // >= 0
+  Matrix Gamma_FS;       // nv x 8, >= 0
+  Matrix Gamma_FD;       // nv x 2, >= 0
+  Matrix v_sw;           // nv x 2: the controller's guess of (v_sw+, v_sw-) per joint, > 0
   Adaptation adaptation = Adaptation::kPaper;
   FrictionVelocity friction_velocity = FrictionVelocity::kMeasured;
   // false: the paper's model, Y_I = H_I ar without the C_I vr term (exact for a SCARA,
