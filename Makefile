@@ -58,7 +58,7 @@ stubs: $(STAMP)
 # cannot coexist with ASan's) and the Python tests of the core's inputs, against the
 # sanitized _core that tools/asan/sitecustomize.py loads in every Python process. Any
 # finding aborts (-fno-sanitize-recover). The wheel's libpinocchio is not instrumented; no
-# -march (docs/build.md). Timings: docs/reliability-core.md.
+# -march (docs/build.md). Timings: docs/reliability.md ("The C++ core").
 ASAN_BUILD := build/asan
 # EIGEN_MALLOC_ALREADY_ALIGNED=1: under ASan Eigen switches to its hand-made aligned malloc
 # (a header before each block), which frees libpinocchio's plain blocks wrongly (ASan: a
@@ -100,7 +100,7 @@ test-asan: asan-build
 	@# --capture=sys: with fd capture an aborting sanitizer report would be swallowed
 	$(ASAN_ENV) $(BIN)/python -m pytest -q -p no:cacheprovider --capture=sys $(ASAN_PYTESTS)
 
-# The measurement of docs/reliability-core.md: 20,000 fuzzed _core calls under the sanitizers.
+# The measurement of docs/reliability.md ("The C++ core"): 20,000 fuzzed _core calls under the sanitizers.
 test-asan-fuzz: asan-build
 	$(ASAN_ENV) $(BIN)/python -m apfc.studies.fuzz_core --calls 20000 --json out/fuzz_core_asan.json
 

@@ -72,7 +72,10 @@ const double kGamma = 1.0 + 1.0 / std::sqrt(2.0);
 }  // namespace
 
 Rosenbrock2Step::Rosenbrock2Step(int nq, int nv)
-    : z_(Vector::Zero(nv)),
+    : saved_q_(Vector::Zero(nq)),
+      saved_v_(Vector::Zero(nv)),
+      saved_z_(Vector::Zero(nv)),
+      z_(Vector::Zero(nv)),
       z_stage_(Vector::Zero(nv)),
       q_stage_(Vector::Zero(nq)),
       v_stage_(Vector::Zero(nv)),
@@ -95,10 +98,7 @@ Rosenbrock2Step::Rosenbrock2Step(int nq, int nv)
       rhs_(Vector::Zero(nv)),
       M_(Matrix::Zero(nv, nv)),
       W_(Matrix::Zero(nv, nv)),
-      M_stage_(Matrix::Zero(nv, nv)),
-      saved_q_(Vector::Zero(nq)),
-      saved_v_(Vector::Zero(nv)),
-      saved_z_(Vector::Zero(nv)) {}
+      M_stage_(Matrix::Zero(nv, nv)) {}
 
 void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const VectorCRef& tau,
                            double h, Vector& q, Vector& v) {

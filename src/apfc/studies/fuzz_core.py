@@ -13,7 +13,7 @@ and anything else is an error: another exception type, a returned value that fai
 check (counted as "unexpected"), or a dead process ("crashes", with its signal).
 
     python -m apfc.studies.fuzz_core --calls 20000 --json out/fuzz_core.json
-    make test-asan-fuzz    # the same under AddressSanitizer and UBSan (docs/reliability-core.md)
+    make test-asan-fuzz    # the same under AddressSanitizer and UBSan (docs/reliability.md ("The C++ core"))
 
 The same catalog serves tests/test_core_fuzz.py, where hypothesis draws the values.
 """
