@@ -1,15 +1,24 @@
-"""Loaded at start-up by every Python process of `make test-asan` (its PYTHONPATH): puts the
-sanitized build of apfc._core (AddressSanitizer, UBSan; build/asan) in sys.modules before
-apfc is imported, so that the tests, and the subprocesses they start, run the sanitized
-core. The process must have libasan preloaded (LD_PRELOAD, set by the Makefile)."""
+"""Loaded at start-up by every Python process of `make test-asan` (its PYTHONPATH): makes
+the import of apfc._core load the sanitized build (AddressSanitizer, UBSan; build/asan), so
+that the tests, and the subprocesses they start, run the sanitized core. A finder on
+sys.meta_path rather than an entry in sys.modules: the import system then binds the module
+to the package as well (`apfc._core`), as for the installed one. The process must have
+libasan preloaded (LD_PRELOAD, set by the Makefile)."""
 
+import importlib.abc
 import importlib.util
 import os
 import sys
 
 _path = os.environ.get("APFC_SANITIZED_CORE")
+
+
+class _SanitizedCore(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "apfc._core":
+            return importlib.util.spec_from_file_location(name, _path)
+        return None
+
+
 if _path:
-    _spec = importlib.util.spec_from_file_location("apfc._core", _path)
-    _module = importlib.util.module_from_spec(_spec)
-    sys.modules["apfc._core"] = _module
-    _spec.loader.exec_module(_module)
+    sys.meta_path.insert(0, _SanitizedCore())
