@@ -140,7 +140,7 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
     set(APFC_ON_DEMAND EXCLUDE_FROM_ALL)
   endif()
   enable_testing()
-  set(APFC_SCARA_URDF ${CMAKE_CURRENT_SOURCE_DIR}/src/apfc/robots/data/scara.urdf)
+  set(APFC_SCARA_URDF ${CMAKE_CURRENT_SOURCE_DIR}/src/apfc/robot/builtin/data/scara.urdf)
   # The Panda of example-robot-data, when it is in the prefix (the pin wheel's has it).
   find_file(APFC_PANDA_URDF panda.urdf PATHS ${CMAKE_PREFIX_PATH}
             PATH_SUFFIXES share/example-robot-data/robots/panda_description/urdf NO_DEFAULT_PATH)
@@ -171,7 +171,7 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
     add_executable(apfc_test_mujoco_realtime ${APFC_ON_DEMAND} tests/cpp/test_mujoco_realtime.cpp)
     target_link_libraries(apfc_test_mujoco_realtime PRIVATE apfc_mujoco)
     target_compile_options(apfc_test_mujoco_realtime PRIVATE ${APFC_WARNINGS})
-    # The SCARA's MJCF comes from apfc.mujoco_model (make test-cpp writes it; in the
+    # The SCARA's MJCF comes from apfc.simulation.mujoco_model (make test-cpp writes it; in the
     # Python build, into this build tree).
     if(APFC_BUILD_PYTHON)
       set(APFC_SCARA_MJCF "${CMAKE_CURRENT_BINARY_DIR}/scara_paper.xml" CACHE FILEPATH

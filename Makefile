@@ -34,11 +34,11 @@ test: $(STAMP)
 	$(MAKE) test-cpp
 
 # The examples and real-time tests (ctest), with the MuJoCo plant's, in the package's
-# build tree; its MJCF of the SCARA comes from apfc.mujoco_model.
+# build tree; its MJCF of the SCARA comes from apfc.simulation.mujoco_model.
 test-cpp: $(STAMP)
 	@test -n "$(PY_BUILD)" || { echo "apfc: no build tree build/cp*/ (make install)"; exit 1; }
-	$(BIN)/python -c "import sys, apfc; from apfc import mujoco_model as mm; \
-	  sys.stdout.write(mm.build_mjcf(apfc.robots.scara(), 2.34, 0.0243))" > $(PY_BUILD)/scara_paper.xml
+	$(BIN)/python -c "import sys, apfc; from apfc.simulation import mujoco_model as mm; \
+	  sys.stdout.write(mm.build_mjcf(apfc.robot.builtin.scara(), 2.34, 0.0243))" > $(PY_BUILD)/scara_paper.xml
 	cmake --build $(PY_BUILD) --target apfc_cpp_tests --parallel 2
 	cd $(PY_BUILD) && ctest --output-on-failure
 

@@ -12,7 +12,7 @@ import pinocchio as pin
 
 import apfc
 
-robot = apfc.robots.load("panda", payload_offset=(0.0, 0.0, 0.05))
+robot = apfc.robot.builtin.load("panda", payload_offset=(0.0, 0.0, 0.05))
 mass, inertia = 1.5, 0.02
 model = robot.augmented_model(mass, inertia)
 data = model.createData()

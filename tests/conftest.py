@@ -22,7 +22,7 @@ _UNBOUNDED = 1e6
 @pytest.fixture(scope="module", params=ROBOT_NAMES)
 def robot(request):
     """An apfc robot, loaded once per module and robot name."""
-    return apfc.robots.load(request.param)
+    return apfc.robot.builtin.load(request.param)
 
 
 @pytest.fixture

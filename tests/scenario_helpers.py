@@ -18,7 +18,7 @@ import pytest
 
 from apfc import trajectory
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 
 JOINTS = ["joint1", "joint2", "joint3", "joint4"]

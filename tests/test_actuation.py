@@ -9,7 +9,7 @@ import pytest
 
 from apfc import _core
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 
 DT = 1e-3

@@ -13,7 +13,7 @@ from hypothesis import given, settings, strategies as st
 import apfc
 from apfc import _core, controllers
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 from controller_reference import (
     Estimates, ModifiedAdaptiveReference, Modifications,
@@ -134,7 +134,7 @@ def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
     """S = 0 (perfect tracking at rest): sigma-modification alone moves m^ and I^ toward
     (m_0, I_0) as x_{k+1} - x_0 = (1 - dt sigma gamma)(x_k - x_0); e-modification, scaled
     by |S| = 0, leaves them."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     n = robot.nv
     gains = random_gains(robot, rng)
     q = np.array([0.2, 0.5, 0.1, 0.3])
@@ -162,7 +162,7 @@ def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
 def test_projection_never_leaves_its_box(gain_kind, seed, width, centre, gain):
     """Also with the least-squares gain, whose projection in P^-1's metric moves the other
     estimates too (and ends with the clip)."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     rng = np.random.default_rng(seed)
     gains = random_gains(robot, rng)
     gains = gains.with_(gamma_m=gain, gamma_I=gain, Gamma_FS=gains.Gamma_FS * gain,
@@ -337,7 +337,7 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_input="measured"), "composite_input"),
 ])
 def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     gains = random_gains(robot, rng)
     with pytest.raises(ValueError, match=field):
         controllers.adaptive(robot, **gains.factory_kwargs(), **options)

@@ -206,7 +206,7 @@ def test_composite_filter_is_the_method_filter(rng):
     """w_x = (p_x - F[p_x])/T_f + F[D_x - C_x^T q'], y = F[u] - w_R, eps = W (m, I) - y
     (docs/method.md §9.3), with F the exact discretisation of 1/(T_f s + 1), from the
     robot's payload terms (4); composite_friction adds F[xi_FS] theta_FS to eps."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     n, dt, T_f = robot.nv, 1e-3, 0.02
     for friction in (False, True):
         o = options("CompositeOptions", composite=True, composite_time_constant=T_f,
@@ -243,7 +243,7 @@ def test_composite_gate_opens_after_its_memory(memory):
     """composite_min_speed (docs/method.md §9.5): joint i's row weight is R_i once |q'_i| has
     stayed >= the bound for composite_gate_memory T_f (3 by default), 0 before and again
     after the joint slows down."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     n, dt, T_f = robot.nv, 1e-3, 0.01
     weight = np.array([1.0, 2.0, 3.0, 4.0])
     o = options("CompositeOptions", composite=True, composite_time_constant=T_f,
@@ -272,7 +272,7 @@ def test_composite_gate_opens_after_its_memory(memory):
 
 
 def test_composite_filter_rejects_bad_options():
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     for fields, message in [(dict(composite_time_constant=0.0), "composite_time_constant"),
                             (dict(composite_weight=np.array([1.0, -1.0, 1.0, 1.0])),
                              "composite_weight"),
@@ -407,7 +407,7 @@ def test_the_loop_logs_V_through_the_controllers_report():
     not for its type: with a truth, the adaptive law's V is 1/2 S^T H S + the law's
     parameter_lyapunov at the step's start; a controller with no report is refused."""
     from apfc.scenario import Scenario
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     experiment = Scenario.from_toml(PAPER_SCARA).build()
     robot, ref, timing = experiment.robot, experiment.reference, experiment.timing

@@ -89,7 +89,7 @@ def test_bad_option_is_one_line_naming_the_field(options, field):
     from apfc import controllers
     from apfc.errors import GainsError
 
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     base = dict(Phi=0.05, gamma_m=1.0, gamma_I=1.0, Gamma_FS=1.0, Gamma_FD=1.0, v_sw=0.05)
     with pytest.raises(GainsError, match=field) as error:
         controllers.adaptive(robot, 5.0, 10.0, **base, **options)

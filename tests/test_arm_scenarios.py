@@ -8,7 +8,7 @@ import pytest
 from apfc.studies import ablation
 from apfc.controllers import per_joint
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, SCENARIOS
+from apfc.scenario.shipped import PAPER_SCARA, SCENARIOS
 from apfc.simulation import CONTROLLERS, simulate
 
 ARMS = {"panda": "panda_hand_tcp", "ur5": "tool0"}

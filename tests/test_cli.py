@@ -6,8 +6,8 @@ import pytest
 import apfc
 from apfc.cli import main
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
-from apfc.units import fmt
+from apfc.scenario.shipped import PAPER_SCARA
+from apfc.robot.units import fmt
 
 
 def test_demo_prints_the_split_of_the_scara(capsys):
@@ -16,7 +16,7 @@ def test_demo_prints_the_split_of_the_scara(capsys):
     for name in ("H_R", "C_R", "D_R", "H_m", "C_m", "D_m", "H_I", "C_I"):
         assert f"{name} =" in out
     # The printed H eigenvalues are those of H_R + m H_m + I H_I at the printed state.
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     terms = robot.terms([0.3, -0.8, 0.05, 0.4], [0.5, -1.0, 0.1, 2.0])
     smallest = np.linalg.eigvalsh(terms.H(2.0, 0.004))[0]
     assert f"{smallest:.5f}" in out

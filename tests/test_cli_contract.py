@@ -14,7 +14,7 @@ import pytest
 import apfc
 from apfc import cli
 from apfc.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL, main
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -96,7 +96,7 @@ def test_simulate_prints_a_readable_summary_and_json_only_on_request(tmp_path, c
     out = capsys.readouterr().out
     with pytest.raises(json.JSONDecodeError):
         json.loads(out)
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     for name in robot.joint_names:
         assert name in out
     assert not json_path.exists()
@@ -123,8 +123,7 @@ def test_closed_pipe_gives_no_traceback():
 
 
 def test_robots_load_raises_a_value_error_without_example_robot_data(monkeypatch):
-    from apfc import robots
-
+    from apfc.robot import builtin as robots
     monkeypatch.setattr(robots.sys, "path", [])
     monkeypatch.setattr(robots.site, "getsitepackages", lambda: [])
     monkeypatch.setattr(robots.site, "getusersitepackages", lambda: "/nonexistent")

@@ -13,7 +13,7 @@ import pytest
 import apfc
 from apfc import _core, controllers
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 
 PAPER = tomllib.loads(PAPER_SCARA.read_text())
@@ -89,7 +89,7 @@ def test_lyapunov_derivative_is_minus_S_K_S_S():
 def test_payload_estimates_converge_under_exciting_motion():
     """No friction, an exciting multi-sine motion of every joint: m^ and I^ reach the true
     payload within 2 % (persistent excitation makes the estimates converge)."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     mass, inertia = 2.34, 0.0243
     dt, duration = 1e-3, 20.0
     t = np.arange(int(round(duration / dt)) + 1) * dt

@@ -411,7 +411,7 @@ ADAPTIVE_OK = dict(Lambda=5.0, K_S=10.0, Phi=0.05, D_FM=0.1, gamma_m=1.0, gamma_
     ("dt", 0.0), ("dt", -1e-3), ("dt", np.nan),
 ])
 def test_adaptive_rejects_bad_gain(name, value):
-    robot = apfc.robots.load("scara")
+    robot = apfc.robot.builtin.load("scara")
     kwargs = dict(ADAPTIVE_OK, **{name: value})
     with pytest.raises(ValueError, match=re.escape(name)):
         controllers.adaptive(robot, **kwargs)
@@ -420,13 +420,13 @@ def test_adaptive_rejects_bad_gain(name, value):
 @pytest.mark.parametrize("name, value", [("adaptation", "papers"), ("adaptation", "Robust"),
                                          ("friction_velocity", "commanded")])
 def test_adaptive_rejects_unknown_option(name, value):
-    robot = apfc.robots.load("scara")
+    robot = apfc.robot.builtin.load("scara")
     with pytest.raises(ValueError, match=name):
         controllers.adaptive(robot, **dict(ADAPTIVE_OK, **{name: value}))
 
 
 def test_adaptive_good_gains_accepted():
-    robot = apfc.robots.load("scara")
+    robot = apfc.robot.builtin.load("scara")
     controllers.adaptive(robot, **ADAPTIVE_OK)
     controllers.adaptive(robot, **dict(ADAPTIVE_OK, gamma_m=0.0, gamma_I=0.0, D_FM=0.0,
                                        Gamma_FS=0.0, Gamma_FD=0.0))  # 0 freezes estimates
@@ -437,7 +437,7 @@ def test_adaptive_good_gains_accepted():
     ("Lambda", 0.0), ("Lambda", -1.0), ("Lambda", np.ones(6)),
 ])
 def test_model_based_rejects_bad_gain(name, value):
-    robot = apfc.robots.load("scara")
+    robot = apfc.robot.builtin.load("scara")
     kwargs = dict(dict(Lambda=5.0, K_S=10.0), **{name: value})
     with pytest.raises(ValueError, match=re.escape(name)):
         controllers.model_based(robot, **kwargs)

@@ -4,11 +4,11 @@ finishes with status ok and below the PID's E_A."""
 
 import pytest
 
-from apfc import registry
+from apfc.controllers import registry
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIO_DIR, with_sensing
+from apfc.scenario.shipped import SCENARIO_DIR, with_sensing
 from apfc.simulation import simulate
-from apfc.variants import scenario_document
+from apfc.controllers.variants import scenario_document
 
 SHIPPED = sorted(SCENARIO_DIR.glob("*.toml"))
 

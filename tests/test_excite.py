@@ -10,7 +10,7 @@ import pytest
 from apfc import Scenario
 from apfc.cli import main
 from apfc.identify import excitation
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import CONTROLLERS
 from apfc.studies import fuzz_inputs
 from apfc.studies.fuzz_inputs import (field_paths, field_strategy, run_scenario_case,

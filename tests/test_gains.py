@@ -14,7 +14,7 @@ import apfc
 from apfc import gains
 from apfc.cli import main
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 
 
 @pytest.mark.parametrize("h, Kp, Kd, dt", [(0.5, 300.0, 20.0, 1e-3), (2e-3, 0.5, 0.1, 1e-3),

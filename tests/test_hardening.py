@@ -191,7 +191,7 @@ def test_any_friction_in_range_gives_a_finite_two_line_model(values):
 
 
 def test_the_shipped_scenarios_are_within_the_friction_ranges():
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     for path in SCENARIOS.values():
         Scenario.from_toml(path)  # would raise if a shipped value were out of range
@@ -219,7 +219,7 @@ def test_a_run_whose_state_stops_being_finite_is_a_divergence(monkeypatch, tmp_p
 
 
 def test_friction_share_of_an_arm_at_rest_is_zero_not_nan():
-    from apfc.metrics import friction_share
+    from apfc.simulation.metrics import friction_share
 
     t = np.linspace(0.0, 1.0, 11)
     assert friction_share(t, np.zeros((11, 2)), np.zeros((11, 2))) == 0.0

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIOS
+from apfc.scenario.shipped import SCENARIOS
 from apfc.simulation import SimulationDiverged, simulate
 
 BEFORE = {

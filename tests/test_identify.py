@@ -12,7 +12,7 @@ from apfc.friction import LuGre
 from apfc.identify import identify, payload_least_squares, stribeck
 from apfc.identify.excitation import design
 from apfc.logs import JointLog, write_log
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 
 
 @pytest.mark.parametrize("sign", [1, -1])

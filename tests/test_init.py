@@ -12,7 +12,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from apfc import gains, robots
+from apfc import gains
+from apfc.robot import builtin as robots
 from apfc.cli import main
 from apfc.robot import Robot
 from apfc.scenario import Scenario
@@ -177,7 +178,7 @@ def test_continuous_joints_run_end_to_end_on_the_pinocchio_plant():
 
 
 def test_a_model_with_nq_not_nv_is_rejected_at_scenario_load():
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     model = pin.buildModelFromUrdf(str(robots.urdf_path("kinova")))
     robot = Robot.from_pinocchio(model, "j2s6s200_end_effector")  # terms work; plants do not
@@ -187,7 +188,7 @@ def test_a_model_with_nq_not_nv_is_rejected_at_scenario_load():
 
 
 def test_scenario_takes_an_apfc_robot(tmp_path):
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source", "robot"})
     # the shipped scenario's arm, rotor inertia included, passed as a pinocchio model
@@ -204,7 +205,7 @@ def test_scenario_takes_an_apfc_robot(tmp_path):
 
 
 def test_scenario_lock_by_value_and_unknown_lock(tmp_path):
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
     document["robot"]["lock"] = {"joint3": 0.05}
@@ -256,7 +257,7 @@ def test_friction_estimate_integrates_the_error_as_fast_as_the_pid_integral(writ
 def test_init_writes_a_rotor_inertia_placeholder_from_the_effort_limits(written):
     """A robot without known rotor inertia gets ARMATURE_PER_EFFORT x the URDF's effort limit
     (read here with pinocchio), marked as a placeholder; --armature 0 gives none."""
-    from apfc.init_scenario import ARMATURE_PER_EFFORT
+    from apfc.scenario.init import ARMATURE_PER_EFFORT
 
     arm, path = written
     scenario = Scenario.from_toml(path)
@@ -283,7 +284,7 @@ def test_init_with_rotor_inertia_gives_the_light_wrist_larger_safe_gains(tmp_pat
 
 
 def test_built_in_armature_follows_locked_joints():
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
     document["robot"].update(lock=["joint3"], armature=None)

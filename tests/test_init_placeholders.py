@@ -10,7 +10,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from apfc import init_scenario, robots, trajectory
+from apfc.scenario import init as init_scenario
+from apfc.robot import builtin as robots
+
+from apfc import trajectory
 from apfc.robot import Robot
 from apfc.scenario import Scenario
 

@@ -63,17 +63,17 @@ LONG_FUNCTIONS = {
     "apfc.gains.suggest",  # computes into a dataclass already; the rules, one after another
     "apfc.gains.check",
     "apfc.trajectory.Reference.from_csv",
-    "apfc.mujoco_model.build_mjcf",
+    "apfc.simulation.mujoco_model.build_mjcf",
     # landed with issues 18 and 20 in the same stop as this test; to split next
     "apfc.identify.fit._identify",
     "apfc.identify.excitation.design",
     "apfc.sweep.engine.sweep",
     "apfc.sweep.spec._axis",
 }
-# The issue's goal is 14 top-level modules (packages count as one); this is where the
-# house stands, so that the count can only go down until the moves are made. 21 before the
-# stop that added registry, variants, status (issue 23), identify/ and logs/ (issue 20).
-MAX_TOP_LEVEL_MODULES = 26
+# Issue 22's goal: at most 14 top-level modules (a package counts as one): errors, robot/,
+# friction, trajectory, controllers/, gains/, scenario/, simulation/, figures, identify/,
+# logs/, sweep/ (library), studies/, cli/.
+MAX_TOP_LEVEL_MODULES = 14
 
 
 def functions(tree: ast.AST, prefix: str):

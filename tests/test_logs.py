@@ -189,7 +189,7 @@ def test_reference_kind_log_replays_a_recorded_motion(tmp_path):
 
     from apfc import Scenario, simulate
     from apfc.logs import from_result
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     scenario = Scenario.from_toml(PAPER_SCARA)
     result = simulate(scenario, "pid")
@@ -249,7 +249,7 @@ def test_simulate_writes_the_log_an_arm_driver_would(tmp_path, suffix, capsys):
     state and the estimates, by joint name, equal to the run's own logs."""
     from apfc import Scenario, simulate
     from apfc.cli import main
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     path = tmp_path / f"run{suffix}"
     assert main(["simulate", str(PAPER_SCARA), "--controller", "adaptive", "--log", str(path),
@@ -270,7 +270,7 @@ def test_simulate_writes_the_log_an_arm_driver_would(tmp_path, suffix, capsys):
 
 def test_simulate_refuses_a_bad_log_name_before_running(tmp_path, capsys):
     from apfc.cli import main
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     assert main(["simulate", str(PAPER_SCARA), "--log", str(tmp_path / "run.txt"),
                  "--out", str(tmp_path / "sim")]) == 2

@@ -132,7 +132,7 @@ def test_a_plant_substep_is_aba_with_the_friction_damping_added_to_the_armature(
     import pinocchio
 
     from apfc.scenario import Scenario
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     scenario = Scenario.from_toml(SCENARIOS[name])
     robot, payload, h = scenario.robot_model(), scenario.payload, scenario.timing.plant_step

@@ -1,4 +1,4 @@
-"""apfc.mujoco_model: the MuJoCo plant of a robot with its payload against pinocchio.
+"""apfc.simulation.mujoco_model: the MuJoCo plant of a robot with its payload against pinocchio.
 
 The reference is pinocchio on `robot.augmented_model(m, I)`; MuJoCo computes the same
 quantities with its own algorithms (CRB, RNE, sparse LDL). Both ways of building the arm
@@ -15,8 +15,8 @@ import pytest
 import mujoco  # noqa: E402  (a dependency: never skipped)
 
 import apfc  # noqa: E402
-from apfc import mujoco_model as mm  # noqa: E402
-from apfc.robots import SCARA_URDF, _EXAMPLE_ROBOTS, example_robot_data_dir  # noqa: E402
+from apfc.simulation import mujoco_model as mm  # noqa: E402
+from apfc.robot.builtin import SCARA_URDF, _EXAMPLE_ROBOTS, example_robot_data_dir  # noqa: E402
 from conftest import ROBOT_NAMES, SEED, UNPHYSICAL_PAYLOADS, random_configuration  # noqa: E402
 
 OFFSET = (0.03, -0.02, 0.05)
@@ -31,7 +31,7 @@ def urdf_of(name):
 @pytest.fixture(scope="module", params=ROBOT_NAMES)
 def robot(request):
     """A built-in robot with a nonzero payload offset."""
-    return apfc.robots.load(request.param, payload_offset=OFFSET)
+    return apfc.robot.builtin.load(request.param, payload_offset=OFFSET)
 
 
 @pytest.fixture(params=SOURCES)
@@ -298,7 +298,7 @@ def test_bad_options_are_rejected(robot, tmp_path):
 
 
 def test_joint_map_rejects_a_foreign_model(robot):
-    other = apfc.robots.load("scara" if robot.name != "scara" else "ur5")
+    other = apfc.robot.builtin.load("scara" if robot.name != "scara" else "ur5")
     m, _ = mm.load_mujoco(other, 1.0, 0.01)
     with pytest.raises(ValueError, match="no joint"):
         mm.joint_map(robot, m)

@@ -1,4 +1,4 @@
-"""MuJoCo as the plant (apfc.mujoco_plant: the C++ _core.MujocoPlant on MuJoCo's C API)
+"""MuJoCo as the plant (apfc.simulation.mujoco_plant: the C++ _core.MujocoPlant on MuJoCo's C API)
 against the Pinocchio plant of the C++ core.
 
 Four levels:
@@ -23,10 +23,10 @@ import mujoco  # noqa: E402  (a dependency: never skipped)
 
 import apfc  # noqa: E402
 from apfc import _core  # noqa: E402
-from apfc import mujoco_model as mm  # noqa: E402
-from apfc.mujoco_plant import build_plant  # noqa: E402
+from apfc.simulation import mujoco_model as mm  # noqa: E402
+from apfc.simulation.mujoco_plant import build_plant  # noqa: E402
 from apfc.scenario import Scenario  # noqa: E402
-from apfc.scenarios import PAPER_SCARA, PICK_AND_PLACE, SCENARIOS  # noqa: E402
+from apfc.scenario.shipped import PAPER_SCARA, PICK_AND_PLACE, SCENARIOS  # noqa: E402
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate  # noqa: E402
 from conftest import ROBOT_NAMES, SEED  # noqa: E402
 
@@ -39,7 +39,7 @@ LOG_KEYS = ("t", "q", "v", "q_d", "tau", "tau_F", "S", "V", "estimates")
 def arm(request):
     """(robot, its shipped scenario's start posture, its LuGre friction cores)."""
     scenario = Scenario.from_toml(SCENARIOS[request.param])
-    robot = apfc.robots.load(request.param, payload_offset=OFFSET)
+    robot = apfc.robot.builtin.load(request.param, payload_offset=OFFSET)
     return robot, np.array(scenario.reference.start), [f.core for f in scenario.friction_models()]
 
 
@@ -76,7 +76,7 @@ def test_the_friction_is_implicit_in_mujoco_too():
     spins at 0.2 rad/s and must stick within milliseconds. h^2 sigma0 / J = 11 > 4: the
     bristle spring applied as an explicit force (qfrc_applied = -tau_F(z, v), the state
     advanced alike) chatters and never sticks; the plant's implicit step does."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     stiff = apfc.LuGre(sigma0=1e5, sigma1=316.0, Fv=0.4, Fc=1.0, Fs=1.5, vs=1e-3).core
     q0, v0 = np.array([0.0, 0.5, 0.1, 0.0]), np.array([0.0, 0.0, 0.0, 0.2])
     gravity = robot.terms(q0, np.zeros(4)).D_R  # holds the quill (joint 3) up
@@ -261,7 +261,7 @@ def test_a_diverging_mujoco_run_raises_simulation_diverged(friction):
 def test_the_mujoco_plant_is_a_core_plant():
     """The same interface and the same loop as the Pinocchio plant: nothing in Python per
     substep."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
     assert isinstance(plant, _core.MujocoPlant) and isinstance(plant, _core.Plant)
     assert plant.joint_names == list(robot.joint_names)
@@ -273,7 +273,7 @@ def test_a_bad_acceleration_is_a_divergence_not_a_reset():
     """MuJoCo resets its state by itself on a NaN or huge acceleration; the plant turns that
     off and leaves NaN in the joint's velocity (a torque of 1e200 gives |qacc| > 1e10 while
     the integrated v, ~1e196, would still be finite)."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     q0 = np.array([0.3, -0.5, 0.1, 0.2])
     plant = build_plant(robot, MASS, INERTIA, [], 1e-4)
     plant.reset(q0, np.zeros(robot.nv))
@@ -325,7 +325,7 @@ def test_a_payload_event_changes_H_by_dm_H_m_plus_dI_H_I(arm, friction):
 def test_a_payload_event_changes_the_motion():
     """Dropping the payload mid-run on the SCARA changes the trajectory (gravity on the quill
     no longer holds it), and does so identically on both plants."""
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     q0 = np.array([0.0, 0.5, 0.1, 0.0])
     hold = robot.terms(q0, np.zeros(4))
     tau = hold.D_R + MASS * hold.D_m
@@ -347,7 +347,7 @@ def test_a_payload_event_changes_the_motion():
 
 
 def test_bad_input_gives_a_value_error():
-    robot = apfc.robots.scara()
+    robot = apfc.robot.builtin.scara()
     xml = mm.build_mjcf(robot, MASS, INERTIA)
     names = list(robot.joint_names)
     lugre = apfc.LuGre(sigma0=1e4, sigma1=100.0, Fv=0.4, Fc=1.0, Fs=1.5, vs=1e-3).core
@@ -400,7 +400,7 @@ def test_pick_and_place_is_the_same_on_both_plants(pick_and_place_runs, controll
 def _paper_with_sensing(preset, bare=False):
     """paper_scara.toml under a sensing preset; bare: as shipped before issue 12 (no rotor
     inertia, the wrist's Gamma_FD at 1.0)."""
-    from apfc.scenarios import sensing_table
+    from apfc.scenario.shipped import sensing_table
 
     document = tomllib.loads(PAPER_SCARA.read_text())
     document["sensing"] = sensing_table(preset, [False, False, True, False])

@@ -1,5 +1,5 @@
 """Consistent outputs: `--json -` is stdout alone in every command, printed numbers go through
-one formatter (apfc.units.fmt), and check-gains ends with one verdict line, margins that
+one formatter (apfc.robot.units.fmt), and check-gains ends with one verdict line, margins that
 read unambiguously, and the parts of the law it does not cover.
 
 Independent expectations: json.loads of what was printed against the files the same
@@ -17,8 +17,8 @@ import pytest
 from apfc import gains
 from apfc.cli import main
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
-from apfc.units import fmt
+from apfc.scenario.shipped import PAPER_SCARA
+from apfc.robot.units import fmt
 
 from test_sweep_engine import SMALL, _toml
 
@@ -234,7 +234,7 @@ def test_results_on_a_users_own_json_keeps_no_text_written_for_the_shipped_robot
     assert main(["results", *map(str, paths), "--out", str(out)]) == 0
     text = out.read_text()
     assert "| my_arm |" in text  # the user's table is there
-    for shipped_text in ("shipped scenario", "docs/results/", "src/apfc/scenarios",
+    for shipped_text in ("shipped scenario", "docs/results/", "src/apfc/scenario/shipped",
                          "Three arms", "paper_ordering_scara"):
         assert shipped_text not in text, shipped_text
     assert f"apfc results {paths[0]} {paths[1]} --out {out}" in text

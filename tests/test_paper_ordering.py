@@ -7,7 +7,7 @@ import tomllib
 import pytest
 
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_ORDERING_SCARA, PAPER_SCARA
+from apfc.scenario.shipped import PAPER_ORDERING_SCARA, PAPER_SCARA
 from apfc.simulation import simulate
 
 

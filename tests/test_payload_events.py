@@ -9,9 +9,9 @@ import pytest
 
 import apfc
 from apfc import _core
-from apfc.metrics import event_metrics
+from apfc.simulation.metrics import event_metrics
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, PICK_AND_PLACE
+from apfc.scenario.shipped import PAPER_SCARA, PICK_AND_PLACE
 from apfc.simulation import CONTROLLERS, simulate
 
 
@@ -144,7 +144,7 @@ def test_the_plant_and_the_controllers_model_both_get_the_scenarios_armature():
     q = experiment.reference.q[0]
     plant = _core.PinocchioPlant(experiment.robot.core, 0.0, 0.0, [], 1e-4)
     plant.reset(q, np.zeros(4))
-    bare = apfc.robots.load("scara")
+    bare = apfc.robot.builtin.load("scara")
     H_bare = bare.terms(q, np.zeros(4)).H_R
     np.testing.assert_allclose(np.array(plant.mass_matrix()) - H_bare,
                                np.diag([0.3, 0.07, 4.0, 0.004]), atol=1e-12)
@@ -153,7 +153,7 @@ def test_the_plant_and_the_controllers_model_both_get_the_scenarios_armature():
 def test_built_in_armature_is_used_unless_the_scenario_gives_one():
     doc = document()
     assert "armature" not in doc["robot"]  # the shipped file uses the built-in values
-    assert list(Scenario.from_dict(doc).robot_model().armature) == list(apfc.robots.ARMATURE["scara"])
+    assert list(Scenario.from_dict(doc).robot_model().armature) == list(apfc.robot.builtin.ARMATURE["scara"])
     doc["robot"]["armature"] = 0.0
     assert np.all(Scenario.from_dict(doc).robot_model().armature == 0.0)
 

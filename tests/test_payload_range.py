@@ -11,7 +11,7 @@ import pytest
 
 from apfc.gains import check_scenario
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_ORDERING_SCARA, PICK_AND_PLACE, SCENARIOS
+from apfc.scenario.shipped import PAPER_ORDERING_SCARA, PICK_AND_PLACE, SCENARIOS
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
 SHIPPED = {**SCENARIOS, "pick_and_place": PICK_AND_PLACE,

@@ -16,10 +16,10 @@ from scipy.integrate import solve_ivp
 
 from apfc import _core
 from apfc.errors import ScenarioError
-from apfc.metrics import tracking_metrics
-from apfc.mujoco_plant import build_plant
+from apfc.simulation.metrics import tracking_metrics
+from apfc.simulation.mujoco_plant import build_plant
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, SCENARIO_DIR
+from apfc.scenario.shipped import PAPER_SCARA, SCENARIO_DIR
 from apfc.simulation import simulate
 
 GOLDEN = Path(__file__).parent / "data" / "semi_implicit_euler_runs.json"

@@ -13,9 +13,10 @@ import shutil
 import pinocchio as pin
 import pytest
 
-from apfc import robots
+from apfc.robot import builtin as robots
 from apfc.cli import main
 from apfc.scenario import Scenario
+from apfc.scenario.shipped import PAPER_SCARA
 
 
 def _init(tmp_path, capsys, *argv, name="arm.toml"):
@@ -81,7 +82,7 @@ def test_a_relative_urdf_next_to_the_scenario_still_loads(tmp_path, monkeypatch)
     # The shipped layout and hand-written scenarios: relative to the scenario's folder.
     monkeypatch.delenv(robots.ROBOT_PATH, raising=False)
     shutil.copy(robots.SCARA_URDF, tmp_path / "scara.urdf")
-    text = robots.SCARA_URDF.parent.parent.parent.joinpath("scenarios", "paper_scara.toml") \
+    text = PAPER_SCARA \
         .read_text().replace('name = "scara"', 'urdf = "scara.urdf"\npayload_frame = "tool_flange"', 1)
     (tmp_path / "s.toml").write_text(text)
     assert Scenario.from_toml(tmp_path / "s.toml").robot.urdf == "scara.urdf"

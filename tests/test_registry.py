@@ -1,5 +1,5 @@
-"""The controller registry (apfc.registry) drives the API, the CLI, reproduce, the sweeps
-and the gains check; the default law is the recommended variant of apfc.variants; bad
+"""The controller registry (apfc.controllers.registry) drives the API, the CLI, reproduce, the sweeps
+and the gains check; the default law is the recommended variant of apfc.controllers.variants; bad
 names and fields get one-line errors naming what is wrong."""
 
 import tomllib
@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import apfc
-from apfc import controllers, registry, variants
+from apfc import controllers
+from apfc.controllers import registry, variants
 from apfc.cli import main
 from apfc.errors import GainsError, ScenarioError
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 
 PAPER = tomllib.loads(PAPER_SCARA.read_text())

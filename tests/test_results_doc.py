@@ -11,7 +11,7 @@ from apfc.cli import main
 from apfc.cli.results import COMMAND
 from apfc.studies.reproduce import run_all
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_ORDERING_SCARA, SCENARIOS
+from apfc.scenario.shipped import PAPER_ORDERING_SCARA, SCENARIOS
 
 REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "docs" / "results"

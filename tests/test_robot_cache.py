@@ -10,7 +10,8 @@ import shutil
 import numpy as np
 import pytest
 
-from apfc import robots, scenario as scenario_module
+from apfc.robot import builtin as robots
+from apfc import scenario as scenario_module
 from apfc.simulation import simulate
 
 from scenario_helpers import doc, load  # noqa: F401 (doc is a fixture)
@@ -75,8 +76,7 @@ def test_the_gains_check_is_skipped_only_for_gains_robot_and_period_already_chec
     original = Experiment.controller
     monkeypatch.setattr(Experiment, "controller",
                         lambda self, name: built.append(name) or original(self, name))
-    from apfc import registry
-
+    from apfc.controllers import registry
     every = len(registry.names())  # each registered controller once
     scenario_module._GAINS_CHECKED.clear()
     load(tmp_path, doc)

@@ -62,7 +62,7 @@ def test_attributes_consistent_with_pinocchio_model(robot):
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_load_gives_the_documented_robots(name):
-    r = apfc.robots.load(name)
+    r = apfc.robot.builtin.load(name)
     assert r.nv == EXPECTED[name]["nv"]
     assert r.payload_frame == EXPECTED[name]["payload_frame"]
     np.testing.assert_array_equal(np.array(r.pinocchio_model().gravity.linear), [0.0, 0.0, -9.81])
@@ -120,7 +120,7 @@ def test_scara_joints_are_RRPR_vertical(robot, draw_state):
 
 
 def test_scara_function_equals_load(draw_state):
-    a, b = apfc.robots.scara(), apfc.robots.load("scara")
+    a, b = apfc.robot.builtin.scara(), apfc.robot.builtin.load("scara")
     assert (a.nq, a.nv, a.payload_frame) == (b.nq, b.nv, b.payload_frame)
     q, v, _ = draw_state(a.pinocchio_model())
     ta, tb = a.terms(q, v), b.terms(q, v)
@@ -212,6 +212,6 @@ def test_file_that_is_not_a_urdf_is_named(tmp_path, content):
 
 def test_unknown_robot_name_lists_known_names():
     with pytest.raises(ValueError, match="kuka_lbr_xyz") as excinfo:
-        apfc.robots.load("kuka_lbr_xyz")
+        apfc.robot.builtin.load("kuka_lbr_xyz")
     for name in EXPECTED:
         assert name in str(excinfo.value)

@@ -9,7 +9,7 @@ import pytest
 
 from apfc import _core
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, sensing_table
+from apfc.scenario.shipped import PAPER_SCARA, sensing_table
 from apfc.simulation import RUNAWAY_SPEED
 
 CYCLES = 3

@@ -12,9 +12,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from apfc import robots
+from apfc.robot import builtin as robots
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import CONTROLLERS, simulate
 
 from scenario_helpers import (  # noqa: F401 (doc is a fixture)

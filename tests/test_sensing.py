@@ -11,7 +11,7 @@ from scipy import signal
 
 from apfc import _core
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 
 DT = 1e-3
 
@@ -174,7 +174,7 @@ def test_the_scenario_table_reaches_the_core_settings():
 
 
 def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
-    from apfc.scenarios import SENSING_PRESETS, with_sensing
+    from apfc.scenario.shipped import SENSING_PRESETS, with_sensing
 
     coarse = with_sensing(PAPER_SCARA, "coarse")
     assert coarse.name == "paper_scara_coarse"

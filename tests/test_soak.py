@@ -1,7 +1,7 @@
 """The soak run (apfc.studies.soak) on the real closed loop: its scenario (sensing preset, torque
 limits, payload events), its streamed statistics against the full log of the same run, a
 shortened soak under coarse sensing, and the command line. The full hour is
-`apfc soak src/apfc/scenarios/paper_scara.toml --hours 1` (docs/soak.md)."""
+`apfc soak src/apfc/scenario/shipped/paper_scara.toml --hours 1` (docs/soak.md)."""
 
 import json
 
@@ -11,7 +11,7 @@ import pytest
 from apfc.studies import soak
 from apfc.cli import main
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, sensing_table
+from apfc.scenario.shipped import PAPER_SCARA, sensing_table
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +20,7 @@ def scenario():
 
 
 def test_soak_scenario_uses_the_presets_limits_and_events(scenario):
-    """One definition of each sensing preset (apfc.scenarios), the torque limits as
+    """One definition of each sensing preset (apfc.scenario.shipped), the torque limits as
     [actuation], a payload event every 30 s in [[payload_events]], whole cycles."""
     tau_max = np.array([50.0, 20.0, 90.0, 3.0])
     hours = 100.0 / 3600.0
@@ -99,8 +99,8 @@ def test_short_soak_under_coarse_sensing(scenario):
     assert best.largest["theta_FD"] <= max(scenario.controllers.adaptive.D_FM)
     assert best.window_E_A[0] < runs["pid"].window_E_A[0]
     assert runs["paper"].largest["m"] > 10 * m
-    # ... and its row says so (apfc.status): past 10 x the rated load 2 m is a runaway
-    from apfc.status import ESTIMATE_FACTOR
+    # ... and its row says so (apfc.simulation.status): past 10 x the rated load 2 m is a runaway
+    from apfc.simulation.status import ESTIMATE_FACTOR
     runaway = runs["paper"].largest["m"] > ESTIMATE_FACTOR * soak.RATED_LOAD_FACTOR * m
     if runaway:  # lost tracking is said first, else the runaway
         assert runs["paper"].status in ("tracking_lost", "estimates_runaway")
@@ -140,7 +140,7 @@ def test_recommended_identifies_the_payload_in_two_cycles(robot):
     and I^ within 20 % of the truth. The gradient variant, whose friction estimate still
     learns while it identifies, leaves the UR5's I^ on its lower face (0), the negative
     control for the least-squares gain (docs/method.md §9.5)."""
-    from apfc.scenarios import SCENARIO_DIR
+    from apfc.scenario.shipped import SCENARIO_DIR
 
     scenario = Scenario.from_toml(SCENARIO_DIR / f"{robot}.toml")
     found = soak.identification(scenario, "recommended")

@@ -1,4 +1,4 @@
-"""A finished run's status (apfc.status, docs/method.md §8): the rule against a numpy
+"""A finished run's status (apfc.simulation.status, docs/method.md §8): the rule against a numpy
 re-statement of it, and on runs."""
 
 import tomllib
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA
-from apfc.status import ESTIMATE_FACTOR, TRACKING_FACTOR, run_status
-from apfc.variants import RATED_LOAD_FACTOR
+from apfc.scenario.shipped import PAPER_SCARA
+from apfc.simulation.status import ESTIMATE_FACTOR, TRACKING_FACTOR, run_status
+from apfc.controllers.variants import RATED_LOAD_FACTOR
 
 DOCUMENT = tomllib.loads(PAPER_SCARA.read_text())
 

@@ -22,7 +22,7 @@ from distributed import Client  # noqa: E402
 import apfc  # noqa: E402
 from apfc.cli import main  # noqa: E402
 from apfc.scenario import Scenario  # noqa: E402
-from apfc.scenarios import PAPER_SCARA  # noqa: E402
+from apfc.scenario.shipped import PAPER_SCARA  # noqa: E402
 from apfc.simulation import simulate  # noqa: E402
 from apfc.sweep import SweepSpec, results  # noqa: E402
 

@@ -82,7 +82,7 @@ def test_apfc_sweep_listens_on_loopback_only_and_has_no_dashboard(tmp_path):
         assert main(["sweep", str(path), "--workers", "2", "--out", str(tmp_path / "out"),
                      "--json", str(tmp_path / "summary.json")]) == 0
     report = json.loads((tmp_path / "summary.json").read_text())
-    # 0.05 s of PID is the start-up sag, judged tracking_lost by apfc.status; it ran
+    # 0.05 s of PID is the start-up sag, judged tracking_lost by apfc.simulation.status; it ran
     assert report["runs"] == 3 and sum(report["status"].values()) == 3
     assert "diverged" not in report["status"]
     assert _non_loopback(sockets.seen) == [], sockets.seen
@@ -228,7 +228,7 @@ def test_a_sweep_round_trips_over_tls(tls_cluster):
     spec = SweepSpec.from_dict(SPEC)
     tls = security(str(paths["ca"]), str(paths["client_cert"]), str(paths["client_key"]))
     frame = sweep(spec, address, progress=False, security=tls)
-    # 0.05 s of PID: its start-up sag is tracking_lost by apfc.status; it ran
+    # 0.05 s of PID: its start-up sag is tracking_lost by apfc.simulation.status; it ran
     assert frame["status"].isin(["ok", "tracking_lost"]).all() and len(frame) == 3
     # The rows are the runs' own: each E_A as a direct run of its point gives it.
     for _, row in frame.iterrows():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from apfc.scenarios import PAPER_SCARA
+from apfc.scenario.shipped import PAPER_SCARA
 from apfc.sweep.spec import SweepSpec, apply
 
 

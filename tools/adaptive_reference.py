@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIOS
+from apfc.scenario.shipped import SCENARIOS
 from apfc.simulation import simulate
 from apfc.studies import soak
 

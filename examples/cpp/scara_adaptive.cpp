@@ -1,5 +1,5 @@
 // Embedding the apfc core in a C++ program, without Python: the paper's experiment on the
-// SCARA (src/apfc/scenarios/paper_scara.toml, its values written out here).
+// SCARA (src/apfc/scenario/shipped/paper_scara.toml, its values written out here).
 //
 //   - the arm from its URDF, the payload at the tool flange (RobotModel::fromUrdf);
 //   - the simulated robot: the arm with its true payload and LuGre friction on every joint
@@ -10,8 +10,8 @@
 //     controller step, then 10 plant substeps. Nothing in it allocates.
 //
 // It prints E_A = 1/(n T) int sum_i |e_i| dt (trapezoidal rule on the control samples, as
-// apfc.metrics), the final estimates, and how much of each 1 ms period the computation took.
-// `apfc simulate src/apfc/scenarios/paper_scara.toml` gives the same E_A.
+// apfc.simulation.metrics), the final estimates, and how much of each 1 ms period the computation took.
+// `apfc simulate src/apfc/scenario/shipped/paper_scara.toml` gives the same E_A.
 //
 // Usage: apfc_scara_adaptive [path/to/scara.urdf]
 #include <algorithm>
@@ -26,7 +26,7 @@
 #include "apfc/sim/trajectory.hpp"
 
 #ifndef APFC_SCARA_URDF
-#define APFC_SCARA_URDF "src/apfc/robots/data/scara.urdf"
+#define APFC_SCARA_URDF "src/apfc/robot/builtin/data/scara.urdf"
 #endif
 
 namespace {

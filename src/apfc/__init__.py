@@ -5,7 +5,8 @@ friction and its piecewise-linear model, the paper's controllers and a stiff-saf
 The equations are written out in docs/method.md (the paper with its slips fixed).
 """
 
-from apfc import errors, robots
+from apfc import errors
+from apfc.robot import builtin as robots
 from apfc.errors import (FrictionError, GainsError, OutputError, RobotError, ScenarioError,
                          SweepSpecError, TrajectoryError)
 from apfc.friction import LuGre, PiecewiseLinearFriction, dynamic_bound, xi_FD, xi_FS

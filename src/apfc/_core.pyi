@@ -761,7 +761,7 @@ class MujocoPlant(Plant):
 
     def __init__(self, mjcf: str, joint_names: Sequence[str], friction: Sequence[LuGreCore], step: float, payload_body: str, method: str = 'semi_implicit_euler') -> None:
         """
-        the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, the name of the payload body, and the plant step method (docs/method.md §2, §2.1)
+        the MJCF text of the arm with its payload body (apfc.simulation.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, the name of the payload body, and the plant step method (docs/method.md §2, §2.1)
         """
 
     @property

@@ -8,6 +8,11 @@ the joint (the MuJoCo plant raises a subclass of it).
 
 from __future__ import annotations
 
+import math
+from typing import Sequence
+
+import numpy as np
+
 from apfc._core import SimulationDiverged
 
 
@@ -69,3 +74,53 @@ __all__ = [
     "SweepSpecError",
     "TrajectoryError",
 ]
+
+
+# --- Small argument checks shared by the Python front end. Each error names the argument.
+def as_vector(value, name: str, size: int | None = None) -> np.ndarray:
+    """A contiguous float64 1-D array; ValueError naming `name` if it is not one."""
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be a vector of numbers: {error}") from None
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional, got shape {array.shape}")
+    if size is not None and array.shape[0] != size:
+        raise ValueError(f"{name} has {array.shape[0]} entries, expected {size}")
+    if not np.all(np.isfinite(array)):
+        bad = int(np.flatnonzero(~np.isfinite(array))[0])
+        raise ValueError(f"{name}[{bad}] is not finite ({array[bad]})")
+    return array
+
+
+def as_number(value, name: str) -> float:
+    """A real number (NaN passes: range checks are the caller's)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return float(value)
+
+
+def as_pair(value, name: str) -> tuple[float, float]:
+    """A (positive-direction, negative-direction) pair; a single number means both."""
+    if isinstance(value, Sequence) or isinstance(value, np.ndarray):
+        if len(value) != 2:
+            raise ValueError(
+                f"{name} must be a number or a (positive, negative) pair, got {len(value)} values"
+            )
+        return as_number(value[0], f"{name}[0]"), as_number(value[1], f"{name}[1]")
+    number = as_number(value, name)
+    return number, number
+
+
+def require_positive(value: float, name: str) -> float:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be positive and finite, got {value}")
+    return value
+
+
+def did_you_mean(name, choices) -> str:
+    """" (did you mean 'a' or 'b'?)" for the choices closest to a misspelt `name`, or ""."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=3, cutoff=0.6)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""

@@ -20,10 +20,10 @@ import numpy as np  # noqa: E402
 
 from matplotlib.lines import Line2D  # noqa: E402
 
-from apfc._validation import did_you_mean  # noqa: E402
+from apfc.errors import did_you_mean  # noqa: E402
 from apfc.controllers import label  # noqa: E402
 from apfc.friction import PiecewiseLinearFriction  # noqa: E402
-from apfc.units import REVOLUTE, JointUnits  # noqa: E402
+from apfc.robot.units import REVOLUTE, JointUnits  # noqa: E402
 
 
 def friction_linearization(model: PiecewiseLinearFriction, joint: str, unit: str = "N·m",

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from apfc import _core
-from apfc._validation import as_number, as_pair, as_vector, require_positive
+from apfc.errors import as_number, as_pair, as_vector, require_positive
 
 
 def _map_velocity(function, v):

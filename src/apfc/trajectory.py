@@ -33,7 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from apfc import _core
-from apfc._validation import as_number, as_vector
+from apfc.errors import as_number, as_vector
 
 __all__ = ["Reference", "back_and_forth", "peak_speed"]
 

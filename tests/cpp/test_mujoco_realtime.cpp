@@ -10,7 +10,7 @@
 //     H(0, 0, c) is linear in (m, I), so H(2m, 2I) - H(m, I) = H(m, I) - H(0, 0) (to round-off);
 //  3. a bad acceleration (a torque of 1e200) is a divergence: v holds NaN afterwards, and the
 //     state is not silently reset by MuJoCo to its initial configuration;
-//  4. given the SCARA's URDF and its MJCF (apfc.mujoco_model.build_mjcf of the same arm with
+//  4. given the SCARA's URDF and its MJCF (apfc.simulation.mujoco_model.build_mjcf of the same arm with
 //     the paper's payload; make test-cpp writes it): the adaptive controller of the paper
 //     scenario drives the MuJoCo plant 10,000 control steps with no allocation, and the
 //     trajectory is the Pinocchio plant's under the same controller (to 1e-9 rad).
@@ -163,7 +163,7 @@ Vector vec(std::initializer_list<double> x) {
   return out;
 }
 
-// The paper scenario (src/apfc/scenarios/paper_scara.toml), as in test_realtime.cpp.
+// The paper scenario (src/apfc/scenario/shipped/paper_scara.toml), as in test_realtime.cpp.
 std::vector<LuGre> scaraFriction() {
   auto lugre = [](double s0, double s1, DirectionalFriction pos, DirectionalFriction neg) {
     return LuGre(s0, s1, pos, neg);

@@ -81,7 +81,7 @@ Vector vec(std::initializer_list<double> x) {
   return out;
 }
 
-// The paper scenario (src/apfc/scenarios/paper_scara.toml).
+// The paper scenario (src/apfc/scenario/shipped/paper_scara.toml).
 Arm scara(const std::string& urdf) {
   Arm arm;
   arm.name = "scara";

@@ -13,7 +13,7 @@ def load_scenario(path):
     """The scenario at `path` (None: the paper's); Scenario.from_toml says what is wrong
     with a missing file, a directory or an invalid file."""
     from apfc.scenario import Scenario
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
 
     if path is None:
         return Scenario.from_toml(PAPER_SCARA)

@@ -18,7 +18,7 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     import apfc
 
-    robot = apfc.robots.scara(payload_offset=args.offset)
+    robot = apfc.robot.builtin.scara(payload_offset=args.offset)
     q = np.array([0.3, -0.8, 0.05, 0.4])
     v = np.array([0.5, -1.0, 0.1, 2.0])
     terms = robot.terms(q, v)

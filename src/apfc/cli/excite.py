@@ -16,7 +16,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("scenario", help="the scenario of the arm (robot, limits, priors)")
     parser.add_argument("-o", "--out", required=True, help="the scenario TOML to write")
     parser.add_argument("--sensing", default=None, choices=("good", "coarse"),
-                        help="put this sensing preset (apfc.scenarios) into the scenario "
+                        help="put this sensing preset (apfc.scenario.shipped) into the scenario "
                              "(default: the scenario's own [sensing])")
     parser.add_argument("--seed", type=int, default=0,
                         help="the seed of the exciting trajectory's random starts")
@@ -27,7 +27,7 @@ def run(args) -> int:
 
     from apfc.identify.excitation import design
     from apfc.scenario import Scenario
-    from apfc.scenarios import sensing_table
+    from apfc.scenario.shipped import sensing_table
 
     scenario = load_scenario(args.scenario)
     out = check_writable_file(args.out, "--out")

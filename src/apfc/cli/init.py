@@ -1,11 +1,10 @@
-"""`apfc init`: a commented scenario for any URDF arm that runs as it is (apfc.init_scenario);
+"""`apfc init`: a commented scenario for any URDF arm that runs as it is (apfc.scenario.init);
 with --list-frames, the robot's frames and joints instead, to choose --payload-frame and
 --lock from."""
 
 from __future__ import annotations
 
-from apfc import init_scenario
-
+from apfc.scenario import init as init_scenario
 NAME = "init"
 HELP = ("write a commented scenario for a robot (built-in or URDF) with gains safe for the "
         "control period and the payload range")
@@ -37,7 +36,7 @@ def list_frames(args) -> None:
     """The frames and joints of the robot --robot or --urdf names (locks applied)."""
     from pathlib import Path
 
-    from apfc import robots
+    from apfc.robot import builtin as robots
     from apfc.robot import frame_table, read_urdf
 
     model = read_urdf(robots.urdf_path(args.robot) if args.robot else Path(args.urdf))

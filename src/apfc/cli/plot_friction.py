@@ -22,7 +22,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from apfc import figures
-    from apfc.units import fmt
+    from apfc.robot.units import fmt
 
     out = check_writable_file(Path(args.out), "--out")
     scenario = load_scenario(args.scenario)

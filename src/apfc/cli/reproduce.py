@@ -14,7 +14,7 @@ HELP = "rerun the paper's experiment: four controllers, the E_A table, Figs. 1-3
 
 
 def add_arguments(parser) -> None:
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
     from apfc.simulation import PLANTS
 
     parser.add_argument("--scenario", default=None,
@@ -33,7 +33,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from apfc.studies.reproduce import format_table, reproduce
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     if args.scenario and args.robot:
         raise ValueError("give --scenario or --robot, not both")

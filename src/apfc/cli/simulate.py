@@ -13,14 +13,14 @@ HELP = "run one controller on a scenario, print its tracking errors per joint an
 
 
 def add_arguments(parser) -> None:
-    from apfc import registry
+    from apfc.controllers import registry
     from apfc.simulation import PLANTS
 
     parser.add_argument("scenario", help="scenario TOML file")
     # no choices=: the registry's names are checked at run time (a one-line error naming
     # the known ones), so that a controller registered later is accepted too
     parser.add_argument("--controller", default=registry.DEFAULT, metavar="NAME",
-                        help="the control law, from apfc.registry: "
+                        help="the control law, from apfc.controllers.registry: "
                              f"{', '.join(registry.names())} (docs/method.md §5-§9; "
                              f"{registry.DEFAULT}: the default law, {registry.PAPER}: the paper's)")
     parser.add_argument("--plant", default=None, choices=PLANTS,
@@ -38,12 +38,12 @@ def add_arguments(parser) -> None:
 
 def summary(scenario, result) -> str:
     """The run's metrics in words, one line per joint with its unit."""
-    from apfc.units import fmt, joint_units, position_unit_label
+    from apfc.robot.units import fmt, joint_units, position_unit_label
 
     units = joint_units(scenario.robot_model())
     m = result.metrics
     width = max(len(name) for name in result.joint_names)
-    from apfc.registry import label
+    from apfc.controllers.registry import label
 
     lines = [f"{scenario.name}: {label(result.controller)} on the {result.plant} plant, "
              f"{result.t[-1] - result.t[0]:g} s",
@@ -58,7 +58,7 @@ def summary(scenario, result) -> str:
         lines.append(f"  {name:<{width}}  {per_joint['E_A'][i]:>10.3e}  "
                      f"{per_joint['rms_error'][i]:>10.3e}  {per_joint['max_error'][i]:>10.3e}  "
                      f"{units[i].position}")
-    if "status" in m:  # apfc.status: ok, tracking_lost or estimates_runaway
+    if "status" in m:  # apfc.simulation.status: ok, tracking_lost or estimates_runaway
         lines += ["", f"status: {m['status']}"
                       + (f" ({m['status_reason']})" if m["status_reason"] else "")]
     if "final_estimates" in m:
@@ -76,9 +76,7 @@ def metrics_document(result) -> dict:
 
 def run(args) -> int:
     from apfc.simulation import simulate
-
-    from apfc import registry
-
+    from apfc.controllers import registry
     registry.get(args.controller)  # an unknown name: one line, before the scenario is read
     scenario = load_scenario(args.scenario)
     out = check_writable_directory(args.out, "--out")

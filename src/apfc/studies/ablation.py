@@ -112,7 +112,7 @@ def format_ablation(document: dict) -> str:
 
 
 def main(argv=None) -> int:
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     parser = argparse.ArgumentParser(prog="python -m apfc.studies.ablation",
                                      description=__doc__.splitlines()[0])

@@ -19,7 +19,7 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   the loop runs in C (no friction: MuJoCo has no LuGre);
 - ``paper_run_ms``: one whole 2.2 s experiment through ``apfc.simulation.simulate``
   (the Python call: building the plant and controller, the core run, the metrics) on the
-  robot's shipped scenario (``apfc.scenarios.SCENARIOS``: the paper's for the SCARA, the
+  robot's shipped scenario (``apfc.scenario.shipped.SCENARIOS``: the paper's for the SCARA, the
   same experiment for the Panda). ``paper_core_ms`` is the core run alone.
 - ``mujoco_plant_substep_us`` and ``mujoco_bare_step_us``: a substep of the MuJoCo plant
   (``_core.MujocoPlant``: LuGre friction on every joint, its implicit coupling through
@@ -67,9 +67,10 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, scenarios
+from apfc import _core
+from apfc.scenario import shipped as scenarios
 from apfc.scenario import Scenario
-from apfc.scenarios import sensing_table
+from apfc.scenario.shipped import sensing_table
 from apfc.simulation import build_controller, simulate
 
 ROBOTS = ("scara", "panda")
@@ -92,7 +93,7 @@ SEED = 20070101
 
 
 def scenario_for(name: str):
-    """The bench's scenario for robot `name`: the shipped one (apfc.scenarios.SCENARIOS;
+    """The bench's scenario for robot `name`: the shipped one (apfc.scenario.shipped.SCENARIOS;
     the paper's for the SCARA)."""
     if name not in ROBOTS:
         raise ValueError(f"apfc bench knows the robots {', '.join(ROBOTS)}, not {name!r}")
@@ -171,7 +172,7 @@ def _gravity_torque(scenario, q0) -> np.ndarray:
 def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float:
     import mujoco
 
-    from apfc.mujoco_model import joint_map, load_mujoco, mujoco_qpos
+    from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
 
     robot = scenario.robot_model()
     m, d = load_mujoco(robot, scenario.payload.mass, scenario.payload.inertia,
@@ -210,7 +211,7 @@ def _full_sensing(scenario):
 def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -> dict:
     """The MuJoCo plant's substep with the scenario's LuGre friction against MuJoCo's bare
     mj_step on the same model, timed in one C++ call (see the module docstring)."""
-    from apfc.mujoco_plant import build_plant
+    from apfc.simulation.mujoco_plant import build_plant
 
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]

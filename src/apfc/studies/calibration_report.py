@@ -1,6 +1,6 @@
 """The calibration figures of a scenario file, recomputed: what its comments quote.
 
-    python -m apfc.studies.calibration_report src/apfc/scenarios/panda.toml [--plant mujoco]
+    python -m apfc.studies.calibration_report src/apfc/scenario/shipped/panda.toml [--plant mujoco]
 
 Prints, on the scenario's reference:
 - payload mass / links' mass, payload inertia / links' inertia (apfc.studies.reproduce.calibration);

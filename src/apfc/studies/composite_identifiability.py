@@ -10,7 +10,7 @@ X_k = (W_k, F[xi_FS]) and the target y_k that the controller forms. Then, on tha
 - recursive least squares over the rows, started at P = dt Gamma, with the full P and with
   a block-diagonal P (no payload-friction cross terms).
 
-    python -m apfc.studies.composite_identifiability src/apfc/scenarios/ur5.toml
+    python -m apfc.studies.composite_identifiability src/apfc/scenario/shipped/ur5.toml
 """
 
 from __future__ import annotations

@@ -176,9 +176,8 @@ def rss(runs: int) -> dict:
     import psutil
 
     from apfc.scenario import Scenario
-    from apfc.scenarios import PAPER_SCARA
+    from apfc.scenario.shipped import PAPER_SCARA
     from apfc.simulation import simulate
-
     from apfc.simulation import CONTROLLERS
 
     # The paper's motion shortened to 0.5 s, its amplitudes scaled by (0.5 / 2.2)^2 so that

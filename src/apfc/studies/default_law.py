@@ -52,11 +52,11 @@ def measure(scenario, cycles: int) -> dict:
     from apfc.gains import check_scenario
     from apfc.scenario import Scenario
     from apfc.studies.soak import identification
-    from apfc.variants import sensing_spec
+    from apfc.controllers.variants import sensing_spec
 
     source = Path(scenario.source) if scenario.source else None
     report = check_scenario(scenario, 2.0, delay=True)
-    from apfc.variants import scenario_document
+    from apfc.controllers.variants import scenario_document
 
     document = scenario_document(scenario)
     row = {"scenario": scenario.name, "nv": scenario.robot_model().nv,
@@ -131,9 +131,9 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from apfc.init_scenario import init
+    from apfc.scenario.init import init
     from apfc.scenario import Scenario
-    from apfc.scenarios import SCENARIO_DIR
+    from apfc.scenario.shipped import SCENARIO_DIR
     from apfc.studies.own_robot_table import ARMS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -121,12 +121,12 @@ def positive(draw: Draw, usual: float) -> float:
 class Context:
     def __init__(self):
         import apfc
-        from apfc import _core, mujoco_model
-
+        from apfc import _core
+        from apfc.simulation import mujoco_model
         self.core = _core
-        self.robot = apfc.robots.load("scara")
+        self.robot = apfc.robot.builtin.load("scara")
         self.n = self.robot.nv
-        self.urdf = str(Path(apfc.robots.__file__).parent / "data" / "scara.urdf")
+        self.urdf = str(Path(apfc.robot.builtin.__file__).parent / "data" / "scara.urdf")
         self.mjcf = mujoco_model.build_mjcf(self.robot, 1.0, 0.01)
         self.payload_body = mujoco_model.PAYLOAD_BODY
         side = _core.DirectionalFriction(1.0, 1.5, 0.05, 0.4)

@@ -43,7 +43,7 @@ from pydantic import BaseModel
 from apfc import cli
 from apfc.errors import ApfcInputError, SweepSpecError
 from apfc.scenario import Scenario
-from apfc.scenarios import PAPER_SCARA, PICK_AND_PLACE
+from apfc.scenario.shipped import PAPER_SCARA, PICK_AND_PLACE
 from apfc.simulation import CONTROLLERS, SimulationDiverged
 
 # The harness keeps each run short: at most this many control periods and plant steps.

@@ -27,7 +27,7 @@ import numpy as np
 import subprocess
 import sys
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIOS
+from apfc.scenario.shipped import SCENARIOS
 
 NAMES = ("Fc", "Fs", "vs", "Fv")
 GOALS = {"Fc": 0.05, "Fs": 0.10, "vs": 0.25, "Fv": 0.05, "mass": 0.03, "inertia": 0.10}

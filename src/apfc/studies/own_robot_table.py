@@ -26,7 +26,7 @@ MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
 
 def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
     from apfc.gains import check_scenario
-    from apfc.init_scenario import init
+    from apfc.scenario.init import init
     from apfc.scenario import Scenario
     from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
 
@@ -34,7 +34,7 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
     path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature,
                 control_period=control_period)
     scenario = Scenario.from_toml(path)
-    from apfc.variants import scenario_document
+    from apfc.controllers.variants import scenario_document
 
     document = scenario_document(scenario)
     rows = []

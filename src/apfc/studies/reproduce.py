@@ -1,9 +1,9 @@
 """`apfc reproduce`: the paper's experiment (docs/method.md §8), its table and figures.
 
-Runs every registered controller (apfc.registry: PID, model-based, the default law
+Runs every registered controller (apfc.controllers.registry: PID, model-based, the default law
 "adaptive", the paper's law "adaptive_paper" and "adaptive_robust") on a scenario, prints
 E_A with the ratios to PID and to the model-based controller (beside the paper's, for the
-paper's scenario: the paper's law's row), each finished run's status (apfc.status),
+paper's scenario: the paper's law's row), each finished run's status (apfc.simulation.status),
 and the calibration figures (payload / links, friction share of the
 effort). A controller whose run diverges does not stop the others: it is marked diverged
 in the table, the JSON and the figures."""
@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import registry
-from apfc.registry import label
+from apfc.controllers import registry
+from apfc.controllers.registry import label
 from apfc.scenario import Scenario
 from apfc.simulation import Result, SimulationDiverged, simulate
-from apfc.units import fmt, joint_units
+from apfc.robot.units import fmt, joint_units
 
 # Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
 # The paper's adaptive row is its own law: adaptive_paper.

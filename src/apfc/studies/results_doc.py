@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from apfc.registry import DEFAULT, PAPER, label
+from apfc.controllers.registry import DEFAULT, PAPER, label
 from apfc.studies.reproduce import PAPER_E_A
 from apfc.studies.reproduce import unit_sentence
 
@@ -45,10 +45,10 @@ def load(paths) -> list[dict]:
 
 
 def shipped(documents: list[dict]) -> bool:
-    """Whether every reproduce document is of a scenario shipped in src/apfc/scenarios:
+    """Whether every reproduce document is of a scenario shipped in src/apfc/scenario/shipped:
     only then does the text written for the shipped robots apply (a user's own JSON gets
     the tables with neutral text)."""
-    from apfc.scenarios import SCENARIO_DIR
+    from apfc.scenario.shipped import SCENARIO_DIR
 
     names = {path.stem for path in SCENARIO_DIR.glob("*.toml")}
     return all(d["scenario"] in names for d in documents if d.get("kind") == "reproduce")
@@ -176,7 +176,7 @@ def robots_and_plants(documents: list[dict]) -> str:
             "## Three arms, two plants", "",
             "The same experiment on each shipped scenario (`apfc reproduce --robot "
             "scara|panda|ur5 --plant pinocchio|mujoco`, and `--scenario "
-            "src/apfc/scenarios/paper_ordering_scara.toml`: the SCARA at 1.75x the speed "
+            "src/apfc/scenario/shipped/paper_ordering_scara.toml`: the SCARA at 1.75x the speed "
             "and 0.75x the friction, where the PID loses to the model-based controller as "
             "in the paper, [sweeps.md](sweeps.md) study 1). The pinocchio plant is apfc's "
             "C++ plant; the mujoco plant is apfc's C++ plant on MuJoCo's C API, stepping the "
@@ -209,7 +209,7 @@ def robots_and_plants(documents: list[dict]) -> str:
                  "checked separately (`tests/test_mujoco_plant.py`)."]
     if not own:
         rows += ["", "How each arm was set up (payload, friction levels, gains) is explained, "
-                 "number by number, in its scenario file `src/apfc/scenarios/*.toml`."]
+                 "number by number, in its scenario file `src/apfc/scenario/shipped/*.toml`."]
     rows += ["", "Calibration of each scenario (the paper's law's run, pinocchio plant):", "",
              "| scenario | payload m / links | payload I / links | friction share "
              "| m̂ (true) | Î (true) |", "|---|---|---|---|---|---|"]

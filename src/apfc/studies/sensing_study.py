@@ -17,7 +17,7 @@ import tomllib
 
 import numpy as np
 
-from apfc import scenarios
+from apfc.scenario import shipped as scenarios
 from apfc.studies.results_doc import sensing_table
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate

@@ -2,7 +2,7 @@
 
 The scenario's reference repeats for H simulated hours (rounded up to whole cycles) on the
 real closed loop, set up through the scenario itself: [sensing] from a preset of
-apfc.scenarios.SENSING_PRESETS, [actuation] torque limits, and [[payload_events]] every
+apfc.scenario.shipped.SENSING_PRESETS, [actuation] torque limits, and [[payload_events]] every
 30 s. Each controller (PID, model-based, and the adaptive law in named variants) runs the
 hour in one run_closed_loop call; the loop streams what the table needs (RunStatistics:
 the per-window sums of |e|, the applied torque's total variation, the largest |estimate|)
@@ -21,13 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, registry, trajectory, variants
+from apfc import _core, trajectory
+from apfc.controllers import registry, variants
 from apfc.scenario import Scenario
-from apfc.scenarios import SENSING_PRESETS
+from apfc.scenario.shipped import SENSING_PRESETS
 from apfc.simulation import RUNAWAY_SPEED
-from apfc.status import run_status
+from apfc.simulation.status import run_status
 
-# "ideal": no [sensing] table; the others are the presets of apfc.scenarios.
+# "ideal": no [sensing] table; the others are the presets of apfc.scenario.shipped.
 SENSING = ("ideal", *SENSING_PRESETS)
 # The true payload is scaled by these factors in turn, one every event period (the first
 # period carries the scenario's payload): half, one and a half, dropped, back.
@@ -36,7 +37,7 @@ EVENT_PERIOD = 30.0  # s
 WINDOW = 600.0  # s, the E_A windows
 HISTORY_PERIOD = 1.0  # s between the logged samples (the estimates' plot)
 TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one ideal cycle
-# The named variants and their rules live in the library (apfc.variants).
+# The named variants and their rules live in the library (apfc.controllers.variants).
 RATED_LOAD_FACTOR = variants.RATED_LOAD_FACTOR
 THETA_FD_FACE = variants.THETA_FD_FACE
 COMPOSITE_FORGETTING = variants.COMPOSITE_FORGETTING
@@ -53,7 +54,7 @@ def sensing_spec(scenario: Scenario, sensing: str) -> dict | None:
 
 def variant_modifications(scenario: Scenario, name: str, sensing: str,
                           theta_fd_face: float = THETA_FD_FACE) -> dict:
-    """The [controllers.adaptive] overrides of the named variant (apfc.variants)."""
+    """The [controllers.adaptive] overrides of the named variant (apfc.controllers.variants)."""
     return variants.modifications(scenario, name, sensing, theta_fd_face)
 
 
@@ -90,7 +91,7 @@ class SoakResult:
     largest: dict
     history: dict = field(repr=False)  # every second: t, m, I, max theta_FD, max |theta_FS|, m_true, I_true
     simulated: float = 0.0  # simulated seconds (the whole run, or up to a divergence)
-    status: str = "ok"  # apfc.status: ok, tracking_lost, estimates_runaway; or diverged
+    status: str = "ok"  # apfc.simulation.status: ok, tracking_lost, estimates_runaway; or diverged
     status_reason: str = ""
 
     def summary(self) -> dict:
@@ -208,7 +209,7 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
                    "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
                    "m_true": factor * m, "I_true": factor * inertia}
     status, why = "diverged", ""
-    if diverged_at is None:  # apfc.status, on each joint's worst window
+    if diverged_at is None:  # apfc.simulation.status, on each joint's worst window
         worst = per_window.max(axis=0) if per_window.size else np.zeros(n)
         status, why = run_status(scenario, worst, largest or None)
     return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows,
@@ -309,7 +310,7 @@ def configure(parser) -> None:
     parser.add_argument("scenario", help="scenario TOML")
     parser.add_argument("--hours", type=float, default=1.0, help="simulated hours")
     parser.add_argument("--sensing", default="coarse", choices=SENSING,
-                        help="the [sensing] preset (apfc.scenarios.SENSING_PRESETS)")
+                        help="the [sensing] preset (apfc.scenario.shipped.SENSING_PRESETS)")
     parser.add_argument("--controllers", default="all",
                         help=f"comma-separated, from {', '.join(CONTROLLERS)}; all: every one")
     parser.add_argument("--identify", action="store_true", default=None,

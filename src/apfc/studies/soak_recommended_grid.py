@@ -13,7 +13,7 @@ import numpy as np
 from apfc import controllers
 from apfc.studies import soak
 from apfc.scenario import Scenario
-from apfc.scenarios import SCENARIO_DIR
+from apfc.scenario.shipped import SCENARIO_DIR
 
 ROBOTS = ("paper_scara", "panda", "ur5")
 

@@ -8,12 +8,12 @@ face at c D_FM for each c, on each scenario and sensing preset.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from apfc.studies import soak
 from apfc.scenario import Scenario
+from apfc.scenario.shipped import SCENARIO_DIR
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIOS = SCENARIO_DIR
 
 
 def main(argv=None) -> int:

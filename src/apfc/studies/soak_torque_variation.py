@@ -3,7 +3,7 @@ through apfc.simulate (every sample logged), the torque's total variation split 
 feedback -K_S S, the switching term -(tau^_FD + D_FM) sat(S/Phi), and the rest (Y_R, the
 payload and friction compensation), for PID and an adaptive variant, under each sensing.
 
-    python -m apfc.studies.soak_torque_variation src/apfc/scenarios/paper_scara.toml \\
+    python -m apfc.studies.soak_torque_variation src/apfc/scenario/shipped/paper_scara.toml \\
         --seconds 60 --variants recommended,composite_explicit
 """
 

@@ -111,7 +111,7 @@ def write_plots(frame, spec, out: Path) -> list[str]:
 
 def summary(frame) -> dict:
     """Per controller and plant: runs, shares of each status, E_A quantiles of the
-    finished runs (ok, and those that lost tracking: apfc.status)."""
+    finished runs (ok, and those that lost tracking: apfc.simulation.status)."""
     from apfc.sweep.results import FINISHED
 
     out = {}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from apfc.registry import label  # the controllers' labels, one registry
+from apfc.controllers.registry import label  # the controllers' labels, one registry
 from apfc.sweep.results import FINISHED  # finished runs, lost tracking or not
 
 

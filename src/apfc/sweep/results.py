@@ -1,7 +1,7 @@
 """Sweep results: one row per run, and their Parquet store.
 
 Columns: run_id; every axis value (named as the axis); controller, plant; status ("ok",
-"tracking_lost" or "estimates_runaway" for a finished run by apfc.status' rule, "diverged"
+"tracking_lost" or "estimates_runaway" for a finished run by apfc.simulation.status' rule, "diverged"
 or "error") and message (the rule's reason for a finished run); E_A, E_A_per_joint (list),
 rms_error, max_error,
 friction_share; the adaptive controllers' final estimates m_hat, I_hat, theta_FS_hat

@@ -176,7 +176,7 @@ class SweepSpec:
         if not isinstance(name, str) or not name:
             raise ValueError("sweep spec: 'name' must be a non-empty string")
 
-        from apfc.registry import DEFAULT
+        from apfc.controllers.registry import DEFAULT
 
         controllers = _names(document.get("controllers", [DEFAULT]), CONTROLLERS, "controllers")
         plants = _names(document.get("plants", [base.get("plant", "pinocchio")]), PLANTS,
@@ -426,7 +426,7 @@ def _scaled(base, factor, path):
 
 # -- helpers -----------------------------------------------------------------------------
 def _load_base(scenario, base_dir: Path | None) -> tuple[dict, Path]:
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     if not isinstance(scenario, str) or not scenario:
         raise ValueError("sweep spec: 'scenario' must be a shipped scenario name or a path")

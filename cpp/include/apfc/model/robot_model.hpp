@@ -28,7 +28,7 @@ class RobotModel {
   static RobotModel fromUrdf(const std::string& urdf_path, const std::string& payload_frame,
                              const Vector3& payload_offset);
   // The same with some joints locked at their neutral position (e.g. a gripper's fingers),
-  // as apfc.robots.load does for the Panda. Throws apfc::InvalidArgument naming an unknown
+  // as apfc.robot.builtin.load does for the Panda. Throws apfc::InvalidArgument naming an unknown
   // joint.
   static RobotModel fromUrdf(const std::string& urdf_path, const std::string& payload_frame,
                              const Vector3& payload_offset,

@@ -2,7 +2,7 @@
 in the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
 the metrics. The loop (sensing, actuation, payload events, divergence checks, logs) is
 the C++ one (`_core.run_closed_loop`, GIL released), for either C++ plant: "pinocchio"
-(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.mujoco_plant)."""
+(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.simulation.mujoco_plant)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, registry
+from apfc import _core
+from apfc.controllers import registry
 from apfc.controllers import per_joint
-from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
+from apfc.simulation.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
 from apfc.scenario import Experiment, Scenario
-from apfc.status import largest_estimates, run_status
+from apfc.simulation.status import largest_estimates, run_status
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
@@ -29,7 +30,7 @@ the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from 
 its `result` is the Result of those logs (without metrics)."""
 
 
-def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.registry)
+def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.controllers.registry)
     if name == "CONTROLLERS":
         return registry.names()
     raise AttributeError(f"module 'apfc.simulation' has no attribute {name!r}")
@@ -113,10 +114,10 @@ def _experiment(experiment: Experiment | Scenario) -> Experiment:
 
 def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAULT,
              plant: str | None = None) -> Result:
-    """Run `controller` (apfc.registry; default: the default law "adaptive") on a plant
+    """Run `controller` (apfc.controllers.registry; default: the default law "adaptive") on a plant
     from rest at q_d(0): `plant` is "pinocchio" (the C++ plant) or "mujoco"
-    (apfc.mujoco_plant: MuJoCo with the same friction step); None takes the scenario's
-    `plant` field. The metrics hold the run's status (apfc.status). A Scenario is built
+    (apfc.simulation.mujoco_plant: MuJoCo with the same friction step); None takes the scenario's
+    `plant` field. The metrics hold the run's status (apfc.simulation.status). A Scenario is built
     first (Scenario.build()). Raises apfc.SimulationDiverged (naming the time and the
     joint, with the logs up to it) if the run diverges, on either plant."""
     experiment = _experiment(experiment)
@@ -134,8 +135,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
     truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
     if plant == "mujoco":
-        from apfc import mujoco_plant
-
+        from apfc.simulation import mujoco_plant
         plant_model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
                                                timing.plant_step, method=timing.plant_method)
     else:
@@ -169,7 +169,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
             "theta_FS_true": experiment.true_theta_FS.tolist(),
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
-    # A run that finished but lost tracking says so (apfc.status, docs/method.md §8).
+    # A run that finished but lost tracking says so (apfc.simulation.status, docs/method.md §8).
     status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
                              largest_estimates(result.estimates, robot.nv))
     result.metrics["status"], result.metrics["status_reason"] = status, why

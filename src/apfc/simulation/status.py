@@ -10,9 +10,9 @@ this rule.
   bound judges every controller of a scenario: they share Lambda (§7's fair comparison).
 - "estimates_runaway": an estimate left its physical range by ESTIMATE_FACTOR: |m^| >
   ESTIMATE_FACTOR x RATED m, |I^| > ESTIMATE_FACTOR x RATED I (RATED = the arm's rated
-  load, apfc.variants.RATED_LOAD_FACTOR x the scenario's payload), theta^_FD > ESTIMATE_FACTOR
+  load, apfc.controllers.variants.RATED_LOAD_FACTOR x the scenario's payload), theta^_FD > ESTIMATE_FACTOR
   x D_FM, |theta^_FS| > ESTIMATE_FACTOR x 4 D_FM / v_sw (the faces of the default law's
-  box, apfc.variants). A group whose bound is zero (no payload, no D_FM) is not judged.
+  box, apfc.controllers.variants). A group whose bound is zero (no payload, no D_FM) is not judged.
 
 tracking_lost is reported before estimates_runaway: the error is what the user sees.
 """
@@ -38,7 +38,7 @@ def tracking_bound(scenario) -> np.ndarray:
 def estimate_bounds(scenario) -> dict[str, float]:
     """The physical range of each estimate group: m, I, theta_FS (largest |entry|),
     theta_FD (largest entry)."""
-    from apfc.variants import RATED_LOAD_FACTOR
+    from apfc.controllers.variants import RATED_LOAD_FACTOR
 
     n = scenario.robot_model().nv
     a = scenario.controllers.adaptive

@@ -7,7 +7,7 @@ robot, the friction models, the truth, the reference, the sensing and actuation 
 and the payload events, each converted and checked in one place (numeric rules by the C++
 core's constructors). `Scenario.from_toml(path)` validates the whole file and builds it;
 an invalid file raises ValueError naming the field and what is wrong. See
-scenarios/paper_scara.toml for a commented example.
+shipped/paper_scara.toml for a commented example.
 """
 
 from __future__ import annotations
@@ -24,8 +24,9 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
                       ValidationInfo, field_validator, model_validator)
 
-from apfc import _core, controllers, robots, trajectory
-from apfc._validation import did_you_mean
+from apfc import _core, controllers, trajectory
+from apfc.robot import builtin as robots
+from apfc.errors import did_you_mean
 from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.controllers import Part
@@ -83,7 +84,7 @@ class _Strict(BaseModel):
 
 
 class RobotSpec(_Strict):
-    name: str | None = None  # a built-in robot: apfc.robots.NAMES
+    name: str | None = None  # a built-in robot: apfc.robot.builtin.NAMES
     # or a URDF file: "example-robot-data:<path in its robots/>", an absolute path, or a path
     # relative to the scenario's folder or to a directory of APFC_ROBOT_PATH
     urdf: str | None = None
@@ -96,7 +97,7 @@ class RobotSpec(_Strict):
     lock: Union[list[str], dict[str, FiniteFloat]] = []
     # The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint), in
     # the plant and in the arm model the controllers know. Default: the built-in robot's
-    # (robots/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
+    # (builtin/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
     armature: PerJoint | None = None
 
     @model_validator(mode="after")
@@ -292,7 +293,7 @@ class AdaptiveSpec(_Strict):
 
 
 # The fields of the paper's law (17)-(18); every other field of AdaptiveSpec is a
-# modification of docs/method.md §9, which the named variants (apfc.variants) set.
+# modification of docs/method.md §9, which the named variants (apfc.controllers.variants) set.
 PAPER_LAW_FIELDS = ("Phi", "D_FM", "gamma_m", "gamma_I", "Gamma_FS", "Gamma_FD", "v_sw",
                     "friction_velocity", "include_C_I")
 ADAPTIVE_MODIFICATIONS = tuple(name for name in AdaptiveSpec.model_fields
@@ -357,7 +358,7 @@ class Scenario(_Strict):
     friction: list[FrictionSpec] = []  # empty: a frictionless plant
     controllers: ControllersSpec
     # The plant simulate() uses when called without one: "pinocchio" (the C++ plant) or
-    # "mujoco" (MuJoCo with the same friction step; apfc.mujoco_plant).
+    # "mujoco" (MuJoCo with the same friction step; apfc.simulation.mujoco_plant).
     plant: Literal["pinocchio", "mujoco"] = "pinocchio"
     sensing: SensingSpec | None = None    # none: the controllers see the exact state
     actuation: ActuationSpec | None = None  # none: no torque or rate limits
@@ -493,16 +494,14 @@ class Experiment:
         return self.scenario.plant
 
     def controller(self, name: str):
-        """A fresh C++ controller `name` (apfc.registry) with the scenario's gains."""
-        from apfc import registry
-
+        """A fresh C++ controller `name` (apfc.controllers.registry) with the scenario's gains."""
+        from apfc.controllers import registry
         return registry.get(name).build(self)
 
 
 def __getattr__(name):  # CONTROLLERS: the registry's names now, whatever was added since
     if name == "CONTROLLERS":
-        from apfc import registry
-
+        from apfc.controllers import registry
         return registry.names()
     raise AttributeError(f"module 'apfc.scenario' has no attribute {name!r}")
 
@@ -551,8 +550,8 @@ def _build(scenario: Scenario) -> Experiment:
     gains_key = None if robot_key is None else (
         robot_key, scenario.controllers.model_dump_json(), scenario.timing.control_period)
     if gains_key not in _GAINS_CHECKED:
-        from apfc import registry
-        from apfc.variants import DefaultLawFieldError
+        from apfc.controllers import registry
+        from apfc.controllers.variants import DefaultLawFieldError
 
         for name in registry.names():
             try:
@@ -582,7 +581,7 @@ def _robot(scenario: Scenario) -> tuple[Robot, tuple | None]:
     # [robot] table: a sweep's points then skip the URDF parse. A URDF file is keyed by
     # its content, so an edited file is never served stale.
     # robot.urdf: example-robot-data's locator, an absolute path, or a path relative to the
-    # scenario's folder or to APFC_ROBOT_PATH (apfc.robots.resolve_urdf).
+    # scenario's folder or to APFC_ROBOT_PATH (apfc.robot.builtin.resolve_urdf).
     urdf = None if spec.urdf is None else robots.resolve_urdf(spec.urdf, scenario._relative("."))
     key = (spec.model_dump_json(), None if urdf is None else str(urdf),
            None if urdf is None or not urdf.is_file() else hashlib.sha1(urdf.read_bytes()).digest())

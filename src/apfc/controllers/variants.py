@@ -6,7 +6,7 @@ a scenario by a documented rule: the box from physics and the arm's rating
 |theta_FS| <= 4 D_FM / v_sw; the leakage rates sigma gamma = 0.01 /s toward 0; the dead
 zone from the sensing preset (controllers.dead_zone_width); composite adaptation with
 T_f = 0.1 s, R = 10/K_S and the implicit step. The soak study (apfc.studies.soak) runs
-them side by side; the registry (apfc.registry) builds the default law "adaptive" from
+them side by side; the registry (apfc.controllers.registry) builds the default law "adaptive" from
 the "recommended" variant.
 
 The default law (`default_modifications`): the recommended variant, with the scenario
@@ -71,7 +71,7 @@ def prismatic_joints(scenario) -> list[bool]:
 
 def sensing_spec(scenario, sensing: str) -> dict | None:
     """The [sensing] table of the preset (None for "ideal": the exact state)."""
-    from apfc.scenarios import SENSING_PRESETS, sensing_table
+    from apfc.scenario.shipped import SENSING_PRESETS, sensing_table
 
     if sensing != "ideal" and sensing not in SENSING_PRESETS:
         raise ValueError(f"unknown sensing {sensing!r}; known: ideal, {', '.join(SENSING_PRESETS)}")

@@ -17,8 +17,8 @@ from apfc.robot import Robot
 
 
 def label(name: str) -> str:
-    """How results name a controller (apfc.registry holds the labels)."""
-    from apfc.registry import label as registry_label
+    """How results name a controller (apfc.controllers.registry holds the labels)."""
+    from apfc.controllers.registry import label as registry_label
 
     return registry_label(name)
 

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio
 
 from apfc import _core
-from apfc._validation import as_number, as_vector, did_you_mean
+from apfc.errors import as_number, as_vector, did_you_mean
 from apfc.errors import RobotError
 
 
@@ -67,7 +67,7 @@ class Regressors(NamedTuple):
 class Robot:
     """An arm whose payload (mass m, isotropic inertia I) sits at a point of a payload frame.
 
-    Build one with `Robot.from_urdf`, `Robot.from_pinocchio` or `apfc.robots.load`.
+    Build one with `Robot.from_urdf`, `Robot.from_pinocchio` or `apfc.robot.builtin.load`.
     """
 
     def __init__(self, core: _core.RobotCore, model: pinocchio.Model):

@@ -1,5 +1,5 @@
 """MuJoCo as the plant: `build_plant` writes the arm with its true payload as MJCF
-(apfc.mujoco_model) and hands it to the C++ plant `_core.MujocoPlant`
+(apfc.simulation.mujoco_model) and hands it to the C++ plant `_core.MujocoPlant`
 (cpp/include/apfc/sim/mujoco_plant.hpp), which steps MuJoCo through its C API with LuGre
 friction on every joint. It is a `_core.Plant`: `_core.run_closed_loop` drives it as it
 drives the Pinocchio plant, with nothing in Python per substep.
@@ -30,9 +30,7 @@ the joint MuJoCo flagged, which the core loop reports.
 from __future__ import annotations
 
 from apfc import _core
-from apfc import mujoco_model as mm
-
-
+from apfc.simulation import mujoco_model as mm
 def build_plant(robot, mass: float, inertia: float, friction, step: float, *,
                 armature=None, method: str = "semi_implicit_euler") -> _core.MujocoPlant:
     """The arm of `robot` with the true payload (mass, inertia at `robot.payload_offset`),

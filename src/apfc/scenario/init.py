@@ -33,7 +33,7 @@ COULOMB_SHARE = 0.015  # Fc = 1.5 % of the effort limit (class value)
 # Rotor inertia placeholder, kg m^2 per N m of effort limit (kg per N on a prismatic joint):
 # reflected inertia J_m N^2 over the effort limit tau_m N is N J_m / tau_m; a rotor of about
 # 1e-5 kg m^2 per N m of motor torque behind a gear of about 100:1 gives 1e-3 s^2 (the
-# Panda's 87 N m joints: 0.087 kg m^2, near apfc.robots.ARMATURE's class value 0.1). A model
+# Panda's 87 N m joints: 0.087 kg m^2, near apfc.robot.builtin.ARMATURE's class value 0.1). A model
 # without rotor inertia is no physical arm: its wrists are so light that the safe K_S at
 # 1 kHz cannot break their static friction (docs/own-robot.md).
 ARMATURE_PER_EFFORT = 1e-3
@@ -319,7 +319,7 @@ def _render_robot(p: Placeholders, name: str) -> list[str]:
         lines.append(f"armature = {_fmt(source['armature'])}")
     else:
         lines.append(f"# armature: the built-in robot's rotor inertias "
-                     f"{_fmt(np.round(robot.armature, 6))} (apfc.robots.ARMATURE)")
+                     f"{_fmt(np.round(robot.armature, 6))} (apfc.robot.builtin.ARMATURE)")
     return lines
 
 
@@ -468,7 +468,7 @@ def _wrapped(text: str, width: int = 92) -> list[str]:
 def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period=1e-3,
          out="scenario.toml", frame_type=None, armature=None, friction=None) -> Path:
     """Write the scenario for a built-in robot or a URDF file to `out`; returns the path."""
-    from apfc import robots
+    from apfc.robot import builtin as robots
     from apfc.robot import Robot
     from apfc.scenario import Scenario
 
@@ -481,7 +481,7 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
             raise ScenarioError("--payload-frame is required with --urdf")
         urdf = Path(urdf).resolve()
         robot = Robot.from_urdf(urdf, payload_frame, frame_type=frame_type, lock=lock)
-        # Recorded so that the scenario loads from any folder (apfc.robots.urdf_locator).
+        # Recorded so that the scenario loads from any folder (apfc.robot.builtin.urdf_locator).
         locator, how = robots.urdf_locator(urdf)
         source = {"urdf": locator, "urdf_found": how,
                   "payload_frame": payload_frame, "frame_type": frame_type, "lock": lock}
@@ -513,7 +513,7 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
 
 def configure(parser) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--robot", help="a built-in robot (apfc.robots.NAMES)")
+    source.add_argument("--robot", help="a built-in robot (apfc.robot.builtin.NAMES)")
     source.add_argument("--urdf", help="a URDF file")
     parser.add_argument("--payload-frame", default=None,
                         help="the frame that carries the payload (required with --urdf)")

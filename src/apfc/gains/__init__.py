@@ -30,8 +30,8 @@ import numpy as np
 from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
-from apfc.units import fmt
-from apfc.variants import THETA_FD_FACE, DefaultLawFieldError
+from apfc.robot.units import fmt
+from apfc.controllers.variants import THETA_FD_FACE, DefaultLawFieldError
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -356,11 +356,10 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
 
 def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
                    controllers=None) -> GainReport:
-    """The gains check of the registered controllers (apfc.registry; None: every one) on a
+    """The gains check of the registered controllers (apfc.controllers.registry; None: every one) on a
     scenario, payload anywhere in [0, payload_scale x nominal]. The scenario's robot
     carries its armature (rotor inertia) in its model already."""
-    from apfc import registry
-
+    from apfc.controllers import registry
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
         raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
     report = GainReport(scenario.timing.control_period,
@@ -391,7 +390,7 @@ def check_scenario_law(scenario, law: str, payload_scale: float = 2.0, delay=Fal
     a = c.adaptive
     theta_FD_max = None
     if law == "adaptive":
-        from apfc.variants import default_modifications
+        from apfc.controllers.variants import default_modifications
 
         bounds = default_modifications(scenario)["theta_FD_bounds"]
         if bounds is not None:

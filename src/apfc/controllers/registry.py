@@ -9,7 +9,7 @@ margins). `register` adds one (a test's dummy controller, a user's own law) and 
 everywhere at once; `names()` is the list in registration order.
 
 The default law, `DEFAULT` = "adaptive", is the recommended one of docs/method.md §9.5
-(apfc.variants.default_modifications): the desired regressor, the box, and composite
+(apfc.controllers.variants.default_modifications): the desired regressor, the box, and composite
 adaptation with the least-squares gain. It is the law a user gets without choosing
 (`apfc simulate`, `apfc.simulate(scenario)`, `apfc reproduce`'s lead row), because it is
 the one that survives real sensing (docs/soak.md). The paper's law, exactly (18) with the
@@ -49,7 +49,7 @@ _ENTRIES: dict[str, Entry] = {}
 
 def register(entry: Entry, replace: bool = False) -> Entry:
     if not isinstance(entry, Entry):
-        raise TypeError(f"register takes an apfc.registry.Entry, got {type(entry).__name__}")
+        raise TypeError(f"register takes an apfc.controllers.registry.Entry, got {type(entry).__name__}")
     if entry.name in _ENTRIES and not replace:
         raise ValueError(f"controller {entry.name!r} is registered already")
     _ENTRIES[entry.name] = entry
@@ -113,8 +113,8 @@ def _adaptive(experiment, adaptation: str, spec):
 
 
 def _default_law(experiment):
-    """The scenario's table with the default law's modifications (apfc.variants)."""
-    from apfc import variants
+    """The scenario's table with the default law's modifications (apfc.controllers.variants)."""
+    from apfc.controllers import variants
     from apfc.scenario import AdaptiveSpec
 
     table = experiment.scenario.controllers.adaptive

@@ -110,7 +110,7 @@ def _joint_kind(joint_model) -> tuple[str, np.ndarray]:
     if kind in _UNALIGNED_JOINTS:
         return _UNALIGNED_JOINTS[kind], np.array(joint_model.extract().axis, dtype=float)
     raise ValueError(
-        f"joint type {kind} has no MuJoCo hinge/slide equivalent; apfc.mujoco_model "
+        f"joint type {kind} has no MuJoCo hinge/slide equivalent; apfc.simulation.mujoco_model "
         "supports revolute (bounded or not) and prismatic joints"
     )
 
