@@ -59,19 +59,23 @@ def test_every_entry_point_is_fuzzed():
         "DeadZoneOptions", "BoxOptions", "Bounds", "RowBounds", "LeakageOptions",
         "CompositeOptions", "GainOptions",
     }
-    # the adaptive law's parts bound for their own tests (issue 23): not fuzzed yet
-    # and the plant step's order by method name (issue 21): not fuzzed yet
-    not_yet = {"adaptation", "plant_method_order"}
+    # the adaptive law's parts (_core.adaptation, case adaptation_parts) and the plant step's
+    # order by method name (case plant_method_order)
+    reached |= {"adaptation", "plant_method_order"}
     public = {name for name in dir(_core) if not name.startswith("_")}
     enums_and_bases = {"StepStatus", "Adaptation", "FrictionVelocity", "Regressor", "Leakage",
                        "VelocityEstimate", "Controller", "Plant", "SimulationDiverged",
                        "CompositeStep", "CompositeInput", "CompositeGain"}
-    assert public - enums_and_bases - not_yet == reached
+    assert public - enums_and_bases == reached
 
 
 # (case, seed) of calls that once crashed or failed, replayed with the numpy generator.
 REGRESSIONS = [
     ("run_closed_loop", 12831),  # statistics_window = 2^63 - 1: SIGSEGV (fixed in ClosedLoop)
+    # the parts' test bindings: SIGSEGV before their bindings checked nv and the rows
+    ("adaptation_parts", 3),    # ParameterBox with a negative joint count
+    ("adaptation_parts", 677),  # a least-squares step on estimates of fewer rows
+    ("adaptation_parts", 847),  # a least-squares step on inputs of fewer rows
 ]
 
 

@@ -20,12 +20,12 @@ from apfc.errors import ApfcInputError, CoreInputError
 
 @pytest.fixture(scope="module")
 def scara():
-    return apfc.robots.load("scara")
+    return apfc.robot.builtin.load("scara")
 
 
 @pytest.fixture(scope="module")
 def panda():
-    return apfc.robots.load("panda")
+    return apfc.robot.builtin.load("panda")
 
 
 def adaptive(robot, **options):
@@ -442,3 +442,40 @@ def test_bench_counts(scara):
         _core.bench.rnea_us(scara.core, q, q, q, 1, 10**9)
     with raises_input_error("extra_armature"):
         _core.bench.aba_us(scara.core, q, q, q, -1.0, 1, 1)
+
+
+def test_the_adaptive_factory_keeps_the_cores_error_type(scara):
+    """controllers.adaptive says where the field lives, and keeps CoreInputError (before, it
+    re-raised every core error as a plain ValueError)."""
+    with pytest.raises(CoreInputError, match=r"^controllers\.adaptive: .*dt"):
+        controllers.adaptive(scara, Lambda=5.0, K_S=10.0, Phi=0.05, D_FM=0.1, gamma_m=2.0,
+                             gamma_I=3.0, Gamma_FS=1.5, Gamma_FD=0.5, v_sw=0.05, dt=-1e-3)
+
+
+def test_the_parts_bindings_check_joint_counts_and_rows(scara):
+    """The adaptive law's parts (_core.adaptation, bound for tests) segfaulted on a negative
+    joint count and on a step with fewer rows than the law was made for."""
+    parts, n = _core.adaptation, scara.nv
+    with pytest.raises(CoreInputError, match="nv"):
+        parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, -3)
+    with pytest.raises(CoreInputError, match="Phi"):
+        parts.DeadZone(_core.DeadZoneOptions(), _core.Adaptation.robust, np.full(n - 1, 0.1), n)
+    gains = _core.AdaptiveGains()
+    gains.Gamma_FS, gains.Gamma_FD = np.ones((n, 8)), np.ones((n, 2))
+    gains.gain.composite_forgetting = 0.1
+    law = parts.LeastSquaresGain(gains, 1e-3)
+    box = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n)
+    leak = parts.LeakageTerm(_core.LeakageOptions())
+
+    def inputs(rows):
+        return parts.LawInputs(np.ones(rows), np.ones(rows), np.ones(rows), np.zeros((rows, 8)),
+                               np.zeros(rows), np.zeros((rows, 2)), np.zeros(rows),
+                               np.zeros((rows, 8)), np.ones(rows))
+
+    with pytest.raises(CoreInputError, match="S_delta"):
+        law.step(inputs(n - 1), leak, box, 1.0, 0.1, np.zeros((n, 8)), np.zeros((n, 2)))
+    with pytest.raises(CoreInputError, match="theta_FS"):
+        law.step(inputs(n), leak, box, 1.0, 0.1, np.zeros((n - 1, 8)), np.zeros((n - 1, 2)))
+    # the same step with matching rows runs: the mass moves by -dt gamma_m S.Y_m (gamma_m 0)
+    m, *_ = law.step(inputs(n), leak, box, 1.0, 0.1, np.zeros((n, 8)), np.zeros((n, 2)))
+    assert m == 1.0

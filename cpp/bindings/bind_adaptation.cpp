@@ -45,13 +45,51 @@ PyLawInputs lawInputs(const Vector& S_delta, const Vector& Y_m, const Vector& Y_
   return {S_delta, Y_m, Y_I, friction_speed, eps, row_weight, xi_FS, phi, W};
 }
 
+// The law's own gains, checked as AdaptiveController checks them before it makes the parts:
+// Gamma_FS (n x 8) and Gamma_FD (n x 2) give the joint count n, and every gain is finite.
+Eigen::Index checkedLawGains(const AdaptiveGains& g, double dt) {
+  const Eigen::Index n = g.Gamma_FS.rows();
+  check::jointCount(n, "Gamma_FS rows");
+  if (g.Gamma_FS.cols() != 8 || g.Gamma_FD.rows() != n || g.Gamma_FD.cols() != 2) {
+    check::fail("Gamma_FS must be nv x 8 and Gamma_FD nv x 2");
+  }
+  if (!g.Gamma_FS.allFinite() || !g.Gamma_FD.allFinite()) {
+    check::fail("Gamma_FS and Gamma_FD must be finite");
+  }
+  check::finite(g.gamma_m, "gamma_m");
+  check::finite(g.gamma_I, "gamma_I");
+  check::step(dt, "dt");
+  return n;
+}
+
+// A law step's inputs and estimates against the joint count the law was made for (a part
+// reads every row it was made for: fewer rows read past the buffers).
+void checkStepRows(const PyLawInputs& in, Eigen::Index theta_FS_rows, Eigen::Index nv) {
+  check::size(in.S_delta.size(), nv, "law inputs (S_delta)");
+  check::rows(theta_FS_rows, nv, "theta_FS");
+}
+
+// A part of the law with the joint count it was made for.
+template <class Part>
+struct Sized : Part {
+  Sized(Part part, Eigen::Index nv) : Part(std::move(part)), nv(nv) {}
+  Eigen::Index nv;
+};
+
 }  // namespace
 
 void bindAdaptation(nb::module_& m) {
   nb::module_ parts = m.def_submodule("adaptation", "the parts of the adaptive law, for tests");
   nb::class_<DeadZone>(parts, "DeadZone")
-      .def(nb::init<const DeadZoneOptions&, Adaptation, const Vector&, Eigen::Index>(),
-           nb::arg("options"), nb::arg("adaptation"), nb::arg("Phi"), nb::arg("nv"))
+      .def(
+          "__init__",
+          [](DeadZone* self, const DeadZoneOptions& options, Adaptation adaptation,
+             const Vector& Phi, long long nv) {
+            check::jointCount(nv, "nv");
+            check::finiteVector(Phi, static_cast<Eigen::Index>(nv), "Phi");
+            new (self) DeadZone(options, adaptation, Phi, static_cast<Eigen::Index>(nv));
+          },
+          nb::arg("options"), nb::arg("adaptation"), nb::arg("Phi"), nb::arg("nv"))
       .def(
           "apply",
           [](const DeadZone& z, const Vector& S) {
@@ -64,8 +102,13 @@ void bindAdaptation(nb::module_& m) {
       .def_prop_ro("width", [](const DeadZone& z) { return z.width(); });
 
   nb::class_<ParameterBox>(parts, "ParameterBox")
-      .def(nb::init<const BoxOptions&, Adaptation, Eigen::Index>(), nb::arg("options"),
-           nb::arg("adaptation"), nb::arg("nv"))
+      .def(
+          "__init__",
+          [](ParameterBox* self, const BoxOptions& options, Adaptation adaptation, long long nv) {
+            check::jointCount(nv, "nv");
+            new (self) ParameterBox(options, adaptation, static_cast<Eigen::Index>(nv));
+          },
+          nb::arg("options"), nb::arg("adaptation"), nb::arg("nv"))
       .def_prop_ro("active", &ParameterBox::active)
       .def(
           "clip",
@@ -111,12 +154,19 @@ void bindAdaptation(nb::module_& m) {
           nb::arg("friction_speed"), nb::arg("W"), nb::arg("eps"), nb::arg("phi"),
           nb::arg("row_weight"));
 
-  nb::class_<DiagonalGain>(parts, "DiagonalGain")
-      .def(nb::init<const AdaptiveGains&, double>(), nb::arg("gains"), nb::arg("dt"))
+  nb::class_<Sized<DiagonalGain>>(parts, "DiagonalGain")
+      .def(
+          "__init__",
+          [](Sized<DiagonalGain>* self, const AdaptiveGains& gains, double dt) {
+            const Eigen::Index n = checkedLawGains(gains, dt);
+            new (self) Sized<DiagonalGain>(DiagonalGain(gains, dt), n);
+          },
+          nb::arg("gains"), nb::arg("dt"))
       .def(
           "step",
-          [](DiagonalGain& g, const PyLawInputs& in, const LeakageTerm& leakage, double m_,
+          [](Sized<DiagonalGain>& g, const PyLawInputs& in, const LeakageTerm& leakage, double m_,
              double I, const ThetaFS& fs, const ThetaFD& fd) {
+            checkStepRows(in, fs.rows(), g.nv);
             AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
             g.step(in.view(), leakage, e);
             return asTuple(e);
@@ -124,30 +174,36 @@ void bindAdaptation(nb::module_& m) {
           nb::arg("inputs"), nb::arg("leakage"), nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"),
           nb::arg("theta_FD"), "x_{k+1} (before the box)");
 
-  nb::class_<LeastSquaresGain>(parts, "LeastSquaresGain")
+  nb::class_<Sized<LeastSquaresGain>>(parts, "LeastSquaresGain")
       .def(
           "__init__",
-          [](LeastSquaresGain* self, const AdaptiveGains& gains, double dt) {
-            new (self) LeastSquaresGain(gains, dt, true);
+          [](Sized<LeastSquaresGain>* self, const AdaptiveGains& gains, double dt) {
+            const Eigen::Index n = checkedLawGains(gains, dt);
+            new (self) Sized<LeastSquaresGain>(LeastSquaresGain(gains, dt, true), n);
           },
           nb::arg("gains"), nb::arg("dt"))
       .def(
           "step",
-          [](LeastSquaresGain& g, const PyLawInputs& in, const LeakageTerm& leakage,
+          [](Sized<LeastSquaresGain>& g, const PyLawInputs& in, const LeakageTerm& leakage,
              const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            checkStepRows(in, fs.rows(), g.nv);
+            check::rows(box.lower().theta_FS.rows(), g.nv, "box");
             AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
             g.step(in.view(), leakage, box, e);
             return asTuple(e);
           },
           nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
           nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
-      .def_prop_ro("P", [](const LeastSquaresGain& g) { return g.P(); });
+      .def_prop_ro("P", [](const Sized<LeastSquaresGain>& g) { return g.P(); });
 
   nb::class_<CompositeFilter>(parts, "CompositeFilter")
       .def(
           "__init__",
           [](CompositeFilter* self, const PyRobot& robot, const CompositeOptions& options,
-             double dt) { new (self) CompositeFilter(robot.model(), options, dt); },
+             double dt) {
+            check::step(dt, "dt");
+            new (self) CompositeFilter(robot.model(), options, dt);
+          },
           nb::arg("robot"), nb::arg("options"), nb::arg("dt"))
       .def(
           "update",

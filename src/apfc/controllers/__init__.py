@@ -156,7 +156,7 @@ def adaptive(robot: Robot, Lambda, K_S, *, dt: float = 1e-3, adaptation: str = "
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
-        raise ValueError(f"controllers.adaptive: {error}") from None
+        raise type(error)(f"controllers.adaptive: {error}") from None
 
 
 def _pair(bounds, name: str):

@@ -416,6 +416,64 @@ def case_bench(draw, c):
                                repeats, iterations)
 
 
+def estimates(draw: Draw, n: int):
+    """(m, I, theta_FS, theta_FD) with n rows, or of a wrong size; adversarial entries."""
+    return value(draw), value(draw), matrix(draw, size(draw, n), 8), matrix(draw, size(draw, n), 2)
+
+
+def law_inputs(draw: Draw, c: Context, n: int):
+    parts = c.core.adaptation
+    return parts.LawInputs(vector(draw, n), vector(draw, n), vector(draw, n), matrix(draw, n, 8),
+                           vector(draw, n), matrix(draw, n, 2), vector(draw, n),
+                           matrix(draw, n, 8), vector(draw, n))
+
+
+def case_adaptation_parts(draw, c):
+    """The adaptive law's parts, bound for their own tests (_core.adaptation): built for n
+    joints, then called with inputs and estimates of other sizes."""
+    core, parts = c.core, c.core.adaptation
+    n = max(size(draw, c.n), 0) if draw.bad() else c.n
+    gains = adaptive_gains(draw, c)
+    adaptation = draw.choice((core.Adaptation.paper, core.Adaptation.robust))
+    which = draw.choice(("dead_zone", "box", "leakage", "diagonal", "least_squares",
+                         "composite"))
+    if which == "dead_zone":
+        zone = parts.DeadZone(gains.dead_zone, adaptation, vector(draw, n), count(draw, n))
+        zone.apply(vector(draw, n))
+    elif which == "box":
+        box = parts.ParameterBox(gains.box, adaptation, count(draw, n))
+        box.clip(*estimates(draw, n))
+        width = 2 + 8 * n
+        box.project_in_metric(vector(draw, width), matrix(draw, width, width))
+    elif which == "leakage":
+        leak = parts.LeakageTerm(gains.leakage)
+        scale = leak.payload_scale(vector(draw, n))
+        leak.joint_scale(value(draw))
+        leak.mass_rate(value(draw), scale)
+        leak.inertia_rate(value(draw), value(draw))
+    elif which in ("diagonal", "least_squares"):
+        leak = parts.LeakageTerm(gains.leakage)
+        inputs = law_inputs(draw, c, size(draw, n))
+        if which == "diagonal":
+            parts.DiagonalGain(gains, positive(draw, 1e-3)).step(inputs, leak, *estimates(draw, n))
+        else:
+            box = parts.ParameterBox(gains.box, adaptation, count(draw, n))
+            law = parts.LeastSquaresGain(gains, positive(draw, 1e-3))
+            law.step(inputs, leak, box, *estimates(draw, n))
+    else:
+        filt = parts.CompositeFilter(c.robot.core, gains.composite, positive(draw, 1e-3))
+        filt.update(vector(draw, n), vector(draw, n), matrix(draw, n, 8), *estimates(draw, n))
+        filt.record_torque(vector(draw, n), vector(draw, n))
+        for name in ("W", "eps", "phi", "row_weight"):
+            assert np.all(np.isfinite(getattr(filt, name))) or not draw.bad(), name
+
+
+def case_plant_method_order(draw, c):
+    name = draw.choice(("semi_implicit_euler", "rosenbrock2", "", "Rosenbrock2", "rk4",
+                        "rosenbrock2\0", "é" * 1000, "x" * 100000))
+    assert c.core.plant_method_order(name) in (1, 2)
+
+
 CASES: dict[str, Callable] = {
     name.removeprefix("case_"): function for name, function in sorted(globals().items())
     if name.startswith("case_")
