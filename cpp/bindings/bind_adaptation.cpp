@@ -212,6 +212,13 @@ void bindAdaptation(nb::module_& m) {
             if (q.size() != f.W().rows() || v.size() != q.size() || xi_FS.rows() != q.size()) {
               throw std::invalid_argument("q, v and xi_FS need one entry (row) per joint");
             }
+            // the controller's step range (Controller::step): finite, within kMaxStepInput
+            for (const auto* x : {&q, &v}) {
+              if (!((x->array().abs() <= kMaxStepInput).all())) {
+                check::fail("q and v must be finite and within +-" + check::number(kMaxStepInput));
+              }
+            }
+            if (!xi_FS.allFinite()) check::fail("xi_FS must be finite");
             f.update(q, v, xi_FS, makeEstimates(m_, I, fs, fd));
           },
           nb::arg("q"), nb::arg("v"), nb::arg("xi_FS"), nb::arg("m"), nb::arg("I"),
@@ -222,6 +229,8 @@ void bindAdaptation(nb::module_& m) {
             if (tau.size() != f.W().rows() || tau_FS.size() != tau.size()) {
               throw std::invalid_argument("tau and tau_FS need one entry per joint");
             }
+            if (!tau.allFinite() || !tau_FS.allFinite())
+              check::fail("tau and tau_FS must be finite");
             for (Eigen::Index i = 0; i < tau.size(); ++i) f.recordTorque(i, tau[i], tau_FS[i]);
           },
           nb::arg("tau"), nb::arg("tau_FS"))

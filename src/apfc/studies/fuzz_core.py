@@ -464,8 +464,8 @@ def case_adaptation_parts(draw, c):
         filt = parts.CompositeFilter(c.robot.core, gains.composite, positive(draw, 1e-3))
         filt.update(vector(draw, n), vector(draw, n), matrix(draw, n, 8), *estimates(draw, n))
         filt.record_torque(vector(draw, n), vector(draw, n))
-        for name in ("W", "eps", "phi", "row_weight"):
-            assert np.all(np.isfinite(getattr(filt, name))) or not draw.bad(), name
+        for name in ("W", "eps", "phi", "row_weight"):  # inputs in range: outputs finite
+            assert np.all(np.isfinite(getattr(filt, name))), f"a returned filter has a non-finite {name}"
 
 
 def case_plant_method_order(draw, c):
