@@ -97,7 +97,7 @@ class RobotSpec(_Strict):
     lock: Union[list[str], dict[str, FiniteFloat]] = []
     # The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint), in
     # the plant and in the arm model the controllers know. Default: the built-in robot's
-    # (builtin/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
+    # (apfc/robot/builtin/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
     armature: PerJoint | None = None
 
     @model_validator(mode="after")
