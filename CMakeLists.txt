@@ -54,6 +54,7 @@ add_library(apfc_core STATIC
   cpp/src/control/controller.cpp
   cpp/src/control/pid_controller.cpp
   cpp/src/control/model_based_controller.cpp
+  cpp/src/control/friction_feedforward_controller.cpp
   cpp/src/control/adaptive_controller.cpp
   # the parts of the adaptive law (docs/method.md §9), one translation unit each
   cpp/src/control/adaptation/estimates.cpp

@@ -11,6 +11,7 @@
 #include <nanobind/stl/vector.h>
 
 #include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/friction_feedforward_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
 #include "apfc/control/pid_controller.hpp"
 #include "py_estimates.hpp"
@@ -106,6 +107,21 @@ void bindControl(nb::module_& m) {
             new (self) ModelBasedController(robot.model(), gains);
           },
           nb::arg("robot"), nb::arg("gains"));
+  nb::class_<FrictionFeedforwardController, ModelBasedController>(
+      m, "FrictionFeedforwardController",
+      "tau = Y_R - K_S S + tau_FS(q_d') of a fixed friction model (docs/method.md §7.1)")
+      .def(
+          "__init__",
+          [](FrictionFeedforwardController* self, const PyRobot& robot, const SlidingGains& gains,
+             std::vector<LuGre> friction_model) {
+            new (self) FrictionFeedforwardController(robot.model(), gains,
+                                                     std::move(friction_model));
+          },
+          nb::arg("robot"), nb::arg("gains"), nb::arg("friction_model"))
+      .def_prop_ro(
+          "friction_model",
+          [](const FrictionFeedforwardController& c) { return c.frictionModel(); },
+          "the fixed LuGre model per joint (only its static curve (7) is used)");
 
   nb::enum_<CompositeStep>(m, "CompositeStep")
       .value("explicit", CompositeStep::kExplicit)

@@ -221,6 +221,17 @@ class SlidingGains:
 class ModelBasedController(Controller):
     def __init__(self, robot: RobotCore, gains: SlidingGains) -> None: ...
 
+class FrictionFeedforwardController(ModelBasedController):
+    """
+    tau = Y_R - K_S S + tau_FS(q_d') of a fixed friction model (docs/method.md §7.1)
+    """
+
+    def __init__(self, robot: RobotCore, gains: SlidingGains, friction_model: Sequence[LuGreCore]) -> None: ...
+
+    @property
+    def friction_model(self) -> list[LuGreCore]:
+        """the fixed LuGre model per joint (only its static curve (7) is used)"""
+
 class CompositeStep(enum.Enum):
     explicit = 0
 

@@ -1,6 +1,7 @@
 // Real-time safety of the core, checked without Python:
 //
-//  1. after construction, Controller::step (PID, model-based, adaptive in its variants) and
+//  1. after construction, Controller::step (PID, model-based, friction feedforward, adaptive
+//     in its variants) and
 //     Plant::substep perform no heap allocation: malloc and friends are replaced in this
 //     program and count every call while a closed loop runs 10,000 control steps (10 plant
 //     substeps each) on the SCARA and, when its URDF is given, the Panda; and ClosedLoop::run
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "apfc/control/adaptive_controller.hpp"
+#include "apfc/control/friction_feedforward_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
 #include "apfc/control/pid_controller.hpp"
 #include "apfc/sim/pinocchio_plant.hpp"
@@ -152,6 +154,10 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
   }
   if (kind == "model_based") {
     return std::make_unique<ModelBasedController>(arm.robot, SlidingGains{arm.Lambda, arm.K_S});
+  }
+  if (kind == "friction_feedforward") {  // the model: the plant's own (true) friction
+    return std::make_unique<FrictionFeedforwardController>(
+        arm.robot, SlidingGains{arm.Lambda, arm.K_S}, arm.friction);
   }
   if (kind == "adaptive") {
     return std::make_unique<AdaptiveController>(
@@ -421,7 +427,7 @@ int main(int argc, char** argv) {
     std::vector<Arm> arms{scara(argv[1])};
     if (argc > 2) arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
-      for (const char* kind : {"pid", "model_based", "adaptive", "adaptive_robust_desired_noCI",
+      for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive", "adaptive_robust_desired_noCI",
                                "adaptive_least_squares"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);

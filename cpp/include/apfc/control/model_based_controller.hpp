@@ -14,16 +14,18 @@ struct SlidingGains {
   Vector K_S;     // diagonal of K_S, > 0
 };
 
-class ModelBasedController final : public Controller {
+class ModelBasedController : public Controller {
  public:
   ModelBasedController(std::shared_ptr<const RobotModel> robot, const SlidingGains& gains);
 
   int nv() const override { return robot_->nv(); }
 
- private:
+ protected:
+  // FrictionFeedforwardController adds its feedforward to this torque.
   void computeTorque(double t, const VectorCRef& q, const VectorCRef& v, const VectorCRef& q_d,
                      const VectorCRef& v_d, const VectorCRef& a_d, VectorRef tau) override;
 
+ private:
   std::shared_ptr<const RobotModel> robot_;
   SlidingGains gains_;
   DynamicsWorkspace workspace_;
