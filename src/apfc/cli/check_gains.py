@@ -40,6 +40,10 @@ def not_covered(scenario, delay: bool = False, controllers=("adaptive",)) -> lis
                              for law in laws)
     a["leakages"] = sorted({law.get("leakage") for law in laws} - {None, "none"})
     parts = []
+    if "friction_feedforward" in controllers:
+        parts.append("the friction feedforward's model error against the plant's friction, a "
+                     "bounded disturbance rather than a loop gain "
+                     "(controllers.friction_feedforward.model)")
     if a["composite"]:
         parts.append("the composite adaptation (controllers.adaptive.composite)")
     if a["least_squares"]:

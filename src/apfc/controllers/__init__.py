@@ -71,6 +71,24 @@ def model_based(robot: Robot, Lambda, K_S) -> _core.ModelBasedController:
     return _core.ModelBasedController(robot.core, gains)
 
 
+def friction_feedforward(robot: Robot, Lambda, K_S, friction) -> _core.FrictionFeedforwardController:
+    """tau = Y_R - K_S S + tau_FS(q_d'): the model-based law plus the static friction curve
+    (7) of a fixed model, at the reference velocity (docs/method.md §7.1). friction: one
+    apfc.friction.LuGre per joint (the model identified once), or none (no feedforward)."""
+    from apfc.errors import FrictionError
+    from apfc.friction import LuGre
+
+    models = list(friction)
+    for index, model in enumerate(models):
+        if not isinstance(model, LuGre):
+            raise FrictionError(f"friction_feedforward: friction model {index + 1} is a "
+                                f"{type(model).__name__}, not an apfc.friction.LuGre")
+    gains = _core.SlidingGains()
+    gains.Lambda = per_joint(Lambda, robot.nv, "Lambda")
+    gains.K_S = per_joint(K_S, robot.nv, "K_S")
+    return _core.FrictionFeedforwardController(robot.core, gains, [m.core for m in models])
+
+
 ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
 
 

@@ -101,6 +101,17 @@ def _model_based(experiment):
     return controllers.model_based(experiment.robot, gains.Lambda, gains.K_S)
 
 
+def _friction_feedforward(experiment):
+    """The model-based law plus the static curve of [controllers.friction_feedforward]'s
+    fixed model (apfc.controllers.friction_model)."""
+    from apfc import controllers
+    from apfc.controllers.friction_model import friction_model
+
+    gains = experiment.scenario.controllers
+    return controllers.friction_feedforward(experiment.robot, gains.Lambda, gains.K_S,
+                                            friction_model(experiment))
+
+
 def _adaptive(experiment, adaptation: str, spec):
     """An adaptive controller of `spec` (an apfc.scenario.AdaptiveSpec) on the scenario's
     shared Lambda and K_S."""
@@ -143,6 +154,10 @@ _BUILT_IN = (
           "independent-joint PID with anti-windup (docs/method.md §7)"),
     Entry("model_based", "model-based", _model_based, None, False, _check("model_based"),
           "the arm's model, no payload, no friction (docs/method.md §7)"),
+    Entry("friction_feedforward", "friction feedforward (fixed model)", _friction_feedforward,
+          "friction_feedforward", False, _check("friction_feedforward"),
+          "the model-based law plus the static friction curve of a model identified once, "
+          "at q_d' (docs/method.md §7.1)"),
     Entry(DEFAULT, "adaptive (default)", _default_law, "adaptive", True, _check(DEFAULT),
           "the default law: desired regressor, box, composite least squares "
           "(docs/method.md §9.5)"),

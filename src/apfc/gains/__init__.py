@@ -291,12 +291,14 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
         margin, radius, h = _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)
         report.loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius,
                                        f"at h = {h:.4g}"))
-    for i, joint in enumerate(names if "model_based" in laws else ()):
-        # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too.
-        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
-        r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt, delay)
-        report.loops.append(LoopMargin("model_based", joint, "K_S", r[0], r[1],
-                                       f"at h = {r[2]:.4g}"))
+    # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too. The friction
+    # feedforward's tau_FS(q_d') is a function of time only: the same loop (docs/method.md §7.1).
+    for law in [law for law in ("model_based", "friction_feedforward") if law in laws]:
+        for i, joint in enumerate(names):
+            hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+            r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt,
+                               delay)
+            report.loops.append(LoopMargin(law, joint, "K_S", r[0], r[1], f"at h = {r[2]:.4g}"))
     if "adaptive_paper" not in laws:
         return report
     for i, joint in enumerate(names):

@@ -310,12 +310,20 @@ def _plain(value):
     return value
 
 
+class FrictionFeedforwardSpec(_Strict):
+    # docs/method.md §7.1: the fixed model of the friction feedforward, identified once:
+    # "true" (the scenario's own [[friction]]) or the path, relative to the scenario file,
+    # of apfc identify's identified.toml or its --json output (apfc.controllers.friction_model).
+    model: Annotated[str, Field(min_length=1)] = "true"
+
+
 class ControllersSpec(_Strict):
     # Shared by the model-based and adaptive controllers (docs/method.md §7: a fair comparison).
     Lambda: PositiveGain
     K_S: PositiveGain
     pid: PidSpec
     adaptive: AdaptiveSpec
+    friction_feedforward: FrictionFeedforwardSpec = FrictionFeedforwardSpec()
 
 
 class SensingSpec(_Strict):
@@ -560,6 +568,8 @@ def _build(scenario: Scenario) -> Experiment:
                 # a field for another law: an error when the default law is run, not of
                 # the scenario (adaptive_paper may run it)
                 gains_key = None
+            except ScenarioError as error:  # a controller's input file (a friction model)
+                fail("", error, ScenarioError)
             except ValueError as error:
                 fail("", error, GainsError)
         if gains_key is not None:

@@ -1,7 +1,8 @@
 """`apfc reproduce`: the paper's experiment (docs/method.md §8), its table and figures.
 
-Runs every registered controller (apfc.controllers.registry: PID, model-based, the default law
-"adaptive", the paper's law "adaptive_paper" and "adaptive_robust") on a scenario, prints
+Runs every registered controller (apfc.controllers.registry: PID, model-based, the friction
+feedforward of a fixed model "friction_feedforward", the default law "adaptive", the paper's
+law "adaptive_paper" and "adaptive_robust") on a scenario, prints
 E_A with the ratios to PID and to the model-based controller (beside the paper's, for the
 paper's scenario: the paper's law's row), each finished run's status (apfc.simulation.status),
 and the calibration figures (payload / links, friction share of the
@@ -153,7 +154,8 @@ def format_table(document: dict) -> str:
         rows.append("The paper labels its E_A \"[mm]\", but its joints 1, 2 and 4 are "
                     "revolute (rad): only the ratios compare.")
     rows.append("")
-    header = f"{'controller':<20}{'E_A':>11}{'/ PID':>8}{'/ model':>9}  {'status':<17}"
+    width = max([20] + [len(label(name)) + 1 for name in document["controllers"]])
+    header = f"{'controller':<{width}}{'E_A':>11}{'/ PID':>8}{'/ model':>9}  {'status':<17}"
     if with_paper:
         header += f"   {'paper E_A':>10}{'/ PID':>7}{'/ model':>9}"
     rows += [header, "-" * len(header)]
@@ -161,11 +163,11 @@ def format_table(document: dict) -> str:
     notes = []
     for name, entry in document["controllers"].items():
         if entry.get("diverged"):
-            line = f"{label(name):<20}{'DIVERGED':>11}{'-':>8}{'-':>9}"
+            line = f"{label(name):<{width}}{'DIVERGED':>11}{'-':>8}{'-':>9}"
             line += f"  {'diverged':<17}"
             notes.append(f"  {label(name)} diverged: {entry['message']}")
         else:
-            line = (f"{label(name):<20}{entry['E_A']:>11.3e}"
+            line = (f"{label(name):<{width}}{entry['E_A']:>11.3e}"
                     f"{_number(entry['ratio_to_pid'], 8, '.2f')}"
                     f"{_number(entry['ratio_to_model_based'], 9, '.2f')}")
         line += f"  {entry.get('status', 'diverged' if entry.get('diverged') else 'ok'):<17}"

@@ -225,18 +225,19 @@ def robots_and_plants(documents: list[dict]) -> str:
     return "\n".join(rows)
 
 
-CONTROLLER_ORDER = ("pid", "model_based", DEFAULT, PAPER, "adaptive_robust")
+CONTROLLER_ORDER = ("pid", "model_based", "friction_feedforward", DEFAULT, PAPER, "adaptive_robust")
 
 
 def sensing_table(runs: list[dict]) -> str:
     """E_A per case (scenario, sensing) and controller, with the commanded torque's total
     variation (TV, N m/s summed over the joints), or where and when the run diverged."""
-    lines = ["| scenario | sensing | " + " | ".join(label(c) for c in CONTROLLER_ORDER) + " |",
-             "|---|---|" + "---|" * len(CONTROLLER_ORDER)]
+    order = [c for c in CONTROLLER_ORDER if any(r["controller"] == c for r in runs)]
+    lines = ["| scenario | sensing | " + " | ".join(label(c) for c in order) + " |",
+             "|---|---|" + "---|" * len(order)]
     cases = list(dict.fromkeys((r["scenario"], r["sensing"]) for r in runs))
     for scenario, sensing in cases:
         cells = []
-        for controller in CONTROLLER_ORDER:
+        for controller in order:
             r = next(r for r in runs if (r["scenario"], r["sensing"], r["controller"]) ==
                      (scenario, sensing, controller))
             cells.append(f"**diverged** at {r['time']:.3g} s (joint {r['joint'] + 1})"

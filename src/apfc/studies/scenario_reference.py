@@ -51,6 +51,9 @@ TABLES = [
     ("[controllers]", schema.ControllersSpec, "Gains shared by the model-based and adaptive "
                                               "controllers (docs/method.md §7)."),
     ("[controllers.pid]", schema.PidSpec, "The PID baseline."),
+    ("[controllers.friction_feedforward]", schema.FrictionFeedforwardSpec,
+     "The fixed friction model of the friction-feedforward baseline (docs/method.md §7.1). "
+     "Without the table: the scenario's own friction."),
     ("[controllers.adaptive]", schema.AdaptiveSpec, "The adaptive law (docs/method.md §5-§6) "
                                                     "and its modifications (§9)."),
     ("[sensing]", schema.SensingSpec, "What the controllers see (docs/method.md §9). Without the "
@@ -65,10 +68,14 @@ INTERNAL = {("Scenario", "source")}
 SUBTABLES = {("Scenario", name) for name in ("robot", "payload", "timing", "reference",
                                              "friction", "controllers", "sensing",
                                              "actuation", "payload_events")} | {
-    ("ControllersSpec", "pid"), ("ControllersSpec", "adaptive")}
+    ("ControllersSpec", "pid"), ("ControllersSpec", "adaptive"),
+    ("ControllersSpec", "friction_feedforward")}
 
 # Meanings of the fields scenario.py leaves without a comment (or with a unit alone).
 MEANINGS = {
+    "FrictionFeedforwardSpec.model": "\"true\" (the scenario's [[friction]] tables) or the path "
+                                     "of apfc identify's identified.toml or --json output, "
+                                     "relative to the scenario file",
     "RobotSpec.payload_frame": "the frame that carries the payload (default: the built-in "
                                "robot's; required with urdf)",
     "RobotSpec.payload_offset": "the payload's centre of mass in the payload frame",

@@ -330,8 +330,9 @@ _RESERVED_COLUMNS = ("run_id", "controller", "plant", "status", "message", "E_A"
 
 def affects(path: str, controller: str) -> bool:
     """Whether the scenario field at `path` can change a run of `controller`: the PID reads
-    controllers.pid only of the gains; the model-based law Lambda and K_S; the adaptive
-    laws Lambda, K_S and controllers.adaptive. Everything else (robot, payload, friction,
+    controllers.pid only of the gains; the model-based law Lambda and K_S; the friction
+    feedforward those and controllers.friction_feedforward; the adaptive laws Lambda, K_S
+    and controllers.adaptive. Everything else (robot, payload, friction,
     reference, timing, sensing, actuation, events) reaches every controller."""
     parts = path.split(".")
     if parts[0] != "controllers" or len(parts) < 2:
@@ -340,7 +341,9 @@ def affects(path: str, controller: str) -> bool:
     if table == "pid":
         return controller == "pid"
     if table == "adaptive":
-        return controller not in ("pid", "model_based")
+        return controller not in ("pid", "model_based", "friction_feedforward")
+    if table == "friction_feedforward":
+        return controller == "friction_feedforward"
     if table in ("Lambda", "K_S"):
         return controller != "pid"
     return True
