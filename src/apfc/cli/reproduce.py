@@ -8,7 +8,7 @@ from pathlib import Path
 from apfc.cli._common import check_writable_directory, check_writable_file, load_scenario
 
 NAME = "reproduce"
-HELP = "rerun the paper's experiment: four controllers, the E_A table, Figs. 1-3; a " \
+HELP = "rerun the paper's experiment: every registered controller, the E_A table, Figs. 1-3; a " \
        "diverging controller is marked, not fatal " \
        "(docs/method.md §8, docs/results.md)"
 

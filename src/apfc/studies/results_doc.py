@@ -154,7 +154,26 @@ def paper_experiment(documents: list[dict]) -> str:
                     "carries the unknown payload's weight on the vertical joint 3, which "
                     "the model-based controller, knowing the arm but not the payload, "
                     "leaves uncompensated." if mb > 1 else ".")]
+    rows += _feedforward_sentence(ours, d.get("joint_units") or [])
     return "\n".join(rows)
+
+
+def _feedforward_sentence(ours: dict, units: list[str]) -> list[str]:
+    """What the friction feedforward (the exact static curve, no payload) leaves: the
+    payload, on the joint that carries its weight (the prismatic one)."""
+    ff, mb, default = (ours.get(k) for k in ("friction_feedforward", "model_based", DEFAULT))
+    if not (ff and mb and default) or any(e.get("diverged") for e in (ff, mb, default)):
+        return []
+    text = (f"The friction feedforward, with the scenario's exact static friction (`model = "
+            f"\"true\"`, [method.md](method.md) §7.1), has {ff['ratio_to_model_based']:.2f} of "
+            f"the model-based controller's E_A and {ff['E_A'] / default['E_A']:.1f} times the "
+            "default law's: it compensates the friction, not the payload")
+    if "m" in units:
+        j = units.index("m")
+        text += (f". On joint {j + 1}, which carries the payload's weight, its E_A,{j + 1} is "
+                 f"{ff['per_joint_E_A'][j]:.3g} m, the model-based controller's "
+                 f"{mb['per_joint_E_A'][j]:.3g} m")
+    return ["", text + "."]
 
 
 @section
