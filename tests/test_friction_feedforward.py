@@ -271,3 +271,20 @@ def test_the_sweeps_know_which_fields_reach_it():
     assert not affects("controllers.friction_feedforward.model", "model_based")
     assert not affects("controllers.adaptive.gamma_m", "friction_feedforward")
     assert affects("controllers.K_S", "friction_feedforward")
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(content=st.one_of(st.binary(max_size=200), st.text(max_size=200).map(str.encode),
+                         st.sampled_from([b"[[friction]]\njoint = 1\n", b"friction = 3\n",
+                                          b"[[friction]]\n", b'{"friction": [{}]}',
+                                          b'{"friction": "x"}', b"[]"])),
+       suffix=st.sampled_from([".toml", ".json"]))
+def test_any_model_file_is_a_model_or_one_line(tmp_path, content, suffix):
+    path = tmp_path / f"model{suffix}"
+    path.write_bytes(content)
+    with pytest.raises(ScenarioError) as caught:
+        scenario_with(path.name, tmp_path).build()
+    assert "\n" not in str(caught.value) and "friction_feedforward.model" in str(caught.value)

@@ -205,3 +205,30 @@ def test_of_a_run_reads_the_log_and_names_the_units():
     assert out["windows"] == direct["windows"] and len(out["windows"]) == 2
     assert all(r > 0 for w in out["windows"] for r in w["rms"])
     assert friction_tracking_of_run(simulate(experiment, "model_based"), experiment, 1.1) is None
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), scale=st.floats(-10.0, 10.0, allow_nan=False))
+def test_the_gap_scales_with_the_estimate_error(seed, scale):
+    """Against a piecewise-linear truth the gap (7.2) is linear in theta^ - theta: scaling
+    the error by c scales rms and max by |c|; rms never exceeds max."""
+    rng = np.random.default_rng(seed)
+    v_sw = rng.uniform(0.02, 0.2, (1, 2))
+    theta = two_line_theta(rng, v_sw[0])
+    error = rng.normal(size=8)
+    t = np.linspace(0.0, 1.0, 11)
+    line = piecewise_curve(theta, v_sw[0])
+    truth = lambda time, joint, v: line(v)  # noqa: E731
+    v_d = back_and_forth_velocity(t, [rng.uniform(0.05, 2.0)])
+
+    def run(c):
+        log = np.repeat((theta + c * error)[None, None], t.size, axis=0)
+        return friction_tracking(t, log, v_sw, truth, 1.0, v_d)["windows"][0]
+
+    unit, scaled = run(1.0), run(scale)
+    assert unit["rms"][0] <= unit["max"][0] * (1 + 1e-12)
+    assert scaled["rms"][0] == pytest.approx(abs(scale) * unit["rms"][0], rel=1e-9, abs=1e-14)
+    assert scaled["max"][0] == pytest.approx(abs(scale) * unit["max"][0], rel=1e-9, abs=1e-14)

@@ -226,12 +226,13 @@ class GainReport:
         lines = [f"control period {fmt(self.control_period)} s, payload m in [0, "
                  f"{fmt(self.payload_range[0])}] kg, I in [0, {fmt(self.payload_range[1])}] "
                  f"kg m^2; safe: gain margin (the factor the gains could grow by) >= "
-                 f"{fmt(REQUIRED_MARGIN)}",
-                 f"{'controller':<16} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
+                 f"{fmt(REQUIRED_MARGIN)}"]
+        width = max([16] + [len(loop.controller) for loop in self.loops])
+        lines += [f"{'controller':<{width}} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
         for loop in self.loops:
             flag = "   safe" if loop.safe else "   UNSAFE"
             margin = f">= {fmt(_MARGIN_CAP)}" if loop.margin >= _MARGIN_CAP else fmt(loop.margin, 3)
-            lines.append(f"{loop.controller:<16} {loop.joint:<22} {loop.gain:<12} "
+            lines.append(f"{loop.controller:<{width}} {loop.joint:<22} {loop.gain:<12} "
                          f"{margin:>8} {fmt(loop.radius, 6):>9}{flag}"
                          + (f"  ({loop.detail})" if loop.detail and not loop.safe else ""))
         return "\n".join(lines)
