@@ -52,6 +52,7 @@ def test_every_entry_point_is_fuzzed():
     reached = {
         "RobotCore", "LuGreCore", "DirectionalFriction", "piecewise_from_lugre", "xi_FS",
         "PidController", "PidGains", "ModelBasedController", "SlidingGains",
+        "FrictionFeedforwardController",
         "AdaptiveController", "AdaptiveGains", "PinocchioPlant", "MujocoPlant", "Sensing",
         "SensingSettings", "Actuation", "ActuationSettings", "PayloadEvent",
         "check_payload_events", "back_and_forth", "run_closed_loop", "bench",

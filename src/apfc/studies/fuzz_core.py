@@ -197,6 +197,9 @@ def controller(draw: Draw, c: Context):
     if kind == "model_based":
         g = core.SlidingGains()
         g.Lambda, g.K_S = around(draw, n, 5.0), around(draw, n, 10.0)
+        if draw.integer(0, 1):  # with friction feedforward: one model per joint, or not
+            models = [lugre(draw, c) for _ in range(min(max(size(draw, n), 0), 9))]
+            return core.FrictionFeedforwardController(c.robot.core, g, models)
         return core.ModelBasedController(c.robot.core, g)
     return core.AdaptiveController(c.robot.core, adaptive_gains(draw, c), positive(draw, 1e-3))
 
