@@ -232,3 +232,29 @@ def test_the_gap_scales_with_the_estimate_error(seed, scale):
     assert unit["rms"][0] <= unit["max"][0] * (1 + 1e-12)
     assert scaled["rms"][0] == pytest.approx(abs(scale) * unit["rms"][0], rel=1e-9, abs=1e-14)
     assert scaled["max"][0] == pytest.approx(abs(scale) * unit["max"][0], rel=1e-9, abs=1e-14)
+
+
+def test_a_repeated_reference_by_one_period_equals_the_whole_one(rng):
+    """A soak's log is thinned and its reference repeats: one period of the reference with
+    reference_period gives what the whole repeated reference gives, for windows longer
+    and shorter than the period."""
+    period, cycles = 1.0, 6
+    t_cycle = (np.arange(1000) + 0.5) / 1000 * period  # no sample on a window's edge
+    v_cycle = np.column_stack([np.sin(2 * np.pi * t_cycle) * 0.5,
+                               np.where(t_cycle < 0.3, 0.8, -0.2 * np.sin(np.pi * t_cycle))])
+    t_whole = np.concatenate([t_cycle + k * period for k in range(cycles)])
+    v_whole = np.tile(v_cycle, (cycles, 1))
+    t_log = np.arange(0.0, cycles * period, 0.05)  # the thinned log
+    v_sw = np.full((2, 2), 0.05)
+    theta = rng.normal(size=(t_log.size, 2, 8))
+    lugre = LuGre(**ASYM.kwargs())
+    truth = constant_static_curve([lugre, lugre])
+    for window in (2.0, 0.4):
+        whole = friction_tracking(t_log, theta, v_sw, truth, window, v_whole, t_whole)
+        periodic = friction_tracking(t_log, theta, v_sw, truth, window, v_cycle, t_cycle,
+                                     reference_period=period)
+        for a, b in zip(whole["windows"], periodic["windows"]):
+            assert a["v_range"] == b["v_range"]
+            assert a["rms"] == pytest.approx(b["rms"], rel=1e-12)
+    with pytest.raises(LogError, match="reference_period must be > 0 s"):
+        friction_tracking(t_log, theta, v_sw, truth, 1.0, v_cycle, t_cycle, reference_period=0.0)

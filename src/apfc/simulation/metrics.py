@@ -211,9 +211,24 @@ def _joint_gap(times, theta, joint, v_sw, true_curve, speeds, dv, ends):
     return rms, largest, (rms / true_rms if true_rms > 0 else None)
 
 
+def _reference_in(t_ref, start, end, last, period):
+    """The reference samples of the window [start, end): by time, or for a reference that
+    repeats with `period` (one period given, from t_ref[0]) by phase, all of it once the
+    window is a period long."""
+    if period is None:
+        return (t_ref >= start) & ((t_ref <= end) if last else (t_ref < end))
+    if end - start >= period:
+        return np.ones(t_ref.size, dtype=bool)
+    phase = (t_ref - t_ref[0]) % period
+    a, b = (start - t_ref[0]) % period, (end - t_ref[0]) % period
+    before_end = (phase <= b) if last else (phase < b)
+    return (phase >= a) & before_end if a <= b else (phase >= a) | before_end
+
+
 def friction_tracking(t, theta_FS, v_sw, true_curve, window: float, v_d, t_reference=None,
                       min_speed_fraction: float = MIN_SPEED_FRACTION,
-                      max_samples: int = MAX_SAMPLES_PER_WINDOW) -> dict:
+                      max_samples: int = MAX_SAMPLES_PER_WINDOW,
+                      reference_period: float | None = None) -> dict:
     """The friction-tracking error of docs/method.md §7.2, per window and joint.
 
     t (samples,), theta_FS (samples, nv, 8): the adaptive law's logged estimates (a
@@ -222,7 +237,9 @@ def friction_tracking(t, theta_FS, v_sw, true_curve, window: float, v_d, t_refer
     (constant_static_curve for constant friction; static_curve_from_parameters for
     parameters that a log carries over time); window: its length in s; v_d: the reference
     velocity (reference samples, nv) at the instants t_reference (default t), whose
-    visited speeds in a window are the velocities compared there.
+    visited speeds in a window are the velocities compared there. reference_period: for a
+    reference that repeats (a soak), its period, with v_d and t_reference over one period:
+    the log may then be thinned (one sample a second) without losing the reference's peaks.
 
     Returns {"window", "min_speed" (nv x 2), "windows": [{"t_start", "t_end", "rms", "max",
     "relative", "v_range"}]}: per joint, rms and max in the joint's effort unit (N m, N for
@@ -231,11 +248,15 @@ def friction_tracking(t, theta_FS, v_sw, true_curve, window: float, v_d, t_refer
     [[lo+, hi+], [lo-, hi-]] as magnitudes, None for a direction not visited."""
     t, theta, v_sw, v_d, t_ref = _tracking_input(t, theta_FS, v_sw, v_d, t_reference, window,
                                                  min_speed_fraction)
+    if reference_period is not None and not (np.isfinite(reference_period)
+                                             and reference_period > 0):
+        raise LogError(f"friction_tracking: reference_period must be > 0 s, got "
+                       f"{reference_period}")
     v_min = min_speed_fraction * v_sw
     windows = []
     for start, end, last in _windows(t, window):
         in_log = np.flatnonzero((t >= start) & ((t <= end) if last else (t < end)))
-        in_ref = (t_ref >= start) & ((t_ref <= end) if last else (t_ref < end))
+        in_ref = _reference_in(t_ref, start, end, last, reference_period)
         picked = in_log[np.unique(np.linspace(0, in_log.size - 1, min(max_samples, in_log.size))
                                   .round().astype(int))] if in_log.size else in_log
         entry = {"t_start": start, "t_end": end, "rms": [], "max": [], "relative": [],
