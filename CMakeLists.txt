@@ -49,6 +49,7 @@ add_library(apfc_core STATIC
   # friction: LuGre, its per-joint step in a plant, and the two-line static model
   cpp/src/friction/lugre.cpp
   cpp/src/friction/joint_friction.cpp
+  cpp/src/friction/friction_drift.cpp
   cpp/src/friction/piecewise_friction.cpp
   # control: the controllers and their adaptation laws
   cpp/src/control/controller.cpp

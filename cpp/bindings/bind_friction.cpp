@@ -2,7 +2,11 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/pair.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
+#include "apfc/checks.hpp"
+#include "apfc/friction/friction_drift.hpp"
+#include "apfc/friction/joint_friction.hpp"
 #include "apfc/friction/lugre.hpp"
 #include "apfc/friction/piecewise_friction.hpp"
 
@@ -68,6 +72,62 @@ void bindFriction(nb::module_& m) {
             return nb::make_tuple(z, tau);
           },
           nb::arg("t"), nb::arg("v"), nb::arg("z0"));
+
+  // Friction that drifts (docs/method.md §12, friction_drift.hpp).
+  nb::class_<FrictionScales>(m, "FrictionScales", "a factor (or rate) per LuGre parameter")
+      .def(nb::init<>())
+      .def("__init__", [](FrictionScales* self, double Fc, double Fs, double Fv, double vs) {
+        new (self) FrictionScales{Fc, Fs, Fv, vs};
+      }, nb::arg("Fc"), nb::arg("Fs"), nb::arg("Fv"), nb::arg("vs"))
+      .def_rw("Fc", &FrictionScales::Fc)
+      .def_rw("Fs", &FrictionScales::Fs)
+      .def_rw("Fv", &FrictionScales::Fv)
+      .def_rw("vs", &FrictionScales::vs);
+  nb::class_<JointThermal>(m, "JointThermal", "one joint's thermal model (docs/method.md §12.1)")
+      .def(nb::init<>())
+      .def_rw("time_constant", &JointThermal::time_constant)
+      .def_rw("resistance", &JointThermal::resistance)
+      .def_rw("ambient", &JointThermal::ambient)
+      .def_rw("initial", &JointThermal::initial)
+      .def_rw("copper_loss", &JointThermal::copper_loss)
+      .def_rw("reference", &JointThermal::reference)
+      .def_rw("beta", &JointThermal::beta);
+  nb::class_<FrictionEvent>(m, "FrictionEvent", "a step of one joint's parameters (§12.3)")
+      .def(nb::init<>())
+      .def_rw("time", &FrictionEvent::time)
+      .def_rw("joint", &FrictionEvent::joint)
+      .def_rw("factors", &FrictionEvent::factors);
+  nb::class_<FrictionDrift>(m, "FrictionDrift", "thermal model, events and wear (§12)")
+      .def(nb::init<>())
+      .def_rw("thermal", &FrictionDrift::thermal)
+      .def_rw("events", &FrictionDrift::events)
+      .def_rw("wear", &FrictionDrift::wear)
+      .def_prop_ro("active", &FrictionDrift::active);
+  m.def("check_friction_drift", &checkFrictionDrift, nb::arg("drift"), nb::arg("nv"));
+
+  // The plants' friction step alone, for tests of the drift.
+  nb::class_<JointFriction>(m, "JointFrictionCore")
+      .def(nb::init<std::vector<LuGre>, int, double>(), nb::arg("joints"), nb::arg("nv"),
+           nb::arg("h"))
+      .def("set_drift", &JointFriction::setDrift, nb::arg("drift"))
+      .def("restart", &JointFriction::restart)
+      .def("reset", [](JointFriction& f, const VectorCRef& z, const VectorCRef& v) {
+        check::finiteVector(z, f.z().size(), "z");
+        check::finiteVector(v, f.z().size(), "v");
+        f.reset(z, v);
+      }, nb::arg("z"), nb::arg("v"))
+      .def("end_substep", [](JointFriction& f, const VectorCRef& tau, const VectorCRef& v) {
+        check::finiteVector(tau, f.z().size(), "tau");
+        check::finiteVector(v, f.z().size(), "v");
+        f.endSubstep(tau, v);
+      }, nb::arg("tau"), nb::arg("v"))
+      .def_prop_ro("time", &JointFriction::time)
+      .def_prop_ro("drifting", &JointFriction::drifting)
+      .def_prop_ro("temperature", [](const JointFriction& f) { return Vector(f.temperature()); })
+      .def_prop_ro("scales", [](const JointFriction& f) { return Vector(f.scales()); })
+      .def_prop_ro("torque", [](const JointFriction& f) { return Vector(f.torque()); })
+      .def_prop_ro("models", &JointFriction::models)
+      .def_prop_ro("nominal", &JointFriction::nominal);
 
   m.def(
       "piecewise_from_lugre",

@@ -35,6 +35,11 @@ nb::dict logToDict(const SimulationLog& log) {
       {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"z", &log.z}, {"S", &log.S},
       {"estimates", &log.estimates}};
   for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
+  // The drifting friction's truth (docs/method.md §12): absent without drift.
+  if (log.temperature.cols() > 0) out["temperature"] = RowMatrix(log.temperature.topRows(n));
+  if (log.friction_scales.cols() > 0) {
+    out["friction_scales"] = RowMatrix(log.friction_scales.topRows(n));
+  }
   const RunStatistics& s = log.statistics;
   nb::dict statistics;
   statistics["window_abs_error"] = s.window_abs_error;
@@ -86,7 +91,16 @@ void bindSim(nb::module_& m) {
       .def_prop_ro("v", [](const Plant& p) { return p.v(); })
       .def_prop_ro("z", [](const Plant& p) { return p.z(); })
       .def_prop_ro("friction_torque", [](const Plant& p) { return p.frictionTorque(); })
-      .def("mass_matrix", [](Plant& p) { return p.massMatrix(); });
+      .def("mass_matrix", [](Plant& p) { return p.massMatrix(); })
+      .def("set_friction_drift", [](Plant& p, FrictionDrift drift) {
+        p.setFrictionDrift(std::move(drift));
+      }, nb::arg("drift"), "the friction's drift (docs/method.md §12); restarts it")
+      .def_prop_ro("friction_drifting", [](const Plant& p) { return p.friction().drifting(); })
+      .def_prop_ro("friction_time", [](const Plant& p) { return p.friction().time(); })
+      .def_prop_ro("temperature", [](const Plant& p) { return p.friction().temperature(); })
+      .def_prop_ro("friction_scales", [](const Plant& p) { return p.friction().scales(); });
+  m.def("check_friction_drift_run", &checkFrictionDriftRun, nb::arg("drift"),
+        nb::arg("duration"));
 
   nb::class_<PinocchioPlant, Plant>(m, "PinocchioPlant")
       .def(

@@ -187,17 +187,35 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
       arm.robot, adaptiveGains(arm, Adaptation::kRobust, FrictionVelocity::kDesired, false), 1e-3);
 }
 
+// A drifting friction with everything on (docs/method.md §12): the thermal model with
+// copper loss on every joint, two step events and a wear drift.
+FrictionDrift everyDrift(int n) {
+  FrictionDrift drift;
+  for (int k = 0; k < n; ++k) {
+    JointThermal j;
+    j.time_constant = 2.0;  // fast, so that T moves within the test
+    j.resistance = 5.0;
+    j.copper_loss = 0.01;
+    j.beta = {0.0112, 0.0112, 0.0347, 0.0};
+    drift.thermal.push_back(j);
+    drift.wear.push_back({0.01, 0.01, -0.02, 0.0});
+  }
+  drift.events = {{0.25, 0, {0.9, 0.9, 0.8, 1.0}}, {0.9, n - 1, {1.1, 1.1, 1.2, 1.0}}};
+  return drift;
+}
+
 // 10,000 control steps at 1 kHz, 10 plant substeps each (2 with the Rosenbrock step), every
 // allocation counted from the first step on (construction excepted).
 void checkNoAllocation(const Arm& arm, const std::string& kind,
                        PlantMethod method = PlantMethod::kSemiImplicitEuler,
-                       double tolerance = 0.0) {
+                       double tolerance = 0.0, bool drift = false) {
   constexpr int kSteps = 10000;
   const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   const int n = arm.robot->nv();
   PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps,
                        method);
   plant.setTolerance(tolerance);  // with a tolerance, steps are split and retried
+  if (drift) plant.setFrictionDrift(everyDrift(n));
   std::unique_ptr<Controller> controller = makeController(arm, kind);
   const ReferenceSamples& ref = arm.reference;
   const Eigen::Index samples = ref.q.rows();
@@ -221,7 +239,7 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
   }
   const std::string name = arm.name + " " + kind + " (" + plantMethodName(method) +
                            (tolerance > 0.0 ? ", tolerance " + std::to_string(tolerance) : "") +
-                           ")";
+                           (drift ? ", drifting friction" : "") + ")";
   check(allocations == 0, name + ": " + std::to_string(kSteps) +
                               " control steps, " + std::to_string(kSteps * kSubsteps) +
                               " plant substeps, " + std::to_string(allocations) + " allocations");
@@ -245,9 +263,11 @@ long allocationsOfRun(ClosedLoop& loop, bool& diverged) {
 // position, difference velocity through the low-pass, a delay, torque and rate limits, and
 // payload events (a swap and a pick-up). Built once (allocations allowed), then run with
 // every allocation counted.
-void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind) {
+void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind,
+                                         bool drift = false) {
   const int n = arm.robot->nv();
   PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
+  if (drift) plant.setFrictionDrift(everyDrift(n));
   std::unique_ptr<Controller> controller = makeController(arm, kind);
   SimulationSettings settings;
   settings.control_period = 1e-3;
@@ -271,9 +291,21 @@ void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind
   bool diverged = false;
   const long allocations = allocationsOfRun(loop, diverged);
   check(!diverged && allocations == 0,
-        arm.name + " " + kind + ": the closed loop with sensing, actuation and payload events, " +
+        arm.name + " " + kind + ": the closed loop with sensing, actuation and payload events" +
+            (drift ? ", drifting friction, " : ", ") +
             std::to_string(log.samples) + " control steps, " + std::to_string(allocations) +
             " allocations" + (diverged ? " (diverged)" : ""));
+  if (drift) {
+    // The drift ran: the joints warmed (friction power and copper loss) and the event at
+    // 0.25 s scaled joint 0's Fv by 0.8 (its log column 2).
+    const Eigen::Index last = log.samples - 1;
+    const bool logged = log.temperature.rows() == log.samples &&
+                        log.friction_scales.rows() == log.samples;
+    check(logged && log.temperature.row(last).minCoeff() > 20.0 &&
+              log.friction_scales(last, 2) < 0.9 * log.friction_scales(0, 2),
+          arm.name + " " + kind + ": the drift is in the log (T at the end " +
+              (logged ? std::to_string(log.temperature.row(last).minCoeff()) : "?") + ")");
+  }
   const double applied_max = log.tau_applied.cwiseAbs().maxCoeff();
   check(applied_max <= 500.0 && !log.q_measured.isApprox(log.q),
         arm.name + " " + kind + ": the loop measured and limited (max |tau| " +
@@ -427,6 +459,9 @@ int main(int argc, char** argv) {
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6);
         checkNoAllocationInTheRealWorldLoop(arm, kind);
+        checkNoAllocation(arm, kind, PlantMethod::kSemiImplicitEuler, 0.0, true);
+        checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6, true);
+        checkNoAllocationInTheRealWorldLoop(arm, kind, true);
         checkNoAllocationInTheStreamingLoop(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
       }

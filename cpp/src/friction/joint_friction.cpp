@@ -1,6 +1,8 @@
 #include "apfc/friction/joint_friction.hpp"
+#include "apfc/checks.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -13,7 +15,8 @@ JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
       tau_F_(Vector::Zero(nv)),
       c0_(Vector::Zero(nv)),
       c1_(Vector::Zero(nv)),
-      coefficients_(joints_.size()) {
+      coefficients_(joints_.size()),
+      nominal_(joints_) {
   if (!joints_.empty() && static_cast<int>(joints_.size()) != nv) {
     std::ostringstream msg;
     msg << "the plant needs one friction model per joint (" << nv << "), got "
@@ -69,6 +72,110 @@ void JointFriction::evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef
     dtau_dz[k] = f.dtau_dz;
     dtau_dv[k] = f.dtau_dv;
     ddz_dv[k] = f.ddz_dv;
+  }
+}
+
+void JointFriction::setDrift(FrictionDrift drift) {
+  const int nv = static_cast<int>(z_.size());
+  if (empty() && drift.active()) {
+    check::fail("friction drift needs a friction model on every joint (the plant has none)");
+  }
+  checkFrictionDrift(drift, nv);
+  drift_ = std::move(drift);
+  drifting_ = drift_.active();
+  joints_ = nominal_;
+  coefficients_valid_ = false;
+  const Eigen::Index n = drifting_ ? nv : 0;
+  temperature_ = Vector::Zero(thermal() ? n : 0);
+  thermal_decay_ = Vector::Zero(thermal() ? n : 0);
+  for (Eigen::Index k = 0; k < thermal_decay_.size(); ++k) {
+    // The exact step of (12.1) over h for P frozen: T_inf + (T - T_inf) exp(-h / tau_th).
+    thermal_decay_[k] = std::exp(-h_ / drift_.thermal[static_cast<std::size_t>(k)].time_constant);
+  }
+  scales_ = Vector::Ones(4 * n);
+  event_factors_ = Vector::Ones(4 * n);
+  restart();
+}
+
+void JointFriction::restart() {
+  if (!drifting_) return;
+  substeps_ = 0;
+  next_event_ = 0;
+  event_factors_.setOnes();
+  for (Eigen::Index k = 0; k < temperature_.size(); ++k) {
+    temperature_[k] = drift_.thermal[static_cast<std::size_t>(k)].initial;
+  }
+  applyDueEvents();
+  applyScales();
+  coefficients_valid_ = false;
+}
+
+bool JointFriction::applyDueEvents() {
+  const double t = time();
+  bool fired = false;
+  // Due at the first substep end at or after its time; the margin allows for the
+  // round-off of a time given as a multiple of h.
+  while (next_event_ < drift_.events.size() &&
+         drift_.events[next_event_].time <= t + 1e-9 * h_) {
+    const FrictionEvent& e = drift_.events[next_event_++];
+    const Eigen::Index base = 4 * static_cast<Eigen::Index>(e.joint);
+    event_factors_[base + 0] *= e.factors.Fc;
+    event_factors_[base + 1] *= e.factors.Fs;
+    event_factors_[base + 2] *= e.factors.Fv;
+    event_factors_[base + 3] *= e.factors.vs;
+    fired = true;
+  }
+  return fired;
+}
+
+void JointFriction::applyScales() {
+  const double hours = time() / 3600.0;
+  const bool has_thermal = thermal();
+  const bool has_wear = !drift_.wear.empty();
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    const FrictionScales none{0.0, 0.0, 0.0, 0.0};
+    const FrictionScales& beta = has_thermal ? drift_.thermal[i].beta : none;
+    const FrictionScales& wear = has_wear ? drift_.wear[i] : none;
+    const double T = has_thermal ? temperature_[k] : 0.0;
+    const double T_ref = has_thermal ? drift_.thermal[i].reference : 0.0;
+    double* s = scales_.data() + 4 * k;
+    const double* e = event_factors_.data() + 4 * k;
+    s[0] = frictionScale(beta.Fc, T, T_ref, e[0], wear.Fc, hours);  // (12.4)
+    s[1] = frictionScale(beta.Fs, T, T_ref, e[1], wear.Fs, hours);
+    s[2] = frictionScale(beta.Fv, T, T_ref, e[2], wear.Fv, hours);
+    s[3] = frictionScale(beta.vs, T, T_ref, e[3], wear.vs, hours);
+    DirectionalFriction positive = nominal_[i].positive();
+    DirectionalFriction negative = nominal_[i].negative();
+    for (DirectionalFriction* p : {&positive, &negative}) {
+      p->Fc *= s[0];
+      p->Fs *= s[1];
+      p->Fv *= s[2];
+      p->vs *= s[3];
+    }
+    joints_[i].setStatic(positive, negative);
+  }
+}
+
+void JointFriction::endSubstep(const VectorCRef& tau, const VectorCRef& v) {
+  if (!drifting_) return;
+  ++substeps_;
+  for (Eigen::Index k = 0; k < temperature_.size(); ++k) {
+    const JointThermal& j = drift_.thermal[static_cast<std::size_t>(k)];
+    // (12.1): the heat of the substep, frozen at its end state.
+    const double power = std::abs(tau_F_[k] * v[k]) + j.copper_loss * tau[k] * tau[k];
+    const double settled = j.ambient + j.resistance * power;
+    temperature_[k] = settled + (temperature_[k] - settled) * thermal_decay_[k];
+  }
+  const bool fired = applyDueEvents();
+  if (fired || hasContinuousDrift()) applyScales();
+  if (fired) {
+    // The torque at the event's time is that of the new parameters (z and v are kept).
+    coefficients_valid_ = false;
+    for (std::size_t i = 0; i < joints_.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      tau_F_[k] = joints_[i].torque(z_[k], v[k]);
+    }
   }
 }
 

@@ -68,7 +68,11 @@ double LuGre::steadyStateZ(double v) const {
   return std::copysign(g(v), v) / sigma0_;
 }
 
-double LuGre::zBound() const { return std::max(positive_.Fs, negative_.Fs) / sigma0_; }
+// max g = max(Fs, Fc): Fs for a checked LuGre (Fs > Fc), either once a drift has scaled them
+// apart (JointFriction, docs/method.md §12.3).
+double LuGre::zBound() const {
+  return std::max({positive_.Fs, negative_.Fs, positive_.Fc, negative_.Fc}) / sigma0_;
+}
 
 double LuGre::relaxationRate(double v) const { return sigma0_ * std::abs(v) / g(v); }
 

@@ -128,6 +128,7 @@ void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCR
   armWarnings();
   q_ = q;
   v_ = v;
+  friction_.restart();
   friction_.reset(z, v_);
 }
 
@@ -137,6 +138,7 @@ void MujocoPlant::substep(const VectorCRef& tau) {
   } else {
     substepSemiImplicitEuler(tau);
   }
+  friction_.endSubstep(tau, v_);  // drift (docs/method.md §12); nothing without it
 }
 
 void MujocoPlant::setTolerance(double tolerance) {

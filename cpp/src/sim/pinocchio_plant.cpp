@@ -91,6 +91,7 @@ void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const Vecto
   checkState(q, v, z);
   q_ = q;
   v_ = v;
+  friction_.restart();
   friction_.reset(z, v_);
 }
 
@@ -108,6 +109,7 @@ void PinocchioPlant::substep(const VectorCRef& tau) {
   } else {
     substepSemiImplicitEuler(tau);
   }
+  friction_.endSubstep(tau, v_);  // drift (docs/method.md §12); nothing without it
 }
 
 void PinocchioPlant::setTolerance(double tolerance) {

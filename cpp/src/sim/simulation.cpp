@@ -58,6 +58,31 @@ void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration
   }
 }
 
+void checkFrictionDriftRun(const FrictionDrift& drift, double duration) {
+  for (std::size_t i = 0; i < drift.events.size(); ++i) {
+    if (drift.events[i].time > duration) {
+      std::ostringstream msg;
+      msg << "friction_events[" << i << "].t = " << drift.events[i].time
+          << " s is outside the run [0, " << duration << "] s";
+      throw InvalidArgument(msg.str());
+    }
+  }
+  const double hours = duration / 3600.0;
+  for (std::size_t k = 0; k < drift.wear.size(); ++k) {
+    const FrictionScales& w = drift.wear[k];
+    const double rates[] = {w.Fc, w.Fs, w.Fv, w.vs};
+    const char* names[] = {"Fc", "Fs", "Fv", "vs"};
+    for (int p = 0; p < 4; ++p) {
+      if (!(1.0 + rates[p] * hours > 0.0)) {
+        std::ostringstream msg;
+        msg << "friction_wear[" << k << "]." << names[p] << " = " << rates[p]
+            << " per hour takes the parameter to <= 0 within the run (" << duration << " s)";
+        throw InvalidArgument(msg.str());
+      }
+    }
+  }
+}
+
 namespace {
 
 // The most plant substeps per control period (1e6: a microsecond step at 1 s).
@@ -128,7 +153,8 @@ int checkedSizes(const Plant& plant, const Controller& controller, const Referen
   const double logged = settings.log_every > 0 ? samples / settings.log_every + 1 : 0;
   const double window =
       settings.statistics_window > 0 ? static_cast<double>(settings.statistics_window) : samples;
-  const double columns = 11.0 * nv + 2.0 + controller.numEstimates();
+  const double columns = 11.0 * nv + 2.0 + controller.numEstimates() +
+                         (plant.friction().drifting() ? 5.0 * nv : 0.0);
   check::memory(8.0 * (logged * columns + (samples / window + 1) * (2.0 * nv + 1)),
                 "the run's logs (samples x log columns; raise log_every or statistics_window)");
   if (settings.samples > reference.q.rows() && reference.q.rows() < 2) {
@@ -137,6 +163,9 @@ int checkedSizes(const Plant& plant, const Controller& controller, const Referen
   checkPayloadEvents(settings.payload_events,
                      static_cast<double>(runSamples(reference, settings) - 1) *
                          settings.control_period);
+  checkFrictionDriftRun(plant.friction().drift(),
+                        static_cast<double>(runSamples(reference, settings) - 1) *
+                            settings.control_period);
   return nv;
 }
 
@@ -171,6 +200,10 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
   log_.resize(logged, nv, controller.numEstimates());
   log_.statistics.resize((samples_ + window_ - 1) / window_, nv, controller.numEstimates());
+  const JointFriction& friction = plant.friction();
+  log_.temperature = RowMatrix::Zero(friction.thermal() ? logged : 0, friction.thermal() ? nv : 0);
+  log_.friction_scales =
+      RowMatrix::Zero(friction.drifting() ? logged : 0, friction.drifting() ? 4 * nv : 0);
   previous_applied_ = Vector::Zero(nv);
   q_d_ = Vector::Zero(nv);
   v_d_ = Vector::Zero(nv);
@@ -250,6 +283,12 @@ void ClosedLoop::run() {
       log_.rate_limited.row(row) = actuation_.rateLimited().transpose();
       log_.tau_F.row(row) = plant_.frictionTorque().transpose();
       log_.z.row(row) = plant_.z().transpose();
+      if (log_.temperature.size() > 0) {
+        log_.temperature.row(row) = plant_.friction().temperature().transpose();
+      }
+      if (log_.friction_scales.size() > 0) {
+        log_.friction_scales.row(row) = plant_.friction().scales().transpose();
+      }
       log_.S.row(row) = controller_.S().transpose();
       log_.estimates.row(row) = estimates_.transpose();
       if (has_truth_) {

@@ -7,10 +7,17 @@
 //                  and the bristle states z advanced exactly for the frozen v1.
 // Without friction models every torque and coefficient stays zero. No allocation after
 // construction.
+//
+// Friction that drifts (docs/method.md §12, friction_drift.hpp): with a FrictionDrift set,
+// endSubstep (the plant calls it at the end of every substep, after the step's own
+// advance or reset) steps each joint's temperature and the clock, applies the events that
+// are due and the parameters' scales (12.4). Without one, endSubstep does nothing and the
+// friction is bit for bit the constant one.
 #pragma once
 
 #include <vector>
 
+#include "apfc/friction/friction_drift.hpp"
 #include "apfc/friction/lugre.hpp"
 #include "apfc/types.hpp"
 
@@ -44,6 +51,35 @@ class JointFriction {
     return empty() ? 1.0 : joints_[static_cast<std::size_t>(k)].zBound();
   }
 
+  // Sets the drift (checked: checkFrictionDrift, apfc::InvalidArgument naming the field)
+  // and restarts it. Allocates; an empty FrictionDrift turns drift off.
+  void setDrift(FrictionDrift drift);
+  const FrictionDrift& drift() const { return drift_; }
+  bool drifting() const { return drifting_; }
+  bool thermal() const { return !drift_.thermal.empty(); }
+  // The drift's state back to its start: time 0, T at the initial temperatures, the event
+  // factors 1, the parameters at their scales there (and the events at t = 0 applied). The
+  // torque is not recomputed: a plant calls reset(z, v) after it. No allocation.
+  void restart();
+  // The end of a plant substep under the applied torque tau, at the end velocity v: the
+  // clock advances by h, each T by the exact step of (12.1) with P = |tau_F v| + k_cu tau^2
+  // frozen over the substep, the events due at the new time are applied (the torque there
+  // recomputed with the new parameters, so that tau_F changes at the event's time), and
+  // every parameter follows (12.4). No allocation; nothing without drift.
+  void endSubstep(const VectorCRef& tau, const VectorCRef& v);
+  // The time since restart, s (substeps counted, times h).
+  double time() const { return static_cast<double>(substeps_) * h_; }
+  // Each joint's temperature (nv; empty without a thermal model).
+  const Vector& temperature() const { return temperature_; }
+  // The scales s_p of (12.4), 4 per joint in the order Fc, Fs, Fv, vs (4 nv; empty without
+  // drift): joint k's parameter p, each direction, is its nominal value times
+  // scales()[4 k + p], one product in double precision.
+  const Vector& scales() const { return scales_; }
+  // The friction models at their nominal (reference) parameters.
+  const std::vector<LuGre>& nominal() const { return nominal_; }
+  // The friction models as they are now.
+  const std::vector<LuGre>& models() const { return joints_; }
+
   const Vector& z() const { return z_; }
   const Vector& torque() const { return tau_F_; }
   const Vector& c0() const { return c0_; }
@@ -55,6 +91,16 @@ class JointFriction {
   Vector z_, tau_F_, c0_, c1_;
   std::vector<StepCoefficients> coefficients_;  // at the last velocity, when valid
   bool coefficients_valid_ = false;
+  // Drift (docs/method.md §12): the description, the nominal models, and the workspace.
+  void applyScales();
+  bool applyDueEvents();  // true when an event was applied
+  bool hasContinuousDrift() const { return thermal() || !drift_.wear.empty(); }
+  FrictionDrift drift_;
+  std::vector<LuGre> nominal_;
+  bool drifting_ = false;
+  long long substeps_ = 0;
+  std::size_t next_event_ = 0;
+  Vector temperature_, thermal_decay_, scales_, event_factors_;
 };
 
 }  // namespace apfc

@@ -72,6 +72,12 @@ class LuGre {
   const DirectionalFriction& positive() const { return positive_; }
   const DirectionalFriction& negative() const { return negative_; }
   const DirectionalFriction& side(double v) const { return v >= 0.0 ? positive_ : negative_; }
+  // Replaces the static parameters without the constructor's checks: for a drifting
+  // friction (JointFriction, docs/method.md §12), whose scales are checked where they enter.
+  void setStatic(const DirectionalFriction& positive, const DirectionalFriction& negative) {
+    positive_ = positive;
+    negative_ = negative;
+  }
 
   double g(double v) const;
   // tau_FS(v) = g(v) sign(v) + Fv v  (docs/method.md §2, the paper's (7)).

@@ -79,6 +79,8 @@ class MujocoPlant final : public Plant, private RigidBodyTerms {
   const Vector& v() const override { return v_; }
   const Vector& z() const override { return friction_.z(); }
   const Vector& frictionTorque() const override { return friction_.torque(); }
+  const JointFriction& friction() const override { return friction_; }
+  void setFrictionDrift(FrictionDrift drift) override { friction_.setDrift(std::move(drift)); }
   // mj_fwdPosition at the current q, then mj_fullM (armature included).
   const Matrix& massMatrix() override;
 

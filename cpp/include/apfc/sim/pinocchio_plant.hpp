@@ -65,6 +65,8 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   const Vector& v() const override { return v_; }
   const Vector& z() const override { return friction_.z(); }
   const Vector& frictionTorque() const override { return friction_.torque(); }
+  const JointFriction& friction() const override { return friction_; }
+  void setFrictionDrift(FrictionDrift drift) override { friction_.setDrift(std::move(drift)); }
   const Matrix& massMatrix() override;
 
  private:

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "apfc/friction/joint_friction.hpp"
 #include "apfc/types.hpp"
 
 namespace apfc {
@@ -49,6 +50,13 @@ class Plant {
   virtual const Vector& frictionTorque() const = 0;
   // The mass matrix at the current q (full symmetric), computed on demand.
   virtual const Matrix& massMatrix() = 0;
+
+  // The friction of every joint, with its drift (docs/method.md §12): temperatures and
+  // parameter scales now.
+  virtual const JointFriction& friction() const = 0;
+  // Sets the friction's drift (JointFriction::setDrift: checked, allocates) and restarts
+  // it; reset() restarts it too (time 0, the initial temperatures).
+  virtual void setFrictionDrift(FrictionDrift drift) = 0;
 
  protected:
   // The argument checks every plant's reset and setPayload make, with one message each.

@@ -39,6 +39,11 @@ struct PayloadEvent {
 // not later than the previous event's.
 void checkPayloadEvents(const std::vector<PayloadEvent>& events, double duration);
 
+// Throws apfc::InvalidArgument naming friction_events[i].t for an event after the run's end
+// (duration, s), or friction_wear[k].p for a wear rate that takes 1 + w t / 3600 s to <= 0
+// within the run (docs/method.md §12.3).
+void checkFrictionDriftRun(const FrictionDrift& drift, double duration);
+
 // One row per control instant t_k. q, v, tau_F, z are the true plant state at t_k;
 // q_measured, v_measured what the controller saw; tau the torque it commanded at t_k;
 // tau_applied the torque the plant got over [t_k, t_k+1) (delayed and limited);
@@ -68,6 +73,11 @@ struct SimulationLog {
   RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F,
       S, estimates;
   RowMatrix z;  // the LuGre bristle states
+  // The plant's drifting friction (docs/method.md §12), empty (0 x 0) without drift: each
+  // joint's temperature (rows x nv, with a thermal model) and the scales of its parameters
+  // (rows x 4 nv: joint k's Fc, Fs, Fv, vs at columns 4 k .. 4 k + 3; each parameter, both
+  // directions, is its nominal value times its scale).
+  RowMatrix temperature, friction_scales;
   Eigen::Index samples = 0;
   RunStatistics statistics;
   void resize(Eigen::Index samples, int nv, int num_estimates);

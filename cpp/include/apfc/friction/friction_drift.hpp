@@ -1,0 +1,72 @@
+// Friction that drifts (docs/method.md §12): the description of how the LuGre parameters
+// of every joint change over a run. Three causes, each optional:
+//   a joint thermal model (12.1): C_th T' = P - (T - T_amb) / R_th, tau_th = R_th C_th, with
+//     the heat P = |tau_F v| + k_cu tau^2 (friction power and copper loss), stepped exactly
+//     for P frozen over each plant substep;
+//   the parameters' temperature functions (12.2): p(T) = p_ref exp(-beta_p (T - T_ref)) for
+//     p in Fc, Fs, Fv, vs (both directions);
+//   prescribed changes (12.3): step events (time, joint, a factor per parameter, multiplied
+//     into the joint's factors at the first substep end at or after the time) and a linear
+//     wear drift, p (1 + w_p t / 3600 s).
+// A joint's parameter p (each direction) at time t is p_nominal * s_p with the scale
+//   s_p = exp(-beta_p (T - T_ref)) * e_p * (1 + w_p t / 3600),   (12.4)
+// e_p the product of the events' factors so far. JointFriction holds the workspace (the
+// temperatures, factors and clock); this is the description only.
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+namespace apfc {
+
+// One factor (or rate) per LuGre static parameter; the same for both directions.
+struct FrictionScales {
+  double Fc = 1.0;
+  double Fs = 1.0;
+  double Fv = 1.0;
+  double vs = 1.0;
+};
+
+// The thermal model of one joint (docs/method.md §12.1, §12.2). Temperatures in °C (any
+// unit of temperature works, if all agree), power in W.
+struct JointThermal {
+  double time_constant = 1200.0;  // tau_th = R_th C_th, s
+  double resistance = 8.0;        // R_th, K/W
+  double ambient = 20.0;          // T_amb
+  double initial = 20.0;          // T at the plant's reset
+  double copper_loss = 0.0;       // k_cu, W/(N m)^2: heat k_cu tau^2 of the applied torque
+  double reference = 20.0;        // T_ref, where the parameters are the nominal ones
+  // beta_p, 1/K: p(T) = p_ref exp(-beta_p (T - T_ref)) (12.2); 0: p does not depend on T.
+  FrictionScales beta{0.0, 0.0, 0.0, 0.0};
+};
+
+// At the first plant substep end at or after `time` (s since the plant's reset), joint
+// `joint`'s factors are multiplied by `factors` (docs/method.md §12.3).
+struct FrictionEvent {
+  double time = 0.0;
+  int joint = 0;
+  FrictionScales factors;
+};
+
+struct FrictionDrift {
+  std::vector<JointThermal> thermal;  // empty (no thermal model) or one per joint
+  std::vector<FrictionEvent> events;  // in time order
+  std::vector<FrictionScales> wear;   // empty or one per joint: w_p, 1/h (12.3)
+  bool active() const { return !thermal.empty() || !events.empty() || !wear.empty(); }
+};
+
+// Throws apfc::InvalidArgument naming the field (friction_thermal[i].time_constant,
+// friction_events[i].t, ...) for: sizes other than 0 or nv, a time constant or thermal
+// resistance not > 0, a non-finite temperature, copper loss or beta, a factor not > 0 or
+// not finite, an event joint outside [0, nv), an event time not finite or < 0, events out
+// of order, a non-finite wear rate.
+void checkFrictionDrift(const FrictionDrift& drift, int nv);
+
+// s_p of (12.4) for one parameter: exp(-beta (T - T_ref)) * event_factor * (1 + wear t_h).
+inline double frictionScale(double beta, double temperature, double reference, double event_factor,
+                            double wear_per_hour, double hours) {
+  const double thermal = beta == 0.0 ? 1.0 : std::exp(-beta * (temperature - reference));
+  return thermal * event_factor * (1.0 + wear_per_hour * hours);
+}
+
+}  // namespace apfc
