@@ -51,6 +51,10 @@ void checkCount(std::size_t count, int nv, const char* table) {
 void checkFrictionDrift(const FrictionDrift& drift, int nv) {
   checkCount(drift.thermal.size(), nv, "friction_thermal");
   checkCount(drift.wear.size(), nv, "friction_wear");
+  if (drift.refresh_every < 1) {
+    check::fail("friction drift refresh_every = " + std::to_string(drift.refresh_every) +
+                ": must be >= 1 (substeps)");
+  }
   for (std::size_t i = 0; i < drift.thermal.size(); ++i) {
     const JointThermal& j = drift.thermal[i];
     requirePositive(j.time_constant, field("friction_thermal", i, "time_constant"));

@@ -168,7 +168,9 @@ void JointFriction::endSubstep(const VectorCRef& tau, const VectorCRef& v) {
     temperature_[k] = settled + (temperature_[k] - settled) * thermal_decay_[k];
   }
   const bool fired = applyDueEvents();
-  if (fired || hasContinuousDrift()) applyScales();
+  // The scales at every refresh_every-th substep (12.4): their exp is most of the drift's
+  // cost, and T moves by ~1e-6 K per substep.
+  if (fired || (hasContinuousDrift() && substeps_ % drift_.refresh_every == 0)) applyScales();
   if (fired) {
     // The torque at the event's time is that of the new parameters (z and v are kept).
     coefficients_valid_ = false;

@@ -52,6 +52,10 @@ struct FrictionDrift {
   std::vector<JointThermal> thermal;  // empty (no thermal model) or one per joint
   std::vector<FrictionEvent> events;  // in time order
   std::vector<FrictionScales> wear;   // empty or one per joint: w_p, 1/h (12.3)
+  // The scales (12.4) are refreshed at every refresh_every-th substep end (and at each
+  // event); T is stepped at every substep. apfc sets it to the loop's substeps per control
+  // period, so that the parameters follow T at the control instants (docs/method.md §12.4).
+  int refresh_every = 1;
   bool active() const { return !thermal.empty() || !events.empty() || !wear.empty(); }
 };
 
@@ -59,7 +63,7 @@ struct FrictionDrift {
 // friction_events[i].t, ...) for: sizes other than 0 or nv, a time constant or thermal
 // resistance not > 0, a non-finite temperature, copper loss or beta, a factor not > 0 or
 // not finite, an event joint outside [0, nv), an event time not finite or < 0, events out
-// of order, a non-finite wear rate.
+// of order, a non-finite wear rate, refresh_every < 1.
 void checkFrictionDrift(const FrictionDrift& drift, int nv);
 
 // s_p of (12.4) for one parameter: exp(-beta (T - T_ref)) * event_factor * (1 + wear t_h).
