@@ -31,6 +31,8 @@ from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, Tr
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.controllers import Part
 from apfc.robot import Robot, check_euclidean
+from apfc.scenario import friction_drift
+from apfc.scenario.friction_drift import FrictionEventSpec, FrictionThermalSpec, FrictionWearSpec
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -363,6 +365,11 @@ class Scenario(_Strict):
     sensing: SensingSpec | None = None    # none: the controllers see the exact state
     actuation: ActuationSpec | None = None  # none: no torque or rate limits
     payload_events: list[PayloadEventSpec] = []
+    # Friction that drifts (docs/method.md §12; apfc.scenario.friction_drift). None / []:
+    # the friction is constant.
+    friction_thermal: FrictionThermalSpec | None = None
+    friction_events: list[FrictionEventSpec] = []
+    friction_wear: FrictionWearSpec | None = None
     source: str | None = None  # the file it was read from (set by from_toml)
     _experiment: Any = PrivateAttr(default=None)
     _given_robot: Any = PrivateAttr(default=None)  # an apfc.Robot passed to from_dict
@@ -476,6 +483,8 @@ class Experiment:
     sensing: _core.SensingSettings
     actuation: _core.ActuationSettings
     payload_events: tuple[_core.PayloadEvent, ...]
+    # The plant's friction drift (docs/method.md §12), None without one.
+    friction_drift: Any = None
 
     @property
     def name(self) -> str:
@@ -541,7 +550,8 @@ def _build(scenario: Scenario) -> Experiment:
         true_theta_FD=np.zeros((n, 2)), reference=reference, v_sw=v_sw,
         sensing=_sensing(scenario.sensing, n, scenario.timing.control_period, fail),
         actuation=_actuation(scenario.actuation, n, fail),
-        payload_events=_payload_events(scenario, robot, fail))
+        payload_events=_payload_events(scenario, robot, fail),
+        friction_drift=_friction_drift(scenario, friction, reference, robot, fail))
     for array in (theta_FS, v_sw):
         array.setflags(write=False)
     # The gains are checked where they are used: by building each controller once. A
@@ -748,6 +758,20 @@ def _payload_events(scenario: Scenario, robot: Robot, fail) -> tuple[_core.Paylo
     except ValueError as error:
         fail("payload_events", error)
     return tuple(events)
+
+
+def _friction_drift(scenario: Scenario, friction, reference, robot: Robot, fail):
+    """The core's FrictionDrift of the drift tables (docs/method.md §12), or None."""
+    try:
+        drift = friction_drift.build(
+            scenario.friction_thermal, scenario.friction_events, scenario.friction_wear,
+            friction, reference, list(robot.joint_names), scenario.timing.duration)
+    except ValueError as error:
+        fail("", error, FrictionError)
+    if drift is not None:
+        # the parameters follow T at the control instants (docs/method.md §12.4)
+        drift.refresh_every = scenario.timing.substeps
+    return drift
 
 
 VELOCITY_ESTIMATES = {"exact": _core.VelocityEstimate.exact,

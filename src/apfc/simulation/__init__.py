@@ -37,7 +37,7 @@ def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.controller
 
 
 LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
-        "rate_limited", "tau_F", "S", "V", "estimates", "z")
+        "rate_limited", "tau_F", "S", "V", "estimates", "z", "temperature", "friction_scales")
 
 
 @dataclass
@@ -68,6 +68,10 @@ class Result:
     saturated: np.ndarray | None = None     # 1 where the torque limit bound
     rate_limited: np.ndarray | None = None  # 1 where the rate limit bound
     z: np.ndarray | None = None  # the true LuGre bristle states (samples, nv)
+    # The drifting friction's truth (docs/method.md §12.4), None without drift: each joint's
+    # temperature (samples, nv) and the scales of its Fc, Fs, Fv, vs (samples, 4 nv).
+    temperature: np.ndarray | None = None
+    friction_scales: np.ndarray | None = None
 
     @property
     def e(self) -> np.ndarray:
@@ -84,6 +88,16 @@ class Result:
             "theta_FS": self.estimates[:, 2:2 + 8 * n].reshape(-1, n, 8),
             "theta_FD": self.estimates[:, 2 + 8 * n:].reshape(-1, n, 2),
         }
+
+    def friction_truth(self) -> dict | None:
+        """The plant's true friction parameters over time (docs/method.md §12.4):
+        {"Fc": {"positive": (samples, nv), "negative": ...}, "Fs": ..., "Fv": ..., "vs": ...},
+        each the nominal value (truth["friction"]) times its logged scale. None without drift."""
+        if self.friction_scales is None or "friction" not in self.truth:
+            return None
+        from apfc.scenario.friction_drift import truth_from_nominal
+
+        return truth_from_nominal(self.truth["friction"], self.friction_scales)
 
     def save(self, directory) -> list[Path]:
         """Write <scenario>_<controller>.npz (all logs) and .json (the metrics)."""
@@ -143,6 +157,8 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
                                            friction, timing.plant_step, timing.plant_method)
     if timing.plant_tolerance is not None:
         plant_model.tolerance = timing.plant_tolerance
+    if experiment.friction_drift is not None:
+        plant_model.set_friction_drift(experiment.friction_drift)  # docs/method.md §12
     plant_model.reset(reference.q[0], np.zeros(robot.nv))
     try:
         log = _core.run_closed_loop(
@@ -230,8 +246,18 @@ def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> R
         joint_names=experiment.robot.joint_names, truth={
             "m": payload.mass, "I": payload.inertia,
             "theta_FS": experiment.true_theta_FS.tolist(),
-            "theta_FD": experiment.true_theta_FD.tolist()},
+            "theta_FD": experiment.true_theta_FD.tolist(),
+            **_nominal_friction(experiment)},
         **{key: np.asarray(value) for key, value in log.items() if key in LOGS})
+
+
+def _nominal_friction(experiment: Experiment) -> dict:
+    """With drift, truth["friction"]: the nominal parameters the logged scales multiply."""
+    if experiment.friction_drift is None:
+        return {}
+    from apfc.scenario.friction_drift import nominal_parameters
+
+    return {"friction": nominal_parameters(experiment.friction)}
 
 
 def run_metrics(experiment: Experiment, result: Result) -> dict:

@@ -58,13 +58,24 @@ TABLES = [
     ("[actuation]", schema.ActuationSpec, "The drives' limits. Without the table: any torque is applied."),
     ("[[payload_events]]", schema.PayloadEventSpec, "A change of the true payload during the run; "
                                                     "the controllers are not told."),
+    ("[friction_thermal]", schema.FrictionThermalSpec,
+     "Each joint's temperature and the LuGre parameters' dependence on it (docs/method.md "
+     "§12.1-§12.2); per-joint fields take one value or one per joint. The table alone is the "
+     "published warm-up. Without it: no thermal model."),
+    ("[[friction_events]]", schema.FrictionEventSpec,
+     "A step of one joint's true friction parameters by factors (docs/method.md §12.3); the "
+     "controllers are not told."),
+    ("[friction_wear]", schema.FrictionWearSpec,
+     "A linear drift per hour of each joint's true friction parameters (docs/method.md §12.3)."),
 ]
 # Fields a user does not write: set by the reader.
 INTERNAL = {("Scenario", "source")}
 # Sub-tables of a model, documented as tables of their own.
 SUBTABLES = {("Scenario", name) for name in ("robot", "payload", "timing", "reference",
                                              "friction", "controllers", "sensing",
-                                             "actuation", "payload_events")} | {
+                                             "actuation", "payload_events",
+                                             "friction_thermal", "friction_events",
+                                             "friction_wear")} | {
     ("ControllersSpec", "pid"), ("ControllersSpec", "adaptive")}
 
 # Meanings of the fields scenario.py leaves without a comment (or with a unit alone).
@@ -134,6 +145,32 @@ MEANINGS = {
     "PayloadEventSpec.t": "when the payload changes",
     "PayloadEventSpec.mass": "the new payload mass",
     "PayloadEventSpec.inertia": "the new payload inertia",
+    "FrictionEventSpec.t": "when the parameters step (the first plant substep end at or after t)",
+    "FrictionEventSpec.joint": "the joint's name in the robot model",
+    "FrictionEventSpec.Fc": "factor on F_C (both directions), > 0",
+    "FrictionEventSpec.Fs": "factor on F_S (both directions), > 0",
+    "FrictionEventSpec.Fv": "factor on F_V (both directions), > 0",
+    "FrictionEventSpec.vs": "factor on v_s (both directions), > 0",
+    "FrictionWearSpec.Fc": "relative drift of F_C per hour, one value or one per joint",
+    "FrictionWearSpec.Fs": "relative drift of F_S per hour, one value or one per joint",
+    "FrictionWearSpec.Fv": "relative drift of F_V per hour, one value or one per joint",
+    "FrictionWearSpec.vs": "relative drift of v_s per hour, one value or one per joint",
+    "FrictionThermalSpec.time_constant": "the joint's thermal time constant tau_th = R_th C_th",
+    "FrictionThermalSpec.resistance": "thermal resistance R_th to ambient; absent: warm_rise "
+                                      "over the reference's mean friction power (§12.2)",
+    "FrictionThermalSpec.warm_rise": "the steady temperature rise the calibrated R_th aims at",
+    "FrictionThermalSpec.ambient": "ambient temperature T_amb",
+    "FrictionThermalSpec.initial": "temperature at the start; absent: ambient (a cold start)",
+    "FrictionThermalSpec.reference": "temperature T_ref at which [[friction]] holds; absent: "
+                                     "initial",
+    "FrictionThermalSpec.copper_loss": "k_cu: heat k_cu tau^2 of the applied motor torque",
+    "FrictionThermalSpec.effect_scale": "multiplies every beta, 0 to 2 (0: no temperature "
+                                        "effect, 1: the published one); a sweep axis",
+    "FrictionThermalSpec.beta_Fc": "beta of F_C: p(T) = p_ref exp(-beta (T - T_ref)) "
+                                   "(default: -20 % at a 20 K rise)",
+    "FrictionThermalSpec.beta_Fs": "beta of F_S (as beta_Fc)",
+    "FrictionThermalSpec.beta_Fv": "beta of F_V (default: Fv halves at a 20 K rise)",
+    "FrictionThermalSpec.beta_vs": "beta of v_s (default 0: no published number)",
 }
 
 # "1": dimensionless. Per-joint quantities in the joint's unit: revolute / prismatic.
@@ -200,6 +237,27 @@ UNITS = {
     "PayloadEventSpec.mass": "kg",
     "PayloadEventSpec.inertia": "kg m^2",
     "PayloadEventSpec.offset": "m",
+    "FrictionThermalSpec.time_constant": "s",
+    "FrictionThermalSpec.resistance": "K/W",
+    "FrictionThermalSpec.warm_rise": "K",
+    "FrictionThermalSpec.ambient": "°C",
+    "FrictionThermalSpec.initial": "°C",
+    "FrictionThermalSpec.reference": "°C",
+    "FrictionThermalSpec.copper_loss": "W/(N m)^2 or W/N^2",
+    "FrictionThermalSpec.effect_scale": "1",
+    "FrictionThermalSpec.beta_Fc": "1/K",
+    "FrictionThermalSpec.beta_Fs": "1/K",
+    "FrictionThermalSpec.beta_Fv": "1/K",
+    "FrictionThermalSpec.beta_vs": "1/K",
+    "FrictionEventSpec.t": "s",
+    "FrictionEventSpec.Fc": "1",
+    "FrictionEventSpec.Fs": "1",
+    "FrictionEventSpec.Fv": "1",
+    "FrictionEventSpec.vs": "1",
+    "FrictionWearSpec.Fc": "1/h",
+    "FrictionWearSpec.Fs": "1/h",
+    "FrictionWearSpec.Fv": "1/h",
+    "FrictionWearSpec.vs": "1/h",
 }
 
 
