@@ -26,6 +26,11 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   ``dof_damping`` and ``qfrc_applied``, one ``mj_step``) against a bare ``mj_step`` on a copy
   of the same model (no damping, the torque as ``qfrc_applied``), one call per step from C++
   in both, alternating per repeat; their ratio is ``mujoco_friction_vs_bare``;
+- ``substep_thermal_us`` and ``substep_thermal_vs_constant``: a plant substep (the
+  scenario's plant) with the published warm-up's friction drift on (the joint thermal model
+  and the parameters' temperature functions, docs/method.md §12, refreshed at the control
+  instants as in a run) against the same plant without drift, alternating per repeat: the
+  median of the paired ratios;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
@@ -80,6 +85,7 @@ TARGETS = {
     "paper_run_ms": ("<=", 50.0),
     "sensing_overhead": ("<=", 1.1),
     "mujoco_friction_vs_bare": ("<=", 1.3),
+    "substep_thermal_vs_constant": ("<=", 1.05),
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
@@ -87,7 +93,8 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
         "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
         "recommended_step_us", "recommended_vs_controller", "substep_euler_us",
-        "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler")
+        "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler",
+        "substep_thermal_us", "substep_thermal_vs_constant")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -149,6 +156,29 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
         ratios.append(runs[0] / runs[1])
     out["run_shipped_vs_euler"] = _median(ratios)
     return out
+
+
+def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: int) -> dict:
+    """A substep with the published warm-up's drift (docs/method.md §12) against the same
+    plant without it, alternating per repeat from the same state."""
+    from apfc.scenario import friction_drift
+
+    experiment = scenario.build()
+    drift = friction_drift.build(friction_drift.FrictionThermalSpec(), [], None,
+                                 list(experiment.friction), experiment.reference,
+                                 list(experiment.robot.joint_names), scenario.timing.duration)
+    drift.refresh_every = scenario.timing.substeps
+    constant, thermal = _core_plant(scenario), _core_plant(scenario)
+    thermal.set_friction_drift(drift)
+    nv = len(q0)
+    times = {"constant": [], "thermal": []}
+    for _ in range(repeats):
+        for name, plant in (("constant", constant), ("thermal", thermal)):
+            times[name] += _core.bench.plant_substep_us(plant, q0, np.zeros(nv), tau0, 1,
+                                                        iterations)
+    ratios = [t / c for t, c in zip(times["thermal"], times["constant"])]
+    return {"substep_thermal_us": _median(times["thermal"]),
+            "substep_thermal_vs_constant": _median(ratios)}
 
 
 def _states(scenario, rng):
@@ -300,6 +330,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                                                  repeats, iterations))
     out["aba_vs_plant_substep"] = out["aba_us"] / out["plant_substep_us"]
     out.update(_plant_methods(scenario, q0, tau0, repeats, iterations, run_repeats))
+    out.update(_substep_thermal_vs_constant(scenario, q0, tau0, repeats, iterations))
 
     timing = scenario.timing
     substeps_per_run = (reference.q.shape[0] - 1) * timing.substeps
