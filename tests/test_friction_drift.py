@@ -273,3 +273,42 @@ def test_fuzzed_drift_tables_build_or_fail_in_one_line(thermal_field, value, eve
         assert "\n" not in str(error) and str(error)
         return
     assert scenario.build().friction_drift is not None
+
+
+# ------------------------------------------------------------- logs, sweeps
+
+
+def test_the_truth_goes_into_the_saved_logs(tmp_path):
+    """The .npz holds temperature and friction_scales, the .json the nominal parameters:
+    the true parameters follow from the files exactly as Result.friction_truth gives them.
+    A run without drift writes neither."""
+    import json
+
+    from apfc.scenario.friction_drift import truth_from_nominal
+
+    run = simulate(short_scenario(friction_thermal=FAST), "pid")
+    npz, summary = run.save(tmp_path)
+    arrays = np.load(npz)
+    np.testing.assert_array_equal(arrays["temperature"], run.temperature)
+    nominal = json.loads(summary.read_text())["truth"]["friction"]
+    again = truth_from_nominal(nominal, arrays["friction_scales"])
+    for p in PARAMETERS:
+        for side in ("positive", "negative"):
+            np.testing.assert_array_equal(again[p][side], run.friction_truth()[p][side])
+    plain_npz, plain_summary = simulate(short_scenario(), "pid").save(tmp_path / "plain")
+    assert "temperature" not in np.load(plain_npz).files
+    assert "friction" not in json.loads(plain_summary.read_text())["truth"]
+
+
+def test_a_sweep_sets_the_effect_scale():
+    """friction_thermal.effect_scale is a sweep axis (apfc.sweep.spec.apply): the betas the
+    plant gets are the defaults times it."""
+    from apfc.scenario.friction_drift import DEFAULT_BETA
+    from apfc.sweep.spec import apply
+
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["friction_thermal"] = {}
+    apply(document, "friction_thermal.effect_scale", 1.5, scale=False)
+    drift = Scenario.from_dict(document, source=PAPER_SCARA).build().friction_drift
+    assert [j.beta.Fv for j in drift.thermal] == [1.5 * DEFAULT_BETA["Fv"]] * 4
+    assert [j.beta.Fc for j in drift.thermal] == [1.5 * DEFAULT_BETA["Fc"]] * 4

@@ -170,6 +170,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
                                  timing.plant_method)
     if timing.plant_tolerance is not None:
         plant.tolerance = timing.plant_tolerance
+    if experiment.friction_drift is not None:  # a warm-up: the scenario's drift tables
+        plant.set_friction_drift(experiment.friction_drift)
     plant.reset(cycle[0][0], np.zeros(n))
     window = int(round(WINDOW / dt))
     diverged_at = None

@@ -1,0 +1,93 @@
+"""The published warm-up (docs/method.md §12.2) on a shipped arm: an hour (or --hours) of
+the scenario's reference repeated from a cold start, with [friction_thermal] at its
+defaults (and --effect-scale), under one controller; prints each joint's temperature and
+the true Fc and Fv scales every --every minutes. A check that the default time constants
+reach a warm steady state within the hour, not a controller study.
+
+    python -m apfc.studies.friction_warmup --robot scara --hours 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from apfc import _core
+from apfc.scenario import Scenario
+from apfc.scenario.shipped import SCENARIOS
+from apfc.simulation import RUNAWAY_SPEED
+from apfc.trajectory import RepeatedReference
+
+
+def warmup_scenario(robot: str, hours: float, effect_scale: float = 1.0) -> Scenario:
+    """The robot's shipped scenario, its reference repeated for `hours` (whole cycles),
+    with the published warm-up: [friction_thermal] at its defaults but effect_scale."""
+    base = Scenario.from_toml(SCENARIOS[robot])
+    document = base.model_dump(exclude={"source"}, exclude_none=True)
+    period = document["reference"].get("period") or document["timing"]["duration"]
+    document["reference"]["period"] = period
+    document["timing"]["duration"] = math.ceil(hours * 3600.0 / period - 1e-9) * period
+    document["friction_thermal"] = {"effect_scale": effect_scale}
+    return Scenario.from_dict(document, source=Path(base.source) if base.source else None)
+
+
+def warmup(robot: str, hours: float = 1.0, controller: str = "model_based",
+           effect_scale: float = 1.0, every_minutes: float = 10.0) -> dict:
+    """t (s), temperature (rows x nv) and friction_scales (rows x 4 nv) every
+    `every_minutes`, with the run's wall time."""
+    experiment = warmup_scenario(robot, hours, effect_scale).build()
+    timing = experiment.timing
+    dt = timing.control_period
+    reference = experiment.reference
+    if isinstance(reference, RepeatedReference):
+        cycle = list(reference.one_cycle_rows())
+    else:
+        cycle = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
+    plant = _core.PinocchioPlant(experiment.robot.core, experiment.payload.mass,
+                                 experiment.payload.inertia, [f.core for f in experiment.friction],
+                                 timing.plant_step, timing.plant_method)
+    plant.set_friction_drift(experiment.friction_drift)
+    plant.reset(cycle[0][0], np.zeros(experiment.robot.nv))
+    start = time.perf_counter()
+    log = _core.run_closed_loop(
+        plant, experiment.controller(controller), *cycle, dt, timing.substeps, RUNAWAY_SPEED,
+        samples=len(reference), log_every=int(round(every_minutes * 60.0 / dt)))
+    return {"t": log["t"], "temperature": log["temperature"],
+            "friction_scales": log["friction_scales"], "wall_s": time.perf_counter() - start,
+            "joint_names": list(experiment.robot.joint_names),
+            "time_constant": [j.time_constant for j in experiment.friction_drift.thermal],
+            "resistance": [j.resistance for j in experiment.friction_drift.thermal]}
+
+
+def format_table(result: dict) -> str:
+    names = result["joint_names"]
+    lines = ["t (min) | " + " | ".join(f"T {n} (°C)" for n in names)
+             + " | " + " | ".join(f"Fc/Fv {n}" for n in names)]
+    for t, T, s in zip(result["t"], result["temperature"], result["friction_scales"]):
+        lines.append(f"{t / 60:7.1f} | " + " | ".join(f"{x:.2f}" for x in T) + " | "
+                     + " | ".join(f"{s[4 * k]:.3f}/{s[4 * k + 2]:.3f}" for k in range(len(names))))
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=sorted(SCENARIOS), default="scara")
+    parser.add_argument("--hours", type=float, default=1.0)
+    parser.add_argument("--controller", default="model_based")
+    parser.add_argument("--effect-scale", type=float, default=1.0)
+    parser.add_argument("--every", type=float, default=10.0, help="minutes between rows")
+    args = parser.parse_args(argv)
+    result = warmup(args.robot, args.hours, args.controller, args.effect_scale, args.every)
+    print(format_table(result))
+    print(f"R_th (K/W): {', '.join(f'{r:.3g}' for r in result['resistance'])}; "
+          f"tau_th (s): {', '.join(f'{t:g}' for t in result['time_constant'])}; "
+          f"wall {result['wall_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
