@@ -312,3 +312,25 @@ def test_a_sweep_sets_the_effect_scale():
     drift = Scenario.from_dict(document, source=PAPER_SCARA).build().friction_drift
     assert [j.beta.Fv for j in drift.thermal] == [1.5 * DEFAULT_BETA["Fv"]] * 4
     assert [j.beta.Fc for j in drift.thermal] == [1.5 * DEFAULT_BETA["Fc"]] * 4
+
+
+def test_the_calibrated_resistance_holds_the_warm_state():
+    """R_th = warm_rise / P_warm (docs/method.md §12.2): the power of the static curve at the
+    nominal parameters is the core's static_torque's, and the warm state's (parameters at
+    ambient + warm_rise) times R_th is warm_rise, for any effect_scale."""
+    from apfc.scenario import friction_drift
+
+    scenario = short_scenario()
+    experiment = scenario.build()
+    friction, v = experiment.friction, experiment.reference.v
+    power = friction_drift.reference_power(friction, experiment.reference)
+    core = [float(np.mean(np.abs(f.core.static_torque(v[:, k]) * v[:, k])))
+            for k, f in enumerate(friction)]
+    np.testing.assert_allclose(power, core, rtol=1e-12)
+    for scale in (0.5, 2.0):
+        spec = friction_drift.FrictionThermalSpec(effect_scale=scale, warm_rise=15.0)
+        joints = friction_drift.thermal(spec, friction, experiment.reference, JOINTS)
+        beta = np.array([[j.beta.Fc, j.beta.Fs, j.beta.Fv, j.beta.vs] for j in joints])
+        warm = friction_drift.reference_power(friction, experiment.reference,
+                                              np.exp(-beta * 15.0))
+        np.testing.assert_allclose([j.resistance for j in joints] * warm, 15.0, rtol=1e-12)

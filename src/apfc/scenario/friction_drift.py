@@ -98,14 +98,23 @@ def _require(values: np.ndarray, ok, name: str, rule: str, joint_names) -> None:
             raise ValueError(f"{name} of joint {joint_names[k]} must be {rule}, got {value:g}")
 
 
-def reference_power(friction, reference) -> np.ndarray:
-    """P_ref,k of docs/method.md §12.2: the mean over the reference of |tau_FS,k(v_d) v_d|
-    (the static curve (7) at the desired velocity, nominal parameters)."""
+def reference_power(friction, reference, scales=None) -> np.ndarray:
+    """P_k of docs/method.md §12.2: the mean over the reference of |tau_FS,k(v_d) v_d|, the
+    static curve (7) at the desired velocity, with each joint's parameters times `scales`
+    (n x 4: Fc, Fs, Fv, vs; none: the nominal ones)."""
     # one cycle of a repeated reference (the soak's hour is never tiled)
     v = np.asarray(getattr(reference, "cycle", reference).v, dtype=float)
     power = np.zeros(v.shape[1])
     for k, lugre in enumerate(friction):
-        power[k] = float(np.mean(np.abs(lugre.core.static_torque(v[:, k]) * v[:, k])))
+        s = np.ones(4) if scales is None else np.asarray(scales[k], dtype=float)
+        vk = v[:, k]
+        torque = np.zeros_like(vk)
+        for side, moving in (("positive", vk > 0), ("negative", vk < 0)):
+            d = getattr(lugre.core, side)
+            Fc, Fs, Fv, vs = d.Fc * s[0], d.Fs * s[1], d.Fv * s[2], d.vs * s[3]
+            u = np.abs(vk[moving])
+            torque[moving] = (Fc + (Fs - Fc) * np.exp(-u / vs)) + Fv * u  # |tau_FS|
+        power[k] = float(np.mean(torque * np.abs(vk)))
     return power
 
 
@@ -133,20 +142,27 @@ def thermal(spec: FrictionThermalSpec, friction, reference, joint_names) -> list
     copper = _per_joint(spec.copper_loss, n, f"{name}.copper_loss")
     _require(copper, lambda x: math.isfinite(x) and x >= 0.0, f"{name}.copper_loss",
              "finite and >= 0", joint_names)
-    if spec.resistance is None:
-        power = reference_power(friction, reference)
-        resistance = np.where(power > 0.0, spec.warm_rise / np.where(power > 0.0, power, 1.0),
-                              IDLE_RESISTANCE)
-        _require(resistance, _positive, f"{name}.resistance (from warm_rise)",
-                 "finite and > 0 (K/W)", joint_names)
-    else:
-        resistance = _per_joint(spec.resistance, n, f"{name}.resistance")
-        _require(resistance, _positive, f"{name}.resistance", "finite and > 0 (K/W)", joint_names)
     betas = {}
     for p in PARAMETERS:
         field = f"{name}.beta_{p}"
         betas[p] = _per_joint(getattr(spec, f"beta_{p}"), n, field) * spec.effect_scale
         _require(betas[p], finite, field, "finite", joint_names)
+    if spec.resistance is None:
+        # R_th such that the warm state (parameters at T_ref + warm_rise) dissipates the
+        # power that holds it there: the reached rise is warm_rise, whatever effect_scale.
+        with np.errstate(over="ignore", invalid="ignore"):
+            warm = np.column_stack([np.exp(-betas[p] * (ambient + spec.warm_rise - t_ref))
+                                    for p in PARAMETERS])
+            power = reference_power(friction, reference, warm)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            resistance = np.where(power > 0.0,
+                                  spec.warm_rise / np.where(power > 0.0, power, 1.0),
+                                  IDLE_RESISTANCE)
+        _require(resistance, _positive, f"{name}.resistance (from warm_rise)",
+                 "finite and > 0 (K/W)", joint_names)
+    else:
+        resistance = _per_joint(spec.resistance, n, f"{name}.resistance")
+        _require(resistance, _positive, f"{name}.resistance", "finite and > 0 (K/W)", joint_names)
     joints = []
     for k in range(n):
         j = _core.JointThermal()
