@@ -100,6 +100,7 @@ void JointFriction::setDrift(FrictionDrift drift) {
 void JointFriction::restart() {
   if (!drifting_) return;
   substeps_ = 0;
+  until_refresh_ = drift_.refresh_every;
   next_event_ = 0;
   event_factors_.setOnes();
   for (Eigen::Index k = 0; k < temperature_.size(); ++k) {
@@ -137,14 +138,16 @@ void JointFriction::applyScales() {
     const FrictionScales none{0.0, 0.0, 0.0, 0.0};
     const FrictionScales& beta = has_thermal ? drift_.thermal[i].beta : none;
     const FrictionScales& wear = has_wear ? drift_.wear[i] : none;
-    const double T = has_thermal ? temperature_[k] : 0.0;
-    const double T_ref = has_thermal ? drift_.thermal[i].reference : 0.0;
+    const double dT = has_thermal ? temperature_[k] - drift_.thermal[i].reference : 0.0;
     double* s = scales_.data() + 4 * k;
     const double* e = event_factors_.data() + 4 * k;
-    s[0] = frictionScale(beta.Fc, T, T_ref, e[0], wear.Fc, hours);  // (12.4)
-    s[1] = frictionScale(beta.Fs, T, T_ref, e[1], wear.Fs, hours);
-    s[2] = frictionScale(beta.Fv, T, T_ref, e[2], wear.Fv, hours);
-    s[3] = frictionScale(beta.vs, T, T_ref, e[3], wear.vs, hours);
+    // (12.2): Fs usually shares Fc's beta, and then its exp (the same number).
+    const double thermal_Fc = thermalFactor(beta.Fc, dT);
+    const double thermal_Fs = beta.Fs == beta.Fc ? thermal_Fc : thermalFactor(beta.Fs, dT);
+    s[0] = frictionScale(thermal_Fc, e[0], wear.Fc, hours);  // (12.4)
+    s[1] = frictionScale(thermal_Fs, e[1], wear.Fs, hours);
+    s[2] = frictionScale(thermalFactor(beta.Fv, dT), e[2], wear.Fv, hours);
+    s[3] = frictionScale(thermalFactor(beta.vs, dT), e[3], wear.vs, hours);
     DirectionalFriction positive = nominal_[i].positive();
     DirectionalFriction negative = nominal_[i].negative();
     for (DirectionalFriction* p : {&positive, &negative}) {
@@ -170,7 +173,9 @@ void JointFriction::endSubstep(const VectorCRef& tau, const VectorCRef& v) {
   const bool fired = applyDueEvents();
   // The scales at every refresh_every-th substep (12.4): their exp is most of the drift's
   // cost, and T moves by ~1e-6 K per substep.
-  if (fired || (hasContinuousDrift() && substeps_ % drift_.refresh_every == 0)) applyScales();
+  const bool refresh = --until_refresh_ == 0;
+  if (refresh) until_refresh_ = drift_.refresh_every;
+  if (fired || (refresh && hasContinuousDrift())) applyScales();
   if (fired) {
     // The torque at the event's time is that of the new parameters (z and v are kept).
     coefficients_valid_ = false;

@@ -197,7 +197,9 @@ def run_bytes(experiment: Experiment) -> float:
     a) and the logs (LOGS: 2 + 11 nv numbers a sample, and 2 + 10 nv estimates), 8 bytes
     each."""
     n = experiment.robot.nv
-    return float(experiment.reference.n_samples) * ((1 + 3 * n) + (2 + 11 * n) + (2 + 10 * n)) * 8
+    drift = 5 * n if experiment.friction_drift is not None else 0  # temperature, scales
+    return float(experiment.reference.n_samples) * ((1 + 3 * n) + (2 + 11 * n) + (2 + 10 * n)
+                                                    + drift) * 8
 
 
 def check_run_size(experiment: Experiment) -> None:

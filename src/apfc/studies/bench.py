@@ -29,8 +29,8 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ``substep_thermal_us`` and ``substep_thermal_vs_constant``: a plant substep (the
   scenario's plant) with the published warm-up's friction drift on (the joint thermal model
   and the parameters' temperature functions, docs/method.md §12, refreshed at the control
-  instants as in a run) against the same plant without drift, alternating per repeat: the
-  median of the paired ratios;
+  instants as in a run) against the same plant without drift, alternating per repeat (and
+  which goes first): the median of the paired ratios;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
@@ -172,8 +172,9 @@ def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: i
     thermal.set_friction_drift(drift)
     nv = len(q0)
     times = {"constant": [], "thermal": []}
-    for _ in range(repeats):
-        for name, plant in (("constant", constant), ("thermal", thermal)):
+    pair = (("constant", constant), ("thermal", thermal))
+    for r in range(repeats):  # which goes first alternates: the second of a pair ran ~5 %
+        for name, plant in (pair if r % 2 == 0 else pair[::-1]):  # apart when the same plant
             times[name] += _core.bench.plant_substep_us(plant, q0, np.zeros(nv), tau0, 1,
                                                         iterations)
     ratios = [t / c for t, c in zip(times["thermal"], times["constant"])]

@@ -66,10 +66,15 @@ struct FrictionDrift {
 // of order, a non-finite wear rate, refresh_every < 1.
 void checkFrictionDrift(const FrictionDrift& drift, int nv);
 
-// s_p of (12.4) for one parameter: exp(-beta (T - T_ref)) * event_factor * (1 + wear t_h).
-inline double frictionScale(double beta, double temperature, double reference, double event_factor,
-                            double wear_per_hour, double hours) {
-  const double thermal = beta == 0.0 ? 1.0 : std::exp(-beta * (temperature - reference));
+// exp(-beta dT) of (12.2), dT = T - T_ref; exactly 1 for beta = 0 (no exp).
+inline double thermalFactor(double beta, double dT) {
+  return beta == 0.0 ? 1.0 : std::exp(-beta * dT);
+}
+
+// s_p of (12.4) for one parameter, from its thermal factor: thermal * event_factor * (1 + wear
+// t_h).
+inline double frictionScale(double thermal, double event_factor, double wear_per_hour,
+                            double hours) {
   return thermal * event_factor * (1.0 + wear_per_hour * hours);
 }
 

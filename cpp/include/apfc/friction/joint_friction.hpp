@@ -99,6 +99,7 @@ class JointFriction {
   std::vector<LuGre> nominal_;
   bool drifting_ = false;
   long long substeps_ = 0;
+  int until_refresh_ = 1;  // substeps to the next refresh of the scales
   std::size_t next_event_ = 0;
   Vector temperature_, thermal_decay_, scales_, event_factors_;
 };
