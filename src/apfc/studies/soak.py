@@ -41,7 +41,9 @@ TORQUE_LIMIT_FACTOR = 1.5  # tau_max = 1.5 x the model-based peak |tau| on one i
 RATED_LOAD_FACTOR = variants.RATED_LOAD_FACTOR
 THETA_FD_FACE = variants.THETA_FD_FACE
 COMPOSITE_FORGETTING = variants.COMPOSITE_FORGETTING
-CONTROLLERS = ("pid", "model_based", *variants.NAMES)
+# The baselines that adapt nothing run as their registry entries; the rest are variants.
+BASELINES = ("pid", "model_based", "friction_feedforward")
+CONTROLLERS = (*BASELINES, *variants.NAMES)
 prismatic_joints = variants.prismatic_joints
 
 
@@ -109,16 +111,18 @@ class SoakResult:
 
 
 def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: float,
-                  tau_max: np.ndarray, theta_fd_face: float = THETA_FD_FACE) -> Scenario:
+                  tau_max: np.ndarray, theta_fd_face: float = THETA_FD_FACE,
+                  tables: dict | None = None, payload_events: bool = True) -> Scenario:
     """The scenario of one soak: the controller's variant, the reference repeated for
     `hours` (rounded up to whole cycles), the sensing preset, the torque limits and a
-    payload event every EVENT_PERIOD."""
+    payload event every EVENT_PERIOD (none with payload_events False). `tables`: more
+    top-level tables to set, e.g. {"friction_thermal": {}} for the warm-up."""
     if not hours > 0:
         raise ValueError(f"--hours must be > 0, got {hours}")
     if scenario.reference.kind != "back_and_forth":
         raise ValueError("the soak repeats a back_and_forth reference; this scenario's is "
                          f"{scenario.reference.kind!r}")
-    base = (scenario if controller in ("pid", "model_based", "robust")
+    base = (scenario if controller in (*BASELINES, "robust")
             else variant_scenario(scenario, controller, sensing, theta_fd_face))
     document = base.model_dump(exclude={"source"})
     period = document["reference"].get("period") or document["timing"]["duration"]
@@ -133,7 +137,8 @@ def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: floa
     for c in range(1, math.ceil(duration / EVENT_PERIOD - 1e-9)):
         factor = PAYLOAD_FACTORS[c % len(PAYLOAD_FACTORS)]
         events.append({"t": c * EVENT_PERIOD, "mass": factor * m, "inertia": factor * inertia})
-    document["payload_events"] = events
+    document["payload_events"] = events if payload_events else []
+    document.update(tables or {})
     return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
@@ -144,15 +149,17 @@ def true_payload_factor(t: np.ndarray) -> np.ndarray:
 
 
 def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: float = 1.0,
-         tau_max: np.ndarray | None = None, theta_fd_face: float = THETA_FD_FACE) -> SoakResult:
-    """One controller for `hours` simulated hours (see the module's docstring)."""
+         tau_max: np.ndarray | None = None, theta_fd_face: float = THETA_FD_FACE,
+         tables: dict | None = None, payload_events: bool = True) -> SoakResult:
+    """One controller for `hours` simulated hours (see the module's docstring; `tables`
+    and `payload_events` as in soak_scenario)."""
     if sensing not in SENSING:
         raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
     tau_max = torque_limits(scenario) if tau_max is None else tau_max
     experiment = soak_scenario(scenario, controller, sensing, hours, tau_max,
-                               theta_fd_face).build()
+                               theta_fd_face, tables, payload_events).build()
     # a variant is its [controllers.adaptive] table as given: the paper's law's entry runs it
-    law = experiment.controller({"pid": "pid", "model_based": "model_based",
+    law = experiment.controller({**{name: name for name in BASELINES},
                                  "robust": "adaptive_robust"}.get(controller, registry.PAPER))
     n = experiment.robot.nv
     timing = experiment.timing
@@ -196,6 +203,11 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     estimates = np.asarray(log["estimates"])
     largest, history = {}, {k: np.zeros(0) for k in ("t", "m", "I", "theta_FD", "theta_FS",
                                                          "m_true", "I_true")}
+    # the drifting friction's truth, every logged second (docs/method.md §12.4)
+    for key in ("temperature", "friction_scales"):
+        if key in log and np.size(log[key]):
+            history[key] = np.asarray(log[key])
+    history["t_log"] = np.asarray(log["t"])
     if law.num_estimates:
         big = stats["largest_estimate"]
         largest = {"m": float(big[0]), "I": float(big[1]),
@@ -205,11 +217,14 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
         finite = np.all(np.isfinite(estimates), axis=1)
         if diverged_at is None and not finite.all():  # estimates gone, the arm still held
             diverged_at = float(t[np.argmin(finite)])
-        factor = true_payload_factor(t)
+        factor = true_payload_factor(t) if payload_events else np.ones_like(t)
         history = {"t": t, "m": estimates[:, 0], "I": estimates[:, 1],
                    "theta_FD": estimates[:, 2 + 8 * n:].max(axis=1),
                    "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
-                   "m_true": factor * m, "I_true": factor * inertia}
+                   "m_true": factor * m, "I_true": factor * inertia,
+                   "estimates": estimates, **{k: history[k] for k in history
+                                              if k in ("temperature", "friction_scales",
+                                                       "t_log")}}
     status, why = "diverged", ""
     if diverged_at is None:  # apfc.simulation.status, on each joint's worst window
         worst = per_window.max(axis=0) if per_window.size else np.zeros(n)
@@ -320,6 +335,11 @@ def configure(parser) -> None:
                              "and its m^, I^ after two cycles")
     parser.add_argument("--out", default=None, help="directory (default out/soak-SCENARIO-SENSING)")
     parser.add_argument("--figure", default=None, help="estimates plot (default OUT/estimates.png)")
+    parser.add_argument("--warmup", action="store_true", default=None,
+                        help="instead, the warm-up soak (docs/drift.md): from a cold start "
+                             "with the published joint warm-up, the controllers "
+                             "pid,model_based,friction_feedforward,paper,recommended (or "
+                             "--controllers), and the recommended law on the warm friction")
     parser.add_argument("--show-variant", default=None, metavar="NAME",
                         help="instead, print the scenario's [controllers.adaptive] table with "
                              "the adaptive variant NAME (e.g. recommended) for --sensing, to "
@@ -381,6 +401,8 @@ def run(args) -> int:
     if args.identify:
         identify_table(scenario, names, args.controllers == "all")
         return 0
+    if args.warmup:
+        return warmup_run(scenario, args, None if args.controllers == "all" else names)
     out = Path(args.out or f"out/soak-{scenario.name}-{args.sensing}")
     out.mkdir(parents=True, exist_ok=True)
     tau_max = torque_limits(scenario)
@@ -395,4 +417,23 @@ def run(args) -> int:
     print(f"wrote {out / 'soak.json'}")
     for path in plot(results, scenario, Path(args.figure) if args.figure else out / "estimates.png"):
         print(f"wrote {path}")
+    return 0
+
+
+def warmup_run(scenario: Scenario, args, names: list[str] | None) -> int:
+    """`apfc soak --warmup`: apfc.studies.warmup_soak on the scenario; prints the table
+    and the goals, writes OUT/warmup.json."""
+    from apfc.studies import warmup_soak
+
+    document = warmup_soak.arm(scenario, args.sensing, args.hours,
+                               names or warmup_soak.CONTROLLERS, progress=True)
+    document["goals"] = warmup_soak.goals(document)
+    rows = document["rows"]
+    pid = next((r["torque_variation"] for r in rows if r["controller"] == "pid"), None)
+    print(format_table(rows, pid))
+    print("goals: " + json.dumps(document["goals"]))
+    out = Path(args.out or f"out/warmup-{scenario.name}-{args.sensing}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "warmup.json").write_text(json.dumps(document, indent=1))
+    print(f"wrote {out / 'warmup.json'}")
     return 0

@@ -1,0 +1,85 @@
+"""The warm-up soak (apfc.studies.warmup_soak, issue 19): its warm scenario, its true
+curve and its goals against independent computations, and a reduced run end to end."""
+
+import math
+
+import numpy as np
+import pytest
+
+from apfc.scenario import Scenario
+from apfc.scenario.friction_drift import DEFAULT_AMBIENT, DEFAULT_BETA
+from apfc.scenario.shipped import PAPER_SCARA
+from apfc.studies import warmup_soak
+
+
+@pytest.fixture(scope="module")
+def scara():
+    return Scenario.from_toml(PAPER_SCARA)
+
+
+def test_the_warm_scenario_scales_every_parameter_of_every_joint(scara):
+    n = scara.build().robot.nv
+    scales = np.random.default_rng(1).uniform(0.4, 1.2, 4 * n)
+    scales[1::4] = scales[0::4]  # Fs with Fc (equal betas), so that Fs > Fc stays
+    warm = warmup_soak.warm_scenario(scara, scales).build()
+    for k, (cold, hot) in enumerate(zip(scara.build().friction, warm.friction)):
+        for index, p in enumerate(("Fc", "Fs", "Fv", "vs")):
+            for side in ("positive", "negative"):
+                expected = getattr(getattr(cold.core, side), p) * scales[4 * k + index]
+                assert getattr(getattr(hot.core, side), p) == pytest.approx(expected, rel=1e-12)
+    assert warm.friction_drift is None  # constant friction
+
+
+def test_the_true_curve_is_the_static_curve_of_the_scaled_parameters(scara):
+    experiment = scara.build()
+    n = experiment.robot.nv
+    t = np.array([0.0, 10.0])
+    scales = np.ones((2, 4 * n))
+    scales[1, 0::4], scales[1, 2::4] = 0.8, 0.5  # Fc and Fv of every joint, from t = 10 s
+    curve = warmup_soak.true_curve(experiment, {"t_log": t, "friction_scales": scales})
+    v = np.array([-0.3, 0.02, 0.4])
+    for k, lugre in enumerate(experiment.friction):
+        for time, (sc, sv) in ((5.0, (1.0, 1.0)), (12.0, (0.8, 0.5))):
+            sides = [lugre.core.positive if x >= 0 else lugre.core.negative for x in v]
+            Fc = np.array([s.Fc for s in sides]) * sc
+            Fs, vs = np.array([s.Fs for s in sides]), np.array([s.vs for s in sides])
+            Fv = np.array([s.Fv for s in sides]) * sv
+            expected = np.sign(v) * (Fc + (Fs - Fc) * np.exp(-np.abs(v) / vs)) + Fv * v
+            np.testing.assert_allclose(curve(time, k, v), expected, rtol=1e-12)
+
+
+def test_the_goals_of_a_document():
+    document = {"rows": [
+        {"controller": "recommended", "window_E_A": [3.0, 2.0, 1.1],
+         "friction_tracking": {"windows": [{"relative": [0.5]}, {"relative": [0.05]}]}},
+        {"controller": "friction_feedforward", "window_E_A": [1.0, 2.5, 1.0]}],
+        "warm_constant": {"window_E_A": [2.0, 1.0, 1.0]}}
+    goals = warmup_soak.goals(document)
+    assert goals["last_window_over_warm"] == pytest.approx(1.1)
+    assert goals["tracking_relative_last"] == [0.05]
+    assert goals["beats_feedforward"] == [True, False]  # windows after the first
+
+
+def test_a_short_warm_up_end_to_end(scara):
+    hours = 0.01
+    document = warmup_soak.arm(scara, "ideal", hours, ("friction_feedforward", "recommended"))
+    rows = {r["controller"]: r for r in document["rows"]}
+    assert set(rows) == {"friction_feedforward", "recommended"}
+    n = scara.build().robot.nv
+    for row in rows.values():
+        assert row["status"] == "ok" and len(row["window_E_A"]) == 1
+        temperature, scales = np.array(row["temperature_end"]), np.array(row["friction_scales_end"])
+        assert temperature.shape == (n,) and np.all(temperature >= DEFAULT_AMBIENT)
+        assert np.any(temperature > DEFAULT_AMBIENT + 1e-3)  # the moving joints warm
+        # (12.4) with the default betas, from the cold start (T_ref = T_amb): exp(-beta dT)
+        rise = temperature - DEFAULT_AMBIENT
+        np.testing.assert_allclose(scales[2::4], np.exp(-DEFAULT_BETA["Fv"] * rise), rtol=1e-9)
+        np.testing.assert_allclose(scales[0::4], np.exp(-DEFAULT_BETA["Fc"] * rise), rtol=1e-9)
+    tracking = rows["recommended"]["friction_tracking"]
+    assert tracking is not None and len(tracking["windows"]) == 1
+    relative = tracking["windows"][0]["relative"]
+    assert len(relative) == n and all(r is None or (math.isfinite(r) and r >= 0) for r in relative)
+    assert rows["friction_feedforward"].get("friction_tracking") is None
+    warm = document["warm_constant"]
+    assert warm["status"] == "ok" and len(warm["window_E_A"]) == 1
+    assert "last_window_over_warm" in warmup_soak.goals(document)
