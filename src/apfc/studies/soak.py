@@ -200,31 +200,11 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
         full = counted > 0
     per_window = stats["window_abs_error"][full] / counted[full][:, None]  # mean |e_i|
     windows = per_window.mean(axis=1).tolist()
-    estimates = np.asarray(log["estimates"])
-    largest, history = {}, {k: np.zeros(0) for k in ("t", "m", "I", "theta_FD", "theta_FS",
-                                                         "m_true", "I_true")}
-    # the drifting friction's truth, every logged second (docs/method.md §12.4)
-    for key in ("temperature", "friction_scales"):
-        if key in log and np.size(log[key]):
-            history[key] = np.asarray(log[key])
-    history["t_log"] = np.asarray(log["t"])
-    if law.num_estimates:
-        big = stats["largest_estimate"]
-        largest = {"m": float(big[0]), "I": float(big[1]),
-                   "theta_FS": float(big[2:2 + 8 * n].max()),
-                   "theta_FD": float(big[2 + 8 * n:].max())}
-        t = np.asarray(log["t"])
-        finite = np.all(np.isfinite(estimates), axis=1)
-        if diverged_at is None and not finite.all():  # estimates gone, the arm still held
-            diverged_at = float(t[np.argmin(finite)])
-        factor = true_payload_factor(t) if payload_events else np.ones_like(t)
-        history = {"t": t, "m": estimates[:, 0], "I": estimates[:, 1],
-                   "theta_FD": estimates[:, 2 + 8 * n:].max(axis=1),
-                   "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
-                   "m_true": factor * m, "I_true": factor * inertia,
-                   "estimates": estimates, **{k: history[k] for k in history
-                                              if k in ("temperature", "friction_scales",
-                                                       "t_log")}}
+    largest, history, estimates_gone_at = _estimates_history(
+        log, n, law.num_estimates, true_payload_factor if payload_events else None,
+        scenario.payload.mass, scenario.payload.inertia)
+    if diverged_at is None:  # estimates gone, the arm still held
+        diverged_at = estimates_gone_at
     status, why = "diverged", ""
     if diverged_at is None:  # apfc.simulation.status, on each joint's worst window
         worst = per_window.max(axis=0) if per_window.size else np.zeros(n)
@@ -233,6 +213,35 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
                       float(stats["torque_variation"].sum()), largest, history,
                       simulated=float(stats["samples"]) * dt, status=status,
                       status_reason=why)
+
+
+def _estimates_history(log: dict, n: int, adapts: bool, payload_factor, m: float,
+                       inertia: float) -> tuple[dict, dict, float | None]:
+    """The largest estimates, the history the plots and studies read (every logged second:
+    t, m^, I^, max theta^_FD, max |theta^_FS|, the whole estimates, the true payload, and a
+    drifting friction's temperatures and scales), and when the estimates went non-finite."""
+    stats = log["statistics"]
+    t = np.asarray(log["t"])
+    history = {k: np.zeros(0) for k in ("t", "m", "I", "theta_FD", "theta_FS", "m_true",
+                                        "I_true")}
+    history["t_log"] = t
+    for key in ("temperature", "friction_scales"):  # docs/method.md §12.4
+        if key in log and np.size(log[key]):
+            history[key] = np.asarray(log[key])
+    if not adapts:
+        return {}, history, None
+    big = stats["largest_estimate"]
+    largest = {"m": float(big[0]), "I": float(big[1]), "theta_FS": float(big[2:2 + 8 * n].max()),
+               "theta_FD": float(big[2 + 8 * n:].max())}
+    estimates = np.asarray(log["estimates"])
+    finite = np.all(np.isfinite(estimates), axis=1)
+    gone_at = None if finite.all() else float(t[np.argmin(finite)])
+    factor = payload_factor(t) if payload_factor is not None else np.ones_like(t)
+    history.update({"t": t, "m": estimates[:, 0], "I": estimates[:, 1],
+                    "theta_FD": estimates[:, 2 + 8 * n:].max(axis=1),
+                    "theta_FS": np.abs(estimates[:, 2:2 + 8 * n]).max(axis=1),
+                    "m_true": factor * m, "I_true": factor * inertia, "estimates": estimates})
+    return largest, history, gone_at
 
 
 def identification(scenario: Scenario, variant: str = "composite", cycles: int = 2) -> dict:
