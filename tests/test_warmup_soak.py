@@ -83,3 +83,26 @@ def test_a_short_warm_up_end_to_end(scara):
     warm = document["warm_constant"]
     assert warm["status"] == "ok" and len(warm["window_E_A"]) == 1
     assert "last_window_over_warm" in warmup_soak.goals(document)
+
+
+def test_the_end_of_run_tracking_equals_the_constant_curves_when_nothing_drifts(scara):
+    """friction_tracking_at_end (simulate's metric with drift) reads the log's truth; with
+    effect_scale 0 the truth is the constant friction, so it must equal friction_tracking
+    against constant_static_curve over the same last 60 s."""
+    import apfc
+    from apfc.simulation import metrics
+
+    document = scara.model_dump(exclude={"source"})
+    document["friction_thermal"] = {"effect_scale": 0.0}
+    document["reference"]["period"] = document["timing"]["duration"]
+    document["timing"]["duration"] = 3 * document["timing"]["duration"]
+    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
+    experiment = scenario.build()
+    result = apfc.simulate(experiment, "adaptive")
+    t = result.t
+    tail = t >= t[-1] - min(metrics.END_WINDOW, t[-1] - t[0])
+    expected = metrics.friction_tracking(
+        t[tail], result.estimate_history()["theta_FS"][tail], result.v_sw,
+        metrics.constant_static_curve(experiment.friction), float(t[tail][-1] - t[tail][0]),
+        experiment.reference.v[:t.size][tail], t[tail])["windows"][-1]["relative"]
+    np.testing.assert_allclose(result.metrics["friction_tracking"], expected, rtol=1e-12)

@@ -15,7 +15,8 @@ import numpy as np
 from apfc import _core
 from apfc.controllers import registry
 from apfc.controllers import per_joint
-from apfc.simulation.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
+from apfc.simulation.metrics import (event_metrics, friction_share, friction_tracking_at_end,
+                                     saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
 from apfc.scenario import Experiment, Scenario
 from apfc.simulation.status import largest_estimates, run_status
@@ -185,6 +186,8 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
             "theta_FS_true": experiment.true_theta_FS.tolist(),
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
+    if history and experiment.friction_drift is not None:  # docs/method.md §7.2, §12
+        result.metrics["friction_tracking"] = friction_tracking_at_end(result, experiment)
     # A run that finished but lost tracking says so (apfc.simulation.status, docs/method.md §8).
     status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
                              largest_estimates(result.estimates, robot.nv))

@@ -291,3 +291,26 @@ def friction_tracking_of_run(result, experiment, window: float, **options) -> di
                             reference.v[:len(result.t)], result.t, **options)
     out["units"] = [unit.effort for unit in joint_units(experiment.robot)]
     return out
+
+
+END_WINDOW = 60.0  # s: friction_tracking_at_end's window, the end of a drifting run
+
+
+def friction_tracking_at_end(result, experiment, window: float = END_WINDOW) -> list | None:
+    """Per joint, the relative friction-tracking error (docs/method.md §7.2) over the last
+    `window` seconds of a run whose friction drifts (docs/method.md §12), against the truth
+    its log carries; None for a joint the reference leaves below the compared speeds, and
+    None for a run without drift truth or without theta_FS estimates."""
+    truth, history = result.friction_truth(), result.estimate_history()
+    if truth is None or "theta_FS" not in history or not len(result.t):
+        return None
+    t = np.asarray(result.t)
+    tail = t >= t[-1] - min(window, t[-1] - t[0])
+    table = {p: np.stack([truth[p]["positive"], truth[p]["negative"]], axis=-1)[tail]
+             for p in ("Fc", "Fs", "vs", "Fv")}
+    curve = static_curve_from_parameters(t[tail], table["Fc"], table["Fs"], table["vs"],
+                                         table["Fv"])
+    v_d = np.asarray(experiment.reference.v)[:t.size][tail]
+    out = friction_tracking(t[tail], history["theta_FS"][tail], result.v_sw, curve,
+                            float(t[tail][-1] - t[tail][0]) or 1.0, v_d, t[tail])
+    return out["windows"][-1]["relative"]

@@ -106,7 +106,7 @@ def arm(scenario: Scenario, sensing: str, hours: float, controllers=CONTROLLERS,
     if "recommended" in results and "friction_scales" in results["recommended"].history:
         document["warm_constant"] = warm_reference(scenario, results["recommended"], sensing,
                                                    hours, tau_max, payload_events)
-    document["history"] = _history(results)
+    document["history"] = _history(scenario, sensing, results)
     return document
 
 
@@ -120,20 +120,27 @@ def warm_reference(scenario: Scenario, warmup: soak.SoakResult, sensing: str, ho
             "scales": warmup.history["friction_scales"][-1].tolist()}
 
 
-def _history(results: dict) -> dict:
-    """A thinned history for the figures: every 30 s, t, the temperatures and scales, and
-    each adaptive law's theta^_FS."""
+HISTORY_EVERY = 5  # logged seconds between the history's samples (the events come every 30 s)
+
+
+def _history(scenario: Scenario, sensing: str, results: dict) -> dict:
+    """A thinned history for the figures, every HISTORY_EVERY s: t, the temperatures and
+    scales, and for each adaptive law the static friction its theta^_FS implies at one
+    visited speed per joint, with the true one there (implied_and_true)."""
     out = {}
+    every = slice(None, None, HISTORY_EVERY)
     for name, result in results.items():
         h = result.history
         if "temperature" in h and "temperature" not in out:
-            every = slice(None, None, 30)
             out["t"] = h["t_log"][every].tolist()
             out["temperature"] = h["temperature"][every].tolist()
             out["friction_scales"] = h["friction_scales"][every].tolist()
-        if "estimates" in h:
-            out[f"estimates_{name}"] = h["estimates"][::30].tolist()
-            out[f"t_{name}"] = h["t"][::30].tolist()
+        if "estimates" in h and "friction_scales" in h and result.diverged_at is None:
+            curves = implied_and_true(scenario, sensing, name, h["t"][every],
+                                      h["estimates"][every], h["t_log"], h["friction_scales"])
+            out["speed"] = curves["speed"]
+            out["true"] = curves["true"].tolist()
+            out[f"implied_{name}"] = curves["implied"].tolist()
     return out
 
 
@@ -155,6 +162,112 @@ def goals(document: dict) -> dict:
     return out
 
 
+LABELS = {"pid": "PID", "model_based": "model-based",
+          "friction_feedforward": "friction feedforward (cold model)",
+          "paper": "paper's law", "recommended": "recommended law"}
+STYLE = {"recommended": {"color": "tab:red", "lw": 2.6, "zorder": 5},
+         "paper": {"color": "tab:blue", "lw": 1.2},
+         "friction_feedforward": {"color": "tab:green", "lw": 1.6, "ls": "--"},
+         "model_based": {"color": "0.45", "lw": 1.0, "ls": ":"},
+         "pid": {"color": "0.2", "lw": 1.0, "ls": "-."}}
+
+
+def implied_and_true(scenario: Scenario, sensing: str, name: str, t, estimates, t_truth,
+                     scales) -> dict:
+    """Per joint, at a speed the reference visits (the 75th percentile of its positive
+    speeds), the static friction that the law's theta^_FS implies ((12), with its v_sw) at
+    the instants t, and the true one there ((7), from the logged scales)."""
+    from apfc.friction import xi_FS
+
+    experiment = soak.variant_scenario(scenario, name, sensing).build()
+    n = experiment.robot.nv
+    cycle = getattr(experiment.reference, "cycle", experiment.reference)
+    speeds = [float(np.percentile(cycle.v[cycle.v[:, k] > 0, k], 75)) for k in range(n)]
+    curve = true_curve(experiment, {"t_log": np.asarray(t_truth),
+                                    "friction_scales": np.asarray(scales)})
+    theta = np.asarray(estimates)[:, 2:2 + 8 * n].reshape(-1, n, 8)
+    v_sw = np.asarray(experiment.v_sw)
+    out = {"speed": speeds, "implied": np.zeros((len(t), n)), "true": np.zeros((len(t), n))}
+    for k in range(n):
+        xi = xi_FS(np.array([speeds[k]]), tuple(v_sw[k]))[0]
+        out["implied"][:, k] = theta[:, k] @ xi
+        out["true"][:, k] = [float(curve(time, k, np.array([speeds[k]]))[0]) for time in t]
+    return out
+
+
+def plot(documents: list[dict], out: Path) -> list[Path]:
+    """Two figures: (1) per arm, the joints' temperature, the true Fc and Fv scales, and the
+    recommended law's implied static friction against the true one over the hour (one
+    sensing: the coarse one when present); (2) E_A per 10-minute window per controller,
+    one panel per arm and sensing."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from apfc import figures
+
+    written = []
+    by_arm: dict = {}
+    for d in documents:
+        if d["payload_events"]:
+            by_arm.setdefault(d["robot"], {})[d["sensing"]] = d
+    for robot, runs in by_arm.items():
+        d = runs.get("coarse") or next(iter(runs.values()))
+        if "t" not in d["history"]:
+            continue
+        t = np.asarray(d["history"]["t"]) / 60.0
+        temperature, scales = (np.asarray(d["history"][k]) for k in ("temperature",
+                                                                      "friction_scales"))
+        n = temperature.shape[1]
+        fig, axes = plt.subplots(3, 1, figsize=(8.5, 9), sharex=True)
+        for k in range(n):
+            axes[0].plot(t, temperature[:, k], lw=1.2, label=f"joint {k + 1}")
+            axes[1].plot(t, scales[:, 4 * k], color=f"C{k}", lw=1.2)
+            axes[1].plot(t, scales[:, 4 * k + 2], color=f"C{k}", lw=1.2, ls="--")
+        axes[0].set_ylabel("joint temperature [°C]")
+        axes[0].legend(fontsize=7, ncol=4)
+        axes[1].set_ylabel("true parameter / cold value")
+        axes[1].text(0.99, 0.95, "solid: Fc   dashed: Fv", transform=axes[1].transAxes,
+                     ha="right", va="top", fontsize=8)
+        if "implied_recommended" in d["history"]:
+            true, implied = (np.asarray(d["history"][k]) for k in ("true",
+                                                                    "implied_recommended"))
+            for k in range(n):
+                axes[2].plot(t, true[:, k], color=f"C{k}", lw=1.0, ls="--")
+                axes[2].plot(t, implied[:, k], color=f"C{k}", lw=1.6)
+            axes[2].text(0.99, 0.95, "thick: implied by the recommended law's θ^_FS   "
+                         "dashed: true", transform=axes[2].transAxes, ha="right", va="top",
+                         fontsize=8)
+            axes[2].set_ylabel("static friction at a visited speed\n[N m, N on a prismatic joint]")
+        axes[2].set_xlabel("time [min]")
+        axes[0].set_title(f"{robot}: the published warm-up from a cold start "
+                          f"({d['sensing']} sensing)")
+        fig.tight_layout()
+        written += figures.save(fig, out / f"warmup-{robot}", formats=("png",))
+    runs = [d for d in documents if d["payload_events"]]
+    if runs:
+        fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 3.8), sharey=False,
+                                 squeeze=False)
+        for ax, d in zip(axes[0], runs):
+            for row in d["rows"]:
+                windows = np.asarray(row["window_E_A"])
+                ax.semilogy(10 * np.arange(1, windows.size + 1), windows, marker="o", ms=3,
+                            label=LABELS.get(row["controller"], row["controller"]),
+                            **STYLE.get(row["controller"], {}))
+            if "warm_constant" in d:
+                warm = np.asarray(d["warm_constant"]["window_E_A"])
+                ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="tab:red", lw=1.0,
+                            ls=":", label="recommended, warm friction constant")
+            ax.set_title(f"{d['robot']}, {d['sensing']}", fontsize=9)
+            ax.set_xlabel("end of the 10-min window [min]")
+        axes[0][0].set_ylabel("E_A over the window [rad, m]")
+        axes[0][-1].legend(fontsize=7)
+        fig.tight_layout()
+        written += figures.save(fig, out / "warmup-windows", formats=("png",))
+    return written
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="scara,panda")
@@ -163,7 +276,15 @@ def main(argv=None) -> int:
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
     parser.add_argument("--no-payload-events", action="store_true")
     parser.add_argument("--json", default="out/warmup.json")
+    parser.add_argument("--plot", nargs="+", default=None, metavar="JSON",
+                        help="instead, draw the figures of these warm-up JSON files")
+    parser.add_argument("--figures", default="docs/img", help="the figures' directory")
     args = parser.parse_args(argv)
+    if args.plot:
+        documents = [run for path in args.plot for run in json.loads(Path(path).read_text())["runs"]]
+        for path in plot(documents, Path(args.figures)):
+            print(f"wrote {path}")
+        return 0
     documents = []
     for robot in args.robots.split(","):
         for sensing in args.sensings.split(","):

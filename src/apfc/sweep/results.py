@@ -30,8 +30,8 @@ from apfc.sweep.spec import Run, SweepSpec
 
 STATUSES = ("ok", "tracking_lost", "estimates_runaway", "diverged", "error")
 FINISHED = ("ok", "tracking_lost", "estimates_runaway")  # runs with metrics
-_FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat", "wall_time_s",
-           "cpu_time_s")
+_FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat",
+           "friction_tracking", "wall_time_s", "cpu_time_s")
 _LISTS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
 
 
@@ -42,6 +42,10 @@ def ok_row(run: Run, result) -> dict:
     row.update(E_A=metrics["E_A"], E_A_per_joint=list(metrics["per_joint"]["E_A"]),
                rms_error=metrics["rms_error"], max_error=metrics["max_error"],
                friction_share=metrics["friction_share"])
+    # the largest joint's relative friction-tracking error at the end of a drifting run
+    tracking = [x for x in metrics.get("friction_tracking") or [] if x is not None]
+    if tracking:
+        row["friction_tracking"] = max(tracking)
     if final:
         row.update(m_hat=final["m"], I_hat=final["I"],
                    theta_FS_hat=[x for line in final["theta_FS"] for x in line],
@@ -80,7 +84,8 @@ def schema(spec: SweepSpec) -> pa.Schema:
     fields += [pa.field(key, pa.float64()) for key in ("E_A",)]
     fields.append(pa.field("E_A_per_joint", pa.list_(pa.float64())))
     fields += [pa.field(key, pa.float64()) for key in ("rms_error", "max_error",
-                                                        "friction_share", "m_hat", "I_hat")]
+                                                        "friction_share", "m_hat", "I_hat",
+                                                        "friction_tracking")]
     fields += [pa.field(key, pa.list_(pa.float64())) for key in ("theta_FS_hat", "theta_FD_hat")]
     fields += [pa.field("wall_time_s", pa.float64()), pa.field("cpu_time_s", pa.float64()),
                pa.field("worker", pa.string()), pa.field("same_as", pa.string())]
