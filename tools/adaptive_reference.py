@@ -26,6 +26,7 @@ import numpy as np
 
 from apfc.scenario import Scenario
 from apfc.scenarios import SCENARIOS
+from apfc import registry
 from apfc.simulation import simulate
 from apfc.studies import soak
 
@@ -44,11 +45,13 @@ def _delayed_coarse(scenario: Scenario, variant: str, tau_max) -> Scenario:
 
 
 def _law(variant: str) -> str:
+    # a variant is its [controllers.adaptive] table as given: the paper's law's entry runs it
+    # (as apfc.studies.soak.soak does); "adaptive" would add the default law's modifications
     return {"pid": "pid", "model_based": "model_based", "robust": "adaptive_robust"}.get(
-        variant, "adaptive")
+        variant, registry.PAPER)
 
 
-def record(out: Path) -> None:
+def record(out: Path, soak_rows: bool = True) -> None:
     out.mkdir(parents=True, exist_ok=True)
     rows = {}
     for robot in ROBOTS:
@@ -61,8 +64,23 @@ def record(out: Path) -> None:
                 for key in LOGS:
                     arrays[f"{variant}/{key}"] = np.asarray(getattr(run, key))
             except Exception as error:  # a diverging variant is a result too
+                print(f"{robot} {variant}: {error}", flush=True)
                 arrays[f"{variant}/error"] = np.asarray(str(error))
+        # Every registered controller as a user gets it (the default law with its derived
+        # modifications), on the same delayed coarse sensing.
+        base = _delayed_coarse(scenario, "pid", tau_max)
+        for name in registry.names():
+            try:
+                run = simulate(base, name)
+                for key in LOGS:
+                    if getattr(run, key, None) is not None:
+                        arrays[f"registry:{name}/{key}"] = np.asarray(getattr(run, key))
+            except Exception as error:
+                print(f"{robot} registry {name}: {error}", flush=True)
+                arrays[f"registry:{name}/error"] = np.asarray(str(error))
         np.savez(out / f"steps_{robot}.npz", **arrays)
+        if not soak_rows:
+            continue
         hours = SOAK_HOURS if robot == "scara" else SOAK_HOURS_PANDA
         for variant in soak.CONTROLLERS:
             result = soak.soak(scenario, variant, "coarse", hours, tau_max)
@@ -72,7 +90,8 @@ def record(out: Path) -> None:
             row["history"] = {k: np.asarray(v).tolist() for k, v in result.history.items()}
             rows[f"{robot}/{variant}"] = row
             print(robot, variant, row["E_A_mean"], flush=True)
-    (out / "soak.json").write_text(json.dumps(rows))
+    if soak_rows:
+        (out / "soak.json").write_text(json.dumps(rows))
 
 
 def _differ(a, b, rtol: float) -> bool:
@@ -101,8 +120,8 @@ def _flatten(prefix: str, value, into: dict) -> None:
 
 
 def compare(reference: Path, candidate: Path, rtol: float) -> int:
-    failures = worst = 0
-    worst = 0.0
+    failures = 0
+    worst = worst_normwise = 0.0
     for robot in ROBOTS:
         old = np.load(reference / f"steps_{robot}.npz")
         new = np.load(candidate / f"steps_{robot}.npz")
@@ -113,13 +132,20 @@ def compare(reference: Path, candidate: Path, rtol: float) -> int:
             if key in new.files and _differ(old[key], new[key], rtol):
                 print(f"steps_{robot}: {key} differs")
                 failures += 1
-            elif key in new.files and old[key].dtype.kind == "f" and old[key].size:
+            if (key in new.files and old[key].dtype.kind == "f" and old[key].size
+                    and old[key].shape == new[key].shape):
                 a, b = old[key], new[key]
                 finite = np.isfinite(a) & np.isfinite(b)
-                scale = np.maximum(np.abs(a[finite]), 1e-300)
                 if finite.any():
-                    worst = max(worst, float(np.max(np.abs(a[finite] - b[finite]) / scale)))
-    old_rows, new_rows = (json.loads((d / "soak.json").read_text()) for d in (reference, candidate))
+                    gap = np.abs(a[finite] - b[finite])
+                    scale = np.maximum(np.maximum(np.abs(a[finite]), np.abs(b[finite])), 1e-300)
+                    worst = max(worst, float(np.max(gap / scale)))
+                    # against the series' largest entry (an entry near zero aside)
+                    worst_normwise = max(worst_normwise, float(
+                        np.max(gap) / max(float(np.max(np.abs(a[finite]))), 1e-300)))
+    have_soak = all((d / "soak.json").exists() for d in (reference, candidate))
+    old_rows, new_rows = ((json.loads((d / "soak.json").read_text()) if have_soak else {})
+                          for d in (reference, candidate))
     old_flat, new_flat = {}, {}
     _flatten("soak", old_rows, old_flat)
     _flatten("soak", new_rows, new_flat)
@@ -148,21 +174,24 @@ def compare(reference: Path, candidate: Path, rtol: float) -> int:
                     print(f"repro_{robot}/runs/{run.name}: {key} differs")
                     failures += 1
     print(f"{'OK' if not failures else 'DIFFERENT'}: {failures} entries differ "
-          f"(rtol {rtol}); largest relative difference in the step logs {worst:.3g}")
+          f"(rtol {rtol}); largest relative difference in the step logs {worst:.3g} "
+          f"(entrywise), {worst_normwise:.3g} (against each series' largest entry)")
     return 1 if failures else 0
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("record").add_argument("out", type=Path)
+    r = sub.add_parser("record")
+    r.add_argument("out", type=Path)
+    r.add_argument("--no-soak", action="store_true", help="the per-step logs only")
     c = sub.add_parser("compare")
     c.add_argument("reference", type=Path)
     c.add_argument("candidate", type=Path)
     c.add_argument("--rtol", type=float, default=0.0)
     args = parser.parse_args(argv)
     if args.command == "record":
-        record(args.out)
+        record(args.out, soak_rows=not args.no_soak)
         return 0
     return compare(args.reference, args.candidate, args.rtol)
 
