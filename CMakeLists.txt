@@ -45,6 +45,7 @@ add_library(apfc_core STATIC
   cpp/src/model/robot_model.cpp
   cpp/src/model/robot_model_urdf.cpp
   cpp/src/model/payload_dynamics.cpp
+  cpp/src/model/payload_momentum.cpp
   cpp/src/model/world_recursion.cpp
   # friction: LuGre, its per-joint step in a plant, and the two-line static model
   cpp/src/friction/lugre.cpp

@@ -179,12 +179,41 @@ def compare(reference: Path, candidate: Path, rtol: float) -> int:
     return 1 if failures else 0
 
 
+def sensitivity(variants: list[str]) -> None:
+    """The closed loop's own sensitivity, with this build alone: each variant's per-step
+    run against the same run with the plant's payload mass one ulp larger (a change of the
+    plant's torque in its last bit). Where the two differ beyond rounding, so does any
+    change of rounding in the controller."""
+    for robot in ROBOTS:
+        scenario = Scenario.from_toml(SCENARIOS[robot])
+        tau_max = soak.torque_limits(scenario)
+        for variant in variants:
+            base = _delayed_coarse(scenario, variant, tau_max)
+            a = simulate(base, _law(variant))
+            for what, table, field in (("the plant's payload mass", "payload", "mass"),
+                                       ("the law's gamma_m", "adaptive", "gamma_m")):
+                document = base.model_dump(exclude={"source"})
+                entry = document["payload"] if table == "payload" else \
+                    document["controllers"]["adaptive"]
+                entry[field] = float(np.nextafter(entry[field], np.inf))
+                b = simulate(Scenario.from_dict(document, source=Path(scenario.source)),
+                             _law(variant))
+                row = []
+                for key in ("tau", "q", "estimates"):
+                    x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
+                    row.append(f"{key} {np.max(np.abs(x - y)) / np.max(np.abs(x)):.2g}")
+                print(f"{robot} {variant}: one ulp of {what} moves " + ", ".join(row)
+                      + " (largest difference / largest entry)", flush=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     r = sub.add_parser("record")
     r.add_argument("out", type=Path)
     r.add_argument("--no-soak", action="store_true", help="the per-step logs only")
+    sub.add_parser("sensitivity").add_argument("variants", nargs="*",
+                                               default=["paper", "recommended"])
     c = sub.add_parser("compare")
     c.add_argument("reference", type=Path)
     c.add_argument("candidate", type=Path)
@@ -192,6 +221,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.command == "record":
         record(args.out, soak_rows=not args.no_soak)
+        return 0
+    if args.command == "sensitivity":
+        sensitivity(args.variants)
         return 0
     return compare(args.reference, args.candidate, args.rtol)
 

@@ -156,7 +156,11 @@ void bindAdaptation(nb::module_& m) {
             if (q.size() != f.W().rows() || v.size() != q.size() || xi_FS.rows() != q.size()) {
               throw std::invalid_argument("q, v and xi_FS need one entry (row) per joint");
             }
-            f.update(q, v, xi_FS, makeEstimates(m_, I, fs, fd));
+            // The filter reads the measured pass of the controller's step (Y_R at (q, v)).
+            DynamicsWorkspace measured(f.robot());
+            PayloadRegressors unused(static_cast<int>(q.size()));
+            computePayloadRegressors(f.robot(), measured, q, v, v, Vector::Zero(q.size()), unused);
+            f.update(measured, v, xi_FS, makeEstimates(m_, I, fs, fd));
           },
           nb::arg("q"), nb::arg("v"), nb::arg("xi_FS"), nb::arg("m"), nb::arg("I"),
           nb::arg("theta_FS"), nb::arg("theta_FD"))

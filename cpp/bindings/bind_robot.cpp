@@ -46,6 +46,9 @@ void bindRobot(nb::module_& m) {
       .def_prop_ro("joint_names", [](const PyRobot& r) { return jointNames(*r.model()); })
       .def("terms", &PyRobot::terms, nb::arg("q"), nb::arg("v"),
            "(H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I) at (q, v), docs/method.md (4)")
+      .def("momentum", &PyRobot::momentum, nb::arg("q"), nb::arg("v"),
+           "(H_x v, D_x - C_x^T v) for x = R, m, I as nv x 3 columns, by the O(n) pass "
+           "of the composite filter (docs/method.md §9.3)")
       .def("regressors", &PyRobot::regressors, nb::arg("q"), nb::arg("v"), nb::arg("vr"),
            nb::arg("ar"), "(Y_R, Y_m, Y_I), docs/method.md §4");
 }

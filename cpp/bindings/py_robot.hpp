@@ -7,6 +7,7 @@
 #include <nanobind/nanobind.h>
 
 #include "apfc/model/payload_dynamics.hpp"
+#include "apfc/model/payload_momentum.hpp"
 
 namespace nb = nanobind;
 
@@ -30,6 +31,16 @@ class PyRobot {
     computePayloadTerms(*model_, workspace_, q, v, terms_);
     return nb::make_tuple(terms_.H_R, terms_.C_R, terms_.D_R, terms_.H_m, terms_.C_m,
                           terms_.D_m, terms_.H_I, terms_.C_I);
+  }
+
+  // (H_x v, D_x - C_x^T v) for x = R, m, I as nv x 3 columns, by the O(n) momentum pass.
+  nb::tuple momentum(const VectorCRef& q, const VectorCRef& v) {
+    model_->checkConfiguration(q, "q");
+    model_->checkTangent(v, "v");
+    computePayloadRegressors(*model_, workspace_, q, v, v, Vector::Zero(v.size()), regressors_);
+    Matrix momentum(v.size(), 3), bias(v.size(), 3);
+    computePayloadMomentum(*model_, workspace_, v, momentum, bias);
+    return nb::make_tuple(momentum, bias);
   }
 
   nb::tuple regressors(const VectorCRef& q, const VectorCRef& v, const VectorCRef& vr,

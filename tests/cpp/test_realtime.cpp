@@ -11,7 +11,9 @@
 //     afterwards it computes bit for bit what a twin controller that never saw the bad
 //     samples computes (every controller);
 //  3. the O(n) regressor pass equals the matrices of computePayloadTerms (Y_R = H_R ar +
-//     C_R vr + D_R, Y_m, Y_I with and without C_I) to 1e-10.
+//     C_R vr + D_R, Y_m, Y_I with and without C_I) to 1e-10, its payload part without Y_R
+//     is the same bit for bit, and the O(n) momentum pass (payload_momentum.hpp) equals
+//     H_x v and D_x - C_x^T v of the matrices to 1e-10.
 //
 // Usage: apfc_test_realtime SCARA_URDF [PANDA_URDF]. Exit status 0 when every check passes.
 #include <malloc.h>
@@ -26,6 +28,7 @@
 
 #include "apfc/control/adaptive_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
+#include "apfc/model/payload_momentum.hpp"
 #include "apfc/control/pid_controller.hpp"
 #include "apfc/sim/pinocchio_plant.hpp"
 #include "apfc/sim/simulation.hpp"
@@ -389,9 +392,11 @@ void checkRegressors(const Arm& arm) {
   const int n = arm.robot->nv();
   DynamicsWorkspace ws(*arm.robot);
   PayloadTerms terms(n);
-  PayloadRegressors Y(n), Y_paper(n);
+  PayloadRegressors Y(n), Y_paper(n), Y_payload(n);
+  Matrix momentum(n, 3), bias(n, 3);
   std::srand(7);
-  double worst = 0.0;
+  double worst = 0.0, worst_momentum = 0.0;
+  bool payload_alone_same = true;
   for (int trial = 0; trial < 20; ++trial) {
     const Vector q = arm.reference.q.row(trial * 100).transpose() + 0.3 * Vector::Random(n);
     const Vector v = 2.0 * Vector::Random(n), vr = 2.0 * Vector::Random(n), ar = 5.0 * Vector::Random(n);
@@ -403,10 +408,26 @@ void checkRegressors(const Arm& arm) {
                       relativeError(Y.Y_I, terms.H_I * ar + terms.C_I * vr),
                       relativeError(Y_paper.Y_I, terms.H_I * ar),
                       relativeError(Y_paper.Y_R, Y.Y_R), relativeError(Y_paper.Y_m, Y.Y_m)});
+    computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y_payload, true, false);
+    payload_alone_same = payload_alone_same && (Y_payload.Y_m.array() == Y.Y_m.array()).all() &&
+                         (Y_payload.Y_I.array() == Y.Y_I.array()).all();
+    computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y);
+    computePayloadMomentum(*arm.robot, ws, v, momentum, bias);
+    const Vector D_I = Vector::Zero(n);
+    worst_momentum = std::max(
+        {worst_momentum, relativeError(momentum.col(0), terms.H_R * v),
+         relativeError(momentum.col(1), terms.H_m * v), relativeError(momentum.col(2), terms.H_I * v),
+         relativeError(bias.col(0), terms.D_R - terms.C_R.transpose() * v),
+         relativeError(bias.col(1), terms.D_m - terms.C_m.transpose() * v),
+         relativeError(bias.col(2), D_I - terms.C_I.transpose() * v)});
   }
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.1e", worst);
   check(worst < 1e-10, arm.name + ": regressors equal H ar + C vr + D of the terms (" + buffer + ")");
+  check(payload_alone_same, arm.name + ": Y_m, Y_I without Y_R are the same bit for bit");
+  std::snprintf(buffer, sizeof buffer, "%.1e", worst_momentum);
+  check(worst_momentum < 1e-10,
+        arm.name + ": the momentum pass equals H v and D - C^T v of the terms (" + buffer + ")");
 }
 
 }  // namespace

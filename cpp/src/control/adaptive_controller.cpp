@@ -112,15 +112,8 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
   // include_C_I = false: the paper's Y_I = H_I ar, without the Jw' vr term.
   computePayloadRegressors(*robot_, workspace_, q, v, error_.vr, error_.ar, regressors_,
                            gains_.include_C_I);
-  // Desired compensation (Sadegh & Horowitz 1990): Y_m, Y_I on (q_d, q_d', q_d', q_d'').
-  const bool desired_regressor = gains_.regressor == Regressor::kDesired;
-  const PayloadRegressors* law_regressors = &regressors_;
-  if (desired_regressor) {
-    computePayloadRegressors(*robot_, workspace_, q_d, v_d, v_d, a_d, desired_regressors_,
-                             gains_.include_C_I);
-    law_regressors = &desired_regressors_;
-  }
   // The friction regressors (12)-(13) and (6), at the measured or the desired velocity.
+  const bool desired_regressor = gains_.regressor == Regressor::kDesired;
   const bool desired =
       desired_regressor || gains_.friction_velocity == FrictionVelocity::kDesired;
   for (Eigen::Index i = 0; i < friction_speed_.size(); ++i) {
@@ -129,9 +122,18 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
     const FrictionRegressor xi = xiFS(friction_speed_[i], v_sw);
     xi_FS_.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 8>>(xi.data());
   }
+  // The composite filter reads the measured pass (before the desired one replaces it).
+  if (composite_.active()) composite_.update(workspace_, v, xi_FS_, estimates_);
+  // Desired compensation (Sadegh & Horowitz 1990): Y_m, Y_I on (q_d, q_d', q_d', q_d'')
+  // (their Y_R is not used: the pass's forces are skipped).
+  const PayloadRegressors* law_regressors = &regressors_;
+  if (desired_regressor) {
+    computePayloadRegressors(*robot_, workspace_, q_d, v_d, v_d, a_d, desired_regressors_,
+                             gains_.include_C_I, false);
+    law_regressors = &desired_regressors_;
+  }
 
   // (18) first, then (17) with the updated estimates: see the header on the discretization.
-  if (composite_.active()) composite_.update(q, v, xi_FS_, estimates_);
   dead_zone_.apply(error_.S, adaptation_S_);
   const PayloadRegressors& Y = *law_regressors;
   const LawInputs in{adaptation_S_,   Y.Y_m,          Y.Y_I,

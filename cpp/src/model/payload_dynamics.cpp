@@ -70,7 +70,8 @@ void computePayloadTerms(const RobotModel& robot, DynamicsWorkspace& ws, const V
 
 void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws,
                               const VectorCRef& q, const VectorCRef& v, const VectorCRef& vr,
-                              const VectorCRef& ar, PayloadRegressors& out, bool include_C_I) {
+                              const VectorCRef& ar, PayloadRegressors& out, bool include_C_I,
+                              bool with_Y_R) {
   using pinocchio::Motion;
   const pinocchio::Model& model = robot.arm();
   pinocchio::Data& data = ws.data;
@@ -78,7 +79,11 @@ void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws,
   // oMi and the joint motion subspaces in the world frame, S_i = data.J columns.
   pinocchio::computeJointJacobians(model, data, q);
   const pinocchio::Data::Matrix6x& J = data.J;
-  slotineLiTorque(model, data, v, vr, ar, ws.pass, out.Y_R);
+  if (with_Y_R) {
+    slotineLiTorque(model, data, v, vr, ar, ws.pass, out.Y_R);
+  } else {
+    slotineLiMotions(model, data, v, vr, ar, ws.pass);
+  }
 
   // The payload: Y_m = Jv^T (Jv ar + Jv' vr - g0), Y_I = Jw^T (Jw ar + Jw' vr), with Jv the
   // world linear Jacobian of its centre of mass p and Jw the angular one. With a = J ar +

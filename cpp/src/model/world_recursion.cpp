@@ -9,7 +9,10 @@ WorldRecursion::WorldRecursion(const pinocchio::Model& model)
     : ov(static_cast<std::size_t>(model.njoints), pinocchio::Motion::Zero()),
       ow(static_cast<std::size_t>(model.njoints), pinocchio::Motion::Zero()),
       oa(static_cast<std::size_t>(model.njoints), pinocchio::Motion::Zero()),
-      of(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()) {}
+      of(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
+      oI(static_cast<std::size_t>(model.njoints), pinocchio::Inertia::Zero()),
+      subtree_momentum(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
+      subtree_gravity(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()) {}
 
 bool hasConstantMotionSubspace(const pinocchio::Model& model) {
   static const char* const kKinds[] = {
@@ -31,7 +34,8 @@ bool hasConstantMotionSubspace(const pinocchio::Model& model) {
 namespace {
 
 // kBias: vr = v, ar = 0, so w_k = v_k and the body force is the plain RNEA one.
-template <bool kBias>
+// kMotionsOnly: the forward motions alone (no inertia, force or torque).
+template <bool kBias, bool kMotionsOnly = false>
 void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,
                const VectorCRef& vr, const VectorCRef& ar, WorldRecursion& pass,
                VectorRef tau) {
@@ -70,7 +74,9 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
         oa += ov.cross(S) * vr[c];
       }
     }
-    const Inertia I = data.oMi[i].act(model.inertias[i]);
+    if constexpr (kMotionsOnly) continue;
+    Inertia& I = pass.oI[i];
+    I = data.oMi[i].act(model.inertias[i]);
     Force& f = pass.of[i];
     if constexpr (kBias) {
       f = I * oa + ov.cross(I * ov);
@@ -81,6 +87,7 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
       f.toVector().noalias() += 0.5 * (ov.cross(Iw).toVector() + ow.cross(Iv).toVector());
     }
   }
+  if constexpr (kMotionsOnly) return;
   // Backward: accumulate the subtree forces (all in the world frame) and project.
   for (std::size_t i = njoints - 1; i > 0; --i) {
     const Force& f = pass.of[i];
@@ -99,6 +106,13 @@ void slotineLiTorque(const pinocchio::Model& model, const pinocchio::Data& data,
   // The rotors: H_R gains diag(armature), as in pinocchio's crba and rnea. Skipped when
   // there is none, so that an arm without armature computes exactly what it did before.
   if (!(model.armature.array() == 0.0).all()) tau.array() += model.armature.array() * ar.array();
+}
+
+void slotineLiMotions(const pinocchio::Model& model, const pinocchio::Data& data,
+                      const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
+                      WorldRecursion& pass) {
+  Vector no_torque;  // empty: nothing is written (and nothing allocated)
+  worldPass<false, true>(model, data, v, vr, ar, pass, no_torque);
 }
 
 void biasTorque(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,

@@ -53,10 +53,12 @@ void computePayloadTerms(const RobotModel& robot, DynamicsWorkspace& ws, const V
 // (slotineLiTorque, world_recursion.hpp): it equals crba ar + computeCoriolisMatrix(q, v) vr
 // + gravity without forming any matrix. Y_m and Y_I use the payload point's velocity and
 // acceleration from the same pass.
-// include_C_I = false gives the paper's Y_I = H_I ar (no C_I vr term).
+// include_C_I = false gives the paper's Y_I = H_I ar (no C_I vr term). with_Y_R = false
+// leaves out.Y_R as it was and skips the pass's forces (the payload's Y_m, Y_I alone, the
+// same bit for bit: desired compensation reads only those at the desired state).
 void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws,
                               const VectorCRef& q, const VectorCRef& v, const VectorCRef& vr,
                               const VectorCRef& ar, PayloadRegressors& out,
-                              bool include_C_I = true);
+                              bool include_C_I = true, bool with_Y_R = true);
 
 }  // namespace apfc

@@ -28,6 +28,10 @@ struct WorldRecursion {
   // reference acceleration, and the force on the subtree.
   std::vector<pinocchio::Motion> ov, ow, oa;
   std::vector<pinocchio::Force> of;
+  // The body's inertia in the world frame (a pass with forces), and the subtree sums of the
+  // momentum pass (payload_momentum.hpp).
+  std::vector<pinocchio::Inertia> oI;
+  std::vector<pinocchio::Force> subtree_momentum, subtree_gravity;
 };
 
 // Whether every joint's motion subspace is constant in its own frame (revolute,
@@ -39,6 +43,12 @@ bool hasConstantMotionSubspace(const pinocchio::Model& model);
 void slotineLiTorque(const pinocchio::Model& model, const pinocchio::Data& data,
                      const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
                      WorldRecursion& pass, VectorRef tau);
+
+// The forward half of slotineLiTorque alone: pass.ov, ow, oa (no forces, no torque), for
+// the payload's regressors Y_m, Y_I without Y_R. The same motions bit for bit.
+void slotineLiMotions(const pinocchio::Model& model, const pinocchio::Data& data,
+                      const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
+                      WorldRecursion& pass);
 
 // tau = C(q, v) v + D, the same pass with vr = v and ar = 0, at the cost of an RNEA.
 void biasTorque(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,

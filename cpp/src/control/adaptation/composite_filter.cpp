@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "apfc/control/controller.hpp"
+#include "apfc/model/payload_momentum.hpp"
 
 namespace apfc {
 
@@ -13,8 +14,6 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
     : robot_(std::move(robot)),
       options_(options),
       dt_(dt),
-      terms_(robot_->nv()),
-      workspace_(*robot_),
       filtered_momentum_(Matrix::Zero(robot_->nv(), 3)),
       filtered_bias_(Matrix::Zero(robot_->nv(), 3)),
       momentum_(Matrix::Zero(robot_->nv(), 3)),
@@ -71,8 +70,8 @@ void CompositeFilter::reset() {
   row_weight_ = weight_;
 }
 
-void CompositeFilter::update(const VectorCRef& q, const VectorCRef& v, const FrictionRows& xi_FS,
-                             const AdaptiveEstimates& x) {
+void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
+                             const FrictionRows& xi_FS, const AdaptiveEstimates& x) {
   if (options_.composite_min_speed.size() != 0) {
     // Data selection (docs/method.md §9.5): a row counts once the filter's memory
     // (composite_gate_memory T_f) holds no reversal of its joint.
@@ -83,16 +82,8 @@ void CompositeFilter::update(const VectorCRef& q, const VectorCRef& v, const Fri
       row_weight_[i] = sliding_time_[i] >= memory ? weight_[i] : 0.0;
     }
   }
-  computePayloadTerms(*robot_, workspace_, q, v, terms_);
-  momentum_.col(0).noalias() = terms_.H_R * v;
-  momentum_.col(1).noalias() = terms_.H_m * v;
-  momentum_.col(2).noalias() = terms_.H_I * v;
-  bias_.col(0).noalias() = terms_.C_R.transpose() * v;
-  bias_.col(1).noalias() = terms_.C_m.transpose() * v;
-  bias_.col(2).noalias() = terms_.C_I.transpose() * v;
-  bias_.col(0) = terms_.D_R - bias_.col(0);
-  bias_.col(1) = terms_.D_m - bias_.col(1);
-  bias_.col(2) = -bias_.col(2);
+  // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
+  computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
   filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
   filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);

@@ -26,9 +26,12 @@ class CompositeFilter {
   bool withFriction() const { return options_.composite_friction; }
   bool implicitStep() const { return options_.composite_step == CompositeStep::kImplicit; }
   // One step at the measured (q, v): the filters, W and eps at the estimates x; xi_FS the
-  // law's friction regressor rows (filtered as phi with composite_friction).
-  void update(const VectorCRef& q, const VectorCRef& v, const FrictionRows& xi_FS,
+  // law's friction regressor rows (filtered as phi with composite_friction). `measured` is
+  // the workspace of computePayloadRegressors at that (q, v), with Y_R (H_x v and C_x^T v
+  // come from its pass, payload_momentum.hpp).
+  void update(DynamicsWorkspace& measured, const VectorCRef& v, const FrictionRows& xi_FS,
               const AdaptiveEstimates& x);
+  const RobotModel& robot() const { return *robot_; }
   // The torque of this step's joint i and its friction part tau^_FS,i: the next input.
   void recordTorque(Eigen::Index i, double tau, double tau_FS) {
     last_input_[i] = options_.composite_friction ? tau : tau - tau_FS;
@@ -48,8 +51,6 @@ class CompositeFilter {
   CompositeOptions options_;
   double dt_;
   double filter_gain_ = 0.0, filter_rate_ = 0.0;  // 1 - exp(-dt/T_f), 1/T_f
-  PayloadTerms terms_;
-  DynamicsWorkspace workspace_;
   // The filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I) and of the input.
   Matrix filtered_momentum_, filtered_bias_, momentum_, bias_, W_;
   Vector filtered_input_, last_input_, eps_;
