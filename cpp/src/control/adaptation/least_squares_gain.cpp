@@ -22,7 +22,7 @@ LeastSquaresGain::LeastSquaresGain(const AdaptiveGains& gains, double dt, bool a
   nonzero_ = Eigen::VectorXi::Zero(N);
   rows_gain_ = Matrix::Zero(N, n);
   innovation_cov_ = Matrix::Identity(n, n);
-  innovation_ = row_of_v_ = Vector::Zero(n);
+  innovation_ = Vector::Zero(n);
   innovation_llt_ = Eigen::LLT<Matrix>(n);
   lyapunov_gain_ = Matrix::Zero(N, N);
   lyapunov_error_ = lyapunov_solved_ = Vector::Zero(N);
@@ -118,19 +118,15 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
   }
   innovation_llt_.matrixL().solveInPlace(innovation_);  // L^-1 e
   linear_.noalias() -= rows_gain_ * innovation_;        // U S^-1 e = V L^-1 e
-  // P -= V V^T on the lower triangle, one column at a time (a gemv on rows c..N-1), then
-  // mirrored: P is exactly symmetric, so this is the full update at half its cost, each
-  // entry summed as before. The forgetting below scales the same pass.
+  // P -= V V^T on the lower triangle (Eigen's symmetric rank update: each entry is
+  // P_rc - sum_k V_rk V_ck, summed over k in order, as the column-by-column gemv did), the
+  // forgetting's scaling of the same triangle, then mirrored: P is exactly symmetric, so
+  // this is the full update at half its cost. The mirror writes the upper triangle column
+  // by column (contiguous), which costs half the row-by-row writes.
   const double keep = 1.0 - forget_share_;
-  const Eigen::Index N = gain_.cols();
-  for (Eigen::Index c = 0; c < N; ++c) {
-    for (Eigen::Index k = 0; k < n; ++k) row_of_v_[k] = rows_gain_(c, k);
-    gain_.col(c).tail(N - c).noalias() -= rows_gain_.bottomRows(N - c) * row_of_v_;
-    if (forget_share_ > 0.0) gain_.col(c).tail(N - c) *= keep;
-  }
-  for (Eigen::Index c = 0; c + 1 < N; ++c) {
-    gain_.row(c).tail(N - c - 1) = gain_.col(c).tail(N - c - 1).transpose();
-  }
+  gain_.selfadjointView<Eigen::Lower>().rankUpdate(rows_gain_, -1.0);
+  if (forget_share_ > 0.0) gain_.triangularView<Eigen::Lower>() *= keep;
+  gain_.triangularView<Eigen::StrictlyUpper>() = gain_.transpose();
   // Forgetting toward the start: P += (1 - exp(-lambda_0 dt)) (P_0 - P) (its scaling is in
   // the pass above), so that P stays between 0 and P_0 and recovers in the directions the
   // data stop exciting (after a payload event); V' <= 0 holds since P <= P_0 (§9.5).

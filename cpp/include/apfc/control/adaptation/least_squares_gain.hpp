@@ -40,7 +40,7 @@ class LeastSquaresGain {
   Eigen::VectorXi nonzero_;  // the indices of g's non-zero entries
   // The rows' update: U = P X^T (N x nv, then V = U L^-T in place), S = L L^T, e, L^-1 e.
   Matrix rows_gain_, innovation_cov_;
-  Vector innovation_, row_of_v_;
+  Vector innovation_;
   Eigen::LLT<Matrix> innovation_llt_;
   // lyapunov()'s workspace (1/2 x~^T P^-1 x~).
   mutable Matrix lyapunov_gain_;
