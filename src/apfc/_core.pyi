@@ -111,6 +111,175 @@ class LuGreCore:
 
     def simulate(self, t: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], z0: float) -> tuple: ...
 
+class FrictionScales:
+    """a factor (or rate) per LuGre parameter"""
+
+    @overload
+    def __init__(self) -> None: ...
+
+    @overload
+    def __init__(self, Fc: float, Fs: float, Fv: float, vs: float) -> None: ...
+
+    @property
+    def Fc(self) -> float: ...
+
+    @Fc.setter
+    def Fc(self, arg: float, /) -> None: ...
+
+    @property
+    def Fs(self) -> float: ...
+
+    @Fs.setter
+    def Fs(self, arg: float, /) -> None: ...
+
+    @property
+    def Fv(self) -> float: ...
+
+    @Fv.setter
+    def Fv(self, arg: float, /) -> None: ...
+
+    @property
+    def vs(self) -> float: ...
+
+    @vs.setter
+    def vs(self, arg: float, /) -> None: ...
+
+class JointThermal:
+    """one joint's thermal model (docs/method.md §12.1)"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def time_constant(self) -> float: ...
+
+    @time_constant.setter
+    def time_constant(self, arg: float, /) -> None: ...
+
+    @property
+    def resistance(self) -> float: ...
+
+    @resistance.setter
+    def resistance(self, arg: float, /) -> None: ...
+
+    @property
+    def ambient(self) -> float: ...
+
+    @ambient.setter
+    def ambient(self, arg: float, /) -> None: ...
+
+    @property
+    def initial(self) -> float: ...
+
+    @initial.setter
+    def initial(self, arg: float, /) -> None: ...
+
+    @property
+    def copper_loss(self) -> float: ...
+
+    @copper_loss.setter
+    def copper_loss(self, arg: float, /) -> None: ...
+
+    @property
+    def reference(self) -> float: ...
+
+    @reference.setter
+    def reference(self, arg: float, /) -> None: ...
+
+    @property
+    def beta(self) -> FrictionScales: ...
+
+    @beta.setter
+    def beta(self, arg: FrictionScales, /) -> None: ...
+
+class FrictionEvent:
+    """a step of one joint's parameters (§12.3)"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def time(self) -> float: ...
+
+    @time.setter
+    def time(self, arg: float, /) -> None: ...
+
+    @property
+    def joint(self) -> int: ...
+
+    @joint.setter
+    def joint(self, arg: int, /) -> None: ...
+
+    @property
+    def factors(self) -> FrictionScales: ...
+
+    @factors.setter
+    def factors(self, arg: FrictionScales, /) -> None: ...
+
+class FrictionDrift:
+    """thermal model, events and wear (§12)"""
+
+    def __init__(self) -> None: ...
+
+    @property
+    def thermal(self) -> list[JointThermal]: ...
+
+    @thermal.setter
+    def thermal(self, arg: Sequence[JointThermal], /) -> None: ...
+
+    @property
+    def events(self) -> list[FrictionEvent]: ...
+
+    @events.setter
+    def events(self, arg: Sequence[FrictionEvent], /) -> None: ...
+
+    @property
+    def wear(self) -> list[FrictionScales]: ...
+
+    @wear.setter
+    def wear(self, arg: Sequence[FrictionScales], /) -> None: ...
+
+    @property
+    def refresh_every(self) -> int: ...
+
+    @refresh_every.setter
+    def refresh_every(self, arg: int, /) -> None: ...
+
+    @property
+    def active(self) -> bool: ...
+
+def check_friction_drift(drift: FrictionDrift, nv: int) -> None: ...
+
+class JointFrictionCore:
+    def __init__(self, joints: Sequence[LuGreCore], nv: int, h: float) -> None: ...
+
+    def set_drift(self, drift: FrictionDrift) -> None: ...
+
+    def restart(self) -> None: ...
+
+    def reset(self, z: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> None: ...
+
+    def end_substep(self, tau: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> None: ...
+
+    @property
+    def time(self) -> float: ...
+
+    @property
+    def drifting(self) -> bool: ...
+
+    @property
+    def temperature(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def scales(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def torque(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def models(self) -> list[LuGreCore]: ...
+
+    @property
+    def nominal(self) -> list[LuGreCore]: ...
+
 def piecewise_from_lugre(lugre: LuGreCore, vmax_pos: float, vmax_neg: float) -> tuple:
     """(theta_FS, v_sw+, v_sw-) of docs/method.md (8)-(12)"""
 
@@ -220,6 +389,17 @@ class SlidingGains:
 
 class ModelBasedController(Controller):
     def __init__(self, robot: RobotCore, gains: SlidingGains) -> None: ...
+
+class FrictionFeedforwardController(ModelBasedController):
+    """
+    tau = Y_R - K_S S + tau_FS(q_d') of a fixed friction model (docs/method.md §7.1)
+    """
+
+    def __init__(self, robot: RobotCore, gains: SlidingGains, friction_model: Sequence[LuGreCore]) -> None: ...
+
+    @property
+    def friction_model(self) -> list[LuGreCore]:
+        """the fixed LuGre model per joint (only its static curve (7) is used)"""
 
 class CompositeStep(enum.Enum):
     explicit = 0
@@ -595,6 +775,23 @@ class Plant:
 
     def mass_matrix(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='F')]: ...
 
+    def set_friction_drift(self, drift: FrictionDrift) -> None:
+        """the friction's drift (docs/method.md §12); restarts it"""
+
+    @property
+    def friction_drifting(self) -> bool: ...
+
+    @property
+    def friction_time(self) -> float: ...
+
+    @property
+    def temperature(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+    @property
+    def friction_scales(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
+
+def check_friction_drift_run(drift: FrictionDrift, duration: float) -> None: ...
+
 class PinocchioPlant(Plant):
     def __init__(self, robot: RobotCore, mass: float, inertia: float, friction: Sequence[LuGreCore], step: float, method: str = 'semi_implicit_euler') -> None:
         """
@@ -761,7 +958,7 @@ class MujocoPlant(Plant):
 
     def __init__(self, mjcf: str, joint_names: Sequence[str], friction: Sequence[LuGreCore], step: float, payload_body: str, method: str = 'semi_implicit_euler') -> None:
         """
-        the MJCF text of the arm with its payload body (apfc.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, the name of the payload body, and the plant step method (docs/method.md §2, §2.1)
+        the MJCF text of the arm with its payload body (apfc.simulation.mujoco_model.build_mjcf), the robot's joint names in order, one LuGre per joint (or none), the substep, the name of the payload body, and the plant step method (docs/method.md §2, §2.1)
         """
 
     @property

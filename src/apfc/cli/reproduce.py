@@ -8,13 +8,13 @@ from pathlib import Path
 from apfc.cli._common import check_writable_directory, check_writable_file, load_scenario
 
 NAME = "reproduce"
-HELP = "rerun the paper's experiment: four controllers, the E_A table, Figs. 1-3; a " \
+HELP = "rerun the paper's experiment: every registered controller, the E_A table, Figs. 1-3; a " \
        "diverging controller is marked, not fatal " \
        "(docs/method.md §8, docs/results.md)"
 
 
 def add_arguments(parser) -> None:
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
     from apfc.simulation import PLANTS
 
     parser.add_argument("--scenario", default=None,
@@ -33,7 +33,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from apfc.studies.reproduce import format_table, reproduce
-    from apfc.scenarios import SCENARIOS
+    from apfc.scenario.shipped import SCENARIOS
 
     if args.scenario and args.robot:
         raise ValueError("give --scenario or --robot, not both")

@@ -19,13 +19,18 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   the loop runs in C (no friction: MuJoCo has no LuGre);
 - ``paper_run_ms``: one whole 2.2 s experiment through ``apfc.simulation.simulate``
   (the Python call: building the plant and controller, the core run, the metrics) on the
-  robot's shipped scenario (``apfc.scenarios.SCENARIOS``: the paper's for the SCARA, the
+  robot's shipped scenario (``apfc.scenario.shipped.SCENARIOS``: the paper's for the SCARA, the
   same experiment for the Panda). ``paper_core_ms`` is the core run alone.
 - ``mujoco_plant_substep_us`` and ``mujoco_bare_step_us``: a substep of the MuJoCo plant
   (``_core.MujocoPlant``: LuGre friction on every joint, its implicit coupling through
   ``dof_damping`` and ``qfrc_applied``, one ``mj_step``) against a bare ``mj_step`` on a copy
   of the same model (no damping, the torque as ``qfrc_applied``), one call per step from C++
   in both, alternating per repeat; their ratio is ``mujoco_friction_vs_bare``;
+- ``substep_thermal_us`` and ``substep_thermal_vs_constant``: a plant substep (the
+  scenario's plant) with the published warm-up's friction drift on (the joint thermal model
+  and the parameters' temperature functions, docs/method.md §12, refreshed at the control
+  instants as in a run) against the same plant without drift, alternating per repeat (and
+  which goes first): the median of the paired ratios;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
@@ -67,9 +72,10 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, scenarios
+from apfc import _core
+from apfc.scenario import shipped as scenarios
 from apfc.scenario import Scenario
-from apfc.scenarios import sensing_table
+from apfc.scenario.shipped import sensing_table
 from apfc.simulation import build_controller, simulate
 
 ROBOTS = ("scara", "panda")
@@ -79,6 +85,7 @@ TARGETS = {
     "paper_run_ms": ("<=", 50.0),
     "sensing_overhead": ("<=", 1.1),
     "mujoco_friction_vs_bare": ("<=", 1.3),
+    "substep_thermal_vs_constant": ("<=", 1.05),
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
@@ -86,13 +93,14 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
         "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
         "recommended_step_us", "recommended_vs_controller", "substep_euler_us",
-        "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler")
+        "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler",
+        "substep_thermal_us", "substep_thermal_vs_constant")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
 
 def scenario_for(name: str):
-    """The bench's scenario for robot `name`: the shipped one (apfc.scenarios.SCENARIOS;
+    """The bench's scenario for robot `name`: the shipped one (apfc.scenario.shipped.SCENARIOS;
     the paper's for the SCARA)."""
     if name not in ROBOTS:
         raise ValueError(f"apfc bench knows the robots {', '.join(ROBOTS)}, not {name!r}")
@@ -150,6 +158,30 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
     return out
 
 
+def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: int) -> dict:
+    """A substep with the published warm-up's drift (docs/method.md §12) against the same
+    plant without it, alternating per repeat from the same state."""
+    from apfc.scenario import friction_drift
+
+    experiment = scenario.build()
+    drift = friction_drift.build(friction_drift.FrictionThermalSpec(), [], None,
+                                 list(experiment.friction), experiment.reference,
+                                 list(experiment.robot.joint_names), scenario.timing.duration)
+    drift.refresh_every = scenario.timing.substeps
+    constant, thermal = _core_plant(scenario), _core_plant(scenario)
+    thermal.set_friction_drift(drift)
+    nv = len(q0)
+    times = {"constant": [], "thermal": []}
+    pair = (("constant", constant), ("thermal", thermal))
+    for r in range(repeats):  # which goes first alternates: the second of a pair ran ~5 %
+        for name, plant in (pair if r % 2 == 0 else pair[::-1]):  # apart when the same plant
+            times[name] += _core.bench.plant_substep_us(plant, q0, np.zeros(nv), tau0, 1,
+                                                        iterations)
+    ratios = [t / c for t, c in zip(times["thermal"], times["constant"])]
+    return {"substep_thermal_us": _median(times["thermal"]),
+            "substep_thermal_vs_constant": _median(ratios)}
+
+
 def _states(scenario, rng):
     """SAMPLES states along the reference, perturbed (a tracking error, v != v_d)."""
     reference = scenario.reference_samples()
@@ -171,7 +203,7 @@ def _gravity_torque(scenario, q0) -> np.ndarray:
 def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float:
     import mujoco
 
-    from apfc.mujoco_model import joint_map, load_mujoco, mujoco_qpos
+    from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
 
     robot = scenario.robot_model()
     m, d = load_mujoco(robot, scenario.payload.mass, scenario.payload.inertia,
@@ -210,7 +242,7 @@ def _full_sensing(scenario):
 def _mujoco_friction_vs_bare(scenario, q0, tau, repeats: int, iterations: int) -> dict:
     """The MuJoCo plant's substep with the scenario's LuGre friction against MuJoCo's bare
     mj_step on the same model, timed in one C++ call (see the module docstring)."""
-    from apfc.mujoco_plant import build_plant
+    from apfc.simulation.mujoco_plant import build_plant
 
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]
@@ -299,6 +331,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                                                  repeats, iterations))
     out["aba_vs_plant_substep"] = out["aba_us"] / out["plant_substep_us"]
     out.update(_plant_methods(scenario, q0, tau0, repeats, iterations, run_repeats))
+    out.update(_substep_thermal_vs_constant(scenario, q0, tau0, repeats, iterations))
 
     timing = scenario.timing
     substeps_per_run = (reference.q.shape[0] - 1) * timing.substeps

@@ -14,7 +14,7 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from apfc.registry import DEFAULT, PAPER, label
+from apfc.controllers.registry import DEFAULT, PAPER, label
 from apfc.studies.reproduce import PAPER_E_A
 from apfc.studies.reproduce import unit_sentence
 
@@ -45,10 +45,10 @@ def load(paths) -> list[dict]:
 
 
 def shipped(documents: list[dict]) -> bool:
-    """Whether every reproduce document is of a scenario shipped in src/apfc/scenarios:
+    """Whether every reproduce document is of a scenario shipped in src/apfc/scenario/shipped:
     only then does the text written for the shipped robots apply (a user's own JSON gets
     the tables with neutral text)."""
-    from apfc.scenarios import SCENARIO_DIR
+    from apfc.scenario.shipped import SCENARIO_DIR
 
     names = {path.stem for path in SCENARIO_DIR.glob("*.toml")}
     return all(d["scenario"] in names for d in documents if d.get("kind") == "reproduce")
@@ -154,7 +154,26 @@ def paper_experiment(documents: list[dict]) -> str:
                     "carries the unknown payload's weight on the vertical joint 3, which "
                     "the model-based controller, knowing the arm but not the payload, "
                     "leaves uncompensated." if mb > 1 else ".")]
+    rows += _feedforward_sentence(ours, d.get("joint_units") or [])
     return "\n".join(rows)
+
+
+def _feedforward_sentence(ours: dict, units: list[str]) -> list[str]:
+    """What the friction feedforward (the exact static curve, no payload) leaves: the
+    payload, on the joint that carries its weight (the prismatic one)."""
+    ff, mb, default = (ours.get(k) for k in ("friction_feedforward", "model_based", DEFAULT))
+    if not (ff and mb and default) or any(e.get("diverged") for e in (ff, mb, default)):
+        return []
+    text = (f"The friction feedforward, with the scenario's exact static friction (`model = "
+            f"\"true\"`, [method.md](method.md) §7.1), has {ff['ratio_to_model_based']:.2f} of "
+            f"the model-based controller's E_A and {ff['E_A'] / default['E_A']:.1f} times the "
+            "default law's: it compensates the friction, not the payload")
+    if "m" in units:
+        j = units.index("m")
+        text += (f". On joint {j + 1}, which carries the payload's weight, its E_A,{j + 1} is "
+                 f"{ff['per_joint_E_A'][j]:.3g} m, the model-based controller's "
+                 f"{mb['per_joint_E_A'][j]:.3g} m")
+    return ["", text + "."]
 
 
 @section
@@ -176,7 +195,7 @@ def robots_and_plants(documents: list[dict]) -> str:
             "## Three arms, two plants", "",
             "The same experiment on each shipped scenario (`apfc reproduce --robot "
             "scara|panda|ur5 --plant pinocchio|mujoco`, and `--scenario "
-            "src/apfc/scenarios/paper_ordering_scara.toml`: the SCARA at 1.75x the speed "
+            "src/apfc/scenario/shipped/paper_ordering_scara.toml`: the SCARA at 1.75x the speed "
             "and 0.75x the friction, where the PID loses to the model-based controller as "
             "in the paper, [sweeps.md](sweeps.md) study 1). The pinocchio plant is apfc's "
             "C++ plant; the mujoco plant is apfc's C++ plant on MuJoCo's C API, stepping the "
@@ -209,7 +228,7 @@ def robots_and_plants(documents: list[dict]) -> str:
                  "checked separately (`tests/test_mujoco_plant.py`)."]
     if not own:
         rows += ["", "How each arm was set up (payload, friction levels, gains) is explained, "
-                 "number by number, in its scenario file `src/apfc/scenarios/*.toml`."]
+                 "number by number, in its scenario file `src/apfc/scenario/shipped/*.toml`."]
     rows += ["", "Calibration of each scenario (the paper's law's run, pinocchio plant):", "",
              "| scenario | payload m / links | payload I / links | friction share "
              "| m̂ (true) | Î (true) |", "|---|---|---|---|---|---|"]
@@ -225,18 +244,19 @@ def robots_and_plants(documents: list[dict]) -> str:
     return "\n".join(rows)
 
 
-CONTROLLER_ORDER = ("pid", "model_based", DEFAULT, PAPER, "adaptive_robust")
+CONTROLLER_ORDER = ("pid", "model_based", "friction_feedforward", DEFAULT, PAPER, "adaptive_robust")
 
 
 def sensing_table(runs: list[dict]) -> str:
     """E_A per case (scenario, sensing) and controller, with the commanded torque's total
     variation (TV, N m/s summed over the joints), or where and when the run diverged."""
-    lines = ["| scenario | sensing | " + " | ".join(label(c) for c in CONTROLLER_ORDER) + " |",
-             "|---|---|" + "---|" * len(CONTROLLER_ORDER)]
+    order = [c for c in CONTROLLER_ORDER if any(r["controller"] == c for r in runs)]
+    lines = ["| scenario | sensing | " + " | ".join(label(c) for c in order) + " |",
+             "|---|---|" + "---|" * len(order)]
     cases = list(dict.fromkeys((r["scenario"], r["sensing"]) for r in runs))
     for scenario, sensing in cases:
         cells = []
-        for controller in CONTROLLER_ORDER:
+        for controller in order:
             r = next(r for r in runs if (r["scenario"], r["sensing"], r["controller"]) ==
                      (scenario, sensing, controller))
             cells.append(f"**diverged** at {r['time']:.3g} s (joint {r['joint'] + 1})"

@@ -2,7 +2,7 @@
 in the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
 the metrics. The loop (sensing, actuation, payload events, divergence checks, logs) is
 the C++ one (`_core.run_closed_loop`, GIL released), for either C++ plant: "pinocchio"
-(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.mujoco_plant)."""
+(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.simulation.mujoco_plant)."""
 
 from __future__ import annotations
 
@@ -12,12 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, registry
+from apfc import _core
+from apfc.controllers import registry
 from apfc.controllers import per_joint
-from apfc.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
+from apfc.simulation.metrics import (event_metrics, friction_share, saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
 from apfc.scenario import Experiment, Scenario
-from apfc.status import largest_estimates, run_status
+from apfc.simulation.status import largest_estimates, run_status
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
@@ -29,14 +30,14 @@ the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from 
 its `result` is the Result of those logs (without metrics)."""
 
 
-def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.registry)
+def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.controllers.registry)
     if name == "CONTROLLERS":
         return registry.names()
     raise AttributeError(f"module 'apfc.simulation' has no attribute {name!r}")
 
 
 LOGS = ("t", "q", "v", "q_measured", "v_measured", "q_d", "tau", "tau_applied", "saturated",
-        "rate_limited", "tau_F", "S", "V", "estimates", "z")
+        "rate_limited", "tau_F", "S", "V", "estimates", "z", "temperature", "friction_scales")
 
 
 @dataclass
@@ -67,6 +68,10 @@ class Result:
     saturated: np.ndarray | None = None     # 1 where the torque limit bound
     rate_limited: np.ndarray | None = None  # 1 where the rate limit bound
     z: np.ndarray | None = None  # the true LuGre bristle states (samples, nv)
+    # The drifting friction's truth (docs/method.md §12.4), None without drift: each joint's
+    # temperature (samples, nv) and the scales of its Fc, Fs, Fv, vs (samples, 4 nv).
+    temperature: np.ndarray | None = None
+    friction_scales: np.ndarray | None = None
 
     @property
     def e(self) -> np.ndarray:
@@ -83,6 +88,16 @@ class Result:
             "theta_FS": self.estimates[:, 2:2 + 8 * n].reshape(-1, n, 8),
             "theta_FD": self.estimates[:, 2 + 8 * n:].reshape(-1, n, 2),
         }
+
+    def friction_truth(self) -> dict | None:
+        """The plant's true friction parameters over time (docs/method.md §12.4):
+        {"Fc": {"positive": (samples, nv), "negative": ...}, "Fs": ..., "Fv": ..., "vs": ...},
+        each the nominal value (truth["friction"]) times its logged scale. None without drift."""
+        if self.friction_scales is None or "friction" not in self.truth:
+            return None
+        from apfc.scenario.friction_drift import truth_from_nominal
+
+        return truth_from_nominal(self.truth["friction"], self.friction_scales)
 
     def save(self, directory) -> list[Path]:
         """Write <scenario>_<controller>.npz (all logs) and .json (the metrics)."""
@@ -113,10 +128,10 @@ def _experiment(experiment: Experiment | Scenario) -> Experiment:
 
 def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAULT,
              plant: str | None = None) -> Result:
-    """Run `controller` (apfc.registry; default: the default law "adaptive") on a plant
+    """Run `controller` (apfc.controllers.registry; default: the default law "adaptive") on a plant
     from rest at q_d(0): `plant` is "pinocchio" (the C++ plant) or "mujoco"
-    (apfc.mujoco_plant: MuJoCo with the same friction step); None takes the scenario's
-    `plant` field. The metrics hold the run's status (apfc.status). A Scenario is built
+    (apfc.simulation.mujoco_plant: MuJoCo with the same friction step); None takes the scenario's
+    `plant` field. The metrics hold the run's status (apfc.simulation.status). A Scenario is built
     first (Scenario.build()). Raises apfc.SimulationDiverged (naming the time and the
     joint, with the logs up to it) if the run diverges, on either plant."""
     experiment = _experiment(experiment)
@@ -134,8 +149,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
     truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
     if plant == "mujoco":
-        from apfc import mujoco_plant
-
+        from apfc.simulation import mujoco_plant
         plant_model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
                                                timing.plant_step, method=timing.plant_method)
     else:
@@ -143,6 +157,8 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
                                            friction, timing.plant_step, timing.plant_method)
     if timing.plant_tolerance is not None:
         plant_model.tolerance = timing.plant_tolerance
+    if experiment.friction_drift is not None:
+        plant_model.set_friction_drift(experiment.friction_drift)  # docs/method.md §12
     plant_model.reset(reference.q[0], np.zeros(robot.nv))
     try:
         log = _core.run_closed_loop(
@@ -169,7 +185,7 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
             "theta_FS_true": experiment.true_theta_FS.tolist(),
             "theta_FD": history["theta_FD"][-1].tolist(),
         }
-    # A run that finished but lost tracking says so (apfc.status, docs/method.md §8).
+    # A run that finished but lost tracking says so (apfc.simulation.status, docs/method.md §8).
     status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
                              largest_estimates(result.estimates, robot.nv))
     result.metrics["status"], result.metrics["status_reason"] = status, why
@@ -181,7 +197,9 @@ def run_bytes(experiment: Experiment) -> float:
     a) and the logs (LOGS: 2 + 11 nv numbers a sample, and 2 + 10 nv estimates), 8 bytes
     each."""
     n = experiment.robot.nv
-    return float(experiment.reference.n_samples) * ((1 + 3 * n) + (2 + 11 * n) + (2 + 10 * n)) * 8
+    drift = 5 * n if experiment.friction_drift is not None else 0  # temperature, scales
+    return float(experiment.reference.n_samples) * ((1 + 3 * n) + (2 + 11 * n) + (2 + 10 * n)
+                                                    + drift) * 8
 
 
 def check_run_size(experiment: Experiment) -> None:
@@ -230,8 +248,18 @@ def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> R
         joint_names=experiment.robot.joint_names, truth={
             "m": payload.mass, "I": payload.inertia,
             "theta_FS": experiment.true_theta_FS.tolist(),
-            "theta_FD": experiment.true_theta_FD.tolist()},
+            "theta_FD": experiment.true_theta_FD.tolist(),
+            **_nominal_friction(experiment)},
         **{key: np.asarray(value) for key, value in log.items() if key in LOGS})
+
+
+def _nominal_friction(experiment: Experiment) -> dict:
+    """With drift, truth["friction"]: the nominal parameters the logged scales multiply."""
+    if experiment.friction_drift is None:
+        return {}
+    from apfc.scenario.friction_drift import nominal_parameters
+
+    return {"friction": nominal_parameters(experiment.friction)}
 
 
 def run_metrics(experiment: Experiment, result: Result) -> dict:

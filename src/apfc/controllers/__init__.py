@@ -17,8 +17,8 @@ from apfc.robot import Robot
 
 
 def label(name: str) -> str:
-    """How results name a controller (apfc.registry holds the labels)."""
-    from apfc.registry import label as registry_label
+    """How results name a controller (apfc.controllers.registry holds the labels)."""
+    from apfc.controllers.registry import label as registry_label
 
     return registry_label(name)
 
@@ -69,6 +69,24 @@ def model_based(robot: Robot, Lambda, K_S) -> _core.ModelBasedController:
     gains.Lambda = per_joint(Lambda, robot.nv, "Lambda")
     gains.K_S = per_joint(K_S, robot.nv, "K_S")
     return _core.ModelBasedController(robot.core, gains)
+
+
+def friction_feedforward(robot: Robot, Lambda, K_S, friction) -> _core.FrictionFeedforwardController:
+    """tau = Y_R - K_S S + tau_FS(q_d'): the model-based law plus the static friction curve
+    (7) of a fixed model, at the reference velocity (docs/method.md §7.1). friction: one
+    apfc.friction.LuGre per joint (the model identified once), or none (no feedforward)."""
+    from apfc.errors import FrictionError
+    from apfc.friction import LuGre
+
+    models = list(friction)
+    for index, model in enumerate(models):
+        if not isinstance(model, LuGre):
+            raise FrictionError(f"friction_feedforward: friction model {index + 1} is a "
+                                f"{type(model).__name__}, not an apfc.friction.LuGre")
+    gains = _core.SlidingGains()
+    gains.Lambda = per_joint(Lambda, robot.nv, "Lambda")
+    gains.K_S = per_joint(K_S, robot.nv, "K_S")
+    return _core.FrictionFeedforwardController(robot.core, gains, [m.core for m in models])
 
 
 ADAPTATIONS = {"paper": _core.Adaptation.paper, "robust": _core.Adaptation.robust}
@@ -156,7 +174,7 @@ def adaptive(robot: Robot, Lambda, K_S, *, dt: float = 1e-3, adaptation: str = "
     try:
         return _core.AdaptiveController(robot.core, gains, float(dt))
     except ValueError as error:  # the core names the field; say where it lives
-        raise ValueError(f"controllers.adaptive: {error}") from None
+        raise type(error)(f"controllers.adaptive: {error}") from None
 
 
 def _pair(bounds, name: str):

@@ -30,8 +30,8 @@ import numpy as np
 from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
-from apfc.units import fmt
-from apfc.variants import THETA_FD_FACE, DefaultLawFieldError
+from apfc.robot.units import fmt
+from apfc.controllers.variants import THETA_FD_FACE, DefaultLawFieldError
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -226,12 +226,13 @@ class GainReport:
         lines = [f"control period {fmt(self.control_period)} s, payload m in [0, "
                  f"{fmt(self.payload_range[0])}] kg, I in [0, {fmt(self.payload_range[1])}] "
                  f"kg m^2; safe: gain margin (the factor the gains could grow by) >= "
-                 f"{fmt(REQUIRED_MARGIN)}",
-                 f"{'controller':<16} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
+                 f"{fmt(REQUIRED_MARGIN)}"]
+        width = max([16] + [len(loop.controller) for loop in self.loops])
+        lines += [f"{'controller':<{width}} {'joint':<22} {'gain':<12} {'margin':>8} {'radius':>9}"]
         for loop in self.loops:
             flag = "   safe" if loop.safe else "   UNSAFE"
             margin = f">= {fmt(_MARGIN_CAP)}" if loop.margin >= _MARGIN_CAP else fmt(loop.margin, 3)
-            lines.append(f"{loop.controller:<16} {loop.joint:<22} {loop.gain:<12} "
+            lines.append(f"{loop.controller:<{width}} {loop.joint:<22} {loop.gain:<12} "
                          f"{margin:>8} {fmt(loop.radius, 6):>9}{flag}"
                          + (f"  ({loop.detail})" if loop.detail and not loop.safe else ""))
         return "\n".join(lines)
@@ -291,12 +292,14 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
         margin, radius, h = _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)
         report.loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius,
                                        f"at h = {h:.4g}"))
-    for i, joint in enumerate(names if "model_based" in laws else ()):
-        # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too.
-        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
-        r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt, delay)
-        report.loops.append(LoopMargin("model_based", joint, "K_S", r[0], r[1],
-                                       f"at h = {r[2]:.4g}"))
+    # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too. The friction
+    # feedforward's tau_FS(q_d') is a function of time only: the same loop (docs/method.md §7.1).
+    for law in [law for law in ("model_based", "friction_feedforward") if law in laws]:
+        for i, joint in enumerate(names):
+            hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+            r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt,
+                               delay)
+            report.loops.append(LoopMargin(law, joint, "K_S", r[0], r[1], f"at h = {r[2]:.4g}"))
     if "adaptive_paper" not in laws:
         return report
     for i, joint in enumerate(names):
@@ -356,11 +359,10 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
 
 def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
                    controllers=None) -> GainReport:
-    """The gains check of the registered controllers (apfc.registry; None: every one) on a
+    """The gains check of the registered controllers (apfc.controllers.registry; None: every one) on a
     scenario, payload anywhere in [0, payload_scale x nominal]. The scenario's robot
     carries its armature (rotor inertia) in its model already."""
-    from apfc import registry
-
+    from apfc.controllers import registry
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
         raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
     report = GainReport(scenario.timing.control_period,
@@ -391,7 +393,7 @@ def check_scenario_law(scenario, law: str, payload_scale: float = 2.0, delay=Fal
     a = c.adaptive
     theta_FD_max = None
     if law == "adaptive":
-        from apfc.variants import default_modifications
+        from apfc.controllers.variants import default_modifications
 
         bounds = default_modifications(scenario)["theta_FD_bounds"]
         if bounds is not None:

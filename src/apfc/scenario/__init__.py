@@ -7,7 +7,7 @@ robot, the friction models, the truth, the reference, the sensing and actuation 
 and the payload events, each converted and checked in one place (numeric rules by the C++
 core's constructors). `Scenario.from_toml(path)` validates the whole file and builds it;
 an invalid file raises ValueError naming the field and what is wrong. See
-scenarios/paper_scara.toml for a commented example.
+shipped/paper_scara.toml for a commented example.
 """
 
 from __future__ import annotations
@@ -24,12 +24,15 @@ import numpy as np
 from pydantic import (BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
                       ValidationInfo, field_validator, model_validator)
 
-from apfc import _core, controllers, robots, trajectory
-from apfc._validation import did_you_mean
+from apfc import _core, controllers, trajectory
+from apfc.robot import builtin as robots
+from apfc.errors import did_you_mean
 from apfc.errors import FrictionError, GainsError, RobotError, ScenarioError, TrajectoryError
 from apfc.friction import LuGre, PiecewiseLinearFriction
 from apfc.controllers import Part
 from apfc.robot import Robot, check_euclidean
+from apfc.scenario import friction_drift
+from apfc.scenario.friction_drift import FrictionEventSpec, FrictionThermalSpec, FrictionWearSpec
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -83,7 +86,7 @@ class _Strict(BaseModel):
 
 
 class RobotSpec(_Strict):
-    name: str | None = None  # a built-in robot: apfc.robots.NAMES
+    name: str | None = None  # a built-in robot: apfc.robot.builtin.NAMES
     # or a URDF file: "example-robot-data:<path in its robots/>", an absolute path, or a path
     # relative to the scenario's folder or to a directory of APFC_ROBOT_PATH
     urdf: str | None = None
@@ -96,7 +99,7 @@ class RobotSpec(_Strict):
     lock: Union[list[str], dict[str, FiniteFloat]] = []
     # The reflected rotor inertia of each joint (kg m^2, or kg on a prismatic joint), in
     # the plant and in the arm model the controllers know. Default: the built-in robot's
-    # (robots/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
+    # (apfc/robot/builtin/data/SCARA.md; class values for the Panda and UR5), zero for a URDF.
     armature: PerJoint | None = None
 
     @model_validator(mode="after")
@@ -292,7 +295,7 @@ class AdaptiveSpec(_Strict):
 
 
 # The fields of the paper's law (17)-(18); every other field of AdaptiveSpec is a
-# modification of docs/method.md §9, which the named variants (apfc.variants) set.
+# modification of docs/method.md §9, which the named variants (apfc.controllers.variants) set.
 PAPER_LAW_FIELDS = ("Phi", "D_FM", "gamma_m", "gamma_I", "Gamma_FS", "Gamma_FD", "v_sw",
                     "friction_velocity", "include_C_I")
 ADAPTIVE_MODIFICATIONS = tuple(name for name in AdaptiveSpec.model_fields
@@ -309,12 +312,20 @@ def _plain(value):
     return value
 
 
+class FrictionFeedforwardSpec(_Strict):
+    # docs/method.md §7.1: the fixed model of the friction feedforward, identified once:
+    # "true" (the scenario's own [[friction]]) or the path, relative to the scenario file,
+    # of apfc identify's identified.toml or its --json output (apfc.controllers.friction_model).
+    model: Annotated[str, Field(min_length=1)] = "true"
+
+
 class ControllersSpec(_Strict):
     # Shared by the model-based and adaptive controllers (docs/method.md §7: a fair comparison).
     Lambda: PositiveGain
     K_S: PositiveGain
     pid: PidSpec
     adaptive: AdaptiveSpec
+    friction_feedforward: FrictionFeedforwardSpec = FrictionFeedforwardSpec()
 
 
 class SensingSpec(_Strict):
@@ -357,11 +368,16 @@ class Scenario(_Strict):
     friction: list[FrictionSpec] = []  # empty: a frictionless plant
     controllers: ControllersSpec
     # The plant simulate() uses when called without one: "pinocchio" (the C++ plant) or
-    # "mujoco" (MuJoCo with the same friction step; apfc.mujoco_plant).
+    # "mujoco" (MuJoCo with the same friction step; apfc.simulation.mujoco_plant).
     plant: Literal["pinocchio", "mujoco"] = "pinocchio"
     sensing: SensingSpec | None = None    # none: the controllers see the exact state
     actuation: ActuationSpec | None = None  # none: no torque or rate limits
     payload_events: list[PayloadEventSpec] = []
+    # Friction that drifts (docs/method.md §12; apfc.scenario.friction_drift). None / []:
+    # the friction is constant.
+    friction_thermal: FrictionThermalSpec | None = None
+    friction_events: list[FrictionEventSpec] = []
+    friction_wear: FrictionWearSpec | None = None
     source: str | None = None  # the file it was read from (set by from_toml)
     _experiment: Any = PrivateAttr(default=None)
     _given_robot: Any = PrivateAttr(default=None)  # an apfc.Robot passed to from_dict
@@ -475,6 +491,8 @@ class Experiment:
     sensing: _core.SensingSettings
     actuation: _core.ActuationSettings
     payload_events: tuple[_core.PayloadEvent, ...]
+    # The plant's friction drift (docs/method.md §12), None without one.
+    friction_drift: Any = None
 
     @property
     def name(self) -> str:
@@ -493,16 +511,14 @@ class Experiment:
         return self.scenario.plant
 
     def controller(self, name: str):
-        """A fresh C++ controller `name` (apfc.registry) with the scenario's gains."""
-        from apfc import registry
-
+        """A fresh C++ controller `name` (apfc.controllers.registry) with the scenario's gains."""
+        from apfc.controllers import registry
         return registry.get(name).build(self)
 
 
 def __getattr__(name):  # CONTROLLERS: the registry's names now, whatever was added since
     if name == "CONTROLLERS":
-        from apfc import registry
-
+        from apfc.controllers import registry
         return registry.names()
     raise AttributeError(f"module 'apfc.scenario' has no attribute {name!r}")
 
@@ -542,7 +558,8 @@ def _build(scenario: Scenario) -> Experiment:
         true_theta_FD=np.zeros((n, 2)), reference=reference, v_sw=v_sw,
         sensing=_sensing(scenario.sensing, n, scenario.timing.control_period, fail),
         actuation=_actuation(scenario.actuation, n, fail),
-        payload_events=_payload_events(scenario, robot, fail))
+        payload_events=_payload_events(scenario, robot, fail),
+        friction_drift=_friction_drift(scenario, friction, reference, robot, fail))
     for array in (theta_FS, v_sw):
         array.setflags(write=False)
     # The gains are checked where they are used: by building each controller once. A
@@ -551,8 +568,8 @@ def _build(scenario: Scenario) -> Experiment:
     gains_key = None if robot_key is None else (
         robot_key, scenario.controllers.model_dump_json(), scenario.timing.control_period)
     if gains_key not in _GAINS_CHECKED:
-        from apfc import registry
-        from apfc.variants import DefaultLawFieldError
+        from apfc.controllers import registry
+        from apfc.controllers.variants import DefaultLawFieldError
 
         for name in registry.names():
             try:
@@ -561,6 +578,8 @@ def _build(scenario: Scenario) -> Experiment:
                 # a field for another law: an error when the default law is run, not of
                 # the scenario (adaptive_paper may run it)
                 gains_key = None
+            except ScenarioError as error:  # a controller's input file (a friction model)
+                fail("", error, ScenarioError)
             except ValueError as error:
                 fail("", error, GainsError)
         if gains_key is not None:
@@ -582,7 +601,7 @@ def _robot(scenario: Scenario) -> tuple[Robot, tuple | None]:
     # [robot] table: a sweep's points then skip the URDF parse. A URDF file is keyed by
     # its content, so an edited file is never served stale.
     # robot.urdf: example-robot-data's locator, an absolute path, or a path relative to the
-    # scenario's folder or to APFC_ROBOT_PATH (apfc.robots.resolve_urdf).
+    # scenario's folder or to APFC_ROBOT_PATH (apfc.robot.builtin.resolve_urdf).
     urdf = None if spec.urdf is None else robots.resolve_urdf(spec.urdf, scenario._relative("."))
     key = (spec.model_dump_json(), None if urdf is None else str(urdf),
            None if urdf is None or not urdf.is_file() else hashlib.sha1(urdf.read_bytes()).digest())
@@ -749,6 +768,20 @@ def _payload_events(scenario: Scenario, robot: Robot, fail) -> tuple[_core.Paylo
     except ValueError as error:
         fail("payload_events", error)
     return tuple(events)
+
+
+def _friction_drift(scenario: Scenario, friction, reference, robot: Robot, fail):
+    """The core's FrictionDrift of the drift tables (docs/method.md §12), or None."""
+    try:
+        drift = friction_drift.build(
+            scenario.friction_thermal, scenario.friction_events, scenario.friction_wear,
+            friction, reference, list(robot.joint_names), scenario.timing.duration)
+    except ValueError as error:
+        fail("", error, FrictionError)
+    if drift is not None:
+        # the parameters follow T at the control instants (docs/method.md §12.4)
+        drift.refresh_every = scenario.timing.substeps
+    return drift
 
 
 VELOCITY_ESTIMATES = {"exact": _core.VelocityEstimate.exact,

@@ -9,7 +9,7 @@ margins). `register` adds one (a test's dummy controller, a user's own law) and 
 everywhere at once; `names()` is the list in registration order.
 
 The default law, `DEFAULT` = "adaptive", is the recommended one of docs/method.md §9.5
-(apfc.variants.default_modifications): the desired regressor, the box, and composite
+(apfc.controllers.variants.default_modifications): the desired regressor, the box, and composite
 adaptation with the least-squares gain. It is the law a user gets without choosing
 (`apfc simulate`, `apfc.simulate(scenario)`, `apfc reproduce`'s lead row), because it is
 the one that survives real sensing (docs/soak.md). The paper's law, exactly (18) with the
@@ -49,7 +49,7 @@ _ENTRIES: dict[str, Entry] = {}
 
 def register(entry: Entry, replace: bool = False) -> Entry:
     if not isinstance(entry, Entry):
-        raise TypeError(f"register takes an apfc.registry.Entry, got {type(entry).__name__}")
+        raise TypeError(f"register takes an apfc.controllers.registry.Entry, got {type(entry).__name__}")
     if entry.name in _ENTRIES and not replace:
         raise ValueError(f"controller {entry.name!r} is registered already")
     _ENTRIES[entry.name] = entry
@@ -101,6 +101,17 @@ def _model_based(experiment):
     return controllers.model_based(experiment.robot, gains.Lambda, gains.K_S)
 
 
+def _friction_feedforward(experiment):
+    """The model-based law plus the static curve of [controllers.friction_feedforward]'s
+    fixed model (apfc.controllers.friction_model)."""
+    from apfc import controllers
+    from apfc.controllers.friction_model import friction_model
+
+    gains = experiment.scenario.controllers
+    return controllers.friction_feedforward(experiment.robot, gains.Lambda, gains.K_S,
+                                            friction_model(experiment))
+
+
 def _adaptive(experiment, adaptation: str, spec):
     """An adaptive controller of `spec` (an apfc.scenario.AdaptiveSpec) on the scenario's
     shared Lambda and K_S."""
@@ -113,8 +124,8 @@ def _adaptive(experiment, adaptation: str, spec):
 
 
 def _default_law(experiment):
-    """The scenario's table with the default law's modifications (apfc.variants)."""
-    from apfc import variants
+    """The scenario's table with the default law's modifications (apfc.controllers.variants)."""
+    from apfc.controllers import variants
     from apfc.scenario import AdaptiveSpec
 
     table = experiment.scenario.controllers.adaptive
@@ -143,6 +154,10 @@ _BUILT_IN = (
           "independent-joint PID with anti-windup (docs/method.md §7)"),
     Entry("model_based", "model-based", _model_based, None, False, _check("model_based"),
           "the arm's model, no payload, no friction (docs/method.md §7)"),
+    Entry("friction_feedforward", "friction feedforward (fixed model)", _friction_feedforward,
+          "friction_feedforward", False, _check("friction_feedforward"),
+          "the model-based law plus the static friction curve of a model identified once, "
+          "at q_d' (docs/method.md §7.1)"),
     Entry(DEFAULT, "adaptive (default)", _default_law, "adaptive", True, _check(DEFAULT),
           "the default law: desired regressor, box, composite least squares "
           "(docs/method.md §9.5)"),
