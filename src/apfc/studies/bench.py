@@ -8,7 +8,7 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ``recommended_step_us``: one step of the soak's recommended adaptive variant (desired
   regressor, composite adaptation of m, I and theta_FS with the least-squares gain,
   docs/method.md §9.5) on the same states; ``recommended_vs_controller`` its ratio to
-  ``controller_step_us``;
+  ``controller_step_us`` (the two alternate per repeat);
 - ``plant_substep_us``: one plant substep with the scenario's plant method and step
   (docs/method.md §2, §2.1; the shipped scenarios take rosenbrock2: two crba and bias
   passes, LuGre per joint, two Cholesky solves, integration);
@@ -306,14 +306,20 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out: dict = {"nv": robot.nv}
     out["rnea_us"] = _median(_core.bench.rnea_us(robot.core, q, v, a, repeats, iterations))
     controller = build_controller(scenario, "adaptive_paper")
-    out["controller_step_us"] = _median(_core.bench.controller_step_us(
-        controller, q, v, q_d, v_d, a_d, repeats, iterations))
     from apfc.studies import soak
 
     recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
         "adaptive_paper")  # the variant's table as given
-    out["recommended_step_us"] = _median(_core.bench.controller_step_us(
-        recommended, q, v, q_d, v_d, a_d, repeats, iterations))
+    # The two laws alternate per repeat, so that a change of the machine's load between
+    # them moves both medians alike.
+    paper_times, recommended_times = [], []
+    for _ in range(repeats):
+        paper_times += _core.bench.controller_step_us(controller, q, v, q_d, v_d, a_d, 1,
+                                                      iterations)
+        recommended_times += _core.bench.controller_step_us(recommended, q, v, q_d, v_d, a_d,
+                                                            1, iterations)
+    out["controller_step_us"] = _median(paper_times)
+    out["recommended_step_us"] = _median(recommended_times)
     out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
 
     reference = scenario.reference_samples()
