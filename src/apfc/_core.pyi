@@ -43,6 +43,11 @@ class RobotCore:
     def terms(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
         """(H_R, C_R, D_R, H_m, C_m, D_m, H_I, C_I) at (q, v), docs/method.md (4)"""
 
+    def momentum(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
+        """
+        (H_x v, D_x - C_x^T v) for x = R, m, I as nv x 3 columns, by the O(n) pass of the composite filter (docs/method.md §9.3)
+        """
+
     def regressors(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], vr: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], ar: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
         """(Y_R, Y_m, Y_I), docs/method.md §4"""
 

@@ -293,6 +293,25 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
             "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
 
 
+def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
+    """``controller_step_us`` (the paper's law), ``recommended_step_us`` and their ratio.
+    The two laws alternate per repeat, so that a change of the machine's load between them
+    moves both medians alike."""
+    from apfc.studies import soak
+
+    paper = build_controller(scenario, "adaptive_paper")
+    recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
+        "adaptive_paper")  # the variant's table as given
+    paper_times, recommended_times = [], []
+    for _ in range(repeats):
+        paper_times += _core.bench.controller_step_us(paper, *states, 1, iterations)
+        recommended_times += _core.bench.controller_step_us(recommended, *states, 1, iterations)
+    out = {"controller_step_us": _median(paper_times),
+           "recommended_step_us": _median(recommended_times)}
+    out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
+    return out
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The numbers of one robot (see the module docstring)."""
@@ -306,21 +325,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out: dict = {"nv": robot.nv}
     out["rnea_us"] = _median(_core.bench.rnea_us(robot.core, q, v, a, repeats, iterations))
     controller = build_controller(scenario, "adaptive_paper")
-    from apfc.studies import soak
-
-    recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
-        "adaptive_paper")  # the variant's table as given
-    # The two laws alternate per repeat, so that a change of the machine's load between
-    # them moves both medians alike.
-    paper_times, recommended_times = [], []
-    for _ in range(repeats):
-        paper_times += _core.bench.controller_step_us(controller, q, v, q_d, v_d, a_d, 1,
-                                                      iterations)
-        recommended_times += _core.bench.controller_step_us(recommended, q, v, q_d, v_d, a_d,
-                                                            1, iterations)
-    out["controller_step_us"] = _median(paper_times)
-    out["recommended_step_us"] = _median(recommended_times)
-    out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
+    out.update(_controller_steps(scenario, (q, v, q_d, v_d, a_d), repeats, iterations))
 
     reference = scenario.reference_samples()
     q0 = np.array(reference.q[0])

@@ -275,6 +275,10 @@ def case_terms(draw, c):
     c.robot.core.terms(vector(draw, c.n), vector(draw, c.n))
 
 
+def case_momentum(draw, c):
+    c.robot.core.momentum(vector(draw, c.n), vector(draw, c.n))
+
+
 def case_regressors(draw, c):
     c.robot.core.regressors(*(vector(draw, c.n) for _ in range(4)))
 
