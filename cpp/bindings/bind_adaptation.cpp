@@ -219,7 +219,11 @@ void bindAdaptation(nb::module_& m) {
               }
             }
             if (!xi_FS.allFinite()) check::fail("xi_FS must be finite");
-            f.update(q, v, xi_FS, makeEstimates(m_, I, fs, fd));
+            // The filter reads the measured pass of the controller's step (Y_R at (q, v)).
+            DynamicsWorkspace measured(f.robot());
+            PayloadRegressors unused(static_cast<int>(q.size()));
+            computePayloadRegressors(f.robot(), measured, q, v, v, Vector::Zero(q.size()), unused);
+            f.update(measured, v, xi_FS, makeEstimates(m_, I, fs, fd));
           },
           nb::arg("q"), nb::arg("v"), nb::arg("xi_FS"), nb::arg("m"), nb::arg("I"),
           nb::arg("theta_FS"), nb::arg("theta_FD"))
