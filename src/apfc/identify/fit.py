@@ -217,9 +217,12 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
-        residual = tau[ks, j] - y_R
-        # the standard error from every sample of the run (the arm's part interpolated)
+        # The mean over EVERY sample of the run (the arm's slowly varying part
+        # interpolated): under coarse sensing the applied torque swings by several times the
+        # friction from one control period to the next (the PID's derivative term on
+        # quantized positions), and a mean over the regressor's sparse samples aliases it.
         every = tau[k0:k1, j] - np.interp(np.arange(k0, k1), ks, y_R)
+        residual = every
         batches = np.array_split(every, BATCHES)
         error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
         error = max(error, 1e-6 * (abs(residual.mean()) + 1e-12))
