@@ -10,6 +10,7 @@ from apfc.cli import main
 from apfc.errors import LogError
 from apfc.friction import LuGre
 from apfc.identify import identify, payload_least_squares, stribeck
+from apfc.identify.fit import segment_mean
 from apfc.identify.excitation import design
 from apfc.logs import JointLog, write_log
 from apfc.scenario.shipped import PAPER_SCARA
@@ -163,3 +164,23 @@ def test_init_from_identified_values(scara, tmp_path, capsys):
     friction_lines = [line for line in text.splitlines() if line.startswith(("Fc =", "Fs ="))]
     assert friction_lines and not any("PLACEHOLDER" in line for line in friction_lines)
     assert all("PLACEHOLDER" in line for line in text.splitlines() if line.startswith("sigma0"))
+
+
+def test_segment_mean_sees_every_sample_not_the_regressor_samples():
+    """A torque that alternates +-5 N m from one sample to the next (a coarse-sensing PID's
+    swing) about 0.7 N m: the segment's level is 0.7, exactly the numpy mean of every
+    sample, although the regressor samples ks (every 50th, all even) all see +5."""
+    k0, k1 = 1000, 1600
+    k = np.arange(2000)
+    y_R_all = 0.01 * np.sin(k / 300.0)  # the arm's slow part
+    tau = 0.7 + y_R_all + 5.0 * np.where(k % 2 == 0, 1.0, -1.0)
+    ks = np.arange(k0, k1, 50)
+    level, error = segment_mean(tau, ks, y_R_all[ks], k0, k1)
+    expected = np.mean(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]))
+    assert level == pytest.approx(expected, rel=1e-12)
+    assert level == pytest.approx(0.7, abs=1e-4)  # the interpolation error of a slow sine
+    assert np.mean(tau[ks] - y_R_all[ks]) == pytest.approx(5.7)  # what the sparse mean saw
+    # batch means: 5 contiguous batches of 120 samples, each exactly 0.7 + interp error
+    batches = np.array_split(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]), 5)
+    assert error == pytest.approx(max(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(5),
+                                      1e-6 * 0.7), rel=1e-9)

@@ -35,9 +35,9 @@ from apfc.errors import ScenarioError
 
 SPEEDS = 7
 RAMP = 0.25  # s
-CRUISE = 1.0  # s
+CRUISE = 3.0  # s: the mean of a coarse-sensing run's torque converges as 1/sqrt(cruise)
 MIN_CRUISE = 0.6  # s
-MAX_SWEEP = {"revolute": 1.5, "prismatic": 0.15}  # rad / m: the longest run
+MAX_SWEEP = {"revolute": 3.0, "prismatic": 0.3}  # rad / m: the longest run (capped by the range)
 MARGIN = {"revolute": 0.1, "prismatic": 0.005}  # rad / m kept free at each limit
 SPEED_FRACTION = 0.8  # of the velocity limit
 ACCELERATION_LIMIT = {"revolute": 8.0, "prismatic": 1.0}  # rad/s^2 / m/s^2

@@ -10,7 +10,7 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    way (Gautier's parallel filtering).
 2. *Steady-velocity segments*: runs where one joint slides at a constant speed of one sign
    while every other joint rests. Each gives one point: the speed (the position change
-   over the run's middle, exact under encoder quantization), and the mean of
+   over the run's middle, exact under encoder quantization), and the mean over every sample of
    tau - Y_R - m Y_m - I Y_I, with its standard error from batch means (5 batches, so that
    correlated noise is counted honestly).
 3. *Dynamic rows*: every other sample (on a grid of 1/(2 cutoff), about independent after
@@ -217,17 +217,9 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
-        # The mean over EVERY sample of the run (the arm's slowly varying part
-        # interpolated): under coarse sensing the applied torque swings by several times the
-        # friction from one control period to the next (the PID's derivative term on
-        # quantized positions), and a mean over the regressor's sparse samples aliases it.
-        every = tau[k0:k1, j] - np.interp(np.arange(k0, k1), ks, y_R)
-        residual = every
-        batches = np.array_split(every, BATCHES)
-        error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
-        error = max(error, 1e-6 * (abs(residual.mean()) + 1e-12))
+        level, error = segment_mean(tau[:, j], ks, y_R, k0, k1)
         speed = (q[k1, j] - q[k0, j]) / ((k1 - k0) * dt)
-        points.append(SegmentPoint(j, sign, float(speed), float(residual.mean()),
+        points.append(SegmentPoint(j, sign, float(speed), level,
                                    float(y_m.mean()), float(y_I.mean()), error,
                                    float(t[k0] + log.t[0]), float(t[k1] + log.t[0])))
 
@@ -412,6 +404,21 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         mass=float(mass), inertia=float(inertia), mass_error=float(mass_error),
         inertia_error=float(inertia_error), points=points, residual_rms=rms,
         dynamic_rows=int(len(dyn_v)), log_duration=float(log.duration), notes=notes)
+
+
+def segment_mean(tau, ks, y_R, k0, k1) -> tuple[float, float]:
+    """The mean of tau - Y_R over EVERY sample k0..k1-1 of a steady run (Y_R, the arm's
+    slowly varying part, computed at the samples ks and interpolated), and its standard
+    error by batch means (BATCHES contiguous batches: correlated noise counts). Under
+    coarse sensing the applied torque swings by several times the friction from one
+    control period to the next (the PID's derivative term acts on quantized positions):
+    a mean over the regressor's sparse samples alone aliases that swing (on the SCARA's
+    joint 1, 3.2 N m rms of error on a friction of 0.7 N m; docs/identification.md)."""
+    every = tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R)
+    level = float(every.mean())
+    batches = np.array_split(every, BATCHES)
+    error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
+    return level, max(error, 1e-6 * (abs(level) + 1e-12))
 
 
 def _tiny_vs(v) -> float:
