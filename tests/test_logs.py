@@ -276,3 +276,59 @@ def test_simulate_refuses_a_bad_log_name_before_running(tmp_path, capsys):
                  "--out", str(tmp_path / "sim")]) == 2
     assert "unknown format" in capsys.readouterr().err
     assert not (tmp_path / "sim" / "paper_scara_adaptive_pinocchio.npz").exists()
+
+
+def _mixed_bag(path, compressed, count=9000):
+    """An MCAP bag written by rosbags' own Writer: /joint_states at one layout with a
+    stretch of longer names in the middle, a second topic of another size interleaved,
+    some receive times out of order, over several 1 MB chunks (zstd when compressed)."""
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    rng = np.random.default_rng(5)
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    if compressed:
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        states = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState",
+                                       typestore=store)
+        other = writer.add_connection("/joint_states_desired", "sensor_msgs/msg/JointState",
+                                      typestore=store)
+        for k in range(count):
+            stamp = 10**9 + 10**6 * k + (3 * 10**5 if k % 97 == 5 else 0)  # a few late
+            names = list(JOINTS) if not 4000 <= k < 4100 else [n + "_long" for n in JOINTS]
+            for connection, size in ((states, 3), (other, 2 + k % 3 // 2)):
+                message = JointState(
+                    header=Header(stamp=Time(sec=stamp // 10**9, nanosec=stamp % 10**9),
+                                  frame_id=""), name=names[:size],
+                    position=rng.normal(size=size), velocity=rng.normal(size=size),
+                    effort=rng.normal(size=size))
+                writer.write(connection, stamp,
+                             store.serialize_cdr(message, "sensor_msgs/msg/JointState"))
+    return next(path.glob("*.mcap"))
+
+
+@pytest.mark.parametrize("compressed", [False, True])
+def test_mcap_chunk_fast_path_equals_rosbags_iteration(tmp_path, compressed):
+    """apfc.logs.bag's chunk reader yields, per topic, exactly the (time, bytes) that
+    rosbags' own Reader.messages yields, in the same order."""
+    from rosbags.rosbag2 import Reader
+
+    from apfc.logs.bag import _mcap_chunk_messages
+
+    path = _mixed_bag(tmp_path / "bag", compressed)
+    with Reader(path) as reader:
+        assert len(reader.storage.chunks) >= 3
+        connections = list(reader.connections)
+        fast = _mcap_chunk_messages(reader, connections)
+        expected = {c.topic: [] for c in connections}
+        for connection, timestamp, data in reader.messages(connections=connections):
+            expected[connection.topic].append((timestamp, bytes(data)))
+    for topic, items in expected.items():
+        times, rows = fast[topic]
+        assert list(times) == [t for t, _ in items], topic
+        assert [bytes(r) for r in rows] == [d for _, d in items], topic

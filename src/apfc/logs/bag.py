@@ -14,6 +14,7 @@ Each message's header.stamp is the sample time, and so is the bag's receive time
 from __future__ import annotations
 
 import shutil
+import struct
 import tempfile
 from pathlib import Path
 
@@ -89,9 +90,13 @@ def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...],
                                    f"not {JOINT_STATE}")
             topics = (JOINT_STATES, DESIRED) if desired else (JOINT_STATES,)
             wanted = [by_topic[t] for t in topics if t in by_topic]
-            raw = {JOINT_STATES: [], DESIRED: []}
-            for connection, timestamp, data in reader.messages(connections=wanted):
-                raw[connection.topic].append((timestamp, bytes(data)))
+            raw = _mcap_chunk_messages(reader, wanted)
+            if raw is None:
+                items = {JOINT_STATES: [], DESIRED: []}
+                for connection, timestamp, data in reader.messages(connections=wanted):
+                    items[connection.topic].append((timestamp, bytes(data)))
+                raw = {topic: (np.array([t for t, _ in x], dtype=np.int64), [d for _, d in x])
+                       for topic, x in items.items()}
             messages = {topic: _decoded(store, items) for topic, items in raw.items()}
     except LogError:
         raise
@@ -114,6 +119,134 @@ def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...],
                     effort=effort, source=str(path), **desired)
 
 
+# An MCAP record: opcode (uint8) and content length (uint64); a Message record's content
+# starts with channel id (uint16), sequence (uint32), log time and publish time (uint64).
+_RECORD_HEAD = 9
+_MESSAGE_HEAD = 22
+_MESSAGE = 0x05
+_PATTERN_SAMPLE = 64  # records walked one by one to find a chunk's repeating layout
+
+
+def _mcap_chunk_messages(reader, connections):
+    """{topic: [(log time ns, data)]} of the connections' messages, read from an indexed
+    MCAP file's chunks at once, or None where this fast path does not apply (a bag
+    directory, an unchunked file, per-message compression: rosbags' own iteration then).
+
+    rosbags' McapReader parses each record through a BytesIO and merges the chunks
+    message by message (20 of the 25 s of reading a 221 s, 1 kHz SCARA log under the
+    profiler). Here each chunk is decompressed by rosbags' own `decompress` (its CRC
+    check included) and its records are located at once: a driver's stream repeats one
+    layout of record sizes, so the offsets follow from the first records, and every
+    predicted record's opcode and length is checked (vectorised) before it is used; a
+    chunk that does not pass is walked record by record. The messages come out ordered
+    by log time, as rosbags yields them."""
+    from rosbags.rosbag2.storage_mcap import McapReader, decompress
+
+    storage = getattr(reader, "storage", None)
+    if not isinstance(storage, McapReader) or not storage.chunks or \
+            getattr(reader, "compression_mode", None) == "message":
+        return None
+    topic_of = {c.id: c.topic for c in connections}
+    out = {JOINT_STATES: [], DESIRED: []}
+    bio = storage.bio
+    for chunk in storage.chunks:
+        if not any(chunk.channel_count.get(i, 0) for i in topic_of):
+            continue
+        # the chunk record: start and end time, size (uint64), crc (uint32), compression
+        # (string), compressed size (uint64), then the records (as rosbags' msgsrc)
+        bio.seek(chunk.chunk_start_offset + _RECORD_HEAD + 24)
+        (crc,) = struct.unpack("<I", bio.read(4))
+        bio.seek(chunk.chunk_start_offset + _RECORD_HEAD + 40 + len(chunk.compression))
+        compressed = bio.read(chunk.compressed_size)
+        if len(compressed) != chunk.compressed_size:
+            raise ValueError("a chunk is truncated")
+        data = decompress(compressed, chunk.compression, chunk.uncompressed_size, crc)
+        offsets, lengths = _record_offsets(data)
+        table = np.frombuffer(data, dtype=np.uint8)
+        messages = offsets[table[offsets] == _MESSAGE]
+        if not messages.size:
+            continue
+        lengths = lengths[table[offsets] == _MESSAGE]
+        head = messages[:, None] + _RECORD_HEAD + np.arange(_MESSAGE_HEAD)
+        heads = table[head]
+        channel = heads[:, 0:2].copy().view("<u2")[:, 0]
+        log_time = heads[:, 6:14].copy().view("<u8")[:, 0]
+        start = messages + _RECORD_HEAD + _MESSAGE_HEAD
+        sizes = lengths - _MESSAGE_HEAD
+        for channel_id, topic in topic_of.items():
+            mine = np.flatnonzero(channel == channel_id)
+            if not mine.size:
+                continue
+            if np.all(sizes[mine] == sizes[mine[0]]):  # one layout: a (messages, bytes) table
+                rows = table[start[mine, None] + np.arange(int(sizes[mine[0]]))]
+            else:
+                rows = [data[start[k]:start[k] + sizes[k]] for k in mine]
+            out[topic].append((log_time[mine].astype(np.int64), rows))
+    return {topic: _joined(pieces) for topic, pieces in out.items()}
+
+
+def _joined(pieces):
+    """One (times, rows) of a topic's per-chunk pieces, ordered by time (stable, as
+    rosbags' merge); rows a 2-D uint8 table when every message has one size, else a list
+    of bytes."""
+    if not pieces:
+        return np.zeros(0, dtype=np.int64), []
+    times = np.concatenate([t for t, _ in pieces])
+    if all(isinstance(r, np.ndarray) for _, r in pieces) and \
+            len({r.shape[1] for _, r in pieces}) == 1:
+        rows = np.vstack([r for _, r in pieces])
+    else:
+        rows = [bytes(x) for _, r in pieces for x in r]
+    if np.any(np.diff(times) < 0):
+        order = np.argsort(times, kind="stable")
+        times = times[order]
+        rows = rows[order] if isinstance(rows, np.ndarray) else [rows[k] for k in order]
+    return times, rows
+
+
+def _record_offsets(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """The offset and content length of every record in a decompressed MCAP chunk."""
+    table = np.frombuffer(data, dtype=np.uint8)
+    end = len(data)
+
+    def walk(position, limit=None):
+        offsets, lengths = [], []
+        while position < end and (limit is None or len(offsets) < limit):
+            if position + _RECORD_HEAD > end:
+                raise ValueError("a chunk's record is truncated")
+            (length,) = struct.unpack_from("<Q", data, position + 1)
+            if position + _RECORD_HEAD + length > end:
+                raise ValueError("a chunk's record is truncated")
+            offsets.append(position)
+            lengths.append(length)
+            position += _RECORD_HEAD + length
+        return offsets, lengths, position
+
+    offsets, lengths, position = walk(0, _PATTERN_SAMPLE)
+    sizes = [_RECORD_HEAD + n for n in lengths]
+    period = next((p for p in range(1, len(sizes) // 2 + 1)
+                   if all(sizes[i] == sizes[i % p] for i in range(len(sizes)))), None)
+    if position < end and period is not None:
+        cycle = sum(sizes[:period])
+        within = np.cumsum([0] + sizes[:period - 1])
+        cycles = (end - offsets[0]) // cycle
+        predicted = (offsets[0] + cycle * np.arange(cycles)[:, None] + within).ravel()
+        expected_length = np.tile(np.array(lengths[:period], dtype=np.uint64), cycles)
+        expected_op = np.tile(table[np.array(offsets[:period])], cycles)
+        ok = predicted.size > 0 and bool(np.all(table[predicted] == expected_op))
+        if ok:
+            fields = table[predicted[:, None] + 1 + np.arange(8)].copy().view("<u8")[:, 0]
+            ok = bool(np.all(fields == expected_length))
+        if ok:
+            tail, tail_lengths, _ = walk(int(predicted[-1] + _RECORD_HEAD + expected_length[-1]))
+            return (np.concatenate([predicted, np.array(tail, dtype=np.int64)]),
+                    np.concatenate([expected_length.astype(np.int64),
+                                    np.array(tail_lengths, dtype=np.int64)]))
+    rest, rest_lengths, _ = walk(position)
+    return (np.array(offsets + rest, dtype=np.int64),
+            np.array(lengths + rest_lengths, dtype=np.int64))
+
+
 class _Decoded:
     """JointState fields of many messages decoded at once (see _decoded)."""
 
@@ -123,44 +256,57 @@ class _Decoded:
 
 
 def _decoded(store, items):
-    """The messages deserialized by rosbags, or, when every message has the layout of the
-    first (the same length, names and frame, only the stamp and the numbers differ, as a
-    driver's stream does), the first one by rosbags and the rest as array views at the
-    offsets where the first one's numbers are: the same values, without a Python object
-    per message. The layout check compares every byte outside those fields."""
-    if len(items) < 2:
-        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+    """The messages of (receive times ns, rows: a uint8 table or a list of bytes)
+    deserialized by rosbags, or, when every message has the layout of one from the middle
+    (the same length, names and frame, only the stamp and the numbers differ, as a
+    driver's stream does), that one by rosbags and the rest as array views at the offsets
+    where its numbers are: the same values, without a Python object per message. The
+    layout check compares every byte outside those fields."""
+    times, rows = items
+    count = len(times)
+
+    def each():
+        return [(int(t), store.deserialize_cdr(bytes(d), JOINT_STATE))
+                for t, d in zip(times, rows)]
+
+    if count < 2:
+        return each()
     # The template is a message from the middle (the first often holds zeros, whose bytes
     # are not unique); its fields' offsets hold for all when the layout check passes.
-    template = items[len(items) // 2][1]
-    first = store.deserialize_cdr(template, JOINT_STATE)
-    data0 = template
+    data0 = bytes(rows[count // 2])
+    first = store.deserialize_cdr(data0, JOINT_STATE)
     size = len(data0)
     fields = []
     for values in (first.position, first.velocity, first.effort):
         blob = np.ascontiguousarray(values, dtype="<f8").tobytes()
         offset = data0.find(blob) if blob else -1
         if blob and (offset < 0 or data0.find(blob, offset + 1) >= 0):
-            return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+            return each()
         fields.append((offset, len(values)))
-    if data0[:2] not in (b"\x00\x01", b"\x00\x03") or \
-            any(len(d) != size for _, d in items):  # little-endian CDR, one layout
-        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
-    table = np.frombuffer(b"".join(d for _, d in items), dtype=np.uint8).reshape(len(items), size)
+    if data0[:2] not in (b"\x00\x01", b"\x00\x03"):  # little-endian CDR
+        return each()
+    if isinstance(rows, np.ndarray):
+        if rows.shape[1] != size:
+            return each()
+        table = rows
+    else:
+        if any(len(d) != size for d in rows):  # one layout
+            return each()
+        table = np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(count, size)
     fixed = np.ones(size, dtype=bool)
     fixed[4:12] = False  # header.stamp: sec (int32), nanosec (uint32) after the 4-byte header
-    for offset, count in fields:
+    for offset, n in fields:
         if offset >= 0:
-            fixed[offset:offset + 8 * count] = False
+            fixed[offset:offset + 8 * n] = False
     reference = np.frombuffer(data0, dtype=np.uint8)[fixed]
-    if not np.array_equal(table[:, fixed], np.broadcast_to(reference, (len(items), fixed.sum()))):
-        return [(t, store.deserialize_cdr(d, JOINT_STATE)) for t, d in items]
+    if not np.array_equal(table[:, fixed], np.broadcast_to(reference, (count, fixed.sum()))):
+        return each()
     sec = table[:, 4:8].copy().view("<i4")[:, 0].astype(float)
     nanosec = table[:, 8:12].copy().view("<u4")[:, 0].astype(float)
-    arrays = [table[:, o:o + 8 * c].copy().view("<f8") if o >= 0 else np.zeros((len(items), 0))
-              for o, c in fields]
-    received = np.array([t for t, _ in items], dtype=float)
-    return _Decoded(sec + 1e-9 * nanosec, 1e-9 * received, tuple(first.name), *arrays)
+    arrays = [table[:, o:o + 8 * n].copy().view("<f8") if o >= 0 else np.zeros((count, 0))
+              for o, n in fields]
+    received = 1e-9 * np.asarray(times, dtype=float)
+    return _Decoded(sec + 1e-9 * nanosec, received, tuple(first.name), *arrays)
 
 
 def _arrays(messages, joints, ignore, where, require_effort):
