@@ -10,7 +10,7 @@ from apfc.cli import main
 from apfc.errors import LogError
 from apfc.friction import LuGre
 from apfc.identify import identify, payload_least_squares, stribeck
-from apfc.identify.fit import segment_mean
+from apfc.identify.fit import batch_error, segment_mean
 from apfc.identify.excitation import design
 from apfc.logs import JointLog, write_log
 from apfc.scenario.shipped import PAPER_SCARA
@@ -175,7 +175,7 @@ def test_segment_mean_sees_every_sample_not_the_regressor_samples():
     y_R_all = 0.01 * np.sin(k / 300.0)  # the arm's slow part
     tau = 0.7 + y_R_all + 5.0 * np.where(k % 2 == 0, 1.0, -1.0)
     ks = np.arange(k0, k1, 50)
-    level, error = segment_mean(tau, ks, y_R_all[ks], k0, k1)
+    level, error, _ = segment_mean(tau, ks, y_R_all[ks], k0, k1)
     expected = np.mean(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]))
     assert level == pytest.approx(expected, rel=1e-12)
     assert level == pytest.approx(0.7, abs=1e-4)  # the interpolation error of a slow sine
@@ -184,3 +184,28 @@ def test_segment_mean_sees_every_sample_not_the_regressor_samples():
     batches = np.array_split(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]), 5)
     assert error == pytest.approx(max(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(5),
                                       1e-6 * 0.7), rel=1e-9)
+
+
+def test_segment_error_removes_the_payload_gravity_along_the_sweep():
+    """A run over which the payload's gravity regressor Y_m grows (a long sweep): with the
+    payload removed the batch means agree and the error is that of the noise alone, the
+    numpy standard error of the five batch means of tau - Y_R - m Y_m; left in, the drift
+    of m Y_m would count as noise."""
+    rng = np.random.default_rng(4)
+    k0, k1, mass = 0, 1500, 3.0
+    k = np.arange(k1)
+    ks = np.arange(k0, k1, 50)
+    y_m = np.linspace(-2.0, 2.0, k1)  # N m per kg: the gravity arm along the sweep
+    noise = 0.05 * rng.normal(size=k1)
+    tau = 0.8 + mass * y_m + noise
+    level, error, batches = segment_mean(tau, ks, np.zeros(ks.size), k0, k1,
+                                         y_m[ks], np.zeros(ks.size), (mass, 0.0))
+    residual = tau - mass * np.interp(k, ks, y_m[ks])
+    expected = np.std([b.mean() for b in np.array_split(residual, 5)], ddof=1) / np.sqrt(5)
+    assert error == pytest.approx(expected, rel=1e-9)
+    assert error < 0.01  # the noise's: 0.05 / sqrt(1500) is 0.0013
+    assert level == pytest.approx(np.mean(tau), rel=1e-12)
+    between = np.interp(k, ks, y_m[ks])  # Y_m between its samples, as the fit has it
+    np.testing.assert_allclose(batches[:, 1], [b.mean() for b in np.array_split(between, 5)],
+                               rtol=1e-9, atol=1e-12)
+    assert batch_error(batches, 0.0, 0.0) > 100 * error  # the drift, counted as noise

@@ -210,14 +210,16 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
             cache[k] = robot.regressors(q_f[k], v_f[k], v_f[k], a_f[k])
         return cache[k]
 
-    points = []
+    points, seg_batches = [], []
     for j, sign, k0, k1 in points_idx:
         ks = np.unique(np.linspace(k0, k1 - 1, max(3, (k1 - k0) // seg_stride)).astype(int))
         Y = [regressors(int(k)) for k in ks]
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
-        level, error = segment_mean(tau[:, j], ks, y_R, k0, k1)
+        level, error, batches = segment_mean(tau[:, j], ks, y_R, k0, k1, y_m, y_I,
+                                             prior if prior is not None else (0.0, 0.0))
+        seg_batches.append(batches)
         speed = (q[k1, j] - q[k0, j]) / ((k1 - k0) * dt)
         points.append(SegmentPoint(j, sign, float(speed), level,
                                    float(y_m.mean()), float(y_I.mean()), error,
@@ -268,7 +270,9 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     mass, inertia = prior_mass, prior_inertia
     friction = np.zeros((n, 2, 4))
     dyn_w = np.ones(len(dyn_v))
-    for _ in range(2):
+    for round_ in range(2):
+        if round_ > 0:  # the segments' errors at the payload found (segment_mean)
+            seg_w = 1.0 / np.array([batch_error(b, mass, inertia) for b in seg_batches])
         for j in range(n):
             for d in (0, 1):
                 sel = (seg_j == j) & (seg_dir == d)
@@ -391,6 +395,8 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                     (f"{names[j]} {'+-'[d]} Fs ", f"{names[j]} {'+-'[d]} vs "))]
                 notes.append(f"{names[j]} {'+-'[d]}: {int(sel.sum())} steady speeds, Coulomb + "
                              "viscous fitted: Fs = Fc, vs not identified (the prior's kept)")
+    for point, batches in zip(points, seg_batches):  # as the fit weighed them
+        point.error = batch_error(batches, mass, inertia)
     friction_error = errors[offset:].reshape(n, 2, 4)
     mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
     r = result.fun
@@ -406,19 +412,36 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
         dynamic_rows=int(len(dyn_v)), log_duration=float(log.duration), notes=notes)
 
 
-def segment_mean(tau, ks, y_R, k0, k1) -> tuple[float, float]:
+def segment_mean(tau, ks, y_R, k0, k1, y_m=None, y_I=None, payload=(0.0, 0.0)):
     """The mean of tau - Y_R over EVERY sample k0..k1-1 of a steady run (Y_R, the arm's
-    slowly varying part, computed at the samples ks and interpolated), and its standard
-    error by batch means (BATCHES contiguous batches: correlated noise counts). Under
-    coarse sensing the applied torque swings by several times the friction from one
+    slowly varying part, computed at the samples ks and interpolated), its standard error,
+    and the batch means behind it.
+
+    Under coarse sensing the applied torque swings by several times the friction from one
     control period to the next (the PID's derivative term acts on quantized positions):
     a mean over the regressor's sparse samples alone aliases that swing (on the SCARA's
-    joint 1, 3.2 N m rms of error on a friction of 0.7 N m; docs/identification.md)."""
-    every = tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R)
-    level = float(every.mean())
-    batches = np.array_split(every, BATCHES)
-    error = float(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(BATCHES))
-    return level, max(error, 1e-6 * (abs(level) + 1e-12))
+    joint 1, 3.2 N m rms of error on a friction of 0.7 N m; docs/identification.md).
+
+    The standard error is that of batch means (BATCHES contiguous batches, so that
+    correlated noise counts; Law and Kelton's method of batch means) of
+    tau - Y_R - m Y_m - I Y_I at payload = (m, I): the payload's gravity changes along a
+    long sweep, and left in, it would count as noise. Returns (level, error, batches)
+    with batches (BATCHES, 3): the batch means of tau - Y_R, Y_m and Y_I."""
+    grid = np.arange(k0, k1)
+    parts = [tau[k0:k1] - np.interp(grid, ks, y_R)]
+    for y in (y_m, y_I):
+        parts.append(np.zeros(k1 - k0) if y is None else np.interp(grid, ks, y))
+    batches = np.array([[b.mean() for b in np.array_split(x, BATCHES)] for x in parts]).T
+    level = float(parts[0].mean())
+    return level, batch_error(batches, *payload, level=level), batches
+
+
+def batch_error(batches, mass, inertia, level=None) -> float:
+    """The batch-means standard error of a run's tau - Y_R - m Y_m - I Y_I (segment_mean)."""
+    residual = batches[:, 0] - mass * batches[:, 1] - inertia * batches[:, 2]
+    error = float(np.std(residual, ddof=1) / np.sqrt(len(residual)))
+    level = batches[:, 0].mean() if level is None else level
+    return max(error, 1e-6 * (abs(level) + 1e-12))
 
 
 def _tiny_vs(v) -> float:
