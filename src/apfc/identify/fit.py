@@ -352,7 +352,10 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                            xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
     # Honest weights (feasible generalised least squares): each group of rows (a joint's
     # segment points per direction, a joint's dynamic rows) is rescaled so that its
-    # weighted residuals have unit variance over its degrees of freedom, and the dynamic
+    # weighted residuals have unit variance over its degrees of freedom, never below the
+    # variance its batch means give (the Particle Data Group's scale factor
+    # S = max(1, sqrt(chi2 / dof)): with 3 degrees of freedom a group's chi2 is often small
+    # by chance, and a shrunken error hides the biases the batch means cannot see), and the dynamic
     # rows' variance is inflated by (1 + rho)/(1 - rho) for the lag-1 correlation rho of
     # their residuals (what the model misses is smooth, not white); then one more fit.
     for _ in range(2):
@@ -361,7 +364,7 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
             for d in (0, 1):
                 sel = (seg_j == j) & (seg_dir == d)
                 dof = max(int(sel.sum()) - 4, 1)
-                seg_w[sel] /= max(np.sqrt(np.sum(r_seg[sel] ** 2) / dof), 1e-3)
+                seg_w[sel] /= max(np.sqrt(np.sum(r_seg[sel] ** 2) / dof), 1.0)
             sel = np.flatnonzero(row_j == j)
             if sel.size > 2:
                 r = r_dyn[sel]
