@@ -2,6 +2,8 @@
 
     python -m apfc.studies.identification [--robots scara panda ur5] [--sensing coarse good]
         [--out out/identification] [--reuse]
+    python -m apfc.studies.identification --table [--out DIR]
+    python -m apfc.studies.identification --diagnose DIR/scara_coarse
 
 For each robot's shipped scenario and sensing preset it runs the three commands
 
@@ -205,6 +207,38 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
     return "\n".join(lines)
 
 
+def diagnose(directory: Path) -> list[dict]:
+    """Per joint of DIR/run.mcap's steady runs (as apfc identify finds them): the median
+    standard deviation of the applied torque within a run, and the rms error that a run's
+    mean torque would have if it were taken over the regressor's 50 ms samples alone
+    instead of every sample (the aliasing that apfc.identify.fit.segment_mean avoids)."""
+    from apfc.identify import identify
+    from apfc.logs import read_log
+
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia))
+    t = log.t - log.t[0]
+    dt = float(np.median(np.diff(t)))
+    stride = max(1, int(round(0.05 / dt)))
+    rows = []
+    for j, name in enumerate(ident.joint_names):
+        spread, aliasing = [], []
+        for p in (p for p in ident.points if p.joint == j):
+            tau = log.effort[(log.t >= p.t0) & (log.t < p.t1), j]
+            sparse = np.unique(np.linspace(0, len(tau) - 1, max(3, len(tau) // stride)).astype(int))
+            spread.append(float(np.std(tau)))
+            aliasing.append(float(tau[sparse].mean() - tau.mean()))
+        rows.append({"joint": name, "runs": len(spread),
+                     "torque_std_within_run": float(np.median(spread)),
+                     "sparse_mean_error_rms": float(np.sqrt(np.mean(np.square(aliasing)))),
+                     "sparse_mean_error_max": float(np.max(np.abs(aliasing))),
+                     "friction_scale": float(np.mean(np.abs([p.torque for p in ident.points
+                                                             if p.joint == j])))})
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["scara", "panda", "ur5"])
@@ -214,8 +248,19 @@ def main(argv=None) -> int:
                         help="keep an existing excite.toml and run.mcap: identify again only")
     parser.add_argument("--table", action="store_true",
                         help="print the markdown tables of OUT/roundtrip.json and stop")
+    parser.add_argument("--diagnose", metavar="DIR", default=None,
+                        help="print, per joint of DIR/run.mcap's steady runs, the torque's "
+                             "spread within a run and the error of a mean over 50 ms samples")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.diagnose:
+        print("| joint | runs | torque std in a run (median) | 50 ms-sample mean error rms | max |"
+              " mean |tau - Y_R| |\n|---|---|---|---|---|---|")
+        for r in diagnose(Path(args.diagnose)):
+            print(f"| {r['joint']} | {r['runs']} | {r['torque_std_within_run']:.3g} | "
+                  f"{r['sparse_mean_error_rms']:.3g} | {r['sparse_mean_error_max']:.3g} | "
+                  f"{r['friction_scale']:.3g} |")
+        return 0
     if args.table:
         print(markdown(json.loads((out / "roundtrip.json").read_text()), out))
         return 0
