@@ -213,7 +213,8 @@ def design(scenario, seed: int = 0) -> Excitation:
         speeds[names[j]] = joint_speeds.tolist()
         for speed in joint_speeds:
             ramp = max(RAMP, speed / ACCELERATION_LIMIT[kind] * 2)
-            cruise = min(CRUISE, sweep_max / speed - ramp)
+            # (less two periods: `half` below is rounded up to an even number of periods)
+            cruise = min(CRUISE, sweep_max / speed - ramp - 2 * dt)
             # one way: ramp, cruise, ramp; trajectory.back_and_forth's Ta = fraction x half
             half = 2 * dt * math.ceil((2 * ramp + cruise) / (2 * dt))
             fraction = ramp / half
