@@ -21,8 +21,10 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    found by alternating the per-direction Stribeck fits and the payload's linear least
    squares. At the solution (m, I) is exactly the payload least squares of all rows with
    the fitted friction removed (`payload_least_squares`).
-5. Standard errors: s sqrt(diag((J^T J)^-1)) of the weighted Jacobian J at the solution,
-   s^2 the weighted residual sum over the degrees of freedom.
+5. Standard errors: sqrt(diag((J^T J)^-1)) of the weighted Jacobian J at the solution,
+   after each group of rows is reweighted to unit variance over its degrees of freedom
+   (segment groups never below their batch-means errors: the Particle Data Group's scale
+   factor max(1, sqrt(chi2/dof)); docs/identification.md, "The fit", 5).
 """
 
 from __future__ import annotations
