@@ -35,9 +35,9 @@ from apfc.errors import ScenarioError
 
 SPEEDS = 7
 RAMP = 0.25  # s
-CRUISE = 1.0  # s
+CRUISE = 3.0  # s: the mean of a coarse-sensing run's torque converges as 1/sqrt(cruise)
 MIN_CRUISE = 0.6  # s
-MAX_SWEEP = {"revolute": 1.5, "prismatic": 0.15}  # rad / m: the longest run
+MAX_SWEEP = {"revolute": 3.0, "prismatic": 0.3}  # rad / m: the longest run (capped by the range)
 MARGIN = {"revolute": 0.1, "prismatic": 0.005}  # rad / m kept free at each limit
 SPEED_FRACTION = 0.8  # of the velocity limit
 ACCELERATION_LIMIT = {"revolute": 8.0, "prismatic": 1.0}  # rad/s^2 / m/s^2
@@ -213,7 +213,8 @@ def design(scenario, seed: int = 0) -> Excitation:
         speeds[names[j]] = joint_speeds.tolist()
         for speed in joint_speeds:
             ramp = max(RAMP, speed / ACCELERATION_LIMIT[kind] * 2)
-            cruise = min(CRUISE, sweep_max / speed - ramp)
+            # (less two periods: `half` below is rounded up to an even number of periods)
+            cruise = min(CRUISE, sweep_max / speed - ramp - 2 * dt)
             # one way: ramp, cruise, ramp; trajectory.back_and_forth's Ta = fraction x half
             half = 2 * dt * math.ceil((2 * ramp + cruise) / (2 * dt))
             fraction = ramp / half
