@@ -63,6 +63,9 @@ def test_every_entry_point_is_fuzzed():
     # the adaptive law's parts (_core.adaptation, case adaptation_parts) and the plant step's
     # order by method name (case plant_method_order)
     reached |= {"adaptation", "plant_method_order"}
+    # the friction's drift (docs/method.md §12; case friction_drift)
+    reached |= {"FrictionDrift", "FrictionScales", "JointThermal", "FrictionEvent",
+                "JointFrictionCore", "check_friction_drift", "check_friction_drift_run"}
     public = {name for name in dir(_core) if not name.startswith("_")}
     enums_and_bases = {"StepStatus", "Adaptation", "FrictionVelocity", "Regressor", "Leakage",
                        "VelocityEstimate", "Controller", "Plant", "SimulationDiverged",
@@ -77,6 +80,7 @@ REGRESSIONS = [
     ("adaptation_parts", 3),    # ParameterBox with a negative joint count
     ("adaptation_parts", 677),  # a least-squares step on estimates of fewer rows
     ("adaptation_parts", 847),  # a least-squares step on inputs of fewer rows
+    ("friction_drift", 327),  # the shared friction step at v = 1e308: an inf torque returned
 ]
 
 

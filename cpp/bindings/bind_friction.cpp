@@ -29,6 +29,17 @@ Eigen::Matrix<double, 8, 1> toEigen(const std::array<double, 8>& a) {
 
 }  // namespace
 
+namespace {
+// A state or torque for the shared friction step: one finite entry per joint within the
+// controllers' step range (apfc/checks.hpp), so that the friction power stays finite.
+void checkStateInput(const VectorCRef& x, Eigen::Index n, const char* what) {
+  check::finiteVector(x, n, what);
+  if (!((x.array().abs() <= kMaxStepInput).all())) {
+    check::fail(std::string(what) + " must be within +-" + check::number(kMaxStepInput));
+  }
+}
+}  // namespace
+
 void bindFriction(nb::module_& m) {
   nb::class_<DirectionalFriction>(m, "DirectionalFriction")
       .def(nb::init<>())
@@ -113,13 +124,13 @@ void bindFriction(nb::module_& m) {
       .def("set_drift", &JointFriction::setDrift, nb::arg("drift"))
       .def("restart", &JointFriction::restart)
       .def("reset", [](JointFriction& f, const VectorCRef& z, const VectorCRef& v) {
-        check::finiteVector(z, f.z().size(), "z");
-        check::finiteVector(v, f.z().size(), "v");
+        checkStateInput(z, f.z().size(), "z");
+        checkStateInput(v, f.z().size(), "v");
         f.reset(z, v);
       }, nb::arg("z"), nb::arg("v"))
       .def("end_substep", [](JointFriction& f, const VectorCRef& tau, const VectorCRef& v) {
-        check::finiteVector(tau, f.z().size(), "tau");
-        check::finiteVector(v, f.z().size(), "v");
+        checkStateInput(tau, f.z().size(), "tau");
+        checkStateInput(v, f.z().size(), "v");
         f.endSubstep(tau, v);
       }, nb::arg("tau"), nb::arg("v"))
       .def_prop_ro("time", &JointFriction::time)

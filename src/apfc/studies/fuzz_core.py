@@ -342,6 +342,63 @@ def case_plant(draw, c):
     p.mass_matrix(), p.q, p.v, p.z, p.friction_torque  # noqa: B018
 
 
+def friction_drift(draw: Draw, c: Context):
+    """A FrictionDrift (docs/method.md §12): thermal models, events and wear of random
+    counts, joints and values."""
+    core = c.core
+    drift = core.FrictionDrift()
+    thermal = []
+    for _ in range(min(max(size(draw, c.n), 0), 9) if draw.integer(0, 1) else 0):
+        joint = core.JointThermal()
+        joint.time_constant, joint.resistance = positive(draw, 1200.0), positive(draw, 5.0)
+        joint.ambient, joint.initial, joint.reference = value(draw), value(draw), value(draw)
+        joint.copper_loss = positive(draw, 0.01) if draw.integer(0, 1) else 0.0
+        joint.beta = core.FrictionScales(*(positive(draw, 0.01) for _ in range(4)))
+        thermal.append(joint)
+    drift.thermal = thermal
+    events = []
+    for _ in range(draw.integer(0, 3)):
+        event = core.FrictionEvent()
+        event.time = positive(draw, 0.01)
+        event.joint = draw.choice((0, c.n - 1, -1, c.n, 2**31 - 1)) if draw.bad() else 0
+        event.factors = core.FrictionScales(*(positive(draw, 1.0) for _ in range(4)))
+        events.append(event)
+    drift.events = events
+    drift.wear = [core.FrictionScales(*(value(draw) * 0.1 for _ in range(4)))
+                  for _ in range(min(max(size(draw, c.n), 0), 9) if draw.integer(0, 1) else 0)]
+    drift.refresh_every = count(draw, 1)
+    return drift
+
+
+def case_friction_drift(draw, c):
+    """The drift's checks, the shared friction step with a drift, and a plant with one."""
+    core = c.core
+    drift = friction_drift(draw, c)
+    which = draw.choice(("check", "check_run", "joint_friction", "plant"))
+    if which == "check":
+        core.check_friction_drift(drift, count(draw, c.n))
+    elif which == "check_run":
+        core.check_friction_drift_run(drift, value(draw))
+    elif which == "joint_friction":
+        joints = [lugre(draw, c) for _ in range(min(max(size(draw, c.n), 0), 9))]
+        friction = core.JointFrictionCore(joints, count(draw, c.n), positive(draw, 1e-3))
+        friction.set_drift(drift)
+        friction.reset(vector(draw, c.n), vector(draw, c.n))
+        for _ in range(draw.integer(0, 4)):
+            friction.end_substep(vector(draw, c.n), vector(draw, c.n))
+        friction.restart()
+        for name in ("temperature", "scales", "torque"):
+            assert np.all(np.isfinite(getattr(friction, name))), f"non-finite {name}"
+        friction.models, friction.nominal, friction.time, friction.drifting  # noqa: B018
+    else:
+        p = plant(draw, c)
+        p.set_friction_drift(drift)
+        p.reset(c.robot.neutral_configuration(), np.zeros(c.n), np.zeros(c.n))
+        for _ in range(draw.integer(0, 3)):
+            p.substep(10 * vector(draw, c.n))
+        p.temperature, p.friction_scales, p.friction_time, p.friction_drifting  # noqa: B018
+
+
 def case_sensing(draw, c):
     settings = sensing_settings(draw, c)
     nv = count(draw, c.n)

@@ -14,6 +14,8 @@
 // temperatures, factors and clock); this is the description only.
 #pragma once
 
+#include <algorithm>
+
 #include <cmath>
 #include <vector>
 
@@ -71,11 +73,19 @@ inline double thermalFactor(double beta, double dT) {
   return beta == 0.0 ? 1.0 : std::exp(-beta * dT);
 }
 
+// The range a scale is held in: a joint heated far beyond anything physical (or events
+// compounded) would take exp(-beta dT) to 0 or to inf, and the LuGre model with it to a zero
+// Coulomb level or Stribeck velocity (a division by zero). A million-fold change in either
+// direction is far outside every published drift, so the clamp never acts on a real run.
+inline constexpr double kMinFrictionScale = 1e-6;
+inline constexpr double kMaxFrictionScale = 1e6;
+
 // s_p of (12.4) for one parameter, from its thermal factor: thermal * event_factor * (1 + wear
-// t_h).
+// t_h), held in [kMinFrictionScale, kMaxFrictionScale].
 inline double frictionScale(double thermal, double event_factor, double wear_per_hour,
                             double hours) {
-  return thermal * event_factor * (1.0 + wear_per_hour * hours);
+  return std::clamp(thermal * event_factor * (1.0 + wear_per_hour * hours), kMinFrictionScale,
+                    kMaxFrictionScale);
 }
 
 }  // namespace apfc
