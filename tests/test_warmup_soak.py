@@ -106,3 +106,17 @@ def test_the_end_of_run_tracking_equals_the_constant_curves_when_nothing_drifts(
         metrics.constant_static_curve(experiment.friction), float(t[tail][-1] - t[tail][0]),
         experiment.reference.v[:t.size][tail], t[tail])["windows"][-1]["relative"]
     np.testing.assert_allclose(result.metrics["friction_tracking"], expected, rtol=1e-12)
+
+
+def test_apfc_soak_warmup_writes_the_document(tmp_path, capsys):
+    import json
+
+    from apfc.cli import main
+
+    code = main(["soak", str(PAPER_SCARA), "--warmup", "--hours", "0.005", "--sensing", "ideal",
+                 "--controllers", "friction_feedforward,recommended", "--out", str(tmp_path)])
+    assert code == 0
+    document = json.loads((tmp_path / "warmup.json").read_text())
+    assert [r["controller"] for r in document["rows"]] == ["friction_feedforward", "recommended"]
+    assert "goals: " in capsys.readouterr().out
+    assert document["goals"] == warmup_soak.goals(document)

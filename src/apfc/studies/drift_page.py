@@ -31,7 +31,7 @@ def map_rows(directory: Path) -> list[dict]:
     status, E_A and friction_tracking."""
     import pandas as pd
 
-    frame = pd.read_parquet(directory)
+    frame = pd.read_parquet(Path(directory) / "results.parquet")
     keep = ["effect_scale", "speed_scale", "controller", "status", "E_A", "friction_tracking"]
     frame = frame[keep].sort_values(["effect_scale", "speed_scale", "controller"])
     return json.loads(frame.to_json(orient="records"))

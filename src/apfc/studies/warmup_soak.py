@@ -51,6 +51,13 @@ def warm_scenario(scenario: Scenario, scales: np.ndarray) -> Scenario:
     return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
+def without_payload(scenario: Scenario) -> Scenario:
+    """The scenario with no payload (mass and inertia 0)."""
+    document = scenario.model_dump(exclude={"source"})
+    document["payload"] = {"mass": 0.0, "inertia": 0.0}
+    return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
+
+
 def true_curve(experiment, history: dict):
     """The true static curve (7) over the run, from the logged scales (docs/method.md §12.4)."""
     scales = history["friction_scales"]
@@ -274,7 +281,9 @@ def main(argv=None) -> int:
     parser.add_argument("--sensings", default="good,coarse")
     parser.add_argument("--hours", type=float, default=1.0)
     parser.add_argument("--controllers", default=",".join(CONTROLLERS))
-    parser.add_argument("--no-payload-events", action="store_true")
+    parser.add_argument("--no-payload", action="store_true",
+                        help="no payload and no payload events: the friction compensation "
+                             "alone (the feedforward baseline has no payload model)")
     parser.add_argument("--json", default="out/warmup.json")
     parser.add_argument("--plot", nargs="+", default=None, metavar="JSON",
                         help="instead, draw the figures of these warm-up JSON files")
@@ -288,9 +297,11 @@ def main(argv=None) -> int:
     documents = []
     for robot in args.robots.split(","):
         for sensing in args.sensings.split(","):
-            document = arm(Scenario.from_toml(SCENARIOS[robot]), sensing, args.hours,
-                           args.controllers.split(","), not args.no_payload_events,
-                           progress=True)
+            scenario = Scenario.from_toml(SCENARIOS[robot])
+            if args.no_payload:
+                scenario = without_payload(scenario)
+            document = arm(scenario, sensing, args.hours, args.controllers.split(","),
+                           not args.no_payload, progress=True)
             document["goals"] = goals(document)
             print(robot, sensing, json.dumps(document["goals"]), flush=True)
             documents.append(document)
