@@ -1,12 +1,11 @@
 """The C++ formatting check of `.ci/run` (`make lint`): clang-format (pinned in pyproject's
 `lint` extra) with the repository's .clang-format, on every C++ file git tracks.
 
-A file must be formatted unless it is listed in NOT_YET_FORMATTED. Those files were
-unformatted when the check came in and are edited by several people in parallel:
-formatting them in one sweep would collide with every branch in flight, so each is
-formatted when its owner next works on it, and removed from the list then. They are
-reported (how many lines clang-format would change), never silently skipped; a new file
-is checked from its first commit.
+Every file must be formatted. NOT_YET_FORMATTED held the files that were unformatted when
+the check came in (formatting them in one sweep would have collided with every branch in
+flight); they were formatted in one commit when no branch was open, and the list is empty.
+A file put back on it is reported (how many lines clang-format would change), never
+silently skipped.
 
     python tools/check_format.py [--fix FILE ...]
 """
@@ -21,25 +20,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-NOT_YET_FORMATTED = {
-    "cpp/bindings/bind_bench.cpp", "cpp/bindings/bind_bench_mujoco.cpp",
-    "cpp/bindings/bind_control.cpp", "cpp/bindings/bind_friction.cpp",
-    "cpp/bindings/bind_sim.cpp", "cpp/bindings/module.cpp",
-    "cpp/bindings/py_estimates.hpp", "cpp/bindings/py_robot.hpp",
-    "cpp/include/apfc/control/adaptive_controller.hpp",
-    "cpp/include/apfc/control/controller.hpp", "cpp/include/apfc/friction/lugre.hpp",
-    "cpp/include/apfc/model/payload_dynamics.hpp", "cpp/include/apfc/sim/pinocchio_plant.hpp",
-    "cpp/include/apfc/sim/plant.hpp", "cpp/include/apfc/sim/sensing.hpp",
-    "cpp/include/apfc/sim/simulation.hpp", "cpp/include/apfc/sim/trajectory.hpp",
-    "cpp/src/control/adaptive_controller.cpp", "cpp/src/control/controller.cpp",
-    "cpp/src/control/pid_controller.cpp", "cpp/src/friction/joint_friction.cpp",
-    "cpp/src/friction/lugre.cpp", "cpp/src/model/payload_dynamics.cpp",
-    "cpp/src/model/robot_model.cpp", "cpp/src/model/world_recursion.cpp",
-    "cpp/src/sim/mujoco_plant.cpp", "cpp/src/sim/sensing.cpp", "cpp/src/sim/simulation.cpp",
-    "cpp/src/sim/trajectory.cpp", "examples/cpp/scara_adaptive.cpp",
-    "tests/cpp/counting_allocator.hpp", "tests/cpp/test_mujoco_realtime.cpp",
-    "tests/cpp/test_realtime.cpp",
-}
+NOT_YET_FORMATTED: set[str] = set()
 
 
 def cpp_files() -> list[str]:

@@ -33,8 +33,8 @@ double seconds(Clock::time_point start) {
 // nothing. Throws unless there is at least one row and the width is `n`.
 std::vector<Vector> rows(const RowMatrix& x, Eigen::Index n, const char* what) {
   if (x.rows() < 1 || x.cols() != n) {
-    throw std::invalid_argument(std::string(what) + " must be a (samples x " +
-                                std::to_string(n) + ") array with at least one row");
+    throw std::invalid_argument(std::string(what) + " must be a (samples x " + std::to_string(n) +
+                                ") array with at least one row");
   }
   std::vector<Vector> out;
   out.reserve(static_cast<std::size_t>(x.rows()));
@@ -158,9 +158,8 @@ std::vector<double> timePlantSubstep(Plant& plant, const VectorCRef& q0, const V
 // Seconds per whole closed-loop run (runClosedLoop, logs included), from (q0, 0) with the
 // controller reset, as apfc.simulation.simulate runs it.
 std::vector<double> timeClosedLoop(Plant& plant, Controller& controller, const VectorCRef& q0,
-                                   const RowMatrix& q_d, const RowMatrix& v_d,
-                                   const RowMatrix& a_d, double control_period, int substeps,
-                                   int repeats) {
+                                   const RowMatrix& q_d, const RowMatrix& v_d, const RowMatrix& a_d,
+                                   double control_period, int substeps, int repeats) {
   checkCounts(repeats, 1);
   const ReferenceSamples reference{q_d, v_d, a_d};
   SimulationSettings settings;  // the rest at its defaults: the ideal loop
@@ -229,8 +228,8 @@ void bindBench(nb::module_& m) {
   bench.def("controller_step_us", &timeControllerStep, nb::arg("controller"), nb::arg("q"),
             nb::arg("v"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"), nb::arg("repeats"),
             nb::arg("iterations"), "microseconds per controller step, one figure per repeat");
-  bench.def("plant_substep_us", &timePlantSubstep, nb::arg("plant"), nb::arg("q0"),
-            nb::arg("v0"), nb::arg("tau"), nb::arg("repeats"), nb::arg("iterations"),
+  bench.def("plant_substep_us", &timePlantSubstep, nb::arg("plant"), nb::arg("q0"), nb::arg("v0"),
+            nb::arg("tau"), nb::arg("repeats"), nb::arg("iterations"),
             "microseconds per plant substep, one figure per repeat");
   bench.def("closed_loop_s", &timeClosedLoop, nb::arg("plant"), nb::arg("controller"),
             nb::arg("q0"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),

@@ -28,9 +28,9 @@ using Clock = std::chrono::steady_clock;
 // repeat from (q0, 0) under the held torque tau; the bare step gets tau as qfrc_applied,
 // on a copy of the plant's model with no damping, the plant's integrator and step.
 std::pair<std::vector<double>, std::vector<double>> timeFrictionVsBare(
-    MujocoPlant& plant, const VectorCRef& q0, const VectorCRef& tau, int repeats,
-    int iterations) {
-  if (repeats < 1 || iterations < 1) throw std::invalid_argument("repeats and iterations must be >= 1");
+    MujocoPlant& plant, const VectorCRef& q0, const VectorCRef& tau, int repeats, int iterations) {
+  if (repeats < 1 || iterations < 1)
+    throw std::invalid_argument("repeats and iterations must be >= 1");
   check::count(repeats, "repeats", 10000);
   check::count(iterations, "iterations", 100000000);
   if (q0.size() != plant.nv() || tau.size() != plant.nv()) {

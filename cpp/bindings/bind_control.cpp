@@ -69,8 +69,8 @@ void bindControl(nb::module_& m) {
             const StepStatus status = c.step(t, q, v, q_d, v_d, a_d, tau);
             return std::make_pair(tau, status);
           },
-          nb::arg("t"), nb::arg("q"), nb::arg("v"), nb::arg("q_d"), nb::arg("v_d"),
-          nb::arg("a_d"), "(tau, status) for one control step")
+          nb::arg("t"), nb::arg("q"), nb::arg("v"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
+          "(tau, status) for one control step")
       .def(
           "observe_applied_torque",
           [](Controller& c, const VectorCRef& tau) {
@@ -114,8 +114,8 @@ void bindControl(nb::module_& m) {
           "__init__",
           [](FrictionFeedforwardController* self, const PyRobot& robot, const SlidingGains& gains,
              std::vector<LuGre> friction_model) {
-            new (self) FrictionFeedforwardController(robot.model(), gains,
-                                                     std::move(friction_model));
+            new (self)
+                FrictionFeedforwardController(robot.model(), gains, std::move(friction_model));
           },
           nb::arg("robot"), nb::arg("gains"), nb::arg("friction_model"))
       .def_prop_ro(
@@ -137,17 +137,19 @@ void bindControl(nb::module_& m) {
   // scenario's [controllers.adaptive] names, which apfc.controllers.fill_gains relies on.
   nb::class_<Bounds>(m, "Bounds", "[min, max] of one estimate")
       .def(nb::init<>())
-      .def("__init__", [](Bounds* self, double min, double max) { new (self) Bounds{min, max}; },
-           nb::arg("min"), nb::arg("max"))
+      .def(
+          "__init__", [](Bounds* self, double min, double max) { new (self) Bounds{min, max}; },
+          nb::arg("min"), nb::arg("max"))
       .def_rw("min", &Bounds::min)
       .def_rw("max", &Bounds::max);
   nb::class_<RowBounds>(m, "RowBounds", "[min, max] of per-joint rows (empty: unbounded)")
       .def(nb::init<>())
-      .def("__init__",
-           [](RowBounds* self, const Matrix& min, const Matrix& max) {
-             new (self) RowBounds{min, max};
-           },
-           nb::arg("min"), nb::arg("max"))
+      .def(
+          "__init__",
+          [](RowBounds* self, const Matrix& min, const Matrix& max) {
+            new (self) RowBounds{min, max};
+          },
+          nb::arg("min"), nb::arg("max"))
       .def_rw("min", &RowBounds::min)
       .def_rw("max", &RowBounds::max);
   nb::class_<DeadZoneOptions>(m, "DeadZoneOptions")
@@ -210,12 +212,13 @@ void bindControl(nb::module_& m) {
           [](AdaptiveController* self, const PyRobot& robot, const AdaptiveGains& gains,
              double dt) { new (self) AdaptiveController(robot.model(), gains, dt); },
           nb::arg("robot"), nb::arg("gains"), nb::arg("dt"))
-      .def_prop_ro("estimates",
-                   [](const AdaptiveController& c) {
-                     const AdaptiveEstimates& e = c.estimates();
-                     return nb::make_tuple(e.m, e.I, ThetaFS(e.theta_FS), ThetaFD(e.theta_FD));
-                   },
-                   "(m^, I^, theta^_FS (nv x 8), theta^_FD (nv x 2))")
+      .def_prop_ro(
+          "estimates",
+          [](const AdaptiveController& c) {
+            const AdaptiveEstimates& e = c.estimates();
+            return nb::make_tuple(e.m, e.I, ThetaFS(e.theta_FS), ThetaFD(e.theta_FD));
+          },
+          "(m^, I^, theta^_FS (nv x 8), theta^_FD (nv x 2))")
       .def(
           "parameter_lyapunov",
           [](const AdaptiveController& c, double m, double I, const ThetaFS& theta_FS,
@@ -223,10 +226,10 @@ void bindControl(nb::module_& m) {
             return c.parameterLyapunov(makeEstimates(c.nv(), m, I, theta_FS, theta_FD, "truth"));
           },
           nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"), nb::arg("theta_FD"))
-      .def_prop_ro("composite_regressor",
-                   [](const AdaptiveController& c) { return c.compositeRegressor(); },
-                   "W = (w_m, w_I) of the composite law's last step (nv x 2)")
-      .def_prop_ro("prediction_error",
-                   [](const AdaptiveController& c) { return c.predictionError(); },
-                   "eps = W (m^, I^) - y of the composite law's last step");
+      .def_prop_ro(
+          "composite_regressor", [](const AdaptiveController& c) { return c.compositeRegressor(); },
+          "W = (w_m, w_I) of the composite law's last step (nv x 2)")
+      .def_prop_ro(
+          "prediction_error", [](const AdaptiveController& c) { return c.predictionError(); },
+          "eps = W (m^, I^) - y of the composite law's last step");
 }

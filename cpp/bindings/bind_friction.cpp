@@ -87,9 +87,12 @@ void bindFriction(nb::module_& m) {
   // Friction that drifts (docs/method.md §12, friction_drift.hpp).
   nb::class_<FrictionScales>(m, "FrictionScales", "a factor (or rate) per LuGre parameter")
       .def(nb::init<>())
-      .def("__init__", [](FrictionScales* self, double Fc, double Fs, double Fv, double vs) {
-        new (self) FrictionScales{Fc, Fs, Fv, vs};
-      }, nb::arg("Fc"), nb::arg("Fs"), nb::arg("Fv"), nb::arg("vs"))
+      .def(
+          "__init__",
+          [](FrictionScales* self, double Fc, double Fs, double Fv, double vs) {
+            new (self) FrictionScales{Fc, Fs, Fv, vs};
+          },
+          nb::arg("Fc"), nb::arg("Fs"), nb::arg("Fv"), nb::arg("vs"))
       .def_rw("Fc", &FrictionScales::Fc)
       .def_rw("Fs", &FrictionScales::Fs)
       .def_rw("Fv", &FrictionScales::Fv)
@@ -123,16 +126,22 @@ void bindFriction(nb::module_& m) {
            nb::arg("h"))
       .def("set_drift", &JointFriction::setDrift, nb::arg("drift"))
       .def("restart", &JointFriction::restart)
-      .def("reset", [](JointFriction& f, const VectorCRef& z, const VectorCRef& v) {
-        checkStateInput(z, f.z().size(), "z");
-        checkStateInput(v, f.z().size(), "v");
-        f.reset(z, v);
-      }, nb::arg("z"), nb::arg("v"))
-      .def("end_substep", [](JointFriction& f, const VectorCRef& tau, const VectorCRef& v) {
-        checkStateInput(tau, f.z().size(), "tau");
-        checkStateInput(v, f.z().size(), "v");
-        f.endSubstep(tau, v);
-      }, nb::arg("tau"), nb::arg("v"))
+      .def(
+          "reset",
+          [](JointFriction& f, const VectorCRef& z, const VectorCRef& v) {
+            checkStateInput(z, f.z().size(), "z");
+            checkStateInput(v, f.z().size(), "v");
+            f.reset(z, v);
+          },
+          nb::arg("z"), nb::arg("v"))
+      .def(
+          "end_substep",
+          [](JointFriction& f, const VectorCRef& tau, const VectorCRef& v) {
+            checkStateInput(tau, f.z().size(), "tau");
+            checkStateInput(v, f.z().size(), "v");
+            f.endSubstep(tau, v);
+          },
+          nb::arg("tau"), nb::arg("v"))
       .def_prop_ro("time", &JointFriction::time)
       .def_prop_ro("drifting", &JointFriction::drifting)
       .def_prop_ro("temperature", [](const JointFriction& f) { return Vector(f.temperature()); })
@@ -145,8 +154,7 @@ void bindFriction(nb::module_& m) {
       "piecewise_from_lugre",
       [](const LuGre& lugre, double vmax_pos, double vmax_neg) {
         const auto model = PiecewiseLinearFriction::fromLuGre(lugre, {vmax_pos, vmax_neg});
-        return nb::make_tuple(toEigen(model.theta_FS), model.v_sw.positive,
-                              model.v_sw.negative);
+        return nb::make_tuple(toEigen(model.theta_FS), model.v_sw.positive, model.v_sw.negative);
       },
       nb::arg("lugre"), nb::arg("vmax_pos"), nb::arg("vmax_neg"),
       "(theta_FS, v_sw+, v_sw-) of docs/method.md (8)-(12)");
@@ -159,5 +167,6 @@ void bindFriction(nb::module_& m) {
         for (Eigen::Index k = 0; k < v.size(); ++k) xi.row(k) = toEigen(xiFS(v[k], v_sw));
         return xi;
       },
-      nb::arg("v"), nb::arg("vsw_pos"), nb::arg("vsw_neg"), "rows xi_FS(v_k), docs/method.md (12)-(13)");
+      nb::arg("v"), nb::arg("vsw_pos"), nb::arg("vsw_neg"),
+      "rows xi_FS(v_k), docs/method.md (12)-(13)");
 }

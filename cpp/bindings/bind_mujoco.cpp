@@ -27,7 +27,8 @@ void bindMujoco(nb::module_& m) {
           },
           nb::arg("mjcf"), nb::arg("joint_names"), nb::arg("friction"), nb::arg("step"),
           nb::arg("payload_body"), nb::arg("method") = "semi_implicit_euler",
-          "the MJCF text of the arm with its payload body (apfc.simulation.mujoco_model.build_mjcf), the "
+          "the MJCF text of the arm with its payload body "
+          "(apfc.simulation.mujoco_model.build_mjcf), the "
           "robot's joint names in order, one LuGre per joint (or none), the substep, the "
           "name of the payload body, and the plant step method (docs/method.md §2, §2.1)")
       .def_prop_ro("method", [](const MujocoPlant& p) { return plantMethodName(p.method()); })

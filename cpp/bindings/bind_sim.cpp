@@ -1,7 +1,7 @@
 // The plants and the closed loop (cpp/include/apfc/sim). run_closed_loop releases the GIL.
 #include <optional>
-#include <utility>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <nanobind/eigen/dense.h>
@@ -28,12 +28,19 @@ nb::dict logToDict(const SimulationLog& log) {
   nb::dict out;
   out["t"] = Vector(log.t.head(n));
   out["V"] = Vector(log.V.head(n));
-  const std::pair<const char*, const RowMatrix*> matrices[] = {
-      {"q", &log.q}, {"v", &log.v}, {"q_measured", &log.q_measured},
-      {"v_measured", &log.v_measured}, {"q_d", &log.q_d}, {"tau", &log.tau},
-      {"tau_applied", &log.tau_applied}, {"saturated", &log.saturated},
-      {"rate_limited", &log.rate_limited}, {"tau_F", &log.tau_F}, {"z", &log.z}, {"S", &log.S},
-      {"estimates", &log.estimates}};
+  const std::pair<const char*, const RowMatrix*> matrices[] = {{"q", &log.q},
+                                                               {"v", &log.v},
+                                                               {"q_measured", &log.q_measured},
+                                                               {"v_measured", &log.v_measured},
+                                                               {"q_d", &log.q_d},
+                                                               {"tau", &log.tau},
+                                                               {"tau_applied", &log.tau_applied},
+                                                               {"saturated", &log.saturated},
+                                                               {"rate_limited", &log.rate_limited},
+                                                               {"tau_F", &log.tau_F},
+                                                               {"z", &log.z},
+                                                               {"S", &log.S},
+                                                               {"estimates", &log.estimates}};
   for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
   // The drifting friction's truth (docs/method.md §12): absent without drift.
   if (log.temperature.cols() > 0) out["temperature"] = RowMatrix(log.temperature.topRows(n));
@@ -73,16 +80,25 @@ void bindSim(nb::module_& m) {
       .def(
           "reset",
           [](Plant& p, const VectorCRef& q, const VectorCRef& v, std::optional<Vector> z) {
-            if (z) p.reset(q, v, *z); else p.reset(q, v);
+            if (z)
+              p.reset(q, v, *z);
+            else
+              p.reset(q, v);
           },
           nb::arg("q"), nb::arg("v"), nb::arg("z") = nb::none())
-      .def("substep", [](Plant& p, const VectorCRef& tau) {
-        check::finiteVector(tau, p.nv(), "tau");
-        p.substep(tau);
-      }, nb::arg("tau"))
-      .def("set_payload", [](Plant& p, double mass, double inertia, const Vector3& offset) {
-        p.setPayload(mass, inertia, offset);
-      }, nb::arg("mass"), nb::arg("inertia"), nb::arg("offset"))
+      .def(
+          "substep",
+          [](Plant& p, const VectorCRef& tau) {
+            check::finiteVector(tau, p.nv(), "tau");
+            p.substep(tau);
+          },
+          nb::arg("tau"))
+      .def(
+          "set_payload",
+          [](Plant& p, double mass, double inertia, const Vector3& offset) {
+            p.setPayload(mass, inertia, offset);
+          },
+          nb::arg("mass"), nb::arg("inertia"), nb::arg("offset"))
       .def_prop_ro("nq", &Plant::nq)
       .def_prop_ro("nv", &Plant::nv)
       .def_prop_ro("step", &Plant::step)
@@ -92,15 +108,15 @@ void bindSim(nb::module_& m) {
       .def_prop_ro("z", [](const Plant& p) { return p.z(); })
       .def_prop_ro("friction_torque", [](const Plant& p) { return p.frictionTorque(); })
       .def("mass_matrix", [](Plant& p) { return p.massMatrix(); })
-      .def("set_friction_drift", [](Plant& p, FrictionDrift drift) {
-        p.setFrictionDrift(std::move(drift));
-      }, nb::arg("drift"), "the friction's drift (docs/method.md §12); restarts it")
+      .def(
+          "set_friction_drift",
+          [](Plant& p, FrictionDrift drift) { p.setFrictionDrift(std::move(drift)); },
+          nb::arg("drift"), "the friction's drift (docs/method.md §12); restarts it")
       .def_prop_ro("friction_drifting", [](const Plant& p) { return p.friction().drifting(); })
       .def_prop_ro("friction_time", [](const Plant& p) { return p.friction().time(); })
       .def_prop_ro("temperature", [](const Plant& p) { return p.friction().temperature(); })
       .def_prop_ro("friction_scales", [](const Plant& p) { return p.friction().scales(); });
-  m.def("check_friction_drift_run", &checkFrictionDriftRun, nb::arg("drift"),
-        nb::arg("duration"));
+  m.def("check_friction_drift_run", &checkFrictionDriftRun, nb::arg("drift"), nb::arg("duration"));
 
   nb::class_<PinocchioPlant, Plant>(m, "PinocchioPlant")
       .def(
@@ -118,9 +134,10 @@ void bindSim(nb::module_& m) {
       .def_prop_rw("tolerance", &PinocchioPlant::tolerance, &PinocchioPlant::setTolerance,
                    "the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)")
       .def_prop_ro("last_pieces", &PinocchioPlant::lastPieces);
-  m.def("plant_method_order", [](const std::string& name) {
-    return plantMethodOrder(plantMethodFromName(name));
-  }, nb::arg("method"), "the order of accuracy of a plant step method (1 or 2)");
+  m.def(
+      "plant_method_order",
+      [](const std::string& name) { return plantMethodOrder(plantMethodFromName(name)); },
+      nb::arg("method"), "the order of accuracy of a plant step method (1 or 2)");
 
   g_diverged_type = nb::exception<SimulationDiverged>(m, "SimulationDiverged", PyExc_RuntimeError);
 
@@ -158,29 +175,38 @@ void bindSim(nb::module_& m) {
       .def(nb::init<const SensingSettings&, int, double>(), nb::arg("settings"), nb::arg("nv"),
            nb::arg("control_period"))
       .def("reset", &Sensing::reset)
-      .def("measure", [](Sensing& s, const VectorCRef& q, const VectorCRef& v) {
-        check::size(q.size(), s.q().size(), "q");
-        check::size(v.size(), s.v().size(), "v");
-        s.measure(q, v);
-        return nb::make_tuple(s.q(), s.v());
-      }, nb::arg("q"), nb::arg("v"), "(q, v) as the controller sees them")
-      .def("filter_coefficients", [](const Sensing& s, int joint) {
-        if (joint < 0 || joint >= s.q().size()) {
-          check::fail("joint = " + std::to_string(joint) + ": must be 0 to " +
-                      std::to_string(s.q().size() - 1));
-        }
-        return nb::make_tuple(s.filterPole(joint), s.filterGain(joint));
-      }, nb::arg("joint"), "(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})");
+      .def(
+          "measure",
+          [](Sensing& s, const VectorCRef& q, const VectorCRef& v) {
+            check::size(q.size(), s.q().size(), "q");
+            check::size(v.size(), s.v().size(), "v");
+            s.measure(q, v);
+            return nb::make_tuple(s.q(), s.v());
+          },
+          nb::arg("q"), nb::arg("v"), "(q, v) as the controller sees them")
+      .def(
+          "filter_coefficients",
+          [](const Sensing& s, int joint) {
+            if (joint < 0 || joint >= s.q().size()) {
+              check::fail("joint = " + std::to_string(joint) + ": must be 0 to " +
+                          std::to_string(s.q().size() - 1));
+            }
+            return nb::make_tuple(s.filterPole(joint), s.filterGain(joint));
+          },
+          nb::arg("joint"), "(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})");
 
   nb::class_<Actuation>(m, "Actuation")
       .def(nb::init<const ActuationSettings&, int, int, double>(), nb::arg("settings"),
            nb::arg("nv"), nb::arg("delay"), nb::arg("control_period"))
       .def("reset", &Actuation::reset)
-      .def("apply", [](Actuation& a, const VectorCRef& tau) {
-        check::size(tau.size(), a.applied().size(), "tau");
-        a.apply(tau);
-        return a.applied();
-      }, nb::arg("tau"), "the torque the plant gets for the command tau");
+      .def(
+          "apply",
+          [](Actuation& a, const VectorCRef& tau) {
+            check::size(tau.size(), a.applied().size(), "tau");
+            a.apply(tau);
+            return a.applied();
+          },
+          nb::arg("tau"), "the torque the plant gets for the command tau");
 
   m.def(
       "back_and_forth",
@@ -230,9 +256,8 @@ void bindSim(nb::module_& m) {
       nb::arg("plant"), nb::arg("controller"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
       nb::arg("control_period"), nb::arg("substeps"), nb::arg("runaway_speed"),
       nb::arg("truth") = nb::none(), nb::arg("sensing") = nb::none(),
-      nb::arg("actuation") = nb::none(),
-      nb::arg("payload_events") = std::vector<PayloadEvent>(), nb::arg("samples") = 0,
-      nb::arg("log_every") = 1, nb::arg("statistics_window") = 0,
+      nb::arg("actuation") = nb::none(), nb::arg("payload_events") = std::vector<PayloadEvent>(),
+      nb::arg("samples") = 0, nb::arg("log_every") = 1, nb::arg("statistics_window") = 0,
       "Run the closed loop from the plant's current state; returns the logs as arrays, and\n"
       "'statistics' (RunStatistics: per-window sums of |e| and e^2, the applied torque's total\n"
       "variation, the largest |estimate|). samples > the reference's rows repeats the\n"

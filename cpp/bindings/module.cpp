@@ -54,6 +54,6 @@ NB_MODULE(_core, m) {
   bindAdaptation(m);  // after bindControl: the options and enums
   bindSim(m);
   bindBench(m);
-  bindMujoco(m);  // after bindSim: MujocoPlant is a Plant
+  bindMujoco(m);       // after bindSim: MujocoPlant is a Plant
   bindBenchMujoco(m);  // after bindBench: into _core.bench
 }

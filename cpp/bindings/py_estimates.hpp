@@ -32,8 +32,7 @@ inline AdaptiveEstimates makeEstimates(int nv, double m, double I, const ThetaFS
 // part then checks them against its own).
 inline AdaptiveEstimates makeEstimates(double m, double I, const ThetaFS& theta_FS,
                                        const ThetaFD& theta_FD) {
-  return makeEstimates(static_cast<int>(theta_FS.rows()), m, I, theta_FS, theta_FD,
-                       "estimates");
+  return makeEstimates(static_cast<int>(theta_FS.rows()), m, I, theta_FS, theta_FD, "estimates");
 }
 
 }  // namespace apfc

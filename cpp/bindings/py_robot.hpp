@@ -29,8 +29,8 @@ class PyRobot {
     model_->checkConfiguration(q, "q");
     model_->checkTangent(v, "v");
     computePayloadTerms(*model_, workspace_, q, v, terms_);
-    return nb::make_tuple(terms_.H_R, terms_.C_R, terms_.D_R, terms_.H_m, terms_.C_m,
-                          terms_.D_m, terms_.H_I, terms_.C_I);
+    return nb::make_tuple(terms_.H_R, terms_.C_R, terms_.D_R, terms_.H_m, terms_.C_m, terms_.D_m,
+                          terms_.H_I, terms_.C_I);
   }
 
   // (H_x v, D_x - C_x^T v) for x = R, m, I as nv x 3 columns, by the O(n) momentum pass.

@@ -10,8 +10,8 @@
 //     controller step, then 10 plant substeps. Nothing in it allocates.
 //
 // It prints E_A = 1/(n T) int sum_i |e_i| dt (trapezoidal rule on the control samples, as
-// apfc.simulation.metrics), the final estimates, and how much of each 1 ms period the computation took.
-// `apfc simulate src/apfc/scenario/shipped/paper_scara.toml` gives the same E_A.
+// apfc.simulation.metrics), the final estimates, and how much of each 1 ms period the computation
+// took. `apfc simulate src/apfc/scenario/shipped/paper_scara.toml` gives the same E_A.
 //
 // Usage: apfc_scara_adaptive [path/to/scara.urdf]
 #include <algorithm>
@@ -41,9 +41,7 @@ Vector vec(std::initializer_list<double> x) {
 }
 
 // One row per joint of a per-joint gain, repeated over `width` columns.
-Matrix rows(const Vector& per_joint, int width) {
-  return per_joint.replicate(1, width);
-}
+Matrix rows(const Vector& per_joint, int width) { return per_joint.replicate(1, width); }
 
 }  // namespace
 
@@ -96,8 +94,8 @@ int main(int argc, char** argv) {
       a_d = ref.a.row(k).transpose();
       // On a robot: read q, q' from the encoders here. A NaN or inf in them gives
       // kNonFiniteMeasurement and the last valid torque; the estimates are kept.
-      if (controller.step(static_cast<double>(k) * control_period, plant.q(), plant.v(), q_d,
-                          v_d, a_d, tau) != StepStatus::kOk) {
+      if (controller.step(static_cast<double>(k) * control_period, plant.q(), plant.v(), q_d, v_d,
+                          a_d, tau) != StepStatus::kOk) {
         ++bad_measurements;
       }
       abs_error = (plant.q() - q_d).cwiseAbs();
@@ -114,17 +112,19 @@ int main(int argc, char** argv) {
 
     const double E_A = integral.mean() / duration;
     const AdaptiveEstimates& e = controller.estimates();
-    std::printf("SCARA, adaptive payload and friction compensation, %.1f s at %.0f Hz, %d plant substeps\n",
-                duration, 1.0 / control_period, substeps);
+    std::printf(
+        "SCARA, adaptive payload and friction compensation, %.1f s at %.0f Hz, %d plant substeps\n",
+        duration, 1.0 / control_period, substeps);
     std::printf("E_A = %.12e rad (mean over joints of 1/T int |e_i| dt)\n", E_A);
     std::printf("per joint:");
     for (int i = 0; i < n; ++i) std::printf(" %.4e", integral[i] / duration);
     std::printf("\nfinal estimates: m^ = %.4f kg (true %.2f), I^ = %.5f kg m^2 (true %.4f)\n", e.m,
                 mass, e.I, inertia);
-    std::printf("loop: %.2f us per control period on average, %.2f us at most (of %.0f us); "
-                "%d bad measurements\n",
-                1e6 * busy_total / static_cast<double>(samples), 1e6 * busy_max,
-                1e6 * control_period, bad_measurements);
+    std::printf(
+        "loop: %.2f us per control period on average, %.2f us at most (of %.0f us); "
+        "%d bad measurements\n",
+        1e6 * busy_total / static_cast<double>(samples), 1e6 * busy_max, 1e6 * control_period,
+        bad_measurements);
     return E_A < 1e-3 ? 0 : 1;  // the paper's controller tracks to a fraction of a mrad
   } catch (const std::exception& error) {
     std::fprintf(stderr, "error: %s\n", error.what());

@@ -22,7 +22,8 @@ namespace apfc_test {
 inline std::atomic<bool> g_counting{false};
 inline std::atomic<long> g_allocations{0};
 inline void countAllocation() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 
 // Scope in which every allocation is counted.
@@ -45,9 +46,18 @@ inline void check(bool ok, const std::string& what) {
 }  // namespace apfc_test
 
 extern "C" {
-void* malloc(size_t n) { apfc_test::countAllocation(); return __libc_malloc(n); }
-void* calloc(size_t n, size_t size) { apfc_test::countAllocation(); return __libc_calloc(n, size); }
-void* realloc(void* p, size_t n) { apfc_test::countAllocation(); return __libc_realloc(p, n); }
+void* malloc(size_t n) {
+  apfc_test::countAllocation();
+  return __libc_malloc(n);
+}
+void* calloc(size_t n, size_t size) {
+  apfc_test::countAllocation();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, size_t n) {
+  apfc_test::countAllocation();
+  return __libc_realloc(p, n);
+}
 void* memalign(size_t alignment, size_t n) {
   apfc_test::countAllocation();
   return __libc_memalign(alignment, n);

@@ -10,7 +10,8 @@
 //     H(0, 0, c) is linear in (m, I), so H(2m, 2I) - H(m, I) = H(m, I) - H(0, 0) (to round-off);
 //  3. a bad acceleration (a torque of 1e200) is a divergence: v holds NaN afterwards, and the
 //     state is not silently reset by MuJoCo to its initial configuration;
-//  4. given the SCARA's URDF and its MJCF (apfc.simulation.mujoco_model.build_mjcf of the same arm with
+//  4. given the SCARA's URDF and its MJCF (apfc.simulation.mujoco_model.build_mjcf of the same arm
+//  with
 //     the paper's payload; make test-cpp writes it): the adaptive controller of the paper
 //     scenario drives the MuJoCo plant 10,000 control steps with no allocation, and the
 //     trajectory is the Pinocchio plant's under the same controller (to 1e-9 rad).
@@ -50,7 +51,6 @@ std::string sci(double x) {
   std::snprintf(text, sizeof(text), "%.2e", x);
   return text;
 }
-
 
 const char* kArm = R"(
 <mujoco model="test_arm">
@@ -117,7 +117,8 @@ void checkNoAllocation(PlantMethod method = PlantMethod::kSemiImplicitEuler) {
   check(plant.v().allFinite() && plant.q().allFinite(), "the loop stays finite");
   check(allocations == 0, std::string("MuJoCo plant (") + plantMethodName(method) +
                               "): 20,000 substeps, 200 mass matrices and 20 payload events "
-                              "allocate nothing (" + std::to_string(allocations) + ")");
+                              "allocate nothing (" +
+                              std::to_string(allocations) + ")");
   // The counter must see allocations, or a zero would prove nothing.
   long seen = 0;
   {
@@ -125,7 +126,8 @@ void checkNoAllocation(PlantMethod method = PlantMethod::kSemiImplicitEuler) {
     MujocoPlant other(kArm, {"j1", "j2", "j3"}, friction(), 1e-4, "payload");
     seen = counter.count();
   }
-  check(seen > 0, "the counter sees the plant's construction allocate (" + std::to_string(seen) + ")");
+  check(seen > 0,
+        "the counter sees the plant's construction allocate (" + std::to_string(seen) + ")");
 }
 
 void checkPayloadEventIsLinear() {
@@ -230,14 +232,17 @@ void checkScaraClosedLoop(const std::string& urdf, const std::string& mjcf_path)
   long allocations = 0, unused = 0;
   const Matrix q_mujoco = closedLoop(mujoco, on_mujoco, ref, kSteps, &allocations);
   const Matrix q_pinocchio = closedLoop(pinocchio, on_pinocchio, ref, kSteps, &unused);
-  check(allocations == 0, "SCARA, adaptive controller on the MuJoCo plant: 10,000 control steps, "
-                          "100,000 substeps, " + std::to_string(allocations) + " allocations");
+  check(allocations == 0,
+        "SCARA, adaptive controller on the MuJoCo plant: 10,000 control steps, "
+        "100,000 substeps, " +
+            std::to_string(allocations) + " allocations");
   const double difference = (q_mujoco - q_pinocchio).cwiseAbs().maxCoeff();
-  const double tracking = (q_mujoco.col(kSteps - 1) - ref.q.row((kSteps - 1) % (ref.q.rows() - 1))
-                                                          .transpose()).cwiseAbs().maxCoeff();
+  const double tracking =
+      (q_mujoco.col(kSteps - 1) - ref.q.row((kSteps - 1) % (ref.q.rows() - 1)).transpose())
+          .cwiseAbs()
+          .maxCoeff();
   check(std::isfinite(difference) && difference < 1e-9 && tracking < 0.2,
-        "and its trajectory is the Pinocchio plant's (max difference " +
-            sci(difference) + " rad)");
+        "and its trajectory is the Pinocchio plant's (max difference " + sci(difference) + " rad)");
 }
 
 }  // namespace

@@ -30,8 +30,8 @@
 #include "apfc/control/adaptive_controller.hpp"
 #include "apfc/control/friction_feedforward_controller.hpp"
 #include "apfc/control/model_based_controller.hpp"
-#include "apfc/model/payload_momentum.hpp"
 #include "apfc/control/pid_controller.hpp"
+#include "apfc/model/payload_momentum.hpp"
 #include "apfc/sim/pinocchio_plant.hpp"
 #include "apfc/sim/simulation.hpp"
 #include "apfc/sim/trajectory.hpp"
@@ -45,7 +45,6 @@ using namespace apfc;
 using apfc_test::check;
 using apfc_test::CountAllocations;
 using apfc_test::g_failures;
-
 
 // The counter must see allocations, or a zero would prove nothing.
 __attribute__((noinline)) void* allocateThroughNew() { return new double[16]; }
@@ -63,16 +62,17 @@ void checkTheCounterWorks() {
     (void)sink;
     seen = counter.count();
   }
-  check(seen >= 3, "the allocation counter sees malloc, new and Eigen (" + std::to_string(seen) + ")");
+  check(seen >= 3,
+        "the allocation counter sees malloc, new and Eigen (" + std::to_string(seen) + ")");
 }
 
 struct Arm {
   std::string name;
   std::shared_ptr<const RobotModel> robot;
-  double mass, inertia;                  // the true payload
-  std::vector<LuGre> friction;           // one per joint
-  Vector Lambda, K_S, Phi, D_FM;         // controller gains
-  ReferenceSamples reference;            // one 2.2 s back-and-forth, cycled
+  double mass, inertia;           // the true payload
+  std::vector<LuGre> friction;    // one per joint
+  Vector Lambda, K_S, Phi, D_FM;  // controller gains
+  ReferenceSamples reference;     // one 2.2 s back-and-forth, cycled
 };
 
 LuGre lugre(double sigma0, double sigma1, DirectionalFriction pos, DirectionalFriction neg) {
@@ -115,8 +115,9 @@ Arm panda(const std::string& urdf) {
   arm.mass = 1.0;
   arm.inertia = 0.005;
   for (int i = 0; i < 7; ++i) {
-    arm.friction.push_back(i < 4 ? lugre(1e4, 100, {0.50, 0.75, 0.05, 0.20}, {0.55, 0.80, 0.05, 0.22})
-                                 : lugre(3e3, 10, {0.20, 0.30, 0.05, 0.05}, {0.22, 0.33, 0.05, 0.055}));
+    arm.friction.push_back(
+        i < 4 ? lugre(1e4, 100, {0.50, 0.75, 0.05, 0.20}, {0.55, 0.80, 0.05, 0.22})
+              : lugre(3e3, 10, {0.20, 0.30, 0.05, 0.05}, {0.22, 0.33, 0.05, 0.055}));
   }
   arm.Lambda = Vector::Constant(7, 25.0);
   arm.K_S = vec({30, 30, 15, 15, 2, 2, 0.5});
@@ -188,7 +189,8 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.gain.composite_gain = CompositeGain::kLeastSquares;
     g.gain.composite_forgetting = 0.1;
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
-    g.composite.composite_input = CompositeInput::kApplied;  // the loops that clip report the applied torque
+    g.composite.composite_input =
+        CompositeInput::kApplied;  // the loops that clip report the applied torque
     return std::make_unique<AdaptiveController>(arm.robot, g, 1e-3);
   }
   // robust adaptation, friction at the desired velocity, the paper's Y_I without C_I
@@ -216,13 +218,12 @@ FrictionDrift everyDrift(int n) {
 // 10,000 control steps at 1 kHz, 10 plant substeps each (2 with the Rosenbrock step), every
 // allocation counted from the first step on (construction excepted).
 void checkNoAllocation(const Arm& arm, const std::string& kind,
-                       PlantMethod method = PlantMethod::kSemiImplicitEuler,
-                       double tolerance = 0.0, bool drift = false) {
+                       PlantMethod method = PlantMethod::kSemiImplicitEuler, double tolerance = 0.0,
+                       bool drift = false) {
   constexpr int kSteps = 10000;
   const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   const int n = arm.robot->nv();
-  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps,
-                       method);
+  PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps, method);
   plant.setTolerance(tolerance);  // with a tolerance, steps are split and retried
   if (drift) plant.setFrictionDrift(everyDrift(n));
   std::unique_ptr<Controller> controller = makeController(arm, kind);
@@ -240,7 +241,8 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
       q_d = ref.q.row(row).transpose();
       v_d = ref.v.row(row).transpose();
       a_d = ref.a.row(row).transpose();
-      ok = ok && controller->step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau) == StepStatus::kOk;
+      ok = ok &&
+           controller->step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau) == StepStatus::kOk;
       for (int s = 0; s < kSubsteps; ++s) plant.substep(tau);
       max_error = std::max(max_error, (plant.q() - q_d).cwiseAbs().maxCoeff());
     }
@@ -249,9 +251,9 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
   const std::string name = arm.name + " " + kind + " (" + plantMethodName(method) +
                            (tolerance > 0.0 ? ", tolerance " + std::to_string(tolerance) : "") +
                            (drift ? ", drifting friction" : "") + ")";
-  check(allocations == 0, name + ": " + std::to_string(kSteps) +
-                              " control steps, " + std::to_string(kSteps * kSubsteps) +
-                              " plant substeps, " + std::to_string(allocations) + " allocations");
+  check(allocations == 0, name + ": " + std::to_string(kSteps) + " control steps, " +
+                              std::to_string(kSteps * kSubsteps) + " plant substeps, " +
+                              std::to_string(allocations) + " allocations");
   check(ok && std::isfinite(max_error) && max_error < 0.2,
         name + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
 }
@@ -301,15 +303,15 @@ void checkNoAllocationInTheRealWorldLoop(const Arm& arm, const std::string& kind
   const long allocations = allocationsOfRun(loop, diverged);
   check(!diverged && allocations == 0,
         arm.name + " " + kind + ": the closed loop with sensing, actuation and payload events" +
-            (drift ? ", drifting friction, " : ", ") +
-            std::to_string(log.samples) + " control steps, " + std::to_string(allocations) +
-            " allocations" + (diverged ? " (diverged)" : ""));
+            (drift ? ", drifting friction, " : ", ") + std::to_string(log.samples) +
+            " control steps, " + std::to_string(allocations) + " allocations" +
+            (diverged ? " (diverged)" : ""));
   if (drift) {
     // The drift ran: the joints warmed (friction power and copper loss) and the event at
     // 0.25 s scaled joint 0's Fv by 0.8 (its log column 2).
     const Eigen::Index last = log.samples - 1;
-    const bool logged = log.temperature.rows() == log.samples &&
-                        log.friction_scales.rows() == log.samples;
+    const bool logged =
+        log.temperature.rows() == log.samples && log.friction_scales.rows() == log.samples;
     check(logged && log.temperature.row(last).minCoeff() > 20.0 &&
               log.friction_scales(last, 2) < 0.9 * log.friction_scales(0, 2),
           arm.name + " " + kind + ": the drift is in the log (T at the end " +
@@ -393,7 +395,8 @@ void checkNonFiniteMeasurement(const Arm& arm, const std::string& kind) {
           torques = torques && bad_tau.allFinite() && sameBits(bad_tau, tau);
         }
         seen.writeEstimates(estimates_after);
-        untouched = untouched && sameBits(estimates, estimates_after) && sameBits(S_before, seen.S());
+        untouched =
+            untouched && sameBits(estimates, estimates_after) && sameBits(S_before, seen.S());
       }
       seen.step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau);
       twin.step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau_twin);
@@ -417,8 +420,8 @@ void checkNonFiniteMeasurement(const Arm& arm, const std::string& kind) {
         what + "the torque stays finite (the last valid one; zero before any)");
   check(untouched, what + "estimates and S are untouched by bad samples");
   check(identical, what + "afterwards it matches a controller that never saw them, bit for bit");
-  check(allocations == 0, what + "no allocation on bad samples either (" +
-                              std::to_string(allocations) + ")");
+  check(allocations == 0,
+        what + "no allocation on bad samples either (" + std::to_string(allocations) + ")");
 }
 
 double relativeError(const Vector& a, const Vector& b) {
@@ -437,31 +440,33 @@ void checkRegressors(const Arm& arm) {
   bool payload_alone_same = true;
   for (int trial = 0; trial < 20; ++trial) {
     const Vector q = arm.reference.q.row(trial * 100).transpose() + 0.3 * Vector::Random(n);
-    const Vector v = 2.0 * Vector::Random(n), vr = 2.0 * Vector::Random(n), ar = 5.0 * Vector::Random(n);
+    const Vector v = 2.0 * Vector::Random(n), vr = 2.0 * Vector::Random(n),
+                 ar = 5.0 * Vector::Random(n);
     computePayloadTerms(*arm.robot, ws, q, v, terms);
     computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y);
     computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y_paper, false);
     worst = std::max({worst, relativeError(Y.Y_R, terms.H_R * ar + terms.C_R * vr + terms.D_R),
                       relativeError(Y.Y_m, terms.H_m * ar + terms.C_m * vr + terms.D_m),
                       relativeError(Y.Y_I, terms.H_I * ar + terms.C_I * vr),
-                      relativeError(Y_paper.Y_I, terms.H_I * ar),
-                      relativeError(Y_paper.Y_R, Y.Y_R), relativeError(Y_paper.Y_m, Y.Y_m)});
+                      relativeError(Y_paper.Y_I, terms.H_I * ar), relativeError(Y_paper.Y_R, Y.Y_R),
+                      relativeError(Y_paper.Y_m, Y.Y_m)});
     computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y_payload, true, false);
     payload_alone_same = payload_alone_same && (Y_payload.Y_m.array() == Y.Y_m.array()).all() &&
                          (Y_payload.Y_I.array() == Y.Y_I.array()).all();
     computePayloadRegressors(*arm.robot, ws, q, v, vr, ar, Y);
     computePayloadMomentum(*arm.robot, ws, v, momentum, bias);
     const Vector D_I = Vector::Zero(n);
-    worst_momentum = std::max(
-        {worst_momentum, relativeError(momentum.col(0), terms.H_R * v),
-         relativeError(momentum.col(1), terms.H_m * v), relativeError(momentum.col(2), terms.H_I * v),
-         relativeError(bias.col(0), terms.D_R - terms.C_R.transpose() * v),
-         relativeError(bias.col(1), terms.D_m - terms.C_m.transpose() * v),
-         relativeError(bias.col(2), D_I - terms.C_I.transpose() * v)});
+    worst_momentum = std::max({worst_momentum, relativeError(momentum.col(0), terms.H_R * v),
+                               relativeError(momentum.col(1), terms.H_m * v),
+                               relativeError(momentum.col(2), terms.H_I * v),
+                               relativeError(bias.col(0), terms.D_R - terms.C_R.transpose() * v),
+                               relativeError(bias.col(1), terms.D_m - terms.C_m.transpose() * v),
+                               relativeError(bias.col(2), D_I - terms.C_I.transpose() * v)});
   }
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.1e", worst);
-  check(worst < 1e-10, arm.name + ": regressors equal H ar + C vr + D of the terms (" + buffer + ")");
+  check(worst < 1e-10,
+        arm.name + ": regressors equal H ar + C vr + D of the terms (" + buffer + ")");
   check(payload_alone_same, arm.name + ": Y_m, Y_I without Y_R are the same bit for bit");
   std::snprintf(buffer, sizeof buffer, "%.1e", worst_momentum);
   check(worst_momentum < 1e-10,
@@ -480,8 +485,8 @@ int main(int argc, char** argv) {
     std::vector<Arm> arms{scara(argv[1])};
     if (argc > 2) arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
-      for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive", "adaptive_robust_desired_noCI",
-                               "adaptive_least_squares"}) {
+      for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive",
+                               "adaptive_robust_desired_noCI", "adaptive_least_squares"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6);

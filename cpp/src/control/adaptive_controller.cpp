@@ -92,8 +92,7 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       leakage_(gains_.leakage),
       composite_(robot_, gains_.composite, dt),
       diagonal_gain_(gains_, dt),
-      least_squares_gain_(gains_, dt,
-                          gains_.gain.composite_gain == CompositeGain::kLeastSquares) {}
+      least_squares_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kLeastSquares) {}
 
 void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
   composite_.observeApplied(tau_applied);
@@ -114,8 +113,7 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
                            gains_.include_C_I);
   // The friction regressors (12)-(13) and (6), at the measured or the desired velocity.
   const bool desired_regressor = gains_.regressor == Regressor::kDesired;
-  const bool desired =
-      desired_regressor || gains_.friction_velocity == FrictionVelocity::kDesired;
+  const bool desired = desired_regressor || gains_.friction_velocity == FrictionVelocity::kDesired;
   for (Eigen::Index i = 0; i < friction_speed_.size(); ++i) {
     friction_speed_[i] = desired ? v_d[i] : v[i];
     const DirectionalPair v_sw{gains_.v_sw(i, 0), gains_.v_sw(i, 1)};
@@ -136,9 +134,15 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
   // (18) first, then (17) with the updated estimates: see the header on the discretization.
   dead_zone_.apply(error_.S, adaptation_S_);
   const PayloadRegressors& Y = *law_regressors;
-  const LawInputs in{adaptation_S_,   Y.Y_m,          Y.Y_I,
-                     xi_FS_,          friction_speed_, composite_.W(),
-                     composite_.eps(), composite_.phi(), composite_.rowWeight()};
+  const LawInputs in{adaptation_S_,
+                     Y.Y_m,
+                     Y.Y_I,
+                     xi_FS_,
+                     friction_speed_,
+                     composite_.W(),
+                     composite_.eps(),
+                     composite_.phi(),
+                     composite_.rowWeight()};
   if (least_squares_gain_.active()) {
     least_squares_gain_.step(in, leakage_, box_, estimates_);
   } else {
@@ -165,7 +169,9 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
 
 double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) const {
   check::estimateRows(truth.theta_FS.rows(), truth.theta_FD.rows(), nv(), "truth");
-  auto term = [](double error, double gain) { return gain > 0.0 ? error * error / (2 * gain) : 0.0; };
+  auto term = [](double error, double gain) {
+    return gain > 0.0 ? error * error / (2 * gain) : 0.0;
+  };
   const bool least_squares = least_squares_gain_.active();
   double V = least_squares ? least_squares_gain_.lyapunov(truth, estimates_)
                            : term(truth.m - estimates_.m, gains_.gamma_m) +

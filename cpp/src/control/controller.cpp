@@ -16,8 +16,7 @@ TrackingError::TrackingError(int nv)
       ar(Vector::Zero(nv)) {}
 
 void TrackingError::compute(const Vector& Lambda, const VectorCRef& q, const VectorCRef& v,
-                            const VectorCRef& q_d, const VectorCRef& v_d,
-                            const VectorCRef& a_d) {
+                            const VectorCRef& q_d, const VectorCRef& v_d, const VectorCRef& a_d) {
   // docs/method.md §4, (15).
   e = q - q_d;
   e_dot = v - v_d;

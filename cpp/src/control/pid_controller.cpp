@@ -18,15 +18,15 @@ PidController::PidController(const PidGains& gains, double dt)
   // +inf is allowed: no anti-windup clamp.
   Vector finite_limit = gains.integral_limit;
   if (finite_limit.size() == n) {
-    finite_limit = (finite_limit.array() == std::numeric_limits<double>::infinity())
-                       .select(0.0, finite_limit);
+    finite_limit =
+        (finite_limit.array() == std::numeric_limits<double>::infinity()).select(0.0, finite_limit);
   }
   checkGain(finite_limit, n, "PID integral_limit", false);
   check::step(dt, "control period dt");
   integral_bound_.resize(n);
   for (Eigen::Index i = 0; i < n; ++i) {
     integral_bound_[i] = gains.Ki[i] > 0.0 ? gains.integral_limit[i] / gains.Ki[i]
-                                            : std::numeric_limits<double>::infinity();
+                                           : std::numeric_limits<double>::infinity();
   }
   integral_ = Vector::Zero(n);
 }

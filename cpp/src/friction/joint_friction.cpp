@@ -19,8 +19,7 @@ JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
       nominal_(joints_) {
   if (!joints_.empty() && static_cast<int>(joints_.size()) != nv) {
     std::ostringstream msg;
-    msg << "the plant needs one friction model per joint (" << nv << "), got "
-        << joints_.size();
+    msg << "the plant needs one friction model per joint (" << nv << "), got " << joints_.size();
     throw std::invalid_argument(msg.str());
   }
 }
@@ -56,9 +55,9 @@ void JointFriction::advance(const VectorCRef& v1) {
   coefficients_valid_ = true;
 }
 
-void JointFriction::evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau,
-                             VectorRef dz, VectorRef a, VectorRef dtau_dz,
-                             VectorRef dtau_dv, VectorRef ddz_dv) const {
+void JointFriction::evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz,
+                             VectorRef a, VectorRef dtau_dz, VectorRef dtau_dv,
+                             VectorRef ddz_dv) const {
   if (empty()) {
     for (VectorRef* out : {&tau, &dz, &a, &dtau_dz, &dtau_dv, &ddz_dv}) out->setZero();
     return;
@@ -116,8 +115,7 @@ bool JointFriction::applyDueEvents() {
   bool fired = false;
   // Due at the first substep end at or after its time; the margin allows for the
   // round-off of a time given as a multiple of h.
-  while (next_event_ < drift_.events.size() &&
-         drift_.events[next_event_].time <= t + 1e-9 * h_) {
+  while (next_event_ < drift_.events.size() && drift_.events[next_event_].time <= t + 1e-9 * h_) {
     const FrictionEvent& e = drift_.events[next_event_++];
     const Eigen::Index base = 4 * static_cast<Eigen::Index>(e.joint);
     event_factors_[base + 0] *= e.factors.Fc;

@@ -24,7 +24,8 @@ void validateSide(const DirectionalFriction& p, const char* side) {
   requirePositive(p.vs, "vs", side);
   requirePositive(p.Fv, "Fv", side);
   if (!std::isfinite((p.Fs - p.Fc) / p.vs)) {  // the Stribeck slope, in (8)
-    check::fail(std::string("LuGre parameter vs") + side + " is too small: (Fs - Fc) / vs overflows");
+    check::fail(std::string("LuGre parameter vs") + side +
+                " is too small: (Fs - Fc) / vs overflows");
   }
   if (!(p.Fs > p.Fc)) {
     std::ostringstream msg;
@@ -152,8 +153,8 @@ void simulatePrescribedVelocity(const LuGre& lugre, const VectorCRef& t, const V
     if (!std::isfinite(v[k])) throw std::invalid_argument("v contains a non-finite velocity");
     if (k > 0 && !(t[k] > t[k - 1])) {
       std::ostringstream msg;
-      msg << "t must be strictly increasing, but t[" << k << "] = " << t[k] << " <= t["
-          << k - 1 << "] = " << t[k - 1];
+      msg << "t must be strictly increasing, but t[" << k << "] = " << t[k] << " <= t[" << k - 1
+          << "] = " << t[k - 1];
       throw std::invalid_argument(msg.str());
     }
   }

@@ -68,10 +68,9 @@ void computePayloadTerms(const RobotModel& robot, DynamicsWorkspace& ws, const V
   terms.C_I.noalias() = Jw.transpose() * dJw;
 }
 
-void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws,
-                              const VectorCRef& q, const VectorCRef& v, const VectorCRef& vr,
-                              const VectorCRef& ar, PayloadRegressors& out, bool include_C_I,
-                              bool with_Y_R) {
+void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& q,
+                              const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
+                              PayloadRegressors& out, bool include_C_I, bool with_Y_R) {
   using pinocchio::Motion;
   const pinocchio::Model& model = robot.arm();
   pinocchio::Data& data = ws.data;

@@ -34,8 +34,7 @@ RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_f
   // workspaces made the dynamics read out of bounds.
   if (arm_.nv < 1 || arm_.nv > kMaxJoints) {
     check::fail("robot '" + arm_.name + "' has nv = " + std::to_string(arm_.nv) +
-                " velocity coordinates: apfc needs 1 to " + std::to_string(kMaxJoints) +
-                " joints");
+                " velocity coordinates: apfc needs 1 to " + std::to_string(kMaxJoints) + " joints");
   }
   if (!payload_offset.allFinite()) {
     throw InvalidArgument("payload_offset must be finite");
@@ -51,13 +50,12 @@ RobotModel::RobotModel(const pinocchio::Model& arm, const std::string& payload_f
   }
   if (!arm_.existFrame(payload_frame)) {
     std::ostringstream msg;
-    msg << "payload_frame '" << payload_frame << "' is not a frame of robot '" << arm_.name
-        << "'";
+    msg << "payload_frame '" << payload_frame << "' is not a frame of robot '" << arm_.name << "'";
     throw InvalidArgument(msg.str());
   }
   if (arm_.existFrame(kPayloadComFrameName)) {
     throw InvalidArgument(std::string("the arm model already has a frame named '") +
-                                kPayloadComFrameName + "', which apfc reserves");
+                          kPayloadComFrameName + "', which apfc reserves");
   }
   payload_frame_ = arm_.getFrameId(payload_frame);
   const pinocchio::Frame& frame = arm_.frames[payload_frame_];

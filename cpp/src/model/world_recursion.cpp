@@ -16,11 +16,15 @@ WorldRecursion::WorldRecursion(const pinocchio::Model& model)
 
 bool hasConstantMotionSubspace(const pinocchio::Model& model) {
   static const char* const kKinds[] = {
-      "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
-      "JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
-      "JointModelRevoluteUnboundedUnaligned", "JointModelPX", "JointModelPY", "JointModelPZ",
-      "JointModelPrismaticUnaligned", "JointModelHX", "JointModelHY", "JointModelHZ",
-      "JointModelHelicalUnaligned", "JointModelTranslation"};
+      "JointModelRX",         "JointModelRY",
+      "JointModelRZ",         "JointModelRevoluteUnaligned",
+      "JointModelRUBX",       "JointModelRUBY",
+      "JointModelRUBZ",       "JointModelRevoluteUnboundedUnaligned",
+      "JointModelPX",         "JointModelPY",
+      "JointModelPZ",         "JointModelPrismaticUnaligned",
+      "JointModelHX",         "JointModelHY",
+      "JointModelHZ",         "JointModelHelicalUnaligned",
+      "JointModelTranslation"};
   for (int i = 1; i < model.njoints; ++i) {
     const std::string kind = model.joints[static_cast<std::size_t>(i)].shortname();
     if (std::none_of(std::begin(kKinds), std::end(kKinds),
@@ -37,8 +41,7 @@ namespace {
 // kMotionsOnly: the forward motions alone (no inertia, force or torque).
 template <bool kBias, bool kMotionsOnly = false>
 void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,
-               const VectorCRef& vr, const VectorCRef& ar, WorldRecursion& pass,
-               VectorRef tau) {
+               const VectorCRef& vr, const VectorCRef& ar, WorldRecursion& pass, VectorRef tau) {
   using pinocchio::Force;
   using pinocchio::Inertia;
   using pinocchio::Motion;

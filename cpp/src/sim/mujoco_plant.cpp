@@ -31,8 +31,8 @@ void MujocoPlant::ModelDeleter::operator()(mjModel* m) const { mj_deleteModel(m)
 void MujocoPlant::DataDeleter::operator()(mjData* d) const { mj_deleteData(d); }
 
 MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>& joint_names,
-                         std::vector<LuGre> friction, double step,
-                         const std::string& payload_body, PlantMethod method)
+                         std::vector<LuGre> friction, double step, const std::string& payload_body,
+                         PlantMethod method)
     : model_(compile(mjcf)),
       nv_(static_cast<int>(joint_names.size())),
       joint_names_(joint_names),
@@ -64,7 +64,8 @@ MujocoPlant::MujocoPlant(const std::string& mjcf, const std::vector<std::string>
     }
     const int dof = m->jnt_dofadr[id];
     if (m->jnt_qposadr[id] != dof || joint_of_dof_[static_cast<std::size_t>(dof)] >= 0) {
-      throw std::invalid_argument("MuJoCo joint '" + name + "' has a qpos index != its dof index,"
+      throw std::invalid_argument("MuJoCo joint '" + name +
+                                  "' has a qpos index != its dof index,"
                                   " or shares its dof with another joint");
     }
     dofs_.push_back(dof);
@@ -107,7 +108,8 @@ int MujocoPlant::flaggedJoint() {
   for (int w : kBadStateWarnings) {
     if (data_->warning[w].number > 1) {
       const int info = data_->warning[w].lastinfo;  // the qpos or dof index
-      const int joint = (info >= 0 && info < nv_) ? joint_of_dof_[static_cast<std::size_t>(info)] : 0;
+      const int joint =
+          (info >= 0 && info < nv_) ? joint_of_dof_[static_cast<std::size_t>(info)] : 0;
       return joint >= 0 ? joint : 0;
     }
   }

@@ -150,7 +150,8 @@ void Sensing::measure(const VectorCRef& q, const VectorCRef& v) {
   const bool quantized = settings_.encoder_resolution.size() != 0;
   for (Eigen::Index i = 0; i < n; ++i) {
     double x = q[i];
-    if (noisy && settings_.position_noise[i] > 0.0) x += settings_.position_noise[i] * noise_.next();
+    if (noisy && settings_.position_noise[i] > 0.0)
+      x += settings_.position_noise[i] * noise_.next();
     // The encoder reads the (jittering) shaft and reports whole counts.
     if (quantized && settings_.encoder_resolution[i] > 0.0) {
       const double count = settings_.encoder_resolution[i];

@@ -117,8 +117,8 @@ int divergedJoint(const Plant& plant, double runaway_speed) {
 [[noreturn]] void reportDivergence(const Plant& plant, int joint, double time) {
   std::ostringstream msg;
   msg << "simulation diverged at t = " << time << " s: joint '"
-      << plant.jointNames()[static_cast<std::size_t>(joint)] << "' has q = "
-      << plant.q()[std::min<Eigen::Index>(joint, plant.q().size() - 1)]
+      << plant.jointNames()[static_cast<std::size_t>(joint)]
+      << "' has q = " << plant.q()[std::min<Eigen::Index>(joint, plant.q().size() - 1)]
       << ", q' = " << plant.v()[joint];
   throw SimulationDiverged(msg.str(), time, joint);
 }
@@ -127,8 +127,8 @@ Eigen::Index runSamples(const ReferenceSamples& reference, const SimulationSetti
   return settings.samples > 0 ? settings.samples : reference.q.rows();
 }
 
-int checkedSizes(const Plant& plant, const Controller& controller, const ReferenceSamples& reference,
-                 const SimulationSettings& settings) {
+int checkedSizes(const Plant& plant, const Controller& controller,
+                 const ReferenceSamples& reference, const SimulationSettings& settings) {
   const int nv = plant.nv();
   if (controller.nv() != nv) throw InvalidArgument("controller and plant sizes differ");
   if (plant.nq() != nv) {
@@ -153,19 +153,19 @@ int checkedSizes(const Plant& plant, const Controller& controller, const Referen
   const double logged = settings.log_every > 0 ? samples / settings.log_every + 1 : 0;
   const double window =
       settings.statistics_window > 0 ? static_cast<double>(settings.statistics_window) : samples;
-  const double columns = 11.0 * nv + 2.0 + controller.numEstimates() +
-                         (plant.friction().drifting() ? 5.0 * nv : 0.0);
+  const double columns =
+      11.0 * nv + 2.0 + controller.numEstimates() + (plant.friction().drifting() ? 5.0 * nv : 0.0);
   check::memory(8.0 * (logged * columns + (samples / window + 1) * (2.0 * nv + 1)),
                 "the run's logs (samples x log columns; raise log_every or statistics_window)");
   if (settings.samples > reference.q.rows() && reference.q.rows() < 2) {
     throw InvalidArgument("a reference repeated to more samples needs at least 2 rows");
   }
-  checkPayloadEvents(settings.payload_events,
-                     static_cast<double>(runSamples(reference, settings) - 1) *
-                         settings.control_period);
-  checkFrictionDriftRun(plant.friction().drift(),
-                        static_cast<double>(runSamples(reference, settings) - 1) *
-                            settings.control_period);
+  checkPayloadEvents(
+      settings.payload_events,
+      static_cast<double>(runSamples(reference, settings) - 1) * settings.control_period);
+  checkFrictionDriftRun(
+      plant.friction().drift(),
+      static_cast<double>(runSamples(reference, settings) - 1) * settings.control_period);
   return nv;
 }
 
@@ -180,7 +180,8 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
       settings_(settings),
       log_(log),
       has_truth_(truth != nullptr),
-      truth_(truth ? *truth : AdaptiveEstimates(checkedSizes(plant, controller, reference, settings))),
+      truth_(truth ? *truth
+                   : AdaptiveEstimates(checkedSizes(plant, controller, reference, settings))),
       truth_mass_(truth_.m),
       truth_inertia_(truth_.I),
       sensing_(settings.sensing, plant.nv(), settings.control_period),
@@ -196,8 +197,7 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
   if (truth && !controller.diagnose(truth_, diagnostics_)) {
     throw InvalidArgument("a truth for V needs an adaptive controller (one that reports V)");
   }
-  const Eigen::Index logged =
-      settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
+  const Eigen::Index logged = settings.log_every > 0 ? (samples_ - 1) / settings.log_every + 1 : 0;
   log_.resize(logged, nv, controller.numEstimates());
   log_.statistics.resize((samples_ + window_ - 1) / window_, nv, controller.numEstimates());
   const JointFriction& friction = plant.friction();
@@ -251,10 +251,9 @@ void ClosedLoop::run() {
     const Eigen::Index row = logged ? k / log_every : 0;
     controller_.writeEstimates(estimates_);
     // The estimation-error part of V at t_k, before the step updates the estimates.
-    const double V_parameters =
-        has_truth_ && logged && controller_.diagnose(truth_, diagnostics_)
-            ? diagnostics_.V_parameters
-            : 0.0;
+    const double V_parameters = has_truth_ && logged && controller_.diagnose(truth_, diagnostics_)
+                                    ? diagnostics_.V_parameters
+                                    : 0.0;
     if (ideal_sensing_) {
       controller_.step(t, plant_.q(), plant_.v(), q_d_, v_d_, a_d_, tau_);
     } else {

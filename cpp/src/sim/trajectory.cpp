@@ -5,8 +5,8 @@
 #include <charconv>
 #include <cmath>
 #include <sstream>
-#include <string>
 #include <stdexcept>
+#include <string>
 
 namespace apfc {
 
@@ -25,8 +25,7 @@ UnitSample unitMove(double tau, double Tm, double Ta) {
   const auto accel = [&](double u) {
     const double sin_half = std::sin(M_PI * u / Ta);
     return UnitSample{0.5 * A * (0.5 * u * u - 2.0 * c * c * sin_half * sin_half),
-                      0.5 * A * (u - c * std::sin(2.0 * M_PI * u / Ta)),
-                      A * sin_half * sin_half};
+                      0.5 * A * (u - c * std::sin(2.0 * M_PI * u / Ta)), A * sin_half * sin_half};
   };
   if (tau < Ta) return accel(tau);
   if (tau > Tm - Ta) {
@@ -47,8 +46,8 @@ std::string shortest(double x) {
 
 }  // namespace
 
-ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitude,
-                              double duration, double dt, double accel_fraction) {
+ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitude, double duration,
+                              double dt, double accel_fraction) {
   // Each message names the argument and its value: Python shows them as ValueError.
   const auto fail = [](auto&&... parts) {
     std::ostringstream msg;

@@ -47,8 +47,8 @@ class AdaptiveController final : public Controller {
   // The estimates start at `initial` (all zero by default, as in the paper).
   AdaptiveController(std::shared_ptr<const RobotModel> robot, const AdaptiveGains& gains,
                      double dt);
-  AdaptiveController(std::shared_ptr<const RobotModel> robot, const AdaptiveGains& gains,
-                     double dt, const AdaptiveEstimates& initial);
+  AdaptiveController(std::shared_ptr<const RobotModel> robot, const AdaptiveGains& gains, double dt,
+                     const AdaptiveEstimates& initial);
 
   int nv() const override { return robot_->nv(); }
   int numEstimates() const override { return estimates_.size(); }

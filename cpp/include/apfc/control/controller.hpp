@@ -91,8 +91,8 @@ class Controller {
   explicit Controller(int nv) : S_(Vector::Zero(nv)), last_tau_(Vector::Zero(nv)) {}
   // The control law proper, for a finite measurement; it also sets S_.
   virtual void computeTorque(double t, const VectorCRef& q, const VectorCRef& v,
-                             const VectorCRef& q_d, const VectorCRef& v_d,
-                             const VectorCRef& a_d, VectorRef tau) = 0;
+                             const VectorCRef& q_d, const VectorCRef& v_d, const VectorCRef& a_d,
+                             VectorRef tau) = 0;
   // Resets the controller's own state (integrators, estimates).
   virtual void resetState() {}
   Vector S_;

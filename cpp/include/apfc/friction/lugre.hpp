@@ -97,7 +97,9 @@ class LuGre {
   TorqueLinearization linearizeStep(double z, double v0, double h) const;
   // The same two, from the coefficients of stepCoefficients(v, h) (bit-identical).
   StepCoefficients stepCoefficients(double v, double h) const;
-  static double advanceZ(double z, double v1, const StepCoefficients& k) { return k.E * z + k.phi * v1; }
+  static double advanceZ(double z, double v1, const StepCoefficients& k) {
+    return k.E * z + k.phi * v1;
+  }
   TorqueLinearization linearizeStep(double z, double v0, const StepCoefficients& k) const;
   // tau_F, z' and their partials at (z, v) (see LocalFriction).
   LocalFriction local(double z, double v) const;

@@ -21,11 +21,11 @@ struct DynamicsWorkspace {
   explicit DynamicsWorkspace(const RobotModel& robot);
 
   pinocchio::Data data;
-  pinocchio::Data::Matrix6x J;   // payload COM frame Jacobian, LOCAL_WORLD_ALIGNED (terms)
-  pinocchio::Data::Matrix6x dJ;  // its time derivative along the current motion (terms)
-  Eigen::Vector3d point_acceleration;  // Jv ar + Jv' vr - g0 (regressors)
+  pinocchio::Data::Matrix6x J;           // payload COM frame Jacobian, LOCAL_WORLD_ALIGNED (terms)
+  pinocchio::Data::Matrix6x dJ;          // its time derivative along the current motion (terms)
+  Eigen::Vector3d point_acceleration;    // Jv ar + Jv' vr - g0 (regressors)
   Eigen::Vector3d angular_acceleration;  // Jw ar + Jw' vr, or Jw ar without C_I (regressors)
-  WorldRecursion pass;  // the recursive pass of Y_R (regressors)
+  WorldRecursion pass;                   // the recursive pass of Y_R (regressors)
 };
 
 // The terms of (4), each a full matrix (crba's lower triangle is filled in).
@@ -56,9 +56,9 @@ void computePayloadTerms(const RobotModel& robot, DynamicsWorkspace& ws, const V
 // include_C_I = false gives the paper's Y_I = H_I ar (no C_I vr term). with_Y_R = false
 // leaves out.Y_R as it was and skips the pass's forces (the payload's Y_m, Y_I alone, the
 // same bit for bit: desired compensation reads only those at the desired state).
-void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws,
-                              const VectorCRef& q, const VectorCRef& v, const VectorCRef& vr,
-                              const VectorCRef& ar, PayloadRegressors& out,
-                              bool include_C_I = true, bool with_Y_R = true);
+void computePayloadRegressors(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& q,
+                              const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
+                              PayloadRegressors& out, bool include_C_I = true,
+                              bool with_Y_R = true);
 
 }  // namespace apfc

@@ -36,9 +36,8 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   // holds one LuGre per joint, or is empty for a frictionless plant. Throws
   // std::invalid_argument for a wrong number of friction models, a non-positive step or
   // an unphysical payload.
-  PinocchioPlant(const RobotModel& robot, double mass, double inertia,
-                 std::vector<LuGre> friction, double step,
-                 PlantMethod method = PlantMethod::kSemiImplicitEuler);
+  PinocchioPlant(const RobotModel& robot, double mass, double inertia, std::vector<LuGre> friction,
+                 double step, PlantMethod method = PlantMethod::kSemiImplicitEuler);
 
   int nq() const override { return model_.nq; }
   int nv() const override { return model_.nv; }

@@ -32,9 +32,7 @@ class Plant {
   // std::invalid_argument for a wrong size or a non-finite entry.
   virtual void reset(const VectorCRef& q, const VectorCRef& v, const VectorCRef& z) = 0;
   // The same with relaxed bristles, z = 0.
-  void reset(const VectorCRef& q, const VectorCRef& v) {
-    reset(q, v, Vector::Zero(nv()));
-  }
+  void reset(const VectorCRef& q, const VectorCRef& v) { reset(q, v, Vector::Zero(nv())); }
 
   // Advances the state by one substep under the joint torque tau (nv), held constant.
   virtual void substep(const VectorCRef& tau) = 0;

@@ -30,8 +30,8 @@ struct SensingSettings {
   Vector position_noise;      // standard deviation of the noise on q (rad or m)
   std::uint64_t seed = 0;
   VelocityEstimate velocity = VelocityEstimate::kExact;
-  Vector velocity_filter;     // first-order low-pass cutoff (Hz)
-  int delay = 0;              // control periods between measurement and applied torque
+  Vector velocity_filter;  // first-order low-pass cutoff (Hz)
+  int delay = 0;           // control periods between measurement and applied torque
 
   // Throws apfc::InvalidArgument naming the field (sensing.<name>[joint]) for nv outside
   // 1..kMaxJoints, a control period outside (0, kMaxStep], a wrong size, a negative or
@@ -107,8 +107,8 @@ class Actuation {
   // each joint's magnitude or rate limit changed it.
   void apply(const VectorCRef& tau);
   const Vector& applied() const { return applied_; }
-  const Vector& saturated() const { return saturated_; }        // 1: the magnitude limit bound
-  const Vector& rateLimited() const { return rate_limited_; }   // 1: the rate limit bound
+  const Vector& saturated() const { return saturated_; }       // 1: the magnitude limit bound
+  const Vector& rateLimited() const { return rate_limited_; }  // 1: the rate limit bound
 
  private:
   ActuationSettings settings_;

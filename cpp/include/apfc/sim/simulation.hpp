@@ -70,8 +70,8 @@ struct RunStatistics {
 // default; none for log_every = 0).
 struct SimulationLog {
   Vector t, V;
-  RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F,
-      S, estimates;
+  RowMatrix q, v, q_measured, v_measured, q_d, tau, tau_applied, saturated, rate_limited, tau_F, S,
+      estimates;
   RowMatrix z;  // the LuGre bristle states
   // The plant's drifting friction (docs/method.md §12), empty (0 x 0) without drift: each
   // joint's temperature (rows x nv, with a thermal model) and the scales of its parameters
@@ -85,17 +85,17 @@ struct SimulationLog {
 
 struct SimulationSettings {
   double control_period = 1e-3;
-  int substeps = 10;              // plant steps per control period
-  double runaway_speed = 1e3;     // |q'| above this (rad/s or m/s) counts as divergence
-  SensingSettings sensing;        // default: ideal (the plant's exact q, q')
-  ActuationSettings actuation;    // default: no limits
+  int substeps = 10;            // plant steps per control period
+  double runaway_speed = 1e3;   // |q'| above this (rad/s or m/s) counts as divergence
+  SensingSettings sensing;      // default: ideal (the plant's exact q, q')
+  ActuationSettings actuation;  // default: no limits
   std::vector<PayloadEvent> payload_events;
   // Control instants to run; 0: one per reference row. More than the reference's rows: the
   // reference repeats, row k mod (rows - 1): its last row is the next cycle's first (as
   // apfc's Reference.repeated), so it must end where it starts, at rest.
   Eigen::Index samples = 0;
-  int log_every = 1;                    // the sample log keeps every log_every-th instant; 0: none
-  Eigen::Index statistics_window = 0;   // instants per RunStatistics window; 0: the whole run
+  int log_every = 1;                   // the sample log keeps every log_every-th instant; 0: none
+  Eigen::Index statistics_window = 0;  // instants per RunStatistics window; 0: the whole run
 };
 
 // Thrown when the plant state stops being finite or runs away. The message names the
@@ -117,7 +117,8 @@ class SimulationDiverged : public std::runtime_error {
 class ClosedLoop {
  public:
   // `truth` (optional) gives the true parameters for V; the controller must then report
-  // V's parameter part (Controller::diagnose: the adaptive controller does). The references must outlive the loop.
+  // V's parameter part (Controller::diagnose: the adaptive controller does). The references must
+  // outlive the loop.
   ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
              const SimulationSettings& settings, SimulationLog& log,
              const AdaptiveEstimates* truth = nullptr);
@@ -134,7 +135,7 @@ class ClosedLoop {
   SimulationLog& log_;
   Diagnostics diagnostics_;  // the controller's report at the logged instants
   bool has_truth_;
-  AdaptiveEstimates truth_;  // its m, I follow the payload events
+  AdaptiveEstimates truth_;            // its m, I follow the payload events
   double truth_mass_, truth_inertia_;  // those given, restored at each run
   Sensing sensing_;
   Actuation actuation_;

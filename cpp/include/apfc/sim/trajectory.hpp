@@ -11,7 +11,7 @@ namespace apfc {
 // cruise, and the mirrored deceleration, in both directions. Samples t_k = k dt,
 // k = 0..T/dt (dt must divide T). Throws apfc::InvalidArgument for mismatched sizes,
 // non-finite values, duration or dt <= 0, dt not dividing T, accel_fraction outside (0, 0.5].
-ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitude,
-                              double duration, double dt, double accel_fraction = 0.25);
+ReferenceSamples backAndForth(const VectorCRef& start, const VectorCRef& amplitude, double duration,
+                              double dt, double accel_fraction = 0.25);
 
 }  // namespace apfc
