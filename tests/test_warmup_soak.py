@@ -120,3 +120,17 @@ def test_apfc_soak_warmup_writes_the_document(tmp_path, capsys):
     assert [r["controller"] for r in document["rows"]] == ["friction_feedforward", "recommended"]
     assert "goals: " in capsys.readouterr().out
     assert document["goals"] == warmup_soak.goals(document)
+
+
+def test_merge_keeps_one_run_per_arm_and_lends_the_figure_history():
+    first = {"robot": "panda", "sensing": "coarse", "payload_events": True,
+             "history": {"t": [0], "estimates_paper": [[1]], "t_paper": [0]},
+             "rows": [{"controller": "paper", "friction_tracking": {"windows": [
+                 {"relative": [0.1], "v_range": [[0, 1]]}]}}]}
+    figure = {"robot": "panda", "sensing": "coarse", "payload_events": True,
+              "history": {"t": [0, 5], "implied_recommended": [[1.0], [2.0]]}, "rows": []}
+    other = {**first, "sensing": "good", "history": {"t": [0]}, "rows": []}
+    runs = warmup_soak.merge([first, other, figure])
+    assert [(r["robot"], r["sensing"]) for r in runs] == [("panda", "coarse"), ("panda", "good")]
+    assert runs[0]["history"] == {"t": [0, 5], "implied_recommended": [[1.0], [2.0]]}
+    assert runs[0]["rows"][0]["friction_tracking"]["windows"] == [{"relative": [0.1]}]

@@ -275,6 +275,28 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
     return written
 
 
+def merge(documents: list[dict]) -> list[dict]:
+    """The runs of several warm-up JSON files in one list, compact for docs/results: one
+    run per (arm, sensing, payload events); a later run of the same triple lends its
+    figure history (implied_*: the implied curves) to the first; the friction tracking keeps
+    its numbers (rms, max, relative), not the speed ranges; 30-second estimate histories
+    (an older format) are dropped."""
+    runs: dict = {}
+    for d in documents:
+        key = (d["robot"], d["sensing"], d["payload_events"])
+        if key not in runs:
+            runs[key] = d
+        elif any(k.startswith("implied_") for k in d["history"]):
+            runs[key]["history"] = d["history"]
+    for d in runs.values():
+        d["history"] = {k: v for k, v in d["history"].items()
+                        if not k.startswith(("estimates_", "t_"))}
+        for row in d["rows"]:
+            for window in (row.get("friction_tracking") or {}).get("windows", []):
+                window.pop("v_range", None)
+    return list(runs.values())
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", default="scara,panda")
@@ -288,7 +310,14 @@ def main(argv=None) -> int:
     parser.add_argument("--plot", nargs="+", default=None, metavar="JSON",
                         help="instead, draw the figures of these warm-up JSON files")
     parser.add_argument("--figures", default="docs/img", help="the figures' directory")
+    parser.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                        help="instead, merge these warm-up JSON files into --json (merge())")
     args = parser.parse_args(argv)
+    if args.merge:
+        documents = [run for path in args.merge for run in json.loads(Path(path).read_text())["runs"]]
+        Path(args.json).write_text(json.dumps({"runs": merge(documents)}, indent=1))
+        print(f"wrote {args.json}")
+        return 0
     if args.plot:
         documents = [run for path in args.plot for run in json.loads(Path(path).read_text())["runs"]]
         for path in plot(documents, Path(args.figures)):
