@@ -128,9 +128,14 @@ def test_merge_keeps_one_run_per_arm_and_lends_the_figure_history():
              "rows": [{"controller": "paper", "friction_tracking": {"windows": [
                  {"relative": [0.1], "v_range": [[0, 1]]}]}}]}
     figure = {"robot": "panda", "sensing": "coarse", "payload_events": True,
-              "history": {"t": [0, 5], "implied_recommended": [[1.0], [2.0]]}, "rows": []}
+              "history": {"t": [0, 5], "implied_recommended": [[1.0], [2.0]]},
+              "rows": [{"controller": "recommended", "window_E_A": [1.0, 2.0]}],
+              "warm_constant": {"window_E_A": [1.0, 1.0]}}
     other = {**first, "sensing": "good", "history": {"t": [0]}, "rows": []}
     runs = warmup_soak.merge([first, other, figure])
     assert [(r["robot"], r["sensing"]) for r in runs] == [("panda", "coarse"), ("panda", "good")]
     assert runs[0]["history"] == {"t": [0, 5], "implied_recommended": [[1.0], [2.0]]}
     assert runs[0]["rows"][0]["friction_tracking"]["windows"] == [{"relative": [0.1]}]
+    # the later run's controller is added (it replaces a row of the same controller)
+    assert [r["controller"] for r in runs[0]["rows"]] == ["paper", "recommended"]
+    assert runs[0]["goals"] == {"last_window_over_warm": 2.0}

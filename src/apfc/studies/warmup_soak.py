@@ -277,8 +277,9 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
 
 def merge(documents: list[dict]) -> list[dict]:
     """The runs of several warm-up JSON files in one list, compact for docs/results: one
-    run per (arm, sensing, payload events); a later run of the same triple lends its
-    figure history (implied_*: the implied curves) to the first; the friction tracking keeps
+    run per (arm, sensing, payload events); a later run of the same triple replaces the
+    rows of the controllers it ran (and the warm reference, the goals) and lends its figure
+    history (implied_*: the implied curves) to the first; the friction tracking keeps
     its numbers (rms, max, relative), not the speed ranges; 30-second estimate histories
     (an older format) are dropped."""
     runs: dict = {}
@@ -286,8 +287,16 @@ def merge(documents: list[dict]) -> list[dict]:
         key = (d["robot"], d["sensing"], d["payload_events"])
         if key not in runs:
             runs[key] = d
-        elif any(k.startswith("implied_") for k in d["history"]):
-            runs[key]["history"] = d["history"]
+            continue
+        # a later run of some controllers replaces their rows (and the warm reference)
+        first = runs[key]
+        later = {r["controller"]: r for r in d["rows"]}
+        first["rows"] = [later.pop(r["controller"], r) for r in first["rows"]] + list(later.values())
+        if "warm_constant" in d:
+            first["warm_constant"] = d["warm_constant"]
+        if any(k.startswith("implied_") for k in d["history"]):
+            first["history"] = d["history"]
+        first["goals"] = goals(first)
     for d in runs.values():
         d["history"] = {k: v for k, v in d["history"].items()
                         if not k.startswith(("estimates_", "t_"))}
