@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.friction_drift import PARAMETERS
 from apfc.scenario.shipped import SCENARIOS
@@ -252,25 +253,44 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
                           f"({d['sensing']} sensing)")
         fig.tight_layout()
         written += figures.save(fig, out / f"warmup-{robot}", formats=("png",))
-    runs = [d for d in documents if d["payload_events"]]
+    runs = documents
     if runs:
-        fig, axes = plt.subplots(1, len(runs), figsize=(3.6 * len(runs), 3.8), sharey=False,
+        columns = min(3, len(runs))
+        lines = -(-len(runs) // columns)
+        fig, axes = plt.subplots(lines, columns, figsize=(4.0 * columns, 3.3 * lines + 0.6),
                                  squeeze=False)
-        for ax, d in zip(axes[0], runs):
+        for ax in axes.flat[len(runs):]:
+            ax.set_visible(False)
+        for ax, d in zip(axes.flat, runs):
+            kept = [r for r in d["rows"] if r["status"] == "ok"]
+            top = 3.0 * max(max(r["window_E_A"]) for r in kept) if kept else None
+            off = []
             for row in d["rows"]:
                 windows = np.asarray(row["window_E_A"])
+                label = LABELS.get(row["controller"], row["controller"])
+                if top is not None and windows.max() > top:
+                    off.append(f"{label}: {row['status']}, E_A up to {fmt(windows.max(), 2)}")
+                    continue
                 ax.semilogy(10 * np.arange(1, windows.size + 1), windows, marker="o", ms=3,
-                            label=LABELS.get(row["controller"], row["controller"]),
-                            **STYLE.get(row["controller"], {}))
+                            label=label, **STYLE.get(row["controller"], {}))
             if "warm_constant" in d:
                 warm = np.asarray(d["warm_constant"]["window_E_A"])
-                ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="tab:red", lw=1.0,
-                            ls=":", label="recommended, warm friction constant")
-            ax.set_title(f"{d['robot']}, {d['sensing']}", fontsize=9)
+                ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="k", lw=1.0,
+                            ls=":", label="recommended, warm friction constant", zorder=6)
+            if off:
+                ax.text(0.5, 0.5, "off the scale:\n" + "\n".join(off), transform=ax.transAxes,
+                        ha="center", va="center", fontsize=7, color="tab:blue")
+            events = "" if d["payload_events"] else ", no payload"
+            ax.set_title(f"{d['robot']}, {d['sensing']}{events}", fontsize=9)
             ax.set_xlabel("end of the 10-min window [min]")
-        axes[0][0].set_ylabel("E_A over the window [rad, m]")
-        axes[0][-1].legend(fontsize=7)
-        fig.tight_layout()
+        for ax in axes[:, 0]:
+            ax.set_ylabel("E_A over the window [rad, m]")
+        handles = {}
+        for ax in axes.flat:
+            for h, label in zip(*ax.get_legend_handles_labels()):
+                handles.setdefault(label, h)
+        fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=3, fontsize=8)
+        fig.tight_layout(rect=(0, 0.6 / (3.3 * lines + 0.6) + 0.04, 1, 1))
         written += figures.save(fig, out / "warmup-windows", formats=("png",))
     return written
 
@@ -282,8 +302,10 @@ def merge(documents: list[dict]) -> list[dict]:
     history (implied_*: the implied curves) to the first; the friction tracking keeps
     its numbers (rms, max, relative), not the speed ranges; 30-second estimate histories
     (an older format) are dropped."""
+    names = {Scenario.from_toml(path).name: key for key, path in SCENARIOS.items()}
     runs: dict = {}
     for d in documents:
+        d["robot"] = names.get(d["robot"], d["robot"])  # a shipped scenario by its key
         key = (d["robot"], d["sensing"], d["payload_events"])
         if key not in runs:
             runs[key] = d
@@ -298,8 +320,13 @@ def merge(documents: list[dict]) -> list[dict]:
             first["history"] = d["history"]
         first["goals"] = goals(first)
     for d in runs.values():
-        d["history"] = {k: v for k, v in d["history"].items()
-                        if not k.startswith(("estimates_", "t_"))}
+        # only a figure's history is kept (the implied curves), its numbers to 6 digits
+        figure = any(k.startswith("implied_") for k in d["history"])
+        every = 2 if figure and len(d["history"].get("t", [])) > 600 else 1  # 10 s
+        d["history"] = {k: np.round(np.asarray(v, float)[::every], 6 - int(np.log10(max(np.abs(
+            np.asarray(v, float)).max(), 1e-300)))).tolist() if k != "speed" else v
+            for k, v in d["history"].items()
+            if figure and not k.startswith(("estimates_", "t_"))}
         for row in d["rows"]:
             for window in (row.get("friction_tracking") or {}).get("windows", []):
                 window.pop("v_range", None)
@@ -324,7 +351,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.merge:
         documents = [run for path in args.merge for run in json.loads(Path(path).read_text())["runs"]]
-        Path(args.json).write_text(json.dumps({"runs": merge(documents)}, indent=1))
+        Path(args.json).write_text(json.dumps({"runs": merge(documents)}))
         print(f"wrote {args.json}")
         return 0
     if args.plot:
