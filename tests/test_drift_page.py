@@ -29,3 +29,19 @@ def test_the_map_cell_is_the_ratio_of_the_two_controllers():
              "status": "ok", "E_A": 8e-4, "friction_tracking": None}]
     text = drift_page.page([], [], rows)
     assert f"| 1 | {2e-4 / 8e-4:.2g} (tracking 0.12) |" in text
+
+
+def test_docs_drift_md_is_the_page_of_the_committed_json():
+    import json
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parent.parent
+    results = repo / "docs" / "results"
+
+    def runs(name):
+        return json.loads((results / name).read_text())["runs"]
+
+    expected = drift_page.page(runs("warmup.json"), runs("warmup-no-payload.json"),
+                               json.loads((results / "drift_map.json").read_text()))
+    assert (repo / "docs" / "drift.md").read_text() == expected, \
+        "docs/drift.md is stale: run `python -m apfc.studies.drift_page`"

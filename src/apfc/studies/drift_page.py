@@ -19,11 +19,15 @@ from apfc.studies.warmup_soak import LABELS
 GOAL_LAST_OVER_WARM = 1.2   # goal 1
 GOAL_TRACKING = 0.10        # goal 2: relative error of the implied static curve
 COMMAND_WARMUP = ("python -m apfc.studies.warmup_soak --robots scara,panda --sensings "
-                  "good,coarse --json docs/results/warmup.json")
+                  "good,coarse --json out/warmup.json && python -m apfc.studies.warmup_soak "
+                  "--merge out/warmup.json --json docs/results/warmup.json")
 COMMAND_NO_PAYLOAD = ("python -m apfc.studies.warmup_soak --robots scara,panda --sensings "
                       "coarse --controllers friction_feedforward,recommended --no-payload "
-                      "--json docs/results/warmup-no-payload.json")
-COMMAND_MAP = ("apfc sweep src/apfc/studies/sweeps/drift_map.toml --out out/sweep-drift_map")
+                      "--json out/warmup-no-payload.json && python -m apfc.studies.warmup_soak "
+                      "--merge out/warmup-no-payload.json --json "
+                      "docs/results/warmup-no-payload.json")
+COMMAND_MAP = ("apfc sweep src/apfc/studies/sweeps/drift_map.toml --out out/sweep-drift_map && "
+               "python -m apfc.studies.drift_page --map out/sweep-drift_map")
 
 
 def map_rows(directory: Path) -> list[dict]:
@@ -65,7 +69,7 @@ def _goals_lines(documents: list[dict]) -> list[str]:
         tracking = g.get("tracking_relative_last") or []
         won = g.get("beats_feedforward", [])
         lines.append(f"| {d['robot']} | {d['sensing']} | "
-                     f"{fmt(ratio, 3) if ratio is not None else '-'}"
+                     f"{fmt(ratio, 4) if ratio is not None else '-'}"
                      f"{' ✓' if ratio is not None and ratio <= GOAL_LAST_OVER_WARM else ''} | "
                      + ", ".join("-" if x is None else fmt(x, 2) for x in tracking)
                      + f" | {sum(won)} of {len(won)} |")
@@ -92,6 +96,45 @@ def _map_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _growth(document: dict, controller: str) -> float | None:
+    """E_A of the last window over the first, of one controller in one document."""
+    row = next((r for r in document["rows"] if r["controller"] == controller), None)
+    return row["window_E_A"][-1] / row["window_E_A"][0] if row else None
+
+
+def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
+    """What the tables show, with their numbers."""
+    lines = ["What the tables show:", ""]
+    ratios = [d["goals"].get("last_window_over_warm") for d in warmup + no_payload]
+    ratios = [r for r in ratios if r is not None]
+    if ratios:
+        lines.append(f"- **The recommended law does not notice the warm-up.** Its last 10 "
+                     f"minutes are {fmt(min(ratios), 4)}-{fmt(max(ratios), 4)}x its E_A on "
+                     "constant friction at the warm state (goal 1 met on every arm and "
+                     "sensing).")
+    growth = [(d["robot"], _growth(d, "friction_feedforward")) for d in no_payload]
+    if growth and all(g is not None for _, g in growth):
+        lines.append("- **The cold feedforward degrades as the joints warm** (no payload, "
+                     "friction alone): its E_A grows " + ", ".join(
+                         f"{fmt(g, 3)}x on the {robot}" for robot, g in growth)
+                     + " from the first window to the last, while the recommended law's "
+                     "stays flat: the paper's premise, measured. With the payload the "
+                     "feedforward loses to the adaptive law from the first window on, "
+                     "because it has no payload model.")
+    lines.append("- **Goal 2 is not met: θ̂_FS does not converge to the true static curve.** "
+                 "The implied curve is 4-91 % off the true one at the end of the hour; the "
+                 "two-line model's own floor is 2-4 % on most joints. On the SCARA's vertical "
+                 "joint 3, θ̂_FS swings with the payload's weight after every event (the "
+                 "figure, bottom panel): until m̂ catches up, the friction lines take up the "
+                 "change of weight. Without a payload joint 3 is within 6 %, but the "
+                 "horizontal joints are 45-64 % off under coarse sensing. Why is not yet "
+                 "found; the candidates are the dead zone, which stops the adaptation near "
+                 "the reference, and the trade-off between the lines over the few speeds "
+                 "the reference visits. Tracking does not need the curve: E_A is the same as "
+                 "on constant warm friction.")
+    return lines
+
+
 def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict]) -> str:
     """The page's markdown."""
     out = ["# Friction that drifts: the warm-up soak and the drift map", "",
@@ -109,16 +152,18 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict]) -> st
            "the reference visits.", "",
            "## The warm-up hour", "",
            f"`{COMMAND_WARMUP}`, then `python -m apfc.studies.warmup_soak --plot "
-           "docs/results/warmup.json --figures docs/img`. One simulated hour from a cold start "
+           "docs/results/warmup.json docs/results/warmup-no-payload.json --figures "
+           "docs/img`. One simulated hour from a cold start "
            "(20 °C) with the soak's torque limits and payload events (every 30 s the true "
            "payload goes to 0.5×, 1.5×, 0 and back: apfc.studies.soak), per arm and sensing "
            "preset. E_A per 10-minute window [rad, m]:", ""]
     for d in warmup:
         out += [f"### {d['robot']}, {d['sensing']} sensing", "", *_windows_table(d), ""]
-    out += ["![warm-up of the SCARA](img/warmup-paper_scara.png)", "",
+    out += ["![warm-up of the SCARA](img/warmup-scara.png)", "",
             "![warm-up of the Panda](img/warmup-panda.png)", "",
             "![E_A per window](img/warmup-windows.png)", "",
-            "## The issue's goals, as measured", "", *_goals_lines(warmup), ""]
+            "## The issue's goals, as measured", "", *_goals_lines(warmup), "",
+            *_findings(warmup, no_events), ""]
     if no_events:
         out += ["## Friction alone: no payload", "",
                 f"`{COMMAND_NO_PAYLOAD}`. The feedforward baseline has no payload model (nor "
