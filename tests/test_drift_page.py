@@ -36,7 +36,7 @@ def test_docs_drift_md_is_the_page_of_the_committed_json():
     from pathlib import Path
 
     repo = Path(__file__).resolve().parent.parent
-    results = repo / "docs" / "results"
+    results = repo / "docs" / "results" / "drift"
 
     def runs(name):
         return json.loads((results / name).read_text())["runs"]

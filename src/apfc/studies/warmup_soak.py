@@ -14,7 +14,7 @@ error (docs/method.md §7.2) per 10-minute window against the true curve of that
 
     apfc soak src/apfc/scenario/shipped/paper_scara.toml --warmup --sensing coarse
     python -m apfc.studies.warmup_soak --robots scara,panda --sensings good,coarse \
-        --json docs/results/warmup.json
+        --json docs/results/drift/warmup.json
 """
 
 from __future__ import annotations
