@@ -215,6 +215,14 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
 
     from apfc import figures
 
+    written = _plot_arms(documents, out, plt, figures)
+    if documents:
+        written += _plot_windows(documents, out, plt, figures)
+    return written
+
+
+def _plot_arms(documents: list[dict], out: Path, plt, figures) -> list[Path]:
+    """Per arm: temperatures, true Fc/Fv scales, implied against true static friction."""
     written = []
     by_arm: dict = {}
     for d in documents:
@@ -253,7 +261,12 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
                           f"({d['sensing']} sensing)")
         fig.tight_layout()
         written += figures.save(fig, out / f"warmup-{robot}", formats=("png",))
-    runs = documents
+    return written
+
+
+def _plot_windows(runs: list[dict], out: Path, plt, figures) -> list[Path]:
+    """E_A per 10-minute window per controller, one panel per arm and sensing."""
+    written = []
     if runs:
         columns = min(3, len(runs))
         lines = -(-len(runs) // columns)
