@@ -64,6 +64,10 @@ def _paper(**changes):
          controller="pid")  # found: friction_share was Infinity with exit 0
 @example(case=_paper(name="a\x00b"), controller="pid")  # found: a plain ValueError (NUL)
 @example(case=_paper(name="a/b"), controller="pid")  # found: FileNotFoundError, exit 1
+# found by seed 3 after issue 19 (numpy's overflow warnings on stderr: 3-5 lines)
+@example(case=_paper(controllers__K_S=5e-324), controller="pid")  # R = 10 / K_S overflowed
+@example(case=_paper(controllers__adaptive__v_sw=5e-324), controller="model_based")
+@example(case=_paper(friction_thermal={"beta_vs": 1e10}), controller="adaptive_paper")
 @given(case=scenario_documents(), controller=st.sampled_from(CONTROLLERS))
 def test_mutated_scenarios_end_in_an_allowed_outcome(directory, case, controller):
     document, description = copy.deepcopy(case)  # the @examples are shared objects

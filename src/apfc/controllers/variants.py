@@ -85,6 +85,27 @@ def modifications(scenario, name: str, sensing: str = "ideal",
     scenario's apfc.Robot, for a scenario that is being built."""
     if name not in NAMES:
         raise ValueError(f"unknown adaptive variant {name!r}; known: {', '.join(NAMES)}")
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        derived = _derive(scenario, name, sensing, theta_fd_face, robot)
+    for key, value in derived.items():  # a gain so extreme that a derived value overflows
+        numbers = np.asarray(value, dtype=object).ravel() if not isinstance(value, str) else []
+        if any(isinstance(x, float) and not np.isfinite(x) for x in numbers):
+            raise GainsError(f"controllers.adaptive.{key}, derived for the {name} law from "
+                             f"{DERIVED_FROM.get(key, 'the scenario')}, is not finite: those "
+                             "values are too extreme for it")
+    return derived
+
+
+# What each derived field of a variant is computed from (its error names them).
+DERIVED_FROM = {"composite_weight": "controllers.K_S (R = c / K_S)",
+                "theta_FS_bounds": "controllers.adaptive.D_FM and v_sw (4 D_FM / v_sw)",
+                "theta_FD_bounds": "controllers.adaptive.D_FM",
+                "m_bounds": "payload.mass", "I_bounds": "payload.inertia",
+                "dead_zone": "the sensing preset and controllers.Lambda"}
+
+
+def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> dict:
+    """The variant's overrides (modifications' body, with numpy's warnings off)."""
     n = (robot or scenario.robot_model()).nv
     a, c = scenario.controllers.adaptive, scenario.controllers
     D_FM = controllers.per_joint(a.D_FM, n, "D_FM")

@@ -26,6 +26,7 @@ DEFAULT_TIME_CONSTANT = 1200.0  # s: 95 % of the warm-up within an hour (3 tau_t
 DEFAULT_AMBIENT = 20.0          # °C
 IDLE_RESISTANCE = 1.0           # K/W for a joint the reference does not move
 MAX_EFFECT_SCALE = 2.0
+MAX_LOG_SCALE = math.log(1e6)  # |beta| warm_rise: the core holds every scale in [1e-6, 1e6]
 PARAMETERS = ("Fc", "Fs", "Fv", "vs")
 
 
@@ -147,6 +148,12 @@ def thermal(spec: FrictionThermalSpec, friction, reference, joint_names) -> list
         field = f"{name}.beta_{p}"
         betas[p] = _per_joint(getattr(spec, f"beta_{p}"), n, field) * spec.effect_scale
         _require(betas[p], finite, field, "finite", joint_names)
+        # exp(-beta warm_rise) within the core's scale range [1e-6, 1e6] (docs/method.md
+        # §12.4): beyond it the warm parameter is 0 or overflows
+        _require(betas[p], lambda b: abs(b) * spec.warm_rise <= MAX_LOG_SCALE, field,
+                 f"at most {MAX_LOG_SCALE / spec.warm_rise:.3g} 1/K in magnitude (x "
+                 f"warm_rise = {spec.warm_rise:g} K, within a million-fold change)",
+                 joint_names)
     if spec.resistance is None:
         # R_th such that the warm state (parameters at T_ref + warm_rise) dissipates the
         # power that holds it there: the reached rise is warm_rise, whatever effect_scale.
