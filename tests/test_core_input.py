@@ -479,3 +479,12 @@ def test_the_parts_bindings_check_joint_counts_and_rows(scara):
     # the same step with matching rows runs: the mass moves by -dt gamma_m S.Y_m (gamma_m 0)
     m, *_ = law.step(inputs(n), leak, box, 1.0, 0.1, np.zeros((n, 8)), np.zeros((n, 2)))
     assert m == 1.0
+
+
+def test_a_benchmark_call_is_bounded_in_total_work(scara):
+    """repeats and iterations each under their limit could still multiply to days of work
+    (the sanitized fuzz run stalled on one such call): their product is limited too."""
+    q = np.zeros((1, scara.nv))
+    with pytest.raises(CoreInputError, match=r"repeats x iterations"):
+        _core.bench.rnea_us(scara.core, q, q, q, 1000, 100000)
+    assert len(_core.bench.rnea_us(scara.core, q, q, q, 3, 10)) == 3  # within: it runs

@@ -42,13 +42,16 @@ std::vector<Vector> rows(const RowMatrix& x, Eigen::Index n, const char* what) {
   return out;
 }
 
-// Bounded so that no call runs for hours: at most 1e4 repeats of 1e8 iterations.
+// Bounded so that no call runs for long: at most 1e4 repeats of 1e8 iterations, and 1e7
+// timed calls in all (apfc bench's defaults make 1.5e5; a substep of a 7-joint arm takes
+// about 10 us, so 1e7 of them take minutes, not days).
 void checkCounts(int repeats, int iterations) {
   if (repeats < 1 || iterations < 1) {
     throw std::invalid_argument("repeats and iterations must be >= 1");
   }
   check::count(repeats, "repeats", 10000);
   check::count(iterations, "iterations", 100000000);
+  check::count(static_cast<long long>(repeats) * iterations, "repeats x iterations", 10000000);
 }
 
 // Microseconds per call of `call(k)`: one number per repeat, each the mean

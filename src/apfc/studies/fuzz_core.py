@@ -467,7 +467,10 @@ def case_bench(draw, c):
     bench = c.core.bench
     n = c.n
     q = matrix(draw, 2, n)[:1000]
-    repeats, iterations = count(draw, 1), count(draw, 5)
+    # small, or beyond the core's limits (a count it accepts but that times 1e6 calls would
+    # make the fuzz run minutes long; the limits themselves are tested in test_core_input)
+    repeats = draw.choice((-1, 0, 3, 10**5, 2**31 - 1, 2**31)) if draw.bad() else 1
+    iterations = draw.choice((-1, 0, 2, 10**8, 10**9, 2**31 - 1)) if draw.bad() else 5
     which = draw.choice(("rnea", "aba", "step", "substep"))
     if which == "rnea":
         bench.rnea_us(c.robot.core, q, q, q, repeats, iterations)
