@@ -81,6 +81,7 @@ REGRESSIONS = [
     ("adaptation_parts", 677),  # a least-squares step on estimates of fewer rows
     ("adaptation_parts", 847),  # a least-squares step on inputs of fewer rows
     ("friction_drift", 327),  # the shared friction step at v = 1e308: an inf torque returned
+    ("friction_drift", 16242),  # JointFrictionCore with nv = 1e9: 32 GB before it refused
 ]
 
 

@@ -8,21 +8,31 @@
 
 namespace apfc {
 
+namespace {
+
+// nv, checked before anything of its size is allocated (a count of 1e9 took 32 GB and
+// was refused only then): 1 to kMaxJoints, and one model per joint or none.
+int checkedJointCount(const std::vector<LuGre>& joints, int nv) {
+  check::jointCount(nv, "the plant's friction");
+  if (!joints.empty() && static_cast<int>(joints.size()) != nv) {
+    std::ostringstream msg;
+    msg << "the plant needs one friction model per joint (" << nv << "), got " << joints.size();
+    throw std::invalid_argument(msg.str());
+  }
+  return nv;
+}
+
+}  // namespace
+
 JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
     : joints_(std::move(joints)),
       h_(h),
-      z_(Vector::Zero(nv)),
+      z_(Vector::Zero(checkedJointCount(joints_, nv))),
       tau_F_(Vector::Zero(nv)),
       c0_(Vector::Zero(nv)),
       c1_(Vector::Zero(nv)),
       coefficients_(joints_.size()),
-      nominal_(joints_) {
-  if (!joints_.empty() && static_cast<int>(joints_.size()) != nv) {
-    std::ostringstream msg;
-    msg << "the plant needs one friction model per joint (" << nv << "), got " << joints_.size();
-    throw std::invalid_argument(msg.str());
-  }
-}
+      nominal_(joints_) {}
 
 void JointFriction::reset(const VectorCRef& z, const VectorCRef& v) {
   z_ = z;
