@@ -32,7 +32,8 @@ def per_joint(value, n: int, name: str) -> np.ndarray:
     if array.ndim == 0:
         return np.full(n, float(array))
     if array.shape != (n,):
-        raise ValueError(f"{name} must be a number or a list of {n} numbers, got shape {array.shape}")
+        raise ValueError(f"{name} must be a number or a list of {n} numbers (one per joint), "
+                         f"got shape {array.shape}")
     return array.copy()
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from apfc import _core
+from apfc.controllers import per_joint
 
 PerJoint = Union[float, list[float]]
 
@@ -76,19 +77,6 @@ class FrictionWearSpec(_Strict):
     vs: PerJoint = 0.0
 
 
-def _per_joint(value, n: int, name: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or a list of {n} numbers") from None
-    if array.ndim == 0:
-        return np.full(n, float(array))
-    if array.shape != (n,):
-        raise ValueError(f"{name} must be a number or a list of {n} numbers (one per joint), "
-                         f"got {array.size}")
-    return array.copy()
-
-
 def _positive(x: float) -> bool:
     return math.isfinite(x) and x > 0.0
 
@@ -131,22 +119,22 @@ def thermal(spec: FrictionThermalSpec, friction, reference, joint_names) -> list
     if not (math.isfinite(spec.warm_rise) and spec.warm_rise > 0.0):
         raise ValueError(f"{name}.warm_rise must be finite and > 0 (K), got {spec.warm_rise:g}")
     finite = math.isfinite
-    tau = _per_joint(spec.time_constant, n, f"{name}.time_constant")
+    tau = per_joint(spec.time_constant, n, f"{name}.time_constant")
     _require(tau, _positive, f"{name}.time_constant", "finite and > 0 (s)", joint_names)
-    ambient = _per_joint(spec.ambient, n, f"{name}.ambient")
+    ambient = per_joint(spec.ambient, n, f"{name}.ambient")
     _require(ambient, finite, f"{name}.ambient", "finite", joint_names)
-    initial = ambient if spec.initial is None else _per_joint(spec.initial, n, f"{name}.initial")
+    initial = ambient if spec.initial is None else per_joint(spec.initial, n, f"{name}.initial")
     _require(initial, finite, f"{name}.initial", "finite", joint_names)
-    t_ref = initial if spec.reference is None else _per_joint(spec.reference, n,
+    t_ref = initial if spec.reference is None else per_joint(spec.reference, n,
                                                               f"{name}.reference")
     _require(t_ref, finite, f"{name}.reference", "finite", joint_names)
-    copper = _per_joint(spec.copper_loss, n, f"{name}.copper_loss")
+    copper = per_joint(spec.copper_loss, n, f"{name}.copper_loss")
     _require(copper, lambda x: math.isfinite(x) and x >= 0.0, f"{name}.copper_loss",
              "finite and >= 0", joint_names)
     betas = {}
     for p in PARAMETERS:
         field = f"{name}.beta_{p}"
-        betas[p] = _per_joint(getattr(spec, f"beta_{p}"), n, field) * spec.effect_scale
+        betas[p] = per_joint(getattr(spec, f"beta_{p}"), n, field) * spec.effect_scale
         _require(betas[p], finite, field, "finite", joint_names)
         # exp(-beta warm_rise) within the core's scale range [1e-6, 1e6] (docs/method.md
         # §12.4): beyond it the warm parameter is 0 or overflows
@@ -168,7 +156,7 @@ def thermal(spec: FrictionThermalSpec, friction, reference, joint_names) -> list
         _require(resistance, _positive, f"{name}.resistance (from warm_rise)",
                  "finite and > 0 (K/W)", joint_names)
     else:
-        resistance = _per_joint(spec.resistance, n, f"{name}.resistance")
+        resistance = per_joint(spec.resistance, n, f"{name}.resistance")
         _require(resistance, _positive, f"{name}.resistance", "finite and > 0 (K/W)", joint_names)
     joints = []
     for k in range(n):
@@ -211,7 +199,7 @@ def wear(spec: FrictionWearSpec, joint_names, duration: float) -> list:
     rates = {}
     for p in PARAMETERS:
         field = f"friction_wear.{p}"
-        rates[p] = _per_joint(getattr(spec, p), n, field)
+        rates[p] = per_joint(getattr(spec, p), n, field)
         _require(rates[p], math.isfinite, field, "finite (per hour)", joint_names)
         end = 1.0 + rates[p] * duration / 3600.0
         for k in np.flatnonzero(~(end > 0.0)):
