@@ -73,6 +73,7 @@ from pathlib import Path
 import numpy as np
 
 from apfc import _core
+from apfc.robot.units import fmt
 from apfc.scenario import shipped as scenarios
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import sensing_table
@@ -160,7 +161,9 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
 
 def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: int) -> dict:
     """A substep with the published warm-up's drift (docs/method.md §12) against the same
-    plant without it, alternating per repeat from the same state."""
+    plant without it, alternating per repeat from the same state. One plant object, its
+    drift switched on and off: two plant objects timed against each other differ by up to
+    5 % on this machine (their memory's placement), more than the drift's cost."""
     from apfc.scenario import friction_drift
 
     experiment = scenario.build()
@@ -168,13 +171,14 @@ def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: i
                                  list(experiment.friction), experiment.reference,
                                  list(experiment.robot.joint_names), scenario.timing.duration)
     drift.refresh_every = scenario.timing.substeps
-    constant, thermal = _core_plant(scenario), _core_plant(scenario)
-    thermal.set_friction_drift(drift)
+    plant = _core_plant(scenario)
+    settings = {"constant": _core.FrictionDrift(), "thermal": drift}
     nv = len(q0)
     times = {"constant": [], "thermal": []}
-    pair = (("constant", constant), ("thermal", thermal))
-    for r in range(repeats):  # which goes first alternates: the second of a pair ran ~5 %
-        for name, plant in (pair if r % 2 == 0 else pair[::-1]):  # apart when the same plant
+    order = ("constant", "thermal")
+    for r in range(repeats):  # which goes first alternates
+        for name in (order if r % 2 == 0 else order[::-1]):
+            plant.set_friction_drift(settings[name])
             times[name] += _core.bench.plant_substep_us(plant, q0, np.zeros(nv), tau0, 1,
                                                         iterations)
     ratios = [t / c for t, c in zip(times["thermal"], times["constant"])]
@@ -385,12 +389,18 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
 
 SWEEP_RUNS = 1000
-SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85)}
+SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85),
+                 "wall_vs_legacy_step": ("<=", 0.5)}  # issue 21
 CONTENTION_ROUNDS = 4  # rounds of the contention measurement, before the sweep and after
 
 
+# The plant step every run used before docs/method.md §2.1 (issue 21): the sweep is timed
+# with it too, in the same call, for `wall_vs_legacy_step`.
+LEGACY_STEP = {"timing.plant_method": "semi_implicit_euler", "timing.plant_step": 1e-4}
+
+
 def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
-                serial_runs: int = 200) -> dict:
+                serial_runs: int = 200, legacy: bool = True) -> dict:
     """`runs` adaptive runs of paper_scara.toml through `apfc.sweep` on a fresh LocalCluster
     (one process per core; the payload drawn uniformly within +-5 % of the paper's so that
     every run is distinct). ``wall_s`` includes the cluster's start. ``serial_s`` is the
@@ -402,15 +412,19 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     is bench_robot's, measured in this call (a few rounds before the sweep, a few after):
     ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
     machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
-    loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run."""
+    loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run. With `legacy`, the
+    same sweep again with the plant step of before §2.1 (LEGACY_STEP), right after on the
+    same cluster settings: ``legacy_wall_s`` and ``wall_vs_legacy_step`` = wall_s /
+    legacy_wall_s (both including their cluster's start)."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
-    spec = SweepSpec.from_dict({
+    document = {
         "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
         "samples": runs, "seed": SEED,
         "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
-                  "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]})
+                  "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]}
+    spec = SweepSpec.from_dict(document)
     every = spec.runs()
     subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
     engine.run_batch(spec, subset[:1])  # warm (imports, caches), as the workers are
@@ -436,7 +450,17 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     contention += _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
     slowdown = _median(contention)
     n = report["workers"]
-    return {
+    legacy_figures = {}
+    if legacy:
+        legacy_spec = SweepSpec.from_dict({**document, "set": LEGACY_STEP})
+        start = time.perf_counter()
+        legacy_frame = engine.sweep(legacy_spec, workers=workers, progress=False)
+        legacy_wall_s = time.perf_counter() - start
+        legacy_figures = {"legacy_wall_s": legacy_wall_s, "wall_vs_legacy_step":
+                          wall_s / legacy_wall_s,
+                          "legacy_ok": int((legacy_frame["status"] == "ok").sum()),
+                          "legacy_step": dict(LEGACY_STEP)}
+    return {**legacy_figures,
         "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
         "batch_size": report["batch_size"], "wall_s": wall_s,
         "cluster_start_s": report["cluster_start_s"],
@@ -483,7 +507,7 @@ def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
     if document["sweep"]:
         # The targets are for SWEEP_RUNS runs; a shorter sweep is not judged.
         judged = document["sweep"]["runs"] >= SWEEP_RUNS
-        document["met"]["sweep"] = {key: _meets(document["sweep"][key], *target) if judged
+        document["met"]["sweep"] = {key: _meets(document["sweep"].get(key), *target) if judged
                                     else None for key, target in SWEEP_TARGETS.items()}
     return document
 
@@ -511,6 +535,8 @@ def format_table(document: dict) -> str:
     lines.insert(1, "-" * len(lines[0]))
     if document.get("sweep"):
         lines.append(format_sweep(document["sweep"]))
+        if "legacy_wall_s" in document["sweep"]:
+            lines.append(format_legacy_sweep(document["sweep"]))
     return "\n".join(lines)
 
 
@@ -530,6 +556,12 @@ def format_sweep(figures: dict) -> str:
             f"{100 * figures.get('efficiency_vs_bound', math.nan):.0f} %); load average "
             f"{figures.get('load_average_before', math.nan):.1f} before, "
             f"{figures['load_average'][0]:.1f} after")
+
+
+def format_legacy_sweep(figures: dict) -> str:
+    return (f"the same sweep with the plant step of before docs/method.md §2.1 "
+            f"(semi-implicit Euler at 1e-4 s): {fmt(figures['legacy_wall_s'])} s wall; the "
+            f"shipped step's wall is {fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5)")
 
 
 def write_json(document: dict, path) -> Path:
