@@ -315,3 +315,22 @@ def test_own_robot_tables_are_generated_from_the_committed_json():
         results = json.loads((repo / "docs" / "results" / "own-robot" / name).read_text())
         assert len(results["results"]) >= 5
         assert tool.table(results["results"]) in text
+
+
+def test_written_plant_step_meets_the_accuracy_goal(written):
+    """The plant step `apfc init` writes (rosenbrock2 over the control period, split by
+    its error estimate, docs/method.md §2.1) keeps e(t) within 1 % and tau(t) within 2 %
+    of the same run converged (rosenbrock2 at 1/50 of the period, no tolerance): issue
+    21's accuracy goal, on arms no shipped scenario was tuned on."""
+    from apfc.studies import convergence
+
+    arm, path = written
+    scenario = Scenario.from_toml(path)
+    assert (scenario.timing.plant_method, scenario.timing.plant_tolerance) == \
+        ("rosenbrock2", 1e-3)
+    assert scenario.timing.plant_step == scenario.timing.control_period
+    written_run = simulate(scenario, "adaptive")
+    converged = simulate(convergence.scenario_variant(path, "rosenbrock2", 50), "adaptive")
+    e_error = np.abs(written_run.e - converged.e).max() / np.abs(converged.e).max()
+    tau_error = np.abs(written_run.tau - converged.tau).max() / np.abs(converged.tau).max()
+    assert e_error <= 0.01 and tau_error <= 0.02, (arm, e_error, tau_error)

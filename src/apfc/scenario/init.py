@@ -21,6 +21,12 @@ from apfc import trajectory
 from apfc.errors import RobotError, ScenarioError
 
 DURATION = 2.2  # s: the paper's T
+# The plant step of an arm apfc has not measured: rosenbrock2 over the control period, split
+# where its error estimate (docs/method.md §2.1, (2.1e)) asks. On the xarm7 and ur10 of
+# example-robot-data, e(t) within 0.07 % and tau(t) within 0.03 % of a converged run, at 0.7
+# of the old 10 Euler substeps' cost (`apfc convergence ARM.toml --tolerance 1e-3`;
+# docs/performance.md).
+PLANT_TOLERANCE = 1e-3
 LIMIT_MARGIN = 0.1  # of each joint's range, kept free at both ends
 MIN_MARGIN = {"revolute": 0.1, "prismatic": 0.005}  # rad / m
 MIN_MOTION = {"revolute": 0.05, "prismatic": 0.005}  # the smallest useful amplitude
@@ -240,7 +246,7 @@ def placeholders(robot, source: dict, control_period: float = 1e-3,
     suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
                                    efforts, duration=DURATION,
                                    v_sw=np.mean(v_sw_guess) if known else 0.05)
-    return Placeholders(robot, source, dt, dt / 10, joints, start, amplitude, sigma,
+    return Placeholders(robot, source, dt, dt, joints, start, amplitude, sigma,
                         range_notes, peak, links_mass, links_inertia, mass, inertia,
                         armature_kind, friction, suggested, known, v_sw_guess)
 
@@ -347,7 +353,11 @@ def _render_reference(p: Placeholders) -> list[str]:
         "[timing]",
         f"duration = {_fmt(DURATION)}  # the paper's T",
         f"control_period = {_fmt(dt)}  # zero-order hold; the gains are checked at this period",
-        f"plant_step = {_fmt(plant_step)}  # 10 plant substeps per control period",
+        f"plant_step = {_fmt(plant_step)}  # one plant step per control period, split by the tolerance",
+        'plant_method = "rosenbrock2"  # second order, L-stable (docs/method.md §2.1)',
+        f"plant_tolerance = {_fmt(PLANT_TOLERANCE)}  # each step split into 2^k substeps until "
+        "its error estimate meets it",
+        "# (2.1e); check a run's accuracy with `apfc convergence` (docs/performance.md)",
         "",
         "# Every joint moves out by `amplitude` and back (one cycle over the duration).",
         f"# Inside the joint limits with a margin of max({LIMIT_MARGIN:.0%} of the range, "
