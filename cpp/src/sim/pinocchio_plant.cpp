@@ -15,37 +15,12 @@ namespace apfc {
 namespace {
 
 // Solves A x = b in place, A symmetric positive definite given by its upper triangle,
-// which is overwritten by U with A = U^T U (the lower triangle is not read). Plain loops
-// for the small n of an arm, no allocation. A matrix that is not positive definite (a
-// runaway state) gives NaN, which the closed loop reports as a divergence.
+// which is overwritten by U with A = U^T U (plant_step.hpp's factor and solve, shared with
+// the rosenbrock2 step). A matrix that is not positive definite (a runaway state) gives
+// NaN, which the closed loop reports as a divergence.
 void choleskySolveUpper(Matrix& A, Vector& b) {
-  const Eigen::Index n = A.rows();
-  double* a = A.data();  // column-major: A(i, j) = a[i + j n]
-  for (Eigen::Index j = 0; j < n; ++j) {
-    double* cj = a + j * n;
-    double d = cj[j];
-    for (Eigen::Index k = 0; k < j; ++k) d -= cj[k] * cj[k];
-    const double ujj = std::sqrt(d);
-    cj[j] = ujj;
-    for (Eigen::Index i = j + 1; i < n; ++i) {
-      double* ci = a + i * n;
-      double s = ci[j];
-      for (Eigen::Index k = 0; k < j; ++k) s -= cj[k] * ci[k];
-      ci[j] = s / ujj;
-    }
-  }
-  double* x = b.data();
-  for (Eigen::Index j = 0; j < n; ++j) {  // U^T y = b
-    const double* cj = a + j * n;
-    double s = x[j];
-    for (Eigen::Index k = 0; k < j; ++k) s -= cj[k] * x[k];
-    x[j] = s / cj[j];
-  }
-  for (Eigen::Index j = n - 1; j >= 0; --j) {  // U x = y, by columns
-    const double* cj = a + j * n;
-    x[j] /= cj[j];
-    for (Eigen::Index k = 0; k < j; ++k) x[k] -= cj[k] * x[j];
-  }
+  choleskyFactorUpper(A);
+  choleskySolveFactored(A, b);
 }
 
 // One name per velocity coordinate: the joint's name, with ":k" for a multi-dof joint.
