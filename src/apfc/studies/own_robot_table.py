@@ -19,8 +19,11 @@ import json
 import time
 from pathlib import Path
 
+from apfc.robot.units import fmt
+
 ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
 SCALES = (1.0, 2.0, 0.5)
+LONG_CYCLES = 20  # the second look at m^, I^: ten times the goal's two cycles
 MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
 
 
@@ -58,6 +61,12 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
 
     twice = simulate(Scenario.from_dict(repeated(document, 2), source=path)).metrics
     final = twice["final_estimates"]
+    # ... and after LONG_CYCLES (how far a slow estimate gets), and how well the reference
+    # excites m and I against the friction model's own error (studies.payload_excitation)
+    from apfc.studies.payload_excitation import excitation
+
+    longer = simulate(Scenario.from_dict(repeated(document, LONG_CYCLES), source=path)).metrics
+    late = longer["final_estimates"]
     return {"arm": arm, "nv": scenario.robot_model().nv, "scenario": str(path),
             "joints": scenario.robot_model().joint_names,
             "payload": [scenario.payload.mass, scenario.payload.inertia],
@@ -66,6 +75,10 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
             "two_cycles": {"m_error": final["m"] / scenario.payload.mass - 1,
                            "I_error": final["I"] / scenario.payload.inertia - 1,
                            "status": twice["status"]},
+            "long_cycles": {"cycles": LONG_CYCLES, "m_error": late["m"] / scenario.payload.mass - 1,
+                            "I_error": late["I"] / scenario.payload.inertia - 1,
+                            "status": longer["status"]},
+            "excitation": excitation(scenario),
             "runs": rows}
 
 
@@ -107,6 +120,38 @@ def table(results: list[dict]) -> str:
                                                            "adaptive_paper", "adaptive_robust"))
                          + f" | {ratio} | {worst} | {ident} |")
     return "\n".join(lines)
+
+
+ESTIMATE_MARKERS = "<!-- own-robot estimates: begin -->", "<!-- own-robot estimates: end -->"
+
+
+def estimates_table(results: list[dict]) -> str:
+    """The default law's m^, I^ after two cycles and after LONG_CYCLES (ideal sensing),
+    next to how well the reference excites m and I (studies.payload_excitation): the batch
+    fit's floor, and each parameter's own torque over the friction model's residual."""
+    lines = ["| arm | m̂, Î after 2 cycles | m̂, Î after 20 cycles | batch-fit floor: m, I "
+             "| own torque / friction residual: m, I |", "|---|---|---|---|---|"]
+
+    def pair(errors):
+        return f"{fmt(100 * errors['m_error'], 3)} %, {fmt(100 * errors['I_error'], 3)} %"
+
+    for result in results:
+        if "excitation" not in result:
+            continue
+        x = result["excitation"]
+        lines.append(f"| {result['arm']} | {pair(result['two_cycles'])} | "
+                     f"{pair(result['long_cycles'])} | {pair(x)} | {fmt(x['m_ratio'], 2)}, "
+                     f"{fmt(x['I_ratio'], 2)} |")
+    return "\n".join(lines)
+
+
+def _replace_between(text: str, markers, body: str) -> str:
+    begin, end = markers
+    if begin not in text:
+        return text
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    return head + begin + "\n" + body + "\n" + end + tail
 
 
 def _table_before_the_default_law(results: list[dict]) -> str:
@@ -169,10 +214,10 @@ def main() -> None:
                                         indent=2))
         print(f"wrote {json_path}")
     docs = Path(args.docs)
-    text = docs.read_text()
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
-    docs.write_text(head + BEGIN + "\n" + table(results) + "\n" + END + tail)
+    text = _replace_between(docs.read_text(), (BEGIN, END), table(results))
+    if suffix == "":
+        text = _replace_between(text, ESTIMATE_MARKERS, estimates_table(results))
+    docs.write_text(text)
     print(f"wrote the table in {docs}")
 
 
