@@ -60,15 +60,9 @@ MAX_FUNCTION_LINES = 80
 # What is left above the limit (issue 22: compute apart from render). Each entry is a
 # function to split; the list may only shrink.
 LONG_FUNCTIONS = {
-    "apfc.gains.suggest",  # computes into a dataclass already; the rules, one after another
-    "apfc.gains.check",
-    "apfc.trajectory.Reference.from_csv",
-    "apfc.simulation.mujoco_model.build_mjcf",
-    # landed with issues 18 and 20 in the same stop as this test; to split next
+    # landed with issues 18 and 20 in the same stop as this test; to split next (identify/)
     "apfc.identify.fit._identify",
     "apfc.identify.excitation.design",
-    "apfc.sweep.engine.sweep",
-    "apfc.sweep.spec._axis",
 }
 # Issue 22's goal: at most 14 top-level modules (a package counts as one): errors, robot/,
 # friction, trajectory, controllers/, gains/, scenario/, simulation/, figures, identify/,

@@ -220,25 +220,7 @@ class Reference:
             dt = as_number(dt, "dt")
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ValueError(f"dt must be positive and finite, got {dt}")
-        # A regular file of bounded size: /dev/zero or a pipe would be read until memory
-        # runs out (or forever).
-        try:
-            status = os.stat(path)
-        except OSError as error:
-            raise ValueError(f"cannot read reference CSV {name!r}: "
-                             f"{error.strerror or error}") from None
-        if stat.S_ISDIR(status.st_mode):
-            raise ValueError(f"cannot read reference CSV {name!r}: it is a directory")
-        if not stat.S_ISREG(status.st_mode):
-            raise ValueError(f"reference CSV {name!r} is not a regular file (a device or a pipe)")
-        if status.st_size > MAX_CSV_BYTES:
-            raise ValueError(f"reference CSV {name!r} is {status.st_size / 2**20:.3g} MiB, over "
-                             f"the limit of {MAX_CSV_BYTES // 2**20} MiB (MAX_CSV_BYTES)")
-        try:
-            with open(path, newline="") as stream:
-                lines = list(csv.reader(stream))
-        except (OSError, UnicodeDecodeError, csv.Error) as error:
-            raise ValueError(f"cannot read reference CSV {name!r}: {error}") from None
+        lines = _read_csv_lines(path, name)
 
         # Line numbers are 1-based file lines; blank lines are skipped.
         numbered = [
@@ -251,43 +233,10 @@ class Reference:
         rows = numbered[1:]
         if not rows:
             raise ValueError(f"reference CSV {name!r} has a header but no data rows")
-
-        table = np.empty((len(rows), len(header)))
-        for r, (line, row) in enumerate(rows):
-            if len(row) != len(header):
-                raise ValueError(
-                    f"reference CSV {name!r}, line {line}: {len(row)} cells, the header "
-                    f"has {len(header)}"
-                )
-            for c, cell in enumerate(row):
-                at = f"reference CSV {name!r}, line {line}, column {header[c].strip()!r}"
-                try:
-                    value = float(cell)
-                except ValueError:
-                    raise ValueError(
-                        f"{at}: {cell!r} is not a number"
-                    ) from None
-                if not math.isfinite(value):
-                    raise ValueError(
-                        f"{at}: {cell!r} is not finite"
-                    )
-                table[r, c] = value
+        table = _parse_cells(name, header, rows)
 
         t = table[:, columns["t"]]
-        if t.size < 2:
-            raise ValueError(
-                f"reference CSV {name!r} has {t.size} data row; at least 2 are needed"
-            )
-        problem = _time_problem(t)
-        if problem is not None:
-            raise ValueError(
-                f"reference CSV {name!r}, line {rows[problem[0]][0]}: t {problem[1]}"
-            )
-        step = (t[-1] - t[0]) / (t.size - 1)
-        if dt is not None and abs(step - dt) > TIME_RTOL * dt:
-            raise ValueError(
-                f"reference CSV {name!r} has sample step {step!r}, expected dt = {dt!r}"
-            )
+        step = _sample_step(name, t, rows, dt)
         q = table[:, columns["q"]]
         if "v" in columns:
             v = table[:, columns["v"]]
@@ -301,6 +250,73 @@ class Reference:
             v = np.gradient(q, step, axis=0, edge_order=2)
             a = np.gradient(v, step, axis=0, edge_order=2)
         return cls(t, q, v, a)
+
+
+def _read_csv_lines(path, name: str) -> list[list[str]]:
+    """The CSV's rows of cells. Only a regular file of bounded size: /dev/zero or a pipe
+    would be read until memory runs out (or forever)."""
+    try:
+        status = os.stat(path)
+    except OSError as error:
+        raise ValueError(f"cannot read reference CSV {name!r}: "
+                         f"{error.strerror or error}") from None
+    if stat.S_ISDIR(status.st_mode):
+        raise ValueError(f"cannot read reference CSV {name!r}: it is a directory")
+    if not stat.S_ISREG(status.st_mode):
+        raise ValueError(f"reference CSV {name!r} is not a regular file (a device or a pipe)")
+    if status.st_size > MAX_CSV_BYTES:
+        raise ValueError(f"reference CSV {name!r} is {status.st_size / 2**20:.3g} MiB, over "
+                         f"the limit of {MAX_CSV_BYTES // 2**20} MiB (MAX_CSV_BYTES)")
+    try:
+        with open(path, newline="") as stream:
+            return list(csv.reader(stream))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ValueError(f"cannot read reference CSV {name!r}: {error}") from None
+
+
+def _parse_cells(name: str, header: list[str], rows: list[tuple[int, list[str]]]) -> np.ndarray:
+    """The data rows (line, cells) as a table of finite numbers, one column per header cell."""
+    table = np.empty((len(rows), len(header)))
+    for r, (line, row) in enumerate(rows):
+        if len(row) != len(header):
+            raise ValueError(
+                f"reference CSV {name!r}, line {line}: {len(row)} cells, the header "
+                f"has {len(header)}"
+            )
+        for c, cell in enumerate(row):
+            at = f"reference CSV {name!r}, line {line}, column {header[c].strip()!r}"
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ValueError(
+                    f"{at}: {cell!r} is not a number"
+                ) from None
+            if not math.isfinite(value):
+                raise ValueError(
+                    f"{at}: {cell!r} is not finite"
+                )
+            table[r, c] = value
+    return table
+
+
+def _sample_step(name: str, t: np.ndarray, rows, dt: float | None) -> float:
+    """The uniform sample step of the column t (from 0, at least 2 rows), equal to dt if
+    given."""
+    if t.size < 2:
+        raise ValueError(
+            f"reference CSV {name!r} has {t.size} data row; at least 2 are needed"
+        )
+    problem = _time_problem(t)
+    if problem is not None:
+        raise ValueError(
+            f"reference CSV {name!r}, line {rows[problem[0]][0]}: t {problem[1]}"
+        )
+    step = (t[-1] - t[0]) / (t.size - 1)
+    if dt is not None and abs(step - dt) > TIME_RTOL * dt:
+        raise ValueError(
+            f"reference CSV {name!r} has sample step {step!r}, expected dt = {dt!r}"
+        )
+    return step
 
 
 _COLUMN = re.compile(r"^([qva])(0|[1-9][0-9]*)$")

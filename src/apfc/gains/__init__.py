@@ -277,8 +277,6 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
     v_sw = per_joint_rows(adaptive["v_sw"], n, 2, "v_sw")
     index = _subsample(reference)
     bounds = inertia_bounds(robot, reference.q[index], payload_range, armature)
-    adapt_index = _subsample(reference, 16)
-    v_max = np.abs(reference.v).max(axis=0)
     report = GainReport(dt, _payload_range(payload_range))
 
     if "adaptive" in laws:
@@ -287,21 +285,45 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
         report.loops += _check_default_law(robot, reference, names, bounds, Lam, K, Phi,
                                            D_FM, Gamma_FD, Gamma_FS, v_sw, adaptive, face,
                                            T, dt, delay)
-    for i, joint in enumerate(names if "pid" in laws else ()):
+    if "pid" in laws:
+        report.loops += _pid_loops(names, bounds, Kp, Ki, Kd, dt, delay)
+    for law in [law for law in ("model_based", "friction_feedforward") if law in laws]:
+        report.loops += _model_based_loops(law, names, bounds, K, Lam, dt, delay)
+    if "adaptive_paper" in laws:
+        report.loops += _check_paper_law(robot, reference, names, bounds, Lam, K, Phi, D_FM,
+                                         Gamma_FD, Gamma_FS, v_sw, adaptive, T, dt, delay)
+    return report
+
+
+def _pid_loops(names, bounds: InertiaBounds, Kp, Ki, Kd, dt, delay) -> list[LoopMargin]:
+    """The PID's joint loops, each at its worst inertia."""
+    loops = []
+    for i, joint in enumerate(names):
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         margin, radius, h = _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)
-        report.loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius,
-                                       f"at h = {h:.4g}"))
-    # tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too. The friction
-    # feedforward's tau_FS(q_d') is a function of time only: the same loop (docs/method.md §7.1).
-    for law in [law for law in ("model_based", "friction_feedforward") if law in laws]:
-        for i, joint in enumerate(names):
-            hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
-            r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt,
-                               delay)
-            report.loops.append(LoopMargin(law, joint, "K_S", r[0], r[1], f"at h = {r[2]:.4g}"))
-    if "adaptive_paper" not in laws:
-        return report
+        loops.append(LoopMargin("pid", joint, "Kp/Ki/Kd", margin, radius, f"at h = {h:.4g}"))
+    return loops
+
+
+def _model_based_loops(law, names, bounds: InertiaBounds, K, Lam, dt, delay) -> list[LoopMargin]:
+    """tau = H^ ar - K_S S: the model's H^ Lambda e' is velocity feedback too. The friction
+    feedforward's tau_FS(q_d') is a function of time only: the same loop (docs/method.md §7.1)."""
+    loops = []
+    for i, joint in enumerate(names):
+        hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
+        r = _worst_sliding(hs, bounds.model_min[i], bounds.model_min[i], K[i], Lam[i], dt, delay)
+        loops.append(LoopMargin(law, joint, "K_S", r[0], r[1], f"at h = {r[2]:.4g}"))
+    return loops
+
+
+def _check_paper_law(robot, reference, names, bounds, Lam, K, Phi, D_FM, Gamma_FD, Gamma_FS,
+                     v_sw, adaptive, T, dt, delay) -> list[LoopMargin]:
+    """The paper's law (18): the sliding loop with the boundary layer's slope, theta_FD
+    grown as (18) lets it over the run, the model's h^ anywhere up to the loaded arm's; then
+    its adaptation loops, linearised about the true parameters: there the model's inertia
+    h^ is the plant's h."""
+    loops = []
+    v_max = np.abs(reference.v).max(axis=0)
     for i, joint in enumerate(names):
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         theta_FD = Gamma_FD[i, 0] * Phi[i] * T + Gamma_FD[i, 1] * v_max[i] ** 2 * Phi[i] * T
@@ -312,11 +334,26 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
             detail = f"K_S + {extra:.4g} inside the boundary layer, at h = {r[2]:.4g}"
             if gain == "Gamma_FD":
                 detail += f"; theta_FD may reach {theta_FD:.4g} over {T:g} s"
-            report.loops.append(LoopMargin("adaptive_paper", joint, gain, r[0], r[1], detail))
-    # The adaptation loops, with the sliding gains at the layer's full slope, linearised
-    # about the true parameters: there the model's inertia h^ is the plant's h.
+            loops.append(LoopMargin("adaptive_paper", joint, gain, r[0], r[1], detail))
+    # The sliding gains at the layer's full slope.
     k_total = K + D_FM / Phi
+    loops += _adaptation_loops("adaptive_paper", robot, reference, names, bounds, k_total, Lam,
+                               adaptive, Gamma_FS, v_sw, dt, model_feedback=True)
+    return loops
+
+
+def _adaptation_loops(controller, robot, reference, names, bounds: InertiaBounds, k_total, Lam,
+                      adaptive, Gamma_FS, v_sw, dt, model_feedback: bool) -> list[LoopMargin]:
+    """The adaptation loops of m and I (all joints, one estimate) and of each joint's
+    theta_FS, with the regressor frozen at samples of the reference, at the smallest and
+    the largest inertia. The joint loops' position gain is k_total Lambda, their velocity
+    gain k_total, plus h Lambda with model_feedback (the model's h^ Lambda e' at h^ = h)."""
+    def velocity_gain(h, i=slice(None)):
+        return k_total[i] + h * Lam[i] if model_feedback else k_total[i]
+
+    loops = []
     Kp_eff = k_total * Lam
+    adapt_index = _subsample(reference, 16)
     for name, gamma, which in (("gamma_m", float(adaptive["gamma_m"]), 1),
                                ("gamma_I", float(adaptive["gamma_I"]), 2)):
         if gamma <= 0:
@@ -326,7 +363,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
             Y = robot.regressors(reference.q[k], reference.v[k], reference.v[k],
                                  reference.a[k])[which]
             for h in (bounds.h_min, bounds.h_max):
-                Kd_eff = k_total + h * Lam
+                Kd_eff = velocity_gain(h)
                 if spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, 0.0, dt)) > STABLE:
                     continue  # the joint loops are unstable already (reported above)
                 margin = gain_margin(lambda c: spectral_radius(
@@ -335,7 +372,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
                     radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
                     worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
         if math.isfinite(worst[0]):
-            report.loops.append(LoopMargin("adaptive_paper", "all", name, *worst))
+            loops.append(LoopMargin(controller, "all", name, *worst))
     for i, joint in enumerate(names):
         worst = (math.inf, 0.0, "")
         for k in adapt_index:
@@ -344,7 +381,7 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
             if g <= 0:
                 continue
             for h in (bounds.h_min[i], bounds.h_max[i]):
-                args = ([h], [Kp_eff[i]], [k_total[i] + h * Lam[i]], [Lam[i]], [1.0])
+                args = ([h], [Kp_eff[i]], [velocity_gain(h, i)], [Lam[i]], [1.0])
                 if spectral_radius(_adaptation_matrix(*args, 0.0, dt)) > STABLE:
                     continue  # the joint loop is unstable already (reported above)
                 margin = gain_margin(lambda c: spectral_radius(
@@ -353,8 +390,8 @@ def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, ada
                     worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
                              f"at t = {reference.t[k]:.3g} s")
         if math.isfinite(worst[0]):
-            report.loops.append(LoopMargin("adaptive_paper", joint, "Gamma_FS", *worst))
-    return report
+            loops.append(LoopMargin(controller, joint, "Gamma_FS", *worst))
+    return loops
 
 
 def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
@@ -436,45 +473,8 @@ def _check_default_law(robot, reference, names, bounds, Lam, K, Phi, D_FM, Gamma
                 detail += f"; theta_FD at most {theta_FD:.4g} (its face or its growth)"
             loops.append(LoopMargin("adaptive", joint, gain, r[0], r[1], detail))
     k_total = K + D_FM / Phi
-    Kp_eff, Kd_eff = k_total * Lam, k_total
-    adapt_index = _subsample(reference, 16)
-    for name, gamma, which in (("gamma_m", float(adaptive["gamma_m"]), 1),
-                               ("gamma_I", float(adaptive["gamma_I"]), 2)):
-        if gamma <= 0:
-            continue
-        worst = (math.inf, 0.0, "")
-        for k in adapt_index:
-            q, v, a = reference.q[k], reference.v[k], reference.a[k]
-            Y = robot.regressors(q, v, v, a)[which]
-            for h in (bounds.h_min, bounds.h_max):
-                if spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, 0.0, dt)) > STABLE:
-                    continue
-                margin = gain_margin(lambda c: spectral_radius(
-                    _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, c * gamma, dt)))
-                if margin < worst[0]:
-                    radius = spectral_radius(
-                        _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
-                    worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
-        if math.isfinite(worst[0]):
-            loops.append(LoopMargin("adaptive", "all", name, *worst))
-    for i, joint in enumerate(names):
-        worst = (math.inf, 0.0, "")
-        for k in adapt_index:
-            xi = np.asarray(xi_FS(reference.v[k, i], tuple(v_sw[i])))
-            g = float(Gamma_FS[i] @ xi**2)
-            if g <= 0:
-                continue
-            for h in (bounds.h_min[i], bounds.h_max[i]):
-                args = ([h], [Kp_eff[i]], [Kd_eff[i]], [Lam[i]], [1.0])
-                if spectral_radius(_adaptation_matrix(*args, 0.0, dt)) > STABLE:
-                    continue
-                margin = gain_margin(lambda c: spectral_radius(
-                    _adaptation_matrix(*args, c * g, dt)))
-                if margin < worst[0]:
-                    worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
-                             f"at t = {reference.t[k]:.3g} s")
-        if math.isfinite(worst[0]):
-            loops.append(LoopMargin("adaptive", joint, "Gamma_FS", *worst))
+    loops += _adaptation_loops("adaptive", robot, reference, names, bounds, k_total, Lam,
+                               adaptive, Gamma_FS, v_sw, dt, model_feedback=False)
     return loops
 
 
@@ -546,6 +546,23 @@ def _largest_safe_K(h_min, model_h, Lam, dt, delay) -> float:
     return lo
 
 
+@dataclass(frozen=True)
+class _ErrorBandwidth:
+    """Lambda per joint: `value` for every joint, lowered on the joints in `lowered`."""
+
+    value: float  # min(LAMBDA, LAMBDA_DT / dt)
+    per_joint: np.ndarray
+    lowered: list[str]  # "joint to Lambda", for the note
+
+
+@dataclass(frozen=True)
+class _SlidingGain:
+    """K_S per joint, and the joints where the sampled loop capped it."""
+
+    per_joint: np.ndarray
+    capped: list[str]  # "joint to K (bandwidths)", for the note
+
+
 def suggest(robot, control_period, payload_range, reference, friction_bound,
             effort_limit, armature=0.0, duration=None, v_sw=0.05, delay=False,
             law: str = "adaptive") -> SuggestedGains:
@@ -570,10 +587,35 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
         raise GainsError("friction_bound must be finite and > 0 for every joint")
     index = _subsample(reference)
     bounds = inertia_bounds(robot, reference.q[index], payload_range, armature)
-    notes = {}
 
-    # Lambda: the error pole; it must be well inside the sampling rate, and fast enough
-    # that the error settles within a tenth of the run.
+    Lam = _error_bandwidth(bounds, names, dt, T, delay)
+    K_S = _sliding_gain(bounds, names, Lam.per_joint, dt, delay)
+    Phi = 2.0 * D_FM / K_S.per_joint
+    Gamma_FD = _theta_FD_rates(D_FM, Phi, np.abs(reference.v).max(axis=0), T)
+    Kp, Ki, Kd = _pid_gains(bounds, K_S.per_joint, Lam.per_joint, dt, delay)
+    if law not in ("adaptive", "adaptive_paper"):
+        raise GainsError(f"suggest: law must be 'adaptive' or 'adaptive_paper', got {law!r}")
+    gamma_m, gamma_I = _payload_rates(robot, reference, index, K_S.per_joint, Phi,
+                                      payload_range, T, law)
+    Gamma_FS = FRICTION_RATE * K_S.per_joint  # = the PID's K_I / Lambda before K_I's halving
+    gains = SuggestedGains(Lam.per_joint, K_S.per_joint, Kp, Ki, Kd,
+                           per_joint(effort_limit, n, "effort_limit"), Phi, D_FM, gamma_m,
+                           gamma_I, Gamma_FS, Gamma_FD, v_sw, _suggestion_notes(Lam, K_S, T, law))
+    gains.report = _halve_adaptation_until_safe(robot, reference, dt, payload_range, gains,
+                                                armature, T, delay)
+    if gains.report.unsafe:
+        worst = min(gains.report.unsafe, key=lambda lp: lp.margin)
+        raise GainsError(f"no safe gains at control period {dt:g} s: {worst.controller} "
+                         f"{worst.joint} {worst.gain} has margin {worst.margin:.3g}")
+    return gains
+
+
+def _error_bandwidth(bounds: InertiaBounds, names, dt, T, delay) -> _ErrorBandwidth:
+    """Lambda: the error pole; it must be well inside the sampling rate, and fast enough
+    that the error settles within a tenth of the run. Per joint, it is lowered (x0.8 steps)
+    where the model's h^ Lambda e' term alone, h^ at the top of the payload range and the
+    plant at its smallest inertia, would leave less than the margin (a light wrist without
+    rotor inertia), down to LAMBDA_MIN."""
     Lam_value = min(LAMBDA, LAMBDA_DT / dt)
     Lam_needed = 10.0 / T
     if Lam_value < Lam_needed:
@@ -582,12 +624,9 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             f"Lambda <= {LAMBDA_DT:g}/dt = {Lam_value:.3g} rad/s, but tracking a {T:g} s "
             f"reference needs Lambda >= 10/T = {Lam_needed:.3g} rad/s; use a control period "
             f"<= {LAMBDA_DT * T / 10:.3g} s")
-    # Per joint, Lambda is lowered (x0.8 steps) where the model's h^ Lambda e' term alone,
-    # h^ at the top of the payload range and the plant at its smallest inertia, would
-    # leave less than the margin (a light wrist without rotor inertia), down to LAMBDA_MIN.
-    Lam = np.full(n, Lam_value)
+    Lam = np.full(len(names), Lam_value)
     lowered = []
-    for i in range(n):
+    for i in range(len(names)):
         while _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay) <= 0.0:
             Lam[i] *= 0.8
             if Lam[i] < LAMBDA_MIN:
@@ -599,10 +638,14 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                     "(armature)")
         if Lam[i] < Lam_value:
             lowered.append(f"{names[i]} to {Lam[i]:.3g}")
-    # K_S: BANDWIDTH x the mean inertia, capped by the sampled loop at the smallest inertia.
+    return _ErrorBandwidth(Lam_value, Lam, lowered)
+
+
+def _sliding_gain(bounds: InertiaBounds, names, Lam, dt, delay) -> _SlidingGain:
+    """K_S: BANDWIDTH x the mean inertia, capped by the sampled loop at the smallest inertia."""
     K_S = BANDWIDTH * bounds.h_mean
     capped = []
-    for i in range(n):
+    for i in range(len(names)):
         K_max = _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay)
         if K_max / bounds.h_min[i] < Lam[i]:
             raise GainsError(
@@ -615,34 +658,23 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             K_S[i] = K_max
             capped.append(f"{names[i]} to {K_max:.3g} ({K_max / bounds.h_max[i]:.3g}-"
                           f"{K_max / bounds.h_min[i]:.3g} rad/s)")
-    notes["Lambda"] = (f"{Lam_value:.3g} rad/s = min({LAMBDA:g}, {LAMBDA_DT:g}/dt): the "
-                       "shipped scenarios' error bandwidth, kept well inside the sampling rate"
-                       + (f"; lowered where the model's h^ Lambda e' term would cost the "
-                          f"margin: "
-                          f"{', '.join(lowered)}" if lowered else ""))
-    notes["K_S"] = (f"{BANDWIDTH:g} rad/s x the joint's mean inertia H_ii along the reference "
-                    "(payload at mid-range, rotor inertia included), capped so that K_S with "
-                    "the boundary layer's slopes (2 K_S in all) keeps a gain margin of "
-                    f"{REQUIRED_MARGIN:g} at the smallest inertia"
-                    + (f"; capped: {', '.join(capped)}" if capped else ""))
-    Phi = 2.0 * D_FM / K_S
-    notes["D_FM"] = "the friction model's error bound: about the static friction Fs"
-    notes["Phi"] = ("2 D_FM / K_S: inside the layer the switching term adds at most K_S/2 "
-                    "of feedback")
-    v_max = np.maximum(np.abs(reference.v).max(axis=0), 1e-3)
-    # theta_FD grows by Gamma_FD |S| dt (docs/method.md (18)); with |S| <= Phi over the
-    # run it adds at most Gamma_FD Phi T: allow it D_FM (half from each entry), so the
-    # layer's slope stays <= K_S.
-    Gamma_FD = np.stack([D_FM / (2 * Phi * T), D_FM / (2 * Phi * T * v_max**2)], axis=1)
-    notes["Gamma_FD"] = (f"theta_FD only grows, by Gamma_FD |S| dt; with |S| <= Phi over the "
-                         f"run of {T:g} s it may add D_FM: (D_FM/(2 Phi T), "
-                         "D_FM/(2 Phi T v_max^2)), so the layer's slope stays <= K_S")
+    return _SlidingGain(K_S, capped)
 
-    # PID: K_P = K_S Lambda, K_D = K_S, K_I = K_P / T_i (the shipped rule), K_I halved
-    # until the sampled PID loop keeps its margin.
+
+def _theta_FD_rates(D_FM, Phi, v_peak, T) -> np.ndarray:
+    """Gamma_FD (nv, 2): theta_FD grows by Gamma_FD |S| dt (docs/method.md (18)); with
+    |S| <= Phi over the run it adds at most Gamma_FD Phi T: allow it D_FM (half from each
+    entry), so the layer's slope stays <= K_S."""
+    v_max = np.maximum(v_peak, 1e-3)
+    return np.stack([D_FM / (2 * Phi * T), D_FM / (2 * Phi * T * v_max**2)], axis=1)
+
+
+def _pid_gains(bounds: InertiaBounds, K_S, Lam, dt, delay) -> tuple[np.ndarray, ...]:
+    """(Kp, Ki, Kd): K_P = K_S Lambda, K_D = K_S, K_I = K_P / T_i (the shipped rule), K_I
+    halved until the sampled PID loop keeps its margin."""
     Kp, Kd = K_S * Lam, K_S.copy()
     Ki = Kp / INTEGRAL_TIME
-    for i in range(n):
+    for i in range(len(K_S)):
         hs = np.geomspace(bounds.h_min[i], bounds.h_max[i], 5)
         for _ in range(40):
             if _worst_margin(hs, Kp[i], Kd[i], dt, Ki[i], delay)[0] >= REQUIRED_MARGIN:
@@ -650,33 +682,36 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
             Ki[i] *= 0.5
             if Ki[i] < 1e-6 * Kp[i]:
                 Ki[i] = 0.0
-    notes["pid"] = (f"K_P = K_S Lambda, K_D = K_S, K_I = K_P / {INTEGRAL_TIME:g} s (halved "
-                    "where the sampled PID loop would lose its margin); integral limit = the "
-                    "joint's effort limit")
+    return Kp, Ki, Kd
 
-    # Adaptation: the shipped rates, reduced until every sampled adaptation loop keeps
-    # its margin.
+
+def _payload_rates(robot, reference, index, K_S, Phi, payload_range, T,
+                   law) -> tuple[float, float]:
+    """(gamma_m, gamma_I): the payload adaptation rate ADAPTATION_RATE; for the paper's law
+    at most what keeps the estimate's drift within half the payload range if |S| stayed at
+    Phi for the whole run: dm^ <= gamma_m T mean(sum_i Phi_i |Y_m,i|). An estimate far above
+    the truth puts h^ Lambda e' beyond the range checked (a wrist stuck in static friction
+    lets S and I^ grow until it breaks away); the default law's box bounds the drift."""
     Y_m = np.array([robot.regressors(reference.q[k], reference.v[k], reference.v[k],
                                      reference.a[k]).Y_m for k in index])
     Y_I = np.array([robot.regressors(reference.q[k], reference.v[k], reference.v[k],
                                      reference.a[k]).Y_I for k in index])
     gamma_m = ADAPTATION_RATE / max(np.mean(np.sum(Y_m**2 / K_S, axis=1)), 1e-12)
     gamma_I = ADAPTATION_RATE / max(np.mean(np.sum(Y_I**2 / K_S, axis=1)), 1e-12)
-    # ... and at most what keeps the estimate's drift within half the payload range if
-    # |S| stayed at Phi for the whole run: dm^ <= gamma_m T mean(sum_i Phi_i |Y_m,i|). An
-    # estimate far above the truth puts h^ Lambda e' beyond the range checked above (a
-    # wrist stuck in static friction lets S and I^ grow until it breaks away).
     m_max, I_max = _payload_range(payload_range)
     Phi_Y_m = np.mean(np.abs(Y_m) @ Phi)
     Phi_Y_I = np.mean(np.abs(Y_I) @ Phi)
-    if law == "adaptive_paper":  # the default law's box bounds the drift instead
+    if law == "adaptive_paper":
         gamma_m = min(gamma_m, m_max / (REQUIRED_MARGIN * T * max(Phi_Y_m, 1e-12)))
         gamma_I = min(gamma_I, I_max / (REQUIRED_MARGIN * T * max(Phi_Y_I, 1e-12)))
-    elif law != "adaptive":
-        raise GainsError(f"suggest: law must be 'adaptive' or 'adaptive_paper', got {law!r}")
-    Gamma_FS = FRICTION_RATE * K_S  # = the PID's K_I / Lambda before K_I's halving
-    gains = SuggestedGains(Lam, K_S, Kp, Ki, Kd, per_joint(effort_limit, n, "effort_limit"),
-                           Phi, D_FM, gamma_m, gamma_I, Gamma_FS, Gamma_FD, v_sw, notes)
+    return gamma_m, gamma_I
+
+
+def _halve_adaptation_until_safe(robot, reference, dt, payload_range, gains: SuggestedGains,
+                                 armature, T, delay) -> GainReport:
+    """Halve gamma_m, gamma_I and each joint's Gamma_FS (in `gains`) while its sampled
+    adaptation loop lacks the margin (up to 30 times); the last check's report."""
+    names = robot.joint_names
     for _ in range(30):
         report = _check_suggested(robot, reference, dt, payload_range, gains, armature, T, delay)
         low = [lp for lp in report.unsafe if lp.gain in ("gamma_m", "gamma_I", "Gamma_FS")]
@@ -689,6 +724,31 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                 gains.gamma_I *= 0.5
             else:
                 gains.Gamma_FS[names.index(loop.joint)] *= 0.5
+    return report
+
+
+def _suggestion_notes(Lam: _ErrorBandwidth, K_S: _SlidingGain, T: float, law: str) -> dict:
+    """Why each gain has its value: the notes `apfc init` writes beside them."""
+    notes = {}
+    notes["Lambda"] = (f"{Lam.value:.3g} rad/s = min({LAMBDA:g}, {LAMBDA_DT:g}/dt): the "
+                       "shipped scenarios' error bandwidth, kept well inside the sampling rate"
+                       + (f"; lowered where the model's h^ Lambda e' term would cost the "
+                          f"margin: "
+                          f"{', '.join(Lam.lowered)}" if Lam.lowered else ""))
+    notes["K_S"] = (f"{BANDWIDTH:g} rad/s x the joint's mean inertia H_ii along the reference "
+                    "(payload at mid-range, rotor inertia included), capped so that K_S with "
+                    "the boundary layer's slopes (2 K_S in all) keeps a gain margin of "
+                    f"{REQUIRED_MARGIN:g} at the smallest inertia"
+                    + (f"; capped: {', '.join(K_S.capped)}" if K_S.capped else ""))
+    notes["D_FM"] = "the friction model's error bound: about the static friction Fs"
+    notes["Phi"] = ("2 D_FM / K_S: inside the layer the switching term adds at most K_S/2 "
+                    "of feedback")
+    notes["Gamma_FD"] = (f"theta_FD only grows, by Gamma_FD |S| dt; with |S| <= Phi over the "
+                         f"run of {T:g} s it may add D_FM: (D_FM/(2 Phi T), "
+                         "D_FM/(2 Phi T v_max^2)), so the layer's slope stays <= K_S")
+    notes["pid"] = (f"K_P = K_S Lambda, K_D = K_S, K_I = K_P / {INTEGRAL_TIME:g} s (halved "
+                    "where the sampled PID loop would lose its margin); integral limit = the "
+                    "joint's effort limit")
     notes["adaptation"] = (f"gamma_m, gamma_I: a payload adaptation rate of {ADAPTATION_RATE:g}/s "
                            "(gamma x the mean of sum_i Y_i^2 / K_S,i along the reference)"
                            + ("" if law == "adaptive" else
@@ -705,12 +765,7 @@ def suggest(robot, control_period, payload_range, reference, friction_bound,
                            "Gamma_FS Lambda = K_S Lambda / T_i = K_I; 1/s x K_S left the "
                            "adaptive law behind the PID on light wrists); each halved while its "
                            "sampled adaptation loop lacks the margin")
-    gains.report = report
-    if report.unsafe:
-        worst = min(report.unsafe, key=lambda lp: lp.margin)
-        raise GainsError(f"no safe gains at control period {dt:g} s: {worst.controller} "
-                         f"{worst.joint} {worst.gain} has margin {worst.margin:.3g}")
-    return gains
+    return notes
 
 
 def _check_suggested(robot, reference, dt, payload_range, g, armature, T, delay) -> GainReport:

@@ -313,6 +313,23 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
         bodies, parent, frame_placement = _bodies_from_urdf(robot, urdf_path)
 
     root = ET.Element("mujoco", model=robot.name or "robot")
+    _add_settings(root, robot, timestep, integrator)
+    worldbody = ET.SubElement(root, "worldbody")
+    body_names, joint_names = {"world"}, set()
+    elements = _add_arm(worldbody, robot, bodies, armature, body_names, joint_names)
+    _add_payload(elements[parent], robot, frame_placement, mass, inertia, body_names)
+    actuator = ET.SubElement(root, "actuator")
+    for name in robot.joint_names:
+        if name not in joint_names:
+            raise ValueError(f"the model has no joint {name!r} (robot joints: {robot.joint_names})")
+        ET.SubElement(actuator, "motor", name=f"{name}_motor", joint=name)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _add_settings(root: ET.Element, robot: Robot, timestep: float, integrator: str) -> None:
+    """The compiler, the option and the defaults: inertias as given, contacts off, joints
+    without limits, damping, stiffness or friction loss, motors without limits."""
     ET.SubElement(root, "compiler", {
         "angle": "radian", "inertiafromgeom": "false", "balanceinertia": "false",
         "boundmass": "0", "boundinertia": "0", "autolimits": "true",
@@ -329,9 +346,13 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
     ET.SubElement(default, "motor", gear="1", ctrllimited="false", forcelimited="false")
     ET.SubElement(default, "geom", contype="0", conaffinity="0", mass="0")
 
-    worldbody = ET.SubElement(root, "worldbody")
+
+def _add_arm(worldbody: ET.Element, robot: Robot, bodies, armature: np.ndarray,
+             body_names: set[str], joint_names: set[str]) -> list[ET.Element]:
+    """The arm's bodies, nested as their parents, with their inertials and joints (the
+    robot's joints with their armature); the body elements, in the order of `bodies`.
+    Adds the names used to body_names and joint_names."""
     elements: list[ET.Element] = []
-    body_names, joint_names = {"world"}, set()
     for body in bodies:
         parent_element = worldbody if body.parent < 0 else elements[body.parent]
         element = ET.SubElement(parent_element, "body", {
@@ -351,11 +372,15 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
             if name in robot.joint_names:
                 joint.set("armature", _num(armature[robot.joint_names.index(name)]))
         elements.append(element)
+    return elements
 
-    # The payload: a body at the payload frame, its centre of mass at the offset in it
-    # (the inertia is isotropic, so its axes are immaterial).
+
+def _add_payload(parent: ET.Element, robot: Robot, frame_placement, mass: float,
+                 inertia: float, body_names: set[str]) -> None:
+    """The payload: a body at the payload frame, its centre of mass at the offset in it
+    (the inertia is isotropic, so its axes are immaterial), with a site of its name."""
     payload_name = _unique(PAYLOAD_BODY, body_names)
-    payload = ET.SubElement(elements[parent], "body", {
+    payload = ET.SubElement(parent, "body", {
         "name": payload_name, "pos": _vec(frame_placement.translation),
         "quat": _vec(_quat_wxyz(frame_placement.rotation)),
     })
@@ -364,14 +389,6 @@ def build_mjcf(robot: Robot, mass: float, inertia: float, urdf_path=None, *,
         "diaginertia": _vec((inertia,) * 3),
     })
     ET.SubElement(payload, "site", name=payload_name, size="0.01")
-
-    actuator = ET.SubElement(root, "actuator")
-    for name in robot.joint_names:
-        if name not in joint_names:
-            raise ValueError(f"the model has no joint {name!r} (robot joints: {robot.joint_names})")
-        ET.SubElement(actuator, "motor", name=f"{name}_motor", joint=name)
-    ET.indent(root)
-    return ET.tostring(root, encoding="unicode") + "\n"
 
 
 def load_mujoco(robot: Robot, mass: float, inertia: float, timestep: float = 1e-4, *,

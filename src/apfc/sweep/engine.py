@@ -202,8 +202,6 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
     LocalCluster's dashboard, on 127.0.0.1 (its address goes into `report`). security: a
     distributed.security.Security for a scheduler address (see `security()`); a
     scheduler off this machine is reached only with TLS."""
-    from distributed import Client, as_completed
-
     if not isinstance(spec, SweepSpec):
         spec = SweepSpec.from_dict(spec) if isinstance(spec, dict) else SweepSpec.from_toml(spec)
     runs = spec.runs()
@@ -219,56 +217,14 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
     new_rows: list[dict] = []
     with ExitStack() as stack:
         if todo:
-            if client is None:
-                cluster = stack.enter_context(local_cluster(workers, dashboard=dashboard))
-                client = stack.enter_context(Client(cluster))
-                if dashboard:  # said now: it is of use while the sweep runs
-                    print(f"sweep: the Dask dashboard is at {cluster.dashboard_link}",
-                          file=sys.stderr)
-                    if report is not None:
-                        report["dashboard"] = cluster.dashboard_link
-            elif isinstance(client, str):
-                address = client
-                tls = security is not None and security.require_encryption
-                if not is_loopback_address(address) and not tls:
-                    raise ValueError(
-                        f"the Dask scheduler {address!r} is not on this machine: reach it with "
-                        "TLS (tls://..., --tls-ca, --tls-cert, --tls-key or a Dask config "
-                        "file; docs/sweeps.md)")
-                if address.startswith("tls://") and not tls:
-                    raise ValueError(f"the scheduler {address!r} speaks TLS: give --tls-ca, "
-                                     "--tls-cert and --tls-key, or a Dask config file")
-                if tls and not address.startswith("tls://"):
-                    raise ValueError(f"with TLS the scheduler address must be tls://..., got "
-                                     f"{address!r}")
-                try:
-                    client = stack.enter_context(Client(address, timeout="10s",
-                                                        security=security))
-                except (OSError, TimeoutError) as error:
-                    raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
-                                     f"{' '.join(str(error).split())}") from None
+            client = _connect(client, stack, workers, dashboard, security, report)
             n_workers = max(1, len(client.scheduler_info().get("workers", {})))
             client.run(warm_worker)
             size = batch_size or spec.batch_size or default_batch_size(len(todo), n_workers)
             cluster_ready = time.perf_counter()
-            futures = [client.submit(run_batch, spec, batch, pure=False, retries=0)
-                       for batch in batches(todo, size)]
-            batch_of = dict(zip(futures, batches(todo, size)))
             bar = _progress_bar(len(runs) - len(copies), len(done_ids), done_rows, progress)
             try:
-                for future in as_completed(futures):
-                    batch = batch_of.pop(future)
-                    try:
-                        rows = future.result()
-                    except Exception as error:  # noqa: BLE001 - e.g. KilledWorker
-                        rows = [results.failed_row(run, "error", error) for run in batch]
-                    future.release()
-                    if store is not None:
-                        store.write_part(rows)
-                    new_rows += rows
-                    bar.update(len(rows))
-                    failures = sum(r["status"] != "ok" for r in done_rows + new_rows)
-                    bar.set_postfix(failures=failures, refresh=False)
+                new_rows = _run_batches(client, spec, batches(todo, size), store, bar, done_rows)
             finally:
                 bar.close()
         else:
@@ -290,6 +246,68 @@ def sweep(spec, client=None, *, workers: int | None = None, out=None, resume: bo
             "out": str(store.directory) if store is not None else None,
         })
     return frame
+
+
+def _connect(client, stack: ExitStack, workers, dashboard: bool, security, report):
+    """A distributed.Client: `client` itself, one of a scheduler address (reached on this
+    machine, or with TLS only), or of a LocalCluster started here (None); those made here
+    close with `stack`."""
+    from distributed import Client
+
+    if client is None:
+        cluster = stack.enter_context(local_cluster(workers, dashboard=dashboard))
+        client = stack.enter_context(Client(cluster))
+        if dashboard:  # said now: it is of use while the sweep runs
+            print(f"sweep: the Dask dashboard is at {cluster.dashboard_link}", file=sys.stderr)
+            if report is not None:
+                report["dashboard"] = cluster.dashboard_link
+        return client
+    if not isinstance(client, str):
+        return client
+    address = client
+    tls = security is not None and security.require_encryption
+    if not is_loopback_address(address) and not tls:
+        raise ValueError(
+            f"the Dask scheduler {address!r} is not on this machine: reach it with "
+            "TLS (tls://..., --tls-ca, --tls-cert, --tls-key or a Dask config "
+            "file; docs/sweeps.md)")
+    if address.startswith("tls://") and not tls:
+        raise ValueError(f"the scheduler {address!r} speaks TLS: give --tls-ca, "
+                         "--tls-cert and --tls-key, or a Dask config file")
+    if tls and not address.startswith("tls://"):
+        raise ValueError(f"with TLS the scheduler address must be tls://..., got "
+                         f"{address!r}")
+    try:
+        return stack.enter_context(Client(address, timeout="10s", security=security))
+    except (OSError, TimeoutError) as error:
+        raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
+                         f"{' '.join(str(error).split())}") from None
+
+
+def _run_batches(client, spec: SweepSpec, todo: list[list[Run]], store, bar,
+                 done_rows: list[dict]) -> list[dict]:
+    """Submit every batch, and take the rows as they finish: each batch written to the
+    store at once, the bar advanced; a batch whose task failed (e.g. KilledWorker) is a
+    row of status "error" per run."""
+    from distributed import as_completed
+
+    futures = [client.submit(run_batch, spec, batch, pure=False, retries=0) for batch in todo]
+    batch_of = dict(zip(futures, todo))
+    new_rows: list[dict] = []
+    for future in as_completed(futures):
+        batch = batch_of.pop(future)
+        try:
+            rows = future.result()
+        except Exception as error:  # noqa: BLE001 - e.g. KilledWorker
+            rows = [results.failed_row(run, "error", error) for run in batch]
+        future.release()
+        if store is not None:
+            store.write_part(rows)
+        new_rows += rows
+        bar.update(len(rows))
+        failures = sum(r["status"] != "ok" for r in done_rows + new_rows)
+        bar.set_postfix(failures=failures, refresh=False)
+    return new_rows
 
 
 def _copies(copies: list[Run], rows: list[dict], store) -> list[dict]:

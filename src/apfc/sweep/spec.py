@@ -515,45 +515,59 @@ def _axis(raw: dict, index: int) -> Axis:
         raise ValueError(f"{where}: give exactly one of 'values', 'grid' or 'distribution'")
     common = {"name": label, "paths": tuple(paths), "scale": scale}
     if kinds[0] == "values":
-        values = raw["values"]
-        if not isinstance(values, list):
-            raise ValueError(f"{where}: 'values' must be a list")
-        if not values:
-            raise ValueError(f"{where}: the grid is empty ('values' = [])")
-        if len(values) > MAX_RUNS:
-            raise ValueError(f"{where}: {len(values)} values, over the limit of "
-                             f"{MAX_RUNS:.0e} runs (MAX_RUNS)")
-        for v in values:
-            if isinstance(v, float) and not math.isfinite(v):
-                raise ValueError(f"{where}: grid value {v!r} is not finite")
-        return Axis(**common, values=tuple(values))
+        return Axis(**common, values=_listed_values(raw["values"], where))
     if kinds[0] == "grid":
-        grid = raw["grid"]
-        if not isinstance(grid, dict) or set(grid) - {"start", "stop", "num", "spacing"}:
-            raise ValueError(f"{where}: 'grid' must be {{start, stop, num, spacing}}")
-        start, stop = _number(grid, "start", where), _number(grid, "stop", where)
-        num = grid.get("num")
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise ValueError(f"{where}: the grid is empty (grid.num must be an integer >= 1, "
-                             f"got {num!r})")
-        if num > MAX_RUNS:
-            raise ValueError(f"{where}: grid.num = {num} would make {num:.3g} points, over "
-                             f"the limit of {MAX_RUNS:.0e} runs (MAX_RUNS)")
-        spacing = grid.get("spacing", "linear")
-        if spacing not in SPACINGS:
-            raise ValueError(f"{where}: grid.spacing must be one of {', '.join(SPACINGS)}, "
-                             f"got {spacing!r}")
-        if spacing == "log":
-            if start <= 0 or stop <= 0:
-                raise ValueError(f"{where}: a log grid needs start and stop > 0")
-            values = np.geomspace(start, stop, num)
-        else:
-            with np.errstate(over="ignore", invalid="ignore"):
-                values = np.linspace(start, stop, num)
-        if not np.all(np.isfinite(values)):
-            raise ValueError(f"{where}: the grid from {start} to {stop} is not finite "
-                             "(the span overflows)")
-        return Axis(**common, values=tuple(float(v) for v in values))
+        return Axis(**common, values=_grid_values(raw["grid"], where))
+    return Axis(**common, **_distribution(raw, where))
+
+
+def _listed_values(values, where: str) -> tuple:
+    """An axis's 'values': a non-empty list (of at most MAX_RUNS), no non-finite float."""
+    if not isinstance(values, list):
+        raise ValueError(f"{where}: 'values' must be a list")
+    if not values:
+        raise ValueError(f"{where}: the grid is empty ('values' = [])")
+    if len(values) > MAX_RUNS:
+        raise ValueError(f"{where}: {len(values)} values, over the limit of "
+                         f"{MAX_RUNS:.0e} runs (MAX_RUNS)")
+    for v in values:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"{where}: grid value {v!r} is not finite")
+    return tuple(values)
+
+
+def _grid_values(grid, where: str) -> tuple[float, ...]:
+    """The points of an axis's 'grid' {start, stop, num, spacing}: linear or log spaced."""
+    if not isinstance(grid, dict) or set(grid) - {"start", "stop", "num", "spacing"}:
+        raise ValueError(f"{where}: 'grid' must be {{start, stop, num, spacing}}")
+    start, stop = _number(grid, "start", where), _number(grid, "stop", where)
+    num = grid.get("num")
+    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+        raise ValueError(f"{where}: the grid is empty (grid.num must be an integer >= 1, "
+                         f"got {num!r})")
+    if num > MAX_RUNS:
+        raise ValueError(f"{where}: grid.num = {num} would make {num:.3g} points, over "
+                         f"the limit of {MAX_RUNS:.0e} runs (MAX_RUNS)")
+    spacing = grid.get("spacing", "linear")
+    if spacing not in SPACINGS:
+        raise ValueError(f"{where}: grid.spacing must be one of {', '.join(SPACINGS)}, "
+                         f"got {spacing!r}")
+    if spacing == "log":
+        if start <= 0 or stop <= 0:
+            raise ValueError(f"{where}: a log grid needs start and stop > 0")
+        values = np.geomspace(start, stop, num)
+    else:
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = np.linspace(start, stop, num)
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{where}: the grid from {start} to {stop} is not finite "
+                         "(the span overflows)")
+    return tuple(float(v) for v in values)
+
+
+def _distribution(raw: dict, where: str) -> dict:
+    """The Axis fields of a random axis: its 'distribution' and its parameters (mean and
+    std of a normal one; low and high of the others), checked."""
     distribution = raw["distribution"]
     if distribution not in DISTRIBUTIONS:
         raise ValueError(f"{where}: unknown distribution {distribution!r}; known: "
@@ -565,7 +579,7 @@ def _axis(raw: dict, index: int) -> Axis:
         mean, std = _number(raw, "mean", where), _number(raw, "std", where)
         if std <= 0:
             raise ValueError(f"{where}: a normal distribution needs std > 0, got {std}")
-        return Axis(**common, distribution=distribution, mean=mean, std=std)
+        return {"distribution": distribution, "mean": mean, "std": std}
     extra = sorted({"mean", "std"} & set(raw))
     if extra:
         raise ValueError(f"{where}: a {distribution} distribution takes low and high, "
@@ -582,4 +596,4 @@ def _axis(raw: dict, index: int) -> Axis:
         raise ValueError(f"{where}: an integers distribution needs |low|, |high| <= 2**53")
     if not math.isfinite(high - low):
         raise ValueError(f"{where}: high - low overflows ({low} to {high})")
-    return Axis(**common, distribution=distribution, low=low, high=high)
+    return {"distribution": distribution, "low": low, "high": high}
