@@ -15,6 +15,7 @@ import apfc
 from apfc import cli
 from apfc.cli import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL, main
 from apfc.scenario.shipped import PAPER_SCARA
+from apfc.robot.units import fmt
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -109,7 +110,7 @@ def test_simulate_prints_a_readable_summary_and_json_only_on_request(tmp_path, c
     error = np.abs(run["q"] - run["q_d"])
     E_A = np.trapezoid(error.sum(axis=1), run["t"]) / (error.shape[1] * run["t"][-1])
     assert document["metrics"]["E_A"] == pytest.approx(E_A, rel=1e-12)
-    assert f"{E_A:.3e}" in capsys.readouterr().out
+    assert f"E_A = {fmt(E_A)} " in capsys.readouterr().out
 
 
 def test_closed_pipe_gives_no_traceback():
@@ -169,9 +170,9 @@ def test_the_reproduce_table_shows_the_paper_only_for_the_paper_and_says_the_uni
     table = format_table(document)
     assert "paper E_A" in table and '"[mm]"' in table
     assert "joints 1, 2, 4 in rad, joint 3 in m" in table
-    # One number format: every E_A (ours and the paper's) in %.3e.
+    # One number format: every E_A (ours and the paper's) through apfc.robot.units.fmt.
     pid_row = next(line for line in table.splitlines() if line.startswith("PID "))
-    assert f"{document['controllers']['pid']['E_A']:.3e}" in pid_row and "1.300e-03" in pid_row
+    assert fmt(document['controllers']['pid']['E_A']) in pid_row and " 0.0013 " in pid_row
 
     panda = json.loads((REPO / "docs" / "results" /
                         "reproduce-panda-pinocchio.json").read_text())

@@ -35,6 +35,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    from apfc.robot.units import fmt
     from apfc.studies.convergence import METHODS, convergence, markdown_table
 
     load_scenario(args.scenario)  # one-line errors for a bad file, before any run
@@ -46,8 +47,9 @@ def run(args) -> int:
 
     def progress(row):
         if not to_stdout:
-            print(f"  {row['method']} at {row['plant_step']:g} s: e {100 * row['e_error']:.3g} %,"
-                  f" tau {100 * row['tau_error']:.3g} %", file=sys.stderr, flush=True)
+            print(f"  {row['method']} at {fmt(row['plant_step'])} s: "
+                  f"e {fmt(100 * row['e_error'], 3)} %, tau {fmt(100 * row['tau_error'], 3)} %",
+                  file=sys.stderr, flush=True)
 
     for tolerance in args.tolerance or ():
         if not tolerance > 0:

@@ -26,6 +26,7 @@ def run(args) -> int:
     import tomli_w
 
     from apfc.identify.excitation import design
+    from apfc.robot.units import fmt
     from apfc.scenario import Scenario
     from apfc.scenario.shipped import sensing_table
 
@@ -40,7 +41,7 @@ def run(args) -> int:
         document["robot"]["urdf"] = str(urdf)
     document["name"] = f"{scenario.name}_excite"
     document["description"] = (f"Identification motion for {scenario.name} (apfc excite): "
-                               + ", ".join(f"{label} {t0:.1f}-{t1:.1f} s"
+                               + ", ".join(f"{label} {fmt(t0)}-{fmt(t1)} s"
                                            for label, t0, t1 in _merged(excitation.segments)))
     document["reference"] = {"kind": "csv", "path": csv_path.name}
     document.setdefault("timing", {})["duration"] = excitation.reference.duration
@@ -55,12 +56,12 @@ def run(args) -> int:
                    "`apfc identify run.mcap --scenario THIS -o identified.toml`.\n"
                    + tomli_w.dumps(document))
     Scenario.from_toml(out)  # it loads as written
-    print(f"identification motion: {excitation.reference.duration:.1f} s "
+    print(f"identification motion: {fmt(excitation.reference.duration)} s "
           f"({len(excitation.segments) - 1} friction runs, then the payload segment)")
-    print(f"payload regressor condition number: {excitation.condition_number:.3g} "
-          f"(a random motion's: {excitation.random_condition_number:.3g})")
+    print(f"payload regressor condition number: {fmt(excitation.condition_number, 3)} "
+          f"(a random motion's: {fmt(excitation.random_condition_number, 3)})")
     for name, speeds in excitation.speeds.items():
-        print(f"  {name}: speeds " + ", ".join(f"{s:.3g}" for s in speeds))
+        print(f"  {name}: speeds " + ", ".join(f"{fmt(s, 3)}" for s in speeds))
     print(f"wrote {out}\nwrote {csv_path}")
     return 0
 

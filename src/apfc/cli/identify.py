@@ -33,6 +33,7 @@ def run(args) -> int:
     from apfc.identify import identify
     from apfc.identify import report
     from apfc.logs import read_log
+    from apfc.robot.units import fmt
 
     scenario = load_scenario(args.scenario)
     outputs = [check_writable_file(args.out, "--out")]
@@ -53,18 +54,18 @@ def run(args) -> int:
     text = report.toml_text(doc, ident, scenario.name)
     Path(args.out).write_text(text)
     print(f"{len(ident.points)} steady segments, {ident.dynamic_rows} dynamic rows from "
-          f"{ident.log_duration:.4g} s of log (read {read_s:.2f} s, fit {fit_s:.2f} s; CPU "
-          f"{read_cpu:.2f} s and {fit_cpu:.2f} s)")
+          f"{fmt(ident.log_duration)} s of log (read {fmt(read_s)} s, fit {fmt(fit_s)} s; CPU "
+          f"{fmt(read_cpu)} s and {fmt(fit_cpu)} s)")
     if doc["identification"]["mass_error"] >= 0:
-        print(f"payload: m = {ident.mass:.5g} ± {ident.mass_error:.2g} kg, "
-              f"I = {ident.inertia:.5g} ± {ident.inertia_error:.2g} kg m^2")
+        print(f"payload: m = {fmt(ident.mass, 5)} ± {fmt(ident.mass_error, 2)} kg, "
+              f"I = {fmt(ident.inertia, 5)} ± {fmt(ident.inertia_error, 2)} kg m^2")
     width = max(len(n) for n in ident.joint_names)
     print(f"  {'joint':<{width}}  dir  {'Fc':>9} {'Fs':>9} {'vs':>9} {'Fv':>9}   (± 1 SE)")
     for j, name in enumerate(ident.joint_names):
         for d, word in ((0, "+"), (1, "-")):
             f, e = ident.friction[j, d], ident.friction_error[j, d]
-            print(f"  {name:<{width}}   {word}   " + " ".join(f"{x:>9.4g}" for x in f)
-                  + "   ± " + " ".join(f"{x:.2g}" for x in e))
+            print(f"  {name:<{width}}   {word}   " + " ".join(f"{fmt(x):>9}" for x in f)
+                  + "   ± " + " ".join(f"{fmt(x, 2)}" for x in e))
     print("sigma0, sigma1: not identified (no pre-sliding segment): the priors are kept")
     if args.figure:
         truth = scenario.friction_models() or None

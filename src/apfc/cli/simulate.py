@@ -46,18 +46,18 @@ def summary(scenario, result) -> str:
     from apfc.controllers.registry import label
 
     lines = [f"{scenario.name}: {label(result.controller)} on the {result.plant} plant, "
-             f"{result.t[-1] - result.t[0]:g} s",
-             f"E_A = {m['E_A']:.3e} ({position_unit_label(units)}: the paper's mean over joints),"
-             " friction share of the effort " + (f"{m['friction_share']:.3f}"
+             f"{fmt(result.t[-1] - result.t[0])} s",
+             f"E_A = {fmt(m['E_A'])} ({position_unit_label(units)}: the paper's mean over joints),"
+             " friction share of the effort " + (fmt(m['friction_share'], 3)
                                                   if m["friction_share"] is not None
                                                   else "undefined (no effort)"),
              "",
              f"  {'joint':<{width}}  {'E_A,i':>10}  {'rms |e|':>10}  {'max |e|':>10}  unit"]
     per_joint = m["per_joint"]
     for i, name in enumerate(result.joint_names):
-        lines.append(f"  {name:<{width}}  {per_joint['E_A'][i]:>10.3e}  "
-                     f"{per_joint['rms_error'][i]:>10.3e}  {per_joint['max_error'][i]:>10.3e}  "
-                     f"{units[i].position}")
+        lines.append(f"  {name:<{width}}  {fmt(per_joint['E_A'][i]):>10}  "
+                     f"{fmt(per_joint['rms_error'][i]):>10}  "
+                     f"{fmt(per_joint['max_error'][i]):>10}  {units[i].position}")
     if "status" in m:  # apfc.simulation.status: ok, tracking_lost or estimates_runaway
         lines += ["", f"status: {m['status']}"
                       + (f" ({m['status_reason']})" if m["status_reason"] else "")]

@@ -38,19 +38,20 @@ def position_unit_label(units: list[JointUnits]) -> str:
 SIGNIFICANT_DIGITS = 4
 
 
-def fmt(value, digits: int = SIGNIFICANT_DIGITS) -> str:
+def fmt(value, digits: int = SIGNIFICANT_DIGITS, signed: bool = False) -> str:
     """A number as printed by every command: `digits` significant digits, no float noise
     (-99.03999999999999 -> -99.04; 0.049999997938846366 -> 0.05); a sequence or array as
-    "(a, b, ...)" of such numbers; inf and nan as themselves."""
+    "(a, b, ...)" of such numbers; inf and nan as themselves. signed: "+" before a
+    positive number (a change or an error: +3.2, -1.5)."""
     import numpy as np
 
     if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim):
-        return "(" + ", ".join(fmt(v, digits) for v in value) + ")"
+        return "(" + ", ".join(fmt(v, digits, signed) for v in value) + ")"
     if isinstance(value, (bool, np.bool_)):
         return str(bool(value)).lower()
     if isinstance(value, (int, np.integer)):
-        return str(int(value))
+        return f"{int(value):+d}" if signed else str(int(value))
     value = float(value)
     if value == 0.0:
         return "0"
-    return f"{value:.{digits}g}"
+    return f"{value:+.{digits}g}" if signed else f"{value:.{digits}g}"

@@ -17,6 +17,7 @@ import numpy as np
 
 from apfc.scenario import Scenario
 from apfc.simulation import simulate
+from apfc.robot.units import fmt
 
 VARIANTS = {"with_C_I": True, "without_C_I": False}
 I_BAND = 0.10  # "converged": |I^ - I| <= 10 % of I from then on
@@ -101,13 +102,13 @@ def format_ablation(document: dict) -> str:
     for name in VARIANTS:
         v = document[name]
         settled = v["I"]["settled_within_10pct_at"]
-        rows.append(f"{name:<14}{v['E_A']:>11.3e}{v['last_cycle_E_A']:>12.3e}"
-                    f"{v['m_final']:>9.3f}{v['I']['final']:>9.4f}"
-                    f"{v['I']['last_cycle_mean']:>15.4f}"
-                    f"{100 * v['I']['last_cycle_relative_error']:>7.1f}%"
-                    f"{'never' if settled is None else f'{settled:.2f} s':>18}")
+        rows.append(f"{name:<14}{fmt(v['E_A']):>11}{fmt(v['last_cycle_E_A']):>12}"
+                    f"{fmt(v['m_final']):>9}{fmt(v['I']['final']):>9}"
+                    f"{fmt(v['I']['last_cycle_mean']):>15}"
+                    f"{fmt(100 * v['I']['last_cycle_relative_error']):>7}%"
+                    f"{'never' if settled is None else f'{fmt(settled)} s':>18}")
     ratio = document["without_C_I"]["E_A"] / document["with_C_I"]["E_A"]
-    rows.append(f"E_A without C_I / with C_I = {ratio:.2f}")
+    rows.append(f"E_A without C_I / with C_I = {fmt(ratio, 3)}")
     return "\n".join(rows)
 
 

@@ -77,6 +77,7 @@ from apfc.scenario import shipped as scenarios
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import sensing_table
 from apfc.simulation import build_controller, simulate
+from apfc.robot.units import fmt
 
 ROBOTS = ("scara", "panda")
 TARGETS = {
@@ -462,7 +463,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
         "serial_ok": sum(r["status"] == "ok" for r in serial_rows),
         "load_average": list(os.getloadavg()),  # the machine is shared: say how busy it was
         "load_average_before": load_before,
-        "targets": {key: f"{op} {value:g}" for key, (op, value) in SWEEP_TARGETS.items()},
+        "targets": {key: f"{op} {fmt(value, 3)}" for key, (op, value) in SWEEP_TARGETS.items()},
     }
 
 
@@ -471,7 +472,7 @@ def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
     """{"robots": {name: numbers}, "sweep": numbers or None, "targets": ..., "machine": ...}."""
     document = {
         "robots": {name: bench_robot(name, repeats, iterations, run_repeats) for name in robots},
-        "targets": {key: f"{op} {value:g}" for key, (op, value) in TARGETS.items()},
+        "targets": {key: f"{op} {fmt(value, 3)}" for key, (op, value) in TARGETS.items()},
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "cpus": os.cpu_count(), "python": platform.python_version()},
     }
@@ -501,10 +502,10 @@ def format_table(document: dict) -> str:
         cells = []
         for name in names:
             value = document["robots"][name].get(key)
-            cells.append("n/a" if value is None else f"{value:.3g}" if abs(value) < 100
-                         else f"{value:.0f}")
+            # 3 significant digits; 4 from 100 up, so that a count of microseconds stays whole
+            cells.append("n/a" if value is None else fmt(value, 3 if abs(value) < 100 else 4))
         target = TARGETS.get(key)
-        rows.append((key + (f"  (target {target[0]} {target[1]:g})" if target else ""), *cells))
+        rows.append((key + (f"  (target {target[0]} {fmt(target[1])})" if target else ""), *cells))
     widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
     lines = ["  ".join(cell.ljust(widths[c]) if c == 0 else cell.rjust(widths[c])
                        for c, cell in enumerate(row)) for row in rows]
@@ -516,20 +517,20 @@ def format_table(document: dict) -> str:
 
 def format_sweep(figures: dict) -> str:
     return (f"\nsweep: {figures['runs']} adaptive runs of paper_scara on {figures['workers']} "
-            f"LocalCluster workers: {figures['wall_s']:.2f} s wall incl. "
-            f"{figures['cluster_start_s']:.2f} s cluster start (target <= 15 s); serial "
-            f"{figures['serial_run_ms']:.1f} ms/run; parallel efficiency "
-            f"{figures['efficiency']:.2f} (target >= 0.85), {figures['efficiency_incl_start']:.2f} "
-            f"counting the cluster start; workers busy {100 * figures['busy_share']:.0f} % "
-            f"of the time ({figures['worker_run_ms']:.1f} ms/run on a worker, of which it had the "
-            f"CPU {100 * figures.get('worker_cpu_share', math.nan):.0f} %); CPU per run "
-            f"{figures.get('serial_cpu_ms', math.nan):.1f} ms serial, "
-            f"{figures.get('worker_cpu_ms', math.nan):.1f} ms on a worker; two runs at once "
-            f"{figures.get('parallel_slowdown', math.nan):.2f}x slower each, an efficiency "
-            f"bound of {figures.get('efficiency_bound', math.nan):.2f} (reached "
-            f"{100 * figures.get('efficiency_vs_bound', math.nan):.0f} %); load average "
-            f"{figures.get('load_average_before', math.nan):.1f} before, "
-            f"{figures['load_average'][0]:.1f} after")
+            f"LocalCluster workers: {fmt(figures['wall_s'])} s wall incl. "
+            f"{fmt(figures['cluster_start_s'])} s cluster start (target <= 15 s); serial "
+            f"{fmt(figures['serial_run_ms'])} ms/run; parallel efficiency "
+            f"{fmt(figures['efficiency'], 3)} (target >= 0.85), {fmt(figures['efficiency_incl_start'], 3)} "
+            f"counting the cluster start; workers busy {fmt(100 * figures['busy_share'], 3)} % "
+            f"of the time ({fmt(figures['worker_run_ms'])} ms/run on a worker, of which it had the "
+            f"CPU {fmt(100 * figures.get('worker_cpu_share', math.nan), 3)} %); CPU per run "
+            f"{fmt(figures.get('serial_cpu_ms', math.nan))} ms serial, "
+            f"{fmt(figures.get('worker_cpu_ms', math.nan))} ms on a worker; two runs at once "
+            f"{fmt(figures.get('parallel_slowdown', math.nan), 3)}x slower each, an efficiency "
+            f"bound of {fmt(figures.get('efficiency_bound', math.nan), 3)} (reached "
+            f"{fmt(100 * figures.get('efficiency_vs_bound', math.nan), 3)} %); load average "
+            f"{fmt(figures.get('load_average_before', math.nan))} before, "
+            f"{fmt(figures['load_average'][0])} after")
 
 
 def write_json(document: dict, path) -> Path:

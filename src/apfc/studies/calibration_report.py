@@ -24,6 +24,7 @@ from apfc.controllers import per_joint
 from apfc.studies.reproduce import calibration, run_all
 from apfc.scenario import Scenario
 from apfc.simulation import SimulationDiverged, simulate
+from apfc.robot.units import fmt
 
 T_I_GRID = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, math.inf)
 
@@ -77,21 +78,21 @@ def report(scenario: Scenario, plant: str | None) -> int:
     print(f"scenario {scenario.name} ({', '.join(robot.joint_names)})")
     print(f"  mean loaded H_ii   {H}")
     print(f"  K_S / H_ii [rad/s] {K_S / H}")
-    print(f"  mean sum Y_m^2/K_S {ym:.4g} -> gamma_m rate {a.gamma_m * ym:.3g} /s")
-    print(f"  mean sum Y_I^2/K_S {yi:.4g} -> gamma_I rate {a.gamma_I * yi:.3g} /s")
+    print(f"  mean sum Y_m^2/K_S {fmt(ym)} -> gamma_m rate {fmt(a.gamma_m * ym, 3)} /s")
+    print(f"  mean sum Y_I^2/K_S {fmt(yi)} -> gamma_I rate {fmt(a.gamma_I * yi, 3)} /s")
 
     results, diverged = run_all(scenario, plant)
     for name, message in diverged.items():
         print(f"  {name}: diverged ({message})")
     c = calibration(scenario, results)
-    print(f"  payload mass / links' mass       {c['payload_mass_ratio']:.3f} "
-          f"({scenario.payload.mass} / {c['link_mass']:.3f} kg)")
-    print(f"  payload inertia / links' inertia {c['payload_inertia_ratio']:.3f} "
-          f"({scenario.payload.inertia} / {c['link_inertia']:.4f} kg m^2)")
+    print(f"  payload mass / links' mass       {fmt(c['payload_mass_ratio'], 3)} "
+          f"({scenario.payload.mass} / {fmt(c['link_mass'])} kg)")
+    print(f"  payload inertia / links' inertia {fmt(c['payload_inertia_ratio'], 3)} "
+          f"({scenario.payload.inertia} / {fmt(c['link_inertia'])} kg m^2)")
     print("  friction share of the effort     " + ", ".join(
-        f"{name} {share:.4f}" for name, share in c["friction_share_by_controller"].items()))
+        f"{name} {fmt(share, 3)}" for name, share in c["friction_share_by_controller"].items()))
     print("  E_A              " + ", ".join(
-        f"{name} {r.metrics['E_A']:.4e}" for name, r in results.items()))
+        f"{name} {fmt(r.metrics['E_A'], 5)}" for name, r in results.items()))
 
     print("PID integral time T_i (K_I = K_P / T_i):")
     pid = scenario.controllers.pid
@@ -106,7 +107,7 @@ def report(scenario: Scenario, plant: str | None) -> int:
         integral = np.abs(Ki * np.cumsum(result.q - result.q_d, axis=0)
                           * scenario.timing.control_period).max(axis=0)
         binds = bool(np.any(integral > limit))
-        print(f"  T_i = {T_i:<5}: E_A {result.metrics['E_A']:.4e}"
+        print(f"  T_i = {T_i:<5}: E_A {fmt(result.metrics['E_A'], 5)}"
               f"{'  (the unclamped integral would exceed the limit)' if binds else ''}")
     return 0
 

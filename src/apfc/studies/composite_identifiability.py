@@ -23,6 +23,7 @@ import numpy as np
 from apfc import _core, controllers
 from apfc.studies import soak
 from apfc.scenario import Scenario
+from apfc.robot.units import fmt
 
 
 def record(scenario: Scenario, variant: str, cycles: int = 2):
@@ -101,13 +102,14 @@ def main() -> None:
 
     fit, condition = batch(y)
     bias, _ = batch(model_error)
-    print(f"{scenario.name}, {args.variant}, two cycles, {N} unknowns, condition {condition:.3g}")
+    print(f"{scenario.name}, {args.variant}, two cycles, {N} unknowns, condition {fmt(condition, 3)}")
     final = estimates[-1]
-    print(f"  the law in the loop:          m {final[0] / truth[0] - 1:+.3f}  "
-          f"I {final[1] / truth[1] - 1:+.3f}")
-    print(f"  batch LS of the loop's y:     m {fit[0] / truth[0] - 1:+.3f}  I {fit[1] / truth[1] - 1:+.3f}")
-    print(f"  batch LS of the model error:  m {bias[0] / truth[0]:+.3f}  I {bias[1] / truth[1]:+.3f}"
-          "  (its bias alone)")
+    def errors(x, minus=1.0):  # the relative errors of m and I
+        return (f"m {fmt(x[0] / truth[0] - minus, 3, signed=True)}  "
+                f"I {fmt(x[1] / truth[1] - minus, 3, signed=True)}")
+    print(f"  the law in the loop:          {errors(final)}")
+    print(f"  batch LS of the loop's y:     {errors(fit)}")
+    print(f"  batch LS of the model error:  {errors(bias, 0.0)}  (its bias alone)")
     P0 = dt * np.concatenate([[a.gamma_m, a.gamma_I],
                               controllers.per_joint_rows(a.Gamma_FS, n, 8, "Gamma_FS").ravel()])
     blocks = np.zeros((N, N), bool)  # the block-diagonal pattern: (m, I), then each joint's 8
@@ -123,7 +125,7 @@ def main() -> None:
                 d = 1.0 / R[i] + row @ u
                 x = x - u * (row @ x - y[k, i]) / d
                 P = P - pattern * np.outer(u, u) / d
-        print(f"  recursive LS, {name + ':':17s} m {x[0] / truth[0] - 1:+.3f}  I {x[1] / truth[1] - 1:+.3f}")
+        print(f"  recursive LS, {name + ':':17s} {errors(x)}")
 
 
 if __name__ == "__main__":

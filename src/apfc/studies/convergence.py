@@ -39,6 +39,7 @@ import numpy as np
 from apfc import _core
 from apfc.scenario import Scenario
 from apfc.simulation import simulate
+from apfc.robot.units import fmt
 
 METHODS = ("semi_implicit_euler", "rosenbrock2")
 # Substeps per control period of each method's ladder.
@@ -154,12 +155,12 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
 
 
 def _percent(x):
-    return "-" if x is None else f"{100 * x:.3g} %"
+    return "-" if x is None else f"{fmt(100 * x, 3)} %"
 
 
 def _order(row, key):
     value = row.get("order", {}).get(key)
-    return "" if value is None else f" ({value:.2f})"
+    return "" if value is None else f" ({fmt(value, 3)})"
 
 
 def markdown_table(report: dict) -> str:
@@ -169,8 +170,8 @@ def markdown_table(report: dict) -> str:
     baseline = next((r["cost_s_per_s"] for r in report["rows"]
                      if r["method"] == "semi_implicit_euler" and r["substeps"] == 10), None)
     lines = [f"**{report['scenario']}**, {report['controller']} on the {report['plant']} "
-             f"plant, {report['duration']:g} s; reference: {report['reference']['method']} "
-             f"at {report['reference']['plant_step']:g} s (its error, by Richardson: e "
+             f"plant, {fmt(report['duration'])} s; reference: {report['reference']['method']} "
+             f"at {fmt(report['reference']['plant_step'])} s (its error, by Richardson: e "
              f"{_percent(report['reference']['error_estimate']['e_error'])}, tau "
              f"{_percent(report['reference']['error_estimate']['tau_error'])})",
              "",
@@ -179,15 +180,15 @@ def markdown_table(report: dict) -> str:
              "| cost (s per s) | cost / today's |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in report["rows"]:
-        relative = "" if baseline is None else f"{r['cost_s_per_s'] / baseline:.2f}"
-        method = r["method"] + (f", tolerance {r['plant_tolerance']:g}"
+        relative = "" if baseline is None else f"{fmt(r['cost_s_per_s'] / baseline, 3)}"
+        method = r["method"] + (f", tolerance {fmt(r['plant_tolerance'])}"
                                 if "plant_tolerance" in r else "")
         lines.append(
-            f"| {method} | {r['plant_step']:g} | {_percent(r['E_A_error'])}"
+            f"| {method} | {fmt(r['plant_step'])} | {_percent(r['E_A_error'])}"
             f"{_order(r, 'E_A_error')} | {_percent(r['e_error'])}{_order(r, 'e_error')} | "
             f"{_percent(r['tau_error'])}{_order(r, 'tau_error')} | "
             f"{_percent(r['tau_error_same_line'])}{_order(r, 'tau_error_same_line')} | "
-            f"{_percent(r['z_error'])}{_order(r, 'z_error')} | {r['cost_s_per_s']:.3f} | "
+            f"{_percent(r['z_error'])}{_order(r, 'z_error')} | {fmt(r['cost_s_per_s'])} | "
             f"{relative} |")
     return "\n".join(lines)
 

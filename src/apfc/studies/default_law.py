@@ -16,6 +16,8 @@ import json
 import time
 from pathlib import Path
 
+from apfc.robot.units import fmt
+
 CONTROLLERS = ("pid", "adaptive", "adaptive_paper")
 PAYLOAD_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
 SENSING = "coarse_delay1"
@@ -64,7 +66,7 @@ def measure(scenario, cycles: int) -> dict:
            "check_gains_delay": {
                "safe": not report.unsafe,
                "worst": {c: report.worst(c).margin for c in CONTROLLERS},
-               "unsafe": [f"{lp.controller} {lp.joint} {lp.gain} {lp.margin:.3g}"
+               "unsafe": [f"{lp.controller} {lp.joint} {lp.gain} {fmt(lp.margin, 3)}"
                           for lp in report.unsafe]}}
     sensed = repeated(document, cycles)
     sensed["sensing"] = sensing_spec(scenario, SENSING)
@@ -94,7 +96,7 @@ def _e(entry) -> str:
     if entry["E_A"] is None:
         return "**diverged**"
     flag = "" if entry["status"] == "ok" else f" ({entry['status']})"
-    return f"{entry['E_A']:.3g}{flag}"
+    return f"{fmt(entry['E_A'], 3)}{flag}"
 
 
 def table(rows: list[dict]) -> str:
@@ -109,21 +111,22 @@ def table(rows: list[dict]) -> str:
         # the paper's law keeps the paper's gains, its margin is shown beside
         checked = [u for u in g["unsafe"] if u.split()[0] in CHECKED]
         check = ("pass" if not checked else "**fail**") + \
-            f" ({w['pid']:.3g}, {w['adaptive']:.3g}, {w['adaptive_paper']:.3g})"
+            f" ({fmt(w['pid'], 3)}, {fmt(w['adaptive'], 3)}, {fmt(w['adaptive_paper'], 3)})"
         s = r["sensing"]
         ratio = ("-" if s["pid"]["E_A"] is None or s["adaptive"]["E_A"] is None
-                 else f"{s['adaptive']['E_A'] / s['pid']['E_A']:.2f}")
+                 else f"{fmt(s['adaptive']['E_A'] / s['pid']['E_A'], 3)}")
         ratios = [p["adaptive"]["E_A"] / p["pid"]["E_A"] for p in r["payload_range"]
                   if p["adaptive"]["E_A"] is not None and p["pid"]["E_A"] is not None]
         lost = [p["scale"] for p in r["payload_range"]
                 if p["adaptive"]["status"] != "ok"]
-        payload = (f"{max(ratios):.2f}" if ratios else "-") + \
-            (f" (not ok at {', '.join(f'{x:g}x' for x in lost)})" if lost else "")
+        payload = (f"{fmt(max(ratios), 3)}" if ratios else "-") + \
+            (f" (not ok at {', '.join(f'{fmt(x, 3)}x' for x in lost)})" if lost else "")
         ident = r.get("identification") or {}
 
         def pair(variant):
             v = ident.get(variant)
-            return "-" if v is None else f"{100 * v['m_error']:+.1f} %, {100 * v['I_error']:+.1f} %"
+            return "-" if v is None else (f"{fmt(100 * v['m_error'], 3, signed=True)} %, "
+                                          f"{fmt(100 * v['I_error'], 3, signed=True)} %")
         lines.append(f"| {r['scenario']} | {check} | {_e(s['pid'])} | {_e(s['adaptive'])} | "
                      f"{_e(s['adaptive_paper'])} | {ratio} | {payload} | "
                      f"{pair('recommended')} | {pair('recommended_gradient')} |")
@@ -160,7 +163,7 @@ def main(argv=None) -> int:
             start = time.perf_counter()
             rows.append(measure(Scenario.from_toml(path), args.cycles))
             rows[-1]["wall_time_s"] = time.perf_counter() - start
-            print(f"{path.name}: {rows[-1]['wall_time_s']:.1f} s", flush=True)
+            print(f"{path.name}: {fmt(rows[-1]['wall_time_s'])} s", flush=True)
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps({"cycles": args.cycles, "sensing": SENSING,
                                          "payload_scales": PAYLOAD_SCALES, "rows": rows},

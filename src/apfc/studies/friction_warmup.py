@@ -21,6 +21,7 @@ from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
 from apfc.simulation import RUNAWAY_SPEED
 from apfc.trajectory import RepeatedReference
+from apfc.robot.units import fmt
 
 
 def warmup_scenario(robot: str, hours: float, effect_scale: float = 1.0) -> Scenario:
@@ -68,8 +69,8 @@ def format_table(result: dict) -> str:
     lines = ["t (min) | " + " | ".join(f"T {n} (°C)" for n in names)
              + " | " + " | ".join(f"Fc/Fv {n}" for n in names)]
     for t, T, s in zip(result["t"], result["temperature"], result["friction_scales"]):
-        lines.append(f"{t / 60:7.1f} | " + " | ".join(f"{x:.2f}" for x in T) + " | "
-                     + " | ".join(f"{s[4 * k]:.3f}/{s[4 * k + 2]:.3f}" for k in range(len(names))))
+        lines.append(f"{fmt(t / 60, 3):>7} | " + " | ".join(f"{fmt(x, 3)}" for x in T) + " | "
+                     + " | ".join(f"{fmt(s[4 * k])}/{fmt(s[4 * k + 2])}" for k in range(len(names))))
     return "\n".join(lines)
 
 
@@ -83,9 +84,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     result = warmup(args.robot, args.hours, args.controller, args.effect_scale, args.every)
     print(format_table(result))
-    print(f"R_th (K/W): {', '.join(f'{r:.3g}' for r in result['resistance'])}; "
-          f"tau_th (s): {', '.join(f'{t:g}' for t in result['time_constant'])}; "
-          f"wall {result['wall_s']:.1f} s")
+    print(f"R_th (K/W): {', '.join(f'{fmt(r, 3)}' for r in result['resistance'])}; "
+          f"tau_th (s): {', '.join(f'{fmt(t)}' for t in result['time_constant'])}; "
+          f"wall {fmt(result['wall_s'])} s")
     return 0
 
 

@@ -45,6 +45,7 @@ from apfc.errors import ApfcInputError, SweepSpecError
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import PAPER_SCARA, PICK_AND_PLACE
 from apfc.simulation import CONTROLLERS, SimulationDiverged
+from apfc.robot.units import fmt
 
 # The harness keeps each run short: at most this many control periods and plant steps.
 CAP_CONTROL_PERIODS = 100
@@ -564,7 +565,7 @@ def main(argv=None) -> int:
     report = measure(args.scenarios, args.specs, args.seed)
     print(format_table(report))
     print(f"{report['scenario_cases']} scenarios, {report['spec_cases']} specs in "
-          f"{report['wall_s']:.0f} s; failures: {sum(1 for f in report['failures'])} kept")
+          f"{fmt(report['wall_s'])} s; failures: {sum(1 for f in report['failures'])} kept")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")

@@ -18,6 +18,8 @@ import copy
 
 import numpy as np
 
+from apfc.robot.units import fmt
+
 SCALES = (1.0, 2.0, 0.5)
 
 
@@ -62,13 +64,13 @@ def ablate(path) -> list[str]:
             run = Scenario.from_dict(changed, source=path)
             for controller in controllers:
                 metrics = simulate(run, controller).metrics
-                per_joint = " ".join(f"{e * 1e3:.3g}" for e in metrics["per_joint"]["E_A"])
+                per_joint = " ".join(f"{fmt(e * 1e3, 3)}" for e in metrics["per_joint"]["E_A"])
                 final = metrics.get("final_estimates")
                 m, inertia = (("-", "-") if final is None else
-                              (f"{final['m'] / final['m_true']:.2f}",
-                               f"{final['I'] / final['I_true']:.2f}"))
-                lines.append(f"| {scale:g} x | {variant} | {controller} | "
-                             f"{metrics['E_A'] * 1e3:.3g} | {per_joint} | {m} | {inertia} |")
+                              (f"{fmt(final['m'] / final['m_true'], 3)}",
+                               f"{fmt(final['I'] / final['I_true'], 3)}"))
+                lines.append(f"| {fmt(scale)} x | {variant} | {controller} | "
+                             f"{fmt(metrics['E_A'] * 1e3, 3)} | {per_joint} | {m} | {inertia} |")
     return lines
 
 

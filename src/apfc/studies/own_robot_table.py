@@ -19,6 +19,8 @@ import json
 import time
 from pathlib import Path
 
+from apfc.robot.units import fmt
+
 ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
 SCALES = (1.0, 2.0, 0.5)
 MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
@@ -77,7 +79,7 @@ def _suffix(armature) -> str:
 def _cell(value) -> str:
     if value == "-":
         return "-"
-    return "**diverged**" if isinstance(value, str) else f"{value * 1e3:.3g}"
+    return "**diverged**" if isinstance(value, str) else f"{fmt(value * 1e3, 3)}"
 
 
 def table(results: list[dict]) -> str:
@@ -92,17 +94,18 @@ def table(results: list[dict]) -> str:
         for row in result["runs"]:
             e = row["E_A"]
             ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
-                     else f"{e['adaptive'] / e['pid']:.2f}")
+                     else f"{fmt(e['adaptive'] / e['pid'], 3)}")
             scale = row["payload_scale"]
             per_joint = row["per_joint_E_A"].get("adaptive")
             two = result.get("two_cycles") if row["payload_scale"] == 1.0 else None
             ident = ("" if two is None else
-                     f"{100 * two['m_error']:+.1f} %, {100 * two['I_error']:+.1f} %")
+                     f"{fmt(100 * two['m_error'], 3, signed=True)} %, "
+                     f"{fmt(100 * two['I_error'], 3, signed=True)} %")
             worst = ("-" if per_joint is None else
                      f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
-                     f"{max(per_joint) * 1e3:.3g}")
-            lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
-                         f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
+                     f"{fmt(max(per_joint) * 1e3, 3)}")
+            lines.append(f"| {result['arm']} | {result['nv']} | {fmt(scale)} x ({fmt(m * scale, 3)} kg, "
+                         f"{fmt(inertia * scale, 3)} kg m^2) | " + " | ".join(
                              _cell(e.get(c, "-")) for c in ("pid", "model_based", "adaptive",
                                                            "adaptive_paper", "adaptive_robust"))
                          + f" | {ratio} | {worst} | {ident} |")
@@ -119,14 +122,14 @@ def _table_before_the_default_law(results: list[dict]) -> str:
         for row in result["runs"]:
             e = row["E_A"]
             ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
-                     else f"{e['adaptive'] / e['pid']:.2f}")
+                     else f"{fmt(e['adaptive'] / e['pid'], 3)}")
             scale = row["payload_scale"]
             per_joint = row["per_joint_E_A"].get("adaptive")
             worst = ("-" if per_joint is None else
                      f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
-                     f"{max(per_joint) * 1e3:.3g}")
-            lines.append(f"| {result['arm']} | {result['nv']} | {scale:g} x ({m * scale:.3g} kg, "
-                         f"{inertia * scale:.3g} kg m^2) | " + " | ".join(
+                     f"{fmt(max(per_joint) * 1e3, 3)}")
+            lines.append(f"| {result['arm']} | {result['nv']} | {fmt(scale)} x ({fmt(m * scale, 3)} kg, "
+                         f"{fmt(inertia * scale, 3)} kg m^2) | " + " | ".join(
                              _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
                          + f" | {ratio} | {worst} |")
     return "\n".join(lines)
@@ -160,7 +163,7 @@ def main() -> None:
             start = time.perf_counter()
             results.append(measure(arm, Path("out/own-robot"), args.armature,
                                    args.control_period))
-            print(f"{arm}: {time.perf_counter() - start:.1f} s")
+            print(f"{arm}: {fmt(time.perf_counter() - start)} s")
         if args.print_only:
             print(table(results))
             return

@@ -124,8 +124,8 @@ def summary(scenario: Scenario, results: dict[str, Result],
     }
 
 
-def _number(value, width: int, spec: str) -> str:
-    return f"{'-':>{width}}" if value is None else f"{value:>{width}{spec}}"
+def _number(value, width: int) -> str:
+    return f"{'-':>{width}}" if value is None else f"{fmt(value, 3):>{width}}"
 
 
 def unit_sentence(document: dict) -> str:
@@ -144,8 +144,9 @@ def unit_sentence(document: dict) -> str:
 
 
 def format_table(document: dict) -> str:
-    """The table: one number format (E_A in %.3e, ratios in %.2f), the paper's columns
-    only for the paper's scenario, each unit said as it is."""
+    """The table: every number through apfc.robot.units.fmt (E_A to 4 significant digits,
+    ratios to 3), the paper's columns only for the paper's scenario, each unit said as it
+    is."""
     with_paper = document.get("is_paper_scenario", document["scenario"] == PAPER_SCENARIO)
     rows = [f"Scenario {document['scenario']} on the {document['plant']} plant",
             "E_A = 1/(nT) int sum_i |q_i - q_d,i| dt, summed over joints in their own units "
@@ -167,29 +168,29 @@ def format_table(document: dict) -> str:
             line += f"  {'diverged':<17}"
             notes.append(f"  {label(name)} diverged: {entry['message']}")
         else:
-            line = (f"{label(name):<{width}}{entry['E_A']:>11.3e}"
-                    f"{_number(entry['ratio_to_pid'], 8, '.2f')}"
-                    f"{_number(entry['ratio_to_model_based'], 9, '.2f')}")
+            line = (f"{label(name):<{width}}{fmt(entry['E_A']):>11}"
+                    f"{_number(entry['ratio_to_pid'], 8)}"
+                    f"{_number(entry['ratio_to_model_based'], 9)}")
         line += f"  {entry.get('status', 'diverged' if entry.get('diverged') else 'ok'):<17}"
         if with_paper and name in PAPER_E_A:
-            line += (f"   {paper[name]:>10.3e}{paper[name] / paper['pid']:>7.2f}"
-                     f"{paper[name] / paper['model_based']:>9.2f}")
+            line += (f"   {fmt(paper[name]):>10}{fmt(paper[name] / paper['pid'], 3):>7}"
+                     f"{fmt(paper[name] / paper['model_based'], 3):>9}")
         rows.append(line)
     if notes:
         rows += [""] + notes
     c = document["calibration"]
-    shares = ", ".join(f"{label(k)} {v:.3f}" for k, v in c["friction_share_by_controller"].items())
-    share = "-" if c["friction_share"] is None else f"{c['friction_share']:.3f}"
+    shares = ", ".join(f"{label(k)} {fmt(v, 3)}" for k, v in c["friction_share_by_controller"].items())
+    share = "-" if c["friction_share"] is None else f"{fmt(c['friction_share'], 3)}"
     rows += ["", "calibration (docs/method.md §8" +
              ("; the paper: about 0.20, 0.20 and 0.10-0.15):" if with_paper else "):"),
-             f"  payload mass / links' mass       {c['payload_mass_ratio']:.3f}",
-             f"  payload inertia / links' inertia {c['payload_inertia_ratio']:.3f}",
+             f"  payload mass / links' mass       {fmt(c['payload_mass_ratio'], 3)}",
+             f"  payload inertia / links' inertia {fmt(c['payload_inertia_ratio'], 3)}",
              f"  friction share of the effort     {share} (the paper's law's run; {shares})"]
     for name, entry in document["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
-            rows.append(f"  {label(name)}: final m^ = {f['m']:.3f} kg (true {fmt(f['m_true'])}), "
-                        f"I^ = {f['I']:.4f} kg m^2 (true {fmt(f['I_true'])})")
+            rows.append(f"  {label(name)}: final m^ = {fmt(f['m'])} kg (true {fmt(f['m_true'])}), "
+                        f"I^ = {fmt(f['I'])} kg m^2 (true {fmt(f['I_true'])})")
     return "\n".join(rows)
 
 

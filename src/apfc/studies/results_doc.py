@@ -17,6 +17,7 @@ from typing import Callable
 from apfc.controllers.registry import DEFAULT, PAPER, label
 from apfc.studies.reproduce import PAPER_E_A
 from apfc.studies.reproduce import unit_sentence
+from apfc.robot.units import fmt
 
 Section = Callable[[list[dict]], str]
 SECTIONS: list[Section] = []
@@ -79,11 +80,11 @@ def _reproduce(documents, plant=None, scenario=None):
 
 
 def _e(value) -> str:
-    return "diverged" if value is None else f"{value:.3e}"
+    return "diverged" if value is None else fmt(value)
 
 
 def _r(value) -> str:
-    return "–" if value is None else f"{value:.2f}"
+    return "–" if value is None else f"{fmt(value, 3)}"
 
 
 # -- sections ---------------------------------------------------------------------------
@@ -108,22 +109,22 @@ def paper_experiment(documents: list[dict]) -> str:
         row = f"| {label(name)} | {_e(entry['E_A'])} | {_r(entry['ratio_to_pid'])} " \
               f"| {_r(entry['ratio_to_model_based'])} |"
         if name in PAPER_E_A:  # the paper's rows: PID, model-based and its own law
-            row += f" {paper[name]:.3e} | {paper[name] / paper['pid']:.2f} " \
-                   f"| {paper[name] / paper['model_based']:.2f} |"
+            row += f" {fmt(paper[name])} | {fmt(paper[name] / paper['pid'], 3)} " \
+                   f"| {fmt(paper[name] / paper['model_based'], 3)} |"
         else:
             row += " | | |"
         rows.append(row)
     c = d["calibration"]
     rows += ["", "Calibration (the paper: about 0.20, 0.20 and 0.10–0.15):", "",
-             f"- payload mass / links' mass: {c['payload_mass_ratio']:.3f}",
-             f"- payload inertia / links' inertia: {c['payload_inertia_ratio']:.3f}",
+             f"- payload mass / links' mass: {fmt(c['payload_mass_ratio'], 3)}",
+             f"- payload inertia / links' inertia: {fmt(c['payload_inertia_ratio'], 3)}",
              "- friction share of the effort: " + ", ".join(
-                 f"{label(k)} {v:.3f}" for k, v in c["friction_share_by_controller"].items())]
+                 f"{label(k)} {fmt(v, 3)}" for k, v in c["friction_share_by_controller"].items())]
     for name, entry in d["controllers"].items():
         if "final_estimates" in entry:
             f = entry["final_estimates"]
-            rows.append(f"- {label(name)}, at T: m̂ = {f['m']:.3f} kg (true {f['m_true']}), "
-                        f"Î = {f['I']:.4f} kg m² (true {f['I_true']})")
+            rows.append(f"- {label(name)}, at T: m̂ = {fmt(f['m'])} kg (true {f['m_true']}), "
+                        f"Î = {fmt(f['I'])} kg m² (true {f['I_true']})")
     diverged = [name for name, entry in d["controllers"].items() if entry.get("diverged")]
     for name in diverged:
         rows.append(f"- {label(name)} diverged: {d['controllers'][name]['message']}")
@@ -144,12 +145,12 @@ def paper_experiment(documents: list[dict]) -> str:
     ours = d["controllers"]
     if not any(ours[k].get("diverged") for k in ("pid", "model_based", PAPER) if k in ours):
         mb = ours["model_based"]["ratio_to_pid"]
-        rows += [f"The paper's adaptive law's E_A is {ours[PAPER]['ratio_to_pid']:.2f} of "
-                 f"the PID's (paper {paper['ratios']['adaptive_to_pid']:.2f}) and "
-                 f"{ours[PAPER]['ratio_to_model_based']:.2f} of the model-based "
-                 f"controller's (paper {paper['ratios']['adaptive_to_model_based']:.2f}). "
-                 f"The model-based controller's E_A is {mb:.2f} of the PID's (paper "
-                 f"{paper['ratios']['model_based_to_pid']:.2f})"
+        rows += [f"The paper's adaptive law's E_A is {fmt(ours[PAPER]['ratio_to_pid'], 3)} of "
+                 f"the PID's (paper {fmt(paper['ratios']['adaptive_to_pid'], 3)}) and "
+                 f"{fmt(ours[PAPER]['ratio_to_model_based'], 3)} of the model-based "
+                 f"controller's (paper {fmt(paper['ratios']['adaptive_to_model_based'], 3)}). "
+                 f"The model-based controller's E_A is {fmt(mb, 3)} of the PID's (paper "
+                 f"{fmt(paper['ratios']['model_based_to_pid'], 3)})"
                  + (": unlike the paper, it loses to the PID here. The PID's integral term "
                     "carries the unknown payload's weight on the vertical joint 3, which "
                     "the model-based controller, knowing the arm but not the payload, "
@@ -165,14 +166,14 @@ def _feedforward_sentence(ours: dict, units: list[str]) -> list[str]:
     if not (ff and mb and default) or any(e.get("diverged") for e in (ff, mb, default)):
         return []
     text = (f"The friction feedforward, with the scenario's exact static friction (`model = "
-            f"\"true\"`, [method.md](method.md) §7.1), has {ff['ratio_to_model_based']:.2f} of "
-            f"the model-based controller's E_A and {ff['E_A'] / default['E_A']:.1f} times the "
+            f"\"true\"`, [method.md](method.md) §7.1), has {fmt(ff['ratio_to_model_based'], 3)} of "
+            f"the model-based controller's E_A and {fmt(ff['E_A'] / default['E_A'], 3)} times the "
             "default law's: it compensates the friction, not the payload")
     if "m" in units:
         j = units.index("m")
         text += (f". On joint {j + 1}, which carries the payload's weight, its E_A,{j + 1} is "
-                 f"{ff['per_joint_E_A'][j]:.3g} m, the model-based controller's "
-                 f"{mb['per_joint_E_A'][j]:.3g} m")
+                 f"{fmt(ff['per_joint_E_A'][j], 3)} m, the model-based controller's "
+                 f"{fmt(mb['per_joint_E_A'][j], 3)} m")
     return ["", text + "."]
 
 
@@ -221,7 +222,7 @@ def robots_and_plants(documents: list[dict]) -> str:
             for p, m in pairs for c in p["controllers"]
             if p["controllers"][c]["E_A"] and m["controllers"].get(c, {}).get("E_A")]
     if gaps:
-        rows += ["", f"The two plants agree to {max(gaps):.1e} relative in E_A. Both take "
+        rows += ["", f"The two plants agree to {fmt(max(gaps), 2)} relative in E_A. Both take "
                  "the same discrete step (implicit friction, explicit rigid body) and differ "
                  "only in their rigid-body algorithms, so the agreement confirms the arm, "
                  "payload, friction coupling and loop, not the time discretisation; that is "
@@ -236,11 +237,11 @@ def robots_and_plants(documents: list[dict]) -> str:
         d = by_key.get((scenario, "pinocchio")) or by_key[(scenario, plants[0])]
         c = d["calibration"]
         f = d["controllers"].get(PAPER, {}).get("final_estimates")
-        share = "–" if c["friction_share"] is None else f"{c['friction_share']:.3f}"
-        estimates = (f"| {f['m']:.3f} ({f['m_true']}) | {f['I']:.4f} ({f['I_true']}) |"
+        share = "–" if c["friction_share"] is None else f"{fmt(c['friction_share'], 3)}"
+        estimates = (f"| {fmt(f['m'])} ({f['m_true']}) | {fmt(f['I'])} ({f['I_true']}) |"
                      if f else "| – | – |")
-        rows.append(f"| {scenario} | {c['payload_mass_ratio']:.3f} "
-                    f"| {c['payload_inertia_ratio']:.3f} | {share} {estimates}")
+        rows.append(f"| {scenario} | {fmt(c['payload_mass_ratio'], 3)} "
+                    f"| {fmt(c['payload_inertia_ratio'], 3)} | {share} {estimates}")
     return "\n".join(rows)
 
 
@@ -259,8 +260,8 @@ def sensing_table(runs: list[dict]) -> str:
         for controller in order:
             r = next(r for r in runs if (r["scenario"], r["sensing"], r["controller"]) ==
                      (scenario, sensing, controller))
-            cells.append(f"**diverged** at {r['time']:.3g} s (joint {r['joint'] + 1})"
-                         if r["diverged"] else f"{_e(r['E_A'])} (TV {r['torque_variation']:.3g})")
+            cells.append(f"**diverged** at {fmt(r['time'], 3)} s (joint {r['joint'] + 1})"
+                         if r["diverged"] else f"{_e(r['E_A'])} (TV {fmt(r['torque_variation'], 3)})")
         lines.append(f"| {scenario} | {sensing} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -281,12 +282,12 @@ def real_world_sensing(documents: list[dict]) -> str:
         "unchanged, under three kinds of sensing (docs/method.md §9.2):",
         "",
         "- **ideal**: the exact state, as in the paper;",
-        f"- **good**: a motor encoder behind a gear, {good['revolute']:.3g} rad a count on "
-        f"the link ({good['prismatic']:.3g} m on a prismatic joint), velocity by "
-        f"{good['velocity']} through a {good['velocity_filter']:g} Hz first-order filter;",
-        f"- **coarse**: a 14-bit link encoder, {coarse['revolute']:.3g} rad a count "
-        f"({coarse['prismatic']:.3g} m), velocity by {coarse['velocity']} through a "
-        f"{coarse['velocity_filter']:g} Hz filter;",
+        f"- **good**: a motor encoder behind a gear, {fmt(good['revolute'], 3)} rad a count on "
+        f"the link ({fmt(good['prismatic'], 3)} m on a prismatic joint), velocity by "
+        f"{good['velocity']} through a {fmt(good['velocity_filter'])} Hz first-order filter;",
+        f"- **coarse**: a 14-bit link encoder, {fmt(coarse['revolute'], 3)} rad a count "
+        f"({fmt(coarse['prismatic'], 3)} m), velocity by {coarse['velocity']} through a "
+        f"{fmt(coarse['velocity_filter'])} Hz filter;",
         "- \"+ 1 period delay\": one control period between measurement and applied torque.",
         "",
         "`pick_and_place` is the SCARA with its rotor inertia picking a part up and dropping "
@@ -313,7 +314,7 @@ def sensing_findings(runs: list[dict]) -> str:
     if diverged:
         lines.append("Diverged: " + "; ".join(
             f"{label(r['controller'])} on {r['scenario']}, {r['sensing']} sensing "
-            f"(t = {r['time']:.3g} s, joint {r['joint'] + 1})" for r in diverged) + ".")
+            f"(t = {fmt(r['time'], 3)} s, joint {r['joint'] + 1})" for r in diverged) + ".")
     else:
         lines.append("No run diverged.")
     for scenario in dict.fromkeys(r["scenario"] for r in runs):
@@ -322,6 +323,6 @@ def sensing_findings(runs: list[dict]) -> str:
         if ideal and coarse and pid and not (ideal["diverged"] or coarse["diverged"]
                                              or pid["diverged"]):
             lines.append(f"Under coarse sensing the paper's law on {scenario} has "
-                         f"{coarse['E_A'] / ideal['E_A']:.3g}x its ideal-sensing E_A, "
-                         f"{coarse['E_A'] / pid['E_A']:.3g}x the PID's.")
+                         f"{fmt(coarse['E_A'] / ideal['E_A'], 3)}x its ideal-sensing E_A, "
+                         f"{fmt(coarse['E_A'] / pid['E_A'], 3)}x the PID's.")
     return " ".join(lines)

@@ -21,6 +21,7 @@ from apfc.scenario import shipped as scenarios
 from apfc.studies.results_doc import sensing_table
 from apfc.scenario import Scenario
 from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
+from apfc.robot.units import fmt
 
 CASES = [  # (scenario file, sensing preset or None, delay in control periods)
     *((path, preset, 0) for path in (scenarios.PAPER_SCARA, scenarios.PANDA, scenarios.PICK_AND_PLACE)
@@ -73,7 +74,7 @@ def main(argv=None) -> int:
             rows.append(run_case(path, preset, delay, controller))
             r = rows[-1]
             print(f"{r['scenario']:>16} {r['sensing']:>6} {controller:>16}: "
-                  + (f"diverged at t = {r['time']:.4g} s" if r["diverged"] else f"E_A = {r['E_A']:.4e}"),
+                  + (f"diverged at t = {fmt(r['time'])} s" if r["diverged"] else f"E_A = {fmt(r['E_A'], 5)}"),
                   file=sys.stderr)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"kind": "sensing", "presets": scenarios.SENSING_PRESETS,

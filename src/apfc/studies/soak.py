@@ -27,6 +27,7 @@ from apfc.scenario import Scenario
 from apfc.scenario.shipped import SENSING_PRESETS
 from apfc.simulation import RUNAWAY_SPEED
 from apfc.simulation.status import run_status
+from apfc.robot.units import fmt
 
 # "ideal": no [sensing] table; the others are the presets of apfc.scenario.shipped.
 SENSING = ("ideal", *SENSING_PRESETS)
@@ -302,7 +303,7 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
     axes[0].legend(fontsize=7, ncol=4)
     sensing = results[0].sensing if results else ""
     axes[0].set_title(f"{scenario.name}: estimates over the soak ({sensing} sensing, "
-                      f"payload event every {EVENT_PERIOD:g} s)")
+                      f"payload event every {fmt(EVENT_PERIOD)} s)")
     # Runaway estimates would flatten the others: clip the view at 3x the rated load.
     for ax, truth in ((axes[0], scenario.payload.mass), (axes[1], scenario.payload.inertia)):
         low, high = ax.get_ylim()
@@ -321,14 +322,15 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
     for r in rows:
         big = r["largest"]
         tv = r["torque_variation"] / pid_variation if pid_variation else float("nan")
-        fmt = lambda x: f"{x:.3g}" if x is not None else "-"  # noqa: E731
+        number = lambda x: fmt(x, 3) if x is not None else "-"  # noqa: E731
         lines.append(
-            f"{r['controller']:{width}s} {fmt(r['E_A_mean']):>10s} {fmt(r['E_A_last_window']):>11s} "
-            f"{fmt(r['last_over_best']):>9s} {tv:7.2f} {fmt(big.get('m')):>8s} "
-            f"{fmt(big.get('I')):>9s} {fmt(big.get('theta_FS')):>8s} "
-            f"{fmt(big.get('theta_FD')):>8s} {r['wall_time']:7.1f} {r['cpu_time']:7.1f} "
+            f"{r['controller']:{width}s} {number(r['E_A_mean']):>10s} "
+            f"{number(r['E_A_last_window']):>11s} {number(r['last_over_best']):>9s} "
+            f"{fmt(tv, 3):>7} {number(big.get('m')):>8s} {number(big.get('I')):>9s} "
+            f"{number(big.get('theta_FS')):>8s} {number(big.get('theta_FD')):>8s} "
+            f"{fmt(r['wall_time']):>7} {fmt(r['cpu_time']):>7} "
             + (r.get("status", "ok") if r["diverged_at"] is None
-               else f"diverged at {r['diverged_at']:.1f} s"))
+               else f"diverged at {fmt(r['diverged_at'])} s"))
     return "\n".join(lines)
 
 
@@ -369,8 +371,9 @@ def identify_table(scenario: Scenario, names: list[str], every: bool) -> None:
     for variant in adaptive:
         one = ideal_run(scenario, variant)
         r = identification(scenario, variant)
-        print(f"{variant:{width}s} {one:10.4g} {r['m']:10.4g} ({100 * r['m_error']:+6.1f} %) "
-              f"{r['I']:12.4g} ({100 * r['I_error']:+6.1f} %)")
+        print(f"{variant:{width}s} {fmt(one):>10} {fmt(r['m']):>10} "
+              f"({fmt(100 * r['m_error'], 3, signed=True):>6} %) "
+              f"{fmt(r['I']):>12} ({fmt(100 * r['I_error'], 3, signed=True):>6} %)")
 
 
 def soak_all(scenario: Scenario, names: list[str], sensing: str, hours: float, tau_max,

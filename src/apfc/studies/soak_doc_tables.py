@@ -12,13 +12,15 @@ import json
 import sys
 from pathlib import Path
 
+from apfc.robot.units import fmt
+
 NAMES = {"pid": "PID", "model_based": "model-based"}
 
 
 def number(x, digits: int = 3) -> str:
     if x is None:
         return "-"
-    return f"{x:.{digits}g}" if abs(x) < 1e4 else f"{x:.2g}"
+    return fmt(x, digits) if abs(x) < 1e4 else fmt(x, 2)
 
 
 def rows(path: Path) -> list[str]:
@@ -28,13 +30,13 @@ def rows(path: Path) -> list[str]:
     for i, r in enumerate(document["rows"]):
         where = f"{document['scenario']}, {document['sensing']}" if i == 0 else ""
         big = r["largest"]
-        status = "ok" if r["diverged_at"] is None else f"diverged at {r['diverged_at']:.0f} s"
+        status = "ok" if r["diverged_at"] is None else f"diverged at {fmt(r['diverged_at'])} s"
         lines.append("| " + " | ".join([
             where, NAMES.get(r["controller"], r["controller"]), number(r["E_A_mean"]),
             number(r["E_A_last_window"]), number(r["last_over_best"]),
-            f"{r['torque_variation'] / pid:.2f}" if pid else "-",
+            f"{fmt(r['torque_variation'] / pid, 3)}" if pid else "-",
             number(big.get("m")), number(big.get("I")), number(big.get("theta_FS")),
-            number(big.get("theta_FD")), f"{r['wall_time']:.0f}", f"{r['cpu_time']:.0f}",
+            number(big.get("theta_FD")), f"{fmt(r['wall_time'])}", f"{fmt(r['cpu_time'])}",
             status]) + " |")
     return lines
 
@@ -51,8 +53,9 @@ def identify(paths: list[str]) -> None:
             found = soak.identification(scenario, variant)
             held = " (held at the face 0)" if found["I"] == 0.0 else ""
             print(f"| {scenario.name if i == 0 else ''} | {variant} | "
-                  f"{soak.ideal_run(scenario, variant):.4g} | {100 * found['m_error']:+.1f} % | "
-                  f"{100 * found['I_error']:+.1f} %{held} |")
+                  f"{fmt(soak.ideal_run(scenario, variant))} | "
+                  f"{fmt(100 * found['m_error'], 3, signed=True)} % | "
+                  f"{fmt(100 * found['I_error'], 3, signed=True)} %{held} |")
 
 
 def main() -> None:

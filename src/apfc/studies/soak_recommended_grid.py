@@ -14,6 +14,7 @@ from apfc import controllers
 from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIO_DIR
+from apfc.robot.units import fmt
 
 ROBOTS = ("paper_scara", "panda", "ur5")
 
@@ -49,10 +50,11 @@ def main() -> None:
             cells = []
             for scenario in scenarios.values():
                 found = soak.identification(scenario, "recommended")
-                cells.append(f"{100 * found['m_error']:+.1f} %, {100 * found['I_error']:+.1f} %")
+                cells.append(f"{fmt(100 * found['m_error'], 3, signed=True)} %, "
+                             f"{fmt(100 * found['I_error'], 3, signed=True)} %")
             run = soak.soak(scenarios["paper_scara"], "recommended", "coarse", 0.05, tau_max)
-            print(f"| {factor:g}/K_S | {forgetting:g}/s | " + " | ".join(cells)
-                  + f" | {np.mean(run.window_E_A):.3g} |")
+            print(f"| {fmt(factor)}/K_S | {fmt(forgetting)}/s | " + " | ".join(cells)
+                  + f" | {fmt(np.mean(run.window_E_A), 3)} |")
     finally:
         soak.variant_modifications = original
 

@@ -12,6 +12,7 @@ import argparse
 from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIO_DIR
+from apfc.robot.units import fmt
 
 SCENARIOS = SCENARIO_DIR
 
@@ -24,7 +25,7 @@ def main(argv=None) -> int:
     parser.add_argument("--sensing", nargs="+", default=["coarse", "good"])
     args = parser.parse_args(argv)
     hours = args.minutes / 60.0
-    print("| soak | " + " | ".join(f"c = {c:g}: E_A, TV/PID" for c in args.faces) + " |")
+    print("| soak | " + " | ".join(f"c = {fmt(c)}: E_A, TV/PID" for c in args.faces) + " |")
     print("|---|" + "---|" * len(args.faces))
     for name in args.scenarios:
         scenario = Scenario.from_toml(SCENARIOS / f"{name}.toml")
@@ -35,7 +36,7 @@ def main(argv=None) -> int:
             for face in args.faces:
                 run = soak.soak(scenario, "recommended", sensing, hours, tau_max, face)
                 summary = run.summary()
-                cells.append(f"{summary['E_A_mean']:.3g}, {run.torque_variation / pid:.2f}")
+                cells.append(f"{fmt(summary['E_A_mean'], 3)}, {fmt(run.torque_variation / pid, 3)}")
             print(f"| {name}, {sensing} | " + " | ".join(cells) + " |", flush=True)
     return 0
 

@@ -17,6 +17,7 @@ from apfc import controllers
 from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.simulation import simulate
+from apfc.robot.units import fmt
 
 
 def variation(x: np.ndarray) -> float:
@@ -60,14 +61,14 @@ def main() -> None:
         pid = simulate(soak.soak_scenario(scenario, "pid", sensing, args.seconds / 3600.0,
                                           tau_max), "pid")
         reference = variation(pid.tau_applied)
-        print(f"{sensing:8s} {'pid':20s} {1.0:7.2f} {'':8s} {'':9s} {'':8s} "
-              f"{np.abs(pid.e).mean():9.3g}")
+        print(f"{sensing:8s} {'pid':20s} {fmt(1.0):>7} {'':8s} {'':9s} {'':8s} "
+              f"{fmt(np.abs(pid.e).mean(), 3):>9}")
         for variant in args.variants.split(","):
             s = shares(scenario, variant, sensing, args.seconds, tau_max)
             parts = s["feedback"] + s["switching"] + s["rest"]
-            print(f"{sensing:8s} {variant:20s} {s['applied'] / reference:7.2f} "
-                  f"{s['feedback'] / parts:8.2f} {s['switching'] / parts:9.2f} "
-                  f"{s['rest'] / parts:8.2f} {s['E_A']:9.3g}")
+            print(f"{sensing:8s} {variant:20s} {fmt(s['applied'] / reference, 3):>7} "
+                  f"{fmt(s['feedback'] / parts, 3):>8} {fmt(s['switching'] / parts, 3):>9} "
+                  f"{fmt(s['rest'] / parts, 3):>8} {fmt(s['E_A'], 3):>9}")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import pandas as pd
 from apfc.sweep import plots, results
 from apfc.sweep.engine import sweep
 from apfc.sweep.spec import SweepSpec
+from apfc.robot.units import fmt
 
 STUDIES = Path(__file__).resolve().parent / "sweeps"
 ORDERING = ("ordering_speed_payload", "ordering_friction_speed")
@@ -172,7 +173,7 @@ def report(out: Path, figures: Path) -> dict:
         table = wide(frame, [a.name for a in spec.axes])
         if name == "ordering_speed_payload":
             scales = sorted(table["payload_scale"].unique())
-            ticks = [f"{s * spec.base['payload']['mass'] / mass:.2f}" for s in scales]
+            ticks = [f"{fmt(s * spec.base['payload']['mass'] / mass, 3)}" for s in scales]
             written.append(ordering_figure(frame, spec, "payload_scale",
                                            "payload mass / links' mass", ticks,
                                            inside_cells(frame, spec, "payload_scale", mass),
@@ -180,7 +181,7 @@ def report(out: Path, figures: Path) -> dict:
         else:
             scales = sorted(table["friction_scale"].unique())
             at_nominal = table[table["speed_scale"] == 1.0].set_index("friction_scale")
-            ticks = [f"{s:g} ({100 * at_nominal.loc[s, 'friction_share']:.0f} %)" for s in scales]
+            ticks = [f"{fmt(s)} ({fmt(100 * at_nominal.loc[s, 'friction_share'], 3)} %)" for s in scales]
             written.append(ordering_figure(frame, spec, "friction_scale",
                                            "friction scale (share of effort at speed 1)", ticks,
                                            inside_cells(frame, spec, "friction_scale", mass),
@@ -221,8 +222,8 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
         image = plots.heatmap(
             ax, grid, f"{robot}: median E_A adaptive / PID per bin (finished runs)", "payload mass scale",
             "friction scale",
-            x_ticks=[f"{b.left:.1f}-{b.right:.1f}" for b in grid.columns],
-            y_ticks=[f"{b.left:.2f}-{b.right:.2f}" for b in grid.index])
+            x_ticks=[f"{fmt(b.left)}-{fmt(b.right)}" for b in grid.columns],
+            y_ticks=[f"{fmt(b.left)}-{fmt(b.right)}" for b in grid.index])
     plots._colorbar(figure, image, axes, "ratio (< 1: adaptive wins)")
     return plots.save(figure, figures / "sweep_monte_carlo_ratio_map.png")
 
@@ -244,7 +245,7 @@ def main(argv=None) -> int:
             sweep(STUDIES / f"{name}.toml", workers=args.workers, out=out / name,
                   resume=args.resume, report=run_report)
             print(f"{name}: {run_report['runs']} runs, {run_report['status']}, "
-                  f"{run_report['wall_s']:.0f} s on {run_report['workers']} workers",
+                  f"{fmt(run_report['wall_s'])} s on {run_report['workers']} workers",
                   file=sys.stderr)
     document = report(out, Path(args.figures))
     Path(args.json).write_text(json.dumps(document, indent=2) + "\n")
