@@ -1,4 +1,6 @@
 // The plants and the closed loop (cpp/include/apfc/sim). run_closed_loop releases the GIL.
+#include <algorithm>
+#include <cmath>
 #include <optional>
 #include <tuple>
 #include <utility>
@@ -71,6 +73,28 @@ nb::handle g_diverged_type;
   exception.attr("log") = logToDict(log);
   PyErr_SetObject(g_diverged_type.ptr(), exception.ptr());
   throw nb::python_error();
+}
+
+// run_closed_loop's progress: a Python callable of the simulated time, called with the GIL
+// held for the call only. Its exception (a KeyboardInterrupt, too: signals are checked at
+// each call) is kept here while ProgressStopped unwinds the loop, and raised again with
+// the GIL held.
+struct PythonProgress {
+  nb::callable callable;
+  std::optional<nb::python_error> error;
+};
+struct ProgressStopped {};
+
+void callPythonProgress(void* context, double time) {
+  auto& progress = *static_cast<PythonProgress*>(context);
+  nb::gil_scoped_acquire acquire;
+  try {
+    progress.callable(time);
+    if (PyErr_CheckSignals() != 0) throw nb::python_error();
+  } catch (nb::python_error& error) {
+    progress.error.emplace(std::move(error));
+    throw ProgressStopped{};
+  }
 }
 
 }  // namespace
@@ -226,7 +250,8 @@ void bindSim(nb::module_& m) {
          std::optional<std::tuple<double, double, ThetaFS, ThetaFD>> truth,
          std::optional<SensingSettings> sensing, std::optional<ActuationSettings> actuation,
          std::vector<PayloadEvent> payload_events, Eigen::Index samples, int log_every,
-         Eigen::Index statistics_window) {
+         Eigen::Index statistics_window, std::optional<nb::callable> progress,
+         Eigen::Index progress_every) {
         ReferenceSamples reference{q_d, v_d, a_d};
         SimulationSettings settings;
         settings.control_period = control_period;
@@ -244,12 +269,27 @@ void bindSim(nb::module_& m) {
           const auto& [tm, tI, tFS, tFD] = *truth;
           truth_estimates = makeEstimates(controller.nv(), tm, tI, tFS, tFD, "truth");
         }
+        // progress_every 0: about every simulated second.
+        if (progress_every < 0) {
+          check::fail("progress_every = " + std::to_string(progress_every) + ": must be >= 0");
+        }
+        PythonProgress python_progress{progress ? *progress : nb::callable(), {}};
+        ProgressCallback callback;
+        if (progress) {
+          callback.call = &callPythonProgress;
+          callback.context = &python_progress;
+          callback.every = progress_every > 0
+                               ? progress_every
+                               : std::max<Eigen::Index>(1, std::llround(1.0 / control_period));
+        }
         try {
           nb::gil_scoped_release release;
           runClosedLoop(plant, controller, reference, settings, log,
-                        truth_estimates ? &*truth_estimates : nullptr);
+                        truth_estimates ? &*truth_estimates : nullptr, callback);
         } catch (const SimulationDiverged& error) {
           raiseDiverged(error, log);  // the GIL is held again here
+        } catch (const ProgressStopped&) {
+          throw nb::python_error(std::move(*python_progress.error));  // the GIL is held again
         }
         return logToDict(log);
       },
@@ -258,9 +298,13 @@ void bindSim(nb::module_& m) {
       nb::arg("truth") = nb::none(), nb::arg("sensing") = nb::none(),
       nb::arg("actuation") = nb::none(), nb::arg("payload_events") = std::vector<PayloadEvent>(),
       nb::arg("samples") = 0, nb::arg("log_every") = 1, nb::arg("statistics_window") = 0,
+      nb::arg("progress") = nb::none(), nb::arg("progress_every") = 0,
       "Run the closed loop from the plant's current state; returns the logs as arrays, and\n"
       "'statistics' (RunStatistics: per-window sums of |e| and e^2, the applied torque's total\n"
       "variation, the largest |estimate|). samples > the reference's rows repeats the\n"
       "reference (row k mod (rows - 1)); the log keeps every log_every-th instant (0: none).\n"
-      "On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).");
+      "On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).\n"
+      "progress(t): called with the simulated time every progress_every control periods (0:\n"
+      "about every simulated second) and at the run's end, the GIL held for the call only; an\n"
+      "exception it raises (KeyboardInterrupt too) stops the run and propagates.");
 }

@@ -2,7 +2,7 @@
 apfc C++ core: payload-separated dynamics, LuGre friction, controllers, plant
 """
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import enum
 from typing import Annotated, overload
 
@@ -947,13 +947,16 @@ def back_and_forth(start: Annotated[NDArray[numpy.float64], dict(shape=(None,), 
     (q, v, a) of the C++ backAndForth (apfc/trajectory.hpp), for C++ programs
     """
 
-def run_closed_loop(plant: Plant, controller: Controller, q_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], v_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], a_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], control_period: float, substeps: int, runaway_speed: float, truth: tuple[float, float, Annotated[NDArray[numpy.float64], dict(shape=(None, 8), order='C')], Annotated[NDArray[numpy.float64], dict(shape=(None, 2), order='C')]] | None = None, sensing: SensingSettings | None = None, actuation: ActuationSettings | None = None, payload_events: Sequence[PayloadEvent] = [], samples: int = 0, log_every: int = 1, statistics_window: int = 0) -> dict:
+def run_closed_loop(plant: Plant, controller: Controller, q_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], v_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], a_d: Annotated[NDArray[numpy.float64], dict(shape=(None, None), order='C')], control_period: float, substeps: int, runaway_speed: float, truth: tuple[float, float, Annotated[NDArray[numpy.float64], dict(shape=(None, 8), order='C')], Annotated[NDArray[numpy.float64], dict(shape=(None, 2), order='C')]] | None = None, sensing: SensingSettings | None = None, actuation: ActuationSettings | None = None, payload_events: Sequence[PayloadEvent] = [], samples: int = 0, log_every: int = 1, statistics_window: int = 0, progress: Callable | None = None, progress_every: int = 0) -> dict:
     """
     Run the closed loop from the plant's current state; returns the logs as arrays, and
     'statistics' (RunStatistics: per-window sums of |e| and e^2, the applied torque's total
     variation, the largest |estimate|). samples > the reference's rows repeats the
     reference (row k mod (rows - 1)); the log keeps every log_every-th instant (0: none).
     On divergence raises SimulationDiverged with .time, .joint and .log (the logs up to it).
+    progress(t): called with the simulated time every progress_every control periods (0:
+    about every simulated second) and at the run's end, the GIL held for the call only; an
+    exception it raises (KeyboardInterrupt too) stops the run and propagates.
     """
 
 class MujocoPlant(Plant):

@@ -260,10 +260,10 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
 
 // The allocations of one ClosedLoop::run. A divergence is reported through `diverged`
 // (its message allocates, so such a run is never counted as a pass).
-long allocationsOfRun(ClosedLoop& loop, bool& diverged) {
+long allocationsOfRun(ClosedLoop& loop, bool& diverged, const ProgressCallback& progress = {}) {
   CountAllocations counter;
   try {
-    loop.run();
+    loop.run(progress);
   } catch (const SimulationDiverged&) {
     diverged = true;
   }
@@ -353,6 +353,60 @@ void checkNoAllocationInTheStreamingLoop(const Arm& arm, const std::string& kind
             std::to_string(log.statistics.samples) + " instants, " + std::to_string(log.samples) +
             " rows), " + std::to_string(allocations) + " allocations" +
             (diverged ? " (diverged)" : ""));
+}
+
+// A progress call that writes into storage made before the run: the calls, the last time
+// and whether the times only increased.
+struct ProgressRecord {
+  long calls = 0;
+  double last = -1.0;
+  bool increasing = true;
+};
+
+void recordProgress(void* context, double time) {
+  auto& record = *static_cast<ProgressRecord*>(context);
+  record.increasing = record.increasing && time > record.last;
+  record.last = time;
+  ++record.calls;
+}
+
+// The streaming loop again, with a progress call every 250 instants (the soak's bar): no
+// allocation, a call at 250, 500, ... and at the last instant with t_k = k dt, and the run
+// bit for bit the one without a progress call.
+void checkProgressCall(const Arm& arm, const std::string& kind) {
+  const int n = arm.robot->nv();
+  SimulationSettings settings;
+  settings.sensing.encoder_resolution = Vector::Constant(n, 2 * M_PI / (1 << 17) / 50);
+  settings.actuation.torque_limit = Vector::Constant(n, 500.0);
+  settings.samples = 2 * (arm.reference.q.rows() - 1) + 1;
+  settings.log_every = 100;
+  settings.statistics_window = 500;
+  settings.payload_events = {{2.0, 0.5 * arm.mass, 0.5 * arm.inertia, Vector3::Zero()}};
+  SimulationLog logs[2];
+  ProgressRecord record;
+  long allocations[2] = {0, 0};
+  bool diverged = false;
+  for (int with_progress = 0; with_progress < 2; ++with_progress) {
+    PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-4);
+    std::unique_ptr<Controller> controller = makeController(arm, kind);
+    plant.reset(arm.reference.q.row(0).transpose(), Vector::Zero(n));
+    ClosedLoop loop(plant, *controller, arm.reference, settings, logs[with_progress]);
+    const ProgressCallback progress{with_progress ? &recordProgress : nullptr, &record, 250};
+    allocations[with_progress] = allocationsOfRun(loop, diverged, progress);
+  }
+  const Eigen::Index last = settings.samples - 1;
+  const long expected_calls = static_cast<long>(last / 250 + (last % 250 != 0 ? 1 : 0));
+  const SimulationLog& a = logs[0];
+  const SimulationLog& b = logs[1];
+  const bool same = a.q == b.q && a.tau_applied == b.tau_applied && a.estimates == b.estimates &&
+                    a.statistics.window_abs_error == b.statistics.window_abs_error &&
+                    a.statistics.torque_variation == b.statistics.torque_variation;
+  check(!diverged && allocations[1] == 0 && record.calls == expected_calls && record.increasing &&
+            record.last == static_cast<double>(last) * settings.control_period && same,
+        arm.name + " " + kind + ": the progress call (" + std::to_string(record.calls) + " of " +
+            std::to_string(expected_calls) + " calls, last at " + std::to_string(record.last) +
+            " s, " + std::to_string(allocations[1]) + " allocations, " +
+            (same ? "the same run" : "a different run") + ")");
 }
 
 bool sameBits(const Vector& a, const Vector& b) {
@@ -495,6 +549,7 @@ int main(int argc, char** argv) {
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6, true);
         checkNoAllocationInTheRealWorldLoop(arm, kind, true);
         checkNoAllocationInTheStreamingLoop(arm, kind);
+        checkProgressCall(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
       }
       checkRegressors(arm);

@@ -213,7 +213,11 @@ ClosedLoop::ClosedLoop(Plant& plant, Controller& controller, const ReferenceSamp
   estimates_ = Vector::Zero(controller.numEstimates());
 }
 
-void ClosedLoop::run() {
+void ClosedLoop::run(const ProgressCallback& progress) {
+  if (progress.call != nullptr && progress.every <= 0) {
+    throw InvalidArgument("progress.every = " + std::to_string(progress.every) +
+                          ": a progress call needs every > 0 control instants");
+  }
   // --- the loop: no allocation in this function (but for a divergence's message) ---
   const Eigen::Index samples = samples_;
   const Eigen::Index rows = reference_.q.rows();
@@ -233,6 +237,9 @@ void ClosedLoop::run() {
   stats.torque_variation.setZero();
   stats.largest_estimate.setZero();
   stats.samples = 0;
+  // The instant of the next progress call (every `every` instants, and the last); -1: none.
+  Eigen::Index next_progress =
+      progress.call != nullptr ? std::min(progress.every, samples - 1) : Eigen::Index{-1};
   for (Eigen::Index k = 0; k < samples; ++k) {
     const double t = static_cast<double>(k) * dt;
     // Events at the first control instant at or after their time; the state is kept.
@@ -317,6 +324,10 @@ void ClosedLoop::run() {
       }
     }
     stats.samples = k + 1;
+    if (k == next_progress) {
+      progress.call(progress.context, t);
+      next_progress = k + std::min(progress.every, std::max(samples - 1 - k, Eigen::Index{1}));
+    }
     if (k + 1 == samples) break;  // the last sample is logged, not integrated past
     for (int s = 0; s < settings_.substeps; ++s) {
       plant_.substep(applied);
@@ -328,8 +339,8 @@ void ClosedLoop::run() {
 
 void runClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
                    const SimulationSettings& settings, SimulationLog& log,
-                   const AdaptiveEstimates* truth) {
-  ClosedLoop(plant, controller, reference, settings, log, truth).run();
+                   const AdaptiveEstimates* truth, const ProgressCallback& progress) {
+  ClosedLoop(plant, controller, reference, settings, log, truth).run(progress);
 }
 
 }  // namespace apfc

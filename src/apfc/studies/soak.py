@@ -4,7 +4,8 @@ The scenario's reference repeats for H simulated hours (rounded up to whole cycl
 real closed loop, set up through the scenario itself: [sensing] from a preset of
 apfc.scenario.shipped.SENSING_PRESETS, [actuation] torque limits, and [[payload_events]] every
 30 s. Each controller (PID, model-based, and the adaptive law in named variants) runs the
-hour in one run_closed_loop call; the loop streams what the table needs (RunStatistics:
+hour in one run_closed_loop call, which reports the simulated time to a progress bar about
+every simulated second; the loop streams what the table needs (RunStatistics:
 the per-window sums of |e|, the applied torque's total variation, the largest |estimate|)
 and logs one sample a second for the plots. The table gives E_A per 10-minute window, the
 torque's total variation against the PID's, the largest value of every estimate and the
@@ -18,6 +19,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -126,9 +128,7 @@ def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: floa
     base = (scenario if controller in (*BASELINES, "robust")
             else variant_scenario(scenario, controller, sensing, theta_fd_face))
     document = base.model_dump(exclude={"source"})
-    period = document["reference"].get("period") or document["timing"]["duration"]
-    cycles = math.ceil(hours * 3600.0 / period - 1e-9)
-    duration = cycles * period
+    period, duration = _cycle_and_duration(document, hours)
     document["reference"]["period"] = period
     document["timing"]["duration"] = duration
     document["sensing"] = sensing_spec(scenario, sensing)
@@ -143,6 +143,21 @@ def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: floa
     return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
+def _cycle_and_duration(document: dict, hours: float) -> tuple[float, float]:
+    """(the reference's period, the soak's duration: `hours` rounded up to whole periods)."""
+    period = document["reference"].get("period") or document["timing"]["duration"]
+    return period, math.ceil(hours * 3600.0 / period - 1e-9) * period
+
+
+def soak_duration(scenario: Scenario, hours: float) -> float:
+    """The simulated seconds of a soak of `hours`: whole cycles of the reference, at least
+    `hours`, as the loop counts them (k dt at its last control instant: the progress bar's
+    total)."""
+    duration = _cycle_and_duration(scenario.model_dump(include={"reference", "timing"}), hours)[1]
+    dt = scenario.timing.control_period
+    return round(duration / dt) * dt
+
+
 def true_payload_factor(t: np.ndarray) -> np.ndarray:
     """The factor on the true payload at the times t (the event schedule)."""
     index = np.floor(np.asarray(t) / EVENT_PERIOD + 1e-9).astype(int) % len(PAYLOAD_FACTORS)
@@ -151,9 +166,12 @@ def true_payload_factor(t: np.ndarray) -> np.ndarray:
 
 def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: float = 1.0,
          tau_max: np.ndarray | None = None, theta_fd_face: float = THETA_FD_FACE,
-         tables: dict | None = None, payload_events: bool = True) -> SoakResult:
+         tables: dict | None = None, payload_events: bool = True,
+         progress: Callable[[float], object] | None = None) -> SoakResult:
     """One controller for `hours` simulated hours (see the module's docstring; `tables`
-    and `payload_events` as in soak_scenario)."""
+    and `payload_events` as in soak_scenario). progress: called with the simulated time
+    (s) about every simulated second and at the end (from inside the C++ loop; an exception
+    it raises, KeyboardInterrupt too, stops the soak and propagates)."""
     if sensing not in SENSING:
         raise ValueError(f"unknown sensing {sensing!r}; known: {', '.join(SENSING)}")
     tau_max = torque_limits(scenario) if tau_max is None else tau_max
@@ -189,7 +207,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
             plant, law, *cycle, dt, timing.substeps, RUNAWAY_SPEED, None,
             sensing=experiment.sensing, actuation=experiment.actuation,
             payload_events=list(experiment.payload_events), samples=samples,
-            log_every=int(round(HISTORY_PERIOD / dt)), statistics_window=window)
+            log_every=int(round(HISTORY_PERIOD / dt)), statistics_window=window,
+            progress=progress)
     except _core.SimulationDiverged as error:
         diverged_at = float(error.time)
         log = error.log
@@ -377,23 +396,25 @@ def identify_table(scenario: Scenario, names: list[str], every: bool) -> None:
 
 
 def soak_all(scenario: Scenario, names: list[str], sensing: str, hours: float, tau_max,
-             progress: bool | None = None) -> list[SoakResult]:
-    """soak() for each controller in turn, with a tqdm bar (on stderr) per controller that
-    counts simulated seconds. The C++ loop runs a whole soak in one call, so each bar fills
-    when its controller's soak returns; the bar's rate is the simulated seconds per wall
-    second. progress None: when stderr is a terminal."""
+             progress: bool | None = None, file=None) -> list[SoakResult]:
+    """soak() for each controller in turn, with a tqdm bar per controller (on `file`,
+    default stderr) whose total is the soak's simulated duration in s, advanced with the
+    simulated time as the C++ loop reports it (about every simulated second); its rate is
+    the simulated seconds per wall second. progress None: when stderr is a terminal."""
     import sys
 
     from tqdm import tqdm
 
     show = sys.stderr.isatty() if progress is None else progress
+    duration = soak_duration(scenario, hours)
     results = []
     for index, name in enumerate(names, start=1):
-        with tqdm(total=round(hours * 3600.0), unit="sim s", disable=not show,
+        # unit_scale: tqdm prints n and total to 3 significant digits (3.6k), no float noise
+        with tqdm(total=duration, unit=" sim s", unit_scale=True, disable=not show, file=file,
                   desc=f"soak {index}/{len(names)} {name}", leave=True) as bar:
-            result = soak(scenario, name, sensing, hours, tau_max)
-            bar.total = max(bar.total, round(result.simulated))  # whole cycles: a bit more
-            bar.update(round(result.simulated) - bar.n)
+            def advance(t, bar=bar):
+                bar.update(t - bar.n)
+            result = soak(scenario, name, sensing, hours, tau_max, progress=advance)
             bar.set_postfix_str("diverged" if result.diverged_at is not None else "ok")
         results.append(result)
     return results

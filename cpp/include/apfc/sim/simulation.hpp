@@ -98,6 +98,17 @@ struct SimulationSettings {
   Eigen::Index statistics_window = 0;  // instants per RunStatistics window; 0: the whole run
 };
 
+// The progress of a run: ClosedLoop::run calls `call(context, t_k)` every `every` control
+// instants (k = every, 2 every, ...) and at the last one, with the simulated time t_k = k dt:
+// increasing, the last call's is the run's duration. A plain function and a context, so that
+// nothing is allocated; without a call (the default) it costs the loop one comparison an
+// instant. An exception it throws stops the run and propagates out of run().
+struct ProgressCallback {
+  void (*call)(void* context, double time) = nullptr;
+  void* context = nullptr;
+  Eigen::Index every = 0;  // control instants between calls; > 0 with a call
+};
+
 // Thrown when the plant state stops being finite or runs away. The message names the
 // time and the joint; the log holds the rows up to the divergence (SimulationLog::samples).
 class SimulationDiverged : public std::runtime_error {
@@ -124,8 +135,9 @@ class ClosedLoop {
              const AdaptiveEstimates* truth = nullptr);
   // Runs from the plant's current state, with the payload it has at that moment (after a
   // run with events, the last event's: reset the plant's payload to repeat a run). Throws
-  // SimulationDiverged on divergence (the log is valid up to it).
-  void run();
+  // SimulationDiverged on divergence (the log is valid up to it), apfc::InvalidArgument for
+  // a progress call without progress.every > 0, and whatever the progress call throws.
+  void run(const ProgressCallback& progress = {});
 
  private:
   Plant& plant_;
@@ -144,10 +156,10 @@ class ClosedLoop {
   Vector q_d_, v_d_, a_d_, tau_, HS_, estimates_, previous_applied_;
 };
 
-// ClosedLoop(...).run(): runs from the plant's current state. Throws
+// ClosedLoop(...).run(progress): runs from the plant's current state. Throws
 // apfc::InvalidArgument for inconsistent sizes, SimulationDiverged on divergence.
 void runClosedLoop(Plant& plant, Controller& controller, const ReferenceSamples& reference,
                    const SimulationSettings& settings, SimulationLog& log,
-                   const AdaptiveEstimates* truth = nullptr);
+                   const AdaptiveEstimates* truth = nullptr, const ProgressCallback& progress = {});
 
 }  // namespace apfc
