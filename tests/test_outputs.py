@@ -133,8 +133,11 @@ def test_soak_shows_a_bar_per_controller_counting_simulated_seconds(capsys):
                             soak.torque_limits(scenario), progress=True)
     err = capsys.readouterr().err
     for index, result in enumerate(results, start=1):
-        assert f"soak {index}/2 {result.controller}" in err
-        assert f"{round(result.simulated)}/{round(result.simulated)} [" in err  # filled
+        # the controller's bar, filled: its count reached its total, the simulated time
+        filled = re.search(rf"soak {index}/2 {result.controller}: 100%\|[^|]*\| "
+                           rf"([\d.]+)/\1 \[", err)
+        assert filled, err
+        assert float(filled.group(1)) == pytest.approx(result.simulated, rel=0.01)
     assert "sim s" in err
 
 
