@@ -61,33 +61,63 @@ def scara():
     return Scenario.from_toml(PAPER_SCARA)
 
 
-def _synthetic_log(scenario, stride=10, mass=2.34, inertia=0.0243):
+def _synthetic_log(scenario, stride=10, mass=2.34, inertia=0.0243, held=False):
     """The excitation motion with the exact torque of the model: Y_R + m Y_m + I Y_I plus
-    the true static friction curve (no dynamics simulated, no noise)."""
+    the true static friction curve (no dynamics simulated, no noise), at every `stride`-th
+    sample of the reference. held: each sample's effort is the model at the middle of the
+    interval to the next sample (a torque held over it, as a driver applies a command),
+    from the reference's own sample there (stride even)."""
     reference = design(scenario).reference
     robot = scenario.robot_model()
     friction = scenario.friction_models()
-    t, q, v, a = (x[::stride] for x in (reference.t, reference.q, reference.v, reference.a))
+    at = slice(stride // 2, None, stride) if held else slice(None, None, stride)
+    t, q, v = (x[::stride] for x in (reference.t, reference.q, reference.v))
+    q_e, v_e, a_e = (x[at][:len(t)] for x in (reference.q, reference.v, reference.a))
+    t, q, v = t[:len(q_e)], q[:len(q_e)], v[:len(q_e)]
     tau = np.empty_like(q)
     for k in range(len(t)):
-        Y = robot.regressors(q[k], v[k], v[k], a[k])
+        Y = robot.regressors(q_e[k], v_e[k], v_e[k], a_e[k])
         tau[k] = Y.Y_R + mass * Y.Y_m + inertia * Y.Y_I
     for j, lugre in enumerate(friction):
-        tau[:, j] += lugre.static_torque(v[:, j])
+        tau[:, j] += lugre.static_torque(v_e[:, j])
     return JointLog(tuple(robot.joint_names), t, q, v, tau)
 
 
+def _worst_relative_error(ident, scenario, mass=2.34, inertia=0.0243) -> float:
+    errors = [ident.mass / mass - 1, ident.inertia / inertia - 1]
+    for j, spec in enumerate(scenario.friction):
+        for d in (0, 1):
+            errors += [ident.friction[j, d, k] / getattr(spec, name)[d] - 1
+                       for k, name in enumerate(stribeck.NAMES)]
+    return float(np.max(np.abs(errors)))
+
+
 def test_identify_recovers_a_noise_free_synthetic_log(scara):
-    log = _synthetic_log(scara)
-    ident = identify(log, scara.robot_model())
-    assert ident.mass == pytest.approx(2.34, rel=1e-2)
-    assert ident.inertia == pytest.approx(0.0243, rel=1e-2)
+    """Every parameter to 1e-6 from the model's own torque at 500 Hz, with the filter off
+    (cutoff 0: the zero-phase low-pass is for noise; on a friction curve it is not exact,
+    filter(tau_F(v)) != tau_F(filter(v)) near reversals and in the Stribeck dip, which
+    limits a noise-free fit at 8 Hz to about 1e-4; docs/identification.md)."""
+    log = _synthetic_log(scara, stride=2)
+    ident = identify(log, scara.robot_model(), cutoff=0, effort_held=False)
+    assert _worst_relative_error(ident, scara) < 1e-6
+    assert ident.mass == pytest.approx(2.34, rel=1e-6)
+    assert ident.inertia == pytest.approx(0.0243, rel=1e-6)
     for j, spec in enumerate(scara.friction):
         for d in (0, 1):
             for k, name in enumerate(stribeck.NAMES):
                 true = getattr(spec, name)[d]
-                assert ident.friction[j, d, k] == pytest.approx(true, rel=1e-2), \
+                assert ident.friction[j, d, k] == pytest.approx(true, rel=1e-6), \
                     (spec.joint, d, name)
+
+
+def test_identify_evaluates_a_held_effort_at_the_interval_middle(scara):
+    """A log whose effort is held over each interval (the model at its middle): recovered
+    to 1e-6 with effort_held (the default), and not when the effort is taken as sampled."""
+    log = _synthetic_log(scara, stride=2, held=True)
+    held = identify(log, scara.robot_model(), cutoff=0)
+    assert _worst_relative_error(held, scara) < 1e-6
+    sampled = identify(log, scara.robot_model(), cutoff=0, effort_held=False)
+    assert _worst_relative_error(sampled, scara) > 1e-4
 
 
 def test_too_short_log_and_no_steady_segment(scara, tmp_path):
@@ -176,14 +206,16 @@ def test_segment_mean_sees_every_sample_not_the_regressor_samples():
     tau = 0.7 + y_R_all + 5.0 * np.where(k % 2 == 0, 1.0, -1.0)
     ks = np.arange(k0, k1, 50)
     level, error, _ = segment_mean(tau, ks, y_R_all[ks], k0, k1)
-    expected = np.mean(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]))
-    assert level == pytest.approx(expected, rel=1e-12)
-    assert level == pytest.approx(0.7, abs=1e-4)  # the interpolation error of a slow sine
+    # Y_R between its samples by the cubic spline: the slow sine's own values, to 1e-6 with
+    # the last 49 samples extrapolated past ks[-1] = 1550 (linear interpolation: 1e-4)
+    expected = np.mean(tau[k0:k1] - y_R_all[k0:k1])
+    assert level == pytest.approx(expected, abs=1e-6)
+    assert level == pytest.approx(0.7, abs=1e-6)
     assert np.mean(tau[ks] - y_R_all[ks]) == pytest.approx(5.7)  # what the sparse mean saw
-    # batch means: 5 contiguous batches of 120 samples, each exactly 0.7 + interp error
-    batches = np.array_split(tau[k0:k1] - np.interp(np.arange(k0, k1), ks, y_R_all[ks]), 5)
+    # batch means: 5 contiguous batches of 120 samples, each 0.7 (to the spline's error)
+    batches = np.array_split(tau[k0:k1] - y_R_all[k0:k1], 5)
     assert error == pytest.approx(max(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(5),
-                                      1e-6 * 0.7), rel=1e-9)
+                                      1e-6 * 0.7), rel=1e-3)
 
 
 def test_segment_error_removes_the_payload_gravity_along_the_sweep():
@@ -193,19 +225,27 @@ def test_segment_error_removes_the_payload_gravity_along_the_sweep():
     of m Y_m would count as noise."""
     rng = np.random.default_rng(4)
     k0, k1, mass = 0, 1500, 3.0
-    k = np.arange(k1)
     ks = np.arange(k0, k1, 50)
     y_m = np.linspace(-2.0, 2.0, k1)  # N m per kg: the gravity arm along the sweep
     noise = 0.05 * rng.normal(size=k1)
     tau = 0.8 + mass * y_m + noise
     level, error, batches = segment_mean(tau, ks, np.zeros(ks.size), k0, k1,
                                          y_m[ks], np.zeros(ks.size), (mass, 0.0))
-    residual = tau - mass * np.interp(k, ks, y_m[ks])
+    residual = tau - mass * y_m  # a straight line: the spline through its samples is exact
     expected = np.std([b.mean() for b in np.array_split(residual, 5)], ddof=1) / np.sqrt(5)
     assert error == pytest.approx(expected, rel=1e-9)
     assert error < 0.01  # the noise's: 0.05 / sqrt(1500) is 0.0013
     assert level == pytest.approx(np.mean(tau), rel=1e-12)
-    between = np.interp(k, ks, y_m[ks])  # Y_m between its samples, as the fit has it
-    np.testing.assert_allclose(batches[:, 1], [b.mean() for b in np.array_split(between, 5)],
+    np.testing.assert_allclose(batches[:, 1], [b.mean() for b in np.array_split(y_m, 5)],
                                rtol=1e-9, atol=1e-12)
     assert batch_error(batches, 0.0, 0.0) > 100 * error  # the drift, counted as noise
+
+
+@pytest.mark.parametrize("cutoff", [-1.0, float("nan"), float("inf")])
+def test_identify_refuses_a_bad_cutoff(scara, capsys, tmp_path, cutoff):
+    log = write_log(tmp_path / "log.csv", _synthetic_log(scara))
+    out = tmp_path / "identified.toml"
+    assert main(["identify", str(log), "--scenario", str(PAPER_SCARA), "-o", str(out),
+                 "--cutoff", str(cutoff)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "cutoff" in err and not out.exists()

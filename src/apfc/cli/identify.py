@@ -24,7 +24,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="also write the estimates, standard errors and timing as JSON")
     parser.add_argument("--cutoff", type=float, default=8.0,
-                        help="the zero-phase low-pass on positions and torques, Hz")
+                        help="the zero-phase low-pass on positions and torques, Hz (0: off, "
+                             "for a noise-free or already filtered log)")
+    parser.add_argument("--effort-sampled", action="store_true",
+                        help="the effort is sampled at each time stamp (a torque sensor); by "
+                             "default it is the torque held until the next sample (a "
+                             "command, as apfc simulate logs it)")
     parser.add_argument("--no-payload", action="store_true",
                         help="keep the scenario's payload; identify the friction only")
 
@@ -44,7 +49,8 @@ def run(args) -> int:
     log = read_log(args.log, robot.joint_names, ignore=_locked(scenario), desired=False)
     read_s, read_cpu = time.perf_counter() - started, time.process_time() - cpu
     ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia),
-                     cutoff=args.cutoff, identify_payload=not args.no_payload)
+                     cutoff=args.cutoff, identify_payload=not args.no_payload,
+                     effort_held=not args.effort_sampled)
     fit_s = time.perf_counter() - started - read_s
     fit_cpu = time.process_time() - cpu - read_cpu
     v_max = {f.joint: list(f.v_max) if isinstance(f.v_max, list) else [f.v_max] * 2

@@ -6,13 +6,16 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
     tau = Y_R + m Y_m + I Y_I + tau_F
 
 1. The positions are filtered forward and backward (a 4th-order Butterworth low-pass at
-   `cutoff` Hz: no phase lag), and differentiated twice; the torque is filtered the same
-   way (Gautier's parallel filtering).
+   `cutoff` Hz: no phase lag), and differentiated twice (5-point stencils); the torque is
+   filtered the same way (Gautier's parallel filtering). The arm's model is evaluated
+   where the effort acts: under a zero-order hold (`effort_held`), at the middle of the
+   interval it is held over.
 2. *Steady-velocity segments*: runs where one joint slides at a constant speed of one sign
    while every other joint rests. Each gives one point: the speed (the position change
    over the run's middle, exact under encoder quantization), and the mean over every sample of
-   tau - Y_R - m Y_m - I Y_I, with its standard error from batch means (5 batches, so that
-   correlated noise is counted honestly).
+   tau - Y_R - m Y_m - I Y_I (the regressors every 50 ms, by a cubic spline between), with
+   its standard error from batch means (5 batches, so that correlated noise is counted
+   honestly).
 3. *Dynamic rows*: every other sample (on a grid of 1/(2 cutoff), about independent after
    the filter) where a joint slides, away from reversals, gives one row per sliding joint.
 4. One weighted nonlinear least-squares fit (scipy.optimize.least_squares) of
@@ -33,9 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import butter, sosfiltfilt
+from scipy.interpolate import CubicSpline
+from scipy.signal import butter, savgol_filter, sosfiltfilt
 
-from apfc.errors import LogError
+from apfc.errors import ApfcInputError, LogError
 from apfc.identify import stribeck
 
 CUTOFF = 8.0  # Hz: the zero-phase low-pass on q and tau
@@ -123,33 +127,94 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
+@dataclass
+class _Signals:
+    """The log on a uniform grid, filtered and differentiated (steps 1 of the docstring)."""
+
+    t: np.ndarray
+    dt: float
+    q: np.ndarray         # as logged (quantized)
+    tau: np.ndarray
+    q_f: np.ndarray       # zero-phase filtered, and its derivatives
+    v_f: np.ndarray
+    a_f: np.ndarray
+    tau_f: np.ndarray
+    v_s: np.ndarray       # the detection's velocity (the position change over a window)
+    resolution: np.ndarray
+    floor: np.ndarray     # the speed below which a joint counts as not moving
+
+
+@dataclass
+class _Rows:
+    """The fit's rows: the steady points and the dynamic rows (steps 2 and 3)."""
+
+    seg_j: np.ndarray
+    seg_dir: np.ndarray
+    seg_v: np.ndarray
+    seg_tau: np.ndarray
+    seg_m: np.ndarray
+    seg_I: np.ndarray
+    row_j: np.ndarray
+    dyn_dir: np.ndarray
+    dyn_v: np.ndarray
+    dyn_tau: np.ndarray
+    dyn_R: np.ndarray
+    dyn_m: np.ndarray
+    dyn_I: np.ndarray
+
+
 def identify(log, robot, prior=None, cutoff: float = CUTOFF,
-             identify_payload: bool = True) -> Identification:
-    """See _identify; with one BLAS thread (the matrices are small: on a loaded machine
-    threads made one SVD 100 times slower)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _identify(log, robot, prior, cutoff, identify_payload)
-
-
-def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
+             identify_payload: bool = True, effort_held: bool = True) -> Identification:
     """Identify the friction of every joint and the payload (m, I at the robot's payload
     frame and offset) from `log` (apfc.logs.JointLog, joints in the robot's order).
     prior: (mass, inertia) used when the log does not excite the payload or
-    identify_payload is false. LogError when the log cannot give every joint's friction."""
+    identify_payload is false. effort_held: the effort logged at t_k is the torque held
+    over [t_k, t_k+1) (a zero-order hold, as apfc simulate and a torque-commanding driver
+    record it), so that the arm's model is evaluated at the interval's middle; false for an
+    effort sampled at t_k. LogError when the log cannot give every joint's friction.
+    With one BLAS thread (the matrices are small: on a loaded machine threads made one SVD
+    100 times slower)."""
+    from threadpoolctl import threadpool_limits
+
     where = f"log {log.source}" if log.source else "log"
+    if not (np.isfinite(cutoff) and cutoff >= 0):
+        raise ApfcInputError(f"cutoff must be a frequency >= 0 Hz (0: no filter), got {cutoff}")
     if log.duration < MIN_DURATION:
         raise LogError(f"{where}: lasts {log.duration:.3g} s; at least {MIN_DURATION:g} s "
                        "(with steady-velocity runs of every joint) are needed")
-    names = list(log.joint_names)
-    n = len(names)
+    with threadpool_limits(limits=1, user_api="blas"):
+        signals = _signals(log, cutoff, where)
+        names = list(log.joint_names)
+        runs, in_segment = _steady_runs(signals, names, where)
+        states = _model_states(signals, effort_held)
+        cache = {}
+
+        def regressors(k):
+            if k not in cache:
+                cache[k] = robot.regressors(*(x[k] for x in states))
+            return cache[k]
+
+        payload = prior if prior is not None else (0.0, 0.0)
+        points, batches = _segment_points(signals, runs, regressors, payload, log.t[0])
+        _, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
+        rows = _rows(points, *dynamic)
+        return _fit(rows, points, batches, names, where, prior, identify_payload,
+                    log.duration)
+
+
+def _signals(log, cutoff, where) -> _Signals:
+    """The uniform grid, the zero-phase filter (Gautier's parallel filtering) with
+    4th-order derivatives of the filtered positions (5-point Savitzky-Golay stencils, so that
+    a smooth motion's velocity and acceleration are exact to O(dt^4)), and the detection's
+    velocity."""
     t, dt, (q, tau) = _uniform(log.t - log.t[0], log.position, log.effort)
-    sos = butter(4, min(cutoff, 0.4 / dt), fs=1.0 / dt, output="sos")
-    q_f = sosfiltfilt(sos, q, axis=0)
-    v_f = np.gradient(q_f, dt, axis=0)
-    a_f = np.gradient(v_f, dt, axis=0)
-    tau_f = sosfiltfilt(sos, tau, axis=0)
+    if cutoff:
+        sos = butter(4, min(cutoff, 0.4 / dt), fs=1.0 / dt, output="sos")
+        q_f, tau_f = sosfiltfilt(sos, q, axis=0), sosfiltfilt(sos, tau, axis=0)
+    else:  # a noise-free (or already filtered) log: the samples as they are
+        q_f, tau_f = q, tau
+    v_f = savgol_filter(q_f, 5, 4, deriv=1, delta=dt, axis=0)
+    a_f = savgol_filter(q_f, 5, 4, deriv=2, delta=dt, axis=0)
     half_window = max(1, int(round(SMOOTHING_WINDOW / dt / 2)))
     if 2 * half_window >= len(t):
         raise LogError(f"{where}: too short for the {SMOOTHING_WINDOW:g} s velocity window")
@@ -161,38 +226,62 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
     v_s[:half_window] = v_s[half_window]
     v_s[-half_window:] = v_s[-half_window - 1]
     resolution = _resolution(q)
-    floor = 4 * resolution / SMOOTHING_WINDOW
-    moving = np.abs(v_s) > floor
+    return _Signals(t, dt, q, tau, q_f, v_f, a_f, tau_f, v_s, resolution,
+                    4 * resolution / SMOOTHING_WINDOW)
+
+
+def _model_states(s: _Signals, effort_held: bool):
+    """(q, qr', qr'') at which the arm's model meets the logged effort of each sample: the
+    sample itself, or under a zero-order hold the middle of the interval the effort was held
+    over, by the 4-point (cubic) midpoint rule (x[k-1], x[k], x[k+1], x[k+2]: exact to
+    O(dt^4)). Without it a joint sliding through gravity sees g'(q) v dt/2 as friction: on
+    the UR5's shoulder lift at 0.97 rad/s, 0.025 N m, 6 % of Fv v."""
+    if not effort_held:
+        return s.q_f, s.v_f, s.v_f, s.a_f
+    out = []
+    for x in (s.q_f, s.v_f, s.a_f):
+        padded = np.concatenate([2 * x[:1] - x[1:2], x, 2 * x[-1:] - x[-2:-1],
+                                 3 * x[-1:] - 2 * x[-2:-1]])
+        out.append((9 * (padded[1:-2] + padded[2:-1]) - padded[:-3] - padded[3:]) / 16)
+    return out[0], out[1], out[1], out[2]
+
+
+def _steady_runs(s: _Signals, names, where):
+    """Step 2's runs: (joint, sign, k0, k1) of each steady kept part, and the mask of every
+    run's samples (the dynamic rows leave them out). LogError for a joint and direction
+    with fewer than 2 steady speeds."""
+    n = len(names)
+    moving = np.abs(s.v_s) > s.floor
     # A held joint rests when it drifts by less than REST_FRACTION of its own top speed
     # (fine encoders see the coupling's micro-motion of a held joint, which is no motion).
-    resting = np.abs(v_s) <= np.maximum(floor, REST_FRACTION * np.percentile(np.abs(v_s), 99, axis=0))
-
-    points_idx = []  # (joint, sign, kept slice)
-    in_segment = np.zeros((len(t), n), dtype=bool)
+    resting = np.abs(s.v_s) <= np.maximum(
+        s.floor, REST_FRACTION * np.percentile(np.abs(s.v_s), 99, axis=0))
+    runs = []
+    in_segment = np.zeros(s.q.shape, dtype=bool)
     for j in range(n):
         others = np.delete(np.arange(n), j)
-        rest = resting[:, others].all(axis=1) if n > 1 else np.ones(len(t), dtype=bool)
+        rest = resting[:, others].all(axis=1) if n > 1 else np.ones(len(s.t), dtype=bool)
         for sign in (1, -1):
-            mask = moving[:, j] & ~resting[:, j] & (np.sign(v_s[:, j]) == sign) & rest
+            mask = moving[:, j] & ~resting[:, j] & (np.sign(s.v_s[:, j]) == sign) & rest
             for a, b in _runs(mask):
-                if (b - a) * dt < MIN_SEGMENT:
+                if (b - a) * s.dt < MIN_SEGMENT:
                     continue
                 k0 = a + int(KEEP[0] * (b - a))
                 k1 = a + int(KEEP[1] * (b - a))
                 # Steady: the speeds over the kept part's quarters agree (a ramp or a
                 # rest-to-rest move does not), within the tolerance plus two counts.
                 edges = np.linspace(k0, k1, 5).astype(int)
-                span = (edges[1] - edges[0]) * dt
-                quarters = np.diff(q[edges, j]) / span
+                span = (edges[1] - edges[0]) * s.dt
+                quarters = np.diff(s.q[edges, j]) / span
                 mean = quarters.mean()
-                slack = 2 * resolution[j] / span
+                slack = 2 * s.resolution[j] / span
                 if np.abs(quarters - mean).max() > STEADY_TOLERANCE * abs(mean) + slack:
                     continue
-                points_idx.append((j, sign, k0, k1))
+                runs.append((j, sign, k0, k1))
                 in_segment[a:b, :] = True
     for j in range(n):
         for sign, word in ((1, "positive"), (-1, "negative")):
-            count = sum(1 for p in points_idx if p[0] == j and p[1] == sign)
+            count = sum(1 for p in runs if p[0] == j and p[1] == sign)
             if count == 0:
                 raise LogError(f"{where}: no steady-velocity segment for joint {names[j]} in "
                                f"the {word} direction (a run at constant speed while the "
@@ -201,226 +290,286 @@ def _identify(log, robot, prior, cutoff, identify_payload) -> Identification:
                 raise LogError(f"{where}: joint {names[j]}, {word} direction: {count} "
                                "steady-velocity segment; at least 2 speeds are needed to "
                                "fit Fc and Fv (4 for Fs and vs too)")
+    return runs, in_segment
 
-    # Regressors: segment samples every ~10 ms, dynamic rows every 1/(2 cutoff).
-    seg_stride = max(1, int(round(0.05 / dt)))  # the regressor varies slowly on a run
-    row_stride = max(1, int(round(0.5 / cutoff / dt)))
-    cache = {}
 
-    def regressors(k):
-        if k not in cache:
-            cache[k] = robot.regressors(q_f[k], v_f[k], v_f[k], a_f[k])
-        return cache[k]
-
+def _segment_points(s: _Signals, runs, regressors, payload, t_origin):
+    """One SegmentPoint per steady run, with its batch means (segment_mean); the
+    regressors every ~50 ms of the run (they vary slowly on it)."""
+    seg_stride = max(1, int(round(0.05 / s.dt)))
     points, seg_batches = [], []
-    for j, sign, k0, k1 in points_idx:
-        ks = np.unique(np.linspace(k0, k1 - 1, max(3, (k1 - k0) // seg_stride)).astype(int))
+    for j, sign, k0, k1 in runs:
+        ks = np.unique(np.linspace(k0, k1 - 1, max(4, (k1 - k0) // seg_stride)).astype(int))
         Y = [regressors(int(k)) for k in ks]
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
-        level, error, batches = segment_mean(tau[:, j], ks, y_R, k0, k1, y_m, y_I,
-                                             prior if prior is not None else (0.0, 0.0))
+        level, error, batches = segment_mean(s.tau[:, j], ks, y_R, k0, k1, y_m, y_I, payload)
         seg_batches.append(batches)
-        speed = (q[k1, j] - q[k0, j]) / ((k1 - k0) * dt)
-        points.append(SegmentPoint(j, sign, float(speed), level,
-                                   float(y_m.mean()), float(y_I.mean()), error,
-                                   float(t[k0] + log.t[0]), float(t[k1] + log.t[0])))
+        speed = (s.q[k1, j] - s.q[k0, j]) / ((k1 - k0) * s.dt)
+        # Y_m and Y_I averaged over every sample, as the torque is (over the regressor's
+        # samples alone, their ends weigh 1/N too much: on the UR5's shoulder lift at
+        # 0.97 rad/s, 0.072 N m of the payload's gravity counted as friction).
+        y_m_mean, y_I_mean = _every_sample_means(batches, k1 - k0)
+        points.append(SegmentPoint(j, sign, float(speed), level, y_m_mean, y_I_mean, error,
+                                   float(s.t[k0] + t_origin), float(s.t[k1] + t_origin)))
+    return points, seg_batches
 
-    # Dynamic rows: a sliding joint, away from reversals (the speed stays above the
-    # threshold over +-1/cutoff), not inside a steady segment (counted there already).
-    slide = np.maximum(3 * floor, 0.05 * np.abs(v_f).max(axis=0))
-    guard = max(1, int(round(1.0 / cutoff / dt)))
-    sliding = np.abs(v_f) > slide
+
+def _every_sample_means(batches, samples) -> tuple[float, float]:
+    """The means of Y_m and Y_I over a run's samples from its batch means (weighted by the
+    batches' sizes, as np.array_split makes them)."""
+    sizes = np.array([len(b) for b in np.array_split(np.arange(samples), BATCHES)], dtype=float)
+    means = sizes @ batches[:, 1:] / sizes.sum()
+    return float(means[0]), float(means[1])
+
+
+def _dynamic_rows(s: _Signals, in_segment, regressors, cutoff, v_model):
+    """Step 3: (sample, joint, speed, filtered torque, Y_R, Y_m, Y_I) of each sliding joint on a
+    grid of 1/(2 cutoff), away from reversals (the speed stays above the threshold over
+    +-1/cutoff) and outside the steady runs (counted there already). The speed is that of
+    the model's state (v_model: _model_states), where the friction meets the effort."""
+    n = s.q.shape[1]
+    cutoff = cutoff or CUTOFF  # without the filter: the default's grid and guard
+    row_stride = max(1, int(round(0.5 / cutoff / s.dt)))
+    slide = np.maximum(3 * s.floor, 0.05 * np.abs(s.v_f).max(axis=0))
+    guard = max(1, int(round(1.0 / cutoff / s.dt)))
+    sliding = np.abs(s.v_f) > slide
     steady = np.ones_like(sliding)
     for j in range(n):
-        same = np.sign(v_f[:, j])
+        same = np.sign(s.v_f[:, j])
         for shift in (-guard, guard):
             rolled = np.roll(same, shift)
             steady[:, j] &= (rolled == same) & np.roll(sliding[:, j], shift)
     rows_mask = sliding & steady & ~in_segment
     rows_mask[:guard] = rows_mask[-guard:] = False
-    row_k, row_j = [], []
-    for k in range(0, len(t), row_stride):
-        for j in np.flatnonzero(rows_mask[k]):
-            row_k.append(k)
-            row_j.append(j)
-    row_k, row_j = np.array(row_k, dtype=int), np.array(row_j, dtype=int)
-    Yrows = [regressors(int(k)) for k in row_k]
-    dyn_R = np.array([Y.Y_R[j] for Y, j in zip(Yrows, row_j)])
-    dyn_m = np.array([Y.Y_m[j] for Y, j in zip(Yrows, row_j)])
-    dyn_I = np.array([Y.Y_I[j] for Y, j in zip(Yrows, row_j)])
-    dyn_v = v_f[row_k, row_j] if row_k.size else np.zeros(0)
-    dyn_tau = tau_f[row_k, row_j] if row_k.size else np.zeros(0)
+    grid = np.zeros(len(s.t), dtype=bool)
+    grid[::row_stride] = True
+    row_k, row_j = np.nonzero(rows_mask & grid[:, None])
+    Y = [regressors(int(k)) for k in row_k]
+    pick = [(np.array([getattr(y, name)[j] for y, j in zip(Y, row_j)]) if row_k.size
+             else np.zeros(0)) for name in ("Y_R", "Y_m", "Y_I")]
+    return (row_k, row_j, v_model[row_k, row_j], s.tau_f[row_k, row_j], *pick)
 
-    seg_j = np.array([p.joint for p in points])
-    seg_dir = np.array([0 if p.sign > 0 else 1 for p in points])
-    seg_v = np.array([p.speed for p in points])
-    seg_tau = np.array([p.torque for p in points])
-    seg_m = np.array([p.y_m for p in points])
-    seg_I = np.array([p.y_I for p in points])
-    seg_w = 1.0 / np.array([p.error for p in points])
-    dyn_dir = (dyn_v < 0).astype(int)
 
-    notes = []
-    payload_free = identify_payload and row_k.size >= 10
-    if identify_payload and not payload_free:
-        notes.append("the log has too few dynamic rows to identify the payload: the prior kept")
-    prior_mass, prior_inertia = prior if prior is not None else (0.0, 0.0)
+def _rows(points, row_j, dyn_v, dyn_tau, dyn_R, dyn_m, dyn_I) -> _Rows:
+    return _Rows(seg_j=np.array([p.joint for p in points]),
+                 seg_dir=np.array([0 if p.sign > 0 else 1 for p in points]),
+                 seg_v=np.array([p.speed for p in points]),
+                 seg_tau=np.array([p.torque for p in points]),
+                 seg_m=np.array([p.y_m for p in points]),
+                 seg_I=np.array([p.y_I for p in points]),
+                 row_j=np.asarray(row_j, dtype=int), dyn_dir=(np.asarray(dyn_v) < 0).astype(int),
+                 dyn_v=dyn_v, dyn_tau=dyn_tau, dyn_R=dyn_R, dyn_m=dyn_m, dyn_I=dyn_I)
 
-    # Start: alternate the per-direction Stribeck fits and the payload least squares.
-    mass, inertia = prior_mass, prior_inertia
-    friction = np.zeros((n, 2, 4))
-    dyn_w = np.ones(len(dyn_v))
-    for round_ in range(2):
-        if round_ > 0:  # the segments' errors at the payload found (segment_mean)
-            seg_w = 1.0 / np.array([batch_error(b, mass, inertia) for b in seg_batches])
-        for j in range(n):
-            for d in (0, 1):
-                sel = (seg_j == j) & (seg_dir == d)
-                level = seg_tau[sel] - mass * seg_m[sel] - inertia * seg_I[sel]
-                if sel.sum() >= 4:
-                    friction[j, d], _, _ = stribeck.fit(seg_v[sel], level, seg_w[sel],
-                                                        where=f"{where}, joint {names[j]}")
-                else:  # Coulomb + viscous only: sign(v) Fc + Fv v, weighted linear fit
-                    sign = np.sign(seg_v[sel])
-                    A = np.column_stack([sign, seg_v[sel]]) * seg_w[sel, None]
-                    (Fc, Fv), *_ = np.linalg.lstsq(A, level * seg_w[sel], rcond=None)
-                    friction[j, d] = [max(Fc, 1e-9), max(Fc, 1e-9),
-                                      _tiny_vs(seg_v[sel]), max(Fv, 0.0)]
-        if not payload_free:
-            break
-        removed_seg = seg_tau - _friction_torque(friction, seg_j, seg_dir, seg_v)
-        removed_dyn = dyn_tau - dyn_R - _friction_torque(friction, row_j, dyn_dir, dyn_v)
-        (mass, inertia), _ = payload_least_squares(
-            np.column_stack([np.concatenate([seg_m, dyn_m]), np.concatenate([seg_I, dyn_I])]),
-            np.concatenate([removed_seg, removed_dyn]),
-            np.concatenate([seg_w, dyn_w]))
-        residual = removed_dyn - mass * dyn_m - inertia * dyn_I
-        for j in range(n):
-            sel = row_j == j
-            if sel.any():
-                dyn_w[sel] = 1.0 / max(float(np.sqrt(np.mean(residual[sel] ** 2))), 1e-9)
 
-    # The joint fit of everything.
-    p0 = np.concatenate([[mass, inertia] if payload_free else [], friction.ravel()])
-    scale = np.maximum(np.abs(p0), 1e-6)
-    offset = 2 if payload_free else 0
+class _Problem:
+    """Step 4's weighted residuals and Jacobian of x = (m, I, friction) / scale."""
 
-    def unpack(x):
-        p = x * scale
-        m, I = (p[0], p[1]) if payload_free else (prior_mass, prior_inertia)
-        return m, I, p[offset:].reshape(n, 2, 4)
+    def __init__(self, rows: _Rows, n, payload_free, prior, seg_w, dyn_w):
+        self.r, self.n, self.payload_free, self.prior = rows, n, payload_free, prior
+        self.seg_w, self.dyn_w = seg_w, dyn_w
+        self.offset = 2 if payload_free else 0
+        self.joints = np.concatenate([rows.seg_j, rows.row_j])
+        self.dirs = np.concatenate([rows.seg_dir, rows.dyn_dir])
+        self.v = np.concatenate([rows.seg_v, rows.dyn_v])
+        self.scale = None
 
-    def residuals(x):
-        m, I, f = unpack(x)
-        r_seg = seg_w * (seg_tau - m * seg_m - I * seg_I - _friction_torque(f, seg_j, seg_dir, seg_v))
-        r_dyn = dyn_w * (dyn_tau - dyn_R - m * dyn_m - I * dyn_I
-                         - _friction_torque(f, row_j, dyn_dir, dyn_v))
+    def start(self, mass, inertia, friction):
+        p0 = np.concatenate([[mass, inertia] if self.payload_free else [], friction.ravel()])
+        self.scale = np.maximum(np.abs(p0), 1e-6)
+        return p0 / self.scale
+
+    def unpack(self, x):
+        p = x * self.scale
+        m, I = (p[0], p[1]) if self.payload_free else self.prior
+        return m, I, p[self.offset:].reshape(self.n, 2, 4)
+
+    def residuals(self, x):
+        m, I, f = self.unpack(x)
+        r = self.r
+        r_seg = self.seg_w * (r.seg_tau - m * r.seg_m - I * r.seg_I
+                              - _friction_torque(f, r.seg_j, r.seg_dir, r.seg_v))
+        r_dyn = self.dyn_w * (r.dyn_tau - r.dyn_R - m * r.dyn_m - I * r.dyn_I
+                              - _friction_torque(f, r.row_j, r.dyn_dir, r.dyn_v))
         return np.concatenate([r_seg, r_dyn])
 
-    def jac(x):
-        m, I, f = unpack(x)
-        rows = len(seg_v) + len(dyn_v)
-        J = np.zeros((rows, len(x)))
-        w = np.concatenate([seg_w, dyn_w])
-        if payload_free:
-            J[:, 0] = -w * np.concatenate([seg_m, dyn_m])
-            J[:, 1] = -w * np.concatenate([seg_I, dyn_I])
-        joints = np.concatenate([seg_j, row_j])
-        dirs = np.concatenate([seg_dir, dyn_dir])
-        v = np.concatenate([seg_v, dyn_v])
-        for j in range(n):
+    def jacobian(self, x):
+        _, _, f = self.unpack(x)
+        w = np.concatenate([self.seg_w, self.dyn_w])
+        J = np.zeros((len(w), len(x)))
+        if self.payload_free:
+            J[:, 0] = -w * np.concatenate([self.r.seg_m, self.r.dyn_m])
+            J[:, 1] = -w * np.concatenate([self.r.seg_I, self.r.dyn_I])
+        for j in range(self.n):
             for d in (0, 1):
-                sel = (joints == j) & (dirs == d)
-                col = offset + 8 * j + 4 * d
-                J[sel, col:col + 4] = -w[sel, None] * stribeck.jacobian(v[sel], f[j, d])
-        return J * scale
+                sel = (self.joints == j) & (self.dirs == d)
+                col = self.offset + 8 * j + 4 * d
+                J[sel, col:col + 4] = -w[sel, None] * stribeck.jacobian(self.v[sel], f[j, d])
+        return J * self.scale
 
-    lows, highs = [], []
-    for j in range(n):
-        for d in (0, 1):
-            sel = (seg_j == j) & (seg_dir == d)
-            low, high = stribeck.bounds(seg_v[sel], seg_tau[sel])
-            if sel.sum() < 4:  # vs pinned far below the data: the Stribeck term vanishes
-                low[2], high[2] = _tiny_vs(seg_v[sel]), _tiny_vs(seg_v[sel]) * (1 + 1e-6)
-                low[1], high[1] = 0.0, max(high[1], 1e-9)
-            lows.append(low)
-            highs.append(high)
-    lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [], *lows]) / scale
-    upper = np.concatenate([[np.inf, np.inf] if payload_free else [], *highs]) / scale
-    x0 = np.clip(p0 / scale, lower + 1e-9, upper - 1e-9)
-    result = least_squares(residuals, x0, jac=jac, bounds=(lower, upper), x_scale="jac",
-                           xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=100)
-    # Honest weights (feasible generalised least squares): each group of rows (a joint's
-    # segment points per direction, a joint's dynamic rows) is rescaled so that its
-    # weighted residuals have unit variance over its degrees of freedom, never below the
-    # variance its batch means give (the Particle Data Group's scale factor
-    # S = max(1, sqrt(chi2 / dof)): with 3 degrees of freedom a group's chi2 is often small
-    # by chance, and a shrunken error hides the biases the batch means cannot see), and the dynamic
-    # rows' variance is inflated by (1 + rho)/(1 - rho) for the lag-1 correlation rho of
-    # their residuals (what the model misses is smooth, not white); then one more fit.
+    def solve(self, x0, bounds, max_nfev):
+        return least_squares(self.residuals, x0, jac=self.jacobian, bounds=bounds,
+                             x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                             max_nfev=max_nfev)
+
+
+def _fit(rows: _Rows, points, seg_batches, names, where, prior, identify_payload,
+         duration) -> Identification:
+    """Steps 4 and 5: the start, the joint fit, the reweighting and the standard errors."""
+    n = len(names)
+    notes = []
+    payload_free = identify_payload and rows.row_j.size >= 10
+    if identify_payload and not payload_free:
+        notes.append("the log has too few dynamic rows to identify the payload: the prior kept")
+    prior = tuple(prior) if prior is not None else (0.0, 0.0)
+    seg_w = 1.0 / np.array([p.error for p in points])
+    mass, inertia, friction, seg_w, dyn_w = _start(rows, seg_batches, seg_w, n, names, where,
+                                                   payload_free, prior)
+    problem = _Problem(rows, n, payload_free, prior, seg_w, dyn_w)
+    x0 = problem.start(mass, inertia, friction)
+    lower, upper = _bounds(rows, n, payload_free)
+    lower, upper = lower / problem.scale, upper / problem.scale
+    result = problem.solve(np.clip(x0, lower + 1e-9, upper - 1e-9), (lower, upper), 100)
     for _ in range(2):
-        r_seg, r_dyn = result.fun[:len(seg_v)], result.fun[len(seg_v):]
-        for j in range(n):
-            for d in (0, 1):
-                sel = (seg_j == j) & (seg_dir == d)
-                dof = max(int(sel.sum()) - 4, 1)
-                seg_w[sel] /= max(np.sqrt(np.sum(r_seg[sel] ** 2) / dof), 1.0)
-            sel = np.flatnonzero(row_j == j)
-            if sel.size > 2:
-                r = r_dyn[sel]
-                rho = float(np.clip(np.corrcoef(r[:-1], r[1:])[0, 1], 0.0, 0.95)) \
-                    if np.std(r) > 0 else 0.0
-                inflation = np.sqrt(np.mean(r ** 2) * (1 + rho) / (1 - rho))
-                dyn_w[sel] /= max(inflation, 1e-3)
-        result = least_squares(residuals, result.x, jac=jac, bounds=(lower, upper),
-                               x_scale="jac", xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=40)
-    mass, inertia, friction = unpack(result.x)
-    covariance, determined = stribeck.covariance_of(result.jac / scale)
-    errors = np.sqrt(np.maximum(np.diag(covariance), 0.0))
-    errors[~determined] = np.inf
-    # A parameter on a bound is not determined by the data: no standard error.
-    on_bound = (np.isclose(result.x, lower, rtol=1e-6, atol=1e-12) |
-                np.isclose(result.x, upper, rtol=1e-6, atol=1e-12)) & (result.active_mask != 0)
-    errors[on_bound] = np.inf
-    for i in np.flatnonzero(on_bound[offset:]):
-        notes.append(f"{names[i // 8]} {'+-'[(i // 4) % 2]} {stribeck.NAMES[i % 4]} stays on "
-                     "its bound: not identified by these speeds")
+        _reweight(problem, result)
+        result = problem.solve(result.x, (lower, upper), 40)
+    mass, inertia, friction = problem.unpack(result.x)
+    errors = _standard_errors(result, problem, lower, upper, names, notes)
     friction = friction.copy()
     for j in range(n):
         for d in (0, 1):
-            sel = (seg_j == j) & (seg_dir == d)
-            if sel.sum() < 4:
-                i = offset + 8 * j + 4 * d
+            count = int(((rows.seg_j == j) & (rows.seg_dir == d)).sum())
+            if count < 4:
+                i = problem.offset + 8 * j + 4 * d
                 errors[i + 1:i + 3] = np.inf
                 friction[j, d, 1] = friction[j, d, 0]
                 friction[j, d, 2] = np.nan
                 notes[:] = [note for note in notes if not note.startswith(
                     (f"{names[j]} {'+-'[d]} Fs ", f"{names[j]} {'+-'[d]} vs "))]
-                notes.append(f"{names[j]} {'+-'[d]}: {int(sel.sum())} steady speeds, Coulomb + "
+                notes.append(f"{names[j]} {'+-'[d]}: {count} steady speeds, Coulomb + "
                              "viscous fitted: Fs = Fc, vs not identified (the prior's kept)")
     for point, batches in zip(points, seg_batches):  # as the fit weighed them
         point.error = batch_error(batches, mass, inertia)
-    friction_error = errors[offset:].reshape(n, 2, 4)
+    offset = problem.offset
     mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
-    r = result.fun
-    rms = {"segments_weighted": float(np.sqrt(np.mean(r[:len(seg_v)] ** 2))),
-           "dynamic_rows_weighted": float(np.sqrt(np.mean(r[len(seg_v):] ** 2)))
-           if len(dyn_v) else None,
-           "dynamic_rows_per_joint": [float(1.0 / dyn_w[row_j == j][0])
-                                      if (row_j == j).any() else None for j in range(n)]}
+    r, segments = result.fun, len(rows.seg_v)
+    rms = {"segments_weighted": float(np.sqrt(np.mean(r[:segments] ** 2))),
+           "dynamic_rows_weighted": float(np.sqrt(np.mean(r[segments:] ** 2)))
+           if len(rows.dyn_v) else None,
+           "dynamic_rows_per_joint": [float(1.0 / problem.dyn_w[rows.row_j == j][0])
+                                      if (rows.row_j == j).any() else None for j in range(n)]}
     return Identification(
-        joint_names=names, friction=friction, friction_error=friction_error,
+        joint_names=names, friction=friction, friction_error=errors[offset:].reshape(n, 2, 4),
         mass=float(mass), inertia=float(inertia), mass_error=float(mass_error),
         inertia_error=float(inertia_error), points=points, residual_rms=rms,
-        dynamic_rows=int(len(dyn_v)), log_duration=float(log.duration), notes=notes)
+        dynamic_rows=int(len(rows.dyn_v)), log_duration=float(duration), notes=notes)
+
+
+def _start(rows: _Rows, seg_batches, seg_w, n, names, where, payload_free, prior):
+    """The start: alternate the per-direction Stribeck fits (stribeck.fit; Coulomb +
+    viscous by weighted linear least squares for 2-3 speeds) and the payload least
+    squares, twice. Returns (m, I, friction, segment weights, dynamic-row weights)."""
+    mass, inertia = prior
+    friction = np.zeros((n, 2, 4))
+    dyn_w = np.ones(len(rows.dyn_v))
+    for round_ in range(2):
+        if round_ > 0:  # the segments' errors at the payload found (segment_mean)
+            seg_w = 1.0 / np.array([batch_error(b, mass, inertia) for b in seg_batches])
+        for j in range(n):
+            for d in (0, 1):
+                sel = (rows.seg_j == j) & (rows.seg_dir == d)
+                level = rows.seg_tau[sel] - mass * rows.seg_m[sel] - inertia * rows.seg_I[sel]
+                speed = rows.seg_v[sel]
+                if sel.sum() >= 4:
+                    friction[j, d], _, _ = stribeck.fit(speed, level, seg_w[sel],
+                                                        where=f"{where}, joint {names[j]}")
+                else:  # Coulomb + viscous only: sign(v) Fc + Fv v, weighted linear fit
+                    A = np.column_stack([np.sign(speed), speed]) * seg_w[sel, None]
+                    (Fc, Fv), *_ = np.linalg.lstsq(A, level * seg_w[sel], rcond=None)
+                    friction[j, d] = [max(Fc, 1e-9), max(Fc, 1e-9), _tiny_vs(speed),
+                                      max(Fv, 0.0)]
+        if not payload_free:
+            break
+        removed_seg = rows.seg_tau - _friction_torque(friction, rows.seg_j, rows.seg_dir,
+                                                      rows.seg_v)
+        removed_dyn = rows.dyn_tau - rows.dyn_R - _friction_torque(friction, rows.row_j,
+                                                                   rows.dyn_dir, rows.dyn_v)
+        (mass, inertia), _ = payload_least_squares(
+            np.column_stack([np.concatenate([rows.seg_m, rows.dyn_m]),
+                             np.concatenate([rows.seg_I, rows.dyn_I])]),
+            np.concatenate([removed_seg, removed_dyn]), np.concatenate([seg_w, dyn_w]))
+        residual = removed_dyn - mass * rows.dyn_m - inertia * rows.dyn_I
+        for j in range(n):
+            sel = rows.row_j == j
+            if sel.any():
+                dyn_w[sel] = 1.0 / max(float(np.sqrt(np.mean(residual[sel] ** 2))), 1e-9)
+    return mass, inertia, friction, seg_w, dyn_w
+
+
+def _bounds(rows: _Rows, n, payload_free):
+    """The joint fit's bounds (stribeck.bounds; vs pinned far below the data, where the
+    Stribeck term vanishes, for a direction with fewer than 4 speeds)."""
+    lows, highs = [], []
+    for j in range(n):
+        for d in (0, 1):
+            sel = (rows.seg_j == j) & (rows.seg_dir == d)
+            low, high = stribeck.bounds(rows.seg_v[sel], rows.seg_tau[sel])
+            if sel.sum() < 4:
+                low[2], high[2] = _tiny_vs(rows.seg_v[sel]), _tiny_vs(rows.seg_v[sel]) * (1 + 1e-6)
+                low[1], high[1] = 0.0, max(high[1], 1e-9)
+            lows.append(low)
+            highs.append(high)
+    lower = np.concatenate([[-np.inf, -np.inf] if payload_free else [], *lows])
+    upper = np.concatenate([[np.inf, np.inf] if payload_free else [], *highs])
+    return lower, upper
+
+
+def _reweight(problem: _Problem, result) -> None:
+    """Honest weights (feasible generalised least squares): each group of rows (a joint's
+    segment points per direction, a joint's dynamic rows) is rescaled so that its weighted
+    residuals have unit variance over its degrees of freedom, never below the variance its
+    batch means give (the Particle Data Group's scale factor S = max(1, sqrt(chi2 / dof)):
+    with 3 degrees of freedom a group's chi2 is often small by chance, and a shrunken error
+    hides the biases the batch means cannot see), and the dynamic rows' variance is inflated
+    by (1 + rho)/(1 - rho) for the lag-1 correlation rho of their residuals (what the model
+    misses is smooth, not white)."""
+    rows, segments = problem.r, len(problem.r.seg_v)
+    r_seg, r_dyn = result.fun[:segments], result.fun[segments:]
+    for j in range(problem.n):
+        for d in (0, 1):
+            sel = (rows.seg_j == j) & (rows.seg_dir == d)
+            dof = max(int(sel.sum()) - 4, 1)
+            problem.seg_w[sel] /= max(np.sqrt(np.sum(r_seg[sel] ** 2) / dof), 1.0)
+        sel = np.flatnonzero(rows.row_j == j)
+        if sel.size > 2:
+            r = r_dyn[sel]
+            rho = float(np.clip(np.corrcoef(r[:-1], r[1:])[0, 1], 0.0, 0.95)) \
+                if np.std(r) > 0 else 0.0
+            inflation = np.sqrt(np.mean(r ** 2) * (1 + rho) / (1 - rho))
+            problem.dyn_w[sel] /= max(inflation, 1e-3)
+
+
+def _standard_errors(result, problem: _Problem, lower, upper, names, notes) -> np.ndarray:
+    """sqrt(diag((J^T J)^-1)) of the weighted Jacobian at the solution; inf for what the
+    data do not determine and for a parameter that stays on its bound (noted)."""
+    covariance, determined = stribeck.covariance_of(result.jac / problem.scale)
+    errors = np.sqrt(np.maximum(np.diag(covariance), 0.0))
+    errors[~determined] = np.inf
+    on_bound = (np.isclose(result.x, lower, rtol=1e-6, atol=1e-12) |
+                np.isclose(result.x, upper, rtol=1e-6, atol=1e-12)) & (result.active_mask != 0)
+    errors[on_bound] = np.inf
+    for i in np.flatnonzero(on_bound[problem.offset:]):
+        notes.append(f"{names[i // 8]} {'+-'[(i // 4) % 2]} {stribeck.NAMES[i % 4]} stays on "
+                     "its bound: not identified by these speeds")
+    return errors
 
 
 def segment_mean(tau, ks, y_R, k0, k1, y_m=None, y_I=None, payload=(0.0, 0.0)):
     """The mean of tau - Y_R over EVERY sample k0..k1-1 of a steady run (Y_R, the arm's
-    slowly varying part, computed at the samples ks and interpolated), its standard error,
-    and the batch means behind it.
+    slowly varying part, computed at the samples ks and interpolated by a cubic spline:
+    linear interpolation's error, h^2 Y_R''/12 on average, was 0.01 N m on the UR5's
+    shoulder lift at 50 ms), its standard error, and the batch means behind it.
 
     Under coarse sensing the applied torque swings by several times the friction from one
     control period to the next (the PID's derivative term acts on quantized positions):
@@ -431,14 +580,23 @@ def segment_mean(tau, ks, y_R, k0, k1, y_m=None, y_I=None, payload=(0.0, 0.0)):
     correlated noise counts; Law and Kelton's method of batch means) of
     tau - Y_R - m Y_m - I Y_I at payload = (m, I): the payload's gravity changes along a
     long sweep, and left in, it would count as noise. Returns (level, error, batches)
-    with batches (BATCHES, 3): the batch means of tau - Y_R, Y_m and Y_I."""
+    with batches (BATCHES, 3): the batch means of tau - Y_R, Y_m and Y_I over every
+    sample (Y_m and Y_I interpolated as Y_R is)."""
     grid = np.arange(k0, k1)
-    parts = [tau[k0:k1] - np.interp(grid, ks, y_R)]
+    parts = [tau[k0:k1] - _interpolate(ks, y_R, grid)]
     for y in (y_m, y_I):
-        parts.append(np.zeros(k1 - k0) if y is None else np.interp(grid, ks, y))
+        parts.append(np.zeros(k1 - k0) if y is None else _interpolate(ks, y, grid))
     batches = np.array([[b.mean() for b in np.array_split(x, BATCHES)] for x in parts]).T
     level = float(parts[0].mean())
     return level, batch_error(batches, *payload, level=level), batches
+
+
+def _interpolate(ks, y, grid) -> np.ndarray:
+    """y (given at the increasing samples ks) at grid: a cubic spline from 4 samples on,
+    else linear."""
+    if len(ks) < 4:
+        return np.interp(grid, ks, y)
+    return CubicSpline(ks, y)(grid)
 
 
 def batch_error(batches, mass, inertia, level=None) -> float:
