@@ -65,7 +65,6 @@ LONG_FUNCTIONS = {
     "apfc.trajectory.Reference.from_csv",
     "apfc.simulation.mujoco_model.build_mjcf",
     # landed with issues 18 and 20 in the same stop as this test; to split next
-    "apfc.identify.excitation.design",
     "apfc.sweep.engine.sweep",
     "apfc.sweep.spec._axis",
 }

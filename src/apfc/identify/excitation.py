@@ -173,32 +173,55 @@ def regressor_condition(robot, q, v, a, nominal) -> float:
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
+class _Timeline:
+    """The motion being built: pieces of (q, v, a) at the control period, and the labelled
+    segments' times."""
+
+    def __init__(self, home, dt):
+        self.dt = dt
+        self.q, self.v, self.a = [home[None]], [np.zeros((1, len(home)))], \
+            [np.zeros((1, len(home)))]
+        self.segments = []
+        self.clock = 0.0
+
+    def append(self, q, v, a, label=None):
+        start = self.clock
+        self.q.append(q[1:])
+        self.v.append(v[1:])
+        self.a.append(a[1:])
+        self.clock += (len(q) - 1) * self.dt
+        if label:
+            self.segments.append((label, start, self.clock))
+
+    def reference(self) -> trajectory.Reference:
+        Q, V, A = np.vstack(self.q), np.vstack(self.v), np.vstack(self.a)
+        return trajectory.Reference(np.arange(len(Q)) * self.dt, Q, V, A)
+
+
 def design(scenario, seed: int = 0) -> Excitation:
     """The identification motion for the scenario's arm, sampled at its control period."""
     robot = scenario.robot_model()
     dt = scenario.timing.control_period
     limits = joint_limits(robot)
-    names = robot.joint_names
     reference = scenario.reference_samples()
     home = np.array([np.clip(x, lo, hi) for x, (_, lo, hi, _) in zip(reference.q[0], limits)])
-    peak = trajectory.peak_speed(reference)
+    timeline = _Timeline(home, dt)
+    speeds = _friction_runs(timeline, scenario, robot.joint_names, limits, home,
+                            trajectory.peak_speed(reference))
+    nominal = (max(scenario.payload.mass, 1.0), max(scenario.payload.inertia, 0.01))
+    payload = PayloadDesign(robot, limits, dt, nominal)
+    coefficients, cond, random_cond = payload.optimise(np.random.default_rng(seed))
+    _payload_segment(timeline, payload, coefficients, home, limits)
+    return Excitation(timeline.reference(), timeline.segments, speeds, cond, random_cond, home)
+
+
+def _friction_runs(timeline: _Timeline, scenario, names, limits, home, peak) -> dict:
+    """Per joint, the back-and-forth runs at SPEEDS log-spaced speeds (the module's
+    docstring), each from the same start; then back home. Returns the speeds per joint."""
+    dt = timeline.dt
     prior_vs = {f.joint: min(np.atleast_1d(f.vs)) for f in scenario.friction}
     speed_limits = np.array([s for *_, s in limits])
-    pieces_q, pieces_v, pieces_a, segments = [home[None]], [np.zeros((1, len(home)))], \
-        [np.zeros((1, len(home)))], []
     speeds = {}
-    clock = 0.0
-
-    def append(q, v, a, label=None):
-        nonlocal clock
-        start = clock
-        pieces_q.append(q[1:])
-        pieces_v.append(v[1:])
-        pieces_a.append(a[1:])
-        clock += (len(q) - 1) * dt
-        if label:
-            segments.append((label, start, clock))
-
     current = home.copy()
     for j, (kind, lo, hi, vlim) in enumerate(limits):
         if hi - lo <= 0:
@@ -217,30 +240,32 @@ def design(scenario, seed: int = 0) -> Excitation:
             cruise = min(CRUISE, sweep_max / speed - ramp - 2 * dt)
             # one way: ramp, cruise, ramp; trajectory.back_and_forth's Ta = fraction x half
             half = 2 * dt * math.ceil((2 * ramp + cruise) / (2 * dt))
-            fraction = ramp / half
-            distance = speed * (half - ramp)
             start = current.copy()  # every run starts at the same place: no move between
             start[j] = np.clip(home[j] - sweep_max / 2, lo, hi - sweep_max)
             if np.any(np.abs(start - current) > 1e-12):
-                append(*_move(current, start, speed_limits, dt))
+                timeline.append(*_move(current, start, speed_limits, dt))
                 current = start
             amplitude = np.zeros(len(home))
-            amplitude[j] = distance
+            amplitude[j] = speed * (half - ramp)
             run = trajectory.back_and_forth(start, amplitude, duration=2 * half, dt=dt,
-                                            accel_fraction=fraction)
-            append(run.q, run.v, run.a, f"friction {names[j]} {speed:.4g}")
-        append(*_move(current, home, speed_limits, dt))
+                                            accel_fraction=ramp / half)
+            timeline.append(run.q, run.v, run.a, f"friction {names[j]} {speed:.4g}")
+        timeline.append(*_move(current, home, speed_limits, dt))
         current = home.copy()
+    return speeds
 
-    # The payload segment.
-    nominal = (max(scenario.payload.mass, 1.0), max(scenario.payload.inertia, 0.01))
-    payload = PayloadDesign(robot, limits, dt, nominal)
-    coefficients, cond, random_cond = payload.optimise(np.random.default_rng(seed))
+
+def _payload_segment(timeline: _Timeline, payload: PayloadDesign, coefficients, home,
+                     limits) -> None:
+    """The exciting trajectory inside its smooth envelope e(t) (0 -> 1 over ENVELOPE, 1,
+    1 -> 0 over the last ENVELOPE), shrunk back onto the limits that the envelope's own
+    rate would pass, with the moves to its centre and back home."""
+    dt = timeline.dt
+    speed_limits = np.array([s for *_, s in limits])
     total = 2 * ENVELOPE + REPEATS * PERIOD
     steps = int(math.ceil(total / dt))
     t = np.arange(steps + 1) * dt
     q_f, v_f, a_f = payload.scaled(coefficients, t - ENVELOPE)
-    # envelope e(t): 0 -> 1 over ENVELOPE, 1, 1 -> 0 over the last ENVELOPE
     rise, drise, ddrise = _smoothstep(t / ENVELOPE)
     fall, dfall, ddfall = _smoothstep((total - t) / ENVELOPE)
     e = rise * fall
@@ -250,18 +275,11 @@ def design(scenario, seed: int = 0) -> Excitation:
     x, dx, ddx = q_f - centre, v_f, a_f
     v = de[:, None] * x + e[:, None] * dx
     a = dde[:, None] * x + 2 * de[:, None] * dx + e[:, None] * ddx
-    # The envelope's own rate adds speed: shrink the whole segment back onto the limits.
     with np.errstate(divide="ignore"):
         shrink = min(1.0, float(np.min(payload.speed / np.abs(v).max(axis=0))),
                      float(np.min(payload.accel / np.abs(a).max(axis=0))))
     q = centre + shrink * e[:, None] * x
     v, a = shrink * v, shrink * a
-    append(*_move(current, centre, speed_limits, dt))
-    append(q, v, a, "payload")
-    append(*_move(centre, home, speed_limits, dt))
-    Q = np.vstack(pieces_q)
-    V = np.vstack(pieces_v)
-    A = np.vstack(pieces_a)
-    time = np.arange(len(Q)) * dt
-    return Excitation(trajectory.Reference(time, Q, V, A), segments, speeds, cond,
-                      random_cond, home)
+    timeline.append(*_move(home, centre, speed_limits, dt))
+    timeline.append(q, v, a, "payload")
+    timeline.append(*_move(centre, home, speed_limits, dt))
