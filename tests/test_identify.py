@@ -249,3 +249,30 @@ def test_identify_refuses_a_bad_cutoff(scara, capsys, tmp_path, cutoff):
                  "--cutoff", str(cutoff)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "cutoff" in err and not out.exists()
+
+
+def test_presliding_counts_the_breakaway_displacement_in_encoder_counts(scara, tmp_path):
+    """identified.toml says, per joint, how many encoder counts the break-away displacement
+    Fs/sigma0 spans: on 14-bit link encoders (2 pi / 2^14 rad) a quarter of a count on the
+    SCARA's joint 1 (0.9 / 1e4 rad), so sigma0 is marked as not identifiable from them."""
+    import tomllib
+
+    log = _synthetic_log(scara)
+    count = 2 * np.pi / 2**14
+    quantized = JointLog(log.joint_names, log.t, np.round(log.position / count) * count,
+                         log.velocity, log.effort)
+    path = write_log(tmp_path / "log.csv", quantized)
+    out = tmp_path / "identified.toml"
+    assert main(["identify", str(path), "--scenario", str(PAPER_SCARA), "-o", str(out)]) == 0
+    document = tomllib.loads(out.read_text())
+    rows = {r["joint"]: r for r in document["identification"]["presliding"]}
+    tables = {t["joint"]: t for t in document["friction"]}
+    for spec in scara.friction:
+        expected = max(tables[spec.joint]["Fs"]) / spec.sigma0  # the identified Fs, prior sigma0
+        assert tables[spec.joint]["sigma0"] == spec.sigma0
+        row = rows[spec.joint]
+        assert row["breakaway_displacement"] == pytest.approx(expected, rel=1e-5)
+        if spec.joint != "joint3":  # revolute: the count the log's steps show
+            assert row["encoder_count"] == pytest.approx(count, rel=1e-5)
+            assert row["counts"] == pytest.approx(expected / count, rel=1e-2)
+            assert row["identifiable_with_a_presliding_segment"] is False

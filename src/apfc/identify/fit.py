@@ -79,6 +79,7 @@ class Identification:
     dynamic_rows: int
     log_duration: float
     notes: list[str] = field(default_factory=list)
+    resolution: np.ndarray | None = None  # per joint: the encoder count (or noise level)
 
     def curve(self, joint: int, direction: int) -> np.ndarray:
         """(Fc, Fs, vs, Fv) to evaluate the fitted curve with (where vs was not identified,
@@ -198,8 +199,10 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
         points, batches = _segment_points(signals, runs, regressors, payload, log.t[0])
         _, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
         rows = _rows(points, *dynamic)
-        return _fit(rows, points, batches, names, where, prior, identify_payload,
-                    log.duration)
+        ident = _fit(rows, points, batches, names, where, prior, identify_payload,
+                     log.duration)
+        ident.resolution = signals.resolution
+        return ident
 
 
 def _signals(log, cutoff, where) -> _Signals:

@@ -21,6 +21,7 @@ from apfc.identify.stribeck import NAMES
 # Priors for what a log without a pre-sliding segment cannot give (kept from the scenario
 # when it has friction; otherwise the apfc init class rule: break-away at 0.2 mrad).
 BREAKAWAY = 2e-4
+PRESLIDING_COUNTS = 10  # encoder counts over the pre-sliding range for sigma0 to be seen
 
 
 def _round(x, digits=6):
@@ -71,7 +72,11 @@ def document(ident, scenario, v_max=None) -> dict:
         "not_identified_why": (
             "sigma0 and sigma1 need a pre-sliding segment (micro-radian motion), which this "
             "log does not hold: the values are the scenario's prior (or apfc init's class "
-            "rule). The payload offset is taken as known (the scenario's robot.payload_offset)."),
+            "rule); `presliding` gives, per joint, the break-away displacement Fs/sigma0 in "
+            f"counts of the log's encoder (below {PRESLIDING_COUNTS}, no log of these encoders "
+            "can show it). The payload offset is taken as known (the scenario's "
+            "robot.payload_offset)."),
+        "presliding": presliding(ident, friction_tables),
         "mass_error": _round(ident.mass_error) if identified_payload else None,
         "inertia_error": _round(ident.inertia_error) if identified_payload else None,
         "segments": len(ident.points),
@@ -86,6 +91,21 @@ def document(ident, scenario, v_max=None) -> dict:
     identification["residual_rms"]["dynamic_rows_per_joint"] = [
         x if x is not None else -1.0 for x in ident.residual_rms["dynamic_rows_per_joint"]]
     return {"payload": payload, "friction": friction_tables, "identification": identification}
+
+
+def presliding(ident, friction_tables) -> list[dict]:
+    """Per joint: the break-away displacement Fs/sigma0 (docs/method.md §2: the bristles'
+    deflection at the break-away force, with the prior sigma0), the log's encoder count
+    (apfc.identify.fit._resolution) and how many counts the one spans."""
+    out = []
+    for j, table in enumerate(friction_tables):
+        displacement = max(table["Fs"]) / table["sigma0"]
+        count = float(ident.resolution[j]) if ident.resolution is not None else math.nan
+        counts = displacement / count if count > 0 else math.nan
+        out.append({"joint": table["joint"], "breakaway_displacement": _round(displacement),
+                    "encoder_count": _round(count), "counts": _round(counts, 3),
+                    "identifiable_with_a_presliding_segment": bool(counts >= PRESLIDING_COUNTS)})
+    return out
 
 
 def toml_text(doc: dict, ident, scenario_name: str) -> str:
