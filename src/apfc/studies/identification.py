@@ -4,6 +4,7 @@
         [--out out/identification] [--reuse]
     python -m apfc.studies.identification --table [--out DIR]
     python -m apfc.studies.identification --diagnose DIR/scara_coarse
+    python -m apfc.studies.identification --decompose DIR/ur5_good shoulder_lift_joint
 
 For each robot's shipped scenario and sensing preset it runs the three commands
 
@@ -239,6 +240,48 @@ def diagnose(directory: Path) -> list[dict]:
     return rows
 
 
+def decompose(directory: Path, joint: str) -> list[dict]:
+    """Per steady run of `joint` in DIR (as apfc identify finds them in DIR/run.mcap), the
+    plant's own torque balance from DIR/sim/*.npz (the true state, apfc simulate's logs):
+    the applied torque minus the plant's friction torque minus the arm's inverse dynamics
+    (pinocchio.rnea of the model with the payload) at the sample states and at the middle of
+    each control period (the torque is held over it), the plant's mean friction against the
+    static curve at the run's speed, and the friction level that identify measured there."""
+    import pinocchio
+
+    from apfc.identify import identify, stribeck
+    from apfc.logs import read_log
+
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    j = robot.joint_names.index(joint)
+    m, I = scenario.payload.mass, scenario.payload.inertia
+    logs = np.load(next((directory / "sim").glob("*.npz")))
+    t, q, v = logs["t"], logs["q"], logs["v"]
+    tau, tau_F = logs["tau_applied"], logs["tau_F"]
+    dt = float(t[1] - t[0])
+    model = robot.augmented_model(m, I)
+    data = model.createData()
+    ident = identify(read_log(directory / "run.mcap", robot.joint_names, desired=False), robot,
+                     prior=(m, I))
+    spec = scenario.friction[j]
+    rows = []
+    for p in (p for p in ident.points if p.joint == j):
+        ks = np.flatnonzero((t >= p.t0 - 1e-9) & (t < p.t1 - 1e-9))
+        a = (v[ks + 1] - v[ks - 1]) / (2 * dt)
+        balance = {}
+        for name, shift in (("at_samples", 0.0), ("at_interval_middle", 0.5)):
+            rnea = [pinocchio.rnea(model, data, q[k] + shift * dt * v[k], v[k], a_k)[j]
+                    for k, a_k in zip(ks, a)]
+            balance[name] = float(np.mean(tau[ks, j] - tau_F[ks, j] - np.array(rnea)))
+        d = 0 if p.sign > 0 else 1
+        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]]))
+        rows.append({"speed": p.speed, "plant_friction": float(np.mean(tau_F[ks, j])),
+                     "static_curve": static, **balance,
+                     "identified_minus_static": p.torque - m * p.y_m - I * p.y_I - static})
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["scara", "panda", "ur5"])
@@ -251,8 +294,19 @@ def main(argv=None) -> int:
     parser.add_argument("--diagnose", metavar="DIR", default=None,
                         help="print, per joint of DIR/run.mcap's steady runs, the torque's "
                              "spread within a run and the error of a mean over 50 ms samples")
+    parser.add_argument("--decompose", nargs=2, metavar=("DIR", "JOINT"), default=None,
+                        help="print, per steady run of JOINT in DIR, the plant's torque "
+                             "balance from DIR/sim/*.npz and the friction identify measured")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.decompose:
+        print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
+              "at interval middle | identified - static |\n|---|---|---|---|---|---|")
+        for r in decompose(Path(args.decompose[0]), args.decompose[1]):
+            print(f"| {r['speed']:+.4f} | {r['plant_friction']:+.4f} | {r['static_curve']:+.4f} | "
+                  f"{r['at_samples']:+.4f} | {r['at_interval_middle']:+.5f} | "
+                  f"{r['identified_minus_static']:+.4f} |")
+        return 0
     if args.diagnose:
         print("| joint | runs | torque std in a run (median) | 50 ms-sample mean error rms | max |"
               " mean |tau - Y_R| |\n|---|---|---|---|---|---|")
