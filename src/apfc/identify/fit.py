@@ -237,8 +237,9 @@ def _model_states(s: _Signals, effort_held: bool):
     """(q, qr', qr'') at which the arm's model meets the logged effort of each sample: the
     sample itself, or under a zero-order hold the middle of the interval the effort was held
     over, by the 4-point (cubic) midpoint rule (docs/method.md §11, (20a): x[k-1], x[k],
-    x[k+1], x[k+2], exact to O(dt^4)). Without it a joint sliding through gravity sees g'(q) v dt/2 as friction: on
-    the UR5's shoulder lift at 0.97 rad/s, 0.025 N m, 6 % of Fv v."""
+    x[k+1], x[k+2], exact to O(dt^4)). Without it a joint sliding through gravity sees
+    g'(q) v dt/2 as friction: on the UR5's shoulder lift at 0.97 rad/s, 0.025 N m, 6 % of
+    Fv v."""
     if not effort_held:
         return s.q_f, s.v_f, s.v_f, s.a_f
     out = []
