@@ -276,3 +276,22 @@ def test_presliding_counts_the_breakaway_displacement_in_encoder_counts(scara, t
             assert row["encoder_count"] == pytest.approx(count, rel=1e-5)
             assert row["counts"] == pytest.approx(expected / count, rel=1e-2)
             assert row["identifiable_with_a_presliding_segment"] is False
+
+
+def test_a_points_payload_regressor_is_its_mean_over_every_sample():
+    """A sweep through cos q (the payload's gravity arm on a shoulder): the point's Y_m is the
+    numpy mean over every sample of the run, as its torque is, not the mean over the 50 ms
+    regressor samples, whose ends weigh 1/N too much (the Fv bias of docs/identification.md:
+    0.021 per kg on the UR5's shoulder lift)."""
+    from apfc.identify.fit import _every_sample_means
+
+    k0, k1 = 0, 1150
+    k = np.arange(k1)
+    y_m_all = -5.5 * np.cos(-0.55 + 1.1 * k / (k1 - 1))  # N m per kg over a 1.1 rad sweep
+    ks = np.unique(np.linspace(k0, k1 - 1, (k1 - k0) // 50).astype(int))
+    _, _, batches = segment_mean(np.zeros(k1), ks, np.zeros(ks.size), k0, k1, y_m_all[ks],
+                                 np.zeros(ks.size))
+    y_m, y_I = _every_sample_means(batches, k1 - k0)
+    assert y_m == pytest.approx(np.mean(y_m_all), rel=1e-7)
+    assert y_I == 0.0
+    assert abs(np.mean(y_m_all[ks]) - np.mean(y_m_all)) > 5e-3  # what the old mean saw
