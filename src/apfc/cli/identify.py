@@ -71,8 +71,7 @@ def run(args) -> int:
             f, e = ident.friction[j, d], ident.friction_error[j, d]
             print(f"  {name:<{width}}   {word}   " + " ".join(f"{x:>9.4g}" for x in f)
                   + "   ± " + " ".join(f"{x:.2g}" for x in e))
-    print("sigma0, sigma1: not identified (no pre-sliding segment): the priors are kept; "
-          "identified.toml's [identification].presliding gives Fs/sigma0 in encoder counts")
+    print("sigma0, sigma1: not identified (no pre-sliding segment): the priors are kept")
     if args.figure:
         truth = scenario.friction_models() or None
         report.figure(ident, args.figure, truth=None if truth is None else truth)
