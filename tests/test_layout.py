@@ -57,13 +57,9 @@ def test_the_import_walker_sees_imports_inside_functions():
 
 # -- sizes ----------------------------------------------------------------------------------
 MAX_FUNCTION_LINES = 80
-# What is left above the limit (issue 22: compute apart from render). Each entry is a
-# function to split; the list may only shrink.
-LONG_FUNCTIONS = {
-    # landed with issues 18 and 20 in the same stop as this test; to split next (identify/)
-    "apfc.identify.fit._identify",
-    "apfc.identify.excitation.design",
-}
+# What is left above the limit (issue 22: compute apart from render): each entry would be a
+# function to split, and the set may only shrink. Every function is within the limit now.
+LONG_FUNCTIONS: set[str] = set()  # none is left
 # Issue 22's goal: at most 14 top-level modules (a package counts as one): errors, robot/,
 # friction, trajectory, controllers/, gains/, scenario/, simulation/, figures, identify/,
 # logs/, sweep/ (library), studies/, cli/.
