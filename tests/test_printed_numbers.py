@@ -110,6 +110,27 @@ def test_reproduce_table_prints_no_float_noise(value):
     assert noisy_numbers(text) == [], text
 
 
+@pytest.mark.parametrize("value", NOISY)
+def test_identification_tables_print_no_float_noise(value):
+    import json
+
+    from apfc.studies.identification import markdown
+
+    document = json.loads((PACKAGE.parent.parent / "docs" / "results" / "identification" /
+                           "roundtrip.json").read_text())
+
+    def noisy(node):  # every finite float of the document replaced by a noisy value
+        if isinstance(node, dict):
+            return {k: noisy(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [noisy(v) for v in node]
+        return value if isinstance(node, float) and np.isfinite(node) else node
+
+    text = markdown(noisy(document))
+    assert noisy_numbers(text) == [], text
+    assert f"{fmt(100 * value, 2, signed=True)} % ({fmt(value, 2)} SE)" in text  # the payload's m
+
+
 def test_check_gains_report_prints_no_float_noise():
     from apfc.gains import GainReport, LoopMargin
 
@@ -128,7 +149,6 @@ FLOAT_SPEC = re.compile(r"(\.\d*)?[eEfFgG%]$")
 OTHERS_THIS_SESSION = {
     "apfc.studies.warmup_soak": "the tracking helper's (issue 19)",
     "apfc.studies.drift_page": "the tracking helper's (issue 19)",
-    "apfc.studies.identification": "the identify3 helper's (issue 20)",
 }
 # Functions whose float formats stay because the text is not printed to a reader.
 NOT_PRINTED = {

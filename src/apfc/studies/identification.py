@@ -29,6 +29,7 @@ import numpy as np
 
 import subprocess
 import sys
+from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
 
@@ -162,6 +163,11 @@ def _median_relative_se(path: Path) -> float:
     return float(np.median(values))
 
 
+def percent(fraction: float, digits: int = 2, signed: bool = False) -> str:
+    """A relative error or a share in per cent through fmt: 0.0123 -> "1.2 %"."""
+    return fmt(100 * fraction, digits, signed) + " %"
+
+
 def markdown(results: list[dict], out: Path | None = None) -> str:
     """The tables of docs/identification.md from roundtrip.json."""
     lines = ["| robot | sensing | log s | m | I | max abs error Fc / Fs / vs / Fv | worst "
@@ -173,12 +179,13 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
         worst_se = max((x[f"{n}_se"] or 0.0) for x in r["friction"] for n in NAMES)
         tracking = r.get("tracking", {}).get("ratio")
         lines.append(
-            f"| {r['robot']} | {r['sensing']} | {r['log_duration_s']:.0f} | {r['mass']:+.2%} "
-            f"({r['mass_se']:.1f} SE) | {r['inertia']:+.2%} ({r['inertia_se']:.1f} SE) | "
-            + " / ".join(f"{worst[n]:.1%}" if np.isfinite(worst[n]) else "n.i." for n in NAMES)
-            + f" | {worst_se:.1f} | {'yes' if r['within_3_se'] else 'no'} | "
-            + (f"{tracking:.3f}" if tracking else "-")
-            + f" | {r['timing']['read_s']:.1f} | {r['timing']['fit_s']:.1f} |")
+            f"| {r['robot']} | {r['sensing']} | {fmt(r['log_duration_s'])} | "
+            f"{percent(r['mass'], signed=True)} ({fmt(r['mass_se'], 2)} SE) | "
+            f"{percent(r['inertia'], signed=True)} ({fmt(r['inertia_se'], 2)} SE) | "
+            + " / ".join(percent(worst[n]) if np.isfinite(worst[n]) else "n.i." for n in NAMES)
+            + f" | {fmt(worst_se, 2)} | {'yes' if r['within_3_se'] else 'no'} | "
+            + (fmt(tracking) if tracking else "-")
+            + f" | {fmt(r['timing']['read_s'], 2)} | {fmt(r['timing']['fit_s'], 2)} |")
     lines += ["", "How much tighter \"good\" sensing is than \"coarse\": the median over every "
               "estimate of SE / |value|, and the median relative error (coarse over good):", "",
               "| robot | median SE/value coarse | good | ratio | median abs error coarse | good "
@@ -191,16 +198,17 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
             error = {k: float(np.nanmedian([abs(x[n]) for x in pair[k]["friction"] for n in NAMES]
                                         + [abs(pair[k]["mass"]), abs(pair[k]["inertia"])]))
                      for k in ("coarse", "good")}
-            lines.append(f"| {robot} | {spread['coarse']:.2%} | {spread['good']:.2%} | "
-                         f"{spread['coarse'] / spread['good']:.1f} | {error['coarse']:.2%} | "
-                         f"{error['good']:.2%} | {error['coarse'] / error['good']:.1f} |")
+            lines.append(f"| {robot} | {percent(spread['coarse'])} | {percent(spread['good'])} | "
+                         f"{fmt(spread['coarse'] / spread['good'], 3)} | "
+                         f"{percent(error['coarse'])} | {percent(error['good'])} | "
+                         f"{fmt(error['coarse'] / error['good'], 3)} |")
     lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
     for r in results:
         lines += [f"**{r['robot']}, {r['sensing']}**", "",
                   "| joint | dir | Fc | Fs | vs | Fv |", "|---|---|---|---|---|---|"]
         for x in r["friction"]:
             lines.append(f"| {x['joint']} | {x['direction']} | " + " | ".join(
-                f"{x[n]:+.1%} ({x[n + '_se']:.1f})" if x[n + "_se"] is not None
+                f"{percent(x[n], signed=True)} ({fmt(x[n + '_se'], 2)})" if x[n + "_se"] is not None
                 else "not identified" for n in NAMES) + " |")
         if r["notes"]:
             lines += ["", "Notes: " + "; ".join(r["notes"]) + "."]
@@ -303,17 +311,17 @@ def main(argv=None) -> int:
         print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
               "at interval middle | identified - static |\n|---|---|---|---|---|---|")
         for r in decompose(Path(args.decompose[0]), args.decompose[1]):
-            print(f"| {r['speed']:+.4f} | {r['plant_friction']:+.4f} | {r['static_curve']:+.4f} | "
-                  f"{r['at_samples']:+.4f} | {r['at_interval_middle']:+.5f} | "
-                  f"{r['identified_minus_static']:+.4f} |")
+            print("| " + " | ".join(fmt(r[key], signed=True) for key in (
+                "speed", "plant_friction", "static_curve", "at_samples", "at_interval_middle",
+                "identified_minus_static")) + " |")
         return 0
     if args.diagnose:
         print("| joint | runs | torque std in a run (median) | 50 ms-sample mean error rms | max |"
               " mean |tau - Y_R| |\n|---|---|---|---|---|---|")
         for r in diagnose(Path(args.diagnose)):
-            print(f"| {r['joint']} | {r['runs']} | {r['torque_std_within_run']:.3g} | "
-                  f"{r['sparse_mean_error_rms']:.3g} | {r['sparse_mean_error_max']:.3g} | "
-                  f"{r['friction_scale']:.3g} |")
+            print(f"| {r['joint']} | {r['runs']} | {fmt(r['torque_std_within_run'], 3)} | "
+                  f"{fmt(r['sparse_mean_error_rms'], 3)} | {fmt(r['sparse_mean_error_max'], 3)} | "
+                  f"{fmt(r['friction_scale'], 3)} |")
         return 0
     if args.table:
         print(markdown(json.loads((out / "roundtrip.json").read_text()), out))
@@ -326,7 +334,8 @@ def main(argv=None) -> int:
             results = [r for r in results if (r["robot"], r["sensing"]) != (robot, sensing)]
             results.append(summary)
             results_path.write_text(json.dumps(results, indent=2))
-            print(f"{robot} {sensing}: m {summary['mass']:+.2%}, I {summary['inertia']:+.2%}, "
+            print(f"{robot} {sensing}: m {percent(summary['mass'], signed=True)}, "
+                  f"I {percent(summary['inertia'], signed=True)}, "
                   f"goals {summary['goals_met']}, within 3 SE {summary['within_3_se']}")
     return 0
 
