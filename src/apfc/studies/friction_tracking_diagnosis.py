@@ -1,0 +1,251 @@
+"""Why the recommended law's implied static friction misses the true curve (issue 19, goal 2;
+docs/drift.md). Short runs that change one thing at a time.
+
+Each case is the recommended law on the arm without a payload, its friction constant at the
+warm state of docs/method.md §12.2 (Fc, Fs x 0.8, Fv x 0.5), the soak's loop
+(apfc.studies.soak: its sensing presets and torque limits, no payload events), for a few
+simulated minutes; its friction-tracking error (docs/method.md §7.2) is taken over the run's
+last two minutes. Besides the cases: the two-line model's own floor (the tangent lines
+(8)-(9) at the law's v_sw, and the time-weighted least-squares lines of the reference's
+speeds), and the switching term's share of the friction at cruise from one full-rate minute
+(docs/method.md §9.3: the robust term -(theta^_FD + D_FM) sat(S/Phi) with Phi far below the
+noise on S acts as a relay on that noise).
+
+    python -m apfc.studies.friction_tracking_diagnosis --robot scara \
+        --json docs/results/drift/diagnosis-scara.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from apfc import _core, controllers
+from apfc.controllers import registry, variants
+from apfc.friction import xi_FS
+from apfc.scenario import Scenario
+from apfc.scenario.shipped import SCENARIOS
+from apfc.simulation import RUNAWAY_SPEED, metrics, simulate
+from apfc.studies import soak, warmup_soak
+
+WARM_SCALES = (0.8, 0.8, 0.5, 1.0)  # Fc, Fs, Fv, vs at the published warm state (§12.2)
+TAIL = 120.0  # s: the friction-tracking window at the end of each case
+NO_LIMITS = 1e3  # the torque limits times this: never reached
+SWITCH_OFF = 1e-9  # D_FM, to take the switching term out (theta_FD frozen at 0)
+CRUISE_SHARE = 0.9  # a sample is at cruise when v_d >= this share of the joint's top speed
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run: the sensing preset, what changes against it, in words and as fields."""
+    name: str
+    sensing: str
+    limits: bool = True
+    sensing_fields: dict = field(default_factory=dict)  # onto the preset's [sensing]
+    adaptive_fields: dict = field(default_factory=dict)  # onto the variant's table
+    wide_layer: bool = False  # Phi_i >= the dead-zone rule's 3 std(n_S,i) (§9.3)
+    weight_scale: float = 1.0  # the composite weight R times this
+
+
+CASES = (
+    Case("coarse (the study's loop)", "coarse"),
+    Case("coarse, no torque limits", "coarse", limits=False),
+    Case("coarse, no limits, switching term off (D_FM -> 0)", "coarse", limits=False,
+         adaptive_fields={"D_FM": SWITCH_OFF, "Gamma_FD": 0.0}),
+    Case("coarse, no limits, Phi >= 3 std of S's noise", "coarse", limits=False,
+         wide_layer=True),
+    Case("coarse, no limits, Phi >= 3 std, composite weight R x 10", "coarse", limits=False,
+         wide_layer=True, weight_scale=10.0),
+    Case("coarse, no limits, tracking term only (composite weight 1e-6)", "coarse",
+         limits=False, adaptive_fields={"composite_weight": 1e-6}),
+    Case("coarse, no limits, exact velocity (positions still quantized)", "coarse",
+         limits=False, sensing_fields={"velocity": "exact"}),
+    Case("coarse, Phi >= 3 std of S's noise", "coarse", wide_layer=True),
+    Case("coarse, Phi >= 3 std of S's noise, composite on the applied torque", "coarse",
+         wide_layer=True, adaptive_fields={"composite_input": "applied"}),
+    Case("good (the study's loop)", "good"),
+    Case("ideal sensing", "ideal"),
+)
+
+
+def warm_arm(robot: str) -> Scenario:
+    """The shipped arm without a payload, its friction constant at the warm state."""
+    scenario = warmup_soak.without_payload(Scenario.from_toml(SCENARIOS[robot]))
+    n = scenario.build().robot.nv
+    return warmup_soak.warm_scenario(scenario, np.tile(WARM_SCALES, n))
+
+
+def noise_layer(scenario: Scenario, sensing: str) -> np.ndarray:
+    """Per joint, 3 std of the noise the sensing preset puts on S (the dead-zone rule,
+    apfc.controllers.dead_zone_width; 0 for ideal sensing)."""
+    n = scenario.build().robot.nv
+    spec = variants.sensing_spec(scenario, sensing)
+    if spec is None:
+        return np.zeros(n)
+    Lambda = controllers.per_joint(scenario.controllers.Lambda, n, "Lambda")
+    return controllers.dead_zone_width(spec["encoder_resolution"], Lambda,
+                                       scenario.timing.control_period, spec["velocity_filter"])
+
+
+def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max) -> Scenario:
+    """The scenario of one case: the soak's (recommended law, no events), then its changes."""
+    limits = np.asarray(tau_max, float) * (1.0 if case.limits else NO_LIMITS)
+    base = soak.soak_scenario(scenario, "recommended", case.sensing, minutes / 60.0, limits,
+                              payload_events=False)
+    document = variants.scenario_document(base)
+    n = base.build().robot.nv
+    table = document["controllers"]["adaptive"]
+    table.update(case.adaptive_fields)  # a number stands for every joint
+    if case.wide_layer:
+        Phi = controllers.per_joint(base.controllers.adaptive.Phi, n, "Phi")
+        table["Phi"] = np.maximum(Phi, noise_layer(scenario, case.sensing)).tolist()
+    if case.weight_scale != 1.0:
+        weight = controllers.per_joint(base.controllers.adaptive.composite_weight, n, "R")
+        table["composite_weight"] = (case.weight_scale * weight).tolist()
+    if case.sensing_fields and document.get("sensing"):
+        document["sensing"].update(case.sensing_fields)
+    return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
+
+
+def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
+    """One case: E_A over the run, the tracking error over its last TAIL, the estimates at
+    the end, and each joint's share of saturated samples (the 1-s log's)."""
+    experiment = case_scenario(scenario, case, minutes, tau_max).build()
+    n, dt = experiment.robot.nv, experiment.timing.control_period
+    law = experiment.controller(registry.PAPER)  # the variant's table as written
+    cycle = list(experiment.reference.one_cycle_rows())
+    plant = _core.PinocchioPlant(experiment.robot.core, 0.0, 0.0,
+                                 [f.core for f in experiment.friction],
+                                 experiment.timing.plant_step, experiment.timing.plant_method)
+    plant.reset(cycle[0][0], np.zeros(n))
+    start = time.perf_counter()
+    log = _core.run_closed_loop(plant, law, *cycle, dt, experiment.timing.substeps,
+                                RUNAWAY_SPEED, None, sensing=experiment.sensing,
+                                actuation=experiment.actuation,
+                                samples=len(experiment.reference),
+                                log_every=int(round(soak.HISTORY_PERIOD / dt)))
+    wall = time.perf_counter() - start
+    t, estimates = np.asarray(log["t"]), np.asarray(log["estimates"])
+    theta = estimates[:, 2:2 + 8 * n].reshape(-1, n, 8)
+    tail = t >= t[-1] - TAIL
+    one = getattr(experiment.reference, "cycle", experiment.reference)
+    tracking = metrics.friction_tracking(
+        t[tail], theta[tail], np.asarray(experiment.v_sw),
+        metrics.constant_static_curve(experiment.friction), TAIL, one.v, one.t,
+        reference_period=float(one.t[-1]))["windows"][-1]
+    error = np.abs(np.asarray(log["q"]) - np.asarray(log["q_d"]))
+    saturated = np.asarray(log.get("saturated", np.zeros((1, n))), float)
+    return {"name": case.name, "sensing": case.sensing, "limits": case.limits,
+            "relative": tracking["relative"], "rms": tracking["rms"],
+            "E_A_logged": float(error.mean()), "saturated_share": saturated.mean(axis=0).tolist(),
+            "theta_FS_end": theta[-1].tolist(), "wall_time": wall}
+
+
+def model_floor(scenario: Scenario) -> dict:
+    """The two-line model's own error over the speeds the reference visits (§7.2's metric,
+    constant estimates): its tangent lines (8)-(9) evaluated at the law's v_sw guess, and
+    the lines that fit the static curve best in least squares over one cycle's samples of
+    q_d' (time-weighted, as the data weigh them)."""
+    experiment = scenario.build()
+    n = experiment.robot.nv
+    one = getattr(experiment.reference, "cycle", experiment.reference)
+    v_sw = np.asarray(experiment.v_sw)
+    curve = metrics.constant_static_curve(experiment.friction)
+
+    period = float(one.t[-1])
+
+    def relative(theta):  # constant estimates over one window of a whole period
+        constant = np.repeat(np.asarray(theta)[None], 2, axis=0)
+        return metrics.friction_tracking(np.array([0.0, period]), constant, v_sw, curve,
+                                         period, one.v, one.t, reference_period=period
+                                         )["windows"][0]["relative"]
+
+    fitted = np.zeros((n, 8))
+    for j in range(n):
+        rows = xi_FS(one.v[:, j], tuple(v_sw[j]))
+        used = np.abs(rows).sum(axis=0) > 0
+        fitted[j, used] = np.linalg.lstsq(rows[:, used], curve(0.0, j, one.v[:, j]),
+                                          rcond=None)[0]
+    return {"tangent_lines": relative(experiment.true_theta_FS), "least_squares": relative(fitted),
+            "v_sw": v_sw.tolist()}
+
+
+def relay_share(scenario: Scenario, sensing: str, seconds: float = 60.0,
+                wide_layer: bool = False) -> dict:
+    """Per joint, at positive cruise (v_d >= CRUISE_SHARE of its top speed) over the last
+    half of a full-rate run without torque limits: the share of samples with S > 0, and
+    the mean torques of the law's terms there: theta^_FS's line, the switching term
+    -(theta^_FD + D_FM) sat(S/Phi) and -K_S S; with the true static friction there. The
+    switching term's mean is what the noise's skew makes of the relay (docs/method.md §9.3)."""
+    case = Case("relay", sensing, limits=False, wide_layer=wide_layer)
+    built = case_scenario(scenario, case, seconds / 60.0, soak.torque_limits(scenario))
+    experiment = built.build()
+    result = simulate(experiment, registry.PAPER, "pinocchio")
+    n = experiment.robot.nv
+    a = built.controllers.adaptive
+    D_FM = controllers.per_joint(a.D_FM, n, "D_FM")
+    Phi = controllers.per_joint(a.Phi, n, "Phi")
+    K_S = controllers.per_joint(built.controllers.K_S, n, "K_S")
+    v_d = np.asarray(experiment.reference.v)[:len(result.t)]
+    history = result.estimate_history()
+    curve = metrics.constant_static_curve(experiment.friction)
+    out = {k: [] for k in ("S_positive_share", "theta_FS", "switching", "feedback", "true")}
+    late = result.t >= result.t[-1] / 2
+    for j in range(n):
+        cruise = late & (v_d[:, j] >= CRUISE_SHARE * v_d[:, j].max())
+        S = result.S[cruise, j]
+        line = np.einsum("ij,ij->i", xi_FS(v_d[cruise, j], tuple(result.v_sw[j])),
+                         history["theta_FS"][cruise, j])
+        fd = history["theta_FD"][cruise, j]
+        switching = -(fd[:, 0] + fd[:, 1] * np.abs(v_d[cruise, j]) + D_FM[j]) \
+            * np.clip(S / Phi[j], -1.0, 1.0)
+        for key, value in (("S_positive_share", (S > 0).mean()), ("theta_FS", line.mean()),
+                           ("switching", switching.mean()), ("feedback", (-K_S[j] * S).mean()),
+                           ("true", curve(0.0, j, v_d[cruise, j]).mean())):
+            out[key].append(float(value))
+    spec = variants.sensing_spec(scenario, sensing) or {}
+    counts = (np.abs(v_d).max(axis=0) * experiment.timing.control_period
+              / np.asarray(spec.get("encoder_resolution", np.inf), float))
+    out.update(sensing=sensing, seconds=seconds, wide_layer=wide_layer, Phi=Phi.tolist(),
+               noise_layer=noise_layer(scenario, sensing).tolist(),
+               counts_per_period=counts.tolist())  # the encoder's counts per period at top speed
+    return out
+
+
+def diagnose(robot: str, minutes: float, cases=CASES, progress: bool = True) -> dict:
+    """Every case, the model's floor and the relay's share, as one JSON document."""
+    scenario = warm_arm(robot)
+    tau_max = soak.torque_limits(scenario)
+    rows = []
+    for case in cases:
+        rows.append(run_case(scenario, case, minutes, tau_max))
+        if progress:
+            relative = ", ".join("-" if x is None else f"{x:.3g}" for x in rows[-1]["relative"])
+            print(f"{robot} {case.name}: relative {relative} ({rows[-1]['wall_time']:.0f} s)",
+                  flush=True)
+    return {"robot": robot, "minutes": minutes, "tail": TAIL, "warm_scales": WARM_SCALES,
+            "cases": rows, "floor": model_floor(scenario),
+            "relay": [relay_share(scenario, "coarse"),
+                      relay_share(scenario, "coarse", wide_layer=True)]}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", default="scara", choices=sorted(SCENARIOS))
+    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--json", default="out/diagnosis.json")
+    args = parser.parse_args(argv)
+    document = diagnose(args.robot, args.minutes)
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(document, indent=1))
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,104 @@
+"""The goal-2 diagnosis (apfc.studies.friction_tracking_diagnosis): each case changes what
+it says, the model's floor is the metric of docs/method.md §7.2 reimplemented in numpy, and
+the robust term's relay on coarse velocity noise (the finding) is there on a short run."""
+
+import numpy as np
+import pytest
+
+from apfc.studies import friction_tracking_diagnosis as diagnosis
+from apfc.studies import soak
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return diagnosis.warm_arm("scara")
+
+
+def test_the_warm_arm_has_no_payload_and_the_warm_friction(arm):
+    from apfc.scenario import Scenario
+    from apfc.scenario.shipped import PAPER_SCARA
+
+    cold = Scenario.from_toml(PAPER_SCARA)
+    assert arm.payload.mass == 0.0 and arm.payload.inertia == 0.0
+    for warm, nominal in zip(arm.friction, cold.friction):
+        np.testing.assert_allclose(warm.Fc, 0.8 * np.asarray(nominal.Fc), rtol=1e-15)
+        np.testing.assert_allclose(warm.Fs, 0.8 * np.asarray(nominal.Fs), rtol=1e-15)
+        np.testing.assert_allclose(warm.Fv, 0.5 * np.asarray(nominal.Fv), rtol=1e-15)
+        np.testing.assert_allclose(warm.vs, nominal.vs, rtol=1e-15)
+
+
+def test_each_case_changes_what_it_names(arm):
+    tau_max = np.array([1.0, 2.0, 3.0, 4.0])
+    study = diagnosis.case_scenario(arm, diagnosis.Case("study", "coarse"), 0.1, tau_max)
+    np.testing.assert_array_equal(study.actuation.torque_limit, tau_max)
+    # the recommended law's R = 1/K_S (docs/method.md §9.6), times 10
+    ten = diagnosis.case_scenario(arm, diagnosis.Case("R", "coarse", weight_scale=10.0), 0.1,
+                                  tau_max)
+    np.testing.assert_allclose(ten.controllers.adaptive.composite_weight,
+                               10.0 / np.asarray(arm.controllers.K_S), rtol=1e-15)
+    free = diagnosis.case_scenario(arm, diagnosis.Case("free", "coarse", limits=False), 0.1,
+                                   tau_max)
+    np.testing.assert_array_equal(free.actuation.torque_limit, diagnosis.NO_LIMITS * tau_max)
+    wide = diagnosis.case_scenario(arm, diagnosis.Case("wide", "coarse", wide_layer=True), 0.1,
+                                   tau_max)
+    Phi, widened = np.asarray(arm.controllers.adaptive.Phi), wide.controllers.adaptive.Phi
+    noise = diagnosis.noise_layer(arm, "coarse")
+    np.testing.assert_array_equal(widened, np.where(noise > Phi, noise, Phi))
+    assert noise[2] < Phi[2] and np.all(noise[[0, 1, 3]] > Phi[[0, 1, 3]])  # coarse: 3 of 4
+    exact = diagnosis.case_scenario(
+        arm, diagnosis.Case("exact", "coarse", sensing_fields={"velocity": "exact"}), 0.1,
+        tau_max)
+    assert exact.sensing.velocity == "exact" and study.sensing.velocity == "difference"
+    off = diagnosis.case_scenario(arm, diagnosis.CASES[2], 0.1, tau_max)
+    # D_FM -> 0 leaves the box that the variant derived from the scenario's D_FM
+    assert off.controllers.adaptive.theta_FS_bounds == study.controllers.adaptive.theta_FS_bounds
+    assert np.max(off.controllers.adaptive.D_FM) == diagnosis.SWITCH_OFF
+
+
+def test_the_floor_of_the_tangent_lines_is_the_metric_in_numpy(arm):
+    """§7.2's relative error of constant estimates, by the trapezoidal rule on a dense grid
+    of each visited side, split at v_sw, against the module's Gauss-Legendre metric."""
+    floor = diagnosis.model_floor(arm)
+    experiment = arm.build()
+    cycle = getattr(experiment.reference, "cycle", experiment.reference)
+    for joint in (0, 2):
+        theta = np.asarray(experiment.true_theta_FS[joint])
+        v_sw = np.asarray(experiment.v_sw[joint])
+        friction = arm.friction[joint]
+        gap2 = true2 = 0.0
+        for side, sign in ((0, 1.0), (1, -1.0)):
+            speeds = sign * cycle.v[:, joint]
+            speeds = speeds[speeds >= 0.1 * v_sw[side]]
+            lo, hi = speeds.min(), speeds.max()
+            # (10) in magnitudes: d1 below v_sw, d2 above (the sign mirrors the - set)
+            a1, b1, a2, b2 = theta[4 * side:4 * side + 4] * np.array([sign, 1, sign, 1])
+            for a, b, (intercept, slope) in ((lo, v_sw[side], (a1, b1)),
+                                              (v_sw[side], hi, (a2, b2))):
+                v = np.linspace(a, b, 200001)
+                Fc, Fs, vs, Fv = (np.asarray(getattr(friction, p))[side]
+                                  for p in ("Fc", "Fs", "vs", "Fv"))
+                true = Fc + (Fs - Fc) * np.exp(-v / vs) + Fv * v  # (7), magnitudes
+                gap2 += np.trapezoid((intercept + slope * v - true) ** 2, v)
+                true2 += np.trapezoid(true ** 2, v)
+        assert floor["tangent_lines"][joint] == pytest.approx(np.sqrt(gap2 / true2), rel=1e-6)
+
+
+def test_the_relay_supplies_friction_under_coarse_velocity_noise(arm):
+    """The finding: at joint 1's positive cruise the coarse encoder's difference velocity
+    is below its mean in most samples, so sat(S/Phi) with Phi far below the noise has a
+    negative mean and the switching term supplies friction; with Phi at 3 std of the noise
+    it supplies about none."""
+    relay = diagnosis.relay_share(arm, "coarse", seconds=6.6)
+    assert relay["S_positive_share"][0] < 0.45
+    assert relay["switching"][0] > 0.25 * relay["true"][0]
+    assert 3 < relay["counts_per_period"][0] < 3.5  # 1.21 rad/s at 2^14 counts per turn
+    cured = diagnosis.relay_share(arm, "coarse", seconds=6.6, wide_layer=True)
+    assert abs(cured["switching"][0]) < 0.05 * cured["true"][0]
+
+
+def test_a_case_runs_and_reports_every_joint(arm):
+    tau_max = soak.torque_limits(arm)
+    row = diagnosis.run_case(arm, diagnosis.Case("ideal", "ideal"), 0.2, tau_max)
+    assert len(row["relative"]) == 4 and all(0 <= x < 1 for x in row["relative"])
+    assert len(row["saturated_share"]) == 4 and all(0 <= x <= 1 for x in row["saturated_share"])
+    assert np.asarray(row["theta_FS_end"]).shape == (4, 8)
