@@ -31,6 +31,40 @@ def test_the_map_cell_is_the_ratio_of_the_two_controllers():
     assert f"| 1 | {2e-4 / 8e-4:.2g} (tracking 0.12) |" in text
 
 
+def diagnosis():
+    names = ["coarse (the study's loop)", "coarse, no torque limits",
+             "coarse, no limits, switching term off (D_FM -> 0)",
+             "coarse, no limits, Phi >= 3 std of S's noise",
+             "coarse, no limits, Phi >= 3 std, composite weight R x 10",
+             "coarse, no limits, tracking term only (composite weight 1e-6)",
+             "coarse, no limits, exact velocity (positions still quantized)",
+             "coarse, Phi >= 3 std of S's noise",
+             "coarse, Phi >= 3 std of S's noise, composite on the applied torque",
+             "coarse, Phi >= 3 std, R x 10, composite on the applied torque",
+             "good (the study's loop)", "ideal sensing"]
+    cases = [{"name": name, "relative": [0.5 - 0.04 * k, 0.05], "E_A_logged": 1e-4,
+              "saturated_share": [0.01 * k, 0.0]} for k, name in enumerate(names)]
+    relay = {"noise_layer": [0.2, 0.01], "Phi": [0.015, 0.06], "counts_per_period": [3.16, 10.0],
+             "S_positive_share": [0.33, 0.5], "switching": [0.46, 0.0],
+             "feedback": [-0.3, 0.0], "theta_FS": [0.33, 2.8], "true": [0.72, 2.9]}
+    return {"robot": "scara", "minutes": 10.0, "tail": 120.0, "cases": cases,
+            "floor": {"tangent_lines": [0.025, 0.61], "least_squares": [0.019, 0.043]},
+            "relay": [{**relay, "wide_layer": False},
+                      {**relay, "wide_layer": True, "Phi": [0.2, 0.06], "switching": [0.0, 0.0],
+                       "theta_FS": [0.68, 2.8]}]}
+
+
+def test_the_diagnosis_section_holds_its_numbers():
+    text = drift_page.page([], [], [], [diagnosis()])
+    assert "## Why the implied curve misses (goal 2)" in text
+    assert "| coarse, no torque limits | 0.46, 0.05 | 0.0001 | 0.01, 0 |" in text
+    assert "| the scenario's (0.015) | 1 | 0.33 | 0.33 | 0.46 | -0.3 | 0.72 |" in text
+    # joint 2's Phi (0.06) is above its noise (0.01): named with its worst case, 0.05
+    assert ("(switching term off: 0.42). Joint 2, whose Φ is above its noise, is within 0.05 in "
+            "every case.") in text
+    assert "its tangent lines (8)-(9) at the law's v_sw give 0.025, 0.61" in text
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path
@@ -41,7 +75,9 @@ def test_docs_drift_md_is_the_page_of_the_committed_json():
     def runs(name):
         return json.loads((results / name).read_text())["runs"]
 
+    diagnoses = [json.loads(path.read_text()) for path in map(repo.joinpath, drift_page.DIAGNOSES)
+                 if path.is_file()]
     expected = drift_page.page(runs("warmup.json"), runs("warmup-no-payload.json"),
-                               json.loads((results / "drift_map.json").read_text()))
+                               json.loads((results / "drift_map.json").read_text()), diagnoses)
     assert (repo / "docs" / "drift.md").read_text() == expected, \
         "docs/drift.md is stale: run `python -m apfc.studies.drift_page`"

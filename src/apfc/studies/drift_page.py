@@ -26,6 +26,9 @@ COMMAND_NO_PAYLOAD = ("python -m apfc.studies.warmup_soak --robots scara,panda -
                       "--json out/warmup-no-payload.json && python -m apfc.studies.warmup_soak "
                       "--merge out/warmup-no-payload.json --json "
                       "docs/results/drift/warmup-no-payload.json")
+COMMAND_DIAGNOSIS = ("python -m apfc.studies.friction_tracking_diagnosis --robot {robot} "
+                     "--json docs/results/drift/diagnosis-{robot}.json")
+DIAGNOSES = ("docs/results/drift/diagnosis-scara.json", "docs/results/drift/diagnosis-panda.json")
 COMMAND_MAP = ("apfc sweep src/apfc/studies/sweeps/drift_map.toml --out out/sweep-drift_map && "
                "python -m apfc.studies.drift_page --map out/sweep-drift_map")
 
@@ -123,19 +126,136 @@ def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
                      "because it has no payload model.")
     lines.append("- **Goal 2 is not met: θ̂_FS does not converge to the true static curve.** "
                  "The implied curve is 4-91 % off the true one at the end of the hour; the "
-                 "two-line model's own floor is 2-4 % on most joints. On the SCARA's vertical "
-                 "joint 3, θ̂_FS swings with the payload's weight after every event (the "
-                 "figure, bottom panel): until m̂ catches up, the friction lines take up the "
-                 "change of weight. Without a payload joint 3 is within 6 %, but the "
-                 "horizontal joints are 45-64 % off under coarse sensing. Why is not yet "
-                 "found; the candidates are the dead zone, which stops the adaptation near "
-                 "the reference, and the trade-off between the lines over the few speeds "
-                 "the reference visits. Tracking does not need the curve: E_A is the same as "
-                 "on constant warm friction.")
+                 "two-line model's own floor is 2-4 % on most joints (below: its tangent lines and "
+                 "its best lines at the law's v_sw guess). Tracking does not need the "
+                 "curve: E_A is the same as on constant warm friction. Why the curve misses "
+                 "is measured below (\"Why the implied curve misses\"): the robust term's "
+                 "relay on quantized velocity noise and the torque limits' clipping of that "
+                 "noise take up a share of the friction that θ̂_FS then leaves out, and on "
+                 "the SCARA's vertical joint 3 the payload's weight is collinear with the "
+                 "friction lines' common intercept.")
     return lines
 
 
-def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict]) -> str:
+def _joints(values, digits: int = 2) -> str:
+    return ", ".join("-" if x is None else fmt(x, digits) for x in values)
+
+
+def _case(document: dict, start: str) -> dict:
+    return next(c for c in document["cases"] if c["name"].startswith(start))
+
+
+def _diagnosis_lines(d: dict) -> list[str]:
+    """One arm's diagnosis (apfc.studies.friction_tracking_diagnosis): the cases, the
+    model's floor, the relay's share at cruise, and what they show."""
+    robot, minutes = d["robot"], fmt(d["minutes"])
+    lines = [f"### {robot}", "", f"`{COMMAND_DIAGNOSIS.format(robot=robot)}`. The recommended "
+             f"law without a payload, its friction constant at the warm state, {minutes} "
+             "simulated minutes per case on the soak's loop (its sensing presets and torque "
+             "limits, no payload events); the friction-tracking error over the last "
+             f"{fmt(d['tail'])} s. Each case changes one thing against the one above it or "
+             "against the study's loop:", "",
+             "| case | implied curve vs true, relative, per joint | E_A (1-s samples) | "
+             "saturated share per joint |", "|---|---|---|---|"]
+    for c in d["cases"]:
+        lines.append(f"| {c['name']} | {_joints(c['relative'])} | {fmt(c['E_A_logged'], 3)} | "
+                     f"{_joints(c['saturated_share'])} |")
+    floor = d["floor"]
+    lines += ["", f"The two-line model's own floor over the same speeds: its tangent lines "
+              f"(8)-(9) at the law's v_sw give {_joints(floor['tangent_lines'])}; the lines "
+              "that fit the static curve best (least squares over one cycle's q_d') give "
+              f"{_joints(floor['least_squares'])}.", "",
+              "At positive cruise (q_d' ≥ 90 % of the top speed; one full-rate minute, no "
+              "torque limits, its second half), the law's terms' mean torques against the "
+              "true static friction there [N m, N on joint 3]:", "",
+              "| Φ | joint | share of S > 0 | θ̂_FS's line | switching term | −K_S S | true |",
+              "|---|---|---|---|---|---|---|"]
+    for relay in d["relay"]:
+        label = "≥ 3 std of S's noise" if relay["wide_layer"] else "the scenario's"
+        for j in range(len(relay["true"])):
+            lines.append(f"| {label} ({fmt(relay['Phi'][j], 2)}) | {j + 1} | "
+                         f"{fmt(relay['S_positive_share'][j], 2)} | "
+                         f"{fmt(relay['theta_FS'][j], 3)} | {fmt(relay['switching'][j], 3)} | "
+                         f"{fmt(relay['feedback'][j], 3)} | {fmt(relay['true'][j], 3)} |")
+    return lines + [""]
+
+
+def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
+    """What the diagnosis shows, with its numbers (the first arm's, joint 1 for the relay)."""
+    d = diagnoses[0]
+    study, free = _case(d, "coarse (the study"), _case(d, "coarse, no torque limits")
+    wide = _case(d, "coarse, no limits, Phi >= 3 std of")
+    off = _case(d, "coarse, no limits, switch")
+    ten = _case(d, "coarse, no limits, Phi >= 3 std, composite")
+    only = _case(d, "coarse, no limits, tracking")
+    exact, ideal = _case(d, "coarse, no limits, exact"), _case(d, "ideal")
+    clipped = _case(d, "coarse, Phi >= 3 std of S's noise,")
+    combined = _case(d, "coarse, Phi >= 3 std, R x 10")
+    relay, cured = d["relay"]
+    j = 0
+    above = [k for k, (phi, noise) in enumerate(zip(relay["Phi"], relay["noise_layer"]))
+             if phi > noise]  # the joints whose Phi is above their noise
+    return [
+        "What the diagnosis shows:", "",
+        f"- **The robust term is a relay on skewed noise.** Under coarse sensing 3 std of S's "
+        f"noise is {_joints(relay['noise_layer'], 2)} per joint against Φ = "
+        f"{_joints(relay['Phi'], 2)}: where it is far above Φ, sat(S/Φ) is sign(S). The "
+        "backward-difference velocity of a coarse encoder is skewed at a cruise: at joint "
+        f"{j + 1}'s top speed the encoder moves {fmt(relay['counts_per_period'][j], 3)} counts "
+        "per control period, so the difference is the whole number below in most periods and "
+        "the one above in the rest: its mean is the speed, its median below it. At positive "
+        f"cruise S > 0 in only {fmt(relay['S_positive_share'][j], 2)} of the samples, and the "
+        f"switching term supplies {fmt(relay['switching'][j], 2)} of the "
+        f"{fmt(relay['true'][j], 2)} (N m) of friction there; the adaptation sees the mean of "
+        "S, not its sign, so θ̂_FS leaves that share out (its line gives "
+        f"{fmt(relay['theta_FS'][j], 2)}). The relay's share depends on the speed (through the "
+        "fraction of a count per period), so the lines' slopes come out wrong, not only their "
+        f"level. With Φ at 3 std of the noise the switching term's mean is "
+        f"{fmt(cured['switching'][j], 2)} and θ̂_FS's line {fmt(cured['theta_FS'][j], 2)}. Over "
+        f"{fmt(d['minutes'])} minutes without torque limits joint {j + 1} goes from "
+        f"{fmt(free['relative'][j], 2)} to {fmt(wide['relative'][j], 2)} (switching term off: "
+        f"{fmt(off['relative'][j], 2)})."
+        + "".join(f" Joint {k + 1}, whose Φ is above its noise, is within "
+                  f"{fmt(max(c['relative'][k] for c in d['cases']), 2)} in every case."
+                  for k in above),
+        "- **The torque limits clip the noise.** The soak's limits (1.5 × the model-based "
+        "peak of an ideal cycle) bind in "
+        f"{_joints(study['saturated_share'], 2)} of the samples under coarse sensing; the "
+        "clipped command's mean is not the command's, and θ̂_FS, part of the command, takes "
+        f"the difference up. Without the limits the joints go from {_joints(study['relative'])} "
+        f"to {_joints(free['relative'])}; with Φ ≥ 3 std and the limits, "
+        f"{_joints(clipped['relative'])}.",
+        "- **What is left grows with the velocity noise.** With neither (no limits, Φ ≥ 3 std) "
+        f"joint {j + 1} is {fmt(wide['relative'][j], 2)} off; with the composite weight R × 10: "
+        f"{fmt(ten['relative'][j], 2)}; with the tracking term alone: "
+        f"{fmt(only['relative'][j], 2)}; with the exact velocity (positions still quantized): "
+        f"{fmt(exact['relative'][j], 2)}; under ideal sensing: {fmt(ideal['relative'][j], 2)}. "
+        "The tracking term −P ξ_FS S adapts on the noisy S, and the composite term's rows "
+        "(noise-free φ = F[ξ_FS(q_d')]) pull the other way.",
+        "- **The payload's weight and the friction lines are collinear on a vertical "
+        "joint.** On the SCARA's joint 3 the payload's weight is m g0 at every q (w_m's static "
+        "part D_m,3 = −9.81 m/s² × m, docs/method.md §9.3), and the four intercepts of ξ_FS "
+        "sum to 1 at every speed (exactly one μ is 1, (13)): only the inertial part of the rows "
+        "(the ramps) tells m from the lines' common intercept. After each payload event the "
+        "least-squares gain spreads the change of weight over m̂ and the intercepts, and the "
+        "intercepts give it back as m̂ catches up (the warm-up figure's bottom panel).",
+        "- **What would meet the goal, and is not in the default law.** Three changes, each "
+        "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "
+        "apfc.controllers.dead_zone_width), so that the robust term is no relay; a larger "
+        "composite weight (R × 10 = 10/K_S, recommended_gradient's), so that the noisy "
+        "tracking term weighs less against the noise-free composite rows; and the composite "
+        "on the applied torque, with torque headroom over the noise. Without the limits the "
+        f"first two give {_joints(ten['relative'])}; with the soak's limits all three give "
+        f"{_joints(combined['relative'])}, at an E_A of {fmt(combined['E_A_logged'], 3)} "
+        f"against the study's {fmt(study['E_A_logged'], 3)}: closer, not within 10 % on every "
+        "joint, and at a cost in tracking. On a vertical joint the lines need an offset that "
+        "they cannot share with the payload (for instance m̂ identified from the inertial rows "
+        "alone). None of these is in the default law on this branch: they are cases of the "
+        "diagnosis, not a new law.", ""]
+
+
+def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
+         diagnoses: list[dict] = ()) -> str:
     """The page's markdown."""
     out = ["# Friction that drifts: the warm-up soak and the drift map", "",
            "Generated by `python -m apfc.studies.drift_page` from `docs/results/drift/warmup.json`, "
@@ -174,6 +294,11 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict]) -> st
         for d in no_events:
             out += [f"### {d['robot']}, {d['sensing']} sensing, no payload", "",
                     *_windows_table(d), ""]
+    if diagnoses:
+        out += ["## Why the implied curve misses (goal 2)", ""]
+        for d in diagnoses:
+            out += _diagnosis_lines(d)
+        out += _diagnosis_findings(diagnoses)
     if drift_map:
         out += ["## The drift map", "", f"`{COMMAND_MAP}` (10-minute runs on the SCARA, good "
                 "sensing, no payload, τ_th = 2.5 min so that each run warms up; "
@@ -191,6 +316,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-payload", default="docs/results/drift/warmup-no-payload.json")
     parser.add_argument("--map", default=None, help="the drift map's sweep directory")
     parser.add_argument("--map-json", default="docs/results/drift/drift_map.json")
+    parser.add_argument("--diagnosis", nargs="*", default=list(DIAGNOSES),
+                        help="the goal-2 diagnosis JSON files (friction_tracking_diagnosis)")
     parser.add_argument("--out", default="docs/drift.md")
     args = parser.parse_args(argv)
     if args.map:
@@ -200,7 +327,10 @@ def main(argv=None) -> int:
 
     drift_map = json.loads(Path(args.map_json).read_text()) if Path(args.map_json).is_file() \
         else []
-    Path(args.out).write_text(page(load(args.warmup), load(args.no_payload), drift_map))
+    diagnoses = [json.loads(Path(path).read_text()) for path in args.diagnosis
+                 if Path(path).is_file()]
+    Path(args.out).write_text(page(load(args.warmup), load(args.no_payload), drift_map,
+                                   diagnoses))
     print(f"wrote {args.out}")
     return 0
 

@@ -68,6 +68,8 @@ CASES = (
     Case("coarse, Phi >= 3 std of S's noise", "coarse", wide_layer=True),
     Case("coarse, Phi >= 3 std of S's noise, composite on the applied torque", "coarse",
          wide_layer=True, adaptive_fields={"composite_input": "applied"}),
+    Case("coarse, Phi >= 3 std, R x 10, composite on the applied torque", "coarse",
+         wide_layer=True, weight_scale=10.0, adaptive_fields={"composite_input": "applied"}),
     Case("good (the study's loop)", "good"),
     Case("ideal sensing", "ideal"),
 )
