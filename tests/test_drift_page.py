@@ -36,6 +36,7 @@ def diagnosis():
              "coarse, no limits, switching term off (D_FM -> 0)",
              "coarse, no limits, Phi >= 3 std of S's noise",
              "coarse, no limits, Phi >= 3 std, composite weight R x 10",
+             "coarse, no limits, Phi >= 3 std, forgetting lambda_0 / 10",
              "coarse, no limits, tracking term only (composite weight 1e-6)",
              "coarse, no limits, exact velocity (positions still quantized)",
              "coarse, Phi >= 3 std of S's noise",
@@ -43,7 +44,8 @@ def diagnosis():
              "coarse, Phi >= 3 std, R x 10, composite on the applied torque",
              "good (the study's loop)", "ideal sensing"]
     cases = [{"name": name, "relative": [0.5 - 0.04 * k, 0.05], "E_A_logged": 1e-4,
-              "saturated_share": [0.01 * k, 0.0]} for k, name in enumerate(names)]
+              "saturated_share": [0.01 * k, 0.0], "box_use": [0.01 * k, 0.02]}
+             for k, name in enumerate(names)]
     relay = {"noise_layer": [0.2, 0.01], "Phi": [0.015, 0.06], "counts_per_period": [3.16, 10.0],
              "S_positive_share": [0.33, 0.5], "switching": [0.46, 0.0],
              "feedback": [-0.3, 0.0], "theta_FS": [0.33, 2.8], "true": [0.72, 2.9]}
@@ -63,6 +65,10 @@ def test_the_diagnosis_section_holds_its_numbers():
     assert ("(switching term off: 0.42). Joint 2, whose Φ is above its noise, is within 0.05 in "
             "every case.") in text
     assert "its tangent lines (8)-(9) at the law's v_sw give 0.025, 0.61" in text
+    # the largest box use of any case (the last case's joint 1, 0.01 x 12)
+    assert "The box: the largest |θ̂_FS| of any case is 0.12 of its face." in text
+    # lambda_0 / 10 (k = 5) against Phi >= 3 std (k = 3)
+    assert "λ_0 / 10 moves joint 1 from 0.38 to 0.3." in text
 
 
 def test_docs_drift_md_is_the_page_of_the_committed_json():

@@ -101,4 +101,9 @@ def test_a_case_runs_and_reports_every_joint(arm):
     row = diagnosis.run_case(arm, diagnosis.Case("ideal", "ideal"), 0.2, tau_max)
     assert len(row["relative"]) == 4 and all(0 <= x < 1 for x in row["relative"])
     assert len(row["saturated_share"]) == 4 and all(0 <= x <= 1 for x in row["saturated_share"])
-    assert np.asarray(row["theta_FS_end"]).shape == (4, 8)
+    theta = np.asarray(row["theta_FS_end"])
+    assert theta.shape == (4, 8)
+    # the box is |theta_FS| <= 4 D_FM / v_sw (docs/method.md §9.6): the end is inside it
+    face = 4 * np.asarray(arm.controllers.adaptive.D_FM) / 0.05
+    assert np.all(row["box_use"] >= np.abs(theta).max(axis=1) / face - 1e-15)
+    assert np.all(np.asarray(row["box_use"]) < 1)

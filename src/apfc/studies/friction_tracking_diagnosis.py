@@ -61,6 +61,8 @@ CASES = (
          wide_layer=True),
     Case("coarse, no limits, Phi >= 3 std, composite weight R x 10", "coarse", limits=False,
          wide_layer=True, weight_scale=10.0),
+    Case("coarse, no limits, Phi >= 3 std, forgetting lambda_0 / 10", "coarse", limits=False,
+         wide_layer=True, adaptive_fields={"composite_forgetting": 0.1 * variants.COMPOSITE_FORGETTING}),
     Case("coarse, no limits, tracking term only (composite weight 1e-6)", "coarse",
          limits=False, adaptive_fields={"composite_weight": 1e-6}),
     Case("coarse, no limits, exact velocity (positions still quantized)", "coarse",
@@ -145,7 +147,16 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
     return {"name": case.name, "sensing": case.sensing, "limits": case.limits,
             "relative": tracking["relative"], "rms": tracking["rms"],
             "E_A_logged": float(error.mean()), "saturated_share": saturated.mean(axis=0).tolist(),
-            "theta_FS_end": theta[-1].tolist(), "wall_time": wall}
+            "theta_FS_end": theta[-1].tolist(), "wall_time": wall,
+            "box_use": box_use(experiment, theta).tolist()}
+
+
+def box_use(experiment, theta) -> np.ndarray:
+    """Per joint, the largest |theta^_FS| of the run over its box's face (1: on the face;
+    the recommended box is symmetric, |theta_FS| <= 4 D_FM / v_sw, docs/method.md §9.6)."""
+    n = experiment.robot.nv
+    upper = experiment.scenario.controllers.adaptive.theta_FS_bounds[1]
+    return np.abs(theta).max(axis=(0, 2)) / controllers.per_joint(upper, n, "theta_FS_bounds")
 
 
 def model_floor(scenario: Scenario) -> dict:
