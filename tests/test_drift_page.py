@@ -42,8 +42,9 @@ def diagnosis():
              "coarse, Phi >= 3 std of S's noise",
              "coarse, Phi >= 3 std of S's noise, composite on the applied torque",
              "coarse, Phi >= 3 std, R x 10, composite on the applied torque",
-             "good (the study's loop)", "ideal sensing"]
-    cases = [{"name": name, "relative": [0.5 - 0.04 * k, 0.05], "E_A_logged": 1e-4,
+             "ideal sensing, the payload and the soak's payload events",
+             "ideal sensing, the payload constant", "good (the study's loop)", "ideal sensing"]
+    cases = [{"name": name, "relative": [0.5 - 0.04 * k, 0.05, 0.01 * k], "E_A_logged": 1e-4,
               "saturated_share": [0.01 * k, 0.0], "box_use": [0.01 * k, 0.02]}
              for k, name in enumerate(names)]
     relay = {"noise_layer": [0.2, 0.01], "Phi": [0.015, 0.06], "counts_per_period": [3.16, 10.0],
@@ -59,14 +60,18 @@ def diagnosis():
 def test_the_diagnosis_section_holds_its_numbers():
     text = drift_page.page([], [], [], [diagnosis()])
     assert "## Why the implied curve misses (goal 2)" in text
-    assert "| coarse, no torque limits | 0.46, 0.05 | 0.0001 | 0.01, 0 |" in text
+    assert "| coarse, no torque limits | 0.46, 0.05, 0.01 | 0.0001 | 0.01, 0 |" in text
     assert "| the scenario's (0.015) | 1 | 0.33 | 0.33 | 0.46 | -0.3 | 0.72 |" in text
     # joint 2's Phi (0.06) is above its noise (0.01): named with its worst case, 0.05
     assert ("(switching term off: 0.42). Joint 2, whose Φ is above its noise, is within 0.05 in "
             "every case.") in text
     assert "its tangent lines (8)-(9) at the law's v_sw give 0.025, 0.61" in text
-    # the largest box use of any case (the last case's joint 1, 0.01 x 12)
-    assert "The box: the largest |θ̂_FS| of any case is 0.12 of its face." in text
+    # the largest box use of any case (the last case's joint 1, 0.01 x 14)
+    assert "The box: the largest |θ̂_FS| of any case is 0.14 of its face." in text
+    # joint 3 with the payload constant (k = 12) and with its events (k = 11); ideal (k = 14)
+    assert "with the payload constant joint 3 is 0.12 off, with the soak's payload events 0.11." \
+        in text
+    assert "under ideal sensing: -0.06." in text
     # lambda_0 / 10 (k = 5) against Phi >= 3 std (k = 3)
     assert "λ_0 / 10 moves joint 1 from 0.38 to 0.3." in text
 

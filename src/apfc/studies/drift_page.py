@@ -144,7 +144,10 @@ def _joints(values, digits: int = 2) -> str:
 
 
 def _case(document: dict, start: str) -> dict:
-    return next(c for c in document["cases"] if c["name"].startswith(start))
+    """The case named `start`, else the first whose name starts with it."""
+    cases = document["cases"]
+    return next((c for c in cases if c["name"] == start), None) or \
+        next(c for c in cases if c["name"].startswith(start))
 
 
 def _diagnosis_lines(d: dict) -> list[str]:
@@ -190,7 +193,7 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
     off = _case(d, "coarse, no limits, switch")
     ten = _case(d, "coarse, no limits, Phi >= 3 std, composite")
     only = _case(d, "coarse, no limits, tracking")
-    exact, ideal = _case(d, "coarse, no limits, exact"), _case(d, "ideal")
+    exact, ideal = _case(d, "coarse, no limits, exact"), _case(d, "ideal sensing")
     clipped = _case(d, "coarse, Phi >= 3 std of S's noise,")
     relay, cured = d["relay"]
     j = 0
@@ -244,6 +247,8 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
     ten = _case(d, "coarse, no limits, Phi >= 3 std, composite")
     slow = _case(d, "coarse, no limits, Phi >= 3 std, forgetting")
     combined = _case(d, "coarse, Phi >= 3 std, R x 10")
+    events = _case(d, "ideal sensing, the payload and")
+    constant = _case(d, "ideal sensing, the payload constant")
     j = 0
     return [
         "- **Not the cause.** The dead zone: the recommended law has none (only the "
@@ -260,7 +265,10 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         "sum to 1 at every speed (exactly one μ is 1, (13)): only the inertial part of the rows "
         "(the ramps) tells m from the lines' common intercept. After each payload event the "
         "least-squares gain spreads the change of weight over m̂ and the intercepts, and the "
-        "intercepts give it back as m̂ catches up (the warm-up figure's bottom panel).",
+        "intercepts give it back as m̂ catches up (the warm-up figure's bottom panel)."
+        + (f" Measured, under ideal sensing: with the payload constant joint 3 is "
+           f"{fmt(constant['relative'][2], 2)} off, with the soak's payload events "
+           f"{fmt(events['relative'][2], 2)}." if d["robot"] == "scara" else ""),
         "- **What would meet the goal, and is not in the default law.** Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "
         "apfc.controllers.dead_zone_width), so that the robust term is no relay; a larger "

@@ -1,15 +1,15 @@
 """Why the recommended law's implied static friction misses the true curve (issue 19, goal 2;
 docs/drift.md). Short runs that change one thing at a time.
 
-Each case is the recommended law on the arm without a payload, its friction constant at the
-warm state of docs/method.md §12.2 (Fc, Fs x 0.8, Fv x 0.5), the soak's loop
-(apfc.studies.soak: its sensing presets and torque limits, no payload events), for a few
-simulated minutes; its friction-tracking error (docs/method.md §7.2) is taken over the run's
-last two minutes. Besides the cases: the two-line model's own floor (the tangent lines
-(8)-(9) at the law's v_sw, and the time-weighted least-squares lines of the reference's
-speeds), and the switching term's share of the friction at cruise from one full-rate minute
-(docs/method.md §9.3: the robust term -(theta^_FD + D_FM) sat(S/Phi) with Phi far below the
-noise on S acts as a relay on that noise).
+Each case is the recommended law on the arm without a payload (two cases: with it, constant
+or with the soak's events), its friction constant at the warm state of docs/method.md §12.2
+(Fc, Fs x 0.8, Fv x 0.5), on the soak's loop (apfc.studies.soak: its sensing presets and
+torque limits), for a few simulated minutes; its friction-tracking error (docs/method.md
+§7.2) is taken over the run's last two minutes. Besides the cases: the two-line model's own
+floor (the tangent lines (8)-(9) at the law's v_sw, and the time-weighted least-squares
+lines of the reference's speeds), and the switching term's share of the friction at cruise
+from one full-rate minute (docs/method.md §9.3: the robust term -(theta^_FD + D_FM)
+sat(S/Phi) with Phi far below the noise on S acts as a relay on that noise).
 
     python -m apfc.studies.friction_tracking_diagnosis --robot scara \
         --json docs/results/drift/diagnosis-scara.json
@@ -50,6 +50,7 @@ class Case:
     adaptive_fields: dict = field(default_factory=dict)  # onto the variant's table
     wide_layer: bool = False  # Phi_i >= the dead-zone rule's 3 std(n_S,i) (§9.3)
     weight_scale: float = 1.0  # the composite weight R times this
+    payload: str = "none"  # or "constant" (the scenario's), "events" (the soak's events)
 
 
 CASES = (
@@ -72,14 +73,18 @@ CASES = (
          wide_layer=True, adaptive_fields={"composite_input": "applied"}),
     Case("coarse, Phi >= 3 std, R x 10, composite on the applied torque", "coarse",
          wide_layer=True, weight_scale=10.0, adaptive_fields={"composite_input": "applied"}),
+    Case("ideal sensing, the payload and the soak's payload events", "ideal", payload="events"),
+    Case("ideal sensing, the payload constant", "ideal", payload="constant"),
     Case("good (the study's loop)", "good"),
     Case("ideal sensing", "ideal"),
 )
 
 
-def warm_arm(robot: str) -> Scenario:
-    """The shipped arm without a payload, its friction constant at the warm state."""
-    scenario = warmup_soak.without_payload(Scenario.from_toml(SCENARIOS[robot]))
+def warm_arm(robot: str, payload: bool = False) -> Scenario:
+    """The shipped arm, without its payload unless `payload`, its friction constant at the
+    warm state."""
+    scenario = Scenario.from_toml(SCENARIOS[robot])
+    scenario = scenario if payload else warmup_soak.without_payload(scenario)
     n = scenario.build().robot.nv
     return warmup_soak.warm_scenario(scenario, np.tile(WARM_SCALES, n))
 
@@ -97,10 +102,11 @@ def noise_layer(scenario: Scenario, sensing: str) -> np.ndarray:
 
 
 def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max) -> Scenario:
-    """The scenario of one case: the soak's (recommended law, no events), then its changes."""
+    """The scenario of one case: the soak's (recommended law; payload events only for
+    case.payload "events"), then its changes."""
     limits = np.asarray(tau_max, float) * (1.0 if case.limits else NO_LIMITS)
     base = soak.soak_scenario(scenario, "recommended", case.sensing, minutes / 60.0, limits,
-                              payload_events=False)
+                              payload_events=case.payload == "events")
     document = variants.scenario_document(base)
     n = base.build().robot.nv
     table = document["controllers"]["adaptive"]
@@ -123,7 +129,8 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
     n, dt = experiment.robot.nv, experiment.timing.control_period
     law = experiment.controller(registry.PAPER)  # the variant's table as written
     cycle = list(experiment.reference.one_cycle_rows())
-    plant = _core.PinocchioPlant(experiment.robot.core, 0.0, 0.0,
+    plant = _core.PinocchioPlant(experiment.robot.core, experiment.payload.mass,
+                                 experiment.payload.inertia,
                                  [f.core for f in experiment.friction],
                                  experiment.timing.plant_step, experiment.timing.plant_method)
     plant.reset(cycle[0][0], np.zeros(n))
@@ -131,6 +138,7 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
     log = _core.run_closed_loop(plant, law, *cycle, dt, experiment.timing.substeps,
                                 RUNAWAY_SPEED, None, sensing=experiment.sensing,
                                 actuation=experiment.actuation,
+                                payload_events=list(experiment.payload_events),
                                 samples=len(experiment.reference),
                                 log_every=int(round(soak.HISTORY_PERIOD / dt)))
     wall = time.perf_counter() - start
@@ -233,10 +241,15 @@ def relay_share(scenario: Scenario, sensing: str, seconds: float = 60.0,
 def diagnose(robot: str, minutes: float, cases=CASES, progress: bool = True) -> dict:
     """Every case, the model's floor and the relay's share, as one JSON document."""
     scenario = warm_arm(robot)
-    tau_max = soak.torque_limits(scenario)
+    arms = {False: (scenario, soak.torque_limits(scenario))}
     rows = []
     for case in cases:
-        rows.append(run_case(scenario, case, minutes, tau_max))
+        loaded = case.payload != "none"
+        if loaded not in arms:
+            arm = warm_arm(robot, payload=True)
+            arms[loaded] = (arm, soak.torque_limits(arm))
+        arm, tau_max = arms[loaded]
+        rows.append(run_case(arm, case, minutes, tau_max))
         if progress:
             relative = ", ".join("-" if x is None else f"{x:.3g}" for x in rows[-1]["relative"])
             print(f"{robot} {case.name}: relative {relative} ({rows[-1]['wall_time']:.0f} s)",
