@@ -234,8 +234,9 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
         f"{fmt(ten['relative'][j], 2)}; with the tracking term alone: "
         f"{fmt(only['relative'][j], 2)}; with the exact velocity (positions still quantized): "
         f"{fmt(exact['relative'][j], 2)}; under ideal sensing: {fmt(ideal['relative'][j], 2)}. "
-        "The tracking term −P ξ_FS S adapts on the noisy S, and the composite term's rows "
-        "(noise-free φ = F[ξ_FS(q_d')]) pull the other way.",
+        "The less the tracking term −P ξ_FS S (on the noisy S) weighs against the composite "
+        "rows (whose φ = F[ξ_FS(q_d')] is noise-free), the closer the lines; how the noise "
+        "on S biases the tracking term's equilibrium is not isolated further here.",
         *_remedy_findings(diagnoses)]
 
 
