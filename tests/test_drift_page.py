@@ -64,7 +64,7 @@ def test_the_diagnosis_section_holds_its_numbers():
     assert "| the scenario's (0.015) | 1 | 0.33 | 0.33 | 0.46 | -0.3 | 0.72 |" in text
     # joint 2's Phi (0.06) is above its noise (0.01): named with its worst case, 0.05
     assert ("(switching term off: 0.42). Joint 2, whose Φ is above its noise, is within 0.05 in "
-            "every case.") in text
+            "every case without a payload.") in text
     assert "its tangent lines (8)-(9) at the law's v_sw give 0.025, 0.61" in text
     # the largest box use of any case (the last case's joint 1, 0.01 x 14)
     assert "The box: the largest |θ̂_FS| of any case is 0.14 of its face." in text

@@ -197,6 +197,7 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
     clipped = _case(d, "coarse, Phi >= 3 std of S's noise,")
     relay, cured = d["relay"]
     j = 0
+    unloaded = [c for c in d["cases"] if "payload" not in c["name"]]
     above = [k for k, (phi, noise) in enumerate(zip(relay["Phi"], relay["noise_layer"]))
              if phi > noise]  # the joints whose Phi is above their noise
     return [
@@ -219,9 +220,13 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
         f"{fmt(d['minutes'])} minutes without torque limits joint {j + 1} goes from "
         f"{fmt(free['relative'][j], 2)} to {fmt(wide['relative'][j], 2)} (switching term off: "
         f"{fmt(off['relative'][j], 2)})."
+        + "".join(f" On the {other['robot']} the switching term's mean at positive cruise is "
+                  f"{_joints(other['relay'][0]['switching'])} against a true friction of "
+                  f"{_joints(other['relay'][0]['true'])}: its sign follows the skew's, which "
+                  "depends on the fraction of a count per period." for other in diagnoses[1:])
         + "".join(f" Joint {k + 1}, whose Φ is above its noise, is within "
-                  f"{fmt(max(c['relative'][k] for c in d['cases']), 2)} in every case."
-                  for k in above),
+                  f"{fmt(max(c['relative'][k] for c in unloaded), 2)} in every case without "
+                  "a payload." for k in above),
         "- **The torque limits clip the noise.** The soak's limits (1.5 × the model-based "
         "peak of an ideal cycle) bind in "
         f"{_joints(study['saturated_share'], 2)} of the samples under coarse sensing; the "
@@ -286,8 +291,17 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         + "".join(f" On the {other['robot']} without limits the first two give "
                   f"{_joints(_case(other, 'coarse, no limits, Phi >= 3 std, composite')['relative'])}"
                   f"; with the limits all three give "
-                  f"{_joints(_case(other, 'coarse, Phi >= 3 std, R x 10')['relative'])}."
+                  f"{_joints(_case(other, 'coarse, Phi >= 3 std, R x 10')['relative'])}"
+                  f" ({_within(_case(other, 'coarse, Phi >= 3 std, R x 10'))} 10 % on every "
+                  "joint, without a payload), at an E_A of "
+                  f"{fmt(_case(other, 'coarse, Phi >= 3 std, R x 10')['E_A_logged'], 3)} against "
+                  f"the study's {fmt(_case(other, 'coarse (the study')['E_A_logged'], 3)}."
                   for other in diagnoses[1:]), ""]
+
+
+def _within(case: dict) -> str:
+    worst = max(x for x in case["relative"] if x is not None)
+    return "within" if worst <= GOAL_TRACKING else "not within"
 
 
 def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
