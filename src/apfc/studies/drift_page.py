@@ -274,7 +274,13 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         "intercepts give it back as m̂ catches up (the warm-up figure's bottom panel)."
         + (f" Measured, under ideal sensing: with the payload constant joint 3 is "
            f"{fmt(constant['relative'][2], 2)} off, with the soak's payload events "
-           f"{fmt(events['relative'][2], 2)}." if d["robot"] == "scara" else ""),
+           f"{fmt(events['relative'][2], 2)}." if d["robot"] == "scara" else "")
+        + "".join(f" On the {other['robot']} (revolute joints, whose payload torque varies "
+                  "with q, so not exactly collinear) the events also cost: "
+                  f"{_joints(_case(other, 'ideal sensing, the payload and')['relative'])} "
+                  "against "
+                  f"{_joints(_case(other, 'ideal sensing, the payload constant')['relative'])} "
+                  "with the payload constant." for other in diagnoses[1:]),
         "- **What would meet the goal, and is not in the default law.** Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "
         "apfc.controllers.dead_zone_width), so that the robust term is no relay; a larger "
