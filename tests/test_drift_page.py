@@ -73,7 +73,7 @@ def test_the_diagnosis_section_holds_its_numbers():
         in text
     assert "under ideal sensing: -0.06." in text
     # lambda_0 / 10 (k = 5) against Phi >= 3 std (k = 3)
-    assert "λ_0 / 10 moves joint 1 from 0.38 to 0.3." in text
+    assert "λ_0 / 10 gives joint 1 0.3 against 0.38." in text
 
 
 def test_docs_drift_md_is_the_page_of_the_committed_json():

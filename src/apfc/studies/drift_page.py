@@ -220,13 +220,13 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
         f"{fmt(d['minutes'])} minutes without torque limits joint {j + 1} goes from "
         f"{fmt(free['relative'][j], 2)} to {fmt(wide['relative'][j], 2)} (switching term off: "
         f"{fmt(off['relative'][j], 2)})."
+        + "".join(f" Joint {k + 1}, whose Φ is above its noise, is within "
+                  f"{fmt(max(c['relative'][k] for c in unloaded), 2)} in every case without "
+                  "a payload." for k in above)
         + "".join(f" On the {other['robot']} the switching term's mean at positive cruise is "
                   f"{_joints(other['relay'][0]['switching'])} against a true friction of "
                   f"{_joints(other['relay'][0]['true'])}: its sign follows the skew's, which "
-                  "depends on the fraction of a count per period." for other in diagnoses[1:])
-        + "".join(f" Joint {k + 1}, whose Φ is above its noise, is within "
-                  f"{fmt(max(c['relative'][k] for c in unloaded), 2)} in every case without "
-                  "a payload." for k in above),
+                  "depends on the fraction of a count per period." for other in diagnoses[1:]),
         "- **The torque limits clip the noise.** The soak's limits (1.5 × the model-based "
         "peak of an ideal cycle) bind in "
         f"{_joints(study['saturated_share'], 2)} of the samples under coarse sensing; the "
@@ -260,8 +260,8 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         "- **Not the cause.** The dead zone: the recommended law has none (only the "
         "dead_zone variants do). The box: the largest |θ̂_FS| of any case is "
         f"{fmt(max(max(c.get('box_use', [0])) for c in d['cases']), 2)} of its face. The "
-        f"forgetting: λ_0 / 10 moves joint {j + 1} from {fmt(wide['relative'][j], 2)} to "
-        f"{fmt(slow['relative'][j], 2)}. The metric's weighting of the speeds: the lines that "
+        f"forgetting: λ_0 / 10 gives joint {j + 1} {fmt(slow['relative'][j], 2)} against "
+        f"{fmt(wide['relative'][j], 2)}. The metric's weighting of the speeds: the lines that "
         "fit the static curve with the data's own time weights score "
         f"{_joints(d['floor']['least_squares'])} under it. The composite rows' measured "
         "velocity: the tracking term alone does worse than with the rows.",
@@ -293,7 +293,7 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         "joint, and at a cost in tracking. On a vertical joint the lines need an offset that "
         "they cannot share with the payload (for instance m̂ identified from the inertial rows "
         "alone). None of these is in the default law's rule on this branch: they are cases "
-        "of the diagnosis, not a new law. The first three are fields of "
+        "of the diagnosis, not a new law. The three are fields of "
         "[controllers.adaptive] that a scenario can set for the default law (Phi, "
         "composite_weight, composite_input = \"applied\"; docs/method.md §9.6)."
         + "".join(f" On the {other['robot']} without limits the first two give "
