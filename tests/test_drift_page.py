@@ -58,7 +58,13 @@ def diagnosis():
 
 
 def test_the_diagnosis_section_holds_its_numbers():
-    text = drift_page.page([], [], [], [diagnosis()])
+    warm = {"hours": 1.0, "rows": [
+        {"name": "coarse, the recommended law", "relative": [0.45, 0.06], "E_A_logged": 2e-4},
+        {"name": "coarse, changed", "relative": [0.09, 0.08], "E_A_logged": 3e-4}]}
+    text = drift_page.page([], [], [], [{**diagnosis(), "warmup": warm}])
+    assert "| coarse, the recommended law | 0.45, 0.06 | 0.0002 |" in text
+    assert ("warm-up hour without a payload (coarse), the three changes give 0.09, 0.08 (within "
+            "10 % on every joint) against the recommended law's 0.45, 0.06") in text
     assert "## Why the implied curve misses (goal 2)" in text
     assert "| coarse, no torque limits | 0.46, 0.05, 0.01 | 0.0001 | 0.01, 0 |" in text
     assert "| the scenario's (0.015) | 1 | 0.33 | 0.33 | 0.46 | -0.3 | 0.72 |" in text

@@ -107,3 +107,19 @@ def test_a_case_runs_and_reports_every_joint(arm):
     face = 4 * np.asarray(arm.controllers.adaptive.D_FM) / 0.05
     assert np.all(row["box_use"] >= np.abs(theta).max(axis=1) / face - 1e-15)
     assert np.all(np.asarray(row["box_use"]) < 1)
+
+
+def test_the_warm_up_case_is_the_warm_up_study_s_run():
+    """The diagnosis's warm-up of the recommended law (no payload, coarse) runs what
+    apfc.studies.warmup_soak runs, and its tracking error is the study's to round-off."""
+    from apfc.scenario import Scenario
+    from apfc.scenario.shipped import PAPER_SCARA
+    from apfc.studies import warmup_soak
+
+    hours = 0.03
+    row = diagnosis.warmup("scara", hours, cases=diagnosis.WARMUP_CASES[:1], progress=False)[0]
+    cold = warmup_soak.without_payload(Scenario.from_toml(PAPER_SCARA))
+    result = soak.soak(cold, "recommended", "coarse", hours, soak.torque_limits(cold),
+                       tables=warmup_soak.WARMUP, payload_events=False)
+    study = warmup_soak.tracking(result, soak.variant_scenario(cold, "recommended", "coarse"))
+    np.testing.assert_allclose(row["relative"], study["windows"][-1]["relative"], rtol=1e-9)

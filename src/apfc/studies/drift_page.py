@@ -182,6 +182,16 @@ def _diagnosis_lines(d: dict) -> list[str]:
                          f"{fmt(relay['S_positive_share'][j], 2)} | "
                          f"{fmt(relay['theta_FS'][j], 3)} | {fmt(relay['switching'][j], 3)} | "
                          f"{fmt(relay['feedback'][j], 3)} | {fmt(relay['true'][j], 3)} |")
+    if "warmup" in d:
+        hours = fmt(d["warmup"]["hours"])
+        lines += ["", f"The warm-up itself: {hours} h from a cold start without a payload "
+                  "(the no-payload study's loop), the implied curve against the true curve of "
+                  "each moment over the last 10 minutes (`--add-warmup --warmup-hours "
+                  f"{hours}` on the command above):", "",
+                  "| case | implied curve vs true, relative, per joint | E_A (1-s samples) |",
+                  "|---|---|---|"]
+        lines += [f"| {r['name']} | {_joints(r['relative'])} | {fmt(r['E_A_logged'], 3)} |"
+                  for r in d["warmup"]["rows"]]
     return lines + [""]
 
 
@@ -304,7 +314,17 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
                   "joint, without a payload), at an E_A of "
                   f"{fmt(_case(other, 'coarse, Phi >= 3 std, R x 10')['E_A_logged'], 3)} against "
                   f"the study's {fmt(_case(other, 'coarse (the study')['E_A_logged'], 3)}."
-                  for other in diagnoses[1:]), ""]
+                  for other in diagnoses[1:])
+        + "".join(_warmup_finding(other) for other in diagnoses if "warmup" in other), ""]
+
+
+def _warmup_finding(d: dict) -> str:
+    """The warm-up hour without a payload: the recommended law against the three changes."""
+    law, changed = d["warmup"]["rows"][:2]
+    return (f" Over the {d['robot']}'s warm-up hour without a payload (coarse), the three "
+            f"changes give {_joints(changed['relative'])} ({_within(changed)} 10 % on every "
+            f"joint) against the recommended law's {_joints(law['relative'])}, at an E_A of "
+            f"{fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
 
 
 def _within(case: dict) -> str:

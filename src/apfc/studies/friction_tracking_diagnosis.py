@@ -101,12 +101,13 @@ def noise_layer(scenario: Scenario, sensing: str) -> np.ndarray:
                                        scenario.timing.control_period, spec["velocity_filter"])
 
 
-def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max) -> Scenario:
+def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max,
+                  tables: dict | None = None) -> Scenario:
     """The scenario of one case: the soak's (recommended law; payload events only for
     case.payload "events"), then its changes."""
     limits = np.asarray(tau_max, float) * (1.0 if case.limits else NO_LIMITS)
     base = soak.soak_scenario(scenario, "recommended", case.sensing, minutes / 60.0, limits,
-                              payload_events=case.payload == "events")
+                              tables=tables, payload_events=case.payload == "events")
     document = variants.scenario_document(base)
     n = base.build().robot.nv
     table = document["controllers"]["adaptive"]
@@ -122,10 +123,12 @@ def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max) -> Sc
     return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
-def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
-    """One case: E_A over the run, the tracking error over its last TAIL, the estimates at
+def run_case(scenario: Scenario, case: Case, minutes: float, tau_max, tail: float = TAIL,
+             tables: dict | None = None) -> dict:
+    """One case: E_A over the run, the tracking error over its last `tail` seconds (against
+    the true curve of each moment when `tables` make the friction drift), the estimates at
     the end, and each joint's share of saturated samples (the 1-s log's)."""
-    experiment = case_scenario(scenario, case, minutes, tau_max).build()
+    experiment = case_scenario(scenario, case, minutes, tau_max, tables).build()
     n, dt = experiment.robot.nv, experiment.timing.control_period
     law = experiment.controller(registry.PAPER)  # the variant's table as written
     cycle = list(experiment.reference.one_cycle_rows())
@@ -133,6 +136,8 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
                                  experiment.payload.inertia,
                                  [f.core for f in experiment.friction],
                                  experiment.timing.plant_step, experiment.timing.plant_method)
+    if experiment.friction_drift is not None:  # a warm-up (docs/method.md §12)
+        plant.set_friction_drift(experiment.friction_drift)
     plant.reset(cycle[0][0], np.zeros(n))
     start = time.perf_counter()
     log = _core.run_closed_loop(plant, law, *cycle, dt, experiment.timing.substeps,
@@ -144,11 +149,13 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max) -> dict:
     wall = time.perf_counter() - start
     t, estimates = np.asarray(log["t"]), np.asarray(log["estimates"])
     theta = estimates[:, 2:2 + 8 * n].reshape(-1, n, 8)
-    tail = t >= t[-1] - TAIL
+    last = t >= t[-1] - tail
     one = getattr(experiment.reference, "cycle", experiment.reference)
+    scales = np.asarray(log.get("friction_scales", []))
+    curve = (warmup_soak.true_curve(experiment, {"t_log": t, "friction_scales": scales})
+             if scales.size else metrics.constant_static_curve(experiment.friction))
     tracking = metrics.friction_tracking(
-        t[tail], theta[tail], np.asarray(experiment.v_sw),
-        metrics.constant_static_curve(experiment.friction), TAIL, one.v, one.t,
+        t[last], theta[last], np.asarray(experiment.v_sw), curve, tail, one.v, one.t,
         reference_period=float(one.t[-1]))["windows"][-1]
     error = np.abs(np.asarray(log["q"]) - np.asarray(log["q_d"]))
     saturated = np.asarray(log.get("saturated", np.zeros((1, n))), float)
@@ -238,6 +245,31 @@ def relay_share(scenario: Scenario, sensing: str, seconds: float = 60.0,
     return out
 
 
+# The warm-up hour without a payload (docs/drift.md's no-payload study): the recommended law
+# as it is, and with the changes of the combined case.
+WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
+                Case("coarse, Phi >= 3 std, R x 10, composite on the applied torque", "coarse",
+                     wide_layer=True, weight_scale=10.0,
+                     adaptive_fields={"composite_input": "applied"}))
+WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
+
+
+def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = True) -> list:
+    """The published warm-up (docs/method.md §12.2) from a cold start, no payload: each
+    case's friction-tracking error over the last WARMUP_WINDOW against the true curve."""
+    cold = warmup_soak.without_payload(Scenario.from_toml(SCENARIOS[robot]))
+    tau_max = soak.torque_limits(cold)
+    rows = []
+    for case in cases:
+        rows.append(run_case(cold, case, 60.0 * hours, tau_max, tail=WARMUP_WINDOW,
+                             tables=warmup_soak.WARMUP))
+        if progress:
+            print(f"{robot} warm-up, {case.name}: relative "
+                  + ", ".join("-" if x is None else f"{x:.3g}" for x in rows[-1]["relative"]),
+                  flush=True)
+    return rows
+
+
 def diagnose(robot: str, minutes: float, cases=CASES, progress: bool = True) -> dict:
     """Every case, the model's floor and the relay's share, as one JSON document."""
     scenario = warm_arm(robot)
@@ -265,8 +297,17 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="scara", choices=sorted(SCENARIOS))
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--json", default="out/diagnosis.json")
+    parser.add_argument("--warmup-hours", type=float, default=0.0,
+                        help="also the warm-up without a payload over this many hours "
+                             "(WARMUP_CASES); 0: not run")
+    parser.add_argument("--add-warmup", action="store_true",
+                        help="keep the cases of the existing --json and add only the warm-up")
     args = parser.parse_args(argv)
-    document = diagnose(args.robot, args.minutes)
+    document = (json.loads(Path(args.json).read_text()) if args.add_warmup
+                else diagnose(args.robot, args.minutes))
+    if args.warmup_hours > 0:
+        document["warmup"] = {"hours": args.warmup_hours,
+                              "rows": warmup(args.robot, args.warmup_hours)}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(document, indent=1))
     print(f"wrote {args.json}")
