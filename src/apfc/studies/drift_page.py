@@ -185,10 +185,11 @@ def _diagnosis_lines(d: dict) -> list[str]:
                          f"{fmt(relay['feedback'][j], 3)} | {fmt(relay['true'][j], 3)} |")
     if "warmup" in d:
         hours = fmt(d["warmup"]["hours"])
-        lines += ["", f"The warm-up itself: {hours} h from a cold start without a payload "
-                  "(the no-payload study's loop), the implied curve against the true curve of "
-                  "each moment over the last 10 minutes (`--add-warmup --warmup-hours "
-                  f"{hours}` on the command above):", "",
+        lines += ["", f"The warm-up itself: {hours} h from a cold start, without a payload "
+                  "(the no-payload study's loop) and with it and its events (the warm-up "
+                  "study's), the implied curve against the true curve of each moment over the "
+                  f"last 10 minutes (`--add-warmup --warmup-hours {hours}` on the command "
+                  "above):", "",
                   "| case | implied curve vs true, relative, per joint | E_A (1-s samples) |",
                   "|---|---|---|"]
         lines += [f"| {r['name']} | {_joints(r['relative'])} | {fmt(r['E_A_logged'], 3)} |"
@@ -320,12 +321,20 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
 
 
 def _warmup_finding(d: dict) -> str:
-    """The warm-up hour without a payload: the recommended law against the three changes."""
-    law, changed = d["warmup"]["rows"][:2]
-    return (f" Over the {d['robot']}'s warm-up hour without a payload (coarse), the three "
-            f"changes give {_joints(changed['relative'])} ({_within(changed)} 10 % on every "
-            f"joint) against the recommended law's {_joints(law['relative'])}, at an E_A of "
-            f"{fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
+    """The warm-up hour, without a payload and with it: the recommended law against the
+    three changes."""
+    rows = d["warmup"]["rows"]
+    out = ""
+    for pair, how in zip((rows[0:2], rows[2:4]), ("without a payload",
+                                                 "with the payload and its events")):
+        if len(pair) < 2:
+            continue
+        law, changed = pair
+        out += (f" Over the {d['robot']}'s warm-up hour {how} (coarse), the three changes "
+                f"give {_joints(changed['relative'])} ({_within(changed)} 10 % on every "
+                f"joint) against the recommended law's {_joints(law['relative'])}, at an E_A "
+                f"of {fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
+    return out
 
 
 def _within(case: dict) -> str:

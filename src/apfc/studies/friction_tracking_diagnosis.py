@@ -245,23 +245,34 @@ def relay_share(scenario: Scenario, sensing: str, seconds: float = 60.0,
     return out
 
 
-# The warm-up hour without a payload (docs/drift.md's no-payload study): the recommended law
-# as it is, and with the changes of the combined case.
+# The warm-up hour, without a payload (docs/drift.md's no-payload study) and with it and its
+# events (the warm-up study): the recommended law as it is, and with the combined case's
+# changes.
+CHANGES = {"wide_layer": True, "weight_scale": 10.0,
+           "adaptive_fields": {"composite_input": "applied"}}  # the combined case's
 WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse, Phi >= 3 std, R x 10, composite on the applied torque", "coarse",
-                     wide_layer=True, weight_scale=10.0,
-                     adaptive_fields={"composite_input": "applied"}))
+                     **CHANGES),
+                Case("coarse, the payload and its events, the recommended law", "coarse",
+                     payload="events"),
+                Case("coarse, the payload and its events, Phi >= 3 std, R x 10, applied torque",
+                     "coarse", payload="events", **CHANGES))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 
 def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = True) -> list:
-    """The published warm-up (docs/method.md §12.2) from a cold start, no payload: each
-    case's friction-tracking error over the last WARMUP_WINDOW against the true curve."""
-    cold = warmup_soak.without_payload(Scenario.from_toml(SCENARIOS[robot]))
-    tau_max = soak.torque_limits(cold)
+    """The published warm-up (docs/method.md §12.2) from a cold start, without a payload or
+    with it and the soak's payload events (the warm-up study's loop): each case's
+    friction-tracking error over the last WARMUP_WINDOW against the true curve."""
+    loaded = Scenario.from_toml(SCENARIOS[robot])
+    arms = {}
     rows = []
     for case in cases:
-        rows.append(run_case(cold, case, 60.0 * hours, tau_max, tail=WARMUP_WINDOW,
+        if case.payload not in arms:  # the study's torque limits: of the arm as it runs
+            arm = loaded if case.payload != "none" else warmup_soak.without_payload(loaded)
+            arms[case.payload] = (arm, soak.torque_limits(arm))
+        arm, tau_max = arms[case.payload]
+        rows.append(run_case(arm, case, 60.0 * hours, tau_max, tail=WARMUP_WINDOW,
                              tables=warmup_soak.WARMUP))
         if progress:
             print(f"{robot} warm-up, {case.name}: relative "
@@ -298,8 +309,8 @@ def main(argv=None) -> int:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--json", default="out/diagnosis.json")
     parser.add_argument("--warmup-hours", type=float, default=0.0,
-                        help="also the warm-up without a payload over this many hours "
-                             "(WARMUP_CASES); 0: not run")
+                        help="also the warm-up, without a payload and with it, over this "
+                             "many hours (WARMUP_CASES); 0: not run")
     parser.add_argument("--add-warmup", action="store_true",
                         help="keep the cases of the existing --json and add only the warm-up")
     args = parser.parse_args(argv)
