@@ -293,7 +293,8 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
                   "against "
                   f"{_joints(_case(other, 'ideal sensing, the payload constant')['relative'])} "
                   "with the payload constant." for other in diagnoses[1:]),
-        "- **What would meet the goal, and is not in the default law.** Three changes, each "
+        "- **What would meet the goal without a payload, and is not in the default law.** "
+        "Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "
         "apfc.controllers.dead_zone_width), so that the robust term is no relay; a larger "
         "composite weight (R × 10 = 10/K_S, recommended_gradient's), so that the noisy "
@@ -325,8 +326,8 @@ def _warmup_finding(d: dict) -> str:
     three changes."""
     rows = d["warmup"]["rows"]
     out = ""
-    for pair, how in zip((rows[0:2], rows[2:4]), ("without a payload",
-                                                 "with the payload and its events")):
+    for loaded, (pair, how) in enumerate(zip((rows[0:2], rows[2:4]), (
+            "without a payload", "with the payload and its events"))):
         if len(pair) < 2:
             continue
         law, changed = pair
@@ -334,6 +335,10 @@ def _warmup_finding(d: dict) -> str:
                 f"give {_joints(changed['relative'])} ({_within(changed)} 10 % on every "
                 f"joint) against the recommended law's {_joints(law['relative'])}, at an E_A "
                 f"of {fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
+        if loaded and _within(changed) == "not within":
+            out += (" With the payload the changes do not meet the goal: the composite rows, "
+                    "weighed 10 × more, move the lines with every change of the payload, "
+                    "which is consistent with the collinearity above on a vertical joint.")
     return out
 
 
