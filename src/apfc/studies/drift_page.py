@@ -135,8 +135,8 @@ def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
                  "relay on quantized velocity noise and the torque limits' clipping of that "
                  "noise take up a share of the friction that θ̂_FS then leaves out, and on "
                  "the SCARA's vertical joint 3 the payload's weight is collinear with the "
-                 "friction lines' common intercept. Below, too: the warm-up hour without a "
-                 "payload with three of the law's tunable fields changed.")
+                 "friction lines' common intercept. Below, too: the warm-up hour, without a "
+                 "payload and with it, with three of the law's tunable fields changed.")
     return lines
 
 
