@@ -337,8 +337,9 @@ def _warmup_finding(d: dict) -> str:
                 f"of {fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
         if loaded and _within(changed) == "not within":
             out += (" With the payload the changes do not meet the goal: the composite rows, "
-                    "weighed 10 × more, move the lines with every change of the payload, "
-                    "which is consistent with the collinearity above on a vertical joint.")
+                    "weighed 10 × more, move the lines with every change of the payload (on "
+                    "a vertical joint through the collinearity above; what they do on the "
+                    "revolute joints is not isolated here).")
     return out
 
 
