@@ -13,6 +13,10 @@ sat(S/Phi) with Phi far below the noise on S acts as a relay on that noise).
 
     python -m apfc.studies.friction_tracking_diagnosis --robot scara \
         --json docs/results/drift/diagnosis-scara.json
+    python -m apfc.studies.friction_tracking_diagnosis --robot scara \
+        --json docs/results/drift/diagnosis-scara.json --add-warmup --warmup-hours 1
+
+(the second adds the warm-up hour, without a payload and with it, to the first's JSON).
 """
 
 from __future__ import annotations
