@@ -123,3 +123,15 @@ def test_the_warm_up_case_is_the_warm_up_study_s_run():
                        tables=warmup_soak.WARMUP, payload_events=False)
     study = warmup_soak.tracking(result, soak.variant_scenario(cold, "recommended", "coarse"))
     np.testing.assert_allclose(row["relative"], study["windows"][-1]["relative"], rtol=1e-9)
+
+
+@pytest.mark.parametrize("argv, named", [(["--minutes", "-1"], "--minutes"),
+                                         (["--minutes", "nan"], "--minutes"),
+                                         (["--warmup-hours", "-2"], "--warmup-hours"),
+                                         (["--add-warmup", "--json", "no/such.json"],
+                                          "--add-warmup")])
+def test_bad_arguments_get_a_one_line_error(argv, named, capsys):
+    with pytest.raises(SystemExit):
+        diagnosis.main(argv)
+    message = capsys.readouterr().err.strip().splitlines()[-1]
+    assert named in message and "error" in message

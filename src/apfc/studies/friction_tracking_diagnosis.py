@@ -318,6 +318,12 @@ def main(argv=None) -> int:
     parser.add_argument("--add-warmup", action="store_true",
                         help="keep the cases of the existing --json and add only the warm-up")
     args = parser.parse_args(argv)
+    if not (np.isfinite(args.minutes) and args.minutes > 0):
+        parser.error(f"--minutes must be > 0, got {args.minutes}")
+    if not (np.isfinite(args.warmup_hours) and args.warmup_hours >= 0):
+        parser.error(f"--warmup-hours must be >= 0, got {args.warmup_hours}")
+    if args.add_warmup and not Path(args.json).is_file():
+        parser.error(f"--add-warmup needs an existing --json, {args.json} is not a file")
     document = (json.loads(Path(args.json).read_text()) if args.add_warmup
                 else diagnose(args.robot, args.minutes))
     if args.warmup_hours > 0:
