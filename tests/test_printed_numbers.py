@@ -144,18 +144,12 @@ def test_check_gains_report_prints_no_float_noise():
 WINGS = ("studies", "cli")
 # A float presentation type at the end of a format spec: .3g, 10.4e, .2f, .1%, g.
 FLOAT_SPEC = re.compile(r"(\.\d*)?[eEfFgG%]$")
-# Other helpers' files this session, skipped here so that two branches do not rewrite the
-# same lines; the lead removes these entries at merge (and routes the files through fmt).
-OTHERS_THIS_SESSION = {
-    "apfc.studies.warmup_soak": "the tracking helper's (issue 19)",
-    "apfc.studies.drift_page": "the tracking helper's (issue 19)",
-}
 # Functions whose float formats stay because the text is not printed to a reader.
 NOT_PRINTED = {
     "apfc.studies.own_robot_table.measure": "its output file's name (_dt0.002)",
     "apfc.studies.fuzz_inputs._write_inputs": "a CSV file's time column",
 }
-ALLOWED = {**OTHERS_THIS_SESSION, **NOT_PRINTED}
+ALLOWED = NOT_PRINTED
 
 
 def _spec_text(spec: ast.AST) -> str:

@@ -32,6 +32,7 @@ import numpy as np
 from apfc import _core, controllers
 from apfc.controllers import registry, variants
 from apfc.friction import xi_FS
+from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
 from apfc.simulation import RUNAWAY_SPEED, metrics, simulate
@@ -280,7 +281,7 @@ def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = 
                              tables=warmup_soak.WARMUP))
         if progress:
             print(f"{robot} warm-up, {case.name}: relative "
-                  + ", ".join("-" if x is None else f"{x:.3g}" for x in rows[-1]["relative"]),
+                  + ", ".join("-" if x is None else fmt(x, 3) for x in rows[-1]["relative"]),
                   flush=True)
     return rows
 
@@ -298,8 +299,8 @@ def diagnose(robot: str, minutes: float, cases=CASES, progress: bool = True) -> 
         arm, tau_max = arms[loaded]
         rows.append(run_case(arm, case, minutes, tau_max))
         if progress:
-            relative = ", ".join("-" if x is None else f"{x:.3g}" for x in rows[-1]["relative"])
-            print(f"{robot} {case.name}: relative {relative} ({rows[-1]['wall_time']:.0f} s)",
+            relative = ", ".join("-" if x is None else fmt(x, 3) for x in rows[-1]["relative"])
+            print(f"{robot} {case.name}: relative {relative} ({fmt(rows[-1]['wall_time'], 2)} s)",
                   flush=True)
     return {"robot": robot, "minutes": minutes, "tail": TAIL, "warm_scales": WARM_SCALES,
             "cases": rows, "floor": model_floor(scenario),
