@@ -82,6 +82,39 @@ target_link_libraries(apfc_core PUBLIC pinocchio::pinocchio_default pinocchio::p
 set_target_properties(apfc_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(apfc_core PRIVATE ${APFC_WARNINGS})
 
+# Precompiled headers (docs/build.md, "Build and test times"): Pinocchio's model and data
+# headers (with Eigen and Boost, ~340,000 preprocessed lines) take over half of the compile
+# time of every translation unit that includes them. The precompiled header is force-included
+# only into those; the others (no Pinocchio) would pay ~3 s to load it for nothing.
+option(APFC_PRECOMPILE_HEADERS "Precompile Pinocchio's headers for the TUs that include them" ON)
+set(APFC_PINOCCHIO_HEADERS <pinocchio/multibody/data.hpp> <pinocchio/multibody/model.hpp>)
+# apfc_pinocchio_pch(TARGET HEADERS... USED_BY SOURCES...): TARGET precompiles HEADERS and
+# uses them in SOURCES only.
+function(apfc_pinocchio_pch target)
+  cmake_parse_arguments(PCH "" "" "HEADERS;USED_BY" ${ARGN})
+  if(NOT APFC_PRECOMPILE_HEADERS)
+    return()
+  endif()
+  target_precompile_headers(${target} PRIVATE ${PCH_HEADERS})
+  get_target_property(sources ${target} SOURCES)
+  foreach(source IN LISTS sources)
+    if(NOT source IN_LIST PCH_USED_BY)
+      set_source_files_properties(${source} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+    endif()
+  endforeach()
+endfunction()
+apfc_pinocchio_pch(apfc_core HEADERS ${APFC_PINOCCHIO_HEADERS} USED_BY
+  cpp/src/model/robot_model.cpp
+  cpp/src/model/robot_model_urdf.cpp
+  cpp/src/model/payload_dynamics.cpp
+  cpp/src/model/payload_momentum.cpp
+  cpp/src/model/world_recursion.cpp
+  cpp/src/control/model_based_controller.cpp
+  cpp/src/control/friction_feedforward_controller.cpp
+  cpp/src/control/adaptive_controller.cpp
+  cpp/src/control/adaptation/composite_filter.cpp
+  cpp/src/sim/pinocchio_plant.cpp)
+
 # --- The MuJoCo plant: MuJoCo's C API from the mujoco wheel. ----------------------------
 # The wheel ships <pkg>/include/mujoco/mujoco.h and <pkg>/libmujoco.so.<version>, whose
 # SONAME is its own file name: link that file, and find it at run time by rpath. The Python
@@ -165,10 +198,11 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
   set(APFC_CPP_TEST_PROGRAMS apfc_scara_adaptive apfc_test_realtime)
 
   # The input checks of issue 18 (apfc/checks.hpp), also run under make test-asan.
-  add_executable(apfc_test_input_checks tests/cpp/test_input_checks.cpp)
+  add_executable(apfc_test_input_checks ${APFC_ON_DEMAND} tests/cpp/test_input_checks.cpp)
   target_link_libraries(apfc_test_input_checks PRIVATE apfc::core)
   target_compile_options(apfc_test_input_checks PRIVATE -Wall -Wextra)
   add_test(NAME input_checks COMMAND apfc_test_input_checks ${APFC_SCARA_URDF})
+  list(APPEND APFC_CPP_TEST_PROGRAMS apfc_test_input_checks)
 
   if(TARGET apfc_mujoco)
     add_executable(apfc_test_mujoco_realtime ${APFC_ON_DEMAND} tests/cpp/test_mujoco_realtime.cpp)
@@ -189,6 +223,15 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
       add_test(NAME mujoco_realtime_no_allocation COMMAND apfc_test_mujoco_realtime)
     endif()
     list(APPEND APFC_CPP_TEST_PROGRAMS apfc_test_mujoco_realtime)
+  endif()
+  # One test program is one TU that includes Pinocchio: it reuses the core's precompiled
+  # header (same flags; PIC as the core: GCC ignores a header precompiled with another -fpie
+  # setting, -Winvalid-pch).
+  if(APFC_PRECOMPILE_HEADERS)
+    foreach(program IN LISTS APFC_CPP_TEST_PROGRAMS)
+      set_target_properties(${program} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+      target_precompile_headers(${program} REUSE_FROM apfc_core)
+    endforeach()
   endif()
   add_custom_target(apfc_cpp_tests)
   add_dependencies(apfc_cpp_tests ${APFC_CPP_TEST_PROGRAMS})
@@ -218,6 +261,12 @@ if(APFC_BUILD_PYTHON)
   )
   target_link_libraries(_core PRIVATE apfc_core apfc_mujoco Boost::${APFC_BOOST_PYTHON} Python::Module)
   target_compile_options(_core PRIVATE ${APFC_WARNINGS})
+  # nanobind's headers too; not pinocchio_bridge.cpp, which includes Boost.Python (whose
+  # wrap_python.hpp wants to come first) and no nanobind.
+  apfc_pinocchio_pch(_core
+    HEADERS <nanobind/nanobind.h> <nanobind/eigen/dense.h> ${APFC_PINOCCHIO_HEADERS}
+    USED_BY cpp/bindings/bind_robot.cpp cpp/bindings/bind_control.cpp
+            cpp/bindings/bind_adaptation.cpp cpp/bindings/bind_sim.cpp cpp/bindings/bind_bench.cpp)
   # The module is installed as site-packages/apfc/_core*.so; libpinocchio sits in
   # site-packages/cmeel.prefix/lib, libmujoco in site-packages/mujoco.
   set_target_properties(_core PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco")

@@ -29,8 +29,11 @@ reproduce: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/apfc demo
 
+# pytest on every core (pytest-xdist; `make test PYTEST_WORKERS=0` runs it in one process);
+# worksteal: the few long tests do not leave one worker idle at the end.
+PYTEST_WORKERS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 	$(MAKE) test-cpp
 
 # The examples and real-time tests (ctest), with the MuJoCo plant's, in the package's
