@@ -43,7 +43,7 @@ test-cpp: $(STAMP)
 	$(BIN)/python -c "import sys, apfc; from apfc.simulation import mujoco_model as mm; \
 	  sys.stdout.write(mm.build_mjcf(apfc.robot.builtin.scara(), 2.34, 0.0243))" > $(PY_BUILD)/scara_paper.xml
 	cmake --build $(PY_BUILD) --target apfc_cpp_tests --parallel 2
-	cd $(PY_BUILD) && ctest --output-on-failure
+	cd $(PY_BUILD) && ctest --output-on-failure --parallel 2
 
 # Python lint (ruff, pyproject's [tool.ruff]) and C++ formatting (.clang-format; which
 # files are checked and why: tools/check_format.py).
