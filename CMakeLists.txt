@@ -225,11 +225,12 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
     list(APPEND APFC_CPP_TEST_PROGRAMS apfc_test_mujoco_realtime)
   endif()
   # One test program is one TU that includes Pinocchio: it reuses the core's precompiled
-  # header (same flags; PIC as the core: GCC ignores a header precompiled with another -fpie
-  # setting, -Winvalid-pch).
+  # header (same flags). Compiled with -fPIC, as the core: GCC ignores a header precompiled
+  # with another -fpic/-fpie setting (-Winvalid-pch, an error under APFC_WERROR), and the
+  # POSITION_INDEPENDENT_CODE property gives an executable -fPIE.
   if(APFC_PRECOMPILE_HEADERS)
     foreach(program IN LISTS APFC_CPP_TEST_PROGRAMS)
-      set_target_properties(${program} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+      target_compile_options(${program} PRIVATE -fPIC)
       target_precompile_headers(${program} REUSE_FROM apfc_core)
     endforeach()
   endif()
