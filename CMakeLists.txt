@@ -190,11 +190,16 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
   add_executable(apfc_test_realtime ${APFC_ON_DEMAND} tests/cpp/test_realtime.cpp)
   target_link_libraries(apfc_test_realtime PRIVATE apfc::core)
   target_compile_options(apfc_test_realtime PRIVATE ${APFC_WARNINGS})
-  set(APFC_REALTIME_ARGS ${APFC_SCARA_URDF})
+  # With the Panda, one test per arm: they run in parallel (make test-cpp: ctest --parallel 2);
+  # together they were one 90 s test, the longest of ctest.
   if(APFC_PANDA_URDF)
-    list(APPEND APFC_REALTIME_ARGS ${APFC_PANDA_URDF})
+    foreach(arm scara panda)
+      add_test(NAME realtime_no_allocation_${arm}
+               COMMAND apfc_test_realtime ${APFC_SCARA_URDF} ${APFC_PANDA_URDF} ${arm})
+    endforeach()
+  else()
+    add_test(NAME realtime_no_allocation COMMAND apfc_test_realtime ${APFC_SCARA_URDF})
   endif()
-  add_test(NAME realtime_no_allocation COMMAND apfc_test_realtime ${APFC_REALTIME_ARGS})
   set(APFC_CPP_TEST_PROGRAMS apfc_scara_adaptive apfc_test_realtime)
 
   # The input checks of issue 18 (apfc/checks.hpp), also run under make test-asan.

@@ -16,7 +16,9 @@
 //     is the same bit for bit, and the O(n) momentum pass (payload_momentum.hpp) equals
 //     H_x v and D_x - C_x^T v of the matrices to 1e-10.
 //
-// Usage: apfc_test_realtime SCARA_URDF [PANDA_URDF]. Exit status 0 when every check passes.
+// Usage: apfc_test_realtime SCARA_URDF [PANDA_URDF [scara|panda]]: the third argument runs
+// the checks of that arm only (ctest runs the two arms as two tests, in parallel). Exit
+// status 0 when every check passes.
 #include <malloc.h>
 
 #include <atomic>
@@ -477,13 +479,19 @@ void checkRegressors(const Arm& arm) {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s SCARA_URDF [PANDA_URDF]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s SCARA_URDF [PANDA_URDF [scara|panda]]\n", argv[0]);
+    return 2;
+  }
+  const std::string only = argc > 3 ? argv[3] : "";
+  if (!only.empty() && only != "scara" && only != "panda") {
+    std::fprintf(stderr, "error: the arm must be scara or panda, not '%s'\n", only.c_str());
     return 2;
   }
   try {
     checkTheCounterWorks();
-    std::vector<Arm> arms{scara(argv[1])};
-    if (argc > 2) arms.push_back(panda(argv[2]));
+    std::vector<Arm> arms;
+    if (only != "panda") arms.push_back(scara(argv[1]));
+    if (argc > 2 && only != "scara") arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
       for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive",
                                "adaptive_robust_desired_noCI", "adaptive_least_squares"}) {
