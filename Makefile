@@ -29,8 +29,11 @@ reproduce: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/apfc demo
 
+# pytest on every core (pytest-xdist; `make test PYTEST_WORKERS=0` runs it in one process);
+# worksteal: the few long tests do not leave one worker idle at the end.
+PYTEST_WORKERS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 	$(MAKE) test-cpp
 
 # The examples and real-time tests (ctest), with the MuJoCo plant's, in the package's
@@ -40,7 +43,7 @@ test-cpp: $(STAMP)
 	$(BIN)/python -c "import sys, apfc; from apfc.simulation import mujoco_model as mm; \
 	  sys.stdout.write(mm.build_mjcf(apfc.robot.builtin.scara(), 2.34, 0.0243))" > $(PY_BUILD)/scara_paper.xml
 	cmake --build $(PY_BUILD) --target apfc_cpp_tests --parallel 2
-	cd $(PY_BUILD) && ctest --output-on-failure
+	cd $(PY_BUILD) && ctest --output-on-failure --parallel 2
 
 # Python lint (ruff, pyproject's [tool.ruff]) and C++ formatting (.clang-format; which
 # files are checked and why: tools/check_format.py).
