@@ -97,7 +97,9 @@ def test_an_exception_in_the_callback_stops_the_run_and_propagates(experiment, e
 
 
 def test_ctrl_c_during_a_run_stops_it_with_keyboard_interrupt(experiment):
-    # The signal as a terminal's Ctrl-C sends it, from inside the run's third progress call.
+    # The signal as a terminal's Ctrl-C sends it, from inside the run's third progress call,
+    # under Python's own SIGINT handler, which a user's interpreter has (a pytest-xdist
+    # worker replaces it).
     import signal
 
     times = []
@@ -107,8 +109,12 @@ def test_ctrl_c_during_a_run_stops_it_with_keyboard_interrupt(experiment):
         if len(times) == 3:
             signal.raise_signal(signal.SIGINT)
 
-    with pytest.raises(KeyboardInterrupt):
-        run(experiment, progress, progress_every=100)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run(experiment, progress, progress_every=100)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert len(times) == 3
 
 
