@@ -307,17 +307,21 @@ def test_resume_retries_error_rows_and_keeps_diverged_ones(tmp_path):
 
 
 def test_forked_and_spawned_local_workers_give_the_same_rows():
-    """The LocalCluster forks its workers on Linux (they inherit the imports); spawned ones
-    give the same rows, bit for bit. A bad start method is a one-line ValueError."""
+    """The LocalCluster's workers come from a fork server on Linux (they inherit the
+    imports; None is that method); forked and spawned ones give the same rows, bit for bit.
+    A bad start method is a one-line ValueError."""
     from apfc.sweep import engine
 
     spec = SweepSpec.from_dict({**SMALL, "controllers": ["adaptive_paper"]})
     frames = {}
-    for method in ("fork", "spawn"):
+    for method in (None, "fork", "spawn"):
         with engine.local_cluster(1, method) as cluster, Client(cluster) as client:
             frames[method] = apfc.sweep(spec, client, progress=False)
     columns = ["run_id", "status", "E_A", "friction_share", "m_hat", "I_hat"]
+    pd.testing.assert_frame_equal(frames[None][columns], frames["spawn"][columns])
     pd.testing.assert_frame_equal(frames["fork"][columns], frames["spawn"][columns])
-    assert (frames["fork"]["status"] == "ok").all()
+    assert (frames[None]["status"] == "ok").all()
+    from multiprocessing import forkserver  # the default started the server, with apfc's
+    assert set(engine.FORK_SERVER_PRELOAD) <= set(forkserver._forkserver._preload_modules)
     with pytest.raises(ValueError, match="start_method must be fork, spawn or forkserver"):
         engine.local_cluster(1, "thread")

@@ -89,6 +89,25 @@ def default_batch_size(total: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(total / max(1, workers * TASKS_PER_WORKER))))
 
 
+
+# What the fork server imports before it forks any worker (Dask's own list first).
+FORK_SERVER_PRELOAD = ("apfc.simulation", "apfc.sweep.results")
+
+
+def _preload_fork_server() -> None:
+    """Dask's forkserver context, with apfc's modules added to the server's preload (it
+    takes effect when the server starts, at the first worker of this process)."""
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        context = get_mp_context()  # sets Dask's preload list once per process
+    from multiprocessing import forkserver
+
+    preload = list(getattr(forkserver._forkserver, "_preload_modules", None) or [])
+    context.set_forkserver_preload(preload + [m for m in FORK_SERVER_PRELOAD
+                                              if m not in preload])
+
 def local_cluster(workers: int | None = None, start_method: str | None = None,
                   dashboard: bool = False):
     """A LocalCluster on loopback: processes, one thread each, `workers` (default: cores).
@@ -97,10 +116,13 @@ def local_cluster(workers: int | None = None, start_method: str | None = None,
     (then Dask's dashboard and its /info and /json pages; they have no authentication).
 
     start_method: how the worker processes start (multiprocessing's "fork", "spawn" or
-    "forkserver"); None is "fork" on Linux, Dask's configured method elsewhere. Forked
-    workers inherit this process's imports (numpy, pinocchio, pydantic, the core), where
-    spawned ones import them again: measured here, 0.4-0.7 s instead of 2 s for the
-    cluster's start on an idle machine, 0.4 s instead of 8-9 s on a loaded one."""
+    "forkserver"); None is "forkserver" on Linux, Dask's configured method elsewhere. A
+    fork server is started once per process, single-threaded, with apfc's simulation
+    imported, and forks every worker from itself: the workers inherit the imports as
+    forked ones do, without forking this process while its other threads (Dask's event
+    loop, which writes warnings to stderr) may hold a lock. "fork" did: a worker forked
+    while a thread held stderr's lock blocked on its first write, and the sweep hung (seen
+    twice in the test suite under pytest-xdist)."""
     import dask
     from distributed import LocalCluster
 
@@ -108,10 +130,12 @@ def local_cluster(workers: int | None = None, start_method: str | None = None,
     import apfc.sweep.results  # noqa: F401
 
     if start_method is None:
-        start_method = "fork" if sys.platform.startswith("linux") else dask.config.get(
+        start_method = "forkserver" if sys.platform.startswith("linux") else dask.config.get(
             "distributed.worker.multiprocessing-method")
     if start_method not in ("fork", "spawn", "forkserver"):
         raise ValueError(f"start_method must be fork, spawn or forkserver, not {start_method!r}")
+    if start_method == "forkserver":
+        _preload_fork_server()
     # Dask reads the method when it starts each worker process (within this call). The
     # scheduler and the workers always open an HTTP server (on this loopback host); without
     # the dashboard it serves no route at all (Dask's default serves /info, /json, ...).
