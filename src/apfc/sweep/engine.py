@@ -89,7 +89,6 @@ def default_batch_size(total: int, workers: int) -> int:
     return max(1, min(MAX_BATCH, math.ceil(total / max(1, workers * TASKS_PER_WORKER))))
 
 
-
 # What the fork server imports before it forks any worker (Dask's own list first).
 FORK_SERVER_PRELOAD = ("apfc.simulation", "apfc.sweep.results")
 
@@ -107,6 +106,7 @@ def _preload_fork_server() -> None:
     preload = list(getattr(forkserver._forkserver, "_preload_modules", None) or [])
     context.set_forkserver_preload(preload + [m for m in FORK_SERVER_PRELOAD
                                               if m not in preload])
+
 
 def local_cluster(workers: int | None = None, start_method: str | None = None,
                   dashboard: bool = False):
@@ -126,7 +126,9 @@ def local_cluster(workers: int | None = None, start_method: str | None = None,
     import dask
     from distributed import LocalCluster
 
-    import apfc.simulation  # noqa: F401 - imported before the fork, so workers inherit it
+    # imported before a "fork", so that its workers inherit them (the fork server imports
+    # them itself: FORK_SERVER_PRELOAD)
+    import apfc.simulation  # noqa: F401
     import apfc.sweep.results  # noqa: F401
 
     if start_method is None:
