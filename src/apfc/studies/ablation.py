@@ -7,19 +7,28 @@ the other estimates) as a bias. `include_C_I(scenario)` runs both on the same sc
 and reports E_A and how I^ converges:
 
     python -m apfc.studies.ablation --robot panda [--cycles 5] [--no-friction] [--plant mujoco]
+    python -m apfc.studies.ablation --page   # every case of docs/ablation.md, its JSON and table
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
 
 import numpy as np
 
 from apfc.scenario import Scenario
 from apfc.simulation import simulate
 from apfc.robot.units import fmt
+from apfc.studies.doc_tables import write_between
 
 VARIANTS = {"with_C_I": True, "without_C_I": False}
+# docs/ablation.md's cases: (robot, cycles, friction), the paper's law on the Pinocchio plant
+PAGE_CASES = (("panda", 1, True), ("panda", 5, True), ("panda", 1, False), ("panda", 5, False),
+              ("ur5", 1, True), ("ur5", 5, True), ("ur5", 5, False))
+PAGE_JSON = Path("docs/results/ablation.json")
+PAGE_MARKERS = "<!-- ablation table: begin -->", "<!-- ablation table: end -->"
 I_BAND = 0.10  # "converged": |I^ - I| <= 10 % of I from then on
 
 
@@ -112,6 +121,41 @@ def format_ablation(document: dict) -> str:
     return "\n".join(rows)
 
 
+def page_cases(scenarios: dict) -> list[dict]:
+    """Every case of docs/ablation.md, without the histories (the page needs the summaries)."""
+    documents = []
+    for robot, cycles, friction in PAGE_CASES:
+        document = include_C_I(Scenario.from_toml(scenarios[robot]), cycles=cycles,
+                               friction=friction)
+        for name in VARIANTS:
+            del document[name]["I_history"], document[name]["t"]
+        document["setup"]["robot"] = robot
+        documents.append(document)
+    return documents
+
+
+def page_table(documents: list[dict]) -> str:
+    """The markdown table of docs/ablation.md, one row per case."""
+    rows = ["| the paper's law | E_A with C_I | E_A without (ratio) | Î at T, with / without | "
+            "Î last-cycle mean, with / without | Î within 10 % from, with / without |",
+            "|---|---|---|---|---|---|"]
+    for document in documents:
+        s, with_, without = document["setup"], document["with_C_I"], document["without_C_I"]
+
+        def settled(v):
+            at = v["I"]["settled_within_10pct_at"]
+            return "never" if at is None else f"{fmt(at, 3)} s"
+
+        case = (f"{s['robot']}, {'shipped scenario' if s['friction'] else 'no friction'}, "
+                f"{s['cycles']} cycle{'s' if s['cycles'] > 1 else ''} (true I {fmt(s['I_true'])})")
+        rows.append(
+            f"| {case} | {fmt(with_['E_A'], 4)} | {fmt(without['E_A'], 4)} "
+            f"(×{fmt(without['E_A'] / with_['E_A'], 3)}) | {fmt(with_['I']['final'], 3)} / "
+            f"{fmt(without['I']['final'], 3)} | {fmt(with_['I']['last_cycle_mean'], 3)} / "
+            f"{fmt(without['I']['last_cycle_mean'], 3)} | {settled(with_)} / {settled(without)} |")
+    return "\n".join(rows)
+
+
 def main(argv=None) -> int:
     from apfc.scenario.shipped import SCENARIOS
 
@@ -124,7 +168,23 @@ def main(argv=None) -> int:
     parser.add_argument("--plant", default=None, choices=("pinocchio", "mujoco"))
     parser.add_argument("--cycles", type=int, default=1)
     parser.add_argument("--no-friction", action="store_true")
+    parser.add_argument("--page", action="store_true",
+                        help=f"run every case of docs/ablation.md, write {PAGE_JSON} and the table")
+    parser.add_argument("--from-json", action="store_true",
+                        help=f"only rewrite docs/ablation.md's table from {PAGE_JSON}")
     args = parser.parse_args(argv)
+    if args.page or args.from_json:
+        if args.from_json:
+            documents = json.loads(PAGE_JSON.read_text())["cases"]
+        else:
+            documents = page_cases(SCENARIOS)
+            PAGE_JSON.parent.mkdir(parents=True, exist_ok=True)
+            PAGE_JSON.write_text(json.dumps({"cases": documents}, indent=2))
+            print(f"wrote {PAGE_JSON}")
+        print(page_table(documents))
+        if write_between(Path("docs/ablation.md"), PAGE_MARKERS, page_table(documents)):
+            print("wrote the table in docs/ablation.md")
+        return 0
     scenario = Scenario.from_toml(args.scenario or SCENARIOS[args.robot])
     print(format_ablation(include_C_I(scenario, args.controller, args.plant, args.cycles,
                                       not args.no_friction)))

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from apfc.robot.units import fmt
+from apfc.studies.doc_tables import write_between
 
 CONTROLLERS = ("pid", "adaptive", "adaptive_paper")
 PAYLOAD_SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
@@ -170,12 +171,8 @@ def main(argv=None) -> int:
                                         indent=2))
         print(f"wrote {json_path}")
     print(table(rows))
-    docs = Path(args.docs)
-    if docs.is_file() and MARKERS[0] in docs.read_text():
-        head, rest = docs.read_text().split(MARKERS[0])
-        _, tail = rest.split(MARKERS[1])
-        docs.write_text(head + MARKERS[0] + "\n" + table(rows) + "\n" + MARKERS[1] + tail)
-        print(f"wrote the table in {docs}")
+    if write_between(Path(args.docs), MARKERS, table(rows)):
+        print(f"wrote the table in {args.docs}")
     return 0
 
 

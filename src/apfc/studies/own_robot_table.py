@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from apfc.robot.units import fmt
+from apfc.studies.doc_tables import replace_between
 
 ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
 SCALES = (1.0, 2.0, 0.5)
@@ -147,15 +148,6 @@ def estimates_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _replace_between(text: str, markers, body: str) -> str:
-    begin, end = markers
-    if begin not in text:
-        return text
-    head, rest = text.split(begin)
-    _, tail = rest.split(end)
-    return head + begin + "\n" + body + "\n" + end + tail
-
-
 def _table_before_the_default_law(results: list[dict]) -> str:
     """The table of the older JSON, whose "adaptive" is the paper's law (no default law)."""
     lines = ["| arm | DOF | payload | PID | model-based | adaptive | adaptive (robust) | "
@@ -216,9 +208,9 @@ def main() -> None:
                                         indent=2))
         print(f"wrote {json_path}")
     docs = Path(args.docs)
-    text = _replace_between(docs.read_text(), (BEGIN, END), table(results))
+    text = replace_between(docs.read_text(), (BEGIN, END), table(results))
     if suffix == "":
-        text = _replace_between(text, ESTIMATE_MARKERS, estimates_table(results))
+        text = replace_between(text, ESTIMATE_MARKERS, estimates_table(results))
     docs.write_text(text)
     print(f"wrote the table in {docs}")
 
