@@ -143,6 +143,17 @@ def test_init_from_a_urdf_file_with_a_lock(tmp_path):
 
 
 # -- robots from any URDF -------------------------------------------------------------------
+def test_init_names_a_gripper_joint_that_was_not_locked(tmp_path, capsys):
+    """z1's URDF moves its gripper with 'jointGripper': init keeps it as an arm joint and
+    says how to lock it; locked, the note goes."""
+    urdf = str(robots.urdf_path("z1"))
+    common = ["init", "--urdf", urdf, "--payload-frame", "gripperStator", "--frame-type", "body"]
+    assert main(common + ["-o", str(tmp_path / "z1.toml")]) == 0
+    assert "note: joint 'jointGripper' looks like a gripper's" in capsys.readouterr().out
+    assert main(common + ["--lock", "jointGripper", "-o", str(tmp_path / "z1_locked.toml")]) == 0
+    assert "note:" not in capsys.readouterr().out
+
+
 def test_ambiguous_frame_needs_a_frame_type():
     """z1's 'gripperStator' names a fixed joint and a body (pinocchio's own raw error
     otherwise: 'Several frames match the filter')."""

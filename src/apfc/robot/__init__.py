@@ -312,7 +312,7 @@ def _select_frame(model: pinocchio.Model, name: str, frame_type: str | None) -> 
                              f"{frame_type!r} (its types: {', '.join(types)})")
     elif len(matches) > 1:
         raise RobotError(f"payload_frame {name!r} names {len(matches)} frames (of types "
-                         f"{', '.join(types)}); choose one with frame_type")
+                         f"{', '.join(types)}); choose one with frame_type (apfc init --frame-type)")
     else:
         return
     for i, kind in zip(matches, types):

@@ -522,8 +522,11 @@ def init(robot_name=None, urdf=None, payload_frame=None, lock=(), control_period
 
 
 def configure(parser) -> None:
+    from apfc.robot.builtin import NAMES
+
     source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--robot", help="a built-in robot (apfc.robot.builtin.NAMES)")
+    source.add_argument("--robot", metavar="ROBOT",
+                        help=f"a built-in robot: {', '.join(NAMES)}")
     source.add_argument("--urdf", help="a URDF file")
     parser.add_argument("--payload-frame", default=None,
                         help="the frame that carries the payload (required with --urdf)")
@@ -553,4 +556,19 @@ def run(args) -> int:
                 None if args.armature is None else
                 (args.armature[0] if len(args.armature) == 1 else args.armature))
     print(f"wrote {path}")
+    for joint in gripper_like_joints(path):
+        print(f"note: joint {joint!r} looks like a gripper's or a finger's; if it is not part "
+              f"of the arm, rerun with --lock {joint}")
     return 0
+
+
+GRIPPER_WORDS = ("gripper", "finger", "jaw", "hand")
+
+
+def gripper_like_joints(path) -> list[str]:
+    """The scenario's joints whose names say they move a gripper (init keeps every joint the
+    URDF moves, so a parallel gripper's joint becomes an arm joint unless it is locked)."""
+    from apfc.scenario import Scenario
+
+    names = Scenario.from_toml(path).robot_model().joint_names
+    return [name for name in names if any(word in name.lower() for word in GRIPPER_WORDS)]
