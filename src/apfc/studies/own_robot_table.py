@@ -94,6 +94,22 @@ def _cell(value) -> str:
     return "**diverged**" if isinstance(value, str) else f"{fmt(value * 1e3, 3)}"
 
 
+def _shared_cells(result: dict, row: dict) -> tuple[str, str, str]:
+    """The cells both tables share: arm, DOF and payload; adaptive / PID; the adaptive
+    law's worst joint (whatever "adaptive" meant when the JSON was written)."""
+    m, inertia = result["payload"]
+    e, scale = row["E_A"], row["payload_scale"]
+    ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
+             else f"{fmt(e['adaptive'] / e['pid'], 3)}")
+    per_joint = row["per_joint_E_A"].get("adaptive")
+    worst = ("-" if per_joint is None else
+             f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
+             f"{fmt(max(per_joint) * 1e3, 3)}")
+    head = (f"| {result['arm']} | {result['nv']} | {fmt(scale)} x ({fmt(m * scale, 3)} kg, "
+            f"{fmt(inertia * scale, 3)} kg m^2) | ")
+    return head, ratio, worst
+
+
 def table(results: list[dict]) -> str:
     if not any("adaptive_paper" in row["E_A"] for result in results for row in result["runs"]):
         return _table_before_the_default_law(results)
@@ -102,25 +118,16 @@ def table(results: list[dict]) -> str:
              "after 2 cycles |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for result in results:
-        m, inertia = result["payload"]
         for row in result["runs"]:
-            e = row["E_A"]
-            ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
-                     else f"{fmt(e['adaptive'] / e['pid'], 3)}")
-            scale = row["payload_scale"]
-            per_joint = row["per_joint_E_A"].get("adaptive")
+            head, ratio, worst = _shared_cells(result, row)
             two = result.get("two_cycles") if row["payload_scale"] == 1.0 else None
             ident = ("" if two is None else
                      f"{fmt(100 * two['m_error'], 3, signed=True)} %, "
                      f"{fmt(100 * two['I_error'], 3, signed=True)} %")
-            worst = ("-" if per_joint is None else
-                     f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
-                     f"{fmt(max(per_joint) * 1e3, 3)}")
-            lines.append(f"| {result['arm']} | {result['nv']} | {fmt(scale)} x ({fmt(m * scale, 3)} kg, "
-                         f"{fmt(inertia * scale, 3)} kg m^2) | " + " | ".join(
-                             _cell(e.get(c, "-")) for c in ("pid", "model_based", "adaptive",
-                                                           "adaptive_paper", "adaptive_robust"))
-                         + f" | {ratio} | {worst} | {ident} |")
+            lines.append(head + " | ".join(
+                _cell(row["E_A"].get(c, "-")) for c in ("pid", "model_based", "adaptive",
+                                                       "adaptive_paper", "adaptive_robust"))
+                + f" | {ratio} | {worst} | {ident} |")
     return "\n".join(lines)
 
 
@@ -154,22 +161,11 @@ def _table_before_the_default_law(results: list[dict]) -> str:
              "adaptive / PID | adaptive's worst joint |",
              "|---|---|---|---|---|---|---|---|---|"]
     for result in results:
-        m, inertia = result["payload"]
         for row in result["runs"]:
-            e = row["E_A"]
-            ratio = ("-" if any(isinstance(v, str) for v in (e["adaptive"], e["pid"]))
-                     else f"{fmt(e['adaptive'] / e['pid'], 3)}")
-            scale = row["payload_scale"]
-            per_joint = row["per_joint_E_A"].get("adaptive")
-            worst = ("-" if per_joint is None else
-                     f"{result['joints'][max(range(len(per_joint)), key=per_joint.__getitem__)]} "
-                     f"{fmt(max(per_joint) * 1e3, 3)}")
-            lines.append(f"| {result['arm']} | {result['nv']} | {fmt(scale)} x ({fmt(m * scale, 3)} kg, "
-                         f"{fmt(inertia * scale, 3)} kg m^2) | " + " | ".join(
-                             _cell(e[c]) for c in ("pid", "model_based", "adaptive", "adaptive_robust"))
-                         + f" | {ratio} | {worst} |")
+            head, ratio, worst = _shared_cells(result, row)
+            lines.append(head + " | ".join(_cell(row["E_A"][c]) for c in (
+                "pid", "model_based", "adaptive", "adaptive_robust")) + f" | {ratio} | {worst} |")
     return "\n".join(lines)
-
 
 
 def main() -> None:
