@@ -101,15 +101,22 @@ def check(out: Path, runs: int) -> dict:
             "parts": len(parts), "parts_readable": readable}
 
 
-def client_kills(directory: Path, runs: int, kills: int) -> dict:
+def _sweep_on_a_cluster(directory: Path, runs: int, name: str):
+    """The spec of `runs` runs, its results directory, a cluster of worker processes, and
+    the `apfc sweep` command line that sends the spec to it."""
     spec = directory / "spec.toml"
     spec.write_text(spec_text(runs))
-    out = directory / "out-client"
+    out = directory / name
     cluster = Cluster(directory)
+    command = [sys.executable, "-m", "apfc.cli", "sweep", str(spec), "--scheduler",
+               cluster.address, "--out", str(out)]
+    return out, cluster, command
+
+
+def client_kills(directory: Path, runs: int, kills: int) -> dict:
+    out, cluster, command = _sweep_on_a_cluster(directory, runs, "out-client")
     killed_at = []
     try:
-        command = [sys.executable, "-m", "apfc.cli", "sweep", str(spec), "--scheduler",
-                   cluster.address, "--out", str(out)]
         env = {**os.environ, "CI": "true"}
         for k in range(kills):
             # The k-th kill once (k + 1) / (kills + 2) of the rows are on disk: spread over
@@ -139,14 +146,9 @@ def client_kills(directory: Path, runs: int, kills: int) -> dict:
 
 
 def worker_kills(directory: Path, runs: int, kills: int) -> dict:
-    spec = directory / "spec.toml"
-    spec.write_text(spec_text(runs))
-    out = directory / "out-worker"
-    cluster = Cluster(directory)
+    out, cluster, command = _sweep_on_a_cluster(directory, runs, "out-worker")
     killed = []
     try:
-        command = [sys.executable, "-m", "apfc.cli", "sweep", str(spec), "--scheduler",
-                   cluster.address, "--out", str(out)]
         client = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                   env={**os.environ, "CI": "true"}, text=True)
         step = max(8, runs // (kills + 2))
