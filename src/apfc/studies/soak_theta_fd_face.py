@@ -17,6 +17,18 @@ from apfc.robot.units import fmt
 SCENARIOS = SCENARIO_DIR
 
 
+def face_cells(scenario: Scenario, sensing: str, faces, hours: float,
+               tau_max) -> list[tuple[float, float]]:
+    """Per face c: (E_A mean, torque variation / the PID's) of `recommended` with theta_FD's
+    upper face at c D_FM, over a soak of `hours` under the sensing preset."""
+    pid = soak.soak(scenario, "pid", sensing, hours, tau_max).torque_variation
+    cells = []
+    for face in faces:
+        run = soak.soak(scenario, "recommended", sensing, hours, tau_max, face)
+        cells.append((run.summary()["E_A_mean"], run.torque_variation / pid))
+    return cells
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=3.0)
@@ -31,12 +43,8 @@ def main(argv=None) -> int:
         scenario = Scenario.from_toml(SCENARIOS / f"{name}.toml")
         tau_max = soak.torque_limits(scenario)
         for sensing in args.sensing:
-            pid = soak.soak(scenario, "pid", sensing, hours, tau_max).torque_variation
-            cells = []
-            for face in args.faces:
-                run = soak.soak(scenario, "recommended", sensing, hours, tau_max, face)
-                summary = run.summary()
-                cells.append(f"{fmt(summary['E_A_mean'], 3)}, {fmt(run.torque_variation / pid, 3)}")
+            cells = [f"{fmt(e, 3)}, {fmt(ratio, 3)}"
+                     for e, ratio in face_cells(scenario, sensing, args.faces, hours, tau_max)]
             print(f"| {name}, {sensing} | " + " | ".join(cells) + " |", flush=True)
     return 0
 
