@@ -46,13 +46,13 @@ def shares(scenario: Scenario, variant: str, sensing: str, seconds: float, tau_m
             "E_A": float(np.abs(result.e).mean())}
 
 
-def main() -> None:
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenario")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--variants", default="recommended,composite_explicit")
     parser.add_argument("--sensing", default="ideal,good,coarse")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     scenario = Scenario.from_toml(args.scenario)
     tau_max = soak.torque_limits(scenario)
     print(f"{'sensing':8s} {'controller':20s} {'TV/PID':>7s} {'-K_S S':>8s} {'switching':>9s} "
