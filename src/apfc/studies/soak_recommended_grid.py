@@ -11,22 +11,28 @@ from __future__ import annotations
 import numpy as np
 
 from apfc import controllers
+from apfc.controllers import variants
 from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIO_DIR
 from apfc.robot.units import fmt
 
 ROBOTS = ("paper_scara", "panda", "ur5")
+GRID = ((10.0, soak.COMPOSITE_FORGETTING), (1.0, soak.COMPOSITE_FORGETTING),
+        (0.1, soak.COMPOSITE_FORGETTING), (1.0, 0.5), (1.0, 2.0))
+SOAKED = "paper_scara"
+SOAK_HOURS = 0.05  # the 3-minute coarse soak
+# The variants' rules as shipped: every setting of the grid wraps these, not another's wrap.
+_MODIFICATIONS = variants.modifications
 
 
 def with_settings(weight_factor: float, forgetting: float):
-    """variant_modifications with recommended's R = weight_factor / K_S and lambda_0."""
-    original = soak.variant_modifications
+    """variants.modifications with recommended's R = weight_factor / K_S and lambda_0."""
 
-    def modified(scenario, name, sensing, theta_fd_face=soak.THETA_FD_FACE):
-        overrides = original(scenario, name, sensing, theta_fd_face)
-        if name == "recommended":
-            n = scenario.robot_model().nv
+    def modified(scenario, name, *args, robot=None, **kwargs):
+        overrides = _MODIFICATIONS(scenario, name, *args, robot=robot, **kwargs)
+        if name == "recommended":  # robot: given while the scenario is being built
+            n = (robot if robot is not None else scenario.robot_model()).nv
             K_S = controllers.per_joint(scenario.controllers.K_S, n, "K_S")
             overrides = {**overrides, "composite_weight": (weight_factor / K_S).tolist(),
                          "composite_forgetting": forgetting}
@@ -35,28 +41,44 @@ def with_settings(weight_factor: float, forgetting: float):
     return modified
 
 
-def main() -> None:
-    scenarios = {name: Scenario.from_toml(SCENARIO_DIR / f"{name}.toml") for name in ROBOTS}
-    tau_max = soak.torque_limits(scenarios["paper_scara"])
-    grid = [(10.0, soak.COMPOSITE_FORGETTING), (1.0, soak.COMPOSITE_FORGETTING),
-            (0.1, soak.COMPOSITE_FORGETTING), (1.0, 0.5), (1.0, 2.0)]
-    original = soak.variant_modifications
-    print("| R | lambda_0 | " + " | ".join(f"{r}: m^, I^" for r in ROBOTS)
-          + " | SCARA coarse 3 min E_A |")
-    print("|---|---|" + "---|" * len(ROBOTS) + "---|")
+def measure(scenarios: dict[str, Scenario], grid=GRID, soaked: str = SOAKED,
+            hours: float = SOAK_HOURS) -> list[dict]:
+    """Per (R factor, lambda_0) of the grid: recommended's two-cycle identification on each
+    scenario and E_A of its coarse soak of `hours` on scenarios[soaked]."""
+    tau_max = soak.torque_limits(scenarios[soaked])
+    rows = []
+    # soak.identification and soak.soak build the variant through variants.scenario_with,
+    # which looks the rules up as variants.modifications: the setting goes there
     try:
         for factor, forgetting in grid:
-            soak.variant_modifications = with_settings(factor, forgetting)
-            cells = []
-            for scenario in scenarios.values():
-                found = soak.identification(scenario, "recommended")
-                cells.append(f"{fmt(100 * found['m_error'], 3, signed=True)} %, "
-                             f"{fmt(100 * found['I_error'], 3, signed=True)} %")
-            run = soak.soak(scenarios["paper_scara"], "recommended", "coarse", 0.05, tau_max)
-            print(f"| {fmt(factor)}/K_S | {fmt(forgetting)}/s | " + " | ".join(cells)
-                  + f" | {fmt(np.mean(run.window_E_A), 3)} |")
+            variants.modifications = with_settings(factor, forgetting)
+            found = {name: soak.identification(scenario, "recommended")
+                     for name, scenario in scenarios.items()}
+            run = soak.soak(scenarios[soaked], "recommended", "coarse", hours, tau_max)
+            rows.append({"weight_factor": factor, "forgetting": forgetting,
+                         "identification": found, "E_A": float(np.mean(run.window_E_A))})
     finally:
-        soak.variant_modifications = original
+        variants.modifications = _MODIFICATIONS
+    return rows
+
+
+def table(rows: list[dict]) -> list[str]:
+    names = list(rows[0]["identification"]) if rows else list(ROBOTS)
+    lines = ["| R | lambda_0 | " + " | ".join(f"{r}: m^, I^" for r in names)
+             + " | SCARA coarse 3 min E_A |",
+             "|---|---|" + "---|" * len(names) + "---|"]
+    for row in rows:
+        cells = [f"{fmt(100 * found['m_error'], 3, signed=True)} %, "
+                 f"{fmt(100 * found['I_error'], 3, signed=True)} %"
+                 for found in row["identification"].values()]
+        lines.append(f"| {fmt(row['weight_factor'])}/K_S | {fmt(row['forgetting'])}/s | "
+                     + " | ".join(cells) + f" | {fmt(row['E_A'], 3)} |")
+    return lines
+
+
+def main() -> None:
+    scenarios = {name: Scenario.from_toml(SCENARIO_DIR / f"{name}.toml") for name in ROBOTS}
+    print("\n".join(table(measure(scenarios))))
 
 
 if __name__ == "__main__":
