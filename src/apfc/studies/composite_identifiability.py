@@ -60,14 +60,12 @@ def record(scenario: Scenario, variant: str, cycles: int = 2):
     return experiment, np.array(W), np.array(eps), estimates, np.array(xi), np.array(friction)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario")
-    parser.add_argument("--variant", default="recommended_friction")
-    parser.add_argument("--skip", type=float, default=0.2, help="seconds left out at the start")
-    args = parser.parse_args()
-    scenario = Scenario.from_toml(args.scenario)
-    experiment, W, eps, estimates, xi, friction = record(scenario, args.variant)
+def analyse(scenario: Scenario, variant: str = "recommended_friction", skip: float = 0.2,
+            cycles: int = 2) -> dict:
+    """On the record of `cycles` cycles (the first `skip` seconds left out of the batch fits):
+    the law's final (m, I), the batch LS fit of y and of the model error alone, with the
+    rows' condition number, and recursive LS with the full and the block-diagonal P."""
+    experiment, W, eps, estimates, xi, friction = record(scenario, variant, cycles)
     a = experiment.scenario.controllers.adaptive
     n, dt = experiment.robot.nv, experiment.timing.control_period
     beta = -np.expm1(-dt / a.composite_time_constant)
@@ -82,7 +80,6 @@ def main() -> None:
     for k in range(1, len(friction)):  # acted over the previous period, like tau
         state = state + beta * (friction[k - 1] - state)
         filtered_friction[k] = state
-    truth = np.array([scenario.payload.mass, scenario.payload.inertia])
     model_error = filtered_friction - np.einsum("kij,ij->ki", phi, experiment.true_theta_FS)
     R = np.asarray(a.composite_weight, float) * np.ones(n)
     N = 2 + 8 * n
@@ -90,7 +87,7 @@ def main() -> None:
     X[:, :, :2] = W
     for i in range(n):
         X[:, i, 2 + 8 * i:2 + 8 * (i + 1)] = phi[:, i]
-    start = int(round(args.skip / dt))
+    start = int(round(skip / dt))
 
     def batch(target):
         rows = X[start:].transpose(1, 0, 2).reshape(-1, N) * np.sqrt(np.repeat(R, len(W) - start))[:, None]
@@ -102,20 +99,13 @@ def main() -> None:
 
     fit, condition = batch(y)
     bias, _ = batch(model_error)
-    print(f"{scenario.name}, {args.variant}, two cycles, {N} unknowns, condition {fmt(condition, 3)}")
-    final = estimates[-1]
-    def errors(x, minus=1.0):  # the relative errors of m and I
-        return (f"m {fmt(x[0] / truth[0] - minus, 3, signed=True)}  "
-                f"I {fmt(x[1] / truth[1] - minus, 3, signed=True)}")
-    print(f"  the law in the loop:          {errors(final)}")
-    print(f"  batch LS of the loop's y:     {errors(fit)}")
-    print(f"  batch LS of the model error:  {errors(bias, 0.0)}  (its bias alone)")
     P0 = dt * np.concatenate([[a.gamma_m, a.gamma_I],
                               controllers.per_joint_rows(a.Gamma_FS, n, 8, "Gamma_FS").ravel()])
     blocks = np.zeros((N, N), bool)  # the block-diagonal pattern: (m, I), then each joint's 8
     blocks[:2, :2] = True
     for i in range(n):
         blocks[2 + 8 * i:2 + 8 * (i + 1), 2 + 8 * i:2 + 8 * (i + 1)] = True
+    recursive = {}
     for name, pattern in (("full P", np.ones((N, N), bool)), ("block-diagonal P", blocks)):
         P, x = np.diag(P0 + 1e-15), np.zeros(N)
         for k in range(len(W)):
@@ -125,6 +115,32 @@ def main() -> None:
                 d = 1.0 / R[i] + row @ u
                 x = x - u * (row @ x - y[k, i]) / d
                 P = P - pattern * np.outer(u, u) / d
+        recursive[name] = x
+    return {"truth": np.array([scenario.payload.mass, scenario.payload.inertia]),
+            "unknowns": N, "condition": condition, "final": np.array(estimates[-1][:2]),
+            "fit": fit, "bias": bias, "recursive": recursive,
+            "rows": X, "y": y, "weight": R, "start": start, "P0": P0}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario")
+    parser.add_argument("--variant", default="recommended_friction")
+    parser.add_argument("--skip", type=float, default=0.2, help="seconds left out at the start")
+    args = parser.parse_args()
+    scenario = Scenario.from_toml(args.scenario)
+    found = analyse(scenario, args.variant, args.skip)
+    truth = found["truth"]
+    print(f"{scenario.name}, {args.variant}, two cycles, {found['unknowns']} unknowns, "
+          f"condition {fmt(found['condition'], 3)}")
+
+    def errors(x, minus=1.0):  # the relative errors of m and I
+        return (f"m {fmt(x[0] / truth[0] - minus, 3, signed=True)}  "
+                f"I {fmt(x[1] / truth[1] - minus, 3, signed=True)}")
+    print(f"  the law in the loop:          {errors(found['final'])}")
+    print(f"  batch LS of the loop's y:     {errors(found['fit'])}")
+    print(f"  batch LS of the model error:  {errors(found['bias'], 0.0)}  (its bias alone)")
+    for name, x in found["recursive"].items():
         print(f"  recursive LS, {name + ':':17s} {errors(x)}")
 
 
