@@ -44,7 +44,8 @@ VARIANTS = {
 }
 
 
-def ablate(path) -> list[str]:
+def ablate(path, scales=SCALES, variants=tuple(VARIANTS)) -> list[str]:
+    """The table's lines: per payload scale, each named variant of VARIANTS."""
     from apfc.scenario import Scenario
     from apfc.simulation import simulate
 
@@ -54,8 +55,9 @@ def ablate(path) -> list[str]:
     lines = [f"{path}: E_A per joint in mrad ({', '.join(joints)})",
              "| payload | variant | controller | E_A | per joint | m^ / m | I^ / I |",
              "|---|---|---|---|---|---|---|"]
-    for scale in SCALES:
-        for variant, (change, controllers) in VARIANTS.items():
+    for scale in scales:
+        for variant in variants:
+            change, controllers = VARIANTS[variant]
             changed = copy.deepcopy(document)
             changed["payload"]["mass"] *= scale
             changed["payload"]["inertia"] *= scale
