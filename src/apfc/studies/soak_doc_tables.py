@@ -41,21 +41,33 @@ def rows(path: Path) -> list[str]:
     return lines
 
 
-def identify(paths: list[str]) -> None:
+def identify_rows(paths: list[str], variants=None) -> list[str]:
+    """The --identify table's rows: per scenario, each adaptive variant (default every one
+    of soak.CONTROLLERS after the baselines), its E_A on the scenario and m^, I^ after two
+    cycles."""
     from apfc.studies import soak
     from apfc.scenario import Scenario
 
-    print("| robot | variant | E_A | m^ error | I^ error |")
-    print("|---|---|---|---|---|")
+    lines = []
     for path in paths:
         scenario = Scenario.from_toml(path)
-        for i, variant in enumerate(soak.CONTROLLERS[2:]):
+        # the variants follow soak's baselines (three since friction_feedforward joined)
+        every = soak.CONTROLLERS[len(soak.BASELINES):]
+        for i, variant in enumerate(every if variants is None else variants):
             found = soak.identification(scenario, variant)
             held = " (held at the face 0)" if found["I"] == 0.0 else ""
-            print(f"| {scenario.name if i == 0 else ''} | {variant} | "
-                  f"{fmt(soak.ideal_run(scenario, variant))} | "
-                  f"{fmt(100 * found['m_error'], 3, signed=True)} % | "
-                  f"{fmt(100 * found['I_error'], 3, signed=True)} %{held} |")
+            lines.append(f"| {scenario.name if i == 0 else ''} | {variant} | "
+                         f"{fmt(soak.ideal_run(scenario, variant))} | "
+                         f"{fmt(100 * found['m_error'], 3, signed=True)} % | "
+                         f"{fmt(100 * found['I_error'], 3, signed=True)} %{held} |")
+    return lines
+
+
+def identify(paths: list[str]) -> None:
+    print("| robot | variant | E_A | m^ error | I^ error |")
+    print("|---|---|---|---|---|")
+    for line in identify_rows(paths):
+        print(line)
 
 
 def main() -> None:
