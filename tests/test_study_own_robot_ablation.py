@@ -1,7 +1,8 @@
 """The own-robot ablation (apfc.studies.own_robot_ablation, docs/own-robot.md) at a reduced
 size: a shortened SCARA scenario written to a file (the study reads a TOML, as it reads
 `apfc init`'s), two payload scales, three of the variants. Its E_A cells (mrad) are parsed
-back and checked against numpy's mean |e| of runs whose change is made here by hand."""
+back and checked against the time mean of |e| (trapezoid rule, docs/method.md §8) of runs
+whose change is made here by hand."""
 
 import copy
 
@@ -17,6 +18,12 @@ from scenario_helpers import dump_toml
 SCALES = (1.0, 2.0)
 VARIANTS = ("as written", "PID K_I = 0", "Gamma_FD x0")
 HALF = 0.5  # the cycle in half the time (1.1 s) over half the amplitude: the same speeds
+
+
+def time_mean_abs(result) -> np.ndarray:
+    """Per joint 1/T int |e_i| dt (docs/method.md §8's E_A), by the trapezoid rule."""
+    e, t = np.abs(result.e), result.t
+    return ((e[1:] + e[:-1]) / 2 * np.diff(t)[:, None]).sum(axis=0) / (t[-1] - t[0])
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +87,7 @@ def zero(table, key):
 def test_each_cell_is_the_mean_error_of_the_run_changed_by_hand(
         document, table, scale, variant, controller, change):
     cells = rows(table)[(own_robot_ablation.fmt(scale) + " x", variant, controller)]
-    e = np.abs(run(document, scale, controller, change).e)
-    assert float(cells[0]) == pytest.approx(1e3 * e.mean(), rel=5e-3)
-    np.testing.assert_allclose([float(x) for x in cells[1].split()], 1e3 * e.mean(axis=0),
-                               rtol=5e-3)
+    per_joint = time_mean_abs(run(document, scale, controller, change))
+    assert float(cells[0]) == pytest.approx(1e3 * per_joint.mean(), rel=5e-3)
+    np.testing.assert_allclose([float(x) for x in cells[1].split()], 1e3 * per_joint, rtol=5e-3)
     assert (cells[2] == "-") == (controller == "pid")
