@@ -161,11 +161,13 @@ def ordering_figure(frame, spec, y_axis, y_label, y_ticks, marks, figures: Path,
     return plots.save(figure, figures / f"sweep_{name}.png")
 
 
-def report(out: Path, figures: Path) -> dict:
+def report(out: Path, figures: Path, studies: Path = STUDIES) -> dict:
+    """The figures and numbers of the studies' rows in OUT/NAME, each read with its spec
+    STUDIES/NAME.toml."""
     document: dict = {}
     written = []
     for name in ORDERING:
-        spec = SweepSpec.from_toml(STUDIES / f"{name}.toml")
+        spec = SweepSpec.from_toml(studies / f"{name}.toml")
         frame = results.read(out / name)
         mass = link_mass(spec)
         summary = ordering_summary(frame, spec, mass)
@@ -188,7 +190,7 @@ def report(out: Path, figures: Path) -> dict:
                                            figures, name))
     frames = {}
     for name in MONTE_CARLO:
-        spec = SweepSpec.from_toml(STUDIES / f"{name}.toml")
+        spec = SweepSpec.from_toml(studies / f"{name}.toml")
         frame = results.read(out / name)
         document[name] = monte_carlo_summary(frame, spec)
         frames[spec.base["name"]] = frame
@@ -237,17 +239,18 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default="out/sweeps")
     parser.add_argument("--figures", default="docs/figures")
     parser.add_argument("--json", default="docs/sweep_studies.json")
+    parser.add_argument("--studies", default=str(STUDIES), help="the directory of the specs")
     args = parser.parse_args(argv)
-    out = Path(args.out)
+    out, studies = Path(args.out), Path(args.studies)
     if not args.report_only:
         for name in args.study or ORDERING + MONTE_CARLO:
             run_report: dict = {}
-            sweep(STUDIES / f"{name}.toml", workers=args.workers, out=out / name,
+            sweep(studies / f"{name}.toml", workers=args.workers, out=out / name,
                   resume=args.resume, report=run_report)
             print(f"{name}: {run_report['runs']} runs, {run_report['status']}, "
                   f"{fmt(run_report['wall_s'])} s on {run_report['workers']} workers",
                   file=sys.stderr)
-    document = report(out, Path(args.figures))
+    document = report(out, Path(args.figures), studies)
     Path(args.json).write_text(json.dumps(document, indent=2) + "\n")
     print(json.dumps(document, indent=2))
     return 0
