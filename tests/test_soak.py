@@ -165,3 +165,27 @@ def test_show_variant_prints_a_table_that_gives_the_variant(scenario, capsys):
     expected = soak.variant_scenario(scenario, "recommended", "coarse")
     assert pasted.controllers.adaptive == expected.controllers.adaptive
     assert printed["composite_gain"] == "least_squares"
+
+
+def test_identify_runs_every_adaptive_variant_and_no_baseline(capsys, monkeypatch):
+    """`apfc soak SCENARIO --identify` with its default --controllers (all): one row per
+    adaptive variant in apfc.controllers.variants, none for the baselines. It crashed on the
+    first baseline after friction_feedforward joined them (it sliced CONTROLLERS[2:]). The
+    runs are replaced by their arguments, so the test checks the selection, not the law."""
+    from apfc.controllers import variants
+
+    ran = []
+    monkeypatch.setattr(soak, "ideal_run", lambda scenario, variant: ran.append(variant) or 1e-3)
+    monkeypatch.setattr(soak, "identification", lambda scenario, variant: {
+        "m": 1.0, "m_error": 0.0, "I": 1.0, "I_error": 0.0})
+    assert main(["soak", str(PAPER_SCARA), "--identify"]) == 0
+    assert ran == list(variants.NAMES)
+    printed = [line.split()[0] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert printed == list(variants.NAMES)
+
+
+def test_identify_names_a_baseline_that_has_no_estimates(capsys):
+    code = main(["soak", str(PAPER_SCARA), "--identify", "--controllers",
+                 "friction_feedforward,recommended"])
+    assert code == 2
+    assert "friction_feedforward adapt(s) no estimates" in capsys.readouterr().err

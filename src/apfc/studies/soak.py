@@ -380,11 +380,11 @@ def identify_table(scenario: Scenario, names: list[str], every: bool) -> None:
     """`soak --identify`: ideal sensing, no events, no torque limits: each adaptive
     variant's E_A on the scenario as it is (the paper's experiment for paper_scara) and its
     m^, I^ after two cycles. Baselines have no estimates: skipped (an error when named)."""
-    adaptive = [name for name in names if name in CONTROLLERS[2:]]
-    baselines = [name for name in names if name not in CONTROLLERS[2:]]
+    adaptive = [name for name in names if name in variants.NAMES]
+    baselines = [name for name in names if name not in variants.NAMES]
     if baselines and not every:
         raise ValueError(f"--identify: {', '.join(baselines)} adapt(s) no estimates; name "
-                         f"adaptive variants ({', '.join(CONTROLLERS[2:])})")
+                         f"adaptive variants ({', '.join(variants.NAMES)})")
     width = max(len("variant"), *(len(v) for v in adaptive))
     print(f"{'variant':{width}s} {'E_A':>10s} {'m^ (2 cycles)':>22s} {'I^ (2 cycles)':>24s}")
     for variant in adaptive:
