@@ -8,6 +8,10 @@ Panda and UR5, and E_A of a 3-minute coarse-sensing soak of the SCARA.
 
 from __future__ import annotations
 
+import argparse
+import json
+from pathlib import Path
+
 import numpy as np
 
 from apfc import controllers
@@ -16,6 +20,7 @@ from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIO_DIR
 from apfc.robot.units import fmt
+from apfc.studies.doc_tables import write_between
 
 ROBOTS = ("paper_scara", "panda", "ur5")
 GRID = ((10.0, soak.COMPOSITE_FORGETTING), (1.0, soak.COMPOSITE_FORGETTING),
@@ -76,10 +81,31 @@ def table(rows: list[dict]) -> list[str]:
     return lines
 
 
-def main() -> None:
-    scenarios = {name: Scenario.from_toml(SCENARIO_DIR / f"{name}.toml") for name in ROBOTS}
-    print("\n".join(table(measure(scenarios))))
+JSON = Path("docs/results/soak/recommended_grid.json")
+MARKERS = "<!-- recommended grid: begin -->", "<!-- recommended grid: end -->"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m apfc.studies.soak_recommended_grid",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--json", default=str(JSON), help="the rows, written (default: %(default)s)")
+    parser.add_argument("--docs", default="docs/soak.md", help="the page whose table is rewritten")
+    parser.add_argument("--from-json", action="store_true",
+                        help="only rewrite the page's table from --json")
+    args = parser.parse_args(argv)
+    if args.from_json:
+        rows = json.loads(Path(args.json).read_text())["rows"]
+    else:
+        scenarios = {name: Scenario.from_toml(SCENARIO_DIR / f"{name}.toml") for name in ROBOTS}
+        rows = measure(scenarios)
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"rows": rows}, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    print("\n".join(table(rows)))
+    if write_between(Path(args.docs), MARKERS, "\n".join(table(rows))):
+        print(f"wrote the table in {args.docs}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
