@@ -80,3 +80,32 @@ def test_a_sweep_row_carries_the_runs_status_and_its_reason():
     row = ok_row(run, SimpleNamespace(metrics=metrics))
     assert row["status"] == "tracking_lost" and row["message"] == "joint1: ..."
     assert row["E_A"] == 1.0 and set(FINISHED) < set(STATUSES)
+
+
+def test_the_estimate_bounds_follow_the_rated_payload_not_the_true_one():
+    """A near-zero true payload with the rated one given: an I^ at the rated inertia is no
+    runaway; beyond ten times twice the rated inertia it is."""
+    import copy
+
+    document = copy.deepcopy(DOCUMENT)
+    rated_mass, rated_inertia = document["payload"]["mass"], document["payload"]["inertia"]
+    document["payload"].update(mass=0.01 * rated_mass, inertia=0.01 * rated_inertia,
+                               rated_mass=rated_mass, rated_inertia=rated_inertia)
+    tiny = Scenario.from_dict(document, source=PAPER_SCARA)
+    errors = np.zeros(4)
+    at_rated = {"m": rated_mass, "I": rated_inertia, "theta_FS": 0.0, "theta_FD": 0.0}
+    assert run_status(tiny, errors, at_rated)[0] == "ok"
+    beyond = {**at_rated, "I": 1.01 * ESTIMATE_FACTOR * RATED_LOAD_FACTOR * rated_inertia}
+    assert run_status(tiny, errors, beyond)[0] == "estimates_runaway"
+
+
+@pytest.mark.parametrize("field, value", [("rated_mass", -1.0), ("rated_inertia", float("nan"))])
+def test_a_bad_rated_payload_is_named(field, value):
+    import copy
+
+    from apfc.errors import ScenarioError
+
+    document = copy.deepcopy(DOCUMENT)
+    document["payload"][field] = value
+    with pytest.raises(ScenarioError, match=f"payload.{field}"):
+        Scenario.from_dict(document, source=PAPER_SCARA)

@@ -190,8 +190,35 @@ def test_point_documents_equal_deep_copies_with_the_axes_applied_and_leave_the_b
         for axis in s.axes:
             for path in axis.paths:
                 apply(expected, path, point[axis.name], axis.scale)
+        # the payload axis moves the true payload; the base's stays the rated one
+        expected["payload"].update(rated_mass=s.base["payload"]["mass"],
+                                   rated_inertia=s.base["payload"]["inertia"])
         assert s.document(point) == expected
     assert s.base == base_before
     document = s.document(s.points()[0])
     assert document["friction"] is not s.base["friction"]
     assert document["timing"] is s.base["timing"]  # untouched tables are shared
+
+
+def test_a_payload_axis_moves_the_true_payload_and_keeps_the_rated_one():
+    """The controllers are designed for the base's payload: a draw of the true payload must
+    not shrink the default law's box with it (it would tell the law the truth), nor the
+    status rule's bounds (a near-zero draw made every estimate a 'runaway')."""
+    from apfc.controllers.variants import RATED_LOAD_FACTOR, default_modifications
+
+    s = spec([{"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
+               "values": [0.02, 1.0, 2.0]}], controllers=["adaptive"])
+    base = base_document()["payload"]
+    for point in s.points():
+        scenario = s.scenario(point)
+        assert scenario.payload.mass == pytest.approx(base["mass"] * point["payload"])
+        assert scenario.payload.rated == (base["mass"], base["inertia"])
+        box = default_modifications(scenario)
+        assert box["m_bounds"] == [0.0, RATED_LOAD_FACTOR * base["mass"]]
+        assert box["I_bounds"] == [0.0, RATED_LOAD_FACTOR * base["inertia"]]
+    # an axis elsewhere leaves the payload table as the base has it (no rated fields)
+    other = spec([{"path": "controllers.adaptive.gamma_m", "values": [10.0]}])
+    assert "rated_mass" not in other.document(other.points()[0])["payload"]
+    # an axis on the rated payload itself is honoured
+    rated = spec([{"path": "payload.rated_mass", "values": [7.0]}])
+    assert rated.scenario(rated.points()[0]).payload.rated[0] == 7.0

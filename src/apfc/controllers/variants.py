@@ -2,7 +2,7 @@
 
 A variant is a set of [controllers.adaptive] fields (the modifications of §9) derived from
 a scenario by a documented rule: the box from physics and the arm's rating
-(RATED_LOAD_FACTOR times the scenario's payload), theta_FD in [0, D_FM] and
+(RATED_LOAD_FACTOR times the scenario's rated payload, PayloadSpec.rated), theta_FD in [0, D_FM] and
 |theta_FS| <= 4 D_FM / v_sw; the leakage rates sigma gamma = 0.01 /s toward 0; the dead
 zone from the sensing preset (controllers.dead_zone_width); composite adaptation with
 T_f = 0.1 s, R = 10/K_S and the implicit step. The soak study (apfc.studies.soak) runs
@@ -100,7 +100,8 @@ def modifications(scenario, name: str, sensing: str = "ideal",
 DERIVED_FROM = {"composite_weight": "controllers.K_S (R = c / K_S)",
                 "theta_FS_bounds": "controllers.adaptive.D_FM and v_sw (4 D_FM / v_sw)",
                 "theta_FD_bounds": "controllers.adaptive.D_FM",
-                "m_bounds": "payload.mass", "I_bounds": "payload.inertia",
+                "m_bounds": "payload.rated_mass (default payload.mass)",
+                "I_bounds": "payload.rated_inertia (default payload.inertia)",
                 "dead_zone": "the sensing preset and controllers.Lambda"}
 
 
@@ -112,7 +113,7 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
     v_sw = controllers.per_joint_rows(a.v_sw, n, 2, "v_sw").min(axis=1)
     K_S = controllers.per_joint(c.K_S, n, "K_S")
     Lambda = controllers.per_joint(c.Lambda, n, "Lambda")
-    m, inertia = scenario.payload.mass, scenario.payload.inertia
+    m, inertia = scenario.payload.rated
     box = {"m_bounds": [0.0, RATED_LOAD_FACTOR * m], "I_bounds": [0.0, RATED_LOAD_FACTOR * inertia],
            "theta_FD_bounds": [0.0, D_FM.tolist()],
            "theta_FS_bounds": [(-4 * D_FM / v_sw).tolist(), (4 * D_FM / v_sw).tolist()]}

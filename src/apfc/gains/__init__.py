@@ -402,9 +402,9 @@ def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
     from apfc.controllers import registry
     if not (math.isfinite(payload_scale) and payload_scale >= 0):
         raise GainsError(f"payload scale must be finite and >= 0, got {payload_scale}")
+    rated_mass, rated_inertia = scenario.payload.rated
     report = GainReport(scenario.timing.control_period,
-                        _payload_range((payload_scale * scenario.payload.mass,
-                                        payload_scale * scenario.payload.inertia)))
+                        _payload_range((payload_scale * rated_mass, payload_scale * rated_inertia)))
     for name in registry.names() if controllers is None else controllers:
         entry = registry.get(name)
         if entry.check is None:
@@ -436,9 +436,10 @@ def check_scenario_law(scenario, law: str, payload_scale: float = 2.0, delay=Fal
         if bounds is not None:
             theta_FD_max = per_joint_rows(bounds[1], scenario.robot_model().nv, 2,
                                           "theta_FD_bounds").max(axis=1)
+    rated_mass, rated_inertia = scenario.payload.rated
     return check(scenario.robot_model(), scenario.reference_samples(),
                  scenario.timing.control_period,
-                 (payload_scale * scenario.payload.mass, payload_scale * scenario.payload.inertia),
+                 (payload_scale * rated_mass, payload_scale * rated_inertia),
                  c.Lambda, c.K_S, {"Kp": c.pid.Kp, "Ki": c.pid.Ki, "Kd": c.pid.Kd},
                  {"Phi": a.Phi, "D_FM": a.D_FM, "gamma_m": a.gamma_m, "gamma_I": a.gamma_I,
                   "Gamma_FS": a.Gamma_FS, "Gamma_FD": a.Gamma_FD, "v_sw": a.v_sw},

@@ -114,8 +114,21 @@ class RobotSpec(_Strict):
 
 
 class PayloadSpec(_Strict):
+    """The true payload, unknown to the controllers. The rated payload is what the
+    controllers are designed for: the default law's box [0, 2 x rated], the gains check's
+    range and the status rule's physical bounds (docs/method.md §8). It is the true payload
+    unless given, so a sweep or a study that varies the true payload fixes it first."""
+
     mass: NonNegativeFloat
     inertia: NonNegativeFloat
+    rated_mass: NonNegativeFloat | None = None
+    rated_inertia: NonNegativeFloat | None = None
+
+    @property
+    def rated(self) -> tuple[float, float]:
+        """(mass, inertia) the controllers are designed for."""
+        return (self.mass if self.rated_mass is None else self.rated_mass,
+                self.inertia if self.rated_inertia is None else self.rated_inertia)
 
 
 class TimingSpec(_Strict):

@@ -44,8 +44,8 @@ def estimate_bounds(scenario) -> dict[str, float]:
     a = scenario.controllers.adaptive
     D_FM = per_joint(a.D_FM, n, "D_FM")
     v_sw = per_joint_rows(a.v_sw, n, 2, "v_sw").min(axis=1)
-    return {"m": RATED_LOAD_FACTOR * scenario.payload.mass,
-            "I": RATED_LOAD_FACTOR * scenario.payload.inertia,
+    rated_mass, rated_inertia = scenario.payload.rated
+    return {"m": RATED_LOAD_FACTOR * rated_mass, "I": RATED_LOAD_FACTOR * rated_inertia,
             "theta_FS": float(np.max(4 * D_FM / v_sw)), "theta_FD": float(np.max(D_FM))}
 
 

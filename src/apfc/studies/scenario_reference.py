@@ -106,6 +106,11 @@ MEANINGS = {
     "Scenario.description": "one line about the experiment",
     "PayloadSpec.mass": "the payload's mass m",
     "PayloadSpec.inertia": "the payload's isotropic inertia I about its centre of mass",
+    "PayloadSpec.rated_mass": "the mass the controllers are designed for (the default law's box "
+                              "[0, 2x], the gains check, the status rule); none: `mass`. A sweep "
+                              "axis on `payload.mass` keeps the base's",
+    "PayloadSpec.rated_inertia": "the inertia the controllers are designed for, as `rated_mass`; "
+                                 "none: `inertia`",
     "TimingSpec.duration": "length of the run",
     "TimingSpec.control_period": "the controllers' sampling period (zero-order hold); a whole "
                                  "multiple of plant_step",
@@ -187,6 +192,8 @@ UNITS = {
     "RobotSpec.armature": "kg m^2 or kg",
     "PayloadSpec.mass": "kg",
     "PayloadSpec.inertia": "kg m^2",
+    "PayloadSpec.rated_mass": "kg",
+    "PayloadSpec.rated_inertia": "kg m^2",
     "TimingSpec.duration": "s",
     "TimingSpec.control_period": "s",
     "TimingSpec.plant_step": "s",

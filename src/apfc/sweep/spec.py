@@ -280,6 +280,7 @@ class SweepSpec:
             for path in axis.paths:
                 _copy_along(document, path.split("."), copied)
                 apply(document, path, point[axis.name], axis.scale)
+        _keep_the_rated_payload(document, self.base)
         return document
 
     def scenario(self, point: dict):
@@ -348,6 +349,18 @@ def affects(path: str, controller: str) -> bool:
     if table in ("Lambda", "K_S"):
         return controller != "pid"
     return True
+
+
+def _keep_the_rated_payload(document: dict, base: dict) -> None:
+    """An axis on payload.mass or payload.inertia moves the true payload, not the one the
+    controllers are designed for (apfc.scenario.PayloadSpec.rated): the base's stays
+    rated, so the default law's box and the status rule's bounds do not follow the draw.
+    (document["payload"] is the point's own copy whenever an axis changed it.)"""
+    payload, nominal = document.get("payload"), base.get("payload")
+    if payload is None or payload is nominal:
+        return
+    payload.setdefault("rated_mass", nominal.get("rated_mass", nominal["mass"]))
+    payload.setdefault("rated_inertia", nominal.get("rated_inertia", nominal["inertia"]))
 
 
 def run_id(fingerprint: str, point: dict, controller: str, plant: str) -> str:
