@@ -124,3 +124,19 @@ def test_the_printed_json_is_the_written_one(studies):
     def text(document):  # NaN is written as NaN both times, and NaN != NaN
         return json.dumps(document, sort_keys=True)
     assert text(json.loads(studies["printed"])) == text(studies["document"])
+
+
+def test_an_existing_results_directory_is_one_line_not_a_traceback(tmp_path, capsys):
+    """Rerunning without --resume over the rows of an earlier run: the sweep's own message,
+    on one line, exit 2, and nothing written over."""
+    from apfc.studies import sweep_studies
+
+    parts = tmp_path / "out" / "ordering_speed_payload" / "parts"
+    parts.mkdir(parents=True)
+    marker = parts / "part-0.parquet"  # only its name is looked at before the refusal
+    marker.write_text("{}")
+    code = sweep_studies.main(["--study", "ordering_speed_payload", "--out", str(tmp_path / "out"),
+                               "--json", str(tmp_path / "s.json"), "--figures", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--resume" in err[0], err
+    assert marker.read_text() == "{}" and not (tmp_path / "s.json").exists()

@@ -245,8 +245,12 @@ def main(argv=None) -> int:
     if not args.report_only:
         for name in args.study or ORDERING + MONTE_CARLO:
             run_report: dict = {}
-            sweep(studies / f"{name}.toml", workers=args.workers, out=out / name,
-                  resume=args.resume, report=run_report)
+            try:
+                sweep(studies / f"{name}.toml", workers=args.workers, out=out / name,
+                      resume=args.resume, report=run_report)
+            except ValueError as error:  # a results directory in the way, a bad spec
+                print(f"sweep_studies: {name}: {error}", file=sys.stderr)
+                return 2
             print(f"{name}: {run_report['runs']} runs, {run_report['status']}, "
                   f"{fmt(run_report['wall_s'])} s on {run_report['workers']} workers",
                   file=sys.stderr)
