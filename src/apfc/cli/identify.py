@@ -32,6 +32,9 @@ def add_arguments(parser) -> None:
                              "command, as apfc simulate logs it)")
     parser.add_argument("--no-payload", action="store_true",
                         help="keep the scenario's payload; identify the friction only")
+    parser.add_argument("--fit-offset", action="store_true",
+                        help="also fit the payload's centre of mass (its offset in the payload "
+                             "frame) with m and I, each with its standard error")
 
 
 def run(args) -> int:
@@ -51,7 +54,8 @@ def run(args) -> int:
     read_s, read_cpu = time.perf_counter() - started, time.process_time() - cpu
     ident = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia),
                      cutoff=args.cutoff, identify_payload=not args.no_payload,
-                     effort_held=not args.effort_sampled)
+                     effort_held=not args.effort_sampled,
+                     fit_offset=args.fit_offset and not args.no_payload)
     fit_s = time.perf_counter() - started - read_s
     fit_cpu = time.process_time() - cpu - read_cpu
     v_max = {f.joint: list(f.v_max) if isinstance(f.v_max, list) else [f.v_max] * 2
@@ -65,6 +69,12 @@ def run(args) -> int:
     if doc["identification"]["mass_error"] >= 0:
         print(f"payload: m = {fmt(ident.mass, 5)} ± {fmt(ident.mass_error, 2)} kg, "
               f"I = {fmt(ident.inertia, 5)} ± {fmt(ident.inertia_error, 2)} kg m^2")
+    if ident.payload_offset is not None:
+        fit = ident.payload_offset
+        print("payload with its offset: c = [" + ", ".join(
+            f"{fmt(x, 4)} ± {fmt(e, 2)}" for x, e in zip(fit.offset, fit.offset_error))
+            + f"] m, m = {fmt(fit.mass, 5)} ± {fmt(fit.mass_error, 2)} kg, "
+            f"I = {fmt(fit.inertia, 5)} ± {fmt(fit.inertia_error, 2)} kg m^2")
     width = max(len(n) for n in ident.joint_names)
     print(f"  {'joint':<{width}}  dir  {'Fc':>9} {'Fs':>9} {'vs':>9} {'Fv':>9}   (± 1 SE)")
     for j, name in enumerate(ident.joint_names):

@@ -80,6 +80,7 @@ class Identification:
     log_duration: float
     notes: list[str] = field(default_factory=list)
     resolution: np.ndarray | None = None  # per joint: the encoder count (or noise level)
+    payload_offset: object = None  # apfc.identify.offset.PayloadWithOffset when fitted
 
     def curve(self, joint: int, direction: int) -> np.ndarray:
         """(Fc, Fs, vs, Fv) to evaluate the fitted curve with (where vs was not identified,
@@ -165,15 +166,18 @@ class _Rows:
 
 
 def identify(log, robot, prior=None, cutoff: float = CUTOFF,
-             identify_payload: bool = True, effort_held: bool = True) -> Identification:
+             identify_payload: bool = True, effort_held: bool = True,
+             fit_offset: bool = False) -> Identification:
     """Identify the friction of every joint and the payload (m, I at the robot's payload
     frame and offset) from `log` (apfc.logs.JointLog, joints in the robot's order).
     prior: (mass, inertia) used when the log does not excite the payload or
     identify_payload is false. effort_held: the effort logged at t_k is the torque held
     over [t_k, t_k+1) (a zero-order hold, as apfc simulate and a torque-commanding driver
     record it), so that the arm's model is evaluated at the interval's middle; false for an
-    effort sampled at t_k. LogError when the log cannot give every joint's friction.
-    With one BLAS thread (the matrices are small: on a loaded machine threads made one SVD
+    effort sampled at t_k. fit_offset: also fit the payload's centre of mass
+    (apfc.identify.offset, docs/method.md (20b)) on the dynamic rows with the fitted friction
+    removed, into `payload_offset`. LogError when the log cannot give every joint's
+    friction. With one BLAS thread (the matrices are small: on a loaded machine threads made one SVD
     100 times slower)."""
     from threadpoolctl import threadpool_limits
 
@@ -197,12 +201,36 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
 
         payload = prior if prior is not None else (0.0, 0.0)
         points, batches = _segment_points(signals, runs, regressors, payload, log.t[0])
-        _, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
+        row_k, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
         rows = _rows(points, *dynamic)
         ident = _fit(rows, points, batches, names, where, prior, identify_payload,
                      log.duration)
         ident.resolution = signals.resolution
+        if fit_offset:
+            ident.payload_offset = _offset_fit(robot, ident, rows, row_k, states)
         return ident
+
+
+def _offset_fit(robot, ident, rows: _Rows, row_k, states):
+    """The payload with its offset (apfc.identify.offset) from the dynamic rows, with the
+    joint fit's weights and friction, started at its (m, I) and the robot's offset. None
+    (noted) when the log has too few dynamic rows."""
+    from apfc.identify import offset
+
+    if rows.row_j.size < 10:
+        ident.notes.append("too few dynamic rows to fit the payload offset: taken as known")
+        return None
+    body = offset.BodyRegressor(robot)
+    Y = np.array([body.rows(states[0][k], states[1][k], states[3][k])[j]
+                  for k, j in zip(row_k, rows.row_j)])
+    friction = np.array([[ident.curve(j, d) for d in (0, 1)]
+                         for j in range(len(ident.joint_names))])
+    target = rows.dyn_tau - rows.dyn_R - _friction_torque(friction, rows.row_j, rows.dyn_dir,
+                                                          rows.dyn_v)
+    weights = 1.0 / np.array([ident.residual_rms["dynamic_rows_per_joint"][j]
+                              for j in rows.row_j])
+    return offset.fit(body, Y, target, weights, (ident.mass, robot.payload_offset,
+                                                 ident.inertia))
 
 
 def _signals(log, cutoff, where) -> _Signals:

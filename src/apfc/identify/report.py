@@ -68,14 +68,17 @@ def document(ident, scenario, v_max=None) -> dict:
         "log_duration": _round(ident.log_duration),
         "identified": ["Fc", "Fs", "vs", "Fv"] + (["mass", "inertia"] if identified_payload else []),
         "not_identified": ["sigma0", "sigma1"] + ([] if identified_payload else ["mass", "inertia"])
-        + ["payload_offset"],
+        + ([] if ident.payload_offset is not None else ["payload_offset"]),
         "not_identified_why": (
             "sigma0 and sigma1 need a pre-sliding segment (micro-radian motion), which this "
             "log does not hold: the values are the scenario's prior (or apfc init's class "
             "rule); `presliding` gives, per joint, the break-away displacement Fs/sigma0 in "
             f"counts of the log's encoder (below {PRESLIDING_COUNTS}, no log of these encoders "
-            "can show it). The payload offset is taken as known (the scenario's "
-            "robot.payload_offset)."),
+            "can show it). " + ("The payload offset is fitted in `payload_offset` (m and I in "
+                                "[payload] are those at the scenario's offset)."
+                                if ident.payload_offset is not None else
+                                "The payload offset is taken as known (the scenario's "
+                                "robot.payload_offset; `apfc identify --fit-offset` fits it).")),
         "presliding": presliding(ident, friction_tables),
         "mass_error": _round(ident.mass_error) if identified_payload else None,
         "inertia_error": _round(ident.inertia_error) if identified_payload else None,
@@ -86,11 +89,27 @@ def document(ident, scenario, v_max=None) -> dict:
         "two_line_model": two_line,
         "notes": ident.notes,
     }
+    if ident.payload_offset is not None:
+        identification["payload_offset"] = offset_table(ident.payload_offset)
     identification["mass_error"] = identification["mass_error"] if identified_payload else -1.0
     identification["inertia_error"] = identification["inertia_error"] if identified_payload else -1.0
     identification["residual_rms"]["dynamic_rows_per_joint"] = [
         x if x is not None else -1.0 for x in ident.residual_rms["dynamic_rows_per_joint"]]
     return {"payload": payload, "friction": friction_tables, "identification": identification}
+
+
+def offset_table(fit) -> dict:
+    """The payload fitted with its centre of mass (apfc.identify.offset): the offset in the
+    payload frame (for the scenario's robot.payload_offset), m and I at it, and their
+    standard errors (-1: not determined by the motion, the scenario's value kept)."""
+    def error(x):
+        return _round(float(x)) if math.isfinite(x) else -1.0
+
+    return {"offset": [_round(float(x)) for x in fit.offset],
+            "offset_error": [error(x) for x in fit.offset_error],
+            "mass": _round(fit.mass), "mass_error": error(fit.mass_error),
+            "inertia": _round(fit.inertia), "inertia_error": error(fit.inertia_error),
+            "rows": fit.rows}
 
 
 def presliding(ident, friction_tables) -> list[dict]:
