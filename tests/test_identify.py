@@ -10,7 +10,7 @@ from apfc.cli import main
 from apfc.errors import LogError
 from apfc.friction import LuGre
 from apfc.identify import identify, payload_least_squares, stribeck
-from apfc.identify.fit import batch_error, segment_mean
+from apfc.identify.fit import run_error, segment_mean
 from apfc.identify.excitation import design
 from apfc.logs import JointLog, write_log
 from apfc.scenario.shipped import PAPER_SCARA
@@ -54,6 +54,60 @@ def test_payload_least_squares_equals_numpy_lstsq():
     A = Y * w[:, None]
     s2 = residual[0] / (300 - 2)
     np.testing.assert_allclose(errors, np.sqrt(np.diag(np.linalg.inv(A.T @ A)) * s2), rtol=1e-9)
+
+
+def newey_west_error(x, bandwidth=None):
+    """numpy's reference for run_error: sqrt of the Bartlett-kernel long-run variance
+    gamma_0 + 2 sum_j (1 - j/(b + 1)) gamma_j over N, at the bandwidth b that arch's
+    Newey-West (1994) rule picks (or the one given)."""
+    from arch.covariance.kernel import Bartlett
+
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    b = Bartlett(x, force_int=False).bandwidth if bandwidth is None else bandwidth
+    n = len(x)
+    # every lag j < b + 1 (where the weight 1 - j/(b + 1) is positive)
+    gamma = [x[j:] @ x[:n - j] / n for j in range(int(np.ceil(b + 1)))]
+    long_run = gamma[0] + 2 * sum((1 - j / (b + 1)) * gamma[j] for j in range(1, len(gamma)))
+    return float(np.sqrt(max(long_run, 0.0) / n))
+
+
+def test_run_error_is_the_newey_west_error_of_statsmodels():
+    """On AR(1) noise (phi 0.8): run_error equals numpy's Bartlett sum at arch's automatic
+    bandwidth, and statsmodels' HAC standard error of a mean (OLS on a constant,
+    cov_type="HAC") at the same, integer, bandwidth."""
+    import statsmodels.api as sm
+    from arch.covariance.kernel import Bartlett
+
+    rng = np.random.default_rng(7)
+    e = rng.normal(size=3000)
+    x = np.empty_like(e)
+    x[0] = e[0]
+    for k in range(1, len(e)):
+        x[k] = 0.8 * x[k - 1] + e[k]
+    series = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    assert run_error(series, 0.0, 0.0) == pytest.approx(newey_west_error(x), rel=1e-9)
+    lags = int(np.floor(Bartlett(x - x.mean(), force_int=False).bandwidth))
+    ols = sm.OLS(x, np.ones(len(x))).fit(cov_type="HAC", cov_kwds={"maxlags": lags})
+    assert newey_west_error(x, lags) == pytest.approx(float(ols.bse[0]), rel=1e-9)
+
+
+def test_run_error_covers_correlated_noise():
+    """Over 300 AR(1) runs (phi 0.9, 1500 samples: a long-run variance 100 times the white
+    one), the mean is within 3 run_error of 0 in at least 98 % of runs; the white-noise
+    standard error std/sqrt(N) would cover it far less often."""
+    rng = np.random.default_rng(3)
+    inside, inside_white = 0, 0
+    for _ in range(300):
+        e = rng.normal(size=1500)
+        x = np.empty_like(e)
+        x[0] = e[0] / np.sqrt(1 - 0.81)
+        for k in range(1, len(e)):
+            x[k] = 0.9 * x[k - 1] + e[k]
+        series = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+        inside += abs(x.mean()) <= 3 * run_error(series, 0.0, 0.0)
+        inside_white += abs(x.mean()) <= 3 * x.std(ddof=1) / np.sqrt(len(x))
+    assert inside >= 0.98 * 300
+    assert inside_white < 0.8 * 300
 
 
 @pytest.fixture(scope="module")
@@ -212,33 +266,33 @@ def test_segment_mean_sees_every_sample_not_the_regressor_samples():
     assert level == pytest.approx(expected, abs=1e-6)
     assert level == pytest.approx(0.7, abs=1e-6)
     assert np.mean(tau[ks] - y_R_all[ks]) == pytest.approx(5.7)  # what the sparse mean saw
-    # batch means: 5 contiguous batches of 120 samples, each 0.7 (to the spline's error)
-    batches = np.array_split(tau[k0:k1] - y_R_all[k0:k1], 5)
-    assert error == pytest.approx(max(np.std([b.mean() for b in batches], ddof=1) / np.sqrt(5),
-                                      1e-6 * 0.7), rel=1e-3)
+    # the HAC error of that mean: the alternation cancels in it (a long-run variance of
+    # 0, which the Bartlett kernel approaches as 25 / (bandwidth + 1)), a tenth of what a
+    # white-noise standard error of +-5 N m would say
+    assert error == pytest.approx(max(newey_west_error(tau[k0:k1] - y_R_all[k0:k1]),
+                                      1e-6 * 0.7), rel=1e-3, abs=1e-7)
+    assert error < 0.1 * 5.0 / np.sqrt(k1 - k0)
 
 
 def test_segment_error_removes_the_payload_gravity_along_the_sweep():
     """A run over which the payload's gravity regressor Y_m grows (a long sweep): with the
-    payload removed the batch means agree and the error is that of the noise alone, the
-    numpy standard error of the five batch means of tau - Y_R - m Y_m; left in, the drift
-    of m Y_m would count as noise."""
+    payload removed the error is that of the noise alone, the HAC (Newey-West) standard
+    error of the mean of tau - Y_R - m Y_m by numpy; left in, the drift of m Y_m would
+    count as noise."""
     rng = np.random.default_rng(4)
     k0, k1, mass = 0, 1500, 3.0
     ks = np.arange(k0, k1, 50)
     y_m = np.linspace(-2.0, 2.0, k1)  # N m per kg: the gravity arm along the sweep
     noise = 0.05 * rng.normal(size=k1)
     tau = 0.8 + mass * y_m + noise
-    level, error, batches = segment_mean(tau, ks, np.zeros(ks.size), k0, k1,
-                                         y_m[ks], np.zeros(ks.size), (mass, 0.0))
+    level, error, series = segment_mean(tau, ks, np.zeros(ks.size), k0, k1,
+                                        y_m[ks], np.zeros(ks.size), (mass, 0.0))
     residual = tau - mass * y_m  # a straight line: the spline through its samples is exact
-    expected = np.std([b.mean() for b in np.array_split(residual, 5)], ddof=1) / np.sqrt(5)
-    assert error == pytest.approx(expected, rel=1e-9)
-    assert error < 0.01  # the noise's: 0.05 / sqrt(1500) is 0.0013
+    assert error == pytest.approx(newey_west_error(residual), rel=1e-6)
+    assert error == pytest.approx(0.05 / np.sqrt(1500), rel=0.3)  # white noise's
     assert level == pytest.approx(np.mean(tau), rel=1e-12)
-    np.testing.assert_allclose(batches[:, 1], [b.mean() for b in np.array_split(y_m, 5)],
-                               rtol=1e-9, atol=1e-12)
-    assert batch_error(batches, 0.0, 0.0) > 100 * error  # the drift, counted as noise
+    np.testing.assert_allclose(series[:, 1], y_m, rtol=1e-9, atol=1e-12)
+    assert run_error(series, 0.0, 0.0) > 100 * error  # the drift, counted as noise
 
 
 @pytest.mark.parametrize("cutoff", [-1.0, float("nan"), float("inf")])
@@ -289,9 +343,9 @@ def test_a_points_payload_regressor_is_its_mean_over_every_sample():
     k = np.arange(k1)
     y_m_all = -5.5 * np.cos(-0.55 + 1.1 * k / (k1 - 1))  # N m per kg over a 1.1 rad sweep
     ks = np.unique(np.linspace(k0, k1 - 1, (k1 - k0) // 50).astype(int))
-    _, _, batches = segment_mean(np.zeros(k1), ks, np.zeros(ks.size), k0, k1, y_m_all[ks],
-                                 np.zeros(ks.size))
-    y_m, y_I = _every_sample_means(batches, k1 - k0)
+    _, _, series = segment_mean(np.zeros(k1), ks, np.zeros(ks.size), k0, k1, y_m_all[ks],
+                                np.zeros(ks.size))
+    y_m, y_I = _every_sample_means(series)
     assert y_m == pytest.approx(np.mean(y_m_all), rel=1e-7)
     assert y_I == 0.0
     assert abs(np.mean(y_m_all[ks]) - np.mean(y_m_all)) > 5e-3  # what the old mean saw

@@ -14,8 +14,8 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    while every other joint rests. Each gives one point: the speed (the position change
    over the run's middle, exact under encoder quantization), and the mean over every sample of
    tau - Y_R - m Y_m - I Y_I (the regressors every 50 ms, by a cubic spline between), with
-   its standard error from batch means (5 batches, so that correlated noise is counted
-   honestly).
+   its HAC standard error (Newey-West, automatic bandwidth: the torque is correlated in
+   time; run_error).
 3. *Dynamic rows*: every other sample (on a grid of 1/(2 cutoff), about independent after
    the filter) where a joint slides, away from reversals, gives one row per sliding joint.
 4. One weighted nonlinear least-squares fit (scipy.optimize.least_squares) of
@@ -26,7 +26,7 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    the fitted friction removed (`payload_least_squares`).
 5. Standard errors: sqrt(diag((J^T J)^-1)) of the weighted Jacobian J at the solution,
    after each group of rows is reweighted to unit variance over its degrees of freedom
-   (segment groups never below their batch-means errors: the Particle Data Group's scale
+   (segment groups never below their HAC errors: the Particle Data Group's scale
    factor max(1, sqrt(chi2/dof)); docs/identification.md, "The fit", 5).
 """
 
@@ -48,8 +48,9 @@ MIN_DURATION = 2.0  # s: a shorter log cannot hold a single useful segment
 MIN_SEGMENT = 0.4  # s: the shortest run that counts as a steady segment
 KEEP = (0.3, 0.75)  # the part of a run kept: after the ramp and settling, before the stop
 STEADY_TOLERANCE = 0.1  # the two halves' speeds agree within this (plus a count)
-BATCHES = 5
 REST_FRACTION = 0.01
+OFFSET_ROUNDS = 20  # the payload offset's fixed point (_with_offset): at most these steps,
+OFFSET_TOLERANCE = 1e-10  # to this relative change
 
 
 @dataclass
@@ -192,23 +193,60 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
         names = list(log.joint_names)
         runs, in_segment = _steady_runs(signals, names, where)
         states = _model_states(signals, effort_held)
-        cache = {}
 
-        def regressors(k):
-            if k not in cache:
-                cache[k] = robot.regressors(*(x[k] for x in states))
-            return cache[k]
+        def at(robot_k):  # the fit with the payload at robot_k's offset
+            cache = {}
 
-        payload = prior if prior is not None else (0.0, 0.0)
-        points, batches = _segment_points(signals, runs, regressors, payload, log.t[0])
-        row_k, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
-        rows = _rows(points, *dynamic)
-        ident = _fit(rows, points, batches, names, where, prior, identify_payload,
-                     log.duration)
-        ident.resolution = signals.resolution
-        if fit_offset:
-            ident.payload_offset = _offset_fit(robot, ident, rows, row_k, states)
+            def regressors(k):
+                if k not in cache:
+                    cache[k] = robot_k.regressors(*(x[k] for x in states))
+                return cache[k]
+
+            payload = prior if prior is not None else (0.0, 0.0)
+            points, series = _segment_points(signals, runs, regressors, payload, log.t[0])
+            row_k, *dynamic = _dynamic_rows(signals, in_segment, regressors, cutoff, states[1])
+            rows = _rows(points, *dynamic)
+            ident = _fit(rows, points, series, names, where, prior, identify_payload,
+                         log.duration)
+            ident.resolution = signals.resolution
+            return ident, rows, row_k
+
+        ident, rows, row_k = at(robot)
+        if fit_offset and identify_payload:
+            ident = _with_offset(robot, at, ident, rows, row_k, states)
         return ident
+
+
+def _with_offset(robot, at, ident, rows, row_k, states):
+    """The offset c as the fixed point of one round (the joint fit at c, then the offset fit
+    with its friction: both move with c), by scipy.optimize.fixed_point (Steffensen's
+    acceleration of the alternation, which alone converges linearly); the result is the
+    joint fit at that offset, with the offset fit."""
+    from scipy.optimize import fixed_point
+
+    from apfc.robot import Robot
+
+    def moved(c):
+        return Robot.from_pinocchio(robot.pinocchio_model(), robot.payload_frame, c)
+
+    first = _offset_fit(robot, ident, rows, row_k, states)
+    if first is None:
+        return ident
+
+    def round_(c):
+        fitted = _offset_fit(moved(c), *at(moved(c)), states)
+        return fitted.offset if fitted is not None else c
+
+    try:
+        c = fixed_point(round_, first.offset, xtol=OFFSET_TOLERANCE, maxiter=OFFSET_ROUNDS)
+    except RuntimeError:  # not converged: the last round's offset, noted
+        c = round_(first.offset)
+        ident.notes.append(f"the payload offset did not converge in {OFFSET_ROUNDS} rounds")
+    notes = ident.notes
+    ident, rows, row_k = at(moved(c))
+    ident.notes[:0] = [n for n in notes if n not in ident.notes]
+    ident.payload_offset = _offset_fit(moved(c), ident, rows, row_k, states)
+    return ident
 
 
 def _offset_fit(robot, ident, rows: _Rows, row_k, states):
@@ -326,33 +364,31 @@ def _steady_runs(s: _Signals, names, where):
 
 
 def _segment_points(s: _Signals, runs, regressors, payload, t_origin):
-    """One SegmentPoint per steady run, with its batch means (segment_mean); the
+    """One SegmentPoint per steady run, with its sample series (segment_mean); the
     regressors every ~50 ms of the run (they vary slowly on it)."""
     seg_stride = max(1, int(round(0.05 / s.dt)))
-    points, seg_batches = [], []
+    points, seg_series = [], []
     for j, sign, k0, k1 in runs:
         ks = np.unique(np.linspace(k0, k1 - 1, max(4, (k1 - k0) // seg_stride)).astype(int))
         Y = [regressors(int(k)) for k in ks]
         y_R = np.array([y.Y_R[j] for y in Y])
         y_m = np.array([y.Y_m[j] for y in Y])
         y_I = np.array([y.Y_I[j] for y in Y])
-        level, error, batches = segment_mean(s.tau[:, j], ks, y_R, k0, k1, y_m, y_I, payload)
-        seg_batches.append(batches)
+        level, error, run = segment_mean(s.tau[:, j], ks, y_R, k0, k1, y_m, y_I, payload)
+        seg_series.append(run)
         speed = (s.q[k1, j] - s.q[k0, j]) / ((k1 - k0) * s.dt)
         # Y_m and Y_I averaged over every sample, as the torque is (over the regressor's
         # samples alone, their ends weigh 1/N too much: on the UR5's shoulder lift at
         # 0.97 rad/s, 0.072 N m of the payload's gravity counted as friction).
-        y_m_mean, y_I_mean = _every_sample_means(batches, k1 - k0)
+        y_m_mean, y_I_mean = _every_sample_means(run)
         points.append(SegmentPoint(j, sign, float(speed), level, y_m_mean, y_I_mean, error,
                                    float(s.t[k0] + t_origin), float(s.t[k1] + t_origin)))
-    return points, seg_batches
+    return points, seg_series
 
 
-def _every_sample_means(batches, samples) -> tuple[float, float]:
-    """The means of Y_m and Y_I over a run's samples from its batch means (weighted by the
-    batches' sizes, as np.array_split makes them)."""
-    sizes = np.array([len(b) for b in np.array_split(np.arange(samples), BATCHES)], dtype=float)
-    means = sizes @ batches[:, 1:] / sizes.sum()
+def _every_sample_means(series) -> tuple[float, float]:
+    """The means of Y_m and Y_I over every sample of a run (segment_mean's series)."""
+    means = series[:, 1:].mean(axis=0)
     return float(means[0]), float(means[1])
 
 
@@ -446,7 +482,7 @@ class _Problem:
                              max_nfev=max_nfev)
 
 
-def _fit(rows: _Rows, points, seg_batches, names, where, prior, identify_payload,
+def _fit(rows: _Rows, points, seg_series, names, where, prior, identify_payload,
          duration) -> Identification:
     """Steps 4 and 5: the start, the joint fit, the reweighting and the standard errors."""
     n = len(names)
@@ -456,7 +492,7 @@ def _fit(rows: _Rows, points, seg_batches, names, where, prior, identify_payload
         notes.append("the log has too few dynamic rows to identify the payload: the prior kept")
     prior = tuple(prior) if prior is not None else (0.0, 0.0)
     seg_w = 1.0 / np.array([p.error for p in points])
-    mass, inertia, friction, seg_w, dyn_w = _start(rows, seg_batches, seg_w, n, names, where,
+    mass, inertia, friction, seg_w, dyn_w = _start(rows, seg_series, seg_w, n, names, where,
                                                    payload_free, prior)
     problem = _Problem(rows, n, payload_free, prior, seg_w, dyn_w)
     x0 = problem.start(mass, inertia, friction)
@@ -481,8 +517,8 @@ def _fit(rows: _Rows, points, seg_batches, names, where, prior, identify_payload
                     (f"{names[j]} {'+-'[d]} Fs ", f"{names[j]} {'+-'[d]} vs "))]
                 notes.append(f"{names[j]} {'+-'[d]}: {count} steady speeds, Coulomb + "
                              "viscous fitted: Fs = Fc, vs not identified (the prior's kept)")
-    for point, batches in zip(points, seg_batches):  # as the fit weighed them
-        point.error = batch_error(batches, mass, inertia)
+    for point, run in zip(points, seg_series):  # as the fit weighed them
+        point.error = run_error(run, mass, inertia)
     offset = problem.offset
     mass_error, inertia_error = (errors[0], errors[1]) if payload_free else (np.nan, np.nan)
     r, segments = result.fun, len(rows.seg_v)
@@ -498,7 +534,7 @@ def _fit(rows: _Rows, points, seg_batches, names, where, prior, identify_payload
         dynamic_rows=int(len(rows.dyn_v)), log_duration=float(duration), notes=notes)
 
 
-def _start(rows: _Rows, seg_batches, seg_w, n, names, where, payload_free, prior):
+def _start(rows: _Rows, seg_series, seg_w, n, names, where, payload_free, prior):
     """The start: alternate the per-direction Stribeck fits (stribeck.fit; Coulomb +
     viscous by weighted linear least squares for 2-3 speeds) and the payload least
     squares, twice. Returns (m, I, friction, segment weights, dynamic-row weights)."""
@@ -507,7 +543,7 @@ def _start(rows: _Rows, seg_batches, seg_w, n, names, where, payload_free, prior
     dyn_w = np.ones(len(rows.dyn_v))
     for round_ in range(2):
         if round_ > 0:  # the segments' errors at the payload found (segment_mean)
-            seg_w = 1.0 / np.array([batch_error(b, mass, inertia) for b in seg_batches])
+            seg_w = 1.0 / np.array([run_error(b, mass, inertia) for b in seg_series])
         for j in range(n):
             for d in (0, 1):
                 sel = (rows.seg_j == j) & (rows.seg_dir == d)
@@ -561,9 +597,9 @@ def _reweight(problem: _Problem, result) -> None:
     """Honest weights (feasible generalised least squares): each group of rows (a joint's
     segment points per direction, a joint's dynamic rows) is rescaled so that its weighted
     residuals have unit variance over its degrees of freedom, never below the variance its
-    batch means give (the Particle Data Group's scale factor S = max(1, sqrt(chi2 / dof)):
+    HAC errors give (the Particle Data Group's scale factor S = max(1, sqrt(chi2 / dof)):
     with 3 degrees of freedom a group's chi2 is often small by chance, and a shrunken error
-    hides the biases the batch means cannot see), and the dynamic rows' variance is inflated
+    hides the biases the HAC errors cannot see), and the dynamic rows' variance is inflated
     by (1 + rho)/(1 - rho) for the lag-1 correlation rho of their residuals (what the model
     misses is smooth, not white)."""
     rows, segments = problem.r, len(problem.r.seg_v)
@@ -601,26 +637,25 @@ def segment_mean(tau, ks, y_R, k0, k1, y_m=None, y_I=None, payload=(0.0, 0.0)):
     """The mean of tau - Y_R over EVERY sample k0..k1-1 of a steady run (Y_R, the arm's
     slowly varying part, computed at the samples ks and interpolated by a cubic spline:
     linear interpolation's error, h^2 Y_R''/12 on average, was 0.01 N m on the UR5's
-    shoulder lift at 50 ms), its standard error, and the batch means behind it.
+    shoulder lift at 50 ms), its standard error, and the sample series behind it.
 
     Under coarse sensing the applied torque swings by several times the friction from one
     control period to the next (the PID's derivative term acts on quantized positions):
     a mean over the regressor's sparse samples alone aliases that swing (on the SCARA's
     joint 1, 3.2 N m rms of error on a friction of 0.7 N m; docs/identification.md).
 
-    The standard error is that of batch means (BATCHES contiguous batches, so that
-    correlated noise counts; Law and Kelton's method of batch means) of
-    tau - Y_R - m Y_m - I Y_I at payload = (m, I): the payload's gravity changes along a
-    long sweep, and left in, it would count as noise. Returns (level, error, batches)
-    with batches (BATCHES, 3): the batch means of tau - Y_R, Y_m and Y_I over every
+    The standard error is the heteroskedasticity and autocorrelation consistent (HAC) one
+    of the mean of tau - Y_R - m Y_m - I Y_I at payload = (m, I) (run_error): the payload's
+    gravity changes along a long sweep, and left in, it would count as noise. Returns
+    (level, error, series) with series (samples, 3): tau - Y_R, Y_m and Y_I at every
     sample (Y_m and Y_I interpolated as Y_R is)."""
     grid = np.arange(k0, k1)
     parts = [tau[k0:k1] - _interpolate(ks, y_R, grid)]
     for y in (y_m, y_I):
         parts.append(np.zeros(k1 - k0) if y is None else _interpolate(ks, y, grid))
-    batches = np.array([[b.mean() for b in np.array_split(x, BATCHES)] for x in parts]).T
+    series = np.column_stack(parts)
     level = float(parts[0].mean())
-    return level, batch_error(batches, *payload, level=level), batches
+    return level, run_error(series, *payload, level=level), series
 
 
 def _interpolate(ks, y, grid) -> np.ndarray:
@@ -631,12 +666,24 @@ def _interpolate(ks, y, grid) -> np.ndarray:
     return CubicSpline(ks, y)(grid)
 
 
-def batch_error(batches, mass, inertia, level=None) -> float:
-    """The batch-means standard error of a run's tau - Y_R - m Y_m - I Y_I (segment_mean)."""
-    residual = batches[:, 0] - mass * batches[:, 1] - inertia * batches[:, 2]
-    error = float(np.std(residual, ddof=1) / np.sqrt(len(residual)))
-    level = batches[:, 0].mean() if level is None else level
-    return max(error, 1e-6 * (abs(level) + 1e-12))
+def run_error(series, mass, inertia, level=None) -> float:
+    """The standard error of the mean of a run's tau - Y_R - m Y_m - I Y_I (segment_mean's
+    series): sqrt(long-run variance / samples), the long-run variance by the Bartlett kernel
+    with Newey and West's (1994) automatic bandwidth (arch.covariance.kernel.Bartlett;
+    docs/identification.md, "The fit", 2). The torque of a coarse-sensing PID is nearly
+    periodic within a run (the limit cycle on the encoder's counts): the method of 5 batch
+    means that this replaces saw batches of whole cycles agree by chance, and gave errors
+    up to 27 times too small (the Panda's joint 5 at -0.035 rad/s: 0.0003 N m for a point
+    0.0094 N m off its true curve)."""
+    from arch.covariance.kernel import Bartlett
+
+    residual = series[:, 0] - mass * series[:, 1] - inertia * series[:, 2]
+    level = float(series[:, 0].mean()) if level is None else level
+    floor = 1e-6 * (abs(level) + 1e-12)
+    if len(residual) < 3 or np.ptp(residual) <= floor:
+        return floor
+    long_run = float(Bartlett(residual, force_int=False).cov.long_run[0, 0])
+    return max(float(np.sqrt(max(long_run, 0.0) / len(residual))), floor)
 
 
 def _tiny_vs(v) -> float:

@@ -27,6 +27,7 @@ from scipy.optimize import least_squares
 
 from apfc.identify import stribeck
 
+REACH = 2.0  # m: the offset is sought within this of its start
 
 @dataclass
 class PayloadWithOffset:
@@ -56,10 +57,15 @@ class BodyRegressor:
         return np.array(full[:, self.columns])
 
     def parameters(self, mass, offset, inertia) -> np.ndarray:
-        """pi(m, c, I) of (20b), pinocchio's order (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)."""
-        body = pinocchio.Inertia(float(mass), self.placement.act(np.asarray(offset, float)),
-                                 float(inertia) * np.eye(3))
-        return np.array(body.toDynamicParameters())
+        """pi(m, c, I) of (20b) in pinocchio's order (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz):
+        the inertia about the joint's origin by the parallel-axis theorem (written out, so
+        that it holds for any trial value the solver takes; pinocchio.Inertia refuses a
+        non-positive one)."""
+        c = self.placement.act(np.asarray(offset, dtype=float))
+        about_origin = inertia * np.eye(3) + mass * (c @ c * np.eye(3) - np.outer(c, c))
+        return np.array([mass, *(mass * c), about_origin[0, 0], about_origin[0, 1],
+                         about_origin[1, 1], about_origin[0, 2], about_origin[1, 2],
+                         about_origin[2, 2]])
 
 
 def fit(body: BodyRegressor, Y: np.ndarray, target: np.ndarray, weights: np.ndarray,
@@ -82,9 +88,13 @@ def fit(body: BodyRegressor, Y: np.ndarray, target: np.ndarray, weights: np.ndar
         return np.column_stack([(parameters(x + step * e) - parameters(x - step * e))
                                 / (2 * step) for e in np.eye(5)])
 
-    result = least_squares(lambda x: A @ parameters(x) - b, x0 / scale,
-                           jac=lambda x: A @ jacobian_of_parameters(x), x_scale="jac",
-                           xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    # m, I >= 0 and c within REACH of the start: a direction the motion does not see (the
+    # SCARA's vertical offset) would otherwise wander off without bound
+    lower = np.array([0.0, *(x0[1:4] - REACH), 0.0]) / scale
+    upper = np.array([np.inf, *(x0[1:4] + REACH), np.inf]) / scale
+    result = least_squares(lambda x: A @ parameters(x) - b, np.clip(x0 / scale, lower, upper),
+                           jac=lambda x: A @ jacobian_of_parameters(x), bounds=(lower, upper),
+                           x_scale="jac", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
     p = result.x * scale
     covariance, determined = stribeck.covariance_of(result.jac / scale)
     errors = np.sqrt(np.maximum(np.diag(covariance), 0.0))

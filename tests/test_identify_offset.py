@@ -1,0 +1,108 @@
+"""The payload with its centre of mass unknown (apfc.identify.offset, docs/method.md (20b)):
+its body regressor against pinocchio's rnea of the arm with the payload appended, its fit
+against exact synthetic rows, and `apfc identify --fit-offset` on a noise-free log whose
+payload sits at another offset than the scenario says."""
+
+import numpy as np
+import pinocchio
+import pytest
+
+from apfc import Scenario
+from apfc.identify import identify
+from apfc.identify import offset
+from apfc.robot import Robot
+from apfc.scenario.shipped import PANDA, PAPER_SCARA
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return Scenario.from_toml(PANDA).robot_model()
+
+
+def _state(model, rng):
+    return (pinocchio.randomConfiguration(model), rng.normal(size=model.nv),
+            rng.normal(size=model.nv))
+
+
+def test_body_regressor_is_the_payload_part_of_rnea(panda):
+    """Y_body pi(m, c, I) is rnea of the arm with a payload body (m, c, I) appended
+    (Robot.augmented_model, pinocchio's own appendBodyToJoint) minus rnea without it, at
+    another offset than the robot's; and at the robot's offset it is m Y_m + I Y_I (4)."""
+    rng = np.random.default_rng(2)
+    body = offset.BodyRegressor(panda)
+    m, c, I = 1.7, np.array([0.05, -0.03, 0.08]), 0.02
+    moved = Robot.from_pinocchio(panda.pinocchio_model(), panda.payload_frame, c)
+    with_payload = moved.augmented_model(m, I)
+    plain = panda.pinocchio_model()
+    for _ in range(5):
+        q, v, a = _state(plain, rng)
+        expected = (pinocchio.rnea(with_payload, with_payload.createData(), q, v, a)
+                    - pinocchio.rnea(plain, plain.createData(), q, v, a))
+        np.testing.assert_allclose(body.rows(q, v, a) @ body.parameters(m, c, I), expected,
+                                   rtol=1e-9, atol=1e-9)
+        Y = panda.regressors(q, v, v, a)
+        np.testing.assert_allclose(
+            body.rows(q, v, a) @ body.parameters(m, panda.payload_offset, I),
+            m * Y.Y_m + I * Y.Y_I, rtol=1e-9, atol=1e-9)
+
+
+def test_offset_fit_recovers_mass_offset_and_inertia(panda):
+    """Exact rows at random states: (m, c, I) to 1e-6 from a start with the offset at 0 and
+    m, I 20 % off; the standard errors are finite."""
+    rng = np.random.default_rng(5)
+    body = offset.BodyRegressor(panda)
+    m, c, I = 2.5, np.array([0.03, 0.05, -0.02]), 0.05
+    rows, target = [], []
+    for _ in range(60):
+        B = body.rows(*_state(body.model, rng))
+        rows.append(B)
+        target.append(B @ body.parameters(m, c, I))
+    fit = offset.fit(body, np.vstack(rows), np.concatenate(target), np.ones(60 * 7),
+                     (2.0, np.zeros(3), 0.04))
+    assert fit.mass == pytest.approx(m, rel=1e-6)
+    np.testing.assert_allclose(fit.offset, c, atol=1e-6)
+    assert fit.inertia == pytest.approx(I, rel=1e-6)
+    assert np.all(np.isfinite([fit.mass_error, fit.inertia_error, *fit.offset_error]))
+
+
+def _scara_log_with_offset(scenario, true_offset, mass=2.34, inertia=0.0243):
+    """The SCARA's excitation with the exact torque of a payload at `true_offset` (noise
+    free, every 2nd control sample, the effort sampled): the scenario's robot says (0, 0, 0)."""
+    from test_identify import _synthetic_log
+
+    model = scenario.robot_model()
+    moved = Robot.from_pinocchio(model.pinocchio_model(), model.payload_frame, true_offset)
+
+    class Moved:  # the scenario with the moved payload, for the synthetic log's torque
+        def __getattr__(self, name):
+            return getattr(scenario, name)
+
+        def robot_model(self):
+            return moved
+
+    return _synthetic_log(Moved(), stride=2, mass=mass, inertia=inertia)
+
+
+def test_identify_fits_the_offset_on_a_noise_free_log():
+    """The SCARA log of a payload 4 cm and -2 cm off the frame in x and y: fit_offset
+    recovers them, m and I to 1e-6; the vertical offset, which no joint of a SCARA sees,
+    has no standard error and keeps the scenario's value. Without the offset fit, I is
+    more than 1 % off."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    robot = scenario.robot_model()
+    true_offset = np.array([0.04, -0.02, 0.03])
+    log = _scara_log_with_offset(scenario, true_offset)
+    ident = identify(log, robot, cutoff=0, effort_held=False, fit_offset=True)
+    fit = ident.payload_offset
+    np.testing.assert_allclose(fit.offset[:2], true_offset[:2], atol=1e-6)
+    assert fit.mass == pytest.approx(2.34, rel=1e-6)
+    assert fit.inertia == pytest.approx(0.0243, rel=1e-6)
+    assert np.all(np.isfinite(fit.offset_error[:2]))
+    assert not np.isfinite(fit.offset_error[2])
+    assert fit.offset[2] == robot.payload_offset[2]
+    # the joint fit is the one at the fitted offset: its friction is exact too
+    assert ident.inertia == pytest.approx(0.0243, rel=1e-6)
+    np.testing.assert_allclose(ident.friction[:, :, 0],
+                               [spec.Fc for spec in scenario.friction], rtol=1e-6)
+    assumed = identify(log, robot, cutoff=0, effort_held=False)  # at the scenario's (0, 0, 0)
+    assert abs(assumed.inertia / 0.0243 - 1) > 1e-2
