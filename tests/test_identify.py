@@ -330,6 +330,10 @@ def test_presliding_counts_the_breakaway_displacement_in_encoder_counts(scara, t
             assert row["encoder_count"] == pytest.approx(count, rel=1e-5)
             assert row["counts"] == pytest.approx(expected / count, rel=1e-2)
             assert row["identifiable_with_a_presliding_segment"] is False
+            # one count of a sweep of half the displacement each way: 2 / counts of sigma0
+            assert row["sigma0_relative_resolution"] == pytest.approx(
+                2 * count / expected, rel=1e-2)
+            assert row["sigma0_relative_resolution"] > 1
 
 
 def test_a_points_payload_regressor_is_its_mean_over_every_sample():

@@ -670,7 +670,7 @@ def run_error(series, mass, inertia, level=None) -> float:
     """The standard error of the mean of a run's tau - Y_R - m Y_m - I Y_I (segment_mean's
     series): sqrt(long-run variance / samples), the long-run variance by the Bartlett kernel
     with Newey and West's (1994) automatic bandwidth (arch.covariance.kernel.Bartlett;
-    docs/identification.md, "The fit", 2). The torque of a coarse-sensing PID is nearly
+    docs/method.md §11, (20c); docs/identification.md, "The fit", 2). The torque of a coarse-sensing PID is nearly
     periodic within a run (the limit cycle on the encoder's counts): the method of 5 batch
     means that this replaces saw batches of whole cycles agree by chance, and gave errors
     up to 27 times too small (the Panda's joint 5 at -0.035 rad/s: 0.0003 N m for a point

@@ -115,7 +115,11 @@ def offset_table(fit) -> dict:
 def presliding(ident, friction_tables) -> list[dict]:
     """Per joint: the break-away displacement Fs/sigma0 (docs/method.md §2: the bristles'
     deflection at the break-away force, with the prior sigma0), the log's encoder count
-    (apfc.identify.fit._resolution) and how many counts the one spans."""
+    (apfc.identify.fit._resolution), how many counts the one spans, and the best relative
+    resolution of sigma0 that a pre-sliding segment on this encoder could give: sigma0 is
+    the slope of the friction torque over the displacement, which stays below Fs/sigma0 (a
+    sweep of half of it each way keeps the bristles nearly linear), so one count of
+    displacement is 2 / counts of it (docs/identification.md, "What is not identifiable")."""
     out = []
     for j, table in enumerate(friction_tables):
         displacement = max(table["Fs"]) / table["sigma0"]
@@ -123,6 +127,8 @@ def presliding(ident, friction_tables) -> list[dict]:
         counts = displacement / count if count > 0 else math.nan
         out.append({"joint": table["joint"], "breakaway_displacement": _round(displacement),
                     "encoder_count": _round(count), "counts": _round(counts, 3),
+                    "sigma0_relative_resolution": _round(2 / counts, 3) if counts > 0
+                    else math.inf,
                     "identifiable_with_a_presliding_segment": bool(counts >= PRESLIDING_COUNTS)})
     return out
 

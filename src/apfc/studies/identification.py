@@ -61,10 +61,34 @@ def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict
                  str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
                  "--json", str(directory / "identified.json")]) == 0
     timing["identify_s"] = time.perf_counter() - started
+    assert apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
+                 str(directory / "identified_offset.toml"), "--json",
+                 str(directory / "identified_offset.json")]) == 0
     identified = json.loads((directory / "identified.json").read_text())
-    summary = compare(Scenario.from_toml(excite), identified, robot, sensing, timing)
+    scenario = Scenario.from_toml(excite)
+    summary = compare(scenario, identified, robot, sensing, timing)
+    summary["offset_fit"] = compare_offset(
+        scenario, json.loads((directory / "identified_offset.json").read_text()))
     summary["tracking"] = tracking_check(robot, identified)
     return summary
+
+
+def compare_offset(scenario, identified) -> dict:
+    """The payload fitted with its offset (`apfc identify --fit-offset`) against the truth:
+    the offset's error per axis (m) and in standard errors (None: not determined by the
+    motion), and m, I at the fitted offset."""
+    fit = identified["identification"]["payload_offset"]
+    true = [float(x) for x in scenario.robot.payload_offset]
+    axes = []
+    for estimate, se, value in zip(fit["offset"], fit["offset_error"], true):
+        axes.append({"true": value, "estimate": estimate, "error": estimate - value,
+                     "se": se if se > 0 else None,
+                     "in_se": abs(estimate - value) / se if se > 0 else None})
+    payload = scenario.payload
+    return {"axes": axes, "mass": fit["mass"] / payload.mass - 1,
+            "mass_se": abs(fit["mass"] - payload.mass) / fit["mass_error"],
+            "inertia": fit["inertia"] / payload.inertia - 1,
+            "inertia_se": abs(fit["inertia"] - payload.inertia) / fit["inertia_error"]}
 
 
 def tracking_check(robot: str, identified: dict) -> dict:
@@ -202,6 +226,21 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
                          f"{fmt(spread['coarse'] / spread['good'], 3)} | "
                          f"{percent(error['coarse'])} | {percent(error['good'])} | "
                          f"{fmt(error['coarse'] / error['good'], 3)} |")
+    lines += ["", "The payload with its offset fitted (`apfc identify --fit-offset`): the offset's "
+              "error per axis of the payload frame (in parentheses, in standard errors; n.i.: "
+              "the motion does not determine it), and m, I at the fitted offset:", "",
+              "| robot | sensing | true offset, m | error x | y | z | m | I |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        fit = r.get("offset_fit")
+        if not fit:
+            continue
+        cells = [f"{fmt(a['error'], 2, signed=True)} ({fmt(a['in_se'], 2)})"
+                 if a["in_se"] is not None else "n.i." for a in fit["axes"]]
+        lines.append(f"| {r['robot']} | {r['sensing']} | {fmt([a['true'] for a in fit['axes']])} | "
+                     + " | ".join(cells) + f" | {percent(fit['mass'], signed=True)} "
+                     f"({fmt(fit['mass_se'], 2)} SE) | {percent(fit['inertia'], signed=True)} "
+                     f"({fmt(fit['inertia_se'], 2)} SE) |")
     lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
     for r in results:
         lines += [f"**{r['robot']}, {r['sensing']}**", "",
