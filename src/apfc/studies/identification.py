@@ -5,6 +5,7 @@
     python -m apfc.studies.identification --table [--out DIR]
     python -m apfc.studies.identification --diagnose DIR/scara_coarse
     python -m apfc.studies.identification --decompose DIR/ur5_good shoulder_lift_joint
+    python -m apfc.studies.identification --points DIR/ur5_coarse
 
 For each robot's shipped scenario and sensing preset it runs the three commands
 
@@ -12,6 +13,8 @@ For each robot's shipped scenario and sensing preset it runs the three commands
     apfc simulate DIR/excite.toml --controller pid --log DIR/run.mcap --out DIR/sim
     apfc identify DIR/run.mcap --scenario DIR/excite.toml -o DIR/identified.toml \
         --figure DIR/friction.png --json DIR/identified.json
+    apfc identify DIR/run.mcap --scenario DIR/excite.toml --fit-offset \
+        -o DIR/identified_offset.toml --json DIR/identified_offset.json
 
 and compares the identified values with the scenario's truth: the relative error of every
 friction parameter per joint and direction and of the payload, and how many standard
@@ -287,6 +290,72 @@ def diagnose(directory: Path) -> list[dict]:
     return rows
 
 
+def points(directory: Path) -> list[dict]:
+    """Per steady point of DIR/run.mcap (as apfc identify finds them, at the true payload):
+    its friction level minus the scenario's true static curve at its speed, in units of its
+    standard error as identify computes it (HAC, apfc.identify.fit.run_error) and as the 5
+    batch means it replaced gave it; and the spread of the intervals between the encoder's
+    count changes over the run (std/mean: a few per cent when the joint slides smoothly,
+    tens of per cent when it sticks and slips at the encoder's scale)."""
+    from apfc.identify import identify, stribeck
+    from apfc.identify.fit import _model_states, _signals, run_error, segment_mean
+    from apfc.logs import read_log
+
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    m, I = scenario.payload.mass, scenario.payload.inertia
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    ident = identify(log, robot, prior=(m, I))
+    signals = _signals(log, 8.0, str(directory))
+    states = _model_states(signals, True)
+    stride = max(1, int(round(0.05 / signals.dt)))
+    rows = []
+    for p in ident.points:
+        j, d = p.joint, 0 if p.sign > 0 else 1
+        k0 = int(round((p.t0 - log.t[0]) / signals.dt))
+        k1 = int(round((p.t1 - log.t[0]) / signals.dt))
+        ks = np.unique(np.linspace(k0, k1 - 1, max(4, (k1 - k0) // stride)).astype(int))
+        Y = [robot.regressors(*(x[k] for x in states)) for k in ks]
+        _, _, series = segment_mean(signals.tau[:, j], ks, np.array([y.Y_R[j] for y in Y]),
+                                    k0, k1, np.array([y.Y_m[j] for y in Y]),
+                                    np.array([y.Y_I[j] for y in Y]), (m, I))
+        residual = series[:, 0] - m * series[:, 1] - I * series[:, 2]
+        batches = [b.mean() for b in np.array_split(residual, 5)]
+        spec = scenario.friction[j]
+        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d],
+                                                 spec.Fv[d]]))
+        intervals = np.diff(np.flatnonzero(np.diff(signals.q[k0:k1, j]) != 0))
+        rows.append({"joint": robot.joint_names[j], "speed": p.speed,
+                     "level_minus_true": float(residual.mean()) - static,
+                     "se_hac": run_error(series, m, I),
+                     "se_batch_means": float(np.std(batches, ddof=1) / np.sqrt(5)),
+                     "count_interval_spread": float(np.std(intervals) / np.mean(intervals))
+                     if intervals.size > 3 else float("nan")})
+    return rows
+
+
+def points_table(rows) -> str:
+    lines = ["| joint | speed | level - true | SE (HAC) | in SE | SE (5 batch means) | in SE | "
+             "count-interval spread |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['joint']} | {fmt(r['speed'], 3, signed=True)} | "
+                     f"{fmt(r['level_minus_true'], 2, signed=True)} | {fmt(r['se_hac'], 2)} | "
+                     f"{fmt(r['level_minus_true'] / r['se_hac'], 2, signed=True)} | "
+                     f"{fmt(r['se_batch_means'], 2)} | "
+                     f"{fmt(r['level_minus_true'] / r['se_batch_means'], 2, signed=True)} | "
+                     f"{fmt(r['count_interval_spread'], 2)} |")
+    z = {key: np.array([r["level_minus_true"] / r[key] for r in rows])
+         for key in ("se_hac", "se_batch_means")}
+    lines += ["", "| standard error | std of (level - true)/SE | median abs | points beyond 3 | "
+              "largest |", "|---|---|---|---|---|"]
+    for key, label in (("se_hac", "HAC (Newey-West)"), ("se_batch_means", "5 batch means")):
+        lines.append(f"| {label} | {fmt(float(np.std(z[key])), 3)} | "
+                     f"{fmt(float(np.median(np.abs(z[key]))), 3)} | "
+                     f"{int(np.sum(np.abs(z[key]) > 3))} of {len(rows)} | "
+                     f"{fmt(float(np.max(np.abs(z[key]))), 3)} |")
+    return "\n".join(lines)
+
+
 def decompose(directory: Path, joint: str) -> list[dict]:
     """Per steady run of `joint` in DIR (as apfc identify finds them in DIR/run.mcap), the
     plant's own torque balance from DIR/sim/*.npz (the true state, apfc simulate's logs):
@@ -344,8 +413,15 @@ def main(argv=None) -> int:
     parser.add_argument("--decompose", nargs=2, metavar=("DIR", "JOINT"), default=None,
                         help="print, per steady run of JOINT in DIR, the plant's torque "
                              "balance from DIR/sim/*.npz and the friction identify measured")
+    parser.add_argument("--points", metavar="DIR", default=None,
+                        help="print, per steady point of DIR/run.mcap, its level against the "
+                             "true curve in standard errors (HAC and 5 batch means) and the "
+                             "spread of the encoder's count intervals")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.points:
+        print(points_table(points(Path(args.points))))
+        return 0
     if args.decompose:
         print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
               "at interval middle | identified - static |\n|---|---|---|---|---|---|")
