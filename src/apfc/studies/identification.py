@@ -14,7 +14,7 @@ For each robot's shipped scenario and sensing preset it runs the three commands
     apfc identify DIR/run.mcap --scenario DIR/excite.toml -o DIR/identified.toml \
         --figure DIR/friction.png --json DIR/identified.json
     apfc identify DIR/run.mcap --scenario DIR/excite.toml --fit-offset \
-        -o DIR/identified_offset.toml --json DIR/identified_offset.json
+        -o DIR/identified_offset.toml --json DIR/identified_offset.json   (with --fit-offset)
 
 and compares the identified values with the scenario's truth: the relative error of every
 friction parameter per joint and direction and of the payload, and how many standard
@@ -45,7 +45,8 @@ def apfc(arguments: list[str]) -> int:
     return subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
 
 
-def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict:
+def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False,
+               fit_offset: bool = False) -> dict:
     directory = out / f"{robot}_{sensing}"
     directory.mkdir(parents=True, exist_ok=True)
     excite, log = directory / "excite.toml", directory / "run.mcap"
@@ -64,14 +65,16 @@ def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict
                  str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
                  "--json", str(directory / "identified.json")]) == 0
     timing["identify_s"] = time.perf_counter() - started
-    assert apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
-                 str(directory / "identified_offset.toml"), "--json",
-                 str(directory / "identified_offset.json")]) == 0
+    if fit_offset:
+        assert apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
+                     str(directory / "identified_offset.toml"), "--json",
+                     str(directory / "identified_offset.json")]) == 0
     identified = json.loads((directory / "identified.json").read_text())
     scenario = Scenario.from_toml(excite)
     summary = compare(scenario, identified, robot, sensing, timing)
-    summary["offset_fit"] = compare_offset(
-        scenario, json.loads((directory / "identified_offset.json").read_text()))
+    if fit_offset:
+        summary["offset_fit"] = compare_offset(
+            scenario, json.loads((directory / "identified_offset.json").read_text()))
     summary["tracking"] = tracking_check(robot, identified)
     return summary
 
@@ -413,6 +416,8 @@ def main(argv=None) -> int:
     parser.add_argument("--decompose", nargs=2, metavar=("DIR", "JOINT"), default=None,
                         help="print, per steady run of JOINT in DIR, the plant's torque "
                              "balance from DIR/sim/*.npz and the friction identify measured")
+    parser.add_argument("--fit-offset", action="store_true",
+                        help="also identify with the payload offset fitted, and compare it")
     parser.add_argument("--points", metavar="DIR", default=None,
                         help="print, per steady point of DIR/run.mcap, its level against the "
                              "true curve in standard errors (HAC and 5 batch means) and the "
@@ -445,7 +450,7 @@ def main(argv=None) -> int:
     results = json.loads(results_path.read_text()) if results_path.exists() else []
     for robot in args.robots:
         for sensing in args.sensing:
-            summary = round_trip(robot, sensing, out, args.reuse)
+            summary = round_trip(robot, sensing, out, args.reuse, args.fit_offset)
             results = [r for r in results if (r["robot"], r["sensing"]) != (robot, sensing)]
             results.append(summary)
             results_path.write_text(json.dumps(results, indent=2))
