@@ -193,14 +193,26 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
         names = list(log.joint_names)
         runs, in_segment = _steady_runs(signals, names, where)
         states = _model_states(signals, effort_held)
+        cache, bodies = {}, {}
+        body = None
+        if fit_offset and identify_payload:
+            from apfc.identify.offset import BodyRegressor
 
-        def at(robot_k):  # the fit with the payload at robot_k's offset
-            cache = {}
+            body = BodyRegressor(robot)
 
+        def body_rows(k):  # Y_body of (20b) at sample k
+            if k not in bodies:
+                bodies[k] = body.rows(states[0][k], states[1][k], states[3][k])
+            return bodies[k]
+
+        def at(c=None):  # the fit with the payload at the offset c (None: the robot's)
             def regressors(k):
                 if k not in cache:
-                    cache[k] = robot_k.regressors(*(x[k] for x in states))
-                return cache[k]
+                    cache[k] = robot.regressors(*(x[k] for x in states))
+                if c is None:
+                    return cache[k]
+                # Y_m at c: the torque of a unit point mass there (20b); Y_R, Y_I keep
+                return cache[k]._replace(Y_m=body_rows(k) @ body.parameters(1.0, c, 0.0))
 
             payload = prior if prior is not None else (0.0, 0.0)
             points, series = _segment_points(signals, runs, regressors, payload, log.t[0])
@@ -211,31 +223,25 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
             ident.resolution = signals.resolution
             return ident, rows, row_k
 
-        ident, rows, row_k = at(robot)
-        if fit_offset and identify_payload:
-            ident = _with_offset(robot, at, ident, rows, row_k, states)
+        ident, rows, row_k = at()
+        if body is not None:
+            ident = _with_offset(robot, body_rows, at, ident, rows, row_k)
         return ident
 
 
-def _with_offset(robot, at, ident, rows, row_k, states):
+def _with_offset(robot, body_rows, at, ident, rows, row_k):
     """The offset c as the fixed point of one round (the joint fit at c, then the offset fit
     with its friction: both move with c), by scipy.optimize.fixed_point (Steffensen's
     acceleration of the alternation, which alone converges linearly); the result is the
     joint fit at that offset, with the offset fit."""
     from scipy.optimize import fixed_point
 
-    from apfc.robot import Robot
-
-    def moved(c):
-        return Robot.from_pinocchio(robot.pinocchio_model(), robot.payload_frame, c)
-
-    first = _offset_fit(robot, ident, rows, row_k, states)
+    first = _offset_fit(robot, body_rows, ident, rows, row_k, robot.payload_offset)
     if first is None:
         return ident
 
     def round_(c):
-        fitted = _offset_fit(moved(c), *at(moved(c)), states)
-        return fitted.offset if fitted is not None else c
+        return _offset_fit(robot, body_rows, *at(c), c).offset
 
     try:
         c = fixed_point(round_, first.offset, xtol=OFFSET_TOLERANCE, maxiter=OFFSET_ROUNDS)
@@ -243,31 +249,30 @@ def _with_offset(robot, at, ident, rows, row_k, states):
         c = round_(first.offset)
         ident.notes.append(f"the payload offset did not converge in {OFFSET_ROUNDS} rounds")
     notes = ident.notes
-    ident, rows, row_k = at(moved(c))
+    ident, rows, row_k = at(c)
     ident.notes[:0] = [n for n in notes if n not in ident.notes]
-    ident.payload_offset = _offset_fit(moved(c), ident, rows, row_k, states)
+    ident.payload_offset = _offset_fit(robot, body_rows, ident, rows, row_k, c)
     return ident
 
 
-def _offset_fit(robot, ident, rows: _Rows, row_k, states):
+def _offset_fit(robot, body_rows, ident, rows: _Rows, row_k, start_offset):
     """The payload with its offset (apfc.identify.offset) from the dynamic rows, with the
-    joint fit's weights and friction, started at its (m, I) and the robot's offset. None
-    (noted) when the log has too few dynamic rows."""
+    joint fit's weights and friction, started at its (m, I) and start_offset. None (noted)
+    when the log has too few dynamic rows."""
     from apfc.identify import offset
 
     if rows.row_j.size < 10:
         ident.notes.append("too few dynamic rows to fit the payload offset: taken as known")
         return None
     body = offset.BodyRegressor(robot)
-    Y = np.array([body.rows(states[0][k], states[1][k], states[3][k])[j]
-                  for k, j in zip(row_k, rows.row_j)])
+    Y = np.array([body_rows(k)[j] for k, j in zip(row_k, rows.row_j)])
     friction = np.array([[ident.curve(j, d) for d in (0, 1)]
                          for j in range(len(ident.joint_names))])
     target = rows.dyn_tau - rows.dyn_R - _friction_torque(friction, rows.row_j, rows.dyn_dir,
                                                           rows.dyn_v)
     weights = 1.0 / np.array([ident.residual_rms["dynamic_rows_per_joint"][j]
                               for j in rows.row_j])
-    return offset.fit(body, Y, target, weights, (ident.mass, robot.payload_offset,
+    return offset.fit(body, Y, target, weights, (ident.mass, np.asarray(start_offset, float),
                                                  ident.inertia))
 
 
@@ -670,11 +675,11 @@ def run_error(series, mass, inertia, level=None) -> float:
     """The standard error of the mean of a run's tau - Y_R - m Y_m - I Y_I (segment_mean's
     series): sqrt(long-run variance / samples), the long-run variance by the Bartlett kernel
     with Newey and West's (1994) automatic bandwidth (arch.covariance.kernel.Bartlett;
-    docs/method.md §11, (20c); docs/identification.md, "The fit", 2). The torque of a coarse-sensing PID is nearly
-    periodic within a run (the limit cycle on the encoder's counts): the method of 5 batch
-    means that this replaces saw batches of whole cycles agree by chance, and gave errors
-    up to 27 times too small (the Panda's joint 5 at -0.035 rad/s: 0.0003 N m for a point
-    0.0094 N m off its true curve)."""
+    docs/method.md §11, (20c); docs/identification.md, "The fit", 2). The torque of a
+    coarse-sensing PID is nearly periodic within a run (the limit cycle on the encoder's
+    counts): the method of 5 batch means that this replaces saw batches of whole cycles
+    agree by chance, and gave errors up to 27 times too small (the Panda's joint 5 at
+    -0.035 rad/s: 0.0003 N m for a point 0.0094 N m off its true curve)."""
     from arch.covariance.kernel import Bartlett
 
     residual = series[:, 0] - mass * series[:, 1] - inertia * series[:, 2]
