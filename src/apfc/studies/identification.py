@@ -232,15 +232,15 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
                          f"{fmt(spread['coarse'] / spread['good'], 3)} | "
                          f"{percent(error['coarse'])} | {percent(error['good'])} | "
                          f"{fmt(error['coarse'] / error['good'], 3)} |")
-    lines += ["", "The payload with its offset fitted (`apfc identify --fit-offset`): the offset's "
-              "error per axis of the payload frame (in parentheses, in standard errors; n.i.: "
+    fitted = [r for r in results if r.get("offset_fit")]
+    lines += [] if not fitted else [
+              "", "The payload with its offset fitted (`apfc identify --fit-offset`): the "
+              "offset's error per axis of the payload frame (in parentheses, in standard errors; n.i.: "
               "the motion does not determine it), and m, I at the fitted offset:", "",
               "| robot | sensing | true offset, m | error x | y | z | m | I |",
               "|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        fit = r.get("offset_fit")
-        if not fit:
-            continue
+    for r in fitted:
+        fit = r["offset_fit"]
         cells = [f"{fmt(a['error'], 2, signed=True)} ({fmt(a['in_se'], 2)})"
                  if a["in_se"] is not None else "n.i." for a in fit["axes"]]
         lines.append(f"| {r['robot']} | {r['sensing']} | {fmt([a['true'] for a in fit['axes']])} | "
