@@ -50,7 +50,7 @@ KEEP = (0.3, 0.75)  # the part of a run kept: after the ramp and settling, befor
 STEADY_TOLERANCE = 0.1  # the two halves' speeds agree within this (plus a count)
 REST_FRACTION = 0.01
 OFFSET_ROUNDS = 20  # the payload offset's fixed point (_with_offset): at most these steps,
-OFFSET_TOLERANCE = 1e-10  # to this relative change
+OFFSET_TOLERANCE = 1e-8  # to this relative change (2e-10 m on 2 cm: far below any SE)
 
 
 @dataclass
