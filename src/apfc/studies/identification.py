@@ -5,6 +5,7 @@
     python -m apfc.studies.identification --table [--out DIR]
     python -m apfc.studies.identification --diagnose DIR/scara_coarse
     python -m apfc.studies.identification --decompose DIR/ur5_good shoulder_lift_joint
+    python -m apfc.studies.identification --points DIR/ur5_coarse
 
 For each robot's shipped scenario and sensing preset it runs the three commands
 
@@ -12,6 +13,8 @@ For each robot's shipped scenario and sensing preset it runs the three commands
     apfc simulate DIR/excite.toml --controller pid --log DIR/run.mcap --out DIR/sim
     apfc identify DIR/run.mcap --scenario DIR/excite.toml -o DIR/identified.toml \
         --figure DIR/friction.png --json DIR/identified.json
+    apfc identify DIR/run.mcap --scenario DIR/excite.toml --fit-offset \
+        -o DIR/identified_offset.toml --json DIR/identified_offset.json   (with --fit-offset)
 
 and compares the identified values with the scenario's truth: the relative error of every
 friction parameter per joint and direction and of the payload, and how many standard
@@ -42,7 +45,8 @@ def apfc(arguments: list[str]) -> int:
     return subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
 
 
-def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict:
+def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False,
+               fit_offset: bool = False) -> dict:
     directory = out / f"{robot}_{sensing}"
     directory.mkdir(parents=True, exist_ok=True)
     excite, log = directory / "excite.toml", directory / "run.mcap"
@@ -61,10 +65,36 @@ def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict
                  str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
                  "--json", str(directory / "identified.json")]) == 0
     timing["identify_s"] = time.perf_counter() - started
+    if fit_offset:
+        assert apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
+                     str(directory / "identified_offset.toml"), "--json",
+                     str(directory / "identified_offset.json")]) == 0
     identified = json.loads((directory / "identified.json").read_text())
-    summary = compare(Scenario.from_toml(excite), identified, robot, sensing, timing)
+    scenario = Scenario.from_toml(excite)
+    summary = compare(scenario, identified, robot, sensing, timing)
+    if fit_offset:
+        summary["offset_fit"] = compare_offset(
+            scenario, json.loads((directory / "identified_offset.json").read_text()))
     summary["tracking"] = tracking_check(robot, identified)
     return summary
+
+
+def compare_offset(scenario, identified) -> dict:
+    """The payload fitted with its offset (`apfc identify --fit-offset`) against the truth:
+    the offset's error per axis (m) and in standard errors (None: not determined by the
+    motion), and m, I at the fitted offset."""
+    fit = identified["identification"]["payload_offset"]
+    true = [float(x) for x in scenario.robot.payload_offset]
+    axes = []
+    for estimate, se, value in zip(fit["offset"], fit["offset_error"], true):
+        axes.append({"true": value, "estimate": estimate, "error": estimate - value,
+                     "se": se if se > 0 else None,
+                     "in_se": abs(estimate - value) / se if se > 0 else None})
+    payload = scenario.payload
+    return {"axes": axes, "mass": fit["mass"] / payload.mass - 1,
+            "mass_se": abs(fit["mass"] - payload.mass) / fit["mass_error"],
+            "inertia": fit["inertia"] / payload.inertia - 1,
+            "inertia_se": abs(fit["inertia"] - payload.inertia) / fit["inertia_error"]}
 
 
 def tracking_check(robot: str, identified: dict) -> dict:
@@ -202,6 +232,21 @@ def markdown(results: list[dict], out: Path | None = None) -> str:
                          f"{fmt(spread['coarse'] / spread['good'], 3)} | "
                          f"{percent(error['coarse'])} | {percent(error['good'])} | "
                          f"{fmt(error['coarse'] / error['good'], 3)} |")
+    fitted = [r for r in results if r.get("offset_fit")]
+    lines += [] if not fitted else [
+              "", "The payload with its offset fitted (`apfc identify --fit-offset`): the "
+              "offset's error per axis of the payload frame (in parentheses, in standard errors; n.i.: "
+              "the motion does not determine it), and m, I at the fitted offset:", "",
+              "| robot | sensing | true offset, m | error x | y | z | m | I |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in fitted:
+        fit = r["offset_fit"]
+        cells = [f"{fmt(a['error'], 2, signed=True)} ({fmt(a['in_se'], 2)})"
+                 if a["in_se"] is not None else "n.i." for a in fit["axes"]]
+        lines.append(f"| {r['robot']} | {r['sensing']} | {fmt([a['true'] for a in fit['axes']])} | "
+                     + " | ".join(cells) + f" | {percent(fit['mass'], signed=True)} "
+                     f"({fmt(fit['mass_se'], 2)} SE) | {percent(fit['inertia'], signed=True)} "
+                     f"({fmt(fit['inertia_se'], 2)} SE) |")
     lines += ["", "Per joint and direction (relative error; in parentheses, in standard errors):", ""]
     for r in results:
         lines += [f"**{r['robot']}, {r['sensing']}**", "",
@@ -246,6 +291,72 @@ def diagnose(directory: Path) -> list[dict]:
                      "friction_scale": float(np.mean(np.abs([p.torque for p in ident.points
                                                              if p.joint == j])))})
     return rows
+
+
+def points(directory: Path) -> list[dict]:
+    """Per steady point of DIR/run.mcap (as apfc identify finds them, at the true payload):
+    its friction level minus the scenario's true static curve at its speed, in units of its
+    standard error as identify computes it (HAC, apfc.identify.fit.run_error) and as the 5
+    batch means it replaced gave it; and the spread of the intervals between the encoder's
+    count changes over the run (std/mean: a few per cent when the joint slides smoothly,
+    tens of per cent when it sticks and slips at the encoder's scale)."""
+    from apfc.identify import identify, stribeck
+    from apfc.identify.fit import _model_states, _signals, run_error, segment_mean
+    from apfc.logs import read_log
+
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    m, I = scenario.payload.mass, scenario.payload.inertia
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    ident = identify(log, robot, prior=(m, I))
+    signals = _signals(log, 8.0, str(directory))
+    states = _model_states(signals, True)
+    stride = max(1, int(round(0.05 / signals.dt)))
+    rows = []
+    for p in ident.points:
+        j, d = p.joint, 0 if p.sign > 0 else 1
+        k0 = int(round((p.t0 - log.t[0]) / signals.dt))
+        k1 = int(round((p.t1 - log.t[0]) / signals.dt))
+        ks = np.unique(np.linspace(k0, k1 - 1, max(4, (k1 - k0) // stride)).astype(int))
+        Y = [robot.regressors(*(x[k] for x in states)) for k in ks]
+        _, _, series = segment_mean(signals.tau[:, j], ks, np.array([y.Y_R[j] for y in Y]),
+                                    k0, k1, np.array([y.Y_m[j] for y in Y]),
+                                    np.array([y.Y_I[j] for y in Y]), (m, I))
+        residual = series[:, 0] - m * series[:, 1] - I * series[:, 2]
+        batches = [b.mean() for b in np.array_split(residual, 5)]
+        spec = scenario.friction[j]
+        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d],
+                                                 spec.Fv[d]]))
+        intervals = np.diff(np.flatnonzero(np.diff(signals.q[k0:k1, j]) != 0))
+        rows.append({"joint": robot.joint_names[j], "speed": p.speed,
+                     "level_minus_true": float(residual.mean()) - static,
+                     "se_hac": run_error(series, m, I),
+                     "se_batch_means": float(np.std(batches, ddof=1) / np.sqrt(5)),
+                     "count_interval_spread": float(np.std(intervals) / np.mean(intervals))
+                     if intervals.size > 3 else float("nan")})
+    return rows
+
+
+def points_table(rows) -> str:
+    lines = ["| joint | speed | level - true | SE (HAC) | in SE | SE (5 batch means) | in SE | "
+             "count-interval spread |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['joint']} | {fmt(r['speed'], 3, signed=True)} | "
+                     f"{fmt(r['level_minus_true'], 2, signed=True)} | {fmt(r['se_hac'], 2)} | "
+                     f"{fmt(r['level_minus_true'] / r['se_hac'], 2, signed=True)} | "
+                     f"{fmt(r['se_batch_means'], 2)} | "
+                     f"{fmt(r['level_minus_true'] / r['se_batch_means'], 2, signed=True)} | "
+                     f"{fmt(r['count_interval_spread'], 2)} |")
+    z = {key: np.array([r["level_minus_true"] / r[key] for r in rows])
+         for key in ("se_hac", "se_batch_means")}
+    lines += ["", "| standard error | std of (level - true)/SE | median abs | points beyond 3 | "
+              "largest |", "|---|---|---|---|---|"]
+    for key, label in (("se_hac", "HAC (Newey-West)"), ("se_batch_means", "5 batch means")):
+        lines.append(f"| {label} | {fmt(float(np.std(z[key])), 3)} | "
+                     f"{fmt(float(np.median(np.abs(z[key]))), 3)} | "
+                     f"{int(np.sum(np.abs(z[key]) > 3))} of {len(rows)} | "
+                     f"{fmt(float(np.max(np.abs(z[key]))), 3)} |")
+    return "\n".join(lines)
 
 
 def decompose(directory: Path, joint: str) -> list[dict]:
@@ -305,8 +416,17 @@ def main(argv=None) -> int:
     parser.add_argument("--decompose", nargs=2, metavar=("DIR", "JOINT"), default=None,
                         help="print, per steady run of JOINT in DIR, the plant's torque "
                              "balance from DIR/sim/*.npz and the friction identify measured")
+    parser.add_argument("--fit-offset", action="store_true",
+                        help="also identify with the payload offset fitted, and compare it")
+    parser.add_argument("--points", metavar="DIR", default=None,
+                        help="print, per steady point of DIR/run.mcap, its level against the "
+                             "true curve in standard errors (HAC and 5 batch means) and the "
+                             "spread of the encoder's count intervals")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.points:
+        print(points_table(points(Path(args.points))))
+        return 0
     if args.decompose:
         print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
               "at interval middle | identified - static |\n|---|---|---|---|---|---|")
@@ -330,7 +450,7 @@ def main(argv=None) -> int:
     results = json.loads(results_path.read_text()) if results_path.exists() else []
     for robot in args.robots:
         for sensing in args.sensing:
-            summary = round_trip(robot, sensing, out, args.reuse)
+            summary = round_trip(robot, sensing, out, args.reuse, args.fit_offset)
             results = [r for r in results if (r["robot"], r["sensing"]) != (robot, sensing)]
             results.append(summary)
             results_path.write_text(json.dumps(results, indent=2))
