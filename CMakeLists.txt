@@ -66,6 +66,7 @@ add_library(apfc_core STATIC
   cpp/src/control/adaptation/composite_filter.cpp
   cpp/src/control/adaptation/diagonal_gain.cpp
   cpp/src/control/adaptation/least_squares_gain.cpp
+  cpp/src/control/adaptation/information_gain.cpp
   # sim: the plants, the reference, the closed loop
   cpp/src/sim/pinocchio_plant.cpp
   cpp/src/sim/plant_step.cpp

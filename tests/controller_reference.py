@@ -273,6 +273,11 @@ class ModifiedAdaptiveReference:
       x = x~ - P X^T S^-1 e, P = P - P X^T S^-1 X P, S = diag(1/(R_i dt)) + X P X^T,
       e = eps + X (x~ - x_k); then P = (1 - s) P + s P_0, s = 1 - exp(-lambda_0 dt); then
       for each face crossed (two sweeps) x -= P e_j (x_j - b) / P_jj, then the clip;
+    - composite_gain = "information": the same law with Omega = P^-1 (dense here):
+      x~ = x_k - dt Omega_k^-1 g plus the leakage; Omega = (1 - s) Omega + s Omega_0 +
+      X^T diag(R_i dt) X (a frozen entry, P_0 = 0, out of X, Omega_jj = 1); x = x~ -
+      Omega^-1 X^T diag(R_i dt) e, e = eps + X (x~ - x_k); the projection with P e_j =
+      Omega^-1 e_j, all by np.linalg.solve;
     - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
       for the e-modification;
     - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
@@ -289,6 +294,33 @@ class ModifiedAdaptiveReference:
         self.sliding = np.zeros(n)
         self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
         self.P = np.diag(self.P0)
+        self.adapted = self.P0 > 0
+        self.Omega0 = np.where(self.adapted, 1.0 / np.where(self.adapted, self.P0, 1.0), 1.0)
+        self.Omega = np.diag(self.Omega0)
+
+    def information_step(self, x_k, grad, leak, X, eps, R, dt):
+        """x = (m, I, theta_FS) after one step of the information form (the class
+        docstring), Omega updated; dense Omega and np.linalg.solve throughout."""
+        keep = self.adapted.astype(float)
+        x = x_k - dt * np.linalg.solve(self.Omega, grad * keep) + dt * leak
+        share = -np.expm1(-self.mods.composite_forgetting * dt)
+        active = R > 0
+        Xa = X[active] * keep
+        self.Omega = ((1 - share) * self.Omega + share * np.diag(self.Omega0)
+                      + Xa.T @ ((R[active] * dt)[:, None] * Xa))
+        e = eps[active] + X[active] @ (x - x_k)
+        x = x - np.linalg.solve(self.Omega, Xa.T @ (R[active] * dt * e))
+        lo, hi = self.box()
+        lo_x = np.concatenate([[lo.m, lo.I], np.asarray(lo.theta_FS, float).ravel()])
+        hi_x = np.concatenate([[hi.m, hi.I], np.asarray(hi.theta_FS, float).ravel()])
+        for _ in range(2):
+            for j in range(x.size):
+                excess = x[j] - hi_x[j] if x[j] > hi_x[j] else (
+                    x[j] - lo_x[j] if x[j] < lo_x[j] else 0.0)
+                if excess != 0.0 and self.adapted[j]:
+                    column = np.linalg.solve(self.Omega, np.eye(x.size)[j])
+                    x = x - column * excess / column[j]
+        return x
 
     def observe(self, tau_applied):
         """composite_input = "applied": the target's input is the applied torque (minus the
@@ -384,7 +416,19 @@ class ModifiedAdaptiveReference:
             dFD = dFD - sFD * joint_scale[:, None] * g.Gamma_FD * est.theta_FD
         dt = g.dt
         least_squares = mods.composite_gain == "least_squares"
-        if least_squares:
+        information = mods.composite_gain == "information"
+        if information:
+            x_k = np.concatenate([[est.m, est.I], est.theta_FS.ravel()])
+            grad = np.concatenate([[Sa @ Y_m, Sa @ Y_I], (XFS * Sa[:, None]).ravel()])
+            leak = np.zeros_like(x_k)
+            if mods.leakage != "none":
+                leak = np.concatenate([
+                    [-g.gamma_m * sm * payload_scale * (est.m - mods.m_nominal),
+                     -g.gamma_I * sI * payload_scale * (est.I - mods.I_nominal)],
+                    (-sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS).ravel()])
+            x = self.information_step(x_k, grad, leak, X, eps, R, dt)
+            raw = Estimates(x[0], x[1], x[2:].reshape(n, 8), est.theta_FD + dt * dFD)
+        elif least_squares:
             # The tracking part through P, the leakage with the diagonal gains.
             grad = np.concatenate([[Sa @ Y_m, Sa @ Y_I], (XFS * Sa[:, None]).ravel()])
             x_k = np.concatenate([[est.m, est.I], est.theta_FS.ravel()])
@@ -417,6 +461,7 @@ class ModifiedAdaptiveReference:
         else:
             raw = Estimates(est.m + dt * dm, est.I + dt * dI, est.theta_FS + dt * dFS,
                             est.theta_FD + dt * dFD)
+        least_squares = least_squares or information  # both replace the diagonal steps
         if mods.composite and mods.composite_friction and mods.composite_step == "implicit" \
                 and not least_squares:
             # The whole system in (m, I, theta_FS): eps at x^+ = eps + X (x^+ - x_k).

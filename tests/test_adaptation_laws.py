@@ -76,6 +76,22 @@ def variants(n, rng):
         "everything_implicit": Modifications(
             regressor="desired", desired_feedback=1.0, dead_zone=zone, leakage="e",
             sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n), **composite, composite_step="implicit"),
+        # The information form (Omega = P^-1), with the least-squares cases' options.
+        "information": Modifications(**composite, composite_friction=True,
+                                     composite_gain="information", composite_forgetting=0.7),
+        "information_box": Modifications(**composite, composite_friction=True, **tight_box(n),
+                                         composite_gain="information"),
+        "information_leakage": Modifications(**composite, composite_friction=True, leakage="e",
+                                             sigma=(0.1, 0.2, 0.3, 0.1),
+                                             composite_gain="information"),
+        "information_applied": Modifications(**composite, composite_friction=True,
+                                             composite_gain="information",
+                                             composite_input="applied"),
+        "information_everything": Modifications(
+            regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
+            **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
+            composite_gain="information", composite_forgetting=2.0,
+            composite_min_speed=rng.uniform(0.05, 0.5, n)),
     }
 
 
@@ -86,7 +102,9 @@ def variants(n, rng):
                                   "least_squares_leakage",
                                   "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
-                                  "everything_implicit"])
+                                  "everything_implicit", "information", "information_box",
+                                  "information_leakage", "information_applied",
+                                  "information_everything"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -155,7 +173,7 @@ def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
 # ------------------------------------------------------------------- projection: the box
 
 
-@pytest.mark.parametrize("gain_kind", ["gradient", "least_squares"])
+@pytest.mark.parametrize("gain_kind", ["gradient", "least_squares", "information"])
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), width=st.floats(1e-4, 0.5),
        centre=st.floats(-0.5, 0.5), gain=st.floats(0.1, 1e3))
@@ -172,8 +190,10 @@ def test_projection_never_leaves_its_box(gain_kind, seed, width, centre, gain):
                theta_FS_bounds=(low, high), theta_FD_bounds=(0.0, width))
     least_squares = dict(composite=True, composite_time_constant=0.01, composite_friction=True,
                          composite_gain="least_squares", composite_forgetting=1.0)
+    if gain_kind == "information":
+        least_squares["composite_gain"] = "information"
     c = controllers.adaptive(robot, **gains.factory_kwargs(), **box,
-                             **(least_squares if gain_kind == "least_squares" else {}))
+                             **(least_squares if gain_kind != "gradient" else {}))
     for k in range(20):
         c.step(0.0, *random_sample(robot, rng, gains.v_sw, k))
         m, I, fs, fd = c.estimates
@@ -208,7 +228,8 @@ def excess_rises(result, allowance):
 
 @pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite",
                                   "composite_implicit", "composite_friction",
-                                  "least_squares", "least_squares_projection"])
+                                  "least_squares", "least_squares_projection",
+                                  "information", "information_projection"])
 def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
     """No noise, no dead zone: V rises per step by at most the leakage's allowance
     (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
@@ -243,6 +264,18 @@ def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
                                          composite_forgetting=0.5, m_bounds=[2.0, 2.6],
                                          I_bounds=[0.02, 0.03],
                                          Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        # The information form: V = 1/2 x~^T Omega x~, Omega >= Omega_0 (so P <= P_0).
+        "information": dict(composite=True, composite_time_constant=0.02,
+                            composite_weight=[0.01, 0.06, 0.006, 1.0],
+                            composite_friction=True, composite_gain="information",
+                            composite_forgetting=0.5,
+                            Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        "information_projection": dict(composite=True, composite_time_constant=0.02,
+                                       composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                       composite_friction=True, composite_gain="information",
+                                       composite_forgetting=0.5, m_bounds=[2.0, 2.6],
+                                       I_bounds=[0.02, 0.03],
+                                       Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
     }[name]
     worst = []
     for control_period in (1e-4, 5e-5):
@@ -329,6 +362,9 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_step="sideways"), "composite_step"),
     (dict(composite_friction=True), "composite_friction needs composite"),
     (dict(composite=True, composite_gain="least_squares"), "composite_friction"),
+    (dict(composite=True, composite_gain="information"), "composite_friction"),
+    (dict(composite=True, composite_friction=True, composite_gain="information",
+          composite_forgetting=-0.1), "composite_forgetting"),
     (dict(composite=True, composite_gain="newton"), "composite_gain"),
     (dict(composite=True, composite_friction=True, composite_gain="least_squares",
           composite_forgetting=-0.1), "composite_forgetting"),

@@ -400,6 +400,89 @@ def test_least_squares_step_is_the_batch_rls_update(forgetting, rng):
 
 
 
+# ---------------------------------------------------------------- the information form
+
+def info_gains(n, rng, forgetting=0.0, **fields):
+    return gains(n, rng, composite=options("CompositeOptions", composite=True,
+                                           composite_friction=True),
+                 gain=options("GainOptions", composite_gain=_core.CompositeGain.information,
+                              composite_forgetting=forgetting), **fields)
+
+
+def arrow_mask(n):
+    """True where Omega may be non-zero: the head (m, I) row and column, and each joint's
+    8 x 8 diagonal block (docs/method.md §9.5)."""
+    N = 2 + 8 * n
+    mask = np.zeros((N, N), bool)
+    mask[:2, :] = mask[:, :2] = True
+    for i in range(n):
+        mask[2 + 8 * i:10 + 8 * i, 2 + 8 * i:10 + 8 * i] = True
+    return mask
+
+
+@pytest.mark.parametrize("n", [2, 7])
+def test_information_form_keeps_its_arrow_and_P_below_P0(n, rng):
+    """A long random run (400 steps, forgetting 0.7/s, gated rows, a frozen entry and a
+    box that the steps cross): Omega is exactly 0 outside the arrow and exactly symmetric,
+    and P = Omega^-1 <= P_0 (the eigenvalues of P_0 - P >= -1e-9 max P_0); the estimates
+    stay finite."""
+    dt = 1e-2
+    Gamma_FS = rng.uniform(0.5, 2.0, (n, 8))
+    Gamma_FS[0, 3] = 0.0  # frozen: P_0 = 0 there
+    g = info_gains(n, rng, 0.7, Gamma_FS=Gamma_FS)
+    law = parts.InformationGain(g, dt)
+    box = parts.ParameterBox(options("BoxOptions", m_bounds=_core.Bounds(-0.5, 0.5)),
+                             _core.Adaptation.paper, n)
+    P0 = np.concatenate([[g.gamma_m, g.gamma_I], Gamma_FS.ravel()])
+    mask = arrow_mask(n)
+    m, I, fs, fd = random_estimates(n, rng)
+    fs[0, 3] = 0.25
+    for k in range(400):
+        r = rng.uniform(0.5, 2.0, n) * (rng.uniform(size=n) > 0.2)
+        _, inputs = law_inputs(n, rng, row_weight=r)
+        m, I, fs, fd = law.step(inputs, no_leakage(), box, m, I, fs, fd)
+        if k % 50 == 49:
+            Omega = law.information
+            assert np.all(Omega[~mask] == 0.0), k
+            np.testing.assert_array_equal(Omega, Omega.T)
+            frozen = P0 == 0
+            assert np.all(Omega[frozen][:, ~frozen] == 0) and np.all(np.diag(Omega)[frozen] == 1)
+            P = np.linalg.inv(Omega)
+            P[frozen, frozen] = 0.0
+            assert np.linalg.eigvalsh(np.diag(P0) - P).min() >= -1e-9 * P0.max(), k
+    assert fs[0, 3] == 0.25  # the frozen entry never moves
+    assert np.isfinite([m, I]).all() and np.isfinite(fs).all()
+
+
+@pytest.mark.parametrize("boxed", [False, True])
+def test_information_form_is_the_covariance_form_without_forgetting(boxed, rng):
+    """With lambda_0 = 0 the two forms are the same recursive least squares (the matrix
+    inversion lemma): (Omega + X^T R dt X)^-1 = P - P X^T S_e^-1 X P, and
+    (Omega + X^T R dt X)^-1 X^T R dt = P X^T S_e^-1. Over 300 steps of random inputs on 4
+    joints, also with the projection in P^-1's metric, the estimates and P agree to
+    1e-8 of their size (only rounding separates them)."""
+    n, dt = 4, 1e-2
+    g = info_gains(n, rng)
+    information = parts.InformationGain(g, dt)
+    g.gain.composite_gain = _core.CompositeGain.least_squares
+    covariance = parts.LeastSquaresGain(g, dt)
+    bounds = options("BoxOptions", m_bounds=_core.Bounds(-0.3, 0.3),
+                     I_bounds=_core.Bounds(-0.3, 0.3)) if boxed else _core.BoxOptions()
+    box = parts.ParameterBox(bounds, _core.Adaptation.paper, n)
+    a = b = random_estimates(n, rng)
+    worst = 0.0
+    for _ in range(300):
+        _, inputs = law_inputs(n, rng)
+        a = information.step(inputs, no_leakage(), box, *a)
+        b = covariance.step(inputs, no_leakage(), box, *b)
+        xa = np.concatenate([[a[0], a[1]], a[2].ravel(), a[3].ravel()])
+        xb = np.concatenate([[b[0], b[1]], b[2].ravel(), b[3].ravel()])
+        worst = max(worst, np.abs(xa - xb).max() / np.abs(xb).max())
+    assert worst < 1e-8, worst
+    P = np.linalg.inv(information.information)
+    np.testing.assert_allclose(P, covariance.P, rtol=0, atol=1e-8 * np.abs(covariance.P).max())
+
+
 # ---------------------------------------------------------------- the diagnostics hook
 
 def test_the_loop_logs_V_through_the_controllers_report():

@@ -8,6 +8,7 @@
 #include "apfc/control/adaptation/composite_filter.hpp"
 #include "apfc/control/adaptation/dead_zone.hpp"
 #include "apfc/control/adaptation/diagonal_gain.hpp"
+#include "apfc/control/adaptation/information_gain.hpp"
 #include "apfc/control/adaptation/leakage.hpp"
 #include "apfc/control/adaptation/least_squares_gain.hpp"
 #include "apfc/control/adaptation/parameter_box.hpp"
@@ -195,6 +196,30 @@ void bindAdaptation(nb::module_& m) {
           nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
           nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
       .def_prop_ro("P", [](const Sized<LeastSquaresGain>& g) { return g.P(); });
+
+  nb::class_<Sized<InformationGain>>(parts, "InformationGain")
+      .def(
+          "__init__",
+          [](Sized<InformationGain>* self, const AdaptiveGains& gains, double dt) {
+            const Eigen::Index n = checkedLawGains(gains, dt);
+            new (self) Sized<InformationGain>(InformationGain(gains, dt, true), n);
+          },
+          nb::arg("gains"), nb::arg("dt"))
+      .def(
+          "step",
+          [](Sized<InformationGain>& g, const PyLawInputs& in, const LeakageTerm& leakage,
+             const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            checkStepRows(in, fs.rows(), g.nv);
+            check::rows(box.lower().theta_FS.rows(), g.nv, "box");
+            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
+            g.step(in.view(), leakage, box, e);
+            return asTuple(e);
+          },
+          nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
+          nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
+      .def_prop_ro(
+          "information", [](const Sized<InformationGain>& g) { return g.information(); },
+          "Omega = P^-1, dense N x N (its arrow: docs/method.md §9.5)");
 
   nb::class_<CompositeFilter>(parts, "CompositeFilter")
       .def(

@@ -131,7 +131,8 @@ void bindControl(nb::module_& m) {
       .value("applied", CompositeInput::kApplied);
   nb::enum_<CompositeGain>(m, "CompositeGain")
       .value("gradient", CompositeGain::kGradient)
-      .value("least_squares", CompositeGain::kLeastSquares);
+      .value("least_squares", CompositeGain::kLeastSquares)
+      .value("information", CompositeGain::kInformation);
 
   // The parts' options (apfc/control/adaptation/options.hpp): the field names are the
   // scenario's [controllers.adaptive] names, which apfc.controllers.fill_gains relies on.

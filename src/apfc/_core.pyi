@@ -421,6 +421,8 @@ class CompositeGain(enum.Enum):
 
     least_squares = 1
 
+    information = 2
+
 class Bounds:
     """[min, max] of one estimate"""
 

@@ -169,7 +169,7 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     return std::make_unique<AdaptiveController>(
         arm.robot, adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true), 1e-3);
   }
-  if (kind == "adaptive_least_squares") {
+  if (kind == "adaptive_least_squares" || kind == "adaptive_information") {
     // The recommended variant's options (docs/method.md §9.5): desired regressor, a box,
     // composite adaptation of (m, I, theta_FS) with the least-squares gain and forgetting,
     // plus the gate after reversals and the e-modification, so that every branch runs.
@@ -188,7 +188,8 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.composite.composite_time_constant = 0.05;
     g.composite.composite_weight = arm.K_S.cwiseInverse();
     g.composite.composite_friction = true;
-    g.gain.composite_gain = CompositeGain::kLeastSquares;
+    g.gain.composite_gain =
+        kind == "adaptive_information" ? CompositeGain::kInformation : CompositeGain::kLeastSquares;
     g.gain.composite_forgetting = 0.1;
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =
@@ -547,8 +548,9 @@ int main(int argc, char** argv) {
     if (only != "panda") arms.push_back(scara(argv[1]));
     if (argc > 2 && only != "scara") arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
-      for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive",
-                               "adaptive_robust_desired_noCI", "adaptive_least_squares"}) {
+      for (const char* kind :
+           {"pid", "model_based", "friction_feedforward", "adaptive",
+            "adaptive_robust_desired_noCI", "adaptive_least_squares", "adaptive_information"}) {
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6);

@@ -62,6 +62,11 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
     throw std::invalid_argument(
         "composite_gain = \"least_squares\" needs composite = true and composite_friction = true");
   }
+  if (gains.gain.composite_gain == CompositeGain::kInformation &&
+      !gains.composite.composite_friction) {
+    throw std::invalid_argument(
+        "composite_gain = \"information\" needs composite = true and composite_friction = true");
+  }
   return gains;
 }
 
@@ -92,7 +97,8 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       leakage_(gains_.leakage),
       composite_(robot_, gains_.composite, dt),
       diagonal_gain_(gains_, dt),
-      least_squares_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kLeastSquares) {}
+      least_squares_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kLeastSquares),
+      information_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kInformation) {}
 
 void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
   composite_.observeApplied(tau_applied);
@@ -102,6 +108,7 @@ void AdaptiveController::resetState() {
   estimates_ = initial_;
   composite_.reset();
   least_squares_gain_.reset();
+  information_gain_.reset();
 }
 
 void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const VectorCRef& v,
@@ -145,6 +152,8 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
                      composite_.rowWeight()};
   if (least_squares_gain_.active()) {
     least_squares_gain_.step(in, leakage_, box_, estimates_);
+  } else if (information_gain_.active()) {
+    information_gain_.step(in, leakage_, box_, estimates_);
   } else {
     diagonal_gain_.step(in, leakage_, estimates_);
   }
@@ -172,10 +181,12 @@ double AdaptiveController::parameterLyapunov(const AdaptiveEstimates& truth) con
   auto term = [](double error, double gain) {
     return gain > 0.0 ? error * error / (2 * gain) : 0.0;
   };
-  const bool least_squares = least_squares_gain_.active();
-  double V = least_squares ? least_squares_gain_.lyapunov(truth, estimates_)
-                           : term(truth.m - estimates_.m, gains_.gamma_m) +
-                                 term(truth.I - estimates_.I, gains_.gamma_I);
+  const bool information = information_gain_.active();
+  const bool least_squares = least_squares_gain_.active() || information;
+  double V = information     ? information_gain_.lyapunov(truth, estimates_)
+             : least_squares ? least_squares_gain_.lyapunov(truth, estimates_)
+                             : term(truth.m - estimates_.m, gains_.gamma_m) +
+                                   term(truth.I - estimates_.I, gains_.gamma_I);
   for (Eigen::Index i = 0; i < estimates_.theta_FS.rows(); ++i) {
     if (!least_squares) {  // else theta_FS is in the P^-1 term above
       for (int k = 0; k < 8; ++k) {

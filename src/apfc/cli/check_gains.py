@@ -36,7 +36,8 @@ def not_covered(scenario, delay: bool = False, controllers=("adaptive",)) -> lis
     a = {name: any(law.get(name) not in (None, False, "none", "gradient", "measured")
                    for law in laws)
          for name in ("composite", "regressor", "leakage")}
-    a["least_squares"] = any(law.get("composite") and law.get("composite_gain") == "least_squares"
+    a["least_squares"] = any(law.get("composite")
+                             and law.get("composite_gain") in ("least_squares", "information")
                              for law in laws)
     a["leakages"] = sorted({law.get("leakage") for law in laws} - {None, "none"})
     parts = []

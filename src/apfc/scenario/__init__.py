@@ -275,8 +275,9 @@ class AdaptiveSpec(_Strict):
     composite_input: Annotated[Literal["commanded", "applied"],
                                Part("composite", "choice")] = "commanded"
     # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
-    # forgetting at composite_forgetting [1/s] (needs composite_friction)
-    composite_gain: Annotated[Literal["gradient", "least_squares"],
+    # forgetting at composite_forgetting [1/s] (needs composite_friction); "information":
+    # the same law kept as Omega = P^-1 (arrow-shaped, cheaper; forgets in Omega)
+    composite_gain: Annotated[Literal["gradient", "least_squares", "information"],
                               Part("gain", "choice")] = "gradient"
     composite_forgetting: Annotated[FiniteFloat, Part("gain")] = 0.0
 

@@ -9,6 +9,10 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   regressor, composite adaptation of m, I and theta_FS with the least-squares gain,
   docs/method.md §9.5) on the same states; ``recommended_vs_controller`` its ratio to
   ``controller_step_us`` (the two alternate per repeat);
+- ``least_squares_step_us`` and ``information_step_us``: the recommended variant with each
+  form of the least-squares gain (covariance P, information Omega = P^-1, §9.5), in the same
+  alternation; ``least_squares_vs_controller`` and ``information_vs_controller`` their
+  ratios to ``controller_step_us``;
 - ``plant_substep_us``: one plant substep with the scenario's plant method and step
   (docs/method.md §2, §2.1; the shipped scenarios take rosenbrock2: two crba and bias
   passes, LuGre per joint, two Cholesky solves, integration);
@@ -93,7 +97,9 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
         "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
-        "recommended_step_us", "recommended_vs_controller", "substep_euler_us",
+        "recommended_step_us", "recommended_vs_controller", "least_squares_step_us",
+        "least_squares_vs_controller", "information_step_us", "information_vs_controller",
+        "substep_euler_us",
         "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler",
         "substep_thermal_us", "substep_thermal_vs_constant")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
@@ -297,22 +303,35 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
             "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
 
 
-def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
-    """``controller_step_us`` (the paper's law), ``recommended_step_us`` and their ratio.
-    The two laws alternate per repeat, so that a change of the machine's load between them
-    moves both medians alike."""
+def _recommended_with_gain(scenario, composite_gain: str | None = None):
+    """The recommended variant's controller (its table as given), optionally with the
+    other form of its least-squares gain."""
+    from apfc.scenario import Scenario
     from apfc.studies import soak
 
-    paper = build_controller(scenario, "adaptive_paper")
-    recommended = soak.variant_scenario(scenario, "recommended", "coarse").build().controller(
-        "adaptive_paper")  # the variant's table as given
-    paper_times, recommended_times = [], []
+    variant = soak.variant_scenario(scenario, "recommended", "coarse")
+    if composite_gain is not None:
+        document = variant.model_dump(exclude={"source"})
+        document["controllers"]["adaptive"]["composite_gain"] = composite_gain
+        variant = Scenario.from_dict(document, source=variant.source)
+    return variant.build().controller("adaptive_paper")
+
+
+def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
+    """``controller_step_us`` (the paper's law), ``recommended_step_us``, the two forms of
+    the least-squares gain, and their ratios. The laws alternate per repeat, so that a change
+    of the machine's load between them moves every median alike."""
+    laws = {"controller": build_controller(scenario, "adaptive_paper"),
+            "recommended": _recommended_with_gain(scenario),
+            "least_squares": _recommended_with_gain(scenario, "least_squares"),
+            "information": _recommended_with_gain(scenario, "information")}
+    times = {name: [] for name in laws}
     for _ in range(repeats):
-        paper_times += _core.bench.controller_step_us(paper, *states, 1, iterations)
-        recommended_times += _core.bench.controller_step_us(recommended, *states, 1, iterations)
-    out = {"controller_step_us": _median(paper_times),
-           "recommended_step_us": _median(recommended_times)}
-    out["recommended_vs_controller"] = out["recommended_step_us"] / out["controller_step_us"]
+        for name, law in laws.items():
+            times[name] += _core.bench.controller_step_us(law, *states, 1, iterations)
+    out = {f"{name}_step_us": _median(values) for name, values in times.items()}
+    for name in ("recommended", "least_squares", "information"):
+        out[f"{name}_vs_controller"] = out[f"{name}_step_us"] / out["controller_step_us"]
     return out
 
 

@@ -97,7 +97,8 @@ MEANINGS = {
                                     "value, one per joint or nv x 2",
     "AdaptiveSpec.m_bounds": "projection box [min, max] of m^",
     "AdaptiveSpec.composite_forgetting": "the least-squares gain's forgetting rate "
-                                         "(composite_gain = \"least_squares\")",
+                                         "(composite_gain = \"least_squares\" or "
+                                         "\"information\")",
     "SensingSpec.seed": "seed of the position noise (the same seed, the same noise)",
     "SensingSpec.encoder_resolution": "the encoder's quantum; 0: not quantized",
     "ActuationSpec.torque_limit": "the largest torque each drive applies (clipped beyond)",

@@ -22,7 +22,8 @@
 //   DeadZone              S_delta = S - delta sat(S/delta) drives the law (delta per joint);
 //   CompositeFilter       W and the filtered torque-prediction error eps (Slotine & Li 1989);
 //   DiagonalGain or       the law's step with the diagonal gains (the composite term
-//   LeastSquaresGain      -gamma W^T R eps and the LeakageTerm within), or with P(t);
+//   LeastSquaresGain or   -gamma W^T R eps and the LeakageTerm within), or with P(t),
+//   InformationGain       or with P(t) kept as Omega = P^-1;
 //   ParameterBox          each estimate clipped to its box [min, max] after the step.
 #pragma once
 
@@ -32,6 +33,7 @@
 #include "apfc/control/adaptation/dead_zone.hpp"
 #include "apfc/control/adaptation/diagonal_gain.hpp"
 #include "apfc/control/adaptation/estimates.hpp"
+#include "apfc/control/adaptation/information_gain.hpp"
 #include "apfc/control/adaptation/leakage.hpp"
 #include "apfc/control/adaptation/least_squares_gain.hpp"
 #include "apfc/control/adaptation/options.hpp"
@@ -91,6 +93,7 @@ class AdaptiveController final : public Controller {
   CompositeFilter composite_;
   DiagonalGain diagonal_gain_;
   LeastSquaresGain least_squares_gain_;
+  InformationGain information_gain_;
 };
 
 }  // namespace apfc

@@ -45,6 +45,7 @@ enum class CompositeInput {
 enum class CompositeGain {
   kGradient,      // the diagonal gains gamma_m, gamma_I, Gamma_FS
   kLeastSquares,  // Slotine & Li's P(t) on x = (m, I, theta_FS) (docs/method.md §9.5)
+  kInformation,   // ... the same law with Omega = P^-1 as its state (arrow-shaped, §9.5)
 };
 
 // [min, max] of one estimate; the default is unbounded.
@@ -97,7 +98,7 @@ struct CompositeOptions {
 // The gain of x = (m, I, theta_FS): diagonal, or the least-squares P(t) (§9.5).
 struct GainOptions {
   CompositeGain composite_gain = CompositeGain::kGradient;
-  double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s] of the least-squares gain
+  double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s] of the least-squares gains
 };
 
 struct AdaptiveGains {

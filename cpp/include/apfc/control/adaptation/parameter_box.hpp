@@ -23,6 +23,9 @@ class ParameterBox {
   void projectInMetric(VectorRef x, const Matrix& P) const;
   const AdaptiveEstimates& lower() const { return lower_; }
   const AdaptiveEstimates& upper() const { return upper_; }
+  // The box of x = (m, I, theta_FS), flattened as x (for a projection in another metric).
+  const Vector& linearLower() const { return linear_lower_; }
+  const Vector& linearUpper() const { return linear_upper_; }
 
  private:
   AdaptiveEstimates lower_, upper_;

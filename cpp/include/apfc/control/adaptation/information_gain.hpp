@@ -1,0 +1,79 @@
+// The least-squares gain in information form (docs/method.md §9.5): the same law as
+// LeastSquaresGain on x = (m, I, theta_FS), x^' = -P (Y^T S_delta + X^T R eps), but the
+// state is Omega = P^-1, with Omega' = X^T R X - lambda_0 (Omega - Omega_0),
+// Omega_0 = P_0^-1 = diag(1/gamma_m, 1/gamma_I, 1/Gamma_FS). A row of X touches (m, I) and
+// its own joint's eight theta_FS entries, so Omega keeps the arrow shape: a 2 x 2 head,
+// a 2 x 8 coupling and an 8 x 8 block per joint, all fixed-size. One block factorization
+// per step serves every solve with Omega. Needs composite_friction.
+#pragma once
+
+#include <vector>
+
+#include "apfc/control/adaptation/law_step.hpp"
+#include "apfc/control/adaptation/options.hpp"
+#include "apfc/control/adaptation/parameter_box.hpp"
+
+namespace apfc {
+
+class InformationGain {
+ public:
+  using Block = Eigen::Matrix<double, 8, 8>;
+  using Segment = Eigen::Matrix<double, 8, 1>;
+  using Coupling = Eigen::Matrix<double, 8, 2>;  // a joint's coupling to (m, I), transposed
+
+  // Throws std::invalid_argument naming composite_forgetting if it is negative. The other
+  // gains are those of AdaptiveGains, checked by the caller. Sized (about 100 nv doubles)
+  // only when `active`.
+  InformationGain(const AdaptiveGains& gains, double dt, bool active);
+  bool active() const { return active_; }
+  // One step of x (then the caller clips onto the box).
+  void step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
+            AdaptiveEstimates& x);
+  // 1/2 x~^T Omega x~ for x = (m, I, theta_FS), over the adapted entries (P_0 > 0).
+  double lyapunov(const AdaptiveEstimates& truth, const AdaptiveEstimates& x) const;
+  void reset();
+  // Omega as a dense N x N matrix, N = 2 + 8 nv (allocates: for tests, not the step).
+  Matrix information() const;
+
+ private:
+  // Omega's arrow at the step's end: forgetting toward Omega_0, then the rows' data.
+  void accumulate(const LawInputs& in);
+  // The block factorization of Omega: L_i L_i^T = D_i, Z_i = L_i^-1 B_i^T, and the 2 x 2
+  // Schur complement A - sum Z_i^T Z_i.
+  void factor();
+  // b <- Omega^-1 b with the last factorization.
+  void solveInPlace(Vector& b) const;
+  // out = P e_j = Omega^-1 e_j (the projection's), with M_k = D_k^-1 B_k^T made once per
+  // factorization: e_j touches one block (or the head), so this costs about 16 nv + 100.
+  void column(Eigen::Index j, Vector& out);
+
+  bool active_;
+  Eigen::Index nv_ = 0;
+  double gamma_m_, gamma_I_;
+  Matrix Gamma_FS_, Gamma_FD_;
+  double dt_;
+  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
+  // Omega = [A B; B^T diag(D_i)]: A (2 x 2), B_i^T (8 x 2) and D_i (8 x 8) per joint; A
+  // and D_i are held on their lower triangles.
+  Eigen::Matrix2d head_;
+  std::vector<Coupling> coupling_;
+  std::vector<Block> blocks_;
+  // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
+  // Omega_jj is 1 and its step 0), flattened as x.
+  Vector information_start_, adapted_;
+  // The factorization: L_i in the lower triangle of block_factors_[i], 1 / diag(L_i), Z_i,
+  // M_i = D_i^-1 B_i^T = L_i^-T Z_i (made when the projection first needs it) and the
+  // inverse of the 2 x 2 Schur complement.
+  std::vector<Block> block_factors_;
+  std::vector<Segment> inverse_diagonals_;
+  std::vector<Coupling> reduced_coupling_;
+  std::vector<Coupling> solved_coupling_;
+  bool solved_coupling_ready_ = false;
+  Eigen::Matrix2d schur_inverse_;
+  // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
+  // P e_j of the projection.
+  Vector linear_, linear_k_, solved_, column_;
+  mutable Vector lyapunov_error_, lyapunov_estimate_;  // lyapunov()'s workspace
+};
+
+}  // namespace apfc

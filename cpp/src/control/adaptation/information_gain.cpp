@@ -1,0 +1,325 @@
+#include "apfc/control/adaptation/information_gain.hpp"
+
+#include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "apfc/control/controller.hpp"
+
+namespace apfc {
+
+namespace {
+
+// Fixed-size 8 x 8 kernels run over all joints' blocks at once, the joint innermost: each
+// block's substitution is a chain of eight dependent steps (a square root and a division
+// per pivot), and the joints' chains are independent, so interleaving them lets the
+// processor overlap them. No heap, loop bounds known at compile time.
+using Block = InformationGain::Block;
+using Segment = InformationGain::Segment;
+
+// sqrt without std::sqrt's errno branch (the pivots are positive: Omega >= Omega_0 > 0).
+inline double pivotRoot(double x) {
+#if defined(__SSE2__)
+  return _mm_cvtsd_f64(_mm_sqrt_sd(_mm_setzero_pd(), _mm_set_sd(x)));
+#else
+  return std::sqrt(x);
+#endif
+}
+
+// a_i = L_i L_i^T in place for every joint (L in the lower triangle, left-looking by
+// columns), inverse_i = 1 / diag(L_i).
+void cholesky(std::vector<Block>& a, std::vector<Segment>& inverse, Eigen::Index n) {
+  for (int j = 0; j < 8; ++j) {
+    for (Eigen::Index b = 0; b < n; ++b) {
+      Block& m = a[b];
+      for (int k = 0; k < j; ++k) {
+        const double l_jk = m(j, k);
+        for (int i = j; i < 8; ++i) m(i, j) -= m(i, k) * l_jk;
+      }
+      const double pivot = pivotRoot(m(j, j));
+      inverse[b][j] = 1.0 / pivot;
+      m(j, j) = pivot;
+    }
+    for (Eigen::Index b = 0; b < n; ++b) {
+      for (int i = j + 1; i < 8; ++i) a[b](i, j) *= inverse[b][j];
+    }
+  }
+}
+
+// rhs(b) <- L_b^-1 rhs(b) for every joint b (forward substitution by columns); rhs(b) is
+// an 8 x c block (c right-hand sides).
+template <class RhsOf>
+void forward(const Block* L, const Segment* inverse, Eigen::Index n, RhsOf&& rhs) {
+  for (int k = 0; k < 8; ++k) {
+    for (Eigen::Index b = 0; b < n; ++b) {
+      auto&& x = rhs(b);
+      x.row(k) *= inverse[b][k];
+      for (int i = k + 1; i < 8; ++i) x.row(i) -= L[b](i, k) * x.row(k);
+    }
+  }
+}
+
+// rhs(b) <- L_b^-T rhs(b) for every joint b (back substitution, a dot product with L's
+// column per row).
+template <class RhsOf>
+void backward(const Block* L, const Segment* inverse, Eigen::Index n, RhsOf&& rhs) {
+  for (int k = 7; k >= 0; --k) {
+    for (Eigen::Index b = 0; b < n; ++b) {
+      auto&& x = rhs(b);
+      for (int i = k + 1; i < 8; ++i) x.row(k) -= L[b](i, k) * x.row(i);
+      x.row(k) *= inverse[b][k];
+    }
+  }
+}
+
+}  // namespace
+
+InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool active)
+    : active_(active),
+      gamma_m_(gains.gamma_m),
+      gamma_I_(gains.gamma_I),
+      Gamma_FS_(gains.Gamma_FS),
+      Gamma_FD_(gains.Gamma_FD),
+      dt_(dt) {
+  checkGain(gains.gain.composite_forgetting, "composite_forgetting", false);
+  forget_share_ = -std::expm1(-gains.gain.composite_forgetting * dt);
+  nv_ = active ? gains.Gamma_FS.rows() : 0;
+  const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
+  coupling_.assign(nv_, Coupling::Zero());
+  reduced_coupling_.assign(nv_, Coupling::Zero());
+  solved_coupling_.assign(nv_, Coupling::Zero());
+  blocks_.assign(nv_, Block::Zero());
+  block_factors_.assign(nv_, Block::Zero());
+  inverse_diagonals_.assign(nv_, Segment::Zero());
+  information_start_ = adapted_ = Vector::Zero(N);
+  linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
+  lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
+  if (active) {
+    // Omega_0 = P_0^-1; a frozen entry (P_0 = 0) keeps Omega_jj = 1, out of every row.
+    Vector gain_start(N);
+    gain_start[0] = gains.gamma_m;
+    gain_start[1] = gains.gamma_I;
+    for (Eigen::Index i = 0; i < nv_; ++i) gain_start.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
+    for (Eigen::Index j = 0; j < N; ++j) {
+      const bool adapted = gain_start[j] > 0.0;
+      adapted_[j] = adapted ? 1.0 : 0.0;
+      information_start_[j] = adapted ? 1.0 / gain_start[j] : 1.0;
+    }
+  }
+  reset();
+}
+
+void InformationGain::reset() {
+  if (!active_) return;
+  head_ = information_start_.head<2>().asDiagonal();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    coupling_[i].setZero();
+    blocks_[i] = information_start_.segment<8>(2 + 8 * i).asDiagonal();
+  }
+  factor();
+}
+
+void InformationGain::accumulate(const LawInputs& in) {
+  // Forgetting toward Omega_0 first, Omega <- (1 - s) Omega + s Omega_0, then the rows'
+  // data X^T R X dt (docs/method.md §9.5): both keep the arrow shape, and Omega >= Omega_0.
+  if (forget_share_ > 0.0) {
+    const double keep = 1.0 - forget_share_;
+    head_ *= keep;
+    head_.diagonal() += forget_share_ * information_start_.head<2>();
+    for (Eigen::Index i = 0; i < nv_; ++i) {
+      coupling_[i] *= keep;
+      blocks_[i] *= keep;
+      blocks_[i].diagonal() += forget_share_ * information_start_.segment<8>(2 + 8 * i);
+    }
+  }
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const double r = in.row_weight[i];
+    if (!(r > 0.0)) continue;  // a gated row
+    const double weight = r * dt_;
+    const Eigen::Index block = 2 + 8 * i;
+    const Eigen::Vector2d w = in.W.row(i).transpose().cwiseProduct(adapted_.head<2>());
+    const Segment phi = in.phi.row(i).transpose().cwiseProduct(adapted_.segment<8>(block));
+    // Full outer products (fixed-size, vectorized); only the lower triangles of the head
+    // and the blocks are read, so Omega is exactly symmetric as read.
+    head_.noalias() += (weight * w) * w.transpose();
+    coupling_[i].noalias() += (weight * phi) * w.transpose();
+    blocks_[i].noalias() += (weight * phi) * phi.transpose();
+  }
+}
+
+void InformationGain::factor() {
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    block_factors_[i] = blocks_[i];
+    reduced_coupling_[i] = coupling_[i];
+  }
+  cholesky(block_factors_, inverse_diagonals_, nv_);
+  forward(block_factors_.data(), inverse_diagonals_.data(), nv_,
+          [this](Eigen::Index i) -> Coupling& { return reduced_coupling_[i]; });
+  double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const Coupling& Z = reduced_coupling_[i];
+    a -= Z.col(0).squaredNorm();
+    b -= Z.col(0).dot(Z.col(1));
+    d -= Z.col(1).squaredNorm();
+  }
+  // The Schur complement is positive definite (Omega is): its inverse in closed form.
+  const double det = a * d - b * b;
+  schur_inverse_ << d / det, -b / det, -b / det, a / det;
+  solved_coupling_ready_ = false;
+}
+
+void InformationGain::solveInPlace(Vector& b) const {
+  // [A B; B^T D] y = b with D block diagonal: c_i = L_i^-1 b_i, the head from the Schur
+  // complement, (A - sum Z_i^T Z_i) y_h = b_h - sum Z_i^T c_i, then
+  // y_i = L_i^-T (c_i - Z_i y_h).
+  auto segment = [&b](Eigen::Index i) { return b.segment<8>(2 + 8 * i); };
+  forward(block_factors_.data(), inverse_diagonals_.data(), nv_, segment);
+  Eigen::Vector2d head = b.head<2>();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    head.noalias() -= reduced_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
+  }
+  const Eigen::Vector2d y = schur_inverse_ * head;
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    b.segment<8>(2 + 8 * i).noalias() -= reduced_coupling_[i] * y;
+  }
+  backward(block_factors_.data(), inverse_diagonals_.data(), nv_, segment);
+  b.head<2>() = y;
+}
+
+void InformationGain::column(Eigen::Index j, Vector& out) {
+  // Omega^-1 e_j by the block solve with b = e_j: c_k = 0 but for j's own block i (if any),
+  // so y_k = -M_k y_h for k != i and y_i = D_i^-1 e_l - M_i y_h.
+  if (!solved_coupling_ready_) {
+    solved_coupling_ = reduced_coupling_;
+    backward(block_factors_.data(), inverse_diagonals_.data(), nv_,
+             [this](Eigen::Index k) -> Coupling& { return solved_coupling_[k]; });
+    solved_coupling_ready_ = true;
+  }
+  Eigen::Vector2d head = Eigen::Vector2d::Zero();
+  Segment own = Segment::Zero();
+  const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
+  if (owner < 0) {
+    head[j] = 1.0;
+  } else {
+    own[(j - 2) % 8] = 1.0;
+    auto self = [&own](Eigen::Index) -> Segment& { return own; };
+    forward(&block_factors_[owner], &inverse_diagonals_[owner], 1, self);
+    head.noalias() -= reduced_coupling_[owner].transpose() * own;
+    backward(&block_factors_[owner], &inverse_diagonals_[owner], 1, self);  // D_i^-1 e_l
+  }
+  head = schur_inverse_ * head;
+  out.head<2>() = head;
+  for (Eigen::Index k = 0; k < nv_; ++k) {
+    out.segment<8>(2 + 8 * k).noalias() = -solved_coupling_[k] * head;
+  }
+  if (owner >= 0) out.segment<8>(2 + 8 * owner) += own;
+}
+
+void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
+                           AdaptiveEstimates& x) {
+  // The least-squares law of docs/method.md §9.5 in information form. Over one step: the
+  // tracking term x -= dt P_k g with the last step's factorization of Omega_k = P_k^-1, the
+  // leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} = (1 - s) Omega_k +
+  // s Omega_0 + X^T R X dt, factored once, and the rows' backward-Euler step
+  // x -= Omega_{k+1}^-1 X^T R dt e, e = eps + X (x - x_k) (with s = 0 this is the
+  // covariance form's recursive-least-squares update, by the matrix inversion lemma), then
+  // the projection in Omega_{k+1}'s metric.
+  const Eigen::Index n = nv_;
+  const Vector& S_delta = in.S_delta;
+  const bool leak = leakage.active();
+  x.writeLinear(linear_);
+  linear_k_ = linear_;
+  solved_[0] = S_delta.dot(in.Y_m);
+  solved_[1] = S_delta.dot(in.Y_I);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    solved_.segment<8>(2 + 8 * i) = S_delta[i] * in.xi_FS.row(i).transpose();
+  }
+  solved_.array() *= adapted_.array();
+  solveInPlace(solved_);  // P_k g
+  linear_ -= dt_ * solved_;
+  if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
+    const LeakageOptions& o = leakage.options();
+    const double payload_scale = leakage.payloadScale(S_delta);
+    linear_[0] -= dt_ * gamma_m_ * o.sigma_m * payload_scale * (linear_k_[0] - o.m_nominal);
+    linear_[1] -= dt_ * gamma_I_ * o.sigma_I * payload_scale * (linear_k_[1] - o.I_nominal);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      linear_.segment<8>(2 + 8 * i) -=
+          leakage.frictionStep(dt_, o.sigma_FS, leakage.jointScale(S_delta[i]),
+                               Gamma_FS_.row(i).transpose(), linear_k_.segment<8>(2 + 8 * i));
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i) stepDynamicFriction(i, in, Gamma_FD_, leakage, dt_, x);
+  accumulate(in);
+  factor();
+  // X^T R dt e over the rows that count (a gated row, r_i = 0, adds nothing).
+  solved_.setZero();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double r = in.row_weight[i];
+    if (!(r > 0.0)) continue;
+    const Eigen::Index block = 2 + 8 * i;
+    const auto phi = in.phi.row(i);
+    const double e = in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
+                     in.W(i, 1) * (linear_[1] - linear_k_[1]) +
+                     phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
+    const double weight = r * dt_ * e;
+    solved_[0] += weight * in.W(i, 0);
+    solved_[1] += weight * in.W(i, 1);
+    solved_.segment<8>(block) = weight * phi.transpose();
+  }
+  solved_.array() *= adapted_.array();
+  solveInPlace(solved_);
+  linear_ -= solved_;
+  // Projection in Omega^-1's metric onto each crossed face x_j = b, x -= P e_j (x_j - b) /
+  // P_jj, two sweeps (the caller clips what is left): as ParameterBox::projectInMetric,
+  // with P e_j from the factorization.
+  if (box.active()) {
+    const Vector& lower = box.linearLower();
+    const Vector& upper = box.linearUpper();
+    for (int sweep = 0; sweep < 2; ++sweep) {
+      for (Eigen::Index j = 0; j < linear_.size(); ++j) {
+        const double lo = lower[j], hi = upper[j];
+        const double excess = linear_[j] > hi   ? linear_[j] - hi
+                              : linear_[j] < lo ? linear_[j] - lo
+                                                : 0.0;
+        if (excess == 0.0 || !(adapted_[j] > 0.0)) continue;
+        column(j, column_);
+        if (!(column_[j] > 0.0)) continue;
+        linear_ -= column_ * (excess / column_[j]);
+      }
+    }
+  }
+  x.readLinear(linear_);
+}
+
+double InformationGain::lyapunov(const AdaptiveEstimates& truth, const AdaptiveEstimates& x) const {
+  // 1/2 x~^T Omega x~ on the adapted entries of x = (m, I, theta_FS), over the arrow:
+  // the head, twice the coupling, and each joint's block.
+  if (!active_) return 0.0;
+  Vector& error = lyapunov_error_;
+  truth.writeLinear(error);
+  x.writeLinear(lyapunov_estimate_);
+  error = (error - lyapunov_estimate_).cwiseProduct(adapted_);
+  const Eigen::Vector2d head = error.head<2>();
+  double V = 0.5 * head.dot(head_.selfadjointView<Eigen::Lower>() * head);
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const Segment e = error.segment<8>(2 + 8 * i);
+    V += e.dot(coupling_[i] * head) + 0.5 * e.dot(blocks_[i].selfadjointView<Eigen::Lower>() * e);
+  }
+  return V;
+}
+
+Matrix InformationGain::information() const {
+  const Eigen::Index N = 2 + 8 * nv_;
+  Matrix omega = Matrix::Zero(N, N);
+  if (!active_) return omega;
+  omega.topLeftCorner<2, 2>() = head_.selfadjointView<Eigen::Lower>();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    omega.block<8, 2>(2 + 8 * i, 0) = coupling_[i];
+    omega.block<2, 8>(0, 2 + 8 * i) = coupling_[i].transpose();
+    omega.block<8, 8>(2 + 8 * i, 2 + 8 * i) = blocks_[i].selfadjointView<Eigen::Lower>();
+  }
+  return omega;
+}
+
+}  // namespace apfc
