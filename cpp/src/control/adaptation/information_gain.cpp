@@ -1,9 +1,7 @@
 #include "apfc/control/adaptation/information_gain.hpp"
 
+#include <algorithm>
 #include <cmath>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 #include "apfc/control/controller.hpp"
 
@@ -11,66 +9,31 @@ namespace apfc {
 
 namespace {
 
-// Fixed-size 8 x 8 kernels run over all joints' blocks at once, the joint innermost: each
-// block's substitution is a chain of eight dependent steps (a square root and a division
-// per pivot), and the joints' chains are independent, so interleaving them lets the
-// processor overlap them. No heap, loop bounds known at compile time.
 using Block = InformationGain::Block;
 using Segment = InformationGain::Segment;
 
-// sqrt without std::sqrt's errno branch (the pivots are positive: Omega >= Omega_0 > 0).
-inline double pivotRoot(double x) {
-#if defined(__SSE2__)
-  return _mm_cvtsd_f64(_mm_sqrt_sd(_mm_setzero_pd(), _mm_set_sd(x)));
-#else
-  return std::sqrt(x);
-#endif
-}
-
-// a_i = L_i L_i^T in place for every joint (L in the lower triangle, left-looking by
-// columns), inverse_i = 1 / diag(L_i).
-void cholesky(std::vector<Block>& a, std::vector<Segment>& inverse, Eigen::Index n) {
-  for (int j = 0; j < 8; ++j) {
-    for (Eigen::Index b = 0; b < n; ++b) {
-      Block& m = a[b];
-      for (int k = 0; k < j; ++k) {
-        const double l_jk = m(j, k);
-        for (int i = j; i < 8; ++i) m(i, j) -= m(i, k) * l_jk;
-      }
-      const double pivot = pivotRoot(m(j, j));
-      inverse[b][j] = 1.0 / pivot;
-      m(j, j) = pivot;
-    }
-    for (Eigen::Index b = 0; b < n; ++b) {
-      for (int i = j + 1; i < 8; ++i) a[b](i, j) *= inverse[b][j];
-    }
-  }
-}
-
-// rhs(b) <- L_b^-1 rhs(b) for every joint b (forward substitution by columns); rhs(b) is
-// an 8 x c block (c right-hand sides).
-template <class RhsOf>
-void forward(const Block* L, const Segment* inverse, Eigen::Index n, RhsOf&& rhs) {
+// The inverse of a symmetric positive-definite 8 x 8 block by Gauss-Jordan sweeps (no
+// pivoting, stable for positive-definite matrices; Goodnight 1979): sweeping pivot k
+// subtracts the outer product of column k over a_kk, then sets row and column k to
+// a_k. / a_kk and a_kk to -1 / a_kk; after all eight, a = -D^-1. Each sweep is one
+// fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a triangular solve,
+// applying the inverse afterwards is a matrix-vector product with no dependent chain.
+// The blocks are swept together, pivot by pivot, so that their divisions overlap.
+void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses, Eigen::Index n) {
+  for (Eigen::Index b = 0; b < n; ++b) inverses[b] = blocks[b];
   for (int k = 0; k < 8; ++k) {
     for (Eigen::Index b = 0; b < n; ++b) {
-      auto&& x = rhs(b);
-      x.row(k) *= inverse[b][k];
-      for (int i = k + 1; i < 8; ++i) x.row(i) -= L[b](i, k) * x.row(k);
+      Block& a = inverses[b];
+      const double scale = 1.0 / a(k, k);
+      const Segment column = a.col(k);
+      const Segment scaled = scale * column;
+      a.noalias() -= scaled * column.transpose();
+      a.col(k) = scaled;
+      a.row(k) = scaled.transpose();
+      a(k, k) = -scale;
     }
   }
-}
-
-// rhs(b) <- L_b^-T rhs(b) for every joint b (back substitution, a dot product with L's
-// column per row).
-template <class RhsOf>
-void backward(const Block* L, const Segment* inverse, Eigen::Index n, RhsOf&& rhs) {
-  for (int k = 7; k >= 0; --k) {
-    for (Eigen::Index b = 0; b < n; ++b) {
-      auto&& x = rhs(b);
-      for (int i = k + 1; i < 8; ++i) x.row(k) -= L[b](i, k) * x.row(i);
-      x.row(k) *= inverse[b][k];
-    }
-  }
+  for (Eigen::Index b = 0; b < n; ++b) inverses[b] = -inverses[b];
 }
 
 }  // namespace
@@ -87,11 +50,9 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   nv_ = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
   coupling_.assign(nv_, Coupling::Zero());
-  reduced_coupling_.assign(nv_, Coupling::Zero());
   solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
-  block_factors_.assign(nv_, Block::Zero());
-  inverse_diagonals_.assign(nv_, Segment::Zero());
+  inverse_blocks_.assign(nv_, Block::Zero());
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
@@ -149,71 +110,51 @@ void InformationGain::accumulate(const LawInputs& in) {
 }
 
 void InformationGain::factor() {
-  for (Eigen::Index i = 0; i < nv_; ++i) {
-    block_factors_[i] = blocks_[i];
-    reduced_coupling_[i] = coupling_[i];
-  }
-  cholesky(block_factors_, inverse_diagonals_, nv_);
-  forward(block_factors_.data(), inverse_diagonals_.data(), nv_,
-          [this](Eigen::Index i) -> Coupling& { return reduced_coupling_[i]; });
+  // D_i^-1, M_i = D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i, inverted in
+  // closed form (it is positive definite, as Omega is).
+  invertBlocks(blocks_, inverse_blocks_, nv_);
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    const Coupling& Z = reduced_coupling_[i];
-    a -= Z.col(0).squaredNorm();
-    b -= Z.col(0).dot(Z.col(1));
-    d -= Z.col(1).squaredNorm();
+    solved_coupling_[i].noalias() = inverse_blocks_[i] * coupling_[i];
+    const Coupling& B = coupling_[i];
+    const Coupling& M = solved_coupling_[i];
+    a -= B.col(0).dot(M.col(0));
+    b -= B.col(1).dot(M.col(0));
+    d -= B.col(1).dot(M.col(1));
   }
-  // The Schur complement is positive definite (Omega is): its inverse in closed form.
   const double det = a * d - b * b;
   schur_inverse_ << d / det, -b / det, -b / det, a / det;
-  solved_coupling_ready_ = false;
 }
 
 void InformationGain::solveInPlace(Vector& b) const {
-  // [A B; B^T D] y = b with D block diagonal: c_i = L_i^-1 b_i, the head from the Schur
-  // complement, (A - sum Z_i^T Z_i) y_h = b_h - sum Z_i^T c_i, then
-  // y_i = L_i^-T (c_i - Z_i y_h).
-  auto segment = [&b](Eigen::Index i) { return b.segment<8>(2 + 8 * i); };
-  forward(block_factors_.data(), inverse_diagonals_.data(), nv_, segment);
+  // [A B; B^T D] y = b with D block diagonal: the head from the Schur complement,
+  // (A - sum B_i M_i) y_h = b_h - sum M_i^T b_i, then y_i = D_i^-1 b_i - M_i y_h.
   Eigen::Vector2d head = b.head<2>();
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    head.noalias() -= reduced_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
+    head.noalias() -= solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
   }
   const Eigen::Vector2d y = schur_inverse_ * head;
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    b.segment<8>(2 + 8 * i).noalias() -= reduced_coupling_[i] * y;
+    const Segment own = b.segment<8>(2 + 8 * i);
+    b.segment<8>(2 + 8 * i).noalias() = inverse_blocks_[i] * own - solved_coupling_[i] * y;
   }
-  backward(block_factors_.data(), inverse_diagonals_.data(), nv_, segment);
   b.head<2>() = y;
 }
 
-void InformationGain::column(Eigen::Index j, Vector& out) {
-  // Omega^-1 e_j by the block solve with b = e_j: c_k = 0 but for j's own block i (if any),
-  // so y_k = -M_k y_h for k != i and y_i = D_i^-1 e_l - M_i y_h.
-  if (!solved_coupling_ready_) {
-    solved_coupling_ = reduced_coupling_;
-    backward(block_factors_.data(), inverse_diagonals_.data(), nv_,
-             [this](Eigen::Index k) -> Coupling& { return solved_coupling_[k]; });
-    solved_coupling_ready_ = true;
-  }
-  Eigen::Vector2d head = Eigen::Vector2d::Zero();
-  Segment own = Segment::Zero();
+void InformationGain::column(Eigen::Index j, Vector& out) const {
+  // Omega^-1 e_j by the block solve with b = e_j: for j at entry l of joint i's block, the
+  // head is -S^-1 M_i^T e_l, y_k = -M_k y_h and y_i adds D_i^-1 e_l (a column of D_i^-1).
   const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
-  if (owner < 0) {
-    head[j] = 1.0;
-  } else {
-    own[(j - 2) % 8] = 1.0;
-    auto self = [&own](Eigen::Index) -> Segment& { return own; };
-    forward(&block_factors_[owner], &inverse_diagonals_[owner], 1, self);
-    head.noalias() -= reduced_coupling_[owner].transpose() * own;
-    backward(&block_factors_[owner], &inverse_diagonals_[owner], 1, self);  // D_i^-1 e_l
-  }
-  head = schur_inverse_ * head;
+  const int entry = owner < 0 ? 0 : static_cast<int>((j - 2) % 8);
+  const Eigen::Vector2d head =
+      owner < 0
+          ? Eigen::Vector2d(schur_inverse_.col(j))
+          : Eigen::Vector2d(-(schur_inverse_ * solved_coupling_[owner].row(entry).transpose()));
   out.head<2>() = head;
   for (Eigen::Index k = 0; k < nv_; ++k) {
     out.segment<8>(2 + 8 * k).noalias() = -solved_coupling_[k] * head;
   }
-  if (owner >= 0) out.segment<8>(2 + 8 * owner) += own;
+  if (owner >= 0) out.segment<8>(2 + 8 * owner) += inverse_blocks_[owner].col(entry);
 }
 
 void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
@@ -278,11 +219,10 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
     const Vector& upper = box.linearUpper();
     for (int sweep = 0; sweep < 2; ++sweep) {
       for (Eigen::Index j = 0; j < linear_.size(); ++j) {
-        const double lo = lower[j], hi = upper[j];
-        const double excess = linear_[j] > hi   ? linear_[j] - hi
-                              : linear_[j] < lo ? linear_[j] - lo
-                                                : 0.0;
-        if (excess == 0.0 || !(adapted_[j] > 0.0)) continue;
+        // x_j minus its clip onto [lo, hi], by min and max (no branch to mispredict per
+        // entry); a NaN projects nothing, as in the covariance form.
+        const double excess = linear_[j] - std::min(std::max(linear_[j], lower[j]), upper[j]);
+        if (!(std::abs(excess) > 0.0) || !(adapted_[j] > 0.0)) continue;
         column(j, column_);
         if (!(column_[j] > 0.0)) continue;
         linear_ -= column_ * (excess / column_[j]);

@@ -38,14 +38,14 @@ class InformationGain {
  private:
   // Omega's arrow at the step's end: forgetting toward Omega_0, then the rows' data.
   void accumulate(const LawInputs& in);
-  // The block factorization of Omega: L_i L_i^T = D_i, Z_i = L_i^-1 B_i^T, and the 2 x 2
-  // Schur complement A - sum Z_i^T Z_i.
+  // The block factorization of Omega: D_i^-1 (fixed-size Gauss-Jordan), M_i = D_i^-1 B_i^T
+  // and the 2 x 2 Schur complement's inverse.
   void factor();
   // b <- Omega^-1 b with the last factorization.
   void solveInPlace(Vector& b) const;
-  // out = P e_j = Omega^-1 e_j (the projection's), with M_k = D_k^-1 B_k^T made once per
-  // factorization: e_j touches one block (or the head), so this costs about 16 nv + 100.
-  void column(Eigen::Index j, Vector& out);
+  // out = P e_j = Omega^-1 e_j (the projection's): e_j touches one block (or the head), so
+  // this costs about 16 nv.
+  void column(Eigen::Index j, Vector& out) const;
 
   bool active_;
   Eigen::Index nv_ = 0;
@@ -61,14 +61,10 @@ class InformationGain {
   // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
   // Omega_jj is 1 and its step 0), flattened as x.
   Vector information_start_, adapted_;
-  // The factorization: L_i in the lower triangle of block_factors_[i], 1 / diag(L_i), Z_i,
-  // M_i = D_i^-1 B_i^T = L_i^-T Z_i (made when the projection first needs it) and the
-  // inverse of the 2 x 2 Schur complement.
-  std::vector<Block> block_factors_;
-  std::vector<Segment> inverse_diagonals_;
-  std::vector<Coupling> reduced_coupling_;
+  // The factorization: D_i^-1, M_i = D_i^-1 B_i^T and the inverse of the 2 x 2 Schur
+  // complement A - sum B_i M_i.
+  std::vector<Block> inverse_blocks_;
   std::vector<Coupling> solved_coupling_;
-  bool solved_coupling_ready_ = false;
   Eigen::Matrix2d schur_inverse_;
   // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
   // P e_j of the projection.
