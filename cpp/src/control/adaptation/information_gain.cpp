@@ -19,12 +19,16 @@ using Segment = InformationGain::Segment;
 // fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a triangular solve,
 // applying the inverse afterwards is a matrix-vector product with no dependent chain.
 // The blocks are swept together, pivot by pivot, so that their divisions overlap.
-void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses, Eigen::Index n) {
+void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses,
+                  std::vector<double>& scales, Eigen::Index n) {
   for (Eigen::Index b = 0; b < n; ++b) inverses[b] = blocks[b];
   for (int k = 0; k < 8; ++k) {
+    // The pivots' reciprocals first, back to back (independent divisions pipeline; inside
+    // each block's update they would wait on one another).
+    for (Eigen::Index b = 0; b < n; ++b) scales[b] = 1.0 / inverses[b](k, k);
     for (Eigen::Index b = 0; b < n; ++b) {
       Block& a = inverses[b];
-      const double scale = 1.0 / a(k, k);
+      const double scale = scales[b];
       const Segment column = a.col(k);
       const Segment scaled = scale * column;
       a.noalias() -= scaled * column.transpose();
@@ -53,6 +57,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
   inverse_blocks_.assign(nv_, Block::Zero());
+  pivot_scales_.assign(nv_, 0.0);
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
@@ -112,7 +117,7 @@ void InformationGain::accumulate(const LawInputs& in) {
 void InformationGain::factor() {
   // D_i^-1, M_i = D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i, inverted in
   // closed form (it is positive definite, as Omega is).
-  invertBlocks(blocks_, inverse_blocks_, nv_);
+  invertBlocks(blocks_, inverse_blocks_, pivot_scales_, nv_);
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
   for (Eigen::Index i = 0; i < nv_; ++i) {
     solved_coupling_[i].noalias() = inverse_blocks_[i] * coupling_[i];

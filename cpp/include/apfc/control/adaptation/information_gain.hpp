@@ -64,6 +64,7 @@ class InformationGain {
   // The factorization: D_i^-1, M_i = D_i^-1 B_i^T and the inverse of the 2 x 2 Schur
   // complement A - sum B_i M_i.
   std::vector<Block> inverse_blocks_;
+  std::vector<double> pivot_scales_;  // the factorization's workspace
   std::vector<Coupling> solved_coupling_;
   Eigen::Matrix2d schur_inverse_;
   // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
