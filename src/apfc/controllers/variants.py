@@ -39,6 +39,7 @@ THETA_FD_FACE = 0.25
 # lambda_0 of the recommended variant's least-squares gain [1/s]: P relaxes toward P(0) over
 # 10 s, a third of the soak's payload-event period; of {0.1, 0.5, 2} /s the one with the
 # lowest 3-minute coarse-sensing E_A on the SCARA (0.5 and 2 also miss the UR5's two-cycle I^).
+# Chosen with the covariance form; the information form forgets Omega at the same rate.
 COMPOSITE_FORGETTING = 0.1
 COMPOSITE_TIME_CONSTANT = 0.1  # s, T_f of the composite filter
 LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
@@ -50,9 +51,11 @@ NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zon
 # The variant the default law "adaptive" is built from.
 DEFAULT = "recommended"
 
-# The default law's defining fields: set in the table, they must have these values.
+# The default law's defining fields: set in the table, they must have these values (or one
+# of ALSO_DEFINING's: "least_squares" is the covariance form of the same gain, §9.5).
 DEFINING = {"regressor": "desired", "composite": True, "composite_friction": True,
-            "composite_gain": "least_squares", "composite_step": "implicit"}
+            "composite_gain": "information", "composite_step": "implicit"}
+ALSO_DEFINING = {"composite_gain": ("least_squares",)}
 # Fields of the paper's law with no place in the default one, and the one value the default
 # law takes: include_C_I = false is the paper's model (exact only for a SCARA). (With the
 # desired regressor every friction regressor sees q_d' whatever friction_velocity says, as
@@ -151,13 +154,15 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         "recommended_friction": {**faced, "regressor": "desired", **composite,
                                  "composite_friction": True},
         # The recommended law (docs/method.md §9.5): recommended_friction with Slotine &
-        # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
-        # COMPOSITE_FORGETTING, and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that meets
-        # the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower the
-        # coarse-sensing E_A; docs/method.md §9.5).
+        # Li's least-squares gain on (m, I, theta_FS) in information form (Omega = P^-1,
+        # forgetting toward Omega(0) at COMPOSITE_FORGETTING; the covariance form
+        # "least_squares" cost 5-7x the paper law's step, and identified I^ less well on
+        # the shipped and apfc init's arms), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest
+        # that meets the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the
+        # lower the coarse-sensing E_A; docs/method.md §9.5).
         "recommended": {**faced, "regressor": "desired", **composite,
                         "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
-                        "composite_gain": "least_squares",
+                        "composite_gain": "information",
                         "composite_forgetting": COMPOSITE_FORGETTING},
         # desired_composite + the dead zone of the rule, from the sensing preset.
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
@@ -183,7 +188,7 @@ def default_modifications(scenario, robot=None) -> dict:
         # user wrote. Its schema defaults are not choices; the fields that differ are.
         given = {name for name in given if getattr(table, name) != fields[name].default}
     for name, value in DEFINING.items():
-        if name in given and getattr(table, name) != value:
+        if name in given and getattr(table, name) not in (value, *ALSO_DEFINING.get(name, ())):
             raise DefaultLawFieldError(
                 f"{where}.{name} = {json.dumps(getattr(table, name))} is not the default law's "
                 f"(it needs {json.dumps(value)}): remove the field, or run the controller "
