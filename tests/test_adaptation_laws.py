@@ -433,3 +433,22 @@ def test_the_default_law_is_the_information_form_and_takes_the_covariance_form()
     document["controllers"]["adaptive"]["composite_gain"] = "gradient"
     with pytest.raises(variants.DefaultLawFieldError, match="composite_gain"):
         variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))
+
+
+def test_the_two_forms_of_the_least_squares_gain_run_the_same_loop_without_forgetting():
+    """lambda_0 = 0: the covariance and the information form are the same recursive least
+    squares (the matrix inversion lemma, docs/method.md §9.5). The recommended variant's
+    closed loop on the paper's SCARA (2.2 s, box and projection included) with each: the
+    estimates agree to 1e-11 of their size over the whole run (6e-15 measured)."""
+    from apfc.controllers import variants
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    runs = {}
+    for form in ("least_squares", "information"):
+        document = variants.scenario_with(scenario, "recommended", "ideal").model_dump(
+            exclude={"source"})
+        document["controllers"]["adaptive"].update(composite_gain=form, composite_forgetting=0.0)
+        runs[form] = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper")
+    covariance, information = runs["least_squares"].estimates, runs["information"].estimates
+    assert np.abs(information - covariance).max() <= 1e-11 * np.abs(covariance).max()
+    assert np.abs(runs["least_squares"].q - runs["information"].q).max() <= 1e-12

@@ -460,7 +460,7 @@ def test_information_form_is_the_covariance_form_without_forgetting(boxed, rng):
     inversion lemma): (Omega + X^T R dt X)^-1 = P - P X^T S_e^-1 X P, and
     (Omega + X^T R dt X)^-1 X^T R dt = P X^T S_e^-1. Over 300 steps of random inputs on 4
     joints, also with the projection in P^-1's metric, the estimates and P agree to
-    1e-8 of their size (only rounding separates them)."""
+    1e-12 of their size (3e-16 and 1.5e-15 measured: only rounding separates them)."""
     n, dt = 4, 1e-2
     g = info_gains(n, rng)
     information = parts.InformationGain(g, dt)
@@ -478,9 +478,9 @@ def test_information_form_is_the_covariance_form_without_forgetting(boxed, rng):
         xa = np.concatenate([[a[0], a[1]], a[2].ravel(), a[3].ravel()])
         xb = np.concatenate([[b[0], b[1]], b[2].ravel(), b[3].ravel()])
         worst = max(worst, np.abs(xa - xb).max() / np.abs(xb).max())
-    assert worst < 1e-8, worst
+    assert worst < 1e-12, worst
     P = np.linalg.inv(information.information)
-    np.testing.assert_allclose(P, covariance.P, rtol=0, atol=1e-8 * np.abs(covariance.P).max())
+    np.testing.assert_allclose(P, covariance.P, rtol=0, atol=1e-12 * np.abs(covariance.P).max())
 
 
 # ---------------------------------------------------------------- the diagnostics hook
