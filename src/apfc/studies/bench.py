@@ -91,6 +91,7 @@ TARGETS = {
     "sensing_overhead": ("<=", 1.1),
     "mujoco_friction_vs_bare": ("<=", 1.3),
     "substep_thermal_vs_constant": ("<=", 1.05),
+    "recommended_vs_controller": ("<=", 3.0),  # issue 23: the default law's step
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
