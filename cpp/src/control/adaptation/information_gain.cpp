@@ -15,10 +15,10 @@ using Segment = InformationGain::Segment;
 // The inverse of a symmetric positive-definite 8 x 8 block by Gauss-Jordan sweeps (no
 // pivoting, stable for positive-definite matrices; Goodnight 1979): sweeping pivot k
 // subtracts the outer product of column k over a_kk, then sets row and column k to
-// a_k. / a_kk and a_kk to -1 / a_kk; after all eight, a = -D^-1. Each sweep is one
-// fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a triangular solve,
-// applying the inverse afterwards is a matrix-vector product with no dependent chain.
-// The blocks are swept together, pivot by pivot, so that their divisions overlap.
+// a_k. / a_kk and a_kk to -1 / a_kk; after all eight, a = -D^-1 (kept so: the uses fold the sign
+// in). Each sweep is one fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a
+// triangular solve, applying the inverse afterwards is a matrix-vector product with no dependent
+// chain. The blocks are swept together, pivot by pivot, so that their divisions overlap.
 void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses,
                   std::vector<double>& scales, Eigen::Index n) {
   for (Eigen::Index b = 0; b < n; ++b) inverses[b] = blocks[b];
@@ -37,7 +37,6 @@ void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses
       a(k, k) = -scale;
     }
   }
-  for (Eigen::Index b = 0; b < n; ++b) inverses[b] = -inverses[b];
 }
 
 }  // namespace
@@ -54,9 +53,9 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   nv_ = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
   coupling_.assign(nv_, Coupling::Zero());
-  solved_coupling_.assign(nv_, Coupling::Zero());
+  negative_solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
-  inverse_blocks_.assign(nv_, Block::Zero());
+  negative_inverses_.assign(nv_, Block::Zero());
   pivot_scales_.assign(nv_, 0.0);
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
@@ -115,17 +114,17 @@ void InformationGain::accumulate(const LawInputs& in) {
 }
 
 void InformationGain::factor() {
-  // D_i^-1, M_i = D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i, inverted in
-  // closed form (it is positive definite, as Omega is).
-  invertBlocks(blocks_, inverse_blocks_, pivot_scales_, nv_);
+  // -D_i^-1, -M_i = -D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i,
+  // inverted in closed form (it is positive definite, as Omega is).
+  invertBlocks(blocks_, negative_inverses_, pivot_scales_, nv_);
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    solved_coupling_[i].noalias() = inverse_blocks_[i] * coupling_[i];
+    negative_solved_coupling_[i].noalias() = negative_inverses_[i] * coupling_[i];
     const Coupling& B = coupling_[i];
-    const Coupling& M = solved_coupling_[i];
-    a -= B.col(0).dot(M.col(0));
-    b -= B.col(1).dot(M.col(0));
-    d -= B.col(1).dot(M.col(1));
+    const Coupling& minus_M = negative_solved_coupling_[i];
+    a += B.col(0).dot(minus_M.col(0));
+    b += B.col(1).dot(minus_M.col(0));
+    d += B.col(1).dot(minus_M.col(1));
   }
   const double det = a * d - b * b;
   schur_inverse_ << d / det, -b / det, -b / det, a / det;
@@ -136,12 +135,13 @@ void InformationGain::solveInPlace(Vector& b) const {
   // (A - sum B_i M_i) y_h = b_h - sum M_i^T b_i, then y_i = D_i^-1 b_i - M_i y_h.
   Eigen::Vector2d head = b.head<2>();
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    head.noalias() -= solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
+    head.noalias() += negative_solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
   }
   const Eigen::Vector2d y = schur_inverse_ * head;
   for (Eigen::Index i = 0; i < nv_; ++i) {
     const Segment own = b.segment<8>(2 + 8 * i);
-    b.segment<8>(2 + 8 * i).noalias() = inverse_blocks_[i] * own - solved_coupling_[i] * y;
+    b.segment<8>(2 + 8 * i).noalias() =
+        negative_solved_coupling_[i] * y - negative_inverses_[i] * own;
   }
   b.head<2>() = y;
 }
@@ -152,14 +152,14 @@ void InformationGain::column(Eigen::Index j, Vector& out) const {
   const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
   const int entry = owner < 0 ? 0 : static_cast<int>((j - 2) % 8);
   const Eigen::Vector2d head =
-      owner < 0
-          ? Eigen::Vector2d(schur_inverse_.col(j))
-          : Eigen::Vector2d(-(schur_inverse_ * solved_coupling_[owner].row(entry).transpose()));
+      owner < 0 ? Eigen::Vector2d(schur_inverse_.col(j))
+                : Eigen::Vector2d(schur_inverse_ *
+                                  negative_solved_coupling_[owner].row(entry).transpose());
   out.head<2>() = head;
   for (Eigen::Index k = 0; k < nv_; ++k) {
-    out.segment<8>(2 + 8 * k).noalias() = -solved_coupling_[k] * head;
+    out.segment<8>(2 + 8 * k).noalias() = negative_solved_coupling_[k] * head;
   }
-  if (owner >= 0) out.segment<8>(2 + 8 * owner) += inverse_blocks_[owner].col(entry);
+  if (owner >= 0) out.segment<8>(2 + 8 * owner) -= negative_inverses_[owner].col(entry);
 }
 
 void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,

@@ -61,11 +61,11 @@ class InformationGain {
   // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
   // Omega_jj is 1 and its step 0), flattened as x.
   Vector information_start_, adapted_;
-  // The factorization: D_i^-1, M_i = D_i^-1 B_i^T and the inverse of the 2 x 2 Schur
-  // complement A - sum B_i M_i.
-  std::vector<Block> inverse_blocks_;
+  // The factorization: -D_i^-1, -M_i = -D_i^-1 B_i^T (the sweeps' sign, kept) and the
+  // inverse of the 2 x 2 Schur complement A - sum B_i M_i.
+  std::vector<Block> negative_inverses_;
   std::vector<double> pivot_scales_;  // the factorization's workspace
-  std::vector<Coupling> solved_coupling_;
+  std::vector<Coupling> negative_solved_coupling_;
   Eigen::Matrix2d schur_inverse_;
   // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
   // P e_j of the projection.
