@@ -76,6 +76,22 @@ def variants(n, rng):
         "everything_implicit": Modifications(
             regressor="desired", desired_feedback=1.0, dead_zone=zone, leakage="e",
             sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n), **composite, composite_step="implicit"),
+        # The information form (Omega = P^-1), with the least-squares cases' options.
+        "information": Modifications(**composite, composite_friction=True,
+                                     composite_gain="information", composite_forgetting=0.7),
+        "information_box": Modifications(**composite, composite_friction=True, **tight_box(n),
+                                         composite_gain="information"),
+        "information_leakage": Modifications(**composite, composite_friction=True, leakage="e",
+                                             sigma=(0.1, 0.2, 0.3, 0.1),
+                                             composite_gain="information"),
+        "information_applied": Modifications(**composite, composite_friction=True,
+                                             composite_gain="information",
+                                             composite_input="applied"),
+        "information_everything": Modifications(
+            regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
+            **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
+            composite_gain="information", composite_forgetting=2.0,
+            composite_min_speed=rng.uniform(0.05, 0.5, n)),
     }
 
 
@@ -86,7 +102,9 @@ def variants(n, rng):
                                   "least_squares_leakage",
                                   "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
-                                  "everything_implicit"])
+                                  "everything_implicit", "information", "information_box",
+                                  "information_leakage", "information_applied",
+                                  "information_everything"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -155,7 +173,7 @@ def test_leakage_pulls_toward_the_nominal_without_excitation(rng):
 # ------------------------------------------------------------------- projection: the box
 
 
-@pytest.mark.parametrize("gain_kind", ["gradient", "least_squares"])
+@pytest.mark.parametrize("gain_kind", ["gradient", "least_squares", "information"])
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), width=st.floats(1e-4, 0.5),
        centre=st.floats(-0.5, 0.5), gain=st.floats(0.1, 1e3))
@@ -172,8 +190,10 @@ def test_projection_never_leaves_its_box(gain_kind, seed, width, centre, gain):
                theta_FS_bounds=(low, high), theta_FD_bounds=(0.0, width))
     least_squares = dict(composite=True, composite_time_constant=0.01, composite_friction=True,
                          composite_gain="least_squares", composite_forgetting=1.0)
+    if gain_kind == "information":
+        least_squares["composite_gain"] = "information"
     c = controllers.adaptive(robot, **gains.factory_kwargs(), **box,
-                             **(least_squares if gain_kind == "least_squares" else {}))
+                             **(least_squares if gain_kind != "gradient" else {}))
     for k in range(20):
         c.step(0.0, *random_sample(robot, rng, gains.v_sw, k))
         m, I, fs, fd = c.estimates
@@ -208,7 +228,8 @@ def excess_rises(result, allowance):
 
 @pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite",
                                   "composite_implicit", "composite_friction",
-                                  "least_squares", "least_squares_projection"])
+                                  "least_squares", "least_squares_projection",
+                                  "information", "information_projection"])
 def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
     """No noise, no dead zone: V rises per step by at most the leakage's allowance
     (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
@@ -243,6 +264,18 @@ def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
                                          composite_forgetting=0.5, m_bounds=[2.0, 2.6],
                                          I_bounds=[0.02, 0.03],
                                          Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        # The information form: V = 1/2 x~^T Omega x~, Omega >= Omega_0 (so P <= P_0).
+        "information": dict(composite=True, composite_time_constant=0.02,
+                            composite_weight=[0.01, 0.06, 0.006, 1.0],
+                            composite_friction=True, composite_gain="information",
+                            composite_forgetting=0.5,
+                            Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        "information_projection": dict(composite=True, composite_time_constant=0.02,
+                                       composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                       composite_friction=True, composite_gain="information",
+                                       composite_forgetting=0.5, m_bounds=[2.0, 2.6],
+                                       I_bounds=[0.02, 0.03],
+                                       Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
     }[name]
     worst = []
     for control_period in (1e-4, 5e-5):
@@ -329,6 +362,9 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_step="sideways"), "composite_step"),
     (dict(composite_friction=True), "composite_friction needs composite"),
     (dict(composite=True, composite_gain="least_squares"), "composite_friction"),
+    (dict(composite=True, composite_gain="information"), "composite_friction"),
+    (dict(composite=True, composite_friction=True, composite_gain="information",
+          composite_forgetting=-0.1), "composite_forgetting"),
     (dict(composite=True, composite_gain="newton"), "composite_gain"),
     (dict(composite=True, composite_friction=True, composite_gain="least_squares",
           composite_forgetting=-0.1), "composite_forgetting"),
@@ -378,3 +414,41 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
     np.testing.assert_array_equal(runs[10.0, "applied"].estimates, runs[10.0, "commanded"].estimates)
     assert np.any(runs[0.4, "applied"].tau != runs[0.4, "applied"].tau_applied)
     assert np.abs(runs[0.4, "applied"].estimates - runs[0.4, "commanded"].estimates).max() > 1e-6
+
+
+def test_the_default_law_is_the_information_form_and_takes_the_covariance_form():
+    """The recommended variant (and so the default law "adaptive") keeps its least-squares
+    gain as Omega = P^-1 (docs/method.md §9.5); a table that asks for the covariance form of
+    the same gain keeps it, and the paper's law's gradient gain is still refused."""
+    from apfc.controllers import variants
+
+    plain = Scenario.from_toml(PAPER_SCARA)
+    assert variants.default_modifications(plain)["composite_gain"] == "information"
+    document = copy.deepcopy(PAPER)
+    document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
+                                               composite_step="implicit",
+                                               composite_gain="least_squares")
+    covariance = Scenario.from_dict(document, source=PAPER_SCARA)
+    assert variants.default_modifications(covariance)["composite_gain"] == "least_squares"
+    document["controllers"]["adaptive"]["composite_gain"] = "gradient"
+    with pytest.raises(variants.DefaultLawFieldError, match="composite_gain"):
+        variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))
+
+
+def test_the_two_forms_of_the_least_squares_gain_run_the_same_loop_without_forgetting():
+    """lambda_0 = 0: the covariance and the information form are the same recursive least
+    squares (the matrix inversion lemma, docs/method.md §9.5). The recommended variant's
+    closed loop on the paper's SCARA (2.2 s, box and projection included) with each: the
+    estimates agree to 1e-11 of their size over the whole run (6e-15 measured)."""
+    from apfc.controllers import variants
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    runs = {}
+    for form in ("least_squares", "information"):
+        document = variants.scenario_with(scenario, "recommended", "ideal").model_dump(
+            exclude={"source"})
+        document["controllers"]["adaptive"].update(composite_gain=form, composite_forgetting=0.0)
+        runs[form] = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper")
+    covariance, information = runs["least_squares"].estimates, runs["information"].estimates
+    assert np.abs(information - covariance).max() <= 1e-11 * np.abs(covariance).max()
+    assert np.abs(runs["least_squares"].q - runs["information"].q).max() <= 1e-12

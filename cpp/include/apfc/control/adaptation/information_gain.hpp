@@ -1,0 +1,76 @@
+// The least-squares gain in information form (docs/method.md §9.5): the same law as
+// LeastSquaresGain on x = (m, I, theta_FS), x^' = -P (Y^T S_delta + X^T R eps), but the
+// state is Omega = P^-1, with Omega' = X^T R X - lambda_0 (Omega - Omega_0),
+// Omega_0 = P_0^-1 = diag(1/gamma_m, 1/gamma_I, 1/Gamma_FS). A row of X touches (m, I) and
+// its own joint's eight theta_FS entries, so Omega keeps the arrow shape: a 2 x 2 head,
+// a 2 x 8 coupling and an 8 x 8 block per joint, all fixed-size. One block factorization
+// per step serves every solve with Omega. Needs composite_friction.
+#pragma once
+
+#include <vector>
+
+#include "apfc/control/adaptation/law_step.hpp"
+#include "apfc/control/adaptation/options.hpp"
+#include "apfc/control/adaptation/parameter_box.hpp"
+
+namespace apfc {
+
+class InformationGain {
+ public:
+  using Block = Eigen::Matrix<double, 8, 8>;
+  using Segment = Eigen::Matrix<double, 8, 1>;
+  using Coupling = Eigen::Matrix<double, 8, 2>;  // a joint's coupling to (m, I), transposed
+
+  // Throws std::invalid_argument naming composite_forgetting if it is negative. The other
+  // gains are those of AdaptiveGains, checked by the caller. Sized (about 100 nv doubles)
+  // only when `active`.
+  InformationGain(const AdaptiveGains& gains, double dt, bool active);
+  bool active() const { return active_; }
+  // One step of x (then the caller clips onto the box).
+  void step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
+            AdaptiveEstimates& x);
+  // 1/2 x~^T Omega x~ for x = (m, I, theta_FS), over the adapted entries (P_0 > 0).
+  double lyapunov(const AdaptiveEstimates& truth, const AdaptiveEstimates& x) const;
+  void reset();
+  // Omega as a dense N x N matrix, N = 2 + 8 nv (allocates: for tests, not the step).
+  Matrix information() const;
+
+ private:
+  // Omega's arrow at the step's end: forgetting toward Omega_0, then the rows' data.
+  void accumulate(const LawInputs& in);
+  // The block factorization of Omega: D_i^-1 (fixed-size Gauss-Jordan), M_i = D_i^-1 B_i^T
+  // and the 2 x 2 Schur complement's inverse.
+  void factor();
+  // b <- Omega^-1 b with the last factorization.
+  void solveInPlace(Vector& b) const;
+  // out = P e_j = Omega^-1 e_j (the projection's): e_j touches one block (or the head), so
+  // this costs about 16 nv.
+  void column(Eigen::Index j, Vector& out) const;
+
+  bool active_;
+  Eigen::Index nv_ = 0;
+  double gamma_m_, gamma_I_;
+  Matrix Gamma_FS_, Gamma_FD_;
+  double dt_;
+  double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
+  // Omega = [A B; B^T diag(D_i)]: A (2 x 2), B_i^T (8 x 2) and D_i (8 x 8) per joint; A
+  // and D_i are held on their lower triangles.
+  Eigen::Matrix2d head_;
+  std::vector<Coupling> coupling_;
+  std::vector<Block> blocks_;
+  // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
+  // Omega_jj is 1 and its step 0), flattened as x.
+  Vector information_start_, adapted_;
+  // The factorization: -D_i^-1, -M_i = -D_i^-1 B_i^T (the sweeps' sign, kept) and the
+  // inverse of the 2 x 2 Schur complement A - sum B_i M_i.
+  std::vector<Block> negative_inverses_;
+  std::vector<double> pivot_scales_;  // the factorization's workspace
+  std::vector<Coupling> negative_solved_coupling_;
+  Eigen::Matrix2d schur_inverse_;
+  // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
+  // P e_j of the projection.
+  Vector linear_, linear_k_, solved_, column_;
+  mutable Vector lyapunov_error_, lyapunov_estimate_;  // lyapunov()'s workspace
+};
+
+}  // namespace apfc

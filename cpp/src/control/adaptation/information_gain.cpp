@@ -1,0 +1,270 @@
+#include "apfc/control/adaptation/information_gain.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "apfc/control/controller.hpp"
+
+namespace apfc {
+
+namespace {
+
+using Block = InformationGain::Block;
+using Segment = InformationGain::Segment;
+
+// The inverse of a symmetric positive-definite 8 x 8 block by Gauss-Jordan sweeps (no
+// pivoting, stable for positive-definite matrices; Goodnight 1979): sweeping pivot k
+// subtracts the outer product of column k over a_kk, then sets row and column k to
+// a_k. / a_kk and a_kk to -1 / a_kk; after all eight, a = -D^-1 (kept so: the uses fold the sign
+// in). Each sweep is one fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a
+// triangular solve, applying the inverse afterwards is a matrix-vector product with no dependent
+// chain. The blocks are swept together, pivot by pivot, so that their divisions overlap.
+void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses,
+                  std::vector<double>& scales, Eigen::Index n) {
+  for (Eigen::Index b = 0; b < n; ++b) inverses[b] = blocks[b];
+  for (int k = 0; k < 8; ++k) {
+    // The pivots' reciprocals first, back to back (independent divisions pipeline; inside
+    // each block's update they would wait on one another).
+    for (Eigen::Index b = 0; b < n; ++b) scales[b] = 1.0 / inverses[b](k, k);
+    for (Eigen::Index b = 0; b < n; ++b) {
+      Block& a = inverses[b];
+      const double scale = scales[b];
+      const Segment column = a.col(k);
+      const Segment scaled = scale * column;
+      a.noalias() -= scaled * column.transpose();
+      a.col(k) = scaled;
+      a.row(k) = scaled.transpose();
+      a(k, k) = -scale;
+    }
+  }
+}
+
+}  // namespace
+
+InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool active)
+    : active_(active),
+      gamma_m_(gains.gamma_m),
+      gamma_I_(gains.gamma_I),
+      Gamma_FS_(gains.Gamma_FS),
+      Gamma_FD_(gains.Gamma_FD),
+      dt_(dt) {
+  checkGain(gains.gain.composite_forgetting, "composite_forgetting", false);
+  forget_share_ = -std::expm1(-gains.gain.composite_forgetting * dt);
+  nv_ = active ? gains.Gamma_FS.rows() : 0;
+  const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
+  coupling_.assign(nv_, Coupling::Zero());
+  negative_solved_coupling_.assign(nv_, Coupling::Zero());
+  blocks_.assign(nv_, Block::Zero());
+  negative_inverses_.assign(nv_, Block::Zero());
+  pivot_scales_.assign(nv_, 0.0);
+  information_start_ = adapted_ = Vector::Zero(N);
+  linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
+  lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
+  if (active) {
+    // Omega_0 = P_0^-1; a frozen entry (P_0 = 0) keeps Omega_jj = 1, out of every row.
+    Vector gain_start(N);
+    gain_start[0] = gains.gamma_m;
+    gain_start[1] = gains.gamma_I;
+    for (Eigen::Index i = 0; i < nv_; ++i) gain_start.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
+    for (Eigen::Index j = 0; j < N; ++j) {
+      const bool adapted = gain_start[j] > 0.0;
+      adapted_[j] = adapted ? 1.0 : 0.0;
+      information_start_[j] = adapted ? 1.0 / gain_start[j] : 1.0;
+    }
+  }
+  reset();
+}
+
+void InformationGain::reset() {
+  if (!active_) return;
+  head_ = information_start_.head<2>().asDiagonal();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    coupling_[i].setZero();
+    blocks_[i] = information_start_.segment<8>(2 + 8 * i).asDiagonal();
+  }
+  factor();
+}
+
+void InformationGain::accumulate(const LawInputs& in) {
+  // Forgetting toward Omega_0 first, Omega <- (1 - s) Omega + s Omega_0, then the rows'
+  // data X^T R X dt (docs/method.md §9.5): both keep the arrow shape, and Omega >= Omega_0.
+  if (forget_share_ > 0.0) {
+    const double keep = 1.0 - forget_share_;
+    head_ *= keep;
+    head_.diagonal() += forget_share_ * information_start_.head<2>();
+    for (Eigen::Index i = 0; i < nv_; ++i) {
+      coupling_[i] *= keep;
+      blocks_[i] *= keep;
+      blocks_[i].diagonal() += forget_share_ * information_start_.segment<8>(2 + 8 * i);
+    }
+  }
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const double r = in.row_weight[i];
+    if (!(r > 0.0)) continue;  // a gated row
+    const double weight = r * dt_;
+    const Eigen::Index block = 2 + 8 * i;
+    const Eigen::Vector2d w = in.W.row(i).transpose().cwiseProduct(adapted_.head<2>());
+    const Segment phi = in.phi.row(i).transpose().cwiseProduct(adapted_.segment<8>(block));
+    // Full outer products (fixed-size, vectorized); only the lower triangles of the head
+    // and the blocks are read, so Omega is exactly symmetric as read.
+    head_.noalias() += (weight * w) * w.transpose();
+    coupling_[i].noalias() += (weight * phi) * w.transpose();
+    blocks_[i].noalias() += (weight * phi) * phi.transpose();
+  }
+}
+
+void InformationGain::factor() {
+  // -D_i^-1, -M_i = -D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i,
+  // inverted in closed form (it is positive definite, as Omega is).
+  invertBlocks(blocks_, negative_inverses_, pivot_scales_, nv_);
+  double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    negative_solved_coupling_[i].noalias() = negative_inverses_[i] * coupling_[i];
+    const Coupling& B = coupling_[i];
+    const Coupling& minus_M = negative_solved_coupling_[i];
+    a += B.col(0).dot(minus_M.col(0));
+    b += B.col(1).dot(minus_M.col(0));
+    d += B.col(1).dot(minus_M.col(1));
+  }
+  const double det = a * d - b * b;
+  schur_inverse_ << d / det, -b / det, -b / det, a / det;
+}
+
+void InformationGain::solveInPlace(Vector& b) const {
+  // [A B; B^T D] y = b with D block diagonal: the head from the Schur complement,
+  // (A - sum B_i M_i) y_h = b_h - sum M_i^T b_i, then y_i = D_i^-1 b_i - M_i y_h.
+  Eigen::Vector2d head = b.head<2>();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    head.noalias() += negative_solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
+  }
+  const Eigen::Vector2d y = schur_inverse_ * head;
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const Segment own = b.segment<8>(2 + 8 * i);
+    b.segment<8>(2 + 8 * i).noalias() =
+        negative_solved_coupling_[i] * y - negative_inverses_[i] * own;
+  }
+  b.head<2>() = y;
+}
+
+void InformationGain::column(Eigen::Index j, Vector& out) const {
+  // Omega^-1 e_j by the block solve with b = e_j: for j at entry l of joint i's block, the
+  // head is -S^-1 M_i^T e_l, y_k = -M_k y_h and y_i adds D_i^-1 e_l (a column of D_i^-1).
+  const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
+  const int entry = owner < 0 ? 0 : static_cast<int>((j - 2) % 8);
+  const Eigen::Vector2d head =
+      owner < 0 ? Eigen::Vector2d(schur_inverse_.col(j))
+                : Eigen::Vector2d(schur_inverse_ *
+                                  negative_solved_coupling_[owner].row(entry).transpose());
+  out.head<2>() = head;
+  for (Eigen::Index k = 0; k < nv_; ++k) {
+    out.segment<8>(2 + 8 * k).noalias() = negative_solved_coupling_[k] * head;
+  }
+  if (owner >= 0) out.segment<8>(2 + 8 * owner) -= negative_inverses_[owner].col(entry);
+}
+
+void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
+                           AdaptiveEstimates& x) {
+  // The least-squares law of docs/method.md §9.5 in information form. Over one step: the
+  // tracking term x -= dt P_k g with the last step's factorization of Omega_k = P_k^-1, the
+  // leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} = (1 - s) Omega_k +
+  // s Omega_0 + X^T R X dt, factored once, and the rows' backward-Euler step
+  // x -= Omega_{k+1}^-1 X^T R dt e, e = eps + X (x - x_k) (with s = 0 this is the
+  // covariance form's recursive-least-squares update, by the matrix inversion lemma), then
+  // the projection in Omega_{k+1}'s metric.
+  const Eigen::Index n = nv_;
+  const Vector& S_delta = in.S_delta;
+  const bool leak = leakage.active();
+  x.writeLinear(linear_);
+  linear_k_ = linear_;
+  solved_[0] = S_delta.dot(in.Y_m);
+  solved_[1] = S_delta.dot(in.Y_I);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    solved_.segment<8>(2 + 8 * i) = S_delta[i] * in.xi_FS.row(i).transpose();
+  }
+  solved_.array() *= adapted_.array();
+  solveInPlace(solved_);  // P_k g
+  linear_ -= dt_ * solved_;
+  if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
+    const LeakageOptions& o = leakage.options();
+    const double payload_scale = leakage.payloadScale(S_delta);
+    linear_[0] -= dt_ * gamma_m_ * o.sigma_m * payload_scale * (linear_k_[0] - o.m_nominal);
+    linear_[1] -= dt_ * gamma_I_ * o.sigma_I * payload_scale * (linear_k_[1] - o.I_nominal);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      linear_.segment<8>(2 + 8 * i) -=
+          leakage.frictionStep(dt_, o.sigma_FS, leakage.jointScale(S_delta[i]),
+                               Gamma_FS_.row(i).transpose(), linear_k_.segment<8>(2 + 8 * i));
+    }
+  }
+  for (Eigen::Index i = 0; i < n; ++i) stepDynamicFriction(i, in, Gamma_FD_, leakage, dt_, x);
+  accumulate(in);
+  factor();
+  // X^T R dt e over the rows that count (a gated row, r_i = 0, adds nothing).
+  solved_.setZero();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double r = in.row_weight[i];
+    if (!(r > 0.0)) continue;
+    const Eigen::Index block = 2 + 8 * i;
+    const auto phi = in.phi.row(i);
+    const double e = in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
+                     in.W(i, 1) * (linear_[1] - linear_k_[1]) +
+                     phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
+    const double weight = r * dt_ * e;
+    solved_[0] += weight * in.W(i, 0);
+    solved_[1] += weight * in.W(i, 1);
+    solved_.segment<8>(block) = weight * phi.transpose();
+  }
+  solved_.array() *= adapted_.array();
+  solveInPlace(solved_);
+  linear_ -= solved_;
+  // Projection in Omega^-1's metric onto each crossed face x_j = b, x -= P e_j (x_j - b) /
+  // P_jj, two sweeps (the caller clips what is left): as ParameterBox::projectInMetric,
+  // with P e_j from the factorization.
+  if (box.active()) {
+    const Vector& lower = box.linearLower();
+    const Vector& upper = box.linearUpper();
+    for (int sweep = 0; sweep < 2; ++sweep) {
+      for (Eigen::Index j = 0; j < linear_.size(); ++j) {
+        // x_j minus its clip onto [lo, hi], by min and max (no branch to mispredict per
+        // entry); a NaN projects nothing, as in the covariance form.
+        const double excess = linear_[j] - std::min(std::max(linear_[j], lower[j]), upper[j]);
+        if (!(std::abs(excess) > 0.0) || !(adapted_[j] > 0.0)) continue;
+        column(j, column_);
+        if (!(column_[j] > 0.0)) continue;
+        linear_ -= column_ * (excess / column_[j]);
+      }
+    }
+  }
+  x.readLinear(linear_);
+}
+
+double InformationGain::lyapunov(const AdaptiveEstimates& truth, const AdaptiveEstimates& x) const {
+  // 1/2 x~^T Omega x~ on the adapted entries of x = (m, I, theta_FS), over the arrow:
+  // the head, twice the coupling, and each joint's block.
+  if (!active_) return 0.0;
+  Vector& error = lyapunov_error_;
+  truth.writeLinear(error);
+  x.writeLinear(lyapunov_estimate_);
+  error = (error - lyapunov_estimate_).cwiseProduct(adapted_);
+  const Eigen::Vector2d head = error.head<2>();
+  double V = 0.5 * head.dot(head_.selfadjointView<Eigen::Lower>() * head);
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    const Segment e = error.segment<8>(2 + 8 * i);
+    V += e.dot(coupling_[i] * head) + 0.5 * e.dot(blocks_[i].selfadjointView<Eigen::Lower>() * e);
+  }
+  return V;
+}
+
+Matrix InformationGain::information() const {
+  const Eigen::Index N = 2 + 8 * nv_;
+  Matrix omega = Matrix::Zero(N, N);
+  if (!active_) return omega;
+  omega.topLeftCorner<2, 2>() = head_.selfadjointView<Eigen::Lower>();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    omega.block<8, 2>(2 + 8 * i, 0) = coupling_[i];
+    omega.block<2, 8>(0, 2 + 8 * i) = coupling_[i].transpose();
+    omega.block<8, 8>(2 + 8 * i, 2 + 8 * i) = blocks_[i].selfadjointView<Eigen::Lower>();
+  }
+  return omega;
+}
+
+}  // namespace apfc
