@@ -416,20 +416,20 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
     assert np.abs(runs[0.4, "applied"].estimates - runs[0.4, "commanded"].estimates).max() > 1e-6
 
 
-def test_the_default_law_is_the_information_form_and_takes_the_covariance_form():
+def test_the_default_law_is_the_covariance_form_and_takes_the_information_form():
     """The recommended variant (and so the default law "adaptive") keeps its least-squares
-    gain as Omega = P^-1 (docs/method.md §9.5); a table that asks for the covariance form of
-    the same gain keeps it, and the paper's law's gradient gain is still refused."""
+    gain as P (docs/method.md §9.5); a table that asks for the information form of the same
+    gain gets it, and the paper's law's gradient gain is still refused."""
     from apfc.controllers import variants
 
     plain = Scenario.from_toml(PAPER_SCARA)
-    assert variants.default_modifications(plain)["composite_gain"] == "information"
+    assert variants.default_modifications(plain)["composite_gain"] == "least_squares"
     document = copy.deepcopy(PAPER)
     document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
                                                composite_step="implicit",
-                                               composite_gain="least_squares")
-    covariance = Scenario.from_dict(document, source=PAPER_SCARA)
-    assert variants.default_modifications(covariance)["composite_gain"] == "least_squares"
+                                               composite_gain="information")
+    information = Scenario.from_dict(document, source=PAPER_SCARA)
+    assert variants.default_modifications(information)["composite_gain"] == "information"
     document["controllers"]["adaptive"]["composite_gain"] = "gradient"
     with pytest.raises(variants.DefaultLawFieldError, match="composite_gain"):
         variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))

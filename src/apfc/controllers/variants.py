@@ -52,10 +52,10 @@ NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zon
 DEFAULT = "recommended"
 
 # The default law's defining fields: set in the table, they must have these values (or one
-# of ALSO_DEFINING's: "least_squares" is the covariance form of the same gain, §9.5).
+# of ALSO_DEFINING's: "information" is the information form of the same gain, §9.5).
 DEFINING = {"regressor": "desired", "composite": True, "composite_friction": True,
-            "composite_gain": "information", "composite_step": "implicit"}
-ALSO_DEFINING = {"composite_gain": ("least_squares",)}
+            "composite_gain": "least_squares", "composite_step": "implicit"}
+ALSO_DEFINING = {"composite_gain": ("information",)}
 # Fields of the paper's law with no place in the default one, and the one value the default
 # law takes: include_C_I = false is the paper's model (exact only for a SCARA). (With the
 # desired regressor every friction regressor sees q_d' whatever friction_velocity says, as
@@ -155,15 +155,15 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         "recommended_friction": {**faced, "regressor": "desired", **composite,
                                  "composite_friction": True},
         # The recommended law (docs/method.md §9.5): recommended_friction with Slotine &
-        # Li's least-squares gain on (m, I, theta_FS) in information form (Omega = P^-1,
-        # forgetting toward Omega(0) at COMPOSITE_FORGETTING; the covariance form
-        # "least_squares" cost 5-7x the paper law's step, and identified I^ less well on
-        # the shipped and apfc init's arms), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest
+        # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
+        # COMPOSITE_FORGETTING (the information form "information" costs 0.5-0.8 of it and
+        # identified I^ better on most arms, docs/method.md §9.5: the default once the
+        # default law's pages are rerun with it), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest
         # that meets the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the
         # lower the coarse-sensing E_A; docs/method.md §9.5).
         "recommended": {**faced, "regressor": "desired", **composite,
                         "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
-                        "composite_gain": "information",
+                        "composite_gain": "least_squares",
                         "composite_forgetting": COMPOSITE_FORGETTING},
         # desired_composite + the dead zone of the rule, from the sensing preset.
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
