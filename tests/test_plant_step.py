@@ -152,6 +152,50 @@ def test_mujoco_plant_takes_the_same_rosenbrock_step_to_round_off():
         np.testing.assert_allclose(mj.z, pin.z, rtol=0, atol=1e-12)
 
 
+def _plant(kind, method, robot, lugre, h):
+    if kind == "mujoco":
+        return build_plant(robot, 2.34, 0.0243, lugre, h, method=method)
+    return _core.PinocchioPlant(robot.core, 2.34, 0.0243, lugre, h, method)
+
+
+@pytest.mark.parametrize("kind", ["pinocchio", "mujoco"])
+@pytest.mark.parametrize("method,tolerance", [("semi_implicit_euler", 0.0), ("rosenbrock2", 0.0),
+                                              ("rosenbrock2", 1e-5)])
+def test_mass_matrix_between_substeps_leaves_the_steps_bit_for_bit(kind, method, tolerance):
+    """mass_matrix() (the loop's V at every logged instant) leaves M at q in the plant, and
+    the next substep's first evaluation reads it instead of computing it again: the
+    states must be bit for bit those of a plant never asked for M, also across a payload
+    change made right after mass_matrix() (which makes the kept M stale) and a reset."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    robot = scenario.robot_model()
+    lugre = [f.core for f in scenario.friction_models()]
+    rng = np.random.default_rng(11)
+    asked, plain = (_plant(kind, method, robot, lugre, 5e-4) for _ in range(2))
+    for plant in (asked, plain):
+        plant.tolerance = tolerance
+    for trial in range(3):
+        q = np.array(scenario.reference.start) + 0.2 * rng.normal(size=4)
+        v, tau = rng.normal(size=4), 5.0 * rng.normal(size=4)
+        z = np.array([rng.uniform(-1, 1) * f.z_bound for f in lugre])
+        for plant in (asked, plain):
+            plant.reset(q, v, z)
+        for k in range(40):
+            H = np.array(asked.mass_matrix())
+            np.testing.assert_array_equal(asked.mass_matrix(), H)  # asked twice: the same
+            if k == 20:
+                for plant in (asked, plain):
+                    plant.set_payload(4.0 + trial, 0.05, np.array([0.01, 0.0, 0.02]))
+            for plant in (asked, plain):
+                plant.substep(tau)
+            for name in ("q", "v", "z"):
+                np.testing.assert_array_equal(getattr(asked, name), getattr(plain, name))
+        # and M itself is that of a fresh plant at the same state and payload
+        fresh = _plant(kind, method, robot, lugre, 5e-4)
+        fresh.set_payload(4.0 + trial, 0.05, np.array([0.01, 0.0, 0.02]))
+        fresh.reset(np.array(asked.q), np.array(asked.v), np.array(asked.z))
+        np.testing.assert_array_equal(asked.mass_matrix(), fresh.mass_matrix())
+
+
 # ---------------------------------------------------------------------- bad input
 
 

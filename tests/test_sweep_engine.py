@@ -325,3 +325,45 @@ def test_forked_and_spawned_local_workers_give_the_same_rows():
     assert set(engine.FORK_SERVER_PRELOAD) <= set(forkserver._forkserver._preload_modules)
     with pytest.raises(ValueError, match="start_method must be fork, spawn or forkserver"):
         engine.local_cluster(1, "thread")
+
+
+def test_a_batch_where_one_run_raises_keeps_the_others_rows(monkeypatch, tmp_path):
+    """One run of a batch raising (not diverging) is an "error" row naming the exception;
+    the batch's other runs are the rows they give in batches of their own; the store keeps
+    the error row, and a resume (the run working again) runs only that run. The engine runs
+    on an in-process Dask cluster here, so that the patched simulate is the workers' too."""
+    import apfc.simulation
+    from apfc.sweep import engine
+
+    spec = SweepSpec.from_dict({**SMALL, "controllers": ["adaptive_paper"], "batch_size": 3})
+    runs = spec.runs()
+    alone = {run.run_id: engine.run_batch(spec, [run])[0] for run in runs}
+    simulate_now = apfc.simulation.simulate
+    victim = spec.scenario(runs[1].values)
+
+    def flaky(scenario, controller, plant=None):
+        if scenario.model_dump() == victim.model_dump():
+            raise RuntimeError("the run broke")
+        return simulate_now(scenario, controller, plant)
+
+    monkeypatch.setattr(apfc.simulation, "simulate", flaky)
+    rows = engine.run_batch(spec, runs[:3])
+    assert [r["run_id"] for r in rows] == [r.run_id for r in runs[:3]]
+    assert [r["status"] for r in rows] == ["ok", "error", "ok"]
+    assert rows[1]["message"] == "RuntimeError: the run broke" and np.isnan(rows[1]["E_A"])
+    columns = ["E_A", "E_A_per_joint", "friction_share", "m_hat"]
+    for got in (rows[0], rows[2]):
+        assert {k: got[k] for k in columns} == {k: alone[got["run_id"]][k] for k in columns}
+
+    out = tmp_path / "out"
+    with Client(processes=False, n_workers=1, threads_per_worker=1,
+                dashboard_address=None) as client:
+        first = apfc.sweep(spec, client, out=out, progress=False)
+        assert list(first["status"]) == ["ok", "error"] + ["ok"] * (len(runs) - 2)
+        assert len(_part_rows(out)) == len(runs)
+        monkeypatch.setattr(apfc.simulation, "simulate", simulate_now)
+        report: dict = {}
+        second = apfc.sweep(spec, client, out=out, resume=True, progress=False, report=report)
+    assert report["ran"] == 1 and report["skipped_done"] == len(runs) - 1
+    assert (second["status"] == "ok").all()
+    assert second["E_A"].tolist() == [alone[r.run_id]["E_A"] for r in runs]

@@ -25,29 +25,37 @@ using namespace apfc;
 namespace {
 
 // The first log.samples rows of every log (all of them, or those up to a divergence).
-nb::dict logToDict(const SimulationLog& log) {
+// A log whose every row was written is moved into its array (no copy: a run's logs are
+// about a megabyte); a partial one is copied.
+template <typename Log>
+nb::object logArray(Log& log, Eigen::Index rows, bool move) {
+  if (move && log.rows() == rows) return nb::cast(std::move(log));
+  return nb::cast(Log(log.topRows(rows)));
+}
+
+nb::dict logToDict(SimulationLog& log, bool move) {
   const Eigen::Index n = log.samples;
   nb::dict out;
-  out["t"] = Vector(log.t.head(n));
-  out["V"] = Vector(log.V.head(n));
-  const std::pair<const char*, const RowMatrix*> matrices[] = {{"q", &log.q},
-                                                               {"v", &log.v},
-                                                               {"q_measured", &log.q_measured},
-                                                               {"v_measured", &log.v_measured},
-                                                               {"q_d", &log.q_d},
-                                                               {"tau", &log.tau},
-                                                               {"tau_applied", &log.tau_applied},
-                                                               {"saturated", &log.saturated},
-                                                               {"rate_limited", &log.rate_limited},
-                                                               {"tau_F", &log.tau_F},
-                                                               {"z", &log.z},
-                                                               {"S", &log.S},
-                                                               {"estimates", &log.estimates}};
-  for (const auto& [name, matrix] : matrices) out[name] = RowMatrix(matrix->topRows(n));
+  out["t"] = logArray(log.t, n, move);
+  out["V"] = logArray(log.V, n, move);
+  const std::pair<const char*, RowMatrix*> matrices[] = {{"q", &log.q},
+                                                         {"v", &log.v},
+                                                         {"q_measured", &log.q_measured},
+                                                         {"v_measured", &log.v_measured},
+                                                         {"q_d", &log.q_d},
+                                                         {"tau", &log.tau},
+                                                         {"tau_applied", &log.tau_applied},
+                                                         {"saturated", &log.saturated},
+                                                         {"rate_limited", &log.rate_limited},
+                                                         {"tau_F", &log.tau_F},
+                                                         {"z", &log.z},
+                                                         {"S", &log.S},
+                                                         {"estimates", &log.estimates}};
+  for (const auto& [name, matrix] : matrices) out[name] = logArray(*matrix, n, move);
   // The drifting friction's truth (docs/method.md §12): absent without drift.
-  if (log.temperature.cols() > 0) out["temperature"] = RowMatrix(log.temperature.topRows(n));
+  if (log.temperature.cols() > 0) out["temperature"] = logArray(log.temperature, n, move);
   if (log.friction_scales.cols() > 0) {
-    out["friction_scales"] = RowMatrix(log.friction_scales.topRows(n));
+    out["friction_scales"] = logArray(log.friction_scales, n, move);
   }
   const RunStatistics& s = log.statistics;
   nb::dict statistics;
@@ -66,11 +74,11 @@ nb::handle g_diverged_type;
 
 // Raises SimulationDiverged with the core's message and its time, joint and partial log
 // as attributes.
-[[noreturn]] void raiseDiverged(const SimulationDiverged& error, const SimulationLog& log) {
+[[noreturn]] void raiseDiverged(const SimulationDiverged& error, SimulationLog& log) {
   nb::object exception = nb::borrow(g_diverged_type)(error.what());
   exception.attr("time") = error.time();
   exception.attr("joint") = error.joint();
-  exception.attr("log") = logToDict(log);
+  exception.attr("log") = logToDict(log, false);
   PyErr_SetObject(g_diverged_type.ptr(), exception.ptr());
   throw nb::python_error();
 }
@@ -291,7 +299,7 @@ void bindSim(nb::module_& m) {
         } catch (const ProgressStopped&) {
           throw nb::python_error(std::move(*python_progress.error));  // the GIL is held again
         }
-        return logToDict(log);
+        return logToDict(log, true);  // log is a local: its arrays are moved out
       },
       nb::arg("plant"), nb::arg("controller"), nb::arg("q_d"), nb::arg("v_d"), nb::arg("a_d"),
       nb::arg("control_period"), nb::arg("substeps"), nb::arg("runaway_speed"),

@@ -130,6 +130,7 @@ void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCR
   armWarnings();
   q_ = q;
   v_ = v;
+  position_at_q_ = false;
   friction_.restart();
   friction_.reset(z, v_);
 }
@@ -140,6 +141,7 @@ void MujocoPlant::substep(const VectorCRef& tau) {
   } else {
     substepSemiImplicitEuler(tau);
   }
+  position_at_q_ = false;         // q_ moved
   friction_.endSubstep(tau, v_);  // drift (docs/method.md §12); nothing without it
 }
 
@@ -151,13 +153,16 @@ void MujocoPlant::setTolerance(double tolerance) {
 void MujocoPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {
   mjModel* m = model_.get();
   mjData* d = data_.get();
+  // The first evaluation of a substep is at q_ itself: the position stage may be there.
+  const bool reuse = position_at_q_ && &q == &q_;
+  position_at_q_ = false;  // any other evaluation overwrites it
   for (int i = 0; i < nv_; ++i) {
     const int dof = dofs_[static_cast<std::size_t>(i)];
     d->qpos[dof] = q[i];
     d->qvel[dof] = v[i];
   }
-  mj_fwdPosition(m, d);  // kinematics, CRB: qM (armature included)
-  mj_fwdVelocity(m, d);  // RNE with zero acceleration: qfrc_bias = C v + D
+  if (!reuse) mj_fwdPosition(m, d);  // kinematics, CRB: qM (armature included)
+  mj_fwdVelocity(m, d);              // RNE with zero acceleration: qfrc_bias = C v + D
   mj_fullM(m, d, dense_.data());
   for (int i = 0; i < nv_; ++i) {
     const int di = dofs_[static_cast<std::size_t>(i)];
@@ -212,6 +217,7 @@ void MujocoPlant::substepSemiImplicitEuler(const VectorCRef& tau) {
 }
 
 const Matrix& MujocoPlant::massMatrix() {
+  if (position_at_q_) return M_;
   mjModel* m = model_.get();
   mjData* d = data_.get();
   // d holds q_ already (the step's end state); the position stage refreshes M there.
@@ -223,11 +229,13 @@ const Matrix& MujocoPlant::massMatrix() {
                                                  dofs_[static_cast<std::size_t>(j)])];
     }
   }
+  position_at_q_ = true;  // for the next Rosenbrock substep's first evaluation (header)
   return M_;
 }
 
 void MujocoPlant::setPayload(double mass, double inertia, const Vector3& offset) {
   checkPayload(mass, inertia, offset);
+  position_at_q_ = false;  // M changes with the payload
   mjModel* m = model_.get();
   const int b = payload_body_;
   m->body_mass[b] = mass;

@@ -66,15 +66,18 @@ void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const Vecto
   checkState(q, v, z);
   q_ = q;
   v_ = v;
+  crba_at_q_ = false;
   friction_.restart();
   friction_.reset(z, v_);
 }
 
 const Matrix& PinocchioPlant::massMatrix() {
+  if (crba_at_q_) return M_;
   // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
   pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
   M_ = data_.M;
   M_.triangularView<Eigen::StrictlyLower>() = M_.transpose();
+  crba_at_q_ = true;  // for the next substep's first evaluation (header)
   return M_;
 }
 
@@ -84,6 +87,7 @@ void PinocchioPlant::substep(const VectorCRef& tau) {
   } else {
     substepSemiImplicitEuler(tau);
   }
+  crba_at_q_ = false;             // q_ moved
   friction_.endSubstep(tau, v_);  // drift (docs/method.md §12); nothing without it
 }
 
@@ -93,8 +97,11 @@ void PinocchioPlant::setTolerance(double tolerance) {
 }
 
 void PinocchioPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vector& bias) {
+  // The first evaluation of a substep is at q_ itself: crba may be there already.
+  const bool reuse = crba_at_q_ && &q == &q_;
+  crba_at_q_ = false;  // any other evaluation overwrites data_
   // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
-  pinocchio::crba(model_, data_, VectorCRef(q), pinocchio::Convention::WORLD);
+  if (!reuse) pinocchio::crba(model_, data_, VectorCRef(q), pinocchio::Convention::WORLD);
   if (world_bias_) {
     biasTorque(model_, data_, v, world_pass_, bias);  // after crba (WORLD): oMi, J
   } else {
@@ -109,9 +116,10 @@ void PinocchioPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out)
 }
 
 void PinocchioPlant::substepSemiImplicitEuler(const VectorCRef& tau) {
-  // 1. Rigid-body terms at the start of the step. crba fills the upper triangle of M.
+  // 1. Rigid-body terms at the start of the step. crba fills the upper triangle of M
+  // (already there after massMatrix() at this q).
   // Ref arguments select libpinocchio's precompiled instantiations (docs/build.md).
-  pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
+  if (!crba_at_q_) pinocchio::crba(model_, data_, VectorCRef(q_), pinocchio::Convention::WORLD);
   if (world_bias_) {
     biasTorque(model_, data_, v_, world_pass_, bias_);  // after crba (WORLD): oMi, J
   } else {
@@ -139,6 +147,7 @@ void PinocchioPlant::substepSemiImplicitEuler(const VectorCRef& tau) {
 
 void PinocchioPlant::setPayload(double mass, double inertia, const Vector3& offset) {
   checkPayload(mass, inertia, offset);
+  crba_at_q_ = false;  // M changes with the payload
   // The payload body in its joint's frame: centre of mass at placement * offset.
   const Vector3 com = payload_frame_placement_.act(offset);
   model_.inertias[payload_joint_] =

@@ -226,8 +226,11 @@ def _raise_if_not_finite(experiment: Experiment, controller: str, plant: str, lo
     bad_rows = None
     for name in ("q", "v", "tau", "tau_F", "S", "V", "estimates"):
         values = np.asarray(log.get(name, np.zeros((0,))), dtype=float)
-        if values.size == 0:
-            continue
+        with np.errstate(over="ignore", invalid="ignore"):
+            # one pass: a NaN or an inf makes the sum non-finite (so may huge finite values,
+            # which the row-wise check below then clears)
+            if values.size == 0 or np.isfinite(values.sum()):
+                continue
         finite = np.isfinite(values.reshape(len(values), -1)).all(axis=1)
         if not finite.all():
             first = int(np.argmin(finite))

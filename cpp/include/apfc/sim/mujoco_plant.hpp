@@ -125,6 +125,10 @@ class MujocoPlant final : public Plant, private RigidBodyTerms {
   Rosenbrock2Step rosenbrock_;
   double tolerance_ = 0.0;
   int last_pieces_ = 1;
+  // d's position stage (and M_) are at q_: set by massMatrix(), read by the next Rosenbrock
+  // substep's first evaluation at q_ instead of a second mj_fwdPosition (the same numbers);
+  // any substep, reset or setPayload clears it.
+  bool position_at_q_ = false;
 };
 
 }  // namespace apfc

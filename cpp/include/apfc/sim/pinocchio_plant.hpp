@@ -15,6 +15,11 @@
 // "semi_implicit_euler"; "rosenbrock2" is the second-order step both plants share
 // (plant_step.hpp, docs/method.md §2.1), on this plant's crba and bias pass. No allocation
 // after construction.
+//
+// crba at the current q is computed once: massMatrix() (the closed loop's V, at every
+// logged instant) leaves its kinematics and M in data_, and the next substep's first
+// evaluation at that q reads them instead of calling crba again (bit for bit the same
+// numbers; a substep, reset or setPayload makes them stale).
 #pragma once
 
 #include <vector>
@@ -85,6 +90,8 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   JointFriction friction_;
   double h_;
   bool world_bias_;  // every joint has a constant motion subspace: biasTorque equals rnea
+  // data_ holds crba (its kinematics and M, and M_ the full M) at q_ on model_ as it is.
+  bool crba_at_q_ = false;
   Vector q_, v_;
   Vector zero_, rhs_, bias_, q_next_;
   Matrix M_, A_;
