@@ -106,46 +106,55 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   const double x = kGamma * h;
   z_ = friction.z();
 
-  // Stage 1 at y_n: f and the W matrix, (2.1b).
+  // Stage 1 at y_n: f and the W matrix, (2.1b). The element-wise parts are plain loops
+  // over the joints (the same operations, in the same order, as the vector expressions
+  // they replace: bit for bit; fewer passes over the small vectors).
   body.evaluate(q, v, M_, bias_);
   friction.evaluate(z_, v, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_);
-  denominator_ = (x * a_).array() + 1.0;
+  const Eigen::Index n = v.size();
   W_ = M_;
-  W_.diagonal().array() +=
-      x * (dtau_dv_.array() + x * dtau_dz_.array() * ddz_dv_.array() / denominator_.array());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    denominator_[i] = x * a_[i] + 1.0;
+    W_(i, i) += x * (dtau_dv_[i] + x * dtau_dz_[i] * ddz_dv_[i] / denominator_[i]);
+    k1v_[i] = tau[i] - bias_[i] - tau_F_[i] - x * dtau_dz_[i] * dz_[i] / denominator_[i];
+  }
   choleskyFactorUpper(W_);
-  force_ = tau - bias_ - tau_F_;
-  k1v_ = force_.array() - x * dtau_dz_.array() * dz_.array() / denominator_.array();
   choleskySolveFactored(W_, k1v_);
-  k1z_ = (dz_.array() + x * ddz_dv_.array() * k1v_.array()) / denominator_.array();
-  k1q_ = v + x * k1v_;
-
-  // Stage 2 at y_n + h k1, (2.1c).
-  dq_ = h * k1q_;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    k1z_[i] = (dz_[i] + x * ddz_dv_[i] * k1v_[i]) / denominator_[i];
+    k1q_[i] = v[i] + x * k1v_[i];
+    // Stage 2 at y_n + h k1, (2.1c).
+    dq_[i] = h * k1q_[i];
+    v_stage_[i] = v[i] + h * k1v_[i];
+    z_stage_[i] = z_[i] + h * k1z_[i];
+  }
   body.integrate(q, dq_, q_stage_);
-  v_stage_ = v + h * k1v_;
-  z_stage_ = z_ + h * k1z_;
   body.evaluate(q_stage_, v_stage_, M_stage_, bias_);
   friction.evaluate(z_stage_, v_stage_, tau_F_, dz_, a_, rhs_, k2q_, k2v_);  // partials unused
-  force_ = tau - bias_ - tau_F_;
+  for (Eigen::Index i = 0; i < n; ++i) force_[i] = tau[i] - bias_[i] - tau_F_[i];
   choleskyFactorUpper(M_stage_);
   choleskySolveFactored(M_stage_, force_);  // the acceleration at the stage
-  k2q_ = v_stage_ - 2.0 * k1q_;             // r_q
-  k2z_ = dz_ - 2.0 * k1z_;                  // r_z
-  force_ -= 2.0 * k1v_;                     // r_v
+  for (Eigen::Index i = 0; i < n; ++i) {
+    k2q_[i] = v_stage_[i] - 2.0 * k1q_[i];  // r_q
+    k2z_[i] = dz_[i] - 2.0 * k1z_[i];       // r_z
+    force_[i] -= 2.0 * k1v_[i];             // r_v
+  }
   rhs_.noalias() = M_ * force_;
-  rhs_.array() -= x * dtau_dz_.array() * k2z_.array() / denominator_.array();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    rhs_[i] -= x * dtau_dz_[i] * k2z_[i] / denominator_[i];
+  }
   choleskySolveFactored(W_, rhs_);
-  k2v_ = rhs_;
-  k2z_ = (k2z_.array() + x * ddz_dv_.array() * k2v_.array()) / denominator_.array();
-  k2q_ += x * k2v_;
-
-  // y_n+1 = y_n + h (3/2 k1 + 1/2 k2), (2.1d); z projected into its bound.
-  dq_ = h * (1.5 * k1q_ + 0.5 * k2q_);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    k2v_[i] = rhs_[i];
+    k2z_[i] = (k2z_[i] + x * ddz_dv_[i] * k2v_[i]) / denominator_[i];
+    k2q_[i] += x * k2v_[i];
+    // y_n+1 = y_n + h (3/2 k1 + 1/2 k2), (2.1d); z projected into its bound.
+    dq_[i] = h * (1.5 * k1q_[i] + 0.5 * k2q_[i]);
+    v[i] += h * (1.5 * k1v_[i] + 0.5 * k2v_[i]);
+    z_[i] += h * (1.5 * k1z_[i] + 0.5 * k2z_[i]);
+  }
   body.integrate(q, dq_, q_stage_);
   q.swap(q_stage_);
-  v += h * (1.5 * k1v_ + 0.5 * k2v_);
-  z_ += h * (1.5 * k1z_ + 0.5 * k2z_);
   friction.clampToBound(z_);
   friction.reset(z_, v);
 

@@ -10,13 +10,15 @@
 namespace apfc {
 
 void SimulationLog::resize(Eigen::Index rows, int nv, int num_estimates) {
-  t = Vector::Zero(rows);
+  // Not zeroed (a megabyte a run): the loop writes every column of each row it logs, and
+  // only rows below `samples` are read. V is written only with a truth: zeroed.
+  t.resize(rows);
   V = Vector::Zero(rows);
   for (RowMatrix* m : {&q, &v, &q_measured, &v_measured, &q_d, &tau, &tau_applied, &saturated,
                        &rate_limited, &tau_F, &z, &S}) {
-    *m = RowMatrix::Zero(rows, nv);
+    m->resize(rows, nv);
   }
-  estimates = RowMatrix::Zero(rows, num_estimates);
+  estimates.resize(rows, num_estimates);
   samples = 0;
 }
 

@@ -482,16 +482,21 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
 
 
 def _legacy_sweep(document: dict, workers, wall_s: float) -> dict:
-    """The bench sweep again with LEGACY_STEP, timed the same way (cluster start included)."""
+    """The bench sweep again with LEGACY_STEP, timed the same way (cluster start included),
+    on the same engine as the shipped step's sweep: today's engine, with its default
+    batching (``legacy_batch_size`` runs a task), so that only the plant step differs."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
+    report: dict = {}
     start = time.perf_counter()
     frame = engine.sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}),
-                         workers=workers, progress=False)
+                         workers=workers, progress=False, report=report)
     legacy_wall_s = time.perf_counter() - start
     return {"legacy_wall_s": legacy_wall_s, "wall_vs_legacy_step": wall_s / legacy_wall_s,
-            "legacy_ok": int((frame["status"] == "ok").sum()), "legacy_step": dict(LEGACY_STEP)}
+            "legacy_ok": int((frame["status"] == "ok").sum()), "legacy_step": dict(LEGACY_STEP),
+            "legacy_batch_size": report["batch_size"],
+            "legacy_cluster_start_s": report["cluster_start_s"]}
 
 
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
@@ -564,7 +569,9 @@ def format_sweep(figures: dict) -> str:
 
 def format_legacy_sweep(figures: dict) -> str:
     return (f"the same sweep with the plant step of before docs/method.md §2.1 "
-            f"(semi-implicit Euler at 1e-4 s): {fmt(figures['legacy_wall_s'])} s wall; the "
+            f"(semi-implicit Euler at 1e-4 s; the same engine, "
+            f"{fmt(figures.get('legacy_batch_size', 0))} runs a task): "
+            f"{fmt(figures['legacy_wall_s'])} s wall; the "
             f"shipped step's wall is {fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5)")
 
 
