@@ -80,3 +80,27 @@ def test_a_sweep_row_carries_the_runs_status_and_its_reason():
     row = ok_row(run, SimpleNamespace(metrics=metrics))
     assert row["status"] == "tracking_lost" and row["message"] == "joint1: ..."
     assert row["E_A"] == 1.0 and set(FINISHED) < set(STATUSES)
+
+
+def test_the_status_reads_the_largest_estimates_from_the_cores_statistics(monkeypatch):
+    """simulate takes the largest |estimate| per group from the core's RunStatistics
+    (every instant) instead of the logs: the same numbers as from the logged estimates."""
+    import apfc.simulation as simulation
+    from apfc.scenario import Scenario
+    from apfc.scenario.shipped import PAPER_SCARA
+    from apfc.simulation.status import estimate_groups, largest_estimates
+
+    logs = []
+    run_closed_loop = simulation._core.run_closed_loop
+
+    def keep(*args, **kwargs):
+        logs.append(run_closed_loop(*args, **kwargs))
+        return logs[-1]
+
+    monkeypatch.setattr(simulation._core, "run_closed_loop", keep)
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    for controller in ("adaptive_paper", "pid"):
+        result = simulation.simulate(scenario, controller)
+        from_core = estimate_groups(logs[-1]["statistics"]["largest_estimate"], 4)
+        assert from_core == largest_estimates(result.estimates, 4)
+        assert (from_core is None) == (controller == "pid")

@@ -19,7 +19,7 @@ from apfc.simulation.metrics import (event_metrics, friction_share, friction_tra
                                      saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
 from apfc.scenario import Experiment, Scenario
-from apfc.simulation.status import largest_estimates, run_status
+from apfc.simulation.status import estimate_groups, largest_estimates, run_status
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
@@ -190,9 +190,19 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
         result.metrics["friction_tracking"] = friction_tracking_at_end(result, experiment)
     # A run that finished but lost tracking says so (apfc.simulation.status, docs/method.md §8).
     status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
-                             largest_estimates(result.estimates, robot.nv))
+                             _largest_estimates(log, result, robot.nv))
     result.metrics["status"], result.metrics["status_reason"] = status, why
     return result
+
+
+def _largest_estimates(log: dict, result: Result, n: int) -> dict | None:
+    """largest_estimates of the run: from the core's statistics, which hold max |estimate|
+    over every instant (the logged ones: all of them here; the same numbers), else from
+    the logs."""
+    statistics = log.get("statistics")
+    if statistics is not None and statistics["samples"] == len(result.estimates):
+        return estimate_groups(statistics["largest_estimate"], n)
+    return largest_estimates(result.estimates, n)
 
 
 def run_bytes(experiment: Experiment) -> float:

@@ -75,6 +75,14 @@ def largest_estimates(estimates: np.ndarray, n: int) -> dict[str, float] | None:
     estimates = np.asarray(estimates)
     if estimates.ndim != 2 or estimates.shape[1] == 0 or estimates.shape[0] == 0:
         return None
-    big = np.abs(estimates).max(axis=0)
+    return estimate_groups(np.abs(estimates).max(axis=0), n)
+
+
+def estimate_groups(big: np.ndarray, n: int) -> dict[str, float] | None:
+    """The largest |estimate| per group from the largest |entry| of each estimate (2 + 10 n;
+    e.g. the core's RunStatistics.largest_estimate); None for a law without estimates."""
+    big = np.asarray(big)
+    if big.size == 0:
+        return None
     return {"m": float(big[0]), "I": float(big[1]), "theta_FS": float(big[2:2 + 8 * n].max()),
             "theta_FD": float(big[2 + 8 * n:].max())}

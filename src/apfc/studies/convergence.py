@@ -19,7 +19,10 @@ second-order step at a hundredth of the control period), and for each run:
 - ``order``: the observed order of each error between a row and the next finer row of the
   same method, log(err1/err2) / log(h1/h2);
 - ``cost_s_per_s``: the wall time of the run (``simulate``, the minimum over repeats)
-  per simulated second.
+  per simulated second;
+- ``cpu_s_per_s``: the same in the process's CPU time (simulate runs on one thread; the
+  minimum over repeats): on a machine shared with other processes it moves much less
+  with their load than the wall time, which counts the time the run waits for a core.
 
 The reference's own error is estimated by Richardson: the same metrics of the reference
 against the second-order run at twice its step, divided by 2^2 - 1 (``reference``).
@@ -91,12 +94,14 @@ def errors(run, reference, v_sw) -> dict:
 
 
 def _timed(scenario, controller, plant, repeats):
-    best, result = math.inf, None
+    """The run's result, and its wall and CPU seconds (each the minimum over repeats)."""
+    best, best_cpu, result = math.inf, math.inf, None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = simulate(scenario, controller, plant)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)  # inside the wall interval
         best = min(best, time.perf_counter() - start)
-    return result, best
+    return result, (best, best_cpu)
 
 
 def convergence(path, controller: str = "adaptive", plant: str | None = None,
@@ -124,19 +129,21 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
     rows = []
     for method in methods:
         for substeps in LADDER[method]:
-            result, seconds = run(method, substeps, repeats)
+            result, (seconds, cpu) = run(method, substeps, repeats)
             rows.append({"method": method, "substeps": substeps,
                          "plant_step": timing.control_period / substeps,
                          **errors(result, reference, v_sw),
-                         "cost_s_per_s": seconds / timing.duration})
+                         "cost_s_per_s": seconds / timing.duration,
+                         "cpu_s_per_s": cpu / timing.duration})
             if progress:
                 progress(rows[-1])
     for tolerance in tolerances:
-        result, seconds = run("rosenbrock2", 1, repeats, tolerance)
+        result, (seconds, cpu) = run("rosenbrock2", 1, repeats, tolerance)
         rows.append({"method": "rosenbrock2", "substeps": 1,
                      "plant_step": timing.control_period, "plant_tolerance": tolerance,
                      **errors(result, reference, v_sw),
-                     "cost_s_per_s": seconds / timing.duration})
+                     "cost_s_per_s": seconds / timing.duration,
+                     "cpu_s_per_s": cpu / timing.duration})
         if progress:
             progress(rows[-1])
     for row, finer in zip(rows, rows[1:]):
@@ -167,8 +174,12 @@ def markdown_table(report: dict) -> str:
     """The report as a Markdown table (docs/performance.md): each error with its observed
     order in parentheses, and the cost relative to the semi-implicit Euler row at the
     shipped 10 substeps when the report has it."""
-    baseline = next((r["cost_s_per_s"] for r in report["rows"]
-                     if r["method"] == "semi_implicit_euler" and r["substeps"] == 10), None)
+    baseline_row = next((r for r in report["rows"]
+                         if r["method"] == "semi_implicit_euler" and r["substeps"] == 10), None)
+    baseline = None if baseline_row is None else baseline_row["cost_s_per_s"]
+    # CPU columns for the reports that have them (older JSON has the wall time only)
+    cpu = all("cpu_s_per_s" in r for r in report["rows"])
+    cpu_baseline = baseline_row["cpu_s_per_s"] if cpu and baseline_row is not None else None
     lines = [f"**{report['scenario']}**, {report['controller']} on the {report['plant']} "
              f"plant, {fmt(report['duration'])} s; reference: {report['reference']['method']} "
              f"at {fmt(report['reference']['plant_step'])} s (its error, by Richardson: e "
@@ -177,8 +188,9 @@ def markdown_table(report: dict) -> str:
              "",
              "| method | plant_step (s) | E_A error | max abs de / max abs e "
              "| max abs dtau / max abs tau | same friction line | max abs dz / max abs z "
-             "| cost (s per s) | cost / today's |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| cost (s per s) | cost / today's |" + (" CPU (s per s) | CPU / today's |"
+                                                     if cpu else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|---|" if cpu else "")]
     for r in report["rows"]:
         relative = "" if baseline is None else f"{fmt(r['cost_s_per_s'] / baseline, 3)}"
         method = r["method"] + (f", tolerance {fmt(r['plant_tolerance'])}"
@@ -189,7 +201,9 @@ def markdown_table(report: dict) -> str:
             f"{_percent(r['tau_error'])}{_order(r, 'tau_error')} | "
             f"{_percent(r['tau_error_same_line'])}{_order(r, 'tau_error_same_line')} | "
             f"{_percent(r['z_error'])}{_order(r, 'z_error')} | {fmt(r['cost_s_per_s'])} | "
-            f"{relative} |")
+            f"{relative} |" + (f" {fmt(r['cpu_s_per_s'])} | "
+                               f"{'' if cpu_baseline is None else fmt(r['cpu_s_per_s'] / cpu_baseline, 3)} |"
+                               if cpu else ""))
     return "\n".join(lines)
 
 
