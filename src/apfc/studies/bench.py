@@ -450,7 +450,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     contention += _parallel_slowdown(scenario_for("scara"), CONTENTION_ROUNDS)["ratios"]
     slowdown = _median(contention)
     n = report["workers"]
-    legacy_figures = _legacy_sweep(document, workers, wall_s) if legacy else {}
+    legacy_figures = _legacy_sweep(document, workers, wall_s, frame) if legacy else {}
     return {**legacy_figures,
         "runs": len(frame), "workers": n, "ok": int((frame["status"] == "ok").sum()),
         "batch_size": report["batch_size"], "wall_s": wall_s,
@@ -481,10 +481,12 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     }
 
 
-def _legacy_sweep(document: dict, workers, wall_s: float) -> dict:
+def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     """The bench sweep again with LEGACY_STEP, timed the same way (cluster start included),
     on the same engine as the shipped step's sweep: today's engine, with its default
-    batching (``legacy_batch_size`` runs a task), so that only the plant step differs."""
+    batching (``legacy_batch_size`` runs a task), so that only the plant step differs.
+    shipped: the shipped step's sweep's rows, for ``worker_cpu_vs_legacy_step`` (the ratio
+    of the CPU time per run on a worker)."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
@@ -496,7 +498,12 @@ def _legacy_sweep(document: dict, workers, wall_s: float) -> dict:
     return {"legacy_wall_s": legacy_wall_s, "wall_vs_legacy_step": wall_s / legacy_wall_s,
             "legacy_ok": int((frame["status"] == "ok").sum()), "legacy_step": dict(LEGACY_STEP),
             "legacy_batch_size": report["batch_size"],
-            "legacy_cluster_start_s": report["cluster_start_s"]}
+            "legacy_cluster_start_s": report["cluster_start_s"],
+            # CPU time per run on the workers: apart from the waits for a core that the
+            # walls count on a machine shared with other processes
+            "legacy_worker_cpu_ms": 1e3 * float(frame["cpu_time_s"].mean()),
+            "worker_cpu_vs_legacy_step": float(shipped["cpu_time_s"].mean())
+            / float(frame["cpu_time_s"].mean())}
 
 
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
@@ -572,7 +579,9 @@ def format_legacy_sweep(figures: dict) -> str:
             f"(semi-implicit Euler at 1e-4 s; the same engine, "
             f"{fmt(figures.get('legacy_batch_size', 0))} runs a task): "
             f"{fmt(figures['legacy_wall_s'])} s wall; the "
-            f"shipped step's wall is {fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5)")
+            f"shipped step's wall is {fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5); "
+            f"CPU per run on a worker {fmt(figures.get('legacy_worker_cpu_ms', math.nan))} ms, "
+            f"the shipped step's {fmt(figures.get('worker_cpu_vs_legacy_step', math.nan))} of it")
 
 
 def write_json(document: dict, path) -> Path:
