@@ -3,6 +3,18 @@
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
+# The build requirements and the dependencies are installed by uv (a wheel, installed into
+# the venv by its own pip): parallel downloads and unpacking, ~10 s of CPU where pip took
+# ~75 s (docs/build.md, "Build and test times"). `make install INSTALLER=pip` uses pip alone.
+# The package itself is installed by pip (an editable scikit-build-core build, --no-deps).
+INSTALLER ?= uv
+ifeq ($(INSTALLER),uv)
+VENV_BOOTSTRAP = $(BIN)/python -m pip install -q uv
+INSTALL = $(BIN)/uv pip install -q --python $(BIN)/python
+else
+VENV_BOOTSTRAP = @true
+INSTALL = $(BIN)/python -m pip install -q
+endif
 # Reinstall (an incremental CMake build in build/) whenever the C++ core or the build
 # description changes. Python sources are installed in editable mode.
 STAMP  := $(VENV)/.apfc-installed
@@ -120,16 +132,18 @@ install: $(STAMP)
 $(BIN)/python:
 	@echo "apfc: creating the virtual environment $(VENV) (a few seconds)"
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
+	$(VENV_BOOTSTRAP)
 
 $(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python
-	@echo "apfc: installing the build requirements into $(VENV) (under a minute)"
-	$(BIN)/python tools/build_requires.py build/requirements-build.txt
-	$(BIN)/python -m pip install -q -r build/requirements-build.txt
-	@echo "apfc: compiling the C++ core and installing apfc: about 1-2 min on 2 cores the first"
-	@echo "      time (longer if the machine is busy), seconds after a small C++ change"
+	@echo "apfc: installing the build requirements and dependencies into $(VENV) (under a minute)"
+	$(BIN)/python tools/build_requires.py build/requirements-build.txt build/requirements-run.txt
+	$(INSTALL) --upgrade pip -r build/requirements-build.txt
+	$(INSTALL) -r build/requirements-run.txt
+	@echo "apfc: compiling the C++ core and installing apfc: about 2-4 min on 2 cores the first"
+	@echo "      time (longer if the machine is busy), seconds from the compiler cache or after"
+	@echo "      a small C++ change"
 	@start=$$(date +%s); \
-	  $(BIN)/python -m pip install -q --no-build-isolation -e ".[test,lint]" && \
+	  $(BIN)/python -m pip install -q --no-build-isolation --no-deps -e . && \
 	  echo "apfc: core built and installed in $$(( $$(date +%s) - start )) s"
 	touch $@
 

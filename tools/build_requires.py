@@ -1,12 +1,23 @@
-"""Write the [build-system] requirements of pyproject.toml as a requirements file (the path
-given as the only argument), for a build without isolation."""
+"""Write the [build-system] requirements of pyproject.toml as a requirements file (the first
+argument), for a build without isolation; with a second argument, also the [project]
+dependencies and the test and lint extras there (the Makefile installs them before the
+package itself, which it then installs with --no-deps)."""
 
 import sys
 import tomllib
 from pathlib import Path
 
-pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
-requires = tomllib.loads(pyproject.read_text())["build-system"]["requires"]
-out = Path(sys.argv[1])
-out.parent.mkdir(parents=True, exist_ok=True)
-out.write_text("\n".join(requires) + "\n")
+pyproject = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+
+
+def write(path, requirements):
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(requirements) + "\n")
+
+
+write(sys.argv[1], pyproject["build-system"]["requires"])
+if len(sys.argv) > 2:
+    project = pyproject["project"]
+    extras = project["optional-dependencies"]
+    write(sys.argv[2], project["dependencies"] + extras["test"] + extras["lint"])

@@ -16,9 +16,10 @@
 //     is the same bit for bit, and the O(n) momentum pass (payload_momentum.hpp) equals
 //     H_x v and D_x - C_x^T v of the matrices to 1e-10.
 //
-// Usage: apfc_test_realtime SCARA_URDF [PANDA_URDF [scara|panda]]: the third argument runs
-// the checks of that arm only (ctest runs the two arms as two tests, in parallel). Exit
-// status 0 when every check passes.
+// Usage: apfc_test_realtime SCARA_URDF [PANDA_URDF [scara|panda [K/N]]]: the third argument
+// runs the checks of that arm only, the fourth those of every N-th controller kind from the
+// K-th on (0 <= K < N; the regressor checks with K = 0), so that ctest runs the checks as
+// several tests in parallel. Exit status 0 when every check passes.
 #include <malloc.h>
 
 #include <atomic>
@@ -541,14 +542,23 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: the arm must be scara or panda, not '%s'\n", only.c_str());
     return 2;
   }
+  int part = 0, parts = 1;
+  char rest = 0;
+  if (argc > 4 && (std::sscanf(argv[4], "%d/%d%c", &part, &parts, &rest) != 2 || parts < 1 ||
+                   part < 0 || part >= parts)) {
+    std::fprintf(stderr, "error: the part must be K/N with 0 <= K < N, not '%s'\n", argv[4]);
+    return 2;
+  }
   try {
     checkTheCounterWorks();
     std::vector<Arm> arms;
     if (only != "panda") arms.push_back(scara(argv[1]));
     if (argc > 2 && only != "scara") arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
+      int index = -1;
       for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive",
                                "adaptive_robust_desired_noCI", "adaptive_least_squares"}) {
+        if (++index % parts != part) continue;
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2, 1e-6);
@@ -560,7 +570,7 @@ int main(int argc, char** argv) {
         checkProgressCall(arm, kind);
         checkNonFiniteMeasurement(arm, kind);
       }
-      checkRegressors(arm);
+      if (part == 0) checkRegressors(arm);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
