@@ -9,10 +9,10 @@ BIN    := $(VENV)/bin
 # The package itself is installed by pip (an editable scikit-build-core build, --no-deps).
 INSTALLER ?= uv
 ifeq ($(INSTALLER),uv)
-VENV_BOOTSTRAP = $(BIN)/python -m pip install -q uv
+INSTALLER_TOOL = $(BIN)/uv
 INSTALL = $(BIN)/uv pip install -q --python $(BIN)/python
 else
-VENV_BOOTSTRAP = @true
+INSTALLER_TOOL =
 INSTALL = $(BIN)/python -m pip install -q
 endif
 # Reinstall (an incremental CMake build in build/) whenever the C++ core or the build
@@ -132,9 +132,12 @@ install: $(STAMP)
 $(BIN)/python:
 	@echo "apfc: creating the virtual environment $(VENV) (a few seconds)"
 	$(PYTHON) -m venv $(VENV)
-	$(VENV_BOOTSTRAP)
 
-$(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python
+# Its own rule, so that a venv made before uv was used gets it too.
+$(BIN)/uv: | $(BIN)/python
+	$(BIN)/python -m pip install -q uv
+
+$(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python $(INSTALLER_TOOL)
 	@echo "apfc: installing the build requirements and dependencies into $(VENV) (under a minute)"
 	$(BIN)/python tools/build_requires.py build/requirements-build.txt build/requirements-run.txt
 	$(INSTALL) --upgrade pip -r build/requirements-build.txt
