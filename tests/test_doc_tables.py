@@ -56,11 +56,15 @@ def test_the_ablation_json_matches_a_fresh_run_of_its_first_case():
         assert fresh[name]["I"]["final"] == pytest.approx(committed[name]["I"]["final"], rel=1e-9)
 
 
-def test_the_recommended_grid_in_soak_md_is_its_json_rendered():
+@pytest.mark.parametrize("gain, path", [(None, "docs/results/soak/recommended_grid.json"),
+                                        ("information",
+                                         "docs/results/information-form/recommended_grid.json")])
+def test_the_recommended_grid_in_soak_md_is_its_json_rendered(gain, path):
     from apfc.studies import soak_recommended_grid as grid
 
-    rows = json.loads((ROOT / grid.JSON).read_text())["rows"]
+    rows = json.loads((ROOT / path).read_text())["rows"]
     page = (ROOT / "docs/soak.md").read_text()
-    table = page.split(grid.MARKERS[0], 1)[1].split(grid.MARKERS[1], 1)[0].strip()
+    begin, end = grid.markers(gain)
+    table = page.split(begin, 1)[1].split(end, 1)[0].strip()
     assert table == "\n".join(grid.table(rows))
     assert [(r["weight_factor"], r["forgetting"]) for r in rows] == [tuple(g) for g in grid.GRID]
