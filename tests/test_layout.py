@@ -101,3 +101,72 @@ def test_the_top_level_modules_do_not_grow():
                if (p.suffix == ".py" and p.name != "__init__.py")
                or (p.is_dir() and (p / "__init__.py").is_file())]
     assert len(modules) <= MAX_TOP_LEVEL_MODULES, sorted(p.name for p in modules)
+
+
+# -- the upper wings use the library's public names ----------------------------------------
+# Studies that still drive the compiled core directly, where apfc.simulation.build_plant /
+# closed_loop would serve (the set may only shrink), and the two whose subject is the core
+# itself (a benchmark and a fuzzer of its bindings).
+CORE_USERS_LEFT = {"apfc.studies.soak", "apfc.studies.convergence",
+                   "apfc.studies.friction_tracking_diagnosis"}
+CORE_SUBJECTS = {"apfc.studies.bench", "apfc.studies.fuzz_core"}
+# Private names still reached into (the set may only shrink): the CLI fuzzer spies on the
+# command's error reporter; the identification study reuses the fit's signal conditioning.
+PRIVATE_USES_LEFT = {
+    "apfc.studies.fuzz_inputs": {"cli._report"},
+    "apfc.studies.identification": {"apfc.identify.fit._model_states",
+                                    "apfc.identify.fit._signals"},
+}
+
+
+def upper_modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        relative = path.relative_to(PACKAGE)
+        if relative.parts[0] in UPPER_WINGS:
+            module = "apfc." + ".".join(relative.with_suffix("").parts)
+            yield path, module.removesuffix(".__init__")
+
+
+def private_uses(tree: ast.AST) -> set[str]:
+    """`module._name` on a module imported from apfc, and `from apfc.x import _name`
+    (dunders and apfc._core itself excepted: the latter is counted apart)."""
+    private = lambda name: name.startswith("_") and not name.startswith("__")  # noqa: E731
+    modules, found = set(), set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("apfc"):
+            for alias in node.names:
+                if private(alias.name) and alias.name != "_core":
+                    found.add(f"{node.module}.{alias.name}")
+                modules.add(alias.asname or alias.name)
+        elif isinstance(node, ast.Import):
+            modules.update(a.asname or a.name for a in node.names if a.name.startswith("apfc"))
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in modules and private(node.attr)
+                and node.value.id != "_core"):
+            found.add(f"{node.value.id}.{node.attr}")
+    return found
+
+
+def test_studies_and_commands_use_no_private_name_of_the_library():
+    uses = {module: found for path, module in upper_modules()
+            if (found := private_uses(ast.parse(path.read_text())))}
+    offenders = {module: sorted(found - PRIVATE_USES_LEFT.get(module, set()))
+                 for module, found in uses.items()}
+    assert not any(offenders.values()), offenders
+    gone = {module: sorted(left - uses.get(module, set()))
+            for module, left in PRIVATE_USES_LEFT.items()}
+    assert not any(gone.values()), gone  # a use that stopped leaves the list
+
+
+def test_only_the_listed_studies_import_the_compiled_core():
+    users = {module for path, module in upper_modules()
+             if "apfc._core" in imported_modules(ast.parse(path.read_text()), module)}
+    assert users <= CORE_USERS_LEFT | CORE_SUBJECTS, users - CORE_USERS_LEFT - CORE_SUBJECTS
+    assert CORE_USERS_LEFT <= users, CORE_USERS_LEFT - users  # one that stopped leaves the list
+
+
+def test_the_private_name_walker_sees_attributes_and_imports():
+    tree = ast.parse("from apfc.sweep import plots\nfrom apfc.robot import _cache\n"
+                     "plots._colorbar(1)\nplots.save(2)\nx._y\n")
+    assert private_uses(tree) == {"plots._colorbar", "apfc.robot._cache"}

@@ -47,3 +47,19 @@ def test_the_figures_draw(tmp_path):
     assert "16.7 % diverged" in labels[1]  # 1 of 6 adaptive runs
     plots.save(figure, tmp_path / "dist.png")
     assert (tmp_path / "map.png").stat().st_size > 0 and (tmp_path / "dist.png").stat().st_size > 0
+
+
+def test_colorbar_ticks_the_log_ratio_scale_at_fixed_values():
+    import matplotlib.pyplot as plt
+
+    table = plots.ratio_table(synthetic_rows(), "x", "y", "adaptive", "pid")
+    figure, axes = plt.subplots(1, 2)
+    image = plots.heatmap(axes[0], table, "t", "x", "y")
+    bar = plots.colorbar(figure, image, axes, "ratio")
+    assert bar.ax.get_ylabel() == "ratio"
+    np.testing.assert_allclose(bar.get_ticks(), [1 / 30, 0.1, 0.3, 1, 3, 10, 30])
+    figure.canvas.draw()
+    assert [t.get_text() for t in bar.ax.get_yticklabels()] == [
+        "0.0333", "0.1", "0.3", "1", "3", "10", "30"]
+    assert len(bar.ax.yaxis.get_minorticklocs()) == 0
+    plt.close(figure)

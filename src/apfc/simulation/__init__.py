@@ -2,7 +2,9 @@
 in the C++ core and the plant, runs the closed loop, and returns a Result with the logs and
 the metrics. The loop (sensing, actuation, payload events, divergence checks, logs) is
 the C++ one (`_core.run_closed_loop`, GIL released), for either C++ plant: "pinocchio"
-(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.simulation.mujoco_plant)."""
+(`_core.PinocchioPlant`) or "mujoco" (`_core.MujocoPlant`, built by apfc.simulation.mujoco_plant).
+`build_plant` and `closed_loop` are its two halves, for a study that steps the plant itself or
+keeps every k-th instant of an hour (the layer the studies use instead of `_core`)."""
 
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from apfc.simulation.metrics import (event_metrics, friction_share, friction_tra
 from apfc.errors import ScenarioError
 from apfc.scenario import Experiment, Scenario
 from apfc.simulation.status import estimate_groups, largest_estimates, run_status
+from apfc.trajectory import RepeatedReference
 
 PLANTS = ("pinocchio", "mujoco")
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
@@ -145,22 +148,10 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
     payload = experiment.payload
     check_run_size(experiment)
     law = experiment.controller(controller)
-    friction = [lugre.core for lugre in experiment.friction]
     adaptive = registry.get(controller).adaptive
     truth = (payload.mass, payload.inertia, experiment.true_theta_FS, experiment.true_theta_FD)
 
-    if plant == "mujoco":
-        from apfc.simulation import mujoco_plant
-        plant_model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
-                                               timing.plant_step, method=timing.plant_method)
-    else:
-        plant_model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
-                                           friction, timing.plant_step, timing.plant_method)
-    if timing.plant_tolerance is not None:
-        plant_model.tolerance = timing.plant_tolerance
-    if experiment.friction_drift is not None:
-        plant_model.set_friction_drift(experiment.friction_drift)  # docs/method.md §12
-    plant_model.reset(reference.q[0], np.zeros(robot.nv))
+    plant_model = build_plant(experiment, plant)
     try:
         log = _core.run_closed_loop(
             plant_model, law, reference.q, reference.v, reference.a, timing.control_period,
@@ -193,6 +184,59 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
                              _largest_estimates(log, result, robot.nv))
     result.metrics["status"], result.metrics["status_reason"] = status, why
     return result
+
+
+def build_plant(experiment: Experiment | Scenario, plant: str = "pinocchio"):
+    """The experiment's plant, as `simulate` runs it, at rest at q_d(0): "pinocchio"
+    (_core.PinocchioPlant) or "mujoco" (apfc.simulation.mujoco_plant), with the true payload
+    and friction, the timing's plant step, method and tolerance, and the friction drift
+    (docs/method.md §12) if the scenario has one. For a caller that steps the plant itself
+    (plant.substep(tau), plant.q, plant.v, plant.friction_torque) or runs it with
+    `closed_loop`. A Scenario is built first."""
+    experiment = _experiment(experiment)
+    if plant not in PLANTS:
+        raise ValueError(f"unknown plant {plant!r}; known: {', '.join(PLANTS)}")
+    robot, payload, timing = experiment.robot, experiment.payload, experiment.timing
+    friction = [lugre.core for lugre in experiment.friction]
+    if plant == "mujoco":
+        from apfc.simulation import mujoco_plant
+        model = mujoco_plant.build_plant(robot, payload.mass, payload.inertia, friction,
+                                         timing.plant_step, method=timing.plant_method)
+    else:
+        model = _core.PinocchioPlant(robot.core, payload.mass, payload.inertia,
+                                     friction, timing.plant_step, timing.plant_method)
+    if timing.plant_tolerance is not None:
+        model.tolerance = timing.plant_tolerance
+    if experiment.friction_drift is not None:
+        model.set_friction_drift(experiment.friction_drift)  # docs/method.md §12
+    reference = experiment.reference  # a repeated one starts where its cycle does (untiled)
+    start = (reference.cycle if isinstance(reference, RepeatedReference) else reference).q[0]
+    model.reset(start, np.zeros(robot.nv))
+    return model
+
+
+def closed_loop(experiment: Experiment, law, plant, *, log_every: int = 1, truth=None,
+                statistics_window: int = 0, progress=None) -> dict:
+    """The C++ closed loop (_core.run_closed_loop, GIL released) of `law` (a controller:
+    Experiment.controller(name)) on `plant` (build_plant) from the plant's current state,
+    with the scenario's sensing, actuation and payload events, over the whole reference.
+    A repeated reference (an hour of cycles) runs from its one cycle, which the loop
+    repeats, so the hour is never tiled. Keeps every `log_every`-th instant (0: none);
+    `truth`, `statistics_window` and `progress` as in _core.run_closed_loop. Returns the
+    logs (a dict of arrays, with "statistics"), the raw form of simulate's Result; raises
+    SimulationDiverged, with the logs up to the divergence."""
+    if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 0:
+        raise ValueError(f"log_every must be a whole number >= 0, got {log_every!r}")
+    reference, timing = experiment.reference, experiment.timing
+    if isinstance(reference, RepeatedReference):
+        rows = list(reference.one_cycle_rows())
+    else:
+        rows = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
+    return _core.run_closed_loop(
+        plant, law, *rows, timing.control_period, timing.substeps, RUNAWAY_SPEED, truth,
+        sensing=experiment.sensing, actuation=experiment.actuation,
+        payload_events=list(experiment.payload_events), samples=len(reference),
+        log_every=log_every, statistics_window=statistics_window, progress=progress)
 
 
 def _largest_estimates(log: dict, result: Result, n: int) -> dict | None:

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers
+from apfc import controllers, simulation
+from apfc.friction import xi_FS
 from apfc.studies import soak
 from apfc.scenario import Scenario
 from apfc.robot.units import fmt
@@ -34,11 +35,8 @@ def record(scenario: Scenario, variant: str, cycles: int = 2):
     experiment = Scenario.from_dict(document, source=Path(scenario.source)).build()
     law = experiment.controller("adaptive_paper")
     n, dt = experiment.robot.nv, experiment.timing.control_period
-    plant = _core.PinocchioPlant(experiment.robot.core, scenario.payload.mass,
-                                 scenario.payload.inertia, [f.core for f in experiment.friction],
-                                 experiment.timing.plant_step, experiment.timing.plant_method)
+    plant = simulation.build_plant(experiment)  # at rest at q_d(0)
     ref = experiment.reference
-    plant.reset(ref.q[0], np.zeros(n))
     W, eps, estimates, xi, friction = [], [], [], [], []
     a = experiment.scenario.controllers.adaptive
     v_sw = controllers.per_joint_rows(a.v_sw, n, 2, "v_sw")
@@ -47,8 +45,8 @@ def record(scenario: Scenario, variant: str, cycles: int = 2):
         m, inertia, theta_FS, _ = law.estimates
         estimates.append((m, inertia, np.array(theta_FS)))
         speed = ref.v[k] if desired else plant.v
-        xi.append(np.array([_core.xi_FS(np.array([speed[i]]), float(v_sw[i, 0]),
-                                        float(v_sw[i, 1]))[0] for i in range(n)]))
+        xi.append(np.array([xi_FS(speed[i], (v_sw[i, 0], v_sw[i, 1]))
+                            for i in range(n)]))
         tau, _ = law.step(k * dt, plant.q.copy(), plant.v.copy(), ref.q[k], ref.v[k], ref.a[k])
         W.append(np.array(law.composite_regressor))
         eps.append(np.array(law.prediction_error))

@@ -14,13 +14,9 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
-
-from apfc import _core
+from apfc import simulation
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
-from apfc.simulation import RUNAWAY_SPEED
-from apfc.trajectory import RepeatedReference
 from apfc.robot.units import fmt
 
 
@@ -41,22 +37,12 @@ def warmup(robot: str, hours: float = 1.0, controller: str = "model_based",
     """t (s), temperature (rows x nv) and friction_scales (rows x 4 nv) every
     `every_minutes`, with the run's wall time."""
     experiment = warmup_scenario(robot, hours, effect_scale).build()
-    timing = experiment.timing
-    dt = timing.control_period
-    reference = experiment.reference
-    if isinstance(reference, RepeatedReference):
-        cycle = list(reference.one_cycle_rows())
-    else:
-        cycle = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
-    plant = _core.PinocchioPlant(experiment.robot.core, experiment.payload.mass,
-                                 experiment.payload.inertia, [f.core for f in experiment.friction],
-                                 timing.plant_step, timing.plant_method)
-    plant.set_friction_drift(experiment.friction_drift)
-    plant.reset(cycle[0][0], np.zeros(experiment.robot.nv))
+    plant = simulation.build_plant(experiment)  # cold, at rest at q_d(0)
+    law = experiment.controller(controller)
     start = time.perf_counter()
-    log = _core.run_closed_loop(
-        plant, experiment.controller(controller), *cycle, dt, timing.substeps, RUNAWAY_SPEED,
-        samples=len(reference), log_every=int(round(every_minutes * 60.0 / dt)))
+    log = simulation.closed_loop(
+        experiment, law, plant,
+        log_every=int(round(every_minutes * 60.0 / experiment.timing.control_period)))
     return {"t": log["t"], "temperature": log["temperature"],
             "friction_scales": log["friction_scales"], "wall_s": time.perf_counter() - start,
             "joint_names": list(experiment.robot.joint_names),

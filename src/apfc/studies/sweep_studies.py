@@ -226,7 +226,7 @@ def monte_carlo_map(frames: dict, figures: Path) -> str:
             "friction scale",
             x_ticks=[f"{fmt(b.left)}-{fmt(b.right)}" for b in grid.columns],
             y_ticks=[f"{fmt(b.left)}-{fmt(b.right)}" for b in grid.index])
-    plots._colorbar(figure, image, axes, "ratio (< 1: adaptive wins)")
+    plots.colorbar(figure, image, axes, "ratio (< 1: adaptive wins)")
     return plots.save(figure, figures / "sweep_monte_carlo_ratio_map.png")
 
 

@@ -79,13 +79,16 @@ def ratio_maps(frame: pd.DataFrame, x: str, y: str, pairs, x_label: str, y_label
         for row, column in marks or ():
             ax.add_patch(plt.Rectangle((column - 0.5, row - 0.5), 1, 1, fill=False, lw=1.4,
                                        ls="--", color="black"))
-    _colorbar(figure, image, axes, "ratio (< 1: the first wins)")
+    colorbar(figure, image, axes, "ratio (< 1: the first wins)")
     if suptitle:
         figure.suptitle(suptitle, fontsize=10)
     return figure
 
 
-def _colorbar(figure, image, axes, label):
+def colorbar(figure, image, axes, label: str):
+    """The colour bar of `heatmap`'s log ratio scale beside `axes` (one axes or an array of
+    them), labelled `label`, ticked at 1/30, 0.1, 0.3, 1, 3, 10 and 30 (3 significant digits,
+    no minor ticks). `image` is what heatmap returned. Returns the Colorbar."""
     from matplotlib.ticker import FixedLocator, FuncFormatter
 
     bar = figure.colorbar(image, ax=axes, shrink=0.9, label=label)
