@@ -59,3 +59,27 @@ def test_back_and_forth_is_the_closed_form_profile():
         np.testing.assert_array_equal(got.a, a)
     with pytest.raises(ValueError, match="divide"):
         _core.back_and_forth(start, amplitude, 2.2, 0.3e-3)
+
+
+def test_bench_parts_times_each_part_of_the_law_against_the_papers(tmp_path, capsys):
+    out = tmp_path / "parts.json"
+    assert main(["bench", "--parts", "--robot", "scara", "--repeats", "2", "--iterations", "20",
+                 "--json", str(out)]) == 0
+    parts = json.loads(out.read_text())["parts"]
+    assert set(parts) == {"scara"}
+    steps, ratios = parts["scara"]["steps_us"], parts["scara"]["vs_paper"]
+    assert list(steps) == [label for label, _, _ in bench.PARTS]
+    for label, step in steps.items():
+        assert math.isfinite(step) and step > 0, label
+        assert ratios[label] == pytest.approx(step / steps["paper"])
+    assert ratios["paper"] == 1.0
+    printed = capsys.readouterr().out
+    assert "scara: (median of 2 x 20 steps)" in printed
+    assert len([line for line in printed.splitlines() if "x paper" in line]) == len(bench.PARTS)
+
+
+def test_bench_parts_rejects_bad_counts():
+    with pytest.raises(ValueError, match="repeats and iterations >= 1"):
+        bench.law_parts("scara", 0, 20)
+    with pytest.raises(ValueError, match="not 'scar'"):
+        bench.law_parts("scar")

@@ -45,3 +45,12 @@ def test_every_apfc_command_in_the_docs_is_a_subcommand():
     missing = {(name, page) for name, page in _named(r"`apfc ([a-z][a-z-]+)")
                if name not in subcommands}
     assert not missing, f"pages name commands the CLI lacks: {sorted(missing)}"
+
+
+SCRIPT = r"python3? ((?:tools|tests|examples|src)/[\w./-]+\.py)"
+
+
+@pytest.mark.parametrize("script, page", sorted(_named(SCRIPT)))
+def test_every_script_the_docs_run_exists(script, page):
+    # tools/ keeps the developer scripts only; a study moved out of it must take its docs along
+    assert (ROOT / script).is_file(), f"{page} runs `python {script}`, which does not exist"

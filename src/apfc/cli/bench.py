@@ -23,6 +23,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sweep-runs", type=int, default=bench.SWEEP_RUNS,
                         help="runs of the sweep section (apfc sweep on a LocalCluster); "
                              "0 skips it")
+    parser.add_argument("--parts", action="store_true",
+                        help="time only the recommended law's parts, one soak variant per "
+                             "part, as ratios to the paper's law (docs/performance.md)")
 
 
 def run(args) -> int:
@@ -33,6 +36,14 @@ def run(args) -> int:
     if args.json:
         check_writable_file(args.json, "--json")
     names = bench.ROBOTS if args.robot == "all" else (args.robot,)
+    if args.parts:
+        document = {"parts": {name: bench.law_parts(name, args.repeats, args.iterations)
+                              for name in names}}
+        print("\n".join(bench.format_parts(name, parts)
+                        for name, parts in document["parts"].items()))
+        if args.json:
+            print(f"wrote {bench.write_json(document, args.json)}")
+        return 0
     document = bench.run(names, repeats=args.repeats, iterations=args.iterations,
                          sweep_runs=args.sweep_runs)
     print(bench.format_table(document))

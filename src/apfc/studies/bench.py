@@ -336,6 +336,53 @@ def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
     return out
 
 
+# The soak's variants that add one part of the recommended law at a time (docs/method.md §9),
+# in that order: (label, variant, fields changed in its [controllers.adaptive] table).
+PARTS = (("paper", "paper", {}),
+         ("desired", "desired", {}),
+         ("composite(meas.reg, grad)", "composite", {}),
+         ("recommended_gradient", "recommended_gradient", {}),
+         ("recommended_friction", "recommended_friction", {}),
+         ("recommended", "recommended", {}),
+         ("recommended w/o forgetting", "recommended", {"composite_forgetting": 0.0}))
+
+
+def law_parts(name: str, repeats: int = 15, iterations: int = 3000) -> dict:
+    """Where the recommended law's step spends its time (`apfc bench --parts`,
+    docs/performance.md "Where the time goes"): one controller step of each of PARTS (coarse
+    sensing's tables) on the bench's states, the laws interleaved per repeat in this process.
+    {"steps_us": {label: median}, "vs_paper": {label: median / the paper's median},
+    "repeats", "iterations"}."""
+    from apfc.studies import soak
+
+    if repeats < 1 or iterations < 1:
+        raise ValueError(f"law_parts needs repeats and iterations >= 1, got {repeats}, {iterations}")
+    scenario = scenario_for(name)
+    states = _states(scenario, np.random.default_rng(SEED))
+    laws = {}
+    for label, variant, fields in PARTS:
+        chosen = soak.variant_scenario(scenario, variant, "coarse")
+        if fields:
+            document = chosen.model_dump(exclude={"source"})
+            document["controllers"]["adaptive"].update(fields)
+            chosen = Scenario.from_dict(document, source=chosen.source)
+        laws[label] = chosen.build().controller("adaptive_paper")
+    times = {label: [] for label in laws}
+    for _ in range(repeats):  # interleaved: a change of the machine's load moves them alike
+        for label, law in laws.items():
+            times[label] += _core.bench.controller_step_us(law, *states, 1, iterations)
+    steps = {label: _median(values) for label, values in times.items()}
+    return {"steps_us": steps, "vs_paper": {label: t / steps["paper"] for label, t in steps.items()},
+            "repeats": repeats, "iterations": iterations}
+
+
+def format_parts(name: str, parts: dict) -> str:
+    lines = [f"{name}: (median of {parts['repeats']} x {parts['iterations']} steps)"]
+    for label, step in parts["steps_us"].items():
+        lines.append(f"  {label:30s} {fmt(step, 4):>7} us  {fmt(parts['vs_paper'][label], 3):>5}x paper")
+    return "\n".join(lines)
+
+
 def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
                 run_repeats: int | None = None) -> dict:
     """The numbers of one robot (see the module docstring)."""
@@ -611,5 +658,6 @@ def write_json(document: dict, path) -> Path:
     return path
 
 
-__all__ = ["KEYS", "ROBOTS", "SWEEP_RUNS", "SWEEP_TARGETS", "TARGETS", "bench_robot",
-           "bench_sweep", "format_sweep", "format_table", "run", "scenario_for", "write_json"]
+__all__ = ["KEYS", "PARTS", "ROBOTS", "SWEEP_RUNS", "SWEEP_TARGETS", "TARGETS", "bench_robot",
+           "bench_sweep", "format_parts", "format_sweep", "format_table", "law_parts", "run",
+           "scenario_for", "write_json"]

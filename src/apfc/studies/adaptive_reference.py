@@ -1,8 +1,9 @@
 """Bit-for-bit reference runs of every adaptive variant, for refactoring the adaptive law
 (issue 23): record them once on the code before a change, compare after it.
 
-    python tools/adaptive_reference.py record DIR   # writes DIR/*.npz, DIR/soak.json
-    python tools/adaptive_reference.py compare DIR [--rtol 1e-12]
+    python -m apfc.studies.adaptive_reference record DIR   # writes DIR/*.npz, DIR/soak.json
+    python -m apfc.studies.adaptive_reference compare DIR NEW_DIR [--rtol 1e-12]
+    python -m apfc.studies.adaptive_reference sensitivity [VARIANT ...]
 
 What is recorded, for paper_scara and panda and every variant of apfc.studies.soak.CONTROLLERS:
   - the per-step logs (tau, tau_applied, q, S, V, estimates) of a short run of the soak's
@@ -12,7 +13,9 @@ What is recorded, for paper_scara and panda and every variant of apfc.studies.so
   - the soak rows (apfc.studies.soak.soak, coarse sensing) of SOAK_HOURS on paper_scara and
     SOAK_HOURS_PANDA on panda: E_A per window, the torque variation, the largest estimates
     and the 1 Hz history of the estimates.
-`compare` exits 1 and names the first entry that differs (exactly, or beyond --rtol).
+`compare` exits 1 and names every entry that differs (exactly, or beyond --rtol), on the
+robots whose steps_R.npz the reference directory holds. `sensitivity` is the closed loop's
+own: each variant's run against the same run one ulp away (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -37,8 +40,9 @@ SOAK_HOURS_PANDA = 1.0 / 60.0
 LOGS = ("tau", "tau_applied", "q", "S", "V", "estimates")
 
 
-def _delayed_coarse(scenario: Scenario, variant: str, tau_max) -> Scenario:
-    document = soak.soak_scenario(scenario, variant, "coarse", SHORT / 3600.0,
+def _delayed_coarse(scenario: Scenario, variant: str, tau_max,
+                    seconds: float = SHORT) -> Scenario:
+    document = soak.soak_scenario(scenario, variant, "coarse", seconds / 3600.0,
                                   tau_max).model_dump(exclude={"source"})
     document["sensing"]["delay"] = 1
     return Scenario.from_dict(document, source=Path(scenario.source))
@@ -51,16 +55,26 @@ def _law(variant: str) -> str:
         variant, registry.PAPER)
 
 
-def record(out: Path, soak_rows: bool = True) -> None:
+def record(out: Path, soak_rows: bool = True, robots=ROBOTS, variants=None,
+           controllers=None, seconds: float = SHORT) -> None:
+    """Write out/steps_R.npz per robot (the per-step logs of `variants`, default every one of
+    apfc.studies.soak.CONTROLLERS, and of the registered `controllers`, default all) and, with
+    soak_rows, out/soak.json. `seconds` is the per-step runs' length (whole cycles)."""
+    unknown = sorted(set(robots) - set(SCENARIOS))
+    if unknown:
+        raise ValueError(f"unknown robot {unknown[0]!r}; known: {', '.join(sorted(SCENARIOS))}")
+    variants = soak.CONTROLLERS if variants is None else variants
+    controllers = registry.names() if controllers is None else controllers
     out.mkdir(parents=True, exist_ok=True)
     rows = {}
-    for robot in ROBOTS:
+    for robot in robots:
         scenario = Scenario.from_toml(SCENARIOS[robot])
         tau_max = soak.torque_limits(scenario)
         arrays = {}
-        for variant in soak.CONTROLLERS:
+        for variant in variants:
             try:
-                run = simulate(_delayed_coarse(scenario, variant, tau_max), _law(variant))
+                run = simulate(_delayed_coarse(scenario, variant, tau_max, seconds),
+                               _law(variant))
                 for key in LOGS:
                     arrays[f"{variant}/{key}"] = np.asarray(getattr(run, key))
             except Exception as error:  # a diverging variant is a result too
@@ -68,8 +82,8 @@ def record(out: Path, soak_rows: bool = True) -> None:
                 arrays[f"{variant}/error"] = np.asarray(str(error))
         # Every registered controller as a user gets it (the default law with its derived
         # modifications), on the same delayed coarse sensing.
-        base = _delayed_coarse(scenario, "pid", tau_max)
-        for name in registry.names():
+        base = _delayed_coarse(scenario, "pid", tau_max, seconds)
+        for name in controllers:
             try:
                 run = simulate(base, name)
                 for key in LOGS:
@@ -82,7 +96,7 @@ def record(out: Path, soak_rows: bool = True) -> None:
         if not soak_rows:
             continue
         hours = SOAK_HOURS if robot == "scara" else SOAK_HOURS_PANDA
-        for variant in soak.CONTROLLERS:
+        for variant in variants:
             result = soak.soak(scenario, variant, "coarse", hours, tau_max)
             row = result.summary()
             for key in ("wall_time", "cpu_time"):
@@ -120,10 +134,18 @@ def _flatten(prefix: str, value, into: dict) -> None:
 
 
 def compare(reference: Path, candidate: Path, rtol: float) -> int:
+    robots = [robot for robot in ROBOTS if (reference / f"steps_{robot}.npz").exists()]
+    if not robots:
+        raise ValueError(f"{reference} holds no steps_R.npz (R: {', '.join(ROBOTS)}): "
+                         "record it first")
     failures = 0
     worst = worst_normwise = 0.0
-    for robot in ROBOTS:
+    for robot in robots:
         old = np.load(reference / f"steps_{robot}.npz")
+        if not (candidate / f"steps_{robot}.npz").exists():
+            print(f"steps_{robot}: missing in {candidate}")
+            failures += 1
+            continue
         new = np.load(candidate / f"steps_{robot}.npz")
         if sorted(old.files) != sorted(new.files):
             print(f"steps_{robot}: entries differ: {sorted(set(old.files) ^ set(new.files))}")
@@ -212,6 +234,8 @@ def main(argv=None) -> int:
     r = sub.add_parser("record")
     r.add_argument("out", type=Path)
     r.add_argument("--no-soak", action="store_true", help="the per-step logs only")
+    r.add_argument("--robot", action="append", choices=ROBOTS,
+                   help="record this robot only (repeatable; default: both)")
     sub.add_parser("sensitivity").add_argument("variants", nargs="*",
                                                default=["paper", "recommended"])
     c = sub.add_parser("compare")
@@ -220,7 +244,7 @@ def main(argv=None) -> int:
     c.add_argument("--rtol", type=float, default=0.0)
     args = parser.parse_args(argv)
     if args.command == "record":
-        record(args.out, soak_rows=not args.no_soak)
+        record(args.out, soak_rows=not args.no_soak, robots=args.robot or ROBOTS)
         return 0
     if args.command == "sensitivity":
         sensitivity(args.variants)

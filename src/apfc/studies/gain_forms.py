@@ -4,8 +4,10 @@ E_A after two cycles of the reference, on the shipped scenarios (ideal sensing, 
 sensing with one period of delay) and on `apfc init`'s scenario of example-robot-data arms
 (ideal sensing). Ideal runs drop the payload events; coarse runs keep those inside the run.
 
-    python tools/gain_forms.py [--shipped paper_scara panda ...] [--arms xarm7 ur3 ...]
+    python -m apfc.studies.gain_forms [--shipped paper_scara panda ...] [--arms xarm7 ur3 ...]
 """
+from __future__ import annotations
+
 import argparse
 import tempfile
 import time
@@ -20,6 +22,10 @@ FORMS = ("least_squares", "information")
 
 
 def two_cycles(scenario, sensing: str, form: str, cycles: int = 2) -> dict:
+    """The recommended variant with the gain `form` for `cycles` cycles: m^ and I^ relative
+    errors at the end, E_A and the status (or {"status": "diverged"})."""
+    if form not in FORMS:
+        raise ValueError(f"unknown gain form {form!r}; known: {', '.join(FORMS)}")
     document = variants.scenario_with(scenario, "recommended", "ideal").model_dump(
         exclude={"source"})
     document["controllers"]["adaptive"]["composite_gain"] = form
@@ -52,13 +58,13 @@ def show(name: str, sensing: str, scenario) -> None:
               flush=True)
 
 
-def main() -> None:
+def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shipped", nargs="*",
                         default=["paper_scara", "pick_and_place", "panda", "ur5"])
     parser.add_argument("--arms", nargs="*",
                         default=["xarm7", "ur3", "ur10", "z1", "so101", "kinova"])
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     for name in args.shipped:
         scenario = Scenario.from_toml(shipped.SCENARIO_DIR / f"{name}.toml")
         for sensing in ("ideal", "coarse_delay1"):
@@ -67,7 +73,8 @@ def main() -> None:
         for arm in args.arms:
             show(arm, "ideal", Scenario.from_toml(init(robot_name=arm,
                                                        out=Path(folder) / f"{arm}.toml")))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
