@@ -1,7 +1,7 @@
 """Run the sweep studies of docs/sweeps.md and write their figures and numbers.
 
     python -m apfc.studies.sweep_studies [--study NAME ...] [--workers N] [--resume]
-                                            [--out out/sweeps] [--figures docs/figures]
+                                            [--out out/sweeps] [--figures docs/img]
                                             [--json docs/sweep_studies.json]
 
 Each study is a spec in src/apfc/studies/sweeps/; its rows go to OUT/NAME/ (Parquet, as
@@ -237,7 +237,7 @@ def main(argv=None) -> int:
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--out", default="out/sweeps")
-    parser.add_argument("--figures", default="docs/figures")
+    parser.add_argument("--figures", default="docs/img")
     parser.add_argument("--json", default="docs/sweep_studies.json")
     parser.add_argument("--studies", default=str(STUDIES), help="the directory of the specs")
     args = parser.parse_args(argv)
