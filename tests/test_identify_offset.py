@@ -106,3 +106,68 @@ def test_identify_fits_the_offset_on_a_noise_free_log():
                                [spec.Fc for spec in scenario.friction], rtol=1e-6)
     assumed = identify(log, robot, cutoff=0, effort_held=False)  # at the scenario's (0, 0, 0)
     assert abs(assumed.inertia / 0.0243 - 1) > 1e-2
+
+
+def test_init_takes_the_fitted_offset_on_a_round_trip(tmp_path):
+    """apfc identify --fit-offset on the noise-free SCARA log of a payload 4 cm and -2 cm
+    off the frame (the truth), then apfc init --friction: the scenario written carries the
+    fitted offset (x, y to 1e-6 of the truth) marked IDENTIFIED, the vertical one (which no
+    joint of a SCARA sees) the identifying scenario's value marked PLACEHOLDER, and m, I at
+    the fitted offset (to 1e-6). Without --fit-offset, the offset stays the PLACEHOLDER.
+    The torque carries 1e-6 N m of white noise: on an exact log the vertical joint 3's rows
+    fit to 1e-10 and (weighted by 1/their residual, as the command weighs them) outweigh the
+    others by 1e10, below the rank threshold of the offset fit's standard errors."""
+    import tomllib
+
+    from apfc.cli import main
+    from apfc.logs import JointLog, write_log
+
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    true_offset = np.array([0.04, -0.02, 0.03])
+    exact = _scara_log_with_offset(scenario, true_offset)
+    noise = 1e-6 * np.random.default_rng(8).normal(size=exact.effort.shape)
+    log = write_log(tmp_path / "log.csv", JointLog(exact.joint_names, exact.t, exact.position,
+                                                   exact.velocity, exact.effort + noise))
+    for fit in (True, False):
+        identified = tmp_path / f"identified_{fit}.toml"
+        assert main(["identify", str(log), "--scenario", str(PAPER_SCARA), "--cutoff", "0",
+                     "--effort-sampled", "-o", str(identified)]
+                    + (["--fit-offset"] if fit else [])) == 0
+        out = tmp_path / f"scara_{fit}.toml"
+        assert main(["init", "--robot", "scara", "--friction", str(identified), "-o",
+                     str(out)]) == 0
+        written = Scenario.from_toml(out)
+        line = next(x for x in out.read_text().splitlines() if x.startswith("payload_offset"))
+        if not fit:
+            assert list(written.robot.payload_offset) == [0.0, 0.0, 0.0]
+            assert "PLACEHOLDER" in line and "IDENTIFIED" not in line
+            continue
+        offset = np.array(written.robot.payload_offset, dtype=float)
+        np.testing.assert_allclose(offset[:2], true_offset[:2], atol=1e-6)
+        assert offset[2] == scenario.robot.payload_offset[2]  # not determined: kept
+        assert "IDENTIFIED" in line and "PLACEHOLDER on the axes not identified" in line
+        assert written.payload.mass == pytest.approx(2.34, rel=1e-6)
+        assert written.payload.inertia == pytest.approx(0.0243, rel=1e-6)
+        np.testing.assert_allclose(written.robot_model().payload_offset, offset)
+        document = tomllib.loads(identified.read_text())
+        assert "payload_offset" in document["identification"]["identified"]
+
+
+def test_init_refuses_a_malformed_fitted_offset(tmp_path, capsys):
+    """An identified.toml whose [identification.payload_offset] offset is not 3 finite
+    numbers: one line naming the file and the field, and nothing written."""
+    from apfc.cli import main
+
+    identified = tmp_path / "identified.toml"
+    friction = "\n".join(
+        f'[[friction]]\njoint = "{spec.joint}"\nsigma0 = {spec.sigma0}\nsigma1 = {spec.sigma1}\n'
+        f"Fc = {list(spec.Fc)}\nFs = {list(spec.Fs)}\nvs = {list(spec.vs)}\nFv = {list(spec.Fv)}\n"
+        f"v_max = {list(spec.v_max)}\n" for spec in Scenario.from_toml(PAPER_SCARA).friction)
+    identified.write_text('[payload]\nmass = 2.0\ninertia = 0.02\n\n' + friction
+                          + '\n[identification]\nidentified = ["mass", "inertia"]\n'
+                          '[identification.payload_offset]\noffset = [0.01, nan]\n')
+    out = tmp_path / "scara.toml"
+    assert main(["init", "--robot", "scara", "--friction", str(identified), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "payload_offset" in err and str(identified) in err
+    assert not out.exists()

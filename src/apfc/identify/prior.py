@@ -34,6 +34,8 @@ class Overrides:
     v_sw: list              # per joint [+, -]
     payload: tuple | None   # (mass, inertia) when identified
     payload_note: str
+    offset: list | None = None        # the payload offset when apfc identify --fit-offset fitted it
+    offset_error: list | None = None  # its standard errors per axis (-1: not determined)
 
     def friction_lines(self, joint: str, fmt) -> list[str]:
         table, errors = self.friction[joint], self.errors.get(joint, {})
@@ -97,9 +99,34 @@ def overrides(document: dict, joints) -> Overrides:
     payload = None
     note = ""
     identified = identification.get("identified", [])
+    fitted = identification.get("payload_offset")
+    offset = offset_error = None
     if "mass" in identified and "payload" in document:
         payload = (float(document["payload"]["mass"]), float(document["payload"]["inertia"]))
-        note = (f"m = {payload[0]:.4g} +- {identification.get('mass_error', float('nan')):.2g} kg, "
-                f"I = {payload[1]:.4g} +- {identification.get('inertia_error', float('nan')):.2g}"
-                " kg m^2")
-    return Overrides(tables, errors, np.array(D_FM), v_sw, payload, note)
+        mass_error = identification.get("mass_error", float("nan"))
+        inertia_error = identification.get("inertia_error", float("nan"))
+        if fitted is not None:
+            # [payload] is the joint fit at the fitted offset; the offset fit's errors also
+            # carry the offset's own uncertainty (docs/identification.md, "The payload offset")
+            offset, offset_error = _offset(fitted, where)
+            mass_error = fitted.get("mass_error", mass_error)
+            inertia_error = fitted.get("inertia_error", inertia_error)
+        note = (f"m = {payload[0]:.4g} +- {mass_error:.2g} kg, "
+                f"I = {payload[1]:.4g} +- {inertia_error:.2g} kg m^2"
+                + (" at the fitted offset" if offset is not None else ""))
+    return Overrides(tables, errors, np.array(D_FM), v_sw, payload, note, offset, offset_error)
+
+
+def _offset(fitted, where) -> tuple[list, list]:
+    """The fitted payload offset and its standard errors from [identification.payload_offset],
+    checked: three finite numbers each (an error of -1 marks an axis the motion does not
+    determine, which keeps the identifying scenario's value)."""
+    values = fitted.get("offset")
+    errors = fitted.get("offset_error", [-1.0, -1.0, -1.0])
+    for name, x in (("offset", values), ("offset_error", errors)):
+        if not (isinstance(x, list) and len(x) == 3 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+                for v in x)):
+            raise ScenarioError(f"{where}: [identification.payload_offset] {name} must be 3 "
+                                f"finite numbers, got {x!r}")
+    return [float(v) for v in values], [float(v) for v in errors]

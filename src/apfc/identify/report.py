@@ -66,7 +66,8 @@ def document(ident, scenario, v_max=None) -> dict:
         payload = {"mass": float(scenario.payload.mass), "inertia": float(scenario.payload.inertia)}
     identification = {
         "log_duration": _round(ident.log_duration),
-        "identified": ["Fc", "Fs", "vs", "Fv"] + (["mass", "inertia"] if identified_payload else []),
+        "identified": ["Fc", "Fs", "vs", "Fv"] + (["mass", "inertia"] if identified_payload else [])
+        + (["payload_offset"] if ident.payload_offset is not None else []),
         "not_identified": ["sigma0", "sigma1"] + ([] if identified_payload else ["mass", "inertia"])
         + ([] if ident.payload_offset is not None else ["payload_offset"]),
         "not_identified_why": (
@@ -75,7 +76,8 @@ def document(ident, scenario, v_max=None) -> dict:
             "rule); `presliding` gives, per joint, the break-away displacement Fs/sigma0 in "
             f"counts of the log's encoder (below {PRESLIDING_COUNTS}, no log of these encoders "
             "can show it). " + ("The payload offset is fitted in `payload_offset` (m and I in "
-                                "[payload] are those at the scenario's offset)."
+                                "[payload] are those at the fitted offset; apfc init "
+                                "--friction takes the three together)."
                                 if ident.payload_offset is not None else
                                 "The payload offset is taken as known (the scenario's "
                                 "robot.payload_offset; `apfc identify --fit-offset` fits it).")),

@@ -185,6 +185,13 @@ class Robot:
         return Robot(_core.RobotCore.from_pinocchio(model, self.payload_frame, self.payload_offset),
                      model)
 
+    def with_payload_offset(self, payload_offset) -> "Robot":
+        """The same arm with the payload's centre of mass at `payload_offset` (in the payload
+        frame, m): e.g. the one `apfc identify --fit-offset` found."""
+        offset = as_vector(payload_offset, "payload_offset", 3)
+        model = self._model.copy()
+        return Robot(_core.RobotCore.from_pinocchio(model, self.payload_frame, offset), model)
+
     def neutral_configuration(self) -> np.ndarray:
         return pinocchio.neutral(self._model)
 

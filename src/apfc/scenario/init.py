@@ -207,6 +207,13 @@ def placeholders(robot, source: dict, control_period: float = 1e-3,
     dt = float(control_period)
     if not (math.isfinite(dt) and dt > 0):
         raise ScenarioError(f"--control-period must be > 0, got {control_period}")
+    known = None
+    if identified is not None:
+        from apfc.identify import prior
+
+        known = prior.overrides(identified, robot.joint_names)
+        if known.offset is not None:  # the gains are sized with the payload where it sits
+            robot = robot.with_payload_offset(known.offset)
     joints = _joints(robot)
     start, amplitude, sigma, range_notes = choose_reference(robot, joints)
     reference = trajectory.back_and_forth(start, amplitude, duration=DURATION, dt=dt)
@@ -236,11 +243,7 @@ def placeholders(robot, source: dict, control_period: float = 1e-3,
         for i, j in enumerate(joints))
     D_FM = Fs_neg
     v_sw_guess = 0.05
-    known = None
-    if identified is not None:
-        from apfc.identify import prior
-
-        known = prior.overrides(identified, robot.joint_names)
+    if known is not None:
         mass, inertia = known.payload if known.payload else (mass, inertia)
         D_FM, v_sw_guess = known.D_FM, known.v_sw
     suggested = gain_rules.suggest(robot, dt, (2 * mass, 2 * inertia), reference, D_FM,
@@ -336,7 +339,8 @@ def _render_reference(p: Placeholders) -> list[str]:
     links_mass, links_inertia = p.links_mass, p.links_inertia
     known = p.known
     lines = [
-        "payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in that frame, m",
+        *(["payload_offset = [0.0, 0.0, 0.0]  # PLACEHOLDER: the payload's centre of mass in "
+           "that frame, m"] if known is None or known.offset is None else _identified_offset(known)),
         "",
         *([f"# PLACEHOLDER payload, unknown to the controllers: {PAYLOAD_SHARE:.0%} of the "
            f"links' mass ({links_mass:.4g} kg)",
@@ -391,6 +395,18 @@ def _render_reference(p: Placeholders) -> list[str]:
         "# speed, rounded up.",
     ]
     return lines
+
+
+def _identified_offset(known) -> list[str]:
+    """The payload_offset line of an identified offset (apfc identify --fit-offset), its
+    standard errors in the comment above; an axis the motion did not determine (error -1)
+    keeps the identifying scenario's value and is marked so."""
+    errors = ", ".join(f"+- {e:.2g}" if e >= 0 else "not identified (the identifying "
+                       "scenario's value kept)" for e in known.offset_error)
+    undetermined = any(e < 0 for e in known.offset_error)
+    return [f"# The payload's centre of mass in that frame, m (1 SE per axis: {errors})",
+            f"payload_offset = {_fmt(known.offset)}  # IDENTIFIED (apfc identify --fit-offset)"
+            + ("; PLACEHOLDER on the axes not identified" if undetermined else "")]
 
 
 def _render_friction(p: Placeholders) -> list[str]:
