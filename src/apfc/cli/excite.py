@@ -18,6 +18,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--sensing", default=None, choices=("good", "coarse"),
                         help="put this sensing preset (apfc.scenario.shipped) into the scenario "
                              "(default: the scenario's own [sensing])")
+    presliding = parser.add_mutually_exclusive_group()
+    presliding.add_argument("--presliding", action="store_true",
+                            help="append a small-amplitude pre-sliding segment per joint, for "
+                                 "sigma0 and sigma1 (docs/identification.md)")
+    presliding.add_argument("--presliding-only", action="store_true",
+                            help="write the pre-sliding segments alone (no friction runs, no "
+                                 "payload segment): for `apfc identify --presliding-only` "
+                                 "with the static friction already known")
     parser.add_argument("--seed", type=int, default=0,
                         help="the seed of the exciting trajectory's random starts")
 
@@ -34,7 +42,8 @@ def run(args) -> int:
     out = check_writable_file(args.out, "--out")
     csv_path = out.with_name(out.stem + "_reference.csv")
     check_writable_file(csv_path, "--out")
-    excitation = design(scenario, seed=args.seed)
+    mode = "only" if args.presliding_only else "append" if args.presliding else None
+    excitation = design(scenario, seed=args.seed, presliding=mode)
     document = tomllib.loads(Path(scenario.source).read_text())
     if document.get("robot", {}).get("urdf"):
         urdf = (Path(scenario.source).parent / document["robot"]["urdf"]).resolve()
@@ -56,14 +65,30 @@ def run(args) -> int:
                    "`apfc identify run.mcap --scenario THIS -o identified.toml`.\n"
                    + tomli_w.dumps(document))
     Scenario.from_toml(out)  # it loads as written
+    runs = sum(label.startswith("friction") for label, *_ in excitation.segments)
+    parts = ([f"{runs} friction runs, then the payload segment"] if mode != "only" else []) \
+        + ([f"{robot_joints(excitation)} pre-sliding segments"] if mode else [])
     print(f"identification motion: {fmt(excitation.reference.duration)} s "
-          f"({len(excitation.segments) - 1} friction runs, then the payload segment)")
-    print(f"payload regressor condition number: {fmt(excitation.condition_number, 3)} "
-          f"(a random motion's: {fmt(excitation.random_condition_number, 3)})")
+          f"({', then '.join(parts)})")
+    if mode != "only":
+        print(f"payload regressor condition number: {fmt(excitation.condition_number, 3)} "
+              f"(a random motion's: {fmt(excitation.random_condition_number, 3)})")
+    if mode:
+        from apfc.identify.excitation import presliding_amplitude
+
+        robot = scenario.robot_model()
+        for j, name in enumerate(robot.joint_names):
+            reference, motion = presliding_amplitude(scenario, robot, excitation.home, j)
+            print(f"  {name}: pre-sliding reference amplitude {fmt(reference, 3)}, expected "
+                  f"motion {fmt(motion, 3)} (the prior's linearised loop)")
     for name, speeds in excitation.speeds.items():
         print(f"  {name}: speeds " + ", ".join(f"{fmt(s, 3)}" for s in speeds))
     print(f"wrote {out}\nwrote {csv_path}")
     return 0
+
+
+def robot_joints(excitation) -> int:
+    return sum(label.startswith("presliding") for label, *_ in excitation.segments)
 
 
 def _merged(segments):

@@ -49,6 +49,18 @@ CANDIDATES = 12
 REFINEMENT = 150  # Nelder-Mead evaluations
 GRID = 48  # samples per period for the condition number
 DEFAULT_VS = 0.05
+# The pre-sliding segment (docs/identification.md, "The pre-sliding segment"): per joint a
+# sinusoid of this frequency (Hz; sigma1 x' is then 10-40 % of sigma0 x on the shipped arms,
+# and it stays far below the 8 Hz filter of apfc identify), for this many cycles, whose
+# motion reaches this fraction of the prior break-away displacement, with holds of
+# PRESLIDING_HOLD s before and after.
+PRESLIDING_FREQUENCY = 2.0
+PRESLIDING_CYCLES = 12
+PRESLIDING_FRACTION = 0.3
+PRESLIDING_HOLD = 1.0
+PRESLIDING_RAMP = 3  # cycles over which the amplitude rises (and falls): a joint that rests
+                     # with its friction loaded (a vertical joint after a move) unloads it
+PRESLIDING_SETTLE = 3.0  # s held before the first segment when the segments are alone
 UNBOUNDED = 4 * math.pi + 0.1
 
 
@@ -198,21 +210,100 @@ class _Timeline:
         return trajectory.Reference(np.arange(len(Q)) * self.dt, Q, V, A)
 
 
-def design(scenario, seed: int = 0) -> Excitation:
-    """The identification motion for the scenario's arm, sampled at its control period."""
+def design(scenario, seed: int = 0, presliding: str | None = None) -> Excitation:
+    """The identification motion for the scenario's arm, sampled at its control period.
+    presliding: None (none), "append" (the pre-sliding segments after the payload segment)
+    or "only" (the pre-sliding segments alone: no friction runs, no payload segment, and
+    condition numbers NaN)."""
+    if presliding not in (None, "append", "only"):
+        raise ValueError(f"presliding must be None, 'append' or 'only', got {presliding!r}")
     robot = scenario.robot_model()
     dt = scenario.timing.control_period
     limits = joint_limits(robot)
     reference = scenario.reference_samples()
     home = np.array([np.clip(x, lo, hi) for x, (_, lo, hi, _) in zip(reference.q[0], limits)])
     timeline = _Timeline(home, dt)
-    speeds = _friction_runs(timeline, scenario, robot.joint_names, limits, home,
-                            trajectory.peak_speed(reference))
-    nominal = (max(scenario.payload.mass, 1.0), max(scenario.payload.inertia, 0.01))
-    payload = PayloadDesign(robot, limits, dt, nominal)
-    coefficients, cond, random_cond = payload.optimise(np.random.default_rng(seed))
-    _payload_segment(timeline, payload, coefficients, home, limits)
+    speeds, cond, random_cond = {}, math.nan, math.nan
+    if presliding != "only":
+        speeds = _friction_runs(timeline, scenario, robot.joint_names, limits, home,
+                                trajectory.peak_speed(reference))
+        nominal = (max(scenario.payload.mass, 1.0), max(scenario.payload.inertia, 0.01))
+        payload = PayloadDesign(robot, limits, dt, nominal)
+        coefficients, cond, random_cond = payload.optimise(np.random.default_rng(seed))
+        _payload_segment(timeline, payload, coefficients, home, limits)
+    if presliding == "only":  # the controller settles on the arm's load first
+        steps = int(math.ceil(PRESLIDING_SETTLE / dt))
+        rest = np.zeros((steps + 1, len(home)))
+        timeline.append(np.repeat(home[None], steps + 1, axis=0), rest, rest, "settle")
+    if presliding:
+        _presliding_segments(timeline, scenario, robot, home)
     return Excitation(timeline.reference(), timeline.segments, speeds, cond, random_cond, home)
+
+
+def presliding_amplitude(scenario, robot, home, j) -> tuple[float, float]:
+    """(reference amplitude, expected motion amplitude) of joint j's pre-sliding segment
+    (docs/identification.md, "The pre-sliding segment"). In pre-sliding the LuGre friction
+    (docs/method.md §2) is, for |z| well below its bound, a spring and a damper,
+    tau_F ~ sigma0 x + (sigma1 + Fv) x', so with the scenario's PID
+    (tau = Kp e + Kd e' + Ki int e) the joint of inertia J (H_jj at home, with the
+    scenario's payload) follows the reference r by
+
+        x / r = (Kp + Kd s + Ki / s) / (J s^2 + (sigma1 + Fv + Kd) s + sigma0 + Kp + Ki / s)
+
+    at s = i 2 pi PRESLIDING_FREQUENCY. The motion is to reach PRESLIDING_FRACTION of the
+    prior break-away displacement max Fs / sigma0, which keeps the bristles near their
+    linear range and the torque well below Fc."""
+    prior = {f.joint: f for f in scenario.friction}
+    name = robot.joint_names[j]
+    if name in prior:
+        spec = prior[name]
+        sigma0, sigma1 = spec.sigma0, spec.sigma1
+        Fs, Fv = max(np.atleast_1d(spec.Fs)), max(np.atleast_1d(spec.Fv))
+    else:  # apfc init's class rule: break-away at 0.2 mrad
+        sigma0, sigma1, Fs, Fv = 1e4, 200.0, 2.0, 0.0
+    pid = scenario.controllers.pid
+    Kp, Kd, Ki = (float(np.broadcast_to(np.asarray(g, dtype=float), (robot.nv,))[j])
+                  for g in (pid.Kp, pid.Kd, pid.Ki))
+    J = float(robot.terms(home, np.zeros(robot.nv)).H(scenario.payload.mass,
+                                                      scenario.payload.inertia)[j, j])
+    s = 2j * math.pi * PRESLIDING_FREQUENCY
+    controller = Kp + Kd * s + Ki / s
+    gain = abs(controller / (J * s * s + (sigma1 + Fv) * s + sigma0 + controller))
+    motion = PRESLIDING_FRACTION * Fs / sigma0
+    return motion / gain, motion
+
+
+def _presliding_segments(timeline: _Timeline, scenario, robot, home) -> None:
+    """Per joint, the others held at home: a hold of PRESLIDING_HOLD s, then a sinusoid of
+    PRESLIDING_FREQUENCY about home, its amplitude raised over the first cycle and lowered
+    over the last by a raised cosine (PRESLIDING_CYCLES cycles in all), then a hold again."""
+    dt = timeline.dt
+    for j, name in enumerate(robot.joint_names):
+        amplitude, _ = presliding_amplitude(scenario, robot, home, j)
+        period = 1.0 / PRESLIDING_FREQUENCY
+        total = 2 * PRESLIDING_HOLD + PRESLIDING_CYCLES * period
+        steps = int(math.ceil(total / dt))
+        t = np.arange(steps + 1) * dt
+        u = np.clip(t - PRESLIDING_HOLD, 0.0, PRESLIDING_CYCLES * period)
+        w = 2 * math.pi * PRESLIDING_FREQUENCY
+        inside = (t > PRESLIDING_HOLD) & (t < PRESLIDING_HOLD + PRESLIDING_CYCLES * period)
+        # envelope e(u): 0 -> 1 over the first PRESLIDING_RAMP cycles, 1, 1 -> 0 over the
+        # last ones (raised cosines)
+        ramp = PRESLIDING_RAMP * period
+        rise = np.clip(u / ramp, 0.0, 1.0)
+        fall = np.clip((PRESLIDING_CYCLES * period - u) / ramp, 0.0, 1.0)
+        e = 0.5 * (1 - np.cos(np.pi * rise)) * 0.5 * (1 - np.cos(np.pi * fall))
+        de = (0.5 * np.pi / ramp * np.sin(np.pi * rise) * (rise < 1) * 0.5 * (1 - np.cos(np.pi * fall))
+              - 0.5 * (1 - np.cos(np.pi * rise)) * 0.5 * np.pi / ramp * np.sin(np.pi * fall)
+              * (fall < 1))
+        dde = np.gradient(de, dt)
+        x, dx, ddx = np.sin(w * u), w * np.cos(w * u), -w * w * np.sin(w * u)
+        q = np.repeat(home[None], len(t), axis=0)
+        v, a = np.zeros_like(q), np.zeros_like(q)
+        q[:, j] += amplitude * e * x
+        v[:, j] = amplitude * (de * x + e * dx) * inside
+        a[:, j] = amplitude * (dde * x + 2 * de * dx + e * ddx) * inside
+        timeline.append(q, v, a, f"presliding {name}")
 
 
 def _friction_runs(timeline: _Timeline, scenario, names, limits, home, peak) -> dict:

@@ -28,8 +28,78 @@ def _round(x, digits=6):
     return float(f"{x:.{digits}g}") if math.isfinite(x) else x
 
 
-def document(ident, scenario, v_max=None) -> dict:
-    """The identified.toml tables as a dict."""
+def prior_sigmas(scenario, names, Fs) -> list[tuple[float, float]]:
+    """Per joint, the (sigma0, sigma1) a log without a pre-sliding segment keeps: the
+    scenario's, or without one apfc init's class rule (break-away at BREAKAWAY)."""
+    prior = {f.joint: f for f in scenario.friction}
+    out = []
+    for name, fs in zip(names, Fs):
+        if name in prior:
+            out.append((float(prior[name].sigma0), float(prior[name].sigma1)))
+        else:
+            sigma0 = float(fs) / BREAKAWAY
+            out.append((sigma0, 2 * math.sqrt(sigma0 * 0.01)))
+    return out
+
+
+def _apply_presliding(table, fit) -> None:
+    """sigma0 and sigma1 of a pre-sliding fit into a [[friction]] table, each where it is
+    identified (apfc.identify.presliding); the prior stays otherwise."""
+    if fit is None or isinstance(fit, str):
+        return
+    for key in ("sigma0", "sigma1"):
+        if fit.identified.get(key):
+            table[key] = _round(getattr(fit, key))
+
+
+def _sigma_lists(names, fits) -> tuple[list, list]:
+    """("identified", "not_identified") entries for sigma0 and sigma1: the name when it holds
+    for every joint, else one "joint/name" per joint."""
+    identified, missing = [], []
+    for key in ("sigma0", "sigma1"):
+        ok = [bool(fits and not isinstance(fits.get(n), (str, type(None)))
+                   and fits[n].identified.get(key)) for n in names]
+        if all(ok):
+            identified.append(key)
+        elif not any(ok):
+            missing.append(key)
+        else:
+            identified += [f"{n}/{key}" for n, o in zip(names, ok) if o]
+            missing += [f"{n}/{key}" for n, o in zip(names, ok) if not o]
+    return identified, missing
+
+
+def presliding_document(scenario, names, fits, log_duration, resolution, notes=()) -> dict:
+    """identified.toml of `apfc identify --presliding-only`: the scenario's [[friction]]
+    tables (its static friction, NOT identified by this log) with sigma0 and sigma1 from
+    the log's pre-sliding segments where they are identified."""
+    prior = {f.joint: f for f in scenario.friction}
+    tables = []
+    for name in names:
+        f = prior[name]
+        pair = lambda x: [float(v) for v in np.broadcast_to(np.asarray(x, dtype=float), (2,))]
+        table = {"joint": name, "sigma0": float(f.sigma0), "sigma1": float(f.sigma1),
+                 "Fc": pair(f.Fc), "Fs": pair(f.Fs), "vs": pair(f.vs), "Fv": pair(f.Fv),
+                 "v_max": pair(f.v_max)}
+        _apply_presliding(table, fits.get(name))
+        tables.append(table)
+    identified, missing = _sigma_lists(names, fits)
+    return {"friction": tables, "identification": {
+        "log_duration": _round(log_duration),
+        "identified": identified,
+        "not_identified": missing + ["Fc", "Fs", "vs", "Fv", "mass", "inertia"],
+        "not_identified_why": (
+            "apfc identify --presliding-only: the static friction (Fc, Fs, vs, Fv) and the "
+            "payload are the scenario's, used to fit sigma0 and sigma1 of the pre-sliding "
+            "segments; `presliding` gives per joint the fit, its standard errors and why a "
+            "value is not identified."),
+        "presliding": presliding_rows(names, tables, resolution, fits),
+        "notes": list(notes)}}
+
+
+def document(ident, scenario, v_max=None, presliding_fits=None) -> dict:
+    """The identified.toml tables as a dict. presliding_fits: apfc.identify.presliding's
+    result per joint (a fit, or why there is none), or None."""
     prior = {f.joint: f for f in scenario.friction}
     friction_tables, two_line, errors = [], [], []
     for j, name in enumerate(ident.joint_names):
@@ -53,6 +123,8 @@ def document(ident, scenario, v_max=None) -> dict:
         table = {"joint": name, "sigma0": float(sigma0), "sigma1": float(sigma1), "Fc": Fc,
                  "Fs": Fs, "vs": vs, "Fv": Fv, "v_max": [float(x) for x in np.atleast_1d(vmax)]
                  if np.ndim(vmax) else [float(vmax)] * 2}
+        _apply_presliding(table, (presliding_fits or {}).get(name))
+        sigma0, sigma1 = table["sigma0"], table["sigma1"]
         friction_tables.append(table)
         lugre = LuGre(sigma0, sigma1, tuple(Fv), tuple(Fc), tuple(Fs), tuple(vs))
         lines = PiecewiseLinearFriction.from_lugre(lugre, table["v_max"])
@@ -64,24 +136,29 @@ def document(ident, scenario, v_max=None) -> dict:
     identified_payload = math.isfinite(ident.mass_error)
     if not identified_payload:
         payload = {"mass": float(scenario.payload.mass), "inertia": float(scenario.payload.inertia)}
+    sigma_identified, sigma_missing = _sigma_lists(ident.joint_names, presliding_fits)
     identification = {
         "log_duration": _round(ident.log_duration),
-        "identified": ["Fc", "Fs", "vs", "Fv"] + (["mass", "inertia"] if identified_payload else [])
+        "identified": ["Fc", "Fs", "vs", "Fv"] + sigma_identified
+        + (["mass", "inertia"] if identified_payload else [])
         + (["payload_offset"] if ident.payload_offset is not None else []),
-        "not_identified": ["sigma0", "sigma1"] + ([] if identified_payload else ["mass", "inertia"])
+        "not_identified": sigma_missing + ([] if identified_payload else ["mass", "inertia"])
         + ([] if ident.payload_offset is not None else ["payload_offset"]),
         "not_identified_why": (
-            "sigma0 and sigma1 need a pre-sliding segment (micro-radian motion), which this "
-            "log does not hold: the values are the scenario's prior (or apfc init's class "
-            "rule); `presliding` gives, per joint, the break-away displacement Fs/sigma0 in "
-            f"counts of the log's encoder (below {PRESLIDING_COUNTS}, no log of these encoders "
-            "can show it). " + ("The payload offset is fitted in `payload_offset` (m and I in "
+            "sigma0 and sigma1 need a pre-sliding segment (a motion of a fraction of the "
+            "break-away displacement, apfc excite --presliding); where the log has none, or "
+            "its motion does not determine them, the values are the scenario's prior (or "
+            "apfc init's class rule); `presliding` gives, per joint, the fit and why a value "
+            "is not identified, and the break-away displacement Fs/sigma0 in counts of the "
+            f"log's encoder (below {PRESLIDING_COUNTS}, no log of these encoders can show "
+            "it). " + ("The payload offset is fitted in `payload_offset` (m and I in "
                                 "[payload] are those at the fitted offset; apfc init "
                                 "--friction takes the three together)."
                                 if ident.payload_offset is not None else
                                 "The payload offset is taken as known (the scenario's "
                                 "robot.payload_offset; `apfc identify --fit-offset` fits it).")),
-        "presliding": presliding(ident, friction_tables),
+        "presliding": presliding_rows(ident.joint_names, friction_tables, ident.resolution,
+                                      presliding_fits),
         "mass_error": _round(ident.mass_error) if identified_payload else None,
         "inertia_error": _round(ident.inertia_error) if identified_payload else None,
         "segments": len(ident.points),
@@ -114,6 +191,35 @@ def offset_table(fit) -> dict:
             "rows": fit.rows}
 
 
+def presliding_rows(names, friction_tables, resolution, fits=None) -> list[dict]:
+    """presliding() with, per joint, the pre-sliding fit (apfc.identify.presliding): the
+    fitted sigma0, sigma1 with their standard errors, the segment, the motion's span in
+    encoder counts, whether each is identified and why not (-1 for what was not fitted)."""
+    class _Ident:
+        pass
+
+    ident = _Ident()
+    ident.resolution = resolution
+    rows = presliding(ident, friction_tables)
+    for name, row in zip(names, rows):
+        fit = (fits or {}).get(name)
+        if fit is None or isinstance(fit, str):
+            row.update({"sigma0_identified": False, "sigma1_identified": False,
+                        "why": fit or "no pre-sliding fit was asked for"})
+            continue
+        row.update({
+            "sigma0_identified": bool(fit.identified.get("sigma0")),
+            "sigma1_identified": bool(fit.identified.get("sigma1")),
+            "sigma0_fitted": _round(fit.sigma0), "sigma1_fitted": _round(fit.sigma1),
+            "sigma0_error": _round(fit.sigma0_error) if math.isfinite(fit.sigma0_error) else -1.0,
+            "sigma1_error": _round(fit.sigma1_error) if math.isfinite(fit.sigma1_error) else -1.0,
+            "z0": _round(fit.z0), "segment": [_round(fit.t0), _round(fit.t1)],
+            "motion_counts": _round(fit.counts, 4), "motion_span": _round(fit.displacement),
+            "residual_rms": _round(fit.residual_rms), "friction_torque_rms": _round(fit.torque_rms),
+            "why": fit.why or "identified"})
+    return rows
+
+
 def presliding(ident, friction_tables) -> list[dict]:
     """Per joint: the break-away displacement Fs/sigma0 (docs/method.md §2: the bristles'
     deflection at the break-away force, with the prior sigma0), the log's encoder count
@@ -144,8 +250,11 @@ def toml_text(doc: dict, ident, scenario_name: str) -> str:
         f"# {len(ident.points)} steady-velocity segments and {ident.dynamic_rows} dynamic rows.",
         "# [payload] and [[friction]] are in the scenario's format: paste them into a "
         "scenario,",
-        "# or give this file to `apfc init --friction`. sigma0 and sigma1 are NOT identified "
-        "(priors);",
+        "# or give this file to `apfc init --friction`. sigma0 and sigma1 are "
+        + ("identified where [[identification.presliding]] says so (else priors);"
+           if doc["identification"].get("presliding") and any(
+               r.get("sigma0_identified") or r.get("sigma1_identified")
+               for r in doc["identification"]["presliding"]) else "NOT identified (priors);"),
         "# [identification] holds the standard errors and the two-line model (theta_FS, v_sw).",
         "",
     ]

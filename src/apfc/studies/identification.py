@@ -79,6 +79,75 @@ def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False,
     return summary
 
 
+def presliding_round_trip(robot: str, sensing: str, out: Path, reuse: bool = False) -> dict:
+    """The pre-sliding segment alone (docs/identification.md, "The pre-sliding segment"):
+
+        apfc excite SCENARIO -o DIR/excite.toml --sensing PRESET --presliding-only
+        apfc simulate DIR/excite.toml --controller pid --log DIR/run.mcap --out DIR/sim
+        apfc identify DIR/run.mcap --scenario DIR/excite.toml --presliding-only \
+            -o DIR/identified.toml --json DIR/identified.json
+
+    with the scenario's (true) static friction and payload, and sigma0, sigma1 per joint
+    against the truth."""
+    directory = out / f"{robot}_{sensing}"
+    directory.mkdir(parents=True, exist_ok=True)
+    excite, log = directory / "excite.toml", directory / "run.mcap"
+    timing = {}
+    if not (reuse and log.exists() and excite.exists()):
+        started = time.perf_counter()
+        assert apfc(["excite", str(SCENARIOS[robot]), "-o", str(excite), "--sensing", sensing,
+                     "--presliding-only"]) == 0
+        timing["excite_s"] = time.perf_counter() - started
+        started = time.perf_counter()
+        assert apfc(["simulate", str(excite), "--controller", "pid", "--log", str(log),
+                     "--out", str(directory / "sim")]) == 0
+        timing["simulate_s"] = time.perf_counter() - started
+    assert apfc(["identify", str(log), "--scenario", str(excite), "--presliding-only", "-o",
+                 str(directory / "identified.toml"), "--json",
+                 str(directory / "identified.json")]) == 0
+    identified = json.loads((directory / "identified.json").read_text())
+    scenario = Scenario.from_toml(excite)
+    rows = []
+    for spec, row in zip(scenario.friction, identified["identification"]["presliding"]):
+        entry = {"joint": spec.joint, "motion_counts": row.get("motion_counts"),
+                 "breakaway_counts": row["counts"], "why": row["why"]}
+        for key in ("sigma0", "sigma1"):
+            true = getattr(spec, key)
+            value, se = row.get(f"{key}_fitted"), row.get(f"{key}_error")
+            entry[key] = {"true": true, "fitted": value, "se": se,
+                          "identified": row[f"{key}_identified"],
+                          "error": value / true - 1 if value is not None else None,
+                          "in_se": abs(value - true) / se if value is not None and se and se > 0
+                          else None}
+        rows.append(entry)
+    return {"robot": robot, "sensing": sensing, "log_duration_s": identified["identification"][
+        "log_duration"], "joints": rows, "timing": {**timing, "read_s": identified["read_seconds"],
+                                                    "fit_s": identified["fit_seconds"],
+                                                    "fit_cpu_s": identified["fit_cpu_seconds"]}}
+
+
+def presliding_markdown(results: list[dict]) -> str:
+    """The pre-sliding table of docs/identification.md from presliding.json."""
+    lines = ["| robot | sensing | joint | motion, counts | sigma0: error (SE) | SE/value | "
+             "sigma1: error (SE) | SE/value | identified |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        for x in r["joints"]:
+            cells = []
+            for key in ("sigma0", "sigma1"):
+                e = x[key]
+                if e["fitted"] is None:
+                    cells += ["not fitted", "-"]
+                    continue
+                cells += [f"{percent(e['error'], signed=True)} ({fmt(e['in_se'], 2)})",
+                          percent(e["se"] / abs(e["fitted"])) if e["se"] and e["se"] > 0 else "-"]
+            mark = "/".join(k for k in ("sigma0", "sigma1") if x[k]["identified"]) or "no"
+            lines.append(f"| {r['robot']} | {r['sensing']} | {x['joint']} | "
+                         f"{fmt(x['motion_counts'], 3) if x['motion_counts'] is not None else '-'} "
+                         f"(break-away {fmt(x["breakaway_counts"], 3)}) | " + " | ".join(cells)
+                         + f" | {mark} |")
+    return "\n".join(lines)
+
+
 def compare_offset(scenario, identified) -> dict:
     """The payload fitted with its offset (`apfc identify --fit-offset`) against the truth:
     the offset's error per axis (m) and in standard errors (None: not determined by the
@@ -418,6 +487,10 @@ def main(argv=None) -> int:
                              "balance from DIR/sim/*.npz and the friction identify measured")
     parser.add_argument("--fit-offset", action="store_true",
                         help="also identify with the payload offset fitted, and compare it")
+    parser.add_argument("--presliding", action="store_true",
+                        help="the pre-sliding segment alone (excite/identify "
+                             "--presliding-only) per robot and preset, into OUT/presliding.json;"
+                             " with --table, its table")
     parser.add_argument("--points", metavar="DIR", default=None,
                         help="print, per steady point of DIR/run.mcap, its level against the "
                              "true curve in standard errors (HAC and 5 batch means) and the "
@@ -442,6 +515,20 @@ def main(argv=None) -> int:
             print(f"| {r['joint']} | {r['runs']} | {fmt(r['torque_std_within_run'], 3)} | "
                   f"{fmt(r['sparse_mean_error_rms'], 3)} | {fmt(r['sparse_mean_error_max'], 3)} | "
                   f"{fmt(r['friction_scale'], 3)} |")
+        return 0
+    if args.presliding:
+        path = out / "presliding.json"
+        if args.table:
+            print(presliding_markdown(json.loads(path.read_text())))
+            return 0
+        results = json.loads(path.read_text()) if path.exists() else []
+        for robot in args.robots:
+            for sensing in args.sensing:
+                summary = presliding_round_trip(robot, sensing, out, args.reuse)
+                results = [r for r in results if (r["robot"], r["sensing"]) != (robot, sensing)]
+                results.append(summary)
+                path.write_text(json.dumps(results, indent=2))
+        print(presliding_markdown(results))
         return 0
     if args.table:
         print(markdown(json.loads((out / "roundtrip.json").read_text()), out))
