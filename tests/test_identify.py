@@ -321,9 +321,15 @@ def test_presliding_counts_the_breakaway_displacement_in_encoder_counts(scara, t
     document = tomllib.loads(out.read_text())
     rows = {r["joint"]: r for r in document["identification"]["presliding"]}
     tables = {t["joint"]: t for t in document["friction"]}
+    # the log has no pre-sliding segment: sigma0 and sigma1 are the priors, marked so
+    assert {"sigma0", "sigma1"} <= set(document["identification"]["not_identified"])
     for spec in scara.friction:
         expected = max(tables[spec.joint]["Fs"]) / spec.sigma0  # the identified Fs, prior sigma0
         assert tables[spec.joint]["sigma0"] == spec.sigma0
+        assert tables[spec.joint]["sigma1"] == spec.sigma1
+        assert not rows[spec.joint]["sigma0_identified"]
+        assert not rows[spec.joint]["sigma1_identified"]
+        assert "no pre-sliding segment" in rows[spec.joint]["why"]
         row = rows[spec.joint]
         assert row["breakaway_displacement"] == pytest.approx(expected, rel=1e-5)
         if spec.joint != "joint3":  # revolute: the count the log's steps show

@@ -36,18 +36,32 @@ class Overrides:
     payload_note: str
     offset: list | None = None        # the payload offset when apfc identify --fit-offset fitted it
     offset_error: list | None = None  # its standard errors per axis (-1: not determined)
+    presliding: dict | None = None    # joint -> its [[identification.presliding]] row
+    static_identified: bool = True    # Fc, Fs, vs, Fv from the log (not --presliding-only)
 
     def friction_lines(self, joint: str, fmt) -> list[str]:
         table, errors = self.friction[joint], self.errors.get(joint, {})
+        row = (self.presliding or {}).get(joint, {})
+        static = "Fc, Fs, vs, Fv" if self.static_identified else ""
+        sigmas = [k for k in ("sigma0", "sigma1") if row.get(f"{k}_identified")]
+        what = ", ".join(x for x in (static, ", ".join(sigmas)) if x)
         lines = ["[[friction]]",
-                 f"joint = {fmt(joint)}  # IDENTIFIED (apfc identify): Fc, Fs, vs, Fv; "
-                 "standard errors in the comments",
-                 f"sigma0 = {fmt(table['sigma0'])}  # PLACEHOLDER: not identified (no "
-                 "pre-sliding segment)",
-                 f"sigma1 = {fmt(table['sigma1'])}  # PLACEHOLDER: not identified"]
+                 f"joint = {fmt(joint)}  # IDENTIFIED (apfc identify): {what}; standard "
+                 "errors in the comments" if what else
+                 f"joint = {fmt(joint)}  # nothing identified for this joint"]
+        for key in ("sigma0", "sigma1"):
+            if row.get(f"{key}_identified"):
+                lines.append(f"{key} = {fmt(table[key])}  # +- {fmt(row[f'{key}_error'])} "
+                             "(1 SE, pre-sliding segment)")
+            else:
+                why = row.get("why", "no pre-sliding segment")
+                lines.append(f"{key} = {fmt(table[key])}  # PLACEHOLDER: not identified ("
+                             f"{why if len(why) < 60 else 'see the identified file'})")
         for key in ("Fc", "Fs", "vs", "Fv"):
             error = errors.get(f"{key}_error")
             note = f"  # +- {fmt(error)} (1 SE)" if error is not None else ""
+            if not self.static_identified:
+                note = "  # the identifying scenario's, not identified by the log"
             lines.append(f"{key} = {fmt(table[key])}{note}")
         lines.append(f"v_max = {fmt(table['v_max'])}")
         return lines
@@ -114,7 +128,9 @@ def overrides(document: dict, joints) -> Overrides:
         note = (f"m = {payload[0]:.4g} +- {mass_error:.2g} kg, "
                 f"I = {payload[1]:.4g} +- {inertia_error:.2g} kg m^2"
                 + (" at the fitted offset" if offset is not None else ""))
-    return Overrides(tables, errors, np.array(D_FM), v_sw, payload, note, offset, offset_error)
+    rows = {r["joint"]: r for r in identification.get("presliding", []) if "joint" in r}
+    return Overrides(tables, errors, np.array(D_FM), v_sw, payload, note, offset, offset_error,
+                     rows, "Fc" in identified or "identified" not in identification)
 
 
 def _offset(fitted, where) -> tuple[list, list]:

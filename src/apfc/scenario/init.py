@@ -384,7 +384,7 @@ def _render_reference(p: Placeholders) -> list[str]:
         "accel_fraction = 0.25",
         "",
         *(["# Joints marked IDENTIFIED carry the friction of apfc identify "
-            "(sigma0, sigma1 stay PLACEHOLDER);", "# the others:"] if known else []),
+            "(sigma0, sigma1 where marked so);", "# the others:"] if known else []),
         "# PLACEHOLDER true LuGre friction (class values, not identified): Coulomb Fc = "
         f"{COULOMB_SHARE:.1%} of the",
         "# joint's effort limit, the negative direction 10 % higher, Fs = 1.5 Fc, vs = 0.05, "

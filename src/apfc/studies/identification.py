@@ -143,7 +143,7 @@ def presliding_markdown(results: list[dict]) -> str:
             mark = "/".join(k for k in ("sigma0", "sigma1") if x[k]["identified"]) or "no"
             lines.append(f"| {r['robot']} | {r['sensing']} | {x['joint']} | "
                          f"{fmt(x['motion_counts'], 3) if x['motion_counts'] is not None else '-'} "
-                         f"(break-away {fmt(x["breakaway_counts"], 3)}) | " + " | ".join(cells)
+                         f"(break-away {fmt(x['breakaway_counts'], 3)}) | " + " | ".join(cells)
                          + f" | {mark} |")
     return "\n".join(lines)
 
