@@ -32,6 +32,9 @@ def add_arguments(parser) -> None:
                              "command, as apfc simulate logs it)")
     parser.add_argument("--no-payload", action="store_true",
                         help="keep the scenario's payload; identify the friction only")
+    parser.add_argument("--presliding-cutoff", type=float, default=None, metavar="HZ",
+                        help="the low-pass of the pre-sliding fit (default 20 Hz, 10 x the "
+                             "segment's frequency; 0 with --cutoff 0)")
     parser.add_argument("--presliding-only", action="store_true",
                         help="fit sigma0 and sigma1 alone, from the log's pre-sliding "
                              "segments (apfc excite --presliding-only), with the static "
@@ -70,8 +73,8 @@ def run(args) -> int:
     priors = report.prior_sigmas(scenario, ident.joint_names,
                                  [max(ident.friction[j, :, 1]) for j in range(len(static))])
     fits = presliding.identify(log, robot, static, (ident.mass, ident.inertia), priors,
-                               cutoff=args.cutoff, effort_held=not args.effort_sampled,
-                               where=f"log {args.log}")
+                               cutoff=_presliding_cutoff(args),
+                               effort_held=not args.effort_sampled, where=f"log {args.log}")
     fit_s = time.perf_counter() - started - read_s
     fit_cpu = time.process_time() - cpu - read_cpu
     v_max = {f.joint: list(f.v_max) if isinstance(f.v_max, list) else [f.v_max] * 2
@@ -112,6 +115,19 @@ def run(args) -> int:
     return 0
 
 
+def _presliding_cutoff(args) -> float:
+    from apfc.errors import ApfcInputError
+    from apfc.identify.presliding import CUTOFF
+
+    value = args.presliding_cutoff
+    if value is None:
+        return 0.0 if args.cutoff == 0 else CUTOFF
+    if not (value >= 0 and value < float("inf")):
+        raise ApfcInputError(f"--presliding-cutoff must be a frequency >= 0 Hz (0: no "
+                             f"filter), got {value}")
+    return value
+
+
 def _print_presliding(fits, fmt) -> None:
     for name, fit in fits.items():
         if isinstance(fit, str):
@@ -147,8 +163,9 @@ def _presliding_only(args, scenario, robot, log, outputs, started, cpu, read_s, 
     priors = [(float(prior[n].sigma0), float(prior[n].sigma1)) for n in names]
     fits = presliding.identify(log, robot, static, (scenario.payload.mass,
                                                     scenario.payload.inertia), priors,
-                               cutoff=args.cutoff, effort_held=not args.effort_sampled,
-                               where=f"log {args.log}", require=True)
+                               cutoff=_presliding_cutoff(args),
+                               effort_held=not args.effort_sampled, where=f"log {args.log}",
+                               require=True)
     fit_s = time.perf_counter() - started - read_s
     fit_cpu = time.process_time() - cpu - read_cpu
     _, _, (q,) = _uniform(log.t - log.t[0], log.position)

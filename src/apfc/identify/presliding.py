@@ -34,6 +34,10 @@ from scipy.optimize import least_squares
 
 from apfc.errors import LogError
 
+CUTOFF = 20.0  # Hz: the zero-phase low-pass of the pre-sliding fit (10 x the segment's 2 Hz:
+               # the LuGre loop's corners at each reversal carry harmonics, and at apfc
+               # identify's 8 Hz the filter biased sigma0 by -0.1 % on the SCARA, -0.85 % at
+               # 4 Hz; docs/identification.md)
 MIN_SEGMENT = 2.0  # s: the shortest pre-sliding segment fitted
 MIN_REVERSALS = 4  # of the motion, in that segment
 MIN_COUNTS = 2.0   # encoder counts the motion must span to be fitted at all
@@ -269,7 +273,7 @@ def _runs(mask):
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
-def identify(log, robot, static, payload, prior, cutoff=8.0, effort_held=True,
+def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True,
              where="log", require=False):
     """sigma0 and sigma1 per joint from the log's pre-sliding segments (find_segments; the
     longest one per joint is fitted). static: per joint ((Fc, Fs, vs, Fv) +, -), the static
