@@ -83,3 +83,35 @@ def test_excite_command_writes_a_scenario_that_loads(tmp_path, capsys):
     assert (tmp_path / "excite_reference.csv").exists()
     assert scenario.sensing is not None and scenario.sensing.velocity == "difference"
     assert scenario.timing.duration == pytest.approx(scenario.reference_samples().duration)
+
+
+def test_presliding_segments_are_small_sinusoids_sized_on_the_linearised_loop(scara):
+    """apfc excite --presliding-only: after the settle hold, one segment per joint in which
+    only that joint moves, about the start posture, a 2 Hz sinusoid of 12 cycles; its
+    reference amplitude times the PID loop's gain on the linearised LuGre spring
+    (scipy.signal.freqresp of (Kd s^2 + Kp s + Ki) / (J s^3 + (sigma1 + Fv + Kd) s^2 +
+    (sigma0 + Kp) s + Ki)) is 0.3 of the prior break-away displacement max Fs / sigma0."""
+    from scipy import signal
+
+    motion = excitation.design(scara, presliding="only")
+    reference, robot = motion.reference, scara.robot_model()
+    labels = [label for label, *_ in motion.segments]
+    assert labels == ["settle"] + [f"presliding {n}" for n in robot.joint_names]
+    assert math.isnan(motion.condition_number)
+    pid = scara.controllers.pid
+    H = robot.terms(motion.home, np.zeros(robot.nv)).H(scara.payload.mass, scara.payload.inertia)
+    for j, (spec, (_, t0, t1)) in enumerate(zip(scara.friction, motion.segments[1:])):
+        inside = (reference.t >= t0) & (reference.t <= t1)
+        q = reference.q[inside]
+        others = np.delete(q - motion.home, j, axis=1)
+        assert np.all(others == 0)
+        amplitude = np.max(np.abs(q[:, j] - motion.home[j]))
+        assert t1 - t0 == pytest.approx(2 * excitation.PRESLIDING_HOLD + 12 / 2.0, abs=2e-3)
+        Kp, Kd, Ki = (np.broadcast_to(np.asarray(g, float), (robot.nv,))[j]
+                      for g in (pid.Kp, pid.Kd, pid.Ki))
+        loop = signal.TransferFunction(
+            [Kd, Kp, Ki], [H[j, j], spec.sigma1 + max(spec.Fv) + Kd, spec.sigma0 + Kp, Ki])
+        _, response = signal.freqresp(loop, [2 * np.pi * 2.0])
+        assert amplitude * abs(response[0]) == pytest.approx(
+            0.3 * max(spec.Fs) / spec.sigma0, rel=1e-3)
+        assert amplitude < 1e-3  # micro-motion: far inside the limits

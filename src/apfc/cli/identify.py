@@ -171,7 +171,7 @@ def _presliding_only(args, scenario, robot, log, outputs, started, cpu, read_s, 
     _, _, (q,) = _uniform(log.t - log.t[0], log.position)
     doc = report.presliding_document(scenario, names, fits, log.duration, _resolution(q))
     Path(args.out).write_text(
-        f"# Identified by apfc identify --presliding-only from a {log.duration:.4g} s log of "
+        f"# Identified by apfc identify --presliding-only from a {fmt(log.duration, 4)} s log of "
         f"scenario {scenario.name!r}:\n# sigma0 and sigma1 where "
         "[[identification.presliding]] says so; Fc, Fs, vs, Fv are the scenario's (NOT "
         "identified here).\n" + tomli_w.dumps(doc))
