@@ -112,8 +112,9 @@ def scara():
 def _presliding_log(scenario, seconds=None):
     """The pre-sliding motion apfc excite --presliding-only designs for the SCARA, its
     reference positions scaled about home per joint to the motion the design expects the
-    PID to make of it (0.3 of the break-away displacement), played exactly; the torque is the arm's model with the
-    payload plus each joint's LuGre friction by solve_ivp along the motion (the bristles at 0
+    PID to make of it (0.3 of the break-away displacement), played exactly; the torque is
+    the arm's model with the payload plus each joint's LuGre friction by solve_ivp along the
+    motion (the bristles at 0
     at the start). Every 2nd control sample, the effort sampled."""
     from apfc.identify.excitation import presliding_amplitude
 
@@ -122,7 +123,8 @@ def _presliding_log(scenario, seconds=None):
     home = reference.q[0]
     scale = np.array([motion / amplitude for amplitude, motion in (
         presliding_amplitude(scenario, robot, home, j) for j in range(robot.nv))])
-    stop = len(reference.t) if seconds is None else int(seconds / (reference.t[1] - reference.t[0]))
+    dt = reference.t[1] - reference.t[0]
+    stop = len(reference.t) if seconds is None else int(seconds / dt)
     t = reference.t[:stop:2]
     q = home + scale * (reference.q[:stop:2] - home)
     v, a = scale * reference.v[:stop:2], scale * reference.a[:stop:2]
@@ -132,8 +134,12 @@ def _presliding_log(scenario, seconds=None):
         tau[k] = Y.Y_R + scenario.payload.mass * Y.Y_m + scenario.payload.inertia * Y.Y_I
     for j, spec in enumerate(scenario.friction):
         static = [(spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]) for d in (0, 1)]
-        x_of = lambda time, j=j: np.interp(time, t, q[:, j])
-        v_of = lambda time, j=j: np.interp(time, t, v[:, j])
+        def x_of(time, j=j):
+            return np.interp(time, t, q[:, j])
+
+        def v_of(time, j=j):
+            return np.interp(time, t, v[:, j])
+
         _, _, friction, _ = lugre_response(t, x_of, v_of, 0.0, spec.sigma0, spec.sigma1, static)
         tau[:, j] += friction
     return JointLog(tuple(robot.joint_names), t, q, v, tau)

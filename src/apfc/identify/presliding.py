@@ -276,8 +276,8 @@ def _runs(mask):
 def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True,
              where="log", require=False):
     """sigma0 and sigma1 per joint from the log's pre-sliding segments (find_segments; the
-    longest one per joint is fitted). static: per joint ((Fc, Fs, vs, Fv) +, -), the static
-    fit's or the scenario's; payload (m, I); prior: per joint (sigma0, sigma1) (for the
+    one of the largest motion per joint is fitted). static: per joint ((Fc, Fs, vs, Fv)
+    +, -), the static fit's or the scenario's; payload (m, I); prior: per joint (sigma0, sigma1) (for the
     detection, the start and where nothing is identified). Returns {joint name:
     PreslidingFit or a reason (str)}. require: LogError when the log has no segment at all
     (apfc identify --presliding-only)."""
@@ -303,7 +303,7 @@ def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True
         counts_ba = breakaway[j] / signals.resolution[j]
         if not mine:
             results[name] = ("no pre-sliding segment of this joint in the log" + (
-                f"; its prior break-away displacement {breakaway[j]:.3g} spans "
+                f"; its break-away displacement Fs/sigma0 (the prior sigma0) {breakaway[j]:.3g} spans "
                 f"{counts_ba:.3g} counts of the log's encoder ({signals.resolution[j]:.3g})"
                 if counts_ba < PRESLIDING_COUNTS else ""))
             continue

@@ -77,7 +77,9 @@ def presliding_document(scenario, names, fits, log_duration, resolution, notes=(
     tables = []
     for name in names:
         f = prior[name]
-        pair = lambda x: [float(v) for v in np.broadcast_to(np.asarray(x, dtype=float), (2,))]
+        def pair(x):
+            return [float(v) for v in np.broadcast_to(np.asarray(x, dtype=float), (2,))]
+
         table = {"joint": name, "sigma0": float(f.sigma0), "sigma1": float(f.sigma1),
                  "Fc": pair(f.Fc), "Fs": pair(f.Fs), "vs": pair(f.vs), "Fv": pair(f.Fv),
                  "v_max": pair(f.v_max)}
