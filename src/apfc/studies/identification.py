@@ -148,6 +148,60 @@ def presliding_markdown(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def presliding_decompose(directory: Path, joint: str) -> dict:
+    """Where a pre-sliding fit's error comes from, on DIR's log and its simulation (DIR/sim/
+    *.npz): sigma0 and sigma1 relative to the truth, fitted (apfc.identify.presliding.fit)
+    over the window of DIR/identified.json's segment of `joint` from (a) the log as apfc
+    identify processes it, (b) the simulation's true states at the control intervals'
+    middles with the raw applied torque (the torque balance without the log's quantization and
+    filter), (c) the plant's own q, v and friction torque tau_F at the samples."""
+    import glob
+
+    from apfc.identify import presliding
+    from apfc.identify.fit import _model_states, _signals
+    from apfc.logs import read_log
+
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    j = robot.joint_names.index(joint)
+    spec, (m, I) = scenario.friction[j], (scenario.payload.mass, scenario.payload.inertia)
+    row = next(r for r in json.loads((directory / "identified.json").read_text())[
+        "identification"]["presliding"] if r["joint"] == joint)
+    a, b = row["segment"]
+    static = [(spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]) for d in (0, 1)]
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    sim = np.load(glob.glob(str(directory / "sim" / "*.npz"))[0])
+
+    def model(q, v, acc):
+        out = np.empty(len(q))
+        for i in range(len(q)):
+            Y = robot.regressors(q[i], v[i], v[i], acc[i])
+            out[i] = Y.Y_R[j] + m * Y.Y_m[j] + I * Y.Y_I[j]
+        return out
+
+    def relative(fit):
+        return {"sigma0": fit.sigma0 / spec.sigma0 - 1, "sigma1": fit.sigma1 / spec.sigma1 - 1}
+
+    signals = _signals(log, presliding.CUTOFF, str(directory))
+    states = _model_states(signals, True)
+    k = np.flatnonzero((signals.t + log.t[0] >= a) & (signals.t + log.t[0] <= b))
+    out = {"log": relative(presliding.fit(
+        signals.t[k], states[0][k, j], states[1][k, j],
+        signals.tau_f[k, j] - model(states[0][k], states[1][k], states[3][k]), static,
+        signals.resolution[j]))}
+    t = sim["t"]
+    dt = float(t[1] - t[0])
+    ks = np.flatnonzero((t >= a) & (t <= b) & (np.arange(len(t)) < len(t) - 1))
+    q_mid, v_mid = 0.5 * (sim["q"][ks] + sim["q"][ks + 1]), 0.5 * (sim["v"][ks] + sim["v"][ks + 1])
+    acc = (sim["v"][ks + 1] - sim["v"][ks]) / dt
+    out["true_states_raw_torque"] = relative(presliding.fit(
+        t[ks], q_mid[:, j], v_mid[:, j], sim["tau_applied"][ks, j] - model(q_mid, v_mid, acc),
+        static, 1e-12))
+    out["plant_friction"] = relative(presliding.fit(
+        t[ks], sim["q"][ks, j], sim["v"][ks, j], sim["tau_F"][ks, j], static, 1e-12))
+    return out
+
+
 def compare_offset(scenario, identified) -> dict:
     """The payload fitted with its offset (`apfc identify --fit-offset`) against the truth:
     the offset's error per axis (m) and in standard errors (None: not determined by the
@@ -491,6 +545,11 @@ def main(argv=None) -> int:
                         help="the pre-sliding segment alone (excite/identify "
                              "--presliding-only) per robot and preset, into OUT/presliding.json;"
                              " with --table, its table")
+    parser.add_argument("--presliding-decompose", nargs=2, metavar=("DIR", "JOINT"),
+                        default=None,
+                        help="print JOINT's pre-sliding fit in DIR from the log, from the "
+                             "simulation's true states with the raw torque, and from the "
+                             "plant's own friction torque")
     parser.add_argument("--points", metavar="DIR", default=None,
                         help="print, per steady point of DIR/run.mcap, its level against the "
                              "true curve in standard errors (HAC and 5 batch means) and the "
@@ -515,6 +574,12 @@ def main(argv=None) -> int:
             print(f"| {r['joint']} | {r['runs']} | {fmt(r['torque_std_within_run'], 3)} | "
                   f"{fmt(r['sparse_mean_error_rms'], 3)} | {fmt(r['sparse_mean_error_max'], 3)} | "
                   f"{fmt(r['friction_scale'], 3)} |")
+        return 0
+    if args.presliding_decompose:
+        directory, joint = args.presliding_decompose
+        print("| fitted from | sigma0 error | sigma1 error |\n|---|---|---|")
+        for key, r in presliding_decompose(Path(directory), joint).items():
+            print(f"| {key} | {percent(r['sigma0'], 2, True)} | {percent(r['sigma1'], 2, True)} |")
         return 0
     if args.presliding:
         path = out / "presliding.json"
