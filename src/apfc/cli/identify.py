@@ -149,7 +149,7 @@ def _presliding_only(args, scenario, robot, log, outputs, started, cpu, read_s, 
 
     from apfc.errors import ScenarioError
     from apfc.identify import presliding, report
-    from apfc.identify.fit import _resolution, _uniform
+    from apfc.identify.fit import position_resolution, uniform_samples
     from apfc.robot.units import fmt
 
     names = list(robot.joint_names)
@@ -168,8 +168,8 @@ def _presliding_only(args, scenario, robot, log, outputs, started, cpu, read_s, 
                                require=True)
     fit_s = time.perf_counter() - started - read_s
     fit_cpu = time.process_time() - cpu - read_cpu
-    _, _, (q,) = _uniform(log.t - log.t[0], log.position)
-    doc = report.presliding_document(scenario, names, fits, log.duration, _resolution(q))
+    _, _, (q,) = uniform_samples(log.t - log.t[0], log.position)
+    doc = report.presliding_document(scenario, names, fits, log.duration, position_resolution(q))
     Path(args.out).write_text(
         f"# Identified by apfc identify --presliding-only from a {fmt(log.duration, 4)} s log of "
         f"scenario {scenario.name!r}:\n# sigma0 and sigma1 where "

@@ -100,7 +100,9 @@ class Identification:
         return np.array(out)
 
 
-def _uniform(t, *arrays):
+def uniform_samples(t, *arrays):
+    """(t, dt, arrays) on a uniform time grid: the log's own when its steps are uniform to
+    1e-6 of the median step, else each column interpolated onto the median step's grid."""
     steps = np.diff(t)
     dt = float(np.median(steps))
     if np.max(np.abs(steps - dt)) <= 1e-6 * dt:
@@ -110,7 +112,7 @@ def _uniform(t, *arrays):
                            for a in arrays)
 
 
-def _resolution(q: np.ndarray) -> np.ndarray:
+def position_resolution(q: np.ndarray) -> np.ndarray:
     """Per joint: the encoder count where the position is quantized (most steps are 0 or
     one count), else the white-noise level from the second differences."""
     out = np.empty(q.shape[1])
@@ -281,7 +283,7 @@ def _signals(log, cutoff, where) -> _Signals:
     4th-order derivatives of the filtered positions (5-point Savitzky-Golay stencils, so that
     a smooth motion's velocity and acceleration are exact to O(dt^4)), and the detection's
     velocity."""
-    t, dt, (q, tau) = _uniform(log.t - log.t[0], log.position, log.effort)
+    t, dt, (q, tau) = uniform_samples(log.t - log.t[0], log.position, log.effort)
     if cutoff:
         sos = butter(4, min(cutoff, 0.4 / dt), fs=1.0 / dt, output="sos")
         q_f, tau_f = sosfiltfilt(sos, q, axis=0), sosfiltfilt(sos, tau, axis=0)
@@ -299,7 +301,7 @@ def _signals(log, cutoff, where) -> _Signals:
     v_s[half_window:-half_window] = (q[2 * half_window:] - q[:-2 * half_window]) / span
     v_s[:half_window] = v_s[half_window]
     v_s[-half_window:] = v_s[-half_window - 1]
-    resolution = _resolution(q)
+    resolution = position_resolution(q)
     return _Signals(t, dt, q, tau, q_f, v_f, a_f, tau_f, v_s, resolution,
                     4 * resolution / SMOOTHING_WINDOW)
 

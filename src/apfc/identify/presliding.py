@@ -281,12 +281,12 @@ def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True
     detection, the start and where nothing is identified). Returns {joint name:
     PreslidingFit or a reason (str)}. require: LogError when the log has no segment at all
     (apfc identify --presliding-only)."""
-    from apfc.identify.fit import _model_states, _signals, _uniform
+    from apfc.identify.fit import _model_states, _signals, uniform_samples
 
     signals = _signals(log, cutoff, where)
     desired = None
     if log.desired_position is not None:
-        _, _, (desired,) = _uniform(log.t - log.t[0], log.desired_position)
+        _, _, (desired,) = uniform_samples(log.t - log.t[0], log.desired_position)
         desired = desired[:len(signals.t)]
     breakaway = np.array([max(s[0][1], s[1][1]) / p[0] for s, p in zip(static, prior)])
     segments = find_segments(signals, breakaway, desired)

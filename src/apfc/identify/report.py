@@ -225,7 +225,7 @@ def presliding_rows(names, friction_tables, resolution, fits=None) -> list[dict]
 def presliding(ident, friction_tables) -> list[dict]:
     """Per joint: the break-away displacement Fs/sigma0 (docs/method.md §2: the bristles'
     deflection at the break-away force, with the prior sigma0), the log's encoder count
-    (apfc.identify.fit._resolution), how many counts the one spans, and the best relative
+    (apfc.identify.fit.position_resolution), how many counts the one spans, and the best relative
     resolution of sigma0 that a pre-sliding segment on this encoder could give: sigma0 is
     the slope of the friction torque over the displacement, which stays below Fs/sigma0 (a
     sweep of half of it each way keeps the bristles nearly linear), so one count of

@@ -32,6 +32,7 @@ from apfc.controllers import registry
 from apfc.scenario.shipped import SCENARIOS
 from apfc.simulation import simulate
 from apfc.studies import soak
+from apfc.robot.units import fmt
 
 ROBOTS = ("scara", "panda")
 SHORT = 3.0  # s of the per-step runs (rounded up to whole cycles of the reference)
@@ -196,8 +197,8 @@ def compare(reference: Path, candidate: Path, rtol: float) -> int:
                     print(f"repro_{robot}/runs/{run.name}: {key} differs")
                     failures += 1
     print(f"{'OK' if not failures else 'DIFFERENT'}: {failures} entries differ "
-          f"(rtol {rtol}); largest relative difference in the step logs {worst:.3g} "
-          f"(entrywise), {worst_normwise:.3g} (against each series' largest entry)")
+          f"(rtol {rtol}); largest relative difference in the step logs {fmt(worst, 3)} "
+          f"(entrywise), {fmt(worst_normwise, 3)} (against each series' largest entry)")
     return 1 if failures else 0
 
 
@@ -223,7 +224,7 @@ def sensitivity(variants: list[str]) -> None:
                 row = []
                 for key in ("tau", "q", "estimates"):
                     x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
-                    row.append(f"{key} {np.max(np.abs(x - y)) / np.max(np.abs(x)):.2g}")
+                    row.append(f"{key} {fmt(np.max(np.abs(x - y)) / np.max(np.abs(x)), 2)}")
                 print(f"{robot} {variant}: one ulp of {what} moves " + ", ".join(row)
                       + " (largest difference / largest entry)", flush=True)
 

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from apfc.controllers import variants
+from apfc.robot.units import fmt
 from apfc.scenario import Scenario, shipped
 from apfc.scenario.init import init
 from apfc.simulation import SimulationDiverged, simulate
@@ -52,9 +53,9 @@ def show(name: str, sensing: str, scenario) -> None:
     for form in FORMS:
         start = time.time()
         row = two_cycles(scenario, sensing, form)
-        cells = " ".join(f"{k}={v:+.3g}" if isinstance(v, float) else f"{k}={v}"
+        cells = " ".join(f"{k}={fmt(v, 3, signed=True)}" if isinstance(v, float) else f"{k}={v}"
                          for k, v in row.items())
-        print(f"{name:15s} {sensing:14s} {form:14s} {cells}  ({time.time() - start:.1f} s)",
+        print(f"{name:15s} {sensing:14s} {form:14s} {cells}  ({fmt(time.time() - start, 2)} s)",
               flush=True)
 
 

@@ -524,7 +524,7 @@ def decompose(directory: Path, joint: str) -> list[dict]:
     return rows
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robots", nargs="+", default=["scara", "panda", "ur5"])
     parser.add_argument("--sensing", nargs="+", default=["coarse", "good"])
@@ -554,11 +554,15 @@ def main(argv=None) -> int:
                         help="print, per steady point of DIR/run.mcap, its level against the "
                              "true curve in standard errors (HAC and 5 batch means) and the "
                              "spread of the encoder's count intervals")
-    args = parser.parse_args(argv)
-    out = Path(args.out)
+    return parser
+
+
+def _print_diagnosis(args) -> bool:
+    """The diagnostic options (--points, --decompose, --diagnose, --presliding-decompose):
+    print the one asked for; False when none was."""
     if args.points:
         print(points_table(points(Path(args.points))))
-        return 0
+        return True
     if args.decompose:
         print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
               "at interval middle | identified - static |\n|---|---|---|---|---|---|")
@@ -566,7 +570,7 @@ def main(argv=None) -> int:
             print("| " + " | ".join(fmt(r[key], signed=True) for key in (
                 "speed", "plant_friction", "static_curve", "at_samples", "at_interval_middle",
                 "identified_minus_static")) + " |")
-        return 0
+        return True
     if args.diagnose:
         print("| joint | runs | torque std in a run (median) | 50 ms-sample mean error rms | max |"
               " mean |tau - Y_R| |\n|---|---|---|---|---|---|")
@@ -574,12 +578,20 @@ def main(argv=None) -> int:
             print(f"| {r['joint']} | {r['runs']} | {fmt(r['torque_std_within_run'], 3)} | "
                   f"{fmt(r['sparse_mean_error_rms'], 3)} | {fmt(r['sparse_mean_error_max'], 3)} | "
                   f"{fmt(r['friction_scale'], 3)} |")
-        return 0
+        return True
     if args.presliding_decompose:
         directory, joint = args.presliding_decompose
         print("| fitted from | sigma0 error | sigma1 error |\n|---|---|---|")
         for key, r in presliding_decompose(Path(directory), joint).items():
             print(f"| {key} | {percent(r['sigma0'], 2, True)} | {percent(r['sigma1'], 2, True)} |")
+        return True
+    return False
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    out = Path(args.out)
+    if _print_diagnosis(args):
         return 0
     if args.presliding:
         path = out / "presliding.json"
