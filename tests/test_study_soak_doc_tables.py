@@ -80,3 +80,21 @@ def test_by_default_every_adaptive_variant_and_no_baseline_is_identified(monkeyp
     monkeypatch.setattr(soak, "ideal_run", lambda scenario, variant: 1e-3)
     assert len(soak_doc_tables.identify_rows([str(PAPER_SCARA)])) == len(called)
     assert tuple(called) == soak.variants.NAMES
+
+
+def test_the_status_cell_is_the_runs_status(soak_json, tmp_path):
+    """A finished run that lost tracking says so in its row (it said "ok" before: only a
+    divergence changed the cell); a diverged one gives its time."""
+    document = json.loads(soak_json.read_text())
+    document["rows"][1]["status"] = "tracking_lost"
+    document["rows"][0]["diverged_at"] = 12.5
+    edited = tmp_path / "soak.json"
+    edited.write_text(json.dumps(document))
+    table = [cells(line) for line in soak_doc_tables.rows(edited)]
+    assert [row[-1] for row in table] == ["diverged at 12.5 s", "tracking_lost"]
+
+
+def test_the_command_names_a_missing_file_in_one_line(capsys):
+    assert soak_doc_tables.main(["no-such-soak.json"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no-such-soak.json" in err

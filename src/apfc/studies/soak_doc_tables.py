@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -30,7 +31,9 @@ def rows(path: Path) -> list[str]:
     for i, r in enumerate(document["rows"]):
         where = f"{document['scenario']}, {document['sensing']}" if i == 0 else ""
         big = r["largest"]
-        status = "ok" if r["diverged_at"] is None else f"diverged at {fmt(r['diverged_at'])} s"
+        # the run's status (docs/method.md §8): a finished run can have lost tracking
+        status = (r.get("status", "ok") if r["diverged_at"] is None
+                  else f"diverged at {fmt(r['diverged_at'])} s")
         lines.append("| " + " | ".join([
             where, NAMES.get(r["controller"], r["controller"]), number(r["E_A_mean"]),
             number(r["E_A_last_window"]), number(r["last_over_best"]),
@@ -70,16 +73,29 @@ def identify(paths: list[str]) -> None:
         print(line)
 
 
-def main() -> None:
-    if sys.argv[1:2] == ["--identify"]:
-        identify(sys.argv[2:])
-        return
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m apfc.studies.soak_doc_tables",
+        description="docs/soak.md's tables: the rows of `apfc soak` JSON files, or with "
+                    "--identify the two-cycle identification of each scenario's variants")
+    parser.add_argument("--identify", action="store_true",
+                        help="the paths are scenario TOML files: run the identification table")
+    parser.add_argument("paths", nargs="+", help="soak.json files (scenario TOML with --identify)")
+    args = parser.parse_args(argv)
+    missing = [p for p in args.paths if not Path(p).is_file()]
+    if missing:
+        print(f"error: no such file: {', '.join(missing)}", file=sys.stderr)
+        return 2
+    if args.identify:
+        identify(args.paths)
+        return 0
     print("| scenario, sensing | controller | E_A mean | last 10 min | last/best | TV/PID "
           "| max m^ | max I^ | max theta_FS | max theta_FD | wall s | CPU s | status |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in sys.argv[1:]:
+    for name in args.paths:
         print("\n".join(rows(Path(name))))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
