@@ -83,3 +83,16 @@ def test_bench_parts_rejects_bad_counts():
         bench.law_parts("scara", 0, 20)
     with pytest.raises(ValueError, match="not 'scar'"):
         bench.law_parts("scar")
+
+
+def test_bench_json_dash_prints_the_json_alone_on_stdout(tmp_path, capsys, monkeypatch):
+    """--json -: the JSON document on stdout (parseable as a whole), the table on stderr,
+    and no file named "-" (as simulate, reproduce and convergence do)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "--parts", "--robot", "scara", "--repeats", "1", "--iterations", "5",
+                 "--json", "-"]) == 0
+    captured = capsys.readouterr()
+    document = json.loads(captured.out)
+    assert set(document["parts"]) == {"scara"}
+    assert "x paper" in captured.err
+    assert not (tmp_path / "-").exists()
