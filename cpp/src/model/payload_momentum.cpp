@@ -12,7 +12,7 @@ void armMomentum(const pinocchio::Model& model, const pinocchio::Data& data, con
   const std::size_t njoints = model.joints.size();
   const Motion base_acceleration = -model.gravity;
   for (std::size_t i = 1; i < njoints; ++i) {
-    pass.subtree_momentum[i] = pass.oI[i] * pass.ov[i];
+    pass.subtree_momentum[i] = pass.body_momentum[i];  // oI[i] * ov[i], from the pass
     pass.subtree_gravity[i] = pass.oI[i] * base_acceleration;
   }
   for (std::size_t i = njoints - 1; i > 0; --i) {
@@ -21,7 +21,7 @@ void armMomentum(const pinocchio::Model& model, const pinocchio::Data& data, con
     for (int c = model.idx_vs[i]; c < model.idx_vs[i] + model.nvs[i]; ++c) {
       const Motion S(data.J.col(c));
       momentum(c, 0) = S.dot(M);
-      bias(c, 0) = S.dot(G) - pass.ov[i].cross(S).dot(M);
+      bias(c, 0) = S.dot(G) - pass.column_rate[static_cast<std::size_t>(c)].dot(M);
     }
     const std::size_t parent = model.parents[i];
     if (parent > 0) {
@@ -55,7 +55,7 @@ void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, cons
   for (std::size_t j = k; j > 0; j = model.parents[j]) {
     for (int c = model.idx_vs[j]; c < model.idx_vs[j] + model.nvs[j]; ++c) {
       const Motion S(data.J.col(c));
-      const Motion S_dot = pass.ov[j].cross(S);
+      const Motion& S_dot = pass.column_rate[static_cast<std::size_t>(c)];  // ov[j] x S
       const Vector3 Jv = S.linear() + S.angular().cross(p);
       const Vector3 Jv_dot = S_dot.linear() + S_dot.angular().cross(p) + S.angular().cross(p_dot);
       momentum(c, 1) = Jv.dot(p_dot);

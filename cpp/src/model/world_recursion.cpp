@@ -12,7 +12,9 @@ WorldRecursion::WorldRecursion(const pinocchio::Model& model)
       of(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
       oI(static_cast<std::size_t>(model.njoints), pinocchio::Inertia::Zero()),
       subtree_momentum(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
-      subtree_gravity(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()) {}
+      subtree_gravity(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
+      body_momentum(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
+      column_rate(static_cast<std::size_t>(model.nv), pinocchio::Motion::Zero()) {}
 
 bool hasConstantMotionSubspace(const pinocchio::Model& model) {
   static const char* const kKinds[] = {
@@ -74,7 +76,9 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
       } else {
         ow.toVector().noalias() += S.toVector() * vr[c];
         oa.toVector().noalias() += S.toVector() * ar[c];
-        oa += ov.cross(S) * vr[c];
+        const Motion S_dot = ov.cross(S);
+        if constexpr (!kMotionsOnly) pass.column_rate[static_cast<std::size_t>(c)] = S_dot;
+        oa += S_dot * vr[c];
       }
     }
     if constexpr (kMotionsOnly) continue;
@@ -87,6 +91,7 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
       f = I * (oa - ov.cross(ow) * 0.5);
       const Force Iw = I * ow;
       const Force Iv = I * ov;
+      pass.body_momentum[i] = Iv;
       f.toVector().noalias() += 0.5 * (ov.cross(Iw).toVector() + ow.cross(Iv).toVector());
     }
   }

@@ -24,7 +24,8 @@
 namespace apfc {
 
 // Needs `ws` as computePayloadRegressors(robot, ws, q, v, ...) with Y_R left it at the same
-// (q, v): data.oMi and data.J at q, pass.ov and pass.oI at v. Allocates nothing.
+// (q, v): data.oMi and data.J at q, pass.ov, pass.oI, and the pass's I_k v_k and J_c' (kept
+// for this: body_momentum, column_rate) at v. Allocates nothing.
 void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& v,
                             Matrix& momentum, Matrix& bias);
 

@@ -32,6 +32,11 @@ struct WorldRecursion {
   // momentum pass (payload_momentum.hpp).
   std::vector<pinocchio::Inertia> oI;
   std::vector<pinocchio::Force> subtree_momentum, subtree_gravity;
+  // Kept by a pass with forces (slotineLiTorque) for the momentum pass (payload_momentum.hpp),
+  // which would compute them again: per body its momentum I_k v_k, per column c of joint i
+  // J_c' = v_i x S_c (world frame).
+  std::vector<pinocchio::Force> body_momentum;
+  std::vector<pinocchio::Motion> column_rate;
 };
 
 // Whether every joint's motion subspace is constant in its own frame (revolute,

@@ -31,7 +31,11 @@ void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses
       const double scale = scales[b];
       const Segment column = a.col(k);
       const Segment scaled = scale * column;
-      a.noalias() -= scaled * column.transpose();
+      // a -= scaled column^T, column by column; column k is overwritten below, so it is
+      // skipped (every other entry is the same product and difference as the outer product's).
+      for (int j = 0; j < 8; ++j) {
+        if (j != k) a.col(j).noalias() -= scaled * column[j];
+      }
       a.col(k) = scaled;
       a.row(k) = scaled.transpose();
       a(k, k) = -scale;
