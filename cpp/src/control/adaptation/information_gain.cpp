@@ -12,34 +12,18 @@ namespace {
 using Block = InformationGain::Block;
 using Segment = InformationGain::Segment;
 
-// The inverse of a symmetric positive-definite 8 x 8 block by Gauss-Jordan sweeps (no
-// pivoting, stable for positive-definite matrices; Goodnight 1979): sweeping pivot k
-// subtracts the outer product of column k over a_kk, then sets row and column k to
-// a_k. / a_kk and a_kk to -1 / a_kk; after all eight, a = -D^-1 (kept so: the uses fold the sign
-// in). Each sweep is one fixed-size 8 x 8 rank-one update (vectorized, unrolled): unlike a
-// triangular solve, applying the inverse afterwards is a matrix-vector product with no dependent
-// chain. The blocks are swept together, pivot by pivot, so that their divisions overlap.
-void invertBlocks(const std::vector<Block>& blocks, std::vector<Block>& inverses,
-                  std::vector<double>& scales, Eigen::Index n) {
-  for (Eigen::Index b = 0; b < n; ++b) inverses[b] = blocks[b];
-  for (int k = 0; k < 8; ++k) {
-    // The pivots' reciprocals first, back to back (independent divisions pipeline; inside
-    // each block's update they would wait on one another).
-    for (Eigen::Index b = 0; b < n; ++b) scales[b] = 1.0 / inverses[b](k, k);
-    for (Eigen::Index b = 0; b < n; ++b) {
-      Block& a = inverses[b];
-      const double scale = scales[b];
-      const Segment column = a.col(k);
-      const Segment scaled = scale * column;
-      // a -= scaled column^T, column by column; column k is overwritten below, so it is
-      // skipped (every other entry is the same product and difference as the outer product's).
-      for (int j = 0; j < 8; ++j) {
-        if (j != k) a.col(j).noalias() -= scaled * column[j];
-      }
-      a.col(k) = scaled;
-      a.row(k) = scaled.transpose();
-      a(k, k) = -scale;
-    }
+using Lanes = Eigen::Array2d;  // one entry of two joints' blocks (pair p: joints 2p, 2p + 1)
+
+// z <- D^-1 z for the two blocks of a pair, D = L diag(d) L^T: the unit lower substitution,
+// the pivots, the unit upper one (L^T), each step one packed operation for both blocks.
+template <class Factor>
+void substitute(const Factor& f, Lanes (&z)[8]) {
+  for (int k = 0; k < 7; ++k) {
+    for (int r = k + 1; r < 8; ++r) z[r] -= f.lower[r][k] * z[k];
+  }
+  for (int k = 0; k < 8; ++k) z[k] *= f.inverse_pivot[k];
+  for (int k = 7; k > 0; --k) {
+    for (int r = 0; r < k; ++r) z[r] -= f.lower[k][r] * z[k];
   }
 }
 
@@ -57,10 +41,9 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   nv_ = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
   coupling_.assign(nv_, Coupling::Zero());
-  negative_solved_coupling_.assign(nv_, Coupling::Zero());
+  solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
-  negative_inverses_.assign(nv_, Block::Zero());
-  pivot_scales_.assign(nv_, 0.0);
+  pairs_.assign((nv_ + 1) / 2, PairFactor{});
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
@@ -118,17 +101,59 @@ void InformationGain::accumulate(const LawInputs& in) {
 }
 
 void InformationGain::factor() {
-  // -D_i^-1, -M_i = -D_i^-1 B_i^T and the 2 x 2 Schur complement A - sum B_i M_i,
-  // inverted in closed form (it is positive definite, as Omega is).
-  invertBlocks(blocks_, negative_inverses_, pivot_scales_, nv_);
+  // D_i = L_i diag(d_i) L_i^T by the right-looking LDL^T on the lower triangle, two blocks
+  // per pair in the lanes (an odd last lane factors the identity), the pairs inner so that
+  // their divisions and substitutions overlap; then M_i = D_i^-1 B_i^T (two substitutions)
+  // and the 2 x 2 Schur complement A - sum B_i M_i, inverted in closed form (it is positive
+  // definite, as Omega is).
+  const Eigen::Index pairs = static_cast<Eigen::Index>(pairs_.size());
+  for (Eigen::Index p = 0; p < pairs; ++p) {
+    const Block& first = blocks_[2 * p];
+    const bool second = 2 * p + 1 < nv_;
+    PairFactor& f = pairs_[p];
+    for (int c = 0; c < 8; ++c) {
+      for (int r = c; r < 8; ++r) {
+        f.lower[r][c] = Lanes(first(r, c), second ? blocks_[2 * p + 1](r, c) : (r == c ? 1.0 : 0.0));
+      }
+    }
+  }
+  for (int k = 0; k < 8; ++k) {
+    for (Eigen::Index p = 0; p < pairs; ++p) {
+      pairs_[p].inverse_pivot[k] = pairs_[p].lower[k][k].inverse();
+    }
+    for (Eigen::Index p = 0; p < pairs; ++p) {
+      PairFactor& f = pairs_[p];
+      const Lanes scale = f.inverse_pivot[k];
+      Lanes column[8];  // L(r, k) for r > k
+      for (int r = k + 1; r < 8; ++r) column[r] = f.lower[r][k] * scale;
+      for (int c = k + 1; c < 8; ++c) {
+        const Lanes a_ck = f.lower[c][k];  // d_k L(c, k)
+        for (int r = c; r < 8; ++r) f.lower[r][c] -= column[r] * a_ck;
+      }
+      for (int r = k + 1; r < 8; ++r) f.lower[r][k] = column[r];
+    }
+  }
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
-  for (Eigen::Index i = 0; i < nv_; ++i) {
-    negative_solved_coupling_[i].noalias() = negative_inverses_[i] * coupling_[i];
-    const Coupling& B = coupling_[i];
-    const Coupling& minus_M = negative_solved_coupling_[i];
-    a += B.col(0).dot(minus_M.col(0));
-    b += B.col(1).dot(minus_M.col(0));
-    d += B.col(1).dot(minus_M.col(1));
+  for (Eigen::Index p = 0; p < pairs; ++p) {
+    const bool second = 2 * p + 1 < nv_;
+    Lanes z[2][8];
+    for (int col = 0; col < 2; ++col) {
+      for (int r = 0; r < 8; ++r) {
+        z[col][r] = Lanes(coupling_[2 * p](r, col), second ? coupling_[2 * p + 1](r, col) : 0.0);
+      }
+      substitute(pairs_[p], z[col]);
+    }
+    for (int lane = 0; lane < (second ? 2 : 1); ++lane) {
+      const Eigen::Index i = 2 * p + lane;
+      Coupling& M = solved_coupling_[i];
+      for (int col = 0; col < 2; ++col) {
+        for (int r = 0; r < 8; ++r) M(r, col) = z[col][r][lane];
+      }
+      const Coupling& B = coupling_[i];
+      a -= B.col(0).dot(M.col(0));
+      b -= B.col(1).dot(M.col(0));
+      d -= B.col(1).dot(M.col(1));
+    }
   }
   const double det = a * d - b * b;
   schur_inverse_ << d / det, -b / det, -b / det, a / det;
@@ -139,31 +164,46 @@ void InformationGain::solveInPlace(Vector& b) const {
   // (A - sum B_i M_i) y_h = b_h - sum M_i^T b_i, then y_i = D_i^-1 b_i - M_i y_h.
   Eigen::Vector2d head = b.head<2>();
   for (Eigen::Index i = 0; i < nv_; ++i) {
-    head.noalias() += negative_solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
+    head.noalias() -= solved_coupling_[i].transpose() * b.segment<8>(2 + 8 * i);
   }
   const Eigen::Vector2d y = schur_inverse_ * head;
-  for (Eigen::Index i = 0; i < nv_; ++i) {
-    const Segment own = b.segment<8>(2 + 8 * i);
-    b.segment<8>(2 + 8 * i).noalias() =
-        negative_solved_coupling_[i] * y - negative_inverses_[i] * own;
+  const Eigen::Index pairs = static_cast<Eigen::Index>(pairs_.size());
+  for (Eigen::Index p = 0; p < pairs; ++p) {
+    const bool second = 2 * p + 1 < nv_;
+    const Eigen::Index first = 2 + 16 * p;
+    Lanes z[8];
+    for (int r = 0; r < 8; ++r) z[r] = Lanes(b[first + r], second ? b[first + 8 + r] : 0.0);
+    substitute(pairs_[p], z);
+    for (int lane = 0; lane < (second ? 2 : 1); ++lane) {
+      const Eigen::Index i = 2 * p + lane;
+      auto out = b.segment<8>(2 + 8 * i);
+      for (int r = 0; r < 8; ++r) out[r] = z[r][lane];
+      out.noalias() -= solved_coupling_[i] * y;
+    }
   }
   b.head<2>() = y;
 }
 
 void InformationGain::column(Eigen::Index j, Vector& out) const {
   // Omega^-1 e_j by the block solve with b = e_j: for j at entry l of joint i's block, the
-  // head is -S^-1 M_i^T e_l, y_k = -M_k y_h and y_i adds D_i^-1 e_l (a column of D_i^-1).
+  // head is -S^-1 M_i^T e_l, y_k = -M_k y_h and y_i adds D_i^-1 e_l (one pair's substitution).
   const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
   const int entry = owner < 0 ? 0 : static_cast<int>((j - 2) % 8);
   const Eigen::Vector2d head =
       owner < 0 ? Eigen::Vector2d(schur_inverse_.col(j))
-                : Eigen::Vector2d(schur_inverse_ *
-                                  negative_solved_coupling_[owner].row(entry).transpose());
+                : Eigen::Vector2d(-(schur_inverse_ * solved_coupling_[owner].row(entry).transpose()));
   out.head<2>() = head;
   for (Eigen::Index k = 0; k < nv_; ++k) {
-    out.segment<8>(2 + 8 * k).noalias() = negative_solved_coupling_[k] * head;
+    out.segment<8>(2 + 8 * k).noalias() = -(solved_coupling_[k] * head);
   }
-  if (owner >= 0) out.segment<8>(2 + 8 * owner) -= negative_inverses_[owner].col(entry);
+  if (owner >= 0) {
+    const int lane = static_cast<int>(owner % 2);
+    Lanes z[8];
+    for (int r = 0; r < 8; ++r) z[r] = Lanes::Zero();
+    z[entry][lane] = 1.0;
+    substitute(pairs_[owner / 2], z);
+    for (int r = 0; r < 8; ++r) out[2 + 8 * owner + r] += z[r][lane];
+  }
 }
 
 void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,

@@ -38,13 +38,13 @@ class InformationGain {
  private:
   // Omega's arrow at the step's end: forgetting toward Omega_0, then the rows' data.
   void accumulate(const LawInputs& in);
-  // The block factorization of Omega: D_i^-1 (fixed-size Gauss-Jordan), M_i = D_i^-1 B_i^T
-  // and the 2 x 2 Schur complement's inverse.
+  // The block factorization of Omega: D_i = L_i diag(d_i) L_i^T, M_i = D_i^-1 B_i^T and the
+  // 2 x 2 Schur complement's inverse.
   void factor();
   // b <- Omega^-1 b with the last factorization.
   void solveInPlace(Vector& b) const;
   // out = P e_j = Omega^-1 e_j (the projection's): e_j touches one block (or the head), so
-  // this costs about 16 nv.
+  // this costs about 16 nv and one pair's substitutions.
   void column(Eigen::Index j, Vector& out) const;
 
   bool active_;
@@ -61,11 +61,17 @@ class InformationGain {
   // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
   // Omega_jj is 1 and its step 0), flattened as x.
   Vector information_start_, adapted_;
-  // The factorization: -D_i^-1, -M_i = -D_i^-1 B_i^T (the sweeps' sign, kept) and the
-  // inverse of the 2 x 2 Schur complement A - sum B_i M_i.
-  std::vector<Block> negative_inverses_;
-  std::vector<double> pivot_scales_;  // the factorization's workspace
-  std::vector<Coupling> negative_solved_coupling_;
+  // The factorization: each D_i = L_i diag(d_i) L_i^T (unit lower L_i), two joints at a
+  // time in the two lanes of an Eigen::Array2d (joints 2p and 2p + 1 in pair p; an odd last
+  // lane holds the identity), so that every operation of the factorization and of its
+  // substitutions is one packed operation for two blocks; M_i = D_i^-1 B_i^T and the inverse
+  // of the 2 x 2 Schur complement A - sum B_i M_i.
+  struct PairFactor {
+    Eigen::Array2d lower[8][8];      // [r][c], r > c: L(r, c) of the two blocks
+    Eigen::Array2d inverse_pivot[8];  // 1 / d_k
+  };
+  std::vector<PairFactor> pairs_;
+  std::vector<Coupling> solved_coupling_;
   Eigen::Matrix2d schur_inverse_;
   // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
   // P e_j of the projection.
