@@ -37,6 +37,7 @@ class PyRobot {
   nb::tuple momentum(const VectorCRef& q, const VectorCRef& v) {
     model_->checkConfiguration(q, "q");
     model_->checkTangent(v, "v");
+    workspace_.pass.keep_momentum_terms = true;
     computePayloadRegressors(*model_, workspace_, q, v, v, Vector::Zero(v.size()), regressors_);
     Matrix momentum(v.size(), 3), bias(v.size(), 3);
     computePayloadMomentum(*model_, workspace_, v, momentum, bias);

@@ -490,6 +490,7 @@ double relativeError(const Vector& a, const Vector& b) {
 void checkRegressors(const Arm& arm) {
   const int n = arm.robot->nv();
   DynamicsWorkspace ws(*arm.robot);
+  ws.pass.keep_momentum_terms = true;  // the momentum pass reads I_k v_k and J' from the pass
   PayloadTerms terms(n);
   PayloadRegressors Y(n), Y_paper(n), Y_payload(n);
   Matrix momentum(n, 3), bias(n, 3);

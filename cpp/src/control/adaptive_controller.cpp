@@ -98,7 +98,10 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
       composite_(robot_, gains_.composite, dt),
       diagonal_gain_(gains_, dt),
       least_squares_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kLeastSquares),
-      information_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kInformation) {}
+      information_gain_(gains_, dt, gains_.gain.composite_gain == CompositeGain::kInformation) {
+  // The composite filter's momentum pass reads I_k v_k and J' from the measured pass.
+  workspace_.pass.keep_momentum_terms = composite_.active();
+}
 
 void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
   composite_.observeApplied(tau_applied);

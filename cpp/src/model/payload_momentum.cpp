@@ -1,5 +1,7 @@
 #include "apfc/model/payload_momentum.hpp"
 
+#include <stdexcept>
+
 namespace apfc {
 
 namespace {
@@ -43,6 +45,9 @@ void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, cons
   const pinocchio::Model& model = robot.arm();
   const pinocchio::Data& data = ws.data;
   WorldRecursion& pass = ws.pass;
+  if (!pass.keep_momentum_terms) {
+    throw std::logic_error("computePayloadMomentum needs ws.pass.keep_momentum_terms set before the pass");
+  }
   armMomentum(model, data, v, pass, momentum, bias);
   momentum.rightCols<2>().setZero();
   bias.rightCols<2>().setZero();

@@ -41,7 +41,8 @@ namespace {
 
 // kBias: vr = v, ar = 0, so w_k = v_k and the body force is the plain RNEA one.
 // kMotionsOnly: the forward motions alone (no inertia, force or torque).
-template <bool kBias, bool kMotionsOnly = false>
+// kKeep: the pass with forces keeps I_k v_k and J_c' for the momentum pass (the same values).
+template <bool kBias, bool kMotionsOnly = false, bool kKeep = false>
 void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const VectorCRef& v,
                const VectorCRef& vr, const VectorCRef& ar, WorldRecursion& pass, VectorRef tau) {
   using pinocchio::Force;
@@ -76,9 +77,13 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
       } else {
         ow.toVector().noalias() += S.toVector() * vr[c];
         oa.toVector().noalias() += S.toVector() * ar[c];
-        const Motion S_dot = ov.cross(S);
-        if constexpr (!kMotionsOnly) pass.column_rate[static_cast<std::size_t>(c)] = S_dot;
-        oa += S_dot * vr[c];
+        if constexpr (kKeep) {
+          const Motion S_dot = ov.cross(S);
+          pass.column_rate[static_cast<std::size_t>(c)] = S_dot;
+          oa += S_dot * vr[c];
+        } else {
+          oa += ov.cross(S) * vr[c];
+        }
       }
     }
     if constexpr (kMotionsOnly) continue;
@@ -91,7 +96,7 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
       f = I * (oa - ov.cross(ow) * 0.5);
       const Force Iw = I * ow;
       const Force Iv = I * ov;
-      pass.body_momentum[i] = Iv;
+      if constexpr (kKeep) pass.body_momentum[i] = Iv;
       f.toVector().noalias() += 0.5 * (ov.cross(Iw).toVector() + ow.cross(Iv).toVector());
     }
   }
@@ -110,7 +115,11 @@ void worldPass(const pinocchio::Model& model, const pinocchio::Data& data, const
 void slotineLiTorque(const pinocchio::Model& model, const pinocchio::Data& data,
                      const VectorCRef& v, const VectorCRef& vr, const VectorCRef& ar,
                      WorldRecursion& pass, VectorRef tau) {
-  worldPass<false>(model, data, v, vr, ar, pass, tau);
+  if (pass.keep_momentum_terms) {
+    worldPass<false, false, true>(model, data, v, vr, ar, pass, tau);
+  } else {
+    worldPass<false>(model, data, v, vr, ar, pass, tau);
+  }
   // The rotors: H_R gains diag(armature), as in pinocchio's crba and rnea. Skipped when
   // there is none, so that an arm without armature computes exactly what it did before.
   if (!(model.armature.array() == 0.0).all()) tau.array() += model.armature.array() * ar.array();

@@ -25,7 +25,8 @@ namespace apfc {
 
 // Needs `ws` as computePayloadRegressors(robot, ws, q, v, ...) with Y_R left it at the same
 // (q, v): data.oMi and data.J at q, pass.ov, pass.oI, and the pass's I_k v_k and J_c' (kept
-// for this: body_momentum, column_rate) at v. Allocates nothing.
+// for this when ws.pass.keep_momentum_terms is set: body_momentum, column_rate) at v; throws
+// std::logic_error if that flag is not set. Allocates nothing.
 void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& v,
                             Matrix& momentum, Matrix& bias);
 

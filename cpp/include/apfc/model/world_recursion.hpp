@@ -32,9 +32,11 @@ struct WorldRecursion {
   // momentum pass (payload_momentum.hpp).
   std::vector<pinocchio::Inertia> oI;
   std::vector<pinocchio::Force> subtree_momentum, subtree_gravity;
-  // Kept by a pass with forces (slotineLiTorque) for the momentum pass (payload_momentum.hpp),
-  // which would compute them again: per body its momentum I_k v_k, per column c of joint i
-  // J_c' = v_i x S_c (world frame).
+  // Kept by a pass with forces (slotineLiTorque) when keep_momentum_terms is set, for the
+  // momentum pass (payload_momentum.hpp), which would compute them again: per body its
+  // momentum I_k v_k, per column c of joint i J_c' = v_i x S_c (world frame). Off by default,
+  // so that a law without the momentum pass stores nothing more.
+  bool keep_momentum_terms = false;
   std::vector<pinocchio::Force> body_momentum;
   std::vector<pinocchio::Motion> column_rate;
 };

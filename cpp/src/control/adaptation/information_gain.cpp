@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "apfc/control/controller.hpp"
 
@@ -14,17 +15,53 @@ using Segment = InformationGain::Segment;
 
 using Lanes = Eigen::Array2d;  // one entry of two joints' blocks (pair p: joints 2p, 2p + 1)
 
+// The steps below are templates on the pivot k, so that every loop has constant bounds and
+// unrolls into straight-line packed operations on the pair's two blocks.
+
+// Pivot k of the right-looking LDL^T: d_k, L(r, k) = a_rk / d_k, a_rc -= L(r, k) a_ck (r >= c > k).
+template <int k, class Factor>
+inline void eliminate(Factor& f) {
+  const Lanes scale = f.lower[k][k].inverse();
+  f.inverse_pivot[k] = scale;
+  Lanes column[8];
+  for (int r = k + 1; r < 8; ++r) column[r] = f.lower[r][k] * scale;
+  for (int c = k + 1; c < 8; ++c) {
+    const Lanes a_ck = f.lower[c][k];  // d_k L(c, k)
+    for (int r = c; r < 8; ++r) f.lower[r][c] -= column[r] * a_ck;
+  }
+  for (int r = k + 1; r < 8; ++r) f.lower[r][k] = column[r];
+}
+
+template <class Factor, int... k>
+inline void factorPair(Factor& f, std::integer_sequence<int, k...>) {
+  (eliminate<k>(f), ...);
+}
+
+// z <- L^-1 z, column k of the unit lower substitution.
+template <int k, class Factor>
+inline void forward(const Factor& f, Lanes (&z)[8]) {
+  for (int r = k + 1; r < 8; ++r) z[r] -= f.lower[r][k] * z[k];
+}
+
+// z <- L^-T z, row 7 - j of the unit upper substitution (k = 7 - j).
+template <int j, class Factor>
+inline void backward(const Factor& f, Lanes (&z)[8]) {
+  constexpr int k = 7 - j;
+  for (int r = 0; r < k; ++r) z[r] -= f.lower[k][r] * z[k];
+}
+
+template <class Factor, int... k>
+inline void substitute(const Factor& f, Lanes (&z)[8], std::integer_sequence<int, k...>) {
+  (forward<k>(f, z), ...);
+  for (int r = 0; r < 8; ++r) z[r] *= f.inverse_pivot[r];
+  (backward<k>(f, z), ...);
+}
+
 // z <- D^-1 z for the two blocks of a pair, D = L diag(d) L^T: the unit lower substitution,
 // the pivots, the unit upper one (L^T), each step one packed operation for both blocks.
 template <class Factor>
-void substitute(const Factor& f, Lanes (&z)[8]) {
-  for (int k = 0; k < 7; ++k) {
-    for (int r = k + 1; r < 8; ++r) z[r] -= f.lower[r][k] * z[k];
-  }
-  for (int k = 0; k < 8; ++k) z[k] *= f.inverse_pivot[k];
-  for (int k = 7; k > 0; --k) {
-    for (int r = 0; r < k; ++r) z[r] -= f.lower[k][r] * z[k];
-  }
+inline void substitute(const Factor& f, Lanes (&z)[8]) {
+  substitute(f, z, std::make_integer_sequence<int, 7>{});
 }
 
 }  // namespace
@@ -44,6 +81,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
   pairs_.assign((nv_ + 1) / 2, PairFactor{});
+  identity_ = Block::Identity();
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
@@ -110,28 +148,12 @@ void InformationGain::factor() {
   for (Eigen::Index p = 0; p < pairs; ++p) {
     const Block& first = blocks_[2 * p];
     const bool second = 2 * p + 1 < nv_;
+    const Block& other = second ? blocks_[2 * p + 1] : identity_;
     PairFactor& f = pairs_[p];
     for (int c = 0; c < 8; ++c) {
-      for (int r = c; r < 8; ++r) {
-        f.lower[r][c] = Lanes(first(r, c), second ? blocks_[2 * p + 1](r, c) : (r == c ? 1.0 : 0.0));
-      }
+      for (int r = c; r < 8; ++r) f.lower[r][c] = Lanes(first(r, c), other(r, c));
     }
-  }
-  for (int k = 0; k < 8; ++k) {
-    for (Eigen::Index p = 0; p < pairs; ++p) {
-      pairs_[p].inverse_pivot[k] = pairs_[p].lower[k][k].inverse();
-    }
-    for (Eigen::Index p = 0; p < pairs; ++p) {
-      PairFactor& f = pairs_[p];
-      const Lanes scale = f.inverse_pivot[k];
-      Lanes column[8];  // L(r, k) for r > k
-      for (int r = k + 1; r < 8; ++r) column[r] = f.lower[r][k] * scale;
-      for (int c = k + 1; c < 8; ++c) {
-        const Lanes a_ck = f.lower[c][k];  // d_k L(c, k)
-        for (int r = c; r < 8; ++r) f.lower[r][c] -= column[r] * a_ck;
-      }
-      for (int r = k + 1; r < 8; ++r) f.lower[r][k] = column[r];
-    }
+    factorPair(f, std::make_integer_sequence<int, 8>{});
   }
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
   for (Eigen::Index p = 0; p < pairs; ++p) {

@@ -71,6 +71,7 @@ class InformationGain {
     Eigen::Array2d inverse_pivot[8];  // 1 / d_k
   };
   std::vector<PairFactor> pairs_;
+  Block identity_;  // the odd last lane's block
   std::vector<Coupling> solved_coupling_;
   Eigen::Matrix2d schur_inverse_;
   // x, x at the step's start, the tracking gradient then P g, the rows' right-hand side,
