@@ -246,6 +246,7 @@ void bindAdaptation(nb::module_& m) {
             if (!xi_FS.allFinite()) check::fail("xi_FS must be finite");
             // The filter reads the measured pass of the controller's step (Y_R at (q, v)).
             DynamicsWorkspace measured(f.robot());
+            measured.pass.keep_momentum_terms = true;  // as the controller sets it (composite)
             PayloadRegressors unused(static_cast<int>(q.size()));
             computePayloadRegressors(f.robot(), measured, q, v, v, Vector::Zero(q.size()), unused);
             f.update(measured, v, xi_FS, makeEstimates(m_, I, fs, fd));
