@@ -24,7 +24,8 @@ def laws(scenario):
         if law == "paper":
             yield law, build_controller(scenario, "adaptive_paper")
         elif law == "gradient":
-            yield law, soak.variant_scenario(scenario, "recommended_gradient", "coarse").build().controller("adaptive_paper")
+            variant = soak.variant_scenario(scenario, "recommended_gradient", "coarse")
+            yield law, variant.build().controller("adaptive_paper")
         else:
             yield law, bench._recommended_with_gain(scenario, law)
     yield "default", build_controller(scenario, "adaptive")
@@ -43,7 +44,8 @@ def record(path):
             taus, ests = [], []
             for k in range(K):
                 tau, status = c.step(1e-3 * k, q[k], v[k], ref.q[k], ref.v[k], ref.a[k])
-                taus.append(tau.copy()); ests.append(c.estimates_vector().copy())
+                taus.append(tau.copy())
+                ests.append(c.estimates_vector().copy())
             out[f"{robot}.{law}.tau"] = np.array(taus)
             out[f"{robot}.{law}.est"] = np.array(ests)
     np.savez(path, **out)

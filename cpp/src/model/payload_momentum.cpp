@@ -46,7 +46,8 @@ void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, cons
   const pinocchio::Data& data = ws.data;
   WorldRecursion& pass = ws.pass;
   if (!pass.keep_momentum_terms) {
-    throw std::logic_error("computePayloadMomentum needs ws.pass.keep_momentum_terms set before the pass");
+    throw std::logic_error(
+        "computePayloadMomentum needs ws.pass.keep_momentum_terms set before the pass");
   }
   armMomentum(model, data, v, pass, momentum, bias);
   momentum.rightCols<2>().setZero();

@@ -212,8 +212,9 @@ void InformationGain::column(Eigen::Index j, Vector& out) const {
   const Eigen::Index owner = j < 2 ? -1 : (j - 2) / 8;
   const int entry = owner < 0 ? 0 : static_cast<int>((j - 2) % 8);
   const Eigen::Vector2d head =
-      owner < 0 ? Eigen::Vector2d(schur_inverse_.col(j))
-                : Eigen::Vector2d(-(schur_inverse_ * solved_coupling_[owner].row(entry).transpose()));
+      owner < 0
+          ? Eigen::Vector2d(schur_inverse_.col(j))
+          : Eigen::Vector2d(-(schur_inverse_ * solved_coupling_[owner].row(entry).transpose()));
   out.head<2>() = head;
   for (Eigen::Index k = 0; k < nv_; ++k) {
     out.segment<8>(2 + 8 * k).noalias() = -(solved_coupling_[k] * head);

@@ -67,7 +67,7 @@ class InformationGain {
   // substitutions is one packed operation for two blocks; M_i = D_i^-1 B_i^T and the inverse
   // of the 2 x 2 Schur complement A - sum B_i M_i.
   struct PairFactor {
-    Eigen::Array2d lower[8][8];      // [r][c], r > c: L(r, c) of the two blocks
+    Eigen::Array2d lower[8][8];       // [r][c], r > c: L(r, c) of the two blocks
     Eigen::Array2d inverse_pivot[8];  // 1 / d_k
   };
   std::vector<PairFactor> pairs_;
