@@ -158,18 +158,24 @@ void InformationGain::factor() {
   double a = head_(0, 0), b = head_(1, 0), d = head_(1, 1);  // A's lower triangle
   for (Eigen::Index p = 0; p < pairs; ++p) {
     const bool second = 2 * p + 1 < nv_;
-    Lanes z[2][8];
-    for (int col = 0; col < 2; ++col) {
-      for (int r = 0; r < 8; ++r) {
-        z[col][r] = Lanes(coupling_[2 * p](r, col), second ? coupling_[2 * p + 1](r, col) : 0.0);
-      }
-      substitute(pairs_[p], z[col]);
+    // Lane 1 of an odd last pair substitutes joint 2p's values again through the identity
+    // (finite, and dropped), so that the gather has no branch.
+    const Coupling& B0 = coupling_[2 * p];
+    const Coupling& B1 = coupling_[second ? 2 * p + 1 : 2 * p];
+    Lanes z0[8], z1[8];  // M's columns (m, I), both joints
+    for (int r = 0; r < 8; ++r) {
+      z0[r] = Lanes(B0(r, 0), B1(r, 0));
+      z1[r] = Lanes(B0(r, 1), B1(r, 1));
     }
-    for (int lane = 0; lane < (second ? 2 : 1); ++lane) {
+    substitute(pairs_[p], z0);
+    substitute(pairs_[p], z1);
+    for (int lane = 0; lane < 2; ++lane) {
+      if (lane == 1 && !second) break;
       const Eigen::Index i = 2 * p + lane;
       Coupling& M = solved_coupling_[i];
-      for (int col = 0; col < 2; ++col) {
-        for (int r = 0; r < 8; ++r) M(r, col) = z[col][r][lane];
+      for (int r = 0; r < 8; ++r) {
+        M(r, 0) = z0[r][lane];
+        M(r, 1) = z1[r][lane];
       }
       const Coupling& B = coupling_[i];
       a -= B.col(0).dot(M.col(0));
@@ -193,14 +199,17 @@ void InformationGain::solveInPlace(Vector& b) const {
   for (Eigen::Index p = 0; p < pairs; ++p) {
     const bool second = 2 * p + 1 < nv_;
     const Eigen::Index first = 2 + 16 * p;
+    const Eigen::Index other = second ? first + 8 : first;  // an odd last lane: dropped
     Lanes z[8];
-    for (int r = 0; r < 8; ++r) z[r] = Lanes(b[first + r], second ? b[first + 8 + r] : 0.0);
+    for (int r = 0; r < 8; ++r) z[r] = Lanes(b[first + r], b[other + r]);
     substitute(pairs_[p], z);
-    for (int lane = 0; lane < (second ? 2 : 1); ++lane) {
-      const Eigen::Index i = 2 * p + lane;
-      auto out = b.segment<8>(2 + 8 * i);
-      for (int r = 0; r < 8; ++r) out[r] = z[r][lane];
-      out.noalias() -= solved_coupling_[i] * y;
+    auto out = b.segment<8>(first);
+    for (int r = 0; r < 8; ++r) out[r] = z[r][0];
+    out.noalias() -= solved_coupling_[2 * p] * y;
+    if (second) {
+      auto out1 = b.segment<8>(first + 8);
+      for (int r = 0; r < 8; ++r) out1[r] = z[r][1];
+      out1.noalias() -= solved_coupling_[2 * p + 1] * y;
     }
   }
   b.head<2>() = y;
