@@ -80,7 +80,14 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   coupling_.assign(nv_, Coupling::Zero());
   solved_coupling_.assign(nv_, Coupling::Zero());
   blocks_.assign(nv_, Block::Zero());
-  pairs_.assign((nv_ + 1) / 2, PairFactor{});
+  // Eigen's arrays are not zeroed by their default constructor (GCC's -Wmaybe-uninitialized
+  // under APFC_WERROR): the pairs start from an explicit zero.
+  PairFactor zero;
+  for (auto& row : zero.lower) {
+    for (Eigen::Array2d& entry : row) entry.setZero();
+  }
+  for (Eigen::Array2d& pivot : zero.inverse_pivot) pivot.setZero();
+  pairs_.assign((nv_ + 1) / 2, zero);
   identity_ = Block::Identity();
   information_start_ = adapted_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
