@@ -105,6 +105,12 @@ def run(args) -> int:
     if args.figure:
         truth = scenario.friction_models() or None
         report.figure(ident, args.figure, truth=None if truth is None else truth)
+    _write_json_and_list(args, scenario, doc, outputs, read_s, fit_s, read_cpu, fit_cpu)
+    return 0
+
+
+def _write_json_and_list(args, scenario, doc, outputs, read_s, fit_s, read_cpu, fit_cpu):
+    """--json (the identified document with the read and fit times), then the files written."""
     if args.json:
         Path(args.json).write_text(json.dumps(
             {"scenario": scenario.name, "log": str(args.log), "read_seconds": read_s,
@@ -112,7 +118,6 @@ def run(args) -> int:
              **doc}, indent=2, default=float))
     for path in outputs:
         print(f"wrote {path}")
-    return 0
 
 
 def _presliding_cutoff(args) -> float:
@@ -183,13 +188,7 @@ def _presliding_only(args, scenario, robot, log, outputs, started, cpu, read_s, 
         print("note: --figure draws the static friction fit, which --presliding-only does "
               "not make; no figure written")
         outputs = [o for o in outputs if str(o) != str(args.figure)]
-    if args.json:
-        Path(args.json).write_text(json.dumps(
-            {"scenario": scenario.name, "log": str(args.log), "read_seconds": read_s,
-             "fit_seconds": fit_s, "read_cpu_seconds": read_cpu, "fit_cpu_seconds": fit_cpu,
-             **doc}, indent=2, default=float))
-    for path in outputs:
-        print(f"wrote {path}")
+    _write_json_and_list(args, scenario, doc, outputs, read_s, fit_s, read_cpu, fit_cpu)
     return 0
 
 
