@@ -2,7 +2,7 @@
 from the pydantic models' own field types and then mutated, run through `apfc simulate`
 in this process; sweep specs built from the spec's keys, parsed. The only outcomes
 allowed are a one-line apfc.errors error, a completed run with finite output, and a
-one-line SimulationDiverged (apfc.studies.fuzz_inputs.classify). Cases that failed once
+one-line SimulationDiverged (apfc.cli.fuzz_inputs.classify). Cases that failed once
 are kept as explicit examples."""
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import CONTROLLERS
-from apfc.studies import fuzz_inputs
-from apfc.studies.fuzz_inputs import (field_paths, field_strategy, run_scenario_case,
+from apfc.cli import fuzz_inputs
+from apfc.cli.fuzz_inputs import (field_paths, field_strategy, run_scenario_case,
                                       run_spec_case, scenario_documents, spec_documents)
 
 pytest.importorskip("tomli_w")

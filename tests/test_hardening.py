@@ -228,7 +228,7 @@ def test_friction_share_of_an_arm_at_rest_is_zero_not_nan():
     assert friction_share(t, np.ones((11, 2)), np.zeros((11, 2))) is None
 
 
-# -- found by the fuzzer (apfc.studies.fuzz_inputs, 10,000 scenarios) -------------------------
+# -- found by the fuzzer (apfc.cli.fuzz_inputs, 10,000 scenarios) -------------------------
 
 def test_pid_gains_so_small_that_no_torque_is_applied_give_finite_json(tmp_path, doc, capsys):
     """PID gains of 5e-324: every torque is 0, the prismatic joint falls against its

@@ -104,19 +104,10 @@ def test_the_top_level_modules_do_not_grow():
 
 
 # -- the upper wings use the library's public names ----------------------------------------
-# Studies that still drive the compiled core directly, where apfc.simulation.build_plant /
-# closed_loop would serve (the set may only shrink), and the two whose subject is the core
-# itself (a benchmark and a fuzzer of its bindings).
-CORE_USERS_LEFT = {"apfc.studies.soak", "apfc.studies.convergence",
-                   "apfc.studies.friction_tracking_diagnosis"}
-CORE_SUBJECTS = {"apfc.studies.bench", "apfc.studies.fuzz_core"}
-# Private names still reached into (the set may only shrink): the CLI fuzzer spies on the
-# command's error reporter; the identification study reuses the fit's signal conditioning.
-PRIVATE_USES_LEFT = {
-    "apfc.studies.fuzz_inputs": {"cli._report"},
-    "apfc.studies.identification": {"apfc.identify.fit._model_states",
-                                    "apfc.identify.fit._signals"},
-}
+# The studies drive the core through apfc.simulation (build_plant, closed_loop); only the
+# three whose subject is the core itself (the benchmark, its instruction counts, and the
+# fuzzer of its bindings) import it.
+CORE_SUBJECTS = {"apfc.studies.bench", "apfc.studies.fuzz_core", "apfc.studies.step_instructions"}
 
 
 def upper_modules():
@@ -149,21 +140,28 @@ def private_uses(tree: ast.AST) -> set[str]:
 
 
 def test_studies_and_commands_use_no_private_name_of_the_library():
-    uses = {module: found for path, module in upper_modules()
+    uses = {module: sorted(found) for path, module in upper_modules()
             if (found := private_uses(ast.parse(path.read_text())))}
-    offenders = {module: sorted(found - PRIVATE_USES_LEFT.get(module, set()))
-                 for module, found in uses.items()}
-    assert not any(offenders.values()), offenders
-    gone = {module: sorted(left - uses.get(module, set()))
-            for module, left in PRIVATE_USES_LEFT.items()}
-    assert not any(gone.values()), gone  # a use that stopped leaves the list
+    assert not uses, uses
 
 
-def test_only_the_listed_studies_import_the_compiled_core():
+def test_only_the_core_s_own_studies_import_the_compiled_core():
     users = {module for path, module in upper_modules()
              if "apfc._core" in imported_modules(ast.parse(path.read_text()), module)}
-    assert users <= CORE_USERS_LEFT | CORE_SUBJECTS, users - CORE_USERS_LEFT - CORE_SUBJECTS
-    assert CORE_USERS_LEFT <= users, CORE_USERS_LEFT - users  # one that stopped leaves the list
+    assert users <= CORE_SUBJECTS, users - CORE_SUBJECTS
+
+
+def test_the_studies_import_no_command():
+    # cli -> studies -> library: a study that runs a command does so in its own process
+    # (`python -m apfc.cli ...`), and the CLI's own harnesses live in apfc.cli.
+    offenders = []
+    for path, module in upper_modules():
+        if not module.startswith("apfc.studies"):
+            continue
+        for name in imported_modules(ast.parse(path.read_text()), module):
+            if name == "apfc.cli" or name.startswith("apfc.cli."):
+                offenders.append(f"{module} imports {name}")
+    assert not offenders, offenders
 
 
 def test_the_private_name_walker_sees_attributes_and_imports():

@@ -147,7 +147,7 @@ FLOAT_SPEC = re.compile(r"(\.\d*)?[eEfFgG%]$")
 # Functions whose float formats stay because the text is not printed to a reader.
 NOT_PRINTED = {
     "apfc.studies.own_robot_table.measure": "its output file's name (_dt0.002)",
-    "apfc.studies.fuzz_inputs._write_inputs": "a CSV file's time column",
+    "apfc.cli.fuzz_inputs._write_inputs": "a CSV file's time column",
 }
 ALLOWED = NOT_PRINTED
 

@@ -96,10 +96,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv=None, reported: list | None = None) -> int:
+    """Run one command line; the exit code. `reported`, if a list, receives each exception
+    that an error line reports (a harness that classifies outcomes, as the input fuzzer
+    apfc.cli.fuzz_inputs does, reads it there)."""
     from apfc.simulation import SimulationDiverged
 
     args = build_parser().parse_args(argv)
+
+    def report(kind: str, error: BaseException, code: int) -> int:
+        if reported is not None:
+            reported.append(error)
+        return _report(args, kind, error, code)
+
     try:
         return args.run(args)
     except BrokenPipeError:
@@ -109,16 +118,16 @@ def main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 0
     except ValueError as error:
-        return _report(args, "error", error, EXIT_BAD_INPUT)
+        return report("error", error, EXIT_BAD_INPUT)
     except SimulationDiverged as error:  # named with its time and joint
-        return _report(args, "the run diverged", error, EXIT_DIVERGED)
+        return report("the run diverged", error, EXIT_DIVERGED)
     except OSError as error:
-        return _report(args, "error", error, EXIT_OS_ERROR)
+        return report("error", error, EXIT_OS_ERROR)
     except KeyboardInterrupt:
         print(f"apfc {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as error:  # noqa: BLE001 - a bug: one line, the traceback on request
-        return _report(args, "internal error", error, EXIT_INTERNAL)
+        return report("internal error", error, EXIT_INTERNAL)
 
 
 def _report(args, kind: str, error: BaseException, code: int) -> int:

@@ -133,7 +133,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 @dataclass
-class _Signals:
+class Signals:
     """The log on a uniform grid, filtered and differentiated (steps 1 of the docstring)."""
 
     t: np.ndarray
@@ -191,10 +191,10 @@ def identify(log, robot, prior=None, cutoff: float = CUTOFF,
         raise LogError(f"{where}: lasts {log.duration:.3g} s; at least {MIN_DURATION:g} s "
                        "(with steady-velocity runs of every joint) are needed")
     with threadpool_limits(limits=1, user_api="blas"):
-        signals = _signals(log, cutoff, where)
+        signals = conditioned_signals(log, cutoff, where)
         names = list(log.joint_names)
         runs, in_segment = _steady_runs(signals, names, where)
-        states = _model_states(signals, effort_held)
+        states = model_states(signals, effort_held)
         cache, bodies = {}, {}
         body = None
         if fit_offset and identify_payload:
@@ -278,7 +278,7 @@ def _offset_fit(robot, body_rows, ident, rows: _Rows, row_k, start_offset):
                                                  ident.inertia))
 
 
-def _signals(log, cutoff, where) -> _Signals:
+def conditioned_signals(log, cutoff, where) -> Signals:
     """The uniform grid, the zero-phase filter (Gautier's parallel filtering) with
     4th-order derivatives of the filtered positions (5-point Savitzky-Golay stencils, so that
     a smooth motion's velocity and acceleration are exact to O(dt^4)), and the detection's
@@ -302,11 +302,11 @@ def _signals(log, cutoff, where) -> _Signals:
     v_s[:half_window] = v_s[half_window]
     v_s[-half_window:] = v_s[-half_window - 1]
     resolution = position_resolution(q)
-    return _Signals(t, dt, q, tau, q_f, v_f, a_f, tau_f, v_s, resolution,
+    return Signals(t, dt, q, tau, q_f, v_f, a_f, tau_f, v_s, resolution,
                     4 * resolution / SMOOTHING_WINDOW)
 
 
-def _model_states(s: _Signals, effort_held: bool):
+def model_states(s: Signals, effort_held: bool):
     """(q, qr', qr'') at which the arm's model meets the logged effort of each sample: the
     sample itself, or under a zero-order hold the middle of the interval the effort was held
     over, by the 4-point (cubic) midpoint rule (docs/method.md §11, (20a): x[k-1], x[k],
@@ -323,7 +323,7 @@ def _model_states(s: _Signals, effort_held: bool):
     return out[0], out[1], out[1], out[2]
 
 
-def _steady_runs(s: _Signals, names, where):
+def _steady_runs(s: Signals, names, where):
     """Step 2's runs: (joint, sign, k0, k1) of each steady kept part, and the mask of every
     run's samples (the dynamic rows leave them out). LogError for a joint and direction
     with fewer than 2 steady speeds."""
@@ -370,7 +370,7 @@ def _steady_runs(s: _Signals, names, where):
     return runs, in_segment
 
 
-def _segment_points(s: _Signals, runs, regressors, payload, t_origin):
+def _segment_points(s: Signals, runs, regressors, payload, t_origin):
     """One SegmentPoint per steady run, with its sample series (segment_mean); the
     regressors every ~50 ms of the run (they vary slowly on it)."""
     seg_stride = max(1, int(round(0.05 / s.dt)))
@@ -399,11 +399,11 @@ def _every_sample_means(series) -> tuple[float, float]:
     return float(means[0]), float(means[1])
 
 
-def _dynamic_rows(s: _Signals, in_segment, regressors, cutoff, v_model):
+def _dynamic_rows(s: Signals, in_segment, regressors, cutoff, v_model):
     """Step 3: (sample, joint, speed, filtered torque, Y_R, Y_m, Y_I) of each sliding joint on a
     grid of 1/(2 cutoff), away from reversals (the speed stays above the threshold over
     +-1/cutoff) and outside the steady runs (counted there already). The speed is that of
-    the model's state (v_model: _model_states), where the friction meets the effort."""
+    the model's state (v_model: model_states), where the friction meets the effort."""
     n = s.q.shape[1]
     cutoff = cutoff or CUTOFF  # without the filter: the default's grid and guard
     row_stride = max(1, int(round(0.5 / cutoff / s.dt)))

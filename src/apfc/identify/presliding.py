@@ -223,7 +223,7 @@ def _sandwich_errors(J, r) -> np.ndarray:
 
 
 def find_segments(signals, prior_breakaway, desired=None) -> list[Segment]:
-    """The pre-sliding segments of a log (apfc.identify.fit._signals of it). In every window
+    """The pre-sliding segments of a log (apfc.identify.fit.conditioned_signals of it). In every window
     of at least MIN_SEGMENT s where every joint rests or pre-slides (the detection's velocity
     below QUIET_BREAKAWAYS of its prior break-away displacement per second), a joint whose
     position turns back at least MIN_REVERSALS times by more than 2 counts, over a span of
@@ -281,9 +281,9 @@ def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True
     detection, the start and where nothing is identified). Returns {joint name:
     PreslidingFit or a reason (str)}. require: LogError when the log has no segment at all
     (apfc identify --presliding-only)."""
-    from apfc.identify.fit import _model_states, _signals, uniform_samples
+    from apfc.identify.fit import model_states, conditioned_signals, uniform_samples
 
-    signals = _signals(log, cutoff, where)
+    signals = conditioned_signals(log, cutoff, where)
     desired = None
     if log.desired_position is not None:
         _, _, (desired,) = uniform_samples(log.t - log.t[0], log.desired_position)
@@ -296,7 +296,7 @@ def identify(log, robot, static, payload, prior, cutoff=CUTOFF, effort_held=True
                        "where one joint moves back and forth by a fraction of its break-away "
                        "displacement while every joint rests); write one with apfc excite "
                        "--presliding")
-    states = _model_states(signals, effort_held)
+    states = model_states(signals, effort_held)
     results = {}
     for j, name in enumerate(names):
         mine = [s for s in segments if s.joint == j]

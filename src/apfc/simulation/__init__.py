@@ -25,6 +25,7 @@ from apfc.simulation.status import estimate_groups, largest_estimates, run_statu
 from apfc.trajectory import RepeatedReference
 
 PLANTS = ("pinocchio", "mujoco")
+PLANT_METHODS = ("semi_implicit_euler", "rosenbrock2")  # timing.plant_method (§2, §2.1)
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
 
 SimulationDiverged = _core.SimulationDiverged
@@ -32,6 +33,15 @@ SimulationDiverged = _core.SimulationDiverged
 `time` (s) and `joint` (index) say where; on the C++ loop its `log` holds the logs up to
 the divergence (a dict of arrays, as `_core.run_closed_loop` returns), and from `simulate`
 its `result` is the Result of those logs (without metrics)."""
+
+
+def plant_method_order(method: str) -> int:
+    """The order of accuracy of the plant step `method` (1 for semi_implicit_euler, 2 for
+    rosenbrock2; docs/method.md §2.1), as the core declares it: what a convergence study's
+    Richardson estimate needs."""
+    if method not in PLANT_METHODS:
+        raise ValueError(f"unknown plant method {method!r}; known: {', '.join(PLANT_METHODS)}")
+    return int(_core.plant_method_order(method))
 
 
 def __getattr__(name):  # CONTROLLERS: the registry's names now (apfc.controllers.registry)

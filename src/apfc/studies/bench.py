@@ -193,7 +193,7 @@ def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: i
             "substep_thermal_vs_constant": _median(ratios)}
 
 
-def _states(scenario, rng):
+def controller_states(scenario, rng):
     """SAMPLES states along the reference, perturbed (a tracking error, v != v_d)."""
     reference = scenario.reference_samples()
     index = rng.integers(0, reference.q.shape[0], size=SAMPLES)
@@ -304,7 +304,7 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
             "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
 
 
-def _recommended_with_gain(scenario, composite_gain: str | None = None):
+def recommended_with_gain(scenario, composite_gain: str | None = None):
     """The recommended variant's controller (its table as given), optionally with the
     other form of its least-squares gain."""
     from apfc.scenario import Scenario
@@ -323,9 +323,9 @@ def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
     the least-squares gain, and their ratios. The laws alternate per repeat, so that a change
     of the machine's load between them moves every median alike."""
     laws = {"controller": build_controller(scenario, "adaptive_paper"),
-            "recommended": _recommended_with_gain(scenario),
-            "least_squares": _recommended_with_gain(scenario, "least_squares"),
-            "information": _recommended_with_gain(scenario, "information")}
+            "recommended": recommended_with_gain(scenario),
+            "least_squares": recommended_with_gain(scenario, "least_squares"),
+            "information": recommended_with_gain(scenario, "information")}
     times = {name: [] for name in laws}
     for _ in range(repeats):
         for name, law in laws.items():
@@ -358,7 +358,7 @@ def law_parts(name: str, repeats: int = 15, iterations: int = 3000) -> dict:
     if repeats < 1 or iterations < 1:
         raise ValueError(f"law_parts needs repeats and iterations >= 1, got {repeats}, {iterations}")
     scenario = scenario_for(name)
-    states = _states(scenario, np.random.default_rng(SEED))
+    states = controller_states(scenario, np.random.default_rng(SEED))
     laws = {}
     for label, variant, fields in PARTS:
         chosen = soak.variant_scenario(scenario, variant, "coarse")
@@ -390,7 +390,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     rng = np.random.default_rng(SEED)
     scenario = scenario_for(name)
     robot = scenario.robot_model()
-    q, v, q_d, v_d, a_d = _states(scenario, rng)
+    q, v, q_d, v_d, a_d = controller_states(scenario, rng)
     a = rng.normal(size=q.shape)
 
     out: dict = {"nv": robot.nv}

@@ -39,12 +39,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core
 from apfc.scenario import Scenario
-from apfc.simulation import simulate
+from apfc.simulation import PLANT_METHODS, plant_method_order, simulate
 from apfc.robot.units import fmt
 
-METHODS = ("semi_implicit_euler", "rosenbrock2")
+METHODS = PLANT_METHODS
 # Substeps per control period of each method's ladder.
 LADDER = {"semi_implicit_euler": (1, 2, 4, 10, 20), "rosenbrock2": (1, 2, 4, 10)}
 REFERENCE_SUBSTEPS = 100
@@ -122,7 +121,7 @@ def convergence(path, controller: str = "adaptive", plant: str | None = None,
 
     reference, _ = run(REFERENCE_METHOD, REFERENCE_SUBSTEPS)
     half, _ = run(REFERENCE_METHOD, REFERENCE_SUBSTEPS // 2)
-    richardson = 2 ** _core.plant_method_order(REFERENCE_METHOD) - 1
+    richardson = 2 ** plant_method_order(REFERENCE_METHOD) - 1
     v_sw = base.build().v_sw
     reference_error = {k: v / richardson for k, v in errors(half, reference, v_sw).items()}
 

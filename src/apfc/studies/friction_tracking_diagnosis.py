@@ -29,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import _core, controllers
+from apfc import controllers
 from apfc.controllers import registry, variants
 from apfc.friction import xi_FS
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
-from apfc.simulation import RUNAWAY_SPEED, metrics, simulate
+from apfc.simulation import build_plant, closed_loop, metrics, simulate
 from apfc.studies import soak, warmup_soak
 
 WARM_SCALES = (0.8, 0.8, 0.5, 1.0)  # Fc, Fs, Fv, vs at the published warm state (§12.2)
@@ -136,21 +136,9 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max, tail: floa
     experiment = case_scenario(scenario, case, minutes, tau_max, tables).build()
     n, dt = experiment.robot.nv, experiment.timing.control_period
     law = experiment.controller(registry.PAPER)  # the variant's table as written
-    cycle = list(experiment.reference.one_cycle_rows())
-    plant = _core.PinocchioPlant(experiment.robot.core, experiment.payload.mass,
-                                 experiment.payload.inertia,
-                                 [f.core for f in experiment.friction],
-                                 experiment.timing.plant_step, experiment.timing.plant_method)
-    if experiment.friction_drift is not None:  # a warm-up (docs/method.md §12)
-        plant.set_friction_drift(experiment.friction_drift)
-    plant.reset(cycle[0][0], np.zeros(n))
+    plant = build_plant(experiment)  # with the warm-up's drift tables, if any (§12)
     start = time.perf_counter()
-    log = _core.run_closed_loop(plant, law, *cycle, dt, experiment.timing.substeps,
-                                RUNAWAY_SPEED, None, sensing=experiment.sensing,
-                                actuation=experiment.actuation,
-                                payload_events=list(experiment.payload_events),
-                                samples=len(experiment.reference),
-                                log_every=int(round(soak.HISTORY_PERIOD / dt)))
+    log = closed_loop(experiment, law, plant, log_every=int(round(soak.HISTORY_PERIOD / dt)))
     wall = time.perf_counter() - start
     t, estimates = np.asarray(log["t"]), np.asarray(log["estimates"])
     theta = estimates[:, 2:2 + 8 * n].reshape(-1, n, 8)

@@ -158,7 +158,7 @@ def presliding_decompose(directory: Path, joint: str) -> dict:
     import glob
 
     from apfc.identify import presliding
-    from apfc.identify.fit import _model_states, _signals
+    from apfc.identify.fit import model_states, conditioned_signals
     from apfc.logs import read_log
 
     scenario = Scenario.from_toml(directory / "excite.toml")
@@ -182,8 +182,8 @@ def presliding_decompose(directory: Path, joint: str) -> dict:
     def relative(fit):
         return {"sigma0": fit.sigma0 / spec.sigma0 - 1, "sigma1": fit.sigma1 / spec.sigma1 - 1}
 
-    signals = _signals(log, presliding.CUTOFF, str(directory))
-    states = _model_states(signals, True)
+    signals = conditioned_signals(log, presliding.CUTOFF, str(directory))
+    states = model_states(signals, True)
     k = np.flatnonzero((signals.t + log.t[0] >= a) & (signals.t + log.t[0] <= b))
     out = {"log": relative(presliding.fit(
         signals.t[k], states[0][k, j], states[1][k, j],
@@ -424,7 +424,7 @@ def points(directory: Path) -> list[dict]:
     count changes over the run (std/mean: a few per cent when the joint slides smoothly,
     tens of per cent when it sticks and slips at the encoder's scale)."""
     from apfc.identify import identify, stribeck
-    from apfc.identify.fit import _model_states, _signals, run_error, segment_mean
+    from apfc.identify.fit import model_states, conditioned_signals, run_error, segment_mean
     from apfc.logs import read_log
 
     scenario = Scenario.from_toml(directory / "excite.toml")
@@ -432,8 +432,8 @@ def points(directory: Path) -> list[dict]:
     m, I = scenario.payload.mass, scenario.payload.inertia
     log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
     ident = identify(log, robot, prior=(m, I))
-    signals = _signals(log, 8.0, str(directory))
-    states = _model_states(signals, True)
+    signals = conditioned_signals(log, 8.0, str(directory))
+    states = model_states(signals, True)
     stride = max(1, int(round(0.05 / signals.dt)))
     rows = []
     for p in ident.points:

@@ -23,11 +23,10 @@ from typing import Callable
 
 import numpy as np
 
-from apfc import _core, trajectory
 from apfc.controllers import registry, variants
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SENSING_PRESETS
-from apfc.simulation import RUNAWAY_SPEED
+from apfc.simulation import SimulationDiverged, build_plant, closed_loop
 from apfc.simulation.status import run_status
 from apfc.robot.units import fmt
 
@@ -181,35 +180,16 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     law = experiment.controller({**{name: name for name in BASELINES},
                                  "robust": "adaptive_robust"}.get(controller, registry.PAPER))
     n = experiment.robot.nv
-    timing = experiment.timing
-    dt = timing.control_period
-    reference = experiment.reference
-    samples = len(reference)
-    # One cycle; the loop repeats it (row k mod (rows - 1)), so the hour is never tiled.
-    if isinstance(reference, trajectory.RepeatedReference):
-        cycle = list(reference.one_cycle_rows())
-    else:  # a soak of one cycle
-        cycle = [np.ascontiguousarray(x) for x in (reference.q, reference.v, reference.a)]
-    m, inertia = scenario.payload.mass, scenario.payload.inertia
-    plant = _core.PinocchioPlant(experiment.robot.core, m, inertia,
-                                 [f.core for f in experiment.friction], timing.plant_step,
-                                 timing.plant_method)
-    if timing.plant_tolerance is not None:
-        plant.tolerance = timing.plant_tolerance
-    if experiment.friction_drift is not None:  # a warm-up: the scenario's drift tables
-        plant.set_friction_drift(experiment.friction_drift)
-    plant.reset(cycle[0][0], np.zeros(n))
+    dt = experiment.timing.control_period
+    # The loop repeats the reference's one cycle (closed_loop), so the hour is never tiled.
+    plant = build_plant(experiment)
     window = int(round(WINDOW / dt))
     diverged_at = None
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
-        log = _core.run_closed_loop(
-            plant, law, *cycle, dt, timing.substeps, RUNAWAY_SPEED, None,
-            sensing=experiment.sensing, actuation=experiment.actuation,
-            payload_events=list(experiment.payload_events), samples=samples,
-            log_every=int(round(HISTORY_PERIOD / dt)), statistics_window=window,
-            progress=progress)
-    except _core.SimulationDiverged as error:
+        log = closed_loop(experiment, law, plant, log_every=int(round(HISTORY_PERIOD / dt)),
+                          statistics_window=window, progress=progress)
+    except SimulationDiverged as error:
         diverged_at = float(error.time)
         log = error.log
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start

@@ -15,7 +15,7 @@ whose JSON holds only finite numbers (exit 0), SimulationDiverged printed as one
 (exit 3). Anything else (another exception type, an internal error, more than one line,
 a traceback, a non-finite number after exit 0) is counted as a failure and kept:
 
-    python -m apfc.studies.fuzz_inputs --scenarios 10000 --specs 2000 --json out/fuzz.json
+    python -m apfc.cli.fuzz_inputs --scenarios 10000 --specs 2000 --json out/fuzz.json
 """
 
 from __future__ import annotations
@@ -425,22 +425,12 @@ def _one_line_cli(argv: list[str]) -> tuple[int, str, str, BaseException | None]
     """Run the command line in this process: (exit code, stdout, stderr, the exception it
     reported, if any)."""
     reported: list[BaseException] = []
-    original = cli._report
-
-    def spy(args, kind, error, code):
-        reported.append(error)
-        return original(args, kind, error, code)
-
     out, err = io.StringIO(), io.StringIO()
-    cli._report = spy
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = cli.main(argv)
-            except SystemExit as stop:  # argparse
-                code = stop.code if isinstance(stop.code, int) else 2
-    finally:
-        cli._report = original
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main(argv, reported=reported)
+        except SystemExit as stop:  # argparse
+            code = stop.code if isinstance(stop.code, int) else 2
     return code, out.getvalue(), err.getvalue(), reported[0] if reported else None
 
 

@@ -1,0 +1,102 @@
+"""Instructions per controller step (callgrind), for each law of `apfc bench` on its states:
+instruction counts do not drift with the machine's load, as the bench's times do
+(docs/performance.md, "The step's cost in instructions").
+
+    valgrind --tool=callgrind --collect-atstart=no \\
+      --toggle-collect='apfc::AdaptiveController::computeTorque*' \\
+      --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions run DIR 1000
+    python -m apfc.studies.step_instructions summary DIR 1000
+
+`run` builds every law once (imports and set-up are not counted: collection is on only
+inside AdaptiveController::computeTorque), then steps each in a forked child (one
+callgrind file per child, DIR/labels.txt maps them) through ITERATIONS steps of
+apfc.studies.bench's states; `summary` prints Ir per step and the ratio to the paper law's.
+The laws: the paper's, the recommended variant with the covariance form (least_squares)
+and the information form (information) of its gain, recommended_gradient.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from apfc import _core
+from apfc.robot.units import fmt
+from apfc.studies import bench, step_replay
+
+LAWS = ("paper", "least_squares", "information", "gradient")
+TOTALS = re.compile(r"([\d,]+)\s+(?:\(100.0%\)\s+)?PROGRAM TOTALS")
+
+
+def run(out: Path, iterations: int, robots=bench.ROBOTS, laws=LAWS) -> list[str]:
+    """Step each law ITERATIONS times in a child of its own; the labels, in order."""
+    jobs = []
+    for robot in robots:
+        scenario = bench.scenario_for(robot)
+        states = bench.controller_states(scenario, np.random.default_rng(bench.SEED))
+        for law in laws:
+            jobs.append((f"{robot}.{law}", step_replay.law_controller(scenario, law), states))
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "labels.txt", "w") as labels:
+        for label, controller, states in jobs:
+            pid = os.fork()
+            if pid == 0:  # the child steps and leaves at once (no interpreter shutdown)
+                _core.bench.controller_step_us(controller, *states, 1, iterations)
+                os._exit(0)
+            os.waitpid(pid, 0)
+            labels.write(f"{pid} {label}\n")
+    return [label for label, _, _ in jobs]
+
+
+def instructions(annotated: str) -> int:
+    """The PROGRAM TOTALS of callgrind_annotate's output."""
+    found = TOTALS.search(annotated)
+    if found is None:
+        raise ValueError("no PROGRAM TOTALS line in callgrind_annotate's output")
+    return int(found.group(1).replace(",", ""))
+
+
+def summary(out: Path, iterations: int) -> dict[str, dict]:
+    """{label: {"per_step": Ir per step, "vs_paper": its ratio to the same robot's paper
+    law}} from DIR's callgrind files."""
+    counts = {}
+    for line in (out / "labels.txt").read_text().splitlines():
+        pid, label = line.split()
+        text = subprocess.run(["callgrind_annotate", str(out / f"cg.{pid}.out")],
+                              capture_output=True, text=True, check=True).stdout
+        counts[label] = instructions(text) / iterations
+    return {label: {"per_step": count, "vs_paper": count / counts[label.split(".")[0] + ".paper"]}
+            for label, count in counts.items()}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m apfc.studies.step_instructions",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("command", choices=("run", "summary"))
+    parser.add_argument("directory", type=Path)
+    parser.add_argument("iterations", type=int)
+    args = parser.parse_args(argv)
+    try:
+        if args.iterations < 1:
+            raise ValueError(f"iterations must be at least 1, got {args.iterations}")
+        if args.command == "run":
+            run(args.directory, args.iterations)
+            return 0
+        rows = summary(args.directory, args.iterations)
+    except (ValueError, OSError, KeyError, subprocess.CalledProcessError) as error:
+        print(f"step_instructions: error: {error}", file=sys.stderr)
+        return 2
+    for label, row in rows.items():
+        print(f"{label:22s} {fmt(round(row['per_step'])):>9s} Ir/step  "
+              f"{fmt(row['vs_paper'], 3):>5s}x the paper law's")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
