@@ -77,6 +77,32 @@ struct Sized : Part {
   Eigen::Index nv;
 };
 
+// Either form of the least-squares gain (covariance or information, docs/method.md §9.5):
+// the same constructor and step, checked the same way; the caller adds the form's matrix.
+template <class Form>
+nb::class_<Sized<Form>> bindLeastSquaresForm(nb::module_& parts, const char* name) {
+  return nb::class_<Sized<Form>>(parts, name)
+      .def(
+          "__init__",
+          [](Sized<Form>* self, const AdaptiveGains& gains, double dt) {
+            const Eigen::Index n = checkedLawGains(gains, dt);
+            new (self) Sized<Form>(Form(gains, dt, true), n);
+          },
+          nb::arg("gains"), nb::arg("dt"))
+      .def(
+          "step",
+          [](Sized<Form>& g, const PyLawInputs& in, const LeakageTerm& leakage,
+             const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
+            checkStepRows(in, fs.rows(), g.nv);
+            check::rows(box.lower().theta_FS.rows(), g.nv, "box");
+            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
+            g.step(in.view(), leakage, box, e);
+            return asTuple(e);
+          },
+          nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
+          nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)");
+}
+
 }  // namespace
 
 void bindAdaptation(nb::module_& m) {
@@ -175,48 +201,9 @@ void bindAdaptation(nb::module_& m) {
           nb::arg("inputs"), nb::arg("leakage"), nb::arg("m"), nb::arg("I"), nb::arg("theta_FS"),
           nb::arg("theta_FD"), "x_{k+1} (before the box)");
 
-  nb::class_<Sized<LeastSquaresGain>>(parts, "LeastSquaresGain")
-      .def(
-          "__init__",
-          [](Sized<LeastSquaresGain>* self, const AdaptiveGains& gains, double dt) {
-            const Eigen::Index n = checkedLawGains(gains, dt);
-            new (self) Sized<LeastSquaresGain>(LeastSquaresGain(gains, dt, true), n);
-          },
-          nb::arg("gains"), nb::arg("dt"))
-      .def(
-          "step",
-          [](Sized<LeastSquaresGain>& g, const PyLawInputs& in, const LeakageTerm& leakage,
-             const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
-            checkStepRows(in, fs.rows(), g.nv);
-            check::rows(box.lower().theta_FS.rows(), g.nv, "box");
-            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
-            g.step(in.view(), leakage, box, e);
-            return asTuple(e);
-          },
-          nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
-          nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
+  bindLeastSquaresForm<LeastSquaresGain>(parts, "LeastSquaresGain")
       .def_prop_ro("P", [](const Sized<LeastSquaresGain>& g) { return g.P(); });
-
-  nb::class_<Sized<InformationGain>>(parts, "InformationGain")
-      .def(
-          "__init__",
-          [](Sized<InformationGain>* self, const AdaptiveGains& gains, double dt) {
-            const Eigen::Index n = checkedLawGains(gains, dt);
-            new (self) Sized<InformationGain>(InformationGain(gains, dt, true), n);
-          },
-          nb::arg("gains"), nb::arg("dt"))
-      .def(
-          "step",
-          [](Sized<InformationGain>& g, const PyLawInputs& in, const LeakageTerm& leakage,
-             const ParameterBox& box, double m_, double I, const ThetaFS& fs, const ThetaFD& fd) {
-            checkStepRows(in, fs.rows(), g.nv);
-            check::rows(box.lower().theta_FS.rows(), g.nv, "box");
-            AdaptiveEstimates e = makeEstimates(m_, I, fs, fd);
-            g.step(in.view(), leakage, box, e);
-            return asTuple(e);
-          },
-          nb::arg("inputs"), nb::arg("leakage"), nb::arg("box"), nb::arg("m"), nb::arg("I"),
-          nb::arg("theta_FS"), nb::arg("theta_FD"), "x_{k+1} (before the clip)")
+  bindLeastSquaresForm<InformationGain>(parts, "InformationGain")
       .def_prop_ro(
           "information", [](const Sized<InformationGain>& g) { return g.information(); },
           "Omega = P^-1, dense N x N (its arrow: docs/method.md §9.5)");

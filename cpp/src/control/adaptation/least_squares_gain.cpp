@@ -66,17 +66,8 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
     tracking_step_ += gain_.col(nonzero_[t]) * gradient_[nonzero_[t]];
   }
   linear_ -= dt_ * tracking_step_;
-  if (leak) {  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
-    const LeakageOptions& o = leakage.options();
-    const double payload_scale = leakage.payloadScale(S_delta);
-    linear_[0] -= dt_ * gamma_m_ * o.sigma_m * payload_scale * (linear_k_[0] - o.m_nominal);
-    linear_[1] -= dt_ * gamma_I_ * o.sigma_I * payload_scale * (linear_k_[1] - o.I_nominal);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      linear_.segment<8>(2 + 8 * i) -=
-          leakage.frictionStep(dt_, o.sigma_FS, leakage.jointScale(S_delta[i]),
-                               Gamma_FS_.row(i).transpose(), linear_k_.segment<8>(2 + 8 * i));
-    }
-  }
+  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
+  if (leak) leakage.stepLinear(dt_, gamma_m_, gamma_I_, Gamma_FS_, S_delta, linear_k_, linear_);
   for (Eigen::Index i = 0; i < n; ++i) stepDynamicFriction(i, in, Gamma_FD_, leakage, dt_, x);
   // The prediction error as one recursive-least-squares update of all joints' rows
   // X_i = (w_i, 0.., phi_i at joint i's block, ..0), weight r_i dt, at the current x:

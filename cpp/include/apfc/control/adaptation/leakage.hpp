@@ -37,6 +37,12 @@ class LeakageTerm {
     static_assert(Theta::SizeAtCompileTime != Eigen::Dynamic, "theta must be fixed-size");
     return (dt * sigma * scale) * gain.cwiseProduct(theta);
   }
+  // The leakage's step on the linear estimates x = (m, I, theta_FS) of the least-squares
+  // gains, which keep it on the diagonal gains (gamma_m, gamma_I, Gamma_FS) as without P
+  // (docs/method.md §9.5): x -= dt sigma scale gamma (x_k - x_0), at the step's start x_k.
+  // x and x_k have 2 + 8 nv entries; nothing is allocated.
+  void stepLinear(double dt, double gamma_m, double gamma_I, const Matrix& Gamma_FS,
+                  const Vector& S_delta, const Vector& x_k, Vector& x) const;
   const LeakageOptions& options() const { return options_; }
 
  private:
