@@ -6,6 +6,7 @@ Walks src/apfc with ast, so an import hidden inside a function counts as well as
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "src" / "apfc"
@@ -168,3 +169,26 @@ def test_the_private_name_walker_sees_attributes_and_imports():
     tree = ast.parse("from apfc.sweep import plots\nfrom apfc.robot import _cache\n"
                      "plots._colorbar(1)\nplots.save(2)\nx._y\n")
     assert private_uses(tree) == {"plots._colorbar", "apfc.robot._cache"}
+
+
+# -- every study has a test of its own (issue 22: a reduced-size run of each) ----------------
+# Tests that name every module for another reason (the layout, the printed-number rule, the
+# docs' commands) do not count.
+NOT_A_STUDY_TEST = {"test_layout.py", "test_printed_numbers.py", "test_docs_commands.py"}
+
+
+def test_every_study_module_is_imported_by_a_test_of_its_own():
+    tests = PACKAGE.parent.parent / "tests"
+    imported = set()
+    for path in tests.glob("test_*.py"):
+        if path.name in NOT_A_STUDY_TEST:
+            continue
+        text = path.read_text()
+        imported |= imported_modules(ast.parse(text), "tests." + path.stem)
+        # a study run by its name (runpy.run_module, `python -m` in a subprocess)
+        imported |= set(re.findall(r"[\"'](apfc\.studies\.\w+)[\"']", text))
+    studies = {module for path, module in upper_modules()
+               if module.startswith("apfc.studies.") and path.name != "__init__.py"}
+    untested = sorted(m for m in studies
+                      if m not in imported and not any(n.startswith(m + ".") for n in imported))
+    assert not untested, untested

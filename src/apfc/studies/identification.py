@@ -40,35 +40,51 @@ NAMES = ("Fc", "Fs", "vs", "Fv")
 GOALS = {"Fc": 0.05, "Fs": 0.10, "vs": 0.25, "Fv": 0.05, "mass": 0.03, "inertia": 0.10}
 
 
-def apfc(arguments: list[str]) -> int:
-    """One `apfc` command in its own process (studies sit below the command line)."""
-    return subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
+def apfc(arguments: list[str]) -> None:
+    """One `apfc` command in its own process (studies sit below the command line); a
+    command that fails stops the study with its command line (its own error is above)."""
+    code = subprocess.run([sys.executable, "-m", "apfc.cli", *arguments]).returncode
+    if code != 0:
+        raise RuntimeError(f"apfc {' '.join(arguments)} exited with {code}")
 
 
-def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False,
-               fit_offset: bool = False) -> dict:
+def excited_log(robot: str, sensing: str, out: Path, reuse: bool,
+                excite_options: tuple[str, ...] = ()) -> tuple[Path, Path, Path, dict]:
+    """(DIR, DIR/excite.toml, DIR/run.mcap, the two commands' wall times) of the round trip's
+    first half, DIR = out/ROBOT_SENSING:
+
+        apfc excite SCENARIO -o DIR/excite.toml --sensing PRESET [excite_options]
+        apfc simulate DIR/excite.toml --controller pid --log DIR/run.mcap --out DIR/sim
+
+    `reuse`: an earlier run's files, if both are there, are kept (no times then)."""
     directory = out / f"{robot}_{sensing}"
     directory.mkdir(parents=True, exist_ok=True)
     excite, log = directory / "excite.toml", directory / "run.mcap"
     timing = {}
     if not (reuse and log.exists() and excite.exists()):
         started = time.perf_counter()
-        assert apfc(["excite", str(SCENARIOS[robot]), "-o", str(excite), "--sensing",
-                     sensing]) == 0
+        apfc(["excite", str(SCENARIOS[robot]), "-o", str(excite), "--sensing", sensing,
+              *excite_options])
         timing["excite_s"] = time.perf_counter() - started
         started = time.perf_counter()
-        assert apfc(["simulate", str(excite), "--controller", "pid", "--log", str(log),
-                     "--out", str(directory / "sim")]) == 0
+        apfc(["simulate", str(excite), "--controller", "pid", "--log", str(log),
+              "--out", str(directory / "sim")])
         timing["simulate_s"] = time.perf_counter() - started
+    return directory, excite, log, timing
+
+
+def round_trip(robot: str, sensing: str, out: Path, reuse: bool = False,
+               fit_offset: bool = False) -> dict:
+    directory, excite, log, timing = excited_log(robot, sensing, out, reuse)
     started = time.perf_counter()
-    assert apfc(["identify", str(log), "--scenario", str(excite), "-o",
-                 str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
-                 "--json", str(directory / "identified.json")]) == 0
+    apfc(["identify", str(log), "--scenario", str(excite), "-o",
+          str(directory / "identified.toml"), "--figure", str(directory / "friction.png"),
+          "--json", str(directory / "identified.json")])
     timing["identify_s"] = time.perf_counter() - started
     if fit_offset:
-        assert apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
-                     str(directory / "identified_offset.toml"), "--json",
-                     str(directory / "identified_offset.json")]) == 0
+        apfc(["identify", str(log), "--scenario", str(excite), "--fit-offset", "-o",
+              str(directory / "identified_offset.toml"), "--json",
+              str(directory / "identified_offset.json")])
     identified = json.loads((directory / "identified.json").read_text())
     scenario = Scenario.from_toml(excite)
     summary = compare(scenario, identified, robot, sensing, timing)
@@ -89,22 +105,10 @@ def presliding_round_trip(robot: str, sensing: str, out: Path, reuse: bool = Fal
 
     with the scenario's (true) static friction and payload, and sigma0, sigma1 per joint
     against the truth."""
-    directory = out / f"{robot}_{sensing}"
-    directory.mkdir(parents=True, exist_ok=True)
-    excite, log = directory / "excite.toml", directory / "run.mcap"
-    timing = {}
-    if not (reuse and log.exists() and excite.exists()):
-        started = time.perf_counter()
-        assert apfc(["excite", str(SCENARIOS[robot]), "-o", str(excite), "--sensing", sensing,
-                     "--presliding-only"]) == 0
-        timing["excite_s"] = time.perf_counter() - started
-        started = time.perf_counter()
-        assert apfc(["simulate", str(excite), "--controller", "pid", "--log", str(log),
-                     "--out", str(directory / "sim")]) == 0
-        timing["simulate_s"] = time.perf_counter() - started
-    assert apfc(["identify", str(log), "--scenario", str(excite), "--presliding-only", "-o",
-                 str(directory / "identified.toml"), "--json",
-                 str(directory / "identified.json")]) == 0
+    directory, excite, log, timing = excited_log(robot, sensing, out, reuse,
+                                                  ("--presliding-only",))
+    apfc(["identify", str(log), "--scenario", str(excite), "--presliding-only", "-o",
+          str(directory / "identified.toml"), "--json", str(directory / "identified.json")])
     identified = json.loads((directory / "identified.json").read_text())
     scenario = Scenario.from_toml(excite)
     rows = []
