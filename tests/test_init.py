@@ -122,6 +122,24 @@ def test_limits_too_tight_for_motion_are_named(capsys, tmp_path):
     assert "joint2" in err and "too tight" in err
 
 
+def test_a_velocity_limit_of_zero_is_written_as_none_not_as_a_limit(tmp_path):
+    # URDF authors write velocity="0" for "unspecified" (example-robot-data's double
+    # pendulum): the reference's comment must not read "peak speed 0.97 (limit 0)".
+    text = robots.SCARA_URDF.read_text()
+    text, count = re.subn(r'(<joint name="joint2".*?<limit[^>]*?)velocity="[^"]*"',
+                          r'\1velocity="0"', text, flags=re.S)
+    assert count == 1
+    urdf = tmp_path / "scara_no_speed_limit.urdf"
+    urdf.write_text(text)
+    out = tmp_path / "a.toml"
+    assert main(["init", "--urdf", str(urdf), "--payload-frame", "tool_flange", "-o",
+                 str(out)]) == 0
+    lines = {line.split(":")[0].strip("# "): line for line in out.read_text().splitlines()
+             if re.match(r"#   joint\d: ", line)}
+    assert lines["joint2"].endswith("(no velocity limit in the URDF)")
+    assert lines["joint1"].endswith("(limit 6.7)")  # the URDF's own
+
+
 def test_a_control_period_too_long_for_any_gain_is_named(capsys, tmp_path):
     err = _fails(capsys, "--robot", "ur3", "--control-period", "0.1", "-o",
                  str(tmp_path / "a.toml"))

@@ -374,8 +374,11 @@ def _render_reference(p: Placeholders) -> list[str]:
         "Self-collision is NOT checked.",
     ]
     for j, s, a, speed, note in zip(joints, p.start, p.amplitude, p.peak_speed, p.range_notes):
+        # a velocity limit of 0 (or none) is the URDF's "unspecified": the amplitude alone sets it
+        limit = (f"limit {j.velocity:.3g}" if j.velocity > 0 and math.isfinite(j.velocity)
+                 else "no velocity limit in the URDF")
         lines.append(f"#   {j.name}: {s:.3f} -> {s + a:.3f} (limits {j.lower:.3g}..{j.upper:.3g}"
-                     f"{note}), peak speed {speed:.3g} (limit {j.velocity:.3g})")
+                     f"{note}), peak speed {speed:.3g} ({limit})")
     lines += [
         "[reference]",
         'kind = "back_and_forth"',
