@@ -8,7 +8,9 @@ A command is a module in this package with
   by the formatter);
 - ``run(args) -> int``: the exit code.
 
-Adding a command is one module and one line in ``COMMANDS``.
+Adding a command is one module and one line in ``COMMANDS``. Two modules are not commands:
+``_common`` (what several commands share) and ``fuzz_inputs`` (the fuzzer of the command
+line's inputs, which drives ``main`` in-process: docs/reliability.md).
 """
 
 from __future__ import annotations
