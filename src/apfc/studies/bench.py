@@ -77,11 +77,14 @@ from pathlib import Path
 import numpy as np
 
 from apfc import _core
+from apfc.robot.units import fmt
+from apfc.scenario import Scenario, friction_drift
 from apfc.scenario import shipped as scenarios
-from apfc.scenario import Scenario
 from apfc.scenario.shipped import sensing_table
 from apfc.simulation import build_controller, simulate
-from apfc.robot.units import fmt
+from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
+from apfc.sweep import engine
+from apfc.sweep.spec import SweepSpec
 
 ROBOTS = ("scara", "panda")
 TARGETS = {
@@ -171,8 +174,6 @@ def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: i
     plant without it, alternating per repeat from the same state. One plant object, its
     drift switched on and off: two plant objects timed against each other differ by up to
     5 % on this machine (their memory's placement), more than the drift's cost."""
-    from apfc.scenario import friction_drift
-
     experiment = scenario.build()
     drift = friction_drift.build(friction_drift.FrictionThermalSpec(), [], None,
                                  list(experiment.friction), experiment.reference,
@@ -213,8 +214,6 @@ def _gravity_torque(scenario, q0) -> np.ndarray:
 
 def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float:
     import mujoco
-
-    from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
 
     robot = scenario.robot_model()
     m, d = load_mujoco(robot, scenario.payload.mass, scenario.payload.inertia,
@@ -307,7 +306,6 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
 def recommended_with_gain(scenario, composite_gain: str | None = None):
     """The recommended variant's controller (its table as given), optionally with the
     other form of its least-squares gain."""
-    from apfc.scenario import Scenario
     from apfc.studies import soak
 
     variant = soak.variant_scenario(scenario, "recommended", "coarse")
@@ -483,9 +481,6 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     same sweep again with the plant step of before §2.1 (LEGACY_STEP), right after on the
     same cluster settings: ``legacy_wall_s`` and ``wall_vs_legacy_step`` = wall_s /
     legacy_wall_s (both including their cluster's start)."""
-    from apfc.sweep import engine
-    from apfc.sweep.spec import SweepSpec
-
     document = {
         "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
         "samples": runs, "seed": SEED,
@@ -554,9 +549,6 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     batching (``legacy_batch_size`` runs a task), so that only the plant step differs.
     shipped: the shipped step's sweep's rows, for ``worker_cpu_vs_legacy_step`` (the ratio
     of the CPU time per run on a worker)."""
-    from apfc.sweep import engine
-    from apfc.sweep.spec import SweepSpec
-
     report: dict = {}
     start = time.perf_counter()
     frame = engine.sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}),

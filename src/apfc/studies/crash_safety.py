@@ -29,6 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from apfc.controllers import registry
+from apfc.scenario import Scenario
+from apfc.scenario.shipped import PAPER_SCARA
+from apfc.simulation import simulate
+
 DASK = Path(sys.executable).with_name("dask")
 BATCH = 4  # runs per task in spec_text: one part file each
 
@@ -177,11 +182,6 @@ def worker_kills(directory: Path, runs: int, kills: int) -> dict:
 def rss(runs: int) -> dict:
     import psutil
 
-    from apfc.scenario import Scenario
-    from apfc.scenario.shipped import PAPER_SCARA
-    from apfc.simulation import simulate
-    from apfc.simulation import CONTROLLERS
-
     # The paper's motion shortened to 0.5 s, its amplitudes scaled by (0.5 / 2.2)^2 so that
     # its accelerations stay the paper's.
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
@@ -192,7 +192,8 @@ def rss(runs: int) -> dict:
     process = psutil.Process()
     samples = []
     for k in range(runs):
-        simulate(scenario, CONTROLLERS[k % len(CONTROLLERS)])
+        names = registry.names()
+        simulate(scenario, names[k % len(names)])
         samples.append(process.memory_info().rss / 2**20)
     samples = np.asarray(samples)
     tail = samples[len(samples) // 3:]

@@ -16,7 +16,13 @@ import json
 import time
 from pathlib import Path
 
+from apfc.controllers.variants import scenario_document, sensing_spec
+from apfc.gains import check_scenario
 from apfc.robot.units import fmt
+from apfc.scenario import Scenario
+from apfc.scenario.init import init
+from apfc.scenario.shipped import SCENARIO_DIR
+from apfc.simulation import SimulationDiverged, simulate
 from apfc.studies.doc_tables import write_between
 
 CONTROLLERS = ("pid", "adaptive", "adaptive_paper")
@@ -37,8 +43,6 @@ def repeated(document: dict, cycles: int) -> dict:
 
 
 def _run(scenario, controller) -> dict:
-    from apfc.simulation import SimulationDiverged, simulate
-
     try:
         metrics = simulate(scenario, controller).metrics
     except SimulationDiverged as error:
@@ -52,15 +56,9 @@ def measure(scenario, cycles: int) -> dict:
     """One scenario: its gains check with a one-period delay, the three laws under
     SENSING over `cycles` cycles, and pid/adaptive over PAYLOAD_SCALES (ideal sensing,
     the true payload scaled by an event at t = 0: the controllers keep the nominal one)."""
-    from apfc.gains import check_scenario
-    from apfc.scenario import Scenario
     from apfc.studies.soak import identification
-    from apfc.controllers.variants import sensing_spec
-
     source = Path(scenario.source) if scenario.source else None
     report = check_scenario(scenario, 2.0, delay=True)
-    from apfc.controllers.variants import scenario_document
-
     document = scenario_document(scenario)
     row = {"scenario": scenario.name, "nv": scenario.robot_model().nv,
            "payload": [scenario.payload.mass, scenario.payload.inertia],
@@ -135,9 +133,6 @@ def table(rows: list[dict]) -> str:
 
 
 def main(argv=None) -> int:
-    from apfc.scenario.init import init
-    from apfc.scenario import Scenario
-    from apfc.scenario.shipped import SCENARIO_DIR
     from apfc.studies.own_robot_table import ARMS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -24,17 +24,26 @@ errors it is. The rows go to DIR/../roundtrip.json (appended per robot and prese
 from __future__ import annotations
 
 import argparse
+import glob
 import json
+import subprocess
+import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
+import pinocchio
 
-import subprocess
-import sys
+from apfc.friction import LuGre, PiecewiseLinearFriction
+from apfc.identify import identify, presliding, stribeck
+from apfc.identify.fit import conditioned_signals, model_states, run_error, segment_mean
+from apfc.identify.prior import SIGMAS
+from apfc.logs import read_log
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SCENARIOS
+from apfc.simulation import simulate
 
 NAMES = ("Fc", "Fs", "vs", "Fv")
 GOALS = {"Fc": 0.05, "Fs": 0.10, "vs": 0.25, "Fv": 0.05, "mass": 0.03, "inertia": 0.10}
@@ -159,12 +168,6 @@ def presliding_decompose(directory: Path, joint: str) -> dict:
     identify processes it, (b) the simulation's true states at the control intervals'
     middles with the raw applied torque (the torque balance without the log's quantization and
     filter), (c) the plant's own q, v and friction torque tau_F at the samples."""
-    import glob
-
-    from apfc.identify import presliding
-    from apfc.identify.fit import model_states, conditioned_signals
-    from apfc.logs import read_log
-
     scenario = Scenario.from_toml(directory / "excite.toml")
     robot = scenario.robot_model()
     j = robot.joint_names.index(joint)
@@ -229,12 +232,6 @@ def tracking_check(robot: str, identified: dict) -> dict:
     by the identified ones (D_FM by apfc.identify.prior's rule from them, v_sw their
     two-line model's), against the same construction from the true values (standard errors
     0): the scenario built from identification predicts the run within this ratio."""
-    import tomllib
-
-    from apfc.friction import LuGre, PiecewiseLinearFriction
-    from apfc.identify.prior import SIGMAS
-    from apfc.simulation import simulate
-
     path = SCENARIOS[robot]
     base = tomllib.loads(path.read_text())
     errors = {e["joint"]: e for e in identified["identification"]["friction_errors"]}
@@ -393,9 +390,6 @@ def diagnose(directory: Path) -> list[dict]:
     standard deviation of the applied torque within a run, and the rms error that a run's
     mean torque would have if it were taken over the regressor's 50 ms samples alone
     instead of every sample (the aliasing that apfc.identify.fit.segment_mean avoids)."""
-    from apfc.identify import identify
-    from apfc.logs import read_log
-
     scenario = Scenario.from_toml(directory / "excite.toml")
     robot = scenario.robot_model()
     log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
@@ -427,10 +421,6 @@ def points(directory: Path) -> list[dict]:
     batch means it replaced gave it; and the spread of the intervals between the encoder's
     count changes over the run (std/mean: a few per cent when the joint slides smoothly,
     tens of per cent when it sticks and slips at the encoder's scale)."""
-    from apfc.identify import identify, stribeck
-    from apfc.identify.fit import model_states, conditioned_signals, run_error, segment_mean
-    from apfc.logs import read_log
-
     scenario = Scenario.from_toml(directory / "excite.toml")
     robot = scenario.robot_model()
     m, I = scenario.payload.mass, scenario.payload.inertia
@@ -493,11 +483,6 @@ def decompose(directory: Path, joint: str) -> list[dict]:
     (pinocchio.rnea of the model with the payload) at the sample states and at the middle of
     each control period (the torque is held over it), the plant's mean friction against the
     static curve at the run's speed, and the friction level that identify measured there."""
-    import pinocchio
-
-    from apfc.identify import identify, stribeck
-    from apfc.logs import read_log
-
     scenario = Scenario.from_toml(directory / "excite.toml")
     robot = scenario.robot_model()
     j = robot.joint_names.index(joint)

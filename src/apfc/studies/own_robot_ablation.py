@@ -19,6 +19,8 @@ import copy
 import numpy as np
 
 from apfc.robot.units import fmt
+from apfc.scenario import Scenario
+from apfc.simulation import simulate
 
 SCALES = (1.0, 2.0, 0.5)
 
@@ -46,9 +48,6 @@ VARIANTS = {
 
 def ablate(path, scales=SCALES, variants=tuple(VARIANTS)) -> list[str]:
     """The table's lines: per payload scale, each named variant of VARIANTS."""
-    from apfc.scenario import Scenario
-    from apfc.simulation import simulate
-
     scenario = Scenario.from_toml(path)
     document = scenario.model_dump(exclude={"source"})
     joints = scenario.robot_model().joint_names

@@ -19,7 +19,13 @@ import json
 import time
 from pathlib import Path
 
+from apfc.controllers import registry
+from apfc.controllers.variants import scenario_document
+from apfc.gains import check_scenario
 from apfc.robot.units import fmt
+from apfc.scenario import Scenario
+from apfc.scenario.init import init
+from apfc.simulation import SimulationDiverged, simulate
 from apfc.studies.doc_tables import replace_between
 
 ARMS = ("xarm7", "ur3", "ur10", "z1", "so101", "kinova")
@@ -29,17 +35,10 @@ MARKERS = "<!-- own-robot table{}: begin -->", "<!-- own-robot table{}: end -->"
 
 
 def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
-    from apfc.gains import check_scenario
-    from apfc.scenario.init import init
-    from apfc.scenario import Scenario
-    from apfc.simulation import CONTROLLERS, SimulationDiverged, simulate
-
     stem = arm + _suffix(armature) + ("" if control_period == 1e-3 else f"_dt{control_period:g}")
     path = init(robot_name=arm, out=out / f"{stem}.toml", armature=armature,
                 control_period=control_period)
     scenario = Scenario.from_toml(path)
-    from apfc.controllers.variants import scenario_document
-
     document = scenario_document(scenario)
     rows = []
     for scale in SCALES:
@@ -48,7 +47,7 @@ def measure(arm: str, out: Path, armature=None, control_period=1e-3) -> dict:
         changed["payload"]["inertia"] *= scale
         run = Scenario.from_dict(changed, source=path)
         row = {"payload_scale": scale, "E_A": {}, "per_joint_E_A": {}}
-        for controller in CONTROLLERS:
+        for controller in registry.names():  # at call time: a registered law counts
             try:
                 metrics = simulate(run, controller).metrics
                 row["E_A"][controller] = metrics["E_A"]

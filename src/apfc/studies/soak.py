@@ -23,12 +23,13 @@ from typing import Callable
 
 import numpy as np
 
+from apfc import figures
 from apfc.controllers import registry, variants
+from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SENSING_PRESETS
-from apfc.simulation import SimulationDiverged, build_plant, closed_loop
+from apfc.simulation import SimulationDiverged, build_plant, closed_loop, simulate
 from apfc.simulation.status import run_status
-from apfc.robot.units import fmt
 
 # "ideal": no [sensing] table; the others are the presets of apfc.scenario.shipped.
 SENSING = ("ideal", *SENSING_PRESETS)
@@ -76,8 +77,6 @@ def variant_table(scenario: Scenario, name: str, sensing: str) -> str:
 def torque_limits(scenario: Scenario) -> np.ndarray:
     """TORQUE_LIMIT_FACTOR x the per-joint peak |tau| of the model-based controller on one
     cycle of the reference with ideal sensing (a limit the arm's motors would have)."""
-    from apfc.simulation import simulate
-
     result = simulate(scenario, "model_based", "pinocchio")
     return TORQUE_LIMIT_FACTOR * np.abs(result.tau).max(axis=0)
 
@@ -247,8 +246,6 @@ def _estimates_history(log: dict, n: int, adapts: bool, payload_factor, m: float
 def identification(scenario: Scenario, variant: str = "composite", cycles: int = 2) -> dict:
     """m^ and I^ after `cycles` cycles of the reference, ideal sensing, no events: the
     composite law's goal (m^ within 5 %, I^ within 20 %)."""
-    from apfc.simulation import simulate
-
     name = "paper" if variant == "robust" else variant
     document = variant_scenario(scenario, name, "ideal").model_dump(exclude={"source"})
     document["reference"]["period"] = document["reference"].get("period") or \
@@ -265,8 +262,6 @@ def identification(scenario: Scenario, variant: str = "composite", cycles: int =
 def ideal_run(scenario: Scenario, variant: str) -> float:
     """E_A of the variant on the scenario as it is, ideal sensing (for paper_scara: the
     paper's experiment)."""
-    from apfc.simulation import simulate
-
     if variant == "robust":
         return simulate(scenario, "adaptive_robust").metrics["E_A"]
     return simulate(variant_scenario(scenario, variant, "ideal"), registry.PAPER).metrics["E_A"]
@@ -278,8 +273,6 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from apfc import figures
 
     adaptive = [r for r in results if len(r.history["t"])]
     figure, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from apfc.robot.units import fmt
+from apfc.scenario import Scenario
 
 NAMES = {"pid": "PID", "model_based": "model-based"}
 
@@ -49,8 +50,6 @@ def identify_rows(paths: list[str], variants=None) -> list[str]:
     of soak.CONTROLLERS after the baselines), its E_A on the scenario and m^, I^ after two
     cycles."""
     from apfc.studies import soak
-    from apfc.scenario import Scenario
-
     lines = []
     for path in paths:
         scenario = Scenario.from_toml(path)

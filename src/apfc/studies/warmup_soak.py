@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from apfc import figures
+from apfc.friction import xi_FS
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.friction_drift import PARAMETERS
@@ -185,8 +187,6 @@ def implied_and_true(scenario: Scenario, sensing: str, name: str, t, estimates, 
     """Per joint, at a speed the reference visits (the 75th percentile of its positive
     speeds), the static friction that the law's theta^_FS implies ((12), with its v_sw) at
     the instants t, and the true one there ((7), from the logged scales)."""
-    from apfc.friction import xi_FS
-
     experiment = soak.variant_scenario(scenario, name, sensing).build()
     n = experiment.robot.nv
     cycle = getattr(experiment.reference, "cycle", experiment.reference)
@@ -212,8 +212,6 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from apfc import figures
 
     written = _plot_arms(documents, out, plt, figures)
     if documents:
