@@ -10,7 +10,6 @@ motion and -> -1.2 for fast negative motion.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog
 
 from apfc import _core
 from apfc.errors import as_number, as_pair, as_vector, require_positive
@@ -189,6 +188,9 @@ def dynamic_bound(lugre: LuGre, t, v, z0: float = 0.0) -> tuple[float, float]:
     speed = np.abs(v)
     # Scale b so both unknowns are of order one for the solver.
     speed_scale = max(float(speed.max()), 1e-12)
+    # imported here: scipy.optimize is half of `import apfc` (about 1 s), and only this needs it
+    from scipy.optimize import linprog
+
     result = linprog(
         c=[len(v), speed.sum() / speed_scale],
         A_ub=-np.column_stack([np.ones_like(speed), speed / speed_scale]),

@@ -82,9 +82,9 @@ from apfc.scenario import Scenario, friction_drift
 from apfc.scenario import shipped as scenarios
 from apfc.scenario.shipped import sensing_table
 from apfc.simulation import build_controller, simulate
-from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
-from apfc.sweep import engine
-from apfc.sweep.spec import SweepSpec
+
+# MuJoCo's model builder and the sweep engine (dask, pandas) are imported where they are timed:
+# `apfc --help` imports this module for its options, and they cost about a second there.
 
 ROBOTS = ("scara", "panda")
 TARGETS = {
@@ -214,6 +214,8 @@ def _gravity_torque(scenario, q0) -> np.ndarray:
 
 def _mujoco_step_us(scenario, q0, tau, repeats: int, iterations: int) -> float:
     import mujoco
+
+    from apfc.simulation.mujoco_model import joint_map, load_mujoco, mujoco_qpos
 
     robot = scenario.robot_model()
     m, d = load_mujoco(robot, scenario.payload.mass, scenario.payload.inertia,
@@ -481,6 +483,9 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     same sweep again with the plant step of before §2.1 (LEGACY_STEP), right after on the
     same cluster settings: ``legacy_wall_s`` and ``wall_vs_legacy_step`` = wall_s /
     legacy_wall_s (both including their cluster's start)."""
+    from apfc.sweep import engine
+    from apfc.sweep.spec import SweepSpec
+
     document = {
         "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
         "samples": runs, "seed": SEED,
@@ -549,6 +554,9 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     batching (``legacy_batch_size`` runs a task), so that only the plant step differs.
     shipped: the shipped step's sweep's rows, for ``worker_cpu_vs_legacy_step`` (the ratio
     of the CPU time per run on a worker)."""
+    from apfc.sweep import engine
+    from apfc.sweep.spec import SweepSpec
+
     report: dict = {}
     start = time.perf_counter()
     frame = engine.sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}),

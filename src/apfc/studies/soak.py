@@ -23,7 +23,6 @@ from typing import Callable
 
 import numpy as np
 
-from apfc import figures
 from apfc.controllers import registry, variants
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
@@ -273,6 +272,8 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from apfc import figures  # matplotlib: not at `apfc --help`, which imports this module
 
     adaptive = [r for r in results if len(r.history["t"])]
     figure, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)

@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-from apfc import figures
 from apfc.friction import xi_FS
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
@@ -212,6 +211,8 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from apfc import figures
 
     written = _plot_arms(documents, out, plt, figures)
     if documents:
