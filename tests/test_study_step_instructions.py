@@ -17,6 +17,13 @@ def test_run_labels_one_child_per_robot_and_law(tmp_path):
     assert all(line.split()[0].isdigit() for line in lines)
 
 
+def test_substeps_labels_the_plant_without_and_with_the_drift(tmp_path):
+    labels = step_instructions.substeps(tmp_path, 3, robots=("scara",))
+    assert labels == ["scara.constant", "scara.thermal"]
+    assert [line.split()[1] for line in (tmp_path / "labels.txt").read_text().splitlines()] \
+        == labels
+
+
 def _callgrind_file(path, instructions: int) -> None:
     path.write_text("version: 1\ncreator: test\npid: 1\ncmd: x\npart: 1\n\npositions: line\n"
                     f"events: Ir\nsummary: {instructions}\n\nfl=a.c\nfn=f\n1 {instructions}\n")
@@ -28,9 +35,9 @@ def test_summary_divides_the_totals_by_the_steps_and_by_the_paper_law_s(tmp_path
     _callgrind_file(tmp_path / "cg.11.out", 1_234_000)
     _callgrind_file(tmp_path / "cg.12.out", 4_000_000)
     rows = step_instructions.summary(tmp_path, 1000)
-    assert rows["scara.paper"] == {"per_step": 1234.0, "vs_paper": 1.0}
+    assert rows["scara.paper"] == {"per_step": 1234.0, "vs_first": 1.0, "first": "scara.paper"}
     assert rows["scara.least_squares"]["per_step"] == 4000.0
-    assert rows["scara.least_squares"]["vs_paper"] == pytest.approx(4000 / 1234)
+    assert rows["scara.least_squares"]["vs_first"] == pytest.approx(4000 / 1234)
 
 
 def test_a_bad_annotation_and_bad_arguments_are_one_line(tmp_path, capsys):

@@ -122,7 +122,7 @@ def _median(values) -> float:
     return float(statistics.median(values))
 
 
-def _core_plant(scenario, method: str | None = None, step: float | None = None):
+def core_plant(scenario, method: str | None = None, step: float | None = None):
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]
     return _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia, friction,
@@ -141,8 +141,8 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
     (``run_shipped_vs_euler``: the cost per simulated second, new over old)."""
     nv = len(q0)
     h = EULER_STEP
-    euler, rosenbrock = _core_plant(scenario, "semi_implicit_euler", h), \
-        _core_plant(scenario, "rosenbrock2", h)
+    euler, rosenbrock = core_plant(scenario, "semi_implicit_euler", h), \
+        core_plant(scenario, "rosenbrock2", h)
     times = {"euler": [], "rosenbrock": []}
     for _ in range(repeats):
         times["euler"] += _core.bench.plant_substep_us(euler, q0, np.zeros(nv), tau0, 1, iterations)
@@ -154,8 +154,8 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
 
     reference = scenario.reference_samples()
     timing = scenario.timing
-    shipped = _core_plant(scenario)
-    old = _core_plant(scenario, "semi_implicit_euler", h)
+    shipped = core_plant(scenario)
+    old = core_plant(scenario, "semi_implicit_euler", h)
     old_substeps = int(round(timing.control_period / h))
     ratios = []
     for _ in range(run_repeats):
@@ -169,18 +169,30 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
     return out
 
 
-def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: int) -> dict:
-    """A substep with the published warm-up's drift (docs/method.md §12) against the same
-    plant without it, alternating per repeat from the same state. One plant object, its
-    drift switched on and off: two plant objects timed against each other differ by up to
-    5 % on this machine (their memory's placement), more than the drift's cost."""
+def drift_settings(scenario) -> dict:
+    """{"constant": no drift, "thermal": the published warm-up's drift (docs/method.md §12)}
+    for the scenario's plant: what substep_thermal_vs_constant compares."""
     experiment = scenario.build()
     drift = friction_drift.build(friction_drift.FrictionThermalSpec(), [], None,
                                  list(experiment.friction), experiment.reference,
                                  list(experiment.robot.joint_names), scenario.timing.duration)
     drift.refresh_every = scenario.timing.substeps
-    plant = _core_plant(scenario)
-    settings = {"constant": _core.FrictionDrift(), "thermal": drift}
+    return {"constant": _core.FrictionDrift(), "thermal": drift}
+
+
+def substep_state(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(q0, tau0) of the substep timings: the reference's start, and gravity's torque there."""
+    q0 = np.array(scenario.reference_samples().q[0])
+    return q0, _gravity_torque(scenario, q0)
+
+
+def _substep_thermal_vs_constant(scenario, q0, tau0, repeats: int, iterations: int) -> dict:
+    """A substep with the published warm-up's drift (docs/method.md §12) against the same
+    plant without it, alternating per repeat from the same state. One plant object, its
+    drift switched on and off: two plant objects timed against each other differ by up to
+    5 % on this machine (their memory's placement), more than the drift's cost."""
+    plant = core_plant(scenario)
+    settings = drift_settings(scenario)
     nv = len(q0)
     times = {"constant": [], "thermal": []}
     order = ("constant", "thermal")
@@ -274,7 +286,7 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
     reference = scenario.reference_samples()
     timing = scenario.timing
     q0 = np.array(reference.q[0])
-    pairs = [(_core_plant(scenario), build_controller(scenario, "adaptive_paper")) for _ in range(2)]
+    pairs = [(core_plant(scenario), build_controller(scenario, "adaptive_paper")) for _ in range(2)]
 
     def core_run(k):
         plant, controller = pairs[k]
@@ -399,9 +411,8 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
     out.update(_controller_steps(scenario, (q, v, q_d, v_d, a_d), repeats, iterations))
 
     reference = scenario.reference_samples()
-    q0 = np.array(reference.q[0])
-    tau0 = _gravity_torque(scenario, q0)
-    plant = _core_plant(scenario)
+    q0, tau0 = substep_state(scenario)
+    plant = core_plant(scenario)
     out["plant_substep_us"] = _median(_core.bench.plant_substep_us(
         plant, q0, np.zeros(robot.nv), tau0, repeats, iterations))
 

@@ -10,9 +10,19 @@ instruction counts do not drift with the machine's load, as the bench's times do
 `run` builds every law once (imports and set-up are not counted: collection is on only
 inside AdaptiveController::computeTorque), then steps each in a forked child (one
 callgrind file per child, DIR/labels.txt maps them) through ITERATIONS steps of
-apfc.studies.bench's states; `summary` prints Ir per step and the ratio to the paper law's.
-The laws: the paper's, the recommended variant with the covariance form (least_squares)
-and the information form (information) of its gain, recommended_gradient.
+apfc.studies.bench's states; `summary` prints Ir per step and the ratio to the first label
+of the same robot (the paper law's). The laws: the paper's, the recommended variant with
+the covariance form (least_squares) and the information form (information) of its gain,
+recommended_gradient.
+
+`substeps` does the same for the plant's substep without and with the published warm-up's
+friction drift (docs/method.md §12; apfc bench's substep_thermal_vs_constant, by
+instructions, which the machine's load does not move):
+
+    valgrind --tool=callgrind --collect-atstart=no \
+      --toggle-collect='apfc::PinocchioPlant::substep(*' \
+      --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions substeps DIR 2000
+    python -m apfc.studies.step_instructions summary DIR 2000
 """
 
 from __future__ import annotations
@@ -54,6 +64,29 @@ def run(out: Path, iterations: int, robots=bench.ROBOTS, laws=LAWS) -> list[str]
     return [label for label, _, _ in jobs]
 
 
+def substeps(out: Path, iterations: int, robots=bench.ROBOTS) -> list[str]:
+    """The plant's substep ITERATIONS times from apfc bench's state (bench.substep_state),
+    on one plant object with its drift off ("constant") and on ("thermal"), each in a child
+    of its own; the labels, in order."""
+    out.mkdir(parents=True, exist_ok=True)
+    labels = []
+    with open(out / "labels.txt", "w") as written:
+        for robot in robots:
+            scenario = bench.scenario_for(robot)
+            plant, (q0, tau0) = bench.core_plant(scenario), bench.substep_state(scenario)
+            for name, drift in bench.drift_settings(scenario).items():
+                plant.set_friction_drift(drift)
+                pid = os.fork()
+                if pid == 0:
+                    _core.bench.plant_substep_us(plant, q0, np.zeros(len(q0)), tau0, 1,
+                                                 iterations)
+                    os._exit(0)
+                os.waitpid(pid, 0)
+                written.write(f"{pid} {robot}.{name}\n")
+                labels.append(f"{robot}.{name}")
+    return labels
+
+
 def instructions(annotated: str) -> int:
     """The PROGRAM TOTALS of callgrind_annotate's output."""
     found = TOTALS.search(annotated)
@@ -63,30 +96,33 @@ def instructions(annotated: str) -> int:
 
 
 def summary(out: Path, iterations: int) -> dict[str, dict]:
-    """{label: {"per_step": Ir per step, "vs_paper": its ratio to the same robot's paper
-    law}} from DIR's callgrind files."""
-    counts = {}
+    """{label: {"per_step": Ir per step, "vs_first": its ratio to the first label of the
+    same robot (the paper law's, or the substep without drift)}} from DIR's callgrind
+    files."""
+    counts, first = {}, {}
     for line in (out / "labels.txt").read_text().splitlines():
         pid, label = line.split()
         text = subprocess.run(["callgrind_annotate", str(out / f"cg.{pid}.out")],
                               capture_output=True, text=True, check=True).stdout
         counts[label] = instructions(text) / iterations
-    return {label: {"per_step": count, "vs_paper": count / counts[label.split(".")[0] + ".paper"]}
+        first.setdefault(label.split(".")[0], label)
+    return {label: {"per_step": count, "vs_first": count / counts[first[label.split(".")[0]]],
+                    "first": first[label.split(".")[0]]}
             for label, count in counts.items()}
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m apfc.studies.step_instructions",
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("command", choices=("run", "summary"))
+    parser.add_argument("command", choices=("run", "substeps", "summary"))
     parser.add_argument("directory", type=Path)
     parser.add_argument("iterations", type=int)
     args = parser.parse_args(argv)
     try:
         if args.iterations < 1:
             raise ValueError(f"iterations must be at least 1, got {args.iterations}")
-        if args.command == "run":
-            run(args.directory, args.iterations)
+        if args.command in ("run", "substeps"):
+            (run if args.command == "run" else substeps)(args.directory, args.iterations)
             return 0
         rows = summary(args.directory, args.iterations)
     except (ValueError, OSError, KeyError, subprocess.CalledProcessError) as error:
@@ -94,7 +130,7 @@ def main(argv=None) -> int:
         return 2
     for label, row in rows.items():
         print(f"{label:22s} {fmt(round(row['per_step'])):>9s} Ir/step  "
-              f"{fmt(row['vs_paper'], 3):>5s}x the paper law's")
+              f"{fmt(row['vs_first'], 3):>5s}x {row['first']}'s")
     return 0
 
 
