@@ -134,14 +134,29 @@ def _presliding_log(scenario, seconds=None):
         tau[k] = Y.Y_R + scenario.payload.mass * Y.Y_m + scenario.payload.inertia * Y.Y_I
     for j, spec in enumerate(scenario.friction):
         static = [(spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]) for d in (0, 1)]
-        def x_of(time, j=j):
-            return np.interp(time, t, q[:, j])
+        # Contiguous copies of the joint's columns: np.interp copies a strided column at
+        # every call, which made solve_ivp's right-hand side most of this test's time
+        # (the same numbers either way).
+        q_j, v_j = np.ascontiguousarray(q[:, j]), np.ascontiguousarray(v[:, j])
 
-        def v_of(time, j=j):
-            return np.interp(time, t, v[:, j])
+        def x_of(time, q_j=q_j):
+            return np.interp(time, t, q_j)
 
-        _, _, friction, _ = lugre_response(t, x_of, v_of, 0.0, spec.sigma0, spec.sigma1, static)
-        tau[:, j] += friction
+        def v_of(time, v_j=v_j):
+            return np.interp(time, t, v_j)
+
+        # solve_ivp over the joint's own segment only (from the sample before its first
+        # motion to the one after its last): where v is 0 (its interpolation too) z' = 0,
+        # so z is 0 before the segment and the segment's last z after it, and the torque
+        # there sigma0 z (0 for a joint that never moves). The whole 35 s log at max_step 2 ms was 6 times the steps.
+        moving = np.flatnonzero(v_j != 0.0)
+        if moving.size == 0:  # a cut log before this joint moves: z = 0, no torque
+            continue
+        lo, hi = max(moving[0] - 1, 0), min(moving[-1] + 2, len(t))
+        _, _, friction, z = lugre_response(t[lo:hi], x_of, v_of, 0.0, spec.sigma0,
+                                           spec.sigma1, static)
+        tau[lo:hi, j] += friction
+        tau[hi:, j] += spec.sigma0 * z[-1]
     return JointLog(tuple(robot.joint_names), t, q, v, tau)
 
 
