@@ -222,6 +222,14 @@ if(APFC_BUILD_EXAMPLES OR APFC_BUILD_PYTHON)
       foreach(part 0 1 2)
         add_test(NAME realtime_no_allocation_${arm}_${part}
                  COMMAND apfc_test_realtime ${APFC_SCARA_URDF} ${APFC_PANDA_URDF} ${arm} ${part}/3)
+        # ctest --parallel starts the tests of the highest COST first (a fresh build tree
+        # has no timings of its own): the Panda's parts, about 3 times the SCARA's, first,
+        # so that the last test to start is a short one.
+        if(arm STREQUAL "panda")
+          set_tests_properties(realtime_no_allocation_${arm}_${part} PROPERTIES COST 3)
+        else()
+          set_tests_properties(realtime_no_allocation_${arm}_${part} PROPERTIES COST 1)
+        endif()
       endforeach()
     endforeach()
   else()

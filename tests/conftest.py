@@ -68,3 +68,11 @@ UNPHYSICAL_PAYLOADS = [
     (1.0, -0.01, "payload inertia"), (1.0, np.inf, "payload inertia"),
     ("heavy", 0.01, "payload mass"),
 ]
+
+
+def pytest_collection_modifyitems(items):
+    """The tests marked slow (each tens of seconds: the Radau closed loop, the sweeps that
+    kill a Dask client or worker, the identification round trips) first, in their order:
+    pytest-xdist's worksteal balances the workers by stealing queued tests, never a running
+    one, so a long test that starts last leaves the other worker idle until it ends."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

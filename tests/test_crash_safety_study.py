@@ -4,12 +4,14 @@ scheduler and workers in their own processes survives a SIGKILL of its client (t
 The expectation is the spec's own run count, not the study's report of it."""
 
 import pandas as pd
+import pytest
 
 from apfc.studies import crash_safety
 
 RUNS = 24
 
 
+@pytest.mark.slow
 def test_a_sweep_whose_client_is_killed_ends_with_every_row_once(tmp_path):
     """The client kill and --resume. The worker kill (crash_safety.worker_kills) shares the
     cluster and the check, and tests/test_sweep_engine.py kills workers in-process; its

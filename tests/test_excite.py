@@ -73,6 +73,7 @@ def test_exciting_trajectory_is_better_conditioned_than_random_motions(scara, mo
     assert motion.condition_number >= 1.0
 
 
+@pytest.mark.slow
 def test_excite_command_writes_a_scenario_that_loads(tmp_path, capsys):
     out = tmp_path / "excite.toml"
     assert main(["excite", str(PAPER_SCARA), "-o", str(out), "--sensing", "coarse"]) == 0

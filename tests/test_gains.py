@@ -124,6 +124,7 @@ def test_suggest_refuses_a_control_period_too_long_for_any_gain():
                       [0.9, 0.45, 4.5, 0.045], [20.0, 10.0, 60.0, 1.0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("armature", [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.005]])
 def test_suggested_gains_pass_the_check(armature):
     """suggest() over [0, 2x] payload, with and without rotor inertia on the wrist, gives

@@ -83,15 +83,26 @@ def _scara_log_with_offset(scenario, true_offset, mass=2.34, inertia=0.0243):
     return _synthetic_log(Moved(), stride=2, mass=mass, inertia=inertia)
 
 
-def test_identify_fits_the_offset_on_a_noise_free_log():
+TRUE_OFFSET = (0.04, -0.02, 0.03)
+
+
+@pytest.fixture(scope="module")
+def offset_log():
+    """The paper SCARA and its noise-free log with the payload at TRUE_OFFSET, made once
+    for the two tests that fit it (110,000 samples of the regressors: seconds each)."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    return scenario, _scara_log_with_offset(scenario, np.array(TRUE_OFFSET))
+
+
+@pytest.mark.slow
+def test_identify_fits_the_offset_on_a_noise_free_log(offset_log):
     """The SCARA log of a payload 4 cm and -2 cm off the frame in x and y: fit_offset
     recovers them, m and I to 1e-6; the vertical offset, which no joint of a SCARA sees,
     has no standard error and keeps the scenario's value. Without the offset fit, I is
     more than 1 % off."""
-    scenario = Scenario.from_toml(PAPER_SCARA)
+    scenario, log = offset_log
     robot = scenario.robot_model()
-    true_offset = np.array([0.04, -0.02, 0.03])
-    log = _scara_log_with_offset(scenario, true_offset)
+    true_offset = np.array(TRUE_OFFSET)
     ident = identify(log, robot, cutoff=0, effort_held=False, fit_offset=True)
     fit = ident.payload_offset
     np.testing.assert_allclose(fit.offset[:2], true_offset[:2], atol=1e-6)
@@ -108,7 +119,8 @@ def test_identify_fits_the_offset_on_a_noise_free_log():
     assert abs(assumed.inertia / 0.0243 - 1) > 1e-2
 
 
-def test_init_takes_the_fitted_offset_on_a_round_trip(tmp_path):
+@pytest.mark.slow
+def test_init_takes_the_fitted_offset_on_a_round_trip(offset_log, tmp_path):
     """apfc identify --fit-offset on the noise-free SCARA log of a payload 4 cm and -2 cm
     off the frame (the truth), then apfc init --friction: the scenario written carries the
     fitted offset (x, y to 1e-6 of the truth) marked IDENTIFIED, the vertical one (which no
@@ -122,9 +134,8 @@ def test_init_takes_the_fitted_offset_on_a_round_trip(tmp_path):
     from apfc.cli import main
     from apfc.logs import JointLog, write_log
 
-    scenario = Scenario.from_toml(PAPER_SCARA)
-    true_offset = np.array([0.04, -0.02, 0.03])
-    exact = _scara_log_with_offset(scenario, true_offset)
+    scenario, exact = offset_log
+    true_offset = np.array(TRUE_OFFSET)
     noise = 1e-6 * np.random.default_rng(8).normal(size=exact.effort.shape)
     log = write_log(tmp_path / "log.csv", JointLog(exact.joint_names, exact.t, exact.position,
                                                    exact.velocity, exact.effort + noise))

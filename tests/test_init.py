@@ -143,6 +143,7 @@ def test_init_from_a_urdf_file_with_a_lock(tmp_path):
 
 
 # -- robots from any URDF -------------------------------------------------------------------
+@pytest.mark.slow
 def test_init_names_a_gripper_joint_that_was_not_locked(tmp_path, capsys):
     """z1's URDF moves its gripper with 'jointGripper': init keeps it as an arm joint and
     says how to lock it; locked, the note goes."""
@@ -281,6 +282,7 @@ def test_init_writes_a_rotor_inertia_placeholder_from_the_effort_limits(written)
     assert re.search(r"# PLACEHOLDER rotor inertia", path.read_text())
 
 
+@pytest.mark.slow
 def test_init_with_rotor_inertia_gives_the_light_wrist_larger_safe_gains(tmp_path):
     """--armature goes into the scenario (plant and model) and into suggest(): the wrist's
     safe K_S grows with its smallest inertia. --armature 0 is the bare URDF."""

@@ -24,6 +24,7 @@ from test_sweep_engine import SMALL, _toml
 
 
 # -- --json - ---------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_reproduce_json_dash_is_the_document_on_stdout_alone(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["reproduce", "--out", str(out), "--json", "-"]) == 0

@@ -148,7 +148,8 @@ def _presliding_log(scenario, seconds=None):
         # solve_ivp over the joint's own segment only (from the sample before its first
         # motion to the one after its last): where v is 0 (its interpolation too) z' = 0,
         # so z is 0 before the segment and the segment's last z after it, and the torque
-        # there sigma0 z (0 for a joint that never moves). The whole 35 s log at max_step 2 ms was 6 times the steps.
+        # there sigma0 z (0 for a joint that never moves). The whole 35 s log at max_step
+        # 2 ms was 6 times the span.
         moving = np.flatnonzero(v_j != 0.0)
         if moving.size == 0:  # a cut log before this joint moves: z = 0, no torque
             continue
@@ -160,6 +161,7 @@ def _presliding_log(scenario, seconds=None):
     return JointLog(tuple(robot.joint_names), t, q, v, tau)
 
 
+@pytest.mark.slow
 def test_identify_presliding_only_recovers_each_joint_and_init_marks_them(scara, tmp_path):
     """apfc identify --presliding-only on the synthetic log of the designed segments (the
     LuGre torque from solve_ivp): every joint's segment is found, sigma0 and sigma1 within

@@ -23,6 +23,7 @@ def pid_diverges(tmp_path, doc):
     return write(tmp_path, doc)
 
 
+@pytest.mark.slow
 def test_reproduce_marks_the_diverged_controller_and_runs_the_others(tmp_path, pid_diverges,
                                                                      capsys):
     out = tmp_path / "out"

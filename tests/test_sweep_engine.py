@@ -83,11 +83,14 @@ def cluster(tmp_path):
         for process in reversed(processes):
             if process.poll() is None:
                 process.terminate()
+        # A worker that has not left 5 s after SIGTERM is killed (nothing here checks its
+        # shutdown; the wait was 20 s, and the test of a killed worker often spent it).
         for process in processes:
             try:
-                process.wait(timeout=20)
+                process.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 process.kill()
+                process.wait()
 
 
 def _part_rows(directory: Path) -> pd.DataFrame:
@@ -97,6 +100,7 @@ def _part_rows(directory: Path) -> pd.DataFrame:
     return pd.concat([pd.read_parquet(p).assign(part=p.name) for p in parts], ignore_index=True)
 
 
+@pytest.mark.slow
 def test_a_sweep_on_separate_scheduler_and_workers_gives_the_serial_rows(cluster, tmp_path):
     spec = SweepSpec.from_dict(SMALL)
     with Client(cluster["address"]) as client:
@@ -150,6 +154,7 @@ def test_a_diverged_run_is_a_row_and_the_local_cluster_command_writes_json(tmp_p
     assert "--resume" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_killed_worker_leaves_every_row_exactly_once(cluster, tmp_path):
     spec = SweepSpec.from_dict(LONG)
     out = tmp_path / "out"
@@ -182,6 +187,7 @@ def test_a_killed_worker_leaves_every_row_exactly_once(cluster, tmp_path):
     assert len(late) > 0 and late["worker"].str.endswith(f":{survivor}").all()
 
 
+@pytest.mark.slow
 def test_a_killed_client_is_completed_by_resume_without_rerunning_done_rows(cluster, tmp_path):
     path = tmp_path / "long.toml"
     path.write_text(_toml(LONG))
@@ -312,6 +318,7 @@ def test_resume_retries_error_rows_and_keeps_diverged_ones(tmp_path):
     assert report["ran"] == 0 and third.set_index("run_id").loc[errored, "status"] == "ok"
 
 
+@pytest.mark.slow
 def test_forked_and_spawned_local_workers_give_the_same_rows():
     """The LocalCluster's workers come from a fork server on Linux (they inherit the
     imports; None is that method); forked and spawned ones give the same rows, bit for bit.
