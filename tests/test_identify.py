@@ -115,12 +115,28 @@ def scara():
     return Scenario.from_toml(PAPER_SCARA)
 
 
+_LOGS: dict = {}
+
+
 def _synthetic_log(scenario, stride=10, mass=2.34, inertia=0.0243, held=False):
     """The excitation motion with the exact torque of the model: Y_R + m Y_m + I Y_I plus
     the true static friction curve (no dynamics simulated, no noise), at every `stride`-th
     sample of the reference. held: each sample's effort is the model at the middle of the
     interval to the next sample (a torque held over it, as a driver applies a command),
-    from the reference's own sample there (stride even)."""
+    from the reference's own sample there (stride even).
+
+    Made once per scenario object and arguments (ten tests here use the same log, each
+    1.5 s of CPU to make: the 220 s design and its regressors); every call gets its own
+    copy of the arrays. The entry keeps the scenario, so that its id is not reused."""
+    key = (id(scenario), stride, mass, inertia, held)
+    if key not in _LOGS:
+        _LOGS[key] = (scenario, _make_synthetic_log(scenario, stride, mass, inertia, held))
+    log = _LOGS[key][1]
+    return JointLog(log.joint_names, *(x.copy() for x in (log.t, log.position, log.velocity,
+                                                           log.effort)))
+
+
+def _make_synthetic_log(scenario, stride, mass, inertia, held):
     reference = design(scenario).reference
     robot = scenario.robot_model()
     friction = scenario.friction_models()
