@@ -16,6 +16,7 @@ def presliding(tmp_path_factory):
     return out, identification.presliding_round_trip("scara", "good", out)
 
 
+@pytest.mark.slow
 def test_the_pre_sliding_round_trip_has_a_row_per_joint_from_the_files(presliding):
     out, summary = presliding
     directory = out / "scara_good"
