@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -22,6 +23,12 @@ int checkedJointCount(const std::vector<LuGre>& joints, int nv) {
   return nv;
 }
 
+// The same numbers, bit for bit (a signed zero or a NaN included).
+bool sameBits(const VectorCRef& a, const Vector& b) {
+  return a.size() == b.size() &&
+         std::memcmp(a.data(), b.data(), static_cast<std::size_t>(b.size()) * sizeof(double)) == 0;
+}
+
 }  // namespace
 
 JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
@@ -32,6 +39,8 @@ JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
       c0_(Vector::Zero(nv)),
       c1_(Vector::Zero(nv)),
       coefficients_(joints_.size()),
+      at_state_(joints_.size()),
+      state_v_(Vector::Zero(nv)),
       nominal_(joints_) {}
 
 void JointFriction::reset(const VectorCRef& z, const VectorCRef& v) {
@@ -39,8 +48,11 @@ void JointFriction::reset(const VectorCRef& z, const VectorCRef& v) {
   coefficients_valid_ = false;
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    tau_F_[k] = joints_[i].torque(z_[k], v[k]);
+    at_state_[i] = joints_[i].local(z_[k], v[k]);
+    tau_F_[k] = at_state_[i].tau;  // = torque(z, v), bit for bit (LuGre::local)
   }
+  state_v_ = v;
+  at_state_valid_ = !empty();
   if (empty()) tau_F_.setZero();
 }
 
@@ -56,6 +68,7 @@ void JointFriction::linearize(const VectorCRef& v) {
 
 void JointFriction::advance(const VectorCRef& v1) {
   if (empty()) return;
+  at_state_valid_ = false;  // z_ moves
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     tau_F_[k] = c0_[k] + c1_[k] * v1[k];
@@ -72,15 +85,30 @@ void JointFriction::evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef
     for (VectorRef* out : {&tau, &dz, &a, &dtau_dz, &dtau_dv, &ddz_dv}) out->setZero();
     return;
   }
+  // At the last reset's state: its partials (the same numbers as computed afresh).
+  const bool at_state = at_state_valid_ && sameBits(z, z_) && sameBits(v, state_v_);
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    const LocalFriction f = joints_[i].local(z[k], v[k]);
+    const LocalFriction f = at_state ? at_state_[i] : joints_[i].local(z[k], v[k]);
     tau[k] = f.tau;
     dz[k] = f.dz;
     a[k] = f.a;
     dtau_dz[k] = f.dtau_dz;
     dtau_dv[k] = f.dtau_dv;
     ddz_dv[k] = f.ddz_dv;
+  }
+}
+
+void JointFriction::evaluateTorque(const VectorCRef& z, const VectorCRef& v, VectorRef tau,
+                                   VectorRef dz) const {
+  if (empty()) {
+    tau.setZero();
+    dz.setZero();
+    return;
+  }
+  for (std::size_t i = 0; i < joints_.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    tau[k] = joints_[i].localTorque(z[k], v[k], dz[k]);
   }
 }
 
@@ -94,6 +122,7 @@ void JointFriction::setDrift(FrictionDrift drift) {
   drifting_ = drift_.active();
   joints_ = nominal_;
   coefficients_valid_ = false;
+  at_state_valid_ = false;
   const Eigen::Index n = drifting_ ? nv : 0;
   temperature_ = Vector::Zero(thermal() ? n : 0);
   thermal_decay_ = Vector::Zero(thermal() ? n : 0);
@@ -138,6 +167,7 @@ bool JointFriction::applyDueEvents() {
 }
 
 void JointFriction::applyScales() {
+  at_state_valid_ = false;  // the parameters change
   const double hours = time() / 3600.0;
   const bool has_thermal = thermal();
   const bool has_wear = !drift_.wear.empty();
@@ -187,6 +217,7 @@ void JointFriction::endSubstep(const VectorCRef& tau, const VectorCRef& v) {
   if (fired) {
     // The torque at the event's time is that of the new parameters (z and v are kept).
     coefficients_valid_ = false;
+    at_state_valid_ = false;
     for (std::size_t i = 0; i < joints_.size(); ++i) {
       const Eigen::Index k = static_cast<Eigen::Index>(i);
       tau_F_[k] = joints_[i].torque(z_[k], v[k]);

@@ -117,22 +117,32 @@ TorqueLinearization LuGre::linearizeStep(double z, double v0, const StepCoeffici
 }
 
 LocalFriction LuGre::local(double z, double v) const {
+  // One exp(-|v|/vs) for g, a and g' (the same argument each time, so the same number:
+  // bit for bit the three calls of g, relaxationRate and the slope it replaces).
+  const DirectionalFriction& p = side(v);
+  const double stribeck = std::exp(-std::abs(v) / p.vs);
+  const double g_v = p.Fc + (p.Fs - p.Fc) * stribeck;  // as g(v)
   LocalFriction f;
-  f.a = relaxationRate(v);
+  f.a = sigma0_ * std::abs(v) / g_v;  // as relaxationRate(v)
   f.dz = v - f.a * z;
-  const double Fv = side(v).Fv;
+  const double Fv = p.Fv;
   f.tau = sigma0_ * z + sigma1_ * f.dz + Fv * v;  // as torque(z, v)
   // docs/method.md §2.1: a'(v) = sigma0 (sign(v) g - |v| g') / g^2,
   // g' = -sign(v) (Fs - Fc)/vs exp(-|v|/vs); G = max(1 - a' z, 0).
-  const DirectionalFriction& p = side(v);
   const double sign = v >= 0.0 ? 1.0 : -1.0;
-  const double g_v = g(v);
-  const double g_slope = -sign * (p.Fs - p.Fc) / p.vs * std::exp(-std::abs(v) / p.vs);
+  const double g_slope = -sign * (p.Fs - p.Fc) / p.vs * stribeck;
   const double a_slope = sigma0_ * (sign * g_v - std::abs(v) * g_slope) / (g_v * g_v);
   f.ddz_dv = std::max(1.0 - a_slope * z, 0.0);
   f.dtau_dz = sigma0_ - sigma1_ * f.a;
   f.dtau_dv = sigma1_ * f.ddz_dv + Fv;
   return f;
+}
+
+double LuGre::localTorque(double z, double v, double& dz) const {
+  const DirectionalFriction& p = side(v);
+  const double g_v = p.Fc + (p.Fs - p.Fc) * std::exp(-std::abs(v) / p.vs);  // as g(v)
+  dz = v - sigma0_ * std::abs(v) / g_v * z;  // as torque(z, v)
+  return sigma0_ * z + sigma1_ * dz + p.Fv * v;
 }
 
 void simulatePrescribedVelocity(const LuGre& lugre, const VectorCRef& t, const VectorCRef& v,

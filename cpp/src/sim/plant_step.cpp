@@ -106,7 +106,8 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   const double x = kGamma * h;
   z_ = friction.z();
 
-  // Stage 1 at y_n: f and the W matrix, (2.1b). The element-wise parts are plain loops
+  // Stage 1 at y_n (the friction's partials there are those the last step's reset, at this
+  // same state, computed: JointFriction::evaluate reads them).: f and the W matrix, (2.1b). The element-wise parts are plain loops
   // over the joints (the same operations, in the same order, as the vector expressions
   // they replace: bit for bit; fewer passes over the small vectors).
   body.evaluate(q, v, M_, bias_);
@@ -130,7 +131,7 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   }
   body.integrate(q, dq_, q_stage_);
   body.evaluate(q_stage_, v_stage_, M_stage_, bias_);
-  friction.evaluate(z_stage_, v_stage_, tau_F_, dz_, a_, rhs_, k2q_, k2v_);  // partials unused
+  friction.evaluateTorque(z_stage_, v_stage_, tau_F_, dz_);  // its partials are not used
   for (Eigen::Index i = 0; i < n; ++i) force_[i] = tau[i] - bias_[i] - tau_F_[i];
   choleskyFactorUpper(M_stage_);
   choleskySolveFactored(M_stage_, force_);  // the acceleration at the stage

@@ -32,7 +32,9 @@ class JointFriction {
   bool empty() const { return joints_.empty(); }
 
   // A new state: the bristle states z and the velocities v (both nv). Sets z and the
-  // friction torque there; the next linearize computes its coefficients afresh.
+  // friction torque there; the next linearize computes its coefficients afresh. Keeps the
+  // partials there too (LuGre::local, whose torque is the one set): the next evaluate at
+  // this same state, the next Rosenbrock step's first stage, reads them.
   void reset(const VectorCRef& z, const VectorCRef& v);
   // The start of a substep at the velocities v: fills c0() and c1().
   void linearize(const VectorCRef& v);
@@ -41,9 +43,13 @@ class JointFriction {
 
   // The continuous-time friction of every joint at (z, v), for the Rosenbrock plant step
   // (docs/method.md §2.1): the torque, z', the rate a and the partials d tau/dz, d tau/dv,
-  // d z'/dv (LuGre::local). All zero without friction models. No allocation.
+  // d z'/dv (LuGre::local). All zero without friction models. No allocation. At the state
+  // of the last reset (the same z and v, and the same parameters: the values are compared)
+  // it copies what reset computed there: the same numbers.
   void evaluate(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz, VectorRef a,
                 VectorRef dtau_dz, VectorRef dtau_dv, VectorRef ddz_dv) const;
+  // The torque and z' alone (LuGre::localTorque: evaluate's tau and dz, bit for bit).
+  void evaluateTorque(const VectorCRef& z, const VectorCRef& v, VectorRef tau, VectorRef dz) const;
   // Clamps each z_i into |z_i| <= its LuGre's zBound (the exact solution's invariant set).
   void clampToBound(VectorRef z) const;
   // Joint k's zBound (1 without friction models).
@@ -91,6 +97,11 @@ class JointFriction {
   Vector z_, tau_F_, c0_, c1_;
   std::vector<StepCoefficients> coefficients_;  // at the last velocity, when valid
   bool coefficients_valid_ = false;
+  // LuGre::local at the last reset's (z_, state_v_), while valid: the parameters and z_
+  // unchanged since (advance, a drift's scales or events clear it).
+  std::vector<LocalFriction> at_state_;
+  Vector state_v_;
+  bool at_state_valid_ = false;
   // Drift (docs/method.md §12): the description, the nominal models, and the workspace.
   void applyScales();
   bool applyDueEvents();  // true when an event was applied

@@ -101,8 +101,10 @@ class LuGre {
     return k.E * z + k.phi * v1;
   }
   TorqueLinearization linearizeStep(double z, double v0, const StepCoefficients& k) const;
-  // tau_F, z' and their partials at (z, v) (see LocalFriction).
+  // tau_F, z' and their partials at (z, v) (see LocalFriction): one exp.
   LocalFriction local(double z, double v) const;
+  // tau_F at (z, v), and z' in dz: bit for bit local's tau and dz, without the partials.
+  double localTorque(double z, double v, double& dz) const;
 
  private:
   // a(v) = sigma0 |v| / g(v), the rate at which z relaxes to z_ss.
