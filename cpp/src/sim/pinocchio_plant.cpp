@@ -107,8 +107,19 @@ void PinocchioPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vecto
   } else {
     bias = pinocchio::rnea(model_, data_, VectorCRef(q), VectorCRef(v), VectorCRef(zero_));
   }
-  M.triangularView<Eigen::Upper>() = data_.M;
-  M.triangularView<Eigen::StrictlyLower>() = M.transpose();
+  // crba's upper triangle, mirrored: plain loops (the same copies as the triangular views'
+  // assignments, at a fraction of their cost for a small arm).
+  const Eigen::Index n = M.rows();
+  const double* upper = data_.M.data();
+  const Eigen::Index stride = data_.M.outerStride();
+  double* out = M.data();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (Eigen::Index i = 0; i <= j; ++i) {
+      const double m_ij = upper[i + j * stride];
+      out[i + j * n] = m_ij;
+      out[j + i * n] = m_ij;
+    }
+  }
 }
 
 void PinocchioPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out) {

@@ -31,9 +31,13 @@ void checkTolerance(PlantMethod method, double tolerance) {
   }
 }
 
-void choleskyFactorUpper(Matrix& A) {
-  const Eigen::Index n = A.rows();
-  double* a = A.data();  // column-major: A(i, j) = a[i + j n]
+namespace {
+
+// The factor and the solve for n joints; N > 0 fixes n at compile time (the loops unrolled:
+// the same operations in the same order, so the same numbers as N = 0's run-time n).
+template <int N>
+void factorUpper(double* a, Eigen::Index n_runtime) {
+  const Eigen::Index n = N > 0 ? N : n_runtime;  // column-major: A(i, j) = a[i + j n]
   for (Eigen::Index j = 0; j < n; ++j) {
     double* cj = a + j * n;
     double d = cj[j];
@@ -49,10 +53,9 @@ void choleskyFactorUpper(Matrix& A) {
   }
 }
 
-void choleskySolveFactored(const Matrix& U, Vector& b) {
-  const Eigen::Index n = U.rows();
-  const double* a = U.data();
-  double* x = b.data();
+template <int N>
+void solveFactored(const double* a, double* x, Eigen::Index n_runtime) {
+  const Eigen::Index n = N > 0 ? N : n_runtime;
   for (Eigen::Index j = 0; j < n; ++j) {  // U^T y = b
     const double* cj = a + j * n;
     double s = x[j];
@@ -63,6 +66,28 @@ void choleskySolveFactored(const Matrix& U, Vector& b) {
     const double* cj = a + j * n;
     x[j] /= cj[j];
     for (Eigen::Index k = 0; k < j; ++k) x[k] -= cj[k] * x[j];
+  }
+}
+
+}  // namespace
+
+void choleskyFactorUpper(Matrix& A) {
+  const Eigen::Index n = A.rows();
+  switch (n) {  // the arms' sizes unrolled (the SCARA 4, the UR5 6, the Panda 7)
+    case 4: return factorUpper<4>(A.data(), n);
+    case 6: return factorUpper<6>(A.data(), n);
+    case 7: return factorUpper<7>(A.data(), n);
+    default: return factorUpper<0>(A.data(), n);
+  }
+}
+
+void choleskySolveFactored(const Matrix& U, Vector& b) {
+  const Eigen::Index n = U.rows();
+  switch (n) {
+    case 4: return solveFactored<4>(U.data(), b.data(), n);
+    case 6: return solveFactored<6>(U.data(), b.data(), n);
+    case 7: return solveFactored<7>(U.data(), b.data(), n);
+    default: return solveFactored<0>(U.data(), b.data(), n);
   }
 }
 
