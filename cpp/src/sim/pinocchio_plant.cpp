@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -35,6 +37,26 @@ std::vector<std::string> velocityNames(const pinocchio::Model& model) {
   return names;
 }
 
+// Joints whose configuration space is R^nq with q (+) dq = q + dq in pinocchio (its
+// VectorSpaceOperation): bounded revolute and prismatic joints, and the translation joint.
+// The unbounded revolute joints (cos, sin) and the free flyer are not.
+bool isVectorSpace(const pinocchio::Model& model) {
+  static const char* const kKinds[] = {"JointModelRX",          "JointModelRY",
+                                       "JointModelRZ",          "JointModelRevoluteUnaligned",
+                                       "JointModelPX",          "JointModelPY",
+                                       "JointModelPZ",          "JointModelPrismaticUnaligned",
+                                       "JointModelTranslation"};
+  if (model.nq != model.nv) return false;
+  for (int i = 1; i < model.njoints; ++i) {
+    const std::string kind = model.joints[static_cast<std::size_t>(i)].shortname();
+    if (std::none_of(std::begin(kKinds), std::end(kKinds),
+                     [&](const char* k) { return kind == k; })) {
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double inertia,
@@ -48,6 +70,7 @@ PinocchioPlant::PinocchioPlant(const RobotModel& robot, double mass, double iner
       friction_(std::move(friction), model_.nv, step),
       h_(step),
       world_bias_(hasConstantMotionSubspace(model_)),
+      vector_space_(isVectorSpace(model_)),
       q_(pinocchio::neutral(model_)),
       v_(Vector::Zero(model_.nv)),
       zero_(Vector::Zero(model_.nv)),
@@ -123,6 +146,10 @@ void PinocchioPlant::evaluate(const Vector& q, const Vector& v, Matrix& M, Vecto
 }
 
 void PinocchioPlant::integrate(const Vector& q, const Vector& dq, Vector& q_out) {
+  if (vector_space_) {  // what pinocchio computes for these joints, without its dispatch
+    for (Eigen::Index i = 0; i < q.size(); ++i) q_out[i] = q[i] + dq[i];
+    return;
+  }
   pinocchio::integrate(model_, q, dq, q_out);
 }
 

@@ -90,6 +90,10 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   JointFriction friction_;
   double h_;
   bool world_bias_;  // every joint has a constant motion subspace: biasTorque equals rnea
+  // Every joint's configuration is a vector space (bounded revolute, prismatic,
+  // translation): pinocchio::integrate is q + dq there, which integrate() then computes
+  // itself (the same sums).
+  bool vector_space_;
   // data_ holds crba (its kinematics and M, and M_ the full M) at q_ on model_ as it is.
   bool crba_at_q_ = false;
   Vector q_, v_;
