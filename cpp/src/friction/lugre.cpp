@@ -141,7 +141,7 @@ LocalFriction LuGre::local(double z, double v) const {
 double LuGre::localTorque(double z, double v, double& dz) const {
   const DirectionalFriction& p = side(v);
   const double g_v = p.Fc + (p.Fs - p.Fc) * std::exp(-std::abs(v) / p.vs);  // as g(v)
-  dz = v - sigma0_ * std::abs(v) / g_v * z;  // as torque(z, v)
+  dz = v - sigma0_ * std::abs(v) / g_v * z;                                 // as torque(z, v)
   return sigma0_ * z + sigma1_ * dz + p.Fv * v;
 }
 

@@ -41,11 +41,10 @@ std::vector<std::string> velocityNames(const pinocchio::Model& model) {
 // VectorSpaceOperation): bounded revolute and prismatic joints, and the translation joint.
 // The unbounded revolute joints (cos, sin) and the free flyer are not.
 bool isVectorSpace(const pinocchio::Model& model) {
-  static const char* const kKinds[] = {"JointModelRX",          "JointModelRY",
-                                       "JointModelRZ",          "JointModelRevoluteUnaligned",
-                                       "JointModelPX",          "JointModelPY",
-                                       "JointModelPZ",          "JointModelPrismaticUnaligned",
-                                       "JointModelTranslation"};
+  static const char* const kKinds[] = {
+      "JointModelRX",         "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+      "JointModelPX",         "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
+      "JointModelTranslation"};
   if (model.nq != model.nv) return false;
   for (int i = 1; i < model.njoints; ++i) {
     const std::string kind = model.joints[static_cast<std::size_t>(i)].shortname();

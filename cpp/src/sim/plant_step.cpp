@@ -74,20 +74,28 @@ void solveFactored(const double* a, double* x, Eigen::Index n_runtime) {
 void choleskyFactorUpper(Matrix& A) {
   const Eigen::Index n = A.rows();
   switch (n) {  // the arms' sizes unrolled (the SCARA 4, the UR5 6, the Panda 7)
-    case 4: return factorUpper<4>(A.data(), n);
-    case 6: return factorUpper<6>(A.data(), n);
-    case 7: return factorUpper<7>(A.data(), n);
-    default: return factorUpper<0>(A.data(), n);
+    case 4:
+      return factorUpper<4>(A.data(), n);
+    case 6:
+      return factorUpper<6>(A.data(), n);
+    case 7:
+      return factorUpper<7>(A.data(), n);
+    default:
+      return factorUpper<0>(A.data(), n);
   }
 }
 
 void choleskySolveFactored(const Matrix& U, Vector& b) {
   const Eigen::Index n = U.rows();
   switch (n) {
-    case 4: return solveFactored<4>(U.data(), b.data(), n);
-    case 6: return solveFactored<6>(U.data(), b.data(), n);
-    case 7: return solveFactored<7>(U.data(), b.data(), n);
-    default: return solveFactored<0>(U.data(), b.data(), n);
+    case 4:
+      return solveFactored<4>(U.data(), b.data(), n);
+    case 6:
+      return solveFactored<6>(U.data(), b.data(), n);
+    case 7:
+      return solveFactored<7>(U.data(), b.data(), n);
+    default:
+      return solveFactored<0>(U.data(), b.data(), n);
   }
 }
 
@@ -132,9 +140,9 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   z_ = friction.z();
 
   // Stage 1 at y_n (the friction's partials there are those the last step's reset, at this
-  // same state, computed: JointFriction::evaluate reads them).: f and the W matrix, (2.1b). The element-wise parts are plain loops
-  // over the joints (the same operations, in the same order, as the vector expressions
-  // they replace: bit for bit; fewer passes over the small vectors).
+  // same state, computed: JointFriction::evaluate reads them).: f and the W matrix, (2.1b). The
+  // element-wise parts are plain loops over the joints (the same operations, in the same order, as
+  // the vector expressions they replace: bit for bit; fewer passes over the small vectors).
   body.evaluate(q, v, M_, bias_);
   friction.evaluate(z_, v, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_);
   const Eigen::Index n = v.size();
