@@ -31,9 +31,13 @@ void checkTolerance(PlantMethod method, double tolerance) {
   }
 }
 
-void choleskyFactorUpper(Matrix& A) {
-  const Eigen::Index n = A.rows();
-  double* a = A.data();  // column-major: A(i, j) = a[i + j n]
+namespace {
+
+// The factor and the solve for n joints; N > 0 fixes n at compile time (the loops unrolled:
+// the same operations in the same order, so the same numbers as N = 0's run-time n).
+template <int N>
+void factorUpper(double* a, Eigen::Index n_runtime) {
+  const Eigen::Index n = N > 0 ? N : n_runtime;  // column-major: A(i, j) = a[i + j n]
   for (Eigen::Index j = 0; j < n; ++j) {
     double* cj = a + j * n;
     double d = cj[j];
@@ -49,10 +53,9 @@ void choleskyFactorUpper(Matrix& A) {
   }
 }
 
-void choleskySolveFactored(const Matrix& U, Vector& b) {
-  const Eigen::Index n = U.rows();
-  const double* a = U.data();
-  double* x = b.data();
+template <int N>
+void solveFactored(const double* a, double* x, Eigen::Index n_runtime) {
+  const Eigen::Index n = N > 0 ? N : n_runtime;
   for (Eigen::Index j = 0; j < n; ++j) {  // U^T y = b
     const double* cj = a + j * n;
     double s = x[j];
@@ -63,6 +66,36 @@ void choleskySolveFactored(const Matrix& U, Vector& b) {
     const double* cj = a + j * n;
     x[j] /= cj[j];
     for (Eigen::Index k = 0; k < j; ++k) x[k] -= cj[k] * x[j];
+  }
+}
+
+}  // namespace
+
+void choleskyFactorUpper(Matrix& A) {
+  const Eigen::Index n = A.rows();
+  switch (n) {  // the arms' sizes unrolled (the SCARA 4, the UR5 6, the Panda 7)
+    case 4:
+      return factorUpper<4>(A.data(), n);
+    case 6:
+      return factorUpper<6>(A.data(), n);
+    case 7:
+      return factorUpper<7>(A.data(), n);
+    default:
+      return factorUpper<0>(A.data(), n);
+  }
+}
+
+void choleskySolveFactored(const Matrix& U, Vector& b) {
+  const Eigen::Index n = U.rows();
+  switch (n) {
+    case 4:
+      return solveFactored<4>(U.data(), b.data(), n);
+    case 6:
+      return solveFactored<6>(U.data(), b.data(), n);
+    case 7:
+      return solveFactored<7>(U.data(), b.data(), n);
+    default:
+      return solveFactored<0>(U.data(), b.data(), n);
   }
 }
 
@@ -106,9 +139,10 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   const double x = kGamma * h;
   z_ = friction.z();
 
-  // Stage 1 at y_n: f and the W matrix, (2.1b). The element-wise parts are plain loops
-  // over the joints (the same operations, in the same order, as the vector expressions
-  // they replace: bit for bit; fewer passes over the small vectors).
+  // Stage 1 at y_n (the friction's partials there are those the last step's reset, at this
+  // same state, computed: JointFriction::evaluate reads them).: f and the W matrix, (2.1b). The
+  // element-wise parts are plain loops over the joints (the same operations, in the same order, as
+  // the vector expressions they replace: bit for bit; fewer passes over the small vectors).
   body.evaluate(q, v, M_, bias_);
   friction.evaluate(z_, v, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_);
   const Eigen::Index n = v.size();
@@ -130,7 +164,7 @@ void Rosenbrock2Step::step(RigidBodyTerms& body, JointFriction& friction, const 
   }
   body.integrate(q, dq_, q_stage_);
   body.evaluate(q_stage_, v_stage_, M_stage_, bias_);
-  friction.evaluate(z_stage_, v_stage_, tau_F_, dz_, a_, rhs_, k2q_, k2v_);  // partials unused
+  friction.evaluateTorque(z_stage_, v_stage_, tau_F_, dz_);  // its partials are not used
   for (Eigen::Index i = 0; i < n; ++i) force_[i] = tau[i] - bias_[i] - tau_F_[i];
   choleskyFactorUpper(M_stage_);
   choleskySolveFactored(M_stage_, force_);  // the acceleration at the stage
