@@ -146,6 +146,13 @@ def test_studies_and_commands_use_no_private_name_of_the_library():
     assert not uses, uses
 
 
+def test_library_modules_use_no_private_name_of_another_module():
+    # the library's own layers too: what one module needs of another is part of its API
+    uses = {module: sorted(found) for path, module in library_modules()
+            if (found := private_uses(ast.parse(path.read_text())))}
+    assert not uses, uses
+
+
 def test_only_the_core_s_own_studies_import_the_compiled_core():
     users = {module for path, module in upper_modules()
              if "apfc._core" in imported_modules(ast.parse(path.read_text()), module)}

@@ -21,7 +21,7 @@ def read_identified(path, joints) -> list:
     tables of `apfc identify`'s TOML or JSON at `path`. ScenarioError (one line, naming the
     file and what is wrong) for a file that is missing, not TOML/JSON, without [[friction]]
     tables, with an invalid table, or with a joint missing, unknown or given twice."""
-    from apfc.scenario import MAX_FILE_BYTES, FrictionSpec, _friction, file_problem
+    from apfc.scenario import MAX_FILE_BYTES, FrictionSpec, file_problem, lugre_models
 
     path = Path(path)
     where = f"{FIELD} '{path}'"
@@ -50,7 +50,7 @@ def read_identified(path, joints) -> list:
     if twice:
         raise ScenarioError(f"{where}: joint(s) {', '.join(twice)} given twice")
     try:
-        return _friction(specs, list(joints))
+        return lugre_models(specs, list(joints))
     except ValueError as error:
         raise ScenarioError(f"{where}: {error}") from None
 

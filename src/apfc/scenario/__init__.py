@@ -549,7 +549,7 @@ def _build(scenario: Scenario) -> Experiment:
         fail("robot", error, RobotError)
     n = robot.nv
     try:
-        friction = _friction(scenario.friction, robot.joint_names)
+        friction = lugre_models(scenario.friction, robot.joint_names)
     except ValueError as error:
         fail("", error, FrictionError)
     theta_FS = np.zeros((n, 8))
@@ -655,7 +655,9 @@ def _in_joint_order(friction: list[FrictionSpec], robot: Robot) -> list[Friction
     return [by_joint[j] for j in robot.joint_names] if friction else []
 
 
-def _friction(friction: list[FrictionSpec], joints: list[str]) -> list[LuGre]:
+def lugre_models(friction: list[FrictionSpec], joints: list[str]) -> list[LuGre]:
+    """The [[friction]] tables as LuGre models in the order of `joints` (every joint named
+    once, none unknown: a ValueError names them otherwise); [] without friction."""
     if not friction:
         return []
     by_joint = {f.joint: f for f in friction}
@@ -709,8 +711,8 @@ def _reference(scenario: Scenario, n: int, joints=()) -> trajectory.Reference:
         cycle_bytes = (period / timing.control_period + 1) * (3 * n + 1) * 8
         if cycle_bytes > MAX_RUN_BYTES:
             raise ValueError(f"one reference cycle of {period:g} s at timing.control_period "
-                             f"{timing.control_period:g} s would take {_size(cycle_bytes)}, over "
-                             f"the limit of {_size(MAX_RUN_BYTES)}")
+                             f"{timing.control_period:g} s would take {format_bytes(cycle_bytes)}, over "
+                             f"the limit of {format_bytes(MAX_RUN_BYTES)}")
         # A Reference is read-only: the same table and timing share one (a sweep's points).
         key = (spec.model_dump_json(), timing.duration, timing.control_period)
         reference = _REFERENCE_CACHE.get(key)
@@ -843,11 +845,12 @@ def file_problem(path: Path, max_bytes: int) -> str | None:
     if not stat.S_ISREG(status.st_mode):
         return "is not a regular file"
     if status.st_size > max_bytes:
-        return f"is {_size(status.st_size)}, over the limit of {_size(max_bytes)}"
+        return f"is {format_bytes(status.st_size)}, over the limit of {format_bytes(max_bytes)}"
     return None
 
 
-def _size(n_bytes: float) -> str:
+def format_bytes(n_bytes: float) -> str:
+    """A size for an error message: "1.5 GiB", "12 KiB", "300 bytes"."""
     for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n_bytes >= scale:
             return f"{n_bytes / scale:.3g} {unit}"

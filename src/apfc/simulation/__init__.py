@@ -271,7 +271,7 @@ def run_bytes(experiment: Experiment) -> float:
 
 def check_run_size(experiment: Experiment) -> None:
     """ScenarioError stating the size if the run's memory is over scenario.MAX_RUN_BYTES."""
-    from apfc.scenario import MAX_RUN_BYTES, _size
+    from apfc.scenario import MAX_RUN_BYTES, format_bytes
 
     size = run_bytes(experiment)
     if size > MAX_RUN_BYTES:
@@ -279,8 +279,8 @@ def check_run_size(experiment: Experiment) -> None:
         where = f"scenario '{source}'" if source else "scenario"
         raise ScenarioError(
             f"{where}: timing: {experiment.reference.n_samples} control instants of "
-            f"{experiment.robot.nv} joints would take {_size(size)} of logs and reference, "
-            f"over the limit of {_size(MAX_RUN_BYTES)}; shorten timing.duration or lengthen "
+            f"{experiment.robot.nv} joints would take {format_bytes(size)} of logs and reference, "
+            f"over the limit of {format_bytes(MAX_RUN_BYTES)}; shorten timing.duration or lengthen "
             "timing.control_period")
 
 

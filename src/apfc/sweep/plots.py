@@ -24,9 +24,9 @@ def ratio_table(frame: pd.DataFrame, x: str, y: str, numerator: str, denominator
 
 
 def _point_columns(frame: pd.DataFrame) -> list[str]:
-    from apfc.sweep.results import _FLOATS, _LISTS
+    from apfc.sweep.results import FLOAT_COLUMNS, LIST_COLUMNS
 
-    fixed = {"run_id", "controller", "plant", "status", "message", "worker", *_FLOATS, *_LISTS}
+    fixed = {"run_id", "controller", "plant", "status", "message", "worker", *FLOAT_COLUMNS, *LIST_COLUMNS}
     return [c for c in frame.columns if c not in fixed] + ["plant"]
 
 

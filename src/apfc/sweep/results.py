@@ -30,9 +30,11 @@ from apfc.sweep.spec import Run, SweepSpec
 
 STATUSES = ("ok", "tracking_lost", "estimates_runaway", "diverged", "error")
 FINISHED = ("ok", "tracking_lost", "estimates_runaway")  # runs with metrics
-_FLOATS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat",
+# The metrics columns of a row: NaN and [] for a run without metrics (apfc.sweep.plots
+# reads them as the non-point columns).
+FLOAT_COLUMNS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat",
            "friction_tracking", "wall_time_s", "cpu_time_s")
-_LISTS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
+LIST_COLUMNS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
 
 
 def ok_row(run: Run, result) -> dict:
@@ -61,8 +63,8 @@ def failed_row(run: Run, status: str, error: BaseException) -> dict:
 def _base_row(run: Run, status: str, message: str) -> dict:
     row = {"run_id": run.run_id, **run.values, "controller": run.controller,
            "plant": run.plant, "status": status, "message": message}
-    row.update({key: math.nan for key in _FLOATS})
-    row.update({key: [] for key in _LISTS})
+    row.update({key: math.nan for key in FLOAT_COLUMNS})
+    row.update({key: [] for key in LIST_COLUMNS})
     row["worker"] = ""
     row["same_as"] = run.same_as
     return row
