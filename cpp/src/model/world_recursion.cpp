@@ -16,25 +16,23 @@ WorldRecursion::WorldRecursion(const pinocchio::Model& model)
       body_momentum(static_cast<std::size_t>(model.njoints), pinocchio::Force::Zero()),
       column_rate(static_cast<std::size_t>(model.nv), pinocchio::Motion::Zero()) {}
 
-bool hasConstantMotionSubspace(const pinocchio::Model& model) {
-  static const char* const kKinds[] = {
-      "JointModelRX",         "JointModelRY",
-      "JointModelRZ",         "JointModelRevoluteUnaligned",
-      "JointModelRUBX",       "JointModelRUBY",
-      "JointModelRUBZ",       "JointModelRevoluteUnboundedUnaligned",
-      "JointModelPX",         "JointModelPY",
-      "JointModelPZ",         "JointModelPrismaticUnaligned",
-      "JointModelHX",         "JointModelHY",
-      "JointModelHZ",         "JointModelHelicalUnaligned",
-      "JointModelTranslation"};
+bool everyJointIsOneOf(const pinocchio::Model& model, std::initializer_list<const char*> kinds) {
   for (int i = 1; i < model.njoints; ++i) {
     const std::string kind = model.joints[static_cast<std::size_t>(i)].shortname();
-    if (std::none_of(std::begin(kKinds), std::end(kKinds),
-                     [&](const char* k) { return kind == k; })) {
+    if (std::none_of(kinds.begin(), kinds.end(), [&](const char* k) { return kind == k; })) {
       return false;
     }
   }
   return true;
+}
+
+bool hasConstantMotionSubspace(const pinocchio::Model& model) {
+  return everyJointIsOneOf(
+      model, {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+              "JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+              "JointModelRevoluteUnboundedUnaligned", "JointModelPX", "JointModelPY",
+              "JointModelPZ", "JointModelPrismaticUnaligned", "JointModelHX", "JointModelHY",
+              "JointModelHZ", "JointModelHelicalUnaligned", "JointModelTranslation"});
 }
 
 namespace {

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -41,19 +40,11 @@ std::vector<std::string> velocityNames(const pinocchio::Model& model) {
 // VectorSpaceOperation): bounded revolute and prismatic joints, and the translation joint.
 // The unbounded revolute joints (cos, sin) and the free flyer are not.
 bool isVectorSpace(const pinocchio::Model& model) {
-  static const char* const kKinds[] = {
-      "JointModelRX",         "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
-      "JointModelPX",         "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
-      "JointModelTranslation"};
-  if (model.nq != model.nv) return false;
-  for (int i = 1; i < model.njoints; ++i) {
-    const std::string kind = model.joints[static_cast<std::size_t>(i)].shortname();
-    if (std::none_of(std::begin(kKinds), std::end(kKinds),
-                     [&](const char* k) { return kind == k; })) {
-      return false;
-    }
-  }
-  return true;
+  return model.nq == model.nv &&
+         everyJointIsOneOf(
+             model, {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+                     "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned",
+                     "JointModelTranslation"});
 }
 
 }  // namespace

@@ -12,6 +12,8 @@
 // B_k(v) v reduces to v x* (I_k v), the plain RNEA body force.
 #pragma once
 
+#include <initializer_list>
+
 #include <vector>
 
 #include <pinocchio/multibody/data.hpp>
@@ -40,6 +42,10 @@ struct WorldRecursion {
   std::vector<pinocchio::Force> body_momentum;
   std::vector<pinocchio::Motion> column_rate;
 };
+
+// Whether every joint of the model (the universe aside) is of one of `kinds`, pinocchio's
+// shortnames ("JointModelRX", ...).
+bool everyJointIsOneOf(const pinocchio::Model& model, std::initializer_list<const char*> kinds);
 
 // Whether every joint's motion subspace is constant in its own frame (revolute,
 // prismatic, helical, translation kinds), so that the bias from the pass equals rnea's.
