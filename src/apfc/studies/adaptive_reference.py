@@ -134,6 +134,20 @@ def _flatten(prefix: str, value, into: dict) -> None:
         into[prefix] = np.asarray(value if value is not None else np.nan, dtype=float)
 
 
+def _document_differences(prefix: str, old, new, rtol: float, label: str) -> int:
+    """How many entries of the JSON document `old` (flattened under `prefix`) `new` lacks
+    or holds otherwise beyond rtol; each is printed after `label`."""
+    old_flat, new_flat = {}, {}
+    _flatten(prefix, old, old_flat)
+    _flatten(prefix, new, new_flat)
+    failures = 0
+    for key, value in old_flat.items():
+        if key not in new_flat or _differ(value, new_flat[key], rtol):
+            print(f"{label}{key} differs")
+            failures += 1
+    return failures
+
+
 def compare(reference: Path, candidate: Path, rtol: float) -> int:
     robots = [robot for robot in ROBOTS if (reference / f"steps_{robot}.npz").exists()]
     if not robots:
@@ -169,26 +183,15 @@ def compare(reference: Path, candidate: Path, rtol: float) -> int:
     have_soak = all((d / "soak.json").exists() for d in (reference, candidate))
     old_rows, new_rows = ((json.loads((d / "soak.json").read_text()) if have_soak else {})
                           for d in (reference, candidate))
-    old_flat, new_flat = {}, {}
-    _flatten("soak", old_rows, old_flat)
-    _flatten("soak", new_rows, new_flat)
-    for key, value in old_flat.items():
-        if key not in new_flat or _differ(value, new_flat[key], rtol):
-            print(f"{key} differs")
-            failures += 1
+    failures += _document_differences("soak", old_rows, new_rows, rtol, "")
     for robot in ROBOTS:  # `apfc reproduce --robot R --out DIR/repro_R --json DIR/reproduce_R.json`
         path = reference / f"reproduce_{robot}.json"
         if not path.exists():
             continue
         old_doc, new_doc = (json.loads((d / f"reproduce_{robot}.json").read_text())
                             for d in (reference, candidate))
-        old_flat, new_flat = {}, {}
-        _flatten("reproduce", old_doc, old_flat)
-        _flatten("reproduce", new_doc, new_flat)
-        for key, value in old_flat.items():
-            if key not in new_flat or _differ(value, new_flat[key], rtol):
-                print(f"reproduce_{robot}: {key} differs")
-                failures += 1
+        failures += _document_differences("reproduce", old_doc, new_doc, rtol,
+                                          f"reproduce_{robot}: ")
         for run in sorted((reference / f"repro_{robot}" / "runs").glob("*.npz")):
             old = np.load(run)
             new = np.load(candidate / f"repro_{robot}" / "runs" / run.name)
