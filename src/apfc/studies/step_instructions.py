@@ -44,47 +44,54 @@ LAWS = ("paper", "least_squares", "information", "gradient")
 TOTALS = re.compile(r"([\d,]+)\s+(?:\(100.0%\)\s+)?PROGRAM TOTALS")
 
 
+def _in_children(out: Path, jobs) -> list[str]:
+    """Each (label, work) of `jobs` in a forked child of its own, one after the other
+    (callgrind writes a file per child; DIR/labels.txt maps its pid to the label); the
+    labels, in order."""
+    out.mkdir(parents=True, exist_ok=True)
+    labels = []
+    with open(out / "labels.txt", "w") as written:
+        for label, work in jobs:
+            pid = os.fork()
+            if pid == 0:  # the child works and leaves at once (no interpreter shutdown)
+                code = 1
+                try:
+                    work()
+                    code = 0
+                finally:
+                    os._exit(code)
+            os.waitpid(pid, 0)
+            written.write(f"{pid} {label}\n")
+            labels.append(label)
+    return labels
+
+
 def run(out: Path, iterations: int, robots=bench.ROBOTS, laws=LAWS) -> list[str]:
     """Step each law ITERATIONS times in a child of its own; the labels, in order."""
-    jobs = []
-    for robot in robots:
-        scenario = bench.scenario_for(robot)
-        states = bench.controller_states(scenario, np.random.default_rng(bench.SEED))
-        for law in laws:
-            jobs.append((f"{robot}.{law}", step_replay.law_controller(scenario, law), states))
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "labels.txt", "w") as labels:
-        for label, controller, states in jobs:
-            pid = os.fork()
-            if pid == 0:  # the child steps and leaves at once (no interpreter shutdown)
-                _core.bench.controller_step_us(controller, *states, 1, iterations)
-                os._exit(0)
-            os.waitpid(pid, 0)
-            labels.write(f"{pid} {label}\n")
-    return [label for label, _, _ in jobs]
+    def jobs():
+        for robot in robots:
+            scenario = bench.scenario_for(robot)
+            states = bench.controller_states(scenario, np.random.default_rng(bench.SEED))
+            for law in laws:
+                controller = step_replay.law_controller(scenario, law)
+                yield f"{robot}.{law}", lambda c=controller, s=states: \
+                    _core.bench.controller_step_us(c, *s, 1, iterations)
+    return _in_children(out, jobs())
 
 
 def substeps(out: Path, iterations: int, robots=bench.ROBOTS) -> list[str]:
     """The plant's substep ITERATIONS times from apfc bench's state (bench.substep_state),
     on one plant object with its drift off ("constant") and on ("thermal"), each in a child
     of its own; the labels, in order."""
-    out.mkdir(parents=True, exist_ok=True)
-    labels = []
-    with open(out / "labels.txt", "w") as written:
+    def jobs():
         for robot in robots:
             scenario = bench.scenario_for(robot)
             plant, (q0, tau0) = bench.core_plant(scenario), bench.substep_state(scenario)
             for name, drift in bench.drift_settings(scenario).items():
-                plant.set_friction_drift(drift)
-                pid = os.fork()
-                if pid == 0:
-                    _core.bench.plant_substep_us(plant, q0, np.zeros(len(q0)), tau0, 1,
-                                                 iterations)
-                    os._exit(0)
-                os.waitpid(pid, 0)
-                written.write(f"{pid} {robot}.{name}\n")
-                labels.append(f"{robot}.{name}")
-    return labels
+                plant.set_friction_drift(drift)  # the child, forked next, steps with it
+                yield f"{robot}.{name}", lambda: _core.bench.plant_substep_us(
+                    plant, q0, np.zeros(len(q0)), tau0, 1, iterations)
+    return _in_children(out, jobs())
 
 
 def instructions(annotated: str) -> int:
