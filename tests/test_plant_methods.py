@@ -5,13 +5,15 @@ import typing
 
 import pytest
 
-from apfc import simulation
+from apfc import _core, simulation
 from apfc.scenario import TimingSpec
 
 
-def test_the_api_lists_the_methods_the_schema_accepts():
+def test_the_core_knows_every_method_the_schema_accepts():
     accepted = typing.get_args(TimingSpec.model_fields["plant_method"].annotation)
-    assert set(accepted) == set(simulation.PLANT_METHODS)
+    assert set(simulation.PLANT_METHODS) == {"semi_implicit_euler", "rosenbrock2"}
+    for method in accepted:  # _core.plant_method_order raises on a name it has no step for
+        assert _core.plant_method_order(method) in (1, 2)
 
 
 def test_each_method_has_the_order_docs_method_md_gives_it():

@@ -9,6 +9,7 @@ keeps every k-th instant of an hour (the layer the studies use instead of `_core
 from __future__ import annotations
 
 import json
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,12 +21,13 @@ from apfc.controllers import per_joint
 from apfc.simulation.metrics import (event_metrics, friction_share, friction_tracking_at_end,
                                      saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
-from apfc.scenario import Experiment, Scenario
+from apfc.scenario import Experiment, Scenario, TimingSpec
 from apfc.simulation.status import estimate_groups, largest_estimates, run_status
 from apfc.trajectory import RepeatedReference
 
 PLANTS = ("pinocchio", "mujoco")
-PLANT_METHODS = ("semi_implicit_euler", "rosenbrock2")  # timing.plant_method (§2, §2.1)
+# timing.plant_method's choices (§2, §2.1), as the schema declares them
+PLANT_METHODS = typing.get_args(TimingSpec.model_fields["plant_method"].annotation)
 RUNAWAY_SPEED = 1e3  # rad/s or m/s: beyond this a run counts as diverged
 
 SimulationDiverged = _core.SimulationDiverged
