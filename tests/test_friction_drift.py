@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from apfc import _core
-from apfc.scenario import Scenario
+from apfc.scenario import Scenario, friction_drift
 from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 
@@ -107,6 +107,53 @@ def test_parameters_follow_their_temperature_functions():
             nominal = getattr(friction.nominal[k], side)
             for p, s in zip(PARAMETERS, scales[k]):
                 assert getattr(now, p) == getattr(nominal, p) * s
+
+
+@pytest.mark.parametrize("tolerance", [0.0, 1e-5, 1e-3])
+def test_the_scales_follow_their_formulas_within_the_refresh_tolerance(tolerance):
+    """FrictionDrift.refresh_tolerance (docs/method.md §12.4): the scales are refreshed at
+    the substep ends where max_k |beta|_k |T_k - T_k,last| + |w| (t - t_last) / 3600 s first
+    exceeds the tolerance (the rule replayed in numpy on the T the core reports), there they
+    are (12.4) by numpy, and in between within the tolerance (to first order) of (12.4) at
+    the present T and t. At 0 they are refreshed at every substep end."""
+    h, steps = 1e-3, 3000
+    friction = _core.JointFrictionCore([lugre(), lugre(Fc=2.0, Fs=2.5, Fv=0.1)], 2, h)
+    drift = _core.FrictionDrift()
+    drift.thermal = [thermal(10.0, 4.0, 20.0, 20.0, 0.01, 20.0),
+                     thermal(60.0, 2.0, 15.0, 15.0, 0.02, 15.0, beta=(0.02, 0.01, 0.05, 0.003))]
+    drift.wear = [_core.FrictionScales(4.0, 3.0, -2.0, 1.0), _core.FrictionScales(0, 0, 0.5, 0)]
+    drift.refresh_tolerance = tolerance
+    friction.set_drift(drift)
+    v = np.array([0.3, -0.5])
+    friction.reset(np.array([1e-4, -1.8e-4]), v)  # near z_ss: a joint's torque, not sigma1 v
+    beta = np.array([[j.beta.Fc, j.beta.Fs, j.beta.Fv, j.beta.vs] for j in drift.thermal])
+    wear = np.array([[w.Fc, w.Fs, w.Fv, w.vs] for w in drift.wear])
+    reference = np.array([j.reference for j in drift.thermal])
+
+    def formula(T, t):  # (12.4), no events
+        return np.exp(-beta * (T - reference)[:, None]) * (1 + wear * t / 3600.0)
+
+    T_last, t_last = friction.temperature.copy(), 0.0
+    refreshes = 0
+    for _ in range(steps):
+        before = friction.scales.copy()
+        friction.end_substep(np.array([3.0, -2.0]), v)
+        T, t = friction.temperature, friction.time
+        moved = np.abs(beta).max(axis=1) * np.abs(T - T_last) + np.abs(wear).max() * (t - t_last) / 3600
+        due = tolerance == 0.0 or moved.max() > tolerance
+        scales = friction.scales.reshape(2, 4)
+        if due:
+            refreshes += 1
+            T_last, t_last = T.copy(), t
+            np.testing.assert_allclose(scales, formula(T, t), rtol=1e-14)
+        else:
+            np.testing.assert_array_equal(friction.scales, before)
+        assert np.abs(scales / formula(T, t) - 1).max() <= tolerance * 1.01 + 1e-14
+    assert T.min() > 15.05 and T.max() > 20.05  # both joints warmed: the rule was exercised
+    if tolerance == 0.0:
+        assert refreshes == steps
+    else:
+        assert 1 < refreshes < 0.6 * steps
 
 
 def test_a_step_event_changes_the_torque_at_its_time():
@@ -217,8 +264,9 @@ def test_the_published_warm_up_warms_and_lowers_the_friction():
     rise = run.temperature[-1] - 20.0
     assert rise.max() > 5.0 and rise.max() < 20.0 * 1.01
     beta_Fv = math.log(2.0) / 20.0
+    # the scales in force follow T within the refresh tolerance (docs/method.md §12.4)
     np.testing.assert_allclose(run.friction_scales[:, 2::4], np.exp(-beta_Fv * (run.temperature - 20.0)),
-                               rtol=1e-14)
+                               rtol=friction_drift.REFRESH_TOLERANCE * 1.01)
 
 
 # ------------------------------------------------------------- bad input

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from apfc.scenario import Scenario
+from apfc.scenario import Scenario, friction_drift
 from apfc.scenario.shipped import SCENARIO_DIR
 from apfc.simulation import simulate
 
@@ -50,7 +50,10 @@ def run_digest(case) -> tuple[str, str]:
 
 
 @pytest.mark.parametrize("case", CASES, ids=lambda c: c[0])
-def test_the_shipped_step_reproduces_the_runs_before_the_cuts_bit_for_bit(case):
+def test_the_shipped_step_reproduces_the_runs_before_the_cuts_bit_for_bit(case, monkeypatch):
+    # The drift's scales at every control instant, as before the refresh tolerance
+    # (docs/method.md §12.4; tests/test_friction_drift.py checks the tolerance itself).
+    monkeypatch.setattr(friction_drift, "REFRESH_TOLERANCE", 0.0)
     golden = {g["case"]: g for g in json.loads(GOLDEN.read_text())}[case[0]]
     sha256, E_A = run_digest(case)
     assert E_A == golden["E_A"]

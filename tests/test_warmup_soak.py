@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from apfc.scenario import Scenario
-from apfc.scenario.friction_drift import DEFAULT_AMBIENT, DEFAULT_BETA
+from apfc.scenario.friction_drift import DEFAULT_AMBIENT, DEFAULT_BETA, REFRESH_TOLERANCE
 from apfc.scenario.shipped import PAPER_SCARA
 from apfc.studies import warmup_soak
 
@@ -71,10 +71,12 @@ def test_a_short_warm_up_end_to_end(scara):
         temperature, scales = np.array(row["temperature_end"]), np.array(row["friction_scales_end"])
         assert temperature.shape == (n,) and np.all(temperature >= DEFAULT_AMBIENT)
         assert np.any(temperature > DEFAULT_AMBIENT + 1e-3)  # the moving joints warm
-        # (12.4) with the default betas, from the cold start (T_ref = T_amb): exp(-beta dT)
+        # (12.4) with the default betas, from the cold start (T_ref = T_amb): exp(-beta dT),
+        # the scales in force within the refresh tolerance of it (docs/method.md §12.4)
         rise = temperature - DEFAULT_AMBIENT
-        np.testing.assert_allclose(scales[2::4], np.exp(-DEFAULT_BETA["Fv"] * rise), rtol=1e-9)
-        np.testing.assert_allclose(scales[0::4], np.exp(-DEFAULT_BETA["Fc"] * rise), rtol=1e-9)
+        within = REFRESH_TOLERANCE * 1.01
+        np.testing.assert_allclose(scales[2::4], np.exp(-DEFAULT_BETA["Fv"] * rise), rtol=within)
+        np.testing.assert_allclose(scales[0::4], np.exp(-DEFAULT_BETA["Fc"] * rise), rtol=within)
     tracking = rows["recommended"]["friction_tracking"]
     assert tracking is not None and len(tracking["windows"]) == 1
     relative = tracking["windows"][0]["relative"]

@@ -117,6 +117,7 @@ void bindFriction(nb::module_& m) {
       .def_rw("events", &FrictionDrift::events)
       .def_rw("wear", &FrictionDrift::wear)
       .def_rw("refresh_every", &FrictionDrift::refresh_every)
+      .def_rw("refresh_tolerance", &FrictionDrift::refresh_tolerance)
       .def_prop_ro("active", &FrictionDrift::active);
   m.def("check_friction_drift", &checkFrictionDrift, nb::arg("drift"), nb::arg("nv"));
 

@@ -55,6 +55,10 @@ void checkFrictionDrift(const FrictionDrift& drift, int nv) {
     check::fail("friction drift refresh_every = " + std::to_string(drift.refresh_every) +
                 ": must be >= 1 (substeps)");
   }
+  if (!(std::isfinite(drift.refresh_tolerance) && drift.refresh_tolerance >= 0.0)) {
+    check::fail("friction drift refresh_tolerance must be finite and >= 0, got " +
+                check::number(drift.refresh_tolerance));
+  }
   for (std::size_t i = 0; i < drift.thermal.size(); ++i) {
     const JointThermal& j = drift.thermal[i];
     requirePositive(j.time_constant, field("friction_thermal", i, "time_constant"));

@@ -41,19 +41,51 @@ JointFriction::JointFriction(std::vector<LuGre> joints, int nv, double h)
       coefficients_(joints_.size()),
       at_state_(joints_.size()),
       state_v_(Vector::Zero(nv)),
-      nominal_(joints_) {}
+      stribeck_(Vector::Zero(nv)),
+      nominal_(joints_),
+      vs_rescaled_(joints_.size(), 1) {}
 
 void JointFriction::reset(const VectorCRef& z, const VectorCRef& v) {
   z_ = z;
   coefficients_valid_ = false;
+  // The scales change at the coming substep end: the torque now (the heat of (12.1) is
+  // that of the parameters of the substep), the partials there, with the new parameters.
+  const bool defer = refreshDue();
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    at_state_[i] = joints_[i].local(z_[k], v[k]);
-    tau_F_[k] = at_state_[i].tau;  // = torque(z, v), bit for bit (LuGre::local)
+    stribeck_[k] = joints_[i].stribeckFactor(v[k]);
+    if (defer) {
+      double dz = 0.0;
+      tau_F_[k] = joints_[i].localTorque(z_[k], v[k], stribeck_[k], dz);
+    } else {
+      at_state_[i] = joints_[i].local(z_[k], v[k], stribeck_[k]);
+      tau_F_[k] = at_state_[i].tau;  // = torque(z, v), bit for bit (LuGre::local)
+    }
   }
   state_v_ = v;
-  at_state_valid_ = !empty();
+  at_state_valid_ = !empty() && !defer;
+  partials_deferred_ = !empty() && defer;
   if (empty()) tau_F_.setZero();
+}
+
+bool JointFriction::refreshDue() const {
+  // Read before the substep's T step: a guess, which only decides where the partials are
+  // computed (a wrong one costs a second evaluation, never a different number).
+  return drifting_ && until_refresh_ == 1 && hasContinuousDrift() && scalesMayHaveMoved();
+}
+
+bool JointFriction::scalesMayHaveMoved() const {
+  const double tolerance = drift_.refresh_tolerance;
+  if (tolerance == 0.0) return true;
+  // The first-order change of (12.4) since the last refresh, of any scale: |beta| |dT| for
+  // the temperature plus |w| dt (t in hours) for the wear (w dt / (1 + w t) to first order).
+  const double worn = wear_max_ * ((time() - refreshed_time_) / 3600.0);
+  for (Eigen::Index k = 0; k < temperature_.size(); ++k) {
+    if (worn + beta_max_[k] * std::abs(temperature_[k] - refreshed_temperature_[k]) > tolerance) {
+      return true;
+    }
+  }
+  return worn > tolerance;
 }
 
 void JointFriction::linearize(const VectorCRef& v) {
@@ -69,6 +101,7 @@ void JointFriction::linearize(const VectorCRef& v) {
 void JointFriction::advance(const VectorCRef& v1) {
   if (empty()) return;
   at_state_valid_ = false;  // z_ moves
+  partials_deferred_ = false;
   for (std::size_t i = 0; i < joints_.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     tau_F_[k] = c0_[k] + c1_[k] * v1[k];
@@ -132,6 +165,17 @@ void JointFriction::setDrift(FrictionDrift drift) {
   }
   scales_ = Vector::Ones(4 * n);
   event_factors_ = Vector::Ones(4 * n);
+  refreshed_temperature_ = temperature_;
+  beta_max_ = Vector::Zero(temperature_.size());
+  for (Eigen::Index k = 0; k < beta_max_.size(); ++k) {
+    const FrictionScales& b = drift_.thermal[static_cast<std::size_t>(k)].beta;
+    beta_max_[k] = std::max({std::abs(b.Fc), std::abs(b.Fs), std::abs(b.Fv), std::abs(b.vs)});
+  }
+  wear_max_ = 0.0;
+  for (const FrictionScales& w : drift_.wear) {
+    wear_max_ =
+        std::max({wear_max_, std::abs(w.Fc), std::abs(w.Fs), std::abs(w.Fv), std::abs(w.vs)});
+  }
   restart();
 }
 
@@ -139,6 +183,7 @@ void JointFriction::restart() {
   if (!drifting_) return;
   substeps_ = 0;
   until_refresh_ = drift_.refresh_every;
+  partials_deferred_ = false;
   next_event_ = 0;
   event_factors_.setOnes();
   for (Eigen::Index k = 0; k < temperature_.size(); ++k) {
@@ -167,7 +212,9 @@ bool JointFriction::applyDueEvents() {
 }
 
 void JointFriction::applyScales() {
-  at_state_valid_ = false;  // the parameters change
+  at_state_valid_ = false;                // the parameters change
+  refreshed_temperature_ = temperature_;  // the same size: no allocation
+  refreshed_time_ = time();
   const double hours = time() / 3600.0;
   const bool has_thermal = thermal();
   const bool has_wear = !drift_.wear.empty();
@@ -185,7 +232,9 @@ void JointFriction::applyScales() {
     s[0] = frictionScale(thermal_Fc, e[0], wear.Fc, hours);  // (12.4)
     s[1] = frictionScale(thermal_Fs, e[1], wear.Fs, hours);
     s[2] = frictionScale(thermalFactor(beta.Fv, dT), e[2], wear.Fv, hours);
+    const double vs_scale = s[3];
     s[3] = frictionScale(thermalFactor(beta.vs, dT), e[3], wear.vs, hours);
+    vs_rescaled_[i] = s[3] != vs_scale;
     DirectionalFriction positive = nominal_[i].positive();
     DirectionalFriction negative = nominal_[i].negative();
     for (DirectionalFriction* p : {&positive, &negative}) {
@@ -209,11 +258,25 @@ void JointFriction::endSubstep(const VectorCRef& tau, const VectorCRef& v) {
     temperature_[k] = settled + (temperature_[k] - settled) * thermal_decay_[k];
   }
   const bool fired = applyDueEvents();
-  // The scales at every refresh_every-th substep (12.4): their exp is most of the drift's
-  // cost, and T moves by ~1e-6 K per substep.
-  const bool refresh = --until_refresh_ == 0;
-  if (refresh) until_refresh_ = drift_.refresh_every;
-  if (fired || (refresh && hasContinuousDrift())) applyScales();
+  // The scales at every refresh_every-th substep (12.4) that finds one may have moved by
+  // more than refresh_tolerance: their exp is most of the drift's cost, and T moves by
+  // ~1e-6 K per substep.
+  const bool check = --until_refresh_ == 0;
+  if (check) until_refresh_ = drift_.refresh_every;
+  const bool rescaled = fired || (check && hasContinuousDrift() && scalesMayHaveMoved());
+  if (rescaled) applyScales();
+  if (partials_deferred_ && rescaled && !fired) {
+    // The partials that reset left (refreshDue), at its state with the new parameters:
+    // what the next step's first evaluate would compute (the same numbers).
+    for (std::size_t i = 0; i < joints_.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      const double stribeck =
+          vs_rescaled_[i] ? joints_[i].stribeckFactor(state_v_[k]) : stribeck_[k];
+      at_state_[i] = joints_[i].local(z_[k], state_v_[k], stribeck);
+    }
+    at_state_valid_ = true;
+  }
+  partials_deferred_ = false;
   if (fired) {
     // The torque at the event's time is that of the new parameters (z and v are kept).
     coefficients_valid_ = false;

@@ -116,11 +116,10 @@ TorqueLinearization LuGre::linearizeStep(double z, double v0, const StepCoeffici
   return lin;
 }
 
-LocalFriction LuGre::local(double z, double v) const {
+LocalFriction LuGre::local(double z, double v, double stribeck) const {
   // One exp(-|v|/vs) for g, a and g' (the same argument each time, so the same number:
   // bit for bit the three calls of g, relaxationRate and the slope it replaces).
   const DirectionalFriction& p = side(v);
-  const double stribeck = std::exp(-std::abs(v) / p.vs);
   const double g_v = p.Fc + (p.Fs - p.Fc) * stribeck;  // as g(v)
   LocalFriction f;
   f.a = sigma0_ * std::abs(v) / g_v;  // as relaxationRate(v)
@@ -138,10 +137,10 @@ LocalFriction LuGre::local(double z, double v) const {
   return f;
 }
 
-double LuGre::localTorque(double z, double v, double& dz) const {
+double LuGre::localTorque(double z, double v, double stribeck, double& dz) const {
   const DirectionalFriction& p = side(v);
-  const double g_v = p.Fc + (p.Fs - p.Fc) * std::exp(-std::abs(v) / p.vs);  // as g(v)
-  dz = v - sigma0_ * std::abs(v) / g_v * z;                                 // as torque(z, v)
+  const double g_v = p.Fc + (p.Fs - p.Fc) * stribeck;  // as g(v)
+  dz = v - sigma0_ * std::abs(v) / g_v * z;            // as torque(z, v)
   return sigma0_ * z + sigma1_ * dz + p.Fv * v;
 }
 

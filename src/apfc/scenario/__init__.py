@@ -795,8 +795,10 @@ def _friction_drift(scenario: Scenario, friction, reference, robot: Robot, fail)
     except ValueError as error:
         fail("", error, FrictionError)
     if drift is not None:
-        # the parameters follow T at the control instants (docs/method.md §12.4)
+        # the parameters follow T at the control instants, within REFRESH_TOLERANCE of
+        # themselves (docs/method.md §12.4)
         drift.refresh_every = scenario.timing.substeps
+        drift.refresh_tolerance = friction_drift.REFRESH_TOLERANCE
     return drift
 
 

@@ -29,6 +29,10 @@ IDLE_RESISTANCE = 1.0           # K/W for a joint the reference does not move
 MAX_EFFECT_SCALE = 2.0
 MAX_LOG_SCALE = math.log(1e6)  # |beta| warm_rise: the core holds every scale in [1e-6, 1e6]
 PARAMETERS = ("Fc", "Fs", "Fv", "vs")
+# The scales are refreshed once one may have moved by this much of itself since the last
+# refresh (docs/method.md §12.4): 2.9e-4 K of the published Fv's beta; far below any
+# friction model's accuracy, and most control instants of a warm-up then skip the exp calls.
+REFRESH_TOLERANCE = 1e-5
 
 
 class _Strict(BaseModel):

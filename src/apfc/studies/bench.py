@@ -171,12 +171,20 @@ def _plant_methods(scenario, q0, tau0, repeats: int, iterations: int, run_repeat
 
 def drift_settings(scenario) -> dict:
     """{"constant": no drift, "thermal": the published warm-up's drift (docs/method.md §12)}
-    for the scenario's plant: what substep_thermal_vs_constant compares."""
+    for the scenario's plant: what substep_thermal_vs_constant compares. The substeps are
+    timed at rest (substep_state), where no friction heats the joints: so the joints start
+    at the warm state, warm_rise above ambient, and cool at warm_rise / tau_th, the rate at
+    which a cold start warms at its first instant (the fastest of the warm-up), so that the
+    scales are refreshed as often as in a warm-up's first minutes (§12.4)."""
     experiment = scenario.build()
-    drift = friction_drift.build(friction_drift.FrictionThermalSpec(), [], None,
+    warm = friction_drift.DEFAULT_AMBIENT + friction_drift.DEFAULT_WARM_RISE
+    thermal = friction_drift.FrictionThermalSpec(initial=warm,
+                                                 reference=friction_drift.DEFAULT_AMBIENT)
+    drift = friction_drift.build(thermal, [], None,
                                  list(experiment.friction), experiment.reference,
                                  list(experiment.robot.joint_names), scenario.timing.duration)
     drift.refresh_every = scenario.timing.substeps
+    drift.refresh_tolerance = friction_drift.REFRESH_TOLERANCE
     return {"constant": _core.FrictionDrift(), "thermal": drift}
 
 

@@ -367,6 +367,7 @@ def friction_drift(draw: Draw, c: Context):
     drift.wear = [core.FrictionScales(*(value(draw) * 0.1 for _ in range(4)))
                   for _ in range(min(max(size(draw, c.n), 0), 9) if draw.integer(0, 1) else 0)]
     drift.refresh_every = count(draw, 1)
+    drift.refresh_tolerance = value(draw) * 1e-5 if draw.integer(0, 1) else 0.0
     return drift
 
 

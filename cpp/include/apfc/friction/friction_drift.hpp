@@ -58,6 +58,11 @@ struct FrictionDrift {
   // event); T is stepped at every substep. apfc sets it to the loop's substeps per control
   // period, so that the parameters follow T at the control instants (docs/method.md §12.4).
   int refresh_every = 1;
+  // At such a substep end the scales are refreshed only once a scale may have moved by more
+  // than this, relative, since the last refresh: max_p |beta_p| |T - T_last| + max_p |w_p|
+  // (t - t_last) / 3600 s, the first-order change of (12.4) by the temperature and the wear.
+  // 0: at every one. apfc sets 1e-5 (docs/method.md §12.4).
+  double refresh_tolerance = 0.0;
   bool active() const { return !thermal.empty() || !events.empty() || !wear.empty(); }
 };
 
@@ -65,7 +70,7 @@ struct FrictionDrift {
 // friction_events[i].t, ...) for: sizes other than 0 or nv, a time constant or thermal
 // resistance not > 0, a non-finite temperature, copper loss or beta, a factor not > 0 or
 // not finite, an event joint outside [0, nv), an event time not finite or < 0, events out
-// of order, a non-finite wear rate, refresh_every < 1.
+// of order, a non-finite wear rate, refresh_every < 1, a refresh_tolerance < 0 or not finite.
 void checkFrictionDrift(const FrictionDrift& drift, int nv);
 
 // exp(-beta dT) of (12.2), dT = T - T_ref; exactly 1 for beta = 0 (no exp).

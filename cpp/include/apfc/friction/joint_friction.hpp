@@ -102,6 +102,13 @@ class JointFriction {
   std::vector<LocalFriction> at_state_;
   Vector state_v_;
   bool at_state_valid_ = false;
+  // exp(-|v|/vs) of each joint at (z_, state_v_), from the last reset; and whether that
+  // reset left the partials to endSubstep, because the scales change there (refreshDue):
+  // they are computed once, with the new parameters (reusing the factor where vs kept its
+  // scale), not once before the change and again after it.
+  Vector stribeck_;
+  bool partials_deferred_ = false;
+  bool refreshDue() const;
   // Drift (docs/method.md §12): the description, the nominal models, and the workspace.
   void applyScales();
   bool applyDueEvents();  // true when an event was applied
@@ -113,6 +120,13 @@ class JointFriction {
   int until_refresh_ = 1;  // substeps to the next refresh of the scales
   std::size_t next_event_ = 0;
   Vector temperature_, thermal_decay_, scales_, event_factors_;
+  std::vector<char> vs_rescaled_;  // per joint: the last applyScales changed vs's scale
+  // The refresh test of FrictionDrift::refresh_tolerance: T and the time at the last
+  // refresh, each joint's largest |beta_p| and the largest |w_p| of any joint.
+  bool scalesMayHaveMoved() const;
+  Vector refreshed_temperature_, beta_max_;
+  double refreshed_time_ = 0.0;
+  double wear_max_ = 0.0;
 };
 
 }  // namespace apfc

@@ -9,6 +9,8 @@
 // magnitudes.
 #pragma once
 
+#include <cmath>
+
 #include "apfc/types.hpp"
 
 namespace apfc {
@@ -102,9 +104,17 @@ class LuGre {
   }
   TorqueLinearization linearizeStep(double z, double v0, const StepCoefficients& k) const;
   // tau_F, z' and their partials at (z, v) (see LocalFriction): one exp.
-  LocalFriction local(double z, double v) const;
+  LocalFriction local(double z, double v) const { return local(z, v, stribeckFactor(v)); }
+  // The same from exp(-|v|/vs) given (stribeckFactor(v) at this vs: bit for bit local's): a
+  // drift that rescales Fc, Fs or Fv but not vs reuses it (JointFriction, docs/method.md §12).
+  LocalFriction local(double z, double v, double stribeck) const;
+  // exp(-|v|/vs) of v's side: the Stribeck factor of g(v).
+  double stribeckFactor(double v) const { return std::exp(-std::abs(v) / side(v).vs); }
   // tau_F at (z, v), and z' in dz: bit for bit local's tau and dz, without the partials.
-  double localTorque(double z, double v, double& dz) const;
+  double localTorque(double z, double v, double& dz) const {
+    return localTorque(z, v, stribeckFactor(v), dz);
+  }
+  double localTorque(double z, double v, double stribeck, double& dz) const;
 
  private:
   // a(v) = sigma0 |v| / g(v), the rate at which z relaxes to z_ss.
