@@ -21,6 +21,9 @@ def test_a_sweep_whose_client_is_killed_ends_with_every_row_once(tmp_path):
     assert len(frame) == RUNS and frame["run_id"].is_unique
     assert set(frame["controller"]) == {"pid", "model_based"}
     assert report["rows"] == RUNS and report["parts_readable"] == report["parts"]
+    # the runs themselves are ordinary: the paper's accelerations, tracked (a 0.05 s run at
+    # the paper's amplitudes asks 1936 times them and was tracking_lost every time)
+    assert set(frame["status"]) == {"ok"}
 
 
 def test_the_rss_record_has_one_sample_per_run():

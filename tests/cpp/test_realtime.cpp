@@ -203,7 +203,7 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
 }
 
 // A drifting friction with everything on (docs/method.md §12): the thermal model with
-// copper loss on every joint, two step events and a wear drift.
+// copper loss on every joint, two step events and a wear drift, under the refresh tolerance.
 FrictionDrift everyDrift(int n) {
   FrictionDrift drift;
   for (int k = 0; k < n; ++k) {
@@ -216,6 +216,7 @@ FrictionDrift everyDrift(int n) {
     drift.wear.push_back({0.01, 0.01, -0.02, 0.0});
   }
   drift.events = {{0.25, 0, {0.9, 0.9, 0.8, 1.0}}, {0.9, n - 1, {1.1, 1.1, 1.2, 1.0}}};
+  drift.refresh_tolerance = 1e-5;  // apfc's (docs/method.md (12.4a)): refreshes skipped too
   return drift;
 }
 

@@ -38,11 +38,25 @@ DASK = Path(sys.executable).with_name("dask")
 BATCH = 4  # runs per task in spec_text: one part file each
 
 
+SWEEP_RUN = 0.05  # s, a crash-safety sweep's run
+
+
+def shortened_amplitudes(duration: float) -> list[float]:
+    """The paper's motion shortened to `duration`: its amplitudes scaled by (duration /
+    2.2 s)^2, so that its accelerations stay the paper's (unscaled, a 0.05 s run asks 1936
+    times them, and every run ends tracking_lost)."""
+    scenario = Scenario.from_toml(PAPER_SCARA)
+    scale = (duration / scenario.timing.duration) ** 2
+    return [a * scale for a in scenario.reference.amplitude]
+
+
 def spec_text(runs: int) -> str:
-    """A spec of `runs` short runs (0.05 s of the SCARA, pid and model_based)."""
+    """A spec of `runs` short runs (SWEEP_RUN of the SCARA, pid and model_based)."""
     points = max(1, runs // 2)
+    amplitudes = ", ".join(repr(a) for a in shortened_amplitudes(SWEEP_RUN))
     return ('name = "crash"\nscenario = "scara"\ncontrollers = ["pid", "model_based"]\n'
-            f'batch_size = {BATCH}\n[set]\n"timing.duration" = 0.05\n'
+            f'batch_size = {BATCH}\n[set]\n"timing.duration" = {SWEEP_RUN}\n'
+            f'"reference.amplitude" = [{amplitudes}]\n'
             '[[axes]]\nname = "m"\npath = "payload.mass"\n'
             f"grid = {{start = 0.5, stop = 3.0, num = {points}}}\n")
 
@@ -182,12 +196,10 @@ def worker_kills(directory: Path, runs: int, kills: int) -> dict:
 def rss(runs: int) -> dict:
     import psutil
 
-    # The paper's motion shortened to 0.5 s, its amplitudes scaled by (0.5 / 2.2)^2 so that
-    # its accelerations stay the paper's.
+    # The paper's motion shortened to 0.5 s, its accelerations kept.
     document = Scenario.from_toml(PAPER_SCARA).model_dump(exclude={"source"})
     document["timing"]["duration"] = 0.5
-    document["reference"]["amplitude"] = [a * (0.5 / 2.2) ** 2
-                                          for a in document["reference"]["amplitude"]]
+    document["reference"]["amplitude"] = shortened_amplitudes(0.5)
     scenario = Scenario.from_dict(document, source=PAPER_SCARA)
     process = psutil.Process()
     samples = []

@@ -60,7 +60,8 @@ struct FrictionDrift {
   int refresh_every = 1;
   // At such a substep end the scales are refreshed only once a scale may have moved by more
   // than this, relative, since the last refresh: max_p |beta_p| |T - T_last| + max_p |w_p|
-  // (t - t_last) / 3600 s, the first-order change of (12.4) by the temperature and the wear.
+  // (t - t_last) / 3600 s, the first-order change of (12.4) by the temperature and the wear
+  // (docs/method.md (12.4a)).
   // 0: at every one. apfc sets 1e-5 (docs/method.md §12.4).
   double refresh_tolerance = 0.0;
   bool active() const { return !thermal.empty() || !events.empty() || !wear.empty(); }
