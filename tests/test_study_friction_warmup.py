@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from apfc.scenario.friction_drift import REFRESH_TOLERANCE
 from apfc.simulation import simulate
 from apfc.studies import friction_warmup
 
@@ -53,10 +54,12 @@ def test_the_temperatures_equal_the_full_log_of_the_same_scenario(result, full_r
 
 
 def test_the_scales_follow_the_published_temperature_functions(result):
-    """(12.2): Fc's scale exp(-beta_Fc (T - T_ref)), Fv's exp(-beta_Fv (T - T_ref))."""
+    """(12.2): Fc's scale exp(-beta_Fc (T - T_ref)), Fv's exp(-beta_Fv (T - T_ref)), the
+    scales in force within the refresh tolerance of them ((12.4a): a difference of logs)."""
     rise = result["temperature"] - AMBIENT
     scales = result["friction_scales"]
-    np.testing.assert_allclose(np.log(scales[:, 0::4]), -BETA_FC * rise, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(np.log(scales[:, 1::4]), -BETA_FC * rise, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(np.log(scales[:, 2::4]), -BETA_FV * rise, rtol=1e-9, atol=1e-15)
+    within = REFRESH_TOLERANCE * 1.01
+    np.testing.assert_allclose(np.log(scales[:, 0::4]), -BETA_FC * rise, rtol=0, atol=within)
+    np.testing.assert_allclose(np.log(scales[:, 1::4]), -BETA_FC * rise, rtol=0, atol=within)
+    np.testing.assert_allclose(np.log(scales[:, 2::4]), -BETA_FV * rise, rtol=0, atol=within)
     np.testing.assert_allclose(scales[:, 3::4], 1.0)
