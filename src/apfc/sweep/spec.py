@@ -123,6 +123,15 @@ class SweepSpec:
     description: str = ""
     spec_path: Path | None = None
     _runs: list = field(default=None, repr=False)
+    # The base's validated Scenario, made at the first point (`scenario`); False if the
+    # base does not validate alone.
+    _base_scenario: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __getstate__(self) -> dict:
+        """What pickle (a batch's task on a worker) carries: the spec without its caches,
+        which a worker rebuilds if it needs them. The runs were 96 % of the pickle (66 of
+        69 kB for 1000 runs, 6.8 ms to unpickle), and every batch's task carries the spec."""
+        return {**self.__dict__, "_runs": None, "_base_scenario": None}
 
     # -- reading -----------------------------------------------------------------------
     @classmethod
@@ -284,10 +293,44 @@ class SweepSpec:
         return document
 
     def scenario(self, point: dict):
-        """The validated apfc.Scenario of one point."""
+        """The validated apfc.Scenario of one point: what Scenario.from_dict of the point's
+        document gives, or raises. The base is validated once (per copy of the spec), and a
+        point validates only the top-level tables its axes changed, on a copy of the
+        base's Scenario (pydantic's validate_assignment runs the same field validators as
+        a whole validation); a table it rejects goes through the whole validation, so that
+        the error is the one from_dict gives. Validating the whole document was a third of
+        a point's scenario."""
+        from pydantic import ValidationError
+
         from apfc.scenario import Scenario
 
-        return Scenario.from_dict(self.document(point), source=self.source)
+        document = self.document(point)
+        base = self._validated_base()
+        if base:
+            scenario = base.model_copy()  # shallow: the unchanged tables are the base's
+            scenario._experiment = None  # a private attribute the copy would share
+            try:
+                for key, table in document.items():
+                    if key not in self.base or table is not self.base[key]:
+                        # in place, before anyone sees the (frozen) copy
+                        Scenario.__pydantic_validator__.validate_assignment(scenario, key, table)
+            except ValidationError:
+                pass  # from_dict below raises it, worded as for any scenario
+            else:
+                scenario.build()
+                return scenario
+        return Scenario.from_dict(document, source=self.source)
+
+    def _validated_base(self):
+        if self._base_scenario is None:
+            from apfc.scenario import Scenario
+
+            try:  # as from_dict does, without building it (each point builds its own)
+                self._base_scenario = Scenario.model_validate(
+                    {**self.base, "source": str(self.source) if self.source else None})
+            except ValueError:  # pydantic's ValidationError is one
+                self._base_scenario = False
+        return self._base_scenario
 
     # -- checks -------------------------------------------------------------------------
     def _check_axis_values(self) -> None:
