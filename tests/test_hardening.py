@@ -218,6 +218,27 @@ def test_a_run_whose_state_stops_being_finite_is_a_divergence(monkeypatch, tmp_p
     assert caught.value.time == t[7] and "tau" in str(caught.value)
 
 
+def test_estimates_the_cores_statistics_flag_are_checked_and_named(monkeypatch, tmp_path, doc):
+    """The estimates are checked again only when the core's statistics say that one was
+    not finite (its largest |estimate| +inf, simulation._core_checked_logs): a log with a
+    NaN estimate at sample 9, flagged so, is SimulationDiverged at t[9] naming them."""
+    scenario = Scenario.from_toml(write(tmp_path, doc))
+    real = _core.run_closed_loop
+
+    def nan_estimate_at_sample_9(*args, **kwargs):
+        log = real(*args, **kwargs)
+        log["estimates"] = np.array(log["estimates"], copy=True)
+        log["estimates"][9, 3] = np.nan
+        log["statistics"]["largest_estimate"][3] = np.inf  # as the core records it
+        return log
+
+    monkeypatch.setattr(_core, "run_closed_loop", nan_estimate_at_sample_9)
+    with pytest.raises(apfc.SimulationDiverged) as caught:
+        apfc.simulate(scenario, "adaptive_paper")
+    t = np.asarray(caught.value.log["t"])
+    assert caught.value.time == t[9] and "estimates" in str(caught.value)
+
+
 def test_friction_share_of_an_arm_at_rest_is_zero_not_nan():
     from apfc.simulation.metrics import friction_share
 

@@ -288,9 +288,11 @@ def check_run_size(experiment: Experiment) -> None:
 
 def _raise_if_not_finite(experiment: Experiment, controller: str, plant: str, log: dict) -> None:
     """A run whose logs hold a NaN or an inf has diverged numerically even if no speed ran
-    away: SimulationDiverged at the first such sample, never a result with NaN metrics."""
+    away: SimulationDiverged at the first such sample, never a result with NaN metrics.
+    The logs the C++ loop has checked already are skipped (_core_checked_logs)."""
     bad_rows = None
-    for name in ("q", "v", "tau", "tau_F", "S", "V", "estimates"):
+    checked = _core_checked_logs(log)
+    for name in [name for name in LOGS_CHECKED if name not in checked]:
         values = np.asarray(log.get(name, np.zeros((0,))), dtype=float)
         with np.errstate(over="ignore", invalid="ignore"):
             # one pass: a NaN or an inf makes the sum non-finite (so may huge finite values,
@@ -311,6 +313,25 @@ def _raise_if_not_finite(experiment: Experiment, controller: str, plant: str, lo
     error.time, error.joint, error.log = time, -1, log
     error.result = _result(experiment, controller, plant, log)
     raise error
+
+
+# The logs _raise_if_not_finite checks, in this order (the first of two bad at one sample
+# names it).
+LOGS_CHECKED = ("q", "v", "tau", "tau_F", "S", "V", "estimates")
+
+
+def _core_checked_logs(log: dict) -> tuple[str, ...]:
+    """The logs the C++ loop has already found finite at every logged instant: q and v
+    (it raises SimulationDiverged after any substep whose state is not finite:
+    simulation.cpp's divergedJoint), and the estimates when its statistics, of every
+    instant, cover every logged row and hold no infinity (an estimate that was ever
+    not finite makes its largest |estimate| +inf). Checking them again was three
+    quarters of the check's work (the estimates are 2 + 10 nv columns)."""
+    statistics = log.get("statistics")
+    estimates_checked = (statistics is not None
+                         and statistics["samples"] == len(log.get("estimates", ()))
+                         and bool(np.isfinite(statistics["largest_estimate"]).all()))
+    return ("q", "v", "estimates") if estimates_checked else ("q", "v")
 
 
 def _result(experiment: Experiment, controller: str, plant: str, log: dict) -> Result:
