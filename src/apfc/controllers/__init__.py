@@ -7,6 +7,7 @@ Gains that are diagonal matrices in the method are given by their diagonals.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,14 +130,22 @@ CONVERSIONS = {
 }
 
 
+@functools.cache
+def _parts(spec_type) -> tuple[tuple[str, Part], ...]:
+    """(field name, Part) of every field of a spec class that carries a Part, in the
+    class's field order (read once per class: the fields' metadata do not change)."""
+    fields = ((name, next((m for m in field.metadata if isinstance(m, Part)), None))
+              for name, field in spec_type.model_fields.items())
+    return tuple((name, part) for name, part in fields if part is not None)
+
+
 def fill_gains(gains, spec, n: int):
     """Every field of `spec` (an apfc.scenario.AdaptiveSpec) that carries a Part onto its
     sub-struct of `gains` (a _core.AdaptiveGains), field by field; a "choice" (a string of
     the spec) becomes the C++ enum value of that name. None leaves the C++ default."""
-    for name, field in type(spec).model_fields.items():
-        part = next((m for m in field.metadata if isinstance(m, Part)), None)
+    for name, part in _parts(type(spec)):
         value = getattr(spec, name)
-        if part is None or value is None:
+        if value is None:
             continue
         target = gains if part.part == "law" else getattr(gains, part.part)
         if part.kind == "choice":

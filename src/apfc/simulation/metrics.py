@@ -22,14 +22,15 @@ def tracking_metrics(t: np.ndarray, q: np.ndarray, q_d: np.ndarray) -> dict:
     duration = t[-1] - t[0]
     per_joint_EA = _time_integral(error, t) / duration
     per_joint_rms = np.sqrt(_time_integral(error**2, t) / duration)
+    per_joint_max = error.max(axis=0)
     return {
         "E_A": float(per_joint_EA.mean()),
         "rms_error": float(np.sqrt(np.mean(per_joint_rms**2))),
-        "max_error": float(error.max()),
+        "max_error": float(per_joint_max.max()),
         "per_joint": {
             "E_A": per_joint_EA.tolist(),
             "rms_error": per_joint_rms.tolist(),
-            "max_error": error.max(axis=0).tolist(),
+            "max_error": per_joint_max.tolist(),
         },
     }
 
