@@ -35,7 +35,8 @@ def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
     assert set(document["met"]["scara"]) == set(bench.TARGETS)
     sweep = document["sweep"]  # the shipped step's sweep and the legacy step's, one call
     assert sweep["ok"] == sweep["legacy_ok"] == 20
-    assert sweep["wall_vs_legacy_step"] == pytest.approx(sweep["wall_s"] / sweep["legacy_wall_s"])
+    assert sweep["wall_vs_legacy_step"] == pytest.approx(
+        sweep["shipped_wall_s"] / sweep["legacy_wall_s"])
     assert sweep["legacy_step"] == bench.LEGACY_STEP
     table = capsys.readouterr().out
     assert "controller_vs_rnea" in table and "scara" in table and "panda" in table

@@ -263,12 +263,17 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
     assert figures["cpu_efficiency"] == pytest.approx(
         figures["serial_cpu_ms"] / figures["worker_cpu_ms"])
     assert "12 adaptive runs" in bench.format_sweep(figures)
-    # The legacy sweep: the same engine and batching, only the plant step differs.
+    # The legacy sweep: the same engine and batching, only the plant step differs; the
+    # sweeps run shipped, legacy, legacy, shipped, and the ratios are of the two of each.
     assert figures["legacy_ok"] == 12 and figures["legacy_batch_size"] == figures["batch_size"]
+    assert figures["shipped_walls_s"][0] == figures["wall_s"]
+    assert len(figures["shipped_walls_s"]) == len(figures["legacy_walls_s"]) == 2
+    assert figures["shipped_wall_s"] == pytest.approx(np.mean(figures["shipped_walls_s"]))
+    assert figures["legacy_wall_s"] == pytest.approx(np.mean(figures["legacy_walls_s"]))
     assert figures["worker_cpu_vs_legacy_step"] == pytest.approx(
-        figures["worker_cpu_ms"] / figures["legacy_worker_cpu_ms"])
+        figures["shipped_worker_cpu_ms"] / figures["legacy_worker_cpu_ms"])
     assert figures["wall_vs_legacy_step"] == pytest.approx(
-        figures["wall_s"] / figures["legacy_wall_s"])
+        figures["shipped_wall_s"] / figures["legacy_wall_s"])
 
 
 def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):

@@ -491,9 +491,10 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
     machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
     loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run. With `legacy`, the
-    same sweep again with the plant step of before §2.1 (LEGACY_STEP), right after on the
-    same cluster settings: ``legacy_wall_s`` and ``wall_vs_legacy_step`` = wall_s /
-    legacy_wall_s (both including their cluster's start)."""
+    same sweep with the plant step of before §2.1 (LEGACY_STEP) twice, and then the shipped
+    step's once more, on the same cluster settings (_legacy_sweep): ``legacy_wall_s``, and
+    ``wall_vs_legacy_step`` = the mean of the shipped step's two walls over the mean of the
+    legacy step's (every wall including its cluster's start)."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
@@ -560,28 +561,50 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
 
 
 def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
-    """The bench sweep again with LEGACY_STEP, timed the same way (cluster start included),
-    on the same engine as the shipped step's sweep: today's engine, with its default
-    batching (``legacy_batch_size`` runs a task), so that only the plant step differs.
-    shipped: the shipped step's sweep's rows, for ``worker_cpu_vs_legacy_step`` (the ratio
-    of the CPU time per run on a worker)."""
+    """The bench sweep with LEGACY_STEP, timed the same way (cluster start included), on the
+    same engine as the shipped step's sweep: today's engine, with its default batching
+    (``legacy_batch_size`` runs a task), so that only the plant step differs. The machine's
+    load drifts within a call, so the sweeps run in the order shipped, legacy, legacy,
+    shipped (the first is the section's own, `wall_s` and `shipped` its rows; the others
+    run here), each a whole sweep on a cluster of its own: a load that rises or falls
+    steadily over the four weighs the same on both steps. ``shipped_walls_s`` and
+    ``legacy_walls_s``: the two walls of each step; ``shipped_wall_s``,
+    ``legacy_wall_s``: their means, and ``wall_vs_legacy_step`` = shipped_wall_s /
+    legacy_wall_s. ``shipped_worker_cpu_ms``, ``legacy_worker_cpu_ms``: the CPU time per
+    run on a worker over both sweeps of each step, and ``worker_cpu_vs_legacy_step`` their
+    ratio."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
-    report: dict = {}
-    start = time.perf_counter()
-    frame = engine.sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}),
-                         workers=workers, progress=False, report=report)
-    legacy_wall_s = time.perf_counter() - start
-    return {"legacy_wall_s": legacy_wall_s, "wall_vs_legacy_step": wall_s / legacy_wall_s,
-            "legacy_ok": int((frame["status"] == "ok").sum()), "legacy_step": dict(LEGACY_STEP),
-            "legacy_batch_size": report["batch_size"],
-            "legacy_cluster_start_s": report["cluster_start_s"],
+    def timed(spec_document: dict):
+        report: dict = {}
+        start = time.perf_counter()
+        frame = engine.sweep(SweepSpec.from_dict(spec_document), workers=workers,
+                             progress=False, report=report)
+        return time.perf_counter() - start, frame, report
+
+    legacy = [timed({**document, "set": LEGACY_STEP}) for _ in range(2)]
+    repeat_wall, repeat_frame, _ = timed(document)
+    shipped_walls = [wall_s, repeat_wall]
+    legacy_walls = [wall for wall, _, _ in legacy]
+
+    def cpu_ms(frames) -> float:  # CPU time per run on a worker, over the frames' runs
+        return 1e3 * float(np.concatenate([f["cpu_time_s"].to_numpy() for f in frames]).mean())
+
+    shipped_cpu, legacy_cpu = cpu_ms([shipped, repeat_frame]), cpu_ms([f for _, f, _ in legacy])
+    return {"order": "shipped, legacy, legacy, shipped",
+            "shipped_walls_s": shipped_walls, "legacy_walls_s": legacy_walls,
+            "shipped_wall_s": float(np.mean(shipped_walls)),
+            "legacy_wall_s": float(np.mean(legacy_walls)),
+            "wall_vs_legacy_step": float(np.mean(shipped_walls) / np.mean(legacy_walls)),
+            "legacy_ok": min(int((f["status"] == "ok").sum()) for _, f, _ in legacy),
+            "legacy_step": dict(LEGACY_STEP),
+            "legacy_batch_size": legacy[0][2]["batch_size"],
+            "legacy_cluster_start_s": float(np.mean([r["cluster_start_s"] for _, _, r in legacy])),
             # CPU time per run on the workers: apart from the waits for a core that the
             # walls count on a machine shared with other processes
-            "legacy_worker_cpu_ms": 1e3 * float(frame["cpu_time_s"].mean()),
-            "worker_cpu_vs_legacy_step": float(shipped["cpu_time_s"].mean())
-            / float(frame["cpu_time_s"].mean())}
+            "shipped_worker_cpu_ms": shipped_cpu, "legacy_worker_cpu_ms": legacy_cpu,
+            "worker_cpu_vs_legacy_step": shipped_cpu / legacy_cpu}
 
 
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
@@ -656,8 +679,10 @@ def format_legacy_sweep(figures: dict) -> str:
     return (f"the same sweep with the plant step of before docs/method.md §2.1 "
             f"(semi-implicit Euler at 1e-4 s; the same engine, "
             f"{fmt(figures.get('legacy_batch_size', 0))} runs a task): "
-            f"{fmt(figures['legacy_wall_s'])} s wall; the "
-            f"shipped step's wall is {fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5); "
+            f"{fmt(figures['legacy_wall_s'])} s wall (the mean of two; the sweeps ran in the order "
+            f"{figures.get('order', 'shipped, legacy')}); the shipped step's "
+            f"{fmt(figures.get('shipped_wall_s', figures['wall_s']))} s is "
+            f"{fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5); "
             f"CPU per run on a worker {fmt(figures.get('legacy_worker_cpu_ms', math.nan))} ms, "
             f"the shipped step's {fmt(figures.get('worker_cpu_vs_legacy_step', math.nan))} of it")
 
