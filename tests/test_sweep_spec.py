@@ -200,6 +200,62 @@ def test_point_documents_equal_deep_copies_with_the_axes_applied_and_leave_the_b
     assert document["timing"] is s.base["timing"]  # untouched tables are shared
 
 
+def test_a_points_scenario_is_the_one_from_dict_gives_and_its_errors_read_the_same():
+    """scenario() validates only the tables a point's axes changed, on a copy of the base's
+    Scenario: each point's Scenario equals Scenario.from_dict of its document (fields,
+    the fields given, the built experiment's arrays), a field the base lacks included; a
+    point the schema or the build rejects raises from_dict's error, word for word."""
+    from apfc.scenario import Scenario
+
+    s = spec([{"path": "friction.joint2.Fv", "scale": True, "values": [0.5, 2.0]},
+              {"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
+               "values": [0.5, 1.5]},
+              {"path": "controllers.adaptive.v_sw", "values": [0.02, 0.1]},
+              {"path": "timing.plant_tolerance", "values": [1e-3]}])
+    assert "plant_tolerance" not in s.base["timing"]
+    for point in s.points():
+        got, expected = s.scenario(point), Scenario.from_dict(s.document(point),
+                                                              source=s.source)
+        # (== would compare the private built experiments, equal only to themselves)
+        assert got.__dict__ == expected.__dict__
+        assert got.model_fields_set == expected.model_fields_set
+        assert got is not s.scenario(point)  # a copy per point: nothing is shared mutably
+        built, reference = got.build(), expected.build()
+        for name in ("true_theta_FS", "v_sw"):
+            np.testing.assert_array_equal(getattr(built, name), getattr(reference, name))
+        assert [f.Fv for f in built.friction] == [f.Fv for f in reference.friction]
+        assert built.scenario.timing.plant_tolerance == 1e-3
+    # each axis alone is valid, the two together are not: plant_step 1/3 ms does not
+    # divide a control period of 5.5 ms (the schema), a period of 2.2 s does not divide a
+    # duration of 3.3 s (the build)
+    bad = spec([{"path": "timing.control_period", "values": [5.5e-3]},
+                {"path": "timing.plant_step", "values": [1e-3 / 3]}])
+    bad_build = spec([{"path": "timing.duration", "values": [3.3]},
+                      {"path": "reference.period", "values": [2.2]}])
+    for case in (bad, bad_build):
+        point = case.points()[0]
+        with pytest.raises(ValueError) as expected:
+            Scenario.from_dict(case.document(point), source=case.source)
+        with pytest.raises(type(expected.value)) as got:
+            case.scenario(point)
+        assert str(got.value) == str(expected.value)
+
+
+def test_a_specs_pickle_leaves_its_caches_behind():
+    """A batch's task carries the spec: without its runs and base scenario (rebuilt where
+    needed), and equal to it."""
+    import pickle
+
+    s = spec([{"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
+               "distribution": "uniform", "low": 0.9, "high": 1.1}], samples=200)
+    runs = s.runs()
+    s.scenario(s.points()[0])
+    copy = pickle.loads(pickle.dumps(s))
+    assert copy._runs is None and copy._base_scenario is None
+    assert copy.runs() == runs and copy == s
+    assert len(pickle.dumps(s)) < 10_000  # the 200 runs would take over 10 kB
+
+
 def test_a_payload_axis_moves_the_true_payload_and_keeps_the_rated_one():
     """The controllers are designed for the base's payload: a draw of the true payload must
     not shrink the default law's box with it (it would tell the law the truth), nor the

@@ -491,10 +491,8 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
     machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
     loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run. With `legacy`, the
-    same sweep with the plant step of before §2.1 (LEGACY_STEP) twice, and then the shipped
-    step's once more, on the same cluster settings (_legacy_sweep): ``legacy_wall_s``, and
-    ``wall_vs_legacy_step`` = the mean of the shipped step's two walls over the mean of the
-    legacy step's (every wall including its cluster's start)."""
+    same sweep with the plant step of before §2.1 (LEGACY_STEP) twice, then the shipped
+    step's again (_legacy_sweep: ``wall_vs_legacy_step``, the mean walls' ratio)."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
