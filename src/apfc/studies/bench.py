@@ -678,8 +678,7 @@ def format_legacy_sweep(figures: dict) -> str:
             f"(semi-implicit Euler at 1e-4 s; the same engine, "
             f"{fmt(figures.get('legacy_batch_size', 0))} runs a task): "
             f"{fmt(figures['legacy_wall_s'])} s wall (the mean of two; the sweeps ran in the order "
-            f"{figures.get('order', 'shipped, legacy')}); the shipped step's "
-            f"{fmt(figures.get('shipped_wall_s', figures['wall_s']))} s is "
+            f"{figures['order']}); the shipped step's {fmt(figures['shipped_wall_s'])} s is "
             f"{fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5); "
             f"CPU per run on a worker {fmt(figures.get('legacy_worker_cpu_ms', math.nan))} ms, "
             f"the shipped step's {fmt(figures.get('worker_cpu_vs_legacy_step', math.nan))} of it")
