@@ -274,6 +274,10 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
         figures["shipped_worker_cpu_ms"] / figures["legacy_worker_cpu_ms"])
     assert figures["wall_vs_legacy_step"] == pytest.approx(
         figures["shipped_wall_s"] / figures["legacy_wall_s"])
+    # and both steps' batches alternating on one cluster
+    assert figures["interleaved_cpu_vs_legacy_step"] == pytest.approx(
+        figures["interleaved_shipped_cpu_ms"] / figures["interleaved_legacy_cpu_ms"])
+    assert "alternating on one cluster" in bench.format_legacy_sweep(figures)
 
 
 def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):

@@ -602,7 +602,35 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
             # CPU time per run on the workers: apart from the waits for a core that the
             # walls count on a machine shared with other processes
             "shipped_worker_cpu_ms": shipped_cpu, "legacy_worker_cpu_ms": legacy_cpu,
-            "worker_cpu_vs_legacy_step": shipped_cpu / legacy_cpu}
+            "worker_cpu_vs_legacy_step": shipped_cpu / legacy_cpu,
+            **_interleaved_cpu(document, workers, legacy[0][2]["batch_size"])}
+
+
+def _interleaved_cpu(document: dict, workers, batch_size: int) -> dict:
+    """The CPU time per run on a worker of both steps' runs, their batches alternating on
+    one LocalCluster (one of the shipped step, one of the legacy step, ...; the sweeps'
+    batching): the two see the same load at the same time, which no two sweeps run one
+    after the other do (but neither has a wall of its own). ``interleaved_shipped_cpu_ms``,
+    ``interleaved_legacy_cpu_ms``, and ``interleaved_cpu_vs_legacy_step`` their ratio."""
+    from distributed import Client, as_completed
+
+    from apfc.sweep import engine
+    from apfc.sweep.spec import SweepSpec
+
+    specs = {"shipped": SweepSpec.from_dict(document),
+             "legacy": SweepSpec.from_dict({**document, "set": LEGACY_STEP})}
+    cpu: dict = {step: [] for step in specs}
+    with engine.local_cluster(workers) as cluster, Client(cluster) as client:
+        client.run(engine.warm_worker)
+        step_of = {}
+        for pair in zip(*(engine.batches(spec.runs(), batch_size) for spec in specs.values())):
+            for (step, spec), batch in zip(specs.items(), pair):
+                step_of[client.submit(engine.run_batch, spec, batch, pure=False)] = step
+        for future in as_completed(list(step_of)):
+            cpu[step_of[future]] += [row["cpu_time_s"] for row in future.result()]
+    shipped, legacy = (1e3 * float(np.mean(cpu[step])) for step in specs)
+    return {"interleaved_shipped_cpu_ms": shipped, "interleaved_legacy_cpu_ms": legacy,
+            "interleaved_cpu_vs_legacy_step": shipped / legacy}
 
 
 def run(robots=ROBOTS, repeats: int = 15, iterations: int = 10000,
@@ -681,7 +709,10 @@ def format_legacy_sweep(figures: dict) -> str:
             f"{figures['order']}); the shipped step's {fmt(figures['shipped_wall_s'])} s is "
             f"{fmt(figures['wall_vs_legacy_step'])} of it (target <= 0.5); "
             f"CPU per run on a worker {fmt(figures.get('legacy_worker_cpu_ms', math.nan))} ms, "
-            f"the shipped step's {fmt(figures.get('worker_cpu_vs_legacy_step', math.nan))} of it")
+            f"the shipped step's {fmt(figures.get('worker_cpu_vs_legacy_step', math.nan))} of it; "
+            f"with the two steps' batches alternating on one cluster "
+            f"{fmt(figures['interleaved_legacy_cpu_ms'])} ms, the shipped step's "
+            f"{fmt(figures['interleaved_cpu_vs_legacy_step'])} of it")
 
 
 def write_json(document: dict, path) -> Path:
