@@ -199,44 +199,46 @@ def test_the_shipped_scenarios_are_within_the_friction_ranges():
 
 # -- no run exits 0 with non-finite output ------------------------------------------------------
 
-def test_a_run_whose_state_stops_being_finite_is_a_divergence(monkeypatch, tmp_path, doc):
+def doctor_the_core_log(monkeypatch, edit):
+    """_core.run_closed_loop, its log then changed in place by edit(log)."""
+    real = _core.run_closed_loop
+
+    def doctored(*args, **kwargs):
+        log = real(*args, **kwargs)
+        edit(log)
+        return log
+
+    monkeypatch.setattr(_core, "run_closed_loop", doctored)
+
+
+def nan_tau_at_sample_7(log):
+    log["tau"] = np.array(log["tau"], copy=True)
+    log["tau"][7, 1] = np.nan
+
+
+def nan_estimate_at_sample_9_flagged(log):
+    log["estimates"] = np.array(log["estimates"], copy=True)
+    log["estimates"][9, 3] = np.nan
+    log["statistics"]["largest_estimate"][3] = np.inf  # as the core records it
+
+
+@pytest.mark.parametrize("edit, controller, sample, name", [
+    (nan_tau_at_sample_7, "pid", 7, "tau"),
+    (nan_estimate_at_sample_9_flagged, "adaptive_paper", 9, "estimates"),
+])
+def test_a_run_whose_logs_stop_being_finite_is_a_divergence(monkeypatch, tmp_path, doc, edit,
+                                                            controller, sample, name):
     """Whatever gets past the checks, a NaN in the logs is SimulationDiverged with the time
-    of the first bad sample, not a result: the C++ loop's log is doctored to hold one."""
+    of the first bad sample, not a result: the C++ loop's log is doctored to hold one. The
+    estimates are checked again only when the core's statistics say that one was not finite
+    (its largest |estimate| +inf, simulation._core_checked_logs): flagged so, they are found
+    and named."""
     scenario = Scenario.from_toml(write(tmp_path, doc))
-    real = _core.run_closed_loop
-
-    def nan_at_sample_7(*args, **kwargs):
-        log = real(*args, **kwargs)
-        log["tau"] = np.array(log["tau"], copy=True)
-        log["tau"][7, 1] = np.nan
-        return log
-
-    monkeypatch.setattr(_core, "run_closed_loop", nan_at_sample_7)
+    doctor_the_core_log(monkeypatch, edit)
     with pytest.raises(apfc.SimulationDiverged) as caught:
-        apfc.simulate(scenario, "pid")
+        apfc.simulate(scenario, controller)
     t = np.asarray(caught.value.log["t"])
-    assert caught.value.time == t[7] and "tau" in str(caught.value)
-
-
-def test_estimates_the_cores_statistics_flag_are_checked_and_named(monkeypatch, tmp_path, doc):
-    """The estimates are checked again only when the core's statistics say that one was
-    not finite (its largest |estimate| +inf, simulation._core_checked_logs): a log with a
-    NaN estimate at sample 9, flagged so, is SimulationDiverged at t[9] naming them."""
-    scenario = Scenario.from_toml(write(tmp_path, doc))
-    real = _core.run_closed_loop
-
-    def nan_estimate_at_sample_9(*args, **kwargs):
-        log = real(*args, **kwargs)
-        log["estimates"] = np.array(log["estimates"], copy=True)
-        log["estimates"][9, 3] = np.nan
-        log["statistics"]["largest_estimate"][3] = np.inf  # as the core records it
-        return log
-
-    monkeypatch.setattr(_core, "run_closed_loop", nan_estimate_at_sample_9)
-    with pytest.raises(apfc.SimulationDiverged) as caught:
-        apfc.simulate(scenario, "adaptive_paper")
-    t = np.asarray(caught.value.log["t"])
-    assert caught.value.time == t[9] and "estimates" in str(caught.value)
+    assert caught.value.time == t[sample] and name in str(caught.value)
 
 
 def test_friction_share_of_an_arm_at_rest_is_zero_not_nan():
