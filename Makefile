@@ -86,8 +86,8 @@ ASAN_BUILD := build/asan
 # the wheel's libpinocchio leaves uninitialized until compute() (UBSan: "load of value 32555,
 # which is not a valid value for type 'ComputationInfo'", LLT.h:66, at every PyRobot move).
 # -fno-sanitize=nonnull-attribute: nanobind's Eigen caster (eigen/dense.h:152) memcpys
-# zero bytes from a null pointer for an empty array (a (0, 8) truth, UBSan abort). NOT YET
-# VERIFIED: added at the deadline, after that report; the ASan tree must be rebuilt.
+# zero bytes from a null pointer for an empty array (a (0, 8) truth, UBSan abort); with it,
+# test_core_input.py's empty-truth reproducers pass under the sanitizers (every .ci/run since).
 ASAN_FLAGS := -fsanitize=address,undefined -fno-sanitize=enum,nonnull-attribute \
   -fno-sanitize-recover=all \
   -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1
