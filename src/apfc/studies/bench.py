@@ -33,8 +33,9 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ``substep_thermal_us`` and ``substep_thermal_vs_constant``: a plant substep (the
   scenario's plant) with the published warm-up's friction drift on (the joint thermal model
   and the parameters' temperature functions, docs/method.md §12, refreshed at the control
-  instants as in a run) against the same plant without drift, alternating per repeat (and
-  which goes first): the median of the paired ratios;
+  instants under the refresh tolerance as in a run, its joints cooling from the warm state
+  at the warm-up's fastest rate: drift_settings) against the same plant without drift,
+  alternating per repeat (and which goes first): the median of the paired ratios;
 - ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
