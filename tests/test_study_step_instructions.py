@@ -24,6 +24,18 @@ def test_substeps_labels_the_plant_without_and_with_the_drift(tmp_path):
         == labels
 
 
+def test_warmup_labels_the_run_without_drift_and_with_it_at_both_refresh_rules(tmp_path):
+    labels = step_instructions.warmup(tmp_path, 20, robots=("scara",))
+    assert labels == ["scara.constant", "scara.warmup_every_instant", "scara.warmup"]
+
+
+def test_a_failing_child_is_an_error_naming_its_label(tmp_path):
+    def fails():
+        raise ValueError("no")
+    with pytest.raises(RuntimeError, match="the child for a.b failed"):
+        step_instructions._in_children(tmp_path, [("a.b", fails)])
+
+
 def _callgrind_file(path, instructions: int) -> None:
     path.write_text("version: 1\ncreator: test\npid: 1\ncmd: x\npart: 1\n\npositions: line\n"
                     f"events: Ir\nsummary: {instructions}\n\nfl=a.c\nfn=f\n1 {instructions}\n")

@@ -23,6 +23,16 @@ instructions, which the machine's load does not move):
       --toggle-collect='apfc::PinocchioPlant::substep(*' \
       --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions substeps DIR 2000
     python -m apfc.studies.step_instructions summary DIR 2000
+
+`warmup` counts the same substeps in a moving run (the shipped reference from a cold start
+under the model-based controller, ITERATIONS control periods) without drift, with the
+published warm-up refreshed at every control instant, and under apfc's refresh tolerance
+(docs/method.md §12.4); with the same toggle, summary's Ir are per control period:
+
+    valgrind --tool=callgrind --collect-atstart=no \
+      --toggle-collect='apfc::PinocchioPlant::substep(*' \
+      --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions warmup DIR 20000
+    python -m apfc.studies.step_instructions summary DIR 20000
 """
 
 from __future__ import annotations
@@ -38,6 +48,9 @@ import numpy as np
 
 from apfc import _core
 from apfc.robot.units import fmt
+from apfc.scenario import Scenario, friction_drift
+from apfc.scenario import shipped as scenarios
+from apfc.simulation import simulate
 from apfc.studies import bench, step_replay
 
 LAWS = ("paper", "least_squares", "information", "gradient")
@@ -58,9 +71,15 @@ def _in_children(out: Path, jobs) -> list[str]:
                 try:
                     work()
                     code = 0
+                except BaseException as error:  # said here: the parent sees only the status
+                    print(f"step_instructions: {label}: {type(error).__name__}: {error}",
+                          file=sys.stderr, flush=True)
                 finally:
                     os._exit(code)
-            os.waitpid(pid, 0)
+            _, status = os.waitpid(pid, 0)
+            if os.waitstatus_to_exitcode(status) != 0:
+                raise RuntimeError(f"the child for {label} failed (exit status "
+                                   f"{os.waitstatus_to_exitcode(status)})")
             written.write(f"{pid} {label}\n")
             labels.append(label)
     return labels
@@ -94,6 +113,35 @@ def substeps(out: Path, iterations: int, robots=bench.ROBOTS) -> list[str]:
     return _in_children(out, jobs())
 
 
+def warmup(out: Path, periods: int, robots=bench.ROBOTS) -> list[str]:
+    """The plant's substeps in a moving run: the shipped reference repeated for the whole
+    number of its cycles nearest PERIODS control periods, from a cold start under the
+    model-based controller, without drift ("constant"), with the published warm-up
+    refreshed at every control instant ("warmup_every_instant", refresh tolerance 0) and
+    under apfc's refresh tolerance ("warmup"; docs/method.md §12.4), each `simulate` in a
+    child of its own; the labels, in order. With callgrind toggled on PinocchioPlant::substep, summary's Ir are per control
+    period when PERIODS is a whole number of cycles."""
+    def jobs():
+        for robot in robots:
+            document = bench.scenario_for(robot).model_dump(exclude={"source"})
+            # the shipped motion repeated (its own period), whole cycles nearest PERIODS
+            cycle, dt = document["timing"]["duration"], document["timing"]["control_period"]
+            document["reference"]["period"] = cycle
+            document["timing"]["duration"] = cycle * max(1, round(periods * dt / cycle))
+            warm = {**document, "friction_thermal": {}}
+            for name, tables, tolerance in (
+                    ("constant", document, friction_drift.REFRESH_TOLERANCE),
+                    ("warmup_every_instant", warm, 0.0),
+                    ("warmup", warm, friction_drift.REFRESH_TOLERANCE)):
+                def work(tables=tables, tolerance=tolerance, source=scenarios.SCENARIOS[robot]):
+                    # the child's own module state, read where the scenario builds its drift
+                    friction_drift.REFRESH_TOLERANCE = tolerance
+                    simulate(Scenario.from_dict(tables, source=source), "model_based",
+                             "pinocchio")
+                yield f"{robot}.{name}", work
+    return _in_children(out, jobs())
+
+
 def instructions(annotated: str) -> int:
     """The PROGRAM TOTALS of callgrind_annotate's output."""
     found = TOTALS.search(annotated)
@@ -121,18 +169,19 @@ def summary(out: Path, iterations: int) -> dict[str, dict]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m apfc.studies.step_instructions",
                                      description=__doc__.splitlines()[0])
-    parser.add_argument("command", choices=("run", "substeps", "summary"))
+    parser.add_argument("command", choices=("run", "substeps", "warmup", "summary"))
     parser.add_argument("directory", type=Path)
     parser.add_argument("iterations", type=int)
     args = parser.parse_args(argv)
     try:
         if args.iterations < 1:
             raise ValueError(f"iterations must be at least 1, got {args.iterations}")
-        if args.command in ("run", "substeps"):
-            (run if args.command == "run" else substeps)(args.directory, args.iterations)
+        if args.command in ("run", "substeps", "warmup"):
+            {"run": run, "substeps": substeps, "warmup": warmup}[args.command](
+                args.directory, args.iterations)
             return 0
         rows = summary(args.directory, args.iterations)
-    except (ValueError, OSError, KeyError, subprocess.CalledProcessError) as error:
+    except (ValueError, OSError, KeyError, RuntimeError, subprocess.CalledProcessError) as error:
         print(f"step_instructions: error: {error}", file=sys.stderr)
         return 2
     for label, row in rows.items():
