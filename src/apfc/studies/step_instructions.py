@@ -119,8 +119,9 @@ def warmup(out: Path, periods: int, robots=bench.ROBOTS) -> list[str]:
     model-based controller, without drift ("constant"), with the published warm-up
     refreshed at every control instant ("warmup_every_instant", refresh tolerance 0) and
     under apfc's refresh tolerance ("warmup"; docs/method.md §12.4), each `simulate` in a
-    child of its own; the labels, in order. With callgrind toggled on PinocchioPlant::substep, summary's Ir are per control
-    period when PERIODS is a whole number of cycles."""
+    child of its own; the labels, in order. With callgrind toggled on
+    PinocchioPlant::substep, summary's Ir are per control period when PERIODS is a whole
+    number of cycles."""
     def jobs():
         for robot in robots:
             document = bench.scenario_for(robot).model_dump(exclude={"source"})
