@@ -49,10 +49,7 @@ LuGre::LuGre(double sigma0, double sigma1, const DirectionalFriction& positive,
   validateSide(negative, " (negative direction)");
 }
 
-double LuGre::g(double v) const {
-  const DirectionalFriction& p = side(v);
-  return p.Fc + (p.Fs - p.Fc) * std::exp(-std::abs(v) / p.vs);
-}
+double LuGre::g(double v) const { return g(side(v), stribeckFactor(v)); }
 
 double LuGre::staticTorque(double v) const {
   if (v == 0.0) return 0.0;
@@ -61,7 +58,7 @@ double LuGre::staticTorque(double v) const {
 
 double LuGre::staticTorqueSlope(double v) const {
   const DirectionalFriction& p = side(v);
-  return p.Fv - (p.Fs - p.Fc) / p.vs * std::exp(-std::abs(v) / p.vs);
+  return p.Fv - (p.Fs - p.Fc) / p.vs * stribeckFactor(v);
 }
 
 double LuGre::steadyStateZ(double v) const {
@@ -120,7 +117,7 @@ LocalFriction LuGre::local(double z, double v, double stribeck) const {
   // One exp(-|v|/vs) for g, a and g' (the same argument each time, so the same number:
   // bit for bit the three calls of g, relaxationRate and the slope it replaces).
   const DirectionalFriction& p = side(v);
-  const double g_v = p.Fc + (p.Fs - p.Fc) * stribeck;  // as g(v)
+  const double g_v = g(p, stribeck);
   LocalFriction f;
   f.a = sigma0_ * std::abs(v) / g_v;  // as relaxationRate(v)
   f.dz = v - f.a * z;
@@ -139,8 +136,8 @@ LocalFriction LuGre::local(double z, double v, double stribeck) const {
 
 double LuGre::localTorque(double z, double v, double stribeck, double& dz) const {
   const DirectionalFriction& p = side(v);
-  const double g_v = p.Fc + (p.Fs - p.Fc) * stribeck;  // as g(v)
-  dz = v - sigma0_ * std::abs(v) / g_v * z;            // as torque(z, v)
+  const double g_v = g(p, stribeck);
+  dz = v - sigma0_ * std::abs(v) / g_v * z;  // as torque(z, v)
   return sigma0_ * z + sigma1_ * dz + p.Fv * v;
 }
 

@@ -791,14 +791,10 @@ def _friction_drift(scenario: Scenario, friction, reference, robot: Robot, fail)
     try:
         drift = friction_drift.build(
             scenario.friction_thermal, scenario.friction_events, scenario.friction_wear,
-            friction, reference, list(robot.joint_names), scenario.timing.duration)
+            friction, reference, list(robot.joint_names), scenario.timing.duration,
+            scenario.timing.substeps)
     except ValueError as error:
         fail("", error, FrictionError)
-    if drift is not None:
-        # the parameters follow T at the control instants, within REFRESH_TOLERANCE of
-        # themselves (docs/method.md §12.4)
-        drift.refresh_every = scenario.timing.substeps
-        drift.refresh_tolerance = friction_drift.REFRESH_TOLERANCE
     return drift
 
 

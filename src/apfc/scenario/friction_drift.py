@@ -214,8 +214,10 @@ def wear(spec: FrictionWearSpec, joint_names, duration: float) -> list:
 
 
 def build(thermal_spec, event_specs, wear_spec, friction, reference, joint_names,
-          duration: float):
-    """The core's FrictionDrift of the three tables, or None without any of them."""
+          duration: float, substeps: int):
+    """The core's FrictionDrift of the three tables, or None without any of them. Its scales
+    follow T at the control instants (every `substeps` plant substeps, the loop's per
+    period), within REFRESH_TOLERANCE of themselves (docs/method.md §12.4)."""
     if thermal_spec is None and not event_specs and wear_spec is None:
         return None
     if not friction:
@@ -227,6 +229,8 @@ def build(thermal_spec, event_specs, wear_spec, friction, reference, joint_names
     drift.events = events(event_specs, joint_names, duration)
     if wear_spec is not None:
         drift.wear = wear(wear_spec, joint_names, duration)
+    drift.refresh_every = substeps
+    drift.refresh_tolerance = REFRESH_TOLERANCE
     _core.check_friction_drift(drift, len(joint_names))
     _core.check_friction_drift_run(drift, duration)
     return drift

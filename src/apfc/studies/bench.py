@@ -183,9 +183,8 @@ def drift_settings(scenario) -> dict:
                                                  reference=friction_drift.DEFAULT_AMBIENT)
     drift = friction_drift.build(thermal, [], None,
                                  list(experiment.friction), experiment.reference,
-                                 list(experiment.robot.joint_names), scenario.timing.duration)
-    drift.refresh_every = scenario.timing.substeps
-    drift.refresh_tolerance = friction_drift.REFRESH_TOLERANCE
+                                 list(experiment.robot.joint_names), scenario.timing.duration,
+                                 scenario.timing.substeps)
     return {"constant": _core.FrictionDrift(), "thermal": drift}
 
 

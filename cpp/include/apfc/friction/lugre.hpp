@@ -117,6 +117,10 @@ class LuGre {
   double localTorque(double z, double v, double stribeck, double& dz) const;
 
  private:
+  // g of one side from its Stribeck factor: Fc + (Fs - Fc) exp(-|v|/vs), every g computed here.
+  static double g(const DirectionalFriction& p, double stribeck) {
+    return p.Fc + (p.Fs - p.Fc) * stribeck;
+  }
   // a(v) = sigma0 |v| / g(v), the rate at which z relaxes to z_ss.
   double relaxationRate(double v) const;
 
