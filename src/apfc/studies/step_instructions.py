@@ -25,14 +25,15 @@ instructions, which the machine's load does not move):
     python -m apfc.studies.step_instructions summary DIR 2000
 
 `warmup` counts the same substeps in a moving run (the shipped reference from a cold start
-under the model-based controller, ITERATIONS control periods) without drift, with the
-published warm-up refreshed at every control instant, and under apfc's refresh tolerance
-(docs/method.md §12.4); with the same toggle, summary's Ir are per control period:
+under the model-based controller, for the whole cycles nearest ITERATIONS control periods)
+without drift, with the published warm-up refreshed at every control instant, and under
+apfc's refresh tolerance (docs/method.md §12.4); with the same toggle, summary's Ir are per
+control period when ITERATIONS is a whole number of cycles (19800: nine of the shipped 2.2 s):
 
     valgrind --tool=callgrind --collect-atstart=no \
       --toggle-collect='apfc::PinocchioPlant::substep(*' \
-      --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions warmup DIR 20000
-    python -m apfc.studies.step_instructions summary DIR 20000
+      --callgrind-out-file=DIR/cg.%p.out python -m apfc.studies.step_instructions warmup DIR 19800
+    python -m apfc.studies.step_instructions summary DIR 19800
 """
 
 from __future__ import annotations
@@ -76,10 +77,9 @@ def _in_children(out: Path, jobs) -> list[str]:
                           file=sys.stderr, flush=True)
                 finally:
                     os._exit(code)
-            _, status = os.waitpid(pid, 0)
-            if os.waitstatus_to_exitcode(status) != 0:
-                raise RuntimeError(f"the child for {label} failed (exit status "
-                                   f"{os.waitstatus_to_exitcode(status)})")
+            exit_code = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+            if exit_code != 0:
+                raise RuntimeError(f"the child for {label} failed (exit status {exit_code})")
             written.write(f"{pid} {label}\n")
             labels.append(label)
     return labels
