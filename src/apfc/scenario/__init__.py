@@ -459,6 +459,20 @@ class Scenario(_Strict):
         scenario.build()
         return scenario
 
+    def with_tables(self, tables: dict) -> "Scenario":
+        """A copy with the top-level tables of `tables` replaced, each validated by the
+        field validators a whole validation runs (pydantic's validate_assignment), then
+        built as from_dict builds: for many scenarios that differ from one in a few tables
+        (a sweep's points), without validating the unchanged ones again. A table the schema
+        rejects raises pydantic's ValidationError, unworded: from_dict of the whole
+        document words it."""
+        scenario = self.model_copy()  # shallow: the unchanged tables are this one's
+        scenario._experiment = None   # not this one's experiment
+        for key, table in tables.items():  # in place, before anyone sees the (frozen) copy
+            type(self).__pydantic_validator__.validate_assignment(scenario, key, table)
+        scenario.build()
+        return scenario
+
     def build(self) -> "Experiment":
         """The Experiment of this description, made once (and cached). ValueError naming
         the field for anything the schema alone cannot check."""

@@ -307,18 +307,12 @@ class SweepSpec:
         document = self.document(point)
         base = self._validated_base()
         if base:
-            scenario = base.model_copy()  # shallow: the unchanged tables are the base's
-            scenario._experiment = None  # a private attribute the copy would share
+            changed = {key: table for key, table in document.items()
+                       if key not in self.base or table is not self.base[key]}
             try:
-                for key, table in document.items():
-                    if key not in self.base or table is not self.base[key]:
-                        # in place, before anyone sees the (frozen) copy
-                        Scenario.__pydantic_validator__.validate_assignment(scenario, key, table)
+                return base.with_tables(changed)
             except ValidationError:
                 pass  # from_dict below raises it, worded as for any scenario
-            else:
-                scenario.build()
-                return scenario
         return Scenario.from_dict(document, source=self.source)
 
     def _validated_base(self):
