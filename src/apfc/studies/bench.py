@@ -523,10 +523,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     serial_rows = engine.run_batch(spec, subset[0::2])
     serial_elapsed = time.perf_counter() - start
 
-    report: dict = {}
-    start = time.perf_counter()
-    frame = engine.sweep(spec, workers=workers, progress=False, report=report)
-    wall_s = time.perf_counter() - start
+    wall_s, frame, report = _timed_sweep(spec, workers)
 
     start = time.perf_counter()
     serial_rows += engine.run_batch(spec, subset[1::2])
@@ -566,6 +563,17 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     }
 
 
+def _timed_sweep(spec, workers):
+    """(wall s, rows, the engine's report) of one whole sweep of `spec` on a fresh
+    LocalCluster, its start included."""
+    from apfc.sweep import engine
+
+    report: dict = {}
+    start = time.perf_counter()
+    frame = engine.sweep(spec, workers=workers, progress=False, report=report)
+    return time.perf_counter() - start, frame, report
+
+
 def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     """The bench sweep with LEGACY_STEP, timed the same way (cluster start included), on the
     same engine as the shipped step's sweep: today's engine, with its default batching
@@ -579,18 +587,11 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     legacy_wall_s. ``shipped_worker_cpu_ms``, ``legacy_worker_cpu_ms``: the CPU time per
     run on a worker over both sweeps of each step, and ``worker_cpu_vs_legacy_step`` their
     ratio."""
-    from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
-    def timed(spec_document: dict):
-        report: dict = {}
-        start = time.perf_counter()
-        frame = engine.sweep(SweepSpec.from_dict(spec_document), workers=workers,
-                             progress=False, report=report)
-        return time.perf_counter() - start, frame, report
-
-    legacy = [timed({**document, "set": LEGACY_STEP}) for _ in range(2)]
-    repeat_wall, repeat_frame, _ = timed(document)
+    legacy = [_timed_sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}), workers)
+              for _ in range(2)]
+    repeat_wall, repeat_frame, _ = _timed_sweep(SweepSpec.from_dict(document), workers)
     shipped_walls = [wall_s, repeat_wall]
     legacy_walls = [wall for wall, _, _ in legacy]
 
