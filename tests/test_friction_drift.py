@@ -49,6 +49,14 @@ def numpy_torque(model, z, v):
     return model.sigma0 * z + model.sigma1 * dz + side.Fv * v
 
 
+def numpy_scales(drift, T, t):
+    """(12.4) without events, joints x (Fc, Fs, Fv, vs): exp(-beta (T - T_ref)) (1 + w t / 3600)."""
+    beta = np.array([[j.beta.Fc, j.beta.Fs, j.beta.Fv, j.beta.vs] for j in drift.thermal])
+    wear = np.array([[w.Fc, w.Fs, w.Fv, w.vs] for w in drift.wear])
+    reference = np.array([j.reference for j in drift.thermal])
+    return np.exp(-beta * (np.asarray(T) - reference)[:, None]) * (1 + wear * t / 3600.0)
+
+
 # ------------------------------------------------------------- the thermal ODE (12.1)
 
 
@@ -93,14 +101,11 @@ def test_parameters_follow_their_temperature_functions():
     friction.reset(np.zeros(2), np.array([0.3, -0.5]))
     for _ in range(700):
         friction.end_substep(np.array([3.0, -2.0]), np.array([0.3, -0.5]))
-    T, t_h = friction.temperature, friction.time / 3600.0
+    T = friction.temperature
     scales = friction.scales.reshape(2, 4)
+    expected = numpy_scales(drift, T, friction.time)
     for k, j in enumerate(drift.thermal):
-        beta = [j.beta.Fc, j.beta.Fs, j.beta.Fv, j.beta.vs]
-        w = drift.wear[k]
-        expected = np.exp(-np.array(beta) * (T[k] - j.reference)) * (
-            1 + np.array([w.Fc, w.Fs, w.Fv, w.vs]) * t_h)
-        np.testing.assert_allclose(scales[k], expected, rtol=1e-14)
+        np.testing.assert_allclose(scales[k], expected[k], rtol=1e-14)
         assert T[k] > j.initial if k == 0 else T[k] > j.ambient  # it did warm
         for side in ("positive", "negative"):
             now = getattr(friction.models[k], side)
@@ -128,11 +133,6 @@ def test_the_scales_follow_their_formulas_within_the_refresh_tolerance(tolerance
     friction.reset(np.array([1e-4, -1.8e-4]), v)  # near z_ss: a joint's torque, not sigma1 v
     beta = np.array([[j.beta.Fc, j.beta.Fs, j.beta.Fv, j.beta.vs] for j in drift.thermal])
     wear = np.array([[w.Fc, w.Fs, w.Fv, w.vs] for w in drift.wear])
-    reference = np.array([j.reference for j in drift.thermal])
-
-    def formula(T, t):  # (12.4), no events
-        return np.exp(-beta * (T - reference)[:, None]) * (1 + wear * t / 3600.0)
-
     T_last, t_last = friction.temperature.copy(), 0.0
     refreshes = 0
     for _ in range(steps):
@@ -145,10 +145,10 @@ def test_the_scales_follow_their_formulas_within_the_refresh_tolerance(tolerance
         if due:
             refreshes += 1
             T_last, t_last = T.copy(), t
-            np.testing.assert_allclose(scales, formula(T, t), rtol=1e-14)
+            np.testing.assert_allclose(scales, numpy_scales(drift, T, t), rtol=1e-14)
         else:
             np.testing.assert_array_equal(friction.scales, before)
-        assert np.abs(scales / formula(T, t) - 1).max() <= tolerance * 1.01 + 1e-14
+        assert np.abs(scales / numpy_scales(drift, T, t) - 1).max() <= tolerance * 1.01 + 1e-14
     assert T.min() > 15.05 and T.max() > 20.05  # both joints warmed: the rule was exercised
     if tolerance == 0.0:
         assert refreshes == steps
