@@ -228,6 +228,7 @@ class Modifications:
     composite_min_speed: np.ndarray | None = None  # nv
     composite_gain: str = "gradient"
     composite_forgetting: float = 0.0
+    composite_forgetting_scaled: bool = False
     composite_input: str = "commanded"
 
     def factory_kwargs(self):
@@ -243,6 +244,7 @@ class Modifications:
                   composite_min_speed=self.composite_min_speed,
                   composite_gain=self.composite_gain,
                   composite_forgetting=self.composite_forgetting,
+                  composite_forgetting_scaled=self.composite_forgetting_scaled,
                   composite_input=self.composite_input)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
@@ -274,10 +276,12 @@ class ModifiedAdaptiveReference:
       e = eps + X (x~ - x_k); then P = (1 - s) P + s P_0, s = 1 - exp(-lambda_0 dt); then
       for each face crossed (two sweeps) x -= P e_j (x_j - b) / P_jj, then the clip;
     - composite_gain = "information": the same law with Omega = P^-1 (dense here):
-      x~ = x_k - dt Omega_k^-1 g plus the leakage; Omega = (1 - s) Omega + s Omega_0 +
-      X^T diag(R_i dt) X (a frozen entry, P_0 = 0, out of X, Omega_jj = 1); x = x~ -
-      Omega^-1 X^T diag(R_i dt) e, e = eps + X (x~ - x_k); the projection with P e_j =
-      Omega^-1 e_j, all by np.linalg.solve;
+      Omega = (1 - s) Omega + s Omega_0 + X^T diag(R_i dt) X (a frozen entry, P_0 = 0, out
+      of X, Omega_jj = 1), s = 1 - exp(-lambda_0 rho dt) with rho = 1, or with
+      composite_forgetting_scaled rho = max(1, max_j Omega_jj P_0,j) at the step's start;
+      x~ = x_k plus the leakage; x = x~ - Omega^-1 (dt g + X^T diag(R_i dt) e),
+      e = eps + X (x~ - x_k); the projection with P e_j = Omega^-1 e_j, all by
+      np.linalg.solve;
     - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
       for the e-modification;
     - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
@@ -302,14 +306,17 @@ class ModifiedAdaptiveReference:
         """x = (m, I, theta_FS) after one step of the information form (the class
         docstring), Omega updated; dense Omega and np.linalg.solve throughout."""
         keep = self.adapted.astype(float)
-        x = x_k - dt * np.linalg.solve(self.Omega, grad * keep) + dt * leak
-        share = -np.expm1(-self.mods.composite_forgetting * dt)
+        x = x_k + dt * leak
+        ratio = 1.0
+        if self.mods.composite_forgetting_scaled:
+            ratio = max(1.0, float(np.max(np.diag(self.Omega) * np.where(self.adapted, self.P0, 0.0))))
+        share = -np.expm1(-self.mods.composite_forgetting * ratio * dt)
         active = R > 0
         Xa = X[active] * keep
         self.Omega = ((1 - share) * self.Omega + share * np.diag(self.Omega0)
                       + Xa.T @ ((R[active] * dt)[:, None] * Xa))
         e = eps[active] + X[active] @ (x - x_k)
-        x = x - np.linalg.solve(self.Omega, Xa.T @ (R[active] * dt * e))
+        x = x - np.linalg.solve(self.Omega, dt * grad * keep + Xa.T @ (R[active] * dt * e))
         lo, hi = self.box()
         lo_x = np.concatenate([[lo.m, lo.I], np.asarray(lo.theta_FS, float).ravel()])
         hi_x = np.concatenate([[hi.m, hi.I], np.asarray(hi.theta_FS, float).ravel()])

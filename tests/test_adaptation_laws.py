@@ -81,6 +81,11 @@ def variants(n, rng):
                                      composite_gain="information", composite_forgetting=0.7),
         "information_box": Modifications(**composite, composite_friction=True, **tight_box(n),
                                          composite_gain="information"),
+        # ... forgetting at lambda_0 max_j Omega_jj P0_jj (the covariance form's rate on the
+        # most informed coordinate)
+        "information_scaled": Modifications(**composite, composite_friction=True, **tight_box(n),
+                                            composite_gain="information", composite_forgetting=0.7,
+                                            composite_forgetting_scaled=True),
         "information_leakage": Modifications(**composite, composite_friction=True, leakage="e",
                                              sigma=(0.1, 0.2, 0.3, 0.1),
                                              composite_gain="information"),
@@ -103,7 +108,8 @@ def variants(n, rng):
                                   "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
                                   "everything_implicit", "information", "information_box",
-                                  "information_leakage", "information_applied",
+                                  "information_scaled", "information_leakage",
+                                  "information_applied",
                                   "information_everything"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
@@ -229,7 +235,8 @@ def excess_rises(result, allowance):
 @pytest.mark.parametrize("name", ["projection", "sigma", "e_mod", "composite",
                                   "composite_implicit", "composite_friction",
                                   "least_squares", "least_squares_projection",
-                                  "information", "information_projection"])
+                                  "information", "information_projection",
+                                  "information_scaled"])
 def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
     """No noise, no dead zone: V rises per step by at most the leakage's allowance
     (sigma/2 sum (x - x_0)^2 per group, times |S| for e-mod; 0 otherwise) plus the
@@ -270,6 +277,12 @@ def test_lyapunov_function_does_not_rise_beyond_the_discretisation(name):
                             composite_friction=True, composite_gain="information",
                             composite_forgetting=0.5,
                             Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
+        # ... forgetting at lambda_0 rho, rho = max_j Omega_jj P0_jj >= 1: still Omega >= Omega_0
+        "information_scaled": dict(composite=True, composite_time_constant=0.02,
+                                   composite_weight=[0.01, 0.06, 0.006, 1.0],
+                                   composite_friction=True, composite_gain="information",
+                                   composite_forgetting=0.5, composite_forgetting_scaled=True,
+                                   Gamma_FS=PAPER["controllers"]["adaptive"]["Gamma_FS"]),
         "information_projection": dict(composite=True, composite_time_constant=0.02,
                                        composite_weight=[0.01, 0.06, 0.006, 1.0],
                                        composite_friction=True, composite_gain="information",
@@ -366,6 +379,8 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_friction=True, composite_gain="information",
           composite_forgetting=-0.1), "composite_forgetting"),
     (dict(composite=True, composite_gain="newton"), "composite_gain"),
+    (dict(composite=True, composite_friction=True, composite_gain="least_squares",
+          composite_forgetting_scaled=True), "composite_forgetting_scaled"),
     (dict(composite=True, composite_friction=True, composite_gain="least_squares",
           composite_forgetting=-0.1), "composite_forgetting"),
     (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),

@@ -424,8 +424,8 @@ def arrow_mask(n):
 def test_information_form_keeps_its_arrow_and_P_below_P0(n, rng):
     """A long random run (400 steps, forgetting 0.7/s, gated rows, a frozen entry and a
     box that the steps cross): Omega is exactly 0 outside the arrow and exactly symmetric,
-    and P = Omega^-1 <= P_0 (the eigenvalues of P_0 - P >= -1e-9 max P_0); the estimates
-    stay finite."""
+    and P = Omega^-1 <= P_0 (the eigenvalues of P_0 - P >= -1e-9 max P_0); a frozen entry
+    is out of the arrow, its Omega_jj 1, and never moves; the estimates stay finite."""
     dt = 1e-2
     Gamma_FS = rng.uniform(0.5, 2.0, (n, 8))
     Gamma_FS[0, 3] = 0.0  # frozen: P_0 = 0 there
@@ -446,7 +446,9 @@ def test_information_form_keeps_its_arrow_and_P_below_P0(n, rng):
             assert np.all(Omega[~mask] == 0.0), k
             np.testing.assert_array_equal(Omega, Omega.T)
             frozen = P0 == 0
-            assert np.all(Omega[frozen][:, ~frozen] == 0) and np.all(np.diag(Omega)[frozen] == 1)
+            # Omega = c Omega~ (the forgetting's decay in c): a frozen Omega_jj is 1 to rounding
+            assert np.all(Omega[frozen][:, ~frozen] == 0)
+            np.testing.assert_allclose(np.diag(Omega)[frozen], 1.0, rtol=1e-12)
             P = np.linalg.inv(Omega)
             P[frozen, frozen] = 0.0
             assert np.linalg.eigvalsh(np.diag(P0) - P).min() >= -1e-9 * P0.max(), k
@@ -481,6 +483,50 @@ def test_information_form_is_the_covariance_form_without_forgetting(boxed, rng):
     assert worst < 1e-12, worst
     P = np.linalg.inv(information.information)
     np.testing.assert_allclose(P, covariance.P, rtol=0, atol=1e-12 * np.abs(covariance.P).max())
+
+
+def test_scaled_forgetting_follows_the_covariance_forms_law_on_one_coordinate(rng):
+    """composite_forgetting_scaled forgets at lambda_0 rho, rho = max_j Omega_jj P0_jj
+    (docs/method.md (9.5f)): on a single adapted coordinate (m; I and theta_FS frozen) that
+    is the covariance form's forgetting, so P = 1/Omega follows
+    P' = lambda_0 (P_0 - P) - r w^2 P^2: 2 s of excitation (P falls to ~ P_0/45), then 4 s
+    of gated rows in which P relaxes back toward P_0. Against scipy's solution of that ODE,
+    P is within 2 % at 1 ms steps, and within 0.6 times that at 0.5 ms (first order: 1.4 %
+    and 0.70 % measured); the plain information form relaxes Omega, not P, at lambda_0 and
+    has recovered less than a tenth of P_0 after the 4 s (0.03 measured, the ODE 0.98)."""
+    from scipy.integrate import solve_ivp
+
+    n, rate, weight = 1, 1.0, 2000.0
+    frozen = dict(gamma_I=0.0, Gamma_FS=np.zeros((n, 8)), gamma_m=1.0)
+    box = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n)
+    fields, _ = law_inputs(n, rng)
+
+    def run(scaled, dt):
+        g = info_gains(n, rng, rate, **frozen)
+        g.gain.composite_forgetting_scaled = scaled
+        law = parts.InformationGain(g, dt)
+        estimates = random_estimates(n, rng)
+        P = []
+        for k in range(int(round(6.0 / dt))):
+            inputs = parts.LawInputs(**{**fields, "S_delta": np.zeros(n),
+                                        "W": np.array([[1.0, 0.0]]),
+                                        "row_weight": np.array([weight if k * dt < 2.0 else 0.0])})
+            estimates = law.step(inputs, no_leakage(), box, *estimates)
+            P.append(1.0 / law.information[0, 0])
+        return np.array(P)
+
+    def covariance(t, P):
+        return rate * (1.0 - P) - (weight if t < 2.0 else 0.0) * P**2
+
+    errors = []
+    for dt in (1e-3, 5e-4):
+        times = dt * np.arange(1, int(round(6.0 / dt)) + 1)
+        expected = solve_ivp(covariance, (0.0, 6.0), [1.0], t_eval=times, method="LSODA",
+                             rtol=1e-10, atol=1e-12, max_step=dt).y[0]
+        assert expected[int(round(2.0 / dt)) - 1] < 0.05 and expected[-1] > 0.95
+        errors.append(np.abs(run(True, dt) / expected - 1).max())
+    assert errors[0] < 0.02 and errors[1] < 0.6 * errors[0], errors
+    assert run(False, 1e-3)[-1] < 0.1
 
 
 # ---------------------------------------------------------------- the diagnostics hook

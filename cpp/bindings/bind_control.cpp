@@ -184,7 +184,8 @@ void bindControl(nb::module_& m) {
   nb::class_<GainOptions>(m, "GainOptions")
       .def(nb::init<>())
       .def_rw("composite_gain", &GainOptions::composite_gain)
-      .def_rw("composite_forgetting", &GainOptions::composite_forgetting);
+      .def_rw("composite_forgetting", &GainOptions::composite_forgetting)
+      .def_rw("composite_forgetting_scaled", &GainOptions::composite_forgetting_scaled);
 
   nb::class_<AdaptiveGains>(m, "AdaptiveGains")
       .def(nb::init<>())

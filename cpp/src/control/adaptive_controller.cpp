@@ -67,6 +67,11 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
     throw std::invalid_argument(
         "composite_gain = \"information\" needs composite = true and composite_friction = true");
   }
+  if (gains.gain.composite_forgetting_scaled &&
+      gains.gain.composite_gain != CompositeGain::kInformation) {
+    throw std::invalid_argument(
+        "composite_forgetting_scaled needs composite_gain = \"information\"");
+  }
   return gains;
 }
 

@@ -293,6 +293,9 @@ class AdaptiveSpec(_Strict):
     composite_gain: Annotated[Literal["gradient", "least_squares", "information"],
                               Part("gain", "choice")] = "gradient"
     composite_forgetting: Annotated[FiniteFloat, Part("gain")] = 0.0
+    # "information" only: forget at composite_forgetting times max_j Omega_jj P0_jj, the
+    # covariance form's rate on the most informed coordinate (docs/method.md §9.5)
+    composite_forgetting_scaled: Annotated[bool, Part("gain")] = False
 
     @classmethod
     def of(cls, **options) -> "AdaptiveSpec":

@@ -99,6 +99,10 @@ MEANINGS = {
     "AdaptiveSpec.composite_forgetting": "the least-squares gain's forgetting rate "
                                          "(composite_gain = \"least_squares\" or "
                                          "\"information\")",
+    "AdaptiveSpec.composite_forgetting_scaled": "composite_gain = \"information\": forget at "
+                                                "composite_forgetting times max_j Omega_jj "
+                                                "P0_jj, the covariance form's rate on the most "
+                                                "informed coordinate",
     "SensingSpec.seed": "seed of the position noise (the same seed, the same noise)",
     "SensingSpec.encoder_resolution": "the encoder's quantum; 0: not quantized",
     "ActuationSpec.torque_limit": "the largest torque each drive applies (clipped beyond)",

@@ -74,7 +74,9 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
       Gamma_FD_(gains.Gamma_FD),
       dt_(dt) {
   checkGain(gains.gain.composite_forgetting, "composite_forgetting", false);
-  forget_share_ = -std::expm1(-gains.gain.composite_forgetting * dt);
+  forgetting_ = gains.gain.composite_forgetting;
+  scaled_forgetting_ = gains.gain.composite_forgetting_scaled;
+  forget_share_ = -std::expm1(-forgetting_ * dt);
   nv_ = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
   coupling_.assign(nv_, Coupling::Zero());
@@ -89,7 +91,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   for (Eigen::Array2d& pivot : zero.inverse_pivot) pivot.setZero();
   pairs_.assign((nv_ + 1) / 2, zero);
   identity_ = Block::Identity();
-  information_start_ = adapted_ = Vector::Zero(N);
+  information_start_ = adapted_ = gain_start_ = Vector::Zero(N);
   linear_ = linear_k_ = solved_ = column_ = Vector::Zero(N);
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
   if (active) {
@@ -102,6 +104,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
       const bool adapted = gain_start[j] > 0.0;
       adapted_[j] = adapted ? 1.0 : 0.0;
       information_start_[j] = adapted ? 1.0 / gain_start[j] : 1.0;
+      gain_start_[j] = adapted ? gain_start[j] : 0.0;
     }
   }
   reset();
@@ -109,6 +112,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
 
 void InformationGain::reset() {
   if (!active_) return;
+  scale_ = 1.0;
   head_ = information_start_.head<2>().asDiagonal();
   for (Eigen::Index i = 0; i < nv_; ++i) {
     coupling_[i].setZero();
@@ -117,23 +121,37 @@ void InformationGain::reset() {
   factor();
 }
 
+double InformationGain::informationRatio() const {
+  double stored = head_.diagonal().cwiseProduct(gain_start_.head<2>()).maxCoeff();
+  for (Eigen::Index i = 0; i < nv_; ++i) {
+    stored = std::max(
+        stored, blocks_[i].diagonal().cwiseProduct(gain_start_.segment<8>(2 + 8 * i)).maxCoeff());
+  }
+  return std::max(1.0, scale_ * stored);
+}
+
 void InformationGain::accumulate(const LawInputs& in) {
   // Forgetting toward Omega_0 first, Omega <- (1 - s) Omega + s Omega_0, then the rows'
   // data X^T R X dt (docs/method.md §9.5): both keep the arrow shape, and Omega >= Omega_0.
-  if (forget_share_ > 0.0) {
-    const double keep = 1.0 - forget_share_;
-    head_ *= keep;
-    head_.diagonal() += forget_share_ * information_start_.head<2>();
+  // s = 1 - exp(-lambda_0 rho dt): rho = 1, or (scaled) rho = max_j Omega_jj P0_jj, the
+  // covariance form's rate lambda_0 Omega P_0 on the most informed coordinate (§9.5).
+  // Omega = c Omega~ with Omega~ stored: the forgetting's (1 - s) goes into c alone, and
+  // s Omega_0 and the data into Omega~ divided by the new c (no pass over the blocks).
+  const double share =
+      scaled_forgetting_ ? -std::expm1(-forgetting_ * informationRatio() * dt_) : forget_share_;
+  if (share > 0.0) {
+    scale_ *= 1.0 - share;
+    const double start = share / scale_;
+    head_.diagonal() += start * information_start_.head<2>();
     for (Eigen::Index i = 0; i < nv_; ++i) {
-      coupling_[i] *= keep;
-      blocks_[i] *= keep;
-      blocks_[i].diagonal() += forget_share_ * information_start_.segment<8>(2 + 8 * i);
+      blocks_[i].diagonal() += start * information_start_.segment<8>(2 + 8 * i);
     }
   }
+  const double unscale = 1.0 / scale_;
   for (Eigen::Index i = 0; i < nv_; ++i) {
     const double r = in.row_weight[i];
     if (!(r > 0.0)) continue;  // a gated row
-    const double weight = r * dt_;
+    const double weight = r * dt_ * unscale;
     const Eigen::Index block = 2 + 8 * i;
     const Eigen::Vector2d w = in.W.row(i).transpose().cwiseProduct(adapted_.head<2>());
     const Segment phi = in.phi.row(i).transpose().cwiseProduct(adapted_.segment<8>(block));
@@ -142,6 +160,16 @@ void InformationGain::accumulate(const LawInputs& in) {
     head_.noalias() += (weight * w) * w.transpose();
     coupling_[i].noalias() += (weight * phi) * w.transpose();
     blocks_[i].noalias() += (weight * phi) * phi.transpose();
+  }
+  // c falls by (1 - s) a step: folded back into Omega~ long before Omega~ could overflow
+  // (Omega~ = Omega / c), which changes only the rounding.
+  if (scale_ < kRescaleBelow) {
+    head_ *= scale_;
+    for (Eigen::Index i = 0; i < nv_; ++i) {
+      coupling_[i] *= scale_;
+      blocks_[i] *= scale_;
+    }
+    scale_ = 1.0;
   }
 }
 
@@ -247,45 +275,46 @@ void InformationGain::column(Eigen::Index j, Vector& out) const {
 
 void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
                            AdaptiveEstimates& x) {
-  // The least-squares law of docs/method.md §9.5 in information form. Over one step: the
-  // tracking term x -= dt P_k g with the last step's factorization of Omega_k = P_k^-1, the
-  // leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} = (1 - s) Omega_k +
-  // s Omega_0 + X^T R X dt, factored once, and the rows' backward-Euler step
-  // x -= Omega_{k+1}^-1 X^T R dt e, e = eps + X (x - x_k) (with s = 0 this is the
-  // covariance form's recursive-least-squares update, by the matrix inversion lemma), then
-  // the projection in Omega_{k+1}'s metric.
+  // The least-squares law of docs/method.md §9.5 in information form, one solve a step
+  // ((9.5g)): the leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} =
+  // (1 - s) Omega_k + s Omega_0 + X^T R X dt, factored once, and
+  // x -= Omega_{k+1}^-1 (dt g + X^T R dt e), e = eps + X (x - x_k). With s = 0 this is the
+  // covariance form's step (the tracking term with P_k, then the rows' recursive least
+  // squares) by the matrix inversion lemma; then the projection in Omega_{k+1}'s metric.
   const Eigen::Index n = nv_;
   const Vector& S_delta = in.S_delta;
-  const bool leak = leakage.active();
   x.writeLinear(linear_);
   linear_k_ = linear_;
-  solved_[0] = S_delta.dot(in.Y_m);
-  solved_[1] = S_delta.dot(in.Y_I);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    solved_.segment<8>(2 + 8 * i) = S_delta[i] * in.xi_FS.row(i).transpose();
-  }
-  solved_.array() *= adapted_.array();
-  solveInPlace(solved_);  // P_k g
-  linear_ -= dt_ * solved_;
   // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
-  if (leak) leakage.stepLinear(dt_, gamma_m_, gamma_I_, Gamma_FS_, S_delta, linear_k_, linear_);
+  if (leakage.active()) {
+    leakage.stepLinear(dt_, gamma_m_, gamma_I_, Gamma_FS_, S_delta, linear_k_, linear_);
+  }
   for (Eigen::Index i = 0; i < n; ++i) stepDynamicFriction(i, in, Gamma_FD_, leakage, dt_, x);
   accumulate(in);
   factor();
-  // X^T R dt e over the rows that count (a gated row, r_i = 0, adds nothing).
-  solved_.setZero();
+  // dt g + X^T R dt e over the rows that count (a gated row, r_i = 0, adds nothing to the
+  // second term).
+  // Omega^-1 = Omega~^-1 / c: the right-hand side carries the 1/c.
+  const double unscale = 1.0 / scale_;
+  const double step_size = dt_ * unscale;
+  solved_[0] = step_size * S_delta.dot(in.Y_m);
+  solved_[1] = step_size * S_delta.dot(in.Y_I);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const double r = in.row_weight[i];
-    if (!(r > 0.0)) continue;
     const Eigen::Index block = 2 + 8 * i;
     const auto phi = in.phi.row(i);
-    const double e = in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
-                     in.W(i, 1) * (linear_[1] - linear_k_[1]) +
-                     phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
-    const double weight = r * dt_ * e;
-    solved_[0] += weight * in.W(i, 0);
-    solved_[1] += weight * in.W(i, 1);
-    solved_.segment<8>(block) = weight * phi.transpose();
+    const double r = in.row_weight[i];
+    double weight = 0.0;
+    if (r > 0.0) {
+      const double e =
+          in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
+          in.W(i, 1) * (linear_[1] - linear_k_[1]) +
+          phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
+      weight = r * step_size * e;
+      solved_[0] += weight * in.W(i, 0);
+      solved_[1] += weight * in.W(i, 1);
+    }
+    solved_.segment<8>(block) =
+        (step_size * S_delta[i]) * in.xi_FS.row(i).transpose() + weight * phi.transpose();
   }
   solved_.array() *= adapted_.array();
   solveInPlace(solved_);
@@ -297,15 +326,19 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
     const Vector& lower = box.linearLower();
     const Vector& upper = box.linearUpper();
     for (int sweep = 0; sweep < 2; ++sweep) {
+      bool projected = false;
       for (Eigen::Index j = 0; j < linear_.size(); ++j) {
-        // x_j minus its clip onto [lo, hi], by min and max (no branch to mispredict per
-        // entry); a NaN projects nothing, as in the covariance form.
-        const double excess = linear_[j] - std::min(std::max(linear_[j], lower[j]), upper[j]);
+        const double value = linear_[j];
+        if (value >= lower[j] && value <= upper[j]) continue;  // inside (a NaN fails both)
+        // x_j minus its clip onto [lo, hi]; a NaN projects nothing, as in the covariance form.
+        const double excess = value - std::min(std::max(value, lower[j]), upper[j]);
         if (!(std::abs(excess) > 0.0) || !(adapted_[j] > 0.0)) continue;
         column(j, column_);
         if (!(column_[j] > 0.0)) continue;
         linear_ -= column_ * (excess / column_[j]);
+        projected = true;
       }
+      if (!projected) break;  // x is unchanged: a second sweep would find the same
     }
   }
   x.readLinear(linear_);
@@ -325,7 +358,7 @@ double InformationGain::lyapunov(const AdaptiveEstimates& truth, const AdaptiveE
     const Segment e = error.segment<8>(2 + 8 * i);
     V += e.dot(coupling_[i] * head) + 0.5 * e.dot(blocks_[i].selfadjointView<Eigen::Lower>() * e);
   }
-  return V;
+  return scale_ * V;
 }
 
 Matrix InformationGain::information() const {
@@ -338,7 +371,7 @@ Matrix InformationGain::information() const {
     omega.block<2, 8>(0, 2 + 8 * i) = coupling_[i].transpose();
     omega.block<8, 8>(2 + 8 * i, 2 + 8 * i) = blocks_[i].selfadjointView<Eigen::Lower>();
   }
-  return omega;
+  return scale_ * omega;
 }
 
 }  // namespace apfc

@@ -1,6 +1,7 @@
 // The least-squares gain in information form (docs/method.md §9.5): the same law as
 // LeastSquaresGain on x = (m, I, theta_FS), x^' = -P (Y^T S_delta + X^T R eps), but the
-// state is Omega = P^-1, with Omega' = X^T R X - lambda_0 (Omega - Omega_0),
+// state is Omega = P^-1, with Omega' = X^T R X - lambda_0 rho (Omega - Omega_0) (rho = 1, or
+// with composite_forgetting_scaled rho = max_j Omega_jj P0_jj),
 // Omega_0 = P_0^-1 = diag(1/gamma_m, 1/gamma_I, 1/Gamma_FS). A row of X touches (m, I) and
 // its own joint's eight theta_FS entries, so Omega keeps the arrow shape: a 2 x 2 head,
 // a 2 x 8 coupling and an 8 x 8 block per joint, all fixed-size. One block factorization
@@ -46,6 +47,8 @@ class InformationGain {
   // out = P e_j = Omega^-1 e_j (the projection's): e_j touches one block (or the head), so
   // this costs about 16 nv and one pair's substitutions.
   void column(Eigen::Index j, Vector& out) const;
+  // rho = max_j Omega_jj P0_jj over the adapted entries (>= 1, as Omega >= Omega_0).
+  double informationRatio() const;
 
   bool active_;
   Eigen::Index nv_ = 0;
@@ -53,14 +56,20 @@ class InformationGain {
   Matrix Gamma_FS_, Gamma_FD_;
   double dt_;
   double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
-  // Omega = [A B; B^T diag(D_i)]: A (2 x 2), B_i^T (8 x 2) and D_i (8 x 8) per joint; A
-  // and D_i are held on their lower triangles.
+  double forgetting_ = 0.0;    // lambda_0
+  bool scaled_forgetting_ = false;
+  // Omega = c [A B; B^T diag(D_i)]: A (2 x 2), B_i^T (8 x 2) and D_i (8 x 8) per joint; A
+  // and D_i are held on their lower triangles; c = scale_ carries the forgetting's decay and
+  // is folded back into the arrow once it falls below kRescaleBelow.
+  static constexpr double kRescaleBelow = 1e-50;
+  double scale_ = 1.0;
   Eigen::Matrix2d head_;
   std::vector<Coupling> coupling_;
   std::vector<Block> blocks_;
   // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
   // Omega_jj is 1 and its step 0), flattened as x.
   Vector information_start_, adapted_;
+  Vector gain_start_;  // P_0's diagonal (0 for a frozen entry), flattened as x
   // The factorization: each D_i = L_i diag(d_i) L_i^T (unit lower L_i), two joints at a
   // time in the two lanes of an Eigen::Array2d (joints 2p and 2p + 1 in pair p; an odd last
   // lane holds the identity), so that every operation of the factorization and of its

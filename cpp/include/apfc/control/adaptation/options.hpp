@@ -99,6 +99,9 @@ struct CompositeOptions {
 struct GainOptions {
   CompositeGain composite_gain = CompositeGain::kGradient;
   double composite_forgetting = 0.0;  // lambda_0 >= 0 [1/s] of the least-squares gains
+  // The information form only: forget at lambda_0 rho, rho = max_j Omega_jj P0_jj >= 1, which
+  // is the covariance form's forgetting along the most informed coordinate (§9.5).
+  bool composite_forgetting_scaled = false;
 };
 
 struct AdaptiveGains {
