@@ -431,20 +431,29 @@ def test_the_loop_reports_the_applied_torque_to_the_composite_law():
     assert np.abs(runs[0.4, "applied"].estimates - runs[0.4, "commanded"].estimates).max() > 1e-6
 
 
-def test_the_default_law_is_the_covariance_form_and_takes_the_information_form():
+def test_the_default_law_is_the_scaled_information_form_and_takes_the_covariance_form():
     """The recommended variant (and so the default law "adaptive") keeps its least-squares
-    gain as P (docs/method.md §9.5); a table that asks for the information form of the same
-    gain gets it, and the paper's law's gradient gain is still refused."""
+    gain as Omega = P^-1 with the scaled forgetting (docs/method.md §9.5, (9.5b)); a table
+    that asks for the covariance form of the same gain gets it, without the scaled
+    forgetting (a field of the information form), or with it named, a one-line error;
+    the paper's law's gradient gain is still refused."""
     from apfc.controllers import variants
 
     plain = Scenario.from_toml(PAPER_SCARA)
-    assert variants.default_modifications(plain)["composite_gain"] == "least_squares"
+    law = variants.default_modifications(plain)
+    assert law["composite_gain"] == "information" and law["composite_forgetting_scaled"] is True
     document = copy.deepcopy(PAPER)
     document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
                                                composite_step="implicit",
-                                               composite_gain="information")
-    information = Scenario.from_dict(document, source=PAPER_SCARA)
-    assert variants.default_modifications(information)["composite_gain"] == "information"
+                                               composite_gain="least_squares")
+    covariance = Scenario.from_dict(document, source=PAPER_SCARA)
+    law = variants.default_modifications(covariance)
+    assert law["composite_gain"] == "least_squares" and law["composite_forgetting_scaled"] is False
+    covariance.build().controller("adaptive")  # the core takes it
+    document["controllers"]["adaptive"]["composite_forgetting_scaled"] = True
+    with pytest.raises(ValueError, match="composite_forgetting_scaled"):
+        Scenario.from_dict(document, source=PAPER_SCARA).build().controller("adaptive")
+    document["controllers"]["adaptive"]["composite_forgetting_scaled"] = False
     document["controllers"]["adaptive"]["composite_gain"] = "gradient"
     with pytest.raises(variants.DefaultLawFieldError, match="composite_gain"):
         variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))
@@ -462,7 +471,8 @@ def test_the_two_forms_of_the_least_squares_gain_run_the_same_loop_without_forge
     for form in ("least_squares", "information"):
         document = variants.scenario_with(scenario, "recommended", "ideal").model_dump(
             exclude={"source"})
-        document["controllers"]["adaptive"].update(composite_gain=form, composite_forgetting=0.0)
+        document["controllers"]["adaptive"].update(composite_gain=form, composite_forgetting=0.0,
+                                                   composite_forgetting_scaled=False)
         runs[form] = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper")
     covariance, information = runs["least_squares"].estimates, runs["information"].estimates
     assert np.abs(information - covariance).max() <= 1e-11 * np.abs(covariance).max()

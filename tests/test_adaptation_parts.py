@@ -487,7 +487,7 @@ def test_information_form_is_the_covariance_form_without_forgetting(boxed, rng):
 
 def test_scaled_forgetting_follows_the_covariance_forms_law_on_one_coordinate(rng):
     """composite_forgetting_scaled forgets at lambda_0 rho, rho = max_j Omega_jj P0_jj
-    (docs/method.md (9.5f)): on a single adapted coordinate (m; I and theta_FS frozen) that
+    (docs/method.md (9.5b)): on a single adapted coordinate (m; I and theta_FS frozen) that
     is the covariance form's forgetting, so P = 1/Omega follows
     P' = lambda_0 (P_0 - P) - r w^2 P^2: 2 s of excitation (P falls to ~ P_0/45), then 4 s
     of gated rows in which P relaxes back toward P_0. Against scipy's solution of that ODE,

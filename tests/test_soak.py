@@ -164,7 +164,7 @@ def test_show_variant_prints_a_table_that_gives_the_variant(scenario, capsys):
     pasted = Scenario.from_dict(document, source=PAPER_SCARA)
     expected = soak.variant_scenario(scenario, "recommended", "coarse")
     assert pasted.controllers.adaptive == expected.controllers.adaptive
-    assert printed["composite_gain"] == "least_squares"
+    assert printed["composite_gain"] == "information" and printed["composite_forgetting_scaled"]
 
 
 def test_identify_runs_every_adaptive_variant_and_no_baseline(capsys, monkeypatch):

@@ -1,7 +1,8 @@
-"""The two forms of the least-squares gain side by side (apfc.studies.gain_forms,
+"""The forms of the least-squares gain side by side (apfc.studies.gain_forms,
 docs/method.md §9.5) at a reduced size: one cycle of paper_scara, ideal sensing. The
-covariance form's row is the recommended variant's own run (its table's default form), read
-from the run's logged estimates; the information form is a different law."""
+information form with the scaled forgetting is the recommended variant's own run (its
+table's form), read from the run's logged estimates; the covariance form and the plain
+forgetting are different laws."""
 
 import numpy as np
 import pytest
@@ -28,18 +29,19 @@ def test_each_form_gives_the_errors_of_m_and_I_and_E_A(rows):
     for form, row in rows.items():
         assert set(row) == {"m", "I", "E_A", "status"}, form
         assert row["status"] == "ok" and np.isfinite(row["E_A"]) and row["E_A"] > 0
-    assert rows["information"]["I"] != rows["least_squares"]["I"]
+    assert len({row["I"] for row in rows.values()}) == len(rows)
 
 
-def test_the_covariance_row_is_the_recommended_variants_run(scenario, rows):
+def test_the_scaled_information_row_is_the_recommended_variants_run(scenario, rows):
     recommended = variants.scenario_with(scenario, "recommended", "ideal")
-    assert recommended.controllers.adaptive.composite_gain == "least_squares"
+    assert recommended.controllers.adaptive.composite_gain == "information"
+    assert recommended.controllers.adaptive.composite_forgetting_scaled
     document = recommended.model_dump(exclude={"source"})
     document["payload_events"] = []  # one cycle of 2.2 s: the ideal rows drop the events
     run = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive_paper")
-    assert rows["least_squares"]["m"] == pytest.approx(
+    assert rows["information_scaled"]["m"] == pytest.approx(
         run.estimates[-1, 0] / scenario.payload.mass - 1, rel=1e-12)
-    assert rows["least_squares"]["I"] == pytest.approx(
+    assert rows["information_scaled"]["I"] == pytest.approx(
         run.estimates[-1, 1] / scenario.payload.inertia - 1, rel=1e-12)
 
 

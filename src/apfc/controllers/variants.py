@@ -47,15 +47,15 @@ LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
 # Every named variant, in the soak table's order.
 NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zone",
          "composite", "composite_explicit", "desired_composite", "recommended_gradient",
-         "recommended_friction", "recommended", "recommended_dead_zone")
+         "recommended_friction", "recommended", "recommended_covariance", "recommended_dead_zone")
 # The variant the default law "adaptive" is built from.
 DEFAULT = "recommended"
 
 # The default law's defining fields: set in the table, they must have these values (or one
-# of ALSO_DEFINING's: "information" is the information form of the same gain, §9.5).
+# of ALSO_DEFINING's: "least_squares" is the covariance form of the same gain, §9.5).
 DEFINING = {"regressor": "desired", "composite": True, "composite_friction": True,
-            "composite_gain": "least_squares", "composite_step": "implicit"}
-ALSO_DEFINING = {"composite_gain": ("information",)}
+            "composite_gain": "information", "composite_step": "implicit"}
+ALSO_DEFINING = {"composite_gain": ("least_squares",)}
 # Fields of the paper's law with no place in the default one, and the one value the default
 # law takes: include_C_I = false is the paper's model (exact only for a SCARA). (With the
 # desired regressor every friction regressor sees q_d' whatever friction_velocity says, as
@@ -154,17 +154,24 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         # ... with theta^_FS in the composite regression, diagonal gains (docs/method.md §9.5)
         "recommended_friction": {**faced, "regressor": "desired", **composite,
                                  "composite_friction": True},
-        # The recommended law (docs/method.md §9.5): recommended_friction with Slotine &
-        # Li's least-squares gain P(t) on (m, I, theta_FS), forgetting toward P(0) at
-        # COMPOSITE_FORGETTING (the information form "information" costs 0.5-0.8 of it and
-        # identified I^ better on most arms, docs/method.md §9.5: the default once the
-        # default law's pages are rerun with it), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest
-        # that meets the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the
-        # lower the coarse-sensing E_A; docs/method.md §9.5).
+        # The recommended law (docs/method.md §9.5, §9.6): recommended_friction with Slotine &
+        # Li's least-squares gain on (m, I, theta_FS) in information form, Omega = P^-1,
+        # with the scaled forgetting (9.5b) at COMPOSITE_FORGETTING: the covariance form's
+        # forgetting on the most informed coordinate, at 0.3-0.6 of its step's cost
+        # (docs/default-law.md), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that
+        # meets the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower
+        # the coarse-sensing E_A; docs/method.md §9.5).
         "recommended": {**faced, "regressor": "desired", **composite,
                         "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
-                        "composite_gain": "least_squares",
+                        "composite_gain": "information", "composite_forgetting_scaled": True,
                         "composite_forgetting": COMPOSITE_FORGETTING},
+        # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
+        # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
+        # (P_0 - P) - P X^T R X P).
+        "recommended_covariance": {**faced, "regressor": "desired", **composite,
+                                   "composite_weight": (1.0 / K_S).tolist(),
+                                   "composite_friction": True, "composite_gain": "least_squares",
+                                   "composite_forgetting": COMPOSITE_FORGETTING},
         # desired_composite + the dead zone of the rule, from the sensing preset.
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
                                   "dead_zone": zone.tolist()},
@@ -201,6 +208,9 @@ def default_modifications(scenario, robot=None) -> dict:
                 "regressor) has no use for it: remove the field, or run the controller "
                 "adaptive_paper")
     derived = modifications(scenario, DEFAULT, robot=robot)
+    if "composite_gain" in given and getattr(table, "composite_gain") == "least_squares":
+        # the covariance form of the same gain: its forgetting is already P's (9.5b)
+        derived.pop("composite_forgetting_scaled", None)
     own = {name: getattr(table, name) for name in ADAPTIVE_MODIFICATIONS}
     return {name: (own[name] if name in given or name not in derived else derived[name])
             for name in ADAPTIVE_MODIFICATIONS}

@@ -5,12 +5,14 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
 - ``rnea_us``: one pinocchio ``rnea`` on the arm, called from C++;
 - ``controller_step_us``: one step of the adaptive controller, called from C++ (tracking
   error, regressors Y_R, Y_m, Y_I, adaptation (18), control law (17));
-- ``recommended_step_us``: one step of the soak's recommended adaptive variant (desired
-  regressor, composite adaptation of m, I and theta_FS with the least-squares gain,
-  docs/method.md §9.5) on the same states; ``recommended_vs_controller`` its ratio to
-  ``controller_step_us`` (the two alternate per repeat);
-- ``least_squares_step_us`` and ``information_step_us``: the recommended variant with each
-  form of the least-squares gain (covariance P, information Omega = P^-1, §9.5), in the same
+- ``recommended_step_us``: one step of the soak's recommended adaptive variant, the default
+  law (desired regressor, composite adaptation of m, I and theta_FS with the least-squares
+  gain in information form and the scaled forgetting, docs/method.md §9.5) on the same
+  states; ``recommended_vs_controller`` its ratio to ``controller_step_us`` (the two
+  alternate per repeat);
+- ``least_squares_step_us`` and ``information_step_us``: the recommended variant with the
+  other forms of the least-squares gain and the plain forgetting (covariance P, the
+  recommended_covariance variant; information Omega = P^-1, §9.5), in the same
   alternation; ``least_squares_vs_controller`` and ``information_vs_controller`` their
   ratios to ``controller_step_us``;
 - ``plant_substep_us``: one plant substep with the scenario's plant method and step
@@ -326,14 +328,17 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
 
 
 def recommended_with_gain(scenario, composite_gain: str | None = None):
-    """The recommended variant's controller (its table as given), optionally with the
-    other form of its least-squares gain."""
+    """The recommended variant's controller (its table as given: the information form with
+    the scaled forgetting), or with another form of its least-squares gain and the plain
+    forgetting: "least_squares", the covariance form (recommended_covariance), or
+    "information", the information form forgetting at lambda_0 (docs/method.md §9.5)."""
     from apfc.studies import soak
 
     variant = soak.variant_scenario(scenario, "recommended", "coarse")
     if composite_gain is not None:
         document = variant.model_dump(exclude={"source"})
         document["controllers"]["adaptive"]["composite_gain"] = composite_gain
+        document["controllers"]["adaptive"]["composite_forgetting_scaled"] = False
         variant = Scenario.from_dict(document, source=variant.source)
     return variant.build().controller("adaptive_paper")
 

@@ -19,7 +19,13 @@ from apfc.scenario import Scenario, shipped
 from apfc.scenario.init import init
 from apfc.simulation import SimulationDiverged, simulate
 
-FORMS = ("least_squares", "information")
+# Each form's fields in the recommended variant's table (docs/method.md §9.5): the
+# covariance form, the information form with the plain forgetting, and with the scaled
+# forgetting (9.5b), which is the recommended variant's own.
+FORMS = {"least_squares": {"composite_gain": "least_squares", "composite_forgetting_scaled": False},
+         "information": {"composite_gain": "information", "composite_forgetting_scaled": False},
+         "information_scaled": {"composite_gain": "information",
+                                "composite_forgetting_scaled": True}}
 
 
 def two_cycles(scenario, sensing: str, form: str, cycles: int = 2) -> dict:
@@ -29,7 +35,7 @@ def two_cycles(scenario, sensing: str, form: str, cycles: int = 2) -> dict:
         raise ValueError(f"unknown gain form {form!r}; known: {', '.join(FORMS)}")
     document = variants.scenario_with(scenario, "recommended", "ideal").model_dump(
         exclude={"source"})
-    document["controllers"]["adaptive"]["composite_gain"] = form
+    document["controllers"]["adaptive"].update(FORMS[form])
     period = document["reference"].get("period") or document["timing"]["duration"]
     document["reference"]["period"] = period
     document["timing"]["duration"] = cycles * period

@@ -39,7 +39,7 @@ _MODIFICATIONS = variants.modifications
 
 def with_settings(weight_factor: float, forgetting: float, composite_gain: str | None = None):
     """variants.modifications with recommended's R = weight_factor / K_S and lambda_0 (and
-    the form of its least-squares gain, if given)."""
+    the form of its least-squares gain, with the plain forgetting, if given)."""
 
     def modified(scenario, name, *args, robot=None, **kwargs):
         overrides = _MODIFICATIONS(scenario, name, *args, robot=robot, **kwargs)
@@ -48,8 +48,9 @@ def with_settings(weight_factor: float, forgetting: float, composite_gain: str |
             K_S = controllers.per_joint(scenario.controllers.K_S, n, "K_S")
             overrides = {**overrides, "composite_weight": (weight_factor / K_S).tolist(),
                          "composite_forgetting": forgetting}
-            if composite_gain is not None:
+            if composite_gain is not None:  # that form, with the plain forgetting
                 overrides["composite_gain"] = composite_gain
+                overrides["composite_forgetting_scaled"] = False
         return overrides
 
     return modified

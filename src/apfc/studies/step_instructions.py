@@ -11,9 +11,10 @@ instruction counts do not drift with the machine's load, as the bench's times do
 inside AdaptiveController::computeTorque), then steps each in a forked child (one
 callgrind file per child, DIR/labels.txt maps them) through ITERATIONS steps of
 apfc.studies.bench's states; `summary` prints Ir per step and the ratio to the first label
-of the same robot (the paper law's). The laws: the paper's, the recommended variant with
-the covariance form (least_squares) and the information form (information) of its gain,
-recommended_gradient.
+of the same robot (the paper law's). The laws: the paper's, the default (the recommended
+variant: the information form with the scaled forgetting), the recommended variant with
+the covariance form (least_squares) and the information form with the plain forgetting
+(information) of its gain, recommended_gradient.
 
 `substeps` does the same for the plant's substep without and with the published warm-up's
 friction drift (docs/method.md §12; apfc bench's substep_thermal_vs_constant, by
@@ -54,7 +55,7 @@ from apfc.scenario import shipped as scenarios
 from apfc.simulation import simulate
 from apfc.studies import bench, step_replay
 
-LAWS = ("paper", "least_squares", "information", "gradient")
+LAWS = ("paper", "default", "least_squares", "information", "gradient")
 TOTALS = re.compile(r"([\d,]+)\s+(?:\(100.0%\)\s+)?PROGRAM TOTALS")
 
 

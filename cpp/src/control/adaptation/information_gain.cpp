@@ -134,7 +134,7 @@ void InformationGain::accumulate(const LawInputs& in) {
   // Forgetting toward Omega_0 first, Omega <- (1 - s) Omega + s Omega_0, then the rows'
   // data X^T R X dt (docs/method.md §9.5): both keep the arrow shape, and Omega >= Omega_0.
   // s = 1 - exp(-lambda_0 rho dt): rho = 1, or (scaled) rho = max_j Omega_jj P0_jj, the
-  // covariance form's rate lambda_0 Omega P_0 on the most informed coordinate (§9.5).
+  // covariance form's rate lambda_0 Omega P_0 on the most informed coordinate ((9.5b)).
   // Omega = c Omega~ with Omega~ stored: the forgetting's (1 - s) goes into c alone, and
   // s Omega_0 and the data into Omega~ divided by the new c (no pass over the blocks).
   const double share =
@@ -276,7 +276,7 @@ void InformationGain::column(Eigen::Index j, Vector& out) const {
 void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, const ParameterBox& box,
                            AdaptiveEstimates& x) {
   // The least-squares law of docs/method.md §9.5 in information form, one solve a step
-  // ((9.5g)): the leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} =
+  // ((9.5a)): the leakage (diagonal gains) and theta_FD's law, then Omega_{k+1} =
   // (1 - s) Omega_k + s Omega_0 + X^T R X dt, factored once, and
   // x -= Omega_{k+1}^-1 (dt g + X^T R dt e), e = eps + X (x - x_k). With s = 0 this is the
   // covariance form's step (the tracking term with P_k, then the rows' recursive least
