@@ -106,6 +106,7 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
       information_start_[j] = adapted ? 1.0 / gain_start[j] : 1.0;
       gain_start_[j] = adapted ? gain_start[j] : 0.0;
     }
+    all_adapted_ = adapted_.minCoeff() > 0.0;
   }
   reset();
 }
@@ -153,8 +154,12 @@ void InformationGain::accumulate(const LawInputs& in) {
     if (!(r > 0.0)) continue;  // a gated row
     const double weight = r * dt_ * unscale;
     const Eigen::Index block = 2 + 8 * i;
-    const Eigen::Vector2d w = in.W.row(i).transpose().cwiseProduct(adapted_.head<2>());
-    const Segment phi = in.phi.row(i).transpose().cwiseProduct(adapted_.segment<8>(block));
+    Eigen::Vector2d w = in.W.row(i).transpose();
+    Segment phi = in.phi.row(i).transpose();
+    if (!all_adapted_) {  // a frozen entry is out of every row
+      w.array() *= adapted_.head<2>().array();
+      phi.array() *= adapted_.segment<8>(block).array();
+    }
     // Full outer products (fixed-size, vectorized); only the lower triangles of the head
     // and the blocks are read, so Omega is exactly symmetric as read.
     head_.noalias() += (weight * w) * w.transpose();
@@ -284,9 +289,11 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
   const Eigen::Index n = nv_;
   const Vector& S_delta = in.S_delta;
   x.writeLinear(linear_);
-  linear_k_ = linear_;
-  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification)
-  if (leakage.active()) {
+  // -sigma gamma (x_k - x_0), scaled by |S_delta| (e-modification); without it x~ = x_k and
+  // e = eps.
+  const bool leak = leakage.active();
+  if (leak) {
+    linear_k_ = linear_;
     leakage.stepLinear(dt_, gamma_m_, gamma_I_, Gamma_FS_, S_delta, linear_k_, linear_);
   }
   for (Eigen::Index i = 0; i < n; ++i) stepDynamicFriction(i, in, Gamma_FD_, leakage, dt_, x);
@@ -306,9 +313,11 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
     double weight = 0.0;
     if (r > 0.0) {
       const double e =
-          in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
-          in.W(i, 1) * (linear_[1] - linear_k_[1]) +
-          phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
+          !leak
+              ? in.eps[i]
+              : in.eps[i] + in.W(i, 0) * (linear_[0] - linear_k_[0]) +
+                    in.W(i, 1) * (linear_[1] - linear_k_[1]) +
+                    phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
       weight = r * step_size * e;
       solved_[0] += weight * in.W(i, 0);
       solved_[1] += weight * in.W(i, 1);
@@ -316,7 +325,7 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
     solved_.segment<8>(block) =
         (step_size * S_delta[i]) * in.xi_FS.row(i).transpose() + weight * phi.transpose();
   }
-  solved_.array() *= adapted_.array();
+  if (!all_adapted_) solved_.array() *= adapted_.array();
   solveInPlace(solved_);
   linear_ -= solved_;
   // Projection in Omega^-1's metric onto each crossed face x_j = b, x -= P e_j (x_j - b) /

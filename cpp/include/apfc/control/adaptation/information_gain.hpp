@@ -69,7 +69,8 @@ class InformationGain {
   // Omega_0 and the adapted entries (1, else 0: a frozen entry's row of X is dropped, its
   // Omega_jj is 1 and its step 0), flattened as x.
   Vector information_start_, adapted_;
-  Vector gain_start_;  // P_0's diagonal (0 for a frozen entry), flattened as x
+  bool all_adapted_ = true;  // no frozen entry: the rows need no masking
+  Vector gain_start_;        // P_0's diagonal (0 for a frozen entry), flattened as x
   // The factorization: each D_i = L_i diag(d_i) L_i^T (unit lower L_i), two joints at a
   // time in the two lanes of an Eigen::Array2d (joints 2p and 2p + 1 in pair p; an odd last
   // lane holds the identity), so that every operation of the factorization and of its
