@@ -208,7 +208,7 @@ def default_modifications(scenario, robot=None) -> dict:
                 "regressor) has no use for it: remove the field, or run the controller "
                 "adaptive_paper")
     derived = modifications(scenario, DEFAULT, robot=robot)
-    if "composite_gain" in given and getattr(table, "composite_gain") == "least_squares":
+    if "composite_gain" in given and table.composite_gain == "least_squares":
         # the covariance form of the same gain: its forgetting is already P's (9.5b)
         derived.pop("composite_forgetting_scaled", None)
     own = {name: getattr(table, name) for name in ADAPTIVE_MODIFICATIONS}
