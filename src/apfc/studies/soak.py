@@ -282,6 +282,8 @@ def plot(results: list[SoakResult], scenario: Scenario, out: Path) -> list[Path]
     for index, r in enumerate(adaptive):
         t = r.history["t"] / 60.0
         style = {"lw": 0.8, "label": r.controller, "color": colours[index % len(colours)]}
+        if r.controller == variants.DEFAULT:  # the default law: the line to see first
+            style.update(lw=1.6, color="tab:red", zorder=5, label=f"{r.controller} (default)")
         axes[0].plot(t, r.history["m"], **style)
         axes[1].plot(t, r.history["I"], **style)
         axes[2].semilogy(t, np.maximum(r.history["theta_FD"], 1e-6), **style)
