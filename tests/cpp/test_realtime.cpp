@@ -4,7 +4,8 @@
 //     in its variants) and
 //     Plant::substep perform no heap allocation: malloc and friends are replaced in this
 //     program and count every call while a closed loop runs 10,000 control steps (10 plant
-//     substeps each) on the SCARA and, when its URDF is given, the Panda; and ClosedLoop::run
+//     substeps each; with the Rosenbrock step's tolerance, one 2,201-step cycle of the
+//     reference) on the SCARA and, when its URDF is given, the Panda; and ClosedLoop::run
 //     allocates nothing with sensing, actuation limits and payload events all switched on,
 //     nor on the long-run path (repeated reference, thinned log, streamed statistics);
 //  2. a non-finite measurement (NaN or inf in q or q') gives StepStatus::kNonFiniteMeasurement,
@@ -221,24 +222,31 @@ FrictionDrift everyDrift(int n) {
 }
 
 // 10,000 control steps at 1 kHz, 10 plant substeps each (2 with the Rosenbrock step), every
-// allocation counted from the first step on (construction excepted).
+// allocation counted from the first step on (construction excepted). With a tolerance (the
+// Rosenbrock step split into 2^k pieces and retried), one cycle of the reference and the
+// wrap back to its start (2,201 steps): every phase of the profile, the drift's events at
+// 0.25 and 0.9 s, and the split path, which must have run (a substep of more than one
+// piece). The split step's code allocates by no piece count (Rosenbrock2Step::advance:
+// the saved state and the 2^k steps reuse the step's own vectors), and at 10,000 steps it
+// was most of the program's time (docs/build.md, "Build and test times").
 void checkNoAllocation(const Arm& arm, const std::string& kind,
                        PlantMethod method = PlantMethod::kSemiImplicitEuler, double tolerance = 0.0,
                        bool drift = false) {
-  constexpr int kSteps = 10000;
-  const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   const int n = arm.robot->nv();
+  const ReferenceSamples& ref = arm.reference;
+  const Eigen::Index samples = ref.q.rows();
+  const int kSteps = tolerance > 0.0 ? static_cast<int>(samples) : 10000;
+  const int kSubsteps = method == PlantMethod::kRosenbrock2 ? 2 : 10;
   PinocchioPlant plant(*arm.robot, arm.mass, arm.inertia, arm.friction, 1e-3 / kSubsteps, method);
   plant.setTolerance(tolerance);  // with a tolerance, steps are split and retried
   if (drift) plant.setFrictionDrift(everyDrift(n));
   std::unique_ptr<Controller> controller = makeController(arm, kind);
-  const ReferenceSamples& ref = arm.reference;
-  const Eigen::Index samples = ref.q.rows();
   plant.reset(ref.q.row(0).transpose(), Vector::Zero(n));
   Vector q_d(n), v_d(n), a_d(n), tau(n);
   double max_error = 0.0;
   bool ok = true;
   long allocations = 0;
+  int most_pieces = 1;
   {
     CountAllocations counter;
     for (int k = 0; k < kSteps; ++k) {
@@ -248,7 +256,10 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
       a_d = ref.a.row(row).transpose();
       ok = ok &&
            controller->step(1e-3 * k, plant.q(), plant.v(), q_d, v_d, a_d, tau) == StepStatus::kOk;
-      for (int s = 0; s < kSubsteps; ++s) plant.substep(tau);
+      for (int s = 0; s < kSubsteps; ++s) {
+        plant.substep(tau);
+        most_pieces = std::max(most_pieces, plant.lastPieces());
+      }
       max_error = std::max(max_error, (plant.q() - q_d).cwiseAbs().maxCoeff());
     }
     allocations = counter.count();
@@ -261,6 +272,10 @@ void checkNoAllocation(const Arm& arm, const std::string& kind,
                               std::to_string(allocations) + " allocations");
   check(ok && std::isfinite(max_error) && max_error < 0.2,
         name + ": the loop tracks (max |e| = " + std::to_string(max_error) + ")");
+  if (tolerance > 0.0) {
+    check(most_pieces > 1, name + ": the tolerance split substeps (at most " +
+                               std::to_string(most_pieces) + " pieces)");
+  }
 }
 
 // The allocations of one ClosedLoop::run. A divergence is reported through `diverged`
