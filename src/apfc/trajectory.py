@@ -202,7 +202,7 @@ class Reference:
         with open(path, "w", newline="") as stream:
             stream.write(",".join(self.column_names()) + "\n")
             for row in table.tolist():
-                stream.write(",".join(repr(x) for x in row) + "\n")
+                stream.write(",".join(map(repr, row)) + "\n")
 
     @classmethod
     def from_csv(cls, path, dt: float | None = None) -> "Reference":
@@ -224,7 +224,7 @@ class Reference:
 
         # Line numbers are 1-based file lines; blank lines are skipped.
         numbered = [
-            (k + 1, row) for k, row in enumerate(lines) if any(c.strip() for c in row)
+            (k + 1, row) for k, row in enumerate(lines) if any(map(str.strip, row))
         ]
         if not numbered:
             raise ValueError(f"reference CSV {name!r} is empty (no header row)")
@@ -275,7 +275,12 @@ def _read_csv_lines(path, name: str) -> list[list[str]]:
 
 
 def _parse_cells(name: str, header: list[str], rows: list[tuple[int, list[str]]]) -> np.ndarray:
-    """The data rows (line, cells) as a table of finite numbers, one column per header cell."""
+    """The data rows (line, cells) as a table of finite numbers, one column per header cell.
+
+    A row whose cells all convert and whose sum is finite (so is each cell) is stored whole;
+    any other row is read cell by cell, which raises at its first bad cell. The first error
+    in file order is raised, as a reading cell by cell would (a 220 s excitation's 220,500
+    rows took 8 s that way, building a message for every cell)."""
     table = np.empty((len(rows), len(header)))
     for r, (line, row) in enumerate(rows):
         if len(row) != len(header):
@@ -283,6 +288,13 @@ def _parse_cells(name: str, header: list[str], rows: list[tuple[int, list[str]]]
                 f"reference CSV {name!r}, line {line}: {len(row)} cells, the header "
                 f"has {len(header)}"
             )
+        try:
+            values = [float(cell) for cell in row]
+        except ValueError:
+            values = None
+        if values is not None and math.isfinite(sum(values)):
+            table[r] = values
+            continue
         for c, cell in enumerate(row):
             at = f"reference CSV {name!r}, line {line}, column {header[c].strip()!r}"
             try:
