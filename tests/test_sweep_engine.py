@@ -25,6 +25,7 @@ from apfc.scenario import Scenario  # noqa: E402
 from apfc.scenario.shipped import PAPER_SCARA  # noqa: E402
 from apfc.simulation import simulate  # noqa: E402
 from apfc.sweep import SweepSpec, results  # noqa: E402
+from apfc.sweep import engine  # noqa: E402
 
 DASK = Path(sys.executable).with_name("dask")
 SHORT = 0.2  # s: a shortened experiment for the quick sweeps: the paper's motion with
@@ -280,8 +281,12 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
     assert "alternating on one cluster" in bench.format_legacy_sweep(figures)
 
 
-def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     import socket
+
+    # Dask retries the refused connection until the timeout: 1 s of it gives the same
+    # error as the default 10 s (the test took the whole 10 s).
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", "1s")
 
     with socket.socket() as probe:  # a loopback port that nothing listens on
         probe.bind(("127.0.0.1", 0))

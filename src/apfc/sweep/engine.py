@@ -33,6 +33,9 @@ from apfc.sweep.spec import Run, SweepSpec
 # half a batch); a task costs the scheduler a few ms, small next to ~8 runs of ~40 ms.
 TASKS_PER_WORKER = 50
 MAX_BATCH = 8
+# How long connecting to a given scheduler (--scheduler) may take before the one-line
+# "cannot reach" error; Dask retries a refused connection until then.
+CONNECT_TIMEOUT = "10s"
 
 
 def run_batch(spec: SweepSpec, runs: list[Run]) -> list[dict]:
@@ -304,7 +307,7 @@ def _connect(client, stack: ExitStack, workers, dashboard: bool, security, repor
         raise ValueError(f"with TLS the scheduler address must be tls://..., got "
                          f"{address!r}")
     try:
-        return stack.enter_context(Client(address, timeout="10s", security=security))
+        return stack.enter_context(Client(address, timeout=CONNECT_TIMEOUT, security=security))
     except (OSError, TimeoutError) as error:
         raise ValueError(f"cannot reach the Dask scheduler at {address!r}: "
                          f"{' '.join(str(error).split())}") from None
