@@ -15,6 +15,7 @@ Numbers are written with 17 significant digits (a written log reads back bit for
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,18 @@ def write(path: Path, log: JointLog) -> None:
             columns[f"{name}/{field}"] = array[:, j]
     for k, name in enumerate(log.estimate_names):
         columns[f"estimate/{name}"] = log.estimates[:, k]
-    pd.DataFrame(columns).to_csv(path, index=False, float_format="%.17g")
+    arrays = [np.asarray(column) for column in columns.values()]
+    if not all(a.dtype == np.float64 and np.isfinite(a).all() for a in arrays):
+        # pandas writes NaN as an empty cell and non-float columns in their own way
+        pd.DataFrame(columns).to_csv(path, index=False, float_format="%.17g")
+        return
+    # The same text as pandas' to_csv(float_format="%.17g") above (its header through the
+    # csv module, each number by "%.17g"), with one formatting operation per row: pandas
+    # formats value by value, 5 s for a 110,000-sample log of 13 columns.
+    row = ",".join(["%.17g"] * len(arrays)) + "\n"
+    with open(path, "w", newline="") as stream:
+        csv.writer(stream, lineterminator="\n").writerow(list(columns))
+        stream.writelines(row % values for values in zip(*(a.tolist() for a in arrays)))
 
 
 def read(path: Path, joints: tuple[str, ...], ignore: tuple[str, ...]) -> JointLog:
