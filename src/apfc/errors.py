@@ -87,7 +87,12 @@ def as_vector(value, name: str, size: int | None = None) -> np.ndarray:
         raise ValueError(f"{name} must be one-dimensional, got shape {array.shape}")
     if size is not None and array.shape[0] != size:
         raise ValueError(f"{name} has {array.shape[0]} entries, expected {size}")
-    if not np.all(np.isfinite(array)):
+    # A short vector (every call into the core: ~10^6 in the tests) is checked by its sum in
+    # Python, 0.5 us against numpy's np.all(np.isfinite(...)) 3-6 us: a NaN or an infinity
+    # makes the sum non-finite (so does an overflow of finite values: the exact check then
+    # passes them).
+    short = array.size <= 16
+    if (not short or not math.isfinite(sum(array.tolist()))) and not np.isfinite(array).all():
         bad = int(np.flatnonzero(~np.isfinite(array))[0])
         raise ValueError(f"{name}[{bad}] is not finite ({array[bad]})")
     return array
