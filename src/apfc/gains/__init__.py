@@ -67,7 +67,24 @@ def joint_loop_matrix(h: float, Kp: float, Kd: float, dt: float, Ki: float = 0.0
     return M
 
 
+try:  # numpy's own eigenvalue kernel (LAPACK geev), the one np.linalg.eigvals calls
+    from numpy.linalg import _umath_linalg as _linalg_kernels
+except ImportError:  # pragma: no cover - another numpy layout: the public function alone
+    _linalg_kernels = None
+
+
 def spectral_radius(M: np.ndarray) -> float:
+    """max |eigenvalue| of M. The checks take ~10^5 of them of matrices up to 15 x 15, where
+    np.linalg.eigvals' own checks and error state cost 5 times its kernel: a finite float
+    matrix goes to the kernel directly (the same eigenvalues, bit for bit); anything else,
+    or a result that is not finite (no convergence), through np.linalg.eigvals, which
+    raises LinAlgError where it should."""
+    if _linalg_kernels is not None and M.dtype == np.float64 and M.ndim == 2:
+        with np.errstate(all="ignore"):
+            w = _linalg_kernels.eigvals(M, signature="d->D")
+        radius = float(np.abs(w).max())
+        if math.isfinite(radius) and np.isfinite(M).all():
+            return radius
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
@@ -127,14 +144,24 @@ def _adaptation_matrix(h, Kp, Kd, Lambda, Y, gain, dt) -> np.ndarray:
     n = len(h)
     M = np.zeros((2 * n + 1, 2 * n + 1))
     update = np.zeros(2 * n + 1)  # x~_{k+1} as a function of the state at k
-    update[0:2 * n:2] = dt * gain * np.asarray(Y) * np.asarray(Lambda)
-    update[1:2 * n:2] = dt * gain * np.asarray(Y)
+    Y = np.asarray(Y, dtype=float)
+    update[0:2 * n:2] = dt * gain * Y * np.asarray(Lambda)
+    update[1:2 * n:2] = dt * gain * Y
     update[-1] = 1.0
-    for i in range(n):
-        b = np.array([dt * dt / (2 * h[i]), dt / h[i]])
-        rows = slice(2 * i, 2 * i + 2)
-        M[rows, rows] = np.array([[1.0, dt], [0.0, 1.0]]) - np.outer(b, [Kp[i], Kd[i]])
-        M[rows, :] -= np.outer(b * Y[i], update)
+    # Per joint i, b = (dt^2 / (2 h_i), dt / h_i): the block [[1, dt], [0, 1]] - b (Kp_i, Kd_i)
+    # on the diagonal, then b Y_i update subtracted from its two rows (the same operations
+    # on every entry as one joint at a time, for all joints at once).
+    h = np.asarray(h, dtype=float)
+    Kp, Kd = np.asarray(Kp, dtype=float), np.asarray(Kd, dtype=float)
+    b = np.empty(2 * n)
+    b[0::2] = dt * dt / (2 * h)
+    b[1::2] = dt / h
+    even, odd = np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)
+    M[even, even] = 1.0 - b[0::2] * Kp
+    M[even, odd] = dt - b[0::2] * Kd
+    M[odd, even] = 0.0 - b[1::2] * Kp
+    M[odd, odd] = 1.0 - b[1::2] * Kd
+    M[:2 * n, :] -= np.outer(b * np.repeat(Y, 2), update)
     M[-1] = update
     return M
 
