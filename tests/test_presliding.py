@@ -125,7 +125,8 @@ def _presliding_log(scenario, seconds=None):
         presliding_amplitude(scenario, robot, home, j) for j in range(robot.nv))])
     dt = reference.t[1] - reference.t[0]
     stop = len(reference.t) if seconds is None else int(seconds / dt)
-    t = reference.t[:stop:2]
+    # Contiguous (the same numbers): np.interp copies a strided xp at every call too.
+    t = np.ascontiguousarray(reference.t[:stop:2])
     q = home + scale * (reference.q[:stop:2] - home)
     v, a = scale * reference.v[:stop:2], scale * reference.a[:stop:2]
     tau = np.empty_like(q)
