@@ -233,6 +233,9 @@ class RadauPlant:
         self.data = self.model.createData()
         self.n = robot.nv
         self.friction = [f.core for f in experiment.friction]
+        self.zero = np.zeros(self.n)
+        self.lower = np.tril_indices(self.n, -1)  # below the diagonal, and its mirror
+        self.upper = self.lower[::-1]
 
     def _side(self, f, v):
         return f.positive if v >= 0 else f.negative
@@ -240,9 +243,9 @@ class RadauPlant:
     def rhs(self, t, y, tau):
         n = self.n
         q, v, z = y[:n], y[n:2 * n], y[2 * n:]
-        M = pinocchio.crba(self.model, self.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        b = pinocchio.rnea(self.model, self.data, q, v, np.zeros(n))
+        M = pinocchio.crba(self.model, self.data, q).copy()
+        M[self.lower] = M[self.upper]  # the upper triangle mirrored (np.triu's twice the cost)
+        b = pinocchio.rnea(self.model, self.data, q, v, self.zero)
         dz = np.empty(n)
         tau_F = np.empty(n)
         for i, f in enumerate(self.friction):
