@@ -81,17 +81,14 @@ def cluster(tmp_path):
         assert pids == {w.pid for w in workers}
         yield {"address": address, "workers": workers}
     finally:
+        # Killed at once: nothing here checks their shutdown, and on SIGTERM a worker whose
+        # scheduler was leaving too often spent the whole 5 s the teardown waited for it
+        # (the killed client's and the killed worker's tests: 5.5-5.9 s of teardown each).
         for process in reversed(processes):
             if process.poll() is None:
-                process.terminate()
-        # A worker that has not left 5 s after SIGTERM is killed (nothing here checks its
-        # shutdown; the wait was 20 s, and the test of a killed worker often spent it).
-        for process in processes:
-            try:
-                process.wait(timeout=5)
-            except subprocess.TimeoutExpired:
                 process.kill()
-                process.wait()
+        for process in processes:
+            process.wait()
 
 
 def _part_rows(directory: Path) -> pd.DataFrame:
