@@ -88,14 +88,21 @@ class Cluster:
         return worker
 
     def close(self):
-        for process in reversed(self.processes):
-            if process.poll() is None:
-                process.terminate()
-        for process in self.processes:
-            try:
-                process.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        """The workers first, then the scheduler. All at once, one close in 9 waited out
+        the 20 s below for a process that had not left (a worker, it seems, still saying
+        goodbye to its leaving scheduler; the client-kill test then took 56 s, not 12); in
+        this order 8 closes of 8 took 0.9-1.5 s."""
+        workers, scheduler = self.processes[1:], self.processes[:1]
+        for group in (workers, scheduler):
+            for process in group:
+                if process.poll() is None:
+                    process.terminate()
+            for process in group:
+                try:
+                    process.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
 
 
 def part_rows(out: Path) -> int:
