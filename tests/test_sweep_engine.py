@@ -25,6 +25,7 @@ from apfc.scenario import Scenario  # noqa: E402
 from apfc.scenario.shipped import PAPER_SCARA  # noqa: E402
 from apfc.simulation import simulate  # noqa: E402
 from apfc.sweep import SweepSpec, results  # noqa: E402
+from apfc.sweep import engine  # noqa: E402
 
 DASK = Path(sys.executable).with_name("dask")
 SHORT = 0.2  # s: a shortened experiment for the quick sweeps: the paper's motion with
@@ -80,17 +81,14 @@ def cluster(tmp_path):
         assert pids == {w.pid for w in workers}
         yield {"address": address, "workers": workers}
     finally:
+        # Killed at once: nothing here checks their shutdown, and on SIGTERM a worker whose
+        # scheduler was leaving too often spent the whole 5 s the teardown waited for it
+        # (the killed client's and the killed worker's tests: 5.5-5.9 s of teardown each).
         for process in reversed(processes):
             if process.poll() is None:
-                process.terminate()
-        # A worker that has not left 5 s after SIGTERM is killed (nothing here checks its
-        # shutdown; the wait was 20 s, and the test of a killed worker often spent it).
-        for process in processes:
-            try:
-                process.wait(timeout=5)
-            except subprocess.TimeoutExpired:
                 process.kill()
-                process.wait()
+        for process in processes:
+            process.wait()
 
 
 def _part_rows(directory: Path) -> pd.DataFrame:
@@ -280,8 +278,12 @@ def test_the_bench_sweep_section_measures_serial_and_parallel_time_in_one_run():
     assert "alternating on one cluster" in bench.format_legacy_sweep(figures)
 
 
-def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, capsys, monkeypatch):
     import socket
+
+    # Dask retries the refused connection until the timeout: 1 s of it gives the same
+    # error as the default 10 s (the test took the whole 10 s).
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT", "1s")
 
     with socket.socket() as probe:  # a loopback port that nothing listens on
         probe.bind(("127.0.0.1", 0))
