@@ -67,24 +67,7 @@ def joint_loop_matrix(h: float, Kp: float, Kd: float, dt: float, Ki: float = 0.0
     return M
 
 
-try:  # numpy's own eigenvalue kernel (LAPACK geev), the one np.linalg.eigvals calls
-    from numpy.linalg import _umath_linalg as _linalg_kernels
-except ImportError:  # pragma: no cover - another numpy layout: the public function alone
-    _linalg_kernels = None
-
-
 def spectral_radius(M: np.ndarray) -> float:
-    """max |eigenvalue| of M. The checks take ~10^5 of them of matrices up to 15 x 15, where
-    np.linalg.eigvals' own checks and error state cost 5 times its kernel: a finite float
-    matrix goes to the kernel directly (the same eigenvalues, bit for bit); anything else,
-    or a result that is not finite (no convergence), through np.linalg.eigvals, which
-    raises LinAlgError where it should."""
-    if _linalg_kernels is not None and M.dtype == np.float64 and M.ndim == 2:
-        with np.errstate(all="ignore"):
-            w = _linalg_kernels.eigvals(M, signature="d->D")
-        radius = float(np.abs(w).max())
-        if math.isfinite(radius) and np.isfinite(M).all():
-            return radius
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
