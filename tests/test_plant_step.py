@@ -116,7 +116,11 @@ def test_rosenbrock_is_stable_and_keeps_z_bounded_at_sigma0_1e5_with_one_substep
     for substeps in (1, 100):
         document["timing"] = {**document["timing"], "plant_method": "rosenbrock2",
                               "plant_step": document["timing"]["control_period"] / substeps}
-        results[substeps] = simulate(Scenario.from_dict(document, source=PAPER_SCARA), "adaptive")
+        # the paper's law, whose run the docstring's numbers measure (the test predates the
+        # default law's name: with the default, whose adaptation amplifies the plants'
+        # difference on joint 4, e(t) is within 2.2 % and E_A within 0.06 %)
+        results[substeps] = simulate(Scenario.from_dict(document, source=PAPER_SCARA),
+                                     "adaptive_paper")
     coarse = results[1]
     bounds = np.array([max(t["Fs"]) / t["sigma0"] for t in document["friction"]])
     assert np.all(np.isfinite(coarse.q)) and np.all(np.isfinite(coarse.z))

@@ -42,6 +42,13 @@ def run_digest(case) -> tuple[str, str]:
     document = tomllib.loads(path.read_text())
     document["timing"] = {**document["timing"], **timing}
     document.update(tables)
+    if controller == "adaptive":
+        # the default law as it was when the digests were written: its least-squares gain
+        # in covariance form (since 2026-12-17 the default keeps it in information form,
+        # docs/default-law.md; these cases check the plant's step, not the law)
+        document["controllers"]["adaptive"].update(
+            composite=True, composite_friction=True, composite_step="implicit",
+            composite_gain="least_squares")
     result = simulate(Scenario.from_dict(document, source=path), controller, plant)
     h = hashlib.sha256()
     for key in ("q", "v", "tau", "tau_F", "z"):

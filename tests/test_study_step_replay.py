@@ -7,19 +7,21 @@ import numpy as np
 from apfc.studies import step_replay
 
 
-def test_a_short_recording_has_every_law_and_the_default_is_the_covariance_form(tmp_path):
+def test_a_short_recording_has_every_law_and_the_default_is_the_recommended_variant(tmp_path):
     recording = step_replay.record(steps=25)
     assert len(recording) == 2 * len(step_replay.ROBOTS) * len(step_replay.LAWS)
     for robot, nv in (("scara", 4), ("panda", 7)):
         assert recording[f"{robot}.paper.tau"].shape == (25, nv)
         # the estimates vector: m, I, theta_FS (8 a joint), theta_FD (2 a joint)
         assert recording[f"{robot}.paper.est"].shape == (25, 2 + 10 * nv)
-        for kind in ("tau", "est"):
+        for kind in ("tau", "est"):  # the default law is the recommended variant's table
             assert np.array_equal(recording[f"{robot}.default.{kind}"],
-                                  recording[f"{robot}.least_squares.{kind}"])
-        # and the laws are not all one: the paper's law adapts otherwise
-        assert not np.array_equal(recording[f"{robot}.least_squares.est"],
-                                  recording[f"{robot}.paper.est"])
+                                  recording[f"{robot}.recommended.{kind}"])
+        # and the laws are not all one: the other forms of the gain and the paper's law
+        # adapt otherwise
+        for other in ("least_squares", "information", "paper"):
+            assert not np.array_equal(recording[f"{robot}.default.est"],
+                                      recording[f"{robot}.{other}.est"]), other
 
 
 def test_compare_gives_zero_for_equal_arrays_and_the_relative_difference_otherwise(tmp_path):

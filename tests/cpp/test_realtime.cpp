@@ -173,7 +173,8 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
   }
   if (kind == "adaptive_least_squares" || kind == "adaptive_information") {
     // The recommended variant's options (docs/method.md §9.5): desired regressor, a box,
-    // composite adaptation of (m, I, theta_FS) with the least-squares gain and forgetting,
+    // composite adaptation of (m, I, theta_FS) with the least-squares gain and forgetting
+    // (the information form with the scaled forgetting is the default law),
     // plus the gate after reversals and the e-modification, so that every branch runs.
     AdaptiveGains g = adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true);
     const int n = arm.robot->nv();
@@ -193,6 +194,8 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.gain.composite_gain =
         kind == "adaptive_information" ? CompositeGain::kInformation : CompositeGain::kLeastSquares;
     g.gain.composite_forgetting = 0.1;
+    // the default law's forgetting in information form (docs/method.md (9.5b))
+    g.gain.composite_forgetting_scaled = kind == "adaptive_information";
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =
         CompositeInput::kApplied;  // the loops that clip report the applied torque

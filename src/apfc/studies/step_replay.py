@@ -24,7 +24,7 @@ from apfc.robot.units import fmt
 from apfc.simulation import build_controller
 from apfc.studies import bench, soak
 
-LAWS = ("paper", "gradient", "least_squares", "information", "default")
+LAWS = ("paper", "gradient", "least_squares", "information", "recommended", "default")
 ROBOTS = ("scara", "panda")
 STEPS = 3000
 SEED = 7
@@ -40,6 +40,8 @@ def law_controller(scenario, law: str):
         return variant.build().controller(registry.PAPER)
     if law == "default":
         return build_controller(scenario, registry.DEFAULT)
+    if law == "recommended":  # the variant's table as given: the scaled information form
+        return bench.recommended_with_gain(scenario)
     return bench.recommended_with_gain(scenario, law)
 
 
