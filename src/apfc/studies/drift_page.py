@@ -126,8 +126,11 @@ def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
                      "stays flat: the paper's premise, measured. With the payload the "
                      "feedforward loses to the adaptive law from the first window on, "
                      "because it has no payload model.")
+    off = [x for d in warmup for x in (d["goals"].get("tracking_relative_last") or [])
+           if x is not None]
+    span = f"{fmt(100 * min(off), 2)}-{fmt(100 * max(off), 3)} %" if off else "far"
     lines.append("- **Goal 2 is not met: θ̂_FS does not converge to the true static curve.** "
-                 "The implied curve is 4-91 % off the true one at the end of the hour; the "
+                 f"The implied curve is {span} off the true one at the end of the hour; the "
                  "two-line model's own floor is 2-4 % on most joints (below: its tangent lines and "
                  "its best lines at the law's v_sw guess). Tracking does not need the "
                  "curve: E_A is the same as on constant warm friction. Why the curve misses "
