@@ -44,6 +44,16 @@ COMPOSITE_FORGETTING = 0.1
 COMPOSITE_TIME_CONSTANT = 0.1  # s, T_f of the composite filter
 LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
 
+# The forms of the recommended law's least-squares gain as [controllers.adaptive] fields
+# (docs/method.md §9.5): the covariance form P (recommended_covariance's), the information
+# form Omega = P^-1 with the plain forgetting, and with the scaled forgetting (9.5b), which
+# is the recommended variant's own.
+GAIN_FORMS = {
+    "least_squares": {"composite_gain": "least_squares", "composite_forgetting_scaled": False},
+    "information": {"composite_gain": "information", "composite_forgetting_scaled": False},
+    "information_scaled": {"composite_gain": "information", "composite_forgetting_scaled": True},
+}
+
 # Every named variant, in the soak table's order.
 NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zone",
          "composite", "composite_explicit", "desired_composite", "recommended_gradient",
@@ -132,6 +142,17 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
     faced = {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()]}
     composite = {"composite": True, "composite_time_constant": COMPOSITE_TIME_CONSTANT,
                  "composite_weight": (10.0 / K_S).tolist(), "composite_step": "implicit"}
+    # The recommended law (docs/method.md §9.5, §9.6): recommended_friction (below) with
+    # Slotine & Li's least-squares gain on (m, I, theta_FS) in information form,
+    # Omega = P^-1, with the scaled forgetting (9.5b) at COMPOSITE_FORGETTING: the covariance
+    # form's forgetting on the most informed coordinate, at 0.3-0.6 of its step's cost
+    # (docs/default-law.md), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that meets the
+    # two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower the coarse-sensing
+    # E_A; docs/method.md §9.5).
+    recommended = {**faced, "regressor": "desired", **composite,
+                   "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
+                   **GAIN_FORMS["information_scaled"],
+                   "composite_forgetting": COMPOSITE_FORGETTING}
     variants = {
         "paper": {},
         "robust": {},  # the "robust" law of docs/method.md §6 (the controller adaptive_robust)
@@ -154,24 +175,11 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         # ... with theta^_FS in the composite regression, diagonal gains (docs/method.md §9.5)
         "recommended_friction": {**faced, "regressor": "desired", **composite,
                                  "composite_friction": True},
-        # The recommended law (docs/method.md §9.5, §9.6): recommended_friction with Slotine &
-        # Li's least-squares gain on (m, I, theta_FS) in information form, Omega = P^-1,
-        # with the scaled forgetting (9.5b) at COMPOSITE_FORGETTING: the covariance form's
-        # forgetting on the most informed coordinate, at 0.3-0.6 of its step's cost
-        # (docs/default-law.md), and R = 1/K_S (of {10, 1, 0.1}/K_S: the smallest that
-        # meets the two-cycle goal on the SCARA, Panda and UR5; the smaller R, the lower
-        # the coarse-sensing E_A; docs/method.md §9.5).
-        "recommended": {**faced, "regressor": "desired", **composite,
-                        "composite_weight": (1.0 / K_S).tolist(), "composite_friction": True,
-                        "composite_gain": "information", "composite_forgetting_scaled": True,
-                        "composite_forgetting": COMPOSITE_FORGETTING},
+        "recommended": recommended,  # (above)
         # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
         # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
         # (P_0 - P) - P X^T R X P).
-        "recommended_covariance": {**faced, "regressor": "desired", **composite,
-                                   "composite_weight": (1.0 / K_S).tolist(),
-                                   "composite_friction": True, "composite_gain": "least_squares",
-                                   "composite_forgetting": COMPOSITE_FORGETTING},
+        "recommended_covariance": {**recommended, **GAIN_FORMS["least_squares"]},
         # desired_composite + the dead zone of the rule, from the sensing preset.
         "recommended_dead_zone": {**box, "regressor": "desired", **composite,
                                   "dead_zone": zone.tolist()},

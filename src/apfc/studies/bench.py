@@ -80,6 +80,7 @@ from pathlib import Path
 import numpy as np
 
 from apfc import _core
+from apfc.controllers import variants
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario, friction_drift
 from apfc.scenario import shipped as scenarios
@@ -337,8 +338,7 @@ def recommended_with_gain(scenario, composite_gain: str | None = None):
     variant = soak.variant_scenario(scenario, "recommended", "coarse")
     if composite_gain is not None:
         document = variant.model_dump(exclude={"source"})
-        document["controllers"]["adaptive"]["composite_gain"] = composite_gain
-        document["controllers"]["adaptive"]["composite_forgetting_scaled"] = False
+        document["controllers"]["adaptive"].update(variants.GAIN_FORMS[composite_gain])
         variant = Scenario.from_dict(document, source=variant.source)
     return variant.build().controller("adaptive_paper")
 

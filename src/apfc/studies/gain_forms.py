@@ -19,13 +19,7 @@ from apfc.scenario import Scenario, shipped
 from apfc.scenario.init import init
 from apfc.simulation import SimulationDiverged, simulate
 
-# Each form's fields in the recommended variant's table (docs/method.md §9.5): the
-# covariance form, the information form with the plain forgetting, and with the scaled
-# forgetting (9.5b), which is the recommended variant's own.
-FORMS = {"least_squares": {"composite_gain": "least_squares", "composite_forgetting_scaled": False},
-         "information": {"composite_gain": "information", "composite_forgetting_scaled": False},
-         "information_scaled": {"composite_gain": "information",
-                                "composite_forgetting_scaled": True}}
+FORMS = variants.GAIN_FORMS  # each form's fields in the recommended variant's table
 
 
 def two_cycles(scenario, sensing: str, form: str, cycles: int = 2) -> dict:

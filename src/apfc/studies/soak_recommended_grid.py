@@ -49,8 +49,7 @@ def with_settings(weight_factor: float, forgetting: float, composite_gain: str |
             overrides = {**overrides, "composite_weight": (weight_factor / K_S).tolist(),
                          "composite_forgetting": forgetting}
             if composite_gain is not None:  # that form, with the plain forgetting
-                overrides["composite_gain"] = composite_gain
-                overrides["composite_forgetting_scaled"] = False
+                overrides.update(variants.GAIN_FORMS[composite_gain])
         return overrides
 
     return modified

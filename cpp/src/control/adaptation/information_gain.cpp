@@ -96,15 +96,15 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   lyapunov_error_ = lyapunov_estimate_ = Vector::Zero(N);
   if (active) {
     // Omega_0 = P_0^-1; a frozen entry (P_0 = 0) keeps Omega_jj = 1, out of every row.
-    Vector gain_start(N);
-    gain_start[0] = gains.gamma_m;
-    gain_start[1] = gains.gamma_I;
-    for (Eigen::Index i = 0; i < nv_; ++i) gain_start.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
+    gain_start_[0] = gains.gamma_m;
+    gain_start_[1] = gains.gamma_I;
+    for (Eigen::Index i = 0; i < nv_; ++i)
+      gain_start_.segment<8>(2 + 8 * i) = gains.Gamma_FS.row(i);
     for (Eigen::Index j = 0; j < N; ++j) {
-      const bool adapted = gain_start[j] > 0.0;
+      const bool adapted = gain_start_[j] > 0.0;
       adapted_[j] = adapted ? 1.0 : 0.0;
-      information_start_[j] = adapted ? 1.0 / gain_start[j] : 1.0;
-      gain_start_[j] = adapted ? gain_start[j] : 0.0;
+      information_start_[j] = adapted ? 1.0 / gain_start_[j] : 1.0;
+      if (!adapted) gain_start_[j] = 0.0;
     }
     all_adapted_ = adapted_.minCoeff() > 0.0;
   }
@@ -300,8 +300,7 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
   accumulate(in);
   factor();
   // dt g + X^T R dt e over the rows that count (a gated row, r_i = 0, adds nothing to the
-  // second term).
-  // Omega^-1 = Omega~^-1 / c: the right-hand side carries the 1/c.
+  // second term), divided by c: Omega^-1 = Omega~^-1 / c.
   const double unscale = 1.0 / scale_;
   const double step_size = dt_ * unscale;
   solved_[0] = step_size * S_delta.dot(in.Y_m);
