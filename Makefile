@@ -7,14 +7,15 @@ BIN    := $(VENV)/bin
 # the venv by its own pip): parallel downloads and unpacking, ~10 s of CPU where pip took
 # ~75 s (docs/build.md, "Build and test times"). `make install INSTALLER=pip` uses pip alone.
 # The package itself is installed by pip (an editable scikit-build-core build, --no-deps).
-# --compile-bytecode: uv, unlike pip, writes no .pyc files by default, and where
-# PYTHONDONTWRITEBYTECODE=1 is set every Python process (each pytest worker, each CLI
-# subprocess, each Dask worker) then compiled numpy, scipy, pandas, ... from source again:
-# about 10 s of CPU per process that imports the sweep's stack (docs/build.md).
+# uv, unlike pip, writes no .pyc files, and where PYTHONDONTWRITEBYTECODE=1 is set no
+# process writes them: every pytest worker, CLI run and Dask worker compiled numpy, scipy,
+# pandas, ... from source again, about 10 s of CPU each. tools/warm_bytecode.py writes the
+# bytecode of what apfc and its tests import, after the install (about 14 s; uv's
+# --compile-bytecode compiled every file of every dependency, about 35 s; docs/build.md).
 INSTALLER ?= uv
 ifeq ($(INSTALLER),uv)
 INSTALLER_TOOL = $(BIN)/uv
-INSTALL = $(BIN)/uv pip install -q --compile-bytecode --python $(BIN)/python
+INSTALL = $(BIN)/uv pip install -q --python $(BIN)/python
 else
 INSTALLER_TOOL =
 INSTALL = $(BIN)/python -m pip install -q
@@ -152,6 +153,7 @@ $(STAMP): $(CORE_SOURCES) $(PY_LISTING) | $(BIN)/python $(INSTALLER_TOOL)
 	@start=$$(date +%s); \
 	  $(BIN)/python -m pip install -q --no-build-isolation --no-deps -e . && \
 	  echo "apfc: core built and installed in $$(( $$(date +%s) - start )) s"
+	$(BIN)/python tools/warm_bytecode.py
 	touch $@
 
 clean:

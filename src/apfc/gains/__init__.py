@@ -39,67 +39,107 @@ _MARGIN_CAP = 1e3  # margins are searched up to this factor
 
 
 # -- the sampled joint loop ------------------------------------------------------------------
+# The checks search margins of many loops (inertias along a range, samples of the reference);
+# each search runs on all of them at once: a stack of matrices per step, one eigvals call
+# (numpy's LAPACK loop gives each matrix of a stack the bits it gives it alone).
+def joint_loop_matrices(h, Kp, Kd, dt: float, Ki=0.0, delay: bool = False) -> np.ndarray:
+    """The stack (P, size, size) of joint_loop_matrix over arrays h, Kp, Kd, Ki of length P
+    (or scalars, broadcast)."""
+    h, Kp, Kd, Ki = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, dtype=float))
+                                          for x in (h, Kp, Kd, Ki)))
+    integral = bool(np.any(Ki != 0.0))
+    size = 2 + integral + delay
+    M = np.zeros((len(h), size, size))
+    M[:, 0, 0], M[:, 0, 1], M[:, 1, 1] = 1.0, dt, 1.0  # A = [[1, dt], [0, 1]]
+    B = np.stack([dt * dt / (2.0 * h), dt / h], axis=1)
+    K = np.stack([Kp, Kd], axis=1)
+    z = 2 if integral else None
+    if integral:
+        M[:, z, 0], M[:, z, z] = dt, 1.0
+    if delay:  # x_{k+1} = A x_k + B u_{k-1}; u_k becomes the stored input
+        M[:, :2, -1] = B
+        M[:, -1, :2] = -K
+        if integral:
+            M[:, -1, z] = -Ki
+    else:
+        M[:, :2, :2] -= B[:, :, None] * K[:, None, :]
+        if integral:
+            M[:, :2, z] -= B * Ki[:, None]
+    return M
+
+
 def joint_loop_matrix(h: float, Kp: float, Kd: float, dt: float, Ki: float = 0.0,
                       delay: bool = False) -> np.ndarray:
     """Closed-loop matrix of one joint: plant e'' = u / h under zero-order hold over dt,
     u_k = -(Kp e_k + Kd e'_k + Ki z_k) with z_{k+1} = z_k + dt e_k (the C++ PID's order).
     State (e, e'[, z][, u_{k-1}]): z only with Ki > 0; delay=True applies u_k one period
     late."""
-    A = np.array([[1.0, dt], [0.0, 1.0]])
-    B = np.array([dt * dt / (2.0 * h), dt / h])
-    K = np.array([Kp, Kd])
-    integral = Ki != 0.0
-    size = 2 + integral + delay
-    M = np.zeros((size, size))
-    M[:2, :2] = A
-    z = 2 if integral else None
-    if integral:
-        M[z, 0], M[z, z] = dt, 1.0
-    if delay:  # x_{k+1} = A x_k + B u_{k-1}; u_k becomes the stored input
-        M[:2, -1] = B
-        M[-1, :2] = -K
-        if integral:
-            M[-1, z] = -Ki
-    else:
-        M[:2, :2] -= np.outer(B, K)
-        if integral:
-            M[:2, z] -= B * Ki
-    return M
+    return joint_loop_matrices(h, Kp, Kd, dt, Ki, delay)[0]
+
+
+def spectral_radii(stack: np.ndarray) -> np.ndarray:
+    return np.max(np.abs(np.linalg.eigvals(stack)), axis=-1)
 
 
 def spectral_radius(M: np.ndarray) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(M))))
+    return float(spectral_radii(M[None])[0])
+
+
+def gain_margins(radii_at, count: int) -> np.ndarray:
+    """gain_margin of `count` loops at once: radii_at(c) takes the factors c (count,), one
+    per loop, and returns the loops' spectral radii at them (count,)."""
+    margins = np.full(count, np.nan)
+    unstable = radii_at(np.ones(count)) > STABLE
+    # Unstable at their own gains: the first stable factor down a geometric scale, else 0.
+    pending = unstable.copy()
+    for c in np.geomspace(1.0, 1e-4, 41)[1:]:
+        if not pending.any():
+            break
+        found = pending & (radii_at(np.where(pending, c, 1.0)) <= STABLE)
+        margins[found] = c
+        pending &= ~found
+    margins[pending] = 0.0
+    lo, hi = np.ones(count), np.full(count, 2.0)
+    doubling = ~unstable
+    while doubling.any():  # (the loops done are evaluated at 1, already known to be finite)
+        stable = radii_at(np.where(doubling, hi, 1.0)) <= STABLE
+        grow = doubling & stable
+        lo[grow], hi[grow] = hi[grow], hi[grow] * 2.0
+        capped = grow & (hi > _MARGIN_CAP)
+        margins[capped] = _MARGIN_CAP
+        doubling &= stable & ~capped
+    bisecting = np.isnan(margins)
+    while (bisecting := bisecting & (hi / lo > 1.0 + 1e-3)).any():
+        mid = np.where(bisecting, np.sqrt(lo * hi), lo)
+        below = radii_at(mid) <= STABLE
+        lo = np.where(bisecting & below, mid, lo)
+        hi = np.where(bisecting & ~below, mid, hi)
+    margins = np.where(np.isnan(margins), lo, margins)
+    return margins
 
 
 def gain_margin(radius_at) -> float:
     """How far the loop's gains can be scaled up: the largest factor c (up to _MARGIN_CAP)
     with radius_at(c') <= 1 for c' in [1, c]. When the loop is unstable at its own gains,
     the largest stable factor below 1 instead (0 if none down to 1e-4)."""
-    if radius_at(1.0) > STABLE:
-        for c in np.geomspace(1.0, 1e-4, 41)[1:]:
-            if radius_at(c) <= STABLE:
-                return float(c)
-        return 0.0
-    lo, hi = 1.0, 2.0
-    while radius_at(hi) <= STABLE:
-        lo, hi = hi, hi * 2.0
-        if hi > _MARGIN_CAP:
-            return _MARGIN_CAP
-    while hi / lo > 1.0 + 1e-3:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if radius_at(mid) <= STABLE else (lo, mid)
-    return lo
+    return float(gain_margins(lambda c: np.array([radius_at(float(c[0]))]), 1)[0])
+
+
+def _margins(hs, Kp, Kd, dt, Ki=0.0, delay=False) -> np.ndarray:
+    """The gain margin of each joint loop (hs, Kp, Kd arrays of one length; Ki shared)."""
+    return gain_margins(lambda c: spectral_radii(
+        joint_loop_matrices(hs, c * Kp, c * Kd, dt, c * Ki, delay)), len(hs))
 
 
 def _worst_margin(hs, Kp, Kd, dt, Ki=0.0, delay=False) -> tuple[float, float, float]:
-    """(margin, spectral radius, h) of the worst inertia in hs."""
-    worst = (math.inf, 0.0, 0.0)
-    for h in hs:
-        margin = gain_margin(lambda c: spectral_radius(
-            joint_loop_matrix(h, c * Kp, c * Kd, dt, c * Ki, delay)))
-        if margin < worst[0]:
-            worst = (margin, spectral_radius(joint_loop_matrix(h, Kp, Kd, dt, Ki, delay)), h)
-    return worst
+    """(margin, spectral radius, h) of the worst inertia in hs; Kp, Kd per inertia or one
+    for all."""
+    hs = np.atleast_1d(np.asarray(hs, dtype=float))
+    Kp, Kd = np.broadcast_to(Kp, hs.shape), np.broadcast_to(Kd, hs.shape)
+    margins = _margins(hs, Kp, Kd, dt, Ki, delay)
+    w = int(np.argmin(margins))  # the first of the smallest, as a loop over hs would keep
+    radius = spectral_radius(joint_loop_matrix(hs[w], Kp[w], Kd[w], dt, Ki, delay))
+    return float(margins[w]), radius, float(hs[w])
 
 
 def _worst_sliding(hs, model_min, model_max, K, Lam, dt, delay) -> tuple[float, float, float]:
@@ -109,13 +149,38 @@ def _worst_sliding(hs, model_min, model_max, K, Lam, dt, delay) -> tuple[float, 
     anything up to the top of the payload range (model_max), whatever the true payload:
     the estimates overshoot while friction is unlearned (measured: I^ above the truth at
     zero payload). Estimates beyond the payload range are not covered."""
-    worst = (math.inf, 0.0, 0.0)
-    for h in hs:
-        for model_h in {model_min, model_max}:
-            r = _worst_margin([h], K * Lam, K + model_h * Lam, dt, 0.0, delay)
-            if r[0] < worst[0]:
-                worst = r
-    return worst
+    cases = [(h, model_h) for h in hs for model_h in {model_min, model_max}]
+    return _worst_margin([h for h, _ in cases], K * Lam,
+                         np.array([K + model_h * Lam for _, model_h in cases]), dt, 0.0, delay)
+
+
+def _adaptation_matrices(h, Kp, Kd, Lambda, Y, gain, dt) -> np.ndarray:
+    """The stack (P, 2n+1, 2n+1) of _adaptation_matrix over P loops: h, Kp, Kd, Y (P, n)
+    (or (n,), shared), gain (P,); Lambda (n,)."""
+    gain = np.atleast_1d(np.asarray(gain, dtype=float))
+    P = len(gain)
+    h, Kp, Kd, Y = (np.broadcast_to(np.asarray(x, dtype=float), (P, len(Lambda)))
+                    for x in (h, Kp, Kd, Y))
+    n = h.shape[1]
+    M = np.zeros((P, 2 * n + 1, 2 * n + 1))
+    update = np.zeros((P, 2 * n + 1))  # x~_{k+1} as a function of the state at k
+    update[:, 0:2 * n:2] = dt * gain[:, None] * Y * np.asarray(Lambda)
+    update[:, 1:2 * n:2] = dt * gain[:, None] * Y
+    update[:, -1] = 1.0
+    # Per joint i, b = (dt^2 / (2 h_i), dt / h_i): the block [[1, dt], [0, 1]] - b (Kp_i, Kd_i)
+    # on the diagonal, then b Y_i update subtracted from its two rows (the same operations
+    # on every entry as one joint at a time, for all joints at once).
+    b = np.empty((P, 2 * n))
+    b[:, 0::2] = dt * dt / (2 * h)
+    b[:, 1::2] = dt / h
+    even, odd = np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)
+    M[:, even, even] = 1.0 - b[:, 0::2] * Kp
+    M[:, even, odd] = dt - b[:, 0::2] * Kd
+    M[:, odd, even] = 0.0 - b[:, 1::2] * Kp
+    M[:, odd, odd] = 1.0 - b[:, 1::2] * Kd
+    M[:, :2 * n, :] -= (b * np.repeat(Y, 2, axis=1))[:, :, None] * update[:, None, :]
+    M[:, -1] = update
+    return M
 
 
 def _adaptation_matrix(h, Kp, Kd, Lambda, Y, gain, dt) -> np.ndarray:
@@ -124,29 +189,23 @@ def _adaptation_matrix(h, Kp, Kd, Lambda, Y, gain, dt) -> np.ndarray:
     the torque with the updated one (docs/method.md (18), then (17)):
     x~_{k+1} = x~_k + dt gain S_k.Y with S = e' + Lambda e, and
     u_k = -Kp e_k - Kd e'_k - Y x~_{k+1} (the torque error of the estimate)."""
-    n = len(h)
-    M = np.zeros((2 * n + 1, 2 * n + 1))
-    update = np.zeros(2 * n + 1)  # x~_{k+1} as a function of the state at k
-    Y = np.asarray(Y, dtype=float)
-    update[0:2 * n:2] = dt * gain * Y * np.asarray(Lambda)
-    update[1:2 * n:2] = dt * gain * Y
-    update[-1] = 1.0
-    # Per joint i, b = (dt^2 / (2 h_i), dt / h_i): the block [[1, dt], [0, 1]] - b (Kp_i, Kd_i)
-    # on the diagonal, then b Y_i update subtracted from its two rows (the same operations
-    # on every entry as one joint at a time, for all joints at once).
-    h = np.asarray(h, dtype=float)
-    Kp, Kd = np.asarray(Kp, dtype=float), np.asarray(Kd, dtype=float)
-    b = np.empty(2 * n)
-    b[0::2] = dt * dt / (2 * h)
-    b[1::2] = dt / h
-    even, odd = np.arange(0, 2 * n, 2), np.arange(1, 2 * n, 2)
-    M[even, even] = 1.0 - b[0::2] * Kp
-    M[even, odd] = dt - b[0::2] * Kd
-    M[odd, even] = 0.0 - b[1::2] * Kp
-    M[odd, odd] = 1.0 - b[1::2] * Kd
-    M[:2 * n, :] -= np.outer(b * np.repeat(Y, 2), update)
-    M[-1] = update
-    return M
+    return _adaptation_matrices(h, Kp, Kd, np.atleast_1d(np.asarray(Lambda, dtype=float)),
+                                Y, [gain], dt)[0]
+
+
+def _worst_adaptation(h, Kp, Kd, Lam, Y, gain, dt):
+    """(index, margin, radius) of the worst of P adaptation loops (the rows of h, Kd, Y and
+    gain) whose joint loops are stable without adaptation, in their order; None if none is."""
+    stable = spectral_radii(_adaptation_matrices(h, Kp, Kd, Lam, Y, np.zeros(len(gain)), dt)) <= STABLE
+    index = np.flatnonzero(stable)  # the others' joint loops are unstable already (reported)
+    if not len(index):
+        return None
+    h, Kd, Y, gain = h[index], Kd[index], Y[index], gain[index]
+    margins = gain_margins(lambda c: spectral_radii(
+        _adaptation_matrices(h, Kp, Kd, Lam, Y, c * gain, dt)), len(index))
+    w = int(np.argmin(margins))
+    radius = spectral_radius(_adaptation_matrix(h[w], Kp, Kd[w], Lam, Y[w], gain[w], dt))
+    return int(index[w]), float(margins[w]), radius
 
 
 # -- inertia bounds along the reference ---------------------------------------------------
@@ -364,43 +423,39 @@ def _adaptation_loops(controller, robot, reference, names, bounds: InertiaBounds
     loops = []
     Kp_eff = k_total * Lam
     adapt_index = _subsample(reference, 16)
+    # Every (sample k, inertia h) in the order k, then h_min before h_max: the worst is the
+    # first of the smallest margins in that order.
+    samples = np.repeat(adapt_index, 2)
     for name, gamma, which in (("gamma_m", float(adaptive["gamma_m"]), 1),
                                ("gamma_I", float(adaptive["gamma_I"]), 2)):
         if gamma <= 0:
             continue
-        worst = (math.inf, 0.0, "")
-        for k in adapt_index:
-            Y = robot.regressors(reference.q[k], reference.v[k], reference.v[k],
-                                 reference.a[k])[which]
-            for h in (bounds.h_min, bounds.h_max):
-                Kd_eff = velocity_gain(h)
-                if spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, 0.0, dt)) > STABLE:
-                    continue  # the joint loops are unstable already (reported above)
-                margin = gain_margin(lambda c: spectral_radius(
-                    _adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, c * gamma, dt)))
-                if margin < worst[0]:
-                    radius = spectral_radius(_adaptation_matrix(h, Kp_eff, Kd_eff, Lam, Y, gamma, dt))
-                    worst = (margin, radius, f"at t = {reference.t[k]:.3g} s")
-        if math.isfinite(worst[0]):
-            loops.append(LoopMargin(controller, "all", name, *worst))
+        Y = np.array([robot.regressors(reference.q[k], reference.v[k], reference.v[k],
+                                       reference.a[k])[which] for k in adapt_index])
+        h = np.tile(np.stack([bounds.h_min, bounds.h_max]), (len(adapt_index), 1))
+        Kd = np.array([velocity_gain(row) for row in h])
+        worst = _worst_adaptation(h, Kp_eff, Kd, Lam, np.repeat(Y, 2, axis=0),
+                                  np.full(len(h), gamma), dt)
+        if worst is not None:
+            w, margin, radius = worst
+            loops.append(LoopMargin(controller, "all", name, margin, radius,
+                                    f"at t = {reference.t[samples[w]]:.3g} s"))
     for i, joint in enumerate(names):
-        worst = (math.inf, 0.0, "")
-        for k in adapt_index:
-            xi = np.asarray(xi_FS(reference.v[k, i], tuple(v_sw[i])))
-            g = float(Gamma_FS[i] @ xi**2)  # the rate of theta_FS along xi (docs/method.md (18))
-            if g <= 0:
-                continue
-            for h in (bounds.h_min[i], bounds.h_max[i]):
-                args = ([h], [Kp_eff[i]], [velocity_gain(h, i)], [Lam[i]], [1.0])
-                if spectral_radius(_adaptation_matrix(*args, 0.0, dt)) > STABLE:
-                    continue  # the joint loop is unstable already (reported above)
-                margin = gain_margin(lambda c: spectral_radius(
-                    _adaptation_matrix(*args, c * g, dt)))
-                if margin < worst[0]:
-                    worst = (margin, spectral_radius(_adaptation_matrix(*args, g, dt)),
-                             f"at t = {reference.t[k]:.3g} s")
-        if math.isfinite(worst[0]):
-            loops.append(LoopMargin(controller, joint, "Gamma_FS", *worst))
+        # the rate of theta_FS along xi (docs/method.md (18)); a sample where it is 0 is left out
+        rates = np.array([float(Gamma_FS[i] @ np.asarray(xi_FS(reference.v[k, i],
+                                                               tuple(v_sw[i]))) ** 2)
+                          for k in adapt_index])
+        moving = np.repeat(rates > 0, 2)
+        if not moving.any():
+            continue
+        h = np.tile([[bounds.h_min[i]], [bounds.h_max[i]]], (len(adapt_index), 1))[moving]
+        Kd = np.array([[velocity_gain(row[0], i)] for row in h])
+        worst = _worst_adaptation(h, [Kp_eff[i]], Kd, [Lam[i]], np.ones_like(h),
+                                  np.repeat(rates, 2)[moving], dt)
+        if worst is not None:
+            w, margin, radius = worst
+            loops.append(LoopMargin(controller, joint, "Gamma_FS", margin, radius,
+                                    f"at t = {reference.t[samples[moving][w]]:.3g} s"))
     return loops
 
 
@@ -542,18 +597,24 @@ class SuggestedGains:
         }
 
 
-def _largest_safe_K(h_min, model_h, Lam, dt, delay) -> float:
-    """The largest K_S whose worst adaptive loop (K_S + slopes 2 K_S, docs/method.md §9:
-    D_FM/Phi = K_S/2 and theta_FD up to D_FM) keeps REQUIRED_MARGIN at h_min."""
+def _largest_safe_K(h_min, model_h, Lam, dt, delay) -> np.ndarray:
+    """Per joint (arrays h_min, model_h, Lam), the largest K_S whose worst adaptive loop
+    (K_S + slopes 2 K_S, docs/method.md §9: D_FM/Phi = K_S/2 and theta_FD up to D_FM)
+    keeps REQUIRED_MARGIN at h_min: a doubling, then 50 bisections, all joints at once."""
+    h_min, model_h, Lam = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (h_min, model_h, Lam))
+
     def safe(K):
         k = 2.0 * K
-        return _worst_margin([h_min], k * Lam, k + model_h * Lam, dt, 0.0, delay)[0] >= REQUIRED_MARGIN
-    lo, hi = 0.0, 1.0
-    while safe(hi) and hi < 1e9:
-        lo, hi = hi, hi * 2
+        return _margins(h_min, k * Lam, k + model_h * Lam, dt, 0.0, delay) >= REQUIRED_MARGIN
+    lo, hi = np.zeros(len(h_min)), np.ones(len(h_min))
+    doubling = np.ones(len(h_min), dtype=bool)
+    while doubling.any():
+        doubling &= safe(np.where(doubling, hi, 1.0)) & (hi < 1e9)
+        lo, hi = np.where(doubling, hi, lo), np.where(doubling, hi * 2, hi)
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if safe(mid) else (lo, mid)
+        below = safe(mid)
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
     return lo
 
 
@@ -637,16 +698,23 @@ def _error_bandwidth(bounds: InertiaBounds, names, dt, T, delay) -> _ErrorBandwi
             f"<= {LAMBDA_DT * T / 10:.3g} s")
     Lam = np.full(len(names), Lam_value)
     lowered = []
+    # Per joint, Lambda x 0.8 until some K_S is safe (all joints at once; a joint that
+    # reaches LAMBDA_MIN stops, and the first such joint is the one reported).
+    lowering = np.ones(len(names), dtype=bool)
+    failed = np.zeros(len(names), dtype=bool)
+    while lowering.any():
+        lowering &= _largest_safe_K(bounds.h_min, bounds.model_max, Lam, dt, delay) <= 0.0
+        Lam[lowering] *= 0.8
+        failed |= lowering & (Lam < LAMBDA_MIN)
+        lowering &= ~failed
     for i in range(len(names)):
-        while _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay) <= 0.0:
-            Lam[i] *= 0.8
-            if Lam[i] < LAMBDA_MIN:
-                raise GainsError(
-                    f"no safe gain for joint {names[i]} at control period {dt:g} s: its "
-                    f"inertia goes from {bounds.h_min[i]:.3g} (no payload) to "
-                    f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {LAMBDA_MIN:g} rad/s "
-                    "is unstable; shorten the control period or give the rotor inertia "
-                    "(armature)")
+        if failed[i]:
+            raise GainsError(
+                f"no safe gain for joint {names[i]} at control period {dt:g} s: its "
+                f"inertia goes from {bounds.h_min[i]:.3g} (no payload) to "
+                f"{bounds.h_max[i]:.3g} kg m^2, and even Lambda = {LAMBDA_MIN:g} rad/s "
+                "is unstable; shorten the control period or give the rotor inertia "
+                "(armature)")
         if Lam[i] < Lam_value:
             lowered.append(f"{names[i]} to {Lam[i]:.3g}")
     return _ErrorBandwidth(Lam_value, Lam, lowered)
@@ -656,8 +724,9 @@ def _sliding_gain(bounds: InertiaBounds, names, Lam, dt, delay) -> _SlidingGain:
     """K_S: BANDWIDTH x the mean inertia, capped by the sampled loop at the smallest inertia."""
     K_S = BANDWIDTH * bounds.h_mean
     capped = []
+    K_maxes = _largest_safe_K(bounds.h_min, bounds.model_max, Lam, dt, delay)
     for i in range(len(names)):
-        K_max = _largest_safe_K(bounds.h_min[i], bounds.model_max[i], Lam[i], dt, delay)
+        K_max = float(K_maxes[i])
         if K_max / bounds.h_min[i] < Lam[i]:
             raise GainsError(
                 f"control period {dt:g} s is too long for joint {names[i]}: the largest safe "
