@@ -48,6 +48,27 @@ def test_gain_margin_matches_the_jury_boundary():
         assert not _jury_stable(h, margin * 1.01 * Kp, margin * 1.01 * Kd, dt)
 
 
+def test_margins_of_a_stack_are_each_loops_own_and_meet_the_jury_boundary():
+    """gain_margins searches many loops at once (the checks' stacks): loops that are stable,
+    capped and unstable at their own gains, mixed in one stack, each get the margin they
+    get alone and the Jury boundary says they should."""
+    rng = np.random.default_rng(11)
+    h, dt = 10 ** rng.uniform(-3, 0, 24), 1e-3
+    Kd = h / dt * 10 ** rng.uniform(-4, 1.2, 24)  # from far inside the margin cap to unstable
+    Kp = Kd * 10 ** rng.uniform(0, 1.5, 24)
+    stack = gains.gain_margins(lambda c: gains.spectral_radii(
+        gains.joint_loop_matrices(h, c * Kp, c * Kd, dt)), len(h))
+    alone = [gains.gain_margin(lambda c, i=i: gains.spectral_radius(
+        gains.joint_loop_matrix(h[i], c * Kp[i], c * Kd[i], dt))) for i in range(len(h))]
+    np.testing.assert_array_equal(stack, alone)
+    assert (stack < 1).any() and (stack == 1e3).any() and ((stack > 1) & (stack < 1e3)).any()
+    for i, margin in enumerate(stack):
+        if 1e-4 < margin < 1e3:  # a boundary inside the searched range (below 1: the scan's step)
+            step = 1.01 if margin >= 1 else 10 ** (4 / 40) * 1.001
+            assert _jury_stable(h[i], margin * 0.99 * Kp[i], margin * 0.99 * Kd[i], dt)
+            assert not _jury_stable(h[i], margin * step * Kp[i], margin * step * Kd[i], dt)
+
+
 def test_a_delay_shrinks_the_margin():
     h, Kp, Kd, dt = 0.1, 200.0, 20.0, 1e-3
     plain = gains.gain_margin(lambda c: gains.spectral_radius(
