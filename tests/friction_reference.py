@@ -132,13 +132,19 @@ def radau_lugre(p: LuGreParams, vfun, t_eval, z0=0.0, rtol=1e-10, atol=1e-14):
 
     Returns (z, tau_F) at t_eval.
     """
+    sides = tuple((p.Fc[i], p.Fs[i], p.vs[i]) for i in (0, 1))
+
+    def g_of(v):  # g(p, v) in scalar arithmetic (Radau calls these some 10^5 times)
+        Fc, Fs, vs = sides[0] if v >= 0.0 else sides[1]
+        return Fc + (Fs - Fc) * math.exp(-abs(v) / vs)
+
     def rhs(t, y):
-        v = vfun(t)
-        return [v - p.sigma0 * abs(v) * y[0] / float(g(p, v))]
+        v = float(vfun(t))
+        return [v - p.sigma0 * abs(v) * y[0] / g_of(v)]
 
     def jac(t, y):
-        v = vfun(t)
-        return [[-p.sigma0 * abs(v) / float(g(p, v))]]
+        v = float(vfun(t))
+        return [[-p.sigma0 * abs(v) / g_of(v)]]
 
     t_eval = np.asarray(t_eval, float)
     sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), [z0], method="Radau", t_eval=t_eval,
@@ -152,25 +158,33 @@ def radau_lugre(p: LuGreParams, vfun, t_eval, z0=0.0, rtol=1e-10, atol=1e-14):
 # ------------------------------------------------------- stick-slip (Canudas de Wit 1995)
 
 def stick_slip_rhs(p: LuGreParams, m=1.0, k=2.0, v_pull=0.1):
-    """m x'' = k (v_pull t - x) - tau_F(x', z); state (x, x', z)."""
+    """m x'' = k (v_pull t - x) - tau_F(x', z); state (x, x', z). The formulas of g, z' and
+    tau_F above, in scalar arithmetic: Radau calls these some 10^5 times, where numpy's
+    per-call overhead on one number was most of the reference's time."""
+    sides = tuple((p.Fv[i], p.Fc[i], p.Fs[i], p.vs[i]) for i in (0, 1))
+    sigma0, sigma1 = p.sigma0, p.sigma1
+
     def rhs(t, y):
-        x, xd, z = y
-        gv = float(g(p, xd))
-        zd = xd - p.sigma0 * abs(xd) * z / gv
-        F = p.sigma0 * z + p.sigma1 * zd + p.side(xd)[0] * xd
+        x, xd, z = (float(c) for c in y)
+        Fv, Fc, Fs, vs = sides[0] if xd >= 0.0 else sides[1]
+        gv = Fc + (Fs - Fc) * math.exp(-abs(xd) / vs)
+        zd = xd - sigma0 * abs(xd) * z / gv
+        F = sigma0 * z + sigma1 * zd + Fv * xd
         return [xd, (k * (v_pull * t - x) - F) / m, zd]
 
     def jac(t, y):
-        x, xd, z = y
-        gv = float(g(p, xd))
-        dgv = float(dg_dv(p, xd)) if xd != 0.0 else 0.0
+        x, xd, z = (float(c) for c in y)
+        Fv, Fc, Fs, vs = sides[0] if xd >= 0.0 else sides[1]
+        decay = math.exp(-abs(xd) / vs)
+        gv = Fc + (Fs - Fc) * decay
+        dgv = -math.copysign(1.0, xd) * (Fs - Fc) / vs * decay if xd != 0.0 else 0.0
         # d(|v|/g)/dv = sign(v)/g - |v| g'/g^2
-        dq = np.sign(xd) / gv - abs(xd) * dgv / gv**2
-        dzd_dxd = 1.0 - p.sigma0 * z * dq
-        dzd_dz = -p.sigma0 * abs(xd) / gv
-        Fv = p.side(xd)[0]
-        dF_dxd = p.sigma1 * dzd_dxd + Fv
-        dF_dz = p.sigma0 + p.sigma1 * dzd_dz
+        sign = (xd > 0.0) - (xd < 0.0)
+        dq = sign / gv - abs(xd) * dgv / gv**2
+        dzd_dxd = 1.0 - sigma0 * z * dq
+        dzd_dz = -sigma0 * abs(xd) / gv
+        dF_dxd = sigma1 * dzd_dxd + Fv
+        dF_dz = sigma0 + sigma1 * dzd_dz
         return [[0.0, 1.0, 0.0],
                 [-k / m, -dF_dxd / m, -dF_dz / m],
                 [0.0, dzd_dxd, dzd_dz]]
