@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import cumulative_trapezoid
 
 from apfc.trajectory import Reference, back_and_forth, peak_speed
@@ -224,6 +226,55 @@ def test_csv_round_trip(ref, tmp_path):
     # and a str path, with the expected dt
     again = Reference.from_csv(str(path), dt=DT)
     np.testing.assert_array_equal(again.q, ref.q)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=3, max_size=30),
+       st.integers(1, 3))
+def test_csv_is_written_as_reprs_and_read_back_exactly_by_both_readers(values, joints):
+    """to_csv writes each number's repr (the bytes a row-by-row join of reprs gives), and
+    both readers (numpy's for the plain files to_csv writes, the csv module's for any other)
+    give exactly those numbers, tiny and huge ones included."""
+    import tempfile
+    from pathlib import Path
+
+    from apfc import trajectory
+
+    n = len(values)
+    t = np.arange(n) * 1e-3
+    q = np.resize(np.array(values), (n, joints))
+    reference = Reference(t, q, np.roll(q, 1, axis=0), -q)
+    table = np.column_stack([t, q, np.roll(q, 1, axis=0), -q])
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "r.csv"
+        reference.to_csv(path)
+        data = path.read_bytes()
+    expected = ",".join(reference.column_names()) + "\n" + "".join(
+        ",".join(map(repr, row)) + "\n" for row in table.tolist())
+    assert data == expected.encode()
+    header, fast = trajectory._plain_table(data)
+    rows = [(k + 2, line.split(",")) for k, line in enumerate(data.decode().splitlines()[1:])]
+    slow = trajectory._parse_cells("r.csv", header, rows)
+    assert header == reference.column_names()
+    np.testing.assert_array_equal(fast, table)
+    np.testing.assert_array_equal(slow, table)
+
+
+@pytest.mark.parametrize("text", [
+    "t,q0\n0,1\n\n0.001,2\n0.002,4\n",            # a blank line (skipped)
+    "t, q0\n0, 1\n0.001, 2\n0.002, 4\n",          # spaces after the commas
+    "t,q0\r\n0,1\r\n0.001,2\r\n0.002,4\r\n",     # CRLF
+    '"t","q0"\n0,"1"\n0.001,2\n0.002,4\n',       # quotes
+])
+def test_csv_files_the_plain_reader_declines_are_read_by_the_csv_module(tmp_path, text):
+    from apfc import trajectory
+
+    path = tmp_path / "r.csv"
+    path.write_bytes(text.encode())
+    assert trajectory._plain_table(text.encode()) is None
+    back = Reference.from_csv(path)
+    np.testing.assert_array_equal(back.t, [0.0, 0.001, 0.002])
+    np.testing.assert_array_equal(back.q[:, 0], [1.0, 2.0, 4.0])
 
 
 def test_csv_columns_by_name_any_order(ref, tmp_path):

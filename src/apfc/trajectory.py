@@ -24,6 +24,7 @@ one-sided second-order ones at the two ends). Noise in q is amplified by 1/dt in
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import re
@@ -198,11 +199,11 @@ class Reference:
         """Write the reference as CSV (format in the module docstring); numbers are
         written with their shortest round-trip repr, so `from_csv` reads them back
         exactly."""
-        table = np.column_stack([self._t, self._q, self._v, self._a])
+        columns = [self._t, *self._q.T, *self._v.T, *self._a.T]
+        row = ",".join(["%r"] * len(columns)) + "\n"  # one formatting operation a row
         with open(path, "w", newline="") as stream:
             stream.write(",".join(self.column_names()) + "\n")
-            for row in table.tolist():
-                stream.write(",".join(map(repr, row)) + "\n")
+            stream.writelines(row % values for values in zip(*(c.tolist() for c in columns)))
 
     @classmethod
     def from_csv(cls, path, dt: float | None = None) -> "Reference":
@@ -220,23 +221,28 @@ class Reference:
             dt = as_number(dt, "dt")
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ValueError(f"dt must be positive and finite, got {dt}")
-        lines = _read_csv_lines(path, name)
-
-        # Line numbers are 1-based file lines; blank lines are skipped.
-        numbered = [
-            (k + 1, row) for k, row in enumerate(lines) if any(map(str.strip, row))
-        ]
-        if not numbered:
-            raise ValueError(f"reference CSV {name!r} is empty (no header row)")
-        header_line, header = numbered[0]
-        columns = _parse_header(name, header_line, [c.strip() for c in header])
-        rows = numbered[1:]
-        if not rows:
-            raise ValueError(f"reference CSV {name!r} has a header but no data rows")
-        table = _parse_cells(name, header, rows)
+        data = _read_csv_bytes(path, name)
+        fast = _plain_table(data)
+        if fast is not None:  # data row r is on line r + 2
+            header, table = fast
+            columns = _parse_header(name, 1, header)
+            line_of = (lambda r: r + 2)  # noqa: E731
+        else:
+            # Line numbers are 1-based file lines; blank lines are skipped.
+            numbered = [(k + 1, row) for k, row in enumerate(_csv_rows(data, name))
+                        if any(map(str.strip, row))]
+            if not numbered:
+                raise ValueError(f"reference CSV {name!r} is empty (no header row)")
+            header_line, header = numbered[0]
+            columns = _parse_header(name, header_line, [c.strip() for c in header])
+            rows = numbered[1:]
+            if not rows:
+                raise ValueError(f"reference CSV {name!r} has a header but no data rows")
+            table = _parse_cells(name, header, rows)
+            line_of = (lambda r: rows[r][0])  # noqa: E731
 
         t = table[:, columns["t"]]
-        step = _sample_step(name, t, rows, dt)
+        step = _sample_step(name, t, line_of, dt)
         q = table[:, columns["q"]]
         if "v" in columns:
             v = table[:, columns["v"]]
@@ -252,8 +258,8 @@ class Reference:
         return cls(t, q, v, a)
 
 
-def _read_csv_lines(path, name: str) -> list[list[str]]:
-    """The CSV's rows of cells. Only a regular file of bounded size: /dev/zero or a pipe
+def _read_csv_bytes(path, name: str) -> bytes:
+    """The CSV file's bytes. Only a regular file of bounded size: /dev/zero or a pipe
     would be read until memory runs out (or forever)."""
     try:
         status = os.stat(path)
@@ -268,10 +274,46 @@ def _read_csv_lines(path, name: str) -> list[list[str]]:
         raise ValueError(f"reference CSV {name!r} is {status.st_size / 2**20:.3g} MiB, over "
                          f"the limit of {MAX_CSV_BYTES // 2**20} MiB (MAX_CSV_BYTES)")
     try:
-        with open(path, newline="") as stream:
-            return list(csv.reader(stream))
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        with open(path, "rb") as stream:
+            return stream.read()
+    except OSError as error:
         raise ValueError(f"cannot read reference CSV {name!r}: {error}") from None
+
+
+def _csv_rows(data: bytes, name: str) -> list[list[str]]:
+    """The CSV's rows of cells (the csv module: quotes, any line ending)."""
+    try:
+        return list(csv.reader(io.StringIO(data.decode("utf-8"), newline="")))
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise ValueError(f"cannot read reference CSV {name!r}: {error}") from None
+
+
+_PLAIN_BYTES = re.compile(rb"^[0-9eE.+\-,\n]*$")  # numbers, commas and newlines only
+
+
+def _plain_table(data: bytes) -> tuple[list[str], np.ndarray] | None:
+    """(header, table) of a CSV as `to_csv` writes it, parsed by numpy's C reader
+    (np.loadtxt, whose numbers are those float() gives): an ASCII header line, then rows of
+    exactly as many plain numbers, no blank line, no quote, no space, no non-finite value.
+    None for any other file, which the csv module then reads cell by cell (and names the
+    first bad cell); 220,500 rows took 4.5 s there."""
+    head, newline, body = data.partition(b"\n")
+    if not newline or not body or not _PLAIN_BYTES.match(body) or b"\n\n" in body:
+        return None
+    try:
+        header = head.decode("ascii").split(",")
+    except UnicodeDecodeError:
+        return None
+    if any(not cell or cell != cell.strip() or '"' in cell for cell in header):
+        return None
+    lines = body.count(b"\n") + (not body.endswith(b"\n"))
+    try:  # numpy's C reader; a row of another length raises
+        table = np.loadtxt(io.BytesIO(body), delimiter=",", dtype=float, ndmin=2)
+    except ValueError:
+        return None
+    if table.shape != (lines, len(header)) or not np.isfinite(table).all():
+        return None
+    return header, table
 
 
 def _parse_cells(name: str, header: list[str], rows: list[tuple[int, list[str]]]) -> np.ndarray:
@@ -311,9 +353,9 @@ def _parse_cells(name: str, header: list[str], rows: list[tuple[int, list[str]]]
     return table
 
 
-def _sample_step(name: str, t: np.ndarray, rows, dt: float | None) -> float:
+def _sample_step(name: str, t: np.ndarray, line_of, dt: float | None) -> float:
     """The uniform sample step of the column t (from 0, at least 2 rows), equal to dt if
-    given."""
+    given. line_of(r): the file line of data row r."""
     if t.size < 2:
         raise ValueError(
             f"reference CSV {name!r} has {t.size} data row; at least 2 are needed"
@@ -321,7 +363,7 @@ def _sample_step(name: str, t: np.ndarray, rows, dt: float | None) -> float:
     problem = _time_problem(t)
     if problem is not None:
         raise ValueError(
-            f"reference CSV {name!r}, line {rows[problem[0]][0]}: t {problem[1]}"
+            f"reference CSV {name!r}, line {line_of(problem[0])}: t {problem[1]}"
         )
     step = (t[-1] - t[0]) / (t.size - 1)
     if dt is not None and abs(step - dt) > TIME_RTOL * dt:
