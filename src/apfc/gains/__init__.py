@@ -22,6 +22,7 @@ before the spectral radius reaches 1. A loop is safe when that factor is at leas
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -36,6 +37,20 @@ from apfc.controllers.variants import THETA_FD_FACE, DefaultLawFieldError
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
 _MARGIN_CAP = 1e3  # margins are searched up to this factor
+
+
+def _one_blas_thread(function):
+    """Run with one BLAS thread: the checks solve thousands of eigenvalue problems of 3x3 to
+    15x15 matrices, where OpenBLAS's threads only add their hand-offs (tests/test_gains.py's
+    suggest-then-check on the SCARA: 7.7 s with two threads, 6.0 s with one; as in
+    apfc.identify.fit)."""
+    @functools.wraps(function)
+    def wrapper(*args, **kwargs):
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function(*args, **kwargs)
+    return wrapper
 
 
 # -- the sampled joint loop ------------------------------------------------------------------
@@ -323,6 +338,7 @@ class GainReport:
 LAWS = ("pid", "model_based", "adaptive", "adaptive_paper")
 
 
+@_one_blas_thread
 def check(robot, reference, control_period, payload_range, Lambda, K_S, pid, adaptive,
           armature=0.0, duration=None, delay=False, laws=LAWS,
           theta_FD_max=None) -> GainReport:
@@ -635,6 +651,7 @@ class _SlidingGain:
     capped: list[str]  # "joint to K (bandwidths)", for the note
 
 
+@_one_blas_thread
 def suggest(robot, control_period, payload_range, reference, friction_bound,
             effort_limit, armature=0.0, duration=None, v_sw=0.05, delay=False,
             law: str = "adaptive") -> SuggestedGains:
