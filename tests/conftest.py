@@ -4,11 +4,21 @@ The expectations in these tests are computed independently with pinocchio's own
 Python API; apfc is only the system under test.
 """
 
+import os
+
 import numpy as np
 import pinocchio as pin
 import pytest
+from threadpoolctl import threadpool_limits
 
 import apfc
+
+# One BLAS thread in each test process and the processes the tests start (CLI runs, Dask
+# workers): pytest-xdist runs a worker per core already, and two workers' OpenBLAS threads
+# on two cores wait for one another; least squares of a few thousand rows then took 7.0 s
+# of CPU in the suite against 0.75 s alone (tests/test_payload_excitation.py, docs/build.md).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+_BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
 
 ROBOT_NAMES = ("scara", "panda", "ur5")
 
