@@ -375,3 +375,49 @@ def test_a_points_payload_regressor_is_its_mean_over_every_sample():
     assert y_m == pytest.approx(np.mean(y_m_all), rel=1e-7)
     assert y_I == 0.0
     assert abs(np.mean(y_m_all[ks]) - np.mean(y_m_all)) > 5e-3  # what the old mean saw
+
+
+def test_a_steady_point_keeps_its_runs_whole_cruise(scara):
+    """On a cruise of 1.5 s or more (where the reference's speed is constant: found from the
+    reference itself, not by the fit's detection) a steady point's samples lie inside it and
+    cover all of it but its ends' 0.5 s (the detection's half window of
+    0.125 s at each end, the ramp's reach into it, and 0.1 s of settling at the start). The fixed 30-75 % of a run kept
+    before covered 1.6 s of the SCARA's 3 s cruises. Under coarse sensing a run's error
+    falls as 1/(kept length) (docs/identification.md, "Why Fv of the Panda's joint 3 is
+    noise-limited"), and the cruise's whole length is worth keeping. A telescoping noise
+    x[k] - x[k-1] (the ends' share of a PID's quantized swing) added to the torque moves
+    each point's level by exactly (x[k1-1] - x[k0-1]) / (k1 - k0)."""
+    log = _synthetic_log(scara)
+    reference = design(scara).reference
+    robot = scara.robot_model()
+    clean = identify(log, robot, cutoff=0, effort_held=False)
+    stride = int(round((log.t[1] - log.t[0]) / (reference.t[1] - reference.t[0])))
+    v_ref = reference.v[::stride][:len(log.t)]
+    dt = float(log.t[1] - log.t[0])
+    long_cruises = 0
+    for p in clean.points:
+        k0 = int(round((p.t0 - log.t[0]) / dt))
+        k1 = int(round((p.t1 - log.t[0]) / dt))
+        cruise_speed = v_ref[(k0 + k1) // 2, p.joint]
+        inside = np.abs(v_ref[:, p.joint] - cruise_speed) <= 1e-9 * abs(cruise_speed)
+        lo, hi = (k0 + k1) // 2, (k0 + k1) // 2 + 1
+        while lo > 0 and inside[lo - 1]:
+            lo -= 1
+        while hi < len(inside) and inside[hi]:
+            hi += 1
+        cruise = (hi - lo) * dt
+        if cruise >= 1.5:
+            long_cruises += 1
+            assert inside[k0:k1].all(), (robot.joint_names[p.joint], p.speed)
+            assert (k1 - k0) * dt >= cruise - 0.5, (robot.joint_names[p.joint], p.speed, cruise)
+    assert long_cruises >= 20
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-3.0, 3.0, size=log.effort.shape)
+    noisy = JointLog(log.joint_names, log.t, log.position, log.velocity,
+                     log.effort + x - np.roll(x, 1, axis=0))
+    ident = identify(noisy, robot, cutoff=0, effort_held=False)
+    for p, q in zip(ident.points, clean.points):
+        k0 = int(round((p.t0 - log.t[0]) / dt))
+        k1 = int(round((p.t1 - log.t[0]) / dt))
+        expected = (x[k1 - 1, p.joint] - x[k0 - 1, p.joint]) / (k1 - k0)
+        assert p.torque - q.torque == pytest.approx(expected, abs=1e-9)

@@ -12,7 +12,7 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    interval it is held over.
 2. *Steady-velocity segments*: runs where one joint slides at a constant speed of one sign
    while every other joint rests. Each gives one point: the speed (the position change
-   over the run's middle, exact under encoder quantization), and the mean over every sample of
+   over the run's cruise, less its ends: _kept_part; exact under encoder quantization), and the mean over every sample of
    tau - Y_R - m Y_m - I Y_I (the regressors every 50 ms, by a cubic spline between), with
    its HAC standard error (Newey-West, automatic bandwidth: the torque is correlated in
    time; run_error).
@@ -46,7 +46,9 @@ CUTOFF = 8.0  # Hz: the zero-phase low-pass on q and tau
 SMOOTHING_WINDOW = 0.25  # s: velocity for the segment detection (Savitzky-Golay)
 MIN_DURATION = 2.0  # s: a shorter log cannot hold a single useful segment
 MIN_SEGMENT = 0.4  # s: the shortest run that counts as a steady segment
-KEEP = (0.3, 0.75)  # the part of a run kept: after the ramp and settling, before the stop
+KEEP = (0.3, 0.75)  # the part of a run kept at least (a run with no longer cruise, below)
+CRUISE_TOLERANCE = 0.05  # the cruise: the 0.25 s speed within this of the run's (plus 2 counts)
+SETTLE = 0.1  # s more left out at the cruise's start: the PID's transient after the ramp
 STEADY_TOLERANCE = 0.1  # the two halves' speeds agree within this (plus a count)
 REST_FRACTION = 0.01
 OFFSET_ROUNDS = 20  # the payload offset's fixed point (_with_offset): at most these steps,
@@ -343,8 +345,7 @@ def _steady_runs(s: Signals, names, where):
             for a, b in _runs(mask):
                 if (b - a) * s.dt < MIN_SEGMENT:
                     continue
-                k0 = a + int(KEEP[0] * (b - a))
-                k1 = a + int(KEEP[1] * (b - a))
+                k0, k1 = _kept_part(s, j, a, b)
                 # Steady: the speeds over the kept part's quarters agree (a ramp or a
                 # rest-to-rest move does not), within the tolerance plus two counts.
                 edges = np.linspace(k0, k1, 5).astype(int)
@@ -368,6 +369,40 @@ def _steady_runs(s: Signals, names, where):
                                "steady-velocity segment; at least 2 speeds are needed to "
                                "fit Fc and Fv (4 for Fs and vs too)")
     return runs, in_segment
+
+
+def _kept_part(s: Signals, j: int, a: int, b: int) -> tuple[int, int]:
+    """The samples [k0, k1) kept of joint j's run [a, b): its cruise, the stretch around the
+    run's middle where the detection's speed (0.25 s windows) stays within CRUISE_TOLERANCE
+    (plus two encoder counts per window) of the median speed of the run's middle half, less
+    half a window at each end (a window there reaches into the ramp) and SETTLE s more at
+    the start (under good sensing the first 0.1 s of what is left carried 2-3 times the
+    error of the later 0.1 s windows on all three shipped arms: the PID settling after the
+    ramp); at least the fixed part KEEP of the run (a short cruise, or a run that sticks
+    and slips, whose window speed wanders more).
+
+    Under coarse sensing the error of a run's mean falls as 1/length, not 1/sqrt(length):
+    it is the ends' share of the PID's quantized swing and of the inertial term (a
+    telescoping sum; docs/identification.md, "Why Fv of the Panda's joint 3 is
+    noise-limited"), so the whole cruise is worth keeping: 30-75 % of a run was 45-55 % of
+    the Panda's 2.8 s cruises."""
+    k0, k1 = a + int(KEEP[0] * (b - a)), a + int(KEEP[1] * (b - a))
+    v = s.v_s[a:b, j]
+    middle = v[(b - a) // 4:(b - a) - (b - a) // 4]
+    speed = float(np.median(middle)) if middle.size else float(np.median(v))
+    close = np.abs(v - speed) <= CRUISE_TOLERANCE * abs(speed) + \
+        2 * s.resolution[j] / SMOOTHING_WINDOW
+    centre = (b - a) // 2
+    if not close[centre]:
+        return k0, k1
+    lo, hi = centre, centre + 1
+    while lo > 0 and close[lo - 1]:
+        lo -= 1
+    while hi < len(close) and close[hi]:
+        hi += 1
+    half_window = int(round(SMOOTHING_WINDOW / s.dt / 2))
+    c0, c1 = a + lo + half_window + int(round(SETTLE / s.dt)), a + hi - half_window
+    return (c0, c1) if c1 - c0 > k1 - k0 else (k0, k1)
 
 
 def _segment_points(s: Signals, runs, regressors, payload, t_origin):

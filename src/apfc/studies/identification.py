@@ -6,6 +6,7 @@
     python -m apfc.studies.identification --diagnose DIR/scara_coarse
     python -m apfc.studies.identification --decompose DIR/ur5_good shoulder_lift_joint
     python -m apfc.studies.identification --points DIR/ur5_coarse
+    python -m apfc.studies.identification --scaling DIR/panda_coarse panda_joint3
 
 For each robot's shipped scenario and sensing preset it runs the three commands
 
@@ -476,6 +477,45 @@ def points_table(rows) -> str:
     return "\n".join(lines)
 
 
+WINDOWS = (0.1, 0.2, 0.4, 0.8, 1.6)  # s: the window lengths of `scaling`
+
+
+def scaling(directory: Path, joint: str) -> list[dict]:
+    """Per steady point of `joint` in DIR/run.mcap (as apfc identify finds them, at the true
+    payload): the rms over every position inside the point's kept part of a window mean of
+    tau - Y_R - m Y_m - I Y_I minus the true static curve at the point's speed, per window
+    length (WINDOWS), and the whole kept part's. White noise falls as 1/sqrt(length), a
+    telescoping one (the ends' share of a bounded swing) as 1/length."""
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    j = robot.joint_names.index(joint)
+    m, I = scenario.payload.mass, scenario.payload.inertia
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    ident = identify(log, robot, prior=(m, I))
+    signals = conditioned_signals(log, 8.0, str(directory))
+    states = model_states(signals, True)
+    spec = scenario.friction[j]
+    rows = []
+    for p in (p for p in ident.points if p.joint == j):
+        d = 0 if p.sign > 0 else 1
+        k0 = int(round((p.t0 - log.t[0]) / signals.dt))
+        k1 = int(round((p.t1 - log.t[0]) / signals.dt))
+        ks = np.unique(np.append(np.arange(k0, k1, 10), k1 - 1))
+        model = [robot.regressors(*(x[k] for x in states)) for k in ks]
+        model = np.array([y.Y_R[j] + m * y.Y_m[j] + I * y.Y_I[j] for y in model])
+        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]]))
+        error = signals.tau[k0:k1, j] - np.interp(np.arange(k0, k1), ks, model) - static
+        sums = np.concatenate([[0.0], np.cumsum(error)])
+        windows = {}
+        for length in WINDOWS:
+            n = int(round(length / signals.dt))
+            if n < k1 - k0:
+                windows[length] = float(np.sqrt(np.mean(((sums[n:] - sums[:-n]) / n) ** 2)))
+        rows.append({"speed": p.speed, "kept_s": (k1 - k0) * signals.dt, "windows": windows,
+                     "whole": float(error.mean())})
+    return rows
+
+
 def decompose(directory: Path, joint: str) -> list[dict]:
     """Per steady run of `joint` in DIR (as apfc identify finds them in DIR/run.mcap), the
     plant's own torque balance from DIR/sim/*.npz (the true state, apfc simulate's logs):
@@ -539,6 +579,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="print JOINT's pre-sliding fit in DIR from the log, from the "
                              "simulation's true states with the raw torque, and from the "
                              "plant's own friction torque")
+    parser.add_argument("--scaling", nargs=2, metavar=("DIR", "JOINT"), default=None,
+                        help="print, per steady point of JOINT in DIR, the rms error of its "
+                             "window means against the true curve per window length")
     parser.add_argument("--points", metavar="DIR", default=None,
                         help="print, per steady point of DIR/run.mcap, its level against the "
                              "true curve in standard errors (HAC and 5 batch means) and the "
@@ -547,10 +590,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _print_diagnosis(args) -> bool:
-    """The diagnostic options (--points, --decompose, --diagnose, --presliding-decompose):
-    print the one asked for; False when none was."""
+    """The diagnostic options (--points, --scaling, --decompose, --diagnose,
+    --presliding-decompose): print the one asked for; False when none was."""
     if args.points:
         print(points_table(points(Path(args.points))))
+        return True
+    if args.scaling:
+        print("| speed | kept s | " + " | ".join(f"{w:g} s" for w in WINDOWS)
+              + " | whole kept part |\n|---|---|" + "---|" * (len(WINDOWS) + 1))
+        for r in scaling(Path(args.scaling[0]), args.scaling[1]):
+            print(f"| {fmt(r['speed'], 3, signed=True)} | {fmt(r['kept_s'], 3)} | " + " | ".join(
+                fmt(r["windows"][w], 2) if w in r["windows"] else "-" for w in WINDOWS)
+                + f" | {fmt(r['whole'], 2, signed=True)} |")
         return True
     if args.decompose:
         print("| speed | plant friction | static curve | tau - tau_F - rnea, at samples | "
