@@ -12,10 +12,10 @@ The log's applied torque is the rigid-body torque plus the friction (docs/method
    interval it is held over.
 2. *Steady-velocity segments*: runs where one joint slides at a constant speed of one sign
    while every other joint rests. Each gives one point: the speed (the position change
-   over the run's cruise, less its ends: _kept_part; exact under encoder quantization), and the mean over every sample of
-   tau - Y_R - m Y_m - I Y_I (the regressors every 50 ms, by a cubic spline between), with
-   its HAC standard error (Newey-West, automatic bandwidth: the torque is correlated in
-   time; run_error).
+   over the run's cruise less its ends, _kept_part: exact under encoder quantization),
+   and the mean over every sample of tau - Y_R - m Y_m - I Y_I (the regressors every
+   50 ms, by a cubic spline between), with its HAC standard error (Newey-West, automatic
+   bandwidth: the torque is correlated in time; run_error).
 3. *Dynamic rows*: every other sample (on a grid of 1/(2 cutoff), about independent after
    the filter) where a joint slides, away from reversals, gives one row per sliding joint.
 4. One weighted nonlinear least-squares fit (scipy.optimize.least_squares) of
