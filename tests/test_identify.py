@@ -380,8 +380,8 @@ def test_a_points_payload_regressor_is_its_mean_over_every_sample():
 def test_a_steady_point_keeps_its_runs_whole_cruise(scara):
     """On a cruise of 1.5 s or more (where the reference's speed is constant: found from the
     reference itself, not by the fit's detection) a steady point's samples lie inside it and
-    cover all of it but its ends' 0.5 s (the detection's half window of
-    0.125 s at each end, the ramp's reach into it, and 0.1 s of settling at the start). The fixed 30-75 % of a run kept
+    cover all of it but its ends' 0.4 s (the detection's half window of
+    0.125 s at each end plus the ramp's reach into it). The fixed 30-75 % of a run kept
     before covered 1.6 s of the SCARA's 3 s cruises. Under coarse sensing a run's error
     falls as 1/(kept length) (docs/identification.md, "Why Fv of the Panda's joint 3 is
     noise-limited"), and the cruise's whole length is worth keeping. A telescoping noise
@@ -409,7 +409,7 @@ def test_a_steady_point_keeps_its_runs_whole_cruise(scara):
         if cruise >= 1.5:
             long_cruises += 1
             assert inside[k0:k1].all(), (robot.joint_names[p.joint], p.speed)
-            assert (k1 - k0) * dt >= cruise - 0.5, (robot.joint_names[p.joint], p.speed, cruise)
+            assert (k1 - k0) * dt >= cruise - 0.4, (robot.joint_names[p.joint], p.speed, cruise)
     assert long_cruises >= 20
     rng = np.random.default_rng(7)
     x = rng.uniform(-3.0, 3.0, size=log.effort.shape)

@@ -48,7 +48,6 @@ MIN_DURATION = 2.0  # s: a shorter log cannot hold a single useful segment
 MIN_SEGMENT = 0.4  # s: the shortest run that counts as a steady segment
 KEEP = (0.3, 0.75)  # the part of a run kept at least (a run with no longer cruise, below)
 CRUISE_TOLERANCE = 0.05  # the cruise: the 0.25 s speed within this of the run's (plus 2 counts)
-SETTLE = 0.1  # s more left out at the cruise's start: the PID's transient after the ramp
 STEADY_TOLERANCE = 0.1  # the two halves' speeds agree within this (plus a count)
 REST_FRACTION = 0.01
 OFFSET_ROUNDS = 20  # the payload offset's fixed point (_with_offset): at most these steps,
@@ -375,11 +374,13 @@ def _kept_part(s: Signals, j: int, a: int, b: int) -> tuple[int, int]:
     """The samples [k0, k1) kept of joint j's run [a, b): its cruise, the stretch around the
     run's middle where the detection's speed (0.25 s windows) stays within CRUISE_TOLERANCE
     (plus two encoder counts per window) of the median speed of the run's middle half, less
-    half a window at each end (a window there reaches into the ramp) and SETTLE s more at
-    the start (under good sensing the first 0.1 s of what is left carried 2-3 times the
-    error of the later 0.1 s windows on all three shipped arms: the PID settling after the
-    ramp); at least the fixed part KEEP of the run (a short cruise, or a run that sticks
-    and slips, whose window speed wanders more).
+    half a window at each end (a window there reaches into the ramp); at least the fixed
+    part KEEP of the run (a short cruise, or a run that sticks and slips, whose window
+    speed wanders more). The loop's settling after the ramp is kept: under good sensing the
+    first 0.1 s of the part carries 12-16 times the error of a 0.1 s window in the run's
+    middle (a relative 2.4e-3 to 4.1e-3 of the level on the three shipped arms), which is a
+    few 1e-4 of a 2.5 s mean, far below the coarse preset's noise; leaving 0.6 s out there
+    (where the excess has gone on every arm) costs a fifth of the cruise.
 
     Under coarse sensing the error of a run's mean falls as 1/length, not 1/sqrt(length):
     it is the ends' share of the PID's quantized swing and of the inertial term (a
@@ -401,7 +402,7 @@ def _kept_part(s: Signals, j: int, a: int, b: int) -> tuple[int, int]:
     while hi < len(close) and close[hi]:
         hi += 1
     half_window = int(round(SMOOTHING_WINDOW / s.dt / 2))
-    c0, c1 = a + lo + half_window + int(round(SETTLE / s.dt)), a + hi - half_window
+    c0, c1 = a + lo + half_window, a + hi - half_window
     return (c0, c1) if c1 - c0 > k1 - k0 else (k0, k1)
 
 
