@@ -596,7 +596,7 @@ def _print_diagnosis(args) -> bool:
         print(points_table(points(Path(args.points))))
         return True
     if args.scaling:
-        print("| speed | kept s | " + " | ".join(f"{w:g} s" for w in WINDOWS)
+        print("| speed | kept s | " + " | ".join(f"{fmt(w)} s" for w in WINDOWS)
               + " | whole kept part |\n|---|---|" + "---|" * (len(WINDOWS) + 1))
         for r in scaling(Path(args.scaling[0]), args.scaling[1]):
             print(f"| {fmt(r['speed'], 3, signed=True)} | {fmt(r['kept_s'], 3)} | " + " | ".join(
