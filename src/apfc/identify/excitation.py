@@ -35,7 +35,7 @@ from apfc.errors import ScenarioError
 
 SPEEDS = 7
 RAMP = 0.25  # s
-CRUISE = 3.0  # s: the mean of a coarse-sensing run's torque converges as 1/sqrt(cruise)
+CRUISE = 3.0  # s: a coarse-sensing run's mean torque converges with the cruise's length
 MIN_CRUISE = 0.6  # s
 MAX_SWEEP = {"revolute": 3.0, "prismatic": 0.3}  # rad / m: the longest run (capped by the range)
 MARGIN = {"revolute": 0.1, "prismatic": 0.005}  # rad / m kept free at each limit
