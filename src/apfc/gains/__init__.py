@@ -59,7 +59,8 @@ def _one_blas_thread(function):
 # (numpy's LAPACK loop gives each matrix of a stack the bits it gives it alone).
 def joint_loop_matrices(h, Kp, Kd, dt: float, Ki=0.0, delay: bool = False) -> np.ndarray:
     """The stack (P, size, size) of joint_loop_matrix over arrays h, Kp, Kd, Ki of length P
-    (or scalars, broadcast)."""
+    (or scalars, broadcast). Every matrix of a stack has the integral state if any Ki is
+    nonzero, so a stack's loops share one Ki (as every caller's do)."""
     h, Kp, Kd, Ki = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, dtype=float))
                                           for x in (h, Kp, Kd, Ki)))
     integral = bool(np.any(Ki != 0.0))
