@@ -296,7 +296,8 @@ def _plain_table(data: bytes) -> tuple[list[str], np.ndarray] | None:
     (np.loadtxt, whose numbers are those float() gives): an ASCII header line, then rows of
     exactly as many plain numbers, no blank line, no quote, no space, no non-finite value.
     None for any other file, which the csv module then reads cell by cell (and names the
-    first bad cell); 220,500 rows took 4.5 s there."""
+    first bad cell): from_csv of apfc excite's 220,500 rows took 2.2 s of CPU that way, 0.8 s
+    this way."""
     head, newline, body = data.partition(b"\n")
     if not newline or not body or not _PLAIN_BYTES.match(body) or b"\n\n" in body:
         return None
