@@ -16,7 +16,7 @@ import apfc
 # One BLAS thread in each test process and the processes the tests start (CLI runs, Dask
 # workers): pytest-xdist runs a worker per core already, and two workers' OpenBLAS threads
 # on two cores wait for one another; least squares of a few thousand rows then took 7.0 s
-# of CPU in the suite against 0.75 s alone (tests/test_payload_excitation.py, docs/build.md).
+# of CPU in the suite, 0.3 s alone on one thread (tests/test_payload_excitation.py, docs/build.md).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 _BLAS_LIMIT = threadpool_limits(limits=1, user_api="blas")
 
