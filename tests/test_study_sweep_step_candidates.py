@@ -11,6 +11,7 @@ import pytest
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
+from apfc.studies import bench
 from apfc.studies import sweep_step_candidates as study
 from apfc.sweep.spec import SweepSpec
 
@@ -21,7 +22,7 @@ CANDIDATES = {"tolerance": {"timing.plant_step": 1e-3, "timing.plant_tolerance":
 def _direct_E_A(settings: dict, runs: int) -> float:
     """E_A of the sweep's first run, computed without the sweep: the shipped TOML with the
     fields set and the payload scaled by the run's drawn factor."""
-    first = min(SweepSpec.from_dict(study.document(runs, settings)).runs(),
+    first = min(SweepSpec.from_dict(bench.sweep_document(runs, settings)).runs(),
                 key=lambda r: r.run_id)
     scale = first.values["payload"]
     document = tomllib.loads(PAPER_SCARA.read_text())

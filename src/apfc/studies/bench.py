@@ -490,6 +490,18 @@ CONTENTION_ROUNDS = 4  # rounds of the contention measurement, before the sweep 
 LEGACY_STEP = {"timing.plant_method": "semi_implicit_euler", "timing.plant_step": 1e-4}
 
 
+def sweep_document(runs: int = SWEEP_RUNS, settings: dict | None = None) -> dict:
+    """The bench sweep's spec: `runs` adaptive runs of paper_scara.toml, the payload drawn
+    uniformly within +-5 % of the paper's (every run distinct); `settings` (scenario fields)
+    set on every run."""
+    document = {
+        "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
+        "samples": runs, "seed": SEED,
+        "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
+                  "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]}
+    return {**document, "set": dict(settings)} if settings else document
+
+
 def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
                 serial_runs: int = 200, legacy: bool = True) -> dict:
     """`runs` adaptive runs of paper_scara.toml through `apfc.sweep` on a fresh LocalCluster
@@ -509,11 +521,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
 
-    document = {
-        "name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
-        "samples": runs, "seed": SEED,
-        "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
-                  "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]}
+    document = sweep_document(runs)
     spec = SweepSpec.from_dict(document)
     every = spec.runs()
     subset = every[::max(1, len(every) // serial_runs)][:serial_runs]
@@ -528,7 +536,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     serial_rows = engine.run_batch(spec, subset[0::2])
     serial_elapsed = time.perf_counter() - start
 
-    wall_s, frame, report = _timed_sweep(spec, workers)
+    wall_s, frame, report = timed_sweep(spec, workers)
 
     start = time.perf_counter()
     serial_rows += engine.run_batch(spec, subset[1::2])
@@ -568,7 +576,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     }
 
 
-def _timed_sweep(spec, workers):
+def timed_sweep(spec, workers):
     """(wall s, rows, the engine's report) of one whole sweep of `spec` on a fresh
     LocalCluster, its start included."""
     from apfc.sweep import engine
@@ -594,9 +602,9 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     ratio."""
     from apfc.sweep.spec import SweepSpec
 
-    legacy = [_timed_sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}), workers)
+    legacy = [timed_sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}), workers)
               for _ in range(2)]
-    repeat_wall, repeat_frame, _ = _timed_sweep(SweepSpec.from_dict(document), workers)
+    repeat_wall, repeat_frame, _ = timed_sweep(SweepSpec.from_dict(document), workers)
     shipped_walls = [wall_s, repeat_wall]
     legacy_walls = [wall for wall, _, _ in legacy]
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from apfc.robot.units import fmt
-from apfc.studies.bench import LEGACY_STEP, SEED, SWEEP_RUNS
+from apfc.studies.bench import LEGACY_STEP, SWEEP_RUNS, sweep_document, timed_sweep
+from apfc.sweep.spec import SweepSpec
 
 # The candidates (scenario fields set on every run); "shipped" is paper_scara.toml as it is.
 CANDIDATES = {
@@ -31,24 +31,6 @@ CANDIDATES = {
                                                        "timing.plant_tolerance": 1e-3},
     "legacy": dict(LEGACY_STEP),
 }
-
-
-def document(runs: int, settings: dict) -> dict:
-    """The bench sweep's spec (apfc.studies.bench.bench_sweep's) with `settings` set."""
-    spec = {"name": "bench_sweep", "scenario": "scara", "controllers": ["adaptive_paper"],
-            "samples": runs, "seed": SEED,
-            "axes": [{"name": "payload", "path": ["payload.mass", "payload.inertia"],
-                      "scale": True, "distribution": "uniform", "low": 0.95, "high": 1.05}]}
-    return {**spec, "set": dict(settings)} if settings else spec
-
-
-def timed_sweep(spec: dict, workers: int | None):
-    """(wall s, rows) of one whole sweep on a fresh LocalCluster, its start included."""
-    from apfc.sweep import engine
-
-    start = time.perf_counter()
-    frame = engine.sweep(spec, workers=workers, progress=False)
-    return time.perf_counter() - start, frame
 
 
 def run(runs: int = SWEEP_RUNS, workers: int | None = None, candidates=None) -> dict:
@@ -62,7 +44,8 @@ def run(runs: int = SWEEP_RUNS, workers: int | None = None, candidates=None) -> 
     cpu: dict = {name: [] for name in candidates}
     frames: dict = {}
     for name in order:
-        wall, frame = timed_sweep(document(runs, candidates[name]), workers)
+        wall, frame, _ = timed_sweep(SweepSpec.from_dict(sweep_document(runs, candidates[name])),
+                                     workers)
         walls[name].append(wall)
         cpu[name] += frame["cpu_time_s"].tolist()
         frames[name] = frame
