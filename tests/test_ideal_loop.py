@@ -31,8 +31,10 @@ def as_before(robot: str) -> Scenario:
     document = tomllib.loads(SCENARIOS[robot].read_text())
     document["robot"]["armature"] = 0.0
     # the plant step of then: semi-implicit Euler at 1e-4 s (docs/method.md §2)
+    # (without the plant_tolerance the SCARA's timing has had since, which it cannot take)
     document["timing"] = {**document.get("timing", {}), "plant_method": "semi_implicit_euler",
                           "plant_step": 1e-4}
+    document["timing"].pop("plant_tolerance", None)
     if robot == "scara":
         document["controllers"]["adaptive"]["Gamma_FD"] = [10.0, 10.0, 100.0, 1.0]
     return Scenario.from_dict(document, source=SCENARIOS[robot])

@@ -26,10 +26,12 @@ GOLDEN = Path(__file__).parent / "data" / "semi_implicit_euler_runs.json"
 
 
 def variant(path, **timing) -> Scenario:
-    """The scenario at `path` with its [timing] table updated."""
+    """The scenario at `path` with its [timing] table updated (a field given as None is
+    removed, as a plant_tolerance the fixed step cannot take)."""
     path = Path(path)
     document = tomllib.loads(path.read_text())
-    document["timing"] = {**document.get("timing", {}), **timing}
+    timing = {**document.get("timing", {}), **timing}
+    document["timing"] = {key: value for key, value in timing.items() if value is not None}
     return Scenario.from_dict(document, source=path)
 
 
@@ -49,7 +51,7 @@ def test_semi_implicit_euler_by_name_reproduces_the_runs_before_it_bit_for_bit(c
     """The digests were written by main before the Rosenbrock step (commit be59166, the
     shipped timing: semi-implicit Euler at 1e-4 s) with this same digest of q, v, tau and
     tau_F at every control instant."""
-    timing = {"plant_method": "semi_implicit_euler", "plant_step": 1e-4}
+    timing = {"plant_method": "semi_implicit_euler", "plant_step": 1e-4, "plant_tolerance": None}
     if case["duration"] is not None:
         timing["duration"] = case["duration"]
     result = simulate(variant(SCENARIO_DIR / case["scenario"], **timing), case["controller"],

@@ -49,9 +49,10 @@ def test_shipped_paper_scenario_loads_with_its_documented_values():
 
     assert scenario.timing.duration == 2.2
     assert scenario.timing.control_period == 1e-3
-    assert scenario.timing.plant_step == 5e-4
-    assert scenario.timing.substeps == 2
+    assert scenario.timing.plant_step == 1e-3
+    assert scenario.timing.substeps == 1
     assert scenario.timing.plant_method == "rosenbrock2"
+    assert scenario.timing.plant_tolerance == 1e-3
 
     assert scenario.reference.kind == "back_and_forth"
     assert scenario.reference.start == [-0.5, 0.6, 0.05, -1.0]

@@ -3,9 +3,10 @@ single exp and reuse, the unrolled Cholesky, the plant's own copies and q + dq).
 digests of q, v, tau, tau_F and z at every control instant, and E_A, were written by the
 build before those cuts (main at 1c389bb; the same runs' digests, with S, V, the estimates
 and the metrics too, were compared against it over 94 runs, both plants, both methods).
-The cases: the shipped setting (rosenbrock2, 2 substeps) on both plants, one substep with
-a tolerance, and a drifting friction (thermal, wear and an event that changes the
-parameters mid-run, after which no partial computed before it may be reused)."""
+The cases: the SCARA's setting of then (rosenbrock2, 2 substeps, TWO_SUBSTEPS) on both
+plants, one substep with a tolerance (the SCARA's shipped setting since 2026-12-18), and a
+drifting friction (thermal, wear and an event that changes the parameters mid-run, after
+which no partial computed before it may be reused)."""
 
 import hashlib
 import json
@@ -23,15 +24,20 @@ GOLDEN = Path(__file__).parent / "data" / "shipped_step_runs.json"
 DRIFT = {"friction_thermal": {"time_constant": 0.05, "resistance": 5.0, "copper_loss": 1e-3},
          "friction_wear": {"Fc": 0.5},
          "friction_events": [{"t": 0.1, "joint": "joint1", "Fv": 0.5}]}
+# The SCARA's shipped timing when the digests were written (None: the field removed)
+TWO_SUBSTEPS = {"plant_step": 5e-4, "plant_tolerance": None}
 # (label, scenario, [timing] changes, other tables, controller, plant)
 CASES = [
-    ("paper_scara-adaptive_paper-pinocchio", "paper_scara", {}, {}, "adaptive_paper", "pinocchio"),
-    ("paper_scara-adaptive_paper-mujoco", "paper_scara", {}, {}, "adaptive_paper", "mujoco"),
+    ("paper_scara-adaptive_paper-pinocchio", "paper_scara", TWO_SUBSTEPS, {}, "adaptive_paper",
+     "pinocchio"),
+    ("paper_scara-adaptive_paper-mujoco", "paper_scara", TWO_SUBSTEPS, {}, "adaptive_paper",
+     "mujoco"),
     ("paper_scara-tolerance-pinocchio", "paper_scara",
      {"plant_step": 1e-3, "plant_tolerance": 1e-3}, {}, "adaptive", "pinocchio"),
-    ("paper_scara-drift-pinocchio", "paper_scara", {"duration": 0.6}, DRIFT, "adaptive",
-     "pinocchio"),
-    ("paper_scara-drift-mujoco", "paper_scara", {"duration": 0.6}, DRIFT, "adaptive", "mujoco"),
+    ("paper_scara-drift-pinocchio", "paper_scara", {**TWO_SUBSTEPS, "duration": 0.6}, DRIFT,
+     "adaptive", "pinocchio"),
+    ("paper_scara-drift-mujoco", "paper_scara", {**TWO_SUBSTEPS, "duration": 0.6}, DRIFT,
+     "adaptive", "mujoco"),
     ("ur5-adaptive-pinocchio", "ur5", {}, {}, "adaptive", "pinocchio"),
 ]
 
@@ -40,7 +46,8 @@ def run_digest(case) -> tuple[str, str]:
     _, name, timing, tables, controller, plant = case
     path = SCENARIO_DIR / f"{name}.toml"
     document = tomllib.loads(path.read_text())
-    document["timing"] = {**document["timing"], **timing}
+    timing = {**document["timing"], **timing}
+    document["timing"] = {key: value for key, value in timing.items() if value is not None}
     document.update(tables)
     if controller == "adaptive":
         # the default law as it was when the digests were written: its least-squares gain

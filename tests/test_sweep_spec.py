@@ -211,8 +211,8 @@ def test_a_points_scenario_is_the_one_from_dict_gives_and_its_errors_read_the_sa
               {"name": "payload", "path": ["payload.mass", "payload.inertia"], "scale": True,
                "values": [0.5, 1.5]},
               {"path": "controllers.adaptive.v_sw", "values": [0.02, 0.1]},
-              {"path": "timing.plant_tolerance", "values": [1e-3]}])
-    assert "plant_tolerance" not in s.base["timing"]
+              {"path": "controllers.adaptive.composite_time_constant", "values": [0.2]}])
+    assert "composite_time_constant" not in s.base["controllers"]["adaptive"]
     for point in s.points():
         got, expected = s.scenario(point), Scenario.from_dict(s.document(point),
                                                               source=s.source)
@@ -224,12 +224,14 @@ def test_a_points_scenario_is_the_one_from_dict_gives_and_its_errors_read_the_sa
         for name in ("true_theta_FS", "v_sw"):
             np.testing.assert_array_equal(getattr(built, name), getattr(reference, name))
         assert [f.Fv for f in built.friction] == [f.Fv for f in reference.friction]
-        assert built.scenario.timing.plant_tolerance == 1e-3
-    # each axis alone is valid, the two together are not: plant_step 1/3 ms does not
-    # divide a control period of 5.5 ms (the schema), a period of 2.2 s does not divide a
-    # duration of 3.3 s (the build)
+        assert built.scenario.controllers.adaptive.composite_time_constant == 0.2
+    # each axis alone is valid, the two together are not: on a base with a plant step of
+    # 0.5 ms, plant_step 1/3 ms does not divide a control period of 5.5 ms (the schema), a
+    # period of 2.2 s does not divide a duration of 3.3 s (the build)
+    half_ms = {"duration": 2.2, "control_period": 1e-3, "plant_step": 5e-4,
+               "plant_method": "rosenbrock2"}
     bad = spec([{"path": "timing.control_period", "values": [5.5e-3]},
-                {"path": "timing.plant_step", "values": [1e-3 / 3]}])
+                {"path": "timing.plant_step", "values": [1e-3 / 3]}], set={"timing": half_ms})
     bad_build = spec([{"path": "timing.duration", "values": [3.3]},
                       {"path": "reference.period", "values": [2.2]}])
     for case in (bad, bad_build):

@@ -485,9 +485,17 @@ SWEEP_TARGETS = {"wall_s": ("<=", 15.0), "efficiency": (">=", 0.85),
 CONTENTION_ROUNDS = 4  # rounds of the contention measurement, before the sweep and after
 
 
+def fixed_step_timing(**fields) -> dict:
+    """paper_scara's [timing] as a whole table, without its plant_tolerance, and with
+    `fields` set. A sweep's `set` of {"timing": this} replaces the table, and so drops the
+    tolerance, which a fixed step (and semi-implicit Euler) cannot take."""
+    timing = Scenario.from_toml(scenarios.SCENARIO_DIR / "paper_scara.toml").timing
+    return {**timing.model_dump(exclude={"plant_tolerance"}), **fields}
+
+
 # The plant step every run used before docs/method.md §2.1 (issue 21): the sweep is timed
 # with it too, in the same call, for `wall_vs_legacy_step`.
-LEGACY_STEP = {"timing.plant_method": "semi_implicit_euler", "timing.plant_step": 1e-4}
+LEGACY_STEP = {"timing": fixed_step_timing(plant_method="semi_implicit_euler", plant_step=1e-4)}
 
 
 def sweep_document(runs: int = SWEEP_RUNS, settings: dict | None = None) -> dict:

@@ -21,14 +21,16 @@ from pathlib import Path
 import numpy as np
 
 from apfc.robot.units import fmt
-from apfc.studies.bench import LEGACY_STEP, SWEEP_RUNS, sweep_document, timed_sweep
+from apfc.studies.bench import (LEGACY_STEP, SWEEP_RUNS, fixed_step_timing, sweep_document,
+                                 timed_sweep)
 from apfc.sweep.spec import SweepSpec
 
-# The candidates (scenario fields set on every run); "shipped" is paper_scara.toml as it is.
+# The candidates (scenario fields set on every run); "shipped" is paper_scara.toml as it is
+# (rosenbrock2, 1 substep, plant_tolerance 1e-3 since 2026-12-18).
 CANDIDATES = {
     "shipped": {},
-    "rosenbrock2, 1 substep, plant_tolerance 1e-3": {"timing.plant_step": 1e-3,
-                                                       "timing.plant_tolerance": 1e-3},
+    "rosenbrock2, 2 substeps (shipped until 2026-12-18)": {
+        "timing": fixed_step_timing(plant_step=5e-4)},
     "legacy": dict(LEGACY_STEP),
 }
 
