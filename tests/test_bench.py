@@ -97,3 +97,14 @@ def test_bench_json_dash_prints_the_json_alone_on_stdout(tmp_path, capsys, monke
     assert set(document["parts"]) == {"scara"}
     assert "x paper" in captured.err
     assert not (tmp_path / "-").exists()
+
+
+def test_the_bench_plant_is_the_scenarios_setting_with_its_tolerance():
+    """The bench times the shipped setting: the SCARA's plant_tolerance reaches its plant (it
+    did not before 2026-12-18, so the bench timed the SCARA without its tolerance); a method
+    or step given (the legacy comparisons) takes none."""
+    scenario = bench.scenario_for("scara")
+    assert scenario.timing.plant_tolerance == 1e-3
+    assert bench.core_plant(scenario).tolerance == scenario.timing.plant_tolerance
+    assert bench.core_plant(scenario, "rosenbrock2", 1e-4).tolerance == 0.0
+    assert bench.core_plant(bench.scenario_for("panda")).tolerance == 0.0

@@ -349,10 +349,11 @@ def test_performance_page_holds_the_generated_convergence_tables(path):
 def test_a_tolerance_splits_the_step_and_buys_accuracy():
     """rosenbrock2 at one substep per control period, with and without a tolerance, against
     the run at 100 substeps: the tolerance splits some substeps and lowers the e(t) error."""
-    reference = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-5),
-                         "adaptive")
+    reference = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-5,
+                                 plant_tolerance=None), "adaptive")
     scale = np.abs(reference.e).max()
-    whole = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-3), "adaptive")
+    whole = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-3,
+                             plant_tolerance=None), "adaptive")
     split = simulate(variant(PAPER_SCARA, plant_method="rosenbrock2", plant_step=1e-3,
                              plant_tolerance=1e-7), "adaptive")
     error_whole = np.abs(whole.e - reference.e).max() / scale

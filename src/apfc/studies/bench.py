@@ -127,10 +127,16 @@ def _median(values) -> float:
 
 
 def core_plant(scenario, method: str | None = None, step: float | None = None):
+    """The scenario's Pinocchio plant at its own setting (its plant_tolerance included), or
+    at the `method` and `step` given, which take no tolerance."""
     robot = scenario.robot_model()
     friction = [lugre.core for lugre in scenario.friction_models()]
-    return _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia, friction,
-                       step or scenario.timing.plant_step, method or scenario.timing.plant_method)
+    plant = _core.PinocchioPlant(robot.core, scenario.payload.mass, scenario.payload.inertia,
+                                 friction, step or scenario.timing.plant_step,
+                                 method or scenario.timing.plant_method)
+    if method is None and step is None and scenario.timing.plant_tolerance is not None:
+        plant.tolerance = scenario.timing.plant_tolerance
+    return plant
 
 
 # Today's step before the Rosenbrock step: semi-implicit Euler at 1e-4 s (10 substeps of 1 ms).
