@@ -38,7 +38,12 @@ For each robot (the paper's SCARA and the Panda), as medians over repeats:
   instants under the refresh tolerance as in a run, its joints cooling from the warm state
   at the warm-up's fastest rate: drift_settings) against the same plant without drift,
   alternating per repeat (and which goes first): the median of the paired ratios;
-- ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``;
+- ratios ``controller_vs_rnea`` and ``closed_loop_vs_mujoco``, and
+  ``plant_substep_vs_mujoco`` (the plant's substep alone over ``mj_step``, the same h).
+  ``closed_loop_vs_mujoco`` has no target since the shipped scenarios take one plant step per
+  control period (docs/method.md §2.1): each substep then carries a whole controller step,
+  where it carried a tenth of one at the ten substeps of before, against which issue 5's
+  target (≤ 1) was set; and the step is rosenbrock2, second order, two dynamics evaluations;
 - ``parallel_slowdown``: the core run (the adaptive controller on the robot's scenario,
   ``runClosedLoop`` in C++) timed alone and with two such runs at once on two threads (the
   core releases the GIL; each thread has its own plant and controller), alternating per
@@ -93,7 +98,6 @@ from apfc.simulation import build_controller, simulate
 ROBOTS = ("scara", "panda")
 TARGETS = {
     "controller_vs_rnea": ("<=", 3.0),
-    "closed_loop_vs_mujoco": ("<=", 1.0),
     "paper_run_ms": ("<=", 50.0),
     "sensing_overhead": ("<=", 1.1),
     "mujoco_friction_vs_bare": ("<=", 1.3),
@@ -102,7 +106,8 @@ TARGETS = {
 }
 KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_us",
         "mujoco_step_us", "paper_run_ms", "paper_core_ms", "controller_vs_rnea",
-        "closed_loop_vs_mujoco", "sensing_overhead", "mujoco_plant_substep_us",
+        "closed_loop_vs_mujoco", "plant_substep_vs_mujoco", "sensing_overhead",
+        "mujoco_plant_substep_us",
         "mujoco_bare_step_us", "mujoco_friction_vs_bare", "parallel_core_ms",
         "parallel_slowdown", "parallel_efficiency_bound", "aba_us", "aba_vs_plant_substep",
         "recommended_step_us", "recommended_vs_controller", "least_squares_step_us",
@@ -479,6 +484,7 @@ def bench_robot(name: str, repeats: int = 15, iterations: int = 10000,
 
     out["controller_vs_rnea"] = out["controller_step_us"] / out["rnea_us"]
     out["closed_loop_vs_mujoco"] = out["closed_loop_step_us"] / out["mujoco_step_us"]
+    out["plant_substep_vs_mujoco"] = out["plant_substep_us"] / out["mujoco_step_us"]
     out["settings"] = {"repeats": repeats, "iterations": iterations, "run_repeats": run_repeats,
                        "substeps_per_run": substeps_per_run, "samples": SAMPLES,
                        "scenario": scenario.name}
