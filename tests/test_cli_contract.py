@@ -113,6 +113,28 @@ def test_simulate_prints_a_readable_summary_and_json_only_on_request(tmp_path, c
     assert f"E_A = {fmt(E_A)} " in capsys.readouterr().out
 
 
+def test_simulate_says_whether_the_plant_met_its_tolerance(tmp_path, capsys):
+    """The shipped SCARA file's plant_tolerance is met at every substep of the paper run (its
+    JSON holds the counts); a tolerance no split can meet (1e-14: each substep takes the
+    finest split, 2^6 steps, docs/method.md §2.1) is said to be missed at every substep."""
+    assert main(["simulate", str(PAPER_SCARA), "--controller", "pid", "--json", "-",
+                 "--out", str(tmp_path / "runs")]) == 0
+    report = json.loads(capsys.readouterr().out)["metrics"]["plant_tolerance"]
+    assert report["tolerance"] == 1e-3 and report["substeps"] == 2200 and report["missed"] == 0
+    assert main(["simulate", str(PAPER_SCARA), "--controller", "pid",
+                 "--out", str(tmp_path / "runs")]) == 0
+    assert (f"plant_tolerance 0.001 met at every substep (2200 substeps in {report['steps']} "
+            "Rosenbrock steps)") in capsys.readouterr().out
+    text = PAPER_SCARA.read_text().replace("plant_tolerance = 1e-3", "plant_tolerance = 1e-14")
+    text = text.replace("duration = 2.2 ", "duration = 0.11 ")
+    assert "1e-14" in text and "duration = 0.11" in text
+    tight = tmp_path / "tight.toml"
+    tight.write_text(text)
+    assert main(["simulate", str(tight), "--controller", "pid", "--out", str(tmp_path / "t")]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("plant:"))
+    assert "NOT met at 110 of 110 substeps in 7040 Rosenbrock steps" in line
+
+
 def test_closed_pipe_gives_no_traceback():
     """`apfc demo | head -1`: the reader goes away before apfc writes."""
     process = subprocess.Popen([sys.executable, "-m", "apfc.cli", "demo"],

@@ -59,6 +59,7 @@ def test_every_entry_point_is_fuzzed():
         # AdaptiveGains' parts, set by fuzz_core.adaptive_gains
         "DeadZoneOptions", "BoxOptions", "Bounds", "RowBounds", "LeakageOptions",
         "CompositeOptions", "GainOptions",
+        "StepTally",  # read from every fuzzed plant (case plant)
     }
     # the adaptive law's parts (_core.adaptation, case adaptation_parts) and the plant step's
     # order by method name (case plant_method_order)

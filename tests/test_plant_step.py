@@ -361,6 +361,56 @@ def test_a_tolerance_splits_the_step_and_buys_accuracy():
     assert error_split < 0.5 * error_whole, (error_whole, error_split)
 
 
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_the_tolerance_report_counts_the_splits_and_the_misses(plant):
+    """The plant's step tally against the rule of docs/method.md §2.1, on both plants: a
+    tolerance no step misses (1e3, 1e6 rad) never splits (one step a substep, none missed),
+    and the same unsplit steps' scaled estimate (2.1e) is inversely proportional to it; one
+    no split can meet (1e-14) takes the finest split, 2^6 steps, at every substep and
+    misses at every one; the shipped 1e-3 splits some and misses none on paper_scara. The
+    steps are also the sum of last_pieces over substeps stepped by hand, and reset zeroes
+    the tally."""
+    from apfc.simulation import build_plant as scenario_plant
+
+    short = {"duration": 0.11, "plant_step": 1e-3}
+    unscaled = []
+    for tolerance, expect in ((1e3, "whole"), (1e6, "whole"), (1e-14, "finest"),
+                              (1e-3, "shipped")):
+        # the shipped case is the whole run: the 0.11 s one compresses the reference into
+        # accelerations 400 times the paper's, and misses 1e-3 at a few substeps
+        duration = 2.2 if expect == "shipped" else short["duration"]
+        scenario = variant(PAPER_SCARA, **{**short, "duration": duration},
+                           plant_tolerance=tolerance)
+        report = simulate(scenario, "pid", plant).metrics["plant_tolerance"]
+        substeps = round(duration / 1e-3)
+        assert report["tolerance"] == tolerance and report["substeps"] == substeps
+        if expect == "whole":
+            assert report["steps"] == substeps and report["missed"] == 0
+            assert report["worst_error"] <= 1.0
+            unscaled.append(report["worst_error"] * tolerance)
+        elif expect == "finest":
+            assert report["steps"] == 64 * substeps and report["missed"] == substeps
+            assert report["worst_error"] > 1.0
+        else:
+            assert substeps < report["steps"] < 64 * substeps and report["missed"] == 0
+    assert unscaled[0] == pytest.approx(unscaled[1], rel=1e-12)
+    model = scenario_plant(variant(PAPER_SCARA, **short, plant_tolerance=1e-6), plant)
+    tau = np.array([5.0, -2.0, 30.0, 0.1])
+    pieces = 0
+    for _ in range(20):
+        model.substep(tau)
+        pieces += model.last_pieces
+    assert model.step_tally.substeps == 20 and model.step_tally.steps == pieces
+    model.reset(model.q, model.v)
+    assert (model.step_tally.substeps, model.step_tally.steps, model.step_tally.missed,
+            model.step_tally.worst_error) == (0, 0, 0, 0.0)
+
+
+def test_a_run_without_a_tolerance_reports_none():
+    result = simulate(variant(PAPER_SCARA, duration=0.11, plant_tolerance=None), "pid")
+    assert "plant_tolerance" not in result.metrics
+
+
 @pytest.mark.parametrize("tolerance", [0.0, -1e-3])
 def test_a_non_positive_tolerance_is_one_error(tolerance):
     with pytest.raises(ScenarioError, match=r"timing\.plant_tolerance"):

@@ -35,5 +35,6 @@ void bindMujoco(nb::module_& m) {
       .def_prop_rw("tolerance", &MujocoPlant::tolerance, &MujocoPlant::setTolerance,
                    "the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)")
       .def_prop_ro("last_pieces", &MujocoPlant::lastPieces)
+      .def_prop_ro("step_tally", &MujocoPlant::stepTally, nb::rv_policy::copy)
       .def_prop_ro("dofs", &MujocoPlant::dofs, "MuJoCo's dof index of each robot joint");
 }

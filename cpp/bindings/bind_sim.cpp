@@ -150,6 +150,17 @@ void bindSim(nb::module_& m) {
       .def_prop_ro("friction_scales", [](const Plant& p) { return p.friction().scales(); });
   m.def("check_friction_drift_run", &checkFrictionDriftRun, nb::arg("drift"), nb::arg("duration"));
 
+  using Tally = Rosenbrock2Step::Tally;
+  nb::class_<Tally>(m, "StepTally",
+                    "what the plant tolerance's splits did since the plant's reset "
+                    "(docs/method.md §2.1)")
+      .def_ro("substeps", &Tally::substeps, "substeps advanced with a tolerance")
+      .def_ro("steps", &Tally::steps, "Rosenbrock steps they took")
+      .def_ro("missed", &Tally::missed,
+              "substeps kept above the tolerance at the finest split (2^6 steps)")
+      .def_ro("worst_error", &Tally::worst_error,
+              "the largest scaled error estimate (2.1e) kept; <= 1 meets the tolerance");
+
   nb::class_<PinocchioPlant, Plant>(m, "PinocchioPlant")
       .def(
           "__init__",
@@ -165,7 +176,8 @@ void bindSim(nb::module_& m) {
       .def_prop_ro("method", [](const PinocchioPlant& p) { return plantMethodName(p.method()); })
       .def_prop_rw("tolerance", &PinocchioPlant::tolerance, &PinocchioPlant::setTolerance,
                    "the Rosenbrock step's tolerance (docs/method.md §2.1; 0: off)")
-      .def_prop_ro("last_pieces", &PinocchioPlant::lastPieces);
+      .def_prop_ro("last_pieces", &PinocchioPlant::lastPieces)
+      .def_prop_ro("step_tally", &PinocchioPlant::stepTally, nb::rv_policy::copy);
   m.def(
       "plant_method_order",
       [](const std::string& name) { return plantMethodOrder(plantMethodFromName(name)); },

@@ -811,6 +811,29 @@ class Plant:
 
 def check_friction_drift_run(drift: FrictionDrift, duration: float) -> None: ...
 
+class StepTally:
+    """
+    what the plant tolerance's splits did since the plant's reset (docs/method.md §2.1)
+    """
+
+    @property
+    def substeps(self) -> int:
+        """substeps advanced with a tolerance"""
+
+    @property
+    def steps(self) -> int:
+        """Rosenbrock steps they took"""
+
+    @property
+    def missed(self) -> int:
+        """substeps kept above the tolerance at the finest split (2^6 steps)"""
+
+    @property
+    def worst_error(self) -> float:
+        """
+        the largest scaled error estimate (2.1e) kept; <= 1 meets the tolerance
+        """
+
 class PinocchioPlant(Plant):
     def __init__(self, robot: RobotCore, mass: float, inertia: float, friction: Sequence[LuGreCore], step: float, method: str = 'semi_implicit_euler') -> None:
         """
@@ -829,6 +852,9 @@ class PinocchioPlant(Plant):
 
     @property
     def last_pieces(self) -> int: ...
+
+    @property
+    def step_tally(self) -> StepTally: ...
 
 def plant_method_order(method: str) -> int:
     """the order of accuracy of a plant step method (1 or 2)"""
@@ -995,6 +1021,9 @@ class MujocoPlant(Plant):
 
     @property
     def last_pieces(self) -> int: ...
+
+    @property
+    def step_tally(self) -> StepTally: ...
 
     @property
     def dofs(self) -> list[int]:

@@ -133,6 +133,7 @@ void MujocoPlant::reset(const VectorCRef& q, const VectorCRef& v, const VectorCR
   position_at_q_ = false;
   friction_.restart();
   friction_.reset(z, v_);
+  rosenbrock_.resetTally();  // a run's accuracy report starts here
 }
 
 void MujocoPlant::substep(const VectorCRef& tau) {

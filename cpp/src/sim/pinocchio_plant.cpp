@@ -82,6 +82,7 @@ void PinocchioPlant::reset(const VectorCRef& q, const VectorCRef& v, const Vecto
   crba_at_q_ = false;
   friction_.restart();
   friction_.reset(z, v_);
+  rosenbrock_.resetTally();  // a run's accuracy report starts here
 }
 
 const Matrix& PinocchioPlant::massMatrix() {

@@ -230,6 +230,10 @@ int Rosenbrock2Step::advance(RigidBodyTerms& body, JointFriction& friction, cons
     if (worst <= 1.0 || halvings == kMaxHalvings || !std::isfinite(worst)) {
       last_halvings_ = halvings;
       last_error_ = worst;
+      ++tally_.substeps;
+      tally_.steps += pieces;
+      if (!(worst <= 1.0)) ++tally_.missed;
+      if (!(worst <= tally_.worst_error)) tally_.worst_error = worst;  // NaN stays
       return pieces;
     }
     q = saved_q_;

@@ -139,7 +139,8 @@ class TimingSpec(_Strict):
     # "semi_implicit_euler", the first-order step of every run before it (bit for bit).
     plant_method: Literal["semi_implicit_euler", "rosenbrock2"] = "semi_implicit_euler"
     # With rosenbrock2: each plant_step split into 2^k steps whose error estimates meet it
-    # (docs/method.md §2.1, (2.1e)); none: every plant_step taken whole.
+    # (docs/method.md §2.1, (2.1e)); a run reports whether every substep met it (`apfc
+    # simulate`'s `plant:` line); none: every plant_step taken whole.
     plant_tolerance: PositiveFloat | None = None
 
     @model_validator(mode="after")

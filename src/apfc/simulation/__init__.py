@@ -191,11 +191,23 @@ def simulate(experiment: Experiment | Scenario, controller: str = registry.DEFAU
         }
     if history and experiment.friction_drift is not None:  # docs/method.md §7.2, §12
         result.metrics["friction_tracking"] = friction_tracking_at_end(result, experiment)
+    if timing.plant_tolerance is not None:  # whether the plant met it (docs/method.md §2.1)
+        result.metrics["plant_tolerance"] = tolerance_report(plant_model, timing.plant_tolerance)
     # A run that finished but lost tracking says so (apfc.simulation.status, docs/method.md §8).
     status, why = run_status(experiment.scenario, result.metrics["per_joint"]["E_A"],
                              _largest_estimates(log, result, robot.nv))
     result.metrics["status"], result.metrics["status_reason"] = status, why
     return result
+
+
+def tolerance_report(plant, tolerance: float) -> dict:
+    """What the plant's tolerance did since its reset (_core.StepTally): the substeps, the
+    Rosenbrock steps they took, how many substeps were kept above the tolerance at the finest
+    split (2^6 steps: there the run is less accurate than the tolerance asks), and the
+    largest scaled error estimate (2.1e) kept, a multiple of the tolerance."""
+    tally = plant.step_tally
+    return {"tolerance": tolerance, "substeps": tally.substeps, "steps": tally.steps,
+            "missed": tally.missed, "worst_error": tally.worst_error}
 
 
 def build_plant(experiment: Experiment | Scenario, plant: str = "pinocchio"):

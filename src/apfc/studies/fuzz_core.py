@@ -340,6 +340,8 @@ def case_plant(draw, c):
     if draw.integer(0, 1):
         p.set_payload(positive(draw, 1.0), positive(draw, 0.01), 0.1 * vector(draw, 3))
     p.mass_matrix(), p.q, p.v, p.z, p.friction_torque  # noqa: B018
+    tally = p.step_tally  # a StepTally (zeros without a tolerance)
+    tally.substeps, tally.steps, tally.missed, tally.worst_error  # noqa: B018
 
 
 def friction_drift(draw: Draw, c: Context):

@@ -55,6 +55,8 @@ class PinocchioPlant final : public Plant, private RigidBodyTerms {
   double tolerance() const { return tolerance_; }
   // Steps taken by the last substep (1 without a tolerance).
   int lastPieces() const { return last_pieces_; }
+  // The tolerance's tally since the last reset (Rosenbrock2Step::Tally; zeros without one).
+  const Rosenbrock2Step::Tally& stepTally() const { return rosenbrock_.tally(); }
   bool hasFriction() const override { return !friction_.empty(); }
   const std::vector<std::string>& jointNames() const override { return joint_names_; }
   // The arm with the current payload appended.

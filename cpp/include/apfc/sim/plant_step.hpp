@@ -62,12 +62,26 @@ class Rosenbrock2Step {
   double lastError() const { return last_error_; }
   static constexpr int kMaxHalvings = 6;
 
+  // What advance() did with a tolerance since the last resetTally(), so that a run can say
+  // how accurate it is (docs/method.md §2.1): the substeps, the Rosenbrock steps they took,
+  // the substeps kept above the tolerance at the finest split (2^kMaxHalvings steps), and
+  // the largest scaled estimate (2.1e) of a kept substep (<= 1 meets the tolerance).
+  struct Tally {
+    long long substeps = 0;
+    long long steps = 0;
+    long long missed = 0;
+    double worst_error = 0.0;
+  };
+  const Tally& tally() const { return tally_; }
+  void resetTally() { tally_ = Tally{}; }
+
  private:
   double scaledError(const JointFriction& friction, const Vector& q, const Vector& v) const;
 
   double last_error_ = 0.0;
   double tolerance_ = 0.0;
   int last_halvings_ = 0;
+  Tally tally_;
   Vector saved_q_, saved_v_, saved_z_;
   Vector z_, z_stage_, q_stage_, v_stage_, dq_;
   Vector bias_, force_, tau_F_, dz_, a_, dtau_dz_, dtau_dv_, ddz_dv_, denominator_;
