@@ -79,6 +79,10 @@ def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):
     assert streamed.largest["m"] == big[0] and streamed.largest["I"] == big[1]
     # The plotted history is the full log's every 1000th sample, bit for bit.
     np.testing.assert_array_equal(streamed.history["m"], full.estimates[::1000, 0])
+    # The plant's tolerance report (the SCARA's 1e-3, docs/method.md §2.1): the same run's
+    # same splits, counted by the same plant in both
+    assert streamed.plant_tolerance == full.metrics["plant_tolerance"]
+    assert streamed.plant_tolerance["substeps"] == round(full.t[-1] / 1e-3)  # samples - 1
 
 
 def test_short_soak_under_coarse_sensing(scenario):
@@ -120,7 +124,11 @@ def test_soak_command_writes_the_table_json_and_plot(tmp_path, capsys):
     document = json.loads((out / "soak.json").read_text())
     assert [row["controller"] for row in document["rows"]] == ["pid", "projection"]
     assert (out / "estimates.png").stat().st_size > 10_000
-    assert "projection" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "projection" in printed
+    for row in document["rows"]:  # each run says whether its plant met the tolerance
+        assert row["plant_tolerance"]["tolerance"] == 1e-3
+        assert f"plant, {row['controller']}: plant_tolerance 0.001 " in printed
 
 
 @pytest.mark.parametrize("argv, message", [

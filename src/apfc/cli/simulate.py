@@ -62,25 +62,14 @@ def summary(scenario, result) -> str:
         lines += ["", f"status: {m['status']}"
                       + (f" ({m['status_reason']})" if m["status_reason"] else "")]
     if "plant_tolerance" in m:
-        lines += ["", tolerance_line(m["plant_tolerance"])]
+        from apfc.simulation import tolerance_summary
+
+        lines += ["", "plant: " + tolerance_summary(m["plant_tolerance"])]
     if "final_estimates" in m:
         final = m["final_estimates"]
         lines += ["", f"final m^ = {fmt(final['m'])} kg (true {fmt(final['m_true'])}), "
                       f"I^ = {fmt(final['I'])} kg m^2 (true {fmt(final['I_true'])})"]
     return "\n".join(lines)
-
-
-def tolerance_line(report: dict) -> str:
-    """Whether the plant met timing.plant_tolerance at every substep (docs/method.md §2.1)."""
-    from apfc.robot.units import fmt
-
-    done = (f"{report['substeps']} substeps in {report['steps']} Rosenbrock steps")
-    if report["missed"] == 0:
-        return f"plant: plant_tolerance {fmt(report['tolerance'])} met at every substep ({done})"
-    return (f"plant: plant_tolerance {fmt(report['tolerance'])} NOT met at {report['missed']} of "
-            f"{done}, even at 64 steps a substep (largest error estimate "
-            f"{fmt(report['worst_error'], 3)} x the tolerance): there the run is less accurate "
-            "than it asks; a smaller timing.plant_step splits further (docs/method.md §2.1)")
 
 
 def metrics_document(result) -> dict:

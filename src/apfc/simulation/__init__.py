@@ -210,6 +210,20 @@ def tolerance_report(plant, tolerance: float) -> dict:
             "missed": tally.missed, "worst_error": tally.worst_error}
 
 
+def tolerance_summary(report: dict, who: str = "") -> str:
+    """tolerance_report in words: met at every substep, or missed at how many."""
+    from apfc.robot.units import fmt
+
+    done = f"{report['substeps']} substeps in {report['steps']} Rosenbrock steps"
+    tolerance = f"plant_tolerance {fmt(report['tolerance'])}"
+    if report["missed"] == 0:
+        return f"{tolerance} met at every substep{who} ({done})"
+    return (f"{tolerance} NOT met at {report['missed']} of {done}{who}, even at 64 steps a "
+            f"substep (largest error estimate {fmt(report['worst_error'], 3)} x the tolerance): "
+            "there the run is less accurate than it asks; a smaller timing.plant_step splits "
+            "further (docs/method.md §2.1)")
+
+
 def build_plant(experiment: Experiment | Scenario, plant: str = "pinocchio"):
     """The experiment's plant, as `simulate` runs it, at rest at q_d(0): "pinocchio"
     (_core.PinocchioPlant) or "mujoco" (apfc.simulation.mujoco_plant), with the true payload

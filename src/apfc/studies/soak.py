@@ -27,7 +27,8 @@ from apfc.controllers import registry, variants
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.scenario.shipped import SENSING_PRESETS
-from apfc.simulation import SimulationDiverged, build_plant, closed_loop, simulate
+from apfc.simulation import (SimulationDiverged, build_plant, closed_loop, simulate,
+                             tolerance_report, tolerance_summary)
 from apfc.simulation.status import run_status
 
 # "ideal": no [sensing] table; the others are the presets of apfc.scenario.shipped.
@@ -95,6 +96,7 @@ class SoakResult:
     simulated: float = 0.0  # simulated seconds (the whole run, or up to a divergence)
     status: str = "ok"  # apfc.simulation.status: ok, tracking_lost, estimates_runaway; or diverged
     status_reason: str = ""
+    plant_tolerance: dict | None = None  # apfc.simulation.tolerance_report, with a tolerance
 
     def summary(self) -> dict:
         windows = np.asarray(self.window_E_A)
@@ -107,7 +109,7 @@ class SoakResult:
                 "E_A_mean": float(windows.mean()) if windows.size else None,
                 "torque_variation": self.torque_variation, "largest": self.largest,
                 "status": self.status, "status_reason": self.status_reason,
-                "window_E_A": self.window_E_A}
+                "window_E_A": self.window_E_A, "plant_tolerance": self.plant_tolerance}
 
 
 def soak_scenario(scenario: Scenario, controller: str, sensing: str, hours: float,
@@ -191,6 +193,8 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
         diverged_at = float(error.time)
         log = error.log
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    tolerance = experiment.timing.plant_tolerance  # whether the plant met it, up to the end
+    accuracy = tolerance_report(plant, tolerance) if tolerance is not None else None
     stats = log["statistics"]
     counted = stats["window_samples"]
     full = counted >= window
@@ -210,7 +214,7 @@ def soak(scenario: Scenario, controller: str, sensing: str = "coarse", hours: fl
     return SoakResult(controller, sensing, hours, diverged_at, wall, cpu, windows,
                       float(stats["torque_variation"].sum()), largest, history,
                       simulated=float(stats["samples"]) * dt, status=status,
-                      status_reason=why)
+                      status_reason=why, plant_tolerance=accuracy)
 
 
 def _estimates_history(log: dict, n: int, adapts: bool, payload_factor, m: float,
@@ -326,6 +330,9 @@ def format_table(rows: list[dict], pid_variation: float | None) -> str:
             f"{fmt(r['wall_time']):>7} {fmt(r['cpu_time']):>7} "
             + (r.get("status", "ok") if r["diverged_at"] is None
                else f"diverged at {fmt(r['diverged_at'])} s"))
+    # whether each run's plant met its tolerance (docs/method.md §2.1)
+    lines += ["plant, " + r["controller"] + ": " + tolerance_summary(r["plant_tolerance"])
+              for r in rows if r.get("plant_tolerance")]
     return "\n".join(lines)
 
 
