@@ -391,3 +391,22 @@ def test_a_batch_where_one_run_raises_keeps_the_others_rows(monkeypatch, tmp_pat
     assert report["ran"] == 1 and report["skipped_done"] == len(runs) - 1
     assert (second["status"] == "ok").all()
     assert second["E_A"].tolist() == [alone[r.run_id]["E_A"] for r in runs]
+
+
+def test_a_run_whose_plant_missed_its_tolerance_is_counted_and_said(tmp_path, capsys):
+    """Each row counts the substeps whose plant missed timing.plant_tolerance
+    (docs/method.md §2.1): none at 1e3 rad, every one (SHORT / 1 ms) at 1e-14, where no
+    split can meet it; the summary names the runs that missed."""
+    spec = dict(SMALL, controllers=["pid"],
+                axes=[{"name": "tolerance", "path": "timing.plant_tolerance",
+                       "values": [1e3, 1e-14]}])
+    spec.pop("name")
+    path = tmp_path / "tolerance.toml"
+    path.write_text(_toml(spec))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--workers", "1", "--out", str(out)]) == 0
+    missed = pd.read_parquet(out / "results.parquet").set_index("tolerance")[
+        "plant_tolerance_missed"]
+    assert missed[1e3] == 0 and missed[1e-14] == round(SHORT / 1e-3)
+    assert ("pid/pinocchio: in 1 run(s) the plant missed its plant_tolerance"
+            in capsys.readouterr().out)

@@ -126,6 +126,9 @@ def summary(frame) -> dict:
             "E_A_median": float(ok.median()) if len(ok) else None,
             "E_A_p10": float(ok.quantile(0.1)) if len(ok) else None,
             "E_A_p90": float(ok.quantile(0.9)) if len(ok) else None,
+            # runs whose plant missed its tolerance somewhere (docs/method.md §2.1)
+            "tolerance_missed": int((group["plant_tolerance_missed"] > 0).sum())
+            if "plant_tolerance_missed" in group else 0,
         }
     return out
 
@@ -144,4 +147,7 @@ def format_summary(report: dict) -> str:
         lines.append(f"{name:<28}{entry['runs']:>6}{entry['ok']:>6}{entry.get('lost', 0):>6}"
                      f"{entry['diverged']:>9}"
                      f"{entry['error']:>6} {quantiles}")
+    lines += [f"{name}: in {entry['tolerance_missed']} run(s) the plant missed its "
+              "plant_tolerance at some substep (column plant_tolerance_missed, docs/method.md §2.1)"
+              for name, entry in report["summary"].items() if entry.get("tolerance_missed")]
     return "\n".join(lines)

@@ -33,7 +33,7 @@ FINISHED = ("ok", "tracking_lost", "estimates_runaway")  # runs with metrics
 # The metrics columns of a row: NaN and [] for a run without metrics (apfc.sweep.plots
 # reads them as the non-point columns).
 FLOAT_COLUMNS = ("E_A", "rms_error", "max_error", "friction_share", "m_hat", "I_hat",
-           "friction_tracking", "wall_time_s", "cpu_time_s")
+           "friction_tracking", "plant_tolerance_missed", "wall_time_s", "cpu_time_s")
 LIST_COLUMNS = ("E_A_per_joint", "theta_FS_hat", "theta_FD_hat")
 
 
@@ -48,6 +48,9 @@ def ok_row(run: Run, result) -> dict:
     tracking = [x for x in metrics.get("friction_tracking") or [] if x is not None]
     if tracking:
         row["friction_tracking"] = max(tracking)
+    # substeps whose plant missed timing.plant_tolerance (docs/method.md §2.1; NaN: none set)
+    if metrics.get("plant_tolerance"):
+        row["plant_tolerance_missed"] = float(metrics["plant_tolerance"]["missed"])
     if final:
         row.update(m_hat=final["m"], I_hat=final["I"],
                    theta_FS_hat=[x for line in final["theta_FS"] for x in line],
@@ -87,7 +90,8 @@ def schema(spec: SweepSpec) -> pa.Schema:
     fields.append(pa.field("E_A_per_joint", pa.list_(pa.float64())))
     fields += [pa.field(key, pa.float64()) for key in ("rms_error", "max_error",
                                                         "friction_share", "m_hat", "I_hat",
-                                                        "friction_tracking")]
+                                                        "friction_tracking",
+                                                        "plant_tolerance_missed")]
     fields += [pa.field(key, pa.list_(pa.float64())) for key in ("theta_FS_hat", "theta_FD_hat")]
     fields += [pa.field("wall_time_s", pa.float64()), pa.field("cpu_time_s", pa.float64()),
                pa.field("worker", pa.string()), pa.field("same_as", pa.string())]

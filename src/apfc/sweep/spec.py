@@ -363,8 +363,8 @@ class SweepSpec:
 
 _RESERVED_COLUMNS = ("run_id", "controller", "plant", "status", "message", "E_A",
                      "E_A_per_joint", "rms_error", "max_error", "friction_share", "m_hat",
-                     "I_hat", "friction_tracking", "theta_FS_hat", "theta_FD_hat", "wall_time_s",
-                     "worker")
+                     "I_hat", "friction_tracking", "plant_tolerance_missed", "theta_FS_hat",
+                     "theta_FD_hat", "wall_time_s", "worker")
 
 
 def affects(path: str, controller: str) -> bool:
