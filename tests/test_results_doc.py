@@ -42,6 +42,8 @@ def test_committed_json_holds_what_the_code_computes(path):
             assert name in diverged
         else:
             assert results[name].metrics["E_A"] == pytest.approx(entry["E_A"], rel=1e-12), name
+            # the plant's tolerance report (docs/method.md §2.1): the same splits, counted
+            assert results[name].metrics.get("plant_tolerance") == entry.get("plant_tolerance")
 
 
 def test_a_section_can_be_added(monkeypatch):
@@ -70,3 +72,16 @@ def test_the_sensing_study_json_is_what_the_study_computes(tmp_path):
                    check=True, capture_output=True)
     committed = json.loads((RESULTS / "sensing.json").read_text())
     assert json.loads(out.read_text()) == committed
+
+
+def test_the_page_says_where_a_plant_missed_its_tolerance():
+    """The paper's section says whether every run met plant_tolerance; a report with misses
+    (written here: no shipped run misses) is named with its count and controller."""
+    document, = results_doc.load([RESULTS / "reproduce-paper_scara-pinocchio.json"])
+    reports = [e["plant_tolerance"] for e in document["controllers"].values()]
+    assert all(r["missed"] == 0 for r in reports)
+    assert "`plant_tolerance = 0.001` met at every substep of every run" in \
+        results_doc.paper_experiment([document])
+    document["controllers"]["pid"]["plant_tolerance"]["missed"] = 7
+    assert "`plant_tolerance = 0.001` missed at 7 substeps of PID." in \
+        results_doc.paper_experiment([document])

@@ -19,7 +19,7 @@ import numpy as np
 from apfc.controllers import registry
 from apfc.controllers.registry import label
 from apfc.scenario import Scenario
-from apfc.simulation import Result, SimulationDiverged, simulate
+from apfc.simulation import Result, SimulationDiverged, simulate, tolerance_summary
 from apfc.robot.units import fmt, joint_units
 
 # Márton & Lantos (2007), section 4 (docs/method.md §8). E_A as printed, labelled "[mm]".
@@ -98,6 +98,8 @@ def summary(scenario: Scenario, results: dict[str, Result],
             "per_joint_E_A": result.metrics["per_joint"]["E_A"],
             "friction_share": result.metrics["friction_share"],
         }
+        if "plant_tolerance" in result.metrics:  # whether the plant met it (method.md §2.1)
+            controllers[name]["plant_tolerance"] = result.metrics["plant_tolerance"]
         if "final_estimates" in result.metrics:
             final = result.metrics["final_estimates"]
             controllers[name]["final_estimates"] = {
@@ -191,6 +193,11 @@ def format_table(document: dict) -> str:
             f = entry["final_estimates"]
             rows.append(f"  {label(name)}: final m^ = {fmt(f['m'])} kg (true {fmt(f['m_true'])}), "
                         f"I^ = {fmt(f['I'])} kg m^2 (true {fmt(f['I_true'])})")
+    tolerances = [(name, e["plant_tolerance"]) for name, e in document["controllers"].items()
+                  if e.get("plant_tolerance")]
+    if tolerances:
+        rows += ["", "the plant's step (docs/method.md §2.1):"]
+        rows += [f"  {label(name)}: {tolerance_summary(report)}" for name, report in tolerances]
     return "\n".join(rows)
 
 

@@ -128,6 +128,7 @@ def paper_experiment(documents: list[dict]) -> str:
     diverged = [name for name, entry in d["controllers"].items() if entry.get("diverged")]
     for name in diverged:
         rows.append(f"- {label(name)} diverged: {d['controllers'][name]['message']}")
+    rows += _tolerance_sentence(d)
     rows += ["", "![Tracking error per joint](img/fig2_tracking_errors.png)", "",
              "The figures of this run (`apfc reproduce` writes them into "
              "`out/reproduce-paper_scara/`): Fig. 1 the friction model, Fig. 2 the "
@@ -157,6 +158,23 @@ def paper_experiment(documents: list[dict]) -> str:
                     "leaves uncompensated." if mb > 1 else ".")]
     rows += _feedforward_sentence(ours, d.get("joint_units") or [])
     return "\n".join(rows)
+
+
+def _tolerance_sentence(d: dict) -> list[str]:
+    """Whether each run's plant met its plant_tolerance (docs/method.md §2.1), from the
+    runs' reports; nothing for a scenario without one."""
+    reports = {name: e["plant_tolerance"] for name, e in d["controllers"].items()
+               if e.get("plant_tolerance")}
+    if not reports:
+        return []
+    tolerance = fmt(next(iter(reports.values()))["tolerance"])
+    missed = {name: r["missed"] for name, r in reports.items() if r["missed"]}
+    steps = [r["steps"] / r["substeps"] for r in reports.values()]
+    said = (f"met at every substep of every run, in {fmt(min(steps), 3)}–{fmt(max(steps), 3)} "
+            "Rosenbrock steps a substep" if not missed else
+            "missed at " + ", ".join(f"{n} substeps of {label(k)}" for k, n in missed.items()))
+    return ["", f"The plant's step ([method.md](method.md) §2.1): `plant_tolerance = "
+                f"{tolerance}` {said}."]
 
 
 def _feedforward_sentence(ours: dict, units: list[str]) -> list[str]:
