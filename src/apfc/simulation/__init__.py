@@ -210,15 +210,15 @@ def tolerance_report(plant, tolerance: float) -> dict:
             "missed": tally.missed, "worst_error": tally.worst_error}
 
 
-def tolerance_summary(report: dict, who: str = "") -> str:
+def tolerance_summary(report: dict) -> str:
     """tolerance_report in words: met at every substep, or missed at how many."""
     from apfc.robot.units import fmt
 
     done = f"{report['substeps']} substeps in {report['steps']} Rosenbrock steps"
     tolerance = f"plant_tolerance {fmt(report['tolerance'])}"
     if report["missed"] == 0:
-        return f"{tolerance} met at every substep{who} ({done})"
-    return (f"{tolerance} NOT met at {report['missed']} of {done}{who}, even at 64 steps a "
+        return f"{tolerance} met at every substep ({done})"
+    return (f"{tolerance} NOT met at {report['missed']} of {done}, even at 64 steps a "
             f"substep (largest error estimate {fmt(report['worst_error'], 3)} x the tolerance): "
             "there the run is less accurate than it asks; a smaller timing.plant_step splits "
             "further (docs/method.md §2.1)")
