@@ -49,6 +49,11 @@ def test_each_case_changes_what_it_names(arm):
         arm, diagnosis.Case("exact", "coarse", sensing_fields={"velocity": "exact"}), 0.1,
         tau_max)
     assert exact.sensing.velocity == "exact" and study.sensing.velocity == "difference"
+    gradient = next(c for c in diagnosis.CASES if c.name.endswith("the gradient gain"))
+    swapped = diagnosis.case_scenario(arm, gradient, 0.1, tau_max).controllers.adaptive
+    assert swapped.composite_gain == "gradient" and not swapped.composite_forgetting_scaled
+    assert study.controllers.adaptive.composite_gain == "information"
+    assert swapped.composite_weight == study.controllers.adaptive.composite_weight
     off = diagnosis.case_scenario(arm, diagnosis.CASES[2], 0.1, tau_max)
     # D_FM -> 0 leaves the box that the variant derived from the scenario's D_FM
     assert off.controllers.adaptive.theta_FS_bounds == study.controllers.adaptive.theta_FS_bounds

@@ -260,6 +260,33 @@ def _diagnosis_findings(diagnoses: list[dict]) -> list[str]:
         *_remedy_findings(diagnoses)]
 
 
+def _gain_finding(diagnoses: list[dict]) -> list[str]:
+    """How much of the payload events' cost is the least-squares gain's: the same events
+    through the gradient gain (the cases added on 2026-12-18; nothing for a diagnosis
+    without them)."""
+    have = [d for d in diagnoses
+            if any(c["name"] == "payload events, ideal sensing, the gradient gain"
+                   for c in d["cases"])]
+    if not have:
+        return []
+    parts = []
+    for d in have:
+        recommended = _case(d, "ideal sensing, the payload and")["relative"]
+        gradient = _case(d, "payload events, ideal sensing, the gradient gain")["relative"]
+        good = _case(d, "payload events, good sensing, the recommended law")["relative"]
+        good_gradient = _case(d, "payload events, good sensing, the gradient gain")["relative"]
+        parts.append(f"on the {d['robot']}, ideal sensing, {_joints(gradient)} against the "
+                     f"least-squares gain's {_joints(recommended)}; good sensing, "
+                     f"{_joints(good_gradient)} against {_joints(good)}")
+    return ["- **The least-squares gain carries the events into θ̂_FS.** The same payload "
+            "events through the gradient gain (recommended_gradient's form: `composite_gain = "
+            "\"gradient\"`, everything else the recommended law's): " + "; ".join(parts)
+            + ". One gain shared by the payload, which changes in a step, and the friction, "
+            "which drifts over tens of minutes, spreads each event's transient over both; "
+            "in these runs the gradient gain spreads less. Neither meets 10 % on every joint "
+            "under good sensing."]
+
+
 def _remedy_findings(diagnoses: list[dict]) -> list[str]:
     """The diagnosis's last findings: what is not the cause, the vertical joint, and what
     would meet the goal (the first arm's numbers, then the others' for the remedy)."""
@@ -296,6 +323,7 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
                   "against "
                   f"{_joints(_case(other, 'ideal sensing, the payload constant')['relative'])} "
                   "with the payload constant." for other in diagnoses[1:]),
+        *_gain_finding(diagnoses),
         "- **What would meet the goal without a payload, and is not in the default law.** "
         "Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "

@@ -43,6 +43,9 @@ TAIL = 120.0  # s: the friction-tracking window at the end of each case
 NO_LIMITS = 1e3  # the torque limits times this: never reached
 SWITCH_OFF = 1e-9  # D_FM, to take the switching term out (theta_FD frozen at 0)
 CRUISE_SHARE = 0.9  # a sample is at cruise when v_d >= this share of the joint's top speed
+# The composite adaptation with the gradient gain (recommended_gradient's form, docs/method.md
+# §9.5) in place of the least-squares one; the scaled forgetting belongs to the latter.
+GRADIENT_GAIN = {"composite_gain": "gradient", "composite_forgetting_scaled": False}
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,13 @@ CASES = (
     Case("ideal sensing, the payload constant", "ideal", payload="constant"),
     Case("good (the study's loop)", "good"),
     Case("ideal sensing", "ideal"),
+    # The payload's events through the gradient gain instead of the least-squares one: how
+    # much of the events' cost is the gain's (docs/drift.md; added 2026-12-18)
+    Case("payload events, ideal sensing, the gradient gain", "ideal", payload="events",
+         adaptive_fields=GRADIENT_GAIN),
+    Case("payload events, good sensing, the recommended law", "good", payload="events"),
+    Case("payload events, good sensing, the gradient gain", "good", payload="events",
+         adaptive_fields=GRADIENT_GAIN),
 )
 
 
