@@ -39,7 +39,7 @@ def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
     assert sweep["ok"] == sweep["legacy_ok"] == 20
     assert sweep["wall_vs_legacy_step"] == pytest.approx(
         sweep["shipped_wall_s"] / sweep["legacy_wall_s"])
-    assert sweep["legacy_step"] == bench.LEGACY_STEP
+    assert sweep["legacy_step"] == bench.legacy_step()
     table = capsys.readouterr().out
     assert "controller_vs_rnea" in table and "scara" in table and "panda" in table
 

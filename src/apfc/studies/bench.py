@@ -505,9 +505,12 @@ def fixed_step_timing(**fields) -> dict:
     return {**timing.model_dump(exclude={"plant_tolerance"}), **fields}
 
 
-# The plant step every run used before docs/method.md §2.1 (issue 21): the sweep is timed
-# with it too, in the same call, for `wall_vs_legacy_step`.
-LEGACY_STEP = {"timing": fixed_step_timing(plant_method="semi_implicit_euler", plant_step=1e-4)}
+def legacy_step() -> dict:
+    """The plant step every run used before docs/method.md §2.1 (issue 21), as a sweep's
+    `set`: the sweep is timed with it too, in the same call, for `wall_vs_legacy_step`. A
+    function, not a constant: the CLI imports this module for `apfc --help`, where reading
+    the scenario file cost every command about 50 ms."""
+    return {"timing": fixed_step_timing(plant_method="semi_implicit_euler", plant_step=1e-4)}
 
 
 def sweep_document(runs: int = SWEEP_RUNS, settings: dict | None = None) -> dict:
@@ -536,7 +539,7 @@ def bench_sweep(runs: int = SWEEP_RUNS, workers: int | None = None,
     ``efficiency_bound`` = 1 / slowdown is what two processes at once can reach on this
     machine now, and ``efficiency_vs_bound`` = efficiency / bound the engine's share of the
     loss. ``cpu_efficiency`` = serial CPU per run / worker CPU per run. With `legacy`, the
-    same sweep with the plant step of before §2.1 (LEGACY_STEP) twice, then the shipped
+    same sweep with the plant step of before §2.1 (legacy_step()) twice, then the shipped
     step's again (_legacy_sweep: ``wall_vs_legacy_step``, the mean walls' ratio)."""
     from apfc.sweep import engine
     from apfc.sweep.spec import SweepSpec
@@ -608,7 +611,7 @@ def timed_sweep(spec, workers):
 
 
 def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
-    """The bench sweep with LEGACY_STEP, timed the same way (cluster start included), on the
+    """The bench sweep with legacy_step(), timed the same way (cluster start included), on the
     same engine as the shipped step's sweep: today's engine, with its default batching
     (``legacy_batch_size`` runs a task), so that only the plant step differs. The machine's
     load drifts within a call, so the sweeps run in the order shipped, legacy, legacy,
@@ -622,7 +625,7 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
     ratio."""
     from apfc.sweep.spec import SweepSpec
 
-    legacy = [timed_sweep(SweepSpec.from_dict({**document, "set": LEGACY_STEP}), workers)
+    legacy = [timed_sweep(SweepSpec.from_dict({**document, "set": legacy_step()}), workers)
               for _ in range(2)]
     repeat_wall, repeat_frame, _ = timed_sweep(SweepSpec.from_dict(document), workers)
     shipped_walls = [wall_s, repeat_wall]
@@ -638,7 +641,7 @@ def _legacy_sweep(document: dict, workers, wall_s: float, shipped) -> dict:
             "legacy_wall_s": float(np.mean(legacy_walls)),
             "wall_vs_legacy_step": float(np.mean(shipped_walls) / np.mean(legacy_walls)),
             "legacy_ok": min(int((f["status"] == "ok").sum()) for _, f, _ in legacy),
-            "legacy_step": dict(LEGACY_STEP),
+            "legacy_step": legacy_step(),
             "legacy_batch_size": legacy[0][2]["batch_size"],
             "legacy_cluster_start_s": float(np.mean([r["cluster_start_s"] for _, _, r in legacy])),
             # CPU time per run on the workers: apart from the waits for a core that the
@@ -660,7 +663,7 @@ def _interleaved_cpu(document: dict, workers, batch_size: int) -> dict:
     from apfc.sweep.spec import SweepSpec
 
     specs = {"shipped": SweepSpec.from_dict(document),
-             "legacy": SweepSpec.from_dict({**document, "set": LEGACY_STEP})}
+             "legacy": SweepSpec.from_dict({**document, "set": legacy_step()})}
     cpu: dict = {step: [] for step in specs}
     with engine.local_cluster(workers) as cluster, Client(cluster) as client:
         client.run(engine.warm_worker)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from apfc.robot.units import fmt
-from apfc.studies.bench import (LEGACY_STEP, SWEEP_RUNS, fixed_step_timing, sweep_document,
+from apfc.studies.bench import (SWEEP_RUNS, fixed_step_timing, legacy_step, sweep_document,
                                  timed_sweep)
 from apfc.sweep.spec import SweepSpec
 
@@ -31,7 +31,7 @@ CANDIDATES = {
     "shipped": {},
     "rosenbrock2, 2 substeps (shipped until 2026-12-18)": {
         "timing": fixed_step_timing(plant_step=5e-4)},
-    "legacy": dict(LEGACY_STEP),
+    "legacy": legacy_step(),
 }
 
 
