@@ -31,6 +31,7 @@ import subprocess
 import sys
 import time
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -415,6 +416,39 @@ def diagnose(directory: Path) -> list[dict]:
     return rows
 
 
+@dataclass
+class _IdentifiedRun:
+    """A round-trip directory's run as the diagnostics read it: the scenario, the robot,
+    apfc identify's result at the true payload, and the log's conditioned signals and
+    model states (apfc identify's own)."""
+    scenario: Scenario
+    robot: object
+    log: object
+    identified: object
+    signals: object
+    states: tuple
+
+    def samples(self, point) -> tuple[int, int]:
+        """The samples [k0, k1) of a steady point's kept part."""
+        return tuple(int(round((t - self.log.t[0]) / self.signals.dt))
+                     for t in (point.t0, point.t1))
+
+
+def _identified_run(directory: Path) -> _IdentifiedRun:
+    scenario = Scenario.from_toml(directory / "excite.toml")
+    robot = scenario.robot_model()
+    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
+    identified = identify(log, robot, prior=(scenario.payload.mass, scenario.payload.inertia))
+    signals = conditioned_signals(log, 8.0, str(directory))
+    return _IdentifiedRun(scenario, robot, log, identified, signals, model_states(signals, True))
+
+
+def _true_static(scenario: Scenario, point) -> float:
+    """The scenario's true static friction curve at a steady point's speed and direction."""
+    spec, d = scenario.friction[point.joint], 0 if point.sign > 0 else 1
+    return float(stribeck.torque(point.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]]))
+
+
 def points(directory: Path) -> list[dict]:
     """Per steady point of DIR/run.mcap (as apfc identify finds them, at the true payload):
     its friction level minus the scenario's true static curve at its speed, in units of its
@@ -422,19 +456,14 @@ def points(directory: Path) -> list[dict]:
     batch means it replaced gave it; and the spread of the intervals between the encoder's
     count changes over the run (std/mean: a few per cent when the joint slides smoothly,
     tens of per cent when it sticks and slips at the encoder's scale)."""
-    scenario = Scenario.from_toml(directory / "excite.toml")
-    robot = scenario.robot_model()
+    run = _identified_run(directory)
+    scenario, robot, signals, states = run.scenario, run.robot, run.signals, run.states
     m, I = scenario.payload.mass, scenario.payload.inertia
-    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
-    ident = identify(log, robot, prior=(m, I))
-    signals = conditioned_signals(log, 8.0, str(directory))
-    states = model_states(signals, True)
     stride = max(1, int(round(0.05 / signals.dt)))
     rows = []
-    for p in ident.points:
-        j, d = p.joint, 0 if p.sign > 0 else 1
-        k0 = int(round((p.t0 - log.t[0]) / signals.dt))
-        k1 = int(round((p.t1 - log.t[0]) / signals.dt))
+    for p in run.identified.points:
+        j = p.joint
+        k0, k1 = run.samples(p)
         ks = np.unique(np.linspace(k0, k1 - 1, max(4, (k1 - k0) // stride)).astype(int))
         Y = [robot.regressors(*(x[k] for x in states)) for k in ks]
         _, _, series = segment_mean(signals.tau[:, j], ks, np.array([y.Y_R[j] for y in Y]),
@@ -442,9 +471,7 @@ def points(directory: Path) -> list[dict]:
                                     np.array([y.Y_I[j] for y in Y]), (m, I))
         residual = series[:, 0] - m * series[:, 1] - I * series[:, 2]
         batches = [b.mean() for b in np.array_split(residual, 5)]
-        spec = scenario.friction[j]
-        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d],
-                                                 spec.Fv[d]]))
+        static = _true_static(scenario, p)
         intervals = np.diff(np.flatnonzero(np.diff(signals.q[k0:k1, j]) != 0))
         rows.append({"joint": robot.joint_names[j], "speed": p.speed,
                      "level_minus_true": float(residual.mean()) - static,
@@ -486,24 +513,17 @@ def scaling(directory: Path, joint: str) -> list[dict]:
     tau - Y_R - m Y_m - I Y_I minus the true static curve at the point's speed, per window
     length (WINDOWS), and the whole kept part's. White noise falls as 1/sqrt(length), a
     telescoping one (the ends' share of a bounded swing) as 1/length."""
-    scenario = Scenario.from_toml(directory / "excite.toml")
-    robot = scenario.robot_model()
+    run = _identified_run(directory)
+    robot, signals, states = run.robot, run.signals, run.states
     j = robot.joint_names.index(joint)
-    m, I = scenario.payload.mass, scenario.payload.inertia
-    log = read_log(directory / "run.mcap", robot.joint_names, desired=False)
-    ident = identify(log, robot, prior=(m, I))
-    signals = conditioned_signals(log, 8.0, str(directory))
-    states = model_states(signals, True)
-    spec = scenario.friction[j]
+    m, I = run.scenario.payload.mass, run.scenario.payload.inertia
     rows = []
-    for p in (p for p in ident.points if p.joint == j):
-        d = 0 if p.sign > 0 else 1
-        k0 = int(round((p.t0 - log.t[0]) / signals.dt))
-        k1 = int(round((p.t1 - log.t[0]) / signals.dt))
+    for p in (p for p in run.identified.points if p.joint == j):
+        k0, k1 = run.samples(p)
         ks = np.unique(np.append(np.arange(k0, k1, 10), k1 - 1))
         model = [robot.regressors(*(x[k] for x in states)) for k in ks]
         model = np.array([y.Y_R[j] + m * y.Y_m[j] + I * y.Y_I[j] for y in model])
-        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]]))
+        static = _true_static(run.scenario, p)
         error = signals.tau[k0:k1, j] - np.interp(np.arange(k0, k1), ks, model) - static
         sums = np.concatenate([[0.0], np.cumsum(error)])
         windows = {}
@@ -535,7 +555,6 @@ def decompose(directory: Path, joint: str) -> list[dict]:
     data = model.createData()
     ident = identify(read_log(directory / "run.mcap", robot.joint_names, desired=False), robot,
                      prior=(m, I))
-    spec = scenario.friction[j]
     rows = []
     for p in (p for p in ident.points if p.joint == j):
         ks = np.flatnonzero((t >= p.t0 - 1e-9) & (t < p.t1 - 1e-9))
@@ -545,8 +564,7 @@ def decompose(directory: Path, joint: str) -> list[dict]:
             rnea = [pinocchio.rnea(model, data, q[k] + shift * dt * v[k], v[k], a_k)[j]
                     for k, a_k in zip(ks, a)]
             balance[name] = float(np.mean(tau[ks, j] - tau_F[ks, j] - np.array(rnea)))
-        d = 0 if p.sign > 0 else 1
-        static = float(stribeck.torque(p.speed, [spec.Fc[d], spec.Fs[d], spec.vs[d], spec.Fv[d]]))
+        static = _true_static(scenario, p)
         rows.append({"speed": p.speed, "plant_friction": float(np.mean(tau_F[ks, j])),
                      "static_curve": static, **balance,
                      "identified_minus_static": p.torque - m * p.y_m - I * p.y_I - static})
