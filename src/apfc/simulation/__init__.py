@@ -21,6 +21,7 @@ from apfc.controllers import per_joint
 from apfc.simulation.metrics import (event_metrics, friction_share, friction_tracking_at_end,
                                      saturation_share, tracking_metrics)
 from apfc.errors import ScenarioError
+from apfc.robot.units import fmt
 from apfc.scenario import Experiment, Scenario, TimingSpec
 from apfc.simulation.status import estimate_groups, largest_estimates, run_status
 from apfc.trajectory import RepeatedReference
@@ -212,8 +213,6 @@ def tolerance_report(plant, tolerance: float) -> dict:
 
 def tolerance_summary(report: dict) -> str:
     """tolerance_report in words: met at every substep, or missed at how many."""
-    from apfc.robot.units import fmt
-
     done = f"{report['substeps']} substeps in {report['steps']} Rosenbrock steps"
     tolerance = f"plant_tolerance {fmt(report['tolerance'])}"
     if report["missed"] == 0:

@@ -501,7 +501,7 @@ def fixed_step_timing(**fields) -> dict:
     """paper_scara's [timing] as a whole table, without its plant_tolerance, and with
     `fields` set. A sweep's `set` of {"timing": this} replaces the table, and so drops the
     tolerance, which a fixed step (and semi-implicit Euler) cannot take."""
-    timing = Scenario.from_toml(scenarios.SCENARIO_DIR / "paper_scara.toml").timing
+    timing = scenario_for("scara").timing
     return {**timing.model_dump(exclude={"plant_tolerance"}), **fields}
 
 
