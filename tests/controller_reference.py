@@ -229,6 +229,7 @@ class Modifications:
     composite_gain: str = "gradient"
     composite_forgetting: float = 0.0
     composite_forgetting_scaled: bool = False
+    composite_friction_forgetting: float | None = None
     composite_input: str = "commanded"
 
     def factory_kwargs(self):
@@ -245,6 +246,7 @@ class Modifications:
                   composite_gain=self.composite_gain,
                   composite_forgetting=self.composite_forgetting,
                   composite_forgetting_scaled=self.composite_forgetting_scaled,
+                  composite_friction_forgetting=self.composite_friction_forgetting,
                   composite_input=self.composite_input)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
@@ -279,6 +281,9 @@ class ModifiedAdaptiveReference:
       Omega = (1 - s) Omega + s Omega_0 + X^T diag(R_i dt) X (a frozen entry, P_0 = 0, out
       of X, Omega_jj = 1), s = 1 - exp(-lambda_0 rho dt) with rho = 1, or with
       composite_forgetting_scaled rho = max(1, max_j Omega_jj P_0,j) at the step's start;
+      with composite_friction_forgetting lambda_F, the forgetting is per block instead:
+      Omega = K Omega K + (I - K^2) Omega_0 + X^T diag(R_i dt) X, K = diag(k), k_j^2 =
+      exp(-lambda_0 rho dt) on (m, I) and exp(-lambda_F rho dt) on theta_FS;
       x~ = x_k plus the leakage; x = x~ - Omega^-1 (dt g + X^T diag(R_i dt) e),
       e = eps + X (x~ - x_k); the projection with P e_j = Omega^-1 e_j, all by
       np.linalg.solve;
@@ -313,8 +318,15 @@ class ModifiedAdaptiveReference:
         share = -np.expm1(-self.mods.composite_forgetting * ratio * dt)
         active = R > 0
         Xa = X[active] * keep
-        self.Omega = ((1 - share) * self.Omega + share * np.diag(self.Omega0)
-                      + Xa.T @ ((R[active] * dt)[:, None] * Xa))
+        friction = self.mods.composite_friction_forgetting
+        if friction is None:
+            forgotten = (1 - share) * self.Omega + share * np.diag(self.Omega0)
+        else:
+            kept = np.full(x.size, np.exp(-friction * ratio * dt))
+            kept[:2] = np.exp(-self.mods.composite_forgetting * ratio * dt)
+            k = np.sqrt(kept)
+            forgotten = k[:, None] * self.Omega * k[None, :] + np.diag((1 - kept) * self.Omega0)
+        self.Omega = forgotten + Xa.T @ ((R[active] * dt)[:, None] * Xa)
         e = eps[active] + X[active] @ (x - x_k)
         x = x - np.linalg.solve(self.Omega, dt * grad * keep + Xa.T @ (R[active] * dt * e))
         lo, hi = self.box()

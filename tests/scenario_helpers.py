@@ -120,3 +120,19 @@ def delete_in(document, dotted: str):
     for part in parents:
         table = table[int(part)] if isinstance(table, list) else table[part]
     del table[last]
+
+
+def half_cycle_scara(half: float = 0.5) -> Scenario:
+    """The paper's SCARA with its cycle in `half` the time over `half` the amplitude (the
+    same speeds), for the studies' reduced tests. scenario_document keeps in
+    [controllers.adaptive] only the fields the file sets (the default law refuses a table
+    that sets its defining fields to the paper's values)."""
+    import numpy as np
+
+    from apfc.controllers.variants import scenario_document
+
+    document = scenario_document(Scenario.from_toml(PAPER_SCARA))
+    document["timing"]["duration"] *= half
+    document["reference"]["amplitude"] = (half * np.asarray(document["reference"]["amplitude"])
+                                          ).tolist()
+    return Scenario.from_dict(document, source=PAPER_SCARA)

@@ -86,6 +86,20 @@ def variants(n, rng):
         "information_scaled": Modifications(**composite, composite_friction=True, **tight_box(n),
                                             composite_gain="information", composite_forgetting=0.7,
                                             composite_forgetting_scaled=True),
+        # ... the friction's blocks forgetting slower than the payload's head (time-scale
+        # separation), plain and scaled, and the head alone forgetting (lambda_F = 0)
+        "information_separated": Modifications(**composite, composite_friction=True,
+                                               composite_gain="information",
+                                               composite_forgetting=3.0,
+                                               composite_friction_forgetting=0.2),
+        "information_separated_scaled": Modifications(
+            **composite, composite_friction=True, **tight_box(n), composite_gain="information",
+            composite_forgetting=0.7, composite_forgetting_scaled=True,
+            composite_friction_forgetting=0.05),
+        "information_friction_kept": Modifications(**composite, composite_friction=True,
+                                                   composite_gain="information",
+                                                   composite_forgetting=3.0,
+                                                   composite_friction_forgetting=0.0),
         "information_leakage": Modifications(**composite, composite_friction=True, leakage="e",
                                              sigma=(0.1, 0.2, 0.3, 0.1),
                                              composite_gain="information"),
@@ -108,8 +122,9 @@ def variants(n, rng):
                                   "composite_applied", "least_squares_applied",
                                   "least_squares_everything", "everything",
                                   "everything_implicit", "information", "information_box",
-                                  "information_scaled", "information_leakage",
-                                  "information_applied",
+                                  "information_scaled", "information_separated",
+                                  "information_separated_scaled", "information_friction_kept",
+                                  "information_leakage", "information_applied",
                                   "information_everything"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
@@ -383,6 +398,16 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
           composite_forgetting_scaled=True), "composite_forgetting_scaled"),
     (dict(composite=True, composite_friction=True, composite_gain="least_squares",
           composite_forgetting=-0.1), "composite_forgetting"),
+    # the friction blocks' own forgetting (9.5c): >= 0, finite, and the information form's
+    (dict(composite=True, composite_friction=True, composite_gain="information",
+          composite_friction_forgetting=-1e-3), "composite_friction_forgetting"),
+    (dict(composite=True, composite_friction=True, composite_gain="information",
+          composite_friction_forgetting=float("nan")), "composite_friction_forgetting"),
+    (dict(composite=True, composite_friction=True, composite_gain="information",
+          composite_friction_forgetting=float("inf")), "composite_friction_forgetting"),
+    (dict(composite=True, composite_friction=True, composite_gain="least_squares",
+          composite_friction_forgetting=1e-3), "composite_friction_forgetting needs"),
+    (dict(composite=True, composite_friction_forgetting=1e-3), "composite_friction_forgetting needs"),
     (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_min_speed=[0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_input="measured"), "composite_input"),
@@ -457,6 +482,38 @@ def test_the_default_law_is_the_scaled_information_form_and_takes_the_covariance
     document["controllers"]["adaptive"]["composite_gain"] = "gradient"
     with pytest.raises(variants.DefaultLawFieldError, match="composite_gain"):
         variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))
+
+
+def test_a_table_may_set_the_friction_forgetting_for_the_default_law(capsys, tmp_path):
+    """composite_friction_forgetting (docs/method.md (9.5c)) is a tunable field of the
+    default law: a table that keeps the paper's gradient gain and sets it loads, the default
+    law takes it (its Omega then forgets the friction's blocks at that rate), and running
+    the paper's law on it is the one-line PaperLawFieldError naming the field, at the CLI
+    too; with the covariance form asked for, loading is the core's one-line error."""
+    import tomli_w
+
+    from apfc.cli import main
+    from apfc.controllers import variants
+
+    document = copy.deepcopy(PAPER)
+    document["controllers"]["adaptive"]["composite_friction_forgetting"] = 2e-3
+    scenario = Scenario.from_dict(document, source=PAPER_SCARA)
+    assert variants.default_modifications(scenario)["composite_friction_forgetting"] == 2e-3
+    scenario.build().controller("adaptive")
+    with pytest.raises(variants.PaperLawFieldError, match="composite_friction_forgetting"):
+        scenario.build().controller("adaptive_paper")
+    with pytest.raises(variants.PaperLawFieldError):
+        scenario.build().controller("adaptive_robust")
+    path = tmp_path / "separated.toml"
+    path.write_text(tomli_w.dumps(document))
+    assert main(["simulate", str(path), "--controller", "adaptive_paper"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "composite_friction_forgetting" in err[0], err
+    document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
+                                               composite_step="implicit",
+                                               composite_gain="least_squares")
+    with pytest.raises(ValueError, match="composite_friction_forgetting needs"):
+        Scenario.from_dict(document, source=PAPER_SCARA)
 
 
 def test_the_two_forms_of_the_least_squares_gain_run_the_same_loop_without_forgetting():

@@ -420,16 +420,20 @@ def arrow_mask(n):
     return mask
 
 
+@pytest.mark.parametrize("friction_forgetting", [None, 0.05])
 @pytest.mark.parametrize("n", [2, 7])
-def test_information_form_keeps_its_arrow_and_P_below_P0(n, rng):
+def test_information_form_keeps_its_arrow_and_P_below_P0(n, friction_forgetting, rng):
     """A long random run (400 steps, forgetting 0.7/s, gated rows, a frozen entry and a
     box that the steps cross): Omega is exactly 0 outside the arrow and exactly symmetric,
     and P = Omega^-1 <= P_0 (the eigenvalues of P_0 - P >= -1e-9 max P_0); a frozen entry
-    is out of the arrow, its Omega_jj 1, and never moves; the estimates stay finite."""
+    is out of the arrow, its Omega_jj 1, and never moves; the estimates stay finite. The
+    same with theta_FS's blocks forgetting at 0.05/s ((9.5c): a congruence, which keeps
+    Omega - Omega_0 >= 0)."""
     dt = 1e-2
     Gamma_FS = rng.uniform(0.5, 2.0, (n, 8))
     Gamma_FS[0, 3] = 0.0  # frozen: P_0 = 0 there
     g = info_gains(n, rng, 0.7, Gamma_FS=Gamma_FS)
+    g.gain.composite_friction_forgetting = friction_forgetting
     law = parts.InformationGain(g, dt)
     box = parts.ParameterBox(options("BoxOptions", m_bounds=_core.Bounds(-0.5, 0.5)),
                              _core.Adaptation.paper, n)
@@ -454,6 +458,60 @@ def test_information_form_keeps_its_arrow_and_P_below_P0(n, rng):
             assert np.linalg.eigvalsh(np.diag(P0) - P).min() >= -1e-9 * P0.max(), k
     assert fs[0, 3] == 0.25  # the frozen entry never moves
     assert np.isfinite([m, I]).all() and np.isfinite(fs).all()
+
+
+def test_separated_forgetting_relaxes_the_head_alone_without_data(rng):
+    """(9.5c) with lambda_F = 0 and no data (every row gated): the friction blocks keep
+    their information exactly, the head relaxes toward Omega_0 as Omega_0 + e^(-lambda_0 t)
+    (Omega_head - Omega_0) and each coupling decays as e^(-lambda_0 t / 2) (k_0 k_F with
+    k_F = 1): the closed forms of K Omega K + (I - K^2) Omega_0, stepped 300 times. The
+    data of 200 steps first give Omega its coupling."""
+    n, dt, rate = 3, 1e-2, 0.8
+    g = info_gains(n, rng, rate)
+    g.gain.composite_friction_forgetting = 0.0
+    law = parts.InformationGain(g, dt)
+    box = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n)
+    estimates = random_estimates(n, rng)
+    for _ in range(200):
+        _, inputs = law_inputs(n, rng)
+        estimates = law.step(inputs, no_leakage(), box, *estimates)
+    start = law.information
+    Omega_0 = np.diag(1.0 / np.concatenate([[g.gamma_m, g.gamma_I], g.Gamma_FS.ravel()]))
+    assert np.abs(start[:2, 2:]).max() > 1e-3 * np.abs(start).max()  # coupled
+    steps = 300
+    for _ in range(steps):
+        _, inputs = law_inputs(n, rng, row_weight=np.zeros(n))
+        estimates = law.step(inputs, no_leakage(), box, *estimates)
+    end, t = law.information, steps * dt
+    np.testing.assert_allclose(end[2:, 2:], start[2:, 2:], rtol=1e-12)
+    expected_head = Omega_0[:2, :2] + np.exp(-rate * t) * (start[:2, :2] - Omega_0[:2, :2])
+    np.testing.assert_allclose(end[:2, :2], expected_head, rtol=1e-10)
+    np.testing.assert_allclose(end[:2, 2:], np.exp(-0.5 * rate * t) * start[:2, 2:], rtol=1e-10)
+
+
+def test_separated_forgetting_at_lambda_0_is_the_plain_step_bit_for_bit(rng):
+    """composite_friction_forgetting = composite_forgetting is (9.5c) with k_0 = k_F, which
+    is (9.5a)'s forgetting: the law takes the plain step, so the estimates and Omega are the
+    same bits as without the field, scaled and unscaled; a rate one part in 1e6 away takes
+    (9.5c) and lands within 1e-6 of them."""
+    n, dt = 4, 1e-2
+    for scaled in (False, True):
+        laws = []
+        for friction in (None, 0.7, 0.7 * (1 + 1e-6)):
+            g = info_gains(n, np.random.default_rng(5), 0.7)
+            g.gain.composite_forgetting_scaled = scaled
+            g.gain.composite_friction_forgetting = friction
+            laws.append(parts.InformationGain(g, dt))
+        box = parts.ParameterBox(_core.BoxOptions(), _core.Adaptation.paper, n)
+        runs = [random_estimates(n, np.random.default_rng(6)) for _ in laws]
+        for k in range(150):
+            _, inputs = law_inputs(n, np.random.default_rng(100 + k))
+            runs = [law.step(inputs, no_leakage(), box, *x) for law, x in zip(laws, runs)]
+        flat = [np.concatenate([[x[0], x[1]], x[2].ravel(), x[3].ravel()]) for x in runs]
+        np.testing.assert_array_equal(flat[1], flat[0])
+        np.testing.assert_array_equal(laws[1].information, laws[0].information)
+        assert not np.array_equal(flat[2], flat[0])
+        np.testing.assert_allclose(flat[2], flat[0], rtol=1e-6, atol=1e-9)
 
 
 @pytest.mark.parametrize("boxed", [False, True])

@@ -54,6 +54,17 @@ def test_each_case_changes_what_it_names(arm):
     assert swapped.composite_gain == "gradient" and not swapped.composite_forgetting_scaled
     assert study.controllers.adaptive.composite_gain == "information"
     assert swapped.composite_weight == study.controllers.adaptive.composite_weight
+    assert study.controllers.adaptive.composite_friction_forgetting is None  # one rate
+    separated = next(c for c in diagnosis.CASES if c.name.endswith("friction forgetting / 100"))
+    slow = diagnosis.case_scenario(arm, separated, 0.1, tau_max).controllers.adaptive
+    assert slow.composite_friction_forgetting == 0.01 * slow.composite_forgetting
+    assert slow.composite_gain == "information" and slow.composite_forgetting_scaled
+    unfiltered = next(c for c in diagnosis.CASES if c.name.endswith("without the filter"))
+    sensing = diagnosis.case_scenario(arm, unfiltered, 0.1, tau_max).sensing
+    good = diagnosis.case_scenario(arm, diagnosis.Case("good", "good"), 0.1, tau_max).sensing
+    assert sensing.velocity == "exact" and np.all(np.asarray(sensing.velocity_filter) == 0.0)
+    assert sensing.encoder_resolution == good.encoder_resolution
+    assert np.all(np.asarray(good.velocity_filter) > 0.0)
     off = diagnosis.case_scenario(arm, diagnosis.CASES[2], 0.1, tau_max)
     # D_FM -> 0 leaves the box that the variant derived from the scenario's D_FM
     assert off.controllers.adaptive.theta_FS_bounds == study.controllers.adaptive.theta_FS_bounds

@@ -15,6 +15,7 @@ from apfc.scenario import Scenario
 from apfc.scenario.shipped import PAPER_SCARA, with_sensing
 from apfc.simulation import simulate
 from apfc.studies import default_law
+from scenario_helpers import half_cycle_scara
 
 HALF = 0.5  # the cycle in half the time (1.1 s) over half the amplitude: the same speeds
 CYCLES = 1
@@ -28,13 +29,7 @@ def time_mean_abs(result) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def scenario():
-    # scenario_document: [controllers.adaptive] with only the fields the file sets (the
-    # default law refuses a table that sets its defining fields to the paper's values)
-    document = scenario_document(Scenario.from_toml(PAPER_SCARA))
-    document["timing"]["duration"] *= HALF
-    document["reference"]["amplitude"] = (HALF * np.asarray(document["reference"]["amplitude"])
-                                          ).tolist()
-    return Scenario.from_dict(document, source=PAPER_SCARA)
+    return half_cycle_scara(HALF)
 
 
 @pytest.fixture(scope="module")

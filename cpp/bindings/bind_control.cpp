@@ -185,7 +185,8 @@ void bindControl(nb::module_& m) {
       .def(nb::init<>())
       .def_rw("composite_gain", &GainOptions::composite_gain)
       .def_rw("composite_forgetting", &GainOptions::composite_forgetting)
-      .def_rw("composite_forgetting_scaled", &GainOptions::composite_forgetting_scaled);
+      .def_rw("composite_forgetting_scaled", &GainOptions::composite_forgetting_scaled)
+      .def_rw("composite_friction_forgetting", &GainOptions::composite_friction_forgetting);
 
   nb::class_<AdaptiveGains>(m, "AdaptiveGains")
       .def(nb::init<>())

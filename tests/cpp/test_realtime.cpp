@@ -171,7 +171,8 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     return std::make_unique<AdaptiveController>(
         arm.robot, adaptiveGains(arm, Adaptation::kPaper, FrictionVelocity::kMeasured, true), 1e-3);
   }
-  if (kind == "adaptive_least_squares" || kind == "adaptive_information") {
+  if (kind == "adaptive_least_squares" || kind == "adaptive_information" ||
+      kind == "adaptive_separated") {
     // The recommended variant's options (docs/method.md §9.5): desired regressor, a box,
     // composite adaptation of (m, I, theta_FS) with the least-squares gain and forgetting
     // (the information form with the scaled forgetting is the default law),
@@ -191,11 +192,14 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.composite.composite_time_constant = 0.05;
     g.composite.composite_weight = arm.K_S.cwiseInverse();
     g.composite.composite_friction = true;
+    const bool information = kind != "adaptive_least_squares";
     g.gain.composite_gain =
-        kind == "adaptive_information" ? CompositeGain::kInformation : CompositeGain::kLeastSquares;
+        information ? CompositeGain::kInformation : CompositeGain::kLeastSquares;
     g.gain.composite_forgetting = 0.1;
-    // the default law's forgetting in information form (docs/method.md (9.5b))
-    g.gain.composite_forgetting_scaled = kind == "adaptive_information";
+    // the default law's forgetting in information form (docs/method.md (9.5b)); separated:
+    // theta_FS's blocks forget 100 times slower ((9.5c))
+    g.gain.composite_forgetting_scaled = information;
+    if (kind == "adaptive_separated") g.gain.composite_friction_forgetting = 1e-3;
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =
         CompositeInput::kApplied;  // the loops that clip report the applied torque
@@ -577,9 +581,9 @@ int main(int argc, char** argv) {
     if (argc > 2 && only != "scara") arms.push_back(panda(argv[2]));
     for (const Arm& arm : arms) {
       int index = -1;
-      for (const char* kind :
-           {"pid", "model_based", "friction_feedforward", "adaptive",
-            "adaptive_robust_desired_noCI", "adaptive_least_squares", "adaptive_information"}) {
+      for (const char* kind : {"pid", "model_based", "friction_feedforward", "adaptive",
+                               "adaptive_robust_desired_noCI", "adaptive_least_squares",
+                               "adaptive_information", "adaptive_separated"}) {
         if (++index % parts != part) continue;
         checkNoAllocation(arm, kind);
         checkNoAllocation(arm, kind, PlantMethod::kRosenbrock2);

@@ -72,6 +72,11 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
     throw std::invalid_argument(
         "composite_forgetting_scaled needs composite_gain = \"information\"");
   }
+  if (gains.gain.composite_friction_forgetting &&
+      gains.gain.composite_gain != CompositeGain::kInformation) {
+    throw std::invalid_argument(
+        "composite_friction_forgetting needs composite_gain = \"information\"");
+  }
   return gains;
 }
 

@@ -133,12 +133,22 @@ def _default_law(experiment):
     return _adaptive(experiment, "paper", AdaptiveSpec.of(**{**dict(table), **modifications}))
 
 
+def _as_written(experiment):
+    """The table as written, for the paper's law (PaperLawFieldError: a field of it is the
+    default law's)."""
+    from apfc.controllers import variants
+
+    spec = experiment.scenario.controllers.adaptive
+    variants.check_paper_table(spec)
+    return spec
+
+
 def _paper_law(experiment):
-    return _adaptive(experiment, "paper", experiment.scenario.controllers.adaptive)
+    return _adaptive(experiment, "paper", _as_written(experiment))
 
 
 def _robust_law(experiment):
-    return _adaptive(experiment, "robust", experiment.scenario.controllers.adaptive)
+    return _adaptive(experiment, "robust", _as_written(experiment))
 
 
 def _check(law: str):

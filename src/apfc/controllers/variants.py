@@ -41,6 +41,13 @@ THETA_FD_FACE = 0.25
 # lowest 3-minute coarse-sensing E_A on the SCARA (0.5 and 2 also miss the UR5's two-cycle I^).
 # Chosen with the covariance form; the information form forgets Omega at the same rate.
 COMPOSITE_FORGETTING = 0.1
+# lambda_F of recommended_separated's friction blocks [1/s] (time-scale separation,
+# docs/method.md §9.5): the payload steps and the friction drifts over tens of minutes
+# (§12), so theta_FS's information forgets COMPOSITE_FORGETTING / FRICTION_FORGETTING = 100
+# times slower than (m, I)'s, and a payload event's prediction error goes into m^ and I^
+# more than into the friction lines. Not the default: docs/default-law.md, "Time-scale
+# separation".
+FRICTION_FORGETTING = 0.001
 COMPOSITE_TIME_CONSTANT = 0.1  # s, T_f of the composite filter
 LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
 
@@ -57,7 +64,8 @@ GAIN_FORMS = {
 # Every named variant, in the soak table's order.
 NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zone",
          "composite", "composite_explicit", "desired_composite", "recommended_gradient",
-         "recommended_friction", "recommended", "recommended_covariance", "recommended_dead_zone")
+         "recommended_friction", "recommended", "recommended_separated",
+         "recommended_covariance", "recommended_dead_zone")
 # The variant the default law "adaptive" is built from.
 DEFAULT = "recommended"
 
@@ -73,8 +81,34 @@ ALSO_DEFINING = {"composite_gain": ("least_squares",)}
 PAPER_ONLY = {"include_C_I": True}
 
 
-class DefaultLawFieldError(GainsError):
+class LawFieldError(GainsError):
+    """A [controllers.adaptive] field for one adaptive law that another cannot take: an
+    error when that law runs, not of the scenario (the other law may run it)."""
+
+
+class DefaultLawFieldError(LawFieldError):
     """A [controllers.adaptive] field that the default law cannot take."""
+
+
+class PaperLawFieldError(LawFieldError):
+    """A field for the default law's gain in a table that the paper's law, which takes the
+    table as written, cannot run."""
+
+
+# The default law's fields that need its gain form: set in a table that keeps the paper's
+# gradient gain, they are for the default law.
+INFORMATION_FIELDS = ("composite_friction_forgetting",)
+
+
+def check_paper_table(spec) -> None:
+    """PaperLawFieldError naming a field of INFORMATION_FIELDS that `spec` (the table as
+    written) sets without composite_gain = "information"."""
+    for name in INFORMATION_FIELDS:
+        if getattr(spec, name) is not None and spec.composite_gain != "information":
+            raise PaperLawFieldError(
+                f"controllers.adaptive.{name} needs composite_gain = \"information\", which "
+                "the table does not set: it is a field for the default law (adaptive); the "
+                "paper's law (adaptive_paper) takes the table as written")
 
 
 def prismatic_joints(scenario) -> list[bool]:
@@ -176,6 +210,10 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         "recommended_friction": {**faced, "regressor": "desired", **composite,
                                  "composite_friction": True},
         "recommended": recommended,  # (above)
+        # ... with theta_FS's blocks of Omega forgetting at FRICTION_FORGETTING rho instead of
+        # lambda_0 rho ((9.5c), docs/default-law.md, "Time-scale separation").
+        "recommended_separated": {**recommended,
+                                  "composite_friction_forgetting": FRICTION_FORGETTING},
         # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
         # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
         # (P_0 - P) - P X^T R X P).

@@ -32,7 +32,7 @@ from apfc.controllers import per_joint, per_joint_rows
 from apfc.errors import GainsError
 from apfc.friction import xi_FS
 from apfc.robot.units import fmt
-from apfc.controllers.variants import THETA_FD_FACE, DefaultLawFieldError
+from apfc.controllers.variants import THETA_FD_FACE, LawFieldError
 
 REQUIRED_MARGIN = 2.0  # a gain margin of 6 dB
 STABLE = 1.0 + 1e-9  # a spectral radius at or below this is (marginally) stable
@@ -493,10 +493,10 @@ def check_scenario(scenario, payload_scale: float = 2.0, delay=False,
             continue
         try:
             part = entry.check(scenario, payload_scale, delay)
-        except DefaultLawFieldError:
+        except LawFieldError:
             if controllers is not None:
                 raise
-            continue  # a table for another law: the default law cannot run on it at all
+            continue  # a table for another law: this law cannot run on it at all
         loops = part.loops if isinstance(part, GainReport) else list(part)
         # a law checked with another's loops (adaptive_robust: the paper's) is named as itself
         report.loops += [LoopMargin(name, lp.joint, lp.gain, lp.margin, lp.radius, lp.detail)

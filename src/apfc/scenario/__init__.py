@@ -297,6 +297,11 @@ class AdaptiveSpec(_Strict):
     # "information" only: forget at composite_forgetting times max_j Omega_jj P0_jj, the
     # covariance form's rate on the most informed coordinate (docs/method.md §9.5)
     composite_forgetting_scaled: Annotated[bool, Part("gain")] = False
+    # composite_gain = "information": the forgetting rate of theta_FS's blocks, below
+    # composite_forgetting so that the friction (which drifts over minutes) forgets slower
+    # than the payload (which steps); absent: composite_forgetting for every block
+    # (docs/method.md (9.5c))
+    composite_friction_forgetting: Annotated[FiniteFloat | None, Part("gain")] = None
 
     @classmethod
     def of(cls, **options) -> "AdaptiveSpec":
@@ -601,14 +606,14 @@ def _build(scenario: Scenario) -> Experiment:
         robot_key, scenario.controllers.model_dump_json(), scenario.timing.control_period)
     if gains_key not in _GAINS_CHECKED:
         from apfc.controllers import registry
-        from apfc.controllers.variants import DefaultLawFieldError
+        from apfc.controllers.variants import LawFieldError
 
         for name in registry.names():
             try:
                 experiment.controller(name)
-            except DefaultLawFieldError:
-                # a field for another law: an error when the default law is run, not of
-                # the scenario (adaptive_paper may run it)
+            except LawFieldError:
+                # a field for another law: an error when that law is run, not of the
+                # scenario (the default law or adaptive_paper may run it)
                 gains_key = None
             except ScenarioError as error:  # a controller's input file (a friction model)
                 fail("", error, ScenarioError)

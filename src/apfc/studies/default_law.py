@@ -132,41 +132,67 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
+def scenario_paths(arms, shipped: bool, out: Path) -> list[Path]:
+    """The shipped scenarios (when `shipped`), then `apfc init`'s scenario of each arm,
+    written to `out`."""
+    paths = sorted(SCENARIO_DIR.glob("*.toml")) if shipped else []
+    out.mkdir(parents=True, exist_ok=True)
+    return paths + [init(robot_name=arm, out=out / f"{arm}.toml") for arm in arms]
+
+
+def measure_each(paths, measure_one) -> list[dict]:
+    """measure_one(scenario) for each scenario file, with its wall time in the row and on
+    stdout."""
+    rows = []
+    for path in paths:
+        start = time.perf_counter()
+        rows.append(measure_one(Scenario.from_toml(path)))
+        rows[-1]["wall_time_s"] = time.perf_counter() - start
+        print(f"{path.name}: {fmt(rows[-1]['wall_time_s'])} s", flush=True)
+    return rows
+
+
+def arms_parser(description: str, json_default: str) -> argparse.ArgumentParser:
+    """The options of a study over the shipped scenarios and `apfc init`'s arms that writes
+    a JSON and a table in docs/default-law.md: --arms, --no-shipped, --json, --docs,
+    --from-json."""
     from apfc.studies.own_robot_table import ARMS
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=5)
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--arms", nargs="*", default=list(ARMS),
                         help="apfc init's arms (example-robot-data)")
-    parser.add_argument("--no-shipped", action="store_true",
-                        help="only the init arms")
-    parser.add_argument("--json", default="docs/results/default-law/default_law.json")
+    parser.add_argument("--no-shipped", action="store_true", help="only the init arms")
+    parser.add_argument("--json", default=json_default)
     parser.add_argument("--docs", default="docs/default-law.md")
     parser.add_argument("--from-json", action="store_true",
                         help="only rewrite the table from the JSON")
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = arms_parser(__doc__.splitlines()[0], "docs/results/default-law/default_law.json")
+    parser.add_argument("--cycles", type=int, default=5)
     args = parser.parse_args(argv)
+    return run_study(args, lambda scenario: measure(scenario, args.cycles), "out/default-law",
+                     {"cycles": args.cycles, "sensing": SENSING, "payload_scales": PAYLOAD_SCALES},
+                     table, MARKERS)
+
+
+def run_study(args, measure_one, out: str, header: dict, table_of, markers) -> int:
+    """An arms_parser study's body: measure each scenario (or, --from-json, read the rows
+    back), write the JSON ({**header, "rows": rows}), print the table and write it into
+    --docs between `markers`."""
     json_path = Path(args.json)
     if args.from_json:
         rows = json.loads(json_path.read_text())["rows"]
     else:
-        paths = [] if args.no_shipped else sorted(SCENARIO_DIR.glob("*.toml"))
-        out = Path("out/default-law")
-        out.mkdir(parents=True, exist_ok=True)
-        paths += [init(robot_name=arm, out=out / f"{arm}.toml") for arm in args.arms]
-        rows = []
-        for path in paths:
-            start = time.perf_counter()
-            rows.append(measure(Scenario.from_toml(path), args.cycles))
-            rows[-1]["wall_time_s"] = time.perf_counter() - start
-            print(f"{path.name}: {fmt(rows[-1]['wall_time_s'])} s", flush=True)
+        rows = measure_each(scenario_paths(args.arms, not args.no_shipped, Path(out)),
+                            measure_one)
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps({"cycles": args.cycles, "sensing": SENSING,
-                                         "payload_scales": PAYLOAD_SCALES, "rows": rows},
-                                        indent=2))
+        json_path.write_text(json.dumps({**header, "rows": rows}, indent=2))
         print(f"wrote {json_path}")
-    print(table(rows))
-    if write_between(Path(args.docs), MARKERS, table(rows)):
+    print(table_of(rows))
+    if write_between(Path(args.docs), markers, table_of(rows)):
         print(f"wrote the table in {args.docs}")
     return 0
 

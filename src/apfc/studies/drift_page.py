@@ -287,6 +287,77 @@ def _gain_finding(diagnoses: list[dict]) -> list[str]:
             "under good sensing."]
 
 
+def _named(document: dict, name: str, rows: str = "cases") -> dict | None:
+    """The case or warm-up row called exactly `name`, or None (an older diagnosis)."""
+    table = document["cases"] if rows == "cases" else document.get("warmup", {}).get("rows", [])
+    return next((c for c in table if c["name"] == name), None)
+
+
+def _separation_finding(diagnoses: list[dict]) -> list[str]:
+    """The payload events with theta_FS's information forgetting 100 times slower than the
+    payload's (recommended_separated; the cases added on 2026-12-18, afternoon)."""
+    parts, hours = [], []
+    for d in diagnoses:
+        slow = _named(d, "payload events, ideal sensing, friction forgetting / 100")
+        if slow is None:
+            continue
+        shared = _case(d, "ideal sensing, the payload and")
+        good = _named(d, "payload events, good sensing, the recommended law")
+        good_slow = _named(d, "payload events, good sensing, friction forgetting / 100")
+        parts.append(f"on the {d['robot']}, ideal sensing, {_joints(slow['relative'])} against "
+                     f"{_joints(shared['relative'])} (E_A {fmt(slow['E_A_logged'], 3)} against "
+                     f"{fmt(shared['E_A_logged'], 3)}); good sensing, "
+                     f"{_joints(good_slow['relative'])} against {_joints(good['relative'])}")
+        for sensing in ("coarse", "good"):
+            law = _named(d, f"{sensing}, the payload and its events, the recommended law",
+                         "warmup")
+            separated = _named(d, f"{sensing}, the payload and its events, friction "
+                                  "forgetting / 100", "warmup")
+            if law and separated:
+                hours.append(f"the {d['robot']} under {sensing} sensing "
+                             f"{_joints(separated['relative'])} against "
+                             f"{_joints(law['relative'])} ({_within(separated)} 10 % on every "
+                             "joint)")
+    if not parts:
+        return []
+    return ["- **Time-scale separation takes most of the events' share out.** The payload "
+            "steps and the friction drifts over tens of minutes, so the friction's blocks of "
+            "the information can forget slower than the payload's (docs/method.md (9.5c), "
+            "`composite_friction_forgetting`; here 100 times slower, recommended_separated's "
+            "rate): " + "; ".join(parts) + "."
+            + (" Over the warm-up hour with the payload's events (the warm-up table above), "
+               + "; ".join(hours) + "." if hours else "")
+            + " What is left under good sensing is not the events' (next finding). It is not "
+            "the default law: it is slower to identify Î after a cold start, and on the "
+            "scenarios without payload events it tracks no better ([default-law.md]"
+            "(default-law.md), \"Time-scale separation\")."]
+
+
+def _lag_finding(diagnoses: list[dict]) -> list[str]:
+    """Good sensing without a payload: the velocity estimate's filter and difference taken
+    out one at a time (the cases added on 2026-12-18, afternoon)."""
+    parts = []
+    for d in diagnoses:
+        difference = _named(d, "good, the velocity difference without its filter")
+        exact = _named(d, "good, the exact velocity without the filter")
+        if difference is None or exact is None:
+            continue
+        good, ideal = _case(d, "good (the study"), _named(d, "ideal sensing")
+        parts.append(f"on the {d['robot']}, {_joints(good['relative'])} with the preset, "
+                     f"{_joints(difference['relative'])} without its 200 Hz filter, "
+                     f"{_joints(exact['relative'])} with the exact velocity and no filter "
+                     f"(ideal sensing: {_joints(ideal['relative'])})")
+    if not parts:
+        return []
+    return ["- **Under good sensing what is left is the velocity estimate's lag.** The good "
+            "preset's encoder quantum is below a microradian, so its noise is small; its "
+            "velocity estimate lags by half a control period (the backward difference) plus "
+            "the filter's 0.8 ms: " + "; ".join(parts) + ". The lag, not the noise, moves the "
+            "lines: the exact velocity with the positions still quantized is ideal sensing's "
+            "result. A law that compensated its own estimate's lag would be a change to the "
+            "loop's model, not to a gain; it is not tried here."]
+
+
 def _remedy_findings(diagnoses: list[dict]) -> list[str]:
     """The diagnosis's last findings: what is not the cause, the vertical joint, and what
     would meet the goal (the first arm's numbers, then the others' for the remedy)."""
@@ -324,6 +395,8 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
                   f"{_joints(_case(other, 'ideal sensing, the payload constant')['relative'])} "
                   "with the payload constant." for other in diagnoses[1:]),
         *_gain_finding(diagnoses),
+        *_separation_finding(diagnoses),
+        *_lag_finding(diagnoses),
         "- **What would meet the goal without a payload, and is not in the default law.** "
         "Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "

@@ -46,6 +46,13 @@ CRUISE_SHARE = 0.9  # a sample is at cruise when v_d >= this share of the joint'
 # The composite adaptation with the gradient gain (recommended_gradient's form, docs/method.md
 # §9.5) in place of the least-squares one; the scaled forgetting belongs to the latter.
 GRADIENT_GAIN = {"composite_gain": "gradient", "composite_forgetting_scaled": False}
+# Time-scale separation (docs/method.md (9.5c)): theta_FS's blocks of Omega forgetting 100
+# times slower than (m, I)'s, recommended_separated's rate.
+SEPARATED = {"composite_friction_forgetting": variants.FRICTION_FORGETTING}
+# The good preset's velocity estimate without its 200 Hz filter, and the exact velocity
+# without it: the estimate's lag, not its noise.
+NO_FILTER = {"velocity_filter": 0.0}
+EXACT_NO_FILTER = {"velocity": "exact", "velocity_filter": 0.0}
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,16 @@ CASES = (
     Case("payload events, good sensing, the recommended law", "good", payload="events"),
     Case("payload events, good sensing, the gradient gain", "good", payload="events",
          adaptive_fields=GRADIENT_GAIN),
+    # The same events with the friction's information forgetting 100 times slower than the
+    # payload's (time-scale separation, recommended_separated; added 2026-12-18, afternoon)
+    Case("payload events, ideal sensing, friction forgetting / 100", "ideal", payload="events",
+         adaptive_fields=SEPARATED),
+    Case("payload events, good sensing, friction forgetting / 100", "good", payload="events",
+         adaptive_fields=SEPARATED),
+    # What is left under good sensing: the velocity estimate's lag (the difference's half
+    # period and the filter's), not its noise
+    Case("good, the velocity difference without its filter", "good", sensing_fields=NO_FILTER),
+    Case("good, the exact velocity without the filter", "good", sensing_fields=EXACT_NO_FILTER),
 )
 
 
@@ -259,7 +276,14 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse, the payload and its events, the recommended law", "coarse",
                      payload="events"),
                 Case("coarse, the payload and its events, Phi >= 3 std, R x 10, applied torque",
-                     "coarse", payload="events", **CHANGES))
+                     "coarse", payload="events", **CHANGES),
+                # time-scale separation through the events (added 2026-12-18, afternoon)
+                Case("coarse, the payload and its events, friction forgetting / 100", "coarse",
+                     payload="events", adaptive_fields=SEPARATED),
+                Case("good, the payload and its events, the recommended law", "good",
+                     payload="events"),
+                Case("good, the payload and its events, friction forgetting / 100", "good",
+                     payload="events", adaptive_fields=SEPARATED))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 

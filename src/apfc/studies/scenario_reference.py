@@ -245,6 +245,7 @@ UNITS = {
     "AdaptiveSpec.composite_weight": "1",
     "AdaptiveSpec.composite_min_speed": "rad/s or m/s",
     "AdaptiveSpec.composite_forgetting": "1/s",
+    "AdaptiveSpec.composite_friction_forgetting": "1/s",
     "SensingSpec.encoder_resolution": "rad or m per count",
     "SensingSpec.position_noise": "rad or m",
     "SensingSpec.seed": "1",

@@ -77,6 +77,12 @@ InformationGain::InformationGain(const AdaptiveGains& gains, double dt, bool act
   forgetting_ = gains.gain.composite_forgetting;
   scaled_forgetting_ = gains.gain.composite_forgetting_scaled;
   forget_share_ = -std::expm1(-forgetting_ * dt);
+  if (gains.gain.composite_friction_forgetting) {
+    const double friction = *gains.gain.composite_friction_forgetting;
+    checkGain(friction, "composite_friction_forgetting", false);
+    separated_ = friction != forgetting_;
+    friction_forgetting_ = friction;
+  }
   nv_ = active ? gains.Gamma_FS.rows() : 0;
   const Eigen::Index N = active ? 2 + 8 * nv_ : 0;
   coupling_.assign(nv_, Coupling::Zero());
@@ -131,15 +137,36 @@ double InformationGain::informationRatio() const {
   return std::max(1.0, scale_ * stored);
 }
 
-void InformationGain::accumulate(const LawInputs& in) {
-  // Forgetting toward Omega_0 first, Omega <- (1 - s) Omega + s Omega_0, then the rows'
-  // data X^T R X dt (docs/method.md §9.5): both keep the arrow shape, and Omega >= Omega_0.
-  // s = 1 - exp(-lambda_0 rho dt): rho = 1, or (scaled) rho = max_j Omega_jj P0_jj, the
-  // covariance form's rate lambda_0 Omega P_0 on the most informed coordinate ((9.5b)).
-  // Omega = c Omega~ with Omega~ stored: the forgetting's (1 - s) goes into c alone, and
-  // s Omega_0 and the data into Omega~ divided by the new c (no pass over the blocks).
-  const double share =
-      scaled_forgetting_ ? -std::expm1(-forgetting_ * informationRatio() * dt_) : forget_share_;
+void InformationGain::forget() {
+  // Forgetting toward Omega_0, Omega <- (1 - s) Omega + s Omega_0 (docs/method.md §9.5): it
+  // keeps the arrow shape, and Omega >= Omega_0. s = 1 - exp(-lambda_0 rho dt): rho = 1, or
+  // (scaled) rho = max_j Omega_jj P0_jj, the covariance form's rate lambda_0 Omega P_0 on
+  // the most informed coordinate ((9.5b)). Omega = c Omega~ with Omega~ stored: the
+  // forgetting's (1 - s) goes into c alone, and s Omega_0 into Omega~ divided by the new c
+  // (no pass over the blocks).
+  const double rho = scaled_forgetting_ ? informationRatio() : 1.0;
+  if (separated_) {
+    // Time-scale separation ((9.5c)): the head (m, I) at s_0 = 1 - exp(-lambda_0 rho dt),
+    // theta_FS's blocks at s_F = 1 - exp(-lambda_F rho dt). With K = diag(k_0 I_2, k_F I),
+    // k^2 = 1 - s: Omega <- K Omega K + (I - K^2) Omega_0, which keeps Omega >= Omega_0 and
+    // positive definite (a congruence plus a diagonal >= 0). c carries the blocks'
+    // (1 - s_F); the head's and the coupling's remainders go into Omega~ (4 + 16 nv
+    // products).
+    const double share = -std::expm1(-forgetting_ * rho * dt_);
+    const double friction_share = -std::expm1(-friction_forgetting_ * rho * dt_);
+    scale_ *= 1.0 - friction_share;
+    const double head_keep = (1.0 - share) / (1.0 - friction_share);
+    head_ *= head_keep;
+    head_.diagonal() += (share / scale_) * information_start_.head<2>();
+    const double coupling_keep = std::sqrt(head_keep);
+    const double start = friction_share / scale_;
+    for (Eigen::Index i = 0; i < nv_; ++i) {
+      coupling_[i] *= coupling_keep;
+      blocks_[i].diagonal() += start * information_start_.segment<8>(2 + 8 * i);
+    }
+    return;
+  }
+  const double share = scaled_forgetting_ ? -std::expm1(-forgetting_ * rho * dt_) : forget_share_;
   if (share > 0.0) {
     scale_ *= 1.0 - share;
     const double start = share / scale_;
@@ -148,6 +175,12 @@ void InformationGain::accumulate(const LawInputs& in) {
       blocks_[i].diagonal() += start * information_start_.segment<8>(2 + 8 * i);
     }
   }
+}
+
+void InformationGain::accumulate(const LawInputs& in) {
+  // Forgetting first, then the rows' data X^T R X dt (docs/method.md §9.5): both keep the
+  // arrow shape, and Omega >= Omega_0; the data go into Omega~ divided by c.
+  forget();
   const double unscale = 1.0 / scale_;
   for (Eigen::Index i = 0; i < nv_; ++i) {
     const double r = in.row_weight[i];

@@ -22,7 +22,8 @@ class InformationGain {
   using Segment = Eigen::Matrix<double, 8, 1>;
   using Coupling = Eigen::Matrix<double, 8, 2>;  // a joint's coupling to (m, I), transposed
 
-  // Throws std::invalid_argument naming composite_forgetting if it is negative. The other
+  // Throws std::invalid_argument naming composite_forgetting (or
+  // composite_friction_forgetting) if it is negative or not finite. The other
   // gains are those of AdaptiveGains, checked by the caller. Sized (about 100 nv doubles)
   // only when `active`.
   InformationGain(const AdaptiveGains& gains, double dt, bool active);
@@ -39,6 +40,7 @@ class InformationGain {
  private:
   // Omega's arrow at the step's end: forgetting toward Omega_0, then the rows' data.
   void accumulate(const LawInputs& in);
+  void forget();
   // The block factorization of Omega: D_i = L_i diag(d_i) L_i^T, M_i = D_i^-1 B_i^T and the
   // 2 x 2 Schur complement's inverse.
   void factor();
@@ -58,6 +60,10 @@ class InformationGain {
   double forget_share_ = 0.0;  // 1 - exp(-lambda_0 dt)
   double forgetting_ = 0.0;    // lambda_0
   bool scaled_forgetting_ = false;
+  // lambda_F of theta_FS's blocks (composite_friction_forgetting), and whether it differs
+  // from lambda_0: then the head forgets at lambda_0 rho and the blocks at lambda_F rho.
+  double friction_forgetting_ = 0.0;
+  bool separated_ = false;
   // Omega = c [A B; B^T diag(D_i)]: A (2 x 2), B_i^T (8 x 2) and D_i (8 x 8) per joint; A
   // and D_i are held on their lower triangles; c = scale_ carries the forgetting's decay and
   // is folded back into the arrow once it falls below kRescaleBelow.

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 
 #include "apfc/types.hpp"
 
@@ -102,6 +103,10 @@ struct GainOptions {
   // The information form only: forget at lambda_0 rho, rho = max_j Omega_jj P0_jj >= 1, which
   // is the covariance form's forgetting along the most informed coordinate (§9.5).
   bool composite_forgetting_scaled = false;
+  // The information form only: lambda_F >= 0 [1/s], the rate of theta_FS's blocks, so that
+  // the friction, which drifts over minutes, forgets slower than the payload, which steps
+  // (docs/method.md §9.5, time-scale separation). Empty: lambda_0 for every block.
+  std::optional<double> composite_friction_forgetting;
 };
 
 struct AdaptiveGains {

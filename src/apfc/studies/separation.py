@@ -1,0 +1,105 @@
+"""Time-scale separation (docs/method.md (9.5c), the variant recommended_separated) against
+the default law (recommended) on every shipped scenario and on `apfc init`'s scenarios of
+the example-robot-data arms: the two-cycle identification (ideal sensing, no events; on
+the UR5 also after 3 and 10 cycles), five
+cycles under coarse sensing with one period of delay (default_law's loop), and three
+minutes of the soak (coarse_delay1, its torque limits and payload events). Writes the JSON
+that docs/default-law.md's "Time-scale separation" table is made from.
+
+    python -m apfc.studies.separation [--arms xarm7 ur3 ...] [--no-shipped]
+        [--json docs/results/default-law/separation.json] [--docs docs/default-law.md]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from apfc.controllers import registry
+from apfc.controllers.variants import FRICTION_FORGETTING, sensing_spec
+from apfc.robot.units import fmt
+from apfc.scenario import Scenario
+from apfc.simulation import SimulationDiverged, simulate
+from apfc.studies import soak
+from apfc.studies.default_law import SENSING, arms_parser, repeated, run_study
+
+VARIANTS = ("recommended", "recommended_separated")
+CYCLES = 5  # default_law's coarse_delay1 runs
+SOAK_HOURS = 0.05  # three minutes: six payload events
+MARKERS = "<!-- separation table: begin -->", "<!-- separation table: end -->"
+# The scenario whose two-cycle I^ the separation costs most among the shipped ones: its
+# identification after more cycles, to see whether the gap closes.
+LATER = {"ur5": (3, 10)}
+
+
+def _sensed(scenario: Scenario, variant: str, cycles: int) -> dict:
+    """E_A and status of the variant over `cycles` cycles under SENSING."""
+    document = repeated(soak.variant_scenario(scenario, variant, SENSING).model_dump(
+        exclude={"source"}), cycles)
+    document["sensing"] = sensing_spec(scenario, SENSING)
+    run = Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
+    try:
+        metrics = simulate(run, registry.PAPER).metrics  # the variant's table as written
+    except SimulationDiverged as error:
+        return {"status": "diverged", "E_A": None, "message": str(error)}
+    return {"status": metrics["status"], "E_A": metrics["E_A"]}
+
+
+def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_HOURS) -> dict:
+    """One scenario, both variants: identification (where the scenario has no payload
+    events), the coarse_delay1 cycles, and the soak with events."""
+    row = {"scenario": scenario.name, "nv": scenario.robot_model().nv, "variants": {}}
+    tau_max = soak.torque_limits(scenario)
+    for variant in VARIANTS:
+        entry = {"sensing": _sensed(scenario, variant, cycles)}
+        if not scenario.payload_events:
+            found = soak.identification(scenario, variant, cycles=2)
+            entry["identification"] = {k: found[k] for k in ("m_error", "I_error", "E_A")}
+            for later in LATER.get(scenario.name, ()):
+                found = soak.identification(scenario, variant, cycles=later)
+                entry.setdefault("identification_later", {})[str(later)] = {
+                    k: found[k] for k in ("m_error", "I_error")}
+        result = soak.soak(scenario, variant, SENSING, soak_hours, tau_max).summary()
+        entry["soak"] = {k: result[k] for k in ("E_A_mean", "status", "diverged_at", "cpu_time")}
+        row["variants"][variant] = entry
+    return row
+
+
+def _ratio(row: dict, part: str) -> str:
+    a, b = (row["variants"][v][part] for v in ("recommended_separated", "recommended"))
+    if a.get("E_A" if part == "sensing" else "E_A_mean") is None or \
+            b.get("E_A" if part == "sensing" else "E_A_mean") is None:
+        return "-"
+    key = "E_A" if part == "sensing" else "E_A_mean"
+    flags = "".join(f" ({v['status']})" for v in (a, b) if v["status"] != "ok")
+    return f"{fmt(a[key] / b[key], 3)}{flags}"
+
+
+def _identified(row: dict, variant: str) -> str:
+    found = row["variants"][variant].get("identification")
+    if found is None:
+        return "-"
+    return (f"{fmt(100 * found['m_error'], 3, signed=True)} %, "
+            f"{fmt(100 * found['I_error'], 3, signed=True)} %")
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| scenario | 3 min, coarse_delay1, payload events: E_A separated / default | "
+             f"{SENSING}, {CYCLES} cycles, no events: separated / default | m̂, Î after 2 "
+             "cycles, default | separated |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['scenario']} | {_ratio(r, 'soak')} | {_ratio(r, 'sensing')} | "
+                     f"{_identified(r, 'recommended')} | "
+                     f"{_identified(r, 'recommended_separated')} |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    args = arms_parser(__doc__.splitlines()[0],
+                       "docs/results/default-law/separation.json").parse_args(argv)
+    return run_study(args, measure, "out/separation",
+                     {"friction_forgetting": FRICTION_FORGETTING, "sensing": SENSING,
+                      "cycles": CYCLES, "soak_hours": SOAK_HOURS}, table, MARKERS)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
