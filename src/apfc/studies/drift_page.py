@@ -328,8 +328,9 @@ def _separation_finding(diagnoses: list[dict]) -> list[str]:
             + (" Over the warm-up hour with the payload's events (the warm-up table above), "
                + "; ".join(hours) + "." if hours else "")
             + " What is left under good sensing is not the events' (next finding). It is not "
-            "the default law: it is slower to identify Î after a cold start, and on the "
-            "scenarios without payload events it tracks no better ([default-law.md]"
+            "the default law: it is slower to identify Î after a cold start (the UR5's "
+            "two-cycle Î misses the composite goal of 20 %), and without payload events its "
+            "tracking is better on some arms and worse on others ([default-law.md]"
             "(default-law.md), \"Time-scale separation\")."]
 
 
