@@ -103,6 +103,47 @@ def test_filter_is_scipys_prewarped_bilinear_first_order_low_pass():
         np.testing.assert_allclose(filtered[:, j], expected, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.parametrize("velocity, cutoff", [("difference", 200.0), ("difference", 0.0),
+                                               ("exact", 200.0), ("exact", 0.0)])
+def test_the_lag_compensation_adds_back_the_estimates_own_lag(velocity, cutoff):
+    """velocity_lag_compensation (docs/method.md §9.2): under a constant acceleration a the
+    estimate is a ramp late by its DC group delay, half a period for the backward
+    difference and 1/2 + p/(1 - p) periods for the filter of pole p. Measured here from the
+    uncompensated estimate in steady state, v(t) = a (t - lag), it equals Sensing.lag; with
+    the compensation and a_ref = a, the estimate is the true velocity a t to rounding;
+    without the flag a_ref changes nothing, bit for bit."""
+    a, steps = np.array([2.0, -0.5]), 400
+    t = DT * np.arange(steps)
+    q, v = 0.5 * a * t[:, None] ** 2, a * t[:, None]
+    fields = dict(velocity=getattr(_core.VelocityEstimate, velocity),
+                  velocity_filter=np.full(2, cutoff))
+    plain = _core.Sensing(settings(**fields), 2, DT)
+    _, late = measure_all(plain, q, v)
+    measured_lag = t[-1] - late[-1] / a
+    pole = plain.filter_coefficients(0)[0] if cutoff > 0 else 0.0
+    expected = DT * ((0.5 if velocity == "difference" else 0.0)
+                     + (0.5 + pole / (1 - pole) if cutoff > 0 else 0.0))
+    np.testing.assert_allclose(measured_lag, expected, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(plain.lag, expected, rtol=1e-12, atol=1e-18)
+    compensated = _core.Sensing(settings(**fields, velocity_lag_compensation=True), 2, DT)
+    out = np.array([compensated.measure(qk, vk, a)[1] for qk, vk in zip(q, v)])
+    np.testing.assert_allclose(out[-1], v[-1], rtol=1e-9)
+    unflagged = _core.Sensing(settings(**fields), 2, DT)
+    same = np.array([unflagged.measure(qk, vk, a)[1] for qk, vk in zip(q, v)])
+    np.testing.assert_array_equal(same, late)
+
+
+def test_the_lag_compensation_is_a_field_of_the_sensing_table():
+    document = tomllib.loads(PAPER_SCARA.read_text())
+    document["sensing"] = {"encoder_resolution": 1e-5, "velocity": "difference",
+                           "velocity_filter": 200.0, "velocity_lag_compensation": True}
+    experiment = Scenario.from_dict(document, source=PAPER_SCARA).build()
+    assert experiment.sensing.velocity_lag_compensation is True
+    document["sensing"]["velocity_lag_compensation"] = "yes"
+    with pytest.raises(ValueError, match="velocity_lag_compensation"):
+        Scenario.from_dict(document, source=PAPER_SCARA)
+
+
 @pytest.mark.parametrize("cutoff", [20.0, 200.0, 400.0])
 def test_filter_gain_at_the_cutoff_is_minus_3_dB_within_5_percent(cutoff):
     sensing = _core.Sensing(settings(velocity_filter=np.array([cutoff])), 1, DT)

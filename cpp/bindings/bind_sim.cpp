@@ -197,6 +197,7 @@ void bindSim(nb::module_& m) {
       .def_rw("velocity", &SensingSettings::velocity)
       .def_rw("velocity_filter", &SensingSettings::velocity_filter)
       .def_rw("delay", &SensingSettings::delay)
+      .def_rw("velocity_lag_compensation", &SensingSettings::velocity_lag_compensation)
       .def("check", &SensingSettings::check, nb::arg("nv"), nb::arg("control_period"))
       .def_prop_ro("ideal", &SensingSettings::ideal);
 
@@ -221,13 +222,21 @@ void bindSim(nb::module_& m) {
       .def("reset", &Sensing::reset)
       .def(
           "measure",
-          [](Sensing& s, const VectorCRef& q, const VectorCRef& v) {
+          [](Sensing& s, const VectorCRef& q, const VectorCRef& v, std::optional<Vector> a_ref) {
             check::size(q.size(), s.q().size(), "q");
             check::size(v.size(), s.v().size(), "v");
-            s.measure(q, v);
+            if (a_ref) {
+              check::size(a_ref->size(), s.q().size(), "a_ref");
+              s.measure(q, v, *a_ref);
+            } else {
+              s.measure(q, v);
+            }
             return nb::make_tuple(s.q(), s.v());
           },
-          nb::arg("q"), nb::arg("v"), "(q, v) as the controller sees them")
+          nb::arg("q"), nb::arg("v"), nb::arg("a_ref") = nb::none(),
+          "(q, v) as the controller sees them; a_ref: the reference's acceleration, for "
+          "velocity_lag_compensation")
+      .def_prop_ro("lag", &Sensing::lag, "per joint, the velocity estimate's DC group delay [s]")
       .def(
           "filter_coefficients",
           [](const Sensing& s, int joint) {

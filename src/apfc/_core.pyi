@@ -914,6 +914,12 @@ class SensingSettings:
     @delay.setter
     def delay(self, arg: int, /) -> None: ...
 
+    @property
+    def velocity_lag_compensation(self) -> bool: ...
+
+    @velocity_lag_compensation.setter
+    def velocity_lag_compensation(self, arg: bool, /) -> None: ...
+
     def check(self, nv: int, control_period: float) -> None: ...
 
     @property
@@ -974,8 +980,14 @@ class Sensing:
 
     def reset(self) -> None: ...
 
-    def measure(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> tuple:
-        """(q, v) as the controller sees them"""
+    def measure(self, q: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], v: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)], a_ref: Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')] | None = None) -> tuple:
+        """
+        (q, v) as the controller sees them; a_ref: the reference's acceleration, for velocity_lag_compensation
+        """
+
+    @property
+    def lag(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]:
+        """per joint, the velocity estimate's DC group delay [s]"""
 
     def filter_coefficients(self, joint: int) -> tuple:
         """(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})"""

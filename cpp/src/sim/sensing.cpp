@@ -125,7 +125,9 @@ Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
       q_previous_(Vector::Zero(nv)),
       raw_previous_(Vector::Zero(nv)),
       pole_(Vector::Zero(nv)),
-      gain_(Vector::Zero(nv)) {
+      gain_(Vector::Zero(nv)),
+      filtered_(Vector::Zero(nv)),
+      lag_(Vector::Zero(nv)) {
   // The first-order low-pass wc/(s + wc), discretised by the bilinear (Tustin) transform
   // prewarped at the cutoff, so that the sampled filter's gain at the cutoff is exactly
   // 1/sqrt(2) (docs/method.md §9): K = tan(wc dt/2), y_k = a y_{k-1} + b (x_k + x_{k-1}).
@@ -136,6 +138,11 @@ Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
       pole_[i] = (1.0 - K) / (1.0 + K);
       gain_[i] = K / (1.0 + K);
     }
+    // The DC group delay of the estimate: the backward difference's half period, and the
+    // filter's b (1 + z^-1) / (1 - a z^-1): 1/2 + a/(1 - a) periods (docs/method.md §9.2).
+    const double difference = settings_.velocity == VelocityEstimate::kDifference ? 0.5 : 0.0;
+    const double filter = cutoff > 0.0 ? 0.5 + pole_[i] / (1.0 - pole_[i]) : 0.0;
+    lag_[i] = (difference + filter) * dt_;
   }
 }
 
@@ -167,15 +174,23 @@ void Sensing::measure(const VectorCRef& q, const VectorCRef& v) {
     double out = raw;
     if (gain_[i] != 0.0) {
       // Primed at its input on the first sample: its steady state for a constant input.
-      const double previous_out = first_ ? raw : v_[i];
+      const double previous_out = first_ ? raw : filtered_[i];
       const double previous_in = first_ ? raw : raw_previous_[i];
       out = pole_[i] * previous_out + gain_[i] * (raw + previous_in);
     }
     raw_previous_[i] = raw;
+    filtered_[i] = out;
     v_[i] = out;
   }
   q_previous_ = q_;
   first_ = false;
+}
+
+void Sensing::measure(const VectorCRef& q, const VectorCRef& v, const VectorCRef& a_ref) {
+  measure(q, v);
+  // A ramp through the estimate comes out lag() late: v^ + lag a is the velocity now, for
+  // a constant acceleration exactly (docs/method.md §9.2).
+  if (settings_.velocity_lag_compensation) v_ += lag_.cwiseProduct(a_ref);
 }
 
 // --- actuation -------------------------------------------------------------------------

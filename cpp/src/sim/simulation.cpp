@@ -266,7 +266,7 @@ void ClosedLoop::run(const ProgressCallback& progress) {
     if (ideal_sensing_) {
       controller_.step(t, plant_.q(), plant_.v(), q_d_, v_d_, a_d_, tau_);
     } else {
-      sensing_.measure(plant_.q(), plant_.v());
+      sensing_.measure(plant_.q(), plant_.v(), a_d_);
       controller_.step(t, sensing_.q(), sensing_.v(), q_d_, v_d_, a_d_, tau_);
     }
     actuation_.apply(tau_);

@@ -360,6 +360,10 @@ class SensingSpec(_Strict):
     velocity: Literal["exact", "difference"] = "exact"  # or the backward difference of q
     velocity_filter: PerJoint = 0.0     # first-order low-pass cutoff, Hz; 0: none
     delay: Annotated[int, Field(ge=0, le=MAX_DELAY)] = 0  # control periods between measurement and torque
+    # true: the controllers see v^ + delta a_d, delta the velocity estimate's own lag (half a
+    # period for the difference, the filter's group delay), a_d the reference's acceleration
+    # (docs/method.md §9.2)
+    velocity_lag_compensation: bool = False
 
 
 class ActuationSpec(_Strict):
@@ -773,6 +777,7 @@ def _sensing(spec: SensingSpec | None, n: int, control_period: float, fail) -> _
         settings.seed = spec.seed
         settings.velocity = VELOCITY_ESTIMATES[spec.velocity]
         settings.delay = spec.delay
+        settings.velocity_lag_compensation = spec.velocity_lag_compensation
         settings.check(n, control_period)
     except ValueError as error:
         fail("sensing", error)

@@ -355,8 +355,60 @@ def _lag_finding(diagnoses: list[dict]) -> list[str]:
             "velocity estimate lags by half a control period (the backward difference) plus "
             "the filter's 0.8 ms: " + "; ".join(parts) + ". The lag, not the noise, moves the "
             "lines: the exact velocity with the positions still quantized is ideal sensing's "
-            "result. A law that compensated its own estimate's lag would be a change to the "
-            "loop's model, not to a gain; it is not tried here."]
+            "result." + _compensation_sentence(diagnoses)]
+
+
+def _good_lag() -> float:
+    """δ of the good preset's velocity estimate at the shipped 1 ms period (the core's own
+    Sensing.lag: the difference's half period and the filter's group delay)."""
+    import numpy as np
+
+    from apfc import _core
+    from apfc.scenario.shipped import SENSING_PRESETS
+
+    preset = SENSING_PRESETS["good"]
+    settings = _core.SensingSettings()
+    settings.velocity = getattr(_core.VelocityEstimate, preset["velocity"])
+    settings.velocity_filter = np.array([float(preset["velocity_filter"])])
+    return float(_core.Sensing(settings, 1, 1e-3).lag[0])
+
+
+def _compensation_sentence(diagnoses: list[dict]) -> str:
+    """The lag added back ([sensing] velocity_lag_compensation; the cases added on
+    2026-12-18, evening): without a payload, and with the events and the separation."""
+    parts, hours = [], []
+    for d in diagnoses:
+        compensated = _named(d, "good, the velocity's lag compensated")
+        if compensated is None:
+            continue
+        good, ideal = _case(d, "good (the study"), _named(d, "ideal sensing")
+        events = _named(d, "payload events, good sensing, lag compensated, friction "
+                           "forgetting / 100")
+        parts.append(f"on the {d['robot']} {_joints(compensated['relative'])} at an E_A of "
+                     f"{fmt(compensated['E_A_logged'], 3)} (the preset's "
+                     f"{fmt(good['E_A_logged'], 3)}, ideal sensing's "
+                     f"{fmt(ideal['E_A_logged'], 3)}); with the payload's events and the "
+                     f"separation, {_joints(events['relative'])}")
+        for sensing in ("good", "coarse"):
+            row = _named(d, f"{sensing}, the payload and its events, lag compensated, "
+                            "friction forgetting / 100", "warmup")
+            if row:
+                hours.append(f"the {d['robot']} under {sensing} sensing "
+                             f"{_joints(row['relative'])} ({_within(row)} 10 % on every "
+                             "joint)")
+    if not parts:
+        return (" A law that compensated its own estimate's lag would be a change to the "
+                "loop's model, not to a gain; it is not tried here.")
+    return (" The lag acts through the feedback: it enters S as δ q'' and −K_S S as an "
+            "inertia error of K_S δ per joint (docs/method.md §9.2). Adding it back with the "
+            "reference's acceleration, v^ + δ q_d'' (`[sensing] velocity_lag_compensation = "
+            f"true`, δ the estimate's own DC group delay, {fmt(1e3 * _good_lag(), 3)} ms here), "
+            "gives ideal "
+            "sensing's lines and tracking back: " + "; ".join(parts) + "."
+            + (" Over the warm-up hour with the events, the separation and the compensation: "
+               + "; ".join(hours) + "." if hours else "")
+            + " It is an option of the sensing stage, not on in the study's presets: every "
+            "controller sees the compensated velocity.")
 
 
 def _remedy_findings(diagnoses: list[dict]) -> list[str]:

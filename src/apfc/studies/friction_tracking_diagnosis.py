@@ -53,6 +53,9 @@ SEPARATED = {"composite_friction_forgetting": variants.FRICTION_FORGETTING}
 # without it: the estimate's lag, not its noise.
 NO_FILTER = {"velocity_filter": 0.0}
 EXACT_NO_FILTER = {"velocity": "exact", "velocity_filter": 0.0}
+# ... and the estimate's lag added back with the reference's acceleration ([sensing]
+# velocity_lag_compensation, docs/method.md §9.2)
+LAG_COMPENSATED = {"velocity_lag_compensation": True}
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,9 @@ CASES = (
     # period and the filter's), not its noise
     Case("good, the velocity difference without its filter", "good", sensing_fields=NO_FILTER),
     Case("good, the exact velocity without the filter", "good", sensing_fields=EXACT_NO_FILTER),
+    Case("good, the velocity's lag compensated", "good", sensing_fields=LAG_COMPENSATED),
+    Case("payload events, good sensing, lag compensated, friction forgetting / 100", "good",
+         payload="events", sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED),
 )
 
 
@@ -283,7 +289,14 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("good, the payload and its events, the recommended law", "good",
                      payload="events"),
                 Case("good, the payload and its events, friction forgetting / 100", "good",
-                     payload="events", adaptive_fields=SEPARATED))
+                     payload="events", adaptive_fields=SEPARATED),
+                # ... with the velocity's lag compensated (added 2026-12-18, evening)
+                Case("good, the payload and its events, lag compensated, friction forgetting "
+                     "/ 100", "good", payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields=SEPARATED),
+                Case("coarse, the payload and its events, lag compensated, friction "
+                     "forgetting / 100", "coarse", payload="events",
+                     sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 

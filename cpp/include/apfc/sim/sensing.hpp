@@ -32,6 +32,10 @@ struct SensingSettings {
   VelocityEstimate velocity = VelocityEstimate::kExact;
   Vector velocity_filter;  // first-order low-pass cutoff (Hz)
   int delay = 0;           // control periods between measurement and applied torque
+  // The estimate's own lag added back with the reference's acceleration, v^ + delta a_d
+  // (docs/method.md §9.2): delta is the DC group delay of the velocity estimate, half a
+  // period for the backward difference plus (1/2 + a/(1 - a)) periods for the filter.
+  bool velocity_lag_compensation = false;
 
   // Throws apfc::InvalidArgument naming the field (sensing.<name>[joint]) for nv outside
   // 1..kMaxJoints, a control period outside (0, kMaxStep], a wrong size, a negative or
@@ -78,8 +82,14 @@ class Sensing {
   // reset has a zero difference velocity, and primes the filter at its input (the arm
   // starts at rest).
   void reset();
-  // Measures the true state; afterwards q() and v() hold what the controller sees.
+  // Measures the true state; afterwards q() and v() hold what the controller sees. With
+  // velocity_lag_compensation, v() adds lag() times `a_ref`, the reference's acceleration
+  // at this instant (ignored otherwise; the two-argument form passes none).
   void measure(const VectorCRef& q, const VectorCRef& v);
+  void measure(const VectorCRef& q, const VectorCRef& v, const VectorCRef& a_ref);
+  // Per joint, the velocity estimate's DC group delay [s] (0 for the exact velocity
+  // without a filter): what the compensation multiplies a_ref by.
+  const Vector& lag() const { return lag_; }
   const Vector& q() const { return q_; }
   const Vector& v() const { return v_; }
   const SensingSettings& settings() const { return settings_; }
@@ -94,6 +104,7 @@ class Sensing {
   GaussianNoise noise_;
   bool first_ = true;
   Vector q_, v_, q_previous_, raw_previous_, pole_, gain_;
+  Vector filtered_, lag_;  // the filter's output (its state), the estimate's lag
 };
 
 class Actuation {
