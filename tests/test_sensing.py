@@ -270,3 +270,17 @@ def test_both_plants_agree_with_sensing_actuation_events_and_armature():
         mj = simulate(experiment, controller, plant="mujoco")
         assert mj.metrics["E_A"] == pytest.approx(pin.metrics["E_A"], rel=1e-8)
         assert np.max(np.abs(mj.q - pin.q)) < 1e-9
+
+
+def test_the_scenarios_velocity_lag_is_the_estimates_group_delay():
+    """apfc.simulation.velocity_lag: the good preset (backward difference through 200 Hz at
+    1 ms) lags by half a period plus the Tustin filter's 1/2 + p/(1 - p), p = (1 - K)/(1 + K),
+    K = tan(pi f_c dt), on every joint; without a [sensing] table, by nothing."""
+    from apfc.scenario.shipped import with_sensing
+    from apfc.simulation import velocity_lag
+
+    K = math.tan(math.pi * 200.0 * DT)
+    pole = (1 - K) / (1 + K)
+    np.testing.assert_allclose(velocity_lag(with_sensing(PAPER_SCARA, "good")),
+                               DT * (1.0 + pole / (1 - pole)), rtol=1e-12)
+    assert np.all(velocity_lag(Scenario.from_toml(PAPER_SCARA)) == 0.0)

@@ -223,6 +223,17 @@ def tolerance_summary(report: dict) -> str:
             "further (docs/method.md §2.1)")
 
 
+def velocity_lag(experiment: Experiment | Scenario) -> np.ndarray:
+    """Per joint, the DC group delay [s] of the velocity estimate the scenario's [sensing]
+    gives its controllers (docs/method.md §9.2: half a period for the backward difference,
+    1/2 + a/(1 - a) periods for the filter; 0 without a [sensing] table): what
+    velocity_lag_compensation multiplies the reference's acceleration by."""
+    experiment = _experiment(experiment)
+    sensing = _core.Sensing(experiment.sensing, experiment.robot.nv,
+                            experiment.timing.control_period)
+    return np.array(sensing.lag)
+
+
 def build_plant(experiment: Experiment | Scenario, plant: str = "pinocchio"):
     """The experiment's plant, as `simulate` runs it, at rest at q_d(0): "pinocchio"
     (_core.PinocchioPlant) or "mujoco" (apfc.simulation.mujoco_plant), with the true payload

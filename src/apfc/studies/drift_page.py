@@ -359,18 +359,11 @@ def _lag_finding(diagnoses: list[dict]) -> list[str]:
 
 
 def _good_lag() -> float:
-    """δ of the good preset's velocity estimate at the shipped 1 ms period (the core's own
-    Sensing.lag: the difference's half period and the filter's group delay)."""
-    import numpy as np
+    """δ of the good preset's velocity estimate on the paper's SCARA (1 ms period)."""
+    from apfc.scenario.shipped import PAPER_SCARA, with_sensing
+    from apfc.simulation import velocity_lag
 
-    from apfc import _core
-    from apfc.scenario.shipped import SENSING_PRESETS
-
-    preset = SENSING_PRESETS["good"]
-    settings = _core.SensingSettings()
-    settings.velocity = getattr(_core.VelocityEstimate, preset["velocity"])
-    settings.velocity_filter = np.array([float(preset["velocity_filter"])])
-    return float(_core.Sensing(settings, 1, 1e-3).lag[0])
+    return float(velocity_lag(with_sensing(PAPER_SCARA, "good"))[0])
 
 
 def _compensation_sentence(diagnoses: list[dict]) -> str:
