@@ -136,3 +136,17 @@ def half_cycle_scara(half: float = 0.5) -> Scenario:
     document["reference"]["amplitude"] = (half * np.asarray(document["reference"]["amplitude"])
                                           ).tolist()
     return Scenario.from_dict(document, source=PAPER_SCARA)
+
+
+def docs_table_cells(study_main, markers, rows, tmp_path) -> list[list[str]]:
+    """A study's docs table written from a JSON of `rows` (`study_main` with --from-json
+    into a page of nothing but its markers, what surrounds them kept), as the cells of each
+    line between the markers, the header and the rule included."""
+    json_path, docs = tmp_path / "study.json", tmp_path / "page.md"
+    json_path.write_text(json.dumps({"rows": rows}))
+    docs.write_text("before\n" + "\n".join(markers) + "\nafter\n")
+    assert study_main(["--from-json", "--json", str(json_path), "--docs", str(docs)]) == 0
+    text = docs.read_text()
+    assert text.startswith("before\n") and text.endswith("after\n")
+    lines = text.split(markers[0])[1].split(markers[1])[0].strip().splitlines()
+    return [[c.strip() for c in line.strip("|").split("|")] for line in lines]

@@ -5,7 +5,6 @@ E_A entries are checked against the time mean of |e| (trapezoid rule, docs/metho
 runs built here by hand, and the table's cells are parsed back against the JSON."""
 
 import copy
-import json
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from apfc.scenario import Scenario
 from apfc.scenario.shipped import PAPER_SCARA, with_sensing
 from apfc.simulation import simulate
 from apfc.studies import default_law
-from scenario_helpers import half_cycle_scara
+from scenario_helpers import docs_table_cells, half_cycle_scara
 
 HALF = 0.5  # the cycle in half the time (1.1 s) over half the amplitude: the same speeds
 CYCLES = 1
@@ -70,16 +69,9 @@ def test_the_sensing_entry_is_one_cycle_under_coarse_sensing_with_a_delay(scenar
 
 
 def test_the_docs_table_from_the_json_reads_back(row, tmp_path):
-    json_path, docs = tmp_path / "default_law.json", tmp_path / "default-law.md"
-    json_path.write_text(json.dumps({"rows": [row]}))
-    docs.write_text("before\n" + "\n".join(default_law.MARKERS) + "\nafter\n")
-    assert default_law.main(["--from-json", "--json", str(json_path), "--docs", str(docs)]) == 0
-    text = docs.read_text()
-    assert text.startswith("before\n") and text.endswith("after\n")
-    lines = text.split(default_law.MARKERS[0])[1].split(default_law.MARKERS[1])[0].strip()
-    lines = lines.splitlines()
+    lines = docs_table_cells(default_law.main, default_law.MARKERS, [row], tmp_path)
     assert len(lines) == 3  # header, rule, the one scenario
-    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    cells = lines[2]
     assert len(cells) == 9 and cells[0] == "paper_scara"
     s = row["sensing"]
     assert float(cells[2]) == pytest.approx(s["pid"]["E_A"], rel=5e-3)

@@ -5,7 +5,6 @@ runs built another way: the default law with the scenario's own table setting
 composite_friction_forgetting (a tunable field, docs/method.md §9.6), which must be the
 same law bit for bit; and the table's cells are parsed back against the JSON."""
 
-import json
 
 import pytest
 
@@ -15,7 +14,7 @@ from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 from apfc.studies import separation, soak
 from apfc.studies.default_law import repeated
-from scenario_helpers import half_cycle_scara
+from scenario_helpers import docs_table_cells, half_cycle_scara
 
 HALF = 0.5
 
@@ -67,14 +66,10 @@ def test_the_soak_entry_is_the_soaks_own(scenario, row):
 
 
 def test_the_docs_table_from_the_json_reads_back(row, tmp_path):
-    json_path, docs = tmp_path / "separation.json", tmp_path / "default-law.md"
-    json_path.write_text(json.dumps({"rows": [row]}))
-    docs.write_text("before\n" + "\n".join(separation.MARKERS) + "\nafter\n")
-    assert separation.main(["--from-json", "--json", str(json_path), "--docs", str(docs)]) == 0
-    text = docs.read_text()
-    assert text.startswith("before\n") and text.endswith("after\n")
-    line = next(x for x in text.splitlines() if x.startswith("| paper_scara"))
-    cells = [c.strip() for c in line.strip("|").split("|")]
+    lines = docs_table_cells(separation.main, separation.MARKERS, [row], tmp_path)
+    assert len(lines) == 3  # header, rule, the one scenario
+    cells = lines[2]
+    assert cells[0] == "paper_scara"
     a, b = (row["variants"][v] for v in ("recommended_separated", "recommended"))
     assert float(cells[1]) == pytest.approx(a["soak"]["E_A_mean"] / b["soak"]["E_A_mean"],
                                             rel=5e-3)

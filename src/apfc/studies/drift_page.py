@@ -147,11 +147,16 @@ def _joints(values, digits: int = 2) -> str:
     return ", ".join("-" if x is None else fmt(x, digits) for x in values)
 
 
+def _named(document: dict, name: str, rows: str = "cases") -> dict | None:
+    """The case or warm-up row called exactly `name`, or None (an older diagnosis)."""
+    table = document["cases"] if rows == "cases" else document.get("warmup", {}).get("rows", [])
+    return next((c for c in table if c["name"] == name), None)
+
+
 def _case(document: dict, start: str) -> dict:
     """The case named `start`, else the first whose name starts with it."""
-    cases = document["cases"]
-    return next((c for c in cases if c["name"] == start), None) or \
-        next(c for c in cases if c["name"].startswith(start))
+    return _named(document, start) or \
+        next(c for c in document["cases"] if c["name"].startswith(start))
 
 
 def _diagnosis_lines(d: dict) -> list[str]:
@@ -285,12 +290,6 @@ def _gain_finding(diagnoses: list[dict]) -> list[str]:
             "which drifts over tens of minutes, spreads each event's transient over both; "
             "in these runs the gradient gain spreads less. Neither meets 10 % on every joint "
             "under good sensing."]
-
-
-def _named(document: dict, name: str, rows: str = "cases") -> dict | None:
-    """The case or warm-up row called exactly `name`, or None (an older diagnosis)."""
-    table = document["cases"] if rows == "cases" else document.get("warmup", {}).get("rows", [])
-    return next((c for c in table if c["name"] == name), None)
 
 
 def _separation_finding(diagnoses: list[dict]) -> list[str]:

@@ -65,11 +65,12 @@ def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_H
 
 
 def _ratio(row: dict, part: str) -> str:
-    a, b = (row["variants"][v][part] for v in ("recommended_separated", "recommended"))
-    if a.get("E_A" if part == "sensing" else "E_A_mean") is None or \
-            b.get("E_A" if part == "sensing" else "E_A_mean") is None:
-        return "-"
+    """The separated variant's E_A over the default's in `part` ("sensing" or "soak"),
+    with any status other than ok."""
     key = "E_A" if part == "sensing" else "E_A_mean"
+    a, b = (row["variants"][v][part] for v in ("recommended_separated", "recommended"))
+    if a.get(key) is None or b.get(key) is None:
+        return "-"
     flags = "".join(f" ({v['status']})" for v in (a, b) if v["status"] != "ok")
     return f"{fmt(a[key] / b[key], 3)}{flags}"
 
