@@ -206,6 +206,15 @@ def adaptive_step(robot, gains: AdaptiveGains, est: Estimates, q, v, q_d, v_d, a
 
 # ---------------------------------------------------------------- modifications, docs/method.md §9
 
+def first_order_hold_step(filtered, now, before, dt, T):
+    """One step of the filter 1/(T s + 1) for an input linear from `before` to `now` over dt:
+    y_k = a y_{k-1} + b_1 u_{k-1} + b_0 u_k, a = exp(-dt/T), b_0 = 1 - T (1 - a)/dt,
+    b_1 = T (1 - a)/dt - a (the ramp's exact response; docs/method.md (9.3a))."""
+    a = np.exp(-dt / T)
+    b0, b1 = 1.0 - T * (1.0 - a) / dt, T * (1.0 - a) / dt - a
+    return a * filtered + b1 * before + b0 * now
+
+
 @dataclass(frozen=True)
 class Modifications:
     """The options of the modified law, with the library's defaults (the paper's law)."""
@@ -231,6 +240,7 @@ class Modifications:
     composite_forgetting_scaled: bool = False
     composite_friction_forgetting: float | None = None
     composite_input: str = "commanded"
+    composite_signal_hold: str = "zero_order"
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -247,7 +257,8 @@ class Modifications:
                   composite_forgetting=self.composite_forgetting,
                   composite_forgetting_scaled=self.composite_forgetting_scaled,
                   composite_friction_forgetting=self.composite_friction_forgetting,
-                  composite_input=self.composite_input)
+                  composite_input=self.composite_input,
+                  composite_signal_hold=self.composite_signal_hold)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -271,6 +282,10 @@ class ModifiedAdaptiveReference:
     - composite_friction: x = (m, I, theta_FS) and the rows X_i = (w_i, F[xi_FS,i] at joint
       i's block); y = F[tau_{k-1}] - w_R; "implicit" solves the whole N x N system
       (1 + dt Gamma X^T R X) x^+ = x~ - dt Gamma X^T R (eps - X x_k);
+    - composite_signal_hold = "first_order": H_x v, D_x - C_x^T v and xi_FS are linear
+      between their samples, so from the second step on F_k = a F_{k-1} + b_1 u_{k-1} +
+      b_0 u_k with a = exp(-dt/T_f), b_0 = 1 - T_f (1 - a)/dt, b_1 = T_f (1 - a)/dt - a
+      (the exact response of 1/(T_f s + 1) to a ramp; the torque stays held);
     - composite_min_speed: R_i counts once |v_i| >= the bound has held for 3 T_f, else 0;
     - composite_gain = "least_squares": x~ = x_k - dt P g (g the tracking gradient) plus the
       leakage; then the batch RLS update of the rows with weights R_i dt,
@@ -300,6 +315,7 @@ class ModifiedAdaptiveReference:
         self.F_input = np.zeros(n)
         self.last_input = np.zeros(n)
         self.F_xi = np.zeros((n, 8))
+        self.previous = None  # (H_x v, bias, xi_FS) of the last step, first-order hold
         self.sliding = np.zeros(n)
         self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
         self.P = np.diag(self.P0)
@@ -397,8 +413,16 @@ class ModifiedAdaptiveReference:
             momentum = np.array([terms.H_R @ v, terms.H_m @ v, terms.H_I @ v])
             bias = np.array([terms.D_R - terms.C_R.T @ v, terms.D_m - terms.C_m.T @ v,
                              -terms.C_I.T @ v])
-            self.F_momentum += beta * (momentum - self.F_momentum)
-            self.F_bias += beta * (bias - self.F_bias)
+            ramp = mods.composite_signal_hold == "first_order" and self.previous is not None
+            if ramp:
+                def hold(filtered, now, before):
+                    return first_order_hold_step(filtered, now, before, g.dt,
+                                                 mods.composite_time_constant)
+                self.F_momentum = hold(self.F_momentum, momentum, self.previous[0])
+                self.F_bias = hold(self.F_bias, bias, self.previous[1])
+            else:
+                self.F_momentum += beta * (momentum - self.F_momentum)
+                self.F_bias += beta * (bias - self.F_bias)
             self.F_input += beta * (self.last_input - self.F_input)
             w = (momentum - self.F_momentum) / mods.composite_time_constant + self.F_bias
             y = self.F_input - w[0]
@@ -411,12 +435,16 @@ class ModifiedAdaptiveReference:
                                         self.sliding + g.dt)
                 R = np.where(self.sliding >= 3 * mods.composite_time_constant, R, 0.0)
             if mods.composite_friction:
-                self.F_xi += beta * (XFS - self.F_xi)
+                if ramp:
+                    self.F_xi = hold(self.F_xi, XFS, self.previous[2])
+                else:
+                    self.F_xi += beta * (XFS - self.F_xi)
                 eps = eps + np.einsum("ij,ij->i", self.F_xi, est.theta_FS)
                 X = np.zeros((n, 2 + 8 * n))
                 X[:, :2] = W
                 for i in range(n):
                     X[i, 2 + 8 * i: 2 + 8 * (i + 1)] = self.F_xi[i]
+            self.previous = (momentum, bias, XFS)
             if not mods.composite_friction:
                 dm += -g.gamma_m * (W[:, 0] @ (R * eps))
                 dI += -g.gamma_I * (W[:, 1] @ (R * eps))

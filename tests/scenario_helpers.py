@@ -150,3 +150,16 @@ def docs_table_cells(study_main, markers, rows, tmp_path) -> list[list[str]]:
     assert text.startswith("before\n") and text.endswith("after\n")
     lines = text.split(markers[0])[1].split(markers[1])[0].strip().splitlines()
     return [[c.strip() for c in line.strip("|").split("|")] for line in lines]
+
+
+def assert_comparison_cells(cells, candidate: dict, default: dict) -> None:
+    """One row of a comparison table (apfc.studies.separation.table) against its JSON
+    entries: the soak's and the sensing runs' E_A ratios, and the candidate's m^, I^ errors."""
+    assert float(cells[1]) == pytest.approx(candidate["soak"]["E_A_mean"]
+                                            / default["soak"]["E_A_mean"], rel=5e-3)
+    assert float(cells[2]) == pytest.approx(candidate["sensing"]["E_A"]
+                                            / default["sensing"]["E_A"], rel=5e-3)
+    m, inertia = (float(x.strip(" %")) for x in cells[4].split(","))
+    found = candidate["identification"]
+    assert m == pytest.approx(100 * found["m_error"], rel=5e-3, abs=1e-3)
+    assert inertia == pytest.approx(100 * found["I_error"], rel=5e-3, abs=1e-3)

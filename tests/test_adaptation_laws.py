@@ -106,6 +106,17 @@ def variants(n, rng):
         "information_applied": Modifications(**composite, composite_friction=True,
                                              composite_gain="information",
                                              composite_input="applied"),
+        # The filter's signals linear between samples (first-order hold), in the
+        # gradient, implicit and information forms
+        "composite_first_order": Modifications(**composite,
+                                               composite_signal_hold="first_order"),
+        "composite_friction_first_order": Modifications(
+            **composite, composite_friction=True, composite_step="implicit",
+            composite_signal_hold="first_order"),
+        "information_first_order": Modifications(**composite, composite_friction=True,
+                                                 composite_gain="information",
+                                                 composite_forgetting=0.7,
+                                                 composite_signal_hold="first_order"),
         "information_everything": Modifications(
             regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
             **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
@@ -125,7 +136,9 @@ def variants(n, rng):
                                   "information_scaled", "information_separated",
                                   "information_separated_scaled", "information_friction_kept",
                                   "information_leakage", "information_applied",
-                                  "information_everything"])
+                                  "information_everything", "composite_first_order",
+                                  "composite_friction_first_order",
+                                  "information_first_order"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""

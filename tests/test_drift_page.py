@@ -62,11 +62,11 @@ def test_the_diagnosis_section_holds_its_numbers():
         {"name": "coarse, the recommended law", "relative": [0.45, 0.06], "E_A_logged": 2e-4},
         {"name": "coarse, changed", "relative": [0.09, 0.08], "E_A_logged": 3e-4}]}
     text = drift_page.page([], [], [], [{**diagnosis(), "warmup": warm}])
-    assert "| coarse, the recommended law | 0.45, 0.06 | 0.0002 |" in text
+    assert "| coarse, the recommended law | 0.45, 0.06 | 0.0002 | - |" in text
     assert ("warm-up hour without a payload (coarse), the three changes give 0.09, 0.08 (within "
             "10 % on every joint) against the recommended law's 0.45, 0.06") in text
     assert "## Why the implied curve misses (goal 2)" in text
-    assert "| coarse, no torque limits | 0.46, 0.05, 0.01 | 0.0001 | 0.01, 0 |" in text
+    assert "| coarse, no torque limits | 0.46, 0.05, 0.01 | 0.0001 | 0.01, 0 | - |" in text
     assert "| the scenario's (0.015) | 1 | 0.33 | 0.33 | 0.46 | -0.3 | 0.72 |" in text
     # joint 2's Phi (0.06) is above its noise (0.01): named with its worst case, 0.05
     assert ("(switching term off: 0.42). Joint 2, whose Φ is above its noise, is within 0.05 in "
@@ -80,6 +80,41 @@ def test_the_diagnosis_section_holds_its_numbers():
     assert "under ideal sensing: -0.06." in text
     # lambda_0 / 10 (k = 5) against Phi >= 3 std (k = 3)
     assert "λ_0 / 10 gives joint 1 0.3 against 0.38." in text
+
+
+def test_the_hold_finding_and_where_goal_2_is_met():
+    # The stop-34 rows: the friction alone over the warm-up hour (within 10 %), the payload
+    # constant with the signals held and linear, and the events with every option.
+    d = diagnosis()
+    d["cases"] += [
+        {"name": drift_page.CONSTANT_HELD, "relative": [0.08, 0.12], "E_A_logged": 1e-5,
+         "saturated_share": [0, 0], "payload_end": [0.0166, -0.002]},
+        {"name": drift_page.CONSTANT_LINEAR, "relative": [0.08, 0.07], "E_A_logged": 1e-5,
+         "saturated_share": [0, 0], "payload_end": [0.0068, 0.001]}]
+    d["warmup"] = {"hours": 1.0, "rows": [
+        {"name": drift_page.FRICTION_ALONE, "relative": [0.079, 0.052], "E_A_logged": 8e-6},
+        {"name": drift_page.EVENTS_LINEAR, "relative": [0.09, 0.21], "E_A_logged": 2e-5},
+        {"name": drift_page.COARSE_LINEAR, "relative": [0.16, 0.14], "E_A_logged": 2e-4},
+        {"name": drift_page.HOUR_HELD, "relative": [0.089, 0.12], "E_A_logged": 1e-5},
+        {"name": drift_page.HOUR_LINEAR, "relative": [0.087, 0.067], "E_A_logged": 1e-5}]}
+    text = drift_page.page([], [], [], [d])
+    assert ("Over the warm-up hour with the payload constant: the scara 0.089, 0.12 held, "
+            "0.087, 0.067 linear (within 10 % on every joint).") in text
+    assert ("the scara 0.079, 0.052 (within 10 % on every joint). With the payload constant"
+            in text)
+    assert ("on the scara, 0.08, 0.12 with the signals held (m̂ 1.7 % off), 0.08, 0.07 linear "
+            "between samples (m̂ 0.68 % off; within 10 % on every joint)") in text
+    assert ("the scara under good sensing 0.09, 0.21 (not within 10 % on every joint); the "
+            "scara under coarse sensing 0.16, 0.14 (not within") in text
+    assert "| " + drift_page.CONSTANT_HELD + " | 0.08, 0.12 | 1e-05 | 0, 0 | 0.017, -0.002 |" \
+        in text
+    # the goals' paragraph names it only when every arm's friction-alone row is within 10 %
+    met = drift_page._findings([], [], [d])[-1]
+    assert met.endswith("It is met, on every joint of the scara (at most 7.9 %), over the same "
+                        "hour without the payload under good sensing with the velocity's lag "
+                        "compensated (the last findings below).")
+    d["warmup"]["rows"][0]["relative"] = [0.079, 0.11]
+    assert "It is met" not in drift_page._findings([], [], [d])[-1]
 
 
 def test_docs_drift_md_is_the_page_of_the_committed_json():

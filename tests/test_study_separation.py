@@ -14,7 +14,7 @@ from apfc.scenario.shipped import PAPER_SCARA
 from apfc.simulation import simulate
 from apfc.studies import separation, soak
 from apfc.studies.default_law import repeated
-from scenario_helpers import docs_table_cells, half_cycle_scara
+from scenario_helpers import assert_comparison_cells, docs_table_cells, half_cycle_scara
 
 HALF = 0.5
 
@@ -70,10 +70,5 @@ def test_the_docs_table_from_the_json_reads_back(row, tmp_path):
     assert len(lines) == 3  # header, rule, the one scenario
     cells = lines[2]
     assert cells[0] == "paper_scara"
-    a, b = (row["variants"][v] for v in ("recommended_separated", "recommended"))
-    assert float(cells[1]) == pytest.approx(a["soak"]["E_A_mean"] / b["soak"]["E_A_mean"],
-                                            rel=5e-3)
-    assert float(cells[2]) == pytest.approx(a["sensing"]["E_A"] / b["sensing"]["E_A"], rel=5e-3)
-    m, inertia = (float(x.strip(" %")) for x in cells[4].split(","))
-    assert m == pytest.approx(100 * a["identification"]["m_error"], rel=5e-3, abs=1e-3)
-    assert inertia == pytest.approx(100 * a["identification"]["I_error"], rel=5e-3, abs=1e-3)
+    assert_comparison_cells(cells, row["variants"]["recommended_separated"],
+                            row["variants"]["recommended"])

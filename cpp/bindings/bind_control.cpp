@@ -129,6 +129,9 @@ void bindControl(nb::module_& m) {
   nb::enum_<CompositeInput>(m, "CompositeInput")
       .value("commanded", CompositeInput::kCommanded)
       .value("applied", CompositeInput::kApplied);
+  nb::enum_<CompositeHold>(m, "CompositeHold")
+      .value("zero_order", CompositeHold::kZeroOrder)
+      .value("first_order", CompositeHold::kFirstOrder);
   nb::enum_<CompositeGain>(m, "CompositeGain")
       .value("gradient", CompositeGain::kGradient)
       .value("least_squares", CompositeGain::kLeastSquares)
@@ -180,7 +183,8 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_friction", &CompositeOptions::composite_friction)
       .def_rw("composite_min_speed", &CompositeOptions::composite_min_speed)
       .def_rw("composite_gate_memory", &CompositeOptions::composite_gate_memory)
-      .def_rw("composite_input", &CompositeOptions::composite_input);
+      .def_rw("composite_input", &CompositeOptions::composite_input)
+      .def_rw("composite_signal_hold", &CompositeOptions::composite_signal_hold);
   nb::class_<GainOptions>(m, "GainOptions")
       .def(nb::init<>())
       .def_rw("composite_gain", &GainOptions::composite_gain)

@@ -422,6 +422,11 @@ class CompositeInput(enum.Enum):
 
     applied = 1
 
+class CompositeHold(enum.Enum):
+    zero_order = 0
+
+    first_order = 1
+
 class CompositeGain(enum.Enum):
     gradient = 0
 
@@ -602,6 +607,12 @@ class CompositeOptions:
 
     @composite_input.setter
     def composite_input(self, arg: CompositeInput, /) -> None: ...
+
+    @property
+    def composite_signal_hold(self) -> CompositeHold: ...
+
+    @composite_signal_hold.setter
+    def composite_signal_hold(self, arg: CompositeHold, /) -> None: ...
 
 class GainOptions:
     def __init__(self) -> None: ...

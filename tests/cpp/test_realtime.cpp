@@ -197,9 +197,13 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
         information ? CompositeGain::kInformation : CompositeGain::kLeastSquares;
     g.gain.composite_forgetting = 0.1;
     // the default law's forgetting in information form (docs/method.md (9.5b)); separated:
-    // theta_FS's blocks forget 100 times slower ((9.5c))
     g.gain.composite_forgetting_scaled = information;
-    if (kind == "adaptive_separated") g.gain.composite_friction_forgetting = 1e-3;
+    // theta_FS's blocks forget 100 times slower ((9.5c)), and the filter's signals are
+    // linear between samples ((9.3a))
+    if (kind == "adaptive_separated") {
+      g.gain.composite_friction_forgetting = 1e-3;
+      g.composite.composite_signal_hold = CompositeHold::kFirstOrder;
+    }
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =
         CompositeInput::kApplied;  // the loops that clip report the applied torque

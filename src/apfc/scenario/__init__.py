@@ -288,6 +288,11 @@ class AdaptiveSpec(_Strict):
     # the composite target's torque: "applied" (after [actuation]'s limits) or "commanded"
     composite_input: Annotated[Literal["commanded", "applied"],
                                Part("composite", "choice")] = "commanded"
+    # how the filter sees the measured signals between samples: "zero_order" (each sample
+    # held, half a period early: a bias of ~dt/(2 T_f) in the inertial rows) or
+    # "first_order" (linear between samples; docs/method.md (9.3a))
+    composite_signal_hold: Annotated[Literal["zero_order", "first_order"],
+                                     Part("composite", "choice")] = "zero_order"
     # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
     # forgetting at composite_forgetting [1/s] (needs composite_friction); "information":
     # the same law kept as Omega = P^-1 (arrow-shaped, cheaper; forgets in Omega)

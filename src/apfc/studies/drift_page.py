@@ -107,7 +107,7 @@ def _growth(document: dict, controller: str) -> float | None:
     return row["window_E_A"][-1] / row["window_E_A"][0] if row else None
 
 
-def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
+def _findings(warmup: list[dict], no_payload: list[dict], diagnoses=()) -> list[str]:
     """What the tables show, with their numbers."""
     lines = ["What the tables show:", ""]
     ratios = [d["goals"].get("last_window_over_warm") for d in warmup + no_payload]
@@ -139,12 +139,33 @@ def _findings(warmup: list[dict], no_payload: list[dict]) -> list[str]:
                  "noise take up a share of the friction that θ̂_FS then leaves out, and on "
                  "the SCARA's vertical joint 3 the payload's weight is collinear with the "
                  "friction lines' common intercept. Below, too: the warm-up hour, without a "
-                 "payload and with it, with three of the law's tunable fields changed.")
+                 "payload and with it, with three of the law's tunable fields changed."
+                 + _met_sentence(diagnoses))
     return lines
+
+
+def _met_sentence(diagnoses) -> str:
+    """Where goal 2 is met: the warm-up hour with the friction alone, good sensing, the lag
+    compensated (each arm's diagnosis's row), if it is met on every arm."""
+    rows = [_named(d, FRICTION_ALONE, "warmup") for d in diagnoses]
+    if not rows or any(r is None or _within(r) != "within" for r in rows):
+        return ""
+    worst = max(max(x for x in r["relative"] if x is not None) for r in rows)
+    arms = " and ".join(f"the {d['robot']}" for d in diagnoses)
+    return (f" It is met, on every joint of {arms} (at most "
+            f"{fmt(100 * worst, 2)} %), over the same hour without the payload under good "
+            "sensing with the velocity's lag compensated (the last findings below).")
 
 
 def _joints(values, digits: int = 2) -> str:
     return ", ".join("-" if x is None else fmt(x, digits) for x in values)
+
+
+def _payload_cell(row: dict) -> str:
+    """m^/m - 1, I^/I - 1 at a case's end; "-" without a constant payload (or an older
+    diagnosis, which did not record it)."""
+    error = row.get("payload_end")
+    return "-" if error is None else _joints(error, 2)
 
 
 def _named(document: dict, name: str, rows: str = "cases") -> dict | None:
@@ -170,10 +191,11 @@ def _diagnosis_lines(d: dict) -> list[str]:
              f"{fmt(d['tail'])} s. Each case changes one thing against the one above it or "
              "against the study's loop:", "",
              "| case | implied curve vs true, relative, per joint | E_A (1-s samples) | "
-             "saturated share per joint |", "|---|---|---|---|"]
+             "saturated share per joint | m̂, Î vs true at the end, relative |",
+             "|---|---|---|---|---|"]
     for c in d["cases"]:
         lines.append(f"| {c['name']} | {_joints(c['relative'])} | {fmt(c['E_A_logged'], 3)} | "
-                     f"{_joints(c['saturated_share'])} |")
+                     f"{_joints(c['saturated_share'])} | {_payload_cell(c)} |")
     floor = d["floor"]
     lines += ["", f"The two-line model's own floor over the same speeds: its tangent lines "
               f"(8)-(9) at the law's v_sw give {_joints(floor['tangent_lines'])}; the lines "
@@ -198,10 +220,10 @@ def _diagnosis_lines(d: dict) -> list[str]:
                   "study's), the implied curve against the true curve of each moment over the "
                   f"last 10 minutes (`--add-warmup --warmup-hours {hours}` on the command "
                   "above):", "",
-                  "| case | implied curve vs true, relative, per joint | E_A (1-s samples) |",
-                  "|---|---|---|"]
-        lines += [f"| {r['name']} | {_joints(r['relative'])} | {fmt(r['E_A_logged'], 3)} |"
-                  for r in d["warmup"]["rows"]]
+                  "| case | implied curve vs true, relative, per joint | E_A (1-s samples) | "
+                  "m̂, Î vs true at the end, relative |", "|---|---|---|---|"]
+        lines += [f"| {r['name']} | {_joints(r['relative'])} | {fmt(r['E_A_logged'], 3)} | "
+                  f"{_payload_cell(r)} |" for r in d["warmup"]["rows"]]
     return lines + [""]
 
 
@@ -357,6 +379,67 @@ def _lag_finding(diagnoses: list[dict]) -> list[str]:
             "result." + _compensation_sentence(diagnoses)]
 
 
+FRICTION_ALONE = "good, lag compensated, the recommended law"  # a warm-up row's name
+CONSTANT_HELD = "good, lag compensated, the payload constant"  # ... cases' names
+CONSTANT_LINEAR = "good, lag compensated, the payload constant, first-order hold"
+EVENTS_LINEAR = ("good, the payload and its events, lag compensated, friction forgetting / 100, "
+                 "first-order hold")  # ... and the warm-up rows', per sensing
+COARSE_LINEAR = EVENTS_LINEAR.replace("good", "coarse", 1)
+HOUR_HELD = "good, the payload constant, lag compensated, the recommended law"  # warm-up rows
+HOUR_LINEAR = "good, the payload constant, lag compensated, first-order hold"
+
+
+def _hold_finding(diagnoses: list[dict]) -> list[str]:
+    """Good sensing with the lag compensated: the friction alone, the payload constant with
+    the composite filter's signals held and linear between samples (docs/method.md (9.3a)),
+    and the payload's events (the cases and warm-up rows added in stop 34)."""
+    alone, constant, constant_hours, hours = [], [], [], []
+    for d in diagnoses:
+        row = _named(d, FRICTION_ALONE, "warmup")
+        held, linear = _named(d, CONSTANT_HELD), _named(d, CONSTANT_LINEAR)
+        if row is None or held is None or linear is None:
+            continue
+        alone.append(f"the {d['robot']} {_joints(row['relative'])} ({_within(row)} 10 % on "
+                     "every joint)")
+        constant.append(f"on the {d['robot']}, {_joints(held['relative'])} with the signals "
+                        f"held (m̂ {_percent(held)} off), {_joints(linear['relative'])} "
+                        f"linear between samples (m̂ {_percent(linear)} off; "
+                        f"{_within(linear)} 10 % on every joint)")
+        hour_held, hour_linear = _named(d, HOUR_HELD, "warmup"), _named(d, HOUR_LINEAR, "warmup")
+        if hour_held and hour_linear:
+            constant_hours.append(f"the {d['robot']} {_joints(hour_held['relative'])} held, "
+                                  f"{_joints(hour_linear['relative'])} linear "
+                                  f"({_within(hour_linear)} 10 % on every joint)")
+        for name in (EVENTS_LINEAR, COARSE_LINEAR):
+            events = _named(d, name, "warmup")
+            if events:
+                hours.append(f"the {d['robot']} under {events['name'].split(',')[0]} sensing "
+                             f"{_joints(events['relative'])} ({_within(events)} 10 % on "
+                             "every joint)")
+    if not alone:
+        return []
+    return ["- **Without the payload's events, goal 2 is met under good sensing with the lag "
+            "compensated.** Over the warm-up hour with the friction alone the default law's "
+            "implied curve is within 10 % of the true warm curve: " + "; ".join(alone) + ". "
+            "With the payload constant (10 minutes, warm friction), what is left is m̂'s bias "
+            "from the composite filter, which takes the state's signals as held over each "
+            "period (docs/method.md (9.3a), `composite_signal_hold`), and which the SCARA's "
+            "vertical joint 3 takes up through the collinearity above: "
+            + "; ".join(constant) + "."
+            + (" Over the warm-up hour with the payload constant: " + "; ".join(constant_hours)
+               + "." if constant_hours else "")
+            + " With the events every 30 s (the study's loop) the "
+            "payload's transients stay in the lines, with the separation, the compensation "
+            "and the linear signals together over the warm-up hour: " + "; ".join(hours)
+            + ". Under coarse sensing the relay and the clipping above remain whatever the "
+            "payload does. None of the three options is on in the study's presets or the "
+            "default law (each would change every published run of that law)."]
+
+
+def _percent(row: dict) -> str:
+    return f"{fmt(100 * row['payload_end'][0], 2)} %"
+
+
 def _good_lag() -> float:
     """δ of the good preset's velocity estimate on the paper's SCARA (1 ms period)."""
     from apfc.scenario.shipped import PAPER_SCARA, with_sensing
@@ -442,6 +525,7 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         *_gain_finding(diagnoses),
         *_separation_finding(diagnoses),
         *_lag_finding(diagnoses),
+        *_hold_finding(diagnoses),
         "- **What would meet the goal without a payload, and is not in the default law.** "
         "Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "
@@ -526,7 +610,7 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
             "![warm-up of the Panda](img/warmup-panda.png)", "",
             "![E_A per window](img/warmup-windows.png)", "",
             "## The issue's goals, as measured", "", *_goals_lines(warmup), "",
-            *_findings(warmup, no_events), ""]
+            *_findings(warmup, no_events, diagnoses), ""]
     if no_events:
         out += ["## Friction alone: no payload", "",
                 f"`{COMMAND_NO_PAYLOAD}`. The feedforward baseline has no payload model (nor "

@@ -56,6 +56,9 @@ EXACT_NO_FILTER = {"velocity": "exact", "velocity_filter": 0.0}
 # ... and the estimate's lag added back with the reference's acceleration ([sensing]
 # velocity_lag_compensation, docs/method.md §9.2)
 LAG_COMPENSATED = {"velocity_lag_compensation": True}
+# The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
+# they bias m^ by order dt, which a vertical joint's friction lines take up.
+FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,16 @@ CASES = (
     Case("good, the velocity's lag compensated", "good", sensing_fields=LAG_COMPENSATED),
     Case("payload events, good sensing, lag compensated, friction forgetting / 100", "good",
          payload="events", sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED),
+    # What is left with the payload constant: m^'s bias from the filter's hold (stop 34)
+    Case("ideal sensing, the payload constant, first-order hold", "ideal", payload="constant",
+         adaptive_fields=FIRST_ORDER_HOLD),
+    Case("good, lag compensated, the payload constant", "good", payload="constant",
+         sensing_fields=LAG_COMPENSATED),
+    Case("good, lag compensated, the payload constant, first-order hold", "good",
+         payload="constant", sensing_fields=LAG_COMPENSATED, adaptive_fields=FIRST_ORDER_HOLD),
+    Case("payload events, good sensing, lag compensated, friction forgetting / 100, "
+         "first-order hold", "good", payload="events", sensing_fields=LAG_COMPENSATED,
+         adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}),
 )
 
 
@@ -189,7 +202,19 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max, tail: floa
             "relative": tracking["relative"], "rms": tracking["rms"],
             "E_A_logged": float(error.mean()), "saturated_share": saturated.mean(axis=0).tolist(),
             "theta_FS_end": theta[-1].tolist(), "wall_time": wall,
+            # (m^, I^) / (m, I) - 1 at the end; None without a payload
+            "payload_end": payload_error(experiment, estimates[-1, :2]),
             "box_use": box_use(experiment, theta).tolist()}
+
+
+def payload_error(experiment, estimate) -> list | None:
+    """(m^/m - 1, I^/I - 1) of the estimates against the run's constant payload; None for a
+    run without one (the friction alone) or whose payload changes (the events)."""
+    scenario = experiment.scenario
+    mass, inertia = scenario.payload.mass, scenario.payload.inertia
+    if scenario.payload_events or not (mass > 0 and inertia > 0):
+        return None
+    return [float(estimate[0] / mass - 1.0), float(estimate[1] / inertia - 1.0)]
 
 
 def box_use(experiment, theta) -> np.ndarray:
@@ -296,7 +321,32 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      adaptive_fields=SEPARATED),
                 Case("coarse, the payload and its events, lag compensated, friction "
                      "forgetting / 100", "coarse", payload="events",
-                     sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED))
+                     sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED),
+                # which of the events and the sensing keeps goal 2 from being met: the
+                # friction alone and the payload constant, under good sensing with the lag
+                # compensated (added 2026-12-18, stop 34)
+                Case("good, the recommended law", "good"),
+                Case("good, lag compensated, the recommended law", "good",
+                     sensing_fields=LAG_COMPENSATED),
+                Case("coarse, lag compensated, friction forgetting / 100", "coarse",
+                     sensing_fields=LAG_COMPENSATED, adaptive_fields=SEPARATED),
+                Case("good, the payload constant, lag compensated, the recommended law",
+                     "good", payload="constant", sensing_fields=LAG_COMPENSATED),
+                Case("good, the payload constant, lag compensated, friction forgetting / 100",
+                     "good", payload="constant", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields=SEPARATED),
+                # ... and the filter's signals linear between the samples
+                Case("good, the payload constant, lag compensated, first-order hold", "good",
+                     payload="constant", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields=FIRST_ORDER_HOLD),
+                Case("good, the payload and its events, lag compensated, friction forgetting "
+                     "/ 100, first-order hold", "good", payload="events",
+                     sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}),
+                Case("coarse, the payload and its events, lag compensated, friction "
+                     "forgetting / 100, first-order hold", "coarse", payload="events",
+                     sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 

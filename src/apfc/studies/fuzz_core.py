@@ -171,8 +171,13 @@ def adaptive_gains(draw: Draw, c: Context):
         g.gain.composite_gain = (c.core.CompositeGain.least_squares if law == "least_squares"
                                  else c.core.CompositeGain.gradient)
         g.gain.composite_forgetting = positive(draw, 0.1)
-        g.composite.composite_input = (c.core.CompositeInput.applied if draw.integer(0, 1)
+        applied = draw.integer(0, 1)
+        g.composite.composite_input = (c.core.CompositeInput.applied if applied
                                        else c.core.CompositeInput.commanded)
+        # the first-order hold rides on that draw (no draw of its own: the seeds of
+        # REGRESSIONS keep their inputs)
+        g.composite.composite_signal_hold = (c.core.CompositeHold.first_order if applied
+                                             else c.core.CompositeHold.zero_order)
     if draw.integer(0, 3) == 0:
         g.box.m_bounds = c.core.Bounds(*sorted((value(draw), value(draw))))
     if draw.integer(0, 3) == 0:

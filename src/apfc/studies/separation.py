@@ -12,23 +12,48 @@ that docs/default-law.md's "Time-scale separation" table is made from.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from apfc.controllers import registry
-from apfc.controllers.variants import FRICTION_FORGETTING, sensing_spec
+from apfc.controllers.variants import FRICTION_FORGETTING, scenario_document, sensing_spec
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
 from apfc.simulation import SimulationDiverged, simulate
 from apfc.studies import soak
 from apfc.studies.default_law import SENSING, arms_parser, repeated, run_study
 
-VARIANTS = ("recommended", "recommended_separated")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """What the default law is compared with: a named variant, with `fields` more set in
+    the scenario's own [controllers.adaptive] table (tunable fields of the default law),
+    reported under `key` in the JSON and as `label` in the table."""
+    key: str
+    variant: str
+    label: str
+    fields: dict = field(default_factory=dict)
+
+
+DEFAULT = Candidate("recommended", "recommended", "default")
+SEPARATED = Candidate("recommended_separated", "recommended_separated", "separated")
+VARIANTS = (DEFAULT.key, SEPARATED.key)
 CYCLES = 5  # default_law's coarse_delay1 runs
 SOAK_HOURS = 0.05  # three minutes: six payload events
 MARKERS = "<!-- separation table: begin -->", "<!-- separation table: end -->"
 # The scenario whose two-cycle I^ the separation costs most among the shipped ones: its
 # identification after more cycles, to see whether the gap closes.
 LATER = {"ur5": (3, 10)}
+
+
+def with_fields(scenario: Scenario, fields: dict) -> Scenario:
+    """The scenario with `fields` set in its [controllers.adaptive] table."""
+    if not fields:
+        return scenario
+    document = scenario_document(scenario)  # the table's own fields, then these
+    document["controllers"]["adaptive"].update(fields)
+    return Scenario.from_dict(document, source=Path(scenario.source) if scenario.source else None)
 
 
 def _sensed(scenario: Scenario, variant: str, cycles: int) -> dict:
@@ -44,12 +69,15 @@ def _sensed(scenario: Scenario, variant: str, cycles: int) -> dict:
     return {"status": metrics["status"], "E_A": metrics["E_A"]}
 
 
-def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_HOURS) -> dict:
-    """One scenario, both variants: identification (where the scenario has no payload
-    events), the coarse_delay1 cycles, and the soak with events."""
+def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_HOURS,
+            candidate: Candidate = SEPARATED) -> dict:
+    """One scenario, the default law and the candidate: identification (where the scenario
+    has no payload events), the coarse_delay1 cycles, and the soak with events."""
     row = {"scenario": scenario.name, "nv": scenario.robot_model().nv, "variants": {}}
     tau_max = soak.torque_limits(scenario)
-    for variant in VARIANTS:
+    for compared in (DEFAULT, candidate):
+        variant, own = compared.variant, scenario
+        scenario = with_fields(own, compared.fields)
         entry = {"sensing": _sensed(scenario, variant, cycles)}
         if not scenario.payload_events:
             found = soak.identification(scenario, variant, cycles=2)
@@ -60,15 +88,16 @@ def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_H
                     k: found[k] for k in ("m_error", "I_error")}
         result = soak.soak(scenario, variant, SENSING, soak_hours, tau_max).summary()
         entry["soak"] = {k: result[k] for k in ("E_A_mean", "status", "diverged_at", "cpu_time")}
-        row["variants"][variant] = entry
+        row["variants"][compared.key] = entry
+        scenario = own
     return row
 
 
-def _ratio(row: dict, part: str) -> str:
-    """The separated variant's E_A over the default's in `part` ("sensing" or "soak"),
-    with any status other than ok."""
+def _ratio(row: dict, part: str, candidate: Candidate = SEPARATED) -> str:
+    """The candidate's E_A over the default's in `part` ("sensing" or "soak"), with any
+    status other than ok."""
     key = "E_A" if part == "sensing" else "E_A_mean"
-    a, b = (row["variants"][v][part] for v in ("recommended_separated", "recommended"))
+    a, b = (row["variants"][v][part] for v in (candidate.key, DEFAULT.key))
     if a.get(key) is None or b.get(key) is None:
         return "-"
     flags = "".join(f" ({v['status']})" for v in (a, b) if v["status"] != "ok")
@@ -83,23 +112,33 @@ def _identified(row: dict, variant: str) -> str:
             f"{fmt(100 * found['I_error'], 3, signed=True)} %")
 
 
-def table(rows: list[dict]) -> str:
-    lines = ["| scenario | 3 min, coarse_delay1, payload events: E_A separated / default | "
-             f"{SENSING}, {CYCLES} cycles, no events: separated / default | m̂, Î after 2 "
-             "cycles, default | separated |", "|---|---|---|---|---|"]
+def table(rows: list[dict], candidate: Candidate = SEPARATED) -> str:
+    name = candidate.label
+    lines = [f"| scenario | 3 min, coarse_delay1, payload events: E_A {name} / default | "
+             f"{SENSING}, {CYCLES} cycles, no events: {name} / default | m̂, Î after 2 "
+             f"cycles, default | {name} |", "|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['scenario']} | {_ratio(r, 'soak')} | {_ratio(r, 'sensing')} | "
-                     f"{_identified(r, 'recommended')} | "
-                     f"{_identified(r, 'recommended_separated')} |")
+        lines.append(f"| {r['scenario']} | {_ratio(r, 'soak', candidate)} | "
+                     f"{_ratio(r, 'sensing', candidate)} | {_identified(r, DEFAULT.key)} | "
+                     f"{_identified(r, candidate.key)} |")
     return "\n".join(lines)
 
 
+def compare(argv, description: str, candidate: Candidate, json_default: str, markers,
+            header: dict) -> int:
+    """The study's command for one candidate: measure every scenario, write the JSON and
+    the table between `markers` in --docs."""
+    args = arms_parser(description, json_default).parse_args(argv)
+    return run_study(args, lambda scenario: measure(scenario, candidate=candidate),
+                     f"out/{candidate.key}",
+                     {**header, "sensing": SENSING, "cycles": CYCLES, "soak_hours": SOAK_HOURS},
+                     lambda rows: table(rows, candidate), markers)
+
+
 def main(argv=None) -> int:
-    args = arms_parser(__doc__.splitlines()[0],
-                       "docs/results/default-law/separation.json").parse_args(argv)
-    return run_study(args, measure, "out/separation",
-                     {"friction_forgetting": FRICTION_FORGETTING, "sensing": SENSING,
-                      "cycles": CYCLES, "soak_hours": SOAK_HOURS}, table, MARKERS)
+    return compare(argv, __doc__.splitlines()[0], SEPARATED,
+                   "docs/results/default-law/separation.json", MARKERS,
+                   {"friction_forgetting": FRICTION_FORGETTING})
 
 
 if __name__ == "__main__":

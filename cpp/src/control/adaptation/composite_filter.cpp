@@ -23,6 +23,9 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
       last_input_(Vector::Zero(robot_->nv())),
       eps_(Vector::Zero(robot_->nv())),
       filtered_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
+      previous_momentum_(Matrix::Zero(robot_->nv(), 3)),
+      previous_bias_(Matrix::Zero(robot_->nv(), 3)),
+      previous_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
       last_friction_torque_(Vector::Zero(robot_->nv())),
       weight_(Vector::Ones(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
@@ -47,6 +50,10 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
   // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
   filter_rate_ = 1.0 / T_f;
   filter_gain_ = -std::expm1(-dt / T_f);
+  // Exact for an input linear between the samples (first-order hold): y_k = y_(k-1) +
+  // g (u_(k-1) - y_(k-1)) + r (u_k - u_(k-1)), r = 1 - (T_f/dt) g (docs/method.md (9.3a)).
+  if (options.composite_signal_hold == CompositeHold::kFirstOrder)
+    ramp_gain_ = 1.0 - (T_f / dt) * filter_gain_;
 }
 
 void CompositeFilter::observeApplied(const VectorCRef& tau_applied) {
@@ -63,6 +70,10 @@ void CompositeFilter::reset() {
   filtered_input_.setZero();
   last_input_.setZero();
   W_.setZero();
+  previous_momentum_.setZero();
+  previous_bias_.setZero();
+  previous_xi_FS_.setZero();
+  has_previous_ = false;
   eps_.setZero();
   filtered_xi_FS_.setZero();
   last_friction_torque_.setZero();
@@ -84,8 +95,20 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
   }
   // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
   computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
-  filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
-  filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
+  const bool first_order = ramp_gain_ != 0.0 && has_previous_;
+  if (first_order) {
+    filtered_momentum_ += filter_gain_ * (previous_momentum_ - filtered_momentum_) +
+                          ramp_gain_ * (momentum_ - previous_momentum_);
+    filtered_bias_ +=
+        filter_gain_ * (previous_bias_ - filtered_bias_) + ramp_gain_ * (bias_ - previous_bias_);
+  } else {
+    filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
+    filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
+  }
+  if (ramp_gain_ != 0.0) {
+    previous_momentum_ = momentum_;
+    previous_bias_ = bias_;
+  }
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
   // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
   momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
@@ -95,11 +118,18 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
     // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
     // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
     // the reversals, where xi_FS switches; docs/method.md §9.5).
-    filtered_xi_FS_ += filter_gain_ * (xi_FS - filtered_xi_FS_);
+    if (first_order) {
+      filtered_xi_FS_ += filter_gain_ * (previous_xi_FS_ - filtered_xi_FS_) +
+                         ramp_gain_ * (xi_FS - previous_xi_FS_);
+    } else {
+      filtered_xi_FS_ += filter_gain_ * (xi_FS - filtered_xi_FS_);
+    }
+    if (ramp_gain_ != 0.0) previous_xi_FS_ = xi_FS;
     for (Eigen::Index i = 0; i < eps_.size(); ++i) {
       eps_[i] += filtered_xi_FS_.row(i).dot(x.theta_FS.row(i));
     }
   }
+  has_previous_ = true;
 }
 
 }  // namespace apfc

@@ -51,10 +51,16 @@ class CompositeFilter {
   CompositeOptions options_;
   double dt_;
   double filter_gain_ = 0.0, filter_rate_ = 0.0;  // 1 - exp(-dt/T_f), 1/T_f
+  // composite_signal_hold = "first_order": the weight of the step u_k - u_(k-1) of a signal
+  // linear between its samples, 1 - (T_f/dt)(1 - exp(-dt/T_f)); 0 holds each sample
+  double ramp_gain_ = 0.0;
+  bool has_previous_ = false;  // a previous sample of the signals (after the first update)
   // The filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I) and of the input.
   Matrix filtered_momentum_, filtered_bias_, momentum_, bias_, W_;
   Vector filtered_input_, last_input_, eps_;
   FrictionRows filtered_xi_FS_;
+  Matrix previous_momentum_, previous_bias_;  // the last samples of H_x v and the bias
+  FrictionRows previous_xi_FS_;               // ... and of xi_FS (first-order hold)
   Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
   Vector weight_;                // R per joint
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i

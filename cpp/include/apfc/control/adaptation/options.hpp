@@ -43,6 +43,14 @@ enum class CompositeInput {
   kApplied,    // ... as applied, after the actuators' limits (Controller::observeAppliedTorque)
 };
 
+// How the filter F sees the state's signals (H_x q', -C_x^T q' + D_x, xi_FS) between two
+// samples. The torque is held by the actuator, so its filter is exact either way.
+enum class CompositeHold {
+  kZeroOrder,   // each sample held over the period before it: F[p] runs half a period early,
+                // which scales w_x's inertial part by ~(1 - dt / (2 T_f)) (docs/method.md §9.5)
+  kFirstOrder,  // linear between the samples: exact for a ramp, the bias O(dt^2)
+};
+
 enum class CompositeGain {
   kGradient,      // the diagonal gains gamma_m, gamma_I, Gamma_FS
   kLeastSquares,  // Slotine & Li's P(t) on x = (m, I, theta_FS) (docs/method.md §9.5)
@@ -94,6 +102,7 @@ struct CompositeOptions {
   Vector composite_min_speed;
   double composite_gate_memory = 3.0;  // that hold, in T_f (> 0)
   CompositeInput composite_input = CompositeInput::kCommanded;
+  CompositeHold composite_signal_hold = CompositeHold::kZeroOrder;
 };
 
 // The gain of x = (m, I, theta_FS): diagonal, or the least-squares P(t) (§9.5).
