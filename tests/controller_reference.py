@@ -241,6 +241,7 @@ class Modifications:
     composite_friction_forgetting: float | None = None
     composite_input: str = "commanded"
     composite_signal_hold: str = "zero_order"
+    composite_payload_restart: bool = False
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -258,7 +259,8 @@ class Modifications:
                   composite_forgetting_scaled=self.composite_forgetting_scaled,
                   composite_friction_forgetting=self.composite_friction_forgetting,
                   composite_input=self.composite_input,
-                  composite_signal_hold=self.composite_signal_hold)
+                  composite_signal_hold=self.composite_signal_hold,
+                  composite_payload_restart=self.composite_payload_restart)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -302,6 +304,8 @@ class ModifiedAdaptiveReference:
       x~ = x_k plus the leakage; x = x~ - Omega^-1 (dt g + X^T diag(R_i dt) e),
       e = eps + X (x~ - x_k); the projection with P e_j = Omega^-1 e_j, all by
       np.linalg.solve;
+    - composite_payload_restart (payload_changed, information form): Omega's (m, I) rows and
+      columns back to Omega_0's;
     - leakage -sigma gamma (x - x_0), times ||S_delta|| (payload) or |S_delta,i| (friction)
       for the e-modification;
     - projection: clip to the box after the step ("robust" adds >= 0 for m, I, theta_FD).
@@ -356,6 +360,15 @@ class ModifiedAdaptiveReference:
                     column = np.linalg.solve(self.Omega, np.eye(x.size)[j])
                     x = x - column * excess / column[j]
         return x
+
+    def payload_changed(self):
+        """composite_payload_restart (information form): Omega's (m, I) rows and columns go
+        back to Omega_0's, so the head is Omega_0's and its coupling to theta_FS is 0; the
+        friction's part of Omega and the estimates stay (docs/method.md (9.5d))."""
+        if self.mods.composite_payload_restart and self.mods.composite_gain == "information":
+            self.Omega[:2, :] = 0.0
+            self.Omega[:, :2] = 0.0
+            self.Omega[:2, :2] = np.diag(self.Omega0[:2])
 
     def observe(self, tau_applied):
         """composite_input = "applied": the target's input is the applied torque (minus the

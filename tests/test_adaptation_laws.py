@@ -117,6 +117,12 @@ def variants(n, rng):
                                                  composite_gain="information",
                                                  composite_forgetting=0.7,
                                                  composite_signal_hold="first_order"),
+        # ... with the payload's information restarted at step 6 (a grasp the program knows)
+        "information_restart": Modifications(**composite, composite_friction=True,
+                                             composite_gain="information",
+                                             composite_forgetting=0.7,
+                                             composite_forgetting_scaled=True,
+                                             composite_payload_restart=True),
         "information_everything": Modifications(
             regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
             **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
@@ -138,7 +144,7 @@ def variants(n, rng):
                                   "information_leakage", "information_applied",
                                   "information_everything", "composite_first_order",
                                   "composite_friction_first_order",
-                                  "information_first_order"])
+                                  "information_first_order", "information_restart"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -149,6 +155,9 @@ def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     reference = ModifiedAdaptiveReference(robot, gains, mods, Estimates.zeros(n))
     for k in range(12):
         sample = random_sample(robot, rng, gains.v_sw, k, outside=k % 3 != 0)
+        if k == 6:  # a payload change the program knows of (nothing unless restarted)
+            controller.payload_changed()
+            reference.payload_changed()
         old = reference.est
         expected = reference.step(*sample)
         tau, status = controller.step(0.01 * k, *sample)
@@ -421,6 +430,10 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_friction=True, composite_gain="least_squares",
           composite_friction_forgetting=1e-3), "composite_friction_forgetting needs"),
     (dict(composite=True, composite_friction_forgetting=1e-3), "composite_friction_forgetting needs"),
+    # the payload's restart (9.5d): the information form's
+    (dict(composite=True, composite_friction=True, composite_gain="least_squares",
+          composite_payload_restart=True), "composite_payload_restart needs"),
+    (dict(composite=True, composite_payload_restart=True), "composite_payload_restart needs"),
     (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_min_speed=[0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_input="measured"), "composite_input"),
@@ -497,23 +510,26 @@ def test_the_default_law_is_the_scaled_information_form_and_takes_the_covariance
         variants.default_modifications(Scenario.from_dict(document, source=PAPER_SCARA))
 
 
-def test_a_table_may_set_the_friction_forgetting_for_the_default_law(capsys, tmp_path):
-    """composite_friction_forgetting (docs/method.md (9.5c)) is a tunable field of the
-    default law: a table that keeps the paper's gradient gain and sets it loads, the default
-    law takes it (its Omega then forgets the friction's blocks at that rate), and running
-    the paper's law on it is the one-line PaperLawFieldError naming the field, at the CLI
-    too; with the covariance form asked for, loading is the core's one-line error."""
+@pytest.mark.parametrize("field, value", [("composite_friction_forgetting", 2e-3),
+                                          ("composite_payload_restart", True)])
+def test_a_table_may_set_an_information_field_for_the_default_law(capsys, tmp_path, field,
+                                                                   value):
+    """composite_friction_forgetting (docs/method.md (9.5c)) and composite_payload_restart
+    ((9.5d)) are tunable fields of the default law: a table that keeps the paper's gradient
+    gain and sets one loads, the default law takes it, and running the paper's law on it is
+    the one-line PaperLawFieldError naming the field, at the CLI too; with the covariance
+    form asked for, loading is the core's one-line error."""
     import tomli_w
 
     from apfc.cli import main
     from apfc.controllers import variants
 
     document = copy.deepcopy(PAPER)
-    document["controllers"]["adaptive"]["composite_friction_forgetting"] = 2e-3
+    document["controllers"]["adaptive"][field] = value
     scenario = Scenario.from_dict(document, source=PAPER_SCARA)
-    assert variants.default_modifications(scenario)["composite_friction_forgetting"] == 2e-3
+    assert variants.default_modifications(scenario)[field] == value
     scenario.build().controller("adaptive")
-    with pytest.raises(variants.PaperLawFieldError, match="composite_friction_forgetting"):
+    with pytest.raises(variants.PaperLawFieldError, match=field):
         scenario.build().controller("adaptive_paper")
     with pytest.raises(variants.PaperLawFieldError):
         scenario.build().controller("adaptive_robust")
@@ -521,11 +537,11 @@ def test_a_table_may_set_the_friction_forgetting_for_the_default_law(capsys, tmp
     path.write_text(tomli_w.dumps(document))
     assert main(["simulate", str(path), "--controller", "adaptive_paper"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "composite_friction_forgetting" in err[0], err
+    assert len(err) == 1 and field in err[0], err
     document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
                                                composite_step="implicit",
                                                composite_gain="least_squares")
-    with pytest.raises(ValueError, match="composite_friction_forgetting needs"):
+    with pytest.raises(ValueError, match=f"{field} needs"):
         Scenario.from_dict(document, source=PAPER_SCARA)
 
 

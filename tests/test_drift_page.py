@@ -112,9 +112,36 @@ def test_the_hold_finding_and_where_goal_2_is_met():
     met = drift_page._findings([], [], [d])[-1]
     assert met.endswith("It is met, on every joint of the scara (at most 7.9 %), over the same "
                         "hour without the payload under good sensing with the velocity's lag "
-                        "compensated (the last findings below).")
+                        "compensated. Under coarse sensing it is not met (the last findings "
+                        "below).")
     d["warmup"]["rows"][0]["relative"] = [0.079, 0.11]
     assert "It is met" not in drift_page._findings([], [], [d])[-1]
+
+
+def test_the_restart_finding_names_its_cases():
+    d = diagnosis()
+    d["cases"] += [
+        {"name": drift_page.RESTARTED_IDEAL, "relative": [0.083, 0.28], "E_A_logged": 2e-5,
+         "saturated_share": [0, 0]},
+        {"name": drift_page.EVERY_OPTION, "relative": [0.082, 0.078], "E_A_logged": 2e-5,
+         "saturated_share": [0, 0]}]
+    d["warmup"] = {"hours": 1.0, "rows": [
+        {"name": drift_page.FRICTION_ALONE, "relative": [0.079, 0.052], "E_A_logged": 8e-6},
+        {"name": drift_page.EVERY_OPTION_HOUR.format(sensing="good"), "relative": [0.09, 0.08],
+         "E_A_logged": 2e-5},
+        {"name": drift_page.EVERY_OPTION_HOUR.format(sensing="coarse"),
+         "relative": [0.16, 0.06], "E_A_logged": 2e-4}]}
+    text = drift_page.page([], [], [], [d])
+    # every option within 10 % over the hour with the events: the goals' paragraph says so
+    assert ("with the payload's events (at most 9 %) when the law also knows the events' "
+            "times") in drift_page._findings([], [], [d])[-1]
+    # the events without the restart: the diagnosis's "ideal sensing, the payload and ..."
+    # case (k = 11: 0.06, 0.05, 0.11)
+    assert "the restart alone gives on the scara 0.083, 0.28 against 0.06, 0.05, 0.11" in text
+    assert "over 10 minutes: the scara 0.082, 0.078 (within 10 % on every joint)." in text
+    assert ("Over the warm-up hour with the events: the scara under good sensing 0.09, 0.08 "
+            "(within 10 % on every joint); the scara under coarse sensing 0.16, 0.06 (not "
+            "within 10 % on every joint).") in text
 
 
 def test_docs_drift_md_is_the_page_of_the_committed_json():

@@ -78,6 +78,8 @@ void bindControl(nb::module_& m) {
             c.observeAppliedTorque(tau);
           },
           nb::arg("tau"), "the torque the actuators applied for the last step's command")
+      .def("payload_changed", &Controller::payloadChanged,
+           "the payload changed now (a grasp or a release the robot program knows of)")
       .def_prop_ro("S", [](const Controller& c) { return c.S(); })
       .def_prop_ro("num_estimates", &Controller::numEstimates)
       .def("estimates_vector", [](const Controller& c) {
@@ -190,7 +192,8 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_gain", &GainOptions::composite_gain)
       .def_rw("composite_forgetting", &GainOptions::composite_forgetting)
       .def_rw("composite_forgetting_scaled", &GainOptions::composite_forgetting_scaled)
-      .def_rw("composite_friction_forgetting", &GainOptions::composite_friction_forgetting);
+      .def_rw("composite_friction_forgetting", &GainOptions::composite_friction_forgetting)
+      .def_rw("composite_payload_restart", &GainOptions::composite_payload_restart);
 
   nb::class_<AdaptiveGains>(m, "AdaptiveGains")
       .def(nb::init<>())

@@ -342,6 +342,11 @@ class Controller:
     def observe_applied_torque(self, tau: Annotated[NDArray[numpy.float64], dict(shape=(None,), writable=False)]) -> None:
         """the torque the actuators applied for the last step's command"""
 
+    def payload_changed(self) -> None:
+        """
+        the payload changed now (a grasp or a release the robot program knows of)
+        """
+
     @property
     def S(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]: ...
 
@@ -640,6 +645,12 @@ class GainOptions:
 
     @composite_friction_forgetting.setter
     def composite_friction_forgetting(self, arg: float | None, /) -> None: ...
+
+    @property
+    def composite_payload_restart(self) -> bool: ...
+
+    @composite_payload_restart.setter
+    def composite_payload_restart(self, arg: bool, /) -> None: ...
 
 class AdaptiveGains:
     def __init__(self) -> None: ...

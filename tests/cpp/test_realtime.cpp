@@ -198,11 +198,12 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.gain.composite_forgetting = 0.1;
     // the default law's forgetting in information form (docs/method.md (9.5b)); separated:
     g.gain.composite_forgetting_scaled = information;
-    // theta_FS's blocks forget 100 times slower ((9.5c)), and the filter's signals are
-    // linear between samples ((9.3a))
+    // theta_FS's blocks forget 100 times slower ((9.5c)), the filter's signals are linear
+    // between samples ((9.3a)), and the loops' payload events restart m^, I^ ((9.5d))
     if (kind == "adaptive_separated") {
       g.gain.composite_friction_forgetting = 1e-3;
       g.composite.composite_signal_hold = CompositeHold::kFirstOrder;
+      g.gain.composite_payload_restart = true;
     }
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =

@@ -77,6 +77,10 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
     throw std::invalid_argument(
         "composite_friction_forgetting needs composite_gain = \"information\"");
   }
+  if (gains.gain.composite_payload_restart &&
+      gains.gain.composite_gain != CompositeGain::kInformation) {
+    throw std::invalid_argument("composite_payload_restart needs composite_gain = \"information\"");
+  }
   return gains;
 }
 
@@ -115,6 +119,10 @@ AdaptiveController::AdaptiveController(std::shared_ptr<const RobotModel> robot,
 
 void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
   composite_.observeApplied(tau_applied);
+}
+
+void AdaptiveController::payloadChanged() {
+  if (gains_.gain.composite_payload_restart) information_gain_.restartPayload();
 }
 
 void AdaptiveController::resetState() {

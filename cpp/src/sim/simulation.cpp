@@ -251,6 +251,7 @@ void ClosedLoop::run(const ProgressCallback& progress) {
       plant_.setPayload(e.mass, e.inertia, e.offset);
       truth_.m = e.mass;
       truth_.I = e.inertia;
+      controller_.payloadChanged();  // the time of the change, not the payload
     }
     const Eigen::Index r = k < rows ? k : k % (rows - 1);  // a repeated reference
     q_d_ = reference_.q.row(r).transpose();

@@ -97,14 +97,14 @@ class PaperLawFieldError(LawFieldError):
 
 # The default law's fields that need its gain form: set in a table that keeps the paper's
 # gradient gain, they are for the default law.
-INFORMATION_FIELDS = ("composite_friction_forgetting",)
+INFORMATION_FIELDS = ("composite_friction_forgetting", "composite_payload_restart")
 
 
 def check_paper_table(spec) -> None:
     """PaperLawFieldError naming a field of INFORMATION_FIELDS that `spec` (the table as
     written) sets without composite_gain = "information"."""
     for name in INFORMATION_FIELDS:
-        if getattr(spec, name) is not None and spec.composite_gain != "information":
+        if getattr(spec, name) not in (None, False) and spec.composite_gain != "information":
             raise PaperLawFieldError(
                 f"controllers.adaptive.{name} needs composite_gain = \"information\", which "
                 "the table does not set: it is a field for the default law (adaptive); the "

@@ -307,6 +307,10 @@ class AdaptiveSpec(_Strict):
     # than the payload (which steps); absent: composite_forgetting for every block
     # (docs/method.md (9.5c))
     composite_friction_forgetting: Annotated[FiniteFloat | None, Part("gain")] = None
+    # composite_gain = "information": at each [[payload_events]] time (a grasp or a release
+    # the robot program knows of) m^ and I^ restart their information, the friction keeps
+    # its own (docs/method.md (9.5d)); the new payload itself stays unknown
+    composite_payload_restart: Annotated[bool, Part("gain")] = False
 
     @classmethod
     def of(cls, **options) -> "AdaptiveSpec":

@@ -150,11 +150,21 @@ def _met_sentence(diagnoses) -> str:
     rows = [_named(d, FRICTION_ALONE, "warmup") for d in diagnoses]
     if not rows or any(r is None or _within(r) != "within" for r in rows):
         return ""
-    worst = max(max(x for x in r["relative"] if x is not None) for r in rows)
     arms = " and ".join(f"the {d['robot']}" for d in diagnoses)
-    return (f" It is met, on every joint of {arms} (at most "
-            f"{fmt(100 * worst, 2)} %), over the same hour without the payload under good "
-            "sensing with the velocity's lag compensated (the last findings below).")
+    out = (f" It is met, on every joint of {arms} (at most {fmt(100 * _worst(rows), 2)} %), "
+           "over the same hour without the payload under good sensing with the velocity's "
+           "lag compensated")
+    events = [_named(d, EVERY_OPTION_HOUR.format(sensing="good"), "warmup") for d in diagnoses]
+    if all(r is not None and _within(r) == "within" for r in events):
+        out += (f", and with the payload's events (at most {fmt(100 * _worst(events), 2)} %) "
+                "when the law also knows the events' times and takes the filter's signals "
+                "linear and the friction's information slower (none of these is the default "
+                "yet)")
+    return out + ". Under coarse sensing it is not met (the last findings below)."
+
+
+def _worst(rows) -> float:
+    return max(max(x for x in r["relative"] if x is not None) for r in rows)
 
 
 def _joints(values, digits: int = 2) -> str:
@@ -436,6 +446,48 @@ def _hold_finding(diagnoses: list[dict]) -> list[str]:
             "default law (each would change every published run of that law)."]
 
 
+RESTARTED_IDEAL = "payload events, ideal sensing, the payload restarted at each event"
+EVERY_OPTION = ("payload events, good sensing, lag compensated, every option (separation, "
+                "first-order hold, payload restart)")  # a case's name; the warm-up rows':
+EVERY_OPTION_HOUR = "{sensing}, the payload and its events, lag compensated, every option"
+
+
+def _restart_finding(diagnoses: list[dict]) -> list[str]:
+    """The payload's events with their times known to the law (composite_payload_restart,
+    docs/method.md (9.5d)): the restart alone under ideal sensing, and every option under
+    good and coarse sensing, for 10 minutes and over the warm-up hour (stop 34)."""
+    alone, every, hours = [], [], []
+    for d in diagnoses:
+        restarted, both = _named(d, RESTARTED_IDEAL), _named(d, EVERY_OPTION)
+        if restarted is None or both is None:
+            continue
+        events = _case(d, "ideal sensing, the payload and")
+        alone.append(f"on the {d['robot']} {_joints(restarted['relative'])} against "
+                     f"{_joints(events['relative'])}")
+        every.append(f"the {d['robot']} {_joints(both['relative'])} ({_within(both)} 10 % on "
+                     "every joint)")
+        for sensing in ("good", "coarse"):
+            row = _named(d, EVERY_OPTION_HOUR.format(sensing=sensing), "warmup")
+            if row:
+                hours.append(f"the {d['robot']} under {sensing} sensing "
+                             f"{_joints(row['relative'])} ({_within(row)} 10 % on every joint)")
+    if not alone:
+        return []
+    return ["- **With the events' times known, the events' share goes.** A robot program "
+            "commands its grasps and releases, so it knows when the payload changes, though not "
+            "to what. With `composite_payload_restart = true` (docs/method.md (9.5d)) m̂ and Î "
+            "restart their information at each event and the friction keeps its own. Under "
+            "ideal sensing the restart alone gives " + "; ".join(alone) + " (the events "
+            "without it). With it, the separation and the linear signals, under good sensing "
+            "with the lag compensated, over 10 minutes: " + "; ".join(every) + "."
+            + (" Over the warm-up hour with the events: " + "; ".join(hours) + "."
+               if hours else "")
+            + " The law does not learn the new payload from the restart, only when to "
+            "relearn it, and a program that does not report its events gets the default "
+            "law's behaviour. It is not in the default law yet ([default-law.md]"
+            "(default-law.md), \"The payload restarted at known events\")."]
+
+
 def _percent(row: dict) -> str:
     return f"{fmt(100 * row['payload_end'][0], 2)} %"
 
@@ -526,6 +578,7 @@ def _remedy_findings(diagnoses: list[dict]) -> list[str]:
         *_separation_finding(diagnoses),
         *_lag_finding(diagnoses),
         *_hold_finding(diagnoses),
+        *_restart_finding(diagnoses),
         "- **What would meet the goal without a payload, and is not in the default law.** "
         "Three changes, each "
         "measured above: Φ at least 3 std of S's noise (the dead-zone rule's width, "

@@ -59,6 +59,9 @@ LAG_COMPENSATED = {"velocity_lag_compensation": True}
 # The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
 # they bias m^ by order dt, which a vertical joint's friction lines take up.
 FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
+# ... and every option at once: the separation, the linear signals, and m^, I^ restarting
+# their information at each payload event, whose time the program knows ((9.5d))
+EVERY_OPTION = {**SEPARATED, **FIRST_ORDER_HOLD, "composite_payload_restart": True}
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,11 @@ CASES = (
     Case("payload events, good sensing, lag compensated, friction forgetting / 100, "
          "first-order hold", "good", payload="events", sensing_fields=LAG_COMPENSATED,
          adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}),
+    Case("payload events, ideal sensing, the payload restarted at each event", "ideal",
+         payload="events", adaptive_fields={"composite_payload_restart": True}),
+    Case("payload events, good sensing, lag compensated, every option (separation, "
+         "first-order hold, payload restart)", "good", payload="events",
+         sensing_fields=LAG_COMPENSATED, adaptive_fields=EVERY_OPTION),
 )
 
 
@@ -346,7 +354,14 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse, the payload and its events, lag compensated, friction "
                      "forgetting / 100, first-order hold", "coarse", payload="events",
                      sensing_fields=LAG_COMPENSATED,
-                     adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}))
+                     adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}),
+                # ... and the payload restarted at each event (stop 34)
+                Case("good, the payload and its events, lag compensated, every option",
+                     "good", payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields=EVERY_OPTION),
+                Case("coarse, the payload and its events, lag compensated, every option",
+                     "coarse", payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields=EVERY_OPTION))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 

@@ -55,6 +55,8 @@ class AdaptiveController final : public Controller {
   int nv() const override { return robot_->nv(); }
   int numEstimates() const override { return estimates_.size(); }
   void observeAppliedTorque(const VectorCRef& tau_applied) override;
+  // With composite_payload_restart, the information form's restart ((9.5d)); else nothing.
+  void payloadChanged() override;
   void writeEstimates(VectorRef out) const override { estimates_.write(out); }
   bool diagnose(const AdaptiveEstimates& truth, Diagnostics& out) const override;
 

@@ -77,6 +77,9 @@ class Controller {
   // The torque the actuators applied for this step's command (after their limits): the
   // closed loop reports it after each step, for laws that learn from the input.
   virtual void observeAppliedTorque(const VectorCRef& /*tau_applied*/) {}
+  // The payload changed now (a grasp or a release that the robot program commands): the
+  // time of the change, not the new payload. Nothing by default; allocates nothing.
+  virtual void payloadChanged() {}
   // Adapted parameters, flattened, for logs (none by default).
   virtual int numEstimates() const { return 0; }
   virtual void writeEstimates(VectorRef /*out*/) const {}

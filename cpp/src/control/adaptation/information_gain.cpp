@@ -128,6 +128,14 @@ void InformationGain::reset() {
   factor();
 }
 
+void InformationGain::restartPayload() {
+  if (!active_) return;
+  // Omega = c [A B; B^T D]: the head A = Omega_0's / c and B = 0 ((9.5d)); the next step's
+  // factor() sees the new arrow.
+  head_ = (information_start_.head<2>() / scale_).asDiagonal();
+  for (Coupling& coupling : coupling_) coupling.setZero();
+}
+
 double InformationGain::informationRatio() const {
   double stored = head_.diagonal().cwiseProduct(gain_start_.head<2>()).maxCoeff();
   for (Eigen::Index i = 0; i < nv_; ++i) {

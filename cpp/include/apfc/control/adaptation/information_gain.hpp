@@ -34,6 +34,9 @@ class InformationGain {
   // 1/2 x~^T Omega x~ for x = (m, I, theta_FS), over the adapted entries (P_0 > 0).
   double lyapunov(const AdaptiveEstimates& truth, const AdaptiveEstimates& x) const;
   void reset();
+  // A payload change ((9.5d)): Omega's head back to Omega_0's, its coupling to 0, the
+  // blocks kept; x is not touched. Allocates nothing.
+  void restartPayload();
   // Omega as a dense N x N matrix, N = 2 + 8 nv (allocates: for tests, not the step).
   Matrix information() const;
 

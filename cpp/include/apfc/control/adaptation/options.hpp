@@ -116,6 +116,11 @@ struct GainOptions {
   // the friction, which drifts over minutes, forgets slower than the payload, which steps
   // (docs/method.md §9.5, time-scale separation). Empty: lambda_0 for every block.
   std::optional<double> composite_friction_forgetting;
+  // The information form only: at a payload change the robot program knows of (a grasp, a
+  // release; Controller::payloadChanged), Omega's head goes back to Omega_0's and its
+  // coupling to theta_FS to 0, so that m^ and I^ learn the new payload afresh while the
+  // friction's blocks keep their information (docs/method.md §9.5, (9.5d)).
+  bool composite_payload_restart = false;
 };
 
 struct AdaptiveGains {
