@@ -431,16 +431,16 @@ def _hold_finding(diagnoses: list[dict]) -> list[str]:
     return ["- **Without the payload's events, goal 2 is met under good sensing with the lag "
             "compensated.** Over the warm-up hour with the friction alone the default law's "
             "implied curve is within 10 % of the true warm curve: " + "; ".join(alone) + ". "
-            "With the payload constant (10 minutes, warm friction), what is left is m̂'s bias "
-            "from the composite filter, which takes the state's signals as held over each "
-            "period (docs/method.md (9.3a), `composite_signal_hold`), and which the SCARA's "
-            "vertical joint 3 takes up through the collinearity above: "
+            "With the payload constant (10 minutes, warm friction), what is left on the "
+            "SCARA's vertical joint 3 is m̂'s bias from the composite filter, which takes the "
+            "state's signals as held over each period (docs/method.md (9.3a), "
+            "`composite_signal_hold`), through the collinearity above: "
             + "; ".join(constant) + "."
             + (" Over the warm-up hour with the payload constant: " + "; ".join(constant_hours)
                + "." if constant_hours else "")
             + " With the events every 30 s (the study's loop) the "
-            "payload's transients stay in the lines, with the separation, the compensation "
-            "and the linear signals together over the warm-up hour: " + "; ".join(hours)
+            "payload's transients stay in the lines even with the separation, the "
+            "compensation and the linear signals together, over the warm-up hour: " + "; ".join(hours)
             + ". Under coarse sensing the relay and the clipping above remain whatever the "
             "payload does. None of the three options is on in the study's presets or the "
             "default law (each would change every published run of that law)."]

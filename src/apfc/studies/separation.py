@@ -24,7 +24,6 @@ from apfc.studies import soak
 from apfc.studies.default_law import SENSING, arms_parser, repeated, run_study
 
 
-
 @dataclass(frozen=True)
 class Candidate:
     """What the default law is compared with: a named variant, with `fields` more set in
@@ -38,7 +37,6 @@ class Candidate:
 
 DEFAULT = Candidate("recommended", "recommended", "default")
 SEPARATED = Candidate("recommended_separated", "recommended_separated", "separated")
-VARIANTS = (DEFAULT.key, SEPARATED.key)
 CYCLES = 5  # default_law's coarse_delay1 runs
 SOAK_HOURS = 0.05  # three minutes: six payload events
 MARKERS = "<!-- separation table: begin -->", "<!-- separation table: end -->"
@@ -76,20 +74,18 @@ def measure(scenario: Scenario, cycles: int = CYCLES, soak_hours: float = SOAK_H
     row = {"scenario": scenario.name, "nv": scenario.robot_model().nv, "variants": {}}
     tau_max = soak.torque_limits(scenario)
     for compared in (DEFAULT, candidate):
-        variant, own = compared.variant, scenario
-        scenario = with_fields(own, compared.fields)
-        entry = {"sensing": _sensed(scenario, variant, cycles)}
-        if not scenario.payload_events:
-            found = soak.identification(scenario, variant, cycles=2)
+        variant, run = compared.variant, with_fields(scenario, compared.fields)
+        entry = {"sensing": _sensed(run, variant, cycles)}
+        if not run.payload_events:
+            found = soak.identification(run, variant, cycles=2)
             entry["identification"] = {k: found[k] for k in ("m_error", "I_error", "E_A")}
-            for later in LATER.get(scenario.name, ()):
-                found = soak.identification(scenario, variant, cycles=later)
+            for later in LATER.get(run.name, ()):
+                found = soak.identification(run, variant, cycles=later)
                 entry.setdefault("identification_later", {})[str(later)] = {
                     k: found[k] for k in ("m_error", "I_error")}
-        result = soak.soak(scenario, variant, SENSING, soak_hours, tau_max).summary()
+        result = soak.soak(run, variant, SENSING, soak_hours, tau_max).summary()
         entry["soak"] = {k: result[k] for k in ("E_A_mean", "status", "diverged_at", "cpu_time")}
         row["variants"][compared.key] = entry
-        scenario = own
     return row
 
 
