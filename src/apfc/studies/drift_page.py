@@ -409,8 +409,7 @@ def _hold_finding(diagnoses: list[dict]) -> list[str]:
         held, linear = _named(d, CONSTANT_HELD), _named(d, CONSTANT_LINEAR)
         if row is None or held is None or linear is None:
             continue
-        alone.append(f"the {d['robot']} {_joints(row['relative'])} ({_within(row)} 10 % on "
-                     "every joint)")
+        alone.append(f"the {d['robot']} {_verdict(row)}")
         constant.append(f"on the {d['robot']}, {_joints(held['relative'])} with the signals "
                         f"held (m̂ {_percent(held)} off), {_joints(linear['relative'])} "
                         f"linear between samples (m̂ {_percent(linear)} off; "
@@ -423,9 +422,7 @@ def _hold_finding(diagnoses: list[dict]) -> list[str]:
         for name in (EVENTS_LINEAR, COARSE_LINEAR):
             events = _named(d, name, "warmup")
             if events:
-                hours.append(f"the {d['robot']} under {events['name'].split(',')[0]} sensing "
-                             f"{_joints(events['relative'])} ({_within(events)} 10 % on "
-                             "every joint)")
+                hours.append(_under(d, events["name"].split(",")[0], events))
     if not alone:
         return []
     return ["- **Without the payload's events, goal 2 is met under good sensing with the lag "
@@ -464,13 +461,11 @@ def _restart_finding(diagnoses: list[dict]) -> list[str]:
         events = _case(d, "ideal sensing, the payload and")
         alone.append(f"on the {d['robot']} {_joints(restarted['relative'])} against "
                      f"{_joints(events['relative'])}")
-        every.append(f"the {d['robot']} {_joints(both['relative'])} ({_within(both)} 10 % on "
-                     "every joint)")
+        every.append(f"the {d['robot']} {_verdict(both)}")
         for sensing in ("good", "coarse"):
             row = _named(d, EVERY_OPTION_HOUR.format(sensing=sensing), "warmup")
             if row:
-                hours.append(f"the {d['robot']} under {sensing} sensing "
-                             f"{_joints(row['relative'])} ({_within(row)} 10 % on every joint)")
+                hours.append(_under(d, sensing, row))
     if not alone:
         return []
     return ["- **With the events' times known, the events' share goes.** A robot program "
@@ -520,9 +515,7 @@ def _compensation_sentence(diagnoses: list[dict]) -> str:
             row = _named(d, f"{sensing}, the payload and its events, lag compensated, "
                             "friction forgetting / 100", "warmup")
             if row:
-                hours.append(f"the {d['robot']} under {sensing} sensing "
-                             f"{_joints(row['relative'])} ({_within(row)} 10 % on every "
-                             "joint)")
+                hours.append(_under(d, sensing, row))
     if not parts:
         return (" A law that compensated its own estimate's lag would be a change to the "
                 "loop's model, not to a gain; it is not tried here.")
@@ -618,15 +611,25 @@ def _warmup_finding(d: dict) -> str:
             continue
         law, changed = pair
         out += (f" Over the {d['robot']}'s warm-up hour {how} (coarse), the three changes "
-                f"give {_joints(changed['relative'])} ({_within(changed)} 10 % on every "
-                f"joint) against the recommended law's {_joints(law['relative'])}, at an E_A "
-                f"of {fmt(changed['E_A_logged'], 3)} against {fmt(law['E_A_logged'], 3)}.")
+                f"give {_verdict(changed)} against the recommended law's "
+                f"{_joints(law['relative'])}, at an E_A of {fmt(changed['E_A_logged'], 3)} "
+                f"against {fmt(law['E_A_logged'], 3)}.")
         if loaded and _within(changed) == "not within":
             out += (" With the payload the changes do not meet the goal: the composite rows, "
                     "weighed 10 × more, move the lines with every change of the payload (on "
                     "a vertical joint through the collinearity above; what they do on the "
                     "revolute joints is not isolated here).")
     return out
+
+
+def _verdict(row: dict) -> str:
+    """A row's per-joint errors and whether they meet goal 2."""
+    return f"{_joints(row['relative'])} ({_within(row)} 10 % on every joint)"
+
+
+def _under(d: dict, sensing: str, row: dict) -> str:
+    """One arm's row under one sensing, with its verdict."""
+    return f"the {d['robot']} under {sensing} sensing {_verdict(row)}"
 
 
 def _within(case: dict) -> str:

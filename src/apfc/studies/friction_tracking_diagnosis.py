@@ -210,7 +210,7 @@ def run_case(scenario: Scenario, case: Case, minutes: float, tau_max, tail: floa
             "relative": tracking["relative"], "rms": tracking["rms"],
             "E_A_logged": float(error.mean()), "saturated_share": saturated.mean(axis=0).tolist(),
             "theta_FS_end": theta[-1].tolist(), "wall_time": wall,
-            # (m^, I^) / (m, I) - 1 at the end; None without a payload
+            # (m^, I^) / (m, I) - 1 at the end; None without a constant payload
             "payload_end": payload_error(experiment, estimates[-1, :2]),
             "box_use": box_use(experiment, theta).tolist()}
 

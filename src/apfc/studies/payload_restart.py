@@ -15,14 +15,12 @@ from __future__ import annotations
 from apfc.studies.separation import Candidate, compare
 
 RESTART = Candidate("recommended_payload_restart", "recommended", "restart",
-                    {"composite_payload_restart": True})
-MARKERS = "<!-- payload restart table: begin -->", "<!-- payload restart table: end -->"
+                    {"composite_payload_restart": True}, study="payload-restart")
+MARKERS = RESTART.markers
 
 
 def main(argv=None) -> int:
-    return compare(argv, __doc__.splitlines()[0], RESTART,
-                   "docs/results/default-law/payload-restart.json", MARKERS,
-                   {"fields": RESTART.fields})
+    return compare(argv, __doc__.splitlines()[0], RESTART)
 
 
 if __name__ == "__main__":

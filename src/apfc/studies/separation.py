@@ -28,18 +28,31 @@ from apfc.studies.default_law import SENSING, arms_parser, repeated, run_study
 class Candidate:
     """What the default law is compared with: a named variant, with `fields` more set in
     the scenario's own [controllers.adaptive] table (tunable fields of the default law),
-    reported under `key` in the JSON and as `label` in the table."""
+    reported under `key` in the JSON and as `label` in the table. `study` names the
+    comparison's JSON (docs/results/default-law/<study>.json) and its table's markers in
+    docs/default-law.md."""
     key: str
     variant: str
     label: str
     fields: dict = field(default_factory=dict)
+    study: str = ""
+
+    @property
+    def json(self) -> str:
+        return f"docs/results/default-law/{self.study}.json"
+
+    @property
+    def markers(self) -> tuple[str, str]:
+        name = self.study.replace("-", " ")
+        return f"<!-- {name} table: begin -->", f"<!-- {name} table: end -->"
 
 
 DEFAULT = Candidate("recommended", "recommended", "default")
-SEPARATED = Candidate("recommended_separated", "recommended_separated", "separated")
+SEPARATED = Candidate("recommended_separated", "recommended_separated", "separated",
+                      study="separation")
 CYCLES = 5  # default_law's coarse_delay1 runs
 SOAK_HOURS = 0.05  # three minutes: six payload events
-MARKERS = "<!-- separation table: begin -->", "<!-- separation table: end -->"
+MARKERS = SEPARATED.markers
 # The scenario whose two-cycle I^ the separation costs most among the shipped ones: its
 # identification after more cycles, to see whether the gap closes.
 LATER = {"ur5": (3, 10)}
@@ -120,20 +133,20 @@ def table(rows: list[dict], candidate: Candidate = SEPARATED) -> str:
     return "\n".join(lines)
 
 
-def compare(argv, description: str, candidate: Candidate, json_default: str, markers,
-            header: dict) -> int:
-    """The study's command for one candidate: measure every scenario, write the JSON and
-    the table between `markers` in --docs."""
-    args = arms_parser(description, json_default).parse_args(argv)
+def compare(argv, description: str, candidate: Candidate, header: dict | None = None) -> int:
+    """The study's command for one candidate: measure every scenario, write the JSON
+    (`header`, by default the candidate's fields, then the runs' settings and rows) and the
+    table between the candidate's markers in --docs."""
+    args = arms_parser(description, candidate.json).parse_args(argv)
+    header = {"fields": candidate.fields} if header is None else header
     return run_study(args, lambda scenario: measure(scenario, candidate=candidate),
                      f"out/{candidate.key}",
                      {**header, "sensing": SENSING, "cycles": CYCLES, "soak_hours": SOAK_HOURS},
-                     lambda rows: table(rows, candidate), markers)
+                     lambda rows: table(rows, candidate), candidate.markers)
 
 
 def main(argv=None) -> int:
     return compare(argv, __doc__.splitlines()[0], SEPARATED,
-                   "docs/results/default-law/separation.json", MARKERS,
                    {"friction_forgetting": FRICTION_FORGETTING})
 
 

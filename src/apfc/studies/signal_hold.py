@@ -14,14 +14,12 @@ from __future__ import annotations
 from apfc.studies.separation import Candidate, compare
 
 FIRST_ORDER_HOLD = Candidate("recommended_first_order_hold", "recommended", "first-order hold",
-                             {"composite_signal_hold": "first_order"})
-MARKERS = "<!-- signal hold table: begin -->", "<!-- signal hold table: end -->"
+                             {"composite_signal_hold": "first_order"}, study="signal-hold")
+MARKERS = FIRST_ORDER_HOLD.markers
 
 
 def main(argv=None) -> int:
-    return compare(argv, __doc__.splitlines()[0], FIRST_ORDER_HOLD,
-                   "docs/results/default-law/signal-hold.json", MARKERS,
-                   {"fields": FIRST_ORDER_HOLD.fields})
+    return compare(argv, __doc__.splitlines()[0], FIRST_ORDER_HOLD)
 
 
 if __name__ == "__main__":

@@ -81,6 +81,16 @@ void CompositeFilter::reset() {
   row_weight_ = weight_;
 }
 
+template <typename Signal>
+void CompositeFilter::filterSignal(Signal& filtered, const Signal& now, Signal& previous) const {
+  if (ramp_gain_ != 0.0 && has_previous_) {  // linear from the last sample ((9.3a))
+    filtered += filter_gain_ * (previous - filtered) + ramp_gain_ * (now - previous);
+  } else {  // held at this sample
+    filtered += filter_gain_ * (now - filtered);
+  }
+  if (ramp_gain_ != 0.0) previous = now;
+}
+
 void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
                              const FrictionRows& xi_FS, const AdaptiveEstimates& x) {
   if (options_.composite_min_speed.size() != 0) {
@@ -95,20 +105,8 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
   }
   // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
   computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
-  const bool first_order = ramp_gain_ != 0.0 && has_previous_;
-  if (first_order) {
-    filtered_momentum_ += filter_gain_ * (previous_momentum_ - filtered_momentum_) +
-                          ramp_gain_ * (momentum_ - previous_momentum_);
-    filtered_bias_ +=
-        filter_gain_ * (previous_bias_ - filtered_bias_) + ramp_gain_ * (bias_ - previous_bias_);
-  } else {
-    filtered_momentum_ += filter_gain_ * (momentum_ - filtered_momentum_);
-    filtered_bias_ += filter_gain_ * (bias_ - filtered_bias_);
-  }
-  if (ramp_gain_ != 0.0) {
-    previous_momentum_ = momentum_;
-    previous_bias_ = bias_;
-  }
+  filterSignal(filtered_momentum_, momentum_, previous_momentum_);
+  filterSignal(filtered_bias_, bias_, previous_bias_);
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
   // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
   momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
@@ -118,13 +116,7 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
     // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
     // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
     // the reversals, where xi_FS switches; docs/method.md §9.5).
-    if (first_order) {
-      filtered_xi_FS_ += filter_gain_ * (previous_xi_FS_ - filtered_xi_FS_) +
-                         ramp_gain_ * (xi_FS - previous_xi_FS_);
-    } else {
-      filtered_xi_FS_ += filter_gain_ * (xi_FS - filtered_xi_FS_);
-    }
-    if (ramp_gain_ != 0.0) previous_xi_FS_ = xi_FS;
+    filterSignal(filtered_xi_FS_, xi_FS, previous_xi_FS_);
     for (Eigen::Index i = 0; i < eps_.size(); ++i) {
       eps_[i] += filtered_xi_FS_.row(i).dot(x.theta_FS.row(i));
     }

@@ -47,6 +47,11 @@ class CompositeFilter {
   const Vector& rowWeight() const { return row_weight_; }      // R_i, or 0 while gated
 
  private:
+  // One step of F on a state signal sampled as `now`: held at the sample, or with
+  // composite_signal_hold = "first_order" linear from `previous`, which then becomes `now`.
+  template <typename Signal>
+  void filterSignal(Signal& filtered, const Signal& now, Signal& previous) const;
+
   std::shared_ptr<const RobotModel> robot_;
   CompositeOptions options_;
   double dt_;
