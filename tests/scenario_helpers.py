@@ -138,6 +138,16 @@ def half_cycle_scara(half: float = 0.5) -> Scenario:
     return Scenario.from_dict(document, source=PAPER_SCARA)
 
 
+def comparison_through_an_event(candidate) -> dict:
+    """separation.measure of `candidate` at the comparison tests' reduced size: the half
+    cycle SCARA, one sensing cycle and 35 s of the soak, whose first payload event is at
+    30 s."""
+    from apfc.studies import separation
+
+    return separation.measure(half_cycle_scara(0.5), cycles=1, soak_hours=35.0 / 3600,
+                              candidate=candidate)
+
+
 def docs_table_cells(study_main, markers, rows, tmp_path) -> list[list[str]]:
     """A study's docs table written from a JSON of `rows` (`study_main` with --from-json
     into a page of nothing but its markers, what surrounds them kept), as the cells of each

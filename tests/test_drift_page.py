@@ -18,8 +18,9 @@ def test_the_page_holds_the_documents_numbers():
     assert "### panda, coarse sensing" in text
     assert "| recommended law | 0.0004 | 0.00025 | ok |" in text
     assert "| recommended law, warm friction constant | 0.0003 | 0.0002 | ok |" in text
-    # goal 1 over 1.2 gets no tick; the tracking per joint, "-" for a joint not compared
-    assert "| panda | coarse | 1.25 | 0.08, - | 1 of 1 |" in text
+    # goal 1 over 1.2 gets no tick; the tracking per joint, "-" for a joint not compared,
+    # ticked when every compared joint is within 10 %
+    assert "| panda | coarse | 1.25 | 0.08, - ✓ | 1 of 1 |" in text
 
 
 def test_the_map_cell_is_the_ratio_of_the_two_controllers():
@@ -113,7 +114,8 @@ def test_the_hold_finding_and_where_goal_2_is_met():
     assert met.endswith("It is met, on every joint of the scara (at most 7.9 %), over the same "
                         "hour without the payload under good sensing with the velocity's lag "
                         "compensated. Under coarse sensing it is not met (the last findings "
-                        "below).")
+                        "below; for presets that compensate the velocity's lag, the next "
+                        "section).")
     d["warmup"]["rows"][0]["relative"] = [0.079, 0.11]
     assert "It is met" not in drift_page._findings([], [], [d])[-1]
 
@@ -144,6 +146,44 @@ def test_the_restart_finding_names_its_cases():
             "within 10 % on every joint).") in text
 
 
+def test_the_compensated_section_gives_each_laws_goals_and_the_filter_scan():
+    """Under a compensated preset: one goals row per law (warmup_soak.goals of each, a tick
+    on the tracking only when every joint is within 10 %), each controller's hour against
+    the plain preset's, and the filter scan's cells from the diagnosis."""
+    plain = document(sensing="coarse")
+    plain["rows"][0]["E_A_mean"], plain["rows"][1]["E_A_mean"] = 4e-4, 2e-3
+    compensated = document(sensing="coarse_compensated")
+    compensated["rows"] = [
+        {"controller": "recommended", "window_E_A": [2e-4, 1e-4], "status": "ok",
+         "E_A_mean": 1e-4, "friction_tracking": {"windows": [{"relative": [0.3, 0.2]},
+                                                              {"relative": [0.12, 0.05]}]}},
+        {"controller": "recommended_drift", "window_E_A": [2e-4, 0.9e-4], "status": "ok",
+         "E_A_mean": 2e-4, "friction_tracking": {"windows": [{"relative": [0.3, 0.2]},
+                                                              {"relative": [0.07, None]}]}},
+        {"controller": "friction_feedforward", "window_E_A": [1e-3, 1e-3], "status": "ok",
+         "E_A_mean": 1e-3}]
+    compensated["warm_constant"] = {"window_E_A": [2e-4, 1e-4], "status": "ok"}
+    compensated["warm_constants"] = {"recommended_drift": {"window_E_A": [2e-4, 1e-4],
+                                                           "status": "ok"}}
+    scan = diagnosis()
+    scan["filter_scan"] = [{"cutoff": c, "relative": [r, 0.05], "E_A_logged": e,
+                            "saturated_share": [0.42 if c == 200.0 else 0.0, 0.0]}
+                           for c, r, e in ((200.0, 0.61, 2.8e-4), (50.0, 0.072, 3.5e-5))]
+    text = drift_page.page([plain], [], [], [scan], [compensated])
+    assert "## Sensing whose velocity estimate is compensated" in text
+    assert "| panda | coarse_compensated | recommended law | 1 ✓ | 0.12, 0.05 | 1 of 1 |" in text
+    assert ("| panda | coarse_compensated | "
+            "recommended_drift (separation, linear signals, restart) | 0.9 ✓ | 0.07, - ✓ | "
+            "1 of 1 |") in text
+    assert ("compensated over plain (runs that end ok in both): recommended law 0.25, friction "
+            "feedforward (cold model) 0.5.") in text
+    assert "within 10 % on no arm; not within on the panda under coarse_compensated (12 %)" in text
+    assert "| 200 Hz | 0.61, 0.00028, 42 % |" in text and "| 50 Hz | 0.072, 3.5e-05, 0 % |" in text
+    assert "### panda, coarse_compensated sensing" in text
+    assert "| recommended_drift (separation, linear signals, restart), warm friction constant" in text
+    assert "## Sensing whose velocity" not in drift_page.page([plain], [], [], [scan])
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path
@@ -157,6 +197,7 @@ def test_docs_drift_md_is_the_page_of_the_committed_json():
     diagnoses = [json.loads(path.read_text()) for path in map(repo.joinpath, drift_page.DIAGNOSES)
                  if path.is_file()]
     expected = drift_page.page(runs("warmup.json"), runs("warmup-no-payload.json"),
-                               json.loads((results / "drift_map.json").read_text()), diagnoses)
+                               json.loads((results / "drift_map.json").read_text()), diagnoses,
+                               runs("warmup-compensated.json"))
     assert (repo / "docs" / "drift.md").read_text() == expected, \
         "docs/drift.md is stale: run `python -m apfc.studies.drift_page`"

@@ -141,11 +141,28 @@ def test_the_warm_up_case_is_the_warm_up_study_s_run():
     np.testing.assert_allclose(row["relative"], study["windows"][-1]["relative"], rtol=1e-9)
 
 
+def test_the_filter_scan_at_50_hz_is_the_coarse_compensated_preset(arm):
+    """The scan's cases are the coarse preset with the lag compensated at each cutoff; at
+    50 Hz that is the shipped coarse_compensated preset, field for field."""
+    from apfc.scenario.shipped import PAPER_SCARA, with_sensing
+
+    tau_max = soak.torque_limits(arm)
+    scanned = diagnosis.case_scenario(arm, diagnosis.filter_case(50.0), 0.1, tau_max).sensing
+    assert scanned == with_sensing(PAPER_SCARA, "coarse_compensated").sensing
+    other = diagnosis.case_scenario(arm, diagnosis.filter_case(12.0), 0.1, tau_max).sensing
+    assert other.velocity_filter == 12.0 and other.velocity_lag_compensation
+    rows = diagnosis.filter_scan("scara", 0.05, cutoffs=(100.0, 25.0), progress=False)
+    assert [r["cutoff"] for r in rows] == [100.0, 25.0]
+    assert all(len(r["relative"]) == 4 and r["E_A_logged"] > 0 for r in rows)
+
+
 @pytest.mark.parametrize("argv, named", [(["--minutes", "-1"], "--minutes"),
                                          (["--minutes", "nan"], "--minutes"),
                                          (["--warmup-hours", "-2"], "--warmup-hours"),
                                          (["--add-warmup", "--json", "no/such.json"],
-                                          "--add-warmup")])
+                                          "--add-warmup"),
+                                         (["--add-filter-scan", "--json", "no/such.json"],
+                                          "--add-filter-scan")])
 def test_bad_arguments_get_a_one_line_error(argv, named, capsys):
     with pytest.raises(SystemExit):
         diagnosis.main(argv)

@@ -232,11 +232,25 @@ def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
     with pytest.raises(ValueError, match="unknown sensing preset 'fine'"):
         with_sensing(PAPER_SCARA, "fine")
     assert set(SENSING_PRESETS) == {"good", "coarse", "good_delay1", "coarse_delay1",
-                                    "coarse_delay2"}
+                                    "coarse_delay2", "good_compensated", "coarse_compensated"}
     delayed = with_sensing(PAPER_SCARA, "coarse_delay1").build().sensing
     assert delayed.delay == 1 and s.delay == 0
     np.testing.assert_array_equal(delayed.encoder_resolution, s.encoder_resolution)
     assert with_sensing(PAPER_SCARA, "coarse_delay2").build().sensing.delay == 2
+
+
+def test_the_compensated_presets_are_their_encoders_with_the_lag_compensated():
+    """good_compensated: good with velocity_lag_compensation; coarse_compensated: coarse
+    with it and a 50 Hz filter. Nothing else differs (resolution, velocity, delay)."""
+    from apfc.scenario.shipped import with_sensing
+
+    for base, cutoff in (("good", 200.0), ("coarse", 50.0)):
+        plain = with_sensing(PAPER_SCARA, base).build().sensing
+        compensated = with_sensing(PAPER_SCARA, f"{base}_compensated").build().sensing
+        assert compensated.velocity_lag_compensation and not plain.velocity_lag_compensation
+        assert list(compensated.velocity_filter) == [cutoff] * 4
+        np.testing.assert_array_equal(compensated.encoder_resolution, plain.encoder_resolution)
+        assert (compensated.velocity, compensated.delay) == (plain.velocity, plain.delay)
 
 
 def test_simulate_takes_the_experiment_or_the_scenario_alike():

@@ -60,6 +60,22 @@ def test_recommended_caps_theta_FD_at_its_face_and_keeps_it_there(scenario):
     assert full.largest["theta_FD"] == pytest.approx(D_FM.max())
 
 
+def test_recommended_drift_is_the_recommended_law_with_three_options(scenario):
+    """The variant for friction that drifts under a program that reports its grasps
+    (docs/drift.md): recommended plus the separation (9.5c), the first-order hold (9.3a)
+    and the payload restart (9.5d), nothing else."""
+    from apfc.controllers import variants
+
+    drift = soak.variant_modifications(scenario, "recommended_drift", "coarse")
+    base = soak.variant_modifications(scenario, "recommended", "coarse")
+    changed = {k: v for k, v in drift.items() if k not in base or
+               not np.array_equal(np.asarray(v, dtype=object), np.asarray(base[k], dtype=object))}
+    assert changed == {"composite_friction_forgetting": variants.FRICTION_FORGETTING,
+                       "composite_signal_hold": "first_order",
+                       "composite_payload_restart": True}
+    assert set(base) <= set(drift)
+
+
 def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):
     """The soak's streamed E_A and torque variation equal numpy on the full log of the same
     scenario run through apfc.simulate (the tiled reference, every sample logged)."""

@@ -6,17 +6,16 @@ bit; the soak's events make it act; and the table's cells read back against the 
 
 import pytest
 
-from apfc.studies import payload_restart, separation
-from scenario_helpers import assert_comparison_cells, docs_table_cells, half_cycle_scara
+from apfc.studies import payload_restart
+from scenario_helpers import (assert_comparison_cells, comparison_through_an_event,
+                              docs_table_cells)
 
 KEY = payload_restart.RESTART.key
 
 
 @pytest.fixture(scope="module")
 def row():
-    # 35 s of the soak: its first payload event is at 30 s
-    return separation.measure(half_cycle_scara(0.5), cycles=1, soak_hours=35.0 / 3600,
-                              candidate=payload_restart.RESTART)
+    return comparison_through_an_event(payload_restart.RESTART)
 
 
 def test_without_events_the_restart_is_the_default_law_bit_for_bit(row):

@@ -60,6 +60,37 @@ def test_the_goals_of_a_document():
     assert goals["beats_feedforward"] == [True, False]  # windows after the first
 
 
+def test_the_goals_of_another_law_read_its_own_rows_and_warm_run():
+    """goals(document, law): the variant's row and its warm_constants entry, not the
+    recommended law's (whose key, warm_constant, the first studies wrote)."""
+    document = {"rows": [
+        {"controller": "recommended", "window_E_A": [3.0, 2.0, 1.1]},
+        {"controller": "recommended_drift", "window_E_A": [3.0, 0.9, 0.6],
+         "friction_tracking": {"windows": [{"relative": [0.2]}, {"relative": [0.07]}]}},
+        {"controller": "friction_feedforward", "window_E_A": [1.0, 1.0, 1.0]}],
+        "warm_constant": {"window_E_A": [2.0, 1.0, 1.0]},
+        "warm_constants": {"recommended_drift": {"window_E_A": [1.0, 1.0, 0.5]}}}
+    goals = warmup_soak.goals(document, "recommended_drift")
+    assert goals["last_window_over_warm"] == pytest.approx(1.2)
+    assert goals["tracking_relative_last"] == [0.07]
+    assert goals["beats_feedforward"] == [True, True]
+    assert warmup_soak.goals(document)["last_window_over_warm"] == pytest.approx(1.1)
+    assert warmup_soak.goals(document, "paper") == {}  # no row, no warm run
+
+
+def test_merge_keeps_each_laws_warm_run():
+    first = {"robot": "panda", "sensing": "coarse_compensated", "payload_events": True,
+             "history": {}, "rows": [{"controller": "recommended", "window_E_A": [1.0]}],
+             "warm_constant": {"window_E_A": [1.0]}}
+    later = {**first, "rows": [{"controller": "recommended_drift", "window_E_A": [3.0]}],
+             "warm_constants": {"recommended_drift": {"window_E_A": [2.0]}}}
+    del later["warm_constant"]
+    [run] = warmup_soak.merge([first, later])
+    assert run["warm_constant"] == {"window_E_A": [1.0]}
+    assert run["warm_constants"] == {"recommended_drift": {"window_E_A": [2.0]}}
+    assert warmup_soak.goals(run, "recommended_drift")["last_window_over_warm"] == 1.5
+
+
 def test_a_short_warm_up_end_to_end(scara):
     hours = 0.01
     document = warmup_soak.arm(scara, "ideal", hours, ("friction_feedforward", "recommended"))

@@ -64,7 +64,7 @@ GAIN_FORMS = {
 # Every named variant, in the soak table's order.
 NAMES = ("paper", "robust", "projection", "sigma", "e_mod", "desired", "dead_zone",
          "composite", "composite_explicit", "desired_composite", "recommended_gradient",
-         "recommended_friction", "recommended", "recommended_separated",
+         "recommended_friction", "recommended", "recommended_separated", "recommended_drift",
          "recommended_covariance", "recommended_dead_zone")
 # The variant the default law "adaptive" is built from.
 DEFAULT = "recommended"
@@ -214,6 +214,14 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         # lambda_0 rho ((9.5c), docs/default-law.md, "Time-scale separation").
         "recommended_separated": {**recommended,
                                   "composite_friction_forgetting": FRICTION_FORGETTING},
+        # ... for friction that drifts under a program that reports its grasps: the
+        # separation, the filter's signals linear between samples ((9.3a), no bias of order
+        # dt in m^) and m^, I^ restarting their information at each payload event ((9.5d));
+        # docs/drift.md, "Sensing whose velocity estimate is compensated".
+        "recommended_drift": {**recommended,
+                              "composite_friction_forgetting": FRICTION_FORGETTING,
+                              "composite_signal_hold": "first_order",
+                              "composite_payload_restart": True},
         # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
         # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
         # (P_0 - P) - P X^T R X P).

@@ -16,6 +16,7 @@ from pathlib import Path
 
 
 from apfc.robot.units import fmt
+from apfc.studies import warmup_soak
 from apfc.studies.warmup_soak import LABELS
 
 GOAL_LAST_OVER_WARM = 1.2   # goal 1
@@ -28,6 +29,19 @@ COMMAND_NO_PAYLOAD = ("python -m apfc.studies.warmup_soak --robots scara,panda -
                       "--json out/warmup-no-payload.json && python -m apfc.studies.warmup_soak "
                       "--merge out/warmup-no-payload.json --json "
                       "docs/results/drift/warmup-no-payload.json")
+COMMAND_COMPENSATED = (
+    "python -m apfc.studies.warmup_soak --robots {robot} --sensings "
+    "good_compensated,coarse_compensated --controllers pid,model_based,friction_feedforward,"
+    "paper,recommended,recommended_drift --json out/warmup-compensated-{robot}.json")
+COMMAND_COMPENSATED_MERGE = (
+    "python -m apfc.studies.warmup_soak --merge out/warmup-compensated-scara.json "
+    "out/warmup-compensated-panda.json --json docs/results/drift/warmup-compensated.json")
+COMMAND_COMPENSATED_PLOT = (
+    "python -m apfc.studies.warmup_soak --plot docs/results/drift/warmup-compensated.json "
+    "--figures docs/img --prefix warmup-compensated --law recommended_drift")
+COMPENSATED_LAWS = ("recommended", "recommended_drift")
+COMMAND_FILTER_SCAN = ("python -m apfc.studies.friction_tracking_diagnosis --robot {robot} "
+                       "--json docs/results/drift/diagnosis-{robot}.json --add-filter-scan")
 COMMAND_DIAGNOSIS = ("python -m apfc.studies.friction_tracking_diagnosis --robot {robot} "
                      "--json docs/results/drift/diagnosis-{robot}.json")
 DIAGNOSES = ("docs/results/drift/diagnosis-scara.json", "docs/results/drift/diagnosis-panda.json")
@@ -56,28 +70,39 @@ def _windows_table(document: dict) -> list[str]:
         cells = [fmt(x, 3) for x in r["window_E_A"]] + [""] * (count - len(r["window_E_A"]))
         lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | "
                      + " | ".join(cells) + f" | {r['status']} |")
-    if "warm_constant" in document:
-        warm = document["warm_constant"]["window_E_A"]
-        lines.append("| recommended law, warm friction constant | "
-                     + " | ".join(fmt(x, 3) for x in warm) + f" | "
-                     f"{document['warm_constant']['status']} |")
+    warm_runs = {"recommended": document.get("warm_constant"),
+                 **document.get("warm_constants", {})}
+    for law, warm in warm_runs.items():
+        if warm:
+            lines.append(f"| {LABELS.get(law, law)}, warm friction constant | "
+                         + " | ".join(fmt(x, 3) for x in warm["window_E_A"]) + f" | "
+                         f"{warm['status']} |")
     return lines
 
 
-def _goals_lines(documents: list[dict]) -> list[str]:
-    lines = ["| arm | sensing | last 10 min / warm constant (goal ≤ 1.2) | implied curve vs "
+def _goals_lines(documents: list[dict], laws=None) -> list[str]:
+    """The goals per arm and sensing: of the recommended law (each document's "goals"), or
+    with `laws`, one row per law (warmup_soak.goals of each)."""
+    head = "| arm | sensing | " + ("law | " if laws else "")
+    lines = [head + "last 10 min / warm constant (goal ≤ 1.2) | implied curve vs "
              "true, relative, per joint (goal ≤ 0.10) | windows after the first won against "
-             "the cold feedforward |", "|---|---|---|---|---|"]
+             "the cold feedforward |", "|---" * (6 if laws else 5) + "|"]
     for d in documents:
-        g = d["goals"]
-        ratio = g.get("last_window_over_warm")
-        tracking = g.get("tracking_relative_last") or []
-        won = g.get("beats_feedforward", [])
-        lines.append(f"| {d['robot']} | {d['sensing']} | "
-                     f"{fmt(ratio, 4) if ratio is not None else '-'}"
-                     f"{' ✓' if ratio is not None and ratio <= GOAL_LAST_OVER_WARM else ''} | "
-                     + ", ".join("-" if x is None else fmt(x, 2) for x in tracking)
-                     + f" | {sum(won)} of {len(won)} |")
+        for law in laws or (None,):
+            g = d["goals"] if law is None else warmup_soak.goals(d, law)
+            if not g:
+                continue
+            ratio = g.get("last_window_over_warm")
+            tracking = g.get("tracking_relative_last") or []
+            met = [x for x in tracking if x is not None]
+            won = g.get("beats_feedforward", [])
+            lines.append(f"| {d['robot']} | {d['sensing']} | "
+                         + (f"{LABELS.get(law, law)} | " if law else "")
+                         + f"{fmt(ratio, 4) if ratio is not None else '-'}"
+                         f"{' ✓' if ratio is not None and ratio <= GOAL_LAST_OVER_WARM else ''}"
+                         " | " + ", ".join("-" if x is None else fmt(x, 2) for x in tracking)
+                         + (" ✓" if met and max(met) <= GOAL_TRACKING else "")
+                         + f" | {sum(won)} of {len(won)} |")
     return lines
 
 
@@ -160,7 +185,8 @@ def _met_sentence(diagnoses) -> str:
                 "when the law also knows the events' times and takes the filter's signals "
                 "linear and the friction's information slower (none of these is the default "
                 "yet)")
-    return out + ". Under coarse sensing it is not met (the last findings below)."
+    return out + (". Under coarse sensing it is not met (the last findings below; for "
+                  "presets that compensate the velocity's lag, the next section).")
 
 
 def _worst(rows) -> float:
@@ -637,8 +663,119 @@ def _within(case: dict) -> str:
     return "within" if worst <= GOAL_TRACKING else "not within"
 
 
+def _filter_scan_lines(diagnoses: list[dict]) -> list[str]:
+    """The coarse velocity filter's scan: per cutoff and arm, the worst joint's implied-curve
+    error, E_A and the largest share of clipped samples."""
+    scans = [(d["robot"], {r["cutoff"]: r for r in d["filter_scan"]}) for d in diagnoses
+             if d.get("filter_scan")]
+    if not scans:
+        return []
+    cutoffs = sorted({c for _, rows in scans for c in rows}, reverse=True)
+    lines = ["| velocity filter | " + " | ".join(
+        f"{robot}: worst joint, E_A, clipped" for robot, _ in scans) + " |",
+        "|---" * (len(scans) + 1) + "|"]
+    for cutoff in cutoffs:
+        cells = []
+        for _, rows in scans:
+            r = rows.get(cutoff)
+            cells.append("-" if r is None else
+                         f"{fmt(_worst([r]), 2)}, {fmt(r['E_A_logged'], 3)}, "
+                         f"{fmt(100 * max(r['saturated_share']), 2)} %")
+        lines.append(f"| {fmt(cutoff)} Hz | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _plain_sensing(sensing: str) -> str:
+    return sensing.removesuffix("_compensated")
+
+
+def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[str]:
+    """Each controller's hour under the compensated preset against the plain preset (the
+    warm-up table above, the same loop), and the goals of each law."""
+    plain = {(d["robot"], d["sensing"]): d for d in warmup}
+    lines = ["What these runs show:", ""]
+    for d in compensated:
+        base = plain.get((d["robot"], _plain_sensing(d["sensing"])))
+        if base is None:
+            continue
+        before = {r["controller"]: r for r in base["rows"] if r["status"] == "ok"}
+        ratios = [f"{LABELS.get(r['controller'], r['controller'])} "
+                  f"{fmt(r['E_A_mean'] / before[r['controller']]['E_A_mean'], 3)}"
+                  for r in d["rows"] if r["controller"] in before and r["status"] == "ok"]
+        if ratios:
+            lines.append(f"- **{d['robot']}, {d['sensing']} against {base['sensing']}:** "
+                         "the hour's mean E_A, compensated over plain (runs that end ok in "
+                         "both): " + ", ".join(ratios) + ".")
+    for law in COMPENSATED_LAWS:
+        verdicts = []
+        for d in compensated:
+            tracking = [x for x in warmup_soak.goals(d, law).get("tracking_relative_last")
+                        or [] if x is not None]
+            if tracking:
+                verdicts.append((d, max(tracking)))
+        if verdicts:
+            met = [f"the {d['robot']} under {d['sensing']} ({fmt(100 * w, 3)} %)"
+                   for d, w in verdicts if w <= GOAL_TRACKING]
+            missed = [f"the {d['robot']} under {d['sensing']} ({fmt(100 * w, 3)} %)"
+                      for d, w in verdicts if w > GOAL_TRACKING]
+            lines.append(f"- **Goal 2, {LABELS.get(law, law)}:** the worst joint's implied "
+                         "curve in the last 10 minutes is within 10 % on "
+                         + (", ".join(met) if met else "no arm")
+                         + ("; not within on " + ", ".join(missed) if missed else "") + ".")
+    return lines + ["- **The presets are not neutral.** The baselines' errors are their lag "
+                    "and model error, tens of times the adaptive law's, and the velocity's "
+                    "noise is a small part of them; the adaptive law's error is small enough "
+                    "for that noise to be most of it. The compensation and the slower filter "
+                    "are what a user with these encoders would build into any controller; "
+                    "the adaptive law is the one that can use them.", ""]
+
+
+def _compensated_section(compensated: list[dict], warmup: list[dict],
+                         diagnoses: list[dict]) -> list[str]:
+    out = ["## Sensing whose velocity estimate is compensated", "",
+           "The two presets above estimate the velocity by a backward difference through a "
+           "200 Hz low-pass, and the controllers see that estimate as it is. Two presets of "
+           "apfc.scenario.shipped keep the same encoders and compensate the estimate's lag "
+           "with the reference's acceleration (`velocity_lag_compensation`, docs/method.md "
+           "§9.2): `good_compensated`, and `coarse_compensated`, whose low-pass is at 50 Hz. "
+           "At 200 Hz a 14-bit link encoder's count per period (0.38 rad/s at 1 kHz) reaches "
+           "the torque as noise; with the lag compensated a slower filter costs no tracking. "
+           "Every controller sees the same estimate. `recommended_drift` is the recommended "
+           "law with the three options that the diagnosis below found for the payload's "
+           "events: the friction's information forgetting 100 times slower (docs/method.md "
+           "(9.5c)), the filter's signals linear between samples ((9.3a)), and m̂, Î "
+           "restarting their information at each payload event ((9.5d)), whose time a robot "
+           "program knows because it commands the grasp. None of these is a default.", "",
+           "`" + "` and `".join(COMMAND_COMPENSATED.format(robot=r) for r in ("scara", "panda"))
+           + f"`, then `{COMMAND_COMPENSATED_MERGE}` and `{COMMAND_COMPENSATED_PLOT}`. The "
+           "warm-up hour's loop, as above, under the two presets:", "",
+           *_goals_lines(compensated, COMPENSATED_LAWS), "",
+           *_compensation_findings(compensated, warmup)]
+    for d in compensated:
+        out += [f"### {d['robot']}, {d['sensing']} sensing", "", *_windows_table(d), ""]
+    out += ["![warm-up of the SCARA, compensated](img/warmup-compensated-scara.png)", "",
+            "![warm-up of the Panda, compensated](img/warmup-compensated-panda.png)", "",
+            "![E_A per window, compensated](img/warmup-compensated-windows.png)", ""]
+    scan = _filter_scan_lines(diagnoses)
+    if scan:
+        out += ["### Where the 50 Hz came from", "",
+                "`" + "` and `".join(COMMAND_FILTER_SCAN.format(robot=d["robot"])
+                                     for d in diagnoses if d.get("filter_scan"))
+                + "`. The recommended law on the coarse encoders with the lag compensated, "
+                "without a payload, its friction constant at the warm state, 10 minutes per "
+                "cutoff (the diagnosis's loop below): the worst joint's implied-curve error "
+                "over the last 120 s, E_A, and the largest share of samples the torque "
+                "limits clipped:", "", *scan, "",
+                "50 Hz is the best of the five on both arms, for the recommended law; the "
+                "baselines were not asked. Below it the filter's lag outgrows what the "
+                "compensation, which assumes the arm follows the reference, can take back; "
+                "above it the encoder's counts reach the torque, and the torque limits clip "
+                "them.", ""]
+    return out
+
+
 def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
-         diagnoses: list[dict] = ()) -> str:
+         diagnoses: list[dict] = (), compensated: list[dict] = ()) -> str:
     """The page's markdown."""
     out = ["# Friction that drifts: the warm-up soak and the drift map", "",
            "Generated by `python -m apfc.studies.drift_page` from `docs/results/drift/warmup.json`, "
@@ -667,6 +804,8 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
             "![E_A per window](img/warmup-windows.png)", "",
             "## The issue's goals, as measured", "", *_goals_lines(warmup), "",
             *_findings(warmup, no_events, diagnoses), ""]
+    if compensated:
+        out += _compensated_section(compensated, warmup, list(diagnoses))
     if no_events:
         out += ["## Friction alone: no payload", "",
                 f"`{COMMAND_NO_PAYLOAD}`. The feedforward baseline has no payload model (nor "
@@ -697,6 +836,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--warmup", default="docs/results/drift/warmup.json")
     parser.add_argument("--no-payload", default="docs/results/drift/warmup-no-payload.json")
+    parser.add_argument("--compensated", default="docs/results/drift/warmup-compensated.json",
+                        help="the warm-up under the compensated sensing presets")
     parser.add_argument("--map", default=None, help="the drift map's sweep directory")
     parser.add_argument("--map-json", default="docs/results/drift/drift_map.json")
     parser.add_argument("--diagnosis", nargs="*", default=list(DIAGNOSES),
@@ -713,7 +854,7 @@ def main(argv=None) -> int:
     diagnoses = [json.loads(Path(path).read_text()) for path in args.diagnosis
                  if Path(path).is_file()]
     Path(args.out).write_text(page(load(args.warmup), load(args.no_payload), drift_map,
-                                   diagnoses))
+                                   diagnoses, load(args.compensated)))
     print(f"wrote {args.out}")
     return 0
 

@@ -364,6 +364,33 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      adaptive_fields=EVERY_OPTION))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
+# The coarse encoders' velocity filter, its lag compensated: the cutoffs the coarse_compensated
+# preset's 50 Hz was chosen from (apfc.scenario.shipped; added 2026-12-18, stop 35). Without
+# a payload, warm constant friction, 10 minutes per cutoff (the cases' loop).
+FILTER_SCAN_HZ = (200.0, 100.0, 50.0, 25.0, 12.0)
+
+
+def filter_case(cutoff: float) -> Case:
+    """The coarse encoders, the velocity's lag compensated, the filter at `cutoff` Hz."""
+    return Case(f"coarse, lag compensated, the velocity filter at {fmt(cutoff)} Hz", "coarse",
+                sensing_fields={**LAG_COMPENSATED, "velocity_filter": cutoff})
+
+
+def filter_scan(robot: str, minutes: float, cutoffs=FILTER_SCAN_HZ,
+                progress: bool = True) -> list:
+    """The recommended law under the coarse encoders with the velocity's lag compensated,
+    at each velocity-filter cutoff [Hz]: one case row per cutoff, with its "cutoff"."""
+    scenario = warm_arm(robot)
+    tau_max = soak.torque_limits(scenario)
+    rows = []
+    for cutoff in cutoffs:
+        case = filter_case(cutoff)
+        rows.append({"cutoff": cutoff, **run_case(scenario, case, minutes, tau_max)})
+        if progress:
+            print(f"{robot} {case.name}: relative "
+                  + ", ".join(fmt(x, 3) for x in rows[-1]["relative"]), flush=True)
+    return rows
+
 
 def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = True) -> list:
     """The published warm-up (docs/method.md §12.2) from a cold start, without a payload or
@@ -418,15 +445,22 @@ def main(argv=None) -> int:
                              "many hours (WARMUP_CASES); 0: not run")
     parser.add_argument("--add-warmup", action="store_true",
                         help="keep the cases of the existing --json and add only the warm-up")
+    parser.add_argument("--add-filter-scan", action="store_true",
+                        help="keep the existing --json and add (or redo) only the coarse "
+                             "velocity filter's scan (FILTER_SCAN_HZ)")
     args = parser.parse_args(argv)
     if not (np.isfinite(args.minutes) and args.minutes > 0):
         parser.error(f"--minutes must be > 0, got {args.minutes}")
     if not (np.isfinite(args.warmup_hours) and args.warmup_hours >= 0):
         parser.error(f"--warmup-hours must be >= 0, got {args.warmup_hours}")
-    if args.add_warmup and not Path(args.json).is_file():
-        parser.error(f"--add-warmup needs an existing --json, {args.json} is not a file")
-    document = (json.loads(Path(args.json).read_text()) if args.add_warmup
+    adding = args.add_warmup or args.add_filter_scan
+    if adding and not Path(args.json).is_file():
+        flag = "--add-warmup" if args.add_warmup else "--add-filter-scan"
+        parser.error(f"{flag} needs an existing --json, {args.json} is not a file")
+    document = (json.loads(Path(args.json).read_text()) if adding
                 else diagnose(args.robot, args.minutes))
+    if args.add_filter_scan or not adding:
+        document["filter_scan"] = filter_scan(args.robot, args.minutes)
     if args.warmup_hours > 0:
         document["warmup"] = {"hours": args.warmup_hours,
                               "rows": warmup(args.robot, args.warmup_hours)}

@@ -77,7 +77,9 @@ def main(argv=None) -> int:
                   + (f"diverged at t = {fmt(r['time'])} s" if r["diverged"] else f"E_A = {fmt(r['E_A'], 5)}"),
                   file=sys.stderr)
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"kind": "sensing", "presets": scenarios.SENSING_PRESETS,
+    used = dict.fromkeys(preset for _, preset, _ in CASES if preset is not None)
+    presets = {name: scenarios.SENSING_PRESETS[name] for name in used}  # the cases' own
+    args.json.write_text(json.dumps({"kind": "sensing", "presets": presets,
                                      "runs": rows}, indent=2))
     table = sensing_table(rows)
     if args.markdown:

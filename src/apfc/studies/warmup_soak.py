@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from apfc.controllers import variants
 from apfc.friction import xi_FS
 from apfc.robot.units import fmt
 from apfc.scenario import Scenario
@@ -35,7 +36,6 @@ from apfc.simulation import metrics
 from apfc.studies import soak
 
 CONTROLLERS = ("pid", "model_based", "friction_feedforward", "paper", "recommended")
-ADAPTIVE = ("paper", "recommended")
 WARMUP = {"friction_thermal": {}}  # the published warm-up (docs/method.md §12.2)
 WINDOW = soak.WINDOW
 
@@ -92,7 +92,7 @@ def tracking(result: soak.SoakResult, scenario: Scenario) -> dict | None:
 def arm(scenario: Scenario, sensing: str, hours: float, controllers=CONTROLLERS,
         payload_events: bool = True, progress: bool = False) -> dict:
     """The warm-up soak of one arm under one sensing: every controller's row, the warm
-    constant-friction run of the recommended law, and the goals' numbers."""
+    constant-friction run of each law but the paper's (goal 1), and the goals' numbers."""
     robot = scenario.name
     tau_max = soak.torque_limits(scenario)
     rows, results = [], {}
@@ -103,7 +103,7 @@ def arm(scenario: Scenario, sensing: str, hours: float, controllers=CONTROLLERS,
                            payload_events=payload_events)
         results[name] = result
         row = result.summary()
-        if name in ADAPTIVE:
+        if name in variants.NAMES:
             variant = soak.variant_scenario(scenario, name, sensing)
             row["friction_tracking"] = tracking(result, variant)
         if "temperature" in result.history:
@@ -112,18 +112,23 @@ def arm(scenario: Scenario, sensing: str, hours: float, controllers=CONTROLLERS,
         rows.append(row)
     document = {"robot": robot, "sensing": sensing, "hours": hours,
                 "payload_events": payload_events, "tau_max": tau_max.tolist(), "rows": rows}
-    if "recommended" in results and "friction_scales" in results["recommended"].history:
-        document["warm_constant"] = warm_reference(scenario, results["recommended"], sensing,
-                                                   hours, tau_max, payload_events)
+    for name, result in results.items():  # goal 1 for the recommended law and its variants
+        if name in variants.NAMES and name != "paper" and "friction_scales" in result.history:
+            warm = warm_reference(scenario, result, sensing, hours, tau_max, payload_events,
+                                  name)
+            if name == "recommended":  # the first studies' key
+                document["warm_constant"] = warm
+            else:
+                document.setdefault("warm_constants", {})[name] = warm
     document["history"] = _history(scenario, sensing, results)
     return document
 
 
 def warm_reference(scenario: Scenario, warmup: soak.SoakResult, sensing: str, hours: float,
-                   tau_max, payload_events: bool) -> dict:
-    """The recommended law on constant friction at the warm state: its E_A per window."""
+                   tau_max, payload_events: bool, name: str = "recommended") -> dict:
+    """The law `name` on constant friction at the warm state: its E_A per window."""
     warm = warm_scenario(scenario, warmup.history["friction_scales"][-1])
-    result = soak.soak(warm, "recommended", sensing, hours, tau_max,
+    result = soak.soak(warm, name, sensing, hours, tau_max,
                        payload_events=payload_events)
     return {"window_E_A": result.window_E_A, "status": result.status,
             "scales": warmup.history["friction_scales"][-1].tolist()}
@@ -153,16 +158,24 @@ def _history(scenario: Scenario, sensing: str, results: dict) -> dict:
     return out
 
 
-def goals(document: dict) -> dict:
-    """The issue's goals on one arm and sensing: the recommended law's last-window E_A over
-    the warm constant-friction run's, its implied curve's relative error per joint in the
-    last window, and the windows after the first where it beats the cold feedforward."""
+def warm_constant(document: dict, law: str = "recommended") -> dict | None:
+    """The warm constant-friction run of `law` in a warm-up document, if it has one."""
+    if law == "recommended":
+        return document.get("warm_constant")
+    return document.get("warm_constants", {}).get(law)
+
+
+def goals(document: dict, law: str = "recommended") -> dict:
+    """The issue's goals on one arm and sensing for `law` (the recommended law unless
+    given): its last-window E_A over the warm constant-friction run's, its implied curve's
+    relative error per joint in the last window, and the windows after the first where it
+    beats the cold feedforward."""
     rows = {r["controller"]: r for r in document["rows"]}
     out = {}
-    rec, ff = rows.get("recommended"), rows.get("friction_feedforward")
-    if rec and "warm_constant" in document:
-        out["last_window_over_warm"] = (rec["window_E_A"][-1]
-                                        / document["warm_constant"]["window_E_A"][-1])
+    rec, ff = rows.get(law), rows.get("friction_feedforward")
+    warm = warm_constant(document, law)
+    if rec and warm:
+        out["last_window_over_warm"] = rec["window_E_A"][-1] / warm["window_E_A"][-1]
     if rec and rec.get("friction_tracking"):
         out["tracking_relative_last"] = rec["friction_tracking"]["windows"][-1]["relative"]
     if rec and ff:
@@ -173,8 +186,10 @@ def goals(document: dict) -> dict:
 
 LABELS = {"pid": "PID", "model_based": "model-based",
           "friction_feedforward": "friction feedforward (cold model)",
-          "paper": "paper's law", "recommended": "recommended law"}
+          "paper": "paper's law", "recommended": "recommended law",
+          "recommended_drift": "recommended_drift (separation, linear signals, restart)"}
 STYLE = {"recommended": {"color": "tab:red", "lw": 2.6, "zorder": 5},
+         "recommended_drift": {"color": "tab:purple", "lw": 2.6, "zorder": 6},
          "paper": {"color": "tab:blue", "lw": 1.2},
          "friction_feedforward": {"color": "tab:green", "lw": 1.6, "ls": "--"},
          "model_based": {"color": "0.45", "lw": 1.0, "ls": ":"},
@@ -202,11 +217,12 @@ def implied_and_true(scenario: Scenario, sensing: str, name: str, t, estimates, 
     return out
 
 
-def plot(documents: list[dict], out: Path) -> list[Path]:
-    """Two figures: (1) per arm, the joints' temperature, the true Fc and Fv scales, and the
-    recommended law's implied static friction against the true one over the hour (one
-    sensing: the coarse one when present); (2) E_A per 10-minute window per controller,
-    one panel per arm and sensing."""
+def plot(documents: list[dict], out: Path, prefix: str = "warmup",
+         law: str = "recommended") -> list[Path]:
+    """Two figures, PREFIX-ARM.png and PREFIX-windows.png: (1) per arm, the joints'
+    temperature, the true Fc and Fv scales, and `law`'s implied static friction against the
+    true one over the hour (one sensing: the coarsest one present); (2) E_A per 10-minute
+    window per controller, one panel per arm and sensing."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -214,13 +230,14 @@ def plot(documents: list[dict], out: Path) -> list[Path]:
 
     from apfc import figures
 
-    written = _plot_arms(documents, out, plt, figures)
+    written = _plot_arms(documents, out, plt, figures, prefix, law)
     if documents:
-        written += _plot_windows(documents, out, plt, figures)
+        written += _plot_windows(documents, out, plt, figures, prefix)
     return written
 
 
-def _plot_arms(documents: list[dict], out: Path, plt, figures) -> list[Path]:
+def _plot_arms(documents: list[dict], out: Path, plt, figures, prefix: str,
+               law: str) -> list[Path]:
     """Per arm: temperatures, true Fc/Fv scales, implied against true static friction."""
     written = []
     by_arm: dict = {}
@@ -228,7 +245,8 @@ def _plot_arms(documents: list[dict], out: Path, plt, figures) -> list[Path]:
         if d["payload_events"]:
             by_arm.setdefault(d["robot"], {})[d["sensing"]] = d
     for robot, runs in by_arm.items():
-        d = runs.get("coarse") or next(iter(runs.values()))
+        d = next((runs[k] for k in sorted(runs) if k.startswith("coarse")),
+                 next(iter(runs.values())))
         if "t" not in d["history"]:
             continue
         t = np.asarray(d["history"]["t"]) / 60.0
@@ -245,13 +263,13 @@ def _plot_arms(documents: list[dict], out: Path, plt, figures) -> list[Path]:
         axes[1].set_ylabel("true parameter / cold value")
         axes[1].text(0.99, 0.95, "solid: Fc   dashed: Fv", transform=axes[1].transAxes,
                      ha="right", va="top", fontsize=8)
-        if "implied_recommended" in d["history"]:
-            true, implied = (np.asarray(d["history"][k]) for k in ("true",
-                                                                    "implied_recommended"))
+        if f"implied_{law}" in d["history"]:
+            true, implied = (np.asarray(d["history"][k]) for k in ("true", f"implied_{law}"))
             for k in range(n):
                 axes[2].plot(t, true[:, k], color=f"C{k}", lw=1.0, ls="--")
                 axes[2].plot(t, implied[:, k], color=f"C{k}", lw=1.6)
-            axes[2].text(0.99, 0.95, "thick: implied by the recommended law's θ^_FS   "
+            whose = "the recommended law's" if law == "recommended" else f"{law}'s"
+            axes[2].text(0.99, 0.95, f"thick: implied by {whose} θ^_FS   "
                          "dashed: true", transform=axes[2].transAxes, ha="right", va="top",
                          fontsize=8)
             axes[2].set_ylabel("static friction at a visited speed\n[N m, N on a prismatic joint]")
@@ -259,11 +277,11 @@ def _plot_arms(documents: list[dict], out: Path, plt, figures) -> list[Path]:
         axes[0].set_title(f"{robot}: the published warm-up from a cold start "
                           f"({d['sensing']} sensing)")
         fig.tight_layout()
-        written += figures.save(fig, out / f"warmup-{robot}", formats=("png",))
+        written += figures.save(fig, out / f"{prefix}-{robot}", formats=("png",))
     return written
 
 
-def _plot_windows(runs: list[dict], out: Path, plt, figures) -> list[Path]:
+def _plot_windows(runs: list[dict], out: Path, plt, figures, prefix: str) -> list[Path]:
     """E_A per 10-minute window per controller, one panel per arm and sensing."""
     written = []
     if runs:
@@ -285,10 +303,12 @@ def _plot_windows(runs: list[dict], out: Path, plt, figures) -> list[Path]:
                     continue
                 ax.semilogy(10 * np.arange(1, windows.size + 1), windows, marker="o", ms=3,
                             label=label, **STYLE.get(row["controller"], {}))
-            if "warm_constant" in d:
-                warm = np.asarray(d["warm_constant"]["window_E_A"])
-                ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="k", lw=1.0,
-                            ls=":", label="recommended, warm friction constant", zorder=6)
+            warm_runs = {"recommended": d.get("warm_constant"), **d.get("warm_constants", {})}
+            for (name, warm), ls in zip(warm_runs.items(), (":", (0, (1, 3)))):
+                if warm:
+                    warm = np.asarray(warm["window_E_A"])
+                    ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="k", lw=1.0,
+                                ls=ls, label=f"{name}, warm friction constant", zorder=7)
             if off:
                 ax.text(0.5, 0.5, "off the scale:\n" + "\n".join(off), transform=ax.transAxes,
                         ha="center", va="center", fontsize=7, color="tab:blue")
@@ -303,7 +323,7 @@ def _plot_windows(runs: list[dict], out: Path, plt, figures) -> list[Path]:
                 handles.setdefault(label, h)
         fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=3, fontsize=8)
         fig.tight_layout(rect=(0, 0.6 / (3.3 * lines + 0.6) + 0.04, 1, 1))
-        written += figures.save(fig, out / "warmup-windows", formats=("png",))
+        written += figures.save(fig, out / f"{prefix}-windows", formats=("png",))
     return written
 
 
@@ -328,6 +348,9 @@ def merge(documents: list[dict]) -> list[dict]:
         first["rows"] = [later.pop(r["controller"], r) for r in first["rows"]] + list(later.values())
         if "warm_constant" in d:
             first["warm_constant"] = d["warm_constant"]
+        first.setdefault("warm_constants", {}).update(d.get("warm_constants", {}))
+        if not first["warm_constants"]:
+            del first["warm_constants"]
         if any(k.startswith("implied_") for k in d["history"]):
             first["history"] = d["history"]
         first["goals"] = goals(first)
@@ -358,6 +381,9 @@ def main(argv=None) -> int:
     parser.add_argument("--plot", nargs="+", default=None, metavar="JSON",
                         help="instead, draw the figures of these warm-up JSON files")
     parser.add_argument("--figures", default="docs/img", help="the figures' directory")
+    parser.add_argument("--prefix", default="warmup", help="the figures' file names' start")
+    parser.add_argument("--law", default="recommended", choices=variants.NAMES,
+                        help="the adaptive law whose implied curve the arm figures draw")
     parser.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                         help="instead, merge these warm-up JSON files into --json (merge())")
     args = parser.parse_args(argv)
@@ -368,7 +394,7 @@ def main(argv=None) -> int:
         return 0
     if args.plot:
         documents = [run for path in args.plot for run in json.loads(Path(path).read_text())["runs"]]
-        for path in plot(documents, Path(args.figures)):
+        for path in plot(documents, Path(args.figures), args.prefix, args.law):
             print(f"wrote {path}")
         return 0
     documents = []
@@ -381,6 +407,8 @@ def main(argv=None) -> int:
                            not args.no_payload, progress=True)
             document["goals"] = goals(document)
             print(robot, sensing, json.dumps(document["goals"]), flush=True)
+            for law in document.get("warm_constants", {}):
+                print(robot, sensing, law, json.dumps(goals(document, law)), flush=True)
             documents.append(document)
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"runs": documents}, indent=1))

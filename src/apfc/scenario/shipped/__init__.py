@@ -32,6 +32,11 @@ PAPER_ORDERING_SCARA = SCENARIO_DIR / "paper_ordering_scara.toml"
 # Both at the scenario's control period (1 kHz in the shipped ones), without noise.
 #  <preset>_delay<k>: the same, with k control periods between the measurement and the
 #          torque (sensing.delay): a bus and a computation that take a period each.
+#  <preset>_compensated: the same encoders, the velocity's lag compensated (v^ + delta a_d,
+#          docs/method.md §9.2); the coarse one through a 50 Hz low-pass instead of 200 Hz:
+#          at 200 Hz a 14-bit encoder's count per period (0.38 rad/s at 1 kHz) reaches the
+#          torque as noise, and with the lag compensated the slower filter costs no tracking
+#          (docs/drift.md, "Sensing whose velocity estimate is compensated").
 SENSING_PRESETS = {
     "good": {"revolute": 2 * math.pi / 2**17 / 50, "prismatic": 0.02 / 2**17,
              "velocity": "difference", "velocity_filter": 200.0},
@@ -40,6 +45,11 @@ SENSING_PRESETS = {
 }
 SENSING_PRESETS.update({f"{base}_delay{k}": {**SENSING_PRESETS[base], "delay": k}
                         for base, k in (("good", 1), ("coarse", 1), ("coarse", 2))})
+SENSING_PRESETS.update({
+    "good_compensated": {**SENSING_PRESETS["good"], "velocity_lag_compensation": True},
+    "coarse_compensated": {**SENSING_PRESETS["coarse"], "velocity_filter": 50.0,
+                           "velocity_lag_compensation": True},
+})
 
 
 def sensing_table(preset: str, prismatic: list[bool]) -> dict:
@@ -51,6 +61,8 @@ def sensing_table(preset: str, prismatic: list[bool]) -> dict:
              "velocity": p["velocity"], "velocity_filter": p["velocity_filter"]}
     if p.get("delay"):
         table["delay"] = p["delay"]
+    if p.get("velocity_lag_compensation"):
+        table["velocity_lag_compensation"] = True
     return table
 
 
