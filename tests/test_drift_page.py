@@ -184,6 +184,25 @@ def test_the_compensated_section_gives_each_laws_goals_and_the_filter_scan():
     assert "## Sensing whose velocity" not in drift_page.page([plain], [], [], [scan])
 
 
+def test_what_is_left_under_coarse_compensated_names_its_warm_up_rows():
+    d = diagnosis()
+    d["warmup"] = {"hours": 1.0, "rows": [
+        {"name": drift_page.COARSE_50, "relative": [0.07, 0.05]},
+        {"name": drift_page.COARSE_50_EVERY, "relative": [0.07, 0.11]},
+        {"name": drift_page.COARSE_50_EVERY + drift_page.COARSE_50_TRIES[1][1],
+         "relative": [0.09, 0.1]}]}
+    [line, blank] = drift_page._coarse_left_finding([d])
+    assert blank == ""
+    assert ("On the scara, the recommended law without a payload 0.07, 0.05 (within 10 % on "
+            "every joint); with the events and every option (recommended_drift's fields) "
+            "0.07, 0.11 (not within 10 % on every joint); with Φ ≥ 3 std of S's noise, "
+            "0.09, 0.1 (within 10 % on every joint).") in line
+    d["warmup"]["rows"][1]["relative"] = [0.07, 0.1009]
+    assert "0.07, 0.101 (not within 10 % on every joint)" in drift_page._coarse_left_finding([d])[0]
+    assert "three times slower" not in line  # a row the diagnosis does not have
+    assert drift_page._coarse_left_finding([diagnosis()]) == []
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path

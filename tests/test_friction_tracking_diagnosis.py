@@ -156,6 +156,17 @@ def test_the_filter_scan_at_50_hz_is_the_coarse_compensated_preset(arm):
     assert all(len(r["relative"]) == 4 and r["E_A_logged"] > 0 for r in rows)
 
 
+def test_the_warm_up_keeps_the_rows_it_has_and_runs_the_missing_ones():
+    """--add-warmup's `done`: a case already run over the same hours is its row as it was;
+    only the others run (here one short case, which reports every joint)."""
+    kept, new = diagnosis.WARMUP_CASES[0], diagnosis.WARMUP_CASES[1]
+    earlier = {"name": kept.name, "relative": [0.5, 0.5, 0.5, 0.5]}
+    rows = diagnosis.warmup("scara", 0.005, cases=(kept, new), progress=False,
+                            done={kept.name: earlier})
+    assert rows[0] is earlier
+    assert rows[1]["name"] == new.name and len(rows[1]["relative"]) == 4
+
+
 @pytest.mark.parametrize("argv, named", [(["--minutes", "-1"], "--minutes"),
                                          (["--minutes", "nan"], "--minutes"),
                                          (["--warmup-hours", "-2"], "--warmup-hours"),

@@ -648,9 +648,9 @@ def _warmup_finding(d: dict) -> str:
     return out
 
 
-def _verdict(row: dict) -> str:
+def _verdict(row: dict, digits: int = 2) -> str:
     """A row's per-joint errors and whether they meet goal 2."""
-    return f"{_joints(row['relative'])} ({_within(row)} 10 % on every joint)"
+    return f"{_joints(row['relative'], digits)} ({_within(row)} 10 % on every joint)"
 
 
 def _under(d: dict, sensing: str, row: dict) -> str:
@@ -730,6 +730,39 @@ def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[
                     "the adaptive law is the one that can use them.", ""]
 
 
+COARSE_50 = "coarse at 50 Hz, lag compensated, the recommended law"  # diagnosis warm-up rows
+COARSE_50_EVERY = "coarse at 50 Hz, the payload and its events, lag compensated, every option"
+COARSE_50_TRIES = (("with the payload's information forgetting three times slower (λ_0/3: the "
+                    "restart follows the steps, so the payload need not forget fast)",
+                    ", the payload's forgetting lambda_0 / 3"),
+                   ("with Φ ≥ 3 std of S's noise", ", Phi >= 3 std"))
+
+
+def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
+    """What is left under coarse_compensated: the diagnosis's warm-up rows of the recommended
+    law without a payload, and of every option with the events, with two more changes."""
+    parts = []
+    for d in diagnoses:
+        alone = _named(d, COARSE_50, "warmup")
+        every = _named(d, COARSE_50_EVERY, "warmup")
+        if not (alone and every):
+            continue
+        text = (f"On the {d['robot']}, the recommended law without a payload "
+                f"{_verdict(alone, 3)}; with the events and every option (recommended_drift's "
+                f"fields) {_verdict(every, 3)}")
+        for words, suffix in COARSE_50_TRIES:
+            row = _named(d, COARSE_50_EVERY + suffix, "warmup")
+            if row:
+                text += f"; {words}, {_verdict(row, 3)}"
+        parts.append(text)
+    if not parts:
+        return []
+    return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
+            "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
+            "coarse encoders meet the goal; with them the events leave a few points in the "
+            "lines that neither change removes on every arm.", ""]
+
+
 def _compensated_section(compensated: list[dict], warmup: list[dict],
                          diagnoses: list[dict]) -> list[str]:
     out = ["## Sensing whose velocity estimate is compensated", "",
@@ -750,7 +783,8 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
            + f"`, then `{COMMAND_COMPENSATED_MERGE}` and `{COMMAND_COMPENSATED_PLOT}`. The "
            "warm-up hour's loop, as above, under the two presets:", "",
            *_goals_lines(compensated, COMPENSATED_LAWS), "",
-           *_compensation_findings(compensated, warmup)]
+           *_compensation_findings(compensated, warmup)[:-1],
+           *_coarse_left_finding(diagnoses)[:-1], ""]
     for d in compensated:
         out += [f"### {d['robot']}, {d['sensing']} sensing", "", *_windows_table(d), ""]
     out += ["![warm-up of the SCARA, compensated](img/warmup-compensated-scara.png)", "",

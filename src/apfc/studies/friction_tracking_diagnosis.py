@@ -56,6 +56,8 @@ EXACT_NO_FILTER = {"velocity": "exact", "velocity_filter": 0.0}
 # ... and the estimate's lag added back with the reference's acceleration ([sensing]
 # velocity_lag_compensation, docs/method.md §9.2)
 LAG_COMPENSATED = {"velocity_lag_compensation": True}
+# ... and the coarse encoders' filter at 50 Hz: the coarse_compensated preset's sensing
+COARSE_COMPENSATED = {**LAG_COMPENSATED, "velocity_filter": 50.0}
 # The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
 # they bias m^ by order dt, which a vertical joint's friction lines take up.
 FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
@@ -361,7 +363,23 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      adaptive_fields=EVERY_OPTION),
                 Case("coarse, the payload and its events, lag compensated, every option",
                      "coarse", payload="events", sensing_fields=LAG_COMPENSATED,
-                     adaptive_fields=EVERY_OPTION))
+                     adaptive_fields=EVERY_OPTION),
+                # the coarse_compensated preset (the filter at 50 Hz) and what is left under
+                # it (stop 35)
+                Case("coarse at 50 Hz, lag compensated, the recommended law", "coarse",
+                     sensing_fields=COARSE_COMPENSATED),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option", "coarse", payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields=EVERY_OPTION),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the payload's forgetting lambda_0 / 3", "coarse",
+                     payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, "composite_forgetting":
+                                      variants.COMPOSITE_FORGETTING / 3}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, Phi >= 3 std", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED, adaptive_fields=EVERY_OPTION,
+                     wide_layer=True))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 # The coarse encoders' velocity filter, its lag compensated: the cutoffs the coarse_compensated
@@ -392,14 +410,19 @@ def filter_scan(robot: str, minutes: float, cutoffs=FILTER_SCAN_HZ,
     return rows
 
 
-def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = True) -> list:
+def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = True,
+           done: dict | None = None) -> list:
     """The published warm-up (docs/method.md §12.2) from a cold start, without a payload or
     with it and the soak's payload events (the warm-up study's loop): each case's
-    friction-tracking error over the last WARMUP_WINDOW against the true curve."""
+    friction-tracking error over the last WARMUP_WINDOW against the true curve. `done`:
+    rows by case name already run over the same hours, kept instead of run again."""
     loaded = Scenario.from_toml(SCENARIOS[robot])
     arms = {}
     rows = []
     for case in cases:
+        if done and case.name in done:
+            rows.append(done[case.name])
+            continue
         if case.payload not in arms:  # the study's torque limits: of the arm as it runs
             arm = loaded if case.payload != "none" else warmup_soak.without_payload(loaded)
             arms[case.payload] = (arm, soak.torque_limits(arm))
@@ -444,7 +467,9 @@ def main(argv=None) -> int:
                         help="also the warm-up, without a payload and with it, over this "
                              "many hours (WARMUP_CASES); 0: not run")
     parser.add_argument("--add-warmup", action="store_true",
-                        help="keep the cases of the existing --json and add only the warm-up")
+                        help="keep the cases of the existing --json and add only the warm-up "
+                             "(its rows over the same hours are kept, and only the missing "
+                             "ones run)")
     parser.add_argument("--add-filter-scan", action="store_true",
                         help="keep the existing --json and add (or redo) only the coarse "
                              "velocity filter's scan (FILTER_SCAN_HZ)")
@@ -462,8 +487,11 @@ def main(argv=None) -> int:
     if args.add_filter_scan or not adding:
         document["filter_scan"] = filter_scan(args.robot, args.minutes)
     if args.warmup_hours > 0:
+        earlier = document.get("warmup", {}) if args.add_warmup else {}
+        done = ({row["name"]: row for row in earlier.get("rows", [])}
+                if earlier.get("hours") == args.warmup_hours else {})
         document["warmup"] = {"hours": args.warmup_hours,
-                              "rows": warmup(args.robot, args.warmup_hours)}
+                              "rows": warmup(args.robot, args.warmup_hours, done=done)}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(document, indent=1))
     print(f"wrote {args.json}")
