@@ -91,6 +91,31 @@ def test_merge_keeps_each_laws_warm_run():
     assert warmup_soak.goals(run, "recommended_drift")["last_window_over_warm"] == 1.5
 
 
+def test_merge_keeps_both_laws_curves_on_the_same_instants():
+    """A later run of another law adds its implied curves beside the first's when both are
+    on the same instants (a merged file's history is already every 10 s, to 6 digits); on
+    other instants its history replaces the first's."""
+    def run(history):
+        return {"robot": "scara", "sensing": "good", "payload_events": True, "rows": [],
+                "history": history}
+
+    def first():
+        return run({"t": [0.0, 10.0], "true": [[1.0], [0.9]],
+                    "implied_recommended": [[0.5], [0.8]]})
+
+    raw = run({"t": [5.0 * k for k in range(721)], "true": [[1.0]] * 721,
+               "implied_recommended_drift": [[0.7]] * 721})  # an hour every 5 s, unmerged
+    [merged] = warmup_soak.merge([first(), raw])
+    assert merged["history"]["t"][:3] == [0.0, 10.0, 20.0]  # thinned to 10 s
+    assert "implied_recommended" not in merged["history"]  # other instants: replaced
+    same = run({"t": [0.0, 10.0], "true": [[1.0], [0.91]],
+                "implied_recommended_drift": [[0.6], [0.85]]})
+    [merged] = warmup_soak.merge([first(), same])
+    assert merged["history"]["true"] == [[1.0], [0.9]]  # the first run's truth stays
+    assert merged["history"]["implied_recommended"] == [[0.5], [0.8]]
+    assert merged["history"]["implied_recommended_drift"] == [[0.6], [0.85]]
+
+
 def test_a_short_warm_up_end_to_end(scara):
     hours = 0.01
     document = warmup_soak.arm(scara, "ideal", hours, ("friction_feedforward", "recommended"))

@@ -24,6 +24,13 @@ GOAL_TRACKING = 0.10        # goal 2: relative error of the implied static curve
 COMMAND_WARMUP = ("python -m apfc.studies.warmup_soak --robots scara,panda --sensings "
                   "good,coarse --json out/warmup.json && python -m apfc.studies.warmup_soak "
                   "--merge out/warmup.json --json docs/results/drift/warmup.json")
+COMMAND_WARMUP_DRIFT = (
+    "python -m apfc.studies.warmup_soak --robots {robot} --sensings good,coarse --controllers "
+    "friction_feedforward,recommended_drift --json out/warmup-drift-{robot}.json")
+COMMAND_WARMUP_DRIFT_MERGE = (
+    "python -m apfc.studies.warmup_soak --merge docs/results/drift/warmup.json "
+    "out/warmup-drift-scara.json out/warmup-drift-panda.json --json "
+    "docs/results/drift/warmup.json")
 COMMAND_NO_PAYLOAD = ("python -m apfc.studies.warmup_soak --robots scara,panda --sensings "
                       "coarse --controllers friction_feedforward,recommended --no-payload "
                       "--json out/warmup-no-payload.json && python -m apfc.studies.warmup_soak "
@@ -685,6 +692,24 @@ def _filter_scan_lines(diagnoses: list[dict]) -> list[str]:
     return lines
 
 
+def _laws(documents: list[dict]):
+    """COMPENSATED_LAWS when some document ran a law beside the recommended one, else None
+    (the goals table of the recommended law alone)."""
+    ran = {r["controller"] for d in documents for r in d["rows"]}
+    return COMPENSATED_LAWS if set(COMPENSATED_LAWS[1:]) & ran else None
+
+
+def _drift_rows_sentence(warmup: list[dict]) -> str:
+    """How recommended_drift's rows came into the warm-up study's JSON, if they did."""
+    if not _laws(warmup):
+        return ""
+    return (" The rows of recommended_drift (the section \"Sensing whose velocity estimate is "
+            "compensated\") were added with `" + "` and `".join(
+                COMMAND_WARMUP_DRIFT.format(robot=r) for r in ("scara", "panda"))
+            + f"`, then `{COMMAND_WARMUP_DRIFT_MERGE}`; the feedforward's rows, run again for "
+            "the goals, came out the same.")
+
+
 def _plain_sensing(sensing: str) -> str:
     return sensing.removesuffix("_compensated")
 
@@ -830,13 +855,13 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
            "docs/img`. One simulated hour from a cold start "
            "(20 °C) with the soak's torque limits and payload events (every 30 s the true "
            "payload goes to 0.5×, 1.5×, 0 and back: apfc.studies.soak), per arm and sensing "
-           "preset. E_A per 10-minute window [rad, m]:", ""]
+           f"preset.{_drift_rows_sentence(warmup)} E_A per 10-minute window [rad, m]:", ""]
     for d in warmup:
         out += [f"### {d['robot']}, {d['sensing']} sensing", "", *_windows_table(d), ""]
     out += ["![warm-up of the SCARA](img/warmup-scara.png)", "",
             "![warm-up of the Panda](img/warmup-panda.png)", "",
             "![E_A per window](img/warmup-windows.png)", "",
-            "## The issue's goals, as measured", "", *_goals_lines(warmup), "",
+            "## The issue's goals, as measured", "", *_goals_lines(warmup, _laws(warmup)), "",
             *_findings(warmup, no_events, diagnoses), ""]
     if compensated:
         out += _compensated_section(compensated, warmup, list(diagnoses))

@@ -327,17 +327,30 @@ def _plot_windows(runs: list[dict], out: Path, plt, figures, prefix: str) -> lis
     return written
 
 
+def _figure_history(history: dict) -> dict:
+    """A run's history as docs/results keeps it: only a figure's (the implied curves), every
+    10 s, its numbers to 6 digits; {} for a history without implied curves."""
+    if not any(k.startswith("implied_") for k in history):
+        return {}
+    every = 2 if len(history.get("t", [])) > 600 else 1  # 10 s
+    return {k: np.round(np.asarray(v, float)[::every], 6 - int(np.log10(max(np.abs(
+        np.asarray(v, float)).max(), 1e-300)))).tolist() if k != "speed" else v
+        for k, v in history.items() if not k.startswith(("estimates_", "t_"))}
+
+
 def merge(documents: list[dict]) -> list[dict]:
     """The runs of several warm-up JSON files in one list, compact for docs/results: one
     run per (arm, sensing, payload events); a later run of the same triple replaces the
     rows of the controllers it ran (and the warm reference, the goals) and lends its figure
-    history (implied_*: the implied curves) to the first; the friction tracking keeps
-    its numbers (rms, max, relative), not the speed ranges; 30-second estimate histories
-    (an older format) are dropped."""
+    history (implied_*: the implied curves) to the first, beside the first's own curves
+    when both are on the same instants; the friction tracking keeps its numbers (rms, max,
+    relative), not the speed ranges; 30-second estimate histories (an older format) are
+    dropped."""
     names = {Scenario.from_toml(path).name: key for key, path in SCENARIOS.items()}
     runs: dict = {}
     for d in documents:
         d["robot"] = names.get(d["robot"], d["robot"])  # a shipped scenario by its key
+        d["history"] = _figure_history(d["history"])  # a merged file's is already so
         key = (d["robot"], d["sensing"], d["payload_events"])
         if key not in runs:
             runs[key] = d
@@ -351,17 +364,16 @@ def merge(documents: list[dict]) -> list[dict]:
         first.setdefault("warm_constants", {}).update(d.get("warm_constants", {}))
         if not first["warm_constants"]:
             del first["warm_constants"]
-        if any(k.startswith("implied_") for k in d["history"]):
-            first["history"] = d["history"]
+        if d["history"]:
+            same_grid = first["history"].get("t") == d["history"].get("t")
+            # another law's curves on the same instants join the first's (whose truth,
+            # temperatures and scales stay: each run warms by its own friction power);
+            # else the later history replaces the first's
+            first["history"] = {**first["history"], **{
+                k: v for k, v in d["history"].items() if k.startswith("implied_")}} \
+                if same_grid else d["history"]
         first["goals"] = goals(first)
     for d in runs.values():
-        # only a figure's history is kept (the implied curves), its numbers to 6 digits
-        figure = any(k.startswith("implied_") for k in d["history"])
-        every = 2 if figure and len(d["history"].get("t", [])) > 600 else 1  # 10 s
-        d["history"] = {k: np.round(np.asarray(v, float)[::every], 6 - int(np.log10(max(np.abs(
-            np.asarray(v, float)).max(), 1e-300)))).tolist() if k != "speed" else v
-            for k, v in d["history"].items()
-            if figure and not k.startswith(("estimates_", "t_"))}
         for row in d["rows"]:
             for window in (row.get("friction_tracking") or {}).get("windows", []):
                 window.pop("v_range", None)
