@@ -15,8 +15,12 @@ sat(S/Phi) with Phi far below the noise on S acts as a relay on that noise).
         --json docs/results/drift/diagnosis-scara.json
     python -m apfc.studies.friction_tracking_diagnosis --robot scara \
         --json docs/results/drift/diagnosis-scara.json --add-warmup --warmup-hours 1
+    python -m apfc.studies.friction_tracking_diagnosis --robot scara \
+        --json docs/results/drift/diagnosis-scara.json --add-filter-scan
 
-(the second adds the warm-up hour, without a payload and with it, to the first's JSON).
+(the second adds the warm-up hour, without a payload and with it, to the first's JSON,
+running only the rows it lacks; the third, the coarse velocity filter's cutoffs with the
+lag compensated, FILTER_SCAN_HZ).
 """
 
 from __future__ import annotations

@@ -7,10 +7,14 @@ arm, under a sensing preset, with the soak's torque limits and payload events
 - PID; the model-based controller;
 - friction_feedforward with the cold model (the scenario's [[friction]], which is the
   friction at the start of the run);
-- the paper's law (variant "paper") and the recommended law (variant "recommended").
-Then, for goal 1, the recommended law once more on constant friction at the warm state (the
-parameters the warm-up ended with), and, for goal 2, each adaptive law's friction-tracking
-error (docs/method.md §7.2) per 10-minute window against the true curve of that moment.
+- the paper's law (variant "paper") and the recommended law (variant "recommended");
+--controllers may add any other adaptive variant (recommended_drift, docs/drift.md), and
+--sensings takes any preset (good_compensated, coarse_compensated: the velocity's lag
+compensated).
+Then, for goal 1, each law but the paper's once more on constant friction at the warm state
+(the parameters the warm-up ended with), and, for goal 2, each adaptive law's
+friction-tracking error (docs/method.md §7.2) per 10-minute window against the true curve
+of that moment.
 
     apfc soak src/apfc/scenario/shipped/paper_scara.toml --warmup --sensing coarse
     python -m apfc.studies.warmup_soak --robots scara,panda --sensings good,coarse \
@@ -20,6 +24,7 @@ error (docs/method.md §7.2) per 10-minute window against the true curve of that
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -304,7 +309,8 @@ def _plot_windows(runs: list[dict], out: Path, plt, figures, prefix: str) -> lis
                 ax.semilogy(10 * np.arange(1, windows.size + 1), windows, marker="o", ms=3,
                             label=label, **STYLE.get(row["controller"], {}))
             warm_runs = {"recommended": d.get("warm_constant"), **d.get("warm_constants", {})}
-            for (name, warm), ls in zip(warm_runs.items(), (":", (0, (1, 3)))):
+            dashes = itertools.cycle((":", (0, (1, 3)), (0, (3, 3))))
+            for (name, warm), ls in zip(warm_runs.items(), dashes):
                 if warm:
                     warm = np.asarray(warm["window_E_A"])
                     ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="k", lw=1.0,
