@@ -803,7 +803,9 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
            "events: the friction's information forgetting 100 times slower (docs/method.md "
            "(9.5c)), the filter's signals linear between samples ((9.3a)), and m̂, Î "
            "restarting their information at each payload event ((9.5d)), whose time a robot "
-           "program knows because it commands the grasp. None of these is a default.", "",
+           "program knows because it commands the grasp. None of these is a default. Every "
+           "controller's run of the paper's experiment under both presets is in "
+           "[results.md](results.md), \"Real sensing, delay and payload events\".", "",
            "`" + "` and `".join(COMMAND_COMPENSATED.format(robot=r) for r in ("scara", "panda"))
            + f"`, then `{COMMAND_COMPENSATED_MERGE}` and `{COMMAND_COMPENSATED_PLOT}`. The "
            "warm-up hour's loop, as above, under the two presets:", "",

@@ -29,6 +29,9 @@ CASES = [  # (scenario file, sensing preset or None, delay in control periods)
     # the same with one period between measurement and torque (the computation's delay)
     *((path, preset, 1) for path in (scenarios.PAPER_SCARA, scenarios.PANDA)
       for preset in (None, "good")),
+    # the same encoders with the velocity's lag compensated (docs/drift.md; added 2026-12-18)
+    *((path, preset, 0) for path in (scenarios.PAPER_SCARA, scenarios.PANDA, scenarios.PICK_AND_PLACE)
+      for preset in ("good_compensated", "coarse_compensated")),
 ]
 
 
