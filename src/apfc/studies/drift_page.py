@@ -797,7 +797,8 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
            "with the reference's acceleration (`velocity_lag_compensation`, docs/method.md "
            "§9.2): `good_compensated`, and `coarse_compensated`, whose low-pass is at 50 Hz. "
            "At 200 Hz a 14-bit link encoder's count per period (0.38 rad/s at 1 kHz) reaches "
-           "the torque as noise; with the lag compensated a slower filter costs no tracking. "
+           "the torque as noise; with the lag compensated, the 50 Hz filter tracks better "
+           "than the 200 Hz one (the scan at the end of this section). "
            "Every controller sees the same estimate. `recommended_drift` is the recommended "
            "law with the three options that the diagnosis below found for the payload's "
            "events: the friction's information forgetting 100 times slower (docs/method.md "
@@ -828,10 +829,11 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
                 "over the last 120 s, E_A, and the largest share of samples the torque "
                 "limits clipped:", "", *scan, "",
                 "50 Hz is the best of the five on both arms, for the recommended law; the "
-                "baselines were not asked. Below it the filter's lag outgrows what the "
-                "compensation, which assumes the arm follows the reference, can take back; "
-                "above it the encoder's counts reach the torque, and the torque limits clip "
-                "them.", ""]
+                "baselines were not asked. Above it the encoder's counts reach the torque, "
+                "and the torque limits clip them (the last column). Below it the filter's "
+                "delay grows (6.4 ms at 25 Hz, 13 ms at 12 Hz), and the compensation adds it "
+                "back only as far as the arm follows the reference's acceleration; that "
+                "reading was not isolated.", ""]
     return out
 
 

@@ -35,8 +35,8 @@ PAPER_ORDERING_SCARA = SCENARIO_DIR / "paper_ordering_scara.toml"
 #  <preset>_compensated: the same encoders, the velocity's lag compensated (v^ + delta a_d,
 #          docs/method.md §9.2); the coarse one through a 50 Hz low-pass instead of 200 Hz:
 #          at 200 Hz a 14-bit encoder's count per period (0.38 rad/s at 1 kHz) reaches the
-#          torque as noise, and with the lag compensated the slower filter costs no tracking
-#          (docs/drift.md, "Sensing whose velocity estimate is compensated").
+#          torque as noise; with the lag compensated the 50 Hz filter tracks better (a scan
+#          of the cutoff: docs/drift.md, "Sensing whose velocity estimate is compensated").
 SENSING_PRESETS = {
     "good": {"revolute": 2 * math.pi / 2**17 / 50, "prismatic": 0.02 / 2**17,
              "velocity": "difference", "velocity_filter": 200.0},
