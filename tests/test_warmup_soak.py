@@ -180,6 +180,26 @@ def test_apfc_soak_warmup_writes_the_document(tmp_path, capsys):
     assert document["goals"] == warmup_soak.goals(document)
 
 
+def test_apfc_soak_warmup_prints_each_laws_goals(tmp_path, capsys):
+    """With another adaptive variant, the command prints that law's goals too, which equal
+    warmup_soak.goals of the written document for that law."""
+    import json
+
+    from apfc.cli import main
+
+    code = main(["soak", str(PAPER_SCARA), "--warmup", "--hours", "0.005", "--sensing",
+                 "coarse_compensated", "--controllers", "friction_feedforward,recommended_drift",
+                 "--out", str(tmp_path)])
+    assert code == 0
+    document = json.loads((tmp_path / "warmup.json").read_text())
+    printed = [line for line in capsys.readouterr().out.splitlines()
+               if line.startswith("goals, recommended_drift: ")]
+    assert len(printed) == 1
+    assert json.loads(printed[0].split(": ", 1)[1]) == warmup_soak.goals(document,
+                                                                         "recommended_drift")
+    assert document["warm_constants"]["recommended_drift"]["status"] == "ok"
+
+
 def test_merge_keeps_one_run_per_arm_and_lends_the_figure_history():
     first = {"robot": "panda", "sensing": "coarse", "payload_events": True,
              "history": {"t": [0], "estimates_paper": [[1]], "t_paper": [0]},
