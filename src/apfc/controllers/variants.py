@@ -49,6 +49,15 @@ COMPOSITE_FORGETTING = 0.1
 # separation".
 FRICTION_FORGETTING = 0.001
 COMPOSITE_TIME_CONSTANT = 0.1  # s, T_f of the composite filter
+# The default law's options for friction that drifts, as [controllers.adaptive] fields: the
+# time-scale separation ((9.5c)), the filter's signals linear between samples ((9.3a), no
+# bias of order dt in m^), and m^, I^ restarting their information at each payload event
+# the program reports ((9.5d)). recommended_separated has the first, recommended_drift all
+# three (docs/drift.md, "Sensing whose velocity estimate is compensated").
+SEPARATION = {"composite_friction_forgetting": FRICTION_FORGETTING}
+FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
+PAYLOAD_RESTART = {"composite_payload_restart": True}
+DRIFT_OPTIONS = {**SEPARATION, **FIRST_ORDER_HOLD, **PAYLOAD_RESTART}
 LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
 
 # The forms of the recommended law's least-squares gain as [controllers.adaptive] fields
@@ -212,16 +221,9 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         "recommended": recommended,  # (above)
         # ... with theta_FS's blocks of Omega forgetting at FRICTION_FORGETTING rho instead of
         # lambda_0 rho ((9.5c), docs/default-law.md, "Time-scale separation").
-        "recommended_separated": {**recommended,
-                                  "composite_friction_forgetting": FRICTION_FORGETTING},
-        # ... for friction that drifts under a program that reports its grasps: the
-        # separation, the filter's signals linear between samples ((9.3a), no bias of order
-        # dt in m^) and m^, I^ restarting their information at each payload event ((9.5d));
-        # docs/drift.md, "Sensing whose velocity estimate is compensated".
-        "recommended_drift": {**recommended,
-                              "composite_friction_forgetting": FRICTION_FORGETTING,
-                              "composite_signal_hold": "first_order",
-                              "composite_payload_restart": True},
+        "recommended_separated": {**recommended, **SEPARATION},
+        # ... for friction that drifts under a program that reports its grasps (DRIFT_OPTIONS)
+        "recommended_drift": {**recommended, **DRIFT_OPTIONS},
         # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
         # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
         # (P_0 - P) - P X^T R X P).

@@ -46,7 +46,7 @@ COMMAND_COMPENSATED_MERGE = (
 COMMAND_COMPENSATED_PLOT = (
     "python -m apfc.studies.warmup_soak --plot docs/results/drift/warmup-compensated.json "
     "--figures docs/img --prefix warmup-compensated --law recommended_drift")
-COMPENSATED_LAWS = ("recommended", "recommended_drift")
+COMPARED_LAWS = ("recommended", "recommended_drift")  # the goals tables' laws, when both ran
 COMMAND_FILTER_SCAN = ("python -m apfc.studies.friction_tracking_diagnosis --robot {robot} "
                        "--json docs/results/drift/diagnosis-{robot}.json --add-filter-scan")
 COMMAND_DIAGNOSIS = ("python -m apfc.studies.friction_tracking_diagnosis --robot {robot} "
@@ -693,10 +693,10 @@ def _filter_scan_lines(diagnoses: list[dict]) -> list[str]:
 
 
 def _laws(documents: list[dict]):
-    """COMPENSATED_LAWS when some document ran a law beside the recommended one, else None
+    """COMPARED_LAWS when some document ran a law beside the recommended one, else None
     (the goals table of the recommended law alone)."""
     ran = {r["controller"] for d in documents for r in d["rows"]}
-    return COMPENSATED_LAWS if set(COMPENSATED_LAWS[1:]) & ran else None
+    return COMPARED_LAWS if set(COMPARED_LAWS[1:]) & ran else None
 
 
 def _drift_rows_sentence(warmup: list[dict]) -> str:
@@ -731,7 +731,7 @@ def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[
             lines.append(f"- **{d['robot']}, {d['sensing']} against {base['sensing']}:** "
                          "the hour's mean E_A, compensated over plain (runs that end ok in "
                          "both): " + ", ".join(ratios) + ".")
-    for law in COMPENSATED_LAWS:
+    for law in COMPARED_LAWS:
         verdicts = []
         for d in compensated:
             tracking = [x for x in warmup_soak.goals(d, law).get("tracking_relative_last")
@@ -810,7 +810,7 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
            "`" + "` and `".join(COMMAND_COMPENSATED.format(robot=r) for r in ("scara", "panda"))
            + f"`, then `{COMMAND_COMPENSATED_MERGE}` and `{COMMAND_COMPENSATED_PLOT}`. The "
            "warm-up hour's loop, as above, under the two presets:", "",
-           *_goals_lines(compensated, COMPENSATED_LAWS), "",
+           *_goals_lines(compensated, COMPARED_LAWS), "",
            *_compensation_findings(compensated, warmup)[:-1],
            *_coarse_left_finding(diagnoses)[:-1], ""]
     for d in compensated:

@@ -52,7 +52,7 @@ CRUISE_SHARE = 0.9  # a sample is at cruise when v_d >= this share of the joint'
 GRADIENT_GAIN = {"composite_gain": "gradient", "composite_forgetting_scaled": False}
 # Time-scale separation (docs/method.md (9.5c)): theta_FS's blocks of Omega forgetting 100
 # times slower than (m, I)'s, recommended_separated's rate.
-SEPARATED = {"composite_friction_forgetting": variants.FRICTION_FORGETTING}
+SEPARATED = variants.SEPARATION
 # The good preset's velocity estimate without its 200 Hz filter, and the exact velocity
 # without it: the estimate's lag, not its noise.
 NO_FILTER = {"velocity_filter": 0.0}
@@ -64,10 +64,11 @@ LAG_COMPENSATED = {"velocity_lag_compensation": True}
 COARSE_COMPENSATED = {**LAG_COMPENSATED, "velocity_filter": 50.0}
 # The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
 # they bias m^ by order dt, which a vertical joint's friction lines take up.
-FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
-# ... and every option at once: the separation, the linear signals, and m^, I^ restarting
-# their information at each payload event, whose time the program knows ((9.5d))
-EVERY_OPTION = {**SEPARATED, **FIRST_ORDER_HOLD, "composite_payload_restart": True}
+FIRST_ORDER_HOLD = variants.FIRST_ORDER_HOLD
+# ... and every option at once (recommended_drift's): the separation, the linear signals,
+# and m^, I^ restarting their information at each payload event, whose time the program
+# knows ((9.5d))
+EVERY_OPTION = variants.DRIFT_OPTIONS
 
 
 @dataclass(frozen=True)
@@ -138,7 +139,7 @@ CASES = (
          "first-order hold", "good", payload="events", sensing_fields=LAG_COMPENSATED,
          adaptive_fields={**SEPARATED, **FIRST_ORDER_HOLD}),
     Case("payload events, ideal sensing, the payload restarted at each event", "ideal",
-         payload="events", adaptive_fields={"composite_payload_restart": True}),
+         payload="events", adaptive_fields=variants.PAYLOAD_RESTART),
     Case("payload events, good sensing, lag compensated, every option (separation, "
          "first-order hold, payload restart)", "good", payload="events",
          sensing_fields=LAG_COMPENSATED, adaptive_fields=EVERY_OPTION),
@@ -392,6 +393,12 @@ WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 FILTER_SCAN_HZ = (200.0, 100.0, 50.0, 25.0, 12.0)
 
 
+def _progress(label: str, row: dict) -> None:
+    """One finished case on stdout: its per-joint errors and its wall time."""
+    relative = ", ".join("-" if x is None else fmt(x, 3) for x in row["relative"])
+    print(f"{label}: relative {relative} ({fmt(row['wall_time'], 2)} s)", flush=True)
+
+
 def filter_case(cutoff: float) -> Case:
     """The coarse encoders, the velocity's lag compensated, the filter at `cutoff` Hz."""
     return Case(f"coarse, lag compensated, the velocity filter at {fmt(cutoff)} Hz", "coarse",
@@ -409,8 +416,7 @@ def filter_scan(robot: str, minutes: float, cutoffs=FILTER_SCAN_HZ,
         case = filter_case(cutoff)
         rows.append({"cutoff": cutoff, **run_case(scenario, case, minutes, tau_max)})
         if progress:
-            print(f"{robot} {case.name}: relative "
-                  + ", ".join(fmt(x, 3) for x in rows[-1]["relative"]), flush=True)
+            _progress(f"{robot} {case.name}", rows[-1])
     return rows
 
 
@@ -434,9 +440,7 @@ def warmup(robot: str, hours: float = 1.0, cases=WARMUP_CASES, progress: bool = 
         rows.append(run_case(arm, case, 60.0 * hours, tau_max, tail=WARMUP_WINDOW,
                              tables=warmup_soak.WARMUP))
         if progress:
-            print(f"{robot} warm-up, {case.name}: relative "
-                  + ", ".join("-" if x is None else fmt(x, 3) for x in rows[-1]["relative"]),
-                  flush=True)
+            _progress(f"{robot} warm-up, {case.name}", rows[-1])
     return rows
 
 
@@ -453,9 +457,7 @@ def diagnose(robot: str, minutes: float, cases=CASES, progress: bool = True) -> 
         arm, tau_max = arms[loaded]
         rows.append(run_case(arm, case, minutes, tau_max))
         if progress:
-            relative = ", ".join("-" if x is None else fmt(x, 3) for x in rows[-1]["relative"])
-            print(f"{robot} {case.name}: relative {relative} ({fmt(rows[-1]['wall_time'], 2)} s)",
-                  flush=True)
+            _progress(f"{robot} {case.name}", rows[-1])
     return {"robot": robot, "minutes": minutes, "tail": TAIL, "warm_scales": WARM_SCALES,
             "cases": rows, "floor": model_floor(scenario),
             "relay": [relay_share(scenario, "coarse"),

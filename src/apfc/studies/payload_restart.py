@@ -12,10 +12,11 @@ run, which the table shows as a ratio of 1. Writes the JSON that docs/default-la
 
 from __future__ import annotations
 
+from apfc.controllers import variants
 from apfc.studies.separation import Candidate, compare
 
 RESTART = Candidate("recommended_payload_restart", "recommended", "restart",
-                    {"composite_payload_restart": True}, study="payload-restart")
+                    variants.PAYLOAD_RESTART, study="payload-restart")
 MARKERS = RESTART.markers
 
 

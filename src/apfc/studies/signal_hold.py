@@ -11,10 +11,11 @@ filter between samples" table is made from.
 
 from __future__ import annotations
 
+from apfc.controllers import variants
 from apfc.studies.separation import Candidate, compare
 
 FIRST_ORDER_HOLD = Candidate("recommended_first_order_hold", "recommended", "first-order hold",
-                             {"composite_signal_hold": "first_order"}, study="signal-hold")
+                             variants.FIRST_ORDER_HOLD, study="signal-hold")
 MARKERS = FIRST_ORDER_HOLD.markers
 
 

@@ -367,9 +367,8 @@ def merge(documents: list[dict]) -> list[dict]:
         first["rows"] = [later.pop(r["controller"], r) for r in first["rows"]] + list(later.values())
         if "warm_constant" in d:
             first["warm_constant"] = d["warm_constant"]
-        first.setdefault("warm_constants", {}).update(d.get("warm_constants", {}))
-        if not first["warm_constants"]:
-            del first["warm_constants"]
+        if d.get("warm_constants"):
+            first.setdefault("warm_constants", {}).update(d["warm_constants"])
         if d["history"]:
             same_grid = first["history"].get("t") == d["history"].get("t")
             # another law's curves on the same instants join the first's (whose truth,
