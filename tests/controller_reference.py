@@ -242,6 +242,9 @@ class Modifications:
     composite_input: str = "commanded"
     composite_signal_hold: str = "zero_order"
     composite_payload_restart: bool = False
+    composite_filter: str = "first_order"
+    composite_event_gate: bool = False
+    composite_gate_memory: float = 3.0
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -260,7 +263,10 @@ class Modifications:
                   composite_friction_forgetting=self.composite_friction_forgetting,
                   composite_input=self.composite_input,
                   composite_signal_hold=self.composite_signal_hold,
-                  composite_payload_restart=self.composite_payload_restart)
+                  composite_payload_restart=self.composite_payload_restart,
+                  composite_filter=self.composite_filter,
+                  composite_event_gate=self.composite_event_gate,
+                  composite_gate_memory=self.composite_gate_memory)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -288,7 +294,13 @@ class ModifiedAdaptiveReference:
       between their samples, so from the second step on F_k = a F_{k-1} + b_1 u_{k-1} +
       b_0 u_k with a = exp(-dt/T_f), b_0 = 1 - T_f (1 - a)/dt, b_1 = T_f (1 - a)/dt - a
       (the exact response of 1/(T_f s + 1) to a ramp; the torque stays held);
-    - composite_min_speed: R_i counts once |v_i| >= the bound has held for 3 T_f, else 0;
+    - composite_filter = "second_order": a second stage G = F1 on each first stage's output
+      (the torque's too), linear between its samples (first_order_hold_step), and
+      w = (F[p] - G[p]) / T_f + G[bias], y = G[tau] - w_R, rows G[xi_FS] ((9.3b));
+    - composite_min_speed: R_i counts once |v_i| >= the bound has held for
+      composite_gate_memory T_f, else 0;
+    - composite_event_gate: after payload_changed, every R_i is 0 while the time since it is
+      below composite_gate_memory T_f;
     - composite_gain = "least_squares": x~ = x_k - dt P g (g the tracking gradient) plus the
       leakage; then the batch RLS update of the rows with weights R_i dt,
       x = x~ - P X^T S^-1 e, P = P - P X^T S^-1 X P, S = diag(1/(R_i dt)) + X P X^T,
@@ -321,6 +333,12 @@ class ModifiedAdaptiveReference:
         self.F_xi = np.zeros((n, 8))
         self.previous = None  # (H_x v, bias, xi_FS) of the last step, first-order hold
         self.sliding = np.zeros(n)
+        # composite_filter = "second_order": the second stage and the first stage's outputs
+        # of the last step; composite_event_gate: the time since the last payload change
+        self.G_momentum, self.G_bias = np.zeros((3, n)), np.zeros((3, n))
+        self.G_input, self.G_xi = np.zeros(n), np.zeros((n, 8))
+        self.staged = None
+        self.since_event = np.inf
         self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
         self.P = np.diag(self.P0)
         self.adapted = self.P0 > 0
@@ -365,6 +383,8 @@ class ModifiedAdaptiveReference:
         """composite_payload_restart (information form): Omega's (m, I) rows and columns go
         back to Omega_0's, so the head is Omega_0's and its coupling to theta_FS is 0; the
         friction's part of Omega and the estimates stay (docs/method.md (9.5d))."""
+        if self.mods.composite_event_gate:
+            self.since_event = 0.0
         if self.mods.composite_payload_restart and self.mods.composite_gain == "information":
             self.Omega[:2, :] = 0.0
             self.Omega[:, :2] = 0.0
@@ -437,8 +457,24 @@ class ModifiedAdaptiveReference:
                 self.F_momentum += beta * (momentum - self.F_momentum)
                 self.F_bias += beta * (bias - self.F_bias)
             self.F_input += beta * (self.last_input - self.F_input)
-            w = (momentum - self.F_momentum) / mods.composite_time_constant + self.F_bias
-            y = self.F_input - w[0]
+            T = mods.composite_time_constant
+            second = mods.composite_filter == "second_order"
+            if second:
+                staged = self.staged
+
+                def smooth(smoothed, now, index):
+                    if staged is None:
+                        return smoothed + beta * (now - smoothed)
+                    return first_order_hold_step(smoothed, now, staged[index], g.dt, T)
+
+                self.G_momentum = smooth(self.G_momentum, self.F_momentum, 0)
+                self.G_bias = smooth(self.G_bias, self.F_bias, 1)
+                self.G_input = smooth(self.G_input, self.F_input, 2)
+                w = (self.F_momentum - self.G_momentum) / T + self.G_bias
+                y = self.G_input - w[0]
+            else:
+                w = (momentum - self.F_momentum) / T + self.F_bias
+                y = self.F_input - w[0]
             W = w[1:].T
             eps = W @ np.array([est.m, est.I]) - y
             R = (np.ones(n) if mods.composite_weight is None
@@ -446,18 +482,28 @@ class ModifiedAdaptiveReference:
             if mods.composite_min_speed is not None:
                 self.sliding = np.where(np.abs(v) < mods.composite_min_speed, 0.0,
                                         self.sliding + g.dt)
-                R = np.where(self.sliding >= 3 * mods.composite_time_constant, R, 0.0)
+                R = np.where(self.sliding >= mods.composite_gate_memory * T, R, 0.0)
+            if mods.composite_event_gate:
+                if self.since_event < mods.composite_gate_memory * T:
+                    R = np.zeros(n)
+                self.since_event += g.dt
             if mods.composite_friction:
                 if ramp:
                     self.F_xi = hold(self.F_xi, XFS, self.previous[2])
                 else:
                     self.F_xi += beta * (XFS - self.F_xi)
-                eps = eps + np.einsum("ij,ij->i", self.F_xi, est.theta_FS)
+                if second:
+                    self.G_xi = smooth(self.G_xi, self.F_xi, 3)
+                phi = self.G_xi if second else self.F_xi
+                eps = eps + np.einsum("ij,ij->i", phi, est.theta_FS)
                 X = np.zeros((n, 2 + 8 * n))
                 X[:, :2] = W
                 for i in range(n):
-                    X[i, 2 + 8 * i: 2 + 8 * (i + 1)] = self.F_xi[i]
+                    X[i, 2 + 8 * i: 2 + 8 * (i + 1)] = phi[i]
             self.previous = (momentum, bias, XFS)
+            if second:
+                self.staged = (self.F_momentum.copy(), self.F_bias.copy(), self.F_input.copy(),
+                               self.F_xi.copy())
             if not mods.composite_friction:
                 dm += -g.gamma_m * (W[:, 0] @ (R * eps))
                 dI += -g.gamma_I * (W[:, 1] @ (R * eps))

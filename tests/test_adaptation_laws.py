@@ -31,6 +31,12 @@ def tight_box(n):
                 theta_FD_bounds=(np.zeros((n, 2)), np.full((n, 2), 0.02)))
 
 
+# composite_gate_memory of the event-gate cases: at T_f = 0.03 s and the steps' dt = 0.01 s,
+# 0.027 s, so that the rows are off for steps 6-8 after the change (0, 0.01 and 0.02 s after
+# it) and count again from step 9 (0.03 s), away from a rounding tie.
+GATE_MEMORY = 0.9
+
+
 def variants(n, rng):
     zone = rng.uniform(0.05, 0.3, n)
     composite = dict(composite=True, composite_time_constant=0.03,
@@ -123,6 +129,24 @@ def variants(n, rng):
                                              composite_forgetting=0.7,
                                              composite_forgetting_scaled=True,
                                              composite_payload_restart=True),
+        # The second-order filter 1/(T_f s + 1)^2 ((9.3b)), in the gradient, implicit and
+        # information forms, and the event gate (every row off for composite_gate_memory
+        # T_f after step 6's payload change), alone and with the restart and the speed gate
+        "composite_second_order": Modifications(**composite, composite_filter="second_order"),
+        "composite_friction_second_order": Modifications(
+            **composite, composite_friction=True, composite_step="implicit",
+            composite_signal_hold="first_order", composite_filter="second_order"),
+        "information_second_order": Modifications(**composite, composite_friction=True,
+                                                  composite_gain="information",
+                                                  composite_forgetting=0.7,
+                                                  composite_filter="second_order"),
+        "composite_event_gate": Modifications(**composite, composite_event_gate=True,
+                                              composite_gate_memory=GATE_MEMORY),
+        "information_event_gate": Modifications(
+            **composite, composite_friction=True, composite_gain="information",
+            composite_forgetting=0.7, composite_payload_restart=True,
+            composite_event_gate=True, composite_gate_memory=GATE_MEMORY,
+            composite_min_speed=rng.uniform(0.05, 0.5, n), composite_filter="second_order"),
         "information_everything": Modifications(
             regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
             **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
@@ -144,7 +168,10 @@ def variants(n, rng):
                                   "information_leakage", "information_applied",
                                   "information_everything", "composite_first_order",
                                   "composite_friction_first_order",
-                                  "information_first_order", "information_restart"])
+                                  "information_first_order", "information_restart",
+                                  "composite_second_order", "composite_friction_second_order",
+                                  "information_second_order", "composite_event_gate",
+                                  "information_event_gate"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -175,6 +202,38 @@ def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
             assert_close(controller.composite_regressor, W, np.abs(W).max(), f"W at {k}")
             assert_close(controller.prediction_error, eps,
                          max(np.abs(eps).max(), 1e-12), f"eps at {k}")
+
+
+def test_the_event_gate_holds_the_prediction_rows_off_for_its_memory_after_a_change(robot, rng):
+    """composite_event_gate, against the same law without it and with a gate that never
+    reopens (memory 100 T_f): all three the same until the change at step 6; over steps 6-8
+    (GATE_MEMORY T_f = 0.027 s) the gated law is the never-reopening one, bit for bit, and not the
+    ungated one; from step 9 its rows count again and it parts from the never-reopening law."""
+    n = robot.nv
+    gains = random_gains(robot, rng)
+    base = dict(composite=True, composite_time_constant=0.03, composite_friction=True,
+                composite_gain="information", composite_forgetting=0.7,
+                composite_weight=rng.uniform(0.5, 2.0, n))
+    gated, ungated, closed = (
+        controllers.adaptive(robot, **gains.factory_kwargs(), **Modifications(
+            **base, **extra).factory_kwargs())
+        for extra in ({"composite_event_gate": True, "composite_gate_memory": GATE_MEMORY}, {},
+                      {"composite_event_gate": True, "composite_gate_memory": 100.0}))
+    for k in range(12):
+        sample = random_sample(robot, rng, gains.v_sw, k)
+        if k == 6:
+            for law in (gated, ungated, closed):
+                law.payload_changed()
+        for law in (gated, ungated, closed):
+            law.step(0.01 * k, *sample)
+        x, x_ungated, x_closed = (law.estimates_vector() for law in (gated, ungated, closed))
+        if k < 6:
+            assert np.array_equal(x, x_ungated) and np.array_equal(x, x_closed)
+        elif k < 9:
+            assert np.array_equal(x, x_closed), f"step {k}"
+            assert not np.allclose(x, x_ungated, rtol=1e-12, atol=0.0), f"step {k}"
+        else:
+            assert not np.allclose(x, x_closed, rtol=1e-12, atol=0.0), f"step {k}"
 
 
 def test_defaults_leave_the_paper_law_bit_for_bit(robot, rng):

@@ -69,3 +69,57 @@ def test_an_unknown_hold_is_a_one_line_error_naming_the_field(tmp_path):
         Scenario.from_dict(document)
     message = str(error.value)
     assert "composite_signal_hold" in message and "\n" not in message
+
+
+def test_the_second_order_filter_s_derivative_is_the_continuous_filter_s_response():
+    # (9.3b): with F = F1 F1, F[d/dt p] = (F1[p] - F[p]) / T_f. Each stage stepped as the
+    # law steps it (linear between samples), against scipy's lsim of s / (T s + 1)^2 on the
+    # same piecewise-linear p from rest; the second stage's input F1[p] is not linear between
+    # samples, so the match is to O((dt/T)^2), not to rounding.
+    T, dt = 0.05, 1e-3
+    t = dt * np.arange(2000)
+    p = np.sin(2 * np.pi * 2.0 * t) + 0.3 * np.sin(2 * np.pi * 7.0 * t)
+    first, second = np.zeros_like(p), np.zeros_like(p)
+    for k in range(1, p.size):
+        first[k] = first_order_hold_step(first[k - 1], p[k], p[k - 1], dt, T)
+        second[k] = first_order_hold_step(second[k - 1], first[k], first[k - 1], dt, T)
+    derivative = (first - second) / T
+    _, expected, _ = signal.lsim(signal.TransferFunction([1.0, 0.0], [T * T, 2 * T, 1.0]), p, t)
+    scale = np.abs(expected).max()
+    np.testing.assert_allclose(derivative, expected, atol=2 * (dt / T) ** 2 * scale)
+    assert np.abs(derivative - expected).max() > 1e-3 * (dt / T) ** 2 * scale  # not exact
+
+
+def _coarse_payload_bias(robot: str, composite_filter: str, sensing: str) -> tuple:
+    """(m^/m - 1, I^/I - 1) after two minutes of the recommended law on a shipped arm, its
+    payload constant, no torque limits, the composite signals linear between samples."""
+    from apfc.scenario.shipped import SCENARIOS
+
+    arm = Scenario.from_toml(SCENARIOS[robot])
+    n = arm.build().robot.nv
+    base = soak.soak_scenario(arm, "recommended", sensing, 2.0 / 60.0, np.full(n, np.inf),
+                              payload_events=False)
+    document = base.model_dump(exclude_none=True)
+    document["controllers"]["adaptive"].update(composite_signal_hold="first_order",
+                                               composite_filter=composite_filter)
+    experiment = Scenario.from_dict(document).build()
+    log = closed_loop(experiment, experiment.controller(registry.PAPER), build_plant(experiment),
+                      log_every=1000)
+    m, inertia = np.asarray(log["estimates"])[-1, :2]
+    return m / arm.payload.mass - 1.0, inertia / arm.payload.inertia - 1.0
+
+
+def test_the_second_order_filter_keeps_the_coarse_velocity_s_noise_out_of_the_payload():
+    # Under coarse sensing (14-bit link encoders differenced at 1 kHz) the first-order
+    # filter's (p - F[p]) / T_f passes the velocity's noise into W and y at 1/T_f: errors in
+    # the variables, which bias the payload. Measured 2026-12-18 on the SCARA over these two
+    # minutes: m^ -4.6 % under coarse_compensated against +0.9 % under ideal sensing. The
+    # second-order filter's (F1[p] - F[p]) / T_f rolls the noise off: m^ +1.9 %, 1.2 points
+    # from its ideal run's +0.7 % against the first order's 5.5. (On the Panda over the same
+    # two minutes the noise's share is small: I^ -3.4 % and -1.2 % under coarse sensing,
+    # against -2.4 % and -3.0 % under ideal sensing; docs/drift.md has the warm-up hour.)
+    first = [_coarse_payload_bias("scara", "first_order", s)[0]
+             for s in ("ideal", "coarse_compensated")]
+    second = [_coarse_payload_bias("scara", "second_order", s)[0]
+              for s in ("ideal", "coarse_compensated")]
+    assert abs(second[1] - second[0]) < 0.5 * abs(first[1] - first[0])

@@ -70,7 +70,8 @@ def test_every_entry_point_is_fuzzed():
     public = {name for name in dir(_core) if not name.startswith("_")}
     enums_and_bases = {"StepStatus", "Adaptation", "FrictionVelocity", "Regressor", "Leakage",
                        "VelocityEstimate", "Controller", "Plant", "SimulationDiverged",
-                       "CompositeStep", "CompositeInput", "CompositeGain", "CompositeHold"}
+                       "CompositeStep", "CompositeInput", "CompositeGain", "CompositeHold",
+                       "CompositeFilterOrder"}
     assert public - enums_and_bases == reached
 
 

@@ -203,6 +203,38 @@ def test_what_is_left_under_coarse_compensated_names_its_warm_up_rows():
     assert drift_page._coarse_left_finding([diagnosis()]) == []
 
 
+def test_what_is_left_says_which_change_meets_goal_2_on_every_arm_and_the_filter_order():
+    gate_suffix = drift_page.COARSE_50_TRIES[-1][1]
+    arms = []
+    for robot, worst in (("scara", 0.09), ("panda", 0.098)):
+        d = diagnosis()
+        d["robot"] = robot
+        d["warmup"] = {"hours": 1.0, "rows": [
+            {"name": drift_page.COARSE_50, "relative": [0.07, 0.05]},
+            {"name": drift_page.COARSE_50_EVERY, "relative": [0.07, 0.11]},
+            {"name": drift_page.COARSE_50_EVERY + gate_suffix, "relative": [0.05, worst]}]}
+        arms.append(d)
+    line = drift_page._coarse_left_finding(arms)[0]
+    assert line.endswith("with them, it is met on every arm " + drift_page.COARSE_50_TRIES[-1][0]
+                         + ".")
+    arms[1]["warmup"]["rows"][2]["relative"] = [0.05, 0.101]
+    assert drift_page._coarse_left_finding(arms)[0].endswith(
+        "with them, none of these changes meets it on every arm.")
+    # the payload-constant rows: m^, I^ at the end under each filter, and the vertical joint
+    arms[0]["warmup"]["rows"] += [
+        {"name": drift_page.COARSE_50_CONSTANT, "relative": [0.07, 0.05, 0.33, 0.1],
+         "payload_end": [-0.044, -0.071], "E_A_logged": 4e-5},
+        {"name": drift_page.COARSE_50_CONSTANT + drift_page.SECOND_ORDER_SUFFIX,
+         "relative": [0.07, 0.05, 0.13, 0.07], "payload_end": [0.016, 0.001],
+         "E_A_logged": 3e-5}]
+    finding = drift_page._filter_order_finding(arms)[0]
+    assert ("on the scara, m̂ and Î end -4.4 % and -7.1 % off with the first-order filter and "
+            "+1.6 % and +0.1 % with the second-order one, E_A 0.75× the first's.") in finding
+    assert "follows m̂: 0.33 against 0.13." in finding
+    assert "panda" not in finding  # it has no payload-constant rows
+    assert drift_page._filter_order_finding([diagnosis()]) == []
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path

@@ -134,6 +134,9 @@ void bindControl(nb::module_& m) {
   nb::enum_<CompositeHold>(m, "CompositeHold")
       .value("zero_order", CompositeHold::kZeroOrder)
       .value("first_order", CompositeHold::kFirstOrder);
+  nb::enum_<CompositeFilterOrder>(m, "CompositeFilterOrder")
+      .value("first_order", CompositeFilterOrder::kFirstOrder)
+      .value("second_order", CompositeFilterOrder::kSecondOrder);
   nb::enum_<CompositeGain>(m, "CompositeGain")
       .value("gradient", CompositeGain::kGradient)
       .value("least_squares", CompositeGain::kLeastSquares)
@@ -186,7 +189,9 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_min_speed", &CompositeOptions::composite_min_speed)
       .def_rw("composite_gate_memory", &CompositeOptions::composite_gate_memory)
       .def_rw("composite_input", &CompositeOptions::composite_input)
-      .def_rw("composite_signal_hold", &CompositeOptions::composite_signal_hold);
+      .def_rw("composite_signal_hold", &CompositeOptions::composite_signal_hold)
+      .def_rw("composite_filter", &CompositeOptions::composite_filter)
+      .def_rw("composite_event_gate", &CompositeOptions::composite_event_gate);
   nb::class_<GainOptions>(m, "GainOptions")
       .def(nb::init<>())
       .def_rw("composite_gain", &GainOptions::composite_gain)

@@ -432,6 +432,11 @@ class CompositeHold(enum.Enum):
 
     first_order = 1
 
+class CompositeFilterOrder(enum.Enum):
+    first_order = 0
+
+    second_order = 1
+
 class CompositeGain(enum.Enum):
     gradient = 0
 
@@ -618,6 +623,18 @@ class CompositeOptions:
 
     @composite_signal_hold.setter
     def composite_signal_hold(self, arg: CompositeHold, /) -> None: ...
+
+    @property
+    def composite_filter(self) -> CompositeFilterOrder: ...
+
+    @composite_filter.setter
+    def composite_filter(self, arg: CompositeFilterOrder, /) -> None: ...
+
+    @property
+    def composite_event_gate(self) -> bool: ...
+
+    @composite_event_gate.setter
+    def composite_event_gate(self, arg: bool, /) -> None: ...
 
 class GainOptions:
     def __init__(self) -> None: ...

@@ -199,10 +199,13 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     // the default law's forgetting in information form (docs/method.md (9.5b)); separated:
     g.gain.composite_forgetting_scaled = information;
     // theta_FS's blocks forget 100 times slower ((9.5c)), the filter's signals are linear
-    // between samples ((9.3a)), and the loops' payload events restart m^, I^ ((9.5d))
+    // between samples ((9.3a)) and through the second-order filter ((9.3b)), and the loops'
+    // payload events restart m^, I^ ((9.5d)) and hold the rows off for the filter's memory
     if (kind == "adaptive_separated") {
       g.gain.composite_friction_forgetting = 1e-3;
       g.composite.composite_signal_hold = CompositeHold::kFirstOrder;
+      g.composite.composite_filter = CompositeFilterOrder::kSecondOrder;
+      g.composite.composite_event_gate = true;
       g.gain.composite_payload_restart = true;
     }
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);

@@ -123,6 +123,7 @@ void AdaptiveController::observeAppliedTorque(const VectorCRef& tau_applied) {
 
 void AdaptiveController::payloadChanged() {
   if (gains_.gain.composite_payload_restart) information_gain_.restartPayload();
+  if (gains_.composite.composite_event_gate) composite_.payloadChanged();
 }
 
 void AdaptiveController::resetState() {

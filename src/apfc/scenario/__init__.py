@@ -293,6 +293,14 @@ class AdaptiveSpec(_Strict):
     # "first_order" (linear between samples; docs/method.md (9.3a))
     composite_signal_hold: Annotated[Literal["zero_order", "first_order"],
                                      Part("composite", "choice")] = "zero_order"
+    # the filter F: "first_order" 1/(T_f s + 1), or "second_order" 1/(T_f s + 1)^2, whose
+    # filtered acceleration (F1[p] - F[p]) / T_f keeps the measured velocity's noise out of
+    # the payload's regressors W (docs/method.md (9.3b))
+    composite_filter: Annotated[Literal["first_order", "second_order"],
+                                Part("composite", "choice")] = "first_order"
+    # at each [[payload_events]] time the program reports, every prediction-error row waits
+    # composite_gate_memory T_f: the filtered signals mix the two payloads until then
+    composite_event_gate: Annotated[bool, Part("composite")] = False
     # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
     # forgetting at composite_forgetting [1/s] (needs composite_friction); "information":
     # the same law kept as Omega = P^-1 (arrow-shaped, cheaper; forgets in Omega)

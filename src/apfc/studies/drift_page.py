@@ -760,7 +760,23 @@ COARSE_50_EVERY = "coarse at 50 Hz, the payload and its events, lag compensated,
 COARSE_50_TRIES = (("with the payload's information forgetting three times slower (λ_0/3: the "
                     "restart follows the steps, so the payload need not forget fast)",
                     ", the payload's forgetting lambda_0 / 3"),
-                   ("with Φ ≥ 3 std of S's noise", ", Phi >= 3 std"))
+                   ("with Φ ≥ 3 std of S's noise", ", Phi >= 3 std"),
+                   # stop 36: docs/method.md §9.5, (9.3b)
+                   ("with the prediction rows off for 3 T_f after each reported event "
+                    "(`composite_event_gate`)", ", the event gate"),
+                   ("with that and the second-order filter ((9.3b), `composite_filter`)",
+                    ", the event gate, the second-order filter"),
+                   ("and with the second-order filter's T_f at 0.03 s instead of 0.1 s",
+                    ", the event gate, the second-order filter at T_f = 0.03 s"),
+                   ("with the event gate and each joint's rows off until it has held above "
+                    "v_sw = 0.05 for 3 T_f (`composite_min_speed`; the first-order filter)",
+                    ", the event gate, rows above v_sw"))
+# ... the last of them under good_compensated: what it costs where goal 2 was met
+GOOD_EVERY_ABOVE_V_SW = ("good, the payload and its events, lag compensated, every option, "
+                         "the event gate, rows above v_sw")
+# The diagnosis's warm-up rows with the payload constant, under each composite filter
+COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
+SECOND_ORDER_SUFFIX = ", the second-order filter"
 
 
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
@@ -782,10 +798,60 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
         parts.append(text)
     if not parts:
         return []
+    on_every_arm = [words for words, suffix in COARSE_50_TRIES
+                    if all((row := _named(d, COARSE_50_EVERY + suffix, "warmup"))
+                           and _within(row) == "within" for d in diagnoses)]
+    close = ("none of these changes meets it on every arm" if not on_every_arm else
+             "it is met on every arm " + "; and ".join(on_every_arm))
+    good = [f"the {d['robot']} {_verdict(row, 3)}" for d in diagnoses
+            if (row := _named(d, GOOD_EVERY_ABOVE_V_SW, "warmup"))]
+    if good:
+        close += (". The last change under good_compensated, where recommended_drift meets "
+                  "the goal: " + "; ".join(good))
     return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
-            "coarse encoders meet the goal; with them the events leave a few points in the "
-            "lines that neither change removes on every arm.", ""]
+            f"coarse encoders meet the goal; with them, {close}.", "",
+            *_filter_order_finding(diagnoses)]
+
+
+def _filter_order_finding(diagnoses: list[dict]) -> list[str]:
+    """The composite filter's order under coarse_compensated, from the diagnosis's warm-up
+    rows with the payload constant: m^, I^ at the end, and the SCARA's vertical joint."""
+    parts, vertical = [], []
+    for d in diagnoses:
+        first = _named(d, COARSE_50_CONSTANT, "warmup")
+        second = _named(d, COARSE_50_CONSTANT + SECOND_ORDER_SUFFIX, "warmup")
+        if not (first and second and first.get("payload_end") and second.get("payload_end")):
+            continue
+        parts.append(f"on the {d['robot']}, m̂ and Î end {_signed_percents(first)} off with "
+                     f"the first-order filter and {_signed_percents(second)} with the "
+                     "second-order one, E_A "
+                     f"{fmt(second['E_A_logged'] / first['E_A_logged'], 2)}× the first's")
+        if d["robot"] == "scara":
+            vertical.append((first["relative"][2], second["relative"][2]))
+    if not parts:
+        return []
+    text = ("- **The velocity's noise in the payload's regressors** (the diagnosis's "
+            "warm-up hours with the payload constant, under coarse_compensated). The "
+            "first-order filter's F[ṗ] = (p − F[p])/T_f passes the measured velocity's noise "
+            "into W and y at 1/T_f, and least squares on noisy regressors comes out biased; "
+            "the second-order filter (docs/method.md (9.3b)) rolls the noise off: "
+            + "; ".join(parts) + ".")
+    if vertical:
+        first, second = vertical[0]
+        text += (" The SCARA's vertical joint 3, whose lines' common intercept is collinear "
+                 f"with the payload's weight, follows m̂: {fmt(first, 2)} against "
+                 f"{fmt(second, 2)}. It is that sensitive because 1 % of the 2.34 kg payload "
+                 "weighs 0.23 N there, about 7 % of the joint's warm static friction (about "
+                 "3 N): the joint's lines are within 10 % only while m̂'s bias from the other "
+                 "joints' inertial rows stays near 1 %. Through the events, the second-order "
+                 "filter leaves that joint's lines further off (the rows above), so it is not "
+                 "in recommended_drift.")
+    return [text, ""]
+
+
+def _signed_percents(row: dict) -> str:
+    return " and ".join(f"{fmt(100 * x, 2, signed=True)} %" for x in row["payload_end"])
 
 
 def _compensated_section(compensated: list[dict], warmup: list[dict],

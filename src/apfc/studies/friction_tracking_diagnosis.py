@@ -69,6 +69,12 @@ FIRST_ORDER_HOLD = variants.FIRST_ORDER_HOLD
 # and m^, I^ restarting their information at each payload event, whose time the program
 # knows ((9.5d))
 EVERY_OPTION = variants.DRIFT_OPTIONS
+# The composite filter 1/(T_f s + 1)^2 ((9.3b)) and the rows held off after each reported
+# payload change (docs/method.md §9.5; added 2026-12-18, stop 36)
+SECOND_ORDER = {"composite_filter": "second_order"}
+EVENT_GATE = {"composite_event_gate": True}
+# composite_min_speed at the shipped arms' v_sw guess (0.05 rad/s, m/s on a prismatic joint)
+ROWS_ABOVE_V_SW = {"composite_min_speed": 0.05}
 
 
 @dataclass(frozen=True)
@@ -384,7 +390,39 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
                      "option, Phi >= 3 std", "coarse", payload="events",
                      sensing_fields=COARSE_COMPENSATED, adaptive_fields=EVERY_OPTION,
-                     wide_layer=True))
+                     wide_layer=True),
+                # the rows off for the filter's memory after each event, and the
+                # second-order filter against the velocity's noise in W (stop 36)
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the event gate", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the event gate, the second-order filter", "coarse",
+                     payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **SECOND_ORDER}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the event gate, the second-order filter at T_f = 0.03 s",
+                     "coarse", payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **SECOND_ORDER,
+                                      "composite_time_constant": 0.03}),
+                # ... and the rows off until a joint has held above v_sw for 3 T_f (no
+                # reversal, no low-speed counts of the coarse encoder in the regression)
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the event gate, rows above v_sw", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **ROWS_ABOVE_V_SW}),
+                Case("good, the payload and its events, lag compensated, every option, the "
+                     "event gate, rows above v_sw", "good", payload="events",
+                     sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **ROWS_ABOVE_V_SW}),
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option",
+                     "coarse", payload="constant", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields=EVERY_OPTION),
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the second-order filter", "coarse", payload="constant",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **SECOND_ORDER}))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 # The coarse encoders' velocity filter, its lag compensated: the cutoffs the coarse_compensated

@@ -178,6 +178,10 @@ def adaptive_gains(draw: Draw, c: Context):
         # REGRESSIONS keep their inputs)
         g.composite.composite_signal_hold = (c.core.CompositeHold.first_order if applied
                                              else c.core.CompositeHold.zero_order)
+        # ... and so do the second-order filter and the event gate (2026-12-18)
+        g.composite.composite_filter = (c.core.CompositeFilterOrder.second_order if applied
+                                        else c.core.CompositeFilterOrder.first_order)
+        g.composite.composite_event_gate = bool(applied)
     if draw.integer(0, 3) == 0:
         g.box.m_bounds = c.core.Bounds(*sorted((value(draw), value(draw))))
     if draw.integer(0, 3) == 0:

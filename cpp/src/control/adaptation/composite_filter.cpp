@@ -26,6 +26,14 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
       previous_momentum_(Matrix::Zero(robot_->nv(), 3)),
       previous_bias_(Matrix::Zero(robot_->nv(), 3)),
       previous_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
+      smoothed_momentum_(Matrix::Zero(robot_->nv(), 3)),
+      smoothed_bias_(Matrix::Zero(robot_->nv(), 3)),
+      staged_momentum_(Matrix::Zero(robot_->nv(), 3)),
+      staged_bias_(Matrix::Zero(robot_->nv(), 3)),
+      smoothed_input_(Vector::Zero(robot_->nv())),
+      staged_input_(Vector::Zero(robot_->nv())),
+      smoothed_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
+      staged_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
       last_friction_torque_(Vector::Zero(robot_->nv())),
       weight_(Vector::Ones(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
@@ -43,10 +51,10 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
     weight_ = options.composite_weight;
   }
   row_weight_ = weight_;
-  if (options.composite_min_speed.size() != 0) {
-    checkGain(options.composite_min_speed, n, "composite_min_speed", false);
+  if (options.composite_min_speed.size() != 0 || options.composite_event_gate)
     checkGain(options.composite_gate_memory, "composite_gate_memory", true);
-  }
+  if (options.composite_min_speed.size() != 0)
+    checkGain(options.composite_min_speed, n, "composite_min_speed", false);
   // Exact discretisation of the filter 1/(T_f s + 1) for a held input.
   filter_rate_ = 1.0 / T_f;
   filter_gain_ = -std::expm1(-dt / T_f);
@@ -54,6 +62,8 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
   // g (u_(k-1) - y_(k-1)) + r (u_k - u_(k-1)), r = 1 - (T_f/dt) g (docs/method.md (9.3a)).
   if (options.composite_signal_hold == CompositeHold::kFirstOrder)
     ramp_gain_ = 1.0 - (T_f / dt) * filter_gain_;
+  second_order_ = options.composite_filter == CompositeFilterOrder::kSecondOrder;
+  stage_ramp_gain_ = 1.0 - (T_f / dt) * filter_gain_;
 }
 
 void CompositeFilter::observeApplied(const VectorCRef& tau_applied) {
@@ -76,9 +86,18 @@ void CompositeFilter::reset() {
   has_previous_ = false;
   eps_.setZero();
   filtered_xi_FS_.setZero();
+  smoothed_momentum_.setZero();
+  smoothed_bias_.setZero();
+  staged_momentum_.setZero();
+  staged_bias_.setZero();
+  smoothed_input_.setZero();
+  staged_input_.setZero();
+  smoothed_xi_FS_.setZero();
+  staged_xi_FS_.setZero();
   last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
+  since_event_ = std::numeric_limits<double>::infinity();
 }
 
 template <typename Signal>
@@ -89,6 +108,16 @@ void CompositeFilter::filterSignal(Signal& filtered, const Signal& now, Signal& 
     filtered += filter_gain_ * (now - filtered);
   }
   if (ramp_gain_ != 0.0) previous = now;
+}
+
+template <typename Signal>
+void CompositeFilter::smoothSignal(Signal& smoothed, const Signal& now, Signal& previous) const {
+  if (has_previous_) {
+    smoothed += filter_gain_ * (previous - smoothed) + stage_ramp_gain_ * (now - previous);
+  } else {
+    smoothed += filter_gain_ * (now - smoothed);
+  }
+  previous = now;
 }
 
 void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
@@ -103,22 +132,42 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
       row_weight_[i] = sliding_time_[i] >= memory ? weight_[i] : 0.0;
     }
   }
+  if (options_.composite_event_gate) {
+    // Event gate: no row while the filter's memory holds the reported payload change.
+    const double memory = options_.composite_gate_memory * options_.composite_time_constant;
+    if (since_event_ < memory) {
+      row_weight_.setZero();
+    } else if (options_.composite_min_speed.size() == 0) {
+      row_weight_ = weight_;
+    }
+    since_event_ += dt_;
+  }
   // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
   computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
   filterSignal(filtered_momentum_, momentum_, previous_momentum_);
   filterSignal(filtered_bias_, bias_, previous_bias_);
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
   // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
-  momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
+  if (second_order_) {  // F = F1 F1: w = (F1[p] - F[p]) / T_f + F[bias] ((9.3b))
+    smoothSignal(smoothed_momentum_, filtered_momentum_, staged_momentum_);
+    smoothSignal(smoothed_bias_, filtered_bias_, staged_bias_);
+    smoothSignal(smoothed_input_, filtered_input_, staged_input_);
+    momentum_ = filter_rate_ * (filtered_momentum_ - smoothed_momentum_) + smoothed_bias_;
+  } else {
+    momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
+  }
   W_ = momentum_.rightCols<2>();
-  eps_ = x.m * W_.col(0) + x.I * W_.col(1) - (filtered_input_ - momentum_.col(0));
+  const Vector& input = second_order_ ? smoothed_input_ : filtered_input_;
+  eps_ = x.m * W_.col(0) + x.I * W_.col(1) - (input - momentum_.col(0));
   if (options_.composite_friction) {
     // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
     // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
     // the reversals, where xi_FS switches; docs/method.md §9.5).
     filterSignal(filtered_xi_FS_, xi_FS, previous_xi_FS_);
+    if (second_order_) smoothSignal(smoothed_xi_FS_, filtered_xi_FS_, staged_xi_FS_);
+    const FrictionRows& phi = second_order_ ? smoothed_xi_FS_ : filtered_xi_FS_;
     for (Eigen::Index i = 0; i < eps_.size(); ++i) {
-      eps_[i] += filtered_xi_FS_.row(i).dot(x.theta_FS.row(i));
+      eps_[i] += phi.row(i).dot(x.theta_FS.row(i));
     }
   }
   has_previous_ = true;

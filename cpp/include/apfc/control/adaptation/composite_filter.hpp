@@ -6,8 +6,12 @@
 //   y = F[tau - tau^_FS] - w_R = m w_m + I w_I (+ the friction-model error)
 // and eps = W (m^, I^) - y with W = (w_m, w_I); with composite_friction, y = F[tau] - w_R
 // and eps gets F[xi_FS,i] theta^_FS,i per joint. tau is the previous step's torque.
+// With composite_filter = "second_order", F = F1 F1 with F1 = 1/(T_f s + 1), and
+// F[d/dt p] = (F1[p] - F[p]) / T_f ((9.3b)): the measured q' enters W and y through two
+// poles, not through the raw p (docs/method.md §9.5).
 #pragma once
 
+#include <limits>
 #include <memory>
 
 #include "apfc/control/adaptation/estimates.hpp"
@@ -37,20 +41,29 @@ class CompositeFilter {
     last_input_[i] = options_.composite_friction ? tau : tau - tau_FS;
     last_friction_torque_[i] = tau_FS;
   }
+  // A payload change the program reports: with composite_event_gate, the rows wait out the
+  // filter's memory of it.
+  void payloadChanged() { since_event_ = 0.0; }
   // composite_input = "applied": the input is the torque that acted.
   void observeApplied(const VectorCRef& tau_applied);
   void reset();
 
-  const Matrix& W() const { return W_; }                       // nv x 2: (w_m, w_I)
-  const Vector& eps() const { return eps_; }                   // nv, at the step's start
-  const FrictionRows& phi() const { return filtered_xi_FS_; }  // F[xi_FS], composite_friction
-  const Vector& rowWeight() const { return row_weight_; }      // R_i, or 0 while gated
+  const Matrix& W() const { return W_; }      // nv x 2: (w_m, w_I)
+  const Vector& eps() const { return eps_; }  // nv, at the step's start
+  const FrictionRows& phi() const {           // F[xi_FS], composite_friction
+    return second_order_ ? smoothed_xi_FS_ : filtered_xi_FS_;
+  }
+  const Vector& rowWeight() const { return row_weight_; }  // R_i, or 0 while gated
 
  private:
   // One step of F on a state signal sampled as `now`: held at the sample, or with
   // composite_signal_hold = "first_order" linear from `previous`, which then becomes `now`.
   template <typename Signal>
   void filterSignal(Signal& filtered, const Signal& now, Signal& previous) const;
+  // One step of the second stage F1 on a first stage's output `now`, linear from `previous`
+  // (a smooth signal: the ramp's error is O(dt^2)), which then becomes `now`.
+  template <typename Signal>
+  void smoothSignal(Signal& smoothed, const Signal& now, Signal& previous) const;
 
   std::shared_ptr<const RobotModel> robot_;
   CompositeOptions options_;
@@ -59,17 +72,26 @@ class CompositeFilter {
   // composite_signal_hold = "first_order": the weight of the step u_k - u_(k-1) of a signal
   // linear between its samples, 1 - (T_f/dt)(1 - exp(-dt/T_f)); 0 holds each sample
   double ramp_gain_ = 0.0;
-  bool has_previous_ = false;  // a previous sample of the signals (after the first update)
+  bool has_previous_ = false;     // a previous sample of the signals (after the first update)
+  bool second_order_ = false;     // composite_filter = "second_order"
+  double stage_ramp_gain_ = 0.0;  // the second stage's ramp weight (as ramp_gain_'s)
   // The filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I) and of the input.
   Matrix filtered_momentum_, filtered_bias_, momentum_, bias_, W_;
   Vector filtered_input_, last_input_, eps_;
   FrictionRows filtered_xi_FS_;
   Matrix previous_momentum_, previous_bias_;  // the last samples of H_x v and the bias
   FrictionRows previous_xi_FS_;               // ... and of xi_FS (first-order hold)
+  // composite_filter = "second_order": the second stage's states F[.] of the first stage's
+  // outputs above, and the first stage's outputs of the last step.
+  Matrix smoothed_momentum_, smoothed_bias_, staged_momentum_, staged_bias_;
+  Vector smoothed_input_, staged_input_;
+  FrictionRows smoothed_xi_FS_, staged_xi_FS_;
   Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
   Vector weight_;                // R per joint
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i
   Vector row_weight_;    // R_i, or 0 while joint i's filtered signals hold a reversal
+  // Time since the last reported payload change (composite_event_gate); infinite: none yet.
+  double since_event_ = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace apfc

@@ -51,6 +51,14 @@ enum class CompositeHold {
   kFirstOrder,  // linear between the samples: exact for a ramp, the bias O(dt^2)
 };
 
+// The composite filter F (docs/method.md (9.3b)).
+enum class CompositeFilterOrder {
+  kFirstOrder,   // 1/(T_f s + 1): F[d/dt p] = (p - F[p]) / T_f passes the velocity's noise
+                 // in p = H_x q' at the full 1/T_f into W and y (errors in the variables)
+  kSecondOrder,  // 1/(T_f s + 1)^2: F[d/dt p] = (F1[p] - F[p]) / T_f, with F1 the first
+                 // stage, rolls that noise off as 1/(T_f^2 omega)
+};
+
 enum class CompositeGain {
   kGradient,      // the diagonal gains gamma_m, gamma_I, Gamma_FS
   kLeastSquares,  // Slotine & Li's P(t) on x = (m, I, theta_FS) (docs/method.md §9.5)
@@ -103,6 +111,11 @@ struct CompositeOptions {
   double composite_gate_memory = 3.0;  // that hold, in T_f (> 0)
   CompositeInput composite_input = CompositeInput::kCommanded;
   CompositeHold composite_signal_hold = CompositeHold::kZeroOrder;
+  CompositeFilterOrder composite_filter = CompositeFilterOrder::kFirstOrder;
+  // At a payload change the robot program knows of (Controller::payloadChanged), every row
+  // counts again only once composite_gate_memory T_f have passed: until then the filtered
+  // signals mix the two payloads, which no single (m, I) explains (docs/method.md §9.5).
+  bool composite_event_gate = false;
 };
 
 // The gain of x = (m, I, theta_FS): diagonal, or the least-squares P(t) (§9.5).
