@@ -71,6 +71,34 @@ def test_each_case_changes_what_it_names(arm):
     assert np.max(off.controllers.adaptive.D_FM) == diagnosis.SWITCH_OFF
 
 
+def test_the_noise_rules_follow_the_case_s_own_velocity_filter(arm):
+    """A case's sensing fields (the 50 Hz filter of coarse_compensated) set the noise its
+    Phi and its rows' speed are derived from: the velocity estimate's 3 std, differenced
+    quantization through the filter, in numpy against the dead-zone rule at Lambda = 0."""
+    from scipy import signal
+
+    tau_max = np.array([1.0, 2.0, 3.0, 4.0])
+    case = diagnosis.Case("rows", "coarse", sensing_fields=diagnosis.COARSE_COMPENSATED,
+                          wide_layer=True, rows_above_noise=True)
+    table = diagnosis.case_scenario(arm, case, 0.1, tau_max).controllers.adaptive
+    at_50 = diagnosis.noise_layer(arm, "coarse", diagnosis.COARSE_COMPENSATED)
+    assert np.all(at_50 < diagnosis.noise_layer(arm, "coarse"))  # 50 Hz against 200 Hz
+    Phi = np.asarray(arm.controllers.adaptive.Phi)
+    np.testing.assert_array_equal(table.Phi, np.maximum(Phi, at_50))
+    # the velocity's noise: quantization res^2/12, the backward difference through the
+    # bilinear low-pass at 50 Hz prewarped (scipy's bilinear at the analog corner
+    # (2/dt) tan(pi f dt)), summed h^2
+    dt, resolution = arm.timing.control_period, 2 * np.pi / 2 ** 14
+    corner = 2.0 / dt * np.tan(np.pi * 50.0 * dt)
+    b, a = signal.bilinear([1.0], [1.0 / corner, 1.0], fs=1.0 / dt)
+    impulse = signal.lfilter(b, a, np.r_[1.0, -1.0, np.zeros(4000)] / dt)
+    expected = 3.0 * np.sqrt(resolution ** 2 / 12.0 * np.sum(impulse ** 2))
+    np.testing.assert_allclose(np.asarray(table.composite_min_speed)[[0, 1, 3]], expected,
+                               rtol=1e-9)
+    assert diagnosis.case_scenario(arm, diagnosis.Case("plain", "coarse"), 0.1,
+                                   tau_max).controllers.adaptive.composite_min_speed is None
+
+
 def test_the_floor_of_the_tangent_lines_is_the_metric_in_numpy(arm):
     """§7.2's relative error of constant estimates, by the trapezoidal rule on a dense grid
     of each visited side, split at v_sw, against the module's Gauss-Legendre metric."""

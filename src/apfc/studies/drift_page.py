@@ -770,10 +770,17 @@ COARSE_50_TRIES = (("with the payload's information forgetting three times slowe
                     ", the event gate, the second-order filter at T_f = 0.03 s"),
                    ("with the event gate and each joint's rows off until it has held above "
                     "v_sw = 0.05 for 3 T_f (`composite_min_speed`; the first-order filter)",
-                    ", the event gate, rows above v_sw"))
-# ... the last of them under good_compensated: what it costs where goal 2 was met
-GOOD_EVERY_ABOVE_V_SW = ("good, the payload and its events, lag compensated, every option, "
-                         "the event gate, rows above v_sw")
+                    ", the event gate, rows above v_sw"),
+                   ("with the rows' speed from the sensing instead, 3 std of the velocity "
+                    "estimate's noise (0.064 rad/s; 3.3 mm/s on the SCARA's prismatic joint), "
+                    "without the event gate", ", rows above the velocity's noise"),
+                   ("with the rows' speed from the sensing and the event gate",
+                    ", the event gate, rows above the velocity's noise"))
+# ... two of them under good_compensated: what they cost where goal 2 was met
+GOOD_EVERY = "good, the payload and its events, lag compensated, every option"
+GOOD_TRIES = (("with the event gate and rows above v_sw", ", the event gate, rows above v_sw"),
+              ("with the event gate and rows above the velocity's noise (0.5 mrad/s)",
+               ", the event gate, rows above the velocity's noise"))
 # The diagnosis's warm-up rows with the payload constant, under each composite filter
 COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
 SECOND_ORDER_SUFFIX = ", the second-order filter"
@@ -803,11 +810,13 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
                            and _within(row) == "within" for d in diagnoses)]
     close = ("none of these changes meets it on every arm" if not on_every_arm else
              "it is met on every arm " + "; and ".join(on_every_arm))
-    good = [f"the {d['robot']} {_verdict(row, 3)}" for d in diagnoses
-            if (row := _named(d, GOOD_EVERY_ABOVE_V_SW, "warmup"))]
+    good = [f"{words}, " + "; ".join(f"the {d['robot']} {_verdict(row, 3)}" for d, row in rows)
+            for words, suffix in GOOD_TRIES
+            if (rows := [(d, row) for d in diagnoses
+                         if (row := _named(d, GOOD_EVERY + suffix, "warmup"))])]
     if good:
-        close += (". The last change under good_compensated, where recommended_drift meets "
-                  "the goal: " + "; ".join(good))
+        close += (". Under good_compensated, where recommended_drift meets the goal: "
+                  + "; ".join(good))
     return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
             f"coarse encoders meet the goal; with them, {close}.", "",

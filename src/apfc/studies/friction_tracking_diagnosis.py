@@ -86,6 +86,9 @@ class Case:
     sensing_fields: dict = field(default_factory=dict)  # onto the preset's [sensing]
     adaptive_fields: dict = field(default_factory=dict)  # onto the variant's table
     wide_layer: bool = False  # Phi_i >= the dead-zone rule's 3 std(n_S,i) (§9.3)
+    # composite_min_speed_i = 3 std of the velocity estimate's noise on joint i: a row counts
+    # once the joint has moved faster than what its sensing can tell from rest for 3 T_f
+    rows_above_noise: bool = False
     weight_scale: float = 1.0  # the composite weight R times this
     payload: str = "none"  # or "constant" (the scenario's), "events" (the soak's events)
 
@@ -161,14 +164,19 @@ def warm_arm(robot: str, payload: bool = False) -> Scenario:
     return warmup_soak.warm_scenario(scenario, np.tile(WARM_SCALES, n))
 
 
-def noise_layer(scenario: Scenario, sensing: str) -> np.ndarray:
-    """Per joint, 3 std of the noise the sensing preset puts on S (the dead-zone rule,
-    apfc.controllers.dead_zone_width; 0 for ideal sensing)."""
+def noise_layer(scenario: Scenario, sensing: str, fields: dict | None = None,
+                on_S: bool = True) -> np.ndarray:
+    """Per joint, 3 std of the noise the sensing preset (with `fields` onto its [sensing]
+    table: a case's velocity filter) puts on S, or with on_S false on the velocity estimate
+    alone (the dead-zone rule, apfc.controllers.dead_zone_width, at Lambda = 0); 0 for
+    ideal sensing."""
     n = scenario.build().robot.nv
     spec = variants.sensing_spec(scenario, sensing)
     if spec is None:
         return np.zeros(n)
-    Lambda = controllers.per_joint(scenario.controllers.Lambda, n, "Lambda")
+    spec = {**spec, **(fields or {})}
+    Lambda = (controllers.per_joint(scenario.controllers.Lambda, n, "Lambda") if on_S
+              else np.zeros(n))
     return controllers.dead_zone_width(spec["encoder_resolution"], Lambda,
                                        scenario.timing.control_period, spec["velocity_filter"])
 
@@ -186,7 +194,11 @@ def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max,
     table.update(case.adaptive_fields)  # a number stands for every joint
     if case.wide_layer:
         Phi = controllers.per_joint(base.controllers.adaptive.Phi, n, "Phi")
-        table["Phi"] = np.maximum(Phi, noise_layer(scenario, case.sensing)).tolist()
+        table["Phi"] = np.maximum(Phi, noise_layer(scenario, case.sensing,
+                                                   case.sensing_fields)).tolist()
+    if case.rows_above_noise:  # composite_min_speed at 3 std of the velocity's noise
+        table["composite_min_speed"] = noise_layer(scenario, case.sensing, case.sensing_fields,
+                                                   on_S=False).tolist()
     if case.weight_scale != 1.0:
         weight = controllers.per_joint(base.controllers.adaptive.composite_weight, n, "R")
         table["composite_weight"] = (case.weight_scale * weight).tolist()
@@ -416,6 +428,21 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      "event gate, rows above v_sw", "good", payload="events",
                      sensing_fields=LAG_COMPENSATED,
                      adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **ROWS_ABOVE_V_SW}),
+                # ... the rows' speed from the sensing instead: 3 std of the velocity
+                # estimate's noise (0.064 rad/s and, on the SCARA's prismatic joint, 3.3 mm/s
+                # under coarse at 50 Hz; 0.5 mrad/s under good)
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, rows above the velocity's noise", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED, adaptive_fields=EVERY_OPTION,
+                     rows_above_noise=True),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the event gate, rows above the velocity's noise", "coarse",
+                     payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above_noise=True),
+                Case("good, the payload and its events, lag compensated, every option, the "
+                     "event gate, rows above the velocity's noise", "good", payload="events",
+                     sensing_fields=LAG_COMPENSATED, adaptive_fields={**EVERY_OPTION, **EVENT_GATE},
+                     rows_above_noise=True),
                 Case("coarse at 50 Hz, the payload constant, lag compensated, every option",
                      "coarse", payload="constant", sensing_fields=COARSE_COMPENSATED,
                      adaptive_fields=EVERY_OPTION),
