@@ -779,7 +779,9 @@ COARSE_50_TRIES = (("with the payload's information forgetting three times slowe
 # ... two of them under good_compensated: what they cost where goal 2 was met
 GOOD_EVERY = "good, the payload and its events, lag compensated, every option"
 GOOD_TRIES = (("with the event gate and rows above v_sw", ", the event gate, rows above v_sw"),
-              ("with the event gate and rows above the velocity's noise (0.5 mrad/s)",
+              ("with rows above the velocity's noise (0.5 mrad/s)",
+               ", rows above the velocity's noise"),
+              ("with the event gate and rows above the velocity's noise",
                ", the event gate, rows above the velocity's noise"))
 # The diagnosis's warm-up rows with the payload constant, under each composite filter
 COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
@@ -817,6 +819,17 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     if good:
         close += (". Under good_compensated, where recommended_drift meets the goal: "
                   + "; ".join(good))
+        spans = []
+        for d in diagnoses:
+            worst = [_worst([row]) for suffix in ("", *(t[1] for t in GOOD_TRIES))
+                     if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
+            if len(worst) > 1:
+                spans.append(f"the {d['robot']}'s {fmt(min(worst), 3)}–{fmt(max(worst), 3)}")
+        if spans:
+            close += (". With every option and each of these changes under good_compensated, "
+                      "the worst joint spans " + " and ".join(spans) + ": small changes of "
+                      "the law move it across the goal's 10 % on the SCARA, whose vertical "
+                      "joint's lines follow m̂ (below)")
     return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
             f"coarse encoders meet the goal; with them, {close}.", "",

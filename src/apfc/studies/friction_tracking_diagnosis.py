@@ -439,6 +439,10 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      "option, the event gate, rows above the velocity's noise", "coarse",
                      payload="events", sensing_fields=COARSE_COMPENSATED,
                      adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above_noise=True),
+                Case("good, the payload and its events, lag compensated, every option, rows "
+                     "above the velocity's noise", "good", payload="events",
+                     sensing_fields=LAG_COMPENSATED, adaptive_fields=EVERY_OPTION,
+                     rows_above_noise=True),
                 Case("good, the payload and its events, lag compensated, every option, the "
                      "event gate, rows above the velocity's noise", "good", payload="events",
                      sensing_fields=LAG_COMPENSATED, adaptive_fields={**EVERY_OPTION, **EVENT_GATE},
