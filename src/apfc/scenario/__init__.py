@@ -294,8 +294,8 @@ class AdaptiveSpec(_Strict):
     composite_signal_hold: Annotated[Literal["zero_order", "first_order"],
                                      Part("composite", "choice")] = "zero_order"
     # the filter F: "first_order" 1/(T_f s + 1), or "second_order" 1/(T_f s + 1)^2, whose
-    # filtered acceleration (F1[p] - F[p]) / T_f keeps the measured velocity's noise out of
-    # the payload's regressors W (docs/method.md (9.3b))
+    # filtered acceleration (F1[p] - F[p]) / T_f rolls the measured velocity's noise off
+    # in the payload's regressors W (docs/method.md (9.3b))
     composite_filter: Annotated[Literal["first_order", "second_order"],
                                 Part("composite", "choice")] = "first_order"
     # at each [[payload_events]] time the program reports, every prediction-error row waits
