@@ -79,7 +79,7 @@ def test_the_noise_rules_follow_the_case_s_own_velocity_filter(arm):
 
     tau_max = np.array([1.0, 2.0, 3.0, 4.0])
     case = diagnosis.Case("rows", "coarse", sensing_fields=diagnosis.COARSE_COMPENSATED,
-                          wide_layer=True, rows_above_noise=True)
+                          wide_layer=True, rows_above="noise")
     table = diagnosis.case_scenario(arm, case, 0.1, tau_max).controllers.adaptive
     at_50 = diagnosis.noise_layer(arm, "coarse", diagnosis.COARSE_COMPENSATED)
     assert np.all(at_50 < diagnosis.noise_layer(arm, "coarse"))  # 50 Hz against 200 Hz
@@ -97,6 +97,17 @@ def test_the_noise_rules_follow_the_case_s_own_velocity_filter(arm):
                                rtol=1e-9)
     assert diagnosis.case_scenario(arm, diagnosis.Case("plain", "coarse"), 0.1,
                                    tau_max).controllers.adaptive.composite_min_speed is None
+
+
+def test_rows_above_v_sw_take_the_law_s_smaller_switching_velocity(arm):
+    tau_max = np.array([1.0, 2.0, 3.0, 4.0])
+    table = diagnosis.case_scenario(arm, diagnosis.Case("v_sw", "coarse", rows_above="v_sw"),
+                                    0.1, tau_max).controllers.adaptive
+    v_sw = np.broadcast_to(np.asarray(arm.controllers.adaptive.v_sw, float), (4, 2))
+    np.testing.assert_array_equal(table.composite_min_speed, v_sw.min(axis=1))
+    with pytest.raises(ValueError, match="rows_above"):
+        diagnosis.case_scenario(arm, diagnosis.Case("bad", "coarse", rows_above="v_s"), 0.1,
+                                tau_max)
 
 
 def test_the_floor_of_the_tangent_lines_is_the_metric_in_numpy(arm):

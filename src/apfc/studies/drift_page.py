@@ -77,9 +77,7 @@ def _windows_table(document: dict) -> list[str]:
         cells = [fmt(x, 3) for x in r["window_E_A"]] + [""] * (count - len(r["window_E_A"]))
         lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | "
                      + " | ".join(cells) + f" | {r['status']} |")
-    warm_runs = {"recommended": document.get("warm_constant"),
-                 **document.get("warm_constants", {})}
-    for law, warm in warm_runs.items():
+    for law, warm in warmup_soak.warm_runs(document).items():
         if warm:
             lines.append(f"| {LABELS.get(law, law)}, warm friction constant | "
                          + " | ".join(fmt(x, 3) for x in warm["window_E_A"]) + f" | "
@@ -790,7 +788,9 @@ SECOND_ORDER_SUFFIX = ", the second-order filter"
 
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     """What is left under coarse_compensated: the diagnosis's warm-up rows of the recommended
-    law without a payload, and of every option with the events, with two more changes."""
+    law without a payload, of every option with the events, and of each change tried on top
+    of it (COARSE_50_TRIES); which changes meet goal 2 on every arm, what they give under
+    good_compensated (GOOD_TRIES), and the filter-order finding."""
     parts = []
     for d in diagnoses:
         alone = _named(d, COARSE_50, "warmup")
@@ -812,28 +812,35 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
                            and _within(row) == "within" for d in diagnoses)]
     close = ("none of these changes meets it on every arm" if not on_every_arm else
              "it is met on every arm " + "; and ".join(on_every_arm))
-    good = [f"{words}, " + "; ".join(f"the {d['robot']} {_verdict(row, 3)}" for d, row in rows)
-            for words, suffix in GOOD_TRIES
-            if (rows := [(d, row) for d in diagnoses
-                         if (row := _named(d, GOOD_EVERY + suffix, "warmup"))])]
-    if good:
-        close += (". Under good_compensated, where recommended_drift meets the goal: "
-                  + "; ".join(good))
-        spans = []
-        for d in diagnoses:
-            worst = [_worst([row]) for suffix in ("", *(t[1] for t in GOOD_TRIES))
-                     if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
-            if len(worst) > 1:
-                spans.append(f"the {d['robot']}'s {fmt(min(worst), 3)}–{fmt(max(worst), 3)}")
-        if spans:
-            close += (". With every option and each of these changes under good_compensated, "
-                      "the worst joint spans " + " and ".join(spans) + ": small changes of "
-                      "the law move it across the goal's 10 % on the SCARA, whose vertical "
-                      "joint's lines follow m̂ (below)")
     return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
-            f"coarse encoders meet the goal; with them, {close}.", "",
+            f"coarse encoders meet the goal; with them, {close}{_good_tries(diagnoses)}.", "",
             *_filter_order_finding(diagnoses)]
+
+
+def _good_tries(diagnoses: list[dict]) -> str:
+    """GOOD_TRIES' rows under good_compensated, and the worst joint's span over them and
+    every option's own row, as sentences after the coarse ones ("" without those rows)."""
+    good, spans = [], []
+    for words, suffix in GOOD_TRIES:
+        rows = [(d, row) for d in diagnoses if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
+        if rows:
+            good.append(f"{words}, " + "; ".join(f"the {d['robot']} {_verdict(row, 3)}"
+                                                  for d, row in rows))
+    if not good:
+        return ""
+    for d in diagnoses:
+        worst = [_worst([row]) for suffix in ("", *(t[1] for t in GOOD_TRIES))
+                 if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
+        if len(worst) > 1:
+            spans.append(f"the {d['robot']}'s {fmt(min(worst), 3)}–{fmt(max(worst), 3)}")
+    text = ". Under good_compensated, where recommended_drift meets the goal: " + "; ".join(good)
+    if spans:
+        text += (". With every option and each of these changes under good_compensated, the "
+                 "worst joint spans " + " and ".join(spans) + ": small changes of the law "
+                 "move it across the goal's 10 % on the SCARA, whose vertical joint's lines "
+                 "follow m̂ (below)")
+    return text
 
 
 def _filter_order_finding(diagnoses: list[dict]) -> list[str]:

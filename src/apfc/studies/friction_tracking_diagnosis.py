@@ -73,8 +73,6 @@ EVERY_OPTION = variants.DRIFT_OPTIONS
 # payload change (docs/method.md §9.5; added 2026-12-18, stop 36)
 SECOND_ORDER = {"composite_filter": "second_order"}
 EVENT_GATE = {"composite_event_gate": True}
-# composite_min_speed at the shipped arms' v_sw guess (0.05 rad/s, m/s on a prismatic joint)
-ROWS_ABOVE_V_SW = {"composite_min_speed": 0.05}
 
 
 @dataclass(frozen=True)
@@ -86,9 +84,11 @@ class Case:
     sensing_fields: dict = field(default_factory=dict)  # onto the preset's [sensing]
     adaptive_fields: dict = field(default_factory=dict)  # onto the variant's table
     wide_layer: bool = False  # Phi_i >= the dead-zone rule's 3 std(n_S,i) (§9.3)
-    # composite_min_speed_i = 3 std of the velocity estimate's noise on joint i: a row counts
-    # once the joint has moved faster than what its sensing can tell from rest for 3 T_f
-    rows_above_noise: bool = False
+    # composite_min_speed_i from a rule: "v_sw", the law's switching velocity guess (the
+    # smaller side's); "noise", 3 std of the velocity estimate's noise on joint i, so that a
+    # row counts once the joint has moved faster than its sensing can tell from rest for
+    # 3 T_f; "": the variant's own
+    rows_above: str = ""
     weight_scale: float = 1.0  # the composite weight R times this
     payload: str = "none"  # or "constant" (the scenario's), "events" (the soak's events)
 
@@ -196,9 +196,15 @@ def case_scenario(scenario: Scenario, case: Case, minutes: float, tau_max,
         Phi = controllers.per_joint(base.controllers.adaptive.Phi, n, "Phi")
         table["Phi"] = np.maximum(Phi, noise_layer(scenario, case.sensing,
                                                    case.sensing_fields)).tolist()
-    if case.rows_above_noise:  # composite_min_speed at 3 std of the velocity's noise
+    if case.rows_above == "v_sw":
+        v_sw = controllers.per_joint_rows(base.controllers.adaptive.v_sw, n, 2, "v_sw")
+        table["composite_min_speed"] = v_sw.min(axis=1).tolist()
+    elif case.rows_above == "noise":
         table["composite_min_speed"] = noise_layer(scenario, case.sensing, case.sensing_fields,
                                                    on_S=False).tolist()
+    elif case.rows_above:
+        raise ValueError(f"Case.rows_above must be \"v_sw\", \"noise\" or \"\", got "
+                         f"{case.rows_above!r}")
     if case.weight_scale != 1.0:
         weight = controllers.per_joint(base.controllers.adaptive.composite_weight, n, "R")
         table["composite_weight"] = (case.weight_scale * weight).tolist()
@@ -423,30 +429,30 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
                      "option, the event gate, rows above v_sw", "coarse", payload="events",
                      sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **ROWS_ABOVE_V_SW}),
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above="v_sw"),
                 Case("good, the payload and its events, lag compensated, every option, the "
                      "event gate, rows above v_sw", "good", payload="events",
                      sensing_fields=LAG_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE, **ROWS_ABOVE_V_SW}),
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above="v_sw"),
                 # ... the rows' speed from the sensing instead: 3 std of the velocity
                 # estimate's noise (0.064 rad/s and, on the SCARA's prismatic joint, 3.3 mm/s
                 # under coarse at 50 Hz; 0.5 mrad/s under good)
                 Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
                      "option, rows above the velocity's noise", "coarse", payload="events",
                      sensing_fields=COARSE_COMPENSATED, adaptive_fields=EVERY_OPTION,
-                     rows_above_noise=True),
+                     rows_above="noise"),
                 Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
                      "option, the event gate, rows above the velocity's noise", "coarse",
                      payload="events", sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above_noise=True),
+                     adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, rows_above="noise"),
                 Case("good, the payload and its events, lag compensated, every option, rows "
                      "above the velocity's noise", "good", payload="events",
                      sensing_fields=LAG_COMPENSATED, adaptive_fields=EVERY_OPTION,
-                     rows_above_noise=True),
+                     rows_above="noise"),
                 Case("good, the payload and its events, lag compensated, every option, the "
                      "event gate, rows above the velocity's noise", "good", payload="events",
                      sensing_fields=LAG_COMPENSATED, adaptive_fields={**EVERY_OPTION, **EVENT_GATE},
-                     rows_above_noise=True),
+                     rows_above="noise"),
                 Case("coarse at 50 Hz, the payload constant, lag compensated, every option",
                      "coarse", payload="constant", sensing_fields=COARSE_COMPENSATED,
                      adaptive_fields=EVERY_OPTION),

@@ -119,12 +119,8 @@ def arm(scenario: Scenario, sensing: str, hours: float, controllers=CONTROLLERS,
                 "payload_events": payload_events, "tau_max": tau_max.tolist(), "rows": rows}
     for name, result in results.items():  # goal 1 for the recommended law and its variants
         if name in variants.NAMES and name != "paper" and "friction_scales" in result.history:
-            warm = warm_reference(scenario, result, sensing, hours, tau_max, payload_events,
-                                  name)
-            if name == "recommended":  # the first studies' key
-                document["warm_constant"] = warm
-            else:
-                document.setdefault("warm_constants", {})[name] = warm
+            set_warm_constant(document, name, warm_reference(
+                scenario, result, sensing, hours, tau_max, payload_events, name))
     document["history"] = _history(scenario, sensing, results)
     return document
 
@@ -163,11 +159,24 @@ def _history(scenario: Scenario, sensing: str, results: dict) -> dict:
     return out
 
 
+def warm_runs(document: dict) -> dict:
+    """Every law's warm constant-friction run in a warm-up document, the recommended law's
+    first (None when it has none): the first studies kept it under "warm_constant", and
+    the other laws' are under "warm_constants"."""
+    return {"recommended": document.get("warm_constant"), **document.get("warm_constants", {})}
+
+
+def set_warm_constant(document: dict, law: str, run: dict) -> None:
+    """Store `law`'s warm constant-friction run where warm_runs reads it."""
+    if law == "recommended":
+        document["warm_constant"] = run
+    else:
+        document.setdefault("warm_constants", {})[law] = run
+
+
 def warm_constant(document: dict, law: str = "recommended") -> dict | None:
     """The warm constant-friction run of `law` in a warm-up document, if it has one."""
-    if law == "recommended":
-        return document.get("warm_constant")
-    return document.get("warm_constants", {}).get(law)
+    return warm_runs(document).get(law)
 
 
 def goals(document: dict, law: str = "recommended") -> dict:
@@ -308,9 +317,8 @@ def _plot_windows(runs: list[dict], out: Path, plt, figures, prefix: str) -> lis
                     continue
                 ax.semilogy(10 * np.arange(1, windows.size + 1), windows, marker="o", ms=3,
                             label=label, **STYLE.get(row["controller"], {}))
-            warm_runs = {"recommended": d.get("warm_constant"), **d.get("warm_constants", {})}
             dashes = itertools.cycle((":", (0, (1, 3)), (0, (3, 3))))
-            for (name, warm), ls in zip(warm_runs.items(), dashes):
+            for (name, warm), ls in zip(warm_runs(d).items(), dashes):
                 if warm:
                     warm = np.asarray(warm["window_E_A"])
                     ax.semilogy(10 * np.arange(1, warm.size + 1), warm, color="k", lw=1.0,
@@ -365,10 +373,9 @@ def merge(documents: list[dict]) -> list[dict]:
         first = runs[key]
         later = {r["controller"]: r for r in d["rows"]}
         first["rows"] = [later.pop(r["controller"], r) for r in first["rows"]] + list(later.values())
-        if "warm_constant" in d:
-            first["warm_constant"] = d["warm_constant"]
-        if d.get("warm_constants"):
-            first.setdefault("warm_constants", {}).update(d["warm_constants"])
+        for law, warm in warm_runs(d).items():
+            if warm:
+                set_warm_constant(first, law, warm)
         if d["history"]:
             same_grid = first["history"].get("t") == d["history"].get("t")
             # another law's curves on the same instants join the first's (whose truth,
