@@ -245,6 +245,7 @@ class Modifications:
     composite_filter: str = "first_order"
     composite_event_gate: bool = False
     composite_gate_memory: float = 3.0
+    composite_regression: str = "measured"
 
     def factory_kwargs(self):
         kw = dict(regressor=self.regressor, desired_feedback=self.desired_feedback,
@@ -266,7 +267,8 @@ class Modifications:
                   composite_payload_restart=self.composite_payload_restart,
                   composite_filter=self.composite_filter,
                   composite_event_gate=self.composite_event_gate,
-                  composite_gate_memory=self.composite_gate_memory)
+                  composite_gate_memory=self.composite_gate_memory,
+                  composite_regression=self.composite_regression)
         for name in ("m_bounds", "I_bounds", "theta_FS_bounds", "theta_FD_bounds"):
             bounds = getattr(self, name)
             if not (np.all(np.asarray(bounds[0]) == -np.inf)
@@ -297,6 +299,13 @@ class ModifiedAdaptiveReference:
     - composite_filter = "second_order": a second stage G = F1 on each first stage's output
       (the torque's too), linear between its samples (first_order_hold_step), and
       w = (F[p] - G[p]) / T_f + G[bias], y = G[tau] - w_R, rows G[xi_FS] ((9.3b));
+    - composite_regression = "instrument": Z = (z_m, z_I), the same filter (hold, order) on the
+      payload's columns at (q_d, v_d), H_x(q_d) v_d and D_x - C_x(q_d, v_d)^T v_d, with its
+      own previous samples; every product that pairs W with a row weight on its left (the
+      gradient Z^T R eps, Omega's X_Z^T R X_Z, P X_Z^T and S = X_Z P X_Z^T, the implicit
+      steps' Z^T R W and X_Z^T R X) reads Z there; eps and e = eps + X (x - x_k) stay W's
+      ((9.5e)); composite_regression = "desired": W, y and the rows' speed gate on
+      (q_d, v_d) instead of (q, v);
     - composite_min_speed: R_i counts once |v_i| >= the bound has held for
       composite_gate_memory T_f, else 0;
     - composite_event_gate: after payload_changed, every R_i is 0 while the time since it is
@@ -339,15 +348,21 @@ class ModifiedAdaptiveReference:
         self.G_input, self.G_xi = np.zeros(n), np.zeros((n, 8))
         self.staged = None
         self.since_event = np.inf
+        # composite_regression = "instrument": Z's filter states, and its last samples
+        self.Z_momentum, self.Z_bias = np.zeros((2, n)), np.zeros((2, n))
+        self.GZ_momentum, self.GZ_bias = np.zeros((2, n)), np.zeros((2, n))
+        self.previous_Z = self.staged_Z = None
         self.P0 = np.concatenate([[gains.gamma_m, gains.gamma_I], np.asarray(gains.Gamma_FS, float).ravel()])
         self.P = np.diag(self.P0)
         self.adapted = self.P0 > 0
         self.Omega0 = np.where(self.adapted, 1.0 / np.where(self.adapted, self.P0, 1.0), 1.0)
         self.Omega = np.diag(self.Omega0)
 
-    def information_step(self, x_k, grad, leak, X, eps, R, dt):
+    def information_step(self, x_k, grad, leak, X, eps, R, dt, XZ=None):
         """x = (m, I, theta_FS) after one step of the information form (the class
-        docstring), Omega updated; dense Omega and np.linalg.solve throughout."""
+        docstring), Omega updated; dense Omega and np.linalg.solve throughout. XZ: the
+        instrument's rows (X without it)."""
+        XZ = X if XZ is None else XZ
         keep = self.adapted.astype(float)
         x = x_k + dt * leak
         ratio = 1.0
@@ -355,7 +370,7 @@ class ModifiedAdaptiveReference:
             ratio = max(1.0, float(np.max(np.diag(self.Omega) * np.where(self.adapted, self.P0, 0.0))))
         share = -np.expm1(-self.mods.composite_forgetting * ratio * dt)
         active = R > 0
-        Xa = X[active] * keep
+        Xa = XZ[active] * keep
         friction = self.mods.composite_friction_forgetting
         if friction is None:
             forgotten = (1 - share) * self.Omega + share * np.diag(self.Omega0)
@@ -378,6 +393,34 @@ class ModifiedAdaptiveReference:
                     column = np.linalg.solve(self.Omega, np.eye(x.size)[j])
                     x = x - column * excess / column[j]
         return x
+
+    def instrument(self, q_d, v_d, beta, T, second):
+        """Z (n x 2): W's filter, hold and order on the payload's columns at (q_d, v_d)."""
+        g, mods = self.g, self.mods
+        v_d = np.asarray(v_d, float)
+        terms = self.robot.terms(q_d, v_d)
+        momentum = np.array([terms.H_m @ v_d, terms.H_I @ v_d])
+        bias = np.array([terms.D_m - terms.C_m.T @ v_d, -terms.C_I.T @ v_d])
+        if mods.composite_signal_hold == "first_order" and self.previous_Z is not None:
+            self.Z_momentum = first_order_hold_step(self.Z_momentum, momentum,
+                                                    self.previous_Z[0], g.dt, T)
+            self.Z_bias = first_order_hold_step(self.Z_bias, bias, self.previous_Z[1], g.dt, T)
+        else:
+            self.Z_momentum = self.Z_momentum + beta * (momentum - self.Z_momentum)
+            self.Z_bias = self.Z_bias + beta * (bias - self.Z_bias)
+        self.previous_Z = (momentum, bias)
+        if not second:
+            return ((momentum - self.Z_momentum) / T + self.Z_bias).T
+        staged = self.staged_Z
+        if staged is None:
+            self.GZ_momentum = self.GZ_momentum + beta * (self.Z_momentum - self.GZ_momentum)
+            self.GZ_bias = self.GZ_bias + beta * (self.Z_bias - self.GZ_bias)
+        else:
+            self.GZ_momentum = first_order_hold_step(self.GZ_momentum, self.Z_momentum,
+                                                     staged[0], g.dt, T)
+            self.GZ_bias = first_order_hold_step(self.GZ_bias, self.Z_bias, staged[1], g.dt, T)
+        self.staged_Z = (self.Z_momentum.copy(), self.Z_bias.copy())
+        return ((self.Z_momentum - self.GZ_momentum) / T + self.GZ_bias).T
 
     def payload_changed(self):
         """composite_payload_restart (information form): Omega's (m, I) rows and columns go
@@ -443,9 +486,14 @@ class ModifiedAdaptiveReference:
         W = eps = None
         if mods.composite:
             beta = 1.0 - np.exp(-g.dt / mods.composite_time_constant)
-            momentum = np.array([terms.H_R @ v, terms.H_m @ v, terms.H_I @ v])
-            bias = np.array([terms.D_R - terms.C_R.T @ v, terms.D_m - terms.C_m.T @ v,
-                             -terms.C_I.T @ v])
+            # composite_regression = "desired": the filter's state is the reference's
+            on_reference = mods.composite_regression == "desired"
+            state_terms = robot.terms(q_d, v_d) if on_reference else terms
+            v_c = np.asarray(v_d if on_reference else v, float)
+            momentum = np.array([state_terms.H_R @ v_c, state_terms.H_m @ v_c,
+                                 state_terms.H_I @ v_c])
+            bias = np.array([state_terms.D_R - state_terms.C_R.T @ v_c,
+                             state_terms.D_m - state_terms.C_m.T @ v_c, -state_terms.C_I.T @ v_c])
             ramp = mods.composite_signal_hold == "first_order" and self.previous is not None
             if ramp:
                 def hold(filtered, now, before):
@@ -477,10 +525,13 @@ class ModifiedAdaptiveReference:
                 y = self.F_input - w[0]
             W = w[1:].T
             eps = W @ np.array([est.m, est.I]) - y
+            Z = W
+            if mods.composite_regression == "instrument":
+                Z = self.instrument(q_d, v_d, beta, T, second)
             R = (np.ones(n) if mods.composite_weight is None
                  else np.asarray(mods.composite_weight, float))
             if mods.composite_min_speed is not None:
-                self.sliding = np.where(np.abs(v) < mods.composite_min_speed, 0.0,
+                self.sliding = np.where(np.abs(v_c) < mods.composite_min_speed, 0.0,
                                         self.sliding + g.dt)
                 R = np.where(self.sliding >= mods.composite_gate_memory * T, R, 0.0)
             if mods.composite_event_gate:
@@ -500,15 +551,17 @@ class ModifiedAdaptiveReference:
                 X[:, :2] = W
                 for i in range(n):
                     X[i, 2 + 8 * i: 2 + 8 * (i + 1)] = phi[i]
+                XZ = X.copy()
+                XZ[:, :2] = Z
             self.previous = (momentum, bias, XFS)
             if second:
                 self.staged = (self.F_momentum.copy(), self.F_bias.copy(), self.F_input.copy(),
                                self.F_xi.copy())
             if not mods.composite_friction:
-                dm += -g.gamma_m * (W[:, 0] @ (R * eps))
-                dI += -g.gamma_I * (W[:, 1] @ (R * eps))
+                dm += -g.gamma_m * (Z[:, 0] @ (R * eps))
+                dI += -g.gamma_I * (Z[:, 1] @ (R * eps))
             elif mods.composite_step == "explicit" and mods.composite_gain == "gradient":
-                step = -self.P0 * (X.T @ (R * eps))
+                step = -self.P0 * (XZ.T @ (R * eps))
                 dm += step[0]
                 dI += step[1]
                 dFS = dFS + step[2:].reshape(n, 8)
@@ -532,7 +585,7 @@ class ModifiedAdaptiveReference:
                     [-g.gamma_m * sm * payload_scale * (est.m - mods.m_nominal),
                      -g.gamma_I * sI * payload_scale * (est.I - mods.I_nominal)],
                     (-sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS).ravel()])
-            x = self.information_step(x_k, grad, leak, X, eps, R, dt)
+            x = self.information_step(x_k, grad, leak, X, eps, R, dt, XZ)
             raw = Estimates(x[0], x[1], x[2:].reshape(n, 8), est.theta_FD + dt * dFD)
         elif least_squares:
             # The tracking part through P, the leakage with the diagonal gains.
@@ -546,12 +599,12 @@ class ModifiedAdaptiveReference:
                     (-sFS * joint_scale[:, None] * g.Gamma_FS * est.theta_FS).ravel()])
                 x = x + dt * leak
             active = R > 0
-            Xa = X[active]
+            Xa, XZa = X[active], XZ[active]
             e = eps[active] + Xa @ (x - x_k)
-            S_ = np.diag(1.0 / (R[active] * dt)) + Xa @ self.P @ Xa.T
-            gain = self.P @ Xa.T @ np.linalg.inv(S_)
+            S_ = np.diag(1.0 / (R[active] * dt)) + XZa @ self.P @ XZa.T
+            gain = self.P @ XZa.T @ np.linalg.inv(S_)
             x = x - gain @ e
-            self.P = self.P - gain @ Xa @ self.P
+            self.P = self.P - gain @ XZa @ self.P
             share = -np.expm1(-mods.composite_forgetting * dt)
             self.P = (1 - share) * self.P + share * np.diag(self.P0)
             lo, hi = self.box()
@@ -573,13 +626,13 @@ class ModifiedAdaptiveReference:
             # The whole system in (m, I, theta_FS): eps at x^+ = eps + X (x^+ - x_k).
             x_k = np.concatenate([[est.m, est.I], est.theta_FS.ravel()])
             x_tilde = np.concatenate([[raw.m, raw.I], raw.theta_FS.ravel()])
-            A = np.eye(x_k.size) + dt * self.P0[:, None] * (X.T @ (R[:, None] * X))
-            x = np.linalg.solve(A, x_tilde - dt * self.P0 * (X.T @ (R * (eps - X @ x_k))))
+            A = np.eye(x_k.size) + dt * self.P0[:, None] * (XZ.T @ (R[:, None] * X))
+            x = np.linalg.solve(A, x_tilde - dt * self.P0 * (XZ.T @ (R * (eps - X @ x_k))))
             raw = Estimates(x[0], x[1], x[2:].reshape(n, 8), raw.theta_FD)
         elif mods.composite and mods.composite_step == "implicit" and not least_squares:
             # The prediction error at the new estimates: eps + W (x^+ - x^_k), solved for x^+.
             gamma = dt * np.array([g.gamma_m, g.gamma_I])
-            G = W.T @ (R[:, None] * W)
+            G = Z.T @ (R[:, None] * W)
             x_k = np.array([est.m, est.I])
             m, I = np.linalg.solve(np.eye(2) + gamma[:, None] * G,
                                    np.array([raw.m, raw.I]) + gamma * (G @ x_k))

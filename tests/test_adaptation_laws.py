@@ -147,6 +147,43 @@ def variants(n, rng):
             composite_forgetting=0.7, composite_payload_restart=True,
             composite_event_gate=True, composite_gate_memory=GATE_MEMORY,
             composite_min_speed=rng.uniform(0.05, 0.5, n), composite_filter="second_order"),
+        # The instrument Z on (q_d, v_d) ((9.5e); the samples' q_d is far from q, so Z is far
+        # from W): the payload's gradient, its implicit step, the whole implicit system, the
+        # covariance and the information forms
+        "composite_instrument": Modifications(**composite, composite_regression="instrument"),
+        "composite_instrument_implicit": Modifications(**composite, composite_step="implicit",
+                                                       composite_regression="instrument"),
+        "composite_friction_instrument": Modifications(
+            regressor="desired", **composite, composite_friction=True,
+            composite_regression="instrument"),
+        "composite_friction_instrument_implicit": Modifications(
+            regressor="desired", **composite, composite_friction=True,
+            composite_step="implicit", composite_signal_hold="first_order",
+            composite_regression="instrument"),
+        "least_squares_instrument": Modifications(
+            regressor="desired", **composite, composite_friction=True,
+            composite_gain="least_squares", composite_forgetting=0.7,
+            composite_regression="instrument"),
+        "information_instrument": Modifications(
+            regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **composite,
+            composite_friction=True, composite_gain="information", composite_forgetting=0.7,
+            composite_forgetting_scaled=True, composite_payload_restart=True,
+            composite_signal_hold="first_order", composite_regression="instrument"),
+        "information_instrument_second_order": Modifications(
+            regressor="desired", **composite, composite_friction=True,
+            composite_gain="information", composite_forgetting=0.7,
+            composite_filter="second_order", composite_event_gate=True,
+            composite_gate_memory=GATE_MEMORY, composite_regression="instrument"),
+        # ... and W, y on (q_d, v_d): the gradient, the implicit system, the information form
+        "composite_desired": Modifications(**composite, composite_regression="desired"),
+        "composite_friction_desired_implicit": Modifications(
+            regressor="desired", **composite, composite_friction=True,
+            composite_step="implicit", composite_regression="desired"),
+        "information_desired": Modifications(
+            regressor="desired", **{**composite, "composite_time_constant": 0.002},
+            composite_friction=True, composite_gain="information", composite_forgetting=0.7,
+            composite_signal_hold="first_order", composite_min_speed=rng.uniform(0.05, 0.5, n),
+            composite_regression="desired"),
         "information_everything": Modifications(
             regressor="desired", leakage="e", sigma=(0.1, 0.2, 0.3, 0.1), **tight_box(n),
             **{**composite, "composite_time_constant": 0.002}, composite_friction=True,
@@ -171,7 +208,14 @@ def variants(n, rng):
                                   "information_first_order", "information_restart",
                                   "composite_second_order", "composite_friction_second_order",
                                   "information_second_order", "composite_event_gate",
-                                  "information_event_gate"])
+                                  "information_event_gate", "composite_instrument",
+                                  "composite_instrument_implicit",
+                                  "composite_friction_instrument",
+                                  "composite_friction_instrument_implicit",
+                                  "least_squares_instrument", "information_instrument",
+                                  "information_instrument_second_order", "composite_desired",
+                                  "composite_friction_desired_implicit",
+                                  "information_desired"])
 @pytest.mark.parametrize("adaptation", ["paper", "robust"])
 def test_modified_law_equals_numpy_reference(robot, rng, name, adaptation):
     """Twelve chained steps: tau, S and every estimate to 1e-10 of their magnitude."""
@@ -234,6 +278,34 @@ def test_the_event_gate_holds_the_prediction_rows_off_for_its_memory_after_a_cha
             assert not np.allclose(x, x_ungated, rtol=1e-12, atol=0.0), f"step {k}"
         else:
             assert not np.allclose(x, x_closed, rtol=1e-12, atol=0.0), f"step {k}"
+
+
+@pytest.mark.parametrize("gain", ["gradient", "least_squares", "information"])
+def test_the_instrument_is_w_itself_while_the_arm_is_on_its_reference(robot, rng, gain):
+    """composite_regression = "instrument" ((9.5e)): on (q, v) = (q_d, v_d) at every step, Z is
+    W (the same signals through the same filter), so the law is the plain law to rounding;
+    off the reference (the same steps with q = q_d + e) it is not."""
+    n = robot.nv
+    gains = random_gains(robot, rng)
+    base = dict(regressor="desired", composite=True, composite_time_constant=0.03,
+                composite_friction=True, composite_step="implicit", composite_gain=gain,
+                composite_forgetting=0.7, composite_signal_hold="first_order",
+                composite_weight=rng.uniform(0.5, 2.0, n))
+    samples = [random_sample(robot, rng, gains.v_sw, k) for k in range(12)]
+    runs = {}
+    for on_reference in (True, False):
+        for instrument in ("measured", "instrument"):
+            law = controllers.adaptive(robot, **gains.factory_kwargs(), **Modifications(
+                **base, composite_regression=instrument).factory_kwargs())
+            for k, (q, v, q_d, v_d, a_d) in enumerate(samples):
+                if on_reference:
+                    q, v = q_d, v_d
+                law.step(0.01 * k, q, v, q_d, v_d, a_d)
+            runs[on_reference, instrument] = law.estimates_vector()
+    scale = np.abs(runs[True, "measured"]).max()
+    np.testing.assert_allclose(runs[True, "instrument"], runs[True, "measured"], rtol=0,
+                               atol=1e-12 * scale, err_msg="on the reference")
+    assert not np.allclose(runs[False, "instrument"], runs[False, "measured"], rtol=1e-6, atol=0)
 
 
 def test_defaults_leave_the_paper_law_bit_for_bit(robot, rng):
@@ -496,6 +568,13 @@ def test_dead_zone_rule_matches_a_monte_carlo_of_the_sensing():
     (dict(composite=True, composite_min_speed=[0.1, -0.1, 0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_min_speed=[0.1, 0.1]), "composite_min_speed"),
     (dict(composite=True, composite_input="measured"), "composite_input"),
+    # the instrument (9.5e): composite adaptation's, and phi must be an instrument too
+    (dict(composite_regression="instrument"), "composite_regression"),
+    (dict(composite=True, composite_friction=True, composite_regression="instrument"),
+     "composite_regression"),
+    (dict(composite=True, composite_regression="reference"), "composite_regression"),
+    (dict(composite=True, composite_friction=True, composite_regression="desired"),
+     "composite_regression"),
 ])
 def test_bad_modification_is_a_value_error_naming_the_field(rng, options, field):
     robot = apfc.robot.builtin.scara()

@@ -71,7 +71,7 @@ def test_every_entry_point_is_fuzzed():
     enums_and_bases = {"StepStatus", "Adaptation", "FrictionVelocity", "Regressor", "Leakage",
                        "VelocityEstimate", "Controller", "Plant", "SimulationDiverged",
                        "CompositeStep", "CompositeInput", "CompositeGain", "CompositeHold",
-                       "CompositeFilterOrder"}
+                       "CompositeFilterOrder", "CompositeRegression"}
     assert public - enums_and_bases == reached
 
 

@@ -235,6 +235,28 @@ def test_what_is_left_says_which_change_meets_goal_2_on_every_arm_and_the_filter
     assert drift_page._filter_order_finding([diagnosis()]) == []
 
 
+def test_the_regression_finding_gives_each_states_payload_and_the_vertical_joint():
+    d = diagnosis()
+    d["warmup"] = {"hours": 1.0, "rows": [
+        {"name": drift_page.COARSE_50_CONSTANT, "relative": [0.07, 0.05, 0.33, 0.1],
+         "payload_end": [-0.044, -0.071]},
+        {"name": drift_page.COARSE_50_CONSTANT + ", the instrument",
+         "relative": [0.07, 0.07, 0.14, 0.07], "payload_end": [0.018, 0.00075]},
+        {"name": drift_page.COARSE_50_CONSTANT + ", the desired state",
+         "relative": [0.07, 0.08, 0.144, 0.07], "payload_end": [0.019, -0.002]},
+        {"name": drift_page.GOOD_CONSTANT_HOLD, "relative": [0.09, 0.02, 0.067, 0.08],
+         "payload_end": [0.0016, -0.0059]}]}
+    [finding, blank] = drift_page._regression_finding([d])
+    assert blank == ""
+    assert ("on the scara, m̂ and Î end +1.8 % and +0.075 % with the instrument; +1.9 % and "
+            "-0.2 % with W and y on the reference.") in finding
+    assert "joint 3 is then 0.14 with the instrument and 0.14 with W and y on the reference, "\
+        "against 0.067 under good_compensated (m̂ +0.16 %" in finding
+    d["warmup"]["rows"].pop()  # without the good row: no sentence on the vertical joint
+    assert "joint 3" not in drift_page._regression_finding([d])[0]
+    assert drift_page._regression_finding([diagnosis()]) == []
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path

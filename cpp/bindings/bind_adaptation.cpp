@@ -30,7 +30,8 @@ struct PyLawInputs {
   FrictionRows xi_FS, phi;
   Matrix W;
   LawInputs view() const {
-    return {S_delta, Y_m, Y_I, xi_FS, friction_speed, W, eps, phi, row_weight};
+    // Z = W: the instrument ((9.5e)) is the controller's (tests/test_adaptation_laws.py)
+    return {S_delta, Y_m, Y_I, xi_FS, friction_speed, W, W, eps, phi, row_weight};
   }
 };
 

@@ -137,6 +137,10 @@ void bindControl(nb::module_& m) {
   nb::enum_<CompositeFilterOrder>(m, "CompositeFilterOrder")
       .value("first_order", CompositeFilterOrder::kFirstOrder)
       .value("second_order", CompositeFilterOrder::kSecondOrder);
+  nb::enum_<CompositeRegression>(m, "CompositeRegression")
+      .value("measured", CompositeRegression::kMeasured)
+      .value("instrument", CompositeRegression::kInstrument)
+      .value("desired", CompositeRegression::kDesired);
   nb::enum_<CompositeGain>(m, "CompositeGain")
       .value("gradient", CompositeGain::kGradient)
       .value("least_squares", CompositeGain::kLeastSquares)
@@ -191,7 +195,8 @@ void bindControl(nb::module_& m) {
       .def_rw("composite_input", &CompositeOptions::composite_input)
       .def_rw("composite_signal_hold", &CompositeOptions::composite_signal_hold)
       .def_rw("composite_filter", &CompositeOptions::composite_filter)
-      .def_rw("composite_event_gate", &CompositeOptions::composite_event_gate);
+      .def_rw("composite_event_gate", &CompositeOptions::composite_event_gate)
+      .def_rw("composite_regression", &CompositeOptions::composite_regression);
   nb::class_<GainOptions>(m, "GainOptions")
       .def(nb::init<>())
       .def_rw("composite_gain", &GainOptions::composite_gain)

@@ -437,6 +437,13 @@ class CompositeFilterOrder(enum.Enum):
 
     second_order = 1
 
+class CompositeRegression(enum.Enum):
+    measured = 0
+
+    instrument = 1
+
+    desired = 2
+
 class CompositeGain(enum.Enum):
     gradient = 0
 
@@ -635,6 +642,12 @@ class CompositeOptions:
 
     @composite_event_gate.setter
     def composite_event_gate(self, arg: bool, /) -> None: ...
+
+    @property
+    def composite_regression(self) -> CompositeRegression: ...
+
+    @composite_regression.setter
+    def composite_regression(self, arg: CompositeRegression, /) -> None: ...
 
 class GainOptions:
     def __init__(self) -> None: ...

@@ -200,13 +200,19 @@ std::unique_ptr<Controller> makeController(const Arm& arm, const std::string& ki
     g.gain.composite_forgetting_scaled = information;
     // theta_FS's blocks forget 100 times slower ((9.5c)), the filter's signals are linear
     // between samples ((9.3a)) and through the second-order filter ((9.3b)), and the loops'
-    // payload events restart m^, I^ ((9.5d)) and hold the rows off for the filter's memory
+    // payload events restart m^, I^ ((9.5d)) and hold the rows off for the filter's memory;
+    // the instrument Z on the desired state ((9.5e))
     if (kind == "adaptive_separated") {
       g.gain.composite_friction_forgetting = 1e-3;
       g.composite.composite_signal_hold = CompositeHold::kFirstOrder;
       g.composite.composite_filter = CompositeFilterOrder::kSecondOrder;
       g.composite.composite_event_gate = true;
+      g.composite.composite_regression = CompositeRegression::kInstrument;
       g.gain.composite_payload_restart = true;
+    }
+    // the covariance form with W and y on the desired state ((9.5e))
+    if (kind == "adaptive_least_squares") {
+      g.composite.composite_regression = CompositeRegression::kDesired;
     }
     g.composite.composite_min_speed = Vector::Constant(n, 0.02);
     g.composite.composite_input =

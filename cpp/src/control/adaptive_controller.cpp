@@ -81,6 +81,20 @@ const AdaptiveGains& checkedGains(const std::shared_ptr<const RobotModel>& robot
       gains.gain.composite_gain != CompositeGain::kInformation) {
     throw std::invalid_argument("composite_payload_restart needs composite_gain = \"information\"");
   }
+  if (gains.composite.composite_regression != CompositeRegression::kMeasured) {
+    // phi = F[xi_FS] is free of the measured velocity only when xi_FS is at q_d'.
+    const bool desired_friction = gains.regressor == Regressor::kDesired ||
+                                  gains.friction_velocity == FrictionVelocity::kDesired;
+    if (!gains.composite.composite) {
+      throw std::invalid_argument(
+          "composite_regression = \"instrument\" or \"desired\" needs composite = true");
+    }
+    if (gains.composite.composite_friction && !desired_friction) {
+      throw std::invalid_argument(
+          "composite_regression = \"instrument\" or \"desired\" with composite_friction needs "
+          "regressor or friction_velocity = \"desired\"");
+    }
+  }
   return gains;
 }
 
@@ -150,15 +164,21 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
     xi_FS_.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 8>>(xi.data());
   }
   // The composite filter reads the measured pass (before the desired one replaces it).
-  if (composite_.active()) composite_.update(workspace_, v, xi_FS_, estimates_);
+  // composite_regression = "desired": the filter reads the desired pass below instead.
+  const bool desired_state = composite_.desiredRegression();
+  if (composite_.active() && !desired_state) composite_.update(workspace_, v, xi_FS_, estimates_);
   // Desired compensation (Sadegh & Horowitz 1990): Y_m, Y_I on (q_d, q_d', q_d', q_d'')
   // (their Y_R is not used: the pass's forces are skipped).
   const PayloadRegressors* law_regressors = &regressors_;
-  if (desired_regressor) {
+  const bool desired_instrument = composite_.instrumented();
+  if (desired_regressor || desired_instrument || desired_state) {
     computePayloadRegressors(*robot_, workspace_, q_d, v_d, v_d, a_d, desired_regressors_,
-                             gains_.include_C_I, false);
-    law_regressors = &desired_regressors_;
+                             gains_.include_C_I, desired_state);
+    if (desired_regressor) law_regressors = &desired_regressors_;
   }
+  if (desired_state) composite_.update(workspace_, v_d, xi_FS_, estimates_);
+  // The instrument Z ((9.5e)): W's filter on the desired pass.
+  if (desired_instrument) composite_.updateInstrument(workspace_);
 
   // (18) first, then (17) with the updated estimates: see the header on the discretization.
   dead_zone_.apply(error_.S, adaptation_S_);
@@ -169,6 +189,7 @@ void AdaptiveController::computeTorque(double /*t*/, const VectorCRef& q, const 
                      xi_FS_,
                      friction_speed_,
                      composite_.W(),
+                     composite_.instrument(),
                      composite_.eps(),
                      composite_.phi(),
                      composite_.rowWeight()};

@@ -41,17 +41,25 @@ void armMomentum(const pinocchio::Model& model, const pinocchio::Data& data, con
 
 void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& v,
                             Matrix& momentum, Matrix& bias) {
-  using pinocchio::Motion;
-  const pinocchio::Model& model = robot.arm();
-  const pinocchio::Data& data = ws.data;
   WorldRecursion& pass = ws.pass;
   if (!pass.keep_momentum_terms) {
     throw std::logic_error(
         "computePayloadMomentum needs ws.pass.keep_momentum_terms set before the pass");
   }
-  armMomentum(model, data, v, pass, momentum, bias);
-  momentum.rightCols<2>().setZero();
-  bias.rightCols<2>().setZero();
+  armMomentum(robot.arm(), ws.data, v, pass, momentum, bias);
+  auto payload_momentum = momentum.rightCols<2>();
+  auto payload_bias = bias.rightCols<2>();
+  computePayloadColumns(robot, ws, payload_momentum, payload_bias);
+}
+
+void computePayloadColumns(const RobotModel& robot, const DynamicsWorkspace& ws,
+                           Eigen::Ref<Matrix> momentum, Eigen::Ref<Matrix> bias) {
+  using pinocchio::Motion;
+  const pinocchio::Model& model = robot.arm();
+  const pinocchio::Data& data = ws.data;
+  const WorldRecursion& pass = ws.pass;
+  momentum.setZero();
+  bias.setZero();
   const std::size_t k = robot.payloadJoint();
   if (k == 0) return;  // a payload fixed to the world has no effect on the joints
   const Vector3 p = data.oMi[k].act(model.frames[robot.payloadComFrame()].placement.translation());
@@ -61,13 +69,14 @@ void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, cons
   for (std::size_t j = k; j > 0; j = model.parents[j]) {
     for (int c = model.idx_vs[j]; c < model.idx_vs[j] + model.nvs[j]; ++c) {
       const Motion S(data.J.col(c));
-      const Motion& S_dot = pass.column_rate[static_cast<std::size_t>(c)];  // ov[j] x S
+      // J_c' = ov[j] x S: the pass's column_rate, the same product (so the same bits).
+      const Motion S_dot = pass.ov[j].cross(S);
       const Vector3 Jv = S.linear() + S.angular().cross(p);
       const Vector3 Jv_dot = S_dot.linear() + S_dot.angular().cross(p) + S.angular().cross(p_dot);
-      momentum(c, 1) = Jv.dot(p_dot);
-      bias(c, 1) = -Jv.dot(g0) - Jv_dot.dot(p_dot);
-      momentum(c, 2) = S.angular().dot(omega);
-      bias(c, 2) = -S_dot.angular().dot(omega);
+      momentum(c, 0) = Jv.dot(p_dot);
+      bias(c, 0) = -Jv.dot(g0) - Jv_dot.dot(p_dot);
+      momentum(c, 1) = S.angular().dot(omega);
+      bias(c, 1) = -S_dot.angular().dot(omega);
     }
   }
 }

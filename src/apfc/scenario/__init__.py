@@ -301,6 +301,12 @@ class AdaptiveSpec(_Strict):
     # at each [[payload_events]] time the program reports, every prediction-error row waits
     # composite_gate_memory T_f: the filtered signals mix the two payloads until then
     composite_event_gate: Annotated[bool, Part("composite")] = False
+    # the state the composite regression reads: "measured"; "instrument", the measured W
+    # with the reference's W as the gain's instrument Z, free of the measured velocity's
+    # noise, so (m^, I^) settle where Z^T R eps = 0; or "desired", W and y on the reference
+    # (both need the friction rows at q_d'; docs/method.md (9.5e))
+    composite_regression: Annotated[Literal["measured", "instrument", "desired"],
+                                    Part("composite", "choice")] = "measured"
     # "least_squares": Slotine & Li's gain P(t) on (m, I, theta_FS), with bounded-gain
     # forgetting at composite_forgetting [1/s] (needs composite_friction); "information":
     # the same law kept as Omega = P^-1 (arrow-shaped, cheaper; forgets in Omega)

@@ -773,17 +773,32 @@ COARSE_50_TRIES = (("with the payload's information forgetting three times slowe
                     "estimate's noise (0.064 rad/s; 3.3 mm/s on the SCARA's prismatic joint), "
                     "without the event gate", ", rows above the velocity's noise"),
                    ("with the rows' speed from the sensing and the event gate",
-                    ", the event gate, rows above the velocity's noise"))
+                    ", the event gate, rows above the velocity's noise"),
+                   # stop 37: docs/method.md (9.5e)
+                   ("with the reference's W as the gain's instrument Z (`composite_regression "
+                    "= \"instrument\"`)", ", the instrument"),
+                   ("with W and y on the reference (`composite_regression = \"desired\"`)",
+                    ", the desired state"),
+                   ("with the instrument, the event gate and rows above the velocity's noise",
+                    ", the instrument, the event gate, rows above the velocity's noise"))
 # ... two of them under good_compensated: what they cost where goal 2 was met
 GOOD_EVERY = "good, the payload and its events, lag compensated, every option"
 GOOD_TRIES = (("with the event gate and rows above v_sw", ", the event gate, rows above v_sw"),
               ("with rows above the velocity's noise (0.5 mrad/s)",
                ", rows above the velocity's noise"),
               ("with the event gate and rows above the velocity's noise",
-               ", the event gate, rows above the velocity's noise"))
+               ", the event gate, rows above the velocity's noise"),
+              ("with the instrument", ", the instrument"),
+              ("with W and y on the reference", ", the desired state"),
+              ("with the instrument, the event gate and rows above the velocity's noise",
+               ", the instrument, the event gate, rows above the velocity's noise"))
 # The diagnosis's warm-up rows with the payload constant, under each composite filter
 COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
 SECOND_ORDER_SUFFIX = ", the second-order filter"
+GOOD_CONSTANT_HOLD = "good, the payload constant, lag compensated, first-order hold"
+# ... and under each state the regression reads ((9.5e); stop 37)
+REGRESSION_SUFFIXES = ((", the instrument", "with the instrument"),
+                       (", the desired state", "with W and y on the reference"))
 
 
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
@@ -815,7 +830,7 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
             f"coarse encoders meet the goal; with them, {close}{_good_tries(diagnoses)}.", "",
-            *_filter_order_finding(diagnoses)]
+            *_filter_order_finding(diagnoses), *_regression_finding(diagnoses)]
 
 
 def _good_tries(diagnoses: list[dict]) -> str:
@@ -876,6 +891,42 @@ def _filter_order_finding(diagnoses: list[dict]) -> list[str]:
                  "joints' inertial rows stays near 1 %. Through the events, the second-order "
                  "filter leaves that joint's lines further off (the rows above), so it is not "
                  "in recommended_drift.")
+    return [text, ""]
+
+
+def _regression_finding(diagnoses: list[dict]) -> list[str]:
+    """The regression on the reference under coarse_compensated ((9.5e)): the payload
+    constant rows' m^, I^ and the SCARA's joint 3, under each of REGRESSION_SUFFIXES."""
+    parts, vertical = [], []
+    for d in diagnoses:
+        first = _named(d, COARSE_50_CONSTANT, "warmup")
+        rows = [(words, row) for suffix, words in REGRESSION_SUFFIXES
+                if (row := _named(d, COARSE_50_CONSTANT + suffix, "warmup"))
+                and row.get("payload_end")]
+        if not (first and first.get("payload_end") and rows):
+            continue
+        parts.append(f"on the {d['robot']}, m̂ and Î end " + "; ".join(
+            f"{_signed_percents(row)} {words}" for words, row in rows))
+        if d["robot"] == "scara":
+            vertical += [f"{fmt(row['relative'][2], 2)} {words}" for words, row in rows]
+    if not parts:
+        return []
+    text = ("- **The regression on the reference** (docs/method.md (9.5e); the same hours "
+            "with the payload constant). The reference is an instrument free of the measured "
+            "velocity's noise, and with W and y on it no sensed velocity reaches the "
+            "regression at all: " + "; ".join(parts) + ".")
+    scara = next((d for d in diagnoses if d["robot"] == "scara"), None)
+    good = scara and _named(scara, GOOD_CONSTANT_HOLD, "warmup")
+    if vertical and good and good.get("payload_end"):
+        text += (" Either removes most of the first-order filter's bias, and the SCARA's "
+                 "joint 3 is then " + " and ".join(vertical) + ", against "
+                 f"{fmt(good['relative'][2], 2)} under good_compensated (m̂ "
+                 f"{fmt(100 * good['payload_end'][0], 2, signed=True)} %, the linear signals "
+                 "alone): its lines follow an m̂ that, with no sensed velocity in the "
+                 "regression, still ends further above the payload than under good sensing. "
+                 "So what moves that joint under coarse sensing is not the noise in W and y. "
+                 "The reading here, not isolated: the arm's own jitter under the noisy "
+                 "feedback, which the true friction feels and the static curve does not.")
     return [text, ""]
 
 

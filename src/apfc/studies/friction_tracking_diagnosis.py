@@ -73,6 +73,10 @@ EVERY_OPTION = variants.DRIFT_OPTIONS
 # payload change (docs/method.md §9.5; added 2026-12-18, stop 36)
 SECOND_ORDER = {"composite_filter": "second_order"}
 EVENT_GATE = {"composite_event_gate": True}
+# The instrument Z on the desired state in the gain's rows ((9.5e); stop 37): the fixed point
+# Z^T R eps = 0 without the velocity's noise that W and y share
+INSTRUMENT = {"composite_regression": "instrument"}
+DESIRED_REGRESSION = {"composite_regression": "desired"}
 
 
 @dataclass(frozen=True)
@@ -459,7 +463,40 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                 Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
                      "the second-order filter", "coarse", payload="constant",
                      sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **SECOND_ORDER}))
+                     adaptive_fields={**EVERY_OPTION, **SECOND_ORDER}),
+                # the instrument Z on the desired state (stop 37): the same three settings
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the instrument", "coarse", payload="constant",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the instrument", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
+                Case("good, the payload and its events, lag compensated, every option, the "
+                     "instrument", "good", payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the desired state", "coarse", payload="constant",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the desired state", "coarse", payload="events",
+                     sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
+                Case("good, the payload and its events, lag compensated, every option, the "
+                     "desired state", "good", payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
+                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
+                     "option, the instrument, the event gate, rows above the velocity's noise",
+                     "coarse", payload="events", sensing_fields=COARSE_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT, **EVENT_GATE},
+                     rows_above="noise"),
+                Case("good, the payload and its events, lag compensated, every option, the "
+                     "instrument, the event gate, rows above the velocity's noise", "good",
+                     payload="events", sensing_fields=LAG_COMPENSATED,
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT, **EVENT_GATE},
+                     rows_above="noise"))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 # The coarse encoders' velocity filter, its lag compensated: the cutoffs the coarse_compensated

@@ -182,6 +182,11 @@ def adaptive_gains(draw: Draw, c: Context):
         g.composite.composite_filter = (c.core.CompositeFilterOrder.second_order if applied
                                         else c.core.CompositeFilterOrder.first_order)
         g.composite.composite_event_gate = bool(applied)
+        # ... and the instrument (2026-12-18), where the friction rows are at q_d' (else it
+        # is a ValueError, and the draw would test only that)
+        instrumented = applied and g.regressor == c.core.Regressor.desired
+        g.composite.composite_regression = (c.core.CompositeRegression.instrument if instrumented
+                                            else c.core.CompositeRegression.measured)
     if draw.integer(0, 3) == 0:
         g.box.m_bounds = c.core.Bounds(*sorted((value(draw), value(draw))))
     if draw.integer(0, 3) == 0:

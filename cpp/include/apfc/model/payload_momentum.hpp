@@ -30,4 +30,10 @@ namespace apfc {
 void computePayloadMomentum(const RobotModel& robot, DynamicsWorkspace& ws, const VectorCRef& v,
                             Matrix& momentum, Matrix& bias);
 
+// The payload's columns m, I alone (nv x 2 each), from the forward motions only: data.oMi and
+// data.J at q and pass.ov at v, as any pass of computePayloadRegressors leaves them (with or
+// without Y_R). The composite instrument's (docs/method.md (9.5e)) at the desired state.
+void computePayloadColumns(const RobotModel& robot, const DynamicsWorkspace& ws,
+                           Eigen::Ref<Matrix> momentum, Eigen::Ref<Matrix> bias);
+
 }  // namespace apfc

@@ -34,6 +34,17 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
       staged_input_(Vector::Zero(robot_->nv())),
       smoothed_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
       staged_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
+      desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
+      desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      filtered_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
+      filtered_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      previous_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
+      previous_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      smoothed_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
+      smoothed_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      staged_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
+      staged_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      Z_(Matrix::Zero(robot_->nv(), 2)),
       last_friction_torque_(Vector::Zero(robot_->nv())),
       weight_(Vector::Ones(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
@@ -94,6 +105,13 @@ void CompositeFilter::reset() {
   staged_input_.setZero();
   smoothed_xi_FS_.setZero();
   staged_xi_FS_.setZero();
+  for (Matrix* state :
+       {&desired_momentum_, &desired_bias_, &filtered_desired_momentum_, &filtered_desired_bias_,
+        &previous_desired_momentum_, &previous_desired_bias_, &smoothed_desired_momentum_,
+        &smoothed_desired_bias_, &staged_desired_momentum_, &staged_desired_bias_, &Z_}) {
+    state->setZero();
+  }
+  instrument_has_previous_ = false;
   last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
@@ -101,8 +119,9 @@ void CompositeFilter::reset() {
 }
 
 template <typename Signal>
-void CompositeFilter::filterSignal(Signal& filtered, const Signal& now, Signal& previous) const {
-  if (ramp_gain_ != 0.0 && has_previous_) {  // linear from the last sample ((9.3a))
+void CompositeFilter::filterSignal(Signal& filtered, const Signal& now, Signal& previous,
+                                   bool has_previous) const {
+  if (ramp_gain_ != 0.0 && has_previous) {  // linear from the last sample ((9.3a))
     filtered += filter_gain_ * (previous - filtered) + ramp_gain_ * (now - previous);
   } else {  // held at this sample
     filtered += filter_gain_ * (now - filtered);
@@ -111,8 +130,9 @@ void CompositeFilter::filterSignal(Signal& filtered, const Signal& now, Signal& 
 }
 
 template <typename Signal>
-void CompositeFilter::smoothSignal(Signal& smoothed, const Signal& now, Signal& previous) const {
-  if (has_previous_) {
+void CompositeFilter::smoothSignal(Signal& smoothed, const Signal& now, Signal& previous,
+                                   bool has_previous) const {
+  if (has_previous) {
     smoothed += filter_gain_ * (previous - smoothed) + stage_ramp_gain_ * (now - previous);
   } else {
     smoothed += filter_gain_ * (now - smoothed);
@@ -144,14 +164,14 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
   }
   // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
   computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
-  filterSignal(filtered_momentum_, momentum_, previous_momentum_);
-  filterSignal(filtered_bias_, bias_, previous_bias_);
+  filterSignal(filtered_momentum_, momentum_, previous_momentum_, has_previous_);
+  filterSignal(filtered_bias_, bias_, previous_bias_, has_previous_);
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
   // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
   if (second_order_) {  // F = F1 F1: w = (F1[p] - F[p]) / T_f + F[bias] ((9.3b))
-    smoothSignal(smoothed_momentum_, filtered_momentum_, staged_momentum_);
-    smoothSignal(smoothed_bias_, filtered_bias_, staged_bias_);
-    smoothSignal(smoothed_input_, filtered_input_, staged_input_);
+    smoothSignal(smoothed_momentum_, filtered_momentum_, staged_momentum_, has_previous_);
+    smoothSignal(smoothed_bias_, filtered_bias_, staged_bias_, has_previous_);
+    smoothSignal(smoothed_input_, filtered_input_, staged_input_, has_previous_);
     momentum_ = filter_rate_ * (filtered_momentum_ - smoothed_momentum_) + smoothed_bias_;
   } else {
     momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
@@ -163,14 +183,38 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
     // y = F[tau] - w_R = W (m, I) + F[xi_FS] theta_FS per joint, xi_FS at the velocity the
     // law's friction regressor sees (q_d' with "desired": a differentiated q' is noisiest at
     // the reversals, where xi_FS switches; docs/method.md §9.5).
-    filterSignal(filtered_xi_FS_, xi_FS, previous_xi_FS_);
-    if (second_order_) smoothSignal(smoothed_xi_FS_, filtered_xi_FS_, staged_xi_FS_);
+    filterSignal(filtered_xi_FS_, xi_FS, previous_xi_FS_, has_previous_);
+    if (second_order_) {
+      smoothSignal(smoothed_xi_FS_, filtered_xi_FS_, staged_xi_FS_, has_previous_);
+    }
     const FrictionRows& phi = second_order_ ? smoothed_xi_FS_ : filtered_xi_FS_;
     for (Eigen::Index i = 0; i < eps_.size(); ++i) {
       eps_[i] += phi.row(i).dot(x.theta_FS.row(i));
     }
   }
   has_previous_ = true;
+}
+
+void CompositeFilter::updateInstrument(const DynamicsWorkspace& desired) {
+  // Z = (w_m, w_I) of (9.3)/(9.3b) on (q_d, q_d'), through the same filter as W: the
+  // reference carries none of the measured velocity's noise, so E[Z^T n] = 0 for the noise n
+  // that W and y share, and the fixed point Z^T R eps = 0 is unbiased by it ((9.5e)).
+  computePayloadColumns(*robot_, desired, desired_momentum_, desired_bias_);
+  filterSignal(filtered_desired_momentum_, desired_momentum_, previous_desired_momentum_,
+               instrument_has_previous_);
+  filterSignal(filtered_desired_bias_, desired_bias_, previous_desired_bias_,
+               instrument_has_previous_);
+  if (second_order_) {
+    smoothSignal(smoothed_desired_momentum_, filtered_desired_momentum_, staged_desired_momentum_,
+                 instrument_has_previous_);
+    smoothSignal(smoothed_desired_bias_, filtered_desired_bias_, staged_desired_bias_,
+                 instrument_has_previous_);
+    Z_ = filter_rate_ * (filtered_desired_momentum_ - smoothed_desired_momentum_) +
+         smoothed_desired_bias_;
+  } else {
+    Z_ = filter_rate_ * (desired_momentum_ - filtered_desired_momentum_) + filtered_desired_bias_;
+  }
+  instrument_has_previous_ = true;
 }
 
 }  // namespace apfc

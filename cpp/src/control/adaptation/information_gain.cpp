@@ -195,7 +195,8 @@ void InformationGain::accumulate(const LawInputs& in) {
     if (!(r > 0.0)) continue;  // a gated row
     const double weight = r * dt_ * unscale;
     const Eigen::Index block = 2 + 8 * i;
-    Eigen::Vector2d w = in.W.row(i).transpose();
+    // Z's rows (W's without the instrument): Omega stays symmetric, and positive ((9.5e)).
+    Eigen::Vector2d w = in.Z.row(i).transpose();
     Segment phi = in.phi.row(i).transpose();
     if (!all_adapted_) {  // a frozen entry is out of every row
       w.array() *= adapted_.head<2>().array();
@@ -359,8 +360,8 @@ void InformationGain::step(const LawInputs& in, const LeakageTerm& leakage, cons
                     in.W(i, 1) * (linear_[1] - linear_k_[1]) +
                     phi.dot((linear_.segment<8>(block) - linear_k_.segment<8>(block)).transpose());
       weight = r * step_size * e;
-      solved_[0] += weight * in.W(i, 0);
-      solved_[1] += weight * in.W(i, 1);
+      solved_[0] += weight * in.Z(i, 0);  // Z^T R e: the instrument's ((9.5e))
+      solved_[1] += weight * in.Z(i, 1);
     }
     solved_.segment<8>(block) =
         (step_size * S_delta[i]) * in.xi_FS.row(i).transpose() + weight * phi.transpose();

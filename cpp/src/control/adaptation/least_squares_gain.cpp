@@ -45,6 +45,8 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
   const Eigen::Index n = in.S_delta.size();
   const Vector& S_delta = in.S_delta;
   const Matrix& W = in.W;
+  // The instrument's rows in U = P Z^T and S = diag + Z P Z^T ((9.5e)); e stays W's.
+  const Matrix& Z = in.Z;
   const Vector& r = in.row_weight;
   const bool leak = leakage.active();
   x.writeLinear(linear_);
@@ -82,7 +84,7 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
       innovation_[i] = 0.0;
       continue;
     }
-    rows_gain_.col(i).noalias() = gain_.col(0) * W(i, 0) + gain_.col(1) * W(i, 1);
+    rows_gain_.col(i).noalias() = gain_.col(0) * Z(i, 0) + gain_.col(1) * Z(i, 1);
     rows_gain_.col(i).noalias() += gain_.middleCols<8>(block) * phi.transpose();
     innovation_[i] = in.eps[i] + W(i, 0) * (linear_[0] - linear_k_[0]) +
                      W(i, 1) * (linear_[1] - linear_k_[1]) +
@@ -94,7 +96,7 @@ void LeastSquaresGain::step(const LawInputs& in, const LeakageTerm& leakage,
     const bool gated = !(r[j] > 0.0);
     for (Eigen::Index i = j; i < n; ++i) {  // S = X U, lower triangle
       innovation_cov_(i, j) = gated ? 0.0
-                                    : W(j, 0) * rows_gain_(0, i) + W(j, 1) * rows_gain_(1, i) +
+                                    : Z(j, 0) * rows_gain_(0, i) + Z(j, 1) * rows_gain_(1, i) +
                                           phi.dot(rows_gain_.col(i).segment<8>(block).transpose());
     }
     innovation_cov_(j, j) += r[j] > 0.0 ? 1.0 / (r[j] * dt_) : 1.0;

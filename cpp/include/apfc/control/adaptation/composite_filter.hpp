@@ -9,6 +9,9 @@
 // With composite_filter = "second_order", F = F1 F1 with F1 = 1/(T_f s + 1), and
 // F[d/dt p] = (F1[p] - F[p]) / T_f ((9.3b)): the measured q' enters W and y through two
 // poles, not through the raw p (docs/method.md §9.5).
+// With composite_regression = "instrument", Z is W's filter on (q_d, q_d'), so that the law
+// solves Z^T R eps = 0, the instrumental-variable estimate; with "desired", update() reads
+// the desired pass, and W, y are on (q_d, q_d') ((9.5e)).
 #pragma once
 
 #include <limits>
@@ -29,12 +32,21 @@ class CompositeFilter {
   bool active() const { return options_.composite; }
   bool withFriction() const { return options_.composite_friction; }
   bool implicitStep() const { return options_.composite_step == CompositeStep::kImplicit; }
+  bool desiredRegression() const {
+    return options_.composite && options_.composite_regression == CompositeRegression::kDesired;
+  }
+  bool instrumented() const {
+    return options_.composite && options_.composite_regression == CompositeRegression::kInstrument;
+  }
   // One step at the measured (q, v): the filters, W and eps at the estimates x; xi_FS the
   // law's friction regressor rows (filtered as phi with composite_friction). `measured` is
   // the workspace of computePayloadRegressors at that (q, v), with Y_R (H_x v and C_x^T v
   // come from its pass, payload_momentum.hpp).
   void update(DynamicsWorkspace& measured, const VectorCRef& v, const FrictionRows& xi_FS,
               const AdaptiveEstimates& x);
+  // composite_regression = "instrument", after update(): Z, W's filter on the desired state.
+  // `desired` is the workspace of a computePayloadRegressors pass at (q_d, q_d').
+  void updateInstrument(const DynamicsWorkspace& desired);
   const RobotModel& robot() const { return *robot_; }
   // The torque of this step's joint i and its friction part tau^_FS,i: the next input.
   void recordTorque(Eigen::Index i, double tau, double tau_FS) {
@@ -48,9 +60,10 @@ class CompositeFilter {
   void observeApplied(const VectorCRef& tau_applied);
   void reset();
 
-  const Matrix& W() const { return W_; }      // nv x 2: (w_m, w_I)
-  const Vector& eps() const { return eps_; }  // nv, at the step's start
-  const FrictionRows& phi() const {           // F[xi_FS], composite_friction
+  const Matrix& W() const { return W_; }                                 // nv x 2: (w_m, w_I)
+  const Matrix& instrument() const { return instrumented() ? Z_ : W_; }  // Z, nv x 2
+  const Vector& eps() const { return eps_; }                             // nv, at the step's start
+  const FrictionRows& phi() const {  // F[xi_FS], composite_friction
     return second_order_ ? smoothed_xi_FS_ : filtered_xi_FS_;
   }
   const Vector& rowWeight() const { return row_weight_; }  // R_i, or 0 while gated
@@ -59,11 +72,11 @@ class CompositeFilter {
   // One step of F on a state signal sampled as `now`: held at the sample, or with
   // composite_signal_hold = "first_order" linear from `previous`, which then becomes `now`.
   template <typename Signal>
-  void filterSignal(Signal& filtered, const Signal& now, Signal& previous) const;
+  void filterSignal(Signal& filtered, const Signal& now, Signal& previous, bool has_previous) const;
   // One step of the second stage F1 on a first stage's output `now`, linear from `previous`
   // (a smooth signal: the ramp's error is O(dt^2)), which then becomes `now`.
   template <typename Signal>
-  void smoothSignal(Signal& smoothed, const Signal& now, Signal& previous) const;
+  void smoothSignal(Signal& smoothed, const Signal& now, Signal& previous, bool has_previous) const;
 
   std::shared_ptr<const RobotModel> robot_;
   CompositeOptions options_;
@@ -86,6 +99,13 @@ class CompositeFilter {
   Matrix smoothed_momentum_, smoothed_bias_, staged_momentum_, staged_bias_;
   Vector smoothed_input_, staged_input_;
   FrictionRows smoothed_xi_FS_, staged_xi_FS_;
+  // composite_regression = "instrument": the same states of the payload's columns (m, I) on the
+  // desired state, and Z.
+  Matrix desired_momentum_, desired_bias_, filtered_desired_momentum_, filtered_desired_bias_;
+  Matrix previous_desired_momentum_, previous_desired_bias_;
+  Matrix smoothed_desired_momentum_, smoothed_desired_bias_, staged_desired_momentum_,
+      staged_desired_bias_, Z_;
+  bool instrument_has_previous_ = false;
   Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
   Vector weight_;                // R per joint
   Vector sliding_time_;  // per joint: time since |q'_i| last fell below composite_min_speed_i

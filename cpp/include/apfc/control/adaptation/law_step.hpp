@@ -19,6 +19,9 @@ struct LawInputs {
   // The composite filter's (docs/method.md §9.3): W = (w_m, w_I), eps, phi = F[xi_FS] and
   // the row weights R_i; read only with composite adaptation.
   const Matrix& W;
+  // The instrument Z (nv x 2, docs/method.md (9.5e)): the gain and the step's metric read Z
+  // where least squares reads W; eps and its change W (x^+ - x^_k) stay W's. W without it.
+  const Matrix& Z;
   const Vector& eps;
   const FrictionRows& phi;
   const Vector& row_weight;

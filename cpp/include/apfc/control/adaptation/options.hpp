@@ -59,6 +59,16 @@ enum class CompositeFilterOrder {
                  // stage, rolls that noise off as 1/(T_f^2 omega)
 };
 
+// The state the composite regression reads (docs/method.md (9.5e)).
+enum class CompositeRegression {
+  kMeasured,    // W, y on the measured state: least squares, whose noisy W and y bias
+                // (m^, I^) under coarse sensing (errors in the variables)
+  kInstrument,  // ... with Z = W's filter on (q_d, q_d') in the gain's rows, where least
+                // squares has W: free of the measured velocity's noise, so the fixed point
+                // Z^T R eps = 0 is the instrumental-variable one; eps stays measured
+  kDesired,     // W and y (w_R) on (q_d, q_d') (desired compensation in the prediction)
+};
+
 enum class CompositeGain {
   kGradient,      // the diagonal gains gamma_m, gamma_I, Gamma_FS
   kLeastSquares,  // Slotine & Li's P(t) on x = (m, I, theta_FS) (docs/method.md §9.5)
@@ -116,6 +126,9 @@ struct CompositeOptions {
   // counts again only once composite_gate_memory T_f have passed: until then the filtered
   // signals mix the two payloads, which no single (m, I) explains (docs/method.md §9.5).
   bool composite_event_gate = false;
+  // Not kMeasured: needs the friction rows at q_d' (regressor or friction_velocity
+  // "desired") with composite_friction, so that phi is free of the measured velocity too.
+  CompositeRegression composite_regression = CompositeRegression::kMeasured;
 };
 
 // The gain of x = (m, I, theta_FS): diagonal, or the least-squares P(t) (§9.5).
