@@ -649,12 +649,14 @@ def test_the_default_law_is_the_scaled_information_form_and_takes_the_covariance
 
 
 @pytest.mark.parametrize("field, value", [("composite_friction_forgetting", 2e-3),
-                                          ("composite_payload_restart", True)])
+                                          ("composite_payload_restart", True),
+                                          ("composite_regression", "instrument")])
 def test_a_table_may_set_an_information_field_for_the_default_law(capsys, tmp_path, field,
                                                                    value):
-    """composite_friction_forgetting (docs/method.md (9.5c)) and composite_payload_restart
-    ((9.5d)) are tunable fields of the default law: a table that keeps the paper's gradient
-    gain and sets one loads, the default law takes it, and running the paper's law on it is
+    """composite_friction_forgetting (docs/method.md (9.5c)), composite_payload_restart
+    ((9.5d)) and composite_regression ((9.5e)) are tunable fields of the default law: a
+    table that keeps the paper's gradient gain (or, for the last, composite = false) and
+    sets one loads, the default law takes it, and running the paper's law on it is
     the one-line PaperLawFieldError naming the field, at the CLI too; with the covariance
     form asked for, loading is the core's one-line error."""
     import tomli_w
@@ -679,7 +681,7 @@ def test_a_table_may_set_an_information_field_for_the_default_law(capsys, tmp_pa
     document["controllers"]["adaptive"].update(composite=True, composite_friction=True,
                                                composite_step="implicit",
                                                composite_gain="least_squares")
-    with pytest.raises(ValueError, match=f"{field} needs"):
+    with pytest.raises(ValueError, match=f"{field}.* needs"):
         Scenario.from_dict(document, source=PAPER_SCARA)
 
 

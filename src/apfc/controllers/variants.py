@@ -109,15 +109,26 @@ class PaperLawFieldError(LawFieldError):
 INFORMATION_FIELDS = ("composite_friction_forgetting", "composite_payload_restart")
 
 
+# ... and those that need composite adaptation, at a value other than their default
+COMPOSITE_FIELDS = {"composite_regression": "measured"}
+
+
 def check_paper_table(spec) -> None:
     """PaperLawFieldError naming a field of INFORMATION_FIELDS that `spec` (the table as
-    written) sets without composite_gain = "information"."""
+    written) sets without composite_gain = "information", or of COMPOSITE_FIELDS set
+    without composite = true."""
     for name in INFORMATION_FIELDS:
         if getattr(spec, name) not in (None, False) and spec.composite_gain != "information":
             raise PaperLawFieldError(
                 f"controllers.adaptive.{name} needs composite_gain = \"information\", which "
                 "the table does not set: it is a field for the default law (adaptive); the "
                 "paper's law (adaptive_paper) takes the table as written")
+    for name, default in COMPOSITE_FIELDS.items():
+        if getattr(spec, name) != default and not spec.composite:
+            raise PaperLawFieldError(
+                f"controllers.adaptive.{name} needs composite = true, which the table does "
+                "not set: it is a field for the default law (adaptive); the paper's law "
+                "(adaptive_paper) takes the table as written")
 
 
 def prismatic_joints(scenario) -> list[bool]:
