@@ -184,27 +184,33 @@ def test_the_compensated_section_gives_each_laws_goals_and_the_filter_scan():
     assert "## Sensing whose velocity" not in drift_page.page([plain], [], [], [scan])
 
 
-def test_what_is_left_under_coarse_compensated_names_its_warm_up_rows():
+def test_what_is_left_is_a_table_of_each_change_per_arm_and_preset():
     d = diagnosis()
     d["warmup"] = {"hours": 1.0, "rows": [
         {"name": drift_page.COARSE_50, "relative": [0.07, 0.05]},
         {"name": drift_page.COARSE_50_EVERY, "relative": [0.07, 0.11]},
+        {"name": drift_page.GOOD_EVERY, "relative": [0.09, 0.02]},
         {"name": drift_page.COARSE_50_EVERY + drift_page.COARSE_50_TRIES[1][1],
          "relative": [0.09, 0.1]}]}
-    [line, blank] = drift_page._coarse_left_finding([d])
-    assert blank == ""
-    assert ("On the scara, the recommended law without a payload 0.07, 0.05 (within 10 % on "
-            "every joint); with the events and every option (recommended_drift's fields) "
-            "0.07, 0.11 (not within 10 % on every joint); with Φ ≥ 3 std of S's noise, "
-            "0.09, 0.1 (within 10 % on every joint).") in line
+    lines = drift_page._coarse_left_finding([d])
+    lead, blank, header, rule, every, wide = lines[:6]
+    assert blank == "" and lines[6] == ""
+    assert "coarse_compensated meets goal 2: the scara's worst joint 0.07." in lead
+    assert header == "| added to every option | scara, good_compensated | scara, coarse_compensated |"
+    assert rule == "|---|---|---|"
+    assert every == "| nothing (recommended_drift) | **0.09 (joint 1)** | 0.11 (joint 2) |"
+    # 0.1 is within the goal's 10 %; a row the good preset did not run has an empty cell
+    assert wide == "| Φ ≥ 3 std of S's noise |  | **0.1 (joint 2)** |"
+    assert not any("λ_0/3" in line for line in lines)  # a row the diagnosis does not have
     d["warmup"]["rows"][1]["relative"] = [0.07, 0.1009]
-    assert "0.07, 0.101 (not within 10 % on every joint)" in drift_page._coarse_left_finding([d])[0]
-    assert "three times slower" not in line  # a row the diagnosis does not have
+    assert drift_page._coarse_left_finding([d])[4].endswith(" 0.101 (joint 2) |")
+    d["warmup"]["rows"][1]["relative"] = [0.07, 0.1004]  # not "0.1", which reads as within
+    assert drift_page._coarse_left_finding([d])[4].endswith(" 0.1004 (joint 2) |")
     assert drift_page._coarse_left_finding([diagnosis()]) == []
 
 
 def test_what_is_left_says_which_change_meets_goal_2_on_every_arm_and_the_filter_order():
-    gate_suffix = drift_page.COARSE_50_TRIES[-1][1]
+    words, gate_suffix = drift_page.COARSE_50_TRIES[-1]
     arms = []
     for robot, worst in (("scara", 0.09), ("panda", 0.098)):
         d = diagnosis()
@@ -212,14 +218,22 @@ def test_what_is_left_says_which_change_meets_goal_2_on_every_arm_and_the_filter
         d["warmup"] = {"hours": 1.0, "rows": [
             {"name": drift_page.COARSE_50, "relative": [0.07, 0.05]},
             {"name": drift_page.COARSE_50_EVERY, "relative": [0.07, 0.11]},
-            {"name": drift_page.COARSE_50_EVERY + gate_suffix, "relative": [0.05, worst]}]}
+            {"name": drift_page.COARSE_50_EVERY + gate_suffix, "relative": [0.05, worst]},
+            {"name": drift_page.GOOD_EVERY + gate_suffix, "relative": [0.05, 0.08]}]}
         arms.append(d)
-    line = drift_page._coarse_left_finding(arms)[0]
-    assert line.endswith("with them, it is met on every arm " + drift_page.COARSE_50_TRIES[-1][0]
-                         + ".")
+
+    def close(arms):
+        lines = drift_page._coarse_left_finding(arms)
+        return lines[lines.index("", 2) + 1]
+
+    assert close(arms).startswith(f"Under coarse_compensated, the goal is met on every arm with "
+                                  f"{words}. Under both presets on every arm, it is met with "
+                                  f"{words}.")
+    arms[0]["warmup"]["rows"][3]["relative"] = [0.05, 0.2]
+    assert "Under both presets on every arm, no row meets it." in close(arms)
     arms[1]["warmup"]["rows"][2]["relative"] = [0.05, 0.101]
-    assert drift_page._coarse_left_finding(arms)[0].endswith(
-        "with them, none of these changes meets it on every arm.")
+    assert close(arms).startswith("Under coarse_compensated, no change meets the goal on every "
+                                  "arm.")
     # the payload-constant rows: m^, I^ at the end under each filter, and the vertical joint
     arms[0]["warmup"]["rows"] += [
         {"name": drift_page.COARSE_50_CONSTANT, "relative": [0.07, 0.05, 0.33, 0.1],
@@ -255,6 +269,22 @@ def test_the_regression_finding_gives_each_states_payload_and_the_vertical_joint
     d["warmup"]["rows"].pop()  # without the good row: no sentence on the vertical joint
     assert "joint 3" not in drift_page._regression_finding([d])[0]
     assert drift_page._regression_finding([diagnosis()]) == []
+
+
+def test_the_lag_and_noise_finding_gives_each_velocitys_payload_and_joint_3():
+    d = diagnosis()
+    constant = drift_page.COARSE_50_CONSTANT
+    d["warmup"] = {"hours": 1.0, "rows": [
+        {"name": constant + ", the instrument, the exact velocity",
+         "relative": [0.06, 0.02, 0.052, 0.09], "payload_end": [0.005, -0.0054]},
+        {"name": constant + ", the instrument", "relative": [0.07, 0.07, 0.14, 0.07],
+         "payload_end": [0.018, 0.00075]}]}
+    [finding, blank] = drift_page._lag_and_noise_finding([d])
+    assert blank == ""
+    assert ("on the scara, m̂ and Î end +0.5 % and -0.54 % on the exact velocity (joint 3 "
+            "0.052); +1.8 % and +0.075 % on the coarse estimate (joint 3 0.14).") in finding
+    d["warmup"]["rows"].pop()  # one velocity alone: nothing to compare
+    assert drift_page._lag_and_noise_finding([d]) == []
 
 
 def test_docs_drift_md_is_the_page_of_the_committed_json():

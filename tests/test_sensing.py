@@ -133,6 +133,29 @@ def test_the_lag_compensation_adds_back_the_estimates_own_lag(velocity, cutoff):
     np.testing.assert_array_equal(same, late)
 
 
+@pytest.mark.parametrize("velocity, cutoff", [("difference", 50.0), ("difference", 0.0),
+                                               ("exact", 50.0)])
+def test_the_second_order_compensation_takes_out_the_jerk_term(velocity, cutoff):
+    """velocity_lag_order = 2 (docs/method.md §9.2): under a constant jerk j (q = j t^3/6)
+    the first-order compensation's steady error is the estimate's second-order term,
+    measured here as v^ + lag a - v, and it equals Sensing.lag2 times j; the second order,
+    with the jerk from a_ref's backward difference, leaves the true velocity to rounding."""
+    j, steps = np.array([30.0, -4.0]), 3000
+    t = DT * np.arange(steps)
+    q, v, a = j * t[:, None] ** 3 / 6, j * t[:, None] ** 2 / 2, j * t[:, None]
+    fields = dict(velocity=getattr(_core.VelocityEstimate, velocity),
+                  velocity_filter=np.full(2, cutoff), velocity_lag_compensation=True)
+    runs = {}
+    for order in (1, 2):
+        sensing = _core.Sensing(settings(**fields, velocity_lag_order=order), 2, DT)
+        runs[order] = np.array([sensing.measure(qk, vk, ak)[1] for qk, vk, ak in zip(q, v, a)])
+    # the difference of q ~ 1e2 rounds at ~1e-11 rad/s
+    np.testing.assert_allclose(runs[1][-1] - v[-1], np.asarray(sensing.lag2) * j, rtol=1e-6,
+                               atol=1e-10)
+    assert np.all(np.asarray(sensing.lag2) > 0)
+    np.testing.assert_allclose(runs[2][-1], v[-1], rtol=1e-9)
+
+
 def test_the_lag_compensation_is_a_field_of_the_sensing_table():
     document = tomllib.loads(PAPER_SCARA.read_text())
     document["sensing"] = {"encoder_resolution": 1e-5, "velocity": "difference",
@@ -173,6 +196,7 @@ def test_ideal_settings_pass_the_state_through_unchanged():
     ("velocity_filter", np.array([10.0, 900.0]), r"sensing\.velocity_filter\[1\].*Nyquist"),
     ("encoder_resolution", np.array([1e-3, 1e-3, 1e-3]), r"sensing\.encoder_resolution.*one per joint"),
     ("delay", -1, r"sensing\.delay"),
+    ("velocity_lag_order", 3, r"sensing\.velocity_lag_order must be 1 or 2, got 3"),
 ])
 def test_bad_sensing_settings_raise_a_value_error_naming_the_field(field, value, match):
     with pytest.raises(ValueError, match=match):
@@ -192,6 +216,7 @@ def paper_document():
     ({"delay": 1.5}, r"sensing\.delay"),
     ({"delay": -2}, r"sensing.*delay"),
     ({"seed": -1}, r"sensing\.seed"),
+    ({"velocity_lag_order": 3}, r"sensing\.velocity_lag_order"),
     ({"resolution": 1e-4}, r"sensing\.resolution.*Extra inputs"),
     ({"position_noise": "1e-4"}, r"sensing\.position_noise"),
 ])

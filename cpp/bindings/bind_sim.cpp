@@ -198,6 +198,7 @@ void bindSim(nb::module_& m) {
       .def_rw("velocity_filter", &SensingSettings::velocity_filter)
       .def_rw("delay", &SensingSettings::delay)
       .def_rw("velocity_lag_compensation", &SensingSettings::velocity_lag_compensation)
+      .def_rw("velocity_lag_order", &SensingSettings::velocity_lag_order)
       .def("check", &SensingSettings::check, nb::arg("nv"), nb::arg("control_period"))
       .def_prop_ro("ideal", &SensingSettings::ideal);
 
@@ -237,6 +238,8 @@ void bindSim(nb::module_& m) {
           "(q, v) as the controller sees them; a_ref: the reference's acceleration, for "
           "velocity_lag_compensation")
       .def_prop_ro("lag", &Sensing::lag, "per joint, the velocity estimate's DC group delay [s]")
+      .def_prop_ro("lag2", &Sensing::lag2,
+                   "per joint, the estimate's second-order coefficient c2 dt^2 [s^2]")
       .def(
           "filter_coefficients",
           [](const Sensing& s, int joint) {

@@ -972,6 +972,12 @@ class SensingSettings:
     @velocity_lag_compensation.setter
     def velocity_lag_compensation(self, arg: bool, /) -> None: ...
 
+    @property
+    def velocity_lag_order(self) -> int: ...
+
+    @velocity_lag_order.setter
+    def velocity_lag_order(self, arg: int, /) -> None: ...
+
     def check(self, nv: int, control_period: float) -> None: ...
 
     @property
@@ -1040,6 +1046,10 @@ class Sensing:
     @property
     def lag(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]:
         """per joint, the velocity estimate's DC group delay [s]"""
+
+    @property
+    def lag2(self) -> Annotated[NDArray[numpy.float64], dict(shape=(None,), order='C')]:
+        """per joint, the estimate's second-order coefficient c2 dt^2 [s^2]"""
 
     def filter_coefficients(self, joint: int) -> tuple:
         """(a, b) of y_k = a y_{k-1} + b (x_k + x_{k-1})"""

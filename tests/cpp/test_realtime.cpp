@@ -375,6 +375,7 @@ void checkNoAllocationInTheStreamingLoop(const Arm& arm, const std::string& kind
   settings.sensing.velocity = VelocityEstimate::kDifference;
   settings.sensing.velocity_filter = Vector::Constant(n, 200.0);
   settings.sensing.velocity_lag_compensation = true;  // v^ + delta a_d (docs/method.md §9.2)
+  settings.sensing.velocity_lag_order = 2;            // ... - delta_2 j_d (4c)
   settings.actuation.torque_limit = Vector::Constant(n, 500.0);
   const Eigen::Index rows = arm.reference.q.rows();
   settings.samples = 3 * (rows - 1) + 1;

@@ -77,6 +77,10 @@ void SensingSettings::check(int nv, double control_period) const {
       throw InvalidArgument(msg.str());
     }
   }
+  if (velocity_lag_order != 1 && velocity_lag_order != 2) {
+    throw InvalidArgument("sensing.velocity_lag_order must be 1 or 2, got " +
+                          std::to_string(velocity_lag_order));
+  }
   if (delay < 0 || delay > kMaxDelay) {
     throw InvalidArgument("sensing.delay must be a whole number of control periods, 0 to " +
                           std::to_string(kMaxDelay) + ", got " + std::to_string(delay));
@@ -127,7 +131,9 @@ Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
       pole_(Vector::Zero(nv)),
       gain_(Vector::Zero(nv)),
       filtered_(Vector::Zero(nv)),
-      lag_(Vector::Zero(nv)) {
+      lag_(Vector::Zero(nv)),
+      lag2_(Vector::Zero(nv)),
+      previous_acceleration_(Vector::Zero(nv)) {
   // The first-order low-pass wc/(s + wc), discretised by the bilinear (Tustin) transform
   // prewarped at the cutoff, so that the sampled filter's gain at the cutoff is exactly
   // 1/sqrt(2) (docs/method.md §9): K = tan(wc dt/2), y_k = a y_{k-1} + b (x_k + x_{k-1}).
@@ -143,12 +149,19 @@ Sensing::Sensing(const SensingSettings& settings, int nv, double control_period)
     const double difference = settings_.velocity == VelocityEstimate::kDifference ? 0.5 : 0.0;
     const double filter = cutoff > 0.0 ? 0.5 + pole_[i] / (1.0 - pole_[i]) : 0.0;
     lag_[i] = (difference + filter) * dt_;
+    // The second-order terms, in periods^2, with x = s dt: the filter is 1 - f1 x + f1^2 x^2,
+    // the difference (1 - e^-x)/x = 1 - x/2 + x^2/6; their product's x^2 coefficient is
+    // f1^2 + f1/2 + 1/6 (docs/method.md §9.2).
+    const double second =
+        filter * filter + difference * filter + (difference > 0.0 ? 1.0 / 6.0 : 0.0);
+    lag2_[i] = second * dt_ * dt_;
   }
 }
 
 void Sensing::reset() {
   noise_ = GaussianNoise(settings_.seed);
   first_ = true;
+  previous_acceleration_.setZero();
 }
 
 void Sensing::measure(const VectorCRef& q, const VectorCRef& v) {
@@ -187,10 +200,21 @@ void Sensing::measure(const VectorCRef& q, const VectorCRef& v) {
 }
 
 void Sensing::measure(const VectorCRef& q, const VectorCRef& v, const VectorCRef& a_ref) {
+  const bool first = first_;
   measure(q, v);
   // A ramp through the estimate comes out lag() late: v^ + lag a is the velocity now, for
   // a constant acceleration exactly (docs/method.md §9.2).
-  if (settings_.velocity_lag_compensation) v_ += lag_.cwiseProduct(a_ref);
+  if (!settings_.velocity_lag_compensation) return;
+  v_ += lag_.cwiseProduct(a_ref);
+  if (settings_.velocity_lag_order == 2) {
+    // ... and v^ + lag a - lag2 j for a constant jerk: j from a_ref's backward difference
+    // (0 at the first sample, at rest).
+    for (Eigen::Index i = 0; i < v_.size(); ++i) {
+      const double jerk = first ? 0.0 : (a_ref[i] - previous_acceleration_[i]) / dt_;
+      v_[i] -= lag2_[i] * jerk;
+    }
+    previous_acceleration_ = a_ref;
+  }
 }
 
 // --- actuation -------------------------------------------------------------------------

@@ -387,6 +387,9 @@ class SensingSpec(_Strict):
     # period for the difference, the filter's group delay), a_d the reference's acceleration
     # (docs/method.md §9.2)
     velocity_lag_compensation: bool = False
+    # 2: the compensation also takes out the estimate's second-order error, lag2 times the
+    # reference's jerk (docs/method.md §9.2); 1: the group delay alone
+    velocity_lag_order: Literal[1, 2] = 1
 
 
 class ActuationSpec(_Strict):
@@ -801,6 +804,7 @@ def _sensing(spec: SensingSpec | None, n: int, control_period: float, fail) -> _
         settings.velocity = VELOCITY_ESTIMATES[spec.velocity]
         settings.delay = spec.delay
         settings.velocity_lag_compensation = spec.velocity_lag_compensation
+        settings.velocity_lag_order = spec.velocity_lag_order
         settings.check(n, control_period)
     except ValueError as error:
         fail("sensing", error)

@@ -755,43 +755,37 @@ def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[
 
 COARSE_50 = "coarse at 50 Hz, lag compensated, the recommended law"  # diagnosis warm-up rows
 COARSE_50_EVERY = "coarse at 50 Hz, the payload and its events, lag compensated, every option"
-COARSE_50_TRIES = (("with the payload's information forgetting three times slower (λ_0/3: the "
-                    "restart follows the steps, so the payload need not forget fast)",
+# The changes tried on top of every option (recommended_drift's fields), as the rows' suffix
+# in the diagnosis, each under both compensated presets where it ran
+COARSE_50_TRIES = (("the payload's information forgetting λ_0/3",
                     ", the payload's forgetting lambda_0 / 3"),
-                   ("with Φ ≥ 3 std of S's noise", ", Phi >= 3 std"),
+                   ("Φ ≥ 3 std of S's noise", ", Phi >= 3 std"),
                    # stop 36: docs/method.md §9.5, (9.3b)
-                   ("with the prediction rows off for 3 T_f after each reported event "
-                    "(`composite_event_gate`)", ", the event gate"),
-                   ("with that and the second-order filter ((9.3b), `composite_filter`)",
+                   ("the event gate (`composite_event_gate`)", ", the event gate"),
+                   ("the event gate, the second-order filter ((9.3b), `composite_filter`)",
                     ", the event gate, the second-order filter"),
-                   ("and with the second-order filter's T_f at 0.03 s instead of 0.1 s",
+                   ("the event gate, the second-order filter at T_f = 0.03 s",
                     ", the event gate, the second-order filter at T_f = 0.03 s"),
-                   ("with the event gate and each joint's rows off until it has held above "
-                    "v_sw = 0.05 for 3 T_f (`composite_min_speed`; the first-order filter)",
-                    ", the event gate, rows above v_sw"),
-                   ("with the rows' speed from the sensing instead, 3 std of the velocity "
-                    "estimate's noise (0.064 rad/s; 3.3 mm/s on the SCARA's prismatic joint), "
-                    "without the event gate", ", rows above the velocity's noise"),
-                   ("with the rows' speed from the sensing and the event gate",
+                   ("the event gate, rows above v_sw", ", the event gate, rows above v_sw"),
+                   ("rows above the velocity's noise", ", rows above the velocity's noise"),
+                   ("the event gate, rows above the velocity's noise",
                     ", the event gate, rows above the velocity's noise"),
                    # stop 37: docs/method.md (9.5e)
-                   ("with the reference's W as the gain's instrument Z (`composite_regression "
-                    "= \"instrument\"`)", ", the instrument"),
-                   ("with W and y on the reference (`composite_regression = \"desired\"`)",
+                   ("the instrument (`composite_regression = \"instrument\"`)", ", the instrument"),
+                   ("W and y on the reference (`composite_regression = \"desired\"`)",
                     ", the desired state"),
-                   ("with the instrument, the event gate and rows above the velocity's noise",
-                    ", the instrument, the event gate, rows above the velocity's noise"))
-# ... two of them under good_compensated: what they cost where goal 2 was met
+                   ("the instrument, the event gate, rows above the velocity's noise",
+                    ", the instrument, the event gate, rows above the velocity's noise"),
+                   # ... and the sensing's lag compensated to second order (§9.2)
+                   ("the lag compensation of second order (`velocity_lag_order = 2`)",
+                    ", the lag compensation of second order"),
+                   ("the lag compensation of second order, the event gate",
+                    ", the lag compensation of second order, the event gate"),
+                   ("the lag compensation of second order, the instrument",
+                    ", the lag compensation of second order, the instrument"),
+                   ("the lag compensation of second order, the instrument, the event gate",
+                    ", the lag compensation of second order, the instrument, the event gate"))
 GOOD_EVERY = "good, the payload and its events, lag compensated, every option"
-GOOD_TRIES = (("with the event gate and rows above v_sw", ", the event gate, rows above v_sw"),
-              ("with rows above the velocity's noise (0.5 mrad/s)",
-               ", rows above the velocity's noise"),
-              ("with the event gate and rows above the velocity's noise",
-               ", the event gate, rows above the velocity's noise"),
-              ("with the instrument", ", the instrument"),
-              ("with W and y on the reference", ", the desired state"),
-              ("with the instrument, the event gate and rows above the velocity's noise",
-               ", the instrument, the event gate, rows above the velocity's noise"))
 # The diagnosis's warm-up rows with the payload constant, under each composite filter
 COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
 SECOND_ORDER_SUFFIX = ", the second-order filter"
@@ -801,61 +795,79 @@ REGRESSION_SUFFIXES = ((", the instrument", "with the instrument"),
                        (", the desired state", "with W and y on the reference"))
 
 
-def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
-    """What is left under coarse_compensated: the diagnosis's warm-up rows of the recommended
-    law without a payload, of every option with the events, and of each change tried on top
-    of it (COARSE_50_TRIES); which changes meet goal 2 on every arm, what they give under
-    good_compensated (GOOD_TRIES), and the filter-order finding."""
-    parts = []
-    for d in diagnoses:
-        alone = _named(d, COARSE_50, "warmup")
-        every = _named(d, COARSE_50_EVERY, "warmup")
-        if not (alone and every):
-            continue
-        text = (f"On the {d['robot']}, the recommended law without a payload "
-                f"{_verdict(alone, 3)}; with the events and every option (recommended_drift's "
-                f"fields) {_verdict(every, 3)}")
-        for words, suffix in COARSE_50_TRIES:
-            row = _named(d, COARSE_50_EVERY + suffix, "warmup")
-            if row:
-                text += f"; {words}, {_verdict(row, 3)}"
-        parts.append(text)
-    if not parts:
-        return []
-    on_every_arm = [words for words, suffix in COARSE_50_TRIES
-                    if all((row := _named(d, COARSE_50_EVERY + suffix, "warmup"))
-                           and _within(row) == "within" for d in diagnoses)]
-    close = ("none of these changes meets it on every arm" if not on_every_arm else
-             "it is met on every arm " + "; and ".join(on_every_arm))
-    return ["- **What is left under coarse_compensated** (the diagnosis's warm-up hours "
-            "below, `--add-warmup`). " + ". ".join(parts) + ". Without the events the "
-            f"coarse encoders meet the goal; with them, {close}{_good_tries(diagnoses)}.", "",
-            *_filter_order_finding(diagnoses), *_regression_finding(diagnoses)]
-
-
-def _good_tries(diagnoses: list[dict]) -> str:
-    """GOOD_TRIES' rows under good_compensated, and the worst joint's span over them and
-    every option's own row, as sentences after the coarse ones ("" without those rows)."""
-    good, spans = [], []
-    for words, suffix in GOOD_TRIES:
-        rows = [(d, row) for d in diagnoses if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
-        if rows:
-            good.append(f"{words}, " + "; ".join(f"the {d['robot']} {_verdict(row, 3)}"
-                                                  for d, row in rows))
-    if not good:
+def _worst_cell(row: dict | None) -> str:
+    """The worst joint's error and its number, in bold where goal 2 is met; "" without it."""
+    if row is None:
         return ""
-    for d in diagnoses:
-        worst = [_worst([row]) for suffix in ("", *(t[1] for t in GOOD_TRIES))
+    values = [x if x is not None else -1.0 for x in row["relative"]]
+    joint = values.index(max(values))
+    # a fourth digit where three would print the goal itself (0.1004 is not within 10 %)
+    digits = 4 if fmt(values[joint], 3) == fmt(GOAL_TRACKING, 3) else 3
+    cell = f"{fmt(values[joint], digits)} (joint {joint + 1})"
+    return f"**{cell}**" if _within(row) == "within" else cell
+
+
+def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
+    """What is left through the payload's events: the diagnosis's warm-up rows of the
+    recommended law without a payload, and a table of every option (recommended_drift's
+    fields) with each change of COARSE_50_TRIES on top, per arm under both compensated
+    presets; which changes meet goal 2 on every arm, the good preset's span, and the
+    findings on the payload's regressors."""
+    arms = [d for d in diagnoses if _named(d, COARSE_50, "warmup")
+            and _named(d, COARSE_50_EVERY, "warmup")]
+    if not arms:
+        return []
+    alone = "; ".join(
+        f"the {d['robot']}'s worst joint {fmt(_worst([_named(d, COARSE_50, 'warmup')]), 3)}"
+        for d in arms)
+    tries = (("nothing (recommended_drift)", ""), *COARSE_50_TRIES)
+    header = "| added to every option | " + " | ".join(
+        f"{d['robot']}, {preset}" for d in arms for preset in ("good_compensated",
+                                                              "coarse_compensated")) + " |"
+    table = [header, "|---|" + "---|" * (2 * len(arms))]
+    met_coarse, met_both = [], []
+    for words, suffix in tries:
+        cells, coarse_ok, both_ok = [], True, True
+        for d in arms:
+            good = _named(d, GOOD_EVERY + suffix, "warmup")
+            coarse = _named(d, COARSE_50_EVERY + suffix, "warmup")
+            cells += [_worst_cell(good), _worst_cell(coarse)]
+            coarse_ok &= coarse is not None and _within(coarse) == "within"
+            both_ok &= coarse_ok and good is not None and _within(good) == "within"
+        if any(cells):
+            table.append(f"| {words} | " + " | ".join(cells) + " |")
+            if coarse_ok:
+                met_coarse.append(words)
+            if both_ok:
+                met_both.append(words)
+    spans = []
+    for d in arms:
+        worst = [_worst([row]) for _, suffix in tries
                  if (row := _named(d, GOOD_EVERY + suffix, "warmup"))]
         if len(worst) > 1:
             spans.append(f"the {d['robot']}'s {fmt(min(worst), 3)}–{fmt(max(worst), 3)}")
-    text = ". Under good_compensated, where recommended_drift meets the goal: " + "; ".join(good)
+    lead = ("- **What is left through the payload's events** (the diagnosis's warm-up hours "
+            "below, `--add-warmup`). Without a payload, the recommended law under "
+            f"coarse_compensated meets goal 2: {alone}. With the soak's payload events, each "
+            "row below adds its changes to every option (recommended_drift's fields). A cell "
+            "is the worst joint's implied-curve error over the last 10 minutes, in bold where "
+            "every joint is within 10 %; empty where the row was not run:")
+    close = ("Under coarse_compensated, " + (
+        "no change meets the goal on every arm" if not met_coarse else
+        "the goal is met on every arm with " + "; with ".join(met_coarse)) + ". Under both "
+        "presets on every arm, " + ("no row meets it" if not met_both else
+                                    "it is met with " + "; with ".join(met_both)) + ".")
     if spans:
-        text += (". With every option and each of these changes under good_compensated, the "
-                 "worst joint spans " + " and ".join(spans) + ": small changes of the law "
-                 "move it across the goal's 10 % on the SCARA, whose vertical joint's lines "
-                 "follow m̂ (below)")
-    return text
+        close += (" Under good_compensated the worst joint spans " + " and ".join(spans)
+                  + " over the rows: small changes of the law move the SCARA's vertical joint "
+                  "across the goal's 10 %, because its lines follow m̂ (below).")
+    close += (" The rows' rules: \"rows above v_sw\", each joint's prediction rows off until "
+              "it has held above the law's v_sw (0.05) for 3 T_f (`composite_min_speed`); "
+              "\"rows above the velocity's noise\", the same above 3 std of the velocity "
+              "estimate's noise (0.064 rad/s, and 3.3 mm/s on the SCARA's prismatic joint, "
+              "under coarse_compensated; 0.5 mrad/s under good_compensated).")
+    return [lead, "", *table, "", close, "", *_filter_order_finding(diagnoses),
+            *_regression_finding(diagnoses), *_lag_and_noise_finding(diagnoses)]
 
 
 def _filter_order_finding(diagnoses: list[dict]) -> list[str]:
@@ -924,10 +936,45 @@ def _regression_finding(diagnoses: list[dict]) -> list[str]:
                  f"{fmt(100 * good['payload_end'][0], 2, signed=True)} %, the linear signals "
                  "alone): its lines follow an m̂ that, with no sensed velocity in the "
                  "regression, still ends further above the payload than under good sensing. "
-                 "So what moves that joint under coarse sensing is not the noise in W and y. "
-                 "The reading here, not isolated: the arm's own jitter under the noisy "
-                 "feedback, which the true friction feels and the static curve does not.")
+                 "So what moves that joint under coarse sensing is not the noise in W and y "
+                 "but the velocity the feedback sees (the next finding).")
     return [text, ""]
+
+
+# The instrument's payload-constant rows on the velocity as sensed in four ways (stop 37)
+LAG_AND_NOISE = ((", the instrument, the exact velocity", "on the exact velocity"),
+                 (", the instrument, the exact velocity through the filter",
+                  "on the exact velocity through the 50 Hz filter, its lag compensated"),
+                 (", the instrument", "on the coarse estimate"),
+                 (", the instrument, the lag compensation of second order",
+                  "on the coarse estimate, its lag compensated to second order"))
+
+
+def _lag_and_noise_finding(diagnoses: list[dict]) -> list[str]:
+    """The instrument with the payload constant under LAG_AND_NOISE's four velocities: how
+    much of the payload's bias the estimate's lag and its noise each leave."""
+    parts = []
+    for d in diagnoses:
+        rows = [(words, row) for suffix, words in LAG_AND_NOISE
+                if (row := _named(d, COARSE_50_CONSTANT + suffix, "warmup"))
+                and row.get("payload_end")]
+        if len(rows) < 2:
+            continue
+        vertical = d["robot"] == "scara"
+        parts.append(f"on the {d['robot']}, m̂ and Î end " + "; ".join(
+            f"{_signed_percents(row)} {words}"
+            + (f" (joint 3 {fmt(row['relative'][2], 2)})" if vertical else "")
+            for words, row in rows))
+    if not parts:
+        return []
+    return ["- **The estimate's lag and its noise** (the same hours, the instrument, the "
+            "coarse encoders' positions in every row). With the instrument, the sensed "
+            "velocity's noise no longer biases the regression itself; what is left moves with "
+            "the velocity the feedback sees: " + "; ".join(parts) + ". Each step away from "
+            "the exact velocity adds to m̂'s bias, which the SCARA's joint 3 follows, and the "
+            "compensation of second order takes part of it back: the first-order one leaves "
+            "the estimate's term δ₂ q⁽³⁾ in the feedback (docs/method.md §9.2, 4c), which "
+            "drives the arm along the reference's jerk.", ""]
 
 
 def _signed_percents(row: dict) -> str:

@@ -62,6 +62,9 @@ EXACT_NO_FILTER = {"velocity": "exact", "velocity_filter": 0.0}
 LAG_COMPENSATED = {"velocity_lag_compensation": True}
 # ... and the coarse encoders' filter at 50 Hz: the coarse_compensated preset's sensing
 COARSE_COMPENSATED = {**LAG_COMPENSATED, "velocity_filter": 50.0}
+# ... and either with the estimate's second-order error taken out too (velocity_lag_order,
+# docs/method.md §9.2; stop 37)
+SECOND_ORDER_LAG = {"velocity_lag_order": 2}
 # The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
 # they bias m^ by order dt, which a vertical joint's friction lines take up.
 FIRST_ORDER_HOLD = variants.FIRST_ORDER_HOLD
@@ -496,7 +499,34 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      "instrument, the event gate, rows above the velocity's noise", "good",
                      payload="events", sensing_fields=LAG_COMPENSATED,
                      adaptive_fields={**EVERY_OPTION, **INSTRUMENT, **EVENT_GATE},
-                     rows_above="noise"))
+                     rows_above="noise"),
+                # the lag compensated to second order, alone, with the event gate, the
+                # instrument and both, under each compensated preset (stop 37)
+                *(Case(f"{start}, the payload and its events, lag compensated, every option, "
+                       f"the lag compensation of second order{suffix}", sensing,
+                       payload="events", sensing_fields={**fields, **SECOND_ORDER_LAG},
+                       adaptive_fields={**EVERY_OPTION, **extra})
+                  for suffix, extra in (("", {}), (", the event gate", EVENT_GATE),
+                                        (", the instrument", INSTRUMENT),
+                                        (", the instrument, the event gate",
+                                         {**INSTRUMENT, **EVENT_GATE}))
+                  for start, sensing, fields in (("coarse at 50 Hz", "coarse", COARSE_COMPENSATED),
+                                                 ("good", "good", LAG_COMPENSATED))),
+                # the payload constant under the instrument: the velocity's lag and its
+                # noise apart (the coarse encoders' positions in every row)
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the instrument, the lag compensation of second order", "coarse",
+                     payload="constant", sensing_fields={**COARSE_COMPENSATED, **SECOND_ORDER_LAG},
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the instrument, the exact velocity through the filter", "coarse",
+                     payload="constant", sensing_fields={**COARSE_COMPENSATED, "velocity": "exact"},
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
+                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
+                     "the instrument, the exact velocity", "coarse", payload="constant",
+                     sensing_fields={**COARSE_COMPENSATED, "velocity": "exact",
+                                     "velocity_filter": 0.0},
+                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}))
 WARMUP_WINDOW = 600.0  # s: the study's last 10-minute window
 
 # The coarse encoders' velocity filter, its lag compensated: the cutoffs the coarse_compensated

@@ -251,6 +251,10 @@ def sensing_settings(draw: Draw, c: Context):
         s.velocity_filter = np.abs(vector(draw, c.n)) * 50 if not draw.bad() else vector(draw, c.n)
     s.velocity = draw.choice((c.core.VelocityEstimate.exact, c.core.VelocityEstimate.difference))
     s.seed = draw.choice((0, 1, 2**63, 2**64 - 1))
+    # the lag compensation, of first or second order, rides on the seed's draw (no draw of
+    # its own: the seeds of REGRESSIONS keep their inputs; 2026-12-18)
+    s.velocity_lag_compensation = s.seed >= 2**63
+    s.velocity_lag_order = 2 if s.seed == 2**64 - 1 else 1
     s.delay = count(draw, draw.integer(0, 3))
     return s
 

@@ -36,6 +36,10 @@ struct SensingSettings {
   // (docs/method.md §9.2): delta is the DC group delay of the velocity estimate, half a
   // period for the backward difference plus (1/2 + a/(1 - a)) periods for the filter.
   bool velocity_lag_compensation = false;
+  // 2: also the estimate's second-order error, v^ = v - c1 dt a + c2 dt^2 j + O(dt^3): the
+  // compensation subtracts lag2() times the reference's jerk, the backward difference of
+  // a_ref (docs/method.md §9.2). 1: the first-order term alone.
+  int velocity_lag_order = 1;
 
   // Throws apfc::InvalidArgument naming the field (sensing.<name>[joint]) for nv outside
   // 1..kMaxJoints, a control period outside (0, kMaxStep], a wrong size, a negative or
@@ -90,6 +94,7 @@ class Sensing {
   // Per joint, the velocity estimate's DC group delay [s] (0 for the exact velocity
   // without a filter): what the compensation multiplies a_ref by.
   const Vector& lag() const { return lag_; }
+  const Vector& lag2() const { return lag2_; }  // c2 dt^2 per joint [s^2]
   const Vector& q() const { return q_; }
   const Vector& v() const { return v_; }
   const SensingSettings& settings() const { return settings_; }
@@ -104,7 +109,8 @@ class Sensing {
   GaussianNoise noise_;
   bool first_ = true;
   Vector q_, v_, q_previous_, raw_previous_, pole_, gain_;
-  Vector filtered_, lag_;  // the filter's output (its state), the estimate's lag
+  Vector filtered_, lag_;                // the filter's output (its state), the estimate's lag
+  Vector lag2_, previous_acceleration_;  // velocity_lag_order = 2: c2 dt^2 and a_ref's last
 };
 
 class Actuation {
