@@ -31,6 +31,8 @@ def test_bench_writes_every_key_for_both_robots(tmp_path, capsys):
             1.0 / figures["parallel_slowdown"])
         assert figures["recommended_vs_controller"] == pytest.approx(
             figures["recommended_step_us"] / figures["controller_step_us"])
+        assert figures["instrument_vs_recommended"] == pytest.approx(
+            figures["instrument_step_us"] / figures["recommended_step_us"])
         assert figures["plant_substep_vs_mujoco"] == pytest.approx(
             figures["plant_substep_us"] / figures["mujoco_step_us"])
         assert figures["E_A"] < 1e-3  # the timed runs track: they are the real experiment

@@ -114,7 +114,8 @@ KEYS = ("rnea_us", "controller_step_us", "plant_substep_us", "closed_loop_step_u
         "least_squares_vs_controller", "information_step_us", "information_vs_controller",
         "substep_euler_us",
         "substep_rosenbrock2_us", "rosenbrock2_vs_euler_substep", "run_shipped_vs_euler",
-        "substep_thermal_us", "substep_thermal_vs_constant")
+        "substep_thermal_us", "substep_thermal_vs_constant", "instrument_step_us",
+        "instrument_vs_recommended")
 SAMPLES = 64  # distinct states cycled through by the per-call loops
 SEED = 20070101
 
@@ -339,29 +340,36 @@ def _parallel_slowdown(scenario, run_repeats: int) -> dict:
             "parallel_efficiency_bound": 1.0 / slowdown, "ratios": ratios}
 
 
-def recommended_with_gain(scenario, composite_gain: str | None = None):
+def recommended_with_gain(scenario, composite_gain: str | None = None,
+                          fields: dict | None = None):
     """The recommended variant's controller (its table as given: the information form with
     the scaled forgetting), or with another form of its least-squares gain and the plain
     forgetting: "least_squares", the covariance form (recommended_covariance), or
-    "information", the information form forgetting at lambda_0 (docs/method.md §9.5)."""
+    "information", the information form forgetting at lambda_0 (docs/method.md §9.5);
+    `fields` more set in its table."""
     from apfc.studies import soak
 
     variant = soak.variant_scenario(scenario, "recommended", "coarse")
-    if composite_gain is not None:
+    if composite_gain is not None or fields:
         document = variant.model_dump(exclude={"source"})
-        document["controllers"]["adaptive"].update(variants.GAIN_FORMS[composite_gain])
+        table = document["controllers"]["adaptive"]
+        table.update(variants.GAIN_FORMS[composite_gain] if composite_gain else {})
+        table.update(fields or {})
         variant = Scenario.from_dict(document, source=variant.source)
     return variant.build().controller("adaptive_paper")
 
 
 def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
     """``controller_step_us`` (the paper's law), ``recommended_step_us``, the two forms of
-    the least-squares gain, and their ratios. The laws alternate per repeat, so that a change
-    of the machine's load between them moves every median alike."""
+    the least-squares gain, the recommended law with the reference as its instrument
+    (docs/method.md (9.5e)), and their ratios. The laws alternate per repeat, so that a
+    change of the machine's load between them moves every median alike."""
     laws = {"controller": build_controller(scenario, "adaptive_paper"),
             "recommended": recommended_with_gain(scenario),
             "least_squares": recommended_with_gain(scenario, "least_squares"),
-            "information": recommended_with_gain(scenario, "information")}
+            "information": recommended_with_gain(scenario, "information"),
+            "instrument": recommended_with_gain(
+                scenario, fields={"composite_regression": "instrument"})}
     times = {name: [] for name in laws}
     for _ in range(repeats):
         for name, law in laws.items():
@@ -369,6 +377,7 @@ def _controller_steps(scenario, states, repeats: int, iterations: int) -> dict:
     out = {f"{name}_step_us": _median(values) for name, values in times.items()}
     for name in ("recommended", "least_squares", "information"):
         out[f"{name}_vs_controller"] = out[f"{name}_step_us"] / out["controller_step_us"]
+    out["instrument_vs_recommended"] = out["instrument_step_us"] / out["recommended_step_us"]
     return out
 
 
