@@ -287,6 +287,32 @@ def test_the_lag_and_noise_finding_gives_each_velocitys_payload_and_joint_3():
     assert drift_page._lag_and_noise_finding([d]) == []
 
 
+def test_the_rules_speeds_are_those_the_diagnosis_rows_ran_with():
+    """The closing sentence's speeds are the composite_min_speed of the diagnosis's cases
+    with each rule (rows above v_sw; above the velocity's noise under coarse at 50 Hz and
+    under good), as printed."""
+    import numpy as np
+    from apfc.robot.units import fmt
+    from apfc.studies import friction_tracking_diagnosis as diagnosis
+
+    v_sw, coarse, prismatic, good = drift_page._rule_speeds()
+    scara = diagnosis.warm_arm("scara", payload=True)
+    speeds = {}
+    for key, case in (("v_sw", "coarse at 50 Hz, the payload and its events, lag compensated, "
+                       "every option, the event gate, rows above v_sw"),
+                      ("coarse", "coarse at 50 Hz, the payload and its events, lag "
+                       "compensated, every option, rows above the velocity's noise"),
+                      ("good", "good, the payload and its events, lag compensated, every "
+                       "option, rows above the velocity's noise")):
+        [row] = [c for c in diagnosis.WARMUP_CASES if c.name == case]
+        run = diagnosis.case_scenario(scara, row, 1.0, np.full(4, 100.0))
+        speeds[key] = np.asarray(run.controllers.adaptive.composite_min_speed, float)
+    assert v_sw == fmt(speeds["v_sw"].min(), 2)
+    assert coarse == f"{fmt(speeds['coarse'][0], 2)} rad/s"
+    assert prismatic == f"{fmt(1e3 * speeds['coarse'][2], 2)} mm/s"  # joint 3 slides
+    assert good == f"{fmt(1e3 * speeds['good'][0], 2)} mrad/s"
+
+
 def test_docs_drift_md_is_the_page_of_the_committed_json():
     import json
     from pathlib import Path

@@ -807,6 +807,25 @@ def _worst_cell(row: dict | None) -> str:
     return f"**{cell}**" if _within(row) == "within" else cell
 
 
+def _rule_speeds() -> tuple[str, str, str, str]:
+    """The speeds of the diagnosis's two row rules on the SCARA, from its scenario: the law's
+    v_sw, and 3 std of the velocity estimate's noise under each compensated preset's sensing
+    fields (on a revolute and on the prismatic joint under coarse, a revolute under good)."""
+    from apfc import controllers
+    from apfc.controllers.variants import prismatic_joints
+    from apfc.studies import friction_tracking_diagnosis as diagnosis
+
+    scara = diagnosis.warm_arm("scara", payload=True)
+    slide = prismatic_joints(scara).index(True)
+    n = len(prismatic_joints(scara))
+    v_sw = controllers.per_joint_rows(scara.controllers.adaptive.v_sw, n, 2, "v_sw").min()
+    coarse = diagnosis.noise_layer(scara, "coarse", diagnosis.COARSE_COMPENSATED, on_S=False)
+    good = diagnosis.noise_layer(scara, "good", diagnosis.LAG_COMPENSATED, on_S=False)
+    turn = 0 if slide != 0 else 1
+    return (fmt(v_sw, 2), f"{fmt(coarse[turn], 2)} rad/s", f"{fmt(1e3 * coarse[slide], 2)} mm/s",
+            f"{fmt(1e3 * good[turn], 2)} mrad/s")
+
+
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     """What is left through the payload's events: the diagnosis's warm-up rows of the
     recommended law without a payload, and a table of every option (recommended_drift's
@@ -861,11 +880,12 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
         close += (" Under good_compensated the worst joint spans " + " and ".join(spans)
                   + " over the rows: small changes of the law move the SCARA's vertical joint "
                   "across the goal's 10 %, because its lines follow m̂ (below).")
+    v_sw, coarse, prismatic, good = _rule_speeds()
     close += (" The rows' rules: \"rows above v_sw\", each joint's prediction rows off until "
-              "it has held above the law's v_sw (0.05) for 3 T_f (`composite_min_speed`); "
+              f"it has held above the law's v_sw ({v_sw}) for 3 T_f (`composite_min_speed`); "
               "\"rows above the velocity's noise\", the same above 3 std of the velocity "
-              "estimate's noise (0.064 rad/s, and 3.3 mm/s on the SCARA's prismatic joint, "
-              "under coarse_compensated; 0.5 mrad/s under good_compensated).")
+              f"estimate's noise ({coarse}, and {prismatic} on the SCARA's prismatic joint, "
+              f"under coarse_compensated; {good} under good_compensated).")
     return [lead, "", *table, "", close, "", *_filter_order_finding(diagnoses),
             *_regression_finding(diagnoses), *_lag_and_noise_finding(diagnoses)]
 
