@@ -200,6 +200,28 @@ def test_apfc_soak_warmup_prints_each_laws_goals(tmp_path, capsys):
     assert document["warm_constants"]["recommended_drift"]["status"] == "ok"
 
 
+def test_the_study_and_the_command_print_the_same_goal_lines(monkeypatch):
+    """warmup_soak.goal_lines: the recommended law's goals first, then each other law with a
+    warm constant-friction run, each the JSON of warmup_soak.goals; the study prefixes its
+    arm and sensing."""
+    import json
+
+    document = {"rows": [], "warm_constants": {"recommended_drift": {}, "paper": {}}}
+    calls = []
+
+    def fake_goals(doc, law="recommended"):
+        calls.append(law)
+        return {"law": law}
+
+    monkeypatch.setattr(warmup_soak, "goals", fake_goals)
+    lines = warmup_soak.goal_lines(document, "scara coarse ")
+    assert lines == ["scara coarse goals: " + json.dumps({"law": "recommended"}),
+                     "scara coarse goals, recommended_drift: "
+                     + json.dumps({"law": "recommended_drift"}),
+                     "scara coarse goals, paper: " + json.dumps({"law": "paper"})]
+    assert calls == ["recommended", "recommended_drift", "paper"]
+
+
 def test_merge_keeps_one_run_per_arm_and_lends_the_figure_history():
     first = {"robot": "panda", "sensing": "coarse", "payload_events": True,
              "history": {"t": [0], "estimates_paper": [[1]], "t_paper": [0]},

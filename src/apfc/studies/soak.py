@@ -447,9 +447,7 @@ def warmup_run(scenario: Scenario, args, names: list[str] | None) -> int:
     rows = document["rows"]
     pid = next((r["torque_variation"] for r in rows if r["controller"] == "pid"), None)
     print(format_table(rows, pid))
-    print("goals: " + json.dumps(document["goals"]))
-    for law in document.get("warm_constants", {}):  # each other adaptive law run
-        print(f"goals, {law}: " + json.dumps(warmup_soak.goals(document, law)))
+    print("\n".join(warmup_soak.goal_lines(document)))
     out = Path(args.out or f"out/warmup-{scenario.name}-{args.sensing}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "warmup.json").write_text(json.dumps(document, indent=1))

@@ -179,6 +179,14 @@ def warm_constant(document: dict, law: str = "recommended") -> dict | None:
     return warm_runs(document).get(law)
 
 
+def goal_lines(document: dict, prefix: str = "") -> list[str]:
+    """The printed goals of one arm and sensing: the recommended law's ("goals: {...}"),
+    then each other adaptive law's that ran ("goals, LAW: {...}"), after `prefix`."""
+    return [f"{prefix}goals: " + json.dumps(goals(document)),
+            *(f"{prefix}goals, {law}: " + json.dumps(goals(document, law))
+              for law in document.get("warm_constants", {}))]
+
+
 def goals(document: dict, law: str = "recommended") -> dict:
     """The issue's goals on one arm and sensing for `law` (the recommended law unless
     given): its last-window E_A over the warm constant-friction run's, its implied curve's
@@ -430,9 +438,7 @@ def main(argv=None) -> int:
             document = arm(scenario, sensing, args.hours, args.controllers.split(","),
                            not args.no_payload, progress=True)
             document["goals"] = goals(document)
-            print(robot, sensing, json.dumps(document["goals"]), flush=True)
-            for law in document.get("warm_constants", {}):
-                print(robot, sensing, law, json.dumps(goals(document, law)), flush=True)
+            print("\n".join(goal_lines(document, f"{robot} {sensing} ")), flush=True)
             documents.append(document)
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"runs": documents}, indent=1))
