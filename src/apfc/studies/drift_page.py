@@ -932,13 +932,10 @@ def _regression_finding(diagnoses: list[dict]) -> list[str]:
     parts, vertical = [], []
     for d in diagnoses:
         first = _named(d, COARSE_50_CONSTANT, "warmup")
-        rows = [(words, row) for suffix, words in REGRESSION_SUFFIXES
-                if (row := _named(d, COARSE_50_CONSTANT + suffix, "warmup"))
-                and row.get("payload_end")]
+        rows = _constant_rows(d, REGRESSION_SUFFIXES)
         if not (first and first.get("payload_end") and rows):
             continue
-        parts.append(f"on the {d['robot']}, m̂ and Î end " + "; ".join(
-            f"{_signed_percents(row)} {words}" for words, row in rows))
+        parts.append(_payload_part(d, rows))
         if d["robot"] == "scara":
             vertical += [f"{fmt(row['relative'][2], 2)} {words}" for words, row in rows]
     if not parts:
@@ -975,16 +972,10 @@ def _lag_and_noise_finding(diagnoses: list[dict]) -> list[str]:
     much of the payload's bias the estimate's lag and its noise each leave."""
     parts = []
     for d in diagnoses:
-        rows = [(words, row) for suffix, words in LAG_AND_NOISE
-                if (row := _named(d, COARSE_50_CONSTANT + suffix, "warmup"))
-                and row.get("payload_end")]
+        rows = _constant_rows(d, LAG_AND_NOISE)
         if len(rows) < 2:
             continue
-        vertical = d["robot"] == "scara"
-        parts.append(f"on the {d['robot']}, m̂ and Î end " + "; ".join(
-            f"{_signed_percents(row)} {words}"
-            + (f" (joint 3 {fmt(row['relative'][2], 2)})" if vertical else "")
-            for words, row in rows))
+        parts.append(_payload_part(d, rows, joint_3=d["robot"] == "scara"))
     if not parts:
         return []
     return ["- **The estimate's lag and its noise** (the same hours, the instrument, the "
@@ -995,6 +986,21 @@ def _lag_and_noise_finding(diagnoses: list[dict]) -> list[str]:
             "compensation of second order takes part of it back: the first-order one leaves "
             "the estimate's term δ₂ q⁽³⁾ in the feedback (docs/method.md §9.2, 4c), which "
             "drives the arm along the reference's jerk.", ""]
+
+
+def _constant_rows(d: dict, suffixes) -> list[tuple[str, dict]]:
+    """(words, row) of the payload-constant warm-up rows under coarse at 50 Hz that
+    `suffixes` ((suffix, words) pairs) name, where the row recorded m^, I^ at its end."""
+    return [(words, row) for suffix, words in suffixes
+            if (row := _named(d, COARSE_50_CONSTANT + suffix, "warmup")) and row.get("payload_end")]
+
+
+def _payload_part(d: dict, rows, joint_3: bool = False) -> str:
+    """One arm's m^, I^ at the end of each of `rows` (and the SCARA's joint 3 with
+    `joint_3`), as a clause of a finding."""
+    return f"on the {d['robot']}, m̂ and Î end " + "; ".join(
+        f"{_signed_percents(row)} {words}"
+        + (f" (joint 3 {fmt(row['relative'][2], 2)})" if joint_3 else "") for words, row in rows)
 
 
 def _signed_percents(row: dict) -> str:

@@ -467,29 +467,19 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                      "the second-order filter", "coarse", payload="constant",
                      sensing_fields=COARSE_COMPENSATED,
                      adaptive_fields={**EVERY_OPTION, **SECOND_ORDER}),
-                # the instrument Z on the desired state (stop 37): the same three settings
-                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
-                     "the instrument", "coarse", payload="constant",
-                     sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
-                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
-                     "option, the instrument", "coarse", payload="events",
-                     sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
-                Case("good, the payload and its events, lag compensated, every option, the "
-                     "instrument", "good", payload="events", sensing_fields=LAG_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **INSTRUMENT}),
-                Case("coarse at 50 Hz, the payload constant, lag compensated, every option, "
-                     "the desired state", "coarse", payload="constant",
-                     sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
-                Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
-                     "option, the desired state", "coarse", payload="events",
-                     sensing_fields=COARSE_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
-                Case("good, the payload and its events, lag compensated, every option, the "
-                     "desired state", "good", payload="events", sensing_fields=LAG_COMPENSATED,
-                     adaptive_fields={**EVERY_OPTION, **DESIRED_REGRESSION}),
+                # the instrument Z on the desired state, then W and y on it (stop 37), each
+                # with the payload constant under coarse, and its events under each preset
+                *(Case(f"{start}, lag compensated, every option{suffix}", sensing,
+                       payload=payload, sensing_fields=fields,
+                       adaptive_fields={**EVERY_OPTION, **extra})
+                  for suffix, extra in ((", the instrument", INSTRUMENT),
+                                        (", the desired state", DESIRED_REGRESSION))
+                  for start, sensing, payload, fields in (
+                      ("coarse at 50 Hz, the payload constant", "coarse", "constant",
+                       COARSE_COMPENSATED),
+                      ("coarse at 50 Hz, the payload and its events", "coarse", "events",
+                       COARSE_COMPENSATED),
+                      ("good, the payload and its events", "good", "events", LAG_COMPENSATED))),
                 Case("coarse at 50 Hz, the payload and its events, lag compensated, every "
                      "option, the instrument, the event gate, rows above the velocity's noise",
                      "coarse", payload="events", sensing_fields=COARSE_COMPENSATED,

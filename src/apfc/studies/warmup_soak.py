@@ -182,9 +182,8 @@ def warm_constant(document: dict, law: str = "recommended") -> dict | None:
 def goal_lines(document: dict, prefix: str = "") -> list[str]:
     """The printed goals of one arm and sensing: the recommended law's ("goals: {...}"),
     then each other adaptive law's that ran ("goals, LAW: {...}"), after `prefix`."""
-    return [f"{prefix}goals: " + json.dumps(goals(document)),
-            *(f"{prefix}goals, {law}: " + json.dumps(goals(document, law))
-              for law in document.get("warm_constants", {}))]
+    return [f"{prefix}goals{'' if law == 'recommended' else ', ' + law}: "
+            + json.dumps(goals(document, law)) for law in warm_runs(document)]
 
 
 def goals(document: dict, law: str = "recommended") -> dict:

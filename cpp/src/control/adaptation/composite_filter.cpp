@@ -14,37 +14,22 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
     : robot_(std::move(robot)),
       options_(options),
       dt_(dt),
-      filtered_momentum_(Matrix::Zero(robot_->nv(), 3)),
-      filtered_bias_(Matrix::Zero(robot_->nv(), 3)),
       momentum_(Matrix::Zero(robot_->nv(), 3)),
       bias_(Matrix::Zero(robot_->nv(), 3)),
       W_(Matrix::Zero(robot_->nv(), 2)),
+      measured_states_(robot_->nv(), 3),
       filtered_input_(Vector::Zero(robot_->nv())),
       last_input_(Vector::Zero(robot_->nv())),
       eps_(Vector::Zero(robot_->nv())),
       filtered_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
-      previous_momentum_(Matrix::Zero(robot_->nv(), 3)),
-      previous_bias_(Matrix::Zero(robot_->nv(), 3)),
       previous_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
-      smoothed_momentum_(Matrix::Zero(robot_->nv(), 3)),
-      smoothed_bias_(Matrix::Zero(robot_->nv(), 3)),
-      staged_momentum_(Matrix::Zero(robot_->nv(), 3)),
-      staged_bias_(Matrix::Zero(robot_->nv(), 3)),
       smoothed_input_(Vector::Zero(robot_->nv())),
       staged_input_(Vector::Zero(robot_->nv())),
       smoothed_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
       staged_xi_FS_(FrictionRows::Zero(robot_->nv(), 8)),
-      desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
-      desired_bias_(Matrix::Zero(robot_->nv(), 2)),
-      filtered_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
-      filtered_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
-      previous_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
-      previous_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
-      smoothed_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
-      smoothed_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
-      staged_desired_momentum_(Matrix::Zero(robot_->nv(), 2)),
-      staged_desired_bias_(Matrix::Zero(robot_->nv(), 2)),
       Z_(Matrix::Zero(robot_->nv(), 2)),
+      desired_bias_(Matrix::Zero(robot_->nv(), 2)),
+      instrument_states_(robot_->nv(), 2),
       last_friction_torque_(Vector::Zero(robot_->nv())),
       weight_(Vector::Ones(robot_->nv())),
       sliding_time_(Vector::Zero(robot_->nv())),
@@ -71,10 +56,27 @@ CompositeFilter::CompositeFilter(std::shared_ptr<const RobotModel> robot,
   filter_gain_ = -std::expm1(-dt / T_f);
   // Exact for an input linear between the samples (first-order hold): y_k = y_(k-1) +
   // g (u_(k-1) - y_(k-1)) + r (u_k - u_(k-1)), r = 1 - (T_f/dt) g (docs/method.md (9.3a)).
-  if (options.composite_signal_hold == CompositeHold::kFirstOrder)
-    ramp_gain_ = 1.0 - (T_f / dt) * filter_gain_;
-  second_order_ = options.composite_filter == CompositeFilterOrder::kSecondOrder;
+  // The second stage always ramps its input; the first with composite_signal_hold.
   stage_ramp_gain_ = 1.0 - (T_f / dt) * filter_gain_;
+  if (options.composite_signal_hold == CompositeHold::kFirstOrder) ramp_gain_ = stage_ramp_gain_;
+  second_order_ = options.composite_filter == CompositeFilterOrder::kSecondOrder;
+}
+
+CompositeFilter::RegressorStates::RegressorStates(Eigen::Index nv, Eigen::Index columns)
+    : filtered_momentum(Matrix::Zero(nv, columns)),
+      filtered_bias(Matrix::Zero(nv, columns)),
+      previous_momentum(Matrix::Zero(nv, columns)),
+      previous_bias(Matrix::Zero(nv, columns)),
+      smoothed_momentum(Matrix::Zero(nv, columns)),
+      smoothed_bias(Matrix::Zero(nv, columns)),
+      staged_momentum(Matrix::Zero(nv, columns)),
+      staged_bias(Matrix::Zero(nv, columns)) {}
+
+void CompositeFilter::RegressorStates::setZero() {
+  for (Matrix* state : {&filtered_momentum, &filtered_bias, &previous_momentum, &previous_bias,
+                        &smoothed_momentum, &smoothed_bias, &staged_momentum, &staged_bias}) {
+    state->setZero();
+  }
 }
 
 void CompositeFilter::observeApplied(const VectorCRef& tau_applied) {
@@ -86,32 +88,22 @@ void CompositeFilter::observeApplied(const VectorCRef& tau_applied) {
 }
 
 void CompositeFilter::reset() {
-  filtered_momentum_.setZero();
-  filtered_bias_.setZero();
+  measured_states_.setZero();
+  instrument_states_.setZero();
   filtered_input_.setZero();
   last_input_.setZero();
   W_.setZero();
-  previous_momentum_.setZero();
-  previous_bias_.setZero();
+  Z_.setZero();
+  desired_bias_.setZero();
   previous_xi_FS_.setZero();
   has_previous_ = false;
+  instrument_has_previous_ = false;
   eps_.setZero();
   filtered_xi_FS_.setZero();
-  smoothed_momentum_.setZero();
-  smoothed_bias_.setZero();
-  staged_momentum_.setZero();
-  staged_bias_.setZero();
   smoothed_input_.setZero();
   staged_input_.setZero();
   smoothed_xi_FS_.setZero();
   staged_xi_FS_.setZero();
-  for (Matrix* state :
-       {&desired_momentum_, &desired_bias_, &filtered_desired_momentum_, &filtered_desired_bias_,
-        &previous_desired_momentum_, &previous_desired_bias_, &smoothed_desired_momentum_,
-        &smoothed_desired_bias_, &staged_desired_momentum_, &staged_desired_bias_, &Z_}) {
-    state->setZero();
-  }
-  instrument_has_previous_ = false;
   last_friction_torque_.setZero();
   sliding_time_.setZero();
   row_weight_ = weight_;
@@ -162,20 +154,12 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
     }
     since_event_ += dt_;
   }
-  // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix).
+  // H_x v and D_x - C_x^T v, x = R, m, I, from the measured pass (O(n), no matrix), then
+  // columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
   computePayloadMomentum(*robot_, measured, v, momentum_, bias_);
-  filterSignal(filtered_momentum_, momentum_, previous_momentum_, has_previous_);
-  filterSignal(filtered_bias_, bias_, previous_bias_, has_previous_);
+  filterRegressor(measured_states_, momentum_, bias_, has_previous_);
   filtered_input_ += filter_gain_ * (last_input_ - filtered_input_);
-  // Columns R, m, I of w; W = (w_m, w_I); y = F[u] - w_R; eps = W (m^, I^) - y.
-  if (second_order_) {  // F = F1 F1: w = (F1[p] - F[p]) / T_f + F[bias] ((9.3b))
-    smoothSignal(smoothed_momentum_, filtered_momentum_, staged_momentum_, has_previous_);
-    smoothSignal(smoothed_bias_, filtered_bias_, staged_bias_, has_previous_);
-    smoothSignal(smoothed_input_, filtered_input_, staged_input_, has_previous_);
-    momentum_ = filter_rate_ * (filtered_momentum_ - smoothed_momentum_) + smoothed_bias_;
-  } else {
-    momentum_ = filter_rate_ * (momentum_ - filtered_momentum_) + filtered_bias_;
-  }
+  if (second_order_) smoothSignal(smoothed_input_, filtered_input_, staged_input_, has_previous_);
   W_ = momentum_.rightCols<2>();
   const Vector& input = second_order_ ? smoothed_input_ : filtered_input_;
   eps_ = x.m * W_.col(0) + x.I * W_.col(1) - (input - momentum_.col(0));
@@ -195,25 +179,27 @@ void CompositeFilter::update(DynamicsWorkspace& measured, const VectorCRef& v,
   has_previous_ = true;
 }
 
+void CompositeFilter::filterRegressor(RegressorStates& states, Matrix& momentum, const Matrix& bias,
+                                      bool has_previous) const {
+  filterSignal(states.filtered_momentum, momentum, states.previous_momentum, has_previous);
+  filterSignal(states.filtered_bias, bias, states.previous_bias, has_previous);
+  if (second_order_) {  // F = F1 F1: w = (F1[p] - F[p]) / T_f + F[bias] ((9.3b))
+    smoothSignal(states.smoothed_momentum, states.filtered_momentum, states.staged_momentum,
+                 has_previous);
+    smoothSignal(states.smoothed_bias, states.filtered_bias, states.staged_bias, has_previous);
+    momentum =
+        filter_rate_ * (states.filtered_momentum - states.smoothed_momentum) + states.smoothed_bias;
+  } else {  // w = (p - F[p]) / T_f + F[bias] ((9.3))
+    momentum = filter_rate_ * (momentum - states.filtered_momentum) + states.filtered_bias;
+  }
+}
+
 void CompositeFilter::updateInstrument(const DynamicsWorkspace& desired) {
   // Z = (w_m, w_I) of (9.3)/(9.3b) on (q_d, q_d'), through the same filter as W: the
   // reference carries none of the measured velocity's noise, so E[Z^T n] = 0 for the noise n
   // that W and y share, and the fixed point Z^T R eps = 0 is unbiased by it ((9.5e)).
-  computePayloadColumns(*robot_, desired, desired_momentum_, desired_bias_);
-  filterSignal(filtered_desired_momentum_, desired_momentum_, previous_desired_momentum_,
-               instrument_has_previous_);
-  filterSignal(filtered_desired_bias_, desired_bias_, previous_desired_bias_,
-               instrument_has_previous_);
-  if (second_order_) {
-    smoothSignal(smoothed_desired_momentum_, filtered_desired_momentum_, staged_desired_momentum_,
-                 instrument_has_previous_);
-    smoothSignal(smoothed_desired_bias_, filtered_desired_bias_, staged_desired_bias_,
-                 instrument_has_previous_);
-    Z_ = filter_rate_ * (filtered_desired_momentum_ - smoothed_desired_momentum_) +
-         smoothed_desired_bias_;
-  } else {
-    Z_ = filter_rate_ * (desired_momentum_ - filtered_desired_momentum_) + filtered_desired_bias_;
-  }
+  computePayloadColumns(*robot_, desired, Z_, desired_bias_);
+  filterRegressor(instrument_states_, Z_, desired_bias_, instrument_has_previous_);
   instrument_has_previous_ = true;
 }
 

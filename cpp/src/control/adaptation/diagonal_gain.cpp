@@ -32,7 +32,7 @@ void DiagonalGain::step(const LawInputs& in, const LeakageTerm& leakage, Adaptiv
   x.I -= dt_ * gamma_I_ * S_delta.dot(in.Y_I);
   const Matrix& W = in.W;
   const Matrix& Z = in.Z;  // W, or the instrument ((9.5e))
-  const bool instrumented = &in.Z != &in.W;
+  const bool instrumented = in.instrumented();
   if (payload_composite) {
     // Slotine & Li (1989): -gamma Z^T R eps, eps computed from the estimates of step k.
     x.m -= dt_ * gamma_m_ * Z.col(0).dot(in.row_weight.cwiseProduct(in.eps));
@@ -82,7 +82,7 @@ void DiagonalGain::compositeWithFriction(const LawInputs& in, double m_k, double
   const double gm = dt_ * gamma_m_, gI = dt_ * gamma_I_;
   const Matrix& W = in.W;
   const Matrix& Z = in.Z;  // W, or the instrument ((9.5e)): the gradient's rows
-  const bool instrumented = &in.Z != &in.W;
+  const bool instrumented = in.instrumented();
   const Vector& r = in.row_weight;
   const Eigen::Index n = in.eps.size();
   if (!implicit_) {

@@ -77,6 +77,19 @@ class CompositeFilter {
   // (a smooth signal: the ramp's error is O(dt^2)), which then becomes `now`.
   template <typename Signal>
   void smoothSignal(Signal& smoothed, const Signal& now, Signal& previous, bool has_previous) const;
+  // The filter states of one regressor's signals H_x v and D_x - C_x^T v (a column per x):
+  // the first stage and its last samples (first-order hold), the second stage and the
+  // first stage's outputs of the last step (composite_filter = "second_order").
+  struct RegressorStates {
+    RegressorStates(Eigen::Index nv, Eigen::Index columns);
+    void setZero();
+    Matrix filtered_momentum, filtered_bias, previous_momentum, previous_bias;
+    Matrix smoothed_momentum, smoothed_bias, staged_momentum, staged_bias;
+  };
+  // One step of the filter on the samples `momentum` and `bias`, after which `momentum`
+  // holds w = F[d/dt p] + F[bias], column by column ((9.3), (9.3b)).
+  void filterRegressor(RegressorStates& states, Matrix& momentum, const Matrix& bias,
+                       bool has_previous) const;
 
   std::shared_ptr<const RobotModel> robot_;
   CompositeOptions options_;
@@ -88,23 +101,19 @@ class CompositeFilter {
   bool has_previous_ = false;     // a previous sample of the signals (after the first update)
   bool second_order_ = false;     // composite_filter = "second_order"
   double stage_ramp_gain_ = 0.0;  // the second stage's ramp weight (as ramp_gain_'s)
-  // The filter states of H_x v, (-C_x^T v + D_x) (columns R, m, I) and of the input.
-  Matrix filtered_momentum_, filtered_bias_, momentum_, bias_, W_;
+  // The measured signals (columns R, m, I: the samples, then w), their filter states, W;
+  // the input's and xi_FS's states, as the regressor's (first stage, last samples, second
+  // stage, the first stage's last outputs).
+  Matrix momentum_, bias_, W_;
+  RegressorStates measured_states_;
   Vector filtered_input_, last_input_, eps_;
-  FrictionRows filtered_xi_FS_;
-  Matrix previous_momentum_, previous_bias_;  // the last samples of H_x v and the bias
-  FrictionRows previous_xi_FS_;               // ... and of xi_FS (first-order hold)
-  // composite_filter = "second_order": the second stage's states F[.] of the first stage's
-  // outputs above, and the first stage's outputs of the last step.
-  Matrix smoothed_momentum_, smoothed_bias_, staged_momentum_, staged_bias_;
+  FrictionRows filtered_xi_FS_, previous_xi_FS_;
   Vector smoothed_input_, staged_input_;
   FrictionRows smoothed_xi_FS_, staged_xi_FS_;
-  // composite_regression = "instrument": the same states of the payload's columns (m, I) on the
-  // desired state, and Z.
-  Matrix desired_momentum_, desired_bias_, filtered_desired_momentum_, filtered_desired_bias_;
-  Matrix previous_desired_momentum_, previous_desired_bias_;
-  Matrix smoothed_desired_momentum_, smoothed_desired_bias_, staged_desired_momentum_,
-      staged_desired_bias_, Z_;
+  // composite_regression = "instrument": the payload's columns (m, I) on the desired state,
+  // the same filter's states, and Z (the samples of H_x q_d', then w).
+  Matrix Z_, desired_bias_;
+  RegressorStates instrument_states_;
   bool instrument_has_previous_ = false;
   Vector last_friction_torque_;  // tau^_FS of the last step (composite_input = "applied")
   Vector weight_;                // R per joint

@@ -25,6 +25,9 @@ struct LawInputs {
   const Vector& eps;
   const FrictionRows& phi;
   const Vector& row_weight;
+  // Z is another matrix than W (composite_regression = "instrument"): Z^T R W is then not
+  // symmetric, and its off-diagonal terms differ.
+  bool instrumented() const { return &Z != &W; }
 };
 
 // (18) for theta^_FD,i (sign-definite), with its leakage on the step's start value.
