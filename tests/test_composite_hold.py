@@ -112,12 +112,13 @@ def _coarse_payload_bias(robot: str, composite_filter: str, sensing: str) -> tup
 def test_the_second_order_filter_keeps_the_coarse_velocity_s_noise_out_of_the_payload():
     # Under coarse sensing (14-bit link encoders differenced at 1 kHz) the first-order
     # filter's (p - F[p]) / T_f passes the velocity's noise into W and y at 1/T_f: errors in
-    # the variables, which bias the payload. Measured 2026-12-18 on the SCARA over these two
-    # minutes: m^ -4.6 % under coarse_compensated against +0.9 % under ideal sensing. The
-    # second-order filter's (F1[p] - F[p]) / T_f rolls the noise off: m^ +1.9 %, 1.2 points
-    # from its ideal run's +0.7 % against the first order's 5.5. (On the Panda over the same
-    # two minutes the noise's share is small: I^ -3.4 % and -1.2 % under coarse sensing,
-    # against -2.4 % and -3.0 % under ideal sensing; docs/drift.md has the warm-up hour.)
+    # the variables, which bias the payload. Measured 2026-12-18 (stop 38, the preset's lag
+    # compensated to second order) on the SCARA over these two minutes: m^ -5.1 % under
+    # coarse_compensated against +0.9 % under ideal sensing. The second-order filter's
+    # (F1[p] - F[p]) / T_f rolls the noise off: m^ +1.5 %, 0.7 points from its ideal run's
+    # +0.7 % against the first order's 5.9. (On the Panda over the same two minutes the
+    # noise's share is small: I^ -3.9 % and -2.9 % under coarse sensing, against -2.4 % and
+    # -3.0 % under ideal sensing; docs/drift.md has the warm-up hour.)
     first = [_coarse_payload_bias("scara", "first_order", s)[0]
              for s in ("ideal", "coarse_compensated")]
     second = [_coarse_payload_bias("scara", "second_order", s)[0]

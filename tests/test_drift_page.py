@@ -173,14 +173,20 @@ def test_the_compensated_section_gives_each_laws_goals_and_the_filter_scan():
     assert "## Sensing whose velocity estimate is compensated" in text
     assert "| panda | coarse_compensated | recommended law | 1 ✓ | 0.12, 0.05 | 1 of 1 |" in text
     assert ("| panda | coarse_compensated | "
-            "recommended_drift (separation, linear signals, restart) | 0.9 ✓ | 0.07, - ✓ | "
+            "recommended_drift (separation, linear signals, restart, event gate, layer over the "
+            "noise) | 0.9 ✓ | 0.07, - ✓ | "
             "1 of 1 |") in text
     assert ("compensated over plain (runs that end ok in both): recommended law 0.25, friction "
             "feedforward (cold model) 0.5.") in text
     assert "within 10 % on no arm; not within on the panda under coarse_compensated (12 %)" in text
     assert "| 200 Hz | 0.61, 0.00028, 42 % |" in text and "| 50 Hz | 0.072, 3.5e-05, 0 % |" in text
     assert "### panda, coarse_compensated sensing" in text
-    assert "| recommended_drift (separation, linear signals, restart), warm friction constant" in text
+    assert ("| recommended_drift (separation, linear signals, restart, event gate, layer over the "
+            "noise), warm friction constant") in text
+    # the goals' paragraph names the law that meets goal 2 under every compensated run
+    assert ("Under the presets that compensate the velocity's lag, recommended_drift meets it "
+            "on every arm under both (at most 7 %).") in text
+    assert "Under the presets that compensate" not in drift_page.page([plain], [], [], [scan])
     assert "## Sensing whose velocity" not in drift_page.page([plain], [], [], [scan])
 
 
@@ -198,7 +204,7 @@ def test_what_is_left_is_a_table_of_each_change_per_arm_and_preset():
     assert "coarse_compensated meets goal 2: the scara's worst joint 0.07." in lead
     assert header == "| added to every option | scara, good_compensated | scara, coarse_compensated |"
     assert rule == "|---|---|---|"
-    assert every == "| nothing (recommended_drift) | **0.09 (joint 1)** | 0.11 (joint 2) |"
+    assert every == "| nothing | **0.09 (joint 1)** | 0.11 (joint 2) |"
     # 0.1 is within the goal's 10 %; a row the good preset did not run has an empty cell
     assert wide == "| Φ ≥ 3 std of S's noise |  | **0.1 (joint 2)** |"
     assert not any("λ_0/3" in line for line in lines)  # a row the diagnosis does not have

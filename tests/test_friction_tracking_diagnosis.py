@@ -182,12 +182,16 @@ def test_the_warm_up_case_is_the_warm_up_study_s_run():
 
 def test_the_filter_scan_at_50_hz_is_the_coarse_compensated_preset(arm):
     """The scan's cases are the coarse preset with the lag compensated at each cutoff; at
-    50 Hz that is the shipped coarse_compensated preset, field for field."""
+    50 Hz that is the shipped coarse_compensated preset field for field, but for the order
+    of the compensation: the scan (stop 35) chose the cutoff with the first order, which the
+    preset had until 2026-12-18."""
     from apfc.scenario.shipped import PAPER_SCARA, with_sensing
 
     tau_max = soak.torque_limits(arm)
     scanned = diagnosis.case_scenario(arm, diagnosis.filter_case(50.0), 0.1, tau_max).sensing
-    assert scanned == with_sensing(PAPER_SCARA, "coarse_compensated").sensing
+    preset = with_sensing(PAPER_SCARA, "coarse_compensated").sensing
+    assert (scanned.velocity_lag_order, preset.velocity_lag_order) == (1, 2)
+    assert scanned == preset.model_copy(update={"velocity_lag_order": 1})
     other = diagnosis.case_scenario(arm, diagnosis.filter_case(12.0), 0.1, tau_max).sensing
     assert other.velocity_filter == 12.0 and other.velocity_lag_compensation
     rows = diagnosis.filter_scan("scara", 0.05, cutoffs=(100.0, 25.0), progress=False)

@@ -265,14 +265,16 @@ def test_the_presets_give_the_counts_of_their_encoders_per_joint_kind():
 
 
 def test_the_compensated_presets_are_their_encoders_with_the_lag_compensated():
-    """good_compensated: good with velocity_lag_compensation; coarse_compensated: coarse
-    with it and a 50 Hz filter. Nothing else differs (resolution, velocity, delay)."""
+    """good_compensated: good with the velocity's lag compensated to second order;
+    coarse_compensated: coarse with it and a 50 Hz filter. Nothing else differs (resolution,
+    velocity, delay)."""
     from apfc.scenario.shipped import with_sensing
 
     for base, cutoff in (("good", 200.0), ("coarse", 50.0)):
         plain = with_sensing(PAPER_SCARA, base).build().sensing
         compensated = with_sensing(PAPER_SCARA, f"{base}_compensated").build().sensing
         assert compensated.velocity_lag_compensation and not plain.velocity_lag_compensation
+        assert (compensated.velocity_lag_order, plain.velocity_lag_order) == (2, 1)
         assert list(compensated.velocity_filter) == [cutoff] * 4
         np.testing.assert_array_equal(compensated.encoder_resolution, plain.encoder_resolution)
         assert (compensated.velocity, compensated.delay) == (plain.velocity, plain.delay)

@@ -60,20 +60,36 @@ def test_recommended_caps_theta_FD_at_its_face_and_keeps_it_there(scenario):
     assert full.largest["theta_FD"] == pytest.approx(D_FM.max())
 
 
-def test_recommended_drift_is_the_recommended_law_with_three_options(scenario):
+def test_recommended_drift_is_the_recommended_law_with_its_options_and_a_layer_over_noise(
+        scenario):
     """The variant for friction that drifts under a program that reports its grasps
-    (docs/drift.md): recommended plus the separation (9.5c), the first-order hold (9.3a)
-    and the payload restart (9.5d), nothing else."""
+    (docs/drift.md): recommended plus the separation (9.5c), the first-order hold (9.3a),
+    the payload restart (9.5d) and the event gate, and a boundary layer Phi no narrower than
+    3 std of the noise the sensing puts on S (the dead-zone rule); nothing else. Under
+    ideal sensing the layer is the scenario's."""
+    from apfc import controllers
     from apfc.controllers import variants
+    from apfc.scenario.shipped import SENSING_PRESETS
 
-    drift = soak.variant_modifications(scenario, "recommended_drift", "coarse")
-    base = soak.variant_modifications(scenario, "recommended", "coarse")
-    changed = {k: v for k, v in drift.items() if k not in base or
-               not np.array_equal(np.asarray(v, dtype=object), np.asarray(base[k], dtype=object))}
-    assert changed == {"composite_friction_forgetting": variants.FRICTION_FORGETTING,
-                       "composite_signal_hold": "first_order",
-                       "composite_payload_restart": True}
-    assert set(base) <= set(drift)
+    n = scenario.build().robot.nv
+    Phi = controllers.per_joint(scenario.controllers.adaptive.Phi, n, "Phi")
+    preset = SENSING_PRESETS["coarse"]
+    noise = controllers.dead_zone_width(
+        [preset["prismatic"] if slide else preset["revolute"]
+         for slide in variants.prismatic_joints(scenario)],
+        controllers.per_joint(scenario.controllers.Lambda, n, "Lambda"),
+        scenario.timing.control_period, preset["velocity_filter"])
+    for sensing, layer in (("coarse", np.maximum(Phi, noise)), ("ideal", Phi)):
+        drift = soak.variant_modifications(scenario, "recommended_drift", sensing)
+        base = soak.variant_modifications(scenario, "recommended", sensing)
+        changed = {k: v for k, v in drift.items() if k not in base or not np.array_equal(
+            np.asarray(v, dtype=object), np.asarray(base[k], dtype=object))}
+        np.testing.assert_allclose(changed.pop("Phi"), layer, rtol=1e-15)
+        assert changed == {"composite_friction_forgetting": variants.FRICTION_FORGETTING,
+                           "composite_signal_hold": "first_order",
+                           "composite_payload_restart": True, "composite_event_gate": True}
+        assert set(base) <= set(drift)
+    assert (noise > Phi).any(), "coarse sensing widens no joint's layer: the test shows nothing"
 
 
 def test_soak_statistics_equal_the_full_log_of_the_same_run(scenario):

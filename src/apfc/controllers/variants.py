@@ -4,7 +4,8 @@ A variant is a set of [controllers.adaptive] fields (the modifications of §9) d
 a scenario by a documented rule: the box from physics and the arm's rating
 (RATED_LOAD_FACTOR times the scenario's rated payload, PayloadSpec.rated), theta_FD in [0, D_FM] and
 |theta_FS| <= 4 D_FM / v_sw; the leakage rates sigma gamma = 0.01 /s toward 0; the dead
-zone from the sensing preset (controllers.dead_zone_width); composite adaptation with
+zone, and recommended_drift's boundary layer, from the sensing preset
+(controllers.dead_zone_width); composite adaptation with
 T_f = 0.1 s, R = 10/K_S and the implicit step. The soak study (apfc.studies.soak) runs
 them side by side; the registry (apfc.controllers.registry) builds the default law "adaptive" from
 the "recommended" variant.
@@ -51,13 +52,18 @@ FRICTION_FORGETTING = 0.001
 COMPOSITE_TIME_CONSTANT = 0.1  # s, T_f of the composite filter
 # The default law's options for friction that drifts, as [controllers.adaptive] fields: the
 # time-scale separation ((9.5c)), the filter's signals linear between samples ((9.3a), no
-# bias of order dt in m^), and m^, I^ restarting their information at each payload event
-# the program reports ((9.5d)). recommended_separated has the first, recommended_drift all
-# three (docs/drift.md, "Sensing whose velocity estimate is compensated").
+# bias of order dt in m^), m^, I^ restarting their information at each payload event the
+# program reports ((9.5d)), and the prediction rows off while the filter mixes the old
+# payload with the new (the event gate, §9.5). recommended_separated has the first;
+# recommended_drift all four and, from the sensing, a boundary layer no narrower than S's
+# noise (_derive; docs/drift.md, "Sensing whose velocity estimate is compensated"). Until
+# 2026-12-18 (stop 38) recommended_drift had the first three only (PRE_GATE_DRIFT_OPTIONS).
 SEPARATION = {"composite_friction_forgetting": FRICTION_FORGETTING}
 FIRST_ORDER_HOLD = {"composite_signal_hold": "first_order"}
 PAYLOAD_RESTART = {"composite_payload_restart": True}
-DRIFT_OPTIONS = {**SEPARATION, **FIRST_ORDER_HOLD, **PAYLOAD_RESTART}
+EVENT_GATE = {"composite_event_gate": True}
+PRE_GATE_DRIFT_OPTIONS = {**SEPARATION, **FIRST_ORDER_HOLD, **PAYLOAD_RESTART}
+DRIFT_OPTIONS = {**PRE_GATE_DRIFT_OPTIONS, **EVENT_GATE}
 LEAKAGE_RATE = 0.01  # 1/s, sigma gamma of the leakage variants
 
 # The forms of the recommended law's least-squares gain as [controllers.adaptive] fields
@@ -169,7 +175,8 @@ DERIVED_FROM = {"composite_weight": "controllers.K_S (R = c / K_S)",
                 "theta_FD_bounds": "controllers.adaptive.D_FM",
                 "m_bounds": "payload.rated_mass (default payload.mass)",
                 "I_bounds": "payload.rated_inertia (default payload.inertia)",
-                "dead_zone": "the sensing preset and controllers.Lambda"}
+                "dead_zone": "the sensing preset and controllers.Lambda",
+                "Phi": "controllers.adaptive.Phi, the sensing preset and controllers.Lambda"}
 
 
 def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> dict:
@@ -188,11 +195,16 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
              "sigma_I": LEAKAGE_RATE / max(a.gamma_I, 1e-300),
              "sigma_FS": LEAKAGE_RATE / max(float(np.max(a.Gamma_FS)), 1e-300),
              "sigma_FD": LEAKAGE_RATE / max(float(np.max(a.Gamma_FD)), 1e-300)}
-    zoned = name in ("dead_zone", "recommended_dead_zone")
-    spec = sensing_spec(scenario, sensing) if zoned else None
+    # 3 std of the noise the sensing preset puts on S (the dead-zone rule, docs/method.md §9)
+    from_sensing = name in ("dead_zone", "recommended_dead_zone", "recommended_drift")
+    spec = sensing_spec(scenario, sensing) if from_sensing else None
     zone = (np.zeros(n) if spec is None else controllers.dead_zone_width(
         spec["encoder_resolution"], Lambda, scenario.timing.control_period,
         spec["velocity_filter"]))
+    # A boundary layer narrower than that noise lets the switching term relay on it, and
+    # the relay's mean takes up friction that theta^_FS then leaves out (docs/drift.md, "Why
+    # the implied curve misses"): recommended_drift's Phi is at least the zone.
+    layer_over_noise = np.maximum(controllers.per_joint(a.Phi, n, "Phi"), zone)
     faced = {**box, "theta_FD_bounds": [0.0, (theta_fd_face * D_FM).tolist()]}
     composite = {"composite": True, "composite_time_constant": COMPOSITE_TIME_CONSTANT,
                  "composite_weight": (10.0 / K_S).tolist(), "composite_step": "implicit"}
@@ -233,8 +245,9 @@ def _derive(scenario, name: str, sensing: str, theta_fd_face: float, robot) -> d
         # ... with theta_FS's blocks of Omega forgetting at FRICTION_FORGETTING rho instead of
         # lambda_0 rho ((9.5c), docs/default-law.md, "Time-scale separation").
         "recommended_separated": {**recommended, **SEPARATION},
-        # ... for friction that drifts under a program that reports its grasps (DRIFT_OPTIONS)
-        "recommended_drift": {**recommended, **DRIFT_OPTIONS},
+        # ... for friction that drifts under a program that reports its grasps (DRIFT_OPTIONS),
+        # its boundary layer over S's noise (above)
+        "recommended_drift": {**recommended, **DRIFT_OPTIONS, "Phi": layer_over_noise.tolist()},
         # The recommended law until 2026-12-17: the same gain in covariance form, P(t),
         # forgetting toward P(0) at COMPOSITE_FORGETTING (Slotine & Li's P' = lambda_0
         # (P_0 - P) - P X^T R X P).

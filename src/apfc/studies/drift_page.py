@@ -137,7 +137,8 @@ def _growth(document: dict, controller: str) -> float | None:
     return row["window_E_A"][-1] / row["window_E_A"][0] if row else None
 
 
-def _findings(warmup: list[dict], no_payload: list[dict], diagnoses=()) -> list[str]:
+def _findings(warmup: list[dict], no_payload: list[dict], diagnoses=(),
+              compensated=()) -> list[str]:
     """What the tables show, with their numbers."""
     lines = ["What the tables show:", ""]
     ratios = [d["goals"].get("last_window_over_warm") for d in warmup + no_payload]
@@ -159,7 +160,8 @@ def _findings(warmup: list[dict], no_payload: list[dict], diagnoses=()) -> list[
     off = [x for d in warmup for x in (d["goals"].get("tracking_relative_last") or [])
            if x is not None]
     span = f"{fmt(100 * min(off), 2)}-{fmt(100 * max(off), 3)} %" if off else "far"
-    lines.append("- **Goal 2 is not met: θ̂_FS does not converge to the true static curve.** "
+    lines.append("- **Goal 2 is not met under these presets: θ̂_FS does not converge to the "
+                 "true static curve.** "
                  f"The implied curve is {span} off the true one at the end of the hour; the "
                  "two-line model's own floor is 2-4 % on most joints (below: its tangent lines and "
                  "its best lines at the law's v_sw guess). Tracking does not need the "
@@ -170,8 +172,24 @@ def _findings(warmup: list[dict], no_payload: list[dict], diagnoses=()) -> list[
                  "the SCARA's vertical joint 3 the payload's weight is collinear with the "
                  "friction lines' common intercept. Below, too: the warm-up hour, without a "
                  "payload and with it, with three of the law's tunable fields changed."
-                 + _met_sentence(diagnoses))
+                 + _met_sentence(diagnoses) + _compensated_met_sentence(compensated))
     return lines
+
+
+def _compensated_met_sentence(compensated) -> str:
+    """Where goal 2 is met under the compensated presets: by each compared law that meets it
+    on every arm under every one of them."""
+    if not compensated:
+        return ""
+    laws = []
+    for law in COMPARED_LAWS:
+        worst = [max((x for x in warmup_soak.goals(d, law).get("tracking_relative_last")
+                      or [] if x is not None), default=None) for d in compensated]
+        if all(w is not None and w <= GOAL_TRACKING for w in worst):
+            laws.append(f"{law} meets it on every arm under both (at most "
+                        f"{fmt(100 * max(worst), 3)} %)")
+    return (" Under the presets that compensate the velocity's lag, " + "; ".join(laws)
+            + ".") if laws else ""
 
 
 def _met_sentence(diagnoses) -> str:
@@ -755,7 +773,8 @@ def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[
 
 COARSE_50 = "coarse at 50 Hz, lag compensated, the recommended law"  # diagnosis warm-up rows
 COARSE_50_EVERY = "coarse at 50 Hz, the payload and its events, lag compensated, every option"
-# The changes tried on top of every option (recommended_drift's fields), as the rows' suffix
+# The changes tried on top of every option (recommended_drift's fields until stop 38, before
+# the event gate: friction_tracking_diagnosis.EVERY_OPTION), as the rows' suffix
 # in the diagnosis, each under both compensated presets where it ran
 COARSE_50_TRIES = (("the payload's information forgetting λ_0/3",
                     ", the payload's forgetting lambda_0 / 3"),
@@ -784,7 +803,11 @@ COARSE_50_TRIES = (("the payload's information forgetting λ_0/3",
                    ("the lag compensation of second order, the instrument",
                     ", the lag compensation of second order, the instrument"),
                    ("the lag compensation of second order, the instrument, the event gate",
-                    ", the lag compensation of second order, the instrument, the event gate"))
+                    ", the lag compensation of second order, the instrument, the event gate"),
+                   # stop 38: recommended_drift's fields now, under the presets now
+                   ("the lag compensation of second order, the event gate, Φ ≥ 3 std of S's "
+                    "noise (recommended_drift)", ", the lag compensation of second order, the "
+                    "event gate, Phi >= 3 std"))
 GOOD_EVERY = "good, the payload and its events, lag compensated, every option"
 # The diagnosis's warm-up rows with the payload constant, under each composite filter
 COARSE_50_CONSTANT = "coarse at 50 Hz, the payload constant, lag compensated, every option"
@@ -829,7 +852,7 @@ def _rule_speeds() -> tuple[str, str, str, str]:
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     """What is left through the payload's events: the diagnosis's warm-up rows of the
     recommended law without a payload, and a table of every option (recommended_drift's
-    fields) with each change of COARSE_50_TRIES on top, per arm under both compensated
+    fields until stop 38) with each change of COARSE_50_TRIES on top, per arm under both compensated
     presets; which changes meet goal 2 on every arm, the good preset's span, and the
     findings on the payload's regressors."""
     arms = [d for d in diagnoses if _named(d, COARSE_50, "warmup")
@@ -839,7 +862,7 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     alone = "; ".join(
         f"the {d['robot']}'s worst joint {fmt(_worst([_named(d, COARSE_50, 'warmup')]), 3)}"
         for d in arms)
-    tries = (("nothing (recommended_drift)", ""), *COARSE_50_TRIES)
+    tries = (("nothing", ""), *COARSE_50_TRIES)
     header = "| added to every option | " + " | ".join(
         f"{d['robot']}, {preset}" for d in arms for preset in ("good_compensated",
                                                               "coarse_compensated")) + " |"
@@ -868,7 +891,9 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     lead = ("- **What is left through the payload's events** (the diagnosis's warm-up hours "
             "below, `--add-warmup`). Without a payload, the recommended law under "
             f"coarse_compensated meets goal 2: {alone}. With the soak's payload events, each "
-            "row below adds its changes to every option (recommended_drift's fields). A cell "
+            "row below adds its changes to every option (the separation, the linear "
+            "signals and the restart: recommended_drift's fields until 2026-12-18; the last "
+            "row is recommended_drift's now, under the presets as they are now). A cell "
             "is the worst joint's implied-curve error over the last 10 minutes, in bold where "
             "every joint is within 10 %; empty where the row was not run:")
     close = ("Under coarse_compensated, " + (
@@ -1013,17 +1038,23 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
            "The two presets above estimate the velocity by a backward difference through a "
            "200 Hz low-pass, and the controllers see that estimate as it is. Two presets of "
            "apfc.scenario.shipped keep the same encoders and compensate the estimate's lag "
-           "with the reference's acceleration (`velocity_lag_compensation`, docs/method.md "
-           "§9.2): `good_compensated`, and `coarse_compensated`, whose low-pass is at 50 Hz. "
+           "with the reference's acceleration and its jerk (`velocity_lag_compensation`, "
+           "`velocity_lag_order = 2`, docs/method.md §9.2, step 4c; the first order alone "
+           "until 2026-12-18): `good_compensated`, and `coarse_compensated`, whose low-pass "
+           "is at 50 Hz. "
            "At 200 Hz a 14-bit link encoder's count per period (0.38 rad/s at 1 kHz) reaches "
            "the torque as noise; with the lag compensated, the 50 Hz filter tracks better "
            "than the 200 Hz one (the scan at the end of this section). "
            "Every controller sees the same estimate. `recommended_drift` is the recommended "
-           "law with the three options that the diagnosis below found for the payload's "
-           "events: the friction's information forgetting 100 times slower (docs/method.md "
-           "(9.5c)), the filter's signals linear between samples ((9.3a)), and m̂, Î "
-           "restarting their information at each payload event ((9.5d)), whose time a robot "
-           "program knows because it commands the grasp. None of these is a default. Every "
+           "law with the options that the diagnosis below found for the payload's events: "
+           "the friction's information forgetting 100 times slower (docs/method.md (9.5c)), "
+           "the filter's signals linear between samples ((9.3a)), m̂, Î restarting their "
+           "information at each payload event ((9.5d)), whose time a robot program knows "
+           "because it commands the grasp, the prediction rows off while the filter mixes "
+           "the old payload with the new (the event gate, §9.5), and a boundary layer Φ no "
+           "narrower than 3 std of the noise the sensing puts on S (the dead-zone rule of "
+           "§9). The last two came in on 2026-12-18 (the table below, its last row). None "
+           "of these is a default. Every "
            "controller's run of the paper's experiment under both presets is in "
            "[results.md](results.md), \"Real sensing, delay and payload events\".", "",
            "`" + "` and `".join(COMMAND_COMPENSATED.format(robot=r) for r in ("scara", "panda"))
@@ -1042,7 +1073,9 @@ def _compensated_section(compensated: list[dict], warmup: list[dict],
         out += ["### Where the 50 Hz came from", "",
                 "`" + "` and `".join(COMMAND_FILTER_SCAN.format(robot=d["robot"])
                                      for d in diagnoses if d.get("filter_scan"))
-                + "`. The recommended law on the coarse encoders with the lag compensated, "
+                + "`. The recommended law on the coarse encoders with the lag compensated "
+                "to first order (the preset's compensation when the cutoff was chosen; the "
+                "second order came later), "
                 "without a payload, its friction constant at the warm state, 10 minutes per "
                 "cutoff (the diagnosis's loop below): the worst joint's implied-curve error "
                 "over the last 120 s, E_A, and the largest share of samples the torque "
@@ -1085,7 +1118,7 @@ def page(warmup: list[dict], no_events: list[dict], drift_map: list[dict],
             "![warm-up of the Panda](img/warmup-panda.png)", "",
             "![E_A per window](img/warmup-windows.png)", "",
             "## The issue's goals, as measured", "", *_goals_lines(warmup, _laws(warmup)), "",
-            *_findings(warmup, no_events, diagnoses), ""]
+            *_findings(warmup, no_events, diagnoses, compensated), ""]
     if compensated:
         out += _compensated_section(compensated, warmup, list(diagnoses))
     if no_events:

@@ -68,14 +68,14 @@ SECOND_ORDER_LAG = {"velocity_lag_order": 2}
 # The composite filter's signals linear between the samples (docs/method.md (9.3a)): held,
 # they bias m^ by order dt, which a vertical joint's friction lines take up.
 FIRST_ORDER_HOLD = variants.FIRST_ORDER_HOLD
-# ... and every option at once (recommended_drift's): the separation, the linear signals,
-# and m^, I^ restarting their information at each payload event, whose time the program
-# knows ((9.5d))
-EVERY_OPTION = variants.DRIFT_OPTIONS
+# ... and every option at once (recommended_drift's until stop 38, before the event gate):
+# the separation, the linear signals, and m^, I^ restarting their information at each
+# payload event, whose time the program knows ((9.5d))
+EVERY_OPTION = variants.PRE_GATE_DRIFT_OPTIONS
 # The composite filter 1/(T_f s + 1)^2 ((9.3b)) and the rows held off after each reported
 # payload change (docs/method.md §9.5; added 2026-12-18, stop 36)
 SECOND_ORDER = {"composite_filter": "second_order"}
-EVENT_GATE = {"composite_event_gate": True}
+EVENT_GATE = variants.EVENT_GATE
 # The instrument Z on the desired state in the gain's rows ((9.5e); stop 37): the fixed point
 # Z^T R eps = 0 without the velocity's noise that W and y share
 INSTRUMENT = {"composite_regression": "instrument"}
@@ -500,6 +500,14 @@ WARMUP_CASES = (Case("coarse, the recommended law", "coarse"),
                                         (", the instrument", INSTRUMENT),
                                         (", the instrument, the event gate",
                                          {**INSTRUMENT, **EVENT_GATE}))
+                  for start, sensing, fields in (("coarse at 50 Hz", "coarse", COARSE_COMPENSATED),
+                                                 ("good", "good", LAG_COMPENSATED))),
+                # ... with the event gate and the boundary layer over S's noise: the
+                # stop-38 recommended_drift under the presets that compensate to second order
+                *(Case(f"{start}, the payload and its events, lag compensated, every option, "
+                       "the lag compensation of second order, the event gate, Phi >= 3 std",
+                       sensing, payload="events", sensing_fields={**fields, **SECOND_ORDER_LAG},
+                       adaptive_fields={**EVERY_OPTION, **EVENT_GATE}, wide_layer=True)
                   for start, sensing, fields in (("coarse at 50 Hz", "coarse", COARSE_COMPENSATED),
                                                  ("good", "good", LAG_COMPENSATED))),
                 # the payload constant under the instrument: the velocity's lag and its

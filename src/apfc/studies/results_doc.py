@@ -327,7 +327,9 @@ def _compensated_bullet(presets: dict) -> list[str]:
     if not coarse or "good_compensated" not in presets:
         return []
     return ["- **good_compensated**, **coarse_compensated**: the same encoders, the velocity's "
-            "lag compensated with the reference's acceleration (docs/method.md §9.2), the "
+            "lag compensated with the reference's acceleration"
+            + (" and its jerk" if coarse.get("velocity_lag_order") == 2 else "")
+            + " (docs/method.md §9.2), the "
             f"coarse one through a {fmt(coarse['velocity_filter'])} Hz filter "
             "([drift.md](drift.md), \"Sensing whose velocity estimate is compensated\")."]
 

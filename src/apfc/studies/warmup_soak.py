@@ -208,7 +208,8 @@ def goals(document: dict, law: str = "recommended") -> dict:
 LABELS = {"pid": "PID", "model_based": "model-based",
           "friction_feedforward": "friction feedforward (cold model)",
           "paper": "paper's law", "recommended": "recommended law",
-          "recommended_drift": "recommended_drift (separation, linear signals, restart)"}
+          "recommended_drift": ("recommended_drift (separation, linear signals, restart, event gate, "
+                                "layer over the noise)")}
 STYLE = {"recommended": {"color": "tab:red", "lw": 2.6, "zorder": 5},
          "recommended_drift": {"color": "tab:purple", "lw": 2.6, "zorder": 6},
          "paper": {"color": "tab:blue", "lw": 1.2},

@@ -32,8 +32,9 @@ PAPER_ORDERING_SCARA = SCENARIO_DIR / "paper_ordering_scara.toml"
 # Both at the scenario's control period (1 kHz in the shipped ones), without noise.
 #  <preset>_delay<k>: the same, with k control periods between the measurement and the
 #          torque (sensing.delay): a bus and a computation that take a period each.
-#  <preset>_compensated: the same encoders, the velocity's lag compensated (v^ + delta a_d,
-#          docs/method.md §9.2); the coarse one through a 50 Hz low-pass instead of 200 Hz:
+#  <preset>_compensated: the same encoders, the velocity's lag compensated to second order
+#          (v^ + delta a_d - delta_2 j_d, docs/method.md §9.2, step 4c; first order until
+#          2026-12-18); the coarse one through a 50 Hz low-pass instead of 200 Hz:
 #          at 200 Hz a 14-bit encoder's count per period (0.38 rad/s at 1 kHz) reaches the
 #          torque as noise; with the lag compensated the 50 Hz filter tracks better (a scan
 #          of the cutoff: docs/drift.md, "Sensing whose velocity estimate is compensated").
@@ -46,9 +47,10 @@ SENSING_PRESETS = {
 SENSING_PRESETS.update({f"{base}_delay{k}": {**SENSING_PRESETS[base], "delay": k}
                         for base, k in (("good", 1), ("coarse", 1), ("coarse", 2))})
 SENSING_PRESETS.update({
-    "good_compensated": {**SENSING_PRESETS["good"], "velocity_lag_compensation": True},
+    "good_compensated": {**SENSING_PRESETS["good"], "velocity_lag_compensation": True,
+                         "velocity_lag_order": 2},
     "coarse_compensated": {**SENSING_PRESETS["coarse"], "velocity_filter": 50.0,
-                           "velocity_lag_compensation": True},
+                           "velocity_lag_compensation": True, "velocity_lag_order": 2},
 })
 
 
@@ -63,6 +65,7 @@ def sensing_table(preset: str, prismatic: list[bool]) -> dict:
         table["delay"] = p["delay"]
     if p.get("velocity_lag_compensation"):
         table["velocity_lag_compensation"] = True
+        table["velocity_lag_order"] = p["velocity_lag_order"]
     return table
 
 
