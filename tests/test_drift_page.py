@@ -1,6 +1,9 @@
 """docs/drift.md's generator (apfc.studies.drift_page): the page holds the numbers of the
 JSON it is given, and the map's cells are the ratio of the two controllers' E_A."""
 
+import numpy as np
+
+from apfc.robot.units import fmt
 from apfc.studies import drift_page
 
 
@@ -336,3 +339,23 @@ def test_docs_drift_md_is_the_page_of_the_committed_json():
                                runs("warmup-compensated.json"))
     assert (repo / "docs" / "drift.md").read_text() == expected, \
         "docs/drift.md is stale: run `python -m apfc.studies.drift_page`"
+
+
+def test_the_layer_sentence_names_the_joints_whose_phi_recommended_drift_widens():
+    """The page's widened joints (from the diagnosis's noise under each compensated preset's
+    fields) are the joints where recommended_drift's Phi, derived from the shipped preset by
+    the variant, differs from the scenario's, with the same values."""
+    from apfc import controllers
+    from apfc.studies import friction_tracking_diagnosis as diagnosis
+    from apfc.studies import soak
+
+    sentence = drift_page._layer_widening(("scara",))
+    arm = diagnosis.warm_arm("scara", payload=True)
+    n = arm.build().robot.nv
+    Phi = controllers.per_joint(arm.controllers.adaptive.Phi, n, "Phi")
+    for preset in ("coarse_compensated", "good_compensated"):
+        layer = np.asarray(soak.variant_modifications(arm, "recommended_drift", preset)["Phi"])
+        wider = [f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(layer[j], 2)}"
+                 for j in range(n) if layer[j] != Phi[j]]
+        assert f"the scara's under {preset}: {', '.join(wider) or 'none'}" in sentence
+    assert "joint 1 from 0.015" in sentence  # coarse sensing widens at least one joint

@@ -849,6 +849,30 @@ def _rule_speeds() -> tuple[str, str, str, str]:
             f"{fmt(1e3 * good[turn], 2)} mrad/s")
 
 
+def _layer_widening(robots=("scara", "panda")) -> str:
+    """The layer rule "Φ ≥ 3 std of S's noise" on each arm's scenario: under each compensated
+    preset's sensing fields, the joints whose Φ it widens, from what to what."""
+    from apfc import controllers
+    from apfc.studies import friction_tracking_diagnosis as diagnosis
+
+    parts = []
+    for robot in robots:
+        arm = diagnosis.warm_arm(robot, payload=True)
+        n = arm.build().robot.nv
+        Phi = controllers.per_joint(arm.controllers.adaptive.Phi, n, "Phi")
+        for preset, sensing, fields in (("coarse_compensated", "coarse",
+                                         diagnosis.COARSE_COMPENSATED),
+                                        ("good_compensated", "good", diagnosis.LAG_COMPENSATED)):
+            noise = diagnosis.noise_layer(arm, sensing, fields)
+            wider = [j for j in range(n) if noise[j] > Phi[j]]
+            parts.append(
+                f"the {robot}'s under {preset}: " + (
+                    "none" if not wider else ", ".join(
+                        f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(noise[j], 2)}"
+                        for j in wider)))
+    return "; ".join(parts)
+
+
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     """What is left through the payload's events: the diagnosis's warm-up rows of the
     recommended law without a payload, and a table of every option (recommended_drift's
@@ -910,7 +934,8 @@ def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
               f"it has held above the law's v_sw ({v_sw}) for 3 T_f (`composite_min_speed`); "
               "\"rows above the velocity's noise\", the same above 3 std of the velocity "
               f"estimate's noise ({coarse}, and {prismatic} on the SCARA's prismatic joint, "
-              f"under coarse_compensated; {good} under good_compensated).")
+              f"under coarse_compensated; {good} under good_compensated). The joints whose "
+              f"Φ the rule \"Φ ≥ 3 std of S's noise\" widens: {_layer_widening()}.")
     return [lead, "", *table, "", close, "", *_filter_order_finding(diagnoses),
             *_regression_finding(diagnoses), *_lag_and_noise_finding(diagnoses)]
 
