@@ -876,9 +876,9 @@ def _layer_widening(robots=("scara", "panda")) -> str:
 def _coarse_left_finding(diagnoses: list[dict]) -> list[str]:
     """What is left through the payload's events: the diagnosis's warm-up rows of the
     recommended law without a payload, and a table of every option (recommended_drift's
-    fields until stop 38) with each change of COARSE_50_TRIES on top, per arm under both compensated
-    presets; which changes meet goal 2 on every arm, the good preset's span, and the
-    findings on the payload's regressors."""
+    fields until stop 38) with each change of COARSE_50_TRIES on top, per arm under both
+    compensated presets; which changes meet goal 2 on every arm, the good preset's span, and
+    the findings on the payload's regressors."""
     arms = [d for d in diagnoses if _named(d, COARSE_50, "warmup")
             and _named(d, COARSE_50_EVERY, "warmup")]
     if not arms:
