@@ -194,15 +194,19 @@ def test_a_killed_client_is_completed_by_resume_without_rerunning_done_rows(clus
                cluster["address"], "--out", str(out)]
     client = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                               env={**os.environ, "CI": "true"})
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and len(_part_rows(out)) < 4:
+    start = time.monotonic()
+    while time.monotonic() < start + 120 and len(_part_rows(out)) < 4:
         time.sleep(0.02)
+    waited = time.monotonic() - start
     client.send_signal(signal.SIGKILL)
     assert client.wait(timeout=10) == -signal.SIGKILL
     before = {p.name: p.read_bytes() for p in (out / "parts").glob("*.parquet")}
     done = set(_part_rows(out)["run_id"])
     total = len(SweepSpec.from_toml(path).runs())
-    assert 4 <= len(done) < total  # killed mid-sweep
+    # killed mid-sweep; the message says which way the timing broke it, if it did (this
+    # test has failed once under heavy load, without a message kept)
+    assert 4 <= len(done) < total, (f"{len(done)} of {total} runs were done when the client "
+                                    f"was killed, {waited:.1f} s after it started")
     assert not (out / "results.parquet").exists()
 
     summary = tmp_path / "resume.json"

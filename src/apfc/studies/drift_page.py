@@ -981,9 +981,8 @@ def _regression_finding(diagnoses: list[dict]) -> list[str]:
     constant rows' m^, I^ and the SCARA's joint 3, under each of REGRESSION_SUFFIXES."""
     parts, vertical = [], []
     for d in diagnoses:
-        first = _named(d, COARSE_50_CONSTANT, "warmup")
         rows = _constant_rows(d, REGRESSION_SUFFIXES)
-        if not (first and first.get("payload_end") and rows):
+        if not rows:
             continue
         parts.append(_payload_part(d, rows))
         if d["robot"] == "scara":
