@@ -1,8 +1,6 @@
 """docs/drift.md's generator (apfc.studies.drift_page): the page holds the numbers of the
 JSON it is given, and the map's cells are the ratio of the two controllers' E_A."""
 
-import numpy as np
-
 from apfc.robot.units import fmt
 from apfc.studies import drift_page
 
@@ -342,20 +340,20 @@ def test_docs_drift_md_is_the_page_of_the_committed_json():
 
 
 def test_the_layer_sentence_names_the_joints_whose_phi_recommended_drift_widens():
-    """The page's widened joints (from the diagnosis's noise under each compensated preset's
-    fields) are the joints where recommended_drift's Phi, derived from the shipped preset by
-    the variant, differs from the scenario's, with the same values."""
+    """The page's widened joints (recommended_drift's Phi, derived by the variant from the
+    shipped preset) are the joints where the diagnosis's rule row, 3 std of S's noise under
+    the preset's sensing fields, exceeds the scenario's Phi, with the same values."""
     from apfc import controllers
     from apfc.studies import friction_tracking_diagnosis as diagnosis
-    from apfc.studies import soak
 
     sentence = drift_page._layer_widening(("scara",))
     arm = diagnosis.warm_arm("scara", payload=True)
     n = arm.build().robot.nv
     Phi = controllers.per_joint(arm.controllers.adaptive.Phi, n, "Phi")
-    for preset in ("coarse_compensated", "good_compensated"):
-        layer = np.asarray(soak.variant_modifications(arm, "recommended_drift", preset)["Phi"])
-        wider = [f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(layer[j], 2)}"
-                 for j in range(n) if layer[j] != Phi[j]]
+    for preset, sensing, fields in (("coarse_compensated", "coarse", diagnosis.COARSE_COMPENSATED),
+                                    ("good_compensated", "good", diagnosis.LAG_COMPENSATED)):
+        noise = diagnosis.noise_layer(arm, sensing, fields)
+        wider = [f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(noise[j], 2)}"
+                 for j in range(n) if noise[j] > Phi[j]]
         assert f"the scara's under {preset}: {', '.join(wider) or 'none'}" in sentence
     assert "joint 1 from 0.015" in sentence  # coarse sensing widens at least one joint

@@ -183,13 +183,19 @@ def _compensated_met_sentence(compensated) -> str:
         return ""
     laws = []
     for law in COMPARED_LAWS:
-        worst = [max((x for x in warmup_soak.goals(d, law).get("tracking_relative_last")
-                      or [] if x is not None), default=None) for d in compensated]
+        worst = [_worst_tracking(d, law) for d in compensated]
         if all(w is not None and w <= GOAL_TRACKING for w in worst):
             laws.append(f"{law} meets it on every arm under both (at most "
                         f"{fmt(100 * max(worst), 3)} %)")
     return (" Under the presets that compensate the velocity's lag, " + "; ".join(laws)
             + ".") if laws else ""
+
+
+def _worst_tracking(document: dict, law: str) -> float | None:
+    """The worst joint's implied-curve error of `law` in the hour's last window (goal 2);
+    None where the law did not run or no joint reported one."""
+    return max((x for x in warmup_soak.goals(document, law).get("tracking_relative_last") or []
+                if x is not None), default=None)
 
 
 def _met_sentence(diagnoses) -> str:
@@ -748,12 +754,7 @@ def _compensation_findings(compensated: list[dict], warmup: list[dict]) -> list[
                          "the hour's mean E_A, compensated over plain (runs that end ok in "
                          "both): " + ", ".join(ratios) + ".")
     for law in COMPARED_LAWS:
-        verdicts = []
-        for d in compensated:
-            tracking = [x for x in warmup_soak.goals(d, law).get("tracking_relative_last")
-                        or [] if x is not None]
-            if tracking:
-                verdicts.append((d, max(tracking)))
+        verdicts = [(d, w) for d in compensated if (w := _worst_tracking(d, law)) is not None]
         if verdicts:
             met = [f"the {d['robot']} under {d['sensing']} ({fmt(100 * w, 3)} %)"
                    for d, w in verdicts if w <= GOAL_TRACKING]
@@ -850,26 +851,23 @@ def _rule_speeds() -> tuple[str, str, str, str]:
 
 
 def _layer_widening(robots=("scara", "panda")) -> str:
-    """The layer rule "Φ ≥ 3 std of S's noise" on each arm's scenario: under each compensated
-    preset's sensing fields, the joints whose Φ it widens, from what to what."""
+    """recommended_drift's layer rule "Φ ≥ 3 std of S's noise" on each arm's scenario: under
+    each compensated preset, the joints whose Φ the variant widens, from what to what."""
     from apfc import controllers
     from apfc.studies import friction_tracking_diagnosis as diagnosis
+    from apfc.studies import soak
 
     parts = []
     for robot in robots:
         arm = diagnosis.warm_arm(robot, payload=True)
         n = arm.build().robot.nv
         Phi = controllers.per_joint(arm.controllers.adaptive.Phi, n, "Phi")
-        for preset, sensing, fields in (("coarse_compensated", "coarse",
-                                         diagnosis.COARSE_COMPENSATED),
-                                        ("good_compensated", "good", diagnosis.LAG_COMPENSATED)):
-            noise = diagnosis.noise_layer(arm, sensing, fields)
-            wider = [j for j in range(n) if noise[j] > Phi[j]]
-            parts.append(
-                f"the {robot}'s under {preset}: " + (
-                    "none" if not wider else ", ".join(
-                        f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(noise[j], 2)}"
-                        for j in wider)))
+        for preset in ("coarse_compensated", "good_compensated"):
+            layer = soak.variant_modifications(arm, "recommended_drift", preset)["Phi"]
+            wider = [j for j in range(n) if layer[j] > Phi[j]]
+            parts.append(f"the {robot}'s under {preset}: " + (", ".join(
+                f"joint {j + 1} from {fmt(Phi[j], 2)} to {fmt(layer[j], 2)}" for j in wider)
+                or "none"))
     return "; ".join(parts)
 
 
