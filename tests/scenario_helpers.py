@@ -173,3 +173,13 @@ def assert_comparison_cells(cells, candidate: dict, default: dict) -> None:
     found = candidate["identification"]
     assert m == pytest.approx(100 * found["m_error"], rel=5e-3, abs=1e-3)
     assert inertia == pytest.approx(100 * found["I_error"], rel=5e-3, abs=1e-3)
+
+
+def assert_another_run_without_events(row: dict, key: str) -> None:
+    """A candidate that acts without payload events (its JSON entry `key`) against the
+    default law's in the same comparison row: another identification and another sensing
+    run's E_A, and both soaks ok."""
+    candidate, default = row["variants"][key], row["variants"]["recommended"]
+    assert candidate["identification"] != default["identification"]
+    assert candidate["sensing"]["E_A"] != default["sensing"]["E_A"]
+    assert candidate["soak"]["status"] == default["soak"]["status"] == "ok"

@@ -7,8 +7,8 @@ default's, and the table's cells read back against the JSON."""
 import pytest
 
 from apfc.studies import composite_instrument
-from scenario_helpers import (assert_comparison_cells, comparison_through_an_event,
-                              docs_table_cells)
+from scenario_helpers import (assert_another_run_without_events, assert_comparison_cells,
+                              comparison_through_an_event, docs_table_cells)
 
 KEY = composite_instrument.INSTRUMENT.key
 
@@ -19,10 +19,7 @@ def row():
 
 
 def test_the_instrument_is_another_run_even_without_events(row):
-    second, plain = row["variants"][KEY], row["variants"]["recommended"]
-    assert second["identification"] != plain["identification"]
-    assert second["sensing"]["E_A"] != plain["sensing"]["E_A"]
-    assert second["soak"]["status"] == plain["soak"]["status"] == "ok"
+    assert_another_run_without_events(row, KEY)
 
 
 def test_the_docs_table_from_the_json_reads_back(row, tmp_path):

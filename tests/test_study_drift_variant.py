@@ -7,8 +7,8 @@ back against the JSON."""
 import pytest
 
 from apfc.studies import drift_variant
-from scenario_helpers import (assert_comparison_cells, comparison_through_an_event,
-                              docs_table_cells)
+from scenario_helpers import (assert_another_run_without_events, assert_comparison_cells,
+                              comparison_through_an_event, docs_table_cells)
 
 KEY = drift_variant.DRIFT.key
 
@@ -19,10 +19,7 @@ def row():
 
 
 def test_the_variant_is_another_run_even_without_events(row):
-    drift, plain = row["variants"][KEY], row["variants"]["recommended"]
-    assert drift["identification"] != plain["identification"]
-    assert drift["sensing"]["E_A"] != plain["sensing"]["E_A"]
-    assert drift["soak"]["status"] == plain["soak"]["status"] == "ok"
+    assert_another_run_without_events(row, KEY)
 
 
 def test_the_docs_table_from_the_json_reads_back(row, tmp_path):

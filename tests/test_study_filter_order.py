@@ -6,8 +6,8 @@ every run differs from the default's, and the table's cells read back against th
 import pytest
 
 from apfc.studies import filter_order
-from scenario_helpers import (assert_comparison_cells, comparison_through_an_event,
-                              docs_table_cells)
+from scenario_helpers import (assert_another_run_without_events, assert_comparison_cells,
+                              comparison_through_an_event, docs_table_cells)
 
 KEY = filter_order.SECOND_ORDER.key
 
@@ -18,10 +18,7 @@ def row():
 
 
 def test_the_second_order_filter_is_another_run_even_without_events(row):
-    second, plain = row["variants"][KEY], row["variants"]["recommended"]
-    assert second["identification"] != plain["identification"]
-    assert second["sensing"]["E_A"] != plain["sensing"]["E_A"]
-    assert second["soak"]["status"] == plain["soak"]["status"] == "ok"
+    assert_another_run_without_events(row, KEY)
 
 
 def test_the_docs_table_from_the_json_reads_back(row, tmp_path):
